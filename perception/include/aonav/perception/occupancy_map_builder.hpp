@@ -1,0 +1,93 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "aonav/perception/depth_view.hpp"
+
+namespace octomap {
+class OcTree;
+}
+
+namespace aonav::perception {
+
+/// Parameters of the occupancy map (OctoMap's sensor model) and of depth insertion.
+struct OccupancyMapParams {
+  double resolution = 0.05;          ///< voxel edge (m), in [0.005, 5]
+  double prob_hit = 0.7;             ///< P(occupied | hit), in (0.5, 1)
+  double prob_miss = 0.4;            ///< P(occupied | ray passes), in (0, 0.5)
+  double clamping_min = 0.1192;      ///< lower probability clamp, in (0, occupancy_threshold)
+  double clamping_max = 0.971;       ///< upper probability clamp, in (occupancy_threshold, 1)
+  double occupancy_threshold = 0.5;  ///< occupied at p >= this, in (0, 1)
+  double max_range = 10.0;           ///< sensor range along the ray (m), > 0; beyond it only clears
+  double min_range = 0.0;            ///< closer returns are ignored (m), in [0, max_range)
+  ZeroDepth zero_depth = ZeroDepth::kInvalid;  ///< meaning of a depth of exactly 0
+  int threads = 2;                   ///< threads for ray traversal, in [1, 64]
+
+  /// @throws InvalidArgument naming the bad field ("map.<field>").
+  void validate() const;
+};
+
+/// What one insertion did.
+struct InsertStats {
+  DepthStats depth;              ///< per-pixel classification (zero for point-cloud inserts)
+  size_t rays = 0;               ///< rays traced after de-duplicating endpoint voxels
+  size_t occupied_updates = 0;   ///< voxels updated as occupied
+  size_t free_updates = 0;       ///< voxels updated as free
+  size_t skipped_clamped = 0;    ///< updates skipped because the voxel was already clamped
+  double seconds = 0.0;          ///< wall time of the insertion
+};
+
+/// Builds an OctoMap (octomap::OcTree) from depth views.
+///
+/// Semantics equal OctoMap's `insertPointCloud(cloud, origin, max_range, lazy_eval=false,
+/// discretize=true)`: endpoints are de-duplicated per voxel, rays run from the sensor origin to
+/// the endpoint voxel's centre, each voxel is updated at most once per insertion and occupied beats
+/// free; beyond max range only clears. Unlike it, all views that share a sensor origin (the four
+/// views of one step) are merged into one update, rays are traversed into a dense scratch grid
+/// on several threads instead of hash sets, and the tree is updated in one depth-first pass over
+/// the Morton-ordered voxels (inner occupancy kept up to date, nodes pruned), skipping whole
+/// pruned regions that are already clamped. The tree is always consistent after an insertion:
+/// no `updateInnerOccupancy()` is needed before collision checking.
+///
+/// Not thread-safe: one writer; readers must not run during an insertion.
+class OccupancyMapBuilder {
+ public:
+  explicit OccupancyMapBuilder(const OccupancyMapParams& params);
+  /// Continues an existing map (e.g. read from a .bt file); the sensor model of `params` is
+  /// applied to it.
+  OccupancyMapBuilder(const OccupancyMapParams& params, std::shared_ptr<octomap::OcTree> tree);
+  ~OccupancyMapBuilder();
+  OccupancyMapBuilder(const OccupancyMapBuilder&) = delete;
+  OccupancyMapBuilder& operator=(const OccupancyMapBuilder&) = delete;
+
+  /// Inserts views; views with the same camera origin are merged into one update.
+  /// @throws InvalidArgument for a malformed view, naming "views[i]".
+  InsertStats insertViews(const std::vector<DepthView>& views);
+
+  /// Inserts a point cloud (W, m) seen from `origin_W`, as OctoMap's discretized insert does.
+  InsertStats insertPointCloud(const std::vector<Eigen::Vector3f>& points_W,
+                               const Eigen::Vector3d& origin_W);
+
+  const OccupancyMapParams& params() const { return params_; }
+  /// The live map. Valid until the builder is destroyed; do not read it during an insertion.
+  const octomap::OcTree& tree() const { return *tree_; }
+  /// The live map, shared (same lifetime rule as tree()).
+  std::shared_ptr<const octomap::OcTree> shared() const { return tree_; }
+  /// A deep copy, safe to hand to another thread while insertion continues.
+  std::shared_ptr<const octomap::OcTree> snapshot() const;
+
+ private:
+  class Impl;
+  OccupancyMapParams params_;
+  std::shared_ptr<octomap::OcTree> tree_;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Applies the sensor model of `params` (probabilities, clamping, threshold) to a tree.
+void applySensorModel(const OccupancyMapParams& params, octomap::OcTree& tree);
+
+}  // namespace aonav::perception

@@ -1,0 +1,582 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/perception/occupancy_map_builder.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <thread>
+
+#include <octomap/OcTree.h>
+
+#include "aonav/common/demand.hpp"
+#include "aonav/common/errors.hpp"
+
+namespace aonav::perception {
+
+void OccupancyMapParams::validate() const {
+  requireParam(std::isfinite(resolution) && resolution >= 0.005 && resolution <= 5.0,
+               "map.resolution", resolution, "must be in [0.005, 5] m");
+  requireParam(prob_hit > 0.5 && prob_hit < 1.0, "map.prob_hit", prob_hit, "must be in (0.5, 1)");
+  requireParam(prob_miss > 0.0 && prob_miss < 0.5, "map.prob_miss", prob_miss,
+               "must be in (0, 0.5)");
+  requireParam(occupancy_threshold > 0.0 && occupancy_threshold < 1.0, "map.occupancy_threshold",
+               occupancy_threshold, "must be in (0, 1)");
+  requireParam(clamping_min > 0.0 && clamping_min < occupancy_threshold, "map.clamping_min",
+               clamping_min, "must be in (0, occupancy_threshold)");
+  requireParam(clamping_max > occupancy_threshold && clamping_max < 1.0, "map.clamping_max",
+               clamping_max, "must be in (occupancy_threshold, 1)");
+  requireParam(std::isfinite(max_range) && max_range > 0.0, "map.max_range", max_range,
+               "must be a finite value > 0 m");
+  requireParam(std::isfinite(min_range) && min_range >= 0.0 && min_range < max_range,
+               "map.min_range", min_range, "must be in [0, max_range) m");
+  requireParam(threads >= 1 && threads <= 64, "map.threads", threads, "must be in [1, 64]");
+}
+
+void applySensorModel(const OccupancyMapParams& params, octomap::OcTree& tree) {
+  tree.setProbHit(params.prob_hit);
+  tree.setProbMiss(params.prob_miss);
+  tree.setClampingThresMin(params.clamping_min);
+  tree.setClampingThresMax(params.clamping_max);
+  tree.setOccupancyThres(params.occupancy_threshold);
+}
+
+namespace {
+
+using octomap::OcTree;
+using octomap::OcTreeKey;
+using octomap::OcTreeNode;
+
+constexpr uint8_t kFree = 1;
+constexpr uint8_t kOccupied = 2;
+constexpr uint8_t kClippedEnd = 4;  // de-duplicates no-return rays by their clipped end voxel
+constexpr size_t kMaxGridCells = size_t{512} * 1024 * 1024;
+constexpr int kGridPadding = 2;
+
+// Spreads the 16 low bits of v so that bit i lands on bit 3i.
+uint64_t spreadBits3(uint64_t v) {
+  v &= 0xFFFF;
+  v = (v | (v << 32)) & 0x001F00000000FFFFull;
+  v = (v | (v << 16)) & 0x001F0000FF0000FFull;
+  v = (v | (v << 8)) & 0x100F00F00F00F00Full;
+  v = (v | (v << 4)) & 0x10C30C30C30C30C3ull;
+  v = (v | (v << 2)) & 0x1249249249249249ull;
+  return v;
+}
+
+// Morton code whose 3-bit groups are OctoMap's child indices (x bit 0, y bit 1, z bit 2), so
+// sorting by it gives the octree's depth-first order.
+uint64_t mortonCode(unsigned x, unsigned y, unsigned z) {
+  return spreadBits3(x) | (spreadBits3(y) << 1) | (spreadBits3(z) << 2);
+}
+
+struct VoxelUpdate {
+  uint64_t morton;
+  float log_odds;
+};
+
+// The endpoints of one merged update, gathered from views or a cloud.
+struct Endpoints {
+  std::vector<OcTreeKey> hit_keys;          // endpoint voxels within range (repeats allowed)
+  std::vector<OcTreeKey> far_keys;          // raw voxels of returns beyond range (repeats allowed)
+  std::vector<Eigen::Vector3d> no_return;   // already clipped ends of no-return rays
+  DepthStats stats;
+
+  void append(Endpoints&& other) {
+    hit_keys.insert(hit_keys.end(), other.hit_keys.begin(), other.hit_keys.end());
+    far_keys.insert(far_keys.end(), other.far_keys.begin(), other.far_keys.end());
+    no_return.insert(no_return.end(), other.no_return.begin(), other.no_return.end());
+    stats += other.stats;
+  }
+};
+
+// A dense box of voxels in key space, row-major x fastest.
+struct GridBox {
+  std::array<int, 3> min{};
+  std::array<int, 3> size{};
+  size_t cells() const { return static_cast<size_t>(size[0]) * size[1] * size[2]; }
+  size_t index(int kx, int ky, int kz) const {
+    return (static_cast<size_t>(kz - min[2]) * size[1] + (ky - min[1])) * size[0] + (kx - min[0]);
+  }
+  size_t index(const OcTreeKey& k) const { return index(k[0], k[1], k[2]); }
+};
+
+}  // namespace
+
+class OccupancyMapBuilder::Impl {
+ public:
+  Impl(const OccupancyMapParams& params, OcTree& tree) : params_(params), tree_(tree) {}
+
+  // Gathers one view's endpoints; views are independent, so this runs on several threads.
+  void gatherView(const DepthView& view, const Eigen::Vector3d& origin, Endpoints& out) const {
+    const CameraIntrinsics& k = view.camera.intrinsics();
+    const Eigen::Matrix3d R = view.X_WC.linear();
+    const float max_range = static_cast<float>(params_.max_range);
+    const octomap::point3d origin_f(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
+                                    static_cast<float>(origin.z()));
+    DepthStats& stats = out.stats;
+    for (int v = 0; v < k.height; ++v) {
+      for (int u = 0; u < k.width; ++u) {
+        const float d = view.depth.data[static_cast<size_t>(v) * k.width + u];
+        ++stats.pixels;
+        bool no_return = false;
+        if (std::isnan(d)) {
+          ++stats.nan;
+          continue;
+        } else if (d == 0.0f) {
+          ++stats.zero;
+          if (params_.zero_depth == ZeroDepth::kInvalid) continue;
+          no_return = true;
+        } else if (d < 0.0f) {
+          ++stats.negative;
+          continue;
+        } else if (std::isinf(d)) {
+          ++stats.positive_infinity;
+          no_return = true;
+        }
+        if (no_return) {
+          out.no_return.push_back(origin + R * view.camera.rayDirection(u, v) * params_.max_range);
+          continue;
+        }
+        const Eigen::Vector3d p_C = view.camera.unproject(u, v, d);
+        const double range = p_C.norm();
+        if (range < params_.min_range) {
+          ++stats.below_min_range;
+          continue;
+        }
+        const Eigen::Vector3d p_W = view.X_WC * p_C;
+        OcTreeKey key;
+        if (!tree_.coordToKeyChecked(octomap::point3d(static_cast<float>(p_W.x()),
+                                                      static_cast<float>(p_W.y()),
+                                                      static_cast<float>(p_W.z())),
+                                     key)) {
+          ++stats.out_of_map;
+          continue;
+        }
+        // As OctoMap's discretized insert: the range test uses the endpoint voxel's centre.
+        if ((tree_.keyToCoord(key) - origin_f).norm() <= max_range) {
+          ++stats.hits;
+          out.hit_keys.push_back(key);
+        } else {
+          ++stats.beyond_max_range;
+          out.far_keys.push_back(key);
+        }
+      }
+    }
+  }
+
+  void gatherCloud(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& origin,
+                   Endpoints& out) const {
+    const float max_range = static_cast<float>(params_.max_range);
+    const octomap::point3d origin_f(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
+                                    static_cast<float>(origin.z()));
+    for (const Eigen::Vector3f& p : points) {
+      OcTreeKey key;
+      if (!p.allFinite() || !tree_.coordToKeyChecked(octomap::point3d(p.x(), p.y(), p.z()), key)) {
+        ++out.stats.out_of_map;
+        continue;
+      }
+      if ((tree_.keyToCoord(key) - origin_f).norm() <= max_range) {
+        ++out.stats.hits;
+        out.hit_keys.push_back(key);
+      } else {
+        ++out.stats.beyond_max_range;
+        out.far_keys.push_back(key);
+      }
+    }
+  }
+
+  InsertStats insert(const Eigen::Vector3d& origin, Endpoints& endpoints) {
+    InsertStats result;
+    result.depth = endpoints.stats;
+    OcTreeKey origin_key;
+    if (!tree_.coordToKeyChecked(origin.x(), origin.y(), origin.z(), origin_key)) {
+      throwInvalid("sensor origin", origin.transpose(), "outside the map's addressable volume");
+    }
+
+    // Rays beyond range end at the range limit, as OctoMap does for its discretized points.
+    std::vector<Eigen::Vector3d> far_ends;
+    {
+      std::vector<uint64_t> packed;
+      packed.reserve(endpoints.far_keys.size());
+      for (const OcTreeKey& k : endpoints.far_keys) {
+        packed.push_back((uint64_t{k[0]} << 32) | (uint64_t{k[1]} << 16) | k[2]);
+      }
+      std::sort(packed.begin(), packed.end());
+      packed.erase(std::unique(packed.begin(), packed.end()), packed.end());
+      const octomap::point3d origin_f(static_cast<float>(origin.x()),
+                                      static_cast<float>(origin.y()),
+                                      static_cast<float>(origin.z()));
+      for (uint64_t p : packed) {
+        const OcTreeKey k(static_cast<uint16_t>(p >> 32), static_cast<uint16_t>(p >> 16),
+                          static_cast<uint16_t>(p));
+        const octomap::point3d direction = (tree_.keyToCoord(k) - origin_f).normalized();
+        const octomap::point3d end = origin_f + direction * static_cast<float>(params_.max_range);
+        far_ends.emplace_back(end.x(), end.y(), end.z());
+      }
+    }
+
+    // Bounding box of everything the rays can touch.
+    std::array<int, 3> lo{origin_key[0], origin_key[1], origin_key[2]};
+    std::array<int, 3> hi = lo;
+    auto extend = [&](const OcTreeKey& k) {
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min<int>(lo[a], k[a]);
+        hi[a] = std::max<int>(hi[a], k[a]);
+      }
+    };
+    for (const OcTreeKey& k : endpoints.hit_keys) extend(k);
+    std::vector<OcTreeKey> clipped_keys;
+    auto keyOf = [&](const Eigen::Vector3d& p) -> bool {
+      OcTreeKey k;
+      if (!tree_.coordToKeyChecked(p.x(), p.y(), p.z(), k)) return false;
+      clipped_keys.push_back(k);
+      extend(k);
+      return true;
+    };
+    std::vector<Eigen::Vector3d> ray_ends;
+    for (const Eigen::Vector3d& e : far_ends) {
+      if (keyOf(e)) ray_ends.push_back(e);
+    }
+    const size_t far_count = ray_ends.size();
+    std::vector<Eigen::Vector3d> no_return_candidates;
+    for (const Eigen::Vector3d& e : endpoints.no_return) {
+      if (keyOf(e)) no_return_candidates.push_back(e);
+    }
+    GridBox box;
+    for (int a = 0; a < 3; ++a) {
+      box.min[a] = lo[a] - kGridPadding;
+      box.size[a] = hi[a] - lo[a] + 1 + 2 * kGridPadding;
+    }
+    if (box.cells() > kMaxGridCells) {
+      throwInvalid("map.max_range", params_.max_range,
+                   "the update spans " + std::to_string(box.cells()) +
+                       " voxels at this resolution (limit " + std::to_string(kMaxGridCells) +
+                       "); lower max_range or coarsen map.resolution");
+    }
+    grid_.assign(box.cells(), 0);
+
+    // Occupied endpoints, de-duplicated per voxel: each becomes one ray to the voxel's centre.
+    for (const OcTreeKey& k : endpoints.hit_keys) {
+      uint8_t& cell = grid_[box.index(k)];
+      if (cell & kOccupied) continue;
+      cell |= kOccupied;
+      const octomap::point3d c = tree_.keyToCoord(k);
+      ray_ends.emplace_back(c.x(), c.y(), c.z());
+    }
+    for (size_t i = 0; i < no_return_candidates.size(); ++i) {
+      uint8_t& cell = grid_[box.index(clipped_keys[far_count + i])];
+      if (cell & kClippedEnd) continue;
+      cell |= kClippedEnd;
+      ray_ends.push_back(no_return_candidates[i]);
+    }
+    result.rays = ray_ends.size();
+
+    traverseAll(origin, ray_ends, box);
+    collectUpdates(box);
+    applyUpdates(result);
+    return result;
+  }
+
+ private:
+  // Marks the voxels a ray passes, origin voxel included, end voxel excluded
+  // (Amanatides & Woo 1987, the same traversal as OctoMap's computeRayKeys).
+  void traverseRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, const GridBox& box,
+                   uint8_t* marks) const {
+    const OcTreeKey k0 = tree_.coordToKey(origin.x(), origin.y(), origin.z());
+    const OcTreeKey k1 = tree_.coordToKey(end.x(), end.y(), end.z());
+    if (k0 == k1) return;
+    const Eigen::Vector3d delta = end - origin;
+    const double length = delta.norm();
+    const Eigen::Vector3d direction = delta / length;
+    const double resolution = tree_.getResolution();
+    const std::array<ptrdiff_t, 3> stride{1, box.size[0],
+                                          static_cast<ptrdiff_t>(box.size[0]) * box.size[1]};
+    double t_max[3];
+    double t_delta[3];
+    ptrdiff_t step[3];
+    for (int a = 0; a < 3; ++a) {
+      if (direction[a] > 0.0) {
+        step[a] = stride[a];
+      } else if (direction[a] < 0.0) {
+        step[a] = -stride[a];
+      } else {
+        step[a] = 0;
+      }
+      if (step[a] != 0) {
+        const double border = tree_.keyToCoord(k0[a]) + (step[a] > 0 ? 0.5 : -0.5) * resolution;
+        t_max[a] = (border - origin[a]) / direction[a];
+        t_delta[a] = resolution / std::fabs(direction[a]);
+      } else {
+        t_max[a] = std::numeric_limits<double>::max();
+        t_delta[a] = std::numeric_limits<double>::max();
+      }
+    }
+    size_t index = box.index(k0);
+    const size_t end_index = box.index(k1);
+    marks[index] = kFree;
+    for (;;) {
+      const int axis = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2)
+                                           : (t_max[1] < t_max[2] ? 1 : 2);
+      index += step[axis];
+      t_max[axis] += t_delta[axis];
+      if (index == end_index) return;
+      // Floating-point drift can step past the end voxel: stop at the segment's length.
+      if (std::min(std::min(t_max[0], t_max[1]), t_max[2]) > length) return;
+      marks[index] = kFree;
+    }
+  }
+
+  void traverseAll(const Eigen::Vector3d& origin, const std::vector<Eigen::Vector3d>& ends,
+                   const GridBox& box) {
+    const int threads =
+        static_cast<int>(std::min<size_t>(static_cast<size_t>(params_.threads),
+                                          std::max<size_t>(1, ends.size() / 4096)));
+    thread_marks_.resize(static_cast<size_t>(std::max(0, threads - 1)));
+    for (auto& marks : thread_marks_) marks.assign(box.cells(), 0);
+    // Thread 0 writes free marks into its own plane of the main grid; the others into their own
+    // grids, merged afterwards, so no byte is written by two threads.
+    std::vector<uint8_t> main_marks(box.cells(), 0);
+    auto work = [&](int t) {
+      uint8_t* marks = t == 0 ? main_marks.data() : thread_marks_[t - 1].data();
+      for (size_t i = static_cast<size_t>(t); i < ends.size(); i += static_cast<size_t>(threads)) {
+        traverseRay(origin, ends[i], box, marks);
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (auto& th : pool) th.join();
+    for (const auto& marks : thread_marks_) {
+      for (size_t i = 0; i < marks.size(); ++i) main_marks[i] |= marks[i];
+    }
+    for (size_t i = 0; i < grid_.size(); ++i) grid_[i] |= main_marks[i];
+  }
+
+  // Emits one update per marked voxel in Morton (octree depth-first) order, occupied beating free.
+  void collectUpdates(const GridBox& box) {
+    updates_.clear();
+    const float hit = tree_.getProbHitLog();
+    const float miss = tree_.getProbMissLog();
+    // Bricks of 8^3 voxels aligned in key space are octree subtrees three levels above the leaves.
+    std::array<int, 3> brick_lo{};
+    std::array<int, 3> brick_hi{};
+    for (int a = 0; a < 3; ++a) {
+      brick_lo[a] = box.min[a] >> 3;
+      brick_hi[a] = (box.min[a] + box.size[a] - 1) >> 3;
+    }
+    bricks_.clear();
+    for (int bz = brick_lo[2]; bz <= brick_hi[2]; ++bz) {
+      for (int by = brick_lo[1]; by <= brick_hi[1]; ++by) {
+        for (int bx = brick_lo[0]; bx <= brick_hi[0]; ++bx) {
+          bricks_.push_back(mortonCode(static_cast<unsigned>(bx), static_cast<unsigned>(by),
+                                       static_cast<unsigned>(bz)));
+        }
+      }
+    }
+    std::sort(bricks_.begin(), bricks_.end());
+    static const std::array<std::array<uint8_t, 3>, 512> kBrickOrder = [] {
+      std::array<std::array<uint8_t, 3>, 512> order{};
+      for (unsigned m = 0; m < 512; ++m) {
+        std::array<uint8_t, 3> xyz{};
+        for (unsigned bit = 0; bit < 3; ++bit) {
+          for (unsigned a = 0; a < 3; ++a) {
+            xyz[a] = static_cast<uint8_t>(xyz[a] | (((m >> (3 * bit + a)) & 1u) << bit));
+          }
+        }
+        order[m] = xyz;
+      }
+      return order;
+    }();
+    const std::array<int, 3> box_hi{box.min[0] + box.size[0], box.min[1] + box.size[1],
+                                     box.min[2] + box.size[2]};
+    for (uint64_t brick : bricks_) {
+      // Decode the brick's coordinates from its Morton code.
+      std::array<int, 3> b{};
+      for (unsigned bit = 0; bit < 16; ++bit) {
+        for (unsigned a = 0; a < 3; ++a) b[a] |= static_cast<int>(((brick >> (3 * bit + a)) & 1u) << bit);
+      }
+      const uint64_t base = brick << 9;
+      for (unsigned m = 0; m < 512; ++m) {
+        const int kx = (b[0] << 3) | kBrickOrder[m][0];
+        const int ky = (b[1] << 3) | kBrickOrder[m][1];
+        const int kz = (b[2] << 3) | kBrickOrder[m][2];
+        if (kx < box.min[0] || ky < box.min[1] || kz < box.min[2] || kx >= box_hi[0] ||
+            ky >= box_hi[1] || kz >= box_hi[2]) {
+          continue;
+        }
+        const uint8_t cell = grid_[box.index(kx, ky, kz)];
+        if (cell & kOccupied) {
+          updates_.push_back({base | m, hit});
+        } else if (cell & kFree) {
+          updates_.push_back({base | m, miss});
+        }
+      }
+    }
+  }
+
+  bool unchanged(const OcTreeNode* node, float update) const {
+    return (update >= 0.0f && node->getLogOdds() >= tree_.getClampingThresMaxLog()) ||
+           (update <= 0.0f && node->getLogOdds() <= tree_.getClampingThresMinLog());
+  }
+
+  void applyRange(OcTreeNode* node, unsigned depth, size_t begin, size_t end, bool just_created,
+                  InsertStats& result) {
+    const unsigned tree_depth = tree_.getTreeDepth();
+    if (depth == tree_depth) {
+      AONAV_DEMAND(end == begin + 1, "one update per voxel");
+      if (!just_created && unchanged(node, updates_[begin].log_odds)) {
+        ++result.skipped_clamped;
+        return;
+      }
+      tree_.updateNodeLogOdds(node, updates_[begin].log_odds);
+      return;
+    }
+    if (!just_created && !tree_.nodeHasChildren(node)) {
+      // A pruned region: skip it whole when no update would change it.
+      bool all_unchanged = true;
+      for (size_t i = begin; i < end && all_unchanged; ++i) {
+        all_unchanged = unchanged(node, updates_[i].log_odds);
+      }
+      if (all_unchanged) {
+        result.skipped_clamped += end - begin;
+        return;
+      }
+      tree_.expandNode(node);
+    }
+    const unsigned shift = 3 * (tree_depth - 1 - depth);
+    size_t i = begin;
+    while (i < end) {
+      const unsigned child = static_cast<unsigned>(updates_[i].morton >> shift) & 7u;
+      size_t j = i + 1;
+      while (j < end && (static_cast<unsigned>(updates_[j].morton >> shift) & 7u) == child) ++j;
+      bool created = false;
+      OcTreeNode* child_node = nullptr;
+      if (tree_.nodeChildExists(node, child)) {
+        child_node = tree_.getNodeChild(node, child);
+      } else {
+        child_node = tree_.createNodeChild(node, child);
+        created = true;
+      }
+      applyRange(child_node, depth + 1, i, j, created, result);
+      i = j;
+    }
+    if (!tree_.pruneNode(node)) node->updateOccupancyChildren();
+  }
+
+  void applyUpdates(InsertStats& result) {
+    for (const VoxelUpdate& u : updates_) {
+      if (u.log_odds > 0.0f) {
+        ++result.occupied_updates;
+      } else {
+        ++result.free_updates;
+      }
+    }
+    if (updates_.empty()) return;
+    size_t begin = 0;
+    if (tree_.getRoot() == nullptr) {
+      // OctoMap creates the root only inside its own update; let it apply the first voxel.
+      const uint64_t m = updates_[0].morton;
+      OcTreeKey key;
+      for (int a = 0; a < 3; ++a) {
+        unsigned value = 0;
+        for (unsigned bit = 0; bit < 16; ++bit) value |= ((m >> (3 * bit + a)) & 1u) << bit;
+        key[a] = static_cast<uint16_t>(value);
+      }
+      tree_.updateNode(key, updates_[0].log_odds, false);
+      begin = 1;
+    }
+    if (begin < updates_.size()) applyRange(tree_.getRoot(), 0, begin, updates_.size(), false, result);
+  }
+
+  const OccupancyMapParams& params_;
+  OcTree& tree_;
+  std::vector<uint8_t> grid_;
+  std::vector<std::vector<uint8_t>> thread_marks_;
+  std::vector<uint64_t> bricks_;
+  std::vector<VoxelUpdate> updates_;
+};
+
+OccupancyMapBuilder::OccupancyMapBuilder(const OccupancyMapParams& params)
+    : OccupancyMapBuilder(params, nullptr) {}
+
+OccupancyMapBuilder::OccupancyMapBuilder(const OccupancyMapParams& params,
+                                         std::shared_ptr<octomap::OcTree> tree)
+    : params_(params) {
+  params_.validate();
+  if (tree) {
+    if (std::fabs(tree->getResolution() - params_.resolution) > 1e-9) {
+      throwInvalid("map.resolution", params_.resolution,
+                   "differs from the existing map's resolution " +
+                       std::to_string(tree->getResolution()));
+    }
+    tree_ = std::move(tree);
+  } else {
+    tree_ = std::make_shared<octomap::OcTree>(params_.resolution);
+  }
+  applySensorModel(params_, *tree_);
+  impl_ = std::make_unique<Impl>(params_, *tree_);
+}
+
+OccupancyMapBuilder::~OccupancyMapBuilder() = default;
+
+InsertStats OccupancyMapBuilder::insertViews(const std::vector<DepthView>& views) {
+  const auto start = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < views.size(); ++i) {
+    validateDepthView(views[i], "views[" + std::to_string(i) + "].depth");
+  }
+  InsertStats total;
+  std::vector<bool> done(views.size(), false);
+  for (size_t first = 0; first < views.size(); ++first) {
+    if (done[first]) continue;
+    const Eigen::Vector3d origin = views[first].X_WC.translation();
+    std::vector<size_t> group;
+    for (size_t j = first; j < views.size(); ++j) {
+      if (!done[j] && (views[j].X_WC.translation() - origin).norm() < 1e-9) {
+        group.push_back(j);
+        done[j] = true;
+      }
+    }
+    std::vector<Endpoints> parts(group.size());
+    const size_t threads = std::min<size_t>(static_cast<size_t>(params_.threads), group.size());
+    auto work = [&](size_t t) {
+      for (size_t g = t; g < group.size(); g += threads) {
+        impl_->gatherView(views[group[g]], origin, parts[g]);
+      }
+    };
+    std::vector<std::thread> pool;
+    for (size_t t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (auto& th : pool) th.join();
+    Endpoints merged = std::move(parts[0]);
+    for (size_t g = 1; g < parts.size(); ++g) merged.append(std::move(parts[g]));
+    const InsertStats s = impl_->insert(origin, merged);
+    total.depth += s.depth;
+    total.rays += s.rays;
+    total.occupied_updates += s.occupied_updates;
+    total.free_updates += s.free_updates;
+    total.skipped_clamped += s.skipped_clamped;
+  }
+  total.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return total;
+}
+
+InsertStats OccupancyMapBuilder::insertPointCloud(const std::vector<Eigen::Vector3f>& points_W,
+                                                  const Eigen::Vector3d& origin_W) {
+  const auto start = std::chrono::steady_clock::now();
+  Endpoints endpoints;
+  impl_->gatherCloud(points_W, origin_W, endpoints);
+  InsertStats s = impl_->insert(origin_W, endpoints);
+  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return s;
+}
+
+std::shared_ptr<const octomap::OcTree> OccupancyMapBuilder::snapshot() const {
+  return std::make_shared<const octomap::OcTree>(*tree_);
+}
+
+}  // namespace aonav::perception

@@ -1,0 +1,27 @@
+# SPDX-License-Identifier: Apache-2.0
+include(GoogleTest)
+
+add_library(aonav_test_support INTERFACE)
+target_include_directories(aonav_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(aonav_test_support INTERFACE
+  AONAV_SHARED_DATA_DIR="${AONAV_SHARED_DATA_DIR}")
+
+# One gtest binary per folder: aonav_add_test_suite(<folder> SOURCES ... LIBS ...)
+function(aonav_add_test_suite folder)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  set(target aonav_${folder}_tests)
+  add_executable(${target} ${ARG_SOURCES})
+  target_link_libraries(${target} PRIVATE ${ARG_LIBS} aonav_test_support GTest::gtest_main
+                        aonav_warnings)
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+aonav_add_test_suite(common
+  SOURCES common/path_io_test.cpp common/frames_test.cpp common/camera_model_test.cpp common/geometry_test.cpp
+  LIBS aonav::common)
+
+aonav_add_test_suite(perception
+  SOURCES perception/occupancy_map_builder_test.cpp
+          perception/map_io_test.cpp perception/frame_sequence_test.cpp
+  LIBS aonav::perception aonav::sim opencv_core opencv_imgcodecs)
+target_include_directories(aonav_perception_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

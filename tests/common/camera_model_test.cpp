@@ -1,0 +1,102 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/common/camera_model.hpp"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "aonav/common/errors.hpp"
+
+namespace aonav {
+namespace {
+
+TEST(CameraIntrinsics, FromHfovGivesAoPlannerFocalLength) {
+  const CameraIntrinsics k = CameraIntrinsics::fromHfov(512, 512, kPi / 2);
+  EXPECT_NEAR(k.fx, 256.0, 1e-9);
+  EXPECT_NEAR(k.fy, 256.0, 1e-9);
+  EXPECT_NEAR(k.cx, 255.5, 1e-12);
+  EXPECT_NEAR(k.hfov(), kPi / 2, 1e-12);
+}
+
+TEST(CameraIntrinsics, RejectsBadFieldsByName) {
+  CameraIntrinsics k;
+  k.fx = -1.0;
+  try {
+    k.validate();
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("camera.fx"), std::string::npos);
+  }
+  EXPECT_THROW(CameraIntrinsics::fromHfov(0, 512, 1.0), InvalidArgument);
+  EXPECT_THROW(CameraIntrinsics::fromHfov(512, 512, kPi), InvalidArgument);
+}
+
+TEST(CameraModel, AoPlannerConventionMatchesTheirFormula) {
+  const int W = 512;
+  const double hfov = kPi / 2;
+  const CameraModel camera(CameraIntrinsics::fromHfov(W, W, hfov), PixelConvention::kAoPlanner);
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> pixel(0, W - 1);
+  std::uniform_real_distribution<double> depth(0.2, 9.0);
+  for (int i = 0; i < 200; ++i) {
+    const int u = pixel(rng);
+    const int v = pixel(rng);
+    const double d = depth(rng);
+    // Their formula, in OpenGL camera axes (x right, y up, z back).
+    const double un = u / static_cast<double>(W) * 2.0 - 1.0;
+    const double vn = 1.0 - v / static_cast<double>(W) * 2.0;
+    const Eigen::Vector3d gl(un * d * std::tan(hfov / 2), vn * d * std::tan(hfov / 2), -d);
+    const Eigen::Vector3d cv = camera.unproject(u, v, d);
+    EXPECT_NEAR(cv.x(), gl.x(), 1e-9);
+    EXPECT_NEAR(cv.y(), -gl.y(), 1e-9);
+    EXPECT_NEAR(cv.z(), -gl.z(), 1e-9);
+  }
+}
+
+TEST(CameraModel, PixelCentreConventionPutsImageCentreOnAxis) {
+  const CameraModel camera(CameraIntrinsics::fromHfov(4, 4, kPi / 2));
+  // The optical axis passes between pixels 1 and 2; pixel 0's centre is 1.5 px left of it.
+  const Eigen::Vector3d p = camera.unproject(0, 0, 1.0);
+  EXPECT_NEAR(p.x(), -1.5 / 2.0, 1e-12);
+  EXPECT_NEAR(p.y(), -1.5 / 2.0, 1e-12);
+  const Eigen::Vector3d q = camera.unproject(1.5, 1.5, 2.0);
+  EXPECT_NEAR(q.x(), 0.0, 1e-12);
+  EXPECT_NEAR(q.z(), 2.0, 1e-12);
+}
+
+TEST(CameraModel, ProjectInvertsUnproject) {
+  for (PixelConvention c : {PixelConvention::kPixelCentre, PixelConvention::kAoPlanner}) {
+    const CameraModel camera(CameraIntrinsics::fromHfov(640, 480, 1.2), c);
+    const Eigen::Vector3d p = camera.unproject(100.25, 300.5, 3.0);
+    const auto uv = camera.project(p);
+    ASSERT_TRUE(uv.has_value());
+    EXPECT_NEAR(uv->x(), 100.25, 1e-9);
+    EXPECT_NEAR(uv->y(), 300.5, 1e-9);
+    EXPECT_FALSE(camera.project(Eigen::Vector3d(0, 0, -1)).has_value());
+  }
+}
+
+TEST(ViewPoses, FourViewsLookFrontLeftBackRight) {
+  AgentPose agent;
+  agent.p_WB = Eigen::Vector3d(1.0, 2.0, 0.5);
+  agent.yaw = 0.3;
+  const Eigen::Vector3d expected_forward[4] = {
+      {std::cos(0.3), std::sin(0.3), 0},
+      {std::cos(0.3 + kPi / 2), std::sin(0.3 + kPi / 2), 0},
+      {std::cos(0.3 + kPi), std::sin(0.3 + kPi), 0},
+      {std::cos(0.3 - kPi / 2), std::sin(0.3 - kPi / 2), 0}};
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Isometry3d X_WC = cameraPoseForView(agent, 1.25, kAllViews[i]);
+    EXPECT_TRUE((X_WC.linear().col(2) - expected_forward[i]).norm() < 1e-12) << viewName(kAllViews[i]);
+    EXPECT_TRUE((X_WC.linear().col(1) - Eigen::Vector3d(0, 0, -1)).norm() < 1e-12);
+    EXPECT_NEAR(X_WC.linear().determinant(), 1.0, 1e-12);
+    EXPECT_NEAR(X_WC.translation().z(), 1.75, 1e-12);
+  }
+  // The right view's image x axis points backwards relative to the agent (right of "right").
+  const Eigen::Isometry3d right = cameraPoseForView(agent, 1.25, ViewDirection::kRight);
+  EXPECT_TRUE((right.linear().col(0) + expected_forward[0]).norm() < 1e-12);
+}
+
+}  // namespace
+}  // namespace aonav

@@ -1,0 +1,233 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/perception/occupancy_map_builder.hpp"
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/sim/box_scene.hpp"
+#include "support/octree_voxels.hpp"
+
+namespace aonav::perception {
+namespace {
+
+using aonav::testing::compareVoxels;
+using aonav::testing::innerOccupancyConsistent;
+
+std::vector<DepthView> renderFourViews(const sim::BoxScene& scene, const AgentPose& agent,
+                                       int size) {
+  std::vector<DepthView> views;
+  const CameraModel camera(CameraIntrinsics::fromHfov(size, size, kPi / 2));
+  for (ViewDirection v : kAllViews) {
+    DepthView view;
+    view.camera = camera;
+    view.X_WC = cameraPoseForView(agent, 1.25, v);
+    view.depth = scene.renderDepth(camera, view.X_WC);
+    views.push_back(view);
+  }
+  return views;
+}
+
+// The same world points OccupancyMapBuilder derives from the views (finite returns only).
+octomap::Pointcloud cloudOf(const std::vector<DepthView>& views) {
+  octomap::Pointcloud cloud;
+  for (const DepthView& view : views) {
+    const auto& k = view.camera.intrinsics();
+    for (int v = 0; v < k.height; ++v) {
+      for (int u = 0; u < k.width; ++u) {
+        const float d = view.depth.at(u, v);
+        if (!std::isfinite(d) || d <= 0.0f) continue;
+        const Eigen::Vector3d p = view.X_WC * view.camera.unproject(u, v, d);
+        cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                        static_cast<float>(p.z()));
+      }
+    }
+  }
+  return cloud;
+}
+
+std::vector<Eigen::Vector3f> pointsOf(const octomap::Pointcloud& cloud) {
+  std::vector<Eigen::Vector3f> points;
+  for (const auto& p : cloud) points.emplace_back(p.x(), p.y(), p.z());
+  return points;
+}
+
+struct Scenario {
+  unsigned seed;
+  double resolution;
+  double max_range;
+};
+
+void PrintTo(const Scenario& s, std::ostream* os) {
+  *os << "seed " << s.seed << ", resolution " << s.resolution << " m, max range " << s.max_range
+      << " m";
+}
+
+class MatchesOctomap : public ::testing::TestWithParam<Scenario> {};
+
+TEST_P(MatchesOctomap, SameOccupiedAndNearlyAllFreeVoxelsAsDiscretizedInsert) {
+  const Scenario s = GetParam();
+  sim::DemoRoomParams room;
+  room.seed = s.seed;
+  const sim::BoxScene scene = sim::generateDemoRoom(room);
+  std::mt19937 rng(s.seed);
+  AgentPose agent;
+  agent.p_WB = Eigen::Vector3d(std::uniform_real_distribution<double>(1.5, 2.5)(rng),
+                               std::uniform_real_distribution<double>(1.0, 1.8)(rng), 0.0);
+  agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
+  const auto views = renderFourViews(scene, agent, 96);
+  const octomap::Pointcloud cloud = cloudOf(views);
+  const Eigen::Vector3d origin = views[0].X_WC.translation();
+
+  octomap::OcTree reference(s.resolution);
+  reference.insertPointCloud(cloud, octomap::point3d(origin.x(), origin.y(), origin.z()),
+                             s.max_range, false, true);
+
+  OccupancyMapParams params;
+  params.resolution = s.resolution;
+  params.max_range = s.max_range;
+  for (bool from_views : {false, true}) {
+    OccupancyMapBuilder builder(params);
+    const InsertStats stats =
+        from_views ? builder.insertViews(views) : builder.insertPointCloud(pointsOf(cloud), origin);
+    const auto agreement = compareVoxels(reference, builder.tree());
+    SCOPED_TRACE(from_views ? "insertViews" : "insertPointCloud");
+    EXPECT_GT(agreement.occupied_a, 100u);
+    EXPECT_EQ(agreement.occupied_a, agreement.occupied_b);
+    EXPECT_EQ(agreement.occupied_both, agreement.occupied_a);
+    EXPECT_GE(agreement.free_both, 0.99 * agreement.free_a);
+    EXPECT_GE(agreement.free_both, 0.99 * agreement.free_b);
+    EXPECT_TRUE(innerOccupancyConsistent(builder.tree()));
+    EXPECT_GT(stats.rays, 0u);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Rooms, MatchesOctomap,
+                         ::testing::Values(Scenario{1, 0.05, 10.0}, Scenario{2, 0.1, 10.0},
+                                           Scenario{3, 0.05, 2.5}, Scenario{4, 0.08, 4.0}));
+
+TEST(OccupancyMapBuilder, RepeatedInsertsMatchOctomapIncludingClampedVoxels) {
+  const sim::BoxScene scene = sim::generateDemoRoom({});
+  octomap::OcTree reference(0.1);
+  OccupancyMapParams params;
+  params.resolution = 0.1;
+  params.max_range = 6.0;
+  OccupancyMapBuilder builder(params);
+  size_t skipped = 0;
+  for (int step = 0; step < 8; ++step) {
+    AgentPose agent;
+    agent.p_WB = Eigen::Vector3d(1.5 + 0.05 * step, 1.2, 0.0);
+    agent.yaw = 0.2 * step;
+    const auto views = renderFourViews(scene, agent, 64);
+    const octomap::Pointcloud cloud = cloudOf(views);
+    const Eigen::Vector3d o = views[0].X_WC.translation();
+    reference.insertPointCloud(cloud, octomap::point3d(o.x(), o.y(), o.z()), 6.0, false, true);
+    skipped += builder.insertViews(views).skipped_clamped;
+  }
+  EXPECT_GT(skipped, 0u) << "later steps should find clamped voxels";
+  const auto agreement = compareVoxels(reference, builder.tree());
+  EXPECT_GE(agreement.occupied_both, 0.99 * agreement.occupied_a);
+  EXPECT_GE(agreement.occupied_both, 0.99 * agreement.occupied_b);
+  EXPECT_GE(agreement.free_both, 0.99 * agreement.free_a);
+  EXPECT_TRUE(innerOccupancyConsistent(builder.tree()));
+}
+
+TEST(OccupancyMapBuilder, ClassifiesEverySpecialDepthValue) {
+  OccupancyMapParams params;
+  params.resolution = 0.1;
+  params.max_range = 3.0;
+  params.min_range = 0.2;
+  DepthView view;
+  view.camera = CameraModel(CameraIntrinsics::fromHfov(8, 1, kPi / 2));
+  view.X_WC = levelCameraPose({0, 0, 1}, 0.0);
+  view.depth = DepthImage(8, 1, 1, 1.0f);
+  view.depth.at(0, 0) = std::numeric_limits<float>::quiet_NaN();
+  view.depth.at(1, 0) = std::numeric_limits<float>::infinity();
+  view.depth.at(2, 0) = 0.0f;
+  view.depth.at(3, 0) = -1.0f;
+  view.depth.at(4, 0) = 50.0f;  // beyond max range
+  view.depth.at(5, 0) = 0.05f;  // below min range
+  view.depth.at(6, 0) = -std::numeric_limits<float>::infinity();
+  OccupancyMapBuilder builder(params);
+  const InsertStats stats = builder.insertViews({view});
+  EXPECT_EQ(stats.depth.pixels, 8u);
+  EXPECT_EQ(stats.depth.nan, 1u);
+  EXPECT_EQ(stats.depth.positive_infinity, 1u);
+  EXPECT_EQ(stats.depth.zero, 1u);
+  EXPECT_EQ(stats.depth.negative, 2u);
+  EXPECT_EQ(stats.depth.beyond_max_range, 1u);
+  EXPECT_EQ(stats.depth.below_min_range, 1u);
+  EXPECT_EQ(stats.depth.hits, 1u);
+  // Only the single valid return adds an obstacle; the far ray clears without one.
+  size_t occupied = 0;
+  for (auto it = builder.tree().begin_leafs(); it != builder.tree().end_leafs(); ++it) {
+    if (builder.tree().isNodeOccupied(*it)) ++occupied;
+  }
+  EXPECT_EQ(occupied, 1u);
+  const Eigen::Vector3d far_dir = view.X_WC.linear() * view.camera.rayDirection(4, 0);
+  const Eigen::Vector3d cleared = Eigen::Vector3d(0, 0, 1) + far_dir * 2.5;
+  const auto* node = builder.tree().search(cleared.x(), cleared.y(), cleared.z());
+  ASSERT_NE(node, nullptr) << "beyond-range return must clear space up to max range";
+  EXPECT_FALSE(builder.tree().isNodeOccupied(node));
+  const Eigen::Vector3d past = Eigen::Vector3d(0, 0, 1) + far_dir * 3.3;
+  EXPECT_EQ(builder.tree().search(past.x(), past.y(), past.z()), nullptr);
+}
+
+TEST(OccupancyMapBuilder, ZeroDepthCanMeanNoReturn) {
+  OccupancyMapParams params;
+  params.resolution = 0.1;
+  params.max_range = 2.0;
+  params.zero_depth = ZeroDepth::kNoReturn;
+  DepthView view;
+  view.camera = CameraModel(CameraIntrinsics::fromHfov(1, 1, kPi / 2));
+  view.X_WC = levelCameraPose({0, 0, 1}, 0.0);
+  view.depth = DepthImage(1, 1, 1, 0.0f);
+  OccupancyMapBuilder builder(params);
+  builder.insertViews({view});
+  const auto* node = builder.tree().search(1.5, 0.0, 1.0);
+  ASSERT_NE(node, nullptr);
+  EXPECT_FALSE(builder.tree().isNodeOccupied(node));
+}
+
+TEST(OccupancyMapBuilder, MalformedImageIsANamedError) {
+  OccupancyMapBuilder builder(OccupancyMapParams{});
+  DepthView good;
+  good.camera = CameraModel(CameraIntrinsics::fromHfov(4, 4, kPi / 2));
+  good.depth = DepthImage(4, 4, 1, 1.0f);
+  DepthView bad = good;
+  bad.depth.data.pop_back();
+  try {
+    builder.insertViews({good, bad});
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("views[1].depth"), std::string::npos) << e.what();
+  }
+  DepthView wrong_size = good;
+  wrong_size.depth = DepthImage(5, 4, 1, 1.0f);
+  EXPECT_THROW(builder.insertViews({wrong_size}), InvalidArgument);
+  EXPECT_EQ(builder.tree().size(), 0u) << "nothing inserted from a rejected batch";
+}
+
+TEST(OccupancyMapParams, RejectsOutOfRangeValuesByName) {
+  OccupancyMapParams p;
+  p.resolution = 0.0;
+  try {
+    p.validate();
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("map.resolution"), std::string::npos);
+  }
+  p = OccupancyMapParams{};
+  p.prob_hit = 0.4;
+  EXPECT_THROW(p.validate(), InvalidArgument);
+  p = OccupancyMapParams{};
+  p.min_range = 20.0;
+  EXPECT_THROW(p.validate(), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::perception
