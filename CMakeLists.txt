@@ -48,6 +48,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(octomap REQUIRED)
 find_package(fcl REQUIRED)
 find_package(ompl REQUIRED)
+# OMPL's config appends Boost libraries whose development symlinks Debian does not install;
+# libompl.so already carries them as runtime dependencies.
+find_library(AONAV_OMPL_LIBRARY NAMES ompl HINTS ${OMPL_LIBRARY_DIRS} REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -57,7 +60,7 @@ set(AONAV_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Direc
 
 add_subdirectory(common)
 add_subdirectory(perception)
-#add_subdirectory(planning)
+add_subdirectory(planning)
 #add_subdirectory(control)
 add_subdirectory(sim)
 #add_subdirectory(apps)

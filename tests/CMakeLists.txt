@@ -25,3 +25,8 @@ aonav_add_test_suite(perception
           perception/map_io_test.cpp perception/frame_sequence_test.cpp
   LIBS aonav::perception aonav::sim opencv_core opencv_imgcodecs)
 target_include_directories(aonav_perception_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+
+aonav_add_test_suite(planning
+  SOURCES planning/path_validator_test.cpp planning/path_repairer_test.cpp
+  LIBS aonav::planning aonav::perception)
+target_include_directories(aonav_planning_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

@@ -1,0 +1,270 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/planning/path_repairer.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <optional>
+
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/SimpleSetup.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/util/Console.h>
+
+#include "aonav/common/errors.hpp"
+
+namespace aonav::planning {
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+RepairFailurePolicy parseRepairFailurePolicy(const std::string& name) {
+  if (name == "truncate") return RepairFailurePolicy::kTruncate;
+  if (name == "reject") return RepairFailurePolicy::kReject;
+  throwInvalid("repair.on_failure", name, "expected truncate or reject");
+}
+
+const char* toString(RepairStatus status) {
+  switch (status) {
+    case RepairStatus::kUnchanged: return "unchanged";
+    case RepairStatus::kRepaired: return "repaired";
+    case RepairStatus::kFailed: return "failed";
+  }
+  return "invalid";
+}
+
+void RepairParams::validate() const {
+  requireParam(std::isfinite(time_budget) && time_budget > 0.0 && time_budget <= 10.0,
+               "repair.time_budget", time_budget, "must be in (0, 10] s");
+  requireParam(std::isfinite(search_margin) && search_margin > 0.0 && search_margin <= 20.0,
+               "repair.search_margin", search_margin, "must be in (0, 20] m");
+  requireParam(std::isfinite(goal_search_radius) && goal_search_radius >= 0.0 &&
+                   goal_search_radius <= 5.0,
+               "repair.goal_search_radius", goal_search_radius, "must be in [0, 5] m");
+  requireParam(std::isfinite(range) && range >= 0.0 && range <= 10.0, "repair.range", range,
+               "must be in [0, 10] m (0 = OMPL default)");
+}
+
+namespace {
+
+void quietOmpl() {
+  static std::once_flag once;
+  std::call_once(once, [] { ompl::msg::setLogLevel(ompl::msg::LOG_ERROR); });
+}
+
+Eigen::Vector3d toPoint(const ob::State* state, double z) {
+  const auto* s = state->as<ob::RealVectorStateSpace::StateType>();
+  return {s->values[0], s->values[1], z};
+}
+
+// Motions are checked with the validator's exact sweep rather than OMPL's sampled states.
+class SweepMotionValidator : public ob::MotionValidator {
+ public:
+  SweepMotionValidator(const ob::SpaceInformationPtr& si, const PathValidator& validator, double z)
+      : ob::MotionValidator(si), validator_(validator), z_(z) {}
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const bool ok =
+        validator_.checkSegment(toPoint(s1, z_), toPoint(s2, z_)).status == SegmentStatus::kFree;
+    ok ? ++valid_ : ++invalid_;
+    return ok;
+  }
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last_valid) const override {
+    const double t = validator_.freeFraction(toPoint(s1, z_), toPoint(s2, z_));
+    if (t >= 1.0) {
+      ++valid_;
+      return true;
+    }
+    last_valid.second = t;
+    if (last_valid.first != nullptr) si_->getStateSpace()->interpolate(s1, s2, t, last_valid.first);
+    ++invalid_;
+    return false;
+  }
+
+ private:
+  const PathValidator& validator_;
+  double z_;
+};
+
+struct SpanPlan {
+  bool solved = false;
+  Path3 detour;  // from the span's start to its goal, both included
+  double planning_ms = 0.0;
+};
+
+SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
+                  const Eigen::Vector3d& start, const Eigen::Vector3d& goal,
+                  const Eigen::Vector2d& box_lo, const Eigen::Vector2d& box_hi) {
+  quietOmpl();
+  const auto t0 = std::chrono::steady_clock::now();
+  const double z = start.z();
+  auto space = std::make_shared<ob::RealVectorStateSpace>(2);
+  ob::RealVectorBounds bounds(2);
+  for (int a = 0; a < 2; ++a) {
+    bounds.setLow(a, box_lo[a] - params.search_margin);
+    bounds.setHigh(a, box_hi[a] + params.search_margin);
+  }
+  space->setBounds(bounds);
+  og::SimpleSetup setup(space);
+  const ob::SpaceInformationPtr& si = setup.getSpaceInformation();
+  setup.setStateValidityChecker([&validator, z](const ob::State* s) {
+    return validator.isPointFree(toPoint(s, z));
+  });
+  si->setMotionValidator(std::make_shared<SweepMotionValidator>(si, validator, z));
+  auto planner = std::make_shared<og::RRTConnect>(si);
+  if (params.range > 0.0) planner->setRange(params.range);
+  setup.setPlanner(planner);
+  ob::ScopedState<> s(space);
+  ob::ScopedState<> g(space);
+  s[0] = start.x();
+  s[1] = start.y();
+  g[0] = goal.x();
+  g[1] = goal.y();
+  setup.setStartAndGoalStates(s, g);
+  SpanPlan plan;
+  const ob::PlannerStatus status = setup.solve(params.time_budget);
+  if (status == ob::PlannerStatus::EXACT_SOLUTION) {
+    og::PathGeometric& path = setup.getSolutionPath();
+    og::PathSimplifier simplifier(si);
+    simplifier.reduceVertices(path);
+    simplifier.shortcutPath(path);
+    simplifier.collapseCloseVertices(path);
+    simplifier.reduceVertices(path);
+    // Height follows the original span linearly along the detour.
+    const double total = path.length();
+    double travelled = 0.0;
+    for (size_t i = 0; i < path.getStateCount(); ++i) {
+      if (i > 0) travelled += si->distance(path.getState(i - 1), path.getState(i));
+      const double f = total > 0.0 ? travelled / total : 1.0;
+      plan.detour.push_back(toPoint(path.getState(i), start.z() + f * (goal.z() - start.z())));
+    }
+    plan.detour.front() = start;
+    plan.detour.back() = goal;
+    plan.solved = true;
+  }
+  plan.planning_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return plan;
+}
+
+// The free foot point nearest to `target` within `radius`, searched on rings.
+std::optional<Eigen::Vector3d> nearestFree(const PathValidator& validator,
+                                           const Eigen::Vector3d& target, double radius) {
+  if (validator.isPointFree(target)) return target;
+  const double step = std::max(0.02, validator.params().robot.checkedRadius() / 4.0);
+  for (double r = step; r <= radius + 1e-9; r += step) {
+    const int count = std::max(8, static_cast<int>(std::ceil(2.0 * kPi * r / step)));
+    for (int k = 0; k < count; ++k) {
+      const double angle = 2.0 * kPi * k / count;
+      const Eigen::Vector3d p = target + r * Eigen::Vector3d(std::cos(angle), std::sin(angle), 0);
+      if (validator.isPointFree(p)) return p;
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+OmplPathRepairer::OmplPathRepairer(const PathValidator& validator, const RepairParams& params)
+    : validator_(validator), params_(params) {
+  params_.validate();
+}
+
+RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verdict) const {
+  RepairResult result;
+  if (path.empty()) throw InvalidArgument("path: no points");
+  const size_t segments = path.size() == 1 ? 1 : path.size() - 1;
+  if (verdict.segments.size() != segments) {
+    throwInvalid("verdict.segments", verdict.segments.size(),
+                 "does not match the path's " + std::to_string(segments) + " segments");
+  }
+  if (verdict.collision_free) {
+    result.points = path;
+    return result;
+  }
+  const double floor_z = path[0].z();
+  const double max_dev = validator_.params().max_floor_deviation;
+  auto pointSafe = [&](size_t j) {
+    return std::fabs(path[j].z() - floor_z) <= max_dev && validator_.isPointFree(path[j]);
+  };
+  auto fail = [&](const std::string& message) {
+    result.status = RepairStatus::kFailed;
+    result.message = message;
+    if (params_.on_failure == RepairFailurePolicy::kReject) {
+      result.failure_outcome = "rejected";
+      result.points = path;
+    } else {
+      result.failure_outcome = "truncated";
+    }
+    return result;
+  };
+  result.points.push_back(path[0]);
+  if (path.size() == 1 || !validator_.isPointFree(path[0])) {
+    return fail("the start point itself is blocked: nothing to plan from");
+  }
+  size_t i = 0;
+  while (i + 1 < path.size()) {
+    if (verdict.segments[i].status == SegmentStatus::kFree) {
+      result.points.push_back(path[i + 1]);
+      ++i;
+      continue;
+    }
+    const size_t s = i;
+    size_t j = i + 1;
+    while (j < path.size() && !pointSafe(j)) ++j;
+    RepairedSpan span;
+    span.first_segment = s;
+    Eigen::Vector3d goal;
+    if (j < path.size()) {
+      goal = path[j];
+    } else {
+      j = path.size() - 1;
+      Eigen::Vector3d target = path.back();
+      target.z() = path[s].z();  // a point off the floor (a table top) is dropped to it
+      const auto moved = nearestFree(validator_, target, params_.goal_search_radius);
+      if (!moved) {
+        span.last_segment = j - 1;
+        result.spans.push_back(span);
+        return fail("the final point and every point after segment " + std::to_string(s) +
+                    " are blocked, and no free point lies within " +
+                    std::to_string(params_.goal_search_radius) + " m of the final point");
+      }
+      goal = *moved;
+      span.goal_moved = true;
+    }
+    span.last_segment = j - 1;
+    Eigen::Vector2d lo = path[s].head<2>();
+    Eigen::Vector2d hi = lo;
+    for (size_t k = s; k <= j; ++k) {
+      lo = lo.cwiseMin(path[k].head<2>());
+      hi = hi.cwiseMax(path[k].head<2>());
+    }
+    lo = lo.cwiseMin(goal.head<2>());
+    hi = hi.cwiseMax(goal.head<2>());
+    const SpanPlan plan = planSpan(validator_, params_, path[s], goal, lo, hi);
+    span.planning_ms = plan.planning_ms;
+    result.planning_ms += plan.planning_ms;
+    span.solved = plan.solved;
+    if (!plan.solved) {
+      result.spans.push_back(span);
+      return fail("no detour found for segments " + std::to_string(s) + ".." +
+                  std::to_string(j - 1) + " within " + std::to_string(params_.time_budget) + " s");
+    }
+    double original = 0.0;
+    for (size_t k = s; k < j; ++k) original += (path[k + 1] - path[k]).norm();
+    span.added_length_m = pathLength(plan.detour) - original;
+    result.added_length_m += span.added_length_m;
+    for (size_t k = s; k < j; ++k) result.repaired_segments.push_back(k);
+    result.points.insert(result.points.end(), plan.detour.begin() + 1, plan.detour.end());
+    result.spans.push_back(span);
+    i = j;
+  }
+  result.status = RepairStatus::kRepaired;
+  return result;
+}
+
+}  // namespace aonav::planning

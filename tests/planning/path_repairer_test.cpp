@@ -1,0 +1,201 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/planning/path_repairer.hpp"
+
+#include <algorithm>
+#include <queue>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+
+#include "aonav/common/errors.hpp"
+#include "support/voxel_world.hpp"
+
+namespace aonav::planning {
+namespace {
+
+using aonav::testing::generateVoxelWorld;
+using aonav::testing::occupiedBoxes;
+using aonav::testing::oracleClearance;
+
+bool oracleFree(const std::vector<Eigen::AlignedBox3d>& boxes, const Path3& path,
+                const RobotShape& robot) {
+  for (size_t i = 0; i + 1 < path.size(); ++i) {
+    if (oracleClearance(boxes, path[i], path[i + 1], robot.checkedRadius(), robot.checkedBottom(),
+                        robot.checkedTop()) <= 0.0) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// Grid search (10 cm lattice, exact validator moves): does any path exist from a to b?
+bool pathExists(const PathValidator& v, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const double step = 0.1;
+  const int n = 60;
+  auto cellOf = [&](const Eigen::Vector3d& p) {
+    return std::make_pair(static_cast<int>(p.x() / step), static_cast<int>(p.y() / step));
+  };
+  auto centre = [&](int i, int j) { return Eigen::Vector3d((i + 0.5) * step, (j + 0.5) * step, 0); };
+  const auto [ai, aj] = cellOf(a);
+  const auto [bi, bj] = cellOf(b);
+  if (v.checkSegment(a, centre(ai, aj)).status != SegmentStatus::kFree) return false;
+  if (v.checkSegment(centre(bi, bj), b).status != SegmentStatus::kFree) return false;
+  std::vector<char> seen(n * n, 0);
+  std::queue<std::pair<int, int>> open;
+  open.push({ai, aj});
+  seen[ai * n + aj] = 1;
+  while (!open.empty()) {
+    const auto [i, j] = open.front();
+    open.pop();
+    if (i == bi && j == bj) return true;
+    for (int di = -1; di <= 1; ++di) {
+      for (int dj = -1; dj <= 1; ++dj) {
+        const int ni = i + di, nj = j + dj;
+        if ((di == 0 && dj == 0) || ni < 0 || nj < 0 || ni >= n || nj >= n || seen[ni * n + nj]) {
+          continue;
+        }
+        if (v.checkSegment(centre(i, j), centre(ni, nj)).status != SegmentStatus::kFree) continue;
+        seen[ni * n + nj] = 1;
+        open.push({ni, nj});
+      }
+    }
+  }
+  return false;
+}
+
+TEST(OmplPathRepairer, SolvesWherePathsExistAndEveryRepairPassesTheOracle) {
+  int attempted = 0, solved = 0;
+  std::vector<double> times;
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    const auto world = generateVoxelWorld(seed);
+    const auto boxes = occupiedBoxes(*world.tree);
+    ValidatorParams vp;
+    const OctreePathValidator validator(world.tree, vp);
+    RepairParams rp;
+    rp.time_budget = 0.2;
+    const OmplPathRepairer repairer(validator, rp);
+    std::mt19937 rng(seed * 17);
+    std::uniform_real_distribution<double> coord(0.3, 5.7);
+    int tries = 0;
+    while (attempted < 25 * static_cast<int>(seed) && tries++ < 400) {
+      const Eigen::Vector3d a(coord(rng), coord(rng), 0), b(coord(rng), coord(rng), 0);
+      if (!validator.isPointFree(a) || !validator.isPointFree(b)) continue;
+      const Path3 path{a, b};
+      const PathVerdict verdict = validator.validate(path);
+      if (verdict.collision_free || !pathExists(validator, a, b)) continue;
+      ++attempted;
+      const RepairResult r = repairer.repair(path, verdict);
+      times.push_back(r.planning_ms);
+      if (r.status != RepairStatus::kRepaired) continue;
+      ++solved;
+      EXPECT_TRUE(r.points.front().isApprox(a));
+      EXPECT_TRUE(r.points.back().isApprox(b));
+      EXPECT_TRUE(oracleFree(boxes, r.points, vp.robot)) << "repaired path collides (oracle)";
+      EXPECT_TRUE(validator.validate(r.points).collision_free);
+      EXPECT_GE(r.added_length_m, -1e-9);
+    }
+  }
+  ASSERT_GE(attempted, 80);
+  EXPECT_GE(solved, static_cast<int>(std::ceil(0.99 * attempted)))
+      << solved << " of " << attempted << " solved";
+}
+
+TEST(OmplPathRepairer, KeepsTheFreePartsOfTheLlmPath) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 6.0; x += 0.05) {
+    for (double y = -2.0; y < 2.0; y += 0.05) {
+      for (double z = -0.025; z < 1.7; z += 0.05) {
+        const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.4 && z > 0;
+        tree->updateNode(x, y, z, z < 0.0 || block, false);
+      }
+    }
+  }
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  const OmplPathRepairer repairer(validator, RepairParams{});
+  const Path3 path{{0.5, 0, 0}, {1.5, 0, 0}, {2.0, 0.0, 0}, {4.0, 0, 0}, {5.0, 0.5, 0}, {5.5, 1.0, 0}};
+  const PathVerdict verdict = validator.validate(path);
+  ASSERT_EQ(verdict.firstBlocked(), std::optional<size_t>(2));
+  const RepairResult r = repairer.repair(path, verdict);
+  ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
+  EXPECT_EQ(r.repaired_segments, std::vector<size_t>{2});
+  ASSERT_GE(r.points.size(), 6u);
+  for (int k = 0; k < 3; ++k) EXPECT_TRUE(r.points[k].isApprox(path[k])) << "prefix kept";
+  const size_t m = r.points.size();
+  for (int k = 1; k <= 3; ++k) EXPECT_TRUE(r.points[m - k].isApprox(path[6 - k])) << "suffix kept";
+  EXPECT_TRUE(validator.validate(r.points).collision_free);
+  EXPECT_GT(r.added_length_m, 0.0);
+  EXPECT_GT(r.planning_ms, 0.0);
+}
+
+TEST(OmplPathRepairer, BlockedFinalWaypointMovesToNearbyFreeSpaceOrFailsByPolicy) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 4.0; x += 0.05) {
+    for (double y = -1.5; y < 1.5; y += 0.05) {
+      for (double z = -0.025; z < 1.7; z += 0.05) {
+        const bool wall = x > 3.0 && z > 0;  // the LLM's waypoint hugs this wall
+        tree->updateNode(x, y, z, z < 0.0 || wall, false);
+      }
+    }
+  }
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  const Path3 path{{0.5, 0, 0}, {3.02, 0.3, 0}};
+  const PathVerdict verdict = validator.validate(path);
+  ASSERT_FALSE(verdict.collision_free);
+  const RepairResult moved = OmplPathRepairer(validator, RepairParams{}).repair(path, verdict);
+  ASSERT_EQ(moved.status, RepairStatus::kRepaired) << moved.message;
+  ASSERT_EQ(moved.spans.size(), 1u);
+  EXPECT_TRUE(moved.spans[0].goal_moved);
+  EXPECT_LT((moved.points.back() - path.back()).norm(), 0.5);
+  EXPECT_TRUE(validator.validate(moved.points).collision_free);
+
+  RepairParams strict;
+  strict.goal_search_radius = 0.0;
+  const RepairResult truncated = OmplPathRepairer(validator, strict).repair(path, verdict);
+  EXPECT_EQ(truncated.status, RepairStatus::kFailed);
+  EXPECT_EQ(truncated.failure_outcome, "truncated");
+  ASSERT_EQ(truncated.points.size(), 1u);
+  EXPECT_TRUE(truncated.points[0].isApprox(path[0]));
+  strict.on_failure = RepairFailurePolicy::kReject;
+  const RepairResult rejected = OmplPathRepairer(validator, strict).repair(path, verdict);
+  EXPECT_EQ(rejected.failure_outcome, "rejected");
+  EXPECT_EQ(rejected.points.size(), path.size());
+  EXPECT_FALSE(rejected.message.empty());
+}
+
+TEST(OmplPathRepairer, DropsAMarkerOnATableTop) {
+  const auto world = generateVoxelWorld(6);
+  const OctreePathValidator validator(world.tree, ValidatorParams{});
+  // Find a free straight corridor, then lift its middle point onto "a table".
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> coord(0.5, 5.5);
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector3d a(coord(rng), coord(rng), 0), c(coord(rng), coord(rng), 0);
+    if (!validator.validate({a, c}).collision_free || (c - a).norm() < 1.0) continue;
+    const Eigen::Vector3d mid = 0.5 * (a + c) + Eigen::Vector3d(0, 0, 0.74);
+    const Path3 path{a, mid, c};
+    const PathVerdict verdict = validator.validate(path);
+    EXPECT_EQ(verdict.segments[0].status, SegmentStatus::kUnsupported);
+    const RepairResult r = OmplPathRepairer(validator, RepairParams{}).repair(path, verdict);
+    ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
+    for (const auto& p : r.points) EXPECT_NEAR(p.z(), 0.0, 1e-9);
+    EXPECT_TRUE(validator.validate(r.points).collision_free);
+    return;
+  }
+  FAIL() << "no free corridor found";
+}
+
+TEST(RepairParams, RejectsBadValuesByName) {
+  RepairParams p;
+  p.time_budget = 0.0;
+  try {
+    p.validate();
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("repair.time_budget"), std::string::npos);
+  }
+  EXPECT_THROW(parseRepairFailurePolicy("maybe"), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::planning
