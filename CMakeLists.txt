@@ -61,7 +61,7 @@ set(AONAV_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Direc
 add_subdirectory(common)
 add_subdirectory(perception)
 add_subdirectory(planning)
-#add_subdirectory(control)
+add_subdirectory(control)
 add_subdirectory(sim)
 #add_subdirectory(apps)
 

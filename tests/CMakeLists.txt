@@ -30,3 +30,7 @@ aonav_add_test_suite(planning
   SOURCES planning/path_validator_test.cpp planning/path_repairer_test.cpp
   LIBS aonav::planning aonav::perception)
 target_include_directories(aonav_planning_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+
+aonav_add_test_suite(control
+  SOURCES control/rotate_then_forward_controller_test.cpp
+  LIBS aonav::control)
