@@ -63,7 +63,7 @@ add_subdirectory(perception)
 add_subdirectory(planning)
 add_subdirectory(control)
 add_subdirectory(sim)
-#add_subdirectory(apps)
+add_subdirectory(apps)
 
 if(AONAV_BUILD_TESTS)
   enable_testing()

@@ -4,10 +4,11 @@ add_library(aonav_perception
   src/frame_sequence.cpp
   src/map_io.cpp
   src/occupancy_map_builder.cpp
+  src/top_down_image.cpp
 )
 add_library(aonav::perception ALIAS aonav_perception)
 target_include_directories(aonav_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(aonav_perception SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav_perception
   PUBLIC aonav::common ${OCTOMAP_LIBRARIES}
-  PRIVATE opencv_core opencv_imgcodecs Threads::Threads aonav_warnings)
+  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads aonav_warnings)

@@ -34,3 +34,6 @@ target_include_directories(aonav_planning_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE
 aonav_add_test_suite(control
   SOURCES control/rotate_then_forward_controller_test.cpp
   LIBS aonav::control)
+
+add_test(NAME aonav_cli_end_to_end
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_test.sh $<TARGET_FILE:aonav>)

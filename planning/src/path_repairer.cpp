@@ -66,8 +66,7 @@ class SweepMotionValidator : public ob::MotionValidator {
       : ob::MotionValidator(si), validator_(validator), z_(z) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    const bool ok =
-        validator_.checkSegment(toPoint(s1, z_), toPoint(s2, z_)).status == SegmentStatus::kFree;
+    const bool ok = validator_.isSegmentFree(toPoint(s1, z_), toPoint(s2, z_));
     ok ? ++valid_ : ++invalid_;
     return ok;
   }

@@ -221,6 +221,20 @@ SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
   return verdict;
 }
 
+bool OctreePathValidator::isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+  const double r = params_.robot.checkedRadius();
+  const auto pieces = splitSweep(a, b, params_);
+  for (const SweepPiece& piece : pieces) {
+    if (impl_->pieceCollides(piece, r)) return false;
+  }
+  if (params_.unknown == UnknownSpace::kOccupied) {
+    for (const SweepPiece& piece : pieces) {
+      if (impl_->pieceEntersUnknown(piece, r)) return false;
+    }
+  }
+  return true;
+}
+
 double OctreePathValidator::freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
   const double r = params_.robot.checkedRadius();
   auto blocked = [&](double t) {

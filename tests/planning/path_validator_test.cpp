@@ -195,3 +195,28 @@ TEST(OctreePathValidator, FloorVoxelsNeverCountAndBadInputIsNamed) {
 
 }  // namespace
 }  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+TEST(OctreePathValidator, IsSegmentFreeAgreesWithCheckSegment) {
+  const auto world = aonav::testing::generateVoxelWorld(8);
+  for (UnknownSpace policy : {UnknownSpace::kFree, UnknownSpace::kOccupied}) {
+    ValidatorParams params;
+    params.unknown = policy;
+    const OctreePathValidator validator(world.tree, params);
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> coord(-0.5, 6.5);
+    int blocked = 0;
+    for (int i = 0; i < 300; ++i) {
+      const Eigen::Vector3d a(coord(rng), coord(rng), 0), b(coord(rng), coord(rng), 0);
+      const bool free = validator.isSegmentFree(a, b);
+      EXPECT_EQ(free, validator.checkSegment(a, b).status == SegmentStatus::kFree);
+      blocked += !free;
+    }
+    EXPECT_GT(blocked, 50);
+  }
+}
+
+}  // namespace
+}  // namespace aonav::planning

@@ -86,6 +86,10 @@ class PathValidator {
   /// Checks the straight sweep a -> b for collisions and unknown space (not floor support).
   virtual SegmentVerdict checkSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const = 0;
 
+  /// True when the sweep a -> b is free (collision and unknown policy); like checkSegment but
+  /// without locating the first hit, so cheaper for planners.
+  virtual bool isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const = 0;
+
   /// Largest fraction t in [0, 1] such that the sweep a -> a + t (b - a) is free (within
   /// first_hit_tolerance); 1 when the whole segment is free, 0 when a itself is blocked.
   virtual double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const = 0;
@@ -113,6 +117,7 @@ class OctreePathValidator final : public PathValidator {
 
   PathVerdict validate(const Path3& path) const override;
   SegmentVerdict checkSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override;
+  bool isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override;
   double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override;
   bool isPointFree(const Eigen::Vector3d& p) const override;
   const ValidatorParams& params() const override { return params_; }

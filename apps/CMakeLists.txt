@@ -1,0 +1,13 @@
+# SPDX-License-Identifier: Apache-2.0
+add_executable(aonav
+  main.cpp
+  commands.cpp
+  demo.cpp
+  demo_scene.cpp
+  bench.cpp
+  json_output.cpp
+)
+target_include_directories(aonav SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(aonav PRIVATE
+  aonav::perception aonav::planning aonav::control aonav::sim
+  nlohmann_json::nlohmann_json CLI11::CLI11 aonav_warnings)

@@ -1,0 +1,203 @@
+// SPDX-License-Identifier: Apache-2.0
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <random>
+#include <unordered_map>
+
+#include <octomap/OcTree.h>
+
+#include "commands.hpp"
+#include "demo_scene.hpp"
+#include "json_output.hpp"
+
+namespace aonav::apps {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
+  return v[std::min(i, v.size() - 1)];
+}
+
+// Finest-level voxels of a tree: packed key -> occupied.
+std::unordered_map<uint64_t, bool> voxels(const octomap::OcTree& tree) {
+  std::unordered_map<uint64_t, bool> out;
+  const unsigned depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    const unsigned span = 1u << (depth - it.getDepth());
+    const octomap::OcTreeKey k = it.getKey();
+    const unsigned mask = ~(span - 1u);
+    const bool occ = tree.isNodeOccupied(*it);
+    for (unsigned dx = 0; dx < span; ++dx)
+      for (unsigned dy = 0; dy < span; ++dy)
+        for (unsigned dz = 0; dz < span; ++dz)
+          out[(uint64_t{(k[0] & mask) + dx} << 32) | (uint64_t{(k[1] & mask) + dy} << 16) |
+              ((k[2] & mask) + dz)] = occ;
+  }
+  return out;
+}
+
+}  // namespace
+
+int runBench(const BenchOptions& options) {
+  const DemoScenario scenario = makeDemoScenario(options.seed);
+  const auto views = renderDemoViews(scenario, 512);
+  const Eigen::Vector3d origin = views[0].X_WC.translation();
+  octomap::Pointcloud cloud;
+  for (const auto& view : views) {
+    for (int v = 0; v < 512; ++v) {
+      for (int u = 0; u < 512; ++u) {
+        const float d = view.depth.at(u, v);
+        if (!std::isfinite(d) || d <= 0.0f) continue;
+        const Eigen::Vector3d p = view.X_WC * view.camera.unproject(u, v, d);
+        cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                        static_cast<float>(p.z()));
+      }
+    }
+  }
+  const octomap::point3d o(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
+                           static_cast<float>(origin.z()));
+  perception::OccupancyMapParams params;  // 5 cm, 10 m range, 2 threads
+  std::cout << "aonav bench: 4 views of 512x512 (" << cloud.size() << " returns), map "
+            << params.resolution << " m, max range " << params.max_range << " m\n";
+
+  std::vector<double> ours_ms, disc_ms;
+  std::unique_ptr<perception::OccupancyMapBuilder> ours;
+  std::unique_ptr<octomap::OcTree> reference;
+  for (int r = 0; r < options.repeats; ++r) {
+    auto builder = std::make_unique<perception::OccupancyMapBuilder>(params);
+    auto t0 = Clock::now();
+    builder->insertViews(views);
+    ours_ms.push_back(msSince(t0));
+    auto tree = std::make_unique<octomap::OcTree>(params.resolution);
+    t0 = Clock::now();
+    tree->insertPointCloud(cloud, o, params.max_range, false, true);
+    disc_ms.push_back(msSince(t0));
+    ours = std::move(builder);
+    reference = std::move(tree);
+  }
+  double plain_ms = 0.0;
+  {
+    octomap::OcTree tree(params.resolution);
+    const auto t0 = Clock::now();
+    tree.insertPointCloud(cloud, o, params.max_range, false, false);
+    plain_ms = msSince(t0);
+  }
+  const auto va = voxels(*reference);
+  const auto vb = voxels(ours->tree());
+  size_t occ_ref = 0, occ_ours = 0, occ_both = 0, free_ref = 0, free_both = 0;
+  for (const auto& [k, occ] : va) (occ ? occ_ref : free_ref)++;
+  for (const auto& [k, occ] : vb) {
+    if (occ) ++occ_ours;
+    const auto it = va.find(k);
+    if (it != va.end() && it->second == occ) (occ ? occ_both : free_both)++;
+  }
+  const double map_ms = median(ours_ms);
+  const double disc = median(disc_ms);
+
+  // Swept check against FCL cylinders sampled every 2 cm, on the map just built.
+  const planning::ValidatorParams vp;
+  const planning::OctreePathValidator validator(ours->shared(), vp);
+  const planning::SampledCylinderChecker sampled(ours->shared(), vp.robot, 0.02);
+  std::mt19937 rng(options.seed);
+  double x0, y0, z0, x1, y1, z1;
+  ours->tree().getMetricMin(x0, y0, z0);
+  ours->tree().getMetricMax(x1, y1, z1);
+  std::uniform_real_distribution<double> ux(x0 + 0.3, x1 - 0.3), uy(y0 + 0.3, y1 - 0.3);
+  std::uniform_real_distribution<double> angle(-kPi, kPi), length(0.5, 3.0);
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> segments;
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Vector3d a(ux(rng), uy(rng), 0.0);
+    const double th = angle(rng);
+    segments.emplace_back(a, a + length(rng) * Eigen::Vector3d(std::cos(th), std::sin(th), 0));
+  }
+  int ours_hits = 0, sampled_hits = 0, sampled_missed = 0;
+  auto t0 = Clock::now();
+  std::vector<bool> exact(segments.size());
+  for (size_t i = 0; i < segments.size(); ++i) {
+    exact[i] = !validator.isSegmentFree(segments[i].first, segments[i].second);
+    ours_hits += exact[i];
+  }
+  const double check_ms = msSince(t0);
+  t0 = Clock::now();
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const bool s = sampled.segmentCollides(segments[i].first, segments[i].second);
+    sampled_hits += s;
+    sampled_missed += exact[i] && !s;
+  }
+  const double sampled_ms = msSince(t0);
+
+  // Repairs of straight segments that collide, between free points.
+  const planning::OmplPathRepairer repairer(validator, planning::RepairParams{});
+  std::vector<double> repair_ms;
+  int attempted = 0, solved = 0;
+  for (int i = 0; i < 4000 && attempted < 100; ++i) {
+    const Eigen::Vector3d a(ux(rng), uy(rng), 0.0), b(ux(rng), uy(rng), 0.0);
+    if (!validator.isPointFree(a) || !validator.isPointFree(b)) continue;
+    const Path3 path{a, b};
+    const planning::PathVerdict verdict = validator.validate(path);
+    if (verdict.collision_free) continue;
+    ++attempted;
+    const planning::RepairResult r = repairer.repair(path, verdict);
+    repair_ms.push_back(r.planning_ms);
+    solved += r.status == planning::RepairStatus::kRepaired;
+  }
+
+  const double speed_disc = disc / map_ms;
+  const double speed_plain = plain_ms / map_ms;
+  const double speed_check = sampled_ms / check_ms;
+  std::cout << std::fixed << std::setprecision(2);
+  std::cout << "\n| measurement                              | aonav      | anchor      | ratio  |\n"
+            << "|------------------------------------------|------------|-------------|--------|\n";
+  std::cout << "| map update, 4x512^2 (median of " << options.repeats
+            << ")          | " << std::setw(7) << map_ms << " ms | " << std::setw(8) << disc
+            << " ms | " << std::setw(5) << speed_disc << "x | discretize=true\n";
+  std::cout << "| map update vs insertPointCloud plain     | " << std::setw(7) << map_ms
+            << " ms | " << std::setw(8) << plain_ms << " ms | " << std::setw(5) << speed_plain
+            << "x | discretize=false\n";
+  std::cout << "| swept check, 1000 segments 0.5-3 m       | " << std::setw(7) << check_ms
+            << " ms | " << std::setw(8) << sampled_ms << " ms | " << std::setw(5) << speed_check
+            << "x | FCL cylinders every 2 cm\n";
+  std::cout << "| repair, p95 per failing segment          | " << std::setw(7)
+            << percentile(repair_ms, 0.95) << " ms |             |        | " << solved << "/"
+            << attempted << " solved, median " << median(repair_ms) << " ms\n\n";
+  std::cout << "map agreement with discretize=true: occupied " << occ_both << "/" << occ_ref
+            << " (ours " << occ_ours << "), free " << std::setprecision(4)
+            << 100.0 * static_cast<double>(free_both) / std::max<size_t>(1, free_ref) << " %\n";
+  std::cout << "collisions found: exact sweep " << ours_hits << ", 2 cm samples " << sampled_hits
+            << " (missed by samples: " << sampled_missed << ")\n";
+  const nlohmann::json line = {
+      {"map_ms", map_ms},
+      {"map_octomap_discretize_ms", disc},
+      {"map_octomap_plain_ms", plain_ms},
+      {"map_speedup_vs_octomap_discretize", speed_disc},
+      {"map_speedup_vs_octomap_plain", speed_plain},
+      {"map_occupied_agreement", static_cast<double>(occ_both) / std::max<size_t>(1, occ_ref)},
+      {"map_free_agreement", static_cast<double>(free_both) / std::max<size_t>(1, free_ref)},
+      {"check_ms_per_segment", check_ms / 1000.0},
+      {"check_speedup_vs_sampled_fcl", speed_check},
+      {"check_sampled_missed", sampled_missed},
+      {"repair_p95_ms", percentile(repair_ms, 0.95)},
+      {"repair_median_ms", median(repair_ms)},
+      {"repair_solved_fraction", attempted ? static_cast<double>(solved) / attempted : 0.0}};
+  std::cout << line.dump() << "\n";
+  return 0;
+}
+
+}  // namespace aonav::apps

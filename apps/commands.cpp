@@ -1,0 +1,78 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "commands.hpp"
+
+#include <iostream>
+#include <sstream>
+
+#include <octomap/OcTree.h>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/common/path_io.hpp"
+#include "aonav/perception/frame_sequence.hpp"
+#include "aonav/perception/map_io.hpp"
+#include "json_output.hpp"
+
+namespace aonav::apps {
+
+int runMap(const MapOptions& options) {
+  const perception::FrameSequence sequence(options.frames, options.depth_scale);
+  perception::OccupancyMapBuilder builder(options.map);
+  std::vector<perception::DepthView> views;
+  views.reserve(sequence.size());
+  for (size_t i = 0; i < sequence.size(); ++i) views.push_back(sequence.load(i));
+  const perception::InsertStats stats = builder.insertViews(views);
+  perception::writeOcTree(builder.tree(), options.out);
+  nlohmann::json out = toJson(stats);
+  out["frames"] = sequence.size();
+  out["out"] = options.out;
+  out["leaves"] = builder.tree().getNumLeafNodes();
+  out["resolution"] = builder.tree().getResolution();
+  std::cout << out.dump(2) << "\n";
+  return 0;
+}
+
+namespace {
+std::shared_ptr<const octomap::OcTree> loadMap(const std::string& file) {
+  return perception::readOcTree(file);
+}
+}  // namespace
+
+int runCheck(const CheckOptions& options) {
+  const auto map = loadMap(options.map);
+  const Path3 path = readPathFile(options.path);
+  const planning::OctreePathValidator validator(map, options.validator);
+  std::cout << toJson(validator.validate(path)).dump(2) << "\n";
+  return 0;
+}
+
+int runRepair(const CheckOptions& options) {
+  const auto map = loadMap(options.map);
+  const Path3 path = readPathFile(options.path);
+  const planning::OctreePathValidator validator(map, options.validator);
+  const planning::OmplPathRepairer repairer(validator, options.repair);
+  const planning::PathVerdict verdict = validator.validate(path);
+  nlohmann::json out = toJson(repairer.repair(path, verdict));
+  out["input_verdict"] = toJson(verdict);
+  std::cout << out.dump(2) << "\n";
+  return 0;
+}
+
+int runActions(const ActionsOptions& options) {
+  const Path3 path = readPathFile(options.path);
+  std::istringstream in(options.pose);
+  AgentPose pose;
+  double x, y, z, yaw;
+  std::string rest;
+  if (!(in >> x >> y >> z >> yaw) || (in >> rest)) {
+    throwInvalid("--pose", "\"" + options.pose + "\"", "expected four numbers \"x y z yaw\"");
+  }
+  pose.p_WB = Eigen::Vector3d(x, y, z);
+  pose.yaw = yaw;
+  const control::RotateThenForwardController controller(options.controller);
+  nlohmann::json out = toJson(controller.plan(path, pose));
+  out["mode"] = control::toString(options.controller.mode);
+  std::cout << out.dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace aonav::apps

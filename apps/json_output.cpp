@@ -1,0 +1,83 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "json_output.hpp"
+
+namespace aonav::apps {
+
+nlohmann::json toJson(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
+
+nlohmann::json toJson(const Path3& path) {
+  nlohmann::json points = nlohmann::json::array();
+  for (const auto& p : path) points.push_back(toJson(p));
+  return points;
+}
+
+nlohmann::json toJson(const planning::PathVerdict& verdict) {
+  nlohmann::json segments = nlohmann::json::array();
+  for (const auto& s : verdict.segments) {
+    segments.push_back({{"index", s.index},
+                        {"status", planning::toString(s.status)},
+                        {"first_hit", s.first_hit ? toJson(*s.first_hit) : nlohmann::json()}});
+  }
+  const auto first = verdict.firstBlocked();
+  return {{"collision_free", verdict.collision_free},
+          {"segments", segments},
+          {"first_blocked_segment", first ? nlohmann::json(*first) : nlohmann::json()},
+          {"check_ms", verdict.check_seconds * 1e3}};
+}
+
+nlohmann::json toJson(const planning::RepairResult& r) {
+  nlohmann::json spans = nlohmann::json::array();
+  for (const auto& s : r.spans) {
+    spans.push_back({{"first_segment", s.first_segment},
+                     {"last_segment", s.last_segment},
+                     {"solved", s.solved},
+                     {"goal_moved", s.goal_moved},
+                     {"planning_ms", s.planning_ms},
+                     {"added_length_m", s.added_length_m}});
+  }
+  nlohmann::json out = {{"status", planning::toString(r.status)},
+                        {"points", toJson(r.points)},
+                        {"repaired_segments", r.repaired_segments},
+                        {"added_length_m", r.added_length_m},
+                        {"planning_ms", r.planning_ms},
+                        {"spans", spans}};
+  if (r.status == planning::RepairStatus::kFailed) {
+    out["failure_outcome"] = r.failure_outcome;
+    out["message"] = r.message;
+  }
+  return out;
+}
+
+nlohmann::json toJson(const control::ControlPlan& plan) {
+  nlohmann::json names = nlohmann::json::array();
+  nlohmann::json ids = nlohmann::json::array();
+  for (const auto a : plan.actions) {
+    names.push_back(control::toString(a));
+    ids.push_back(static_cast<int>(a));
+  }
+  nlohmann::json out = {{"actions", names}, {"action_ids", ids}, {"truncated", plan.truncated}};
+  if (!plan.poses.empty()) {
+    const AgentPose& p = plan.poses.back();
+    out["final_pose"] = {p.p_WB.x(), p.p_WB.y(), p.p_WB.z(), p.yaw};
+  }
+  return out;
+}
+
+nlohmann::json toJson(const perception::InsertStats& s) {
+  return {{"pixels", s.depth.pixels},
+          {"hits", s.depth.hits},
+          {"beyond_max_range", s.depth.beyond_max_range},
+          {"positive_infinity", s.depth.positive_infinity},
+          {"zero", s.depth.zero},
+          {"nan", s.depth.nan},
+          {"negative", s.depth.negative},
+          {"below_min_range", s.depth.below_min_range},
+          {"out_of_map", s.depth.out_of_map},
+          {"rays", s.rays},
+          {"occupied_updates", s.occupied_updates},
+          {"free_updates", s.free_updates},
+          {"skipped_clamped", s.skipped_clamped},
+          {"seconds", s.seconds}};
+}
+
+}  // namespace aonav::apps
