@@ -103,6 +103,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(32, 2048));
 
   aonav::apps::BenchOptions bench_options;
+  bench_options.repeats = 5;
   auto* bench = app.add_subcommand(
       "bench", "measure map update, swept checks and repair against their anchors (table + JSON)");
   bench->add_option("--seed", bench_options.seed, "scene seed")->capture_default_str();

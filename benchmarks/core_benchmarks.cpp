@@ -59,6 +59,22 @@ void BM_AonavInsertViews(benchmark::State& state) {
 }
 BENCHMARK(BM_AonavInsertViews)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
+// A long-running executive keeps one builder: scratch buffers are warm, only tree nodes are new.
+void BM_AonavInsertViewsWarm(benchmark::State& state) {
+  const Fixture& f = fixture();
+  perception::OccupancyMapParams params;
+  params.threads = static_cast<int>(state.range(0));
+  perception::OccupancyMapBuilder builder(params);
+  builder.insertViews(f.views);
+  for (auto _ : state) {
+    state.PauseTiming();
+    builder.clear();
+    state.ResumeTiming();
+    benchmark::DoNotOptimize(builder.insertViews(f.views));
+  }
+}
+BENCHMARK(BM_AonavInsertViewsWarm)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
 void BM_OctomapInsertPointCloud(benchmark::State& state) {
   const Fixture& f = fixture();
   const octomap::point3d o(static_cast<float>(f.origin.x()), static_cast<float>(f.origin.y()),

@@ -85,12 +85,6 @@ struct Endpoints {
   std::vector<Eigen::Vector3d> no_return;   // already clipped ends of no-return rays
   DepthStats stats;
 
-  void append(Endpoints&& other) {
-    hit_keys.insert(hit_keys.end(), other.hit_keys.begin(), other.hit_keys.end());
-    far_keys.insert(far_keys.end(), other.far_keys.begin(), other.far_keys.end());
-    no_return.insert(no_return.end(), other.no_return.begin(), other.no_return.end());
-    stats += other.stats;
-  }
 };
 
 // A dense box of voxels in key space, row-major x fastest.
@@ -118,6 +112,7 @@ class OccupancyMapBuilder::Impl {
     const octomap::point3d origin_f(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                                     static_cast<float>(origin.z()));
     DepthStats& stats = out.stats;
+    out.hit_keys.reserve(out.hit_keys.size() + static_cast<size_t>(k.width) * k.height);
     for (int v = 0; v < k.height; ++v) {
       for (int u = 0; u < k.width; ++u) {
         const float d = view.depth.data[static_cast<size_t>(v) * k.width + u];
@@ -189,9 +184,21 @@ class OccupancyMapBuilder::Impl {
     }
   }
 
-  InsertStats insert(const Eigen::Vector3d& origin, Endpoints& endpoints) {
+  // Scratch endpoint lists, one per gathering thread, reused across insertions.
+  std::vector<Endpoints>& parts(size_t count) {
+    if (parts_.size() < count) parts_.resize(count);
+    for (size_t i = 0; i < count; ++i) {
+      parts_[i].hit_keys.clear();
+      parts_[i].far_keys.clear();
+      parts_[i].no_return.clear();
+      parts_[i].stats = DepthStats{};
+    }
+    return parts_;
+  }
+
+  InsertStats insert(const Eigen::Vector3d& origin, size_t part_count) {
     InsertStats result;
-    result.depth = endpoints.stats;
+    for (size_t i = 0; i < part_count; ++i) result.depth += parts_[i].stats;
     OcTreeKey origin_key;
     if (!tree_.coordToKeyChecked(origin.x(), origin.y(), origin.z(), origin_key)) {
       throwInvalid("sensor origin", origin.transpose(), "outside the map's addressable volume");
@@ -201,9 +208,10 @@ class OccupancyMapBuilder::Impl {
     std::vector<Eigen::Vector3d> far_ends;
     {
       std::vector<uint64_t> packed;
-      packed.reserve(endpoints.far_keys.size());
-      for (const OcTreeKey& k : endpoints.far_keys) {
-        packed.push_back((uint64_t{k[0]} << 32) | (uint64_t{k[1]} << 16) | k[2]);
+      for (size_t i = 0; i < part_count; ++i) {
+        for (const OcTreeKey& k : parts_[i].far_keys) {
+          packed.push_back((uint64_t{k[0]} << 32) | (uint64_t{k[1]} << 16) | k[2]);
+        }
       }
       std::sort(packed.begin(), packed.end());
       packed.erase(std::unique(packed.begin(), packed.end()), packed.end());
@@ -228,7 +236,9 @@ class OccupancyMapBuilder::Impl {
         hi[a] = std::max<int>(hi[a], k[a]);
       }
     };
-    for (const OcTreeKey& k : endpoints.hit_keys) extend(k);
+    for (size_t i = 0; i < part_count; ++i) {
+      for (const OcTreeKey& k : parts_[i].hit_keys) extend(k);
+    }
     std::vector<OcTreeKey> clipped_keys;
     auto keyOf = [&](const Eigen::Vector3d& p) -> bool {
       OcTreeKey k;
@@ -237,14 +247,17 @@ class OccupancyMapBuilder::Impl {
       extend(k);
       return true;
     };
-    std::vector<Eigen::Vector3d> ray_ends;
+    std::vector<Eigen::Vector3d>& ray_ends = ray_ends_;
+    ray_ends.clear();
     for (const Eigen::Vector3d& e : far_ends) {
       if (keyOf(e)) ray_ends.push_back(e);
     }
     const size_t far_count = ray_ends.size();
     std::vector<Eigen::Vector3d> no_return_candidates;
-    for (const Eigen::Vector3d& e : endpoints.no_return) {
-      if (keyOf(e)) no_return_candidates.push_back(e);
+    for (size_t i = 0; i < part_count; ++i) {
+      for (const Eigen::Vector3d& e : parts_[i].no_return) {
+        if (keyOf(e)) no_return_candidates.push_back(e);
+      }
     }
     GridBox box;
     for (int a = 0; a < 3; ++a) {
@@ -260,12 +273,14 @@ class OccupancyMapBuilder::Impl {
     grid_.assign(box.cells(), 0);
 
     // Occupied endpoints, de-duplicated per voxel: each becomes one ray to the voxel's centre.
-    for (const OcTreeKey& k : endpoints.hit_keys) {
-      uint8_t& cell = grid_[box.index(k)];
-      if (cell & kOccupied) continue;
-      cell |= kOccupied;
-      const octomap::point3d c = tree_.keyToCoord(k);
-      ray_ends.emplace_back(c.x(), c.y(), c.z());
+    for (size_t i = 0; i < part_count; ++i) {
+      for (const OcTreeKey& k : parts_[i].hit_keys) {
+        uint8_t& cell = grid_[box.index(k)];
+        if (cell & kOccupied) continue;
+        cell |= kOccupied;
+        const octomap::point3d c = tree_.keyToCoord(k);
+        ray_ends.emplace_back(c.x(), c.y(), c.z());
+      }
     }
     for (size_t i = 0; i < no_return_candidates.size(); ++i) {
       uint8_t& cell = grid_[box.index(clipped_keys[far_count + i])];
@@ -315,17 +330,31 @@ class OccupancyMapBuilder::Impl {
         t_delta[a] = std::numeric_limits<double>::max();
       }
     }
+    // A ray that reaches its end voxel takes exactly as many steps as the keys' Manhattan
+    // distance; counting them replaces OctoMap's per-step end and length tests. Floating-point
+    // drift can make a ray pass beside the end voxel, which the grid's padding absorbs.
+    const int steps = std::abs(k1[0] - k0[0]) + std::abs(k1[1] - k0[1]) + std::abs(k1[2] - k0[2]);
+    double tx = t_max[0], ty = t_max[1], tz = t_max[2];
+    const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
+    const ptrdiff_t sx = step[0], sy = step[1], sz = step[2];
     size_t index = box.index(k0);
-    const size_t end_index = box.index(k1);
     marks[index] = kFree;
-    for (;;) {
-      const int axis = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2)
-                                           : (t_max[1] < t_max[2] ? 1 : 2);
-      index += step[axis];
-      t_max[axis] += t_delta[axis];
-      if (index == end_index) return;
-      // Floating-point drift can step past the end voxel: stop at the segment's length.
-      if (std::min(std::min(t_max[0], t_max[1]), t_max[2]) > length) return;
+    for (int i = 1; i < steps; ++i) {
+      if (tx < ty) {
+        if (tx < tz) {
+          index += sx;
+          tx += dx;
+        } else {
+          index += sz;
+          tz += dz;
+        }
+      } else if (ty < tz) {
+        index += sy;
+        ty += dy;
+      } else {
+        index += sz;
+        tz += dz;
+      }
       marks[index] = kFree;
     }
   }
@@ -339,7 +368,8 @@ class OccupancyMapBuilder::Impl {
     for (auto& marks : thread_marks_) marks.assign(box.cells(), 0);
     // Thread 0 writes free marks into its own plane of the main grid; the others into their own
     // grids, merged afterwards, so no byte is written by two threads.
-    std::vector<uint8_t> main_marks(box.cells(), 0);
+    main_marks_.assign(box.cells(), 0);
+    std::vector<uint8_t>& main_marks = main_marks_;
     auto work = [&](int t) {
       uint8_t* marks = t == 0 ? main_marks.data() : thread_marks_[t - 1].data();
       for (size_t i = static_cast<size_t>(t); i < ends.size(); i += static_cast<size_t>(threads)) {
@@ -359,6 +389,7 @@ class OccupancyMapBuilder::Impl {
   // Emits one update per marked voxel in Morton (octree depth-first) order, occupied beating free.
   void collectUpdates(const GridBox& box) {
     updates_.clear();
+    updates_.reserve(box.cells() / 2);
     const float hit = tree_.getProbHitLog();
     const float miss = tree_.getProbMissLog();
     // Bricks of 8^3 voxels aligned in key space are octree subtrees three levels above the leaves.
@@ -435,6 +466,24 @@ class OccupancyMapBuilder::Impl {
       tree_.updateNodeLogOdds(node, updates_[begin].log_odds);
       return;
     }
+    const bool is_leaf = just_created || !tree_.nodeHasChildren(node);
+    const size_t subtree_voxels = size_t{1} << (3 * (tree_depth - depth));
+    if (is_leaf && end - begin == subtree_voxels) {
+      // Every voxel below a leaf gets the same update: the result is that leaf with the
+      // updated value, which is what creating the children and pruning them would give.
+      bool uniform = true;
+      for (size_t i = begin + 1; i < end && uniform; ++i) {
+        uniform = updates_[i].log_odds == updates_[begin].log_odds;
+      }
+      if (uniform) {
+        if (!just_created && unchanged(node, updates_[begin].log_odds)) {
+          result.skipped_clamped += end - begin;
+        } else {
+          tree_.updateNodeLogOdds(node, updates_[begin].log_odds);
+        }
+        return;
+      }
+    }
     if (!just_created && !tree_.nodeHasChildren(node)) {
       // A pruned region: skip it whole when no update would change it.
       bool all_unchanged = true;
@@ -494,7 +543,10 @@ class OccupancyMapBuilder::Impl {
 
   const OccupancyMapParams& params_;
   OcTree& tree_;
+  std::vector<Endpoints> parts_;
+  std::vector<Eigen::Vector3d> ray_ends_;
   std::vector<uint8_t> grid_;
+  std::vector<uint8_t> main_marks_;
   std::vector<std::vector<uint8_t>> thread_marks_;
   std::vector<uint64_t> bricks_;
   std::vector<VoxelUpdate> updates_;
@@ -540,7 +592,7 @@ InsertStats OccupancyMapBuilder::insertViews(const std::vector<DepthView>& views
         done[j] = true;
       }
     }
-    std::vector<Endpoints> parts(group.size());
+    std::vector<Endpoints>& parts = impl_->parts(group.size());
     const size_t threads = std::min<size_t>(static_cast<size_t>(params_.threads), group.size());
     auto work = [&](size_t t) {
       for (size_t g = t; g < group.size(); g += threads) {
@@ -551,9 +603,7 @@ InsertStats OccupancyMapBuilder::insertViews(const std::vector<DepthView>& views
     for (size_t t = 1; t < threads; ++t) pool.emplace_back(work, t);
     work(0);
     for (auto& th : pool) th.join();
-    Endpoints merged = std::move(parts[0]);
-    for (size_t g = 1; g < parts.size(); ++g) merged.append(std::move(parts[g]));
-    const InsertStats s = impl_->insert(origin, merged);
+    const InsertStats s = impl_->insert(origin, group.size());
     total.depth += s.depth;
     total.rays += s.rays;
     total.occupied_updates += s.occupied_updates;
@@ -568,12 +618,13 @@ InsertStats OccupancyMapBuilder::insertViews(const std::vector<DepthView>& views
 InsertStats OccupancyMapBuilder::insertPointCloud(const std::vector<Eigen::Vector3f>& points_W,
                                                   const Eigen::Vector3d& origin_W) {
   const auto start = std::chrono::steady_clock::now();
-  Endpoints endpoints;
-  impl_->gatherCloud(points_W, origin_W, endpoints);
-  InsertStats s = impl_->insert(origin_W, endpoints);
+  impl_->gatherCloud(points_W, origin_W, impl_->parts(1)[0]);
+  InsertStats s = impl_->insert(origin_W, 1);
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }
+
+void OccupancyMapBuilder::clear() { tree_->clear(); }
 
 std::shared_ptr<const octomap::OcTree> OccupancyMapBuilder::snapshot() const {
   return std::make_shared<const octomap::OcTree>(*tree_);

@@ -72,6 +72,10 @@ class OccupancyMapBuilder {
   InsertStats insertPointCloud(const std::vector<Eigen::Vector3f>& points_W,
                                const Eigen::Vector3d& origin_W);
 
+  /// Empties the map (a new episode) but keeps the scratch buffers, so the next insertion
+  /// allocates nothing but tree nodes.
+  void clear();
+
   const OccupancyMapParams& params() const { return params_; }
   /// The live map. Valid until the builder is destroyed; do not read it during an insertion.
   const octomap::OcTree& tree() const { return *tree_; }
