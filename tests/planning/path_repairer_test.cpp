@@ -199,3 +199,39 @@ TEST(RepairParams, RejectsBadValuesByName) {
 
 }  // namespace
 }  // namespace aonav::planning
+
+#include "aonav/perception/map_io.hpp"
+#include "support/shared_data.hpp"
+
+namespace aonav::planning {
+namespace {
+
+TEST(OmplPathRepairer, RepairsOnTheFreiburgMapPassTheOracle) {
+  AONAV_REQUIRE_SHARED_DATA(file, "octomap/geb079.bt");
+  const std::shared_ptr<const octomap::OcTree> map = perception::readOcTree(file);
+  const auto boxes = occupiedBoxes(*map);
+  const ValidatorParams vp;
+  const OctreePathValidator validator(map, vp);
+  RepairParams rp;
+  rp.time_budget = 0.2;
+  const OmplPathRepairer repairer(validator, rp);
+  std::mt19937 rng(79);
+  std::uniform_real_distribution<double> x(-7.0, 30.0), y(-6.5, 6.5);
+  int repaired = 0, attempted = 0;
+  for (int i = 0; i < 3000 && attempted < 40; ++i) {
+    const Eigen::Vector3d a(x(rng), y(rng), 0), b = a + Eigen::Vector3d(x(rng) * 0.1, y(rng) * 0.3, 0);
+    if (!validator.isPointFree(a) || !validator.isPointFree(b)) continue;
+    const PathVerdict verdict = validator.validate({a, b});
+    if (verdict.collision_free) continue;
+    ++attempted;
+    const RepairResult r = repairer.repair({a, b}, verdict);
+    if (r.status != RepairStatus::kRepaired) continue;
+    ++repaired;
+    EXPECT_TRUE(oracleFree(boxes, r.points, vp.robot)) << a.transpose() << " -> " << b.transpose();
+  }
+  EXPECT_GE(attempted, 20);
+  EXPECT_GE(repaired, attempted / 2) << "most corridor detours exist";
+}
+
+}  // namespace
+}  // namespace aonav::planning
