@@ -7,7 +7,9 @@
 
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/planning/path_validator.hpp"
+#include "aonav/sim/apartment_generator.hpp"
 #include "aonav/sim/box_scene.hpp"
+#include "aonav/sim/embree_renderer.hpp"
 
 namespace {
 
@@ -95,6 +97,22 @@ void BM_SweptSegmentCheck(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(validator.isSegmentFree(a, b));
 }
 BENCHMARK(BM_SweptSegmentCheck)->Unit(benchmark::kMicrosecond);
+
+void BM_RenderFourViews256(benchmark::State& state) {
+  const sim::Apartment apt = sim::generateApartment({});
+  const sim::EmbreeRenderer renderer(sim::toMesh(apt.scene), 2);
+  std::vector<sim::CameraShot> shots;
+  AgentPose agent;
+  agent.p_WB << apt.rooms.back().area.center(), 0.0;
+  for (ViewDirection v : kAllViews) {
+    sim::CameraShot s;
+    s.camera = CameraModel(CameraIntrinsics::fromHfov(256, 256, kPi / 2));
+    s.X_WC = cameraPoseForView(agent, 1.25, v);
+    shots.push_back(s);
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(renderer.render(shots));
+}
+BENCHMARK(BM_RenderFourViews256)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

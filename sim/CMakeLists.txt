@@ -1,9 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 add_library(aonav_sim
+  src/apartment_generator.cpp
   src/box_scene.cpp
+  src/embree_renderer.cpp
+  src/furniture.cpp
+  src/triangle_mesh.cpp
 )
 add_library(aonav::sim ALIAS aonav_sim)
 target_include_directories(aonav_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aonav_sim
   PUBLIC aonav::common
-  PRIVATE Threads::Threads aonav_warnings)
+  PRIVATE embree Threads::Threads aonav_warnings)

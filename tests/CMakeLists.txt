@@ -18,6 +18,7 @@ endfunction()
 
 aonav_add_test_suite(common
   SOURCES common/path_io_test.cpp common/frames_test.cpp common/camera_model_test.cpp common/geometry_test.cpp
+          common/thread_pool_test.cpp
   LIBS aonav::common)
 
 aonav_add_test_suite(perception
@@ -37,3 +38,7 @@ aonav_add_test_suite(control
 
 add_test(NAME aonav_cli_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_test.sh $<TARGET_FILE:aonav>)
+
+aonav_add_test_suite(sim
+  SOURCES sim/embree_renderer_test.cpp
+  LIBS aonav::sim)

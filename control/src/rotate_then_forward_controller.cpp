@@ -8,16 +8,6 @@
 
 namespace aonav::control {
 
-const char* toString(Action action) {
-  switch (action) {
-    case Action::kStop: return "STOP";
-    case Action::kForward: return "MOVE_FORWARD";
-    case Action::kTurnLeft: return "TURN_LEFT";
-    case Action::kTurnRight: return "TURN_RIGHT";
-  }
-  return "INVALID";
-}
-
 ControllerMode parseControllerMode(const std::string& name) {
   if (name == "etpnav") return ControllerMode::kEtpnavCompatible;
   if (name == "reached_pose") return ControllerMode::kReachedPose;

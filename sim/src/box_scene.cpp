@@ -12,7 +12,23 @@ namespace aonav::sim {
 
 void BoxScene::add(const Eigen::Vector3d& min, const Eigen::Vector3d& max,
                    const std::string& label, std::array<std::uint8_t, 3> rgb) {
-  boxes_.push_back({Eigen::AlignedBox3d(min, max), label, rgb});
+  addPart(addObject(label, "", rgb), min, max);
+}
+
+int BoxScene::addObject(const std::string& category, const std::string& room,
+                        std::array<std::uint8_t, 3> rgb) {
+  objects_.push_back({category, room, rgb});
+  return static_cast<int>(objects_.size()) - 1;
+}
+
+void BoxScene::addPart(int object, const Eigen::Vector3d& min, const Eigen::Vector3d& max) {
+  addPart(object, min, max, objects_.at(static_cast<size_t>(object)).rgb);
+}
+
+void BoxScene::addPart(int object, const Eigen::Vector3d& min, const Eigen::Vector3d& max,
+                       std::array<std::uint8_t, 3> rgb) {
+  boxes_.push_back({Eigen::AlignedBox3d(min.cwiseMin(max), min.cwiseMax(max)),
+                    objects_.at(static_cast<size_t>(object)).category, rgb, object});
 }
 
 double BoxScene::castRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,

@@ -4,15 +4,13 @@
 #include <string>
 #include <vector>
 
+#include "aonav/common/action.hpp"
 #include "aonav/common/frames.hpp"
 
 namespace aonav::control {
 
-/// VLN-CE's discrete action space (Habitat ids).
-enum class Action { kStop = 0, kForward = 1, kTurnLeft = 2, kTurnRight = 3 };
-
-/// "STOP", "MOVE_FORWARD", "TURN_LEFT", "TURN_RIGHT".
-const char* toString(Action action);
+using aonav::Action;
+using aonav::toString;
 
 enum class ControllerMode {
   /// ETPNav / AO-Planner: per pair of path points, turn by the pair's heading rounded to the

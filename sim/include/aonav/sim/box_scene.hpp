@@ -20,15 +20,32 @@ struct SceneBox {
   Eigen::AlignedBox3d box;        ///< extent in W (m)
   std::string label;              ///< category, e.g. "table", "wall"
   std::array<std::uint8_t, 3> rgb{200, 200, 200};
+  int object = -1;                ///< index of the object it belongs to (a table = top + legs)
+};
+
+/// A labelled object made of one or more boxes.
+struct BoxObject {
+  std::string category;
+  std::string room;
+  std::array<std::uint8_t, 3> rgb{200, 200, 200};
 };
 
 /// A world made of axis-aligned boxes with exact (analytic) ray casting and collision tests.
 /// It is the ground truth for tests and the core demo; mesh scenes come with the simulator.
 class BoxScene {
  public:
+  /// Adds a one-box object.
   void add(const Eigen::Vector3d& min, const Eigen::Vector3d& max, const std::string& label,
            std::array<std::uint8_t, 3> rgb = {200, 200, 200});
+  /// Starts an object and returns its index for addPart().
+  int addObject(const std::string& category, const std::string& room,
+                std::array<std::uint8_t, 3> rgb);
+  /// Adds a box to object `object` (with the object's colour unless `rgb` is given).
+  void addPart(int object, const Eigen::Vector3d& min, const Eigen::Vector3d& max);
+  void addPart(int object, const Eigen::Vector3d& min, const Eigen::Vector3d& max,
+               std::array<std::uint8_t, 3> rgb);
   const std::vector<SceneBox>& boxes() const { return boxes_; }
+  const std::vector<BoxObject>& objects() const { return objects_; }
 
   /// Distance to the nearest surface along a unit ray, +inf when nothing is hit;
   /// `hit` receives the box index (or -1).
@@ -47,6 +64,7 @@ class BoxScene {
 
  private:
   std::vector<SceneBox> boxes_;
+  std::vector<BoxObject> objects_;
 };
 
 /// Parameters of the generated demo room.
