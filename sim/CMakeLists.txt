@@ -4,10 +4,13 @@ add_library(aonav_sim
   src/box_scene.cpp
   src/embree_renderer.cpp
   src/furniture.cpp
+  src/mesh_collision_oracle.cpp
+  src/mesh_loader.cpp
+  src/nav_mesh.cpp
   src/triangle_mesh.cpp
 )
 add_library(aonav::sim ALIAS aonav_sim)
 target_include_directories(aonav_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aonav_sim
   PUBLIC aonav::common
-  PRIVATE embree Threads::Threads aonav_warnings)
+  PRIVATE embree assimp::assimp Recast Detour fcl Threads::Threads aonav_warnings)

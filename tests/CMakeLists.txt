@@ -40,5 +40,5 @@ add_test(NAME aonav_cli_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_test.sh $<TARGET_FILE:aonav>)
 
 aonav_add_test_suite(sim
-  SOURCES sim/embree_renderer_test.cpp
+  SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp
   LIBS aonav::sim)

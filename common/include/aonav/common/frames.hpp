@@ -43,6 +43,19 @@ inline double wrapToPi(double angle) {
 inline double degToRad(double degrees) { return degrees * kPi / 180.0; }
 inline double radToDeg(double radians) { return radians * 180.0 / kPi; }
 
+/// Converts a point of a y-up frame (Habitat, glTF, MP3D GLB: x right, y up, -z forward) into the
+/// z-up world frame W: (x, y, z) -> (x, -z, y), a +90 deg rotation about x. The one place this
+/// conversion is made.
+inline Eigen::Vector3d yUpToZUp(const Eigen::Vector3d& p) { return {p.x(), -p.z(), p.y()}; }
+/// Inverse of yUpToZUp: (x, y, z) -> (x, z, -y).
+inline Eigen::Vector3d zUpToYUp(const Eigen::Vector3d& p) { return {p.x(), p.z(), -p.y()}; }
+/// Rotation matrix of yUpToZUp.
+inline Eigen::Matrix3d yUpToZUpRotation() {
+  Eigen::Matrix3d R;
+  R << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  return R;
+}
+
 /// Sum of the Euclidean lengths of a path's segments (m).
 inline double pathLength(const Path3& path) {
   double length = 0.0;
