@@ -3,9 +3,14 @@ add_library(aonav_sim
   src/apartment_generator.cpp
   src/box_scene.cpp
   src/embree_renderer.cpp
+  src/environment.cpp
+  src/episode.cpp
+  src/episode_generator.cpp
   src/furniture.cpp
   src/mesh_collision_oracle.cpp
   src/mesh_loader.cpp
+  src/metrics.cpp
+  src/scene.cpp
   src/nav_mesh.cpp
   src/triangle_mesh.cpp
 )
@@ -13,4 +18,4 @@ add_library(aonav::sim ALIAS aonav_sim)
 target_include_directories(aonav_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aonav_sim
   PUBLIC aonav::common
-  PRIVATE embree assimp::assimp Recast Detour fcl Threads::Threads aonav_warnings)
+  PRIVATE embree assimp::assimp Recast Detour fcl nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads aonav_warnings)

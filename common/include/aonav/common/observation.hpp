@@ -1,0 +1,33 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "aonav/common/action.hpp"
+#include "aonav/common/camera_model.hpp"
+#include "aonav/common/frames.hpp"
+#include "aonav/common/image.hpp"
+
+namespace aonav {
+
+/// One camera of an observation.
+struct ObservationView {
+  ViewDirection direction = ViewDirection::kFront;
+  RgbImage rgb;                      ///< 8-bit RGB (may be empty)
+  DepthImage depth;                  ///< planar z-depth (m); +inf or 0 where nothing was measured
+  Image<std::uint16_t> semantic;     ///< optional object ids (0 = none); empty when unavailable
+  CameraIntrinsics intrinsics;
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();  ///< camera pose, OpenCV axes
+};
+
+/// What the agent perceives at one step: the four views (front, left, back, right) and its pose.
+struct Observation {
+  std::vector<ObservationView> views;
+  AgentPose agent;
+  int step = 0;  ///< low-level actions taken so far in the episode
+};
+
+}  // namespace aonav

@@ -1,0 +1,71 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <memory>
+
+#include "aonav/common/action.hpp"
+#include "aonav/common/observation.hpp"
+#include "aonav/sim/episode.hpp"
+#include "aonav/sim/metrics.hpp"
+#include "aonav/sim/scene.hpp"
+
+namespace aonav::sim {
+
+struct StepResult {
+  Observation observation;
+  bool collided = false;  ///< the navmesh shortened this forward move (Habitat's rule)
+  bool done = false;      ///< STOP was called or the step limit was reached
+};
+
+/// The seam the executive talks to: a simulator, a recorded-frame source or a real robot.
+class Environment {
+ public:
+  virtual ~Environment() = default;
+  virtual Observation reset(const Episode& episode) = 0;
+  virtual StepResult step(Action action) = 0;
+  virtual AgentPose pose() const = 0;
+};
+
+/// Parameters of the simulated agent and its cameras (VLN-CE / AO-Planner defaults).
+struct SimParams {
+  int view_size = 256;                  ///< square views (px), in [16, 2048]; AO-Planner uses 512
+  double hfov = kPi / 2;                ///< (rad), in (0, pi)
+  double camera_height = 1.25;          ///< above the foot point (m), in (0, 3]
+  double forward_step = 0.25;           ///< (m), in (0, 2]
+  double turn_angle = 15.0 * kPi / 180; ///< (rad), in (0, pi/2]
+  bool allow_sliding = true;            ///< Habitat's default
+  int max_steps = 500;                  ///< VLN-CE's low-level action limit, in [1, 100000]
+  bool render_semantic = true;
+
+  /// @throws InvalidArgument naming the bad field ("sim.<field>").
+  void validate() const;
+};
+
+/// Observations of a scene from an agent pose: the four views (front, left, back, right).
+Observation renderObservation(const Scene& scene, const AgentPose& agent, const SimParams& params);
+
+/// The in-process VLN-CE environment: Embree views, navmesh motion with sliding and Habitat's
+/// collision rule. It records the trajectory for metrics. Not thread-safe (one agent).
+class SimEnvironment final : public Environment {
+ public:
+  SimEnvironment(std::shared_ptr<const Scene> scene, const SimParams& params);
+
+  /// Places the agent at the episode's start (snapped to the navmesh).
+  /// @throws InvalidArgument when the start is not near the navmesh.
+  Observation reset(const Episode& episode) override;
+  StepResult step(Action action) override;
+  AgentPose pose() const override { return pose_; }
+
+  const Trajectory& trajectory() const { return trajectory_; }
+  const Scene& scene() const { return *scene_; }
+  const SimParams& params() const { return params_; }
+
+ private:
+  std::shared_ptr<const Scene> scene_;
+  SimParams params_;
+  AgentPose pose_;
+  Trajectory trajectory_;
+  bool done_ = false;
+};
+
+}  // namespace aonav::sim

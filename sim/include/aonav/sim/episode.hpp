@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "aonav/common/frames.hpp"
+
+namespace aonav::sim {
+
+struct EpisodeGoal {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< in W (z up)
+  double radius = 3.0;                                 ///< success radius (m)
+};
+
+/// An R2R-CE episode, converted to W (z up) at the file boundary: Habitat's y-up positions via
+/// yUpToZUp, and its rotation (yaw 0 facing -z, counter-clockwise) to our yaw about +z.
+struct Episode {
+  std::string episode_id;          ///< as text; numeric ids are written back as numbers
+  std::string trajectory_id;
+  std::string scene_id;            ///< "mp3d/{scan}/{scan}.glb", a mesh path, or "builtin:K"
+  AgentPose start;
+  std::vector<EpisodeGoal> goals;
+  Path3 reference_path;
+  std::string instruction;
+  std::vector<int> instruction_tokens;
+  double geodesic_distance = 0.0;  ///< info.geodesic_distance (m)
+  std::string extra_json;          ///< other fields of the episode object, kept verbatim
+};
+
+struct EpisodeSet {
+  std::vector<Episode> episodes;
+  std::string extra_json;  ///< other top-level fields (e.g. instruction_vocab), kept verbatim
+  const Episode* find(const std::string& episode_id) const;
+};
+
+/// Reads an R2R-CE episode file (.json or .json.gz). @throws InvalidArgument naming the file,
+/// the episode index and the field.
+EpisodeSet readEpisodes(const std::string& filename);
+/// Writes .json, or gzip when the name ends in .gz. @throws InvalidArgument when it cannot.
+void writeEpisodes(const EpisodeSet& set, const std::string& filename);
+
+/// One entry of a `{split}_gt.json.gz` file.
+struct GroundTruth {
+  Path3 locations;          ///< dense ground-truth trajectory, W
+  std::vector<int> actions; ///< Habitat action ids
+  int forward_steps = 0;
+};
+
+std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename);
+void writeGroundTruth(const std::map<std::string, GroundTruth>& gt, const std::string& filename);
+
+/// Habitat quaternion [x, y, z, w] (y up) to our yaw about +z, and back (pure yaw).
+double habitatRotationToYaw(const Eigen::Vector4d& xyzw);
+Eigen::Vector4d yawToHabitatRotation(double yaw);
+
+/// Reads a whole file, gunzipping when it is gzip. @throws InvalidArgument naming the file.
+std::string readMaybeGzip(const std::string& filename);
+/// Writes text, gzip-compressed when the name ends in .gz.
+void writeMaybeGzip(const std::string& text, const std::string& filename);
+
+}  // namespace aonav::sim

@@ -1,0 +1,55 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "aonav/common/frames.hpp"
+#include "aonav/sim/episode.hpp"
+
+namespace aonav::sim {
+
+/// What the agent did in one episode.
+struct Trajectory {
+  Path3 positions;             ///< every position after reset and after each action, W
+  bool called_stop = false;    ///< the episode ended with STOP
+  int collisions = 0;          ///< forward moves the navmesh shortened (Habitat's rule)
+  int steps = 0;               ///< low-level actions taken
+};
+
+/// VLN-CE's episode metrics (Krantz et al. 2020; Ilharco et al. 2019 for nDTW/SDTW).
+struct EpisodeMetrics {
+  double navigation_error = 0;  ///< NE: geodesic distance final position -> goal (m)
+  /// SR as VLN-CE's online evaluation: STOP called and NE < goal radius (3 m).
+  double success = 0;
+  /// SR as the offline scripts compute it: NE <= radius, without the STOP check.
+  double success_without_stop = 0;
+  double oracle_success = 0;    ///< OSR: NE < radius at any step
+  double spl = 0;               ///< success * l / max(l, p); l geodesic start->goal, p path length
+  double ndtw = 0;              ///< exp(-DTW(P, R) / (|R| * 3.0)), 3D Euclidean
+  double sdtw = 0;              ///< success * nDTW
+  double path_length = 0;       ///< sum of Euclidean steps (m)
+  double collisions = 0;        ///< count (a mean over episodes when averaged)
+  double collision_rate = 0;    ///< collisions per distinct position (ETPNav / AO-Planner)
+  double steps = 0;             ///< low-level actions (a mean when averaged)
+};
+
+/// Geodesic distance function (e.g. NavMesh::geodesicDistance); +inf when unreachable.
+using GeodesicFn = std::function<double(const Eigen::Vector3d&, const Eigen::Vector3d&)>;
+
+/// Consecutive duplicate positions removed (as nDTW requires).
+Path3 dropRepeats(const Path3& positions);
+/// Dynamic time warping cost with 3D Euclidean point distance.
+double dtw(const Path3& a, const Path3& b);
+
+/// Metrics of one episode. `reference` is the path nDTW compares against (the ground-truth
+/// `locations` when available, else the episode's reference_path).
+EpisodeMetrics computeMetrics(const Episode& episode, const Trajectory& trajectory,
+                              const Path3& reference, const GeodesicFn& geodesic,
+                              double success_distance = 3.0);
+
+/// Means over episodes.
+EpisodeMetrics averageMetrics(const std::vector<EpisodeMetrics>& all);
+
+}  // namespace aonav::sim

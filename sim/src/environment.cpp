@@ -1,0 +1,99 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/sim/environment.hpp"
+
+#include <cmath>
+
+#include "aonav/common/errors.hpp"
+
+namespace aonav::sim {
+
+void SimParams::validate() const {
+  requireParam(view_size >= 16 && view_size <= 2048, "sim.view_size", view_size, "must be in [16, 2048] px");
+  requireParam(hfov > 0 && hfov < kPi, "sim.hfov", hfov, "must be in (0, pi) rad");
+  requireParam(camera_height > 0 && camera_height <= 3, "sim.camera_height", camera_height, "must be in (0, 3] m");
+  requireParam(forward_step > 0 && forward_step <= 2, "sim.forward_step", forward_step, "must be in (0, 2] m");
+  requireParam(turn_angle > 0 && turn_angle <= kPi / 2, "sim.turn_angle", turn_angle, "must be in (0, pi/2] rad");
+  requireParam(max_steps >= 1 && max_steps <= 100000, "sim.max_steps", max_steps, "must be in [1, 100000]");
+}
+
+Observation renderObservation(const Scene& scene, const AgentPose& agent, const SimParams& params) {
+  const CameraIntrinsics k = CameraIntrinsics::fromHfov(params.view_size, params.view_size, params.hfov);
+  std::vector<CameraShot> shots;
+  for (ViewDirection v : kAllViews) {
+    CameraShot shot;
+    shot.camera = CameraModel(k);
+    shot.X_WC = cameraPoseForView(agent, params.camera_height, v);
+    shots.push_back(shot);
+  }
+  std::vector<RenderedView> rendered = scene.renderer().render(shots);
+  Observation obs;
+  obs.agent = agent;
+  for (size_t i = 0; i < rendered.size(); ++i) {
+    ObservationView view;
+    view.direction = kAllViews[i];
+    view.rgb = std::move(rendered[i].rgb);
+    view.depth = std::move(rendered[i].depth);
+    if (params.render_semantic) view.semantic = std::move(rendered[i].semantic);
+    view.intrinsics = k;
+    view.X_WC = shots[i].X_WC;
+    obs.views.push_back(std::move(view));
+  }
+  return obs;
+}
+
+SimEnvironment::SimEnvironment(std::shared_ptr<const Scene> scene, const SimParams& params)
+    : scene_(std::move(scene)), params_(params) {
+  params_.validate();
+  if (!scene_) throw InvalidArgument("scene: null scene given to SimEnvironment");
+}
+
+Observation SimEnvironment::reset(const Episode& episode) {
+  const auto start = scene_->navmesh().snap(episode.start.p_WB, 0.5);
+  if (!start) {
+    throwInvalid("episode " + episode.episode_id + ".start_position", episode.start.p_WB.transpose(),
+                 "not within 0.5 m of the navmesh of " + scene_->id());
+  }
+  pose_.p_WB = *start;
+  pose_.yaw = episode.start.yaw;
+  trajectory_ = Trajectory{};
+  trajectory_.positions.push_back(pose_.p_WB);
+  done_ = false;
+  Observation obs = renderObservation(*scene_, pose_, params_);
+  return obs;
+}
+
+StepResult SimEnvironment::step(Action action) {
+  StepResult result;
+  if (done_) {
+    result.done = true;
+    result.observation = renderObservation(*scene_, pose_, params_);
+    result.observation.step = trajectory_.steps;
+    return result;
+  }
+  ++trajectory_.steps;
+  switch (action) {
+    case Action::kStop:
+      trajectory_.called_stop = true;
+      done_ = true;
+      break;
+    case Action::kTurnLeft: pose_.yaw = wrapToPi(pose_.yaw + params_.turn_angle); break;
+    case Action::kTurnRight: pose_.yaw = wrapToPi(pose_.yaw - params_.turn_angle); break;
+    case Action::kForward: {
+      const Eigen::Vector3d target =
+          pose_.p_WB + params_.forward_step * Eigen::Vector3d(std::cos(pose_.yaw), std::sin(pose_.yaw), 0);
+      const MoveResult move = scene_->navmesh().tryStep(pose_.p_WB, target, params_.allow_sliding);
+      pose_.p_WB = move.position;
+      result.collided = move.collided;
+      if (move.collided) ++trajectory_.collisions;
+      break;
+    }
+  }
+  trajectory_.positions.push_back(pose_.p_WB);
+  if (trajectory_.steps >= params_.max_steps) done_ = true;
+  result.done = done_;
+  result.observation = renderObservation(*scene_, pose_, params_);
+  result.observation.step = trajectory_.steps;
+  return result;
+}
+
+}  // namespace aonav::sim

@@ -1,0 +1,231 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/sim/episode.hpp"
+
+#include <cmath>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <zlib.h>
+
+#include "aonav/common/errors.hpp"
+
+namespace aonav::sim {
+
+using nlohmann::json;
+
+std::string readMaybeGzip(const std::string& filename) {
+  gzFile file = gzopen(filename.c_str(), "rb");  // reads plain files transparently
+  if (file == nullptr) throw InvalidArgument(filename + ": cannot open");
+  std::string text;
+  char buffer[1 << 16];
+  for (;;) {
+    const int n = gzread(file, buffer, sizeof(buffer));
+    if (n < 0) {
+      gzclose(file);
+      throw InvalidArgument(filename + ": corrupt gzip data");
+    }
+    if (n == 0) break;
+    text.append(buffer, static_cast<size_t>(n));
+  }
+  gzclose(file);
+  return text;
+}
+
+void writeMaybeGzip(const std::string& text, const std::string& filename) {
+  const bool gz = filename.size() > 3 && filename.compare(filename.size() - 3, 3, ".gz") == 0;
+  if (gz) {
+    gzFile file = gzopen(filename.c_str(), "wb");
+    if (file == nullptr) throw InvalidArgument(filename + ": cannot write");
+    const int written = gzwrite(file, text.data(), static_cast<unsigned>(text.size()));
+    if (gzclose(file) != Z_OK || written != static_cast<int>(text.size())) {
+      throw InvalidArgument(filename + ": write failed");
+    }
+    return;
+  }
+  std::ofstream out(filename, std::ios::binary);
+  out << text;
+  if (!out) throw InvalidArgument(filename + ": cannot write");
+}
+
+double habitatRotationToYaw(const Eigen::Vector4d& q) {
+  const Eigen::Quaterniond rotation(q[3], q[0], q[1], q[2]);
+  const Eigen::Vector3d forward_h = rotation.normalized() * Eigen::Vector3d(0, 0, -1);
+  const Eigen::Vector3d forward_w = yUpToZUp(forward_h);
+  return std::atan2(forward_w.y(), forward_w.x());
+}
+
+Eigen::Vector4d yawToHabitatRotation(double yaw) {
+  const double theta = wrapToPi(yaw - kPi / 2);  // Habitat heading about +y
+  return {0.0, std::sin(theta / 2), 0.0, std::cos(theta / 2)};
+}
+
+const Episode* EpisodeSet::find(const std::string& episode_id) const {
+  for (const Episode& e : episodes) {
+    if (e.episode_id == episode_id) return &e;
+  }
+  return nullptr;
+}
+
+namespace {
+
+std::string idText(const json& j) { return j.is_string() ? j.get<std::string>() : j.dump(); }
+
+json idJson(const std::string& id) {
+  if (!id.empty() && id.find_first_not_of("0123456789") == std::string::npos && id.size() < 18) {
+    return std::stoll(id);
+  }
+  return id;
+}
+
+Eigen::Vector3d vec3(const json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 3) throw InvalidArgument(where + " = " + j.dump() + ": expected [x, y, z]");
+  Eigen::Vector3d v;
+  for (int k = 0; k < 3; ++k) {
+    if (!j[k].is_number()) throw InvalidArgument(where + " = " + j.dump() + ": not a number");
+    v[k] = j[k].get<double>();
+  }
+  return yUpToZUp(v);
+}
+
+json toJson(const Eigen::Vector3d& w) {
+  const Eigen::Vector3d h = zUpToYUp(w);
+  return {h.x(), h.y(), h.z()};
+}
+
+const json& field(const json& o, const char* name, const std::string& where) {
+  if (!o.contains(name)) throw InvalidArgument(where + ": missing field \"" + name + "\"");
+  return o.at(name);
+}
+
+}  // namespace
+
+EpisodeSet readEpisodes(const std::string& filename) {
+  json doc;
+  try {
+    doc = json::parse(readMaybeGzip(filename));
+  } catch (const json::parse_error& e) {
+    throw InvalidArgument(filename + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object() || !doc.contains("episodes") || !doc["episodes"].is_array()) {
+    throw InvalidArgument(filename + ": expected an object with an \"episodes\" array");
+  }
+  EpisodeSet set;
+  json rest = doc;
+  rest.erase("episodes");
+  if (!rest.empty()) set.extra_json = rest.dump();
+  const json& episodes = doc["episodes"];
+  set.episodes.reserve(episodes.size());
+  for (size_t i = 0; i < episodes.size(); ++i) {
+    const std::string where = filename + ": episodes[" + std::to_string(i) + "]";
+    const json& e = episodes[i];
+    if (!e.is_object()) throw InvalidArgument(where + ": not an object");
+    try {
+      Episode ep;
+      ep.episode_id = idText(field(e, "episode_id", where));
+      if (e.contains("trajectory_id")) ep.trajectory_id = idText(e["trajectory_id"]);
+      ep.scene_id = field(e, "scene_id", where).get<std::string>();
+      ep.start.p_WB = vec3(field(e, "start_position", where), where + ".start_position");
+      const json& rot = field(e, "start_rotation", where);
+      if (!rot.is_array() || rot.size() != 4) {
+        throw InvalidArgument(where + ".start_rotation = " + rot.dump() + ": expected [x, y, z, w]");
+      }
+      ep.start.yaw = habitatRotationToYaw({rot[0].get<double>(), rot[1].get<double>(),
+                                           rot[2].get<double>(), rot[3].get<double>()});
+      if (e.contains("goals")) {
+        for (size_t g = 0; g < e["goals"].size(); ++g) {
+          const json& goal = e["goals"][g];
+          EpisodeGoal eg;
+          eg.position = vec3(field(goal, "position", where), where + ".goals[" + std::to_string(g) + "].position");
+          if (goal.contains("radius") && goal["radius"].is_number()) eg.radius = goal["radius"].get<double>();
+          ep.goals.push_back(eg);
+        }
+      }
+      if (e.contains("reference_path")) {
+        for (size_t p = 0; p < e["reference_path"].size(); ++p) {
+          ep.reference_path.push_back(vec3(e["reference_path"][p], where + ".reference_path[" + std::to_string(p) + "]"));
+        }
+      }
+      if (e.contains("instruction")) {
+        const json& ins = e["instruction"];
+        if (ins.contains("instruction_text")) ep.instruction = ins["instruction_text"].get<std::string>();
+        if (ins.contains("instruction_tokens")) ep.instruction_tokens = ins["instruction_tokens"].get<std::vector<int>>();
+      }
+      if (e.contains("info") && e["info"].contains("geodesic_distance")) {
+        ep.geodesic_distance = e["info"]["geodesic_distance"].get<double>();
+      }
+      json extra = e;
+      for (const char* k : {"episode_id", "trajectory_id", "scene_id", "start_position", "start_rotation",
+                            "goals", "reference_path", "instruction", "info"}) {
+        extra.erase(k);
+      }
+      if (!extra.empty()) ep.extra_json = extra.dump();
+      set.episodes.push_back(std::move(ep));
+    } catch (const json::exception& ex) {
+      throw InvalidArgument(where + ": " + ex.what());
+    }
+  }
+  return set;
+}
+
+void writeEpisodes(const EpisodeSet& set, const std::string& filename) {
+  json doc = set.extra_json.empty() ? json::object() : json::parse(set.extra_json);
+  json episodes = json::array();
+  for (const Episode& ep : set.episodes) {
+    json e = ep.extra_json.empty() ? json::object() : json::parse(ep.extra_json);
+    e["episode_id"] = idJson(ep.episode_id);
+    if (!ep.trajectory_id.empty()) e["trajectory_id"] = idJson(ep.trajectory_id);
+    e["scene_id"] = ep.scene_id;
+    e["start_position"] = toJson(ep.start.p_WB);
+    const Eigen::Vector4d q = yawToHabitatRotation(ep.start.yaw);
+    e["start_rotation"] = {q[0], q[1], q[2], q[3]};
+    e["info"] = {{"geodesic_distance", ep.geodesic_distance}};
+    json goals = json::array();
+    for (const EpisodeGoal& g : ep.goals) goals.push_back({{"position", toJson(g.position)}, {"radius", g.radius}});
+    e["goals"] = goals;
+    json path = json::array();
+    for (const auto& p : ep.reference_path) path.push_back(toJson(p));
+    e["reference_path"] = path;
+    e["instruction"] = {{"instruction_text", ep.instruction}, {"instruction_tokens", ep.instruction_tokens}};
+    episodes.push_back(e);
+  }
+  doc["episodes"] = episodes;
+  writeMaybeGzip(doc.dump(), filename);
+}
+
+std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename) {
+  json doc;
+  try {
+    doc = json::parse(readMaybeGzip(filename));
+  } catch (const json::parse_error& e) {
+    throw InvalidArgument(filename + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object()) throw InvalidArgument(filename + ": expected {episode_id: {...}}");
+  std::map<std::string, GroundTruth> out;
+  for (const auto& [id, entry] : doc.items()) {
+    const std::string where = filename + ": \"" + id + "\"";
+    GroundTruth gt;
+    try {
+      for (size_t i = 0; i < field(entry, "locations", where).size(); ++i) {
+        gt.locations.push_back(vec3(entry["locations"][i], where + ".locations[" + std::to_string(i) + "]"));
+      }
+      if (entry.contains("actions")) gt.actions = entry["actions"].get<std::vector<int>>();
+      if (entry.contains("forward_steps")) gt.forward_steps = entry["forward_steps"].get<int>();
+    } catch (const json::exception& ex) {
+      throw InvalidArgument(where + ": " + ex.what());
+    }
+    out[id] = std::move(gt);
+  }
+  return out;
+}
+
+void writeGroundTruth(const std::map<std::string, GroundTruth>& gt, const std::string& filename) {
+  json doc = json::object();
+  for (const auto& [id, entry] : gt) {
+    json locations = json::array();
+    for (const auto& p : entry.locations) locations.push_back(toJson(p));
+    doc[id] = {{"locations", locations}, {"actions", entry.actions}, {"forward_steps", entry.forward_steps}};
+  }
+  writeMaybeGzip(doc.dump(), filename);
+}
+
+}  // namespace aonav::sim

@@ -1,0 +1,127 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/sim/episode.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "aonav/common/errors.hpp"
+#include "support/shared_data.hpp"
+
+namespace aonav::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(HabitatFrames, YawZeroFacesMinusZAndTurnsCounterClockwise) {
+  // Identity rotation: Habitat forward -z is +y in W (yaw pi/2).
+  EXPECT_NEAR(habitatRotationToYaw({0, 0, 0, 1}), kPi / 2, 1e-12);
+  // +90 deg about Habitat's +y (counter-clockwise seen from above) faces -x: yaw pi.
+  const double s = std::sin(kPi / 4), c = std::cos(kPi / 4);
+  EXPECT_NEAR(std::fabs(habitatRotationToYaw({0, s, 0, c})), kPi, 1e-12);
+  for (double yaw : {-3.0, -1.0, 0.0, 0.5, 2.9}) {
+    EXPECT_NEAR(wrapToPi(habitatRotationToYaw(yawToHabitatRotation(yaw)) - yaw), 0.0, 1e-12);
+  }
+  // Positions: Habitat (x, y_up, z) -> W (x, -z, y).
+  EXPECT_TRUE(yUpToZUp({1, 2, 3}).isApprox(Eigen::Vector3d(1, -3, 2)));
+  EXPECT_TRUE(zUpToYUp(yUpToZUp({1, 2, 3})).isApprox(Eigen::Vector3d(1, 2, 3)));
+}
+
+EpisodeSet sampleSet() {
+  EpisodeSet set;
+  Episode e;
+  e.episode_id = "7";
+  e.trajectory_id = "70";
+  e.scene_id = "mp3d/abc/abc.glb";
+  e.start.p_WB = Eigen::Vector3d(1, 2, 0.1);
+  e.start.yaw = 0.3;
+  e.goals.push_back({Eigen::Vector3d(4, 5, 0.1), 3.0});
+  e.reference_path = {e.start.p_WB, {2, 3, 0.1}, e.goals[0].position};
+  e.instruction = "Walk past the sofa and stop.";
+  e.instruction_tokens = {1, 2, 3};
+  e.geodesic_distance = 4.5;
+  e.extra_json = R"({"custom": [1, 2]})";
+  set.episodes.push_back(e);
+  set.extra_json = R"({"instruction_vocab": {"num_vocab": 3}})";
+  return set;
+}
+
+TEST(EpisodeFile, RoundTripsJsonAndGzipKeepingUnknownFields) {
+  for (const char* name : {"aonav_eps.json", "aonav_eps.json.gz"}) {
+    const std::string file = (fs::temp_directory_path() / name).string();
+    writeEpisodes(sampleSet(), file);
+    const EpisodeSet back = readEpisodes(file);
+    ASSERT_EQ(back.episodes.size(), 1u);
+    const Episode& e = back.episodes[0];
+    EXPECT_EQ(e.episode_id, "7");
+    EXPECT_EQ(e.trajectory_id, "70");
+    EXPECT_TRUE(e.start.p_WB.isApprox(Eigen::Vector3d(1, 2, 0.1)));
+    EXPECT_NEAR(e.start.yaw, 0.3, 1e-9);
+    EXPECT_TRUE(e.goals[0].position.isApprox(Eigen::Vector3d(4, 5, 0.1)));
+    EXPECT_EQ(e.reference_path.size(), 3u);
+    EXPECT_EQ(e.instruction, "Walk past the sofa and stop.");
+    EXPECT_EQ(e.instruction_tokens, (std::vector<int>{1, 2, 3}));
+    EXPECT_DOUBLE_EQ(e.geodesic_distance, 4.5);
+    EXPECT_NE(e.extra_json.find("custom"), std::string::npos);
+    EXPECT_NE(back.extra_json.find("instruction_vocab"), std::string::npos);
+    fs::remove(file);
+  }
+}
+
+TEST(EpisodeFile, MalformedEpisodesNameIndexAndField) {
+  const std::string file = (fs::temp_directory_path() / "aonav_bad_eps.json").string();
+  std::ofstream(file) << R"({"episodes": [{"episode_id": 1, "scene_id": "x", "start_position": [0, 0],
+                             "start_rotation": [0, 0, 0, 1]}]})";
+  try {
+    readEpisodes(file);
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("episodes[0].start_position"), std::string::npos) << what;
+  }
+  std::ofstream(file) << R"({"episodes": [{"episode_id": 1}]})";
+  EXPECT_THROW(readEpisodes(file), InvalidArgument);
+  std::ofstream(file) << "{not json";
+  EXPECT_THROW(readEpisodes(file), InvalidArgument);
+  fs::remove(file);
+  EXPECT_THROW(readEpisodes("/nonexistent/e.json.gz"), InvalidArgument);
+}
+
+TEST(EpisodeFile, ReadsTheRealR2rCeValSeenSplit) {
+  AONAV_REQUIRE_SHARED_DATA(file, "r2r_ce/val_seen/val_seen.json.gz");
+  const EpisodeSet set = readEpisodes(file);
+  ASSERT_EQ(set.episodes.size(), 778u);
+  const Episode* e = set.find("1");
+  ASSERT_NE(e, nullptr);
+  EXPECT_EQ(e->scene_id, "mp3d/s8pcmisQ38h/s8pcmisQ38h.glb");
+  EXPECT_NEAR(e->geodesic_distance, 10.3918, 1e-3);
+  // Habitat start (5.58, -1.63, 2.82) y up -> W (5.58, -2.82, -1.63).
+  EXPECT_TRUE(e->start.p_WB.isApprox(Eigen::Vector3d(5.58285, -2.81789, -1.62656), 1e-4));
+  EXPECT_EQ(e->goals.size(), 1u);
+  EXPECT_DOUBLE_EQ(e->goals[0].radius, 3.0);
+  EXPECT_EQ(e->reference_path.size(), 6u);
+  EXPECT_FALSE(e->instruction.empty());
+  EXPECT_NE(set.extra_json.find("instruction_vocab"), std::string::npos);
+  // The reference path starts at the start position and ends at the goal.
+  EXPECT_TRUE(e->reference_path.front().isApprox(e->start.p_WB, 1e-6));
+  EXPECT_TRUE(e->reference_path.back().isApprox(e->goals[0].position, 1e-6));
+}
+
+TEST(GroundTruthFile, ReadsTheRealValSeenGroundTruth) {
+  AONAV_REQUIRE_SHARED_DATA(file, "r2r_ce/preprocessed_gt/val_seen_gt.json.gz");
+  const auto gt = readGroundTruth(file);
+  EXPECT_EQ(gt.size(), 778u);
+  const GroundTruth& g = gt.begin()->second;
+  EXPECT_GT(g.locations.size(), 5u);
+  EXPECT_EQ(g.actions.back(), 0) << "ends with STOP";
+  const auto forward = std::count(g.actions.begin(), g.actions.end(), 1);
+  EXPECT_EQ(forward, g.forward_steps);
+  // Consecutive forward locations are 0.25 m apart horizontally at most.
+  for (size_t i = 1; i < g.locations.size(); ++i) {
+    EXPECT_LE((g.locations[i] - g.locations[i - 1]).head<2>().norm(), 0.25 + 1e-3);
+  }
+}
+
+}  // namespace
+}  // namespace aonav::sim
