@@ -6,8 +6,9 @@ add_executable(aonav
   demo_scene.cpp
   bench.cpp
   json_output.cpp
+  sim_commands.cpp
 )
 target_include_directories(aonav SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav PRIVATE
   aonav::perception aonav::planning aonav::control aonav::sim
-  nlohmann_json::nlohmann_json CLI11::CLI11 aonav_warnings)
+  nlohmann_json::nlohmann_json CLI11::CLI11 opencv_core opencv_imgproc opencv_imgcodecs aonav_warnings)

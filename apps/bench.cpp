@@ -10,6 +10,7 @@
 #include <octomap/OcTree.h>
 
 #include "commands.hpp"
+#include "aonav/sim/environment.hpp"
 #include "demo_scene.hpp"
 #include "json_output.hpp"
 
@@ -164,6 +165,24 @@ int runBench(const BenchOptions& options) {
     solved += r.status == planning::RepairStatus::kRepaired;
   }
 
+  // Four 256x256 RGB-D views of a generated apartment (Embree, 2 threads).
+  std::vector<double> render_ms;
+  {
+    const auto scene = sim::Scene::load("builtin:1");
+    std::mt19937 pose_rng(options.seed);
+    sim::SimParams sp;
+    sp.view_size = 256;
+    for (int i = 0; i < 30; ++i) {
+      AgentPose agent;
+      agent.p_WB = scene->randomNavigablePoint(pose_rng);
+      agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(pose_rng);
+      const auto t = Clock::now();
+      const Observation obs = sim::renderObservation(*scene, agent, sp);
+      render_ms.push_back(msSince(t));
+    }
+  }
+  const double render_median = median(render_ms);
+
   const double speed_disc = disc / map_ms;
   const double speed_plain = plain_ms / map_ms;
   const double speed_check = sampled_ms / check_ms;
@@ -205,7 +224,8 @@ int runBench(const BenchOptions& options) {
       {"check_sampled_missed", sampled_missed},
       {"repair_p95_ms", percentile(repair_ms, 0.95)},
       {"repair_median_ms", median(repair_ms)},
-      {"repair_solved_fraction", attempted ? static_cast<double>(solved) / attempted : 0.0}};
+      {"repair_solved_fraction", attempted ? static_cast<double>(solved) / attempted : 0.0},
+      {"render_4x256_ms", render_median}};
   std::cout << line.dump() << "\n";
   return 0;
 }

@@ -6,6 +6,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "commands.hpp"
+#include "sim_commands.hpp"
 
 namespace {
 
@@ -111,6 +112,53 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 50));
 
+  auto addSceneOptions = [](CLI::App& cmd, std::string& scene, aonav::sim::MeshLoadParams& load,
+                            bool required) {
+    auto* opt = cmd.add_option("--scene", scene, "scene mesh (PLY, OBJ, glTF/GLB, COLLADA...) or builtin:K");
+    if (required) opt->required();
+    cmd.add_option_function<std::string>(
+        "--up", [&load](const std::string& v) { load.up = aonav::sim::parseUpAxis(v); },
+        "up axis of the mesh file: z (default) or y (Habitat/MP3D GLB)");
+    cmd.add_option("--scale", load.scale, "file units to metres (0.0254 for inches)")->capture_default_str();
+  };
+
+  aonav::apps::RenderOptions render_options;
+  auto* render = app.add_subcommand(
+      "render", "ray-cast a scene: one camera (--intrinsics --pose-file --depth-out) or the four "
+                "views of an observation (--out DIR)");
+  addSceneOptions(*render, render_options.scene, render_options.load, true);
+  render->add_option("--intrinsics", render_options.intrinsics, "one camera: \"fx fy cx cy W H\"");
+  render->add_option("--pose-file", render_options.pose_file,
+                     "one camera: 4x4 camera-to-world (row-major, OpenCV axes) in the file's frame");
+  render->add_option("--depth-out", render_options.depth_out, "one camera: uint16 mm depth PNG (0 = no surface)");
+  render->add_option("--rgb-out", render_options.rgb_out, "one camera: colour PNG");
+  render->add_option("--agent-pose", render_options.agent_pose, "four views: \"x y z yaw\" in W (z up)");
+  render->add_option("--seed", render_options.seed, "four views: random navigable pose from this seed")
+      ->capture_default_str();
+  render->add_option("--out", render_options.out,
+                     "four views: folder for {front,left,back,right}.{rgb,depth,semantic}.png + observation.json");
+  render->add_option("--view-size", render_options.view_size, "four views: width = height (px)")
+      ->capture_default_str();
+
+  aonav::apps::EpisodesOptions episodes_options;
+  auto* episodes = app.add_subcommand(
+      "episodes", "generate R2R-CE episodes for a scene (--out) or summarise a file (--info)");
+  addSceneOptions(*episodes, episodes_options.scene, episodes_options.load, false);
+  episodes->add_option("--n", episodes_options.gen.count, "episodes to generate")->capture_default_str();
+  episodes->add_option("--seed", episodes_options.gen.seed, "sampling seed")->capture_default_str();
+  episodes->add_option("--min-geodesic", episodes_options.gen.min_geodesic, "(m)")->capture_default_str();
+  episodes->add_option("--max-geodesic", episodes_options.gen.max_geodesic, "(m)")->capture_default_str();
+  episodes->add_option("--out", episodes_options.out, "E.json.gz (or .json)");
+  episodes->add_option("--info", episodes_options.info, "summarise an episode file");
+
+  aonav::apps::MetricsOptions metrics_options;
+  auto* metrics = app.add_subcommand(
+      "metrics", "VLN-CE metrics of predictions {episode_id: [{position, heading, stop}, ...]} (Habitat frame)");
+  metrics->add_option("--episodes", metrics_options.episodes, "R2R-CE episode file")->required();
+  metrics->add_option("--pred", metrics_options.predictions, "predictions JSON")->required();
+  metrics->add_option("--gt", metrics_options.ground_truth, "optional {split}_gt.json.gz for nDTW");
+  addSceneOptions(*metrics, metrics_options.scene, metrics_options.load, true);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -129,6 +177,9 @@ int main(int argc, char** argv) {
     if (*actions) return aonav::apps::runActions(actions_options);
     if (*demo) return aonav::apps::runDemo(demo_options);
     if (*bench) return aonav::apps::runBench(bench_options);
+    if (*render) return aonav::apps::runRender(render_options);
+    if (*episodes) return aonav::apps::runEpisodes(episodes_options);
+    if (*metrics) return aonav::apps::runMetrics(metrics_options);
   } catch (const aonav::InvalidArgument& e) {
     std::cerr << "aonav: " << e.what() << "\n";
     return 2;

@@ -3,6 +3,7 @@ add_library(aonav_perception
   src/depth_view.cpp
   src/frame_sequence.cpp
   src/map_io.cpp
+  src/observation_io.cpp
   src/occupancy_map_builder.cpp
   src/top_down_image.cpp
 )
@@ -11,4 +12,4 @@ target_include_directories(aonav_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/i
 target_include_directories(aonav_perception SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav_perception
   PUBLIC aonav::common ${OCTOMAP_LIBRARIES}
-  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads aonav_warnings)
+  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json Threads::Threads aonav_warnings)

@@ -332,7 +332,13 @@ TriangleMesh toMesh(const BoxScene& scene) {
     mesh.addObject(object);
   }
   for (const SceneBox& b : scene.boxes()) {
-    mesh.addBox(b.box.min(), b.box.max(), static_cast<std::uint16_t>(b.object + 1), b.rgb);
+    const auto id = static_cast<std::uint16_t>(b.object + 1);
+    // A ceiling is its underside only: a closed box would give the navmesh a walkable roof.
+    if (b.label == "ceiling") {
+      mesh.addBottomFace(b.box.min(), b.box.max(), id, b.rgb);
+    } else {
+      mesh.addBox(b.box.min(), b.box.max(), id, b.rgb);
+    }
   }
   return mesh;
 }

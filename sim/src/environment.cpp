@@ -53,7 +53,7 @@ Observation SimEnvironment::reset(const Episode& episode) {
     throwInvalid("episode " + episode.episode_id + ".start_position", episode.start.p_WB.transpose(),
                  "not within 0.5 m of the navmesh of " + scene_->id());
   }
-  pose_.p_WB = *start;
+  pose_.p_WB = scene_->onSurface(*start);
   pose_.yaw = episode.start.yaw;
   trajectory_ = Trajectory{};
   trajectory_.positions.push_back(pose_.p_WB);
@@ -82,7 +82,7 @@ StepResult SimEnvironment::step(Action action) {
       const Eigen::Vector3d target =
           pose_.p_WB + params_.forward_step * Eigen::Vector3d(std::cos(pose_.yaw), std::sin(pose_.yaw), 0);
       const MoveResult move = scene_->navmesh().tryStep(pose_.p_WB, target, params_.allow_sliding);
-      pose_.p_WB = move.position;
+      pose_.p_WB = scene_->onSurface(move.position);
       result.collided = move.collided;
       if (move.collided) ++trajectory_.collisions;
       break;

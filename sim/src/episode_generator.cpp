@@ -149,14 +149,14 @@ std::vector<Episode> generateEpisodes(const Scene& scene, const EpisodeGenParams
   const NavMesh& nav = scene.navmesh();
   // The main floor: the lower decile of navigable heights (table and bed tops are islands).
   std::vector<double> heights;
-  for (int i = 0; i < 200; ++i) heights.push_back(nav.randomPoint(rng).z());
+  for (int i = 0; i < 200; ++i) heights.push_back(scene.randomNavigablePoint(rng).z());
   std::sort(heights.begin(), heights.end());
   const double floor_z = heights[heights.size() / 10];
   std::vector<Episode> out;
   std::uniform_real_distribution<double> yaw(-kPi, kPi);
   for (int attempt = 0; attempt < params.max_attempts && static_cast<int>(out.size()) < params.count; ++attempt) {
-    const Eigen::Vector3d start = nav.randomPoint(rng);
-    const Eigen::Vector3d goal = nav.randomPoint(rng);
+    const Eigen::Vector3d start = scene.randomNavigablePoint(rng);
+    const Eigen::Vector3d goal = scene.randomNavigablePoint(rng);
     if (std::fabs(start.z() - floor_z) > 0.3 || std::fabs(goal.z() - floor_z) > 0.3) continue;
     if ((goal - start).norm() < 0.5 * params.min_geodesic) continue;
     const auto path = nav.shortestPath(start, goal);
@@ -171,6 +171,7 @@ std::vector<Episode> generateEpisodes(const Scene& scene, const EpisodeGenParams
     ep.start.yaw = yaw(rng);
     ep.goals.push_back({goal, params.goal_radius});
     ep.reference_path = densify(*path, params.waypoint_spacing);
+    for (auto& p : ep.reference_path) p = scene.onSurface(p);
     ep.geodesic_distance = geodesic;
     ep.instruction = describeRoute(scene, *path);
     out.push_back(std::move(ep));

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <limits>
+#include <algorithm>
 #include <mutex>
 #include <vector>
 
@@ -51,10 +52,72 @@ constexpr int kMaxPolys = 4096;
 
 }  // namespace
 
+constexpr unsigned short kWalkable = 1;
+constexpr unsigned short kMainIsland = 2;
+
 struct NavMesh::Impl {
   dtNavMesh* nav = nullptr;
   dtNavMeshQuery* query = nullptr;
-  dtQueryFilter filter;
+  dtQueryFilter filter;       // every walkable polygon
+  dtQueryFilter main_filter;  // the largest connected island only (random sampling)
+
+  // Flags the polygons of the largest connected island (by area): tops of tables, beds and roofs
+  // are walkable islands that episodes must not start on.
+  void markMainIsland() {
+    std::vector<dtPolyRef> refs;
+    std::vector<double> areas;
+    const dtNavMesh* cnav = nav;
+    for (int t = 0; t < cnav->getMaxTiles(); ++t) {
+      const dtMeshTile* tile = cnav->getTile(t);
+      if (tile == nullptr || tile->header == nullptr) continue;
+      const dtPolyRef base = cnav->getPolyRefBase(tile);
+      for (int i = 0; i < tile->header->polyCount; ++i) {
+        const dtPoly& poly = tile->polys[i];
+        double area = 0;
+        for (int k = 2; k < poly.vertCount; ++k) {
+          const float* a = &tile->verts[poly.verts[0] * 3];
+          const float* b = &tile->verts[poly.verts[k - 1] * 3];
+          const float* c = &tile->verts[poly.verts[k] * 3];
+          area += 0.5 * std::fabs((b[0] - a[0]) * (c[2] - a[2]) - (c[0] - a[0]) * (b[2] - a[2]));
+        }
+        refs.push_back(base | static_cast<dtPolyRef>(i));
+        areas.push_back(area);
+      }
+    }
+    std::vector<int> island(refs.size(), -1);
+    std::vector<double> island_area;
+    auto indexOf = [&](dtPolyRef ref) {
+      return static_cast<size_t>(std::lower_bound(refs.begin(), refs.end(), ref) - refs.begin());
+    };
+    for (size_t seed = 0; seed < refs.size(); ++seed) {
+      if (island[seed] >= 0) continue;
+      const int id = static_cast<int>(island_area.size());
+      island_area.push_back(0.0);
+      std::vector<size_t> stack{seed};
+      island[seed] = id;
+      while (!stack.empty()) {
+        const size_t i = stack.back();
+        stack.pop_back();
+        island_area[static_cast<size_t>(id)] += areas[i];
+        const dtMeshTile* tile = nullptr;
+        const dtPoly* poly = nullptr;
+        cnav->getTileAndPolyByRefUnsafe(refs[i], &tile, &poly);
+        for (unsigned l = poly->firstLink; l != DT_NULL_LINK; l = tile->links[l].next) {
+          const size_t j = indexOf(tile->links[l].ref);
+          if (j < refs.size() && island[j] < 0) {
+            island[j] = id;
+            stack.push_back(j);
+          }
+        }
+      }
+    }
+    const int main = static_cast<int>(std::max_element(island_area.begin(), island_area.end()) - island_area.begin());
+    for (size_t i = 0; i < refs.size(); ++i) {
+      unsigned short flags = 0;
+      nav->getPolyFlags(refs[i], &flags);
+      if (flags & kWalkable && island[i] == main) nav->setPolyFlags(refs[i], flags | kMainIsland);
+    }
+  }
   mutable std::mutex mutex;
 
   ~Impl() {
@@ -139,7 +202,7 @@ NavMesh::NavMesh(const TriangleMesh& mesh, const NavMeshParams& params)
   }
   if (pmesh->npolys == 0) throw InvalidArgument("navmesh: the scene has no walkable surface for this agent");
   for (int i = 0; i < pmesh->npolys; ++i) {
-    pmesh->flags[i] = pmesh->areas[i] == RC_WALKABLE_AREA ? 1 : 0;
+    pmesh->flags[i] = pmesh->areas[i] == RC_WALKABLE_AREA ? kWalkable : 0;
   }
   dtNavMeshCreateParams p{};
   p.verts = pmesh->verts;
@@ -172,8 +235,11 @@ NavMesh::NavMesh(const TriangleMesh& mesh, const NavMeshParams& params)
   }
   impl_->query = dtAllocNavMeshQuery();
   if (dtStatusFailed(impl_->query->init(impl_->nav, 65535))) fail("initialise the Detour query");
-  impl_->filter.setIncludeFlags(1);
+  impl_->filter.setIncludeFlags(kWalkable);
   impl_->filter.setExcludeFlags(0);
+  impl_->markMainIsland();
+  impl_->main_filter.setIncludeFlags(kMainIsland);
+  impl_->main_filter.setExcludeFlags(0);
 }
 
 NavMesh::~NavMesh() = default;
@@ -233,7 +299,7 @@ Eigen::Vector3d NavMesh::randomPoint(std::mt19937& rng) const {
   t_rng = &rng;
   dtPolyRef ref = 0;
   float pt[3];
-  const dtStatus status = impl_->query->findRandomPoint(&impl_->filter, randomUnit, &ref, pt);
+  const dtStatus status = impl_->query->findRandomPoint(&impl_->main_filter, randomUnit, &ref, pt);
   t_rng = nullptr;
   AONAV_DEMAND(!dtStatusFailed(status), "findRandomPoint on a non-empty navmesh");
   return fromRecast(pt);
@@ -270,8 +336,10 @@ MoveResult NavMesh::tryStep(const Eigen::Vector3d& from, const Eigen::Vector3d& 
   float height = out[1];
   if (dtStatusSucceed(impl_->query->getPolyHeight(last, out, &height))) out[1] = height;
   result.position = fromRecast(out);
-  const double wanted = (to - from).squaredNorm();
-  const double got = (result.position - from).squaredNorm();
+  // Horizontal displacements: the agent's z may sit on the true floor, a Recast cell below the
+  // navmesh surface, and that offset must not hide a shortened move.
+  const double wanted = (to - from).head<2>().squaredNorm();
+  const double got = (result.position - from).head<2>().squaredNorm();
   result.collided = got + 1e-5 < wanted;
   return result;
 }

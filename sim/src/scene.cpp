@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/scene.hpp"
 
+#include <cmath>
+
 #include "aonav/common/errors.hpp"
 
 namespace aonav::sim {
@@ -39,6 +41,17 @@ std::shared_ptr<const Scene> Scene::load(const std::string& source, const MeshLo
     if (what.rfind(source, 0) == 0) throw;
     throw InvalidArgument(source + ": " + what);
   }
+}
+
+Eigen::Vector3d Scene::onSurface(const Eigen::Vector3d& p) const {
+  const Eigen::Vector3d from = p + Eigen::Vector3d(0, 0, 0.3);
+  const double t = renderer_->castRay(from, Eigen::Vector3d(0, 0, -1));
+  if (!std::isfinite(t) || t > 0.8) return p;
+  return {p.x(), p.y(), from.z() - t};
+}
+
+Eigen::Vector3d Scene::randomNavigablePoint(std::mt19937& rng) const {
+  return onSurface(navmesh_->randomPoint(rng));
 }
 
 std::string Scene::roomAt(const Eigen::Vector3d& p) const {

@@ -40,6 +40,25 @@ void TriangleMesh::addBox(const Eigen::Vector3d& min, const Eigen::Vector3d& max
   }
 }
 
+void TriangleMesh::addBottomFace(const Eigen::Vector3d& min, const Eigen::Vector3d& max,
+                                 std::uint16_t id, const Rgb& rgb) {
+  const auto base = static_cast<std::uint32_t>(vertices.size());
+  const float z = static_cast<float>(min.z());
+  vertices.emplace_back(static_cast<float>(min.x()), static_cast<float>(min.y()), z);
+  vertices.emplace_back(static_cast<float>(max.x()), static_cast<float>(min.y()), z);
+  vertices.emplace_back(static_cast<float>(max.x()), static_cast<float>(max.y()), z);
+  vertices.emplace_back(static_cast<float>(min.x()), static_cast<float>(max.y()), z);
+  for (int i = 0; i < 4; ++i) colors.push_back(rgb);
+  // Clockwise seen from above = counter-clockwise seen from below: the normal points down.
+  triangles.push_back({base, base + 2, base + 1});
+  triangles.push_back({base, base + 3, base + 2});
+  triangle_object.push_back(id);
+  triangle_object.push_back(id);
+  if (id > 0 && id <= objects.size()) {
+    objects[id - 1].bounds.extend(Eigen::AlignedBox3d(min, Eigen::Vector3d(max.x(), max.y(), min.z())));
+  }
+}
+
 void TriangleMesh::append(const TriangleMesh& other) {
   const auto vertex_base = static_cast<std::uint32_t>(vertices.size());
   const auto object_base = static_cast<std::uint16_t>(objects.size());

@@ -37,4 +37,40 @@ expect 2 "bad pose" -- "$AONAV" actions --path "$WORK/path.json" --pose "1 2"
 expect 2 "unknown subcommand" -- "$AONAV" fly
 expect 2 "missing frames folder" -- "$AONAV" map --frames "$WORK/nothing" --out "$WORK/m.bt"
 [ -e "$WORK/m.bt" ] && { echo "FAIL: a map was written despite the error"; fail=1; }
+# Simulator commands.
+expect 0 "render four views" -- "$AONAV" render --scene builtin:2 --seed 4 --view-size 64 --out "$WORK/obs"
+for v in front left back right; do
+  for k in rgb depth semantic; do
+    [ -s "$WORK/obs/$v.$k.png" ] || { echo "FAIL: render wrote no $v.$k.png"; fail=1; }
+  done
+done
+grep -q '"X_WC"' "$WORK/obs/observation.json" || { echo "FAIL: observation.json lacks poses"; fail=1; }
+printf '1 0 0 1\n0 0 1 1\n0 -1 0 1.2\n0 0 0 1\n' >"$WORK/pose.txt"
+expect 0 "render one camera" -- "$AONAV" render --scene builtin:2 --intrinsics "32 32 31.5 23.5 64 48" \
+  --pose-file "$WORK/pose.txt" --depth-out "$WORK/d.png" --rgb-out "$WORK/c.png"
+[ -s "$WORK/d.png" ] && [ -s "$WORK/c.png" ] || { echo "FAIL: one-camera render wrote nothing"; fail=1; }
+expect 2 "render with half the one-camera options" -- "$AONAV" render --scene builtin:2 --intrinsics "1 2 3 4 5 6"
+expect 2 "render bad intrinsics" -- "$AONAV" render --scene builtin:2 --intrinsics "a b c d e f" \
+  --pose-file "$WORK/pose.txt" --depth-out "$WORK/x.png"
+grep -q 'intrinsics' "$WORK/err" || { echo "FAIL: error does not name --intrinsics"; fail=1; }
+expect 2 "render missing scene file" -- "$AONAV" render --scene "$WORK/none.glb" --out "$WORK/o2"
+grep -q 'none.glb' "$WORK/err" || { echo "FAIL: error does not name the scene"; fail=1; }
+expect 0 "generate episodes" -- "$AONAV" episodes --scene builtin:2 --n 3 --seed 1 --out "$WORK/e.json.gz"
+expect 0 "episode info" -- "$AONAV" episodes --info "$WORK/e.json.gz"
+grep -q '"episodes": 3' "$WORK/out" || { echo "FAIL: info does not count 3 episodes"; fail=1; }
+# Predictions in Habitat's frame (y up): stand still at the start of episode 1 and stop.
+python3 - "$WORK" <<'PY' || fail=1
+import gzip, json, sys
+work = sys.argv[1]
+eps = json.load(gzip.open(work + "/e.json.gz"))["episodes"]
+e = eps[0]
+pred = {str(e["episode_id"]): [{"position": e["start_position"], "heading": 0.0, "stop": False},
+                               {"position": e["goals"][0]["position"], "heading": 0.0, "stop": True}]}
+json.dump(pred, open(work + "/pred.json", "w"))
+PY
+expect 0 "metrics" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/pred.json" --scene builtin:2
+grep -q '"sr": 1.0' "$WORK/out" || { echo "FAIL: teleporting to the goal and stopping is not a success"; cat "$WORK/out"; fail=1; }
+echo '{"999": [{"position": [0, 0, 0], "stop": true}]}' >"$WORK/badpred.json"
+expect 2 "metrics for an unknown episode" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/badpred.json" --scene builtin:2
+grep -q '999' "$WORK/err" || { echo "FAIL: error does not name episode 999"; fail=1; }
 exit $fail

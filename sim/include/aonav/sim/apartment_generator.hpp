@@ -44,7 +44,8 @@ struct Apartment {
 /// at z = 0; x and y start at 0.
 Apartment generateApartment(const ApartmentParams& params);
 
-/// Triangulates a box scene: one semantic object per BoxObject.
+/// Triangulates a box scene: one semantic object per BoxObject; ceilings keep only their
+/// downward face.
 TriangleMesh toMesh(const BoxScene& scene);
 
 }  // namespace aonav::sim

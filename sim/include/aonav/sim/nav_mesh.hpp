@@ -12,14 +12,16 @@
 
 namespace aonav::sim {
 
-/// Recast parameters; the defaults are Habitat-sim's NavMeshSettings for the VLN-CE agent.
+/// Recast parameters; the defaults are Habitat-sim's NavMeshSettings for the VLN-CE agent except
+/// the finer cell height.
 struct NavMeshParams {
   double agent_radius = 0.1;         ///< (m), in (0, 2]
   double agent_height = 1.5;         ///< (m), in (0, 5]
   double agent_max_climb = 0.2;      ///< (m), in [0, 2]
   double agent_max_slope_deg = 45.0; ///< (deg), in [0, 90)
   double cell_size = 0.05;           ///< voxel width (m), in [0.01, 1]
-  double cell_height = 0.2;          ///< voxel height (m), in [0.01, 1]
+  double cell_height = 0.05;         ///< voxel height (m), in [0.01, 1]; Habitat uses 0.2, which
+                                     ///< puts the agent up to 0.2 m off the true floor
   double region_min_size = 20;       ///< cells (side of the smallest region kept)
   double region_merge_size = 20;
   double edge_max_len = 12;          ///< (m)
@@ -60,11 +62,12 @@ class NavMesh {
   double geodesicDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
   /// Shortest path corners from a to b (both snapped), or nullopt when unreachable.
   std::optional<Path3> shortestPath(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
-  /// A uniformly random navigable point (area-weighted, Detour's findRandomPoint).
+  /// A uniformly random navigable point (area-weighted, Detour's findRandomPoint) on the largest
+  /// connected island, so never on a table top, a bed or the roof.
   Eigen::Vector3d randomPoint(std::mt19937& rng) const;
   /// Moves from `from` towards `to` along the navmesh. With sliding (Habitat's default) the
   /// agent slides along walls; without, it stops at the contact point. `collided` follows
-  /// Habitat: |after - from|^2 + 1e-5 < |to - from|^2.
+  /// Habitat: |after - from|^2 + 1e-5 < |to - from|^2 (horizontal displacements).
   MoveResult tryStep(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
                      bool allow_sliding = true) const;
 

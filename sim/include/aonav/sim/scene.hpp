@@ -35,6 +35,12 @@ class Scene {
   const Apartment* apartment() const { return apartment_ ? &*apartment_ : nullptr; }
   /// True when object categories are semantic labels (generated scenes), not mesh names.
   bool labelled() const { return apartment_.has_value(); }
+  /// p with z moved onto the mesh surface below it (searched from 0.3 m above to 0.5 m below).
+  /// Recast quantises heights to its cell height; the executive and the safety layer need the true
+  /// floor. Returns p unchanged when no surface is found.
+  Eigen::Vector3d onSurface(const Eigen::Vector3d& p) const;
+  /// A random point of the navmesh's main island, on the surface.
+  Eigen::Vector3d randomNavigablePoint(std::mt19937& rng) const;
   /// Name of the room containing p ("kitchen"), or empty.
   std::string roomAt(const Eigen::Vector3d& p) const;
 

@@ -35,6 +35,10 @@ struct TriangleMesh {
   /// Adds the 12 triangles of an axis-aligned box belonging to object `id`.
   void addBox(const Eigen::Vector3d& min, const Eigen::Vector3d& max, std::uint16_t id,
               const Rgb& rgb);
+  /// Adds only the downward-facing bottom face of a box (a ceiling: seen from below, never walkable
+  /// from above).
+  void addBottomFace(const Eigen::Vector3d& min, const Eigen::Vector3d& max, std::uint16_t id,
+                     const Rgb& rgb);
   /// Appends another mesh, renumbering its objects.
   void append(const TriangleMesh& other);
   Eigen::AlignedBox3d bounds() const;

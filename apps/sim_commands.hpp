@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <string>
+
+#include "aonav/sim/environment.hpp"
+#include "aonav/sim/episode_generator.hpp"
+#include "aonav/sim/mesh_loader.hpp"
+
+namespace aonav::apps {
+
+struct RenderOptions {
+  std::string scene;
+  sim::MeshLoadParams load;
+  // One camera:
+  std::string intrinsics;  ///< "fx fy cx cy W H"
+  std::string pose_file;   ///< 4x4 camera-to-world in the scene file's frame
+  std::string depth_out;
+  std::string rgb_out;
+  // Four views:
+  std::string agent_pose;  ///< "x y z yaw" in W
+  unsigned seed = 1;
+  std::string out;
+  int view_size = 512;
+};
+
+struct EpisodesOptions {
+  std::string scene;
+  sim::MeshLoadParams load;
+  sim::EpisodeGenParams gen;
+  std::string out;
+  std::string info;
+};
+
+struct MetricsOptions {
+  std::string episodes;
+  std::string predictions;
+  std::string scene;
+  std::string ground_truth;
+  sim::MeshLoadParams load;
+};
+
+int runRender(const RenderOptions& options);
+int runEpisodes(const EpisodesOptions& options);
+int runMetrics(const MetricsOptions& options);
+
+/// Parses "a b c ..." into exactly `count` numbers. @throws InvalidArgument naming `field`.
+std::vector<double> parseNumbers(const std::string& text, size_t count, const std::string& field);
+
+}  // namespace aonav::apps
