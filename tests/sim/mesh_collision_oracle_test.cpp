@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/mesh_collision_oracle.hpp"
 
+#include <filesystem>
+#include <fstream>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -86,6 +88,52 @@ TEST(MeshLoader, MissingOrBadFilesAreNamedErrors) {
   bad.scale = 0;
   EXPECT_THROW(bad.validate(), InvalidArgument);
   EXPECT_THROW(parseUpAxis("x"), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::sim
+
+namespace aonav::sim {
+namespace {
+
+// A y-up PLY (as Habitat/MP3D scenes are) with vertex colours: a red 2 x 1 x 4 block whose
+// height (file y) is 1 m.
+std::string writeYUpPly() {
+  const std::string file = (std::filesystem::temp_directory_path() / "aonav_block.ply").string();
+  std::ofstream out(file);
+  out << "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
+         "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face 12\n"
+         "property list uchar int vertex_indices\nend_header\n";
+  for (int i = 0; i < 8; ++i) {
+    out << (i & 1 ? 2 : 0) << " " << (i & 2 ? 1 : 0) << " " << (i & 4 ? 4 : 0) << " 255 0 0\n";
+  }
+  const int faces[12][3] = {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
+                            {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
+  for (const auto& f : faces) out << "3 " << f[0] << " " << f[1] << " " << f[2] << "\n";
+  return file;
+}
+
+TEST(MeshLoader, YUpFilesTurnIntoZUpWithVertexColoursAndScale) {
+  const std::string file = writeYUpPly();
+  MeshLoadParams params;
+  params.up = UpAxis::kY;
+  params.scale = 0.5;
+  const TriangleMesh mesh = loadMesh(file, params);
+  EXPECT_EQ(mesh.triangles.size(), 12u);
+  const Eigen::AlignedBox3d box = mesh.bounds();
+  // File (x, y_up, z) -> W (x, -z, y), then scaled by 0.5.
+  EXPECT_TRUE(box.min().isApprox(Eigen::Vector3d(0, -2, 0), 1e-6)) << box.min().transpose();
+  EXPECT_TRUE(box.max().isApprox(Eigen::Vector3d(1, 0, 0.5), 1e-6)) << box.max().transpose();
+  for (const auto& c : mesh.colors) EXPECT_EQ(c, (Rgb{255, 0, 0}));
+  // Faces stay counter-clockwise from outside after the rotation: the top's normal points up.
+  int up = 0;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3f n = (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+    const Eigen::Vector3f centre = (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3;
+    if (centre.z() > 0.49f) up += n.z() > 0;
+  }
+  EXPECT_EQ(up, 2);
+  std::filesystem::remove(file);
 }
 
 }  // namespace
