@@ -170,6 +170,8 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  // Reproducible repairs: the same inputs give the same detours run after run.
+  aonav::planning::setPlannerSeed(1);
   try {
     if (*map) return aonav::apps::runMap(map_options);
     if (*check) return aonav::apps::runCheck(check_options);

@@ -12,6 +12,7 @@
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
 
 #include "aonav/common/errors.hpp"
 
@@ -45,6 +46,14 @@ void RepairParams::validate() const {
                "repair.goal_search_radius", goal_search_radius, "must be in [0, 5] m");
   requireParam(std::isfinite(range) && range >= 0.0 && range <= 10.0, "repair.range", range,
                "must be in [0, 10] m (0 = OMPL default)");
+}
+
+void setPlannerSeed(unsigned seed) {
+  static std::once_flag once;
+  std::call_once(once, [seed] {
+    ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
+    ompl::RNG::setSeed(seed == 0 ? 1u : seed);
+  });
 }
 
 namespace {

@@ -23,6 +23,10 @@ expect 0 "check of a colliding path still exits 0" -- "$AONAV" check --map "$MAP
 grep -q '"collision_free"' "$WORK/out" || { echo "FAIL: check printed no verdict"; fail=1; }
 expect 0 "repair" -- "$AONAV" repair --map "$MAP" --path "$WORK/path.json"
 grep -q '"status"' "$WORK/out" || { echo "FAIL: repair printed no status"; fail=1; }
+"$AONAV" repair --map "$MAP" --path "$WORK/path.json" >"$WORK/r1.json" 2>/dev/null
+"$AONAV" repair --map "$MAP" --path "$WORK/path.json" >"$WORK/r2.json" 2>/dev/null
+python3 -c "import json,sys; a,b=(json.load(open(f))['points'] for f in sys.argv[1:]); sys.exit(a!=b)" \
+  "$WORK/r1.json" "$WORK/r2.json" && echo "ok: repair is reproducible" || { echo "FAIL: two repairs differ"; fail=1; }
 expect 0 "actions" -- "$AONAV" actions --path "$WORK/path.json" --pose "1 2 0 0" --stop
 grep -q 'STOP' "$WORK/out" || { echo "FAIL: actions lack STOP"; fail=1; }
 echo '{"points": [[1, 2]]}' >"$WORK/bad.json"

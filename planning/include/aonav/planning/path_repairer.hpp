@@ -58,6 +58,11 @@ struct RepairResult {
   std::string message;                   ///< human-readable reason when failed
 };
 
+/// Seeds OMPL's random generators for reproducible repairs. OMPL accepts this once per process and
+/// only before its first plan; call it at program start. Repairs are then repeatable for the same
+/// inputs in the same order (single-threaded).
+void setPlannerSeed(unsigned seed);
+
 /// Turns a path with failing segments into a safe one. A seam.
 class PathRepairer {
  public:
