@@ -8,6 +8,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/path_io.hpp"
+#include "aonav/common/text.hpp"
 #include "aonav/perception/frame_sequence.hpp"
 #include "aonav/perception/map_io.hpp"
 #include "json_output.hpp"
@@ -59,15 +60,10 @@ int runRepair(const CheckOptions& options) {
 
 int runActions(const ActionsOptions& options) {
   const Path3 path = readPathFile(options.path);
-  std::istringstream in(options.pose);
+  const std::vector<double> p = parseNumbers(options.pose, "--pose \"x y z yaw\"", 4);
   AgentPose pose;
-  double x, y, z, yaw;
-  std::string rest;
-  if (!(in >> x >> y >> z >> yaw) || (in >> rest)) {
-    throwInvalid("--pose", "\"" + options.pose + "\"", "expected four numbers \"x y z yaw\"");
-  }
-  pose.p_WB = Eigen::Vector3d(x, y, z);
-  pose.yaw = yaw;
+  pose.p_WB = Eigen::Vector3d(p[0], p[1], p[2]);
+  pose.yaw = p[3];
   const control::RotateThenForwardController controller(options.controller);
   nlohmann::json out = toJson(controller.plan(path, pose));
   out["mode"] = control::toString(options.controller.mode);

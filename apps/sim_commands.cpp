@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 #include "aonav/perception/frame_sequence.hpp"
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/sim/metrics.hpp"
@@ -21,25 +22,6 @@
 namespace aonav::apps {
 
 using nlohmann::json;
-
-std::vector<double> parseNumbers(const std::string& text, size_t count, const std::string& field) {
-  std::istringstream in(text);
-  std::vector<double> values;
-  std::string token;
-  while (in >> token) {
-    try {
-      size_t used = 0;
-      values.push_back(std::stod(token, &used));
-      if (used != token.size()) throw std::invalid_argument(token);
-    } catch (const std::exception&) {
-      throwInvalid(field, "\"" + text + "\"", "\"" + token + "\" is not a number");
-    }
-  }
-  if (values.size() != count) {
-    throwInvalid(field, "\"" + text + "\"", "expected " + std::to_string(count) + " numbers");
-  }
-  return values;
-}
 
 namespace {
 
@@ -66,7 +48,7 @@ int runRender(const RenderOptions& o) {
     if (!o.out.empty() || !o.agent_pose.empty()) {
       throw InvalidArgument("render: --out/--agent-pose (four views) cannot be combined with --intrinsics");
     }
-    const auto k = parseNumbers(o.intrinsics, 6, "--intrinsics");
+    const auto k = parseNumbers(o.intrinsics, "--intrinsics", 6);
     CameraIntrinsics intrinsics;
     intrinsics.fx = k[0];
     intrinsics.fy = k[1];
@@ -100,7 +82,7 @@ int runRender(const RenderOptions& o) {
   const auto scene = loadScene(o.scene, o.load);
   AgentPose agent;
   if (!o.agent_pose.empty()) {
-    const auto p = parseNumbers(o.agent_pose, 4, "--agent-pose");
+    const auto p = parseNumbers(o.agent_pose, "--agent-pose", 4);
     agent.p_WB = Eigen::Vector3d(p[0], p[1], p[2]);
     agent.yaw = p[3];
   } else {

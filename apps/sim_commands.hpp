@@ -44,7 +44,4 @@ int runRender(const RenderOptions& options);
 int runEpisodes(const EpisodesOptions& options);
 int runMetrics(const MetricsOptions& options);
 
-/// Parses "a b c ..." into exactly `count` numbers. @throws InvalidArgument naming `field`.
-std::vector<double> parseNumbers(const std::string& text, size_t count, const std::string& field);
-
 }  // namespace aonav::apps

@@ -3,6 +3,7 @@ add_library(aonav_common
   src/camera_model.cpp
   src/geometry.cpp
   src/path_io.cpp
+  src/text.cpp
   src/thread_pool.cpp
 )
 add_library(aonav::common ALIAS aonav_common)

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 
 namespace aonav::perception {
 
@@ -19,22 +20,9 @@ namespace {
 std::vector<double> readNumbers(const std::string& filename, size_t expected) {
   std::ifstream in(filename);
   if (!in) throw InvalidArgument(filename + ": cannot open");
-  std::vector<double> values;
-  std::string token;
-  while (in >> token) {
-    try {
-      size_t used = 0;
-      values.push_back(std::stod(token, &used));
-      if (used != token.size()) throw std::invalid_argument(token);
-    } catch (const std::exception&) {
-      throw InvalidArgument(filename + ": \"" + token + "\" is not a number");
-    }
-  }
-  if (values.size() != expected) {
-    throw InvalidArgument(filename + ": expected " + std::to_string(expected) + " numbers, found " +
-                          std::to_string(values.size()));
-  }
-  return values;
+  std::stringstream text;
+  text << in.rdbuf();
+  return parseNumbers(text.str(), filename, expected);
 }
 }  // namespace
 
