@@ -57,6 +57,7 @@ find_package(CLI11 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus segmentation)
 
 # Where tests look for the read-only real data (skipped when absent).
 set(AONAV_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Directory of the optional real data sets")

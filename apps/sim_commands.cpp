@@ -15,6 +15,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
+#include "aonav/perception/annotation.hpp"
 #include "aonav/perception/frame_sequence.hpp"
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/sim/metrics.hpp"
@@ -25,12 +26,6 @@ using nlohmann::json;
 
 namespace {
 
-void writeRgbPng(const RgbImage& image, const std::string& file) {
-  cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
-  cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  if (!cv::imwrite(file, bgr)) throw InvalidArgument(file + ": cannot write PNG");
-}
 
 std::shared_ptr<const sim::Scene> loadScene(const std::string& source, const sim::MeshLoadParams& load) {
   if (source.empty()) throw InvalidArgument("--scene: required (a mesh file or builtin:K)");
@@ -69,7 +64,7 @@ int runRender(const RenderOptions& o) {
     shot.X_WC.translation() = T * X_file_C.translation();
     const sim::RenderedView view = scene->renderer().render(shot);
     perception::writeDepthPng(view.depth, o.depth_out, 0.001);
-    if (!o.rgb_out.empty()) writeRgbPng(view.rgb, o.rgb_out);
+    if (!o.rgb_out.empty()) perception::writeRgbPng(view.rgb, o.rgb_out);
     size_t hit = 0;
     for (float d : view.depth.data) hit += std::isfinite(d);
     std::cout << json{{"depth", o.depth_out}, {"rgb", o.rgb_out}, {"pixels_with_surface", hit},

@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/perception/annotation.hpp"
 #include "aonav/perception/frame_sequence.hpp"
 
 namespace aonav::perception {
@@ -46,12 +47,7 @@ void writeObservation(const Observation& obs, const std::string& directory) {
     v["X_WC"] = pose;
     if (!view.rgb.empty()) {
       const std::string file = name + ".rgb.png";
-      cv::Mat rgb(view.rgb.height, view.rgb.width, CV_8UC3, const_cast<std::uint8_t*>(view.rgb.data.data()));
-      cv::Mat bgr;
-      cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-      if (!cv::imwrite((fs::path(directory) / file).string(), bgr)) {
-        throw InvalidArgument((fs::path(directory) / file).string() + ": cannot write PNG");
-      }
+      writeRgbPng(view.rgb, (fs::path(directory) / file).string());
       v["rgb"] = file;
     }
     if (!view.depth.empty()) {

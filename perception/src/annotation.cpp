@@ -1,0 +1,90 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/perception/annotation.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "aonav/common/errors.hpp"
+
+namespace aonav::perception {
+
+namespace {
+cv::Mat toMat(const RgbImage& rgb) {
+  if (!rgb.consistent() || rgb.channels != 3) throw InvalidArgument("annotation: expected an RGB image");
+  return cv::Mat(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.data.data())).clone();
+}
+RgbImage fromMat(const cv::Mat& m) {
+  RgbImage out(m.cols, m.rows, 3, 0);
+  std::copy(m.data, m.data + out.data.size(), out.data.begin());
+  return out;
+}
+cv::Point toPoint(const Eigen::Vector2d& p) {
+  return {static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y()))};
+}
+}  // namespace
+
+RgbImage drawMarkers(const RgbImage& rgb, const ViewMarkers& markers) {
+  cv::Mat image = toMat(rgb);
+  // Sizes follow the image: about 11 px radius at 512 px, never below 7 px.
+  const double scale = image.cols / 512.0;
+  const int radius = std::max(7, static_cast<int>(std::lround(11 * scale)));
+  const double font = std::max(0.3, 0.45 * scale);
+  const int thickness = std::max(1, static_cast<int>(std::lround(1.4 * scale)));
+  for (const Marker& m : markers.markers) {
+    if (m.id == 0) continue;
+    const cv::Point c = toPoint(m.pixel);
+    cv::circle(image, c, radius, cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_AA);
+    cv::circle(image, c, radius, cv::Scalar(0, 0, 0), std::max(1, thickness / 2), cv::LINE_AA);
+    const std::string text = std::to_string(m.id);
+    int baseline = 0;
+    const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, font, thickness, &baseline);
+    cv::putText(image, text, c + cv::Point(-size.width / 2, size.height / 2), cv::FONT_HERSHEY_SIMPLEX, font,
+                cv::Scalar(0, 0, 0), thickness, cv::LINE_AA);
+  }
+  return fromMat(image);
+}
+
+RgbImage drawCandidates(const RgbImage& rgb, const std::vector<CandidateDrawing>& candidates) {
+  static const cv::Scalar kColours[] = {{230, 25, 75},  {60, 180, 75},  {0, 130, 200}, {245, 130, 48},
+                                        {145, 30, 180}, {70, 240, 240}, {240, 50, 230}, {210, 245, 60}};
+  cv::Mat image = toMat(rgb);
+  const double scale = image.cols / 512.0;
+  const int thickness = std::max(2, static_cast<int>(std::lround(3 * scale)));
+  const double font = std::max(0.4, 0.6 * scale);
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    const CandidateDrawing& c = candidates[i];
+    if (c.pixels.empty()) continue;
+    const cv::Scalar colour = kColours[i % 8];
+    for (size_t k = 1; k < c.pixels.size(); ++k) {
+      cv::line(image, toPoint(c.pixels[k - 1]), toPoint(c.pixels[k]), colour, thickness, cv::LINE_AA);
+    }
+    const cv::Point end = toPoint(c.pixels.back());
+    const std::string text = std::to_string(c.id);
+    int baseline = 0;
+    const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, font, thickness, &baseline);
+    const cv::Rect box(end.x - size.width / 2 - 4, end.y - size.height - 8, size.width + 8, size.height + 8);
+    cv::rectangle(image, box, colour, cv::FILLED);
+    cv::putText(image, text, {box.x + 4, box.y + size.height + 4}, cv::FONT_HERSHEY_SIMPLEX, font,
+                cv::Scalar(255, 255, 255), std::max(1, thickness - 1), cv::LINE_AA);
+  }
+  return fromMat(image);
+}
+
+std::string encodePng(const RgbImage& rgb) {
+  cv::Mat bgr;
+  cv::cvtColor(toMat(rgb), bgr, cv::COLOR_RGB2BGR);
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(".png", bgr, bytes)) throw InvalidArgument("annotation: PNG encoding failed");
+  return std::string(bytes.begin(), bytes.end());
+}
+
+void writeRgbPng(const RgbImage& rgb, const std::string& filename) {
+  cv::Mat bgr;
+  cv::cvtColor(toMat(rgb), bgr, cv::COLOR_RGB2BGR);
+  if (!cv::imwrite(filename, bgr)) throw InvalidArgument(filename + ": cannot write PNG");
+}
+
+}  // namespace aonav::perception

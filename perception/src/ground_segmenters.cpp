@@ -1,0 +1,127 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/perception/ground_segmenters.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <pcl/ModelCoefficients.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include "aonav/common/errors.hpp"
+
+namespace aonav::perception {
+
+void GeometricGroundParams::validate() const {
+  requireParam(height_tolerance > 0 && height_tolerance <= 1, "affordance.height_tolerance", height_tolerance, "must be in (0, 1] m");
+  requireParam(floor_search > 0 && floor_search <= 1, "affordance.floor_search", floor_search, "must be in (0, 1] m");
+  requireParam(max_slope_deg > 0 && max_slope_deg <= 60, "affordance.max_slope_deg", max_slope_deg, "must be in (0, 60] deg");
+  requireParam(max_range > 0, "affordance.max_range", max_range, "must be > 0 m");
+  requireParam(normal_step_px >= 1 && normal_step_px <= 16, "affordance.normal_step_px", normal_step_px, "must be in [1, 16]");
+}
+
+GeometricGroundSegmenter::GeometricGroundSegmenter(const GeometricGroundParams& params) : params_(params) {
+  params_.validate();
+}
+
+Expected<GroundMask> GeometricGroundSegmenter::segment(const ObservationView& view, const AgentPose& agent) const {
+  const DepthImage& depth = view.depth;
+  if (!depth.consistent() || depth.width != view.intrinsics.width || depth.height != view.intrinsics.height) {
+    return Error{"no_depth", std::string("view ") + viewName(view.direction) + " has no depth matching its intrinsics"};
+  }
+  const CameraModel camera(view.intrinsics);
+  const int W = depth.width, H = depth.height;
+  std::vector<Eigen::Vector3d> points(static_cast<size_t>(W) * H, Eigen::Vector3d::Constant(std::nan("")));
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const float d = depth.at(u, v);
+      if (!std::isfinite(d) || d <= 0.0f) continue;
+      const Eigen::Vector3d p_C = camera.unproject(u, v, d);
+      if (p_C.norm() > params_.max_range) continue;
+      points[static_cast<size_t>(v) * W + u] = view.X_WC * p_C;
+    }
+  }
+  // Fit the floor plane to points near the foot height.
+  const double floor_z = agent.p_WB.z();
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  for (size_t i = 0; i < points.size(); i += 3) {
+    const Eigen::Vector3d& p = points[i];
+    if (p.allFinite() && std::fabs(p.z() - floor_z) < params_.floor_search) {
+      cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
+    }
+  }
+  Eigen::Vector4d plane(0, 0, 1, -floor_z);  // z = floor_z unless the fit says otherwise
+  if (cloud->size() >= 30) {
+    pcl::SACSegmentation<pcl::PointXYZ> sac;
+    sac.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
+    sac.setMethodType(pcl::SAC_RANSAC);
+    sac.setAxis(Eigen::Vector3f::UnitZ());
+    sac.setEpsAngle(10.0 * kPi / 180.0);
+    sac.setDistanceThreshold(0.5 * params_.height_tolerance);
+    sac.setMaxIterations(200);
+    sac.setInputCloud(cloud);
+    pcl::ModelCoefficients coefficients;
+    pcl::PointIndices inliers;
+    sac.segment(inliers, coefficients);
+    if (inliers.indices.size() >= 30 && coefficients.values.size() == 4) {
+      Eigen::Vector4d fitted(coefficients.values[0], coefficients.values[1], coefficients.values[2], coefficients.values[3]);
+      if (fitted.z() < 0) fitted = -fitted;
+      fitted /= fitted.head<3>().norm();
+      plane = fitted;
+    }
+  }
+  const double min_up = std::cos(params_.max_slope_deg * kPi / 180.0);
+  const int k = params_.normal_step_px;
+  GroundMask mask(W, H, 1, 0);
+  auto at = [&](int u, int v) -> const Eigen::Vector3d& { return points[static_cast<size_t>(v) * W + u]; };
+  // The tangent along one image axis from whichever neighbour (ahead or behind) lies on the same
+  // surface, so that occlusion edges and image borders do not lose ground pixels.
+  auto tangent = [&](int u, int v, int du, int dv, Eigen::Vector3d& t) {
+    const Eigen::Vector3d& p = at(u, v);
+    double best = std::numeric_limits<double>::infinity();
+    for (int s : {1, -1}) {
+      const int uu = u + s * du, vv = v + s * dv;
+      if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+      const Eigen::Vector3d& q = at(uu, vv);
+      if (!q.allFinite()) continue;
+      const double d = (q - p).norm();
+      if (d < best) {
+        best = d;
+        t = s * (q - p);
+      }
+    }
+    return std::isfinite(best);
+  };
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const Eigen::Vector3d& p = at(u, v);
+      if (!p.allFinite()) continue;
+      if (std::fabs(plane.head<3>().dot(p) + plane[3]) > params_.height_tolerance) continue;
+      Eigen::Vector3d tu = Eigen::Vector3d::Zero(), tv = Eigen::Vector3d::Zero();
+      if (!tangent(u, v, k, 0, tu) || !tangent(u, v, 0, k, tv)) continue;
+      Eigen::Vector3d n = tu.cross(tv);
+      if (n.norm() < 1e-12) continue;
+      n.normalize();
+      if (std::fabs(n.z()) < min_up) continue;
+      mask.at(u, v) = 255;
+    }
+  }
+  return mask;
+}
+
+SemanticGroundSegmenter::SemanticGroundSegmenter(std::set<std::uint16_t> floor_ids) : floor_ids_(std::move(floor_ids)) {}
+
+Expected<GroundMask> SemanticGroundSegmenter::segment(const ObservationView& view, const AgentPose&) const {
+  if (view.semantic.empty()) {
+    return Error{"no_semantics", std::string("view ") + viewName(view.direction) + " carries no semantic ids"};
+  }
+  GroundMask mask(view.semantic.width, view.semantic.height, 1, 0);
+  for (size_t i = 0; i < view.semantic.data.size(); ++i) {
+    if (floor_ids_.count(view.semantic.data[i])) mask.data[i] = 255;
+  }
+  return mask;
+}
+
+}  // namespace aonav::perception
