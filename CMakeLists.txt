@@ -57,6 +57,10 @@ find_package(CLI11 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(CURL REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus segmentation)
 
 # Where tests look for the read-only real data (skipped when absent).
@@ -66,6 +70,7 @@ add_subdirectory(common)
 add_subdirectory(perception)
 add_subdirectory(planning)
 add_subdirectory(control)
+add_subdirectory(llm)
 add_subdirectory(sim)
 add_subdirectory(apps)
 

@@ -7,7 +7,8 @@ packages=(
   build-essential cmake pkg-config git
   libeigen3-dev liboctomap-dev libfcl-dev libompl-dev
   libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev zlib1g-dev
-  libassimp-dev libembree-dev librecast-dev libpcl-dev python3
+  libassimp-dev libembree-dev librecast-dev libpcl-dev
+  libcurl4-openssl-dev libssl-dev libcpp-httplib-dev python3
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 missing=()

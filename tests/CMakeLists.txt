@@ -44,3 +44,7 @@ aonav_add_test_suite(sim
   SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp
           sim/episode_test.cpp sim/metrics_test.cpp sim/environment_test.cpp
   LIBS aonav::sim)
+
+aonav_add_test_suite(llm
+  SOURCES llm/llm_client_test.cpp
+  LIBS aonav::llm nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)

@@ -1,0 +1,10 @@
+# SPDX-License-Identifier: Apache-2.0
+add_library(aonav_llm
+  src/http_client.cpp
+  src/providers.cpp
+)
+add_library(aonav::llm ALIAS aonav_llm)
+target_include_directories(aonav_llm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(aonav_llm
+  PUBLIC aonav::common
+  PRIVATE CURL::libcurl OpenSSL::Crypto nlohmann_json::nlohmann_json aonav_warnings)

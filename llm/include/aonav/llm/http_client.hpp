@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace aonav::llm {
+
+/// Timeouts and retries of HTTP calls to model services.
+struct RetryParams {
+  int max_attempts = 4;               ///< attempts per call including the first, in [1, 20]
+  double initial_backoff_s = 0.5;     ///< first retry delay (s), doubled each time, in [0, 60]
+  double max_backoff_s = 8.0;         ///< cap on one delay (s), in [0, 600]
+  double jitter = 0.25;               ///< +- this fraction of each delay, in [0, 1]
+  double timeout_s = 60.0;            ///< whole-attempt timeout (s), in (0, 3600]
+  double connect_timeout_s = 10.0;    ///< (s), in (0, 600]
+  double max_retry_after_s = 60.0;    ///< a server's Retry-After is honoured up to this (s)
+  int max_concurrent = 8;             ///< transfers in flight at once, in [1, 256]
+  unsigned seed = 1;                  ///< jitter random seed
+
+  /// @throws InvalidArgument naming the bad field ("llm.retry.<field>").
+  void validate() const;
+};
+
+struct HttpRequest {
+  std::string url;
+  std::vector<std::string> headers;  ///< "Name: value"; never logged or recorded
+  std::string body;                  ///< POST body (JSON)
+};
+
+struct HttpResult {
+  long status = 0;                   ///< HTTP status of the last attempt, 0 on transport errors
+  std::string body;
+  std::map<std::string, std::string> headers;  ///< lower-case names
+  std::string error;                 ///< transport error or final HTTP failure, empty on success
+  int attempts = 0;
+  double seconds = 0.0;              ///< wall time including retries
+  bool ok() const { return error.empty() && status >= 200 && status < 300; }
+};
+
+/// POSTs requests over libcurl's multi interface so that a batch waits for its slowest call, not
+/// the sum, with retries (exponential backoff with jitter, Retry-After honoured) on 429, 5xx,
+/// timeouts and connection errors. Other 4xx answers are final. Thread-safe: each call uses its own
+/// curl handles.
+class HttpClient {
+ public:
+  explicit HttpClient(const RetryParams& params);
+  ~HttpClient();
+  HttpClient(const HttpClient&) = delete;
+  HttpClient& operator=(const HttpClient&) = delete;
+
+  std::vector<HttpResult> postAll(const std::vector<HttpRequest>& requests) const;
+  HttpResult post(const HttpRequest& request) const;
+  const RetryParams& params() const { return params_; }
+
+ private:
+  RetryParams params_;
+};
+
+/// Base64 (RFC 4648) of bytes, for image data URLs.
+std::string base64Encode(const std::string& bytes);
+/// Lower-case hex SHA-256 of bytes.
+std::string sha256Hex(const std::string& bytes);
+
+}  // namespace aonav::llm

@@ -1,0 +1,71 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "aonav/common/expected.hpp"
+#include "aonav/llm/http_client.hpp"
+
+namespace aonav::llm {
+
+/// One multimodal chat request.
+struct LlmRequest {
+  std::string system;               ///< system / instruction prompt
+  std::string user;                 ///< user text
+  std::vector<std::string> images;  ///< PNG bytes, sent after the text
+  std::string tag;                  ///< caller's label for logs ("low:front", "high"), not sent
+};
+
+/// Token prices of one model (currency units per million tokens).
+struct ModelPrice {
+  double input_per_mtok = 0.0;
+  double output_per_mtok = 0.0;
+};
+
+/// One answer with its accounting.
+struct LlmResponse {
+  std::string text;
+  long input_tokens = 0;
+  long output_tokens = 0;
+  double latency_s = 0.0;  ///< wall time including retries
+  int attempts = 1;
+  double cost = 0.0;       ///< from the price table; 0 when the model is not listed
+  bool from_cassette = false;
+};
+
+/// Settings of one provider endpoint.
+struct ProviderConfig {
+  std::string provider = "openai";  ///< "openai" (also vLLM, llama.cpp server, Ollama) or "gemini"
+  std::string base_url = "https://api.openai.com/v1";
+  std::string model = "gpt-4o";
+  std::string api_key_env = "OPENAI_API_KEY";  ///< name of the environment variable holding the key
+  double temperature = 0.0;         ///< in [0, 2]
+  int max_tokens = 1024;            ///< in [1, 1000000]
+  bool json_mode = true;            ///< ask for a JSON object where the API offers it
+  RetryParams retry;
+  std::map<std::string, ModelPrice> prices;  ///< model -> price
+
+  /// @throws InvalidArgument naming the bad field under `prefix` (e.g. "llm.low").
+  void validate(const std::string& prefix) const;
+};
+
+/// A multimodal LLM. `completeAll` runs requests concurrently: a batch waits for the slowest call.
+/// Failures (HTTP errors after retries, malformed bodies) are per-request Errors, never thrown.
+class LlmClient {
+ public:
+  virtual ~LlmClient() = default;
+  virtual std::vector<Expected<LlmResponse>> completeAll(const std::vector<LlmRequest>& requests) = 0;
+  Expected<LlmResponse> complete(const LlmRequest& request) { return completeAll({request})[0]; }
+  /// Identity used in cassette keys: provider, model and sampling parameters.
+  virtual std::string describe() const = 0;
+};
+
+/// The OpenAI chat-completions or Gemini generateContent client for `config`. The API key is
+/// passed in by the caller (read from the environment in apps/), kept in memory only and sent
+/// only as a header; it is never written to a cassette, log or result.
+std::unique_ptr<LlmClient> makeHttpLlmClient(const ProviderConfig& config, const std::string& api_key);
+
+}  // namespace aonav::llm

@@ -1,0 +1,146 @@
+// SPDX-License-Identifier: Apache-2.0
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/llm/llm_client.hpp"
+
+namespace aonav::llm {
+
+using nlohmann::json;
+
+void ProviderConfig::validate(const std::string& prefix) const {
+  requireParam(provider == "openai" || provider == "gemini", prefix + ".provider", provider,
+               "HTTP providers are openai or gemini");
+  requireParam(!base_url.empty(), prefix + ".base_url", "\"\"", "must not be empty");
+  requireParam(!model.empty(), prefix + ".model", "\"\"", "must not be empty");
+  requireParam(temperature >= 0 && temperature <= 2, prefix + ".temperature", temperature, "must be in [0, 2]");
+  requireParam(max_tokens >= 1 && max_tokens <= 1000000, prefix + ".max_tokens", max_tokens, "must be in [1, 1000000]");
+  retry.validate();
+}
+
+namespace {
+
+std::string trimSlash(std::string url) {
+  while (!url.empty() && url.back() == '/') url.pop_back();
+  return url;
+}
+
+class HttpLlmClient final : public LlmClient {
+ public:
+  HttpLlmClient(const ProviderConfig& config, std::string api_key)
+      : config_(config), api_key_(std::move(api_key)), http_(config.retry) {
+    config_.validate("llm");
+  }
+
+  std::string describe() const override {
+    return json{{"provider", config_.provider}, {"model", config_.model}, {"temperature", config_.temperature},
+                {"max_tokens", config_.max_tokens}, {"json_mode", config_.json_mode}}
+        .dump();
+  }
+
+  std::vector<Expected<LlmResponse>> completeAll(const std::vector<LlmRequest>& requests) override {
+    std::vector<HttpRequest> http;
+    http.reserve(requests.size());
+    for (const auto& r : requests) http.push_back(config_.provider == "gemini" ? gemini(r) : openai(r));
+    const std::vector<HttpResult> results = http_.postAll(http);
+    std::vector<Expected<LlmResponse>> out;
+    out.reserve(results.size());
+    for (const HttpResult& r : results) out.push_back(parse(r));
+    return out;
+  }
+
+ private:
+  HttpRequest openai(const LlmRequest& r) const {
+    json content = json::array();
+    content.push_back({{"type", "text"}, {"text", r.user}});
+    for (const auto& png : r.images) {
+      content.push_back({{"type", "image_url"}, {"image_url", {{"url", "data:image/png;base64," + base64Encode(png)}}}});
+    }
+    json body = {{"model", config_.model},
+                 {"messages", {{{"role", "system"}, {"content", r.system}}, {{"role", "user"}, {"content", content}}}},
+                 {"temperature", config_.temperature},
+                 {"max_tokens", config_.max_tokens}};
+    if (config_.json_mode) body["response_format"] = {{"type", "json_object"}};
+    HttpRequest req;
+    req.url = trimSlash(config_.base_url) + "/chat/completions";
+    req.headers = {"Content-Type: application/json"};
+    if (!api_key_.empty()) req.headers.push_back("Authorization: Bearer " + api_key_);
+    req.body = body.dump();
+    return req;
+  }
+
+  HttpRequest gemini(const LlmRequest& r) const {
+    json parts = json::array();
+    parts.push_back({{"text", r.user}});
+    for (const auto& png : r.images) {
+      parts.push_back({{"inline_data", {{"mime_type", "image/png"}, {"data", base64Encode(png)}}}});
+    }
+    json generation = {{"temperature", config_.temperature}, {"maxOutputTokens", config_.max_tokens}};
+    if (config_.json_mode) generation["responseMimeType"] = "application/json";
+    const json body = {{"contents", {{{"role", "user"}, {"parts", parts}}}},
+                       {"systemInstruction", {{"parts", {{{"text", r.system}}}}}},
+                       {"generationConfig", generation}};
+    HttpRequest req;
+    req.url = trimSlash(config_.base_url) + "/models/" + config_.model + ":generateContent";
+    req.headers = {"Content-Type: application/json"};
+    if (!api_key_.empty()) req.headers.push_back("x-goog-api-key: " + api_key_);
+    req.body = body.dump();
+    return req;
+  }
+
+  Expected<LlmResponse> parse(const HttpResult& r) const {
+    if (!r.ok()) {
+      std::string detail = r.error;
+      if (!r.body.empty()) detail += ": " + r.body.substr(0, 300);
+      return Error{r.status == 429 ? "rate_limited" : (r.status == 0 ? "transport" : "http_error"),
+                   detail + " after " + std::to_string(r.attempts) + " attempt(s)"};
+    }
+    LlmResponse out;
+    out.latency_s = r.seconds;
+    out.attempts = r.attempts;
+    try {
+      const json doc = json::parse(r.body);
+      if (config_.provider == "gemini") {
+        const json& candidates = doc.at("candidates");
+        if (candidates.empty()) return Error{"empty_answer", "no candidates in the Gemini answer"};
+        for (const json& part : candidates[0].at("content").at("parts")) {
+          if (part.contains("text")) out.text += part["text"].get<std::string>();
+        }
+        if (doc.contains("usageMetadata")) {
+          out.input_tokens = doc["usageMetadata"].value("promptTokenCount", 0L);
+          out.output_tokens = doc["usageMetadata"].value("candidatesTokenCount", 0L);
+        }
+      } else {
+        const json& choices = doc.at("choices");
+        if (choices.empty()) return Error{"empty_answer", "no choices in the answer"};
+        const json& content = choices[0].at("message").at("content");
+        out.text = content.is_string() ? content.get<std::string>() : std::string();
+        if (doc.contains("usage")) {
+          out.input_tokens = doc["usage"].value("prompt_tokens", 0L);
+          out.output_tokens = doc["usage"].value("completion_tokens", 0L);
+        }
+      }
+    } catch (const json::exception& e) {
+      return Error{"malformed_body", std::string("unreadable answer body: ") + e.what()};
+    }
+    const auto price = config_.prices.find(config_.model);
+    if (price != config_.prices.end()) {
+      out.cost = (out.input_tokens * price->second.input_per_mtok + out.output_tokens * price->second.output_per_mtok) / 1e6;
+    }
+    return out;
+  }
+
+  ProviderConfig config_;
+  std::string api_key_;
+  HttpClient http_;
+};
+
+}  // namespace
+
+std::unique_ptr<LlmClient> makeHttpLlmClient(const ProviderConfig& config, const std::string& api_key) {
+  return std::make_unique<HttpLlmClient>(config, api_key);
+}
+
+}  // namespace aonav::llm

@@ -1,0 +1,163 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/llm/llm_client.hpp"
+
+#include <chrono>
+
+#include <gtest/gtest.h>
+
+#include "aonav/common/errors.hpp"
+#include "support/fake_llm_server.hpp"
+
+namespace aonav::llm {
+namespace {
+
+using aonav::testing::Behaviour;
+using aonav::testing::FakeLlmServer;
+using Clock = std::chrono::steady_clock;
+
+ProviderConfig config(const std::string& provider, const std::string& url) {
+  ProviderConfig c;
+  c.provider = provider;
+  c.base_url = url;
+  c.model = provider == "gemini" ? "gemini-1.5-pro" : "gpt-4o";
+  c.retry.initial_backoff_s = 0.05;
+  c.retry.max_backoff_s = 0.2;
+  c.retry.timeout_s = 2.0;
+  c.prices["gpt-4o"] = {2.5, 10.0};
+  return c;
+}
+
+LlmRequest request(const std::string& text) {
+  LlmRequest r;
+  r.system = "You are a navigator.";
+  r.user = text;
+  r.images = {std::string("\x89PNG\r\n\x1a\nfake", 12)};
+  return r;
+}
+
+TEST(HttpLlmClient, OpenAiWireFormatWithImagesTokensAndCost) {
+  FakeLlmServer server([](const std::string& user) { return "echo: " + user; });
+  auto client = makeHttpLlmClient(config("openai", server.openaiUrl()), "sk-test-secret");
+  const auto r = client->complete(request("hello"));
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->text, "echo: hello");
+  EXPECT_EQ(r->input_tokens, 100);
+  EXPECT_EQ(r->output_tokens, 20);
+  EXPECT_NEAR(r->cost, (100 * 2.5 + 20 * 10.0) / 1e6, 1e-12);
+  const std::string body = server.bodiesSeen().at(0);
+  EXPECT_NE(body.find("data:image/png;base64,iVBORw0KGgpmYWtl"), std::string::npos);
+  EXPECT_NE(body.find("\"json_object\""), std::string::npos);
+  EXPECT_NE(server.headersSeen().at(0).find("Bearer sk-test-secret"), std::string::npos);
+}
+
+TEST(HttpLlmClient, GeminiWireFormat) {
+  FakeLlmServer server([](const std::string& user) { return "gemini: " + user; });
+  auto client = makeHttpLlmClient(config("gemini", server.geminiUrl()), "g-key");
+  const auto r = client->complete(request("hi"));
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->text, "gemini: hi");
+  EXPECT_EQ(r->input_tokens, 120);
+  const std::string body = server.bodiesSeen().at(0);
+  EXPECT_NE(body.find("inline_data"), std::string::npos);
+  EXPECT_NE(body.find("systemInstruction"), std::string::npos);
+  EXPECT_NE(server.headersSeen().at(0).find("g-key"), std::string::npos);
+}
+
+TEST(HttpLlmClient, FourCallsAreInFlightTogether) {
+  // The latency target (4 x 300 ms in < 450 ms) is measured by `aonav bench`; here the server
+  // observes that all four requests overlap.
+  FakeLlmServer server([](const std::string& user) { return "answer " + user; });
+  server.setFallback({Behaviour::kAnswer, 200, "", 300});
+  auto client = makeHttpLlmClient(config("openai", server.openaiUrl()), "");
+  const auto results = client->completeAll({request("a"), request("b"), request("c"), request("d")});
+  ASSERT_EQ(results.size(), 4u);
+  const char* names[] = {"a", "b", "c", "d"};
+  for (int i = 0; i < 4; ++i) {
+    ASSERT_TRUE(results[i]);
+    EXPECT_EQ(results[i]->text, std::string("answer ") + names[i]) << "answers keep request order";
+  }
+  EXPECT_EQ(server.maxInFlight(), 4);
+}
+
+TEST(HttpLlmClient, RetriesOn429HonouringRetryAfterAnd5xx) {
+  FakeLlmServer server;
+  server.script({{Behaviour::kStatus, 429, "1", 0}, {Behaviour::kStatus, 503, "", 0}});
+  auto client = makeHttpLlmClient(config("openai", server.openaiUrl()), "");
+  const auto t0 = Clock::now();
+  const auto r = client->complete(request("x"));
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->attempts, 3);
+  EXPECT_EQ(server.requests(), 3);
+  EXPECT_GE(s, 0.95) << "Retry-After: 1 is honoured";
+}
+
+TEST(HttpLlmClient, GivesUpAfterBoundedAttemptsWithANamedError) {
+  FakeLlmServer server;
+  server.setFallback({Behaviour::kStatus, 500, "", 0});
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.max_attempts = 3;
+  auto client = makeHttpLlmClient(c, "");
+  const auto r = client->complete(request("x"));
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "http_error");
+  EXPECT_NE(r.error().message.find("3 attempt"), std::string::npos);
+  EXPECT_EQ(server.requests(), 3);
+}
+
+TEST(HttpLlmClient, ClientErrorsAreNotRetried) {
+  FakeLlmServer server;
+  server.setFallback({Behaviour::kStatus, 401, "", 0});
+  auto client = makeHttpLlmClient(config("openai", server.openaiUrl()), "");
+  EXPECT_FALSE(client->complete(request("x")));
+  EXPECT_EQ(server.requests(), 1);
+}
+
+TEST(HttpLlmClient, StallsTimeOutAndAreRetried) {
+  FakeLlmServer server;
+  server.script({{Behaviour::kAnswer, 200, "", 1500}});
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.timeout_s = 0.4;
+  auto client = makeHttpLlmClient(c, "");
+  const auto r = client->complete(request("x"));
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->attempts, 2);
+}
+
+TEST(HttpLlmClient, TruncatedInvalidAndEmptyBodiesAreErrorsNotCrashes) {
+  FakeLlmServer server;
+  server.script({{Behaviour::kTruncated, 200, "", 0}, {Behaviour::kInvalidJson, 200, "", 0},
+                 {Behaviour::kEmptyChoices, 200, "", 0}});
+  auto client = makeHttpLlmClient(config("openai", server.openaiUrl()), "");
+  for (const char* code : {"malformed_body", "malformed_body", "empty_answer"}) {
+    const auto r = client->complete(request("x"));
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().code, code);
+  }
+}
+
+TEST(HttpLlmClient, ConnectionRefusedIsATransportError) {
+  ProviderConfig c = config("openai", "http://127.0.0.1:9/v1");
+  c.retry.max_attempts = 2;
+  const auto r = makeHttpLlmClient(c, "")->complete(request("x"));
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "transport");
+}
+
+TEST(ProviderConfig, RejectsBadFieldsByName) {
+  ProviderConfig c;
+  c.temperature = 5;
+  try {
+    c.validate("llm.low");
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("llm.low.temperature"), std::string::npos);
+  }
+  EXPECT_EQ(base64Encode("Man"), "TWFu");
+  EXPECT_EQ(base64Encode("Ma"), "TWE=");
+  EXPECT_EQ(base64Encode("M"), "TQ==");
+  EXPECT_EQ(sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+}  // namespace
+}  // namespace aonav::llm
