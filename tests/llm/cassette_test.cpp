@@ -1,0 +1,101 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/llm/cassette.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "aonav/common/errors.hpp"
+#include "support/fake_llm_server.hpp"
+
+namespace aonav::llm {
+namespace {
+
+namespace fs = std::filesystem;
+using aonav::testing::FakeLlmServer;
+
+ProviderConfig local(const std::string& url) {
+  ProviderConfig c;
+  c.base_url = url;
+  c.model = "local-model";
+  c.retry.initial_backoff_s = 0.01;
+  return c;
+}
+
+LlmRequest ask(const std::string& text, const std::string& image = "img") {
+  LlmRequest r;
+  r.system = "sys";
+  r.user = text;
+  r.images = {image};
+  r.tag = "low:" + text;
+  return r;
+}
+
+std::string slurp(const std::string& file) {
+  std::ifstream in(file);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(Cassette, RecordThenReplayWithoutTheServerAndWithoutTheKey) {
+  const std::string file = (fs::temp_directory_path() / "aonav_cassette.jsonl").string();
+  fs::remove(file);
+  const std::string secret = "sk-super-secret-123";
+  std::string identity;
+  {
+    FakeLlmServer server([](const std::string& u) { return "answer to " + u; });
+    auto inner = makeHttpLlmClient(local(server.openaiUrl()), secret);
+    identity = inner->describe();
+    CassetteClient rec(std::move(inner), identity, file, CassetteMode::kRecord);
+    const auto r = rec.completeAll({ask("one"), ask("two")});
+    ASSERT_TRUE(r[0] && r[1]);
+    EXPECT_FALSE(r[0]->from_cassette);
+    EXPECT_EQ(server.requests(), 2);
+  }
+  EXPECT_EQ(slurp(file).find(secret), std::string::npos) << "the API key never reaches the cassette";
+  EXPECT_EQ(slurp(file).find("Authorization"), std::string::npos);
+  CassetteClient replay(nullptr, identity, file, CassetteMode::kReplay);
+  EXPECT_EQ(replay.size(), 2u);
+  const auto r = replay.completeAll({ask("two"), ask("one")});
+  ASSERT_TRUE(r[0] && r[1]);
+  EXPECT_EQ(r[0]->text, "answer to two");
+  EXPECT_TRUE(r[1]->from_cassette);
+  // Any change to the request (text, image, model) is a miss that names the request.
+  const auto miss = replay.completeAll({ask("one", "other image")});
+  ASSERT_FALSE(miss[0]);
+  EXPECT_EQ(miss[0].error().code, "replay_miss");
+  EXPECT_NE(miss[0].error().message.find("low:one"), std::string::npos);
+  CassetteClient other_model(nullptr, "{\"model\": \"x\"}", file, CassetteMode::kReplay);
+  EXPECT_FALSE(other_model.complete(ask("one")));
+  fs::remove(file);
+}
+
+TEST(Cassette, ReplayOrRecordCallsOnlyForMissesAndSurvivesATornLine) {
+  const std::string file = (fs::temp_directory_path() / "aonav_cassette2.jsonl").string();
+  fs::remove(file);
+  FakeLlmServer server([](const std::string& u) { return "a:" + u; });
+  auto make = [&] {
+    auto inner = makeHttpLlmClient(local(server.openaiUrl()), "");
+    const std::string id = inner->describe();
+    return std::make_unique<CassetteClient>(std::move(inner), id, file, CassetteMode::kReplayOrRecord);
+  };
+  make()->completeAll({ask("x")});
+  EXPECT_EQ(server.requests(), 1);
+  std::ofstream(file, std::ios::app) << "{\"key\": \"torn";  // a run killed mid-write
+  auto again = make();
+  const auto r = again->completeAll({ask("x"), ask("y")});
+  ASSERT_TRUE(r[0] && r[1]);
+  EXPECT_TRUE(r[0]->from_cassette);
+  EXPECT_FALSE(r[1]->from_cassette);
+  EXPECT_EQ(server.requests(), 2) << "only the miss reached the server";
+  EXPECT_EQ(make()->size(), 2u) << "the line after the torn one is intact";
+  fs::remove(file);
+  EXPECT_THROW(CassetteClient(nullptr, "id", "/nonexistent/c.jsonl", CassetteMode::kReplay), InvalidArgument);
+  EXPECT_THROW(parseCassetteMode("sometimes"), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::llm
