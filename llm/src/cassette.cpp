@@ -45,9 +45,7 @@ CassetteClient::CassetteClient(std::unique_ptr<LlmClient> inner, std::string ide
     return;
   }
   std::string line;
-  size_t number = 0;
   while (std::getline(in, line)) {
-    ++number;
     if (line.empty()) continue;
     try {
       const json e = json::parse(line);
@@ -60,9 +58,9 @@ CassetteClient::CassetteClient(std::unique_ptr<LlmClient> inner, std::string ide
       r.cost = resp.value("cost", 0.0);
       r.from_cassette = true;
       entries_[e.at("key").get<std::string>()] = r;
-    } catch (const json::exception& ex) {
-      // A torn last line (a killed run) is skipped; anything else is corrupt.
-      if (in.peek() != EOF) throw InvalidArgument(path_ + ":" + std::to_string(number) + ": corrupt cassette line: " + ex.what());
+    } catch (const json::exception&) {
+      // A line torn by a killed run: skipped (and counted), the exchange is simply not recorded.
+      ++skipped_lines_;
     }
   }
 }

@@ -91,7 +91,9 @@ TEST(Cassette, ReplayOrRecordCallsOnlyForMissesAndSurvivesATornLine) {
   EXPECT_TRUE(r[0]->from_cassette);
   EXPECT_FALSE(r[1]->from_cassette);
   EXPECT_EQ(server.requests(), 2) << "only the miss reached the server";
-  EXPECT_EQ(make()->size(), 2u) << "the line after the torn one is intact";
+  const auto reloaded = make();
+  EXPECT_EQ(reloaded->size(), 2u) << "the line after the torn one is intact";
+  EXPECT_EQ(reloaded->skippedLines(), 1u);
   fs::remove(file);
   EXPECT_THROW(CassetteClient(nullptr, "id", "/nonexistent/c.jsonl", CassetteMode::kReplay), InvalidArgument);
   EXPECT_THROW(parseCassetteMode("sometimes"), InvalidArgument);

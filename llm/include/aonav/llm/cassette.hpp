@@ -37,6 +37,8 @@ class CassetteClient final : public LlmClient {
   std::vector<Expected<LlmResponse>> completeAll(const std::vector<LlmRequest>& requests) override;
   std::string describe() const override { return identity_; }
   size_t size() const;
+  /// Unreadable lines found when loading (torn by a killed run).
+  size_t skippedLines() const { return skipped_lines_; }
 
  private:
   void append(const std::string& key, const LlmRequest& request, const LlmResponse& response);
@@ -47,6 +49,7 @@ class CassetteClient final : public LlmClient {
   CassetteMode mode_;
   mutable std::mutex mutex_;
   std::map<std::string, LlmResponse> entries_;
+  size_t skipped_lines_ = 0;
 };
 
 }  // namespace aonav::llm
