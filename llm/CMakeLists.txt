@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 add_library(aonav_llm
+  src/answer_parser.cpp
   src/cassette.cpp
   src/http_client.cpp
   src/providers.cpp
