@@ -2,6 +2,7 @@
 add_library(aonav_common
   src/camera_model.cpp
   src/geometry.cpp
+  src/markers.cpp
   src/path_io.cpp
   src/text.cpp
   src/thread_pool.cpp

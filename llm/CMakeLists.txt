@@ -3,6 +3,8 @@ add_library(aonav_llm
   src/answer_parser.cpp
   src/cassette.cpp
   src/http_client.cpp
+  src/prompt_template.cpp
+  src/proposers.cpp
   src/providers.cpp
 )
 add_library(aonav::llm ALIAS aonav_llm)

@@ -13,13 +13,6 @@ void MarkerGridParams::validate() const {
   requireParam(max_markers >= 1 && max_markers <= 1000, "markers.max_markers", max_markers, "must be in [1, 1000]");
 }
 
-const Marker* ViewMarkers::find(int id) const {
-  for (const Marker& m : markers) {
-    if (m.id == id) return &m;
-  }
-  return nullptr;
-}
-
 ViewMarkers sampleMarkers(const ObservationView& view, const GroundMask& mask, const AgentPose& agent,
                           const MarkerGridParams& params) {
   params.validate();

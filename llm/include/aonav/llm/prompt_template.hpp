@@ -1,0 +1,23 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <map>
+#include <string>
+
+namespace aonav::llm {
+
+/// The prompts of the two LLM calls, our own text with `{{placeholder}}`s (single braces are
+/// literal, so JSON schemas can be written as they are). Shipped in config/prompts/.
+struct PromptSet {
+  std::string low_system;   ///< {{max_waypoints}}
+  std::string low_user;     ///< {{instruction}}, {{view}}, {{marker_ids}}, {{max_waypoints}}
+  std::string high_system;
+  std::string high_user;    ///< {{instruction}}, {{decision}}, {{history}}, {{candidates}}
+  std::string retry;        ///< {{error}}
+};
+
+/// Replaces every {{name}} by values[name]. @throws InvalidArgument naming a placeholder that has
+/// no value, or an unterminated one.
+std::string renderTemplate(const std::string& text, const std::map<std::string, std::string>& values);
+
+}  // namespace aonav::llm

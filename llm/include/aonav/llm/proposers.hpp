@@ -1,0 +1,174 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "aonav/common/affordance_segmenter.hpp"
+#include "aonav/common/markers.hpp"
+#include "aonav/common/observation.hpp"
+#include "aonav/llm/answer_parser.hpp"
+#include "aonav/llm/llm_client.hpp"
+#include "aonav/llm/prompt_template.hpp"
+
+namespace aonav::llm {
+
+/// The low-level question about one view.
+struct LowLevelQuery {
+  const ObservationView* view = nullptr;   ///< depth and pose (heuristic proposer)
+  const ViewMarkers* markers = nullptr;
+  const GroundMask* mask = nullptr;
+  std::string annotated_png;               ///< the view with numbered markers (LLM proposer)
+  std::string instruction;
+};
+
+/// Accounting of the model calls behind one answer.
+struct CallAccount {
+  int calls = 0;
+  long input_tokens = 0;
+  long output_tokens = 0;
+  double latency_s = 0.0;  ///< summed over calls
+  double cost = 0.0;
+  void add(const LlmResponse& r);
+};
+
+struct LowLevelResult {
+  Expected<LowLevelAnswer> answer{Error{"pending", ""}};
+  CallAccount account;
+  std::string raw_text;  ///< the model's last answer (empty for offline proposers)
+};
+
+/// Proposes waypoints and marker paths per view (AO-Planner's low level). A seam.
+class LowLevelProposer {
+ public:
+  virtual ~LowLevelProposer() = default;
+  /// One result per query, in order; queries run concurrently where the implementation can.
+  virtual std::vector<LowLevelResult> propose(const std::vector<LowLevelQuery>& queries) = 0;
+  virtual std::string name() const = 0;
+};
+
+struct LlmProposerParams {
+  int max_waypoints = 3;   ///< in [1, 10]
+  bool retry_once = true;  ///< on an unusable answer, ask once more stating the error
+};
+
+/// Asks a multimodal LLM (all views in one concurrent batch), parses the answers, and asks once
+/// more with the error stated for those that fail. Fallback after that: the view contributes no
+/// candidates (as AO-Planner).
+class LlmLowLevelProposer final : public LowLevelProposer {
+ public:
+  /// Borrows `client`, which must outlive this object.
+  LlmLowLevelProposer(LlmClient& client, PromptSet prompts, const LlmProposerParams& params = {});
+  std::vector<LowLevelResult> propose(const std::vector<LowLevelQuery>& queries) override;
+  std::string name() const override { return "llm:" + client_.describe(); }
+
+ private:
+  LlmClient& client_;
+  PromptSet prompts_;
+  LlmProposerParams params_;
+};
+
+/// The offline low level: uses only what the view shows (markers, mask, depth). Up to three
+/// waypoints spread over the left, centre and right of the view, favouring far markers with ground
+/// all around; paths as marker chains from the bottom row. A seeded error model reproduces typical
+/// LLM mistakes so the safety layer has real work: corner cutting (a path straight from the bottom
+/// row to its waypoint, skipping the chain), waypoints hugging walls (markers at the ground's edge),
+/// and markers off the floor (a raised marker, e.g. a table top wrongly segmented as ground, is
+/// chosen when one exists).
+struct HeuristicProposerParams {
+  unsigned seed = 1;
+  int max_waypoints = 3;
+  double corner_cut_rate = 0.3;   ///< per path, in [0, 1]
+  double wall_hug_rate = 0.2;     ///< per waypoint, in [0, 1]
+  double off_floor_rate = 0.5;    ///< per view with raised markers, in [0, 1]
+  void validate() const;
+};
+
+class HeuristicLowLevelProposer final : public LowLevelProposer {
+ public:
+  explicit HeuristicLowLevelProposer(const HeuristicProposerParams& params = {});
+  std::vector<LowLevelResult> propose(const std::vector<LowLevelQuery>& queries) override;
+  std::string name() const override { return "heuristic"; }
+
+ private:
+  HeuristicProposerParams params_;
+  unsigned calls_ = 0;
+};
+
+/// A candidate path for the PathAgent.
+struct Candidate {
+  int id = 0;
+  ViewDirection view = ViewDirection::kFront;
+  Path3 path;                 ///< foot points the robot would follow (W)
+  std::string safety;         ///< "free", "repaired", "unchecked"
+};
+
+struct PathAgentQuery {
+  std::string instruction;
+  std::vector<std::string> history;   ///< earlier decisions, oldest first
+  std::vector<Candidate> candidates;
+  AgentPose agent;
+  std::vector<std::string> images;    ///< the views with candidates drawn (PNG), for LLMs
+  int decision = 0;                   ///< index of this decision in the episode
+};
+
+struct PathChoice {
+  int candidate = -1;           ///< chosen candidate id, -1 = STOP
+  std::string thought;          ///< the agent's reasoning; oracle outputs always say "oracle"
+  CallAccount account;
+  std::vector<std::string> notes;  ///< fallbacks taken, parser repairs
+};
+
+/// Chooses one candidate or STOP (AO-Planner's high level). A seam.
+class PathAgent {
+ public:
+  virtual ~PathAgent() = default;
+  virtual PathChoice choose(const PathAgentQuery& query) = 0;
+  virtual std::string name() const = 0;
+};
+
+/// The LLM PathAgent. Unusable answer: one retry with the error stated; then an unknown id
+/// takes the first candidate and an unparsable answer stops (AO-Planner's rules).
+class LlmPathAgent final : public PathAgent {
+ public:
+  LlmPathAgent(LlmClient& client, PromptSet prompts);
+  PathChoice choose(const PathAgentQuery& query) override;
+  std::string name() const override { return "llm:" + client_.describe(); }
+
+ private:
+  LlmClient& client_;
+  PromptSet prompts_;
+};
+
+/// Distance along the walkable surface; +inf when unreachable.
+using GeodesicFunction = std::function<double(const Eigen::Vector3d&, const Eigen::Vector3d&)>;
+
+/// Privileged: picks the candidate whose end most reduces the geodesic distance to the goal;
+/// stops within `stop_distance` of it or when no candidate gets closer by `min_progress`.
+class OraclePathAgent final : public PathAgent {
+ public:
+  OraclePathAgent(GeodesicFunction geodesic, Eigen::Vector3d goal, double stop_distance = 1.0,
+                  double min_progress = 0.25);
+  PathChoice choose(const PathAgentQuery& query) override;
+  std::string name() const override { return "oracle"; }
+  void setGoal(const Eigen::Vector3d& goal) { goal_ = goal; }
+
+ private:
+  GeodesicFunction geodesic_;
+  Eigen::Vector3d goal_;
+  double stop_distance_;
+  double min_progress_;
+};
+
+/// No privileged information: follows the instruction's direction words in order ("left",
+/// "right", "straight", "back"), preferring the longest candidate in the matching view (front
+/// when nothing matches), and stops after one decision per instruction clause.
+class HeuristicPathAgent final : public PathAgent {
+ public:
+  PathChoice choose(const PathAgentQuery& query) override;
+  std::string name() const override { return "heuristic"; }
+};
+
+}  // namespace aonav::llm

@@ -1,0 +1,177 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/llm/proposers.hpp"
+
+#include <atomic>
+#include <regex>
+
+#include <gtest/gtest.h>
+
+#include "aonav/common/errors.hpp"
+#include "support/fake_llm_server.hpp"
+
+namespace aonav::llm {
+namespace {
+
+using aonav::testing::FakeLlmServer;
+
+PromptSet prompts() {
+  return {"sys {{max_waypoints}}", "ins={{instruction}} view={{view}} ids={{marker_ids}} max={{max_waypoints}}",
+          "high sys", "ins={{instruction}} d={{decision}} h={{history}} c={{candidates}}", "fix: {{error}}"};
+}
+
+ProviderConfig local(const std::string& url) {
+  ProviderConfig c;
+  c.base_url = url;
+  c.model = "m";
+  c.retry.initial_backoff_s = 0.01;
+  return c;
+}
+
+// A 3 x 3 grid of floor markers on a 512 view (ids 1..9), marker 0 at the bottom centre.
+ViewMarkers grid(ViewDirection view) {
+  ViewMarkers vm;
+  vm.view = view;
+  vm.markers.push_back({0, {256, 511}, Eigen::Vector3d::Zero()});
+  int id = 1;
+  for (int row = 1; row <= 3; ++row) {
+    for (int col = 4; col <= 6; ++col) {
+      vm.markers.push_back({id++, Eigen::Vector2d(50 * col, 511 - 50 * row),
+                            Eigen::Vector3d(row * 0.8, (5 - col) * 0.4, 0.0)});
+    }
+  }
+  return vm;
+}
+
+TEST(LlmLowLevelProposer, AllViewsInOneBatchAndOneRetryWithTheErrorStated) {
+  std::atomic<int> calls{0};
+  FakeLlmServer server([&](const std::string& user) -> std::string {
+    ++calls;
+    if (user.find("view=left") != std::string::npos && user.find("fix:") == std::string::npos) {
+      return "Sorry, I think the best is to go left.";  // unusable the first time
+    }
+    return "```json\n{\"Waypoints\": [8], \"Paths\": [[2, 5, 8]]}\n```";
+  });
+  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  LlmLowLevelProposer proposer(*client, prompts());
+  const ViewMarkers front = grid(ViewDirection::kFront), left = grid(ViewDirection::kLeft);
+  ViewMarkers back = grid(ViewDirection::kBack);
+  back.skipped = true;
+  back.skip_reason = "facing a wall";
+  const auto results = proposer.propose({{nullptr, &front, nullptr, "png", "go"},
+                                         {nullptr, &left, nullptr, "png", "go"},
+                                         {nullptr, &back, nullptr, "png", "go"}});
+  ASSERT_EQ(results.size(), 3u);
+  ASSERT_TRUE(results[0].answer);
+  EXPECT_EQ(results[0].answer->paths[0], (std::vector<int>{2, 5, 8}));
+  EXPECT_EQ(results[0].account.calls, 1);
+  ASSERT_TRUE(results[1].answer) << "recovered on the second request";
+  EXPECT_EQ(results[1].account.calls, 2);
+  EXPECT_FALSE(results[2].answer);
+  EXPECT_EQ(results[2].answer.error().code, "view_skipped");
+  EXPECT_EQ(calls.load(), 3);
+  EXPECT_NE(server.bodiesSeen()[0].find("ids=1, 2, 3"), std::string::npos);
+}
+
+ObservationView viewFor(int size) {
+  ObservationView v;
+  v.intrinsics = CameraIntrinsics::fromHfov(size, size, kPi / 2);
+  return v;
+}
+
+TEST(HeuristicLowLevelProposer, ChainsFromTheBottomRowAndInjectsTheConfiguredErrors) {
+  const ObservationView view = viewFor(512);
+  ViewMarkers vm = grid(ViewDirection::kFront);
+  HeuristicProposerParams clean;
+  clean.corner_cut_rate = clean.wall_hug_rate = clean.off_floor_rate = 0.0;
+  HeuristicLowLevelProposer good(clean);
+  const auto r = good.propose({{&view, &vm, nullptr, "", "go"}});
+  ASSERT_TRUE(r[0].answer) << r[0].answer.error().message;
+  ASSERT_FALSE(r[0].answer->paths.empty());
+  for (const auto& path : r[0].answer->paths) {
+    EXPECT_LE(path.front(), 3) << "starts on the bottom row";
+    EXPECT_GE(path.size(), 2u);
+  }
+  HeuristicProposerParams sloppy = clean;
+  sloppy.corner_cut_rate = 1.0;
+  sloppy.off_floor_rate = 1.0;
+  vm.markers.push_back({10, {300, 311}, Eigen::Vector3d(2.0, 0.0, 0.75)});  // a table top
+  HeuristicLowLevelProposer bad(sloppy);
+  const auto e = bad.propose({{&view, &vm, nullptr, "", "go"}});
+  ASSERT_TRUE(e[0].answer);
+  bool off_floor = false;
+  for (int w : e[0].answer->waypoints) off_floor = off_floor || w == 10;
+  EXPECT_TRUE(off_floor) << "the raised marker is chosen";
+  for (const auto& path : e[0].answer->paths) EXPECT_LE(path.size(), 2u) << "corners cut";
+  EXPECT_FALSE(e[0].answer->repairs.empty());
+}
+
+Candidate candidate(int id, ViewDirection view, Eigen::Vector3d end) {
+  return {id, view, {Eigen::Vector3d::Zero(), end}, "free"};
+}
+
+TEST(OraclePathAgent, PicksTheCandidateClosestToTheGoalAndStopsThere) {
+  const GeodesicFunction euclid = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return (a - b).norm(); };
+  OraclePathAgent oracle(euclid, Eigen::Vector3d(5, 0, 0));
+  PathAgentQuery q;
+  q.candidates = {candidate(1, ViewDirection::kLeft, {0, 2, 0}), candidate(2, ViewDirection::kFront, {2, 0, 0})};
+  const PathChoice c = oracle.choose(q);
+  EXPECT_EQ(c.candidate, 2);
+  EXPECT_NE(c.thought.find("oracle"), std::string::npos);
+  q.agent.p_WB = Eigen::Vector3d(4.5, 0, 0);
+  EXPECT_EQ(oracle.choose(q).candidate, -1);
+}
+
+TEST(HeuristicPathAgent, FollowsTheInstructionsDirectionWords) {
+  HeuristicPathAgent agent;
+  PathAgentQuery q;
+  q.instruction = "Walk past the sofa, turn left into the kitchen and stop by the fridge.";
+  q.candidates = {candidate(1, ViewDirection::kFront, {3, 0, 0}), candidate(2, ViewDirection::kLeft, {0, 2, 0}),
+                  candidate(3, ViewDirection::kLeft, {0, 1, 0})};
+  q.decision = 0;
+  EXPECT_EQ(agent.choose(q).candidate, 1);
+  q.decision = 1;
+  EXPECT_EQ(agent.choose(q).candidate, 2) << "the longest left candidate";
+  q.decision = 2;
+  EXPECT_EQ(agent.choose(q).candidate, -1);
+}
+
+TEST(LlmPathAgent, ParsesRetriesAndFallsBackByAoPlannersRules) {
+  std::atomic<int> calls{0};
+  std::string mode = "ok";
+  FakeLlmServer server([&](const std::string&) -> std::string {
+    ++calls;
+    if (mode == "ok") return R"({"Thought": "kitchen ahead", "New Planning": "enter", "Action": 2})";
+    if (mode == "unknown") return R"({"Thought": "?", "Action": 9})";
+    return "I am not sure.";
+  });
+  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  LlmPathAgent agent(*client, prompts());
+  PathAgentQuery q;
+  q.instruction = "go to the kitchen";
+  q.candidates = {candidate(1, ViewDirection::kFront, {1, 0, 0}), candidate(2, ViewDirection::kLeft, {0, 1, 0})};
+  PathChoice c = agent.choose(q);
+  EXPECT_EQ(c.candidate, 2);
+  EXPECT_EQ(c.thought, "kitchen ahead");
+  mode = "unknown";
+  c = agent.choose(q);
+  EXPECT_EQ(c.candidate, 1) << "an unknown id takes the first candidate";
+  EXPECT_EQ(c.account.calls, 2) << "after one retry";
+  mode = "prose";
+  c = agent.choose(q);
+  EXPECT_EQ(c.candidate, -1) << "an unparsable answer stops";
+  EXPECT_FALSE(c.notes.empty());
+}
+
+TEST(PromptTemplate, RendersPlaceholdersAndNamesMissingOnes) {
+  EXPECT_EQ(renderTemplate("a {{x}} {\"k\": 1} {{y}}", {{"x", "1"}, {"y", "2"}}), "a 1 {\"k\": 1} 2");
+  try {
+    renderTemplate("{{missing}}", {});
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("{{missing}}"), std::string::npos);
+  }
+  EXPECT_THROW(renderTemplate("{{open", {}), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::llm
