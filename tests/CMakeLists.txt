@@ -47,4 +47,5 @@ aonav_add_test_suite(sim
 
 aonav_add_test_suite(llm
   SOURCES llm/llm_client_test.cpp llm/cassette_test.cpp llm/answer_parser_test.cpp llm/proposers_test.cpp
-  LIBS aonav::llm nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+          llm/http_segmenter_test.cpp
+  LIBS aonav::llm nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)

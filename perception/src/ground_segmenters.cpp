@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include <pcl/ModelCoefficients.h>
 #include <pcl/point_types.h>
@@ -19,6 +20,7 @@ void GeometricGroundParams::validate() const {
   requireParam(floor_search > 0 && floor_search <= 1, "affordance.floor_search", floor_search, "must be in (0, 1] m");
   requireParam(max_slope_deg > 0 && max_slope_deg <= 60, "affordance.max_slope_deg", max_slope_deg, "must be in (0, 60] deg");
   requireParam(max_range > 0, "affordance.max_range", max_range, "must be > 0 m");
+  requireParam(raised_surface_rate >= 0 && raised_surface_rate <= 1, "affordance.raised_surface_rate", raised_surface_rate, "must be in [0, 1]");
   requireParam(normal_step_px >= 1 && normal_step_px <= 16, "affordance.normal_step_px", normal_step_px, "must be in [1, 16]");
 }
 
@@ -73,6 +75,16 @@ Expected<GroundMask> GeometricGroundSegmenter::segment(const ObservationView& vi
     }
   }
   const double min_up = std::cos(params_.max_slope_deg * kPi / 180.0);
+  // The error model's draw depends only on the seed and the view's pose: repeatable per view.
+  bool raised = false;
+  if (params_.raised_surface_rate > 0.0) {
+    const Eigen::Vector3d t = view.X_WC.translation();
+    const auto quantised = [](double x) { return static_cast<long long>(std::llround(x * 1000.0)); };
+    std::seed_seq seq{static_cast<long long>(params_.seed), quantised(t.x()), quantised(t.y()), quantised(t.z()),
+                      static_cast<long long>(view.direction)};
+    std::mt19937 rng(seq);
+    raised = std::uniform_real_distribution<double>(0.0, 1.0)(rng) < params_.raised_surface_rate;
+  }
   const int k = params_.normal_step_px;
   GroundMask mask(W, H, 1, 0);
   auto at = [&](int u, int v) -> const Eigen::Vector3d& { return points[static_cast<size_t>(v) * W + u]; };
@@ -98,7 +110,9 @@ Expected<GroundMask> GeometricGroundSegmenter::segment(const ObservationView& vi
     for (int u = 0; u < W; ++u) {
       const Eigen::Vector3d& p = at(u, v);
       if (!p.allFinite()) continue;
-      if (std::fabs(plane.head<3>().dot(p) + plane[3]) > params_.height_tolerance) continue;
+      const double height = plane.head<3>().dot(p) + plane[3];
+      const bool on_floor = std::fabs(height) <= params_.height_tolerance;
+      if (!on_floor && !(raised && height > 0.2 && height < 1.2)) continue;
       Eigen::Vector3d tu = Eigen::Vector3d::Zero(), tv = Eigen::Vector3d::Zero();
       if (!tangent(u, v, k, 0, tu) || !tangent(u, v, 0, k, tv)) continue;
       Eigen::Vector3d n = tu.cross(tv);

@@ -64,6 +64,36 @@ TEST(GeometricGroundSegmenter, MatchesTheFloorLabelsAndNeverMarksFurnitureTops) 
   EXPECT_EQ(furniture_pixels, 0u) << "furniture tops are not ground";
 }
 
+TEST(GeometricGroundSegmenter, TheErrorModelMarksTableTopsAsGroundRepeatably) {
+  const auto scene = sim::Scene::load("builtin:4");
+  std::set<std::uint16_t> tables = idsOf(scene->mesh(), "table");
+  GeometricGroundParams noisy;
+  noisy.raised_surface_rate = 1.0;
+  const GeometricGroundSegmenter segmenter(noisy);
+  sim::SimParams params;
+  params.view_size = 128;
+  // Look down at a table from beside it.
+  const sim::SceneObject* table = scene->mesh().object(*tables.begin());
+  ASSERT_NE(table, nullptr);
+  AgentPose agent;
+  const Eigen::Vector3d c = table->bounds.center();
+  std::mt19937 rng(1);
+  size_t table_ground = 0;
+  for (int i = 0; i < 40 && table_ground == 0; ++i) {
+    agent.p_WB = scene->randomNavigablePoint(rng);
+    agent.yaw = std::atan2(c.y() - agent.p_WB.y(), c.x() - agent.p_WB.x());
+    const Observation obs = sim::renderObservation(*scene, agent, params);
+    const auto a = segmenter.segment(obs.views[0], agent);
+    const auto b = segmenter.segment(obs.views[0], agent);
+    ASSERT_TRUE(a && b);
+    EXPECT_EQ(a->data, b->data) << "same view, same draw";
+    for (size_t p = 0; p < a->data.size(); ++p) {
+      if (a->data[p] && tables.count(obs.views[0].semantic.data[p])) ++table_ground;
+    }
+  }
+  EXPECT_GT(table_ground, 0u);
+}
+
 TEST(GeometricGroundSegmenter, AViewWithoutDepthIsAnError) {
   ObservationView view;
   view.intrinsics = CameraIntrinsics::fromHfov(8, 8, kPi / 2);

@@ -14,6 +14,11 @@ struct GeometricGroundParams {
   double max_slope_deg = 15.0;     ///< steeper surfaces are not ground (deg), in (0, 60]
   double max_range = 10.0;         ///< farther pixels are not ground (m), > 0
   int normal_step_px = 2;          ///< pixel offset of the finite-difference normals, in [1, 16]
+  /// Error model (off by default): with this probability per view, horizontal surfaces up to 1.2 m
+  /// above the floor (table tops, beds) are also marked ground, as open-set detectors do
+  /// (AO-Planner's "tables taken as ground" failures). In [0, 1].
+  double raised_surface_rate = 0.0;
+  unsigned seed = 1;               ///< seeds the error model (with the view's pose)
   /// @throws InvalidArgument naming the bad field ("affordance.<field>").
   void validate() const;
 };
