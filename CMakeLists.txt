@@ -68,11 +68,13 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus segmentation)
 set(AONAV_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Directory of the optional real data sets")
 
 add_subdirectory(common)
+add_subdirectory(config)
 add_subdirectory(perception)
 add_subdirectory(planning)
 add_subdirectory(control)
 add_subdirectory(llm)
 add_subdirectory(sim)
+add_subdirectory(executive)
 add_subdirectory(apps)
 
 if(AONAV_BUILD_TESTS)

@@ -6,9 +6,10 @@ add_executable(aonav
   demo_scene.cpp
   bench.cpp
   json_output.cpp
+  propose_command.cpp
   sim_commands.cpp
 )
 target_include_directories(aonav SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav PRIVATE
-  aonav::perception aonav::planning aonav::control aonav::sim
+  aonav::executive aonav::perception aonav::planning aonav::control aonav::sim aonav::llm
   nlohmann_json::nlohmann_json CLI11::CLI11 opencv_core opencv_imgproc opencv_imgcodecs aonav_warnings)

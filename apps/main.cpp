@@ -6,6 +6,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "commands.hpp"
+#include "propose_command.hpp"
 #include "sim_commands.hpp"
 
 namespace {
@@ -159,6 +160,26 @@ int main(int argc, char** argv) {
   metrics->add_option("--gt", metrics_options.ground_truth, "optional {split}_gt.json.gz for nDTW");
   addSceneOptions(*metrics, metrics_options.scene, metrics_options.load, true);
 
+  auto addConfigOptions = [](CLI::App& cmd, aonav::apps::ConfigOptions& o) {
+    cmd.add_option("--config", o.file, "YAML config file (default: the built-in config/default.yaml)");
+    cmd.add_option("--set", o.sets, "override one key, e.g. --set llm.low.provider=openai (repeatable)");
+  };
+  aonav::apps::ProposeOptions propose_options;
+  auto* propose = app.add_subcommand(
+      "propose", "one AO-Planner step on an observation folder: masks, markers, low-level calls, unprojection, "
+                 "validation, repair, PathAgent; writes annotated images and proposal.json");
+  propose->add_option("--observation", propose_options.observation, "folder written by aonav render --out")->required();
+  propose->add_option("--instruction", propose_options.instruction, "the navigation instruction")->required();
+  propose->add_option("--out", propose_options.out, "output folder")->required();
+  propose->add_option("--goal", propose_options.goal, "\"x y z\" goal in W, for the oracle PathAgent");
+  addConfigOptions(*propose, propose_options.config);
+
+  aonav::apps::ConfigOptions config_options;
+  bool print_config = false;
+  auto* config = app.add_subcommand("config", "show the effective configuration");
+  addConfigOptions(*config, config_options);
+  config->add_flag("--print", print_config, "print it as YAML")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -182,6 +203,8 @@ int main(int argc, char** argv) {
     if (*render) return aonav::apps::runRender(render_options);
     if (*episodes) return aonav::apps::runEpisodes(episodes_options);
     if (*metrics) return aonav::apps::runMetrics(metrics_options);
+    if (*propose) return aonav::apps::runPropose(propose_options);
+    if (*config) return aonav::apps::runConfigPrint(config_options);
   } catch (const aonav::InvalidArgument& e) {
     std::cerr << "aonav: " << e.what() << "\n";
     return 2;

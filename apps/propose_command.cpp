@@ -1,0 +1,146 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "propose_command.hpp"
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+#include <octomap/OcTree.h>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
+#include "aonav/executive/components.hpp"
+#include "aonav/executive/proposal_step.hpp"
+#include "aonav/perception/annotation.hpp"
+#include "aonav/perception/observation_io.hpp"
+#include "aonav/perception/top_down_image.hpp"
+#include "json_output.hpp"
+
+namespace aonav::apps {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::optional<std::string> environment(const std::string& name) {
+  const char* value = std::getenv(name.c_str());
+  if (value == nullptr) return std::nullopt;
+  return std::string(value);
+}
+
+json accountJson(const llm::CallAccount& a) {
+  return {{"calls", a.calls}, {"input_tokens", a.input_tokens}, {"output_tokens", a.output_tokens},
+          {"latency_s", a.latency_s}, {"cost", a.cost}};
+}
+
+}  // namespace
+
+int runConfigPrint(const ConfigOptions& options) {
+  const executive::AonavConfig config = executive::loadConfig(options.file, options.sets);
+  std::cout << config.effective_yaml << "\n";
+  return 0;
+}
+
+int runPropose(const ProposeOptions& o) {
+  const executive::AonavConfig config = executive::loadConfig(o.config.file, o.config.sets);
+  if (o.instruction.empty()) throw InvalidArgument("--instruction: must not be empty");
+  const Observation obs = perception::readObservation(o.observation);
+  std::shared_ptr<const sim::Scene> scene;
+  if (config.segmenter == "semantic" || config.high.provider == "oracle") {
+    scene = sim::Scene::load(config.scene, config.scene_load);
+  }
+  std::optional<Eigen::Vector3d> goal;
+  if (!o.goal.empty()) {
+    const auto g = parseNumbers(o.goal, "--goal \"x y z\"", 3);
+    goal = Eigen::Vector3d(g[0], g[1], g[2]);
+  } else if (config.high.provider == "oracle") {
+    throw InvalidArgument("llm.high.provider = oracle: give the goal with --goal \"x y z\"");
+  }
+  executive::Components parts = executive::makeComponents(config, environment, scene.get(), goal);
+
+  perception::OccupancyMapBuilder builder(config.map);
+  std::vector<perception::DepthView> views;
+  for (const ObservationView& v : obs.views) {
+    if (v.depth.empty()) continue;
+    perception::DepthView dv;
+    dv.depth = v.depth;
+    dv.camera = CameraModel(v.intrinsics);
+    dv.X_WC = v.X_WC;
+    views.push_back(std::move(dv));
+  }
+  const perception::InsertStats map_stats = builder.insertViews(views);
+
+  executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
+                               config.repair, config.safety);
+  const executive::StepProposal result = step.run(obs, builder.shared(), o.instruction, {}, 0);
+
+  fs::create_directories(o.out);
+  json views_json = json::array();
+  for (const auto& v : result.views) {
+    const std::string name = viewName(v.view);
+    json low = {{"ok", static_cast<bool>(v.low.answer)}, {"raw_text", v.low.raw_text}, {"account", accountJson(v.low.account)}};
+    if (v.low.answer) {
+      low["paths"] = v.low.answer->paths;
+      low["repairs"] = v.low.answer->repairs;
+    } else {
+      low["error"] = {{"code", v.low.answer.error().code}, {"message", v.low.answer.error().message}};
+    }
+    json view = {{"view", name}, {"markers", v.markers.markers.size() - 1}, {"skipped", v.markers.skipped},
+                 {"skip_reason", v.markers.skip_reason}, {"low_level", low}};
+    if (!v.segmenter_error.empty()) view["segmenter_error"] = v.segmenter_error;
+    if (!v.annotated.empty()) {
+      perception::writeRgbPng(v.annotated, (fs::path(o.out) / (name + ".markers.png")).string());
+      view["markers_image"] = name + ".markers.png";
+    }
+    if (!v.candidates_image.empty()) {
+      perception::writeRgbPng(v.candidates_image, (fs::path(o.out) / (name + ".candidates.png")).string());
+      view["candidates_image"] = name + ".candidates.png";
+    }
+    views_json.push_back(view);
+  }
+  json candidates = json::array();
+  std::vector<perception::Overlay> overlays;
+  for (const auto& c : result.candidates) {
+    candidates.push_back({{"id", c.id}, {"view", viewName(c.view)}, {"markers", c.markers}, {"raw", toJson(c.raw)},
+                          {"raw_verdict", toJson(c.raw_verdict)}, {"repair", toJson(c.repair)},
+                          {"path", toJson(c.path)}, {"usable", c.usable}, {"safety", c.safety}});
+    overlays.push_back({c.raw, {220, 30, 30}, 1, true, c.id == 1 ? "raw proposals" : ""});
+    if (c.usable) overlays.push_back({c.path, {30, 170, 60}, 2, false, c.id == 1 ? "after the safety layer" : ""});
+  }
+  if (const auto* chosen = result.chosen()) overlays.push_back({chosen->path, {40, 90, 220}, 3, true, "chosen"});
+  perception::TopDownOptions picture;
+  picture.title = "aonav propose: candidates on this step's OctoMap";
+  perception::writeTopDownPng(builder.tree(), picture, overlays, (fs::path(o.out) / "topdown.png").string());
+  const json out = {{"instruction", o.instruction},
+                    {"observation", o.observation},
+                    {"safety_mode", executive::toString(config.safety)},
+                    {"low_level", parts.low->name()},
+                    {"path_agent", parts.high->name()},
+                    {"segmenter", parts.segmenter->name()},
+                    {"map", toJson(map_stats)},
+                    {"views", views_json},
+                    {"candidates", candidates},
+                    {"choice",
+                     {{"candidate", result.choice.candidate},
+                      {"stop", result.choice.candidate < 0},
+                      {"thought", result.choice.thought},
+                      {"notes", result.choice.notes},
+                      {"account", accountJson(result.choice.account)}}},
+                    {"seconds", result.seconds},
+                    {"llm_seconds", result.llm_seconds}};
+  std::ofstream(fs::path(o.out) / "proposal.json") << out.dump(2) << "\n";
+  std::cout << json{{"out", o.out},
+                    {"candidates", result.candidates.size()},
+                    {"usable", std::count_if(result.candidates.begin(), result.candidates.end(),
+                                             [](const auto& c) { return c.usable; })},
+                    {"choice", result.choice.candidate},
+                    {"thought", result.choice.thought}}
+                   .dump(2)
+            << "\n";
+  return 0;
+}
+
+}  // namespace aonav::apps

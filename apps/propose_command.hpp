@@ -1,0 +1,27 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace aonav::apps {
+
+/// Options every command that reads the configuration takes.
+struct ConfigOptions {
+  std::string file;               ///< --config FILE
+  std::vector<std::string> sets;  ///< --set key=value ...
+};
+
+struct ProposeOptions {
+  ConfigOptions config;
+  std::string observation;
+  std::string instruction;
+  std::string out;
+  std::string goal;  ///< "x y z" for the oracle PathAgent
+};
+
+int runPropose(const ProposeOptions& options);
+/// `aonav config --print`: the effective configuration as YAML.
+int runConfigPrint(const ConfigOptions& options);
+
+}  // namespace aonav::apps

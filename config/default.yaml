@@ -1,0 +1,102 @@
+# aonav configuration: every key with its default. A file given with --config, and --set key=value,
+# may change values but not add keys (a misspelt key is an error that names it). Units are SI.
+map:                         # OctoMap built from the depth views (perception/README.md)
+  resolution: 0.05           # voxel edge (m)
+  max_range: 10.0            # beyond it rays only clear free space (m)
+  min_range: 0.0             # closer returns are ignored (m)
+  prob_hit: 0.7
+  prob_miss: 0.4
+  clamping_min: 0.1192
+  clamping_max: 0.971
+  occupancy_threshold: 0.5
+  zero_depth: invalid        # invalid | no_return
+  threads: 2
+robot:                       # the checked robot cylinder (planning/README.md)
+  radius: 0.1
+  height: 1.5
+  ground_clearance: 0.1
+  padding: 0.0
+validator:
+  unknown: free              # free | occupied
+  max_floor_deviation: 0.2   # points further above/below the robot's floor are unsupported (m)
+  max_piece_rise: 0.02
+  first_hit_tolerance: 0.01
+repair:                      # OMPL repair of failing segments
+  time_budget: 0.05          # per failing span (s)
+  search_margin: 1.5
+  goal_search_radius: 0.5
+  range: 0.0                 # RRTConnect range, 0 = OMPL's default
+  on_failure: truncate       # truncate | reject
+control:
+  mode: reached_pose         # reached_pose | etpnav
+  goal_tolerance: 0.125
+  max_forward_run: 4
+sim:
+  scene: builtin:1           # a mesh file or builtin:K
+  up: z                      # y for Habitat/MP3D GLB files
+  scale: 1.0                 # file units to metres
+  view_size: 256             # AO-Planner uses 512
+  camera_height: 1.25
+  allow_sliding: true
+  max_steps: 500
+affordance:
+  segmenter: geometric       # geometric | semantic (simulator ground truth) | http
+  url: http://127.0.0.1:8100/segment   # for http (protocol: llm/README.md)
+  prompt: ground
+  height_tolerance: 0.06
+  max_slope_deg: 15.0
+  raised_surface_rate: 0.0   # error model: tables taken as ground in this fraction of views
+  seed: 1
+markers:
+  spacing_at_512: 50
+  count: 9
+  max_markers: 40
+proposer:                    # the offline heuristic low level and its error model
+  seed: 1
+  max_waypoints: 3
+  corner_cut_rate: 0.3
+  wall_hug_rate: 0.2
+  off_floor_rate: 0.5
+llm:
+  low:                       # the per-view waypoint/path call
+    provider: heuristic      # heuristic | openai | gemini | replay
+    base_url: https://generativelanguage.googleapis.com/v1beta
+    model: gemini-1.5-pro
+    api_key_env: GEMINI_API_KEY   # the NAME of the variable holding the key, never the key
+    temperature: 0.0
+    max_tokens: 1024
+    json_mode: true
+    replay_as: gemini        # for provider replay: the provider the cassette was recorded with
+  high:                      # the PathAgent
+    provider: heuristic      # heuristic | oracle | openai | gemini | replay
+    base_url: https://api.openai.com/v1
+    model: gpt-4o
+    api_key_env: OPENAI_API_KEY
+    temperature: 0.0
+    max_tokens: 1024
+    json_mode: true
+    replay_as: openai
+  retry:
+    max_attempts: 4
+    initial_backoff_s: 0.5
+    max_backoff_s: 8.0
+    jitter: 0.25
+    timeout_s: 60.0
+    connect_timeout_s: 10.0
+    max_retry_after_s: 60.0
+    max_concurrent: 8
+    seed: 1
+  cassette:
+    mode: "off"              # off | record | replay | replay_or_record
+    path: cassette.jsonl
+  prices:                    # per million tokens; add your models
+    gpt-4o: {input_per_mtok: 2.5, output_per_mtok: 10.0}
+    gemini-1.5-pro: {input_per_mtok: 1.25, output_per_mtok: 5.0}
+  prompts:                   # builtin, or a path to your own text (placeholders: config/prompts/)
+    low_system: builtin
+    low_user: builtin
+    high_system: builtin
+    high_user: builtin
+    retry: builtin
+safety:
+  mode: repair               # off (raw LLM paths) | check (drop colliding) | repair (OMPL)

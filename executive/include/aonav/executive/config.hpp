@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "aonav/control/rotate_then_forward_controller.hpp"
+#include "aonav/llm/llm_client.hpp"
+#include "aonav/llm/prompt_template.hpp"
+#include "aonav/llm/proposers.hpp"
+#include "aonav/perception/ground_segmenters.hpp"
+#include "aonav/perception/markers.hpp"
+#include "aonav/perception/occupancy_map_builder.hpp"
+#include "aonav/planning/path_repairer.hpp"
+#include "aonav/planning/path_validator.hpp"
+#include "aonav/sim/environment.hpp"
+#include "aonav/sim/mesh_loader.hpp"
+
+namespace aonav::executive {
+
+/// How proposals are made safe (the arms of `aonav compare`).
+enum class SafetyMode {
+  kOff,     ///< raw LLM paths are executed, as AO-Planner does
+  kCheck,   ///< colliding candidates are dropped
+  kRepair,  ///< failing segments are repaired by OMPL, unrepairable candidates dropped
+};
+SafetyMode parseSafetyMode(const std::string& name);
+const char* toString(SafetyMode mode);
+
+/// One LLM call level (llm.low or llm.high).
+struct LlmLevelConfig {
+  std::string provider = "heuristic";  ///< heuristic | oracle (high only) | openai | gemini | replay
+  llm::ProviderConfig http;            ///< base_url, model, api_key_env, sampling, retry, prices
+  std::string replay_as = "openai";    ///< the provider a replayed cassette was recorded with
+};
+
+/// The effective configuration of every component.
+struct AonavConfig {
+  perception::OccupancyMapParams map;
+  planning::ValidatorParams validator;
+  planning::RepairParams repair;
+  control::ControllerParams control;
+  std::string scene = "builtin:1";
+  sim::MeshLoadParams scene_load;
+  sim::SimParams sim;
+  std::string segmenter = "geometric";
+  std::string segmenter_url;
+  std::string segmenter_prompt = "ground";
+  perception::GeometricGroundParams geometric;
+  perception::MarkerGridParams markers;
+  llm::HeuristicProposerParams proposer;
+  LlmLevelConfig low;
+  LlmLevelConfig high;
+  std::string cassette_mode = "off";
+  std::string cassette_path = "cassette.jsonl";
+  llm::PromptSet prompts;
+  SafetyMode safety = SafetyMode::kRepair;
+  std::string effective_yaml;  ///< the merged configuration, for `aonav config --print` and snapshots
+};
+
+/// Loads the built-in config/default.yaml, merges `file` (if not empty) and applies `sets`
+/// ("key.path=value", value parsed as YAML). Every key must exist in the default (except model
+/// names under llm.prices); every value is validated.
+/// @throws InvalidArgument naming the file, the key and the value.
+AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& sets);
+
+}  // namespace aonav::executive

@@ -1,0 +1,79 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "aonav/common/affordance_segmenter.hpp"
+#include "aonav/common/markers.hpp"
+#include "aonav/common/observation.hpp"
+#include "aonav/executive/config.hpp"
+#include "aonav/llm/proposers.hpp"
+#include "aonav/perception/markers.hpp"
+#include "aonav/planning/path_repairer.hpp"
+#include "aonav/planning/path_validator.hpp"
+
+namespace octomap {
+class OcTree;
+}
+
+namespace aonav::executive {
+
+/// One candidate path of a step, raw and after the safety layer.
+struct ProposalCandidate {
+  int id = 0;                            ///< number shown to the PathAgent (1..n over all views)
+  ViewDirection view = ViewDirection::kFront;
+  std::vector<int> markers;              ///< the model's marker chain, 0 (the foot point) first
+  std::vector<Eigen::Vector2d> pixels;   ///< its pixels on the view
+  Path3 raw;                             ///< foot point, then each marker's ground point (W)
+  planning::PathVerdict raw_verdict;
+  planning::RepairResult repair;         ///< always computed, for reporting
+  Path3 path;                            ///< what the robot would follow under the safety mode
+  bool usable = false;                   ///< offered to the PathAgent
+  std::string safety;                    ///< "free", "repaired", "unchecked", "dropped: ..."
+};
+
+/// What happened on one view.
+struct ViewProposal {
+  ViewDirection view = ViewDirection::kFront;
+  GroundMask mask;
+  ViewMarkers markers;
+  RgbImage annotated;                    ///< numbered markers (what the low-level model sees)
+  RgbImage candidates_image;             ///< usable candidates drawn (what the PathAgent sees)
+  llm::LowLevelResult low;
+  std::string segmenter_error;
+};
+
+struct StepProposal {
+  std::vector<ViewProposal> views;
+  std::vector<ProposalCandidate> candidates;
+  llm::PathChoice choice;
+  const ProposalCandidate* chosen() const;
+  double seconds = 0.0;       ///< wall time of the step
+  double llm_seconds = 0.0;   ///< of which waiting for models (low level batch + PathAgent)
+};
+
+/// One AO-Planner decision with the safety layer: ground masks, markers, concurrent low-level
+/// calls, unprojection of the marker chains, validation, repair (per SafetyMode), PathAgent.
+/// Borrows its parts; not thread-safe.
+class ProposalStep {
+ public:
+  ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
+               llm::LowLevelProposer& low, llm::PathAgent& high, const planning::ValidatorParams& validator,
+               const planning::RepairParams& repair, SafetyMode safety);
+
+  StepProposal run(const Observation& observation, std::shared_ptr<const octomap::OcTree> map,
+                   const std::string& instruction, const std::vector<std::string>& history, int decision);
+
+ private:
+  const AffordanceSegmenter& segmenter_;
+  perception::MarkerGridParams markers_;
+  llm::LowLevelProposer& low_;
+  llm::PathAgent& high_;
+  planning::ValidatorParams validator_params_;
+  planning::RepairParams repair_params_;
+  SafetyMode safety_;
+};
+
+}  // namespace aonav::executive

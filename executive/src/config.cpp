@@ -1,0 +1,305 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/config.hpp"
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/resources.hpp"
+
+namespace aonav::executive {
+
+SafetyMode parseSafetyMode(const std::string& name) {
+  if (name == "off") return SafetyMode::kOff;
+  if (name == "check") return SafetyMode::kCheck;
+  if (name == "repair") return SafetyMode::kRepair;
+  throwInvalid("safety.mode", name, "expected off, check or repair");
+}
+
+const char* toString(SafetyMode mode) {
+  switch (mode) {
+    case SafetyMode::kOff: return "off";
+    case SafetyMode::kCheck: return "check";
+    case SafetyMode::kRepair: return "repair";
+  }
+  return "invalid";
+}
+
+namespace {
+
+bool openMap(const std::string& key) { return key == "llm.prices"; }
+
+// Checks that every key of `user` exists in `schema`, naming the first that does not.
+void checkKeys(const YAML::Node& user, const YAML::Node& schema, const std::string& prefix, const std::string& source) {
+  if (!user.IsMap()) return;
+  for (const auto& kv : user) {
+    const std::string key = kv.first.as<std::string>();
+    const std::string path = prefix.empty() ? key : prefix + "." + key;
+    if (openMap(prefix)) continue;
+    if (!schema.IsMap() || !schema[key]) {
+      throw InvalidArgument(source + ": unknown key \"" + path + "\" (see aonav config --print for every key)");
+    }
+    if (kv.second.IsMap() && !openMap(path)) {
+      if (!schema[key].IsMap()) throw InvalidArgument(source + ": \"" + path + "\" takes a value, not a section");
+      checkKeys(kv.second, schema[key], path, source);
+    } else if (schema[key].IsMap() && !openMap(path)) {
+      throw InvalidArgument(source + ": \"" + path + "\" is a section, not a value");
+    }
+  }
+}
+
+void merge(YAML::Node target, const YAML::Node& source) {
+  for (const auto& kv : source) {
+    const std::string key = kv.first.as<std::string>();
+    if (kv.second.IsMap() && target[key] && target[key].IsMap()) {
+      merge(target[key], kv.second);
+    } else {
+      target[key] = YAML::Clone(kv.second);
+    }
+  }
+}
+
+class Reader {
+ public:
+  explicit Reader(YAML::Node root) : root_(std::move(root)) {}
+
+  YAML::Node node(const std::string& key) const {
+    // yaml-cpp's Node::operator= writes through to the referenced node: walk with reset().
+    YAML::Node n;
+    n.reset(root_);
+    std::stringstream parts(key);
+    std::string part;
+    while (std::getline(parts, part, '.')) {
+      const YAML::Node& current = n;
+      const YAML::Node next = current[part];
+      if (!current.IsMap() || !next) throw InvalidArgument("config: missing key \"" + key + "\"");
+      n.reset(next);
+    }
+    return n;
+  }
+  template <typename T>
+  T get(const std::string& key) const {
+    const YAML::Node n = node(key);
+    try {
+      return n.as<T>();
+    } catch (const YAML::Exception&) {
+      std::ostringstream value;
+      value << n;
+      throw InvalidArgument("config " + key + " = " + value.str() + ": expected " + kind<T>());
+    }
+  }
+  template <typename T>
+  void read(const std::string& key, T& out) const {
+    out = get<T>(key);
+  }
+
+ private:
+  template <typename T>
+  static std::string kind() {
+    if constexpr (std::is_same_v<T, bool>) return "true or false";
+    if constexpr (std::is_integral_v<T>) return "an integer";
+    if constexpr (std::is_floating_point_v<T>) return "a number";
+    return "text";
+  }
+  YAML::Node root_;
+};
+
+std::string prompt(const Reader& r, const std::string& key, const std::string& builtin) {
+  const std::string value = r.get<std::string>(key);
+  if (value == "builtin") return *resources::find(builtin);
+  std::ifstream in(value);
+  if (!in) throwInvalid("config " + key, value, "cannot open the prompt file");
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+void readLevel(const Reader& r, const std::string& prefix, LlmLevelConfig& level) {
+  r.read(prefix + ".provider", level.provider);
+  r.read(prefix + ".base_url", level.http.base_url);
+  r.read(prefix + ".model", level.http.model);
+  r.read(prefix + ".api_key_env", level.http.api_key_env);
+  r.read(prefix + ".temperature", level.http.temperature);
+  r.read(prefix + ".max_tokens", level.http.max_tokens);
+  r.read(prefix + ".json_mode", level.http.json_mode);
+  r.read(prefix + ".replay_as", level.replay_as);
+  level.http.provider = level.provider == "replay" ? level.replay_as : level.provider;
+  const bool high = prefix == "llm.high";
+  const std::set<std::string> allowed = high ? std::set<std::string>{"heuristic", "oracle", "openai", "gemini", "replay"}
+                                             : std::set<std::string>{"heuristic", "openai", "gemini", "replay"};
+  if (!allowed.count(level.provider)) {
+    throwInvalid(prefix + ".provider", level.provider,
+                 high ? "expected heuristic, oracle, openai, gemini or replay" : "expected heuristic, openai, gemini or replay");
+  }
+  if (level.replay_as != "openai" && level.replay_as != "gemini") {
+    throwInvalid(prefix + ".replay_as", level.replay_as, "expected openai or gemini");
+  }
+}
+
+}  // namespace
+
+AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& sets) {
+  const YAML::Node schema = YAML::Load(*resources::find("default.yaml"));
+  YAML::Node merged = YAML::Clone(schema);
+  if (!file.empty()) {
+    YAML::Node user;
+    try {
+      user = YAML::LoadFile(file);
+    } catch (const YAML::BadFile&) {
+      throw InvalidArgument(file + ": cannot open config file");
+    } catch (const YAML::Exception& e) {
+      throw InvalidArgument(file + ": not valid YAML: " + e.what());
+    }
+    if (!user.IsNull()) {
+      if (!user.IsMap()) throw InvalidArgument(file + ": expected a mapping of sections");
+      checkKeys(user, schema, "", file);
+      merge(merged, user);
+    }
+  }
+  for (const std::string& set : sets) {
+    const auto eq = set.find('=');
+    if (eq == std::string::npos || eq == 0) throwInvalid("--set", set, "expected key.path=value");
+    const std::string key = set.substr(0, eq);
+    YAML::Node value;
+    try {
+      value = YAML::Load(set.substr(eq + 1));
+    } catch (const YAML::Exception& e) {
+      throwInvalid("--set " + key, set.substr(eq + 1), std::string("not a YAML value: ") + e.what());
+    }
+    // Build {a: {b: {c: value}}} and check it like a file.
+    YAML::Node patch;
+    patch.reset(value);
+    std::vector<std::string> parts;
+    std::stringstream ss(key);
+    std::string part;
+    while (std::getline(ss, part, '.')) parts.push_back(part);
+    for (auto it = parts.rbegin(); it != parts.rend(); ++it) {
+      YAML::Node wrapper;
+      wrapper[*it] = patch;
+      patch.reset(wrapper);
+    }
+    checkKeys(patch, schema, "", "--set " + set);
+    merge(merged, patch);
+  }
+
+  const Reader r(merged);
+  AonavConfig c;
+  r.read("map.resolution", c.map.resolution);
+  r.read("map.max_range", c.map.max_range);
+  r.read("map.min_range", c.map.min_range);
+  r.read("map.prob_hit", c.map.prob_hit);
+  r.read("map.prob_miss", c.map.prob_miss);
+  r.read("map.clamping_min", c.map.clamping_min);
+  r.read("map.clamping_max", c.map.clamping_max);
+  r.read("map.occupancy_threshold", c.map.occupancy_threshold);
+  c.map.zero_depth = perception::parseZeroDepth(r.get<std::string>("map.zero_depth"));
+  r.read("map.threads", c.map.threads);
+  c.map.validate();
+  r.read("robot.radius", c.validator.robot.radius);
+  r.read("robot.height", c.validator.robot.height);
+  r.read("robot.ground_clearance", c.validator.robot.ground_clearance);
+  r.read("robot.padding", c.validator.robot.padding);
+  c.validator.unknown = planning::parseUnknownSpace(r.get<std::string>("validator.unknown"));
+  r.read("validator.max_floor_deviation", c.validator.max_floor_deviation);
+  r.read("validator.max_piece_rise", c.validator.max_piece_rise);
+  r.read("validator.first_hit_tolerance", c.validator.first_hit_tolerance);
+  c.validator.validate();
+  r.read("repair.time_budget", c.repair.time_budget);
+  r.read("repair.search_margin", c.repair.search_margin);
+  r.read("repair.goal_search_radius", c.repair.goal_search_radius);
+  r.read("repair.range", c.repair.range);
+  c.repair.on_failure = planning::parseRepairFailurePolicy(r.get<std::string>("repair.on_failure"));
+  c.repair.validate();
+  c.control.mode = control::parseControllerMode(r.get<std::string>("control.mode"));
+  r.read("control.goal_tolerance", c.control.goal_tolerance);
+  r.read("control.max_forward_run", c.control.max_forward_run);
+  c.control.validate();
+  r.read("sim.scene", c.scene);
+  c.scene_load.up = sim::parseUpAxis(r.get<std::string>("sim.up"));
+  r.read("sim.scale", c.scene_load.scale);
+  c.scene_load.validate();
+  r.read("sim.view_size", c.sim.view_size);
+  r.read("sim.camera_height", c.sim.camera_height);
+  r.read("sim.allow_sliding", c.sim.allow_sliding);
+  r.read("sim.max_steps", c.sim.max_steps);
+  c.sim.validate();
+  r.read("affordance.segmenter", c.segmenter);
+  if (c.segmenter != "geometric" && c.segmenter != "semantic" && c.segmenter != "http") {
+    throwInvalid("affordance.segmenter", c.segmenter, "expected geometric, semantic or http");
+  }
+  r.read("affordance.url", c.segmenter_url);
+  r.read("affordance.prompt", c.segmenter_prompt);
+  r.read("affordance.height_tolerance", c.geometric.height_tolerance);
+  r.read("affordance.max_slope_deg", c.geometric.max_slope_deg);
+  r.read("affordance.raised_surface_rate", c.geometric.raised_surface_rate);
+  r.read("affordance.seed", c.geometric.seed);
+  c.geometric.validate();
+  r.read("markers.spacing_at_512", c.markers.spacing_at_512);
+  r.read("markers.count", c.markers.count);
+  r.read("markers.max_markers", c.markers.max_markers);
+  c.markers.validate();
+  r.read("proposer.seed", c.proposer.seed);
+  r.read("proposer.max_waypoints", c.proposer.max_waypoints);
+  r.read("proposer.corner_cut_rate", c.proposer.corner_cut_rate);
+  r.read("proposer.wall_hug_rate", c.proposer.wall_hug_rate);
+  r.read("proposer.off_floor_rate", c.proposer.off_floor_rate);
+  c.proposer.validate();
+  readLevel(r, "llm.low", c.low);
+  readLevel(r, "llm.high", c.high);
+  llm::RetryParams retry;
+  r.read("llm.retry.max_attempts", retry.max_attempts);
+  r.read("llm.retry.initial_backoff_s", retry.initial_backoff_s);
+  r.read("llm.retry.max_backoff_s", retry.max_backoff_s);
+  r.read("llm.retry.jitter", retry.jitter);
+  r.read("llm.retry.timeout_s", retry.timeout_s);
+  r.read("llm.retry.connect_timeout_s", retry.connect_timeout_s);
+  r.read("llm.retry.max_retry_after_s", retry.max_retry_after_s);
+  r.read("llm.retry.max_concurrent", retry.max_concurrent);
+  r.read("llm.retry.seed", retry.seed);
+  retry.validate();
+  std::map<std::string, llm::ModelPrice> prices;
+  for (const auto& kv : r.node("llm.prices")) {
+    const std::string model = kv.first.as<std::string>();
+    // Model names contain dots ("gemini-1.5-pro"): read the entry directly.
+    const std::string where = "llm.prices[\"" + model + "\"]";
+    if (!kv.second.IsMap() || !kv.second["input_per_mtok"] || !kv.second["output_per_mtok"]) {
+      throw InvalidArgument("config " + where + ": expected {input_per_mtok: x, output_per_mtok: y}");
+    }
+    llm::ModelPrice p;
+    try {
+      p.input_per_mtok = kv.second["input_per_mtok"].as<double>();
+      p.output_per_mtok = kv.second["output_per_mtok"].as<double>();
+    } catch (const YAML::Exception&) {
+      throw InvalidArgument("config " + where + ": prices must be numbers");
+    }
+    prices[model] = p;
+  }
+  for (LlmLevelConfig* level : {&c.low, &c.high}) {
+    level->http.retry = retry;
+    level->http.prices = prices;
+    if (level->provider == "openai" || level->provider == "gemini" || level->provider == "replay") {
+      level->http.validate(level == &c.low ? "llm.low" : "llm.high");
+    }
+  }
+  r.read("llm.cassette.mode", c.cassette_mode);
+  r.read("llm.cassette.path", c.cassette_path);
+  if (c.cassette_mode != "off" && c.cassette_mode != "record" && c.cassette_mode != "replay" &&
+      c.cassette_mode != "replay_or_record") {
+    throwInvalid("llm.cassette.mode", c.cassette_mode, "expected off, record, replay or replay_or_record");
+  }
+  c.prompts.low_system = prompt(r, "llm.prompts.low_system", "prompts/low_level_system.txt");
+  c.prompts.low_user = prompt(r, "llm.prompts.low_user", "prompts/low_level_user.txt");
+  c.prompts.high_system = prompt(r, "llm.prompts.high_system", "prompts/high_level_system.txt");
+  c.prompts.high_user = prompt(r, "llm.prompts.high_user", "prompts/high_level_user.txt");
+  c.prompts.retry = prompt(r, "llm.prompts.retry", "prompts/retry.txt");
+  c.safety = parseSafetyMode(r.get<std::string>("safety.mode"));
+  YAML::Emitter out;
+  out << merged;
+  c.effective_yaml = out.c_str();
+  return c;
+}
+
+}  // namespace aonav::executive

@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/proposal_step.hpp"
+
+#include <chrono>
+
+#include <octomap/OcTree.h>
+
+#include "aonav/perception/annotation.hpp"
+
+namespace aonav::executive {
+
+const ProposalCandidate* StepProposal::chosen() const {
+  for (const auto& c : candidates) {
+    if (c.id == choice.candidate) return &c;
+  }
+  return nullptr;
+}
+
+ProposalStep::ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
+                           llm::LowLevelProposer& low, llm::PathAgent& high,
+                           const planning::ValidatorParams& validator, const planning::RepairParams& repair,
+                           SafetyMode safety)
+    : segmenter_(segmenter), markers_(markers), low_(low), high_(high), validator_params_(validator),
+      repair_params_(repair), safety_(safety) {
+  markers_.validate();
+  validator_params_.validate();
+  repair_params_.validate();
+}
+
+StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const octomap::OcTree> map,
+                               const std::string& instruction, const std::vector<std::string>& history,
+                               int decision) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  StepProposal step;
+  step.views.resize(obs.views.size());
+  std::vector<std::string> pngs(obs.views.size());
+  for (size_t i = 0; i < obs.views.size(); ++i) {
+    const ObservationView& view = obs.views[i];
+    ViewProposal& vp = step.views[i];
+    vp.view = view.direction;
+    auto mask = segmenter_.segment(view, obs.agent);
+    if (mask) {
+      vp.mask = std::move(mask).value();
+    } else {
+      vp.segmenter_error = mask.error().message;
+      vp.mask = GroundMask(view.intrinsics.width, view.intrinsics.height, 1, 0);
+    }
+    vp.markers = perception::sampleMarkers(view, vp.mask, obs.agent, markers_);
+    if (!view.rgb.empty()) {
+      vp.annotated = perception::drawMarkers(view.rgb, vp.markers);
+      pngs[i] = perception::encodePng(vp.annotated);
+    }
+  }
+  std::vector<llm::LowLevelQuery> queries;
+  for (size_t i = 0; i < obs.views.size(); ++i) {
+    queries.push_back({&obs.views[i], &step.views[i].markers, &step.views[i].mask, pngs[i], instruction});
+  }
+  const auto tl = Clock::now();
+  std::vector<llm::LowLevelResult> results = low_.propose(queries);
+  step.llm_seconds += std::chrono::duration<double>(Clock::now() - tl).count();
+
+  const planning::OctreePathValidator validator(std::move(map), validator_params_);
+  const planning::OmplPathRepairer repairer(validator, repair_params_);
+  int next_id = 1;
+  for (size_t i = 0; i < results.size(); ++i) {
+    ViewProposal& vp = step.views[i];
+    vp.low = std::move(results[i]);
+    if (!vp.low.answer) continue;
+    for (const auto& chain : vp.low.answer->paths) {
+      ProposalCandidate c;
+      c.id = next_id++;
+      c.view = vp.view;
+      c.markers.push_back(0);
+      c.raw.push_back(obs.agent.p_WB);
+      c.pixels.push_back(vp.markers.markers.front().pixel);
+      for (int id : chain) {
+        const Marker* m = vp.markers.find(id);
+        if (m == nullptr) continue;
+        c.markers.push_back(id);
+        c.raw.push_back(m->p_W);
+        c.pixels.push_back(m->pixel);
+      }
+      if (c.raw.size() < 2) continue;
+      c.raw_verdict = validator.validate(c.raw);
+      c.repair = repairer.repair(c.raw, c.raw_verdict);
+      switch (safety_) {
+        case SafetyMode::kOff:
+          c.path = c.raw;
+          c.usable = true;
+          c.safety = "unchecked";
+          break;
+        case SafetyMode::kCheck:
+          c.path = c.raw;
+          c.usable = c.raw_verdict.collision_free;
+          c.safety = c.usable ? "free" : std::string("dropped: ") +
+                                             planning::toString(c.raw_verdict.segments[*c.raw_verdict.firstBlocked()].status);
+          break;
+        case SafetyMode::kRepair:
+          c.path = c.repair.points;
+          c.usable = c.repair.status != planning::RepairStatus::kFailed;
+          c.safety = c.repair.status == planning::RepairStatus::kUnchanged
+                         ? "free"
+                         : (c.usable ? "repaired" : "dropped: " + c.repair.message);
+          break;
+      }
+      step.candidates.push_back(std::move(c));
+    }
+  }
+  // The PathAgent sees every usable candidate drawn on the views (repaired paths projected).
+  llm::PathAgentQuery query;
+  query.instruction = instruction;
+  query.history = history;
+  query.agent = obs.agent;
+  query.decision = decision;
+  for (size_t i = 0; i < obs.views.size(); ++i) {
+    const ObservationView& view = obs.views[i];
+    const CameraModel camera(view.intrinsics);
+    std::vector<perception::CandidateDrawing> drawings;
+    for (const auto& c : step.candidates) {
+      if (!c.usable || c.view != view.direction) continue;
+      perception::CandidateDrawing d;
+      d.id = c.id;
+      for (const auto& p : c.path) {
+        const auto px = camera.project(view.X_WC.inverse() * p);
+        if (px) d.pixels.push_back(*px);
+      }
+      drawings.push_back(d);
+    }
+    if (!view.rgb.empty()) {
+      step.views[i].candidates_image = perception::drawCandidates(view.rgb, drawings);
+      query.images.push_back(perception::encodePng(step.views[i].candidates_image));
+    }
+  }
+  for (const auto& c : step.candidates) {
+    if (c.usable) query.candidates.push_back({c.id, c.view, c.path, c.safety});
+  }
+  const auto th = Clock::now();
+  step.choice = high_.choose(query);
+  step.llm_seconds += std::chrono::duration<double>(Clock::now() - th).count();
+  step.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return step;
+}
+
+}  // namespace aonav::executive
