@@ -49,3 +49,8 @@ aonav_add_test_suite(llm
   SOURCES llm/llm_client_test.cpp llm/cassette_test.cpp llm/answer_parser_test.cpp llm/proposers_test.cpp
           llm/http_segmenter_test.cpp
   LIBS aonav::llm nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)
+
+aonav_add_test_suite(executive
+  SOURCES executive/config_test.cpp executive/proposal_step_test.cpp
+  LIBS aonav::executive nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

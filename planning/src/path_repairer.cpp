@@ -98,6 +98,39 @@ class SweepMotionValidator : public ob::MotionValidator {
   double z_;
 };
 
+// Each span is planned with random generators seeded from the span itself, so a repair depends
+// only on its inputs: replayed cassettes (whose keys include the drawn repaired paths) and
+// regression cases see the same detour in every run and process.
+std::uint_fast32_t spanSeed(const Eigen::Vector3d& start, const Eigen::Vector3d& goal) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (double v : {start.x(), start.y(), start.z(), goal.x(), goal.y(), goal.z()}) {
+    h ^= static_cast<std::uint64_t>(std::llround(v * 1000.0));
+    h *= 1099511628211ull;
+  }
+  return static_cast<std::uint_fast32_t>(h ^ (h >> 32)) | 1u;
+}
+
+class SeededSampler : public ob::RealVectorStateSampler {
+ public:
+  SeededSampler(const ob::StateSpace* space, std::uint_fast32_t seed) : ob::RealVectorStateSampler(space) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
+class SeededRRTConnect : public og::RRTConnect {
+ public:
+  SeededRRTConnect(const ob::SpaceInformationPtr& si, std::uint_fast32_t seed) : og::RRTConnect(si) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
+class SeededSimplifier : public og::PathSimplifier {
+ public:
+  SeededSimplifier(const ob::SpaceInformationPtr& si, std::uint_fast32_t seed) : og::PathSimplifier(si) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
 struct SpanPlan {
   bool solved = false;
   Path3 detour;  // from the span's start to its goal, both included
@@ -117,13 +150,16 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
     bounds.setHigh(a, box_hi[a] + params.search_margin);
   }
   space->setBounds(bounds);
+  const std::uint_fast32_t seed = spanSeed(start, goal);
+  space->setStateSamplerAllocator(
+      [seed](const ob::StateSpace* s) { return std::make_shared<SeededSampler>(s, seed); });
   og::SimpleSetup setup(space);
   const ob::SpaceInformationPtr& si = setup.getSpaceInformation();
   setup.setStateValidityChecker([&validator, z](const ob::State* s) {
     return validator.isPointFree(toPoint(s, z));
   });
   si->setMotionValidator(std::make_shared<SweepMotionValidator>(si, validator, z));
-  auto planner = std::make_shared<og::RRTConnect>(si);
+  auto planner = std::make_shared<SeededRRTConnect>(si, seed);
   if (params.range > 0.0) planner->setRange(params.range);
   setup.setPlanner(planner);
   ob::ScopedState<> s(space);
@@ -137,7 +173,7 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
   const ob::PlannerStatus status = setup.solve(params.time_budget);
   if (status == ob::PlannerStatus::EXACT_SOLUTION) {
     og::PathGeometric& path = setup.getSolutionPath();
-    og::PathSimplifier simplifier(si);
+    SeededSimplifier simplifier(si, seed + 1);
     simplifier.reduceVertices(path);
     simplifier.shortcutPath(path);
     simplifier.collapseCloseVertices(path);

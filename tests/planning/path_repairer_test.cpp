@@ -235,3 +235,35 @@ TEST(OmplPathRepairer, RepairsOnTheFreiburgMapPassTheOracle) {
 
 }  // namespace
 }  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+TEST(OmplPathRepairer, TheSameInputGivesTheSameDetour) {
+  const auto world = aonav::testing::generateVoxelWorld(3);
+  const OctreePathValidator validator(world.tree, ValidatorParams{});
+  RepairParams params;
+  params.time_budget = 0.5;
+  const OmplPathRepairer repairer(validator, params);
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> coord(0.3, 5.7);
+  int compared = 0;
+  for (int i = 0; i < 300 && compared < 10; ++i) {
+    const Eigen::Vector3d a(coord(rng), coord(rng), 0), b(coord(rng), coord(rng), 0);
+    if (!validator.isPointFree(a) || !validator.isPointFree(b)) continue;
+    const PathVerdict verdict = validator.validate({a, b});
+    if (verdict.collision_free) continue;
+    const RepairResult first = repairer.repair({a, b}, verdict);
+    if (first.status != RepairStatus::kRepaired) continue;
+    // Other planning in between must not change the next answer.
+    repairer.repair({b, a}, validator.validate({b, a}));
+    const RepairResult second = repairer.repair({a, b}, verdict);
+    ASSERT_EQ(first.points.size(), second.points.size());
+    for (size_t k = 0; k < first.points.size(); ++k) EXPECT_TRUE(first.points[k].isApprox(second.points[k]));
+    ++compared;
+  }
+  EXPECT_GE(compared, 5);
+}
+
+}  // namespace
+}  // namespace aonav::planning

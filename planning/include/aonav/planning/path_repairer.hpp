@@ -58,9 +58,9 @@ struct RepairResult {
   std::string message;                   ///< human-readable reason when failed
 };
 
-/// Seeds OMPL's random generators for reproducible repairs. OMPL accepts this once per process and
-/// only before its first plan; call it at program start. Repairs are then repeatable for the same
-/// inputs in the same order (single-threaded).
+/// Seeds OMPL's global generator (once per process, before its first plan). Repairs do not need
+/// it: each span is planned with generators seeded from its start and goal, so the same inputs
+/// give the same detour in any run; this only fixes OMPL's remaining global draws.
 void setPlannerSeed(unsigned seed);
 
 /// Turns a path with failing segments into a safe one. A seam.
@@ -74,7 +74,9 @@ class PathRepairer {
 /// Repairs each failing span with OMPL (RRTConnect in R², at the robot's floor height) from the
 /// last safe point before the span to the first safe point after it, using the exact validator
 /// for states and motions, simplifies the detour (reduceVertices, shortcutPath,
-/// collapseCloseVertices) and splices it in, keeping the rest of the path unchanged.
+/// collapseCloseVertices) and splices it in, keeping the rest of the path unchanged. Deterministic:
+/// the planner's random generators are seeded from each span's start and goal (within the time
+/// budget; a span that needs the whole budget may still differ between runs).
 ///
 /// Thread-safe if the validator is.
 class OmplPathRepairer final : public PathRepairer {

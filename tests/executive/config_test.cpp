@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/config.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "aonav/common/errors.hpp"
+
+namespace aonav::executive {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string write(const std::string& name, const std::string& text) {
+  const std::string file = (fs::temp_directory_path() / name).string();
+  std::ofstream(file) << text;
+  return file;
+}
+
+std::string errorOf(const std::string& file, const std::vector<std::string>& sets) {
+  try {
+    loadConfig(file, sets);
+  } catch (const InvalidArgument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, TheBuiltInDefaultLoadsWithDocumentedValues) {
+  const AonavConfig c = loadConfig("", {});
+  EXPECT_DOUBLE_EQ(c.map.resolution, 0.05);
+  EXPECT_DOUBLE_EQ(c.validator.robot.radius, 0.1);
+  EXPECT_EQ(c.low.provider, "heuristic");
+  EXPECT_EQ(c.high.provider, "heuristic");
+  EXPECT_EQ(c.safety, SafetyMode::kRepair);
+  EXPECT_NE(c.prompts.low_system.find("{{max_waypoints}}"), std::string::npos);
+  EXPECT_EQ(c.low.http.prices.count("gemini-1.5-pro"), 1u);
+  EXPECT_NE(c.effective_yaml.find("resolution: 0.05"), std::string::npos);
+}
+
+TEST(Config, FileAndSetOverrideInOrder) {
+  const std::string file = write("aonav_cfg.yaml", "map:\n  resolution: 0.1\nllm:\n  low:\n    provider: openai\n    base_url: http://127.0.0.1:8000/v1\n");
+  const AonavConfig c = loadConfig(file, {"map.resolution=0.08", "safety.mode=check", "llm.prices.my-model={input_per_mtok: 1, output_per_mtok: 2}"});
+  EXPECT_DOUBLE_EQ(c.map.resolution, 0.08);
+  EXPECT_EQ(c.low.provider, "openai");
+  EXPECT_EQ(c.low.http.base_url, "http://127.0.0.1:8000/v1");
+  EXPECT_EQ(c.safety, SafetyMode::kCheck);
+  EXPECT_DOUBLE_EQ(c.low.http.prices.at("my-model").output_per_mtok, 2.0);
+  EXPECT_NE(c.effective_yaml.find("0.08"), std::string::npos);
+}
+
+TEST(Config, UnknownKeysAndBadValuesNameTheKeyAndFile) {
+  const std::string typo = write("aonav_typo.yaml", "map:\n  resolutoin: 0.1\n");
+  const std::string e1 = errorOf(typo, {});
+  EXPECT_NE(e1.find("aonav_typo.yaml"), std::string::npos) << e1;
+  EXPECT_NE(e1.find("map.resolutoin"), std::string::npos) << e1;
+  EXPECT_NE(errorOf("", {"robot.radius=-1"}).find("robot.radius"), std::string::npos);
+  EXPECT_NE(errorOf("", {"map.threads=two"}).find("map.threads"), std::string::npos);
+  EXPECT_NE(errorOf("", {"llm.low.provider=oracle"}).find("llm.low.provider"), std::string::npos);
+  EXPECT_NE(errorOf("", {"nonsense"}).find("--set"), std::string::npos);
+  EXPECT_NE(errorOf("", {"map=3"}).find("section"), std::string::npos);
+  EXPECT_NE(errorOf("/nonexistent/c.yaml", {}).find("/nonexistent/c.yaml"), std::string::npos);
+  const std::string bad = write("aonav_bad.yaml", "map: [1, 2\n");
+  EXPECT_NE(errorOf(bad, {}).find("not valid YAML"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace aonav::executive

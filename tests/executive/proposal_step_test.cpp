@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/proposal_step.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <regex>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+
+#include "aonav/executive/components.hpp"
+#include "aonav/perception/occupancy_map_builder.hpp"
+#include "support/fake_llm_server.hpp"
+
+namespace aonav::executive {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct World {
+  std::shared_ptr<const sim::Scene> scene = sim::Scene::load("builtin:3");
+  Observation observe(unsigned seed) const {
+    std::mt19937 rng(seed);
+    AgentPose agent;
+    agent.p_WB = scene->randomNavigablePoint(rng);
+    agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
+    sim::SimParams params;
+    params.view_size = 256;
+    return sim::renderObservation(*scene, agent, params);
+  }
+  std::shared_ptr<const octomap::OcTree> map(const Observation& obs) const {
+    perception::OccupancyMapBuilder builder(perception::OccupancyMapParams{});
+    std::vector<perception::DepthView> views;
+    for (const auto& v : obs.views) views.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
+    builder.insertViews(views);
+    return builder.snapshot();
+  }
+};
+
+std::optional<std::string> noSecrets(const std::string&) { return std::nullopt; }
+
+TEST(ProposalStep, UnprojectsChainsAndAppliesEachSafetyMode) {
+  const World world;
+  AonavConfig config = loadConfig("", {"affordance.segmenter=semantic", "proposer.corner_cut_rate=1.0"});
+  int unsafe_raw = 0, repaired = 0, total = 0;
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    const Observation obs = world.observe(seed);
+    const auto map = world.map(obs);
+    for (SafetyMode mode : {SafetyMode::kOff, SafetyMode::kCheck, SafetyMode::kRepair}) {
+      Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+      ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair, mode);
+      const StepProposal result = step.run(obs, map, "Walk forward and stop by the table.", {}, 0);
+      ASSERT_EQ(result.views.size(), 4u);
+      for (const ProposalCandidate& c : result.candidates) {
+        ASSERT_GE(c.raw.size(), 2u);
+        EXPECT_TRUE(c.raw.front().isApprox(obs.agent.p_WB)) << "paths start at the robot's foot point";
+        for (size_t k = 1; k < c.raw.size(); ++k) EXPECT_NEAR(c.raw[k].z(), 0.0, 0.05) << "floor markers";
+        if (mode == SafetyMode::kOff) {
+          EXPECT_TRUE(c.usable);
+          ++total;
+          unsafe_raw += !c.raw_verdict.collision_free;
+        } else if (mode == SafetyMode::kCheck) {
+          EXPECT_EQ(c.usable, c.raw_verdict.collision_free);
+        } else if (c.usable) {
+          const planning::OctreePathValidator validator(map, config.validator);
+          EXPECT_TRUE(validator.validate(c.path).collision_free) << "every usable repaired path is free";
+          repaired += c.safety == "repaired";
+        }
+      }
+      if (const auto* chosen = result.chosen()) {
+        EXPECT_TRUE(chosen->usable);
+      }
+    }
+  }
+  EXPECT_GT(total, 8);
+  EXPECT_GT(unsafe_raw, 0) << "corner cutting produces unsafe raw paths";
+  EXPECT_GT(repaired, 0);
+}
+
+// The full LLM route: markers drawn, four low-level calls to a real local server in one batch, a
+// PathAgent call, a recorded cassette, and a replay that needs no server and gives the same choice.
+TEST(ProposalStep, LlmStepRecordsACassetteThatReplaysIdenticallyWithoutTheServer) {
+  const World world;
+  const Observation obs = world.observe(7);
+  const auto map = world.map(obs);
+  const std::string cassette = (fs::temp_directory_path() / "aonav_step_cassette.jsonl").string();
+  fs::remove(cassette);
+  const std::string secret = "sk-never-on-disk";
+  int first_choice = -2;
+  std::vector<int> first_ids;
+  {
+    aonav::testing::FakeLlmServer server([](const std::string& user) -> std::string {
+      if (user.find("Candidates:") != std::string::npos) {
+        std::smatch m;
+        if (std::regex_search(user, m, std::regex("\\n(\\d+): in the"))) {
+          return "{\"Thought\": \"go\", \"New Planning\": \"\", \"Action\": " + m[1].str() + "}";
+        }
+        return R"({"Thought": "nothing", "Action": "Stop"})";
+      }
+      // Low level: take the first two marker ids listed.
+      std::smatch m;
+      if (std::regex_search(user, m, std::regex("ids?[^:]*: (\\d+), (\\d+)"))) {
+        return "```json\n{\"Waypoints\": [" + m[2].str() + "], \"Paths\": [[" + m[1].str() + ", " + m[2].str() + "]]}\n```";
+      }
+      return "I see no floor.";
+    });
+    AonavConfig config = loadConfig("", {"llm.low.provider=openai", "llm.low.base_url=" + server.openaiUrl(),
+                                         "llm.low.model=local", "llm.high.provider=openai",
+                                         "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local",
+                                         "llm.cassette.mode=record", "llm.cassette.path=" + cassette});
+    const SecretLookup secrets = [&](const std::string&) { return std::optional<std::string>(secret); };
+    Components parts = makeComponents(config, secrets, world.scene.get(), std::nullopt);
+    ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+                      SafetyMode::kRepair);
+    const StepProposal result = step.run(obs, map, "Walk to the kitchen.", {}, 0);
+    first_choice = result.choice.candidate;
+    for (const auto& c : result.candidates) first_ids.push_back(c.id);
+    EXPECT_GT(server.requests(), 1);
+    EXPECT_LE(server.maxInFlight(), 4);
+    for (const auto& h : server.headersSeen()) EXPECT_NE(h.find(secret), std::string::npos) << "sent as a header";
+  }
+  std::ifstream in(cassette);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str().find(secret), std::string::npos) << "the key is never recorded";
+  // Replay: the server is gone, no key is set.
+  AonavConfig replay = loadConfig("", {"llm.low.provider=openai", "llm.low.base_url=http://127.0.0.1:9/v1",
+                                       "llm.low.model=local", "llm.high.provider=openai",
+                                       "llm.high.base_url=http://127.0.0.1:9/v1", "llm.high.model=local",
+                                       "llm.cassette.mode=replay", "llm.cassette.path=" + cassette});
+  Components parts = makeComponents(replay, noSecrets, world.scene.get(), std::nullopt);
+  ProposalStep step(*parts.segmenter, replay.markers, *parts.low, *parts.high, replay.validator, replay.repair,
+                    SafetyMode::kRepair);
+  const StepProposal again = step.run(obs, map, "Walk to the kitchen.", {}, 0);
+  EXPECT_EQ(again.choice.candidate, first_choice);
+  std::vector<int> ids;
+  for (const auto& c : again.candidates) ids.push_back(c.id);
+  EXPECT_EQ(ids, first_ids);
+  fs::remove(cassette);
+}
+
+}  // namespace
+}  // namespace aonav::executive
