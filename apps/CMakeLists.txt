@@ -12,4 +12,4 @@ add_executable(aonav
 target_include_directories(aonav SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav PRIVATE
   aonav::executive aonav::perception aonav::planning aonav::control aonav::sim aonav::llm
-  nlohmann_json::nlohmann_json CLI11::CLI11 opencv_core opencv_imgproc opencv_imgcodecs aonav_warnings)
+  nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::HTTPLIB opencv_core opencv_imgproc opencv_imgcodecs aonav_warnings)

@@ -10,6 +10,13 @@
 #include <octomap/OcTree.h>
 
 #include "commands.hpp"
+#include <thread>
+
+#include <httplib.h>
+
+#include "aonav/executive/components.hpp"
+#include "aonav/executive/proposal_step.hpp"
+#include "aonav/llm/llm_client.hpp"
 #include "aonav/sim/environment.hpp"
 #include "demo_scene.hpp"
 #include "json_output.hpp"
@@ -183,6 +190,64 @@ int runBench(const BenchOptions& options) {
   }
   const double render_median = median(render_ms);
 
+  // Four concurrent LLM calls to a local server that answers each in 300 ms.
+  double llm_batch_ms = 0.0;
+  {
+    httplib::Server server;
+    server.Post("/v1/chat/completions", [](const httplib::Request&, httplib::Response& res) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      res.set_content(R"({"choices": [{"message": {"content": "{}"}}], "usage": {"prompt_tokens": 1, "completion_tokens": 1}})",
+                      "application/json");
+    });
+    const int port = server.bind_to_any_port("127.0.0.1");
+    std::thread thread([&] { server.listen_after_bind(); });
+    while (!server.is_running()) std::this_thread::yield();
+    llm::ProviderConfig pc;
+    pc.base_url = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+    pc.model = "bench";
+    auto client = llm::makeHttpLlmClient(pc, "");
+    std::vector<llm::LlmRequest> batch(4);
+    std::vector<double> runs;
+    for (int r = 0; r < 3; ++r) {
+      const auto t = Clock::now();
+      client->completeAll(batch);
+      runs.push_back(msSince(t));
+    }
+    llm_batch_ms = median(runs);
+    server.stop();
+    thread.join();
+  }
+
+  // One proposal step at 4 x 256^2 with the offline proposers: the overhead aonav adds to a step
+  // (map update, masks, markers, unprojection, validation, repair, drawing), no model time.
+  std::vector<double> step_ms;
+  {
+    const auto scene = sim::Scene::load("builtin:1");
+    const executive::AonavConfig config = executive::loadConfig("", {});
+    executive::Components parts =
+        executive::makeComponents(config, [](const std::string&) { return std::optional<std::string>(); }, scene.get(), {});
+    executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
+                                 config.repair, config.safety);
+    perception::OccupancyMapBuilder builder(config.map);
+    std::mt19937 step_rng(options.seed);
+    sim::SimParams sp;
+    sp.view_size = 256;
+    for (int i = 0; i < 10; ++i) {
+      AgentPose agent;
+      agent.p_WB = scene->randomNavigablePoint(step_rng);
+      agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(step_rng);
+      const Observation obs = sim::renderObservation(*scene, agent, sp);
+      const auto t = Clock::now();
+      std::vector<perception::DepthView> dviews;
+      for (const auto& v : obs.views) dviews.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
+      builder.clear();
+      builder.insertViews(dviews);
+      const executive::StepProposal result = step.run(obs, builder.shared(), "Walk forward and stop.", {}, 0);
+      step_ms.push_back(msSince(t) - result.llm_seconds * 1e3 + 0.0);
+    }
+  }
+  const double step_median = median(step_ms);
+
   const double speed_disc = disc / map_ms;
   const double speed_plain = plain_ms / map_ms;
   const double speed_check = sampled_ms / check_ms;
@@ -225,7 +290,9 @@ int runBench(const BenchOptions& options) {
       {"repair_p95_ms", percentile(repair_ms, 0.95)},
       {"repair_median_ms", median(repair_ms)},
       {"repair_solved_fraction", attempted ? static_cast<double>(solved) / attempted : 0.0},
-      {"render_4x256_ms", render_median}};
+      {"render_4x256_ms", render_median},
+      {"llm_4x300ms_batch_ms", llm_batch_ms},
+      {"step_overhead_ms", step_median}};
   std::cout << line.dump() << "\n";
   return 0;
 }

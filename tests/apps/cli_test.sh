@@ -77,4 +77,19 @@ grep -q '"sr": 1.0' "$WORK/out" || { echo "FAIL: teleporting to the goal and sto
 echo '{"999": [{"position": [0, 0, 0], "stop": true}]}' >"$WORK/badpred.json"
 expect 2 "metrics for an unknown episode" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/badpred.json" --scene builtin:2
 grep -q '999' "$WORK/err" || { echo "FAIL: error does not name episode 999"; fail=1; }
+# One AO-Planner step on the rendered observation, offline proposers.
+expect 0 "propose" -- "$AONAV" propose --observation "$WORK/obs" --instruction "Walk forward and stop by the table." \
+  --out "$WORK/prop"
+[ -s "$WORK/prop/proposal.json" ] && [ -s "$WORK/prop/front.markers.png" ] && [ -s "$WORK/prop/topdown.png" ] || {
+  echo "FAIL: propose wrote no proposal/images"; fail=1; }
+grep -q '"raw_verdict"' "$WORK/prop/proposal.json" || { echo "FAIL: proposal lacks verdicts"; fail=1; }
+expect 2 "propose with a misspelt --set key" -- "$AONAV" propose --observation "$WORK/obs" --instruction x \
+  --out "$WORK/p2" --set llm.low.provder=openai
+grep -q 'llm.low.provder' "$WORK/err" || { echo "FAIL: error does not name the key"; fail=1; }
+expect 2 "propose with an LLM but no key in the environment" -- env -u OPENAI_API_KEY "$AONAV" propose \
+  --observation "$WORK/obs" --instruction x --out "$WORK/p3" --set llm.high.provider=openai
+grep -q 'OPENAI_API_KEY' "$WORK/err" || { echo "FAIL: error does not name the variable"; fail=1; }
+expect 2 "propose on a missing observation" -- "$AONAV" propose --observation "$WORK/none" --instruction x --out "$WORK/p4"
+expect 0 "config --print" -- "$AONAV" config --print --set safety.mode=check
+grep -q 'mode: check' "$WORK/out" || { echo "FAIL: --set not reflected"; fail=1; }
 exit $fail
