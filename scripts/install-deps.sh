@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev liboctomap-dev libfcl-dev libompl-dev
   libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev zlib1g-dev
   libassimp-dev libembree-dev librecast-dev libpcl-dev
-  libcurl4-openssl-dev libssl-dev libcpp-httplib-dev python3
+  libcurl4-openssl-dev libssl-dev libcpp-httplib-dev libtinyxml2-dev python3
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 missing=()

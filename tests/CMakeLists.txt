@@ -51,6 +51,6 @@ aonav_add_test_suite(llm
   LIBS aonav::llm nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)
 
 aonav_add_test_suite(executive
-  SOURCES executive/config_test.cpp executive/proposal_step_test.cpp
+  SOURCES executive/config_test.cpp executive/proposal_step_test.cpp executive/behavior_tree_test.cpp
   LIBS aonav::executive nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
 target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

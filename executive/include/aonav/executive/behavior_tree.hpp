@@ -1,0 +1,234 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+/// @file
+/// A small behaviour-tree engine that speaks BehaviorTree.CPP's v4 XML dialect (BehaviorTree.CPP
+/// is not packaged in Debian). Statuses with halt propagation, the control nodes and decorators Nav2
+/// users expect, sync and stateful async actions, conditions, a typed blackboard with `{key}` port
+/// remapping, SubTree, and a transition log in the `[t]: Node PREV -> NEW` style.
+
+#include <any>
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <typeinfo>
+#include <vector>
+
+#include "aonav/common/errors.hpp"
+
+namespace aonav::executive::bt {
+
+enum class NodeStatus { kIdle, kRunning, kSuccess, kFailure };
+const char* toString(NodeStatus status);
+
+/// Thrown for a bad tree: unknown node type, missing port, wrong blackboard type. Names the node.
+class TreeError : public InvalidArgument {
+ public:
+  using InvalidArgument::InvalidArgument;
+};
+
+/// Typed key-value store shared by the nodes of a tree (and remapped into SubTrees).
+class Blackboard {
+ public:
+  using Ptr = std::shared_ptr<Blackboard>;
+  static Ptr create(Ptr parent = nullptr) { return std::make_shared<Blackboard>(std::move(parent)); }
+  explicit Blackboard(Ptr parent = nullptr) : parent_(std::move(parent)) {}
+
+  template <typename T>
+  void set(const std::string& key, T value) {
+    std::string resolved;
+    Blackboard* owner = resolve(key, resolved);
+    owner->values_[resolved] = std::any(std::move(value));
+  }
+  /// The value, or nullopt when the key is unset. @throws TreeError on a type mismatch.
+  template <typename T>
+  std::optional<T> get(const std::string& key) const {
+    const std::any* v = find(key);
+    if (v == nullptr) return std::nullopt;
+    if (const T* typed = std::any_cast<T>(v)) return *typed;
+    throw TreeError("blackboard key \"" + key + "\" holds " + v->type().name() + ", not " + typeid(T).name());
+  }
+  bool has(const std::string& key) const { return find(key) != nullptr; }
+  /// The raw entry, or nullptr.
+  const std::any* entry(const std::string& key) const { return find(key); }
+  /// Reads and writes of `key` go to `parent_key` of the parent (a SubTree port).
+  void remap(const std::string& key, const std::string& parent_key) { remapping_[key] = parent_key; }
+  /// Keys that are neither local nor remapped fall through to the parent (`_autoremap`).
+  void setAutoRemap(bool on) { autoremap_ = on; }
+  void clear(const std::string& key) { values_.erase(key); }
+
+ private:
+  const std::any* find(const std::string& key) const;
+  Blackboard* resolve(const std::string& key, std::string& resolved);
+  std::string local(const std::string& key) const { return key; }
+
+  Ptr parent_;
+  std::map<std::string, std::any> values_;
+  std::map<std::string, std::string> remapping_;
+  bool autoremap_ = false;
+};
+
+/// Observer of status changes (the transition log).
+using TransitionObserver = std::function<void(double seconds, const std::string& node, NodeStatus from, NodeStatus to)>;
+
+/// What a node is built with: its instance name, port values (literal text or "{key}") and the
+/// blackboard.
+struct NodeConfig {
+  std::string name;
+  std::string id;
+  std::map<std::string, std::string> ports;
+  Blackboard::Ptr blackboard;
+  TransitionObserver* observer = nullptr;
+  std::chrono::steady_clock::time_point t0{};
+};
+
+class TreeNode {
+ public:
+  TreeNode(NodeConfig config);
+  virtual ~TreeNode() = default;
+  TreeNode(const TreeNode&) = delete;
+  TreeNode& operator=(const TreeNode&) = delete;
+
+  /// Ticks the node, recording the transition.
+  NodeStatus executeTick();
+  /// Stops a running node (and its running children) and returns it to IDLE.
+  void haltNode();
+  NodeStatus status() const { return status_; }
+  const std::string& name() const { return config_.name; }
+  const std::string& id() const { return config_.id; }
+  const NodeConfig& config() const { return config_; }
+
+  /// Input port value: a literal converted to T, or the blackboard entry for "{key}".
+  /// @throws TreeError naming the node and port when it is missing or not convertible.
+  template <typename T>
+  T getInput(const std::string& port) const;
+  template <typename T>
+  std::optional<T> getOptionalInput(const std::string& port) const;
+  /// Writes an output port: the port's value must be "{key}".
+  template <typename T>
+  void setOutput(const std::string& port, T value);
+
+  virtual void addChild(std::unique_ptr<TreeNode> child);
+  const std::vector<std::unique_ptr<TreeNode>>& children() const { return children_; }
+
+ protected:
+  virtual NodeStatus tick() = 0;
+  virtual void halt() {}
+  void setStatus(NodeStatus status);
+  void resetChildren();
+  std::vector<std::unique_ptr<TreeNode>> children_;
+
+ private:
+  std::string portText(const std::string& port) const;
+  NodeConfig config_;
+  NodeStatus status_ = NodeStatus::kIdle;
+};
+
+namespace internal {
+template <typename T>
+T convert(const std::string& text, const std::string& where) {
+  if constexpr (std::is_same_v<T, std::string>) {
+    return text;
+  } else if constexpr (std::is_same_v<T, bool>) {
+    if (text == "true" || text == "1") return true;
+    if (text == "false" || text == "0") return false;
+    throw TreeError(where + " = \"" + text + "\": expected true or false");
+  } else {
+    std::istringstream in(text);
+    T value{};
+    std::string rest;
+    if (!(in >> value) || (in >> rest)) throw TreeError(where + " = \"" + text + "\": not a " + typeid(T).name());
+    return value;
+  }
+}
+inline bool isBlackboardRef(const std::string& text) {
+  return text.size() > 2 && text.front() == '{' && text.back() == '}';
+}
+}  // namespace internal
+
+template <typename T>
+std::optional<T> TreeNode::getOptionalInput(const std::string& port) const {
+  const auto it = config_.ports.find(port);
+  if (it == config_.ports.end()) return std::nullopt;
+  const std::string where = "node \"" + name() + "\" (" + id() + ") port " + port;
+  if (internal::isBlackboardRef(it->second)) {
+    const std::string key = it->second.substr(1, it->second.size() - 2);
+    const std::any* value = config_.blackboard->entry(key);
+    if (value == nullptr) return std::nullopt;
+    if (const T* typed = std::any_cast<T>(value)) return *typed;
+    // Literal SubTree ports are stored as text: convert them like literals.
+    if (const std::string* text = std::any_cast<std::string>(value)) return internal::convert<T>(*text, where);
+    throw TreeError(where + ": blackboard key \"" + key + "\" holds " + value->type().name() + ", not " +
+                    typeid(T).name());
+  }
+  return internal::convert<T>(it->second, where);
+}
+
+template <typename T>
+T TreeNode::getInput(const std::string& port) const {
+  auto value = getOptionalInput<T>(port);
+  if (!value) throw TreeError("node \"" + name() + "\" (" + id() + "): input port " + port + " is missing or unset");
+  return *value;
+}
+
+template <typename T>
+void TreeNode::setOutput(const std::string& port, T value) {
+  const auto it = config_.ports.find(port);
+  if (it == config_.ports.end() || !internal::isBlackboardRef(it->second)) {
+    throw TreeError("node \"" + name() + "\" (" + id() + "): output port " + port + " must be remapped to {key}");
+  }
+  config_.blackboard->set<T>(it->second.substr(1, it->second.size() - 2), std::move(value));
+}
+
+/// A leaf answering SUCCESS or FAILURE at once.
+class ConditionNode : public TreeNode {
+ public:
+  using TreeNode::TreeNode;
+  void addChild(std::unique_ptr<TreeNode>) override;
+};
+
+/// An action finishing within one tick (never RUNNING).
+class SyncActionNode : public TreeNode {
+ public:
+  using TreeNode::TreeNode;
+  void addChild(std::unique_ptr<TreeNode>) override;
+};
+
+/// An action that runs over several ticks: onStart, then onRunning each tick, onHalted on halt.
+class StatefulActionNode : public TreeNode {
+ public:
+  using TreeNode::TreeNode;
+  void addChild(std::unique_ptr<TreeNode>) override;
+  virtual NodeStatus onStart() = 0;
+  virtual NodeStatus onRunning() = 0;
+  virtual void onHalted() {}
+
+ protected:
+  NodeStatus tick() final;
+  void halt() final;
+};
+
+/// A built tree: owns the nodes and the root blackboard.
+class Tree {
+ public:
+  Tree(std::unique_ptr<TreeNode> root, Blackboard::Ptr blackboard, std::unique_ptr<TransitionObserver> observer);
+  NodeStatus tickOnce();
+  /// Ticks until the root is not RUNNING, sleeping `period` between ticks.
+  NodeStatus tickWhileRunning(std::chrono::milliseconds period = std::chrono::milliseconds(0));
+  void haltTree();
+  TreeNode& root() { return *root_; }
+  Blackboard& blackboard() { return *blackboard_; }
+  /// Every node, depth first (for tests and tools).
+  std::vector<const TreeNode*> nodes() const;
+
+ private:
+  std::unique_ptr<TransitionObserver> observer_;
+  std::unique_ptr<TreeNode> root_;
+  Blackboard::Ptr blackboard_;
+};
+
+}  // namespace aonav::executive::bt

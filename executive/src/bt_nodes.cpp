@@ -1,0 +1,250 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/bt_nodes.hpp"
+
+namespace aonav::executive::bt {
+
+namespace {
+void haltFrom(std::vector<std::unique_ptr<TreeNode>>& children, size_t first) {
+  for (size_t i = first; i < children.size(); ++i) children[i]->haltNode();
+}
+}  // namespace
+
+NodeStatus Sequence::tick() {
+  while (current_ < children_.size()) {
+    const NodeStatus s = children_[current_]->executeTick();
+    if (s == NodeStatus::kRunning) return s;
+    if (s == NodeStatus::kFailure) {
+      resetChildren();
+      current_ = 0;
+      return s;
+    }
+    ++current_;
+  }
+  resetChildren();
+  current_ = 0;
+  return NodeStatus::kSuccess;
+}
+
+NodeStatus ReactiveSequence::tick() {
+  for (size_t i = 0; i < children_.size(); ++i) {
+    const NodeStatus s = children_[i]->executeTick();
+    if (s == NodeStatus::kRunning) {
+      haltFrom(children_, i + 1);
+      return s;
+    }
+    if (s == NodeStatus::kFailure) {
+      resetChildren();
+      return s;
+    }
+  }
+  resetChildren();
+  return NodeStatus::kSuccess;
+}
+
+NodeStatus Fallback::tick() {
+  while (current_ < children_.size()) {
+    const NodeStatus s = children_[current_]->executeTick();
+    if (s == NodeStatus::kRunning) return s;
+    if (s == NodeStatus::kSuccess) {
+      resetChildren();
+      current_ = 0;
+      return s;
+    }
+    ++current_;
+  }
+  resetChildren();
+  current_ = 0;
+  return NodeStatus::kFailure;
+}
+
+NodeStatus ReactiveFallback::tick() {
+  for (size_t i = 0; i < children_.size(); ++i) {
+    const NodeStatus s = children_[i]->executeTick();
+    if (s == NodeStatus::kRunning) {
+      haltFrom(children_, i + 1);
+      return s;
+    }
+    if (s == NodeStatus::kSuccess) {
+      resetChildren();
+      return s;
+    }
+  }
+  resetChildren();
+  return NodeStatus::kFailure;
+}
+
+NodeStatus PipelineSequence::tick() {
+  for (size_t i = 0; i < children_.size(); ++i) {
+    const NodeStatus s = children_[i]->executeTick();
+    if (s == NodeStatus::kFailure) {
+      resetChildren();
+      last_ = 0;
+      return s;
+    }
+    if (s == NodeStatus::kRunning && i >= last_) {
+      last_ = i;
+      return s;
+    }
+  }
+  resetChildren();
+  last_ = 0;
+  return NodeStatus::kSuccess;
+}
+
+NodeStatus RecoveryNode::tick() {
+  if (children_.size() != 2) throw TreeError("RecoveryNode \"" + name() + "\" needs exactly 2 children");
+  const int max_retries = getOptionalInput<int>("number_of_retries").value_or(1);
+  for (;;) {
+    const bool recovering = children_[1]->status() == NodeStatus::kRunning;
+    if (!recovering) {
+      const NodeStatus s = children_[0]->executeTick();
+      if (s == NodeStatus::kRunning) return s;
+      if (s == NodeStatus::kSuccess) {
+        resetChildren();
+        retries_ = 0;
+        return s;
+      }
+      if (retries_ >= max_retries) {
+        resetChildren();
+        retries_ = 0;
+        return NodeStatus::kFailure;
+      }
+      children_[0]->haltNode();
+    }
+    const NodeStatus r = children_[1]->executeTick();
+    if (r == NodeStatus::kRunning) return r;
+    if (r == NodeStatus::kFailure) {
+      resetChildren();
+      retries_ = 0;
+      return r;
+    }
+    children_[1]->haltNode();
+    ++retries_;
+  }
+}
+
+NodeStatus RoundRobin::tick() {
+  if (children_.empty()) return NodeStatus::kFailure;
+  while (failures_ < children_.size()) {
+    const NodeStatus s = children_[current_]->executeTick();
+    if (s == NodeStatus::kRunning) return s;
+    children_[current_]->haltNode();
+    current_ = (current_ + 1) % children_.size();
+    if (s == NodeStatus::kSuccess) {
+      failures_ = 0;
+      return s;
+    }
+    ++failures_;
+  }
+  failures_ = 0;
+  return NodeStatus::kFailure;
+}
+
+void Decorator::addChild(std::unique_ptr<TreeNode> child) {
+  if (!children_.empty()) throw TreeError("decorator \"" + name() + "\" (" + id() + ") takes exactly one child");
+  children_.push_back(std::move(child));
+}
+
+TreeNode& Decorator::child() {
+  if (children_.empty()) throw TreeError("decorator \"" + name() + "\" (" + id() + ") has no child");
+  return *children_.front();
+}
+
+NodeStatus Inverter::tick() {
+  const NodeStatus s = child().executeTick();
+  if (s == NodeStatus::kRunning) return s;
+  child().haltNode();
+  return s == NodeStatus::kSuccess ? NodeStatus::kFailure : NodeStatus::kSuccess;
+}
+
+NodeStatus ForceSuccess::tick() {
+  const NodeStatus s = child().executeTick();
+  if (s == NodeStatus::kRunning) return s;
+  child().haltNode();
+  return NodeStatus::kSuccess;
+}
+
+NodeStatus ForceFailure::tick() {
+  const NodeStatus s = child().executeTick();
+  if (s == NodeStatus::kRunning) return s;
+  child().haltNode();
+  return NodeStatus::kFailure;
+}
+
+NodeStatus KeepRunningUntilFailure::tick() {
+  const NodeStatus s = child().executeTick();
+  if (s == NodeStatus::kFailure) {
+    child().haltNode();
+    return s;
+  }
+  if (s == NodeStatus::kSuccess) child().haltNode();
+  return NodeStatus::kRunning;
+}
+
+NodeStatus RetryUntilSuccessful::tick() {
+  const int attempts = getOptionalInput<int>("num_attempts").value_or(1);
+  while (attempts < 0 || tries_ < attempts) {
+    const NodeStatus s = child().executeTick();
+    if (s == NodeStatus::kRunning) return s;
+    child().haltNode();
+    if (s == NodeStatus::kSuccess) {
+      tries_ = 0;
+      return s;
+    }
+    ++tries_;
+  }
+  tries_ = 0;
+  return NodeStatus::kFailure;
+}
+
+NodeStatus Repeat::tick() {
+  const int cycles = getOptionalInput<int>("num_cycles").value_or(1);
+  while (cycles < 0 || done_ < cycles) {
+    const NodeStatus s = child().executeTick();
+    if (s == NodeStatus::kRunning) return s;
+    child().haltNode();
+    if (s == NodeStatus::kFailure) {
+      done_ = 0;
+      return s;
+    }
+    ++done_;
+  }
+  done_ = 0;
+  return NodeStatus::kSuccess;
+}
+
+NodeStatus Timeout::tick() {
+  const int msec = getInput<int>("msec");
+  if (status() != NodeStatus::kRunning) started_ = std::chrono::steady_clock::now();
+  if (std::chrono::steady_clock::now() - started_ > std::chrono::milliseconds(msec)) {
+    child().haltNode();
+    return NodeStatus::kFailure;
+  }
+  const NodeStatus s = child().executeTick();
+  if (s != NodeStatus::kRunning) child().haltNode();
+  return s;
+}
+
+NodeStatus RateController::tick() {
+  const double hz = getOptionalInput<double>("hz").value_or(10.0);
+  const auto now = std::chrono::steady_clock::now();
+  if (status() == NodeStatus::kIdle) first_ = true;
+  const bool due = first_ || child().status() == NodeStatus::kRunning ||
+                   now - last_ >= std::chrono::duration<double>(1.0 / hz);
+  if (!due) return NodeStatus::kRunning;
+  first_ = false;
+  const NodeStatus s = child().executeTick();
+  if (s == NodeStatus::kSuccess) {
+    last_ = now;
+    child().haltNode();
+  }
+  return s;
+}
+
+NodeStatus SubTree::tick() {
+  const NodeStatus s = child().executeTick();
+  if (s != NodeStatus::kRunning) child().haltNode();
+  return s;
+}
+
+}  // namespace aonav::executive::bt

@@ -1,0 +1,239 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/behavior_tree.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "aonav/executive/bt_factory.hpp"
+#include "aonav/executive/bt_nodes.hpp"
+
+namespace aonav::executive::bt {
+namespace {
+
+// A scripted leaf: returns the statuses of its `script` port ("SRF" = SUCCESS, RUNNING, FAILURE) in
+// turn and counts ticks and halts on the blackboard.
+class Scripted : public SyncActionNode {
+ public:
+  using SyncActionNode::SyncActionNode;
+  static inline std::map<std::string, int> ticks, halts;
+
+ protected:
+  NodeStatus tick() override {
+    const std::string script = getInput<std::string>("script");
+    const int k = ticks[name()]++;
+    const char c = script[static_cast<size_t>(std::min<int>(k, static_cast<int>(script.size()) - 1))];
+    return c == 'S' ? NodeStatus::kSuccess : c == 'R' ? NodeStatus::kRunning : NodeStatus::kFailure;
+  }
+  void halt() override { ++halts[name()]; }
+};
+
+// A stateful async action that needs `steps` ticks.
+class Work : public StatefulActionNode {
+ public:
+  using StatefulActionNode::StatefulActionNode;
+  static inline int halted = 0;
+  NodeStatus onStart() override {
+    left_ = getInput<int>("steps");
+    return left_ > 0 ? NodeStatus::kRunning : NodeStatus::kSuccess;
+  }
+  NodeStatus onRunning() override { return --left_ > 0 ? NodeStatus::kRunning : NodeStatus::kSuccess; }
+  void onHalted() override { ++halted; }
+
+ private:
+  int left_ = 0;
+};
+
+BehaviorTreeFactory factory() {
+  BehaviorTreeFactory f;
+  f.registerNodeType<Scripted>("Scripted");
+  f.registerNodeType<Work>("Work");
+  Scripted::ticks.clear();
+  Scripted::halts.clear();
+  Work::halted = 0;
+  return f;
+}
+
+Tree load(BehaviorTreeFactory& f, const std::string& body) {
+  f.registerTreesFromText("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\">" + body + "</BehaviorTree></root>", "test");
+  return f.createTree("T");
+}
+
+TEST(BehaviorTree, SequenceResumesTheRunningChild) {
+  auto f = factory();
+  Tree t = load(f, R"(<Sequence><Scripted name="a" script="S"/><Scripted name="b" script="RS"/><Scripted name="c" script="S"/></Sequence>)");
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(Scripted::ticks["a"], 1) << "not re-ticked while b runs";
+  EXPECT_EQ(Scripted::ticks["c"], 1);
+}
+
+TEST(BehaviorTree, ReactiveSequenceRechecksAndHaltsTheRunningChild) {
+  auto f = factory();
+  Tree t = load(f, R"(<ReactiveSequence><Scripted name="cond" script="SSF"/><Work name="w" steps="5"/></ReactiveSequence>)");
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kFailure) << "the condition failed";
+  EXPECT_EQ(Scripted::ticks["cond"], 3);
+  EXPECT_EQ(Work::halted, 1) << "the running action was halted";
+}
+
+TEST(BehaviorTree, FallbacksAndRoundRobin) {
+  auto f = factory();
+  Tree a = load(f, R"(<Fallback><Scripted name="x" script="F"/><Scripted name="y" script="S"/></Fallback>)");
+  EXPECT_EQ(a.tickOnce(), NodeStatus::kSuccess);
+  auto g = factory();
+  Tree b = load(g, R"(<ReactiveFallback><Scripted name="p" script="FFS"/><Work name="w" steps="9"/></ReactiveFallback>)");
+  EXPECT_EQ(b.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(b.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(b.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(Work::halted, 1);
+  auto h = factory();
+  Tree r = load(h, R"(<RoundRobin><Scripted name="r1" script="S"/><Scripted name="r2" script="F"/><Scripted name="r3" script="S"/></RoundRobin>)");
+  EXPECT_EQ(r.tickOnce(), NodeStatus::kSuccess);  // r1
+  EXPECT_EQ(r.tickOnce(), NodeStatus::kSuccess);  // r2 fails, r3 succeeds
+  EXPECT_EQ(Scripted::ticks["r1"], 1);
+  EXPECT_EQ(Scripted::ticks["r3"], 1);
+}
+
+TEST(BehaviorTree, PipelineSequenceReticksEarlierChildren) {
+  auto f = factory();
+  Tree t = load(f, R"(<PipelineSequence><Scripted name="plan" script="SRRRR"/><Work name="follow" steps="2"/></PipelineSequence>)");
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(Scripted::ticks["plan"], 3) << "replanning ticked every time";
+}
+
+TEST(BehaviorTree, RecoveryNodeRetriesAfterASuccessfulRecovery) {
+  auto f = factory();
+  Tree t = load(f, R"(<RecoveryNode number_of_retries="2"><Scripted name="nav" script="FFS"/><Scripted name="spin" script="S"/></RecoveryNode>)");
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(Scripted::ticks["nav"], 3);
+  EXPECT_EQ(Scripted::ticks["spin"], 2);
+  auto g = factory();
+  Tree u = load(g, R"(<RecoveryNode number_of_retries="1"><Scripted name="nav" script="F"/><Scripted name="spin" script="S"/></RecoveryNode>)");
+  EXPECT_EQ(u.tickOnce(), NodeStatus::kFailure) << "out of retries";
+}
+
+TEST(BehaviorTree, Decorators) {
+  auto f = factory();
+  Tree inv = load(f, R"(<Inverter><Scripted name="a" script="S"/></Inverter>)");
+  EXPECT_EQ(inv.tickOnce(), NodeStatus::kFailure);
+  auto g = factory();
+  Tree retry = load(g, R"(<RetryUntilSuccessful num_attempts="3"><Scripted name="a" script="FFS"/></RetryUntilSuccessful>)");
+  EXPECT_EQ(retry.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(Scripted::ticks["a"], 3);
+  auto h = factory();
+  Tree rep = load(h, R"(<Repeat num_cycles="4"><Scripted name="a" script="S"/></Repeat>)");
+  EXPECT_EQ(rep.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(Scripted::ticks["a"], 4);
+  auto i = factory();
+  Tree keep = load(i, R"(<KeepRunningUntilFailure><Scripted name="a" script="SSF"/></KeepRunningUntilFailure>)");
+  EXPECT_EQ(keep.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(keep.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(keep.tickOnce(), NodeStatus::kFailure);
+  auto j = factory();
+  Tree timeout = load(j, R"(<Timeout msec="30"><Work name="w" steps="1000"/></Timeout>)");
+  EXPECT_EQ(timeout.tickOnce(), NodeStatus::kRunning);
+  EXPECT_EQ(timeout.tickWhileRunning(std::chrono::milliseconds(5)), NodeStatus::kFailure);
+  EXPECT_EQ(Work::halted, 1);
+  auto k = factory();
+  Tree force = load(k, R"(<Sequence><ForceSuccess><AlwaysFailure/></ForceSuccess><ForceFailure><AlwaysSuccess/></ForceFailure></Sequence>)");
+  EXPECT_EQ(force.tickOnce(), NodeStatus::kFailure);
+}
+
+TEST(BehaviorTree, RateControllerThrottlesItsChild) {
+  auto f = factory();
+  Tree t = load(f, R"(<RateController hz="0.5"><Scripted name="a" script="S"/></RateController>)");
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kRunning) << "too soon";
+  EXPECT_EQ(Scripted::ticks["a"], 1);
+}
+
+TEST(BehaviorTree, HaltPropagatesToRunningDescendants) {
+  auto f = factory();
+  Tree t = load(f, R"(<Sequence><Fallback><Work name="w" steps="10"/></Fallback></Sequence>)");
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kRunning);
+  t.haltTree();
+  EXPECT_EQ(Work::halted, 1);
+  for (const TreeNode* n : t.nodes()) EXPECT_EQ(n->status(), NodeStatus::kIdle) << n->name();
+}
+
+TEST(BehaviorTree, BlackboardPortsAndSubTreeRemapping) {
+  BehaviorTreeFactory f;
+  f.registerSimpleAction("Produce", [](TreeNode& n) {
+    n.setOutput<int>("value", n.getInput<int>("seed") * 2);
+    return NodeStatus::kSuccess;
+  });
+  f.registerSimpleCondition("IsAbove", [](TreeNode& n) {
+    return n.getInput<int>("value") > n.getInput<int>("limit") ? NodeStatus::kSuccess : NodeStatus::kFailure;
+  });
+  f.registerTreesFromText(R"(<root BTCPP_format="4" main_tree_to_execute="Main">
+      <BehaviorTree ID="Main"><Sequence>
+        <Produce seed="{start}" value="{doubled}"/>
+        <SubTree ID="Check" number="{doubled}" limit="5"/>
+      </Sequence></BehaviorTree>
+      <BehaviorTree ID="Check"><IsAbove value="{number}" limit="{limit}"/></BehaviorTree>
+    </root>)", "inline");
+  EXPECT_EQ(f.mainTree(), "Main");
+  auto bb = Blackboard::create();
+  bb->set<int>("start", 4);
+  Tree t = f.createTree("Main", bb);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(bb->get<int>("doubled"), 8);
+  bb->set<int>("start", 2);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kFailure) << "4 is not above 5";
+  EXPECT_THROW(bb->get<std::string>("doubled"), TreeError) << "typed blackboard";
+}
+
+TEST(BehaviorTree, TransitionLogUsesBehaviorTreeCppStyle) {
+  auto f = factory();
+  std::vector<std::string> lines;
+  f.registerTreesFromText(R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence name="seq"><Scripted name="a" script="S"/></Sequence></BehaviorTree></root>)", "t");
+  Tree t = f.createTree("T", Blackboard::create(), [&](double s, const std::string& node, NodeStatus a, NodeStatus b) {
+    std::ostringstream line;
+    line << "[" << s << "]: " << node << " " << toString(a) << " -> " << toString(b);
+    lines.push_back(line.str());
+  });
+  t.tickOnce();
+  ASSERT_GE(lines.size(), 3u);
+  EXPECT_NE(lines[0].find("a IDLE -> SUCCESS"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[1].find("a SUCCESS -> IDLE"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find("seq IDLE -> SUCCESS"), std::string::npos) << lines[2];
+  const std::string file = (std::filesystem::temp_directory_path() / "aonav_bt.log").string();
+  std::filesystem::remove(file);
+  Tree logged = f.createTree("T", Blackboard::create(), fileTransitionLog(file));
+  logged.tickOnce();
+  std::ifstream in(file);
+  std::string first;
+  std::getline(in, first);
+  EXPECT_EQ(first.rfind("[", 0), 0u);
+  EXPECT_NE(first.find("]: a IDLE -> SUCCESS"), std::string::npos) << first;
+}
+
+TEST(BehaviorTree, BadTreesAreNamedErrors) {
+  auto f = factory();
+  auto message = [&](const std::string& xml) {
+    try {
+      f.registerTreesFromText(xml, "bad.xml");
+      f.createTree(f.mainTree());
+    } catch (const TreeError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message("<root><BehaviorTree ID=\"T\"><AlwaysSuccess/></BehaviorTree></root>").find("BTCPP_format"), std::string::npos);
+  EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><Flying/></BehaviorTree></root>").find("Flying"), std::string::npos);
+  EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><Sequence>").find("malformed"), std::string::npos);
+  EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><SubTree ID=\"Nope\"/></BehaviorTree></root>").find("Nope"), std::string::npos);
+  EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><Inverter><AlwaysSuccess/><AlwaysSuccess/></Inverter></BehaviorTree></root>").find("one child"), std::string::npos);
+  auto g = factory();
+  Tree missing = load(g, R"(<Scripted name="s"/>)");
+  EXPECT_THROW(missing.tickOnce(), TreeError) << "missing input port";
+}
+
+}  // namespace
+}  // namespace aonav::executive::bt
