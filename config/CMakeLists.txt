@@ -7,6 +7,7 @@ set(_aonav_resources
   prompts/high_level_system.txt
   prompts/high_level_user.txt
   prompts/retry.txt
+  trees/navigate.xml
 )
 set(_inputs "")
 set(_depends "")

@@ -100,3 +100,13 @@ llm:
     retry: builtin
 safety:
   mode: repair               # off (raw LLM paths) | check (drop colliding) | repair (OMPL)
+executive:
+  tree: builtin              # builtin (config/trees/navigate.xml) or a path to your own v4 XML
+  max_decisions: 15          # high-level decisions per episode (ETPNav on R2R-CE; AO-Planner used 5)
+  guard_forward: true        # check every FORWARD against the latest map before taking it
+  fallback_provider: heuristic   # low level and PathAgent used when the primary LLM keeps failing
+run:
+  episodes: 6                # built-in episodes when --episodes is not given
+  seed: 1
+  min_geodesic: 4.0
+  max_geodesic: 10.0

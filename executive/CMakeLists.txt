@@ -5,6 +5,7 @@ add_library(aonav_executive
   src/bt_nodes.cpp
   src/components.cpp
   src/config.cpp
+  src/navigation.cpp
   src/proposal_step.cpp
 )
 add_library(aonav::executive ALIAS aonav_executive)

@@ -52,5 +52,6 @@ aonav_add_test_suite(llm
 
 aonav_add_test_suite(executive
   SOURCES executive/config_test.cpp executive/proposal_step_test.cpp executive/behavior_tree_test.cpp
-  LIBS aonav::executive nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+          executive/navigation_test.cpp
+  LIBS aonav::executive aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
 target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

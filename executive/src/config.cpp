@@ -296,6 +296,28 @@ AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& 
   c.prompts.high_user = prompt(r, "llm.prompts.high_user", "prompts/high_level_user.txt");
   c.prompts.retry = prompt(r, "llm.prompts.retry", "prompts/retry.txt");
   c.safety = parseSafetyMode(r.get<std::string>("safety.mode"));
+  c.tree_source = r.get<std::string>("executive.tree");
+  if (c.tree_source == "builtin") {
+    c.tree_xml = *resources::find("trees/navigate.xml");
+  } else {
+    std::ifstream in(c.tree_source);
+    if (!in) throwInvalid("executive.tree", c.tree_source, "cannot open the tree file");
+    std::stringstream text;
+    text << in.rdbuf();
+    c.tree_xml = text.str();
+  }
+  r.read("executive.max_decisions", c.max_decisions);
+  requireParam(c.max_decisions >= 1 && c.max_decisions <= 1000, "executive.max_decisions", c.max_decisions, "must be in [1, 1000]");
+  r.read("executive.guard_forward", c.guard_forward);
+  r.read("executive.fallback_provider", c.fallback_provider);
+  if (c.fallback_provider != "heuristic" && c.fallback_provider != "none") {
+    throwInvalid("executive.fallback_provider", c.fallback_provider, "expected heuristic or none");
+  }
+  r.read("run.episodes", c.run_episodes);
+  requireParam(c.run_episodes >= 1 && c.run_episodes <= 100000, "run.episodes", c.run_episodes, "must be in [1, 100000]");
+  r.read("run.seed", c.run_seed);
+  r.read("run.min_geodesic", c.run_min_geodesic);
+  r.read("run.max_geodesic", c.run_max_geodesic);
   YAML::Emitter out;
   out << merged;
   c.effective_yaml = out.c_str();

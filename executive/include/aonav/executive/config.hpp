@@ -56,6 +56,15 @@ struct AonavConfig {
   std::string cassette_path = "cassette.jsonl";
   llm::PromptSet prompts;
   SafetyMode safety = SafetyMode::kRepair;
+  std::string tree_xml;          ///< the navigation tree (v4 XML text)
+  std::string tree_source;       ///< "builtin" or the file it came from
+  int max_decisions = 15;
+  bool guard_forward = true;
+  std::string fallback_provider = "heuristic";
+  int run_episodes = 6;
+  unsigned run_seed = 1;
+  double run_min_geodesic = 4.0;
+  double run_max_geodesic = 10.0;
   std::string effective_yaml;  ///< the merged configuration, for `aonav config --print` and snapshots
 };
 

@@ -1,0 +1,100 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "aonav/executive/bt_factory.hpp"
+#include "aonav/executive/components.hpp"
+#include "aonav/executive/config.hpp"
+#include "aonav/executive/proposal_step.hpp"
+#include "aonav/sim/environment.hpp"
+
+namespace aonav::executive {
+
+/// Ground truth of one candidate, judged by the scene's mesh oracle.
+struct CandidateJudgement {
+  int decision = 0;
+  int candidate = 0;
+  bool raw_truly_collides = false;
+  bool flagged = false;                  ///< the validator said not free
+  bool repaired = false;                 ///< a repair was made (status repaired)
+  bool repaired_truly_collides = false;
+  bool usable = false;
+};
+
+/// Counters of one episode, beyond the VLN-CE metrics.
+struct EpisodeStats {
+  int decisions = 0;
+  int candidates = 0;
+  int usable_candidates = 0;
+  int repairs = 0;
+  double added_length_m = 0.0;
+  int true_positives = 0;   ///< raw path truly collides and the validator flagged it
+  int false_positives = 0;  ///< flagged but truly free (unknown space, unsupported, map noise)
+  int false_negatives = 0;  ///< validator misses: truly collides, not flagged
+  int true_negatives = 0;
+  int truly_colliding_proposals = 0;
+  int repaired_truly_colliding = 0;
+  int guard_stops = 0;      ///< FORWARDs refused by the map guard
+  int recoveries = 0;
+  int fallback_proposals = 0;
+  llm::CallAccount llm;
+  double step_overhead_s = 0.0;  ///< proposal steps' wall time minus model time
+  double llm_wait_s = 0.0;
+};
+
+/// Everything the navigation tree's nodes share during one episode.
+struct NavigationContext {
+  NavigationContext(sim::Environment& environment, const sim::Scene* scene, const AonavConfig& config,
+                    Components& primary, Components* fallback);
+
+  sim::Environment& env;
+  const sim::Scene* scene;  ///< ground truth for judging candidates (may be null)
+  const AonavConfig& config;
+  Components& primary;
+  Components* fallback;
+  perception::OccupancyMapBuilder map;
+  control::RotateThenForwardController controller;
+  Observation observation;
+  std::string instruction;
+  std::vector<std::string> history;
+  std::optional<StepProposal> proposal;
+  std::vector<Eigen::Vector3d> decision_positions;
+  std::vector<CandidateJudgement> judgements;
+  EpisodeStats stats;
+  int actions = 0;
+  int mapped_step = -1;
+  bool done = false;
+  bool stopped = false;
+
+  /// Sends one action to the environment and records what happened.
+  sim::StepResult act(Action action);
+  /// Inserts the current observation into the map.
+  void updateMap();
+};
+
+/// Registers the navigation nodes (EpisodeDone, UpdateMap, Propose, StopChosen, CallStop,
+/// HasSafeCandidate, FollowPath, CheckProgress, TurnAndReobserve). They read the context from
+/// the blackboard key "ctx".
+void registerNavigationNodes(bt::BehaviorTreeFactory& factory);
+
+/// The outcome of one episode.
+struct EpisodeOutcome {
+  sim::Episode episode;
+  sim::Trajectory trajectory;
+  sim::EpisodeMetrics metrics;
+  EpisodeStats stats;
+  std::vector<CandidateJudgement> judgements;
+  std::string tree_status;  ///< the tree's last status ("SUCCESS" when the episode ended normally)
+  double seconds = 0.0;
+};
+
+/// Runs one episode on the scene with the configured tree and components; the BT transition log
+/// is appended to `transition_log` when not empty.
+EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
+                          const AonavConfig& config, const SecretLookup& secrets, const std::string& transition_log);
+
+}  // namespace aonav::executive

@@ -1,0 +1,308 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/navigation.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+
+#include <octomap/OcTree.h>
+
+#include "aonav/executive/bt_nodes.hpp"
+
+namespace aonav::executive {
+
+using bt::NodeStatus;
+
+NavigationContext::NavigationContext(sim::Environment& environment, const sim::Scene* s, const AonavConfig& c,
+                                     Components& p, Components* f)
+    : env(environment), scene(s), config(c), primary(p), fallback(f), map(c.map), controller(c.control) {}
+
+sim::StepResult NavigationContext::act(Action action) {
+  sim::StepResult r = env.step(action);
+  observation = r.observation;
+  ++actions;
+  if (action == Action::kStop) stopped = true;
+  if (r.done || actions >= config.sim.max_steps) done = true;
+  return r;
+}
+
+void NavigationContext::updateMap() {
+  if (observation.step == mapped_step) return;  // this observation is already in the map
+  mapped_step = observation.step;
+  std::vector<perception::DepthView> views;
+  for (const auto& v : observation.views) views.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
+  map.insertViews(views);
+}
+
+namespace {
+
+NavigationContext& contextOf(const bt::TreeNode& node) {
+  const auto ctx = node.config().blackboard->get<NavigationContext*>("ctx");
+  if (!ctx || *ctx == nullptr) throw bt::TreeError("node \"" + node.name() + "\": no navigation context on the blackboard");
+  return **ctx;
+}
+
+class EpisodeDone : public bt::ConditionNode {
+ public:
+  using ConditionNode::ConditionNode;
+ protected:
+  NodeStatus tick() override {
+    return contextOf(*this).done ? NodeStatus::kSuccess : NodeStatus::kFailure;
+  }
+};
+
+class UpdateMap : public bt::SyncActionNode {
+ public:
+  using SyncActionNode::SyncActionNode;
+ protected:
+  NodeStatus tick() override {
+    contextOf(*this).updateMap();
+    return NodeStatus::kSuccess;
+  }
+};
+
+class Propose : public bt::SyncActionNode {
+ public:
+  using SyncActionNode::SyncActionNode;
+ protected:
+  NodeStatus tick() override {
+    NavigationContext& ctx = contextOf(*this);
+    const std::string provider = getOptionalInput<std::string>("provider").value_or("primary");
+    Components* parts = provider == "fallback" ? ctx.fallback : &ctx.primary;
+    if (parts == nullptr) return NodeStatus::kFailure;
+    ProposalStep step(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high, ctx.config.validator,
+                      ctx.config.repair, ctx.config.safety);
+    StepProposal proposal = step.run(ctx.observation, ctx.map.snapshot(), ctx.instruction, ctx.history, ctx.stats.decisions);
+    // An LLM that failed on every view (and offered no STOP) is a failure: retry, then fall back.
+    bool any_answer = false;
+    for (const auto& v : proposal.views) {
+      ctx.stats.llm.calls += v.low.account.calls;
+      ctx.stats.llm.input_tokens += v.low.account.input_tokens;
+      ctx.stats.llm.output_tokens += v.low.account.output_tokens;
+      ctx.stats.llm.latency_s += v.low.account.latency_s;
+      ctx.stats.llm.cost += v.low.account.cost;
+      any_answer = any_answer || static_cast<bool>(v.low.answer) || v.markers.skipped;
+    }
+    ctx.stats.llm.calls += proposal.choice.account.calls;
+    ctx.stats.llm.input_tokens += proposal.choice.account.input_tokens;
+    ctx.stats.llm.output_tokens += proposal.choice.account.output_tokens;
+    ctx.stats.llm.latency_s += proposal.choice.account.latency_s;
+    ctx.stats.llm.cost += proposal.choice.account.cost;
+    ctx.stats.step_overhead_s += proposal.seconds - proposal.llm_seconds;
+    ctx.stats.llm_wait_s += proposal.llm_seconds;
+    if (!any_answer && provider != "fallback") return NodeStatus::kFailure;
+    if (provider == "fallback") ++ctx.stats.fallback_proposals;
+    const int decision = ctx.stats.decisions++;
+    ctx.decision_positions.push_back(ctx.observation.agent.p_WB);
+    sim::OracleRobot robot;
+    robot.radius = ctx.config.validator.robot.checkedRadius();
+    robot.bottom = ctx.config.validator.robot.checkedBottom();
+    robot.top = ctx.config.validator.robot.checkedTop();
+    for (const ProposalCandidate& c : proposal.candidates) {
+      ++ctx.stats.candidates;
+      ctx.stats.usable_candidates += c.usable;
+      if (c.repair.status == planning::RepairStatus::kRepaired) {
+        ++ctx.stats.repairs;
+        ctx.stats.added_length_m += c.repair.added_length_m;
+      }
+      if (ctx.scene == nullptr) continue;
+      CandidateJudgement j;
+      j.decision = decision;
+      j.candidate = c.id;
+      j.raw_truly_collides = ctx.scene->oracle().pathCollides(c.raw, robot);
+      j.flagged = !c.raw_verdict.collision_free;
+      j.repaired = c.repair.status == planning::RepairStatus::kRepaired;
+      j.repaired_truly_collides = j.repaired && ctx.scene->oracle().pathCollides(c.repair.points, robot);
+      j.usable = c.usable;
+      ctx.stats.true_positives += j.raw_truly_collides && j.flagged;
+      ctx.stats.false_positives += !j.raw_truly_collides && j.flagged;
+      ctx.stats.false_negatives += j.raw_truly_collides && !j.flagged;
+      ctx.stats.true_negatives += !j.raw_truly_collides && !j.flagged;
+      ctx.stats.truly_colliding_proposals += j.raw_truly_collides;
+      ctx.stats.repaired_truly_colliding += j.repaired_truly_collides;
+      ctx.judgements.push_back(j);
+    }
+    std::string summary = "decision " + std::to_string(decision + 1) + ": ";
+    summary += proposal.choice.candidate < 0 ? "stop" : "candidate " + std::to_string(proposal.choice.candidate);
+    if (!proposal.choice.thought.empty()) summary += " (" + proposal.choice.thought + ")";
+    ctx.history.push_back(summary);
+    ctx.proposal = std::move(proposal);
+    return NodeStatus::kSuccess;
+  }
+};
+
+class StopChosen : public bt::ConditionNode {
+ public:
+  using ConditionNode::ConditionNode;
+ protected:
+  NodeStatus tick() override {
+    const NavigationContext& ctx = contextOf(*this);
+    return ctx.proposal && ctx.proposal->choice.candidate < 0 ? NodeStatus::kSuccess : NodeStatus::kFailure;
+  }
+};
+
+class CallStop : public bt::SyncActionNode {
+ public:
+  using SyncActionNode::SyncActionNode;
+ protected:
+  NodeStatus tick() override {
+    contextOf(*this).act(Action::kStop);
+    return NodeStatus::kSuccess;
+  }
+};
+
+class HasSafeCandidate : public bt::ConditionNode {
+ public:
+  using ConditionNode::ConditionNode;
+ protected:
+  NodeStatus tick() override {
+    const NavigationContext& ctx = contextOf(*this);
+    const ProposalCandidate* chosen = ctx.proposal ? ctx.proposal->chosen() : nullptr;
+    return chosen != nullptr && chosen->usable ? NodeStatus::kSuccess : NodeStatus::kFailure;
+  }
+};
+
+// Executes the chosen path with the rotate-then-forward controller, one action per tick. Every
+// FORWARD is first checked against the latest map (a newly seen obstacle stops the robot); a move
+// the environment reports as collided fails too, so that the tree re-observes and replans.
+class FollowPath : public bt::StatefulActionNode {
+ public:
+  using StatefulActionNode::StatefulActionNode;
+  NodeStatus onStart() override {
+    NavigationContext& ctx = contextOf(*this);
+    const ProposalCandidate* chosen = ctx.proposal ? ctx.proposal->chosen() : nullptr;
+    if (chosen == nullptr) return NodeStatus::kFailure;
+    const control::ControlPlan plan = ctx.controller.plan(chosen->path, ctx.observation.agent);
+    queue_.assign(plan.actions.begin(), plan.actions.end());
+    return queue_.empty() ? NodeStatus::kSuccess : onRunning();
+  }
+  NodeStatus onRunning() override {
+    NavigationContext& ctx = contextOf(*this);
+    if (queue_.empty() || ctx.done) return NodeStatus::kSuccess;
+    const Action a = queue_.front();
+    queue_.pop_front();
+    if (a == Action::kForward && ctx.config.guard_forward) {
+      const AgentPose& pose = ctx.observation.agent;
+      const Eigen::Vector3d next =
+          pose.p_WB + ctx.config.control.forward_step * Eigen::Vector3d(std::cos(pose.yaw), std::sin(pose.yaw), 0);
+      const planning::OctreePathValidator guard(ctx.map.shared(), ctx.config.validator);
+      if (!guard.isSegmentFree(pose.p_WB, next)) {
+        ++ctx.stats.guard_stops;
+        queue_.clear();
+        return NodeStatus::kFailure;
+      }
+    }
+    const sim::StepResult r = ctx.act(a);
+    if (a == Action::kForward) ctx.updateMap();
+    if (r.collided) {
+      queue_.clear();
+      return NodeStatus::kFailure;
+    }
+    return queue_.empty() || ctx.done ? NodeStatus::kSuccess : NodeStatus::kRunning;
+  }
+  void onHalted() override { queue_.clear(); }
+
+ private:
+  std::deque<Action> queue_;
+};
+
+// Fails when the last `window` decisions moved the robot less than `min_distance` in total
+// (oscillation or no progress), so the recovery branch runs.
+class CheckProgress : public bt::ConditionNode {
+ public:
+  using ConditionNode::ConditionNode;
+ protected:
+  NodeStatus tick() override {
+    const NavigationContext& ctx = contextOf(*this);
+    const int window = getOptionalInput<int>("window").value_or(4);
+    const double min_distance = getOptionalInput<double>("min_distance").value_or(0.5);
+    const auto& p = ctx.decision_positions;
+    if (static_cast<int>(p.size()) < window) return NodeStatus::kSuccess;
+    const Eigen::Vector3d here = ctx.observation.agent.p_WB;
+    double spread = 0.0;
+    for (size_t i = p.size() - static_cast<size_t>(window); i < p.size(); ++i) spread = std::max(spread, (p[i] - here).norm());
+    return spread >= min_distance ? NodeStatus::kSuccess : NodeStatus::kFailure;
+  }
+};
+
+class TurnAndReobserve : public bt::SyncActionNode {
+ public:
+  using SyncActionNode::SyncActionNode;
+ protected:
+  NodeStatus tick() override {
+    NavigationContext& ctx = contextOf(*this);
+    const double degrees = getOptionalInput<double>("degrees").value_or(90.0);
+    const int turns = static_cast<int>(std::lround(degrees / (ctx.config.sim.turn_angle * 180.0 / kPi)));
+    ++ctx.stats.recoveries;
+    for (int i = 0; i < turns && !ctx.done; ++i) ctx.act(Action::kTurnLeft);
+    ctx.updateMap();
+    ctx.proposal.reset();
+    return NodeStatus::kSuccess;
+  }
+};
+
+}  // namespace
+
+void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
+  factory.registerNodeType<EpisodeDone>("EpisodeDone");
+  factory.registerNodeType<UpdateMap>("UpdateMap");
+  factory.registerNodeType<Propose>("Propose");
+  factory.registerNodeType<StopChosen>("StopChosen");
+  factory.registerNodeType<CallStop>("CallStop");
+  factory.registerNodeType<HasSafeCandidate>("HasSafeCandidate");
+  factory.registerNodeType<FollowPath>("FollowPath");
+  factory.registerNodeType<CheckProgress>("CheckProgress");
+  factory.registerNodeType<TurnAndReobserve>("TurnAndReobserve");
+}
+
+EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
+                          const SecretLookup& secrets, const std::string& transition_log) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<Eigen::Vector3d> goal;
+  if (!episode.goals.empty()) goal = episode.goals.front().position;
+  Components primary = makeComponents(config, secrets, scene.get(), goal);
+  std::unique_ptr<Components> fallback;
+  if (config.fallback_provider == "heuristic") {
+    AonavConfig offline = config;
+    offline.low.provider = "heuristic";
+    offline.high.provider = "heuristic";
+    offline.segmenter = config.segmenter == "http" ? "geometric" : config.segmenter;
+    fallback = std::make_unique<Components>(makeComponents(offline, secrets, scene.get(), goal));
+  }
+  sim::SimEnvironment env(scene, config.sim);
+  NavigationContext ctx(env, scene.get(), config, primary, fallback.get());
+  ctx.instruction = episode.instruction;
+  ctx.observation = env.reset(episode);
+
+  bt::BehaviorTreeFactory factory;
+  registerNavigationNodes(factory);
+  factory.registerTreesFromText(config.tree_xml, config.tree_source);
+  auto blackboard = bt::Blackboard::create();
+  blackboard->set<NavigationContext*>("ctx", &ctx);
+  bt::TransitionObserver observer;
+  if (!transition_log.empty()) observer = bt::fileTransitionLog(transition_log);
+  bt::Tree tree = factory.createTree(factory.mainTree(), blackboard, observer);
+  NodeStatus status = NodeStatus::kRunning;
+  // Every tick advances the robot (one action or one decision); the guard bounds a tree that
+  // would otherwise spin without acting.
+  for (int ticks = 0; ticks < 100000; ++ticks) {
+    status = tree.tickOnce();
+    if (ctx.done || status == NodeStatus::kFailure) break;
+    if (status == NodeStatus::kSuccess && ctx.stats.decisions >= config.max_decisions && !ctx.done) break;
+  }
+  tree.haltTree();
+  EpisodeOutcome out;
+  out.episode = episode;
+  out.trajectory = env.trajectory();
+  out.stats = ctx.stats;
+  out.judgements = ctx.judgements;
+  out.tree_status = bt::toString(status);
+  const sim::GeodesicFn geodesic = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return scene->navmesh().geodesicDistance(a, b);
+  };
+  out.metrics = sim::computeMetrics(episode, out.trajectory, episode.reference_path, geodesic);
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace aonav::executive

@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/navigation.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "aonav/resources.hpp"
+#include "aonav/sim/episode_generator.hpp"
+
+namespace aonav::executive {
+namespace {
+
+std::optional<std::string> none(const std::string&) { return std::nullopt; }
+
+TEST(Navigation, EveryShippedTreeLoadsWithTheRegisteredNodes) {
+  bt::BehaviorTreeFactory factory;
+  registerNavigationNodes(factory);
+  const std::string* xml = resources::find("trees/navigate.xml");
+  ASSERT_NE(xml, nullptr);
+  factory.registerTreesFromText(*xml, "config/trees/navigate.xml");
+  EXPECT_EQ(factory.mainTree(), "Navigate");
+  auto bb = bt::Blackboard::create();
+  const bt::Tree tree = factory.createTree(factory.mainTree(), bb);
+  EXPECT_GT(tree.nodes().size(), 10u);
+}
+
+TEST(Navigation, AnOracleEpisodeEndsWithStopAndJudgedProposals) {
+  const auto scene = sim::Scene::load("builtin:2");
+  sim::EpisodeGenParams gen;
+  gen.count = 1;
+  gen.seed = 3;
+  gen.min_geodesic = 3.0;
+  gen.max_geodesic = 6.0;
+  const sim::Episode episode = sim::generateEpisodes(*scene, gen).front();
+  const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=128", "executive.max_decisions=8"});
+  const std::string log = (std::filesystem::temp_directory_path() / "aonav_nav_bt.log").string();
+  std::filesystem::remove(log);
+  const EpisodeOutcome out = runEpisode(episode, scene, config, none, log);
+  EXPECT_GT(out.stats.decisions, 0);
+  EXPECT_LE(out.stats.decisions, 8);
+  EXPECT_GT(out.stats.candidates, 0);
+  EXPECT_EQ(static_cast<int>(out.judgements.size()), out.stats.candidates);
+  EXPECT_EQ(out.stats.true_positives + out.stats.false_positives + out.stats.false_negatives + out.stats.true_negatives,
+            out.stats.candidates);
+  EXPECT_GT(out.trajectory.steps, 0);
+  EXPECT_LE(out.trajectory.steps, config.sim.max_steps);
+  EXPECT_LT(out.metrics.navigation_error, episode.geodesic_distance) << "the oracle gets closer";
+  std::ifstream in(log);
+  std::string first;
+  std::getline(in, first);
+  EXPECT_NE(first.find("IDLE -> "), std::string::npos) << "transition log written";
+}
+
+}  // namespace
+}  // namespace aonav::executive
