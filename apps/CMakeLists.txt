@@ -7,6 +7,7 @@ add_executable(aonav
   bench.cpp
   json_output.cpp
   propose_command.cpp
+  run_command.cpp
   sim_commands.cpp
 )
 target_include_directories(aonav SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

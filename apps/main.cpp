@@ -7,6 +7,7 @@
 #include "aonav/common/errors.hpp"
 #include "commands.hpp"
 #include "propose_command.hpp"
+#include "run_command.hpp"
 #include "sim_commands.hpp"
 
 namespace {
@@ -174,6 +175,21 @@ int main(int argc, char** argv) {
   propose->add_option("--goal", propose_options.goal, "\"x y z\" goal in W, for the oracle PathAgent");
   addConfigOptions(*propose, propose_options.config);
 
+  aonav::apps::RunOptions run_options;
+  auto* run = app.add_subcommand(
+      "run", "run episodes through the navigation tree; each finished episode is appended to DIR/results.jsonl "
+             "(rerunning resumes)");
+  addConfigOptions(*run, run_options.config);
+  run->add_option("--episodes", run_options.episodes, "R2R-CE episode file (default: generate run.episodes on sim.scene)");
+  run->add_option("--safety", run_options.safety, "off | check | repair (overrides safety.mode)");
+  run->add_option("--out", run_options.out, "output folder")->capture_default_str();
+  run->add_option("--shard", run_options.shard, "i/N: run every N-th episode starting at i");
+
+  aonav::apps::MergeOptions merge_options;
+  auto* merge = app.add_subcommand("merge", "join the results.jsonl of several run folders (shards)");
+  merge->add_option("dirs", merge_options.inputs, "run folders")->required();
+  merge->add_option("--out", merge_options.out, "output folder")->required();
+
   aonav::apps::ConfigOptions config_options;
   bool print_config = false;
   auto* config = app.add_subcommand("config", "show the effective configuration");
@@ -205,6 +221,8 @@ int main(int argc, char** argv) {
     if (*metrics) return aonav::apps::runMetrics(metrics_options);
     if (*propose) return aonav::apps::runPropose(propose_options);
     if (*config) return aonav::apps::runConfigPrint(config_options);
+    if (*run) return aonav::apps::runRun(run_options);
+    if (*merge) return aonav::apps::runMerge(merge_options);
   } catch (const aonav::InvalidArgument& e) {
     std::cerr << "aonav: " << e.what() << "\n";
     return 2;

@@ -6,6 +6,7 @@
 #include <random>
 
 #include <pcl/ModelCoefficients.h>
+#include <pcl/console/print.h>
 #include <pcl/point_types.h>
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
@@ -26,6 +27,9 @@ void GeometricGroundParams::validate() const {
 
 GeometricGroundSegmenter::GeometricGroundSegmenter(const GeometricGroundParams& params) : params_(params) {
   params_.validate();
+  // A view with too few floor points is handled (the plane defaults to the foot height); PCL's
+  // own messages about it would only be noise.
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
 }
 
 Expected<GroundMask> GeometricGroundSegmenter::segment(const ObservationView& view, const AgentPose& agent) const {

@@ -92,4 +92,32 @@ grep -q 'OPENAI_API_KEY' "$WORK/err" || { echo "FAIL: error does not name the va
 expect 2 "propose on a missing observation" -- "$AONAV" propose --observation "$WORK/none" --instruction x --out "$WORK/p4"
 expect 0 "config --print" -- "$AONAV" config --print --set safety.mode=check
 grep -q 'mode: check' "$WORK/out" || { echo "FAIL: --set not reflected"; fail=1; }
+# Episodes through the navigation tree, resumable.
+expect 0 "run two built-in episodes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=64 \
+  --set executive.max_decisions=3
+[ "$(wc -l <"$WORK/run/results.jsonl")" -eq 2 ] || { echo "FAIL: results.jsonl does not hold 2 episodes"; fail=1; }
+[ -s "$WORK/run/config.yaml" ] && [ -s "$WORK/run/bt_transitions.log" ] || { echo "FAIL: run folder incomplete"; fail=1; }
+expect 0 "rerun resumes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=64 \
+  --set executive.max_decisions=3
+grep -q "0 episode(s) to run" "$WORK/out" || { echo "FAIL: rerun did not skip finished episodes"; fail=1; }
+[ "$(wc -l <"$WORK/run/results.jsonl")" -eq 2 ] || { echo "FAIL: episodes counted twice"; fail=1; }
+expect 0 "shard 1/2 of a second arm" -- "$AONAV" run --out "$WORK/run2" --episodes "$WORK/run/episodes.json.gz" \
+  --safety off --shard 1/2 --set sim.view_size=64 --set executive.max_decisions=3
+expect 0 "merge" -- "$AONAV" merge "$WORK/run" "$WORK/run2" --out "$WORK/merged"
+[ "$(wc -l <"$WORK/merged/results.jsonl")" -eq 3 ] || { echo "FAIL: merge lost or duplicated rows"; fail=1; }
+# kill -9 mid-run, then resume: no episode lost or counted twice.
+"$AONAV" run --out "$WORK/kill" --set run.episodes=4 --set sim.view_size=64 --set executive.max_decisions=3 \
+  >/dev/null 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do [ -s "$WORK/kill/results.jsonl" ] && break; sleep 0.05; done
+kill -9 "$pid" 2>/dev/null; wait "$pid" 2>/dev/null
+"$AONAV" run --out "$WORK/kill" --set run.episodes=4 --set sim.view_size=64 --set executive.max_decisions=3 \
+  >/dev/null 2>&1
+python3 - "$WORK/kill/results.jsonl" <<'PY' && echo "ok: resume after kill -9" || { echo "FAIL: resume after kill -9"; fail=1; }
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip().startswith("{") and l.strip().endswith("}")]
+ids = [r["episode_id"] for r in rows]
+sys.exit(0 if sorted(ids) == ["1", "2", "3", "4"] else 1)
+PY
+expect 2 "bad shard" -- "$AONAV" run --out "$WORK/run3" --shard 3/2
 exit $fail

@@ -1,0 +1,226 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "run_command.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/executive/navigation.hpp"
+#include "aonav/sim/episode_generator.hpp"
+
+namespace aonav::apps {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::optional<std::string> environment(const std::string& name) {
+  const char* value = std::getenv(name.c_str());
+  if (value == nullptr) return std::nullopt;
+  return std::string(value);
+}
+
+json metricsJson(const sim::EpisodeMetrics& m) {
+  return {{"ne", m.navigation_error}, {"sr", m.success}, {"sr_without_stop", m.success_without_stop},
+          {"osr", m.oracle_success}, {"spl", m.spl}, {"ndtw", m.ndtw}, {"sdtw", m.sdtw},
+          {"path_length", m.path_length}, {"collisions", m.collisions}, {"collision_rate", m.collision_rate},
+          {"steps", m.steps}};
+}
+
+json statsJson(const executive::EpisodeStats& s) {
+  return {{"decisions", s.decisions}, {"candidates", s.candidates}, {"usable_candidates", s.usable_candidates},
+          {"repairs", s.repairs}, {"added_length_m", s.added_length_m},
+          {"validator", {{"true_positives", s.true_positives}, {"false_positives", s.false_positives},
+                         {"false_negatives", s.false_negatives}, {"true_negatives", s.true_negatives}}},
+          {"truly_colliding_proposals", s.truly_colliding_proposals},
+          {"repaired_truly_colliding", s.repaired_truly_colliding}, {"guard_stops", s.guard_stops},
+          {"recoveries", s.recoveries}, {"fallback_proposals", s.fallback_proposals},
+          {"llm", {{"calls", s.llm.calls}, {"input_tokens", s.llm.input_tokens}, {"output_tokens", s.llm.output_tokens},
+                   {"latency_s", s.llm.latency_s}, {"cost", s.llm.cost}}},
+          {"step_overhead_ms_per_decision", s.decisions ? 1e3 * s.step_overhead_s / s.decisions : 0.0}};
+}
+
+// Finished (episode_id, arm) pairs of a results file; torn lines from a kill are skipped.
+std::set<std::pair<std::string, std::string>> finished(const std::string& file, std::vector<json>* rows) {
+  std::set<std::pair<std::string, std::string>> done;
+  std::ifstream in(file);
+  std::string line;
+  while (std::getline(in, line)) {
+    const json row = json::parse(line, nullptr, false);
+    if (!row.is_object() || !row.contains("episode_id") || !row.contains("arm")) continue;
+    if (done.insert({row["episode_id"].get<std::string>(), row["arm"].get<std::string>()}).second && rows) rows->push_back(row);
+  }
+  return done;
+}
+
+// Appends one line and forces it to disk, so a kill -9 loses at most the episode in progress.
+void appendDurably(const std::string& file, const std::string& line) {
+  std::FILE* f = std::fopen(file.c_str(), "a");
+  if (f == nullptr) throw InvalidArgument(file + ": cannot append results");
+  // A torn last line from a killed run gets its own line ended first.
+  std::fseek(f, 0, SEEK_END);
+  if (std::ftell(f) > 0) {
+    std::FILE* r = std::fopen(file.c_str(), "rb");
+    std::fseek(r, -1, SEEK_END);
+    const int last = std::fgetc(r);
+    std::fclose(r);
+    if (last != '\n') std::fputc('\n', f);
+  }
+  std::fputs(line.c_str(), f);
+  std::fputc('\n', f);
+  std::fflush(f);
+  ::fsync(::fileno(f));
+  std::fclose(f);
+}
+
+std::shared_ptr<const sim::Scene> sceneFor(const std::string& scene_id, const executive::AonavConfig& config,
+                                           std::map<std::string, std::shared_ptr<const sim::Scene>>& cache) {
+  const auto it = cache.find(scene_id);
+  if (it != cache.end()) return it->second;
+  std::string source;
+  if (sim::parseBuiltinScene(scene_id)) {
+    source = scene_id;
+  } else if (scene_id == config.scene ||
+             fs::path(scene_id).filename() == fs::path(config.scene).filename()) {
+    source = config.scene;  // the user's mesh for this scene_id
+  } else {
+    throw InvalidArgument("scene_id " + scene_id + ": no such scene here; give its mesh with --set sim.scene=PATH "
+                          "(matched by file name) or run builtin episodes");
+  }
+  auto scene = sim::Scene::load(source, config.scene_load);
+  cache[scene_id] = scene;
+  return scene;
+}
+
+json aggregate(const std::vector<json>& rows) {
+  std::map<std::string, std::vector<const json*>> by_arm;
+  for (const auto& r : rows) by_arm[r["arm"].get<std::string>()].push_back(&r);
+  json out = json::object();
+  for (const auto& [arm, list] : by_arm) {
+    json a = {{"episodes", list.size()}};
+    for (const char* k : {"sr", "osr", "spl", "ne", "ndtw", "sdtw", "collisions", "steps", "path_length"}) {
+      double sum = 0;
+      for (const json* r : list) sum += (*r)["metrics"][k].get<double>();
+      a[std::string(k) == "collisions" ? "collisions_per_episode" : k] = sum / list.size();
+    }
+    out[arm] = a;
+  }
+  return out;
+}
+
+}  // namespace
+
+int runRun(const RunOptions& o) {
+  std::vector<std::string> sets = o.config.sets;
+  if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
+  executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+  size_t shard = 0, shards = 1;
+  if (!o.shard.empty()) {
+    const auto slash = o.shard.find('/');
+    try {
+      shard = std::stoul(o.shard.substr(0, slash));
+      shards = std::stoul(o.shard.substr(slash + 1));
+    } catch (const std::exception&) {
+      shards = 0;
+    }
+    if (slash == std::string::npos || shards == 0 || shard >= shards) throwInvalid("--shard", o.shard, "expected i/N with 0 <= i < N");
+  }
+  fs::create_directories(o.out);
+  if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
+    config.cassette_path = (fs::path(o.out) / config.cassette_path).string();
+  }
+  std::ofstream(fs::path(o.out) / "config.yaml") << config.effective_yaml << "\n";
+  std::map<std::string, std::shared_ptr<const sim::Scene>> scenes;
+  sim::EpisodeSet set;
+  if (!o.episodes.empty()) {
+    set = sim::readEpisodes(o.episodes);
+  } else {
+    const auto scene = sceneFor(config.scene, config, scenes);
+    sim::EpisodeGenParams gen;
+    gen.count = config.run_episodes;
+    gen.seed = config.run_seed;
+    gen.min_geodesic = config.run_min_geodesic;
+    gen.max_geodesic = config.run_max_geodesic;
+    set.episodes = sim::generateEpisodes(*scene, gen);
+    sim::writeEpisodes(set, (fs::path(o.out) / "episodes.json.gz").string());
+  }
+  const std::string arm = executive::toString(config.safety);
+  const std::string results = (fs::path(o.out) / "results.jsonl").string();
+  const auto done = finished(results, nullptr);
+  std::vector<const sim::Episode*> todo;
+  for (size_t i = 0; i < set.episodes.size(); ++i) {
+    if (i % shards != shard) continue;
+    if (done.count({set.episodes[i].episode_id, arm})) continue;
+    todo.push_back(&set.episodes[i]);
+  }
+  const bool tty = ::isatty(::fileno(stdout)) != 0;
+  std::cout << "aonav run: " << todo.size() << " episode(s) to run, arm " << arm << ", " << done.size()
+            << " already in " << results << "\n";
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string log = (fs::path(o.out) / "bt_transitions.log").string();
+  for (size_t k = 0; k < todo.size(); ++k) {
+    const sim::Episode& e = *todo[k];
+    const auto scene = sceneFor(e.scene_id, config, scenes);
+    const executive::EpisodeOutcome out = executive::runEpisode(e, scene, config, environment, log);
+    const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
+                      {"stopped", out.trajectory.called_stop}, {"tree_status", out.tree_status},
+                      {"seconds", out.seconds}, {"metrics", metricsJson(out.metrics)}, {"stats", statsJson(out.stats)}};
+    appendDurably(results, row.dump());
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double eta = elapsed / (k + 1) * (todo.size() - k - 1);
+    std::ostringstream line;
+    line << "[" << k + 1 << "/" << todo.size() << "] episode " << e.episode_id << ": SR " << out.metrics.success
+         << " NE " << std::fixed << std::setprecision(2) << out.metrics.navigation_error << " m, collisions "
+         << out.metrics.collisions << ", ETA " << std::setprecision(0) << eta << " s";
+    if (tty) {
+      const int width = 30;
+      const int filled = static_cast<int>(width * (k + 1) / todo.size());
+      std::cout << "\r[" << std::string(static_cast<size_t>(filled), '#') << std::string(static_cast<size_t>(width - filled), ' ')
+                << "] " << line.str() << std::flush;
+    } else {
+      std::cout << line.str() << "\n";
+    }
+  }
+  if (tty && !todo.empty()) std::cout << "\n";
+  std::vector<json> rows;
+  finished(results, &rows);
+  std::cout << json{{"out", o.out}, {"results", results}, {"summary", aggregate(rows)}}.dump(2) << "\n";
+  return 0;
+}
+
+int runMerge(const MergeOptions& o) {
+  if (o.inputs.empty()) throw InvalidArgument("merge: give the run folders to join");
+  std::vector<json> rows;
+  std::set<std::pair<std::string, std::string>> seen;
+  for (const auto& dir : o.inputs) {
+    const std::string file = (fs::path(dir) / "results.jsonl").string();
+    if (!fs::is_regular_file(file)) throw InvalidArgument(file + ": no results to merge");
+    std::vector<json> part;
+    finished(file, &part);
+    for (auto& r : part) {
+      if (seen.insert({r["episode_id"].get<std::string>(), r["arm"].get<std::string>()}).second) rows.push_back(std::move(r));
+    }
+  }
+  fs::create_directories(o.out);
+  const std::string merged = (fs::path(o.out) / "results.jsonl").string();
+  std::ofstream out(merged, std::ios::trunc);
+  for (const auto& r : rows) out << r.dump() << "\n";
+  out.close();
+  std::cout << json{{"out", merged}, {"episodes", rows.size()}, {"summary", aggregate(rows)}}.dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace aonav::apps
