@@ -5,6 +5,7 @@ add_executable(aonav
   demo.cpp
   demo_scene.cpp
   bench.cpp
+  compare_command.cpp
   json_output.cpp
   propose_command.cpp
   run_command.cpp

@@ -6,6 +6,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "commands.hpp"
+#include "compare_command.hpp"
 #include "propose_command.hpp"
 #include "run_command.hpp"
 #include "sim_commands.hpp"
@@ -96,12 +97,17 @@ int main(int argc, char** argv) {
   actions->add_flag("--stop", actions_options.controller.stop_at_end, "append STOP at the end");
 
   aonav::apps::DemoOptions demo_options;
+  bool demo_core = false;
+  int demo_episodes = 8;
   auto* demo = app.add_subcommand(
-      "demo", "built-in example: generated room -> 4 depth views -> OctoMap -> check -> repair -> "
-              "actions, with a top-down PNG");
+      "demo", "the built-in default: compare off/check/repair on generated apartments and episodes with the "
+              "offline proposers (oracle PathAgent), print the table and where the pictures are; --core shows the "
+              "geometric safety core on one room instead");
   demo->add_option("--out", demo_options.out, "output folder")->capture_default_str();
-  demo->add_option("--seed", demo_options.seed, "room layout seed")->capture_default_str();
-  demo->add_option("--view-size", demo_options.view_size, "view width and height (px)")
+  demo->add_option("--seed", demo_options.seed, "scene / episode seed")->capture_default_str();
+  demo->add_option("--episodes", demo_episodes, "episodes per arm")->capture_default_str()->check(CLI::Range(1, 1000));
+  demo->add_flag("--core", demo_core, "only the core demo: views -> OctoMap -> check -> repair -> actions");
+  demo->add_option("--view-size", demo_options.view_size, "core demo view size (px)")
       ->capture_default_str()
       ->check(CLI::Range(32, 2048));
 
@@ -185,6 +191,15 @@ int main(int argc, char** argv) {
   run->add_option("--out", run_options.out, "output folder")->capture_default_str();
   run->add_option("--shard", run_options.shard, "i/N: run every N-th episode starting at i");
 
+  aonav::apps::CompareOptions compare_options;
+  auto* compare = app.add_subcommand(
+      "compare", "run the same episodes under each safety arm and compare them side by side (summary.json, "
+                 "summary.md, results.csv, pictures)");
+  addConfigOptions(*compare, compare_options.config);
+  compare->add_option("--arms", compare_options.arms, "comma-separated arms")->capture_default_str();
+  compare->add_option("--episodes", compare_options.episodes, "R2R-CE episode file (default: generated)");
+  compare->add_option("--out", compare_options.out, "output folder")->capture_default_str();
+
   aonav::apps::MergeOptions merge_options;
   auto* merge = app.add_subcommand("merge", "join the results.jsonl of several run folders (shards)");
   merge->add_option("dirs", merge_options.inputs, "run folders")->required();
@@ -214,7 +229,18 @@ int main(int argc, char** argv) {
     if (*check) return aonav::apps::runCheck(check_options);
     if (*repair) return aonav::apps::runRepair(repair_options);
     if (*actions) return aonav::apps::runActions(actions_options);
-    if (*demo) return aonav::apps::runDemo(demo_options);
+    if (*demo && demo_core) return aonav::apps::runDemo(demo_options);
+    if (*demo) {
+      aonav::apps::CompareOptions c;
+      c.out = demo_options.out;
+      c.config.sets = {"llm.high.provider=oracle", "run.episodes=" + std::to_string(demo_episodes),
+                       "run.seed=" + std::to_string(demo_options.seed), "sim.scene=builtin:" + std::to_string(demo_options.seed)};
+      std::cout << "aonav demo: off / check / repair on " << demo_episodes << " generated episodes in builtin:"
+                << demo_options.seed << " (heuristic low level with its error model, oracle PathAgent)\n";
+      const int rc = aonav::apps::runCompare(c);
+      aonav::apps::printDemoTargets(demo_options.out);
+      return rc;
+    }
     if (*bench) return aonav::apps::runBench(bench_options);
     if (*render) return aonav::apps::runRender(render_options);
     if (*episodes) return aonav::apps::runEpisodes(episodes_options);
@@ -223,6 +249,7 @@ int main(int argc, char** argv) {
     if (*config) return aonav::apps::runConfigPrint(config_options);
     if (*run) return aonav::apps::runRun(run_options);
     if (*merge) return aonav::apps::runMerge(merge_options);
+    if (*compare) return aonav::apps::runCompare(compare_options);
   } catch (const aonav::InvalidArgument& e) {
     std::cerr << "aonav: " << e.what() << "\n";
     return 2;

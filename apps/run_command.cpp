@@ -123,42 +123,16 @@ json aggregate(const std::vector<json>& rows) {
 
 }  // namespace
 
-int runRun(const RunOptions& o) {
-  std::vector<std::string> sets = o.config.sets;
-  if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
-  executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
-  size_t shard = 0, shards = 1;
-  if (!o.shard.empty()) {
-    const auto slash = o.shard.find('/');
-    try {
-      shard = std::stoul(o.shard.substr(0, slash));
-      shards = std::stoul(o.shard.substr(slash + 1));
-    } catch (const std::exception&) {
-      shards = 0;
-    }
-    if (slash == std::string::npos || shards == 0 || shard >= shards) throwInvalid("--shard", o.shard, "expected i/N with 0 <= i < N");
-  }
-  fs::create_directories(o.out);
+std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
+                                              const std::string& out, size_t shard, size_t shards) {
+  fs::create_directories(out);
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
-    config.cassette_path = (fs::path(o.out) / config.cassette_path).string();
+    config.cassette_path = (fs::path(out) / config.cassette_path).string();
   }
-  std::ofstream(fs::path(o.out) / "config.yaml") << config.effective_yaml << "\n";
+  std::ofstream(fs::path(out) / "config.yaml") << config.effective_yaml << "\n";
   std::map<std::string, std::shared_ptr<const sim::Scene>> scenes;
-  sim::EpisodeSet set;
-  if (!o.episodes.empty()) {
-    set = sim::readEpisodes(o.episodes);
-  } else {
-    const auto scene = sceneFor(config.scene, config, scenes);
-    sim::EpisodeGenParams gen;
-    gen.count = config.run_episodes;
-    gen.seed = config.run_seed;
-    gen.min_geodesic = config.run_min_geodesic;
-    gen.max_geodesic = config.run_max_geodesic;
-    set.episodes = sim::generateEpisodes(*scene, gen);
-    sim::writeEpisodes(set, (fs::path(o.out) / "episodes.json.gz").string());
-  }
   const std::string arm = executive::toString(config.safety);
-  const std::string results = (fs::path(o.out) / "results.jsonl").string();
+  const std::string results = (fs::path(out) / "results.jsonl").string();
   const auto done = finished(results, nullptr);
   std::vector<const sim::Episode*> todo;
   for (size_t i = 0; i < set.episodes.size(); ++i) {
@@ -170,21 +144,22 @@ int runRun(const RunOptions& o) {
   std::cout << "aonav run: " << todo.size() << " episode(s) to run, arm " << arm << ", " << done.size()
             << " already in " << results << "\n";
   const auto t0 = std::chrono::steady_clock::now();
-  const std::string log = (fs::path(o.out) / "bt_transitions.log").string();
+  const std::string log = (fs::path(out) / "bt_transitions.log").string();
+  std::vector<executive::EpisodeOutcome> outcomes;
   for (size_t k = 0; k < todo.size(); ++k) {
     const sim::Episode& e = *todo[k];
     const auto scene = sceneFor(e.scene_id, config, scenes);
-    const executive::EpisodeOutcome out = executive::runEpisode(e, scene, config, environment, log);
+    executive::EpisodeOutcome result = executive::runEpisode(e, scene, config, environment, log);
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
-                      {"stopped", out.trajectory.called_stop}, {"tree_status", out.tree_status},
-                      {"seconds", out.seconds}, {"metrics", metricsJson(out.metrics)}, {"stats", statsJson(out.stats)}};
+                      {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
+                      {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)}};
     appendDurably(results, row.dump());
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double eta = elapsed / (k + 1) * (todo.size() - k - 1);
+    const double eta = elapsed / static_cast<double>(k + 1) * static_cast<double>(todo.size() - k - 1);
     std::ostringstream line;
-    line << "[" << k + 1 << "/" << todo.size() << "] episode " << e.episode_id << ": SR " << out.metrics.success
-         << " NE " << std::fixed << std::setprecision(2) << out.metrics.navigation_error << " m, collisions "
-         << out.metrics.collisions << ", ETA " << std::setprecision(0) << eta << " s";
+    line << "[" << k + 1 << "/" << todo.size() << "] " << arm << " episode " << e.episode_id << ": SR "
+         << result.metrics.success << " NE " << std::fixed << std::setprecision(2) << result.metrics.navigation_error
+         << " m, collisions " << std::setprecision(0) << result.metrics.collisions << ", ETA " << eta << " s";
     if (tty) {
       const int width = 30;
       const int filled = static_cast<int>(width * (k + 1) / todo.size());
@@ -193,11 +168,58 @@ int runRun(const RunOptions& o) {
     } else {
       std::cout << line.str() << "\n";
     }
+    outcomes.push_back(std::move(result));
   }
   if (tty && !todo.empty()) std::cout << "\n";
+  return outcomes;
+}
+
+sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out) {
+  sim::EpisodeSet set;
+  if (!file.empty()) return sim::readEpisodes(file);
+  const std::string saved = (fs::path(out) / "episodes.json.gz").string();
+  if (fs::is_regular_file(saved)) return sim::readEpisodes(saved);  // a resumed run keeps its episodes
+  std::map<std::string, std::shared_ptr<const sim::Scene>> scenes;
+  const auto scene = sceneFor(config.scene, config, scenes);
+  sim::EpisodeGenParams gen;
+  gen.count = config.run_episodes;
+  gen.seed = config.run_seed;
+  gen.min_geodesic = config.run_min_geodesic;
+  gen.max_geodesic = config.run_max_geodesic;
+  set.episodes = sim::generateEpisodes(*scene, gen);
+  fs::create_directories(out);
+  sim::writeEpisodes(set, saved);
+  return set;
+}
+
+std::vector<json> readResults(const std::string& dir) {
   std::vector<json> rows;
-  finished(results, &rows);
-  std::cout << json{{"out", o.out}, {"results", results}, {"summary", aggregate(rows)}}.dump(2) << "\n";
+  finished((fs::path(dir) / "results.jsonl").string(), &rows);
+  return rows;
+}
+
+json summarise(const std::vector<json>& rows) { return aggregate(rows); }
+
+int runRun(const RunOptions& o) {
+  std::vector<std::string> sets = o.config.sets;
+  if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
+  const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+  size_t shard = 0, shards = 1;
+  if (!o.shard.empty()) {
+    const auto slash = o.shard.find('/');
+    try {
+      shard = std::stoul(o.shard.substr(0, slash));
+      shards = std::stoul(o.shard.substr(slash + 1));
+    } catch (const std::exception&) {
+      shards = 0;
+    }
+    if (slash == std::string::npos || shards == 0 || shard >= shards) throwInvalid("--shard", o.shard, "expected i/N with 0 <= i < N");
+  }
+  const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
+  runArm(config, set, o.out, shard, shards);
+  const std::vector<json> rows = readResults(o.out);
+  std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()}, {"summary", aggregate(rows)}}.dump(2)
+            << "\n";
   return 0;
 }
 

@@ -4,6 +4,9 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "aonav/executive/navigation.hpp"
 #include "propose_command.hpp"
 
 namespace aonav::apps {
@@ -22,6 +25,17 @@ struct MergeOptions {
 };
 
 int runRun(const RunOptions& options);
+
+/// Runs (or resumes) every episode of `set` not yet in `out`/results.jsonl under the config's
+/// safety mode; returns the outcomes of the episodes run now.
+std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
+                                              const std::string& out, size_t shard, size_t shards);
+/// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved).
+sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
+/// Rows of `dir`/results.jsonl.
+std::vector<nlohmann::json> readResults(const std::string& dir);
+/// Per-arm means of result rows.
+nlohmann::json summarise(const std::vector<nlohmann::json>& rows);
 int runMerge(const MergeOptions& options);
 
 }  // namespace aonav::apps

@@ -22,6 +22,7 @@ sim::StepResult NavigationContext::act(Action action) {
   observation = r.observation;
   ++actions;
   if (action == Action::kStop) stopped = true;
+  if (r.collided) collision_positions.push_back(observation.agent.p_WB);
   if (r.done || actions >= config.sim.max_steps) done = true;
   return r;
 }
@@ -126,6 +127,13 @@ class Propose : public bt::SyncActionNode {
     summary += proposal.choice.candidate < 0 ? "stop" : "candidate " + std::to_string(proposal.choice.candidate);
     if (!proposal.choice.thought.empty()) summary += " (" + proposal.choice.thought + ")";
     ctx.history.push_back(summary);
+    if (!ctx.first_choice_image) {
+      if (const ProposalCandidate* chosen = proposal.chosen()) {
+        for (const auto& v : proposal.views) {
+          if (v.view == chosen->view && !v.candidates_image.empty()) ctx.first_choice_image = v.candidates_image;
+        }
+      }
+    }
     ctx.proposal = std::move(proposal);
     return NodeStatus::kSuccess;
   }
@@ -181,7 +189,8 @@ class FollowPath : public bt::StatefulActionNode {
     if (queue_.empty() || ctx.done) return NodeStatus::kSuccess;
     const Action a = queue_.front();
     queue_.pop_front();
-    if (a == Action::kForward && ctx.config.guard_forward) {
+    // The off arm executes raw LLM paths as AO-Planner does: no guard either.
+    if (a == Action::kForward && ctx.config.guard_forward && ctx.config.safety != SafetyMode::kOff) {
       const AgentPose& pose = ctx.observation.agent;
       const Eigen::Vector3d next =
           pose.p_WB + ctx.config.control.forward_step * Eigen::Vector3d(std::cos(pose.yaw), std::sin(pose.yaw), 0);
@@ -297,6 +306,9 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   out.stats = ctx.stats;
   out.judgements = ctx.judgements;
   out.tree_status = bt::toString(status);
+  out.collision_positions = ctx.collision_positions;
+  out.map = ctx.map.snapshot();
+  out.first_choice_image = ctx.first_choice_image;
   const sim::GeodesicFn geodesic = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
     return scene->navmesh().geodesicDistance(a, b);
   };

@@ -73,14 +73,20 @@ void writeTopDownPng(const octomap::OcTree& tree, const TopDownOptions& options,
   std::vector<const Overlay*> legend;
   for (const Overlay& o : overlays) {
     const cv::Scalar colour(o.rgb[2], o.rgb[1], o.rgb[0]);
-    for (size_t i = 0; i + 1 < o.points.size(); ++i) {
+    for (size_t i = 0; o.thickness > 0 && i + 1 < o.points.size(); ++i) {
       cv::line(image, toPixel(o.points[i].x(), o.points[i].y()),
                toPixel(o.points[i + 1].x(), o.points[i + 1].y()), colour, o.thickness,
                cv::LINE_AA);
     }
     if (o.mark_vertices) {
       for (const auto& p : o.points) {
-        cv::circle(image, toPixel(p.x(), p.y()), o.thickness + 2, colour, cv::FILLED, cv::LINE_AA);
+        if (o.thickness > 0) {
+          cv::circle(image, toPixel(p.x(), p.y()), o.thickness + 2, colour, cv::FILLED, cv::LINE_AA);
+        } else {  // markers only: an X per point (collisions)
+          const cv::Point2d c = toPixel(p.x(), p.y());
+          cv::line(image, c + cv::Point2d(-5, -5), c + cv::Point2d(5, 5), colour, 2, cv::LINE_AA);
+          cv::line(image, c + cv::Point2d(-5, 5), c + cv::Point2d(5, -5), colour, 2, cv::LINE_AA);
+        }
       }
     }
     if (!o.label.empty()) legend.push_back(&o);

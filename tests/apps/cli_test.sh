@@ -15,7 +15,7 @@ expect() {  # expect CODE DESCRIPTION -- command...
     echo "ok: $what"
   fi
 }
-expect 0 "demo runs" -- "$AONAV" demo --out "$WORK/demo" --view-size 128
+expect 0 "core demo runs" -- "$AONAV" demo --core --out "$WORK/demo" --view-size 128
 [ -s "$WORK/demo/topdown.png" ] || { echo "FAIL: demo wrote no picture"; fail=1; }
 MAP="$WORK/demo/map.bt"
 echo '{"points": [[1.0, 2.0, 0.0], [6.0, 2.3, 0.0]]}' >"$WORK/path.json"
@@ -120,4 +120,10 @@ ids = [r["episode_id"] for r in rows]
 sys.exit(0 if sorted(ids) == ["1", "2", "3", "4"] else 1)
 PY
 expect 2 "bad shard" -- "$AONAV" run --out "$WORK/run3" --shard 3/2
+expect 0 "compare two arms" -- "$AONAV" compare --arms off,repair --out "$WORK/cmp" --set run.episodes=2 \
+  --set sim.view_size=64 --set executive.max_decisions=3 --set llm.high.provider=oracle
+for f in summary.json summary.md results.csv; do [ -s "$WORK/cmp/$f" ] || { echo "FAIL: compare wrote no $f"; fail=1; }; done
+grep -q '"repair"' "$WORK/cmp/summary.json" || { echo "FAIL: summary lacks the repair arm"; fail=1; }
+ls "$WORK/cmp/pictures/"episode_*.png >/dev/null 2>&1 || { echo "FAIL: no pictures"; fail=1; }
+expect 2 "compare with a bad arm" -- "$AONAV" compare --arms off,maybe --out "$WORK/cmp2"
 exit $fail

@@ -12,6 +12,10 @@
 #include "aonav/executive/proposal_step.hpp"
 #include "aonav/sim/environment.hpp"
 
+namespace octomap {
+class OcTree;
+}
+
 namespace aonav::executive {
 
 /// Ground truth of one candidate, judged by the scene's mesh oracle.
@@ -65,6 +69,8 @@ struct NavigationContext {
   std::vector<Eigen::Vector3d> decision_positions;
   std::vector<CandidateJudgement> judgements;
   EpisodeStats stats;
+  Path3 collision_positions;     ///< where the environment reported a collided move
+  std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice
   int actions = 0;
   int mapped_step = -1;
   bool done = false;
@@ -89,6 +95,9 @@ struct EpisodeOutcome {
   EpisodeStats stats;
   std::vector<CandidateJudgement> judgements;
   std::string tree_status;  ///< the tree's last status ("SUCCESS" when the episode ended normally)
+  Path3 collision_positions;
+  std::shared_ptr<const octomap::OcTree> map;   ///< the episode's final OctoMap
+  std::optional<RgbImage> first_choice_image;
   double seconds = 0.0;
 };
 

@@ -20,7 +20,7 @@ namespace aonav::perception {
 struct Overlay {
   Path3 points;                          ///< in W (m); only x and y are drawn
   std::array<std::uint8_t, 3> rgb{255, 0, 0};
-  int thickness = 2;                     ///< px
+  int thickness = 2;                     ///< px; 0 draws only an X at each point
   bool mark_vertices = true;
   std::string label;                     ///< legend text, empty for none
 };

@@ -1,0 +1,241 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "compare_command.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <octomap/OcTree.h>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/perception/annotation.hpp"
+#include "aonav/perception/top_down_image.hpp"
+#include "run_command.hpp"
+
+namespace aonav::apps {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct ArmSummary {
+  std::string arm;
+  int episodes = 0;
+  double sr = 0, osr = 0, spl = 0, ne = 0, ndtw = 0, collisions = 0;
+  long truly_colliding = 0, misses = 0, repairs = 0, llm_calls = 0, tokens = 0, fallbacks = 0;
+  double added_length = 0, llm_latency = 0, overhead_ms = 0, repaired_truly_colliding = 0;
+};
+
+ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
+  ArmSummary s;
+  s.arm = arm;
+  s.episodes = static_cast<int>(rows.size());
+  double overhead = 0;
+  for (const json& r : rows) {
+    const json& m = r["metrics"];
+    const json& st = r["stats"];
+    s.sr += m["sr"].get<double>();
+    s.osr += m["osr"].get<double>();
+    s.spl += m["spl"].get<double>();
+    s.ne += m["ne"].get<double>();
+    s.ndtw += m["ndtw"].get<double>();
+    s.collisions += m["collisions"].get<double>();
+    s.truly_colliding += st["truly_colliding_proposals"].get<long>();
+    s.repaired_truly_colliding += st["repaired_truly_colliding"].get<double>();
+    s.misses += st["validator"]["false_negatives"].get<long>();
+    s.repairs += st["repairs"].get<long>();
+    s.added_length += st["added_length_m"].get<double>();
+    s.llm_calls += st["llm"]["calls"].get<long>();
+    s.tokens += st["llm"]["input_tokens"].get<long>() + st["llm"]["output_tokens"].get<long>();
+    s.llm_latency += st["llm"]["latency_s"].get<double>();
+    s.fallbacks += st["fallback_proposals"].get<long>();
+    overhead += st["step_overhead_ms_per_decision"].get<double>();
+  }
+  const double n = std::max(1, s.episodes);
+  s.sr /= n;
+  s.osr /= n;
+  s.spl /= n;
+  s.ne /= n;
+  s.ndtw /= n;
+  s.collisions /= n;
+  s.overhead_ms = overhead / n;
+  return s;
+}
+
+// Mean of paired differences with a 95 % bootstrap interval (2000 resamples, fixed seed).
+json pairedDifference(const std::vector<double>& d) {
+  if (d.empty()) return json();
+  double mean = 0;
+  for (double x : d) mean += x;
+  mean /= static_cast<double>(d.size());
+  std::mt19937 rng(1);
+  std::uniform_int_distribution<size_t> pick(0, d.size() - 1);
+  std::vector<double> means;
+  for (int b = 0; b < 2000; ++b) {
+    double m = 0;
+    for (size_t i = 0; i < d.size(); ++i) m += d[pick(rng)];
+    means.push_back(m / static_cast<double>(d.size()));
+  }
+  std::sort(means.begin(), means.end());
+  return {{"mean", mean}, {"ci95", {means[50], means[1949]}}, {"episodes", d.size()}};
+}
+
+std::vector<std::string> splitArms(const std::string& text) {
+  std::vector<std::string> arms;
+  std::stringstream ss(text);
+  std::string arm;
+  while (std::getline(ss, arm, ',')) {
+    if (arm != "off" && arm != "check" && arm != "repair") throwInvalid("--arms", text, "each arm is off, check or repair");
+    arms.push_back(arm);
+  }
+  if (arms.empty()) throwInvalid("--arms", text, "no arms");
+  return arms;
+}
+
+}  // namespace
+
+int runCompare(const CompareOptions& o) {
+  const std::vector<std::string> arms = splitArms(o.arms);
+  const executive::AonavConfig base = executive::loadConfig(o.config.file, o.config.sets);
+  fs::create_directories(o.out);
+  const sim::EpisodeSet set = episodesFor(base, o.episodes, o.out);
+  // One cassette for every arm: the arms see the same model answers where their requests match.
+  const bool uses_llm = base.low.provider != "heuristic" || (base.high.provider != "heuristic" && base.high.provider != "oracle");
+  std::vector<std::string> shared = o.config.sets;
+  if (uses_llm) {
+    shared.push_back("llm.cassette.path=" + fs::absolute(fs::path(o.out) / "cassette.jsonl").string());
+    if (base.cassette_mode == "off") shared.push_back("llm.cassette.mode=replay_or_record");
+  }
+  std::map<std::string, std::vector<executive::EpisodeOutcome>> outcomes;
+  std::map<std::string, std::vector<json>> rows;
+  for (const std::string& arm : arms) {
+    std::vector<std::string> sets = shared;
+    sets.push_back("safety.mode=" + arm);
+    const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+    outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1);
+    rows[arm] = readResults((fs::path(o.out) / arm).string());
+  }
+
+  // Summary table.
+  std::vector<ArmSummary> summaries;
+  for (const auto& arm : arms) summaries.push_back(summariseArm(arm, rows[arm]));
+  std::ostringstream md;
+  md << "| arm | episodes | SR | OSR | SPL | NE (m) | nDTW | collisions/ep | truly colliding proposals | validator misses "
+        "| repairs | added length (m) | LLM calls | tokens | LLM latency (s) | step overhead (ms) |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  json arms_json = json::object();
+  for (const ArmSummary& s : summaries) {
+    md << std::fixed << std::setprecision(3) << "| " << s.arm << " | " << s.episodes << " | " << s.sr << " | " << s.osr
+       << " | " << s.spl << " | " << s.ne << " | " << s.ndtw << " | " << s.collisions << " | " << s.truly_colliding
+       << " | " << s.misses << " | " << s.repairs << " | " << s.added_length << " | " << s.llm_calls << " | " << s.tokens
+       << " | " << s.llm_latency << " | " << s.overhead_ms << " |\n";
+    arms_json[s.arm] = {{"episodes", s.episodes}, {"sr", s.sr}, {"osr", s.osr}, {"spl", s.spl}, {"ne", s.ne},
+                        {"ndtw", s.ndtw}, {"collisions_per_episode", s.collisions},
+                        {"truly_colliding_proposals", s.truly_colliding}, {"validator_misses", s.misses},
+                        {"repaired_truly_colliding", s.repaired_truly_colliding}, {"repairs", s.repairs},
+                        {"added_length_m", s.added_length}, {"llm_calls", s.llm_calls}, {"tokens", s.tokens},
+                        {"llm_latency_s", s.llm_latency}, {"fallback_proposals", s.fallbacks},
+                        {"step_overhead_ms_per_decision", s.overhead_ms}};
+  }
+  // Paired differences against the first arm.
+  json paired = json::object();
+  std::map<std::string, std::map<std::string, const json*>> by_id;
+  for (const auto& arm : arms) {
+    for (const json& r : rows[arm]) by_id[arm][r["episode_id"].get<std::string>()] = &r;
+  }
+  md << "\nPaired differences against `" << arms.front() << "` (mean, 95 % bootstrap interval):\n\n";
+  for (size_t a = 1; a < arms.size(); ++a) {
+    json diffs = json::object();
+    for (const char* metric : {"sr", "spl", "collisions"}) {
+      std::vector<double> d;
+      for (const auto& [id, row] : by_id[arms[a]]) {
+        const auto other = by_id[arms.front()].find(id);
+        if (other == by_id[arms.front()].end()) continue;
+        d.push_back((*row)["metrics"][metric].get<double>() - (*other->second)["metrics"][metric].get<double>());
+      }
+      diffs[metric] = pairedDifference(d);
+      if (!diffs[metric].is_null()) {
+        md << "- " << arms[a] << " − " << arms.front() << ", " << metric << ": " << std::setprecision(3)
+           << diffs[metric]["mean"].get<double>() << " [" << diffs[metric]["ci95"][0].get<double>() << ", "
+           << diffs[metric]["ci95"][1].get<double>() << "]\n";
+      }
+    }
+    paired[arms[a] + "_minus_" + arms.front()] = diffs;
+  }
+  const json summary = {{"arms", arms_json}, {"paired", paired}, {"episodes", set.episodes.size()}};
+  std::ofstream(fs::path(o.out) / "summary.json") << summary.dump(2) << "\n";
+  std::ofstream(fs::path(o.out) / "summary.md") << "# aonav compare\n\n" << md.str();
+  std::ofstream csv(fs::path(o.out) / "results.csv");
+  csv << "arm,episode_id,sr,osr,spl,ne,ndtw,collisions,steps,truly_colliding_proposals,validator_misses,repairs,llm_calls\n";
+  for (const auto& arm : arms) {
+    for (const json& r : rows[arm]) {
+      const json& m = r["metrics"];
+      const json& st = r["stats"];
+      csv << arm << "," << r["episode_id"].get<std::string>() << "," << m["sr"] << "," << m["osr"] << "," << m["spl"] << ","
+          << m["ne"] << "," << m["ndtw"] << "," << m["collisions"] << "," << m["steps"] << ","
+          << st["truly_colliding_proposals"] << "," << st["validator"]["false_negatives"] << "," << st["repairs"] << ","
+          << st["llm"]["calls"] << "\n";
+    }
+  }
+  // Pictures of the episodes run now: every arm's trajectory on the last arm's final map.
+  const fs::path pictures = fs::path(o.out) / "pictures";
+  fs::create_directories(pictures);
+  const std::map<std::string, std::array<std::uint8_t, 3>> colours = {
+      {"off", {220, 30, 30}}, {"check", {240, 150, 20}}, {"repair", {30, 170, 60}}};
+  const auto& last = outcomes[arms.back()];
+  for (const auto& reference : last) {
+    std::vector<perception::Overlay> overlays;
+    overlays.push_back({reference.episode.reference_path, {120, 120, 120}, 1, false, "reference path"});
+    for (const auto& arm : arms) {
+      for (const auto& out : outcomes[arm]) {
+        if (out.episode.episode_id != reference.episode.episode_id) continue;
+        overlays.push_back({out.trajectory.positions, colours.at(arm), 2, false, arm + " trajectory"});
+        if (!out.collision_positions.empty()) {
+          overlays.push_back({out.collision_positions, colours.at(arm), 0, true, arm + " collisions"});
+        }
+        if (out.first_choice_image) {
+          perception::writeRgbPng(*out.first_choice_image,
+                                  (pictures / ("episode_" + out.episode.episode_id + "_" + arm + "_first_choice.png")).string());
+        }
+      }
+    }
+    perception::TopDownOptions picture;
+    picture.title = "episode " + reference.episode.episode_id + ": " + reference.episode.instruction.substr(0, 70);
+    picture.pixels_per_metre = 50;
+    perception::writeTopDownPng(*reference.map, picture, overlays,
+                                (pictures / ("episode_" + reference.episode.episode_id + ".png")).string());
+  }
+  std::cout << "\n" << md.str() << "\nsummary: " << (fs::path(o.out) / "summary.json").string()
+            << "\ntable:   " << (fs::path(o.out) / "summary.md").string() << "\npictures: " << pictures.string() << "\n";
+  return 0;
+}
+
+void printDemoTargets(const std::string& out) {
+  std::ifstream in(fs::path(out) / "summary.json");
+  const json s = json::parse(in, nullptr, false);
+  if (!s.is_object() || !s["arms"].contains("off") || !s["arms"].contains("repair")) return;
+  const json& off = s["arms"]["off"];
+  const json& rep = s["arms"]["repair"];
+  const double c0 = off["collisions_per_episode"].get<double>();
+  const double c1 = rep["collisions_per_episode"].get<double>();
+  const double p0 = off["truly_colliding_proposals"].get<double>();
+  std::cout << std::fixed << std::setprecision(3) << "\ntargets:\n"
+            << "  collisions per episode: off " << c0 << ", repair " << c1 << " -> "
+            << (c0 > 0 ? std::to_string(100.0 * (1.0 - c1 / c0)) + " % fewer" : std::string("off had none"))
+            << " (target >= 90 %)\n"
+            << "  truly colliding raw proposals caught before the robot moved (off arm): " << p0 << "\n"
+            << "  SR: off " << off["sr"].get<double>() << ", repair " << rep["sr"].get<double>() << " (target: not lower)\n"
+            << "  SPL: off " << off["spl"].get<double>() << ", repair " << rep["spl"].get<double>() << " (target: not lower)\n"
+            << "  step overhead without LLM time: " << rep["step_overhead_ms_per_decision"].get<double>()
+            << " ms per decision at " << 256 << "x256 (target <= 50 ms)\n";
+}
+
+}  // namespace aonav::apps
