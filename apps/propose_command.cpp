@@ -25,18 +25,18 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::optional<std::string> environment(const std::string& name) {
-  const char* value = std::getenv(name.c_str());
-  if (value == nullptr) return std::nullopt;
-  return std::string(value);
-}
-
 json accountJson(const llm::CallAccount& a) {
   return {{"calls", a.calls}, {"input_tokens", a.input_tokens}, {"output_tokens", a.output_tokens},
           {"latency_s", a.latency_s}, {"cost", a.cost}};
 }
 
 }  // namespace
+
+std::optional<std::string> environmentVariable(const std::string& name) {
+  const char* value = std::getenv(name.c_str());
+  if (value == nullptr) return std::nullopt;
+  return std::string(value);
+}
 
 int runConfigPrint(const ConfigOptions& options) {
   const executive::AonavConfig config = executive::loadConfig(options.file, options.sets);
@@ -59,7 +59,7 @@ int runPropose(const ProposeOptions& o) {
   } else if (config.high.provider == "oracle") {
     throw InvalidArgument("llm.high.provider = oracle: give the goal with --goal \"x y z\"");
   }
-  executive::Components parts = executive::makeComponents(config, environment, scene.get(), goal);
+  executive::Components parts = executive::makeComponents(config, environmentVariable, scene.get(), goal);
 
   perception::OccupancyMapBuilder builder(config.map);
   std::vector<perception::DepthView> views;

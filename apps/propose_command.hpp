@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,9 @@ struct ProposeOptions {
 };
 
 int runPropose(const ProposeOptions& options);
+
+/// Reads an environment variable (API keys): the one place aonav reads the environment.
+std::optional<std::string> environmentVariable(const std::string& name);
 /// `aonav config --print`: the effective configuration as YAML.
 int runConfigPrint(const ConfigOptions& options);
 

@@ -27,12 +27,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::optional<std::string> environment(const std::string& name) {
-  const char* value = std::getenv(name.c_str());
-  if (value == nullptr) return std::nullopt;
-  return std::string(value);
-}
-
 json metricsJson(const sim::EpisodeMetrics& m) {
   return {{"ne", m.navigation_error}, {"sr", m.success}, {"sr_without_stop", m.success_without_stop},
           {"osr", m.oracle_success}, {"spl", m.spl}, {"ndtw", m.ndtw}, {"sdtw", m.sdtw},
@@ -149,7 +143,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   for (size_t k = 0; k < todo.size(); ++k) {
     const sim::Episode& e = *todo[k];
     const auto scene = sceneFor(e.scene_id, config, scenes);
-    executive::EpisodeOutcome result = executive::runEpisode(e, scene, config, environment, log);
+    executive::EpisodeOutcome result = executive::runEpisode(e, scene, config, environmentVariable, log);
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
                       {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
                       {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)}};

@@ -9,69 +9,52 @@ void haltFrom(std::vector<std::unique_ptr<TreeNode>>& children, size_t first) {
 }
 }  // namespace
 
-NodeStatus Sequence::tick() {
-  while (current_ < children_.size()) {
-    const NodeStatus s = children_[current_]->executeTick();
+// A Sequence is a Fallback with SUCCESS and FAILURE swapped: `decisive` ends the node early with
+// that status, running past every child gives `completed`.
+static NodeStatus tickWithMemory(std::vector<std::unique_ptr<TreeNode>>& children, size_t& current, NodeStatus decisive,
+                          NodeStatus completed) {
+  while (current < children.size()) {
+    const NodeStatus s = children[current]->executeTick();
     if (s == NodeStatus::kRunning) return s;
-    if (s == NodeStatus::kFailure) {
-      resetChildren();
-      current_ = 0;
+    if (s == decisive) {
+      for (auto& c : children) c->haltNode();
+      current = 0;
       return s;
     }
-    ++current_;
+    ++current;
   }
-  resetChildren();
-  current_ = 0;
-  return NodeStatus::kSuccess;
+  for (auto& c : children) c->haltNode();
+  current = 0;
+  return completed;
 }
 
-NodeStatus ReactiveSequence::tick() {
-  for (size_t i = 0; i < children_.size(); ++i) {
-    const NodeStatus s = children_[i]->executeTick();
+static NodeStatus tickReactively(std::vector<std::unique_ptr<TreeNode>>& children, NodeStatus decisive, NodeStatus completed) {
+  for (size_t i = 0; i < children.size(); ++i) {
+    const NodeStatus s = children[i]->executeTick();
     if (s == NodeStatus::kRunning) {
-      haltFrom(children_, i + 1);
+      haltFrom(children, i + 1);
       return s;
     }
-    if (s == NodeStatus::kFailure) {
-      resetChildren();
+    if (s == decisive) {
+      for (auto& c : children) c->haltNode();
       return s;
     }
   }
-  resetChildren();
-  return NodeStatus::kSuccess;
+  for (auto& c : children) c->haltNode();
+  return completed;
 }
+
+NodeStatus Sequence::tick() {
+  return tickWithMemory(children_, current_, NodeStatus::kFailure, NodeStatus::kSuccess);
+}
+
+NodeStatus ReactiveSequence::tick() { return tickReactively(children_, NodeStatus::kFailure, NodeStatus::kSuccess); }
 
 NodeStatus Fallback::tick() {
-  while (current_ < children_.size()) {
-    const NodeStatus s = children_[current_]->executeTick();
-    if (s == NodeStatus::kRunning) return s;
-    if (s == NodeStatus::kSuccess) {
-      resetChildren();
-      current_ = 0;
-      return s;
-    }
-    ++current_;
-  }
-  resetChildren();
-  current_ = 0;
-  return NodeStatus::kFailure;
+  return tickWithMemory(children_, current_, NodeStatus::kSuccess, NodeStatus::kFailure);
 }
 
-NodeStatus ReactiveFallback::tick() {
-  for (size_t i = 0; i < children_.size(); ++i) {
-    const NodeStatus s = children_[i]->executeTick();
-    if (s == NodeStatus::kRunning) {
-      haltFrom(children_, i + 1);
-      return s;
-    }
-    if (s == NodeStatus::kSuccess) {
-      resetChildren();
-      return s;
-    }
-  }
-  resetChildren();
-  return NodeStatus::kFailure;
-}
+NodeStatus ReactiveFallback::tick() { return tickReactively(children_, NodeStatus::kSuccess, NodeStatus::kFailure); }
 
 NodeStatus PipelineSequence::tick() {
   for (size_t i = 0; i < children_.size(); ++i) {
