@@ -125,7 +125,7 @@ int runPropose(const ProposeOptions& o) {
                     {"candidates", candidates},
                     {"choice",
                      {{"candidate", result.choice.candidate},
-                      {"stop", result.choice.candidate < 0},
+                      {"stop", result.choice.candidate == -1},
                       {"thought", result.choice.thought},
                       {"notes", result.choice.notes},
                       {"account", accountJson(result.choice.account)}}},

@@ -104,6 +104,8 @@ executive:
   tree: builtin              # builtin (config/trees/navigate.xml) or a path to your own v4 XML
   max_decisions: 15          # high-level decisions per episode (ETPNav on R2R-CE; AO-Planner used 5)
   guard_forward: true        # check every FORWARD against the latest map (not in the off arm)
+  guard_padding: 0.0         # extra radius of that check (m); the simulator's navmesh is eroded on
+                             # 5 cm cells and stops moves that the exact check would allow
   fallback_provider: heuristic   # low level and PathAgent used when the primary LLM keeps failing
 run:
   episodes: 6                # built-in episodes when --episodes is not given

@@ -309,6 +309,8 @@ AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& 
   r.read("executive.max_decisions", c.max_decisions);
   requireParam(c.max_decisions >= 1 && c.max_decisions <= 1000, "executive.max_decisions", c.max_decisions, "must be in [1, 1000]");
   r.read("executive.guard_forward", c.guard_forward);
+  r.read("executive.guard_padding", c.guard_padding);
+  requireParam(c.guard_padding >= 0 && c.guard_padding <= 0.5, "executive.guard_padding", c.guard_padding, "must be in [0, 0.5] m");
   r.read("executive.fallback_provider", c.fallback_provider);
   if (c.fallback_provider != "heuristic" && c.fallback_provider != "none") {
     throwInvalid("executive.fallback_provider", c.fallback_provider, "expected heuristic or none");

@@ -18,7 +18,18 @@ NavigationContext::NavigationContext(sim::Environment& environment, const sim::S
     : env(environment), scene(s), config(c), primary(p), fallback(f), map(c.map), controller(c.control) {}
 
 sim::StepResult NavigationContext::act(Action action) {
+  const AgentPose before = observation.agent;
   sim::StepResult r = env.step(action);
+  if (r.collided && scene != nullptr) {
+    // Did the robot really touch something, or did the navmesh (eroded on its cells) stop it early?
+    const Eigen::Vector3d intended =
+        before.p_WB + config.sim.forward_step * Eigen::Vector3d(std::cos(before.yaw), std::sin(before.yaw), 0);
+    sim::OracleRobot robot;
+    robot.radius = config.validator.robot.radius;
+    robot.bottom = config.validator.robot.ground_clearance;
+    robot.top = config.validator.robot.height;
+    if (scene->oracle().sweepCollides(before.p_WB, intended, robot)) ++stats.contact_collisions;
+  }
   observation = r.observation;
   ++actions;
   if (action == Action::kStop) stopped = true;
@@ -124,7 +135,9 @@ class Propose : public bt::SyncActionNode {
       ctx.judgements.push_back(j);
     }
     std::string summary = "decision " + std::to_string(decision + 1) + ": ";
-    summary += proposal.choice.candidate < 0 ? "stop" : "candidate " + std::to_string(proposal.choice.candidate);
+    summary += proposal.choice.candidate == -1 ? "stop"
+               : proposal.choice.candidate == llm::kNoSafeCandidate ? "no safe candidate"
+                                                                     : "candidate " + std::to_string(proposal.choice.candidate);
     if (!proposal.choice.thought.empty()) summary += " (" + proposal.choice.thought + ")";
     ctx.history.push_back(summary);
     if (!ctx.first_choice_image) {
@@ -145,7 +158,7 @@ class StopChosen : public bt::ConditionNode {
  protected:
   NodeStatus tick() override {
     const NavigationContext& ctx = contextOf(*this);
-    return ctx.proposal && ctx.proposal->choice.candidate < 0 ? NodeStatus::kSuccess : NodeStatus::kFailure;
+    return ctx.proposal && ctx.proposal->choice.candidate == -1 ? NodeStatus::kSuccess : NodeStatus::kFailure;
   }
 };
 
@@ -194,11 +207,14 @@ class FollowPath : public bt::StatefulActionNode {
       const AgentPose& pose = ctx.observation.agent;
       const Eigen::Vector3d next =
           pose.p_WB + ctx.config.control.forward_step * Eigen::Vector3d(std::cos(pose.yaw), std::sin(pose.yaw), 0);
-      const planning::OctreePathValidator guard(ctx.map.shared(), ctx.config.validator);
+      planning::ValidatorParams guard_params = ctx.config.validator;
+      guard_params.robot.padding += ctx.config.guard_padding;
+      const planning::OctreePathValidator guard(ctx.map.shared(), guard_params);
       if (!guard.isSegmentFree(pose.p_WB, next)) {
+        // A newly seen obstacle: stop here and let the next decision replan from this pose.
         ++ctx.stats.guard_stops;
         queue_.clear();
-        return NodeStatus::kFailure;
+        return NodeStatus::kSuccess;
       }
     }
     const sim::StepResult r = ctx.act(a);

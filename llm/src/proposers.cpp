@@ -241,7 +241,8 @@ std::string joinHistory(const std::vector<std::string>& history) {
 PathChoice LlmPathAgent::choose(const PathAgentQuery& q) {
   PathChoice choice;
   if (q.candidates.empty()) {
-    choice.notes.push_back("no candidates: stop");
+    choice.candidate = kNoSafeCandidate;
+    choice.notes.push_back("no safe candidate: the model is not asked");
     return choice;
   }
   std::set<int> ids;
@@ -308,8 +309,8 @@ PathChoice OraclePathAgent::choose(const PathAgentQuery& q) {
     }
   }
   if (choice.candidate < 0 || here - best < min_progress_) {
-    choice.candidate = -1;
-    thought << ", no candidate gets closer: stop";
+    choice.candidate = kNoSafeCandidate;
+    thought << ", no candidate gets closer: recover";
   } else {
     thought << ", candidate " << choice.candidate << " leaves " << std::lround(best * 100) / 100.0 << " m";
   }
@@ -342,8 +343,13 @@ PathChoice HeuristicPathAgent::choose(const PathAgentQuery& q) {
   if (!current.empty()) clauses.push_back(current);
   // The final clause ("stop by the fridge") is where to stop, not a move.
   const size_t moves = clauses.size() > 1 ? clauses.size() - 1 : 1;
-  if (q.candidates.empty() || static_cast<size_t>(q.decision) >= moves) {
+  if (static_cast<size_t>(q.decision) >= moves) {
     choice.thought = "heuristic: instruction clauses done: stop";
+    return choice;
+  }
+  if (q.candidates.empty()) {
+    choice.candidate = kNoSafeCandidate;
+    choice.thought = "heuristic: no safe candidate";
     return choice;
   }
   const std::string& clause = clauses[static_cast<size_t>(q.decision)];

@@ -119,6 +119,12 @@ TEST(OraclePathAgent, PicksTheCandidateClosestToTheGoalAndStopsThere) {
   EXPECT_NE(c.thought.find("oracle"), std::string::npos);
   q.agent.p_WB = Eigen::Vector3d(4.5, 0, 0);
   EXPECT_EQ(oracle.choose(q).candidate, -1);
+  // Far from the goal with nothing that gets closer: recover, never stop there.
+  q.agent.p_WB = Eigen::Vector3d(-5, 0, 0);
+  q.candidates = {candidate(1, ViewDirection::kBack, {-8, 0, 0})};
+  EXPECT_EQ(oracle.choose(q).candidate, kNoSafeCandidate);
+  q.candidates.clear();
+  EXPECT_EQ(oracle.choose(q).candidate, kNoSafeCandidate);
 }
 
 TEST(HeuristicPathAgent, FollowsTheInstructionsDirectionWords) {

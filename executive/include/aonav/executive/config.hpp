@@ -60,6 +60,7 @@ struct AonavConfig {
   std::string tree_source;       ///< "builtin" or the file it came from
   int max_decisions = 15;
   bool guard_forward = true;
+  double guard_padding = 0.0;
   std::string fallback_provider = "heuristic";
   int run_episodes = 6;
   unsigned run_seed = 1;

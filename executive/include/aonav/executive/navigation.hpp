@@ -43,6 +43,7 @@ struct EpisodeStats {
   int truly_colliding_proposals = 0;
   int repaired_truly_colliding = 0;
   int guard_stops = 0;      ///< FORWARDs refused by the map guard
+  int contact_collisions = 0;  ///< collided moves whose intended pose truly touches the mesh (r = 0.1 m)
   int recoveries = 0;
   int fallback_proposals = 0;
   llm::CallAccount llm;

@@ -114,8 +114,12 @@ struct PathAgentQuery {
   int decision = 0;                   ///< index of this decision in the episode
 };
 
+/// PathChoice::candidate when there is nothing safe to choose and stopping would be wrong: the
+/// executive recovers (turns and re-observes) instead of stopping.
+constexpr int kNoSafeCandidate = -2;
+
 struct PathChoice {
-  int candidate = -1;           ///< chosen candidate id, -1 = STOP
+  int candidate = -1;           ///< chosen candidate id, -1 = STOP, kNoSafeCandidate = recover
   std::string thought;          ///< the agent's reasoning; oracle outputs always say "oracle"
   CallAccount account;
   std::vector<std::string> notes;  ///< fallbacks taken, parser repairs
@@ -146,7 +150,8 @@ class LlmPathAgent final : public PathAgent {
 using GeodesicFunction = std::function<double(const Eigen::Vector3d&, const Eigen::Vector3d&)>;
 
 /// Privileged: picks the candidate whose end most reduces the geodesic distance to the goal;
-/// stops within `stop_distance` of it or when no candidate gets closer by `min_progress`.
+/// stops within `stop_distance` of it; answers kNoSafeCandidate when no candidate gets closer by
+/// `min_progress` (stopping there would be wrong).
 class OraclePathAgent final : public PathAgent {
  public:
   OraclePathAgent(GeodesicFunction geodesic, Eigen::Vector3d goal, double stop_distance = 1.0,
