@@ -98,7 +98,7 @@ int main(int argc, char** argv) {
 
   aonav::apps::DemoOptions demo_options;
   bool demo_core = false;
-  int demo_episodes = 8;
+  int demo_episodes = 12;
   auto* demo = app.add_subcommand(
       "demo", "the built-in default: compare off/check/repair on generated apartments and episodes with the "
               "offline proposers (oracle PathAgent), print the table and where the pictures are; --core shows the "
