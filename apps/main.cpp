@@ -114,7 +114,8 @@ int main(int argc, char** argv) {
   aonav::apps::BenchOptions bench_options;
   bench_options.repeats = 5;
   auto* bench = app.add_subcommand(
-      "bench", "measure map update, swept checks and repair against their anchors (table + JSON)");
+      "bench", "measure map update, swept checks, repair, rendering, LLM batching and step overhead against their "
+               "anchors in one run (table, then a JSON line)");
   bench->add_option("--seed", bench_options.seed, "scene seed")->capture_default_str();
   bench->add_option("--repeats", bench_options.repeats, "repeats of the map measurement")
       ->capture_default_str()
