@@ -180,9 +180,7 @@ int runBench(const BenchOptions& options) {
     sim::SimParams sp;
     sp.view_size = 256;
     for (int i = 0; i < 30; ++i) {
-      AgentPose agent;
-      agent.p_WB = scene->randomNavigablePoint(pose_rng);
-      agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(pose_rng);
+      const AgentPose agent = scene->randomAgentPose(pose_rng);
       const auto t = Clock::now();
       const Observation obs = sim::renderObservation(*scene, agent, sp);
       render_ms.push_back(msSince(t));
@@ -233,15 +231,11 @@ int runBench(const BenchOptions& options) {
     sim::SimParams sp;
     sp.view_size = 256;
     for (int i = 0; i < 10; ++i) {
-      AgentPose agent;
-      agent.p_WB = scene->randomNavigablePoint(step_rng);
-      agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(step_rng);
+      const AgentPose agent = scene->randomAgentPose(step_rng);
       const Observation obs = sim::renderObservation(*scene, agent, sp);
       const auto t = Clock::now();
-      std::vector<perception::DepthView> dviews;
-      for (const auto& v : obs.views) dviews.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
       builder.clear();
-      builder.insertViews(dviews);
+      builder.insertViews(perception::depthViewsOf(obs));
       const executive::StepProposal result = step.run(obs, builder.shared(), "Walk forward and stop.", {}, 0);
       step_ms.push_back(msSince(t) - result.llm_seconds * 1e3 + 0.0);
     }

@@ -62,16 +62,7 @@ int runPropose(const ProposeOptions& o) {
   executive::Components parts = executive::makeComponents(config, environmentVariable, scene.get(), goal);
 
   perception::OccupancyMapBuilder builder(config.map);
-  std::vector<perception::DepthView> views;
-  for (const ObservationView& v : obs.views) {
-    if (v.depth.empty()) continue;
-    perception::DepthView dv;
-    dv.depth = v.depth;
-    dv.camera = CameraModel(v.intrinsics);
-    dv.X_WC = v.X_WC;
-    views.push_back(std::move(dv));
-  }
-  const perception::InsertStats map_stats = builder.insertViews(views);
+  const perception::InsertStats map_stats = builder.insertViews(perception::depthViewsOf(obs));
 
   executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
                                config.repair, config.safety);

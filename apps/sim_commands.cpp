@@ -82,8 +82,7 @@ int runRender(const RenderOptions& o) {
     agent.yaw = p[3];
   } else {
     std::mt19937 rng(o.seed);
-    agent.p_WB = scene->randomNavigablePoint(rng);
-    agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
+    agent = scene->randomAgentPose(rng);
   }
   sim::SimParams params;
   params.view_size = o.view_size;

@@ -41,9 +41,7 @@ sim::StepResult NavigationContext::act(Action action) {
 void NavigationContext::updateMap() {
   if (observation.step == mapped_step) return;  // this observation is already in the map
   mapped_step = observation.step;
-  std::vector<perception::DepthView> views;
-  for (const auto& v : observation.views) views.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
-  map.insertViews(views);
+  map.insertViews(perception::depthViewsOf(observation));
 }
 
 namespace {

@@ -26,6 +26,15 @@ DepthStats& DepthStats::operator+=(const DepthStats& other) {
   return *this;
 }
 
+std::vector<DepthView> depthViewsOf(const Observation& observation) {
+  std::vector<DepthView> views;
+  for (const ObservationView& v : observation.views) {
+    if (v.depth.empty()) continue;
+    views.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
+  }
+  return views;
+}
+
 void validateDepthView(const DepthView& view, const std::string& name) {
   const DepthImage& depth = view.depth;
   const CameraIntrinsics& k = view.camera.intrinsics();

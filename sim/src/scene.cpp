@@ -2,6 +2,7 @@
 #include "aonav/sim/scene.hpp"
 
 #include <cmath>
+#include <random>
 
 #include "aonav/common/errors.hpp"
 
@@ -52,6 +53,13 @@ Eigen::Vector3d Scene::onSurface(const Eigen::Vector3d& p) const {
 
 Eigen::Vector3d Scene::randomNavigablePoint(std::mt19937& rng) const {
   return onSurface(navmesh_->randomPoint(rng));
+}
+
+AgentPose Scene::randomAgentPose(std::mt19937& rng) const {
+  AgentPose pose;
+  pose.p_WB = randomNavigablePoint(rng);
+  pose.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
+  return pose;
 }
 
 std::string Scene::roomAt(const Eigen::Vector3d& p) const {

@@ -23,18 +23,14 @@ struct World {
   std::shared_ptr<const sim::Scene> scene = sim::Scene::load("builtin:3");
   Observation observe(unsigned seed) const {
     std::mt19937 rng(seed);
-    AgentPose agent;
-    agent.p_WB = scene->randomNavigablePoint(rng);
-    agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
+    const AgentPose agent = scene->randomAgentPose(rng);
     sim::SimParams params;
     params.view_size = 256;
     return sim::renderObservation(*scene, agent, params);
   }
   std::shared_ptr<const octomap::OcTree> map(const Observation& obs) const {
     perception::OccupancyMapBuilder builder(perception::OccupancyMapParams{});
-    std::vector<perception::DepthView> views;
-    for (const auto& v : obs.views) views.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
-    builder.insertViews(views);
+    builder.insertViews(perception::depthViewsOf(obs));
     return builder.snapshot();
   }
 };

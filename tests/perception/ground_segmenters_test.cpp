@@ -35,9 +35,7 @@ TEST(GeometricGroundSegmenter, MatchesTheFloorLabelsAndNeverMarksFurnitureTops) 
   std::mt19937 rng(8);
   size_t intersection = 0, united = 0, furniture_pixels = 0;
   for (int i = 0; i < 6; ++i) {
-    AgentPose agent;
-    agent.p_WB = scene->randomNavigablePoint(rng);
-    agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
+    const AgentPose agent = scene->randomAgentPose(rng);
     const Observation obs = sim::renderObservation(*scene, agent, params);
     for (const ObservationView& view : obs.views) {
       const auto a = geometric.segment(view, agent);
@@ -113,9 +111,7 @@ TEST(Markers, FollowAoPlannersGridAndLieOnTheFloor) {
   const SemanticGroundSegmenter truth(idsOf(scene->mesh(), "floor"));
   int views_with_markers = 0;
   for (int i = 0; i < 4; ++i) {
-    AgentPose agent;
-    agent.p_WB = scene->randomNavigablePoint(rng);
-    agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
+    const AgentPose agent = scene->randomAgentPose(rng);
     const Observation obs = sim::renderObservation(*scene, agent, params);
     for (const ObservationView& view : obs.views) {
       const GroundMask mask = *truth.segment(view, agent);

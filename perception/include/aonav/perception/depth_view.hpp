@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include "aonav/common/image.hpp"
+#include "aonav/common/observation.hpp"
 #include "aonav/common/camera_model.hpp"
 
 namespace aonav::perception {
@@ -48,6 +49,9 @@ struct DepthStats {
 
   DepthStats& operator+=(const DepthStats& other);
 };
+
+/// The depth views of an observation (views without depth are left out), for map building.
+std::vector<DepthView> depthViewsOf(const Observation& observation);
 
 /// Checks that a view's image is well formed: consistent buffer, one channel, and the same size
 /// as its camera. @throws InvalidArgument naming `name` (e.g. "views[2].depth").

@@ -41,6 +41,8 @@ class Scene {
   Eigen::Vector3d onSurface(const Eigen::Vector3d& p) const;
   /// A random point of the navmesh's main island, on the surface.
   Eigen::Vector3d randomNavigablePoint(std::mt19937& rng) const;
+  /// A random navigable foot point with a uniformly random yaw.
+  AgentPose randomAgentPose(std::mt19937& rng) const;
   /// Name of the room containing p ("kitchen"), or empty.
   std::string roomAt(const Eigen::Vector3d& p) const;
 
