@@ -26,50 +26,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct ArmSummary {
-  std::string arm;
-  int episodes = 0;
-  double sr = 0, osr = 0, spl = 0, ne = 0, ndtw = 0, collisions = 0;
-  long truly_colliding = 0, misses = 0, repairs = 0, llm_calls = 0, tokens = 0, fallbacks = 0;
-  double added_length = 0, llm_latency = 0, overhead_ms = 0, repaired_truly_colliding = 0;
-};
-
-ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
-  ArmSummary s;
-  s.arm = arm;
-  s.episodes = static_cast<int>(rows.size());
-  double overhead = 0;
-  for (const json& r : rows) {
-    const json& m = r["metrics"];
-    const json& st = r["stats"];
-    s.sr += m["sr"].get<double>();
-    s.osr += m["osr"].get<double>();
-    s.spl += m["spl"].get<double>();
-    s.ne += m["ne"].get<double>();
-    s.ndtw += m["ndtw"].get<double>();
-    s.collisions += m["collisions"].get<double>();
-    s.truly_colliding += st["truly_colliding_proposals"].get<long>();
-    s.repaired_truly_colliding += st["repaired_truly_colliding"].get<double>();
-    s.misses += st["validator"]["false_negatives"].get<long>();
-    s.repairs += st["repairs"].get<long>();
-    s.added_length += st["added_length_m"].get<double>();
-    s.llm_calls += st["llm"]["calls"].get<long>();
-    s.tokens += st["llm"]["input_tokens"].get<long>() + st["llm"]["output_tokens"].get<long>();
-    s.llm_latency += st["llm"]["latency_s"].get<double>();
-    s.fallbacks += st["fallback_proposals"].get<long>();
-    overhead += st["step_overhead_ms_per_decision"].get<double>();
-  }
-  const double n = std::max(1, s.episodes);
-  s.sr /= n;
-  s.osr /= n;
-  s.spl /= n;
-  s.ne /= n;
-  s.ndtw /= n;
-  s.collisions /= n;
-  s.overhead_ms = overhead / n;
-  return s;
-}
-
 // Mean of paired differences with a 95 % bootstrap interval (2000 resamples, fixed seed).
 json pairedDifference(const std::vector<double>& d) {
   if (d.empty()) return json();
@@ -137,13 +93,7 @@ int runCompare(const CompareOptions& o) {
        << " | " << s.spl << " | " << s.ne << " | " << s.ndtw << " | " << s.collisions << " | " << s.truly_colliding
        << " | " << s.misses << " | " << s.repairs << " | " << s.added_length << " | " << s.llm_calls << " | " << s.tokens
        << " | " << s.llm_latency << " | " << s.overhead_ms << " |\n";
-    arms_json[s.arm] = {{"episodes", s.episodes}, {"sr", s.sr}, {"osr", s.osr}, {"spl", s.spl}, {"ne", s.ne},
-                        {"ndtw", s.ndtw}, {"collisions_per_episode", s.collisions},
-                        {"truly_colliding_proposals", s.truly_colliding}, {"validator_misses", s.misses},
-                        {"repaired_truly_colliding", s.repaired_truly_colliding}, {"repairs", s.repairs},
-                        {"added_length_m", s.added_length}, {"llm_calls", s.llm_calls}, {"tokens", s.tokens},
-                        {"llm_latency_s", s.llm_latency}, {"fallback_proposals", s.fallbacks},
-                        {"step_overhead_ms_per_decision", s.overhead_ms}};
+    arms_json[s.arm] = toJson(s);
   }
   // Paired differences against the first arm.
   json paired = json::object();

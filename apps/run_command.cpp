@@ -25,6 +25,53 @@ namespace aonav::apps {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
+ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
+  ArmSummary s;
+  s.arm = arm;
+  s.episodes = static_cast<int>(rows.size());
+  double overhead = 0;
+  for (const json& r : rows) {
+    const json& m = r["metrics"];
+    const json& st = r["stats"];
+    s.sr += m["sr"].get<double>();
+    s.osr += m["osr"].get<double>();
+    s.spl += m["spl"].get<double>();
+    s.ne += m["ne"].get<double>();
+    s.ndtw += m["ndtw"].get<double>();
+    s.collisions += m["collisions"].get<double>();
+    s.truly_colliding += st["truly_colliding_proposals"].get<long>();
+    s.repaired_truly_colliding += st["repaired_truly_colliding"].get<double>();
+    s.misses += st["validator"]["false_negatives"].get<long>();
+    s.repairs += st["repairs"].get<long>();
+    s.added_length += st["added_length_m"].get<double>();
+    s.llm_calls += st["llm"]["calls"].get<long>();
+    s.tokens += st["llm"]["input_tokens"].get<long>() + st["llm"]["output_tokens"].get<long>();
+    s.llm_latency += st["llm"]["latency_s"].get<double>();
+    s.fallbacks += st["fallback_proposals"].get<long>();
+    overhead += st["step_overhead_ms_per_decision"].get<double>();
+  }
+  const double n = std::max(1, s.episodes);
+  s.sr /= n;
+  s.osr /= n;
+  s.spl /= n;
+  s.ne /= n;
+  s.ndtw /= n;
+  s.collisions /= n;
+  s.overhead_ms = overhead / n;
+  return s;
+}
+
+json toJson(const ArmSummary& s) {
+  return {{"episodes", s.episodes}, {"sr", s.sr}, {"osr", s.osr}, {"spl", s.spl}, {"ne", s.ne},
+          {"ndtw", s.ndtw}, {"collisions_per_episode", s.collisions},
+          {"truly_colliding_proposals", s.truly_colliding}, {"validator_misses", s.misses},
+          {"repaired_truly_colliding", s.repaired_truly_colliding}, {"repairs", s.repairs},
+          {"added_length_m", s.added_length}, {"llm_calls", s.llm_calls}, {"tokens", s.tokens},
+          {"llm_latency_s", s.llm_latency}, {"fallback_proposals", s.fallbacks},
+          {"step_overhead_ms_per_decision", s.overhead_ms}};
+}
+
+
 namespace {
 
 json metricsJson(const sim::EpisodeMetrics& m) {
@@ -100,18 +147,10 @@ std::shared_ptr<const sim::Scene> sceneFor(const std::string& scene_id, const ex
 }
 
 json aggregate(const std::vector<json>& rows) {
-  std::map<std::string, std::vector<const json*>> by_arm;
-  for (const auto& r : rows) by_arm[r["arm"].get<std::string>()].push_back(&r);
+  std::map<std::string, std::vector<json>> by_arm;
+  for (const auto& row : rows) by_arm[row["arm"].get<std::string>()].push_back(row);
   json out = json::object();
-  for (const auto& [arm, list] : by_arm) {
-    json a = {{"episodes", list.size()}};
-    for (const char* k : {"sr", "osr", "spl", "ne", "ndtw", "sdtw", "collisions", "steps", "path_length"}) {
-      double sum = 0;
-      for (const json* r : list) sum += (*r)["metrics"][k].get<double>();
-      a[std::string(k) == "collisions" ? "collisions_per_episode" : k] = sum / list.size();
-    }
-    out[arm] = a;
-  }
+  for (const auto& [arm, list] : by_arm) out[arm] = toJson(summariseArm(arm, list));
   return out;
 }
 

@@ -34,7 +34,18 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
 /// Rows of `dir`/results.jsonl.
 std::vector<nlohmann::json> readResults(const std::string& dir);
-/// Per-arm means of result rows.
+/// Means (and sums of counters) of one arm's result rows.
+struct ArmSummary {
+  std::string arm;
+  int episodes = 0;
+  double sr = 0, osr = 0, spl = 0, ne = 0, ndtw = 0, collisions = 0;
+  long truly_colliding = 0, misses = 0, repairs = 0, llm_calls = 0, tokens = 0, fallbacks = 0;
+  double added_length = 0, llm_latency = 0, overhead_ms = 0, repaired_truly_colliding = 0;
+};
+ArmSummary summariseArm(const std::string& arm, const std::vector<nlohmann::json>& rows);
+nlohmann::json toJson(const ArmSummary& summary);
+
+/// Per-arm summaries of result rows.
 nlohmann::json summarise(const std::vector<nlohmann::json>& rows);
 int runMerge(const MergeOptions& options);
 
