@@ -82,7 +82,8 @@ class Propose : public bt::SyncActionNode {
     if (parts == nullptr) return NodeStatus::kFailure;
     ProposalStep step(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high, ctx.config.validator,
                       ctx.config.repair, ctx.config.safety);
-    StepProposal proposal = step.run(ctx.observation, ctx.map.snapshot(), ctx.instruction, ctx.history, ctx.stats.decisions);
+    // The live map is shared, not copied: nothing inserts into it while the step runs.
+    StepProposal proposal = step.run(ctx.observation, ctx.map.shared(), ctx.instruction, ctx.history, ctx.stats.decisions);
     // An LLM that failed on every view (and offered no STOP) is a failure: retry, then fall back.
     bool any_answer = false;
     for (const auto& v : proposal.views) {
