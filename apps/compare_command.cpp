@@ -177,15 +177,21 @@ void printDemoTargets(const std::string& out) {
   const double c0 = off["collisions_per_episode"].get<double>();
   const double c1 = rep["collisions_per_episode"].get<double>();
   const double p0 = off["truly_colliding_proposals"].get<double>();
+  const double sr0 = off["sr"].get<double>(), sr1 = rep["sr"].get<double>();
+  const double spl0 = off["spl"].get<double>(), spl1 = rep["spl"].get<double>();
+  const double overhead = rep["step_overhead_ms_per_decision"].get<double>();
+  auto mark = [](bool ok) { return ok ? "  [met]" : "  [NOT met]"; };
+  std::ostringstream fewer;
+  fewer << std::fixed << std::setprecision(1) << (c0 > 0 ? 100.0 * (1.0 - c1 / c0) : 0.0) << " % fewer";
   std::cout << std::fixed << std::setprecision(3) << "\ntargets:\n"
             << "  collisions per episode: off " << c0 << ", repair " << c1 << " -> "
-            << (c0 > 0 ? std::to_string(100.0 * (1.0 - c1 / c0)) + " % fewer" : std::string("off had none"))
-            << " (target >= 90 %)\n"
-            << "  truly colliding raw proposals caught before the robot moved (off arm): " << p0 << "\n"
-            << "  SR: off " << off["sr"].get<double>() << ", repair " << rep["sr"].get<double>() << " (target: not lower)\n"
-            << "  SPL: off " << off["spl"].get<double>() << ", repair " << rep["spl"].get<double>() << " (target: not lower)\n"
-            << "  step overhead without LLM time: " << rep["step_overhead_ms_per_decision"].get<double>()
-            << " ms per decision at " << 256 << "x256 (target <= 50 ms)\n";
+            << (c0 > 0 ? fewer.str() : std::string("off had none")) << " (target >= 90 %)"
+            << mark(c0 > 0 ? c1 <= 0.1 * c0 + 1e-12 : c1 == 0) << "\n"
+            << "  truly colliding raw proposals caught before the robot moved (off arm): " << std::llround(p0) << "\n"
+            << "  SR: off " << sr0 << ", repair " << sr1 << " (target: not lower)" << mark(sr1 >= sr0 - 1e-9) << "\n"
+            << "  SPL: off " << spl0 << ", repair " << spl1 << " (target: not lower)" << mark(spl1 >= spl0 - 1e-9) << "\n"
+            << "  step overhead without LLM time: " << overhead << " ms per decision (target <= 50 ms at 256x256;"
+            << " measured on this machine, under whatever else it runs)" << mark(overhead <= 50.0) << "\n";
 }
 
 }  // namespace aonav::apps

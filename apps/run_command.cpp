@@ -88,7 +88,7 @@ json statsJson(const executive::EpisodeStats& s) {
                          {"false_negatives", s.false_negatives}, {"true_negatives", s.true_negatives}}},
           {"truly_colliding_proposals", s.truly_colliding_proposals},
           {"repaired_truly_colliding", s.repaired_truly_colliding}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
-          {"recoveries", s.recoveries}, {"fallback_proposals", s.fallback_proposals},
+          {"recoveries", s.recoveries}, {"give_ups", s.give_ups}, {"fallback_proposals", s.fallback_proposals},
           {"llm", {{"calls", s.llm.calls}, {"input_tokens", s.llm.input_tokens}, {"output_tokens", s.llm.output_tokens},
                    {"latency_s", s.llm.latency_s}, {"cost", s.llm.cost}}},
           {"step_overhead_ms_per_decision", s.decisions ? 1e3 * s.step_overhead_s / s.decisions : 0.0}};

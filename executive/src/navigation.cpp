@@ -240,7 +240,9 @@ class CheckProgress : public bt::ConditionNode {
     const NavigationContext& ctx = contextOf(*this);
     const int window = getOptionalInput<int>("window").value_or(4);
     const double min_distance = getOptionalInput<double>("min_distance").value_or(0.5);
-    const auto& p = ctx.decision_positions;
+    // Only decisions since the last recovery count: a recovery starts a fresh window.
+    const std::vector<Eigen::Vector3d> p(ctx.decision_positions.begin() + static_cast<long>(ctx.progress_window_start),
+                                         ctx.decision_positions.end());
     if (static_cast<int>(p.size()) < window) return NodeStatus::kSuccess;
     const Eigen::Vector3d here = ctx.observation.agent.p_WB;
     double spread = 0.0;
@@ -261,6 +263,31 @@ class TurnAndReobserve : public bt::SyncActionNode {
     for (int i = 0; i < turns && !ctx.done; ++i) ctx.act(Action::kTurnLeft);
     ctx.updateMap();
     ctx.proposal.reset();
+    ctx.progress_window_start = ctx.decision_positions.size();
+    return NodeStatus::kSuccess;
+  }
+};
+
+class DecisionLimitReached : public bt::ConditionNode {
+ public:
+  using ConditionNode::ConditionNode;
+ protected:
+  NodeStatus tick() override {
+    const NavigationContext& ctx = contextOf(*this);
+    return ctx.stats.decisions >= ctx.config.max_decisions ? NodeStatus::kSuccess : NodeStatus::kFailure;
+  }
+};
+
+// Ends the episode with STOP where the robot is (the safe way to give up: the decision cap is
+// reached or the recoveries are exhausted).
+class GiveUp : public bt::SyncActionNode {
+ public:
+  using SyncActionNode::SyncActionNode;
+ protected:
+  NodeStatus tick() override {
+    NavigationContext& ctx = contextOf(*this);
+    ++ctx.stats.give_ups;
+    ctx.act(Action::kStop);
     return NodeStatus::kSuccess;
   }
 };
@@ -277,6 +304,8 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
   factory.registerNodeType<FollowPath>("FollowPath");
   factory.registerNodeType<CheckProgress>("CheckProgress");
   factory.registerNodeType<TurnAndReobserve>("TurnAndReobserve");
+  factory.registerNodeType<DecisionLimitReached>("DecisionLimitReached");
+  factory.registerNodeType<GiveUp>("GiveUp");
 }
 
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
@@ -312,7 +341,9 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   for (int ticks = 0; ticks < 100000; ++ticks) {
     status = tree.tickOnce();
     if (ctx.done || status == NodeStatus::kFailure) break;
-    if (status == NodeStatus::kSuccess && ctx.stats.decisions >= config.max_decisions && !ctx.done) break;
+    // The tree gives up at the decision cap (DecisionLimitReached); a tree without that check is
+    // cut one decision later.
+    if (status == NodeStatus::kSuccess && ctx.stats.decisions > config.max_decisions && !ctx.done) break;
   }
   tree.haltTree();
   EpisodeOutcome out;

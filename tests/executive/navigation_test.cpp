@@ -53,5 +53,23 @@ TEST(Navigation, AnOracleEpisodeEndsWithStopAndJudgedProposals) {
   EXPECT_NE(first.find("IDLE -> "), std::string::npos) << "transition log written";
 }
 
+// At the decision cap the tree gives up safely: STOP where the robot is, so the episode ends with
+// a stop (and VLN-CE's success counts it when the robot is near the goal).
+TEST(Navigation, TheDecisionCapEndsTheEpisodeWithStop) {
+  const auto scene = sim::Scene::load("builtin:2");
+  sim::EpisodeGenParams gen;
+  gen.count = 1;
+  gen.seed = 4;
+  gen.min_geodesic = 6.0;
+  gen.max_geodesic = 9.0;
+  const sim::Episode episode = sim::generateEpisodes(*scene, gen).front();
+  const AonavConfig config = loadConfig("", {"sim.view_size=96", "executive.max_decisions=1"});
+  const EpisodeOutcome out = runEpisode(episode, scene, config, none, "");
+  EXPECT_EQ(out.stats.decisions, 1);
+  EXPECT_EQ(out.stats.give_ups, 1);
+  EXPECT_TRUE(out.trajectory.called_stop);
+  EXPECT_EQ(out.tree_status, "SUCCESS");
+}
+
 }  // namespace
 }  // namespace aonav::executive

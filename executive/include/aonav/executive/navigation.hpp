@@ -45,6 +45,7 @@ struct EpisodeStats {
   int guard_stops = 0;      ///< FORWARDs refused by the map guard
   int contact_collisions = 0;  ///< collided moves whose intended pose truly touches the mesh (r = 0.1 m)
   int recoveries = 0;
+  int give_ups = 0;         ///< episodes ended by GiveUp (decision cap or recoveries exhausted)
   int fallback_proposals = 0;
   llm::CallAccount llm;
   double step_overhead_s = 0.0;  ///< proposal steps' wall time minus model time
@@ -74,6 +75,7 @@ struct NavigationContext {
   std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice
   int actions = 0;
   int mapped_step = -1;
+  size_t progress_window_start = 0;  ///< CheckProgress looks at decisions from here (reset by recoveries)
   bool done = false;
   bool stopped = false;
 
@@ -84,7 +86,7 @@ struct NavigationContext {
 };
 
 /// Registers the navigation nodes (EpisodeDone, UpdateMap, Propose, StopChosen, CallStop,
-/// HasSafeCandidate, FollowPath, CheckProgress, TurnAndReobserve). They read the context from
+/// HasSafeCandidate, FollowPath, CheckProgress, TurnAndReobserve, DecisionLimitReached, GiveUp). They read the context from
 /// the blackboard key "ctx".
 void registerNavigationNodes(bt::BehaviorTreeFactory& factory);
 
