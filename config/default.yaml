@@ -27,6 +27,9 @@ repair:                      # OMPL repair of failing segments
   goal_search_radius: 0.5
   range: 0.0                 # RRTConnect range, 0 = OMPL's default
   on_failure: truncate       # truncate | reject
+  detour_unknown: avoid      # avoid: detours stay in observed free space (except the blind disc) |
+                             # as_validator: follow validator.unknown
+  blind_radius: 1.2          # the floor around the robot its cameras cannot see (m)
 control:
   mode: reached_pose         # reached_pose | etpnav
   goal_tolerance: 0.125

@@ -141,11 +141,15 @@ void readLevel(const Reader& r, const std::string& prefix, LlmLevelConfig& level
 
 }  // namespace
 
+namespace {
+
+AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const std::vector<std::string>& sets);
+
+}  // namespace
+
 AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& sets) {
-  const YAML::Node schema = YAML::Load(*resources::find("default.yaml"));
-  YAML::Node merged = YAML::Clone(schema);
+  YAML::Node user;
   if (!file.empty()) {
-    YAML::Node user;
     try {
       user = YAML::LoadFile(file);
     } catch (const YAML::BadFile&) {
@@ -153,11 +157,29 @@ AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& 
     } catch (const YAML::Exception& e) {
       throw InvalidArgument(file + ": not valid YAML: " + e.what());
     }
-    if (!user.IsNull()) {
-      if (!user.IsMap()) throw InvalidArgument(file + ": expected a mapping of sections");
-      checkKeys(user, schema, "", file);
-      merge(merged, user);
-    }
+  }
+  return buildConfig(user, file, sets);
+}
+
+AonavConfig configFromYaml(const std::string& text, const std::string& source) {
+  YAML::Node user;
+  try {
+    user = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InvalidArgument(source + ": not valid YAML: " + e.what());
+  }
+  return buildConfig(user, source, {});
+}
+
+namespace {
+
+AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const std::vector<std::string>& sets) {
+  const YAML::Node schema = YAML::Load(*resources::find("default.yaml"));
+  YAML::Node merged = YAML::Clone(schema);
+  if (user && !user.IsNull()) {
+    if (!user.IsMap()) throw InvalidArgument(source + ": expected a mapping of sections");
+    checkKeys(user, schema, "", source);
+    merge(merged, user);
   }
   for (const std::string& set : sets) {
     const auto eq = set.find('=');
@@ -212,6 +234,8 @@ AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& 
   r.read("repair.goal_search_radius", c.repair.goal_search_radius);
   r.read("repair.range", c.repair.range);
   c.repair.on_failure = planning::parseRepairFailurePolicy(r.get<std::string>("repair.on_failure"));
+  c.repair.detour_unknown = planning::parseDetourUnknown(r.get<std::string>("repair.detour_unknown"));
+  r.read("repair.blind_radius", c.repair.blind_radius);
   c.repair.validate();
   c.control.mode = control::parseControllerMode(r.get<std::string>("control.mode"));
   r.read("control.goal_tolerance", c.control.goal_tolerance);
@@ -325,5 +349,7 @@ AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& 
   c.effective_yaml = out.c_str();
   return c;
 }
+
+}  // namespace
 
 }  // namespace aonav::executive

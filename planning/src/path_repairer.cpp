@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/planning/path_repairer.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <mutex>
@@ -27,6 +28,16 @@ RepairFailurePolicy parseRepairFailurePolicy(const std::string& name) {
   throwInvalid("repair.on_failure", name, "expected truncate or reject");
 }
 
+DetourUnknown parseDetourUnknown(const std::string& name) {
+  if (name == "avoid") return DetourUnknown::kAvoid;
+  if (name == "as_validator") return DetourUnknown::kAsValidator;
+  throwInvalid("repair.detour_unknown", name, "expected avoid or as_validator");
+}
+
+const char* toString(DetourUnknown policy) {
+  return policy == DetourUnknown::kAvoid ? "avoid" : "as_validator";
+}
+
 const char* toString(RepairStatus status) {
   switch (status) {
     case RepairStatus::kUnchanged: return "unchanged";
@@ -46,12 +57,14 @@ void RepairParams::validate() const {
                "repair.goal_search_radius", goal_search_radius, "must be in [0, 5] m");
   requireParam(std::isfinite(range) && range >= 0.0 && range <= 10.0, "repair.range", range,
                "must be in [0, 10] m (0 = OMPL default)");
+  requireParam(std::isfinite(blind_radius) && blind_radius >= 0.0 && blind_radius <= 10.0, "repair.blind_radius",
+               blind_radius, "must be in [0, 10] m");
 }
 
 void setPlannerSeed(unsigned seed) {
   static std::once_flag once;
   std::call_once(once, [seed] {
-    ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
+    ompl::msg::setLogLevel(ompl::msg::LOG_NONE);  // failures are reported in RepairResult
     ompl::RNG::setSeed(seed == 0 ? 1u : seed);
   });
 }
@@ -60,7 +73,8 @@ namespace {
 
 void quietOmpl() {
   static std::once_flag once;
-  std::call_once(once, [] { ompl::msg::setLogLevel(ompl::msg::LOG_ERROR); });
+  // Failures are reported in RepairResult; OMPL would print them too.
+  std::call_once(once, [] { ompl::msg::setLogLevel(ompl::msg::LOG_NONE); });
 }
 
 Eigen::Vector3d toPoint(const ob::State* state, double z) {
@@ -135,6 +149,86 @@ struct SpanPlan {
   bool solved = false;
   Path3 detour;  // from the span's start to its goal, both included
   double planning_ms = 0.0;
+};
+
+// What a detour may cross: free for the configured validator and, when `observed` is given,
+// observed free space outside the blind disc (radius around `centre`, horizontally).
+class DetourValidator final : public PathValidator {
+ public:
+  DetourValidator(const PathValidator& validator, const PathValidator* observed, const Eigen::Vector3d& centre,
+                  double radius)
+      : validator_(validator), observed_(observed), centre_(centre.head<2>()), radius_(radius) {}
+
+  bool isPointFree(const Eigen::Vector3d& p) const override {
+    if (!validator_.isPointFree(p)) return false;
+    return observed_ == nullptr || inBlindDisc(p) || observed_->isPointFree(p);
+  }
+
+  bool isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    if (!validator_.isSegmentFree(a, b)) return false;
+    if (observed_ == nullptr) return true;
+    // The parts of a -> b outside the (convex) disc must be observed free.
+    const Eigen::Vector2d d = (b - a).head<2>();
+    const Eigen::Vector2d f = a.head<2>() - centre_;
+    const double A = d.squaredNorm(), B = 2.0 * f.dot(d), C = f.squaredNorm() - radius_ * radius_;
+    const double disc = B * B - 4.0 * A * C;
+    if (A < 1e-12 || disc <= 0.0) return C <= 0.0 || observed_->isSegmentFree(a, b);
+    const double root = std::sqrt(disc);
+    const double t0 = std::clamp((-B - root) / (2.0 * A), 0.0, 1.0);
+    const double t1 = std::clamp((-B + root) / (2.0 * A), 0.0, 1.0);
+    auto at = [&](double t) { return Eigen::Vector3d(a + t * (b - a)); };
+    if (t0 > 0.0 && !observed_->isSegmentFree(a, at(t0))) return false;
+    if (t1 < 1.0 && !observed_->isSegmentFree(at(t1), b)) return false;
+    return true;
+  }
+
+  double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    const double t = validator_.freeFraction(a, b);
+    if (observed_ == nullptr) return t;
+    auto at = [&](double s) { return Eigen::Vector3d(a + s * (b - a)); };
+    if (isSegmentFree(a, at(t))) return t;
+    if (!isPointFree(a)) return 0.0;
+    const double length = (b - a).norm();
+    const double tolerance = length > 0.0 ? params().first_hit_tolerance / length : 1.0;
+    double lo = 0.0, hi = t;
+    while (hi - lo > tolerance) {
+      const double mid = 0.5 * (lo + hi);
+      (isSegmentFree(a, at(mid)) ? lo : hi) = mid;
+    }
+    return lo;
+  }
+
+  SegmentVerdict checkSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    SegmentVerdict v = validator_.checkSegment(a, b);
+    if (v.status != SegmentStatus::kFree || isSegmentFree(a, b)) return v;
+    v.status = SegmentStatus::kUnknown;
+    v.first_hit = Eigen::Vector3d(a + freeFraction(a, b) * (b - a));
+    return v;
+  }
+
+  PathVerdict validate(const Path3& path) const override {
+    PathVerdict verdict = validator_.validate(path);
+    for (size_t i = 0; i + 1 < path.size(); ++i) {
+      if (verdict.segments[i].status != SegmentStatus::kFree) continue;
+      verdict.segments[i] = checkSegment(path[i], path[i + 1]);
+      verdict.segments[i].index = i;
+      if (verdict.segments[i].status != SegmentStatus::kFree) verdict.collision_free = false;
+    }
+    return verdict;
+  }
+
+  const ValidatorParams& params() const override { return validator_.params(); }
+  std::unique_ptr<PathValidator> withUnknown(UnknownSpace unknown) const override {
+    return validator_.withUnknown(unknown);
+  }
+
+ private:
+  bool inBlindDisc(const Eigen::Vector3d& p) const { return (p.head<2>() - centre_).norm() <= radius_; }
+
+  const PathValidator& validator_;
+  const PathValidator* observed_;
+  Eigen::Vector2d centre_;
+  double radius_;
 };
 
 SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
@@ -216,7 +310,12 @@ std::optional<Eigen::Vector3d> nearestFree(const PathValidator& validator,
 OmplPathRepairer::OmplPathRepairer(const PathValidator& validator, const RepairParams& params)
     : validator_(validator), params_(params) {
   params_.validate();
+  if (params_.detour_unknown == DetourUnknown::kAvoid && validator_.params().unknown == UnknownSpace::kFree) {
+    observed_ = validator_.withUnknown(UnknownSpace::kOccupied);
+  }
 }
+
+OmplPathRepairer::~OmplPathRepairer() = default;
 
 RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verdict) const {
   RepairResult result;
@@ -246,6 +345,8 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     }
     return result;
   };
+  // Detours are planned and goals moved with this (observed space only, see DetourUnknown).
+  const DetourValidator detour(validator_, observed_.get(), path[0], params_.blind_radius);
   result.points.push_back(path[0]);
   if (path.size() == 1 || !validator_.isPointFree(path[0])) {
     return fail("the start point itself is blocked: nothing to plan from");
@@ -269,7 +370,7 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
       j = path.size() - 1;
       Eigen::Vector3d target = path.back();
       target.z() = path[s].z();  // a point off the floor (a table top) is dropped to it
-      const auto moved = nearestFree(validator_, target, params_.goal_search_radius);
+      const auto moved = nearestFree(detour, target, params_.goal_search_radius);
       if (!moved) {
         span.last_segment = j - 1;
         result.spans.push_back(span);
@@ -289,7 +390,15 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     }
     lo = lo.cwiseMin(goal.head<2>());
     hi = hi.cwiseMax(goal.head<2>());
-    const SpanPlan plan = planSpan(validator_, params_, path[s], goal, lo, hi);
+    // Cheap infeasibility checks first: a goal no detour may reach would use the whole budget.
+    if (!detour.isPointFree(path[s]) || !detour.isPointFree(goal)) {
+      span.solved = false;
+      result.spans.push_back(span);
+      return fail("no detour for segments " + std::to_string(s) + ".." + std::to_string(j - 1) + ": its " +
+                  (detour.isPointFree(path[s]) ? "goal" : "start") +
+                  " lies in space the map has not observed (repair.detour_unknown: avoid)");
+    }
+    const SpanPlan plan = planSpan(detour, params_, path[s], goal, lo, hi);
     span.planning_ms = plan.planning_ms;
     result.planning_ms += plan.planning_ms;
     span.solved = plan.solved;

@@ -184,6 +184,12 @@ OctreePathValidator::OctreePathValidator(std::shared_ptr<const octomap::OcTree> 
 
 OctreePathValidator::~OctreePathValidator() = default;
 
+std::unique_ptr<PathValidator> OctreePathValidator::withUnknown(UnknownSpace unknown) const {
+  ValidatorParams params = params_;
+  params.unknown = unknown;
+  return std::make_unique<OctreePathValidator>(impl_->map, params);
+}
+
 size_t OctreePathValidator::collideCalls() const { return impl_->collide_calls.load(); }
 
 bool OctreePathValidator::isPointFree(const Eigen::Vector3d& p) const {

@@ -128,6 +128,65 @@ TEST(OmplPathRepairer, KeepsTheFreePartsOfTheLlmPath) {
   EXPECT_GT(r.planning_ms, 0.0);
 }
 
+// A wall seen only from its front: the space behind it was never observed. A block straight
+// ahead forces a detour; the short way round runs through the unobserved space (where, in the
+// world, more of the obstacle may stand). Detours avoid it by default and take it only when told.
+TEST(OmplPathRepairer, DetoursStayInObservedSpaceUnlessTold) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  const auto unobserved = [](double x, double y) { return x > 2.0 && x < 4.0 && y > 0.3 && y < 2.0; };
+  for (double x = 0.025; x < 6.0; x += 0.05) {
+    for (double y = -2.0; y < 2.0; y += 0.05) {
+      for (double z = -0.025; z < 1.7; z += 0.05) {
+        const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.3 && z > 0;
+        if (z > 0 && unobserved(x, y)) continue;  // never observed: not in the tree
+        tree->updateNode(x, y, z, z < 0.0 || block, false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  const OctreePathValidator validator(tree, ValidatorParams{});  // unknown: free
+  const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
+  ASSERT_EQ(observed->params().unknown, UnknownSpace::kOccupied);
+  const Path3 path{{1.0, 0, 0}, {5.0, 0, 0}};
+  const PathVerdict verdict = validator.validate(path);
+  ASSERT_FALSE(verdict.collision_free);
+  auto entersUnknown = [&](const Path3& p) {
+    for (size_t k = 0; k + 1 < p.size(); ++k) {
+      if (!observed->isSegmentFree(p[k], p[k + 1])) return true;
+    }
+    return false;
+  };
+  RepairParams avoid;
+  avoid.time_budget = 0.5;
+  avoid.blind_radius = 0.5;
+  const RepairResult a = OmplPathRepairer(validator, avoid).repair(path, verdict);
+  ASSERT_EQ(a.status, RepairStatus::kRepaired) << a.message;
+  EXPECT_FALSE(entersUnknown(a.points)) << "the default detour stays in observed free space";
+  EXPECT_TRUE(validator.validate(a.points).collision_free);
+
+  RepairParams as_validator = avoid;
+  as_validator.detour_unknown = DetourUnknown::kAsValidator;
+  // Seeded planners and the same inputs: over several goals, some detours take the unknown side.
+  int through_unknown = 0;
+  for (double gy : {0.1, 0.2, 0.3, 0.4, 0.5}) {
+    const Path3 p{{1.0, 0, 0}, {5.0, gy, 0}};
+    const PathVerdict v = validator.validate(p);
+    if (v.collision_free) continue;
+    const RepairResult r = OmplPathRepairer(validator, as_validator).repair(p, v);
+    if (r.status == RepairStatus::kRepaired) through_unknown += entersUnknown(r.points);
+    const RepairResult kept = OmplPathRepairer(validator, avoid).repair(p, v);
+    if (kept.status == RepairStatus::kRepaired) {
+      EXPECT_FALSE(entersUnknown(kept.points));
+    }
+  }
+  EXPECT_GT(through_unknown, 0) << "with as_validator the unknown side is open to detours";
+  EXPECT_EQ(parseDetourUnknown("avoid"), DetourUnknown::kAvoid);
+  EXPECT_THROW(parseDetourUnknown("never"), InvalidArgument);
+  RepairParams bad;
+  bad.blind_radius = -1;
+  EXPECT_THROW(bad.validate(), InvalidArgument);
+}
+
 TEST(OmplPathRepairer, BlockedFinalWaypointMovesToNearbyFreeSpaceOrFailsByPolicy) {
   auto tree = std::make_shared<octomap::OcTree>(0.05);
   for (double x = 0.025; x < 4.0; x += 0.05) {
@@ -214,6 +273,9 @@ TEST(OmplPathRepairer, RepairsOnTheFreiburgMapPassTheOracle) {
   const OctreePathValidator validator(map, vp);
   RepairParams rp;
   rp.time_budget = 0.2;
+  // A laser map: most of the robot's height band was never scanned, so detours are allowed into
+  // unknown space here (the validator's policy); the oracle below only knows the scanned voxels.
+  rp.detour_unknown = DetourUnknown::kAsValidator;
   const OmplPathRepairer repairer(validator, rp);
   std::mt19937 rng(79);
   std::uniform_real_distribution<double> x(-7.0, 30.0), y(-6.5, 6.5);

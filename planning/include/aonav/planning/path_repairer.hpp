@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -18,12 +19,27 @@ enum class RepairFailurePolicy {
 /// Parses "truncate" | "reject". @throws InvalidArgument.
 RepairFailurePolicy parseRepairFailurePolicy(const std::string& name);
 
+/// Where a repair's detours (the geometry it adds) may go in space the map has never observed.
+enum class DetourUnknown {
+  kAvoid,        ///< only through observed free space, except the blind disc around the robot
+  kAsValidator,  ///< wherever the validator's unknown policy allows
+};
+
+/// Parses "avoid" | "as_validator". @throws InvalidArgument.
+DetourUnknown parseDetourUnknown(const std::string& name);
+const char* toString(DetourUnknown policy);
+
 struct RepairParams {
   double time_budget = 0.05;        ///< planning time per failing span (s), in (0, 10]
   double search_margin = 1.5;       ///< planning bounds: the span's box grown by this (m), in (0, 20]
   double goal_search_radius = 0.5;  ///< a blocked final point may move this far to free space (m), in [0, 5]
   double range = 0.0;               ///< RRTConnect extension length (m), 0 = OMPL's default, in [0, 10]
   RepairFailurePolicy on_failure = RepairFailurePolicy::kTruncate;
+  /// A detour is only as safe as the map it is planned in: with kAvoid it never enters unknown
+  /// space (even when validator.unknown is free), except within blind_radius of the path's first
+  /// point, the floor around the robot that its cameras cannot see.
+  DetourUnknown detour_unknown = DetourUnknown::kAvoid;
+  double blind_radius = 1.2;        ///< (m), in [0, 10]; level cameras at 1.25 m with 90 deg FOV
 
   /// @throws InvalidArgument naming the bad field ("repair.<field>").
   void validate() const;
@@ -83,12 +99,14 @@ class OmplPathRepairer final : public PathRepairer {
  public:
   /// Borrows `validator`, which must outlive this object.
   OmplPathRepairer(const PathValidator& validator, const RepairParams& params);
+  ~OmplPathRepairer() override;
   RepairResult repair(const Path3& path, const PathVerdict& verdict) const override;
   const RepairParams& params() const { return params_; }
 
  private:
   const PathValidator& validator_;
   RepairParams params_;
+  std::unique_ptr<PathValidator> observed_;  ///< unknown counts as occupied (kAvoid), or null
 };
 
 }  // namespace aonav::planning

@@ -98,6 +98,9 @@ class PathValidator {
   virtual bool isPointFree(const Eigen::Vector3d& p) const = 0;
 
   virtual const ValidatorParams& params() const = 0;
+
+  /// A validator of the same map and robot with another unknown-space policy.
+  virtual std::unique_ptr<PathValidator> withUnknown(UnknownSpace unknown) const = 0;
 };
 
 /// Exact swept-volume validation against an OctoMap with FCL.
@@ -121,6 +124,7 @@ class OctreePathValidator final : public PathValidator {
   double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override;
   bool isPointFree(const Eigen::Vector3d& p) const override;
   const ValidatorParams& params() const override { return params_; }
+  std::unique_ptr<PathValidator> withUnknown(UnknownSpace unknown) const override;
 
   /// Number of FCL collide() calls made so far (for benchmarks).
   size_t collideCalls() const;
