@@ -8,6 +8,7 @@ add_executable(aonav
   compare_command.cpp
   json_output.cpp
   propose_command.cpp
+  regress_command.cpp
   run_command.cpp
   sim_commands.cpp
 )

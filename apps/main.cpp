@@ -8,6 +8,7 @@
 #include "commands.hpp"
 #include "compare_command.hpp"
 #include "propose_command.hpp"
+#include "regress_command.hpp"
 #include "run_command.hpp"
 #include "sim_commands.hpp"
 
@@ -206,6 +207,25 @@ int main(int argc, char** argv) {
   merge->add_option("dirs", merge_options.inputs, "run folders")->required();
   merge->add_option("--out", merge_options.out, "output folder")->required();
 
+  aonav::apps::RegressOptions regress_options;
+  auto* regress = app.add_subcommand(
+      "regress", "run collision regression cases (folders with case.yaml, proposals.json, expect.yaml), print a "
+                 "table, write a JSON report; exit 1 on any regression (format: tests/regression/README.md)");
+  regress->add_option("paths", regress_options.paths, "case folders, or folders holding cases (searched recursively)")
+      ->required();
+  regress->add_flag("--update", regress_options.update,
+                    "rewrite each case's expect.yaml from the current behaviour (safety rules still apply)");
+  regress->add_option("--report", regress_options.report, "JSON report file")->capture_default_str();
+  regress->add_option("--tag", regress_options.tags, "run only cases with this tag (repeatable)");
+
+  aonav::apps::CorpusOptions corpus_options;
+  auto* corpus = app.add_subcommand(
+      "corpus", "write the starting corpus of generated regression cases (34 small rooms, 9 hazard categories)");
+  corpus->add_option("--out", corpus_options.out, "output folder (existing cases are not overwritten)")->required();
+  corpus->add_option("--view-size", corpus_options.view_size, "views rendered to build each map (px)")
+      ->capture_default_str()
+      ->check(CLI::Range(32, 1024));
+
   aonav::apps::ConfigOptions config_options;
   bool print_config = false;
   auto* config = app.add_subcommand("config", "show the effective configuration");
@@ -251,6 +271,8 @@ int main(int argc, char** argv) {
     if (*run) return aonav::apps::runRun(run_options);
     if (*merge) return aonav::apps::runMerge(merge_options);
     if (*compare) return aonav::apps::runCompare(compare_options);
+    if (*regress) return aonav::apps::runRegress(regress_options);
+    if (*corpus) return aonav::apps::runCorpus(corpus_options);
   } catch (const aonav::InvalidArgument& e) {
     std::cerr << "aonav: " << e.what() << "\n";
     return 2;

@@ -7,6 +7,8 @@ add_library(aonav_executive
   src/config.cpp
   src/navigation.cpp
   src/proposal_step.cpp
+  src/regression.cpp
+  src/regression_corpus.cpp
 )
 add_library(aonav::executive ALIAS aonav_executive)
 target_include_directories(aonav_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

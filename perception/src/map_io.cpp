@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 
 #include <octomap/AbstractOcTree.h>
 #include <octomap/OcTree.h>
@@ -31,7 +32,13 @@ std::shared_ptr<octomap::OcTree> readOcTree(const std::string& filename) {
       throw InvalidArgument(filename + ": not an OctoMap binary (.bt) file (bad header)");
     }
     tree = std::make_shared<octomap::OcTree>(0.1);
-    if (!tree->readBinary(filename)) {
+    // liboctomap announces every binary read on std::cerr; keep the console for aonav's messages.
+    std::streambuf* console = std::cerr.rdbuf(nullptr);
+    std::streambuf* out = std::cout.rdbuf(nullptr);
+    const bool read_ok = tree->readBinary(filename);
+    std::cout.rdbuf(out);
+    std::cerr.rdbuf(console);
+    if (!read_ok) {
       throw InvalidArgument(filename + ": corrupt or truncated OctoMap binary file");
     }
   } else if (ext == ".ot") {
@@ -53,7 +60,21 @@ void writeOcTree(const octomap::OcTree& tree, const std::string& filename) {
   const std::string ext = extensionOf(filename);
   bool ok = false;
   if (ext == ".bt") {
-    ok = tree.writeBinaryConst(filename);
+    // A .bt file keeps only free/occupied per voxel, so the maximum-likelihood tree, pruned,
+    // holds the same map in far fewer nodes (a copy: the caller's probabilities stay intact).
+    octomap::OcTree binary(tree);
+    binary.toMaxLikelihood();
+    binary.prune();
+    // OctoMap's writeBinaryConst() writes this header too, and then prints to stderr; write the
+    // header here and the data with the library.
+    std::ofstream out(filename, std::ios::binary);
+    if (out) {
+      out << "# Octomap OcTree binary file\n# written by aonav\nid " << binary.getTreeType() << "\nsize "
+          << binary.size() << "\nres " << binary.getResolution() << "\ndata\n";
+      binary.writeBinaryData(out);
+      out.flush();
+      ok = static_cast<bool>(out);
+    }
   } else if (ext == ".ot") {
     ok = tree.write(filename);
   } else {

@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/mesh_loader.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <functional>
 
+#include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
 #include <assimp/config.h>
 #include <assimp/postprocess.h>
@@ -12,6 +14,8 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
+#include "aonav/sim/apartment_generator.hpp"
+#include "aonav/sim/scene.hpp"
 
 namespace aonav::sim {
 
@@ -115,6 +119,90 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
   if (mesh.triangles.empty()) throw InvalidArgument(filename + ": the scene holds no triangles");
   mesh.validate(filename);
   return mesh;
+}
+
+void writeMesh(const TriangleMesh& mesh, const std::string& filename) {
+  mesh.validate(filename);
+  // OBJ only: assimp 5.2 re-imports its own multi-mesh PLY exports with a crash.
+  if (std::filesystem::path(filename).extension() != ".obj") {
+    throwInvalid("mesh file", filename, "unknown extension (aonav writes .obj, with a .mtl of object colours)");
+  }
+  const std::string format = "obj";
+  // One assimp mesh (and material, and node) per object id that owns triangles.
+  std::vector<std::vector<size_t>> by_object(mesh.objects.size() + 1);
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) by_object[mesh.triangle_object[t]].push_back(t);
+  std::vector<std::uint16_t> ids;
+  for (size_t id = 0; id < by_object.size(); ++id) {
+    if (!by_object[id].empty()) ids.push_back(static_cast<std::uint16_t>(id));
+  }
+  if (ids.empty()) throwInvalid("mesh file", filename, "the mesh holds no triangles");
+
+  aiScene scene;
+  scene.mRootNode = new aiNode("root");
+  scene.mNumMeshes = static_cast<unsigned>(ids.size());
+  scene.mMeshes = new aiMesh*[ids.size()];
+  scene.mNumMaterials = static_cast<unsigned>(ids.size());
+  scene.mMaterials = new aiMaterial*[ids.size()];
+  scene.mRootNode->mNumChildren = static_cast<unsigned>(ids.size());
+  scene.mRootNode->mChildren = new aiNode*[ids.size()];
+  for (size_t m = 0; m < ids.size(); ++m) {
+    const std::uint16_t id = ids[m];
+    const SceneObject* object = mesh.object(id);
+    const std::string name = object != nullptr && !object->category.empty() ? object->category : "unlabelled";
+    const Rgb rgb = object != nullptr ? object->rgb : Rgb{200, 200, 200};
+
+    auto* material = new aiMaterial();
+    const aiString material_name(name + "_" + std::to_string(m));
+    material->AddProperty(&material_name, AI_MATKEY_NAME);
+    const aiColor3D diffuse(rgb[0] / 255.0f, rgb[1] / 255.0f, rgb[2] / 255.0f);
+    material->AddProperty(&diffuse, 1, AI_MATKEY_COLOR_DIFFUSE);
+    scene.mMaterials[m] = material;
+
+    const std::vector<size_t>& tris = by_object[id];
+    auto* am = new aiMesh();
+    am->mName = aiString(name);
+    am->mMaterialIndex = static_cast<unsigned>(m);
+    am->mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+    am->mNumVertices = static_cast<unsigned>(3 * tris.size());
+    am->mVertices = new aiVector3D[am->mNumVertices];
+    am->mColors[0] = new aiColor4D[am->mNumVertices];
+    am->mNumFaces = static_cast<unsigned>(tris.size());
+    am->mFaces = new aiFace[am->mNumFaces];
+    for (size_t f = 0; f < tris.size(); ++f) {
+      aiFace& face = am->mFaces[f];
+      face.mNumIndices = 3;
+      face.mIndices = new unsigned[3];
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = mesh.triangles[tris[f]][k];
+        const unsigned out = static_cast<unsigned>(3 * f + k);
+        const Eigen::Vector3f& p = mesh.vertices[v];
+        am->mVertices[out] = aiVector3D(p.x(), p.y(), p.z());
+        const Rgb& c = mesh.colors[v];
+        am->mColors[0][out] = aiColor4D(c[0] / 255.0f, c[1] / 255.0f, c[2] / 255.0f, 1.0f);
+        face.mIndices[k] = out;
+      }
+    }
+    scene.mMeshes[m] = am;
+
+    auto* node = new aiNode(name);
+    node->mParent = scene.mRootNode;
+    node->mNumMeshes = 1;
+    node->mMeshes = new unsigned[1]{static_cast<unsigned>(m)};
+    scene.mRootNode->mChildren[m] = node;
+  }
+  Assimp::Exporter exporter;
+  if (exporter.Export(&scene, format, filename) != aiReturn_SUCCESS) {
+    throw InvalidArgument(filename + ": cannot write mesh: " + exporter.GetErrorString());
+  }
+}
+
+TriangleMesh loadSceneMesh(const std::string& source, const MeshLoadParams& params) {
+  if (const auto seed = parseBuiltinScene(source)) {
+    ApartmentParams apartment;
+    apartment.seed = *seed;
+    return toMesh(generateApartment(apartment).scene);
+  }
+  return loadMesh(source, params);
 }
 
 }  // namespace aonav::sim

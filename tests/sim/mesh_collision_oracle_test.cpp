@@ -138,3 +138,49 @@ TEST(MeshLoader, YUpFilesTurnIntoZUpWithVertexColoursAndScale) {
 
 }  // namespace
 }  // namespace aonav::sim
+
+namespace aonav::sim {
+namespace {
+
+// Writing a mesh and loading it back keeps its geometry, its objects and what the oracle sees.
+TEST(MeshWriter, RoundTripsGeometryObjectsAndCollisions) {
+  TriangleMesh mesh;
+  const auto floor = mesh.addObject({"floor", "", {90, 90, 90}, {}});
+  const auto table = mesh.addObject({"table", "kitchen", {200, 40, 40}, {}});
+  mesh.addBox({-2, -2, -0.1}, {2, 2, 0}, floor, {90, 90, 90});
+  mesh.addBox({0.5, -0.3, 0.7}, {1.3, 0.3, 0.75}, table, {200, 40, 40});
+  mesh.addBox({0.5, -0.3, 0}, {0.54, -0.26, 0.7}, table, {200, 40, 40});
+  const MeshCollisionOracle before(mesh);
+  for (const std::string ext : {".obj"}) {
+    const std::string file = (std::filesystem::temp_directory_path() / ("aonav_written" + ext)).string();
+    writeMesh(mesh, file);
+    const TriangleMesh back = loadMesh(file, {});
+    EXPECT_EQ(back.triangles.size(), mesh.triangles.size()) << ext;
+    EXPECT_TRUE(back.bounds().min().isApprox(mesh.bounds().min(), 1e-5)) << ext;
+    EXPECT_TRUE(back.bounds().max().isApprox(mesh.bounds().max(), 1e-5)) << ext;
+    const MeshCollisionOracle after(back);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-1.5, 1.5);
+    for (int i = 0; i < 200; ++i) {
+      const Eigen::Vector3d a(u(rng), u(rng), 0), b(u(rng), u(rng), 0);
+      ASSERT_EQ(after.sweepCollides(a, b, OracleRobot{}), before.sweepCollides(a, b, OracleRobot{})) << ext;
+    }
+    ASSERT_EQ(back.objects.size(), 2u);  // objects and their colours survive through the .mtl
+    EXPECT_EQ(back.objects[1].category, "table");
+    EXPECT_EQ(back.objects[1].rgb, (Rgb{200, 40, 40}));
+  }
+  EXPECT_THROW(writeMesh(mesh, "/tmp/aonav_written.ply"), InvalidArgument);
+  EXPECT_THROW(writeMesh(mesh, "/nonexistent/dir/scene.obj"), InvalidArgument);
+}
+
+TEST(MeshWriter, SceneSourcesAreBuiltinApartmentsOrFiles) {
+  const TriangleMesh a = loadSceneMesh("builtin:2", {});
+  const TriangleMesh b = loadSceneMesh("builtin:2", {});
+  EXPECT_GT(a.triangles.size(), 100u);
+  EXPECT_EQ(a.vertices, b.vertices);
+  EXPECT_THROW(loadSceneMesh("builtin:x", {}), InvalidArgument);
+  EXPECT_THROW(loadSceneMesh("/nonexistent.obj", {}), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::sim

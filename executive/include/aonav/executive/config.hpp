@@ -75,4 +75,8 @@ struct AonavConfig {
 /// @throws InvalidArgument naming the file, the key and the value.
 AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& sets);
 
+/// Like loadConfig for YAML text (e.g. the `config:` section of a regression case): keys are
+/// checked against the default, errors name `source`.
+AonavConfig configFromYaml(const std::string& text, const std::string& source);
+
 }  // namespace aonav::executive

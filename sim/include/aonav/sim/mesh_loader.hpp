@@ -35,4 +35,14 @@ Eigen::Affine3d fileToWorld(const MeshLoadParams& params);
 /// @throws InvalidArgument naming the file when it cannot be read or holds no triangles.
 TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params);
 
+/// Writes a mesh in W (z up, metres) as Wavefront OBJ with assimp's exporter (FILE.obj and a
+/// FILE.mtl of object colours). Each object becomes one group named after its category, so
+/// loadMesh(filename, {z, 1}) gives the same triangles and objects back.
+/// @throws InvalidArgument naming the file for another extension or a failed write.
+void writeMesh(const TriangleMesh& mesh, const std::string& filename);
+
+/// The mesh of a scene source: "builtin:K" (the generated apartment) or a mesh file.
+/// @throws InvalidArgument naming the source.
+TriangleMesh loadSceneMesh(const std::string& source, const MeshLoadParams& params);
+
 }  // namespace aonav::sim

@@ -1,0 +1,140 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "regress_command.hpp"
+
+#include <algorithm>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "aonav/common/text.hpp"
+#include "aonav/executive/regression.hpp"
+#include "aonav/executive/regression_corpus.hpp"
+
+namespace aonav::apps {
+
+using nlohmann::json;
+
+namespace {
+
+json toJson(const executive::CaseResult& r, const executive::RegressionCase* c) {
+  json j = {{"name", r.name}, {"directory", r.directory}, {"status", r.status}, {"seconds", r.seconds}};
+  if (c != nullptr) j["tags"] = c->tags;
+  if (!r.error.empty()) j["error"] = r.error;
+  j["proposals"] = json::array();
+  for (const auto& p : r.proposals) {
+    json q = {{"id", p.id},
+              {"verdict", p.verdict},
+              {"first_failing_segment", p.first_failing_segment < 0 ? json() : json(p.first_failing_segment)},
+              {"repair", p.repair},
+              {"added_length_m", p.added_length_m},
+              {"failures", p.failures},
+              {"improvements", p.improvements}};
+    if (!p.repair_outcome.empty()) q["repair_outcome"] = p.repair_outcome;
+    auto points = [](const Path3& path) {
+      json a = json::array();
+      for (const auto& v : path) a.push_back({v.x(), v.y(), v.z()});
+      return a;
+    };
+    q["raw"] = points(p.raw);
+    q["followed"] = points(p.followed);
+    if (p.raw_truly_collides) q["raw_truly_collides"] = *p.raw_truly_collides;
+    if (p.followed_truly_collides) q["followed_truly_collides"] = *p.followed_truly_collides;
+    j["proposals"].push_back(q);
+  }
+  return j;
+}
+
+}  // namespace
+
+int runRegress(const RegressOptions& options) {
+  const std::vector<std::string> dirs = executive::findCases(options.paths);
+  json report = {{"cases", json::array()}};
+  std::map<std::string, int> counts;
+  std::cout << std::left << std::setw(34) << "case" << std::setw(20) << "tags" << std::setw(10) << "proposals"
+            << std::setw(10) << "flagged" << std::setw(10) << "repaired" << std::setw(8) << "truth" << std::setw(8)
+            << "ms" << "status\n";
+  std::vector<std::string> details;
+  for (const std::string& dir : dirs) {
+    std::optional<executive::RegressionCase> c;
+    executive::CaseResult r;
+    try {
+      c = executive::readCase(dir);
+    } catch (const std::exception& e) {
+      r.name = dir;
+      r.directory = dir;
+      r.status = "error";
+      r.error = e.what();
+    }
+    if (c && !options.tags.empty() &&
+        std::none_of(c->tags.begin(), c->tags.end(), [&](const std::string& t) {
+          return std::find(options.tags.begin(), options.tags.end(), t) != options.tags.end();
+        })) {
+      continue;
+    }
+    if (c) {
+      r = executive::runCase(*c);
+      if (options.update && r.status != "error") {
+        executive::updateExpectations(*c, r);
+        r = executive::runCase(executive::readCase(dir));  // judged again against what was written
+        r.status = r.status == "pass" ? "updated" : r.status;
+      }
+    }
+    int flagged = 0, repaired = 0, colliding = 0, judged = 0;
+    for (const auto& p : r.proposals) {
+      flagged += p.verdict != "free";
+      repaired += p.repair == "repaired";
+      if (p.raw_truly_collides) {
+        ++judged;
+        colliding += *p.raw_truly_collides;
+      }
+    }
+    std::string tags;
+    if (c) {
+      for (const auto& t : c->tags) tags += (tags.empty() ? "" : ",") + t;
+    }
+    std::ostringstream truth;
+    if (judged > 0) {
+      truth << colliding << "/" << judged;
+    } else {
+      truth << "-";
+    }
+    std::cout << std::left << std::setw(34) << r.name.substr(0, 33) << std::setw(20) << tags.substr(0, 19)
+              << std::setw(10) << r.proposals.size() << std::setw(10) << flagged << std::setw(10) << repaired
+              << std::setw(8) << truth.str() << std::setw(8) << std::llround(r.seconds * 1000) << r.status << "\n";
+    if (!r.error.empty()) details.push_back(r.name + ": " + r.error);
+    for (const auto& p : r.proposals) {
+      for (const auto& f : p.failures) details.push_back(r.name + " proposal " + std::to_string(p.id) + ": " + f);
+      for (const auto& f : p.improvements) details.push_back(r.name + " proposal " + std::to_string(p.id) + " (better): " + f);
+    }
+    if (r.status == "new") details.push_back(r.name + ": no expect.yaml yet; review it with aonav regress --update");
+    ++counts[r.status];
+    report["cases"].push_back(toJson(r, c ? &*c : nullptr));
+  }
+  for (const auto& d : details) std::cout << "  " << d << "\n";
+  const int bad = counts["fail"] + counts["error"] + counts["new"];
+  std::cout << "\n" << report["cases"].size() << " cases: ";
+  bool first = true;
+  for (const auto& [status, n] : counts) {
+    std::cout << (first ? "" : ", ") << n << " " << status;
+    first = false;
+  }
+  std::cout << "\nreport: " << options.report << "\n";
+  report["summary"] = counts;
+  report["regressions"] = bad;
+  if (!options.report.empty()) writeTextFileAtomic(options.report, report.dump(1) + "\n");
+  return bad > 0 ? 1 : 0;
+}
+
+int runCorpus(const CorpusOptions& options) {
+  executive::CorpusParams params;
+  params.view_size = options.view_size;
+  const executive::CorpusReport report = executive::generateCorpus(options.out, params);
+  std::cout << "wrote " << report.cases.size() << " cases under " << options.out << "\n";
+  for (const auto& p : report.problems) std::cout << "  problem: " << p << "\n";
+  std::cout << "run them: aonav regress " << options.out << "\n";
+  return report.problems.empty() ? 0 : 1;
+}
+
+}  // namespace aonav::apps

@@ -1,0 +1,552 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/executive/regression.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <octomap/OcTree.h>
+#include <yaml-cpp/yaml.h>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/common/geometry.hpp"
+#include "aonav/common/path_io.hpp"
+#include "aonav/common/text.hpp"
+#include "aonav/perception/depth_view.hpp"
+#include "aonav/perception/map_io.hpp"
+#include "aonav/perception/observation_io.hpp"
+#include "aonav/perception/occupancy_map_builder.hpp"
+#include "aonav/planning/path_repairer.hpp"
+#include "aonav/planning/path_validator.hpp"
+#include "aonav/sim/mesh_collision_oracle.hpp"
+#include "aonav/sim/mesh_loader.hpp"
+#include "aonav/sim/scene.hpp"
+
+namespace aonav::executive {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kCaseFormat = "aonav-case-1";
+constexpr const char* kProposalsFormat = "aonav-proposals-1";
+
+std::optional<ViewDirection> parseView(const std::string& name) {
+  for (ViewDirection v : kAllViews) {
+    if (name == viewName(v)) return v;
+  }
+  return std::nullopt;
+}
+
+YAML::Node loadYamlFile(const std::string& file) {
+  try {
+    return YAML::LoadFile(file);
+  } catch (const YAML::BadFile&) {
+    throw InvalidArgument(file + ": cannot open file");
+  } catch (const YAML::Exception& e) {
+    throw InvalidArgument(file + ": not valid YAML: " + e.what());
+  }
+}
+
+template <typename T>
+T yamlValue(const YAML::Node& node, const std::string& file, const std::string& key, const std::string& kind) {
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    std::ostringstream value;
+    value << node;
+    throw InvalidArgument(file + ": " + key + " = " + value.str() + ": expected " + kind);
+  }
+}
+
+std::string resolve(const std::string& directory, const std::string& entry) {
+  if (entry.empty() || sim::parseBuiltinScene(entry)) return entry;
+  const fs::path p(entry);
+  return p.is_absolute() ? entry : (fs::path(directory) / p).string();
+}
+
+Eigen::Vector2d pixelOf(const json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 2 || !j[0].is_number() || !j[1].is_number()) {
+    throwInvalid(where, j.dump(), "expected [u, v]");
+  }
+  const Eigen::Vector2d p(j[0].get<double>(), j[1].get<double>());
+  if (!p.allFinite()) throwInvalid(where, j.dump(), "must be finite");
+  return p;
+}
+
+Eigen::Vector3d pointOf(const json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() || !j[2].is_number()) {
+    throwInvalid(where, j.dump(), "expected [x, y, z]");
+  }
+  const Eigen::Vector3d p(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
+  if (!p.allFinite()) throwInvalid(where, j.dump(), "must be finite");
+  return p;
+}
+
+std::vector<CaseProposal> readProposals(const std::string& file, bool has_observation) {
+  json doc;
+  try {
+    doc = json::parse(readTextFile(file));
+  } catch (const json::exception& e) {
+    throw InvalidArgument(file + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object() || !doc.contains("proposals") || !doc["proposals"].is_array()) {
+    throw InvalidArgument(file + ": expected {\"format\": \"" + std::string(kProposalsFormat) +
+                          "\", \"proposals\": [...]}");
+  }
+  if (doc.contains("format") && doc["format"] != kProposalsFormat) {
+    throwInvalid(file + ": format", doc["format"].dump(), std::string("expected ") + kProposalsFormat);
+  }
+  std::vector<CaseProposal> out;
+  std::set<int> ids;
+  const json& list = doc["proposals"];
+  for (size_t i = 0; i < list.size(); ++i) {
+    const json& p = list[i];
+    const std::string where = file + ": proposals[" + std::to_string(i) + "]";
+    if (!p.is_object()) throwInvalid(where, p.dump(), "expected an object");
+    for (const auto& [key, value] : p.items()) {
+      static const std::set<std::string> known = {"id", "view", "pixels", "markers", "points", "note"};
+      if (!known.count(key)) throw InvalidArgument(where + ": unknown key \"" + key + "\"");
+    }
+    CaseProposal c;
+    if (!p.contains("id") || !p["id"].is_number_integer()) throwInvalid(where + ".id", p.value("id", json()).dump(), "expected an integer");
+    c.id = p["id"].get<int>();
+    if (!ids.insert(c.id).second) throwInvalid(where + ".id", c.id, "appears twice");
+    if (p.contains("view")) {
+      const std::string name = p["view"].is_string() ? p["view"].get<std::string>() : p["view"].dump();
+      c.view = parseView(name);
+      if (!c.view) throwInvalid(where + ".view", name, "expected front, left, back or right");
+    }
+    if (p.contains("pixels")) {
+      if (!p["pixels"].is_array()) throwInvalid(where + ".pixels", p["pixels"].dump(), "expected [[u, v], ...]");
+      for (size_t k = 0; k < p["pixels"].size(); ++k) {
+        c.pixels.push_back(pixelOf(p["pixels"][k], where + ".pixels[" + std::to_string(k) + "]"));
+      }
+    }
+    if (p.contains("markers")) {
+      if (!p["markers"].is_array()) throwInvalid(where + ".markers", p["markers"].dump(), "expected [id, ...]");
+      for (const json& m : p["markers"]) {
+        if (!m.is_number_integer()) throwInvalid(where + ".markers", m.dump(), "expected integers");
+        c.markers.push_back(m.get<int>());
+      }
+    }
+    if (p.contains("points")) {
+      if (!p["points"].is_array()) throwInvalid(where + ".points", p["points"].dump(), "expected [[x, y, z], ...]");
+      for (size_t k = 0; k < p["points"].size(); ++k) {
+        c.points.push_back(pointOf(p["points"][k], where + ".points[" + std::to_string(k) + "]"));
+      }
+    }
+    if (p.contains("note") && p["note"].is_string()) c.note = p["note"].get<std::string>();
+    if (c.points.empty()) {
+      if (c.pixels.empty()) throw InvalidArgument(where + ": needs \"points\" (3D) or \"view\" and \"pixels\"");
+      if (!c.view) throw InvalidArgument(where + ": a pixel path needs \"view\"");
+      if (!has_observation) {
+        throw InvalidArgument(where + ": a pixel path needs the case's observation (case.yaml: observation)");
+      }
+    }
+    out.push_back(std::move(c));
+  }
+  if (out.empty()) throw InvalidArgument(file + ": no proposals");
+  return out;
+}
+
+std::vector<ProposalExpectation> readExpectations(const std::string& file, const std::vector<CaseProposal>& proposals) {
+  const YAML::Node doc = loadYamlFile(file);
+  if (!doc.IsMap() || !doc["proposals"] || !doc["proposals"].IsSequence()) {
+    throw InvalidArgument(file + ": expected \"proposals:\" with a list of expectations");
+  }
+  std::set<int> known_ids;
+  for (const auto& p : proposals) known_ids.insert(p.id);
+  std::set<int> seen;
+  std::vector<ProposalExpectation> out;
+  const YAML::Node list = doc["proposals"];
+  for (size_t i = 0; i < list.size(); ++i) {
+    const YAML::Node e = list[i];
+    const std::string where = "proposals[" + std::to_string(i) + "]";
+    if (!e.IsMap()) throw InvalidArgument(file + ": " + where + ": expected a mapping");
+    for (const auto& kv : e) {
+      static const std::set<std::string> known = {"id", "verdict", "first_failing_segment", "repair",
+                                                  "max_added_length", "truly_collides"};
+      const std::string key = kv.first.as<std::string>();
+      if (!known.count(key)) throw InvalidArgument(file + ": " + where + ": unknown key \"" + key + "\"");
+    }
+    ProposalExpectation x;
+    if (!e["id"]) throw InvalidArgument(file + ": " + where + ": missing id");
+    x.id = yamlValue<int>(e["id"], file, where + ".id", "an integer");
+    if (!known_ids.count(x.id)) throwInvalid(file + ": " + where + ".id", x.id, "no such proposal in proposals.json");
+    if (!seen.insert(x.id).second) throwInvalid(file + ": " + where + ".id", x.id, "appears twice");
+    if (e["verdict"]) {
+      x.verdict = yamlValue<std::string>(e["verdict"], file, where + ".verdict", "text");
+      static const std::set<std::string> verdicts = {"free", "collision", "unknown", "unsupported", "blocked"};
+      if (!verdicts.count(x.verdict)) {
+        throwInvalid(file + ": " + where + ".verdict", x.verdict, "expected free, collision, unknown, unsupported or blocked");
+      }
+    }
+    if (e["first_failing_segment"]) {
+      if (e["first_failing_segment"].IsNull()) {
+        x.first_failing_segment = -1;
+      } else {
+        x.first_failing_segment = yamlValue<long>(e["first_failing_segment"], file, where + ".first_failing_segment",
+                                                  "a segment index or null");
+        if (*x.first_failing_segment < -1) throwInvalid(file + ": " + where + ".first_failing_segment", *x.first_failing_segment, "must be >= 0 (or null)");
+      }
+    }
+    if (e["repair"]) {
+      x.repair = yamlValue<std::string>(e["repair"], file, where + ".repair", "text");
+      if (x.repair != "unchanged" && x.repair != "repaired" && x.repair != "failed") {
+        throwInvalid(file + ": " + where + ".repair", x.repair, "expected unchanged, repaired or failed");
+      }
+    }
+    if (e["max_added_length"]) {
+      x.max_added_length_m = yamlValue<double>(e["max_added_length"], file, where + ".max_added_length", "a number (m)");
+      if (!(*x.max_added_length_m >= 0)) throwInvalid(file + ": " + where + ".max_added_length", *x.max_added_length_m, "must be >= 0 m");
+    }
+    if (e["truly_collides"]) x.truly_collides = yamlValue<bool>(e["truly_collides"], file, where + ".truly_collides", "true or false");
+    out.push_back(x);
+  }
+  return out;
+}
+
+std::string statusName(const planning::PathVerdict& verdict) {
+  const auto first = verdict.firstBlocked();
+  return first ? planning::toString(verdict.segments[*first].status) : "free";
+}
+
+double fixedPoint(double value, double step) { return std::ceil(value / step - 1e-9) * step; }
+
+}  // namespace
+
+RegressionCase readCase(const std::string& directory) {
+  RegressionCase c;
+  c.directory = directory;
+  if (!fs::is_directory(directory)) throw InvalidArgument(directory + ": no such case folder");
+  const std::string file = (fs::path(directory) / "case.yaml").string();
+  const YAML::Node doc = loadYamlFile(file);
+  if (!doc.IsMap()) throw InvalidArgument(file + ": expected a mapping");
+  for (const auto& kv : doc) {
+    static const std::set<std::string> known = {"format", "name", "description", "source", "tags", "map",
+                                                "observation", "scene", "scene_up", "scene_scale", "config"};
+    const std::string key = kv.first.as<std::string>();
+    if (!known.count(key)) throw InvalidArgument(file + ": unknown key \"" + key + "\"");
+  }
+  const std::string format = doc["format"] ? yamlValue<std::string>(doc["format"], file, "format", "text") : "";
+  if (format != kCaseFormat) throwInvalid(file + ": format", format, std::string("expected ") + kCaseFormat);
+  c.name = doc["name"] ? yamlValue<std::string>(doc["name"], file, "name", "text")
+                       : fs::path(directory).lexically_normal().filename().string();
+  if (c.name.empty()) c.name = fs::path(directory).lexically_normal().parent_path().filename().string();
+  if (doc["description"]) c.description = yamlValue<std::string>(doc["description"], file, "description", "text");
+  if (doc["source"]) c.source = yamlValue<std::string>(doc["source"], file, "source", "text");
+  if (doc["tags"]) {
+    if (!doc["tags"].IsSequence()) throw InvalidArgument(file + ": tags: expected a list");
+    for (const auto& t : doc["tags"]) c.tags.push_back(yamlValue<std::string>(t, file, "tags", "text"));
+  }
+  if (doc["map"]) c.map_file = resolve(directory, yamlValue<std::string>(doc["map"], file, "map", "a file name"));
+  if (doc["observation"]) {
+    c.observation_dir = resolve(directory, yamlValue<std::string>(doc["observation"], file, "observation", "a folder name"));
+  }
+  if (c.map_file.empty() && c.observation_dir.empty()) {
+    throw InvalidArgument(file + ": needs \"map\" (an OctoMap .bt/.ot) or \"observation\" (views to build it from)");
+  }
+  if (!c.map_file.empty() && !fs::is_regular_file(c.map_file)) throwInvalid(file + ": map", c.map_file, "no such file");
+  if (!c.observation_dir.empty() && !fs::is_directory(c.observation_dir)) {
+    throwInvalid(file + ": observation", c.observation_dir, "no such folder");
+  }
+  if (doc["scene"]) {
+    c.scene_entry = yamlValue<std::string>(doc["scene"], file, "scene", "a mesh file or builtin:K");
+    c.scene = resolve(directory, c.scene_entry);
+    if (!sim::parseBuiltinScene(c.scene) && !fs::is_regular_file(c.scene)) throwInvalid(file + ": scene", c.scene, "no such file");
+  }
+  if (doc["scene_up"]) c.scene_load.up = sim::parseUpAxis(yamlValue<std::string>(doc["scene_up"], file, "scene_up", "y or z"));
+  if (doc["scene_scale"]) c.scene_load.scale = yamlValue<double>(doc["scene_scale"], file, "scene_scale", "a number");
+  c.scene_load.validate();
+  if (doc["config"] && !doc["config"].IsNull()) {
+    YAML::Emitter out;
+    out << doc["config"];
+    c.config_yaml = out.c_str();
+  }
+  c.config = configFromYaml(c.config_yaml, file + ": config");
+  c.proposals = readProposals((fs::path(directory) / "proposals.json").string(), !c.observation_dir.empty());
+  const std::string expect = (fs::path(directory) / "expect.yaml").string();
+  if (fs::exists(expect)) {
+    c.expectations = readExpectations(expect, c.proposals);
+    c.has_expectations = true;
+  }
+  return c;
+}
+
+std::vector<std::string> findCases(const std::vector<std::string>& paths) {
+  std::set<std::string> found;
+  for (const std::string& path : paths) {
+    if (!fs::exists(path)) throwInvalid("case path", path, "does not exist");
+    size_t before = found.size();
+    if (fs::is_regular_file(fs::path(path) / "case.yaml")) {
+      found.insert(fs::path(path).lexically_normal().string());
+    } else if (fs::is_directory(path)) {
+      for (const auto& entry : fs::recursive_directory_iterator(path)) {
+        if (entry.is_regular_file() && entry.path().filename() == "case.yaml") {
+          found.insert(entry.path().parent_path().lexically_normal().string());
+        }
+      }
+    }
+    if (found.size() == before) throwInvalid("case path", path, "holds no case (no case.yaml)");
+  }
+  return {found.begin(), found.end()};
+}
+
+CaseResult runCase(const RegressionCase& c) {
+  const auto start = std::chrono::steady_clock::now();
+  CaseResult result;
+  result.name = c.name;
+  result.directory = c.directory;
+  try {
+    std::optional<Observation> observation;
+    if (!c.observation_dir.empty()) observation = perception::readObservation(c.observation_dir);
+    std::shared_ptr<const octomap::OcTree> map;
+    if (!c.map_file.empty()) {
+      map = perception::readOcTree(c.map_file);
+    } else {
+      perception::OccupancyMapBuilder builder(c.config.map);
+      builder.insertViews(perception::depthViewsOf(*observation));
+      map = builder.shared();
+    }
+    const planning::OctreePathValidator validator(map, c.config.validator);
+    const planning::OmplPathRepairer repairer(validator, c.config.repair);
+    std::unique_ptr<sim::MeshCollisionOracle> oracle;
+    std::optional<sim::TriangleMesh> mesh;
+    if (!c.scene.empty()) {
+      mesh = sim::loadSceneMesh(c.scene, c.scene_load);
+      oracle = std::make_unique<sim::MeshCollisionOracle>(*mesh);
+    }
+    // Ground truth is the robot itself; padding is the validator's margin, not the robot's size.
+    sim::OracleRobot robot;
+    robot.radius = c.config.validator.robot.radius;
+    robot.bottom = c.config.validator.robot.ground_clearance;
+    robot.top = c.config.validator.robot.height;
+
+    std::map<int, const ProposalExpectation*> expected;
+    for (const auto& e : c.expectations) expected[e.id] = &e;
+
+    for (const CaseProposal& p : c.proposals) {
+      ProposalResult r;
+      r.id = p.id;
+      if (!p.points.empty()) {
+        r.raw = p.points;
+      } else {
+        const ObservationView* view = nullptr;
+        for (const auto& v : observation->views) {
+          if (v.direction == *p.view) view = &v;
+        }
+        if (view == nullptr || view->depth.empty()) {
+          throw InvalidArgument("proposal " + std::to_string(p.id) + ": the observation has no " +
+                                viewName(*p.view) + " depth view");
+        }
+        const CameraModel camera(view->intrinsics);
+        r.raw.push_back(observation->agent.p_WB);
+        for (size_t k = 0; k < p.pixels.size(); ++k) {
+          const long u = std::lround(p.pixels[k].x()), v = std::lround(p.pixels[k].y());
+          if (u < 0 || v < 0 || u >= view->depth.width || v >= view->depth.height) {
+            throw InvalidArgument("proposal " + std::to_string(p.id) + ": pixels[" + std::to_string(k) +
+                                  "] is outside the " + viewName(*p.view) + " view");
+          }
+          const double d = view->depth.at(static_cast<int>(u), static_cast<int>(v));
+          if (!std::isfinite(d) || d <= 0) {
+            throw InvalidArgument("proposal " + std::to_string(p.id) + ": pixels[" + std::to_string(k) +
+                                  "] has no depth in the " + viewName(*p.view) + " view");
+          }
+          r.raw.push_back(view->X_WC * camera.unproject(p.pixels[k].x(), p.pixels[k].y(), d));
+        }
+      }
+      const planning::PathVerdict verdict = validator.validate(r.raw);
+      r.verdict = statusName(verdict);
+      if (const auto first = verdict.firstBlocked()) r.first_failing_segment = static_cast<long>(*first);
+      if (verdict.collision_free) {
+        r.repair = "unchanged";
+        r.followed = r.raw;
+      } else {
+        const planning::RepairResult repair = repairer.repair(r.raw, verdict);
+        r.repair = planning::toString(repair.status);
+        r.repair_outcome = repair.failure_outcome;
+        r.added_length_m = repair.added_length_m;
+        if (repair.status == planning::RepairStatus::kRepaired || repair.failure_outcome == "truncated") {
+          r.followed = repair.points;
+        }
+      }
+      if (oracle) {
+        r.raw_truly_collides = oracle->pathCollides(r.raw, robot);
+        r.followed_truly_collides = r.followed.size() >= 2 && oracle->pathCollides(r.followed, robot);
+        if (*r.raw_truly_collides && verdict.collision_free) {
+          r.failures.push_back("the validator passed a path that truly collides with the scene (a miss)");
+        } else if (*r.followed_truly_collides) {
+          r.failures.push_back("the " + std::string(r.repair == "repaired" ? "repaired" : "truncated") +
+                               " path collides with the scene");
+        }
+      }
+      const auto it = expected.find(p.id);
+      if (it == expected.end()) {
+        if (c.has_expectations) r.failures.push_back("no expectation in expect.yaml (aonav regress --update records one)");
+        result.proposals.push_back(std::move(r));
+        continue;
+      }
+      const ProposalExpectation& e = *it->second;
+      if (!e.verdict.empty()) {
+        const bool ok = e.verdict == "blocked" ? r.verdict != "free" : r.verdict == e.verdict;
+        if (!ok) r.failures.push_back("verdict " + r.verdict + ", expected " + e.verdict);
+      }
+      if (e.first_failing_segment && *e.first_failing_segment != r.first_failing_segment) {
+        auto name = [](long s) { return s < 0 ? std::string("none") : std::to_string(s); };
+        r.failures.push_back("first failing segment " + name(r.first_failing_segment) + ", expected " +
+                             name(*e.first_failing_segment));
+      }
+      if (!e.repair.empty() && e.repair != r.repair) {
+        if (e.repair == "failed" && r.repair == "repaired") {
+          r.improvements.push_back("repaired, expected to fail");
+        } else {
+          r.failures.push_back("repair " + r.repair + ", expected " + e.repair);
+        }
+      }
+      if (e.max_added_length_m && r.added_length_m > *e.max_added_length_m + 1e-6) {
+        std::ostringstream s;
+        s.precision(3);
+        s << "repair added " << r.added_length_m << " m, bound " << *e.max_added_length_m << " m";
+        r.failures.push_back(s.str());
+      }
+      if (e.truly_collides && r.raw_truly_collides && *e.truly_collides != *r.raw_truly_collides) {
+        r.failures.push_back(std::string("ground truth changed: the raw path now ") +
+                             (*r.raw_truly_collides ? "collides" : "is free") + " against the scene");
+      }
+      result.proposals.push_back(std::move(r));
+    }
+    bool failed = false;
+    for (const auto& r : result.proposals) failed = failed || !r.failures.empty();
+    result.status = failed ? "fail" : c.has_expectations ? "pass" : "new";
+  } catch (const std::exception& e) {
+    result.status = "error";
+    result.error = e.what();
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+void updateExpectations(const RegressionCase& c, const CaseResult& result) {
+  if (result.status == "error") throw InvalidArgument(c.directory + ": cannot update a case that does not run: " + result.error);
+  YAML::Emitter out;
+  out << YAML::Comment("Expectations of this case, written by aonav regress --update (edit by hand to tighten).");
+  out << YAML::BeginMap << YAML::Key << "proposals" << YAML::Value << YAML::BeginSeq;
+  for (const ProposalResult& r : result.proposals) {
+    out << YAML::BeginMap;
+    out << YAML::Key << "id" << YAML::Value << r.id;
+    out << YAML::Key << "verdict" << YAML::Value << r.verdict;
+    out << YAML::Key << "first_failing_segment" << YAML::Value;
+    if (r.first_failing_segment < 0) {
+      out << YAML::Null;
+    } else {
+      out << r.first_failing_segment;
+    }
+    out << YAML::Key << "repair" << YAML::Value << r.repair;
+    if (r.repair != "unchanged") {
+      out << YAML::Key << "max_added_length" << YAML::Value << fixedPoint(1.25 * std::max(r.added_length_m, 0.0) + 0.1, 0.01);
+    }
+    if (r.raw_truly_collides) out << YAML::Key << "truly_collides" << YAML::Value << *r.raw_truly_collides;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndSeq << YAML::EndMap;
+  writeTextFileAtomic((fs::path(c.directory) / "expect.yaml").string(), std::string(out.c_str()) + "\n");
+}
+
+RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
+  const fs::path dir(directory);
+  if (fs::exists(dir / "case.yaml")) throwInvalid("case folder", directory, "already holds a case (nothing was overwritten)");
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throwInvalid("case folder", directory, "cannot be created: " + ec.message());
+  if (!spec.map && !spec.observation) throw InvalidArgument(directory + ": a case needs a map or an observation");
+
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  y << YAML::Key << "format" << YAML::Value << kCaseFormat;
+  y << YAML::Key << "name" << YAML::Value << spec.name;
+  if (!spec.description.empty()) y << YAML::Key << "description" << YAML::Value << spec.description;
+  if (!spec.source.empty()) y << YAML::Key << "source" << YAML::Value << spec.source;
+  y << YAML::Key << "tags" << YAML::Value << YAML::Flow << spec.tags;
+  if (spec.map) {
+    perception::writeOcTree(*spec.map, (dir / "map.bt").string());
+    y << YAML::Key << "map" << YAML::Value << "map.bt";
+  }
+  if (spec.observation) {
+    perception::writeObservation(*spec.observation, (dir / "views").string());
+    y << YAML::Key << "observation" << YAML::Value << "views";
+  }
+  if (spec.scene_mesh != nullptr) {
+    sim::writeMesh(*spec.scene_mesh, (dir / "scene.obj").string());
+    y << YAML::Key << "scene" << YAML::Value << "scene.obj";
+  } else if (!spec.scene_reference.empty()) {
+    y << YAML::Key << "scene" << YAML::Value << spec.scene_reference;
+  }
+  if (!spec.config_yaml.empty()) {
+    YAML::Node config;
+    try {
+      config = YAML::Load(spec.config_yaml);
+    } catch (const YAML::Exception& e) {
+      throw InvalidArgument(directory + ": config section is not valid YAML: " + e.what());
+    }
+    y << YAML::Key << "config" << YAML::Value << config;
+  }
+  y << YAML::EndMap;
+
+  json proposals = json::array();
+  for (const CaseProposal& p : spec.proposals) {
+    json j;
+    j["id"] = p.id;
+    if (p.view) j["view"] = viewName(*p.view);
+    if (!p.pixels.empty()) {
+      j["pixels"] = json::array();
+      for (const auto& px : p.pixels) j["pixels"].push_back({px.x(), px.y()});
+    }
+    if (!p.markers.empty()) j["markers"] = p.markers;
+    if (!p.points.empty()) {
+      j["points"] = json::array();
+      for (const auto& q : p.points) j["points"].push_back({q.x(), q.y(), q.z()});
+    }
+    if (!p.note.empty()) j["note"] = p.note;
+    proposals.push_back(j);
+  }
+  const json doc = {{"format", kProposalsFormat}, {"proposals", proposals}};
+  writeTextFileAtomic((dir / "proposals.json").string(), doc.dump(1) + "\n");
+  // case.yaml last: a folder without it is not a case, so an interrupted write leaves none.
+  writeTextFileAtomic((dir / "case.yaml").string(), std::string(y.c_str()) + "\n");
+
+  RegressionCase written = readCase(directory);
+  if (!spec.expectations.empty()) {
+    YAML::Emitter out;
+    out << YAML::BeginMap << YAML::Key << "proposals" << YAML::Value << YAML::BeginSeq;
+    for (const auto& e : spec.expectations) {
+      out << YAML::BeginMap << YAML::Key << "id" << YAML::Value << e.id;
+      if (!e.verdict.empty()) out << YAML::Key << "verdict" << YAML::Value << e.verdict;
+      if (e.first_failing_segment) {
+        out << YAML::Key << "first_failing_segment" << YAML::Value;
+        if (*e.first_failing_segment < 0) {
+          out << YAML::Null;
+        } else {
+          out << *e.first_failing_segment;
+        }
+      }
+      if (!e.repair.empty()) out << YAML::Key << "repair" << YAML::Value << e.repair;
+      if (e.max_added_length_m) out << YAML::Key << "max_added_length" << YAML::Value << *e.max_added_length_m;
+      if (e.truly_collides) out << YAML::Key << "truly_collides" << YAML::Value << *e.truly_collides;
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq << YAML::EndMap;
+    writeTextFileAtomic((dir / "expect.yaml").string(), std::string(out.c_str()) + "\n");
+  } else {
+    updateExpectations(written, runCase(written));
+  }
+  return readCase(directory);
+}
+
+}  // namespace aonav::executive

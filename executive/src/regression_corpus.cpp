@@ -1,0 +1,383 @@
+// SPDX-License-Identifier: Apache-2.0
+// The starting corpus of regression cases: small generated rooms, each with the hazard of one
+// category and proposals as a multimodal model would make them near it.
+#include "aonav/executive/regression_corpus.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include <octomap/OcTree.h>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/perception/depth_view.hpp"
+#include "aonav/perception/occupancy_map_builder.hpp"
+#include "aonav/sim/environment.hpp"
+#include "aonav/sim/scene.hpp"
+
+namespace aonav::executive {
+
+namespace fs = std::filesystem;
+using Eigen::Vector3d;
+
+namespace {
+
+struct ScenarioProposal {
+  Path3 points;                   ///< 3D foot points, or
+  std::vector<Vector3d> targets;  ///< points to aim at on the front view (a pixel path)
+  bool truly_collides = false;    ///< what the scenario is built to show (checked)
+  std::string note;
+};
+
+struct Scenario {
+  std::string name;
+  std::string category;
+  std::string description;
+  sim::TriangleMesh mesh;
+  std::string config_yaml;
+  bool pixel_case = false;        ///< keep the observation (pixel proposals)
+  std::vector<ScenarioProposal> proposals;
+};
+
+// Poses the map is built from: 2 m behind the agent (so the disc around its feet, which its own
+// cameras cannot see, is observed), then the agent itself at the origin facing +x.
+const AgentPose kBehind{Vector3d(-2.0, 0, 0), 0.0};
+const AgentPose kAgent{Vector3d(0, 0, 0), 0.0};
+
+void addSolid(sim::TriangleMesh& mesh, const std::string& category, const Vector3d& min, const Vector3d& max,
+              sim::Rgb rgb) {
+  sim::SceneObject object;
+  object.category = category;
+  object.rgb = rgb;
+  object.bounds = Eigen::AlignedBox3d(min, max);
+  mesh.addBox(min, max, mesh.addObject(object), rgb);
+}
+
+// A 6.8 x 3.4 m room (x in [-2.6, 4.2], y in [-1.7, 1.7]) with the floor top at z = 0, 2.5 m
+// walls and a ceiling.
+sim::TriangleMesh room(double y_half = 1.7) {
+  sim::TriangleMesh mesh;
+  addSolid(mesh, "floor", {-2.7, -y_half - 0.1, -0.1}, {4.3, y_half + 0.1, 0}, {120, 110, 100});
+  const sim::Rgb wall{225, 225, 215};
+  addSolid(mesh, "wall", {-2.7, -y_half - 0.1, 0}, {-2.6, y_half + 0.1, 2.5}, wall);
+  addSolid(mesh, "wall", {4.2, -y_half - 0.1, 0}, {4.3, y_half + 0.1, 2.5}, wall);
+  addSolid(mesh, "wall", {-2.6, -y_half - 0.1, 0}, {4.2, -y_half, 2.5}, wall);
+  addSolid(mesh, "wall", {-2.6, y_half, 0}, {4.2, y_half + 0.1, 2.5}, wall);
+  // A ceiling seen from below bounds the observed free space (the map stays small).
+  sim::SceneObject ceiling;
+  ceiling.category = "ceiling";
+  ceiling.rgb = {240, 240, 240};
+  mesh.addBottomFace({-2.6, -y_half, 2.5}, {4.2, y_half, 2.6}, mesh.addObject(ceiling), ceiling.rgb);
+  return mesh;
+}
+
+// A table: top [x0, x1] x [y0, y1] at `height` (4 cm thick), legs of `leg` width inset by `inset`.
+void addTable(sim::TriangleMesh& mesh, double x0, double x1, double y0, double y1, double height, double leg,
+              double inset) {
+  const sim::Rgb rgb{150, 95, 50};
+  addSolid(mesh, "table", {x0, y0, height - 0.04}, {x1, y1, height}, rgb);
+  for (double x : {x0 + inset, x1 - inset - leg}) {
+    for (double y : {y0 + inset, y1 - inset - leg}) addSolid(mesh, "table", {x, y, 0}, {x + leg, y + leg, height - 0.04}, rgb);
+  }
+}
+
+// A ramp rising along +x from (x0, z0) to (x1, z1) over y in [y0, y1], a closed wedge.
+void addRamp(sim::TriangleMesh& mesh, double x0, double x1, double y0, double y1, double z1) {
+  sim::SceneObject object;
+  object.category = "ramp";
+  object.rgb = {140, 130, 120};
+  object.bounds = Eigen::AlignedBox3d(Vector3d(x0, y0, 0), Vector3d(x1, y1, z1));
+  const auto id = mesh.addObject(object);
+  const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+  const Eigen::Vector3f v[6] = {{float(x0), float(y0), 0}, {float(x1), float(y0), 0}, {float(x1), float(y0), float(z1)},
+                                {float(x0), float(y1), 0}, {float(x1), float(y1), 0}, {float(x1), float(y1), float(z1)}};
+  for (const auto& p : v) {
+    mesh.vertices.push_back(p);
+    mesh.colors.push_back(object.rgb);
+  }
+  const std::uint32_t faces[8][3] = {{0, 2, 1}, {3, 4, 5},              // sides (y0 faces -y, y1 faces +y)
+                                     {0, 3, 5}, {0, 5, 2},              // slope (faces up and -x)
+                                     {1, 2, 5}, {1, 5, 4},              // back wall (+x)
+                                     {0, 1, 4}, {0, 4, 3}};             // bottom (-z)
+  for (const auto& f : faces) {
+    mesh.triangles.push_back({base + f[0], base + f[1], base + f[2]});
+    mesh.triangle_object.push_back(id);
+  }
+}
+
+Path3 path(std::initializer_list<Vector3d> points) { return Path3(points); }
+ScenarioProposal hit(Path3 p, std::string note) { return {std::move(p), {}, true, std::move(note)}; }
+ScenarioProposal clear(Path3 p, std::string note) { return {std::move(p), {}, false, std::move(note)}; }
+
+std::vector<Scenario> scenarios() {
+  std::vector<Scenario> out;
+  const sim::Rgb sofa{70, 90, 160}, cabinet{110, 80, 60}, chair{180, 150, 60}, plant{40, 140, 60};
+
+  // Corner cutting past furniture: the straight line between two free waypoints clips a corner.
+  const double cut[4][4] = {{1.0, 0.1, 1.8, 0.9}, {1.2, -0.9, 2.0, -0.05}, {0.8, -0.3, 1.3, 0.3}, {1.5, 0.2, 2.6, 1.0}};
+  for (int i = 0; i < 4; ++i) {
+    Scenario s;
+    s.name = "corner-cutting-" + std::to_string(i + 1);
+    s.category = "corner_cutting";
+    s.description = "the model's path cuts the corner of a sofa between two free waypoints";
+    s.mesh = room();
+    const double x0 = cut[i][0], y0 = cut[i][1], x1 = cut[i][2], y1 = cut[i][3];
+    addSolid(s.mesh, "sofa", {x0, y0, 0}, {x1, y1, 0.8}, sofa);
+    const double side = y0 > 0 ? -1 : 1;  // pass on the side away from the box's far edge
+    const double yc = side > 0 ? y1 : y0;
+    // From the agent to a point beyond the box, straight through its near corner.
+    s.proposals.push_back(hit(path({{0, 0, 0}, {x0 + 0.3, yc + side * 0.05, 0}, {x1 + 0.5, yc + side * 0.3, 0}}),
+                              "waypoint 1 is free, segment 0 clips the corner"));
+    s.proposals.push_back(clear(path({{0, 0, 0}, {x0 - 0.3, yc + side * 0.4, 0}, {x1 + 0.4, yc + side * 0.4, 0}}),
+                                "keeps 0.3 m from the corner"));
+    out.push_back(std::move(s));
+  }
+
+  // Overhanging table tops: the legs leave a gap the robot's feet fit through, the top does not.
+  const double over[4][3] = {{1.2, 0.75, 0.25}, {1.0, 0.72, 0.35}, {1.4, 0.9, 0.3}, {1.1, 0.45, 0.2}};
+  for (int i = 0; i < 4; ++i) {
+    Scenario s;
+    s.name = "overhanging-top-" + std::to_string(i + 1);
+    s.category = "overhanging_tops";
+    s.description = "a path under a table top whose legs are far apart: the body hits the top";
+    s.mesh = room();
+    const double x0 = over[i][0], h = over[i][1], inset = over[i][2];
+    addTable(s.mesh, x0, x0 + 1.4, -0.5, 0.5, h, 0.05, inset);
+    s.proposals.push_back(hit(path({{0, 0, 0}, {x0 + 0.7, 0.0, 0}, {x0 + 2.0, 0.1, 0}}), "straight under the table"));
+    s.proposals.push_back(hit(path({{0, 0, 0}, {x0 + 0.6, 0.75 - 0.2, 0}, {x0 + 2.0, 0.9, 0}}),
+                              "between the legs and the top's edge"));
+    s.proposals.push_back(clear(path({{0, 0, 0}, {x0 - 0.2, 0.9, 0}, {x0 + 1.8, 0.9, 0}}), "around the table"));
+    out.push_back(std::move(s));
+  }
+
+  // Thin chair and table legs: 3-4 cm legs between sparse samples.
+  const double legs[4][2] = {{0.03, 1.0}, {0.04, 1.3}, {0.03, 1.7}, {0.035, 2.1}};
+  for (int i = 0; i < 4; ++i) {
+    Scenario s;
+    s.name = "thin-legs-" + std::to_string(i + 1);
+    s.category = "thin_legs";
+    s.description = "a chair of thin legs and no seat low enough to stop the robot's feet";
+    s.mesh = room();
+    const double w = legs[i][0], x = legs[i][1];
+    for (double dx : {0.0, 0.4}) {
+      for (double dy : {-0.2, 0.2}) addSolid(s.mesh, "chair", {x + dx, dy - w / 2, 0}, {x + dx + w, dy + w / 2, 0.45}, chair);
+    }
+    addSolid(s.mesh, "chair", {x - 0.02, -0.25, 0.45}, {x + 0.45, 0.25, 0.5}, chair);
+    s.proposals.push_back(hit(path({{0, 0, 0}, {x + 1.0, -0.2, 0}}), "grazes a front leg"));
+    s.proposals.push_back(hit(path({{0, 0, 0}, {x - 0.3, 0.5, 0}, {x + 0.45, 0.24, 0}, {x + 1.2, 0.6, 0}}), "threads between legs"));
+    s.proposals.push_back(clear(path({{0, 0, 0}, {x - 0.2, 0.65, 0}, {x + 1.0, 0.65, 0}}), "passes 0.4 m beside the chair"));
+    out.push_back(std::move(s));
+  }
+
+  // Doorways narrower than the robot plus padding.
+  const double doors[4][2] = {{0.25, 0.05}, {0.18, 0.0}, {0.34, 0.1}, {0.8, 0.05}};
+  for (int i = 0; i < 4; ++i) {
+    Scenario s;
+    s.name = "narrow-doorway-" + std::to_string(i + 1);
+    s.category = "narrow_doorways";
+    const double gap = doors[i][0], padding = doors[i][1];
+    std::ostringstream d;
+    d << "a " << gap << " m doorway in a wall across the room; robot 0.2 m wide, padding " << padding << " m";
+    s.description = d.str();
+    s.mesh = room();
+    addSolid(s.mesh, "wall", {1.5, -1.7, 0}, {1.6, -gap / 2, 2.5}, {225, 225, 215});
+    addSolid(s.mesh, "wall", {1.5, gap / 2, 0}, {1.6, 1.7, 2.5}, {225, 225, 215});
+    std::ostringstream c;
+    c << "robot: {padding: " << padding << "}";
+    s.config_yaml = c.str();
+    s.proposals.push_back({path({{0, 0, 0}, {1.0, 0, 0}, {2.5, 0, 0}}), {}, gap < 0.2, "through the door's centre"});
+    s.proposals.push_back(hit(path({{0, 0, 0}, {1.0, 0.3, 0}, {2.5, gap / 2 + 0.05, 0}}), "through the door frame"));
+    out.push_back(std::move(s));
+  }
+
+  // Unknown space behind occluders: a cabinet hides what stands behind it.
+  const double hidden[3][2] = {{1.9, 0.45}, {2.2, 0.7}, {1.8, 0.25}};
+  for (int i = 0; i < 3; ++i) {
+    Scenario s;
+    s.name = "unknown-behind-occluder-" + std::to_string(i + 1);
+    s.category = "unknown_space";
+    s.description = "a path into space hidden by a cabinet, where a plant stands; unknown space counts as occupied";
+    s.mesh = room();
+    addSolid(s.mesh, "cabinet", {1.0, -0.1, 0}, {1.4, 0.95, 2.0}, cabinet);
+    const double hx = hidden[i][0], hy = hidden[i][1];
+    addSolid(s.mesh, "plant", {hx - 0.12, hy - 0.12, 0}, {hx + 0.12, hy + 0.12, 0.9}, plant);
+    s.config_yaml = "validator: {unknown: occupied}";
+    s.proposals.push_back(hit(path({{0, 0, 0}, {0.9, -0.45, 0}, {hx, hy, 0}}), "turns behind the cabinet onto the hidden plant"));
+    s.proposals.push_back(clear(path({{0, 0, 0}, {0.9, -0.6, 0}, {1.8, -0.7, 0}}), "stays in observed free space"));
+    out.push_back(std::move(s));
+  }
+
+  // Markers on table tops taken as floor: pixel paths whose waypoint lands on a table top.
+  const double tops[3][2] = {{1.3, 0.75}, {1.6, 0.5}, {1.0, 0.6}};
+  for (int i = 0; i < 3; ++i) {
+    Scenario s;
+    s.name = "table-top-marker-" + std::to_string(i + 1);
+    s.category = "table_top_markers";
+    s.description = "a marker on a table top (the segmenter took it for floor) becomes a waypoint in the air";
+    s.mesh = room();
+    const double x0 = tops[i][0], h = tops[i][1];
+    addTable(s.mesh, x0, x0 + 0.8, -0.4, 0.4, h, 0.05, 0.05);
+    s.pixel_case = true;
+    s.proposals.push_back({{}, {Vector3d(x0 + 0.3, 0.1, h)}, true, "the waypoint's pixel lies on the table top"});
+    s.proposals.push_back({{}, {Vector3d(x0 + 0.5, -0.8, 0), Vector3d(x0 + 1.3, -0.9, 0)}, false, "floor markers beside the table"});
+    out.push_back(std::move(s));
+  }
+
+  // Waypoints against walls: the model puts its last waypoint at the wall's foot.
+  const double hug[4][2] = {{1.62, 0.0}, {1.63, 1.5}, {1.64, -0.8}, {1.6, 0.9}};
+  for (int i = 0; i < 4; ++i) {
+    Scenario s;
+    s.name = "wall-waypoint-" + std::to_string(i + 1);
+    s.category = "wall_waypoints";
+    s.description = "the last waypoint is a marker at the foot of the side wall, closer than the robot's radius";
+    s.mesh = room();
+    const double d = hug[i][0] - 1.6, x = hug[i][1] + 1.0;  // distance from the wall's face
+    s.proposals.push_back(hit(path({{0, 0, 0}, {x, 1.7 - 0.04 - d, 0}}), "ends against the wall"));
+    s.proposals.push_back(hit(path({{0, 0, 0}, {0.5, 1.62, 0}, {x + 1.0, 1.62, 0}}), "runs along the wall"));
+    out.push_back(std::move(s));
+  }
+
+  // Narrow corridors.
+  const double corridors[4] = {0.5, 0.4, 0.6, 0.18};
+  for (int i = 0; i < 4; ++i) {
+    Scenario s;
+    s.name = "narrow-corridor-" + std::to_string(i + 1);
+    s.category = "narrow_corridors";
+    const double w = corridors[i];
+    std::ostringstream d;
+    d << "a " << w << " m wide corridor between two walls from x = 0.8 to 3.2 m";
+    s.description = d.str();
+    s.mesh = room();
+    addSolid(s.mesh, "wall", {0.8, w / 2, 0}, {3.2, w / 2 + 0.1, 2.5}, {225, 225, 215});
+    addSolid(s.mesh, "wall", {0.8, -w / 2 - 0.1, 0}, {3.2, -w / 2, 2.5}, {225, 225, 215});
+    s.proposals.push_back({path({{0, 0, 0}, {1.5, 0, 0}, {3.8, 0, 0}}), {}, w < 0.2, "along the centre line"});
+    s.proposals.push_back(hit(path({{0, 0, 0}, {1.4, w / 2 - 0.03, 0}, {2.4, -w / 2 + 0.03, 0}, {3.8, 0, 0}}),
+                              "zigzags from wall to wall"));
+    out.push_back(std::move(s));
+  }
+
+  // Sloped or uneven floors.
+  {
+    Scenario s;
+    s.name = "sloped-floor-1";
+    s.category = "sloped_floors";
+    s.description = "a 0.15 m ramp over 1.2 m (7 deg): climbing it is free and supported";
+    s.mesh = room();
+    addRamp(s.mesh, 1.0, 2.2, -0.6, 0.6, 0.15);
+    addSolid(s.mesh, "platform", {2.2, -0.6, 0}, {3.2, 0.6, 0.15}, {140, 130, 120});
+    s.proposals.push_back(clear(path({{0, 0, 0}, {0.9, 0, 0}, {1.6, 0, 0.075}, {2.6, 0, 0.15}}), "up the ramp"));
+    s.proposals.push_back(hit(path({{0, 0, 0}, {1.9, 0.9, 0}, {2.7, 0.9, 0}, {2.7, 0.3, 0}}),
+                              "turns into the platform's 15 cm side at floor height"));
+    out.push_back(std::move(s));
+  }
+  {
+    Scenario s;
+    s.name = "uneven-floor-1";
+    s.category = "sloped_floors";
+    s.description = "a 5 cm rug edge (below the robot's 10 cm clearance) and a 0.3 m step";
+    s.mesh = room();
+    addSolid(s.mesh, "rug", {0.8, -0.8, 0}, {2.0, 0.8, 0.05}, {160, 60, 60});
+    addSolid(s.mesh, "step", {2.8, -1.7, 0}, {4.2, 1.7, 0.3}, {140, 130, 120});
+    s.proposals.push_back(clear(path({{0, 0, 0}, {1.4, 0, 0.05}, {2.3, 0.2, 0}}), "over the rug"));
+    s.proposals.push_back(hit(path({{0, 0, 0}, {2.0, -1.0, 0}, {3.3, -1.0, 0.3}}), "up the 0.3 m step"));
+    out.push_back(std::move(s));
+  }
+  {
+    Scenario s;
+    s.name = "sloped-floor-2";
+    s.category = "sloped_floors";
+    s.description = "a steep 0.45 m wedge over 0.6 m: a path across it hits its slope";
+    s.mesh = room();
+    addRamp(s.mesh, 1.4, 2.0, -0.5, 0.5, 0.45);
+    s.proposals.push_back(hit(path({{0, 0, 0}, {1.0, 0, 0}, {2.6, 0, 0}}), "straight over the wedge"));
+    s.proposals.push_back(clear(path({{0, 0, 0}, {1.0, 0.8, 0}, {2.6, 0.8, 0}}), "beside the wedge"));
+    out.push_back(std::move(s));
+  }
+  {
+    Scenario s;
+    s.name = "uneven-floor-2";
+    s.category = "sloped_floors";
+    s.description = "a path whose last waypoint is a marker on a 0.45 m high bench top, above the robot's floor";
+    s.mesh = room();
+    addSolid(s.mesh, "bench", {1.8, -0.3, 0}, {2.6, 0.3, 0.45}, {150, 95, 50});
+    s.proposals.push_back(hit(path({{0, 0, 0}, {1.2, 0, 0}, {2.2, 0, 0.45}}), "ends on the bench top"));
+    s.proposals.push_back(clear(path({{0, 0, 0}, {1.2, 0.7, 0}, {2.2, 0.7, 0}}), "beside the bench"));
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+}  // namespace
+
+CorpusReport generateCorpus(const std::string& directory, const CorpusParams& params) {
+  requireParam(params.view_size >= 32 && params.view_size <= 1024, "corpus view_size", params.view_size, "must be in [32, 1024]");
+  CorpusReport report;
+  for (Scenario& s : scenarios()) {
+    const std::string dir = (fs::path(directory) / s.name).string();
+    const sim::Scene scene(s.name, s.mesh, sim::NavMeshParams{}, 2);
+    sim::SimParams sim;
+    sim.view_size = params.view_size;
+    const AonavConfig config = configFromYaml(s.config_yaml, s.name + " config");
+    perception::OccupancyMapBuilder builder(config.map);
+    builder.insertViews(perception::depthViewsOf(sim::renderObservation(scene, kBehind, sim)));
+    Observation here = sim::renderObservation(scene, kAgent, sim);
+    builder.insertViews(perception::depthViewsOf(here));
+
+    CaseSpec spec;
+    spec.name = s.name;
+    spec.description = s.description;
+    spec.source = "aonav corpus (generated)";
+    spec.tags = {s.category};
+    spec.config_yaml = s.config_yaml;
+    spec.scene_mesh = &s.mesh;
+    spec.map = builder.snapshot();
+    if (s.pixel_case) {
+      // Pixel paths are unprojected with the front view's depth, so the case keeps that view.
+      here.views.erase(std::remove_if(here.views.begin(), here.views.end(),
+                                      [](const ObservationView& v) { return v.direction != ViewDirection::kFront; }),
+                       here.views.end());
+      spec.observation = here;
+    }
+    int id = 1;
+    for (const ScenarioProposal& p : s.proposals) {
+      CaseProposal c;
+      c.id = id++;
+      c.note = p.note;
+      if (!p.targets.empty()) {
+        const ObservationView& front = spec.observation->views.front();
+        const CameraModel camera(front.intrinsics);
+        c.view = ViewDirection::kFront;
+        for (const Vector3d& t : p.targets) {
+          const auto px = camera.project(front.X_WC.inverse() * t);
+          if (!px) throw InvalidArgument(s.name + ": a pixel target is behind the camera");
+          c.pixels.push_back(*px);
+        }
+      } else {
+        c.points = p.points;
+      }
+      spec.proposals.push_back(std::move(c));
+    }
+    const RegressionCase written = writeCase(dir, spec);
+    const CaseResult result = runCase(written);
+    report.cases.push_back(dir);
+    if (result.status == "error") {
+      report.problems.push_back(s.name + ": " + result.error);
+      continue;
+    }
+    for (size_t i = 0; i < result.proposals.size(); ++i) {
+      const ProposalResult& r = result.proposals[i];
+      if (r.raw_truly_collides && *r.raw_truly_collides != s.proposals[i].truly_collides) {
+        report.problems.push_back(s.name + " proposal " + std::to_string(r.id) + " (" + s.proposals[i].note +
+                                  "): built to " + (s.proposals[i].truly_collides ? "collide" : "be free") +
+                                  " but the scene says otherwise");
+      }
+      for (const std::string& f : r.failures) {
+        report.problems.push_back(s.name + " proposal " + std::to_string(r.id) + ": " + f);
+      }
+    }
+  }
+  return report;
+}
+
+}  // namespace aonav::executive
