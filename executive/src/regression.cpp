@@ -436,6 +436,7 @@ CaseResult runCase(const RegressionCase& c) {
 void updateExpectations(const RegressionCase& c, const CaseResult& result) {
   if (result.status == "error") throw InvalidArgument(c.directory + ": cannot update a case that does not run: " + result.error);
   YAML::Emitter out;
+  out.SetDoublePrecision(6);
   out << YAML::Comment("Expectations of this case, written by aonav regress --update (edit by hand to tighten).");
   out << YAML::BeginMap << YAML::Key << "proposals" << YAML::Value << YAML::BeginSeq;
   for (const ProposalResult& r : result.proposals) {
@@ -499,31 +500,35 @@ RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
   }
   y << YAML::EndMap;
 
-  json proposals = json::array();
-  for (const CaseProposal& p : spec.proposals) {
+  // One proposal per line, coordinates rounded to a micrometre (pixels to 1/1000): readable diffs.
+  auto round = [](double v, double scale) { return std::round(v * scale) / scale; };
+  std::string proposals = std::string("{\"format\": \"") + kProposalsFormat + "\", \"proposals\": [\n";
+  for (size_t i = 0; i < spec.proposals.size(); ++i) {
+    const CaseProposal& p = spec.proposals[i];
     json j;
     j["id"] = p.id;
     if (p.view) j["view"] = viewName(*p.view);
     if (!p.pixels.empty()) {
       j["pixels"] = json::array();
-      for (const auto& px : p.pixels) j["pixels"].push_back({px.x(), px.y()});
+      for (const auto& px : p.pixels) j["pixels"].push_back({round(px.x(), 1e3), round(px.y(), 1e3)});
     }
     if (!p.markers.empty()) j["markers"] = p.markers;
     if (!p.points.empty()) {
       j["points"] = json::array();
-      for (const auto& q : p.points) j["points"].push_back({q.x(), q.y(), q.z()});
+      for (const auto& q : p.points) j["points"].push_back({round(q.x(), 1e6), round(q.y(), 1e6), round(q.z(), 1e6)});
     }
     if (!p.note.empty()) j["note"] = p.note;
-    proposals.push_back(j);
+    proposals += "  " + j.dump() + (i + 1 < spec.proposals.size() ? ",\n" : "\n");
   }
-  const json doc = {{"format", kProposalsFormat}, {"proposals", proposals}};
-  writeTextFileAtomic((dir / "proposals.json").string(), doc.dump(1) + "\n");
+  proposals += "]}\n";
+  writeTextFileAtomic((dir / "proposals.json").string(), proposals);
   // case.yaml last: a folder without it is not a case, so an interrupted write leaves none.
   writeTextFileAtomic((dir / "case.yaml").string(), std::string(y.c_str()) + "\n");
 
   RegressionCase written = readCase(directory);
   if (!spec.expectations.empty()) {
     YAML::Emitter out;
+    out.SetDoublePrecision(6);
     out << YAML::BeginMap << YAML::Key << "proposals" << YAML::Value << YAML::BeginSeq;
     for (const auto& e : spec.expectations) {
       out << YAML::BeginMap << YAML::Key << "id" << YAML::Value << e.id;

@@ -1,0 +1,7 @@
+format: aonav-case-1
+name: corner-cutting-4
+description: the model's path cuts the corner of a sofa between two free waypoints
+source: aonav corpus (generated)
+tags: [corner_cutting]
+map: map.bt
+scene: scene.obj

@@ -1,0 +1,7 @@
+format: aonav-case-1
+name: narrow-corridor-1
+description: a 0.5 m wide corridor between two walls from x = 0.8 to 3.2 m
+source: aonav corpus (generated)
+tags: [narrow_corridors]
+map: map.bt
+scene: scene.obj

@@ -1,0 +1,14 @@
+# Expectations of this case, written by aonav regress --update (edit by hand to tighten).
+proposals:
+  - id: 1
+    verdict: collision
+    first_failing_segment: 1
+    repair: failed
+    max_added_length: 0.1
+    truly_collides: true
+  - id: 2
+    verdict: collision
+    first_failing_segment: 1
+    repair: failed
+    max_added_length: 0.1
+    truly_collides: true

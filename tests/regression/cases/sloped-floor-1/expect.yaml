@@ -1,0 +1,13 @@
+# Expectations of this case, written by aonav regress --update (edit by hand to tighten).
+proposals:
+  - id: 1
+    verdict: free
+    first_failing_segment: ~
+    repair: unchanged
+    truly_collides: false
+  - id: 2
+    verdict: collision
+    first_failing_segment: 2
+    repair: repaired
+    max_added_length: 0.1
+    truly_collides: true

@@ -1,0 +1,19 @@
+# Expectations of this case, written by aonav regress --update (edit by hand to tighten).
+proposals:
+  - id: 1
+    verdict: collision
+    first_failing_segment: 0
+    repair: failed
+    max_added_length: 0.1
+    truly_collides: true
+  - id: 2
+    verdict: collision
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 0.1
+    truly_collides: true
+  - id: 3
+    verdict: free
+    first_failing_segment: ~
+    repair: unchanged
+    truly_collides: false

@@ -1,0 +1,9 @@
+format: aonav-case-1
+name: unknown-behind-occluder-2
+description: a path into space hidden by a cabinet, where a plant stands; unknown space counts as occupied
+source: aonav corpus (generated)
+tags: [unknown_space]
+map: map.bt
+scene: scene.obj
+config:
+  validator: {unknown: occupied}
