@@ -192,6 +192,9 @@ int main(int argc, char** argv) {
   run->add_option("--safety", run_options.safety, "off | check | repair (overrides safety.mode)");
   run->add_option("--out", run_options.out, "output folder")->capture_default_str();
   run->add_option("--shard", run_options.shard, "i/N: run every N-th episode starting at i");
+  run->add_option("--capture-failures", run_options.capture_failures,
+                  "write a regression case into DIR for every decision where a raw proposal truly collided, the "
+                  "validator missed or a repair failed, and every executed move that collided (aonav regress DIR)");
 
   aonav::apps::CompareOptions compare_options;
   auto* compare = app.add_subcommand(

@@ -88,7 +88,7 @@ json statsJson(const executive::EpisodeStats& s) {
                          {"false_negatives", s.false_negatives}, {"true_negatives", s.true_negatives}}},
           {"truly_colliding_proposals", s.truly_colliding_proposals},
           {"repaired_truly_colliding", s.repaired_truly_colliding}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
-          {"recoveries", s.recoveries}, {"give_ups", s.give_ups}, {"fallback_proposals", s.fallback_proposals},
+          {"recoveries", s.recoveries}, {"give_ups", s.give_ups}, {"captured_cases", s.captured_cases}, {"footprint_clears", s.footprint_clears}, {"fallback_proposals", s.fallback_proposals},
           {"llm", {{"calls", s.llm.calls}, {"input_tokens", s.llm.input_tokens}, {"output_tokens", s.llm.output_tokens},
                    {"latency_s", s.llm.latency_s}, {"cost", s.llm.cost}}},
           {"step_overhead_ms_per_decision", s.decisions ? 1e3 * s.step_overhead_s / s.decisions : 0.0}};
@@ -157,7 +157,8 @@ json aggregate(const std::vector<json>& rows) {
 }  // namespace
 
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
-                                              const std::string& out, size_t shard, size_t shards) {
+                                              const std::string& out, size_t shard, size_t shards,
+                                              const std::string& capture_dir) {
   fs::create_directories(out);
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(out) / config.cassette_path).string();
@@ -179,10 +180,12 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   const auto t0 = std::chrono::steady_clock::now();
   const std::string log = (fs::path(out) / "bt_transitions.log").string();
   std::vector<executive::EpisodeOutcome> outcomes;
+  int captured = 0;
   for (size_t k = 0; k < todo.size(); ++k) {
     const sim::Episode& e = *todo[k];
     const auto scene = sceneFor(e.scene_id, config, scenes);
-    executive::EpisodeOutcome result = executive::runEpisode(e, scene, config, environmentVariable, log);
+    executive::EpisodeOutcome result = executive::runEpisode(e, scene, config, environmentVariable, log, capture_dir);
+    captured += result.stats.captured_cases;
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
                       {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
                       {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)}};
@@ -204,6 +207,10 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     outcomes.push_back(std::move(result));
   }
   if (tty && !todo.empty()) std::cout << "\n";
+  if (!capture_dir.empty()) {
+    std::cout << "captured " << captured << " regression case(s) under " << capture_dir << " (run them: aonav regress "
+              << capture_dir << ")\n";
+  }
   return outcomes;
 }
 
@@ -249,7 +256,7 @@ int runRun(const RunOptions& o) {
     if (slash == std::string::npos || shards == 0 || shard >= shards) throwInvalid("--shard", o.shard, "expected i/N with 0 <= i < N");
   }
   const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
-  runArm(config, set, o.out, shard, shards);
+  runArm(config, set, o.out, shard, shards, o.capture_failures);
   const std::vector<json> rows = readResults(o.out);
   std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()}, {"summary", aggregate(rows)}}.dump(2)
             << "\n";

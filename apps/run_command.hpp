@@ -17,6 +17,7 @@ struct RunOptions {
   std::string safety;        ///< overrides safety.mode when set
   std::string out = "aonav-run";
   std::string shard;         ///< "i/N"
+  std::string capture_failures;  ///< write failing steps as regression cases here ("" = off)
 };
 
 struct MergeOptions {
@@ -29,7 +30,8 @@ int runRun(const RunOptions& options);
 /// Runs (or resumes) every episode of `set` not yet in `out`/results.jsonl under the config's
 /// safety mode; returns the outcomes of the episodes run now.
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
-                                              const std::string& out, size_t shard, size_t shards);
+                                              const std::string& out, size_t shard, size_t shards,
+                                              const std::string& capture_dir = "");
 /// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved).
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
 /// Rows of `dir`/results.jsonl.

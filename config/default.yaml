@@ -109,6 +109,8 @@ executive:
   guard_forward: true        # check every FORWARD against the latest map (not in the off arm)
   guard_padding: 0.0         # extra radius of that check (m); the simulator's navmesh is eroded on
                              # 5 cm cells and stops moves that the exact check would allow
+  clear_footprint: true      # after each map update, voxels overlapping the robot's own cylinder are free
+                             # (it stands there); else a wall a voxel away can block every path
   fallback_provider: heuristic   # low level and PathAgent used when the primary LLM keeps failing
 run:
   episodes: 6                # built-in episodes when --episodes is not given

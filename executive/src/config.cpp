@@ -335,6 +335,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("executive.guard_forward", c.guard_forward);
   r.read("executive.guard_padding", c.guard_padding);
   requireParam(c.guard_padding >= 0 && c.guard_padding <= 0.5, "executive.guard_padding", c.guard_padding, "must be in [0, 0.5] m");
+  r.read("executive.clear_footprint", c.clear_footprint);
   r.read("executive.fallback_provider", c.fallback_provider);
   if (c.fallback_provider != "heuristic" && c.fallback_provider != "none") {
     throwInvalid("executive.fallback_provider", c.fallback_provider, "expected heuristic or none");

@@ -4,14 +4,66 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <set>
 
 #include <octomap/OcTree.h>
 
+#include <filesystem>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
 #include "aonav/executive/bt_nodes.hpp"
+#include "aonav/executive/regression.hpp"
 
 namespace aonav::executive {
 
 using bt::NodeStatus;
+
+namespace {
+
+// The sections of the run's configuration a case needs to be judged the same way.
+std::string caseConfigYaml(const AonavConfig& config) {
+  const YAML::Node all = YAML::Load(config.effective_yaml);
+  YAML::Node out;
+  for (const char* section : {"map", "robot", "validator", "repair"}) out[section] = all[section];
+  YAML::Emitter e;
+  e << out;
+  return e.c_str();
+}
+
+std::string safeName(const std::string& text) {
+  std::string out;
+  for (char ch : text) out += std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' ? ch : '_';
+  return out;
+}
+
+// Writes one captured case; a case already there (a resumed episode) is kept as it is.
+void captureCase(NavigationContext& ctx, const std::string& suffix, const std::string& description,
+                 std::vector<std::string> tags, std::vector<CaseProposal> proposals) {
+  namespace fs = std::filesystem;
+  CaseSpec spec;
+  spec.name = safeName(ctx.scene != nullptr ? ctx.scene->id() : "scene") + "-ep" + safeName(ctx.episode_id) + "-" +
+              toString(ctx.config.safety) + "-" + suffix;
+  spec.description = description;
+  spec.source = "captured by aonav run --capture-failures (episode " + ctx.episode_id + ", arm " +
+                toString(ctx.config.safety) + ")";
+  spec.tags = std::move(tags);
+  spec.config_yaml = caseConfigYaml(ctx.config);
+  spec.map = ctx.map.snapshot();
+  if (ctx.scene != nullptr) {
+    const std::string id = ctx.scene->id();
+    spec.scene_reference = sim::parseBuiltinScene(id) ? id : fs::absolute(id).string();
+    spec.scene_load = ctx.config.scene_load;
+  }
+  spec.proposals = std::move(proposals);
+  const std::string dir = (fs::path(ctx.capture_dir) / spec.name).string();
+  if (fs::exists(fs::path(dir) / "case.yaml")) return;
+  writeCase(dir, spec);
+  ++ctx.stats.captured_cases;
+}
+
+}  // namespace
 
 NavigationContext::NavigationContext(sim::Environment& environment, const sim::Scene* s, const AonavConfig& c,
                                      Components& p, Components* f)
@@ -28,7 +80,27 @@ sim::StepResult NavigationContext::act(Action action) {
     robot.radius = config.validator.robot.radius;
     robot.bottom = config.validator.robot.ground_clearance;
     robot.top = config.validator.robot.height;
-    if (scene->oracle().sweepCollides(before.p_WB, intended, robot)) ++stats.contact_collisions;
+    if (scene->oracle().sweepCollides(before.p_WB, intended, robot)) {
+      ++stats.contact_collisions;
+      if (!capture_dir.empty()) {
+        CaseProposal moved;
+        moved.id = 1;
+        moved.note = "the FORWARD from the first point to the second truly collided";
+        moved.points = {before.p_WB, intended};
+        std::vector<CaseProposal> proposals{moved};
+        if (const ProposalCandidate* chosen = proposal ? proposal->chosen() : nullptr) {
+          CaseProposal path;
+          path.id = 2;
+          path.note = "the path being followed (candidate " + std::to_string(chosen->id) + ")";
+          path.points = chosen->path;
+          if (path.points.size() >= 2) proposals.push_back(path);
+        }
+        std::ostringstream d;
+        d << "an executed FORWARD collided at decision " << stats.decisions << ", action " << actions;
+        captureCase(*this, "d" + std::to_string(stats.decisions) + "-a" + std::to_string(actions), d.str(),
+                    {"executed_collision"}, proposals);
+      }
+    }
   }
   observation = r.observation;
   ++actions;
@@ -42,6 +114,11 @@ void NavigationContext::updateMap() {
   if (observation.step == mapped_step) return;  // this observation is already in the map
   mapped_step = observation.step;
   map.insertViews(perception::depthViewsOf(observation));
+  if (config.clear_footprint) {
+    const planning::RobotShape& robot = config.validator.robot;
+    stats.footprint_clears += static_cast<int>(
+        map.clearCylinder(observation.agent.p_WB, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop()));
+  }
 }
 
 namespace {
@@ -132,6 +209,35 @@ class Propose : public bt::SyncActionNode {
       ctx.stats.truly_colliding_proposals += j.raw_truly_collides;
       ctx.stats.repaired_truly_colliding += j.repaired_truly_collides;
       ctx.judgements.push_back(j);
+    }
+    if (!ctx.capture_dir.empty()) {
+      std::set<std::string> reasons;
+      for (size_t k = ctx.judgements.size() - proposal.candidates.size(); k < ctx.judgements.size(); ++k) {
+        const CandidateJudgement& j = ctx.judgements[k];
+        if (j.raw_truly_collides) reasons.insert("raw_collision");
+        if (j.raw_truly_collides && !j.flagged) reasons.insert("validator_miss");
+        if (j.repaired_truly_collides) reasons.insert("repaired_collision");
+      }
+      for (const ProposalCandidate& c : proposal.candidates) {
+        if (c.repair.status == planning::RepairStatus::kFailed) reasons.insert("repair_failed");
+      }
+      if (!reasons.empty() && ctx.scene != nullptr) {
+        std::vector<CaseProposal> proposals;
+        for (const ProposalCandidate& c : proposal.candidates) {
+          CaseProposal p;
+          p.id = c.id;
+          p.view = c.view;
+          p.markers = c.markers;
+          if (!c.pixels.empty()) p.pixels.assign(c.pixels.begin() + 1, c.pixels.end());  // [0] is the foot point
+          p.points = c.raw;
+          p.note = c.safety;
+          proposals.push_back(std::move(p));
+        }
+        std::string why;
+        for (const auto& r : reasons) why += (why.empty() ? "" : ", ") + r;
+        captureCase(ctx, "d" + std::to_string(decision + 1), "decision " + std::to_string(decision + 1) + ": " + why,
+                    {reasons.begin(), reasons.end()}, std::move(proposals));
+      }
     }
     std::string summary = "decision " + std::to_string(decision + 1) + ": ";
     summary += proposal.choice.candidate == -1 ? "stop"
@@ -309,7 +415,8 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
 }
 
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
-                          const SecretLookup& secrets, const std::string& transition_log) {
+                          const SecretLookup& secrets, const std::string& transition_log,
+                          const std::string& capture_dir) {
   const auto t0 = std::chrono::steady_clock::now();
   std::optional<Eigen::Vector3d> goal;
   if (!episode.goals.empty()) goal = episode.goals.front().position;
@@ -325,6 +432,8 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   sim::SimEnvironment env(scene, config.sim);
   NavigationContext ctx(env, scene.get(), config, primary, fallback.get());
   ctx.instruction = episode.instruction;
+  ctx.capture_dir = capture_dir;
+  ctx.episode_id = episode.episode_id;
   ctx.observation = env.reset(episode);
 
   bt::BehaviorTreeFactory factory;

@@ -488,6 +488,10 @@ RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
     y << YAML::Key << "scene" << YAML::Value << "scene.obj";
   } else if (!spec.scene_reference.empty()) {
     y << YAML::Key << "scene" << YAML::Value << spec.scene_reference;
+    if (!sim::parseBuiltinScene(spec.scene_reference)) {
+      y << YAML::Key << "scene_up" << YAML::Value << (spec.scene_load.up == sim::UpAxis::kY ? "y" : "z");
+      y << YAML::Key << "scene_scale" << YAML::Value << spec.scene_load.scale;
+    }
   }
   if (!spec.config_yaml.empty()) {
     YAML::Node config;

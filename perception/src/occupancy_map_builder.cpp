@@ -624,6 +624,37 @@ InsertStats OccupancyMapBuilder::insertPointCloud(const std::vector<Eigen::Vecto
   return s;
 }
 
+size_t OccupancyMapBuilder::clearCylinder(const Eigen::Vector3d& foot_W, double radius, double z_lo, double z_hi) {
+  requireParam(std::isfinite(radius) && radius > 0.0 && z_hi > z_lo, "clearCylinder", radius,
+               "needs a positive radius and z_hi > z_lo");
+  const double res = tree_->getResolution();
+  const float free_log_odds = octomap::logodds(params_.clamping_min);
+  size_t cleared = 0;
+  const Eigen::Vector3d lo(foot_W.x() - radius, foot_W.y() - radius, foot_W.z() + z_lo);
+  const Eigen::Vector3d hi(foot_W.x() + radius, foot_W.y() + radius, foot_W.z() + z_hi);
+  octomap::OcTreeKey klo, khi;
+  if (!tree_->coordToKeyChecked(lo.x(), lo.y(), lo.z(), klo) || !tree_->coordToKeyChecked(hi.x(), hi.y(), hi.z(), khi)) {
+    return 0;  // outside the addressable volume
+  }
+  for (unsigned kx = klo[0]; kx <= khi[0]; ++kx) {
+    for (unsigned ky = klo[1]; ky <= khi[1]; ++ky) {
+      const octomap::OcTreeKey column(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky), klo[2]);
+      const octomap::point3d c = tree_->keyToCoord(column);
+      // Distance from the axis to the voxel's square footprint.
+      const double dx = std::max(0.0, std::fabs(c.x() - foot_W.x()) - res / 2);
+      const double dy = std::max(0.0, std::fabs(c.y() - foot_W.y()) - res / 2);
+      if (dx * dx + dy * dy >= radius * radius) continue;
+      for (unsigned kz = klo[2]; kz <= khi[2]; ++kz) {
+        const octomap::OcTreeKey key(column[0], column[1], static_cast<octomap::key_type>(kz));
+        const octomap::OcTreeNode* node = tree_->search(key);
+        if (node != nullptr && tree_->isNodeOccupied(node)) ++cleared;
+        tree_->setNodeValue(key, free_log_odds, false);
+      }
+    }
+  }
+  return cleared;
+}
+
 void OccupancyMapBuilder::clear() { tree_->clear(); }
 
 std::shared_ptr<const octomap::OcTree> OccupancyMapBuilder::snapshot() const {

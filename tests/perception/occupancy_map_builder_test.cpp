@@ -231,3 +231,39 @@ TEST(OccupancyMapParams, RejectsOutOfRangeValuesByName) {
 
 }  // namespace
 }  // namespace aonav::perception
+
+namespace aonav::perception {
+namespace {
+
+// Footprint clearing: voxels overlapping the robot's cylinder become free, voxels beyond it keep
+// their state, and the validator's exact check then finds the robot's own pose free.
+TEST(OccupancyMapBuilder, ClearCylinderFreesTheRobotsOwnFootprintOnly) {
+  OccupancyMapBuilder builder(OccupancyMapParams{});
+  std::vector<Eigen::Vector3f> wall;
+  for (float y = -1.0f; y <= 1.0f; y += 0.01f) {
+    for (float z = 0.0f; z <= 1.5f; z += 0.01f) wall.emplace_back(0.08f, y, z);  // 8 cm from the robot's axis
+  }
+  builder.insertPointCloud(wall, Eigen::Vector3d(-1.0, 0, 1.0));
+  const octomap::OcTree& tree = builder.tree();
+  auto occupied = [&](double x, double y, double z) {
+    const octomap::OcTreeNode* n = tree.search(x, y, z);
+    return n != nullptr && tree.isNodeOccupied(n);
+  };
+  ASSERT_TRUE(occupied(0.08, 0.0, 0.5));
+  ASSERT_TRUE(occupied(0.08, 0.5, 0.5));
+  const size_t cleared = builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5);
+  EXPECT_GT(cleared, 0u);
+  EXPECT_FALSE(occupied(0.08, 0.0, 0.5)) << "inside the robot";
+  EXPECT_FALSE(occupied(0.08, 0.05, 1.2));
+  EXPECT_TRUE(occupied(0.08, 0.5, 0.5)) << "beyond the radius";
+  EXPECT_TRUE(occupied(0.08, 0.0, 0.02)) << "below the clearance";
+  // Free space around the axis is now known, even where nothing was observed.
+  const octomap::OcTreeNode* axis = tree.search(0.0, 0.0, 0.7);
+  ASSERT_NE(axis, nullptr);
+  EXPECT_FALSE(tree.isNodeOccupied(axis));
+  EXPECT_EQ(builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 0u) << "nothing left to clear";
+  EXPECT_THROW(builder.clearCylinder(Eigen::Vector3d::Zero(), 0.0, 0.1, 1.5), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::perception

@@ -47,6 +47,8 @@ struct EpisodeStats {
   int recoveries = 0;
   int give_ups = 0;         ///< episodes ended by GiveUp (decision cap or recoveries exhausted)
   int fallback_proposals = 0;
+  int footprint_clears = 0;  ///< occupied voxels cleared where the robot stood (executive.clear_footprint)
+  int captured_cases = 0;   ///< regression cases written (aonav run --capture-failures)
   llm::CallAccount llm;
   double step_overhead_s = 0.0;  ///< proposal steps' wall time minus model time
   double llm_wait_s = 0.0;
@@ -74,6 +76,8 @@ struct NavigationContext {
   Path3 collision_positions;     ///< where the environment reported a collided move
   std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice
   int actions = 0;
+  std::string capture_dir;       ///< where failing steps become regression cases ("" = off)
+  std::string episode_id;
   int mapped_step = -1;
   size_t progress_window_start = 0;  ///< CheckProgress looks at decisions from here (reset by recoveries)
   bool done = false;
@@ -105,8 +109,11 @@ struct EpisodeOutcome {
 };
 
 /// Runs one episode on the scene with the configured tree and components; the BT transition log
-/// is appended to `transition_log` when not empty.
+/// is appended to `transition_log` when not empty. With `capture_dir`, every decision where a raw
+/// proposal truly collided, the validator missed or a repair failed, and every executed move that
+/// truly collided, is written there as a regression case (see regression.hpp).
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
-                          const AonavConfig& config, const SecretLookup& secrets, const std::string& transition_log);
+                          const AonavConfig& config, const SecretLookup& secrets, const std::string& transition_log,
+                          const std::string& capture_dir = "");
 
 }  // namespace aonav::executive

@@ -12,6 +12,7 @@
 #include "aonav/common/frames.hpp"
 #include "aonav/common/observation.hpp"
 #include "aonav/executive/config.hpp"
+#include "aonav/sim/mesh_loader.hpp"
 #include "aonav/sim/triangle_mesh.hpp"
 
 namespace octomap {
@@ -120,6 +121,7 @@ struct CaseSpec {
   std::optional<Observation> observation;      ///< written under views/ (or none)
   const sim::TriangleMesh* scene_mesh = nullptr;  ///< written as scene.obj (or null)
   std::string scene_reference;                 ///< else a scene source to name (builtin:K or a path)
+  sim::MeshLoadParams scene_load;              ///< how to load scene_reference when it is a file
   std::vector<CaseProposal> proposals;
   /// Expectations to write; when empty, they are recorded by running the new case.
   std::vector<ProposalExpectation> expectations;

@@ -72,6 +72,12 @@ class OccupancyMapBuilder {
   InsertStats insertPointCloud(const std::vector<Eigen::Vector3f>& points_W,
                                const Eigen::Vector3d& origin_W);
 
+  /// Marks every voxel overlapping the vertical cylinder (axis through `foot_W`, radius, heights
+  /// [z_lo, z_hi] above the foot point) as free: the robot stands there, so nothing else does
+  /// (Nav2's footprint clearing). Voxels a wall's surface only grazes would otherwise make the
+  /// robot's own pose collide and block every path. Returns how many occupied voxels it cleared.
+  size_t clearCylinder(const Eigen::Vector3d& foot_W, double radius, double z_lo, double z_hi);
+
   /// Empties the map (a new episode) but keeps the scratch buffers, so the next insertion
   /// allocates nothing but tree nodes.
   void clear();
