@@ -126,4 +126,30 @@ for f in summary.json summary.md results.csv; do [ -s "$WORK/cmp/$f" ] || { echo
 grep -q '"repair"' "$WORK/cmp/summary.json" || { echo "FAIL: summary lacks the repair arm"; fail=1; }
 ls "$WORK/cmp/pictures/"episode_*.png >/dev/null 2>&1 || { echo "FAIL: no pictures"; fail=1; }
 expect 2 "compare with a bad arm" -- "$AONAV" compare --arms off,maybe --out "$WORK/cmp2"
+# Collision regression cases.
+CASES="$(dirname "$0")/../regression/cases"
+expect 0 "regress the shipped corner-cutting cases" -- "$AONAV" regress "$CASES" --tag corner_cutting \
+  --report "$WORK/regress.json"
+grep -q '"regressions": 0' "$WORK/regress.json" || { echo "FAIL: report lacks regressions: 0"; fail=1; }
+expect 0 "corpus" -- "$AONAV" corpus --out "$WORK/corpus" --view-size 96
+[ "$(ls "$WORK/corpus" | wc -l)" -ge 30 ] || { echo "FAIL: corpus has fewer than 30 cases"; fail=1; }
+expect 2 "corpus never overwrites" -- "$AONAV" corpus --out "$WORK/corpus" --view-size 96
+cp -r "$WORK/corpus/thin-legs-1" "$WORK/broken"
+sed -i 's/verdict: collision/verdict: free/' "$WORK/broken/expect.yaml"
+expect 1 "a broken expectation is a regression" -- "$AONAV" regress "$WORK/broken" --report "$WORK/broken.json"
+grep -q 'expected free' "$WORK/out" || { echo "FAIL: regress did not name the broken expectation"; fail=1; }
+expect 0 "--update records the current behaviour" -- "$AONAV" regress "$WORK/broken" --update --report "$WORK/b2.json"
+expect 0 "and then it passes" -- "$AONAV" regress "$WORK/broken" --report "$WORK/b3.json"
+echo "colour: red" >>"$WORK/broken/case.yaml"
+expect 1 "a bad case file is an error that names the key" -- "$AONAV" regress "$WORK/broken" --report "$WORK/b4.json"
+grep -q 'colour' "$WORK/out" || { echo "FAIL: regress did not name the bad key"; fail=1; }
+expect 2 "regress of a folder without cases" -- "$AONAV" regress "$WORK/run"
+expect 0 "run --capture-failures" -- "$AONAV" run --out "$WORK/cap" --set run.episodes=1 --set sim.view_size=64 \
+  --set executive.max_decisions=3 --safety off --set proposer.corner_cut_rate=1 --capture-failures "$WORK/captured"
+grep -q "captured" "$WORK/out" || { echo "FAIL: run did not report captured cases"; fail=1; }
+if ls "$WORK/captured"/*/case.yaml >/dev/null 2>&1; then
+  "$AONAV" regress "$WORK/captured" --report "$WORK/cap.json" >/dev/null 2>&1
+  python3 -c "import json,sys; r=json.load(open(sys.argv[1])); sys.exit(any(c['status']=='error' for c in r['cases']))" \
+    "$WORK/cap.json" && echo "ok: captured cases run" || { echo "FAIL: captured cases do not run"; fail=1; }
+fi
 exit $fail

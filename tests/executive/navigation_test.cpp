@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/navigation.hpp"
+#include "aonav/executive/regression.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -69,6 +70,37 @@ TEST(Navigation, TheDecisionCapEndsTheEpisodeWithStop) {
   EXPECT_EQ(out.stats.give_ups, 1);
   EXPECT_TRUE(out.trajectory.called_stop);
   EXPECT_EQ(out.tree_status, "SUCCESS");
+}
+
+// Capture: decisions with truly colliding raw proposals become cases that regress can run, and
+// their recorded ground truth agrees with the episode's own judgement.
+TEST(Navigation, CapturedFailuresAreRunnableRegressionCases) {
+  const auto scene = sim::Scene::load("builtin:2");
+  sim::EpisodeGenParams gen;
+  gen.count = 1;
+  gen.seed = 3;
+  gen.min_geodesic = 3.0;
+  gen.max_geodesic = 6.0;
+  const sim::Episode episode = sim::generateEpisodes(*scene, gen).front();
+  const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=128", "executive.max_decisions=4",
+                                             "safety.mode=off", "proposer.corner_cut_rate=1.0"});
+  const std::string dir = (std::filesystem::temp_directory_path() / "aonav_captured").string();
+  std::filesystem::remove_all(dir);
+  const EpisodeOutcome out = runEpisode(episode, scene, config, none, "", dir);
+  ASSERT_GT(out.stats.truly_colliding_proposals, 0) << "the error model makes colliding proposals";
+  ASSERT_GT(out.stats.captured_cases, 0);
+  const std::vector<std::string> cases = findCases({dir});
+  EXPECT_EQ(static_cast<int>(cases.size()), out.stats.captured_cases);
+  int colliding = 0;
+  for (const std::string& c : cases) {
+    const RegressionCase rc = readCase(c);
+    EXPECT_EQ(rc.scene, "builtin:2");
+    EXPECT_FALSE(rc.tags.empty());
+    const CaseResult r = runCase(rc);
+    EXPECT_NE(r.status, "error") << r.error;
+    for (const auto& p : r.proposals) colliding += p.raw_truly_collides.value_or(false);
+  }
+  EXPECT_GT(colliding, 0);
 }
 
 }  // namespace
