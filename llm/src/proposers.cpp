@@ -2,6 +2,7 @@
 #include "aonav/llm/proposers.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <map>
 #include <random>
@@ -299,16 +300,22 @@ PathChoice OraclePathAgent::choose(const PathAgentQuery& q) {
     choice.thought = thought.str();
     return choice;
   }
+  // Among candidates that get at least min_progress closer, the one leaving the least distance to
+  // the goal, charged for its length beyond the straight line (a detour costs path length, and SPL).
   double best = here;
+  double best_score = std::numeric_limits<double>::infinity();
   for (const Candidate& c : q.candidates) {
     if (c.path.empty()) continue;
     const double d = geodesic_(c.path.back(), goal_);
-    if (d < best) {
+    if (here - d < min_progress_) continue;
+    const double detour = std::max(0.0, pathLength(c.path) - (c.path.back() - c.path.front()).norm());
+    if (d + detour < best_score) {
+      best_score = d + detour;
       best = d;
       choice.candidate = c.id;
     }
   }
-  if (choice.candidate < 0 || here - best < min_progress_) {
+  if (choice.candidate < 0) {
     choice.candidate = kNoSafeCandidate;
     thought << ", no candidate gets closer: recover";
   } else {

@@ -125,6 +125,15 @@ TEST(OraclePathAgent, PicksTheCandidateClosestToTheGoalAndStopsThere) {
   EXPECT_EQ(oracle.choose(q).candidate, kNoSafeCandidate);
   q.candidates.clear();
   EXPECT_EQ(oracle.choose(q).candidate, kNoSafeCandidate);
+  // A detour is charged its extra length: a direct candidate 0.2 m short of a detour's end wins.
+  q.agent.p_WB = Eigen::Vector3d::Zero();
+  Candidate detour = candidate(1, ViewDirection::kFront, {2.2, 0, 0});
+  detour.path = {Eigen::Vector3d::Zero(), {1.1, 1.0, 0}, {2.2, 0, 0}};
+  q.candidates = {detour, candidate(2, ViewDirection::kFront, {2.0, 0, 0})};
+  EXPECT_EQ(oracle.choose(q).candidate, 2);
+  detour.path = {Eigen::Vector3d::Zero(), {1.1, 0.1, 0}, {2.2, 0, 0}};  // a 1 cm detour
+  q.candidates = {detour, candidate(2, ViewDirection::kFront, {2.0, 0, 0})};
+  EXPECT_EQ(oracle.choose(q).candidate, 1);
 }
 
 TEST(HeuristicPathAgent, FollowsTheInstructionsDirectionWords) {

@@ -149,9 +149,10 @@ class LlmPathAgent final : public PathAgent {
 /// Distance along the walkable surface; +inf when unreachable.
 using GeodesicFunction = std::function<double(const Eigen::Vector3d&, const Eigen::Vector3d&)>;
 
-/// Privileged: picks the candidate whose end most reduces the geodesic distance to the goal;
-/// stops within `stop_distance` of it; answers kNoSafeCandidate when no candidate gets closer by
-/// `min_progress` (stopping there would be wrong).
+/// Privileged: among the candidates whose end is at least `min_progress` closer to the goal
+/// (geodesic), picks the one leaving the least distance plus its length beyond the straight line
+/// (a detour costs path length); stops within `stop_distance` of the goal; answers
+/// kNoSafeCandidate when no candidate gets closer by `min_progress` (stopping there would be wrong).
 class OraclePathAgent final : public PathAgent {
  public:
   OraclePathAgent(GeodesicFunction geodesic, Eigen::Vector3d goal, double stop_distance = 1.0,
