@@ -164,7 +164,8 @@ int runCompare(const CompareOptions& o) {
                                 (pictures / ("episode_" + reference.episode.episode_id + ".png")).string());
   }
   std::cout << "\n" << md.str() << "\nsummary: " << (fs::path(o.out) / "summary.json").string()
-            << "\ntable:   " << (fs::path(o.out) / "summary.md").string() << "\npictures: " << pictures.string() << "\n";
+            << "\ntable:   " << (fs::path(o.out) / "summary.md").string() << "\npictures: " << pictures.string() << " (and the annotated view of every chosen step: "
+            << (fs::path(o.out) / "<arm>" / "choices").string() << ")\n";
   return 0;
 }
 

@@ -18,6 +18,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/executive/navigation.hpp"
+#include "aonav/perception/annotation.hpp"
 #include "aonav/sim/episode_generator.hpp"
 
 namespace aonav::apps {
@@ -184,7 +185,17 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   for (size_t k = 0; k < todo.size(); ++k) {
     const sim::Episode& e = *todo[k];
     const auto scene = sceneFor(e.scene_id, config, scenes);
-    executive::EpisodeOutcome result = executive::runEpisode(e, scene, config, environmentVariable, log, capture_dir);
+    executive::EpisodeOutcome result =
+        executive::runEpisode(e, scene, config, environmentVariable, log, capture_dir, /*keep_choice_images=*/true);
+    // The annotated view of every chosen step, written now (not kept in memory for the whole run).
+    const fs::path choices = fs::path(out) / "choices" / ("episode_" + e.episode_id);
+    if (!result.choice_images.empty()) fs::create_directories(choices);
+    for (const auto& c : result.choice_images) {
+      perception::writeRgbPng(c.image, (choices / ("decision_" + std::to_string(c.decision) + "_candidate_" +
+                                                   std::to_string(c.candidate) + "_" + viewName(c.view) + ".png"))
+                                           .string());
+    }
+    result.choice_images.clear();
     captured += result.stats.captured_cases;
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
                       {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},

@@ -245,11 +245,11 @@ class Propose : public bt::SyncActionNode {
                                                                      : "candidate " + std::to_string(proposal.choice.candidate);
     if (!proposal.choice.thought.empty()) summary += " (" + proposal.choice.thought + ")";
     ctx.history.push_back(summary);
-    if (!ctx.first_choice_image) {
-      if (const ProposalCandidate* chosen = proposal.chosen()) {
-        for (const auto& v : proposal.views) {
-          if (v.view == chosen->view && !v.candidates_image.empty()) ctx.first_choice_image = v.candidates_image;
-        }
+    if (const ProposalCandidate* chosen = proposal.chosen()) {
+      for (const auto& v : proposal.views) {
+        if (v.view != chosen->view || v.candidates_image.empty()) continue;
+        if (!ctx.first_choice_image) ctx.first_choice_image = v.candidates_image;
+        if (ctx.keep_choice_images) ctx.choice_images.push_back({decision + 1, chosen->id, v.view, v.candidates_image});
       }
     }
     ctx.proposal = std::move(proposal);
@@ -416,7 +416,7 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
 
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
                           const SecretLookup& secrets, const std::string& transition_log,
-                          const std::string& capture_dir) {
+                          const std::string& capture_dir, bool keep_choice_images) {
   const auto t0 = std::chrono::steady_clock::now();
   std::optional<Eigen::Vector3d> goal;
   if (!episode.goals.empty()) goal = episode.goals.front().position;
@@ -433,6 +433,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   NavigationContext ctx(env, scene.get(), config, primary, fallback.get());
   ctx.instruction = episode.instruction;
   ctx.capture_dir = capture_dir;
+  ctx.keep_choice_images = keep_choice_images;
   ctx.episode_id = episode.episode_id;
   ctx.observation = env.reset(episode);
 
@@ -464,6 +465,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   out.collision_positions = ctx.collision_positions;
   out.map = ctx.map.snapshot();
   out.first_choice_image = ctx.first_choice_image;
+  out.choice_images = std::move(ctx.choice_images);
   const sim::GeodesicFn geodesic = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
     return scene->navmesh().geodesicDistance(a, b);
   };

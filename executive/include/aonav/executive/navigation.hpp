@@ -54,6 +54,14 @@ struct EpisodeStats {
   double llm_wait_s = 0.0;
 };
 
+/// The PathAgent's view of one decision: the usable candidates drawn on the chosen one's view.
+struct ChoiceImage {
+  int decision = 0;   ///< 1-based
+  int candidate = 0;  ///< the chosen candidate's id
+  ViewDirection view = ViewDirection::kFront;
+  RgbImage image;
+};
+
 /// Everything the navigation tree's nodes share during one episode.
 struct NavigationContext {
   NavigationContext(sim::Environment& environment, const sim::Scene* scene, const AonavConfig& config,
@@ -75,6 +83,8 @@ struct NavigationContext {
   EpisodeStats stats;
   Path3 collision_positions;     ///< where the environment reported a collided move
   std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice
+  bool keep_choice_images = false;
+  std::vector<ChoiceImage> choice_images;      ///< every decision's, when keep_choice_images
   int actions = 0;
   std::string capture_dir;       ///< where failing steps become regression cases ("" = off)
   std::string episode_id;
@@ -105,6 +115,7 @@ struct EpisodeOutcome {
   Path3 collision_positions;
   std::shared_ptr<const octomap::OcTree> map;   ///< the episode's final OctoMap
   std::optional<RgbImage> first_choice_image;
+  std::vector<ChoiceImage> choice_images;  ///< every chosen step's annotated view (when asked for)
   double seconds = 0.0;
 };
 
@@ -114,6 +125,6 @@ struct EpisodeOutcome {
 /// truly collided, is written there as a regression case (see regression.hpp).
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
                           const AonavConfig& config, const SecretLookup& secrets, const std::string& transition_log,
-                          const std::string& capture_dir = "");
+                          const std::string& capture_dir = "", bool keep_choice_images = false);
 
 }  // namespace aonav::executive
