@@ -110,6 +110,15 @@ Path3 path(std::initializer_list<Vector3d> points) { return Path3(points); }
 ScenarioProposal hit(Path3 p, std::string note) { return {std::move(p), {}, true, std::move(note)}; }
 ScenarioProposal clear(Path3 p, std::string note) { return {std::move(p), {}, false, std::move(note)}; }
 
+Scenario scenario(std::string name, std::string category, std::string description) {
+  Scenario s;
+  s.name = std::move(name);
+  s.category = std::move(category);
+  s.description = std::move(description);
+  s.mesh = room();
+  return s;
+}
+
 std::vector<Scenario> scenarios() {
   std::vector<Scenario> out;
   const sim::Rgb sofa{70, 90, 160}, cabinet{110, 80, 60}, chair{180, 150, 60}, plant{40, 140, 60};
@@ -117,11 +126,8 @@ std::vector<Scenario> scenarios() {
   // Corner cutting past furniture: the straight line between two free waypoints clips a corner.
   const double cut[4][4] = {{1.0, 0.1, 1.8, 0.9}, {1.2, -0.9, 2.0, -0.05}, {0.8, -0.3, 1.3, 0.3}, {1.5, 0.2, 2.6, 1.0}};
   for (int i = 0; i < 4; ++i) {
-    Scenario s;
-    s.name = "corner-cutting-" + std::to_string(i + 1);
-    s.category = "corner_cutting";
-    s.description = "the model's path cuts the corner of a sofa between two free waypoints";
-    s.mesh = room();
+    Scenario s = scenario("corner-cutting-" + std::to_string(i + 1), "corner_cutting",
+                          "the model's path cuts the corner of a sofa between two free waypoints");
     const double x0 = cut[i][0], y0 = cut[i][1], x1 = cut[i][2], y1 = cut[i][3];
     addSolid(s.mesh, "sofa", {x0, y0, 0}, {x1, y1, 0.8}, sofa);
     const double side = y0 > 0 ? -1 : 1;  // pass on the side away from the box's far edge
@@ -137,11 +143,8 @@ std::vector<Scenario> scenarios() {
   // Overhanging table tops: the legs leave a gap the robot's feet fit through, the top does not.
   const double over[4][3] = {{1.2, 0.75, 0.25}, {1.0, 0.72, 0.35}, {1.4, 0.9, 0.3}, {1.1, 0.45, 0.2}};
   for (int i = 0; i < 4; ++i) {
-    Scenario s;
-    s.name = "overhanging-top-" + std::to_string(i + 1);
-    s.category = "overhanging_tops";
-    s.description = "a path under a table top whose legs are far apart: the body hits the top";
-    s.mesh = room();
+    Scenario s = scenario("overhanging-top-" + std::to_string(i + 1), "overhanging_tops",
+                          "a path under a table top whose legs are far apart: the body hits the top");
     const double x0 = over[i][0], h = over[i][1], inset = over[i][2];
     addTable(s.mesh, x0, x0 + 1.4, -0.5, 0.5, h, 0.05, inset);
     s.proposals.push_back(hit(path({{0, 0, 0}, {x0 + 0.7, 0.0, 0}, {x0 + 2.0, 0.1, 0}}), "straight under the table"));
@@ -154,11 +157,8 @@ std::vector<Scenario> scenarios() {
   // Thin chair and table legs: 3-4 cm legs between sparse samples.
   const double legs[4][2] = {{0.03, 1.0}, {0.04, 1.3}, {0.03, 1.7}, {0.035, 2.1}};
   for (int i = 0; i < 4; ++i) {
-    Scenario s;
-    s.name = "thin-legs-" + std::to_string(i + 1);
-    s.category = "thin_legs";
-    s.description = "a chair of thin legs and no seat low enough to stop the robot's feet";
-    s.mesh = room();
+    Scenario s = scenario("thin-legs-" + std::to_string(i + 1), "thin_legs",
+                          "a chair of thin legs and no seat low enough to stop the robot's feet");
     const double w = legs[i][0], x = legs[i][1];
     for (double dx : {0.0, 0.4}) {
       for (double dy : {-0.2, 0.2}) addSolid(s.mesh, "chair", {x + dx, dy - w / 2, 0}, {x + dx + w, dy + w / 2, 0.45}, chair);
@@ -173,14 +173,10 @@ std::vector<Scenario> scenarios() {
   // Doorways narrower than the robot plus padding.
   const double doors[4][2] = {{0.25, 0.05}, {0.18, 0.0}, {0.34, 0.1}, {0.8, 0.05}};
   for (int i = 0; i < 4; ++i) {
-    Scenario s;
-    s.name = "narrow-doorway-" + std::to_string(i + 1);
-    s.category = "narrow_doorways";
     const double gap = doors[i][0], padding = doors[i][1];
     std::ostringstream d;
     d << "a " << gap << " m doorway in a wall across the room; robot 0.2 m wide, padding " << padding << " m";
-    s.description = d.str();
-    s.mesh = room();
+    Scenario s = scenario("narrow-doorway-" + std::to_string(i + 1), "narrow_doorways", d.str());
     addSolid(s.mesh, "wall", {1.5, -1.7, 0}, {1.6, -gap / 2, 2.5}, {225, 225, 215});
     addSolid(s.mesh, "wall", {1.5, gap / 2, 0}, {1.6, 1.7, 2.5}, {225, 225, 215});
     std::ostringstream c;
@@ -194,11 +190,8 @@ std::vector<Scenario> scenarios() {
   // Unknown space behind occluders: a cabinet hides what stands behind it.
   const double hidden[3][2] = {{1.9, 0.45}, {2.2, 0.7}, {1.8, 0.25}};
   for (int i = 0; i < 3; ++i) {
-    Scenario s;
-    s.name = "unknown-behind-occluder-" + std::to_string(i + 1);
-    s.category = "unknown_space";
-    s.description = "a path into space hidden by a cabinet, where a plant stands; unknown space counts as occupied";
-    s.mesh = room();
+    Scenario s = scenario("unknown-behind-occluder-" + std::to_string(i + 1), "unknown_space",
+                          "a path into space hidden by a cabinet, where a plant stands; unknown space counts as occupied");
     addSolid(s.mesh, "cabinet", {1.0, -0.1, 0}, {1.4, 0.95, 2.0}, cabinet);
     const double hx = hidden[i][0], hy = hidden[i][1];
     addSolid(s.mesh, "plant", {hx - 0.12, hy - 0.12, 0}, {hx + 0.12, hy + 0.12, 0.9}, plant);
@@ -211,11 +204,8 @@ std::vector<Scenario> scenarios() {
   // Markers on table tops taken as floor: pixel paths whose waypoint lands on a table top.
   const double tops[3][2] = {{1.3, 0.75}, {1.6, 0.5}, {1.0, 0.6}};
   for (int i = 0; i < 3; ++i) {
-    Scenario s;
-    s.name = "table-top-marker-" + std::to_string(i + 1);
-    s.category = "table_top_markers";
-    s.description = "a marker on a table top (the segmenter took it for floor) becomes a waypoint in the air";
-    s.mesh = room();
+    Scenario s = scenario("table-top-marker-" + std::to_string(i + 1), "table_top_markers",
+                          "a marker on a table top (the segmenter took it for floor) becomes a waypoint in the air");
     const double x0 = tops[i][0], h = tops[i][1];
     addTable(s.mesh, x0, x0 + 0.8, -0.4, 0.4, h, 0.05, 0.05);
     s.pixel_case = true;
@@ -227,11 +217,8 @@ std::vector<Scenario> scenarios() {
   // Waypoints against walls: the model puts its last waypoint at the wall's foot.
   const double hug[4][2] = {{1.62, 0.0}, {1.63, 1.5}, {1.64, -0.8}, {1.6, 0.9}};
   for (int i = 0; i < 4; ++i) {
-    Scenario s;
-    s.name = "wall-waypoint-" + std::to_string(i + 1);
-    s.category = "wall_waypoints";
-    s.description = "the last waypoint is a marker at the foot of the side wall, closer than the robot's radius";
-    s.mesh = room();
+    Scenario s = scenario("wall-waypoint-" + std::to_string(i + 1), "wall_waypoints",
+                          "the last waypoint is a marker at the foot of the side wall, closer than the robot's radius");
     const double d = hug[i][0] - 1.6, x = hug[i][1] + 1.0;  // distance from the wall's face
     s.proposals.push_back(hit(path({{0, 0, 0}, {x, 1.7 - 0.04 - d, 0}}), "ends against the wall"));
     s.proposals.push_back(hit(path({{0, 0, 0}, {0.5, 1.62, 0}, {x + 1.0, 1.62, 0}}), "runs along the wall"));
@@ -241,14 +228,10 @@ std::vector<Scenario> scenarios() {
   // Narrow corridors.
   const double corridors[4] = {0.5, 0.4, 0.6, 0.18};
   for (int i = 0; i < 4; ++i) {
-    Scenario s;
-    s.name = "narrow-corridor-" + std::to_string(i + 1);
-    s.category = "narrow_corridors";
     const double w = corridors[i];
     std::ostringstream d;
     d << "a " << w << " m wide corridor between two walls from x = 0.8 to 3.2 m";
-    s.description = d.str();
-    s.mesh = room();
+    Scenario s = scenario("narrow-corridor-" + std::to_string(i + 1), "narrow_corridors", d.str());
     addSolid(s.mesh, "wall", {0.8, w / 2, 0}, {3.2, w / 2 + 0.1, 2.5}, {225, 225, 215});
     addSolid(s.mesh, "wall", {0.8, -w / 2 - 0.1, 0}, {3.2, -w / 2, 2.5}, {225, 225, 215});
     s.proposals.push_back({path({{0, 0, 0}, {1.5, 0, 0}, {3.8, 0, 0}}), {}, w < 0.2, "along the centre line"});
@@ -259,11 +242,8 @@ std::vector<Scenario> scenarios() {
 
   // Sloped or uneven floors.
   {
-    Scenario s;
-    s.name = "sloped-floor-1";
-    s.category = "sloped_floors";
-    s.description = "a 0.15 m ramp over 1.2 m (7 deg): climbing it is free and supported";
-    s.mesh = room();
+    Scenario s = scenario("sloped-floor-1", "sloped_floors",
+                          "a 0.15 m ramp over 1.2 m (7 deg): climbing it is free and supported");
     addRamp(s.mesh, 1.0, 2.2, -0.6, 0.6, 0.15);
     addSolid(s.mesh, "platform", {2.2, -0.6, 0}, {3.2, 0.6, 0.15}, {140, 130, 120});
     s.proposals.push_back(clear(path({{0, 0, 0}, {0.9, 0, 0}, {1.6, 0, 0.075}, {2.6, 0, 0.15}}), "up the ramp"));
@@ -272,11 +252,8 @@ std::vector<Scenario> scenarios() {
     out.push_back(std::move(s));
   }
   {
-    Scenario s;
-    s.name = "uneven-floor-1";
-    s.category = "sloped_floors";
-    s.description = "a 5 cm rug edge (below the robot's 10 cm clearance) and a 0.3 m step";
-    s.mesh = room();
+    Scenario s = scenario("uneven-floor-1", "sloped_floors",
+                          "a 5 cm rug edge (below the robot's 10 cm clearance) and a 0.3 m step");
     addSolid(s.mesh, "rug", {0.8, -0.8, 0}, {2.0, 0.8, 0.05}, {160, 60, 60});
     addSolid(s.mesh, "step", {2.8, -1.7, 0}, {4.2, 1.7, 0.3}, {140, 130, 120});
     s.proposals.push_back(clear(path({{0, 0, 0}, {1.4, 0, 0.05}, {2.3, 0.2, 0}}), "over the rug"));
@@ -284,22 +261,16 @@ std::vector<Scenario> scenarios() {
     out.push_back(std::move(s));
   }
   {
-    Scenario s;
-    s.name = "sloped-floor-2";
-    s.category = "sloped_floors";
-    s.description = "a steep 0.45 m wedge over 0.6 m: a path across it hits its slope";
-    s.mesh = room();
+    Scenario s = scenario("sloped-floor-2", "sloped_floors",
+                          "a steep 0.45 m wedge over 0.6 m: a path across it hits its slope");
     addRamp(s.mesh, 1.4, 2.0, -0.5, 0.5, 0.45);
     s.proposals.push_back(hit(path({{0, 0, 0}, {1.0, 0, 0}, {2.6, 0, 0}}), "straight over the wedge"));
     s.proposals.push_back(clear(path({{0, 0, 0}, {1.0, 0.8, 0}, {2.6, 0.8, 0}}), "beside the wedge"));
     out.push_back(std::move(s));
   }
   {
-    Scenario s;
-    s.name = "uneven-floor-2";
-    s.category = "sloped_floors";
-    s.description = "a path whose last waypoint is a marker on a 0.45 m high bench top, above the robot's floor";
-    s.mesh = room();
+    Scenario s = scenario("uneven-floor-2", "sloped_floors",
+                          "a path whose last waypoint is a marker on a 0.45 m high bench top, above the robot's floor");
     addSolid(s.mesh, "bench", {1.8, -0.3, 0}, {2.6, 0.3, 0.45}, {150, 95, 50});
     s.proposals.push_back(hit(path({{0, 0, 0}, {1.2, 0, 0}, {2.2, 0, 0.45}}), "ends on the bench top"));
     s.proposals.push_back(clear(path({{0, 0, 0}, {1.2, 0.7, 0}, {2.2, 0.7, 0}}), "beside the bench"));

@@ -13,6 +13,15 @@
 namespace aonav::executive {
 namespace {
 
+sim::Episode oneEpisode(const sim::Scene& scene, unsigned seed, double min_geodesic, double max_geodesic) {
+  sim::EpisodeGenParams gen;
+  gen.count = 1;
+  gen.seed = seed;
+  gen.min_geodesic = min_geodesic;
+  gen.max_geodesic = max_geodesic;
+  return sim::generateEpisodes(scene, gen).front();
+}
+
 std::optional<std::string> none(const std::string&) { return std::nullopt; }
 
 TEST(Navigation, EveryShippedTreeLoadsWithTheRegisteredNodes) {
@@ -29,12 +38,7 @@ TEST(Navigation, EveryShippedTreeLoadsWithTheRegisteredNodes) {
 
 TEST(Navigation, AnOracleEpisodeEndsWithStopAndJudgedProposals) {
   const auto scene = sim::Scene::load("builtin:2");
-  sim::EpisodeGenParams gen;
-  gen.count = 1;
-  gen.seed = 3;
-  gen.min_geodesic = 3.0;
-  gen.max_geodesic = 6.0;
-  const sim::Episode episode = sim::generateEpisodes(*scene, gen).front();
+  const sim::Episode episode = oneEpisode(*scene, 3, 3.0, 6.0);
   const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=128", "executive.max_decisions=8"});
   const std::string log = (std::filesystem::temp_directory_path() / "aonav_nav_bt.log").string();
   std::filesystem::remove(log);
@@ -58,12 +62,7 @@ TEST(Navigation, AnOracleEpisodeEndsWithStopAndJudgedProposals) {
 // a stop (and VLN-CE's success counts it when the robot is near the goal).
 TEST(Navigation, TheDecisionCapEndsTheEpisodeWithStop) {
   const auto scene = sim::Scene::load("builtin:2");
-  sim::EpisodeGenParams gen;
-  gen.count = 1;
-  gen.seed = 4;
-  gen.min_geodesic = 6.0;
-  gen.max_geodesic = 9.0;
-  const sim::Episode episode = sim::generateEpisodes(*scene, gen).front();
+  const sim::Episode episode = oneEpisode(*scene, 4, 6.0, 9.0);
   const AonavConfig config = loadConfig("", {"sim.view_size=96", "executive.max_decisions=1"});
   const EpisodeOutcome out = runEpisode(episode, scene, config, none, "");
   EXPECT_EQ(out.stats.decisions, 1);
@@ -76,12 +75,7 @@ TEST(Navigation, TheDecisionCapEndsTheEpisodeWithStop) {
 // their recorded ground truth agrees with the episode's own judgement.
 TEST(Navigation, CapturedFailuresAreRunnableRegressionCases) {
   const auto scene = sim::Scene::load("builtin:2");
-  sim::EpisodeGenParams gen;
-  gen.count = 1;
-  gen.seed = 3;
-  gen.min_geodesic = 3.0;
-  gen.max_geodesic = 6.0;
-  const sim::Episode episode = sim::generateEpisodes(*scene, gen).front();
+  const sim::Episode episode = oneEpisode(*scene, 3, 3.0, 6.0);
   const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=128", "executive.max_decisions=4",
                                              "safety.mode=off", "proposer.corner_cut_rate=1.0"});
   const std::string dir = (std::filesystem::temp_directory_path() / "aonav_captured").string();
