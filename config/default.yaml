@@ -30,6 +30,8 @@ repair:                      # OMPL repair of failing segments
   detour_unknown: avoid      # avoid: detours stay in observed free space (except the blind disc) |
                              # as_validator: follow validator.unknown
   blind_radius: 1.2          # the floor around the robot its cameras cannot see (m)
+  detour_clearance: 0.05     # extra radius detours first try to keep (m): the controller turns in 15 deg
+                             # steps and drifts from a path pulled tight against an obstacle
 control:
   mode: reached_pose         # reached_pose | etpnav
   goal_tolerance: 0.125

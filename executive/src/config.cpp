@@ -236,6 +236,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   c.repair.on_failure = planning::parseRepairFailurePolicy(r.get<std::string>("repair.on_failure"));
   c.repair.detour_unknown = planning::parseDetourUnknown(r.get<std::string>("repair.detour_unknown"));
   r.read("repair.blind_radius", c.repair.blind_radius);
+  r.read("repair.detour_clearance", c.repair.detour_clearance);
   c.repair.validate();
   c.control.mode = control::parseControllerMode(r.get<std::string>("control.mode"));
   r.read("control.goal_tolerance", c.control.goal_tolerance);

@@ -59,6 +59,8 @@ void RepairParams::validate() const {
                "must be in [0, 10] m (0 = OMPL default)");
   requireParam(std::isfinite(blind_radius) && blind_radius >= 0.0 && blind_radius <= 10.0, "repair.blind_radius",
                blind_radius, "must be in [0, 10] m");
+  requireParam(std::isfinite(detour_clearance) && detour_clearance >= 0.0 && detour_clearance <= 1.0,
+               "repair.detour_clearance", detour_clearance, "must be in [0, 1] m");
 }
 
 void setPlannerSeed(unsigned seed) {
@@ -218,8 +220,8 @@ class DetourValidator final : public PathValidator {
   }
 
   const ValidatorParams& params() const override { return validator_.params(); }
-  std::unique_ptr<PathValidator> withUnknown(UnknownSpace unknown) const override {
-    return validator_.withUnknown(unknown);
+  std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override {
+    return validator_.withParams(params);
   }
 
  private:
@@ -310,8 +312,13 @@ std::optional<Eigen::Vector3d> nearestFree(const PathValidator& validator,
 OmplPathRepairer::OmplPathRepairer(const PathValidator& validator, const RepairParams& params)
     : validator_(validator), params_(params) {
   params_.validate();
-  if (params_.detour_unknown == DetourUnknown::kAvoid && validator_.params().unknown == UnknownSpace::kFree) {
-    observed_ = validator_.withUnknown(UnknownSpace::kOccupied);
+  const bool avoid = params_.detour_unknown == DetourUnknown::kAvoid && validator_.params().unknown == UnknownSpace::kFree;
+  if (avoid) observed_ = validator_.withUnknown(UnknownSpace::kOccupied);
+  if (params_.detour_clearance > 0.0) {
+    ValidatorParams padded = validator_.params();
+    padded.robot.padding += params_.detour_clearance;
+    padded_ = validator_.withParams(padded);
+    if (avoid) padded_observed_ = padded_->withUnknown(UnknownSpace::kOccupied);
   }
 }
 
@@ -347,6 +354,8 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
   };
   // Detours are planned and goals moved with this (observed space only, see DetourUnknown).
   const DetourValidator detour(validator_, observed_.get(), path[0], params_.blind_radius);
+  std::optional<DetourValidator> padded;
+  if (padded_) padded.emplace(*padded_, padded_observed_.get(), path[0], params_.blind_radius);
   result.points.push_back(path[0]);
   if (path.size() == 1 || !validator_.isPointFree(path[0])) {
     return fail("the start point itself is blocked: nothing to plan from");
@@ -390,6 +399,19 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     }
     lo = lo.cwiseMin(goal.head<2>());
     hi = hi.cwiseMax(goal.head<2>());
+    // A goal in space the map has not observed (a waypoint through a doorway into a room seen only
+    // in part): the detour ends at the nearest observed free point instead, and the rest of the
+    // path is dropped. The robot goes as far as the map proves safe; the next decision sees further.
+    bool ends_here = false;
+    if (detour.isPointFree(path[s]) && !detour.isPointFree(goal) && validator_.isPointFree(goal)) {
+      if (const auto moved = nearestFree(detour, goal, params_.goal_search_radius)) {
+        goal = *moved;
+        span.goal_moved = true;
+        ends_here = true;
+        lo = lo.cwiseMin(goal.head<2>());
+        hi = hi.cwiseMax(goal.head<2>());
+      }
+    }
     // Cheap infeasibility checks first: a goal no detour may reach would use the whole budget.
     if (!detour.isPointFree(path[s]) || !detour.isPointFree(goal)) {
       span.solved = false;
@@ -398,7 +420,18 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
                   (detour.isPointFree(path[s]) ? "goal" : "start") +
                   " lies in space the map has not observed (repair.detour_unknown: avoid)");
     }
-    const SpanPlan plan = planSpan(detour, params_, path[s], goal, lo, hi);
+    // First with the clearance margin, in half the budget; then without it.
+    SpanPlan plan;
+    if (padded && padded->isPointFree(path[s]) && padded->isPointFree(goal)) {
+      RepairParams half = params_;
+      half.time_budget = params_.time_budget / 2;
+      plan = planSpan(*padded, half, path[s], goal, lo, hi);
+    }
+    if (!plan.solved) {
+      const double spent = plan.planning_ms;
+      plan = planSpan(detour, params_, path[s], goal, lo, hi);
+      plan.planning_ms += spent;
+    }
     span.planning_ms = plan.planning_ms;
     result.planning_ms += plan.planning_ms;
     span.solved = plan.solved;
@@ -414,6 +447,11 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     for (size_t k = s; k < j; ++k) result.repaired_segments.push_back(k);
     result.points.insert(result.points.end(), plan.detour.begin() + 1, plan.detour.end());
     result.spans.push_back(span);
+    if (ends_here) {
+      result.message = "waypoint " + std::to_string(j) + " lies in unobserved space: the path ends at the observed free " +
+                       "point nearest to it; segments " + std::to_string(j) + ".. dropped";
+      break;
+    }
     i = j;
   }
   result.status = RepairStatus::kRepaired;

@@ -184,9 +184,7 @@ OctreePathValidator::OctreePathValidator(std::shared_ptr<const octomap::OcTree> 
 
 OctreePathValidator::~OctreePathValidator() = default;
 
-std::unique_ptr<PathValidator> OctreePathValidator::withUnknown(UnknownSpace unknown) const {
-  ValidatorParams params = params_;
-  params.unknown = unknown;
+std::unique_ptr<PathValidator> OctreePathValidator::withParams(const ValidatorParams& params) const {
   return std::make_unique<OctreePathValidator>(impl_->map, params);
 }
 

@@ -187,6 +187,91 @@ TEST(OmplPathRepairer, DetoursStayInObservedSpaceUnlessTold) {
   EXPECT_THROW(bad.validate(), InvalidArgument);
 }
 
+// A span whose goal lies in unobserved space ends at the nearest observed free point: the robot
+// goes as far as the map proves safe, and the rest of the path is dropped.
+TEST(OmplPathRepairer, AGoalInUnobservedSpaceEndsThePathAtTheNearestObservedPoint) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 7.0; x += 0.05) {
+    for (double y = -2.0; y < 2.0; y += 0.05) {
+      for (double z = -0.025; z < 1.7; z += 0.05) {
+        const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.3 && z > 0;
+        if (z > 0 && x > 4.6 && x < 5.6 && std::fabs(y) < 0.6) continue;  // never observed
+        tree->updateNode(x, y, z, z < 0.0 || block, false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  const Path3 path{{1.0, 0, 0}, {5.0, 0, 0}, {6.5, 0, 0}};
+  const PathVerdict verdict = validator.validate(path);
+  ASSERT_EQ(verdict.firstBlocked(), std::optional<size_t>(0));
+  RepairParams params;
+  params.goal_search_radius = 1.0;
+  params.time_budget = 0.5;
+  const RepairResult r = OmplPathRepairer(validator, params).repair(path, verdict);
+  ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
+  ASSERT_EQ(r.spans.size(), 1u);
+  EXPECT_TRUE(r.spans[0].goal_moved);
+  EXPECT_LE((r.points.back() - path[1]).norm(), 1.0 + 1e-9);
+  EXPECT_GT((r.points.back() - path[1]).norm(), 0.3) << "outside the unobserved box";
+  EXPECT_NE(r.message.find("dropped"), std::string::npos);
+  const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
+  for (size_t k = 0; k + 1 < r.points.size(); ++k) {
+    EXPECT_TRUE(observed->isSegmentFree(r.points[k], r.points[k + 1])) << "segment " << k << " stays observed";
+  }
+}
+
+// Detours keep detour_clearance from obstacles where they can, and fall back to a tight detour
+// where only that fits (a gap wider than the robot but narrower than robot plus clearance).
+TEST(OmplPathRepairer, DetoursKeepAClearanceWhereThereIsRoom) {
+  auto world = [](double gap) {
+    auto tree = std::make_shared<octomap::OcTree>(0.05);
+    for (double x = 0.025; x < 6.0; x += 0.05) {
+      for (double y = -2.0; y < 2.0; y += 0.05) {
+        for (double z = -0.025; z < 1.7; z += 0.05) {
+          // A block ahead; with a gap, walls close everything but a gap of that width at y = 1.
+          const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.5;
+          const bool wall = gap > 0 && x > 2.8 && x < 3.2 && std::fabs(y - 1.0) > gap / 2 && y > 0.5;
+          tree->updateNode(x, y, z, z < 0.0 || ((block || wall) && z > 0), false);
+        }
+      }
+    }
+    tree->updateInnerOccupancy();
+    return tree;
+  };
+  const Path3 path{{1.0, 0, 0}, {5.0, 0, 0}};
+  RepairParams params;
+  params.time_budget = 0.5;
+  params.detour_clearance = 0.1;
+  ValidatorParams padded;
+  padded.robot.padding = 0.1;
+  {
+    const auto map = world(0.0);  // room on both sides
+    const OctreePathValidator validator(map, ValidatorParams{});
+    const RepairResult r = OmplPathRepairer(validator, params).repair(path, validator.validate(path));
+    ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
+    EXPECT_TRUE(OctreePathValidator(map, padded).validate(r.points).collision_free) << "keeps the clearance";
+  }
+  {
+    // Everything on the +y side is walled but for a 0.3 m gap, and the -y side is closed too.
+    auto map = world(0.3);
+    for (double x = 2.825; x < 3.2; x += 0.05) {
+      for (double y = -1.975; y < -0.45; y += 0.05) {
+        for (double z = 0.025; z < 1.7; z += 0.05) map->updateNode(x, y, z, true, false);
+      }
+    }
+    map->updateInnerOccupancy();
+    const OctreePathValidator validator(map, ValidatorParams{});
+    const RepairResult r = OmplPathRepairer(validator, params).repair(path, validator.validate(path));
+    ASSERT_EQ(r.status, RepairStatus::kRepaired) << "the tight gap is still used: " << r.message;
+    EXPECT_TRUE(validator.validate(r.points).collision_free);
+    EXPECT_FALSE(OctreePathValidator(map, padded).validate(r.points).collision_free) << "no room for the clearance";
+  }
+  RepairParams bad;
+  bad.detour_clearance = 2;
+  EXPECT_THROW(bad.validate(), InvalidArgument);
+}
+
 TEST(OmplPathRepairer, BlockedFinalWaypointMovesToNearbyFreeSpaceOrFailsByPolicy) {
   auto tree = std::make_shared<octomap::OcTree>(0.05);
   for (double x = 0.025; x < 4.0; x += 0.05) {

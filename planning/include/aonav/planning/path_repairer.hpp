@@ -40,6 +40,10 @@ struct RepairParams {
   /// point, the floor around the robot that its cameras cannot see.
   DetourUnknown detour_unknown = DetourUnknown::kAvoid;
   double blind_radius = 1.2;        ///< (m), in [0, 10]; level cameras at 1.25 m with 90 deg FOV
+  /// Extra radius a detour first tries to keep from obstacles (m), in [0, 1]: the controller turns
+  /// in 15 deg steps and drifts from a path pulled tight against an obstacle. Where no such detour
+  /// exists (within half the time budget), one without it is planned.
+  double detour_clearance = 0.05;
 
   /// @throws InvalidArgument naming the bad field ("repair.<field>").
   void validate() const;
@@ -107,6 +111,8 @@ class OmplPathRepairer final : public PathRepairer {
   const PathValidator& validator_;
   RepairParams params_;
   std::unique_ptr<PathValidator> observed_;  ///< unknown counts as occupied (kAvoid), or null
+  std::unique_ptr<PathValidator> padded_;    ///< with detour_clearance (null when 0)
+  std::unique_ptr<PathValidator> padded_observed_;
 };
 
 }  // namespace aonav::planning

@@ -99,8 +99,16 @@ class PathValidator {
 
   virtual const ValidatorParams& params() const = 0;
 
-  /// A validator of the same map and robot with another unknown-space policy.
-  virtual std::unique_ptr<PathValidator> withUnknown(UnknownSpace unknown) const = 0;
+  /// A validator of the same map with other parameters (e.g. another unknown-space policy or
+  /// more padding). @throws InvalidArgument for bad params.
+  virtual std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const = 0;
+
+  /// withParams() with only the unknown-space policy changed.
+  std::unique_ptr<PathValidator> withUnknown(UnknownSpace unknown) const {
+    ValidatorParams p = params();
+    p.unknown = unknown;
+    return withParams(p);
+  }
 };
 
 /// Exact swept-volume validation against an OctoMap with FCL.
@@ -124,7 +132,7 @@ class OctreePathValidator final : public PathValidator {
   double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override;
   bool isPointFree(const Eigen::Vector3d& p) const override;
   const ValidatorParams& params() const override { return params_; }
-  std::unique_ptr<PathValidator> withUnknown(UnknownSpace unknown) const override;
+  std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override;
 
   /// Number of FCL collide() calls made so far (for benchmarks).
   size_t collideCalls() const;
