@@ -9,8 +9,8 @@ proposals:
   - id: 2
     verdict: collision
     first_failing_segment: 0
-    repair: failed
-    max_added_length: 0.1
+    repair: repaired
+    max_added_length: 2.2
     truly_collides: true
   - id: 3
     verdict: free

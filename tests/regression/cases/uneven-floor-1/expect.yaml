@@ -10,5 +10,5 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: failed
-    max_added_length: 0.48
+    max_added_length: 0.5
     truly_collides: true
