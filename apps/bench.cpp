@@ -156,8 +156,12 @@ int runBench(const BenchOptions& options) {
   }
   const double sampled_ms = msSince(t0);
 
-  // Repairs of straight segments that collide, between free points.
-  const planning::OmplPathRepairer repairer(validator, planning::RepairParams{});
+  // Repairs of straight segments that collide, between free points. The planner itself is measured
+  // on the map as the validator sees it: this map was seen from one pose, so with the default
+  // detour_unknown (avoid) most of these random spans would be refused as unobserved.
+  planning::RepairParams bench_repair;
+  bench_repair.detour_unknown = planning::DetourUnknown::kAsValidator;
+  const planning::OmplPathRepairer repairer(validator, bench_repair);
   std::vector<double> repair_ms;
   int attempted = 0, solved = 0;
   for (int i = 0; i < 4000 && attempted < 100; ++i) {

@@ -237,6 +237,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   c.repair.detour_unknown = planning::parseDetourUnknown(r.get<std::string>("repair.detour_unknown"));
   r.read("repair.blind_radius", c.repair.blind_radius);
   r.read("repair.detour_clearance", c.repair.detour_clearance);
+  r.read("repair.max_iterations", c.repair.max_iterations);
   c.repair.validate();
   c.control.mode = control::parseControllerMode(r.get<std::string>("control.mode"));
   r.read("control.goal_tolerance", c.control.goal_tolerance);

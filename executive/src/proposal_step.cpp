@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/proposal_step.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <thread>
 
 #include <octomap/OcTree.h>
 
+#include "aonav/common/thread_pool.hpp"
 #include "aonav/perception/annotation.hpp"
 
 namespace aonav::executive {
@@ -21,7 +24,8 @@ ProposalStep::ProposalStep(const AffordanceSegmenter& segmenter, const perceptio
                            const planning::ValidatorParams& validator, const planning::RepairParams& repair,
                            SafetyMode safety)
     : segmenter_(segmenter), markers_(markers), low_(low), high_(high), validator_params_(validator),
-      repair_params_(repair), safety_(safety) {
+      repair_params_(repair), safety_(safety),
+      pool_(std::make_unique<ThreadPool>(static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u)))) {
   markers_.validate();
   validator_params_.validate();
   repair_params_.validate();
@@ -83,28 +87,39 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
       }
       if (c.raw.size() < 2) continue;
       c.raw_verdict = validator.validate(c.raw);
-      c.repair = repairer.repair(c.raw, c.raw_verdict);
-      switch (safety_) {
-        case SafetyMode::kOff:
-          c.path = c.raw;
-          c.usable = true;
-          c.safety = "unchecked";
-          break;
-        case SafetyMode::kCheck:
-          c.path = c.raw;
-          c.usable = c.raw_verdict.collision_free;
-          c.safety = c.usable ? "free" : std::string("dropped: ") +
-                                             planning::toString(c.raw_verdict.segments[*c.raw_verdict.firstBlocked()].status);
-          break;
-        case SafetyMode::kRepair:
-          c.path = c.repair.points;
-          c.usable = c.repair.status != planning::RepairStatus::kFailed;
-          c.safety = c.repair.status == planning::RepairStatus::kUnchanged
-                         ? "free"
-                         : (c.usable ? "repaired" : "dropped: " + c.repair.message);
-          break;
-      }
       step.candidates.push_back(std::move(c));
+    }
+  }
+  // Repairs run concurrently: a hopeless span may take the whole time budget, and there are many.
+  pool_->parallelFor(step.candidates.size(), [&](size_t k) {
+    ProposalCandidate& c = step.candidates[k];
+    try {
+      c.repair = repairer.repair(c.raw, c.raw_verdict);
+    } catch (const std::exception& e) {
+      c.repair.status = planning::RepairStatus::kFailed;
+      c.repair.message = e.what();
+    }
+  });
+  for (ProposalCandidate& c : step.candidates) {
+    switch (safety_) {
+      case SafetyMode::kOff:
+        c.path = c.raw;
+        c.usable = true;
+        c.safety = "unchecked";
+        break;
+      case SafetyMode::kCheck:
+        c.path = c.raw;
+        c.usable = c.raw_verdict.collision_free;
+        c.safety = c.usable ? "free" : std::string("dropped: ") +
+                                           planning::toString(c.raw_verdict.segments[*c.raw_verdict.firstBlocked()].status);
+        break;
+      case SafetyMode::kRepair:
+        c.path = c.repair.points;
+        c.usable = c.repair.status != planning::RepairStatus::kFailed;
+        c.safety = c.repair.status == planning::RepairStatus::kUnchanged
+                       ? "free"
+                       : (c.usable ? "repaired" : "dropped: " + c.repair.message);
+        break;
     }
   }
   // The PathAgent sees every usable candidate drawn on the views (repaired paths projected).

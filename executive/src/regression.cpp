@@ -36,6 +36,8 @@ namespace {
 
 constexpr const char* kCaseFormat = "aonav-case-1";
 constexpr const char* kProposalsFormat = "aonav-proposals-1";
+constexpr int kCaseRepairIterations = 1000;  // when the case's repair.max_iterations is 0
+constexpr double kCaseRepairTimeCap = 5.0;   // s, only a safety net
 
 std::optional<ViewDirection> parseView(const std::string& name) {
   for (ViewDirection v : kAllViews) {
@@ -316,7 +318,12 @@ CaseResult runCase(const RegressionCase& c) {
       map = builder.shared();
     }
     const planning::OctreePathValidator validator(map, c.config.validator);
-    const planning::OmplPathRepairer repairer(validator, c.config.repair);
+    // Iterations, not time, bound the planner here, so a case gives the same result on any
+    // machine and under any load.
+    planning::RepairParams repair_params = c.config.repair;
+    if (repair_params.max_iterations == 0) repair_params.max_iterations = kCaseRepairIterations;
+    repair_params.time_budget = std::max(repair_params.time_budget, kCaseRepairTimeCap);
+    const planning::OmplPathRepairer repairer(validator, repair_params);
     std::unique_ptr<sim::MeshCollisionOracle> oracle;
     std::optional<sim::TriangleMesh> mesh;
     if (!c.scene.empty()) {

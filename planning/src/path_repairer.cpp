@@ -8,6 +8,7 @@
 #include <optional>
 
 #include <ompl/base/MotionValidator.h>
+#include <ompl/base/terminationconditions/IterationTerminationCondition.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
@@ -61,6 +62,8 @@ void RepairParams::validate() const {
                blind_radius, "must be in [0, 10] m");
   requireParam(std::isfinite(detour_clearance) && detour_clearance >= 0.0 && detour_clearance <= 1.0,
                "repair.detour_clearance", detour_clearance, "must be in [0, 1] m");
+  requireParam(max_iterations >= 0 && max_iterations <= 10000000, "repair.max_iterations", max_iterations,
+               "must be in [0, 10^7] (0 = time budget only)");
 }
 
 void setPlannerSeed(unsigned seed) {
@@ -266,7 +269,12 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
   g[1] = goal.y();
   setup.setStartAndGoalStates(s, g);
   SpanPlan plan;
-  const ob::PlannerStatus status = setup.solve(params.time_budget);
+  ob::IterationTerminationCondition iterations(static_cast<unsigned>(std::max(params.max_iterations, 1)));
+  const ob::PlannerStatus status =
+      params.max_iterations > 0
+          ? setup.solve(ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(params.time_budget),
+                                                          iterations))
+          : setup.solve(params.time_budget);
   if (status == ob::PlannerStatus::EXACT_SOLUTION) {
     og::PathGeometric& path = setup.getSolutionPath();
     SeededSimplifier simplifier(si, seed + 1);
@@ -305,6 +313,22 @@ std::optional<Eigen::Vector3d> nearestFree(const PathValidator& validator,
     }
   }
   return std::nullopt;
+}
+
+// Walking back from `goal` towards `from`, the first point (within `radius` of the goal) where
+// the robot stands free, else the nearest free point around the goal: what the map proves safe
+// nearest to where the model wanted to go. Walking back first is cheap (a few checks).
+std::optional<Eigen::Vector3d> lastObservedAlong(const PathValidator& validator, const Eigen::Vector3d& from,
+                                                 const Eigen::Vector3d& goal, double radius) {
+  const Eigen::Vector3d d = from - goal;
+  const double length = std::min(d.norm(), radius);
+  if (d.norm() > 1e-9) {
+    for (double t = 0.05; t <= length + 1e-9; t += 0.05) {
+      const Eigen::Vector3d p = goal + t * d.normalized();
+      if (validator.isPointFree(p)) return p;
+    }
+  }
+  return nearestFree(validator, goal, radius);
 }
 
 }  // namespace
@@ -404,7 +428,7 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     // path is dropped. The robot goes as far as the map proves safe; the next decision sees further.
     bool ends_here = false;
     if (detour.isPointFree(path[s]) && !detour.isPointFree(goal) && validator_.isPointFree(goal)) {
-      if (const auto moved = nearestFree(detour, goal, params_.goal_search_radius)) {
+      if (const auto moved = lastObservedAlong(detour, path[j - 1], goal, params_.goal_search_radius)) {
         goal = *moved;
         span.goal_moved = true;
         ends_here = true;
@@ -420,16 +444,35 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
                   (detour.isPointFree(path[s]) ? "goal" : "start") +
                   " lies in space the map has not observed (repair.detour_unknown: avoid)");
     }
-    // First with the clearance margin, in half the budget; then without it.
+    // Plans with the plain validator (fast) and checks the detour against observed space after;
+    // only a detour that strayed into unobserved space is planned again with the exact rule.
+    auto attempt = [&](const PathValidator& fast, const DetourValidator& exact, double share) {
+      RepairParams p = params_;
+      p.time_budget = params_.time_budget * share;
+      if (params_.max_iterations > 0) p.max_iterations = std::max(1, static_cast<int>(params_.max_iterations * share));
+      SpanPlan plan = planSpan(fast, p, path[s], goal, lo, hi);
+      if (plan.solved && observed_) {
+        bool observed = true;
+        for (size_t k = 0; k + 1 < plan.detour.size() && observed; ++k) {
+          observed = exact.isSegmentFree(plan.detour[k], plan.detour[k + 1]);
+        }
+        if (!observed) {
+          const double spent = plan.planning_ms;
+          plan = planSpan(exact, p, path[s], goal, lo, hi);
+          plan.planning_ms += spent;
+        }
+      }
+      return plan;
+    };
+    // First with the clearance margin, in a quarter of the budget (a detour that exists is found
+    // in a few milliseconds); then without it.
     SpanPlan plan;
     if (padded && padded->isPointFree(path[s]) && padded->isPointFree(goal)) {
-      RepairParams half = params_;
-      half.time_budget = params_.time_budget / 2;
-      plan = planSpan(*padded, half, path[s], goal, lo, hi);
+      plan = attempt(*padded_, *padded, 0.25);
     }
     if (!plan.solved) {
       const double spent = plan.planning_ms;
-      plan = planSpan(detour, params_, path[s], goal, lo, hi);
+      plan = attempt(validator_, detour, 1.0);
       plan.planning_ms += spent;
     }
     span.planning_ms = plan.planning_ms;

@@ -414,3 +414,41 @@ TEST(OmplPathRepairer, TheSameInputGivesTheSameDetour) {
 
 }  // namespace
 }  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+// With an iteration bound the outcome no longer depends on the clock: the same spans, planned
+// with very different time budgets, give the same status and the same detour, also for spans
+// that cannot be repaired (they stop after the same number of iterations).
+TEST(OmplPathRepairer, AnIterationBoundMakesRepairsIndependentOfTime) {
+  const auto world = aonav::testing::generateVoxelWorld(5);
+  const OctreePathValidator validator(world.tree, ValidatorParams{});
+  RepairParams fast, slow;
+  fast.max_iterations = slow.max_iterations = 300;
+  fast.time_budget = 2.0;
+  slow.time_budget = 9.0;
+  const OmplPathRepairer a(validator, fast), b(validator, slow);
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> coord(0.3, 5.7);
+  int compared = 0;
+  for (int i = 0; i < 400 && compared < 12; ++i) {
+    const Eigen::Vector3d p(coord(rng), coord(rng), 0), q(coord(rng), coord(rng), 0);
+    if (!validator.isPointFree(p) || !validator.isPointFree(q)) continue;
+    const PathVerdict verdict = validator.validate({p, q});
+    if (verdict.collision_free) continue;
+    const RepairResult ra = a.repair({p, q}, verdict), rb = b.repair({p, q}, verdict);
+    ASSERT_EQ(ra.status, rb.status);
+    ASSERT_EQ(ra.points.size(), rb.points.size());
+    for (size_t k = 0; k < ra.points.size(); ++k) EXPECT_TRUE(ra.points[k].isApprox(rb.points[k]));
+    EXPECT_LT(ra.planning_ms, 2000.0) << "the iteration bound ended planning, not the clock";
+    ++compared;
+  }
+  EXPECT_GE(compared, 6);
+  RepairParams bad;
+  bad.max_iterations = -1;
+  EXPECT_THROW(bad.validate(), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::planning

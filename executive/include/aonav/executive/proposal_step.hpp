@@ -8,6 +8,7 @@
 #include "aonav/common/affordance_segmenter.hpp"
 #include "aonav/common/markers.hpp"
 #include "aonav/common/observation.hpp"
+#include "aonav/common/thread_pool.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/llm/proposers.hpp"
 #include "aonav/perception/markers.hpp"
@@ -55,7 +56,8 @@ struct StepProposal {
 };
 
 /// One AO-Planner decision with the safety layer: ground masks, markers, concurrent low-level
-/// calls, unprojection of the marker chains, validation, repair (per SafetyMode), PathAgent.
+/// calls, unprojection of the marker chains, validation, repairs (concurrent, up to 4 threads),
+/// PathAgent.
 /// Borrows its parts; not thread-safe.
 class ProposalStep {
  public:
@@ -74,6 +76,7 @@ class ProposalStep {
   planning::ValidatorParams validator_params_;
   planning::RepairParams repair_params_;
   SafetyMode safety_;
+  std::unique_ptr<ThreadPool> pool_;  ///< repairs of the step's candidates run concurrently
 };
 
 }  // namespace aonav::executive

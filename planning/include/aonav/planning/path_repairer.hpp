@@ -42,8 +42,12 @@ struct RepairParams {
   double blind_radius = 1.2;        ///< (m), in [0, 10]; level cameras at 1.25 m with 90 deg FOV
   /// Extra radius a detour first tries to keep from obstacles (m), in [0, 1]: the controller turns
   /// in 15 deg steps and drifts from a path pulled tight against an obstacle. Where no such detour
-  /// exists (within half the time budget), one without it is planned.
+  /// exists (within a quarter of the time budget), one without it is planned.
   double detour_clearance = 0.05;
+  /// Planner iterations per span, in [0, 10^7]; 0 = bounded by time_budget only. With both, the
+  /// first reached ends planning; an iteration bound alone (and a generous time budget) makes
+  /// repairs independent of machine speed and load (regression cases run so).
+  int max_iterations = 0;
 
   /// @throws InvalidArgument naming the bad field ("repair.<field>").
   void validate() const;
