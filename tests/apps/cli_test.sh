@@ -132,9 +132,9 @@ CASES="$(dirname "$0")/../regression/cases"
 expect 0 "regress the shipped corner-cutting cases" -- "$AONAV" regress "$CASES" --tag corner_cutting \
   --report "$WORK/regress.json"
 grep -q '"regressions": 0' "$WORK/regress.json" || { echo "FAIL: report lacks regressions: 0"; fail=1; }
-expect 0 "corpus" -- "$AONAV" corpus --out "$WORK/corpus" --view-size 96
+expect 0 "corpus" -- "$AONAV" corpus --out "$WORK/corpus"
 [ "$(ls "$WORK/corpus" | wc -l)" -ge 30 ] || { echo "FAIL: corpus has fewer than 30 cases"; fail=1; }
-expect 2 "corpus never overwrites" -- "$AONAV" corpus --out "$WORK/corpus" --view-size 96
+expect 2 "corpus never overwrites" -- "$AONAV" corpus --out "$WORK/corpus"
 cp -r "$WORK/corpus/thin-legs-1" "$WORK/broken"
 sed -i 's/verdict: collision/verdict: free/' "$WORK/broken/expect.yaml"
 expect 1 "a broken expectation is a regression" -- "$AONAV" regress "$WORK/broken" --report "$WORK/broken.json"

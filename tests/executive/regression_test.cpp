@@ -148,7 +148,7 @@ TEST(Regression, BadCaseFilesAreNamedErrors) {
 // the air that the validator calls unsupported.
 TEST(Regression, PixelPathsAreUnprojectedWithTheViewsDepth) {
   const std::string root = freshDir("corpus");
-  const CorpusReport report = generateCorpus(root, CorpusParams{96});
+  const CorpusReport report = generateCorpus(root);  // 192 px views, as the shipped corpus
   EXPECT_GE(report.cases.size(), 30u);
   EXPECT_TRUE(report.problems.empty()) << report.problems.front();
   const RegressionCase c = readCase(root + "/table-top-marker-1");
@@ -159,7 +159,7 @@ TEST(Regression, PixelPathsAreUnprojectedWithTheViewsDepth) {
   EXPECT_EQ(r.proposals[0].verdict, "unsupported");
   EXPECT_GT(r.proposals[0].raw.back().z(), 0.4) << "the waypoint lies on the table top";
   EXPECT_EQ(r.proposals[1].verdict, "free");
-  EXPECT_NEAR(r.proposals[1].raw.back().z(), 0.0, 0.05) << "floor markers stay on the floor (96 px views)";
+  EXPECT_NEAR(r.proposals[1].raw.back().z(), 0.0, 0.05) << "floor markers stay on the floor (192 px views)";
 }
 
 }  // namespace

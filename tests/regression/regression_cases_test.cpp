@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
   }
   for (const std::string& dir : cases) {
     std::string name = dir.substr(dir.find_last_of('/') + 1);
-    testing::RegisterTest("RegressionCase", testName(name).c_str(), nullptr, dir.c_str(), __FILE__, __LINE__,
+    testing::RegisterTest("RegressionCase", testName(name).c_str(), nullptr, nullptr, __FILE__, __LINE__,
                           [dir]() -> testing::Test* { return new RegressionCaseTest(dir); });
   }
   return RUN_ALL_TESTS();
