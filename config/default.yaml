@@ -22,7 +22,7 @@ validator:
   max_piece_rise: 0.02
   first_hit_tolerance: 0.01
 repair:                      # OMPL repair of failing segments
-  time_budget: 0.02          # per failing span (s); a detour that exists is found in ~2 ms
+  time_budget: 0.05          # per failing span (s); a detour that exists is found in ~2 ms
   max_iterations: 0          # planner iterations per span, 0 = time budget only (regression cases use 1000)
   search_margin: 1.5
   goal_search_radius: 0.5
