@@ -64,6 +64,25 @@ TEST(Config, UnknownKeysAndBadValuesNameTheKeyAndFile) {
   EXPECT_NE(errorOf("/nonexistent/c.yaml", {}).find("/nonexistent/c.yaml"), std::string::npos);
   const std::string bad = write("aonav_bad.yaml", "map: [1, 2\n");
   EXPECT_NE(errorOf(bad, {}).find("not valid YAML"), std::string::npos);
+  EXPECT_NE(errorOf("", {"repair.detour_unknown=never"}).find("repair.detour_unknown"), std::string::npos);
+  EXPECT_NE(errorOf("", {"repair.detour_clearance=3"}).find("repair.detour_clearance"), std::string::npos);
+  EXPECT_NE(errorOf("", {"repair.max_iterations=-5"}).find("repair.max_iterations"), std::string::npos);
+  EXPECT_NE(errorOf("", {"executive.clear_footprint=maybe"}).find("executive.clear_footprint"), std::string::npos);
+}
+
+// A regression case's config section is checked like a file and names its source.
+TEST(Config, YamlTextIsCheckedAndNamesItsSource) {
+  const AonavConfig c = configFromYaml("robot: {padding: 0.05}\nvalidator: {unknown: occupied}", "case.yaml: config");
+  EXPECT_DOUBLE_EQ(c.validator.robot.padding, 0.05);
+  EXPECT_EQ(c.validator.unknown, planning::UnknownSpace::kOccupied);
+  EXPECT_EQ(c.repair.detour_unknown, planning::DetourUnknown::kAvoid) << "the rest is the default";
+  try {
+    configFromYaml("robot: {wheels: 4}", "case.yaml: config");
+    ADD_FAILURE() << "no error";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("case.yaml: config"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("robot.wheels"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
