@@ -210,7 +210,7 @@ class Propose : public bt::SyncActionNode {
       ctx.stats.repaired_truly_colliding += j.repaired_truly_collides;
       ctx.judgements.push_back(j);
     }
-    if (!ctx.capture_dir.empty()) {
+    if (!ctx.capture_dir.empty() && ctx.scene != nullptr) {  // judgements exist only with a scene
       std::set<std::string> reasons;
       for (size_t k = ctx.judgements.size() - proposal.candidates.size(); k < ctx.judgements.size(); ++k) {
         const CandidateJudgement& j = ctx.judgements[k];
@@ -221,7 +221,7 @@ class Propose : public bt::SyncActionNode {
       for (const ProposalCandidate& c : proposal.candidates) {
         if (c.repair.status == planning::RepairStatus::kFailed) reasons.insert("repair_failed");
       }
-      if (!reasons.empty() && ctx.scene != nullptr) {
+      if (!reasons.empty()) {
         std::vector<CaseProposal> proposals;
         for (const ProposalCandidate& c : proposal.candidates) {
           CaseProposal p;
