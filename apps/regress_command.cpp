@@ -112,6 +112,8 @@ int runRegress(const RegressOptions& options) {
     ++counts[r.status];
     report["cases"].push_back(toJson(r, c ? &*c : nullptr));
   }
+  std::cout << "(flagged: proposals the validator did not pass; repaired: repairs that succeeded; truth: "
+               "proposals that truly collide with the scene mesh / proposals judged)\n";
   for (const auto& d : details) std::cout << "  " << d << "\n";
   const int bad = counts["fail"] + counts["error"] + counts["new"];
   std::cout << "\n" << report["cases"].size() << " cases: ";
