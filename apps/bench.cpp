@@ -222,7 +222,9 @@ int runBench(const BenchOptions& options) {
 
   // One proposal step at 4 x 256^2 with the offline proposers: the overhead aonav adds to a step
   // (map update, masks, markers, unprojection, validation, repair, drawing), no model time.
-  std::vector<double> step_ms;
+  // Decisions along routes, as in an episode: the first on a fresh map (only its own views),
+  // the later ones on the map of every earlier view (the builder reused).
+  std::vector<double> first_step_ms, step_ms, step_insert_ms, step_propose_ms;
   {
     const auto scene = sim::Scene::load("builtin:1");
     const executive::AonavConfig config = executive::loadConfig("", {});
@@ -234,17 +236,38 @@ int runBench(const BenchOptions& options) {
     std::mt19937 step_rng(options.seed);
     sim::SimParams sp;
     sp.view_size = 256;
-    for (int i = 0; i < 10; ++i) {
-      const AgentPose agent = scene->randomAgentPose(step_rng);
-      const Observation obs = sim::renderObservation(*scene, agent, sp);
-      const auto t = Clock::now();
+    int route = 0;
+    for (int attempt = 0; attempt < 100 && route < 4; ++attempt) {
+      const Eigen::Vector3d a = scene->randomNavigablePoint(step_rng), b = scene->randomNavigablePoint(step_rng);
+      const auto path = scene->navmesh().shortestPath(a, b);
+      if (!path || path->size() < 2 || pathLength(*path) < 3.0) continue;
+      ++route;
       builder.clear();
-      builder.insertViews(perception::depthViewsOf(obs));
-      const executive::StepProposal result = step.run(obs, builder.shared(), "Walk forward and stop.", {}, 0);
-      step_ms.push_back(msSince(t) - result.llm_seconds * 1e3 + 0.0);
+      double along = 0.0;
+      for (size_t k = 0; k + 1 < path->size() && along < 6.0; ++k) {
+        const Eigen::Vector3d d = (*path)[k + 1] - (*path)[k];
+        for (double t = 0.0; t < d.norm(); t += 0.75, along += 0.75) {
+          AgentPose agent;
+          agent.p_WB = scene->onSurface((*path)[k] + t * d.normalized());
+          agent.yaw = std::atan2(d.y(), d.x());
+          const Observation obs = sim::renderObservation(*scene, agent, sp);
+          const auto started = Clock::now();
+          builder.insertViews(perception::depthViewsOf(obs));
+          const double insert = msSince(started);
+          const executive::StepProposal result = step.run(obs, builder.shared(), "Walk forward and stop.", {}, 0);
+          const double ms = msSince(started) - result.llm_seconds * 1e3;
+          const bool first = first_step_ms.size() < static_cast<size_t>(route);
+          (first ? first_step_ms : step_ms).push_back(ms);
+          if (!first) {
+            step_insert_ms.push_back(insert);
+            step_propose_ms.push_back(ms - insert);
+          }
+        }
+      }
     }
   }
   const double step_median = median(step_ms);
+  const double first_step_median = median(first_step_ms);
 
   const double speed_disc = disc / map_ms;
   const double speed_plain = plain_ms / map_ms;
@@ -266,7 +289,12 @@ int runBench(const BenchOptions& options) {
             << "x | FCL cylinders every 2 cm\n";
   std::cout << "| repair, p95 per failing segment          | " << std::setw(7)
             << percentile(repair_ms, 0.95) << " ms |             |        | " << solved << "/"
-            << attempted << " solved, median " << median(repair_ms) << " ms\n\n";
+            << attempted << " solved, median " << median(repair_ms) << " ms\n";
+  std::cout << "| step overhead, 4x256^2, later decisions  | " << std::setw(7) << step_median
+            << " ms |             |        | median of " << step_ms.size() << ": map update "
+            << median(step_insert_ms) << " ms + proposal step " << median(step_propose_ms) << " ms\n";
+  std::cout << "| step overhead, first decision (cold map) | " << std::setw(7) << first_step_median
+            << " ms |             |        | median of " << first_step_ms.size() << "\n\n";
   std::cout << "map agreement with discretize=true: occupied " << occ_both << "/" << occ_ref
             << " (ours " << occ_ours << "), free " << std::setprecision(4)
             << 100.0 * static_cast<double>(free_both) / std::max<size_t>(1, free_ref) << " %\n";
@@ -290,7 +318,10 @@ int runBench(const BenchOptions& options) {
       {"repair_solved_fraction", attempted ? static_cast<double>(solved) / attempted : 0.0},
       {"render_4x256_ms", render_median},
       {"llm_4x300ms_batch_ms", llm_batch_ms},
-      {"step_overhead_ms", step_median}};
+      {"step_overhead_ms", step_median},
+      {"step_overhead_first_decision_ms", first_step_median},
+      {"step_map_update_ms", median(step_insert_ms)},
+      {"step_proposal_ms", median(step_propose_ms)}};
   std::cout << line.dump() << "\n";
   return 0;
 }

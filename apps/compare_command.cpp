@@ -192,7 +192,8 @@ void printDemoTargets(const std::string& out) {
             << "  SR: off " << sr0 << ", repair " << sr1 << " (target: not lower)" << mark(sr1 >= sr0 - 1e-9) << "\n"
             << "  SPL: off " << spl0 << ", repair " << spl1 << " (target: not lower)" << mark(spl1 >= spl0 - 1e-9) << "\n"
             << "  step overhead without LLM time: " << overhead << " ms per decision (target <= 50 ms at 256x256;"
-            << " measured on this machine, under whatever else it runs)" << mark(overhead <= 50.0) << "\n";
+            << " the proposal step: masks, markers, unprojection, validation, repair, drawing; map updates are"
+            << " measured by aonav bench; on this machine, under whatever else it runs)" << mark(overhead <= 50.0) << "\n";
 }
 
 }  // namespace aonav::apps

@@ -7,6 +7,7 @@
 
 #include <octomap/OcTree.h>
 
+#include "aonav/common/errors.hpp"
 #include "aonav/common/thread_pool.hpp"
 #include "aonav/perception/annotation.hpp"
 
@@ -39,22 +40,31 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
   StepProposal step;
   step.views.resize(obs.views.size());
   std::vector<std::string> pngs(obs.views.size());
-  for (size_t i = 0; i < obs.views.size(); ++i) {
-    const ObservationView& view = obs.views[i];
-    ViewProposal& vp = step.views[i];
-    vp.view = view.direction;
-    auto mask = segmenter_.segment(view, obs.agent);
-    if (mask) {
-      vp.mask = std::move(mask).value();
-    } else {
-      vp.segmenter_error = mask.error().message;
-      vp.mask = GroundMask(view.intrinsics.width, view.intrinsics.height, 1, 0);
+  // The views are independent (segmenters are thread-safe): masks, markers and images concurrently.
+  std::vector<std::string> view_errors(obs.views.size());
+  pool_->parallelFor(obs.views.size(), [&](size_t i) {
+    try {
+      const ObservationView& view = obs.views[i];
+      ViewProposal& vp = step.views[i];
+      vp.view = view.direction;
+      auto mask = segmenter_.segment(view, obs.agent);
+      if (mask) {
+        vp.mask = std::move(mask).value();
+      } else {
+        vp.segmenter_error = mask.error().message;
+        vp.mask = GroundMask(view.intrinsics.width, view.intrinsics.height, 1, 0);
+      }
+      vp.markers = perception::sampleMarkers(view, vp.mask, obs.agent, markers_);
+      if (!view.rgb.empty()) {
+        vp.annotated = perception::drawMarkers(view.rgb, vp.markers);
+        pngs[i] = perception::encodePng(vp.annotated);
+      }
+    } catch (const std::exception& e) {
+      view_errors[i] = e.what();
     }
-    vp.markers = perception::sampleMarkers(view, vp.mask, obs.agent, markers_);
-    if (!view.rgb.empty()) {
-      vp.annotated = perception::drawMarkers(view.rgb, vp.markers);
-      pngs[i] = perception::encodePng(vp.annotated);
-    }
+  });
+  for (size_t i = 0; i < view_errors.size(); ++i) {
+    if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
   }
   std::vector<llm::LowLevelQuery> queries;
   for (size_t i = 0; i < obs.views.size(); ++i) {
@@ -86,14 +96,14 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
         c.pixels.push_back(m->pixel);
       }
       if (c.raw.size() < 2) continue;
-      c.raw_verdict = validator.validate(c.raw);
       step.candidates.push_back(std::move(c));
     }
   }
-  // Repairs run concurrently: a hopeless span may take the whole time budget, and there are many.
+  // Validation and repair run concurrently: a hopeless span may take the whole time budget.
   pool_->parallelFor(step.candidates.size(), [&](size_t k) {
     ProposalCandidate& c = step.candidates[k];
     try {
+      c.raw_verdict = validator.validate(c.raw);
       c.repair = repairer.repair(c.raw, c.raw_verdict);
     } catch (const std::exception& e) {
       c.repair.status = planning::RepairStatus::kFailed;
