@@ -440,31 +440,50 @@ CaseResult runCase(const RegressionCase& c) {
   return result;
 }
 
-void updateExpectations(const RegressionCase& c, const CaseResult& result) {
-  if (result.status == "error") throw InvalidArgument(c.directory + ": cannot update a case that does not run: " + result.error);
+namespace {
+
+// The one writer of expect.yaml (fields that are not set are left out).
+void writeExpectations(const std::string& directory, const std::vector<ProposalExpectation>& expectations) {
   YAML::Emitter out;
   out.SetDoublePrecision(6);
-  out << YAML::Comment("Expectations of this case, written by aonav regress --update (edit by hand to tighten).");
+  out << YAML::Comment("Expectations of this case (aonav regress --update rewrites them; edit by hand to tighten).");
   out << YAML::BeginMap << YAML::Key << "proposals" << YAML::Value << YAML::BeginSeq;
-  for (const ProposalResult& r : result.proposals) {
-    out << YAML::BeginMap;
-    out << YAML::Key << "id" << YAML::Value << r.id;
-    out << YAML::Key << "verdict" << YAML::Value << r.verdict;
-    out << YAML::Key << "first_failing_segment" << YAML::Value;
-    if (r.first_failing_segment < 0) {
-      out << YAML::Null;
-    } else {
-      out << r.first_failing_segment;
+  for (const ProposalExpectation& e : expectations) {
+    out << YAML::BeginMap << YAML::Key << "id" << YAML::Value << e.id;
+    if (!e.verdict.empty()) out << YAML::Key << "verdict" << YAML::Value << e.verdict;
+    if (e.first_failing_segment) {
+      out << YAML::Key << "first_failing_segment" << YAML::Value;
+      if (*e.first_failing_segment < 0) {
+        out << YAML::Null;
+      } else {
+        out << *e.first_failing_segment;
+      }
     }
-    out << YAML::Key << "repair" << YAML::Value << r.repair;
-    if (r.repair != "unchanged") {
-      out << YAML::Key << "max_added_length" << YAML::Value << fixedPoint(1.25 * std::max(r.added_length_m, 0.0) + 0.1, 0.01);
-    }
-    if (r.raw_truly_collides) out << YAML::Key << "truly_collides" << YAML::Value << *r.raw_truly_collides;
+    if (!e.repair.empty()) out << YAML::Key << "repair" << YAML::Value << e.repair;
+    if (e.max_added_length_m) out << YAML::Key << "max_added_length" << YAML::Value << *e.max_added_length_m;
+    if (e.truly_collides) out << YAML::Key << "truly_collides" << YAML::Value << *e.truly_collides;
     out << YAML::EndMap;
   }
   out << YAML::EndSeq << YAML::EndMap;
-  writeTextFileAtomic((fs::path(c.directory) / "expect.yaml").string(), std::string(out.c_str()) + "\n");
+  writeTextFileAtomic((fs::path(directory) / "expect.yaml").string(), std::string(out.c_str()) + "\n");
+}
+
+}  // namespace
+
+void updateExpectations(const RegressionCase& c, const CaseResult& result) {
+  if (result.status == "error") throw InvalidArgument(c.directory + ": cannot update a case that does not run: " + result.error);
+  std::vector<ProposalExpectation> expectations;
+  for (const ProposalResult& r : result.proposals) {
+    ProposalExpectation e;
+    e.id = r.id;
+    e.verdict = r.verdict;
+    e.first_failing_segment = r.first_failing_segment;
+    e.repair = r.repair;
+    if (r.repair != "unchanged") e.max_added_length_m = fixedPoint(1.25 * std::max(r.added_length_m, 0.0) + 0.1, 0.01);
+    e.truly_collides = r.raw_truly_collides;
+    expectations.push_back(e);
+  }
+  writeExpectations(c.directory, expectations);
 }
 
 RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
@@ -538,27 +557,7 @@ RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
 
   RegressionCase written = readCase(directory);
   if (!spec.expectations.empty()) {
-    YAML::Emitter out;
-    out.SetDoublePrecision(6);
-    out << YAML::BeginMap << YAML::Key << "proposals" << YAML::Value << YAML::BeginSeq;
-    for (const auto& e : spec.expectations) {
-      out << YAML::BeginMap << YAML::Key << "id" << YAML::Value << e.id;
-      if (!e.verdict.empty()) out << YAML::Key << "verdict" << YAML::Value << e.verdict;
-      if (e.first_failing_segment) {
-        out << YAML::Key << "first_failing_segment" << YAML::Value;
-        if (*e.first_failing_segment < 0) {
-          out << YAML::Null;
-        } else {
-          out << *e.first_failing_segment;
-        }
-      }
-      if (!e.repair.empty()) out << YAML::Key << "repair" << YAML::Value << e.repair;
-      if (e.max_added_length_m) out << YAML::Key << "max_added_length" << YAML::Value << *e.max_added_length_m;
-      if (e.truly_collides) out << YAML::Key << "truly_collides" << YAML::Value << *e.truly_collides;
-      out << YAML::EndMap;
-    }
-    out << YAML::EndSeq << YAML::EndMap;
-    writeTextFileAtomic((dir / "expect.yaml").string(), std::string(out.c_str()) + "\n");
+    writeExpectations(directory, spec.expectations);
   } else {
     updateExpectations(written, runCase(written));
   }

@@ -426,10 +426,14 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     // A goal in space the map has not observed (a waypoint through a doorway into a room seen only
     // in part): the detour ends at the nearest observed free point instead, and the rest of the
     // path is dropped. The robot goes as far as the map proves safe; the next decision sees further.
+    // Each exact point check queries every voxel the robot overlaps: made once each.
+    const bool start_observed = detour.isPointFree(path[s]);
+    bool goal_observed = detour.isPointFree(goal);
     bool ends_here = false;
-    if (detour.isPointFree(path[s]) && !detour.isPointFree(goal) && validator_.isPointFree(goal)) {
+    if (start_observed && !goal_observed && validator_.isPointFree(goal)) {
       if (const auto moved = lastObservedAlong(detour, path[j - 1], goal, params_.goal_search_radius)) {
         goal = *moved;
+        goal_observed = true;  // lastObservedAlong returns only points the detour rule accepts
         span.goal_moved = true;
         ends_here = true;
         lo = lo.cwiseMin(goal.head<2>());
@@ -437,11 +441,11 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
       }
     }
     // Cheap infeasibility checks first: a goal no detour may reach would use the whole budget.
-    if (!detour.isPointFree(path[s]) || !detour.isPointFree(goal)) {
+    if (!start_observed || !goal_observed) {
       span.solved = false;
       result.spans.push_back(span);
       return fail("no detour for segments " + std::to_string(s) + ".." + std::to_string(j - 1) + ": its " +
-                  (detour.isPointFree(path[s]) ? "goal" : "start") +
+                  (start_observed ? "goal" : "start") +
                   " lies in space the map has not observed (repair.detour_unknown: avoid)");
     }
     // Plans with the plain validator (fast) and checks the detour against observed space after;

@@ -1,4 +1,4 @@
-# Expectations of this case, written by aonav regress --update (edit by hand to tighten).
+# Expectations of this case (aonav regress --update rewrites them; edit by hand to tighten).
 proposals:
   - id: 1
     verdict: unsupported
