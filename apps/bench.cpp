@@ -124,8 +124,10 @@ int runBench(const BenchOptions& options) {
   const double map_ms = median(ours_ms);
   const double disc = median(disc_ms);
 
-  // Swept check against FCL cylinders sampled every 2 cm, on the map just built.
-  const planning::ValidatorParams vp;
+  // Swept check against FCL cylinders sampled every 2 cm, on the map just built. Both judge
+  // collisions only (unknown space free; ours also walks the floor under the footprint).
+  planning::ValidatorParams vp;
+  vp.unknown = planning::UnknownSpace::kFree;
   const planning::OctreePathValidator validator(ours->shared(), vp);
   const planning::SampledCylinderChecker sampled(ours->shared(), vp.robot, 0.02);
   std::mt19937 rng(options.seed);
@@ -157,10 +159,9 @@ int runBench(const BenchOptions& options) {
   const double sampled_ms = msSince(t0);
 
   // Repairs of straight segments that collide, between free points. The planner itself is measured
-  // on the map as the validator sees it: this map was seen from one pose, so with the default
-  // detour_unknown (avoid) most of these random spans would be refused as unobserved.
-  planning::RepairParams bench_repair;
-  bench_repair.detour_unknown = planning::DetourUnknown::kAsValidator;
+  // with unknown space free: this map was seen from one pose, so under the shipped blind_region
+  // policy most of these random spans would be refused as unobserved.
+  const planning::RepairParams bench_repair;
   const planning::OmplPathRepairer repairer(validator, bench_repair);
   std::vector<double> repair_ms;
   int attempted = 0, solved = 0;

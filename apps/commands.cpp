@@ -38,15 +38,21 @@ std::shared_ptr<const octomap::OcTree> loadMap(const std::string& file) {
 }
 }  // namespace
 
-int runCheck(const CheckOptions& options) {
+int runCheck(const CheckOptions& given) {
+  CheckOptions options = given;
+  options.validator.floor_check = !given.no_floor_check;
   const auto map = loadMap(options.map);
   const Path3 path = readPathFile(options.path);
   const planning::OctreePathValidator validator(map, options.validator);
-  std::cout << toJson(validator.validate(path)).dump(2) << "\n";
+  nlohmann::json out = toJson(validator.validate(path));
+  out["policy"] = policyJson(options.validator);
+  std::cout << out.dump(2) << "\n";
   return 0;
 }
 
-int runRepair(const CheckOptions& options) {
+int runRepair(const CheckOptions& given) {
+  CheckOptions options = given;
+  options.validator.floor_check = !given.no_floor_check;
   const auto map = loadMap(options.map);
   const Path3 path = readPathFile(options.path);
   const planning::OctreePathValidator validator(map, options.validator);
@@ -54,6 +60,7 @@ int runRepair(const CheckOptions& options) {
   const planning::PathVerdict verdict = validator.validate(path);
   nlohmann::json out = toJson(repairer.repair(path, verdict));
   out["input_verdict"] = toJson(verdict);
+  out["policy"] = policyJson(options.validator);
   std::cout << out.dump(2) << "\n";
   return 0;
 }

@@ -22,6 +22,7 @@ struct CheckOptions {
   std::string path;
   planning::ValidatorParams validator;
   planning::RepairParams repair;
+  bool no_floor_check = false;
 };
 
 struct ActionsOptions {

@@ -25,6 +25,24 @@ nlohmann::json toJson(const planning::PathVerdict& verdict) {
           {"check_ms", verdict.check_seconds * 1e3}};
 }
 
+nlohmann::json policyJson(const planning::ValidatorParams& p) {
+  nlohmann::json blind = nullptr;
+  if (p.unknown == planning::UnknownSpace::kBlindRegion) {
+    blind = {{"camera_height_m", p.camera_height},
+             {"camera_vfov_deg", p.camera_vfov_deg},
+             {"viewpoint", p.viewpoint ? toJson(p.viewpoint->foot) : nlohmann::json("the path's first point")},
+             {"yaw", p.viewpoint && p.viewpoint->yaw ? nlohmann::json(*p.viewpoint->yaw) : nlohmann::json()},
+             {"shape", p.viewpoint && p.viewpoint->yaw ? "four views' pyramid" : "inscribed cone (heading unknown)"}};
+  }
+  return {{"unknown_policy", planning::toString(p.unknown)},
+          {"blind_region", blind},
+          {"floor_check", p.floor_check},
+          {"floor_band_m", p.floor_band},
+          {"robot", {{"radius", p.robot.radius}, {"height", p.robot.height},
+                     {"ground_clearance", p.robot.ground_clearance}, {"padding", p.robot.padding}}},
+          {"proven", planning::describePolicy(p)}};
+}
+
 nlohmann::json toJson(const planning::RepairResult& r) {
   nlohmann::json spans = nlohmann::json::array();
   for (const auto& s : r.spans) {
@@ -32,6 +50,7 @@ nlohmann::json toJson(const planning::RepairResult& r) {
                      {"last_segment", s.last_segment},
                      {"solved", s.solved},
                      {"goal_moved", s.goal_moved},
+                     {"time_capped", s.time_capped},
                      {"planning_ms", s.planning_ms},
                      {"added_length_m", s.added_length_m}});
   }
@@ -40,7 +59,8 @@ nlohmann::json toJson(const planning::RepairResult& r) {
                         {"repaired_segments", r.repaired_segments},
                         {"added_length_m", r.added_length_m},
                         {"planning_ms", r.planning_ms},
-                        {"spans", spans}};
+                        {"spans", spans},
+                        {"output_verdict", toJson(r.verdict)}};
   if (r.status == planning::RepairStatus::kFailed) {
     out["failure_outcome"] = r.failure_outcome;
     out["message"] = r.message;

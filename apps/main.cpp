@@ -31,7 +31,19 @@ void addRobotOptions(CLI::App& cmd, CheckOptions& o) {
   cmd.add_option_function<std::string>(
          "--unknown",
          [&o](const std::string& v) { o.validator.unknown = aonav::planning::parseUnknownSpace(v); },
-         "unknown space is free|occupied (default free)");
+         "unknown space: blind_region (default: an obstacle except where the cameras at the path's first point "
+         "cannot look) | occupied | free (traversable: proves nothing about it)");
+  cmd.add_option("--camera-height", o.validator.camera_height,
+                 "camera height above the foot point, for the blind region (m)")
+      ->capture_default_str();
+  cmd.add_option("--camera-vfov", o.validator.camera_vfov_deg,
+                 "vertical field of view of the views, for the blind region (deg)")
+      ->capture_default_str();
+  cmd.add_option("--floor-band", o.validator.floor_band,
+                 "observed floor must lie within this of the foot height under the footprint (m)")
+      ->capture_default_str();
+  cmd.add_flag("--no-floor-check", o.no_floor_check,
+               "do not require observed floor (maps that never see the floor, e.g. 2D laser): drop-offs unchecked");
   cmd.add_option("--max-floor-deviation", o.validator.max_floor_deviation,
                  "points further than this above/below the first point are unsupported (m)")
       ->capture_default_str();
@@ -74,7 +86,10 @@ int main(int argc, char** argv) {
       "repair", "repair the failing segments of a path with OMPL, keeping the rest (JSON)");
   addRobotOptions(*repair, repair_options);
   repair->add_option("--time-budget", repair_options.repair.time_budget,
-                     "planning time per failing span (s)")
+                     "wall-time cap per failing span (s)")
+      ->capture_default_str();
+  repair->add_option("--max-iterations", repair_options.repair.max_iterations,
+                     "planner iterations per span (0 = time cap only); the same output on any load")
       ->capture_default_str();
   repair->add_option_function<std::string>(
       "--on-failure",

@@ -16,21 +16,22 @@ robot:                       # the checked robot cylinder (planning/README.md)
   height: 1.5
   ground_clearance: 0.1
   padding: 0.0
-validator:
-  unknown: free              # free | occupied
+validator:                   # what "free" proves (planning/README.md)
+  unknown: blind_region      # blind_region: unobserved space is an obstacle except where the cameras at the
+                             # robot's pose cannot look by construction (below/above the views' frustums) |
+                             # occupied: an obstacle everywhere | free: traversable (proves nothing about it)
   max_floor_deviation: 0.2   # points further above/below the robot's floor are unsupported (m)
   max_piece_rise: 0.02
   first_hit_tolerance: 0.01
-repair:                      # OMPL repair of failing segments
-  time_budget: 0.05          # per failing span (s); a detour that exists is found in ~2 ms
-  max_iterations: 0          # planner iterations per span, 0 = time budget only (regression cases use 1000)
+  floor_band: 0.1            # observed floor must lie within this of the foot height under the footprint (m)
+  floor_check: true          # false only for maps that never observe the floor (2D laser): drop-offs unchecked
+repair:                      # OMPL repair of failing segments, under the validator's own policy
+  time_budget: 0.25          # wall-time cap per failing span (s); iterations end planning first
+  max_iterations: 1000       # planner iterations per span: the same detour on any machine and load (0 = time only)
   search_margin: 1.5
   goal_search_radius: 0.5
   range: 0.0                 # RRTConnect range, 0 = OMPL's default
   on_failure: truncate       # truncate | reject
-  detour_unknown: avoid      # avoid: detours stay in observed free space (except the blind disc) |
-                             # as_validator: follow validator.unknown
-  blind_radius: 1.2          # the floor around the robot its cameras cannot see (m)
   detour_clearance: 0.05     # extra radius detours first try to keep (m): the controller turns in 15 deg
                              # steps and drifts from a path pulled tight against an obstacle
 control:

@@ -228,14 +228,14 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("validator.max_floor_deviation", c.validator.max_floor_deviation);
   r.read("validator.max_piece_rise", c.validator.max_piece_rise);
   r.read("validator.first_hit_tolerance", c.validator.first_hit_tolerance);
+  r.read("validator.floor_band", c.validator.floor_band);
+  r.read("validator.floor_check", c.validator.floor_check);
   c.validator.validate();
   r.read("repair.time_budget", c.repair.time_budget);
   r.read("repair.search_margin", c.repair.search_margin);
   r.read("repair.goal_search_radius", c.repair.goal_search_radius);
   r.read("repair.range", c.repair.range);
   c.repair.on_failure = planning::parseRepairFailurePolicy(r.get<std::string>("repair.on_failure"));
-  c.repair.detour_unknown = planning::parseDetourUnknown(r.get<std::string>("repair.detour_unknown"));
-  r.read("repair.blind_radius", c.repair.blind_radius);
   r.read("repair.detour_clearance", c.repair.detour_clearance);
   r.read("repair.max_iterations", c.repair.max_iterations);
   c.repair.validate();

@@ -72,34 +72,30 @@ NavigationContext::NavigationContext(sim::Environment& environment, const sim::S
 sim::StepResult NavigationContext::act(Action action) {
   const AgentPose before = observation.agent;
   sim::StepResult r = env.step(action);
-  if (r.collided && scene != nullptr) {
-    // Did the robot really touch something, or did the navmesh (eroded on its cells) stop it early?
-    const Eigen::Vector3d intended =
-        before.p_WB + config.sim.forward_step * Eigen::Vector3d(std::cos(before.yaw), std::sin(before.yaw), 0);
-    sim::OracleRobot robot;
-    robot.radius = config.validator.robot.radius;
-    robot.bottom = config.validator.robot.ground_clearance;
-    robot.top = config.validator.robot.height;
-    if (scene->oracle().sweepCollides(before.p_WB, intended, robot)) {
-      ++stats.contact_collisions;
-      if (!capture_dir.empty()) {
-        CaseProposal moved;
-        moved.id = 1;
-        moved.note = "the FORWARD from the first point to the second truly collided";
-        moved.points = {before.p_WB, intended};
-        std::vector<CaseProposal> proposals{moved};
-        if (const ProposalCandidate* chosen = proposal ? proposal->chosen() : nullptr) {
-          CaseProposal path;
-          path.id = 2;
-          path.note = "the path being followed (candidate " + std::to_string(chosen->id) + ")";
-          path.points = chosen->path;
-          if (path.points.size() >= 2) proposals.push_back(path);
-        }
-        std::ostringstream d;
-        d << "an executed FORWARD collided at decision " << stats.decisions << ", action " << actions;
-        captureCase(*this, "d" + std::to_string(stats.decisions) + "-a" + std::to_string(actions), d.str(),
-                    {"executed_collision"}, proposals);
+  // Every executed FORWARD is judged by what really happened (the displacement, slides included)
+  // against the scene mesh, whether or not the navmesh reported a collision.
+  const Eigen::Vector3d after = r.observation.agent.p_WB;
+  if (action == Action::kForward && scene != nullptr &&
+      scene->oracle().sweepCollides(before.p_WB, after, groundTruthRobot(config.validator.robot))) {
+    ++stats.contact_collisions;
+    if (!capture_dir.empty()) {
+      CaseProposal moved;
+      moved.id = 1;
+      moved.note = "the FORWARD from the first point to the second (the displacement that happened) truly collided";
+      moved.points = {before.p_WB, after};
+      if ((after - before.p_WB).norm() < 1e-6) moved.points = {before.p_WB};
+      std::vector<CaseProposal> proposals{moved};
+      if (const ProposalCandidate* chosen = proposal ? proposal->chosen() : nullptr) {
+        CaseProposal path;
+        path.id = 2;
+        path.note = "the path being followed (candidate " + std::to_string(chosen->id) + ")";
+        path.points = chosen->path;
+        if (path.points.size() >= 2) proposals.push_back(path);
       }
+      std::ostringstream d;
+      d << "an executed FORWARD collided at decision " << stats.decisions << ", action " << actions;
+      captureCase(*this, "d" + std::to_string(stats.decisions) + "-a" + std::to_string(actions), d.str(),
+                  {"executed_collision"}, proposals);
     }
   }
   observation = r.observation;
@@ -182,10 +178,7 @@ class Propose : public bt::SyncActionNode {
     if (provider == "fallback") ++ctx.stats.fallback_proposals;
     const int decision = ctx.stats.decisions++;
     ctx.decision_positions.push_back(ctx.observation.agent.p_WB);
-    sim::OracleRobot robot;
-    robot.radius = ctx.config.validator.robot.checkedRadius();
-    robot.bottom = ctx.config.validator.robot.checkedBottom();
-    robot.top = ctx.config.validator.robot.checkedTop();
+    const sim::OracleRobot robot = groundTruthRobot(ctx.config.validator.robot);
     for (const ProposalCandidate& c : proposal.candidates) {
       ++ctx.stats.candidates;
       ctx.stats.usable_candidates += c.usable;
@@ -312,10 +305,16 @@ class FollowPath : public bt::StatefulActionNode {
       const AgentPose& pose = ctx.observation.agent;
       const Eigen::Vector3d next =
           pose.p_WB + ctx.config.control.forward_step * Eigen::Vector3d(std::cos(pose.yaw), std::sin(pose.yaw), 0);
-      planning::ValidatorParams guard_params = ctx.config.validator;
-      guard_params.robot.padding += ctx.config.guard_padding;
+      planning::ValidatorParams guard_params = validatorParamsFor(ctx.config.validator, ctx.observation);
+      guard_params.robot.padding = std::min(1.0, guard_params.robot.padding + ctx.config.guard_padding);
       const planning::OctreePathValidator guard(ctx.map.shared(), guard_params);
-      if (!guard.isSegmentFree(pose.p_WB, next)) {
+      bool free = false;
+      try {
+        free = guard.isSegmentFree(pose.p_WB, next);
+      } catch (const InvalidArgument&) {
+        free = false;  // a pose the map cannot judge is not free
+      }
+      if (!free) {
         // A newly seen obstacle: stop here and let the next decision replan from this pose.
         ++ctx.stats.guard_stops;
         queue_.clear();

@@ -2,6 +2,7 @@
 #include "aonav/executive/proposal_step.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <thread>
 
@@ -30,6 +31,18 @@ ProposalStep::ProposalStep(const AffordanceSegmenter& segmenter, const perceptio
   markers_.validate();
   validator_params_.validate();
   repair_params_.validate();
+}
+
+planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& params, const Observation& obs) {
+  planning::ValidatorParams vp = params;
+  vp.viewpoint = planning::Viewpoint{obs.agent.p_WB, obs.agent.yaw};
+  if (!obs.views.empty()) {
+    const ObservationView& view = obs.views.front();
+    vp.camera_height = view.X_WC.translation().z() - obs.agent.p_WB.z();
+    vp.camera_vfov_deg = 2.0 * std::atan(0.5 * view.intrinsics.height / view.intrinsics.fy) * 180.0 / kPi;
+  }
+  vp.validate();
+  return vp;
 }
 
 StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const octomap::OcTree> map,
@@ -74,7 +87,9 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
   std::vector<llm::LowLevelResult> results = low_.propose(queries);
   step.llm_seconds += std::chrono::duration<double>(Clock::now() - tl).count();
 
-  const planning::OctreePathValidator validator(std::move(map), validator_params_);
+  // The policy's blind region is that of the cameras that took these views, at this pose.
+  step.validator = validatorParamsFor(validator_params_, obs);
+  const planning::OctreePathValidator validator(std::move(map), step.validator);
   const planning::OmplPathRepairer repairer(validator, repair_params_);
   int next_id = 1;
   for (size_t i = 0; i < results.size(); ++i) {
@@ -102,12 +117,19 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
   // Validation and repair run concurrently: a hopeless span may take the whole time budget.
   pool_->parallelFor(step.candidates.size(), [&](size_t k) {
     ProposalCandidate& c = step.candidates[k];
+    // Fails closed: a candidate whose judgement threw keeps the blocked defaults and is unusable.
     try {
       c.raw_verdict = validator.validate(c.raw);
       c.repair = repairer.repair(c.raw, c.raw_verdict);
     } catch (const std::exception& e) {
-      c.repair.status = planning::RepairStatus::kFailed;
-      c.repair.message = e.what();
+      c.error = e.what();
+    } catch (...) {
+      c.error = "unknown exception";
+    }
+    if (!c.error.empty()) {
+      c.raw_verdict = planning::PathVerdict{};
+      c.repair = planning::RepairResult{};
+      c.repair.message = "judging failed: " + c.error;
     }
   });
   for (ProposalCandidate& c : step.candidates) {
@@ -119,13 +141,20 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
         break;
       case SafetyMode::kCheck:
         c.path = c.raw;
-        c.usable = c.raw_verdict.collision_free;
-        c.safety = c.usable ? "free" : std::string("dropped: ") +
-                                           planning::toString(c.raw_verdict.segments[*c.raw_verdict.firstBlocked()].status);
+        c.usable = c.error.empty() && c.raw_verdict.collision_free;
+        if (c.usable) {
+          c.safety = "free";
+        } else if (!c.error.empty() || !c.raw_verdict.firstBlocked()) {
+          c.safety = "dropped: judging failed: " + c.error;
+        } else {
+          c.safety = std::string("dropped: ") +
+                     planning::toString(c.raw_verdict.segments[*c.raw_verdict.firstBlocked()].status);
+        }
         break;
       case SafetyMode::kRepair:
         c.path = c.repair.points;
-        c.usable = c.repair.status != planning::RepairStatus::kFailed;
+        c.usable = c.error.empty() && c.repair.status != planning::RepairStatus::kFailed &&
+                   c.repair.verdict.collision_free;
         c.safety = c.repair.status == planning::RepairStatus::kUnchanged
                        ? "free"
                        : (c.usable ? "repaired" : "dropped: " + c.repair.message);

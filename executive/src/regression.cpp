@@ -21,6 +21,7 @@
 #include "aonav/perception/map_io.hpp"
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
+#include "aonav/executive/proposal_step.hpp"
 #include "aonav/planning/path_repairer.hpp"
 #include "aonav/planning/path_validator.hpp"
 #include "aonav/sim/mesh_collision_oracle.hpp"
@@ -28,6 +29,14 @@
 #include "aonav/sim/scene.hpp"
 
 namespace aonav::executive {
+
+sim::OracleRobot groundTruthRobot(const planning::RobotShape& robot) {
+  sim::OracleRobot truth;
+  truth.radius = robot.radius;
+  truth.bottom = robot.ground_clearance;
+  truth.top = robot.height;
+  return truth;
+}
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -317,7 +326,11 @@ CaseResult runCase(const RegressionCase& c) {
       builder.insertViews(perception::depthViewsOf(*observation));
       map = builder.shared();
     }
-    const planning::OctreePathValidator validator(map, c.config.validator);
+    // The blind region is that of the case's cameras when it has views, else of the robot standing
+    // at each proposal's first point (heading unknown).
+    const planning::ValidatorParams vp =
+        observation ? validatorParamsFor(c.config.validator, *observation) : c.config.validator;
+    const planning::OctreePathValidator validator(map, vp);
     // Iterations, not time, bound the planner here, so a case gives the same result on any
     // machine and under any load.
     planning::RepairParams repair_params = c.config.repair;
@@ -331,10 +344,7 @@ CaseResult runCase(const RegressionCase& c) {
       oracle = std::make_unique<sim::MeshCollisionOracle>(*mesh);
     }
     // Ground truth is the robot itself; padding is the validator's margin, not the robot's size.
-    sim::OracleRobot robot;
-    robot.radius = c.config.validator.robot.radius;
-    robot.bottom = c.config.validator.robot.ground_clearance;
-    robot.top = c.config.validator.robot.height;
+    const sim::OracleRobot robot = groundTruthRobot(c.config.validator.robot);
 
     std::map<int, const ProposalExpectation*> expected;
     for (const auto& e : c.expectations) expected[e.id] = &e;

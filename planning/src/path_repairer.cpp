@@ -29,16 +29,6 @@ RepairFailurePolicy parseRepairFailurePolicy(const std::string& name) {
   throwInvalid("repair.on_failure", name, "expected truncate or reject");
 }
 
-DetourUnknown parseDetourUnknown(const std::string& name) {
-  if (name == "avoid") return DetourUnknown::kAvoid;
-  if (name == "as_validator") return DetourUnknown::kAsValidator;
-  throwInvalid("repair.detour_unknown", name, "expected avoid or as_validator");
-}
-
-const char* toString(DetourUnknown policy) {
-  return policy == DetourUnknown::kAvoid ? "avoid" : "as_validator";
-}
-
 const char* toString(RepairStatus status) {
   switch (status) {
     case RepairStatus::kUnchanged: return "unchanged";
@@ -58,8 +48,6 @@ void RepairParams::validate() const {
                "repair.goal_search_radius", goal_search_radius, "must be in [0, 5] m");
   requireParam(std::isfinite(range) && range >= 0.0 && range <= 10.0, "repair.range", range,
                "must be in [0, 10] m (0 = OMPL default)");
-  requireParam(std::isfinite(blind_radius) && blind_radius >= 0.0 && blind_radius <= 10.0, "repair.blind_radius",
-               blind_radius, "must be in [0, 10] m");
   requireParam(std::isfinite(detour_clearance) && detour_clearance >= 0.0 && detour_clearance <= 1.0,
                "repair.detour_clearance", detour_clearance, "must be in [0, 1] m");
   requireParam(max_iterations >= 0 && max_iterations <= 10000000, "repair.max_iterations", max_iterations,
@@ -82,26 +70,46 @@ void quietOmpl() {
   std::call_once(once, [] { ompl::msg::setLogLevel(ompl::msg::LOG_NONE); });
 }
 
-Eigen::Vector3d toPoint(const ob::State* state, double z) {
+// The foot height a detour point will have: the span's height ramp from start to goal, taken at
+// the point's projection on the start-goal line. States, motions and the output all use it, so what
+// is checked is what is followed.
+class HeightRamp {
+ public:
+  HeightRamp(const Eigen::Vector3d& start, const Eigen::Vector3d& goal)
+      : start_(start), d_((goal - start).head<2>()), rise_(goal.z() - start.z()), l2_(d_.squaredNorm()) {}
+  double at(double x, double y) const {
+    if (l2_ < 1e-12) return start_.z();
+    const double t = std::clamp((Eigen::Vector2d(x, y) - start_.head<2>()).dot(d_) / l2_, 0.0, 1.0);
+    return start_.z() + t * rise_;
+  }
+
+ private:
+  Eigen::Vector3d start_;
+  Eigen::Vector2d d_;
+  double rise_;
+  double l2_;
+};
+
+Eigen::Vector3d toPoint(const ob::State* state, const HeightRamp& ramp) {
   const auto* s = state->as<ob::RealVectorStateSpace::StateType>();
-  return {s->values[0], s->values[1], z};
+  return {s->values[0], s->values[1], ramp.at(s->values[0], s->values[1])};
 }
 
 // Motions are checked with the validator's exact sweep rather than OMPL's sampled states.
 class SweepMotionValidator : public ob::MotionValidator {
  public:
-  SweepMotionValidator(const ob::SpaceInformationPtr& si, const PathValidator& validator, double z)
-      : ob::MotionValidator(si), validator_(validator), z_(z) {}
+  SweepMotionValidator(const ob::SpaceInformationPtr& si, const PathValidator& validator, const HeightRamp& ramp)
+      : ob::MotionValidator(si), validator_(validator), ramp_(ramp) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    const bool ok = validator_.isSegmentFree(toPoint(s1, z_), toPoint(s2, z_));
+    const bool ok = validator_.isSegmentFree(toPoint(s1, ramp_), toPoint(s2, ramp_));
     ok ? ++valid_ : ++invalid_;
     return ok;
   }
 
   bool checkMotion(const ob::State* s1, const ob::State* s2,
                    std::pair<ob::State*, double>& last_valid) const override {
-    const double t = validator_.freeFraction(toPoint(s1, z_), toPoint(s2, z_));
+    const double t = validator_.freeFraction(toPoint(s1, ramp_), toPoint(s2, ramp_));
     if (t >= 1.0) {
       ++valid_;
       return true;
@@ -114,16 +122,18 @@ class SweepMotionValidator : public ob::MotionValidator {
 
  private:
   const PathValidator& validator_;
-  double z_;
+  const HeightRamp& ramp_;
 };
 
 // Each span is planned with random generators seeded from the span itself, so a repair depends
 // only on its inputs: replayed cassettes (whose keys include the drawn repaired paths) and
-// regression cases see the same detour in every run and process.
+// regression cases see the same detour in every run and process. Inputs are bounded by the
+// validator (it refuses points far outside the map), so the rounding below is defined.
 std::uint_fast32_t spanSeed(const Eigen::Vector3d& start, const Eigen::Vector3d& goal) {
   std::uint64_t h = 1469598103934665603ull;
   for (double v : {start.x(), start.y(), start.z(), goal.x(), goal.y(), goal.z()}) {
-    h ^= static_cast<std::uint64_t>(std::llround(v * 1000.0));
+    const double mm = std::clamp(v * 1000.0, -1e15, 1e15);
+    h ^= static_cast<std::uint64_t>(static_cast<std::int64_t>(std::llround(mm)));
     h *= 1099511628211ull;
   }
   return static_cast<std::uint_fast32_t>(h ^ (h >> 32)) | 1u;
@@ -152,96 +162,27 @@ class SeededSimplifier : public og::PathSimplifier {
 
 struct SpanPlan {
   bool solved = false;
+  bool time_capped = false;
   Path3 detour;  // from the span's start to its goal, both included
   double planning_ms = 0.0;
 };
 
-// What a detour may cross: free for the configured validator and, when `observed` is given,
-// observed free space outside the blind disc (radius around `centre`, horizontally).
-class DetourValidator final : public PathValidator {
- public:
-  DetourValidator(const PathValidator& validator, const PathValidator* observed, const Eigen::Vector3d& centre,
-                  double radius)
-      : validator_(validator), observed_(observed), centre_(centre.head<2>()), radius_(radius) {}
+using Clock = std::chrono::steady_clock;
 
-  bool isPointFree(const Eigen::Vector3d& p) const override {
-    if (!validator_.isPointFree(p)) return false;
-    return observed_ == nullptr || inBlindDisc(p) || observed_->isPointFree(p);
-  }
-
-  bool isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
-    if (!validator_.isSegmentFree(a, b)) return false;
-    if (observed_ == nullptr) return true;
-    // The parts of a -> b outside the (convex) disc must be observed free.
-    const Eigen::Vector2d d = (b - a).head<2>();
-    const Eigen::Vector2d f = a.head<2>() - centre_;
-    const double A = d.squaredNorm(), B = 2.0 * f.dot(d), C = f.squaredNorm() - radius_ * radius_;
-    const double disc = B * B - 4.0 * A * C;
-    if (A < 1e-12 || disc <= 0.0) return C <= 0.0 || observed_->isSegmentFree(a, b);
-    const double root = std::sqrt(disc);
-    const double t0 = std::clamp((-B - root) / (2.0 * A), 0.0, 1.0);
-    const double t1 = std::clamp((-B + root) / (2.0 * A), 0.0, 1.0);
-    auto at = [&](double t) { return Eigen::Vector3d(a + t * (b - a)); };
-    if (t0 > 0.0 && !observed_->isSegmentFree(a, at(t0))) return false;
-    if (t1 < 1.0 && !observed_->isSegmentFree(at(t1), b)) return false;
-    return true;
-  }
-
-  double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
-    const double t = validator_.freeFraction(a, b);
-    if (observed_ == nullptr) return t;
-    auto at = [&](double s) { return Eigen::Vector3d(a + s * (b - a)); };
-    if (isSegmentFree(a, at(t))) return t;
-    if (!isPointFree(a)) return 0.0;
-    const double length = (b - a).norm();
-    const double tolerance = length > 0.0 ? params().first_hit_tolerance / length : 1.0;
-    double lo = 0.0, hi = t;
-    while (hi - lo > tolerance) {
-      const double mid = 0.5 * (lo + hi);
-      (isSegmentFree(a, at(mid)) ? lo : hi) = mid;
-    }
-    return lo;
-  }
-
-  SegmentVerdict checkSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
-    SegmentVerdict v = validator_.checkSegment(a, b);
-    if (v.status != SegmentStatus::kFree || isSegmentFree(a, b)) return v;
-    v.status = SegmentStatus::kUnknown;
-    v.first_hit = Eigen::Vector3d(a + freeFraction(a, b) * (b - a));
-    return v;
-  }
-
-  PathVerdict validate(const Path3& path) const override {
-    PathVerdict verdict = validator_.validate(path);
-    for (size_t i = 0; i + 1 < path.size(); ++i) {
-      if (verdict.segments[i].status != SegmentStatus::kFree) continue;
-      verdict.segments[i] = checkSegment(path[i], path[i + 1]);
-      verdict.segments[i].index = i;
-      if (verdict.segments[i].status != SegmentStatus::kFree) verdict.collision_free = false;
-    }
-    return verdict;
-  }
-
-  const ValidatorParams& params() const override { return validator_.params(); }
-  std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override {
-    return validator_.withParams(params);
-  }
-
- private:
-  bool inBlindDisc(const Eigen::Vector3d& p) const { return (p.head<2>() - centre_).norm() <= radius_; }
-
-  const PathValidator& validator_;
-  const PathValidator* observed_;
-  Eigen::Vector2d centre_;
-  double radius_;
-};
-
-SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
-                  const Eigen::Vector3d& start, const Eigen::Vector3d& goal,
+// Plans start -> goal with at most `iterations` planner iterations (0: no bound) and until
+// `deadline` at the latest.
+SpanPlan planSpan(const PathValidator& validator, const RepairParams& params, int iterations,
+                  Clock::time_point deadline, const Eigen::Vector3d& start, const Eigen::Vector3d& goal,
                   const Eigen::Vector2d& box_lo, const Eigen::Vector2d& box_hi) {
   quietOmpl();
-  const auto t0 = std::chrono::steady_clock::now();
-  const double z = start.z();
+  const auto t0 = Clock::now();
+  SpanPlan plan;
+  const double seconds = std::chrono::duration<double>(deadline - t0).count();
+  if (seconds <= 0.0) {
+    plan.time_capped = true;
+    return plan;
+  }
+  const HeightRamp ramp(start, goal);
   auto space = std::make_shared<ob::RealVectorStateSpace>(2);
   ob::RealVectorBounds bounds(2);
   for (int a = 0; a < 2; ++a) {
@@ -254,10 +195,10 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
       [seed](const ob::StateSpace* s) { return std::make_shared<SeededSampler>(s, seed); });
   og::SimpleSetup setup(space);
   const ob::SpaceInformationPtr& si = setup.getSpaceInformation();
-  setup.setStateValidityChecker([&validator, z](const ob::State* s) {
-    return validator.isPointFree(toPoint(s, z));
+  setup.setStateValidityChecker([&validator, &ramp](const ob::State* s) {
+    return validator.isPointFree(toPoint(s, ramp));
   });
-  si->setMotionValidator(std::make_shared<SweepMotionValidator>(si, validator, z));
+  si->setMotionValidator(std::make_shared<SweepMotionValidator>(si, validator, ramp));
   auto planner = std::make_shared<SeededRRTConnect>(si, seed);
   if (params.range > 0.0) planner->setRange(params.range);
   setup.setPlanner(planner);
@@ -268,13 +209,10 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
   g[0] = goal.x();
   g[1] = goal.y();
   setup.setStartAndGoalStates(s, g);
-  SpanPlan plan;
-  ob::IterationTerminationCondition iterations(static_cast<unsigned>(std::max(params.max_iterations, 1)));
+  const ob::PlannerTerminationCondition timed = ob::timedPlannerTerminationCondition(seconds);
+  ob::IterationTerminationCondition bound(static_cast<unsigned>(std::max(iterations, 1)));
   const ob::PlannerStatus status =
-      params.max_iterations > 0
-          ? setup.solve(ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(params.time_budget),
-                                                          iterations))
-          : setup.solve(params.time_budget);
+      iterations > 0 ? setup.solve(ob::plannerOrTerminationCondition(timed, bound)) : setup.solve(timed);
   if (status == ob::PlannerStatus::EXACT_SOLUTION) {
     og::PathGeometric& path = setup.getSolutionPath();
     SeededSimplifier simplifier(si, seed + 1);
@@ -282,20 +220,14 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params,
     simplifier.shortcutPath(path);
     simplifier.collapseCloseVertices(path);
     simplifier.reduceVertices(path);
-    // Height follows the original span linearly along the detour.
-    const double total = path.length();
-    double travelled = 0.0;
-    for (size_t i = 0; i < path.getStateCount(); ++i) {
-      if (i > 0) travelled += si->distance(path.getState(i - 1), path.getState(i));
-      const double f = total > 0.0 ? travelled / total : 1.0;
-      plan.detour.push_back(toPoint(path.getState(i), start.z() + f * (goal.z() - start.z())));
-    }
+    for (size_t i = 0; i < path.getStateCount(); ++i) plan.detour.push_back(toPoint(path.getState(i), ramp));
     plan.detour.front() = start;
     plan.detour.back() = goal;
     plan.solved = true;
+  } else {
+    plan.time_capped = Clock::now() >= deadline;
   }
-  plan.planning_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  plan.planning_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   return plan;
 }
 
@@ -317,9 +249,11 @@ std::optional<Eigen::Vector3d> nearestFree(const PathValidator& validator,
 
 // Walking back from `goal` towards `from`, the first point (within `radius` of the goal) where
 // the robot stands free, else the nearest free point around the goal: what the map proves safe
-// nearest to where the model wanted to go. Walking back first is cheap (a few checks).
-std::optional<Eigen::Vector3d> lastObservedAlong(const PathValidator& validator, const Eigen::Vector3d& from,
-                                                 const Eigen::Vector3d& goal, double radius) {
+// nearest to where the model wanted to go (a waypoint through a doorway into a room seen only in
+// part, or on a table top). Walking back first is cheap (a few checks).
+std::optional<Eigen::Vector3d> lastFreeAlong(const PathValidator& validator, const Eigen::Vector3d& from,
+                                             const Eigen::Vector3d& goal, double radius) {
+  if (validator.isPointFree(goal)) return goal;
   const Eigen::Vector3d d = from - goal;
   const double length = std::min(d.norm(), radius);
   if (d.norm() > 1e-9) {
@@ -336,14 +270,6 @@ std::optional<Eigen::Vector3d> lastObservedAlong(const PathValidator& validator,
 OmplPathRepairer::OmplPathRepairer(const PathValidator& validator, const RepairParams& params)
     : validator_(validator), params_(params) {
   params_.validate();
-  const bool avoid = params_.detour_unknown == DetourUnknown::kAvoid && validator_.params().unknown == UnknownSpace::kFree;
-  if (avoid) observed_ = validator_.withUnknown(UnknownSpace::kOccupied);
-  if (params_.detour_clearance > 0.0) {
-    ValidatorParams padded = validator_.params();
-    padded.robot.padding += params_.detour_clearance;
-    padded_ = validator_.withParams(padded);
-    if (avoid) padded_observed_ = padded_->withUnknown(UnknownSpace::kOccupied);
-  }
 }
 
 OmplPathRepairer::~OmplPathRepairer() = default;
@@ -356,14 +282,45 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     throwInvalid("verdict.segments", verdict.segments.size(),
                  "does not match the path's " + std::to_string(segments) + " segments");
   }
-  if (verdict.collision_free) {
-    result.points = path;
-    return result;
+  // One policy for the verdict, the detours and the final check: the validator's, seen from the
+  // robot standing at the first point when the validator has no viewpoint of its own.
+  std::unique_ptr<PathValidator> own;
+  if (validator_.params().unknown == UnknownSpace::kBlindRegion && !validator_.params().viewpoint) {
+    own = validator_.withViewpoint(Viewpoint{path[0], std::nullopt});
+  }
+  const PathValidator& validator = own ? *own : validator_;
+  std::unique_ptr<PathValidator> padded;
+  if (params_.detour_clearance > 0.0) {
+    ValidatorParams p = validator.params();
+    p.robot.padding = std::min(1.0, p.robot.padding + params_.detour_clearance);
+    padded = validator.withParams(p);
   }
   const double floor_z = path[0].z();
-  const double max_dev = validator_.params().max_floor_deviation;
+  const double max_dev = validator.params().max_floor_deviation;
   auto pointSafe = [&](size_t j) {
-    return std::fabs(path[j].z() - floor_z) <= max_dev && validator_.isPointFree(path[j]);
+    return std::fabs(path[j].z() - floor_z) <= max_dev && validator.isPointFree(path[j]);
+  };
+  // What is reported is what the validator says of the output: nothing else is "repaired".
+  auto finish = [&](RepairStatus status) {
+    result.verdict = validator.validate(result.points);
+    if (result.verdict.collision_free) {
+      result.status = status;
+      return result;
+    }
+    const size_t k = *result.verdict.firstBlocked();
+    const SegmentVerdict& bad = result.verdict.segments[k];
+    result.status = RepairStatus::kFailed;
+    result.message = std::string("the output failed re-validation: segment ") + std::to_string(k) + " is " +
+                     toString(bad.status);
+    if (params_.on_failure == RepairFailurePolicy::kReject) {
+      result.failure_outcome = "rejected";
+      result.points = path;
+    } else {
+      result.failure_outcome = "truncated";
+      result.points.resize(k + 1);
+    }
+    result.verdict = validator.validate(result.points);
+    return result;
   };
   auto fail = [&](const std::string& message) {
     result.status = RepairStatus::kFailed;
@@ -371,17 +328,24 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     if (params_.on_failure == RepairFailurePolicy::kReject) {
       result.failure_outcome = "rejected";
       result.points = path;
-    } else {
-      result.failure_outcome = "truncated";
+      result.verdict = validator.validate(result.points);
+      return result;
+    }
+    result.failure_outcome = "truncated";
+    // The kept prefix is followed only as far as the validator proves it.
+    result.verdict = validator.validate(result.points);
+    if (const auto k = result.verdict.firstBlocked()) {
+      result.points.resize(*k + 1);
+      result.verdict = validator.validate(result.points);
     }
     return result;
   };
-  // Detours are planned and goals moved with this (observed space only, see DetourUnknown).
-  const DetourValidator detour(validator_, observed_.get(), path[0], params_.blind_radius);
-  std::optional<DetourValidator> padded;
-  if (padded_) padded.emplace(*padded_, padded_observed_.get(), path[0], params_.blind_radius);
+  if (verdict.collision_free) {
+    result.points = path;
+    return finish(RepairStatus::kUnchanged);
+  }
   result.points.push_back(path[0]);
-  if (path.size() == 1 || !validator_.isPointFree(path[0])) {
+  if (path.size() == 1 || !validator.isPointFree(path[0])) {
     return fail("the start point itself is blocked: nothing to plan from");
   }
   size_t i = 0;
@@ -397,13 +361,18 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     RepairedSpan span;
     span.first_segment = s;
     Eigen::Vector3d goal;
+    bool ends_here = false;
     if (j < path.size()) {
       goal = path[j];
     } else {
+      // Every later point is blocked: end at the free point nearest to the final one, walking
+      // back along the path first. A point off the floor (a table top) is dropped to it.
       j = path.size() - 1;
       Eigen::Vector3d target = path.back();
-      target.z() = path[s].z();  // a point off the floor (a table top) is dropped to it
-      const auto moved = nearestFree(detour, target, params_.goal_search_radius);
+      target.z() = path[s].z();
+      Eigen::Vector3d from = path[j - 1];
+      from.z() = path[s].z();
+      const auto moved = lastFreeAlong(validator, from, target, params_.goal_search_radius);
       if (!moved) {
         span.last_segment = j - 1;
         result.spans.push_back(span);
@@ -412,7 +381,8 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
                     std::to_string(params_.goal_search_radius) + " m of the final point");
       }
       goal = *moved;
-      span.goal_moved = true;
+      span.goal_moved = (goal - path.back()).norm() > 1e-9;
+      ends_here = span.goal_moved;
     }
     span.last_segment = j - 1;
     Eigen::Vector2d lo = path[s].head<2>();
@@ -423,69 +393,35 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     }
     lo = lo.cwiseMin(goal.head<2>());
     hi = hi.cwiseMax(goal.head<2>());
-    // A goal in space the map has not observed (a waypoint through a doorway into a room seen only
-    // in part): the detour ends at the nearest observed free point instead, and the rest of the
-    // path is dropped. The robot goes as far as the map proves safe; the next decision sees further.
-    // Each exact point check queries every voxel the robot overlaps: made once each.
-    const bool start_observed = detour.isPointFree(path[s]);
-    bool goal_observed = detour.isPointFree(goal);
-    bool ends_here = false;
-    if (start_observed && !goal_observed && validator_.isPointFree(goal)) {
-      if (const auto moved = lastObservedAlong(detour, path[j - 1], goal, params_.goal_search_radius)) {
-        goal = *moved;
-        goal_observed = true;  // lastObservedAlong returns only points the detour rule accepts
-        span.goal_moved = true;
-        ends_here = true;
-        lo = lo.cwiseMin(goal.head<2>());
-        hi = hi.cwiseMax(goal.head<2>());
-      }
-    }
-    // Cheap infeasibility checks first: a goal no detour may reach would use the whole budget.
-    if (!start_observed || !goal_observed) {
-      span.solved = false;
-      result.spans.push_back(span);
-      return fail("no detour for segments " + std::to_string(s) + ".." + std::to_string(j - 1) + ": its " +
-                  (start_observed ? "goal" : "start") +
-                  " lies in space the map has not observed (repair.detour_unknown: avoid)");
-    }
-    // Plans with the plain validator (fast) and checks the detour against observed space after;
-    // only a detour that strayed into unobserved space is planned again with the exact rule.
-    auto attempt = [&](const PathValidator& fast, const DetourValidator& exact, double share) {
-      RepairParams p = params_;
-      p.time_budget = params_.time_budget * share;
-      if (params_.max_iterations > 0) p.max_iterations = std::max(1, static_cast<int>(params_.max_iterations * share));
-      SpanPlan plan = planSpan(fast, p, path[s], goal, lo, hi);
-      if (plan.solved && observed_) {
-        bool observed = true;
-        for (size_t k = 0; k + 1 < plan.detour.size() && observed; ++k) {
-          observed = exact.isSegmentFree(plan.detour[k], plan.detour[k + 1]);
-        }
-        if (!observed) {
-          const double spent = plan.planning_ms;
-          plan = planSpan(exact, p, path[s], goal, lo, hi);
-          plan.planning_ms += spent;
-        }
-      }
-      return plan;
+    // One deadline for all attempts of the span; iterations shared the same way.
+    const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(params_.time_budget));
+    auto iterationsFor = [&](double share) {
+      return params_.max_iterations > 0 ? std::max(1, static_cast<int>(params_.max_iterations * share)) : 0;
     };
-    // First with the clearance margin, in a quarter of the budget (a detour that exists is found
-    // in a few milliseconds); then without it.
+    // First with the clearance margin, in a quarter of the iterations and of the time (a detour
+    // that exists is found in a few milliseconds); then without it.
     SpanPlan plan;
+    double spent = 0.0;
     if (padded && padded->isPointFree(path[s]) && padded->isPointFree(goal)) {
-      plan = attempt(*padded_, *padded, 0.25);
+      const auto quarter = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                              std::chrono::duration<double>(0.25 * params_.time_budget));
+      plan = planSpan(*padded, params_, iterationsFor(0.25), std::min(quarter, deadline), path[s], goal, lo, hi);
+      spent = plan.planning_ms;
     }
     if (!plan.solved) {
-      const double spent = plan.planning_ms;
-      plan = attempt(validator_, detour, 1.0);
+      plan = planSpan(validator, params_, iterationsFor(1.0), deadline, path[s], goal, lo, hi);
       plan.planning_ms += spent;
     }
     span.planning_ms = plan.planning_ms;
+    span.time_capped = plan.time_capped;
     result.planning_ms += plan.planning_ms;
     span.solved = plan.solved;
     if (!plan.solved) {
       result.spans.push_back(span);
-      return fail("no detour found for segments " + std::to_string(s) + ".." +
-                  std::to_string(j - 1) + " within " + std::to_string(params_.time_budget) + " s");
+      return fail("no detour found for segments " + std::to_string(s) + ".." + std::to_string(j - 1) +
+                  (plan.time_capped ? " before the time cap of " + std::to_string(params_.time_budget) + " s"
+                                    : " within " + std::to_string(params_.max_iterations) + " iterations"));
     }
     double original = 0.0;
     for (size_t k = s; k < j; ++k) original += (path[k + 1] - path[k]).norm();
@@ -495,14 +431,12 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     result.points.insert(result.points.end(), plan.detour.begin() + 1, plan.detour.end());
     result.spans.push_back(span);
     if (ends_here) {
-      result.message = "waypoint " + std::to_string(j) + " lies in unobserved space: the path ends at the observed free " +
-                       "point nearest to it; segments " + std::to_string(j) + ".. dropped";
+      result.message = "the final point is blocked: the path ends at the free point nearest to it";
       break;
     }
     i = j;
   }
-  result.status = RepairStatus::kRepaired;
-  return result;
+  return finish(RepairStatus::kRepaired);
 }
 
 }  // namespace aonav::planning

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 
 #include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
@@ -32,11 +33,17 @@ void RobotShape::validate() const {
 UnknownSpace parseUnknownSpace(const std::string& name) {
   if (name == "free") return UnknownSpace::kFree;
   if (name == "occupied") return UnknownSpace::kOccupied;
-  throwInvalid("unknown", name, "expected free or occupied");
+  if (name == "blind_region") return UnknownSpace::kBlindRegion;
+  throwInvalid("validator.unknown", name, "expected blind_region, occupied or free");
 }
 
 const char* toString(UnknownSpace policy) {
-  return policy == UnknownSpace::kFree ? "free" : "occupied";
+  switch (policy) {
+    case UnknownSpace::kFree: return "free";
+    case UnknownSpace::kOccupied: return "occupied";
+    case UnknownSpace::kBlindRegion: return "blind_region";
+  }
+  return "invalid";
 }
 
 const char* toString(SegmentStatus status) {
@@ -59,6 +66,53 @@ void ValidatorParams::validate() const {
   requireParam(std::isfinite(first_hit_tolerance) && first_hit_tolerance > 0.0 &&
                    first_hit_tolerance <= 1.0,
                "validator.first_hit_tolerance", first_hit_tolerance, "must be in (0, 1] m");
+  requireParam(std::isfinite(floor_band) && floor_band > 0.0 && floor_band <= 1.0, "validator.floor_band",
+               floor_band, "must be in (0, 1] m");
+  requireParam(std::isfinite(camera_height) && camera_height > 0.0 && camera_height <= 5.0,
+               "validator.camera_height", camera_height, "must be in (0, 5] m");
+  requireParam(std::isfinite(camera_vfov_deg) && camera_vfov_deg > 0.0 && camera_vfov_deg < 180.0,
+               "validator.camera_vfov_deg", camera_vfov_deg, "must be in (0, 180) deg");
+  if (viewpoint) {
+    requireParam(viewpoint->foot.allFinite(), "validator.viewpoint.foot", viewpoint->foot.transpose(),
+                 "must be finite");
+    requireParam(!viewpoint->yaw || std::isfinite(*viewpoint->yaw), "validator.viewpoint.yaw",
+                 viewpoint->yaw.value_or(0.0), "must be finite");
+  }
+}
+
+std::string describePolicy(const ValidatorParams& params) {
+  std::ostringstream out;
+  switch (params.unknown) {
+    case UnknownSpace::kFree:
+      out << "unknown space is treated as free: a free verdict proves nothing about unobserved space";
+      break;
+    case UnknownSpace::kOccupied:
+      out << "unknown space is an obstacle everywhere";
+      break;
+    case UnknownSpace::kBlindRegion:
+      out << "unknown space is an obstacle except in the cameras' blind region (|z - z_cam| > tan("
+          << params.camera_vfov_deg / 2.0 << " deg) * horizontal distance, camera " << params.camera_height
+          << " m above the foot point";
+      if (params.viewpoint) {
+        out << " at (" << params.viewpoint->foot.x() << ", " << params.viewpoint->foot.y() << ", "
+            << params.viewpoint->foot.z() << ")";
+        if (params.viewpoint->yaw) {
+          out << ", four views from yaw " << *params.viewpoint->yaw << " rad";
+        } else {
+          out << ", heading unknown: the inscribed cone";
+        }
+      } else {
+        out << " of the path's first point, heading unknown: the inscribed cone";
+      }
+      out << ")";
+      break;
+  }
+  if (params.floor_check) {
+    out << "; floor observed within " << params.floor_band << " m of the foot height under the footprint";
+  } else {
+    out << "; floor support NOT checked (validator.floor_check off): drop-offs are not detected";
+  }
+  return out.str();
 }
 
 std::optional<size_t> PathVerdict::firstBlocked() const {
@@ -101,6 +155,10 @@ struct SweepPiece {
   double z_hi;
 };
 
+// A segment rising more than this (m) is unsupported outright: no floor climbs that in one
+// straight segment, and the piece count stays bounded.
+constexpr double kMaxSegmentRise = 10.0;
+
 std::vector<SweepPiece> splitSweep(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                    const ValidatorParams& params) {
   const double rise = std::fabs(b.z() - a.z());
@@ -111,170 +169,407 @@ std::vector<SweepPiece> splitSweep(const Eigen::Vector3d& a, const Eigen::Vector
     const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(i) / pieces);
     const Eigen::Vector3d q = a + (b - a) * (static_cast<double>(i + 1) / pieces);
     out.push_back({p.head<2>(), q.head<2>(), std::min(p.z(), q.z()) + params.robot.checkedBottom(),
-                   std::max(p.z(), q.z()) + params.robot.checkedTop()});
+                   std::max(p.z(), q.z()) + params.robot.checkedTop() + kContactMargin});
   }
   return out;
 }
 
+enum class Floor { kSupported, kUnknown, kGap };
+
 }  // namespace
 
-struct OctreePathValidator::Impl {
+struct OctreePathValidator::Shared {
   std::shared_ptr<const octomap::OcTree> map;
   std::shared_ptr<fcl::OcTreed> fcl_tree;
+  Eigen::Vector3d lo;  // the map's bounding box grown by kMapMargin, within the addressable volume
+  Eigen::Vector3d hi;
   mutable std::atomic<size_t> collide_calls{0};
+};
 
-  bool pieceCollides(const SweepPiece& piece, double radius) const {
+namespace {
+
+// The checks of one validator: the shared map with one set of parameters.
+class Checker {
+ public:
+  Checker(const octomap::OcTree& map, const fcl::OcTreed& fcl_tree, std::atomic<size_t>& calls,
+          const ValidatorParams& params)
+      : map_(map), fcl_tree_(fcl_tree), calls_(calls), params_(params), res_(map.getResolution()) {
+    tan_half_vfov_ = std::tan(params.camera_vfov_deg * kPi / 360.0);
+    if (params.unknown == UnknownSpace::kBlindRegion && params.viewpoint) {
+      camera_ = params.viewpoint->foot + Eigen::Vector3d(0, 0, params.camera_height);
+      if (params.viewpoint->yaw) {
+        cos_yaw_ = std::cos(*params.viewpoint->yaw);
+        sin_yaw_ = std::sin(*params.viewpoint->yaw);
+      }
+    }
+  }
+
+  // True when some part of the voxel with centre c lies outside every view's frustum. The part
+  // the views can see of a voxel on the frustum's edge is crossed by the edge rows' rays (a few mm
+  // apart within the region's reach of ~1.8 m at 256 px), which would have marked it.
+  bool voxelIsBlind(const Eigen::Vector3d& c) const {
+    if (!camera_) return false;
+    const double h = 0.5 * res_;
+    const double dz = std::max(std::fabs(c.z() - h - camera_->z()), std::fabs(c.z() + h - camera_->z()));
+    // The smallest "forward distance" over the voxel's footprint: its point nearest the camera
+    // and its corners (an upper bound of the minimum for the views' pyramid, exact for the cone).
+    const Eigen::Vector2d lo(c.x() - h, c.y() - h);
+    const Eigen::Vector2d hi(c.x() + h, c.y() + h);
+    const Eigen::Vector2d cam = camera_->head<2>();
+    const Eigen::Vector2d nearest = cam.cwiseMax(lo).cwiseMin(hi);
+    auto reach = [&](const Eigen::Vector2d& q) {
+      const Eigen::Vector2d d = q - cam;
+      if (!sin_yaw_) return d.norm();
+      const double u = *cos_yaw_ * d.x() + *sin_yaw_ * d.y();
+      const double v = -*sin_yaw_ * d.x() + *cos_yaw_ * d.y();
+      return std::max(std::fabs(u), std::fabs(v));
+    };
+    double least = reach(nearest);
+    for (const double x : {lo.x(), hi.x()}) {
+      for (const double y : {lo.y(), hi.y()}) least = std::min(least, reach({x, y}));
+    }
+    return dz > tan_half_vfov_ * least;
+  }
+
+  // An unobserved voxel that the policy forbids.
+  bool forbidsUnknown(const Eigen::Vector3d& c) const {
+    switch (params_.unknown) {
+      case UnknownSpace::kFree: return false;
+      case UnknownSpace::kOccupied: return true;
+      case UnknownSpace::kBlindRegion: return !voxelIsBlind(c);
+    }
+    return true;
+  }
+
+  bool pieceCollides(const SweepPiece& piece) const {
+    const double radius = params_.robot.checkedRadius() + kContactMargin;
     const double h = piece.z_hi - piece.z_lo;
     const double zc = 0.5 * (piece.z_lo + piece.z_hi);
     const fcl::Cylinderd cylinder(radius, h);
     Transform X = Transform::Identity();
     X.translation() = Eigen::Vector3d(piece.a.x(), piece.a.y(), zc);
-    if (collides(*fcl_tree, cylinder, X, collide_calls)) return true;
+    if (collides(fcl_tree_, cylinder, X, calls_)) return true;
     const Eigen::Vector2d d = piece.b - piece.a;
     const double length = d.norm();
     if (length < 1e-9) return false;
     X.translation() = Eigen::Vector3d(piece.b.x(), piece.b.y(), zc);
-    if (collides(*fcl_tree, cylinder, X, collide_calls)) return true;
+    if (collides(fcl_tree_, cylinder, X, calls_)) return true;
     const fcl::Boxd box(length, 2.0 * radius, h);
     const Eigen::Vector2d mid = 0.5 * (piece.a + piece.b);
     X.linear() = Eigen::AngleAxisd(std::atan2(d.y(), d.x()), Eigen::Vector3d::UnitZ()).matrix();
     X.translation() = Eigen::Vector3d(mid.x(), mid.y(), zc);
-    return collides(*fcl_tree, box, X, collide_calls);
+    return collides(fcl_tree_, box, X, calls_);
   }
 
-  // True when any voxel the piece's volume overlaps has never been observed.
-  bool pieceEntersUnknown(const SweepPiece& piece, double radius) const {
-    const double res = map->getResolution();
-    const Eigen::Vector2d lo = piece.a.cwiseMin(piece.b).array() - radius;
-    const Eigen::Vector2d hi = piece.a.cwiseMax(piece.b).array() + radius;
+  // True when a voxel the piece's volume overlaps is unobserved and the policy forbids it. Long
+  // pieces are walked in short parts so that the voxels visited stay near the segment.
+  bool pieceEntersForbiddenUnknown(const SweepPiece& piece) const {
+    if (params_.unknown == UnknownSpace::kFree) return false;
+    const double length = (piece.b - piece.a).norm();
+    const int parts = std::max(1, static_cast<int>(std::ceil(length / 0.5)));
+    for (int i = 0; i < parts; ++i) {
+      const Eigen::Vector2d p = piece.a + (piece.b - piece.a) * (static_cast<double>(i) / parts);
+      const Eigen::Vector2d q = piece.a + (piece.b - piece.a) * (static_cast<double>(i + 1) / parts);
+      if (partEntersForbiddenUnknown(p, q, piece.z_lo, piece.z_hi)) return true;
+    }
+    return false;
+  }
+
+  bool volumeBlocked(const Eigen::Vector3d& a, const Eigen::Vector3d& b, SegmentStatus* status) const {
+    const auto pieces = splitSweep(a, b, params_);
+    for (const SweepPiece& piece : pieces) {
+      if (pieceCollides(piece)) {
+        if (status != nullptr) *status = SegmentStatus::kCollision;
+        return true;
+      }
+    }
+    for (const SweepPiece& piece : pieces) {
+      if (pieceEntersForbiddenUnknown(piece)) {
+        if (status != nullptr) *status = SegmentStatus::kUnknown;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // Largest t such that the volume swept over a -> a + t (b - a) is not blocked.
+  double volumeFreeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+    auto blocked = [&](double t) { return volumeBlocked(a, a + (b - a) * t, nullptr); };
+    if (!blocked(1.0)) return 1.0;
+    if (blocked(0.0)) return 0.0;
+    // The sweep over [0, t] grows with t, so "blocked" is monotone: bisect for its onset.
+    double lo = 0.0;
+    double hi = 1.0;
+    const double length = (b - a).norm();
+    while ((hi - lo) * length > params_.first_hit_tolerance) {
+      const double mid = 0.5 * (lo + hi);
+      (blocked(mid) ? hi : lo) = mid;
+    }
+    return lo;
+  }
+
+  // The floor under the robot's footprint disc at foot point p.
+  Floor floorAt(const Eigen::Vector3d& p) const {
+    if (!params_.floor_check) return Floor::kSupported;
+    const double r = params_.robot.radius;
+    const double band = params_.floor_band;
     octomap::OcTreeKey k_lo;
     octomap::OcTreeKey k_hi;
-    if (!map->coordToKeyChecked(lo.x(), lo.y(), piece.z_lo, k_lo) ||
-        !map->coordToKeyChecked(hi.x(), hi.y(), piece.z_hi, k_hi)) {
-      return true;  // outside the addressable volume
+    if (!map_.coordToKeyChecked(p.x() - r, p.y() - r, p.z() - band, k_lo) ||
+        !map_.coordToKeyChecked(p.x() + r, p.y() + r, p.z() + band, k_hi)) {
+      return params_.unknown == UnknownSpace::kFree ? Floor::kSupported : Floor::kUnknown;
     }
-    const double half = 0.5 * res;
+    // Columns nearest the foot point first: the floor is usually found in the first one.
+    struct Column {
+      double distance;
+      octomap::key_type kx, ky;
+    };
+    std::vector<Column> columns;
+    const double half = 0.5 * res_;
     for (unsigned kx = k_lo[0]; kx <= k_hi[0]; ++kx) {
-      const double cx = map->keyToCoord(static_cast<octomap::key_type>(kx));
+      const double cx = map_.keyToCoord(static_cast<octomap::key_type>(kx));
       for (unsigned ky = k_lo[1]; ky <= k_hi[1]; ++ky) {
-        const double cy = map->keyToCoord(static_cast<octomap::key_type>(ky));
-        const double distance = segmentRectangleDistance(
-            piece.a, piece.b, {cx - half, cy - half}, {cx + half, cy + half});
+        const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
+        const double dx = std::max(0.0, std::fabs(cx - p.x()) - half);
+        const double dy = std::max(0.0, std::fabs(cy - p.y()) - half);
+        if (dx * dx + dy * dy > r * r) continue;
+        columns.push_back({std::hypot(cx - p.x(), cy - p.y()), static_cast<octomap::key_type>(kx),
+                           static_cast<octomap::key_type>(ky)});
+      }
+    }
+    std::sort(columns.begin(), columns.end(), [](const Column& l, const Column& m) { return l.distance < m.distance; });
+    bool allowed_unknown = false;
+    bool forbidden_unknown = false;
+    for (const Column& col : columns) {
+      for (unsigned kz = k_lo[2]; kz <= k_hi[2]; ++kz) {
+        const octomap::OcTreeKey key(col.kx, col.ky, static_cast<octomap::key_type>(kz));
+        const octomap::point3d c = map_.keyToCoord(key);
+        if (std::fabs(c.z() - p.z()) > band) continue;
+        const octomap::OcTreeNode* node = map_.search(key);
+        if (node == nullptr) {
+          (forbidsUnknown({c.x(), c.y(), c.z()}) ? forbidden_unknown : allowed_unknown) = true;
+        } else if (map_.isNodeOccupied(node)) {
+          return Floor::kSupported;
+        }
+      }
+    }
+    if (allowed_unknown) return Floor::kSupported;  // unobserved floor the policy lets the robot assume
+    return forbidden_unknown ? Floor::kUnknown : Floor::kGap;
+  }
+
+  // Walks the floor from a to b at most every robot.radius / 2: the first t at which it fails
+  // (within first_hit_tolerance) and how, or nullopt when supported all along.
+  std::optional<std::pair<double, Floor>> floorFailure(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+    const double length = (b - a).head<2>().norm();
+    const double spacing = 0.5 * params_.robot.radius;
+    const int steps = std::max(1, static_cast<int>(std::ceil(length / spacing)));
+    auto at = [&](double t) { return Eigen::Vector3d(a + (b - a) * t); };
+    double previous = 0.0;
+    for (int k = 0; k <= steps; ++k) {
+      const double t = static_cast<double>(k) / steps;
+      const Floor f = floorAt(at(t));
+      if (f == Floor::kSupported) {
+        previous = t;
+        continue;
+      }
+      if (k == 0 || length < 1e-9) return std::make_pair(0.0, f);
+      double lo = previous;
+      double hi = t;
+      Floor failure = f;
+      while ((hi - lo) * length > params_.first_hit_tolerance) {
+        const double mid = 0.5 * (lo + hi);
+        const Floor m = floorAt(at(mid));
+        if (m == Floor::kSupported) {
+          lo = mid;
+        } else {
+          hi = mid;
+          failure = m;
+        }
+      }
+      return std::make_pair(hi, failure);
+    }
+    return std::nullopt;
+  }
+
+  const ValidatorParams& params() const { return params_; }
+
+ private:
+  bool partEntersForbiddenUnknown(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double z_lo,
+                                  double z_hi) const {
+    const double radius = params_.robot.checkedRadius() + kContactMargin;
+    const Eigen::Vector2d lo = a.cwiseMin(b).array() - radius;
+    const Eigen::Vector2d hi = a.cwiseMax(b).array() + radius;
+    octomap::OcTreeKey k_lo;
+    octomap::OcTreeKey k_hi;
+    if (!map_.coordToKeyChecked(lo.x(), lo.y(), z_lo, k_lo) || !map_.coordToKeyChecked(hi.x(), hi.y(), z_hi, k_hi)) {
+      return true;  // outside the addressable volume: never observed
+    }
+    const double half = 0.5 * res_;
+    for (unsigned kx = k_lo[0]; kx <= k_hi[0]; ++kx) {
+      const double cx = map_.keyToCoord(static_cast<octomap::key_type>(kx));
+      for (unsigned ky = k_lo[1]; ky <= k_hi[1]; ++ky) {
+        const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
+        const double distance = segmentRectangleDistance(a, b, {cx - half, cy - half}, {cx + half, cy + half});
         if (distance > radius) continue;
         for (unsigned kz = k_lo[2]; kz <= k_hi[2]; ++kz) {
-          const octomap::OcTreeKey key(static_cast<octomap::key_type>(kx),
-                                       static_cast<octomap::key_type>(ky),
+          const octomap::OcTreeKey key(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky),
                                        static_cast<octomap::key_type>(kz));
-          if (map->search(key) == nullptr) return true;
+          if (map_.search(key) != nullptr) continue;
+          if (forbidsUnknown({cx, cy, map_.keyToCoord(static_cast<octomap::key_type>(kz))})) return true;
         }
       }
     }
     return false;
   }
+
+  const octomap::OcTree& map_;
+  const fcl::OcTreed& fcl_tree_;
+  std::atomic<size_t>& calls_;
+  const ValidatorParams& params_;
+  double res_;
+  double tan_half_vfov_ = 1.0;
+  std::optional<Eigen::Vector3d> camera_;
+  std::optional<double> cos_yaw_;
+  std::optional<double> sin_yaw_;
 };
+
+SegmentStatus toStatus(Floor f) { return f == Floor::kUnknown ? SegmentStatus::kUnknown : SegmentStatus::kUnsupported; }
+
+}  // namespace
 
 OctreePathValidator::OctreePathValidator(std::shared_ptr<const octomap::OcTree> map,
                                          const ValidatorParams& params)
-    : params_(params), impl_(std::make_unique<Impl>()) {
+    : params_(params) {
   params_.validate();
   if (!map) throw InvalidArgument("map: null map given to OctreePathValidator");
-  impl_->map = std::move(map);
-  impl_->fcl_tree = makeFclTree(impl_->map);
+  auto shared = std::make_shared<Shared>();
+  shared->fcl_tree = makeFclTree(map);
+  double x0 = 0, y0 = 0, z0 = 0, x1 = 0, y1 = 0, z1 = 0;
+  if (map->size() > 0) {
+    map->getMetricMin(x0, y0, z0);
+    map->getMetricMax(x1, y1, z1);
+  }
+  // OctoMap addresses 2^16 voxels per axis around the origin.
+  const double addressable = 32767.0 * map->getResolution();
+  const Eigen::Vector3d limit = Eigen::Vector3d::Constant(addressable);
+  shared->lo = (Eigen::Vector3d(x0, y0, z0).array() - kMapMargin).max(-limit.array());
+  shared->hi = (Eigen::Vector3d(x1, y1, z1).array() + kMapMargin).min(limit.array());
+  shared->map = std::move(map);
+  shared_ = std::move(shared);
+}
+
+OctreePathValidator::OctreePathValidator(SharedTag, std::shared_ptr<const Shared> shared,
+                                         const ValidatorParams& params)
+    : params_(params), shared_(std::move(shared)) {
+  params_.validate();
 }
 
 OctreePathValidator::~OctreePathValidator() = default;
 
 std::unique_ptr<PathValidator> OctreePathValidator::withParams(const ValidatorParams& params) const {
-  return std::make_unique<OctreePathValidator>(impl_->map, params);
+  return std::unique_ptr<PathValidator>(new OctreePathValidator(SharedTag{}, shared_, params));
 }
 
-size_t OctreePathValidator::collideCalls() const { return impl_->collide_calls.load(); }
+size_t OctreePathValidator::collideCalls() const { return shared_->collide_calls.load(); }
+
+namespace {
+
+void requireCheckable(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                      const std::string& field) {
+  if (!p.allFinite()) throwInvalid(field, p.transpose(), "not finite: no verdict is possible");
+  if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) {
+    std::ostringstream why;
+    why << "outside the map's bounds grown by " << kMapMargin << " m ([" << lo.transpose() << "] to ["
+        << hi.transpose() << "]): the map proves nothing there";
+    throwInvalid(field, p.transpose(), why.str());
+  }
+}
+
+}  // namespace
+
+bool OctreePathValidator::voxelIsBlind(const Eigen::Vector3d& c) const {
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  return checker.voxelIsBlind(c);
+}
 
 bool OctreePathValidator::isPointFree(const Eigen::Vector3d& p) const {
-  const SweepPiece piece{p.head<2>(), p.head<2>(), p.z() + params_.robot.checkedBottom(),
-                         p.z() + params_.robot.checkedTop()};
-  const double r = params_.robot.checkedRadius();
-  if (impl_->pieceCollides(piece, r)) return false;
-  return params_.unknown == UnknownSpace::kFree || !impl_->pieceEntersUnknown(piece, r);
+  requireCheckable(p, shared_->lo, shared_->hi, "point");
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  if (checker.volumeBlocked(p, p, nullptr)) return false;
+  return checker.floorAt(p) == Floor::kSupported;
 }
 
 SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
                                                  const Eigen::Vector3d& b) const {
+  requireCheckable(a, shared_->lo, shared_->hi, "segment start");
+  requireCheckable(b, shared_->lo, shared_->hi, "segment end");
   SegmentVerdict verdict;
-  const double r = params_.robot.checkedRadius();
-  const auto pieces = splitSweep(a, b, params_);
-  bool collision = false;
-  for (const SweepPiece& piece : pieces) {
-    if (impl_->pieceCollides(piece, r)) {
-      collision = true;
-      break;
-    }
+  if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) {
+    verdict.status = SegmentStatus::kUnsupported;
+    verdict.first_hit = a;
+    return verdict;
   }
-  bool unknown = false;
-  if (!collision && params_.unknown == UnknownSpace::kOccupied) {
-    for (const SweepPiece& piece : pieces) {
-      if (impl_->pieceEntersUnknown(piece, r)) {
-        unknown = true;
-        break;
-      }
-    }
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  SegmentStatus volume = SegmentStatus::kFree;
+  const bool blocked = checker.volumeBlocked(a, b, &volume);
+  const auto floor = checker.floorFailure(a, b);
+  if (!blocked && !floor) {
+    verdict.status = SegmentStatus::kFree;
+    return verdict;
   }
-  if (!collision && !unknown) return verdict;
-  verdict.status = collision ? SegmentStatus::kCollision : SegmentStatus::kUnknown;
-  verdict.first_hit = a + (b - a) * freeFraction(a, b);
+  const double t_volume = blocked ? checker.volumeFreeFraction(a, b) : 2.0;
+  if (blocked && (!floor || t_volume <= floor->first)) {
+    verdict.status = volume;
+    verdict.first_hit = a + (b - a) * t_volume;
+  } else {
+    verdict.status = toStatus(floor->second);
+    verdict.first_hit = a + (b - a) * floor->first;
+  }
   return verdict;
 }
 
 bool OctreePathValidator::isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
-  const double r = params_.robot.checkedRadius();
-  const auto pieces = splitSweep(a, b, params_);
-  for (const SweepPiece& piece : pieces) {
-    if (impl_->pieceCollides(piece, r)) return false;
-  }
-  if (params_.unknown == UnknownSpace::kOccupied) {
-    for (const SweepPiece& piece : pieces) {
-      if (impl_->pieceEntersUnknown(piece, r)) return false;
-    }
-  }
-  return true;
+  requireCheckable(a, shared_->lo, shared_->hi, "segment start");
+  requireCheckable(b, shared_->lo, shared_->hi, "segment end");
+  if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return false;
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  return !checker.volumeBlocked(a, b, nullptr) && !checker.floorFailure(a, b);
 }
 
 double OctreePathValidator::freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
-  const double r = params_.robot.checkedRadius();
-  auto blocked = [&](double t) {
-    for (const SweepPiece& piece : splitSweep(a, a + (b - a) * t, params_)) {
-      if (impl_->pieceCollides(piece, r)) return true;
-      if (params_.unknown == UnknownSpace::kOccupied && impl_->pieceEntersUnknown(piece, r)) {
-        return true;
-      }
-    }
-    return false;
-  };
-  if (!blocked(1.0)) return 1.0;
-  if (blocked(0.0)) return 0.0;
-  // The sweep over [0, t] grows with t, so "blocked" is monotone: bisect for its onset.
-  double lo = 0.0;
-  double hi = 1.0;
-  const double length = (b - a).norm();
-  while ((hi - lo) * length > params_.first_hit_tolerance) {
-    const double mid = 0.5 * (lo + hi);
-    (blocked(mid) ? hi : lo) = mid;
+  requireCheckable(a, shared_->lo, shared_->hi, "segment start");
+  requireCheckable(b, shared_->lo, shared_->hi, "segment end");
+  if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return 0.0;
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  double t = checker.volumeFreeFraction(a, b);
+  if (const auto floor = checker.floorFailure(a, b)) {
+    // The floor's first failure is located within the tolerance past its last supported point.
+    const double length = (b - a).norm();
+    const double back = length > 0.0 ? params_.first_hit_tolerance / length : 0.0;
+    t = std::min(t, std::max(0.0, floor->first - back));
   }
-  return lo;
+  return t;
 }
 
 PathVerdict OctreePathValidator::validate(const Path3& path) const {
-  const auto start = std::chrono::steady_clock::now();
-  PathVerdict verdict;
   if (path.empty()) throw InvalidArgument("path: no points");
   for (size_t i = 0; i < path.size(); ++i) {
-    if (!path[i].allFinite()) throwInvalid("path.points[" + std::to_string(i) + "]", path[i].transpose(), "not finite");
+    requireCheckable(path[i], shared_->lo, shared_->hi, "path.points[" + std::to_string(i) + "]");
   }
+  if (params_.unknown == UnknownSpace::kBlindRegion && !params_.viewpoint) {
+    // The robot stands at the first point; its heading is not known here.
+    ValidatorParams p = params_;
+    p.viewpoint = Viewpoint{path[0], std::nullopt};
+    return OctreePathValidator(SharedTag{}, shared_, p).validate(path);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  PathVerdict verdict;
   const double floor_z = path[0].z();
   auto supported = [&](const Eigen::Vector3d& p) {
     return std::fabs(p.z() - floor_z) <= params_.max_floor_deviation;
   };
   const size_t segments = path.size() == 1 ? 1 : path.size() - 1;
+  bool all_free = true;
   for (size_t i = 0; i < segments; ++i) {
     const Eigen::Vector3d& a = path[i];
     const Eigen::Vector3d& b = path.size() == 1 ? path[0] : path[i + 1];
@@ -286,9 +581,10 @@ PathVerdict OctreePathValidator::validate(const Path3& path) const {
       s = checkSegment(a, b);
     }
     s.index = i;
-    if (s.status != SegmentStatus::kFree) verdict.collision_free = false;
+    all_free = all_free && s.status == SegmentStatus::kFree;
     verdict.segments.push_back(s);
   }
+  verdict.collision_free = all_free;
   verdict.check_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return verdict;
@@ -306,7 +602,8 @@ SampledCylinderChecker::SampledCylinderChecker(std::shared_ptr<const octomap::Oc
                                                const RobotShape& robot, double spacing)
     : impl_(std::make_unique<Impl>()) {
   robot.validate();
-  requireParam(spacing > 0.0, "spacing", spacing, "must be > 0 m");
+  requireParam(std::isfinite(spacing) && spacing > 0.0, "spacing", spacing, "must be > 0 m");
+  if (!map) throw InvalidArgument("map: null map given to SampledCylinderChecker");
   impl_->fcl_tree = makeFclTree(map);
   impl_->map = std::move(map);
   impl_->robot = robot;
@@ -317,6 +614,7 @@ SampledCylinderChecker::~SampledCylinderChecker() = default;
 
 bool SampledCylinderChecker::segmentCollides(const Eigen::Vector3d& a,
                                              const Eigen::Vector3d& b) const {
+  if (!a.allFinite() || !b.allFinite()) throwInvalid("segment", (b - a).transpose(), "not finite");
   const double h = impl_->robot.checkedTop() - impl_->robot.checkedBottom();
   const fcl::Cylinderd cylinder(impl_->robot.checkedRadius(), h);
   const int samples = std::max(1, static_cast<int>(std::ceil((b - a).norm() / impl_->spacing)));

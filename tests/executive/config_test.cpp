@@ -64,7 +64,10 @@ TEST(Config, UnknownKeysAndBadValuesNameTheKeyAndFile) {
   EXPECT_NE(errorOf("/nonexistent/c.yaml", {}).find("/nonexistent/c.yaml"), std::string::npos);
   const std::string bad = write("aonav_bad.yaml", "map: [1, 2\n");
   EXPECT_NE(errorOf(bad, {}).find("not valid YAML"), std::string::npos);
-  EXPECT_NE(errorOf("", {"repair.detour_unknown=never"}).find("repair.detour_unknown"), std::string::npos);
+  EXPECT_NE(errorOf("", {"repair.detour_unknown=avoid"}).find("repair.detour_unknown"), std::string::npos)
+      << "the old key is gone (detours follow validator.unknown), and saying so names it";
+  EXPECT_NE(errorOf("", {"validator.unknown=sometimes"}).find("validator.unknown"), std::string::npos);
+  EXPECT_NE(errorOf("", {"validator.floor_band=0"}).find("validator.floor_band"), std::string::npos);
   EXPECT_NE(errorOf("", {"repair.detour_clearance=3"}).find("repair.detour_clearance"), std::string::npos);
   EXPECT_NE(errorOf("", {"repair.max_iterations=-5"}).find("repair.max_iterations"), std::string::npos);
   EXPECT_NE(errorOf("", {"executive.clear_footprint=maybe"}).find("executive.clear_footprint"), std::string::npos);
@@ -75,7 +78,9 @@ TEST(Config, YamlTextIsCheckedAndNamesItsSource) {
   const AonavConfig c = configFromYaml("robot: {padding: 0.05}\nvalidator: {unknown: occupied}", "case.yaml: config");
   EXPECT_DOUBLE_EQ(c.validator.robot.padding, 0.05);
   EXPECT_EQ(c.validator.unknown, planning::UnknownSpace::kOccupied);
-  EXPECT_EQ(c.repair.detour_unknown, planning::DetourUnknown::kAvoid) << "the rest is the default";
+  EXPECT_EQ(c.repair.max_iterations, 1000) << "the rest is the default";
+  EXPECT_EQ(configFromYaml("", "empty").validator.unknown, planning::UnknownSpace::kBlindRegion)
+      << "the shipped default fails closed outside the cameras' blind region";
   try {
     configFromYaml("robot: {wheels: 4}", "case.yaml: config");
     ADD_FAILURE() << "no error";

@@ -60,7 +60,11 @@ TEST(ProposalStep, UnprojectsChainsAndAppliesEachSafetyMode) {
         } else if (mode == SafetyMode::kCheck) {
           EXPECT_EQ(c.usable, c.raw_verdict.collision_free);
         } else if (c.usable) {
-          const planning::OctreePathValidator validator(map, config.validator);
+          // The same policy as the step's: the blind region of these views at this pose.
+          ASSERT_TRUE(result.validator.viewpoint && result.validator.viewpoint->yaw);
+          EXPECT_NEAR(result.validator.camera_height, 1.25, 1e-9);
+          EXPECT_NEAR(result.validator.camera_vfov_deg, 90.0, 1e-6);
+          const planning::OctreePathValidator validator(map, result.validator);
           EXPECT_TRUE(validator.validate(c.path).collision_free) << "every usable repaired path is free";
           repaired += c.safety == "repaired";
         }

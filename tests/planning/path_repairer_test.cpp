@@ -130,8 +130,10 @@ TEST(OmplPathRepairer, KeepsTheFreePartsOfTheLlmPath) {
 
 // A wall seen only from its front: the space behind it was never observed. A block straight
 // ahead forces a detour; the short way round runs through the unobserved space (where, in the
-// world, more of the obstacle may stand). Detours avoid it by default and take it only when told.
-TEST(OmplPathRepairer, DetoursStayInObservedSpaceUnlessTold) {
+// world, more of the obstacle may stand). Detours follow the validator's own policy: under the
+// shipped blind_region policy (the unobserved space is far outside the robot's blind region) and
+// under occupied they never enter it; only an explicit unknown: free lets them.
+TEST(OmplPathRepairer, DetoursFollowTheValidatorsUnknownPolicy) {
   auto tree = std::make_shared<octomap::OcTree>(0.05);
   const auto unobserved = [](double x, double y) { return x > 2.0 && x < 4.0 && y > 0.3 && y < 2.0; };
   for (double x = 0.025; x < 6.0; x += 0.05) {
@@ -144,52 +146,41 @@ TEST(OmplPathRepairer, DetoursStayInObservedSpaceUnlessTold) {
     }
   }
   tree->updateInnerOccupancy();
-  const OctreePathValidator validator(tree, ValidatorParams{});  // unknown: free
-  const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
-  ASSERT_EQ(observed->params().unknown, UnknownSpace::kOccupied);
-  const Path3 path{{1.0, 0, 0}, {5.0, 0, 0}};
-  const PathVerdict verdict = validator.validate(path);
-  ASSERT_FALSE(verdict.collision_free);
+  const OctreePathValidator shipped(tree, ValidatorParams{});
+  ASSERT_EQ(shipped.params().unknown, UnknownSpace::kBlindRegion) << "the shipped default";
+  const auto occupied = shipped.withUnknown(UnknownSpace::kOccupied);
+  const auto free_policy = shipped.withUnknown(UnknownSpace::kFree);
   auto entersUnknown = [&](const Path3& p) {
     for (size_t k = 0; k + 1 < p.size(); ++k) {
-      if (!observed->isSegmentFree(p[k], p[k + 1])) return true;
+      if (!occupied->isSegmentFree(p[k], p[k + 1])) return true;
     }
     return false;
   };
-  RepairParams avoid;
-  avoid.time_budget = 0.5;
-  avoid.blind_radius = 0.5;
-  const RepairResult a = OmplPathRepairer(validator, avoid).repair(path, verdict);
-  ASSERT_EQ(a.status, RepairStatus::kRepaired) << a.message;
-  EXPECT_FALSE(entersUnknown(a.points)) << "the default detour stays in observed free space";
-  EXPECT_TRUE(validator.validate(a.points).collision_free);
-
-  RepairParams as_validator = avoid;
-  as_validator.detour_unknown = DetourUnknown::kAsValidator;
-  // Seeded planners and the same inputs: over several goals, some detours take the unknown side.
+  RepairParams params;
   int through_unknown = 0;
-  for (double gy : {0.1, 0.2, 0.3, 0.4, 0.5}) {
+  int repaired = 0;
+  for (double gy : {0.0, 0.1, 0.2, 0.3, 0.4, 0.5}) {
     const Path3 p{{1.0, 0, 0}, {5.0, gy, 0}};
-    const PathVerdict v = validator.validate(p);
-    if (v.collision_free) continue;
-    const RepairResult r = OmplPathRepairer(validator, as_validator).repair(p, v);
-    if (r.status == RepairStatus::kRepaired) through_unknown += entersUnknown(r.points);
-    const RepairResult kept = OmplPathRepairer(validator, avoid).repair(p, v);
-    if (kept.status == RepairStatus::kRepaired) {
-      EXPECT_FALSE(entersUnknown(kept.points));
+    for (const PathValidator* v : std::vector<const PathValidator*>{&shipped, occupied.get()}) {
+      const PathVerdict verdict = v->validate(p);
+      ASSERT_FALSE(verdict.collision_free);
+      const RepairResult r = OmplPathRepairer(*v, params).repair(p, verdict);
+      ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
+      ++repaired;
+      EXPECT_FALSE(entersUnknown(r.points)) << "policy " << toString(v->params().unknown) << ", goal y " << gy;
+      EXPECT_TRUE(v->validate(r.points).collision_free);
     }
+    const PathVerdict verdict = free_policy->validate(p);
+    const RepairResult r = OmplPathRepairer(*free_policy, params).repair(p, verdict);
+    if (r.status == RepairStatus::kRepaired) through_unknown += entersUnknown(r.points);
   }
-  EXPECT_GT(through_unknown, 0) << "with as_validator the unknown side is open to detours";
-  EXPECT_EQ(parseDetourUnknown("avoid"), DetourUnknown::kAvoid);
-  EXPECT_THROW(parseDetourUnknown("never"), InvalidArgument);
-  RepairParams bad;
-  bad.blind_radius = -1;
-  EXPECT_THROW(bad.validate(), InvalidArgument);
+  EXPECT_EQ(repaired, 12);
+  EXPECT_GT(through_unknown, 0) << "with unknown: free the unobserved side is open to detours";
 }
 
-// A span whose goal lies in unobserved space ends at the nearest observed free point: the robot
-// goes as far as the map proves safe, and the rest of the path is dropped.
-TEST(OmplPathRepairer, AGoalInUnobservedSpaceEndsThePathAtTheNearestObservedPoint) {
+// A span whose goal lies in unobserved space: the path goes on to the next point the map proves
+// safe; when no later point is safe it ends at the free point nearest to the final one.
+TEST(OmplPathRepairer, AGoalInUnobservedSpaceIsPassedByOrEndsThePathAtTheNearestObservedPoint) {
   auto tree = std::make_shared<octomap::OcTree>(0.05);
   for (double x = 0.025; x < 7.0; x += 0.05) {
     for (double y = -2.0; y < 2.0; y += 0.05) {
@@ -202,22 +193,34 @@ TEST(OmplPathRepairer, AGoalInUnobservedSpaceEndsThePathAtTheNearestObservedPoin
   }
   tree->updateInnerOccupancy();
   const OctreePathValidator validator(tree, ValidatorParams{});
-  const Path3 path{{1.0, 0, 0}, {5.0, 0, 0}, {6.5, 0, 0}};
-  const PathVerdict verdict = validator.validate(path);
-  ASSERT_EQ(verdict.firstBlocked(), std::optional<size_t>(0));
+  const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
+  auto staysObserved = [&](const Path3& p) {
+    for (size_t k = 0; k + 1 < p.size(); ++k) {
+      if (!observed->isSegmentFree(p[k], p[k + 1])) return false;
+    }
+    return true;
+  };
   RepairParams params;
   params.goal_search_radius = 1.0;
-  params.time_budget = 0.5;
-  const RepairResult r = OmplPathRepairer(validator, params).repair(path, verdict);
-  ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
-  ASSERT_EQ(r.spans.size(), 1u);
-  EXPECT_TRUE(r.spans[0].goal_moved);
-  EXPECT_LE((r.points.back() - path[1]).norm(), 1.0 + 1e-9);
-  EXPECT_GT((r.points.back() - path[1]).norm(), 0.3) << "outside the unobserved box";
-  EXPECT_NE(r.message.find("dropped"), std::string::npos);
-  const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
-  for (size_t k = 0; k + 1 < r.points.size(); ++k) {
-    EXPECT_TRUE(observed->isSegmentFree(r.points[k], r.points[k + 1])) << "segment " << k << " stays observed";
+  {
+    const Path3 path{{1.0, 0, 0}, {5.0, 0, 0}, {6.5, 0, 0}};
+    const PathVerdict verdict = validator.validate(path);
+    ASSERT_EQ(verdict.firstBlocked(), std::optional<size_t>(0));
+    const RepairResult r = OmplPathRepairer(validator, params).repair(path, verdict);
+    ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
+    EXPECT_EQ(r.points.back(), path[2]) << "the next safe point is reached";
+    EXPECT_TRUE(staysObserved(r.points));
+  }
+  {
+    const Path3 path{{1.0, 0, 0}, {5.0, 0, 0}};
+    const PathVerdict verdict = validator.validate(path);
+    const RepairResult r = OmplPathRepairer(validator, params).repair(path, verdict);
+    ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
+    ASSERT_EQ(r.spans.size(), 1u);
+    EXPECT_TRUE(r.spans[0].goal_moved);
+    EXPECT_LE((r.points.back() - path[1]).norm(), 1.0 + 1e-9);
+    EXPECT_GT((r.points.back() - path[1]).norm(), 0.3) << "outside the unobserved box";
+    EXPECT_TRUE(staysObserved(r.points));
   }
 }
 
@@ -354,13 +357,12 @@ TEST(OmplPathRepairer, RepairsOnTheFreiburgMapPassTheOracle) {
   AONAV_REQUIRE_SHARED_DATA(file, "octomap/geb079.bt");
   const std::shared_ptr<const octomap::OcTree> map = perception::readOcTree(file);
   const auto boxes = occupiedBoxes(*map);
-  const ValidatorParams vp;
+  // A laser map: most of the robot's height band was never scanned, so unknown space is free here
+  // (an explicit policy); the oracle below only knows the scanned voxels.
+  ValidatorParams vp;
+  vp.unknown = UnknownSpace::kFree;
   const OctreePathValidator validator(map, vp);
   RepairParams rp;
-  rp.time_budget = 0.2;
-  // A laser map: most of the robot's height band was never scanned, so detours are allowed into
-  // unknown space here (the validator's policy); the oracle below only knows the scanned voxels.
-  rp.detour_unknown = DetourUnknown::kAsValidator;
   const OmplPathRepairer repairer(validator, rp);
   std::mt19937 rng(79);
   std::uniform_real_distribution<double> x(-7.0, 30.0), y(-6.5, 6.5);

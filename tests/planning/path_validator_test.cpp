@@ -26,7 +26,10 @@ struct OracleTally {
 OracleTally compareWithOracle(const std::shared_ptr<const octomap::OcTree>& map,
                               const Eigen::AlignedBox3d& region, unsigned seed, int count,
                               double max_length) {
+  // Collisions against the occupied voxels: what the brute-force geometry knows about.
   ValidatorParams params;
+  params.unknown = UnknownSpace::kFree;
+  params.floor_check = false;
   const OctreePathValidator validator(map, params);
   const auto boxes = occupiedBoxes(*map);
   const RobotShape& robot = params.robot;
@@ -53,7 +56,7 @@ OracleTally compareWithOracle(const std::shared_ptr<const octomap::OcTree>& map,
     }
     if (!truth && said) {
       ++tally.false_alarms;
-      EXPECT_LT(clearance, 1e-4) << "false alarm far from any obstacle: " << a.transpose()
+      EXPECT_LT(clearance, 1.1e-3) << "false alarm farther than the 1 mm contact margin from any obstacle: " << a.transpose()
                                  << " -> " << b.transpose();
     }
   }
@@ -84,6 +87,8 @@ TEST(OctreePathValidator, AgreesWithBruteForceGeometryOnTheFreiburgMap) {
 TEST(OctreePathValidator, FirstHitIsWhereTheSweepStartsToCollide) {
   const auto world = generateVoxelWorld(5);
   ValidatorParams params;
+  params.unknown = UnknownSpace::kFree;  // collisions only: what the brute-force geometry knows
+  params.floor_check = false;
   const OctreePathValidator validator(world.tree, params);
   const auto boxes = occupiedBoxes(*world.tree);
   const RobotShape& robot = params.robot;
@@ -98,13 +103,13 @@ TEST(OctreePathValidator, FirstHitIsWhereTheSweepStartsToCollide) {
     ASSERT_TRUE(v.first_hit.has_value());
     const Eigen::Vector3d hit = *v.first_hit;
     const Eigen::Vector3d dir = (b - a).normalized();
-    EXPECT_GT(oracleClearance(boxes, a, hit, robot.checkedRadius(), robot.checkedBottom(),
-                              robot.checkedTop()),
+    EXPECT_GT(oracleClearance(boxes, a, hit, robot.checkedRadius() + kContactMargin, robot.checkedBottom(),
+                              robot.checkedTop() + kContactMargin),
               -1e-6)
         << "the sweep up to first_hit must be free";
     const Eigen::Vector3d beyond = hit + dir * (params.first_hit_tolerance + 1e-3);
-    EXPECT_LE(oracleClearance(boxes, a, beyond, robot.checkedRadius(), robot.checkedBottom(),
-                              robot.checkedTop()),
+    EXPECT_LE(oracleClearance(boxes, a, beyond, robot.checkedRadius() + kContactMargin, robot.checkedBottom(),
+                              robot.checkedTop() + kContactMargin),
               1e-6)
         << "and a tolerance further it collides";
   }

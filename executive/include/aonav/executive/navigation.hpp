@@ -43,7 +43,9 @@ struct EpisodeStats {
   int truly_colliding_proposals = 0;
   int repaired_truly_colliding = 0;
   int guard_stops = 0;      ///< FORWARDs refused by the map guard
-  int contact_collisions = 0;  ///< collided moves whose intended pose truly touches the mesh (r = 0.1 m)
+  /// Executed FORWARDs whose actual displacement truly touches the scene mesh (the bare robot,
+  /// groundTruthRobot), counted whether or not the navmesh reported a collision.
+  int contact_collisions = 0;
   int recoveries = 0;
   int give_ups = 0;         ///< episodes ended by GiveUp (decision cap or recoveries exhausted)
   int fallback_proposals = 0;

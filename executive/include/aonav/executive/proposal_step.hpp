@@ -33,6 +33,8 @@ struct ProposalCandidate {
   Path3 path;                            ///< what the robot would follow under the safety mode
   bool usable = false;                   ///< offered to the PathAgent
   std::string safety;                    ///< "free", "repaired", "unchecked", "dropped: ..."
+  /// Set when judging the candidate threw: it is then unusable in the check and repair arms.
+  std::string error;
 };
 
 /// What happened on one view.
@@ -48,6 +50,8 @@ struct ViewProposal {
 
 struct StepProposal {
   std::vector<ViewProposal> views;
+  /// The validator's parameters as used for this step (policy, viewpoint and camera geometry).
+  planning::ValidatorParams validator;
   std::vector<ProposalCandidate> candidates;
   llm::PathChoice choice;
   const ProposalCandidate* chosen() const;
@@ -55,9 +59,15 @@ struct StepProposal {
   double llm_seconds = 0.0;   ///< of which waiting for models (low level batch + PathAgent)
 };
 
+/// The validator's parameters for one observation: the blind region of its cameras (height and
+/// vertical field of view read from the first view, heading from the agent) at the agent's pose.
+planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& params, const Observation& obs);
+
 /// One AO-Planner decision with the safety layer: ground masks, markers, concurrent low-level
 /// calls, unprojection of the marker chains, validation, repairs (concurrent, up to 4 threads),
-/// PathAgent.
+/// PathAgent. A candidate is usable in the check arm only when the validator proved it free, in
+/// the repair arm only when the repaired output passed the validator again; an exception while
+/// judging it makes it unusable (ProposalCandidate::error).
 /// Borrows its parts; not thread-safe.
 class ProposalStep {
  public:

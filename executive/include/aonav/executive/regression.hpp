@@ -12,6 +12,7 @@
 #include "aonav/common/frames.hpp"
 #include "aonav/common/observation.hpp"
 #include "aonav/executive/config.hpp"
+#include "aonav/sim/mesh_collision_oracle.hpp"
 #include "aonav/sim/mesh_loader.hpp"
 #include "aonav/sim/triangle_mesh.hpp"
 
@@ -20,6 +21,10 @@ class OcTree;
 }
 
 namespace aonav::executive {
+
+/// The robot as ground truth sees it: the bare cylinder (radius, ground clearance, height), never
+/// the validator's padding. The one place where judging builds it.
+sim::OracleRobot groundTruthRobot(const planning::RobotShape& robot);
 
 /// One proposal of a regression case: a 3D path of foot points, or a pixel path on one view of the
 /// case's observation (as the model gave it; the agent's foot point is put in front of it).

@@ -19,35 +19,24 @@ enum class RepairFailurePolicy {
 /// Parses "truncate" | "reject". @throws InvalidArgument.
 RepairFailurePolicy parseRepairFailurePolicy(const std::string& name);
 
-/// Where a repair's detours (the geometry it adds) may go in space the map has never observed.
-enum class DetourUnknown {
-  kAvoid,        ///< only through observed free space, except the blind disc around the robot
-  kAsValidator,  ///< wherever the validator's unknown policy allows
-};
-
-/// Parses "avoid" | "as_validator". @throws InvalidArgument.
-DetourUnknown parseDetourUnknown(const std::string& name);
-const char* toString(DetourUnknown policy);
-
 struct RepairParams {
-  double time_budget = 0.05;        ///< planning time per failing span (s), in (0, 10]
+  /// Wall-time cap per failing span (s), in (0, 10]: all attempts of a span together stop when it
+  /// is reached (enforced by OMPL's termination condition, checked every planner iteration, plus
+  /// the path simplification). A span that hits it is reported (RepairedSpan::time_capped) and,
+  /// unsolved, failed. With the iteration bound below it is only a cap for a loaded machine.
+  double time_budget = 0.25;
   double search_margin = 1.5;       ///< planning bounds: the span's box grown by this (m), in (0, 20]
   double goal_search_radius = 0.5;  ///< a blocked final point may move this far to free space (m), in [0, 5]
   double range = 0.0;               ///< RRTConnect extension length (m), 0 = OMPL's default, in [0, 10]
   RepairFailurePolicy on_failure = RepairFailurePolicy::kTruncate;
-  /// A detour is only as safe as the map it is planned in: with kAvoid it never enters unknown
-  /// space (even when validator.unknown is free), except within blind_radius of the path's first
-  /// point, the floor around the robot that its cameras cannot see.
-  DetourUnknown detour_unknown = DetourUnknown::kAvoid;
-  double blind_radius = 1.2;        ///< (m), in [0, 10]; level cameras at 1.25 m with 90 deg FOV
   /// Extra radius a detour first tries to keep from obstacles (m), in [0, 1]: the controller turns
   /// in 15 deg steps and drifts from a path pulled tight against an obstacle. Where no such detour
-  /// exists (within a quarter of the time budget), one without it is planned.
+  /// exists (within a quarter of the iterations and of the time cap), one without it is planned.
   double detour_clearance = 0.05;
-  /// Planner iterations per span, in [0, 10^7]; 0 = bounded by time_budget only. With both, the
-  /// first reached ends planning; an iteration bound alone (and a generous time budget) makes
-  /// repairs independent of machine speed and load (regression cases run so).
-  int max_iterations = 0;
+  /// Planner iterations per span, in [0, 10^7]; 0 = bounded by time_budget only. The iteration
+  /// bound makes a repair a function of its inputs alone: the same detour on any machine and load
+  /// (as long as time_budget is not reached first).
+  int max_iterations = 1000;
 
   /// @throws InvalidArgument naming the bad field ("repair.<field>").
   void validate() const;
@@ -67,13 +56,18 @@ struct RepairedSpan {
   size_t last_segment = 0;
   bool solved = false;
   bool goal_moved = false;       ///< the blocked final point was moved to nearby free space
+  bool time_capped = false;      ///< planning stopped at RepairParams::time_budget, not by iterations
   double planning_ms = 0.0;
   double added_length_m = 0.0;   ///< detour length minus the original span's length
 };
 
 struct RepairResult {
-  RepairStatus status = RepairStatus::kUnchanged;
-  Path3 points;                          ///< the path to follow
+  /// Failed until the output has passed the validator: a result nobody finished is never usable.
+  RepairStatus status = RepairStatus::kFailed;
+  Path3 points;                          ///< the path to follow (kUnchanged, kRepaired) or what is left of it
+  /// The same validator's verdict on `points`, made after the repair: kUnchanged and kRepaired are
+  /// reported only when it is collision_free (and a truncated path is cut where it is not).
+  PathVerdict verdict;
   std::vector<size_t> repaired_segments; ///< original segment indices that were replaced
   std::vector<RepairedSpan> spans;
   double added_length_m = 0.0;           ///< sum over solved spans
@@ -95,12 +89,14 @@ class PathRepairer {
   virtual RepairResult repair(const Path3& path, const PathVerdict& verdict) const = 0;
 };
 
-/// Repairs each failing span with OMPL (RRTConnect in R², at the robot's floor height) from the
-/// last safe point before the span to the first safe point after it, using the exact validator
-/// for states and motions, simplifies the detour (reduceVertices, shortcutPath,
-/// collapseCloseVertices) and splices it in, keeping the rest of the path unchanged. Deterministic:
-/// the planner's random generators are seeded from each span's start and goal (within the time
-/// budget; a span that needs the whole budget may still differ between runs).
+/// Repairs each failing span with OMPL (RRTConnect in R²) from the last safe point before the span
+/// to the first safe point after it, using the exact validator for states and motions, simplifies
+/// the detour (reduceVertices, shortcutPath, collapseCloseVertices) and splices it in, keeping the
+/// rest of the path unchanged. Every state is checked at the foot height it will have in the
+/// output (the span's start-to-goal height ramp, projected), and the whole output is validated
+/// again before it is called repaired or unchanged. Detours obey the validator's own unknown-space
+/// policy (and viewpoint; without one the path's first point). Deterministic: the planner's random
+/// generators are seeded from each span's start and goal and planning is bounded by iterations.
 ///
 /// Thread-safe if the validator is.
 class OmplPathRepairer final : public PathRepairer {
@@ -114,9 +110,6 @@ class OmplPathRepairer final : public PathRepairer {
  private:
   const PathValidator& validator_;
   RepairParams params_;
-  std::unique_ptr<PathValidator> observed_;  ///< unknown counts as occupied (kAvoid), or null
-  std::unique_ptr<PathValidator> padded_;    ///< with detour_clearance (null when 0)
-  std::unique_ptr<PathValidator> padded_observed_;
 };
 
 }  // namespace aonav::planning

@@ -17,22 +17,37 @@ class OcTree;
 
 namespace aonav::planning {
 
-/// How space the map has never observed is treated.
+/// How space the map has never observed is treated (by the validator and, through it, by repairs).
 enum class UnknownSpace {
-  kFree,      ///< unknown is traversable (the robot's own blind spot is always unknown at first)
-  kOccupied,  ///< unknown is an obstacle: segments entering it get SegmentStatus::kUnknown
+  kFree,         ///< unknown is traversable: nothing is proven about it (not a safe default)
+  kOccupied,     ///< unknown is an obstacle everywhere, even where no camera can ever look
+  /// The shipped default: unknown is an obstacle except inside the blind region of the cameras at
+  /// the robot's current viewpoint (ValidatorParams::viewpoint), the space no view's frustum contains
+  /// by construction (below the bottom edge and above the top edge of the views). A voxel counts as
+  /// blind when part of it lies in that region: the part the views can see of a voxel on the
+  /// frustum's edge is crossed by the edge rows' rays, which would have marked it.
+  kBlindRegion,
 };
 
-/// Parses "free" | "occupied". @throws InvalidArgument.
+/// Parses "free" | "occupied" | "blind_region". @throws InvalidArgument.
 UnknownSpace parseUnknownSpace(const std::string& name);
 const char* toString(UnknownSpace policy);
 
+/// Where the robot stands now, for the blind region: its foot point and, when known, its heading
+/// (the four views face yaw, yaw + 90, 180 and 270 deg). Without a heading the region is the cone
+/// inscribed in the four views' pyramid, which is blind whatever the heading.
+struct Viewpoint {
+  Eigen::Vector3d foot = Eigen::Vector3d::Zero();
+  std::optional<double> yaw;
+};
+
 /// Verdict on one straight segment of a path.
 enum class SegmentStatus {
-  kFree,         ///< the swept robot volume touches no occupied voxel
+  kFree,         ///< the swept robot volume touches no occupied voxel and the floor is observed under it
   kCollision,    ///< the swept volume touches an occupied voxel
-  kUnknown,      ///< enters unknown space while UnknownSpace::kOccupied
-  kUnsupported,  ///< an end point is far above or below the floor the robot stands on
+  kUnknown,      ///< the volume or the floor under it is unobserved space the unknown policy forbids
+  kUnsupported,  ///< no floor: an end point far above or below the robot's floor, or a gap in the
+                 ///< observed floor (a drop-off, a stairwell) under the swept footprint
 };
 
 const char* toString(SegmentStatus status);
@@ -40,7 +55,7 @@ const char* toString(SegmentStatus status);
 /// Parameters of path validation.
 struct ValidatorParams {
   RobotShape robot;
-  UnknownSpace unknown = UnknownSpace::kFree;
+  UnknownSpace unknown = UnknownSpace::kBlindRegion;
   /// A point whose height differs from the path's first point (the floor the robot stands on)
   /// by more than this is unsupported (m), in (0, 10]. 0.2 m is Habitat's max climb.
   double max_floor_deviation = 0.2;
@@ -49,21 +64,40 @@ struct ValidatorParams {
   double max_piece_rise = 0.02;
   /// Accuracy of SegmentVerdict::first_hit along the segment (m), in (0, 1].
   double first_hit_tolerance = 0.01;
+  /// Floor support: along every segment, at most every robot.radius / 2, the robot's footprint disc
+  /// (radius robot.radius) must cover an occupied voxel whose centre lies within this height of the
+  /// foot point (m), in (0, 1]. Observed free space there is a gap (kUnsupported); unobserved
+  /// space follows the unknown policy.
+  double floor_band = 0.1;
+  /// The floor check above; switch it off only for maps that never observe the floor (a 2D laser
+  /// map) — then a free verdict says nothing about drop-offs, and describePolicy() says so.
+  bool floor_check = true;
+  /// Camera height above the foot point (m), in (0, 5], and vertical field of view of the views
+  /// (deg), in (0, 180): the geometry of the blind region. VLN-CE: 1.25 m, 90 deg.
+  double camera_height = 1.25;
+  double camera_vfov_deg = 90.0;
+  /// The robot's current viewpoint for kBlindRegion. Without it, validate() takes the path's first
+  /// point (heading unknown) and the per-segment calls have no blind region at all.
+  std::optional<Viewpoint> viewpoint;
 
   /// @throws InvalidArgument naming the bad field.
   void validate() const;
 };
 
+/// The policy a verdict was reached under, as every JSON answer states it.
+std::string describePolicy(const ValidatorParams& params);
+
 struct SegmentVerdict {
   size_t index = 0;                  ///< segment i joins points i and i+1
-  SegmentStatus status = SegmentStatus::kFree;
+  /// Blocked until proven free: a verdict nobody filled in is never "free".
+  SegmentStatus status = SegmentStatus::kCollision;
   /// First foot point along the segment (within first_hit_tolerance) at which the robot would
-  /// be blocked (for kUnsupported: the unsupported end point); nullopt when free.
+  /// be blocked (for kUnsupported: the unsupported end point or the gap's edge); nullopt when free.
   std::optional<Eigen::Vector3d> first_hit;
 };
 
 struct PathVerdict {
-  bool collision_free = true;        ///< every segment is kFree
+  bool collision_free = false;       ///< every segment is kFree (false until proven)
   std::vector<SegmentVerdict> segments;
   double check_seconds = 0.0;        ///< wall time of the check
 
@@ -81,9 +115,14 @@ class PathValidator {
 
   /// Checks every segment of `path` (foot points in W). The first point is the floor the robot
   /// stands on. A single-point path yields one degenerate segment checking that point.
+  ///
+  /// Every checking call fails closed: a non-finite coordinate, or one beyond the map's bounds by
+  /// more than kMapMargin (or outside OctoMap's addressable volume), throws InvalidArgument naming
+  /// the point; it is never an answer.
   virtual PathVerdict validate(const Path3& path) const = 0;
 
-  /// Checks the straight sweep a -> b for collisions and unknown space (not floor support).
+  /// Checks the straight sweep a -> b for collisions, unknown space and floor support under the
+  /// swept footprint (not the end points' height relative to a path's first point).
   virtual SegmentVerdict checkSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const = 0;
 
   /// True when the sweep a -> b is free (collision and unknown policy); like checkSegment but
@@ -94,7 +133,7 @@ class PathValidator {
   /// first_hit_tolerance); 1 when the whole segment is free, 0 when a itself is blocked.
   virtual double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const = 0;
 
-  /// True when the robot standing at foot point p is free (collision and unknown policy).
+  /// True when the robot standing at foot point p is free (collision, unknown policy, floor).
   virtual bool isPointFree(const Eigen::Vector3d& p) const = 0;
 
   virtual const ValidatorParams& params() const = 0;
@@ -109,16 +148,35 @@ class PathValidator {
     p.unknown = unknown;
     return withParams(p);
   }
+
+  /// withParams() with only the viewpoint changed.
+  std::unique_ptr<PathValidator> withViewpoint(const Viewpoint& viewpoint) const {
+    ValidatorParams p = params();
+    p.viewpoint = viewpoint;
+    return withParams(p);
+  }
 };
 
+/// How far outside the map's bounding box (m) a checked point may lie before it is refused.
+inline constexpr double kMapMargin = 10.0;
+
+/// Touching is contact: the octree validator's checked volume is grown by this (m) in radius and
+/// at its top, so a robot whose surface meets a voxel face exactly (common where paths and
+/// obstacles sit on the voxel grid) is blocked rather than decided by floating-point luck.
+inline constexpr double kContactMargin = 1e-3;
+
 /// Exact swept-volume validation against an OctoMap with FCL.
+///
+/// The checked volume is the robot's (RobotShape::checkedRadius, checkedBottom, checkedTop) grown
+/// by 1 mm in radius and at the top: touching a voxel counts as contact.
 ///
 /// A vertical cylinder swept along a straight horizontal segment is exactly a box (length L,
 /// width 2r, the checked height, centred at the midpoint, yawed along the segment) plus a cylinder
 /// at each end, so each segment costs three FCL `collide()` calls instead of sparse samples.
 /// Unknown space, which FCL reads as free, is checked with OctoMap queries over the voxels the
-/// volume overlaps. Inner occupancy of the map must be up to date (OccupancyMapBuilder and
-/// readOcTree guarantee it).
+/// volume overlaps, and so is the floor under the swept footprint. Inner occupancy of the map must
+/// be up to date (OccupancyMapBuilder and readOcTree guarantee it). The map's bounding box is read
+/// once, at construction.
 class OctreePathValidator final : public PathValidator {
  public:
   /// Shares `map` (must not be null or modified while this validator is used).
@@ -134,13 +192,20 @@ class OctreePathValidator final : public PathValidator {
   const ValidatorParams& params() const override { return params_; }
   std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override;
 
-  /// Number of FCL collide() calls made so far (for benchmarks).
+  /// Number of FCL collide() calls made so far by this validator and those made from it with
+  /// withParams() (for benchmarks).
   size_t collideCalls() const;
 
+  /// True when part of the voxel with centre c (edge = the map's resolution) lies in the blind
+  /// region of params().viewpoint; false without a viewpoint.
+  bool voxelIsBlind(const Eigen::Vector3d& c) const;
+
  private:
-  struct Impl;
+  struct Shared;
+  struct SharedTag {};
+  OctreePathValidator(SharedTag, std::shared_ptr<const Shared> shared, const ValidatorParams& params);
   ValidatorParams params_;
-  std::unique_ptr<Impl> impl_;
+  std::shared_ptr<const Shared> shared_;
 };
 
 /// Reference checker for benchmarks and comparisons: FCL cylinder checks sampled every
