@@ -113,8 +113,9 @@ executive:
   guard_forward: true        # check every FORWARD against the latest map (not in the off arm)
   guard_padding: 0.0         # extra radius of that check (m); the simulator's navmesh is eroded on
                              # 5 cm cells and stops moves that the exact check would allow
-  clear_footprint: true      # after each map update, voxels overlapping the robot's own cylinder are free
-                             # (it stands there); else a wall a voxel away can block every path
+  clear_footprint: true      # after each map update, occupied voxels centred inside the robot's own cylinder
+                             # drop just below the occupancy threshold (it stands there; one new hit restores
+                             # them); voxels centred outside and unknown space are left as they are
   fallback_provider: heuristic   # low level and PathAgent used when the primary LLM keeps failing
 run:
   episodes: 6                # built-in episodes when --episodes is not given

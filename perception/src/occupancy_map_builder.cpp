@@ -55,6 +55,7 @@ constexpr uint8_t kOccupied = 2;
 constexpr uint8_t kClippedEnd = 4;  // de-duplicates no-return rays by their clipped end voxel
 constexpr size_t kMaxGridCells = size_t{512} * 1024 * 1024;
 constexpr int kGridPadding = 2;
+constexpr float kClearMargin = 1e-3f;  // log-odds below the occupancy threshold of a cleared voxel
 
 // Spreads the 16 low bits of v so that bit i lands on bit 3i.
 uint64_t spreadBits3(uint64_t v) {
@@ -627,32 +628,48 @@ InsertStats OccupancyMapBuilder::insertPointCloud(const std::vector<Eigen::Vecto
 size_t OccupancyMapBuilder::clearCylinder(const Eigen::Vector3d& foot_W, double radius, double z_lo, double z_hi) {
   requireParam(std::isfinite(radius) && radius > 0.0 && z_hi > z_lo, "clearCylinder", radius,
                "needs a positive radius and z_hi > z_lo");
-  const double res = tree_->getResolution();
-  const float free_log_odds = octomap::logodds(params_.clamping_min);
-  size_t cleared = 0;
-  const Eigen::Vector3d lo(foot_W.x() - radius, foot_W.y() - radius, foot_W.z() + z_lo);
-  const Eigen::Vector3d hi(foot_W.x() + radius, foot_W.y() + radius, foot_W.z() + z_hi);
+  // Just below the occupancy threshold, so that one hit (at least prob_hit's log-odds) makes the
+  // voxel occupied again; never below the clamping minimum.
+  const float lowered_log_odds =
+      std::max(tree_->getOccupancyThresLog() - std::min(kClearMargin, 0.5f * tree_->getProbHitLog()),
+               tree_->getClampingThresMinLog());
+  const double bottom = foot_W.z() + z_lo;
+  const double top = foot_W.z() + z_hi;
   octomap::OcTreeKey klo, khi;
-  if (!tree_->coordToKeyChecked(lo.x(), lo.y(), lo.z(), klo) || !tree_->coordToKeyChecked(hi.x(), hi.y(), hi.z(), khi)) {
+  if (!tree_->coordToKeyChecked(foot_W.x() - radius, foot_W.y() - radius, bottom, klo) ||
+      !tree_->coordToKeyChecked(foot_W.x() + radius, foot_W.y() + radius, top, khi)) {
     return 0;  // outside the addressable volume
   }
-  for (unsigned kx = klo[0]; kx <= khi[0]; ++kx) {
-    for (unsigned ky = klo[1]; ky <= khi[1]; ++ky) {
-      const octomap::OcTreeKey column(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky), klo[2]);
-      const octomap::point3d c = tree_->keyToCoord(column);
-      // Distance from the axis to the voxel's square footprint.
-      const double dx = std::max(0.0, std::fabs(c.x() - foot_W.x()) - res / 2);
-      const double dy = std::max(0.0, std::fabs(c.y() - foot_W.y()) - res / 2);
+  // One voxel of margin against rounding in the key conversion; the centre tests decide.
+  constexpr unsigned key_max = std::numeric_limits<octomap::key_type>::max();
+  std::array<unsigned, 3> first{}, last{};
+  for (int a = 0; a < 3; ++a) {
+    first[a] = klo[a] > 0 ? klo[a] - 1u : 0u;
+    last[a] = std::min<unsigned>(khi[a] + 1u, key_max);
+  }
+  size_t lowered = 0;
+  for (unsigned kx = first[0]; kx <= last[0]; ++kx) {
+    for (unsigned ky = first[1]; ky <= last[1]; ++ky) {
+      // The voxel's centre, not its square, must lie inside: a leg beside the robot stays.
+      const double dx = tree_->keyToCoord(static_cast<octomap::key_type>(kx)) - foot_W.x();
+      const double dy = tree_->keyToCoord(static_cast<octomap::key_type>(ky)) - foot_W.y();
       if (dx * dx + dy * dy >= radius * radius) continue;
-      for (unsigned kz = klo[2]; kz <= khi[2]; ++kz) {
-        const octomap::OcTreeKey key(column[0], column[1], static_cast<octomap::key_type>(kz));
+      for (unsigned kz = first[2]; kz <= last[2]; ++kz) {
+        const double cz = tree_->keyToCoord(static_cast<octomap::key_type>(kz));
+        if (cz < bottom || cz > top) continue;
+        const octomap::OcTreeKey key(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky),
+                                     static_cast<octomap::key_type>(kz));
+        // Unknown stays unknown and free stays as it is: only observed obstacles are lowered.
         const octomap::OcTreeNode* node = tree_->search(key);
-        if (node != nullptr && tree_->isNodeOccupied(node)) ++cleared;
-        tree_->setNodeValue(key, free_log_odds, false);
+        if (node == nullptr || !tree_->isNodeOccupied(node)) continue;
+        // OctoMap's eager update: expands a pruned block (its voxels were all observed), then
+        // updates every parent on the way up and prunes, as insertion does.
+        tree_->setNodeValue(key, lowered_log_odds, false);
+        ++lowered;
       }
     }
   }
-  return cleared;
+  return lowered;
 }
 
 void OccupancyMapBuilder::clear() { tree_->clear(); }

@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
@@ -235,13 +237,13 @@ TEST(OccupancyMapParams, RejectsOutOfRangeValuesByName) {
 namespace aonav::perception {
 namespace {
 
-// Footprint clearing: voxels overlapping the robot's cylinder become free, voxels beyond it keep
-// their state, and the validator's exact check then finds the robot's own pose free.
+// Footprint clearing: occupied voxels centred inside the robot's cylinder become free, voxels
+// beyond it keep their state.
 TEST(OccupancyMapBuilder, ClearCylinderFreesTheRobotsOwnFootprintOnly) {
   OccupancyMapBuilder builder(OccupancyMapParams{});
   std::vector<Eigen::Vector3f> wall;
   for (float y = -1.0f; y <= 1.0f; y += 0.01f) {
-    for (float z = 0.0f; z <= 1.5f; z += 0.01f) wall.emplace_back(0.08f, y, z);  // 8 cm from the robot's axis
+    for (float z = 0.0f; z <= 1.5f; z += 0.01f) wall.emplace_back(0.08f, y, z);  // voxel centres 7.5 cm from the robot's axis
   }
   builder.insertPointCloud(wall, Eigen::Vector3d(-1.0, 0, 1.0));
   const octomap::OcTree& tree = builder.tree();
@@ -254,15 +256,140 @@ TEST(OccupancyMapBuilder, ClearCylinderFreesTheRobotsOwnFootprintOnly) {
   const size_t cleared = builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5);
   EXPECT_GT(cleared, 0u);
   EXPECT_FALSE(occupied(0.08, 0.0, 0.5)) << "inside the robot";
-  EXPECT_FALSE(occupied(0.08, 0.05, 1.2));
+  EXPECT_FALSE(occupied(0.08, -0.02, 1.2));
+  EXPECT_TRUE(occupied(0.08, 0.06, 1.2)) << "square overlaps the cylinder, centre 10.6 cm from the axis";
   EXPECT_TRUE(occupied(0.08, 0.5, 0.5)) << "beyond the radius";
   EXPECT_TRUE(occupied(0.08, 0.0, 0.02)) << "below the clearance";
-  // Free space around the axis is now known, even where nothing was observed.
-  const octomap::OcTreeNode* axis = tree.search(0.0, 0.0, 0.7);
-  ASSERT_NE(axis, nullptr);
-  EXPECT_FALSE(tree.isNodeOccupied(axis));
+  EXPECT_TRUE(innerOccupancyConsistent(tree));
   EXPECT_EQ(builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 0u) << "nothing left to clear";
   EXPECT_THROW(builder.clearCylinder(Eigen::Vector3d::Zero(), 0.0, 0.1, 1.5), InvalidArgument);
+}
+
+// A map to clear by hand: a builder on a tree the test can also write to.
+struct ClearScene {
+  std::shared_ptr<octomap::OcTree> tree = std::make_shared<octomap::OcTree>(0.05);
+  OccupancyMapBuilder builder{OccupancyMapParams{}, tree};
+
+  octomap::OcTreeKey key(double x, double y, double z) const { return tree->coordToKey(x, y, z); }
+  void setOccupied(double x, double y, double z) {
+    tree->setNodeValue(key(x, y, z), tree->getClampingThresMaxLog());
+  }
+  bool occupied(double x, double y, double z) const {
+    const octomap::OcTreeNode* n = tree->search(x, y, z);
+    return n != nullptr && tree->isNodeOccupied(n);
+  }
+};
+
+// A thin table leg whose voxel squares reach into the robot's cylinder but whose centres lie
+// outside it (the diagonal column centred at (7.5, 7.5) cm, 10.6 cm from the axis, nearest corner
+// 7.1 cm) is a real obstacle beside the robot: clearing must leave it exactly as it was.
+TEST(OccupancyMapBuilder, ClearCylinderKeepsALegWhoseVoxelCentresAreOutside) {
+  ClearScene s;
+  for (double z = 0.125; z < 0.8; z += 0.05) s.setOccupied(0.075, 0.075, z);
+  const octomap::OcTreeNode* before = s.tree->search(0.075, 0.075, 0.425);
+  ASSERT_NE(before, nullptr);
+  const float log_odds = before->getLogOdds();
+  const size_t nodes = s.tree->size();
+  EXPECT_EQ(s.builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 0u);
+  for (double z = 0.125; z < 0.8; z += 0.05) EXPECT_TRUE(s.occupied(0.075, 0.075, z)) << "z " << z;
+  EXPECT_FLOAT_EQ(s.tree->search(0.075, 0.075, 0.425)->getLogOdds(), log_odds);
+  EXPECT_EQ(s.tree->size(), nodes);
+}
+
+// Voxels inside the cylinder that were never observed stay unknown: clearing proves nothing
+// about them, and the validator's unknown-space policy must still see them. Free voxels keep
+// their own value.
+TEST(OccupancyMapBuilder, ClearCylinderLeavesUnknownAndFreeVoxelsAlone) {
+  ClearScene s;
+  s.setOccupied(0.025, 0.025, 0.525);                                         // inside
+  s.tree->setNodeValue(s.key(-0.025, 0.025, 0.725), octomap::logodds(0.4));  // free, inside
+  s.setOccupied(2.0, 2.0, 0.5);                                               // far away
+  const size_t nodes = s.tree->size();
+  EXPECT_EQ(s.builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 1u);
+  EXPECT_EQ(s.tree->size(), nodes) << "no node created";
+  EXPECT_EQ(s.tree->search(0.025, 0.025, 0.475), nullptr);
+  EXPECT_EQ(s.tree->search(0.025, 0.025, 0.575), nullptr);
+  EXPECT_EQ(s.tree->search(-0.025, -0.025, 1.0), nullptr);
+  EXPECT_EQ(s.tree->search(0.0, 0.0, 0.125), nullptr);
+  const octomap::OcTreeNode* free_node = s.tree->search(-0.025, 0.025, 0.725);
+  ASSERT_NE(free_node, nullptr);
+  EXPECT_FLOAT_EQ(free_node->getLogOdds(), octomap::logodds(0.4)) << "free voxels are not touched";
+  EXPECT_TRUE(s.occupied(2.0, 2.0, 0.5));
+  // Nothing occupied: nothing at all happens, even on an empty map.
+  ClearScene empty;
+  EXPECT_EQ(empty.builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 0u);
+  EXPECT_EQ(empty.tree->size(), 0u);
+}
+
+// A cleared obstacle is lowered just below the occupancy threshold, not to the clamping minimum:
+// one fresh hit, by the builder's own insertion or by OctoMap's update, makes it occupied again.
+TEST(OccupancyMapBuilder, ClearCylinderLowersJustBelowTheThresholdSoOneHitRestores) {
+  ClearScene s;
+  s.setOccupied(0.025, -0.025, 0.525);
+  s.setOccupied(-0.025, 0.025, 0.975);
+  ASSERT_EQ(s.builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 2u);
+  for (const octomap::point3d& p : {octomap::point3d(0.025f, -0.025f, 0.525f),
+                                    octomap::point3d(-0.025f, 0.025f, 0.975f)}) {
+    const octomap::OcTreeNode* n = s.tree->search(p);
+    ASSERT_NE(n, nullptr);
+    EXPECT_FALSE(s.tree->isNodeOccupied(n));
+    EXPECT_LT(n->getLogOdds(), s.tree->getOccupancyThresLog());
+    EXPECT_GT(n->getLogOdds(), s.tree->getOccupancyThresLog() - 0.01f) << "just below the threshold";
+    EXPECT_GE(n->getLogOdds(), s.tree->getClampingThresMinLog());
+  }
+  s.tree->updateNode(s.key(0.025, -0.025, 0.525), true);
+  EXPECT_TRUE(s.occupied(0.025, -0.025, 0.525)) << "one hit from OctoMap's update";
+  s.builder.insertPointCloud({Eigen::Vector3f(-0.025f, 0.025f, 0.975f)}, Eigen::Vector3d(-1.0, 0.025, 0.975));
+  EXPECT_TRUE(s.occupied(-0.025, 0.025, 0.975)) << "one hit from the builder's insertion";
+  EXPECT_TRUE(innerOccupancyConsistent(*s.tree));
+}
+
+// Inner nodes follow: a pruned block of eight occupied voxels is split only where voxel centres
+// lie inside, and the parent (read at a coarser depth, as FCL and the validator do) reflects the
+// result: free when every child was lowered, still occupied when a child outside remains.
+TEST(OccupancyMapBuilder, ClearCylinderKeepsInnerOccupancyConsistent) {
+  auto block = [](ClearScene& s) {
+    for (double x : {0.025, 0.075}) {
+      for (double y : {0.025, 0.075}) {
+        for (double z : {0.525, 0.575}) s.setOccupied(x, y, z);
+      }
+    }
+    const unsigned parent_depth = s.tree->getTreeDepth() - 1;
+    const octomap::OcTreeNode* parent = s.tree->search(0.05, 0.05, 0.55, parent_depth);
+    EXPECT_NE(parent, nullptr);
+    EXPECT_FALSE(parent != nullptr && s.tree->nodeHasChildren(parent)) << "the block is pruned";
+    return parent_depth;
+  };
+  {
+    // All eight centres within 3.6 cm of the axis.
+    ClearScene s;
+    const unsigned depth = block(s);
+    EXPECT_EQ(s.builder.clearCylinder(Eigen::Vector3d(0.05, 0.05, 0.0), 0.1, 0.1, 1.5), 8u);
+    EXPECT_TRUE(innerOccupancyConsistent(*s.tree));
+    for (unsigned d : {depth, depth - 1, depth - 4, 1u}) {
+      const octomap::OcTreeNode* n = s.tree->search(0.05, 0.05, 0.55, d);
+      ASSERT_NE(n, nullptr) << "depth " << d;
+      EXPECT_FALSE(s.tree->isNodeOccupied(n)) << "depth " << d;
+    }
+    s.tree->updateNode(s.key(0.075, 0.025, 0.575), true);
+    const octomap::OcTreeNode* parent = s.tree->search(0.05, 0.05, 0.55, depth - 1);
+    ASSERT_NE(parent, nullptr);
+    EXPECT_TRUE(s.tree->isNodeOccupied(parent)) << "one hit below makes the parent occupied again";
+  }
+  {
+    // Axis at the block's corner: the two voxels centred at (7.5, 7.5) cm are outside.
+    ClearScene s;
+    const unsigned depth = block(s);
+    EXPECT_EQ(s.builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 6u);
+    EXPECT_TRUE(innerOccupancyConsistent(*s.tree));
+    const octomap::OcTreeNode* parent = s.tree->search(0.05, 0.05, 0.55, depth);
+    ASSERT_NE(parent, nullptr);
+    EXPECT_TRUE(s.tree->nodeHasChildren(parent));
+    EXPECT_TRUE(s.tree->isNodeOccupied(parent)) << "the children outside keep the parent occupied";
+    EXPECT_TRUE(s.occupied(0.075, 0.075, 0.525));
+    EXPECT_TRUE(s.occupied(0.075, 0.075, 0.575));
+    EXPECT_FALSE(s.occupied(0.025, 0.075, 0.575));
+  }
 }
 
 }  // namespace

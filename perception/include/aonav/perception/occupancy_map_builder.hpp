@@ -72,10 +72,16 @@ class OccupancyMapBuilder {
   InsertStats insertPointCloud(const std::vector<Eigen::Vector3f>& points_W,
                                const Eigen::Vector3d& origin_W);
 
-  /// Marks every voxel overlapping the vertical cylinder (axis through `foot_W`, radius, heights
-  /// [z_lo, z_hi] above the foot point) as free: the robot stands there, so nothing else does
-  /// (Nav2's footprint clearing). Voxels a wall's surface only grazes would otherwise make the
-  /// robot's own pose collide and block every path. Returns how many occupied voxels it cleared.
+  /// Footprint clearing (as Nav2's): the robot stands in the vertical cylinder (axis through
+  /// `foot_W`, `radius`, heights [z_lo, z_hi] above the foot point), so an occupied voxel whose
+  /// centre lies inside it (horizontal distance to the axis < radius, centre height within
+  /// [foot.z + z_lo, foot.z + z_hi]) is a spurious return and is lowered to just below the
+  /// occupancy threshold (never below the clamping minimum): free now, occupied again after one
+  /// fresh hit. Voxels whose centre is outside (a table leg beside the robot) are untouched, free
+  /// voxels keep their value and no node is created: unknown space stays unknown. Pruned blocks
+  /// are split where needed; inner occupancy is updated and the tree pruned as after an
+  /// insertion, so the tree stays consistent. Returns how many voxels it lowered.
+  /// @throws InvalidArgument unless radius > 0 and z_hi > z_lo.
   size_t clearCylinder(const Eigen::Vector3d& foot_W, double radius, double z_lo, double z_hi);
 
   /// Empties the map (a new episode) but keeps the scratch buffers, so the next insertion
