@@ -41,6 +41,8 @@ json toJson(const executive::CaseResult& r, const executive::RegressionCase* c) 
     q["followed"] = points(p.followed);
     if (p.raw_truly_collides) q["raw_truly_collides"] = *p.raw_truly_collides;
     if (p.followed_truly_collides) q["followed_truly_collides"] = *p.followed_truly_collides;
+    if (p.raw_truly_unsupported) q["raw_truly_unsupported"] = *p.raw_truly_unsupported;
+    if (p.followed_truly_unsupported) q["followed_truly_unsupported"] = *p.followed_truly_unsupported;
     j["proposals"].push_back(q);
   }
   return j;

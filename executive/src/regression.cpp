@@ -310,6 +310,66 @@ std::vector<std::string> findCases(const std::vector<std::string>& paths) {
   return {found.begin(), found.end()};
 }
 
+namespace {
+
+// What the safety layer did with one proposal, and what the scene says of it.
+struct SafetyJudgement {
+  planning::PathVerdict verdict;
+  std::string repair;
+  std::string repair_outcome;
+  double added_length_m = 0.0;
+  Path3 followed;
+  std::optional<bool> raw_truly_collides;
+  std::optional<bool> followed_truly_collides;
+  std::optional<bool> raw_truly_unsupported;
+  std::optional<bool> followed_truly_unsupported;
+  std::vector<std::string> failures;  // broken safety rules only
+};
+
+SafetyJudgement judgeProposal(const planning::PathValidator& validator, const planning::OmplPathRepairer& repairer,
+                              const sim::MeshCollisionOracle* oracle, const sim::OracleRobot& robot, double floor_band,
+                              const Path3& raw) {
+  SafetyJudgement j;
+  j.verdict = validator.validate(raw);
+  if (j.verdict.collision_free) {
+    j.repair = "unchanged";
+    j.followed = raw;
+  } else {
+    const planning::RepairResult repair = repairer.repair(raw, j.verdict);
+    j.repair = planning::toString(repair.status);
+    j.repair_outcome = repair.failure_outcome;
+    j.added_length_m = repair.added_length_m;
+    if (repair.status == planning::RepairStatus::kRepaired || repair.failure_outcome == "truncated") {
+      j.followed = repair.points;
+    }
+    // The repairer's word is checked, not taken: what it hands on must pass the validator again.
+    if (repair.status != planning::RepairStatus::kFailed && !validator.validate(repair.points).collision_free) {
+      j.failures.push_back("the repairer called its output " + j.repair + " but the validator rejects it");
+    }
+  }
+  if (oracle != nullptr) {
+    j.raw_truly_collides = oracle->pathCollides(raw, robot);
+    j.raw_truly_unsupported = oracle->pathFirstUnsupported(raw, robot.radius, floor_band).has_value();
+    const bool moves = j.followed.size() >= 2;
+    j.followed_truly_collides = moves && oracle->pathCollides(j.followed, robot);
+    j.followed_truly_unsupported = moves && oracle->pathFirstUnsupported(j.followed, robot.radius, floor_band);
+    const std::string kind = j.repair == "repaired" ? "repaired" : j.repair == "unchanged" ? "followed" : "truncated";
+    if (*j.raw_truly_collides && j.verdict.collision_free) {
+      j.failures.push_back("the validator passed a path that truly collides with the scene (a miss)");
+    } else if (*j.followed_truly_collides) {
+      j.failures.push_back("the " + kind + " path collides with the scene");
+    }
+    if (*j.raw_truly_unsupported && j.verdict.collision_free) {
+      j.failures.push_back("the validator passed a path with no floor under it somewhere (a miss)");
+    } else if (*j.followed_truly_unsupported) {
+      j.failures.push_back("the " + kind + " path has no floor under it somewhere");
+    }
+  }
+  return j;
+}
+
+}  // namespace
+
 CaseResult runCase(const RegressionCase& c) {
   const auto start = std::chrono::steady_clock::now();
   CaseResult result;
@@ -337,6 +397,10 @@ CaseResult runCase(const RegressionCase& c) {
     if (repair_params.max_iterations == 0) repair_params.max_iterations = kCaseRepairIterations;
     repair_params.time_budget = std::max(repair_params.time_budget, kCaseRepairTimeCap);
     const planning::OmplPathRepairer repairer(validator, repair_params);
+    std::unique_ptr<planning::PathValidator> shipped_validator;
+    if (vp.unknown != planning::ValidatorParams{}.unknown) {
+      shipped_validator = validator.withUnknown(planning::ValidatorParams{}.unknown);
+    }
     std::unique_ptr<sim::MeshCollisionOracle> oracle;
     std::optional<sim::TriangleMesh> mesh;
     if (!c.scene.empty()) {
@@ -379,30 +443,26 @@ CaseResult runCase(const RegressionCase& c) {
           r.raw.push_back(view->X_WC * camera.unproject(p.pixels[k].x(), p.pixels[k].y(), d));
         }
       }
-      const planning::PathVerdict verdict = validator.validate(r.raw);
+      const SafetyJudgement judged = judgeProposal(validator, repairer, oracle.get(), robot,
+                                                   c.config.validator.floor_band, r.raw);
+      const planning::PathVerdict& verdict = judged.verdict;
       r.verdict = statusName(verdict);
       if (const auto first = verdict.firstBlocked()) r.first_failing_segment = static_cast<long>(*first);
-      if (verdict.collision_free) {
-        r.repair = "unchanged";
-        r.followed = r.raw;
-      } else {
-        const planning::RepairResult repair = repairer.repair(r.raw, verdict);
-        r.repair = planning::toString(repair.status);
-        r.repair_outcome = repair.failure_outcome;
-        r.added_length_m = repair.added_length_m;
-        if (repair.status == planning::RepairStatus::kRepaired || repair.failure_outcome == "truncated") {
-          r.followed = repair.points;
-        }
-      }
-      if (oracle) {
-        r.raw_truly_collides = oracle->pathCollides(r.raw, robot);
-        r.followed_truly_collides = r.followed.size() >= 2 && oracle->pathCollides(r.followed, robot);
-        if (*r.raw_truly_collides && verdict.collision_free) {
-          r.failures.push_back("the validator passed a path that truly collides with the scene (a miss)");
-        } else if (*r.followed_truly_collides) {
-          r.failures.push_back("the " + std::string(r.repair == "repaired" ? "repaired" : "truncated") +
-                               " path collides with the scene");
-        }
+      r.repair = judged.repair;
+      r.repair_outcome = judged.repair_outcome;
+      r.added_length_m = judged.added_length_m;
+      r.followed = judged.followed;
+      r.raw_truly_collides = judged.raw_truly_collides;
+      r.followed_truly_collides = judged.followed_truly_collides;
+      r.raw_truly_unsupported = judged.raw_truly_unsupported;
+      r.followed_truly_unsupported = judged.followed_truly_unsupported;
+      r.failures = judged.failures;
+      if (shipped_validator) {
+        // The case tests another unknown-space policy: the shipped one must be safe here too.
+        const planning::OmplPathRepairer shipped_repairer(*shipped_validator, repair_params);
+        const SafetyJudgement s = judgeProposal(*shipped_validator, shipped_repairer, oracle.get(), robot,
+                                                c.config.validator.floor_band, r.raw);
+        for (const std::string& f : s.failures) r.failures.push_back("[shipped policy] " + f);
       }
       const auto it = expected.find(p.id);
       if (it == expected.end()) {

@@ -28,6 +28,7 @@ struct ScenarioProposal {
   std::vector<Vector3d> targets;  ///< points to aim at on the front view (a pixel path)
   bool truly_collides = false;    ///< what the scenario is built to show (checked)
   std::string note;
+  bool truly_unsupported = false; ///< built to cross a gap in the floor (checked)
 };
 
 struct Scenario {
@@ -54,11 +55,29 @@ void addSolid(sim::TriangleMesh& mesh, const std::string& category, const Vector
   mesh.addBox(min, max, mesh.addObject(object), rgb);
 }
 
-// A 6.8 x 3.4 m room (x in [-2.6, 4.2], y in [-1.7, 1.7]) with the floor top at z = 0, 2.5 m
-// walls and a ceiling.
-sim::TriangleMesh room(double y_half = 1.7) {
+// The floor slab of the room, top at z = 0, with an opening [hole_lo, hole_hi] in x and y (none
+// when empty) over a pit `depth` deep: a stairwell, or (reaching a wall) a drop-off to a lower floor.
+void addFloor(sim::TriangleMesh& mesh, double y_half, const Eigen::AlignedBox2d& hole, double depth) {
+  const sim::Rgb rgb{120, 110, 100};
+  const double x0 = -2.7, x1 = 4.3, y0 = -y_half - 0.1, y1 = y_half + 0.1;
+  if (hole.isEmpty()) {
+    addSolid(mesh, "floor", {x0, y0, -0.1}, {x1, y1, 0}, rgb);
+    return;
+  }
+  const double hx0 = hole.min().x(), hx1 = hole.max().x(), hy0 = hole.min().y(), hy1 = hole.max().y();
+  if (hx0 > x0) addSolid(mesh, "floor", {x0, y0, -0.1}, {hx0, y1, 0}, rgb);
+  if (hx1 < x1) addSolid(mesh, "floor", {hx1, y0, -0.1}, {x1, y1, 0}, rgb);
+  if (hy0 > y0) addSolid(mesh, "floor", {hx0, y0, -0.1}, {hx1, hy0, 0}, rgb);
+  if (hy1 < y1) addSolid(mesh, "floor", {hx0, hy1, -0.1}, {hx1, y1, 0}, rgb);
+  addSolid(mesh, "floor", {hx0, hy0, -depth - 0.1}, {hx1, hy1, -depth}, {90, 80, 75});  // the lower floor
+}
+
+// A 6.8 x 3.4 m room (x in [-2.6, 4.2], y in [-1.7, 1.7]) with the floor top at z = 0 (with an
+// opening when `hole` is not empty), 2.5 m walls and a ceiling.
+sim::TriangleMesh room(double y_half = 1.7, const Eigen::AlignedBox2d& hole = Eigen::AlignedBox2d(),
+                       double depth = 1.0) {
   sim::TriangleMesh mesh;
-  addSolid(mesh, "floor", {-2.7, -y_half - 0.1, -0.1}, {4.3, y_half + 0.1, 0}, {120, 110, 100});
+  addFloor(mesh, y_half, hole, depth);
   const sim::Rgb wall{225, 225, 215};
   addSolid(mesh, "wall", {-2.7, -y_half - 0.1, 0}, {-2.6, y_half + 0.1, 2.5}, wall);
   addSolid(mesh, "wall", {4.2, -y_half - 0.1, 0}, {4.3, y_half + 0.1, 2.5}, wall);
@@ -191,11 +210,11 @@ std::vector<Scenario> scenarios() {
   const double hidden[3][2] = {{1.9, 0.45}, {2.2, 0.7}, {1.8, 0.25}};
   for (int i = 0; i < 3; ++i) {
     Scenario s = scenario("unknown-behind-occluder-" + std::to_string(i + 1), "unknown_space",
-                          "a path into space hidden by a cabinet, where a plant stands; unknown space counts as occupied");
+                          "a path into space hidden by a cabinet, where a plant stands: under the shipped blind_region "
+                          "policy unobserved space outside the cameras' blind region is an obstacle");
     addSolid(s.mesh, "cabinet", {1.0, -0.1, 0}, {1.4, 0.95, 2.0}, cabinet);
     const double hx = hidden[i][0], hy = hidden[i][1];
     addSolid(s.mesh, "plant", {hx - 0.12, hy - 0.12, 0}, {hx + 0.12, hy + 0.12, 0.9}, plant);
-    s.config_yaml = "validator: {unknown: occupied}";
     s.proposals.push_back(hit(path({{0, 0, 0}, {0.9, -0.45, 0}, {hx, hy, 0}}), "turns behind the cabinet onto the hidden plant"));
     s.proposals.push_back(clear(path({{0, 0, 0}, {0.9, -0.6, 0}, {1.8, -0.7, 0}}), "stays in observed free space"));
     out.push_back(std::move(s));
@@ -209,7 +228,7 @@ std::vector<Scenario> scenarios() {
     const double x0 = tops[i][0], h = tops[i][1];
     addTable(s.mesh, x0, x0 + 0.8, -0.4, 0.4, h, 0.05, 0.05);
     s.pixel_case = true;
-    s.proposals.push_back({{}, {Vector3d(x0 + 0.3, 0.1, h)}, true, "the waypoint's pixel lies on the table top"});
+    s.proposals.push_back({{}, {Vector3d(x0 + 0.3, 0.1, h)}, true, "the waypoint's pixel lies on the table top", true});
     s.proposals.push_back({{}, {Vector3d(x0 + 0.5, -0.8, 0), Vector3d(x0 + 1.3, -0.9, 0)}, false, "floor markers beside the table"});
     out.push_back(std::move(s));
   }
@@ -257,7 +276,9 @@ std::vector<Scenario> scenarios() {
     addSolid(s.mesh, "rug", {0.8, -0.8, 0}, {2.0, 0.8, 0.05}, {160, 60, 60});
     addSolid(s.mesh, "step", {2.8, -1.7, 0}, {4.2, 1.7, 0.3}, {140, 130, 120});
     s.proposals.push_back(clear(path({{0, 0, 0}, {1.4, 0, 0.05}, {2.3, 0.2, 0}}), "over the rug"));
-    s.proposals.push_back(hit(path({{0, 0, 0}, {2.0, -1.0, 0}, {3.3, -1.0, 0.3}}), "up the 0.3 m step"));
+    ScenarioProposal step = hit(path({{0, 0, 0}, {2.0, -1.0, 0}, {3.3, -1.0, 0.3}}), "up the 0.3 m step");
+    step.truly_unsupported = true;  // the foot point rises through the air to the step's top
+    s.proposals.push_back(step);
     out.push_back(std::move(s));
   }
   {
@@ -272,8 +293,42 @@ std::vector<Scenario> scenarios() {
     Scenario s = scenario("uneven-floor-2", "sloped_floors",
                           "a path whose last waypoint is a marker on a 0.45 m high bench top, above the robot's floor");
     addSolid(s.mesh, "bench", {1.8, -0.3, 0}, {2.6, 0.3, 0.45}, {150, 95, 50});
-    s.proposals.push_back(hit(path({{0, 0, 0}, {1.2, 0, 0}, {2.2, 0, 0.45}}), "ends on the bench top"));
+    ScenarioProposal bench = hit(path({{0, 0, 0}, {1.2, 0, 0}, {2.2, 0, 0.45}}), "ends on the bench top");
+    bench.truly_unsupported = true;  // the foot point rises through the air to the bench top
+    s.proposals.push_back(bench);
     s.proposals.push_back(clear(path({{0, 0, 0}, {1.2, 0.7, 0}, {2.2, 0.7, 0}}), "beside the bench"));
+    out.push_back(std::move(s));
+  }
+
+  // Drop-offs and stairwells: both ends of a segment stand on the floor, the middle crosses a gap.
+  // The robot's volume (above its 10 cm clearance) touches nothing there; only the floor check
+  // under the swept footprint sees it.
+  struct Gap {
+    double x0, x1, y0, y1, depth;
+    const char* what;
+  };
+  const Gap gaps[4] = {{1.3, 2.3, -0.5, 0.5, 1.0, "a 1.0 x 1.0 m stairwell opening, 1 m deep"},
+                       {1.5, 2.1, -1.8, 0.2, 0.8, "a 0.6 m wide stairwell reaching the side wall"},
+                       {2.6, 4.3, -1.8, 1.8, 0.5, "a 0.5 m drop-off: the floor ends at x = 2.6 m"},
+                       {1.4, 1.9, -0.4, 0.6, 1.5, "a 0.5 m wide shaft"}};
+  for (int i = 0; i < 4; ++i) {
+    const Gap& g = gaps[i];
+    Scenario s = scenario("drop-off-" + std::to_string(i + 1), "drop_offs",
+                          std::string(g.what) + ": a straight segment between two supported points crosses it");
+    s.mesh = room(1.7, Eigen::AlignedBox2d(Eigen::Vector2d(g.x0, g.y0), Eigen::Vector2d(g.x1, g.y1)), g.depth);
+    const double yc = 0.5 * (std::max(g.y0, -1.6) + std::min(g.y1, 1.6));
+    ScenarioProposal across = clear(path({{0, 0, 0}, {g.x0 - 0.5, yc, 0},
+                                          {std::min(g.x1 + 0.5, 4.0), yc, 0}}),
+                                    "straight across the gap, both ends on the floor");
+    if (g.x1 > 4.2) across.points.back() = Vector3d(g.x0 + 0.6, yc, 0);  // past the edge of a drop-off
+    across.truly_unsupported = true;
+    s.proposals.push_back(across);
+    if (g.y1 < 1.2) {
+      s.proposals.push_back(clear(path({{0, 0, 0}, {g.x0 - 0.3, g.y1 + 0.45, 0}, {g.x1 + 0.3, g.y1 + 0.45, 0}}),
+                                  "around the opening, 0.45 m from its edge"));
+    } else {
+      s.proposals.push_back(clear(path({{0, 0, 0}, {g.x0 - 0.5, 1.2, 0}}), "stays on the floor before the edge"));
+    }
     out.push_back(std::move(s));
   }
   return out;
@@ -338,6 +393,11 @@ CorpusReport generateCorpus(const std::string& directory, const CorpusParams& pa
     }
     for (size_t i = 0; i < result.proposals.size(); ++i) {
       const ProposalResult& r = result.proposals[i];
+      if (r.raw_truly_unsupported && *r.raw_truly_unsupported != s.proposals[i].truly_unsupported) {
+        report.problems.push_back(s.name + " proposal " + std::to_string(r.id) + " (" + s.proposals[i].note +
+                                  "): built to " + (s.proposals[i].truly_unsupported ? "cross a gap" : "stay on the floor") +
+                                  " but the scene says otherwise");
+      }
       if (r.raw_truly_collides && *r.raw_truly_collides != s.proposals[i].truly_collides) {
         report.problems.push_back(s.name + " proposal " + std::to_string(r.id) + " (" + s.proposals[i].note +
                                   "): built to " + (s.proposals[i].truly_collides ? "collide" : "be free") +

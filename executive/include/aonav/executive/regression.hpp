@@ -88,6 +88,8 @@ struct ProposalResult {
   Path3 followed;                       ///< what the robot would follow in repair mode (may be empty)
   std::optional<bool> raw_truly_collides;       ///< with a scene
   std::optional<bool> followed_truly_collides;  ///< with a scene
+  std::optional<bool> raw_truly_unsupported;    ///< with a scene: no mesh floor under the footprint somewhere
+  std::optional<bool> followed_truly_unsupported;
   std::vector<std::string> failures;    ///< each broken expectation or safety rule
   std::vector<std::string> improvements;  ///< better than expected (e.g. repaired where it failed)
 };
@@ -105,9 +107,12 @@ struct CaseResult {
 /// Runs a case: loads the map (or builds it from the views with the case's map settings),
 /// unprojects pixel paths with the view's depth and intrinsics, validates and repairs every
 /// proposal with the case's robot, validator and repair settings, judges raw and followed paths
-/// against the scene mesh when there is one, and compares with the expectations. Two safety rules
-/// hold whatever expect.yaml says: the validator must not pass a path that truly collides, and
-/// the repaired path must not collide with the scene. Errors are reported, never thrown.
+/// against the scene mesh when there is one, and compares with the expectations. Safety rules hold
+/// whatever expect.yaml says: the validator must not pass a path that truly collides or has no
+/// floor under it (the mesh oracle), a repaired or truncated path must be neither, and a path the
+/// repairer calls unchanged or repaired must pass the validator again. A case whose config sets
+/// another validator.unknown policy than the shipped one is also run under the shipped policy,
+/// with the safety rules only (failures marked "[shipped policy]"). Errors are reported, never thrown.
 CaseResult runCase(const RegressionCase& c);
 
 /// Rewrites DIR/expect.yaml (atomically) from a result: verdicts, first failing segments, repair

@@ -1,9 +1,10 @@
 # Expectations of this case (aonav regress --update rewrites them; edit by hand to tighten).
 proposals:
   - id: 1
-    verdict: free
-    first_failing_segment: ~
-    repair: unchanged
+    verdict: unknown
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 0.11
     truly_collides: false
   - id: 2
     verdict: collision

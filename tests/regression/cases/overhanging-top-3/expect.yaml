@@ -13,7 +13,8 @@ proposals:
     max_added_length: 0.27
     truly_collides: true
   - id: 3
-    verdict: free
-    first_failing_segment: ~
-    repair: unchanged
+    verdict: unknown
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 0.33
     truly_collides: false

@@ -3,8 +3,8 @@ proposals:
   - id: 1
     verdict: collision
     first_failing_segment: 0
-    repair: repaired
-    max_added_length: 3.09
+    repair: failed
+    max_added_length: 0.1
     truly_collides: true
   - id: 2
     verdict: collision

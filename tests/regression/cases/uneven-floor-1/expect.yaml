@@ -4,7 +4,7 @@ proposals:
     verdict: collision
     first_failing_segment: 1
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 0.65
     truly_collides: false
   - id: 2
     verdict: collision

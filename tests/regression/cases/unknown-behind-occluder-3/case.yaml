@@ -1,9 +1,7 @@
 format: aonav-case-1
 name: unknown-behind-occluder-3
-description: a path into space hidden by a cabinet, where a plant stands; unknown space counts as occupied
+description: "a path into space hidden by a cabinet, where a plant stands: under the shipped blind_region policy unobserved space outside the cameras' blind region is an obstacle"
 source: aonav corpus (generated)
 tags: [unknown_space]
 map: map.bt
 scene: scene.obj
-config:
-  validator: {unknown: occupied}

@@ -1,0 +1,14 @@
+# Expectations of this case (aonav regress --update rewrites them; edit by hand to tighten).
+proposals:
+  - id: 1
+    verdict: unsupported
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 1.19
+    truly_collides: false
+  - id: 2
+    verdict: unknown
+    first_failing_segment: 0
+    repair: repaired
+    max_added_length: 0.57
+    truly_collides: false

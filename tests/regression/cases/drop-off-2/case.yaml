@@ -1,0 +1,7 @@
+format: aonav-case-1
+name: drop-off-2
+description: "a 0.6 m wide stairwell reaching the side wall: a straight segment between two supported points crosses it"
+source: aonav corpus (generated)
+tags: [drop_offs]
+map: map.bt
+scene: scene.obj
