@@ -30,7 +30,8 @@ json toJson(const executive::CaseResult& r, const executive::RegressionCase* c) 
               {"repair", p.repair},
               {"added_length_m", p.added_length_m},
               {"failures", p.failures},
-              {"improvements", p.improvements}};
+              {"improvements", p.improvements},
+              {"allowed_by_policy", p.policy_notes}};
     if (!p.repair_outcome.empty()) q["repair_outcome"] = p.repair_outcome;
     auto points = [](const Path3& path) {
       json a = json::array();
@@ -109,6 +110,7 @@ int runRegress(const RegressOptions& options) {
     for (const auto& p : r.proposals) {
       for (const auto& f : p.failures) details.push_back(r.name + " proposal " + std::to_string(p.id) + ": " + f);
       for (const auto& f : p.improvements) details.push_back(r.name + " proposal " + std::to_string(p.id) + " (better): " + f);
+      for (const auto& f : p.policy_notes) details.push_back(r.name + " proposal " + std::to_string(p.id) + " (policy): " + f);
     }
     if (r.status == "new") details.push_back(r.name + ": no expect.yaml yet; review it with aonav regress --update");
     ++counts[r.status];

@@ -179,6 +179,21 @@ class Propose : public bt::SyncActionNode {
     const int decision = ctx.stats.decisions++;
     ctx.decision_positions.push_back(ctx.observation.agent.p_WB);
     const sim::OracleRobot robot = groundTruthRobot(ctx.config.validator.robot);
+    // A miss is told apart from what the stated policy allows: the same map with unknown space an
+    // obstacle everywhere. Only built when a miss or a colliding repair needs explaining.
+    std::unique_ptr<planning::OctreePathValidator> strict;
+    auto strictlyFree = [&](const Path3& path) {
+      if (!strict) {
+        planning::ValidatorParams p = proposal.validator;
+        p.unknown = planning::UnknownSpace::kOccupied;
+        strict = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), p);
+      }
+      try {
+        return strict->validate(path).collision_free;
+      } catch (const InvalidArgument&) {
+        return false;
+      }
+    };
     for (const ProposalCandidate& c : proposal.candidates) {
       ++ctx.stats.candidates;
       ctx.stats.usable_candidates += c.usable;
@@ -195,9 +210,15 @@ class Propose : public bt::SyncActionNode {
       j.repaired = c.repair.status == planning::RepairStatus::kRepaired;
       j.repaired_truly_collides = j.repaired && ctx.scene->oracle().pathCollides(c.repair.points, robot);
       j.usable = c.usable;
+      const bool miss = j.raw_truly_collides && !j.flagged;
+      const bool blind_miss = miss && !strictlyFree(c.raw);
+      const bool blind_repair = j.repaired_truly_collides && !strictlyFree(c.repair.points);
+      j.blind_region = blind_miss || blind_repair;
       ctx.stats.true_positives += j.raw_truly_collides && j.flagged;
       ctx.stats.false_positives += !j.raw_truly_collides && j.flagged;
-      ctx.stats.false_negatives += j.raw_truly_collides && !j.flagged;
+      ctx.stats.false_negatives += miss && !blind_miss;
+      ctx.stats.blind_region_misses += blind_miss;
+      ctx.stats.repaired_blind_region_colliding += blind_repair;
       ctx.stats.true_negatives += !j.raw_truly_collides && !j.flagged;
       ctx.stats.truly_colliding_proposals += j.raw_truly_collides;
       ctx.stats.repaired_truly_colliding += j.repaired_truly_collides;
@@ -208,7 +229,7 @@ class Propose : public bt::SyncActionNode {
       for (size_t k = ctx.judgements.size() - proposal.candidates.size(); k < ctx.judgements.size(); ++k) {
         const CandidateJudgement& j = ctx.judgements[k];
         if (j.raw_truly_collides) reasons.insert("raw_collision");
-        if (j.raw_truly_collides && !j.flagged) reasons.insert("validator_miss");
+        if (j.raw_truly_collides && !j.flagged) reasons.insert(j.blind_region ? "blind_region_miss" : "validator_miss");
         if (j.repaired_truly_collides) reasons.insert("repaired_collision");
       }
       for (const ProposalCandidate& c : proposal.candidates) {

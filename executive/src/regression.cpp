@@ -324,6 +324,7 @@ struct SafetyJudgement {
   std::optional<bool> raw_truly_unsupported;
   std::optional<bool> followed_truly_unsupported;
   std::vector<std::string> failures;  // broken safety rules only
+  std::vector<std::string> policy_notes;  // contacts that only the blind-region policy let through
 };
 
 SafetyJudgement judgeProposal(const planning::PathValidator& validator, const planning::OmplPathRepairer& repairer,
@@ -354,10 +355,30 @@ SafetyJudgement judgeProposal(const planning::PathValidator& validator, const pl
     j.followed_truly_collides = moves && oracle->pathCollides(j.followed, robot);
     j.followed_truly_unsupported = moves && oracle->pathFirstUnsupported(j.followed, robot.radius, floor_band);
     const std::string kind = j.repair == "repaired" ? "repaired" : j.repair == "unchanged" ? "followed" : "truncated";
+    // A contact inside unobserved space that the blind-region policy exempts is what the policy
+    // says it cannot prove: reported, not a failure. Anything the map had observed is a failure.
+    auto onlyTheBlindRegion = [&](const Path3& path) {
+      if (validator.params().unknown != planning::UnknownSpace::kBlindRegion) return false;
+      try {
+        return !validator.withUnknown(planning::UnknownSpace::kOccupied)->validate(path).collision_free;
+      } catch (const InvalidArgument&) {
+        return false;
+      }
+    };
     if (*j.raw_truly_collides && j.verdict.collision_free) {
-      j.failures.push_back("the validator passed a path that truly collides with the scene (a miss)");
+      if (onlyTheBlindRegion(raw)) {
+        j.policy_notes.push_back("passed a path that truly collides inside the cameras' blind region (allowed by "
+                                 "validator.unknown: blind_region; unknown: occupied blocks it)");
+      } else {
+        j.failures.push_back("the validator passed a path that truly collides with the scene (a miss)");
+      }
     } else if (*j.followed_truly_collides) {
-      j.failures.push_back("the " + kind + " path collides with the scene");
+      if (onlyTheBlindRegion(j.followed)) {
+        j.policy_notes.push_back("the " + kind + " path truly collides inside the cameras' blind region (allowed by "
+                                 "validator.unknown: blind_region)");
+      } else {
+        j.failures.push_back("the " + kind + " path collides with the scene");
+      }
     }
     if (*j.raw_truly_unsupported && j.verdict.collision_free) {
       j.failures.push_back("the validator passed a path with no floor under it somewhere (a miss)");
@@ -457,6 +478,7 @@ CaseResult runCase(const RegressionCase& c) {
       r.raw_truly_unsupported = judged.raw_truly_unsupported;
       r.followed_truly_unsupported = judged.followed_truly_unsupported;
       r.failures = judged.failures;
+      r.policy_notes = judged.policy_notes;
       if (shipped_validator) {
         // The case tests another unknown-space policy: the shipped one must be safe here too.
         const planning::OmplPathRepairer shipped_repairer(*shipped_validator, repair_params);

@@ -308,33 +308,42 @@ class Checker {
     return lo;
   }
 
-  // The floor under the robot's footprint disc at foot point p.
+  // The floor under the robot's footprint disc at foot point p. Only voxels that certainly hold
+  // floor within the footprint support it: occupied voxels whose square lies inside the disc (or
+  // under the foot point itself) and whose height range lies within the band, so a surface
+  // quantised into a voxel that straddles the edge of a hole never counts. Unobserved voxels that
+  // merely overlap the disc make the answer kUnknown when the policy forbids them.
   Floor floorAt(const Eigen::Vector3d& p) const {
     if (!params_.floor_check) return Floor::kSupported;
     const double r = params_.robot.radius;
     const double band = params_.floor_band;
+    const double half = 0.5 * res_;
     octomap::OcTreeKey k_lo;
     octomap::OcTreeKey k_hi;
-    if (!map_.coordToKeyChecked(p.x() - r, p.y() - r, p.z() - band, k_lo) ||
-        !map_.coordToKeyChecked(p.x() + r, p.y() + r, p.z() + band, k_hi)) {
+    if (!map_.coordToKeyChecked(p.x() - r, p.y() - r, p.z() - band - half, k_lo) ||
+        !map_.coordToKeyChecked(p.x() + r, p.y() + r, p.z() + band + half, k_hi)) {
       return params_.unknown == UnknownSpace::kFree ? Floor::kSupported : Floor::kUnknown;
     }
     // Columns nearest the foot point first: the floor is usually found in the first one.
     struct Column {
       double distance;
+      bool inside;  // the voxel square lies in the disc, or holds the foot point
       octomap::key_type kx, ky;
     };
     std::vector<Column> columns;
-    const double half = 0.5 * res_;
     for (unsigned kx = k_lo[0]; kx <= k_hi[0]; ++kx) {
       const double cx = map_.keyToCoord(static_cast<octomap::key_type>(kx));
       for (unsigned ky = k_lo[1]; ky <= k_hi[1]; ++ky) {
         const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
-        const double dx = std::max(0.0, std::fabs(cx - p.x()) - half);
-        const double dy = std::max(0.0, std::fabs(cy - p.y()) - half);
-        if (dx * dx + dy * dy > r * r) continue;
-        columns.push_back({std::hypot(cx - p.x(), cy - p.y()), static_cast<octomap::key_type>(kx),
-                           static_cast<octomap::key_type>(ky)});
+        const double ex = std::fabs(cx - p.x());
+        const double ey = std::fabs(cy - p.y());
+        const double near_x = std::max(0.0, ex - half);
+        const double near_y = std::max(0.0, ey - half);
+        if (near_x * near_x + near_y * near_y > r * r) continue;  // does not touch the disc
+        const double far2 = (ex + half) * (ex + half) + (ey + half) * (ey + half);
+        const bool holds_foot = ex <= half && ey <= half;
+        columns.push_back({std::hypot(cx - p.x(), cy - p.y()), far2 <= r * r || holds_foot,
+                           static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky)});
       }
     }
     std::sort(columns.begin(), columns.end(), [](const Column& l, const Column& m) { return l.distance < m.distance; });
@@ -344,11 +353,17 @@ class Checker {
       for (unsigned kz = k_lo[2]; kz <= k_hi[2]; ++kz) {
         const octomap::OcTreeKey key(col.kx, col.ky, static_cast<octomap::key_type>(kz));
         const octomap::point3d c = map_.keyToCoord(key);
-        if (std::fabs(c.z() - p.z()) > band) continue;
+        const double dz = std::fabs(c.z() - p.z());
+        if (dz - half > band) continue;                      // wholly outside the band
+        const bool certain = col.inside && dz + half <= band + 1e-9;  // wholly inside disc and band
         const octomap::OcTreeNode* node = map_.search(key);
         if (node == nullptr) {
-          (forbidsUnknown({c.x(), c.y(), c.z()}) ? forbidden_unknown : allowed_unknown) = true;
-        } else if (map_.isNodeOccupied(node)) {
+          if (forbidsUnknown({c.x(), c.y(), c.z()})) {
+            forbidden_unknown = true;
+          } else if (certain) {
+            allowed_unknown = true;
+          }
+        } else if (certain && map_.isNodeOccupied(node)) {
           return Floor::kSupported;
         }
       }

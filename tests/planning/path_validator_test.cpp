@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/planning/path_validator.hpp"
 
+#include <chrono>
+#include <functional>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -221,6 +224,142 @@ TEST(OctreePathValidator, IsSegmentFreeAgreesWithCheckSegment) {
     }
     EXPECT_GT(blocked, 50);
   }
+}
+
+}  // namespace
+}  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+// A flat, fully observed room (floor voxels occupied below z = 0, free space above) over
+// [0, 4] x [-1, 1], with `hole(x, y)` columns whose floor layer was seen through (free) and a
+// lower floor 1 m down, and `unseen(x, y, z)` voxels never observed (floor layer included).
+std::shared_ptr<octomap::OcTree> room(const std::function<bool(double, double)>& hole,
+                                      const std::function<bool(double, double, double)>& unseen) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 4.0; x += 0.05) {
+    for (double y = -0.975; y < 1.0; y += 0.05) {
+      for (double z = -1.125; z < 1.7; z += 0.05) {
+        if (hole(x, y)) {
+          tree->updateNode(x, y, z, z < -1.0, false);  // seen through to the lower floor
+        } else if (z < -0.1) {
+          continue;  // under the floor: never seen
+        } else if (unseen(x, y, z)) {
+          continue;
+        } else {
+          tree->updateNode(x, y, z, z < 0.0, false);
+        }
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  return tree;
+}
+
+// Issue 10, defect 4: both ends of the segment stand on the floor, its middle crosses a stairwell
+// the map has seen through. It is unsupported, first_hit at the gap's edge (where the footprint
+// disc no longer covers floor), not free as when only end points were compared.
+TEST(OctreePathValidator, ASegmentAcrossAStairwellIsUnsupportedAtItsEdge) {
+  const auto tree = room([](double x, double y) { return x > 1.5 && x < 2.5 && std::fabs(y) < 0.5; },
+                         [](double, double, double) { return false; });
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  const Path3 path{{0.5, 0, 0}, {3.5, 0, 0}};
+  const PathVerdict v = validator.validate(path);
+  EXPECT_FALSE(v.collision_free);
+  ASSERT_EQ(v.segments[0].status, SegmentStatus::kUnsupported);
+  ASSERT_TRUE(v.segments[0].first_hit);
+  // The disc (r = 0.1) holds no whole floor voxel once its centre is within r of the edge at 1.5.
+  EXPECT_GT(v.segments[0].first_hit->x(), 1.5 - 0.1 - 0.05 - 1e-9);
+  EXPECT_LT(v.segments[0].first_hit->x(), 1.5 + 0.1 + 0.01);
+  EXPECT_FALSE(validator.isSegmentFree(path[0], path[1]));
+  EXPECT_LT(validator.freeFraction(path[0], path[1]), (1.5 + 0.1 - 0.5) / 3.0);
+  EXPECT_FALSE(validator.isPointFree({2.0, 0, 0})) << "standing over the opening";
+  // Beside the opening the floor carries the robot.
+  EXPECT_TRUE(validator.validate({{0.5, 0.75, 0}, {3.5, 0.75, 0}}).collision_free);
+  // Only with the floor check switched off (a map that never sees the floor) does it pass.
+  ValidatorParams off;
+  off.floor_check = false;
+  EXPECT_TRUE(OctreePathValidator(tree, off).validate(path).collision_free);
+  EXPECT_NE(describePolicy(off).find("NOT checked"), std::string::npos);
+}
+
+// Issue 10, defect 2: unobserved space is an obstacle by default, except inside the blind region
+// of the cameras at the robot's pose; one policy for the volume and the floor.
+TEST(OctreePathValidator, TheShippedPolicyBlocksUnknownSpaceOutsideTheBlindRegion) {
+  const auto tree = room([](double, double) { return false; },
+                         [](double x, double y, double z) {
+                           return x > 2.5 && x < 3.0 && std::fabs(y) < 0.5 && (z < 0.3 || x < 2.8);
+                         });
+  const ValidatorParams shipped;
+  ASSERT_EQ(shipped.unknown, UnknownSpace::kBlindRegion);
+  const OctreePathValidator validator(tree, shipped);
+  const Path3 into{{0.5, 0, 0}, {3.5, 0, 0}};
+  const PathVerdict v = validator.validate(into);
+  ASSERT_EQ(v.segments[0].status, SegmentStatus::kUnknown) << "never observed, far from the robot";
+  EXPECT_NEAR(v.segments[0].first_hit->x(), 2.4, 0.02);
+  ValidatorParams lenient;
+  lenient.unknown = UnknownSpace::kFree;
+  EXPECT_TRUE(OctreePathValidator(tree, lenient).validate(into).collision_free);
+  // Its low part (z < 0.3) right beside the robot is below its cameras' views: blind, allowed.
+  const Path3 beside{{2.95, 0.8, 0}, {2.95, 0.45, 0}};
+  EXPECT_TRUE(validator.validate(beside).collision_free) << "the robot stands next to it";
+  ValidatorParams strict;
+  strict.unknown = UnknownSpace::kOccupied;
+  EXPECT_FALSE(OctreePathValidator(tree, strict).validate(beside).collision_free);
+  // Without a viewpoint the per-segment calls have no blind region at all.
+  EXPECT_FALSE(validator.isSegmentFree(beside[0], beside[1]));
+  const auto seen_from = validator.withViewpoint(Viewpoint{beside[0], std::nullopt});
+  EXPECT_TRUE(seen_from->isSegmentFree(beside[0], beside[1]));
+}
+
+TEST(OctreePathValidator, TheBlindRegionIsOutsideEveryViewsFrustum) {
+  const auto tree = room([](double, double) { return false; }, [](double, double, double) { return false; });
+  ValidatorParams p;
+  p.viewpoint = Viewpoint{Eigen::Vector3d(1.0, 0, 0), 0.0};  // cameras at z = 1.25, facing +x, +y, -x, -y
+  const OctreePathValidator v(tree, p);
+  EXPECT_TRUE(v.voxelIsBlind({1.525, 0.025, 0.025})) << "floor 0.5 m ahead, 1.2 m below the camera";
+  EXPECT_FALSE(v.voxelIsBlind({3.025, 0.025, 0.025})) << "floor 2 m ahead is in the front view";
+  EXPECT_FALSE(v.voxelIsBlind({2.025, 0.025, 1.225})) << "level with the camera";
+  EXPECT_TRUE(v.voxelIsBlind({1.025, 0.025, 1.575})) << "just above the camera";
+  // Along the diagonal the four views' pyramid reaches further than the inscribed cone: the floor
+  // 1.0 m ahead and 1.0 m to the side (1.41 m away) is below the front and left views' bottom edges.
+  EXPECT_TRUE(v.voxelIsBlind({1.975, 0.975, 0.025}));
+  ValidatorParams cone = p;
+  cone.viewpoint->yaw.reset();
+  EXPECT_FALSE(OctreePathValidator(tree, cone).voxelIsBlind({1.975, 0.975, 0.025}));
+  ValidatorParams none;
+  EXPECT_FALSE(OctreePathValidator(tree, none).voxelIsBlind({1.025, 0.025, 0.025})) << "no viewpoint, no region";
+}
+
+// Issue 10, defect 3: nothing the validator cannot decide is free. Non-finite points and points
+// far outside the map are refused (the message names the point), quickly; verdicts start blocked.
+TEST(OctreePathValidator, FailsClosedOnNonFiniteAndFarAwayPoints) {
+  const auto tree = room([](double, double) { return false; }, [](double, double, double) { return false; });
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d ok(1, 0, 0), bad(nan, 0, 0), far(1e300, 0, 0), inf(0, std::numeric_limits<double>::infinity(), 0);
+  for (const Eigen::Vector3d& p : {bad, far, inf}) {
+    EXPECT_THROW(validator.checkSegment(ok, p), InvalidArgument);
+    EXPECT_THROW(validator.checkSegment(p, ok), InvalidArgument);
+    EXPECT_THROW(validator.isSegmentFree(ok, p), InvalidArgument);
+    EXPECT_THROW(validator.freeFraction(ok, p), InvalidArgument);
+    EXPECT_THROW(validator.isPointFree(p), InvalidArgument);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    validator.validate({ok, far});
+    ADD_FAILURE() << "no error";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("path.points[1]"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outside the map"), std::string::npos) << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
+  EXPECT_FALSE(PathVerdict{}.collision_free) << "a verdict nobody filled in is not free";
+  EXPECT_NE(SegmentVerdict{}.status, SegmentStatus::kFree);
+  // 9 m beyond the map is still judged (all unknown there: blocked), 11 m is refused.
+  EXPECT_FALSE(validator.validate({ok, {12.9, 0, 0}}).collision_free);
+  EXPECT_THROW(validator.validate({ok, {15.5, 0, 0}}), InvalidArgument);
 }
 
 }  // namespace

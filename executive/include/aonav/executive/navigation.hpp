@@ -27,6 +27,7 @@ struct CandidateJudgement {
   bool repaired = false;                 ///< a repair was made (status repaired)
   bool repaired_truly_collides = false;
   bool usable = false;
+  bool blind_region = false;             ///< a miss or colliding repair that only the blind region allowed
 };
 
 /// Counters of one episode, beyond the VLN-CE metrics.
@@ -38,10 +39,15 @@ struct EpisodeStats {
   double added_length_m = 0.0;
   int true_positives = 0;   ///< raw path truly collides and the validator flagged it
   int false_positives = 0;  ///< flagged but truly free (unknown space, unsupported, map noise)
-  int false_negatives = 0;  ///< validator misses: truly collides, not flagged
+  int false_negatives = 0;  ///< validator misses: truly collides, not flagged, and not explained by the policy
+  /// Truly colliding raw paths the validator passed only because the contact lies in unobserved
+  /// space inside the cameras' blind region (the blind_region policy allows it; unknown: occupied
+  /// would have blocked them). Counted apart from false_negatives, never hidden.
+  int blind_region_misses = 0;
   int true_negatives = 0;
   int truly_colliding_proposals = 0;
-  int repaired_truly_colliding = 0;
+  int repaired_truly_colliding = 0;  ///< repaired paths that truly collide (blind-region ones included)
+  int repaired_blind_region_colliding = 0;  ///< of which only the blind-region policy let them through
   int guard_stops = 0;      ///< FORWARDs refused by the map guard
   /// Executed FORWARDs whose actual displacement truly touches the scene mesh (the bare robot,
   /// groundTruthRobot), counted whether or not the navmesh reported a collision.

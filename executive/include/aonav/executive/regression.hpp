@@ -92,6 +92,8 @@ struct ProposalResult {
   std::optional<bool> followed_truly_unsupported;
   std::vector<std::string> failures;    ///< each broken expectation or safety rule
   std::vector<std::string> improvements;  ///< better than expected (e.g. repaired where it failed)
+  /// Contacts the stated policy cannot prove (inside the cameras' blind region): reported, not failed.
+  std::vector<std::string> policy_notes;
 };
 
 /// The result of one case.
