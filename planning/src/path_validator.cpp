@@ -409,27 +409,88 @@ class Checker {
   const ValidatorParams& params() const { return params_; }
 
  private:
+  // The voxel keys of one query and the sweep they must touch.
+  struct UnknownQuery {
+    Eigen::Vector2d a;
+    Eigen::Vector2d b;
+    double radius;
+    octomap::OcTreeKey lo;
+    octomap::OcTreeKey hi;
+  };
+
+  // True when a voxel of the part's sweep (the 2D segment a -> b grown by the checked radius, z in
+  // [z_lo, z_hi]) is unobserved and forbidden. The octree is walked from the root, so observed
+  // space pruned into large leaves is passed over whole; only cubes the tree has no node for are
+  // looked at voxel by voxel.
   bool partEntersForbiddenUnknown(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double z_lo,
                                   double z_hi) const {
-    const double radius = params_.robot.checkedRadius() + kContactMargin;
-    const Eigen::Vector2d lo = a.cwiseMin(b).array() - radius;
-    const Eigen::Vector2d hi = a.cwiseMax(b).array() + radius;
-    octomap::OcTreeKey k_lo;
-    octomap::OcTreeKey k_hi;
-    if (!map_.coordToKeyChecked(lo.x(), lo.y(), z_lo, k_lo) || !map_.coordToKeyChecked(hi.x(), hi.y(), z_hi, k_hi)) {
+    UnknownQuery q{a, b, params_.robot.checkedRadius() + kContactMargin, {}, {}};
+    const Eigen::Vector2d lo = a.cwiseMin(b).array() - q.radius;
+    const Eigen::Vector2d hi = a.cwiseMax(b).array() + q.radius;
+    if (!map_.coordToKeyChecked(lo.x(), lo.y(), z_lo, q.lo) || !map_.coordToKeyChecked(hi.x(), hi.y(), z_hi, q.hi)) {
       return true;  // outside the addressable volume: never observed
     }
+    const octomap::OcTreeNode* root = map_.getRoot();
+    if (root == nullptr) return unknownCubeForbidden(q, q.lo, q.hi);
+    const unsigned depth = map_.getTreeDepth();
+    const auto half = static_cast<octomap::key_type>(1u << (depth - 1));
+    return descend(root, octomap::OcTreeKey(half, half, half), 0, q);
+  }
+
+  bool descend(const octomap::OcTreeNode* node, const octomap::OcTreeKey& key, unsigned depth,
+               const UnknownQuery& q) const {
+    const unsigned tree_depth = map_.getTreeDepth();
+    const auto offset = static_cast<octomap::key_type>((1u << (tree_depth - 1)) >> (depth + 1));
+    const unsigned child_depth = depth + 1;
+    // A node at depth d < tree_depth spans keys [key - 2^(tree_depth-1-d), key + 2^(tree_depth-1-d) - 1].
+    const unsigned child_half = child_depth < tree_depth ? (1u << (tree_depth - 1 - child_depth)) : 0u;
+    for (unsigned i = 0; i < 8; ++i) {
+      octomap::OcTreeKey ck;
+      octomap::computeChildKey(i, offset, key, ck);
+      octomap::OcTreeKey lo;
+      octomap::OcTreeKey hi;
+      bool overlaps = true;
+      for (int axis = 0; axis < 3; ++axis) {
+        const unsigned c_lo = child_half > 0 ? ck[axis] - child_half : ck[axis];
+        const unsigned c_hi = child_half > 0 ? ck[axis] + child_half - 1 : ck[axis];
+        const unsigned l = std::max<unsigned>(c_lo, q.lo[axis]);
+        const unsigned h = std::min<unsigned>(c_hi, q.hi[axis]);
+        if (l > h) {
+          overlaps = false;
+          break;
+        }
+        lo[axis] = static_cast<octomap::key_type>(l);
+        hi[axis] = static_cast<octomap::key_type>(h);
+      }
+      if (!overlaps || !rectTouchesSweep(lo, hi, q)) continue;
+      if (!map_.nodeChildExists(node, i)) {
+        if (unknownCubeForbidden(q, lo, hi)) return true;
+        continue;
+      }
+      const octomap::OcTreeNode* child = map_.getNodeChild(node, i);
+      if (child_depth >= tree_depth || !map_.nodeHasChildren(child)) continue;  // a leaf: observed
+      if (descend(child, ck, child_depth, q)) return true;
+    }
+    return false;
+  }
+
+  // Does the sweep's 2D footprint touch the voxel columns [lo, hi] (x and y keys)?
+  bool rectTouchesSweep(const octomap::OcTreeKey& lo, const octomap::OcTreeKey& hi, const UnknownQuery& q) const {
     const double half = 0.5 * res_;
-    for (unsigned kx = k_lo[0]; kx <= k_hi[0]; ++kx) {
-      const double cx = map_.keyToCoord(static_cast<octomap::key_type>(kx));
-      for (unsigned ky = k_lo[1]; ky <= k_hi[1]; ++ky) {
-        const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
-        const double distance = segmentRectangleDistance(a, b, {cx - half, cy - half}, {cx + half, cy + half});
-        if (distance > radius) continue;
-        for (unsigned kz = k_lo[2]; kz <= k_hi[2]; ++kz) {
-          const octomap::OcTreeKey key(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky),
-                                       static_cast<octomap::key_type>(kz));
-          if (map_.search(key) != nullptr) continue;
+    const Eigen::Vector2d r_lo(map_.keyToCoord(lo[0]) - half, map_.keyToCoord(lo[1]) - half);
+    const Eigen::Vector2d r_hi(map_.keyToCoord(hi[0]) + half, map_.keyToCoord(hi[1]) + half);
+    return segmentRectangleDistance(q.a, q.b, r_lo, r_hi) <= q.radius;
+  }
+
+  // Some voxel in the unobserved key box [lo, hi] touches the sweep and is forbidden by the policy.
+  bool unknownCubeForbidden(const UnknownQuery& q, const octomap::OcTreeKey& lo, const octomap::OcTreeKey& hi) const {
+    for (unsigned kx = lo[0]; kx <= hi[0]; ++kx) {
+      for (unsigned ky = lo[1]; ky <= hi[1]; ++ky) {
+        const octomap::OcTreeKey column(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky), lo[2]);
+        if (!rectTouchesSweep(column, column, q)) continue;
+        const double cx = map_.keyToCoord(column[0]);
+        const double cy = map_.keyToCoord(column[1]);
+        for (unsigned kz = lo[2]; kz <= hi[2]; ++kz) {
           if (forbidsUnknown({cx, cy, map_.keyToCoord(static_cast<octomap::key_type>(kz))})) return true;
         }
       }
