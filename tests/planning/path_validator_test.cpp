@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/planning/path_validator.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <limits>
@@ -10,6 +11,7 @@
 #include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/geometry.hpp"
 #include "aonav/perception/map_io.hpp"
 #include "support/shared_data.hpp"
 #include "support/voxel_world.hpp"
@@ -360,6 +362,63 @@ TEST(OctreePathValidator, FailsClosedOnNonFiniteAndFarAwayPoints) {
   // 9 m beyond the map is still judged (all unknown there: blocked), 11 m is refused.
   EXPECT_FALSE(validator.validate({ok, {12.9, 0, 0}}).collision_free);
   EXPECT_THROW(validator.validate({ok, {15.5, 0, 0}}), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+// The octree walk that finds unobserved space agrees with asking every voxel the sweep touches.
+TEST(OctreePathValidator, UnknownSpaceFoundByTheTreeWalkMatchesAVoxelByVoxelScan) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> coord(0.2, 3.8), size(0.05, 0.6);
+  int blocked = 0, checked = 0;
+  for (int world = 0; world < 6; ++world) {
+    std::vector<Eigen::AlignedBox3d> pockets;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d c(coord(rng), coord(rng) - 2.0, 0.2 + size(rng));
+      const Eigen::Vector3d h(size(rng) / 2, size(rng) / 2, size(rng) / 2);
+      pockets.emplace_back(c - h, c + h);
+    }
+    auto tree = std::make_shared<octomap::OcTree>(0.05);
+    for (double x = 0.025; x < 4.0; x += 0.05) {
+      for (double y = -1.975; y < 2.0; y += 0.05) {
+        for (double z = -0.025; z < 1.7; z += 0.05) {
+          const Eigen::Vector3d p(x, y, z);
+          if (std::any_of(pockets.begin(), pockets.end(), [&](const auto& b) { return b.contains(p); })) continue;
+          tree->updateNode(x, y, z, z < 0.0, false);
+        }
+      }
+    }
+    tree->updateInnerOccupancy();
+    tree->prune();
+    ValidatorParams params;
+    params.unknown = UnknownSpace::kOccupied;
+    params.floor_check = false;
+    const OctreePathValidator validator(tree, params);
+    const double r = params.robot.checkedRadius() + kContactMargin;
+    for (int i = 0; i < 150; ++i) {
+      const Eigen::Vector3d a(coord(rng), coord(rng) - 2.0, 0), b(coord(rng), coord(rng) - 2.0, 0);
+      bool unknown = false;
+      for (double x = 0.025; x < 4.0 && !unknown; x += 0.05) {
+        for (double y = -1.975; y < 2.0 && !unknown; y += 0.05) {
+          if (segmentRectangleDistance(a.head<2>(), b.head<2>(), {x - 0.025, y - 0.025}, {x + 0.025, y + 0.025}) > r) {
+            continue;
+          }
+          for (double z = 0.125; z < 1.5 + kContactMargin + 0.025 && !unknown; z += 0.05) {
+            unknown = tree->search(x, y, z) == nullptr;
+          }
+        }
+      }
+      EXPECT_EQ(validator.isSegmentFree(a, b), !unknown) << a.transpose() << " -> " << b.transpose();
+      blocked += unknown;
+      ++checked;
+    }
+  }
+  EXPECT_GT(blocked, 50);
+  EXPECT_LT(blocked, checked - 50);
 }
 
 }  // namespace
