@@ -29,8 +29,8 @@ aonav_add_test_suite(perception
 target_include_directories(aonav_perception_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 aonav_add_test_suite(planning
-  SOURCES planning/path_validator_test.cpp planning/path_repairer_test.cpp
-  LIBS aonav::planning aonav::perception)
+  SOURCES planning/path_validator_test.cpp planning/path_repairer_test.cpp planning/differential_test.cpp
+  LIBS aonav::planning aonav::perception aonav::sim)
 target_include_directories(aonav_planning_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 aonav_add_test_suite(control
