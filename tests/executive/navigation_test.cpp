@@ -99,3 +99,51 @@ TEST(Navigation, CapturedFailuresAreRunnableRegressionCases) {
 
 }  // namespace
 }  // namespace aonav::executive
+
+namespace aonav::executive {
+namespace {
+
+// Issue 10, defect 6: the repair arm's safety figures on a fixed seed, each measured against the
+// scene mesh: no executed FORWARD touches it (judged by the displacement that happened, whether or
+// not the navmesh reported a collision), the validator misses nothing the map observed, and no
+// repaired path truly collides, not even inside the cameras' blind region (which the policy would
+// allow, and which is counted apart).
+TEST(Navigation, TheRepairArmHasNoContactNoMissAndNoCollidingRepairOnAFixedSeed) {
+  const auto scene = sim::Scene::load("builtin:2");
+  sim::EpisodeGenParams gen;
+  gen.count = 3;
+  gen.seed = 6;
+  gen.min_geodesic = 3.0;
+  gen.max_geodesic = 6.0;
+  const std::vector<sim::Episode> episodes = sim::generateEpisodes(*scene, gen);
+  EpisodeStats repair{}, off{};
+  for (const char* arm : {"repair", "off"}) {
+    const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=128", "executive.max_decisions=6",
+                                               std::string("safety.mode=") + arm, "proposer.corner_cut_rate=0.6"});
+    EpisodeStats& total = std::string(arm) == "repair" ? repair : off;
+    for (const sim::Episode& e : episodes) {
+      const EpisodeOutcome out = runEpisode(e, scene, config, none, "");
+      total.contact_collisions += out.stats.contact_collisions;
+      total.false_negatives += out.stats.false_negatives;
+      total.blind_region_misses += out.stats.blind_region_misses;
+      total.true_positives += out.stats.true_positives;
+      total.repaired_truly_colliding += out.stats.repaired_truly_colliding;
+      total.repaired_blind_region_colliding += out.stats.repaired_blind_region_colliding;
+      total.truly_colliding_proposals += out.stats.truly_colliding_proposals;
+      total.decisions += out.stats.decisions;
+    }
+  }
+  EXPECT_GT(repair.decisions, 5);
+  EXPECT_GT(repair.truly_colliding_proposals, 0) << "the error model makes colliding proposals to catch";
+  EXPECT_GT(repair.true_positives, 0);
+  EXPECT_EQ(repair.contact_collisions, 0);
+  EXPECT_EQ(repair.false_negatives, 0);
+  EXPECT_EQ(repair.blind_region_misses, 0) << "on this seed nothing hides in the blind region either";
+  EXPECT_EQ(repair.repaired_truly_colliding, 0) << repair.repaired_blind_region_colliding << " in the blind region";
+  // The same judges count what the off arm executes unchecked (seeds 5 and 7 show a repaired
+  // detour into the blind region truly colliding: counted, and told apart, never hidden).
+  EXPECT_GT(off.truly_colliding_proposals, 0);
+}
+
+}  // namespace
+}  // namespace aonav::executive

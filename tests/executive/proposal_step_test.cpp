@@ -143,3 +143,42 @@ TEST(ProposalStep, LlmStepRecordsACassetteThatReplaysIdenticallyWithoutTheServer
 
 }  // namespace
 }  // namespace aonav::executive
+
+namespace aonav::executive {
+namespace {
+
+// Issue 10, defect 3: a candidate whose judgement throws is unusable in the check and repair arms
+// (its verdict stays blocked), and the error is reported; only the unchecked off arm follows it.
+TEST(ProposalStep, ACandidateWhoseJudgementThrowsIsNeverUsable) {
+  const World world;
+  const AonavConfig config = loadConfig("", {"affordance.segmenter=semantic"});
+  const Observation obs = world.observe(2);
+  // A map that holds nothing near the robot: every candidate lies far outside its bounds, so the
+  // validator refuses to judge it (an InvalidArgument inside the step).
+  auto far = std::make_shared<octomap::OcTree>(0.05);
+  far->updateNode(200.0, 200.0, 0.0, true);
+  far->updateInnerOccupancy();
+  for (SafetyMode mode : {SafetyMode::kCheck, SafetyMode::kRepair, SafetyMode::kOff}) {
+    Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+    ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair, mode);
+    const StepProposal result = step.run(obs, far, "Walk forward.", {}, 0);
+    ASSERT_FALSE(result.candidates.empty());
+    for (const ProposalCandidate& c : result.candidates) {
+      EXPECT_NE(c.error.find("outside the map"), std::string::npos) << c.error;
+      EXPECT_FALSE(c.raw_verdict.collision_free);
+      EXPECT_EQ(c.repair.status, planning::RepairStatus::kFailed);
+      if (mode == SafetyMode::kOff) {
+        EXPECT_TRUE(c.usable) << "the off arm executes raw proposals unchecked, as AO-Planner does";
+      } else {
+        EXPECT_FALSE(c.usable);
+        EXPECT_NE(c.safety.find("judging failed"), std::string::npos) << c.safety;
+      }
+    }
+    if (mode != SafetyMode::kOff) {
+      EXPECT_EQ(result.chosen(), nullptr) << "nothing to choose";
+    }
+  }
+}
+
+}  // namespace
+}  // namespace aonav::executive
