@@ -770,19 +770,16 @@ Truth judge(const sim::MeshCollisionOracle& oracle, const Path3& path,
   return t;
 }
 
-/// KNOWN VALIDATOR MISS, set apart so that the test is otherwise green (issue 10, reported to the
-/// validator's owner; planning/ is not this test's to change). The floor check of the committed
-/// validator (OctreePathValidator, Checker::floorAt) accepts any occupied voxel that overlaps the
-/// footprint disc with its centre within floor_band of the foot height; but the surface that made
-/// the voxel occupied may lie anywhere in it, up to a voxel's diagonal outside the disc and half a
-/// voxel outside the band. So a foot point whose disc just misses a hole's (or a step's) edge, or
-/// that floats up to half a voxel more than floor_band above the floor, is called supported where
-/// the oracle finds no floor. A miss is of this class when the oracle finds the footprint supported
-/// once its radius is grown by a voxel's diagonal and its band by half a voxel, i.e. the whole
-/// disagreement fits inside one voxel. Such misses are counted and printed, never hidden; every
-/// other miss fails the test. A floor check that counts only voxels wholly inside the disc and the
-/// band has none (the uncommitted change to floorAt in the working tree when this test was written
-/// does that): once it is committed, make kKnownFloor fail like kReal.
+/// A miss class found by this test in the validator before 6634fb3, named apart so that a
+/// regression says what it is (it fails the test like any other miss). The floor check then
+/// accepted any occupied voxel that overlapped the footprint disc with its centre within floor_band
+/// of the foot height; but the surface that made the voxel occupied may lie anywhere in it, up to a
+/// voxel's diagonal outside the disc and half a voxel outside the band. So a foot point whose disc
+/// just missed a hole's (or a step's) edge, or that floated up to half a voxel more than floor_band
+/// above the floor, was called supported where the oracle finds no floor. A miss is of this class
+/// when the oracle finds the footprint supported once its radius is grown by a voxel's diagonal and
+/// its band by half a voxel, i.e. the whole disagreement fits inside one voxel. Since 6634fb3 only
+/// voxels wholly inside the disc and the band count, and the class is empty.
 bool floorQuantizationMiss(const sim::MeshCollisionOracle& oracle, const Path3& path,
                            const ValidatorParams& params) {
   return !oracle.pathFirstUnsupported(path, params.robot.radius + std::sqrt(2.0) * kResolution,
@@ -864,10 +861,11 @@ struct Tally {
   int paths = 0;
   int truly_bad = 0;
   int truly_free = 0;
-  int hits = 0;                ///< blocked and truly bad
-  int agreed_free = 0;         ///< free and truly free
-  int misses = 0;              ///< free but truly bad: the validator's fault (fails the test)
-  int known_floor_misses = 0;  ///< misses of the known floor-quantization class (see above)
+  int hits = 0;         ///< blocked and truly bad
+  int agreed_free = 0;  ///< free and truly free
+  int misses = 0;       ///< free but truly bad: the validator's fault (fails the test)
+  int known_floor_misses =
+      0;  ///< misses of the floor-quantization class (fail too; floorQuantizationMiss)
   int policy_hidden_blind =
       0;  ///< blind-region policy: free through a hidden obstacle in the blind region
   std::map<std::string, int> false_alarms;  ///< blocked but truly free, by first blocked status
@@ -901,7 +899,7 @@ struct RepairTally {
       0;                     ///< output reported usable that the validator rejects (fails the test)
   int verdict_not_free = 0;  ///< result.verdict not collision_free for a usable status (fails)
   int oracle_rejects = 0;  ///< output reported usable that truly collides or is unsupported (fails)
-  int known_floor = 0;     ///< ... of the known floor-quantization class
+  int known_floor = 0;     ///< ... of the floor-quantization class (fail too)
   int policy_hidden_blind = 0;  ///< ... through a hidden obstacle the blind-region policy allows
 };
 
@@ -909,10 +907,9 @@ std::string summarize(const std::string& name, const Tally& t) {
   std::ostringstream out;
   out << name << ": " << t.paths << " paths, " << t.truly_bad << " truly colliding/unsupported, "
       << t.hits << " caught, " << t.misses << " misses, " << t.known_floor_misses
-      << " known floor-quantization misses, " << t.hidden_only
-      << " bad only through hidden solids (" << t.policy_hidden_blind
-      << " of them let through in the blind region, by policy), " << t.falseAlarms()
-      << " false alarms of " << t.truly_free << " truly free (";
+      << " floor-quantization misses, " << t.hidden_only << " bad only through hidden solids ("
+      << t.policy_hidden_blind << " of them let through in the blind region, by policy), "
+      << t.falseAlarms() << " false alarms of " << t.truly_free << " truly free (";
   bool first = true;
   for (const auto& [k, v] : t.false_alarms) {
     out << (first ? "" : ", ") << k << " " << v;
@@ -1178,12 +1175,11 @@ TEST(DifferentialValidatorVsOracle, NoMissesOverRandomWorlds) {
     std::cout << "[differential] " << j->name << " repairs: " << r.attempted << " attempted, "
               << r.repaired << " repaired, " << r.unchanged << " unchanged, " << r.failed
               << " failed; " << r.revalidation_rejects << " rejected on re-validation, "
-              << r.oracle_rejects << " truly bad, " << r.known_floor
-              << " known floor-quantization, " << r.policy_hidden_blind
-              << " hidden-in-blind-region (policy)\n";
+              << r.oracle_rejects << " truly bad, " << r.known_floor << " floor-quantization, "
+              << r.policy_hidden_blind << " hidden-in-blind-region (policy)\n";
   }
   for (const std::string& k : known_log)
-    std::cout << "[differential] known floor-quantization miss: " << k << "\n";
+    std::cout << "[differential] floor-quantization miss: " << k << "\n";
   ::testing::Test::RecordProperty("worlds", worlds);
   ::testing::Test::RecordProperty("paths", occupied.tally.paths + blind.tally.paths);
   ::testing::Test::RecordProperty("misses", occupied.tally.misses + blind.tally.misses);
@@ -1197,6 +1193,8 @@ TEST(DifferentialValidatorVsOracle, NoMissesOverRandomWorlds) {
   for (const Judge* j : {&occupied, &blind}) {
     const Tally& t = j->tally;
     EXPECT_EQ(t.misses, 0) << j->name;
+    EXPECT_EQ(t.known_floor_misses, 0) << j->name << ": floor-quantization misses are back";
+    EXPECT_EQ(j->repairs.known_floor, 0) << j->name << ": floor-quantization misses are back";
     EXPECT_EQ(j->repairs.revalidation_rejects, 0) << j->name;
     EXPECT_EQ(j->repairs.verdict_not_free, 0) << j->name;
     EXPECT_EQ(j->repairs.oracle_rejects, 0) << j->name;
@@ -1340,10 +1338,9 @@ TEST(DifferentialRepairProperty, NoUsableRepairIsRejectedOverRandomHeightDiffere
             << tally.unchanged << " unchanged, " << tally.failed << " failed; "
             << tally.revalidation_rejects << " rejected on re-validation, "
             << tally.verdict_not_free << " with a blocked own verdict, " << tally.oracle_rejects
-            << " truly bad, " << tally.known_floor << " known floor-quantization; " << seconds
-            << " s\n";
+            << " truly bad, " << tally.known_floor << " floor-quantization; " << seconds << " s\n";
   for (const std::string& k : known_log)
-    std::cout << "[height-property] known floor-quantization miss: " << k << "\n";
+    std::cout << "[height-property] floor-quantization miss: " << k << "\n";
   ::testing::Test::RecordProperty("cases", cases);
   ::testing::Test::RecordProperty("usable", tally.repaired + tally.unchanged);
   ::testing::Test::RecordProperty("rejected_usable",
@@ -1351,6 +1348,7 @@ TEST(DifferentialRepairProperty, NoUsableRepairIsRejectedOverRandomHeightDiffere
   EXPECT_EQ(tally.revalidation_rejects, 0);
   EXPECT_EQ(tally.verdict_not_free, 0);
   EXPECT_EQ(tally.oracle_rejects, 0);
+  EXPECT_EQ(tally.known_floor, 0) << "floor-quantization misses are back";
   EXPECT_GT(tally.repaired, cases / 10) << "the sample must contain real repairs";
 }
 
@@ -1461,11 +1459,12 @@ TEST(DifferentialFloorEdges, SupportAcrossHoleEdgesAndAtFloatingHeights) {
             << " holed worlds: " << summarize("unknown=occupied", tally) << "; " << seconds
             << " s\n";
   for (const std::string& k : known_log)
-    std::cout << "[floor-edges] known floor-quantization miss: " << k << "\n";
+    std::cout << "[floor-edges] floor-quantization miss: " << k << "\n";
   ::testing::Test::RecordProperty("floor_edge_checks", tally.paths);
   ::testing::Test::RecordProperty("floor_edge_misses", tally.misses);
   ::testing::Test::RecordProperty("floor_edge_known_misses", tally.known_floor_misses);
   EXPECT_EQ(tally.misses, 0);
+  EXPECT_EQ(tally.known_floor_misses, 0) << "floor-quantization misses are back";
   EXPECT_EQ(tally.unexplained_alarms, 0);
   EXPECT_GT(tally.truly_bad, tally.paths / 4);
   EXPECT_GT(tally.agreed_free, tally.paths / 4);
