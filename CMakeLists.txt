@@ -18,6 +18,7 @@ option(AONAV_BUILD_FUZZERS "Build the libFuzzer targets (clang)" OFF)
 option(AONAV_ASAN "Build with AddressSanitizer" OFF)
 option(AONAV_UBSAN "Build with UndefinedBehaviorSanitizer" OFF)
 option(AONAV_TSAN "Build with ThreadSanitizer" OFF)
+option(AONAV_SANITIZE "Build everything with ASan + UBSan, aborting on the first report (CI's sanitizer stage)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -41,6 +42,15 @@ if(_aonav_sanitizers)
   string(REPLACE ";" "," _aonav_san "${_aonav_sanitizers}")
   add_compile_options(-fsanitize=${_aonav_san} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${_aonav_san})
+endif()
+if(AONAV_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  # With the fuzzers in the same build, our libraries carry libFuzzer's coverage instrumentation
+  # too (without it the fuzzers would only see the coverage of their own few lines).
+  if(AONAV_BUILD_FUZZERS)
+    add_compile_options(-fsanitize=fuzzer-no-link)
+  endif()
 endif()
 
 find_package(Threads REQUIRED)
