@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // libFuzzer target for the LLM answer parsers: any bytes must give a value or an Error, never a
-// crash, hang or sanitizer report. Build with -DAONAV_BUILD_FUZZERS=ON (clang), run
-//   build-fuzz/bin/aonav_answer_parser_fuzz -max_total_time=60
+// crash, hang or sanitizer report. Build and run: see tests/fuzz/CMakeLists.txt.
 #include <cstddef>
 #include <cstdint>
 #include <string>
