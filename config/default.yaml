@@ -23,7 +23,8 @@ validator:                   # what "free" proves (planning/README.md)
   max_floor_deviation: 0.2   # points further above/below the robot's floor are unsupported (m)
   max_piece_rise: 0.02
   first_hit_tolerance: 0.01
-  floor_band: 0.1            # observed floor must lie within this of the foot height under the footprint (m)
+  floor_band: 0.2            # observed floor must lie within this of the foot height under the footprint (m);
+                             # 0.2 m is Habitat's max climb, so a 10 cm step is floor and a 0.5 m drop is not
   floor_check: true          # false only for maps that never observe the floor (2D laser): drop-offs unchecked
 repair:                      # OMPL repair of failing segments, under the validator's own policy
   time_budget: 0.25          # wall-time cap per failing span (s); iterations end planning first

@@ -276,9 +276,8 @@ std::vector<Scenario> scenarios() {
     addSolid(s.mesh, "rug", {0.8, -0.8, 0}, {2.0, 0.8, 0.05}, {160, 60, 60});
     addSolid(s.mesh, "step", {2.8, -1.7, 0}, {4.2, 1.7, 0.3}, {140, 130, 120});
     s.proposals.push_back(clear(path({{0, 0, 0}, {1.4, 0, 0.05}, {2.3, 0.2, 0}}), "over the rug"));
-    ScenarioProposal step = hit(path({{0, 0, 0}, {2.0, -1.0, 0}, {3.3, -1.0, 0.3}}), "up the 0.3 m step");
-    step.truly_unsupported = true;  // the foot point rises through the air to the step's top
-    s.proposals.push_back(step);
+    // Within floor_band (0.2 m) of a floor all along: supported, but the robot's body hits the step.
+    s.proposals.push_back(hit(path({{0, 0, 0}, {2.0, -1.0, 0}, {3.3, -1.0, 0.3}}), "up the 0.3 m step"));
     out.push_back(std::move(s));
   }
   {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <queue>
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
@@ -450,6 +451,98 @@ TEST(OmplPathRepairer, AnIterationBoundMakesRepairsIndependentOfTime) {
   RepairParams bad;
   bad.max_iterations = -1;
   EXPECT_THROW(bad.validate(), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+// A floor that drops 10 cm at x = 2 (floor voxels below z = 0 before, below z = -0.1 after) and a
+// 0.15 m box on the upper floor in the way.
+std::shared_ptr<octomap::OcTree> dropWithBox() {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 4.0; x += 0.05) {
+    for (double y = -1.475; y < 1.5; y += 0.05) {
+      const double floor = x < 2.0 ? 0.0 : -0.1;
+      for (double z = -0.175; z < 1.7; z += 0.05) {
+        if (z < floor - 0.1) continue;  // under the floor: never seen
+        const bool box = x > 1.0 && x < 1.4 && std::fabs(y) < 0.3 && z < 0.15;
+        tree->updateNode(x, y, z, z < floor || box, false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  return tree;
+}
+
+// Issue 10, defect 1: detours are planned with the heights the output will have, and nothing is
+// reported repaired or unchanged that the same validator rejects.
+TEST(OmplPathRepairer, NothingIsCalledRepairedThatTheValidatorRejects) {
+  const auto tree = dropWithBox();
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  const OmplPathRepairer repairer(validator, RepairParams{});
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> dz(-0.2, 0.2), y(-0.4, 0.4);
+  int repaired = 0;
+  for (int i = 0; i < 40; ++i) {
+    // From the upper floor, over the box, to the lower floor; heights jittered as a model's are.
+    const Path3 path{{0.3, y(rng), dz(rng) * 0.25}, {1.2, y(rng), dz(rng)}, {3.0, y(rng), -0.1 + dz(rng) * 0.25}};
+    const PathVerdict verdict = validator.validate(path);
+    const RepairResult r = repairer.repair(path, verdict);
+    if (r.status == RepairStatus::kFailed) {
+      EXPECT_FALSE(r.message.empty());
+      continue;
+    }
+    ++repaired;
+    EXPECT_TRUE(r.verdict.collision_free) << "the repairer's own final check";
+    EXPECT_TRUE(validator.validate(r.points).collision_free) << "run " << i << ": " << toString(r.status);
+    for (const auto& p : r.points) EXPECT_TRUE(validator.isPointFree(p)) << p.transpose();
+  }
+  EXPECT_GT(repaired, 10);
+  EXPECT_EQ(RepairResult{}.status, RepairStatus::kFailed) << "a result nobody finished is not usable";
+}
+
+// Issue 10, defect 8: with the shipped parameters (iteration bound, time only as a cap) the same
+// input gives the same output however many repairs run at once.
+TEST(OmplPathRepairer, TheShippedBoundGivesTheSameDetourUnderConcurrentLoad) {
+  const auto tree = dropWithBox();
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  const RepairParams shipped;
+  ASSERT_GT(shipped.max_iterations, 0) << "bounded by iterations by default";
+  const OmplPathRepairer repairer(validator, shipped);
+  const Path3 path{{0.3, 0.05, 0}, {1.8, 0.0, 0}, {2.6, 0.1, -0.1}};
+  const PathVerdict verdict = validator.validate(path);
+  ASSERT_FALSE(verdict.collision_free);
+  const RepairResult alone = repairer.repair(path, verdict);
+  ASSERT_EQ(alone.status, RepairStatus::kRepaired) << alone.message;
+  std::vector<RepairResult> results(8);
+  std::vector<std::thread> threads;
+  for (size_t k = 0; k < results.size(); ++k) {
+    threads.emplace_back([&, k] { results[k] = repairer.repair(path, verdict); });
+  }
+  for (auto& t : threads) t.join();
+  for (const RepairResult& r : results) {
+    ASSERT_EQ(r.points.size(), alone.points.size());
+    for (size_t i = 0; i < r.points.size(); ++i) EXPECT_TRUE(r.points[i].isApprox(alone.points[i], 1e-12));
+  }
+}
+
+// The time budget is a cap: a span planned by time alone reports that it hit it.
+TEST(OmplPathRepairer, ASpanThatHitsTheTimeCapSaysSo) {
+  const auto tree = dropWithBox();
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  RepairParams params;
+  params.max_iterations = 0;
+  params.time_budget = 1e-6;
+  params.detour_clearance = 0.0;
+  const Path3 path{{0.3, 0.0, 0}, {1.8, 0.0, 0}};
+  const RepairResult r = OmplPathRepairer(validator, params).repair(path, validator.validate(path));
+  ASSERT_EQ(r.status, RepairStatus::kFailed);
+  ASSERT_EQ(r.spans.size(), 1u);
+  EXPECT_TRUE(r.spans[0].time_capped);
+  EXPECT_NE(r.message.find("time cap"), std::string::npos) << r.message;
 }
 
 }  // namespace

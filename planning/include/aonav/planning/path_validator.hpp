@@ -68,7 +68,7 @@ struct ValidatorParams {
   /// (radius robot.radius) must cover an occupied voxel whose centre lies within this height of the
   /// foot point (m), in (0, 1]. Observed free space there is a gap (kUnsupported); unobserved
   /// space follows the unknown policy.
-  double floor_band = 0.1;
+  double floor_band = 0.2;
   /// The floor check above; switch it off only for maps that never observe the floor (a 2D laser
   /// map) — then a free verdict says nothing about drop-offs, and describePolicy() says so.
   bool floor_check = true;
