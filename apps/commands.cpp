@@ -36,6 +36,16 @@ namespace {
 std::shared_ptr<const octomap::OcTree> loadMap(const std::string& file) {
   return perception::readOcTree(file);
 }
+
+// A point the validator refuses to judge is an error in the path file: say which file.
+planning::PathVerdict validateNamed(const planning::PathValidator& validator, const Path3& path,
+                                    const std::string& file) {
+  try {
+    return validator.validate(path);
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument(file + ": " + e.what());
+  }
+}
 }  // namespace
 
 int runCheck(const CheckOptions& given) {
@@ -44,7 +54,7 @@ int runCheck(const CheckOptions& given) {
   const auto map = loadMap(options.map);
   const Path3 path = readPathFile(options.path);
   const planning::OctreePathValidator validator(map, options.validator);
-  nlohmann::json out = toJson(validator.validate(path));
+  nlohmann::json out = toJson(validateNamed(validator, path, options.path));
   out["policy"] = policyJson(options.validator);
   std::cout << out.dump(2) << "\n";
   return 0;
@@ -57,7 +67,7 @@ int runRepair(const CheckOptions& given) {
   const Path3 path = readPathFile(options.path);
   const planning::OctreePathValidator validator(map, options.validator);
   const planning::OmplPathRepairer repairer(validator, options.repair);
-  const planning::PathVerdict verdict = validator.validate(path);
+  const planning::PathVerdict verdict = validateNamed(validator, path, options.path);
   nlohmann::json out = toJson(repairer.repair(path, verdict));
   out["input_verdict"] = toJson(verdict);
   out["policy"] = policyJson(options.validator);

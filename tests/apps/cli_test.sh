@@ -37,6 +37,22 @@ grep -q 'none.bt' "$WORK/err" || { echo "FAIL: error does not name the map"; fai
 expect 2 "bad radius" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json" --radius -1
 grep -q 'robot.radius' "$WORK/err" || { echo "FAIL: error does not name robot.radius"; fail=1; }
 expect 2 "bad unknown policy" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json" --unknown maybe
+# Fail closed: every answer states its policy; what the map cannot judge is an error, never a verdict.
+expect 0 "check states its policy" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json"
+python3 -c "import json,sys; p=json.load(open(sys.argv[1]))['policy']; sys.exit(p['unknown_policy']!='blind_region' or not p['proven'])" \
+  "$WORK/out" && echo "ok: policy stated (blind_region by default)" || { echo "FAIL: no policy in the answer"; fail=1; }
+expect 0 "repair re-validates its output" -- "$AONAV" repair --map "$MAP" --path "$WORK/path.json"
+python3 -c "
+import json,sys; r=json.load(open(sys.argv[1]))
+sys.exit(r['status'] in ('unchanged','repaired') and not r['output_verdict']['collision_free'])" "$WORK/out" \
+  && echo "ok: repaired means the output passed" || { echo "FAIL: repaired output not free"; fail=1; }
+echo '{"points": [[1.0, 2.0, 0.0], [1e300, 2.0, 0.0]]}' >"$WORK/far.json"
+start=$(date +%s%N)
+expect 2 "a point far outside the map" -- "$AONAV" check --map "$MAP" --path "$WORK/far.json"
+[ $(( ($(date +%s%N) - start) / 1000000 )) -lt 5000 ] || { echo "FAIL: the refusal took over 5 s"; fail=1; }
+grep -q 'far.json' "$WORK/err" && grep -q 'points\[1\]' "$WORK/err" || { echo "FAIL: error does not name the file and point"; fail=1; }
+expect 2 "a bad iteration bound" -- "$AONAV" repair --map "$MAP" --path "$WORK/path.json" --max-iterations -1
+grep -q 'repair.max_iterations' "$WORK/err" || { echo "FAIL: error does not name repair.max_iterations"; fail=1; }
 expect 2 "bad pose" -- "$AONAV" actions --path "$WORK/path.json" --pose "1 2"
 expect 2 "unknown subcommand" -- "$AONAV" fly
 expect 2 "missing frames folder" -- "$AONAV" map --frames "$WORK/nothing" --out "$WORK/m.bt"

@@ -61,7 +61,7 @@ struct AonavConfig {
   int max_decisions = 15;
   bool guard_forward = true;
   double guard_padding = 0.0;
-  bool clear_footprint = true;   ///< voxels overlapping the robot's own cylinder are free after each map update
+  bool clear_footprint = true;   ///< occupied voxels centred in the robot's own cylinder lowered after each map update
   std::string fallback_provider = "heuristic";
   int run_episodes = 6;
   unsigned run_seed = 1;
