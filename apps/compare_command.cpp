@@ -85,14 +85,14 @@ int runCompare(const CompareOptions& o) {
   for (const auto& arm : arms) summaries.push_back(summariseArm(arm, rows[arm]));
   std::ostringstream md;
   md << "| arm | episodes | SR | OSR | SPL | NE (m) | nDTW | collisions/ep | contact (mesh) | truly colliding proposals "
-        "| caught | validator misses | blind-region misses | repairs | added length (m) | LLM calls | tokens "
+        "| caught | validator misses | unobserved-space misses (policy) | repairs | added length (m) | LLM calls | tokens "
         "| LLM latency (s) | step overhead (ms) |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   json arms_json = json::object();
   for (const ArmSummary& s : summaries) {
     md << std::fixed << std::setprecision(3) << "| " << s.arm << " | " << s.episodes << " | " << s.sr << " | " << s.osr
        << " | " << s.spl << " | " << s.ne << " | " << s.ndtw << " | " << s.collisions << " | " << s.contact_collisions
-       << " | " << s.truly_colliding << " | " << s.true_positives << " | " << s.misses << " | " << s.blind_region_misses
+       << " | " << s.truly_colliding << " | " << s.true_positives << " | " << s.misses << " | " << s.unobserved_misses
        << " | " << s.repairs << " | " << s.added_length << " | " << s.llm_calls << " | " << s.tokens
        << " | " << s.llm_latency << " | " << s.overhead_ms << " |\n";
     arms_json[s.arm] = toJson(s);
@@ -181,7 +181,7 @@ void printDemoTargets(const std::string& out) {
   const double c1 = rep["collisions_per_episode"].get<double>();
   const double p0 = off["truly_colliding_proposals"].get<double>();
   const long caught = rep.value("validator_caught", 0L), misses = rep.value("validator_misses", 0L);
-  const long blind = rep.value("blind_region_misses", 0L), contact = rep.value("contact_collisions", 0L);
+  const long blind = rep.value("unobserved_misses", 0L), contact = rep.value("contact_collisions", 0L);
   const double sr0 = off["sr"].get<double>(), sr1 = rep["sr"].get<double>();
   const double spl0 = off["spl"].get<double>(), spl1 = rep["spl"].get<double>();
   const double overhead = rep["step_overhead_ms_per_decision"].get<double>();
@@ -195,7 +195,7 @@ void printDemoTargets(const std::string& out) {
             << "  truly colliding raw proposals (off arm, executed unchecked there): " << std::llround(p0) << "\n"
             << "  repair arm: the validator flagged " << caught << " truly colliding proposals, missed " << misses
             << " (target 0)" << mark(misses == 0) << "; " << blind
-            << " more passed only inside the cameras' blind region (allowed by validator.unknown: blind_region)\n"
+            << " more passed only through unobserved space the policy allows (the blind region under blind_region)\n"
             << "  repair arm: executed FORWARDs that truly touched the mesh: " << contact << " (target 0)" << mark(contact == 0) << "\n"
             << "  SR: off " << sr0 << ", repair " << sr1 << " (target: not lower)" << mark(sr1 >= sr0 - 1e-9) << "\n"
             << "  SPL: off " << spl0 << ", repair " << spl1 << " (target: not lower)" << mark(spl1 >= spl0 - 1e-9) << "\n"

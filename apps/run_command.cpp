@@ -44,7 +44,7 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
     s.repaired_truly_colliding += st["repaired_truly_colliding"].get<double>();
     s.misses += st["validator"]["false_negatives"].get<long>();
     s.true_positives += st["validator"]["true_positives"].get<long>();
-    s.blind_region_misses += st["validator"].value("blind_region_misses", 0L);
+    s.unobserved_misses += st["validator"].value("unobserved_misses", 0L);
     s.contact_collisions += st.value("contact_collisions", 0L);
     s.repairs += st["repairs"].get<long>();
     s.added_length += st["added_length_m"].get<double>();
@@ -69,7 +69,7 @@ json toJson(const ArmSummary& s) {
   return {{"episodes", s.episodes}, {"sr", s.sr}, {"osr", s.osr}, {"spl", s.spl}, {"ne", s.ne},
           {"ndtw", s.ndtw}, {"collisions_per_episode", s.collisions},
           {"truly_colliding_proposals", s.truly_colliding}, {"validator_caught", s.true_positives},
-          {"validator_misses", s.misses}, {"blind_region_misses", s.blind_region_misses},
+          {"validator_misses", s.misses}, {"unobserved_misses", s.unobserved_misses},
           {"contact_collisions", s.contact_collisions},
           {"repaired_truly_colliding", s.repaired_truly_colliding}, {"repairs", s.repairs},
           {"added_length_m", s.added_length}, {"llm_calls", s.llm_calls}, {"tokens", s.tokens},
@@ -92,10 +92,10 @@ json statsJson(const executive::EpisodeStats& s) {
           {"repairs", s.repairs}, {"added_length_m", s.added_length_m},
           {"validator", {{"true_positives", s.true_positives}, {"false_positives", s.false_positives},
                          {"false_negatives", s.false_negatives}, {"true_negatives", s.true_negatives},
-                         {"blind_region_misses", s.blind_region_misses}}},
+                         {"unobserved_misses", s.unobserved_misses}}},
           {"truly_colliding_proposals", s.truly_colliding_proposals},
           {"repaired_truly_colliding", s.repaired_truly_colliding},
-          {"repaired_blind_region_colliding", s.repaired_blind_region_colliding}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
+          {"repaired_unobserved_colliding", s.repaired_unobserved_colliding}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
           {"recoveries", s.recoveries}, {"give_ups", s.give_ups}, {"captured_cases", s.captured_cases}, {"footprint_clears", s.footprint_clears}, {"fallback_proposals", s.fallback_proposals},
           {"llm", {{"calls", s.llm.calls}, {"input_tokens", s.llm.input_tokens}, {"output_tokens", s.llm.output_tokens},
                    {"latency_s", s.llm.latency_s}, {"cost", s.llm.cost}}},

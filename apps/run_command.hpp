@@ -42,7 +42,7 @@ struct ArmSummary {
   int episodes = 0;
   double sr = 0, osr = 0, spl = 0, ne = 0, ndtw = 0, collisions = 0;
   long truly_colliding = 0, misses = 0, repairs = 0, llm_calls = 0, tokens = 0, fallbacks = 0;
-  long true_positives = 0, blind_region_misses = 0, contact_collisions = 0;
+  long true_positives = 0, unobserved_misses = 0, contact_collisions = 0;
   double added_length = 0, llm_latency = 0, overhead_ms = 0, repaired_truly_colliding = 0;
 };
 ArmSummary summariseArm(const std::string& arm, const std::vector<nlohmann::json>& rows);

@@ -217,8 +217,8 @@ class Propose : public bt::SyncActionNode {
       ctx.stats.true_positives += j.raw_truly_collides && j.flagged;
       ctx.stats.false_positives += !j.raw_truly_collides && j.flagged;
       ctx.stats.false_negatives += miss && !blind_miss;
-      ctx.stats.blind_region_misses += blind_miss;
-      ctx.stats.repaired_blind_region_colliding += blind_repair;
+      ctx.stats.unobserved_misses += blind_miss;
+      ctx.stats.repaired_unobserved_colliding += blind_repair;
       ctx.stats.true_negatives += !j.raw_truly_collides && !j.flagged;
       ctx.stats.truly_colliding_proposals += j.raw_truly_collides;
       ctx.stats.repaired_truly_colliding += j.repaired_truly_collides;
@@ -229,7 +229,7 @@ class Propose : public bt::SyncActionNode {
       for (size_t k = ctx.judgements.size() - proposal.candidates.size(); k < ctx.judgements.size(); ++k) {
         const CandidateJudgement& j = ctx.judgements[k];
         if (j.raw_truly_collides) reasons.insert("raw_collision");
-        if (j.raw_truly_collides && !j.flagged) reasons.insert(j.blind_region ? "blind_region_miss" : "validator_miss");
+        if (j.raw_truly_collides && !j.flagged) reasons.insert(j.blind_region ? "unobserved_miss" : "validator_miss");
         if (j.repaired_truly_collides) reasons.insert("repaired_collision");
       }
       for (const ProposalCandidate& c : proposal.candidates) {

@@ -125,10 +125,10 @@ TEST(Navigation, TheRepairArmHasNoContactNoMissAndNoCollidingRepairOnAFixedSeed)
       const EpisodeOutcome out = runEpisode(e, scene, config, none, "");
       total.contact_collisions += out.stats.contact_collisions;
       total.false_negatives += out.stats.false_negatives;
-      total.blind_region_misses += out.stats.blind_region_misses;
+      total.unobserved_misses += out.stats.unobserved_misses;
       total.true_positives += out.stats.true_positives;
       total.repaired_truly_colliding += out.stats.repaired_truly_colliding;
-      total.repaired_blind_region_colliding += out.stats.repaired_blind_region_colliding;
+      total.repaired_unobserved_colliding += out.stats.repaired_unobserved_colliding;
       total.truly_colliding_proposals += out.stats.truly_colliding_proposals;
       total.decisions += out.stats.decisions;
     }
@@ -138,8 +138,8 @@ TEST(Navigation, TheRepairArmHasNoContactNoMissAndNoCollidingRepairOnAFixedSeed)
   EXPECT_GT(repair.true_positives, 0);
   EXPECT_EQ(repair.contact_collisions, 0);
   EXPECT_EQ(repair.false_negatives, 0);
-  EXPECT_EQ(repair.blind_region_misses, 0) << "on this seed nothing hides in the blind region either";
-  EXPECT_EQ(repair.repaired_truly_colliding, 0) << repair.repaired_blind_region_colliding << " in the blind region";
+  EXPECT_EQ(repair.unobserved_misses, 0) << "on this seed nothing hides in the blind region either";
+  EXPECT_EQ(repair.repaired_truly_colliding, 0) << repair.repaired_unobserved_colliding << " in the blind region";
   // The same judges count what the off arm executes unchecked (seeds 5 and 7 show a repaired
   // detour into the blind region truly colliding: counted, and told apart, never hidden).
   EXPECT_GT(off.truly_colliding_proposals, 0);

@@ -41,13 +41,13 @@ struct EpisodeStats {
   int false_positives = 0;  ///< flagged but truly free (unknown space, unsupported, map noise)
   int false_negatives = 0;  ///< validator misses: truly collides, not flagged, and not explained by the policy
   /// Truly colliding raw paths the validator passed only because the contact lies in unobserved
-  /// space inside the cameras' blind region (the blind_region policy allows it; unknown: occupied
-  /// would have blocked them). Counted apart from false_negatives, never hidden.
-  int blind_region_misses = 0;
+  /// space the policy allowed (under blind_region: inside the cameras' blind region; under free:
+  /// anywhere); unknown: occupied would have blocked them. Counted apart from false_negatives.
+  int unobserved_misses = 0;
   int true_negatives = 0;
   int truly_colliding_proposals = 0;
   int repaired_truly_colliding = 0;  ///< repaired paths that truly collide (blind-region ones included)
-  int repaired_blind_region_colliding = 0;  ///< of which only the blind-region policy let them through
+  int repaired_unobserved_colliding = 0;  ///< of which only the unknown-space policy let them through
   int guard_stops = 0;      ///< FORWARDs refused by the map guard
   /// Executed FORWARDs whose actual displacement truly touches the scene mesh (the bare robot,
   /// groundTruthRobot), counted whether or not the navmesh reported a collision.
