@@ -46,6 +46,9 @@ endif()
 if(AONAV_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    add_compile_options(-fsanitize-ignorelist=${CMAKE_SOURCE_DIR}/tests/sanitizers/ubsan_ignorelist.txt)
+  endif()
   # With the fuzzers in the same build, our libraries carry libFuzzer's coverage instrumentation
   # too (without it the fuzzers would only see the coverage of their own few lines).
   if(AONAV_BUILD_FUZZERS)

@@ -30,12 +30,11 @@ cmake --build "$SAN_DIR" -j"$(nproc)" --target aonav_planning_tests aonav_percep
   aonav_executive_tests aonav_fuzzers
 echo "test.sh: sanitizer build took $((SECONDS - stage_start)) s"
 
-# A report ends the process with exit code 86 (a failed test gives 1). Suppressions name
-# third-party frames only; see the files.
-SUPP="$PWD/tests/sanitizers"
+# A report ends the process with exit code 86 (a failed test gives 1). Exclusions name third-party
+# code only: tests/sanitizers/lsan.supp (run time), ubsan_ignorelist.txt (compile time).
 export ASAN_OPTIONS="detect_leaks=1:check_initialization_order=1:strict_init_order=1:exitcode=86"
-export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=86:suppressions=$SUPP/ubsan.supp"
-export LSAN_OPTIONS="exitcode=86:suppressions=$SUPP/lsan.supp:print_suppressions=0"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=86"
+export LSAN_OPTIONS="exitcode=86:suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0"
 sanitizer_report='ERROR: (Address|Leak)Sanitizer|runtime error:|SUMMARY: (Address|Leak|UndefinedBehavior)Sanitizer'
 
 # These two pass on a success rate of repairs over randomly drawn cases, and clang draws other

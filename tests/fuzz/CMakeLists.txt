@@ -22,7 +22,7 @@
 #     build-asan/fuzz-corpus/aonav_bt_xml_fuzz tests/fuzz/corpus/bt_xml  # by hand
 #   build-asan/bin/aonav_bt_xml_fuzz crash-<sha1>               # replay a reproducer (crash-, leak-,
 #                                                               # timeout- or oom-<sha1>)
-# (ASAN_OPTIONS, UBSAN_OPTIONS and LSAN_OPTIONS as run.sh sets them; suppressions in tests/sanitizers/.)
+# (ASAN_OPTIONS, UBSAN_OPTIONS and LSAN_OPTIONS as run.sh sets them; exclusions in tests/sanitizers/.)
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "AONAV_BUILD_FUZZERS needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
 endif()

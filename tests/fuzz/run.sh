@@ -24,7 +24,7 @@ if [ "${#targets[@]}" -eq 0 ]; then
 fi
 
 : "${ASAN_OPTIONS:=detect_leaks=1:check_initialization_order=1:strict_init_order=1}"
-: "${UBSAN_OPTIONS:=print_stacktrace=1:halt_on_error=1:suppressions=$src/tests/sanitizers/ubsan.supp}"
+: "${UBSAN_OPTIONS:=print_stacktrace=1:halt_on_error=1}"
 : "${LSAN_OPTIONS:=suppressions=$src/tests/sanitizers/lsan.supp:print_suppressions=0}"
 export ASAN_OPTIONS UBSAN_OPTIONS LSAN_OPTIONS
 
