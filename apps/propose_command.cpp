@@ -97,7 +97,8 @@ int runPropose(const ProposeOptions& o) {
   for (const auto& c : result.candidates) {
     candidates.push_back({{"id", c.id}, {"view", viewName(c.view)}, {"markers", c.markers}, {"raw", toJson(c.raw)},
                           {"raw_verdict", toJson(c.raw_verdict)}, {"repair", toJson(c.repair)},
-                          {"path", toJson(c.path)}, {"usable", c.usable}, {"safety", c.safety}});
+                          {"path", toJson(c.path)}, {"usable", c.usable}, {"safety", c.safety},
+                          {"error", c.error.empty() ? json() : json(c.error)}});
     overlays.push_back({c.raw, {220, 30, 30}, 1, true, c.id == 1 ? "raw proposals" : ""});
     if (c.usable) overlays.push_back({c.path, {30, 170, 60}, 2, false, c.id == 1 ? "after the safety layer" : ""});
   }
@@ -108,6 +109,7 @@ int runPropose(const ProposeOptions& o) {
   const json out = {{"instruction", o.instruction},
                     {"observation", o.observation},
                     {"safety_mode", executive::toString(config.safety)},
+                    {"policy", policyJson(result.validator)},
                     {"low_level", parts.low->name()},
                     {"path_agent", parts.high->name()},
                     {"segmenter", parts.segmenter->name()},

@@ -91,7 +91,8 @@ std::string describePolicy(const ValidatorParams& params) {
       break;
     case UnknownSpace::kBlindRegion:
       out << "unknown space is an obstacle except in the cameras' blind region (|z - z_cam| > tan("
-          << params.camera_vfov_deg / 2.0 << " deg) * horizontal distance, camera " << params.camera_height
+          << params.camera_vfov_deg / 2.0 << " deg) * d, d the distance along the nearest view's axis or, heading "
+          << "unknown, the horizontal distance; camera " << params.camera_height
           << " m above the foot point";
       if (params.viewpoint) {
         out << " at (" << params.viewpoint->foot.x() << ", " << params.viewpoint->foot.y() << ", "
