@@ -37,15 +37,19 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=86"
 export LSAN_OPTIONS="exitcode=86:suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0"
 sanitizer_report='ERROR: (Address|Leak)Sanitizer|runtime error:|SUMMARY: (Address|Leak|UndefinedBehavior)Sanitizer'
 
-# These two pass on a success rate of repairs over randomly drawn cases, and clang draws other
+# These pass or fail with wall time, which ASan's slowdown and the other job on the core change.
+# The first two pass on a success rate of repairs over randomly drawn cases, and clang draws other
 # cases than gcc (Vector3d(x(rng), y(rng), 0) leaves the order of the draws to the compiler).
-# Measured at 415ae70: the first (wall-time-bounded, repair.time_budget 0.2 s) solves 96 of 100
+# Measured at 415ae70: the first (repair.time_budget 0.2 s, no iteration bound) solves 96 of 100
 # (99 needed; 98 at 26b54ab) under ASan and passes with clang alone; the Freiburg one (real data,
 # skipped without it) repairs 16 of 40 (20 needed) with clang even without sanitizers; gcc passes
-# both. So here a sanitizer report or crash in them fails the stage, a missed rate does not; the
-# first stage (gcc) holds them to their rates.
-RATE_TESTS="OmplPathRepairer.SolvesWherePathsExistAndEveryRepairPassesTheOracle"
-RATE_TESTS+=":OmplPathRepairer.RepairsOnTheFreiburgMapPassTheOracle"
+# both. The third (8 concurrent repairs must give the same detour) passed 3 of 3 alone under ASan
+# at 6b37f29 and failed beside another sanitized job: the 0.25 s time cap ends planning before the
+# 1000 iterations. So here a sanitizer report or crash in them fails the stage, a failed assertion
+# does not; the first stage (gcc) holds them to it.
+WALL_TIME_TESTS="OmplPathRepairer.SolvesWherePathsExistAndEveryRepairPassesTheOracle"
+WALL_TIME_TESTS+=":OmplPathRepairer.RepairsOnTheFreiburgMapPassTheOracle"
+WALL_TIME_TESTS+=":OmplPathRepairer.TheShippedBoundGivesTheSameDetourUnderConcurrentLoad"
 
 # Runs one shard of one suite (from its ctest working directory) and classifies the outcome.
 run_sanitized() {
@@ -60,7 +64,7 @@ run_sanitized() {
     return 1
   fi
   if [ "$rc" -eq 1 ]; then
-    echo "test.sh: sanitized $suite rate tests missed their rate (not fatal here):"
+    echo "test.sh: sanitized $suite wall-time tests failed an assertion (not fatal here):"
     grep -E '^\[  FAILED|Failure|Expected|actual|solved|detours' "$log" || true
   fi
   echo "test.sh: sanitized $suite tests (shard $shard/$shards, $strict) passed"
@@ -73,11 +77,11 @@ rm -rf "$SAN_LOGS"
 mkdir -p "$SAN_LOGS"
 # Longest first, one job per core.
 jobs_spec=(
-  "planning 0 1 $RATE_TESTS lenient"
+  "planning 0 1 $WALL_TIME_TESTS lenient"
   "executive 0 2 * strict"
   "executive 1 2 * strict"
-  "planning 0 2 -$RATE_TESTS strict"
-  "planning 1 2 -$RATE_TESTS strict"
+  "planning 0 2 -$WALL_TIME_TESTS strict"
+  "planning 1 2 -$WALL_TIME_TESTS strict"
   "perception 0 1 * strict"
 )
 san_status=0
