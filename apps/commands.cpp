@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "commands.hpp"
 
+#include <cmath>
 #include <iostream>
 #include <sstream>
 
@@ -37,6 +38,19 @@ std::shared_ptr<const octomap::OcTree> loadMap(const std::string& file) {
   return perception::readOcTree(file);
 }
 
+// The options as the validator takes them: floor check and the cameras' viewpoint.
+CheckOptions withViewpoint(const CheckOptions& given) {
+  CheckOptions o = given;
+  o.validator.floor_check = !given.no_floor_check;
+  if (!given.viewpoint.empty()) {
+    const std::vector<double> v = parseNumbers(given.viewpoint, "--viewpoint \"x y z yaw\"", 4);
+    for (double x : v) requireParam(std::isfinite(x), "--viewpoint", given.viewpoint, "must be finite");
+    o.validator.viewpoint = planning::Viewpoint{Eigen::Vector3d(v[0], v[1], v[2]), v[3]};
+  }
+  o.validator.validate();
+  return o;
+}
+
 // A point the validator refuses to judge is an error in the path file: say which file.
 planning::PathVerdict validateNamed(const planning::PathValidator& validator, const Path3& path,
                                     const std::string& file) {
@@ -49,8 +63,7 @@ planning::PathVerdict validateNamed(const planning::PathValidator& validator, co
 }  // namespace
 
 int runCheck(const CheckOptions& given) {
-  CheckOptions options = given;
-  options.validator.floor_check = !given.no_floor_check;
+  const CheckOptions options = withViewpoint(given);
   const auto map = loadMap(options.map);
   const Path3 path = readPathFile(options.path);
   const planning::OctreePathValidator validator(map, options.validator);
@@ -61,8 +74,7 @@ int runCheck(const CheckOptions& given) {
 }
 
 int runRepair(const CheckOptions& given) {
-  CheckOptions options = given;
-  options.validator.floor_check = !given.no_floor_check;
+  const CheckOptions options = withViewpoint(given);
   const auto map = loadMap(options.map);
   const Path3 path = readPathFile(options.path);
   const planning::OctreePathValidator validator(map, options.validator);

@@ -23,6 +23,7 @@ struct CheckOptions {
   planning::ValidatorParams validator;
   planning::RepairParams repair;
   bool no_floor_check = false;
+  std::string viewpoint;  ///< "x y z yaw", or empty
 };
 
 struct ActionsOptions {

@@ -48,7 +48,10 @@ int runDemo(const DemoOptions& options) {
             << " free voxels in " << std::fixed << std::setprecision(1) << stats.seconds * 1e3
             << " ms -> " << map_file << "\n";
 
-  const planning::ValidatorParams vp;
+  // The blind region of the four views just taken, from where the robot stands and faces.
+  planning::ValidatorParams vp;
+  vp.viewpoint = planning::Viewpoint{scenario.agent.p_WB, scenario.agent.yaw};
+  vp.camera_height = scenario.camera_height;
   const planning::OctreePathValidator validator(builder.shared(), vp);
   const planning::PathVerdict verdict = validator.validate(scenario.proposed);
   std::cout << "3. propose   " << scenario.proposed.size() << " foot points from the (offline) "

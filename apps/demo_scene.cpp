@@ -19,9 +19,11 @@ DemoScenario makeDemoScenario(unsigned seed) {
   const Eigen::Vector3d c = table.center();
   s.agent.p_WB = Eigen::Vector3d(c.x() - 1.9, c.y() - 0.2, 0.0);
   s.agent.yaw = 0.0;  // facing the table
-  // Like a model chaining markers: straight over the table's near half, then to the far side.
+  // Like a model chaining markers: straight over the table's near half, then on past its far
+  // corner to floor the views see (the floor behind the table is hidden from here, and the
+  // fail-closed policy would refuse it).
   s.proposed = {s.agent.p_WB, Eigen::Vector3d(c.x() - 0.2, c.y() + 0.1, 0.0),
-                Eigen::Vector3d(c.x() + 1.7, c.y() + 0.3, 0.0)};
+                Eigen::Vector3d(c.x() + 0.6, c.y() + 1.15, 0.0)};
   return s;
 }
 

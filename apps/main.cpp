@@ -42,6 +42,9 @@ void addRobotOptions(CLI::App& cmd, CheckOptions& o) {
   cmd.add_option("--floor-band", o.validator.floor_band,
                  "observed floor must lie within this of the foot height under the footprint (m)")
       ->capture_default_str();
+  cmd.add_option("--viewpoint", o.viewpoint,
+                 "where the cameras stood, \"x y z yaw\" (foot point, heading of the front view): the blind region "
+                 "of four level views there (default: the path's first point, heading unknown: the inscribed cone)");
   cmd.add_flag("--no-floor-check", o.no_floor_check,
                "do not require observed floor (maps that never see the floor, e.g. 2D laser): drop-offs unchecked");
   cmd.add_option("--max-floor-deviation", o.validator.max_floor_deviation,

@@ -179,20 +179,13 @@ class Propose : public bt::SyncActionNode {
     const int decision = ctx.stats.decisions++;
     ctx.decision_positions.push_back(ctx.observation.agent.p_WB);
     const sim::OracleRobot robot = groundTruthRobot(ctx.config.validator.robot);
-    // A miss is told apart from what the stated policy allows: the same map with unknown space an
-    // obstacle everywhere. Only built when a miss or a colliding repair needs explaining.
-    std::unique_ptr<planning::OctreePathValidator> strict;
-    auto strictlyFree = [&](const Path3& path) {
-      if (!strict) {
-        planning::ValidatorParams p = proposal.validator;
-        p.unknown = planning::UnknownSpace::kOccupied;
-        strict = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), p);
-      }
-      try {
-        return strict->validate(path).collision_free;
-      } catch (const InvalidArgument&) {
-        return false;
-      }
+    // A miss is told apart from what the stated policy allows: where the truth first fails, does
+    // the robot overlap unobserved space the policy let through (the same map with unknown space
+    // an obstacle blocks it there)?
+    std::unique_ptr<planning::OctreePathValidator> judge;
+    auto unobserved = [&](const Path3& path) {
+      if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
+      return failureLiesInUnobservedSpace(ctx.scene->oracle(), robot, ctx.config.validator.floor_band, *judge, path);
     };
     for (const ProposalCandidate& c : proposal.candidates) {
       ++ctx.stats.candidates;
@@ -205,14 +198,15 @@ class Propose : public bt::SyncActionNode {
       CandidateJudgement j;
       j.decision = decision;
       j.candidate = c.id;
-      j.raw_truly_collides = ctx.scene->oracle().pathCollides(c.raw, robot);
+      const double band = ctx.config.validator.floor_band;
+      j.raw_truly_collides = trulyUnsafe(ctx.scene->oracle(), robot, band, c.raw);
       j.flagged = !c.raw_verdict.collision_free;
       j.repaired = c.repair.status == planning::RepairStatus::kRepaired;
-      j.repaired_truly_collides = j.repaired && ctx.scene->oracle().pathCollides(c.repair.points, robot);
+      j.repaired_truly_collides = j.repaired && trulyUnsafe(ctx.scene->oracle(), robot, band, c.repair.points);
       j.usable = c.usable;
       const bool miss = j.raw_truly_collides && !j.flagged;
-      const bool blind_miss = miss && !strictlyFree(c.raw);
-      const bool blind_repair = j.repaired_truly_collides && !strictlyFree(c.repair.points);
+      const bool blind_miss = miss && unobserved(c.raw);
+      const bool blind_repair = j.repaired_truly_collides && unobserved(c.repair.points);
       j.blind_region = blind_miss || blind_repair;
       ctx.stats.true_positives += j.raw_truly_collides && j.flagged;
       ctx.stats.false_positives += !j.raw_truly_collides && j.flagged;
@@ -312,6 +306,8 @@ class FollowPath : public bt::StatefulActionNode {
     NavigationContext& ctx = contextOf(*this);
     const ProposalCandidate* chosen = ctx.proposal ? ctx.proposal->chosen() : nullptr;
     if (chosen == nullptr) return NodeStatus::kFailure;
+    // Whatever tree runs this node: a candidate the safety layer dropped is never followed.
+    if (!chosen->usable) return NodeStatus::kFailure;
     const control::ControlPlan plan = ctx.controller.plan(chosen->path, ctx.observation.agent);
     queue_.assign(plan.actions.begin(), plan.actions.end());
     return queue_.empty() ? NodeStatus::kSuccess : onRunning();

@@ -30,6 +30,40 @@
 
 namespace aonav::executive {
 
+bool trulyUnsafe(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot, double floor_band,
+                 const Path3& path) {
+  return oracle.pathCollides(path, robot) || oracle.pathFirstUnsupported(path, robot.radius, floor_band).has_value();
+}
+
+bool failureLiesInUnobservedSpace(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
+                                  double floor_band, const planning::PathValidator& validator, const Path3& path) {
+  if (validator.params().unknown == planning::UnknownSpace::kOccupied || path.empty()) return false;
+  try {
+    std::optional<Eigen::Vector3d> contact;
+    for (size_t i = 0; i < path.size() && !contact; ++i) {
+      const Eigen::Vector3d& a = path[i];
+      const Eigen::Vector3d& b = i + 1 < path.size() ? path[i + 1] : path[i];
+      const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.01)));
+      for (int k = 0; k <= steps && !contact; ++k) {
+        const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
+        if (oracle.collidesAt(p, robot)) contact = p;
+      }
+      if (i + 1 == path.size()) break;
+    }
+    planning::ValidatorParams strict = validator.params();
+    strict.unknown = planning::UnknownSpace::kOccupied;
+    if (contact) {
+      strict.floor_check = false;  // the body at the contact, not the floor under it
+      return validator.isPointFree(*contact) && !validator.withParams(strict)->isPointFree(*contact);
+    }
+    const auto gap = oracle.pathFirstUnsupported(path, robot.radius, floor_band);
+    if (!gap) return false;
+    return validator.isPointFree(*gap) && !validator.withParams(strict)->isPointFree(*gap);
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 sim::OracleRobot groundTruthRobot(const planning::RobotShape& robot) {
   sim::OracleRobot truth;
   truth.radius = robot.radius;
@@ -358,24 +392,21 @@ SafetyJudgement judgeProposal(const planning::PathValidator& validator, const pl
     // A contact inside unobserved space that the blind-region policy exempts is what the policy
     // says it cannot prove: reported, not a failure. Anything the map had observed is a failure.
     auto onlyTheBlindRegion = [&](const Path3& path) {
-      if (validator.params().unknown != planning::UnknownSpace::kBlindRegion) return false;
-      try {
-        return !validator.withUnknown(planning::UnknownSpace::kOccupied)->validate(path).collision_free;
-      } catch (const InvalidArgument&) {
-        return false;
-      }
+      return failureLiesInUnobservedSpace(*oracle, robot, floor_band, validator, path);
     };
     if (*j.raw_truly_collides && j.verdict.collision_free) {
       if (onlyTheBlindRegion(raw)) {
-        j.policy_notes.push_back("passed a path that truly collides inside the cameras' blind region (allowed by "
-                                 "validator.unknown: blind_region; unknown: occupied blocks it)");
+        j.policy_notes.push_back(std::string("passed a path that truly collides where the robot would overlap unobserved "
+                                             "space the policy allows (validator.unknown: ") +
+                                 planning::toString(validator.params().unknown) + "; unknown: occupied blocks it there)");
       } else {
         j.failures.push_back("the validator passed a path that truly collides with the scene (a miss)");
       }
     } else if (*j.followed_truly_collides) {
       if (onlyTheBlindRegion(j.followed)) {
-        j.policy_notes.push_back("the " + kind + " path truly collides inside the cameras' blind region (allowed by "
-                                 "validator.unknown: blind_region)");
+        j.policy_notes.push_back("the " + kind + " path truly collides where the robot would overlap unobserved space "
+                                 "the policy allows (validator.unknown: " +
+                                 std::string(planning::toString(validator.params().unknown)) + ")");
       } else {
         j.failures.push_back("the " + kind + " path collides with the scene");
       }

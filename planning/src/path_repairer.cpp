@@ -102,14 +102,24 @@ class SweepMotionValidator : public ob::MotionValidator {
       : ob::MotionValidator(si), validator_(validator), ramp_(ramp) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    const bool ok = validator_.isSegmentFree(toPoint(s1, ramp_), toPoint(s2, ramp_));
+    bool ok = false;
+    try {
+      ok = validator_.isSegmentFree(toPoint(s1, ramp_), toPoint(s2, ramp_));
+    } catch (const InvalidArgument&) {
+      ok = false;
+    }
     ok ? ++valid_ : ++invalid_;
     return ok;
   }
 
   bool checkMotion(const ob::State* s1, const ob::State* s2,
                    std::pair<ob::State*, double>& last_valid) const override {
-    const double t = validator_.freeFraction(toPoint(s1, ramp_), toPoint(s2, ramp_));
+    double t = 0.0;
+    try {
+      t = validator_.freeFraction(toPoint(s1, ramp_), toPoint(s2, ramp_));
+    } catch (const InvalidArgument&) {
+      t = 0.0;
+    }
     if (t >= 1.0) {
       ++valid_;
       return true;
@@ -196,7 +206,11 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params, in
   og::SimpleSetup setup(space);
   const ob::SpaceInformationPtr& si = setup.getSpaceInformation();
   setup.setStateValidityChecker([&validator, &ramp](const ob::State* s) {
-    return validator.isPointFree(toPoint(s, ramp));
+    try {
+      return validator.isPointFree(toPoint(s, ramp));
+    } catch (const InvalidArgument&) {
+      return false;  // a state the map cannot judge (beyond its bounds) is not valid
+    }
   });
   si->setMotionValidator(std::make_shared<SweepMotionValidator>(si, validator, ramp));
   auto planner = std::make_shared<SeededRRTConnect>(si, seed);

@@ -19,8 +19,8 @@
 namespace aonav::planning {
 
 void RobotShape::validate() const {
-  requireParam(std::isfinite(radius) && radius > 0.0 && radius <= 5.0, "robot.radius", radius,
-               "must be in (0, 5] m");
+  requireParam(std::isfinite(radius) && radius >= 0.01 && radius <= 5.0, "robot.radius", radius,
+               "must be in [0.01, 5] m");
   requireParam(std::isfinite(height) && height > 0.0 && height <= 5.0, "robot.height", height,
                "must be in (0, 5] m");
   requireParam(std::isfinite(ground_clearance) && ground_clearance >= 0.0 &&
@@ -61,8 +61,8 @@ void ValidatorParams::validate() const {
   requireParam(std::isfinite(max_floor_deviation) && max_floor_deviation > 0.0 &&
                    max_floor_deviation <= 10.0,
                "validator.max_floor_deviation", max_floor_deviation, "must be in (0, 10] m");
-  requireParam(std::isfinite(max_piece_rise) && max_piece_rise > 0.0 && max_piece_rise <= 1.0,
-               "validator.max_piece_rise", max_piece_rise, "must be in (0, 1] m");
+  requireParam(std::isfinite(max_piece_rise) && max_piece_rise >= 1e-3 && max_piece_rise <= 1.0,
+               "validator.max_piece_rise", max_piece_rise, "must be in [0.001, 1] m");
   requireParam(std::isfinite(first_hit_tolerance) && first_hit_tolerance > 0.0 &&
                    first_hit_tolerance <= 1.0,
                "validator.first_hit_tolerance", first_hit_tolerance, "must be in (0, 1] m");
@@ -620,8 +620,9 @@ double OctreePathValidator::freeFraction(const Eigen::Vector3d& a, const Eigen::
   const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
   double t = checker.volumeFreeFraction(a, b);
   if (const auto floor = checker.floorFailure(a, b)) {
-    // The floor's first failure is located within the tolerance past its last supported point.
-    const double length = (b - a).norm();
+    // The floor's first failure is located within the tolerance past its last supported point
+    // (bisected over the horizontal length).
+    const double length = (b - a).head<2>().norm();
     const double back = length > 0.0 ? params_.first_hit_tolerance / length : 0.0;
     t = std::min(t, std::max(0.0, floor->first - back));
   }

@@ -41,16 +41,25 @@ expect 2 "bad unknown policy" -- "$AONAV" check --map "$MAP" --path "$WORK/path.
 expect 0 "check states its policy" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json"
 python3 -c "import json,sys; p=json.load(open(sys.argv[1]))['policy']; sys.exit(p['unknown_policy']!='blind_region' or not p['proven'])" \
   "$WORK/out" && echo "ok: policy stated (blind_region by default)" || { echo "FAIL: no policy in the answer"; fail=1; }
-expect 0 "repair re-validates its output" -- "$AONAV" repair --map "$MAP" --path "$WORK/path.json"
+# The core demo's own path (agent foot point, over the table, past its far corner), seen from the agent.
+echo '{"points": [[1.4913833, 2.1364034, 0.0], [3.19, 2.436, 0.0], [3.99, 3.49, 0.0]]}' >"$WORK/table.json"
+VIEW="1.4913833 2.1364034 0 0"
+expect 0 "repair re-validates its output" -- "$AONAV" repair --map "$MAP" --path "$WORK/table.json" --viewpoint "$VIEW"
 python3 -c "
 import json,sys; r=json.load(open(sys.argv[1]))
-sys.exit(r['status'] in ('unchanged','repaired') and not r['output_verdict']['collision_free'])" "$WORK/out" \
-  && echo "ok: repaired means the output passed" || { echo "FAIL: repaired output not free"; fail=1; }
+if r['status'] != 'repaired': sys.exit(1)
+json.dump({'points': r['points']}, open(sys.argv[2], 'w'))" "$WORK/out" "$WORK/repaired.json" \
+  || { echo "FAIL: the colliding path was not repaired"; fail=1; }
+expect 0 "check of the repaired path" -- "$AONAV" check --map "$MAP" --path "$WORK/repaired.json" --viewpoint "$VIEW"
+python3 -c "import json,sys; sys.exit(not json.load(open(sys.argv[1]))['collision_free'])" "$WORK/out" \
+  && echo "ok: aonav check passes what aonav repair called repaired" || { echo "FAIL: check rejects the repaired path"; fail=1; }
 echo '{"points": [[1.0, 2.0, 0.0], [1e300, 2.0, 0.0]]}' >"$WORK/far.json"
 start=$(date +%s%N)
 expect 2 "a point far outside the map" -- "$AONAV" check --map "$MAP" --path "$WORK/far.json"
 [ $(( ($(date +%s%N) - start) / 1000000 )) -lt 5000 ] || { echo "FAIL: the refusal took over 5 s"; fail=1; }
 grep -q 'far.json' "$WORK/err" && grep -q 'points\[1\]' "$WORK/err" || { echo "FAIL: error does not name the file and point"; fail=1; }
+expect 2 "a bad viewpoint" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json" --viewpoint "1 2 nan 0"
+grep -q 'viewpoint' "$WORK/err" || { echo "FAIL: error does not name --viewpoint"; fail=1; }
 expect 2 "a bad iteration bound" -- "$AONAV" repair --map "$MAP" --path "$WORK/path.json" --max-iterations -1
 grep -q 'repair.max_iterations' "$WORK/err" || { echo "FAIL: error does not name repair.max_iterations"; fail=1; }
 expect 2 "bad pose" -- "$AONAV" actions --path "$WORK/path.json" --pose "1 2"

@@ -22,7 +22,7 @@ namespace aonav::executive {
 struct CandidateJudgement {
   int decision = 0;
   int candidate = 0;
-  bool raw_truly_collides = false;
+  bool raw_truly_collides = false;       ///< collides with the mesh or has no mesh floor under it (trulyUnsafe)
   bool flagged = false;                  ///< the validator said not free
   bool repaired = false;                 ///< a repair was made (status repaired)
   bool repaired_truly_collides = false;

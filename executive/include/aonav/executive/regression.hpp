@@ -26,6 +26,19 @@ namespace aonav::executive {
 /// the validator's padding. The one place where judging builds it.
 sim::OracleRobot groundTruthRobot(const planning::RobotShape& robot);
 
+/// Ground truth of one path: it collides with the scene mesh, or has no mesh floor within
+/// `floor_band` under the footprint somewhere (the oracle, no validator code).
+bool trulyUnsafe(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot, double floor_band,
+                 const Path3& path);
+
+/// For a path the validator passed but the scene says is unsafe: true when, at the first place
+/// where the truth fails (the first contact, every 1 cm, or the first foot point without floor),
+/// the robot overlaps unobserved space that `validator`'s unknown-space policy allowed (the same map
+/// with unknown space an obstacle blocks it there). Such a miss is what the policy states it cannot
+/// prove; any other miss is the validator's. An exception answers false (counted as a miss).
+bool failureLiesInUnobservedSpace(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
+                                  double floor_band, const planning::PathValidator& validator, const Path3& path);
+
 /// One proposal of a regression case: a 3D path of foot points, or a pixel path on one view of the
 /// case's observation (as the model gave it; the agent's foot point is put in front of it).
 struct CaseProposal {

@@ -60,14 +60,14 @@ struct ValidatorParams {
   /// by more than this is unsupported (m), in (0, 10]. 0.2 m is Habitat's max climb.
   double max_floor_deviation = 0.2;
   /// Segments climbing or descending are checked in pieces of at most this height change (m),
-  /// each with a volume covering the piece's whole height range, in (0, 1].
+  /// each with a volume covering the piece's whole height range, in [0.001, 1].
   double max_piece_rise = 0.02;
   /// Accuracy of SegmentVerdict::first_hit along the segment (m), in (0, 1].
   double first_hit_tolerance = 0.01;
   /// Floor support: along every segment, at most every robot.radius / 2, the robot's footprint disc
-  /// (radius robot.radius) must cover an occupied voxel whose centre lies within this height of the
-  /// foot point (m), in (0, 1]. Observed free space there is a gap (kUnsupported); unobserved
-  /// space follows the unknown policy.
+  /// (radius robot.radius) must hold an occupied voxel lying wholly inside it (or the voxel under
+  /// the foot point itself) and wholly within this height of the foot point (m), in (0, 1].
+  /// Observed free space there is a gap (kUnsupported); unobserved space follows the unknown policy.
   double floor_band = 0.2;
   /// The floor check above; switch it off only for maps that never observe the floor (a 2D laser
   /// map) — then a free verdict says nothing about drop-offs, and describePolicy() says so.

@@ -9,7 +9,7 @@ namespace aonav::planning {
 /// the foot point up to `height + padding`: floor voxels (and obstacles lower than the clearance,
 /// which the robot steps over) never count as collisions.
 struct RobotShape {
-  double radius = 0.1;            ///< body radius (m), in (0, 5]; VLN-CE agent 0.1
+  double radius = 0.1;            ///< body radius (m), in [0.01, 5]; VLN-CE agent 0.1
   double height = 1.5;            ///< body height above the foot point (m), in (0, 5]; VLN-CE 1.5
   double ground_clearance = 0.1;  ///< bottom of the checked volume above the foot point (m), in [0, height)
   double padding = 0.0;           ///< safety margin added to radius and height (m), in [0, 1]
