@@ -15,7 +15,7 @@ Path3 parsePathJson(const std::string& text, const std::string& source) {
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse errors, and numbers out of range (1e400)
     throw InvalidArgument(source + ": not valid JSON: " + e.what());
   }
   if (!doc.is_object() || !doc.contains("points")) {

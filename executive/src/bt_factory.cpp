@@ -116,8 +116,12 @@ std::vector<std::string> BehaviorTreeFactory::registeredTrees() const {
 
 std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Blackboard::Ptr& blackboard,
                                                      TransitionObserver* observer, std::chrono::steady_clock::time_point t0,
-                                                     const std::string& tree_id, int depth) const {
+                                                     const std::string& tree_id, int depth, size_t& built) const {
   if (depth > 64) throw TreeError("tree \"" + tree_id + "\": SubTree nesting deeper than 64 (a cycle?)");
+  if (++built > kMaxTreeNodes) {
+    throw TreeError("tree \"" + tree_id + "\": more than " + std::to_string(kMaxTreeNodes) +
+                    " nodes once SubTrees are expanded (SubTrees that use each other repeatedly?)");
+  }
   const std::string where = "tree \"" + tree_id + "\", line " + std::to_string(e.line);
   std::string id = e.tag;
   if (id == "Action" || id == "Condition" || id == "Control" || id == "Decorator" || id == "SubTree") {
@@ -148,7 +152,7 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
     }
     config.blackboard = child;
     auto node = std::make_unique<SubTree>(std::move(config));
-    node->addChild(build(*tree->second, child, observer, t0, sub, depth + 1));
+    node->addChild(build(*tree->second, child, observer, t0, sub, depth + 1, built));
     return node;
   }
   const auto builder = builders_.find(id);
@@ -160,7 +164,7 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
   std::unique_ptr<TreeNode> node = builder->second(std::move(config));
   for (const Element& c : e.children) {
     try {
-      node->addChild(build(c, blackboard, observer, t0, tree_id, depth));
+      node->addChild(build(c, blackboard, observer, t0, tree_id, depth, built));
     } catch (const TreeError&) {
       throw;
     } catch (const InvalidArgument& ex) {
@@ -174,7 +178,8 @@ Tree BehaviorTreeFactory::createTree(const std::string& tree_id, Blackboard::Ptr
   const auto tree = trees_.find(tree_id);
   if (tree == trees_.end()) throw TreeError("no BehaviorTree \"" + tree_id + "\" registered");
   auto holder = std::make_unique<TransitionObserver>(std::move(observer));
-  auto root = build(*tree->second, blackboard, holder.get(), std::chrono::steady_clock::now(), tree_id, 0);
+  size_t built = 0;
+  auto root = build(*tree->second, blackboard, holder.get(), std::chrono::steady_clock::now(), tree_id, 0, built);
   return Tree(std::move(root), std::move(blackboard), std::move(holder));
 }
 

@@ -32,11 +32,17 @@ namespace {
 
 bool openMap(const std::string& key) { return key == "llm.prices"; }
 
+// A mapping key as text; a key that is itself a list or a mapping is a named error, not a crash.
+std::string keyText(const YAML::Node& key, const std::string& where) {
+  if (!key.IsScalar()) throw InvalidArgument(where + ": a key must be plain text, not a list or a mapping");
+  return key.as<std::string>();
+}
+
 // Checks that every key of `user` exists in `schema`, naming the first that does not.
 void checkKeys(const YAML::Node& user, const YAML::Node& schema, const std::string& prefix, const std::string& source) {
   if (!user.IsMap()) return;
   for (const auto& kv : user) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = keyText(kv.first, source + (prefix.empty() ? "" : ": " + prefix));
     const std::string path = prefix.empty() ? key : prefix + "." + key;
     if (openMap(prefix)) continue;
     if (!schema.IsMap() || !schema[key]) {
@@ -53,7 +59,7 @@ void checkKeys(const YAML::Node& user, const YAML::Node& schema, const std::stri
 
 void merge(YAML::Node target, const YAML::Node& source) {
   for (const auto& kv : source) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = keyText(kv.first, "config");
     if (kv.second.IsMap() && target[key] && target[key].IsMap()) {
       merge(target[key], kv.second);
     } else {
@@ -288,7 +294,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   retry.validate();
   std::map<std::string, llm::ModelPrice> prices;
   for (const auto& kv : r.node("llm.prices")) {
-    const std::string model = kv.first.as<std::string>();
+    const std::string model = keyText(kv.first, "config llm.prices");
     // Model names contain dots ("gemini-1.5-pro"): read the entry directly.
     const std::string where = "llm.prices[\"" + model + "\"]";
     if (!kv.second.IsMap() || !kv.second["input_per_mtok"] || !kv.second["output_per_mtok"]) {

@@ -218,6 +218,7 @@ std::vector<ProposalExpectation> readExpectations(const std::string& file, const
     for (const auto& kv : e) {
       static const std::set<std::string> known = {"id", "verdict", "first_failing_segment", "repair",
                                                   "max_added_length", "truly_collides"};
+      if (!kv.first.IsScalar()) throw InvalidArgument(file + ": " + where + ": a key must be plain text");
       const std::string key = kv.first.as<std::string>();
       if (!known.count(key)) throw InvalidArgument(file + ": " + where + ": unknown key \"" + key + "\"");
     }
@@ -277,6 +278,7 @@ RegressionCase readCase(const std::string& directory) {
   for (const auto& kv : doc) {
     static const std::set<std::string> known = {"format", "name", "description", "source", "tags", "map",
                                                 "observation", "scene", "scene_up", "scene_scale", "config"};
+    if (!kv.first.IsScalar()) throw InvalidArgument(file + ": a key must be plain text, not a list or a mapping");
     const std::string key = kv.first.as<std::string>();
     if (!known.count(key)) throw InvalidArgument(file + ": unknown key \"" + key + "\"");
   }

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/llm/answer_parser.hpp"
 
+#include <cmath>
+
 #include <algorithm>
 #include <cctype>
 
@@ -85,6 +87,8 @@ bool toId(const json& v, int& id) {
   }
   if (v.is_number_float()) {
     const double d = v.get<double>();
+    // Cast only what an int holds (a larger double is undefined behaviour to convert).
+    if (!std::isfinite(d) || d < -2147483648.0 || d > 2147483647.0) return false;
     if (d != static_cast<int>(d)) return false;
     id = static_cast<int>(d);
     return true;

@@ -103,7 +103,7 @@ EpisodeSet readEpisodes(const std::string& filename) {
   json doc;
   try {
     doc = json::parse(readMaybeGzip(filename));
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors and numbers out of range
     throw InvalidArgument(filename + ": not valid JSON: " + e.what());
   }
   if (!doc.is_object() || !doc.contains("episodes") || !doc["episodes"].is_array()) {
@@ -196,7 +196,7 @@ std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename) 
   json doc;
   try {
     doc = json::parse(readMaybeGzip(filename));
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors and numbers out of range
     throw InvalidArgument(filename + ": not valid JSON: " + e.what());
   }
   if (!doc.is_object()) throw InvalidArgument(filename + ": expected {episode_id: {...}}");

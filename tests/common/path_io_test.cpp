@@ -31,6 +31,8 @@ TEST(PathJson, RejectsMissingPointsAndBadJson) {
   EXPECT_THROW(parsePathJson("{not json", "x"), InvalidArgument);
   EXPECT_THROW(parsePathJson(R"({"points": []})", "x"), InvalidArgument);
   EXPECT_THROW(parsePathJson(R"({"points": [[0, 0]]})", "x"), InvalidArgument);
+  // A number JSON cannot hold (found by aonav_path_json_fuzz) is a named error, not an abort.
+  EXPECT_THROW(parsePathJson(R"({"points": [[1e400, 0, 0]]})", "x"), InvalidArgument);
 }
 
 TEST(PathJson, MissingFileIsANamedError) {

@@ -227,6 +227,14 @@ TEST(BehaviorTree, BadTreesAreNamedErrors) {
   };
   EXPECT_NE(message("<root><BehaviorTree ID=\"T\"><AlwaysSuccess/></BehaviorTree></root>").find("BTCPP_format"), std::string::npos);
   EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><Flying/></BehaviorTree></root>").find("Flying"), std::string::npos);
+  // SubTrees that each use the next one twice, 40 deep: 2^40 nodes (found by aonav_bt_xml_fuzz).
+  std::string fan = "<root BTCPP_format=\"4\">";
+  for (int i = 0; i < 40; ++i) {
+    fan += "<BehaviorTree ID=\"t" + std::to_string(i) + "\"><Sequence><SubTree ID=\"t" + std::to_string(i + 1) +
+           "\"/><SubTree ID=\"t" + std::to_string(i + 1) + "\"/></Sequence></BehaviorTree>";
+  }
+  fan += "<BehaviorTree ID=\"t40\"><AlwaysSuccess/></BehaviorTree></root>";
+  EXPECT_NE(message(fan).find("more than 100000 nodes"), std::string::npos);
   EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><Sequence>").find("malformed"), std::string::npos);
   EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><SubTree ID=\"Nope\"/></BehaviorTree></root>").find("Nope"), std::string::npos);
   EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><Inverter><AlwaysSuccess/><AlwaysSuccess/></Inverter></BehaviorTree></root>").find("one child"), std::string::npos);

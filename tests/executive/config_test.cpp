@@ -67,6 +67,10 @@ TEST(Config, UnknownKeysAndBadValuesNameTheKeyAndFile) {
   EXPECT_NE(errorOf("", {"repair.detour_unknown=avoid"}).find("repair.detour_unknown"), std::string::npos)
       << "the old key is gone (detours follow validator.unknown), and saying so names it";
   EXPECT_NE(errorOf("", {"validator.unknown=sometimes"}).find("validator.unknown"), std::string::npos);
+  // A key that is a list (found by aonav_config_yaml_fuzz) is a named error, not an abort.
+  const std::string listkey = write("aonav_listkey.yaml", "{[a, b]: 1}\n");
+  EXPECT_NE(errorOf(listkey, {}).find("plain text"), std::string::npos);
+  EXPECT_NE(errorOf("", {"robot={[a]: 1}"}).find("plain text"), std::string::npos);
   EXPECT_NE(errorOf("", {"validator.floor_band=0"}).find("validator.floor_band"), std::string::npos);
   EXPECT_NE(errorOf("", {"repair.detour_clearance=3"}).find("repair.detour_clearance"), std::string::npos);
   EXPECT_NE(errorOf("", {"repair.max_iterations=-5"}).find("repair.max_iterations"), std::string::npos);

@@ -64,3 +64,19 @@ TEST(HighLevelParser, ActionIdsStopAndErrors) {
 
 }  // namespace
 }  // namespace aonav::llm
+
+namespace aonav::llm {
+namespace {
+
+// An id too large for an int (found by aonav_answer_parser_fuzz under UBSan) is not an id.
+TEST(LowLevelParser, IdsBeyondTheIntRangeAreNotIds) {
+  const std::set<int> ids = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
+  const auto a = parseLowLevelAnswer(R"({"Waypoints": [7, 12], "Paths": [[1, 4, 7e12], [2, -9e18, 12]]})", ids);
+  ASSERT_TRUE(a);
+  for (const auto& path : a->paths) {
+    for (int id : path) EXPECT_TRUE(ids.count(id)) << id;
+  }
+}
+
+}  // namespace
+}  // namespace aonav::llm

@@ -45,14 +45,19 @@ class BehaviorTreeFactory {
   const std::string& mainTree() const { return main_tree_; }
 
   /// Instantiates a tree. Every status change goes to `observer` (may be empty).
-  /// @throws TreeError naming the tree and node for unknown node IDs or bad structure.
+  /// @throws TreeError naming the tree and node for unknown node IDs or bad structure, or when the
+  /// tree would hold more than kMaxTreeNodes nodes (SubTrees fanning out exponentially).
   Tree createTree(const std::string& tree_id, Blackboard::Ptr blackboard = Blackboard::create(),
                   TransitionObserver observer = {}) const;
+
+  /// The most nodes one instantiated tree may hold.
+  static constexpr size_t kMaxTreeNodes = 100000;
 
  private:
   struct Element;
   std::unique_ptr<TreeNode> build(const Element& element, const Blackboard::Ptr& blackboard, TransitionObserver* observer,
-                                  std::chrono::steady_clock::time_point t0, const std::string& tree_id, int depth) const;
+                                  std::chrono::steady_clock::time_point t0, const std::string& tree_id, int depth,
+                                  size_t& built) const;
 
   std::map<std::string, Builder> builders_;
   std::map<std::string, std::shared_ptr<Element>> trees_;
