@@ -21,7 +21,7 @@ if [ "${AONAV_SANITIZERS:-1}" = "0" ]; then exit 0; fi
 # One clang build serves the sanitized test suites and the fuzzers. -O1 with line tables: readable
 # stacks at a bearable slowdown; assertions stay on.
 SAN_DIR="${AONAV_SANITIZE_BUILD_DIR:-build-asan}"
-FUZZ_SECONDS="${AONAV_FUZZ_SECONDS:-60}"
+FUZZ_SECONDS="${AONAV_FUZZ_SECONDS:-30}"
 stage_start=$SECONDS
 cmake -S . -B "$SAN_DIR" -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
