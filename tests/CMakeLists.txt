@@ -63,3 +63,12 @@ target_link_libraries(aonav_regression_tests PRIVATE aonav::executive GTest::gte
 target_compile_definitions(aonav_regression_tests PRIVATE
   AONAV_REGRESSION_CASES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/regression/cases")
 gtest_discover_tests(aonav_regression_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# Hostile input against the CLI (issue 11): each test runs `aonav` as a child under a time limit and
+# an address-space cap and asserts exit 2 with a message naming the input, never a signal or a hang.
+aonav_add_test_suite(robustness
+  SOURCES robustness/writes_test.cpp robustness/map_files_test.cpp robustness/meshes_test.cpp
+          robustness/trees_test.cpp robustness/llm_test.cpp robustness/cli_test.cpp
+  LIBS Threads::Threads)
+target_compile_definitions(aonav_robustness_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
+add_dependencies(aonav_robustness_tests aonav)

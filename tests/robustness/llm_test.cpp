@@ -1,0 +1,5 @@
+// SPDX-License-Identifier: Apache-2.0
+// Robustness: llm. Filled in by issue 11.
+#include <gtest/gtest.h>
+
+#include "command_runner.hpp"
