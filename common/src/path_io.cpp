@@ -8,10 +8,12 @@
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 
 namespace aonav {
 
 Path3 parsePathJson(const std::string& text, const std::string& source) {
+  requireJsonNesting(text, source);
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(text);

@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -42,6 +43,55 @@ std::string readTextFile(const std::string& filename) {
   text << in.rdbuf();
   if (in.bad()) throw InvalidArgument(filename + ": cannot read file");
   return text.str();
+}
+
+std::string readTextFile(const std::string& filename, std::uint64_t max_bytes, const std::string& limit_name) {
+  std::ifstream in(filename, std::ios::binary);
+  if (!in) throw InvalidArgument(filename + ": cannot open file");
+  std::error_code error;
+  const auto size = std::filesystem::file_size(filename, error);
+  if (error) throw InvalidArgument(filename + ": cannot read file: " + error.message());
+  if (size > max_bytes) {
+    throw InvalidArgument(filename + ": " + std::to_string(size) + " bytes is more than " + limit_name + " = " +
+                          std::to_string(max_bytes));
+  }
+  std::string text(static_cast<size_t>(size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  if (in.bad() || static_cast<std::uint64_t>(in.gcount()) != size) {
+    throw InvalidArgument(filename + ": cannot read file (it changed while being read)");
+  }
+  return text;
+}
+
+void requireJsonNesting(const std::string& text, const std::string& source, size_t max_depth) {
+  size_t depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) {
+        throw InvalidArgument(source + ": JSON nests deeper than " + std::to_string(max_depth) +
+                              " levels (at byte " + std::to_string(i) + ")");
+      }
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+}
+
+std::string shortPrefix(const std::string& value, size_t max_chars) {
+  if (value.size() <= max_chars) return value;
+  size_t cut = max_chars;
+  while (cut > 0 && (static_cast<unsigned char>(value[cut]) & 0xC0) == 0x80) --cut;  // whole UTF-8 characters
+  return value.substr(0, cut) + "... (" + std::to_string(value.size()) + " bytes)";
 }
 
 void writeTextFileAtomic(const std::string& filename, const std::string& text) {
