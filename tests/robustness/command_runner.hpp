@@ -45,7 +45,7 @@ struct CommandResult {
 struct CommandLimits {
   double seconds = 20.0;                           ///< wall time before SIGKILL
   std::uint64_t address_space_bytes = 4ull << 30;  ///< RLIMIT_AS of the child (0 = none)
-  std::uint64_t file_size_bytes = 0;               ///< RLIMIT_FSIZE of the child (0 = none)
+  std::uint64_t file_size_bytes = 0;               ///< RLIMIT_FSIZE of the child (0 = none); writes past it fail with EFBIG
 };
 
 /// The aonav binary under test (its path is compiled in by CMake).
@@ -111,6 +111,7 @@ inline CommandResult runCommand(const std::string& program, const std::vector<st
       ::setrlimit(RLIMIT_AS, &as);
     }
     if (limits.file_size_bytes > 0) {
+      ::signal(SIGXFSZ, SIG_IGN);  // a write past the limit then fails with EFBIG, as on a full disk
       const rlimit fsize{limits.file_size_bytes, limits.file_size_bytes};
       ::setrlimit(RLIMIT_FSIZE, &fsize);
     }
