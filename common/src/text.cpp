@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/common/text.hpp"
 
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -10,6 +11,7 @@
 #include <stdexcept>
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "aonav/common/errors.hpp"
@@ -94,29 +96,159 @@ std::string shortPrefix(const std::string& value, size_t max_chars) {
   return value.substr(0, cut) + "... (" + std::to_string(value.size()) + " bytes)";
 }
 
-void writeTextFileAtomic(const std::string& filename, const std::string& text) {
-  const std::string temporary = filename + ".tmp";
-  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InvalidArgument(filename + ": cannot write file: " + std::strerror(errno));
+namespace {
+
+std::string reason(int error) { return std::strerror(error); }
+
+// Writes all of `size` bytes; returns 0 or the errno of the first failed write (a zero-byte write
+// counts as ENOSPC: the kernel reports a full device that way on some file systems).
+int writeAll(int fd, const char* data, size_t size) {
   size_t written = 0;
-  while (written < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + written, text.size() - written);
+  while (written < size) {
+    const ssize_t n = ::write(fd, data + written, size - written);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int error = errno;
-      ::close(fd);
-      std::remove(temporary.c_str());
-      throw InvalidArgument(filename + ": cannot write file: " + std::strerror(error));
-    }
+    if (n < 0) return errno;
+    if (n == 0) return ENOSPC;
     written += static_cast<size_t>(n);
   }
-  const bool synced = ::fsync(fd) == 0;
-  ::close(fd);
-  if (!synced || std::rename(temporary.c_str(), filename.c_str()) != 0) {
-    const int error = errno;
-    std::remove(temporary.c_str());
-    throw InvalidArgument(filename + ": cannot replace file: " + std::strerror(error));
+  return 0;
+}
+
+int syncFile(int fd) {
+  while (::fsync(fd) != 0) {
+    if (errno != EINTR) return errno;
   }
+  return 0;
+}
+
+// Syncs the folder holding `filename`, so a rename or a new file survives a power cut. File systems
+// that cannot sync a folder (EINVAL) make their own guarantees.
+int syncParentFolder(const std::string& filename) {
+  std::string folder = std::filesystem::path(filename).parent_path().string();
+  if (folder.empty()) folder = ".";
+  const int fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return errno;
+  int error = syncFile(fd);
+  if (error == EINVAL) error = 0;
+  ::close(fd);
+  return error;
+}
+
+std::atomic<unsigned> temporary_counter{0};
+
+}  // namespace
+
+void writeFileAtomic(const std::string& filename, const std::string& bytes) {
+  // A unique temporary name: two writers of one file never share (and truncate) a temporary.
+  std::string temporary;
+  int fd = -1;
+  for (int attempt = 0; fd < 0; ++attempt) {
+    temporary = filename + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(temporary_counter++);
+    fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0 && (errno != EEXIST || attempt > 100)) {
+      throw InvalidArgument(filename + ": cannot write file: " + reason(errno));
+    }
+  }
+  int error = writeAll(fd, bytes.data(), bytes.size());
+  if (error == 0) error = syncFile(fd);
+  if (::close(fd) != 0 && error == 0) error = errno;
+  if (error != 0) {
+    ::unlink(temporary.c_str());
+    throw InvalidArgument(filename + ": cannot write file (" + std::to_string(bytes.size()) +
+                          " bytes; nothing replaced): " + reason(error));
+  }
+  if (std::rename(temporary.c_str(), filename.c_str()) != 0) {
+    error = errno;
+    ::unlink(temporary.c_str());
+    throw InvalidArgument(filename + ": cannot replace file: " + reason(error));
+  }
+  error = syncParentFolder(filename);
+  if (error != 0) throw InvalidArgument(filename + ": written, but its folder cannot be synced: " + reason(error));
+}
+
+void writeTextFileAtomic(const std::string& filename, const std::string& text) { writeFileAtomic(filename, text); }
+
+void appendFileDurably(const std::string& filename, const std::string& bytes) {
+  const bool existed = std::filesystem::exists(filename);
+  const int fd = ::open(filename.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
+  if (fd < 0) throw InvalidArgument(filename + ": cannot append to file: " + reason(errno));
+  struct stat before {};
+  if (::fstat(fd, &before) != 0) {
+    const int error = errno;
+    ::close(fd);
+    throw InvalidArgument(filename + ": cannot append to file: " + reason(error));
+  }
+  int error = writeAll(fd, bytes.data(), bytes.size());
+  if (error == 0) error = syncFile(fd);
+  if (error != 0) {
+    // Cut a partial record away (fails closed: if even that fails, the message says so).
+    const bool cut = ::ftruncate(fd, before.st_size) == 0 && syncFile(fd) == 0;
+    ::close(fd);
+    throw InvalidArgument(filename + ": cannot append " + std::to_string(bytes.size()) + " bytes: " + reason(error) +
+                          (cut ? " (the file keeps its previous " + std::to_string(before.st_size) + " bytes)"
+                               : " (and the partial write could not be cut away)"));
+  }
+  if (::close(fd) != 0) throw InvalidArgument(filename + ": cannot append to file: " + reason(errno));
+  if (!existed) {
+    error = syncParentFolder(filename);
+    if (error != 0) throw InvalidArgument(filename + ": created, but its folder cannot be synced: " + reason(error));
+  }
+}
+
+void createFolders(const std::string& folder) {
+  std::error_code error;
+  std::filesystem::create_directories(folder, error);
+  if (error) throw InvalidArgument(folder + ": cannot create folder: " + error.message());
+}
+
+std::uint64_t truncateTornLastLine(const std::string& filename) {
+  const int fd = ::open(filename.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT) return 0;
+    throw InvalidArgument(filename + ": cannot open file: " + reason(errno));
+  }
+  struct stat info {};
+  if (::fstat(fd, &info) != 0) {
+    const int error = errno;
+    ::close(fd);
+    throw InvalidArgument(filename + ": cannot read file: " + reason(error));
+  }
+  // Scan backwards for the last newline, a block at a time.
+  const off_t size = info.st_size;
+  off_t keep = 0;
+  bool found = false;
+  char block[4096];
+  for (off_t end = size; end > 0 && !found;) {
+    const off_t begin = end > static_cast<off_t>(sizeof(block)) ? end - static_cast<off_t>(sizeof(block)) : 0;
+    const size_t length = static_cast<size_t>(end - begin);
+    size_t got = 0;
+    while (got < length) {
+      const ssize_t n = ::pread(fd, block + got, length - got, begin + static_cast<off_t>(got));
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        const int error = n < 0 ? errno : EIO;
+        ::close(fd);
+        throw InvalidArgument(filename + ": cannot read file: " + reason(error));
+      }
+      got += static_cast<size_t>(n);
+    }
+    for (size_t i = length; i > 0; --i) {
+      if (block[i - 1] == '\n') {
+        keep = begin + static_cast<off_t>(i);
+        found = true;
+        break;
+      }
+    }
+    end = begin;
+  }
+  if (keep == size) {
+    ::close(fd);
+    return 0;
+  }
+  int error = ::ftruncate(fd, keep) == 0 ? syncFile(fd) : errno;
+  if (::close(fd) != 0 && error == 0) error = errno;
+  if (error != 0) throw InvalidArgument(filename + ": cannot cut its torn last line: " + reason(error));
+  return static_cast<std::uint64_t>(size - keep);
 }
 
 }  // namespace aonav

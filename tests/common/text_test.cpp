@@ -2,6 +2,11 @@
 #include "aonav/common/text.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <iterator>
 
 #include <filesystem>
 #include <fstream>
@@ -10,6 +15,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/path_io.hpp"
+#include "support/file_size_cap.hpp"
 
 namespace aonav {
 namespace {
@@ -55,6 +61,97 @@ TEST(ShortPrefix, CutsLongValuesAndSaysHowLongTheyWere) {
   const std::string cut = shortPrefix("a\xc3\xa9" + std::string(20, 'b'), 2);
   EXPECT_EQ(cut.substr(0, 1), "a");
   EXPECT_EQ(cut.substr(1, 3), "...");
+}
+
+using testing::FileSizeCap;
+
+class WriteFiles : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    folder_ = std::filesystem::temp_directory_path() /
+              ("aonav_text_write_test_" + std::to_string(::getpid()) + "_" +
+               ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(folder_);
+    std::filesystem::create_directories(folder_);
+  }
+  void TearDown() override { std::filesystem::remove_all(folder_); }
+  std::string file(const std::string& name) const { return (folder_ / name).string(); }
+  size_t filesInFolder() const {
+    return static_cast<size_t>(std::distance(std::filesystem::directory_iterator(folder_), {}));
+  }
+  std::filesystem::path folder_;
+};
+
+TEST_F(WriteFiles, AtomicWriteReplacesTheWholeFileAndLeavesNoTemporary) {
+  const std::string target = file("map.bt");
+  writeFileAtomic(target, std::string("old\0bytes", 9));
+  EXPECT_EQ(readTextFile(target), std::string("old\0bytes", 9));
+  writeFileAtomic(target, "new");
+  EXPECT_EQ(readTextFile(target), "new");
+  EXPECT_EQ(filesInFolder(), 1u);
+}
+
+TEST_F(WriteFiles, AFailedAtomicWriteNamesTheFileKeepsTheOldContentAndRemovesItsTemporary) {
+  const std::string target = file("map.bt");
+  writeFileAtomic(target, "old content");
+  std::string why;
+  {
+    const FileSizeCap cap(1000);
+    why = message([&] { writeFileAtomic(target, std::string(5000, 'x')); });
+  }
+  EXPECT_NE(why.find(target), std::string::npos) << why;
+  EXPECT_NE(why.find(std::strerror(EFBIG)), std::string::npos) << why;
+  EXPECT_EQ(readTextFile(target), "old content");
+  EXPECT_EQ(filesInFolder(), 1u) << "the temporary file was left behind";
+}
+
+TEST_F(WriteFiles, AnAtomicWriteIntoAMissingFolderIsANamedError) {
+  const std::string target = file("no/such/folder/x.png");
+  EXPECT_NE(message([&] { writeFileAtomic(target, "x"); }).find(target), std::string::npos);
+}
+
+TEST_F(WriteFiles, DurableAppendAddsTheBytesAndCreatesTheFile) {
+  const std::string target = file("results.jsonl");
+  appendFileDurably(target, "{\"a\":1}\n");
+  appendFileDurably(target, "{\"a\":2}\n");
+  EXPECT_EQ(readTextFile(target), "{\"a\":1}\n{\"a\":2}\n");
+}
+
+TEST_F(WriteFiles, AFailedAppendNamesTheFileAndLeavesNoPartialRecord) {
+  const std::string target = file("results.jsonl");
+  appendFileDurably(target, std::string(600, 'a') + "\n");
+  std::string why;
+  {
+    const FileSizeCap cap(1000);  // the next 601 bytes fit only in part
+    why = message([&] { appendFileDurably(target, std::string(600, 'b') + "\n"); });
+  }
+  EXPECT_NE(why.find(target), std::string::npos) << why;
+  EXPECT_NE(why.find(std::strerror(EFBIG)), std::string::npos) << why;
+  EXPECT_EQ(readTextFile(target), std::string(600, 'a') + "\n");
+}
+
+TEST_F(WriteFiles, AnAppendToAFullDeviceIsAnError) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full here";
+  const std::string why = message([] { appendFileDurably("/dev/full", "x\n"); });
+  EXPECT_NE(why.find("/dev/full"), std::string::npos) << why;
+  EXPECT_NE(why.find(std::strerror(ENOSPC)), std::string::npos) << why;
+}
+
+TEST_F(WriteFiles, ATornLastLineIsCutAwayAndCompleteLinesStay) {
+  const std::string target = file("results.jsonl");
+  EXPECT_EQ(truncateTornLastLine(target), 0u);  // missing
+  std::ofstream(target, std::ios::binary) << "one\ntwo\nthr";
+  EXPECT_EQ(truncateTornLastLine(target), 3u);
+  EXPECT_EQ(readTextFile(target), "one\ntwo\n");
+  EXPECT_EQ(truncateTornLastLine(target), 0u);
+  EXPECT_EQ(readTextFile(target), "one\ntwo\n");
+  // A torn line longer than the scan block, and a file that is nothing but a torn line.
+  std::ofstream(target, std::ios::binary | std::ios::app) << std::string(10000, 'x');
+  EXPECT_EQ(truncateTornLastLine(target), 10000u);
+  EXPECT_EQ(readTextFile(target), "one\ntwo\n");
+  std::ofstream(target, std::ios::binary | std::ios::trunc) << "no newline at all";
+  EXPECT_EQ(truncateTornLastLine(target), 17u);
+  EXPECT_EQ(readTextFile(target), "");
 }
 
 }  // namespace

@@ -32,9 +32,30 @@ void requireJsonNesting(const std::string& text, const std::string& source, size
 /// when it was cut, so a huge or hostile value is never echoed whole.
 std::string shortPrefix(const std::string& value, size_t max_chars = 80);
 
-/// Replaces `filename` with `text` atomically: written to a temporary file next to it, flushed to
-/// disk, then renamed over it, so a crash leaves either the old or the new content, never a mix.
-/// @throws InvalidArgument naming the file when it cannot be written.
+/// Replaces `filename` with `bytes` atomically: written to a temporary file of a unique name next to
+/// it, every write checked, flushed to disk (fsync), renamed over it, then the folder synced, so a
+/// crash or a full disk leaves either the old or the complete new content, never a mix. On failure
+/// the temporary file is removed and `filename` is untouched. Thread-safe for distinct files.
+/// @throws InvalidArgument naming the file and the system's reason (e.g. "No space left on device").
+void writeFileAtomic(const std::string& filename, const std::string& bytes);
+
+/// writeFileAtomic for text (the same bytes; kept for its callers).
 void writeTextFileAtomic(const std::string& filename, const std::string& text);
+
+/// Appends `bytes` to `filename` (created when missing) and forces them to disk (fsync) before it
+/// returns, checking every write. On failure (a full disk, a file-size limit) the file is cut back to
+/// the length it had, so no partial record stays behind. Not for concurrent appenders to one file.
+/// @throws InvalidArgument naming the file and the system's reason.
+void appendFileDurably(const std::string& filename, const std::string& bytes);
+
+/// Creates `folder` and its parents when missing. @throws InvalidArgument naming the folder and the
+/// reason when it cannot (a file in the way, no permission, a full disk).
+void createFolders(const std::string& folder);
+
+/// Cuts an unterminated last line (the bytes after the last '\n', left by a writer killed mid-line)
+/// off `filename` and forces the new length to disk. Returns the number of bytes removed: 0 when the
+/// file is missing, empty or ends with '\n'. @throws InvalidArgument naming the file when it cannot
+/// be read or cut.
+std::uint64_t truncateTornLastLine(const std::string& filename);
 
 }  // namespace aonav
