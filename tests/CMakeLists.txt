@@ -24,7 +24,7 @@ aonav_add_test_suite(common
 aonav_add_test_suite(perception
   SOURCES perception/occupancy_map_builder_test.cpp
           perception/map_io_test.cpp perception/frame_sequence_test.cpp
-          perception/ground_segmenters_test.cpp
+          perception/ground_segmenters_test.cpp perception/writes_test.cpp
   LIBS aonav::perception aonav::sim opencv_core opencv_imgcodecs)
 target_include_directories(aonav_perception_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
@@ -42,7 +42,7 @@ add_test(NAME aonav_cli_end_to_end
 
 aonav_add_test_suite(sim
   SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp
-          sim/episode_test.cpp sim/metrics_test.cpp sim/environment_test.cpp
+          sim/episode_test.cpp sim/metrics_test.cpp sim/environment_test.cpp sim/writes_test.cpp
   LIBS aonav::sim)
 
 aonav_add_test_suite(llm

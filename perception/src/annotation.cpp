@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "png_file.hpp"
 
 namespace aonav::perception {
 
@@ -84,7 +85,7 @@ std::string encodePng(const RgbImage& rgb) {
 void writeRgbPng(const RgbImage& rgb, const std::string& filename) {
   cv::Mat bgr;
   cv::cvtColor(toMat(rgb), bgr, cv::COLOR_RGB2BGR);
-  if (!cv::imwrite(filename, bgr)) throw InvalidArgument(filename + ": cannot write PNG");
+  internal::writePngAtomic(bgr, filename);
 }
 
 }  // namespace aonav::perception

@@ -11,6 +11,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
+#include "png_file.hpp"
 
 namespace aonav::perception {
 
@@ -93,7 +94,7 @@ void writeDepthPng(const DepthImage& depth, const std::string& filename, double 
       row[u] = static_cast<uint16_t>(std::min(scaled, 65535.0));
     }
   }
-  if (!cv::imwrite(filename, raw)) throw InvalidArgument(filename + ": cannot write PNG");
+  internal::writePngAtomic(raw, filename);
 }
 
 FrameSequence::FrameSequence(const std::string& directory, double depth_scale)

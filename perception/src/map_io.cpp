@@ -4,11 +4,13 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 
 #include <octomap/AbstractOcTree.h>
 #include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 
 namespace aonav::perception {
 
@@ -58,6 +60,9 @@ std::shared_ptr<octomap::OcTree> readOcTree(const std::string& filename) {
 
 void writeOcTree(const octomap::OcTree& tree, const std::string& filename) {
   const std::string ext = extensionOf(filename);
+  // Serialised in memory, then written atomically: a full disk is a named error, and a map already
+  // at `filename` stays whole until the new one is complete.
+  std::ostringstream bytes(std::ios::binary);
   bool ok = false;
   if (ext == ".bt") {
     // A .bt file keeps only free/occupied per voxel, so the maximum-likelihood tree, pruned,
@@ -67,20 +72,17 @@ void writeOcTree(const octomap::OcTree& tree, const std::string& filename) {
     binary.prune();
     // OctoMap's writeBinaryConst() writes this header too, and then prints to stderr; write the
     // header here and the data with the library.
-    std::ofstream out(filename, std::ios::binary);
-    if (out) {
-      out << "# Octomap OcTree binary file\n# written by aonav\nid " << binary.getTreeType() << "\nsize "
+    bytes << "# Octomap OcTree binary file\n# written by aonav\nid " << binary.getTreeType() << "\nsize "
           << binary.size() << "\nres " << binary.getResolution() << "\ndata\n";
-      binary.writeBinaryData(out);
-      out.flush();
-      ok = static_cast<bool>(out);
-    }
+    binary.writeBinaryData(bytes);
+    ok = static_cast<bool>(bytes);
   } else if (ext == ".ot") {
-    ok = tree.write(filename);
+    ok = tree.write(bytes) && static_cast<bool>(bytes);
   } else {
     throw InvalidArgument(filename + ": unknown map extension \"" + ext + "\" (expected .bt or .ot)");
   }
-  if (!ok) throw InvalidArgument(filename + ": cannot write map file");
+  if (!ok) throw InvalidArgument(filename + ": cannot serialise the map");
+  writeFileAtomic(filename, bytes.str());
 }
 
 }  // namespace aonav::perception

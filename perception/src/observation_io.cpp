@@ -13,8 +13,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/perception/frame_sequence.hpp"
+#include "png_file.hpp"
 
 namespace aonav::perception {
 
@@ -33,7 +35,7 @@ ViewDirection viewFromName(const std::string& name, const std::string& where) {
 }  // namespace
 
 void writeObservation(const Observation& obs, const std::string& directory) {
-  fs::create_directories(directory);
+  createFolders(directory);
   json views = json::array();
   for (const ObservationView& view : obs.views) {
     const std::string name = viewName(view.direction);
@@ -59,9 +61,7 @@ void writeObservation(const Observation& obs, const std::string& directory) {
       const std::string file = name + ".semantic.png";
       cv::Mat ids(view.semantic.height, view.semantic.width, CV_16UC1,
                   const_cast<std::uint16_t*>(view.semantic.data.data()));
-      if (!cv::imwrite((fs::path(directory) / file).string(), ids)) {
-        throw InvalidArgument((fs::path(directory) / file).string() + ": cannot write PNG");
-      }
+      internal::writePngAtomic(ids, (fs::path(directory) / file).string());
       v["semantic"] = file;
     }
     views.push_back(v);
@@ -75,9 +75,7 @@ void writeObservation(const Observation& obs, const std::string& directory) {
                     {"step", obs.step},
                     {"views", views}};
   const std::string file = (fs::path(directory) / "observation.json").string();
-  std::ofstream out(file);
-  out << doc.dump(2) << "\n";
-  if (!out) throw InvalidArgument(file + ": cannot write");
+  writeTextFileAtomic(file, doc.dump(2) + "\n");  // last: a folder without it is no observation
 }
 
 Observation readObservation(const std::string& directory) {

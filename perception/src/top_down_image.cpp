@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "png_file.hpp"
 
 namespace aonav::perception {
 
@@ -112,7 +113,7 @@ void writeTopDownPng(const octomap::OcTree& tree, const TopDownOptions& options,
               cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   cv::Mat picture;
   cv::vconcat(header, image, picture);
-  if (!cv::imwrite(filename, picture)) throw InvalidArgument(filename + ": cannot write PNG");
+  internal::writePngAtomic(picture, filename);
 }
 
 }  // namespace aonav::perception

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/episode.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -8,6 +9,7 @@
 #include <zlib.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 
 namespace aonav::sim {
 
@@ -33,18 +35,39 @@ std::string readMaybeGzip(const std::string& filename) {
 
 void writeMaybeGzip(const std::string& text, const std::string& filename) {
   const bool gz = filename.size() > 3 && filename.compare(filename.size() - 3, 3, ".gz") == 0;
-  if (gz) {
-    gzFile file = gzopen(filename.c_str(), "wb");
-    if (file == nullptr) throw InvalidArgument(filename + ": cannot write");
-    const int written = gzwrite(file, text.data(), static_cast<unsigned>(text.size()));
-    if (gzclose(file) != Z_OK || written != static_cast<int>(text.size())) {
-      throw InvalidArgument(filename + ": write failed");
-    }
+  if (!gz) {
+    writeFileAtomic(filename, text);
     return;
   }
-  std::ofstream out(filename, std::ios::binary);
-  out << text;
-  if (!out) throw InvalidArgument(filename + ": cannot write");
+  // Compressed in memory (zlib's gzip wrapper: window bits 15 + 16), then written atomically, so a
+  // full disk is a named error and never a truncated .gz.
+  z_stream stream{};
+  if (deflateInit2(&stream, Z_DEFAULT_COMPRESSION, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
+    throw InvalidArgument(filename + ": cannot start gzip compression");
+  }
+  std::string compressed;
+  char buffer[1 << 16];
+  size_t offset = 0;
+  int status = Z_OK;
+  do {
+    const size_t chunk = std::min<size_t>(text.size() - offset, 1u << 30);
+    stream.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text.data() + offset));
+    stream.avail_in = static_cast<uInt>(chunk);
+    offset += chunk;
+    const int flush = offset == text.size() ? Z_FINISH : Z_NO_FLUSH;
+    do {
+      stream.next_out = reinterpret_cast<Bytef*>(buffer);
+      stream.avail_out = sizeof(buffer);
+      status = deflate(&stream, flush);
+      if (status == Z_STREAM_ERROR) {
+        deflateEnd(&stream);
+        throw InvalidArgument(filename + ": gzip compression failed");
+      }
+      compressed.append(buffer, sizeof(buffer) - stream.avail_out);
+    } while (stream.avail_out == 0);
+  } while (status != Z_STREAM_END);
+  deflateEnd(&stream);
+  writeFileAtomic(filename, compressed);
 }
 
 double habitatRotationToYaw(const Eigen::Vector4d& q) {

@@ -5,8 +5,12 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <map>
+#include <memory>
 
 #include <assimp/Exporter.hpp>
+#include <assimp/IOStream.hpp>
+#include <assimp/IOSystem.hpp>
 #include <assimp/Importer.hpp>
 #include <assimp/config.h>
 #include <assimp/postprocess.h>
@@ -14,6 +18,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
+#include "aonav/common/text.hpp"
 #include "aonav/sim/apartment_generator.hpp"
 #include "aonav/sim/scene.hpp"
 
@@ -121,6 +126,56 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
   return mesh;
 }
 
+namespace {
+
+// An assimp file system that keeps what an exporter writes in memory, by file name.
+class MemoryStream : public Assimp::IOStream {
+ public:
+  explicit MemoryStream(std::string& bytes) : bytes_(bytes) {}
+  size_t Read(void*, size_t, size_t) override { return 0; }
+  size_t Write(const void* data, size_t size, size_t count) override {
+    const size_t n = size * count;
+    if (position_ + n > bytes_.size()) bytes_.resize(position_ + n);
+    bytes_.replace(position_, n, static_cast<const char*>(data), n);
+    position_ += n;
+    return count;
+  }
+  aiReturn Seek(size_t offset, aiOrigin origin) override {
+    size_t target = offset;
+    if (origin == aiOrigin_CUR) target = position_ + offset;
+    if (origin == aiOrigin_END) target = bytes_.size() - offset;  // assimp: offset counts back from the end
+    if (target > bytes_.size()) return aiReturn_FAILURE;
+    position_ = target;
+    return aiReturn_SUCCESS;
+  }
+  size_t Tell() const override { return position_; }
+  size_t FileSize() const override { return bytes_.size(); }
+  void Flush() override {}
+
+ private:
+  std::string& bytes_;
+  size_t position_ = 0;
+};
+
+class MemoryFiles : public Assimp::IOSystem {
+ public:
+  explicit MemoryFiles(std::shared_ptr<std::map<std::string, std::string>> files) : files_(std::move(files)) {}
+  bool Exists(const char* name) const override { return files_->count(name) != 0; }
+  char getOsSeparator() const override { return '/'; }
+  Assimp::IOStream* Open(const char* name, const char* mode) override {
+    if (mode == nullptr || (mode[0] != 'w' && mode[0] != 'a')) return nullptr;  // an exporter only writes
+    std::string& bytes = (*files_)[name];
+    if (mode[0] == 'w') bytes.clear();
+    return new MemoryStream(bytes);
+  }
+  void Close(Assimp::IOStream* stream) override { delete stream; }
+
+ private:
+  std::shared_ptr<std::map<std::string, std::string>> files_;
+};
+
+}  // namespace
+
 void writeMesh(const TriangleMesh& mesh, const std::string& filename) {
   mesh.validate(filename);
   // OBJ only: assimp 5.2 re-imports its own multi-mesh PLY exports with a crash.
@@ -190,10 +245,20 @@ void writeMesh(const TriangleMesh& mesh, const std::string& filename) {
     node->mMeshes = new unsigned[1]{static_cast<unsigned>(m)};
     scene.mRootNode->mChildren[m] = node;
   }
+  // Exported to memory (assimp's file streams do not report a short write), then each file written
+  // atomically: the .mtl first, the .obj that names it last.
+  auto files = std::make_shared<std::map<std::string, std::string>>();
   Assimp::Exporter exporter;
+  exporter.SetIOHandler(new MemoryFiles(files));  // the exporter owns and deletes it
   if (exporter.Export(&scene, format, filename) != aiReturn_SUCCESS) {
     throw InvalidArgument(filename + ": cannot write mesh: " + exporter.GetErrorString());
   }
+  const auto main_file = files->find(filename);
+  if (main_file == files->end()) throw InvalidArgument(filename + ": cannot write mesh: the exporter wrote no such file");
+  for (const auto& [name, bytes] : *files) {
+    if (name != filename) writeFileAtomic(name, bytes);
+  }
+  writeFileAtomic(filename, main_file->second);
 }
 
 TriangleMesh loadSceneMesh(const std::string& source, const MeshLoadParams& params) {
