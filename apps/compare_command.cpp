@@ -15,6 +15,7 @@
 #include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/perception/top_down_image.hpp"
 #include "run_command.hpp"
@@ -61,7 +62,7 @@ std::vector<std::string> splitArms(const std::string& text) {
 int runCompare(const CompareOptions& o) {
   const std::vector<std::string> arms = splitArms(o.arms);
   const executive::AonavConfig base = executive::loadConfig(o.config.file, o.config.sets);
-  fs::create_directories(o.out);
+  const FolderLock lock(o.out);
   const sim::EpisodeSet set = episodesFor(base, o.episodes, o.out);
   // One cassette for every arm: the arms see the same model answers where their requests match.
   const bool uses_llm = base.low.provider != "heuristic" || (base.high.provider != "heuristic" && base.high.provider != "oracle");
@@ -76,6 +77,7 @@ int runCompare(const CompareOptions& o) {
     std::vector<std::string> sets = shared;
     sets.push_back("safety.mode=" + arm);
     const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+    const FolderLock arm_lock((fs::path(o.out) / arm).string());
     outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1);
     rows[arm] = readResults((fs::path(o.out) / arm).string());
   }
@@ -123,9 +125,9 @@ int runCompare(const CompareOptions& o) {
     paired[arms[a] + "_minus_" + arms.front()] = diffs;
   }
   const json summary = {{"arms", arms_json}, {"paired", paired}, {"episodes", set.episodes.size()}};
-  std::ofstream(fs::path(o.out) / "summary.json") << summary.dump(2) << "\n";
-  std::ofstream(fs::path(o.out) / "summary.md") << "# aonav compare\n\n" << md.str();
-  std::ofstream csv(fs::path(o.out) / "results.csv");
+  writeTextFileAtomic((fs::path(o.out) / "summary.json").string(), summary.dump(2) + "\n");
+  writeTextFileAtomic((fs::path(o.out) / "summary.md").string(), "# aonav compare\n\n" + md.str());
+  std::ostringstream csv;
   csv << "arm,episode_id,sr,osr,spl,ne,ndtw,collisions,steps,truly_colliding_proposals,validator_misses,repairs,llm_calls\n";
   for (const auto& arm : arms) {
     for (const json& r : rows[arm]) {
@@ -137,9 +139,10 @@ int runCompare(const CompareOptions& o) {
           << st["llm"]["calls"] << "\n";
     }
   }
+  writeTextFileAtomic((fs::path(o.out) / "results.csv").string(), csv.str());
   // Pictures of the episodes run now: every arm's trajectory on the last arm's final map.
   const fs::path pictures = fs::path(o.out) / "pictures";
-  fs::create_directories(pictures);
+  createFolders(pictures.string());
   const std::map<std::string, std::array<std::uint8_t, 3>> colours = {
       {"off", {220, 30, 30}}, {"check", {240, 150, 20}}, {"repair", {30, 170, 60}}};
   const auto& last = outcomes[arms.back()];

@@ -6,6 +6,7 @@
 
 #include <octomap/OcTree.h>
 
+#include "aonav/common/text.hpp"
 #include "aonav/perception/map_io.hpp"
 #include "aonav/perception/top_down_image.hpp"
 #include "commands.hpp"
@@ -29,7 +30,7 @@ bool trulyCollides(const sim::BoxScene& scene, const Path3& path, const planning
 
 int runDemo(const DemoOptions& options) {
   namespace fs = std::filesystem;
-  fs::create_directories(options.out);
+  createFolders(options.out);
   const DemoScenario scenario = makeDemoScenario(options.seed);
   std::cout << "aonav demo: the geometric safety core on a generated room (seed " << options.seed
             << ")\n\n";
@@ -112,7 +113,7 @@ int runDemo(const DemoOptions& options) {
                              {"repaired_collides", repaired_collides},
                              {"executed_collides", executed_collides}}}};
   const std::string json_file = (fs::path(options.out) / "result.json").string();
-  std::ofstream(json_file) << result.dump(2) << "\n";
+  writeTextFileAtomic(json_file, result.dump(2) + "\n");
   std::cout << "\npicture: " << png << "\nresult:  " << json_file << "\nmap:     " << map_file
             << " (open with octovis)\n";
   return 0;

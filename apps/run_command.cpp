@@ -1,22 +1,30 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "run_command.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/sim/episode_generator.hpp"
@@ -102,37 +110,115 @@ json statsJson(const executive::EpisodeStats& s) {
           {"step_overhead_ms_per_decision", s.decisions ? 1e3 * s.step_overhead_s / s.decisions : 0.0}};
 }
 
-// Finished (episode_id, arm) pairs of a results file; torn lines from a kill are skipped.
-std::set<std::pair<std::string, std::string>> finished(const std::string& file, std::vector<json>* rows) {
-  std::set<std::pair<std::string, std::string>> done;
-  std::ifstream in(file);
-  std::string line;
-  while (std::getline(in, line)) {
-    const json row = json::parse(line, nullptr, false);
-    if (!row.is_object() || !row.contains("episode_id") || !row.contains("arm")) continue;
-    if (done.insert({row["episode_id"].get<std::string>(), row["arm"].get<std::string>()}).second && rows) rows->push_back(row);
+// The fields of a result row and their JSON types, from the writers themselves.
+const json& rowShape() {
+  static const json shape = {{"episode_id", "1"},
+                             {"scene_id", "builtin:1"},
+                             {"arm", "repair"},
+                             {"stopped", false},
+                             {"tree_status", "SUCCESS"},
+                             {"seconds", 0.0},
+                             {"metrics", metricsJson(sim::EpisodeMetrics{})},
+                             {"stats", statsJson(executive::EpisodeStats{})}};
+  return shape;
+}
+
+// Why `value` does not have every field of `shape` with its type ("" when it has).
+std::string shapeProblem(const json& value, const json& shape, const std::string& where) {
+  if (!value.is_object()) return where + " is not an object";
+  for (const auto& [key, expected] : shape.items()) {
+    const std::string field = where.empty() ? key : where + "." + key;
+    const auto it = value.find(key);
+    if (it == value.end()) return "no " + field;
+    bool ok = false;
+    if (expected.is_object()) {
+      const std::string inner = shapeProblem(*it, expected, field);
+      if (!inner.empty()) return inner;
+      ok = true;
+    } else if (expected.is_number_float()) {
+      ok = it->is_number();
+    } else if (expected.is_number()) {
+      ok = it->is_number_integer();  // counters: integers (signed or unsigned)
+    } else if (expected.is_boolean()) {
+      ok = it->is_boolean();
+    } else if (expected.is_string()) {
+      ok = it->is_string();
+    }
+    if (!ok) return field + " is " + std::string(it->type_name()) + ", expected " + expected.type_name();
   }
+  return "";
+}
+
+}  // namespace
+
+std::string resultRowProblem(const json& row) {
+  if (!row.is_object()) return "not a JSON object";
+  const std::string problem = shapeProblem(row, rowShape(), "");
+  if (!problem.empty()) return problem;
+  if (row["episode_id"].get<std::string>().empty()) return "episode_id is empty";
+  const std::string arm = row["arm"].get<std::string>();
+  if (arm != "off" && arm != "check" && arm != "repair") return "arm \"" + shortPrefix(arm, 20) + "\" is not off, check or repair";
+  return "";
+}
+
+namespace {
+
+// Finished (episode_id, arm) pairs of a results file: only complete rows count. Every other line is
+// reported on stderr with its file and line number (`consequence` says what happens to it), so a
+// damaged row makes its episode run again instead of silently counting as done.
+std::set<std::pair<std::string, std::string>> finished(const std::string& file, std::vector<json>* rows,
+                                                       const char* consequence, size_t* skipped = nullptr) {
+  std::set<std::pair<std::string, std::string>> done;
+  std::ifstream in(file, std::ios::binary);
+  if (!in && fs::exists(file)) throw InvalidArgument(file + ": cannot read results");
+  std::string line;
+  size_t number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    std::string problem;
+    json row;
+    try {
+      requireJsonNesting(line, "line");
+      row = json::parse(line, nullptr, false);
+      problem = row.is_discarded() ? "not valid JSON" : resultRowProblem(row);
+    } catch (const InvalidArgument& e) {
+      problem = e.what();
+    }
+    if (problem.empty() && !done.insert({row["episode_id"].get<std::string>(), row["arm"].get<std::string>()}).second) {
+      problem = "a second row of episode " + shortPrefix(row["episode_id"].get<std::string>(), 40) + ", arm " +
+                row["arm"].get<std::string>() + " (the first one counts)";
+    }
+    if (!problem.empty()) {
+      if (consequence != nullptr) {
+        std::cerr << file << ":" << number << ": not a complete result row: " << problem << "; " << consequence << "\n";
+      }
+      if (skipped != nullptr) ++*skipped;
+      continue;
+    }
+    if (rows != nullptr) rows->push_back(std::move(row));
+  }
+  if (in.bad()) throw InvalidArgument(file + ": cannot read results");
   return done;
 }
 
-// Appends one line and forces it to disk, so a kill -9 loses at most the episode in progress.
-void appendDurably(const std::string& file, const std::string& line) {
-  std::FILE* f = std::fopen(file.c_str(), "a");
-  if (f == nullptr) throw InvalidArgument(file + ": cannot append results");
-  // A torn last line from a killed run gets its own line ended first.
-  std::fseek(f, 0, SEEK_END);
-  if (std::ftell(f) > 0) {
-    std::FILE* r = std::fopen(file.c_str(), "rb");
-    std::fseek(r, -1, SEEK_END);
-    const int last = std::fgetc(r);
-    std::fclose(r);
-    if (last != '\n') std::fputc('\n', f);
-  }
-  std::fputs(line.c_str(), f);
-  std::fputc('\n', f);
-  std::fflush(f);
-  ::fsync(::fileno(f));
-  std::fclose(f);
+// "i/N": two decimal integers and nothing else, 0 <= i < N.
+std::pair<size_t, size_t> parseShard(const std::string& text) {
+  const char* why = "expected i/N: two decimal integers with 0 <= i < N";
+  const auto slash = text.find('/');
+  if (slash == std::string::npos) throwInvalid("--shard", text, why);
+  auto number = [&](const std::string& part) {
+    if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos) throwInvalid("--shard", text, why);
+    unsigned long long value = 0;
+    const auto [end, error] = std::from_chars(part.data(), part.data() + part.size(), value);
+    if (error != std::errc() || end != part.data() + part.size() || value > std::numeric_limits<size_t>::max()) {
+      throwInvalid("--shard", text, "a number is out of range");
+    }
+    return static_cast<size_t>(value);
+  };
+  const size_t shard = number(text.substr(0, slash));
+  const size_t shards = number(text.substr(slash + 1));
+  if (shards == 0 || shard >= shards) throwInvalid("--shard", text, why);
+  return {shard, shards};
 }
 
 std::shared_ptr<const sim::Scene> sceneFor(const std::string& scene_id, const executive::AonavConfig& config,
@@ -167,15 +253,21 @@ json aggregate(const std::vector<json>& rows) {
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
                                               const std::string& capture_dir) {
-  fs::create_directories(out);
+  createFolders(out);
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(out) / config.cassette_path).string();
   }
-  std::ofstream(fs::path(out) / "config.yaml") << config.effective_yaml << "\n";
+  writeTextFileAtomic((fs::path(out) / "config.yaml").string(), config.effective_yaml + "\n");
   std::map<std::string, std::shared_ptr<const sim::Scene>> scenes;
   const std::string arm = executive::toString(config.safety);
   const std::string results = (fs::path(out) / "results.jsonl").string();
-  const auto done = finished(results, nullptr);
+  // A line without its newline is the row a killed run was writing: cut it away (durably) before
+  // appending, so the file stays one complete row per line.
+  if (const std::uint64_t cut = truncateTornLastLine(results); cut > 0) {
+    std::cerr << results << ": cut away a torn last line (" << cut
+              << " bytes without a newline, left by an interrupted run); its episode runs again\n";
+  }
+  const auto done = finished(results, nullptr, "its episode runs again");
   std::vector<const sim::Episode*> todo;
   for (size_t i = 0; i < set.episodes.size(); ++i) {
     if (i % shards != shard) continue;
@@ -196,7 +288,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
         executive::runEpisode(e, scene, config, environmentVariable, log, capture_dir, /*keep_choice_images=*/true);
     // The annotated view of every chosen step, written now (not kept in memory for the whole run).
     const fs::path choices = fs::path(out) / "choices" / ("episode_" + e.episode_id);
-    if (!result.choice_images.empty()) fs::create_directories(choices);
+    if (!result.choice_images.empty()) createFolders(choices.string());
     for (const auto& c : result.choice_images) {
       perception::writeRgbPng(c.image, (choices / ("decision_" + std::to_string(c.decision) + "_candidate_" +
                                                    std::to_string(c.candidate) + "_" + viewName(c.view) + ".png"))
@@ -207,7 +299,14 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
                       {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
                       {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)}};
-    appendDurably(results, row.dump());
+    // Only a row this reader would count as done is written (a NaN metric would be dumped as null).
+    const std::string line_text = row.dump();
+    const std::string problem = resultRowProblem(json::parse(line_text));
+    if (!problem.empty()) {
+      throw InvalidArgument(results + ": the row of episode " + e.episode_id + " would be incomplete (" + problem +
+                            "); not written");
+    }
+    appendFileDurably(results, line_text + "\n");
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double eta = elapsed / static_cast<double>(k + 1) * static_cast<double>(todo.size() - k - 1);
     std::ostringstream line;
@@ -245,34 +344,61 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   gen.min_geodesic = config.run_min_geodesic;
   gen.max_geodesic = config.run_max_geodesic;
   set.episodes = sim::generateEpisodes(*scene, gen);
-  fs::create_directories(out);
+  createFolders(out);
   sim::writeEpisodes(set, saved);
   return set;
 }
 
 std::vector<json> readResults(const std::string& dir) {
   std::vector<json> rows;
-  finished((fs::path(dir) / "results.jsonl").string(), &rows);
+  finished((fs::path(dir) / "results.jsonl").string(), &rows, nullptr);
   return rows;
 }
 
 json summarise(const std::vector<json>& rows) { return aggregate(rows); }
 
+FolderLock::FolderLock(const std::string& folder) : file_((fs::path(folder) / ".aonav.lock").string()) {
+  createFolders(folder);
+  fd_ = ::open(file_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+  if (fd_ < 0) throw InvalidArgument(file_ + ": cannot open the folder's lock file: " + std::strerror(errno));
+  int status = 0;
+  while ((status = ::flock(fd_, LOCK_EX | LOCK_NB)) != 0 && errno == EINTR) {
+  }
+  if (status != 0) {
+    const int error = errno;
+    std::string holder;
+    if (error == EWOULDBLOCK) {
+      char buffer[32] = {};
+      const ssize_t n = ::pread(fd_, buffer, sizeof(buffer) - 1, 0);
+      holder = n > 0 ? std::string(buffer, static_cast<size_t>(n)) : "";
+      while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
+      if (holder.empty() || holder.find_first_not_of("0123456789") != std::string::npos) holder = "unknown";
+    }
+    ::close(fd_);
+    if (error == EWOULDBLOCK) {
+      throw InvalidArgument(folder + ": another aonav (pid " + holder + ") is writing to this folder (it holds " + file_ +
+                            "); wait for it to finish or give another --out");
+    }
+    throw InvalidArgument(file_ + ": cannot lock the folder: " + std::strerror(error));
+  }
+  // The holder's pid, for the message of the next run that finds the folder taken.
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+    const int error = errno;
+    ::close(fd_);
+    throw InvalidArgument(file_ + ": cannot write the lock file: " + std::strerror(error));
+  }
+}
+
+FolderLock::~FolderLock() { ::close(fd_); }  // the kernel drops the lock with the last descriptor
+
 int runRun(const RunOptions& o) {
+  size_t shard = 0, shards = 1;
+  if (!o.shard.empty()) std::tie(shard, shards) = parseShard(o.shard);
   std::vector<std::string> sets = o.config.sets;
   if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
   const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
-  size_t shard = 0, shards = 1;
-  if (!o.shard.empty()) {
-    const auto slash = o.shard.find('/');
-    try {
-      shard = std::stoul(o.shard.substr(0, slash));
-      shards = std::stoul(o.shard.substr(slash + 1));
-    } catch (const std::exception&) {
-      shards = 0;
-    }
-    if (slash == std::string::npos || shards == 0 || shard >= shards) throwInvalid("--shard", o.shard, "expected i/N with 0 <= i < N");
-  }
+  const FolderLock lock(o.out);
   const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
   runArm(config, set, o.out, shard, shards, o.capture_failures);
   const std::vector<json> rows = readResults(o.out);
@@ -283,23 +409,25 @@ int runRun(const RunOptions& o) {
 
 int runMerge(const MergeOptions& o) {
   if (o.inputs.empty()) throw InvalidArgument("merge: give the run folders to join");
+  const FolderLock lock(o.out);
   std::vector<json> rows;
   std::set<std::pair<std::string, std::string>> seen;
+  size_t skipped = 0;
   for (const auto& dir : o.inputs) {
     const std::string file = (fs::path(dir) / "results.jsonl").string();
     if (!fs::is_regular_file(file)) throw InvalidArgument(file + ": no results to merge");
     std::vector<json> part;
-    finished(file, &part);
+    finished(file, &part, "left out of the merge", &skipped);
     for (auto& r : part) {
       if (seen.insert({r["episode_id"].get<std::string>(), r["arm"].get<std::string>()}).second) rows.push_back(std::move(r));
     }
   }
-  fs::create_directories(o.out);
   const std::string merged = (fs::path(o.out) / "results.jsonl").string();
-  std::ofstream out(merged, std::ios::trunc);
-  for (const auto& r : rows) out << r.dump() << "\n";
-  out.close();
-  std::cout << json{{"out", merged}, {"episodes", rows.size()}, {"summary", aggregate(rows)}}.dump(2) << "\n";
+  std::string text;
+  for (const auto& r : rows) text += r.dump() + "\n";
+  writeTextFileAtomic(merged, text);
+  std::cout << json{{"out", merged}, {"episodes", rows.size()}, {"skipped_lines", skipped}, {"summary", aggregate(rows)}}.dump(2)
+            << "\n";
   return 0;
 }
 

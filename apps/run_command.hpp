@@ -27,14 +27,34 @@ struct MergeOptions {
 
 int runRun(const RunOptions& options);
 
+/// An exclusive lock on an output folder, held while a run (or merge) writes into it: flock(2) on
+/// `folder`/.aonav.lock, which holds the holder's pid. The kernel releases it when the holder exits,
+/// even on kill -9, so a stale lock file never blocks the next run.
+class FolderLock {
+ public:
+  /// Creates `folder` when missing and takes its lock without waiting. @throws InvalidArgument naming
+  /// the folder and the pid of the process holding it, or the lock file when it cannot be used.
+  explicit FolderLock(const std::string& folder);
+  ~FolderLock();
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  std::string file_;
+  int fd_ = -1;
+};
+
+/// Why `row` is not a complete result row with the fields and types aonav writes ("" when it is).
+std::string resultRowProblem(const nlohmann::json& row);
+
 /// Runs (or resumes) every episode of `set` not yet in `out`/results.jsonl under the config's
-/// safety mode; returns the outcomes of the episodes run now.
+/// safety mode; returns the outcomes of the episodes run now. The caller holds `out`'s FolderLock.
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
                                               const std::string& capture_dir = "");
 /// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved).
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
-/// Rows of `dir`/results.jsonl.
+/// The complete rows of `dir`/results.jsonl (other lines are left out silently).
 std::vector<nlohmann::json> readResults(const std::string& dir);
 /// Means (and sums of counters) of one arm's result rows.
 struct ArmSummary {
