@@ -2,8 +2,10 @@
 // Robustness: writes (issue 11, items 1, 9, 10). A full disk, a file-size limit, two runs on one
 // folder and damaged results files: every failed write is exit 2 naming the file, nothing written
 // before is lost, and every episode ends up with exactly one complete result row.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/mount.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
@@ -154,18 +156,19 @@ class FullDisk : public ::testing::Test {
   void TearDown() override {
     if (mounted_) ::umount2(mount_point_.c_str(), MNT_DETACH);
   }
-  // Fills the disk, then frees `keep` bytes.
+  // Fills the disk with whole pages, then frees `keep` bytes (a multiple of the 4096-byte page).
   void fillLeaving(std::uint64_t keep) {
     const fs::path filler = mount_point_ / "filler";
-    {
-      std::ofstream out(filler, std::ios::binary);
-      const std::string block(4096, 'f');
-      while (out.write(block.data(), static_cast<std::streamsize>(block.size()))) {
-      }
-    }
-    const auto size = fs::file_size(filler);
-    fs::resize_file(filler, size > keep ? size - keep : 0);
+    const int fd = ::open(filler.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ASSERT_GE(fd, 0);
+    const std::string page(kPage, 'f');
+    std::uint64_t size = 0;
+    while (::write(fd, page.data(), page.size()) == static_cast<ssize_t>(page.size())) size += kPage;
+    ASSERT_EQ(::ftruncate(fd, static_cast<off_t>(size > keep ? size - keep : 0)), 0);
+    ::close(fd);
   }
+  static std::uint64_t pages(std::uint64_t bytes) { return (bytes + kPage - 1) / kPage * kPage; }
+  static constexpr std::uint64_t kPage = 4096;
   ScratchDirectory scratch_;
   fs::path mount_point_;
   bool mounted_ = false;
@@ -196,6 +199,22 @@ TEST_F(FullDisk, ARunOnAFullDiskIsExitTwoNamingAFileAndKeepsTheRowsBefore) {
   EXPECT_NE(second.err.find(std::strerror(ENOSPC)), std::string::npos) << second.describe();
   EXPECT_EQ(readWholeFile(results).substr(0, before.size()), before);
   completeRows(results);
+}
+
+TEST_F(FullDisk, TheCoreDemoOnAFullDiskIsExitTwoNamingTheFileThatDidNotFit) {
+  const std::string out = (mount_point_ / "demo").string();
+  const std::vector<std::string> demo = {"demo", "--core", "--out", out, "--view-size", "64"};
+  const CommandResult sized = runAonav(demo);
+  ASSERT_EQ(sized.exit_code, 0) << sized.describe();
+  const fs::path map = fs::path(out) / "map.bt", picture = fs::path(out) / "topdown.png",
+                 result = fs::path(out) / "result.json";
+  const std::uint64_t room = pages(fs::file_size(map)) + pages(fs::file_size(picture));
+  fs::remove_all(out);
+  fillLeaving(room);  // the map and the picture fit, result.json (written last) does not
+  const CommandResult full = runAonav(demo);
+  EXPECT_REFUSED(full, result.string());
+  EXPECT_FALSE(fs::exists(result));
+  EXPECT_TRUE(leftoverTemporaries(out).empty());
 }
 
 // --- two runs on one folder ---
