@@ -184,13 +184,18 @@ std::set<std::pair<std::string, std::string>> finished(const std::string& file, 
     } catch (const InvalidArgument& e) {
       problem = e.what();
     }
-    if (problem.empty() && !done.insert({row["episode_id"].get<std::string>(), row["arm"].get<std::string>()}).second) {
-      problem = "a second row of episode " + shortPrefix(row["episode_id"].get<std::string>(), 40) + ", arm " +
-                row["arm"].get<std::string>() + " (the first one counts)";
-    }
     if (!problem.empty()) {
       if (consequence != nullptr) {
         std::cerr << file << ":" << number << ": not a complete result row: " << problem << "; " << consequence << "\n";
+      }
+      if (skipped != nullptr) ++*skipped;
+      continue;
+    }
+    if (!done.insert({row["episode_id"].get<std::string>(), row["arm"].get<std::string>()}).second) {
+      if (consequence != nullptr) {
+        std::cerr << file << ":" << number << ": a second row of episode "
+                  << shortPrefix(row["episode_id"].get<std::string>(), 40) << ", arm " << row["arm"].get<std::string>()
+                  << "; the first one counts\n";
       }
       if (skipped != nullptr) ++*skipped;
       continue;
