@@ -2,14 +2,13 @@
 #include "aonav/common/camera_model.hpp"
 
 #include <cmath>
+#include <string>
 
 #include "aonav/common/errors.hpp"
 
 namespace aonav {
 
 CameraIntrinsics CameraIntrinsics::fromHfov(int width, int height, double hfov) {
-  requireParam(width > 0, "camera.width", width, "must be > 0");
-  requireParam(height > 0, "camera.height", height, "must be > 0");
   requireParam(hfov > 0.0 && hfov < kPi, "camera.hfov", hfov, "must be in (0, pi) rad");
   CameraIntrinsics k;
   k.width = width;
@@ -18,14 +17,21 @@ CameraIntrinsics CameraIntrinsics::fromHfov(int width, int height, double hfov) 
   k.fy = k.fx;
   k.cx = width / 2.0 - 0.5;
   k.cy = height / 2.0 - 0.5;
+  k.validate();  // the sizes, with their bounds
   return k;
 }
 
 double CameraIntrinsics::hfov() const { return 2.0 * std::atan((width / 2.0) / fx); }
 
 void CameraIntrinsics::validate() const {
-  requireParam(width > 0, "camera.width", width, "must be > 0");
-  requireParam(height > 0, "camera.height", height, "must be > 0");
+  requireParam(width > 0 && width <= kMaxCameraSide, "camera.width", width,
+               "must be in [1, " + std::to_string(kMaxCameraSide) + "] px (kMaxCameraSide)");
+  requireParam(height > 0 && height <= kMaxCameraSide, "camera.height", height,
+               "must be in [1, " + std::to_string(kMaxCameraSide) + "] px (kMaxCameraSide)");
+  const long long pixels = static_cast<long long>(width) * height;
+  requireParam(pixels <= kMaxCameraPixels, "camera.width * camera.height",
+               std::to_string(width) + " x " + std::to_string(height) + " = " + std::to_string(pixels),
+               "more than " + std::to_string(kMaxCameraPixels) + " px (kMaxCameraPixels)");
   requireParam(std::isfinite(fx) && fx > 0.0, "camera.fx", fx, "must be a finite value > 0");
   requireParam(std::isfinite(fy) && fy > 0.0, "camera.fy", fy, "must be a finite value > 0");
   requireParam(std::isfinite(cx), "camera.cx", cx, "must be finite");

@@ -2,6 +2,7 @@
 #include "aonav/common/text.hpp"
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -21,13 +22,21 @@ std::vector<double> parseNumbers(const std::string& text, const std::string& whe
   std::vector<double> values;
   std::string token;
   while (in >> token) {
+    double value = 0.0;
     try {
       size_t used = 0;
-      values.push_back(std::stod(token, &used));
+      value = std::stod(token, &used);
       if (used != token.size()) throw std::invalid_argument(token);
+    } catch (const std::out_of_range&) {
+      throw InvalidArgument(where + ": \"" + shortPrefix(token) + "\" is out of the range of a double");
     } catch (const std::exception&) {
-      throw InvalidArgument(where + ": \"" + token + "\" is not a number");
+      throw InvalidArgument(where + ": \"" + shortPrefix(token) + "\" is not a number");
     }
+    // "nan" and "inf" parse as doubles, but no pose, point, size or matrix entry may be one.
+    if (!std::isfinite(value)) {
+      throw InvalidArgument(where + ": \"" + shortPrefix(token) + "\" is not a finite number");
+    }
+    values.push_back(value);
   }
   if (expected != 0 && values.size() != expected) {
     throw InvalidArgument(where + ": expected " + std::to_string(expected) + " numbers, found " +

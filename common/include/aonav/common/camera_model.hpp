@@ -12,21 +12,28 @@
 
 namespace aonav {
 
+/// Largest image side (px) a camera may have: 32768, beyond any sensor or render aonav uses.
+inline constexpr int kMaxCameraSide = 32768;
+/// Largest image (width * height, px) a camera may have: 2^26 (about 67 Mpx, e.g. 8192 x 8192).
+/// A depth image of it takes 256 MiB as floats; a larger camera would exhaust memory before use.
+inline constexpr long long kMaxCameraPixels = 1ll << 26;
+
 /// Pinhole intrinsics in pixels, OpenCV convention: integer pixel coordinates are pixel centres.
 struct CameraIntrinsics {
   double fx = 256.0;  ///< focal length along u (px), > 0
   double fy = 256.0;  ///< focal length along v (px), > 0
   double cx = 255.5;  ///< principal point u (px)
   double cy = 255.5;  ///< principal point v (px)
-  int width = 512;    ///< image width (px), > 0
-  int height = 512;   ///< image height (px), > 0
+  int width = 512;    ///< image width (px), in [1, kMaxCameraSide]
+  int height = 512;   ///< image height (px), in [1, kMaxCameraSide]; width * height <= kMaxCameraPixels
 
   /// Intrinsics of a centred pinhole with horizontal field of view `hfov` (rad, in (0, pi)) and
   /// square pixels: fx = fy = (W/2)/tan(hfov/2), principal point at the image centre.
   static CameraIntrinsics fromHfov(int width, int height, double hfov);
   /// Horizontal field of view (rad).
   double hfov() const;
-  /// @throws InvalidArgument naming the bad field.
+  /// @throws InvalidArgument naming the bad field (sizes beyond kMaxCameraSide or
+  /// kMaxCameraPixels included).
   void validate() const;
 };
 

@@ -9,7 +9,8 @@
 namespace aonav {
 
 /// Splits whitespace-separated numbers ("1 2.5 -3e-2"). @throws InvalidArgument naming `where`
-/// and the token that is not a number, or the count when `expected` is non-zero and differs.
+/// and the token that is not a number, is out of a double's range ("1e400") or not finite
+/// ("nan", "inf"), or the count when `expected` is non-zero and differs.
 std::vector<double> parseNumbers(const std::string& text, const std::string& where, size_t expected = 0);
 
 /// Reads a whole text file. @throws InvalidArgument naming the file when it cannot be read.
