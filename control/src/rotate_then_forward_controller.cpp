@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/control/rotate_then_forward_controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
+#include <string>
 
 #include "aonav/common/errors.hpp"
 
@@ -49,8 +52,35 @@ RotateThenForwardController::RotateThenForwardController(const ControllerParams&
   params_.validate();
 }
 
+namespace {
+
+// True when every coordinate is finite and within kMaxControlCoordinate: beyond it, steps of a
+// quarter metre are lost in rounding and step counts overflow, so the plan would be a silent 0.
+bool plannable(const Eigen::Vector3d& p) {
+  return p.allFinite() && p.cwiseAbs().maxCoeff() <= kMaxControlCoordinate;
+}
+
+std::string describe(const Eigen::Vector3d& p) {
+  std::ostringstream out;
+  out << "(" << p.x() << ", " << p.y() << ", " << p.z() << ")";
+  return out.str();
+}
+
+}  // namespace
+
 ControlPlan RotateThenForwardController::plan(const Path3& path, const AgentPose& start) const {
   if (path.empty()) throw InvalidArgument("path: no points");
+  for (size_t i = 0; i < path.size(); ++i) {
+    if (!plannable(path[i])) {
+      throwInvalid("path[" + std::to_string(i) + "]", describe(path[i]),
+                   "coordinates must be finite and within +-1e6 m (kMaxControlCoordinate)");
+    }
+  }
+  if (!plannable(start.p_WB)) {
+    throwInvalid("start pose", describe(start.p_WB),
+                 "coordinates must be finite and within +-1e6 m (kMaxControlCoordinate)");
+  }
+  requireParam(std::isfinite(start.yaw), "start pose yaw", start.yaw, "must be finite");
   ControlPlan plan = params_.mode == ControllerMode::kEtpnavCompatible
                          ? planEtpnav(path, start)
                          : planReachedPose(path, start);
@@ -58,6 +88,8 @@ ControlPlan RotateThenForwardController::plan(const Path3& path, const AgentPose
     plan.actions.push_back(Action::kStop);
     plan.poses.push_back(plan.poses.empty() ? start : plan.poses.back());
   }
+  const AgentPose& end = plan.poses.empty() ? start : plan.poses.back();
+  plan.end_distance = (path.back() - end.p_WB).head<2>().norm();
   return plan;
 }
 
@@ -84,6 +116,9 @@ struct Emitter {
   bool turn(int steps) { return emit(steps >= 0 ? Action::kTurnLeft : Action::kTurnRight, std::abs(steps)); }
 };
 
+// Runs (a turn plus forward steps) spent on one target before the plan gives up on it.
+constexpr int kMaxRunsPerTarget = 1000;
+
 // Turn steps (positive = left) that bring `yaw` closest to `heading`.
 int turnSteps(double yaw, double heading, double turn_angle) {
   return static_cast<int>(std::lround(wrapToPi(heading - yaw) / turn_angle));
@@ -109,7 +144,10 @@ ControlPlan RotateThenForwardController::planEtpnav(const Path3& path,
     } else if (!out.turn(steps)) {
       break;
     }
-    if (!out.emit(Action::kForward, static_cast<int>(std::floor(distance / params_.forward_step)))) {
+    // At most max_actions steps are ever emitted: clamp before converting to int.
+    const double forward = std::min(std::floor(distance / params_.forward_step),
+                                    static_cast<double>(params_.max_actions) + 1.0);
+    if (!out.emit(Action::kForward, static_cast<int>(forward))) {
       break;
     }
   }
@@ -133,14 +171,16 @@ ControlPlan RotateThenForwardController::planReachedPose(const Path3& path,
     const Eigen::Vector2d goal = path[target].head<2>();
     const bool last = target + 1 == path.size();
     const double tolerance = last ? params_.goal_tolerance : 0.5 * step;
-    for (int iteration = 0; iteration < 1000 && !plan.truncated; ++iteration) {
+    int iteration = 0;
+    for (; iteration < kMaxRunsPerTarget && !plan.truncated; ++iteration) {
       const double d = (goal - out.pose.p_WB.head<2>()).norm();
       if (d <= tolerance) break;
       // One run: the best turn plus up to max_forward_run steps, scored by the distance left.
       const int aim = turnSteps(out.pose.yaw, std::atan2(goal.y() - out.pose.p_WB.y(),
                                                          goal.x() - out.pose.p_WB.x()),
                                 angle);
-      const int max_run = std::min(params_.max_forward_run, static_cast<int>(std::ceil(d / step)) + 1);
+      const int max_run = static_cast<int>(
+          std::min(static_cast<double>(params_.max_forward_run), std::ceil(d / step) + 1.0));
       int best_turn = 0, best_forward = 0;
       double best = d;
       for (int t = aim - 1; t <= aim + 1; ++t) {
@@ -178,6 +218,10 @@ ControlPlan RotateThenForwardController::planReachedPose(const Path3& path,
           !out.emit(Action::kForward, 1)) {
         break;
       }
+    }
+    // Runs left over for this target: the plan stops short of the path, and says so.
+    if (iteration == kMaxRunsPerTarget && (goal - out.pose.p_WB.head<2>()).norm() > tolerance) {
+      plan.truncated = true;
     }
     if (plan.truncated) break;
   }

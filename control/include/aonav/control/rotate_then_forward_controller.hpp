@@ -39,11 +39,20 @@ struct ControllerParams {
   void validate() const;
 };
 
+/// Largest coordinate magnitude (m) of a path point or start pose the controller plans for:
+/// 1000 km, far beyond any building, yet small enough that 0.25 m steps stay exact in double.
+inline constexpr double kMaxControlCoordinate = 1e6;
+
 /// Actions and the poses an ideal kinematic model reaches after each of them.
 struct ControlPlan {
   std::vector<Action> actions;
   std::vector<AgentPose> poses;  ///< poses[i] is the pose after actions[i]
-  bool truncated = false;        ///< max_actions was reached
+  /// The plan stops short of the path's end because a cap was reached: max_actions, or the
+  /// per-target limit of 1000 runs.
+  bool truncated = false;
+  /// Planar distance (m) from the pose after the last action (the start when there is none) to
+  /// the path's last point.
+  double end_distance = 0.0;
 };
 
 /// The pose after one action on an ideal kinematic model (no collisions, exact steps).
@@ -55,6 +64,8 @@ class RotateThenForwardController {
  public:
   explicit RotateThenForwardController(const ControllerParams& params);
   /// Plans actions from `start` along `path` (path[0] is normally the start's foot point).
+  /// @throws InvalidArgument naming the point ("path[i]") or "start pose" when a coordinate is
+  /// not finite or beyond kMaxControlCoordinate, or the yaw is not finite, and for an empty path.
   ControlPlan plan(const Path3& path, const AgentPose& start) const;
   const ControllerParams& params() const { return params_; }
 
