@@ -5,7 +5,10 @@
 #include <cmath>
 #include <limits>
 
+#include <nlohmann/json.hpp>
+
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 
 namespace aonav::sim {
 
@@ -96,6 +99,72 @@ EpisodeMetrics averageMetrics(const std::vector<EpisodeMetrics>& all) {
   mean.collisions /= n;
   mean.steps /= n;
   return mean;
+}
+
+namespace {
+
+using nlohmann::json;
+
+// "<where> = <the value, shortened>: <why>".
+[[noreturn]] void refuse(const std::string& where, const json& value, const std::string& why) {
+  throw InvalidArgument(where + " = " + shortPrefix(value.dump()) + ": " + why);
+}
+
+bool optionalFlag(const json& step, const char* key, const std::string& where) {
+  const auto found = step.find(key);
+  if (found == step.end()) return false;
+  if (!found->is_boolean()) refuse(where + "." + key, *found, "expected true or false");
+  return found->get<bool>();
+}
+
+}  // namespace
+
+std::map<std::string, Trajectory> parsePredictions(const std::string& text, const std::string& source) {
+  requireJsonNesting(text, source);
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::exception& e) {  // syntax errors, and numbers out of range (1e400)
+    throw InvalidArgument(source + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object()) refuse(source, doc, "expected {episode_id: [steps...]}");
+  std::map<std::string, Trajectory> out;
+  for (const auto& [id, steps] : doc.items()) {
+    const std::string where = source + ": \"" + shortPrefix(id) + "\"";
+    if (!steps.is_array() || steps.empty()) refuse(where, steps, "expected a non-empty list of steps");
+    Trajectory t;
+    for (size_t i = 0; i < steps.size(); ++i) {
+      const json& s = steps[i];
+      const std::string at = where + "[" + std::to_string(i) + "]";
+      if (!s.is_object()) refuse(at, s, "expected {\"position\": [x, y, z], ...}");
+      const auto position = s.find("position");
+      if (position == s.end()) throw InvalidArgument(at + ".position: missing (expected [x, y, z])");
+      if (!position->is_array() || position->size() != 3) refuse(at + ".position", *position, "expected [x, y, z]");
+      Eigen::Vector3d p_habitat;
+      for (size_t k = 0; k < 3; ++k) {
+        const json& v = (*position)[k];
+        if (!v.is_number()) refuse(at + ".position", *position, "expected three numbers");
+        p_habitat[static_cast<Eigen::Index>(k)] = v.get<double>();
+        if (!std::isfinite(p_habitat[static_cast<Eigen::Index>(k)])) {
+          refuse(at + ".position", *position, "not finite");
+        }
+      }
+      const auto heading = s.find("heading");
+      if (heading != s.end() && (!heading->is_number() || !std::isfinite(heading->get<double>()))) {
+        refuse(at + ".heading", *heading, "expected a finite number (rad)");
+      }
+      t.positions.push_back(yUpToZUp(p_habitat));
+      if (optionalFlag(s, "stop", at)) t.called_stop = true;
+      if (optionalFlag(s, "collided", at)) ++t.collisions;
+    }
+    t.steps = static_cast<int>(steps.size()) - 1;
+    out.emplace(id, std::move(t));
+  }
+  return out;
+}
+
+std::map<std::string, Trajectory> readPredictions(const std::string& filename) {
+  return parsePredictions(readTextFile(filename, kMaxPredictionsBytes, "the predictions size limit"), filename);
 }
 
 }  // namespace aonav::sim

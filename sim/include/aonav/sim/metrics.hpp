@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -51,5 +53,19 @@ EpisodeMetrics computeMetrics(const Episode& episode, const Trajectory& trajecto
 
 /// Means over episodes.
 EpisodeMetrics averageMetrics(const std::vector<EpisodeMetrics>& all);
+
+/// Largest predictions file readPredictions reads (bytes): 256 MiB, some 15 times R2R-CE val_unseen
+/// at 100 steps per episode.
+inline constexpr std::uint64_t kMaxPredictionsBytes = 256ull << 20;
+
+/// Parses VLN-CE predictions {episode_id: [{"position": [x, y, z], "heading": h, "stop": bool,
+/// "collided": bool}, ...]} (Habitat frame, y up; converted to W). Every episode needs at least
+/// one step; "position" is required, three finite numbers; "heading" (rad), "stop" and "collided"
+/// are optional but must have their types when given; other keys are ignored. steps = steps - 1.
+/// @throws InvalidArgument naming `source`, the episode, the step, the field and the value.
+std::map<std::string, Trajectory> parsePredictions(const std::string& text, const std::string& source);
+
+/// Reads a predictions file (at most kMaxPredictionsBytes). @throws InvalidArgument naming it.
+std::map<std::string, Trajectory> readPredictions(const std::string& filename);
 
 }  // namespace aonav::sim
