@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "commands.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <sstream>
 
@@ -16,20 +19,77 @@
 
 namespace aonav::apps {
 
+AgentPose parseAgentPose(const std::string& text, const std::string& option) {
+  const std::vector<double> v = parseNumbers(text, option + " \"x y z yaw\"", 4);
+  for (size_t i = 0; i < 4; ++i) {
+    const double limit = i < 3 ? kMaxOptionCoordinate : kMaxOptionYaw;
+    if (!(std::fabs(v[i]) <= limit)) {
+      throwInvalid(option, "\"" + shortPrefix(text) + "\"",
+                   std::string(i < 3 ? "x, y and z must be within +-1e6 m" : "yaw must be within +-1e6 rad"));
+    }
+  }
+  AgentPose pose;
+  pose.p_WB = Eigen::Vector3d(v[0], v[1], v[2]);
+  pose.yaw = v[3];
+  return pose;
+}
+
+void requireOutputDirectory(const std::string& directory, const std::string& option) {
+  std::error_code error;
+  const std::filesystem::file_status status = std::filesystem::status(directory, error);
+  if (std::filesystem::exists(status) && !std::filesystem::is_directory(status)) {
+    throwInvalid(option, shortPrefix(directory), "exists and is not a folder");
+  }
+}
+
+void requireOutputFile(const std::string& file, const std::string& option, const std::vector<std::string>& extensions) {
+  const std::filesystem::path path(file);
+  std::string ending = path.extension().string();
+  std::transform(ending.begin(), ending.end(), ending.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (std::find(extensions.begin(), extensions.end(), ending) == extensions.end()) {
+    std::string names;
+    for (const std::string& e : extensions) names += (names.empty() ? "" : " or ") + e;
+    throwInvalid(option, shortPrefix(file), "the file name must end in " + names);
+  }
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) throwInvalid(option, shortPrefix(file), "is a folder");
+  const std::filesystem::path folder = path.parent_path();
+  if (!folder.empty() && !std::filesystem::is_directory(folder, error)) {
+    throwInvalid(option, shortPrefix(file), "its folder " + shortPrefix(folder.string()) + " does not exist");
+  }
+}
+
 int runMap(const MapOptions& options) {
+  requireOutputFile(options.out, "--out", {".bt", ".ot"});
   const perception::FrameSequence sequence(options.frames, options.depth_scale);
   perception::OccupancyMapBuilder builder(options.map);
   std::vector<perception::DepthView> views;
   views.reserve(sequence.size());
   for (size_t i = 0; i < sequence.size(); ++i) views.push_back(sequence.load(i));
   const perception::InsertStats stats = builder.insertViews(views);
+  // Depth returns that became rays (hits, and returns beyond max_range that only clear space).
+  const size_t inserted = stats.depth.hits + stats.depth.beyond_max_range;
+  if (stats.depth.out_of_map > 0) {
+    std::cerr << "aonav map: warning: " << stats.depth.out_of_map << " of " << stats.depth.pixels
+              << " depth pixels of " << options.frames << " fell outside the map's addressable volume and were dropped\n";
+  }
+  // An empty map "proves" nothing: every point would be unknown. Refuse rather than write it.
+  if (stats.occupied_updates + stats.free_updates == 0) {
+    throw InvalidArgument("--frames " + shortPrefix(options.frames) + ": nothing was inserted into the map (" +
+                          std::to_string(sequence.size()) + " frames, " + std::to_string(stats.depth.pixels) +
+                          " pixels, " + std::to_string(inserted) + " points inserted, " +
+                          std::to_string(stats.depth.out_of_map) + " outside the map); " + options.out +
+                          " not written");
+  }
   perception::writeOcTree(builder.tree(), options.out);
   nlohmann::json out = toJson(stats);
+  out["points_inserted"] = inserted;
   out["frames"] = sequence.size();
   out["out"] = options.out;
   out["leaves"] = builder.tree().getNumLeafNodes();
   out["resolution"] = builder.tree().getResolution();
-  std::cout << out.dump(2) << "\n";
+  std::cout << dumpAnswer(out) << "\n";
   return 0;
 }
 
@@ -43,9 +103,8 @@ CheckOptions withViewpoint(const CheckOptions& given) {
   CheckOptions o = given;
   o.validator.floor_check = !given.no_floor_check;
   if (!given.viewpoint.empty()) {
-    const std::vector<double> v = parseNumbers(given.viewpoint, "--viewpoint \"x y z yaw\"", 4);
-    for (double x : v) requireParam(std::isfinite(x), "--viewpoint", given.viewpoint, "must be finite");
-    o.validator.viewpoint = planning::Viewpoint{Eigen::Vector3d(v[0], v[1], v[2]), v[3]};
+    const AgentPose v = parseAgentPose(given.viewpoint, "--viewpoint");
+    o.validator.viewpoint = planning::Viewpoint{v.p_WB, v.yaw};
   }
   o.validator.validate();
   return o;
@@ -69,7 +128,7 @@ int runCheck(const CheckOptions& given) {
   const planning::OctreePathValidator validator(map, options.validator);
   nlohmann::json out = toJson(validateNamed(validator, path, options.path));
   out["policy"] = policyJson(options.validator);
-  std::cout << out.dump(2) << "\n";
+  std::cout << dumpAnswer(out) << "\n";
   return 0;
 }
 
@@ -83,20 +142,24 @@ int runRepair(const CheckOptions& given) {
   nlohmann::json out = toJson(repairer.repair(path, verdict));
   out["input_verdict"] = toJson(verdict);
   out["policy"] = policyJson(options.validator);
-  std::cout << out.dump(2) << "\n";
+  std::cout << dumpAnswer(out) << "\n";
   return 0;
 }
 
 int runActions(const ActionsOptions& options) {
   const Path3 path = readPathFile(options.path);
-  const std::vector<double> p = parseNumbers(options.pose, "--pose \"x y z yaw\"", 4);
-  AgentPose pose;
-  pose.p_WB = Eigen::Vector3d(p[0], p[1], p[2]);
-  pose.yaw = p[3];
+  const AgentPose pose = parseAgentPose(options.pose, "--pose");
   const control::RotateThenForwardController controller(options.controller);
-  nlohmann::json out = toJson(controller.plan(path, pose));
+  control::ControlPlan plan;
+  try {
+    plan = controller.plan(path, pose);
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument(options.path + " (with --pose \"" + shortPrefix(options.pose) + "\"): " + e.what());
+  }
+  nlohmann::json out = toJson(plan);
+  if (plan.poses.empty()) out["final_pose"] = {pose.p_WB.x(), pose.p_WB.y(), pose.p_WB.z(), pose.yaw};
   out["mode"] = control::toString(options.controller.mode);
-  std::cout << out.dump(2) << "\n";
+  std::cout << dumpAnswer(out) << "\n";
   return 0;
 }
 

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "aonav/control/rotate_then_forward_controller.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
@@ -42,6 +43,24 @@ struct BenchOptions {
   unsigned seed = 7;
   int repeats = 3;
 };
+
+/// Largest coordinate (m) and yaw (rad) magnitude a pose option accepts: 1000 km is beyond any
+/// building; beyond it single-precision ray casting (Embree) and 0.25 m steps lose their meaning.
+inline constexpr double kMaxOptionCoordinate = 1e6;
+inline constexpr double kMaxOptionYaw = 1e6;
+
+/// Parses a pose option "x y z yaw" (m, rad). @throws InvalidArgument naming `option` and the
+/// value unless there are four finite numbers within kMaxOptionCoordinate / kMaxOptionYaw.
+AgentPose parseAgentPose(const std::string& text, const std::string& option);
+
+/// Refuses `directory` given to `option` when it exists and is not a folder, before any work.
+/// @throws InvalidArgument naming the option and the path.
+void requireOutputDirectory(const std::string& directory, const std::string& option);
+
+/// Refuses `file` given to `option` unless its name ends in one of `extensions` (".png", any
+/// case), it is not a folder, and the folder it goes in exists. @throws InvalidArgument naming
+/// the option and the path.
+void requireOutputFile(const std::string& file, const std::string& option, const std::vector<std::string>& extensions);
 
 // Each prints its result to stdout and returns the process exit code; bad input throws
 // InvalidArgument, which main() reports on stderr with exit code 2.

@@ -20,4 +20,9 @@ nlohmann::json policyJson(const planning::ValidatorParams& params);
 nlohmann::json toJson(const control::ControlPlan& plan);
 nlohmann::json toJson(const perception::InsertStats& stats);
 
+/// `answer` as indented JSON text for stdout. nlohmann writes NaN and infinities as null, so a
+/// number the answer cannot state would be silently lost: @throws std::runtime_error naming the
+/// field (e.g. "final_pose[3]") of the first non-finite number instead.
+std::string dumpAnswer(const nlohmann::json& answer);
+
 }  // namespace aonav::apps

@@ -1,10 +1,17 @@
 // SPDX-License-Identifier: Apache-2.0
 // aonav: the command-line front end. Thin: parses options, calls the libraries, prints JSON.
+#include <filesystem>
 #include <iostream>
+#include <new>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/exceptions.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 #include "commands.hpp"
 #include "compare_command.hpp"
 #include "propose_command.hpp"
@@ -52,9 +59,65 @@ void addRobotOptions(CLI::App& cmd, CheckOptions& o) {
       ->capture_default_str();
 }
 
-}  // namespace
+// "aonav <command>: error: <message>" on stderr; exit code 2, as for every refused input.
+int reportError(const std::string& command, const std::string& message) {
+  std::cerr << "aonav" << (command.empty() ? "" : " " + command) << ": error: " << message << "\n";
+  return 2;
+}
 
-int main(int argc, char** argv) {
+// The command line, shortened, for errors that cannot name their input themselves (out of memory).
+std::string commandLine(int argc, char** argv) {
+  std::string line = "aonav";
+  for (int i = 1; i < argc; ++i) line += std::string(" ") + argv[i];
+  return aonav::shortPrefix(line, 200);
+}
+
+// Runs `body` and turns every exception into a named error with exit code 2: a hostile input
+// never reaches std::terminate (exit 134). The libraries name the file, field and value where
+// the input enters; this is the safety net for whatever still escapes them.
+template <typename Body>
+int reportingErrors(const std::string& command, int argc, char** argv, Body&& body) {
+  try {
+    return body();
+  } catch (const aonav::InvalidArgument& e) {
+    return reportError(command, e.what());
+  } catch (const std::filesystem::filesystem_error& e) {
+    std::string message = e.code().message();
+    if (!e.path1().empty()) message += ": " + e.path1().string();
+    if (!e.path2().empty()) message += " -> " + e.path2().string();
+    return reportError(command, message + " (" + e.what() + ")");
+  } catch (const nlohmann::json::exception& e) {
+    return reportError(command, std::string("JSON: ") + e.what() + " (while running " + commandLine(argc, argv) + ")");
+  } catch (const YAML::Exception& e) {
+    return reportError(command, std::string("YAML: ") + e.what() + " (while running " + commandLine(argc, argv) + ")");
+  } catch (const std::bad_alloc& e) {
+    return reportError(command, std::string("out of memory (") + e.what() + ") while running " +
+                                    commandLine(argc, argv));
+  } catch (const std::exception& e) {
+    // Whatever did not name its input: the command line does.
+    return reportError(command, std::string(e.what()) + " (while running " + commandLine(argc, argv) + ")");
+  } catch (...) {
+    return reportError(command, "unknown exception while running " + commandLine(argc, argv));
+  }
+}
+
+// Names every sub-command of `app`, comma-separated.
+std::string commandNames(CLI::App& app) {
+  std::string names;
+  for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+    names += (names.empty() ? "" : ", ") + sub->get_name();
+  }
+  return names;
+}
+
+bool isCommand(CLI::App& app, const std::string& name) {
+  for (CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+    if (sub->check_name(name)) return true;
+  }
+  return false;
+}
+
+int runMain(int argc, char** argv) {
   CLI::App app{
       "aonav: a navigation executive that proves LLM-proposed paths safe before the robot "
       "moves (OctoMap + FCL swept checks + OMPL repair + rotate-then-forward control).\n"
@@ -253,20 +316,27 @@ int main(int argc, char** argv) {
   addConfigOptions(*config, config_options);
   config->add_flag("--print", print_config, "print it as YAML")->required();
 
+  // An unknown command is named (CLI11 alone says "A subcommand is required").
+  if (argc > 1 && argv[1][0] != '-' && !isCommand(app, argv[1])) {
+    std::cerr << "aonav: unknown command '" << aonav::shortPrefix(argv[1]) << "' (commands: " << commandNames(app)
+              << "; see aonav --help)\n";
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);
-    std::cerr << "aonav: " << e.what() << "\n(see aonav --help)\n";
-    return 2;
-  } catch (const aonav::InvalidArgument& e) {
-    std::cerr << "aonav: " << e.what() << "\n";
+    const std::vector<CLI::App*> given = app.get_subcommands();
+    const std::string name = given.empty() ? "" : " " + given.front()->get_name();
+    std::cerr << "aonav" << name << ": error: " << e.what() << "\n(see aonav" << name << " --help)\n";
     return 2;
   }
+  const std::vector<CLI::App*> given = app.get_subcommands();
+  const std::string command = given.empty() ? "" : given.front()->get_name();
 
   // Reproducible repairs: the same inputs give the same detours run after run.
   aonav::planning::setPlannerSeed(1);
-  try {
+  return reportingErrors(command, argc, argv, [&]() {
     if (*map) return aonav::apps::runMap(map_options);
     if (*check) return aonav::apps::runCheck(check_options);
     if (*repair) return aonav::apps::runRepair(repair_options);
@@ -294,9 +364,13 @@ int main(int argc, char** argv) {
     if (*compare) return aonav::apps::runCompare(compare_options);
     if (*regress) return aonav::apps::runRegress(regress_options);
     if (*corpus) return aonav::apps::runCorpus(corpus_options);
-  } catch (const aonav::InvalidArgument& e) {
-    std::cerr << "aonav: " << e.what() << "\n";
     return 2;
-  }
-  return 2;
+  });
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Setting up the options can throw too (out of memory): nothing escapes to std::terminate.
+  return reportingErrors("", argc, argv, [&]() { return runMain(argc, argv); });
 }

@@ -2,15 +2,20 @@
 #include "regress_command.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <set>
 #include <sstream>
+#include <system_error>
 
 #include <nlohmann/json.hpp>
 
+#include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/regression.hpp"
 #include "aonav/executive/regression_corpus.hpp"
+#include "commands.hpp"
 
 namespace aonav::apps {
 
@@ -49,10 +54,43 @@ json toJson(const executive::CaseResult& r, const executive::RegressionCase* c) 
   return j;
 }
 
+// The case folders (holding case.yaml) at or under `paths`, as executive::findCases finds them, but
+// walked without a throwing call: symbolic links to folders are not followed (no loop can be
+// entered), and a link that loops or dangles, or a folder that cannot be listed, is named in an
+// InvalidArgument instead of escaping as a filesystem_error. A case.yaml that cannot be judged
+// (a looping link) still counts as a case, so that reading it reports an error for it.
+std::vector<std::string> findCaseFolders(const std::vector<std::string>& paths) {
+  namespace fs = std::filesystem;
+  std::set<std::string> found;
+  for (const std::string& path : paths) {
+    std::error_code error;
+    const fs::file_status status = fs::status(path, error);
+    if (!fs::exists(status)) {
+      throwInvalid("case path", shortPrefix(path), error ? error.message() : std::string("does not exist"));
+    }
+    const size_t before = found.size();
+    std::error_code case_error;
+    if (fs::is_directory(status) && fs::exists(fs::symlink_status(fs::path(path) / "case.yaml", case_error))) {
+      found.insert(fs::path(path).lexically_normal().string());
+    } else if (fs::is_directory(status)) {
+      fs::recursive_directory_iterator it(path, fs::directory_options::none, error);
+      for (; !error && it != fs::recursive_directory_iterator(); it.increment(error)) {
+        if (it->path().filename() != "case.yaml") continue;
+        std::error_code entry_error;
+        const fs::file_status entry = it->symlink_status(entry_error);
+        if (!entry_error && !fs::is_directory(entry)) found.insert(it->path().parent_path().lexically_normal().string());
+      }
+      if (error) throwInvalid("case path", shortPrefix(path), "cannot be searched: " + error.message());
+    }
+    if (found.size() == before) throwInvalid("case path", shortPrefix(path), "holds no case (no case.yaml)");
+  }
+  return {found.begin(), found.end()};
+}
+
 }  // namespace
 
 int runRegress(const RegressOptions& options) {
-  const std::vector<std::string> dirs = executive::findCases(options.paths);
+  const std::vector<std::string> dirs = findCaseFolders(options.paths);
   json report = {{"cases", json::array()}};
   std::map<std::string, int> counts;
   std::cout << std::left << std::setw(34) << "case" << std::setw(20) << "tags" << std::setw(10) << "proposals"
@@ -134,6 +172,7 @@ int runRegress(const RegressOptions& options) {
 }
 
 int runCorpus(const CorpusOptions& options) {
+  requireOutputDirectory(options.out, "--out");
   executive::CorpusParams params;
   params.view_size = options.view_size;
   const executive::CorpusReport report = executive::generateCorpus(options.out, params);

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -19,6 +20,8 @@
 #include "aonav/perception/frame_sequence.hpp"
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/sim/metrics.hpp"
+#include "commands.hpp"
+#include "json_output.hpp"
 
 namespace aonav::apps {
 
@@ -43,7 +46,16 @@ int runRender(const RenderOptions& o) {
     if (!o.out.empty() || !o.agent_pose.empty()) {
       throw InvalidArgument("render: --out/--agent-pose (four views) cannot be combined with --intrinsics");
     }
-    const auto k = parseNumbers(o.intrinsics, "--intrinsics", 6);
+    requireOutputFile(o.depth_out, "--depth-out", {".png"});
+    if (!o.rgb_out.empty()) requireOutputFile(o.rgb_out, "--rgb-out", {".png"});
+    const auto k = parseNumbers(o.intrinsics, "--intrinsics \"fx fy cx cy W H\"", 6);
+    // W and H are checked as doubles first: casting 1e10 to int is undefined.
+    for (const double size : {k[4], k[5]}) {
+      if (!(size >= 1.0 && size <= static_cast<double>(kMaxCameraSide) && size == std::floor(size))) {
+        throwInvalid("--intrinsics", "\"" + shortPrefix(o.intrinsics) + "\"",
+                     "W and H must be whole numbers in [1, " + std::to_string(kMaxCameraSide) + "]");
+      }
+    }
     CameraIntrinsics intrinsics;
     intrinsics.fx = k[0];
     intrinsics.fy = k[1];
@@ -51,10 +63,11 @@ int runRender(const RenderOptions& o) {
     intrinsics.cy = k[3];
     intrinsics.width = static_cast<int>(k[4]);
     intrinsics.height = static_cast<int>(k[5]);
-    if (k[4] != intrinsics.width || k[5] != intrinsics.height) {
-      throwInvalid("--intrinsics", o.intrinsics, "W and H must be whole numbers");
+    try {
+      intrinsics.validate();
+    } catch (const InvalidArgument& e) {
+      throw InvalidArgument("--intrinsics \"" + shortPrefix(o.intrinsics) + "\": " + e.what());
     }
-    intrinsics.validate();
     const Eigen::Isometry3d X_file_C = perception::readPoseMatrix(o.pose_file);
     const auto scene = loadScene(o.scene, o.load);
     const Eigen::Affine3d T = sim::fileToWorld(o.load);
@@ -67,19 +80,20 @@ int runRender(const RenderOptions& o) {
     if (!o.rgb_out.empty()) perception::writeRgbPng(view.rgb, o.rgb_out);
     size_t hit = 0;
     for (float d : view.depth.data) hit += std::isfinite(d);
-    std::cout << json{{"depth", o.depth_out}, {"rgb", o.rgb_out}, {"pixels_with_surface", hit},
-                      {"pixels", view.depth.data.size()}}
-                     .dump(2)
+    std::cout << dumpAnswer(json{{"depth", o.depth_out}, {"rgb", o.rgb_out}, {"pixels_with_surface", hit},
+                                 {"pixels", view.depth.data.size()}})
               << "\n";
     return 0;
   }
   if (o.out.empty()) throw InvalidArgument("render: give --out DIR (four views) or --intrinsics/--pose-file/--depth-out");
+  requireOutputDirectory(o.out, "--out");
+  // Options first, then the scene: a bad pose is refused before the mesh is loaded.
+  const std::optional<AgentPose> given =
+      o.agent_pose.empty() ? std::nullopt : std::optional<AgentPose>(parseAgentPose(o.agent_pose, "--agent-pose"));
   const auto scene = loadScene(o.scene, o.load);
   AgentPose agent;
-  if (!o.agent_pose.empty()) {
-    const auto p = parseNumbers(o.agent_pose, "--agent-pose", 4);
-    agent.p_WB = Eigen::Vector3d(p[0], p[1], p[2]);
-    agent.yaw = p[3];
+  if (given) {
+    agent = *given;
   } else {
     std::mt19937 rng(o.seed);
     agent = scene->randomAgentPose(rng);
@@ -89,11 +103,10 @@ int runRender(const RenderOptions& o) {
   params.validate();
   const Observation obs = sim::renderObservation(*scene, agent, params);
   perception::writeObservation(obs, o.out);
-  std::cout << json{{"out", o.out},
-                    {"agent", {agent.p_WB.x(), agent.p_WB.y(), agent.p_WB.z(), agent.yaw}},
-                    {"views", {"front", "left", "back", "right"}},
-                    {"view_size", o.view_size}}
-                   .dump(2)
+  std::cout << dumpAnswer(json{{"out", o.out},
+                               {"agent", {agent.p_WB.x(), agent.p_WB.y(), agent.p_WB.z(), agent.yaw}},
+                               {"views", {"front", "left", "back", "right"}},
+                               {"view_size", o.view_size}})
             << "\n";
   return 0;
 }
@@ -119,7 +132,7 @@ int runEpisodes(const EpisodesOptions& o) {
                        {"instruction", first.instruction},
                        {"start", {first.start.p_WB.x(), first.start.p_WB.y(), first.start.p_WB.z(), first.start.yaw}}};
     }
-    std::cout << info.dump(2) << "\n";
+    std::cout << dumpAnswer(info) << "\n";
     return 0;
   }
   if (o.out.empty()) throw InvalidArgument("episodes: give --out E.json.gz to generate, or --info E.json.gz");
@@ -135,7 +148,7 @@ int runEpisodes(const EpisodesOptions& o) {
                         {"instruction", set.episodes[i].instruction}});
   }
   summary["examples"] = examples;
-  std::cout << summary.dump(2) << "\n";
+  std::cout << dumpAnswer(summary) << "\n";
   return 0;
 }
 
@@ -150,17 +163,9 @@ json metricsJson(const sim::EpisodeMetrics& m) {
 
 int runMetrics(const MetricsOptions& o) {
   const sim::EpisodeSet set = sim::readEpisodes(o.episodes);
-  json pred;
-  {
-    std::ifstream in(o.predictions);
-    if (!in) throw InvalidArgument(o.predictions + ": cannot open predictions");
-    try {
-      in >> pred;
-    } catch (const json::exception& e) {
-      throw InvalidArgument(o.predictions + ": not valid JSON: " + e.what());
-    }
-  }
-  if (!pred.is_object()) throw InvalidArgument(o.predictions + ": expected {episode_id: [steps...]}");
+  const std::map<std::string, sim::Trajectory> predictions = sim::readPredictions(o.predictions);
+  // Means over no episode would read as SR 0: nothing was measured.
+  if (predictions.empty()) throw InvalidArgument(o.predictions + ": no episode (expected {episode_id: [steps...]})");
   std::map<std::string, sim::GroundTruth> gt;
   if (!o.ground_truth.empty()) gt = sim::readGroundTruth(o.ground_truth);
   const auto scene = loadScene(o.scene, o.load);
@@ -169,27 +174,29 @@ int runMetrics(const MetricsOptions& o) {
   };
   json per_episode = json::object();
   std::vector<sim::EpisodeMetrics> all;
-  for (const auto& [id, steps] : pred.items()) {
-    const std::string where = o.predictions + ": \"" + id + "\"";
+  for (const auto& [id, t] : predictions) {
+    const std::string where = o.predictions + ": \"" + shortPrefix(id) + "\"";
     const sim::Episode* episode = set.find(id);
     if (episode == nullptr) throw InvalidArgument(where + ": no such episode in " + o.episodes);
-    if (!steps.is_array() || steps.empty()) throw InvalidArgument(where + ": expected a non-empty list of steps");
-    sim::Trajectory t;
-    for (size_t i = 0; i < steps.size(); ++i) {
-      const json& s = steps[i];
-      if (!s.contains("position") || !s["position"].is_array() || s["position"].size() != 3) {
-        throw InvalidArgument(where + "[" + std::to_string(i) + "].position: expected [x, y, z]");
-      }
-      t.positions.push_back(yUpToZUp({s["position"][0].get<double>(), s["position"][1].get<double>(),
-                                      s["position"][2].get<double>()}));
-      if (s.value("stop", false)) t.called_stop = true;
-      if (s.value("collided", false)) ++t.collisions;
-    }
-    t.steps = static_cast<int>(steps.size()) - 1;
     const auto g = gt.find(id);
     const Path3& reference = g != gt.end() ? g->second.locations : episode->reference_path;
     const sim::EpisodeMetrics m = sim::computeMetrics(*episode, t, reference, geodesic);
-    per_episode[id] = metricsJson(m);
+    // NE is a geodesic distance: a final position the navmesh cannot reach has none, and a JSON
+    // answer never holds NaN or null for a number.
+    if (!std::isfinite(m.navigation_error)) {
+      const Eigen::Vector3d last = zUpToYUp(t.positions.back());
+      throw InvalidArgument(where + "[" + std::to_string(t.positions.size() - 1) + "].position = [" +
+                            std::to_string(last.x()) + ", " + std::to_string(last.y()) + ", " +
+                            std::to_string(last.z()) + "]: no navmesh path from it to the goal of " + o.scene +
+                            " (navigation error undefined)");
+    }
+    const json episode_metrics = metricsJson(m);
+    for (const auto& [name, value] : episode_metrics.items()) {
+      if (!value.is_number() || !std::isfinite(value.get<double>())) {
+        throw InvalidArgument(where + ": metric " + name + " is not finite (" + value.dump() + ")");
+      }
+    }
+    per_episode[id] = episode_metrics;
     all.push_back(m);
   }
   json out = {{"episodes", all.size()},
@@ -199,7 +206,7 @@ int runMetrics(const MetricsOptions& o) {
                {{"sr", "STOP called and NE < goal radius (VLN-CE online)"},
                 {"sr_without_stop", "NE <= goal radius, no STOP check (VLN-CE offline scripts)"},
                 {"ndtw_reference", o.ground_truth.empty() ? "episode reference_path" : "ground-truth locations"}}}};
-  std::cout << out.dump(2) << "\n";
+  std::cout << dumpAnswer(out) << "\n";
   return 0;
 }
 
