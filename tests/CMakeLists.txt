@@ -19,6 +19,7 @@ endfunction()
 aonav_add_test_suite(common
   SOURCES common/path_io_test.cpp common/frames_test.cpp common/camera_model_test.cpp common/geometry_test.cpp
           common/thread_pool_test.cpp common/text_test.cpp
+          common/parse_numbers_test.cpp
   LIBS aonav::common)
 
 aonav_add_test_suite(perception

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -96,6 +97,46 @@ TEST(ViewPoses, FourViewsLookFrontLeftBackRight) {
   // The right view's image x axis points backwards relative to the agent (right of "right").
   const Eigen::Isometry3d right = cameraPoseForView(agent, 1.25, ViewDirection::kRight);
   EXPECT_TRUE((right.linear().col(0) + expected_forward[0]).norm() < 1e-12);
+}
+
+// The message validate() throws, or "" when the intrinsics are accepted.
+std::string refusalOf(const CameraIntrinsics& k) {
+  try {
+    k.validate();
+  } catch (const InvalidArgument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(CameraIntrinsics, ImageSizeIsBoundedByNamedLimits) {
+  CameraIntrinsics k;
+  k.width = kMaxCameraSide + 1;
+  EXPECT_NE(refusalOf(k).find("camera.width"), std::string::npos) << refusalOf(k);
+  EXPECT_NE(refusalOf(k).find("kMaxCameraSide"), std::string::npos) << refusalOf(k);
+  k.width = 512;
+  k.height = 0;
+  EXPECT_NE(refusalOf(k).find("camera.height"), std::string::npos) << refusalOf(k);
+  // Each side within its bound, the product not: 2^15 * 2^15 = 2^30 > 2^26 pixels.
+  k.width = kMaxCameraSide;
+  k.height = kMaxCameraSide;
+  EXPECT_NE(refusalOf(k).find("kMaxCameraPixels"), std::string::npos) << refusalOf(k);
+  EXPECT_NE(refusalOf(k).find("32768 x 32768"), std::string::npos) << refusalOf(k);
+  // The largest square allowed, and a wide one, are cameras.
+  k.width = 8192;
+  k.height = 8192;
+  EXPECT_EQ(refusalOf(k), "");
+  k.width = kMaxCameraSide;
+  k.height = 2048;  // exactly 2^26 px
+  EXPECT_EQ(refusalOf(k), "");
+  k.height = 2049;  // one row more
+  EXPECT_THROW(CameraModel{k}, InvalidArgument);
+}
+
+TEST(CameraIntrinsics, FromHfovAppliesTheSameBounds) {
+  EXPECT_THROW(CameraIntrinsics::fromHfov(100000, 100000, kPi / 2), InvalidArgument);
+  EXPECT_THROW(CameraIntrinsics::fromHfov(0, 64, kPi / 2), InvalidArgument);
+  EXPECT_NO_THROW(CameraIntrinsics::fromHfov(512, 512, kPi / 2));
 }
 
 }  // namespace

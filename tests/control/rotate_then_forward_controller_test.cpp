@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/control/rotate_then_forward_controller.hpp"
 
+#include <limits>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -99,6 +101,86 @@ TEST(RotateThenForwardController, StopAndActionCap) {
   EXPECT_EQ(capped.actions.size(), 3u);
   p.forward_step = -1;
   EXPECT_THROW(RotateThenForwardController{p}, InvalidArgument);
+}
+
+// The message plan() throws, or "" when it plans.
+std::string refusalOf(const Path3& path, const AgentPose& start, ControllerMode mode = ControllerMode::kReachedPose) {
+  ControllerParams p;
+  p.mode = mode;
+  try {
+    RotateThenForwardController(p).plan(path, start);
+  } catch (const InvalidArgument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(RotateThenForwardController, RefusesNonFiniteOrAbsurdPointsByIndex) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const ControllerMode mode : {ControllerMode::kReachedPose, ControllerMode::kEtpnavCompatible}) {
+    for (const Eigen::Vector3d& bad : {Eigen::Vector3d(nan, 0, 0), Eigen::Vector3d(0, inf, 0),
+                                       Eigen::Vector3d(1e100, 0, 0), Eigen::Vector3d(0, 0, -2e6)}) {
+      const std::string message = refusalOf({{0, 0, 0}, {1, 0, 0}, bad}, AgentPose{}, mode);
+      EXPECT_NE(message.find("path[2]"), std::string::npos) << toString(mode) << ": " << message;
+    }
+    AgentPose start;
+    start.p_WB = Eigen::Vector3d(nan, 0, 0);
+    EXPECT_NE(refusalOf({{0, 0, 0}, {1, 0, 0}}, start, mode).find("start pose"), std::string::npos);
+    start.p_WB = Eigen::Vector3d::Zero();
+    start.yaw = nan;
+    EXPECT_NE(refusalOf({{0, 0, 0}, {1, 0, 0}}, start, mode).find("start pose yaw"), std::string::npos);
+  }
+  // The bound itself is plannable (and truncated: 1e6 m is 4e6 steps).
+  EXPECT_EQ(refusalOf({{0, 0, 0}, {kMaxControlCoordinate, 0, 0}}, AgentPose{}), "");
+}
+
+TEST(RotateThenForwardController, ATargetItCannotReachInItsRunsIsReportedTruncated) {
+  // One step per run and 1000 runs per target: a 300 m segment (1200 steps) cannot be finished
+  // although max_actions allows it. The plan must say it stopped short.
+  ControllerParams p;
+  p.max_forward_run = 1;
+  p.max_actions = 100000;
+  for (const ControllerMode mode : {ControllerMode::kReachedPose}) {
+    p.mode = mode;
+    const ControlPlan plan = RotateThenForwardController(p).plan({{0, 0, 0}, {300, 0, 0}}, AgentPose{});
+    const AgentPose end = execute(AgentPose{}, plan.actions);
+    const double left = (Eigen::Vector2d(300, 0) - end.p_WB.head<2>()).norm();
+    EXPECT_GT(left, p.goal_tolerance);
+    EXPECT_TRUE(plan.truncated) << plan.actions.size() << " actions, " << left << " m left";
+    EXPECT_NEAR(plan.end_distance, left, 1e-6);
+  }
+}
+
+TEST(RotateThenForwardController, EndDistanceIsMeasuredFromTheReachedPose) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 50; ++trial) {
+    AgentPose start;
+    const Path3 path = randomPath(rng, start);
+    for (const ControllerMode mode : {ControllerMode::kReachedPose, ControllerMode::kEtpnavCompatible}) {
+      ControllerParams p;
+      p.mode = mode;
+      const ControlPlan plan = RotateThenForwardController(p).plan(path, start);
+      const AgentPose end = execute(start, plan.actions);
+      EXPECT_NEAR(plan.end_distance, (path.back() - end.p_WB).head<2>().norm(), 1e-9);
+      if (mode == ControllerMode::kReachedPose && !plan.truncated) {
+        EXPECT_LE(plan.end_distance, p.goal_tolerance + 1e-9);
+      }
+    }
+  }
+}
+
+TEST(RotateThenForwardController, AHugeStepCountNeverOverflows) {
+  // 1e6 m in steps of 1e-6 m is 1e12 steps: more than an int holds. The cap binds instead.
+  ControllerParams p;
+  p.forward_step = 1e-6;
+  p.goal_tolerance = 1e-6;
+  for (const ControllerMode mode : {ControllerMode::kReachedPose, ControllerMode::kEtpnavCompatible}) {
+    p.mode = mode;
+    const ControlPlan plan = RotateThenForwardController(p).plan({{0, 0, 0}, {1e6, 0, 0}}, AgentPose{});
+    EXPECT_TRUE(plan.truncated) << toString(mode);
+    EXPECT_EQ(static_cast<int>(plan.actions.size()), p.max_actions) << toString(mode);
+  }
 }
 
 }  // namespace

@@ -2,8 +2,13 @@
 #include "aonav/sim/metrics.hpp"
 
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
+
+#include "aonav/common/errors.hpp"
 
 namespace aonav::sim {
 namespace {
@@ -77,6 +82,59 @@ TEST(Dtw, IdenticalPathsCostZeroAndAveragesWork) {
   const EpisodeMetrics mean = averageMetrics({a, b});
   EXPECT_DOUBLE_EQ(mean.success, 0.5);
   EXPECT_DOUBLE_EQ(mean.collisions, 1.5);
+}
+
+// The message parsePredictions throws for `text`, or "" when it accepts it.
+std::string predictionRefusal(const std::string& text) {
+  try {
+    parsePredictions(text, "pred.json");
+  } catch (const InvalidArgument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Predictions, ReadsVlnCeStepsInTheHabitatFrame) {
+  const auto all = parsePredictions(
+      R"({"7": [{"position": [1, 2, 3], "heading": 0.5, "stop": false},
+                {"position": [4, 5, 6], "stop": true, "collided": true, "extra": "ignored"}]})",
+      "pred.json");
+  ASSERT_EQ(all.size(), 1u);
+  const Trajectory& t = all.at("7");
+  ASSERT_EQ(t.positions.size(), 2u);
+  EXPECT_EQ(t.positions[0], Eigen::Vector3d(1, -3, 2));  // y up -> z up
+  EXPECT_TRUE(t.called_stop);
+  EXPECT_EQ(t.collisions, 1);
+  EXPECT_EQ(t.steps, 1);
+}
+
+TEST(Predictions, WrongTypesAreNamedByEpisodeStepAndField) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {R"({"7": [{"position": [0, 0, 0], "stop": "yes"}]})", "\"7\"[0].stop = \"yes\""},
+      {R"({"7": [{"position": [0, 0, 0], "collided": 1}]})", "\"7\"[0].collided = 1"},
+      {R"({"7": [{"position": [0, 0, 0], "heading": "north"}]})", "\"7\"[0].heading"},
+      {R"({"7": [{"position": [0, 0, 0]}, {"position": ["a", 0, 0]}]})", "\"7\"[1].position"},
+      {R"({"7": [{"position": [0, 0]}]})", "\"7\"[0].position = [0,0]"},
+      {R"({"7": [{"heading": 0}]})", "\"7\"[0].position: missing"},
+      {R"({"7": ["step"]})", "\"7\"[0] = \"step\""},
+      {R"({"7": []})", "\"7\" = []"},
+      {R"({"7": {"position": [0, 0, 0]}})", "\"7\" = {"},
+      {R"([1, 2])", "pred.json = [1,2]"},
+      {R"({"7": [{"position": [1e400, 0, 0]}]})", "pred.json: not valid JSON"},
+      {"{\"7\": " + std::string(1000, '[') + std::string(1000, ']') + "}", "nests deeper"},
+  };
+  for (const auto& [text, needle] : cases) {
+    const std::string message = predictionRefusal(text);
+    EXPECT_NE(message.find(needle), std::string::npos) << text.substr(0, 80) << " -> " << message;
+    EXPECT_EQ(message.find("pred.json"), 0u) << message;
+  }
+}
+
+TEST(Predictions, AHostileEpisodeIdIsQuotedShortened) {
+  const std::string id(5000, 'x');
+  const std::string message = predictionRefusal("{\"" + id + "\": []}");
+  EXPECT_NE(message.find("5000 bytes"), std::string::npos) << message.substr(0, 200);
+  EXPECT_LT(message.size(), 400u);
 }
 
 }  // namespace
