@@ -178,4 +178,15 @@ if ls "$WORK/captured"/*/case.yaml >/dev/null 2>&1; then
   python3 -c "import json,sys; r=json.load(open(sys.argv[1])); sys.exit(any(c['status']=='error' for c in r['cases']))" \
     "$WORK/cap.json" && echo "ok: captured cases run" || { echo "FAIL: captured cases do not run"; fail=1; }
 fi
+# Issue 11: every refusal is "aonav <command>: error: ..." with exit 2; answers never hold null numbers.
+expect 2 "unknown command" -- "$AONAV" no-such-command
+grep -q "unknown command 'no-such-command'" "$WORK/err" || { echo "FAIL: the unknown command is not named"; fail=1; }
+expect 2 "actions with a nan pose" -- "$AONAV" actions --path "$WORK/path.json" --pose "nan 2 0 0"
+grep -q "aonav actions: error: --pose" "$WORK/err" || { echo "FAIL: the nan pose is not named"; fail=1; }
+expect 0 "actions state where they end" -- "$AONAV" actions --path "$WORK/path.json" --pose "1 2 0 0"
+python3 -c "import json,sys; a=json.load(open(sys.argv[1])); sys.exit(a['truncated'] or not a['end_distance_m'] <= 0.125 or None in a['final_pose'])" \
+  "$WORK/out" && echo "ok: actions reach the end and say so" || { echo "FAIL: actions answer lacks its end"; fail=1; }
+expect 2 "render --depth-out without .png" -- "$AONAV" render --scene builtin:1 --intrinsics "32 32 15.5 15.5 32 32" \
+  --pose-file "$WORK/path.json" --depth-out "$WORK/depth.tiff"
+grep -q -- "--depth-out" "$WORK/err" || { echo "FAIL: --depth-out not named"; fail=1; }
 exit $fail
