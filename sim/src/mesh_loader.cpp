@@ -2,9 +2,17 @@
 #include "aonav/sim/mesh_loader.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <functional>
+#include <map>
+#include <sstream>
+#include <tuple>
+#include <vector>
 
 #include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
@@ -14,6 +22,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
+#include "aonav/common/text.hpp"
 #include "aonav/sim/apartment_generator.hpp"
 #include "aonav/sim/scene.hpp"
 
@@ -28,6 +37,10 @@ UpAxis parseUpAxis(const std::string& name) {
 void MeshLoadParams::validate() const {
   requireParam(std::isfinite(scale) && scale > 0.0 && scale <= 1000.0, "scale", scale,
                "must be in (0, 1000]");
+  requireParam(max_file_bytes > 0, "sim.max_mesh_bytes", max_file_bytes, "must be positive");
+  requireParam(max_vertices > 0 && max_vertices <= 0xffffffffull, "sim.max_mesh_vertices", max_vertices,
+               "must be in [1, 2^32 - 1]");
+  requireParam(max_triangles > 0, "sim.max_mesh_triangles", max_triangles, "must be positive");
 }
 
 Eigen::Affine3d fileToWorld(const MeshLoadParams& params) {
@@ -42,35 +55,362 @@ Rgb toRgb(float r, float g, float b) {
   auto c = [](float x) { return static_cast<std::uint8_t>(std::lround(std::clamp(x, 0.0f, 1.0f) * 255.0f)); };
   return {c(r), c(g), c(b)};
 }
-}  // namespace
 
-TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params) {
-  params.validate();
-  if (!std::filesystem::is_regular_file(filename)) {
-    throw InvalidArgument(filename + ": no such scene file");
+[[noreturn]] void refuse(const std::string& source, const std::string& why) {
+  throw InvalidArgument(source + ": " + why);
+}
+
+void requireAtMost(std::uint64_t count, std::uint64_t limit, const char* what, const char* key,
+                   const std::string& source) {
+  if (count > limit) {
+    refuse(source, std::to_string(count) + " " + what + " exceed " + key + " = " + std::to_string(limit));
   }
-  Assimp::Importer importer;
-  // Assimp 5.2 keeps COLLADA geometry in the file's own frame by default (checked on OMPL's
-  // Z_UP Home_env.dae against its Home.cfg bounds); `params.up` then decides.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene = importer.ReadFile(
-      filename, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |
-                    aiProcess_DropNormals);
-  if (scene == nullptr || scene->mRootNode == nullptr) {
-    throw InvalidArgument(filename + ": cannot read scene: " + importer.GetErrorString());
+}
+
+std::string lowerExtension(const std::string& name) {
+  std::string ext = std::filesystem::path(name).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+// ---- PLY: the header's element counts and the whole body are checked before assimp reads it
+// (assimp 5.2 reads past the end of a truncated binary PLY and trusts every count and index).
+
+struct PlyProperty {
+  std::string name;
+  bool is_list = false;
+  int count_type = 0;  // byte size of the list count (lists only)
+  int type = 0;        // byte size of the scalar or of each list item
+  bool count_signed = false, type_signed = false, type_float = false;
+};
+
+struct PlyElement {
+  std::string name;
+  std::uint64_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+bool plyType(const std::string& name, int& size, bool& is_signed, bool& is_float) {
+  static const std::map<std::string, std::tuple<int, bool, bool>> kTypes = {
+      {"char", {1, true, false}},    {"int8", {1, true, false}},    {"uchar", {1, false, false}},
+      {"uint8", {1, false, false}},  {"short", {2, true, false}},   {"int16", {2, true, false}},
+      {"ushort", {2, false, false}}, {"uint16", {2, false, false}}, {"int", {4, true, false}},
+      {"int32", {4, true, false}},   {"uint", {4, false, false}},   {"uint32", {4, false, false}},
+      {"float", {4, true, true}},    {"float32", {4, true, true}},  {"double", {8, true, true}},
+      {"float64", {8, true, true}}};
+  const auto it = kTypes.find(name);
+  if (it == kTypes.end()) return false;
+  std::tie(size, is_signed, is_float) = it->second;
+  return true;
+}
+
+class PlyChecker {
+ public:
+  PlyChecker(const std::string& bytes, const std::string& source, const MeshLoadParams& params)
+      : bytes_(bytes), source_(source), params_(params) {}
+
+  void check() {
+    parseHeader();
+    checkClaimedCounts();
+    if (format_ == "ascii") {
+      walkAscii();
+    } else {
+      walkBinary();
+    }
+    requireAtMost(triangles_, params_.max_triangles, "triangles", "sim.max_mesh_triangles", source_);
   }
+
+ private:
+  void parseHeader() {
+    size_t at = 0;
+    bool first = true;
+    while (true) {
+      const size_t end = bytes_.find('\n', at);
+      if (end == std::string::npos || end > kMaxHeaderBytes) refuse(source_, "PLY header without end_header");
+      std::string line = bytes_.substr(at, end - at);
+      at = end + 1;
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      std::istringstream words(line);
+      std::string keyword;
+      words >> keyword;
+      if (first) {
+        if (keyword != "ply") refuse(source_, "not a PLY file (first line \"" + shortPrefix(line) + "\")");
+        first = false;
+        continue;
+      }
+      if (keyword.empty() || keyword == "comment" || keyword == "obj_info") continue;
+      if (keyword == "end_header") break;
+      if (keyword == "format") {
+        std::string version;
+        words >> format_ >> version;
+        if (format_ != "ascii" && format_ != "binary_little_endian" && format_ != "binary_big_endian") {
+          refuse(source_, "PLY format \"" + shortPrefix(format_) + "\" (expected ascii or binary_*_endian)");
+        }
+      } else if (keyword == "element") {
+        PlyElement element;
+        std::string count;
+        words >> element.name >> count;
+        if (count.empty() || count.size() > 19 || count.find_first_not_of("0123456789") != std::string::npos) {
+          refuse(source_, "PLY element " + shortPrefix(element.name) + " count \"" + shortPrefix(count) +
+                              "\" is not a count");
+        }
+        element.count = std::stoull(count);
+        elements_.push_back(element);
+      } else if (keyword == "property") {
+        if (elements_.empty()) refuse(source_, "PLY property before any element");
+        PlyProperty property;
+        std::string type;
+        words >> type;
+        bool ok = true;
+        if (type == "list") {
+          std::string count_type, item_type;
+          words >> count_type >> item_type >> property.name;
+          bool count_float = false;
+          property.is_list = true;
+          ok = plyType(count_type, property.count_type, property.count_signed, count_float) && !count_float &&
+               plyType(item_type, property.type, property.type_signed, property.type_float);
+        } else {
+          words >> property.name;
+          ok = plyType(type, property.type, property.type_signed, property.type_float);
+        }
+        if (!ok || property.name.empty()) refuse(source_, "PLY property \"" + shortPrefix(line) + "\" not understood");
+        elements_.back().properties.push_back(property);
+      } else {
+        refuse(source_, "PLY header line \"" + shortPrefix(line) + "\" not understood");
+      }
+    }
+    if (format_.empty()) refuse(source_, "PLY header without a format line");
+    body_ = at;
+    for (size_t e = 0; e < elements_.size(); ++e) {
+      if (elements_[e].name == "vertex") vertex_count_ = elements_[e].count;
+    }
+  }
+
+  // Before walking: every instance takes at least some bytes, so a header's counts cannot exceed
+  // what the file holds (a 1 KB file claiming 10^9 vertices is refused here, before any allocation).
+  void checkClaimedCounts() const {
+    requireAtMost(vertex_count_, params_.max_vertices, "vertices (PLY header)", "sim.max_mesh_vertices", source_);
+    const std::uint64_t body_bytes = bytes_.size() - body_;
+    long double needed = 0;
+    for (const PlyElement& element : elements_) {
+      if (element.name == "face") {
+        requireAtMost(element.count, params_.max_triangles, "faces (PLY header)", "sim.max_mesh_triangles", source_);
+      }
+      std::uint64_t min_bytes = 0;
+      for (const PlyProperty& p : element.properties) {
+        min_bytes += format_ == "ascii" ? 2 : static_cast<std::uint64_t>(p.is_list ? p.count_type : p.type);
+      }
+      needed += static_cast<long double>(element.count) * static_cast<long double>(min_bytes);
+    }
+    if (needed > static_cast<long double>(body_bytes)) {
+      std::ostringstream why;
+      why << "the PLY header's element counts (";
+      for (size_t e = 0; e < elements_.size(); ++e) {
+        why << (e ? ", " : "") << elements_[e].count << " " << shortPrefix(elements_[e].name);
+      }
+      why << ") need at least " << static_cast<double>(needed) << " bytes, the file holds " << body_bytes
+          << " after its header (truncated or a false header)";
+      refuse(source_, why.str());
+    }
+  }
+
+  bool isIndexList(const PlyElement& element, const PlyProperty& p) const {
+    return element.name == "face" && p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index");
+  }
+
+  void countFace(const PlyElement& element, const PlyProperty& p, std::uint64_t items) {
+    if (isIndexList(element, p) || (element.name == "tristrips" && p.is_list)) {
+      triangles_ += items >= 3 ? items - 2 : 0;
+    }
+  }
+
+  void checkIndex(const PlyElement& element, std::uint64_t instance, long double index) const {
+    if (!(index >= 0 && index < static_cast<long double>(vertex_count_)) || index != std::floor(index)) {
+      std::ostringstream why;
+      why << "PLY " << shortPrefix(element.name) << " " << instance << " has vertex index "
+          << static_cast<double>(index) << ", outside [0, " << vertex_count_ << ")";
+      refuse(source_, why.str());
+    }
+  }
+
+  // ASCII: whitespace-separated tokens, one per scalar, a count then its items per list.
+  void walkAscii() {
+    size_t at = body_;
+    auto next = [&](const PlyElement& element, std::uint64_t instance) {
+      while (at < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[at]))) ++at;
+      if (at >= bytes_.size()) {
+        refuse(source_, "truncated PLY: the data ends in " + shortPrefix(element.name) + " " +
+                            std::to_string(instance) + " of " + std::to_string(element.count));
+      }
+      const size_t start = at;
+      while (at < bytes_.size() && !std::isspace(static_cast<unsigned char>(bytes_[at]))) ++at;
+      const std::string token = bytes_.substr(start, at - start);
+      char* stop = nullptr;
+      const long double value = std::strtold(token.c_str(), &stop);
+      if (stop == token.c_str() || *stop != '\0') {
+        refuse(source_, "PLY " + shortPrefix(element.name) + " " + std::to_string(instance) + ": \"" +
+                            shortPrefix(token) + "\" is not a number");
+      }
+      return value;
+    };
+    for (const PlyElement& element : elements_) {
+      for (std::uint64_t i = 0; i < element.count; ++i) {
+        for (const PlyProperty& p : element.properties) {
+          if (!p.is_list) {
+            next(element, i);
+            continue;
+          }
+          const long double n = next(element, i);
+          if (!(n >= 0 && n <= 1e9) || n != std::floor(n)) {
+            refuse(source_, "PLY " + shortPrefix(element.name) + " " + std::to_string(i) + ": list length " +
+                                std::to_string(static_cast<double>(n)) + " is not a count");
+          }
+          const auto items = static_cast<std::uint64_t>(n);
+          countFace(element, p, items);
+          for (std::uint64_t k = 0; k < items; ++k) {
+            const long double value = next(element, i);
+            if (isIndexList(element, p)) checkIndex(element, i, value);
+          }
+        }
+      }
+    }
+    while (at < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[at]))) ++at;
+    if (at != bytes_.size()) refuse(source_, "PLY data goes on after its last element (at byte " + std::to_string(at) + ")");
+  }
+
+  long double readBinary(size_t& at, int size, bool is_signed, bool is_float, const PlyElement& element,
+                         std::uint64_t instance) const {
+    if (bytes_.size() - at < static_cast<size_t>(size)) {
+      refuse(source_, "truncated PLY: the data ends in " + shortPrefix(element.name) + " " + std::to_string(instance) +
+                          " of " + std::to_string(element.count));
+    }
+    unsigned char raw[8];
+    std::memcpy(raw, bytes_.data() + at, static_cast<size_t>(size));
+    at += static_cast<size_t>(size);
+    if (format_ == "binary_big_endian") std::reverse(raw, raw + size);
+    if (is_float) {
+      if (size == 4) {
+        float f;
+        std::memcpy(&f, raw, 4);
+        return f;
+      }
+      double d;
+      std::memcpy(&d, raw, 8);
+      return d;
+    }
+    std::uint64_t u = 0;
+    for (int b = size - 1; b >= 0; --b) u = (u << 8) | raw[b];
+    if (is_signed && size < 8 && (u >> (8 * size - 1)) != 0) {
+      return static_cast<long double>(static_cast<std::int64_t>(u) - (static_cast<std::int64_t>(1) << (8 * size)));
+    }
+    return static_cast<long double>(u);
+  }
+
+  void walkBinary() {
+    size_t at = body_;
+    for (const PlyElement& element : elements_) {
+      for (std::uint64_t i = 0; i < element.count; ++i) {
+        for (const PlyProperty& p : element.properties) {
+          if (!p.is_list) {
+            readBinary(at, p.type, p.type_signed, p.type_float, element, i);
+            continue;
+          }
+          const long double n = readBinary(at, p.count_type, p.count_signed, false, element, i);
+          if (n < 0) {
+            refuse(source_, "PLY " + shortPrefix(element.name) + " " + std::to_string(i) + ": negative list length");
+          }
+          const auto items = static_cast<std::uint64_t>(n);
+          countFace(element, p, items);
+          if (!isIndexList(element, p)) {
+            if ((bytes_.size() - at) / static_cast<size_t>(p.type) < items) {
+              refuse(source_, "truncated PLY: the data ends in " + shortPrefix(element.name) + " " +
+                                  std::to_string(i) + " of " + std::to_string(element.count));
+            }
+            at += static_cast<size_t>(items) * static_cast<size_t>(p.type);
+            continue;
+          }
+          for (std::uint64_t k = 0; k < items; ++k) {
+            checkIndex(element, i, readBinary(at, p.type, p.type_signed, p.type_float, element, i));
+          }
+        }
+      }
+    }
+    if (at != bytes_.size()) {
+      refuse(source_, std::to_string(bytes_.size() - at) + " bytes after the PLY's last element (at byte " +
+                          std::to_string(at) + ")");
+    }
+  }
+
+  static constexpr size_t kMaxHeaderBytes = 1 << 20;
+  const std::string& bytes_;
+  const std::string& source_;
+  const MeshLoadParams& params_;
+  std::string format_;
+  std::vector<PlyElement> elements_;
+  size_t body_ = 0;
+  std::uint64_t vertex_count_ = 0;
+  std::uint64_t triangles_ = 0;
+};
+
+// ---- OFF: "OFF" then "vertices faces edges"; each vertex takes at least "x y z" (6 bytes with
+// separators), each face at least 2, so the counts cannot exceed what the file holds.
+void checkOffCounts(const std::string& bytes, const std::string& source, const MeshLoadParams& params) {
+  std::istringstream in(bytes.substr(0, std::min<size_t>(bytes.size(), 4096)));
+  std::string magic;
+  in >> magic;
+  while (in.peek() == '\n' || in.peek() == '\r' || in.peek() == ' ') in.get();
+  while (in.peek() == '#') {  // comment lines
+    std::string comment;
+    std::getline(in, comment);
+  }
+  std::string vertices, faces;
+  in >> vertices >> faces;
+  for (const std::string* count : {&vertices, &faces}) {
+    if (count->empty() || count->size() > 19 || count->find_first_not_of("0123456789") != std::string::npos) {
+      refuse(source, "OFF header count \"" + shortPrefix(*count) + "\" is not a count");
+    }
+  }
+  const std::uint64_t nv = std::stoull(vertices), nf = std::stoull(faces);
+  requireAtMost(nv, params.max_vertices, "vertices (OFF header)", "sim.max_mesh_vertices", source);
+  requireAtMost(nf, params.max_triangles, "faces (OFF header)", "sim.max_mesh_triangles", source);
+  if (6.0L * nv + 2.0L * nf > static_cast<long double>(bytes.size())) {
+    refuse(source, "the OFF header's counts (" + vertices + " vertices, " + faces + " faces) need more bytes than the " +
+                       std::to_string(bytes.size()) + " the file holds (truncated or a false header)");
+  }
+}
+
+void precheck(const std::string& bytes, const std::string& extension, const std::string& source,
+              const MeshLoadParams& params) {
+  requireAtMost(bytes.size(), params.max_file_bytes, "bytes", "sim.max_mesh_bytes", source);
+  if (extension == ".ply") PlyChecker(bytes, source, params).check();
+  if (extension == ".off") checkOffCounts(bytes, source, params);
+}
+
+// ---- After assimp: limits, indices, finite coordinates in W and a sane extent, before Embree and
+// Recast see the mesh.
+TriangleMesh convertScene(const aiScene* scene, const std::string& source, const MeshLoadParams& params) {
   const Eigen::Affine3d T = fileToWorld(params);
   TriangleMesh mesh;
-  std::function<void(const aiNode*, const aiMatrix4x4&)> visit = [&](const aiNode* node,
-                                                                    const aiMatrix4x4& parent) {
+  std::uint64_t vertex_total = 0, triangle_total = 0;
+  constexpr unsigned kMaxNodeDepth = 256;
+  std::function<void(const aiNode*, const aiMatrix4x4&, unsigned)> visit = [&](const aiNode* node,
+                                                                               const aiMatrix4x4& parent,
+                                                                               unsigned depth) {
+    if (depth > kMaxNodeDepth) refuse(source, "scene nodes nest deeper than " + std::to_string(kMaxNodeDepth));
     const aiMatrix4x4 local = parent * node->mTransformation;
     Eigen::Matrix4d M;
     for (int r = 0; r < 4; ++r) {
       for (int c = 0; c < 4; ++c) M(r, c) = local[static_cast<unsigned>(r)][static_cast<unsigned>(c)];
     }
     for (unsigned m = 0; m < node->mNumMeshes; ++m) {
+      if (node->mMeshes[m] >= scene->mNumMeshes) refuse(source, "a scene node names a mesh that does not exist");
       const aiMesh* am = scene->mMeshes[node->mMeshes[m]];
       if (!(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+      // Instanced meshes are copied per node: the totals count every copy.
+      vertex_total += am->mNumVertices;
+      triangle_total += am->mNumFaces;
+      requireAtMost(vertex_total, params.max_vertices, "vertices", "sim.max_mesh_vertices", source);
+      requireAtMost(triangle_total, params.max_triangles, "triangles", "sim.max_mesh_triangles", source);
       Rgb diffuse{200, 200, 200};
       std::string material_name;
       if (am->mMaterialIndex < scene->mNumMaterials) {
@@ -92,6 +432,13 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
         const aiVector3D& p = am->mVertices[v];
         const Eigen::Vector4d local_p = M * Eigen::Vector4d(p.x, p.y, p.z, 1.0);
         const Eigen::Vector3d w = T * local_p.head<3>();
+        if (!w.allFinite() || w.cwiseAbs().maxCoeff() > kMaxSceneCoordinate) {
+          std::ostringstream why;
+          why << "vertex " << v << " of mesh " << node->mMeshes[m] << " is at (" << w.x() << ", " << w.y() << ", "
+              << w.z() << ") m in W: not finite or farther than " << kMaxSceneCoordinate
+              << " m from the origin (check --scale / sim.scale)";
+          refuse(source, why.str());
+        }
         mesh.vertices.push_back(w.cast<float>());
         mesh.objects[id - 1].bounds.extend(w);
         if (am->HasVertexColors(0)) {
@@ -106,6 +453,13 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
       for (unsigned f = 0; f < am->mNumFaces; ++f) {
         const aiFace& face = am->mFaces[f];
         if (face.mNumIndices != 3) continue;
+        for (unsigned k = 0; k < 3; ++k) {
+          if (face.mIndices[k] >= am->mNumVertices) {
+            refuse(source, "face " + std::to_string(f) + " of mesh " + std::to_string(node->mMeshes[m]) +
+                               " has vertex index " + std::to_string(face.mIndices[k]) + ", outside [0, " +
+                               std::to_string(am->mNumVertices) + ")");
+          }
+        }
         std::array<std::uint32_t, 3> t{base + face.mIndices[0], base + face.mIndices[1],
                                        base + face.mIndices[2]};
         if (flip) std::swap(t[1], t[2]);
@@ -113,12 +467,73 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
         mesh.triangle_object.push_back(id);
       }
     }
-    for (unsigned c = 0; c < node->mNumChildren; ++c) visit(node->mChildren[c], local);
+    for (unsigned c = 0; c < node->mNumChildren; ++c) visit(node->mChildren[c], local, depth + 1);
   };
-  visit(scene->mRootNode, aiMatrix4x4());
-  if (mesh.triangles.empty()) throw InvalidArgument(filename + ": the scene holds no triangles");
-  mesh.validate(filename);
+  visit(scene->mRootNode, aiMatrix4x4(), 0);
+  if (mesh.triangles.empty()) refuse(source, "the scene holds no triangles");
+  const Eigen::Vector3d size = mesh.bounds().sizes();
+  if (!(size.maxCoeff() >= kMinSceneExtent)) {
+    std::ostringstream why;
+    why << "the scene is " << size.x() << " x " << size.y() << " x " << size.z() << " m in W, smaller than "
+        << kMinSceneExtent << " m on every side (check --scale / sim.scale)";
+    refuse(source, why.str());
+  }
+  mesh.validate(source);
   return mesh;
+}
+
+constexpr unsigned kImportFlags =
+    aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_DropNormals;
+
+void configure(Assimp::Importer& importer) {
+  // Assimp 5.2 keeps COLLADA geometry in the file's own frame by default (checked on OMPL's
+  // Z_UP Home_env.dae against its Home.cfg bounds); `params.up` then decides.
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+}
+
+TriangleMesh importFromMemory(const std::string& bytes, const std::string& extension, const std::string& source,
+                              const MeshLoadParams& params) {
+  precheck(bytes, extension, source, params);
+  Assimp::Importer importer;
+  configure(importer);
+  const std::string hint = extension.empty() ? std::string() : extension.substr(1);
+  const aiScene* scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), kImportFlags, hint.c_str());
+  if (scene == nullptr || scene->mRootNode == nullptr) {
+    refuse(source, std::string("cannot read scene: ") + importer.GetErrorString());
+  }
+  return convertScene(scene, source, params);
+}
+}  // namespace
+
+TriangleMesh loadMeshFromMemory(const std::string& bytes, const std::string& extension, const std::string& source,
+                                const MeshLoadParams& params) {
+  params.validate();
+  return importFromMemory(bytes, lowerExtension("x" + extension), source, params);
+}
+
+TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params) {
+  params.validate();
+  if (!std::filesystem::is_regular_file(filename)) {
+    throw InvalidArgument(filename + ": no such scene file");
+  }
+  std::error_code error;
+  const std::uint64_t bytes = std::filesystem::file_size(filename, error);
+  if (error) refuse(filename, "cannot read its size: " + error.message());
+  requireAtMost(bytes, params.max_file_bytes, "bytes", "sim.max_mesh_bytes", filename);
+  const std::string extension = lowerExtension(filename);
+  // Self-contained formats whose headers state counts are read once and checked in memory; the
+  // others go to assimp by name, which resolves their companion files (.mtl, .bin, textures).
+  if (extension == ".ply" || extension == ".off") {
+    return importFromMemory(readTextFile(filename, params.max_file_bytes, "sim.max_mesh_bytes"), extension, filename,
+                            params);
+  }
+  Assimp::Importer importer;
+  configure(importer);
+  const aiScene* scene = importer.ReadFile(filename, kImportFlags);
+  if (scene == nullptr || scene->mRootNode == nullptr) {
+    throw InvalidArgument(filename + ": cannot read scene: " + importer.GetErrorString());
+  }
+  return convertScene(scene, filename, params);
 }
 
 void writeMesh(const TriangleMesh& mesh, const std::string& filename) {

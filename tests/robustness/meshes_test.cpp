@@ -1,5 +1,231 @@
 // SPDX-License-Identifier: Apache-2.0
-// Robustness: meshes. Filled in by issue 11.
+// Robustness: meshes. Hostile scene files (PLY, STL, OBJ, OFF) given to the commands that load a
+// scene (`render --scene`, `episodes --scene`, `run --set sim.scene=`) must be refused with exit 2
+// naming the file, never a native crash, within a time limit and a 2 GiB address-space cap.
 #include <gtest/gtest.h>
 
+#include <cstdint>
+#include <cstring>
+#include <sstream>
+
 #include "command_runner.hpp"
+
+namespace aonav::testing {
+namespace {
+
+CommandLimits meshLimits() { return CommandLimits{30.0, 2ull << 30, 0}; }
+
+// A closed box room of 6 x 5 x 2.5 m (in file units times `unit`): 8 corners, 12 triangles.
+struct Room {
+  std::vector<std::array<double, 3>> vertices;
+  std::vector<std::array<int, 3>> triangles;
+};
+
+Room boxRoom(double unit = 1.0) {
+  Room room;
+  for (int i = 0; i < 8; ++i) {
+    room.vertices.push_back({(i & 1 ? 6.0 : 0.0) * unit, (i & 2 ? 5.0 : 0.0) * unit, (i & 4 ? 2.5 : 0.0) * unit});
+  }
+  const int faces[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+  for (const auto& f : faces) {
+    room.triangles.push_back({f[0], f[1], f[2]});
+    room.triangles.push_back({f[0], f[2], f[3]});
+  }
+  return room;
+}
+
+std::string asciiPly(const Room& room) {
+  std::ostringstream s;
+  s << "ply\nformat ascii 1.0\nelement vertex " << room.vertices.size()
+    << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << room.triangles.size()
+    << "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (const auto& v : room.vertices) s << v[0] << " " << v[1] << " " << v[2] << "\n";
+  for (const auto& t : room.triangles) s << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  return s.str();
+}
+
+std::string binaryPly(const Room& room) {
+  std::ostringstream s;
+  s << "ply\nformat binary_little_endian 1.0\nelement vertex " << room.vertices.size()
+    << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << room.triangles.size()
+    << "\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string text = s.str();
+  auto put = [&text](const void* p, size_t n) { text.append(static_cast<const char*>(p), n); };
+  for (const auto& v : room.vertices) {
+    for (double c : v) {
+      const float f = static_cast<float>(c);
+      put(&f, 4);
+    }
+  }
+  for (const auto& t : room.triangles) {
+    const std::uint8_t n = 3;
+    put(&n, 1);
+    for (int i : t) {
+      const std::int32_t index = i;
+      put(&index, 4);
+    }
+  }
+  return text;
+}
+
+std::string obj(const Room& room) {
+  std::ostringstream s;
+  s.precision(17);
+  for (const auto& v : room.vertices) s << "v " << v[0] << " " << v[1] << " " << v[2] << "\n";
+  for (const auto& t : room.triangles) s << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+  return s.str();
+}
+
+std::string asciiStl(const Room& room, const std::string& first_coordinate = "") {
+  std::ostringstream s;
+  s << "solid room\n";
+  bool first = true;
+  for (const auto& t : room.triangles) {
+    s << " facet normal 0 0 1\n  outer loop\n";
+    for (int i : t) {
+      const auto& v = room.vertices[static_cast<size_t>(i)];
+      s << "   vertex " << (first && !first_coordinate.empty() ? first_coordinate : std::to_string(v[0])) << " "
+        << v[1] << " " << v[2] << "\n";
+      first = false;
+    }
+    s << "  endloop\n endfacet\n";
+  }
+  s << "endsolid room\n";
+  return s.str();
+}
+
+class Meshes : public ::testing::Test {
+ protected:
+  CommandResult render(const std::string& scene, const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args{"render", "--scene", scene, "--out", dir_ / "views", "--view-size", "32"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return runAonav(args, meshLimits());
+  }
+  std::string write(const std::string& name, const std::string& bytes) {
+    const std::string file = dir_ / name;
+    writeWholeFile(file, bytes);
+    return file;
+  }
+  ScratchDirectory dir_;
+};
+
+// The control: the hand-written rooms load, so a refusal below is about what was broken.
+TEST_F(Meshes, TheHandWrittenRoomsLoad) {
+  for (const auto& [name, bytes] : {std::pair{"room.ply", asciiPly(boxRoom())}, std::pair{"bin.ply", binaryPly(boxRoom())},
+                                    std::pair{"room.obj", obj(boxRoom())}, std::pair{"room.stl", asciiStl(boxRoom())}}) {
+    const CommandResult r = render(write(name, bytes));
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.describe();
+  }
+}
+
+TEST_F(Meshes, ATruncatedAsciiPlyIsRefused) {
+  const std::string whole = asciiPly(boxRoom());
+  const size_t body = whole.find("end_header\n") + 11;
+  for (size_t keep : {body, body + 20, whole.size() - 12}) {
+    const std::string file = write("cut" + std::to_string(keep) + ".ply", whole.substr(0, keep));
+    EXPECT_REFUSED(render(file), file);
+  }
+}
+
+TEST_F(Meshes, ATruncatedBinaryPlyIsRefused) {
+  const std::string whole = binaryPly(boxRoom());
+  const size_t body = whole.find("end_header\n") + 11;
+  for (size_t keep : {body, body + 7, body + 96, whole.size() - 3}) {
+    const std::string file = write("cut" + std::to_string(keep) + ".ply", whole.substr(0, keep));
+    EXPECT_REFUSED(render(file), file);
+  }
+}
+
+TEST_F(Meshes, APlyHeaderClaimingABillionVerticesIsRefusedBeforeReading) {
+  std::string text = binaryPly(boxRoom());
+  text.replace(text.find("element vertex 8"), 16, "element vertex 1000000000");
+  const std::string file = write("billion.ply", text);
+  const CommandResult r = render(file);
+  EXPECT_REFUSED(r, file);
+  EXPECT_REFUSED(r, "1000000000");
+  std::string ascii = asciiPly(boxRoom());
+  ascii.replace(ascii.find("element face 12"), 15, "element face 1000000000");
+  const std::string ascii_file = write("billion_faces.ply", ascii);
+  EXPECT_REFUSED(render(ascii_file), ascii_file);
+}
+
+TEST_F(Meshes, APlyFaceIndexOutOfRangeIsRefused) {
+  Room room = boxRoom();
+  room.triangles[5][1] = 999;
+  const std::string file = write("index.ply", binaryPly(room));
+  EXPECT_REFUSED(render(file), file);
+  const std::string negative = write("negative.ply", [] {
+    Room r = boxRoom();
+    r.triangles[0][0] = -5;
+    return asciiPly(r);
+  }());
+  EXPECT_REFUSED(render(negative), negative);
+}
+
+TEST_F(Meshes, AnStlWithANanVertexIsRefused) {
+  for (const char* bad : {"nan", "inf", "-inf"}) {
+    const std::string file = write(std::string("bad_") + bad + ".stl", asciiStl(boxRoom(), bad));
+    EXPECT_REFUSED(render(file), file);
+  }
+  // The same in a binary STL.
+  const Room room = boxRoom();
+  std::string bin(80, '\0');
+  const std::uint32_t n = static_cast<std::uint32_t>(room.triangles.size());
+  bin.append(reinterpret_cast<const char*>(&n), 4);
+  for (const auto& t : room.triangles) {
+    const float normal[3] = {0, 0, 1};
+    bin.append(reinterpret_cast<const char*>(normal), 12);
+    for (int i : t) {
+      float v[3] = {static_cast<float>(room.vertices[static_cast<size_t>(i)][0]),
+                    static_cast<float>(room.vertices[static_cast<size_t>(i)][1]),
+                    static_cast<float>(room.vertices[static_cast<size_t>(i)][2])};
+      if (&t == &room.triangles[3]) v[1] = std::numeric_limits<float>::quiet_NaN();
+      bin.append(reinterpret_cast<const char*>(v), 12);
+    }
+    bin.append(2, '\0');
+  }
+  const std::string file = write("nan_binary.stl", bin);
+  EXPECT_REFUSED(render(file), file);
+}
+
+TEST_F(Meshes, ARoomOfAbsurdSizeIsRefused) {
+  // Via file coordinates.
+  for (double unit : {1e30, 1e-6}) {
+    std::ostringstream name;
+    name << "room_" << unit << ".obj";
+    const std::string file = write(name.str(), obj(boxRoom(unit)));
+    EXPECT_REFUSED(render(file), file);
+  }
+  // Via the CLI scale and the config scale.
+  const std::string room = write("room.obj", obj(boxRoom()));
+  EXPECT_REFUSED(render(room, {"--scale", "1e-6"}), room);
+  EXPECT_REFUSED(render(room, {"--scale", "1e30"}), "scale");
+  const CommandResult run = runAonav({"run", "--out", dir_ / "run", "--set", "sim.scene=" + room, "--set",
+                                      "sim.scale=1e-6", "--set", "run.episodes=1"},
+                                     meshLimits());
+  EXPECT_REFUSED(run, room);
+}
+
+TEST_F(Meshes, AnOffHeaderClaimingMoreThanTheFileHoldsIsRefused) {
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  const std::string file = write("huge.off", "OFF\n1000000 1000000 0\n" + body);
+  EXPECT_REFUSED(render(file), file + ": the OFF header's counts");
+  const std::string billion = write("billion.off", "OFF\n1000000000 1 0\n" + body);
+  EXPECT_REFUSED(render(billion), billion + ": 1000000000 vertices (OFF header) exceed sim.max_mesh_vertices");
+}
+
+TEST_F(Meshes, AMeshOverTheConfiguredLimitsIsRefusedNamingTheKey) {
+  const std::string room = write("room.ply", asciiPly(boxRoom()));
+  const auto run = [&](const std::string& set) {
+    return runAonav({"run", "--out", dir_ / "run", "--set", "sim.scene=" + room, "--set", set, "--set",
+                     "run.episodes=1"},
+                    meshLimits());
+  };
+  EXPECT_REFUSED(run("sim.max_mesh_bytes=100"), room + ": " + std::to_string(asciiPly(boxRoom()).size()) +
+                                                     " bytes exceed sim.max_mesh_bytes = 100");
+  EXPECT_REFUSED(run("sim.max_mesh_vertices=7"), "8 vertices (PLY header) exceed sim.max_mesh_vertices = 7");
+  EXPECT_REFUSED(run("sim.max_mesh_triangles=11"), "12 faces (PLY header) exceed sim.max_mesh_triangles = 11");
+}
+
+}  // namespace
+}  // namespace aonav::testing

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -18,9 +19,23 @@ enum class UpAxis {
 /// Parses "y" | "z". @throws InvalidArgument.
 UpAxis parseUpAxis(const std::string& name);
 
+/// A loaded scene's coordinates in W stay within this distance of the origin (m): floats keep
+/// millimetres out to 10 km, and a room scaled to 1e30 is a mistake.
+inline constexpr double kMaxSceneCoordinate = 1e4;
+/// A loaded scene's bounding box is at least this long on its longest side (m), the robot's radius:
+/// a room scaled to micrometres is a mistake.
+inline constexpr double kMinSceneExtent = 0.1;
+
 struct MeshLoadParams {
   UpAxis up = UpAxis::kZ;
   double scale = 1.0;  ///< file units to metres (0.0254 for inches, 0.01 for cm), in (0, 1000]
+  /// Largest scene file (bytes); config sim.max_mesh_bytes. An HM3D GLB is 100-300 MB.
+  std::uint64_t max_file_bytes = 2ull << 30;
+  /// Most vertices (counting every instanced copy); config sim.max_mesh_vertices, at most 2^32 - 1.
+  std::uint64_t max_vertices = 50'000'000;
+  /// Most triangles (counting every instanced copy); config sim.max_mesh_triangles.
+  std::uint64_t max_triangles = 50'000'000;
+  /// @throws InvalidArgument naming the field (by its config key for the limits).
   void validate() const;
 };
 
@@ -32,8 +47,17 @@ Eigen::Affine3d fileToWorld(const MeshLoadParams& params);
 /// Node transforms are applied and coordinates stay in the file's own frame (`params.up` decides),
 /// vertex colours are used when present, else the material's diffuse colour. Each assimp mesh
 /// becomes one object, named after its node or material.
-/// @throws InvalidArgument naming the file when it cannot be read or holds no triangles.
+/// Before assimp: the file size against max_file_bytes; a PLY's header counts against the limits
+/// and the file length, then its whole body (truncation, list lengths, vertex indices); an OFF's
+/// header counts. After: the vertex and triangle totals, face indices, every vertex finite and
+/// within kMaxSceneCoordinate in W, the extent at least kMinSceneExtent, at least one triangle.
+/// @throws InvalidArgument naming the file and what is wrong (a limit by its config key).
 TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params);
+
+/// loadMesh for a file's bytes; `extension` (".ply", ".obj", ...) tells assimp the format.
+/// Companion files (.mtl, glTF buffers) are not resolved. @throws InvalidArgument naming `source`.
+TriangleMesh loadMeshFromMemory(const std::string& bytes, const std::string& extension, const std::string& source,
+                                const MeshLoadParams& params);
 
 /// Writes a mesh in W (z up, metres) as Wavefront OBJ with assimp's exporter (FILE.obj and a
 /// FILE.mtl of object colours). Each object becomes one group named after its category, so
