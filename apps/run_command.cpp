@@ -234,9 +234,9 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
 
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out) {
   sim::EpisodeSet set;
-  if (!file.empty()) return sim::readEpisodes(file);
+  if (!file.empty()) return sim::readEpisodes(file, config.max_episode_file_bytes);
   const std::string saved = (fs::path(out) / "episodes.json.gz").string();
-  if (fs::is_regular_file(saved)) return sim::readEpisodes(saved);  // a resumed run keeps its episodes
+  if (fs::is_regular_file(saved)) return sim::readEpisodes(saved, config.max_episode_file_bytes);  // a resumed run keeps its episodes
   std::map<std::string, std::shared_ptr<const sim::Scene>> scenes;
   const auto scene = sceneFor(config.scene, config, scenes);
   sim::EpisodeGenParams gen;

@@ -43,6 +43,14 @@ sim:
   scene: builtin:1           # a mesh file or builtin:K
   up: z                      # y for Habitat/MP3D GLB files
   scale: 1.0                 # file units to metres
+  # Limits on what a scene file may take before it is read (refused with exit 2 naming the key):
+  max_mesh_bytes: 2147483648     # bytes of a scene file; default 2 GiB (an HM3D GLB is 100-300 MB)
+  max_mesh_vertices: 50000000    # vertices, every instanced copy counted (also a PLY/OFF header's claim); default 50 M (HM3D ~ 1-10 M)
+  max_mesh_triangles: 50000000   # triangles, likewise; default 50 M
+  # Bytes of an episode / ground-truth file after gunzip (inflation stops here); default 1 GiB,
+  # ~1000 x R2R-CE val_seen (1.0 MB inflated, measured) and ~70 x its train split (~15 MB, estimated
+  # from val_seen's 1.3 KB per episode); parsed JSON takes several times the text in memory.
+  max_episode_file_bytes: 1073741824
   view_size: 256             # AO-Planner uses 512
   camera_height: 1.25
   allow_sliding: true

@@ -69,6 +69,7 @@ gtest_discover_tests(aonav_regression_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TI
 aonav_add_test_suite(robustness
   SOURCES robustness/writes_test.cpp robustness/map_files_test.cpp robustness/meshes_test.cpp
           robustness/trees_test.cpp robustness/llm_test.cpp robustness/cli_test.cpp
-  LIBS Threads::Threads)
+          robustness/episodes_test.cpp
+  LIBS Threads::Threads ZLIB::ZLIB)
 target_compile_definitions(aonav_robustness_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
 add_dependencies(aonav_robustness_tests aonav)

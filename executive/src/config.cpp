@@ -252,7 +252,13 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("sim.scene", c.scene);
   c.scene_load.up = sim::parseUpAxis(r.get<std::string>("sim.up"));
   r.read("sim.scale", c.scene_load.scale);
+  r.read("sim.max_mesh_bytes", c.scene_load.max_file_bytes);
+  r.read("sim.max_mesh_vertices", c.scene_load.max_vertices);
+  r.read("sim.max_mesh_triangles", c.scene_load.max_triangles);
   c.scene_load.validate();
+  r.read("sim.max_episode_file_bytes", c.max_episode_file_bytes);
+  requireParam(c.max_episode_file_bytes > 0, "config sim.max_episode_file_bytes", c.max_episode_file_bytes,
+               "must be positive");
   r.read("sim.view_size", c.sim.view_size);
   r.read("sim.camera_height", c.sim.camera_height);
   r.read("sim.allow_sliding", c.sim.allow_sliding);

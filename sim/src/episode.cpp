@@ -2,30 +2,52 @@
 #include "aonav/sim/episode.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <limits>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 #include <zlib.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 
 namespace aonav::sim {
 
 using nlohmann::json;
 
-std::string readMaybeGzip(const std::string& filename) {
+std::string readMaybeGzip(const std::string& filename, std::uint64_t max_bytes, const std::string& limit_name) {
+  // A FIFO or device (/dev/zero, /dev/stdin) would never end; a directory is no file.
+  if (!std::filesystem::is_regular_file(filename)) throw InvalidArgument(filename + ": no such file");
   gzFile file = gzopen(filename.c_str(), "rb");  // reads plain files transparently
   if (file == nullptr) throw InvalidArgument(filename + ": cannot open");
+  gzbuffer(file, 1 << 17);
   std::string text;
-  char buffer[1 << 16];
+  std::vector<char> buffer(1 << 16);
   for (;;) {
-    const int n = gzread(file, buffer, sizeof(buffer));
+    const int n = gzread(file, buffer.data(), static_cast<unsigned>(buffer.size()));
     if (n < 0) {
+      int code = 0;
+      const std::string why = gzerror(file, &code);
       gzclose(file);
-      throw InvalidArgument(filename + ": corrupt gzip data");
+      throw InvalidArgument(filename + ": corrupt gzip data (" + why + ")");
     }
-    if (n == 0) break;
-    text.append(buffer, static_cast<size_t>(n));
+    if (n == 0) {
+      int code = Z_OK;
+      const std::string why = gzerror(file, &code);
+      if (code != Z_OK) {  // e.g. a truncated stream: "unexpected end of file"
+        gzclose(file);
+        throw InvalidArgument(filename + ": corrupt gzip data (" + why + ")");
+      }
+      break;
+    }
+    if (text.size() + static_cast<size_t>(n) > max_bytes) {
+      gzclose(file);
+      throw InvalidArgument(filename + ": more than " + limit_name + " = " + std::to_string(max_bytes) +
+                            " bytes (after gunzip; stopped inflating there)");
+    }
+    text.append(buffer.data(), static_cast<size_t>(n));
   }
   gzclose(file);
   return text;
@@ -92,6 +114,34 @@ json toJson(const Eigen::Vector3d& w) {
   return {h.x(), h.y(), h.z()};
 }
 
+// nlohmann's get<int> casts any number, and a float out of int's range is undefined behaviour.
+int intValue(const json& j, const std::string& where) {
+  if (!j.is_number_integer() || j.get<std::int64_t>() < std::numeric_limits<int>::min() ||
+      (j.is_number_unsigned() ? j.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<int>::max())
+                              : j.get<std::int64_t>() > std::numeric_limits<int>::max())) {
+    throw InvalidArgument(where + " = " + shortPrefix(j.dump()) + ": expected an integer in int's range");
+  }
+  return j.get<int>();
+}
+
+std::vector<int> intList(const json& j, const std::string& where) {
+  if (!j.is_array()) throw InvalidArgument(where + ": expected a list of integers");
+  std::vector<int> out;
+  out.reserve(j.size());
+  for (size_t i = 0; i < j.size(); ++i) out.push_back(intValue(j[i], where + "[" + std::to_string(i) + "]"));
+  return out;
+}
+
+json parseDocument(const std::string& filename, std::uint64_t max_bytes) {
+  const std::string text = readMaybeGzip(filename, max_bytes);
+  requireJsonNesting(text, filename);
+  try {
+    return json::parse(text);
+  } catch (const json::exception& e) {  // parse errors and numbers out of range
+    throw InvalidArgument(filename + ": not valid JSON: " + e.what());
+  }
+}
+
 const json& field(const json& o, const char* name, const std::string& where) {
   if (!o.contains(name)) throw InvalidArgument(where + ": missing field \"" + name + "\"");
   return o.at(name);
@@ -99,13 +149,8 @@ const json& field(const json& o, const char* name, const std::string& where) {
 
 }  // namespace
 
-EpisodeSet readEpisodes(const std::string& filename) {
-  json doc;
-  try {
-    doc = json::parse(readMaybeGzip(filename));
-  } catch (const json::exception& e) {  // parse errors and numbers out of range
-    throw InvalidArgument(filename + ": not valid JSON: " + e.what());
-  }
+EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
+  const json doc = parseDocument(filename, max_bytes);
   if (!doc.is_object() || !doc.contains("episodes") || !doc["episodes"].is_array()) {
     throw InvalidArgument(filename + ": expected an object with an \"episodes\" array");
   }
@@ -148,7 +193,9 @@ EpisodeSet readEpisodes(const std::string& filename) {
       if (e.contains("instruction")) {
         const json& ins = e["instruction"];
         if (ins.contains("instruction_text")) ep.instruction = ins["instruction_text"].get<std::string>();
-        if (ins.contains("instruction_tokens")) ep.instruction_tokens = ins["instruction_tokens"].get<std::vector<int>>();
+        if (ins.contains("instruction_tokens")) {
+          ep.instruction_tokens = intList(ins["instruction_tokens"], where + ".instruction.instruction_tokens");
+        }
       }
       if (e.contains("info") && e["info"].contains("geodesic_distance")) {
         ep.geodesic_distance = e["info"]["geodesic_distance"].get<double>();
@@ -192,13 +239,8 @@ void writeEpisodes(const EpisodeSet& set, const std::string& filename) {
   writeMaybeGzip(doc.dump(), filename);
 }
 
-std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename) {
-  json doc;
-  try {
-    doc = json::parse(readMaybeGzip(filename));
-  } catch (const json::exception& e) {  // parse errors and numbers out of range
-    throw InvalidArgument(filename + ": not valid JSON: " + e.what());
-  }
+std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename, std::uint64_t max_bytes) {
+  const json doc = parseDocument(filename, max_bytes);
   if (!doc.is_object()) throw InvalidArgument(filename + ": expected {episode_id: {...}}");
   std::map<std::string, GroundTruth> out;
   for (const auto& [id, entry] : doc.items()) {
@@ -208,8 +250,8 @@ std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename) 
       for (size_t i = 0; i < field(entry, "locations", where).size(); ++i) {
         gt.locations.push_back(vec3(entry["locations"][i], where + ".locations[" + std::to_string(i) + "]"));
       }
-      if (entry.contains("actions")) gt.actions = entry["actions"].get<std::vector<int>>();
-      if (entry.contains("forward_steps")) gt.forward_steps = entry["forward_steps"].get<int>();
+      if (entry.contains("actions")) gt.actions = intList(entry["actions"], where + ".actions");
+      if (entry.contains("forward_steps")) gt.forward_steps = intValue(entry["forward_steps"], where + ".forward_steps");
     } catch (const json::exception& ex) {
       throw InvalidArgument(where + ": " + ex.what());
     }

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "aonav/planning/path_repairer.hpp"
 #include "aonav/planning/path_validator.hpp"
 #include "aonav/sim/environment.hpp"
+#include "aonav/sim/episode.hpp"
 #include "aonav/sim/mesh_loader.hpp"
 
 namespace aonav::executive {
@@ -43,6 +45,7 @@ struct AonavConfig {
   control::ControllerParams control;
   std::string scene = "builtin:1";
   sim::MeshLoadParams scene_load;
+  std::uint64_t max_episode_file_bytes = sim::kDefaultMaxEpisodeFileBytes;  ///< sim.max_episode_file_bytes
   sim::SimParams sim;
   std::string segmenter = "geometric";
   std::string segmenter_url;

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -35,9 +36,14 @@ struct EpisodeSet {
   const Episode* find(const std::string& episode_id) const;
 };
 
-/// Reads an R2R-CE episode file (.json or .json.gz). @throws InvalidArgument naming the file,
-/// the episode index and the field.
-EpisodeSet readEpisodes(const std::string& filename);
+/// Default limit on an episode or ground-truth file's bytes after gunzip (config
+/// sim.max_episode_file_bytes): 1 GiB, about 1000 times R2R-CE val_seen (1.0 MB inflated).
+inline constexpr std::uint64_t kDefaultMaxEpisodeFileBytes = 1ull << 30;
+
+/// Reads an R2R-CE episode file (.json or .json.gz) of at most `max_bytes` after gunzip, JSON
+/// nested at most kMaxJsonNesting deep. @throws InvalidArgument naming the file, the episode index
+/// and the field, or the limit (sim.max_episode_file_bytes).
+EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes = kDefaultMaxEpisodeFileBytes);
 /// Writes .json, or gzip when the name ends in .gz. @throws InvalidArgument when it cannot.
 void writeEpisodes(const EpisodeSet& set, const std::string& filename);
 
@@ -48,15 +54,19 @@ struct GroundTruth {
   int forward_steps = 0;
 };
 
-std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename);
+/// Reads a ground-truth file, checked and limited as readEpisodes. @throws InvalidArgument.
+std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename,
+                                                   std::uint64_t max_bytes = kDefaultMaxEpisodeFileBytes);
 void writeGroundTruth(const std::map<std::string, GroundTruth>& gt, const std::string& filename);
 
 /// Habitat quaternion [x, y, z, w] (y up) to our yaw about +z, and back (pure yaw).
 double habitatRotationToYaw(const Eigen::Vector4d& xyzw);
 Eigen::Vector4d yawToHabitatRotation(double yaw);
 
-/// Reads a whole file, gunzipping when it is gzip. @throws InvalidArgument naming the file.
-std::string readMaybeGzip(const std::string& filename);
+/// Reads a whole regular file, gunzipping when it is gzip, and stops inflating past `max_bytes`.
+/// @throws InvalidArgument naming the file, or `limit_name` and the limit when it is larger.
+std::string readMaybeGzip(const std::string& filename, std::uint64_t max_bytes = kDefaultMaxEpisodeFileBytes,
+                          const std::string& limit_name = "sim.max_episode_file_bytes");
 /// Writes text, gzip-compressed when the name ends in .gz.
 void writeMaybeGzip(const std::string& text, const std::string& filename);
 
