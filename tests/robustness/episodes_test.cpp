@@ -80,16 +80,19 @@ TEST_F(EpisodeFiles, AGroundTruthFileNestedTooDeepIsRefused) {
 }
 
 // About 3.7 GiB of zeros in 60 concatenated gzip members, a ~4 MB file: the reader must stop at
-// its limit instead of inflating all of it.
+// its limit instead of inflating all of it. The limit is lowered to 64 MiB through its config key
+// to keep the test fast (at the 1 GiB default the same file is refused after ~1 GiB inflated).
 TEST_F(EpisodeFiles, AGzipBombStopsInflatingAtTheLimit) {
   const std::string member = gzipZeros(64u << 20);
   std::string bomb;
   for (int i = 0; i < 60; ++i) bomb += member;
   ASSERT_LT(bomb.size(), 8u << 20);
   const std::string file = write("bomb.json.gz", bomb);
-  const CommandResult r = info(file, CommandLimits{60.0, 3ull << 30, 0});
-  EXPECT_REFUSED(r, file);
-  EXPECT_REFUSED(r, "sim.max_episode_file_bytes");
+  const CommandResult r = runAonav({"run", "--episodes", file, "--out", dir_ / "run", "--set",
+                                    "sim.max_episode_file_bytes=67108864"},
+                                   CommandLimits{20.0, 2ull << 30, 0});
+  EXPECT_REFUSED(r, file + ": more than sim.max_episode_file_bytes = 67108864 bytes (after gunzip; stopped inflating");
+  EXPECT_LT(r.seconds, 10.0);
 }
 
 TEST_F(EpisodeFiles, TheEpisodeFileLimitIsTheConfigKeyInRun) {

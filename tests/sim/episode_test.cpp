@@ -88,6 +88,38 @@ TEST(EpisodeFile, MalformedEpisodesNameIndexAndField) {
   EXPECT_THROW(readEpisodes("/nonexistent/e.json.gz"), InvalidArgument);
 }
 
+// What a hostile file may cost is bounded: inflation stops at the limit (naming it), JSON nests at
+// most kMaxJsonNesting deep, and integers out of int's range are named errors, not casts.
+TEST(EpisodeFile, HostileFilesAreBoundedNamedErrors) {
+  const std::string gz = (fs::temp_directory_path() / "aonav_zeros.json.gz").string();
+  writeMaybeGzip(std::string(1 << 20, ' '), gz);
+  EXPECT_LT(fs::file_size(gz), 100000u);
+  try {
+    readMaybeGzip(gz, 4096);
+    FAIL() << "inflated past the limit";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("sim.max_episode_file_bytes = 4096"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(readMaybeGzip(gz, 1 << 20).size(), 1u << 20);  // exactly at the limit is fine
+  fs::remove(gz);
+
+  const std::string file = (fs::temp_directory_path() / "aonav_hostile_eps.json").string();
+  std::ofstream(file) << R"({"episodes": [], "vocab": )" << std::string(600, '[') << std::string(600, ']') << "}";
+  EXPECT_THROW(readEpisodes(file), InvalidArgument);
+  std::ofstream(file) << R"({"episodes": [{"episode_id": 1, "scene_id": "x", "start_position": [0, 0, 0],
+                             "start_rotation": [0, 0, 0, 1], "instruction": {"instruction_tokens": [1, 1e300]}}]})";
+  try {
+    readEpisodes(file);
+    FAIL() << "a token of 1e300 was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("instruction_tokens[1]"), std::string::npos) << e.what();
+  }
+  std::ofstream(file) << R"({"1": {"locations": [[0, 0, 0]], "forward_steps": 99999999999}})";
+  EXPECT_THROW(readGroundTruth(file), InvalidArgument);
+  fs::remove(file);
+  EXPECT_THROW(readEpisodes(fs::temp_directory_path().string()), InvalidArgument);  // a directory
+}
+
 TEST(EpisodeFile, ReadsTheRealR2rCeValSeenSplit) {
   AONAV_REQUIRE_SHARED_DATA(file, "r2r_ce/val_seen/val_seen.json.gz");
   const EpisodeSet set = readEpisodes(file);
