@@ -180,6 +180,12 @@ class PlyChecker {
       }
     }
     if (format_.empty()) refuse(source_, "PLY header without a format line");
+    for (const PlyElement& element : elements_) {
+      if (element.count > 0 && element.properties.empty()) {
+        refuse(source_, "PLY element " + shortPrefix(element.name) + " has " + std::to_string(element.count) +
+                            " instances but no properties");
+      }
+    }
     body_ = at;
     for (size_t e = 0; e < elements_.size(); ++e) {
       if (elements_[e].name == "vertex") vertex_count_ = elements_[e].count;
@@ -352,38 +358,94 @@ class PlyChecker {
   std::uint64_t triangles_ = 0;
 };
 
-// ---- OFF: "OFF" then "vertices faces edges"; each vertex takes at least "x y z" (6 bytes with
-// separators), each face at least 2, so the counts cannot exceed what the file holds.
-void checkOffCounts(const std::string& bytes, const std::string& source, const MeshLoadParams& params) {
-  std::istringstream in(bytes.substr(0, std::min<size_t>(bytes.size(), 4096)));
-  std::string magic;
-  in >> magic;
-  while (in.peek() == '\n' || in.peek() == '\r' || in.peek() == ' ') in.get();
-  while (in.peek() == '#') {  // comment lines
-    std::string comment;
-    std::getline(in, comment);
-  }
-  std::string vertices, faces;
-  in >> vertices >> faces;
-  for (const std::string* count : {&vertices, &faces}) {
-    if (count->empty() || count->size() > 19 || count->find_first_not_of("0123456789") != std::string::npos) {
-      refuse(source, "OFF header count \"" + shortPrefix(*count) + "\" is not a count");
+// ---- OFF: "OFF" (or COFF, NOFF, CNOFF), "vertices faces edges", a line per vertex (x y z, then
+// optional normal/colour numbers), a line per face (n, then n vertex indices, then an optional
+// colour). Assimp 5.2 silently drops a truncated face and clamps bad indices; the whole file is
+// checked here first. Empty lines and # comments are skipped.
+void checkOff(const std::string& bytes, const std::string& source, const MeshLoadParams& params) {
+  size_t at = 0;
+  auto nextLine = [&](std::vector<std::string>& tokens) {
+    while (at < bytes.size()) {
+      size_t end = bytes.find('\n', at);
+      if (end == std::string::npos) end = bytes.size();
+      std::string line = bytes.substr(at, end - at);
+      at = end + 1;
+      const size_t hash = line.find('#');
+      if (hash != std::string::npos) line.resize(hash);
+      std::istringstream words(line);
+      tokens.clear();
+      for (std::string w; words >> w;) tokens.push_back(w);
+      if (!tokens.empty()) return true;
     }
+    return false;
+  };
+  auto number = [&](const std::string& token, const std::string& where) {
+    char* stop = nullptr;
+    const double value = std::strtod(token.c_str(), &stop);
+    if (stop == token.c_str() || *stop != '\0') {
+      refuse(source, "OFF " + where + ": \"" + shortPrefix(token) + "\" is not a number");
+    }
+    return value;
+  };
+  auto count = [&](const std::string& token, const std::string& what) {
+    if (token.empty() || token.size() > 19 || token.find_first_not_of("0123456789") != std::string::npos) {
+      refuse(source, "OFF header " + what + " count \"" + shortPrefix(token) + "\" is not a count");
+    }
+    return std::stoull(token);
+  };
+  std::vector<std::string> tokens;
+  if (!nextLine(tokens)) refuse(source, "empty OFF file");
+  static const std::vector<std::string> kMagic = {"OFF", "COFF", "NOFF", "CNOFF"};
+  if (std::find(kMagic.begin(), kMagic.end(), tokens[0]) == kMagic.end()) {
+    refuse(source, "not an OFF file (first word \"" + shortPrefix(tokens[0]) + "\")");
   }
-  const std::uint64_t nv = std::stoull(vertices), nf = std::stoull(faces);
+  tokens.erase(tokens.begin());
+  if (tokens.empty() && !nextLine(tokens)) refuse(source, "OFF header without counts");
+  if (tokens.size() < 2) refuse(source, "OFF header without vertex and face counts");
+  const std::uint64_t nv = count(tokens[0], "vertex"), nf = count(tokens[1], "face");
   requireAtMost(nv, params.max_vertices, "vertices (OFF header)", "sim.max_mesh_vertices", source);
   requireAtMost(nf, params.max_triangles, "faces (OFF header)", "sim.max_mesh_triangles", source);
-  if (6.0L * nv + 2.0L * nf > static_cast<long double>(bytes.size())) {
-    refuse(source, "the OFF header's counts (" + vertices + " vertices, " + faces + " faces) need more bytes than the " +
-                       std::to_string(bytes.size()) + " the file holds (truncated or a false header)");
+  // Each vertex takes at least "x y z" (6 bytes with separators), each face at least "1 0" (4).
+  if (6.0L * nv + 4.0L * nf > static_cast<long double>(bytes.size())) {
+    refuse(source, "the OFF header's counts (" + tokens[0] + " vertices, " + tokens[1] +
+                       " faces) need more bytes than the " + std::to_string(bytes.size()) +
+                       " the file holds (truncated or a false header)");
   }
+  for (std::uint64_t v = 0; v < nv; ++v) {
+    const std::string where = "vertex " + std::to_string(v);
+    if (!nextLine(tokens)) refuse(source, "truncated OFF: the file ends at " + where + " of " + std::to_string(nv));
+    if (tokens.size() < 3) refuse(source, "OFF " + where + ": fewer than 3 coordinates");
+    for (const std::string& t : tokens) number(t, where);
+  }
+  std::uint64_t triangles = 0;
+  for (std::uint64_t f = 0; f < nf; ++f) {
+    const std::string where = "face " + std::to_string(f);
+    if (!nextLine(tokens)) refuse(source, "truncated OFF: the file ends at " + where + " of " + std::to_string(nf));
+    const double n = number(tokens[0], where);
+    if (!(n >= 1 && n == std::floor(n) && n + 1 <= static_cast<double>(tokens.size()))) {
+      refuse(source, "OFF " + where + ": \"" + shortPrefix(tokens[0]) + "\" vertices but " +
+                         std::to_string(tokens.size() - 1) + " numbers follow");
+    }
+    const auto corners = static_cast<size_t>(n);
+    for (size_t k = 1; k <= corners; ++k) {
+      const double index = number(tokens[k], where);
+      if (!(index >= 0 && index < static_cast<double>(nv) && index == std::floor(index))) {
+        refuse(source, "OFF " + where + " has vertex index " + shortPrefix(tokens[k]) + ", outside [0, " +
+                           std::to_string(nv) + ")");
+      }
+    }
+    for (size_t k = corners + 1; k < tokens.size(); ++k) number(tokens[k], where);  // a colour
+    triangles += corners >= 3 ? corners - 2 : 0;
+  }
+  requireAtMost(triangles, params.max_triangles, "triangles", "sim.max_mesh_triangles", source);
+  if (nextLine(tokens)) refuse(source, "OFF data goes on after its last face (\"" + shortPrefix(tokens[0]) + "\")");
 }
 
 void precheck(const std::string& bytes, const std::string& extension, const std::string& source,
               const MeshLoadParams& params) {
   requireAtMost(bytes.size(), params.max_file_bytes, "bytes", "sim.max_mesh_bytes", source);
   if (extension == ".ply") PlyChecker(bytes, source, params).check();
-  if (extension == ".off") checkOffCounts(bytes, source, params);
+  if (extension == ".off") checkOff(bytes, source, params);
 }
 
 // ---- After assimp: limits, indices, finite coordinates in W and a sane extent, before Embree and

@@ -214,6 +214,26 @@ TEST_F(Meshes, AnOffHeaderClaimingMoreThanTheFileHoldsIsRefused) {
   EXPECT_REFUSED(render(billion), billion + ": 1000000000 vertices (OFF header) exceed sim.max_mesh_vertices");
 }
 
+std::string off(const Room& room) {
+  std::ostringstream s;
+  s << "OFF\n" << room.vertices.size() << " " << room.triangles.size() << " 0\n";
+  for (const auto& v : room.vertices) s << v[0] << " " << v[1] << " " << v[2] << "\n";
+  for (const auto& t : room.triangles) s << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  return s.str();
+}
+
+// Assimp 5.2 silently dropped a cut last face and read an index of 99 in an 8-vertex file.
+TEST_F(Meshes, ATruncatedOffOrOneWithABadIndexIsRefused) {
+  const std::string whole = off(boxRoom());
+  EXPECT_EQ(render(write("room.off", whole)).exit_code, 0);
+  const std::string cut = write("cut.off", whole.substr(0, whole.size() - 3));
+  EXPECT_REFUSED(render(cut), cut + ": OFF face 11");
+  Room room = boxRoom();
+  room.triangles[11][2] = 99;
+  const std::string index = write("index.off", off(room));
+  EXPECT_REFUSED(render(index), index + ": OFF face 11 has vertex index 99");
+}
+
 TEST_F(Meshes, AMeshOverTheConfiguredLimitsIsRefusedNamingTheKey) {
   const std::string room = write("room.ply", asciiPly(boxRoom()));
   const auto run = [&](const std::string& set) {

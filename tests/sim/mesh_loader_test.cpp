@@ -92,6 +92,20 @@ TEST(MeshLoaderChecks, EveryTruncatedPlyIsRefused) {
   }
 }
 
+TEST(MeshLoaderChecks, EveryTruncatedOffIsRefused) {
+  std::ostringstream s;
+  s << "OFF\n# a box\n8 6 0\n";
+  for (int i = 0; i < 8; ++i) s << (i & 1 ? 6 : 0) << " " << (i & 2 ? 5 : 0) << " " << (i & 4 ? 2.5 : 0) << "\n";
+  const int faces[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+  for (const auto& f : faces) s << "4 " << f[0] << " " << f[1] << " " << f[2] << " " << f[3] << "\n";
+  const std::string whole = s.str();
+  EXPECT_EQ(errorOf(whole, ".off"), "");
+  for (size_t keep = 0; keep + 1 < whole.size(); ++keep) {
+    EXPECT_FALSE(errorOf(whole.substr(0, keep), ".off").empty()) << keep;
+  }
+  EXPECT_NE(errorOf(whole + "4 0 1 2 3\n", ".off").find("goes on after"), std::string::npos);
+}
+
 TEST(MeshLoaderChecks, BadIndicesAndCoordinatesAreRefused) {
   for (bool binary : {true, false}) {
     EXPECT_NE(errorOf(boxPly(binary, 0.0f, 8), ".ply").find("vertex index 8"), std::string::npos);
