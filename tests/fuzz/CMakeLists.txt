@@ -8,6 +8,9 @@
 #   aonav_config_yaml_fuzz      executive config: YAML (configFromYaml) or "--set" lines (loadConfig)
 #   aonav_bt_xml_fuzz           behaviour-tree XML: registerTreesFromText + createTree, navigation nodes registered
 #   aonav_regression_case_fuzz  regression case folders: case.yaml, proposals.json, expect.yaml (readCase)
+#   aonav_map_file_fuzz         OctoMap .bt / .ot bytes (perception/map_io: parseOcTree, as readOcTree)
+#   aonav_mesh_fuzz             scene meshes PLY/OFF/OBJ/STL from memory (sim/mesh_loader: loadMeshFromMemory)
+#   aonav_episode_file_fuzz     R2R-CE episode and ground-truth files, plain or gzip (readEpisodes, readGroundTruth)
 #
 # Build them in the ASan + UBSan build that CI uses (AONAV_SANITIZE also gives our libraries the
 # fuzzer's coverage instrumentation), then run one, or all with run.sh (seeds: corpus/<name>/ and
@@ -59,3 +62,9 @@ target_include_directories(aonav_path_json_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/co
 aonav_add_fuzzer(config_yaml SOURCES config_yaml_fuzz.cpp LIBS aonav::executive aonav_warnings)
 aonav_add_fuzzer(bt_xml SOURCES bt_xml_fuzz.cpp LIBS aonav::executive aonav_warnings)
 aonav_add_fuzzer(regression_case SOURCES regression_case_fuzz.cpp LIBS aonav::executive aonav_warnings)
+
+# The file readers (issue 11): each input is one file, the first byte picking its format.
+aonav_add_fuzzer(map_file SOURCES map_file_fuzz.cpp LIBS aonav::perception aonav_warnings)
+target_include_directories(aonav_map_file_fuzz SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+aonav_add_fuzzer(mesh SOURCES mesh_fuzz.cpp LIBS aonav::sim aonav_warnings)
+aonav_add_fuzzer(episode_file SOURCES episode_file_fuzz.cpp LIBS aonav::sim aonav_warnings)

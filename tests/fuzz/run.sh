@@ -20,7 +20,7 @@ shift $(($# < 2 ? $# : 2))
 targets=("$@")
 if [ "${#targets[@]}" -eq 0 ]; then
   targets=(aonav_answer_parser_fuzz aonav_path_json_fuzz aonav_config_yaml_fuzz aonav_bt_xml_fuzz
-           aonav_regression_case_fuzz)
+           aonav_regression_case_fuzz aonav_map_file_fuzz aonav_mesh_fuzz aonav_episode_file_fuzz)
 fi
 
 : "${ASAN_OPTIONS:=detect_leaks=1:check_initialization_order=1:strict_init_order=1}"
@@ -68,8 +68,10 @@ fuzz_one() {
   [ -d "$seeds/$target" ] && dirs+=("$seeds/$target")
   local dict
   case "$name" in
-    answer_parser | path_json) dict=json ;;
+    answer_parser | path_json | episode_file) dict=json ;;
     bt_xml) dict=xml ;;
+    map_file) dict=octomap ;;
+    mesh) dict=mesh ;;
     *) dict=yaml ;;
   esac
   local start=$SECONDS
