@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <sstream>
@@ -441,11 +442,49 @@ void checkOff(const std::string& bytes, const std::string& source, const MeshLoa
   if (nextLine(tokens)) refuse(source, "OFF data goes on after its last face (\"" + shortPrefix(tokens[0]) + "\")");
 }
 
+// ---- GLB (binary glTF 2): a 12-byte header ("glTF", version 2, total length) and chunks of
+// (length, type, data). Assimp 5.2 trusts the lengths: a 40-byte file claiming a 900 MB JSON chunk
+// hung it. The header and each chunk header are checked against the file's real length here;
+// `read(offset, n)` gives n bytes at offset (from memory or from the file, so a 300 MB scene is
+// not read twice).
+template <typename ReadBytes>
+void checkGlb(std::uint64_t file_bytes, const ReadBytes& read, const std::string& source) {
+  auto u32 = [](const std::string& b, size_t at) {
+    return static_cast<std::uint32_t>(static_cast<unsigned char>(b[at])) |
+           static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 1])) << 8 |
+           static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 2])) << 16 |
+           static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 3])) << 24;
+  };
+  if (file_bytes < 20) refuse(source, "GLB of " + std::to_string(file_bytes) + " bytes: shorter than its headers");
+  const std::string header = read(0, 12);
+  if (header.compare(0, 4, "glTF") != 0) refuse(source, "not a GLB file (no \"glTF\" magic)");
+  if (u32(header, 4) != 2) refuse(source, "GLB version " + std::to_string(u32(header, 4)) + " (expected 2)");
+  if (u32(header, 8) != file_bytes) {
+    refuse(source, "the GLB header says " + std::to_string(u32(header, 8)) + " bytes, the file holds " +
+                       std::to_string(file_bytes) + " (truncated or a false header)");
+  }
+  std::uint64_t at = 12;
+  for (int chunk = 0; at < file_bytes; ++chunk) {
+    if (file_bytes - at < 8) refuse(source, "GLB chunk " + std::to_string(chunk) + ": its header is cut");
+    const std::string chunk_header = read(at, 8);
+    const std::uint64_t length = u32(chunk_header, 0);
+    if (length > file_bytes - at - 8) {
+      refuse(source, "GLB chunk " + std::to_string(chunk) + " claims " + std::to_string(length) + " bytes, " +
+                         std::to_string(file_bytes - at - 8) + " remain (truncated or a false header)");
+    }
+    if (chunk == 0 && chunk_header.compare(4, 4, "JSON") != 0) refuse(source, "GLB chunk 0 is not JSON");
+    at += 8 + length;
+  }
+}
+
 void precheck(const std::string& bytes, const std::string& extension, const std::string& source,
               const MeshLoadParams& params) {
   requireAtMost(bytes.size(), params.max_file_bytes, "bytes", "sim.max_mesh_bytes", source);
   if (extension == ".ply") PlyChecker(bytes, source, params).check();
   if (extension == ".off") checkOff(bytes, source, params);
+  if (extension == ".glb") {
+    checkGlb(bytes.size(), [&bytes](std::uint64_t at, size_t n) { return bytes.substr(at, n); }, source);
+  }
 }
 
 // ---- After assimp: limits, indices, finite coordinates in W and a sane extent, before Embree and
@@ -588,6 +627,19 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
   if (extension == ".ply" || extension == ".off") {
     return importFromMemory(readTextFile(filename, params.max_file_bytes, "sim.max_mesh_bytes"), extension, filename,
                             params);
+  }
+  if (extension == ".glb") {
+    std::ifstream in(filename, std::ios::binary);
+    checkGlb(
+        bytes,
+        [&in, &filename](std::uint64_t at, size_t n) {
+          std::string chunk(n, '\0');
+          in.seekg(static_cast<std::streamoff>(at));
+          in.read(chunk.data(), static_cast<std::streamsize>(n));
+          if (static_cast<size_t>(in.gcount()) != n) refuse(filename, "cannot read the GLB headers");
+          return chunk;
+        },
+        filename);
   }
   Assimp::Importer importer;
   configure(importer);

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // libFuzzer target for scene meshes (what `--scene FILE` / sim.scene load, through the same
-// checks as loadMesh, from memory): the first byte picks the format (PLY, OFF, OBJ, STL), the rest
+// checks as loadMesh, from memory): the first byte picks the format (PLY, OFF, OBJ, STL, GLB), the rest
 // is the file. Any bytes must give a sane mesh or an InvalidArgument, never a crash, hang or
 // sanitizer report. Limits are lowered so that one input stays fast. An accepted mesh has finite
 // vertices within kMaxSceneCoordinate, in-range indices, and an extent of at least kMinSceneExtent.
@@ -14,8 +14,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  static const char* const kExtensions[] = {".ply", ".off", ".obj", ".stl"};
-  const std::string extension = kExtensions[data[0] % 4];
+  static const char* const kExtensions[] = {".ply", ".off", ".obj", ".stl", ".glb"};
+  const std::string extension = kExtensions[data[0] % 5];
   const std::string bytes(reinterpret_cast<const char*>(data) + 1, size - 1);
   aonav::sim::MeshLoadParams params;
   params.max_file_bytes = 1 << 20;

@@ -234,6 +234,15 @@ TEST_F(Meshes, ATruncatedOffOrOneWithABadIndexIsRefused) {
   EXPECT_REFUSED(render(index), index + ": OFF face 11 has vertex index 99");
 }
 
+// A 40-byte GLB whose header claims 1 GB and a 900 MB JSON chunk hung assimp 5.2 past 30 s.
+TEST_F(Meshes, AGlbWhoseHeaderClaimsMoreThanTheFileIsRefused) {
+  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const std::string lie = write("lie.glb", "glTF" + u32(2) + u32(1000000000) + u32(900000000) + "JSON{}  ");
+  EXPECT_REFUSED(render(lie), lie + ": the GLB header says 1000000000 bytes");
+  const std::string chunk = write("chunk.glb", "glTF" + u32(2) + u32(24) + u32(900000000) + "JSON{}  ");
+  EXPECT_REFUSED(render(chunk), chunk + ": GLB chunk 0 claims 900000000 bytes");
+}
+
 TEST_F(Meshes, AMeshOverTheConfiguredLimitsIsRefusedNamingTheKey) {
   const std::string room = write("room.ply", asciiPly(boxRoom()));
   const auto run = [&](const std::string& set) {
