@@ -130,7 +130,8 @@ TEST_F(MapFiles, BytesAfterTheTreeAreRefused) {
 }
 
 TEST_F(MapFiles, AResolutionOutsideTheIndoorRangeIsRefused) {
-  for (const char* res : {"1e-9", "0", "-0.1", "nan", "inf", "1e6", "0.1x"}) {
+  // A sample of the CLI path; tests/perception/map_io_test.cpp checks more values in-process.
+  for (const char* res : {"1e-9", "nan", "1e6", "0.1x"}) {
     const std::string map = dir_ / (std::string("res_") + res + ".bt");
     writeWholeFile(map, binaryHeader("17", res) + chainBinaryData());
     const CommandResult r = check(map);
