@@ -44,6 +44,7 @@ add_test(NAME aonav_cli_end_to_end
 aonav_add_test_suite(sim
   SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp
           sim/episode_test.cpp sim/metrics_test.cpp sim/environment_test.cpp sim/writes_test.cpp
+          sim/mesh_loader_test.cpp
   LIBS aonav::sim)
 
 aonav_add_test_suite(llm
@@ -70,6 +71,7 @@ gtest_discover_tests(aonav_regression_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TI
 aonav_add_test_suite(robustness
   SOURCES robustness/writes_test.cpp robustness/map_files_test.cpp robustness/meshes_test.cpp
           robustness/trees_test.cpp robustness/llm_test.cpp robustness/cli_test.cpp
-  LIBS Threads::Threads)
+          robustness/episodes_test.cpp
+  LIBS Threads::Threads ZLIB::ZLIB)
 target_compile_definitions(aonav_robustness_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
 add_dependencies(aonav_robustness_tests aonav)
