@@ -7,6 +7,7 @@ add_library(aonav_llm
   src/prompt_template.cpp
   src/proposers.cpp
   src/providers.cpp
+  src/redaction.cpp
 )
 add_library(aonav::llm ALIAS aonav_llm)
 target_include_directories(aonav_llm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

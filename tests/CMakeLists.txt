@@ -47,7 +47,7 @@ aonav_add_test_suite(sim
 
 aonav_add_test_suite(llm
   SOURCES llm/llm_client_test.cpp llm/cassette_test.cpp llm/answer_parser_test.cpp llm/proposers_test.cpp
-          llm/http_segmenter_test.cpp
+          llm/http_segmenter_test.cpp llm/redaction_test.cpp
   LIBS aonav::llm nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)
 
 aonav_add_test_suite(executive
@@ -69,6 +69,6 @@ gtest_discover_tests(aonav_regression_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TI
 aonav_add_test_suite(robustness
   SOURCES robustness/writes_test.cpp robustness/map_files_test.cpp robustness/meshes_test.cpp
           robustness/trees_test.cpp robustness/llm_test.cpp robustness/cli_test.cpp
-  LIBS Threads::Threads)
+  LIBS Threads::Threads nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
 target_compile_definitions(aonav_robustness_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
 add_dependencies(aonav_robustness_tests aonav)

@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aonav/common/text.hpp"
+
 namespace aonav::llm {
 
 using nlohmann::json;
@@ -106,10 +108,17 @@ bool toId(const json& v, int& id) {
   return false;
 }
 
+// The search for JSON objects is quadratic in the worst case: longer answers are not parsed.
+Error answerTooLong(const std::string& text) {
+  return Error{"answer_too_long", "the answer is " + std::to_string(text.size()) + " bytes, beyond the " +
+                                      std::to_string(kMaxAnswerChars) + " a usable answer may have"};
+}
+
 }  // namespace
 
 Expected<LowLevelAnswer> parseLowLevelAnswer(const std::string& text, const std::set<int>& valid_ids, int max_paths) {
   if (text.find_first_not_of(" \t\r\n") == std::string::npos) return Error{"empty_answer", "the model answered nothing"};
+  if (text.size() > kMaxAnswerChars) return answerTooLong(text);
   const std::vector<json> objects = jsonObjects(text);
   const json* object = nullptr;
   for (const json& o : objects) {
@@ -170,6 +179,7 @@ Expected<LowLevelAnswer> parseLowLevelAnswer(const std::string& text, const std:
 
 Expected<HighLevelAnswer> parseHighLevelAnswer(const std::string& text, const std::set<int>& candidate_ids) {
   if (text.find_first_not_of(" \t\r\n") == std::string::npos) return Error{"empty_answer", "the model answered nothing"};
+  if (text.size() > kMaxAnswerChars) return answerTooLong(text);
   const std::vector<json> objects = jsonObjects(text);
   const json* object = nullptr;
   for (const json& o : objects) {
@@ -188,7 +198,7 @@ Expected<HighLevelAnswer> parseHighLevelAnswer(const std::string& text, const st
     return answer;
   }
   int id = 0;
-  if (!toId(action, id)) return Error{"no_action", "the Action " + action.dump() + " is neither an id nor Stop"};
+  if (!toId(action, id)) return Error{"no_action", "the Action " + shortPrefix(action.dump()) + " is neither an id nor Stop"};
   if (!candidate_ids.count(id)) return Error{"unknown_candidate", "the Action " + std::to_string(id) + " is not a candidate"};
   answer.candidate = id;
   return answer;

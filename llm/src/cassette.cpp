@@ -1,12 +1,20 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/llm/cassette.hpp"
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
+#include "aonav/llm/redaction.hpp"
 
 namespace aonav::llm {
 
@@ -29,24 +37,43 @@ json canonical(const std::string& identity, const LlmRequest& r) {
 }  // namespace
 
 std::string cassetteKey(const std::string& identity, const LlmRequest& request) {
-  return sha256Hex(canonical(identity, request).dump());
+  return sha256Hex(canonical(identity, request).dump(-1, ' ', false, json::error_handler_t::replace));
+}
+
+void CassetteLimits::validate() const {
+  requireParam(max_file_bytes >= 1024, "llm.cassette.max_file_bytes", max_file_bytes, "must be >= 1024 bytes");
+  requireParam(max_line_bytes >= 1024, "llm.cassette.max_line_bytes", max_line_bytes, "must be >= 1024 bytes");
 }
 
 CassetteClient::CassetteClient(std::unique_ptr<LlmClient> inner, std::string identity, std::string path,
-                               CassetteMode mode)
-    : inner_(std::move(inner)), identity_(std::move(identity)), path_(std::move(path)), mode_(mode) {
+                               CassetteMode mode, const CassetteLimits& limits)
+    : inner_(std::move(inner)), identity_(std::move(identity)), path_(std::move(path)), mode_(mode), limits_(limits) {
+  limits_.validate();
   if (mode_ != CassetteMode::kReplay && !inner_) {
     throw InvalidArgument("llm.cassette: recording needs a model client");
   }
   if (mode_ == CassetteMode::kOff) return;
-  std::ifstream in(path_);
-  if (!in) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path_, ec)) {
     if (mode_ == CassetteMode::kReplay) throw InvalidArgument(path_ + ": no such cassette to replay");
     return;
   }
-  std::string line;
-  while (std::getline(in, line)) {
+  // Bounded before it is read; every line bounded before it is parsed.
+  const std::string text = readTextFile(path_, limits_.max_file_bytes, "llm.cassette.max_file_bytes");
+  size_t line_number = 0;
+  for (size_t begin = 0; begin < text.size();) {
+    size_t end = text.find('\n', begin);
+    if (end == std::string::npos) end = text.size();
+    ++line_number;
+    const size_t length = end - begin;
+    if (length + 1 > limits_.max_line_bytes) {
+      throw InvalidArgument(path_ + ": line " + std::to_string(line_number) + " is " + std::to_string(length) +
+                            " bytes, beyond llm.cassette.max_line_bytes = " + std::to_string(limits_.max_line_bytes));
+    }
+    const std::string line = text.substr(begin, length);
+    begin = end + 1;
     if (line.empty()) continue;
+    requireJsonNesting(line, path_ + ": line " + std::to_string(line_number));
     try {
       const json e = json::parse(line);
       LlmResponse r;
@@ -70,16 +97,64 @@ size_t CassetteClient::size() const {
   return entries_.size();
 }
 
-void CassetteClient::append(const std::string& key, const LlmRequest& request, const LlmResponse& response) {
-  const json line = {{"key", key},
-                     {"request", canonical(identity_, request)},
-                     {"response",
-                      {{"text", response.text}, {"input_tokens", response.input_tokens},
-                       {"output_tokens", response.output_tokens}, {"latency_s", response.latency_s},
-                       {"cost", response.cost}}}};
+namespace {
+
+// Appends `bytes` to `path` with every result checked; on failure cuts the file back to its size
+// before the append (a torn line never stays) and throws naming the file.
+void appendChecked(const std::string& path, const std::string& bytes) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) throw InvalidArgument(path + ": cannot append to cassette: " + std::strerror(errno));
+  struct stat before {};
+  const bool sized = ::fstat(fd, &before) == 0;
+  const char* data = bytes.data();
+  size_t left = bytes.size();
+  int error = 0;
+  while (left > 0) {
+    const ssize_t n = ::write(fd, data, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      error = n < 0 ? errno : EIO;
+      break;
+    }
+    data += n;
+    left -= static_cast<size_t>(n);
+  }
+  if (error == 0 && ::fsync(fd) != 0) error = errno;
+  if (error != 0 && sized) {
+    if (::ftruncate(fd, before.st_size) != 0) {
+      // The torn line stays; loading skips it (and counts it).
+    }
+  }
+  if (::close(fd) != 0 && error == 0) error = errno;
+  if (error != 0) {
+    throw InvalidArgument(path + ": cannot append to cassette (" + std::to_string(bytes.size()) +
+                          " bytes): " + std::strerror(error));
+  }
+}
+
+}  // namespace
+
+std::string CassetteClient::append(const std::string& key, const LlmRequest& request, const LlmResponse& response) {
+  json stored_request = canonical(identity_, request);
+  stored_request["system"] = redactCredentials(request.system);
+  stored_request["user"] = redactCredentials(request.user);
+  const std::string line = json{{"key", key},
+                                {"request", stored_request},
+                                {"response",
+                                 {{"text", response.text}, {"input_tokens", response.input_tokens},
+                                  {"output_tokens", response.output_tokens}, {"latency_s", response.latency_s},
+                                  {"cost", response.cost}}}}
+                               .dump(-1, ' ', false, json::error_handler_t::replace);
+  if (line.size() + 1 > limits_.max_line_bytes) {
+    return path_ + ": the exchange for " + (request.tag.empty() ? "a request" : request.tag) + " would be a " +
+           std::to_string(line.size()) + "-byte line, beyond llm.cassette.max_line_bytes = " +
+           std::to_string(limits_.max_line_bytes) + ": not recorded";
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   if (!path_.empty() && std::filesystem::path(path_).has_parent_path()) {
-    std::filesystem::create_directories(std::filesystem::path(path_).parent_path());
+    std::error_code ec;
+    std::filesystem::create_directories(std::filesystem::path(path_).parent_path(), ec);
+    if (ec) throw InvalidArgument(path_ + ": cannot create the cassette's folder: " + ec.message());
   }
   bool needs_newline = false;
   {
@@ -90,12 +165,9 @@ void CassetteClient::append(const std::string& key, const LlmRequest& request, c
       needs_newline = in.get() != '\n';
     }
   }
-  std::ofstream out(path_, std::ios::app);
-  if (needs_newline) out << "\n";
-  out << line.dump() << "\n";
-  out.flush();
-  if (!out) throw InvalidArgument(path_ + ": cannot append to cassette");
+  appendChecked(path_, (needs_newline ? "\n" : "") + line + "\n");
   entries_[key] = response;
+  return "";
 }
 
 std::vector<Expected<LlmResponse>> CassetteClient::completeAll(const std::vector<LlmRequest>& requests) {
@@ -120,7 +192,7 @@ std::vector<Expected<LlmResponse>> CassetteClient::completeAll(const std::vector
     for (size_t i : misses) {
       const std::string tag = requests[i].tag.empty() ? "request " + std::to_string(i) : requests[i].tag;
       out[i] = Error{"replay_miss", "no recording in " + path_ + " for " + tag + " (key " + keys[i].substr(0, 16) +
-                                        "..., " + identity_ + ", user text \"" + requests[i].user.substr(0, 80) + "\")"};
+                                        "..., " + identity_ + ", user text \"" + shortPrefix(redactCredentials(requests[i].user)) + "\")"};
     }
     return out;
   }
@@ -128,7 +200,13 @@ std::vector<Expected<LlmResponse>> CassetteClient::completeAll(const std::vector
   for (size_t i : misses) batch.push_back(requests[i]);
   std::vector<Expected<LlmResponse>> answers = inner_->completeAll(batch);
   for (size_t k = 0; k < misses.size(); ++k) {
-    if (answers[k]) append(keys[misses[k]], requests[misses[k]], *answers[k]);
+    if (answers[k]) {
+      const std::string refused = append(keys[misses[k]], requests[misses[k]], *answers[k]);
+      if (!refused.empty()) {
+        out[misses[k]] = Error{"cassette_line_too_large", refused};
+        continue;
+      }
+    }
     out[misses[k]] = std::move(answers[k]);
   }
   return out;

@@ -4,8 +4,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
+#include <iomanip>
+#include <limits>
 #include <mutex>
+#include <optional>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include <curl/curl.h>
@@ -22,37 +27,35 @@ void RetryParams::validate() const {
   requireParam(jitter >= 0 && jitter <= 1, "llm.retry.jitter", jitter, "must be in [0, 1]");
   requireParam(timeout_s > 0 && timeout_s <= 3600, "llm.retry.timeout_s", timeout_s, "must be in (0, 3600] s");
   requireParam(connect_timeout_s > 0 && connect_timeout_s <= 600, "llm.retry.connect_timeout_s", connect_timeout_s, "must be in (0, 600] s");
-  requireParam(max_retry_after_s >= 0, "llm.retry.max_retry_after_s", max_retry_after_s, "must be >= 0 s");
+  requireParam(max_retry_after_s >= 0 && max_retry_after_s <= 3600, "llm.retry.max_retry_after_s", max_retry_after_s,
+               "must be in [0, 3600] s");
   requireParam(max_concurrent >= 1 && max_concurrent <= 256, "llm.retry.max_concurrent", max_concurrent, "must be in [1, 256]");
+  requireParam(step_deadline_s > 0 && step_deadline_s <= 3600, "llm.retry.step_deadline_s", step_deadline_s,
+               "must be in (0, 3600] s");
+  requireParam(max_response_bytes >= 1024 && max_response_bytes <= (1ull << 30), "llm.max_response_bytes",
+               max_response_bytes, "must be in [1024, 1073741824] bytes");
 }
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Response headers beyond this are refused (libcurl bounds each header line, not their number).
+constexpr size_t kMaxHeaderBytes = 64 * 1024;
+
 void globalInit() {
   static std::once_flag once;
   std::call_once(once, [] { curl_global_init(CURL_GLOBAL_DEFAULT); });
 }
 
-size_t writeBody(char* data, size_t size, size_t count, void* user) {
-  static_cast<std::string*>(user)->append(data, size * count);
-  return size * count;
+double secondsBetween(Clock::time_point from, Clock::time_point to) {
+  return std::chrono::duration<double>(to - from).count();
 }
 
-size_t writeHeader(char* data, size_t size, size_t count, void* user) {
-  const std::string line(data, size * count);
-  const auto colon = line.find(':');
-  if (colon != std::string::npos) {
-    std::string name = line.substr(0, colon);
-    std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
-    std::string value = line.substr(colon + 1);
-    const auto b = value.find_first_not_of(" \t");
-    const auto e = value.find_last_not_of(" \t\r\n");
-    value = b == std::string::npos ? "" : value.substr(b, e - b + 1);
-    (*static_cast<std::map<std::string, std::string>*>(user))[name] = value;
-  }
-  return size * count;
+std::string seconds(double s) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(s < 10 ? 2 : 0) << s << " s";
+  return out.str();
 }
 
 bool retryableStatus(long status) { return status == 429 || status == 408 || (status >= 500 && status <= 599); }
@@ -65,11 +68,80 @@ struct Transfer {
   curl_slist* headers = nullptr;
   std::string body;
   std::map<std::string, std::string> response_headers;
+  size_t header_bytes = 0;
+  std::uint64_t max_body = 0;
+  bool body_too_large = false;     // set by the callbacks, which then abort the transfer
+  bool headers_too_large = false;
   Clock::time_point started;
   Clock::time_point not_before;
   bool active = false;
   bool done = false;
 };
+
+// libcurl callbacks: no exception may leave them (noexcept; an allocation failure aborts the
+// transfer instead).
+size_t writeBody(char* data, size_t size, size_t count, void* user) noexcept {
+  auto& t = *static_cast<Transfer*>(user);
+  const size_t n = size * count;
+  if (t.body.size() + n > t.max_body) {
+    t.body_too_large = true;
+    return 0;  // CURLE_WRITE_ERROR
+  }
+  try {
+    t.body.append(data, n);
+  } catch (...) {
+    t.body_too_large = true;
+    return 0;
+  }
+  return n;
+}
+
+size_t writeHeader(char* data, size_t size, size_t count, void* user) noexcept {
+  auto& t = *static_cast<Transfer*>(user);
+  const size_t n = size * count;
+  t.header_bytes += n;
+  if (t.header_bytes > kMaxHeaderBytes) {
+    t.headers_too_large = true;
+    return 0;
+  }
+  try {
+    const std::string line(data, n);
+    const auto colon = line.find(':');
+    if (colon != std::string::npos) {
+      std::string name = line.substr(0, colon);
+      std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
+      std::string value = line.substr(colon + 1);
+      const auto b = value.find_first_not_of(" \t");
+      const auto e = value.find_last_not_of(" \t\r\n");
+      value = b == std::string::npos ? "" : value.substr(b, e - b + 1);
+      // A declared body beyond the limit is refused before it is sent.
+      if (name == "content-length") {
+        char* end = nullptr;
+        const unsigned long long declared = std::strtoull(value.c_str(), &end, 10);
+        if (end != value.c_str() && declared > t.max_body) {
+          t.body_too_large = true;
+          return 0;
+        }
+      }
+      t.response_headers[name] = value;
+    }
+  } catch (...) {
+    t.headers_too_large = true;
+    return 0;
+  }
+  return n;
+}
+
+// A Retry-After in seconds (RFC 9110 delay-seconds); nullopt when absent or not a finite
+// non-negative number (an HTTP-date is not parsed: the computed backoff applies).
+std::optional<double> retryAfter(const std::map<std::string, std::string>& headers) {
+  const auto it = headers.find("retry-after");
+  if (it == headers.end()) return std::nullopt;
+  char* end = nullptr;
+  const double value = std::strtod(it->second.c_str(), &end);
+  if (end == it->second.c_str() || !std::isfinite(value) || value < 0) return std::nullopt;
+  return value;
+}
 
 }  // namespace
 
@@ -88,28 +160,48 @@ std::vector<HttpResult> HttpClient::postAll(const std::vector<HttpRequest>& requ
   std::mt19937 rng(params_.seed);
   CURLM* multi = curl_multi_init();
   const auto t0 = Clock::now();
+  // The least time an attempt needs to be worth starting (a short step deadline still allows one).
+  const double min_attempt_s = std::min({params_.timeout_s, 1.0, 0.25 * params_.step_deadline_s});
   for (size_t i = 0; i < requests.size(); ++i) {
     transfers[i].request = &requests[i];
     transfers[i].result = &results[i];
     transfers[i].not_before = t0;
     transfers[i].started = t0;
+    transfers[i].max_body = params_.max_response_bytes;
   }
-  auto start = [&](Transfer& t) {
+  size_t remaining = transfers.size();
+  auto finish = [&](Transfer& t, const std::string& error, const std::string& failure) {
+    t.result->error = error;
+    t.result->failure = failure;
+    t.result->seconds = secondsBetween(t0, Clock::now());
+    t.done = true;
+    --remaining;
+  };
+  auto timeLeft = [](const Transfer& t, Clock::time_point now) {
+    return t.request->deadline == Clock::time_point::max() ? std::numeric_limits<double>::infinity()
+                                                           : secondsBetween(now, t.request->deadline);
+  };
+  const std::string deadline_text = "the step deadline (llm.retry.step_deadline_s = " + seconds(params_.step_deadline_s) + ")";
+  auto start = [&](Transfer& t, double left) {
     t.body.clear();
     t.response_headers.clear();
+    t.header_bytes = 0;
     t.easy = curl_easy_init();
     for (const auto& h : t.request->headers) t.headers = curl_slist_append(t.headers, h.c_str());
+    const double attempt_s = std::min(params_.timeout_s, left);
     curl_easy_setopt(t.easy, CURLOPT_URL, t.request->url.c_str());
     curl_easy_setopt(t.easy, CURLOPT_POST, 1L);
     curl_easy_setopt(t.easy, CURLOPT_POSTFIELDS, t.request->body.c_str());
     curl_easy_setopt(t.easy, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(t.request->body.size()));
     curl_easy_setopt(t.easy, CURLOPT_HTTPHEADER, t.headers);
     curl_easy_setopt(t.easy, CURLOPT_WRITEFUNCTION, writeBody);
-    curl_easy_setopt(t.easy, CURLOPT_WRITEDATA, &t.body);
+    curl_easy_setopt(t.easy, CURLOPT_WRITEDATA, &t);
     curl_easy_setopt(t.easy, CURLOPT_HEADERFUNCTION, writeHeader);
-    curl_easy_setopt(t.easy, CURLOPT_HEADERDATA, &t.response_headers);
-    curl_easy_setopt(t.easy, CURLOPT_TIMEOUT_MS, static_cast<long>(params_.timeout_s * 1000));
-    curl_easy_setopt(t.easy, CURLOPT_CONNECTTIMEOUT_MS, static_cast<long>(params_.connect_timeout_s * 1000));
+    curl_easy_setopt(t.easy, CURLOPT_HEADERDATA, &t);
+    curl_easy_setopt(t.easy, CURLOPT_MAXFILESIZE_LARGE, static_cast<curl_off_t>(params_.max_response_bytes));
+    curl_easy_setopt(t.easy, CURLOPT_TIMEOUT_MS, std::max(1L, static_cast<long>(attempt_s * 1000)));
+    curl_easy_setopt(t.easy, CURLOPT_CONNECTTIMEOUT_MS,
+                     std::max(1L, static_cast<long>(std::min(params_.connect_timeout_s, attempt_s) * 1000)));
     curl_easy_setopt(t.easy, CURLOPT_NOSIGNAL, 1L);
     curl_easy_setopt(t.easy, CURLOPT_PRIVATE, &t);
     curl_multi_add_handle(multi, t.easy);
@@ -124,31 +216,40 @@ std::vector<HttpResult> HttpClient::postAll(const std::vector<HttpRequest>& requ
     t.headers = nullptr;
     t.active = false;
   };
-  auto backoff = [&](int attempt, const std::map<std::string, std::string>& headers) {
+  auto backoff = [&](int attempt) {
     double delay = params_.initial_backoff_s * std::pow(2.0, attempt - 1);
     delay = std::min(delay, params_.max_backoff_s);
     delay *= 1.0 + std::uniform_real_distribution<double>(-params_.jitter, params_.jitter)(rng);
-    const auto it = headers.find("retry-after");
-    if (it != headers.end()) {
-      try {
-        delay = std::max(delay, std::min(std::stod(it->second), params_.max_retry_after_s));
-      } catch (const std::exception&) {
-        // An HTTP-date Retry-After is not parsed; the computed backoff applies.
-      }
-    }
-    return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(std::max(0.0, delay)));
+    return std::max(0.0, delay);
   };
-  size_t remaining = transfers.size();
+  // A call that has not started yet and whose deadline leaves no room for an attempt fails now.
+  for (auto& t : transfers) {
+    const double left = timeLeft(t, t0);
+    if (left < min_attempt_s) {
+      finish(t, "no time left for an attempt (" + seconds(std::max(0.0, left)) + " left of " + deadline_text + ")",
+             "deadline");
+    }
+  }
   while (remaining > 0) {
     const auto now = Clock::now();
     int in_flight = 0;
     for (const auto& t : transfers) in_flight += t.active;
     for (auto& t : transfers) {
       if (!t.done && !t.active && t.not_before <= now && in_flight < params_.max_concurrent) {
-        start(t);
+        const double left = timeLeft(t, now);
+        if (left < min_attempt_s) {
+          // Waiting for a free slot ate the time.
+          finish(t, (t.result->error.empty() ? std::string() : t.result->error + "; then ") + "no time left for attempt " +
+                        std::to_string(t.result->attempts + 1) + " (" + seconds(std::max(0.0, left)) + " left of " +
+                        deadline_text + ")",
+                 "deadline");
+          continue;
+        }
+        start(t, left);
         ++in_flight;
       }
     }
+    if (remaining == 0) break;
     int running = 0;
     curl_multi_perform(multi, &running);
     int queued = 0;
@@ -160,25 +261,51 @@ std::vector<HttpResult> HttpClient::postAll(const std::vector<HttpRequest>& requ
       curl_easy_getinfo(msg->easy_handle, CURLINFO_RESPONSE_CODE, &status);
       const CURLcode code = msg->data.result;
       HttpResult& r = *t->result;
+      const bool too_large = t->body_too_large || code == CURLE_FILESIZE_EXCEEDED;
+      const bool headers_too_large = t->headers_too_large;
       r.status = code == CURLE_OK ? status : 0;
-      r.body = t->body;
+      r.body = std::move(t->body);
+      t->body.clear();
       r.headers = t->response_headers;
       const bool transport_error = code != CURLE_OK;
-      const bool retry = transport_error || retryableStatus(status);
       const auto headers = t->response_headers;
       release(*t);
-      if (retry && r.attempts < params_.max_attempts) {
-        t->not_before = Clock::now() + backoff(r.attempts, headers);
+      if (too_large || headers_too_large) {
+        r.body.clear();
+        finish(*t, too_large ? "the response body exceeds llm.max_response_bytes = " +
+                                   std::to_string(params_.max_response_bytes) + " bytes (refused while receiving it)"
+                             : "the response headers exceed " + std::to_string(kMaxHeaderBytes) + " bytes",
+               "too_large");
         continue;
       }
-      if (transport_error) {
-        r.error = std::string("transport error: ") + curl_easy_strerror(code);
-      } else if (status < 200 || status >= 300) {
-        r.error = "HTTP " + std::to_string(status);
+      const std::string attempt_error =
+          transport_error ? std::string("transport error: ") + curl_easy_strerror(code)
+                          : (status < 200 || status >= 300 ? "HTTP " + std::to_string(status) : std::string());
+      const bool retry = transport_error || retryableStatus(status);
+      if (retry && r.attempts < params_.max_attempts) {
+        const auto done_at = Clock::now();
+        const double left = timeLeft(*t, done_at);
+        const auto after = retryAfter(headers);
+        if (after && *after > left) {
+          finish(*t, attempt_error + ": the server's Retry-After of " + seconds(*after) + " is beyond " +
+                         deadline_text + " (" + seconds(std::max(0.0, left)) + " left)",
+                 "deadline");
+          continue;
+        }
+        double delay = backoff(r.attempts);
+        if (after) delay = std::max(delay, std::min(*after, params_.max_retry_after_s));
+        if (delay + min_attempt_s > left) {
+          finish(*t, attempt_error + "; no time left for attempt " + std::to_string(r.attempts + 1) + " after a " +
+                         seconds(delay) + " backoff (" + seconds(std::max(0.0, left)) + " left of " +
+                         deadline_text + ")",
+                 "deadline");
+          continue;
+        }
+        r.error = attempt_error;  // kept until the next attempt ends
+        t->not_before = done_at + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(delay));
+        continue;
       }
-      r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-      t->done = true;
-      --remaining;
+      finish(*t, attempt_error, "");
     }
     if (remaining == 0) break;
     // Sleep until curl has work or the next retry is due.

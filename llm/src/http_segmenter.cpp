@@ -4,6 +4,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "aonav/llm/redaction.hpp"
+
 namespace aonav::llm {
 
 HttpGroundSegmenter::HttpGroundSegmenter(std::string url, const RetryParams& retry, std::string prompt)
@@ -26,13 +28,14 @@ Expected<GroundMask> HttpGroundSegmenter::segment(const ObservationView& view, c
   request.body.assign(png.begin(), png.end());
   const HttpResult result = http_->post(request);
   if (!result.ok()) {
-    return Error{"segmentation_service", url_ + ": " + result.error + " after " + std::to_string(result.attempts) + " attempt(s)"};
+    return Error{"segmentation_service", redactCredentials(url_) + ": " + redactCredentials(result.error) + " after " +
+                                             std::to_string(result.attempts) + " attempt(s)"};
   }
   const std::vector<unsigned char> bytes(result.body.begin(), result.body.end());
   const cv::Mat mask = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
-  if (mask.empty()) return Error{"segmentation_service", url_ + ": the answer is not a PNG mask"};
+  if (mask.empty()) return Error{"segmentation_service", redactCredentials(url_) + ": the answer is not a PNG mask"};
   if (mask.cols != view.rgb.width || mask.rows != view.rgb.height) {
-    return Error{"segmentation_service", url_ + ": mask is " + std::to_string(mask.cols) + "x" + std::to_string(mask.rows) +
+    return Error{"segmentation_service", redactCredentials(url_) + ": mask is " + std::to_string(mask.cols) + "x" + std::to_string(mask.rows) +
                                              ", the view " + std::to_string(view.rgb.width) + "x" + std::to_string(view.rgb.height)};
   }
   GroundMask out(mask.cols, mask.rows, 1, 0);

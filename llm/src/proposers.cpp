@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 
 namespace aonav::llm {
 
@@ -18,6 +19,11 @@ void CallAccount::add(const LlmResponse& r) {
   output_tokens += r.output_tokens;
   latency_s += r.latency_s;
   cost += r.cost;
+}
+
+void CallAccount::addFailure(const std::string& tag, const Error& error) {
+  ++failed_calls;
+  errors.push_back((tag.empty() ? std::string() : tag + ": ") + error.message);
 }
 
 namespace {
@@ -63,6 +69,7 @@ std::vector<LowLevelResult> LlmLowLevelProposer::propose(const std::vector<LowLe
                                                 {"max_waypoints", max_w}});
     r.images = {q.annotated_png};
     r.tag = std::string("low:") + viewName(q.markers->view);
+    r.deadline = q.deadline;
     requests.push_back(std::move(r));
     owners.push_back(i);
   }
@@ -73,14 +80,16 @@ std::vector<LowLevelResult> LlmLowLevelProposer::propose(const std::vector<LowLe
     LowLevelResult& res = results[owners[k]];
     if (!answers[k]) {
       res.answer = answers[k].error();
+      res.account.addFailure(requests[k].tag, answers[k].error());
       continue;
     }
     res.account.add(*answers[k]);
-    res.raw_text = answers[k]->text;
-    res.answer = parseLowLevelAnswer(res.raw_text, markerIds(*queries[owners[k]].markers), params_.max_waypoints);
+    const std::string& text = answers[k]->text;
+    res.raw_text = shortPrefix(text, kMaxStoredAnswerChars);
+    res.answer = parseLowLevelAnswer(text, markerIds(*queries[owners[k]].markers), params_.max_waypoints);
     if (!res.answer && params_.retry_once) {
       LlmRequest r = requests[k];
-      r.user += "\n\nYour previous answer was:\n" + res.raw_text + "\n\n" +
+      r.user += "\n\nYour previous answer was:\n" + shortPrefix(text, kMaxQuotedAnswerChars) + "\n\n" +
                 renderTemplate(prompts_.retry, {{"error", res.answer.error().message}});
       r.tag += ":retry";
       again.push_back(std::move(r));
@@ -91,10 +100,13 @@ std::vector<LowLevelResult> LlmLowLevelProposer::propose(const std::vector<LowLe
     auto second = client_.completeAll(again);
     for (size_t k = 0; k < second.size(); ++k) {
       LowLevelResult& res = results[again_owners[k]];
-      if (!second[k]) continue;  // keep the first error
+      if (!second[k]) {  // keep the first error
+        res.account.addFailure(again[k].tag, second[k].error());
+        continue;
+      }
       res.account.add(*second[k]);
-      res.raw_text = second[k]->text;
-      auto parsed = parseLowLevelAnswer(res.raw_text, markerIds(*queries[again_owners[k]].markers), params_.max_waypoints);
+      res.raw_text = shortPrefix(second[k]->text, kMaxStoredAnswerChars);
+      auto parsed = parseLowLevelAnswer(second[k]->text, markerIds(*queries[again_owners[k]].markers), params_.max_waypoints);
       if (parsed) parsed.value().repairs.push_back("answered on the second request");
       res.answer = std::move(parsed);
     }
@@ -256,18 +268,20 @@ PathChoice LlmPathAgent::choose(const PathAgentQuery& q) {
                                                {"candidates", describeCandidates(q)}});
   r.images = q.images;
   r.tag = "high:" + std::to_string(q.decision);
+  r.deadline = q.deadline;
   Expected<HighLevelAnswer> parsed = Error{"no_answer", ""};
   for (int attempt = 0; attempt < 2; ++attempt) {
     const auto answer = client_.complete(r);
     if (!answer) {
       choice.notes.push_back("model call failed: " + answer.error().message);
+      choice.account.addFailure(r.tag, answer.error());
       parsed = answer.error();
       break;
     }
     choice.account.add(*answer);
     parsed = parseHighLevelAnswer(answer->text, ids);
     if (parsed) break;
-    r.user += "\n\nYour previous answer was:\n" + answer->text + "\n\n" +
+    r.user += "\n\nYour previous answer was:\n" + shortPrefix(answer->text, kMaxQuotedAnswerChars) + "\n\n" +
               renderTemplate(prompts_.retry, {{"error", parsed.error().message}});
     r.tag += ":retry";
   }

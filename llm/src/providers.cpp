@@ -1,10 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 #include "aonav/llm/llm_client.hpp"
+#include "aonav/llm/redaction.hpp"
 
 namespace aonav::llm {
 
@@ -17,7 +21,23 @@ void ProviderConfig::validate(const std::string& prefix) const {
   requireParam(!model.empty(), prefix + ".model", "\"\"", "must not be empty");
   requireParam(temperature >= 0 && temperature <= 2, prefix + ".temperature", temperature, "must be in [0, 2]");
   requireParam(max_tokens >= 1 && max_tokens <= 1000000, prefix + ".max_tokens", max_tokens, "must be in [1, 1000000]");
+  validateKeyVariableName(api_key_env, prefix + ".api_key_env");
   retry.validate();
+}
+
+void validateKeyVariableName(const std::string& name, const std::string& field) {
+  // The value is never echoed when it may be the key itself.
+  if (looksLikeKey(name)) {
+    throw InvalidArgument(field + " looks like a key, not a variable name (" + std::to_string(name.size()) +
+                          " characters, not printed): give the NAME of the environment variable that holds the "
+                          "key, e.g. OPENAI_API_KEY");
+  }
+  const bool valid = !name.empty() && (std::isalpha(static_cast<unsigned char>(name[0])) != 0 || name[0] == '_') &&
+                     std::all_of(name.begin(), name.end(), [](unsigned char c) { return std::isalnum(c) != 0 || c == '_'; });
+  if (!name.empty() && !valid) {
+    throw InvalidArgument(field + " is not an environment variable name (" + std::to_string(name.size()) +
+                          " characters, not printed): letters, digits and _, not starting with a digit");
+  }
 }
 
 namespace {
@@ -67,7 +87,8 @@ class HttpLlmClient final : public LlmClient {
     req.url = trimSlash(config_.base_url) + "/chat/completions";
     req.headers = {"Content-Type: application/json"};
     if (!api_key_.empty()) req.headers.push_back("Authorization: Bearer " + api_key_);
-    req.body = body.dump();
+    req.body = body.dump(-1, ' ', false, json::error_handler_t::replace);
+    req.deadline = r.deadline;
     return req;
   }
 
@@ -86,21 +107,30 @@ class HttpLlmClient final : public LlmClient {
     req.url = trimSlash(config_.base_url) + "/models/" + config_.model + ":generateContent";
     req.headers = {"Content-Type: application/json"};
     if (!api_key_.empty()) req.headers.push_back("x-goog-api-key: " + api_key_);
-    req.body = body.dump();
+    req.body = body.dump(-1, ' ', false, json::error_handler_t::replace);
+    req.deadline = r.deadline;
     return req;
   }
 
+  std::string redact(const std::string& text) const { return redactCredentials(text, {api_key_}); }
+
   Expected<LlmResponse> parse(const HttpResult& r) const {
     if (!r.ok()) {
-      std::string detail = r.error;
-      if (!r.body.empty()) detail += ": " + r.body.substr(0, 300);
-      return Error{r.status == 429 ? "rate_limited" : (r.status == 0 ? "transport" : "http_error"),
-                   detail + " after " + std::to_string(r.attempts) + " attempt(s)"};
+      std::string detail = redact(r.error);
+      // Servers echo requests (headers included) in error bodies: redacted whole, then cut.
+      if (!r.body.empty()) detail += ": " + shortPrefix(redact(r.body), 200);
+      const std::string code = r.failure == "deadline"    ? "deadline"
+                               : r.failure == "too_large" ? "response_too_large"
+                               : r.status == 429          ? "rate_limited"
+                               : r.status == 0            ? "transport"
+                                                          : "http_error";
+      return Error{code, detail + " after " + std::to_string(r.attempts) + " attempt(s)"};
     }
     LlmResponse out;
     out.latency_s = r.seconds;
     out.attempts = r.attempts;
     try {
+      requireJsonNesting(r.body, "the answer body");
       const json doc = json::parse(r.body);
       if (config_.provider == "gemini") {
         const json& candidates = doc.at("candidates");
@@ -123,8 +153,11 @@ class HttpLlmClient final : public LlmClient {
         }
       }
     } catch (const json::exception& e) {
-      return Error{"malformed_body", std::string("unreadable answer body: ") + e.what()};
+      return Error{"malformed_body", std::string("unreadable answer body: ") + shortPrefix(redact(e.what()), 200)};
+    } catch (const InvalidArgument& e) {
+      return Error{"malformed_body", std::string("unreadable answer body: ") + shortPrefix(e.what(), 200)};
     }
+    out.text = redact(out.text);
     const auto price = config_.prices.find(config_.model);
     if (price != config_.prices.end()) {
       out.cost = (out.input_tokens * price->second.input_per_mtok + out.output_tokens * price->second.output_per_mtok) / 1e6;

@@ -99,5 +99,74 @@ TEST(Cassette, ReplayOrRecordCallsOnlyForMissesAndSurvivesATornLine) {
   EXPECT_THROW(parseCassetteMode("sometimes"), InvalidArgument);
 }
 
+
+// Issue 11: cassette lines and files are bounded, and a failed append is an error naming the file.
+TEST(Cassette, AnExchangeBeyondTheLineLimitIsNotRecordedButAnError) {
+  const std::string file = (fs::temp_directory_path() / "aonav_cassette_limit.jsonl").string();
+  fs::remove(file);
+  FakeLlmServer server([](const std::string& u) { return u == "long" ? std::string(5000, 'l') : std::string("ok"); });
+  auto inner = makeHttpLlmClient(local(server.openaiUrl()), "");
+  const std::string id = inner->describe();
+  CassetteLimits limits;
+  limits.max_line_bytes = 2048;
+  CassetteClient rec(std::move(inner), id, file, CassetteMode::kRecord, limits);
+  const auto r = rec.completeAll({ask("long"), ask("short")});
+  ASSERT_FALSE(r[0]);
+  EXPECT_EQ(r[0].error().code, "cassette_line_too_large");
+  EXPECT_NE(r[0].error().message.find(file), std::string::npos) << r[0].error().message;
+  EXPECT_NE(r[0].error().message.find("llm.cassette.max_line_bytes = 2048"), std::string::npos);
+  ASSERT_TRUE(r[1]) << "the other exchange is recorded";
+  EXPECT_EQ(CassetteClient(nullptr, id, file, CassetteMode::kReplay).size(), 1u);
+  fs::remove(file);
+}
+
+TEST(Cassette, ReplayRefusesOversizedLinesAndFilesNamingThem) {
+  const std::string file = (fs::temp_directory_path() / "aonav_cassette_big.jsonl").string();
+  {
+    std::ofstream out(file, std::ios::trunc);
+    out << R"({"key": "a", "response": {"text": "ok"}})" << "\n";
+    out << R"({"key": "b", "response": {"text": ")" << std::string(5000, 'x') << "\"}}\n";
+  }
+  CassetteLimits limits;
+  limits.max_line_bytes = 2048;
+  try {
+    CassetteClient(nullptr, "id", file, CassetteMode::kReplay, limits);
+    FAIL() << "an oversized line was read";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find(file + ": line 2 is"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("llm.cassette.max_line_bytes"), std::string::npos) << e.what();
+  }
+  limits.max_line_bytes = 1u << 20;
+  limits.max_file_bytes = 4096;
+  try {
+    CassetteClient(nullptr, "id", file, CassetteMode::kReplay, limits);
+    FAIL() << "an oversized file was read";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("llm.cassette.max_file_bytes"), std::string::npos) << e.what();
+  }
+  // Deeply nested lines are refused by name, not parsed.
+  std::ofstream(file, std::ios::trunc) << std::string(2000, '[') << "\n";
+  EXPECT_THROW(CassetteClient(nullptr, "id", file, CassetteMode::kReplay), InvalidArgument);
+  fs::remove(file);
+}
+
+TEST(Cassette, AFailedAppendIsAnErrorNamingTheCassette) {
+  const std::string file = (fs::temp_directory_path() / "aonav_cassette_full.jsonl").string();
+  fs::remove(file);
+  FakeLlmServer server;
+  auto inner = makeHttpLlmClient(local(server.openaiUrl()), "");
+  const std::string id = inner->describe();
+  CassetteClient rec(std::move(inner), id, file, CassetteMode::kRecord);
+  fs::create_symlink("/dev/full", file);  // every write fails with ENOSPC, as on a full disk
+  try {
+    rec.complete(ask("x"));
+    FAIL() << "a failed append was silent";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+  }
+  fs::remove(file);
+}
+
 }  // namespace
 }  // namespace aonav::llm

@@ -2,6 +2,7 @@
 #include "aonav/llm/llm_client.hpp"
 
 #include <chrono>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -157,6 +158,122 @@ TEST(ProviderConfig, RejectsBadFieldsByName) {
   EXPECT_EQ(base64Encode("Ma"), "TWE=");
   EXPECT_EQ(base64Encode("M"), "TQ==");
   EXPECT_EQ(sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+
+// Issue 11: the step deadline bounds attempts, backoff and Retry-After together.
+TEST(HttpLlmClient, TheDeadlineClipsAttemptsAndNoAttemptStartsWithoutTime) {
+  FakeLlmServer server;
+  server.setFallback({Behaviour::kAnswer, 200, "", 2500});  // silent for 2.5 s
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.timeout_s = 3.0;
+  c.retry.max_attempts = 5;
+  auto client = makeHttpLlmClient(c, "");
+  LlmRequest r = request("x");
+  const auto t0 = Clock::now();
+  r.deadline = t0 + std::chrono::milliseconds(1200);
+  const auto answer = client->complete(r);
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  ASSERT_FALSE(answer);
+  EXPECT_EQ(answer.error().code, "deadline") << answer.error().message;
+  EXPECT_NE(answer.error().message.find("llm.retry.step_deadline_s"), std::string::npos) << answer.error().message;
+  EXPECT_LT(s, 2.0) << "the 3 s attempt was clipped to the 1.2 s left";
+  EXPECT_GE(s, 1.1);
+  // A deadline already passed: no attempt at all.
+  r.deadline = Clock::now();
+  const int before = server.requests();
+  const auto late = client->complete(r);
+  ASSERT_FALSE(late);
+  EXPECT_EQ(late.error().code, "deadline");
+  EXPECT_EQ(server.requests(), before);
+}
+
+TEST(HttpLlmClient, ARetryAfterBeyondTheDeadlineFailsAtOnce) {
+  FakeLlmServer server;
+  server.setFallback({Behaviour::kStatus, 429, "30", 0});
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.max_attempts = 4;
+  auto client = makeHttpLlmClient(c, "");
+  LlmRequest r = request("x");
+  const auto t0 = Clock::now();
+  r.deadline = t0 + std::chrono::seconds(5);
+  const auto answer = client->complete(r);
+  ASSERT_FALSE(answer);
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 1.0);
+  EXPECT_EQ(answer.error().code, "deadline");
+  EXPECT_NE(answer.error().message.find("Retry-After of 30"), std::string::npos) << answer.error().message;
+  EXPECT_EQ(server.requests(), 1);
+  // Within the deadline a Retry-After is still honoured (RetriesOn429HonouringRetryAfterAnd5xx).
+}
+
+TEST(HttpLlmClient, ABackoffThatCannotFitEndsTheCallSayingSo) {
+  FakeLlmServer server;
+  server.setFallback({Behaviour::kStatus, 503, "", 0});
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.max_attempts = 10;
+  c.retry.initial_backoff_s = 0.4;
+  c.retry.max_backoff_s = 10;
+  c.retry.jitter = 0;
+  c.retry.timeout_s = 0.5;
+  auto client = makeHttpLlmClient(c, "");
+  LlmRequest r = request("x");
+  const auto t0 = Clock::now();
+  r.deadline = t0 + std::chrono::milliseconds(2000);
+  const auto answer = client->complete(r);
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  ASSERT_FALSE(answer);
+  EXPECT_EQ(answer.error().code, "deadline");
+  EXPECT_NE(answer.error().message.find("HTTP 503"), std::string::npos) << answer.error().message;
+  EXPECT_LE(s, 2.0) << "never past the deadline";
+  EXPECT_LT(server.requests(), 10);
+  EXPECT_GE(server.requests(), 2);
+}
+
+TEST(HttpLlmClient, AnOversizedBodyIsRefusedWhileReceived) {
+  FakeLlmServer server([](const std::string&) { return std::string(3u << 20, 'a'); });
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.max_response_bytes = 1u << 20;
+  const auto r = makeHttpLlmClient(c, "")->complete(request("x"));
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "response_too_large");
+  EXPECT_NE(r.error().message.find("llm.max_response_bytes = 1048576"), std::string::npos) << r.error().message;
+  EXPECT_LT(r.error().message.size(), 1000u);
+  EXPECT_EQ(server.requests(), 1) << "not retried";
+  c.retry.max_response_bytes = 8u << 20;
+  EXPECT_TRUE(makeHttpLlmClient(c, "")->complete(request("x"))) << "under the limit it is an answer";
+}
+
+TEST(HttpLlmClient, ErrorsAndAnswersNeverCarryTheKey) {
+  const std::string key = "sk-unit-Zz81Qw73Lp0";
+  httplib::Server echo;
+  echo.Post("/v1/chat/completions", [](const httplib::Request& req, httplib::Response& res) {
+    std::string all;
+    for (const auto& [name, value] : req.headers) all += name + ": " + value + "\n";
+    res.status = 401;
+    res.set_content("unauthorized, you sent:\n" + all, "text/plain");
+  });
+  const int port = echo.bind_to_any_port("127.0.0.1");
+  std::thread thread([&] { echo.listen_after_bind(); });
+  const auto r = makeHttpLlmClient(config("openai", "http://127.0.0.1:" + std::to_string(port) + "/v1"), key)
+                     ->complete(request("x"));
+  echo.stop();
+  thread.join();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().message.find("Zz81Qw73"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("HTTP 401"), std::string::npos);
+  FakeLlmServer parrot([&key](const std::string&) { return "my key is " + key; });
+  const auto answer = makeHttpLlmClient(config("openai", parrot.openaiUrl()), key)->complete(request("x"));
+  ASSERT_TRUE(answer);
+  EXPECT_EQ(answer->text, "my key is [REDACTED]");
+}
+
+TEST(RetryParams, RejectsBadDeadlinesAndLimitsByName) {
+  for (auto bad : {+[](RetryParams& p) { p.step_deadline_s = 0; }, +[](RetryParams& p) { p.step_deadline_s = 1e9; },
+                   +[](RetryParams& p) { p.max_response_bytes = 10; }, +[](RetryParams& p) { p.max_retry_after_s = -1; }}) {
+    RetryParams p;
+    bad(p);
+    EXPECT_THROW(p.validate(), InvalidArgument);
+  }
 }
 
 }  // namespace

@@ -177,6 +177,48 @@ TEST(LlmPathAgent, ParsesRetriesAndFallsBackByAoPlannersRules) {
   EXPECT_FALSE(c.notes.empty());
 }
 
+// Issue 11: a long answer is quoted short in the retry and kept short in the result; failed calls
+// are counted with their errors; the query's deadline reaches the client.
+TEST(LlmLowLevelProposer, ALongAnswerIsQuotedShortAndFailedCallsAreCounted) {
+  FakeLlmServer server([](const std::string&) { return std::string(200000, 'p'); });
+  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  LlmLowLevelProposer proposer(*client, prompts());
+  const ViewMarkers front = grid(ViewDirection::kFront);
+  const auto results = proposer.propose({{nullptr, &front, nullptr, "png", "go"}});
+  ASSERT_FALSE(results[0].answer);
+  EXPECT_EQ(results[0].answer.error().code, "answer_too_long");
+  EXPECT_EQ(results[0].account.calls, 2) << "asked once more";
+  ASSERT_EQ(server.bodiesSeen().size(), 2u);
+  EXPECT_LT(server.bodiesSeen()[1].size(), 20000u) << "the retry quotes a short prefix";
+  EXPECT_LT(results[0].raw_text.size(), kMaxStoredAnswerChars + 100);
+
+  ProviderConfig dead = local("http://127.0.0.1:9/v1");
+  dead.retry.max_attempts = 1;
+  auto failing = makeHttpLlmClient(dead, "");
+  LlmLowLevelProposer offline(*failing, prompts());
+  const auto failed = offline.propose({{nullptr, &front, nullptr, "png", "go"}});
+  EXPECT_EQ(failed[0].account.calls, 0);
+  EXPECT_EQ(failed[0].account.failed_calls, 1);
+  ASSERT_EQ(failed[0].account.errors.size(), 1u);
+  EXPECT_EQ(failed[0].account.errors[0].rfind("low:front: ", 0), 0u) << failed[0].account.errors[0];
+}
+
+TEST(LlmPathAgent, APassedDeadlineMakesNoCallAndIsAFailedCall) {
+  FakeLlmServer server([](const std::string&) { return R"({"Action": 1})"; });
+  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  LlmPathAgent agent(*client, prompts());
+  PathAgentQuery q;
+  q.instruction = "go";
+  q.candidates = {candidate(1, ViewDirection::kFront, {1, 0, 0})};
+  q.deadline = std::chrono::steady_clock::now();
+  const PathChoice c = agent.choose(q);
+  EXPECT_EQ(server.requests(), 0);
+  EXPECT_EQ(c.account.calls, 0);
+  EXPECT_EQ(c.account.failed_calls, 1);
+  ASSERT_FALSE(c.account.errors.empty());
+  EXPECT_NE(c.account.errors[0].find("llm.retry.step_deadline_s"), std::string::npos) << c.account.errors[0];
+}
+
 TEST(PromptTemplate, RendersPlaceholdersAndNamesMissingOnes) {
   EXPECT_EQ(renderTemplate("a {{x}} {\"k\": 1} {{y}}", {{"x", "1"}, {"y", "2"}}), "a 1 {\"k\": 1} 2");
   try {

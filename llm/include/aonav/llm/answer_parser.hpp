@@ -9,6 +9,10 @@
 
 namespace aonav::llm {
 
+/// Longest answer text the parsers read (bytes); a longer one is the error "answer_too_long".
+/// Answers within max_tokens are a few kB; the JSON search is quadratic in the worst case.
+inline constexpr size_t kMaxAnswerChars = 32 * 1024;
+
 /// A low-level (per view) answer: up to `max_paths` waypoints, each with a marker path.
 struct LowLevelAnswer {
   std::vector<int> waypoints;
@@ -19,8 +23,8 @@ struct LowLevelAnswer {
 /// Parses `{"Waypoints": [ids], "Paths": [[ids], ...]}` from real model output: fenced or bare
 /// JSON, prose around it, keys in any case, ids as numbers or strings ("12", "#12", "marker 12"),
 /// counts that disagree (each path's last id is its waypoint, as AO-Planner does), unknown ids
-/// (dropped), more paths than allowed (the first kept). Errors: "empty_answer", "no_json",
-/// "no_paths" (nothing valid left).
+/// (dropped), more paths than allowed (the first kept). Errors: "empty_answer", "answer_too_long",
+/// "no_json", "no_paths" (nothing valid left).
 Expected<LowLevelAnswer> parseLowLevelAnswer(const std::string& text, const std::set<int>& valid_ids,
                                              int max_paths = 3);
 

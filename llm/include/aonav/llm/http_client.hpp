@@ -2,6 +2,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -20,6 +21,12 @@ struct RetryParams {
   double max_retry_after_s = 60.0;    ///< a server's Retry-After is honoured up to this (s)
   int max_concurrent = 8;             ///< transfers in flight at once, in [1, 256]
   unsigned seed = 1;                  ///< jitter random seed
+  /// Model time of one navigation step (s), in (0, 3600]: bounds attempts, backoff and Retry-After
+  /// of every call of the step together (HttpRequest::deadline; set by the ProposalStep).
+  double step_deadline_s = 30.0;
+  /// Largest response body accepted (bytes), in [1 KiB, 1 GiB]; refused while it is received
+  /// (config key llm.max_response_bytes).
+  std::uint64_t max_response_bytes = 4u << 20;
 
   /// @throws InvalidArgument naming the bad field ("llm.retry.<field>").
   void validate() const;
@@ -29,6 +36,9 @@ struct HttpRequest {
   std::string url;
   std::vector<std::string> headers;  ///< "Name: value"; never logged or recorded
   std::string body;                  ///< POST body (JSON)
+  /// No attempt starts after this time, none runs past it and no backoff or Retry-After waits
+  /// beyond it (the step deadline); max() = none.
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
 };
 
 struct HttpResult {
@@ -36,6 +46,9 @@ struct HttpResult {
   std::string body;
   std::map<std::string, std::string> headers;  ///< lower-case names
   std::string error;                 ///< transport error or final HTTP failure, empty on success
+  /// Why the call ended without an answer beyond the HTTP status: "deadline" (the step deadline
+  /// left no time, or a Retry-After beyond it), "too_large" (llm.max_response_bytes), else empty.
+  std::string failure;
   int attempts = 0;
   double seconds = 0.0;              ///< wall time including retries
   bool ok() const { return error.empty() && status >= 200 && status < 300; }
@@ -43,8 +56,12 @@ struct HttpResult {
 
 /// POSTs requests over libcurl's multi interface so that a batch waits for its slowest call, not
 /// the sum, with retries (exponential backoff with jitter, Retry-After honoured) on 429, 5xx,
-/// timeouts and connection errors. Other 4xx answers are final. Thread-safe: each call uses its own
-/// curl handles.
+/// timeouts and connection errors. Other 4xx answers are final. Each request's deadline bounds its
+/// attempts: an attempt starts only when at least min(timeout_s, 1 s, step_deadline_s / 4) is left, its timeout is
+/// clipped to the time left, and a backoff or Retry-After that would end past the deadline fails
+/// the call at once, saying so. A body larger than max_response_bytes (or a Content-Length above
+/// it, or more than 64 KiB of headers) aborts the transfer as it arrives; it is not retried.
+/// Thread-safe: each call uses its own curl handles.
 class HttpClient {
  public:
   explicit HttpClient(const RetryParams& params);

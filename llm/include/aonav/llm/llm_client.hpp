@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <chrono>
 #include <map>
 #include <memory>
 #include <string>
@@ -17,6 +18,9 @@ struct LlmRequest {
   std::string user;                 ///< user text
   std::vector<std::string> images;  ///< PNG bytes, sent after the text
   std::string tag;                  ///< caller's label for logs ("low:front", "high"), not sent
+  /// The step deadline: no attempt, backoff or Retry-After runs past it (HttpRequest::deadline);
+  /// max() = none. Not part of the cassette key.
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
 };
 
 /// Token prices of one model (currency units per million tokens).
@@ -52,8 +56,18 @@ struct ProviderConfig {
   void validate(const std::string& prefix) const;
 };
 
+/// Checks that `name` (the value of `field`, e.g. "llm.low.api_key_env") is an environment
+/// variable name and not a pasted key. @throws InvalidArgument naming `field` but never the value
+/// when it looks like a key (looksLikeKey) or is not a variable name. An empty name is allowed
+/// (no key).
+void validateKeyVariableName(const std::string& name, const std::string& field);
+
 /// A multimodal LLM. `completeAll` runs requests concurrently: a batch waits for the slowest call.
-/// Failures (HTTP errors after retries, malformed bodies) are per-request Errors, never thrown.
+/// Failures (HTTP errors after retries, the step deadline, oversized or malformed bodies) are
+/// per-request Errors, never thrown; their messages and the answer texts never hold a credential
+/// (redactCredentials). Error codes: "http_error", "rate_limited", "transport", "deadline",
+/// "response_too_large", "malformed_body", "empty_answer" (and the cassette's "replay_miss",
+/// "cassette_line_too_large").
 class LlmClient {
  public:
   virtual ~LlmClient() = default;
@@ -65,7 +79,9 @@ class LlmClient {
 
 /// The OpenAI chat-completions or Gemini generateContent client for `config`. The API key is
 /// passed in by the caller (read from the environment in apps/), kept in memory only and sent
-/// only as a header; it is never written to a cassette, log or result.
+/// only as a header; it is never written to a cassette, log or result: answers and error messages
+/// are redacted (the key's value, Authorization / x-goog-api-key values, key= parameters) before
+/// they leave the client.
 std::unique_ptr<LlmClient> makeHttpLlmClient(const ProviderConfig& config, const std::string& api_key);
 
 }  // namespace aonav::llm

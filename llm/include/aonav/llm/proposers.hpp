@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
@@ -22,22 +23,32 @@ struct LowLevelQuery {
   const GroundMask* mask = nullptr;
   std::string annotated_png;               ///< the view with numbered markers (LLM proposer)
   std::string instruction;
+  /// No model call for this view runs past it (the step deadline); max() = none.
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
 };
+
+/// Longest part of a model's answer quoted back to it in a retry prompt (bytes).
+inline constexpr size_t kMaxQuotedAnswerChars = 2000;
+/// Longest part of a model's answer kept in results (LowLevelResult::raw_text, proposal.json).
+inline constexpr size_t kMaxStoredAnswerChars = 16 * 1024;
 
 /// Accounting of the model calls behind one answer.
 struct CallAccount {
-  int calls = 0;
+  int calls = 0;           ///< calls that returned an answer
+  int failed_calls = 0;    ///< calls that returned no answer (HTTP, transport, deadline, size)
+  std::vector<std::string> errors;  ///< "<tag>: <message>" of each failed call (redacted)
   long input_tokens = 0;
   long output_tokens = 0;
   double latency_s = 0.0;  ///< summed over calls
   double cost = 0.0;
   void add(const LlmResponse& r);
+  void addFailure(const std::string& tag, const Error& error);
 };
 
 struct LowLevelResult {
   Expected<LowLevelAnswer> answer{Error{"pending", ""}};
   CallAccount account;
-  std::string raw_text;  ///< the model's last answer (empty for offline proposers)
+  std::string raw_text;  ///< the model's last answer, at most kMaxStoredAnswerChars (empty for offline proposers)
 };
 
 /// Proposes waypoints and marker paths per view (AO-Planner's low level). A seam.
@@ -112,6 +123,8 @@ struct PathAgentQuery {
   AgentPose agent;
   std::vector<std::string> images;    ///< the views with candidates drawn (PNG), for LLMs
   int decision = 0;                   ///< index of this decision in the episode
+  /// No model call runs past it (what is left of the step deadline); max() = none.
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
 };
 
 /// PathChoice::candidate when there is nothing safe to choose and stopping would be wrong: the

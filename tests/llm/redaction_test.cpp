@@ -1,0 +1,85 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/llm/redaction.hpp"
+
+#include <gtest/gtest.h>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/llm/llm_client.hpp"
+
+namespace aonav::llm {
+namespace {
+
+bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+TEST(RedactCredentials, EchoedHeadersLoseTheirValues) {
+  const std::string echoed =
+      "you sent:\nAuthorization: Bearer sk-live-AbC123xyz\nx-goog-api-key: AIzaSyAbC123\nX-Api-Key: 00ff11ee\n"
+      "Content-Type: application/json\n";
+  const std::string out = redactCredentials(echoed);
+  for (const char* secret : {"sk-live-AbC123xyz", "AIzaSyAbC123", "00ff11ee"}) EXPECT_FALSE(has(out, secret)) << out;
+  EXPECT_TRUE(has(out, "Authorization: Bearer [REDACTED]")) << out;
+  EXPECT_TRUE(has(out, "x-goog-api-key: [REDACTED]")) << out;
+  EXPECT_TRUE(has(out, "Content-Type: application/json")) << "other headers are kept";
+}
+
+TEST(RedactCredentials, JsonFieldsEscapedJsonAndQueryParameters) {
+  const std::string json = R"({"error": {"authorization": "Bearer tok_9Qx", "x-goog-api-key":"AIzaQQ77", "api_key": "k_555"}})";
+  const std::string out = redactCredentials(json);
+  for (const char* secret : {"tok_9Qx", "AIzaQQ77", "k_555"}) EXPECT_FALSE(has(out, secret)) << out;
+  // The same, as a JSON string inside JSON (a body quoted in an error).
+  const std::string escaped = R"({"message": "{\"Authorization\": \"Bearer tok_9Qx\"}"})";
+  EXPECT_FALSE(has(redactCredentials(escaped), "tok_9Qx")) << redactCredentials(escaped);
+  const std::string url = "GET /v1beta/models/m:generateContent?key=AIzaSecret42&alt=json";
+  EXPECT_EQ(redactCredentials(url), "GET /v1beta/models/m:generateContent?key=[REDACTED]&alt=json");
+}
+
+TEST(RedactCredentials, TheKeysValueWhereverItAppears) {
+  const std::string key = "abcd-1234-efgh";
+  EXPECT_EQ(redactCredentials("the service says abcd-1234-efgh is invalid (abcd-1234-efgh)", {key}),
+            "the service says [REDACTED] is invalid ([REDACTED])");
+  EXPECT_EQ(redactCredentials("abc", {"ab"}), "abc") << "a too-short secret is not a credential";
+  EXPECT_EQ(redactCredentials("nothing here", {""}), "nothing here");
+}
+
+TEST(RedactCredentials, LeavesOrdinaryTextAndCassetteKeysAlone) {
+  for (const std::string& text :
+       {std::string(R"({"key": "5f1e9a", "response": {"text": "{\"Waypoints\": [1]}"}})"),
+        std::string("the monkey=banana, a turkey: roast"), std::string("Walk to the keyboard and stop."),
+        std::string("")}) {
+    EXPECT_EQ(redactCredentials(text), text);
+  }
+}
+
+TEST(LooksLikeKey, KeysAreNotVariableNames) {
+  for (const char* key : {"sk-proj-abc", "AIzaSyA-1234", "gsk_abcdef", "q7Zr2Lx9Vb4NcT1mZ8sKe3Hw5Jd0Pf6A",
+                          "3f9a8b7c6d5e4f3a2b1c0d9e8f7a6b5c"}) {
+    EXPECT_TRUE(looksLikeKey(key)) << key;
+  }
+  for (const char* name : {"OPENAI_API_KEY", "GEMINI_API_KEY", "AONAV_TEST_KEY", "azure_openai_api_key_westeurope2",
+                           "MY_COMPANY_PRODUCTION_OPENAI_API_KEY_V2", ""}) {
+    EXPECT_FALSE(looksLikeKey(name)) << name;
+  }
+}
+
+TEST(ValidateKeyVariableName, RefusesAPastedKeyWithoutEchoingIt) {
+  const std::string key = "sk-proj-9fQ2xLr7Vb4NcT1mZ8sKe3Hw";
+  try {
+    validateKeyVariableName(key, "llm.low.api_key_env");
+    FAIL() << "accepted a key as a variable name";
+  } catch (const InvalidArgument& e) {
+    EXPECT_TRUE(has(e.what(), "llm.low.api_key_env looks like a key, not a variable name")) << e.what();
+    EXPECT_FALSE(has(e.what(), "9fQ2xLr7")) << e.what();
+  }
+  try {
+    validateKeyVariableName("MY KEY=1", "llm.high.api_key_env");
+    FAIL() << "accepted a name with a space";
+  } catch (const InvalidArgument& e) {
+    EXPECT_TRUE(has(e.what(), "llm.high.api_key_env is not an environment variable name")) << e.what();
+    EXPECT_FALSE(has(e.what(), "MY KEY")) << e.what();
+  }
+  EXPECT_NO_THROW(validateKeyVariableName("OPENAI_API_KEY", "llm.high.api_key_env"));
+  EXPECT_NO_THROW(validateKeyVariableName("", "llm.high.api_key_env")) << "no key at all (a local server)";
+}
+
+}  // namespace
+}  // namespace aonav::llm
