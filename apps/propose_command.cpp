@@ -13,6 +13,7 @@
 #include "aonav/common/text.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
+#include "aonav/llm/redaction.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/perception/top_down_image.hpp"
@@ -28,6 +29,16 @@ namespace {
 json accountJson(const llm::CallAccount& a) {
   return {{"calls", a.calls}, {"input_tokens", a.input_tokens}, {"output_tokens", a.output_tokens},
           {"latency_s", a.latency_s}, {"cost", a.cost}};
+}
+
+// The configured keys' values, for redacting what aonav writes (never written themselves).
+std::vector<std::string> apiKeys(const executive::AonavConfig& config) {
+  std::vector<std::string> keys;
+  for (const auto* level : {&config.low, &config.high}) {
+    if (level->http.api_key_env.empty()) continue;
+    if (auto value = environmentVariable(level->http.api_key_env)) keys.push_back(std::move(*value));
+  }
+  return keys;
 }
 
 }  // namespace
@@ -48,6 +59,13 @@ int runPropose(const ProposeOptions& o) {
   const executive::AonavConfig config = executive::loadConfig(o.config.file, o.config.sets);
   if (o.instruction.empty()) throw InvalidArgument("--instruction: must not be empty");
   const Observation obs = perception::readObservation(o.observation);
+  // Checked before any model is asked.
+  std::error_code ec;
+  fs::create_directories(o.out, ec);
+  if (ec || !fs::is_directory(o.out)) {
+    throw InvalidArgument("--out " + o.out + ": cannot use it as the output folder (" +
+                          (ec ? ec.message() : std::string("it is not a folder")) + ")");
+  }
   std::shared_ptr<const sim::Scene> scene;
   if (config.segmenter == "semantic" || config.high.provider == "oracle") {
     scene = sim::Scene::load(config.scene, config.scene_load);
@@ -65,10 +83,9 @@ int runPropose(const ProposeOptions& o) {
   const perception::InsertStats map_stats = builder.insertViews(perception::depthViewsOf(obs));
 
   executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
-                               config.repair, config.safety);
+                               config.repair, config.safety, config.low.http.retry.step_deadline_s);
   const executive::StepProposal result = step.run(obs, builder.shared(), o.instruction, {}, 0);
 
-  fs::create_directories(o.out);
   json views_json = json::array();
   for (const auto& v : result.views) {
     const std::string name = viewName(v.view);
@@ -123,16 +140,30 @@ int runPropose(const ProposeOptions& o) {
                       {"notes", result.choice.notes},
                       {"account", accountJson(result.choice.account)}}},
                     {"seconds", result.seconds},
-                    {"llm_seconds", result.llm_seconds}};
-  std::ofstream(fs::path(o.out) / "proposal.json") << out.dump(2) << "\n";
-  std::cout << json{{"out", o.out},
-                    {"candidates", result.candidates.size()},
-                    {"usable", std::count_if(result.candidates.begin(), result.candidates.end(),
-                                             [](const auto& c) { return c.usable; })},
-                    {"choice", result.choice.candidate},
-                    {"thought", result.choice.thought}}
-                   .dump(2)
+                    {"llm_seconds", result.llm_seconds},
+                    {"status", result.llm_failed ? "llm_failed" : "ok"},
+                    {"llm_errors", result.llm_errors}};
+  // The clients redact what they return; this is the last line of defence for what is written.
+  const std::vector<std::string> keys = apiKeys(config);
+  writeTextFileAtomic((fs::path(o.out) / "proposal.json").string(),
+                      llm::redactCredentials(out.dump(2, ' ', false, json::error_handler_t::replace), keys) + "\n");
+  std::cout << llm::redactCredentials(
+                   json{{"out", o.out},
+                        {"candidates", result.candidates.size()},
+                        {"usable", std::count_if(result.candidates.begin(), result.candidates.end(),
+                                                 [](const auto& c) { return c.usable; })},
+                        {"choice", result.choice.candidate},
+                        {"thought", result.choice.thought},
+                        {"status", result.llm_failed ? "llm_failed" : "ok"}}
+                       .dump(2, ' ', false, json::error_handler_t::replace),
+                   keys)
             << "\n";
+  if (result.llm_failed) {
+    std::cerr << "aonav propose: every model call of the step failed (exit 3; the errors are in "
+              << (fs::path(o.out) / "proposal.json").string() << "):\n";
+    for (const std::string& e : result.llm_errors) std::cerr << "  " << llm::redactCredentials(shortPrefix(e, 400), keys) << "\n";
+    return kExitModelFailed;
+  }
   return 0;
 }
 

@@ -21,6 +21,12 @@ struct ProposeOptions {
   std::string goal;  ///< "x y z" for the oracle PathAgent
 };
 
+/// Exit code of a command that ran but whose model calls all failed (2 is bad input).
+inline constexpr int kExitModelFailed = 3;
+
+/// One proposal step on an observation; writes proposal.json (atomically) and pictures to `out`.
+/// Returns 0, or kExitModelFailed when every model call of the step failed (the errors are in
+/// proposal.json's "llm_errors" and on stderr). @throws InvalidArgument for bad input.
 int runPropose(const ProposeOptions& options);
 
 /// Reads an environment variable (API keys): the one place aonav reads the environment.

@@ -206,7 +206,10 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     captured += result.stats.captured_cases;
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
                       {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
-                      {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)}};
+                      {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)},
+                      // "llm_failed": some step's model calls all failed (the episode ran on fallbacks or stopped).
+                      {"status", result.stats.llm_failed_steps > 0 ? "llm_failed" : "ok"},
+                      {"llm_failed_steps", result.stats.llm_failed_steps}, {"llm_error", result.stats.llm_error}};
     appendDurably(results, row.dump());
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double eta = elapsed / static_cast<double>(k + 1) * static_cast<double>(todo.size() - k - 1);

@@ -94,9 +94,17 @@ llm:
     max_retry_after_s: 60.0
     max_concurrent: 8
     seed: 1
+    step_deadline_s: 30.0    # model time of one step (s), in (0, 3600]: bounds attempts, backoff and Retry-After
+                             # of all its calls together (a Retry-After beyond it fails the call at once), so a
+                             # silent or throttling service costs a step 30 s, not max_attempts x timeout_s
+  max_response_bytes: 4194304  # largest model answer body (bytes, default 4 MiB), in [1024, 1 GiB]; refused while
+                               # received (answers are a few kB; a runaway one must not exhaust memory or disk)
   cassette:
     mode: "off"              # off | record | replay | replay_or_record
     path: cassette.jsonl
+    max_file_bytes: 268435456  # a larger cassette is refused on load (bytes, default 256 MiB), >= 1024
+    max_line_bytes: 8388608    # one recorded exchange (bytes, default 8 MiB), >= 1024: a longer
+                               # line is refused on load and never recorded (its request is an error)
   prices:                    # per million tokens; add your models
     gpt-4o: {input_per_mtok: 2.5, output_per_mtok: 10.0}
     gemini-1.5-pro: {input_per_mtok: 1.25, output_per_mtok: 5.0}

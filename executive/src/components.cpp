@@ -20,6 +20,8 @@ std::unique_ptr<llm::LlmClient> makeClient(const AonavConfig& config, const LlmL
   if (level.provider != "replay") {
     std::string key;
     if (!level.http.api_key_env.empty()) {
+      // Never echo a pasted key as a variable name.
+      llm::validateKeyVariableName(level.http.api_key_env, prefix + ".api_key_env");
       const auto value = secrets(level.http.api_key_env);
       if (!value && config.cassette_mode != "replay") {
         throw InvalidArgument(prefix + ".api_key_env = " + level.http.api_key_env +
@@ -33,7 +35,8 @@ std::unique_ptr<llm::LlmClient> makeClient(const AonavConfig& config, const LlmL
   const llm::CassetteMode mode = level.provider == "replay" ? llm::CassetteMode::kReplay
                                                             : llm::parseCassetteMode(config.cassette_mode);
   if (mode == llm::CassetteMode::kOff) return inner;
-  return std::make_unique<llm::CassetteClient>(std::move(inner), identity, config.cassette_path, mode);
+  return std::make_unique<llm::CassetteClient>(std::move(inner), identity, config.cassette_path, mode,
+                                               config.cassette_limits);
 }
 
 }  // namespace

@@ -128,6 +128,8 @@ void readLevel(const Reader& r, const std::string& prefix, LlmLevelConfig& level
   r.read(prefix + ".base_url", level.http.base_url);
   r.read(prefix + ".model", level.http.model);
   r.read(prefix + ".api_key_env", level.http.api_key_env);
+  // Checked whatever the provider: the value is printed (config --print) and must not be a key.
+  llm::validateKeyVariableName(level.http.api_key_env, prefix + ".api_key_env");
   r.read(prefix + ".temperature", level.http.temperature);
   r.read(prefix + ".max_tokens", level.http.max_tokens);
   r.read(prefix + ".json_mode", level.http.json_mode);
@@ -291,6 +293,8 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("llm.retry.max_retry_after_s", retry.max_retry_after_s);
   r.read("llm.retry.max_concurrent", retry.max_concurrent);
   r.read("llm.retry.seed", retry.seed);
+  r.read("llm.retry.step_deadline_s", retry.step_deadline_s);
+  r.read("llm.max_response_bytes", retry.max_response_bytes);
   retry.validate();
   std::map<std::string, llm::ModelPrice> prices;
   for (const auto& kv : r.node("llm.prices")) {
@@ -318,6 +322,9 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   }
   r.read("llm.cassette.mode", c.cassette_mode);
   r.read("llm.cassette.path", c.cassette_path);
+  r.read("llm.cassette.max_file_bytes", c.cassette_limits.max_file_bytes);
+  r.read("llm.cassette.max_line_bytes", c.cassette_limits.max_line_bytes);
+  c.cassette_limits.validate();
   if (c.cassette_mode != "off" && c.cassette_mode != "record" && c.cassette_mode != "replay" &&
       c.cassette_mode != "replay_or_record") {
     throwInvalid("llm.cassette.mode", c.cassette_mode, "expected off, record, replay or replay_or_record");

@@ -154,7 +154,7 @@ class Propose : public bt::SyncActionNode {
     Components* parts = provider == "fallback" ? ctx.fallback : &ctx.primary;
     if (parts == nullptr) return NodeStatus::kFailure;
     ProposalStep step(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high, ctx.config.validator,
-                      ctx.config.repair, ctx.config.safety);
+                      ctx.config.repair, ctx.config.safety, ctx.config.low.http.retry.step_deadline_s);
     // The live map is shared, not copied: nothing inserts into it while the step runs.
     StepProposal proposal = step.run(ctx.observation, ctx.map.shared(), ctx.instruction, ctx.history, ctx.stats.decisions);
     // An LLM that failed on every view (and offered no STOP) is a failure: retry, then fall back.
@@ -174,6 +174,10 @@ class Propose : public bt::SyncActionNode {
     ctx.stats.llm.cost += proposal.choice.account.cost;
     ctx.stats.step_overhead_s += proposal.seconds - proposal.llm_seconds;
     ctx.stats.llm_wait_s += proposal.llm_seconds;
+    if (proposal.llm_failed) {
+      ++ctx.stats.llm_failed_steps;
+      ctx.stats.llm_error = proposal.llm_errors.empty() ? "" : proposal.llm_errors.back();
+    }
     if (!any_answer && provider != "fallback") return NodeStatus::kFailure;
     if (provider == "fallback") ++ctx.stats.fallback_proposals;
     const int decision = ctx.stats.decisions++;

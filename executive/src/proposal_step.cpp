@@ -24,11 +24,13 @@ const ProposalCandidate* StepProposal::chosen() const {
 ProposalStep::ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
                            llm::LowLevelProposer& low, llm::PathAgent& high,
                            const planning::ValidatorParams& validator, const planning::RepairParams& repair,
-                           SafetyMode safety)
+                           SafetyMode safety, double llm_step_deadline_s)
     : segmenter_(segmenter), markers_(markers), low_(low), high_(high), validator_params_(validator),
-      repair_params_(repair), safety_(safety),
+      repair_params_(repair), safety_(safety), llm_step_deadline_s_(llm_step_deadline_s),
       pool_(std::make_unique<ThreadPool>(static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u)))) {
   markers_.validate();
+  requireParam(llm_step_deadline_s_ > 0 && llm_step_deadline_s_ <= 3600, "llm.retry.step_deadline_s",
+               llm_step_deadline_s_, "must be in (0, 3600] s");
   validator_params_.validate();
   repair_params_.validate();
 }
@@ -79,13 +81,15 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
   for (size_t i = 0; i < view_errors.size(); ++i) {
     if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
   }
+  const auto budget = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(llm_step_deadline_s_));
+  const auto tl = Clock::now();
   std::vector<llm::LowLevelQuery> queries;
   for (size_t i = 0; i < obs.views.size(); ++i) {
-    queries.push_back({&obs.views[i], &step.views[i].markers, &step.views[i].mask, pngs[i], instruction});
+    queries.push_back({&obs.views[i], &step.views[i].markers, &step.views[i].mask, pngs[i], instruction, tl + budget});
   }
-  const auto tl = Clock::now();
   std::vector<llm::LowLevelResult> results = low_.propose(queries);
-  step.llm_seconds += std::chrono::duration<double>(Clock::now() - tl).count();
+  const auto low_time = Clock::now() - tl;
+  step.llm_seconds += std::chrono::duration<double>(low_time).count();
 
   // The policy's blind region is that of the cameras that took these views, at this pose.
   step.validator = validatorParamsFor(validator_params_, obs);
@@ -190,8 +194,19 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
     if (c.usable) query.candidates.push_back({c.id, c.view, c.path, c.safety});
   }
   const auto th = Clock::now();
+  query.deadline = th + std::max(Clock::duration::zero(), budget - low_time);
   step.choice = high_.choose(query);
   step.llm_seconds += std::chrono::duration<double>(Clock::now() - th).count();
+  // A step whose model calls all failed has failed, whatever the fallbacks chose.
+  int answered = step.choice.account.calls;
+  int failed = step.choice.account.failed_calls;
+  for (const ViewProposal& v : step.views) {
+    answered += v.low.account.calls;
+    failed += v.low.account.failed_calls;
+    step.llm_errors.insert(step.llm_errors.end(), v.low.account.errors.begin(), v.low.account.errors.end());
+  }
+  step.llm_errors.insert(step.llm_errors.end(), step.choice.account.errors.begin(), step.choice.account.errors.end());
+  step.llm_failed = failed > 0 && answered == 0;
   step.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return step;
 }

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/proposal_step.hpp"
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -10,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
+#include "aonav/common/errors.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "support/fake_llm_server.hpp"
@@ -178,6 +180,59 @@ TEST(ProposalStep, ACandidateWhoseJudgementThrowsIsNeverUsable) {
       EXPECT_EQ(result.chosen(), nullptr) << "nothing to choose";
     }
   }
+}
+
+}  // namespace
+}  // namespace aonav::executive
+
+namespace aonav::executive {
+namespace {
+
+std::optional<std::string> aKey(const std::string&) { return std::string("test-key"); }
+
+// Issue 11, item 8: one deadline bounds all model calls of a step, and a step whose calls all
+// failed says so.
+TEST(ProposalStep, ASilentModelCostsAStepItsDeadlineAndTheStepIsReportedFailed) {
+  const World world;
+  const Observation obs = world.observe(7);
+  const auto map = world.map(obs);
+  aonav::testing::FakeLlmServer server;
+  server.setFallback({aonav::testing::Behaviour::kAnswer, 200, "", 2500});  // silent past every deadline
+  AonavConfig config = loadConfig("", {"llm.low.provider=openai", "llm.low.base_url=" + server.openaiUrl(),
+                                       "llm.low.model=local", "llm.high.provider=openai",
+                                       "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local",
+                                       "llm.retry.timeout_s=2", "llm.retry.max_attempts=4", "llm.retry.step_deadline_s=1"});
+  Components parts = makeComponents(config, aKey, world.scene.get(), std::nullopt);
+  ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+                    SafetyMode::kRepair, config.low.http.retry.step_deadline_s);
+  const auto t0 = std::chrono::steady_clock::now();
+  const StepProposal result = step.run(obs, map, "Walk to the kitchen.", {}, 0);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GT(server.requests(), 0) << "the models were asked";
+  EXPECT_GE(result.llm_seconds, 0.7) << "and waited for";
+  EXPECT_LT(result.llm_seconds, 1.5) << "4 attempts x 2 s without the deadline";
+  EXPECT_LT(s, 10.0);
+  EXPECT_TRUE(result.llm_failed);
+  ASSERT_FALSE(result.llm_errors.empty());
+  for (const std::string& e : result.llm_errors) EXPECT_NE(e.find("step deadline"), std::string::npos) << e;
+}
+
+TEST(ProposalStep, AStepWithOneAnswerHasNotFailed) {
+  const World world;
+  const Observation obs = world.observe(7);
+  const auto map = world.map(obs);
+  aonav::testing::FakeLlmServer server([](const std::string&) { return std::string(R"({"Action": "Stop"})"); });
+  AonavConfig config = loadConfig("", {"llm.high.provider=openai", "llm.high.base_url=" + server.openaiUrl(),
+                                       "llm.high.model=local", "affordance.segmenter=semantic"});
+  Components parts = makeComponents(config, aKey, world.scene.get(), std::nullopt);
+  ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+                    SafetyMode::kRepair);
+  const StepProposal result = step.run(obs, map, "Walk to the kitchen.", {}, 0);
+  EXPECT_FALSE(result.llm_failed);
+  EXPECT_TRUE(result.llm_errors.empty());
+  EXPECT_THROW(ProposalStep(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+                            SafetyMode::kRepair, 0.0),
+               InvalidArgument);
 }
 
 }  // namespace

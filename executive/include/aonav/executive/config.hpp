@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "aonav/control/rotate_then_forward_controller.hpp"
+#include "aonav/llm/cassette.hpp"
 #include "aonav/llm/llm_client.hpp"
 #include "aonav/llm/prompt_template.hpp"
 #include "aonav/llm/proposers.hpp"
@@ -54,6 +55,7 @@ struct AonavConfig {
   LlmLevelConfig high;
   std::string cassette_mode = "off";
   std::string cassette_path = "cassette.jsonl";
+  llm::CassetteLimits cassette_limits;  ///< llm.cassette.max_file_bytes, max_line_bytes
   llm::PromptSet prompts;
   SafetyMode safety = SafetyMode::kRepair;
   std::string tree_xml;          ///< the navigation tree (v4 XML text)

@@ -60,6 +60,8 @@ struct EpisodeStats {
   llm::CallAccount llm;
   double step_overhead_s = 0.0;  ///< proposal steps' wall time minus model time
   double llm_wait_s = 0.0;
+  int llm_failed_steps = 0;  ///< proposal steps whose model calls all failed (StepProposal::llm_failed)
+  std::string llm_error;     ///< the last failed call of such a step (redacted), empty when none
 };
 
 /// The PathAgent's view of one decision: the usable candidates drawn on the chosen one's view.

@@ -57,6 +57,10 @@ struct StepProposal {
   const ProposalCandidate* chosen() const;
   double seconds = 0.0;       ///< wall time of the step
   double llm_seconds = 0.0;   ///< of which waiting for models (low level batch + PathAgent)
+  /// Every model call of the step that returned no answer, "<tag>: <message>" (redacted).
+  std::vector<std::string> llm_errors;
+  /// The step asked models and not one call answered (HTTP, transport, deadline, size): it failed.
+  bool llm_failed = false;
 };
 
 /// The validator's parameters for one observation: the blind region of its cameras (height and
@@ -67,13 +71,16 @@ planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& pa
 /// calls, unprojection of the marker chains, validation, repairs (concurrent, up to 4 threads),
 /// PathAgent. A candidate is usable in the check arm only when the validator proved it free, in
 /// the repair arm only when the repaired output passed the validator again; an exception while
-/// judging it makes it unusable (ProposalCandidate::error).
+/// judging it makes it unusable (ProposalCandidate::error). The step's model calls share one
+/// deadline, `llm_step_deadline_s` of model time (s, in (0, 3600], llm.retry.step_deadline_s):
+/// the low-level batch may use all of it, the PathAgent what the batch left.
 /// Borrows its parts; not thread-safe.
 class ProposalStep {
  public:
   ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
                llm::LowLevelProposer& low, llm::PathAgent& high, const planning::ValidatorParams& validator,
-               const planning::RepairParams& repair, SafetyMode safety);
+               const planning::RepairParams& repair, SafetyMode safety,
+               double llm_step_deadline_s = llm::RetryParams{}.step_deadline_s);
 
   StepProposal run(const Observation& observation, std::shared_ptr<const octomap::OcTree> map,
                    const std::string& instruction, const std::vector<std::string>& history, int decision);
@@ -86,6 +93,7 @@ class ProposalStep {
   planning::ValidatorParams validator_params_;
   planning::RepairParams repair_params_;
   SafetyMode safety_;
+  double llm_step_deadline_s_;
   std::unique_ptr<ThreadPool> pool_;  ///< repairs of the step's candidates run concurrently
 };
 
