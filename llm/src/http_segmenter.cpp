@@ -26,6 +26,10 @@ Expected<GroundMask> HttpGroundSegmenter::segment(const ObservationView& view, c
   request.url = url_;
   request.headers = {"Content-Type: image/png", "X-Prompt: " + prompt_};
   request.body.assign(png.begin(), png.end());
+  // One segmentation costs at most one step deadline, however the service stalls.
+  request.deadline = std::chrono::steady_clock::now() +
+                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                         std::chrono::duration<double>(http_->params().step_deadline_s));
   const HttpResult result = http_->post(request);
   if (!result.ok()) {
     return Error{"segmentation_service", redactCredentials(url_) + ": " + redactCredentials(result.error) + " after " +

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/llm/http_segmenter.hpp"
 
+#include <atomic>
+#include <chrono>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -75,6 +77,36 @@ TEST(HttpGroundSegmenter, AWrongSizeOrADeadServiceIsANamedError) {
   ASSERT_FALSE(dead);
   EXPECT_EQ(dead.error().code, "segmentation_service");
   EXPECT_FALSE(HttpGroundSegmenter(service.url(), retry).segment(ObservationView{}, AgentPose{}));
+}
+
+
+// Issue 11: a stalling service costs one step deadline, and a key in its URL is never printed.
+TEST(HttpGroundSegmenter, AStallingServiceIsBoundedByTheStepDeadlineAndItsUrlIsRedacted) {
+  httplib::Server stall;
+  std::atomic<bool> stopping{false};
+  stall.Post("/segment", [&](const httplib::Request&, httplib::Response& res) {
+    for (int i = 0; i < 300 && !stopping; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    res.status = 500;
+  });
+  const int port = stall.bind_to_any_port("127.0.0.1");
+  std::thread thread([&] { stall.listen_after_bind(); });
+  RetryParams retry;
+  retry.max_attempts = 4;
+  retry.timeout_s = 2.0;
+  retry.initial_backoff_s = 0.01;
+  retry.step_deadline_s = 0.8;
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/segment?key=AIzaSegmentKey123";
+  const HttpGroundSegmenter segmenter(url, retry);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto mask = segmenter.segment(view(8, 8), AgentPose{});
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stopping = true;
+  stall.stop();
+  thread.join();
+  ASSERT_FALSE(mask);
+  EXPECT_LT(s, 1.5) << "4 attempts x 2 s without the deadline";
+  EXPECT_EQ(mask.error().message.find("AIzaSegmentKey123"), std::string::npos) << mask.error().message;
+  EXPECT_EQ(segmenter.name().find("AIzaSegmentKey123"), std::string::npos) << segmenter.name();
 }
 
 }  // namespace
