@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/llm/answer_parser.hpp"
 
+#include <chrono>
+
 #include <gtest/gtest.h>
 
 namespace aonav::llm {
@@ -75,6 +77,32 @@ TEST(LowLevelParser, IdsBeyondTheIntRangeAreNotIds) {
   ASSERT_TRUE(a);
   for (const auto& path : a->paths) {
     for (int id : path) EXPECT_TRUE(ids.count(id)) << id;
+  }
+}
+
+}  // namespace
+}  // namespace aonav::llm
+
+namespace aonav::llm {
+namespace {
+
+// Issue 11, item 6: the JSON search is quadratic in the worst case, so answers are bounded
+// (kMaxAnswerChars) and the worst answers within the bound still parse quickly.
+TEST(AnswerParsers, HostileAnswersAreBoundedInSizeAndTime) {
+  const std::set<int> ids = {1, 2, 3};
+  const std::string too_long(kMaxAnswerChars + 1, ' ');
+  std::string padded = R"({"Waypoints": [1], "Paths": [[1]]})";
+  padded += std::string(kMaxAnswerChars, ' ');
+  EXPECT_EQ(parseLowLevelAnswer(padded, ids).error().code, "answer_too_long");
+  EXPECT_EQ(parseHighLevelAnswer(padded, ids).error().code, "answer_too_long");
+  EXPECT_NE(parseLowLevelAnswer(padded, ids).error().message.find(std::to_string(kMaxAnswerChars)), std::string::npos);
+  for (const std::string& unit : {std::string("{"), std::string("{\""), std::string("{[1,"), std::string("{}")}) {
+    std::string hostile;
+    while (hostile.size() + unit.size() <= kMaxAnswerChars) hostile += unit;
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_FALSE(parseLowLevelAnswer(hostile, ids));
+    EXPECT_FALSE(parseHighLevelAnswer(hostile, ids));
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0) << unit;
   }
 }
 

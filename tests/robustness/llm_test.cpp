@@ -273,6 +273,18 @@ TEST_F(LlmRobustness, ALongAnswerIsQuotedShortInTheRetryAndTheProposal) {
   EXPECT_LT(proposalText().size(), 400000u);
 }
 
+TEST_F(LlmRobustness, AnAnswerOfOpenBracesDoesNotHangTheParser) {
+  // 1 MB of "{": the parser's JSON search is quadratic, so such an answer is refused by size.
+  HostileServer server([](const httplib::Request&, httplib::Response& res, const HostileServer&) {
+    res.set_content(openAiAnswer(std::string(1u << 20, '{')), "application/json");
+  });
+  const CommandResult r = runAonav(propose(server.url() + "/v1", {}), {20.0}, "", env_);
+  EXPECT_FALSE(r.timed_out) << r.describe();
+  EXPECT_EQ(r.signal, 0) << r.describe();
+  EXPECT_EQ(r.exit_code, 0) << "the model answered, unusably: " << r.describe();
+  EXPECT_NE(proposalText().find("answer_too_long"), std::string::npos) << proposalText().substr(0, 2000);
+}
+
 TEST_F(LlmRobustness, ACassetteOnAFullDiskIsAnErrorNamingItAndKeepsWhatItHad) {
   HostileServer server([](const httplib::Request&, httplib::Response& res, const HostileServer&) {
     res.set_content(openAiAnswer(R"({"Waypoints": [1], "Paths": [[1]]})"), "application/json");

@@ -10,8 +10,9 @@
 namespace aonav::llm {
 
 /// Longest answer text the parsers read (bytes); a longer one is the error "answer_too_long".
-/// Answers within max_tokens are a few kB; the JSON search is quadratic in the worst case.
-inline constexpr size_t kMaxAnswerChars = 32 * 1024;
+/// Answers within the default max_tokens are a few kB; the JSON search is quadratic in the worst
+/// case (16 KiB: under half a second for the worst answer).
+inline constexpr size_t kMaxAnswerChars = 16 * 1024;
 
 /// A low-level (per view) answer: up to `max_paths` waypoints, each with a marker path.
 struct LowLevelAnswer {
