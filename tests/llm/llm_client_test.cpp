@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/llm/llm_client.hpp"
 
+#include <atomic>
 #include <chrono>
 #include <thread>
 
@@ -241,6 +242,33 @@ TEST(HttpLlmClient, AnOversizedBodyIsRefusedWhileReceived) {
   EXPECT_EQ(server.requests(), 1) << "not retried";
   c.retry.max_response_bytes = 8u << 20;
   EXPECT_TRUE(makeHttpLlmClient(c, "")->complete(request("x"))) << "under the limit it is an answer";
+}
+
+TEST(HttpLlmClient, AChunkedBodyWithoutLengthIsCutAtTheLimitWhileStreaming) {
+  // No Content-Length: the write callback stops the transfer once the limit is passed.
+  httplib::Server stream;
+  std::atomic<size_t> sent{0};
+  stream.Post("/v1/chat/completions", [&sent](const httplib::Request&, httplib::Response& res) {
+    res.set_chunked_content_provider("application/json", [&sent](size_t, httplib::DataSink& sink) {
+      const std::string chunk(64 * 1024, 'c');
+      if (sent > (64u << 20) || !sink.write(chunk.data(), chunk.size())) {
+        sink.done();
+        return false;
+      }
+      sent += chunk.size();
+      return true;
+    });
+  });
+  const int port = stream.bind_to_any_port("127.0.0.1");
+  std::thread thread([&] { stream.listen_after_bind(); });
+  ProviderConfig c = config("openai", "http://127.0.0.1:" + std::to_string(port) + "/v1");
+  c.retry.max_response_bytes = 1u << 20;
+  const auto r = makeHttpLlmClient(c, "")->complete(request("x"));
+  stream.stop();
+  thread.join();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "response_too_large") << r.error().message;
+  EXPECT_LT(sent.load(), 32u << 20) << "the client stopped reading long before the server's 64 MiB";
 }
 
 TEST(HttpLlmClient, ErrorsAndAnswersNeverCarryTheKey) {
