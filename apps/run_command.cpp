@@ -119,7 +119,10 @@ const json& rowShape() {
                              {"tree_status", "SUCCESS"},
                              {"seconds", 0.0},
                              {"metrics", metricsJson(sim::EpisodeMetrics{})},
-                             {"stats", statsJson(executive::EpisodeStats{})}};
+                             {"stats", statsJson(executive::EpisodeStats{})},
+                             {"status", "ok"},
+                             {"llm_failed_steps", 0},
+                             {"llm_error", ""}};
   return shape;
 }
 
@@ -303,7 +306,10 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     captured += result.stats.captured_cases;
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
                       {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
-                      {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)}};
+                      {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)},
+                      // "llm_failed": some step's model calls all failed (the episode ran on fallbacks or stopped).
+                      {"status", result.stats.llm_failed_steps > 0 ? "llm_failed" : "ok"},
+                      {"llm_failed_steps", result.stats.llm_failed_steps}, {"llm_error", result.stats.llm_error}};
     // Only a row this reader would count as done is written (a NaN metric would be dumped as null).
     const std::string line_text = row.dump();
     const std::string problem = resultRowProblem(json::parse(line_text));
