@@ -41,6 +41,14 @@ TreeNode::TreeNode(NodeConfig config) : config_(std::move(config)) {
 }
 
 NodeStatus TreeNode::executeTick() {
+  if (TickBudget* budget = config_.budget; budget != nullptr && ++budget->used > budget->max_ticks) {
+    budget->used = budget->max_ticks + 1;  // stays spent, without wrapping around
+    throw TickLimitExceeded("more than " + std::to_string(budget->max_ticks) + " node ticks (" + budget->limit_name +
+                            ") reached at node \"" + name() + "\" (" + id() + ")" +
+                            (config_.where.empty() ? "" : " of " + config_.where) +
+                            ": a loop that never ends, such as num_attempts or num_cycles -1, a huge "
+                            "number_of_retries, or a RUNNING tree that never acts");
+  }
   const NodeStatus result = tick();
   setStatus(result);
   return result;
@@ -92,10 +100,25 @@ NodeStatus StatefulActionNode::tick() {
 
 void StatefulActionNode::halt() { onHalted(); }
 
-Tree::Tree(std::unique_ptr<TreeNode> root, Blackboard::Ptr blackboard, std::unique_ptr<TransitionObserver> observer)
-    : observer_(std::move(observer)), root_(std::move(root)), blackboard_(std::move(blackboard)) {}
+Tree::Tree(std::unique_ptr<TreeNode> root, Blackboard::Ptr blackboard, std::unique_ptr<TransitionObserver> observer,
+           std::unique_ptr<TickBudget> budget)
+    : observer_(std::move(observer)), budget_(std::move(budget)), root_(std::move(root)), blackboard_(std::move(blackboard)) {}
 
-NodeStatus Tree::tickOnce() { return root_->executeTick(); }
+NodeStatus Tree::tickOnce() {
+  if (budget_ && budget_->reset_each_tick) resetTickBudget();
+  try {
+    return root_->executeTick();
+  } catch (const TickLimitExceeded& e) {
+    if (!error_) error_ = e.what();
+    root_->haltNode();
+    return NodeStatus::kFailure;
+  }
+}
+
+void Tree::resetTickBudget() {
+  if (budget_) budget_->used = 0;
+  error_.reset();
+}
 
 NodeStatus Tree::tickWhileRunning(std::chrono::milliseconds period) {
   NodeStatus status = tickOnce();

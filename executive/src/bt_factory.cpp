@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/bt_factory.hpp"
 
+#include <cerrno>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
+#include <cstring>
 
 #include <tinyxml2.h>
 
+#include "aonav/common/text.hpp"
 #include "aonav/executive/bt_nodes.hpp"
 
 namespace aonav::executive::bt {
@@ -61,11 +62,21 @@ void BehaviorTreeFactory::registerSimpleCondition(const std::string& id, std::fu
 }
 
 void BehaviorTreeFactory::registerTreesFromFile(const std::string& filename) {
-  std::ifstream in(filename);
-  if (!in) throw TreeError(filename + ": cannot open behaviour tree file");
-  std::stringstream text;
-  text << in.rdbuf();
-  registerTreesFromText(text.str(), filename);
+  std::string text;
+  try {
+    text = readTextFile(filename, kMaxTreeFileBytes,
+                        "the behaviour tree file size limit (fixed: a limit cannot come from the file it limits)");
+  } catch (const InvalidArgument& e) {
+    throw TreeError(std::string("behaviour tree file: ") + e.what());
+  }
+  registerTreesFromText(text, filename);
+}
+
+void BehaviorTreeFactory::setLimits(TreeLimits limits) {
+  if (limits.max_nodes == 0) throw TreeError(limits.max_nodes_name + " = 0: a tree needs at least one node");
+  if (limits.ticks.max_ticks == 0) throw TreeError(limits.ticks.limit_name + " = 0: a tick needs at least one node tick");
+  limits.ticks.used = 0;
+  limits_ = std::move(limits);
 }
 
 void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const std::string& source) {
@@ -101,6 +112,7 @@ void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const st
       throw TreeError(source + ":" + std::to_string(t->GetLineNum()) + ": BehaviorTree \"" + id + "\" must have exactly one root node");
     }
     trees_[id] = std::make_shared<Element>(convert(body));
+    sources_[id] = source;
     if (first.empty()) first = id;
   }
   if (first.empty()) throw TreeError(source + ": no <BehaviorTree> in the document");
@@ -116,13 +128,19 @@ std::vector<std::string> BehaviorTreeFactory::registeredTrees() const {
 
 std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Blackboard::Ptr& blackboard,
                                                      TransitionObserver* observer, std::chrono::steady_clock::time_point t0,
-                                                     const std::string& tree_id, int depth, size_t& built) const {
-  if (depth > 64) throw TreeError("tree \"" + tree_id + "\": SubTree nesting deeper than 64 (a cycle?)");
-  if (++built > kMaxTreeNodes) {
-    throw TreeError("tree \"" + tree_id + "\": more than " + std::to_string(kMaxTreeNodes) +
-                    " nodes once SubTrees are expanded (SubTrees that use each other repeatedly?)");
+                                                     TickBudget* budget, const std::string& tree_id, int depth,
+                                                     int nesting, size_t& built) const {
+  const auto source = sources_.find(tree_id);
+  const std::string where = (source != sources_.end() ? source->second + ", " : std::string()) + "line " +
+                            std::to_string(e.line) + ", tree \"" + tree_id + "\"";
+  if (depth > 64) throw TreeError(where + ": SubTree nesting deeper than 64 (a cycle?)");
+  if (nesting > kMaxTreeDepth) {
+    throw TreeError(where + ": nodes nest deeper than " + std::to_string(kMaxTreeDepth) + " once SubTrees are expanded");
   }
-  const std::string where = "tree \"" + tree_id + "\", line " + std::to_string(e.line);
+  if (++built > limits_.max_nodes) {
+    throw TreeError(where + ": more than " + std::to_string(limits_.max_nodes) + " nodes once SubTrees are expanded (" +
+                    limits_.max_nodes_name + "; SubTrees that use each other repeatedly?)");
+  }
   std::string id = e.tag;
   if (id == "Action" || id == "Condition" || id == "Control" || id == "Decorator" || id == "SubTree") {
     const auto it = e.attributes.find("ID");
@@ -133,12 +151,16 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
   config.id = id;
   config.observer = observer;
   config.t0 = t0;
+  config.budget = budget;
+  config.where = where;
   const auto named = e.attributes.find("name");
   config.name = named != e.attributes.end() ? named->second : (e.tag == "SubTree" ? e.attributes.at("ID") : id);
   if (e.tag == "SubTree") {
     const std::string sub = e.attributes.at("ID");
     const auto tree = trees_.find(sub);
-    if (tree == trees_.end()) throw TreeError(where + ": SubTree ID \"" + sub + "\" is not a registered BehaviorTree");
+    if (tree == trees_.end()) {
+      throw TreeError(where + ": SubTree ID \"" + shortPrefix(sub) + "\" is not a registered BehaviorTree");
+    }
     Blackboard::Ptr child = Blackboard::create(blackboard);
     for (const auto& [key, value] : e.attributes) {
       if (key == "ID" || key == "name") continue;
@@ -152,21 +174,28 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
     }
     config.blackboard = child;
     auto node = std::make_unique<SubTree>(std::move(config));
-    node->addChild(build(*tree->second, child, observer, t0, sub, depth + 1, built));
+    node->addChild(build(*tree->second, child, observer, t0, budget, sub, depth + 1, nesting + 1, built));
     return node;
   }
   const auto builder = builders_.find(id);
-  if (builder == builders_.end()) throw TreeError(where + ": unknown node type \"" + id + "\" (not registered)");
+  if (builder == builders_.end()) {
+    throw TreeError(where + ": unknown node type \"" + shortPrefix(id) + "\" (not registered)");
+  }
   for (const auto& [key, value] : e.attributes) {
     if (key != "ID" && key != "name") config.ports[key] = value;
   }
   config.blackboard = blackboard;
-  std::unique_ptr<TreeNode> node = builder->second(std::move(config));
+  std::unique_ptr<TreeNode> node;
+  try {
+    // Nodes check their literal ports when they are built (a typo is a load-time error).
+    node = builder->second(std::move(config));
+  } catch (const InvalidArgument& ex) {
+    throw TreeError(where + ": " + ex.what());
+  }
   for (const Element& c : e.children) {
+    std::unique_ptr<TreeNode> child = build(c, blackboard, observer, t0, budget, tree_id, depth, nesting + 1, built);
     try {
-      node->addChild(build(c, blackboard, observer, t0, tree_id, depth, built));
-    } catch (const TreeError&) {
-      throw;
+      node->addChild(std::move(child));
     } catch (const InvalidArgument& ex) {
       throw TreeError(where + ": " + ex.what());
     }
@@ -176,21 +205,57 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
 
 Tree BehaviorTreeFactory::createTree(const std::string& tree_id, Blackboard::Ptr blackboard, TransitionObserver observer) const {
   const auto tree = trees_.find(tree_id);
-  if (tree == trees_.end()) throw TreeError("no BehaviorTree \"" + tree_id + "\" registered");
+  if (tree == trees_.end()) throw TreeError("no BehaviorTree \"" + shortPrefix(tree_id) + "\" registered");
   auto holder = std::make_unique<TransitionObserver>(std::move(observer));
+  auto budget = std::make_unique<TickBudget>(limits_.ticks);
   size_t built = 0;
-  auto root = build(*tree->second, blackboard, holder.get(), std::chrono::steady_clock::now(), tree_id, 0, built);
-  return Tree(std::move(root), std::move(blackboard), std::move(holder));
+  auto root = build(*tree->second, blackboard, holder.get(), std::chrono::steady_clock::now(), budget.get(), tree_id, 0,
+                    0, built);
+  return Tree(std::move(root), std::move(blackboard), std::move(holder), std::move(budget));
 }
 
-TransitionObserver fileTransitionLog(const std::string& filename) {
-  auto out = std::make_shared<std::ofstream>(filename, std::ios::app);
-  if (!*out) throw TreeError(filename + ": cannot write the transition log");
-  return [out](double t, const std::string& node, NodeStatus from, NodeStatus to) {
+namespace {
+
+// One observer's log file: what it wrote, and whether it stopped at the limit.
+struct TransitionLogFile {
+  std::FILE* file = nullptr;
+  std::string name;
+  std::uint64_t written = 0;
+  bool truncated = false;
+  TransitionLogFile() = default;
+  TransitionLogFile(const TransitionLogFile&) = delete;
+  TransitionLogFile& operator=(const TransitionLogFile&) = delete;
+  ~TransitionLogFile() {
+    if (file != nullptr) std::fclose(file);
+  }
+};
+
+}  // namespace
+
+TransitionObserver fileTransitionLog(const std::string& filename, std::uint64_t max_bytes, const std::string& limit_name) {
+  auto log = std::make_shared<TransitionLogFile>();
+  log->name = filename;
+  log->file = std::fopen(filename.c_str(), "a");
+  if (log->file == nullptr) throw TreeError(filename + ": cannot write the transition log: " + std::strerror(errno));
+  return [log, max_bytes, limit_name](double t, const std::string& node, NodeStatus from, NodeStatus to) {
+    if (log->truncated) return;
     char stamp[32];
     std::snprintf(stamp, sizeof(stamp), "[%.3f]: ", t);
-    *out << stamp << node << " " << toString(from) << " -> " << toString(to) << "\n";
-    out->flush();
+    std::string line = std::string(stamp) + node + " " + toString(from) + " -> " + toString(to) + "\n";
+    if (log->written + line.size() > max_bytes) {
+      line = std::string(stamp) + "transition log truncated: " + std::to_string(max_bytes) + " bytes reached (" +
+             limit_name + "); later transitions of this tree are not logged\n";
+      log->truncated = true;
+    }
+    errno = 0;
+    const bool ok = std::fwrite(line.data(), 1, line.size(), log->file) == line.size() && std::fflush(log->file) == 0;
+    if (!ok) {
+      const int error = errno;
+      log->truncated = true;  // nothing more is attempted; the error below ends the run
+      throw TreeError(log->name + ": cannot write the transition log: " +
+                      (error != 0 ? std::strerror(error) : "write failed"));
+    }
+    log->written += line.size();
   };
 }
 

@@ -1,13 +1,71 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/bt_nodes.hpp"
 
+#include <cmath>
+
 namespace aonav::executive::bt {
 
 namespace {
 void haltFrom(std::vector<std::unique_ptr<TreeNode>>& children, size_t first) {
   for (size_t i = first; i < children.size(); ++i) children[i]->haltNode();
 }
+
+std::string portName(const TreeNode& node, const std::string& port) {
+  return "node \"" + node.name() + "\" (" + node.id() + ") port " + port;
+}
+
+// A count port: a whole number >= 0, or -1 for "until the tree's tick budget ends the loop"
+// (BehaviorTree.CPP's "forever", which a safety layer cannot allow inside one tick).
+int countPort(const TreeNode& node, const std::string& port, int fallback) {
+  const std::optional<int> value = node.getOptionalInput<int>(port);
+  if (!value) return fallback;
+  if (*value < -1) {
+    throw TreeError(portName(node, port) + " = " + std::to_string(*value) +
+                    ": expected a count >= 0, or -1 for until the tree's tick budget ends the loop");
+  }
+  return *value;
+}
+
+int nonNegativePort(const TreeNode& node, const std::string& port) {
+  const int value = node.getInput<int>(port);
+  if (value < 0) throw TreeError(portName(node, port) + " = " + std::to_string(value) + ": expected >= 0");
+  return value;
+}
+
+double ratePort(const TreeNode& node, const std::string& port, double fallback) {
+  const double value = node.getOptionalInput<double>(port).value_or(fallback);
+  if (!(value > 0.0) || !std::isfinite(value)) {
+    throw TreeError(portName(node, port) + " = " + std::to_string(value) + ": expected a finite rate > 0 (Hz)");
+  }
+  return value;
+}
+
+// Literal ports are checked when the tree is built; "{key}" ports when they are read.
+bool literal(const NodeConfig& config, const std::string& port) {
+  const auto it = config.ports.find(port);
+  return it != config.ports.end() && !internal::isBlackboardRef(it->second);
+}
 }  // namespace
+
+RecoveryNode::RecoveryNode(NodeConfig config) : TreeNode(std::move(config)) {
+  if (literal(this->config(), "number_of_retries")) countPort(*this, "number_of_retries", 1);
+}
+
+RetryUntilSuccessful::RetryUntilSuccessful(NodeConfig config) : Decorator(std::move(config)) {
+  if (literal(this->config(), "num_attempts")) countPort(*this, "num_attempts", 1);
+}
+
+Repeat::Repeat(NodeConfig config) : Decorator(std::move(config)) {
+  if (literal(this->config(), "num_cycles")) countPort(*this, "num_cycles", 1);
+}
+
+Timeout::Timeout(NodeConfig config) : Decorator(std::move(config)) {
+  if (literal(this->config(), "msec")) nonNegativePort(*this, "msec");
+}
+
+RateController::RateController(NodeConfig config) : Decorator(std::move(config)) {
+  if (literal(this->config(), "hz")) ratePort(*this, "hz", 10.0);
+}
 
 // A Sequence is a Fallback with SUCCESS and FAILURE swapped: `decisive` ends the node early with
 // that status, running past every child gives `completed`.
@@ -76,7 +134,7 @@ NodeStatus PipelineSequence::tick() {
 
 NodeStatus RecoveryNode::tick() {
   if (children_.size() != 2) throw TreeError("RecoveryNode \"" + name() + "\" needs exactly 2 children");
-  const int max_retries = getOptionalInput<int>("number_of_retries").value_or(1);
+  const int max_retries = countPort(*this, "number_of_retries", 1);
   for (;;) {
     const bool recovering = children_[1]->status() == NodeStatus::kRunning;
     if (!recovering) {
@@ -87,7 +145,7 @@ NodeStatus RecoveryNode::tick() {
         retries_ = 0;
         return s;
       }
-      if (retries_ >= max_retries) {
+      if (max_retries >= 0 && retries_ >= max_retries) {
         resetChildren();
         retries_ = 0;
         return NodeStatus::kFailure;
@@ -165,7 +223,7 @@ NodeStatus KeepRunningUntilFailure::tick() {
 }
 
 NodeStatus RetryUntilSuccessful::tick() {
-  const int attempts = getOptionalInput<int>("num_attempts").value_or(1);
+  const int attempts = countPort(*this, "num_attempts", 1);
   while (attempts < 0 || tries_ < attempts) {
     const NodeStatus s = child().executeTick();
     if (s == NodeStatus::kRunning) return s;
@@ -181,7 +239,7 @@ NodeStatus RetryUntilSuccessful::tick() {
 }
 
 NodeStatus Repeat::tick() {
-  const int cycles = getOptionalInput<int>("num_cycles").value_or(1);
+  const int cycles = countPort(*this, "num_cycles", 1);
   while (cycles < 0 || done_ < cycles) {
     const NodeStatus s = child().executeTick();
     if (s == NodeStatus::kRunning) return s;
@@ -197,7 +255,7 @@ NodeStatus Repeat::tick() {
 }
 
 NodeStatus Timeout::tick() {
-  const int msec = getInput<int>("msec");
+  const int msec = nonNegativePort(*this, "msec");
   if (status() != NodeStatus::kRunning) started_ = std::chrono::steady_clock::now();
   if (std::chrono::steady_clock::now() - started_ > std::chrono::milliseconds(msec)) {
     child().haltNode();
@@ -209,7 +267,7 @@ NodeStatus Timeout::tick() {
 }
 
 NodeStatus RateController::tick() {
-  const double hz = getOptionalInput<double>("hz").value_or(10.0);
+  const double hz = ratePort(*this, "hz", 10.0);
   const auto now = std::chrono::steady_clock::now();
   if (status() == NodeStatus::kIdle) first_ = true;
   const bool due = first_ || child().status() == NodeStatus::kRunning ||

@@ -1,13 +1,16 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/config.hpp"
 
-#include <fstream>
+#include <filesystem>
+#include <new>
 #include <set>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
+#include "aonav/executive/bt_factory.hpp"
 #include "aonav/resources.hpp"
 
 namespace aonav::executive {
@@ -32,6 +35,52 @@ namespace {
 
 bool openMap(const std::string& key) { return key == "llm.prices"; }
 
+// A value for an error message: a short prefix of text, the size of a list or a mapping; never the
+// whole of a hostile value.
+std::string describe(const YAML::Node& node) {
+  if (node.IsScalar()) return shortPrefix(node.Scalar());
+  if (node.IsSequence()) return "(a list of " + std::to_string(node.size()) + " items)";
+  if (node.IsMap()) return "(a mapping of " + std::to_string(node.size()) + " keys)";
+  return "(nothing)";
+}
+
+// `message` with every occurrence of a long `value` cut to a short prefix (for errors of parsers
+// that quote the value they were given).
+std::string withShortValue(std::string message, const std::string& value) {
+  if (value.size() <= 80) return message;
+  const std::string cut = shortPrefix(value);
+  for (size_t at = message.find(value); at != std::string::npos; at = message.find(value, at + cut.size())) {
+    message.replace(at, value.size(), cut);
+  }
+  return message;
+}
+
+// Every failure while loading becomes an InvalidArgument naming `source` (yaml-cpp exceptions, an
+// allocation a hostile value made fail, filesystem errors), with any long text cut.
+template <typename F>
+AonavConfig guarded(const std::string& source, F load) {
+  try {
+    return load();
+  } catch (const InvalidArgument&) {
+    throw;
+  } catch (const YAML::Exception& e) {
+    throw InvalidArgument(source + ": " + shortPrefix(e.what(), 300));
+  } catch (const std::bad_alloc&) {
+    throw InvalidArgument(source + ": out of memory while loading the configuration (a hostile value?)");
+  } catch (const std::exception& e) {
+    throw InvalidArgument(source + ": " + shortPrefix(e.what(), 300));
+  }
+}
+
+// A file the config names, read under a fixed size limit; errors name the key.
+std::string includedFile(const std::string& key, const std::string& file, std::uint64_t max_bytes, const std::string& what) {
+  try {
+    return readTextFile(file, max_bytes, "the " + what + " size limit (fixed: a limit cannot come from the file it limits)");
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument("config " + key + ": " + withShortValue(e.what(), file));
+  }
+}
+
 // A mapping key as text; a key that is itself a list or a mapping is a named error, not a crash.
 std::string keyText(const YAML::Node& key, const std::string& where) {
   if (!key.IsScalar()) throw InvalidArgument(where + ": a key must be plain text, not a list or a mapping");
@@ -46,7 +95,7 @@ void checkKeys(const YAML::Node& user, const YAML::Node& schema, const std::stri
     const std::string path = prefix.empty() ? key : prefix + "." + key;
     if (openMap(prefix)) continue;
     if (!schema.IsMap() || !schema[key]) {
-      throw InvalidArgument(source + ": unknown key \"" + path + "\" (see aonav config --print for every key)");
+      throw InvalidArgument(source + ": unknown key \"" + shortPrefix(path) + "\" (see aonav config --print for every key)");
     }
     if (kv.second.IsMap() && !openMap(path)) {
       if (!schema[key].IsMap()) throw InvalidArgument(source + ": \"" + path + "\" takes a value, not a section");
@@ -89,12 +138,29 @@ class Reader {
   template <typename T>
   T get(const std::string& key) const {
     const YAML::Node n = node(key);
+    T value{};
     try {
-      return n.as<T>();
+      if (!n.IsScalar()) throw YAML::Exception(YAML::Mark::null_mark(), "not a scalar");
+      value = n.as<T>();
     } catch (const YAML::Exception&) {
-      std::ostringstream value;
-      value << n;
-      throw InvalidArgument("config " + key + " = " + value.str() + ": expected " + kind<T>());
+      throw InvalidArgument("config " + key + " = " + describe(n) + ": expected " + kind<T>());
+    }
+    if constexpr (std::is_same_v<T, std::string>) {
+      if (value.size() > kMaxConfigTextBytes) {
+        throw InvalidArgument("config " + key + " = " + shortPrefix(value) + ": longer than " +
+                              std::to_string(kMaxConfigTextBytes) + " bytes (the fixed limit of a text value)");
+      }
+    }
+    return value;
+  }
+  // A text value turned into an enumeration by `parse`, whose error quotes at most a prefix of it.
+  template <typename F>
+  auto parsed(const std::string& key, F parse) const {
+    const std::string value = get<std::string>(key);
+    try {
+      return parse(value);
+    } catch (const InvalidArgument& e) {
+      throw InvalidArgument(withShortValue(e.what(), value));
     }
   }
   template <typename T>
@@ -116,11 +182,7 @@ class Reader {
 std::string prompt(const Reader& r, const std::string& key, const std::string& builtin) {
   const std::string value = r.get<std::string>(key);
   if (value == "builtin") return *resources::find(builtin);
-  std::ifstream in(value);
-  if (!in) throwInvalid("config " + key, value, "cannot open the prompt file");
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
+  return includedFile(key, value, kMaxPromptFileBytes, "prompt file");
 }
 
 void readLevel(const Reader& r, const std::string& prefix, LlmLevelConfig& level) {
@@ -137,11 +199,11 @@ void readLevel(const Reader& r, const std::string& prefix, LlmLevelConfig& level
   const std::set<std::string> allowed = high ? std::set<std::string>{"heuristic", "oracle", "openai", "gemini", "replay"}
                                              : std::set<std::string>{"heuristic", "openai", "gemini", "replay"};
   if (!allowed.count(level.provider)) {
-    throwInvalid(prefix + ".provider", level.provider,
+    throwInvalid(prefix + ".provider", shortPrefix(level.provider),
                  high ? "expected heuristic, oracle, openai, gemini or replay" : "expected heuristic, openai, gemini or replay");
   }
   if (level.replay_as != "openai" && level.replay_as != "gemini") {
-    throwInvalid(prefix + ".replay_as", level.replay_as, "expected openai or gemini");
+    throwInvalid(prefix + ".replay_as", shortPrefix(level.replay_as), "expected openai or gemini");
   }
 }
 
@@ -154,27 +216,37 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
 }  // namespace
 
 AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& sets) {
-  YAML::Node user;
-  if (!file.empty()) {
-    try {
-      user = YAML::LoadFile(file);
-    } catch (const YAML::BadFile&) {
-      throw InvalidArgument(file + ": cannot open config file");
-    } catch (const YAML::Exception& e) {
-      throw InvalidArgument(file + ": not valid YAML: " + e.what());
+  return guarded(file.empty() ? std::string("config") : file, [&] {
+    YAML::Node user;
+    if (!file.empty()) {
+      // Bounded before parsing: yaml-cpp holds a node per list item (a 50 MB list took 5 GiB).
+      std::string text;
+      try {
+        text = readTextFile(file, kMaxConfigFileBytes,
+                            "the config file size limit (fixed: a limit cannot come from the file it limits)");
+      } catch (const InvalidArgument& e) {
+        throw InvalidArgument(std::string("config file: ") + e.what());
+      }
+      try {
+        user = YAML::Load(text);
+      } catch (const YAML::Exception& e) {
+        throw InvalidArgument(file + ": not valid YAML: " + shortPrefix(e.what(), 300));
+      }
     }
-  }
-  return buildConfig(user, file, sets);
+    return buildConfig(user, file, sets);
+  });
 }
 
 AonavConfig configFromYaml(const std::string& text, const std::string& source) {
-  YAML::Node user;
-  try {
-    user = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw InvalidArgument(source + ": not valid YAML: " + e.what());
-  }
-  return buildConfig(user, source, {});
+  return guarded(source, [&] {
+    YAML::Node user;
+    try {
+      user = YAML::Load(text);
+    } catch (const YAML::Exception& e) {
+      throw InvalidArgument(source + ": not valid YAML: " + shortPrefix(e.what(), 300));
+    }
+    return buildConfig(user, source, {});
+  });
 }
 
 namespace {
@@ -189,13 +261,14 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   }
   for (const std::string& set : sets) {
     const auto eq = set.find('=');
-    if (eq == std::string::npos || eq == 0) throwInvalid("--set", set, "expected key.path=value");
+    if (eq == std::string::npos || eq == 0) throwInvalid("--set", shortPrefix(set), "expected key.path=value");
     const std::string key = set.substr(0, eq);
     YAML::Node value;
     try {
       value = YAML::Load(set.substr(eq + 1));
     } catch (const YAML::Exception& e) {
-      throwInvalid("--set " + key, set.substr(eq + 1), std::string("not a YAML value: ") + e.what());
+      throwInvalid("--set " + shortPrefix(key), shortPrefix(set.substr(eq + 1)),
+                   std::string("not a YAML value: ") + shortPrefix(e.what(), 300));
     }
     // Build {a: {b: {c: value}}} and check it like a file.
     YAML::Node patch;
@@ -209,7 +282,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
       wrapper[*it] = patch;
       patch.reset(wrapper);
     }
-    checkKeys(patch, schema, "", "--set " + set);
+    checkKeys(patch, schema, "", "--set " + shortPrefix(set));
     merge(merged, patch);
   }
 
@@ -223,14 +296,14 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("map.clamping_min", c.map.clamping_min);
   r.read("map.clamping_max", c.map.clamping_max);
   r.read("map.occupancy_threshold", c.map.occupancy_threshold);
-  c.map.zero_depth = perception::parseZeroDepth(r.get<std::string>("map.zero_depth"));
+  c.map.zero_depth = r.parsed("map.zero_depth", [](const std::string& v) { return perception::parseZeroDepth(v); });
   r.read("map.threads", c.map.threads);
   c.map.validate();
   r.read("robot.radius", c.validator.robot.radius);
   r.read("robot.height", c.validator.robot.height);
   r.read("robot.ground_clearance", c.validator.robot.ground_clearance);
   r.read("robot.padding", c.validator.robot.padding);
-  c.validator.unknown = planning::parseUnknownSpace(r.get<std::string>("validator.unknown"));
+  c.validator.unknown = r.parsed("validator.unknown", [](const std::string& v) { return planning::parseUnknownSpace(v); });
   r.read("validator.max_floor_deviation", c.validator.max_floor_deviation);
   r.read("validator.max_piece_rise", c.validator.max_piece_rise);
   r.read("validator.first_hit_tolerance", c.validator.first_hit_tolerance);
@@ -241,16 +314,16 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("repair.search_margin", c.repair.search_margin);
   r.read("repair.goal_search_radius", c.repair.goal_search_radius);
   r.read("repair.range", c.repair.range);
-  c.repair.on_failure = planning::parseRepairFailurePolicy(r.get<std::string>("repair.on_failure"));
+  c.repair.on_failure = r.parsed("repair.on_failure", [](const std::string& v) { return planning::parseRepairFailurePolicy(v); });
   r.read("repair.detour_clearance", c.repair.detour_clearance);
   r.read("repair.max_iterations", c.repair.max_iterations);
   c.repair.validate();
-  c.control.mode = control::parseControllerMode(r.get<std::string>("control.mode"));
+  c.control.mode = r.parsed("control.mode", [](const std::string& v) { return control::parseControllerMode(v); });
   r.read("control.goal_tolerance", c.control.goal_tolerance);
   r.read("control.max_forward_run", c.control.max_forward_run);
   c.control.validate();
   r.read("sim.scene", c.scene);
-  c.scene_load.up = sim::parseUpAxis(r.get<std::string>("sim.up"));
+  c.scene_load.up = r.parsed("sim.up", [](const std::string& v) { return sim::parseUpAxis(v); });
   r.read("sim.scale", c.scene_load.scale);
   c.scene_load.validate();
   r.read("sim.view_size", c.sim.view_size);
@@ -260,7 +333,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   c.sim.validate();
   r.read("affordance.segmenter", c.segmenter);
   if (c.segmenter != "geometric" && c.segmenter != "semantic" && c.segmenter != "http") {
-    throwInvalid("affordance.segmenter", c.segmenter, "expected geometric, semantic or http");
+    throwInvalid("affordance.segmenter", shortPrefix(c.segmenter), "expected geometric, semantic or http");
   }
   r.read("affordance.url", c.segmenter_url);
   r.read("affordance.prompt", c.segmenter_prompt);
@@ -320,23 +393,20 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("llm.cassette.path", c.cassette_path);
   if (c.cassette_mode != "off" && c.cassette_mode != "record" && c.cassette_mode != "replay" &&
       c.cassette_mode != "replay_or_record") {
-    throwInvalid("llm.cassette.mode", c.cassette_mode, "expected off, record, replay or replay_or_record");
+    throwInvalid("llm.cassette.mode", shortPrefix(c.cassette_mode), "expected off, record, replay or replay_or_record");
   }
   c.prompts.low_system = prompt(r, "llm.prompts.low_system", "prompts/low_level_system.txt");
   c.prompts.low_user = prompt(r, "llm.prompts.low_user", "prompts/low_level_user.txt");
   c.prompts.high_system = prompt(r, "llm.prompts.high_system", "prompts/high_level_system.txt");
   c.prompts.high_user = prompt(r, "llm.prompts.high_user", "prompts/high_level_user.txt");
   c.prompts.retry = prompt(r, "llm.prompts.retry", "prompts/retry.txt");
-  c.safety = parseSafetyMode(r.get<std::string>("safety.mode"));
+  c.safety = r.parsed("safety.mode", [](const std::string& v) { return parseSafetyMode(v); });
   c.tree_source = r.get<std::string>("executive.tree");
   if (c.tree_source == "builtin") {
     c.tree_xml = *resources::find("trees/navigate.xml");
   } else {
-    std::ifstream in(c.tree_source);
-    if (!in) throwInvalid("executive.tree", c.tree_source, "cannot open the tree file");
-    std::stringstream text;
-    text << in.rdbuf();
-    c.tree_xml = text.str();
+    c.tree_xml = includedFile("executive.tree", c.tree_source, bt::BehaviorTreeFactory::kMaxTreeFileBytes,
+                              "behaviour tree file");
   }
   r.read("executive.max_decisions", c.max_decisions);
   requireParam(c.max_decisions >= 1 && c.max_decisions <= 1000, "executive.max_decisions", c.max_decisions, "must be in [1, 1000]");
@@ -346,8 +416,19 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("executive.clear_footprint", c.clear_footprint);
   r.read("executive.fallback_provider", c.fallback_provider);
   if (c.fallback_provider != "heuristic" && c.fallback_provider != "none") {
-    throwInvalid("executive.fallback_provider", c.fallback_provider, "expected heuristic or none");
+    throwInvalid("executive.fallback_provider", shortPrefix(c.fallback_provider), "expected heuristic or none");
   }
+  long long max_ticks = 0, max_nodes = 0, max_log = 0;
+  r.read("executive.max_ticks_per_step", max_ticks);
+  requireParam(max_ticks >= 1 && max_ticks <= 1000000000LL, "executive.max_ticks_per_step", max_ticks, "must be in [1, 1e9]");
+  c.max_ticks_per_step = static_cast<std::uint64_t>(max_ticks);
+  r.read("executive.max_tree_nodes", max_nodes);
+  requireParam(max_nodes >= 1 && max_nodes <= 10000000LL, "executive.max_tree_nodes", max_nodes, "must be in [1, 1e7]");
+  c.max_tree_nodes = static_cast<size_t>(max_nodes);
+  r.read("executive.max_transition_log_bytes", max_log);
+  requireParam(max_log >= 0 && max_log <= (1LL << 40), "executive.max_transition_log_bytes", max_log,
+               "must be in [0, 2^40] bytes");
+  c.max_transition_log_bytes = static_cast<std::uint64_t>(max_log);
   r.read("run.episodes", c.run_episodes);
   requireParam(c.run_episodes >= 1 && c.run_episodes <= 100000, "run.episodes", c.run_episodes, "must be in [1, 100000]");
   r.read("run.seed", c.run_seed);

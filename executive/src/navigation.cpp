@@ -13,6 +13,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "aonav/common/text.hpp"
 #include "aonav/executive/bt_nodes.hpp"
 #include "aonav/executive/regression.hpp"
 
@@ -69,7 +70,14 @@ NavigationContext::NavigationContext(sim::Environment& environment, const sim::S
                                      Components& p, Components* f)
     : env(environment), scene(s), config(c), primary(p), fallback(f), map(c.map), controller(c.control) {}
 
+void NavigationContext::stepped() {
+  if (tree != nullptr) tree->resetTickBudget();
+}
+
 sim::StepResult NavigationContext::act(Action action) {
+  // A step renews the tree's tick budget while the episode runs; actions after its end do not
+  // (a loop that keeps acting on a finished episode ends at the budget).
+  if (!done) stepped();
   const AgentPose before = observation.agent;
   sim::StepResult r = env.step(action);
   // Every executed FORWARD is judged by what really happened (the displacement, slides included)
@@ -144,13 +152,35 @@ class UpdateMap : public bt::SyncActionNode {
   }
 };
 
+// provider="primary" (the configured LLMs, the default) or "fallback" (executive.fallback_provider).
+// Anything else is an error when the tree is built (a literal) or read (a {key}): a typo must
+// never silently run the primary model.
 class Propose : public bt::SyncActionNode {
  public:
-  using SyncActionNode::SyncActionNode;
+  explicit Propose(bt::NodeConfig config) : SyncActionNode(std::move(config)) {
+    const auto it = this->config().ports.find("provider");
+    if (it != this->config().ports.end() && !bt::internal::isBlackboardRef(it->second)) provider();
+  }
+
  protected:
+  std::string provider() const {
+    const std::string value = getOptionalInput<std::string>("provider").value_or("primary");
+    if (value != "primary" && value != "fallback") {
+      throw bt::TreeError("node \"" + name() + "\" (" + id() + ") port provider = \"" + shortPrefix(value) +
+                          "\": unknown provider; expected one of: primary, fallback");
+    }
+    return value;
+  }
   NodeStatus tick() override {
     NavigationContext& ctx = contextOf(*this);
-    const std::string provider = getOptionalInput<std::string>("provider").value_or("primary");
+    const std::string provider = this->provider();
+    // No model calls once the episode is over, nor past the decision cap (a tree without
+    // DecisionLimitReached is cut there: the episode ends).
+    if (ctx.done) return NodeStatus::kFailure;
+    if (ctx.stats.decisions > ctx.config.max_decisions) {
+      ctx.done = true;
+      return NodeStatus::kFailure;
+    }
     Components* parts = provider == "fallback" ? ctx.fallback : &ctx.primary;
     if (parts == nullptr) return NodeStatus::kFailure;
     ProposalStep step(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high, ctx.config.validator,
@@ -177,6 +207,7 @@ class Propose : public bt::SyncActionNode {
     if (!any_answer && provider != "fallback") return NodeStatus::kFailure;
     if (provider == "fallback") ++ctx.stats.fallback_proposals;
     const int decision = ctx.stats.decisions++;
+    ctx.stepped();
     ctx.decision_positions.push_back(ctx.observation.agent.p_WB);
     const sim::OracleRobot robot = groundTruthRobot(ctx.config.validator.robot);
     // A miss is told apart from what the stated policy allows: where the truth first fails, does
@@ -455,22 +486,40 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
 
   bt::BehaviorTreeFactory factory;
   registerNavigationNodes(factory);
+  bt::TreeLimits limits;
+  limits.max_nodes = config.max_tree_nodes;
+  limits.max_nodes_name = "executive.max_tree_nodes";
+  limits.ticks.max_ticks = config.max_ticks_per_step;
+  limits.ticks.limit_name = "executive.max_ticks_per_step, node ticks between two steps of the robot";
+  limits.ticks.reset_each_tick = false;  // renewed by each action and decision (NavigationContext::stepped)
+  factory.setLimits(limits);
   factory.registerTreesFromText(config.tree_xml, config.tree_source);
   auto blackboard = bt::Blackboard::create();
   blackboard->set<NavigationContext*>("ctx", &ctx);
   bt::TransitionObserver observer;
-  if (!transition_log.empty()) observer = bt::fileTransitionLog(transition_log);
+  if (!transition_log.empty()) {
+    observer = bt::fileTransitionLog(transition_log, config.max_transition_log_bytes, "executive.max_transition_log_bytes");
+  }
   bt::Tree tree = factory.createTree(factory.mainTree(), blackboard, observer);
+  ctx.tree = &tree;
   NodeStatus status = NodeStatus::kRunning;
-  // Every tick advances the robot (one action or one decision); the guard bounds a tree that
-  // would otherwise spin without acting.
-  for (int ticks = 0; ticks < 100000; ++ticks) {
+  // Every step of the robot (an action while the episode runs, or a decision up to the cap) renews
+  // the tick budget; steps are bounded by sim.max_steps and executive.max_decisions, so the loop
+  // ends. A tree that spends the budget without a step (a loop inside a tick, or a RUNNING root
+  // that never acts) ends the episode with an error naming executive.max_ticks_per_step.
+  for (;;) {
     status = tree.tickOnce();
+    if (tree.error()) {
+      const std::string error = *tree.error();
+      ctx.tree = nullptr;
+      throw bt::TreeError("behaviour tree " + config.tree_source + ", episode " + episode.episode_id + ": " + error);
+    }
     if (ctx.done || status == NodeStatus::kFailure) break;
     // The tree gives up at the decision cap (DecisionLimitReached); a tree without that check is
     // cut one decision later.
     if (status == NodeStatus::kSuccess && ctx.stats.decisions > config.max_decisions && !ctx.done) break;
   }
+  ctx.tree = nullptr;
   tree.haltTree();
   EpisodeOutcome out;
   out.episode = episode;

@@ -9,6 +9,7 @@
 
 #include <any>
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -29,6 +30,25 @@ const char* toString(NodeStatus status);
 class TreeError : public InvalidArgument {
  public:
   using InvalidArgument::InvalidArgument;
+};
+
+/// Thrown inside a tick when the tree has spent its tick budget (see TickBudget); Tree::tickOnce
+/// catches it, halts the tree and answers FAILURE with the message in Tree::error().
+class TickLimitExceeded : public TreeError {
+ public:
+  using TreeError::TreeError;
+};
+
+/// Bounds the node ticks (calls of TreeNode::executeTick) a tree may spend. A loop inside one tick
+/// (Repeat or RetryUntilSuccessful with -1, a huge RecoveryNode number_of_retries) or a RUNNING
+/// root that never does anything ends at `max_ticks` with FAILURE and an error naming `limit_name`.
+struct TickBudget {
+  std::uint64_t max_ticks = 1000000;  ///< node ticks allowed between resets (>= 1)
+  std::string limit_name = "the tree's tick budget";  ///< the setting that sets max_ticks, for errors
+  /// true: every Tree::tickOnce starts a fresh budget; false: only Tree::resetTickBudget does
+  /// (the caller renews it when the tree makes progress, e.g. each step of the robot).
+  bool reset_each_tick = true;
+  std::uint64_t used = 0;
 };
 
 /// Typed key-value store shared by the nodes of a tree (and remapped into SubTrees).
@@ -84,6 +104,8 @@ struct NodeConfig {
   Blackboard::Ptr blackboard;
   TransitionObserver* observer = nullptr;
   std::chrono::steady_clock::time_point t0{};
+  TickBudget* budget = nullptr;  ///< the tree's tick budget (none: unbounded)
+  std::string where;             ///< the source file and line it was built from, for errors
 };
 
 class TreeNode {
@@ -94,6 +116,7 @@ class TreeNode {
   TreeNode& operator=(const TreeNode&) = delete;
 
   /// Ticks the node, recording the transition.
+  /// @throws TickLimitExceeded when the tree's tick budget is spent.
   NodeStatus executeTick();
   /// Stops a running node (and its running children) and returns it to IDLE.
   void haltNode();
@@ -212,14 +235,22 @@ class StatefulActionNode : public TreeNode {
   void halt() final;
 };
 
-/// A built tree: owns the nodes and the root blackboard.
+/// A built tree: owns the nodes, the root blackboard and the tick budget.
 class Tree {
  public:
-  Tree(std::unique_ptr<TreeNode> root, Blackboard::Ptr blackboard, std::unique_ptr<TransitionObserver> observer);
+  Tree(std::unique_ptr<TreeNode> root, Blackboard::Ptr blackboard, std::unique_ptr<TransitionObserver> observer,
+       std::unique_ptr<TickBudget> budget = nullptr);
+  /// Ticks the root once. When the tick budget is spent the tree is halted, error() says where
+  /// and which limit, and the answer is FAILURE (again on every later tick until the budget is
+  /// reset).
   NodeStatus tickOnce();
   /// Ticks until the root is not RUNNING, sleeping `period` between ticks.
   NodeStatus tickWhileRunning(std::chrono::milliseconds period = std::chrono::milliseconds(0));
   void haltTree();
+  /// Renews the tick budget (and clears error()).
+  void resetTickBudget();
+  /// Why the last tick failed when the tick budget ran out; nullopt otherwise.
+  const std::optional<std::string>& error() const { return error_; }
   TreeNode& root() { return *root_; }
   Blackboard& blackboard() { return *blackboard_; }
   /// Every node, depth first (for tests and tools).
@@ -227,8 +258,10 @@ class Tree {
 
  private:
   std::unique_ptr<TransitionObserver> observer_;
+  std::unique_ptr<TickBudget> budget_;
   std::unique_ptr<TreeNode> root_;
   Blackboard::Ptr blackboard_;
+  std::optional<std::string> error_;
 };
 
 }  // namespace aonav::executive::bt

@@ -61,10 +61,11 @@ class PipelineSequence : public TreeNode {
 };
 
 /// Nav2: two children; when the first fails, the second (the recovery) runs and, if it succeeds, the
-/// first is retried, up to `number_of_retries` times (port, default 1).
+/// first is retried, up to `number_of_retries` times (port, default 1; -1 = until the tree's tick
+/// budget ends the loop with FAILURE; below -1 is an error when the tree is built).
 class RecoveryNode : public TreeNode {
  public:
-  using TreeNode::TreeNode;
+  explicit RecoveryNode(NodeConfig config);
  protected:
   NodeStatus tick() override;
   void halt() override { retries_ = 0; }
@@ -122,10 +123,12 @@ class KeepRunningUntilFailure : public Decorator {
   NodeStatus tick() override;
 };
 
-/// Retries a failing child up to `num_attempts` (port; -1 = forever).
+/// Retries a failing child up to `num_attempts` (port, default 1). -1 is BehaviorTree.CPP's
+/// "forever": here it lasts until the tree's tick budget (TickBudget) ends the loop with FAILURE
+/// and a named error; below -1 is an error when the tree is built.
 class RetryUntilSuccessful : public Decorator {
  public:
-  using Decorator::Decorator;
+  explicit RetryUntilSuccessful(NodeConfig config);
  protected:
   NodeStatus tick() override;
   void halt() override { tries_ = 0; }
@@ -133,10 +136,11 @@ class RetryUntilSuccessful : public Decorator {
   int tries_ = 0;
 };
 
-/// Repeats a succeeding child `num_cycles` times (port; -1 = forever).
+/// Repeats a succeeding child `num_cycles` times (port, default 1; -1 = until the tick budget, as
+/// for RetryUntilSuccessful).
 class Repeat : public Decorator {
  public:
-  using Decorator::Decorator;
+  explicit Repeat(NodeConfig config);
  protected:
   NodeStatus tick() override;
   void halt() override { done_ = 0; }
@@ -144,20 +148,21 @@ class Repeat : public Decorator {
   int done_ = 0;
 };
 
-/// Fails (halting the child) when the child runs longer than `msec` (port).
+/// Fails (halting the child) when the child runs longer than `msec` (port, >= 0).
 class Timeout : public Decorator {
  public:
-  using Decorator::Decorator;
+  explicit Timeout(NodeConfig config);
  protected:
   NodeStatus tick() override;
  private:
   std::chrono::steady_clock::time_point started_;
 };
 
-/// Nav2: ticks the child at most `hz` (port) times a second; between, it reports RUNNING.
+/// Nav2: ticks the child at most `hz` (port, > 0, default 10) times a second; between, it reports
+/// RUNNING.
 class RateController : public Decorator {
  public:
-  using Decorator::Decorator;
+  explicit RateController(NodeConfig config);
  protected:
   NodeStatus tick() override;
  private:

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -63,6 +64,9 @@ struct AonavConfig {
   double guard_padding = 0.0;
   bool clear_footprint = true;   ///< occupied voxels centred in the robot's own cylinder lowered after each map update
   std::string fallback_provider = "heuristic";
+  std::uint64_t max_ticks_per_step = 10000;   ///< node ticks between two steps of the robot (executive.max_ticks_per_step)
+  size_t max_tree_nodes = 10000;              ///< nodes of the tree, SubTrees expanded (executive.max_tree_nodes)
+  std::uint64_t max_transition_log_bytes = 16u << 20;  ///< per episode (executive.max_transition_log_bytes)
   int run_episodes = 6;
   unsigned run_seed = 1;
   double run_min_geodesic = 4.0;
@@ -70,10 +74,19 @@ struct AonavConfig {
   std::string effective_yaml;  ///< the merged configuration, for `aonav config --print` and snapshots
 };
 
+/// The largest config file, and the largest file it names (prompts, the tree), read: fixed limits,
+/// since a limit cannot come from the file it limits (the shipped default is 8 KB).
+inline constexpr std::uint64_t kMaxConfigFileBytes = 1u << 20;
+inline constexpr std::uint64_t kMaxPromptFileBytes = 1u << 20;
+/// The longest text value of a key (a path, a URL, a model name), in bytes (PATH_MAX).
+inline constexpr size_t kMaxConfigTextBytes = 4096;
+
 /// Loads the built-in config/default.yaml, merges `file` (if not empty) and applies `sets`
 /// ("key.path=value", value parsed as YAML). Every key must exist in the default (except model
-/// names under llm.prices); every value is validated.
-/// @throws InvalidArgument naming the file, the key and the value.
+/// names under llm.prices); every value is validated. Errors quote at most a short prefix of a
+/// bad value.
+/// @throws InvalidArgument naming the file, the key and the value, for every failure while loading
+/// (a file over its size limit or not a regular file, YAML errors, an out-of-memory value).
 AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& sets);
 
 /// Like loadConfig for YAML text (e.g. the `config:` section of a regression case): keys are

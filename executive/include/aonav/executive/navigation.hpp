@@ -100,9 +100,12 @@ struct NavigationContext {
   size_t progress_window_start = 0;  ///< CheckProgress looks at decisions from here (reset by recoveries)
   bool done = false;
   bool stopped = false;
+  bt::Tree* tree = nullptr;      ///< the running tree, whose tick budget each step renews (may be null)
 
   /// Sends one action to the environment and records what happened.
   sim::StepResult act(Action action);
+  /// A step of the robot (an action or a decision): renews the tree's tick budget.
+  void stepped();
   /// Inserts the current observation into the map.
   void updateMap();
 };
@@ -128,7 +131,11 @@ struct EpisodeOutcome {
 };
 
 /// Runs one episode on the scene with the configured tree and components; the BT transition log
-/// is appended to `transition_log` when not empty. With `capture_dir`, every decision where a raw
+/// is appended to `transition_log` when not empty (at most executive.max_transition_log_bytes).
+/// @throws bt::TreeError naming the tree file, the node and the key for a tree over
+/// executive.max_tree_nodes, a bad port, or a tree that spends executive.max_ticks_per_step node
+/// ticks without a step of the robot (it is halted first), and naming the log file when a write
+/// to it fails. With `capture_dir`, every decision where a raw
 /// proposal truly collided, the validator missed or a repair failed, and every executed move that
 /// truly collided, is written there as a regression case (see regression.hpp).
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
