@@ -245,3 +245,166 @@ TEST(BehaviorTree, BadTreesAreNamedErrors) {
 
 }  // namespace
 }  // namespace aonav::executive::bt
+
+namespace aonav::executive::bt {
+namespace {
+
+BehaviorTreeFactory boundedFactory(std::uint64_t max_ticks, bool reset_each_tick = true) {
+  BehaviorTreeFactory f = factory();
+  TreeLimits limits;
+  limits.ticks.max_ticks = max_ticks;
+  limits.ticks.limit_name = "test.max_ticks";
+  limits.ticks.reset_each_tick = reset_each_tick;
+  f.setLimits(limits);
+  return f;
+}
+
+std::string buildError(BehaviorTreeFactory& f, const std::string& xml) {
+  try {
+    f.registerTreesFromText(xml, "bad.xml");
+    f.createTree(f.mainTree());
+  } catch (const TreeError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// BehaviorTree.CPP reads -1 as "forever"; inside one tick that never returns. Here the loop ends at
+// the tick budget: FAILURE, the tree halted, and an error naming the limit.
+TEST(TreeLimits, LoopsThatNeverEndStopAtTheTickBudgetWithFailureAndANamedError) {
+  for (const std::string body : {R"(<RetryUntilSuccessful num_attempts="-1"><Scripted name="a" script="F"/></RetryUntilSuccessful>)",
+                                 R"(<Repeat num_cycles="-1"><Scripted name="a" script="S"/></Repeat>)",
+                                 R"(<RecoveryNode number_of_retries="2000000000"><Scripted name="a" script="F"/><Scripted name="r" script="S"/></RecoveryNode>)",
+                                 R"(<RecoveryNode number_of_retries="-1"><Scripted name="a" script="F"/><Scripted name="r" script="S"/></RecoveryNode>)"}) {
+    auto f = boundedFactory(500);
+    Tree t = load(f, body);
+    EXPECT_EQ(t.tickOnce(), NodeStatus::kFailure) << body;
+    ASSERT_TRUE(t.error().has_value()) << body;
+    EXPECT_NE(t.error()->find("test.max_ticks"), std::string::npos) << *t.error();
+    EXPECT_NE(t.error()->find("more than 500 node ticks"), std::string::npos) << *t.error();
+    EXPECT_LT(Scripted::ticks["a"], 500) << body;
+    for (const TreeNode* n : t.nodes()) EXPECT_EQ(n->status(), NodeStatus::kIdle) << "halted: " << n->name();
+  }
+}
+
+TEST(TreeLimits, TheBudgetIsPerTickByDefaultOrBetweenResetsWhenAskedFor) {
+  auto f = boundedFactory(3);
+  Tree per_tick = load(f, R"(<Sequence><Work name="w" steps="20"/></Sequence>)");
+  EXPECT_EQ(per_tick.tickWhileRunning(), NodeStatus::kSuccess) << "two node ticks per tick, 20 ticks";
+  auto g = boundedFactory(7, /*reset_each_tick=*/false);
+  Tree spanning = load(g, R"(<Sequence><Work name="w" steps="20"/></Sequence>)");
+  EXPECT_EQ(spanning.tickWhileRunning(), NodeStatus::kFailure) << "a RUNNING tree that never resets";
+  ASSERT_TRUE(spanning.error().has_value());
+  EXPECT_EQ(spanning.tickOnce(), NodeStatus::kFailure) << "stays spent";
+  spanning.resetTickBudget();
+  EXPECT_FALSE(spanning.error().has_value());
+  EXPECT_EQ(spanning.tickOnce(), NodeStatus::kRunning) << "renewed";
+}
+
+TEST(TreeLimits, CountsBelowMinusOneAndBadRatesAreRefusedWhenTheTreeIsBuilt) {
+  const std::string head = "<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\">\n";
+  const std::string tail = "</BehaviorTree></root>";
+  auto f = factory();
+  const std::string retry = buildError(f, head + R"(<RetryUntilSuccessful num_attempts="-2"><AlwaysSuccess/></RetryUntilSuccessful>)" + tail);
+  EXPECT_NE(retry.find("num_attempts = -2"), std::string::npos) << retry;
+  EXPECT_NE(retry.find("bad.xml, line 2"), std::string::npos) << retry;
+  EXPECT_NE(buildError(f, head + R"(<Repeat num_cycles="many"><AlwaysSuccess/></Repeat>)" + tail).find("num_cycles"), std::string::npos);
+  EXPECT_NE(buildError(f, head + R"(<RecoveryNode number_of_retries="-5"><AlwaysFailure/><AlwaysSuccess/></RecoveryNode>)" + tail)
+                .find("number_of_retries = -5"),
+            std::string::npos);
+  EXPECT_NE(buildError(f, head + R"(<Timeout msec="-1"><AlwaysSuccess/></Timeout>)" + tail).find("msec = -1"), std::string::npos);
+  EXPECT_NE(buildError(f, head + R"(<RateController hz="0"><AlwaysSuccess/></RateController>)" + tail).find("hz"), std::string::npos);
+  EXPECT_EQ(buildError(f, head + R"(<Repeat num_cycles="{n}"><AlwaysSuccess/></Repeat>)" + tail), "")
+      << "a {key} port is checked when it is read";
+}
+
+TEST(TreeLimits, TheNodeBoundIsASettingNamedInTheError) {
+  auto f = factory();
+  TreeLimits limits;
+  limits.max_nodes = 3;
+  limits.max_nodes_name = "test.max_nodes";
+  f.setLimits(limits);
+  const std::string e = buildError(
+      f, R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence><AlwaysSuccess/><AlwaysSuccess/><AlwaysSuccess/></Sequence></BehaviorTree></root>)");
+  EXPECT_NE(e.find("more than 3 nodes"), std::string::npos) << e;
+  EXPECT_NE(e.find("test.max_nodes"), std::string::npos) << e;
+  limits.max_nodes = 0;
+  EXPECT_THROW(f.setLimits(limits), TreeError);
+  limits.max_nodes = 10;
+  limits.ticks.max_ticks = 0;
+  EXPECT_THROW(f.setLimits(limits), TreeError);
+}
+
+// tinyxml2 stops elements at 100 deep; SubTrees multiply that. Building, ticking and halting recurse.
+TEST(TreeLimits, NestingThroughSubTreesIsBounded) {
+  std::string xml = "<root BTCPP_format=\"4\" main_tree_to_execute=\"t0\">";
+  for (int i = 0; i < 30; ++i) {
+    xml += "<BehaviorTree ID=\"t" + std::to_string(i) + "\">";
+    for (int k = 0; k < 50; ++k) xml += "<Inverter>";
+    xml += i == 29 ? "<AlwaysSuccess/>" : "<SubTree ID=\"t" + std::to_string(i + 1) + "\"/>";
+    for (int k = 0; k < 50; ++k) xml += "</Inverter>";
+    xml += "</BehaviorTree>";
+  }
+  xml += "</root>";
+  auto f = factory();
+  const std::string e = buildError(f, xml);
+  EXPECT_NE(e.find("deeper than 1000"), std::string::npos) << e;
+}
+
+TEST(TransitionLog, StopsAtItsLimitWithOneLineSayingSo) {
+  auto f = factory();
+  f.registerTreesFromText(R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Repeat num_cycles="100"><Scripted name="a" script="S"/></Repeat></BehaviorTree></root>)", "t");
+  const std::string file = (std::filesystem::temp_directory_path() / "aonav_bt_capped.log").string();
+  std::filesystem::remove(file);
+  Tree t = f.createTree("T", Blackboard::create(), fileTransitionLog(file, 300, "test.max_log_bytes"));
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess);
+  std::ifstream in(file);
+  std::vector<std::string> lines;
+  size_t bytes = 0;
+  for (std::string line; std::getline(in, line);) {
+    lines.push_back(line);
+    bytes += line.size() + 1;
+  }
+  ASSERT_GE(lines.size(), 2u);
+  EXPECT_LE(bytes, 300u + 200u) << "the limit and one truncation line";
+  size_t truncations = 0;
+  for (const auto& line : lines) truncations += line.find("truncated") != std::string::npos;
+  EXPECT_EQ(truncations, 1u);
+  EXPECT_NE(lines.back().find("truncated"), std::string::npos) << lines.back();
+  EXPECT_NE(lines.back().find("test.max_log_bytes"), std::string::npos) << lines.back();
+  EXPECT_NE(lines.front().find("a IDLE -> SUCCESS"), std::string::npos) << "normal lines before it";
+}
+
+TEST(TransitionLog, AFailedWriteIsAnErrorNamingTheFile) {
+  ASSERT_TRUE(std::filesystem::exists("/dev/full"));
+  auto f = factory();
+  f.registerTreesFromText(R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Scripted name="a" script="S"/></BehaviorTree></root>)", "t");
+  Tree t = f.createTree("T", Blackboard::create(), fileTransitionLog("/dev/full"));
+  try {
+    t.tickOnce();
+    ADD_FAILURE() << "the write to /dev/full (no space left) was not noticed";
+  } catch (const TreeError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/full"), std::string::npos) << e.what();
+  }
+}
+
+TEST(BehaviorTreeFiles, AFileOverTheFixedLimitOrNotAFileIsRefusedByName) {
+  const auto dir = std::filesystem::temp_directory_path() / "aonav_bt_files";
+  std::filesystem::create_directories(dir);
+  const std::string big = (dir / "big.xml").string();
+  std::ofstream(big) << "<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><AlwaysSuccess/></BehaviorTree></root><!--"
+                     << std::string(BehaviorTreeFactory::kMaxTreeFileBytes, 'x') << "-->";
+  BehaviorTreeFactory f;
+  for (const std::string& file : {big, dir.string()}) {
+    try {
+      f.registerTreesFromFile(file);
+      ADD_FAILURE() << file << " was read";
+    } catch (const TreeError& e) {
+      EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace aonav::executive::bt

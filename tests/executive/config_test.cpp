@@ -94,5 +94,60 @@ TEST(Config, YamlTextIsCheckedAndNamesItsSource) {
   }
 }
 
+// Files are bounded before parsing (yaml-cpp holds a node per list item: a 50 MB list took 5 GiB),
+// and the limit is fixed because it cannot come from the file itself.
+TEST(Config, AFileOverTheFixedSizeLimitIsRefusedBeforeParsingAndNamesTheLimit) {
+  std::string list = "map:\n  resolution:\n";
+  while (list.size() <= kMaxConfigFileBytes) list += "    - 1\n";
+  const std::string big = write("aonav_big.yaml", list);
+  const std::string e = errorOf(big, {});
+  EXPECT_NE(e.find("aonav_big.yaml"), std::string::npos) << e;
+  EXPECT_NE(e.find(std::to_string(kMaxConfigFileBytes)), std::string::npos) << e;
+  EXPECT_NE(e.find("fixed"), std::string::npos) << e;
+  EXPECT_LT(e.size(), 400u);
+  fs::remove(big);
+}
+
+TEST(Config, ADirectoryOrADeviceIsRefusedByName) {
+  const fs::path dir = fs::temp_directory_path() / "aonav_config_dir";
+  fs::create_directories(dir);
+  EXPECT_NE(errorOf(dir.string(), {}).find(dir.string()), std::string::npos);
+  EXPECT_NE(errorOf("", {"executive.tree=" + dir.string()}).find("executive.tree"), std::string::npos);
+  EXPECT_NE(errorOf("", {"llm.prompts.low_user=" + dir.string()}).find("llm.prompts.low_user"), std::string::npos);
+  EXPECT_NE(errorOf("/dev/zero", {}).find("/dev/zero"), std::string::npos) << "not read forever";
+  fs::remove_all(dir);
+}
+
+TEST(Config, BadValuesAreQuotedByAShortPrefixOnly) {
+  const std::string huge(20000, 'v');
+  for (const std::string& set : {"llm.low.provider=" + huge, "map.zero_depth=" + huge, "safety.mode=" + huge,
+                                 "sim.scene=" + huge, "executive.fallback_provider=" + huge, "map." + huge + "=1", huge,
+                                 "map.resolution=[" + std::string(5000, '1') + "]"}) {
+    const std::string e = errorOf("", {set});
+    EXPECT_FALSE(e.empty()) << set.substr(0, 40);
+    EXPECT_LT(e.size(), 400u) << e.substr(0, 400);
+  }
+  std::string list = "[";
+  for (int i = 0; i < 20000; ++i) list += "1, ";
+  const std::string e = errorOf("", {"robot.radius=" + list + "1]"});
+  EXPECT_NE(e.find("a list of 20001 items"), std::string::npos) << e.substr(0, 400);
+}
+
+TEST(Config, TheTreeBoundsHaveDocumentedDefaultsAndAreChecked) {
+  const AonavConfig c = loadConfig("", {});
+  EXPECT_EQ(c.max_ticks_per_step, 10000u);
+  EXPECT_EQ(c.max_tree_nodes, 10000u);
+  EXPECT_EQ(c.max_transition_log_bytes, 16u << 20);
+  const AonavConfig d = loadConfig("", {"executive.max_ticks_per_step=50", "executive.max_tree_nodes=7",
+                                        "executive.max_transition_log_bytes=0"});
+  EXPECT_EQ(d.max_ticks_per_step, 50u);
+  EXPECT_EQ(d.max_tree_nodes, 7u);
+  EXPECT_EQ(d.max_transition_log_bytes, 0u);
+  EXPECT_NE(errorOf("", {"executive.max_ticks_per_step=0"}).find("executive.max_ticks_per_step = 0"), std::string::npos);
+  EXPECT_NE(errorOf("", {"executive.max_tree_nodes=-1"}).find("executive.max_tree_nodes = -1"), std::string::npos);
+  EXPECT_NE(errorOf("", {"executive.max_transition_log_bytes=2e99"}).find("executive.max_transition_log_bytes"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace aonav::executive

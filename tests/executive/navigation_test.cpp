@@ -147,3 +147,81 @@ TEST(Navigation, TheRepairArmHasNoContactNoMissAndNoCollidingRepairOnAFixedSeed)
 
 }  // namespace
 }  // namespace aonav::executive
+
+namespace aonav::executive {
+namespace {
+
+std::string treeFile(const std::string& name, const std::string& body) {
+  const std::string file = (std::filesystem::temp_directory_path() / name).string();
+  std::ofstream(file) << "<root BTCPP_format=\"4\" main_tree_to_execute=\"Navigate\">\n<BehaviorTree ID=\"Navigate\">\n"
+                      << body << "\n</BehaviorTree>\n</root>\n";
+  return file;
+}
+
+// A typo in provider="..." used to run the primary model silently.
+TEST(Navigation, AnUnknownProposeProviderIsALoadTimeErrorNamingFileLineNodeAndValidValues) {
+  bt::BehaviorTreeFactory factory;
+  registerNavigationNodes(factory);
+  factory.registerTreesFromText(
+      "<root BTCPP_format=\"4\">\n<BehaviorTree ID=\"T\">\n<Sequence>\n<Propose name=\"ask\" provider=\"fallbak\"/>\n"
+      "</Sequence>\n</BehaviorTree>\n</root>",
+      "my_tree.xml");
+  try {
+    factory.createTree("T");
+    ADD_FAILURE() << "the typo was accepted";
+  } catch (const bt::TreeError& e) {
+    const std::string what = e.what();
+    for (const char* needle : {"my_tree.xml", "line 4", "\"ask\"", "fallbak", "primary, fallback"}) {
+      EXPECT_NE(what.find(needle), std::string::npos) << needle << ": " << what;
+    }
+  }
+  bt::BehaviorTreeFactory ok;
+  registerNavigationNodes(ok);
+  ok.registerTreesFromText(R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence><Propose provider="primary"/>
+      <Propose provider="fallback"/><Propose provider="{chosen}"/><Propose/></Sequence></BehaviorTree></root>)", "ok.xml");
+  EXPECT_NO_THROW(ok.createTree("T"));
+}
+
+TEST(Navigation, ARunawayTreeEndsTheEpisodeWithAnErrorNamingTheKey) {
+  const auto scene = sim::Scene::load("builtin:2");
+  const sim::Episode episode = oneEpisode(*scene, 4, 3.0, 6.0);
+  const std::string tree = treeFile("aonav_runaway.xml", R"(<Sequence><UpdateMap/>
+    <RetryUntilSuccessful num_attempts="-1"><AlwaysFailure/></RetryUntilSuccessful></Sequence>)");
+  const AonavConfig config = loadConfig("", {"sim.view_size=64", "executive.tree=" + tree, "executive.max_ticks_per_step=2000"});
+  try {
+    runEpisode(episode, scene, config, none, "");
+    ADD_FAILURE() << "the runaway tree ended normally";
+  } catch (const bt::TreeError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("executive.max_ticks_per_step"), std::string::npos) << what;
+    EXPECT_NE(what.find("aonav_runaway.xml"), std::string::npos) << what;
+    EXPECT_NE(what.find("more than 2000 node ticks"), std::string::npos) << what;
+  }
+}
+
+// Steps renew the budget: the shipped tree runs a whole episode on a budget far below its total ticks.
+TEST(Navigation, TheShippedTreeNeedsFewTicksPerStep) {
+  const auto scene = sim::Scene::load("builtin:2");
+  const sim::Episode episode = oneEpisode(*scene, 3, 3.0, 6.0);
+  const AonavConfig config = loadConfig("", {"sim.view_size=64", "executive.max_decisions=3", "executive.max_ticks_per_step=100"});
+  const EpisodeOutcome out = runEpisode(episode, scene, config, none, "");
+  EXPECT_GT(out.trajectory.steps, 5);
+  EXPECT_NE(out.tree_status, "RUNNING");
+}
+
+// A tree that proposes again and again without acting or checking the cap: each decision is a step,
+// but past executive.max_decisions the episode ends (it used to run 100000 decisions).
+TEST(Navigation, ATreeThatKeepsProposingEndsAtTheDecisionCap) {
+  const auto scene = sim::Scene::load("builtin:2");
+  const sim::Episode episode = oneEpisode(*scene, 4, 3.0, 6.0);
+  const std::string tree = treeFile("aonav_proposer.xml", R"(<KeepRunningUntilFailure><Sequence><UpdateMap/>
+    <Propose/></Sequence></KeepRunningUntilFailure>)");
+  const AonavConfig config = loadConfig("", {"sim.view_size=64", "executive.tree=" + tree, "executive.max_decisions=3"});
+  const auto t0 = std::chrono::steady_clock::now();
+  const EpisodeOutcome out = runEpisode(episode, scene, config, none, "");
+  EXPECT_EQ(out.stats.decisions, 4) << "cut one decision after the cap";
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
+}
+
+}  // namespace
+}  // namespace aonav::executive
