@@ -122,7 +122,7 @@ executive:
                              # decision); the shipped tree needs under 100. A loop that never acts (num_attempts or
                              # num_cycles -1, a huge number_of_retries, a RUNNING root) ends the run with an error
                              # naming this key. [1, 1e9]
-  max_tree_nodes: 10000      # nodes of the tree once SubTrees are expanded (the shipped tree has 26; SubTrees
+  max_tree_nodes: 10000      # nodes of the tree once SubTrees are expanded (the shipped tree has 25; SubTrees
                              # that use each other twice grow as 2^depth). [1, 1e7]
   max_transition_log_bytes: 16777216   # bytes of bt_transitions.log each episode may append (16 MiB; a 15-decision
                              # episode of the shipped tree writes about 40 KB); then one line says it was truncated

@@ -49,9 +49,26 @@ BehaviorTreeFactory::BehaviorTreeFactory() {
   registerNodeType<RateController>("RateController");
   registerSimpleAction("AlwaysSuccess", [](TreeNode&) { return NodeStatus::kSuccess; });
   registerSimpleAction("AlwaysFailure", [](TreeNode&) { return NodeStatus::kFailure; });
+  for (const char* id : {"Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback", "PipelineSequence", "RoundRobin",
+                         "Inverter", "ForceSuccess", "ForceFailure", "KeepRunningUntilFailure", "AlwaysSuccess",
+                         "AlwaysFailure"}) {
+    declarePorts(id, {});
+  }
+  declarePorts("RecoveryNode", {"number_of_retries"});
+  declarePorts("RetryUntilSuccessful", {"num_attempts"});
+  declarePorts("Repeat", {"num_cycles"});
+  declarePorts("Timeout", {"msec"});
+  declarePorts("RateController", {"hz"});
 }
 
-void BehaviorTreeFactory::registerBuilder(const std::string& id, Builder builder) { builders_[id] = std::move(builder); }
+void BehaviorTreeFactory::declarePorts(const std::string& id, std::set<std::string> ports) {
+  ports_[id] = std::move(ports);
+}
+
+void BehaviorTreeFactory::registerBuilder(const std::string& id, Builder builder) {
+  builders_[id] = std::move(builder);
+  ports_.erase(id);  // a new type under an old ID declares its own ports, if any
+}
 
 void BehaviorTreeFactory::registerSimpleAction(const std::string& id, std::function<NodeStatus(TreeNode&)> f) {
   registerBuilder(id, simple(std::move(f), false));
@@ -181,8 +198,16 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
   if (builder == builders_.end()) {
     throw TreeError(where + ": unknown node type \"" + shortPrefix(id) + "\" (not registered)");
   }
+  const auto declared = ports_.find(id);
   for (const auto& [key, value] : e.attributes) {
-    if (key != "ID" && key != "name") config.ports[key] = value;
+    if (key == "ID" || key == "name") continue;
+    if (declared != ports_.end() && declared->second.count(key) == 0) {
+      std::string valid;
+      for (const std::string& port : declared->second) valid += (valid.empty() ? "" : ", ") + port;
+      throw TreeError(where + ": node \"" + shortPrefix(config.name) + "\" (" + id + ") has no port \"" +
+                      shortPrefix(key) + "\"; its ports: " + (valid.empty() ? "none" : valid) + " (and name)");
+    }
+    config.ports[key] = value;
   }
   config.blackboard = blackboard;
   std::unique_ptr<TreeNode> node;

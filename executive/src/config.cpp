@@ -11,6 +11,7 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/bt_factory.hpp"
+#include "aonav/executive/navigation.hpp"
 #include "aonav/resources.hpp"
 
 namespace aonav::executive {
@@ -434,6 +435,8 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("run.seed", c.run_seed);
   r.read("run.min_geodesic", c.run_min_geodesic);
   r.read("run.max_geodesic", c.run_max_geodesic);
+  // The tree is built once now, so that a bad tree is refused before any episode starts.
+  checkNavigationTree(c);
   YAML::Emitter out;
   out << merged;
   c.effective_yaml = out.c_str();

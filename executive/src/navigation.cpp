@@ -127,6 +127,12 @@ void NavigationContext::updateMap() {
 
 namespace {
 
+// Literal ports are checked when the tree is built; "{key}" ports when they are read.
+bool literal(const bt::NodeConfig& config, const std::string& port) {
+  const auto it = config.ports.find(port);
+  return it != config.ports.end() && !bt::internal::isBlackboardRef(it->second);
+}
+
 NavigationContext& contextOf(const bt::TreeNode& node) {
   const auto ctx = node.config().blackboard->get<NavigationContext*>("ctx");
   if (!ctx || *ctx == nullptr) throw bt::TreeError("node \"" + node.name() + "\": no navigation context on the blackboard");
@@ -158,8 +164,7 @@ class UpdateMap : public bt::SyncActionNode {
 class Propose : public bt::SyncActionNode {
  public:
   explicit Propose(bt::NodeConfig config) : SyncActionNode(std::move(config)) {
-    const auto it = this->config().ports.find("provider");
-    if (it != this->config().ports.end() && !bt::internal::isBlackboardRef(it->second)) provider();
+    if (literal(this->config(), "provider")) provider();
   }
 
  protected:
@@ -387,12 +392,32 @@ class FollowPath : public bt::StatefulActionNode {
 // (oscillation or no progress), so the recovery branch runs.
 class CheckProgress : public bt::ConditionNode {
  public:
-  using ConditionNode::ConditionNode;
+  explicit CheckProgress(bt::NodeConfig config) : ConditionNode(std::move(config)) {
+    if (literal(this->config(), "window")) window();
+    if (literal(this->config(), "min_distance")) minDistance();
+  }
+
  protected:
+  int window() const {
+    const int value = getOptionalInput<int>("window").value_or(4);
+    if (value < 1 || value > 1000) {
+      throw bt::TreeError("node \"" + name() + "\" (CheckProgress) port window = " + std::to_string(value) +
+                          ": expected 1 to 1000 decisions");
+    }
+    return value;
+  }
+  double minDistance() const {
+    const double value = getOptionalInput<double>("min_distance").value_or(0.5);
+    if (!(value >= 0.0 && value <= 1000.0)) {
+      throw bt::TreeError("node \"" + name() + "\" (CheckProgress) port min_distance = " + std::to_string(value) +
+                          ": expected 0 to 1000 m");
+    }
+    return value;
+  }
   NodeStatus tick() override {
     const NavigationContext& ctx = contextOf(*this);
-    const int window = getOptionalInput<int>("window").value_or(4);
-    const double min_distance = getOptionalInput<double>("min_distance").value_or(0.5);
+    const int window = this->window();
+    const double min_distance = minDistance();
     // Only decisions since the last recovery count: a recovery starts a fresh window.
     const std::vector<Eigen::Vector3d> p(ctx.decision_positions.begin() + static_cast<long>(ctx.progress_window_start),
                                          ctx.decision_positions.end());
@@ -406,11 +431,22 @@ class CheckProgress : public bt::ConditionNode {
 
 class TurnAndReobserve : public bt::SyncActionNode {
  public:
-  using SyncActionNode::SyncActionNode;
+  explicit TurnAndReobserve(bt::NodeConfig config) : SyncActionNode(std::move(config)) {
+    if (literal(this->config(), "degrees")) degrees();
+  }
+
  protected:
+  double degrees() const {
+    const double value = getOptionalInput<double>("degrees").value_or(90.0);
+    if (!(value > 0.0 && value <= 360.0)) {
+      throw bt::TreeError("node \"" + name() + "\" (TurnAndReobserve) port degrees = " + std::to_string(value) +
+                          ": expected more than 0 and at most 360 (deg, turning left)");
+    }
+    return value;
+  }
   NodeStatus tick() override {
     NavigationContext& ctx = contextOf(*this);
-    const double degrees = getOptionalInput<double>("degrees").value_or(90.0);
+    const double degrees = this->degrees();
     const int turns = static_cast<int>(std::lround(degrees / (ctx.config.sim.turn_angle * 180.0 / kPi)));
     ++ctx.stats.recoveries;
     for (int i = 0; i < turns && !ctx.done; ++i) ctx.act(Action::kTurnLeft);
@@ -459,6 +495,37 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
   factory.registerNodeType<TurnAndReobserve>("TurnAndReobserve");
   factory.registerNodeType<DecisionLimitReached>("DecisionLimitReached");
   factory.registerNodeType<GiveUp>("GiveUp");
+  for (const char* id : {"EpisodeDone", "UpdateMap", "StopChosen", "CallStop", "HasSafeCandidate", "FollowPath",
+                         "DecisionLimitReached", "GiveUp"}) {
+    factory.declarePorts(id, {});
+  }
+  factory.declarePorts("Propose", {"provider"});
+  factory.declarePorts("CheckProgress", {"window", "min_distance"});
+  factory.declarePorts("TurnAndReobserve", {"degrees"});
+}
+
+namespace {
+
+// The navigation nodes, the configured bounds and the configured tree document.
+bt::BehaviorTreeFactory navigationFactory(const AonavConfig& config) {
+  bt::BehaviorTreeFactory factory;
+  registerNavigationNodes(factory);
+  bt::TreeLimits limits;
+  limits.max_nodes = config.max_tree_nodes;
+  limits.max_nodes_name = "executive.max_tree_nodes";
+  limits.ticks.max_ticks = config.max_ticks_per_step;
+  limits.ticks.limit_name = "executive.max_ticks_per_step, node ticks between two steps of the robot";
+  limits.ticks.reset_each_tick = false;  // renewed by each action and decision (NavigationContext::stepped)
+  factory.setLimits(limits);
+  factory.registerTreesFromText(config.tree_xml, config.tree_source);
+  return factory;
+}
+
+}  // namespace
+
+void checkNavigationTree(const AonavConfig& config) {
+  const bt::BehaviorTreeFactory factory = navigationFactory(config);
+  factory.createTree(factory.mainTree());
 }
 
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
@@ -484,16 +551,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   ctx.episode_id = episode.episode_id;
   ctx.observation = env.reset(episode);
 
-  bt::BehaviorTreeFactory factory;
-  registerNavigationNodes(factory);
-  bt::TreeLimits limits;
-  limits.max_nodes = config.max_tree_nodes;
-  limits.max_nodes_name = "executive.max_tree_nodes";
-  limits.ticks.max_ticks = config.max_ticks_per_step;
-  limits.ticks.limit_name = "executive.max_ticks_per_step, node ticks between two steps of the robot";
-  limits.ticks.reset_each_tick = false;  // renewed by each action and decision (NavigationContext::stepped)
-  factory.setLimits(limits);
-  factory.registerTreesFromText(config.tree_xml, config.tree_source);
+  const bt::BehaviorTreeFactory factory = navigationFactory(config);
   auto blackboard = bt::Blackboard::create();
   blackboard->set<NavigationContext*>("ctx", &ctx);
   bt::TransitionObserver observer;

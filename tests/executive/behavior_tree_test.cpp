@@ -406,5 +406,23 @@ TEST(BehaviorTreeFiles, AFileOverTheFixedLimitOrNotAFileIsRefusedByName) {
   std::filesystem::remove_all(dir);
 }
 
+// A misspelt port used to be ignored (the node ran with its default); declared ports catch it.
+TEST(TreePorts, AnAttributeThatIsNotADeclaredPortIsRefusedListingTheValidOnes) {
+  auto f = factory();
+  const std::string e = buildError(f, R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Repeat name="r" num_cylces="3"><AlwaysSuccess/></Repeat></BehaviorTree></root>)");
+  EXPECT_NE(e.find("\"num_cylces\""), std::string::npos) << e;
+  EXPECT_NE(e.find("its ports: num_cycles"), std::string::npos) << e;
+  EXPECT_NE(e.find("bad.xml"), std::string::npos) << e;
+  EXPECT_NE(buildError(f, R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence _skipIf="true"><AlwaysSuccess/></Sequence></BehaviorTree></root>)")
+                .find("_skipIf"),
+            std::string::npos)
+      << "BehaviorTree.CPP's scripting attributes are not supported: refused, not ignored";
+  EXPECT_EQ(buildError(f, R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Scripted name="s" script="S" anything="1"/></BehaviorTree></root>)"), "")
+      << "a type without a declaration takes any attribute";
+  f.registerSimpleAction("Repeat", [](TreeNode&) { return NodeStatus::kSuccess; });
+  EXPECT_EQ(buildError(f, R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Repeat other="1"/></BehaviorTree></root>)"), "")
+      << "a new type under an old ID does not inherit its declaration";
+}
+
 }  // namespace
 }  // namespace aonav::executive::bt

@@ -138,10 +138,10 @@ TEST(Config, TheTreeBoundsHaveDocumentedDefaultsAndAreChecked) {
   EXPECT_EQ(c.max_ticks_per_step, 10000u);
   EXPECT_EQ(c.max_tree_nodes, 10000u);
   EXPECT_EQ(c.max_transition_log_bytes, 16u << 20);
-  const AonavConfig d = loadConfig("", {"executive.max_ticks_per_step=50", "executive.max_tree_nodes=7",
+  const AonavConfig d = loadConfig("", {"executive.max_ticks_per_step=50", "executive.max_tree_nodes=30",
                                         "executive.max_transition_log_bytes=0"});
   EXPECT_EQ(d.max_ticks_per_step, 50u);
-  EXPECT_EQ(d.max_tree_nodes, 7u);
+  EXPECT_EQ(d.max_tree_nodes, 30u);
   EXPECT_EQ(d.max_transition_log_bytes, 0u);
   EXPECT_NE(errorOf("", {"executive.max_ticks_per_step=0"}).find("executive.max_ticks_per_step = 0"), std::string::npos);
   EXPECT_NE(errorOf("", {"executive.max_tree_nodes=-1"}).find("executive.max_tree_nodes = -1"), std::string::npos);

@@ -223,5 +223,39 @@ TEST(Navigation, ATreeThatKeepsProposingEndsAtTheDecisionCap) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
 }
 
+TEST(Navigation, MisspeltOrOutOfRangePortsOfTheNavigationNodesAreLoadTimeErrors) {
+  auto message = [](const std::string& node) {
+    bt::BehaviorTreeFactory factory;
+    registerNavigationNodes(factory);
+    try {
+      factory.registerTreesFromText("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\">" + node + "</BehaviorTree></root>", "t.xml");
+      factory.createTree("T");
+    } catch (const bt::TreeError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message(R"(<Propose provder="fallback"/>)").find("provder"), std::string::npos);
+  EXPECT_NE(message(R"(<CheckProgress window="0"/>)").find("window = 0"), std::string::npos);
+  EXPECT_NE(message(R"(<CheckProgress min_distance="-1"/>)").find("min_distance"), std::string::npos);
+  EXPECT_NE(message(R"(<TurnAndReobserve degrees="1e300"/>)").find("degrees"), std::string::npos);
+  EXPECT_NE(message(R"(<GiveUp now="yes"/>)").find("\"now\""), std::string::npos);
+  EXPECT_EQ(message(R"(<Sequence><CheckProgress window="4" min_distance="0.5"/><TurnAndReobserve degrees="180"/></Sequence>)"), "");
+}
+
+// The tree is built when the configuration is loaded: `aonav config --print` and every command
+// refuse a bad tree before an episode starts.
+TEST(Navigation, TheConfiguredTreeIsCheckedWhenTheConfigurationIsLoaded) {
+  const std::string tree = treeFile("aonav_typo_tree.xml", R"(<Propose provider="fallbak"/>)");
+  try {
+    loadConfig("", {"executive.tree=" + tree});
+    ADD_FAILURE() << "loaded";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("aonav_typo_tree.xml"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("fallbak"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(loadConfig("", {"executive.max_tree_nodes=5"}), InvalidArgument) << "the shipped tree has 25 nodes";
+}
+
 }  // namespace
 }  // namespace aonav::executive

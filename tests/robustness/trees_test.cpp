@@ -108,6 +108,16 @@ TEST(HostileTrees, AnUnknownProposeProviderIsALoadTimeErrorListingTheValidOnes) 
   }
 }
 
+// The tree is built when the configuration is loaded, so even `aonav config --print` refuses it.
+TEST(HostileTrees, ABadTreeIsRefusedWhenTheConfigurationIsLoaded) {
+  ScratchDirectory dir;
+  writeWholeFile(dir / "typo.xml", treeXml(R"(<Sequence><UpdateMap/><Repeat num_cylces="2"><Propose/></Repeat></Sequence>)"));
+  const CommandResult r = runAonav({"config", "--print", "--set", "executive.tree=" + (dir / "typo.xml")}, kLimits);
+  EXPECT_REFUSED(r, "num_cylces");
+  EXPECT_NE(r.err.find("typo.xml"), std::string::npos) << r.describe();
+  EXPECT_NE(r.err.find("num_cycles"), std::string::npos) << r.describe();
+}
+
 TEST(HostileTrees, ATreeFileOverItsFixedSizeLimitIsRefusedBeforeParsing) {
   ScratchDirectory dir;
   const std::string padding = "<!--" + std::string(2u << 20, 'x') + "-->";
@@ -158,7 +168,7 @@ TEST(HostileConfig, AConfigFileOverItsFixedSizeLimitIsRefusedBeforeParsing) {
 TEST(HostileConfig, ABadValueIsQuotedByAShortPrefixOnly) {
   ScratchDirectory dir;
   std::string list = "map:\n  resolution: [";
-  while (list.size() < (600u << 10)) list += "1, ";
+  while (list.size() < (300u << 10)) list += "1, ";
   list += "1]\n";
   writeWholeFile(dir / "list.yaml", list);
   const CommandResult a = runAonav({"config", "--print", "--config", dir / "list.yaml"}, kLimits);

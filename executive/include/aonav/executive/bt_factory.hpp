@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,11 @@ class BehaviorTreeFactory {
   void registerSimpleAction(const std::string& id, std::function<NodeStatus(TreeNode&)> f);
   void registerSimpleCondition(const std::string& id, std::function<NodeStatus(TreeNode&)> f);
   bool hasNodeType(const std::string& id) const { return builders_.count(id) > 0; }
+  /// Declares the ports of a node type: an attribute of such a node that is not one of them (nor
+  /// ID or name) is an error when the tree is built, naming it and the valid ports, so that a
+  /// misspelt port is never silently ignored. Types without a declaration accept any attribute.
+  /// The built-in nodes declare theirs.
+  void declarePorts(const std::string& id, std::set<std::string> ports);
 
   /// Registers every BehaviorTree of a document; `source` names it in errors (a file name).
   /// @throws TreeError for malformed XML or a format other than 4.
@@ -79,6 +85,7 @@ class BehaviorTreeFactory {
                                   const std::string& tree_id, int depth, int nesting, size_t& built) const;
 
   std::map<std::string, Builder> builders_;
+  std::map<std::string, std::set<std::string>> ports_;
   std::map<std::string, std::shared_ptr<Element>> trees_;
   std::map<std::string, std::string> sources_;  ///< the document each tree came from
   std::string main_tree_;

@@ -111,9 +111,16 @@ struct NavigationContext {
 };
 
 /// Registers the navigation nodes (EpisodeDone, UpdateMap, Propose, StopChosen, CallStop,
-/// HasSafeCandidate, FollowPath, CheckProgress, TurnAndReobserve, DecisionLimitReached, GiveUp). They read the context from
+/// HasSafeCandidate, FollowPath, CheckProgress, TurnAndReobserve, DecisionLimitReached, GiveUp) and
+/// declares their ports (Propose: provider = primary | fallback; CheckProgress: window in [1, 1000],
+/// min_distance in [0, 1000] m; TurnAndReobserve: degrees in (0, 360]). They read the context from
 /// the blackboard key "ctx".
 void registerNavigationNodes(bt::BehaviorTreeFactory& factory);
+
+/// Builds the configured tree once with the navigation nodes and the configured bounds (as
+/// runEpisode will), so that a bad tree is refused when the configuration is loaded.
+/// @throws bt::TreeError naming the file, line, node and value.
+void checkNavigationTree(const AonavConfig& config);
 
 /// The outcome of one episode.
 struct EpisodeOutcome {
