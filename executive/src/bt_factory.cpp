@@ -107,12 +107,22 @@ void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const st
   if (format == nullptr || std::string(format) != "4") {
     throw TreeError(source + ": <root BTCPP_format=\"4\"> required (got " + (format ? std::string("\"") + format + "\"" : "none") + ")");
   }
+  // Names (element tags, attribute names, IDs and instance names) are bounded, so that no error
+  // message or log line quotes a hostile megabyte; port values are quoted by a short prefix.
+  auto bounded = [&](const std::string& text, const char* what, int line) {
+    if (text.size() > kMaxNameBytes) {
+      throw TreeError(source + ", line " + std::to_string(line) + ": " + what + " \"" + shortPrefix(text) +
+                      "\" is longer than " + std::to_string(kMaxNameBytes) + " bytes");
+    }
+    return text;
+  };
   std::function<Element(const tinyxml2::XMLElement*)> convert = [&](const tinyxml2::XMLElement* e) {
     Element out;
-    out.tag = e->Name();
     out.line = e->GetLineNum();
+    out.tag = bounded(e->Name(), "element name", out.line);
     for (const tinyxml2::XMLAttribute* a = e->FirstAttribute(); a != nullptr; a = a->Next()) {
-      out.attributes[a->Name()] = a->Value();
+      const std::string name = bounded(a->Name(), "attribute name", out.line);
+      out.attributes[name] = name == "ID" || name == "name" ? bounded(a->Value(), "node ID or name", out.line) : a->Value();
     }
     for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c != nullptr; c = c->NextSiblingElement()) {
       out.children.push_back(convert(c));
@@ -124,6 +134,7 @@ void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const st
        t = t->NextSiblingElement("BehaviorTree")) {
     const char* id = t->Attribute("ID");
     if (id == nullptr) throw TreeError(source + ":" + std::to_string(t->GetLineNum()) + ": <BehaviorTree> without ID");
+    bounded(id, "BehaviorTree ID", t->GetLineNum());
     const tinyxml2::XMLElement* body = t->FirstChildElement();
     if (body == nullptr || body->NextSiblingElement() != nullptr) {
       throw TreeError(source + ":" + std::to_string(t->GetLineNum()) + ": BehaviorTree \"" + id + "\" must have exactly one root node");

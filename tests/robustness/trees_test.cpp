@@ -118,6 +118,20 @@ TEST(HostileTrees, ABadTreeIsRefusedWhenTheConfigurationIsLoaded) {
   EXPECT_NE(r.err.find("num_cycles"), std::string::npos) << r.describe();
 }
 
+// Names are bounded and port values quoted by a prefix: no error or log line repeats 300 KB.
+TEST(HostileTrees, HugeNamesAndPortValuesAreNeverEchoedWhole) {
+  const std::string big(300000, 'n');
+  ScratchDirectory a;
+  const CommandResult value = runTree(a, treeXml("<Repeat num_cycles=\"" + big + "\"><AlwaysSuccess/></Repeat>"));
+  EXPECT_REFUSED(value, "num_cycles");
+  EXPECT_LT(value.err.size(), 2000u) << value.describe();
+  ScratchDirectory b;
+  const CommandResult name = runTree(b, treeXml("<AlwaysSuccess name=\"" + big + "\"/>"));
+  EXPECT_REFUSED(name, "longer than 256 bytes");
+  EXPECT_LT(name.err.size(), 2000u) << name.describe();
+  EXPECT_LT(sizeOr0(b.path() / "run" / "bt_transitions.log"), 1u << 20);
+}
+
 TEST(HostileTrees, ATreeFileOverItsFixedSizeLimitIsRefusedBeforeParsing) {
   ScratchDirectory dir;
   const std::string padding = "<!--" + std::string(2u << 20, 'x') + "-->";

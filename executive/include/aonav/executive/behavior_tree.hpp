@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
 
 namespace aonav::executive::bt {
 
@@ -153,18 +154,24 @@ class TreeNode {
 
 namespace internal {
 template <typename T>
+std::string kindOf() {
+  if constexpr (std::is_integral_v<T>) return "an integer in range";
+  if constexpr (std::is_floating_point_v<T>) return "a number";
+  return std::string("a ") + typeid(T).name();
+}
+template <typename T>
 T convert(const std::string& text, const std::string& where) {
   if constexpr (std::is_same_v<T, std::string>) {
     return text;
   } else if constexpr (std::is_same_v<T, bool>) {
     if (text == "true" || text == "1") return true;
     if (text == "false" || text == "0") return false;
-    throw TreeError(where + " = \"" + text + "\": expected true or false");
+    throw TreeError(where + " = \"" + shortPrefix(text) + "\": expected true or false");
   } else {
     std::istringstream in(text);
     T value{};
     std::string rest;
-    if (!(in >> value) || (in >> rest)) throw TreeError(where + " = \"" + text + "\": not a " + typeid(T).name());
+    if (!(in >> value) || (in >> rest)) throw TreeError(where + " = \"" + shortPrefix(text) + "\": not " + kindOf<T>());
     return value;
   }
 }

@@ -59,6 +59,8 @@ class BehaviorTreeFactory {
   /// The largest tree document read from a file: a fixed limit, since a limit cannot come from the
   /// file it limits (1 MiB; the shipped tree is 3 KB).
   static constexpr std::uint64_t kMaxTreeFileBytes = 1u << 20;
+  /// The longest element name, attribute name, tree ID or node name accepted (bytes).
+  static constexpr size_t kMaxNameBytes = 256;
   std::vector<std::string> registeredTrees() const;
   /// The main_tree_to_execute of the last document registered (or its first tree).
   const std::string& mainTree() const { return main_tree_; }
