@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/config.hpp"
 
-#include <filesystem>
 #include <new>
 #include <set>
 #include <sstream>
@@ -103,6 +102,9 @@ void checkKeys(const YAML::Node& user, const YAML::Node& schema, const std::stri
       checkKeys(kv.second, schema[key], path, source);
     } else if (schema[key].IsMap() && !openMap(path)) {
       throw InvalidArgument(source + ": \"" + path + "\" is a section, not a value");
+    } else if (schema[key].IsScalar() && kv.second.IsSequence()) {
+      // Refused before it is merged (copied): a hostile list under a scalar key.
+      throw InvalidArgument(source + ": " + path + " = " + describe(kv.second) + ": takes a single value, not a list");
     }
   }
 }

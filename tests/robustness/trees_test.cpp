@@ -174,7 +174,7 @@ TEST(HostileConfig, AConfigFileOverItsFixedSizeLimitIsRefusedBeforeParsing) {
   writeWholeFile(dir / "big.yaml", list);
   const CommandResult r = runAonav({"config", "--print", "--config", dir / "big.yaml"}, kLimits);
   EXPECT_REFUSED(r, "big.yaml");
-  EXPECT_NE(r.err.find("1048576"), std::string::npos) << r.describe();
+  EXPECT_NE(r.err.find("262144"), std::string::npos) << r.describe();
   EXPECT_LT(r.err.size(), 2000u) << "the value is not echoed";
 }
 
@@ -182,13 +182,13 @@ TEST(HostileConfig, AConfigFileOverItsFixedSizeLimitIsRefusedBeforeParsing) {
 TEST(HostileConfig, ABadValueIsQuotedByAShortPrefixOnly) {
   ScratchDirectory dir;
   std::string list = "map:\n  resolution: [";
-  while (list.size() < (300u << 10)) list += "1, ";
+  while (list.size() < (200u << 10)) list += "1, ";
   list += "1]\n";
   writeWholeFile(dir / "list.yaml", list);
   const CommandResult a = runAonav({"config", "--print", "--config", dir / "list.yaml"}, kLimits);
   EXPECT_REFUSED(a, "map.resolution");
   EXPECT_LT(a.err.size(), 2000u) << a.describe();
-  writeWholeFile(dir / "text.yaml", "llm:\n  low:\n    provider: " + std::string(500000, 'q') + "\n");
+  writeWholeFile(dir / "text.yaml", "llm:\n  low:\n    provider: " + std::string(200000, 'q') + "\n");
   const CommandResult b = runAonav({"config", "--print", "--config", dir / "text.yaml"}, kLimits);
   EXPECT_REFUSED(b, "llm.low.provider");
   EXPECT_LT(b.err.size(), 2000u) << b.describe();

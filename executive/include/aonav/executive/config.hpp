@@ -75,8 +75,9 @@ struct AonavConfig {
 };
 
 /// The largest config file, and the largest file it names (prompts, the tree), read: fixed limits,
-/// since a limit cannot come from the file it limits (the shipped default is 8 KB).
-inline constexpr std::uint64_t kMaxConfigFileBytes = 1u << 20;
+/// since a limit cannot come from the file it limits. The shipped default is 8 KB; yaml-cpp needs
+/// about 1 KB of memory per list item, so a 256 KiB file of list items costs ~250 MB and ~2 s.
+inline constexpr std::uint64_t kMaxConfigFileBytes = 256u << 10;
 inline constexpr std::uint64_t kMaxPromptFileBytes = 1u << 20;
 /// The longest text value of a key (a path, a URL, a model name), in bytes (PATH_MAX).
 inline constexpr size_t kMaxConfigTextBytes = 4096;
