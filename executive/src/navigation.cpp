@@ -13,6 +13,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "aonav/common/text.hpp"
 #include "aonav/executive/bt_nodes.hpp"
 #include "aonav/executive/regression.hpp"
 
@@ -69,7 +70,14 @@ NavigationContext::NavigationContext(sim::Environment& environment, const sim::S
                                      Components& p, Components* f)
     : env(environment), scene(s), config(c), primary(p), fallback(f), map(c.map), controller(c.control) {}
 
+void NavigationContext::stepped() {
+  if (tree != nullptr) tree->resetTickBudget();
+}
+
 sim::StepResult NavigationContext::act(Action action) {
+  // A step renews the tree's tick budget while the episode runs; actions after its end do not
+  // (a loop that keeps acting on a finished episode ends at the budget).
+  if (!done) stepped();
   const AgentPose before = observation.agent;
   sim::StepResult r = env.step(action);
   // Every executed FORWARD is judged by what really happened (the displacement, slides included)
@@ -119,6 +127,12 @@ void NavigationContext::updateMap() {
 
 namespace {
 
+// Literal ports are checked when the tree is built; "{key}" ports when they are read.
+bool literal(const bt::NodeConfig& config, const std::string& port) {
+  const auto it = config.ports.find(port);
+  return it != config.ports.end() && !bt::internal::isBlackboardRef(it->second);
+}
+
 NavigationContext& contextOf(const bt::TreeNode& node) {
   const auto ctx = node.config().blackboard->get<NavigationContext*>("ctx");
   if (!ctx || *ctx == nullptr) throw bt::TreeError("node \"" + node.name() + "\": no navigation context on the blackboard");
@@ -144,13 +158,34 @@ class UpdateMap : public bt::SyncActionNode {
   }
 };
 
+// provider="primary" (the configured LLMs, the default) or "fallback" (executive.fallback_provider).
+// Anything else is an error when the tree is built (a literal) or read (a {key}): a typo must
+// never silently run the primary model.
 class Propose : public bt::SyncActionNode {
  public:
-  using SyncActionNode::SyncActionNode;
+  explicit Propose(bt::NodeConfig config) : SyncActionNode(std::move(config)) {
+    if (literal(this->config(), "provider")) provider();
+  }
+
  protected:
+  std::string provider() const {
+    const std::string value = getOptionalInput<std::string>("provider").value_or("primary");
+    if (value != "primary" && value != "fallback") {
+      throw bt::TreeError("node \"" + name() + "\" (" + id() + ") port provider = \"" + shortPrefix(value) +
+                          "\": unknown provider; expected one of: primary, fallback");
+    }
+    return value;
+  }
   NodeStatus tick() override {
     NavigationContext& ctx = contextOf(*this);
-    const std::string provider = getOptionalInput<std::string>("provider").value_or("primary");
+    const std::string provider = this->provider();
+    // No model calls once the episode is over, nor past the decision cap (a tree without
+    // DecisionLimitReached is cut there: the episode ends).
+    if (ctx.done) return NodeStatus::kFailure;
+    if (ctx.stats.decisions > ctx.config.max_decisions) {
+      ctx.done = true;
+      return NodeStatus::kFailure;
+    }
     Components* parts = provider == "fallback" ? ctx.fallback : &ctx.primary;
     if (parts == nullptr) return NodeStatus::kFailure;
     ProposalStep step(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high, ctx.config.validator,
@@ -181,6 +216,7 @@ class Propose : public bt::SyncActionNode {
     if (!any_answer && provider != "fallback") return NodeStatus::kFailure;
     if (provider == "fallback") ++ctx.stats.fallback_proposals;
     const int decision = ctx.stats.decisions++;
+    ctx.stepped();
     ctx.decision_positions.push_back(ctx.observation.agent.p_WB);
     const sim::OracleRobot robot = groundTruthRobot(ctx.config.validator.robot);
     // A miss is told apart from what the stated policy allows: where the truth first fails, does
@@ -360,12 +396,32 @@ class FollowPath : public bt::StatefulActionNode {
 // (oscillation or no progress), so the recovery branch runs.
 class CheckProgress : public bt::ConditionNode {
  public:
-  using ConditionNode::ConditionNode;
+  explicit CheckProgress(bt::NodeConfig config) : ConditionNode(std::move(config)) {
+    if (literal(this->config(), "window")) window();
+    if (literal(this->config(), "min_distance")) minDistance();
+  }
+
  protected:
+  int window() const {
+    const int value = getOptionalInput<int>("window").value_or(4);
+    if (value < 1 || value > 1000) {
+      throw bt::TreeError("node \"" + name() + "\" (CheckProgress) port window = " + std::to_string(value) +
+                          ": expected 1 to 1000 decisions");
+    }
+    return value;
+  }
+  double minDistance() const {
+    const double value = getOptionalInput<double>("min_distance").value_or(0.5);
+    if (!(value >= 0.0 && value <= 1000.0)) {
+      throw bt::TreeError("node \"" + name() + "\" (CheckProgress) port min_distance = " + std::to_string(value) +
+                          ": expected 0 to 1000 m");
+    }
+    return value;
+  }
   NodeStatus tick() override {
     const NavigationContext& ctx = contextOf(*this);
-    const int window = getOptionalInput<int>("window").value_or(4);
-    const double min_distance = getOptionalInput<double>("min_distance").value_or(0.5);
+    const int window = this->window();
+    const double min_distance = minDistance();
     // Only decisions since the last recovery count: a recovery starts a fresh window.
     const std::vector<Eigen::Vector3d> p(ctx.decision_positions.begin() + static_cast<long>(ctx.progress_window_start),
                                          ctx.decision_positions.end());
@@ -379,11 +435,22 @@ class CheckProgress : public bt::ConditionNode {
 
 class TurnAndReobserve : public bt::SyncActionNode {
  public:
-  using SyncActionNode::SyncActionNode;
+  explicit TurnAndReobserve(bt::NodeConfig config) : SyncActionNode(std::move(config)) {
+    if (literal(this->config(), "degrees")) degrees();
+  }
+
  protected:
+  double degrees() const {
+    const double value = getOptionalInput<double>("degrees").value_or(90.0);
+    if (!(value > 0.0 && value <= 360.0)) {
+      throw bt::TreeError("node \"" + name() + "\" (TurnAndReobserve) port degrees = " + std::to_string(value) +
+                          ": expected more than 0 and at most 360 (deg, turning left)");
+    }
+    return value;
+  }
   NodeStatus tick() override {
     NavigationContext& ctx = contextOf(*this);
-    const double degrees = getOptionalInput<double>("degrees").value_or(90.0);
+    const double degrees = this->degrees();
     const int turns = static_cast<int>(std::lround(degrees / (ctx.config.sim.turn_angle * 180.0 / kPi)));
     ++ctx.stats.recoveries;
     for (int i = 0; i < turns && !ctx.done; ++i) ctx.act(Action::kTurnLeft);
@@ -432,6 +499,37 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
   factory.registerNodeType<TurnAndReobserve>("TurnAndReobserve");
   factory.registerNodeType<DecisionLimitReached>("DecisionLimitReached");
   factory.registerNodeType<GiveUp>("GiveUp");
+  for (const char* id : {"EpisodeDone", "UpdateMap", "StopChosen", "CallStop", "HasSafeCandidate", "FollowPath",
+                         "DecisionLimitReached", "GiveUp"}) {
+    factory.declarePorts(id, {});
+  }
+  factory.declarePorts("Propose", {"provider"});
+  factory.declarePorts("CheckProgress", {"window", "min_distance"});
+  factory.declarePorts("TurnAndReobserve", {"degrees"});
+}
+
+namespace {
+
+// The navigation nodes, the configured bounds and the configured tree document.
+bt::BehaviorTreeFactory navigationFactory(const AonavConfig& config) {
+  bt::BehaviorTreeFactory factory;
+  registerNavigationNodes(factory);
+  bt::TreeLimits limits;
+  limits.max_nodes = config.max_tree_nodes;
+  limits.max_nodes_name = "executive.max_tree_nodes";
+  limits.ticks.max_ticks = config.max_ticks_per_step;
+  limits.ticks.limit_name = "executive.max_ticks_per_step, node ticks between two steps of the robot";
+  limits.ticks.reset_each_tick = false;  // renewed by each action and decision (NavigationContext::stepped)
+  factory.setLimits(limits);
+  factory.registerTreesFromText(config.tree_xml, config.tree_source);
+  return factory;
+}
+
+}  // namespace
+
+void checkNavigationTree(const AonavConfig& config) {
+  const bt::BehaviorTreeFactory factory = navigationFactory(config);
+  factory.createTree(factory.mainTree());
 }
 
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
@@ -457,24 +555,33 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   ctx.episode_id = episode.episode_id;
   ctx.observation = env.reset(episode);
 
-  bt::BehaviorTreeFactory factory;
-  registerNavigationNodes(factory);
-  factory.registerTreesFromText(config.tree_xml, config.tree_source);
+  const bt::BehaviorTreeFactory factory = navigationFactory(config);
   auto blackboard = bt::Blackboard::create();
   blackboard->set<NavigationContext*>("ctx", &ctx);
   bt::TransitionObserver observer;
-  if (!transition_log.empty()) observer = bt::fileTransitionLog(transition_log);
+  if (!transition_log.empty()) {
+    observer = bt::fileTransitionLog(transition_log, config.max_transition_log_bytes, "executive.max_transition_log_bytes");
+  }
   bt::Tree tree = factory.createTree(factory.mainTree(), blackboard, observer);
+  ctx.tree = &tree;
   NodeStatus status = NodeStatus::kRunning;
-  // Every tick advances the robot (one action or one decision); the guard bounds a tree that
-  // would otherwise spin without acting.
-  for (int ticks = 0; ticks < 100000; ++ticks) {
+  // Every step of the robot (an action while the episode runs, or a decision up to the cap) renews
+  // the tick budget; steps are bounded by sim.max_steps and executive.max_decisions, so the loop
+  // ends. A tree that spends the budget without a step (a loop inside a tick, or a RUNNING root
+  // that never acts) ends the episode with an error naming executive.max_ticks_per_step.
+  for (;;) {
     status = tree.tickOnce();
+    if (tree.error()) {
+      const std::string error = *tree.error();
+      ctx.tree = nullptr;
+      throw bt::TreeError("behaviour tree " + config.tree_source + ", episode " + episode.episode_id + ": " + error);
+    }
     if (ctx.done || status == NodeStatus::kFailure) break;
     // The tree gives up at the decision cap (DecisionLimitReached); a tree without that check is
     // cut one decision later.
     if (status == NodeStatus::kSuccess && ctx.stats.decisions > config.max_decisions && !ctx.done) break;
   }
+  ctx.tree = nullptr;
   tree.haltTree();
   EpisodeOutcome out;
   out.episode = episode;
