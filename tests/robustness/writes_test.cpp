@@ -45,8 +45,10 @@ std::vector<std::string> linesOf(const std::string& text) {
 // order): judged here by its shape, independently of aonav's own reader.
 bool isCompleteRow(const std::string& line) {
   static const std::regex row(
-      R"re(^\{"arm":"(off|check|repair)","episode_id":"[^"]+","metrics":\{.*"steps":[-0-9.e+]+\},"scene_id":"[^"]*",)re"
-      R"re("seconds":[-0-9.e+]+,"stats":\{.*"usable_candidates":[-0-9.e+]+,"validator":\{[^{}]*\}\},"stopped":(true|false),)re"
+      R"re(^\{"arm":"(off|check|repair)","episode_id":"[^"]+","llm_error":"(?:[^"\\]|\\.)*","llm_failed_steps":[0-9]+,)re"
+      R"re("metrics":\{.*"steps":[-0-9.e+]+\},"scene_id":"[^"]*",)re"
+      R"re("seconds":[-0-9.e+]+,"stats":\{.*"usable_candidates":[-0-9.e+]+,"validator":\{[^{}]*\}\},)re"
+      R"re("status":"(ok|llm_failed)","stopped":(true|false),)re"
       R"re("tree_status":"[A-Z_]+"\}$)re");
   return std::regex_match(line, row);
 }
