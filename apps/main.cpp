@@ -123,6 +123,10 @@ int runMain(int argc, char** argv) {
       "moves (OctoMap + FCL swept checks + OMPL repair + rotate-then-forward control).\n"
       "Run 'aonav demo' for the built-in example."};
   app.require_subcommand(1);
+  app.footer(
+      "Exit codes: 0 done (a colliding path is a verdict, not an error); 1 aonav regress found a regression; "
+      "2 bad input, a limit exceeded or a file that cannot be written (the message names the file, field and "
+      "value); 3 aonav propose ran but every model call of the step failed. Input limits: README.md.");
 
   aonav::apps::MapOptions map_options;
   auto* map = app.add_subcommand("map", "build an OctoMap from a 3DMatch/7-Scenes frame folder");
@@ -257,7 +261,8 @@ int runMain(int argc, char** argv) {
   aonav::apps::ProposeOptions propose_options;
   auto* propose = app.add_subcommand(
       "propose", "one AO-Planner step on an observation folder: masks, markers, low-level calls, unprojection, "
-                 "validation, repair, PathAgent; writes annotated images and proposal.json");
+                 "validation, repair, PathAgent; writes annotated images and proposal.json; exits 3 when every model call "
+                 "of the step failed (status llm_failed in proposal.json)");
   propose->add_option("--observation", propose_options.observation, "folder written by aonav render --out")->required();
   propose->add_option("--instruction", propose_options.instruction, "the navigation instruction")->required();
   propose->add_option("--out", propose_options.out, "output folder")->required();
@@ -272,7 +277,10 @@ int runMain(int argc, char** argv) {
   run->add_option("--episodes", run_options.episodes, "R2R-CE episode file (default: generate run.episodes on sim.scene)");
   run->add_option("--safety", run_options.safety, "off | check | repair (overrides safety.mode)");
   run->add_option("--out", run_options.out, "output folder")->capture_default_str();
-  run->add_option("--shard", run_options.shard, "i/N: run every N-th episode starting at i");
+  run->add_option("--shard", run_options.shard, "i/N: run every N-th episode starting at i (0 <= i < N)")
+      ->check([](const std::string& value) {
+        return value.empty() ? std::string("--shard = \"\": expected i/N") : std::string();
+      });
   run->add_option("--capture-failures", run_options.capture_failures,
                   "write a regression case into DIR for every decision where a raw proposal truly collided, the "
                   "validator missed or a repair failed, and every executed move that collided (aonav regress DIR)");
@@ -304,7 +312,7 @@ int runMain(int argc, char** argv) {
 
   aonav::apps::CorpusOptions corpus_options;
   auto* corpus = app.add_subcommand(
-      "corpus", "write the starting corpus of generated regression cases (34 small rooms, 9 hazard categories)");
+      "corpus", "write the starting corpus of generated regression cases (38 small rooms, 10 hazard categories)");
   corpus->add_option("--out", corpus_options.out, "output folder (existing cases are not overwritten)")->required();
   corpus->add_option("--view-size", corpus_options.view_size, "views rendered to build each map (px)")
       ->capture_default_str()

@@ -287,7 +287,8 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
       wrapper[*it] = patch;
       patch.reset(wrapper);
     }
-    checkKeys(patch, schema, "", "--set " + shortPrefix(set));
+    // Named by its key only: a value pasted under a misspelt key may be a credential.
+    checkKeys(patch, schema, "", "--set " + shortPrefix(key));
     merge(merged, patch);
   }
 

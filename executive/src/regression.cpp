@@ -335,11 +335,17 @@ std::vector<std::string> findCases(const std::vector<std::string>& paths) {
     if (fs::is_regular_file(fs::path(path) / "case.yaml")) {
       found.insert(fs::path(path).lexically_normal().string());
     } else if (fs::is_directory(path)) {
-      for (const auto& entry : fs::recursive_directory_iterator(path)) {
-        if (entry.is_regular_file() && entry.path().filename() == "case.yaml") {
-          found.insert(entry.path().parent_path().lexically_normal().string());
+      // Folder symlinks are not followed; a dangling or looping link is skipped, an unreadable
+      // folder is an error naming it (no call here throws a filesystem_error).
+      std::error_code error;
+      fs::recursive_directory_iterator it(path, fs::directory_options::none, error), end;
+      for (; !error && it != end; it.increment(error)) {
+        std::error_code ignored;
+        if (it->path().filename() == "case.yaml" && it->is_regular_file(ignored)) {
+          found.insert(it->path().parent_path().lexically_normal().string());
         }
       }
+      if (error) throwInvalid("case path", path, "cannot be listed: " + error.message());
     }
     if (found.size() == before) throwInvalid("case path", path, "holds no case (no case.yaml)");
   }

@@ -144,6 +144,19 @@ TEST(Regression, BadCaseFilesAreNamedErrors) {
   EXPECT_EQ(findCases({fs::path(dir).parent_path().string() + "/aonav_regression_bad"}).size(), 1u);
 }
 
+// A symlink loop or a dangling link under a case folder is skipped, not a filesystem_error abort.
+TEST(Regression, FindingCasesWalksPastSymlinkLoops) {
+  const std::string dir = freshDir("symlinks");
+  fs::create_directories(dir + "/a/case1");
+  writeTextFileAtomic(dir + "/a/case1/case.yaml", "scene: builtin:1\n");
+  fs::create_symlink("loop", dir + "/a/loop");             // links to itself: ELOOP when followed
+  fs::create_symlink("nowhere", dir + "/a/dangling");      // points at nothing
+  fs::create_directory_symlink(dir + "/a", dir + "/a/up");  // a folder cycle, not followed
+  const std::vector<std::string> cases = findCases({dir});
+  ASSERT_EQ(cases.size(), 1u);
+  EXPECT_EQ(fs::path(cases[0]).filename(), "case1");
+}
+
 // Pixel paths are unprojected with the case's view, so a marker on a table top becomes a point in
 // the air that the validator calls unsupported.
 TEST(Regression, PixelPathsAreUnprojectedWithTheViewsDepth) {

@@ -223,5 +223,14 @@ TEST(Cli, ExceptionsFromAnyLayerExitTwoNamingTheInput) {
   EXPECT_REFUSED(runAonav({"config", "--print", "--config", dir / "conf"}, hostile()), dir / "conf");
 }
 
+// A credential pasted under a misspelt --set key is named by the key only, never echoed.
+TEST(Cli, AMisspeltSetKeyIsNamedWithoutEchoingItsValue) {
+  const std::string secret = "sk-proj-Zq8xT3vN5bW1mK7pR2cY9dL4fH6jS0aE";
+  const CommandResult r = runAonav({"config", "--print", "--set", "llm.low.api_kee=" + secret}, hostile());
+  EXPECT_REFUSED(r, "llm.low.api_kee");
+  EXPECT_EQ(r.err.find("Zq8xT3vN"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("Zq8xT3vN"), std::string::npos) << r.out;
+}
+
 }  // namespace
 }  // namespace aonav::testing

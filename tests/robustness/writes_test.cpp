@@ -323,7 +323,7 @@ TEST(Writes, MergeSkipsMalformedRowsNamingThemAndFailsWholeOnAFullDisk) {
 
 TEST(Writes, AShardThatIsNotIOfNIsRefusedByName) {
   ScratchDirectory dir;
-  for (const std::string shard : {"0/1/2", "2/2", "a/b", "1/0", "1", "/2", "1/", "-1/2", "+1/2", " 1/2", "1/2 ",
+  for (const std::string shard : {"", "0/1/2", "2/2", "a/b", "1/0", "1", "/2", "1/", "-1/2", "+1/2", " 1/2", "1/2 ",
                                   "1 /2", "0x1/2", "1.0/2", "18446744073709551617/18446744073709551618"}) {
     const std::string out = dir / "never";
     const CommandResult result = runAonav(with(runArgs(out, 1), {"--shard", shard}));
