@@ -227,18 +227,25 @@ class QuietConsole {
   std::streambuf* out_;
 };
 
+// The nodes of the data walked before OctoMap reads it; refused unless they are the header's count.
+std::uint64_t walkedNodes(const std::string& bytes, const MapHeader& header, const std::string& source,
+                          std::uint64_t (NodeStreamWalker::*walk)()) {
+  const std::uint64_t walked =
+      header.data_offset == bytes.size() ? 0 : (NodeStreamWalker(bytes, header.data_offset, source).*walk)();
+  if (walked != header.size) {
+    refuse(source, "header size = " + std::to_string(header.size) + " nodes, but the data holds " +
+                       std::to_string(walked));
+  }
+  return walked;
+}
+
 }  // namespace
 
 std::shared_ptr<octomap::OcTree> parseOcTree(const std::string& bytes, MapFormat format, const std::string& source) {
   std::shared_ptr<octomap::OcTree> tree;
   if (format == MapFormat::kBinary) {
     const MapHeader header = parseHeader(bytes, "# Octomap OcTree binary file", source);
-    const std::uint64_t walked =
-        header.data_offset == bytes.size() ? 0 : NodeStreamWalker(bytes, header.data_offset, source).walkBinary();
-    if (walked != header.size) {
-      refuse(source, "header size = " + std::to_string(header.size) + " nodes, but the data holds " +
-                         std::to_string(walked));
-    }
+    const std::uint64_t walked = walkedNodes(bytes, header, source, &NodeStreamWalker::walkBinary);
     tree = std::make_shared<octomap::OcTree>(header.resolution);
     std::istringstream in(bytes);
     bool read_ok = false;
@@ -250,12 +257,7 @@ std::shared_ptr<octomap::OcTree> parseOcTree(const std::string& bytes, MapFormat
     checkReadTree(*tree, header, walked, source);
   } else {
     const MapHeader header = parseHeader(bytes, "# Octomap OcTree file", source);
-    const std::uint64_t walked =
-        header.data_offset == bytes.size() ? 0 : NodeStreamWalker(bytes, header.data_offset, source).walkFull();
-    if (walked != header.size) {
-      refuse(source, "header size = " + std::to_string(header.size) + " nodes, but the data holds " +
-                         std::to_string(walked));
-    }
+    const std::uint64_t walked = walkedNodes(bytes, header, source, &NodeStreamWalker::walkFull);
     std::istringstream in(bytes);
     std::unique_ptr<octomap::AbstractOcTree> read;
     {

@@ -28,23 +28,11 @@ namespace {
 namespace fs = std::filesystem;
 using aonav::testing::FileSizeCap;
 using aonav::testing::temporariesUnder;
+using aonav::testing::contentOf;
 
-std::string contentOf(const std::string& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-class PerceptionWrites : public ::testing::Test {
+class PerceptionWrites : public aonav::testing::ScratchFolderTest {
  protected:
-  void SetUp() override {
-    folder_ = fs::temp_directory_path() / ("aonav_perception_writes_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(folder_);
-    fs::create_directories(folder_);
-  }
-  void TearDown() override { fs::remove_all(folder_); }
+  PerceptionWrites() : ScratchFolderTest("aonav_perception_writes") {}
 
   // `write` under a cap of `cap` bytes fails naming `file`, which keeps its old content, and
   // leaves no temporary behind; without the cap it replaces the file.
@@ -68,7 +56,6 @@ class PerceptionWrites : public ::testing::Test {
     EXPECT_GT(fs::file_size(file), cap) << file;
   }
   std::string file(const std::string& name) const { return (folder_ / name).string(); }
-  fs::path folder_;
 };
 
 octomap::OcTree noisyTree() {

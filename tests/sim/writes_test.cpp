@@ -22,23 +22,11 @@ namespace {
 namespace fs = std::filesystem;
 using aonav::testing::FileSizeCap;
 using aonav::testing::temporariesUnder;
+using aonav::testing::contentOf;
 
-std::string contentOf(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-class SimWrites : public ::testing::Test {
+class SimWrites : public aonav::testing::ScratchFolderTest {
  protected:
-  void SetUp() override {
-    folder_ = fs::temp_directory_path() / ("aonav_sim_writes_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(folder_);
-    fs::create_directories(folder_);
-  }
-  void TearDown() override { fs::remove_all(folder_); }
+  SimWrites() : ScratchFolderTest("aonav_sim_writes") {}
 
   std::string failureUnderCap(std::uint64_t cap, const std::function<void()>& write) {
     const FileSizeCap limit(cap);
@@ -49,7 +37,6 @@ class SimWrites : public ::testing::Test {
     }
     return "";
   }
-  fs::path folder_;
 };
 
 EpisodeSet manyEpisodes(int count) {

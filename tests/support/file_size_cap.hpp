@@ -7,9 +7,15 @@
 #include <signal.h>
 #include <sys/resource.h>
 
+#include <unistd.h>
+
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 namespace aonav::testing {
 
@@ -43,5 +49,32 @@ inline std::vector<std::string> temporariesUnder(const std::filesystem::path& fo
   }
   return found;
 }
+
+/// The bytes of `file` ("" when it cannot be read).
+inline std::string contentOf(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// A fixture with a fresh folder per test (`folder_`, named after `prefix`, the pid and the test),
+/// removed afterwards.
+class ScratchFolderTest : public ::testing::Test {
+ protected:
+  explicit ScratchFolderTest(std::string prefix) : prefix_(std::move(prefix)) {}
+  void SetUp() override {
+    folder_ = std::filesystem::temp_directory_path() /
+              (prefix_ + "_" + std::to_string(::getpid()) + "_" +
+               ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(folder_);
+    std::filesystem::create_directories(folder_);
+  }
+  void TearDown() override { std::filesystem::remove_all(folder_); }
+  std::filesystem::path folder_;
+
+ private:
+  std::string prefix_;
+};
 
 }  // namespace aonav::testing
