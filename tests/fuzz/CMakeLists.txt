@@ -55,7 +55,7 @@ aonav_add_fuzzer(answer_parser
 target_include_directories(aonav_answer_parser_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/llm/include)
 
 aonav_add_fuzzer(path_json
-  SOURCES path_json_fuzz.cpp ${PROJECT_SOURCE_DIR}/common/src/path_io.cpp
+  SOURCES path_json_fuzz.cpp ${PROJECT_SOURCE_DIR}/common/src/path_io.cpp ${PROJECT_SOURCE_DIR}/common/src/text.cpp
   LIBS Eigen3::Eigen nlohmann_json::nlohmann_json aonav_warnings)
 target_include_directories(aonav_path_json_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/common/include)
 
