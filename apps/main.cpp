@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // aonav: the command-line front end. Thin: parses options, calls the libraries, prints JSON.
+#include <csignal>
 #include <filesystem>
 #include <iostream>
 #include <new>
@@ -379,6 +380,9 @@ int runMain(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A file-size limit (ulimit -f, systemd LimitFSIZE=) makes writes fail with EFBIG, which every
+  // writer reports naming the file (exit 2), instead of killing aonav with SIGXFSZ mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
   // Setting up the options can throw too (out of memory): nothing escapes to std::terminate.
   return reportingErrors("", argc, argv, [&]() { return runMain(argc, argv); });
 }

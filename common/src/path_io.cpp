@@ -2,6 +2,7 @@
 #include "aonav/common/path_io.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <sstream>
 
@@ -11,6 +12,10 @@
 #include "aonav/common/text.hpp"
 
 namespace aonav {
+
+namespace {
+constexpr std::uint64_t kMaxPathFileBytes = 64ull << 20;  // a million points is ~40 MB of JSON
+}  // namespace
 
 Path3 parsePathJson(const std::string& text, const std::string& source) {
   requireJsonNesting(text, source);
@@ -46,11 +51,7 @@ Path3 parsePathJson(const std::string& text, const std::string& source) {
 }
 
 Path3 readPathFile(const std::string& filename) {
-  std::ifstream in(filename);
-  if (!in) throw InvalidArgument(filename + ": cannot open path file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return parsePathJson(buffer.str(), filename);
+  return parsePathJson(readTextFile(filename, kMaxPathFileBytes, "the path file size limit (64 MiB)"), filename);
 }
 
 std::string pathToJson(const Path3& path) {

@@ -47,16 +47,30 @@ std::vector<double> parseNumbers(const std::string& text, const std::string& whe
   return values;
 }
 
+namespace {
+
+// A file to read whole must be a regular file: opening a FIFO blocks forever and a device
+// (/dev/zero, /dev/urandom) never ends.
+void requireRegularFile(const std::string& filename) {
+  std::error_code error;
+  const std::filesystem::file_status status = std::filesystem::status(filename, error);
+  if (error || !std::filesystem::exists(status)) throw InvalidArgument(filename + ": cannot open file: no such file");
+  if (!std::filesystem::is_regular_file(status)) {
+    throw InvalidArgument(filename + ": not a regular file (a folder, FIFO or device)");
+  }
+}
+
+// Text files aonav reads without a limit of their own (case files, prompts).
+constexpr std::uint64_t kDefaultMaxTextFileBytes = 1ull << 30;
+
+}  // namespace
+
 std::string readTextFile(const std::string& filename) {
-  std::ifstream in(filename, std::ios::binary);
-  if (!in) throw InvalidArgument(filename + ": cannot open file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw InvalidArgument(filename + ": cannot read file");
-  return text.str();
+  return readTextFile(filename, kDefaultMaxTextFileBytes, "the text file size limit (1 GiB)");
 }
 
 std::string readTextFile(const std::string& filename, std::uint64_t max_bytes, const std::string& limit_name) {
+  requireRegularFile(filename);
   std::ifstream in(filename, std::ios::binary);
   if (!in) throw InvalidArgument(filename + ": cannot open file");
   std::error_code error;

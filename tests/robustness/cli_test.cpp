@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include "command_runner.hpp"
 
 namespace aonav::testing {
@@ -230,6 +232,30 @@ TEST(Cli, AMisspeltSetKeyIsNamedWithoutEchoingItsValue) {
   EXPECT_REFUSED(r, "llm.low.api_kee");
   EXPECT_EQ(r.err.find("Zq8xT3vN"), std::string::npos) << r.err;
   EXPECT_EQ(r.out.find("Zq8xT3vN"), std::string::npos) << r.out;
+}
+
+// Opening a FIFO blocks until a writer comes and a device never ends: every whole-file reader
+// refuses what is not a regular file at once.
+TEST(Cli, AFifoOrADeviceGivenAsAnInputFileIsRefusedAtOnce) {
+  ScratchDirectory dir;
+  const std::string fifo = dir / "pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+  const CommandLimits quick{8.0, 2ull << 30, 0};
+  EXPECT_REFUSED(runAonav({"actions", "--path", fifo, "--pose", "0 0 0 0"}, quick), "not a regular file");
+  EXPECT_REFUSED(runAonav({"config", "--print", "--config", fifo}, quick), "not a regular file");
+  EXPECT_REFUSED(runAonav({"config", "--print", "--set", "executive.tree=" + fifo}, quick), "not a regular file");
+  EXPECT_REFUSED(runAonav({"actions", "--path", "/dev/zero", "--pose", "0 0 0 0"}, quick), "/dev/zero");
+}
+
+// Under a file-size limit (ulimit -f) a write fails with EFBIG and is reported; aonav is not
+// killed by SIGXFSZ, which the runner leaves at its default action.
+TEST(Cli, AFileSizeLimitIsAnErrorNamingTheFileNotASignal) {
+  ScratchDirectory dir;
+  const CommandResult r = runAonav({"render", "--scene", "builtin:1", "--seed", "1", "--out", dir / "views",
+                                    "--view-size", "64"},
+                                   CommandLimits{30.0, 4ull << 30, 2000});
+  EXPECT_REFUSED(r, dir / "views");
+  EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.describe();
 }
 
 }  // namespace

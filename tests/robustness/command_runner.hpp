@@ -45,7 +45,7 @@ struct CommandResult {
 struct CommandLimits {
   double seconds = 20.0;                           ///< wall time before SIGKILL
   std::uint64_t address_space_bytes = 4ull << 30;  ///< RLIMIT_AS of the child (0 = none)
-  std::uint64_t file_size_bytes = 0;               ///< RLIMIT_FSIZE of the child (0 = none); writes past it fail with EFBIG
+  std::uint64_t file_size_bytes = 0;               ///< RLIMIT_FSIZE of the child (0 = none); SIGXFSZ left at its default
 };
 
 /// The aonav binary under test (its path is compiled in by CMake).
@@ -111,7 +111,9 @@ inline CommandResult runCommand(const std::string& program, const std::vector<st
       ::setrlimit(RLIMIT_AS, &as);
     }
     if (limits.file_size_bytes > 0) {
-      ::signal(SIGXFSZ, SIG_IGN);  // a write past the limit then fails with EFBIG, as on a full disk
+      // SIGXFSZ keeps its default action (terminate): aonav itself must ignore it so that a write
+      // past the limit fails with EFBIG, as on a full disk, and is reported.
+      ::signal(SIGXFSZ, SIG_DFL);
       const rlimit fsize{limits.file_size_bytes, limits.file_size_bytes};
       ::setrlimit(RLIMIT_FSIZE, &fsize);
     }
