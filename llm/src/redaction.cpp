@@ -5,7 +5,9 @@
 #include <array>
 #include <cctype>
 #include <cmath>
+#include <string>
 #include <utility>
+#include <vector>
 
 namespace aonav::llm {
 
@@ -25,10 +27,50 @@ bool endsValue(char c) {
   }
 }
 
-// The value token starting at `i`; [i, end) with end == i when there is none.
+bool isHex(char c) { return std::isxdigit(static_cast<unsigned char>(c)) != 0; }
+
+// The value token starting at `i`; [i, end) with end == i when there is none. JSON escapes inside
+// a token ("\/" and "\u002d", as JSON encoders write a key's characters) do not end it.
 size_t valueEnd(const std::string& text, size_t i) {
-  while (i < text.size() && !endsValue(text[i])) ++i;
+  while (i < text.size()) {
+    if (text[i] == '\\' && i + 1 < text.size() && text[i + 1] == '/') {
+      i += 2;
+    } else if (text[i] == '\\' && i + 5 < text.size() && text[i + 1] == 'u' && isHex(text[i + 2]) &&
+               isHex(text[i + 3]) && isHex(text[i + 4]) && isHex(text[i + 5])) {
+      i += 6;
+    } else if (endsValue(text[i])) {
+      break;
+    } else {
+      ++i;
+    }
+  }
   return i;
+}
+
+// The forms in which a secret appears in text: as is, JSON-escaped ("/" as "\/", other
+// punctuation as "\u00xx" in either case) and percent-encoded.
+std::vector<std::string> spellingsOf(const std::string& secret) {
+  static const char* kHex = "0123456789abcdef";
+  static const char* kHexUpper = "0123456789ABCDEF";
+  std::string slash, lower_u, upper_u, percent;
+  for (const char c : secret) {
+    const auto u = static_cast<unsigned char>(c);
+    const bool plain = std::isalnum(u) != 0;
+    slash += c == '/' ? std::string("\\/") : std::string(1, c);
+    if (plain) {
+      lower_u += c;
+      upper_u += c;
+      percent += c;
+    } else {
+      lower_u += std::string("\\u00") + kHex[u >> 4] + kHex[u & 15];
+      upper_u += std::string("\\u00") + kHexUpper[u >> 4] + kHexUpper[u & 15];
+      percent += std::string("%") + kHexUpper[u >> 4] + kHexUpper[u & 15];
+    }
+  }
+  std::vector<std::string> forms{secret, slash, lower_u, upper_u, percent};
+  std::sort(forms.begin(), forms.end());
+  forms.erase(std::unique(forms.begin(), forms.end()), forms.end());
+  return forms;
 }
 
 bool startsWithAt(const std::string& lower, size_t at, const char* word) {
@@ -42,8 +84,10 @@ std::string redactCredentials(const std::string& text, const std::vector<std::st
   std::vector<std::pair<size_t, size_t>> ranges;
   for (const std::string& secret : secrets) {
     if (secret.size() < 4) continue;
-    for (size_t at = text.find(secret); at != std::string::npos; at = text.find(secret, at + secret.size())) {
-      ranges.emplace_back(at, at + secret.size());
+    for (const std::string& form : spellingsOf(secret)) {
+      for (size_t at = text.find(form); at != std::string::npos; at = text.find(form, at + form.size())) {
+        ranges.emplace_back(at, at + form.size());
+      }
     }
   }
   std::string lower(text);
@@ -62,6 +106,7 @@ std::string redactCredentials(const std::string& text, const std::vector<std::st
         }
       }
     }
+    if (text.compare(i, std::char_traits<char>::length(kRedacted), kRedacted) == 0) return;  // redacted before
     const size_t end = valueEnd(text, i);
     if (end > i) ranges.emplace_back(i, end);
   };

@@ -41,6 +41,27 @@ TEST(RedactCredentials, TheKeysValueWhereverItAppears) {
   EXPECT_EQ(redactCredentials("nothing here", {""}), "nothing here");
 }
 
+// JSON encoders write "/" as "\/" and may write punctuation as "\u002d"; URLs percent-encode it.
+TEST(RedactCredentials, TheKeysEscapedSpellingsAndEscapedHeaderValues) {
+  const std::string key = "sk-test/SECRET123";
+  for (const std::string& echo : {std::string(R"({"message": "invalid key sk-test\/SECRET123"})"),
+                                  std::string(R"({"message": "invalid key sk\u002dtest\u002fSECRET123"})"),
+                                  std::string(R"({"message": "invalid key sk\u002Dtest\u002FSECRET123"})"),
+                                  std::string("GET /x?token=sk%2Dtest%2FSECRET123")}) {
+    const std::string out = redactCredentials(echo, {key});
+    EXPECT_FALSE(has(out, "SECRET123")) << out;
+  }
+  // Without knowing the key: an escaped Bearer value is redacted whole, not up to its first "\".
+  const std::string header = R"({"echo": "Authorization: Bearer abc\/SECRET456 and more"})";
+  EXPECT_FALSE(has(redactCredentials(header), "SECRET456")) << redactCredentials(header);
+}
+
+TEST(RedactCredentials, RedactingTwiceChangesNothing) {
+  const std::string once = redactCredentials("Authorization: Bearer sk-live-AbC123xyz; x-api-key: 00ff11ee", {});
+  EXPECT_EQ(redactCredentials(once), once);
+  EXPECT_TRUE(has(once, "Bearer [REDACTED];")) << once;
+}
+
 TEST(RedactCredentials, LeavesOrdinaryTextAndCassetteKeysAlone) {
   for (const std::string& text :
        {std::string(R"({"key": "5f1e9a", "response": {"text": "{\"Waypoints\": [1]}"}})"),
