@@ -373,7 +373,8 @@ PathChoice HeuristicPathAgent::choose(const PathAgentQuery& q) {
     choice.thought = "heuristic: no safe candidate";
     return choice;
   }
-  const std::string& clause = clauses[static_cast<size_t>(q.decision)];
+  // An instruction with no words but "and"/"then" (or none) has no clause: go straight ahead.
+  const std::string clause = clauses.empty() ? std::string() : clauses[static_cast<size_t>(q.decision)];
   ViewDirection want = ViewDirection::kFront;
   if (clause.find("left") != std::string::npos) want = ViewDirection::kLeft;
   if (clause.find("right") != std::string::npos) want = ViewDirection::kRight;

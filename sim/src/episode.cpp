@@ -189,6 +189,15 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
     try {
       Episode ep;
       ep.episode_id = idText(field(e, "episode_id", where));
+      // Ids name output folders (choices/episode_ID, case folders): only characters that cannot
+      // leave a folder or break a line (R2R-CE and RxR-CE ids are integers).
+      if (ep.episode_id.empty() || ep.episode_id.size() > 128 ||
+          ep.episode_id.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") !=
+              std::string::npos ||
+          ep.episode_id.find_first_not_of('.') == std::string::npos) {
+        throw InvalidArgument(where + ".episode_id = " + shortPrefix(ep.episode_id, 40) +
+                              ": expected 1-128 letters, digits, '_', '.' or '-' (not only dots)");
+      }
       if (e.contains("trajectory_id")) ep.trajectory_id = idText(e["trajectory_id"]);
       ep.scene_id = field(e, "scene_id", where).get<std::string>();
       ep.start.p_WB = vec3(field(e, "start_position", where), where + ".start_position");

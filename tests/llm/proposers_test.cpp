@@ -150,6 +150,21 @@ TEST(HeuristicPathAgent, FollowsTheInstructionsDirectionWords) {
   EXPECT_EQ(agent.choose(q).candidate, -1);
 }
 
+// Found by the hostile-input campaign: "and", "then" or blanks alone left no clause and the agent
+// read clauses[0] of an empty list (a segfault in propose and run).
+TEST(HeuristicPathAgent, AnInstructionWithoutClausesGoesAheadOnceThenStops) {
+  HeuristicPathAgent agent;
+  PathAgentQuery q;
+  q.candidates = {candidate(1, ViewDirection::kFront, {3, 0, 0}), candidate(2, ViewDirection::kLeft, {0, 2, 0})};
+  for (const char* instruction : {"", " ", "\t", "and", "then", "and then"}) {
+    q.instruction = instruction;
+    q.decision = 0;
+    EXPECT_EQ(agent.choose(q).candidate, 1) << "\"" << instruction << "\"";
+    q.decision = 1;
+    EXPECT_EQ(agent.choose(q).candidate, -1) << "\"" << instruction << "\"";
+  }
+}
+
 TEST(LlmPathAgent, ParsesRetriesAndFallsBackByAoPlannersRules) {
   std::atomic<int> calls{0};
   std::string mode = "ok";

@@ -88,6 +88,31 @@ TEST(EpisodeFile, MalformedEpisodesNameIndexAndField) {
   EXPECT_THROW(readEpisodes("/nonexistent/e.json.gz"), InvalidArgument);
 }
 
+// Found by the hostile-input campaign: an id of "/../../x" put a run's pictures outside --out.
+TEST(EpisodeFile, IdsThatCouldLeaveAFolderAreRefusedByName) {
+  const std::string file = (fs::temp_directory_path() / "aonav_id_eps.json").string();
+  const auto episodeWithId = [](const std::string& id_json) {
+    return R"({"episodes": [{"episode_id": )" + id_json +
+           R"(, "scene_id": "x", "start_position": [0, 0, 0], "start_rotation": [0, 0, 0, 1],
+               "goals": [{"position": [1, 0, 0], "radius": 3.0}], "instruction": {"instruction_text": "go"},
+               "reference_path": [[0, 0, 0], [1, 0, 0]], "info": {"geodesic_distance": 1.0}}]})";
+  };
+  for (const char* id : {R"("/../../../tmp/x")", R"("a/b")", R"("..")", R"("a\nb")", R"("")", R"("a b")"}) {
+    std::ofstream(file) << episodeWithId(id);
+    try {
+      readEpisodes(file);
+      ADD_FAILURE() << id << " was accepted";
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find("episodes[0].episode_id"), std::string::npos) << e.what();
+    }
+  }
+  for (const char* id : {"7", R"("4c2a-b_1.v2")"}) {
+    std::ofstream(file) << episodeWithId(id);
+    EXPECT_NO_THROW(readEpisodes(file)) << id;
+  }
+  fs::remove(file);
+}
+
 // What a hostile file may cost is bounded: inflation stops at the limit (naming it), JSON nests at
 // most kMaxJsonNesting deep, and integers out of int's range are named errors, not casts.
 TEST(EpisodeFile, HostileFilesAreBoundedNamedErrors) {
