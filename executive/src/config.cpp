@@ -11,6 +11,7 @@
 #include "aonav/common/text.hpp"
 #include "aonav/executive/bt_factory.hpp"
 #include "aonav/executive/navigation.hpp"
+#include "aonav/llm/redaction.hpp"
 #include "aonav/resources.hpp"
 
 namespace aonav::executive {
@@ -266,7 +267,13 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   }
   for (const std::string& set : sets) {
     const auto eq = set.find('=');
-    if (eq == std::string::npos || eq == 0) throwInvalid("--set", shortPrefix(set), "expected key.path=value");
+    if (eq == std::string::npos || eq == 0) {
+      // A key pasted where key=value belongs is never echoed.
+      const std::string shown = llm::looksLikeKey(set)
+                                    ? "(" + std::to_string(set.size()) + " characters that look like a key, not printed)"
+                                    : shortPrefix(set);
+      throwInvalid("--set", shown, "expected key.path=value");
+    }
     const std::string key = set.substr(0, eq);
     YAML::Node value;
     try {

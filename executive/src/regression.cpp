@@ -90,10 +90,10 @@ std::optional<ViewDirection> parseView(const std::string& name) {
 }
 
 YAML::Node loadYamlFile(const std::string& file) {
+  // Read whole and bounded first: a FIFO or device named case.yaml is refused, not waited on.
+  const std::string text = readTextFile(file, 16ull << 20, "the case file size limit (16 MiB)");
   try {
-    return YAML::LoadFile(file);
-  } catch (const YAML::BadFile&) {
-    throw InvalidArgument(file + ": cannot open file");
+    return YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InvalidArgument(file + ": not valid YAML: " + e.what());
   }
@@ -137,7 +137,7 @@ Eigen::Vector3d pointOf(const json& j, const std::string& where) {
 std::vector<CaseProposal> readProposals(const std::string& file, bool has_observation) {
   json doc;
   try {
-    doc = json::parse(readTextFile(file));
+    doc = json::parse(readTextFile(file, 256ull << 20, "the case file size limit (256 MiB)"));
   } catch (const json::exception& e) {
     throw InvalidArgument(file + ": not valid JSON: " + e.what());
   }

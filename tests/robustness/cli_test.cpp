@@ -232,6 +232,10 @@ TEST(Cli, AMisspeltSetKeyIsNamedWithoutEchoingItsValue) {
   EXPECT_REFUSED(r, "llm.low.api_kee");
   EXPECT_EQ(r.err.find("Zq8xT3vN"), std::string::npos) << r.err;
   EXPECT_EQ(r.out.find("Zq8xT3vN"), std::string::npos) << r.out;
+  // The same key pasted without "key=" at all.
+  const CommandResult bare = runAonav({"config", "--print", "--set", secret}, hostile());
+  EXPECT_REFUSED(bare, "--set");
+  EXPECT_EQ(bare.err.find("Zq8xT3vN"), std::string::npos) << bare.err;
 }
 
 // Opening a FIFO blocks until a writer comes and a device never ends: every whole-file reader
@@ -245,6 +249,13 @@ TEST(Cli, AFifoOrADeviceGivenAsAnInputFileIsRefusedAtOnce) {
   EXPECT_REFUSED(runAonav({"config", "--print", "--config", fifo}, quick), "not a regular file");
   EXPECT_REFUSED(runAonav({"config", "--print", "--set", "executive.tree=" + fifo}, quick), "not a regular file");
   EXPECT_REFUSED(runAonav({"actions", "--path", "/dev/zero", "--pose", "0 0 0 0"}, quick), "/dev/zero");
+  // A case folder whose case.yaml is a FIFO is an erroneous case (regress exits 1), not a hang.
+  std::filesystem::create_directories(dir / "cases/c1");
+  ASSERT_EQ(::mkfifo((dir / "cases/c1/case.yaml").c_str(), 0644), 0);
+  const CommandResult r = runAonav({"regress", dir / "cases", "--report", dir / "report.json"}, quick);
+  EXPECT_FALSE(r.timed_out) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.out.find("not a regular file"), std::string::npos) << r.out;
 }
 
 // Under a file-size limit (ulimit -f) a write fails with EFBIG and is reported; aonav is not
