@@ -10,10 +10,13 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <sstream>
+#include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include <assimp/Exporter.hpp>
@@ -23,6 +26,7 @@
 #include <assimp/config.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
@@ -450,8 +454,10 @@ void checkOff(const std::string& bytes, const std::string& source, const MeshLoa
 // hung it. The header and each chunk header are checked against the file's real length here;
 // `read(offset, n)` gives n bytes at offset (from memory or from the file, so a 300 MB scene is
 // not read twice).
+// Returns where the JSON chunk (chunk 0) lies: its offset and length.
 template <typename ReadBytes>
-void checkGlb(std::uint64_t file_bytes, const ReadBytes& read, const std::string& source) {
+std::pair<std::uint64_t, std::uint64_t> checkGlb(std::uint64_t file_bytes, const ReadBytes& read,
+                                                 const std::string& source) {
   auto u32 = [](const std::string& b, size_t at) {
     return static_cast<std::uint32_t>(static_cast<unsigned char>(b[at])) |
            static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 1])) << 8 |
@@ -467,6 +473,7 @@ void checkGlb(std::uint64_t file_bytes, const ReadBytes& read, const std::string
                        std::to_string(file_bytes) + " (truncated or a false header)");
   }
   std::uint64_t at = 12;
+  std::pair<std::uint64_t, std::uint64_t> json_chunk{20, 0};
   for (int chunk = 0; at < file_bytes; ++chunk) {
     if (file_bytes - at < 8) refuse(source, "GLB chunk " + std::to_string(chunk) + ": its header is cut");
     const std::string chunk_header = read(at, 8);
@@ -476,7 +483,216 @@ void checkGlb(std::uint64_t file_bytes, const ReadBytes& read, const std::string
                          std::to_string(file_bytes - at - 8) + " remain (truncated or a false header)");
     }
     if (chunk == 0 && chunk_header.compare(4, 4, "JSON") != 0) refuse(source, "GLB chunk 0 is not JSON");
+    if (chunk == 0) json_chunk = {at + 8, length};
     at += 8 + length;
+  }
+  return json_chunk;
+}
+
+// ---- glTF node graph. Assimp 5.2 copies a node once per reference, so nodes that list a child
+// twice at each of D levels (a DAG, 1-2 KB of JSON) expand to 2^D instances: 2.5 GB at D = 20,
+// std::bad_alloc beyond. The glTF JSON (a .gltf, or a GLB's JSON chunk, already bounded by
+// sim.max_mesh_bytes) is walked here first, each node once (memoised, so linear in nodes and
+// child references), counting what assimp would build with multiplicity and saturating.
+
+constexpr unsigned kMaxNodeDepth = 256;  // the nesting convertScene accepts
+/// TriangleMesh::addObject holds at most 65534 objects; convertScene makes one per mesh instance.
+constexpr std::uint64_t kMaxSceneObjects = 65534;
+/// Node instances (with or without meshes) assimp may build: each aiNode is over 1 KB, so this
+/// bounds the node tree to a few hundred MB; real scenes have thousands.
+constexpr std::uint64_t kMaxNodeInstances = 1u << 18;
+
+std::uint64_t addSaturating(std::uint64_t a, std::uint64_t b) {
+  return a > std::numeric_limits<std::uint64_t>::max() - b ? std::numeric_limits<std::uint64_t>::max() : a + b;
+}
+
+std::string countText(std::uint64_t n) {
+  return n == std::numeric_limits<std::uint64_t>::max() ? "at least " + std::to_string(n) : std::to_string(n);
+}
+
+// What a node and every instance below it make: node instances, mesh instances (one object per
+// triangle primitive) and triangles; `height` is the longest chain of children below it.
+struct GltfCount {
+  std::uint64_t nodes = 0, objects = 0, triangles = 0;
+  unsigned height = 0;
+  void add(const GltfCount& other) {
+    nodes = addSaturating(nodes, other.nodes);
+    objects = addSaturating(objects, other.objects);
+    triangles = addSaturating(triangles, other.triangles);
+  }
+};
+
+void checkGltfWalk(const nlohmann::json& doc, const std::string& source, const MeshLoadParams& params) {
+  using nlohmann::json;
+  if (!doc.is_object()) refuse(source, "the glTF JSON is not an object");
+  static const json kEmpty = json::array();
+  auto array = [&](const json& parent, const char* key, const std::string& where) -> const json& {
+    const auto it = parent.find(key);
+    if (it == parent.end()) return kEmpty;
+    if (!it->is_array()) refuse(source, "glTF " + where + "\"" + key + "\" is not an array");
+    return *it;
+  };
+  auto index = [&](const json& value, size_t size, const std::string& what, const std::string& where) {
+    if (!value.is_number_unsigned() || value.get<std::uint64_t>() >= size) {
+      refuse(source, "glTF " + where + "names " + what + " " + shortPrefix(value.dump()) +
+                         ", which does not exist (" + std::to_string(size) + " defined)");
+    }
+    return static_cast<size_t>(value.get<std::uint64_t>());
+  };
+  const json& nodes = array(doc, "nodes", "");
+  const json& meshes = array(doc, "meshes", "");
+  const json& accessors = array(doc, "accessors", "");
+  auto object = [&](const json& value, const std::string& what) -> const json& {
+    if (!value.is_object()) refuse(source, "glTF " + what + " is not an object");
+    return value;
+  };
+
+  // Each mesh: one object per triangle primitive, its triangles from the accessor counts.
+  std::vector<GltfCount> per_mesh(meshes.size());
+  for (size_t m = 0; m < meshes.size(); ++m) {
+    const std::string where = "mesh " + std::to_string(m);
+    const json& primitives = array(object(meshes[m], where), "primitives", where + " ");
+    for (size_t p = 0; p < primitives.size(); ++p) {
+      const std::string at = where + " primitive " + std::to_string(p);
+      const json& primitive = object(primitives[p], at);
+      std::uint64_t mode = 4;  // triangles
+      if (const auto it = primitive.find("mode"); it != primitive.end()) {
+        if (!it->is_number_unsigned()) refuse(source, "glTF " + at + " has mode " + shortPrefix(it->dump()));
+        mode = it->get<std::uint64_t>();
+      }
+      if (mode < 4) continue;  // points and lines: assimp drops them
+      const json* accessor = nullptr;
+      if (const auto it = primitive.find("indices"); it != primitive.end()) {
+        accessor = &*it;
+      } else if (const auto attributes = primitive.find("attributes"); attributes != primitive.end()) {
+        if (const auto position = object(*attributes, at + " attributes").find("POSITION");
+            position != attributes->end()) {
+          accessor = &*position;
+        }
+      }
+      std::uint64_t count = 0;
+      if (accessor != nullptr) {
+        const json& a = object(accessors[index(*accessor, accessors.size(), "accessor", at + " ")], "accessor");
+        const auto it = a.find("count");
+        if (it != a.end()) {
+          if (!it->is_number_unsigned()) {
+            refuse(source, "glTF accessor of " + at + " has count " + shortPrefix(it->dump()));
+          }
+          count = it->get<std::uint64_t>();
+        }
+      }
+      per_mesh[m].objects = addSaturating(per_mesh[m].objects, 1);
+      per_mesh[m].triangles = addSaturating(per_mesh[m].triangles, mode == 4 ? count / 3 : count >= 3 ? count - 2 : 0);
+    }
+  }
+
+  // Each node, children first (an explicit stack: a chain of 100 000 nodes must not recurse).
+  enum : std::uint8_t { kNew, kOpen, kDone };
+  std::vector<std::uint8_t> state(nodes.size(), kNew);
+  std::vector<bool> has_parent(nodes.size(), false);
+  std::vector<GltfCount> per_node(nodes.size());
+  auto children = [&](size_t n) -> const json& {
+    return array(object(nodes[n], "node " + std::to_string(n)), "children", "node " + std::to_string(n) + " ");
+  };
+  auto open = [&](size_t n) {
+    const std::string where = "node " + std::to_string(n) + " ";
+    const json& node = object(nodes[n], where);
+    GltfCount& count = per_node[n];
+    count.nodes = 1;
+    if (const auto it = node.find("mesh"); it != node.end()) {
+      const GltfCount& mesh = per_mesh[index(*it, meshes.size(), "mesh", where)];
+      count.objects = mesh.objects;
+      count.triangles = mesh.triangles;
+    }
+    state[n] = kOpen;
+  };
+  std::vector<std::pair<size_t, size_t>> stack;  // (node, next child to visit)
+  for (size_t start = 0; start < nodes.size(); ++start) {
+    if (state[start] != kNew) continue;
+    open(start);
+    stack.emplace_back(start, 0);
+    while (!stack.empty()) {
+      const size_t n = stack.back().first;
+      const json& kids = children(n);
+      if (stack.back().second < kids.size()) {
+        const size_t c =
+            index(kids[stack.back().second++], nodes.size(), "child node", "node " + std::to_string(n) + " ");
+        has_parent[c] = true;
+        if (state[c] == kOpen) {
+          refuse(source, "glTF node " + std::to_string(n) + " has child node " + std::to_string(c) +
+                             ", its own ancestor (a cycle)");
+        }
+        if (state[c] == kNew) {
+          open(c);
+          stack.emplace_back(c, 0);
+        }
+        continue;
+      }
+      for (const json& kid : kids) {  // every reference counts, a child listed twice twice
+        const GltfCount& child = per_node[kid.get<std::uint64_t>()];
+        per_node[n].add(child);
+        per_node[n].height = std::max(per_node[n].height, child.height + 1);
+      }
+      if (per_node[n].height > kMaxNodeDepth) {
+        refuse(source, "glTF nodes nest deeper than " + std::to_string(kMaxNodeDepth) + " (below node " +
+                           std::to_string(n) + ")");
+      }
+      state[n] = kDone;
+      stack.pop_back();
+    }
+  }
+
+  // The scenes' root nodes (assimp reads one scene; each is checked), else every parentless node.
+  std::vector<std::vector<size_t>> scenes;
+  const json& scene_list = array(doc, "scenes", "");
+  for (size_t s = 0; s < scene_list.size(); ++s) {
+    const std::string where = "scene " + std::to_string(s) + " ";
+    scenes.emplace_back();
+    for (const json& root : array(object(scene_list[s], where), "nodes", where)) {
+      scenes.back().push_back(index(root, nodes.size(), "node", where));
+    }
+  }
+  if (scenes.empty()) {
+    scenes.emplace_back();
+    for (size_t n = 0; n < nodes.size(); ++n) {
+      if (!has_parent[n]) scenes.back().push_back(n);
+    }
+  }
+  for (const std::vector<size_t>& roots : scenes) {
+    GltfCount total;
+    for (size_t root : roots) total.add(per_node[root]);
+    if (total.triangles > params.max_triangles) {
+      refuse(source, countText(total.triangles) + " triangles (every instance of the glTF nodes) exceed " +
+                         "sim.max_mesh_triangles = " + std::to_string(params.max_triangles));
+    }
+    if (total.objects > kMaxSceneObjects) {
+      refuse(source, countText(total.objects) + " mesh instances (every instance of the glTF nodes) exceed the " +
+                         std::to_string(kMaxSceneObjects) + " objects a scene holds");
+    }
+    if (total.nodes > kMaxNodeInstances) {
+      refuse(source, countText(total.nodes) + " node instances (every instance of the glTF nodes) exceed " +
+                         std::to_string(kMaxNodeInstances));
+    }
+  }
+}
+
+// `text`: a .gltf file or a GLB's JSON chunk.
+void checkGltfNodes(std::string text, const std::string& source, const MeshLoadParams& params) {
+  // A GLB pads its JSON chunk with spaces (some writers with NULs).
+  while (!text.empty() && (text.back() == '\0' || std::isspace(static_cast<unsigned char>(text.back())))) {
+    text.pop_back();
+  }
+  requireJsonNesting(text, source);
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    refuse(source, "the glTF JSON does not parse: " + shortPrefix(e.what(), 200));
+  }
+  try {
+    checkGltfWalk(doc, source, params);
+  } catch (const nlohmann::json::exception& e) {
+    refuse(source, "malformed glTF JSON: " + shortPrefix(e.what(), 200));
   }
 }
 
@@ -486,8 +702,11 @@ void precheck(const std::string& bytes, const std::string& extension, const std:
   if (extension == ".ply") PlyChecker(bytes, source, params).check();
   if (extension == ".off") checkOff(bytes, source, params);
   if (extension == ".glb") {
-    checkGlb(bytes.size(), [&bytes](std::uint64_t at, size_t n) { return bytes.substr(at, n); }, source);
+    const auto [json_at, json_length] =
+        checkGlb(bytes.size(), [&bytes](std::uint64_t at, size_t n) { return bytes.substr(at, n); }, source);
+    checkGltfNodes(bytes.substr(json_at, json_length), source, params);
   }
+  if (extension == ".gltf") checkGltfNodes(bytes, source, params);
 }
 
 // ---- After assimp: limits, indices, finite coordinates in W and a sane extent, before Embree and
@@ -496,7 +715,6 @@ TriangleMesh convertScene(const aiScene* scene, const std::string& source, const
   const Eigen::Affine3d T = fileToWorld(params);
   TriangleMesh mesh;
   std::uint64_t vertex_total = 0, triangle_total = 0;
-  constexpr unsigned kMaxNodeDepth = 256;
   std::function<void(const aiNode*, const aiMatrix4x4&, unsigned)> visit = [&](const aiNode* node,
                                                                                const aiMatrix4x4& parent,
                                                                                unsigned depth) {
@@ -633,16 +851,18 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
   }
   if (extension == ".glb") {
     std::ifstream in(filename, std::ios::binary);
-    checkGlb(
-        bytes,
-        [&in, &filename](std::uint64_t at, size_t n) {
-          std::string chunk(n, '\0');
-          in.seekg(static_cast<std::streamoff>(at));
-          in.read(chunk.data(), static_cast<std::streamsize>(n));
-          if (static_cast<size_t>(in.gcount()) != n) refuse(filename, "cannot read the GLB headers");
-          return chunk;
-        },
-        filename);
+    const auto read = [&in, &filename](std::uint64_t at, size_t n) {
+      std::string chunk(n, '\0');
+      in.seekg(static_cast<std::streamoff>(at));
+      in.read(chunk.data(), static_cast<std::streamsize>(n));
+      if (static_cast<size_t>(in.gcount()) != n) refuse(filename, "cannot read the GLB headers");
+      return chunk;
+    };
+    const auto [at, length] = checkGlb(bytes, read, filename);
+    checkGltfNodes(read(at, static_cast<size_t>(length)), filename, params);
+  }
+  if (extension == ".gltf") {
+    checkGltfNodes(readTextFile(filename, params.max_file_bytes, "sim.max_mesh_bytes"), filename, params);
   }
   Assimp::Importer importer;
   configure(importer);

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// Robustness: meshes. Hostile scene files (PLY, STL, OBJ, OFF) given to the commands that load a
+// Robustness: meshes. Hostile scene files (PLY, STL, OBJ, OFF, GLB) given to the commands that load a
 // scene (`render --scene`, `episodes --scene`, `run --set sim.scene=`) must be refused with exit 2
 // naming the file, never a native crash, within a time limit and a 2 GiB address-space cap.
 #include <gtest/gtest.h>
@@ -241,6 +241,54 @@ TEST_F(Meshes, AGlbWhoseHeaderClaimsMoreThanTheFileIsRefused) {
   EXPECT_REFUSED(render(lie), lie + ": the GLB header says 1000000000 bytes");
   const std::string chunk = write("chunk.glb", "glTF" + u32(2) + u32(24) + u32(900000000) + "JSON{}  ");
   EXPECT_REFUSED(render(chunk), chunk + ": GLB chunk 0 claims 900000000 bytes");
+}
+
+// A GLB whose nodes form a DAG: node i (i < depth) lists node i + 1 twice as a child, node `depth`
+// holds mesh 0, a 6 x 5 m floor of two triangles, so the scene expands to 2^depth instances.
+std::string dagGlb(int depth) {
+  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  std::string bin;
+  const float positions[12] = {0, 0, 0, 6, 0, 0, 6, 0, 5, 0, 0, 5};  // y up
+  const std::uint16_t indices[6] = {0, 2, 1, 0, 3, 2};
+  bin.append(reinterpret_cast<const char*>(positions), sizeof(positions));
+  bin.append(reinterpret_cast<const char*>(indices), sizeof(indices));
+  std::ostringstream s;
+  s << R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[)";
+  for (int i = 0; i < depth; ++i) s << R"({"children":[)" << i + 1 << "," << i + 1 << "]},";
+  s << R"({"mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],)"
+    << R"("accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[6,0,5]},)"
+    << R"({"bufferView":1,"componentType":5123,"count":6,"type":"SCALAR"}],)"
+    << R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":12}],)"
+    << R"("buffers":[{"byteLength":60}]})";
+  std::string json = s.str();
+  while (json.size() % 4 != 0) json += ' ';
+  const auto total = static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size());
+  return "glTF" + u32(2) + u32(total) + u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
+         u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+}
+
+// A 1-2 KB GLB of 2^20 instances took assimp 5.2 to 2.5 GB before it refused "more than 65534
+// objects"; 2^24 and more ended in std::bad_alloc, 2^60 took 13 s. The node graph is counted
+// before assimp reads the file, so it is refused fast under a 1 GiB cap.
+TEST_F(Meshes, AGlbWhoseNodesFormADagIsRefusedBeforeAssimpExpandsIt) {
+  const CommandLimits tight{10.0, 1ull << 30, 0};
+  const auto render_glb = [&](const std::string& file) {
+    return runAonav({"render", "--scene", file, "--agent-pose", "3 3 0 0", "--out", dir_ / "views", "--view-size",
+                     "32", "--up", "y"},
+                    tight);
+  };
+  const std::string small = write("dag2.glb", dagGlb(2));  // the control: 4 instances load
+  const CommandResult ok = render_glb(small);
+  EXPECT_EQ(ok.exit_code, 0) << ok.describe();
+  for (const int depth : {20, 24, 60}) {
+    const std::string bytes = dagGlb(depth);
+    EXPECT_LT(bytes.size(), 2048u);
+    const std::string file = write("dag" + std::to_string(depth) + ".glb", bytes);
+    const CommandResult r = render_glb(file);
+    EXPECT_REFUSED(r, file + ": ");
+    EXPECT_REFUSED(r, depth == 60 ? "exceed sim.max_mesh_triangles" : "65534 objects");
+    EXPECT_LT(r.seconds, 5.0) << r.describe();
+  }
 }
 
 TEST_F(Meshes, AMeshOverTheConfiguredLimitsIsRefusedNamingTheKey) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <array>
+#include <chrono>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -68,6 +69,118 @@ std::string errorOf(const std::string& bytes, const std::string& ext, const Mesh
     return e.what();
   }
   return "";
+}
+
+// ---- glTF whose nodes form a DAG: node i (i < depth) lists node i + 1 twice as a child, node
+// `depth` holds mesh 0 (one triangle of 1 m), so the scene expands to 2^depth instances.
+std::string triangleBuffer() {
+  std::string bin;
+  const float positions[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const std::uint16_t indices[4] = {0, 1, 2, 0};  // the last is padding to 4 bytes
+  bin.append(reinterpret_cast<const char*>(positions), sizeof(positions));
+  bin.append(reinterpret_cast<const char*>(indices), sizeof(indices));
+  return bin;  // 44 bytes
+}
+
+std::string base64(const std::string& bytes) {
+  static const char* const kDigits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    std::uint32_t v = static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i])) << 16;
+    if (i + 1 < bytes.size()) v |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8;
+    if (i + 2 < bytes.size()) v |= static_cast<unsigned char>(bytes[i + 2]);
+    out += kDigits[(v >> 18) & 63];
+    out += kDigits[(v >> 12) & 63];
+    out += i + 1 < bytes.size() ? kDigits[(v >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? kDigits[v & 63] : '=';
+  }
+  return out;
+}
+
+// The glTF JSON; `uri` empty for a GLB (the buffer is its BIN chunk), else the buffer's uri.
+std::string dagJson(int depth, const std::string& uri) {
+  std::ostringstream s;
+  s << R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[)";
+  for (int i = 0; i < depth; ++i) s << R"({"children":[)" << i + 1 << "," << i + 1 << "]},";
+  s << R"({"mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1,"mode":4}]}],)"
+    << R"("accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},)"
+    << R"({"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}],)"
+    << R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":6}],)"
+    << R"("buffers":[{"byteLength":44)" << (uri.empty() ? "" : R"(,"uri":")" + uri + "\"") << "}]}";
+  return s.str();
+}
+
+std::string dagGlb(int depth) {
+  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  std::string json = dagJson(depth, "");
+  while (json.size() % 4 != 0) json += ' ';
+  const std::string bin = triangleBuffer();
+  const auto total = static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size());
+  return "glTF" + u32(2) + u32(total) + u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
+         u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+}
+
+std::string dagGltf(int depth) {
+  return dagJson(depth, "data:application/octet-stream;base64," + base64(triangleBuffer()));
+}
+
+// A 1-2 KB file of 2^depth instances made assimp 5.2 expand them all: 2.5 GB at depth 20,
+// std::bad_alloc at 24, 13 s at 60. The node graph is counted before assimp reads it.
+TEST(MeshLoaderChecks, AGltfNodeDagIsCountedBeforeAssimp) {
+  for (const std::string ext : {".glb", ".gltf"}) {
+    for (const int depth : {20, 60}) {
+      const std::string bytes = ext == ".glb" ? dagGlb(depth) : dagGltf(depth);
+      EXPECT_LT(bytes.size(), 3000u);
+      const auto start = std::chrono::steady_clock::now();
+      const std::string error = errorOf(bytes, ext);
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      EXPECT_LT(seconds, 0.5) << ext << " depth " << depth;
+      EXPECT_EQ(error.rfind("test" + ext + ": ", 0), 0u) << error;
+      if (depth == 20) {  // 2^20 triangles are within sim.max_mesh_triangles; the objects are not
+        EXPECT_NE(error.find("1048576 mesh instances"), std::string::npos) << error;
+        EXPECT_NE(error.find("65534 objects"), std::string::npos) << error;
+      } else {
+        EXPECT_NE(error.find("exceed sim.max_mesh_triangles = 50000000"), std::string::npos) << error;
+      }
+    }
+    // The triangle limit counts every instance: 2^10 of them.
+    MeshLoadParams params;
+    params.max_triangles = 1000;
+    const std::string error = errorOf(ext == ".glb" ? dagGlb(10) : dagGltf(10), ext, params);
+    EXPECT_NE(error.find("1024 triangles"), std::string::npos) << error;
+    EXPECT_NE(error.find("sim.max_mesh_triangles = 1000"), std::string::npos) << error;
+  }
+}
+
+TEST(MeshLoaderChecks, ASmallGltfNodeDagLoadsEveryInstance) {
+  for (const std::string ext : {".glb", ".gltf"}) {
+    const TriangleMesh mesh = loadMeshFromMemory(ext == ".glb" ? dagGlb(2) : dagGltf(2), ext, "dag" + ext, {});
+    EXPECT_EQ(mesh.triangles.size(), 4u) << ext;
+    EXPECT_EQ(mesh.objects.size(), 4u) << ext;
+  }
+}
+
+TEST(MeshLoaderChecks, AGltfNodeCycleOrBadIndexIsRefused) {
+  std::string cycle = dagGltf(3);
+  cycle.replace(cycle.find(R"({"children":[3,3]})"), 18, R"({"children":[1,3]})");
+  EXPECT_NE(errorOf(cycle, ".gltf").find("cycle"), std::string::npos) << errorOf(cycle, ".gltf");
+  std::string child = dagGltf(3);
+  child.replace(child.find(R"({"children":[3,3]})"), 18, R"({"children":[9,3]})");
+  EXPECT_NE(errorOf(child, ".gltf").find("node 9"), std::string::npos) << errorOf(child, ".gltf");
+  std::string mesh = dagGltf(3);
+  mesh.replace(mesh.find(R"({"mesh":0})"), 10, R"({"mesh":7})");
+  EXPECT_NE(errorOf(mesh, ".gltf").find("mesh 7"), std::string::npos) << errorOf(mesh, ".gltf");
+  // Without a mesh below them the node copies alone are refused; so is a chain too deep for assimp.
+  std::string empty = dagGltf(40);
+  empty.replace(empty.find(R"({"mesh":0})"), 10, "{}");
+  EXPECT_NE(errorOf(empty, ".gltf").find("node instances"), std::string::npos) << errorOf(empty, ".gltf");
+  std::ostringstream chain;
+  chain << R"({"asset":{"version":"2.0"},"nodes":[)";
+  for (int i = 0; i < 100000; ++i) chain << R"({"children":[)" << i + 1 << "]},";
+  chain << "{}]}";
+  EXPECT_NE(errorOf(chain.str(), ".gltf").find("nest deeper than 256"), std::string::npos);
+  std::string deep(100000, '[');
+  EXPECT_NE(errorOf(R"({"asset":{"version":"2.0"},"extras":)" + deep, ".gltf").find("nest"), std::string::npos);
 }
 
 TEST(MeshLoaderChecks, TheBoxLoadsInBothPlyEncodings) {

@@ -49,7 +49,11 @@ Eigen::Affine3d fileToWorld(const MeshLoadParams& params);
 /// becomes one object, named after its node or material.
 /// Before assimp: the file size against max_file_bytes; a PLY's header counts against the limits
 /// and the file length, then its whole body (truncation, list lengths, vertex indices); an OFF's
-/// header counts. After: the vertex and triangle totals, face indices, every vertex finite and
+/// header counts; a GLB's header and chunk lengths; a glTF's (.gltf, or a GLB's JSON chunk) node
+/// graph, walked from its scenes' roots counting every instance (a node listed as a child twice
+/// counts twice): its triangles against max_triangles, its mesh instances against the 65534
+/// objects a scene holds, its node instances, nesting, cycles and node/mesh/accessor indices.
+/// After: the vertex and triangle totals, face indices, every vertex finite and
 /// within kMaxSceneCoordinate in W, the extent at least kMinSceneExtent, at least one triangle.
 /// @throws InvalidArgument naming the file and what is wrong (a limit by its config key).
 TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params);
