@@ -158,6 +158,18 @@ std::string resultRowProblem(const json& row) {
   if (!row.is_object()) return "not a JSON object";
   const std::string problem = shapeProblem(row, rowShape(), "");
   if (!problem.empty()) return problem;
+  // Values no episode can have: a row edited or written by something else.
+  const json& m = row["metrics"];
+  for (const char* rate : {"sr", "sr_without_stop", "osr", "spl", "ndtw", "sdtw", "collision_rate"}) {
+    const double v = m[rate].get<double>();
+    if (!(v >= 0.0 && v <= 1.0)) return std::string("metrics.") + rate + " = " + shortPrefix(m[rate].dump(), 20) + " is not in [0, 1]";
+  }
+  for (const char* length : {"ne", "path_length", "collisions", "steps"}) {
+    const double v = m[length].get<double>();
+    if (!(v >= 0.0)) return std::string("metrics.") + length + " = " + shortPrefix(m[length].dump(), 20) + " is negative";
+  }
+  const std::string status = row["status"].get<std::string>();
+  if (status != "ok" && status != "llm_failed") return "status \"" + shortPrefix(status, 20) + "\" is not ok or llm_failed";
   if (row["episode_id"].get<std::string>().empty()) return "episode_id is empty";
   const std::string arm = row["arm"].get<std::string>();
   if (arm != "off" && arm != "check" && arm != "repair") return "arm \"" + shortPrefix(arm, 20) + "\" is not off, check or repair";
@@ -412,7 +424,18 @@ int runRun(const RunOptions& o) {
   const FolderLock lock(o.out);
   const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
   runArm(config, set, o.out, shard, shards, o.capture_failures);
-  const std::vector<json> rows = readResults(o.out);
+  // The summary covers this run's episodes only: a row of another episode set in the folder is
+  // named and left out (it would change the averages).
+  std::vector<json> rows;
+  for (json& row : readResults(o.out)) {
+    const std::string id = row["episode_id"].get<std::string>();
+    if (set.find(id) != nullptr) {
+      rows.push_back(std::move(row));
+    } else {
+      std::cerr << "aonav run: " << (fs::path(o.out) / "results.jsonl").string() << ": episode " << shortPrefix(id, 40)
+                << " is not in this run's episodes; left out of the summary\n";
+    }
+  }
   std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()}, {"summary", aggregate(rows)}}.dump(2)
             << "\n";
   return 0;

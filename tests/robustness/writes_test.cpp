@@ -15,6 +15,8 @@
 #include <set>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "command_runner.hpp"
 
 namespace aonav::testing {
@@ -293,6 +295,36 @@ TEST(Writes, ResumeReRunsMalformedRowsAndCutsATornLastLineSoEachEpisodeHasOneRow
     EXPECT_NE(line, lines[3]) << "the torn line is still there";
   }
   EXPECT_EQ(readWholeFile(results).back(), '\n');
+}
+
+// Found by the hostile-input campaign: rows with impossible values (SR 5, SPL -3) or of an episode
+// the run does not have were counted, giving a summary SR of 2.5 at exit 0.
+TEST(Writes, ResumeRefusesImpossibleRowsAndLeavesForeignEpisodesOutOfTheSummary) {
+  ScratchDirectory dir;
+  const std::string out = dir / "run";
+  const CommandResult first = runAonav(runArgs(out, 2));
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  const fs::path results = fs::path(out) / "results.jsonl";
+  std::vector<std::string> lines = linesOf(readWholeFile(results));
+  ASSERT_EQ(lines.size(), 2u);
+  const std::string edited_id = episodeOf(lines[1]);
+  lines[1] = std::regex_replace(lines[1], std::regex(R"re("sr":[-0-9.e+]+)re"), "\"sr\":5.0");
+  const std::string foreign = std::regex_replace(lines[0], std::regex(R"re("episode_id":"[^"]+")re"),
+                                                 "\"episode_id\":\"999\"");
+  writeWholeFile(results, lines[0] + "\n" + lines[1] + "\n" + foreign + "\n");
+  const CommandResult resumed = runAonav(runArgs(out, 2));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.describe();
+  EXPECT_NE(resumed.err.find(results.string() + ":2"), std::string::npos) << resumed.err;
+  EXPECT_NE(resumed.err.find("metrics.sr = 5.0 is not in [0, 1]"), std::string::npos) << resumed.err;
+  EXPECT_NE(resumed.err.find("episode 999 is not in this run's episodes"), std::string::npos) << resumed.err;
+  const auto summary = nlohmann::json::parse(resumed.out.substr(resumed.out.find('{')), nullptr, false);
+  ASSERT_TRUE(summary.is_object()) << resumed.out;
+  const std::string text = summary["summary"].dump();
+  EXPECT_NE(text.find("\"episodes\":2"), std::string::npos) << text;
+  const std::vector<std::string> after = linesOf(readWholeFile(results));
+  ASSERT_EQ(after.size(), 4u) << "the edited episode ran again, once";
+  EXPECT_EQ(episodeOf(after.back()), edited_id);
+  EXPECT_EQ(after.back().find("\"sr\":5.0"), std::string::npos) << after.back();
 }
 
 TEST(Writes, MergeSkipsMalformedRowsNamingThemAndFailsWholeOnAFullDisk) {
