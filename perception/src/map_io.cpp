@@ -64,6 +64,9 @@ MapHeader parseHeader(const std::string& bytes, const std::string& first_line, c
     if (value.empty() || (fields >> more)) {
       refuse(source, "header line \"" + shortPrefix(line) + "\": expected \"id|size|res VALUE\" or \"data\"");
     }
+    if ((keyword == "id" && have_id) || (keyword == "size" && have_size) || (keyword == "res" && have_res)) {
+      refuse(source, "header keyword \"" + keyword + "\" appears twice (which one OctoMap uses is not for aonav to guess)");
+    }
     if (keyword == "id") {
       header.id = value;
       have_id = true;

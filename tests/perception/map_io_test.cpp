@@ -125,6 +125,17 @@ TEST(MapIo, HeaderResolutionOutsideTheIndoorRangeIsRefused) {
       EXPECT_NE(std::string(e.what()).find("header res"), std::string::npos) << e.what();
     }
   }
+  // Found by the hostile-input campaign: "res 0.1" then "res 5" read the map at 5 m voxels.
+  for (const char* twice : {"\nres 0.1\nres 5\n", "\nres 0.1\nsize 1\n", "\nres 0.1\nid OcTree\n"}) {
+    std::string bad = bytes;
+    bad.replace(at, 9, twice);
+    try {
+      parseOcTree(bad, MapFormat::kBinary, "map.bt");
+      ADD_FAILURE() << twice << " accepted";
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find("appears twice"), std::string::npos) << e.what();
+    }
+  }
   for (const char* res : {"0.001", "10", "0.05"}) {
     std::string good = bytes;
     good.replace(at, 9, std::string("\nres ") + res + "\n");
