@@ -221,7 +221,45 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
 
 }  // namespace
 
+namespace {
+
+AonavConfig loadConfigUnscrubbed(const std::string& file, const std::vector<std::string>& sets);
+
+// An error about a --set whose value looks like a credential (a key pasted as a value) names the
+// key but never the value.
+[[noreturn]] void rethrowWithoutPastedKeys(const InvalidArgument& error, const std::vector<std::string>& sets) {
+  std::string message = error.what();
+  for (const std::string& set : sets) {
+    const auto eq = set.find('=');
+    if (eq == std::string::npos) continue;
+    std::string value = set.substr(eq + 1);
+    if (value.size() >= 2 && (value.front() == '"' || value.front() == '\'') && value.back() == value.front()) {
+      value = value.substr(1, value.size() - 2);
+    }
+    if (value.size() < 8 || !llm::looksLikeKey(value)) continue;
+    const std::string hidden = "(" + std::to_string(value.size()) + " characters that look like a key, not printed)";
+    for (const std::string& form : {value, shortPrefix(value)}) {
+      for (size_t at = message.find(form); at != std::string::npos; at = message.find(form, at + hidden.size())) {
+        message.replace(at, form.size(), hidden);
+      }
+    }
+  }
+  throw InvalidArgument(message);
+}
+
+}  // namespace
+
 AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& sets) {
+  try {
+    return loadConfigUnscrubbed(file, sets);
+  } catch (const InvalidArgument& e) {
+    rethrowWithoutPastedKeys(e, sets);
+  }
+}
+
+namespace {
+
+AonavConfig loadConfigUnscrubbed(const std::string& file, const std::vector<std::string>& sets) {
   return guarded(file.empty() ? std::string("config") : file, [&] {
     YAML::Node user;
     if (!file.empty()) {
@@ -242,6 +280,8 @@ AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& 
     return buildConfig(user, file, sets);
   });
 }
+
+}  // namespace
 
 AonavConfig configFromYaml(const std::string& text, const std::string& source) {
   return guarded(source, [&] {

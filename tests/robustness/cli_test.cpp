@@ -236,6 +236,10 @@ TEST(Cli, AMisspeltSetKeyIsNamedWithoutEchoingItsValue) {
   const CommandResult bare = runAonav({"config", "--print", "--set", secret}, hostile());
   EXPECT_REFUSED(bare, "--set");
   EXPECT_EQ(bare.err.find("Zq8xT3vN"), std::string::npos) << bare.err;
+  // And pasted as the value of another key: the key is named, the value is not printed.
+  const CommandResult value = runAonav({"config", "--print", "--set", "llm.low.provider=" + secret}, hostile());
+  EXPECT_REFUSED(value, "llm.low.provider");
+  EXPECT_EQ(value.err.find("Zq8xT3vN"), std::string::npos) << value.err;
 }
 
 // Opening a FIFO blocks until a writer comes and a device never ends: every whole-file reader
