@@ -153,6 +153,9 @@ int runEpisodes(const EpisodesOptions& o) {
 }
 
 namespace {
+// How far a prediction's first step may lie from the episode's start (m): the agent is placed there.
+constexpr double kMaxStartOffset = 0.5;
+
 json metricsJson(const sim::EpisodeMetrics& m) {
   return {{"ne", m.navigation_error}, {"sr", m.success}, {"sr_without_stop", m.success_without_stop},
           {"osr", m.oracle_success}, {"spl", m.spl}, {"ndtw", m.ndtw}, {"sdtw", m.sdtw},
@@ -178,6 +181,13 @@ int runMetrics(const MetricsOptions& o) {
     const std::string where = o.predictions + ": \"" + shortPrefix(id) + "\"";
     const sim::Episode* episode = set.find(id);
     if (episode == nullptr) throw InvalidArgument(where + ": no such episode in " + o.episodes);
+    // VLN-CE's inference records the start pose as the first step: a trajectory that begins
+    // elsewhere is another episode's, or was cut, and would be scored as a teleport.
+    const double offset = (t.positions.front() - episode->start.p_WB).norm();
+    if (offset > kMaxStartOffset) {
+      throw InvalidArgument(where + "[0].position: " + std::to_string(offset) + " m from the episode's start (at most " +
+                            std::to_string(kMaxStartOffset) + " m: the first step is the start pose)");
+    }
     const auto g = gt.find(id);
     const Path3& reference = g != gt.end() ? g->second.locations : episode->reference_path;
     const sim::EpisodeMetrics m = sim::computeMetrics(*episode, t, reference, geodesic);

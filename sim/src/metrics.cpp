@@ -136,6 +136,11 @@ std::map<std::string, Trajectory> parsePredictions(const std::string& text, cons
     for (size_t i = 0; i < steps.size(); ++i) {
       const json& s = steps[i];
       const std::string at = where + "[" + std::to_string(i) + "]";
+      // An episode ends at its STOP (VLN-CE): a step after it would be scored as if it happened.
+      if (t.called_stop) {
+        throw InvalidArgument(at + ": a step after the STOP at step " + std::to_string(i - 1) +
+                              " (an episode ends at its first STOP)");
+      }
       if (!s.is_object()) refuse(at, s, "expected {\"position\": [x, y, z], ...}");
       const auto position = s.find("position");
       if (position == s.end()) throw InvalidArgument(at + ".position: missing (expected [x, y, z])");

@@ -9,6 +9,8 @@
 
 #include <sys/stat.h>
 
+#include <nlohmann/json.hpp>
+
 #include "command_runner.hpp"
 
 namespace aonav::testing {
@@ -163,6 +165,9 @@ class CliMetrics : public ::testing::Test {
     const size_t close = text.find_first_of(",}", open);
     id_ = text.substr(open, close - open);  // as written: a JSON number or string
     if (id_.front() != '"') id_ = "\"" + id_ + "\"";
+    const auto episodes = nlohmann::json::parse(text, nullptr, false);
+    ASSERT_TRUE(episodes.is_object());
+    start_ = episodes["episodes"][0]["start_position"].dump();  // Habitat frame, as predictions are
   }
   CommandResult metrics(const std::string& steps) {
     writeWholeFile(dir_ / "pred.json", "{" + id_ + ": " + steps + "}");
@@ -171,6 +176,7 @@ class CliMetrics : public ::testing::Test {
   }
   ScratchDirectory dir_;
   std::string id_;
+  std::string start_;
 };
 
 TEST_F(CliMetrics, PredictionFieldsOfTheWrongTypeAreNamed) {
@@ -185,9 +191,20 @@ TEST_F(CliMetrics, PredictionFieldsOfTheWrongTypeAreNamed) {
 
 TEST_F(CliMetrics, AFinalPositionWithNoGeodesicIsRefusedNotPrintedAsNull) {
   // 10 km off the scene: no navmesh path to the goal, so the navigation error is undefined.
-  const CommandResult r = metrics(R"([{"position": [10000, 0, 10000], "stop": true}])");
-  EXPECT_REFUSED(r, "[0].position");
+  const CommandResult r =
+      metrics("[{\"position\": " + start_ + R"(}, {"position": [10000, 0, 10000], "stop": true}])");
+  EXPECT_REFUSED(r, "[1].position");
   EXPECT_EQ(r.out.find("null"), std::string::npos) << r.out;
+}
+
+// Found by the hostile-input campaign: a single step at the goal, never at the start, scored SR 1.
+TEST_F(CliMetrics, ATrajectoryThatDoesNotBeginAtTheStartIsRefused) {
+  EXPECT_REFUSED(metrics(R"([{"position": [40, 0, 40], "stop": true}])"), "from the episode's start");
+  const CommandResult stopped_at_start = metrics("[{\"position\": " + start_ + ", \"stop\": true}]");
+  ASSERT_EQ(stopped_at_start.exit_code, 0) << stopped_at_start.describe();
+  const auto answer = nlohmann::json::parse(stopped_at_start.out, nullptr, false);
+  ASSERT_TRUE(answer.is_object()) << stopped_at_start.out;
+  EXPECT_EQ(answer["aggregate"]["sr"].get<double>(), 0.0) << "generated episodes are at least 4 m long";
 }
 
 TEST(Cli, FramesWhollyOutsideTheMapAreRefused) {

@@ -122,6 +122,10 @@ TEST(Predictions, WrongTypesAreNamedByEpisodeStepAndField) {
       {R"([1, 2])", "pred.json = [1,2]"},
       {R"({"7": [{"position": [1e400, 0, 0]}]})", "pred.json: not valid JSON"},
       {"{\"7\": " + std::string(1000, '[') + std::string(1000, ']') + "}", "nests deeper"},
+      // Found by the hostile-input campaign: steps after a STOP were scored (STOP at the start, then
+      // a step at the goal, gave SR 1).
+      {R"({"7": [{"position": [0, 0, 0], "stop": true}, {"position": [1, 0, 0]}]})",
+       "\"7\"[1]: a step after the STOP at step 0"},
   };
   for (const auto& [text, needle] : cases) {
     const std::string message = predictionRefusal(text);
