@@ -23,6 +23,13 @@ using bt::NodeStatus;
 
 namespace {
 
+// A number for an error message: shortest form (std::to_string(1e308) is 309 digits and ".000000").
+std::string shortNumber(double value) {
+  std::ostringstream s;
+  s << value;
+  return s.str();
+}
+
 // The sections of the run's configuration a case needs to be judged the same way.
 std::string caseConfigYaml(const AonavConfig& config) {
   const YAML::Node all = YAML::Load(config.effective_yaml);
@@ -413,7 +420,7 @@ class CheckProgress : public bt::ConditionNode {
   double minDistance() const {
     const double value = getOptionalInput<double>("min_distance").value_or(0.5);
     if (!(value >= 0.0 && value <= 1000.0)) {
-      throw bt::TreeError("node \"" + name() + "\" (CheckProgress) port min_distance = " + std::to_string(value) +
+      throw bt::TreeError("node \"" + name() + "\" (CheckProgress) port min_distance = " + shortNumber(value) +
                           ": expected 0 to 1000 m");
     }
     return value;
@@ -443,7 +450,7 @@ class TurnAndReobserve : public bt::SyncActionNode {
   double degrees() const {
     const double value = getOptionalInput<double>("degrees").value_or(90.0);
     if (!(value > 0.0 && value <= 360.0)) {
-      throw bt::TreeError("node \"" + name() + "\" (TurnAndReobserve) port degrees = " + std::to_string(value) +
+      throw bt::TreeError("node \"" + name() + "\" (TurnAndReobserve) port degrees = " + shortNumber(value) +
                           ": expected more than 0 and at most 360 (deg, turning left)");
     }
     return value;

@@ -256,5 +256,13 @@ TEST(HostileConfig, TheTreeBoundsAreValidatedAndNamed) {
                  "executive.max_transition_log_bytes = many");
 }
 
+// Found by the hostile-input campaign: degrees="1e308" was quoted as a 309-digit number.
+TEST(HostileTrees, AnAbsurdPortNumberIsQuotedShort) {
+  ScratchDirectory dir;
+  const CommandResult r = runTree(dir, treeXml(R"(<TurnAndReobserve degrees="1e308"/>)"));
+  EXPECT_REFUSED(r, "port degrees = 1e+308");
+  EXPECT_LT(r.err.size(), 400u) << r.err;
+}
+
 }  // namespace
 }  // namespace aonav::testing
