@@ -294,8 +294,9 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     if (done.count({set.episodes[i].episode_id, arm})) continue;
     todo.push_back(&set.episodes[i]);
   }
-  const bool tty = ::isatty(::fileno(stdout)) != 0;
-  std::cout << "aonav run: " << todo.size() << " episode(s) to run, arm " << arm << ", " << done.size()
+  // Progress goes to stderr: stdout holds only the JSON answer.
+  const bool tty = ::isatty(::fileno(stderr)) != 0;
+  std::cerr << "aonav run: " << todo.size() << " episode(s) to run, arm " << arm << ", " << done.size()
             << " already in " << results << "\n";
   const auto t0 = std::chrono::steady_clock::now();
   const std::string log = (fs::path(out) / "bt_transitions.log").string();
@@ -339,16 +340,16 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     if (tty) {
       const int width = 30;
       const int filled = static_cast<int>(width * (k + 1) / todo.size());
-      std::cout << "\r[" << std::string(static_cast<size_t>(filled), '#') << std::string(static_cast<size_t>(width - filled), ' ')
+      std::cerr << "\r[" << std::string(static_cast<size_t>(filled), '#') << std::string(static_cast<size_t>(width - filled), ' ')
                 << "] " << line.str() << std::flush;
     } else {
-      std::cout << line.str() << "\n";
+      std::cerr << line.str() << "\n";
     }
     outcomes.push_back(std::move(result));
   }
-  if (tty && !todo.empty()) std::cout << "\n";
+  if (tty && !todo.empty()) std::cerr << "\n";
   if (!capture_dir.empty()) {
-    std::cout << "captured " << captured << " regression case(s) under " << capture_dir << " (run them: aonav regress "
+    std::cerr << "captured " << captured << " regression case(s) under " << capture_dir << " (run them: aonav regress "
               << capture_dir << ")\n";
   }
   return outcomes;

@@ -125,7 +125,9 @@ expect 0 "run two built-in episodes" -- "$AONAV" run --out "$WORK/run" --set run
 ls "$WORK/run/choices/episode_1/"decision_*.png >/dev/null 2>&1 || { echo "FAIL: no annotated views of chosen steps"; fail=1; }
 expect 0 "rerun resumes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=64 \
   --set executive.max_decisions=3
-grep -q "0 episode(s) to run" "$WORK/out" || { echo "FAIL: rerun did not skip finished episodes"; fail=1; }
+grep -q "0 episode(s) to run" "$WORK/err" || { echo "FAIL: rerun did not skip finished episodes"; fail=1; }
+python3 -c "import json,sys; json.load(open(sys.argv[1]))" "$WORK/out" \
+  && echo "ok: run prints only JSON on stdout (progress on stderr)" || { echo "FAIL: run's stdout is not one JSON document"; fail=1; }
 [ "$(wc -l <"$WORK/run/results.jsonl")" -eq 2 ] || { echo "FAIL: episodes counted twice"; fail=1; }
 expect 0 "shard 1/2 of a second arm" -- "$AONAV" run --out "$WORK/run2" --episodes "$WORK/run/episodes.json.gz" \
   --safety off --shard 1/2 --set sim.view_size=64 --set executive.max_decisions=3
@@ -172,7 +174,7 @@ grep -q 'colour' "$WORK/out" || { echo "FAIL: regress did not name the bad key";
 expect 2 "regress of a folder without cases" -- "$AONAV" regress "$WORK/run"
 expect 0 "run --capture-failures" -- "$AONAV" run --out "$WORK/cap" --set run.episodes=1 --set sim.view_size=64 \
   --set executive.max_decisions=3 --safety off --set proposer.corner_cut_rate=1 --capture-failures "$WORK/captured"
-grep -q "captured" "$WORK/out" || { echo "FAIL: run did not report captured cases"; fail=1; }
+grep -q "captured" "$WORK/err" || { echo "FAIL: run did not report captured cases"; fail=1; }
 if ls "$WORK/captured"/*/case.yaml >/dev/null 2>&1; then
   "$AONAV" regress "$WORK/captured" --report "$WORK/cap.json" >/dev/null 2>&1
   python3 -c "import json,sys; r=json.load(open(sys.argv[1])); sys.exit(any(c['status']=='error' for c in r['cases']))" \

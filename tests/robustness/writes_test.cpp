@@ -285,7 +285,7 @@ TEST(Writes, ResumeReRunsMalformedRowsAndCutsATornLastLineSoEachEpisodeHasOneRow
   EXPECT_NE(resumed.err.find(results.string() + ":2"), std::string::npos) << resumed.err;
   EXPECT_NE(resumed.err.find(results.string() + ":3"), std::string::npos) << resumed.err;
   EXPECT_NE(resumed.err.find("torn"), std::string::npos) << resumed.err;
-  EXPECT_NE(resumed.out.find("3 episode(s) to run"), std::string::npos) << resumed.out;
+  EXPECT_NE(resumed.err.find("3 episode(s) to run"), std::string::npos) << resumed.err;
   const auto rows = completeRows(results, /*allow_other_lines=*/true);
   EXPECT_EQ(rows.size(), static_cast<size_t>(episodes));
   for (const std::string& id : {episodeOf(lines[0]), damaged_id, wrong_type_id, torn_id}) {
@@ -317,7 +317,7 @@ TEST(Writes, ResumeRefusesImpossibleRowsAndLeavesForeignEpisodesOutOfTheSummary)
   EXPECT_NE(resumed.err.find(results.string() + ":2"), std::string::npos) << resumed.err;
   EXPECT_NE(resumed.err.find("metrics.sr = 5.0 is not in [0, 1]"), std::string::npos) << resumed.err;
   EXPECT_NE(resumed.err.find("episode 999 is not in this run's episodes"), std::string::npos) << resumed.err;
-  const auto summary = nlohmann::json::parse(resumed.out.substr(resumed.out.find('{')), nullptr, false);
+  const auto summary = nlohmann::json::parse(resumed.out, nullptr, false);  // stdout is the JSON answer only
   ASSERT_TRUE(summary.is_object()) << resumed.out;
   const std::string text = summary["summary"].dump();
   EXPECT_NE(text.find("\"episodes\":2"), std::string::npos) << text;
