@@ -115,26 +115,25 @@ TEST(MapIo, HeaderResolutionOutsideTheIndoorRangeIsRefused) {
   std::filesystem::remove(file);
   const size_t at = bytes.find("\nres 0.1\n");
   ASSERT_NE(at, std::string::npos);
-  for (const char* res : {"1e-9", "0.0009", "10.5", "-1", "nan", "1e999"}) {
+  // Why `header_lines` in place of "res 0.1" is refused ("" when it is accepted).
+  const auto refusalWith = [&](const std::string& header_lines) {
     std::string bad = bytes;
-    bad.replace(at, 9, std::string("\nres ") + res + "\n");
+    bad.replace(at, 9, header_lines);
     try {
       parseOcTree(bad, MapFormat::kBinary, "map.bt");
-      ADD_FAILURE() << res << " accepted";
     } catch (const InvalidArgument& e) {
-      EXPECT_NE(std::string(e.what()).find("header res"), std::string::npos) << e.what();
+      return std::string(e.what());
     }
+    return std::string();
+  };
+  for (const char* res : {"1e-9", "0.0009", "10.5", "-1", "nan", "1e999"}) {
+    const std::string why = refusalWith(std::string("\nres ") + res + "\n");
+    EXPECT_NE(why.find("header res"), std::string::npos) << res << ": \"" << why << "\"";
   }
   // Found by the hostile-input campaign: "res 0.1" then "res 5" read the map at 5 m voxels.
   for (const char* twice : {"\nres 0.1\nres 5\n", "\nres 0.1\nsize 1\n", "\nres 0.1\nid OcTree\n"}) {
-    std::string bad = bytes;
-    bad.replace(at, 9, twice);
-    try {
-      parseOcTree(bad, MapFormat::kBinary, "map.bt");
-      ADD_FAILURE() << twice << " accepted";
-    } catch (const InvalidArgument& e) {
-      EXPECT_NE(std::string(e.what()).find("appears twice"), std::string::npos) << e.what();
-    }
+    const std::string why = refusalWith(twice);
+    EXPECT_NE(why.find("appears twice"), std::string::npos) << twice << ": \"" << why << "\"";
   }
   for (const char* res : {"0.001", "10", "0.05"}) {
     std::string good = bytes;
