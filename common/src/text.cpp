@@ -113,10 +113,28 @@ void requireJsonNesting(const std::string& text, const std::string& source, size
 }
 
 std::string shortPrefix(const std::string& value, size_t max_chars) {
-  if (value.size() <= max_chars) return value;
-  size_t cut = max_chars;
-  while (cut > 0 && (static_cast<unsigned char>(value[cut]) & 0xC0) == 0x80) --cut;  // whole UTF-8 characters
-  return value.substr(0, cut) + "... (" + std::to_string(value.size()) + " bytes)";
+  size_t cut = value.size();
+  if (cut > max_chars) {
+    cut = max_chars;
+    while (cut > 0 && (static_cast<unsigned char>(value[cut]) & 0xC0) == 0x80) --cut;  // whole UTF-8 characters
+  }
+  // Control bytes are shown as \xNN: a NUL would end the message for C callers, and a newline or an
+  // escape sequence from a hostile file must not reach the terminal.
+  std::string shown;
+  shown.reserve(cut);
+  for (size_t i = 0; i < cut; ++i) {
+    const auto c = static_cast<unsigned char>(value[i]);
+    if (c < 0x20 || c == 0x7f) {
+      static const char kHex[] = "0123456789abcdef";
+      shown += "\\x";
+      shown += kHex[c >> 4];
+      shown += kHex[c & 15];
+    } else {
+      shown += value[i];
+    }
+  }
+  if (cut < value.size()) shown += "... (" + std::to_string(value.size()) + " bytes)";
+  return shown;
 }
 
 namespace {

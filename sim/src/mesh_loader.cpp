@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -261,7 +262,7 @@ class PlyChecker {
       const std::string token = bytes_.substr(start, at - start);
       char* stop = nullptr;
       const long double value = std::strtold(token.c_str(), &stop);
-      if (stop == token.c_str() || *stop != '\0') {
+      if (token.empty() || stop != token.c_str() + token.size()) {  // a NUL inside ends c_str() early
         refuse(source_, "PLY " + shortPrefix(element.name) + " " + std::to_string(instance) + ": \"" +
                             shortPrefix(token) + "\" is not a number");
       }
@@ -371,10 +372,20 @@ class PlyChecker {
 // colour). Assimp 5.2 silently drops a truncated face and clamps bad indices; the whole file is
 // checked here first. Empty lines and # comments are skipped.
 void checkOff(const std::string& bytes, const std::string& source, const MeshLoadParams& params) {
+  // OFF is text. Assimp ends a line at NUL and form feed and reads other control bytes as part of a
+  // word, where this check would split differently: both readers must see the same lines.
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    const auto c = static_cast<unsigned char>(bytes[i]);
+    if ((c < 0x20 && c != '\t' && c != '\n' && c != '\r') || c == 0x7f) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02x", c);
+      refuse(source, "OFF is a text format, but byte " + std::to_string(i) + " is the control byte " + hex);
+    }
+  }
   size_t at = 0;
   auto nextLine = [&](std::vector<std::string>& tokens) {
     while (at < bytes.size()) {
-      size_t end = bytes.find('\n', at);
+      size_t end = bytes.find_first_of("\r\n", at);  // assimp ends a line at either
       if (end == std::string::npos) end = bytes.size();
       std::string line = bytes.substr(at, end - at);
       at = end + 1;
@@ -390,7 +401,7 @@ void checkOff(const std::string& bytes, const std::string& source, const MeshLoa
   auto number = [&](const std::string& token, const std::string& where) {
     char* stop = nullptr;
     const double value = std::strtod(token.c_str(), &stop);
-    if (stop == token.c_str() || *stop != '\0') {
+    if (token.empty() || stop != token.c_str() + token.size()) {  // a NUL inside ends c_str() early
       refuse(source, "OFF " + where + ": \"" + shortPrefix(token) + "\" is not a number");
     }
     return value;

@@ -63,6 +63,11 @@ TEST(ShortPrefix, CutsLongValuesAndSaysHowLongTheyWere) {
   EXPECT_EQ(cut.substr(1, 3), "...");
 }
 
+TEST(ShortPrefix, ShowsControlBytesEscaped) {
+  EXPECT_EQ(shortPrefix(std::string("2.5\0\n\x1b[2J\x7f", 10)), "2.5\\x00\\x0a\\x1b[2J\\x7f");
+  EXPECT_EQ(shortPrefix(std::string(3, '\0') + "abc", 2), "\\x00\\x00... (6 bytes)");
+}
+
 using testing::FileSizeCap;
 
 class WriteFiles : public ::testing::Test {

@@ -205,18 +205,53 @@ TEST(MeshLoaderChecks, EveryTruncatedPlyIsRefused) {
   }
 }
 
-TEST(MeshLoaderChecks, EveryTruncatedOffIsRefused) {
+std::string boxOff() {
   std::ostringstream s;
   s << "OFF\n# a box\n8 6 0\n";
   for (int i = 0; i < 8; ++i) s << (i & 1 ? 6 : 0) << " " << (i & 2 ? 5 : 0) << " " << (i & 4 ? 2.5 : 0) << "\n";
   const int faces[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
   for (const auto& f : faces) s << "4 " << f[0] << " " << f[1] << " " << f[2] << " " << f[3] << "\n";
-  const std::string whole = s.str();
+  return s.str();
+}
+
+TEST(MeshLoaderChecks, EveryTruncatedOffIsRefused) {
+  const std::string whole = boxOff();
   EXPECT_EQ(errorOf(whole, ".off"), "");
   for (size_t keep = 0; keep + 1 < whole.size(); ++keep) {
     EXPECT_FALSE(errorOf(whole.substr(0, keep), ".off").empty()) << keep;
   }
   EXPECT_NE(errorOf(whole + "4 0 1 2 3\n", ".off").find("goes on after"), std::string::npos);
+}
+
+// Found by the mesh fuzzer: NUL bytes after a coordinate ("2.5\0\0\n") passed the check, which
+// read the token through c_str(), while assimp ended the line there, lost count of its faces and
+// aborted the process (an ai_assert in its triangulation). A carriage return splits a line for
+// assimp too, so it must split it here.
+TEST(MeshLoaderChecks, OffControlBytesAndCarriageReturnsCannotDesynchroniseTheCheck) {
+  const std::string whole = boxOff();
+  const size_t sixth_vertex = whole.find("6 0 2.5\n") + 7;
+  std::string nul = whole;
+  nul.insert(sixth_vertex, std::string(12, '\0'));
+  EXPECT_NE(errorOf(nul, ".off").find("control byte 0x00"), std::string::npos) << errorOf(nul, ".off");
+  for (char c : {'\f', '\v', '\x01', '\x7f'}) {
+    std::string other = whole;
+    other.insert(sixth_vertex, 1, c);
+    EXPECT_NE(errorOf(other, ".off").find("control byte"), std::string::npos) << static_cast<int>(c);
+  }
+  std::string split = whole;  // "6 0\r2.5": two short lines for both readers
+  split[sixth_vertex - 4] = '\r';
+  EXPECT_NE(errorOf(split, ".off").find("fewer than 3 coordinates"), std::string::npos) << errorOf(split, ".off");
+  std::string crlf = whole;  // Windows line ends stay fine
+  for (size_t at = crlf.find('\n'); at != std::string::npos; at = crlf.find('\n', at + 2)) crlf.insert(at, 1, '\r');
+  EXPECT_EQ(errorOf(crlf, ".off"), "");
+}
+
+TEST(MeshLoaderChecks, AsciiPlyNumbersWithANulInsideAreRefused) {
+  std::string ply = boxPly(false);
+  const size_t body = ply.find("end_header\n") + 11;
+  const size_t first_space = ply.find(' ', body);
+  ply.insert(first_space, std::string("\0\0", 2));
+  EXPECT_NE(errorOf(ply, ".ply").find("is not a number"), std::string::npos) << errorOf(ply, ".ply");
 }
 
 TEST(MeshLoaderChecks, BadIndicesAndCoordinatesAreRefused) {

@@ -30,7 +30,8 @@ inline constexpr size_t kMaxJsonNesting = 512;
 void requireJsonNesting(const std::string& text, const std::string& source, size_t max_depth = kMaxJsonNesting);
 
 /// At most `max_chars` characters of `value` for an error message, with "... (N bytes)" appended
-/// when it was cut, so a huge or hostile value is never echoed whole.
+/// when it was cut, so a huge or hostile value is never echoed whole. Control bytes (NUL, newline,
+/// ESC, DEL) are written as \xNN.
 std::string shortPrefix(const std::string& value, size_t max_chars = 80);
 
 /// Replaces `filename` with `bytes` atomically: written to a temporary file of a unique name next to
