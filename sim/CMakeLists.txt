@@ -11,6 +11,7 @@ add_library(aonav_sim
   src/mesh_loader.cpp
   src/metrics.cpp
   src/scene.cpp
+  src/scene_catalog.cpp
   src/nav_mesh.cpp
   src/triangle_mesh.cpp
 )

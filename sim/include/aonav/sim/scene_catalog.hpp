@@ -1,0 +1,28 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace aonav::sim {
+
+/// Where an episode's `scene_id` lies under a scene dataset folder, resolved as habitat-lab does
+/// (PointNavDatasetV1 / VLN-CE): a leading "data/scene_datasets/" is dropped and the rest joined to
+/// `scenes_dir` ("mp3d/{scan}/{scan}.glb", "hm3d/val/00800-X/X.basis.glb", "gibson/Name.glb", or any
+/// relative mesh path). When that file is missing, the dataset folder itself may have been given
+/// (".../mp3d" rather than its parent): the id without its first folder is tried next.
+/// @throws InvalidArgument naming the scene_id, `scenes_dir` and every path tried.
+std::string resolveSceneId(const std::string& scene_id, const std::string& scenes_dir);
+
+/// The paths resolveSceneId tries, in order (without looking at the disk).
+std::vector<std::string> sceneIdCandidates(const std::string& scene_id, const std::string& scenes_dir);
+
+/// True for scene ids of Habitat's datasets (mp3d/, hm3d/, gibson/, after the optional
+/// "data/scene_datasets/" prefix), whose GLB files are y-up.
+bool isHabitatDatasetSceneId(const std::string& scene_id);
+
+/// The scan name of a Habitat scene id: "17DRP5sb8fy" for "mp3d/17DRP5sb8fy/17DRP5sb8fy.glb"
+/// (the file name without its extensions: ".basis.glb" counts as one).
+std::string sceneScanName(const std::string& scene_id);
+
+}  // namespace aonav::sim
