@@ -238,12 +238,17 @@ int runMain(int argc, char** argv) {
 
   aonav::apps::EpisodesOptions episodes_options;
   auto* episodes = app.add_subcommand(
-      "episodes", "generate R2R-CE episodes for a scene (--out) or summarise a file (--info)");
+      "episodes",
+      "generate R2R-CE episodes for a scene (--out E.json.gz; E_gt.json.gz beside it) or summarise a file (--info)");
   addSceneOptions(*episodes, episodes_options.scene, episodes_options.load, false);
   episodes->add_option("--n", episodes_options.gen.count, "episodes to generate")->capture_default_str();
   episodes->add_option("--seed", episodes_options.gen.seed, "sampling seed")->capture_default_str();
   episodes->add_option("--min-geodesic", episodes_options.gen.min_geodesic, "(m)")->capture_default_str();
   episodes->add_option("--max-geodesic", episodes_options.gen.max_geodesic, "(m)")->capture_default_str();
+  episodes->add_option("--goal-radius", episodes_options.gen.goal_radius,
+                       "success radius of the goals (m, > 0; R2R-CE's is 3); a warning counts routes shorter than "
+                       "twice it")
+      ->capture_default_str();
   episodes->add_option("--out", episodes_options.out, "E.json.gz (or .json)");
   episodes->add_option("--info", episodes_options.info, "summarise an episode file");
 

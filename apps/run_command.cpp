@@ -367,9 +367,14 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   gen.seed = config.run_seed;
   gen.min_geodesic = config.run_min_geodesic;
   gen.max_geodesic = config.run_max_geodesic;
+  gen.goal_radius = config.run_goal_radius;
   set.episodes = sim::generateEpisodes(*scene, gen);
+  const std::string warning = sim::shortRoutesWarning(set.episodes);
+  if (!warning.empty()) {
+    std::cerr << "aonav: warning: generated episodes: " << warning << " (run.min_geodesic, run.goal_radius)\n";
+  }
   createFolders(out);
-  sim::writeEpisodes(set, saved);
+  sim::writeGeneratedSplit(set, saved);  // and episodes_gt.json.gz beside it
   return set;
 }
 

@@ -139,8 +139,16 @@ int runEpisodes(const EpisodesOptions& o) {
   const auto scene = loadScene(o.scene, o.load);
   sim::EpisodeSet set;
   set.episodes = sim::generateEpisodes(*scene, o.gen);
-  sim::writeEpisodes(set, o.out);
-  json summary = {{"out", o.out}, {"episodes", set.episodes.size()}, {"scene", scene->id()}};
+  const std::string ground_truth = sim::writeGeneratedSplit(set, o.out);
+  const std::string warning = sim::shortRoutesWarning(set.episodes);
+  if (!warning.empty()) std::cerr << "aonav episodes: warning: " << warning << "\n";
+  json summary = {{"out", o.out},
+                  {"ground_truth", ground_truth},
+                  {"episodes", set.episodes.size()},
+                  {"scene", scene->id()},
+                  {"goal_radius", o.gen.goal_radius},
+                  {"short_routes", sim::countShortRoutes(set.episodes)},
+                  {"vocabulary_words", sim::InstructionVocabulary::fromSetJson(set.extra_json, o.out)->words().size()}};
   json examples = json::array();
   for (size_t i = 0; i < std::min<size_t>(3, set.episodes.size()); ++i) {
     examples.push_back({{"episode_id", set.episodes[i].episode_id},

@@ -148,3 +148,5 @@ run:
   seed: 1
   min_geodesic: 4.0
   max_geodesic: 10.0
+  goal_radius: 3.0           # success radius (m) of generated episodes' goals, as R2R-CE's; > 0. A warning on
+                             # stderr counts the generated routes shorter than twice it

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/config.hpp"
 
+#include <cmath>
 #include <new>
 #include <set>
 #include <sstream>
@@ -498,6 +499,9 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("run.seed", c.run_seed);
   r.read("run.min_geodesic", c.run_min_geodesic);
   r.read("run.max_geodesic", c.run_max_geodesic);
+  r.read("run.goal_radius", c.run_goal_radius);
+  requireParam(std::isfinite(c.run_goal_radius) && c.run_goal_radius > 0, "run.goal_radius", c.run_goal_radius,
+               "must be > 0 m and finite");
   // The tree is built once now, so that a bad tree is refused before any episode starts.
   checkNavigationTree(c);
   YAML::Emitter out;

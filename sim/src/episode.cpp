@@ -2,6 +2,7 @@
 #include "aonav/sim/episode.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -299,6 +300,109 @@ void writeGroundTruth(const std::map<std::string, GroundTruth>& gt, const std::s
     doc[id] = {{"locations", locations}, {"actions", entry.actions}, {"forward_steps", entry.forward_steps}};
   }
   writeMaybeGzip(doc.dump(), filename);
+}
+
+std::vector<std::string> tokenizeInstruction(const std::string& text) {
+  std::string sentence;
+  sentence.reserve(text.size() + 8);
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = static_cast<char>(std::tolower(static_cast<unsigned char>(text[i])));
+    // habitat first puts a blank before every "'s" (after lowering the case), then drops ',' and '?'.
+    if (c == '\'' && i + 1 < text.size() && std::tolower(static_cast<unsigned char>(text[i + 1])) == 's') {
+      sentence += ' ';
+    }
+    if (c != ',' && c != '?') sentence += c;
+  }
+  auto word = [](char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return u >= 0x80 || std::isalnum(u) || c == '_' || c == '-';
+  };
+  auto blank = [](char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; };
+  std::vector<std::string> tokens;
+  size_t i = 0;
+  while (i < sentence.size()) {
+    const bool in_word = word(sentence[i]);
+    size_t j = i;
+    while (j < sentence.size() && word(sentence[j]) == in_word) ++j;
+    // A run is stripped of its blanks at both ends (Python's str.strip), and dropped when nothing is left.
+    size_t a = i, b = j;
+    while (a < b && blank(sentence[a])) ++a;
+    while (b > a && blank(sentence[b - 1])) --b;
+    if (a < b) tokens.push_back(sentence.substr(a, b - a));
+    i = j;
+  }
+  return tokens;
+}
+
+InstructionVocabulary::InstructionVocabulary(std::vector<std::string> word_list, const std::string& where)
+    : words_(std::move(word_list)) {
+  for (size_t i = 0; i < words_.size(); ++i) {
+    if (!index_.emplace(words_[i], static_cast<int>(i)).second) {
+      throw InvalidArgument(where + ".word_list[" + std::to_string(i) + "] = \"" + shortPrefix(words_[i], 40) +
+                            "\": repeats an earlier word");
+    }
+  }
+  for (const char* special : {"<pad>", "<unk>"}) {
+    if (index_.count(special) == 0) throw InvalidArgument(where + ".word_list: no \"" + special + "\"");
+  }
+  pad_ = index_.at("<pad>");
+  unknown_ = index_.at("<unk>");
+}
+
+InstructionVocabulary InstructionVocabulary::fromInstructions(const std::vector<std::string>& instructions) {
+  std::vector<std::string> words = {"<pad>", "<unk>", "<s>", "</s>"};
+  std::vector<std::string> seen;
+  for (const std::string& text : instructions) {
+    for (std::string& token : tokenizeInstruction(text)) seen.push_back(std::move(token));
+  }
+  std::sort(seen.begin(), seen.end());
+  seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
+  for (std::string& w : seen) {
+    if (std::find(words.begin(), words.end(), w) == words.end()) words.push_back(std::move(w));
+  }
+  return InstructionVocabulary(std::move(words));
+}
+
+std::optional<InstructionVocabulary> InstructionVocabulary::fromSetJson(const std::string& extra_json,
+                                                                        const std::string& where) {
+  if (extra_json.empty()) return std::nullopt;
+  const json doc = json::parse(extra_json);
+  if (!doc.is_object() || !doc.contains("instruction_vocab")) return std::nullopt;
+  const json& vocab = doc["instruction_vocab"];
+  const std::string name = where + ": instruction_vocab";
+  if (!vocab.is_object() || !vocab.contains("word_list") || !vocab["word_list"].is_array()) {
+    throw InvalidArgument(name + ": expected an object with a \"word_list\" list");
+  }
+  std::vector<std::string> words;
+  for (size_t i = 0; i < vocab["word_list"].size(); ++i) {
+    const json& w = vocab["word_list"][i];
+    if (!w.is_string()) {
+      throw InvalidArgument(name + ".word_list[" + std::to_string(i) + "] = " + shortPrefix(w.dump(), 40) +
+                            ": expected a string");
+    }
+    words.push_back(w.get<std::string>());
+  }
+  return InstructionVocabulary(std::move(words), name);
+}
+
+int InstructionVocabulary::index(const std::string& word) const {
+  const auto it = index_.find(word);
+  return it == index_.end() ? unknown_ : it->second;
+}
+
+std::vector<int> InstructionVocabulary::tokens(const std::string& text) const {
+  std::vector<int> out;
+  for (const std::string& token : tokenizeInstruction(text)) out.push_back(index(token));
+  return out;
+}
+
+std::string InstructionVocabulary::toJson() const {
+  json stoi = json::object();
+  for (size_t i = 0; i < words_.size(); ++i) stoi[words_[i]] = static_cast<int>(i);
+  const json doc = {{"word_list", words_},         {"word2idx_dict", stoi}, {"itos", words_},
+                    {"stoi", stoi},                {"num_vocab", words_.size()},
+                    {"UNK_INDEX", unknown_},       {"PAD_INDEX", pad_}};
+  return doc.dump();
 }
 
 }  // namespace aonav::sim

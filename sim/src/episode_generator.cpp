@@ -3,10 +3,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
+#include "aonav/common/action.hpp"
+#include "aonav/common/demand.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/geometry.hpp"
 
@@ -17,7 +24,8 @@ void EpisodeGenParams::validate() const {
   requireParam(min_geodesic > 0, "episodes.min_geodesic", min_geodesic, "must be > 0 m");
   requireParam(max_geodesic >= min_geodesic, "episodes.max_geodesic", max_geodesic, "must be >= min_geodesic");
   requireParam(waypoint_spacing > 0, "episodes.waypoint_spacing", waypoint_spacing, "must be > 0 m");
-  requireParam(goal_radius > 0, "episodes.goal_radius", goal_radius, "must be > 0 m");
+  requireParam(std::isfinite(goal_radius) && goal_radius > 0, "episodes.goal_radius", goal_radius,
+               "must be > 0 m and finite");
   requireParam(max_attempts >= count, "episodes.max_attempts", max_attempts, "must be >= count");
 }
 
@@ -39,10 +47,10 @@ Path3 densify(const Path3& corners, double spacing) {
   return out;
 }
 
+// "1 metre", "2 metres": the noun follows the number printed, so 0.4 m (at least 1) reads "1 metre", not "1 metres".
 std::string metres(double d) {
-  std::ostringstream out;
-  out << std::max(1L, std::lround(d));
-  return out.str() + (std::lround(d) == 1 ? " metre" : " metres");
+  const long count = std::max(1L, std::lround(d));
+  return std::to_string(count) + (count == 1 ? " metre" : " metres");
 }
 
 // Drops corners closer than 0.3 m so that door jambs do not read as turns.
@@ -183,6 +191,139 @@ std::vector<Episode> generateEpisodes(const Scene& scene, const EpisodeGenParams
                      "] m found in " + scene.id());
   }
   return out;
+}
+
+void FollowerParams::validate() const {
+  requireParam(std::isfinite(forward_step) && forward_step > 0, "follower.forward_step", forward_step, "must be > 0 m");
+  requireParam(std::isfinite(turn_angle) && turn_angle > 0 && turn_angle <= kPi / 2, "follower.turn_angle", turn_angle,
+               "must be in (0, pi/2] rad");
+}
+
+namespace {
+
+// z of the path where it passes closest to p in x and y.
+double heightOnPath(const Path3& path, const Eigen::Vector3d& p) {
+  double best = std::numeric_limits<double>::infinity();
+  double z = path.front().z();
+  for (size_t i = 1; i < path.size(); ++i) {
+    const Eigen::Vector3d a = path[i - 1], b = path[i];
+    const Eigen::Vector2d ab = (b - a).head<2>();
+    const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).head<2>().dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+    const Eigen::Vector3d q = a + t * (b - a);
+    const double d = (q - p).head<2>().squaredNorm();
+    if (d < best) {
+      best = d;
+      z = q.z();
+    }
+  }
+  return z;
+}
+
+}  // namespace
+
+GroundTruth followReferencePath(const Episode& episode, const FollowerParams& params) {
+  params.validate();
+  Path3 targets = episode.reference_path;
+  if (targets.empty() && !episode.goals.empty()) targets.push_back(episode.goals.front().position);
+  const std::string where = "episode " + episode.episode_id;
+  if (!episode.start.p_WB.allFinite() || !std::isfinite(episode.start.yaw)) {
+    throw InvalidArgument(where + ": the start pose is not finite");
+  }
+  for (const auto& t : targets) {
+    if (!t.allFinite()) throw InvalidArgument(where + ": a reference_path point is not finite");
+  }
+  Path3 surface{episode.start.p_WB};
+  surface.insert(surface.end(), targets.begin(), targets.end());
+  GroundTruth gt;
+  Eigen::Vector3d p = episode.start.p_WB;
+  double yaw = episode.start.yaw;
+  gt.locations.push_back(p);
+  const double half_turn = 0.5 * params.turn_angle + 1e-9;
+  // Aimed within half a turn, a step brings the agent closer to a point farther than this.
+  const double stop_within = params.forward_step / (2.0 * std::cos(0.5 * params.turn_angle));
+  // Each step towards a point farther than one step gains at least forward_step (cos(half turn) - 1/2)
+  // >= 0.2 forward_step, so the steps are bounded by the route's length.
+  const double bound = 5.0 * pathLength(surface) / params.forward_step + 6.0 * static_cast<double>(surface.size()) + 10;
+  for (size_t i = 0; i < targets.size(); ++i) {
+    const bool last = i + 1 == targets.size();
+    for (;;) {
+      const Eigen::Vector2d d = (targets[i] - p).head<2>();
+      const double distance = d.norm();
+      if (distance <= (last ? stop_within : params.forward_step)) break;
+      double error = wrapToPi(std::atan2(d.y(), d.x()) - yaw);
+      while (std::fabs(error) > half_turn) {
+        const double turn = error > 0 ? params.turn_angle : -params.turn_angle;
+        yaw = wrapToPi(yaw + turn);
+        error -= turn;
+        gt.actions.push_back(static_cast<int>(turn > 0 ? Action::kTurnLeft : Action::kTurnRight));
+      }
+      p.head<2>() += params.forward_step * Eigen::Vector2d(std::cos(yaw), std::sin(yaw));
+      p.z() = heightOnPath(surface, p);
+      gt.locations.push_back(p);
+      gt.actions.push_back(static_cast<int>(Action::kForward));
+      ++gt.forward_steps;
+      AONAV_DEMAND(gt.forward_steps <= bound, "the reference path follower does not converge");
+    }
+  }
+  gt.actions.push_back(static_cast<int>(Action::kStop));
+  return gt;
+}
+
+size_t countShortRoutes(const std::vector<Episode>& episodes) {
+  size_t count = 0;
+  for (const Episode& e : episodes) {
+    if (!e.goals.empty() && e.geodesic_distance < 2.0 * e.goals.front().radius) ++count;
+  }
+  return count;
+}
+
+std::string shortRoutesWarning(const std::vector<Episode>& episodes) {
+  const size_t count = countShortRoutes(episodes);
+  if (count == 0) return "";
+  double radius = 0;
+  for (const Episode& e : episodes) {
+    if (!e.goals.empty() && e.geodesic_distance < 2.0 * e.goals.front().radius) {
+      radius = e.goals.front().radius;
+      break;
+    }
+  }
+  std::ostringstream out;
+  out << count << " of " << episodes.size() << " routes are shorter than twice the goal radius (2 x " << radius
+      << " m): success is within reach from the first half of the route; raise the minimum geodesic distance or "
+         "lower the goal radius";
+  return out.str();
+}
+
+std::string groundTruthFilename(const std::string& episodes_filename) {
+  for (const char* const suffix : {".json.gz", ".json"}) {
+    const std::string ending = suffix;
+    if (episodes_filename.size() > ending.size() &&
+        episodes_filename.compare(episodes_filename.size() - ending.size(), ending.size(), ending) == 0) {
+      return episodes_filename.substr(0, episodes_filename.size() - ending.size()) + "_gt" + ending;
+    }
+  }
+  return episodes_filename + "_gt.json.gz";
+}
+
+std::string writeGeneratedSplit(EpisodeSet& set, const std::string& filename) {
+  std::optional<InstructionVocabulary> vocabulary = InstructionVocabulary::fromSetJson(set.extra_json, filename);
+  if (!vocabulary) {
+    std::vector<std::string> instructions;
+    for (const Episode& e : set.episodes) instructions.push_back(e.instruction);
+    vocabulary = InstructionVocabulary::fromInstructions(instructions);
+    nlohmann::json doc = set.extra_json.empty() ? nlohmann::json::object() : nlohmann::json::parse(set.extra_json);
+    doc["instruction_vocab"] = nlohmann::json::parse(vocabulary->toJson());
+    set.extra_json = doc.dump();
+  }
+  std::map<std::string, GroundTruth> gt;
+  for (Episode& e : set.episodes) {
+    e.instruction_tokens = vocabulary->tokens(e.instruction);
+    gt[e.episode_id] = followReferencePath(e);
+  }
+  const std::string gt_file = groundTruthFilename(filename);
+  writeEpisodes(set, filename);
+  writeGroundTruth(gt, gt_file);
+  return gt_file;
 }
 
 }  // namespace aonav::sim

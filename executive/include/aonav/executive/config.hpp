@@ -75,6 +75,7 @@ struct AonavConfig {
   unsigned run_seed = 1;
   double run_min_geodesic = 4.0;
   double run_max_geodesic = 10.0;
+  double run_goal_radius = 3.0;  ///< success radius of generated episodes (m), > 0 (run.goal_radius)
   std::string effective_yaml;  ///< the merged configuration, for `aonav config --print` and snapshots
 };
 

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -58,6 +59,42 @@ struct GroundTruth {
 std::map<std::string, GroundTruth> readGroundTruth(const std::string& filename,
                                                    std::uint64_t max_bytes = kDefaultMaxEpisodeFileBytes);
 void writeGroundTruth(const std::map<std::string, GroundTruth>& gt, const std::string& filename);
+
+/// VLN-CE's instruction tokenizer (habitat's VocabDict.tokenize, which made R2R-CE's tokens): lower
+/// case, " 's" split off, ',' and '?' removed, then split at every run of characters that are neither
+/// word characters ([A-Za-z0-9_], and bytes >= 0x80 as Python's \w takes letters) nor '-'; the runs
+/// themselves are tokens once stripped of blanks ("rug. Wait" gives "rug", ".", "wait").
+std::vector<std::string> tokenizeInstruction(const std::string& text);
+
+/// R2R-CE's `instruction_vocab`: the word list, with each word's index its position. Unknown words
+/// map to the index of "<unk>", as in habitat's VocabDict.tokenize_and_index.
+class InstructionVocabulary {
+ public:
+  /// @throws InvalidArgument naming `where` when a word repeats or "<pad>" or "<unk>" is missing.
+  explicit InstructionVocabulary(std::vector<std::string> word_list, const std::string& where = "instruction_vocab");
+  /// "<pad>" 0, "<unk>" 1, "<s>" 2, "</s>" 3 (R2R-CE's first four), then every token of the
+  /// instructions once, sorted by byte (Python's order for UTF-8 text).
+  static InstructionVocabulary fromInstructions(const std::vector<std::string>& instructions);
+  /// The file's vocabulary (`instruction_vocab.word_list` of an EpisodeSet's extra_json), if it has one.
+  /// @throws InvalidArgument naming `where` when the field is there but not a list of words.
+  static std::optional<InstructionVocabulary> fromSetJson(const std::string& extra_json, const std::string& where);
+
+  const std::vector<std::string>& words() const { return words_; }
+  int index(const std::string& word) const;
+  int unknownIndex() const { return unknown_; }
+  int padIndex() const { return pad_; }
+  /// tokenizeInstruction(text) as indices: R2R-CE's `instruction_tokens` (not padded; VLN-CE pads
+  /// when it builds the observation).
+  std::vector<int> tokens(const std::string& text) const;
+  /// The JSON object R2R-CE writes: word_list, word2idx_dict, itos, stoi, num_vocab, UNK_INDEX, PAD_INDEX.
+  std::string toJson() const;
+
+ private:
+  std::vector<std::string> words_;
+  std::map<std::string, int> index_;
+  int unknown_ = 1;
+  int pad_ = 0;
+};
 
 /// Habitat quaternion [x, y, z, w] (y up) to our yaw about +z, and back (pure yaw).
 double habitatRotationToYaw(const Eigen::Vector4d& xyzw);
