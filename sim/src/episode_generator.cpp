@@ -144,6 +144,12 @@ std::string describeRoute(const Scene& scene, const Path3& raw_route) {
     if (!merged.empty() && p == "walk forward" && merged.back() == "walk forward") continue;
     merged.push_back(p);
   }
+  // "walk past the table and stop by the table" names the object twice: "walk to the table and stop there".
+  const std::string by = "stop by the ";
+  if (ending.compare(0, by.size(), by) == 0 && merged.back() == "walk past the " + ending.substr(by.size())) {
+    merged.back() = "walk to the " + ending.substr(by.size());
+    ending = "stop there";
+  }
   std::string text;
   for (size_t i = 0; i < merged.size(); ++i) text += (i == 0 ? "" : ", ") + merged[i];
   text += (text.empty() ? "" : " and ") + ending + ".";

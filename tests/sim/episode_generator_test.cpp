@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <limits>
 #include <random>
+#include <regex>
 #include <set>
 #include <sstream>
 
@@ -298,6 +299,29 @@ TEST(RouteInstructions, CountMetresInTheSingularAndPlural) {
             "Walk forward about 2 metres, turn left, walk forward about 1 metre and stop.");
   EXPECT_EQ(describeRoute(plain, {{0, 0, 0}, {3, 0, 0}, {3, -0.45, 0}}),
             "Walk forward about 3 metres, turn right, walk forward about 1 metre and stop.");
+}
+
+TEST(RouteInstructions, GeneratedInstructionsAreSentencesThatNameTheGoalObjectOnce) {
+  const std::regex twice(R"(walk past the ([a-z ]+) and stop by the \1\.)");
+  int to_goal = 0;
+  for (unsigned k = 1; k <= 4; ++k) {
+    const auto scene = Scene::load("builtin:" + std::to_string(k));
+    EpisodeGenParams gen;
+    gen.count = 10;
+    gen.seed = k;
+    for (const Episode& e : generateEpisodes(*scene, gen)) {
+      const std::string& text = e.instruction;
+      EXPECT_TRUE(std::isupper(static_cast<unsigned char>(text.front()))) << text;
+      EXPECT_EQ(text.back(), '.') << text;
+      EXPECT_EQ(std::count(text.begin(), text.end(), '.'), 1) << text;
+      for (const char* bad : {"  ", " ,", ",,", "1 metres", " the the "}) {
+        EXPECT_EQ(text.find(bad), std::string::npos) << "\"" << bad << "\" in " << text;
+      }
+      EXPECT_FALSE(std::regex_search(text, twice)) << text;
+      to_goal += text.find(" and stop there.") != std::string::npos;
+    }
+  }
+  EXPECT_GE(to_goal, 1) << "some route passes its goal object last";
 }
 
 }  // namespace
