@@ -85,6 +85,16 @@ grep -q 'intrinsics' "$WORK/err" || { echo "FAIL: error does not name --intrinsi
 expect 2 "render missing scene file" -- "$AONAV" render --scene "$WORK/none.glb" --out "$WORK/o2"
 grep -q 'none.glb' "$WORK/err" || { echo "FAIL: error does not name the scene"; fail=1; }
 expect 0 "generate episodes" -- "$AONAV" episodes --scene builtin:2 --n 3 --seed 1 --out "$WORK/e.json.gz"
+[ -s "$WORK/e_gt.json.gz" ] || { echo "FAIL: episodes wrote no e_gt.json.gz beside e.json.gz"; fail=1; }
+expect 0 "episodes with a goal radius longer than half of every route" -- "$AONAV" episodes --scene builtin:2 --n 3 \
+  --max-geodesic 10 --goal-radius 6 --out "$WORK/wide.json.gz"
+grep -q '"short_routes": 3' "$WORK/out" || { echo "FAIL: the answer does not count 3 short routes"; fail=1; }
+grep -q 'warning: 3 of 3 routes are shorter than twice the goal radius' "$WORK/err" \
+  || { echo "FAIL: no warning for short routes"; fail=1; }
+expect 2 "episodes --goal-radius 0" -- "$AONAV" episodes --scene builtin:2 --n 1 --goal-radius 0 --out "$WORK/z.json.gz"
+grep -q 'episodes.goal_radius' "$WORK/err" || { echo "FAIL: error does not name episodes.goal_radius"; fail=1; }
+expect 2 "run.goal_radius=nan" -- "$AONAV" config --print --set run.goal_radius=.nan
+grep -q 'run.goal_radius' "$WORK/err" || { echo "FAIL: error does not name run.goal_radius"; fail=1; }
 expect 0 "episode info" -- "$AONAV" episodes --info "$WORK/e.json.gz"
 grep -q '"episodes": 3' "$WORK/out" || { echo "FAIL: info does not count 3 episodes"; fail=1; }
 # Predictions in Habitat's frame (y up): stand still at the start of episode 1 and stop.
@@ -122,6 +132,7 @@ expect 0 "run two built-in episodes" -- "$AONAV" run --out "$WORK/run" --set run
   --set executive.max_decisions=3
 [ "$(wc -l <"$WORK/run/results.jsonl")" -eq 2 ] || { echo "FAIL: results.jsonl does not hold 2 episodes"; fail=1; }
 [ -s "$WORK/run/config.yaml" ] && [ -s "$WORK/run/bt_transitions.log" ] || { echo "FAIL: run folder incomplete"; fail=1; }
+[ -s "$WORK/run/episodes_gt.json.gz" ] || { echo "FAIL: run wrote no episodes_gt.json.gz beside episodes.json.gz"; fail=1; }
 ls "$WORK/run/choices/episode_1/"decision_*.png >/dev/null 2>&1 || { echo "FAIL: no annotated views of chosen steps"; fail=1; }
 expect 0 "rerun resumes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=64 \
   --set executive.max_decisions=3
