@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <limits>
 #include <random>
 #include <regex>
@@ -170,6 +171,32 @@ TEST(ReferencePathFollower, RefusesANonFiniteStartOrBadActions) {
   bad = FollowerParams{};
   bad.turn_angle = kPi;
   EXPECT_THROW(followReferencePath(e, bad), InvalidArgument);
+}
+
+TEST(ReferencePathFollower, OnR2RCeValSeenPassesEveryReferencePointAndEndsAtTheLast) {
+  AONAV_REQUIRE_SHARED_DATA(file, "r2r_ce/val_seen/val_seen.json.gz");
+  AONAV_REQUIRE_SHARED_DATA(gt_file, "r2r_ce/preprocessed_gt/val_seen_gt.json.gz");
+  const EpisodeSet set = readEpisodes(file);
+  const auto theirs = readGroundTruth(gt_file);
+  const double stop_within = 0.25 / (2 * std::cos(7.5 * kPi / 180));
+  std::vector<double> ratios;
+  for (const Episode& e : set.episodes) {
+    const GroundTruth ours = followReferencePath(e);
+    ASSERT_LE((ours.locations.back() - e.reference_path.back()).head<2>().norm(), stop_within) << e.episode_id;
+    // A point counts as passed once it is within one step.
+    for (size_t i = 1; i + 1 < e.reference_path.size(); ++i) {
+      double nearest = 1e9;
+      for (const auto& p : ours.locations) nearest = std::min(nearest, (p - e.reference_path[i]).head<2>().norm());
+      ASSERT_LE(nearest, 0.25 + 1e-9) << "episode " << e.episode_id << " reference_path[" << i << "]";
+    }
+    ASSERT_EQ(theirs.count(e.episode_id), 1u) << e.episode_id;
+    ratios.push_back(static_cast<double>(ours.forward_steps) / theirs.at(e.episode_id).forward_steps);
+  }
+  // A figure, not a check: R2R-CE's follower passes its points within about 0.4 m and stops 0.3-0.5 m
+  // from the goal, ours within 0.25 m and 0.126 m, so ours takes a few more steps.
+  std::sort(ratios.begin(), ratios.end());
+  std::cout << "forward steps, ours / R2R-CE's over " << ratios.size() << " episodes: min " << ratios.front()
+            << ", median " << ratios[ratios.size() / 2] << ", max " << ratios.back() << "\n";
 }
 
 TEST(GeneratedSplit, GroundTruthFileIsNamedAsR2RCesBesideItsSplit) {
