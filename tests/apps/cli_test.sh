@@ -132,7 +132,7 @@ expect 0 "run two built-in episodes" -- "$AONAV" run --out "$WORK/run" --set run
   --set executive.max_decisions=3
 [ "$(wc -l <"$WORK/run/results.jsonl")" -eq 2 ] || { echo "FAIL: results.jsonl does not hold 2 episodes"; fail=1; }
 [ -s "$WORK/run/config.yaml" ] && [ -s "$WORK/run/bt_transitions.log" ] || { echo "FAIL: run folder incomplete"; fail=1; }
-[ -s "$WORK/run/episodes_gt.json.gz" ] || { echo "FAIL: run wrote no episodes_gt.json.gz beside episodes.json.gz"; fail=1; }
+[ -s "$WORK/run/episodes_gt.json.gz" ] || { echo "FAIL: run wrote no episodes_gt.json.gz beside its episodes"; fail=1; }
 ls "$WORK/run/choices/episode_1/"decision_*.png >/dev/null 2>&1 || { echo "FAIL: no annotated views of chosen steps"; fail=1; }
 expect 0 "rerun resumes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=64 \
   --set executive.max_decisions=3

@@ -38,7 +38,8 @@ TEST(InstructionTokens, SplitAsHabitatsVocabDictDoes) {
             (Words{"walk", "down", "the", "stairs", "turn", "right", "and", "walk", "towards", "a", "rug", ".", "wait",
                    "near", "the", "s-e", "door"}));
   // "'s" gets a blank before it, then the apostrophe is a run of its own.
-  EXPECT_EQ(tokenizeInstruction("Stop at the man's chair."), (Words{"stop", "at", "the", "man", "'", "s", "chair", "."}));
+  EXPECT_EQ(tokenizeInstruction("Stop at the man's chair."),
+            (Words{"stop", "at", "the", "man", "'", "s", "chair", "."}));
   // A run of punctuation with blanks inside stays one token, stripped at its ends.
   EXPECT_EQ(tokenizeInstruction("labeled \"315\". "), (Words{"labeled", "\"", "315", "\"."}));
   EXPECT_EQ(tokenizeInstruction("Wait . . here"), (Words{"wait", ". .", "here"}));
@@ -55,7 +56,8 @@ TEST(InstructionTokens, ReproduceEveryR2RCeValSeenInstructionsTokens) {
   EXPECT_EQ(vocabulary->padIndex(), 0);
   ASSERT_EQ(set.episodes.size(), 778u);
   for (const Episode& e : set.episodes) {
-    ASSERT_EQ(vocabulary->tokens(e.instruction), e.instruction_tokens) << "episode " << e.episode_id << ": " << e.instruction;
+    ASSERT_EQ(vocabulary->tokens(e.instruction), e.instruction_tokens)
+        << "episode " << e.episode_id << ": " << e.instruction;
   }
 }
 
