@@ -146,7 +146,8 @@ std::string describeRoute(const Scene& scene, const Path3& raw_route) {
   }
   // "walk past the table and stop by the table" names the object twice: "walk to the table and stop there".
   const std::string by = "stop by the ";
-  if (ending.compare(0, by.size(), by) == 0 && merged.back() == "walk past the " + ending.substr(by.size())) {
+  if (!merged.empty() && ending.compare(0, by.size(), by) == 0 &&
+      merged.back() == "walk past the " + ending.substr(by.size())) {
     merged.back() = "walk to the " + ending.substr(by.size());
     ending = "stop there";
   }

@@ -125,6 +125,18 @@ expect 2 "propose with an LLM but no key in the environment" -- env -u OPENAI_AP
   --observation "$WORK/obs" --instruction x --out "$WORK/p3" --set llm.high.provider=openai
 grep -q 'OPENAI_API_KEY' "$WORK/err" || { echo "FAIL: error does not name the variable"; fail=1; }
 expect 2 "propose on a missing observation" -- "$AONAV" propose --observation "$WORK/none" --instruction x --out "$WORK/p4"
+# Walking the generated ground truth scores nDTW 1 against it.
+python3 - "$WORK" <<'PY' || fail=1
+import gzip, json, sys
+work = sys.argv[1]
+gt = json.load(gzip.open(work + "/e_gt.json.gz"))
+json.dump({i: [{"position": p, "heading": 0.0, "stop": k == len(g["locations"]) - 1} for k, p in enumerate(g["locations"])]
+           for i, g in gt.items()}, open(work + "/gtpred.json", "w"))
+PY
+expect 0 "metrics of the ground truth" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/gtpred.json" \
+  --scene builtin:2 --gt "$WORK/e_gt.json.gz"
+python3 -c "import json,sys; a=json.load(open(sys.argv[1]))['aggregate']; sys.exit(not (a['ndtw'] > 0.999 and a['sr'] == 1))" \
+  "$WORK/out" || { echo "FAIL: the ground truth does not score nDTW 1 and SR 1 against itself"; fail=1; }
 expect 0 "config --print" -- "$AONAV" config --print --set safety.mode=check
 grep -q 'mode: check' "$WORK/out" || { echo "FAIL: --set not reflected"; fail=1; }
 # Episodes through the navigation tree, resumable.
