@@ -12,6 +12,7 @@ add_library(aonav_sim
   src/metrics.cpp
   src/scene.cpp
   src/scene_catalog.cpp
+  src/scene_cache.cpp
   src/nav_mesh.cpp
   src/triangle_mesh.cpp
 )

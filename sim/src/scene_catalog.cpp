@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/scene_catalog.hpp"
 
+#include <algorithm>
 #include <filesystem>
+#include <map>
 
+#include "aonav/common/demand.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 
@@ -69,6 +72,46 @@ std::string sceneScanName(const std::string& scene_id) {
   std::string name = fs::path(scene_id).filename().string();
   const size_t dot = name.find('.');
   return dot == std::string::npos ? name : name.substr(0, dot);
+}
+
+std::vector<size_t> shardEpisodesByScene(const std::vector<std::string>& scene_ids, size_t shard, size_t shards) {
+  AONAV_DEMAND(shard < shards, "shard index out of range");
+  // Scenes in order of first appearance, each with its episodes in file order.
+  std::vector<std::string> scenes;
+  std::map<std::string, std::vector<size_t>> episodes_of;
+  for (size_t i = 0; i < scene_ids.size(); ++i) {
+    auto& list = episodes_of[scene_ids[i]];
+    if (list.empty()) scenes.push_back(scene_ids[i]);
+    list.push_back(i);
+  }
+  std::vector<size_t> out;
+  if (scenes.size() < shards) {
+    size_t position = 0;
+    for (const std::string& scene : scenes) {
+      for (const size_t i : episodes_of[scene]) {
+        if (position++ % shards == shard) out.push_back(i);
+      }
+    }
+    return out;
+  }
+  std::vector<std::string> largest_first = scenes;
+  std::stable_sort(largest_first.begin(), largest_first.end(), [&](const std::string& a, const std::string& b) {
+    const size_t na = episodes_of[a].size(), nb = episodes_of[b].size();
+    return na != nb ? na > nb : a < b;
+  });
+  std::vector<size_t> load(shards, 0);
+  std::map<std::string, size_t> shard_of;
+  for (const std::string& scene : largest_first) {
+    const size_t to = static_cast<size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    load[to] += episodes_of[scene].size();
+    shard_of[scene] = to;
+  }
+  for (const std::string& scene : scenes) {
+    if (shard_of[scene] != shard) continue;
+    const auto& list = episodes_of[scene];
+    out.insert(out.end(), list.begin(), list.end());
+  }
+  return out;
 }
 
 }  // namespace aonav::sim

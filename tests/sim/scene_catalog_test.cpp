@@ -1,7 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // Resolving an episode's scene_id under a scene dataset folder, as habitat-lab does.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <random>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -64,6 +68,66 @@ TEST(SceneIds, DatasetsAndScanNames) {
   EXPECT_FALSE(isHabitatDatasetSceneId("builtin:1"));
   EXPECT_EQ(sceneScanName("mp3d/17DRP5sb8fy/17DRP5sb8fy.glb"), "17DRP5sb8fy");
   EXPECT_EQ(sceneScanName("hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb"), "TEEsavR23oF");
+}
+
+// Scenes A x5, B x3, C x3, D x1, interleaved; first appearance B, A, C, D.
+const std::vector<std::string> kInterleaved = {"B", "A", "C", "A", "D", "B", "A", "C", "A", "B", "C", "A"};
+
+TEST(ShardEpisodesByScene, OneShardRunsEveryEpisodeGroupedBySceneInOrderOfFirstAppearance) {
+  EXPECT_EQ(shardEpisodesByScene(kInterleaved, 0, 1),
+            (std::vector<size_t>{0, 5, 9, 1, 3, 6, 8, 11, 2, 7, 10, 4}));
+}
+
+TEST(ShardEpisodesByScene, WholeScenesGoLargestFirstToTheShardWithFewestEpisodes) {
+  // A(5) -> 0; B(3) -> 1 (B before C: tie by id); C(3) -> 1 (3 < 5); D(1) -> 0 (5 < 6).
+  EXPECT_EQ(shardEpisodesByScene(kInterleaved, 0, 2), (std::vector<size_t>{1, 3, 6, 8, 11, 4}));
+  EXPECT_EQ(shardEpisodesByScene(kInterleaved, 1, 2), (std::vector<size_t>{0, 5, 9, 2, 7, 10}));
+  // A -> 0, B -> 1, C -> 2, D -> 1 (shards 1 and 2 tie at 3 episodes: the lower one).
+  EXPECT_EQ(shardEpisodesByScene(kInterleaved, 0, 3), (std::vector<size_t>{1, 3, 6, 8, 11}));
+  EXPECT_EQ(shardEpisodesByScene(kInterleaved, 1, 3), (std::vector<size_t>{0, 5, 9, 4}));
+  EXPECT_EQ(shardEpisodesByScene(kInterleaved, 2, 3), (std::vector<size_t>{2, 7, 10}));
+}
+
+TEST(ShardEpisodesByScene, FewerScenesThanShardsDealsTheGroupedEpisodesRoundRobin) {
+  const std::vector<std::string> one_scene(5, "builtin:1");
+  EXPECT_EQ(shardEpisodesByScene(one_scene, 0, 2), (std::vector<size_t>{0, 2, 4}));
+  EXPECT_EQ(shardEpisodesByScene(one_scene, 1, 2), (std::vector<size_t>{1, 3}));
+  // Grouped order X0 X2 Y1 Y3, positions dealt to shards 0 1 2 0.
+  const std::vector<std::string> two_scenes = {"X", "Y", "X", "Y"};
+  EXPECT_EQ(shardEpisodesByScene(two_scenes, 0, 3), (std::vector<size_t>{0, 3}));
+  EXPECT_EQ(shardEpisodesByScene(two_scenes, 1, 3), (std::vector<size_t>{2}));
+  EXPECT_EQ(shardEpisodesByScene(two_scenes, 2, 3), (std::vector<size_t>{1}));
+  EXPECT_TRUE(shardEpisodesByScene({}, 0, 2).empty());
+}
+
+TEST(ShardEpisodesByScene, ShardsCoverEveryEpisodeOnceAndNoSceneIsInTwoShards) {
+  std::mt19937 rng(7);
+  for (int sample = 0; sample < 200; ++sample) {
+    const size_t scenes = 1 + rng() % 12, shards = 1 + rng() % 6, episodes = rng() % 80;
+    std::vector<std::string> ids;
+    for (size_t i = 0; i < episodes; ++i) ids.push_back("s" + std::to_string(rng() % scenes));
+    const size_t distinct = std::set<std::string>(ids.begin(), ids.end()).size();
+    std::vector<int> seen(episodes, 0);
+    std::map<std::string, std::set<size_t>> shards_of_scene;
+    std::vector<size_t> sizes;
+    for (size_t shard = 0; shard < shards; ++shard) {
+      const auto mine = shardEpisodesByScene(ids, shard, shards);
+      EXPECT_EQ(mine, shardEpisodesByScene(ids, shard, shards)) << "not deterministic";
+      sizes.push_back(mine.size());
+      for (const size_t i : mine) {
+        ASSERT_LT(i, episodes);
+        ++seen[i];
+        shards_of_scene[ids[i]].insert(shard);
+      }
+    }
+    for (size_t i = 0; i < episodes; ++i) EXPECT_EQ(seen[i], 1) << "sample " << sample << ", episode " << i;
+    if (distinct >= shards) {
+      for (const auto& [scene, in] : shards_of_scene) EXPECT_EQ(in.size(), 1u) << "sample " << sample << ", " << scene;
+    } else {
+      // Round-robin: shard sizes differ by at most one.
+      EXPECT_LE(*std::max_element(sizes.begin(), sizes.end()) - *std::min_element(sizes.begin(), sizes.end()), 1u);
+    }
+  }
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -24,5 +25,15 @@ bool isHabitatDatasetSceneId(const std::string& scene_id);
 /// The scan name of a Habitat scene id: "17DRP5sb8fy" for "mp3d/17DRP5sb8fy/17DRP5sb8fy.glb"
 /// (the file name without its extensions: ".basis.glb" counts as one).
 std::string sceneScanName(const std::string& scene_id);
+
+/// The episodes one shard runs, as indices into `scene_ids` (the scene_id of each episode, in file
+/// order), in the order to run them: grouped by scene (scenes in order of first appearance, episodes
+/// in file order within a scene), so that each scene is loaded once. When there are at least
+/// `shards` scenes, whole scenes go to shards greedily: largest episode count first (ties by scene
+/// id), each to the shard with the fewest episodes so far (ties: the lower shard), so no scene is
+/// loaded by two shards. With fewer scenes than shards (a single-scene file), whole scenes would
+/// leave shards idle: the grouped episodes are dealt round-robin instead (position k to shard k % N).
+/// Deterministic given the list. Requires shard < shards.
+std::vector<size_t> shardEpisodesByScene(const std::vector<std::string>& scene_ids, size_t shard, size_t shards);
 
 }  // namespace aonav::sim
