@@ -275,10 +275,15 @@ int runMain(int argc, char** argv) {
       "run", "run episodes through the navigation tree; each finished episode is appended to DIR/results.jsonl "
              "(rerunning resumes)");
   addConfigOptions(*run, run_options.config);
-  run->add_option("--episodes", run_options.episodes, "R2R-CE episode file (default: generate run.episodes on sim.scene)");
+  run->add_option("--episodes", run_options.episodes,
+                  "R2R-CE episode file (default: generate run.episodes on sim.scene); scene_ids resolve under "
+                  "sim.scenes_dir when set");
   run->add_option("--safety", run_options.safety, "off | check | repair (overrides safety.mode)");
   run->add_option("--out", run_options.out, "output folder")->capture_default_str();
-  run->add_option("--shard", run_options.shard, "i/N: run every N-th episode starting at i (0 <= i < N)")
+  run->add_option("--shard", run_options.shard,
+                  "i/N: run shard i of N (0 <= i < N). With at least N scenes a shard takes whole scenes (largest "
+                  "first, each to the shard with fewest episodes; ties by scene id), so each scene is loaded by one "
+                  "shard; with fewer scenes, every N-th episode of the scene-grouped order starting at i")
       ->check([](const std::string& value) {
         return value.empty() ? std::string("--shard = \"\": expected i/N") : std::string();
       });

@@ -28,6 +28,8 @@
 #include "aonav/executive/navigation.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/sim/episode_generator.hpp"
+#include "aonav/sim/scene_cache.hpp"
+#include "aonav/sim/scene_catalog.hpp"
 
 namespace aonav::apps {
 
@@ -241,25 +243,6 @@ std::pair<size_t, size_t> parseShard(const std::string& text) {
   return {shard, shards};
 }
 
-std::shared_ptr<const sim::Scene> sceneFor(const std::string& scene_id, const executive::AonavConfig& config,
-                                           std::map<std::string, std::shared_ptr<const sim::Scene>>& cache) {
-  const auto it = cache.find(scene_id);
-  if (it != cache.end()) return it->second;
-  std::string source;
-  if (sim::parseBuiltinScene(scene_id)) {
-    source = scene_id;
-  } else if (scene_id == config.scene ||
-             fs::path(scene_id).filename() == fs::path(config.scene).filename()) {
-    source = config.scene;  // the user's mesh for this scene_id
-  } else {
-    throw InvalidArgument("scene_id " + scene_id + ": no such scene here; give its mesh with --set sim.scene=PATH "
-                          "(matched by file name) or run builtin episodes");
-  }
-  auto scene = sim::Scene::load(source, config.scene_load);
-  cache[scene_id] = scene;
-  return scene;
-}
-
 json aggregate(const std::vector<json>& rows) {
   std::map<std::string, std::vector<json>> by_arm;
   for (const auto& row : rows) by_arm[row["arm"].get<std::string>()].push_back(row);
@@ -270,15 +253,34 @@ json aggregate(const std::vector<json>& rows) {
 
 }  // namespace
 
+SceneSource sceneSourceFor(const std::string& scene_id, const executive::AonavConfig& config) {
+  SceneSource out;
+  out.load = executive::sceneLoadFor(config, scene_id);
+  if (sim::parseBuiltinScene(scene_id)) {
+    out.source = scene_id;
+  } else if (!config.scenes_dir.empty()) {
+    out.source = sim::resolveSceneId(scene_id, config.scenes_dir);
+  } else if (scene_id == config.scene || fs::path(scene_id).filename() == fs::path(config.scene).filename()) {
+    out.source = config.scene;  // the user's mesh for this scene_id
+  } else if (std::error_code error; fs::is_regular_file(scene_id, error)) {
+    out.source = scene_id;  // the episode file names its mesh
+  } else {
+    throw InvalidArgument("scene_id " + shortPrefix(scene_id) + ": no such scene here; give the scene dataset folder "
+                          "with --set sim.scenes_dir=DIR, or its mesh with --set sim.scene=PATH (matched by file name), "
+                          "or run builtin episodes");
+  }
+  return out;
+}
+
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
-                                              const std::string& capture_dir) {
+                                              const std::string& capture_dir, size_t* scenes_loaded) {
   createFolders(out);
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(out) / config.cassette_path).string();
   }
   writeTextFileAtomic((fs::path(out) / "config.yaml").string(), config.effective_yaml + "\n");
-  std::map<std::string, std::shared_ptr<const sim::Scene>> scenes;
+  sim::SceneCache scenes(config.max_cached_scenes);
   const std::string arm = executive::toString(config.safety);
   const std::string results = (fs::path(out) / "results.jsonl").string();
   // A line without its newline is the row a killed run was writing: cut it away (durably) before
@@ -288,11 +290,20 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
               << " bytes without a newline, left by an interrupted run); its episode runs again\n";
   }
   const auto done = finished(results, nullptr, "its episode runs again");
+  // Episodes grouped by scene (each scene loaded once) and shards balanced by scene:
+  // sim::shardEpisodesByScene. Every scene is resolved before the first episode runs, so a missing
+  // mesh stops the run at once rather than hours into a split.
+  std::vector<std::string> scene_ids;
+  for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
   std::vector<const sim::Episode*> todo;
-  for (size_t i = 0; i < set.episodes.size(); ++i) {
-    if (i % shards != shard) continue;
+  std::map<std::string, SceneSource> sources;
+  std::map<std::string, size_t> todo_per_scene;
+  for (const size_t i : sim::shardEpisodesByScene(scene_ids, shard, shards)) {
     if (done.count({set.episodes[i].episode_id, arm})) continue;
     todo.push_back(&set.episodes[i]);
+    const std::string& id = set.episodes[i].scene_id;
+    if (!sources.count(id)) sources.emplace(id, sceneSourceFor(id, config));
+    ++todo_per_scene[id];
   }
   // Progress goes to stderr: stdout holds only the JSON answer.
   const bool tty = ::isatty(::fileno(stderr)) != 0;
@@ -304,9 +315,20 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   int captured = 0;
   for (size_t k = 0; k < todo.size(); ++k) {
     const sim::Episode& e = *todo[k];
-    const auto scene = sceneFor(e.scene_id, config, scenes);
-    executive::EpisodeOutcome result =
-        executive::runEpisode(e, scene, config, environmentVariable, log, capture_dir, /*keep_choice_images=*/true);
+    const SceneSource& source = sources.at(e.scene_id);
+    const size_t loads_before = scenes.loads();
+    const auto scene = scenes.get(source.source, source.load);
+    if (scenes.loads() != loads_before) {
+      std::cerr << "aonav run: arm " << arm << ": loaded scene " << e.scene_id
+                << (source.source != e.scene_id ? " (" + source.source + ")" : std::string()) << ", "
+                << (source.load.up == sim::UpAxis::kY ? "y" : "z") << " up, for " << todo_per_scene[e.scene_id]
+                << " episode(s)\n";
+    }
+    // The scene's own load parameters (its up axis) go with it, e.g. into captured regression cases.
+    executive::AonavConfig episode_config = config;
+    episode_config.scene_load = source.load;
+    executive::EpisodeOutcome result = executive::runEpisode(e, scene, episode_config, environmentVariable, log,
+                                                             capture_dir, /*keep_choice_images=*/true);
     // The annotated view of every chosen step, written now (not kept in memory for the whole run).
     const fs::path choices = fs::path(out) / "choices" / ("episode_" + e.episode_id);
     if (!result.choice_images.empty()) createFolders(choices.string());
@@ -348,6 +370,9 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     outcomes.push_back(std::move(result));
   }
   if (tty && !todo.empty()) std::cerr << "\n";
+  std::cerr << "aonav run: arm " << arm << ": " << scenes.loads() << " scene load(s) for " << todo_per_scene.size()
+            << " scene(s)\n";
+  if (scenes_loaded != nullptr) *scenes_loaded = scenes.loads();
   if (!capture_dir.empty()) {
     std::cerr << "captured " << captured << " regression case(s) under " << capture_dir << " (run them: aonav regress "
               << capture_dir << ")\n";
@@ -360,8 +385,8 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   if (!file.empty()) return sim::readEpisodes(file, config.max_episode_file_bytes);
   const std::string saved = (fs::path(out) / "episodes.json.gz").string();
   if (fs::is_regular_file(saved)) return sim::readEpisodes(saved, config.max_episode_file_bytes);  // a resumed run keeps its episodes
-  std::map<std::string, std::shared_ptr<const sim::Scene>> scenes;
-  const auto scene = sceneFor(config.scene, config, scenes);
+  const SceneSource source = sceneSourceFor(config.scene, config);
+  const auto scene = sim::Scene::load(source.source, source.load);
   sim::EpisodeGenParams gen;
   gen.count = config.run_episodes;
   gen.seed = config.run_seed;
@@ -424,7 +449,8 @@ int runRun(const RunOptions& o) {
   const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
   const FolderLock lock(o.out);
   const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
-  runArm(config, set, o.out, shard, shards, o.capture_failures);
+  size_t scenes_loaded = 0;
+  runArm(config, set, o.out, shard, shards, o.capture_failures, &scenes_loaded);
   // The summary covers this run's episodes only: a row of another episode set in the folder is
   // named and left out (it would change the averages).
   std::vector<json> rows;
@@ -437,7 +463,8 @@ int runRun(const RunOptions& o) {
                 << " is not in this run's episodes; left out of the summary\n";
     }
   }
-  std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()}, {"summary", aggregate(rows)}}.dump(2)
+  std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()},
+                    {"scenes_loaded", scenes_loaded}, {"summary", aggregate(rows)}}.dump(2)
             << "\n";
   return 0;
 }

@@ -47,11 +47,25 @@ class FolderLock {
 /// Why `row` is not a complete result row with the fields and types aonav writes ("" when it is).
 std::string resultRowProblem(const nlohmann::json& row);
 
+/// Where an episode's scene comes from and how it is loaded.
+struct SceneSource {
+  std::string source;         ///< builtin:K or a mesh file
+  sim::MeshLoadParams load;   ///< executive::sceneLoadFor (y up for Habitat ids under sim.up auto)
+};
+/// The scene of an episode's `scene_id`: builtin:K; with sim.scenes_dir, sim::resolveSceneId under
+/// it; else sim.scene when the id names it (same path or file name), else the id itself when it is
+/// an existing mesh file (absolute or relative to the current folder).
+/// @throws InvalidArgument naming the scene_id and how to give its mesh.
+SceneSource sceneSourceFor(const std::string& scene_id, const executive::AonavConfig& config);
+
 /// Runs (or resumes) every episode of `set` not yet in `out`/results.jsonl under the config's
 /// safety mode; returns the outcomes of the episodes run now. The caller holds `out`'s FolderLock.
+/// Episodes run grouped by scene and a shard takes whole scenes (sim::shardEpisodesByScene); scenes
+/// are all resolved first, then loaded on demand into a cache of sim.max_cached_scenes.
+/// `scenes_loaded` (optional) gets the number of scene loads.
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
-                                              const std::string& capture_dir = "");
+                                              const std::string& capture_dir = "", size_t* scenes_loaded = nullptr);
 /// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved).
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
 /// The complete rows of `dir`/results.jsonl (other lines are left out silently).

@@ -41,7 +41,20 @@ control:
   max_forward_run: 4
 sim:
   scene: builtin:1           # a mesh file or builtin:K
-  up: z                      # y for Habitat/MP3D GLB files
+  # Which axis of a scene file points up: auto (default) = y for Habitat dataset scene ids (mp3d/...,
+  # hm3d/..., gibson/..., whose GLB files are y-up) and z for every other scene; y or z = that axis
+  # for every scene.
+  up: auto
+  # Default "" (off): an episode's scene_id must be builtin:K, name sim.scene (same path or file
+  # name) or be an existing mesh file (absolute or relative to the current folder). Set to Habitat's
+  # scene_datasets folder (or the dataset folder itself, e.g. .../mp3d): each episode's scene_id
+  # ("mp3d/{scan}/{scan}.glb", "data/scene_datasets/..." prefix dropped, HM3D and Gibson forms, any
+  # relative mesh path) is resolved under it as habitat-lab does; absolute ids stand for themselves.
+  scenes_dir: ""
+  # Scenes a run holds in memory at once, in [1, 64]; default 2. Scenes are loaded on demand and the
+  # least recently used is dropped; a run groups episodes by scene, so each is loaded once per arm.
+  # A loaded scene takes several times its file size (mesh, BVH, navmesh, collision grid).
+  max_cached_scenes: 2
   scale: 1.0                 # file units to metres
   # Limits on what a scene file may take before it is read (refused with exit 2 naming the key):
   max_mesh_bytes: 2147483648     # bytes of a scene file; default 2 GiB (an HM3D GLB is 100-300 MB)

@@ -13,8 +13,16 @@
 #include "aonav/executive/navigation.hpp"
 #include "aonav/llm/redaction.hpp"
 #include "aonav/resources.hpp"
+#include "aonav/sim/scene_cache.hpp"
+#include "aonav/sim/scene_catalog.hpp"
 
 namespace aonav::executive {
+
+sim::MeshLoadParams sceneLoadFor(const AonavConfig& config, const std::string& scene_id) {
+  sim::MeshLoadParams load = config.scene_load;
+  if (config.scene_up_auto && sim::isHabitatDatasetSceneId(scene_id)) load.up = sim::UpAxis::kY;
+  return load;
+}
 
 SafetyMode parseSafetyMode(const std::string& name) {
   if (name == "off") return SafetyMode::kOff;
@@ -376,7 +384,19 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("control.max_forward_run", c.control.max_forward_run);
   c.control.validate();
   r.read("sim.scene", c.scene);
-  c.scene_load.up = r.parsed("sim.up", [](const std::string& v) { return sim::parseUpAxis(v); });
+  const std::string up = r.get<std::string>("sim.up");
+  c.scene_up_auto = up == "auto";
+  if (!c.scene_up_auto) {
+    try {
+      c.scene_load.up = sim::parseUpAxis(up);
+    } catch (const InvalidArgument&) {
+      throwInvalid("sim.up", shortPrefix(up), "expected auto, y or z");
+    }
+  }
+  r.read("sim.scenes_dir", c.scenes_dir);
+  r.read("sim.max_cached_scenes", c.max_cached_scenes);
+  requireParam(c.max_cached_scenes >= 1 && c.max_cached_scenes <= sim::SceneCache::kMaxScenes, "sim.max_cached_scenes",
+               c.max_cached_scenes, "must be in [1, " + std::to_string(sim::SceneCache::kMaxScenes) + "]");
   r.read("sim.scale", c.scene_load.scale);
   r.read("sim.max_mesh_bytes", c.scene_load.max_file_bytes);
   r.read("sim.max_mesh_vertices", c.scene_load.max_vertices);

@@ -40,6 +40,41 @@ TEST(Config, TheBuiltInDefaultLoadsWithDocumentedValues) {
   EXPECT_NE(c.effective_yaml.find("resolution: 0.05"), std::string::npos);
 }
 
+TEST(Config, SimUpAutoLoadsHabitatDatasetIdsYUpAndEveryOtherSceneZUp) {
+  const AonavConfig c = loadConfig("", {});
+  EXPECT_TRUE(c.scene_up_auto);
+  EXPECT_EQ(sceneLoadFor(c, "mp3d/17DRP5sb8fy/17DRP5sb8fy.glb").up, sim::UpAxis::kY);
+  EXPECT_EQ(sceneLoadFor(c, "data/scene_datasets/hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb").up,
+            sim::UpAxis::kY);
+  EXPECT_EQ(sceneLoadFor(c, "gibson/Allensville.glb").up, sim::UpAxis::kY);
+  EXPECT_EQ(sceneLoadFor(c, "/data/replica/room_0/mesh.ply").up, sim::UpAxis::kZ);
+  EXPECT_EQ(sceneLoadFor(c, "builtin:1").up, sim::UpAxis::kZ);
+  // Given explicitly, the axis holds for every scene, Habitat ids included.
+  const AonavConfig z = loadConfig("", {"sim.up=z"});
+  EXPECT_FALSE(z.scene_up_auto);
+  EXPECT_EQ(sceneLoadFor(z, "mp3d/17DRP5sb8fy/17DRP5sb8fy.glb").up, sim::UpAxis::kZ);
+  const AonavConfig y = loadConfig("", {"sim.up=y", "sim.scale=0.01"});
+  EXPECT_EQ(sceneLoadFor(y, "/data/replica/room_0/mesh.ply").up, sim::UpAxis::kY);
+  EXPECT_DOUBLE_EQ(sceneLoadFor(y, "mp3d/a/a.glb").scale, 0.01);
+  const std::string why = errorOf("", {"sim.up=x"});
+  EXPECT_NE(why.find("sim.up"), std::string::npos) << why;
+  EXPECT_NE(why.find("auto, y or z"), std::string::npos) << why;
+}
+
+TEST(Config, ScenesDirAndTheSceneCacheBoundHaveDocumentedDefaultsAndAreChecked) {
+  const AonavConfig c = loadConfig("", {});
+  EXPECT_EQ(c.scenes_dir, "");
+  EXPECT_EQ(c.max_cached_scenes, 2);
+  const AonavConfig set = loadConfig("", {"sim.scenes_dir=/data/scene_datasets", "sim.max_cached_scenes=64"});
+  EXPECT_EQ(set.scenes_dir, "/data/scene_datasets");
+  EXPECT_EQ(set.max_cached_scenes, 64);
+  for (const std::string bad : {"0", "65", "-1"}) {
+    const std::string why = errorOf("", {"sim.max_cached_scenes=" + bad});
+    EXPECT_NE(why.find("sim.max_cached_scenes"), std::string::npos) << bad << ": " << why;
+  }
+  EXPECT_NE(errorOf("", {"sim.max_cached_scenes=two"}).find("sim.max_cached_scenes"), std::string::npos);
+}
+
 TEST(Config, FileAndSetOverrideInOrder) {
   const std::string file = write("aonav_cfg.yaml", "map:\n  resolution: 0.1\nllm:\n  low:\n    provider: openai\n    base_url: http://127.0.0.1:8000/v1\n");
   const AonavConfig c = loadConfig(file, {"map.resolution=0.08", "safety.mode=check", "llm.prices.my-model={input_per_mtok: 1, output_per_mtok: 2}"});

@@ -45,7 +45,12 @@ struct AonavConfig {
   planning::RepairParams repair;
   control::ControllerParams control;
   std::string scene = "builtin:1";
-  sim::MeshLoadParams scene_load;
+  sim::MeshLoadParams scene_load;  ///< sim.up (z under auto), sim.scale and the mesh limits
+  /// sim.up = auto: y-up for Habitat dataset scene ids (mp3d/, hm3d/, gibson/), else z; false when
+  /// the user gave y or z, which then holds for every scene.
+  bool scene_up_auto = true;
+  std::string scenes_dir;          ///< sim.scenes_dir: episodes' scene_id resolved under it ("" = off)
+  int max_cached_scenes = 2;       ///< sim.max_cached_scenes: scenes held at once by a run, in [1, 64]
   std::uint64_t max_episode_file_bytes = sim::kDefaultMaxEpisodeFileBytes;  ///< sim.max_episode_file_bytes
   sim::SimParams sim;
   std::string segmenter = "geometric";
@@ -97,5 +102,9 @@ AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& 
 /// Like loadConfig for YAML text (e.g. the `config:` section of a regression case): keys are
 /// checked against the default, errors name `source`.
 AonavConfig configFromYaml(const std::string& text, const std::string& source);
+
+/// The load parameters of an episode's scene: config.scene_load, with y up for a Habitat dataset
+/// scene id (sim::isHabitatDatasetSceneId) when sim.up is auto.
+sim::MeshLoadParams sceneLoadFor(const AonavConfig& config, const std::string& scene_id);
 
 }  // namespace aonav::executive

@@ -1,0 +1,227 @@
+// SPDX-License-Identifier: Apache-2.0
+// A fake Habitat scene dataset (scenes/mp3d/{scan}/{scan}.glb, written y-up with assimp's exporter
+// from builtin apartments) run end to end by the CLI with sim.scenes_dir: every episode of every arm
+// has a row, each scene is loaded once per arm, and shards split the episodes by whole scenes.
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "aonav/sim/episode.hpp"
+#include "aonav/sim/episode_generator.hpp"
+#include "aonav/sim/mesh_loader.hpp"
+#include "aonav/sim/scene.hpp"
+#include "robustness/command_runner.hpp"
+
+namespace aonav {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using testing::CommandLimits;
+using testing::CommandResult;
+using testing::runAonav;
+using testing::ScratchDirectory;
+
+const std::vector<std::string> kScans = {"fakeScanAAA", "fakeScanBBB", "fakeScanCCC"};
+constexpr int kEpisodesPerScan = 2;
+
+std::string sceneId(const std::string& scan) { return "mp3d/" + scan + "/" + scan + ".glb"; }
+
+// The mesh in Habitat's file frame (y up): the inverse of the loader's y-up to W transform.
+sim::TriangleMesh toYUp(sim::TriangleMesh mesh) {
+  sim::MeshLoadParams y_up;
+  y_up.up = sim::UpAxis::kY;
+  const Eigen::Affine3f W_to_file = sim::fileToWorld(y_up).inverse().cast<float>();
+  for (auto& v : mesh.vertices) v = W_to_file * v;
+  return mesh;
+}
+
+// Writes `mesh` (already in the file's frame) as a binary glTF: OBJ with aonav's writer, then
+// assimp's importer and its glb2 exporter.
+void writeGlb(const sim::TriangleMesh& mesh, const fs::path& glb, const fs::path& scratch) {
+  const fs::path obj = scratch / (glb.stem().string() + ".obj");
+  sim::writeMesh(mesh, obj.string());
+  Assimp::Importer importer;
+  const aiScene* scene = importer.ReadFile(obj.string(), aiProcess_Triangulate);
+  ASSERT_NE(scene, nullptr) << importer.GetErrorString();
+  fs::create_directories(glb.parent_path());
+  Assimp::Exporter exporter;
+  ASSERT_EQ(exporter.Export(scene, "glb2", glb.string()), AI_SUCCESS) << exporter.GetErrorString();
+}
+
+// Rows of a results.jsonl: episode_id -> row.
+std::map<std::string, json> rowsOf(const fs::path& results) {
+  std::map<std::string, json> rows;
+  std::istringstream lines(testing::readWholeFile(results));
+  std::string line;
+  while (std::getline(lines, line)) {
+    const json row = json::parse(line);
+    EXPECT_TRUE(rows.emplace(row["episode_id"].get<std::string>(), row).second) << "two rows of " << row["episode_id"];
+  }
+  return rows;
+}
+
+size_t count(const std::string& text, const std::string& needle) {
+  size_t n = 0;
+  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
+  return n;
+}
+
+// Small and quick: 64 px views, three decisions, 60 actions at most.
+const std::vector<std::string> kQuick = {"--set", "sim.view_size=64", "--set", "executive.max_decisions=3",
+                                         "--set", "sim.max_steps=60"};
+
+std::vector<std::string> with(std::vector<std::string> args, const std::vector<std::string>& more) {
+  args.insert(args.end(), more.begin(), more.end());
+  return args;
+}
+
+class FakeSceneDataset : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // Episodes interleaved across scans in the file (A1 B1 C1 A2 B2 C2): the run must group them.
+    std::vector<std::vector<sim::Episode>> per_scan;
+    for (size_t k = 0; k < kScans.size(); ++k) {
+      const auto scene = sim::Scene::load("builtin:" + std::to_string(k + 1));
+      writeGlb(toYUp(scene->mesh()), dir_.path() / "scenes" / sceneId(kScans[k]), dir_.path());
+      sim::EpisodeGenParams gen;
+      gen.count = kEpisodesPerScan;
+      gen.seed = 3;
+      gen.min_geodesic = 2.0;
+      gen.max_geodesic = 5.0;
+      per_scan.push_back(sim::generateEpisodes(*scene, gen));
+    }
+    for (int i = 0; i < kEpisodesPerScan; ++i) {
+      for (size_t k = 0; k < kScans.size(); ++k) {
+        sim::Episode e = per_scan[k][static_cast<size_t>(i)];
+        e.scene_id = sceneId(kScans[k]);
+        e.episode_id = std::to_string(set_.episodes.size() + 1);
+        scene_of_[e.episode_id] = e.scene_id;
+        set_.episodes.push_back(e);
+      }
+    }
+    sim::writeEpisodes(set_, episodes_);
+  }
+
+  ScratchDirectory dir_;
+  const std::string episodes_ = dir_ / "val_fake.json.gz";
+  const std::string scenes_dir_ = dir_ / "scenes";
+  sim::EpisodeSet set_;
+  std::map<std::string, std::string> scene_of_;  // episode_id -> scene_id
+};
+
+TEST_F(FakeSceneDataset, CompareRunsEveryEpisodeOfEveryArmLoadingEachSceneOncePerArm) {
+  const std::string out = dir_ / "compare";
+  const CommandResult result = runAonav(with({"compare", "--episodes", episodes_, "--set", "sim.scenes_dir=" + scenes_dir_,
+                                              "--arms", "off,repair", "--out", out},
+                                             kQuick),
+                                        CommandLimits{240.0});
+  ASSERT_EQ(result.exit_code, 0) << result.describe();
+  for (const std::string arm : {"off", "repair"}) {
+    const auto rows = rowsOf(fs::path(out) / arm / "results.jsonl");
+    EXPECT_EQ(rows.size(), scene_of_.size()) << arm;
+    for (const auto& [id, scene_id] : scene_of_) {
+      ASSERT_TRUE(rows.count(id)) << arm << ": no row of episode " << id;
+      EXPECT_EQ(rows.at(id)["scene_id"], scene_id) << arm << ", episode " << id;
+      EXPECT_EQ(rows.at(id)["arm"], arm);
+    }
+    // Once per arm, and y up by default for mp3d/ ids (Habitat's GLB convention).
+    for (const std::string& scan : kScans) {
+      EXPECT_EQ(count(result.err, "arm " + arm + ": loaded scene " + sceneId(scan) + " ("), 1u) << arm << ", " << scan
+                                                                                                << ": " << result.err;
+    }
+    EXPECT_EQ(count(result.err, "arm " + arm + ": loaded scene "), kScans.size()) << result.err;
+    EXPECT_EQ(count(result.err, "y up, for " + std::to_string(kEpisodesPerScan) + " episode(s)"), 2 * kScans.size())
+        << result.err;
+    EXPECT_NE(result.err.find("arm " + arm + ": 3 scene load(s) for 3 scene(s)"), std::string::npos) << result.err;
+  }
+}
+
+TEST_F(FakeSceneDataset, TwoShardsCoverEveryEpisodeOnceAndShareNoScene) {
+  std::map<std::string, int> runs_of_episode;
+  std::set<std::string> scenes_seen;
+  // Three scenes of two episodes each, taken in id order: A -> shard 0, B -> shard 1, C -> shard 0
+  // (both shards hold 2 episodes then: the lower one).
+  const std::map<std::string, std::set<std::string>> expected = {
+      {"0/2", {sceneId(kScans[0]), sceneId(kScans[2])}}, {"1/2", {sceneId(kScans[1])}}};
+  for (const std::string shard : {"0/2", "1/2"}) {
+    const std::string out = dir_ / ("shard" + shard.substr(0, 1));
+    const CommandResult result =
+        runAonav(with({"run", "--episodes", episodes_, "--set", "sim.scenes_dir=" + scenes_dir_, "--safety", "off",
+                       "--shard", shard, "--out", out},
+                      kQuick),
+                 CommandLimits{240.0});
+    ASSERT_EQ(result.exit_code, 0) << result.describe();
+    std::set<std::string> mine;
+    for (const auto& [id, row] : rowsOf(fs::path(out) / "results.jsonl")) {
+      ++runs_of_episode[id];
+      EXPECT_EQ(row["scene_id"], scene_of_.at(id));
+      mine.insert(row["scene_id"].get<std::string>());
+    }
+    // A shard holds whole scenes: every episode of each of its scenes.
+    for (const auto& [id, scene_id] : scene_of_) {
+      if (mine.count(scene_id)) {
+        EXPECT_EQ(runs_of_episode.count(id), 1u) << shard << " lacks episode " << id;
+      }
+    }
+    EXPECT_EQ(mine, expected.at(shard)) << shard;
+    for (const std::string& scene : mine) EXPECT_TRUE(scenes_seen.insert(scene).second) << scene << " in both shards";
+    const json answer = json::parse(result.out);
+    EXPECT_EQ(answer["scenes_loaded"], mine.size()) << result.out;
+  }
+  EXPECT_EQ(runs_of_episode.size(), scene_of_.size());
+  for (const auto& [id, n] : runs_of_episode) EXPECT_EQ(n, 1) << "episode " << id;
+  EXPECT_EQ(scenes_seen.size(), kScans.size());
+}
+
+TEST_F(FakeSceneDataset, WithoutScenesDirAnEpisodeNamingAnExistingMeshFileRunsWithoutSimScene) {
+  // A z-up OBJ named by its path, absolute for one episode and relative to the current folder for another.
+  const auto scene = sim::Scene::load("builtin:1");
+  const fs::path mesh = dir_.path() / "meshes" / "apartment.obj";
+  fs::create_directories(mesh.parent_path());
+  sim::writeMesh(scene->mesh(), mesh.string());
+  sim::EpisodeGenParams gen;
+  gen.count = 2;
+  gen.min_geodesic = 2.0;
+  gen.max_geodesic = 5.0;
+  sim::EpisodeSet set;
+  set.episodes = sim::generateEpisodes(*scene, gen);
+  set.episodes[0].scene_id = mesh.string();
+  set.episodes[1].scene_id = fs::relative(mesh, fs::current_path()).string();
+  ASSERT_TRUE(fs::path(set.episodes[1].scene_id).is_relative());
+  const std::string episodes = dir_ / "own_mesh.json.gz";
+  sim::writeEpisodes(set, episodes);
+  const std::string out = dir_ / "own";
+  const CommandResult result =
+      runAonav(with({"run", "--episodes", episodes, "--safety", "off", "--out", out}, kQuick), CommandLimits{120.0});
+  ASSERT_EQ(result.exit_code, 0) << result.describe();
+  const auto rows = rowsOf(fs::path(out) / "results.jsonl");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows.at(set.episodes[0].episode_id)["scene_id"], set.episodes[0].scene_id);
+  EXPECT_EQ(rows.at(set.episodes[1].episode_id)["scene_id"], set.episodes[1].scene_id);
+  EXPECT_EQ(count(result.err, "z up"), 2u) << result.err;  // not a Habitat id: z up under sim.up auto
+}
+
+TEST_F(FakeSceneDataset, AMissingSceneIsRefusedBeforeAnyEpisodeRunsNamingTheIdAndThePathsTried) {
+  fs::remove_all(fs::path(scenes_dir_) / "mp3d" / kScans[2]);
+  const std::string out = dir_ / "missing";
+  const CommandResult result = runAonav(
+      with({"run", "--episodes", episodes_, "--set", "sim.scenes_dir=" + scenes_dir_, "--safety", "off", "--out", out},
+           kQuick));
+  EXPECT_REFUSED(result, sceneId(kScans[2]));
+  EXPECT_NE(result.err.find(scenes_dir_), std::string::npos) << result.err;
+  EXPECT_FALSE(fs::exists(fs::path(out) / "results.jsonl")) << "episodes ran before the missing scene was found";
+}
+
+}  // namespace
+}  // namespace aonav
