@@ -93,7 +93,15 @@ class FakeSceneDataset : public ::testing::Test {
     std::vector<std::vector<sim::Episode>> per_scan;
     for (size_t k = 0; k < kScans.size(); ++k) {
       const auto scene = sim::Scene::load("builtin:" + std::to_string(k + 1));
-      writeGlb(toYUp(scene->mesh()), dir_.path() / "scenes" / sceneId(kScans[k]), dir_.path());
+      const fs::path glb = dir_.path() / "scenes" / sceneId(kScans[k]);
+      ASSERT_NO_FATAL_FAILURE(writeGlb(toYUp(scene->mesh()), glb, dir_.path()));
+      // Read back y-up, the file is the apartment in W again (the dataset is faithful).
+      sim::MeshLoadParams y_up;
+      y_up.up = sim::UpAxis::kY;
+      const sim::TriangleMesh back = sim::loadMesh(glb.string(), y_up);
+      ASSERT_EQ(back.triangles.size(), scene->mesh().triangles.size());
+      ASSERT_TRUE(back.bounds().min().isApprox(scene->mesh().bounds().min(), 1e-5)) << back.bounds().min().transpose();
+      ASSERT_TRUE(back.bounds().max().isApprox(scene->mesh().bounds().max(), 1e-5)) << back.bounds().max().transpose();
       sim::EpisodeGenParams gen;
       gen.count = kEpisodesPerScan;
       gen.seed = 3;
