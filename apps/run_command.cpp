@@ -393,6 +393,9 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   gen.min_geodesic = config.run_min_geodesic;
   gen.max_geodesic = config.run_max_geodesic;
   set.episodes = sim::generateEpisodes(*scene, gen);
+  // The id as the user gave it (e.g. "mp3d/X/X.glb" under sim.scenes_dir), not the resolved path:
+  // the run resolves it, and picks its up axis, the same way.
+  for (sim::Episode& e : set.episodes) e.scene_id = config.scene;
   createFolders(out);
   sim::writeEpisodes(set, saved);
   return set;
