@@ -297,7 +297,8 @@ int runMain(int argc, char** argv) {
                  "summary.md, results.csv, pictures)");
   addConfigOptions(*compare, compare_options.config);
   compare->add_option("--arms", compare_options.arms, "comma-separated arms")->capture_default_str();
-  compare->add_option("--episodes", compare_options.episodes, "R2R-CE episode file (default: generated)");
+  compare->add_option("--episodes", compare_options.episodes,
+                      "R2R-CE episode file (default: generated); scene_ids resolve under sim.scenes_dir when set");
   compare->add_option("--out", compare_options.out, "output folder")->capture_default_str();
 
   aonav::apps::MergeOptions merge_options;
