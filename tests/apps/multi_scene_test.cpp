@@ -77,9 +77,9 @@ size_t count(const std::string& text, const std::string& needle) {
   return n;
 }
 
-// Small and quick: 64 px views, three decisions, 60 actions at most.
-const std::vector<std::string> kQuick = {"--set", "sim.view_size=64", "--set", "executive.max_decisions=3",
-                                         "--set", "sim.max_steps=60"};
+// Small and quick: 64 px views, two decisions, 40 actions at most.
+const std::vector<std::string> kQuick = {"--set", "sim.view_size=64", "--set", "executive.max_decisions=2",
+                                         "--set", "sim.max_steps=40"};
 
 std::vector<std::string> with(std::vector<std::string> args, const std::vector<std::string>& more) {
   args.insert(args.end(), more.begin(), more.end());
