@@ -265,9 +265,9 @@ SceneSource sceneSourceFor(const std::string& scene_id, const executive::AonavCo
   } else if (std::error_code error; fs::is_regular_file(scene_id, error)) {
     out.source = scene_id;  // the episode file names its mesh
   } else {
-    throw InvalidArgument("scene_id " + shortPrefix(scene_id) + ": no such scene here; give the scene dataset folder "
-                          "with --set sim.scenes_dir=DIR, or its mesh with --set sim.scene=PATH (matched by file name), "
-                          "or run builtin episodes");
+    throw InvalidArgument("scene_id " + shortPrefix(scene_id) +
+                          ": no such scene here; give the scene dataset folder with --set sim.scenes_dir=DIR, or its "
+                          "mesh with --set sim.scene=PATH (matched by file name), or run builtin episodes");
   }
   return out;
 }

@@ -130,8 +130,8 @@ class FakeSceneDataset : public ::testing::Test {
 
 TEST_F(FakeSceneDataset, CompareRunsEveryEpisodeOfEveryArmLoadingEachSceneOncePerArm) {
   const std::string out = dir_ / "compare";
-  const CommandResult result = runAonav(with({"compare", "--episodes", episodes_, "--set", "sim.scenes_dir=" + scenes_dir_,
-                                              "--arms", "off,repair", "--out", out},
+  const CommandResult result = runAonav(with({"compare", "--episodes", episodes_, "--set",
+                                              "sim.scenes_dir=" + scenes_dir_, "--arms", "off,repair", "--out", out},
                                              kQuick),
                                         CommandLimits{240.0});
   ASSERT_EQ(result.exit_code, 0) << result.describe();
