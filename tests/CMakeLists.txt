@@ -44,7 +44,7 @@ add_test(NAME aonav_cli_end_to_end
 aonav_add_test_suite(sim
   SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp
           sim/episode_test.cpp sim/metrics_test.cpp sim/environment_test.cpp sim/writes_test.cpp
-          sim/mesh_loader_test.cpp sim/scene_catalog_test.cpp sim/episode_generator_test.cpp
+          sim/mesh_loader_test.cpp sim/scene_catalog_test.cpp sim/episode_generator_test.cpp sim/scene_cache_test.cpp
   LIBS aonav::sim)
 
 aonav_add_test_suite(llm
@@ -75,3 +75,11 @@ aonav_add_test_suite(robustness
   LIBS Threads::Threads ZLIB::ZLIB nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
 target_compile_definitions(aonav_robustness_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
 add_dependencies(aonav_robustness_tests aonav)
+
+# The CLI end to end on a fake Habitat scene dataset written in the test (sim.scenes_dir, grouping
+# by scene, shards by scene): runs the built aonav as a child.
+aonav_add_test_suite(apps
+  SOURCES apps/multi_scene_test.cpp
+  LIBS aonav::sim assimp::assimp Threads::Threads nlohmann_json::nlohmann_json)
+target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
+add_dependencies(aonav_apps_tests aonav)
