@@ -6,6 +6,8 @@ set(_aonav_resources
   prompts/low_level_user.txt
   prompts/high_level_system.txt
   prompts/high_level_user.txt
+  prompts/high_level_candidate.txt
+  prompts/high_level_candidate_tagged.txt
   prompts/retry.txt
   trees/navigate.xml
 )

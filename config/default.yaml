@@ -121,6 +121,9 @@ llm:
     low_user: builtin
     high_system: builtin
     high_user: builtin
+    high_candidate: builtin  # one line per PathAgent candidate; the builtin line has no safety tag, so every arm
+                             # sends the same prompt; config/prompts/high_level_candidate_tagged.txt adds the
+                             # arm's tag ({{safety}}: unchecked | free | repaired)
     retry: builtin
 safety:
   mode: repair               # off (raw LLM paths) | check (drop colliding) | repair (OMPL)

@@ -463,6 +463,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   c.prompts.low_user = prompt(r, "llm.prompts.low_user", "prompts/low_level_user.txt");
   c.prompts.high_system = prompt(r, "llm.prompts.high_system", "prompts/high_level_system.txt");
   c.prompts.high_user = prompt(r, "llm.prompts.high_user", "prompts/high_level_user.txt");
+  c.prompts.high_candidate = prompt(r, "llm.prompts.high_candidate", "prompts/high_level_candidate.txt");
   c.prompts.retry = prompt(r, "llm.prompts.retry", "prompts/retry.txt");
   c.safety = r.parsed("safety.mode", [](const std::string& v) { return parseSafetyMode(v); });
   c.tree_source = r.get<std::string>("executive.tree");

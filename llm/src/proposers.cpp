@@ -229,19 +229,30 @@ std::vector<LowLevelResult> HeuristicLowLevelProposer::propose(const std::vector
   return results;
 }
 
-LlmPathAgent::LlmPathAgent(LlmClient& client, PromptSet prompts) : client_(client), prompts_(std::move(prompts)) {}
+LlmPathAgent::LlmPathAgent(LlmClient& client, PromptSet prompts) : client_(client), prompts_(std::move(prompts)) {
+  if (prompts_.high_candidate.empty()) throw InvalidArgument("llm.prompts.high_candidate: the candidate line is empty");
+  while (!prompts_.high_candidate.empty() && prompts_.high_candidate.back() == '\n') prompts_.high_candidate.pop_back();
+}
 
 namespace {
-std::string describeCandidates(const PathAgentQuery& q) {
-  std::ostringstream out;
+// One line per candidate from the prompt folder's candidate line: what is said about a candidate
+// (its safety tag included) is the prompt's choice, not the code's.
+std::string describeCandidates(const PathAgentQuery& q, const std::string& line) {
+  std::string out;
   for (const Candidate& c : q.candidates) {
     const Eigen::Vector3d end = c.path.empty() ? q.agent.p_WB : c.path.back();
     const Eigen::Vector2d d = (end - q.agent.p_WB).head<2>();
     const double bearing = wrapToPi(std::atan2(d.y(), d.x()) - q.agent.yaw) * 180.0 / kPi;
-    out << c.id << ": in the " << viewName(c.view) << " view, ends " << std::lround(d.norm() * 10) / 10.0
-        << " m away at " << std::lround(bearing) << " deg (" << c.safety << ")\n";
+    std::ostringstream distance;
+    distance << std::lround(d.norm() * 10) / 10.0;
+    out += renderTemplate(line, {{"id", std::to_string(c.id)},
+                                 {"view", viewName(c.view)},
+                                 {"distance_m", distance.str()},
+                                 {"bearing_deg", std::to_string(std::lround(bearing))},
+                                 {"safety", c.safety}}) +
+           "\n";
   }
-  return out.str();
+  return out;
 }
 std::string joinHistory(const std::vector<std::string>& history) {
   if (history.empty()) return "nothing yet.";
@@ -265,7 +276,7 @@ PathChoice LlmPathAgent::choose(const PathAgentQuery& q) {
   r.user = renderTemplate(prompts_.high_user, {{"instruction", q.instruction},
                                                {"decision", std::to_string(q.decision + 1)},
                                                {"history", joinHistory(q.history)},
-                                               {"candidates", describeCandidates(q)}});
+                                               {"candidates", describeCandidates(q, prompts_.high_candidate)}});
   r.images = q.images;
   r.tag = "high:" + std::to_string(q.decision);
   r.deadline = q.deadline;

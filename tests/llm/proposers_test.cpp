@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/resources.hpp"
 #include "support/fake_llm_server.hpp"
 
 namespace aonav::llm {
@@ -16,7 +17,8 @@ using aonav::testing::FakeLlmServer;
 
 PromptSet prompts() {
   return {"sys {{max_waypoints}}", "ins={{instruction}} view={{view}} ids={{marker_ids}} max={{max_waypoints}}",
-          "high sys", "ins={{instruction}} d={{decision}} h={{history}} c={{candidates}}", "fix: {{error}}"};
+          "high sys", "ins={{instruction}} d={{decision}} h={{history}} c={{candidates}}",
+          "{{id}}: in the {{view}} view, ends {{distance_m}} m away at {{bearing_deg}} deg\n", "fix: {{error}}"};
 }
 
 ProviderConfig local(const std::string& url) {
@@ -232,6 +234,68 @@ TEST(LlmPathAgent, APassedDeadlineMakesNoCallAndIsAFailedCall) {
   EXPECT_EQ(c.account.failed_calls, 1);
   ASSERT_FALSE(c.account.errors.empty());
   EXPECT_NE(c.account.errors[0].find("llm.retry.step_deadline_s"), std::string::npos) << c.account.errors[0];
+}
+
+// The prompts shipped in config/prompts/ (what `builtin` means in llm.prompts.*).
+PromptSet shippedPrompts() {
+  auto text = [](const std::string& name) {
+    const std::string* found = resources::find("prompts/" + name);
+    if (found == nullptr) throw InvalidArgument("no shipped prompt " + name);
+    return *found;
+  };
+  return {text("low_level_system.txt"), text("low_level_user.txt"), text("high_level_system.txt"),
+          text("high_level_user.txt"), text("high_level_candidate.txt"), text("retry.txt")};
+}
+
+// The same two candidates as each arm tags them (proposal_step.cpp): off "unchecked", check "free",
+// repair "free" for an unchanged path and "repaired" for a repaired one.
+PathAgentQuery armQuery(const std::string& first_tag, const std::string& second_tag) {
+  PathAgentQuery q;
+  q.instruction = "go to the kitchen";
+  q.images = {"png-front", "png-left", "png-back", "png-right"};
+  q.candidates = {candidate(1, ViewDirection::kFront, {1, 0, 0}), candidate(2, ViewDirection::kLeft, {0, 1, 0})};
+  q.candidates[0].safety = first_tag;
+  q.candidates[1].safety = second_tag;
+  return q;
+}
+
+// Issue 12: every arm sends the model the same PathAgent request by default; the arm's tags are
+// the prompt folder's choice and appear only with the tagged candidate line.
+TEST(LlmPathAgent, TheShippedPromptIsByteIdenticalInEveryArmAndTagsAppearOnlyWhenAsked) {
+  FakeLlmServer server([](const std::string&) { return R"({"Thought": "t", "New Planning": "p", "Action": 1})"; });
+  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  const std::vector<std::pair<std::string, std::string>> arms = {
+      {"unchecked", "unchecked"}, {"free", "free"}, {"free", "repaired"}};
+  LlmPathAgent plain(*client, shippedPrompts());
+  for (const auto& [first, second] : arms) EXPECT_EQ(plain.choose(armQuery(first, second)).candidate, 1);
+  auto bodies = server.bodiesSeen();
+  ASSERT_EQ(bodies.size(), 3u);
+  EXPECT_EQ(bodies[0], bodies[1]) << "off and check arms";
+  EXPECT_EQ(bodies[0], bodies[2]) << "off and repair arms";
+  for (const char* said : {"unchecked", "repaired", "(free)", "checked for safety"}) {
+    EXPECT_EQ(bodies[0].find(said), std::string::npos) << said;
+  }
+  // Hand-computed lines: candidate 1 ends 1 m straight ahead, candidate 2 1 m to the left (+90 deg).
+  EXPECT_NE(bodies[0].find("1: in the front view, ends 1 m away at 0 deg\\n2: in the left view, ends 1 m away at 90 deg\\n"),
+            std::string::npos)
+      << bodies[0];
+
+  PromptSet tagged = shippedPrompts();
+  tagged.high_candidate = *resources::find("prompts/high_level_candidate_tagged.txt");
+  LlmPathAgent tagging(*client, tagged);
+  for (const auto& [first, second] : arms) tagging.choose(armQuery(first, second));
+  bodies = server.bodiesSeen();
+  ASSERT_EQ(bodies.size(), 6u);
+  EXPECT_NE(bodies[3].find("ends 1 m away at 0 deg (unchecked)\\n2: in the left view, ends 1 m away at 90 deg (unchecked)"),
+            std::string::npos)
+      << bodies[3];
+  EXPECT_NE(bodies[4].find("at 90 deg (free)"), std::string::npos) << bodies[4];
+  EXPECT_NE(bodies[5].find("at 0 deg (free)\\n2: in the left view, ends 1 m away at 90 deg (repaired)"),
+            std::string::npos)
+      << bodies[5];
+  PromptSet empty = shippedPrompts();
+  empty.high_candidate.clear();
+  EXPECT_THROW(LlmPathAgent(*client, empty), InvalidArgument);
 }
 
 TEST(PromptTemplate, RendersPlaceholdersAndNamesMissingOnes) {

@@ -13,6 +13,11 @@ struct PromptSet {
   std::string low_user;     ///< {{instruction}}, {{view}}, {{marker_ids}}, {{max_waypoints}}
   std::string high_system;
   std::string high_user;    ///< {{instruction}}, {{decision}}, {{history}}, {{candidates}}
+  /// One line of {{candidates}} per candidate: {{id}}, {{view}}, {{distance_m}} (path end, 0.1 m),
+  /// {{bearing_deg}} (to the path end, left positive), {{safety}} (the arm's tag: unchecked in the off
+  /// arm, free, repaired). A trailing newline is not part of the line. The shipped line leaves out
+  /// {{safety}}, so every arm sends the same text; high_level_candidate_tagged.txt shows it.
+  std::string high_candidate;
   std::string retry;        ///< {{error}}
 };
 
