@@ -19,6 +19,7 @@
 #include "aonav/perception/annotation.hpp"
 #include "aonav/perception/top_down_image.hpp"
 #include "run_command.hpp"
+#include "run_setup.hpp"
 
 namespace aonav::apps {
 
@@ -73,6 +74,7 @@ int runCompare(const CompareOptions& o) {
   }
   std::map<std::string, std::vector<executive::EpisodeOutcome>> outcomes;
   std::map<std::string, std::vector<json>> rows;
+  std::map<std::string, executive::AonavConfig> arm_configs;  // for the setup record
   for (const std::string& arm : arms) {
     std::vector<std::string> sets = shared;
     sets.push_back("safety.mode=" + arm);
@@ -80,7 +82,11 @@ int runCompare(const CompareOptions& o) {
     const FolderLock arm_lock((fs::path(o.out) / arm).string());
     outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1);
     rows[arm] = readResults((fs::path(o.out) / arm).string());
+    arm_configs[arm] = config;
   }
+  std::vector<std::pair<std::string, const executive::AonavConfig*>> setup_arms;
+  for (const auto& arm : arms) setup_arms.emplace_back(arm, &arm_configs.at(arm));
+  const json setup = runSetup(setup_arms, set, o.episodes, o.out);
 
   // Summary table.
   std::vector<ArmSummary> summaries;
@@ -124,9 +130,9 @@ int runCompare(const CompareOptions& o) {
     }
     paired[arms[a] + "_minus_" + arms.front()] = diffs;
   }
-  const json summary = {{"arms", arms_json}, {"paired", paired}, {"episodes", set.episodes.size()}};
+  const json summary = {{"arms", arms_json}, {"paired", paired}, {"episodes", set.episodes.size()}, {"setup", setup}};
   writeTextFileAtomic((fs::path(o.out) / "summary.json").string(), summary.dump(2) + "\n");
-  writeTextFileAtomic((fs::path(o.out) / "summary.md").string(), "# aonav compare\n\n" + md.str());
+  writeTextFileAtomic((fs::path(o.out) / "summary.md").string(), "# aonav compare\n\n" + md.str() + setupMarkdown(setup));
   std::ostringstream csv;
   csv << "arm,episode_id,sr,osr,spl,ne,ndtw,collisions,steps,truly_colliding_proposals,validator_misses,repairs,llm_calls\n";
   for (const auto& arm : arms) {

@@ -28,6 +28,7 @@
 #include "aonav/executive/navigation.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/sim/episode_generator.hpp"
+#include "run_setup.hpp"
 
 namespace aonav::apps {
 
@@ -437,7 +438,9 @@ int runRun(const RunOptions& o) {
                 << " is not in this run's episodes; left out of the summary\n";
     }
   }
-  std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()}, {"summary", aggregate(rows)}}.dump(2)
+  const json setup = runSetup({{executive::toString(config.safety), &config}}, set, o.episodes, o.out);
+  std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()}, {"summary", aggregate(rows)},
+                    {"setup", setup}}.dump(2)
             << "\n";
   return 0;
 }
