@@ -6,6 +6,7 @@ add_executable(aonav
   demo_scene.cpp
   bench.cpp
   compare_command.cpp
+  cost_control.cpp
   json_output.cpp
   propose_command.cpp
   regress_command.cpp

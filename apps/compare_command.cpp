@@ -63,6 +63,18 @@ std::vector<std::string> splitArms(const std::string& text) {
 int runCompare(const CompareOptions& o) {
   const std::vector<std::string> arms = splitArms(o.arms);
   const executive::AonavConfig base = executive::loadConfig(o.config.file, o.config.sets);
+  if (o.dry_run) {  // nothing is written, nothing is run
+    std::vector<executive::AonavConfig> configs;
+    for (const std::string& arm : arms) {
+      std::vector<std::string> sets = o.config.sets;
+      sets.push_back("safety.mode=" + arm);
+      configs.push_back(executive::loadConfig(o.config.file, sets));
+    }
+    std::vector<std::pair<std::string, const executive::AonavConfig*>> estimate_arms;
+    for (size_t a = 0; a < arms.size(); ++a) estimate_arms.emplace_back(arms[a], &configs[a]);
+    std::cout << dryRunEstimate(estimate_arms, o.episodes, 0, 1).dump(2) << "\n";
+    return 0;
+  }
   const FolderLock lock(o.out);
   const sim::EpisodeSet set = episodesFor(base, o.episodes, o.out);
   // One cassette for every arm: the arms see the same model answers where their requests match.
@@ -75,12 +87,13 @@ int runCompare(const CompareOptions& o) {
   std::map<std::string, std::vector<executive::EpisodeOutcome>> outcomes;
   std::map<std::string, std::vector<json>> rows;
   std::map<std::string, executive::AonavConfig> arm_configs;  // for the setup record
+  CostBudget budget(base.budget_usd, episodeCostUpperBound(base, set));  // one cap for all arms
   for (const std::string& arm : arms) {
     std::vector<std::string> sets = shared;
     sets.push_back("safety.mode=" + arm);
     const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
     const FolderLock arm_lock((fs::path(o.out) / arm).string());
-    outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1);
+    outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1, "", &budget);
     rows[arm] = readResults((fs::path(o.out) / arm).string());
     arm_configs[arm] = config;
   }
@@ -130,7 +143,8 @@ int runCompare(const CompareOptions& o) {
     }
     paired[arms[a] + "_minus_" + arms.front()] = diffs;
   }
-  const json summary = {{"arms", arms_json}, {"paired", paired}, {"episodes", set.episodes.size()}, {"setup", setup}};
+  const json summary = {{"arms", arms_json}, {"paired", paired}, {"episodes", set.episodes.size()}, {"setup", setup},
+                        {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()}};
   writeTextFileAtomic((fs::path(o.out) / "summary.json").string(), summary.dump(2) + "\n");
   writeTextFileAtomic((fs::path(o.out) / "summary.md").string(), "# aonav compare\n\n" + md.str() + setupMarkdown(setup));
   std::ostringstream csv;

@@ -12,6 +12,7 @@ struct CompareOptions {
   std::string episodes;
   std::string arms = "off,check,repair";
   std::string out = "aonav-compare";
+  bool dry_run = false;  ///< print the cost estimate (JSON) and exit without running
 };
 
 /// Runs the same episodes under each safety arm (shared cassette, same seeds) and writes

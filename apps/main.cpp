@@ -127,7 +127,8 @@ int runMain(int argc, char** argv) {
   app.footer(
       "Exit codes: 0 done (a colliding path is a verdict, not an error); 1 aonav regress found a regression; "
       "2 bad input, a limit exceeded or a file that cannot be written (the message names the file, field and "
-      "value); 3 aonav propose ran but every model call of the step failed. Input limits: README.md.");
+      "value); 3 aonav propose ran but every model call of the step failed. A run or compare stopped by llm.budget_usd "
+      "exits 0 with \"stopped\": \"budget\" in its JSON (finished rows kept; rerun to continue). Input limits: README.md.");
 
   aonav::apps::MapOptions map_options;
   auto* map = app.add_subcommand("map", "build an OctoMap from a 3DMatch/7-Scenes frame folder");
@@ -282,6 +283,8 @@ int runMain(int argc, char** argv) {
       ->check([](const std::string& value) {
         return value.empty() ? std::string("--shard = \"\": expected i/N") : std::string();
       });
+  run->add_flag("--dry-run", run_options.dry_run,
+                "print the estimate of model calls, tokens and cost (JSON) and exit 0 without running or writing");
   run->add_option("--capture-failures", run_options.capture_failures,
                   "write a regression case into DIR for every decision where a raw proposal truly collided, the "
                   "validator missed or a repair failed, and every executed move that collided (aonav regress DIR)");
@@ -294,6 +297,8 @@ int runMain(int argc, char** argv) {
   compare->add_option("--arms", compare_options.arms, "comma-separated arms")->capture_default_str();
   compare->add_option("--episodes", compare_options.episodes, "R2R-CE episode file (default: generated)");
   compare->add_option("--out", compare_options.out, "output folder")->capture_default_str();
+  compare->add_flag("--dry-run", compare_options.dry_run,
+                    "print the estimate of model calls, tokens and cost of every arm (JSON) and exit 0 without running");
 
   aonav::apps::MergeOptions merge_options;
   auto* merge = app.add_subcommand("merge", "join the results.jsonl of several run folders (shards)");

@@ -273,7 +273,7 @@ json aggregate(const std::vector<json>& rows) {
 
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
-                                              const std::string& capture_dir) {
+                                              const std::string& capture_dir, CostBudget* budget) {
   createFolders(out);
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(out) / config.cassette_path).string();
@@ -304,6 +304,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   std::vector<executive::EpisodeOutcome> outcomes;
   int captured = 0;
   for (size_t k = 0; k < todo.size(); ++k) {
+    if (budget != nullptr && !budget->admit()) break;  // llm.budget_usd: the finished rows stay
     const sim::Episode& e = *todo[k];
     const auto scene = sceneFor(e.scene_id, config, scenes);
     executive::EpisodeOutcome result =
@@ -318,6 +319,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     }
     result.choice_images.clear();
     captured += result.stats.captured_cases;
+    if (budget != nullptr) budget->charge(result.stats.llm.cost);
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
                       {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
                       {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)},
@@ -374,6 +376,33 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   return set;
 }
 
+std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& config, const sim::EpisodeSet& set,
+                                               const std::string& out, size_t shard, size_t shards) {
+  const std::string arm = executive::toString(config.safety);
+  const auto done = finished((fs::path(out) / "results.jsonl").string(), nullptr, nullptr);
+  std::vector<const sim::Episode*> todo;
+  for (size_t i = 0; i < set.episodes.size(); ++i) {
+    if (i % shards == shard && !done.count({set.episodes[i].episode_id, arm})) todo.push_back(&set.episodes[i]);
+  }
+  return todo;
+}
+
+json dryRunEstimate(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
+                    const std::string& episodes_option, size_t shard, size_t shards) {
+  const executive::AonavConfig& config = *arms.front().second;
+  if (episodes_option.empty()) {
+    const size_t all = static_cast<size_t>(config.run_episodes);
+    return estimateCost(arms, {}, all / shards + (shard < all % shards ? 1 : 0));
+  }
+  const sim::EpisodeSet set = sim::readEpisodes(episodes_option, config.max_episode_file_bytes);
+  std::vector<const sim::Episode*> mine;
+  for (size_t i = 0; i < set.episodes.size(); ++i) {
+    if (i % shards == shard) mine.push_back(&set.episodes[i]);
+  }
+  if (mine.empty()) return estimateCost(arms, {}, 0);
+  return estimateCost(arms, mine, mine.size());
+}
+
 std::vector<json> readResults(const std::string& dir) {
   std::vector<json> rows;
   finished((fs::path(dir) / "results.jsonl").string(), &rows, nullptr);
@@ -423,9 +452,14 @@ int runRun(const RunOptions& o) {
   std::vector<std::string> sets = o.config.sets;
   if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
   const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+  if (o.dry_run) {  // nothing is written, nothing is run
+    std::cout << dryRunEstimate({{executive::toString(config.safety), &config}}, o.episodes, shard, shards).dump(2) << "\n";
+    return 0;
+  }
   const FolderLock lock(o.out);
   const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
-  runArm(config, set, o.out, shard, shards, o.capture_failures);
+  CostBudget budget(config.budget_usd, episodeCostUpperBound(config, set));
+  runArm(config, set, o.out, shard, shards, o.capture_failures, &budget);
   // The summary covers this run's episodes only: a row of another episode set in the folder is
   // named and left out (it would change the averages).
   std::vector<json> rows;
@@ -440,7 +474,7 @@ int runRun(const RunOptions& o) {
   }
   const json setup = runSetup({{executive::toString(config.safety), &config}}, set, o.episodes, o.out);
   std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()}, {"summary", aggregate(rows)},
-                    {"setup", setup}}.dump(2)
+                    {"setup", setup}, {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()}}.dump(2)
             << "\n";
   return 0;
 }

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "aonav/executive/navigation.hpp"
+#include "cost_control.hpp"
 #include "propose_command.hpp"
 
 namespace aonav::apps {
@@ -18,6 +19,7 @@ struct RunOptions {
   std::string out = "aonav-run";
   std::string shard;         ///< "i/N"
   std::string capture_failures;  ///< write failing steps as regression cases here ("" = off)
+  bool dry_run = false;          ///< print the cost estimate (JSON) and exit without running
 };
 
 struct MergeOptions {
@@ -49,9 +51,18 @@ std::string resultRowProblem(const nlohmann::json& row);
 
 /// Runs (or resumes) every episode of `set` not yet in `out`/results.jsonl under the config's
 /// safety mode; returns the outcomes of the episodes run now. The caller holds `out`'s FolderLock.
+/// With a `budget`, no episode starts that it does not admit (the arm ends there) and each one
+/// run is charged to it.
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
-                                              const std::string& capture_dir = "");
+                                              const std::string& capture_dir = "", CostBudget* budget = nullptr);
+/// The episodes of `set` that runArm would run for `config` in `out` (not finished there, this shard).
+std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& config, const sim::EpisodeSet& set,
+                                               const std::string& out, size_t shard, size_t shards);
+/// The `--dry-run` answer of run and compare: the estimate of estimateCost() for the episodes of
+/// `episodes_option` (read, not run) or `config`'s run.episodes generated ones (not generated).
+nlohmann::json dryRunEstimate(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
+                              const std::string& episodes_option, size_t shard, size_t shards);
 /// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved).
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
 /// The complete rows of `dir`/results.jsonl (other lines are left out silently).

@@ -113,6 +113,9 @@ llm:
     max_file_bytes: 268435456  # a larger cassette is refused on load (bytes, default 256 MiB), >= 1024
     max_line_bytes: 8388608    # one recorded exchange (bytes, default 8 MiB), >= 1024: a longer
                                # line is refused on load and never recorded (its request is an error)
+  budget_usd: 0.0            # cap on what one run/compare spends on model calls (USD, from llm.prices; 0 = no cap):
+                             # no episode starts whose expected cost would pass it; finished rows are kept, the
+                             # answer says "stopped": "budget" (exit 0) and a rerun continues. Replays are free
   prices:                    # per million tokens; add your models
     gpt-4o: {input_per_mtok: 2.5, output_per_mtok: 10.0}
     gemini-1.5-pro: {input_per_mtok: 1.25, output_per_mtok: 5.0}

@@ -426,6 +426,8 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("llm.retry.step_deadline_s", retry.step_deadline_s);
   r.read("llm.max_response_bytes", retry.max_response_bytes);
   retry.validate();
+  r.read("llm.budget_usd", c.budget_usd);
+  requireParam(c.budget_usd >= 0 && c.budget_usd <= 1e9, "llm.budget_usd", c.budget_usd, "must be in [0, 1e9] USD (0 = no cap)");
   std::map<std::string, llm::ModelPrice> prices;
   for (const auto& kv : r.node("llm.prices")) {
     const std::string model = keyText(kv.first, "config llm.prices");

@@ -18,7 +18,7 @@ void CallAccount::add(const LlmResponse& r) {
   input_tokens += r.input_tokens;
   output_tokens += r.output_tokens;
   latency_s += r.latency_s;
-  cost += r.cost;
+  if (!r.from_cassette) cost += r.cost;  // a replayed answer is not paid for again
 }
 
 void CallAccount::addFailure(const std::string& tag, const Error& error) {

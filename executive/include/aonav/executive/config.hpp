@@ -59,6 +59,7 @@ struct AonavConfig {
   std::string cassette_mode = "off";
   std::string cassette_path = "cassette.jsonl";
   llm::CassetteLimits cassette_limits;  ///< llm.cassette.max_file_bytes, max_line_bytes
+  double budget_usd = 0.0;              ///< llm.budget_usd: spending cap of one run (USD), 0 = none
   llm::PromptSet prompts;
   SafetyMode safety = SafetyMode::kRepair;
   std::string tree_xml;          ///< the navigation tree (v4 XML text)

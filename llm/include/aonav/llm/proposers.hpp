@@ -40,7 +40,7 @@ struct CallAccount {
   long input_tokens = 0;
   long output_tokens = 0;
   double latency_s = 0.0;  ///< summed over calls
-  double cost = 0.0;
+  double cost = 0.0;       ///< USD (llm.prices) of the calls sent to the provider; a cassette replay costs nothing
   void add(const LlmResponse& r);
   void addFailure(const std::string& tag, const Error& error);
 };
