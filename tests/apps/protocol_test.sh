@@ -109,4 +109,13 @@ check "compare's summary.json records both arms with the same prompts" \
   "sorted(d['setup']['arms']) == ['off', 'repair'] and d['setup']['arms']['off']['prompts'] == d['setup']['arms']['repair']['prompts'] and d['stopped'] == 'none'"
 grep -q '^## Setup' "$WORK/cmp/summary.md" && grep -q 'high_candidate' "$WORK/cmp/summary.md" \
   && echo "ok: summary.md has the setup section" || { echo "FAIL: summary.md lacks the setup"; fail=1; }
+
+# The ao-planner preset loads and validates; its dry run: 100 episodes x 5 decisions x (4 + 1) calls,
+# each at max_tokens 1024 output tokens (no API key needed to estimate).
+PRESET="$SOURCE/config/presets/ao-planner.yaml"
+"$AONAV" config --config "$PRESET" --print >"$WORK/preset.yaml" 2>"$WORK/err" && grep -q 'max_decisions: 5' "$WORK/preset.yaml" \
+  && grep -q 'view_size: 512' "$WORK/preset.yaml" && echo "ok: the ao-planner preset loads" || { echo "FAIL: preset"; cat "$WORK/err"; fail=1; }
+env -u GEMINI_API_KEY -u OPENAI_API_KEY "$AONAV" run --config "$PRESET" --set run.episodes=100 --dry-run >"$WORK/out" 2>"$WORK/err"
+check "the preset's dry run: 2500 calls, 2560000 output tokens at most" \
+  "d['calls_max'] == 2500 and d['output_tokens_max'] == 2560000 and d['arms']['off']['low']['model'] == 'gemini-1.5-pro' and d['arms']['off']['high']['model'] == 'gpt-4o'"
 exit $fail
