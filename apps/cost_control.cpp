@@ -56,7 +56,8 @@ std::pair<LevelEstimate, LevelEstimate> episodeEstimate(const executive::AonavCo
                               (c.prompts.high_candidate.size() + kCandidateExtraBytes);
     // {{history}} grows by one entry per decision: on average (decisions - 1) / 2 entries.
     const size_t history = kHistoryBytesPerDecision * static_cast<size_t>(std::max(0L, decisions - 1)) / 2;
-    const size_t text = c.prompts.high_system.size() + c.prompts.high_user.size() + instruction_bytes + candidates + history;
+    const size_t text =
+        c.prompts.high_system.size() + c.prompts.high_user.size() + instruction_bytes + candidates + history;
     high.calls = decisions;
     high.input_tokens = high.calls * (approximateTextTokens(text) + kViews * image);
     high.output_tokens = high.calls * c.high.http.max_tokens;

@@ -114,7 +114,8 @@ std::string setupMarkdown(const json& setup) {
   }
   md << "\nPrompts (source, first 16 hex digits of the SHA-256 of the text; sent to a model only by a level whose "
         "provider is openai, gemini or replay):\n\n| arm |";
-  const std::vector<std::string> keys = {"low_system", "low_user", "high_system", "high_user", "high_candidate", "retry"};
+  const std::vector<std::string> keys = {"low_system", "low_user",       "high_system",
+                                         "high_user",  "high_candidate", "retry"};
   for (const auto& k : keys) md << " " << k << " |";
   md << "\n|---|";
   for (size_t i = 0; i < keys.size(); ++i) md << "---|";

@@ -276,7 +276,8 @@ TEST(LlmPathAgent, TheShippedPromptIsByteIdenticalInEveryArmAndTagsAppearOnlyWhe
     EXPECT_EQ(bodies[0].find(said), std::string::npos) << said;
   }
   // Hand-computed lines: candidate 1 ends 1 m straight ahead, candidate 2 1 m to the left (+90 deg).
-  EXPECT_NE(bodies[0].find("1: in the front view, ends 1 m away at 0 deg\\n2: in the left view, ends 1 m away at 90 deg\\n"),
+  EXPECT_NE(bodies[0].find("1: in the front view, ends 1 m away at 0 deg\\n"
+                           "2: in the left view, ends 1 m away at 90 deg\\n"),
             std::string::npos)
       << bodies[0];
 
@@ -286,7 +287,8 @@ TEST(LlmPathAgent, TheShippedPromptIsByteIdenticalInEveryArmAndTagsAppearOnlyWhe
   for (const auto& [first, second] : arms) tagging.choose(armQuery(first, second));
   bodies = server.bodiesSeen();
   ASSERT_EQ(bodies.size(), 6u);
-  EXPECT_NE(bodies[3].find("ends 1 m away at 0 deg (unchecked)\\n2: in the left view, ends 1 m away at 90 deg (unchecked)"),
+  EXPECT_NE(bodies[3].find("ends 1 m away at 0 deg (unchecked)\\n"
+                           "2: in the left view, ends 1 m away at 90 deg (unchecked)"),
             std::string::npos)
       << bodies[3];
   EXPECT_NE(bodies[4].find("at 90 deg (free)"), std::string::npos) << bodies[4];
