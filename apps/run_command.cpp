@@ -451,7 +451,14 @@ int runRun(const RunOptions& o) {
   if (!o.shard.empty()) std::tie(shard, shards) = parseShard(o.shard);
   std::vector<std::string> sets = o.config.sets;
   if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
-  const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+  executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+  // As in compare: with a model, every answer is kept in DIR/cassette.jsonl, so a rerun of finished
+  // decisions (an interrupted episode, a budget stop) asks nothing again.
+  const auto model = [](const std::string& p) { return p == "openai" || p == "gemini" || p == "replay"; };
+  if ((model(config.low.provider) || model(config.high.provider)) && config.cassette_mode == "off") {
+    sets.push_back("llm.cassette.mode=replay_or_record");
+    config = executive::loadConfig(o.config.file, sets);
+  }
   if (o.dry_run) {  // nothing is written, nothing is run
     std::cout << dryRunEstimate({{executive::toString(config.safety), &config}}, o.episodes, shard, shards).dump(2) << "\n";
     return 0;

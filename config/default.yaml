@@ -108,7 +108,8 @@ llm:
   max_response_bytes: 4194304  # largest model answer body (bytes, default 4 MiB), in [1024, 1 GiB]; refused while
                                # received (answers are a few kB; a runaway one must not exhaust memory or disk)
   cassette:
-    mode: "off"              # off | record | replay | replay_or_record
+    mode: "off"              # off | record | replay | replay_or_record (run and compare turn off into
+                             # replay_or_record when a level calls a model: a rerun asks nothing twice)
     path: cassette.jsonl
     max_file_bytes: 268435456  # a larger cassette is refused on load (bytes, default 256 MiB), >= 1024
     max_line_bytes: 8388608    # one recorded exchange (bytes, default 8 MiB), >= 1024: a longer

@@ -78,14 +78,13 @@ grep -q 'llm.budget_usd' "$WORK/err" && echo "ok: the stop is said on stderr" ||
 check "a rerun without the cap continues with the 2 missing episodes" \
   "d['stopped'] == 'none' and d['summary']['off']['episodes'] == 5 and abs(d['budget']['spent_usd'] - 2.0) < 1e-9"
 
-# The cassette as a cache: a rerun of finished decisions (rows deleted) makes no request.
-"$AONAV" run --config "$WORK/fake.yaml" --set run.episodes=2 --set llm.cassette.mode=replay_or_record --out "$WORK/c" \
-  >"$WORK/out" 2>"$WORK/err"
+# The cassette as a cache (run keeps one by default with a model): a rerun of finished decisions
+# (rows deleted) makes no request.
+"$AONAV" run --config "$WORK/fake.yaml" --set run.episodes=2 --out "$WORK/c" >"$WORK/out" 2>"$WORK/err"
 before="$(requests)"
-[ "$before" = 7 ] && echo "ok: the first cassette run asked the model (2 calls)" || { echo "FAIL: $before requests so far, expected 7"; fail=1; }
+[ "$before" = 7 ] && [ -s "$WORK/c/cassette.jsonl" ] && echo "ok: the first run asked the model (2 calls), kept in DIR/cassette.jsonl" || { echo "FAIL: $before requests so far, expected 7"; fail=1; }
 rm "$WORK/c/results.jsonl"
-"$AONAV" run --config "$WORK/fake.yaml" --set run.episodes=2 --set llm.cassette.mode=replay_or_record --out "$WORK/c" \
-  >"$WORK/out" 2>"$WORK/err"
+"$AONAV" run --config "$WORK/fake.yaml" --set run.episodes=2 --out "$WORK/c" >"$WORK/out" 2>"$WORK/err"
 [ "$(requests)" = "$before" ] && echo "ok: the rerun made no request (cassette)" \
   || { echo "FAIL: the rerun made $(( $(requests) - before )) request(s)"; fail=1; }
 check "replayed answers cost nothing" "d['summary']['off']['episodes'] == 2 and d['budget']['spent_usd'] == 0"
