@@ -481,7 +481,8 @@ int runRun(const RunOptions& o) {
   }
   const json setup = runSetup({{executive::toString(config.safety), &config}}, set, o.episodes, o.out);
   std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()}, {"summary", aggregate(rows)},
-                    {"setup", setup}, {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()}}.dump(2)
+                    {"setup", setup}, {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()},
+                    {"episodes_not_run", episodesToRun(config, set, o.out, shard, shards).size()}}.dump(2)
             << "\n";
   return 0;
 }

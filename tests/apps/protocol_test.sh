@@ -70,13 +70,13 @@ check "compare --dry-run counts every arm" "d['calls_max'] == 12 and sorted(d['a
 "$AONAV" run --config "$WORK/fake.yaml" --set run.episodes=5 --set llm.budget_usd=3 --out "$WORK/b" >"$WORK/out" 2>"$WORK/err"
 echo "rc $?" >>"$WORK/err"
 check "the budget stops the run after 3 paid episodes, exit 0" \
-  "d['stopped'] == 'budget' and abs(d['budget']['spent_usd'] - 3.0) < 1e-9 and d['summary']['off']['episodes'] == 3"
+  "d['stopped'] == 'budget' and abs(d['budget']['spent_usd'] - 3.0) < 1e-9 and d['summary']['off']['episodes'] == 3 and d['episodes_not_run'] == 2"
 [ "$(wc -l <"$WORK/b/results.jsonl" | tr -d ' ')" = 3 ] && [ "$(requests)" = 3 ] && echo "ok: 3 rows kept, 3 requests" \
   || { echo "FAIL: rows $(wc -l <"$WORK/b/results.jsonl"), requests $(requests)"; fail=1; }
 grep -q 'llm.budget_usd' "$WORK/err" && echo "ok: the stop is said on stderr" || { echo "FAIL: no budget line on stderr"; fail=1; }
 "$AONAV" run --config "$WORK/fake.yaml" --set run.episodes=5 --out "$WORK/b" >"$WORK/out" 2>"$WORK/err"
 check "a rerun without the cap continues with the 2 missing episodes" \
-  "d['stopped'] == 'none' and d['summary']['off']['episodes'] == 5 and abs(d['budget']['spent_usd'] - 2.0) < 1e-9"
+  "d['stopped'] == 'none' and d['summary']['off']['episodes'] == 5 and abs(d['budget']['spent_usd'] - 2.0) < 1e-9 and d['episodes_not_run'] == 0"
 
 # The cassette as a cache (run keeps one by default with a model): a rerun of finished decisions
 # (rows deleted) makes no request.
