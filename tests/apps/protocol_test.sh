@@ -109,6 +109,14 @@ check "compare's summary.json records both arms with the same prompts" \
 grep -q '^## Setup' "$WORK/cmp/summary.md" && grep -q 'high_candidate' "$WORK/cmp/summary.md" \
   && echo "ok: summary.md has the setup section" || { echo "FAIL: summary.md lacks the setup"; fail=1; }
 
+# Fail closed: a negative budget or a missing candidate-line file is exit 2 naming the key.
+for bad in "llm.budget_usd=-1" "llm.budget_usd=.nan" "llm.prompts.high_candidate=$WORK/none.txt"; do
+  "$AONAV" run --set "$bad" --dry-run --out "$WORK/bad" >/dev/null 2>"$WORK/err"
+  rc=$?
+  [ "$rc" = 2 ] && grep -q "${bad%%=*}" "$WORK/err" && echo "ok: --set $bad refused naming the key" \
+    || { echo "FAIL: --set $bad: exit $rc"; cat "$WORK/err"; fail=1; }
+done
+
 # The ao-planner preset loads and validates; its dry run: 100 episodes x 5 decisions x (4 + 1) calls,
 # each at max_tokens 1024 output tokens (no API key needed to estimate).
 PRESET="$SOURCE/config/presets/ao-planner.yaml"
