@@ -18,10 +18,11 @@ target_include_directories(aonav SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav PRIVATE
   aonav::executive aonav::perception aonav::planning aonav::control aonav::sim aonav::llm
   nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::HTTPLIB opencv_core opencv_imgproc opencv_imgcodecs yaml-cpp aonav_warnings)
-# The version recorded in every run's setup (run_setup.cpp): git describe when CMake configures.
-execute_process(COMMAND git describe --always --dirty --tags WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                OUTPUT_VARIABLE AONAV_GIT_DESCRIBE OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _aonav_git)
-if(NOT _aonav_git EQUAL 0 OR AONAV_GIT_DESCRIBE STREQUAL "")
-  set(AONAV_GIT_DESCRIBE unknown)
-endif()
-set_source_files_properties(run_setup.cpp PROPERTIES COMPILE_DEFINITIONS "AONAV_VERSION=\"${AONAV_GIT_DESCRIBE}\"")
+# The version recorded in every run's setup (run_setup.cpp): git describe at every build.
+add_custom_target(aonav_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/aonav_version.h
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/version.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/aonav_version.h
+  COMMENT "aonav version (git describe)")
+add_dependencies(aonav aonav_version)
+target_include_directories(aonav PRIVATE ${CMAKE_CURRENT_BINARY_DIR})

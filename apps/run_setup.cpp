@@ -9,10 +9,7 @@
 
 #include "aonav/common/text.hpp"
 #include "aonav/llm/http_client.hpp"
-
-#ifndef AONAV_VERSION
-#define AONAV_VERSION "unknown"
-#endif
+#include "aonav_version.h"  // written by apps/version.cmake at every build
 
 namespace aonav::apps {
 

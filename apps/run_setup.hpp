@@ -12,8 +12,8 @@
 
 namespace aonav::apps {
 
-/// The version aonav was built from: `git describe --always --dirty --tags` when CMake configured
-/// the build, "unknown" outside a git checkout.
+/// The version aonav was built from: `git describe --always --dirty --tags` when it was built,
+/// "unknown" outside a git checkout.
 const char* aonavVersion();
 
 /// Everything a reader needs to know what a run or comparison was (issue 12): the aonav version;
