@@ -30,6 +30,7 @@
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/scene_cache.hpp"
 #include "aonav/sim/scene_catalog.hpp"
+#include "run_setup.hpp"
 
 namespace aonav::apps {
 
@@ -274,7 +275,8 @@ SceneSource sceneSourceFor(const std::string& scene_id, const executive::AonavCo
 
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
-                                              const std::string& capture_dir, size_t* scenes_loaded) {
+                                              const std::string& capture_dir, CostBudget* budget,
+                                              size_t* scenes_loaded) {
   createFolders(out);
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(out) / config.cassette_path).string();
@@ -314,6 +316,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   std::vector<executive::EpisodeOutcome> outcomes;
   int captured = 0;
   for (size_t k = 0; k < todo.size(); ++k) {
+    if (budget != nullptr && !budget->admit()) break;  // llm.budget_usd: the finished rows stay
     const sim::Episode& e = *todo[k];
     const SceneSource& source = sources.at(e.scene_id);
     const size_t loads_before = scenes.loads();
@@ -339,6 +342,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     }
     result.choice_images.clear();
     captured += result.stats.captured_cases;
+    if (budget != nullptr) budget->charge(result.stats.llm.cost);
     const json row = {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
                       {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
                       {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)},
@@ -406,6 +410,35 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   return set;
 }
 
+std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& config, const sim::EpisodeSet& set,
+                                               const std::string& out, size_t shard, size_t shards) {
+  const std::string arm = executive::toString(config.safety);
+  const auto done = finished((fs::path(out) / "results.jsonl").string(), nullptr, nullptr);
+  std::vector<std::string> scene_ids;
+  for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
+  std::vector<const sim::Episode*> todo;
+  for (const size_t i : sim::shardEpisodesByScene(scene_ids, shard, shards)) {
+    if (!done.count({set.episodes[i].episode_id, arm})) todo.push_back(&set.episodes[i]);
+  }
+  return todo;
+}
+
+json dryRunEstimate(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
+                    const std::string& episodes_option, size_t shard, size_t shards) {
+  const executive::AonavConfig& config = *arms.front().second;
+  if (episodes_option.empty()) {
+    const size_t all = static_cast<size_t>(config.run_episodes);
+    return estimateCost(arms, {}, all / shards + (shard < all % shards ? 1 : 0));
+  }
+  const sim::EpisodeSet set = sim::readEpisodes(episodes_option, config.max_episode_file_bytes);
+  std::vector<std::string> scene_ids;
+  for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
+  std::vector<const sim::Episode*> mine;  // this shard's episodes, as runArm picks them
+  for (const size_t i : sim::shardEpisodesByScene(scene_ids, shard, shards)) mine.push_back(&set.episodes[i]);
+  if (mine.empty()) return estimateCost(arms, {}, 0);
+  return estimateCost(arms, mine, mine.size());
+}
+
 std::vector<json> readResults(const std::string& dir) {
   std::vector<json> rows;
   finished((fs::path(dir) / "results.jsonl").string(), &rows, nullptr);
@@ -454,11 +487,23 @@ int runRun(const RunOptions& o) {
   if (!o.shard.empty()) std::tie(shard, shards) = parseShard(o.shard);
   std::vector<std::string> sets = o.config.sets;
   if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
-  const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+  executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+  // As in compare: with a model, every answer is kept in DIR/cassette.jsonl, so a rerun of finished
+  // decisions (an interrupted episode, a budget stop) asks nothing again.
+  const auto model = [](const std::string& p) { return p == "openai" || p == "gemini" || p == "replay"; };
+  if ((model(config.low.provider) || model(config.high.provider)) && config.cassette_mode == "off") {
+    sets.push_back("llm.cassette.mode=replay_or_record");
+    config = executive::loadConfig(o.config.file, sets);
+  }
+  if (o.dry_run) {  // nothing is written, nothing is run
+    std::cout << dryRunEstimate({{executive::toString(config.safety), &config}}, o.episodes, shard, shards).dump(2) << "\n";
+    return 0;
+  }
   const FolderLock lock(o.out);
   const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
+  CostBudget budget(config.budget_usd, episodeCostUpperBound(config, set));
   size_t scenes_loaded = 0;
-  runArm(config, set, o.out, shard, shards, o.capture_failures, &scenes_loaded);
+  runArm(config, set, o.out, shard, shards, o.capture_failures, &budget, &scenes_loaded);
   // The summary covers this run's episodes only: a row of another episode set in the folder is
   // named and left out (it would change the averages).
   std::vector<json> rows;
@@ -471,8 +516,10 @@ int runRun(const RunOptions& o) {
                 << " is not in this run's episodes; left out of the summary\n";
     }
   }
+  const json setup = runSetup({{executive::toString(config.safety), &config}}, set, o.episodes, o.out);
   std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()},
-                    {"scenes_loaded", scenes_loaded}, {"summary", aggregate(rows)}}.dump(2)
+                    {"scenes_loaded", scenes_loaded}, {"summary", aggregate(rows)}, {"setup", setup}, {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()},
+                    {"episodes_not_run", episodesToRun(config, set, o.out, shard, shards).size()}}.dump(2)
             << "\n";
   return 0;
 }

@@ -121,11 +121,15 @@ llm:
   max_response_bytes: 4194304  # largest model answer body (bytes, default 4 MiB), in [1024, 1 GiB]; refused while
                                # received (answers are a few kB; a runaway one must not exhaust memory or disk)
   cassette:
-    mode: "off"              # off | record | replay | replay_or_record
+    mode: "off"              # off | record | replay | replay_or_record (run and compare turn off into
+                             # replay_or_record when a level calls a model: a rerun asks nothing twice)
     path: cassette.jsonl
     max_file_bytes: 268435456  # a larger cassette is refused on load (bytes, default 256 MiB), >= 1024
     max_line_bytes: 8388608    # one recorded exchange (bytes, default 8 MiB), >= 1024: a longer
                                # line is refused on load and never recorded (its request is an error)
+  budget_usd: 0.0            # cap on what one run/compare spends on model calls (USD, from llm.prices; 0 = no cap):
+                             # no episode starts whose expected cost would pass it; finished rows are kept, the
+                             # answer says "stopped": "budget" (exit 0) and a rerun continues. Replays are free
   prices:                    # per million tokens; add your models
     gpt-4o: {input_per_mtok: 2.5, output_per_mtok: 10.0}
     gemini-1.5-pro: {input_per_mtok: 1.25, output_per_mtok: 5.0}
@@ -134,6 +138,9 @@ llm:
     low_user: builtin
     high_system: builtin
     high_user: builtin
+    high_candidate: builtin  # one line per PathAgent candidate; the builtin line has no safety tag, so every arm
+                             # sends the same prompt; config/prompts/high_level_candidate_tagged.txt adds the
+                             # arm's tag ({{safety}}: unchecked | free | repaired)
     retry: builtin
 safety:
   mode: repair               # off (raw LLM paths) | check (drop colliding) | repair (OMPL)

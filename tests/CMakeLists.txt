@@ -40,6 +40,8 @@ aonav_add_test_suite(control
 
 add_test(NAME aonav_cli_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_test.sh $<TARGET_FILE:aonav>)
+add_test(NAME aonav_cli_protocol
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/protocol_test.sh $<TARGET_FILE:aonav> ${PROJECT_SOURCE_DIR})
 
 aonav_add_test_suite(sim
   SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp
@@ -50,7 +52,7 @@ aonav_add_test_suite(sim
 aonav_add_test_suite(llm
   SOURCES llm/llm_client_test.cpp llm/cassette_test.cpp llm/answer_parser_test.cpp llm/proposers_test.cpp
           llm/http_segmenter_test.cpp llm/redaction_test.cpp
-  LIBS aonav::llm nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)
+  LIBS aonav::llm aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)
 
 aonav_add_test_suite(executive
   SOURCES executive/config_test.cpp executive/proposal_step_test.cpp executive/behavior_tree_test.cpp

@@ -447,6 +447,8 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("llm.retry.step_deadline_s", retry.step_deadline_s);
   r.read("llm.max_response_bytes", retry.max_response_bytes);
   retry.validate();
+  r.read("llm.budget_usd", c.budget_usd);
+  requireParam(c.budget_usd >= 0 && c.budget_usd <= 1e9, "llm.budget_usd", c.budget_usd, "must be in [0, 1e9] USD (0 = no cap)");
   std::map<std::string, llm::ModelPrice> prices;
   for (const auto& kv : r.node("llm.prices")) {
     const std::string model = keyText(kv.first, "config llm.prices");
@@ -484,6 +486,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   c.prompts.low_user = prompt(r, "llm.prompts.low_user", "prompts/low_level_user.txt");
   c.prompts.high_system = prompt(r, "llm.prompts.high_system", "prompts/high_level_system.txt");
   c.prompts.high_user = prompt(r, "llm.prompts.high_user", "prompts/high_level_user.txt");
+  c.prompts.high_candidate = prompt(r, "llm.prompts.high_candidate", "prompts/high_level_candidate.txt");
   c.prompts.retry = prompt(r, "llm.prompts.retry", "prompts/retry.txt");
   c.safety = r.parsed("safety.mode", [](const std::string& v) { return parseSafetyMode(v); });
   c.tree_source = r.get<std::string>("executive.tree");
