@@ -63,7 +63,8 @@ int runCompare(const CompareOptions& o) {
   const std::vector<std::string> arms = splitArms(o.arms);
   const executive::AonavConfig base = executive::loadConfig(o.config.file, o.config.sets);
   const FolderLock lock(o.out);
-  const sim::EpisodeSet set = episodesFor(base, o.episodes, o.out);
+  const sim::EpisodeSet set = withEpisodeIds(episodesFor(base, o.episodes, o.out), o.episode_ids,
+                                             o.episodes.empty() ? "the compared episodes" : o.episodes);
   // One cassette for every arm: the arms see the same model answers where their requests match.
   const bool uses_llm = base.low.provider != "heuristic" || (base.high.provider != "heuristic" && base.high.provider != "oracle");
   std::vector<std::string> shared = o.config.sets;

@@ -10,6 +10,7 @@ namespace aonav::apps {
 struct CompareOptions {
   ConfigOptions config;
   std::string episodes;
+  std::string episode_ids;  ///< compare only these episodes (--episode-ids; "" = all)
   std::string arms = "off,check,repair";
   std::string out = "aonav-compare";
 };

@@ -250,10 +250,22 @@ int runMain(int argc, char** argv) {
   aonav::apps::MetricsOptions metrics_options;
   auto* metrics = app.add_subcommand(
       "metrics", "VLN-CE metrics of predictions {episode_id: [{position, heading, stop}, ...]} (Habitat frame)");
-  metrics->add_option("--episodes", metrics_options.episodes, "R2R-CE episode file")->required();
+  metrics->add_option("--episodes", metrics_options.episodes, "R2R-CE or RxR-CE episode file")->required();
   metrics->add_option("--pred", metrics_options.predictions, "predictions JSON")->required();
-  metrics->add_option("--gt", metrics_options.ground_truth, "optional {split}_gt.json.gz for nDTW");
-  addSceneOptions(*metrics, metrics_options.scene, metrics_options.load, true);
+  metrics->add_option("--gt", metrics_options.ground_truth,
+                      "{split}_gt.json.gz: nDTW/SDTW against its locations (default: each episode's reference_path)");
+  addSceneOptions(*metrics, metrics_options.scene, metrics_options.load, false);
+  metrics->add_option("--scenes-dir", metrics_options.scenes_dir,
+                      "scene dataset folder: each episode's scene_id (mp3d/{scan}/{scan}.glb...) is resolved and "
+                      "loaded under it for geodesics (Habitat ids y up unless --up)");
+  metrics->add_option("--episode-ids", metrics_options.episode_ids,
+                      "score only these episodes: one id per line (# comments) or a JSON list (default: all)");
+  metrics->add_option("--max-steps", metrics_options.max_steps,
+                      "VLN-CE's step limit: a longer prediction is cut after this many actions")
+      ->capture_default_str();
+  metrics->footer("Without --scene or --scenes-dir no mesh is needed: NE, SR, OSR, SPL and SDTW are Euclidean and "
+                  "named *_euclidean; nDTW, path length and collisions are the same either way. Episodes without a "
+                  "prediction count as failures and are listed (missing_episodes).");
 
   auto addConfigOptions = [](CLI::App& cmd, aonav::apps::ConfigOptions& o) {
     cmd.add_option("--config", o.file, "YAML config file (default: the built-in config/default.yaml)");
@@ -276,6 +288,8 @@ int runMain(int argc, char** argv) {
              "(rerunning resumes)");
   addConfigOptions(*run, run_options.config);
   run->add_option("--episodes", run_options.episodes, "R2R-CE episode file (default: generate run.episodes on sim.scene)");
+  run->add_option("--episode-ids", run_options.episode_ids,
+                  "run only these episodes: one id per line (# comments) or a JSON list (default: all)");
   run->add_option("--safety", run_options.safety, "off | check | repair (overrides safety.mode)");
   run->add_option("--out", run_options.out, "output folder")->capture_default_str();
   run->add_option("--shard", run_options.shard, "i/N: run every N-th episode starting at i (0 <= i < N)")
@@ -293,6 +307,8 @@ int runMain(int argc, char** argv) {
   addConfigOptions(*compare, compare_options.config);
   compare->add_option("--arms", compare_options.arms, "comma-separated arms")->capture_default_str();
   compare->add_option("--episodes", compare_options.episodes, "R2R-CE episode file (default: generated)");
+  compare->add_option("--episode-ids", compare_options.episode_ids,
+                      "compare only these episodes: one id per line (# comments) or a JSON list (default: all)");
   compare->add_option("--out", compare_options.out, "output folder")->capture_default_str();
 
   aonav::apps::MergeOptions merge_options;
@@ -365,7 +381,10 @@ int runMain(int argc, char** argv) {
     if (*bench) return aonav::apps::runBench(bench_options);
     if (*render) return aonav::apps::runRender(render_options);
     if (*episodes) return aonav::apps::runEpisodes(episodes_options);
-    if (*metrics) return aonav::apps::runMetrics(metrics_options);
+    if (*metrics) {
+      metrics_options.up_given = metrics->count("--up") > 0;
+      return aonav::apps::runMetrics(metrics_options);
+    }
     if (*propose) return aonav::apps::runPropose(propose_options);
     if (*config) return aonav::apps::runConfigPrint(config_options);
     if (*run) return aonav::apps::runRun(run_options);

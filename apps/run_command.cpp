@@ -28,6 +28,7 @@
 #include "aonav/executive/navigation.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/sim/episode_generator.hpp"
+#include "aonav/sim/episode_ids.hpp"
 
 namespace aonav::apps {
 
@@ -373,6 +374,11 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   return set;
 }
 
+sim::EpisodeSet withEpisodeIds(sim::EpisodeSet set, const std::string& ids_file, const std::string& episodes_name) {
+  if (ids_file.empty()) return set;
+  return sim::selectEpisodes(set, sim::readEpisodeIds(ids_file), episodes_name);
+}
+
 std::vector<json> readResults(const std::string& dir) {
   std::vector<json> rows;
   finished((fs::path(dir) / "results.jsonl").string(), &rows, nullptr);
@@ -423,7 +429,8 @@ int runRun(const RunOptions& o) {
   if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
   const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
   const FolderLock lock(o.out);
-  const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
+  const sim::EpisodeSet set = withEpisodeIds(episodesFor(config, o.episodes, o.out), o.episode_ids,
+                                             o.episodes.empty() ? "the run's episodes" : o.episodes);
   runArm(config, set, o.out, shard, shards, o.capture_failures);
   // The summary covers this run's episodes only: a row of another episode set in the folder is
   // named and left out (it would change the averages).

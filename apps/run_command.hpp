@@ -18,6 +18,7 @@ struct RunOptions {
   std::string out = "aonav-run";
   std::string shard;         ///< "i/N"
   std::string capture_failures;  ///< write failing steps as regression cases here ("" = off)
+  std::string episode_ids;   ///< run only these episodes of the file (--episode-ids; "" = all)
 };
 
 struct MergeOptions {
@@ -54,6 +55,9 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
                                               const std::string& capture_dir = "");
 /// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved).
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
+/// `set` kept to the ids of `ids_file` (--episode-ids), or whole when it is "". `episodes_name`
+/// names the episode file in errors. @throws InvalidArgument naming the id file, line and id.
+sim::EpisodeSet withEpisodeIds(sim::EpisodeSet set, const std::string& ids_file, const std::string& episodes_name);
 /// The complete rows of `dir`/results.jsonl (other lines are left out silently).
 std::vector<nlohmann::json> readResults(const std::string& dir);
 /// Means (and sums of counters) of one arm's result rows.

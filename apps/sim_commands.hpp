@@ -35,9 +35,13 @@ struct EpisodesOptions {
 struct MetricsOptions {
   std::string episodes;
   std::string predictions;
-  std::string scene;
+  std::string scene;         ///< one mesh (or builtin:K) every scored episode's scene_id must match
+  std::string scenes_dir;    ///< or: a scene dataset folder each episode's scene_id is resolved under
   std::string ground_truth;
+  std::string episode_ids;   ///< score only these episodes ("" = all of the episode file)
+  int max_steps = 500;       ///< VLN-CE's step limit: longer predictions are cut there
   sim::MeshLoadParams load;
+  bool up_given = false;     ///< --up was given (else Habitat dataset ids load y up under --scenes-dir)
 };
 
 int runRender(const RenderOptions& options);

@@ -5,6 +5,7 @@ add_library(aonav_sim
   src/embree_renderer.cpp
   src/environment.cpp
   src/episode.cpp
+  src/episode_ids.cpp
   src/episode_generator.cpp
   src/furniture.cpp
   src/mesh_collision_oracle.cpp

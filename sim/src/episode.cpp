@@ -227,6 +227,13 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
         if (ins.contains("instruction_tokens")) {
           ep.instruction_tokens = intList(ins["instruction_tokens"], where + ".instruction.instruction_tokens");
         }
+        if (ins.contains("language")) {
+          if (!ins["language"].is_string()) {
+            throw InvalidArgument(where + ".instruction.language = " + shortPrefix(ins["language"].dump()) +
+                                  ": expected a string such as \"en-US\"");
+          }
+          ep.language = ins["language"].get<std::string>();
+        }
       }
       if (e.contains("info") && e["info"].contains("geodesic_distance")) {
         ep.geodesic_distance = e["info"]["geodesic_distance"].get<double>();

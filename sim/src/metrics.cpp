@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 
 #include <nlohmann/json.hpp>
@@ -60,14 +61,54 @@ EpisodeMetrics computeMetrics(const Episode& episode, const Trajectory& trajecto
   const double l = episode.geodesic_distance > 0 ? episode.geodesic_distance
                                                  : geodesic(trajectory.positions.front(), goal);
   m.spl = m.success * l / std::max(l, m.path_length);
+  // VLN-CE's NDTW measure drops the agent's repeated positions (turns, blocked moves) and keeps the
+  // ground-truth locations as they are, normalising by their count.
   const Path3 p = dropRepeats(trajectory.positions);
-  const Path3 r = dropRepeats(reference);
+  const Path3& r = reference;
   m.ndtw = r.empty() ? 0.0 : std::exp(-dtw(p, r) / (static_cast<double>(r.size()) * success_distance));
   m.sdtw = m.success * m.ndtw;
   m.collisions = trajectory.collisions;
   m.collision_rate = p.empty() ? 0.0 : static_cast<double>(trajectory.collisions) / static_cast<double>(p.size());
   m.steps = trajectory.steps;
   return m;
+}
+
+double euclideanDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return (a - b).norm(); }
+
+EpisodeMetrics missingPredictionMetrics(double start_to_goal) {
+  EpisodeMetrics m;  // every rate, path length, step and collision count stays 0
+  m.navigation_error = start_to_goal;
+  return m;
+}
+
+Trajectory capSteps(const Trajectory& trajectory, int max_steps) {
+  if (max_steps < 1) throw InvalidArgument("max_steps = " + std::to_string(max_steps) + ": must be at least 1");
+  if (trajectory.steps <= max_steps) return trajectory;
+  Trajectory cut;
+  const size_t kept = std::min(trajectory.positions.size(), static_cast<size_t>(max_steps) + 1);
+  cut.positions.assign(trajectory.positions.begin(), trajectory.positions.begin() + static_cast<std::ptrdiff_t>(kept));
+  cut.called_stop = false;  // the STOP was action steps > max_steps: the episode had ended before it
+  cut.steps = max_steps;
+  for (const int step : trajectory.collision_steps) {
+    if (step <= max_steps) cut.collision_steps.push_back(step);
+  }
+  cut.collisions = static_cast<int>(cut.collision_steps.size());
+  return cut;
+}
+
+bool sceneMatches(const std::string& scene_id, const std::string& scene) {
+  if (scene_id == scene) return true;
+  // A builtin scene is only itself; a mesh matches by file name ("17DRP5sb8fy.glb").
+  if (scene_id.rfind("builtin:", 0) == 0 || scene.rfind("builtin:", 0) == 0) return false;
+  const std::string name = std::filesystem::path(scene).filename().string();
+  return !name.empty() && name == std::filesystem::path(scene_id).filename().string();
+}
+
+void requireSceneMatches(const Episode& episode, const std::string& scene) {
+  if (sceneMatches(episode.scene_id, scene)) return;
+  throw InvalidArgument("episode " + episode.episode_id + ": scene_id \"" + shortPrefix(episode.scene_id) +
+                        "\" is not the scene given, --scene " + shortPrefix(scene) +
+                        " (file names differ; score each scene's episodes with its own mesh, or use --scenes-dir)");
 }
 
 EpisodeMetrics averageMetrics(const std::vector<EpisodeMetrics>& all) {
@@ -160,7 +201,10 @@ std::map<std::string, Trajectory> parsePredictions(const std::string& text, cons
       }
       t.positions.push_back(yUpToZUp(p_habitat));
       if (optionalFlag(s, "stop", at)) t.called_stop = true;
-      if (optionalFlag(s, "collided", at)) ++t.collisions;
+      if (optionalFlag(s, "collided", at)) {
+        ++t.collisions;
+        t.collision_steps.push_back(static_cast<int>(i));
+      }
     }
     t.steps = static_cast<int>(steps.size()) - 1;
     out.emplace(id, std::move(t));

@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/episode.hpp"
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/sim/episode_ids.hpp"
 #include "support/shared_data.hpp"
 
 namespace aonav::sim {
@@ -143,6 +146,127 @@ TEST(EpisodeFile, HostileFilesAreBoundedNamedErrors) {
   EXPECT_THROW(readGroundTruth(file), InvalidArgument);
   fs::remove(file);
   EXPECT_THROW(readEpisodes(fs::temp_directory_path().string()), InvalidArgument);  // a directory
+}
+
+// RxR-CE's layout (VLN-CE RxRVLNCEDatasetV1): string ids, info without geodesic_distance, and an
+// instruction with language, instruction_id, annotator_id, edit_distance and timed_instruction but
+// no instruction_tokens; its {split}_{role}_gt.json.gz has R2R-CE's keys.
+TEST(EpisodeFile, ReadsRxrCeEpisodesWithTheirLanguage) {
+  const fs::path dir = fs::temp_directory_path() / ("aonav_rxr_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string file = (dir / "val_seen_guide.json").string();
+  std::ofstream(file) << R"({"episodes": [
+    {"episode_id": "1", "trajectory_id": "0", "scene_id": "mp3d/SN83YJsR3w2/SN83YJsR3w2.glb",
+     "info": {"role": "guide"},
+     "instruction": {"instruction_id": "0", "instruction_text": "Walk to the sink.", "language": "hi-IN",
+                     "annotator_id": "0", "edit_distance": 0.07,
+                     "timed_instruction": [{"word": "Walk", "start_time": 1.0, "end_time": 1.5}]},
+     "reference_path": [[1, 2, 3], [1, 2, 5]],
+     "start_position": [1, 2, 3], "start_rotation": [0, 0, 0, 1],
+     "goals": [{"position": [1, 2, 5], "radius": 3.0}]},
+    {"episode_id": "2", "trajectory_id": "0", "scene_id": "mp3d/SN83YJsR3w2/SN83YJsR3w2.glb",
+     "info": {"role": "guide"}, "instruction": {"instruction_text": "Turn left.", "language": "en-US"},
+     "start_position": [0, 0, 0], "start_rotation": [0, 0, 0, 1], "goals": [{"position": [0, 0, 1]}]}]})";
+  const EpisodeSet set = readEpisodes(file);
+  ASSERT_EQ(set.episodes.size(), 2u);
+  const Episode& e = set.episodes[0];
+  EXPECT_EQ(e.episode_id, "1");
+  EXPECT_EQ(e.language, "hi-IN");
+  EXPECT_EQ(e.instruction, "Walk to the sink.");
+  EXPECT_TRUE(e.instruction_tokens.empty());
+  EXPECT_DOUBLE_EQ(e.geodesic_distance, 0.0) << "RxR-CE's info has no geodesic_distance";
+  // Habitat (1, 2, 5) y up -> W (1, -5, 2).
+  EXPECT_TRUE(e.goals[0].position.isApprox(Eigen::Vector3d(1, -5, 2)));
+  EXPECT_EQ(set.episodes[1].language, "en-US");
+  // A language that is not a string is named.
+  std::ofstream(file) << R"({"episodes": [{"episode_id": "1", "scene_id": "s", "start_position": [0, 0, 0],
+    "start_rotation": [0, 0, 0, 1], "instruction": {"instruction_text": "x", "language": 7}}]})";
+  try {
+    readEpisodes(file);
+    ADD_FAILURE() << "a numeric language was accepted";
+  } catch (const InvalidArgument& error) {
+    EXPECT_NE(std::string(error.what()).find("episodes[0].instruction.language = 7"), std::string::npos) << error.what();
+  }
+  const std::string gt_file = (dir / "val_seen_guide_gt.json").string();
+  std::ofstream(gt_file) << R"({"1": {"locations": [[1, 2, 3], [1, 2, 3.25]], "actions": [1, 0], "forward_steps": 1}})";
+  const auto gt = readGroundTruth(gt_file);
+  ASSERT_EQ(gt.count("1"), 1u);
+  EXPECT_TRUE(gt.at("1").locations[1].isApprox(Eigen::Vector3d(1, -3.25, 2)));
+  EXPECT_EQ(gt.at("1").forward_steps, 1);
+  fs::remove_all(dir);
+}
+
+// The message parseEpisodeIds throws for `text`, or "" when it accepts it.
+std::string idsRefusal(const std::string& text) {
+  try {
+    parseEpisodeIds(text, "ids.txt");
+  } catch (const InvalidArgument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(EpisodeIds, ReadsOneIdPerLineWithCommentsOrAJsonList) {
+  const EpisodeIdList lines = parseEpisodeIds("# the 3-episode subset\n\n7\n  12  # a comment\r\nabc_1\n", "ids.txt");
+  EXPECT_EQ(lines.ids, (std::vector<std::string>{"7", "12", "abc_1"}));
+  EXPECT_EQ(lines.where, (std::vector<std::string>{"line 3", "line 4", "line 5"}));
+  const EpisodeIdList list = parseEpisodeIds(R"( [7, "12", 3])", "ids.json");
+  EXPECT_EQ(list.ids, (std::vector<std::string>{"7", "12", "3"}));
+  EXPECT_EQ(list.where[1], "[1]");
+}
+
+TEST(EpisodeIds, DuplicatesBadItemsAndEmptyListsAreRefusedByLine) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"7\n8\n7\n", "ids.txt line 3: episode 7 is given twice (first at line 1)"},
+      {"7 8\n", "ids.txt line 1: \"7 8\" holds more than one id"},
+      {"# nothing\n\n", "ids.txt: no episode id"},
+      {"", "ids.txt: no episode id"},
+      {"[]", "ids.txt: no episode id"},
+      {"[1, 2.5]", "ids.txt [1] = 2.5: expected an episode id"},
+      {"[1, [2]]", "ids.txt [1] = [2]"},
+      {"[1, true]", "ids.txt [1] = true"},
+      {R"(["1", 1])", "ids.txt [1]: episode 1 is given twice (first at [0])"},
+      {R"([""])", "ids.txt [0]: empty episode id"},
+      {"[1, 2", "ids.txt: not valid JSON"},
+  };
+  for (const auto& [text, needle] : cases) {
+    const std::string message = idsRefusal(text);
+    EXPECT_NE(message.find(needle), std::string::npos) << text << " -> " << message;
+  }
+}
+
+TEST(EpisodeIds, SelectionKeepsTheEpisodeFileOrderAndRefusesUnknownIds) {
+  EpisodeSet set;
+  set.extra_json = R"({"instruction_vocab":{}})";
+  for (const char* id : {"1", "2", "3", "4"}) {
+    Episode e;
+    e.episode_id = id;
+    set.episodes.push_back(e);
+  }
+  const EpisodeSet chosen = selectEpisodes(set, parseEpisodeIds("4\n2\n", "ids.txt"), "E.json.gz");
+  ASSERT_EQ(chosen.episodes.size(), 2u);
+  EXPECT_EQ(chosen.episodes[0].episode_id, "2");
+  EXPECT_EQ(chosen.episodes[1].episode_id, "4");
+  EXPECT_EQ(chosen.extra_json, set.extra_json);
+  try {
+    selectEpisodes(set, parseEpisodeIds("2\n# x\n99\n", "ids.txt"), "E.json.gz");
+    ADD_FAILURE() << "an unknown id was accepted";
+  } catch (const InvalidArgument& error) {
+    EXPECT_STREQ(error.what(), "ids.txt line 3: episode 99 is not in E.json.gz");
+  }
+}
+
+TEST(EpisodeIds, AFileIsReadAndAMissingOneNamed) {
+  const fs::path file = fs::temp_directory_path() / ("aonav_ids_" + std::to_string(::getpid()) + ".txt");
+  std::ofstream(file) << "5\n6\n";
+  EXPECT_EQ(readEpisodeIds(file.string()).ids, (std::vector<std::string>{"5", "6"}));
+  fs::remove(file);
+  try {
+    readEpisodeIds(file.string());
+    ADD_FAILURE() << "a missing file was read";
+  } catch (const InvalidArgument& error) {
+    EXPECT_NE(std::string(error.what()).find(file.string()), std::string::npos) << error.what();
+  }
 }
 
 TEST(EpisodeFile, ReadsTheRealR2rCeValSeenSplit) {

@@ -25,7 +25,8 @@ struct Episode {
   std::vector<EpisodeGoal> goals;
   Path3 reference_path;
   std::string instruction;
-  std::vector<int> instruction_tokens;
+  std::vector<int> instruction_tokens;  ///< R2R-CE's; RxR-CE files have none
+  std::string language;            ///< RxR-CE's instruction.language ("en-US", "hi-IN"...); empty for R2R-CE
   double geodesic_distance = 0.0;  ///< info.geodesic_distance (m)
   std::string extra_json;          ///< other fields of the episode object, kept verbatim
 };
@@ -40,14 +41,16 @@ struct EpisodeSet {
 /// sim.max_episode_file_bytes): 1 GiB, about 1000 times R2R-CE val_seen (1.0 MB inflated).
 inline constexpr std::uint64_t kDefaultMaxEpisodeFileBytes = 1ull << 30;
 
-/// Reads an R2R-CE episode file (.json or .json.gz) of at most `max_bytes` after gunzip, JSON
-/// nested at most kMaxJsonNesting deep. @throws InvalidArgument naming the file, the episode index
+/// Reads an R2R-CE or RxR-CE episode file (.json or .json.gz) of at most `max_bytes` after gunzip,
+/// JSON nested at most kMaxJsonNesting deep. RxR-CE's instruction has `language` and no
+/// `instruction_tokens`, and its `info` no `geodesic_distance` (left 0). @throws InvalidArgument naming the file, the episode index
 /// and the field, or the limit (sim.max_episode_file_bytes).
 EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes = kDefaultMaxEpisodeFileBytes);
 /// Writes .json, or gzip when the name ends in .gz. @throws InvalidArgument when it cannot.
 void writeEpisodes(const EpisodeSet& set, const std::string& filename);
 
-/// One entry of a `{split}_gt.json.gz` file.
+/// One entry of a `{split}_gt.json.gz` file (R2R-CE) or `{split}_{role}_gt.json.gz` (RxR-CE: the
+/// same keys).
 struct GroundTruth {
   Path3 locations;          ///< dense ground-truth trajectory, W
   std::vector<int> actions; ///< Habitat action ids
