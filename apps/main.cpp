@@ -265,7 +265,7 @@ int runMain(int argc, char** argv) {
       ->capture_default_str();
   metrics->footer("Without --scene or --scenes-dir no mesh is needed: NE, SR, OSR, SPL and SDTW are Euclidean and "
                   "named *_euclidean; nDTW, path length and collisions are the same either way. Episodes without a "
-                  "prediction count as failures and are listed (missing_episodes).");
+                  "prediction count as failures and are listed (missing_episodes).\n");
 
   auto addConfigOptions = [](CLI::App& cmd, aonav::apps::ConfigOptions& o) {
     cmd.add_option("--config", o.file, "YAML config file (default: the built-in config/default.yaml)");

@@ -238,7 +238,7 @@ std::shared_ptr<const sim::Scene> loadEpisodeScene(const std::string& scene_id, 
 
 int runMetrics(const MetricsOptions& o) {
   if (!o.scene.empty() && !o.scenes_dir.empty()) {
-    throw InvalidArgument("metrics: give --scene (one mesh) or --scenes-dir (a scene dataset), not both");
+    throw InvalidArgument("give --scene (one mesh) or --scenes-dir (a scene dataset), not both");
   }
   if (o.max_steps < 1) throwInvalid("--max-steps", std::to_string(o.max_steps), "must be at least 1");
   const bool geodesic = !o.scene.empty() || !o.scenes_dir.empty();
@@ -287,7 +287,15 @@ int runMetrics(const MetricsOptions& o) {
   std::vector<json> rows(set.episodes.size());
   for (const auto& [scene_id, indices] : by_scene) {
     std::shared_ptr<const sim::Scene> scene;
-    if (geodesic) scene = loadEpisodeScene(scene_id, source);
+    if (geodesic) {
+      try {
+        scene = loadEpisodeScene(scene_id, source);
+      } catch (const InvalidArgument& e) {
+        if (o.scenes_dir.empty()) throw;  // --scene names itself
+        throw InvalidArgument("--scenes-dir " + o.scenes_dir + ": episode " + set.episodes[indices.front()].episode_id +
+                              ": " + e.what());
+      }
+    }
     const std::string scene_name = o.scene.empty() ? scene_id : o.scene;
     const sim::GeodesicFn distance =
         geodesic ? sim::GeodesicFn([&scene](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {

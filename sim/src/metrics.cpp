@@ -108,7 +108,8 @@ void requireSceneMatches(const Episode& episode, const std::string& scene) {
   if (sceneMatches(episode.scene_id, scene)) return;
   throw InvalidArgument("episode " + episode.episode_id + ": scene_id \"" + shortPrefix(episode.scene_id) +
                         "\" is not the scene given, --scene " + shortPrefix(scene) +
-                        " (file names differ; score each scene's episodes with its own mesh, or use --scenes-dir)");
+                        " (scenes match by builtin id or mesh file name; score each scene's episodes with its own mesh, or use "
+                        "--scenes-dir)");
 }
 
 EpisodeMetrics averageMetrics(const std::vector<EpisodeMetrics>& all) {

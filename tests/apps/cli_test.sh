@@ -102,6 +102,26 @@ grep -q '"sr": 1.0' "$WORK/out" || { echo "FAIL: teleporting to the goal and sto
 echo '{"999": [{"position": [0, 0, 0], "stop": true}]}' >"$WORK/badpred.json"
 expect 2 "metrics for an unknown episode" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/badpred.json" --scene builtin:2
 grep -q '999' "$WORK/err" || { echo "FAIL: error does not name episode 999"; fail=1; }
+# Episodes without a prediction are failures and listed; no mesh: Euclidean metrics, named so.
+expect 0 "metrics of 3 episodes, 1 predicted" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/pred.json" \
+  --scene builtin:2
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if d['missing_episodes']['ids'] == ['2', '3'] \
+  and d['per_episode']['2']['sr'] == 0 and d['aggregate']['sr'] < 0.34 else 1)" "$WORK/out" 2>/dev/null \
+  || { echo "FAIL: metrics did not score episodes 2 and 3 (no prediction) as failures"; fail=1; }
+expect 0 "metrics without a mesh" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/pred.json"
+grep -q '"distance": "euclidean"' "$WORK/out" && grep -q '"sr_euclidean"' "$WORK/out" && ! grep -q '"ne":' "$WORK/out" \
+  || { echo "FAIL: scene-free metrics are not labelled Euclidean"; fail=1; }
+expect 2 "metrics with another scene" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/pred.json" \
+  --scene builtin:3
+grep -q 'episode 1: scene_id "builtin:2"' "$WORK/err" || { echo "FAIL: the scene mismatch does not name episode 1"; fail=1; }
+printf '# subset\n1\n' >"$WORK/ids.txt"
+expect 0 "metrics of an episode subset" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/pred.json" \
+  --episode-ids "$WORK/ids.txt"
+grep -q '"episodes": 1,' "$WORK/out" || { echo "FAIL: --episode-ids did not keep one episode"; fail=1; }
+printf '1\n77\n' >"$WORK/badids.txt"
+expect 2 "metrics with an unknown id in --episode-ids" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" \
+  --pred "$WORK/pred.json" --episode-ids "$WORK/badids.txt"
+grep -q 'badids.txt line 2: episode 77' "$WORK/err" || { echo "FAIL: the unknown id is not named by line"; fail=1; }
 # One AO-Planner step on the rendered observation, offline proposers.
 expect 0 "propose" -- "$AONAV" propose --observation "$WORK/obs" --instruction "Walk forward and stop by the table." \
   --out "$WORK/prop"
@@ -148,6 +168,14 @@ ids = [r["episode_id"] for r in rows]
 sys.exit(0 if sorted(ids) == ["1", "2", "3", "4"] else 1)
 PY
 expect 2 "bad shard" -- "$AONAV" run --out "$WORK/run3" --shard 3/2
+printf '2\n' >"$WORK/ids2.txt"
+expect 0 "run an episode subset" -- "$AONAV" run --out "$WORK/sub" --episodes "$WORK/run/episodes.json.gz" \
+  --episode-ids "$WORK/ids2.txt" --safety off --set sim.view_size=64 --set executive.max_decisions=3
+[ "$(grep -c '"episode_id":"2"' "$WORK/sub/results.jsonl")" -eq 1 ] && [ "$(wc -l <"$WORK/sub/results.jsonl")" -eq 1 ] \
+  || { echo "FAIL: run --episode-ids did not run exactly episode 2"; fail=1; }
+expect 2 "compare with an unknown id in --episode-ids" -- "$AONAV" compare --arms off --out "$WORK/cmp3" \
+  --episodes "$WORK/run/episodes.json.gz" --episode-ids "$WORK/badids.txt"
+grep -q 'badids.txt line 2: episode 77' "$WORK/err" || { echo "FAIL: compare does not name the unknown id"; fail=1; }
 expect 0 "compare two arms" -- "$AONAV" compare --arms off,repair --out "$WORK/cmp" --set run.episodes=2 \
   --set sim.view_size=64 --set executive.max_decisions=3 --set llm.high.provider=oracle
 for f in summary.json summary.md results.csv; do [ -s "$WORK/cmp/$f" ] || { echo "FAIL: compare wrote no $f"; fail=1; }; done
