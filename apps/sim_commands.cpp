@@ -282,6 +282,18 @@ int runMetrics(const MetricsOptions& o) {
   for (size_t i = 0; i < set.episodes.size(); ++i) {
     by_scene[geodesic && o.scene.empty() ? set.episodes[i].scene_id : std::string()].push_back(i);
   }
+  // Every scene resolved before the first (slow) load: a missing one is refused at once.
+  if (!o.scenes_dir.empty()) {
+    for (const auto& [scene_id, indices] : by_scene) {
+      if (sim::parseBuiltinScene(scene_id)) continue;
+      try {
+        sim::resolveSceneId(scene_id, o.scenes_dir);
+      } catch (const InvalidArgument& e) {
+        throw InvalidArgument("--scenes-dir " + o.scenes_dir + ": episode " + set.episodes[indices.front()].episode_id +
+                              ": " + e.what());
+      }
+    }
+  }
   const SceneSource source{o.scene, o.scenes_dir, o.load, o.up_given};
   std::vector<sim::EpisodeMetrics> all(set.episodes.size());
   std::vector<json> rows(set.episodes.size());

@@ -118,6 +118,31 @@ printf '# subset\n1\n' >"$WORK/ids.txt"
 expect 0 "metrics of an episode subset" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" --pred "$WORK/pred.json" \
   --episode-ids "$WORK/ids.txt"
 grep -q '"episodes": 1,' "$WORK/out" || { echo "FAIL: --episode-ids did not keep one episode"; fail=1; }
+# --scenes-dir: each scene_id resolved and loaded for geodesics (a 10 m floor, z up); RxR-CE languages in --info.
+mkdir -p "$WORK/ds/scans"
+printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n10 0 0\n10 10 0\n0 10 0\n3 0 1 2\n3 0 2 3\n' \
+  >"$WORK/ds/scans/floor.ply"
+python3 - "$WORK" <<'PY'
+import json, sys
+work = sys.argv[1]
+def ep(i, scene):  # Habitat (x, y up, z): W (2, 2, 0) -> (2, 0, -2), W (6, 2, 0) -> (6, 0, -2)
+    return {"episode_id": i, "scene_id": scene, "start_position": [2, 0, -2], "start_rotation": [0, 0, 0, 1],
+            "goals": [{"position": [6, 0, -2], "radius": 3.0}], "reference_path": [[2, 0, -2], [6, 0, -2]],
+            "instruction": {"instruction_text": "go", "language": "hi-IN"}}
+json.dump({"episodes": [ep("1", "scans/floor.ply"), ep("2", "scans/floor.ply")]}, open(work + "/ds_e.json", "w"))
+json.dump({"episodes": [ep("1", "scans/floor.ply"), ep("2", "scans/gone.ply")]}, open(work + "/ds_e2.json", "w"))
+json.dump({"1": [{"position": [2, 0, -2]}, {"position": [6, 0, -2], "stop": True}]}, open(work + "/ds_pred.json", "w"))
+PY
+expect 0 "metrics with --scenes-dir" -- "$AONAV" metrics --episodes "$WORK/ds_e.json" --pred "$WORK/ds_pred.json" \
+  --scenes-dir "$WORK/ds"
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); e=d['per_episode']; sys.exit(0 if d['distance'] == 'geodesic' \
+  and e['1']['sr'] == 1 and abs(e['1']['ne']) < 0.3 and e['2']['sr'] == 0 and abs(e['2']['ne'] - 4) < 0.3 else 1)" \
+  "$WORK/out" || { echo "FAIL: --scenes-dir geodesic metrics wrong"; cat "$WORK/out"; fail=1; }
+expect 2 "metrics with a scene missing under --scenes-dir" -- "$AONAV" metrics --episodes "$WORK/ds_e2.json" \
+  --pred "$WORK/ds_pred.json" --scenes-dir "$WORK/ds"
+grep -q 'episode 2: scene_id "scans/gone.ply"' "$WORK/err" || { echo "FAIL: the missing scene is not named"; fail=1; }
+expect 0 "episode info of an RxR-CE style file" -- "$AONAV" episodes --info "$WORK/ds_e.json"
+grep -q '"hi-IN": 2' "$WORK/out" || { echo "FAIL: episodes --info does not count the languages"; fail=1; }
 printf '1\n77\n' >"$WORK/badids.txt"
 expect 2 "metrics with an unknown id in --episode-ids" -- "$AONAV" metrics --episodes "$WORK/e.json.gz" \
   --pred "$WORK/pred.json" --episode-ids "$WORK/badids.txt"
