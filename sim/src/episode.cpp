@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -182,6 +183,9 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
   if (!rest.empty()) set.extra_json = rest.dump();
   const json& episodes = doc["episodes"];
   set.episodes.reserve(episodes.size());
+  // Episode ids key predictions, results and --episode-ids: a second episode of the same id would be
+  // scored with the first one's prediction.
+  std::map<std::string, size_t> first_index;
   for (size_t i = 0; i < episodes.size(); ++i) {
     const std::string where = filename + ": episodes[" + std::to_string(i) + "]";
     const json& e = episodes[i];
@@ -244,6 +248,11 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
         extra.erase(k);
       }
       if (!extra.empty()) ep.extra_json = extra.dump();
+      const auto [seen, added] = first_index.emplace(ep.episode_id, i);
+      if (!added) {
+        throw InvalidArgument(where + ".episode_id = " + ep.episode_id + ": also the id of episodes[" +
+                              std::to_string(seen->second) + "] (ids must be unique)");
+      }
       set.episodes.push_back(std::move(ep));
     } catch (const json::exception& ex) {
       throw InvalidArgument(where + ": " + ex.what());

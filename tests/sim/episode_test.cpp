@@ -196,6 +196,22 @@ TEST(EpisodeFile, ReadsRxrCeEpisodesWithTheirLanguage) {
   fs::remove_all(dir);
 }
 
+TEST(EpisodeFile, ADuplicateEpisodeIdIsRefusedNamingBothEpisodes) {
+  const fs::path file = fs::temp_directory_path() / ("aonav_dup_" + std::to_string(::getpid()) + ".json");
+  std::ofstream(file) << R"({"episodes": [
+    {"episode_id": 5, "scene_id": "s", "start_position": [0, 0, 0], "start_rotation": [0, 0, 0, 1]},
+    {"episode_id": 6, "scene_id": "s", "start_position": [0, 0, 0], "start_rotation": [0, 0, 0, 1]},
+    {"episode_id": "5", "scene_id": "s", "start_position": [0, 0, 0], "start_rotation": [0, 0, 0, 1]}]})";
+  try {
+    readEpisodes(file.string());
+    ADD_FAILURE() << "two episodes with id 5 were accepted";
+  } catch (const InvalidArgument& error) {
+    EXPECT_NE(std::string(error.what()).find("episodes[2].episode_id = 5: also the id of episodes[0]"), std::string::npos)
+        << error.what();
+  }
+  fs::remove(file);
+}
+
 // The message parseEpisodeIds throws for `text`, or "" when it accepts it.
 std::string idsRefusal(const std::string& text) {
   try {
