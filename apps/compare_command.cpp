@@ -72,11 +72,12 @@ int runCompare(const CompareOptions& o) {
     }
     std::vector<std::pair<std::string, const executive::AonavConfig*>> estimate_arms;
     for (size_t a = 0; a < arms.size(); ++a) estimate_arms.emplace_back(arms[a], &configs[a]);
-    std::cout << dryRunEstimate(estimate_arms, o.episodes, 0, 1).dump(2) << "\n";
+    std::cout << dryRunEstimate(estimate_arms, o.episodes, 0, 1, o.episode_ids).dump(2) << "\n";
     return 0;
   }
   const FolderLock lock(o.out);
-  const sim::EpisodeSet set = episodesFor(base, o.episodes, o.out);
+  const sim::EpisodeSet set = withEpisodeIds(episodesFor(base, o.episodes, o.out), o.episode_ids,
+                                             o.episodes.empty() ? "the compared episodes" : o.episodes);
   // One cassette for every arm: the arms see the same model answers where their requests match.
   const bool uses_llm = base.low.provider != "heuristic" || (base.high.provider != "heuristic" && base.high.provider != "oracle");
   std::vector<std::string> shared = o.config.sets;

@@ -31,6 +31,7 @@
 #include "aonav/sim/scene_cache.hpp"
 #include "aonav/sim/scene_catalog.hpp"
 #include "run_setup.hpp"
+#include "aonav/sim/episode_ids.hpp"
 
 namespace aonav::apps {
 
@@ -410,6 +411,11 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   return set;
 }
 
+sim::EpisodeSet withEpisodeIds(sim::EpisodeSet set, const std::string& ids_file, const std::string& episodes_name) {
+  if (ids_file.empty()) return set;
+  return sim::selectEpisodes(set, sim::readEpisodeIds(ids_file), episodes_name);
+}
+
 std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& config, const sim::EpisodeSet& set,
                                                const std::string& out, size_t shard, size_t shards) {
   const std::string arm = executive::toString(config.safety);
@@ -424,13 +430,14 @@ std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& con
 }
 
 json dryRunEstimate(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
-                    const std::string& episodes_option, size_t shard, size_t shards) {
+                    const std::string& episodes_option, size_t shard, size_t shards, const std::string& episode_ids) {
   const executive::AonavConfig& config = *arms.front().second;
   if (episodes_option.empty()) {
     const size_t all = static_cast<size_t>(config.run_episodes);
     return estimateCost(arms, {}, all / shards + (shard < all % shards ? 1 : 0));
   }
-  const sim::EpisodeSet set = sim::readEpisodes(episodes_option, config.max_episode_file_bytes);
+  const sim::EpisodeSet set =
+      withEpisodeIds(sim::readEpisodes(episodes_option, config.max_episode_file_bytes), episode_ids, episodes_option);
   std::vector<std::string> scene_ids;
   for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
   std::vector<const sim::Episode*> mine;  // this shard's episodes, as runArm picks them
@@ -496,11 +503,12 @@ int runRun(const RunOptions& o) {
     config = executive::loadConfig(o.config.file, sets);
   }
   if (o.dry_run) {  // nothing is written, nothing is run
-    std::cout << dryRunEstimate({{executive::toString(config.safety), &config}}, o.episodes, shard, shards).dump(2) << "\n";
+    std::cout << dryRunEstimate({{executive::toString(config.safety), &config}}, o.episodes, shard, shards, o.episode_ids).dump(2) << "\n";
     return 0;
   }
   const FolderLock lock(o.out);
-  const sim::EpisodeSet set = episodesFor(config, o.episodes, o.out);
+  const sim::EpisodeSet set = withEpisodeIds(episodesFor(config, o.episodes, o.out), o.episode_ids,
+                                             o.episodes.empty() ? "the run's episodes" : o.episodes);
   CostBudget budget(config.budget_usd, episodeCostUpperBound(config, set));
   size_t scenes_loaded = 0;
   runArm(config, set, o.out, shard, shards, o.capture_failures, &budget, &scenes_loaded);

@@ -20,6 +20,7 @@ struct RunOptions {
   std::string shard;         ///< "i/N"
   std::string capture_failures;  ///< write failing steps as regression cases here ("" = off)
   bool dry_run = false;          ///< print the cost estimate (JSON) and exit without running
+  std::string episode_ids;   ///< run only these episodes of the file (--episode-ids; "" = all)
 };
 
 struct MergeOptions {
@@ -74,11 +75,16 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
 std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& config, const sim::EpisodeSet& set,
                                                const std::string& out, size_t shard, size_t shards);
 /// The `--dry-run` answer of run and compare: the estimate of estimateCost() for the episodes of
-/// `episodes_option` (read, not run) or `config`'s run.episodes generated ones (not generated).
+/// `episodes_option` (read, not run; kept to `episode_ids` when given) or `config`'s run.episodes
+/// generated ones (not generated).
 nlohmann::json dryRunEstimate(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
-                              const std::string& episodes_option, size_t shard, size_t shards);
+                              const std::string& episodes_option, size_t shard, size_t shards,
+                              const std::string& episode_ids = "");
 /// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved).
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
+/// `set` kept to the ids of `ids_file` (--episode-ids), or whole when it is "". `episodes_name`
+/// names the episode file in errors. @throws InvalidArgument naming the id file, line and id.
+sim::EpisodeSet withEpisodeIds(sim::EpisodeSet set, const std::string& ids_file, const std::string& episodes_name);
 /// The complete rows of `dir`/results.jsonl (other lines are left out silently).
 std::vector<nlohmann::json> readResults(const std::string& dir);
 /// Means (and sums of counters) of one arm's result rows.

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -183,6 +184,9 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
   if (!rest.empty()) set.extra_json = rest.dump();
   const json& episodes = doc["episodes"];
   set.episodes.reserve(episodes.size());
+  // Episode ids key predictions, results and --episode-ids: a second episode of the same id would be
+  // scored with the first one's prediction.
+  std::map<std::string, size_t> first_index;
   for (size_t i = 0; i < episodes.size(); ++i) {
     const std::string where = filename + ": episodes[" + std::to_string(i) + "]";
     const json& e = episodes[i];
@@ -228,6 +232,13 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
         if (ins.contains("instruction_tokens")) {
           ep.instruction_tokens = intList(ins["instruction_tokens"], where + ".instruction.instruction_tokens");
         }
+        if (ins.contains("language")) {
+          if (!ins["language"].is_string()) {
+            throw InvalidArgument(where + ".instruction.language = " + shortPrefix(ins["language"].dump()) +
+                                  ": expected a string such as \"en-US\"");
+          }
+          ep.language = ins["language"].get<std::string>();
+        }
       }
       if (e.contains("info") && e["info"].contains("geodesic_distance")) {
         ep.geodesic_distance = e["info"]["geodesic_distance"].get<double>();
@@ -238,6 +249,11 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
         extra.erase(k);
       }
       if (!extra.empty()) ep.extra_json = extra.dump();
+      const auto [seen, added] = first_index.emplace(ep.episode_id, i);
+      if (!added) {
+        throw InvalidArgument(where + ".episode_id = " + ep.episode_id + ": also the id of episodes[" +
+                              std::to_string(seen->second) + "] (ids must be unique)");
+      }
       set.episodes.push_back(std::move(ep));
     } catch (const json::exception& ex) {
       throw InvalidArgument(where + ": " + ex.what());
