@@ -4,6 +4,7 @@ add_executable(aonav
   commands.cpp
   demo.cpp
   demo_scene.cpp
+  episode_records.cpp
   bench.cpp
   compare_command.cpp
   json_output.cpp

@@ -28,6 +28,7 @@
 #include "aonav/executive/navigation.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/sim/episode_generator.hpp"
+#include "episode_records.hpp"
 
 namespace aonav::apps {
 
@@ -288,6 +289,8 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
               << " bytes without a newline, left by an interrupted run); its episode runs again\n";
   }
   const auto done = finished(results, nullptr, "its episode runs again");
+  // decisions.jsonl and predictions.jsonl: an episode's lines go before its result row (the commit).
+  const EpisodeRecords records(out, done);
   std::vector<const sim::Episode*> todo;
   for (size_t i = 0; i < set.episodes.size(); ++i) {
     if (i % shards != shard) continue;
@@ -330,6 +333,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
       throw InvalidArgument(results + ": the row of episode " + e.episode_id + " would be incomplete (" + problem +
                             "); not written");
     }
+    records.append(arm, result);
     appendFileDurably(results, line_text + "\n");
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double eta = elapsed / static_cast<double>(k + 1) * static_cast<double>(todo.size() - k - 1);
@@ -348,6 +352,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     outcomes.push_back(std::move(result));
   }
   if (tty && !todo.empty()) std::cerr << "\n";
+  records.writePredictions(arm, set);
   if (!capture_dir.empty()) {
     std::cerr << "captured " << captured << " regression case(s) under " << capture_dir << " (run them: aonav regress "
               << capture_dir << ")\n";

@@ -13,6 +13,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "aonav/common/demand.hpp"
+#include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/bt_nodes.hpp"
 #include "aonav/executive/regression.hpp"
@@ -86,7 +88,13 @@ sim::StepResult NavigationContext::act(Action action) {
   // (a loop that keeps acting on a finished episode ends at the budget).
   if (!done) stepped();
   const AgentPose before = observation.agent;
+  const int step_before = observation.step;
   sim::StepResult r = env.step(action);
+  // An environment that has ended answers without a step (and adds no trajectory position).
+  if (r.observation.step != step_before) {
+    yaws.push_back(r.observation.agent.yaw);
+    collided.push_back(r.collided);
+  }
   // Every executed FORWARD is judged by what really happened (the displacement, slides included)
   // against the scene mesh, whether or not the navmesh reported a collision.
   const Eigen::Vector3d after = r.observation.agent.p_WB;
@@ -225,6 +233,15 @@ class Propose : public bt::SyncActionNode {
     const int decision = ctx.stats.decisions++;
     ctx.stepped();
     ctx.decision_positions.push_back(ctx.observation.agent.p_WB);
+    DecisionRecord record;
+    record.decision = decision + 1;
+    record.step = ctx.observation.step;
+    record.agent = ctx.observation.agent;
+    record.provider = provider;
+    record.candidates = proposal.candidates;
+    record.choice = proposal.choice.candidate;
+    record.thought = proposal.choice.thought;
+    ctx.decisions.push_back(std::move(record));
     const sim::OracleRobot robot = groundTruthRobot(ctx.config.validator.robot);
     // A miss is told apart from what the stated policy allows: where the truth first fails, does
     // the robot overlap unobserved space the policy let through (the same map with unknown space
@@ -561,12 +578,25 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   ctx.keep_choice_images = keep_choice_images;
   ctx.episode_id = episode.episode_id;
   ctx.observation = env.reset(episode);
+  ctx.yaws.push_back(ctx.observation.agent.yaw);
+  ctx.collided.push_back(false);
 
   const bt::BehaviorTreeFactory factory = navigationFactory(config);
   auto blackboard = bt::Blackboard::create();
   blackboard->set<NavigationContext*>("ctx", &ctx);
   bt::TransitionObserver observer;
+  // Markers around each episode's transitions, so that one run's log can be cut into episodes.
+  const std::string marker = "=== episode " + episode.episode_id + " arm " + toString(config.safety);
+  auto mark = [&](const std::string& line) {
+    if (transition_log.empty()) return;
+    try {
+      appendFileDurably(transition_log, line + "\n");
+    } catch (const InvalidArgument& e) {
+      throw bt::TreeError(transition_log + ": cannot write the transition log: " + e.what());
+    }
+  };
   if (!transition_log.empty()) {
+    mark(marker + " begins ===");
     observer = bt::fileTransitionLog(transition_log, config.max_transition_log_bytes, "executive.max_transition_log_bytes");
   }
   bt::Tree tree = factory.createTree(factory.mainTree(), blackboard, observer);
@@ -576,25 +606,42 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   // the tick budget; steps are bounded by sim.max_steps and executive.max_decisions, so the loop
   // ends. A tree that spends the budget without a step (a loop inside a tick, or a RUNNING root
   // that never acts) ends the episode with an error naming executive.max_ticks_per_step.
-  for (;;) {
-    status = tree.tickOnce();
-    if (tree.error()) {
-      const std::string error = *tree.error();
-      ctx.tree = nullptr;
-      throw bt::TreeError("behaviour tree " + config.tree_source + ", episode " + episode.episode_id + ": " + error);
+  try {
+    for (;;) {
+      status = tree.tickOnce();
+      if (tree.error()) {
+        const std::string error = *tree.error();
+        ctx.tree = nullptr;
+        throw bt::TreeError("behaviour tree " + config.tree_source + ", episode " + episode.episode_id + ": " + error);
+      }
+      if (ctx.done || status == NodeStatus::kFailure) break;
+      // The tree gives up at the decision cap (DecisionLimitReached); a tree without that check is
+      // cut one decision later.
+      if (status == NodeStatus::kSuccess && ctx.stats.decisions > config.max_decisions && !ctx.done) break;
     }
-    if (ctx.done || status == NodeStatus::kFailure) break;
-    // The tree gives up at the decision cap (DecisionLimitReached); a tree without that check is
-    // cut one decision later.
-    if (status == NodeStatus::kSuccess && ctx.stats.decisions > config.max_decisions && !ctx.done) break;
+  } catch (const std::exception&) {
+    ctx.tree = nullptr;
+    if (!transition_log.empty()) {
+      try {
+        appendFileDurably(transition_log, marker + " ends: error ===\n");
+      } catch (const InvalidArgument&) {  // the error being thrown says more than a full disk
+      }
+    }
+    throw;
   }
   ctx.tree = nullptr;
   tree.haltTree();
+  mark(marker + " ends: " + bt::toString(status) + ", " + std::to_string(env.trajectory().steps) + " steps, " +
+       std::to_string(ctx.stats.decisions) + " decisions" + (env.trajectory().called_stop ? ", STOP" : "") + " ===");
   EpisodeOutcome out;
   out.episode = episode;
   out.trajectory = env.trajectory();
   out.stats = ctx.stats;
   out.judgements = ctx.judgements;
+  out.decisions = std::move(ctx.decisions);
+  AONAV_DEMAND(ctx.yaws.size() == out.trajectory.positions.size(), "one yaw per trajectory position");
+  out.yaws = std::move(ctx.yaws);
+  out.collided = std::move(ctx.collided);
   out.tree_status = bt::toString(status);
   out.collision_positions = ctx.collision_positions;
   out.map = ctx.map.snapshot();

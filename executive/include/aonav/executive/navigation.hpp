@@ -72,6 +72,18 @@ struct ChoiceImage {
   RgbImage image;
 };
 
+/// One decision as it was taken: where the robot stood, every candidate (raw and after the
+/// safety layer, with the validator's and the repairer's verdicts) and the choice.
+struct DecisionRecord {
+  int decision = 0;      ///< 1-based
+  int step = 0;          ///< actions taken before the decision
+  AgentPose agent;       ///< the robot's pose when it decided (W)
+  std::string provider;  ///< "primary" or "fallback"
+  std::vector<ProposalCandidate> candidates;
+  int choice = -1;       ///< the chosen candidate's id; -1 = STOP, llm::kNoSafeCandidate = none usable
+  std::string thought;   ///< the PathAgent's reasoning, as it answered
+};
+
 /// Everything the navigation tree's nodes share during one episode.
 struct NavigationContext {
   NavigationContext(sim::Environment& environment, const sim::Scene* scene, const AonavConfig& config,
@@ -90,6 +102,9 @@ struct NavigationContext {
   std::optional<StepProposal> proposal;
   std::vector<Eigen::Vector3d> decision_positions;
   std::vector<CandidateJudgement> judgements;
+  std::vector<DecisionRecord> decisions;
+  std::vector<double> yaws;      ///< the robot's yaw (rad, W) at each trajectory position
+  std::vector<bool> collided;    ///< whether the move to each trajectory position collided (navmesh)
   EpisodeStats stats;
   Path3 collision_positions;     ///< where the environment reported a collided move
   std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice
@@ -131,6 +146,12 @@ struct EpisodeOutcome {
   sim::EpisodeMetrics metrics;
   EpisodeStats stats;
   std::vector<CandidateJudgement> judgements;
+  std::vector<DecisionRecord> decisions;  ///< every decision, in order
+  /// The robot's yaw (rad, about +z in W) at each of trajectory.positions (the start pose first).
+  std::vector<double> yaws;
+  /// Whether the move that reached each of trajectory.positions collided (Habitat's rule); false
+  /// for the start.
+  std::vector<bool> collided;
   std::string tree_status;  ///< the tree's last status ("SUCCESS" when the episode ended normally)
   Path3 collision_positions;
   std::shared_ptr<const octomap::OcTree> map;   ///< the episode's final OctoMap
@@ -140,7 +161,9 @@ struct EpisodeOutcome {
 };
 
 /// Runs one episode on the scene with the configured tree and components; the BT transition log
-/// is appended to `transition_log` when not empty (at most executive.max_transition_log_bytes).
+/// is appended to `transition_log` when not empty (at most executive.max_transition_log_bytes of
+/// transitions), between a line `=== episode ID arm ARM begins ===` and a line
+/// `=== episode ID arm ARM ends: STATUS ... ===` (STATUS the tree's, or `error` when it threw).
 /// @throws bt::TreeError naming the tree file, the node and the key for a tree over
 /// executive.max_tree_nodes, a bad port, or a tree that spends executive.max_ticks_per_step node
 /// ticks without a step of the robot (it is halted first), and naming the log file when a write

@@ -1,0 +1,184 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "episode_records.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <tuple>
+
+#include "aonav/common/errors.hpp"
+#include "aonav/common/frames.hpp"
+#include "aonav/common/text.hpp"
+#include "json_output.hpp"
+
+namespace aonav::apps {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+json choiceJson(int choice) {
+  if (choice == -1) return "STOP";
+  if (choice == llm::kNoSafeCandidate) return "no_safe_candidate";
+  return choice;
+}
+
+// habitat-lab's heading of a rotation about +y: the angle theta of the quaternion
+// (0, sin(theta/2), 0, cos(theta/2)), in [0, 2 pi). Our yaw is about +z from +x in W, and Habitat's
+// forward (-z) is W's +y (yaw pi/2), so theta = yaw - pi/2 (as sim::yawToHabitatRotation).
+double habitatHeading(double yaw) {
+  const double theta = std::fmod(yaw - kPi / 2, 2 * kPi);
+  return theta < 0 ? theta + 2 * kPi : theta;
+}
+
+// Keeps the lines of `file` whose (episode_id, arm) is in `finished` and whose key (from `key`)
+// is new; rewrites the file when any line goes. Returns the number of lines dropped.
+size_t keepFinished(const std::string& file, const std::set<std::pair<std::string, std::string>>& finished,
+                    const std::function<std::string(const json&)>& key) {
+  if (!fs::exists(file)) return 0;
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InvalidArgument(file + ": cannot read the run's records");
+  std::string kept;
+  std::set<std::string> seen;
+  size_t dropped = 0;
+  std::string line;
+  while (std::getline(in, line)) {
+    json row;
+    try {
+      requireJsonNesting(line, file);
+      row = json::parse(line, nullptr, false);
+    } catch (const InvalidArgument&) {
+      row = json();
+    }
+    const bool complete = !in.eof();  // a last line without its newline is torn
+    const bool named = row.is_object() && row.contains("episode_id") && row["episode_id"].is_string() &&
+                       row.contains("arm") && row["arm"].is_string();
+    if (!complete || !named ||
+        !finished.count({row["episode_id"].get<std::string>(), row["arm"].get<std::string>()}) ||
+        !seen.insert(key(row)).second) {
+      ++dropped;
+      continue;
+    }
+    kept += line + "\n";
+  }
+  if (in.bad()) throw InvalidArgument(file + ": cannot read the run's records");
+  if (dropped > 0) writeFileAtomic(file, kept);
+  return dropped;
+}
+
+}  // namespace
+
+json decisionJson(const std::string& arm, const executive::EpisodeOutcome& outcome,
+                  const executive::DecisionRecord& d) {
+  std::map<int, const executive::CandidateJudgement*> truth;
+  for (const auto& j : outcome.judgements) {
+    if (j.decision + 1 == d.decision) truth[j.candidate] = &j;
+  }
+  json candidates = json::array();
+  for (const executive::ProposalCandidate& c : d.candidates) {
+    json pixels = json::array();
+    for (const auto& p : c.pixels) pixels.push_back({p.x(), p.y()});
+    const auto blocked = c.raw_verdict.firstBlocked();
+    json segments = json::array();
+    for (const auto& s : c.raw_verdict.segments) segments.push_back(planning::toString(s.status));
+    json candidate = {
+        {"id", c.id},
+        {"view", viewName(c.view)},
+        {"markers", c.markers},
+        {"pixels", pixels},
+        {"waypoints_W", toJson(c.raw)},
+        {"validator",
+         {{"status", blocked ? planning::toString(c.raw_verdict.segments[*blocked].status) : "free"},
+          {"collision_free", c.raw_verdict.collision_free},
+          {"first_blocked_segment", blocked ? json(*blocked) : json()},
+          {"segments", segments}}},
+        {"repair",
+         {{"status", planning::toString(c.repair.status)},
+          {"waypoints_W", toJson(c.repair.points)},
+          {"repaired_segments", c.repair.repaired_segments},
+          {"added_length_m", c.repair.added_length_m},
+          {"output_collision_free", c.repair.verdict.collision_free}}},
+        {"path_W", toJson(c.path)},
+        {"usable", c.usable},
+        {"safety", c.safety},
+        {"chosen", c.id == d.choice}};
+    if (!c.error.empty()) candidate["error"] = c.error;
+    const auto t = truth.find(c.id);
+    if (t != truth.end()) {
+      candidate["truth"] = {{"raw_truly_collides", t->second->raw_truly_collides},
+                            {"repaired_truly_collides", t->second->repaired_truly_collides},
+                            {"blind_region", t->second->blind_region}};
+    }
+    candidates.push_back(std::move(candidate));
+  }
+  return {{"episode_id", outcome.episode.episode_id},
+          {"arm", arm},
+          {"decision", d.decision},
+          {"step", d.step},
+          {"pose", {{"position_W", toJson(d.agent.p_WB)}, {"yaw", d.agent.yaw}}},
+          {"provider", d.provider},
+          {"candidates", candidates},
+          {"choice", choiceJson(d.choice)},
+          {"thought", d.thought}};
+}
+
+json predictionSteps(const executive::EpisodeOutcome& outcome) {
+  const Path3& positions = outcome.trajectory.positions;
+  json steps = json::array();
+  for (size_t i = 0; i < positions.size(); ++i) {
+    const Eigen::Vector3d p = zUpToYUp(positions[i]);
+    const bool last = i + 1 == positions.size();
+    json step = {{"position", {p.x(), p.y(), p.z()}},
+                 {"heading", habitatHeading(i < outcome.yaws.size() ? outcome.yaws[i] : outcome.yaws.back())},
+                 {"stop", last && outcome.trajectory.called_stop}};
+    if (i < outcome.collided.size() && outcome.collided[i]) step["collided"] = true;
+    steps.push_back(std::move(step));
+  }
+  return steps;
+}
+
+EpisodeRecords::EpisodeRecords(const std::string& out,
+                               const std::set<std::pair<std::string, std::string>>& finished)
+    : decisions_((fs::path(out) / "decisions.jsonl").string()),
+      predictions_lines_((fs::path(out) / "predictions.jsonl").string()),
+      predictions_json_((fs::path(out) / "predictions.json").string()) {
+  const size_t d = keepFinished(decisions_, finished, [](const json& r) {
+    return r["episode_id"].get<std::string>() + "\n" + r["arm"].get<std::string>() + "\n" + r.value("decision", json()).dump();
+  });
+  const size_t p = keepFinished(predictions_lines_, finished, [](const json& r) {
+    return r["episode_id"].get<std::string>() + "\n" + r["arm"].get<std::string>();
+  });
+  if (d + p > 0) {
+    std::cerr << "aonav run: dropped " << d << " line(s) of " << decisions_ << " and " << p << " of "
+              << predictions_lines_ << " (episodes without a result row, left by an interrupted run; they run again)\n";
+  }
+}
+
+void EpisodeRecords::append(const std::string& arm, const executive::EpisodeOutcome& outcome) const {
+  std::string lines;
+  for (const auto& d : outcome.decisions) lines += decisionJson(arm, outcome, d).dump() + "\n";
+  if (!lines.empty()) appendFileDurably(decisions_, lines);
+  const json row = {{"episode_id", outcome.episode.episode_id}, {"arm", arm}, {"steps", predictionSteps(outcome)}};
+  appendFileDurably(predictions_lines_, row.dump() + "\n");
+}
+
+void EpisodeRecords::writePredictions(const std::string& arm, const sim::EpisodeSet& set) const {
+  json predictions = json::object();
+  std::ifstream in(predictions_lines_, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line)) {
+    const json row = json::parse(line, nullptr, false);
+    if (!row.is_object() || row.value("arm", "") != arm || !row.contains("steps")) continue;
+    const std::string id = row.value("episode_id", "");
+    if (set.find(id) == nullptr || predictions.contains(id)) continue;
+    predictions[id] = row["steps"];
+  }
+  if (in.bad()) throw InvalidArgument(predictions_lines_ + ": cannot read the run's records");
+  writeFileAtomic(predictions_json_, predictions.dump() + "\n");
+}
+
+}  // namespace aonav::apps
