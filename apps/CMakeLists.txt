@@ -8,6 +8,7 @@ add_executable(aonav
   bench.cpp
   compare_command.cpp
   json_output.cpp
+  pictures.cpp
   propose_command.cpp
   regress_command.cpp
   run_command.cpp

@@ -16,8 +16,8 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
-#include "aonav/perception/annotation.hpp"
-#include "aonav/perception/top_down_image.hpp"
+#include "json_output.hpp"
+#include "pictures.hpp"
 #include "run_command.hpp"
 
 namespace aonav::apps {
@@ -57,9 +57,45 @@ std::vector<std::string> splitArms(const std::string& text) {
   return arms;
 }
 
+// What every column of the summary table means (written under the table in summary.md).
+std::string columnDefinitions() {
+  return "\nColumns (sums over the arm's episodes unless a mean is said; ground truth is the scene's mesh, judged for "
+         "the bare robot):\n\n"
+         "- **arm**: `safety.mode`. `off` executes the raw proposals unchecked (as AO-Planner does); `check` offers the "
+         "PathAgent only candidates the validator proves free; `repair` replaces failing segments with OMPL detours and "
+         "offers a repaired path only when the validator passes it again.\n"
+         "- **episodes**: episodes with a complete result row in the arm.\n"
+         "- **SR**: mean success, STOP called with the final position's geodesic distance to the goal below the goal "
+         "radius (3 m in R2R-CE), as VLN-CE's online evaluation.\n"
+         "- **OSR**: mean oracle success, some position of the trajectory within the goal radius.\n"
+         "- **SPL**: mean of success × l / max(l, p), l the geodesic start-goal distance, p the path length.\n"
+         "- **NE (m)**: mean navigation error, the geodesic distance from the final position to the goal.\n"
+         "- **nDTW**: mean of exp(−DTW(trajectory, reference path) / (|reference| × 3 m)).\n"
+         "- **collisions/ep**: mean per episode of FORWARD moves the navmesh shortened (Habitat's collision rule).\n"
+         "- **contact (mesh)**: executed FORWARDs whose actual displacement touched the scene mesh, whether or not "
+         "the navmesh reported a collision.\n"
+         "- **truly colliding proposals**: raw candidate paths (every candidate of every decision, before the safety "
+         "layer) that collide with the mesh or have no mesh floor under them.\n"
+         "- **caught**: the validator's true positives, truly colliding raw paths it did not pass as free.\n"
+         "- **validator misses**: its false negatives, truly colliding raw paths it passed as free where the "
+         "unknown-space policy does not explain it (target 0).\n"
+         "- **unobserved-space misses (policy)**: truly colliding raw paths passed only because the contact lies in "
+         "unobserved space the policy allows (`blind_region`: inside the cameras' blind region); not counted as "
+         "misses.\n"
+         "- **repairs**: candidates the repairer changed (status `repaired`); repairs are computed in every arm for "
+         "the record, and only the `repair` arm follows them.\n"
+         "- **repaired truly colliding**: repaired paths that truly collide with the mesh or lack floor (the ones "
+         "only the unknown-space policy let through included).\n"
+         "- **added length (m)**: length the repairs added to their paths (negative where a repair was cut short).\n"
+         "- **LLM calls**, **tokens** (input + output), **LLM latency (s)**: model calls of the low level and the "
+         "PathAgent, and the time spent waiting for them.\n"
+         "- **step overhead (ms)**: mean over episodes of the proposal step's wall time minus model time, per "
+         "decision (masks, markers, unprojection, validation, repair, drawing).\n";
+}
+
 }  // namespace
 
-int runCompare(const CompareOptions& o) {
+json compareArms(const CompareOptions& o) {
   const std::vector<std::string> arms = splitArms(o.arms);
   const executive::AonavConfig base = executive::loadConfig(o.config.file, o.config.sets);
   const FolderLock lock(o.out);
@@ -87,15 +123,15 @@ int runCompare(const CompareOptions& o) {
   for (const auto& arm : arms) summaries.push_back(summariseArm(arm, rows[arm]));
   std::ostringstream md;
   md << "| arm | episodes | SR | OSR | SPL | NE (m) | nDTW | collisions/ep | contact (mesh) | truly colliding proposals "
-        "| caught | validator misses | unobserved-space misses (policy) | repairs | added length (m) | LLM calls | tokens "
-        "| LLM latency (s) | step overhead (ms) |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "| caught | validator misses | unobserved-space misses (policy) | repairs | repaired truly colliding "
+        "| added length (m) | LLM calls | tokens | LLM latency (s) | step overhead (ms) |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   json arms_json = json::object();
   for (const ArmSummary& s : summaries) {
     md << std::fixed << std::setprecision(3) << "| " << s.arm << " | " << s.episodes << " | " << s.sr << " | " << s.osr
        << " | " << s.spl << " | " << s.ne << " | " << s.ndtw << " | " << s.collisions << " | " << s.contact_collisions
        << " | " << s.truly_colliding << " | " << s.true_positives << " | " << s.misses << " | " << s.unobserved_misses
-       << " | " << s.repairs << " | " << s.added_length << " | " << s.llm_calls << " | " << s.tokens
+       << " | " << s.repairs << " | " << std::llround(s.repaired_truly_colliding) << " | " << s.added_length << " | " << s.llm_calls << " | " << s.tokens
        << " | " << s.llm_latency << " | " << s.overhead_ms << " |\n";
     arms_json[s.arm] = toJson(s);
   }
@@ -105,6 +141,7 @@ int runCompare(const CompareOptions& o) {
   for (const auto& arm : arms) {
     for (const json& r : rows[arm]) by_id[arm][r["episode_id"].get<std::string>()] = &r;
   }
+  md << columnDefinitions();
   md << "\nPaired differences against `" << arms.front() << "` (mean, 95 % bootstrap interval):\n\n";
   for (size_t a = 1; a < arms.size(); ++a) {
     json diffs = json::object();
@@ -140,44 +177,50 @@ int runCompare(const CompareOptions& o) {
     }
   }
   writeTextFileAtomic((fs::path(o.out) / "results.csv").string(), csv.str());
-  // Pictures of the episodes run now: every arm's trajectory on the last arm's final map.
+  // Pictures of the episodes run now (apps/pictures.cpp).
   const fs::path pictures = fs::path(o.out) / "pictures";
-  createFolders(pictures.string());
-  const std::map<std::string, std::array<std::uint8_t, 3>> colours = {
-      {"off", {220, 30, 30}}, {"check", {240, 150, 20}}, {"repair", {30, 170, 60}}};
-  const auto& last = outcomes[arms.back()];
-  for (const auto& reference : last) {
-    std::vector<perception::Overlay> overlays;
-    overlays.push_back({reference.episode.reference_path, {120, 120, 120}, 1, false, "reference path"});
-    for (const auto& arm : arms) {
-      for (const auto& out : outcomes[arm]) {
-        if (out.episode.episode_id != reference.episode.episode_id) continue;
-        overlays.push_back({out.trajectory.positions, colours.at(arm), 2, false, arm + " trajectory"});
-        if (!out.collision_positions.empty()) {
-          overlays.push_back({out.collision_positions, colours.at(arm), 0, true, arm + " collisions"});
-        }
-        if (out.first_choice_image) {
-          perception::writeRgbPng(*out.first_choice_image,
-                                  (pictures / ("episode_" + out.episode.episode_id + "_" + arm + "_first_choice.png")).string());
-        }
-      }
-    }
-    perception::TopDownOptions picture;
-    picture.title = "episode " + reference.episode.episode_id + ": " + reference.episode.instruction.substr(0, 70);
-    picture.pixels_per_metre = 50;
-    perception::writeTopDownPng(*reference.map, picture, overlays,
-                                (pictures / ("episode_" + reference.episode.episode_id + ".png")).string());
-  }
-  std::cout << "\n" << md.str() << "\nsummary: " << (fs::path(o.out) / "summary.json").string()
-            << "\ntable:   " << (fs::path(o.out) / "summary.md").string() << "\npictures: " << pictures.string() << " (and the annotated view of every chosen step: "
-            << (fs::path(o.out) / "<arm>" / "choices").string() << ")\n";
+  const std::vector<std::string> picture_files = writeComparePictures(arms, outcomes, pictures.string());
+  return {{"out", o.out},
+          {"summary", summary},
+          {"files",
+           {{"summary_json", (fs::path(o.out) / "summary.json").string()},
+            {"summary_md", (fs::path(o.out) / "summary.md").string()},
+            {"results_csv", (fs::path(o.out) / "results.csv").string()},
+            {"arms", [&] {
+               json dirs = json::object();
+               for (const auto& arm : arms) {
+                 dirs[arm] = {{"results", (fs::path(o.out) / arm / "results.jsonl").string()},
+                              {"decisions", (fs::path(o.out) / arm / "decisions.jsonl").string()},
+                              {"predictions", (fs::path(o.out) / arm / "predictions.json").string()},
+                              {"choices", (fs::path(o.out) / arm / "choices").string()}};
+               }
+               return dirs;
+             }()},
+            {"pictures", picture_files}}}};
+}
+
+int runCompare(const CompareOptions& o) {
+  const json answer = compareArms(o);
+  std::cerr << "aonav compare: table in " << answer["files"]["summary_md"].get<std::string>() << ", pictures in "
+            << (fs::path(o.out) / "pictures").string() << "\n";
+  std::cout << dumpAnswer(answer) << "\n";
   return 0;
 }
 
-void printDemoTargets(const std::string& out) {
+int runDemoCompare(const CompareOptions& o, const std::string& intro) {
+  std::cerr << intro << "\n";
+  json answer = compareArms(o);
+  // The table and the targets are for the person watching (stderr); stdout holds the JSON answer.
+  std::cerr << "\n" << readTextFile(answer["files"]["summary_md"].get<std::string>());
+  answer["targets"] = printDemoTargets(o.out);
+  std::cout << dumpAnswer(answer) << "\n";
+  return 0;
+}
+
+json printDemoTargets(const std::string& out) {
   std::ifstream in(fs::path(out) / "summary.json");
   const json s = json::parse(in, nullptr, false);
-  if (!s.is_object() || !s["arms"].contains("off") || !s["arms"].contains("repair")) return;
+  if (!s.is_object() || !s["arms"].contains("off") || !s["arms"].contains("repair")) return json();
   const json& off = s["arms"]["off"];
   const json& rep = s["arms"]["repair"];
   const double c0 = off["collisions_per_episode"].get<double>();
@@ -188,23 +231,30 @@ void printDemoTargets(const std::string& out) {
   const double sr0 = off["sr"].get<double>(), sr1 = rep["sr"].get<double>();
   const double spl0 = off["spl"].get<double>(), spl1 = rep["spl"].get<double>();
   const double overhead = rep["step_overhead_ms_per_decision"].get<double>();
+  const bool fewer_met = c0 > 0 ? c1 <= 0.1 * c0 + 1e-12 : c1 == 0;
+  const bool sr_met = sr1 >= sr0 - 1e-9, spl_met = spl1 >= spl0 - 1e-9, overhead_met = overhead <= 50.0;
   auto mark = [](bool ok) { return ok ? "  [met]" : "  [NOT met]"; };
   std::ostringstream fewer;
   fewer << std::fixed << std::setprecision(1) << (c0 > 0 ? 100.0 * (1.0 - c1 / c0) : 0.0) << " % fewer";
-  std::cout << std::fixed << std::setprecision(3) << "\ntargets:\n"
+  std::cerr << std::fixed << std::setprecision(3) << "\ntargets:\n"
             << "  collisions per episode: off " << c0 << ", repair " << c1 << " -> "
-            << (c0 > 0 ? fewer.str() : std::string("off had none")) << " (target >= 90 %)"
-            << mark(c0 > 0 ? c1 <= 0.1 * c0 + 1e-12 : c1 == 0) << "\n"
+            << (c0 > 0 ? fewer.str() : std::string("off had none")) << " (target >= 90 %)" << mark(fewer_met) << "\n"
             << "  truly colliding raw proposals (off arm, executed unchecked there): " << std::llround(p0) << "\n"
             << "  repair arm: the validator flagged " << caught << " truly colliding proposals, missed " << misses
             << " (target 0)" << mark(misses == 0) << "; " << blind
             << " more passed only through unobserved space the policy allows (the blind region under blind_region)\n"
             << "  repair arm: executed FORWARDs that truly touched the mesh: " << contact << " (target 0)" << mark(contact == 0) << "\n"
-            << "  SR: off " << sr0 << ", repair " << sr1 << " (target: not lower)" << mark(sr1 >= sr0 - 1e-9) << "\n"
-            << "  SPL: off " << spl0 << ", repair " << spl1 << " (target: not lower)" << mark(spl1 >= spl0 - 1e-9) << "\n"
+            << "  SR: off " << sr0 << ", repair " << sr1 << " (target: not lower)" << mark(sr_met) << "\n"
+            << "  SPL: off " << spl0 << ", repair " << spl1 << " (target: not lower)" << mark(spl_met) << "\n"
             << "  step overhead without LLM time: " << overhead << " ms per decision (target <= 50 ms at 256x256;"
             << " the proposal step: masks, markers, unprojection, validation, repair, drawing; map updates are"
-            << " measured by aonav bench; on this machine, under whatever else it runs)" << mark(overhead <= 50.0) << "\n";
+            << " measured by aonav bench; on this machine, under whatever else it runs)" << mark(overhead_met) << "\n";
+  return {{"collisions_90_percent_fewer", fewer_met},
+          {"no_validator_misses", misses == 0},
+          {"no_mesh_contact", contact == 0},
+          {"sr_not_lower", sr_met},
+          {"spl_not_lower", spl_met},
+          {"step_overhead_at_most_50_ms", overhead_met}};
 }
 
 }  // namespace aonav::apps

@@ -3,6 +3,8 @@
 
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "propose_command.hpp"
 
 namespace aonav::apps {
@@ -15,11 +17,19 @@ struct CompareOptions {
 };
 
 /// Runs the same episodes under each safety arm (shared cassette, same seeds) and writes
-/// summary.json, summary.md, results.csv and pictures; prints the side-by-side table.
+/// summary.json, summary.md (the table, every column defined under it), results.csv and pictures;
+/// returns the JSON answer (the summary and the files written).
+nlohmann::json compareArms(const CompareOptions& options);
+
+/// compareArms, then prints its answer on stdout (one JSON document) and where the table is on stderr.
 int runCompare(const CompareOptions& options);
 
+/// `aonav demo`: `intro`, then compareArms with the table and the demo's targets on stderr, and the
+/// answer with "targets" (each met or not) on stdout.
+int runDemoCompare(const CompareOptions& options, const std::string& intro);
+
 /// Prints the demo's targets (repair arm >= 90 % fewer collisions than off, SR and SPL not lower)
-/// against `out`/summary.json.
-void printDemoTargets(const std::string& out);
+/// against `out`/summary.json on stderr; returns whether each is met (null without off and repair).
+nlohmann::json printDemoTargets(const std::string& out);
 
 }  // namespace aonav::apps

@@ -356,11 +356,9 @@ int runMain(int argc, char** argv) {
       c.out = demo_options.out;
       c.config.sets = {"llm.high.provider=oracle", "run.episodes=" + std::to_string(demo_episodes),
                        "run.seed=" + std::to_string(demo_options.seed), "sim.scene=builtin:" + std::to_string(demo_options.seed)};
-      std::cout << "aonav demo: off / check / repair on " << demo_episodes << " generated episodes in builtin:"
-                << demo_options.seed << " (heuristic low level with its error model, oracle PathAgent)\n";
-      const int rc = aonav::apps::runCompare(c);
-      aonav::apps::printDemoTargets(demo_options.out);
-      return rc;
+      return aonav::apps::runDemoCompare(c, "aonav demo: off / check / repair on " + std::to_string(demo_episodes) +
+                                                " generated episodes in builtin:" + std::to_string(demo_options.seed) +
+                                                " (heuristic low level with its error model, oracle PathAgent)");
     }
     if (*bench) return aonav::apps::runBench(bench_options);
     if (*render) return aonav::apps::runRender(render_options);

@@ -17,6 +17,7 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/bt_nodes.hpp"
+#include "aonav/perception/annotation.hpp"
 #include "aonav/executive/regression.hpp"
 
 namespace aonav::executive {
@@ -71,6 +72,19 @@ void captureCase(NavigationContext& ctx, const std::string& suffix, const std::s
   if (fs::exists(fs::path(dir) / "case.yaml")) return;
   writeCase(dir, spec);
   ++ctx.stats.captured_cases;
+}
+
+// The candidate's followed path on its view, projected as ProposalStep draws it for the PathAgent.
+std::vector<Eigen::Vector2d> pathPixels(const Observation& observation, const ProposalCandidate& candidate) {
+  std::vector<Eigen::Vector2d> pixels;
+  for (const ObservationView& view : observation.views) {
+    if (view.direction != candidate.view) continue;
+    const CameraModel camera(view.intrinsics);
+    for (const auto& p : candidate.path) {
+      if (const auto px = camera.project(view.X_WC.inverse() * p)) pixels.push_back(*px);
+    }
+  }
+  return pixels;
 }
 
 }  // namespace
@@ -320,8 +334,10 @@ class Propose : public bt::SyncActionNode {
     if (const ProposalCandidate* chosen = proposal.chosen()) {
       for (const auto& v : proposal.views) {
         if (v.view != chosen->view || v.candidates_image.empty()) continue;
-        if (!ctx.first_choice_image) ctx.first_choice_image = v.candidates_image;
-        if (ctx.keep_choice_images) ctx.choice_images.push_back({decision + 1, chosen->id, v.view, v.candidates_image});
+        if (ctx.first_choice_image && !ctx.keep_choice_images) continue;
+        const RgbImage marked = perception::highlightChosen(v.candidates_image, {chosen->id, pathPixels(ctx.observation, *chosen)});
+        if (!ctx.first_choice_image) ctx.first_choice_image = marked;
+        if (ctx.keep_choice_images) ctx.choice_images.push_back({decision + 1, chosen->id, v.view, marked});
       }
     }
     ctx.proposal = std::move(proposal);

@@ -74,6 +74,30 @@ RgbImage drawCandidates(const RgbImage& rgb, const std::vector<CandidateDrawing>
   return fromMat(image);
 }
 
+RgbImage highlightChosen(const RgbImage& candidates_image, const CandidateDrawing& chosen) {
+  cv::Mat image = toMat(candidates_image);
+  const double scale = image.cols / 512.0;
+  const int band = std::max(8, static_cast<int>(std::lround(14 * scale)));
+  const cv::Scalar yellow(255, 220, 0);  // the image is RGB
+  // A translucent band along the path keeps the candidate's own line visible through it.
+  cv::Mat halo = image.clone();
+  for (size_t k = 1; k < chosen.pixels.size(); ++k) {
+    cv::line(halo, toPoint(chosen.pixels[k - 1]), toPoint(chosen.pixels[k]), yellow, band, cv::LINE_AA);
+  }
+  cv::addWeighted(halo, 0.45, image, 0.55, 0.0, image);
+  if (!chosen.pixels.empty()) {
+    cv::circle(image, toPoint(chosen.pixels.back()), band + 4, yellow, std::max(2, band / 4), cv::LINE_AA);
+  }
+  const std::string text = "chosen: " + std::to_string(chosen.id);
+  const double font = std::max(0.4, 0.6 * scale);
+  const int thickness = std::max(1, static_cast<int>(std::lround(1.5 * scale)));
+  int baseline = 0;
+  const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, font, thickness, &baseline);
+  cv::rectangle(image, cv::Rect(0, 0, size.width + 12, size.height + baseline + 10), cv::Scalar(0, 0, 0), cv::FILLED);
+  cv::putText(image, text, {6, size.height + 5}, cv::FONT_HERSHEY_SIMPLEX, font, yellow, thickness, cv::LINE_AA);
+  return fromMat(image);
+}
+
 std::string encodePng(const RgbImage& rgb) {
   cv::Mat bgr;
   cv::cvtColor(toMat(rgb), bgr, cv::COLOR_RGB2BGR);

@@ -123,6 +123,10 @@ expect 0 "run two built-in episodes" -- "$AONAV" run --out "$WORK/run" --set run
 [ "$(wc -l <"$WORK/run/results.jsonl")" -eq 2 ] || { echo "FAIL: results.jsonl does not hold 2 episodes"; fail=1; }
 [ -s "$WORK/run/config.yaml" ] && [ -s "$WORK/run/bt_transitions.log" ] || { echo "FAIL: run folder incomplete"; fail=1; }
 ls "$WORK/run/choices/episode_1/"decision_*.png >/dev/null 2>&1 || { echo "FAIL: no annotated views of chosen steps"; fail=1; }
+[ "$(grep -c '^=== episode .* arm repair begins ===$' "$WORK/run/bt_transitions.log")" -eq 2 ] \
+  && [ "$(grep -c '^=== episode .* arm repair ends: .* ===$' "$WORK/run/bt_transitions.log")" -eq 2 ] \
+  && echo "ok: bt_transitions.log marks where each episode begins and ends" \
+  || { echo "FAIL: bt_transitions.log does not mark each episode"; fail=1; }
 expect 0 "rerun resumes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=64 \
   --set executive.max_decisions=3
 grep -q "0 episode(s) to run" "$WORK/err" || { echo "FAIL: rerun did not skip finished episodes"; fail=1; }
@@ -146,6 +150,52 @@ import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip().startswith("{") and l.strip().endswith("}")]
 ids = [r["episode_id"] for r in rows]
 sys.exit(0 if sorted(ids) == ["1", "2", "3", "4"] else 1)
+PY
+python3 - "$WORK/kill" <<'PY' && echo "ok: records after kill -9 and resume" || { echo "FAIL: records after kill -9"; fail=1; }
+import collections, json, sys
+d = sys.argv[1]
+rows = {r["episode_id"]: r for r in map(json.loads, open(d + "/results.jsonl"))}
+keys = [(r["episode_id"], r["decision"]) for r in map(json.loads, open(d + "/decisions.jsonl"))]
+per_episode = collections.Counter(e for e, _ in keys)
+ok = len(keys) == len(set(keys)) and all(per_episode[e] == r["stats"]["decisions"] for e, r in rows.items())
+ok = ok and sorted(json.load(open(d + "/predictions.json"))) == sorted(rows)
+sys.exit(0 if ok else 1)
+PY
+# Per-decision records and VLN-CE predictions: metrics rescores the predictions as the run scored itself.
+expect 0 "run two oracle episodes" -- "$AONAV" run --out "$WORK/pred" --set run.episodes=2 --set sim.view_size=64 \
+  --set executive.max_decisions=8 --set llm.high.provider=oracle
+expect 0 "metrics on the run's predictions" -- "$AONAV" metrics --episodes "$WORK/pred/episodes.json.gz" \
+  --pred "$WORK/pred/predictions.json" --scene builtin:1
+python3 - "$WORK/pred" "$WORK/out" <<'PY' && echo "ok: metrics on predictions.json agrees with the run's rows" \
+  || { echo "FAIL: predictions.json rescored differently, or records malformed"; fail=1; }
+import gzip, json, math, sys
+d, metrics = sys.argv[1], json.load(open(sys.argv[2]))
+rows = {r["episode_id"]: r for r in map(json.loads, open(d + "/results.jsonl"))}
+pred = json.load(open(d + "/predictions.json"))
+episodes = {str(e["episode_id"]): e for e in json.load(gzip.open(d + "/episodes.json.gz"))["episodes"]}
+bad = []
+if sorted(pred) != sorted(rows): bad.append("episodes differ")
+for e, r in rows.items():
+    for k in ("sr", "spl", "ndtw"):
+        if abs(metrics["per_episode"][e][k] - r["metrics"][k]) > 1e-9: bad.append(e + " " + k)
+    steps = pred[e]
+    if len(steps) != r["metrics"]["steps"] + 1: bad.append(e + ": not one step per action plus the start")
+    if [s["stop"] for s in steps] != [False] * (len(steps) - 1) + [r["stopped"]]: bad.append(e + ": stop flags")
+    # Habitat's heading of a rotation about +y by theta, quaternion (0, sin(theta/2), 0, cos(theta/2)).
+    q = episodes[e]["start_rotation"]
+    theta = (2 * math.atan2(q[1], q[3])) % (2 * math.pi)
+    if min(abs(steps[0]["heading"] - theta), 2 * math.pi - abs(steps[0]["heading"] - theta)) > 1e-6: bad.append(e + ": heading")
+    if math.dist(steps[0]["position"], episodes[e]["start_position"]) > 0.5: bad.append(e + ": start position")
+decisions = [json.loads(l) for l in open(d + "/decisions.jsonl")]
+for e, r in rows.items():
+    mine = [x for x in decisions if x["episode_id"] == e]
+    if [x["decision"] for x in mine] != list(range(1, r["stats"]["decisions"] + 1)): bad.append(e + ": decisions")
+    for x in mine:
+        chosen = [c["id"] for c in x["candidates"] if c["chosen"]]
+        if chosen != ([x["choice"]] if isinstance(x["choice"], int) else []): bad.append(e + ": choice")
+        if any(len(c["waypoints_W"]) < 2 or "status" not in c["validator"] for c in x["candidates"]): bad.append(e + ": candidate")
+print(bad) if bad else None
+sys.exit(1 if bad else 0)
 PY
 expect 2 "bad shard" -- "$AONAV" run --out "$WORK/run3" --shard 3/2
 expect 0 "compare two arms" -- "$AONAV" compare --arms off,repair --out "$WORK/cmp" --set run.episodes=2 \

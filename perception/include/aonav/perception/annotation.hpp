@@ -22,6 +22,11 @@ struct CandidateDrawing {
 /// Draws every candidate path with its id on a copy of `rgb` (distinct colours, id at the end).
 RgbImage drawCandidates(const RgbImage& rgb, const std::vector<CandidateDrawing>& candidates);
 
+/// Marks the chosen candidate on a copy of a drawCandidates picture: a translucent yellow band
+/// along its path (its own line stays visible), a ring at its end and "chosen: ID" in the top-left
+/// corner. What the PathAgent saw is drawCandidates' picture; this one is for people.
+RgbImage highlightChosen(const RgbImage& candidates_image, const CandidateDrawing& chosen);
+
 /// Encodes an RGB image as PNG bytes (for LLM requests). @throws InvalidArgument on failure.
 std::string encodePng(const RgbImage& rgb);
 /// Writes an RGB image as a PNG file. @throws InvalidArgument naming the file.
