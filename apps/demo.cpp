@@ -32,11 +32,11 @@ int runDemo(const DemoOptions& options) {
   namespace fs = std::filesystem;
   createFolders(options.out);
   const DemoScenario scenario = makeDemoScenario(options.seed);
-  std::cout << "aonav demo: the geometric safety core on a generated room (seed " << options.seed
+  std::cerr << "aonav demo: the geometric safety core on a generated room (seed " << options.seed
             << ")\n\n";
 
   const auto views = renderDemoViews(scenario, options.view_size);
-  std::cout << "1. observe   4 depth views " << options.view_size << "x" << options.view_size
+  std::cerr << "1. observe   4 depth views " << options.view_size << "x" << options.view_size
             << ", HFOV 90 deg, camera " << scenario.camera_height << " m above the floor\n";
 
   perception::OccupancyMapParams map_params;
@@ -44,7 +44,7 @@ int runDemo(const DemoOptions& options) {
   const perception::InsertStats stats = builder.insertViews(views);
   const std::string map_file = (fs::path(options.out) / "map.bt").string();
   perception::writeOcTree(builder.tree(), map_file);
-  std::cout << "2. map       OctoMap " << map_params.resolution << " m: " << stats.rays
+  std::cerr << "2. map       OctoMap " << map_params.resolution << " m: " << stats.rays
             << " rays, " << stats.occupied_updates << " occupied and " << stats.free_updates
             << " free voxels in " << std::fixed << std::setprecision(1) << stats.seconds * 1e3
             << " ms -> " << map_file << "\n";
@@ -55,54 +55,60 @@ int runDemo(const DemoOptions& options) {
   vp.camera_height = scenario.camera_height;
   const planning::OctreePathValidator validator(builder.shared(), vp);
   const planning::PathVerdict verdict = validator.validate(scenario.proposed);
-  std::cout << "3. propose   " << scenario.proposed.size() << " foot points from the (offline) "
+  std::cerr << "3. propose   " << scenario.proposed.size() << " foot points from the (offline) "
             << "proposer, " << std::setprecision(2) << pathLength(scenario.proposed) << " m\n";
-  std::cout << "4. validate  robot r=" << vp.robot.radius << " h=" << vp.robot.height
+  std::cerr << "4. validate  robot r=" << vp.robot.radius << " h=" << vp.robot.height
             << " clearance=" << vp.robot.ground_clearance << " in " << std::setprecision(2)
             << verdict.check_seconds * 1e3 << " ms\n";
   for (const auto& s : verdict.segments) {
-    std::cout << "              segment " << s.index << ": " << planning::toString(s.status);
+    std::cerr << "              segment " << s.index << ": " << planning::toString(s.status);
     if (s.first_hit) {
-      std::cout << ", first blocked at (" << s.first_hit->x() << ", " << s.first_hit->y() << ")";
+      std::cerr << ", first blocked at (" << s.first_hit->x() << ", " << s.first_hit->y() << ")";
     }
-    std::cout << "\n";
+    std::cerr << "\n";
   }
 
   const planning::OmplPathRepairer repairer(validator, planning::RepairParams{});
   const planning::RepairResult repaired = repairer.repair(scenario.proposed, verdict);
-  std::cout << "5. repair    " << planning::toString(repaired.status) << ": "
+  std::cerr << "5. repair    " << planning::toString(repaired.status) << ": "
             << repaired.repaired_segments.size() << " segment(s) replaced, +"
             << repaired.added_length_m << " m, " << repaired.planning_ms << " ms planning";
-  if (!repaired.message.empty()) std::cout << " (" << repaired.message << ")";
-  std::cout << "\n";
+  if (!repaired.message.empty()) std::cerr << " (" << repaired.message << ")";
+  std::cerr << "\n";
 
   const control::RotateThenForwardController controller(control::ControllerParams{});
   const control::ControlPlan plan = controller.plan(repaired.points, scenario.agent);
-  std::cout << "6. act       " << plan.actions.size() << " actions:";
+  std::cerr << "6. act       " << plan.actions.size() << " actions:";
   for (size_t i = 0; i < plan.actions.size(); ++i) {
-    if (i % 12 == 0) std::cout << "\n              ";
-    std::cout << control::toString(plan.actions[i]) << " ";
+    if (i % 12 == 0) std::cerr << "\n              ";
+    std::cerr << control::toString(plan.actions[i]) << " ";
   }
-  std::cout << "\n";
+  std::cerr << "\n";
 
   const bool raw_collides = trulyCollides(scenario.scene, scenario.proposed, vp.robot);
   const bool repaired_collides = trulyCollides(scenario.scene, repaired.points, vp.robot);
   Path3 executed{scenario.agent.p_WB};
   for (const auto& p : plan.poses) executed.push_back(p.p_WB);
   const bool executed_collides = trulyCollides(scenario.scene, executed, vp.robot);
-  std::cout << "7. truth     against the scene's own geometry: raw path "
+  std::cerr << "7. truth     against the scene's own geometry: raw path "
             << (raw_collides ? "COLLIDES" : "free") << ", repaired path "
             << (repaired_collides ? "COLLIDES" : "free") << ", executed trajectory "
             << (executed_collides ? "COLLIDES" : "free") << "\n";
 
   perception::TopDownOptions picture;
-  picture.title = "aonav demo: OctoMap slice 0.1-1.5 m (dark occupied, light free, grey unknown)";
+  picture.title = "aonav demo --core: a proposed path over the table, its repair and the executed trajectory; OctoMap "
+                  "slice 0.1-1.5 m above the floor (dark occupied, light free, grey unobserved)";
   std::vector<perception::Overlay> overlays;
-  overlays.push_back({scenario.proposed, {220, 30, 30}, 2, true, "raw proposal"});
-  overlays.push_back({repaired.points, {30, 170, 60}, 3, true, "repaired"});
-  overlays.push_back({executed, {40, 90, 220}, 1, false, "executed (ideal model)"});
+  // Widest first, so that each thinner line stays visible where they overlap.
+  overlays.push_back({repaired.points, {0, 158, 115}, 6, true, "repaired", perception::LineStyle::kSolid, 0.0});
+  overlays.push_back({scenario.proposed, {213, 94, 0}, 3, true, "raw proposal", perception::LineStyle::kDashed, 0.0});
+  overlays.push_back({executed, {0, 114, 178}, 1, false, "executed (ideal model)", perception::LineStyle::kSolid, 0.0});
+  overlays.push_back({{scenario.agent.p_WB}, {0, 0, 0}, 4, true, "start", perception::LineStyle::kSolid, 0.0});
+  picture.floor_z = scenario.agent.p_WB.z();
   const std::string png = (fs::path(options.out) / "topdown.png").string();
+  const std::string svg = (fs::path(options.out) / "topdown.svg").string();
   perception::writeTopDownPng(builder.tree(), picture, overlays, png);
+  perception::writeTopDownSvg(builder.tree(), picture, overlays, svg);
 
   nlohmann::json result = {{"verdict", toJson(verdict)},
                            {"repair", toJson(repaired)},
@@ -114,8 +120,11 @@ int runDemo(const DemoOptions& options) {
                              {"executed_collides", executed_collides}}}};
   const std::string json_file = (fs::path(options.out) / "result.json").string();
   writeTextFileAtomic(json_file, result.dump(2) + "\n");
-  std::cout << "\npicture: " << png << "\nresult:  " << json_file << "\nmap:     " << map_file
+  std::cerr << "\npicture: " << png << " and " << svg << "\nresult:  " << json_file << "\nmap:     " << map_file
             << " (open with octovis)\n";
+  // The narrative above is on stderr; stdout holds the JSON answer.
+  result["files"] = {{"picture_png", png}, {"picture_svg", svg}, {"result", json_file}, {"map", map_file}};
+  std::cout << dumpAnswer(result) << "\n";
   return 0;
 }
 
