@@ -3,6 +3,7 @@
 #include "aonav/executive/regression.hpp"
 
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -53,9 +54,30 @@ TEST(Navigation, AnOracleEpisodeEndsWithStopAndJudgedProposals) {
   EXPECT_LE(out.trajectory.steps, config.sim.max_steps);
   EXPECT_LT(out.metrics.navigation_error, episode.geodesic_distance) << "the oracle gets closer";
   std::ifstream in(log);
-  std::string first;
-  std::getline(in, first);
-  EXPECT_NE(first.find("IDLE -> "), std::string::npos) << "transition log written";
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  ASSERT_GE(lines.size(), 3u);
+  EXPECT_EQ(lines.front(), "=== episode " + episode.episode_id + " arm repair begins ===");
+  EXPECT_NE(lines[1].find("IDLE -> "), std::string::npos) << "transition log written";
+  EXPECT_EQ(lines.back().rfind("=== episode " + episode.episode_id + " arm repair ends: SUCCESS, " +
+                                   std::to_string(out.trajectory.steps) + " steps, " +
+                                   std::to_string(out.stats.decisions) + " decisions",
+                               0),
+            0u)
+      << lines.back();
+  // What run writes per decision and per step comes from these.
+  ASSERT_EQ(static_cast<int>(out.decisions.size()), out.stats.decisions);
+  int candidates = 0;
+  for (size_t k = 0; k < out.decisions.size(); ++k) {
+    EXPECT_EQ(out.decisions[k].decision, static_cast<int>(k) + 1);
+    candidates += static_cast<int>(out.decisions[k].candidates.size());
+  }
+  EXPECT_EQ(candidates, out.stats.candidates);
+  EXPECT_EQ(out.decisions.front().agent.p_WB, out.trajectory.positions.front()) << "the first decision is at the start";
+  ASSERT_EQ(out.yaws.size(), out.trajectory.positions.size());
+  ASSERT_EQ(out.collided.size(), out.trajectory.positions.size());
+  EXPECT_DOUBLE_EQ(out.yaws.front(), wrapToPi(episode.start.yaw));
+  EXPECT_EQ(static_cast<int>(std::count(out.collided.begin(), out.collided.end(), true)), out.trajectory.collisions);
 }
 
 // At the decision cap the tree gives up safely: STOP where the robot is, so the episode ends with

@@ -1,0 +1,129 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/perception/top_down_image.hpp"
+
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <regex>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "aonav/common/text.hpp"
+#include "aonav/perception/annotation.hpp"
+
+namespace aonav::perception {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TopDownImage : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("aonav_top_down_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string file(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+// A 2 m x 2 m room whose floor lies at z = 2 m (its voxels span [2.00, 2.05]), free space seen
+// above it, and one post at (1.1, 1.1) from the floor to 2.8 m.
+octomap::OcTree roomOnARaisedFloor() {
+  octomap::OcTree tree(0.05);
+  for (double x = 0.025; x < 2.0; x += 0.05) {
+    for (double y = 0.025; y < 2.0; y += 0.05) {
+      tree.updateNode(x, y, 2.025, true);
+      tree.updateNode(x, y, 2.525, false);
+    }
+  }
+  for (double z = 2.025; z < 2.8; z += 0.05) {
+    for (double x = 1.025; x < 1.2; x += 0.05) {
+      for (double y = 1.025; y < 1.2; y += 0.05) tree.updateNode(x, y, z, true);
+    }
+  }
+  return tree;
+}
+
+TopDownOptions roomOptions() {
+  TopDownOptions o;
+  o.floor_z = 2.0;
+  o.pixels_per_metre = 50;
+  o.extent = Eigen::AlignedBox2d(Eigen::Vector2d(0, 0), Eigen::Vector2d(2, 2));
+  return o;
+}
+
+TEST_F(TopDownImage, TheFloorLayerIsLeftOutAndWhatStandsOnItIsDrawnAtTheGivenCropAndScale) {
+  writeTopDownPng(roomOnARaisedFloor(), roomOptions(), {}, file("room.png"));
+  const cv::Mat image = cv::imread(file("room.png"), cv::IMREAD_COLOR);
+  ASSERT_FALSE(image.empty());
+  // No title and no legend: the header is 16 px; the crop is 2 m x 2 m at 50 px/m.
+  const int band = 16;
+  ASSERT_EQ(image.rows, band + 100);
+  auto at = [&](double x, double y) {  // x right, y up, as toPixel
+    return image.at<cv::Vec3b>(band + static_cast<int>((2.0 - y) * 50), static_cast<int>(x * 50))[0];
+  };
+  EXPECT_EQ(at(0.5, 0.5), 245) << "floor only: drawn free, not as an obstacle";
+  EXPECT_EQ(at(1.6, 1.6), 245);
+  EXPECT_EQ(at(1.1, 1.1), 40) << "the post is an obstacle";
+}
+
+// The SVG text elements of a file, in order.
+std::vector<std::string> svgTexts(const std::string& svg) {
+  std::vector<std::string> texts;
+  const std::regex text("<text[^>]*>([^<]*)</text>");
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), text); it != std::sregex_iterator(); ++it) {
+    texts.push_back((*it)[1]);
+  }
+  return texts;
+}
+
+TEST_F(TopDownImage, ALongTitleIsWrappedWholeInTheSvg) {
+  std::string title;
+  for (int i = 1; i <= 60; ++i) title += (i > 1 ? " " : "") + std::string("word") + std::to_string(i);
+  TopDownOptions options = roomOptions();
+  options.title = title;
+  writeTopDownSvg(roomOnARaisedFloor(), options, {}, file("room.svg"));
+  std::vector<std::string> texts = svgTexts(readTextFile(file("room.svg")));
+  ASSERT_FALSE(texts.empty());
+  ASSERT_EQ(texts.back(), "1 m");  // the scale bar
+  texts.pop_back();
+  EXPECT_GT(texts.size(), 1u) << "more than one line";
+  std::string joined;
+  for (const auto& t : texts) joined += (joined.empty() ? "" : " ") + t;
+  EXPECT_EQ(joined, title);
+}
+
+TEST_F(TopDownImage, TheSvgDrawsEachOverlayInItsStyleWithALegend) {
+  Overlay dashed{{{0.5, 0.5, 2.0}, {1.5, 0.5, 2.0}}, {0, 114, 178}, 4, false, "dashed arm", LineStyle::kDashed, 0.0};
+  Overlay goal{{{1.0, 1.0, 2.0}}, {204, 121, 167}, 2, false, "goal radius", LineStyle::kSolid, 0.5};
+  writeTopDownSvg(roomOnARaisedFloor(), roomOptions(), {dashed, goal}, file("room.svg"));
+  const std::string svg = readTextFile(file("room.svg"));
+  // The dashed line in the map: from (25, 75) to (75, 75) px, dashes of 4 widths, gaps of 2.5.
+  EXPECT_NE(svg.find("stroke-dasharray=\"16.00 10.00\" points=\"25.00,75.00 75.00,75.00 \""), std::string::npos) << svg;
+  // The goal circle: 0.5 m at 50 px/m around (50, 50).
+  EXPECT_NE(svg.find("<circle cx=\"50.00\" cy=\"50.00\" r=\"25.00\" fill=\"none\""), std::string::npos);
+  const std::vector<std::string> texts = svgTexts(svg);
+  EXPECT_NE(std::find(texts.begin(), texts.end(), "dashed arm"), texts.end());
+  EXPECT_NE(std::find(texts.begin(), texts.end(), "goal radius"), texts.end());
+}
+
+TEST_F(TopDownImage, TheChosenCandidateIsMarkedAndTheRestOfTheViewIsNot) {
+  const RgbImage black(100, 100, 3, 0);
+  const RgbImage marked = highlightChosen(black, {3, {{10, 60}, {90, 60}}});
+  auto pixel = [&](int x, int y) {
+    const size_t i = (static_cast<size_t>(y) * 100 + static_cast<size_t>(x)) * 3;
+    return std::array<int, 3>{marked.data[i], marked.data[i + 1], marked.data[i + 2]};
+  };
+  const auto on_path = pixel(50, 60);
+  EXPECT_GT(on_path[0], 80);  // yellow, blended
+  EXPECT_GT(on_path[1], 80);
+  EXPECT_LT(on_path[2], 20);
+  EXPECT_EQ(pixel(50, 95), (std::array<int, 3>{0, 0, 0})) << "away from the path and the label";
+}
+
+}  // namespace
+}  // namespace aonav::perception
