@@ -16,7 +16,9 @@ expect() {  # expect CODE DESCRIPTION -- command...
   fi
 }
 expect 0 "core demo runs" -- "$AONAV" demo --core --out "$WORK/demo" --view-size 128
-[ -s "$WORK/demo/topdown.png" ] || { echo "FAIL: demo wrote no picture"; fail=1; }
+[ -s "$WORK/demo/topdown.png" ] && [ -s "$WORK/demo/topdown.svg" ] || { echo "FAIL: demo wrote no picture"; fail=1; }
+python3 -c "import json,sys; sys.exit('verdict' not in json.load(open(sys.argv[1])))" "$WORK/out" \
+  && echo "ok: demo --core prints one JSON document on stdout" || { echo "FAIL: demo --core stdout is not JSON"; fail=1; }
 MAP="$WORK/demo/map.bt"
 echo '{"points": [[1.0, 2.0, 0.0], [6.0, 2.3, 0.0]]}' >"$WORK/path.json"
 expect 0 "check of a colliding path still exits 0" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json"
@@ -203,6 +205,24 @@ expect 0 "compare two arms" -- "$AONAV" compare --arms off,repair --out "$WORK/c
 for f in summary.json summary.md results.csv; do [ -s "$WORK/cmp/$f" ] || { echo "FAIL: compare wrote no $f"; fail=1; }; done
 grep -q '"repair"' "$WORK/cmp/summary.json" || { echo "FAIL: summary lacks the repair arm"; fail=1; }
 ls "$WORK/cmp/pictures/"episode_*.png >/dev/null 2>&1 || { echo "FAIL: no pictures"; fail=1; }
+python3 - "$WORK/out" "$WORK/cmp" <<'PY' && echo "ok: compare prints one JSON document; pictures share the scene's crop; columns defined" \
+  || { echo "FAIL: compare's stdout, pictures or table definitions"; fail=1; }
+import json, os, re, sys
+import xml.etree.ElementTree as ET
+answer, d = json.load(open(sys.argv[1])), sys.argv[2]
+ok = set(answer["summary"]["arms"]) == {"off", "repair"} and all(os.path.isfile(f) for f in answer["files"]["pictures"])
+svgs = [f for f in answer["files"]["pictures"] if f.endswith(".svg")]
+def map_size(f):  # the map's rectangle (unobserved grey), below the title band
+    rect = next(e for e in ET.parse(f).iter("{http://www.w3.org/2000/svg}rect") if e.get("fill") == "rgb(170,170,170)")
+    return rect.get("width"), rect.get("height")
+ok = ok and len(svgs) == 2 and len({map_size(f) for f in svgs}) == 1  # both in builtin:1: one crop, one scale
+md = open(d + "/summary.md").read()
+header = next(l for l in md.splitlines() if l.startswith("| arm |"))
+columns = [c.strip() for c in header.strip("|").split("|")]
+ok = ok and all("- **" + c + "**" in md or "**" + c + "**" in md for c in columns)
+ok = ok and "repaired truly colliding" in columns and "caught" in columns and "validator misses" in columns
+sys.exit(0 if ok else 1)
+PY
 expect 2 "compare with a bad arm" -- "$AONAV" compare --arms off,maybe --out "$WORK/cmp2"
 # Collision regression cases.
 CASES="$(dirname "$0")/../regression/cases"
