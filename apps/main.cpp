@@ -188,8 +188,8 @@ int runMain(int argc, char** argv) {
   int demo_episodes = 12;
   auto* demo = app.add_subcommand(
       "demo", "the built-in default: compare off/check/repair on generated apartments and episodes with the "
-              "offline proposers (oracle PathAgent), print the table and where the pictures are; --core shows the "
-              "geometric safety core on one room instead");
+              "offline proposers (oracle PathAgent): the table and targets on stderr, a JSON answer on stdout; --core "
+              "shows the geometric safety core on one room instead");
   demo->add_option("--out", demo_options.out, "output folder")->capture_default_str();
   demo->add_option("--seed", demo_options.seed, "scene / episode seed")->capture_default_str();
   demo->add_option("--episodes", demo_episodes, "episodes per arm")->capture_default_str()->check(CLI::Range(1, 1000));
@@ -289,7 +289,7 @@ int runMain(int argc, char** argv) {
   aonav::apps::CompareOptions compare_options;
   auto* compare = app.add_subcommand(
       "compare", "run the same episodes under each safety arm and compare them side by side (summary.json, "
-                 "summary.md, results.csv, pictures)");
+                 "summary.md, results.csv, pictures as PNG and SVG; a JSON answer on stdout)");
   addConfigOptions(*compare, compare_options.config);
   compare->add_option("--arms", compare_options.arms, "comma-separated arms")->capture_default_str();
   compare->add_option("--episodes", compare_options.episodes, "R2R-CE episode file (default: generated)");

@@ -612,8 +612,13 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
     }
   };
   if (!transition_log.empty()) {
-    mark(marker + " begins ===");
-    observer = bt::fileTransitionLog(transition_log, config.max_transition_log_bytes, "executive.max_transition_log_bytes");
+    const std::string begins = marker + " begins ===";
+    mark(begins);
+    // The markers count against the episode's log limit (the end marker's words after the arm
+    // take at most 80 bytes).
+    const std::uint64_t reserve = begins.size() + 1 + marker.size() + 80;
+    const std::uint64_t limit = config.max_transition_log_bytes > reserve ? config.max_transition_log_bytes - reserve : 0;
+    observer = bt::fileTransitionLog(transition_log, limit, "executive.max_transition_log_bytes");
   }
   bt::Tree tree = factory.createTree(factory.mainTree(), blackboard, observer);
   ctx.tree = &tree;

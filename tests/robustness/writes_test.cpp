@@ -211,10 +211,10 @@ TEST_F(FullDisk, TheCoreDemoOnAFullDiskIsExitTwoNamingTheFileThatDidNotFit) {
   const CommandResult sized = runAonav(demo);
   ASSERT_EQ(sized.exit_code, 0) << sized.describe();
   const fs::path map = fs::path(out) / "map.bt", picture = fs::path(out) / "topdown.png",
-                 result = fs::path(out) / "result.json";
-  const std::uint64_t room = pages(fs::file_size(map)) + pages(fs::file_size(picture));
+                 svg = fs::path(out) / "topdown.svg", result = fs::path(out) / "result.json";
+  const std::uint64_t room = pages(fs::file_size(map)) + pages(fs::file_size(picture)) + pages(fs::file_size(svg));
   fs::remove_all(out);
-  fillLeaving(room);  // the map and the picture fit, result.json (written last) does not
+  fillLeaving(room);  // the map and the pictures fit, result.json (written last) does not
   const CommandResult full = runAonav(demo);
   EXPECT_REFUSED(full, result.string());
   EXPECT_FALSE(fs::exists(result));

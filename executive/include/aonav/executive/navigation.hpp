@@ -161,9 +161,10 @@ struct EpisodeOutcome {
 };
 
 /// Runs one episode on the scene with the configured tree and components; the BT transition log
-/// is appended to `transition_log` when not empty (at most executive.max_transition_log_bytes of
-/// transitions), between a line `=== episode ID arm ARM begins ===` and a line
-/// `=== episode ID arm ARM ends: STATUS ... ===` (STATUS the tree's, or `error` when it threw).
+/// is appended to `transition_log` when not empty, between a line `=== episode ID arm ARM begins ===`
+/// and a line `=== episode ID arm ARM ends: STATUS, N steps, K decisions[, STOP] ===` (STATUS the
+/// tree's, or `error` when it threw); an episode writes at most executive.max_transition_log_bytes,
+/// markers included.
 /// @throws bt::TreeError naming the tree file, the node and the key for a tree over
 /// executive.max_tree_nodes, a bad port, or a tree that spends executive.max_ticks_per_step node
 /// ticks without a step of the robot (it is halted first), and naming the log file when a write
