@@ -199,6 +199,24 @@ for e, r in rows.items():
 print(bad) if bad else None
 sys.exit(1 if bad else 0)
 PY
+# A run killed between an episode's records and its result row: the rerun drops the records and runs it again.
+grep -v '"episode_id":"2"' "$WORK/pred/results.jsonl" >"$WORK/pred/kept" && mv "$WORK/pred/kept" "$WORK/pred/results.jsonl"
+expect 0 "rerun after losing a result row" -- "$AONAV" run --out "$WORK/pred" --set run.episodes=2 --set sim.view_size=64 \
+  --set executive.max_decisions=8 --set llm.high.provider=oracle
+grep -q "dropped .* line(s) of .*decisions.jsonl" "$WORK/err" || { echo "FAIL: the rerun did not say it dropped records"; fail=1; }
+python3 - "$WORK/pred" <<'PY' && echo "ok: no decision or trajectory recorded twice after a rerun" \
+  || { echo "FAIL: records duplicated after a rerun"; fail=1; }
+import collections, json, sys
+d = sys.argv[1]
+rows = {r["episode_id"]: r for r in map(json.loads, open(d + "/results.jsonl"))}
+keys = [(r["episode_id"], r["decision"]) for r in map(json.loads, open(d + "/decisions.jsonl"))]
+count = collections.Counter(e for e, _ in keys)
+lines = [json.loads(l)["episode_id"] for l in open(d + "/predictions.jsonl")]
+ok = sorted(rows) == ["1", "2"] and len(keys) == len(set(keys)) and sorted(lines) == ["1", "2"]
+ok = ok and all(count[e] == r["stats"]["decisions"] for e, r in rows.items())
+ok = ok and sorted(json.load(open(d + "/predictions.json"))) == ["1", "2"]
+sys.exit(0 if ok else 1)
+PY
 expect 2 "bad shard" -- "$AONAV" run --out "$WORK/run3" --shard 3/2
 expect 0 "compare two arms" -- "$AONAV" compare --arms off,repair --out "$WORK/cmp" --set run.episodes=2 \
   --set sim.view_size=64 --set executive.max_decisions=3 --set llm.high.provider=oracle
