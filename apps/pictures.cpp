@@ -136,7 +136,8 @@ std::vector<std::string> writeComparePictures(const std::vector<std::string>& ar
                     "occupied, light free, grey unobserved]";
     picture.extent = extents.at(e.scene_id);
     picture.pixels_per_metre = scenePixelsPerMetre(*picture.extent);
-    picture.floor_z = e.start.p_WB.z();
+    // The floor under the start, where the robot stood (snapped to the navmesh).
+    picture.floor_z = reference.trajectory.positions.empty() ? e.start.p_WB.z() : reference.trajectory.positions.front().z();
     if (!reference.map) continue;
     const std::string base = (dir / ("episode_" + e.episode_id)).string();
     perception::writeTopDownPng(*reference.map, picture, overlays, base + ".png");
