@@ -4,10 +4,12 @@ add_executable(aonav
   commands.cpp
   demo.cpp
   demo_scene.cpp
+  episode_records.cpp
   bench.cpp
   compare_command.cpp
   cost_control.cpp
   json_output.cpp
+  pictures.cpp
   propose_command.cpp
   regress_command.cpp
   run_command.cpp

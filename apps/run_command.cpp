@@ -32,6 +32,7 @@
 #include "aonav/sim/scene_catalog.hpp"
 #include "run_setup.hpp"
 #include "aonav/sim/episode_ids.hpp"
+#include "episode_records.hpp"
 
 namespace aonav::apps {
 
@@ -298,6 +299,8 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   // mesh stops the run at once rather than hours into a split.
   std::vector<std::string> scene_ids;
   for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
+  // decisions.jsonl and predictions.jsonl: an episode's lines go before its result row (the commit).
+  const EpisodeRecords records(out, done);
   std::vector<const sim::Episode*> todo;
   std::map<std::string, SceneSource> sources;
   std::map<std::string, size_t> todo_per_scene;
@@ -357,6 +360,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
       throw InvalidArgument(results + ": the row of episode " + e.episode_id + " would be incomplete (" + problem +
                             "); not written");
     }
+    records.append(arm, result);
     appendFileDurably(results, line_text + "\n");
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double eta = elapsed / static_cast<double>(k + 1) * static_cast<double>(todo.size() - k - 1);
@@ -378,6 +382,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   std::cerr << "aonav run: arm " << arm << ": " << scenes.loads() << " scene load(s) for " << todo_per_scene.size()
             << " scene(s)\n";
   if (scenes_loaded != nullptr) *scenes_loaded = scenes.loads();
+  records.writePredictions(arm, set);
   if (!capture_dir.empty()) {
     std::cerr << "captured " << captured << " regression case(s) under " << capture_dir << " (run them: aonav regress "
               << capture_dir << ")\n";
