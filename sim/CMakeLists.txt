@@ -19,4 +19,4 @@ add_library(aonav::sim ALIAS aonav_sim)
 target_include_directories(aonav_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aonav_sim
   PUBLIC aonav::common
-  PRIVATE embree assimp::assimp Recast Detour fcl nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads aonav_warnings)
+  PRIVATE embree assimp::assimp opencv_core opencv_imgcodecs Recast Detour fcl nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads aonav_warnings)

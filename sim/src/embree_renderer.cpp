@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/embree_renderer.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -30,6 +31,7 @@ struct EmbreeRenderer::Impl {
   void shade(const CameraShot& shot, RenderedView& out, int v, int u0, int count,
              const RTCRayHit16& rh) const {
     const CameraIntrinsics& k = shot.camera.intrinsics();
+    const bool textured = !mesh.triangle_material.empty();
     for (int i = 0; i < count; ++i) {
       const size_t pixel = static_cast<size_t>(v) * k.width + u0 + i;
       if (rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
@@ -45,6 +47,20 @@ struct EmbreeRenderer::Impl {
       const auto& tri = mesh.triangles[prim];
       const float bu = rh.hit.u[i];
       const float bv = rh.hit.v[i];
+      const std::int32_t material = textured ? mesh.triangle_material[prim] : -1;
+      if (material >= 0) {
+        // Unlit, as Habitat renders scans (its default: no lights, flat shading): the texture holds the
+        // light of the capture. Texel times the material's factor, at the hit's interpolated coordinates.
+        const TexturedMaterial& m = mesh.materials[static_cast<size_t>(material)];
+        const Eigen::Vector2f uv =
+            (1.0f - bu - bv) * mesh.uvs[tri[0]] + bu * mesh.uvs[tri[1]] + bv * mesh.uvs[tri[2]];
+        const Eigen::Vector3f texel = m.texture->sample(uv.x(), uv.y());
+        for (int c = 0; c < 3; ++c) {
+          out.rgb.data[3 * pixel + c] = static_cast<std::uint8_t>(
+              std::lround(std::min(255.0f, std::max(0.0f, texel[c] * m.factor[static_cast<size_t>(c)]))));
+        }
+        continue;
+      }
       const Eigen::Vector3f dir(rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]);
       const float light = 0.35f + 0.65f * std::fabs(normals[prim].dot(dir)) / dir.norm();
       for (int c = 0; c < 3; ++c) {

@@ -11,9 +11,12 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iostream>
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <string>
 #include <tuple>
@@ -28,6 +31,8 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
@@ -50,6 +55,7 @@ void MeshLoadParams::validate() const {
   requireParam(max_vertices > 0 && max_vertices <= 0xffffffffull, "sim.max_mesh_vertices", max_vertices,
                "must be in [1, 2^32 - 1]");
   requireParam(max_triangles > 0, "sim.max_mesh_triangles", max_triangles, "must be positive");
+  requireParam(max_texture_pixels > 0, "sim.max_texture_pixels", max_texture_pixels, "must be positive");
 }
 
 Eigen::Affine3d fileToWorld(const MeshLoadParams& params) {
@@ -720,11 +726,260 @@ void precheck(const std::string& bytes, const std::string& extension, const std:
   if (extension == ".gltf") checkGltfNodes(bytes, source, params);
 }
 
+// ---- Textures. Assimp names a material's texture by path: "*N" for the scene's N-th embedded
+// texture (a GLB's buffer views, data URIs), else a file relative to the scene file (or an embedded
+// texture of that name). Images are decoded with OpenCV once each, within max_texture_pixels.
+
+// The size a PNG (IHDR) or JPEG (first frame header) states, read before decoding: OpenCV 4.6 has no
+// header-only read, and the pixel budget must hold before a decoder allocates. False for any other bytes.
+bool imageHeaderSize(const unsigned char* b, size_t size, std::uint64_t& width, std::uint64_t& height) {
+  auto be16 = [b](size_t at) { return static_cast<std::uint64_t>(b[at]) << 8 | b[at + 1]; };
+  auto be32 = [&](size_t at) { return be16(at) << 16 | be16(at + 2); };
+  static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (size >= 24 && std::memcmp(b, kPng, 8) == 0 && std::memcmp(b + 12, "IHDR", 4) == 0) {
+    width = be32(16);
+    height = be32(20);
+    return true;
+  }
+  if (size < 4 || b[0] != 0xFF || b[1] != 0xD8) return false;
+  size_t at = 2;
+  while (at + 4 <= size) {
+    if (b[at] != 0xFF) return false;
+    const unsigned marker = b[at + 1];
+    if (marker == 0xFF) {  // a fill byte
+      ++at;
+      continue;
+    }
+    if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) {  // markers without a length
+      at += 2;
+      continue;
+    }
+    if (marker == 0xD9 || marker == 0xDA) return false;  // the image or its data begins before a frame header
+    const std::uint64_t length = be16(at + 2);
+    if (length < 2) return false;
+    const bool frame = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+    if (frame) {
+      if (length < 7 || at + 9 > size) return false;
+      height = be16(at + 5);
+      width = be16(at + 7);
+      return true;
+    }
+    at += 2 + static_cast<size_t>(length);
+  }
+  return false;
+}
+
+class TextureReader {
+ public:
+  // `directory`: where texture files are looked up (the scene file's folder); none from memory.
+  TextureReader(const aiScene& scene, std::optional<std::filesystem::path> directory, const std::string& source,
+                const MeshLoadParams& params)
+      : scene_(scene), directory_(std::move(directory)), source_(source), params_(params) {}
+
+  struct Binding {
+    std::int32_t material = -1;  // index into TriangleMesh::materials, -1 for none
+    unsigned uv_channel = 0;
+  };
+
+  // The textured material of assimp material `index` (added to `mesh` on first use), or none when it has
+  // no texture or its texture cannot be read (a warning).
+  Binding material(unsigned index, TriangleMesh& mesh) {
+    const auto known = bindings_.find(index);
+    if (known != bindings_.end()) return known->second;
+    Binding binding;
+    const aiMaterial* mat = scene_.mMaterials[index];
+    aiString path;
+    aiTextureType type = aiTextureType_NONE;
+    for (const aiTextureType t : {aiTextureType_BASE_COLOR, aiTextureType_DIFFUSE}) {
+      if (mat->GetTextureCount(t) > 0 && mat->GetTexture(t, 0, &path) == AI_SUCCESS && path.length > 0) {
+        type = t;
+        break;
+      }
+    }
+    if (type != aiTextureType_NONE) {
+      aiString name;
+      const std::string material_name = mat->Get(AI_MATKEY_NAME, name) == AI_SUCCESS ? name.C_Str() : "";
+      const std::string what = "texture \"" + shortPrefix(path.C_Str()) + "\" of material " + std::to_string(index) +
+                               (material_name.empty() ? "" : " (\"" + shortPrefix(material_name) + "\")");
+      if (auto texture = read(path.C_Str(), what)) {
+        TexturedMaterial textured;
+        textured.texture = std::move(texture);
+        aiColor4D colour;
+        if (aiGetMaterialColor(mat, AI_MATKEY_BASE_COLOR, &colour) == AI_SUCCESS ||
+            aiGetMaterialColor(mat, AI_MATKEY_COLOR_DIFFUSE, &colour) == AI_SUCCESS) {
+          const float rgb[3] = {colour.r, colour.g, colour.b};
+          for (size_t c = 0; c < 3; ++c) textured.factor[c] = std::isfinite(rgb[c]) ? std::clamp(rgb[c], 0.0f, 1.0f) : 1.0f;
+        }
+        int channel = 0;
+        if (mat->Get(AI_MATKEY_UVWSRC(type, 0), channel) == AI_SUCCESS && channel >= 0 &&
+            channel < AI_MAX_NUMBER_OF_TEXTURECOORDS) {
+          binding.uv_channel = static_cast<unsigned>(channel);
+        }
+        binding.material = static_cast<std::int32_t>(mesh.materials.size());
+        mesh.materials.push_back(std::move(textured));
+      }
+    }
+    bindings_[index] = binding;
+    return binding;
+  }
+
+  void warn(const std::string& message) const {
+    const std::string text = source_ + ": " + message;
+    if (params_.warn) {
+      params_.warn(text);
+    } else {
+      std::cerr << "aonav: warning: " << text << "\n";
+    }
+  }
+
+ private:
+  // The decoded texture a path names, once per path; null when it cannot be read (warned once).
+  std::shared_ptr<const Texture> read(const std::string& path, const std::string& what) {
+    std::string key;
+    const aiTexture* embedded = nullptr;
+    int embedded_index = -1;
+    if (path[0] == '*') {
+      // Assimp's own lookup reads the index with atoi: parsed strictly here instead.
+      const std::string digits = path.substr(1);
+      if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos ||
+          std::stoul(digits) >= scene_.mNumTextures) {
+        warn(what + " names an embedded texture that does not exist (" + std::to_string(scene_.mNumTextures) +
+             " embedded): the material's colour is used");
+        return nullptr;
+      }
+      embedded_index = static_cast<int>(std::stoul(digits));
+      embedded = scene_.mTextures[embedded_index];
+    } else {
+      std::tie(embedded, embedded_index) = scene_.GetEmbeddedTextureAndIndex(path.c_str());
+    }
+    std::filesystem::path file;
+    if (embedded == nullptr) {
+      if (!directory_) {
+        warn(what + " is a separate file, not read when a scene is loaded from memory: the material's colour is used");
+        return nullptr;
+      }
+      std::string relative = path;
+      std::replace(relative.begin(), relative.end(), '\\', '/');  // MTL files written on Windows
+      file = *directory_ / relative;
+      key = "file " + file.lexically_normal().string();
+    } else {
+      key = "embedded " + std::to_string(embedded_index);
+    }
+    const auto cached = cache_.find(key);
+    if (cached != cache_.end()) return cached->second;
+    std::shared_ptr<const Texture> texture;
+    if (embedded != nullptr) {
+      texture = fromEmbedded(*embedded, what);
+    } else {
+      std::error_code error;
+      if (!std::filesystem::is_regular_file(file, error)) {
+        warn(what + ": no such file " + file.string() + ": the material's colour is used");
+      } else {
+        const std::string bytes = readTextFile(file.string(), params_.max_file_bytes, "sim.max_mesh_bytes");
+        texture = decode(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), what + " (" + file.string() + ")");
+      }
+    }
+    cache_[key] = texture;
+    return texture;
+  }
+
+  void spend(std::uint64_t width, std::uint64_t height, const std::string& what) {
+    const long double pixels = static_cast<long double>(width) * static_cast<long double>(height);
+    if (static_cast<long double>(pixels_) + pixels > static_cast<long double>(params_.max_texture_pixels)) {
+      refuse(source_, what + " is " + std::to_string(width) + " x " + std::to_string(height) +
+                          " texels: with the scene's other textures (" + std::to_string(pixels_) +
+                          " texels) they exceed sim.max_texture_pixels = " + std::to_string(params_.max_texture_pixels));
+    }
+    pixels_ += width * height;
+  }
+
+  std::shared_ptr<const Texture> fromEmbedded(const aiTexture& embedded, const std::string& what) {
+    if (embedded.pcData == nullptr) {
+      warn(what + ": the embedded image holds no data: the material's colour is used");
+      return nullptr;
+    }
+    if (embedded.mHeight == 0) {  // compressed (PNG, JPEG, ...): mWidth bytes
+      return decode(reinterpret_cast<const unsigned char*>(embedded.pcData), embedded.mWidth, what);
+    }
+    if (embedded.mWidth == 0) {
+      warn(what + ": the embedded image is empty: the material's colour is used");
+      return nullptr;
+    }
+    spend(embedded.mWidth, embedded.mHeight, what);
+    auto texture = std::make_shared<Texture>();
+    texture->width = static_cast<int>(embedded.mWidth);
+    texture->height = static_cast<int>(embedded.mHeight);
+    const size_t texels = static_cast<size_t>(embedded.mWidth) * embedded.mHeight;
+    texture->rgb.resize(3 * texels);
+    for (size_t i = 0; i < texels; ++i) {
+      const aiTexel& t = embedded.pcData[i];
+      texture->rgb[3 * i] = t.r;
+      texture->rgb[3 * i + 1] = t.g;
+      texture->rgb[3 * i + 2] = t.b;
+    }
+    return texture;
+  }
+
+  std::shared_ptr<const Texture> decode(const unsigned char* bytes, size_t size, const std::string& what) {
+    std::uint64_t width = 0, height = 0;
+    if (!imageHeaderSize(bytes, size, width, height)) {
+      warn(what + " is not a PNG or JPEG image: the material's colour is used");
+      return nullptr;
+    }
+    if (width == 0 || height == 0 || width > (1u << 30) || height > (1u << 30)) {
+      warn(what + ": its header says " + std::to_string(width) + " x " + std::to_string(height) +
+           " texels: the material's colour is used");
+      return nullptr;
+    }
+    spend(width, height, what);
+    cv::Mat image;
+    try {
+      const cv::Mat buffer(1, static_cast<int>(std::min<size_t>(size, std::numeric_limits<int>::max())), CV_8U,
+                           const_cast<unsigned char*>(bytes));  // imdecode only reads it
+      image = cv::imdecode(buffer, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+    } catch (const cv::Exception&) {
+      image.release();
+    }
+    if (image.empty() || image.type() != CV_8UC3 || static_cast<std::uint64_t>(image.cols) != width ||
+        static_cast<std::uint64_t>(image.rows) != height) {
+      pixels_ -= width * height;  // not kept
+      warn(what + " does not decode as a " + std::to_string(width) + " x " + std::to_string(height) +
+           " image: the material's colour is used");
+      return nullptr;
+    }
+    auto texture = std::make_shared<Texture>();
+    texture->width = image.cols;
+    texture->height = image.rows;
+    texture->rgb.resize(3 * static_cast<size_t>(image.cols) * static_cast<size_t>(image.rows));
+    for (int y = 0; y < image.rows; ++y) {
+      const auto* row = image.ptr<cv::Vec3b>(y);
+      std::uint8_t* out = texture->rgb.data() + 3 * static_cast<size_t>(y) * static_cast<size_t>(image.cols);
+      for (int x = 0; x < image.cols; ++x) {  // OpenCV's BGR to RGB
+        out[3 * x] = row[x][2];
+        out[3 * x + 1] = row[x][1];
+        out[3 * x + 2] = row[x][0];
+      }
+    }
+    return texture;
+  }
+
+  const aiScene& scene_;
+  const std::optional<std::filesystem::path> directory_;
+  const std::string& source_;
+  const MeshLoadParams& params_;
+  std::map<unsigned, Binding> bindings_;
+  std::map<std::string, std::shared_ptr<const Texture>> cache_;
+  std::uint64_t pixels_ = 0;
+};
+
 // ---- After assimp: limits, indices, finite coordinates in W and a sane extent, before Embree and
 // Recast see the mesh.
-TriangleMesh convertScene(const aiScene* scene, const std::string& source, const MeshLoadParams& params) {
+TriangleMesh convertScene(const aiScene* scene, const std::string& source, const MeshLoadParams& params,
+                          const std::optional<std::filesystem::path>& directory) {
   const Eigen::Affine3d T = fileToWorld(params);
   TriangleMesh mesh;
+  TextureReader textures(*scene, directory, source, params);
+  std::set<unsigned> warned_without_uvs;
   std::uint64_t vertex_total = 0, triangle_total = 0;
   std::function<void(const aiNode*, const aiMatrix4x4&, unsigned)> visit = [&](const aiNode* node,
                                                                                const aiMatrix4x4& parent,
@@ -755,6 +1010,15 @@ TriangleMesh convertScene(const aiScene* scene, const std::string& source, const
         aiString name;
         if (mat->Get(AI_MATKEY_NAME, name) == AI_SUCCESS) material_name = name.C_Str();
       }
+      TextureReader::Binding binding;
+      if (am->mMaterialIndex < scene->mNumMaterials) binding = textures.material(am->mMaterialIndex, mesh);
+      if (binding.material >= 0 && !am->HasTextureCoords(binding.uv_channel)) {
+        if (warned_without_uvs.insert(node->mMeshes[m]).second) {
+          textures.warn("mesh " + std::to_string(node->mMeshes[m]) +
+                        " has a textured material but no texture coordinates: its colours are used");
+        }
+        binding.material = -1;
+      }
       SceneObject object;
       object.category = node->mName.length > 0 ? node->mName.C_Str() : material_name;
       if (object.category.empty()) object.category = "mesh " + std::to_string(node->mMeshes[m]);
@@ -780,6 +1044,13 @@ TriangleMesh convertScene(const aiScene* scene, const std::string& source, const
         } else {
           mesh.colors.push_back(diffuse);
         }
+        // Assimp's v grows up the image (OpenGL); Texture::sample's grows down it.
+        if (binding.material >= 0) {
+          const aiVector3D& uv = am->mTextureCoords[binding.uv_channel][v];
+          mesh.uvs.emplace_back(uv.x, 1.0f - uv.y);
+        } else {
+          mesh.uvs.emplace_back(0.0f, 0.0f);
+        }
       }
       // A mirroring node transform flips the winding; keep faces counter-clockwise from outside.
       const bool flip = M.topLeftCorner<3, 3>().determinant() * T.linear().determinant() < 0;
@@ -798,11 +1069,18 @@ TriangleMesh convertScene(const aiScene* scene, const std::string& source, const
         if (flip) std::swap(t[1], t[2]);
         mesh.triangles.push_back(t);
         mesh.triangle_object.push_back(id);
+        mesh.triangle_material.push_back(binding.material);
       }
     }
     for (unsigned c = 0; c < node->mNumChildren; ++c) visit(node->mChildren[c], local, depth + 1);
   };
   visit(scene->mRootNode, aiMatrix4x4(), 0);
+  if (mesh.materials.empty() || std::all_of(mesh.triangle_material.begin(), mesh.triangle_material.end(),
+                                            [](std::int32_t material) { return material < 0; })) {
+    std::vector<Eigen::Vector2f>().swap(mesh.uvs);  // nothing textured: no coordinates kept
+    std::vector<std::int32_t>().swap(mesh.triangle_material);
+    mesh.materials.clear();
+  }
   if (mesh.triangles.empty()) refuse(source, "the scene holds no triangles");
   const Eigen::Vector3d size = mesh.bounds().sizes();
   if (!(size.maxCoeff() >= kMinSceneExtent)) {
@@ -815,6 +1093,11 @@ TriangleMesh convertScene(const aiScene* scene, const std::string& source, const
   return mesh;
 }
 
+std::filesystem::path directoryOf(const std::string& filename) {
+  const std::filesystem::path parent = std::filesystem::path(filename).parent_path();
+  return parent.empty() ? std::filesystem::path(".") : parent;
+}
+
 constexpr unsigned kImportFlags =
     aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_DropNormals;
 
@@ -825,7 +1108,7 @@ void configure(Assimp::Importer& importer) {
 }
 
 TriangleMesh importFromMemory(const std::string& bytes, const std::string& extension, const std::string& source,
-                              const MeshLoadParams& params) {
+                              const MeshLoadParams& params, const std::optional<std::filesystem::path>& directory) {
   precheck(bytes, extension, source, params);
   Assimp::Importer importer;
   configure(importer);
@@ -834,14 +1117,14 @@ TriangleMesh importFromMemory(const std::string& bytes, const std::string& exten
   if (scene == nullptr || scene->mRootNode == nullptr) {
     refuse(source, std::string("cannot read scene: ") + importer.GetErrorString());
   }
-  return convertScene(scene, source, params);
+  return convertScene(scene, source, params, directory);
 }
 }  // namespace
 
 TriangleMesh loadMeshFromMemory(const std::string& bytes, const std::string& extension, const std::string& source,
                                 const MeshLoadParams& params) {
   params.validate();
-  return importFromMemory(bytes, lowerExtension("x" + extension), source, params);
+  return importFromMemory(bytes, lowerExtension("x" + extension), source, params, std::nullopt);
 }
 
 TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params) {
@@ -858,7 +1141,7 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
   // others go to assimp by name, which resolves their companion files (.mtl, .bin, textures).
   if (extension == ".ply" || extension == ".off") {
     return importFromMemory(readTextFile(filename, params.max_file_bytes, "sim.max_mesh_bytes"), extension, filename,
-                            params);
+                            params, directoryOf(filename));
   }
   if (extension == ".glb") {
     std::ifstream in(filename, std::ios::binary);
@@ -881,7 +1164,7 @@ TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params)
   if (scene == nullptr || scene->mRootNode == nullptr) {
     throw InvalidArgument(filename + ": cannot read scene: " + importer.GetErrorString());
   }
-  return convertScene(scene, filename, params);
+  return convertScene(scene, filename, params, directoryOf(filename));
 }
 
 namespace {

@@ -1,9 +1,41 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/triangle_mesh.hpp"
 
+#include <cmath>
+#include <set>
+
 #include "aonav/common/errors.hpp"
 
 namespace aonav::sim {
+
+namespace {
+// Where a coordinate falls between two texels along an axis of `size` texels, wrapping around:
+// the texel left of (or at) it, the one right of it, and the weight of the right one.
+void wrapTexels(float t, int size, int& left, int& right, float& weight) {
+  float f = t - std::floor(t);  // in [0, 1]; NaN for a non-finite t
+  if (!(f >= 0.0f && f <= 1.0f)) f = 0.0f;
+  const float x = f * static_cast<float>(size) - 0.5f;  // in [-0.5, size - 0.5]
+  const float x0 = std::floor(x);
+  weight = x - x0;
+  left = static_cast<int>(x0);  // in [-1, size - 1]
+  if (left < 0) left = size - 1;
+  if (left > size - 1) left = size - 1;
+  right = left + 1 == size ? 0 : left + 1;
+}
+}  // namespace
+
+Eigen::Vector3f Texture::sample(float u, float v) const {
+  int x0, x1, y0, y1;
+  float fx, fy;
+  wrapTexels(u, width, x0, x1, fx);
+  wrapTexels(v, height, y0, y1, fy);
+  const auto texel = [this](int x, int y) {
+    const std::uint8_t* p = rgb.data() + 3 * (static_cast<size_t>(y) * static_cast<size_t>(width) + x);
+    return Eigen::Vector3f(p[0], p[1], p[2]);
+  };
+  return (1.0f - fy) * ((1.0f - fx) * texel(x0, y0) + fx * texel(x1, y0)) +
+         fy * ((1.0f - fx) * texel(x0, y1) + fx * texel(x1, y1));
+}
 
 std::uint16_t TriangleMesh::addObject(const SceneObject& object) {
   if (objects.size() >= 65534) throw InvalidArgument("scene: more than 65534 objects");
@@ -62,6 +94,25 @@ void TriangleMesh::addBottomFace(const Eigen::Vector3d& min, const Eigen::Vector
 void TriangleMesh::append(const TriangleMesh& other) {
   const auto vertex_base = static_cast<std::uint32_t>(vertices.size());
   const auto object_base = static_cast<std::uint16_t>(objects.size());
+  const auto material_base = static_cast<std::int32_t>(materials.size());
+  const size_t triangle_base = triangles.size();
+  if (!uvs.empty() || !other.uvs.empty()) {
+    uvs.resize(vertices.size(), Eigen::Vector2f::Zero());
+    if (other.uvs.empty()) {
+      uvs.resize(vertices.size() + other.vertices.size(), Eigen::Vector2f::Zero());
+    } else {
+      uvs.insert(uvs.end(), other.uvs.begin(), other.uvs.end());
+    }
+  }
+  if (!triangle_material.empty() || !other.triangle_material.empty()) {
+    triangle_material.resize(triangle_base, -1);
+    if (other.triangle_material.empty()) {
+      triangle_material.resize(triangle_base + other.triangles.size(), -1);
+    } else {
+      for (std::int32_t m : other.triangle_material) triangle_material.push_back(m < 0 ? -1 : m + material_base);
+    }
+  }
+  materials.insert(materials.end(), other.materials.begin(), other.materials.end());
   vertices.insert(vertices.end(), other.vertices.begin(), other.vertices.end());
   colors.insert(colors.end(), other.colors.begin(), other.colors.end());
   for (const auto& t : other.triangles) {
@@ -84,8 +135,40 @@ const SceneObject* TriangleMesh::object(std::uint16_t id) const {
   return &objects[id - 1];
 }
 
+std::uint64_t TriangleMesh::textureBytes() const {
+  std::set<const Texture*> seen;
+  std::uint64_t bytes = 0;
+  for (const TexturedMaterial& m : materials) {
+    if (m.texture && seen.insert(m.texture.get()).second) bytes += m.texture->rgb.size();
+  }
+  return bytes;
+}
+
 void TriangleMesh::validate(const std::string& name) const {
   if (vertices.empty() || triangles.empty()) throw InvalidArgument(name + ": mesh has no triangles");
+  if (!uvs.empty() && uvs.size() != vertices.size()) {
+    throw InvalidArgument(name + ": " + std::to_string(uvs.size()) + " texture coordinates for " +
+                          std::to_string(vertices.size()) + " vertices");
+  }
+  if (!triangle_material.empty() && triangle_material.size() != triangles.size()) {
+    throw InvalidArgument(name + ": materials do not match the triangle count");
+  }
+  for (size_t m = 0; m < materials.size(); ++m) {
+    const Texture* t = materials[m].texture.get();
+    if (t == nullptr || t->width <= 0 || t->height <= 0 ||
+        t->rgb.size() != 3 * static_cast<size_t>(t->width) * static_cast<size_t>(t->height)) {
+      throw InvalidArgument(name + ": material " + std::to_string(m) + " has no valid texture");
+    }
+  }
+  for (size_t i = 0; i < triangle_material.size(); ++i) {
+    const std::int32_t m = triangle_material[i];
+    if (m < -1 || (m >= 0 && static_cast<size_t>(m) >= materials.size())) {
+      throw InvalidArgument(name + ": triangle " + std::to_string(i) + " has unknown material " + std::to_string(m));
+    }
+    if (m >= 0 && uvs.empty()) {
+      throw InvalidArgument(name + ": triangle " + std::to_string(i) + " is textured but the mesh has no texture coordinates");
+    }
+  }
   if (colors.size() != vertices.size()) {
     throw InvalidArgument(name + ": " + std::to_string(colors.size()) + " colours for " +
                           std::to_string(vertices.size()) + " vertices");

@@ -15,7 +15,11 @@ namespace aonav::sim {
 
 /// One rendered camera image set.
 struct RenderedView {
-  RgbImage rgb;                     ///< 8-bit RGB, simple headlight shading of vertex colours
+  /// 8-bit RGB. A textured triangle (TriangleMesh::triangle_material) shows its texture sampled
+  /// bilinearly at the hit, times the material's factor, unlit (as Habitat renders scans); any other
+  /// triangle its interpolated vertex colours under a headlight, 0.35 + 0.65 |cos| of the angle
+  /// between the ray and the face normal.
+  RgbImage rgb;
   DepthImage depth;                 ///< planar z-depth (m); +inf where no surface is hit
   Image<std::uint16_t> semantic;    ///< object ids (TriangleMesh::objects[id - 1]); 0 = none
 };

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -35,6 +36,13 @@ struct MeshLoadParams {
   std::uint64_t max_vertices = 50'000'000;
   /// Most triangles (counting every instanced copy); config sim.max_mesh_triangles.
   std::uint64_t max_triangles = 50'000'000;
+  /// Most texels of a scene's base colour textures, every distinct texture used counted once (3 bytes
+  /// each in memory); config sim.max_texture_pixels. Checked against each image's header before it is
+  /// decoded.
+  std::uint64_t max_texture_pixels = 1ull << 29;
+  /// Receives each warning (a texture missing or unreadable, whose material colour is used instead).
+  /// When empty, warnings go to stderr as "aonav: warning: ...".
+  std::function<void(const std::string&)> warn;
   /// @throws InvalidArgument naming the field (by its config key for the limits).
   void validate() const;
 };
@@ -47,6 +55,14 @@ Eigen::Affine3d fileToWorld(const MeshLoadParams& params);
 /// Node transforms are applied and coordinates stay in the file's own frame (`params.up` decides),
 /// vertex colours are used when present, else the material's diffuse colour. Each assimp mesh
 /// becomes one object, named after its node or material.
+/// Textures: a mesh with texture coordinates whose material has a base colour (glTF) or diffuse
+/// (OBJ map_Kd, ...) texture is textured (TriangleMesh::materials), with the material's base colour
+/// factor (glTF) or diffuse colour (Kd) as the factor. PNG and JPEG images are read, embedded (a GLB's
+/// buffer views, data URIs) or as files relative to the scene file. A texture file that is missing, an
+/// image that is neither PNG nor JPEG or does not decode, or a textured mesh without coordinates is a
+/// warning (`params.warn`), and that mesh keeps its vertex or material colour. Each image's size is read
+/// from its header and counted against max_texture_pixels before it is decoded; a texture file larger
+/// than max_file_bytes is refused.
 /// Before assimp: the file size against max_file_bytes; a PLY's header counts against the limits
 /// and the file length, then its whole body (truncation, list lengths, vertex indices); an OFF's
 /// header counts; a GLB's header and chunk lengths; a glTF's (.gltf, or a GLB's JSON chunk) node
@@ -59,7 +75,8 @@ Eigen::Affine3d fileToWorld(const MeshLoadParams& params);
 TriangleMesh loadMesh(const std::string& filename, const MeshLoadParams& params);
 
 /// loadMesh for a file's bytes; `extension` (".ply", ".obj", ...) tells assimp the format.
-/// Companion files (.mtl, glTF buffers) are not resolved. @throws InvalidArgument naming `source`.
+/// Companion files (.mtl, glTF buffers, texture files: a warning each) are not resolved; embedded
+/// textures are read. @throws InvalidArgument naming `source`.
 TriangleMesh loadMeshFromMemory(const std::string& bytes, const std::string& extension, const std::string& source,
                                 const MeshLoadParams& params);
 

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -21,14 +22,41 @@ struct SceneObject {
   Eigen::AlignedBox3d bounds;  ///< extent in W (m)
 };
 
+/// A base colour texture: 8-bit RGB texels, row-major, row 0 the image's top row.
+struct Texture {
+  int width = 0;                  ///< texels, > 0
+  int height = 0;                 ///< texels, > 0
+  std::vector<std::uint8_t> rgb;  ///< 3 * width * height bytes, R G B per texel
+
+  /// Bilinear sample at texture coordinates (u, v): u = 0 the left edge, 1 the right edge, v = 0 the top
+  /// edge, 1 the bottom edge; texel centres at ((i + 0.5) / width, (j + 0.5) / height). Wraps around
+  /// (repeat) in both directions, outside [0, 1) and between the last and first texel; a non-finite
+  /// coordinate reads as 0. Returns R, G, B in [0, 255]. The texture must be valid (TriangleMesh::validate).
+  Eigen::Vector3f sample(float u, float v) const;
+};
+
+/// What a textured triangle shows: its texel times `factor`, per channel (glTF's base colour factor,
+/// an MTL's Kd).
+struct TexturedMaterial {
+  std::shared_ptr<const Texture> texture;          ///< immutable, shared by copies of the mesh; never null
+  std::array<float, 3> factor{1.0f, 1.0f, 1.0f};   ///< R, G, B multipliers in [0, 1]
+};
+
 /// Triangles in the world frame W (z up, metres) with per-vertex colours and per-triangle
 /// object ids. Faces are counter-clockwise seen from outside (outward normals).
+/// Optionally textured: per-vertex texture coordinates and a material per triangle; a textured triangle
+/// shows its texture (EmbreeRenderer), the others their vertex colours.
 struct TriangleMesh {
   std::vector<Eigen::Vector3f> vertices;
   std::vector<std::array<std::uint32_t, 3>> triangles;
   std::vector<Rgb> colors;                    ///< one per vertex
   std::vector<std::uint16_t> triangle_object; ///< per triangle: semantic id (0 = none)
   std::vector<SceneObject> objects;           ///< objects[id - 1]
+  /// Empty, or one per vertex: texture coordinates (u, v) as Texture::sample takes them.
+  std::vector<Eigen::Vector2f> uvs;
+  std::vector<TexturedMaterial> materials;    ///< what triangle_material indexes
+  /// Empty (nothing textured), or one per triangle: an index into materials, -1 for an untextured one.
+  std::vector<std::int32_t> triangle_material;
 
   /// Adds an object and returns its semantic id.
   std::uint16_t addObject(const SceneObject& object);
@@ -39,12 +67,15 @@ struct TriangleMesh {
   /// from above).
   void addBottomFace(const Eigen::Vector3d& min, const Eigen::Vector3d& max, std::uint16_t id,
                      const Rgb& rgb);
-  /// Appends another mesh, renumbering its objects.
+  /// Appends another mesh, renumbering its objects and materials (textures stay shared).
   void append(const TriangleMesh& other);
   Eigen::AlignedBox3d bounds() const;
   /// The object of a semantic id, or nullptr for 0 / out of range.
   const SceneObject* object(std::uint16_t id) const;
-  /// Throws InvalidArgument naming `name` when indices or array sizes are inconsistent.
+  /// Bytes of decoded texels held by the distinct textures of `materials`.
+  std::uint64_t textureBytes() const;
+  /// Throws InvalidArgument naming `name` when indices or array sizes are inconsistent (texture
+  /// coordinates, materials and their textures included).
   void validate(const std::string& name) const;
 };
 
