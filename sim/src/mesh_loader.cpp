@@ -1113,7 +1113,10 @@ TriangleMesh importFromMemory(const std::string& bytes, const std::string& exten
   Assimp::Importer importer;
   configure(importer);
   const std::string hint = extension.empty() ? std::string() : extension.substr(1);
-  const aiScene* scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), kImportFlags, hint.c_str());
+  // A PLY indexes its vertices itself; assimp 5.2's joining of identical vertices also merges vertices
+  // that differ only in colour (measured), bleeding one face's colour into its neighbour at a seam.
+  const unsigned flags = extension == ".ply" ? kImportFlags & ~aiProcess_JoinIdenticalVertices : kImportFlags;
+  const aiScene* scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), flags, hint.c_str());
   if (scene == nullptr || scene->mRootNode == nullptr) {
     refuse(source, std::string("cannot read scene: ") + importer.GetErrorString());
   }

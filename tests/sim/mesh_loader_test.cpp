@@ -8,6 +8,7 @@
 #include <array>
 #include <chrono>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
+#include "support/textured_scenes.hpp"
 
 namespace aonav::sim {
 namespace {
@@ -311,6 +313,155 @@ TEST(MeshLoaderChecks, MutatedPlysAreRefusedOrSane) {
     }
   }
   EXPECT_GT(refused, 0);
+}
+
+// ---- Textures (tests/support/textured_scenes.hpp writes the scenes; the expected texels are the
+// image written, the expected factors the file's).
+
+using testing::kQuadrantRgb;
+
+MeshLoadParams yUp(std::vector<std::string>* warnings = nullptr) {
+  MeshLoadParams params;
+  params.up = UpAxis::kY;
+  if (warnings != nullptr) params.warn = [warnings](const std::string& w) { warnings->push_back(w); };
+  return params;
+}
+
+std::filesystem::path freshDirectory(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("aonav_textures_" + name);
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+std::array<int, 3> texel(const Texture& t, int x, int y) {
+  const size_t at = 3 * (static_cast<size_t>(y) * t.width + x);
+  return {t.rgb[at], t.rgb[at + 1], t.rgb[at + 2]};
+}
+
+// The quad as every loader gives it: one textured material, the image's quadrants as written, and the
+// file's corner (-1, 1, 0) (W: (-1, 0, 1) with y up) at the image's top-left, (1, -1, 0) at its bottom-right.
+void expectTexturedQuad(const TriangleMesh& mesh, const std::array<float, 3>& factor, int tolerance = 0) {
+  ASSERT_EQ(mesh.materials.size(), 1u);
+  ASSERT_EQ(mesh.triangle_material, (std::vector<std::int32_t>{0, 0}));
+  ASSERT_EQ(mesh.uvs.size(), mesh.vertices.size());
+  const Texture& t = *mesh.materials[0].texture;
+  ASSERT_EQ(t.width, 64);
+  ASSERT_EQ(t.height, 64);
+  const int corners[4][2] = {{0, 0}, {63, 0}, {0, 63}, {63, 63}};
+  for (int q = 0; q < 4; ++q) {
+    const auto got = texel(t, corners[q][0], corners[q][1]);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(got[c], kQuadrantRgb[q][c], tolerance) << "quadrant " << q;
+  }
+  for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(mesh.materials[0].factor[c], factor[c]);
+  for (size_t v = 0; v < mesh.vertices.size(); ++v) {
+    const Eigen::Vector3f p = mesh.vertices[v];
+    const Eigen::Vector2f expected((p.x() + 1.0f) / 2.0f, (1.0f - p.z()) / 2.0f);
+    EXPECT_NEAR(mesh.uvs[v].x(), expected.x(), 1e-6) << "vertex " << v;
+    EXPECT_NEAR(mesh.uvs[v].y(), expected.y(), 1e-6) << "vertex " << v;
+  }
+}
+
+TEST(MeshLoaderTextures, AGlbBaseColourTextureInABufferViewIsReadWithItsFactor) {
+  const std::string glb = testing::texturedQuadGlb(testing::encodeImage(testing::quadrantImage()), {0.5, 1, 0.25});
+  std::vector<std::string> warnings;
+  const TriangleMesh mesh = loadMeshFromMemory(glb, ".glb", "quad.glb", yUp(&warnings));
+  expectTexturedQuad(mesh, {0.5f, 1.0f, 0.25f});
+  EXPECT_TRUE(warnings.empty()) << warnings.front();
+}
+
+TEST(MeshLoaderTextures, AGltfImageFileIsReadRelativeToTheSceneFile) {
+  const auto dir = freshDirectory("gltf");
+  const std::string gltf = testing::writeTexturedQuadGltf(dir, testing::encodeImage(testing::quadrantImage()));
+  std::vector<std::string> warnings;
+  expectTexturedQuad(loadMesh(gltf, yUp(&warnings)), {1.0f, 1.0f, 1.0f});
+  EXPECT_TRUE(warnings.empty());
+}
+
+TEST(MeshLoaderTextures, AnObjMapKdJpegIsReadWithKdAsItsFactor) {
+  const auto dir = freshDirectory("obj");
+  const std::string obj = testing::writeTexturedQuadObj(dir, testing::encodeImage(testing::quadrantImage(), ".jpg"),
+                                                        "quadrants.jpg", {0.5, 0.25, 1});
+  std::vector<std::string> warnings;
+  // JPEG is lossy: the corner texels within a few levels of the image written.
+  expectTexturedQuad(loadMesh(obj, yUp(&warnings)), {0.5f, 0.25f, 1.0f}, 6);
+  EXPECT_TRUE(warnings.empty());
+}
+
+TEST(MeshLoaderTextures, AMissingTextureFileIsAWarningAndTheMaterialColourStays) {
+  const auto dir = freshDirectory("missing");
+  for (const std::string& file : {testing::writeTexturedQuadGltf(dir / "gltf", "", "gone.png", {0.2, 0.4, 0.6}),
+                                  testing::writeTexturedQuadObj(dir / "obj", "", "gone.png", {0.2, 0.4, 0.6})}) {
+    std::vector<std::string> warnings;
+    const TriangleMesh mesh = loadMesh(file, yUp(&warnings));
+    EXPECT_TRUE(mesh.materials.empty()) << file;
+    EXPECT_TRUE(mesh.uvs.empty() && mesh.triangle_material.empty()) << file;
+    for (const Rgb& c : mesh.colors) EXPECT_EQ(c, (Rgb{51, 102, 153})) << file;  // 0.2, 0.4, 0.6 of 255
+    ASSERT_EQ(warnings.size(), 1u) << file;
+    EXPECT_NE(warnings[0].find(file + ": texture \"gone.png\""), std::string::npos) << warnings[0];
+    EXPECT_NE(warnings[0].find("no such file"), std::string::npos) << warnings[0];
+    EXPECT_NE(warnings[0].find("colour is used"), std::string::npos) << warnings[0];
+  }
+}
+
+TEST(MeshLoaderTextures, CorruptOrForeignImagesAreWarningsNotCrashes) {
+  const std::string png = testing::encodeImage(testing::quadrantImage());
+  std::string flipped = png;
+  for (size_t i = 40; i < flipped.size(); i += 7) flipped[i] = static_cast<char>(~flipped[i]);
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {png.substr(0, 60), "does not decode"},       // the header (64 x 64) and a cut stream
+      {flipped, "does not decode"},                 // the data scrambled
+      {"GIF89a" + std::string(40, '\1'), "not a PNG or JPEG"},
+      {std::string("\xFF\xD8\xFF\xDA", 4) + std::string(20, '\0'), "not a PNG or JPEG"},  // scan before frame
+  };
+  for (const auto& [image, why] : cases) {
+    std::vector<std::string> warnings;
+    const TriangleMesh mesh = loadMeshFromMemory(testing::texturedQuadGlb(image), ".glb", "bad.glb", yUp(&warnings));
+    EXPECT_TRUE(mesh.materials.empty()) << why;
+    ASSERT_EQ(warnings.size(), 1u) << why;
+    EXPECT_NE(warnings[0].find(why), std::string::npos) << warnings[0];
+  }
+}
+
+TEST(MeshLoaderTextures, TexelsAreBoundedByTheirConfigKeyBeforeDecoding) {
+  const std::string glb = testing::texturedQuadGlb(testing::encodeImage(testing::quadrantImage()));
+  MeshLoadParams params = yUp();
+  params.max_texture_pixels = 4095;  // one short of 64 x 64
+  EXPECT_NE(errorOf(glb, ".glb", params).find("64 x 64 texels"), std::string::npos);
+  EXPECT_NE(errorOf(glb, ".glb", params).find("exceed sim.max_texture_pixels = 4095"), std::string::npos);
+  params.max_texture_pixels = 4096;
+  EXPECT_EQ(errorOf(glb, ".glb", params), "");
+  // A PNG header claiming 100000 x 100000 texels over a few bytes: refused from its header (decoding
+  // would first allocate 30 GB).
+  std::string huge = testing::encodeImage(testing::quadrantImage());
+  const unsigned char side[4] = {0x00, 0x01, 0x86, 0xA0};  // 100000, big-endian
+  huge.replace(16, 4, reinterpret_cast<const char*>(side), 4);
+  huge.replace(20, 4, reinterpret_cast<const char*>(side), 4);
+  EXPECT_NE(errorOf(testing::texturedQuadGlb(huge), ".glb", yUp()).find("100000 x 100000 texels"), std::string::npos);
+  params.max_texture_pixels = 0;
+  EXPECT_THROW(params.validate(), InvalidArgument);
+}
+
+TEST(MeshLoaderTextures, AnExternalImageIsNotReadFromMemory) {
+  const auto dir = freshDirectory("memory");
+  const std::string gltf = testing::writeTexturedQuadGltf(dir, testing::encodeImage(testing::quadrantImage()));
+  // A GLB naming an image file: loaded from memory, there is no folder to read it from.
+  std::string json = testing::quadGltfJson("", 0, "quadrants.png", {1, 1, 1});
+  while (json.size() % 4 != 0) json += ' ';
+  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const std::string bin = testing::quadBuffer();
+  const std::string glb = "glTF" + u32(2) + u32(static_cast<std::uint32_t>(28 + json.size() + bin.size())) +
+                          u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
+                          u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+  std::vector<std::string> warnings;
+  const TriangleMesh mesh = loadMeshFromMemory(glb, ".glb", "memory.glb", yUp(&warnings));
+  EXPECT_TRUE(mesh.materials.empty());
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("not read when a scene is loaded from memory"), std::string::npos) << warnings[0];
+  // The same GLB as a file beside the image reads it.
+  testing::writeBytes(dir / "quad.glb", glb);
+  warnings.clear();
+  expectTexturedQuad(loadMesh((dir / "quad.glb").string(), yUp(&warnings)), {1.0f, 1.0f, 1.0f});
+  EXPECT_TRUE(warnings.empty());
 }
 
 }  // namespace
