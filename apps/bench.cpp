@@ -17,6 +17,7 @@
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
 #include "aonav/llm/llm_client.hpp"
+#include "aonav/sim/embree_renderer.hpp"
 #include "aonav/sim/environment.hpp"
 #include "demo_scene.hpp"
 #include "json_output.hpp"
@@ -57,6 +58,45 @@ std::unordered_map<uint64_t, bool> voxels(const octomap::OcTree& tree) {
         for (unsigned dz = 0; dz < span; ++dz)
           out[(uint64_t{(k[0] & mask) + dx} << 32) | (uint64_t{(k[1] & mask) + dy} << 16) |
               ((k[2] & mask) + dz)] = occ;
+  }
+  return out;
+}
+
+// The apartment's triangles, each with its own three vertices, mapped onto four 2048^2 textures (one
+// per object id modulo 4) by projection along each triangle's dominant normal axis, one image per 2 m:
+// a stand-in for a scan's texture atlas. `textured` false gives the same geometry untextured.
+sim::TriangleMesh benchTexturedMesh(const sim::TriangleMesh& mesh, bool textured, unsigned seed) {
+  sim::TriangleMesh out;
+  out.objects = mesh.objects;
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    const Eigen::Vector3f n =
+        (mesh.vertices[tri[1]] - mesh.vertices[tri[0]]).cross(mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
+    int axis = 0;
+    n.cwiseAbs().maxCoeff(&axis);
+    const auto base = static_cast<std::uint32_t>(out.vertices.size());
+    for (const std::uint32_t v : tri) {
+      const Eigen::Vector3f& p = mesh.vertices[v];
+      out.vertices.push_back(p);
+      out.colors.push_back(mesh.colors[v]);
+      out.uvs.emplace_back(p[(axis + 1) % 3] / 2.0f, p[(axis + 2) % 3] / 2.0f);
+    }
+    out.triangles.push_back({base, base + 1, base + 2});
+    out.triangle_object.push_back(mesh.triangle_object[t]);
+    out.triangle_material.push_back(static_cast<std::int32_t>(mesh.triangle_object[t] % 4));
+  }
+  if (!textured) {
+    out.uvs.clear();
+    out.triangle_material.clear();
+    return out;
+  }
+  std::mt19937 rng(seed);
+  for (int m = 0; m < 4; ++m) {
+    auto texture = std::make_shared<sim::Texture>();
+    texture->width = texture->height = 2048;
+    texture->rgb.resize(3ull * 2048 * 2048);
+    for (auto& byte : texture->rgb) byte = static_cast<std::uint8_t>(rng());
+    out.materials.push_back({std::move(texture), {1.0f, 1.0f, 1.0f}});
   }
   return out;
 }
@@ -193,6 +233,29 @@ int runBench(const BenchOptions& options) {
   }
   const double render_median = median(render_ms);
 
+  // The same four 256^2 views of the apartment textured (bilinear samples of 4 x 2048^2 images) and
+  // untextured (the anchor: the same triangles with vertex colours), poses alternating between the two.
+  std::vector<double> textured_ms, untextured_ms;
+  {
+    const auto scene = sim::Scene::load("builtin:1");
+    const sim::EmbreeRenderer textured(benchTexturedMesh(scene->mesh(), true, options.seed), 2);
+    const sim::EmbreeRenderer untextured(benchTexturedMesh(scene->mesh(), false, options.seed), 2);
+    std::mt19937 pose_rng(options.seed);
+    const CameraIntrinsics k = CameraIntrinsics::fromHfov(256, 256, kPi / 2);
+    for (int i = 0; i < 30; ++i) {
+      const AgentPose agent = scene->randomAgentPose(pose_rng);
+      std::vector<sim::CameraShot> shots;
+      for (ViewDirection v : kAllViews) shots.push_back({CameraModel(k), cameraPoseForView(agent, 1.25, v)});
+      auto t = Clock::now();
+      textured.render(shots);
+      textured_ms.push_back(msSince(t));
+      t = Clock::now();
+      untextured.render(shots);
+      untextured_ms.push_back(msSince(t));
+    }
+  }
+  const double textured_median = median(textured_ms), untextured_median = median(untextured_ms);
+
   // Four concurrent LLM calls to a local server that answers each in 300 ms.
   double llm_batch_ms = 0.0;
   {
@@ -288,6 +351,9 @@ int runBench(const BenchOptions& options) {
   std::cout << "| swept check, 1000 segments 0.5-3 m       | " << std::setw(7) << check_ms
             << " ms | " << std::setw(8) << sampled_ms << " ms | " << std::setw(5) << speed_check
             << "x | FCL cylinders every 2 cm\n";
+  std::cout << "| render 4x256^2, textured vs untextured   | " << std::setw(7) << textured_median << " ms | "
+            << std::setw(8) << untextured_median << " ms | " << std::setw(5) << textured_median / untextured_median
+            << "x | slowdown; 4 x 2048^2 textures, bilinear\n";
   std::cout << "| repair, p95 per failing segment          | " << std::setw(7)
             << percentile(repair_ms, 0.95) << " ms |             |        | " << solved << "/"
             << attempted << " solved, median " << median(repair_ms) << " ms\n";
@@ -318,6 +384,9 @@ int runBench(const BenchOptions& options) {
       {"repair_median_ms", median(repair_ms)},
       {"repair_solved_fraction", attempted ? static_cast<double>(solved) / attempted : 0.0},
       {"render_4x256_ms", render_median},
+      {"render_textured_4x256_ms", textured_median},
+      {"render_untextured_4x256_ms", untextured_median},
+      {"render_textured_slowdown", textured_median / untextured_median},
       {"llm_4x300ms_batch_ms", llm_batch_ms},
       {"step_overhead_ms", step_median},
       {"step_overhead_first_decision_ms", first_step_median},

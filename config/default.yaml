@@ -47,6 +47,8 @@ sim:
   max_mesh_bytes: 2147483648     # bytes of a scene file; default 2 GiB (an HM3D GLB is 100-300 MB)
   max_mesh_vertices: 50000000    # vertices, every instanced copy counted (also a PLY/OFF header's claim); default 50 M (HM3D ~ 1-10 M)
   max_mesh_triangles: 50000000   # triangles, likewise; default 50 M
+  max_texture_pixels: 536870912  # texels of a scene's base colour textures, each distinct image once (3 bytes each in
+                                 # memory, checked from its header before decoding); default 512 Mi (1.5 GiB)
   # Bytes of an episode / ground-truth file after gunzip (inflation stops here); default 1 GiB,
   # ~1000 x R2R-CE val_seen (1.0 MB inflated, measured) and ~70 x its train split (~15 MB, estimated
   # from val_seen's 1.3 KB per episode); parsed JSON takes several times the text in memory.

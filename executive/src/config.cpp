@@ -381,6 +381,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("sim.max_mesh_bytes", c.scene_load.max_file_bytes);
   r.read("sim.max_mesh_vertices", c.scene_load.max_vertices);
   r.read("sim.max_mesh_triangles", c.scene_load.max_triangles);
+  r.read("sim.max_texture_pixels", c.scene_load.max_texture_pixels);
   c.scene_load.validate();
   r.read("sim.max_episode_file_bytes", c.max_episode_file_bytes);
   requireParam(c.max_episode_file_bytes > 0, "config sim.max_episode_file_bytes", c.max_episode_file_bytes,
