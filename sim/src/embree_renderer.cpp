@@ -55,9 +55,9 @@ struct EmbreeRenderer::Impl {
         const Eigen::Vector2f uv =
             (1.0f - bu - bv) * mesh.uvs[tri[0]] + bu * mesh.uvs[tri[1]] + bv * mesh.uvs[tri[2]];
         const Eigen::Vector3f texel = m.texture->sample(uv.x(), uv.y());
-        for (int c = 0; c < 3; ++c) {
+        for (int c = 0; c < 3; ++c) {  // rounded to the nearest level
           out.rgb.data[3 * pixel + c] = static_cast<std::uint8_t>(
-              std::lround(std::min(255.0f, std::max(0.0f, texel[c] * m.factor[static_cast<size_t>(c)]))));
+              std::min(255.0f, std::max(0.0f, texel[c] * m.factor[static_cast<size_t>(c)])) + 0.5f);
         }
         continue;
       }

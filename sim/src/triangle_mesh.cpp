@@ -1,41 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/triangle_mesh.hpp"
 
-#include <cmath>
 #include <set>
 
 #include "aonav/common/errors.hpp"
 
 namespace aonav::sim {
-
-namespace {
-// Where a coordinate falls between two texels along an axis of `size` texels, wrapping around:
-// the texel left of (or at) it, the one right of it, and the weight of the right one.
-void wrapTexels(float t, int size, int& left, int& right, float& weight) {
-  float f = t - std::floor(t);  // in [0, 1]; NaN for a non-finite t
-  if (!(f >= 0.0f && f <= 1.0f)) f = 0.0f;
-  const float x = f * static_cast<float>(size) - 0.5f;  // in [-0.5, size - 0.5]
-  const float x0 = std::floor(x);
-  weight = x - x0;
-  left = static_cast<int>(x0);  // in [-1, size - 1]
-  if (left < 0) left = size - 1;
-  if (left > size - 1) left = size - 1;
-  right = left + 1 == size ? 0 : left + 1;
-}
-}  // namespace
-
-Eigen::Vector3f Texture::sample(float u, float v) const {
-  int x0, x1, y0, y1;
-  float fx, fy;
-  wrapTexels(u, width, x0, x1, fx);
-  wrapTexels(v, height, y0, y1, fy);
-  const auto texel = [this](int x, int y) {
-    const std::uint8_t* p = rgb.data() + 3 * (static_cast<size_t>(y) * static_cast<size_t>(width) + x);
-    return Eigen::Vector3f(p[0], p[1], p[2]);
-  };
-  return (1.0f - fy) * ((1.0f - fx) * texel(x0, y0) + fx * texel(x1, y0)) +
-         fy * ((1.0f - fx) * texel(x0, y1) + fx * texel(x1, y1));
-}
 
 std::uint16_t TriangleMesh::addObject(const SceneObject& object) {
   if (objects.size() >= 65534) throw InvalidArgument("scene: more than 65534 objects");

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -32,7 +33,36 @@ struct Texture {
   /// edge, 1 the bottom edge; texel centres at ((i + 0.5) / width, (j + 0.5) / height). Wraps around
   /// (repeat) in both directions, outside [0, 1) and between the last and first texel; a non-finite
   /// coordinate reads as 0. Returns R, G, B in [0, 255]. The texture must be valid (TriangleMesh::validate).
-  Eigen::Vector3f sample(float u, float v) const;
+  Eigen::Vector3f sample(float u, float v) const {  // inline: the renderer calls it per pixel
+    int x0, x1, y0, y1;
+    float fx, fy;
+    wrapTexels(u, width, x0, x1, fx);
+    wrapTexels(v, height, y0, y1, fy);
+    const size_t row0 = static_cast<size_t>(y0) * static_cast<size_t>(width);
+    const size_t row1 = static_cast<size_t>(y1) * static_cast<size_t>(width);
+    const std::uint8_t* a = rgb.data() + 3 * (row0 + static_cast<size_t>(x0));
+    const std::uint8_t* b = rgb.data() + 3 * (row0 + static_cast<size_t>(x1));
+    const std::uint8_t* c = rgb.data() + 3 * (row1 + static_cast<size_t>(x0));
+    const std::uint8_t* d = rgb.data() + 3 * (row1 + static_cast<size_t>(x1));
+    const float wa = (1.0f - fx) * (1.0f - fy), wb = fx * (1.0f - fy), wc = (1.0f - fx) * fy, wd = fx * fy;
+    return {wa * a[0] + wb * b[0] + wc * c[0] + wd * d[0], wa * a[1] + wb * b[1] + wc * c[1] + wd * d[1],
+            wa * a[2] + wb * b[2] + wc * c[2] + wd * d[2]};
+  }
+
+ private:
+  // Where a coordinate falls between two texels along an axis of `size` texels, wrapping around: the
+  // texel left of (or at) it, the one right of it, and the weight of the right one.
+  static void wrapTexels(float t, int size, int& left, int& right, float& weight) {
+    float f = t - std::floor(t);  // in [0, 1]; NaN for a non-finite t
+    if (!(f >= 0.0f && f <= 1.0f)) f = 0.0f;
+    const float x = f * static_cast<float>(size) - 0.5f;  // in [-0.5, size - 0.5]
+    const float x0 = std::floor(x);
+    weight = x - x0;
+    left = static_cast<int>(x0);  // in [-1, size - 1]
+    if (left < 0) left = size - 1;
+    if (left > size - 1) left = size - 1;
+    right = left + 1 == size ? 0 : left + 1;
+  }
 };
 
 /// What a textured triangle shows: its texel times `factor`, per channel (glTF's base colour factor,
