@@ -901,8 +901,9 @@ class TextureReader {
     if (embedded.mHeight == 0) {  // compressed (PNG, JPEG, ...): mWidth bytes
       return decode(reinterpret_cast<const unsigned char*>(embedded.pcData), embedded.mWidth, what);
     }
-    if (embedded.mWidth == 0) {
-      warn(what + ": the embedded image is empty: the material's colour is used");
+    if (embedded.mWidth == 0 || embedded.mWidth > (1u << 30) || embedded.mHeight > (1u << 30)) {
+      warn(what + ": the embedded image is " + std::to_string(embedded.mWidth) + " x " +
+           std::to_string(embedded.mHeight) + " texels: the material's colour is used");
       return nullptr;
     }
     spend(embedded.mWidth, embedded.mHeight, what);
