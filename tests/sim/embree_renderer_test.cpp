@@ -230,7 +230,10 @@ TEST(EmbreeRendererTextures, AppendKeepsTexturesOnTheirTriangles) {
   const auto id = scene.addObject({"wall", "", {255, 0, 0}, {}});
   scene.addBox({-5, 3, -5}, {5, 4, 5}, id, {255, 0, 0});  // a wall behind the quad
   scene.append(quad);
+  scene.append(quad);  // a second copy shares the first one's texture
   ASSERT_NO_THROW(scene.validate("appended"));
+  EXPECT_EQ(scene.materials.size(), 2u);
+  EXPECT_EQ(scene.textureBytes(), 3u * 64 * 64);
   EXPECT_EQ(scene.uvs.size(), scene.vertices.size());
   EXPECT_EQ(scene.triangle_material.size(), scene.triangles.size());
   const RenderedView view = EmbreeRenderer(scene).render(quadShot());

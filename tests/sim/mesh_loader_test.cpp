@@ -366,6 +366,7 @@ TEST(MeshLoaderTextures, AGlbBaseColourTextureInABufferViewIsReadWithItsFactor) 
   std::vector<std::string> warnings;
   const TriangleMesh mesh = loadMeshFromMemory(glb, ".glb", "quad.glb", yUp(&warnings));
   expectTexturedQuad(mesh, {0.5f, 1.0f, 0.25f});
+  EXPECT_EQ(mesh.textureBytes(), 3u * 64 * 64);
   EXPECT_TRUE(warnings.empty()) << warnings.front();
 }
 
