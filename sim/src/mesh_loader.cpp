@@ -808,7 +808,9 @@ class TextureReader {
         if (aiGetMaterialColor(mat, AI_MATKEY_BASE_COLOR, &colour) == AI_SUCCESS ||
             aiGetMaterialColor(mat, AI_MATKEY_COLOR_DIFFUSE, &colour) == AI_SUCCESS) {
           const float rgb[3] = {colour.r, colour.g, colour.b};
-          for (size_t c = 0; c < 3; ++c) textured.factor[c] = std::isfinite(rgb[c]) ? std::clamp(rgb[c], 0.0f, 1.0f) : 1.0f;
+          for (size_t c = 0; c < 3; ++c) {
+            textured.factor[c] = std::isfinite(rgb[c]) ? std::clamp(rgb[c], 0.0f, 1.0f) : 1.0f;
+          }
         }
         int channel = 0;
         if (mat->Get(AI_MATKEY_UVWSRC(type, 0), channel) == AI_SUCCESS && channel >= 0 &&
@@ -876,7 +878,8 @@ class TextureReader {
         warn(what + ": no such file " + file.string() + ": the material's colour is used");
       } else {
         const std::string bytes = readTextFile(file.string(), params_.max_file_bytes, "sim.max_mesh_bytes");
-        texture = decode(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), what + " (" + file.string() + ")");
+        texture = decode(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(),
+                         what + " (" + file.string() + ")");
       }
     }
     cache_[key] = texture;
@@ -888,7 +891,8 @@ class TextureReader {
     if (static_cast<long double>(pixels_) + pixels > static_cast<long double>(params_.max_texture_pixels)) {
       refuse(source_, what + " is " + std::to_string(width) + " x " + std::to_string(height) +
                           " texels: with the scene's other textures (" + std::to_string(pixels_) +
-                          " texels) they exceed sim.max_texture_pixels = " + std::to_string(params_.max_texture_pixels));
+                          " texels) they exceed sim.max_texture_pixels = " +
+                          std::to_string(params_.max_texture_pixels));
     }
     pixels_ += width * height;
   }

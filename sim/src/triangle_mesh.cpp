@@ -136,7 +136,8 @@ void TriangleMesh::validate(const std::string& name) const {
       throw InvalidArgument(name + ": triangle " + std::to_string(i) + " has unknown material " + std::to_string(m));
     }
     if (m >= 0 && uvs.empty()) {
-      throw InvalidArgument(name + ": triangle " + std::to_string(i) + " is textured but the mesh has no texture coordinates");
+      throw InvalidArgument(name + ": triangle " + std::to_string(i) +
+                            " is textured but the mesh has no texture coordinates");
     }
   }
   if (colors.size() != vertices.size()) {
