@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/sim/embree_renderer.hpp"
 #include "support/textured_scenes.hpp"
 
 namespace aonav::sim {
@@ -463,6 +464,35 @@ TEST(MeshLoaderTextures, AnExternalImageIsNotReadFromMemory) {
   warnings.clear();
   expectTexturedQuad(loadMesh((dir / "quad.glb").string(), yUp(&warnings)), {1.0f, 1.0f, 1.0f});
   EXPECT_TRUE(warnings.empty());
+}
+
+// Seeded random byte flips in a textured GLB (its JSON, buffer and PNG alike): each is refused or gives a
+// mesh whose textures, coordinates and materials are consistent; none crashes.
+TEST(MeshLoaderTextures, MutatedTexturedGlbsAreRefusedOrConsistent) {
+  const std::string whole = testing::texturedQuadGlb(testing::encodeImage(testing::quadrantImage(16)));
+  std::mt19937 rng(33);
+  int refused = 0, textured = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string bytes = whole;
+    for (int k = 0; k < 2; ++k) bytes[rng() % bytes.size()] = static_cast<char>(rng());
+    MeshLoadParams params = yUp();
+    params.warn = [](const std::string&) {};
+    try {
+      const TriangleMesh mesh = loadMeshFromMemory(bytes, ".glb", "mutated.glb", params);
+      ASSERT_NO_THROW(mesh.validate("mutated.glb"));
+      if (!mesh.materials.empty()) {
+        ++textured;
+        CameraShot shot;  // whatever the coordinates became (NaN, 1e30), sampling stays in the texture
+        shot.camera = CameraModel(CameraIntrinsics::fromHfov(16, 16, kPi / 2));
+        shot.X_WC = levelCameraPose({0, -2, 0}, kPi / 2);
+        EmbreeRenderer(mesh).render(shot);
+      }
+    } catch (const InvalidArgument&) {
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 0);
+  EXPECT_GT(textured, 0);
 }
 
 }  // namespace
