@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/sim/triangle_mesh.hpp"
 
+#include <set>
+
 #include "aonav/common/errors.hpp"
 
 namespace aonav::sim {
@@ -62,6 +64,25 @@ void TriangleMesh::addBottomFace(const Eigen::Vector3d& min, const Eigen::Vector
 void TriangleMesh::append(const TriangleMesh& other) {
   const auto vertex_base = static_cast<std::uint32_t>(vertices.size());
   const auto object_base = static_cast<std::uint16_t>(objects.size());
+  const auto material_base = static_cast<std::int32_t>(materials.size());
+  const size_t triangle_base = triangles.size();
+  if (!uvs.empty() || !other.uvs.empty()) {
+    uvs.resize(vertices.size(), Eigen::Vector2f::Zero());
+    if (other.uvs.empty()) {
+      uvs.resize(vertices.size() + other.vertices.size(), Eigen::Vector2f::Zero());
+    } else {
+      uvs.insert(uvs.end(), other.uvs.begin(), other.uvs.end());
+    }
+  }
+  if (!triangle_material.empty() || !other.triangle_material.empty()) {
+    triangle_material.resize(triangle_base, -1);
+    if (other.triangle_material.empty()) {
+      triangle_material.resize(triangle_base + other.triangles.size(), -1);
+    } else {
+      for (std::int32_t m : other.triangle_material) triangle_material.push_back(m < 0 ? -1 : m + material_base);
+    }
+  }
+  materials.insert(materials.end(), other.materials.begin(), other.materials.end());
   vertices.insert(vertices.end(), other.vertices.begin(), other.vertices.end());
   colors.insert(colors.end(), other.colors.begin(), other.colors.end());
   for (const auto& t : other.triangles) {
@@ -84,8 +105,41 @@ const SceneObject* TriangleMesh::object(std::uint16_t id) const {
   return &objects[id - 1];
 }
 
+std::uint64_t TriangleMesh::textureBytes() const {
+  std::set<const Texture*> seen;
+  std::uint64_t bytes = 0;
+  for (const TexturedMaterial& m : materials) {
+    if (m.texture && seen.insert(m.texture.get()).second) bytes += m.texture->rgb.size();
+  }
+  return bytes;
+}
+
 void TriangleMesh::validate(const std::string& name) const {
   if (vertices.empty() || triangles.empty()) throw InvalidArgument(name + ": mesh has no triangles");
+  if (!uvs.empty() && uvs.size() != vertices.size()) {
+    throw InvalidArgument(name + ": " + std::to_string(uvs.size()) + " texture coordinates for " +
+                          std::to_string(vertices.size()) + " vertices");
+  }
+  if (!triangle_material.empty() && triangle_material.size() != triangles.size()) {
+    throw InvalidArgument(name + ": materials do not match the triangle count");
+  }
+  for (size_t m = 0; m < materials.size(); ++m) {
+    const Texture* t = materials[m].texture.get();
+    if (t == nullptr || t->width <= 0 || t->height <= 0 ||
+        t->rgb.size() != 3 * static_cast<size_t>(t->width) * static_cast<size_t>(t->height)) {
+      throw InvalidArgument(name + ": material " + std::to_string(m) + " has no valid texture");
+    }
+  }
+  for (size_t i = 0; i < triangle_material.size(); ++i) {
+    const std::int32_t m = triangle_material[i];
+    if (m < -1 || (m >= 0 && static_cast<size_t>(m) >= materials.size())) {
+      throw InvalidArgument(name + ": triangle " + std::to_string(i) + " has unknown material " + std::to_string(m));
+    }
+    if (m >= 0 && uvs.empty()) {
+      throw InvalidArgument(name + ": triangle " + std::to_string(i) +
+                            " is textured but the mesh has no texture coordinates");
+    }
+  }
   if (colors.size() != vertices.size()) {
     throw InvalidArgument(name + ": " + std::to_string(colors.size()) + " colours for " +
                           std::to_string(vertices.size()) + " vertices");
