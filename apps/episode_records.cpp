@@ -7,6 +7,10 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
 #include <tuple>
 
 #include "aonav/common/errors.hpp"
@@ -179,6 +183,56 @@ void EpisodeRecords::writePredictions(const std::string& arm, const sim::Episode
   }
   if (in.bad()) throw InvalidArgument(predictions_lines_ + ": cannot read the run's records");
   writeFileAtomic(predictions_json_, predictions.dump() + "\n");
+}
+
+json mergeEpisodeRecords(
+    const std::vector<std::pair<std::string, std::set<std::pair<std::string, std::string>>>>& taken,
+    const std::string& out) {
+  std::string decisions, predictions_lines;
+  size_t decision_count = 0;
+  std::map<std::string, json> predictions;  // per arm: {episode_id: steps}
+  for (const auto& [dir, pairs] : taken) {
+    for (const bool is_decisions : {true, false}) {
+      const std::string file = (fs::path(dir) / (is_decisions ? "decisions.jsonl" : "predictions.jsonl")).string();
+      std::error_code error;
+      if (!fs::exists(file, error)) continue;
+      std::istringstream in(readTextFile(file));
+      std::set<std::string> seen;  // a line once (a decision's key, or an episode's)
+      for (std::string line; std::getline(in, line);) {
+        const json row = json::parse(line, nullptr, false);
+        if (!row.is_object() || !row.contains("episode_id") || !row["episode_id"].is_string() || !row.contains("arm") ||
+            !row["arm"].is_string()) {
+          continue;  // torn or foreign: its episode's row decides, and a row's records are whole
+        }
+        const std::pair<std::string, std::string> key{row["episode_id"].get<std::string>(), row["arm"].get<std::string>()};
+        if (!pairs.count(key)) continue;
+        const std::string id = key.first + "\n" + key.second + "\n" + (is_decisions ? row.value("decision", json()).dump() : "");
+        if (!seen.insert(id).second) continue;
+        if (is_decisions) {
+          decisions += line + "\n";
+          ++decision_count;
+        } else if (row.contains("steps")) {
+          predictions_lines += line + "\n";
+          predictions[key.second][key.first] = row["steps"];
+        }
+      }
+    }
+  }
+  json written = json::object();
+  const std::string decisions_file = (fs::path(out) / "decisions.jsonl").string();
+  const std::string lines_file = (fs::path(out) / "predictions.jsonl").string();
+  writeFileAtomic(decisions_file, decisions);
+  writeFileAtomic(lines_file, predictions_lines);
+  written["decisions"] = {{"file", decisions_file}, {"lines", decision_count}};
+  json per_arm = json::object();
+  for (const auto& [arm, steps] : predictions) {
+    const std::string name = predictions.size() == 1 ? "predictions.json" : "predictions_" + arm + ".json";
+    const std::string file = (fs::path(out) / name).string();
+    writeFileAtomic(file, steps.dump() + "\n");
+    per_arm[arm] = {{"file", file}, {"episodes", steps.size()}};
+  }
+  written["predictions"] = per_arm;
+  return written;
 }
 
 }  // namespace aonav::apps

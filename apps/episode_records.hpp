@@ -4,6 +4,7 @@
 #include <set>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -51,5 +52,14 @@ class EpisodeRecords {
   std::string predictions_lines_;
   std::string predictions_json_;
 };
+
+/// `aonav merge`'s records: for each (folder, the (episode_id, arm) pairs whose result rows were
+/// taken from it), that folder's decisions.jsonl and predictions.jsonl lines of those pairs, joined
+/// into `out` (atomically), and the VLN-CE predictions rebuilt: `out`/predictions.json when the rows
+/// are of one arm, else predictions_<arm>.json per arm. A folder without record files (written
+/// before aonav recorded them) adds none. Returns the files written and the line counts.
+nlohmann::json mergeEpisodeRecords(
+    const std::vector<std::pair<std::string, std::set<std::pair<std::string, std::string>>>>& taken,
+    const std::string& out);
 
 }  // namespace aonav::apps

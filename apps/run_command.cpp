@@ -542,21 +542,30 @@ int runMerge(const MergeOptions& o) {
   const FolderLock lock(o.out);
   std::vector<json> rows;
   std::set<std::pair<std::string, std::string>> seen;
+  std::vector<std::pair<std::string, std::set<std::pair<std::string, std::string>>>> taken;  // per folder
   size_t skipped = 0;
   for (const auto& dir : o.inputs) {
     const std::string file = (fs::path(dir) / "results.jsonl").string();
     if (!fs::is_regular_file(file)) throw InvalidArgument(file + ": no results to merge");
     std::vector<json> part;
     finished(file, &part, "left out of the merge", &skipped);
+    taken.emplace_back(dir, std::set<std::pair<std::string, std::string>>{});
     for (auto& r : part) {
-      if (seen.insert({r["episode_id"].get<std::string>(), r["arm"].get<std::string>()}).second) rows.push_back(std::move(r));
+      std::pair<std::string, std::string> key{r["episode_id"].get<std::string>(), r["arm"].get<std::string>()};
+      if (seen.insert(key).second) {
+        taken.back().second.insert(std::move(key));
+        rows.push_back(std::move(r));
+      }
     }
   }
   const std::string merged = (fs::path(o.out) / "results.jsonl").string();
   std::string text;
   for (const auto& r : rows) text += r.dump() + "\n";
   writeTextFileAtomic(merged, text);
-  std::cout << json{{"out", merged}, {"episodes", rows.size()}, {"skipped_lines", skipped}, {"summary", aggregate(rows)}}.dump(2)
+  // Each row's decisions and trajectory come from the folder its row was taken from.
+  const json records = mergeEpisodeRecords(taken, o.out);
+  std::cout << json{{"out", merged}, {"episodes", rows.size()}, {"skipped_lines", skipped}, {"records", records},
+                    {"summary", aggregate(rows)}}.dump(2)
             << "\n";
   return 0;
 }

@@ -207,6 +207,18 @@ expect 0 "shard 1/2 of a second arm" -- "$AONAV" run --out "$WORK/run2" --episod
   --safety off --shard 1/2 --set sim.view_size=64 --set executive.max_decisions=3
 expect 0 "merge" -- "$AONAV" merge "$WORK/run" "$WORK/run2" --out "$WORK/merged"
 [ "$(wc -l <"$WORK/merged/results.jsonl")" -eq 3 ] || { echo "FAIL: merge lost or duplicated rows"; fail=1; }
+# The shards' records travel with their rows: every decision line once, predictions per arm (two arms here).
+[ "$(wc -l <"$WORK/merged/decisions.jsonl")" -eq "$(cat "$WORK/run/decisions.jsonl" "$WORK/run2/decisions.jsonl" | wc -l)" ] \
+  || { echo "FAIL: merge lost or duplicated decision records"; fail=1; }
+python3 - "$WORK" <<'PY' && echo "ok: merge joins the shards' predictions per arm" || { echo "FAIL: merged predictions"; fail=1; }
+import json, sys
+w = sys.argv[1]
+repair = json.load(open(w + "/merged/predictions_repair.json"))
+off = json.load(open(w + "/merged/predictions_off.json"))
+assert repair == json.load(open(w + "/run/predictions.json")), "repair arm differs from its run"
+assert off == json.load(open(w + "/run2/predictions.json")), "off arm differs from its shard"
+assert len(repair) == 2 and len(off) == 1, (len(repair), len(off))
+PY
 # kill -9 mid-run, then resume: no episode lost or counted twice.
 "$AONAV" run --out "$WORK/kill" --set run.episodes=4 --set sim.view_size=64 --set executive.max_decisions=3 \
   >/dev/null 2>&1 &
