@@ -152,7 +152,46 @@ TEST_F(FakeSceneDataset, CompareRunsEveryEpisodeOfEveryArmLoadingEachSceneOncePe
     EXPECT_EQ(count(result.err, "y up, for " + std::to_string(kEpisodesPerScan) + " episode(s)"), 2 * kScans.size())
         << result.err;
     EXPECT_NE(result.err.find("arm " + arm + ": 3 scene load(s) for 3 scene(s)"), std::string::npos) << result.err;
+
+    // The arm's predictions.json, rescored by `metrics` under the same dataset folder, gives each
+    // row's metrics: the executive scored its own trajectory; metrics reloads the three scenes.
+    const std::string predictions = (fs::path(out) / arm / "predictions.json").string();
+    const CommandResult scored = runAonav({"metrics", "--episodes", episodes_, "--pred", predictions, "--scenes-dir",
+                                           scenes_dir_},
+                                          CommandLimits{120.0});
+    ASSERT_EQ(scored.exit_code, 0) << scored.describe();
+    const json answer = json::parse(scored.out);
+    EXPECT_EQ(answer["distance"], "geodesic");
+    EXPECT_EQ(answer["missing_episodes"]["count"], 0);
+    for (const auto& [id, scene_id] : scene_of_) {
+      const json& row = rows.at(id)["metrics"];
+      const json& m = answer["per_episode"][id];
+      for (const char* metric : {"sr", "spl", "ndtw", "ne", "path_length"}) {
+        EXPECT_NEAR(m[metric].get<double>(), row[metric].get<double>(), 1e-6) << arm << ", episode " << id << ", " << metric;
+      }
+    }
+    // One prediction fewer: that episode is a failure (SR 0) in the mean, and listed.
+    json fewer = json::parse(testing::readWholeFile(predictions));
+    fewer.erase("1");
+    const std::string fewer_file = dir_ / ("fewer_" + arm + ".json");
+    testing::writeWholeFile(fewer_file, fewer.dump());
+    const CommandResult partial = runAonav({"metrics", "--episodes", episodes_, "--pred", fewer_file, "--scenes-dir",
+                                            scenes_dir_},
+                                           CommandLimits{120.0});
+    ASSERT_EQ(partial.exit_code, 0) << partial.describe();
+    const json partial_answer = json::parse(partial.out);
+    EXPECT_EQ(partial_answer["missing_episodes"]["count"], 1);
+    double sr_sum = 0;
+    for (const auto& [id, scene_id] : scene_of_) sr_sum += id == "1" ? 0.0 : rows.at(id)["metrics"]["sr"].get<double>();
+    EXPECT_NEAR(partial_answer["aggregate"]["sr"].get<double>(), sr_sum / static_cast<double>(scene_of_.size()), 1e-9);
   }
+  // One scan's mesh given as --scene for episodes of three scans: refused, naming an episode of another scan.
+  const CommandResult mismatch =
+      runAonav({"metrics", "--episodes", episodes_, "--pred", (fs::path(out) / "off" / "predictions.json").string(),
+                "--scene", (fs::path(scenes_dir_) / sceneId(kScans[0])).string()},
+               CommandLimits{60.0});
+  EXPECT_EQ(mismatch.exit_code, 2) << mismatch.describe();
+  EXPECT_NE(mismatch.err.find(kScans[1]), std::string::npos) << mismatch.err;
 }
 
 TEST_F(FakeSceneDataset, TwoShardsCoverEveryEpisodeOnceAndShareNoScene) {
