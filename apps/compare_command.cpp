@@ -94,23 +94,25 @@ std::string columnDefinitions() {
          "decision (masks, markers, unprojection, validation, repair, drawing).\n";
 }
 
+// The --dry-run answer: the cost estimate of every arm; nothing is written, nothing is run.
+json dryRunAnswer(const CompareOptions& o, const std::vector<std::string>& arms) {
+  std::vector<executive::AonavConfig> configs;
+  for (const std::string& arm : arms) {
+    std::vector<std::string> sets = o.config.sets;
+    sets.push_back("safety.mode=" + arm);
+    configs.push_back(executive::loadConfig(o.config.file, sets));
+  }
+  std::vector<std::pair<std::string, const executive::AonavConfig*>> estimate_arms;
+  for (size_t a = 0; a < arms.size(); ++a) estimate_arms.emplace_back(arms[a], &configs[a]);
+  return dryRunEstimate(estimate_arms, o.episodes, 0, 1, o.episode_ids);
+}
+
 }  // namespace
 
 json compareArms(const CompareOptions& o) {
   const std::vector<std::string> arms = splitArms(o.arms);
   const executive::AonavConfig base = executive::loadConfig(o.config.file, o.config.sets);
-  if (o.dry_run) {  // nothing is written, nothing is run
-    std::vector<executive::AonavConfig> configs;
-    for (const std::string& arm : arms) {
-      std::vector<std::string> sets = o.config.sets;
-      sets.push_back("safety.mode=" + arm);
-      configs.push_back(executive::loadConfig(o.config.file, sets));
-    }
-    std::vector<std::pair<std::string, const executive::AonavConfig*>> estimate_arms;
-    for (size_t a = 0; a < arms.size(); ++a) estimate_arms.emplace_back(arms[a], &configs[a]);
-    std::cout << dryRunEstimate(estimate_arms, o.episodes, 0, 1, o.episode_ids).dump(2) << "\n";
-    return 0;
-  }
+  if (o.dry_run) throw InvalidArgument("compare: a dry run has no comparison (runCompare answers it)");
   const FolderLock lock(o.out);
   const sim::EpisodeSet set = withEpisodeIds(episodesFor(base, o.episodes, o.out), o.episode_ids,
                                              o.episodes.empty() ? "the compared episodes" : o.episodes);
@@ -221,6 +223,10 @@ json compareArms(const CompareOptions& o) {
 }
 
 int runCompare(const CompareOptions& o) {
+  if (o.dry_run) {
+    std::cout << dumpAnswer(dryRunAnswer(o, splitArms(o.arms))) << "\n";
+    return 0;
+  }
   const json answer = compareArms(o);
   std::cerr << "aonav compare: table in " << answer["files"]["summary_md"].get<std::string>() << ", pictures in "
             << (fs::path(o.out) / "pictures").string() << "\n";

@@ -62,6 +62,9 @@ check "run --dry-run estimates 6 calls and 6144 output tokens" \
   "d['calls_max'] == 6 and d['output_tokens_max'] == 6144 and d['arms']['off']['low']['calls'] == 0 and abs(d['cost_usd_max'] - 6.0) < 1e-9"
 [ ! -e "$WORK/dry" ] && [ "$(requests)" = 0 ] && echo "ok: --dry-run wrote and sent nothing" || { echo "FAIL: --dry-run wrote or sent"; fail=1; }
 "$AONAV" compare --config "$WORK/fake.yaml" --set run.episodes=2 --arms off,repair --dry-run --out "$WORK/dry" >"$WORK/out" 2>"$WORK/err"
+code=$?
+[ "$code" = 0 ] && [ ! -s "$WORK/err" ] && echo "ok: compare --dry-run exits 0 with nothing on stderr" \
+  || { echo "FAIL: compare --dry-run exit $code"; cat "$WORK/err"; fail=1; }
 check "compare --dry-run counts every arm" "d['calls_max'] == 12 and sorted(d['arms']) == ['off', 'repair']"
 
 # Budget 3 USD, 5 episodes of one 1-USD call each (Stop at the first decision): the first episode's
