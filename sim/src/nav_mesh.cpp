@@ -167,6 +167,14 @@ NavMesh::NavMesh(const TriangleMesh& mesh, const NavMeshParams& params)
   cfg.detailSampleMaxError = static_cast<float>(params_.cell_height * params_.detail_sample_max_error);
   rcCalcBounds(verts.data(), nv, cfg.bmin, cfg.bmax);
   rcCalcGridSize(cfg.bmin, cfg.bmax, cfg.cs, &cfg.width, &cfg.height);
+  // A scene without horizontal extent (one wall, a vertical quad) gives a grid without cells, which
+  // rcRasterizeTriangles writes past (a segfault): refused before Recast sees it.
+  if (cfg.width < 1 || cfg.height < 1) {
+    throw InvalidArgument("navmesh: the scene has no horizontal extent (its footprint is " +
+                          std::to_string(cfg.bmax[0] - cfg.bmin[0]) + " x " + std::to_string(cfg.bmax[2] - cfg.bmin[2]) +
+                          " m, less than one " + std::to_string(params_.cell_size) +
+                          " m cell across; is it a walkable indoor mesh, with the right sim.up?)");
+  }
 
   rcContext ctx(false);
   auto fail = [](const std::string& step) {

@@ -36,6 +36,20 @@ TEST(NavMesh, GeodesicRoundsTheCornerOfAnLCorridor) {
   EXPECT_NEAR(path->front().z(), 0.0, 0.21);
 }
 
+// A single wall (no horizontal extent) gave Recast a grid without cells and it wrote past it (a
+// segfault, found rendering a vertical textured quad): refused by name instead.
+TEST(NavMesh, ASceneWithoutHorizontalExtentIsRefused) {
+  TriangleMesh wall;
+  const auto id = wall.addObject({"wall", "", {200, 200, 200}, {}});
+  wall.addBox({0, 0, 0}, {0, 5, 2.5}, id, {200, 200, 200});
+  try {
+    const NavMesh nav(wall, NavMeshParams{});
+    FAIL() << "built a navmesh on a wall";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("no horizontal extent"), std::string::npos) << e.what();
+  }
+}
+
 TEST(NavMesh, UnreachableIsInfiniteAndRandomPointsAreNavigable) {
   TriangleMesh mesh = lCorridor();
   const auto island = mesh.addObject({"floor", "", {1, 2, 3}, {}});
