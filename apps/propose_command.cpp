@@ -68,7 +68,7 @@ int runPropose(const ProposeOptions& o) {
   }
   std::shared_ptr<const sim::Scene> scene;
   if (config.segmenter == "semantic" || config.high.provider == "oracle") {
-    scene = sim::Scene::load(config.scene, config.scene_load);
+    scene = sim::Scene::load(config.scene, executive::sceneLoadFor(config, config.scene));  // sim.up auto: y for Habitat ids
   }
   std::optional<Eigen::Vector3d> goal;
   if (!o.goal.empty()) {
