@@ -133,7 +133,17 @@ json compareArms(const CompareOptions& o) {
     const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
     const FolderLock arm_lock((fs::path(o.out) / arm).string());
     outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1, "", &budget);
-    rows[arm] = readResults((fs::path(o.out) / arm).string());
+    // Only this comparison's episodes: a folder reused with another episode set (or --episode-ids)
+    // keeps rows that would change the means and the paired differences.
+    for (json& row : readResults((fs::path(o.out) / arm).string())) {
+      const std::string id = row["episode_id"].get<std::string>();
+      if (set.find(id) != nullptr) {
+        rows[arm].push_back(std::move(row));
+      } else {
+        std::cerr << "aonav compare: " << (fs::path(o.out) / arm / "results.jsonl").string() << ": episode "
+                  << shortPrefix(id, 40) << " is not in this comparison's episodes; left out of the summary\n";
+      }
+    }
     arm_configs[arm] = config;
   }
   std::vector<std::pair<std::string, const executive::AonavConfig*>> setup_arms;
@@ -185,7 +195,7 @@ json compareArms(const CompareOptions& o) {
   }
   const json summary = {{"arms", arms_json}, {"paired", paired}, {"episodes", set.episodes.size()}, {"setup", setup},
                         {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()}};
-  writeTextFileAtomic((fs::path(o.out) / "summary.json").string(), summary.dump(2) + "\n");
+  writeTextFileAtomic((fs::path(o.out) / "summary.json").string(), dumpAnswer(summary) + "\n");  // no NaN as null
   writeTextFileAtomic((fs::path(o.out) / "summary.md").string(), "# aonav compare\n\n" + md.str() + setupMarkdown(setup));
   std::ostringstream csv;
   csv << "arm,episode_id,sr,osr,spl,ne,ndtw,collisions,steps,truly_colliding_proposals,validator_misses,repairs,llm_calls\n";

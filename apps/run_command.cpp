@@ -31,6 +31,7 @@
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/scene_cache.hpp"
 #include "aonav/sim/scene_catalog.hpp"
+#include "json_output.hpp"
 #include "run_setup.hpp"
 #include "aonav/sim/episode_ids.hpp"
 #include "episode_records.hpp"
@@ -512,7 +513,9 @@ int runRun(const RunOptions& o) {
     config = executive::loadConfig(o.config.file, sets);
   }
   if (o.dry_run) {  // nothing is written, nothing is run
-    std::cout << dryRunEstimate({{executive::toString(config.safety), &config}}, o.episodes, shard, shards, o.episode_ids).dump(2) << "\n";
+    std::cout << dumpAnswer(dryRunEstimate({{executive::toString(config.safety), &config}}, o.episodes, shard, shards,
+                                           o.episode_ids))
+              << "\n";
     return 0;
   }
   const FolderLock lock(o.out);
@@ -534,9 +537,9 @@ int runRun(const RunOptions& o) {
     }
   }
   const json setup = runSetup({{executive::toString(config.safety), &config}}, set, o.episodes, o.out);
-  std::cout << json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()},
+  std::cout << dumpAnswer(json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()},
                     {"scenes_loaded", scenes_loaded}, {"summary", aggregate(rows)}, {"setup", setup}, {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()},
-                    {"episodes_not_run", episodesToRun(config, set, o.out, shard, shards).size()}}.dump(2)
+                    {"episodes_not_run", episodesToRun(config, set, o.out, shard, shards).size()}})
             << "\n";
   return 0;
 }
@@ -568,8 +571,8 @@ int runMerge(const MergeOptions& o) {
   writeTextFileAtomic(merged, text);
   // Each row's decisions and trajectory come from the folder its row was taken from.
   const json records = mergeEpisodeRecords(taken, o.out);
-  std::cout << json{{"out", merged}, {"episodes", rows.size()}, {"skipped_lines", skipped}, {"records", records},
-                    {"summary", aggregate(rows)}}.dump(2)
+  std::cout << dumpAnswer(json{{"out", merged}, {"episodes", rows.size()}, {"skipped_lines", skipped}, {"records", records},
+                    {"summary", aggregate(rows)}})
             << "\n";
   return 0;
 }

@@ -235,10 +235,11 @@ struct SceneSource {
 };
 
 std::shared_ptr<const sim::Scene> loadEpisodeScene(const std::string& scene_id, const SceneSource& source) {
-  if (!source.scene.empty()) return sim::Scene::load(source.scene, source.load);
   if (sim::parseBuiltinScene(scene_id)) return sim::Scene::load(scene_id, source.load);
   sim::MeshLoadParams load = source.load;
-  if (!source.up_given && sim::isHabitatDatasetSceneId(scene_id)) load.up = sim::UpAxis::kY;  // Habitat's GLBs
+  // Habitat's GLBs are y up, whether the mesh comes from --scene or --scenes-dir (as run loads them).
+  if (!source.up_given && sim::isHabitatDatasetSceneId(scene_id)) load.up = sim::UpAxis::kY;
+  if (!source.scene.empty()) return sim::Scene::load(source.scene, load);
   return sim::Scene::load(sim::resolveSceneId(scene_id, source.scenes_dir), load);
 }
 
@@ -288,7 +289,8 @@ int runMetrics(const MetricsOptions& o) {
   // Scenes one at a time, episodes grouped by scene; the answer keeps the episode file's order.
   std::map<std::string, std::vector<size_t>> by_scene;
   for (size_t i = 0; i < set.episodes.size(); ++i) {
-    by_scene[geodesic && o.scene.empty() ? set.episodes[i].scene_id : std::string()].push_back(i);
+    // By scene_id with --scene too: its up axis follows the id (Habitat ids y up), as in run.
+    by_scene[geodesic ? set.episodes[i].scene_id : std::string()].push_back(i);
   }
   // Every scene resolved before the first (slow) load: a missing one is refused at once.
   if (!o.scenes_dir.empty()) {

@@ -473,6 +473,15 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
     if (level->provider == "openai" || level->provider == "gemini" || level->provider == "replay") {
       level->http.validate(level == &c.low ? "llm.low" : "llm.high");
     }
+    // A cap on spending needs a price for every model that is paid: an unpriced call costs 0 in the
+    // accounts, and the cap would never stop the run.
+    if (c.budget_usd > 0 && (level->provider == "openai" || level->provider == "gemini") &&
+        !prices.count(level->http.model)) {
+      throw InvalidArgument(std::string("config llm.budget_usd = ") + shortPrefix(std::to_string(c.budget_usd)) +
+                            " needs a price for " + (level == &c.low ? "llm.low" : "llm.high") + ".model \"" +
+                            shortPrefix(level->http.model) + "\": add llm.prices[\"" + shortPrefix(level->http.model) +
+                            "\"] = {input_per_mtok, output_per_mtok} (USD per million tokens)");
+    }
   }
   r.read("llm.cassette.mode", c.cassette_mode);
   r.read("llm.cassette.path", c.cassette_path);

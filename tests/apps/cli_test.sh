@@ -153,6 +153,15 @@ python3 -c "import json,sys; d=json.load(open(sys.argv[1])); e=d['per_episode'];
 expect 2 "metrics with a scene missing under --scenes-dir" -- "$AONAV" metrics --episodes "$WORK/ds_e2.json" \
   --pred "$WORK/ds_pred.json" --scenes-dir "$WORK/ds"
 grep -q 'episode 2: scene_id "scans/gone.ply"' "$WORK/err" || { echo "FAIL: the missing scene is not named"; fail=1; }
+# A Habitat id's mesh given as --scene loads y up, as run loads it (it loaded z up: a wall, exit 2).
+mkdir -p "$WORK/ds/mp3d/fl"
+printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n10 0 0\n10 0 -10\n0 0 -10\n3 0 1 2\n3 0 2 3\n' \
+  >"$WORK/ds/mp3d/fl/fl.ply"
+sed 's|scans/floor.ply|mp3d/fl/fl.ply|g' "$WORK/ds_e.json" >"$WORK/ds_e3.json"
+expect 0 "metrics --scene with a Habitat id's y-up mesh" -- "$AONAV" metrics --episodes "$WORK/ds_e3.json" \
+  --pred "$WORK/ds_pred.json" --scene "$WORK/ds/mp3d/fl/fl.ply"
+python3 -c "import json,sys; e=json.load(open(sys.argv[1]))['per_episode']; sys.exit(0 if e['1']['sr'] == 1 \
+  and abs(e['2']['ne'] - 4) < 0.3 else 1)" "$WORK/out" || { echo "FAIL: --scene y-up metrics wrong"; cat "$WORK/out"; fail=1; }
 expect 0 "episode info of an RxR-CE style file" -- "$AONAV" episodes --info "$WORK/ds_e.json"
 grep -q '"hi-IN": 2' "$WORK/out" || { echo "FAIL: episodes --info does not count the languages"; fail=1; }
 printf '1\n77\n' >"$WORK/badids.txt"
@@ -329,6 +338,13 @@ ok = ok and all("- **" + c + "**" in md or "**" + c + "**" in md for c in column
 ok = ok and "repaired truly colliding" in columns and "caught" in columns and "validator misses" in columns
 sys.exit(0 if ok else 1)
 PY
+# The same folder compared again on a subset: its summary holds the subset only (it averaged every row).
+expect 0 "compare a subset in a folder holding more" -- "$AONAV" compare --arms off,repair --out "$WORK/cmp" \
+  --episode-ids "$WORK/ids2.txt" --set sim.view_size=64 --set executive.max_decisions=3 --set llm.high.provider=oracle
+python3 -c "import json,sys; a=json.load(open(sys.argv[1]))['arms']; sys.exit(0 if a['off']['episodes'] == 1 \
+  and a['repair']['episodes'] == 1 else 1)" "$WORK/cmp/summary.json" \
+  && grep -q 'episode 1 is not in this comparison' "$WORK/err" && echo "ok: compare summarises only its episodes" \
+  || { echo "FAIL: compare averaged rows of other episodes"; cat "$WORK/cmp/summary.json" | head -c 600; fail=1; }
 expect 2 "compare with a bad arm" -- "$AONAV" compare --arms off,maybe --out "$WORK/cmp2"
 # Collision regression cases.
 CASES="$(dirname "$0")/../regression/cases"

@@ -184,6 +184,16 @@ TEST_F(FakeSceneDataset, CompareRunsEveryEpisodeOfEveryArmLoadingEachSceneOncePe
     double sr_sum = 0;
     for (const auto& [id, scene_id] : scene_of_) sr_sum += id == "1" ? 0.0 : rows.at(id)["metrics"]["sr"].get<double>();
     EXPECT_NEAR(partial_answer["aggregate"]["sr"].get<double>(), sr_sum / static_cast<double>(scene_of_.size()), 1e-9);
+    // The missing episode is scored (not dropped): no prediction, NE = its start-goal geodesic (the
+    // episode file's info.geodesic_distance), and the aggregate NE is the mean over all six.
+    const json& missing = partial_answer["per_episode"]["1"];
+    ASSERT_TRUE(missing.is_object()) << partial.out;
+    EXPECT_EQ(missing["predicted"], false);
+    EXPECT_EQ(missing["sr"], 0.0);
+    EXPECT_NEAR(missing["ne"].get<double>(), set_.find("1")->geodesic_distance, 1e-6);
+    double ne_sum = missing["ne"].get<double>();
+    for (const auto& [id, scene_id] : scene_of_) ne_sum += id == "1" ? 0.0 : rows.at(id)["metrics"]["ne"].get<double>();
+    EXPECT_NEAR(partial_answer["aggregate"]["ne"].get<double>(), ne_sum / static_cast<double>(scene_of_.size()), 1e-6);
   }
   // One scan's mesh given as --scene for episodes of three scans: refused, naming an episode of another scan.
   const CommandResult mismatch =

@@ -75,6 +75,21 @@ TEST(Config, ScenesDirAndTheSceneCacheBoundHaveDocumentedDefaultsAndAreChecked) 
   EXPECT_NE(errorOf("", {"sim.max_cached_scenes=two"}).find("sim.max_cached_scenes"), std::string::npos);
 }
 
+// An unpriced call costs 0 in the accounts, so a cap on spending would never stop the run.
+TEST(Config, ABudgetNeedsAPriceForEveryPaidModel) {
+  const std::vector<std::string> openai = {"llm.high.provider=openai", "llm.high.base_url=http://127.0.0.1:9/v1",
+                                           "llm.high.model=unpriced-model", "llm.budget_usd=5"};
+  const std::string why = errorOf("", openai);
+  EXPECT_NE(why.find("llm.budget_usd"), std::string::npos) << why;
+  EXPECT_NE(why.find("llm.high.model \"unpriced-model\""), std::string::npos) << why;
+  std::vector<std::string> priced = openai;
+  priced.push_back("llm.prices.unpriced-model={input_per_mtok: 1, output_per_mtok: 2}");
+  EXPECT_EQ(errorOf("", priced), "");
+  std::vector<std::string> no_cap = openai;
+  no_cap.back() = "llm.budget_usd=0";
+  EXPECT_EQ(errorOf("", no_cap), "");
+}
+
 TEST(Config, FileAndSetOverrideInOrder) {
   const std::string file = write("aonav_cfg.yaml", "map:\n  resolution: 0.1\nllm:\n  low:\n    provider: openai\n    base_url: http://127.0.0.1:8000/v1\n");
   const AonavConfig c = loadConfig(file, {"map.resolution=0.08", "safety.mode=check", "llm.prices.my-model={input_per_mtok: 1, output_per_mtok: 2}"});
