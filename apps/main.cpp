@@ -328,7 +328,7 @@ int runMain(int argc, char** argv) {
                     "print the estimate of model calls, tokens and cost of every arm (JSON) and exit 0 without running");
 
   aonav::apps::MergeOptions merge_options;
-  auto* merge = app.add_subcommand("merge", "join the results.jsonl of several run folders (shards)");
+  auto* merge = app.add_subcommand("merge", "join the results.jsonl of several run folders (shards), with their decisions.jsonl and VLN-CE predictions");
   merge->add_option("dirs", merge_options.inputs, "run folders")->required();
   merge->add_option("--out", merge_options.out, "output folder")->required();
 
