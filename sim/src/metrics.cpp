@@ -58,8 +58,8 @@ EpisodeMetrics computeMetrics(const Episode& episode, const Trajectory& trajecto
     }
   }
   m.path_length = pathLength(trajectory.positions);
-  const double l = episode.geodesic_distance > 0 ? episode.geodesic_distance
-                                                 : geodesic(trajectory.positions.front(), goal);
+  // l is the episode's start-goal distance (VLN-CE's SPL), not the prediction's first position's.
+  const double l = episode.geodesic_distance > 0 ? episode.geodesic_distance : geodesic(episode.start.p_WB, goal);
   m.spl = m.success * l / std::max(l, m.path_length);
   // VLN-CE's NDTW measure drops the agent's repeated positions (turns, blocked moves) and keeps the
   // ground-truth locations as they are, normalising by their count.

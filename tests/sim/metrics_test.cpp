@@ -73,6 +73,22 @@ TEST(Metrics, SplPenalisesDetours) {
   EXPECT_DOUBLE_EQ(m.spl, 0.5);
 }
 
+// Without info.geodesic_distance (RxR-CE), SPL's l is the start-goal distance of the episode, not
+// of the prediction's first position (which may lie up to 0.5 m off the start).
+TEST(Metrics, SplWithoutAStoredDistanceMeasuresFromTheEpisodeStart) {
+  Episode e = straightEpisode();
+  e.geodesic_distance = 0;
+  Trajectory t;
+  t.positions = {{0, 0.4, 0}, {0, 0.4, 0}, {9, 0.4, 0}};  // begins 0.4 m beside the start
+  t.called_stop = true;
+  const EpisodeMetrics m = computeMetrics(e, t, e.reference_path, euclid);
+  // l = |(10, 0, 0) - (0, 0, 0)| = 10; p = 9; SPL = 1 * 10 / max(10, 9) = 1 (either way: p < l).
+  EXPECT_DOUBLE_EQ(m.spl, 1.0);
+  t.positions = {{0, 0.4, 0}, {0, 5.4, 0}, {9, 5.4, 0}, {9, 0.4, 0}};  // p = 5 + 9 + 5 = 19
+  const EpisodeMetrics detour = computeMetrics(e, t, e.reference_path, euclid);
+  EXPECT_NEAR(detour.spl, 10.0 / 19.0, 1e-12);  // not sqrt(100.16) / 19
+}
+
 TEST(Dtw, IdenticalPathsCostZeroAndAveragesWork) {
   const Path3 p = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
   EXPECT_DOUBLE_EQ(dtw(p, p), 0.0);
