@@ -228,6 +228,20 @@ std::set<std::pair<std::string, std::string>> finished(const std::string& file, 
   return done;
 }
 
+// This shard's episodes of `set` in run order: grouped by scene, whole scenes to a shard
+// (sim::shardEpisodesByScene), without the (episode_id, `arm`) pairs `done` holds.
+std::vector<const sim::Episode*> shardEpisodes(const sim::EpisodeSet& set, size_t shard, size_t shards,
+                                               const std::set<std::pair<std::string, std::string>>& done = {},
+                                               const std::string& arm = "") {
+  std::vector<std::string> scene_ids;
+  for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
+  std::vector<const sim::Episode*> mine;
+  for (const size_t i : sim::shardEpisodesByScene(scene_ids, shard, shards)) {
+    if (!done.count({set.episodes[i].episode_id, arm})) mine.push_back(&set.episodes[i]);
+  }
+  return mine;
+}
+
 // "i/N": two decimal integers and nothing else, 0 <= i < N.
 std::pair<size_t, size_t> parseShard(const std::string& text) {
   const char* why = "expected i/N: two decimal integers with 0 <= i < N";
@@ -296,22 +310,16 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
               << " bytes without a newline, left by an interrupted run); its episode runs again\n";
   }
   const auto done = finished(results, nullptr, "its episode runs again");
-  // Episodes grouped by scene (each scene loaded once) and shards balanced by scene:
-  // sim::shardEpisodesByScene. Every scene is resolved before the first episode runs, so a missing
-  // mesh stops the run at once rather than hours into a split.
-  std::vector<std::string> scene_ids;
-  for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
   // decisions.jsonl and predictions.jsonl: an episode's lines go before its result row (the commit).
   const EpisodeRecords records(out, done);
-  std::vector<const sim::Episode*> todo;
+  // Every scene is resolved before the first episode runs, so a missing mesh stops the run at once
+  // rather than hours into a split.
+  const std::vector<const sim::Episode*> todo = shardEpisodes(set, shard, shards, done, arm);
   std::map<std::string, SceneSource> sources;
   std::map<std::string, size_t> todo_per_scene;
-  for (const size_t i : sim::shardEpisodesByScene(scene_ids, shard, shards)) {
-    if (done.count({set.episodes[i].episode_id, arm})) continue;
-    todo.push_back(&set.episodes[i]);
-    const std::string& id = set.episodes[i].scene_id;
-    if (!sources.count(id)) sources.emplace(id, sceneSourceFor(id, config));
-    ++todo_per_scene[id];
+  for (const sim::Episode* e : todo) {
+    if (!sources.count(e->scene_id)) sources.emplace(e->scene_id, sceneSourceFor(e->scene_id, config));
+    ++todo_per_scene[e->scene_id];
   }
   // Progress goes to stderr: stdout holds only the JSON answer.
   const bool tty = ::isatty(::fileno(stderr)) != 0;
@@ -426,14 +434,7 @@ sim::EpisodeSet withEpisodeIds(sim::EpisodeSet set, const std::string& ids_file,
 std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& config, const sim::EpisodeSet& set,
                                                const std::string& out, size_t shard, size_t shards) {
   const std::string arm = executive::toString(config.safety);
-  const auto done = finished((fs::path(out) / "results.jsonl").string(), nullptr, nullptr);
-  std::vector<std::string> scene_ids;
-  for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
-  std::vector<const sim::Episode*> todo;
-  for (const size_t i : sim::shardEpisodesByScene(scene_ids, shard, shards)) {
-    if (!done.count({set.episodes[i].episode_id, arm})) todo.push_back(&set.episodes[i]);
-  }
-  return todo;
+  return shardEpisodes(set, shard, shards, finished((fs::path(out) / "results.jsonl").string(), nullptr, nullptr), arm);
 }
 
 json dryRunEstimate(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
@@ -448,10 +449,7 @@ json dryRunEstimate(const std::vector<std::pair<std::string, const executive::Ao
   }
   const sim::EpisodeSet set =
       withEpisodeIds(sim::readEpisodes(episodes_option, config.max_episode_file_bytes), episode_ids, episodes_option);
-  std::vector<std::string> scene_ids;
-  for (const sim::Episode& e : set.episodes) scene_ids.push_back(e.scene_id);
-  std::vector<const sim::Episode*> mine;  // this shard's episodes, as runArm picks them
-  for (const size_t i : sim::shardEpisodesByScene(scene_ids, shard, shards)) mine.push_back(&set.episodes[i]);
+  const std::vector<const sim::Episode*> mine = shardEpisodes(set, shard, shards);  // as runArm picks them
   if (mine.empty()) return estimateCost(arms, {}, 0);
   return estimateCost(arms, mine, mine.size());
 }
