@@ -236,9 +236,8 @@ struct SceneSource {
 
 std::shared_ptr<const sim::Scene> loadEpisodeScene(const std::string& scene_id, const SceneSource& source) {
   if (sim::parseBuiltinScene(scene_id)) return sim::Scene::load(scene_id, source.load);
-  sim::MeshLoadParams load = source.load;
   // Habitat's GLBs are y up, whether the mesh comes from --scene or --scenes-dir (as run loads them).
-  if (!source.up_given && sim::isHabitatDatasetSceneId(scene_id)) load.up = sim::UpAxis::kY;
+  const sim::MeshLoadParams load = sim::sceneLoadParams(scene_id, source.load, !source.up_given);
   if (!source.scene.empty()) return sim::Scene::load(source.scene, load);
   return sim::Scene::load(sim::resolveSceneId(scene_id, source.scenes_dir), load);
 }

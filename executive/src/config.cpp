@@ -20,9 +20,7 @@
 namespace aonav::executive {
 
 sim::MeshLoadParams sceneLoadFor(const AonavConfig& config, const std::string& scene_id) {
-  sim::MeshLoadParams load = config.scene_load;
-  if (config.scene_up_auto && sim::isHabitatDatasetSceneId(scene_id)) load.up = sim::UpAxis::kY;
-  return load;
+  return sim::sceneLoadParams(scene_id, config.scene_load, config.scene_up_auto);
 }
 
 SafetyMode parseSafetyMode(const std::string& name) {

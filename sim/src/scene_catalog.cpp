@@ -68,6 +68,11 @@ bool isHabitatDatasetSceneId(const std::string& scene_id) {
   return false;
 }
 
+MeshLoadParams sceneLoadParams(const std::string& scene_id, MeshLoadParams base, bool up_auto) {
+  if (up_auto && isHabitatDatasetSceneId(scene_id)) base.up = UpAxis::kY;
+  return base;
+}
+
 std::string sceneScanName(const std::string& scene_id) {
   std::string name = fs::path(scene_id).filename().string();
   const size_t dot = name.find('.');

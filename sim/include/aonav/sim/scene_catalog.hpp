@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "aonav/sim/mesh_loader.hpp"
+
 namespace aonav::sim {
 
 /// Where an episode's `scene_id` lies under a scene dataset folder, resolved as habitat-lab does
@@ -21,6 +23,10 @@ std::vector<std::string> sceneIdCandidates(const std::string& scene_id, const st
 /// True for scene ids of Habitat's datasets (mp3d/, hm3d/, gibson/, after the optional
 /// "data/scene_datasets/" prefix), whose GLB files are y-up.
 bool isHabitatDatasetSceneId(const std::string& scene_id);
+
+/// How the mesh of `scene_id` loads: `base`, with y up for a Habitat dataset id when the up axis is
+/// automatic (`up_auto`: sim.up auto, or metrics without --up), as Habitat's GLBs are y up.
+MeshLoadParams sceneLoadParams(const std::string& scene_id, MeshLoadParams base, bool up_auto);
 
 /// The scan name of a Habitat scene id: "17DRP5sb8fy" for "mp3d/17DRP5sb8fy/17DRP5sb8fy.glb"
 /// (the file name without its extensions: ".basis.glb" counts as one).
