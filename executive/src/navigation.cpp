@@ -80,8 +80,9 @@ std::vector<Eigen::Vector2d> pathPixels(const Observation& observation, const Pr
   for (const ObservationView& view : observation.views) {
     if (view.direction != candidate.view) continue;
     const CameraModel camera(view.intrinsics);
+    const Eigen::Isometry3d X_CW = view.X_WC.inverse();
     for (const auto& p : candidate.path) {
-      if (const auto px = camera.project(view.X_WC.inverse() * p)) pixels.push_back(*px);
+      if (const auto px = camera.project(X_CW * p)) pixels.push_back(*px);
     }
   }
   return pixels;
