@@ -89,6 +89,10 @@ add_subdirectory(control)
 add_subdirectory(llm)
 add_subdirectory(sim)
 add_subdirectory(executive)
+if(AONAV_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+add_subdirectory(benchmarks)  # the bench measurements (always: the CLI calls them); Google Benchmark behind the option
 add_subdirectory(apps)
 
 if(AONAV_BUILD_TESTS)
@@ -101,7 +105,3 @@ if(AONAV_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)
 endif()
 
-if(AONAV_BUILD_BENCHMARKS)
-  find_package(benchmark REQUIRED)
-  add_subdirectory(benchmarks)
-endif()

@@ -1,397 +1,275 @@
 // SPDX-License-Identifier: Apache-2.0
-#include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <iomanip>
+// `aonav bench`: calls the measurements of benchmarks/ and prints them with their anchors.
+#include <cstdio>
+#include <fstream>
 #include <iostream>
-#include <random>
-#include <unordered_map>
-
-#include <octomap/OcTree.h>
-
-#include "commands.hpp"
+#include <string>
 #include <thread>
 
-#include <httplib.h>
-
-#include "aonav/executive/components.hpp"
-#include "aonav/executive/proposal_step.hpp"
-#include "aonav/llm/llm_client.hpp"
-#include "aonav/sim/embree_renderer.hpp"
-#include "aonav/sim/environment.hpp"
-#include "demo_scene.hpp"
+#include "aonav/benchmarks/measurements.hpp"
+#include "aonav/benchmarks/statistics.hpp"
+#include "commands.hpp"
 #include "json_output.hpp"
 
 namespace aonav::apps {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+namespace bm = aonav::benchmarks;
 
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t i = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
-  return v[std::min(i, v.size() - 1)];
-}
-
-// Finest-level voxels of a tree: packed key -> occupied.
-std::unordered_map<uint64_t, bool> voxels(const octomap::OcTree& tree) {
-  std::unordered_map<uint64_t, bool> out;
-  const unsigned depth = tree.getTreeDepth();
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    const unsigned span = 1u << (depth - it.getDepth());
-    const octomap::OcTreeKey k = it.getKey();
-    const unsigned mask = ~(span - 1u);
-    const bool occ = tree.isNodeOccupied(*it);
-    for (unsigned dx = 0; dx < span; ++dx)
-      for (unsigned dy = 0; dy < span; ++dy)
-        for (unsigned dz = 0; dz < span; ++dz)
-          out[(uint64_t{(k[0] & mask) + dx} << 32) | (uint64_t{(k[1] & mask) + dy} << 16) |
-              ((k[2] & mask) + dz)] = occ;
+std::string cpuModel() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
   }
-  return out;
+  return "unknown";
 }
 
-// The apartment's triangles, each with its own three vertices, mapped onto four 2048^2 textures (one
-// per object id modulo 4) by projection along each triangle's dominant normal axis, one image per 2 m:
-// a stand-in for a scan's texture atlas. `textured` false gives the same geometry untextured.
-sim::TriangleMesh benchTexturedMesh(const sim::TriangleMesh& mesh, bool textured, unsigned seed) {
-  sim::TriangleMesh out;
-  out.objects = mesh.objects;
-  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-    const auto& tri = mesh.triangles[t];
-    const Eigen::Vector3f n =
-        (mesh.vertices[tri[1]] - mesh.vertices[tri[0]]).cross(mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
-    int axis = 0;
-    n.cwiseAbs().maxCoeff(&axis);
-    const auto base = static_cast<std::uint32_t>(out.vertices.size());
-    for (const std::uint32_t v : tri) {
-      const Eigen::Vector3f& p = mesh.vertices[v];
-      out.vertices.push_back(p);
-      out.colors.push_back(mesh.colors[v]);
-      out.uvs.emplace_back(p[(axis + 1) % 3] / 2.0f, p[(axis + 2) % 3] / 2.0f);
-    }
-    out.triangles.push_back({base, base + 1, base + 2});
-    out.triangle_object.push_back(mesh.triangle_object[t]);
-    out.triangle_material.push_back(static_cast<std::int32_t>(mesh.triangle_object[t] % 4));
-  }
-  if (!textured) {
-    out.uvs.clear();
-    out.triangle_material.clear();
-    return out;
-  }
-  std::mt19937 rng(seed);
-  for (int m = 0; m < 4; ++m) {
-    auto texture = std::make_shared<sim::Texture>();
-    texture->width = texture->height = 2048;
-    texture->rgb.resize(3ull * 2048 * 2048);
-    for (auto& byte : texture->rgb) byte = static_cast<std::uint8_t>(rng());
-    out.materials.push_back({std::move(texture), {1.0f, 1.0f, 1.0f}});
-  }
-  return out;
+double loadAverage() {
+  std::ifstream in("/proc/loadavg");
+  double load = -1.0;
+  in >> load;
+  return load;
 }
+
+std::string num(double value, int digits = 1) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.*f", digits, value);
+  return buffer;
+}
+
+// One table row: figure, anchor (0 = none), ratio anchor / figure (0 = none) and a note.
+void row(const std::string& name, double value, const std::string& unit, double anchor, double ratio,
+         const std::string& note) {
+  char buffer[1024];
+  std::snprintf(buffer, sizeof buffer, "| %-48s | %9.2f %-3s | %11s | %7s | %s\n", name.c_str(), value, unit.c_str(),
+                anchor > 0.0 ? (num(anchor, 2) + " ms").c_str() : "", ratio > 0.0 ? (num(ratio) + "x").c_str() : "",
+                note.c_str());
+  std::cout << buffer;
+}
+
+const char* verdict(bool met) { return met ? "met" : "NOT MET"; }
+
+std::string cm(double spacing) { return std::to_string(static_cast<int>(spacing * 100.0 + 0.5)) + "cm"; }
 
 }  // namespace
 
 int runBench(const BenchOptions& options) {
-  const DemoScenario scenario = makeDemoScenario(options.seed);
-  const auto views = renderDemoViews(scenario, 512);
-  const Eigen::Vector3d origin = views[0].X_WC.translation();
-  octomap::Pointcloud cloud;
-  for (const auto& view : views) {
-    for (int v = 0; v < 512; ++v) {
-      for (int u = 0; u < 512; ++u) {
-        const float d = view.depth.at(u, v);
-        if (!std::isfinite(d) || d <= 0.0f) continue;
-        const Eigen::Vector3d p = view.X_WC * view.camera.unproject(u, v, d);
-        cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                        static_cast<float>(p.z()));
-      }
+  nlohmann::json line;
+  const double load_before = loadAverage();
+  line["machine_cpu"] = cpuModel();
+  line["machine_threads"] = std::thread::hardware_concurrency();
+  line["machine_load_1m_at_start"] = load_before;
+  std::cout << "aonav bench: " << cpuModel() << ", " << std::thread::hardware_concurrency()
+            << " hardware threads, load average " << load_before << " at start"
+            << (options.quick ? " (--quick: fewer repeats and samples, figures less stable)" : "") << "\n\n";
+  std::cout << "| figure                                         |     aonav     |   anchor    |  ratio  | note\n"
+            << "|------------------------------------------------|---------------|-------------|---------|-----\n";
+
+  // 1. Map update against OctoMap discretize (single-threaded), aonav at 1 and at 2 threads.
+  std::vector<int> sizes = {256, 512};
+  if (!options.quick) sizes.push_back(1024);
+  bm::MapUpdateFigures at512;
+  for (const int size : sizes) {
+    std::cerr << "aonav bench: map update 4x" << size << "^2\n";
+    bm::MapUpdateOptions mo;
+    mo.view_size = size;
+    mo.repeats = options.repeats;
+    mo.seed = options.seed;
+    mo.octomap_plain = size == 512;
+    bm::MapUpdateFigures f = bm::measureMapUpdate(mo);
+    const std::string tag = "map_4x" + std::to_string(size);
+    const double disc = f.octomap_discretize_ms;
+    for (const bm::MapUpdateTimes& t : f.aonav) {
+      const std::string th = std::to_string(t.threads) + "t";
+      row("map update 4x" + std::to_string(size) + "^2, " + std::to_string(t.threads) + " thread(s), warm", t.warm_ms, "ms",
+          disc, disc / t.warm_ms, "OctoMap insertPointCloud discretize=true, 1 thread, same points");
+      row("map update 4x" + std::to_string(size) + "^2, " + std::to_string(t.threads) + " thread(s), cold", t.cold_ms, "ms",
+          disc, disc / t.cold_ms, "first insertion of a new builder");
+      line[tag + "_ms_" + th] = t.warm_ms;
+      line[tag + "_cold_ms_" + th] = t.cold_ms;
+      line[tag + "_speedup_vs_octomap_discretize_" + th] = disc / t.warm_ms;
+      line[tag + "_cold_speedup_vs_octomap_discretize_" + th] = disc / t.cold_ms;
+    }
+    line[tag + "_octomap_discretize_ms"] = disc;
+    line[tag + "_returns"] = f.returns;
+    line[tag + "_occupied_agreement"] = static_cast<double>(f.occupied_both) / std::max<size_t>(1, f.occupied_reference);
+    line[tag + "_free_agreement"] = static_cast<double>(f.free_both) / std::max<size_t>(1, f.free_reference);
+    if (size == 512) at512 = std::move(f);
+  }
+  {
+    const bm::MapUpdateTimes& one = at512.aonav[0];
+    const bm::MapUpdateTimes& two = at512.aonav[1];
+    const double disc = at512.octomap_discretize_ms;
+    row("map update 4x512^2, 2 threads, vs plain insert", two.warm_ms, "ms", at512.octomap_plain_ms,
+        at512.octomap_plain_ms / two.warm_ms, "OctoMap discretize=false (more rays: not equal work)");
+    line["map_ms"] = two.warm_ms;
+    line["map_cold_ms"] = two.cold_ms;
+    line["map_octomap_discretize_ms"] = disc;
+    line["map_octomap_plain_ms"] = at512.octomap_plain_ms;
+    line["map_speedup_vs_octomap_discretize"] = disc / two.warm_ms;
+    line["map_cold_speedup_vs_octomap_discretize"] = disc / two.cold_ms;
+    line["map_speedup_vs_octomap_plain"] = at512.octomap_plain_ms / two.warm_ms;
+    line["map_speedup_vs_octomap_discretize_1t"] = disc / one.warm_ms;
+    line["map_speedup_vs_octomap_discretize_cold_1t"] = disc / one.cold_ms;
+    line["map_speedup_vs_octomap_discretize_2t"] = disc / two.warm_ms;
+    line["map_speedup_vs_octomap_discretize_cold_2t"] = disc / two.cold_ms;
+    line["map_occupied_agreement"] = static_cast<double>(at512.occupied_both) / std::max<size_t>(1, at512.occupied_reference);
+    line["map_free_agreement"] = static_cast<double>(at512.free_both) / std::max<size_t>(1, at512.free_reference);
+  }
+
+  // 2. Swept check against FCL cylinders sampled at 2, 5 and 10 cm, on the 4x512^2 map.
+  std::cerr << "aonav bench: swept check\n";
+  const std::vector<double> spacings = {0.02, 0.05, 0.10};
+  const bm::SweptCheckFigures check = bm::measureSweptCheck(at512.map, options.segments, spacings, options.seed);
+  for (const bm::SampledCheckFigures& s : check.sampled) {
+    row("swept check, " + std::to_string(check.segments) + " segments 0.5-3 m, 1 thread", check.exact_ms, "ms", s.ms,
+        s.ms / check.exact_ms,
+        "FCL cylinders every " + cm(s.spacing) + ": " + std::to_string(s.missed) + " of " + std::to_string(check.exact_hits) +
+            " collisions missed; exact missed " + std::to_string(s.exact_missed) + " of the samples' " +
+            std::to_string(s.hits));
+    line["check_speedup_vs_sampled_fcl_" + cm(s.spacing)] = s.ms / check.exact_ms;
+    line["check_sampled_missed_" + cm(s.spacing)] = s.missed;
+    line["check_exact_missed_" + cm(s.spacing)] = s.exact_missed;
+  }
+  line["check_ms_per_segment"] = check.exact_ms / check.segments;
+  line["check_exact_collisions"] = check.exact_hits;
+  line["check_speedup_vs_sampled_fcl"] = line["check_speedup_vs_sampled_fcl_2cm"];
+  line["check_sampled_missed"] = line["check_sampled_missed_2cm"];
+
+  // 3. Repair under the shipped defaults on maps seen along a route, the grid oracle deciding existence.
+  std::cerr << "aonav bench: repair\n";
+  bm::RepairOptions ro;
+  ro.decisions = options.repair_decisions;
+  ro.seed = options.seed;
+  const bm::RepairFigures rep = bm::measureRepair(ro);
+  const double rep_max = bm::percentile(rep.span_ms, 1.0);
+  const bool bound = rep_max <= rep.budget_ms;
+  row("repair, p50 per failing span", bm::median(rep.span_ms), "ms", 0, 0,
+      "p95 " + num(bm::percentile(rep.span_ms, 0.95)) + " ms, max " + num(rep_max) + " ms");
+  row("repair, solved where a path exists", rep.exists ? 100.0 * rep.solved_where_exists / rep.exists : 0.0, "%", 0, 0,
+      std::to_string(rep.solved_where_exists) + "/" + std::to_string(rep.exists) + " (oracle: path exists) of " +
+          std::to_string(rep.spans) + " spans over " + std::to_string(rep.decisions) + " decisions; solved where the oracle found none: " +
+          std::to_string(rep.solved_where_none));
+  row("repair, slowest span vs its time budget", rep_max, "ms", rep.budget_ms, 0,
+      std::string(bound ? "within" : "OVER") + " repair.time_budget (budget is " + (bound ? "" : "not ") +
+          "a bound here); planning max " + num(rep.max_planning_ms) + " ms, " + std::to_string(rep.time_capped) +
+          " spans time-capped");
+  line["repair_policy"] = rep.policy;
+  line["repair_spans"] = rep.spans;
+  line["repair_oracle_exists"] = rep.exists;
+  line["repair_solved_where_exists"] = rep.solved_where_exists;
+  line["repair_solved_where_oracle_none"] = rep.solved_where_none;
+  line["repair_solved_fraction_where_exists"] = rep.exists ? static_cast<double>(rep.solved_where_exists) / rep.exists : 0.0;
+  line["repair_solved_fraction"] =
+      rep.spans ? static_cast<double>(rep.solved_where_exists + rep.solved_where_none) / rep.spans : 0.0;
+  line["repair_median_ms"] = bm::median(rep.span_ms);
+  line["repair_p50_ms"] = bm::median(rep.span_ms);
+  line["repair_p95_ms"] = bm::percentile(rep.span_ms, 0.95);
+  line["repair_max_ms"] = rep_max;
+  line["repair_max_planning_ms"] = rep.max_planning_ms;
+  line["repair_budget_ms"] = rep.budget_ms;
+  line["repair_budget_is_bound"] = bound;
+  line["repair_time_capped"] = rep.time_capped;
+
+  // 4. Whole decisions along a long route at 4x256^2 and 4x512^2.
+  for (const int size : {256, 512}) {
+    std::cerr << "aonav bench: decisions at 4x" << size << "^2\n";
+    bm::DecisionOptions dopt;
+    dopt.view_size = size;
+    dopt.decisions = size == 256 ? options.decisions : std::max(6, options.decisions / 2);
+    dopt.seed = options.seed;
+    const bm::DecisionFigures d = bm::measureDecisions(dopt);
+    std::vector<double> total, map, proposal, control;
+    for (size_t i = 1; i < d.route.size(); ++i) {
+      total.push_back(d.route[i].total_ms);
+      map.push_back(d.route[i].map_ms);
+      proposal.push_back(d.route[i].proposal_ms);
+      control.push_back(d.route[i].control_ms);
+    }
+    const double med = bm::median(total), p95 = bm::percentile(total, 0.95);
+    const double target = size == 256 ? 50.0 : 150.0;
+    const std::string tag = "decision_4x" + std::to_string(size);
+    row("decision 4x" + std::to_string(size) + "^2, median (map+proposal+control)", med, "ms", 0, 0,
+        std::to_string(total.size()) + " decisions on a " + std::to_string(static_cast<int>(d.route_length_m)) +
+            " m route: map " + num(bm::median(map)) + " + proposal " + num(bm::median(proposal)) +
+            " + control " + num(bm::median(control)) + " ms; target <= " + std::to_string(static_cast<int>(target)) +
+            " ms " + verdict(med <= target));
+    if (size == 256) {
+      row("decision 4x256^2, p95", p95, "ms", 0, 0, std::string("target <= 80 ms ") + verdict(p95 <= 80.0));
+    } else {
+      row("decision 4x512^2, p95", p95, "ms", 0, 0, "");
+    }
+    row("decision 4x" + std::to_string(size) + "^2, first on a new map", bm::median(d.cold_ms), "ms", 0, 0,
+        "median of " + std::to_string(d.cold_ms.size()) + " new maps");
+    line[tag + "_median_ms"] = med;
+    line[tag + "_p95_ms"] = p95;
+    line[tag + "_first_cold_ms"] = bm::median(d.cold_ms);
+    line[tag + "_map_ms"] = bm::median(map);
+    line[tag + "_proposal_ms"] = bm::median(proposal);
+    line[tag + "_control_ms"] = bm::median(control);
+    line[tag + "_median_target_met"] = med <= target;
+    if (size == 256) {
+      line["decision_4x256_p95_target_met"] = p95 <= 80.0;
+      line["step_overhead_ms"] = med;
+      line["step_overhead_first_decision_ms"] = bm::median(d.cold_ms);
+      line["step_map_update_ms"] = bm::median(map);
+      line["step_proposal_ms"] = bm::median(proposal);
     }
   }
-  const octomap::point3d o(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
-                           static_cast<float>(origin.z()));
-  perception::OccupancyMapParams params;  // 5 cm, 10 m range, 2 threads
-  std::cout << "aonav bench: 4 views of 512x512 (" << cloud.size() << " returns), map "
-            << params.resolution << " m, max range " << params.max_range << " m\n";
 
-  // Ours as an executive runs it: one builder per episode, cleared between episodes, so its
-  // scratch buffers are warm (the first, cold insertion is reported too). OctoMap allocates its
-  // key sets inside every call, so each of its runs is the same.
-  std::vector<double> ours_ms, disc_ms;
-  auto ours = std::make_unique<perception::OccupancyMapBuilder>(params);
-  auto t_cold = Clock::now();
-  ours->insertViews(views);
-  const double cold_ms = msSince(t_cold);
-  std::unique_ptr<octomap::OcTree> reference;
-  for (int r = 0; r < options.repeats; ++r) {
-    ours->clear();
-    auto t0 = Clock::now();
-    ours->insertViews(views);
-    ours_ms.push_back(msSince(t0));
-    auto tree = std::make_unique<octomap::OcTree>(params.resolution);
-    t0 = Clock::now();
-    tree->insertPointCloud(cloud, o, params.max_range, false, true);
-    disc_ms.push_back(msSince(t0));
-    reference = std::move(tree);
-  }
-  double plain_ms = 0.0;
+  // 5. Scaling: the same figure along a long route through a large apartment.
   {
-    octomap::OcTree tree(params.resolution);
-    const auto t0 = Clock::now();
-    tree.insertPointCloud(cloud, o, params.max_range, false, false);
-    plain_ms = msSince(t0);
-  }
-  const auto va = voxels(*reference);
-  const auto vb = voxels(ours->tree());
-  size_t occ_ref = 0, occ_ours = 0, occ_both = 0, free_ref = 0, free_both = 0;
-  for (const auto& [k, occ] : va) (occ ? occ_ref : free_ref)++;
-  for (const auto& [k, occ] : vb) {
-    if (occ) ++occ_ours;
-    const auto it = va.find(k);
-    if (it != va.end() && it->second == occ) (occ ? occ_both : free_both)++;
-  }
-  const double map_ms = median(ours_ms);
-  const double disc = median(disc_ms);
-
-  // Swept check against FCL cylinders sampled every 2 cm, on the map just built. Both judge
-  // collisions only (unknown space free; ours also walks the floor under the footprint).
-  planning::ValidatorParams vp;
-  vp.unknown = planning::UnknownSpace::kFree;
-  const planning::OctreePathValidator validator(ours->shared(), vp);
-  const planning::SampledCylinderChecker sampled(ours->shared(), vp.robot, 0.02);
-  std::mt19937 rng(options.seed);
-  double x0, y0, z0, x1, y1, z1;
-  ours->tree().getMetricMin(x0, y0, z0);
-  ours->tree().getMetricMax(x1, y1, z1);
-  std::uniform_real_distribution<double> ux(x0 + 0.3, x1 - 0.3), uy(y0 + 0.3, y1 - 0.3);
-  std::uniform_real_distribution<double> angle(-kPi, kPi), length(0.5, 3.0);
-  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> segments;
-  for (int i = 0; i < 1000; ++i) {
-    const Eigen::Vector3d a(ux(rng), uy(rng), 0.0);
-    const double th = angle(rng);
-    segments.emplace_back(a, a + length(rng) * Eigen::Vector3d(std::cos(th), std::sin(th), 0));
-  }
-  int ours_hits = 0, sampled_hits = 0, sampled_missed = 0;
-  auto t0 = Clock::now();
-  std::vector<bool> exact(segments.size());
-  for (size_t i = 0; i < segments.size(); ++i) {
-    exact[i] = !validator.isSegmentFree(segments[i].first, segments[i].second);
-    ours_hits += exact[i];
-  }
-  const double check_ms = msSince(t0);
-  t0 = Clock::now();
-  for (size_t i = 0; i < segments.size(); ++i) {
-    const bool s = sampled.segmentCollides(segments[i].first, segments[i].second);
-    sampled_hits += s;
-    sampled_missed += exact[i] && !s;
-  }
-  const double sampled_ms = msSince(t0);
-
-  // Repairs of straight segments that collide, between free points. The planner itself is measured
-  // with unknown space free: this map was seen from one pose, so under the shipped blind_region
-  // policy most of these random spans would be refused as unobserved.
-  const planning::RepairParams bench_repair;
-  const planning::OmplPathRepairer repairer(validator, bench_repair);
-  std::vector<double> repair_ms;
-  int attempted = 0, solved = 0;
-  for (int i = 0; i < 4000 && attempted < 100; ++i) {
-    const Eigen::Vector3d a(ux(rng), uy(rng), 0.0), b(ux(rng), uy(rng), 0.0);
-    if (!validator.isPointFree(a) || !validator.isPointFree(b)) continue;
-    const Path3 path{a, b};
-    const planning::PathVerdict verdict = validator.validate(path);
-    if (verdict.collision_free) continue;
-    ++attempted;
-    const planning::RepairResult r = repairer.repair(path, verdict);
-    repair_ms.push_back(r.planning_ms);
-    solved += r.status == planning::RepairStatus::kRepaired;
-  }
-
-  // Four 256x256 RGB-D views of a generated apartment (Embree, 2 threads).
-  std::vector<double> render_ms;
-  {
-    const auto scene = sim::Scene::load("builtin:1");
-    std::mt19937 pose_rng(options.seed);
-    sim::SimParams sp;
-    sp.view_size = 256;
-    for (int i = 0; i < 30; ++i) {
-      const AgentPose agent = scene->randomAgentPose(pose_rng);
-      const auto t = Clock::now();
-      const Observation obs = sim::renderObservation(*scene, agent, sp);
-      render_ms.push_back(msSince(t));
+    std::cerr << "aonav bench: scaling\n";
+    bm::DecisionOptions dopt;
+    dopt.decisions = options.quick ? 50 : 100;
+    dopt.rooms_per_row = 6;
+    dopt.cold_samples = 0;
+    dopt.seed = options.seed;
+    const bm::DecisionFigures d = bm::measureDecisions(dopt);
+    for (const int k : {1, 25, 50, 100}) {
+      if (k > static_cast<int>(d.route.size())) continue;
+      // Decision 1 alone (a new map); later ones the median of the five decisions ending at k.
+      std::vector<double> window;
+      for (int i = std::max(1, k - 4); i <= k; ++i) window.push_back(d.route[static_cast<size_t>(i - 1)].total_ms);
+      if (k == 1) window = {d.route[0].total_ms};
+      row("decision " + std::to_string(k) + ", 4x256^2, large apartment", bm::median(window), "ms", 0, 0,
+          "map of " + std::to_string(d.route[static_cast<size_t>(k - 1)].map_leaves) + " leaves; scene " +
+              std::to_string(static_cast<int>(d.scene_extent_m)) + " m across");
+      line["scaling_decision_" + std::to_string(k) + "_ms"] = bm::median(window);
+      line["scaling_decision_" + std::to_string(k) + "_map_leaves"] = d.route[static_cast<size_t>(k - 1)].map_leaves;
     }
   }
-  const double render_median = median(render_ms);
 
-  // The same four 256^2 views of the apartment textured (bilinear samples of 4 x 2048^2 images) and
-  // untextured (the anchor: the same triangles with vertex colours), poses alternating between the two.
-  std::vector<double> textured_ms, untextured_ms;
-  {
-    const auto scene = sim::Scene::load("builtin:1");
-    const sim::EmbreeRenderer textured(benchTexturedMesh(scene->mesh(), true, options.seed), 2);
-    const sim::EmbreeRenderer untextured(benchTexturedMesh(scene->mesh(), false, options.seed), 2);
-    std::mt19937 pose_rng(options.seed);
-    const CameraIntrinsics k = CameraIntrinsics::fromHfov(256, 256, kPi / 2);
-    for (int i = 0; i < 30; ++i) {
-      const AgentPose agent = scene->randomAgentPose(pose_rng);
-      std::vector<sim::CameraShot> shots;
-      for (ViewDirection v : kAllViews) shots.push_back({CameraModel(k), cameraPoseForView(agent, 1.25, v)});
-      auto t = Clock::now();
-      textured.render(shots);
-      textured_ms.push_back(msSince(t));
-      t = Clock::now();
-      untextured.render(shots);
-      untextured_ms.push_back(msSince(t));
-    }
-  }
-  const double textured_median = median(textured_ms), untextured_median = median(untextured_ms);
+  // Rendering and concurrent model calls (the model-overlap figure awaits the overlapped decision).
+  std::cerr << "aonav bench: rendering and model calls\n";
+  const bm::RenderFigures render = bm::measureRendering(options.seed, options.quick ? 8 : 30);
+  row("render 4x256^2, textured", render.textured_4x256_ms, "ms", render.untextured_4x256_ms,
+      render.textured_4x256_ms / render.untextured_4x256_ms, "slowdown vs the same triangles untextured; 4 x 2048^2 textures");
+  const double llm_ms = bm::measureLlmBatch(300, 3);
+  row("4 concurrent model calls, 300 ms each", llm_ms, "ms", 300.0, llm_ms / 300.0, "loopback server; 1.0x = fully concurrent");
+  line["render_4x256_ms"] = render.scene_4x256_ms;
+  line["render_textured_4x256_ms"] = render.textured_4x256_ms;
+  line["render_untextured_4x256_ms"] = render.untextured_4x256_ms;
+  line["render_textured_slowdown"] = render.textured_4x256_ms / render.untextured_4x256_ms;
+  line["llm_4x300ms_batch_ms"] = llm_ms;
 
-  // Four concurrent LLM calls to a local server that answers each in 300 ms.
-  double llm_batch_ms = 0.0;
-  {
-    httplib::Server server;
-    server.Post("/v1/chat/completions", [](const httplib::Request&, httplib::Response& res) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(300));
-      res.set_content(R"({"choices": [{"message": {"content": "{}"}}], "usage": {"prompt_tokens": 1, "completion_tokens": 1}})",
-                      "application/json");
-    });
-    const int port = server.bind_to_any_port("127.0.0.1");
-    std::thread thread([&] { server.listen_after_bind(); });
-    while (!server.is_running()) std::this_thread::yield();
-    llm::ProviderConfig pc;
-    pc.base_url = "http://127.0.0.1:" + std::to_string(port) + "/v1";
-    pc.model = "bench";
-    auto client = llm::makeHttpLlmClient(pc, "");
-    std::vector<llm::LlmRequest> batch(4);
-    std::vector<double> runs;
-    for (int r = 0; r < 3; ++r) {
-      const auto t = Clock::now();
-      client->completeAll(batch);
-      runs.push_back(msSince(t));
-    }
-    llm_batch_ms = median(runs);
-    server.stop();
-    thread.join();
-  }
-
-  // One proposal step at 4 x 256^2 with the offline proposers: the overhead aonav adds to a step
-  // (map update, masks, markers, unprojection, validation, repair, drawing), no model time.
-  // Decisions along routes, as in an episode: the first on a fresh map (only its own views),
-  // the later ones on the map of every earlier view (the builder reused).
-  std::vector<double> first_step_ms, step_ms, step_insert_ms, step_propose_ms;
-  {
-    const auto scene = sim::Scene::load("builtin:1");
-    const executive::AonavConfig config = executive::loadConfig("", {});
-    executive::Components parts =
-        executive::makeComponents(config, [](const std::string&) { return std::optional<std::string>(); }, scene.get(), {});
-    executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
-                                 config.repair, config.safety);
-    perception::OccupancyMapBuilder builder(config.map);
-    std::mt19937 step_rng(options.seed);
-    sim::SimParams sp;
-    sp.view_size = 256;
-    int route = 0;
-    for (int attempt = 0; attempt < 100 && route < 4; ++attempt) {
-      const Eigen::Vector3d a = scene->randomNavigablePoint(step_rng), b = scene->randomNavigablePoint(step_rng);
-      const auto path = scene->navmesh().shortestPath(a, b);
-      if (!path || path->size() < 2 || pathLength(*path) < 3.0) continue;
-      ++route;
-      builder.clear();
-      double along = 0.0;
-      for (size_t k = 0; k + 1 < path->size() && along < 6.0; ++k) {
-        const Eigen::Vector3d d = (*path)[k + 1] - (*path)[k];
-        for (double t = 0.0; t < d.norm(); t += 0.75, along += 0.75) {
-          AgentPose agent;
-          agent.p_WB = scene->onSurface((*path)[k] + t * d.normalized());
-          agent.yaw = std::atan2(d.y(), d.x());
-          const Observation obs = sim::renderObservation(*scene, agent, sp);
-          const auto started = Clock::now();
-          builder.insertViews(perception::depthViewsOf(obs));
-          const double insert = msSince(started);
-          const executive::StepProposal result = step.run(obs, builder.shared(), "Walk forward and stop.", {}, 0);
-          const double ms = msSince(started) - result.llm_seconds * 1e3;
-          const bool first = first_step_ms.size() < static_cast<size_t>(route);
-          (first ? first_step_ms : step_ms).push_back(ms);
-          if (!first) {
-            step_insert_ms.push_back(insert);
-            step_propose_ms.push_back(ms - insert);
-          }
-        }
-      }
-    }
-  }
-  const double step_median = median(step_ms);
-  const double first_step_median = median(first_step_ms);
-
-  const double speed_disc = disc / map_ms;
-  const double speed_plain = plain_ms / map_ms;
-  const double speed_check = sampled_ms / check_ms;
-  std::cout << std::fixed << std::setprecision(2);
-  std::cout << "\n| measurement                              | aonav      | anchor      | ratio  |\n"
-            << "|------------------------------------------|------------|-------------|--------|\n";
-  std::cout << "| map update, 4x512^2 (median of " << options.repeats
-            << ", warm) | " << std::setw(7) << map_ms << " ms | " << std::setw(8) << disc
-            << " ms | " << std::setw(5) << speed_disc << "x | discretize=true\n";
-  std::cout << "| map update, cold (first use of a builder) | " << std::setw(7) << cold_ms
-            << " ms | " << std::setw(8) << disc << " ms | " << std::setw(5) << disc / cold_ms
-            << "x | discretize=true\n";
-  std::cout << "| map update vs insertPointCloud plain     | " << std::setw(7) << map_ms
-            << " ms | " << std::setw(8) << plain_ms << " ms | " << std::setw(5) << speed_plain
-            << "x | discretize=false\n";
-  std::cout << "| swept check, 1000 segments 0.5-3 m       | " << std::setw(7) << check_ms
-            << " ms | " << std::setw(8) << sampled_ms << " ms | " << std::setw(5) << speed_check
-            << "x | FCL cylinders every 2 cm\n";
-  std::cout << "| render 4x256^2, textured vs untextured   | " << std::setw(7) << textured_median << " ms | "
-            << std::setw(8) << untextured_median << " ms | " << std::setw(5) << textured_median / untextured_median
-            << "x | slowdown; 4 x 2048^2 textures, bilinear\n";
-  std::cout << "| repair, p95 per failing segment          | " << std::setw(7)
-            << percentile(repair_ms, 0.95) << " ms |             |        | " << solved << "/"
-            << attempted << " solved, median " << median(repair_ms) << " ms\n";
-  std::cout << "| step overhead, 4x256^2, later decisions  | " << std::setw(7) << step_median
-            << " ms |             |        | median of " << step_ms.size() << ": map update "
-            << median(step_insert_ms) << " ms + proposal step " << median(step_propose_ms) << " ms\n";
-  std::cout << "| step overhead, first decision (cold map) | " << std::setw(7) << first_step_median
-            << " ms |             |        | median of " << first_step_ms.size() << "\n\n";
-  std::cout << "map agreement with discretize=true: occupied " << occ_both << "/" << occ_ref
-            << " (ours " << occ_ours << "), free " << std::setprecision(4)
-            << 100.0 * static_cast<double>(free_both) / std::max<size_t>(1, free_ref) << " %\n";
-  std::cout << "collisions found: exact sweep " << ours_hits << ", 2 cm samples " << sampled_hits
-            << " (missed by samples: " << sampled_missed << ")\n";
-  const nlohmann::json line = {
-      {"map_ms", map_ms},
-      {"map_octomap_discretize_ms", disc},
-      {"map_cold_ms", cold_ms},
-      {"map_cold_speedup_vs_octomap_discretize", disc / cold_ms},
-      {"map_octomap_plain_ms", plain_ms},
-      {"map_speedup_vs_octomap_discretize", speed_disc},
-      {"map_speedup_vs_octomap_plain", speed_plain},
-      {"map_occupied_agreement", static_cast<double>(occ_both) / std::max<size_t>(1, occ_ref)},
-      {"map_free_agreement", static_cast<double>(free_both) / std::max<size_t>(1, free_ref)},
-      {"check_ms_per_segment", check_ms / 1000.0},
-      {"check_speedup_vs_sampled_fcl", speed_check},
-      {"check_sampled_missed", sampled_missed},
-      {"repair_p95_ms", percentile(repair_ms, 0.95)},
-      {"repair_median_ms", median(repair_ms)},
-      {"repair_solved_fraction", attempted ? static_cast<double>(solved) / attempted : 0.0},
-      {"render_4x256_ms", render_median},
-      {"render_textured_4x256_ms", textured_median},
-      {"render_untextured_4x256_ms", untextured_median},
-      {"render_textured_slowdown", textured_median / untextured_median},
-      {"llm_4x300ms_batch_ms", llm_batch_ms},
-      {"step_overhead_ms", step_median},
-      {"step_overhead_first_decision_ms", first_step_median},
-      {"step_map_update_ms", median(step_insert_ms)},
-      {"step_proposal_ms", median(step_propose_ms)}};
+  // Targets of issue 13.
+  const double map1 = line["map_speedup_vs_octomap_discretize_1t"], cold1 = line["map_speedup_vs_octomap_discretize_cold_1t"];
+  const double c2 = line["check_speedup_vs_sampled_fcl_2cm"], c10 = line["check_speedup_vs_sampled_fcl_10cm"];
+  int exact_missed = 0;
+  for (const auto& s : check.sampled) exact_missed += s.exact_missed;
+  std::cout << "\ntargets: map 1t warm >= 30x " << verdict(map1 >= 30.0) << " (" << map1 << "x), cold >= 15x "
+            << verdict(cold1 >= 15.0) << " (" << cold1 << "x); swept check >= 10x FCL@2cm " << verdict(c2 >= 10.0)
+            << ", faster than FCL@10cm " << verdict(c10 > 1.0) << ", exact misses 0 " << verdict(exact_missed == 0)
+            << "; decision 4x256^2 median <= 50 ms " << verdict(line["decision_4x256_median_target_met"].get<bool>())
+            << ", p95 <= 80 ms " << verdict(line["decision_4x256_p95_target_met"].get<bool>())
+            << "; 4x512^2 <= 150 ms " << verdict(line["decision_4x512_median_target_met"].get<bool>())
+            << "; repair budget a bound " << verdict(bound) << "\n";
+  std::cout << "map agreement 4x512^2 (1 thread) with discretize=true: occupied " << at512.occupied_both << "/"
+            << at512.occupied_reference << " (ours " << at512.occupied_ours << "), free " << at512.free_both << "/"
+            << at512.free_reference << "\n";
+  line["machine_load_1m_at_end"] = loadAverage();
   std::cout << line.dump() << "\n";
   return 0;
 }

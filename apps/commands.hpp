@@ -41,7 +41,11 @@ struct DemoOptions {
 
 struct BenchOptions {
   unsigned seed = 7;
-  int repeats = 3;
+  int repeats = 3;            ///< runs of each map measurement (medians)
+  bool quick = false;         ///< fewer sizes, samples and decisions: a quick, less stable run
+  int segments = 1000;        ///< swept-check segments
+  int repair_decisions = 30;  ///< route decisions whose maps the repair spans are drawn on
+  int decisions = 60;         ///< decisions of the 4x256^2 route (half as many at 4x512^2)
 };
 
 /// Largest coordinate (m) and yaw (rad) magnitude a pose option accepts: 1000 km is beyond any

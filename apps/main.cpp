@@ -200,14 +200,41 @@ int runMain(int argc, char** argv) {
       ->check(CLI::Range(32, 2048));
 
   aonav::apps::BenchOptions bench_options;
-  bench_options.repeats = 5;
   auto* bench = app.add_subcommand(
-      "bench", "measure map update, swept checks, repair, rendering, LLM batching and step overhead against their "
-               "anchors in one run (table, then a JSON line)");
-  bench->add_option("--seed", bench_options.seed, "scene seed")->capture_default_str();
-  bench->add_option("--repeats", bench_options.repeats, "repeats of the map measurement")
+      "bench", "measure the core against its anchors in one run, same work and threads on both sides (table, "
+               "then a JSON line; progress on stderr)");
+  bench->footer(
+      "Figures, each beside its anchor:\n"
+      "  map update   4 views of 256^2, 512^2, 1024^2 (demo room, 5 cm) at 1 and 2 threads, warm (builder cleared)\n"
+      "               and cold (new builder), vs OctoMap insertPointCloud(discretize=true) on the same points\n"
+      "               (1 thread); voxel agreement with it; at 512^2 also vs discretize=false\n"
+      "  swept check  random 0.5-3 m segments on the 512^2 map, exact sweep vs FCL cylinders every 2, 5, 10 cm\n"
+      "               (collisions only on both sides): ratio, collisions the samples miss, and any the exact\n"
+      "               sweep misses (must be 0)\n"
+      "  repair       shipped defaults (blind_region) on maps seen along an apartment route; failing spans from\n"
+      "               the robot to standable points 0.5-3 m away; a grid search with the same validator decides\n"
+      "               whether a path exists: solved fraction where one does, p50/p95/max per span vs the budget\n"
+      "  decision     map update + proposal step + controller (offline proposers, no model time) along a long\n"
+      "               route at 4x256^2 and 4x512^2: median, p95, first decision on a new map, vs the targets\n"
+      "  scaling      the same at decisions 1, 25, 50, 100 of a route through a large apartment\n"
+      "  render, llm  textured vs untextured rendering; four concurrent 300 ms loopback model calls");
+  bench->add_option("--seed", bench_options.seed, "scene and sample seed")->capture_default_str();
+  bench->add_option("--repeats", bench_options.repeats, "runs of each map measurement (medians)")
       ->capture_default_str()
       ->check(CLI::Range(1, 50));
+  bench->add_option("--segments", bench_options.segments, "swept-check segments")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 100000));
+  bench->add_option("--repair-decisions", bench_options.repair_decisions,
+                    "route decisions whose maps repair spans are drawn on (3 spans each)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  bench->add_option("--decisions", bench_options.decisions, "decisions of the 4x256^2 route (half at 4x512^2)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 1000));
+  bench->add_flag("--quick", bench_options.quick,
+                  "a quick run: no 1024^2 map, 1 repeat, 200 segments, 8 repair decisions, 12 decisions, a "
+                  "50-decision scaling route (figures less stable)");
 
   auto addSceneOptions = [](CLI::App& cmd, std::string& scene, aonav::sim::MeshLoadParams& load,
                             bool required) {
@@ -392,7 +419,15 @@ int runMain(int argc, char** argv) {
                                                 " generated episodes in builtin:" + std::to_string(demo_options.seed) +
                                                 " (heuristic low level with its error model, oracle PathAgent)");
     }
-    if (*bench) return aonav::apps::runBench(bench_options);
+    if (*bench) {
+      if (bench_options.quick) {
+        bench_options.repeats = 1;
+        bench_options.segments = 200;
+        bench_options.repair_decisions = 8;
+        bench_options.decisions = 12;
+      }
+      return aonav::apps::runBench(bench_options);
+    }
     if (*render) return aonav::apps::runRender(render_options);
     if (*episodes) return aonav::apps::runEpisodes(episodes_options);
     if (*metrics) {

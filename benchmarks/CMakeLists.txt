@@ -1,7 +1,27 @@
 # SPDX-License-Identifier: Apache-2.0
-# Google Benchmark programs; never part of ctest's pass/fail. `aonav bench` prints the
-# anchor-relative figures the issues track.
-add_executable(aonav_core_benchmarks core_benchmarks.cpp)
-target_include_directories(aonav_core_benchmarks SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
-target_link_libraries(aonav_core_benchmarks PRIVATE
-  aonav::perception aonav::planning aonav::sim benchmark::benchmark aonav_warnings)
+# The measurements of `aonav bench` (a library the CLI calls) and, behind AONAV_BUILD_BENCHMARKS, the
+# Google Benchmark program over the same kernels. Neither is part of ctest's pass/fail.
+add_library(aonav_benchmarks
+  src/statistics.cpp
+  src/existence_oracle.cpp
+  src/map_update.cpp
+  src/swept_check.cpp
+  src/route.cpp
+  src/repair.cpp
+  src/decisions.cpp
+  src/rendering_and_models.cpp
+)
+add_library(aonav::benchmarks ALIAS aonav_benchmarks)
+target_include_directories(aonav_benchmarks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(aonav_benchmarks SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(aonav_benchmarks
+  PUBLIC aonav::executive aonav::perception aonav::planning
+  PRIVATE aonav::control aonav::sim aonav::llm PkgConfig::HTTPLIB Threads::Threads aonav_warnings)
+
+if(AONAV_BUILD_BENCHMARKS)
+  add_executable(aonav_core_benchmarks core_benchmarks.cpp)
+  target_include_directories(aonav_core_benchmarks SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+  target_link_libraries(aonav_core_benchmarks PRIVATE
+    aonav::benchmarks aonav::executive aonav::control aonav::perception aonav::planning aonav::sim
+    benchmark::benchmark aonav_warnings)
+endif()

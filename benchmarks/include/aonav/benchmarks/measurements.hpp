@@ -1,0 +1,155 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+// The measurements `aonav bench` prints, one function each. Every ratio is taken against an anchor
+// measured in the same call, on the same input (points, map, segments) and at the same thread count.
+// Times are wall-clock milliseconds; nothing here is a test (speed is never asserted).
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "aonav/executive/config.hpp"
+#include "aonav/perception/occupancy_map_builder.hpp"
+
+namespace octomap {
+class OcTree;
+}
+
+namespace aonav::benchmarks {
+
+// ---- Map update against OctoMap ----------------------------------------------------------------
+
+struct MapUpdateOptions {
+  int view_size = 512;  ///< four square views of this size (px) from one pose of the demo room
+  int repeats = 3;      ///< medians over this many runs of each side, interleaved
+  unsigned seed = 7;    ///< demo room seed
+  bool octomap_plain = true;  ///< also time insertPointCloud(discretize=false) (slow at large sizes)
+};
+
+/// One side of the map comparison at one thread count.
+struct MapUpdateTimes {
+  int threads = 1;
+  double warm_ms = 0.0;  ///< a builder cleared between runs (an executive's next episode)
+  double cold_ms = 0.0;  ///< the first insertion of a new builder
+};
+
+struct MapUpdateFigures {
+  int view_size = 0;
+  size_t returns = 0;                    ///< finite depth returns (the point cloud OctoMap gets)
+  std::vector<MapUpdateTimes> aonav;     ///< threads 1 and 2
+  double octomap_discretize_ms = 0.0;    ///< insertPointCloud(cloud, origin, max_range, false, true), 1 thread
+  double octomap_plain_ms = 0.0;         ///< discretize=false (0 when not measured)
+  size_t occupied_reference = 0;         ///< occupied voxels of OctoMap's map
+  size_t occupied_ours = 0;
+  size_t occupied_both = 0;              ///< occupied in both
+  size_t free_reference = 0;
+  size_t free_both = 0;                  ///< free in both
+  std::shared_ptr<const octomap::OcTree> map;  ///< aonav's map (1 thread), for the swept check
+};
+
+/// Inserts the same four views into aonav's builder (1 and 2 threads, warm and cold) and the same
+/// points, from the same origin, into OctoMap; compares the finest-level voxels of the two maps.
+MapUpdateFigures measureMapUpdate(const MapUpdateOptions& options);
+
+// ---- Swept check against sampled FCL -----------------------------------------------------------
+
+struct SampledCheckFigures {
+  double spacing = 0.0;    ///< FCL cylinder every this many metres (m)
+  double ms = 0.0;         ///< all segments
+  int hits = 0;            ///< segments the samples find in collision
+  int missed = 0;          ///< collisions of the exact sweep the samples miss
+  int exact_missed = 0;    ///< collisions the samples find and the exact sweep does not (must be 0)
+};
+
+struct SweptCheckFigures {
+  int segments = 0;
+  double exact_ms = 0.0;   ///< all segments, OctreePathValidator::isSegmentFree
+  int exact_hits = 0;
+  std::vector<SampledCheckFigures> sampled;
+};
+
+/// Random horizontal segments 0.5-3 m long inside `map` at floor height 0; each judged by the exact
+/// sweep and by FCL cylinders sampled at each spacing, collisions only on both sides (unknown space
+/// free, no floor check), same robot (the default RobotShape), 1 thread each.
+SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, int segments,
+                                    const std::vector<double>& spacings, unsigned seed);
+
+// ---- Repair under the shipped defaults ---------------------------------------------------------
+
+struct RepairOptions {
+  std::string scene = "builtin:1";  ///< a generated apartment
+  int decisions = 30;               ///< views taken every 0.75 m along a route through it
+  int spans_per_decision = 3;       ///< failing straight spans sought per decision
+  unsigned seed = 7;
+};
+
+struct RepairFigures {
+  int decisions = 0;
+  int spans = 0;                 ///< failing spans repaired
+  int exists = 0;                ///< of which the existence oracle found a path for
+  int solved_where_exists = 0;   ///< repaired (validator re-checked) among those
+  int solved_where_none = 0;     ///< repaired where the oracle found none (its lattice missed a passage)
+  std::vector<double> span_ms;   ///< wall time of each repair call (one span each)
+  double max_planning_ms = 0.0;  ///< largest RepairedSpan::planning_ms
+  int time_capped = 0;           ///< spans stopped by the time budget
+  double budget_ms = 0.0;        ///< repair.time_budget
+  std::string policy;            ///< the validator policy the spans were judged under
+};
+
+/// Builds the map as an episode does (views every decision along a generated route, footprint
+/// cleared as the executive does) under config/default.yaml (blind_region), and at each decision
+/// repairs straight spans from the robot's foot point to standable points 0.5-3 m away that the
+/// validator (viewpoint of that decision) rejects, with the shipped repair parameters. The grid
+/// existence oracle (same validator) decides whether a path exists.
+RepairFigures measureRepair(const RepairOptions& options);
+
+// ---- Whole decisions along a long route --------------------------------------------------------
+
+struct DecisionOptions {
+  int view_size = 256;
+  int decisions = 60;            ///< decisions along the route (views every 0.75 m)
+  int cold_samples = 5;          ///< first decisions on a new map, at the route's first poses
+  unsigned seed = 7;
+  int apartment_seed = 1;
+  int rooms_per_row = 0;         ///< 0 = the apartment's own (builtin:K); more rooms = a larger scene
+};
+
+struct DecisionRecord {
+  double total_ms = 0.0;     ///< map update + proposal step + controller, model time excluded
+  double map_ms = 0.0;       ///< insertViews + footprint clearing
+  double proposal_ms = 0.0;  ///< ProposalStep::run minus its model time
+  double control_ms = 0.0;   ///< the controller on the chosen path
+  size_t map_leaves = 0;     ///< leaves of the map after the update
+};
+
+struct DecisionFigures {
+  int view_size = 0;
+  std::vector<DecisionRecord> route;  ///< decision 1 is the first (a new map), then the map grows
+  std::vector<double> cold_ms;        ///< first decisions, each on a new map
+  double route_length_m = 0.0;
+  double scene_extent_m = 0.0;        ///< the apartment's larger side
+};
+
+/// Decisions as the executive runs them, with the offline proposers (heuristic low level and
+/// PathAgent, geometric ground segmenter) and the shipped configuration: the robot's views every
+/// 0.75 m along a long route (shortest paths between random navigable points, joined), each
+/// decision timed from the map update to the controller's plan for the chosen candidate.
+DecisionFigures measureDecisions(const DecisionOptions& options);
+
+// ---- Rendering and model calls (unchanged figures) ---------------------------------------------
+
+struct RenderFigures {
+  double untextured_4x256_ms = 0.0;  ///< the apartment, vertex colours (the anchor)
+  double textured_4x256_ms = 0.0;    ///< the same triangles with 4 x 2048^2 textures, bilinear
+  double scene_4x256_ms = 0.0;       ///< renderObservation of builtin:1 (RGB, depth, semantics)
+};
+
+RenderFigures measureRendering(unsigned seed, int poses);
+
+/// Median wall time of four concurrent calls to a loopback server answering each in `delay_ms`.
+double measureLlmBatch(int delay_ms, int repeats);
+
+}  // namespace aonav::benchmarks

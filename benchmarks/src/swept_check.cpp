@@ -1,0 +1,58 @@
+// SPDX-License-Identifier: Apache-2.0
+#include <cmath>
+#include <random>
+#include <utility>
+
+#include <octomap/OcTree.h>
+
+#include "aonav/benchmarks/measurements.hpp"
+#include "aonav/benchmarks/statistics.hpp"
+#include "aonav/planning/path_validator.hpp"
+
+namespace aonav::benchmarks {
+
+SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, int segments,
+                                    const std::vector<double>& spacings, unsigned seed) {
+  // Collisions only on both sides: FCL's samples read unknown space as free and check no floor.
+  planning::ValidatorParams vp;
+  vp.unknown = planning::UnknownSpace::kFree;
+  vp.floor_check = false;
+  const planning::OctreePathValidator validator(map, vp);
+  std::mt19937 rng(seed);
+  double x0, y0, z0, x1, y1, z1;
+  map->getMetricMin(x0, y0, z0);
+  map->getMetricMax(x1, y1, z1);
+  std::uniform_real_distribution<double> ux(x0 + 0.3, x1 - 0.3), uy(y0 + 0.3, y1 - 0.3);
+  std::uniform_real_distribution<double> angle(-kPi, kPi), length(0.5, 3.0);
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> cases;
+  for (int i = 0; i < segments; ++i) {
+    const Eigen::Vector3d a(ux(rng), uy(rng), 0.0);
+    const double th = angle(rng);
+    cases.emplace_back(a, a + length(rng) * Eigen::Vector3d(std::cos(th), std::sin(th), 0));
+  }
+  SweptCheckFigures out;
+  out.segments = segments;
+  std::vector<bool> exact(cases.size());
+  auto t0 = Clock::now();
+  for (size_t i = 0; i < cases.size(); ++i) exact[i] = !validator.isSegmentFree(cases[i].first, cases[i].second);
+  out.exact_ms = msSince(t0);
+  for (const bool hit : exact) out.exact_hits += hit;
+  for (const double spacing : spacings) {
+    const planning::SampledCylinderChecker sampled(map, vp.robot, spacing);
+    SampledCheckFigures s;
+    s.spacing = spacing;
+    std::vector<bool> hit(cases.size());
+    t0 = Clock::now();
+    for (size_t i = 0; i < cases.size(); ++i) hit[i] = sampled.segmentCollides(cases[i].first, cases[i].second);
+    s.ms = msSince(t0);
+    for (size_t i = 0; i < cases.size(); ++i) {
+      s.hits += hit[i];
+      s.missed += exact[i] && !hit[i];
+      s.exact_missed += hit[i] && !exact[i];
+    }
+    out.sampled.push_back(s);
+  }
+  return out;
+}
+
+}  // namespace aonav::benchmarks
