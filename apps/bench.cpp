@@ -123,9 +123,9 @@ int runBench(const BenchOptions& options) {
   const std::vector<double> spacings = {0.02, 0.05, 0.10};
   const bm::SweptCheckFigures check = bm::measureSweptCheck(at512.map, options.segments, spacings, options.seed);
   for (const bm::SampledCheckFigures& s : check.sampled) {
-    row("swept check, " + std::to_string(check.segments) + " segments 0.5-3 m, 1 thread", check.exact_ms, "ms", s.ms,
-        s.ms / check.exact_ms,
-        "FCL cylinders every " + cm(s.spacing) + ": " + std::to_string(s.missed) + " of " + std::to_string(check.exact_hits) +
+    row("swept check, " + std::to_string(check.segments) + " segments, vs FCL every " + cm(s.spacing), check.exact_ms, "ms",
+        s.ms, s.ms / check.exact_ms,
+        "1 thread, segments 0.5-3 m; samples: " + std::to_string(s.missed) + " of " + std::to_string(check.exact_hits) +
             " collisions missed; exact missed " + std::to_string(s.exact_missed) + " of the samples' " +
             std::to_string(s.hits));
     line["check_speedup_vs_sampled_fcl_" + cm(s.spacing)] = s.ms / check.exact_ms;

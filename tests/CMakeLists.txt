@@ -35,6 +35,11 @@ aonav_add_test_suite(planning
   LIBS aonav::planning aonav::perception aonav::sim)
 target_include_directories(aonav_planning_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
+aonav_add_test_suite(benchmarks
+  SOURCES benchmarks/existence_oracle_test.cpp benchmarks/statistics_test.cpp
+  LIBS aonav::benchmarks aonav::planning)
+target_include_directories(aonav_benchmarks_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+
 aonav_add_test_suite(control
   SOURCES control/rotate_then_forward_controller_test.cpp
   LIBS aonav::control)

@@ -30,8 +30,9 @@ std::unordered_map<uint64_t, bool> voxels(const octomap::OcTree& tree) {
   return out;
 }
 
-// The demo room seen from beside its table (as `aonav demo --core`): four views of `size`^2.
-std::vector<perception::DepthView> demoRoomViews(unsigned seed, int size) {
+}  // namespace
+
+DemoRoomViews demoRoomViews(unsigned seed, int size) {
   sim::DemoRoomParams room;
   room.seed = seed;
   const sim::BoxScene scene = sim::generateDemoRoom(room);
@@ -45,21 +46,20 @@ std::vector<perception::DepthView> demoRoomViews(unsigned seed, int size) {
   AgentPose agent;
   agent.p_WB = Eigen::Vector3d(table.center().x() - 1.9, table.center().y() - 0.2, 0.0);
   const CameraModel camera(CameraIntrinsics::fromHfov(size, size, kPi / 2));
-  std::vector<perception::DepthView> views;
+  DemoRoomViews out;
+  out.agent = agent;
   for (ViewDirection v : kAllViews) {
     perception::DepthView view;
     view.camera = camera;
     view.X_WC = cameraPoseForView(agent, 1.25, v);
     view.depth = scene.renderDepth(camera, view.X_WC);
-    views.push_back(std::move(view));
+    out.views.push_back(std::move(view));
   }
-  return views;
+  return out;
 }
 
-}  // namespace
-
 MapUpdateFigures measureMapUpdate(const MapUpdateOptions& options) {
-  const auto views = demoRoomViews(options.seed, options.view_size);
+  const auto views = demoRoomViews(options.seed, options.view_size).views;
   const Eigen::Vector3d origin = views[0].X_WC.translation();
   octomap::Pointcloud cloud;
   for (const auto& view : views) {

@@ -31,7 +31,7 @@ RepairFigures measureRepair(const RepairOptions& options) {
     }
     ++out.decisions;
     const planning::ValidatorParams vp = executive::validatorParamsFor(config.validator, obs);
-    out.policy = planning::describePolicy(vp);
+    out.policy = planning::toString(vp.unknown);
     const planning::OctreePathValidator validator(builder.shared(), vp);
     const planning::OmplPathRepairer repairer(validator, config.repair);
     ExistenceOracleParams oracle_params;

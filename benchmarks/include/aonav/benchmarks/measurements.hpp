@@ -22,6 +22,14 @@ namespace aonav::benchmarks {
 
 // ---- Map update against OctoMap ----------------------------------------------------------------
 
+/// Four square views of `size`^2 of the generated demo room (seed), from beside its table, as
+/// `aonav demo --core` sees it; `agent` is the pose they were taken from.
+struct DemoRoomViews {
+  std::vector<perception::DepthView> views;
+  AgentPose agent;
+};
+DemoRoomViews demoRoomViews(unsigned seed, int size);
+
 struct MapUpdateOptions {
   int view_size = 512;  ///< four square views of this size (px) from one pose of the demo room
   int repeats = 3;      ///< medians over this many runs of each side, interleaved
@@ -96,7 +104,7 @@ struct RepairFigures {
   double max_planning_ms = 0.0;  ///< largest RepairedSpan::planning_ms
   int time_capped = 0;           ///< spans stopped by the time budget
   double budget_ms = 0.0;        ///< repair.time_budget
-  std::string policy;            ///< the validator policy the spans were judged under
+  std::string policy;            ///< the unknown-space policy the spans were judged under
 };
 
 /// Builds the map as an episode does (views every decision along a generated route, footprint
