@@ -233,8 +233,10 @@ int runBench(const BenchOptions& options) {
       std::vector<double> window;
       for (int i = std::max(1, k - 4); i <= k; ++i) window.push_back(d.route[static_cast<size_t>(i - 1)].total_ms);
       if (k == 1) window = {d.route[0].total_ms};
+      const double first = d.route[0].total_ms;
       row("decision " + std::to_string(k) + ", 4x256^2, large apartment", bm::median(window), "ms", 0, 0,
-          "map of " + std::to_string(d.route[static_cast<size_t>(k - 1)].map_leaves) + " leaves; scene " +
+          (k == 1 ? std::string("a new map") : num(bm::median(window) / first) + "x decision 1, median of 5 ending here") +
+              "; map of " + std::to_string(d.route[static_cast<size_t>(k - 1)].map_leaves) + " leaves; scene " +
               std::to_string(static_cast<int>(d.scene_extent_m)) + " m across");
       line["scaling_decision_" + std::to_string(k) + "_ms"] = bm::median(window);
       line["scaling_decision_" + std::to_string(k) + "_map_leaves"] = d.route[static_cast<size_t>(k - 1)].map_leaves;

@@ -109,6 +109,12 @@ TEST(GridExistenceOracle, FindsNoPathToAnEndInsideAnObstacleOrInUnobservedSpace)
   EXPECT_FALSE(oracle.pathExists(kLeft, kRight));                      // inside the block
   EXPECT_FALSE(oracle.pathExists(kLeft, Eigen::Vector3d(3.5, 1.5, 0)));  // beyond the room
   EXPECT_TRUE(oracle.pathExists(kLeft, Eigen::Vector3d(2.0, 2.5, 0)));
+  // 5 cm from the block's face: the disc cannot stand there, though a free lattice node (x = 2.15,
+  // 15 cm from the face) lies within one cell of it.
+  ExistenceOracleParams coarse;
+  coarse.cell = 0.15;
+  EXPECT_FALSE(GridExistenceOracle(validator, coarse).pathExists(kLeft, Eigen::Vector3d(2.25, 1.5, 0)));
+  EXPECT_TRUE(GridExistenceOracle(validator, coarse).pathExists(kLeft, Eigen::Vector3d(2.15, 1.5, 0)));
 }
 
 TEST(GridExistenceOracle, FollowsTheValidatorsUnknownSpacePolicy) {
