@@ -230,15 +230,22 @@ int runBench(const BenchOptions& options) {
     for (const int k : {1, 25, 50, 100}) {
       if (k > static_cast<int>(d.route.size())) continue;
       // Decision 1 alone (a new map); later ones the median of the five decisions ending at k.
-      std::vector<double> window;
-      for (int i = std::max(1, k - 4); i <= k; ++i) window.push_back(d.route[static_cast<size_t>(i - 1)].total_ms);
-      if (k == 1) window = {d.route[0].total_ms};
+      std::vector<double> window, window_map, window_proposal;
+      for (int i = k == 1 ? 1 : std::max(1, k - 4); i <= k; ++i) {
+        const bm::DecisionRecord& r = d.route[static_cast<size_t>(i - 1)];
+        window.push_back(r.total_ms);
+        window_map.push_back(r.map_ms);
+        window_proposal.push_back(r.proposal_ms);
+      }
       const double first = d.route[0].total_ms;
       row("decision " + std::to_string(k) + ", 4x256^2, large apartment", bm::median(window), "ms", 0, 0,
           (k == 1 ? std::string("a new map") : num(bm::median(window) / first) + "x decision 1, median of 5 ending here") +
-              "; map of " + std::to_string(d.route[static_cast<size_t>(k - 1)].map_leaves) + " leaves; scene " +
+              "; map " + num(bm::median(window_map)) + " + proposal " + num(bm::median(window_proposal)) +
+              " ms; map of " + std::to_string(d.route[static_cast<size_t>(k - 1)].map_leaves) + " leaves; scene " +
               std::to_string(static_cast<int>(d.scene_extent_m)) + " m across");
       line["scaling_decision_" + std::to_string(k) + "_ms"] = bm::median(window);
+      line["scaling_decision_" + std::to_string(k) + "_map_update_ms"] = bm::median(window_map);
+      line["scaling_decision_" + std::to_string(k) + "_proposal_ms"] = bm::median(window_proposal);
       line["scaling_decision_" + std::to_string(k) + "_map_leaves"] = d.route[static_cast<size_t>(k - 1)].map_leaves;
     }
   }

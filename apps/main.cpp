@@ -233,8 +233,8 @@ int runMain(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(2, 1000));
   bench->add_flag("--quick", bench_options.quick,
-                  "a quick run: no 1024^2 map, 1 repeat, 200 segments, 8 repair decisions, 12 decisions, a "
-                  "50-decision scaling route (figures less stable)");
+                  "a quick run: no 1024^2 map, a 50-decision scaling route and, unless given, --repeats 1 "
+                  "--segments 200 --repair-decisions 8 --decisions 12 (figures less stable)");
 
   auto addSceneOptions = [](CLI::App& cmd, std::string& scene, aonav::sim::MeshLoadParams& load,
                             bool required) {
@@ -420,11 +420,11 @@ int runMain(int argc, char** argv) {
                                                 " (heuristic low level with its error model, oracle PathAgent)");
     }
     if (*bench) {
-      if (bench_options.quick) {
-        bench_options.repeats = 1;
-        bench_options.segments = 200;
-        bench_options.repair_decisions = 8;
-        bench_options.decisions = 12;
+      if (bench_options.quick) {  // options given explicitly win over --quick's
+        if (!bench->count("--repeats")) bench_options.repeats = 1;
+        if (!bench->count("--segments")) bench_options.segments = 200;
+        if (!bench->count("--repair-decisions")) bench_options.repair_decisions = 8;
+        if (!bench->count("--decisions")) bench_options.decisions = 12;
       }
       return aonav::apps::runBench(bench_options);
     }
