@@ -88,6 +88,7 @@ add_subdirectory(planning)
 add_subdirectory(control)
 add_subdirectory(llm)
 add_subdirectory(sim)
+add_subdirectory(bt)
 add_subdirectory(executive)
 add_subdirectory(apps)
 

@@ -55,8 +55,12 @@ aonav_add_test_suite(llm
           llm/http_segmenter_test.cpp llm/redaction_test.cpp
   LIBS aonav::llm aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)
 
+aonav_add_test_suite(bt
+  SOURCES bt/behavior_tree_test.cpp
+  LIBS aonav::bt)
+
 aonav_add_test_suite(executive
-  SOURCES executive/config_test.cpp executive/proposal_step_test.cpp executive/behavior_tree_test.cpp
+  SOURCES executive/config_test.cpp executive/proposal_step_test.cpp
           executive/navigation_test.cpp executive/regression_test.cpp
   LIBS aonav::executive aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
 target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

@@ -10,7 +10,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
-#include "aonav/executive/bt_factory.hpp"
+#include "aonav/bt/bt_factory.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/llm/redaction.hpp"
 #include "aonav/resources.hpp"

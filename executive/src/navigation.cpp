@@ -16,7 +16,7 @@
 #include "aonav/common/demand.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
-#include "aonav/executive/bt_nodes.hpp"
+#include "aonav/bt/bt_nodes.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/executive/regression.hpp"
 

@@ -8,12 +8,12 @@
 #include <string>
 
 #include "aonav/common/errors.hpp"
-#include "aonav/executive/bt_factory.hpp"
+#include "aonav/bt/bt_factory.hpp"
 #include "aonav/executive/navigation.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string xml(reinterpret_cast<const char*>(data), size);
-  namespace bt = aonav::executive::bt;
+  namespace bt = aonav::bt;
   bt::BehaviorTreeFactory factory;
   aonav::executive::registerNavigationNodes(factory);
   try {

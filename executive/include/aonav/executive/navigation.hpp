@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "aonav/executive/bt_factory.hpp"
+#include "aonav/bt/bt_factory.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/executive/proposal_step.hpp"

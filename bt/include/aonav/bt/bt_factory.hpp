@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "aonav/executive/behavior_tree.hpp"
+#include "aonav/bt/behavior_tree.hpp"
 
-namespace aonav::executive::bt {
+namespace aonav::bt {
 
 /// Creates trees from BehaviorTree.CPP v4 XML:
 /// `<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">...</BehaviorTree></root>`.
@@ -102,4 +102,4 @@ class BehaviorTreeFactory {
 TransitionObserver fileTransitionLog(const std::string& filename, std::uint64_t max_bytes = UINT64_MAX,
                                      const std::string& limit_name = "the transition log limit");
 
-}  // namespace aonav::executive::bt
+}  // namespace aonav::bt

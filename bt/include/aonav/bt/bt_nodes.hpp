@@ -3,9 +3,9 @@
 
 #include <chrono>
 
-#include "aonav/executive/behavior_tree.hpp"
+#include "aonav/bt/behavior_tree.hpp"
 
-namespace aonav::executive::bt {
+namespace aonav::bt {
 
 // ---- Control nodes (BehaviorTree.CPP v4 and Nav2 semantics) ----
 
@@ -197,4 +197,4 @@ class SimpleCondition : public ConditionNode {
   std::function<NodeStatus(TreeNode&)> f_;
 };
 
-}  // namespace aonav::executive::bt
+}  // namespace aonav::bt

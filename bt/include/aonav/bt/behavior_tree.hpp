@@ -22,7 +22,7 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 
-namespace aonav::executive::bt {
+namespace aonav::bt {
 
 enum class NodeStatus { kIdle, kRunning, kSuccess, kFailure };
 const char* toString(NodeStatus status);
@@ -271,4 +271,4 @@ class Tree {
   std::optional<std::string> error_;
 };
 
-}  // namespace aonav::executive::bt
+}  // namespace aonav::bt

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "aonav/executive/bt_factory.hpp"
+#include "aonav/bt/bt_factory.hpp"
 
 #include <cerrno>
 #include <cstdio>
@@ -8,9 +8,9 @@
 #include <tinyxml2.h>
 
 #include "aonav/common/text.hpp"
-#include "aonav/executive/bt_nodes.hpp"
+#include "aonav/bt/bt_nodes.hpp"
 
-namespace aonav::executive::bt {
+namespace aonav::bt {
 
 // A parsed XML element, kept so that trees can be instantiated many times.
 struct BehaviorTreeFactory::Element {
@@ -295,4 +295,4 @@ TransitionObserver fileTransitionLog(const std::string& filename, std::uint64_t 
   };
 }
 
-}  // namespace aonav::executive::bt
+}  // namespace aonav::bt

@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "aonav/executive/behavior_tree.hpp"
+#include "aonav/bt/behavior_tree.hpp"
 
 #include <thread>
 
-namespace aonav::executive::bt {
+namespace aonav::bt {
 
 const char* toString(NodeStatus status) {
   switch (status) {
@@ -143,4 +143,4 @@ std::vector<const TreeNode*> Tree::nodes() const {
   return out;
 }
 
-}  // namespace aonav::executive::bt
+}  // namespace aonav::bt

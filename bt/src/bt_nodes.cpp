@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "aonav/executive/bt_nodes.hpp"
+#include "aonav/bt/bt_nodes.hpp"
 
 #include <cmath>
 
-namespace aonav::executive::bt {
+namespace aonav::bt {
 
 namespace {
 void haltFrom(std::vector<std::unique_ptr<TreeNode>>& children, size_t first) {
@@ -288,4 +288,4 @@ NodeStatus SubTree::tick() {
   return s;
 }
 
-}  // namespace aonav::executive::bt
+}  // namespace aonav::bt

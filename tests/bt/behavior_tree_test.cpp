@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "aonav/executive/behavior_tree.hpp"
+#include "aonav/bt/behavior_tree.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -7,10 +7,10 @@
 
 #include <gtest/gtest.h>
 
-#include "aonav/executive/bt_factory.hpp"
-#include "aonav/executive/bt_nodes.hpp"
+#include "aonav/bt/bt_factory.hpp"
+#include "aonav/bt/bt_nodes.hpp"
 
-namespace aonav::executive::bt {
+namespace aonav::bt {
 namespace {
 
 // A scripted leaf: returns the statuses of its `script` port ("SRF" = SUCCESS, RUNNING, FAILURE) in
@@ -244,9 +244,9 @@ TEST(BehaviorTree, BadTreesAreNamedErrors) {
 }
 
 }  // namespace
-}  // namespace aonav::executive::bt
+}  // namespace aonav::bt
 
-namespace aonav::executive::bt {
+namespace aonav::bt {
 namespace {
 
 BehaviorTreeFactory boundedFactory(std::uint64_t max_ticks, bool reset_each_tick = true) {
@@ -425,4 +425,4 @@ TEST(TreePorts, AnAttributeThatIsNotADeclaredPortIsRefusedListingTheValidOnes) {
 }
 
 }  // namespace
-}  // namespace aonav::executive::bt
+}  // namespace aonav::bt
