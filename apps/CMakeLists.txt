@@ -15,6 +15,7 @@ add_executable(aonav
   run_command.cpp
   run_setup.cpp
   sim_commands.cpp
+  tree_command.cpp
 )
 target_include_directories(aonav SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav PRIVATE

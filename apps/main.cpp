@@ -19,6 +19,7 @@
 #include "regress_command.hpp"
 #include "run_command.hpp"
 #include "sim_commands.hpp"
+#include "tree_command.hpp"
 
 namespace {
 
@@ -351,6 +352,18 @@ int runMain(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(32, 1024));
 
+  aonav::apps::TreeOptions tree_options;
+  auto* tree = app.add_subcommand(
+      "tree", "behaviour trees for Groot2 and Nav2 users: --models writes the <TreeNodesModel> of every registered "
+              "node (BehaviorTree.CPP v4 XML) on stdout; --validate FILE checks a tree and prints every problem with "
+              "its line (JSON), exit 2 when there is one");
+  tree->add_flag("--models", tree_options.models, "write the node models (ports, types, defaults, descriptions)");
+  tree->add_option("--validate", tree_options.validate, "the tree file to check against the registered nodes");
+  tree->add_option("--dialect", tree_options.dialect,
+                   "aonav | nav2: accept Nav2's control and decorator nodes and list, by name, the action and "
+                   "condition nodes aonav does not implement (not problems: exit 0 when nothing else is wrong)")
+      ->capture_default_str();
+
   aonav::apps::ConfigOptions config_options;
   bool print_config = false;
   auto* config = app.add_subcommand("config", "show the effective configuration");
@@ -406,6 +419,7 @@ int runMain(int argc, char** argv) {
     if (*compare) return aonav::apps::runCompare(compare_options);
     if (*regress) return aonav::apps::runRegress(regress_options);
     if (*corpus) return aonav::apps::runCorpus(corpus_options);
+    if (*tree) return aonav::apps::runTreeCommand(tree_options);
     return 2;
   });
 }

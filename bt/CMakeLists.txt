@@ -4,6 +4,8 @@ add_library(aonav_bt
   src/behavior_tree.cpp
   src/bt_factory.cpp
   src/bt_nodes.cpp
+  src/nav2_dialect.cpp
+  src/tree_nodes_model.cpp
 )
 add_library(aonav::bt ALIAS aonav_bt)
 target_include_directories(aonav_bt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

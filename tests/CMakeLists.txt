@@ -56,8 +56,8 @@ aonav_add_test_suite(llm
   LIBS aonav::llm aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)
 
 aonav_add_test_suite(bt
-  SOURCES bt/behavior_tree_test.cpp
-  LIBS aonav::bt)
+  SOURCES bt/behavior_tree_test.cpp bt/bt_factory_test.cpp bt/tree_nodes_model_test.cpp
+  LIBS aonav::bt tinyxml2::tinyxml2)
 
 aonav_add_test_suite(executive
   SOURCES executive/config_test.cpp executive/proposal_step_test.cpp
@@ -86,7 +86,8 @@ add_dependencies(aonav_robustness_tests aonav)
 # The CLI end to end on a fake Habitat scene dataset written in the test (sim.scenes_dir, grouping
 # by scene, shards by scene): runs the built aonav as a child.
 aonav_add_test_suite(apps
-  SOURCES apps/multi_scene_test.cpp
-  LIBS aonav::sim assimp::assimp Threads::Threads nlohmann_json::nlohmann_json)
-target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
+  SOURCES apps/multi_scene_test.cpp apps/tree_command_test.cpp
+  LIBS aonav::sim aonav::bt tinyxml2::tinyxml2 assimp::assimp Threads::Threads nlohmann_json::nlohmann_json)
+target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>"
+                           AONAV_TREES_DIR="${PROJECT_SOURCE_DIR}/config/trees")
 add_dependencies(aonav_apps_tests aonav)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/bt/behavior_tree.hpp"
 
+#include <new>
 #include <thread>
 
 namespace aonav::bt {
@@ -49,9 +50,39 @@ NodeStatus TreeNode::executeTick() {
                             ": a loop that never ends, such as num_attempts or num_cycles -1, a huge "
                             "number_of_retries, or a RUNNING tree that never acts");
   }
-  const NodeStatus result = tick();
+  NodeStatus result = NodeStatus::kFailure;
+  try {
+    result = tick();
+  } catch (const FatalTreeError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    result = failWith(e.what());
+  } catch (...) {
+    result = failWith("an exception that is not a std::exception");
+  }
   setStatus(result);
   return result;
+}
+
+NodeStatus TreeNode::failWith(const std::string& what) {
+  const std::string message = "node \"" + name() + "\" (" + id() + ")" +
+                              (config_.where.empty() ? "" : " of " + config_.where) + ": " + what;
+  // Children left RUNNING by the throw are stopped, as when the node fails by itself. A halt
+  // that throws too is part of the same failure.
+  try {
+    resetChildren();
+  } catch (const FatalTreeError&) {
+    throw;
+  } catch (const std::exception&) {
+  }
+  config_.blackboard->root().set<std::string>(kLastErrorKey, message);
+  if (config_.observer != nullptr && *config_.observer) {
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - config_.t0).count();
+    config_.observer->error(t, config_.name, message);
+  }
+  return NodeStatus::kFailure;
 }
 
 void TreeNode::setStatus(NodeStatus status) {

@@ -4,6 +4,8 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <tuple>
+#include <algorithm>
 
 #include <tinyxml2.h>
 
@@ -31,43 +33,104 @@ BehaviorTreeFactory::Builder simple(std::function<NodeStatus(TreeNode&)> f, bool
 
 }  // namespace
 
-BehaviorTreeFactory::BehaviorTreeFactory() {
-  registerNodeType<Sequence>("Sequence");
-  registerNodeType<ReactiveSequence>("ReactiveSequence");
-  registerNodeType<Fallback>("Fallback");
-  registerNodeType<ReactiveFallback>("ReactiveFallback");
-  registerNodeType<PipelineSequence>("PipelineSequence");
-  registerNodeType<RecoveryNode>("RecoveryNode");
-  registerNodeType<RoundRobin>("RoundRobin");
-  registerNodeType<Inverter>("Inverter");
-  registerNodeType<ForceSuccess>("ForceSuccess");
-  registerNodeType<ForceFailure>("ForceFailure");
-  registerNodeType<KeepRunningUntilFailure>("KeepRunningUntilFailure");
-  registerNodeType<RetryUntilSuccessful>("RetryUntilSuccessful");
-  registerNodeType<Repeat>("Repeat");
-  registerNodeType<Timeout>("Timeout");
-  registerNodeType<RateController>("RateController");
-  registerSimpleAction("AlwaysSuccess", [](TreeNode&) { return NodeStatus::kSuccess; });
-  registerSimpleAction("AlwaysFailure", [](TreeNode&) { return NodeStatus::kFailure; });
-  for (const char* id : {"Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback", "PipelineSequence", "RoundRobin",
-                         "Inverter", "ForceSuccess", "ForceFailure", "KeepRunningUntilFailure", "AlwaysSuccess",
-                         "AlwaysFailure"}) {
-    declarePorts(id, {});
-  }
-  declarePorts("RecoveryNode", {"number_of_retries"});
-  declarePorts("RetryUntilSuccessful", {"num_attempts"});
-  declarePorts("Repeat", {"num_cycles"});
-  declarePorts("Timeout", {"msec"});
-  declarePorts("RateController", {"hz"});
+std::string TreeProblem::where() const {
+  std::string out = file;
+  if (line > 0) out += (out.empty() ? "" : ", ") + std::string("line ") + std::to_string(line);
+  if (!tree.empty()) out += (out.empty() ? "" : ", ") + std::string("tree \"") + tree + "\"";
+  return out;
 }
 
-void BehaviorTreeFactory::declarePorts(const std::string& id, std::set<std::string> ports) {
-  ports_[id] = std::move(ports);
+std::string TreeProblem::describe() const {
+  const std::string at = where();
+  return at.empty() ? message : at + ": " + message;
+}
+
+TreeLoadError::TreeLoadError(TreeProblem problem) : TreeError(problem.describe()), problem_(std::move(problem)) {}
+
+namespace {
+
+NodeModel makeModel(const std::string& id, NodeKind kind, std::vector<PortInfo> ports, std::string description) {
+  NodeModel m;
+  m.id = id;
+  m.kind = kind;
+  m.ports = std::move(ports);
+  m.description = std::move(description);
+  return m;
+}
+
+}  // namespace
+
+BehaviorTreeFactory::BehaviorTreeFactory() {
+  const PortInfo retries = inputPort("number_of_retries", "int", "1",
+                                     "times the first child is retried after a successful recovery (-1: until the "
+                                     "tree's tick budget ends the loop)");
+  NodeModel recovery = makeModel("RecoveryNode", NodeKind::kControl, {retries},
+                             "Nav2: when the first child fails, ticks the second (the recovery) and, if it succeeds, "
+                             "retries the first");
+  recovery.min_children = 2;
+  recovery.max_children = 2;
+  registerNodeType<Sequence>(makeModel("Sequence", NodeKind::kControl, {},
+                                   "children in order; a RUNNING child is resumed; FAILURE fails the sequence"));
+  registerNodeType<ReactiveSequence>(
+      makeModel("ReactiveSequence", NodeKind::kControl, {}, "a Sequence that restarts from the first child every tick"));
+  registerNodeType<Fallback>(
+      makeModel("Fallback", NodeKind::kControl, {}, "the first child that does not fail wins; a RUNNING child is resumed"));
+  registerNodeType<ReactiveFallback>(
+      makeModel("ReactiveFallback", NodeKind::kControl, {}, "a Fallback that restarts from the first child every tick"));
+  registerNodeType<PipelineSequence>(makeModel("PipelineSequence", NodeKind::kControl, {},
+                                           "Nav2: re-ticks the children before the furthest one started; succeeds "
+                                           "when the last succeeds"));
+  registerNodeType<RecoveryNode>(recovery);
+  registerNodeType<RoundRobin>(makeModel("RoundRobin", NodeKind::kControl, {},
+                                     "Nav2: one child per tick in turn; a failing child passes to the next"));
+  registerNodeType<Inverter>(makeModel("Inverter", NodeKind::kDecorator, {}, "SUCCESS and FAILURE swapped"));
+  registerNodeType<ForceSuccess>(makeModel("ForceSuccess", NodeKind::kDecorator, {}, "a finished child is SUCCESS"));
+  registerNodeType<ForceFailure>(makeModel("ForceFailure", NodeKind::kDecorator, {}, "a finished child is FAILURE"));
+  registerNodeType<KeepRunningUntilFailure>(makeModel("KeepRunningUntilFailure", NodeKind::kDecorator, {},
+                                                  "restarts a succeeding child (RUNNING) until it fails"));
+  registerNodeType<RetryUntilSuccessful>(
+      makeModel("RetryUntilSuccessful", NodeKind::kDecorator,
+            {inputPort("num_attempts", "int", "1",
+                       "attempts of the failing child (-1: until the tree's tick budget ends the loop)")},
+            "retries a failing child"));
+  registerNodeType<Repeat>(makeModel(
+      "Repeat", NodeKind::kDecorator,
+      {inputPort("num_cycles", "int", "1", "runs of the succeeding child (-1: until the tree's tick budget ends it)")},
+      "repeats a succeeding child"));
+  registerNodeType<Timeout>(makeModel("Timeout", NodeKind::kDecorator,
+                                  {requiredInputPort("msec", "int", "the longest the child may run (ms, >= 0)")},
+                                  "fails, halting the child, when it runs longer than msec"));
+  registerNodeType<RateController>(
+      makeModel("RateController", NodeKind::kDecorator,
+            {inputPort("hz", "double", "10", "the highest rate the child is ticked at (Hz, > 0)")},
+            "Nav2: ticks the child at most hz times a second, RUNNING between"));
+  registerSimpleAction("AlwaysSuccess", [](TreeNode&) { return NodeStatus::kSuccess; });
+  declareNode(makeModel("AlwaysSuccess", NodeKind::kAction, {}, "SUCCESS"));
+  registerSimpleAction("AlwaysFailure", [](TreeNode&) { return NodeStatus::kFailure; });
+  declareNode(makeModel("AlwaysFailure", NodeKind::kAction, {}, "FAILURE"));
+}
+
+void BehaviorTreeFactory::declareNode(NodeModel model) {
+  const std::string id = model.id;
+  models_[id] = std::move(model);
+}
+
+const NodeModel* BehaviorTreeFactory::model(const std::string& id) const {
+  const auto it = models_.find(id);
+  return it == models_.end() ? nullptr : &it->second;
+}
+
+std::vector<NodeModel> BehaviorTreeFactory::models() const {
+  std::vector<NodeModel> out;
+  for (const auto& [id, m] : models_) {
+    if (builders_.count(id) > 0) out.push_back(m);
+  }
+  return out;
 }
 
 void BehaviorTreeFactory::registerBuilder(const std::string& id, Builder builder) {
   builders_[id] = std::move(builder);
-  ports_.erase(id);  // a new type under an old ID declares its own ports, if any
+  models_.erase(id);  // a new type under an old ID declares its own model, if any
 }
 
 void BehaviorTreeFactory::registerSimpleAction(const std::string& id, std::function<NodeStatus(TreeNode&)> f) {
@@ -154,41 +217,164 @@ std::vector<std::string> BehaviorTreeFactory::registeredTrees() const {
   return out;
 }
 
+namespace {
+
+bool isGenericTag(const std::string& tag) {
+  return tag == "Action" || tag == "Condition" || tag == "Control" || tag == "Decorator" || tag == "SubTree";
+}
+
+}  // namespace
+
+TreeProblem BehaviorTreeFactory::problemAt(const Element& e, const std::string& tree_id) const {
+  TreeProblem p;
+  const auto source = sources_.find(tree_id);
+  if (source != sources_.end()) p.file = source->second;
+  p.line = e.line;
+  p.tree = tree_id;
+  std::string id = e.tag;
+  const auto given = e.attributes.find("ID");
+  if (isGenericTag(e.tag) && given != e.attributes.end()) id = given->second;
+  p.id = id;
+  const auto named = e.attributes.find("name");
+  p.node = named != e.attributes.end() ? named->second : id;
+  return p;
+}
+
+NodeConfig BehaviorTreeFactory::configOf(const Element& e, const std::string& id) const {
+  NodeConfig config;
+  config.id = id;
+  const auto named = e.attributes.find("name");
+  config.name = named != e.attributes.end() ? named->second : id;
+  for (const auto& [key, value] : e.attributes) {
+    if (key == "ID" || key == "name") continue;
+    config.ports[key] = value;
+  }
+  if (const NodeModel* m = model(id)) {
+    for (const PortInfo& port : m->ports) {
+      if (port.direction != PortDirection::kOutput && port.default_value && config.ports.count(port.name) == 0) {
+        config.ports[port.name] = *port.default_value;
+      }
+    }
+  }
+  return config;
+}
+
+void BehaviorTreeFactory::checkElement(const Element& e, const std::string& tree_id, const TreeCheckOptions* options,
+                                       std::vector<TreeProblem>& problems,
+                                       std::map<std::string, UnimplementedNode>* unimplemented) const {
+  const TreeProblem at = problemAt(e, tree_id);
+  auto problem = [&](const std::string& port, const std::string& message) {
+    TreeProblem p = at;
+    p.port = port;
+    p.message = message;
+    problems.push_back(std::move(p));
+  };
+  const std::string node = "node \"" + shortPrefix(at.node) + "\" (" + shortPrefix(at.id) + ")";
+  if (isGenericTag(e.tag) && e.attributes.count("ID") == 0) {
+    problem("", "<" + e.tag + "> without ID");
+    return;
+  }
+  if (e.tag == "SubTree") {
+    if (trees_.count(at.id) == 0) {
+      problem("", "SubTree ID \"" + shortPrefix(at.id) + "\" is not a registered BehaviorTree");
+    }
+    return;
+  }
+  const bool leaf = e.tag == "Action" || e.tag == "Condition" || (!isGenericTag(e.tag) && e.children.empty());
+  const bool dialect = options != nullptr && options->dialect_leaves;
+  auto unimplement = [&](const std::string& reason) {
+    UnimplementedNode& u = (*unimplemented)[at.id];
+    u.id = at.id;
+    u.kind = e.tag == "Action" || e.tag == "Condition" ? e.tag : "Action or Condition";
+    u.lines.push_back(e.line);
+    if (u.reason.empty()) u.reason = reason;
+  };
+  const NodeModel* m = model(at.id);
+  const bool registered = builders_.count(at.id) > 0;
+  if (!registered) {
+    m = nullptr;
+    if (options != nullptr) {
+      for (const NodeModel& foreign : options->foreign) {
+        if (foreign.id == at.id) m = &foreign;
+      }
+    }
+    if (m == nullptr) {
+      if (dialect && leaf && unimplemented != nullptr) {
+        unimplement("not implemented by aonav");
+      } else {
+        problem("", "unknown node type \"" + shortPrefix(at.id) + "\" (not registered)");
+      }
+      return;
+    }
+  }
+  if (m == nullptr) return;  // registered without a declaration: any attribute is a port
+  std::vector<TreeProblem> found;
+  std::swap(found, problems);
+  for (const auto& [key, value] : e.attributes) {
+    if (key == "ID" || key == "name") continue;
+    const PortInfo* port = m->port(key);
+    if (port == nullptr) {
+      problem(key, node + " has no port \"" + shortPrefix(key) + "\"; its ports: " + m->portNames() + " (and name)" +
+                       (key.rfind('_', 0) == 0 ? "; BehaviorTree.CPP's _ attributes (scripts) are not supported" : ""));
+      continue;
+    }
+    const bool reference = internal::isBlackboardRef(value);
+    if (port->direction != PortDirection::kInput && !reference) {
+      problem(key, node + " port " + key + " = \"" + shortPrefix(value) + "\": an output port takes a blackboard key {key}");
+    } else if (!reference) {
+      const std::string why = checkPortLiteral(*port, value);
+      if (!why.empty()) problem(key, node + " port " + key + " = \"" + shortPrefix(value) + "\": " + why + " (" + port->type + ")");
+    }
+  }
+  for (const PortInfo& port : m->ports) {
+    if (port.required && e.attributes.count(port.name) == 0) {
+      problem(port.name, node + " needs its port " + port.name + " (" + port.type + ": " + port.description + ")");
+    }
+  }
+  const size_t children = e.children.size();
+  if (children < m->minChildren() || children > m->maxChildren()) {
+    auto count = [](size_t n) { return n == 1 ? std::string("one child") : std::to_string(n) + " children"; };
+    const std::string wanted = m->maxChildren() == 0                  ? "no children"
+                               : m->minChildren() == m->maxChildren() ? "exactly " + count(m->minChildren())
+                                                                      : "at least " + count(m->minChildren());
+    problem("", node + " has " + std::to_string(children) + (children == 1 ? " child" : " children") + "; a " +
+                    toString(m->kind) + " takes " + wanted);
+  }
+  // In a foreign dialect, a leaf that aonav has under the same ID with other ports is a node of
+  // that runtime aonav does not implement, not a typo.
+  if (dialect && leaf && registered && unimplemented != nullptr && !problems.empty()) {
+    unimplement("aonav's " + at.id + " is another node: " + problems.front().message);
+    problems.clear();
+  }
+  found.insert(found.end(), problems.begin(), problems.end());
+  std::swap(found, problems);
+}
+
 std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Blackboard::Ptr& blackboard,
                                                      TransitionObserver* observer, std::chrono::steady_clock::time_point t0,
                                                      TickBudget* budget, const std::string& tree_id, int depth,
                                                      int nesting, size_t& built) const {
-  const auto source = sources_.find(tree_id);
-  const std::string where = (source != sources_.end() ? source->second + ", " : std::string()) + "line " +
-                            std::to_string(e.line) + ", tree \"" + tree_id + "\"";
-  if (depth > 64) throw TreeError(where + ": SubTree nesting deeper than 64 (a cycle?)");
+  const TreeProblem at = problemAt(e, tree_id);
+  auto fail = [&](const std::string& message) {
+    TreeProblem p = at;
+    p.message = message;
+    return TreeLoadError(std::move(p));
+  };
+  if (depth > 64) throw fail("SubTree nesting deeper than 64 (a cycle?)");
   if (nesting > kMaxTreeDepth) {
-    throw TreeError(where + ": nodes nest deeper than " + std::to_string(kMaxTreeDepth) + " once SubTrees are expanded");
+    throw fail("nodes nest deeper than " + std::to_string(kMaxTreeDepth) + " once SubTrees are expanded");
   }
   if (++built > limits_.max_nodes) {
-    throw TreeError(where + ": more than " + std::to_string(limits_.max_nodes) + " nodes once SubTrees are expanded (" +
-                    limits_.max_nodes_name + "; SubTrees that use each other repeatedly?)");
+    throw fail("more than " + std::to_string(limits_.max_nodes) + " nodes once SubTrees are expanded (" +
+               limits_.max_nodes_name + "; SubTrees that use each other repeatedly?)");
   }
-  std::string id = e.tag;
-  if (id == "Action" || id == "Condition" || id == "Control" || id == "Decorator" || id == "SubTree") {
-    const auto it = e.attributes.find("ID");
-    if (it == e.attributes.end()) throw TreeError(where + ": <" + e.tag + "> without ID");
-    if (id != "SubTree") id = it->second;
-  }
-  NodeConfig config;
-  config.id = id;
-  config.observer = observer;
-  config.t0 = t0;
-  config.budget = budget;
-  config.where = where;
-  const auto named = e.attributes.find("name");
-  config.name = named != e.attributes.end() ? named->second : (e.tag == "SubTree" ? e.attributes.at("ID") : id);
+  std::vector<TreeProblem> problems;
+  checkElement(e, tree_id, nullptr, problems, nullptr);
+  if (!problems.empty()) throw TreeLoadError(problems.front());
+  const std::string where = at.where();
   if (e.tag == "SubTree") {
-    const std::string sub = e.attributes.at("ID");
+    const std::string& sub = at.id;
     const auto tree = trees_.find(sub);
-    if (tree == trees_.end()) {
-      throw TreeError(where + ": SubTree ID \"" + shortPrefix(sub) + "\" is not a registered BehaviorTree");
-    }
     Blackboard::Ptr child = Blackboard::create(blackboard);
     for (const auto& [key, value] : e.attributes) {
       if (key == "ID" || key == "name") continue;
@@ -200,43 +386,87 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
         child->set<std::string>(key, value);
       }
     }
+    NodeConfig config;
+    config.id = "SubTree";
+    config.name = at.node;
+    config.observer = observer;
+    config.t0 = t0;
+    config.budget = budget;
+    config.where = where;
     config.blackboard = child;
     auto node = std::make_unique<SubTree>(std::move(config));
     node->addChild(build(*tree->second, child, observer, t0, budget, sub, depth + 1, nesting + 1, built));
     return node;
   }
-  const auto builder = builders_.find(id);
-  if (builder == builders_.end()) {
-    throw TreeError(where + ": unknown node type \"" + shortPrefix(id) + "\" (not registered)");
-  }
-  const auto declared = ports_.find(id);
-  for (const auto& [key, value] : e.attributes) {
-    if (key == "ID" || key == "name") continue;
-    if (declared != ports_.end() && declared->second.count(key) == 0) {
-      std::string valid;
-      for (const std::string& port : declared->second) valid += (valid.empty() ? "" : ", ") + port;
-      throw TreeError(where + ": node \"" + shortPrefix(config.name) + "\" (" + id + ") has no port \"" +
-                      shortPrefix(key) + "\"; its ports: " + (valid.empty() ? "none" : valid) + " (and name)");
-    }
-    config.ports[key] = value;
-  }
+  const auto builder = builders_.find(at.id);
+  NodeConfig config = configOf(e, at.id);
+  config.observer = observer;
+  config.t0 = t0;
+  config.budget = budget;
+  config.where = where;
   config.blackboard = blackboard;
   std::unique_ptr<TreeNode> node;
   try {
     // Nodes check their literal ports when they are built (a typo is a load-time error).
     node = builder->second(std::move(config));
   } catch (const InvalidArgument& ex) {
-    throw TreeError(where + ": " + ex.what());
+    throw fail(ex.what());
   }
   for (const Element& c : e.children) {
     std::unique_ptr<TreeNode> child = build(c, blackboard, observer, t0, budget, tree_id, depth, nesting + 1, built);
     try {
       node->addChild(std::move(child));
     } catch (const InvalidArgument& ex) {
-      throw TreeError(where + ": " + ex.what());
+      throw fail(ex.what());
     }
   }
   return node;
+}
+
+TreeCheck BehaviorTreeFactory::checkTrees(const TreeCheckOptions& options) const {
+  TreeCheck check;
+  std::map<std::string, UnimplementedNode> unimplemented;
+  for (const auto& [tree_id, root] : trees_) {
+    std::vector<const Element*> stack{root.get()};
+    while (!stack.empty()) {
+      const Element& e = *stack.back();
+      stack.pop_back();
+      for (auto it = e.children.rbegin(); it != e.children.rend(); ++it) stack.push_back(&*it);
+      const size_t before = check.problems.size();
+      const size_t unimplemented_before = unimplemented.size();
+      checkElement(e, tree_id, &options, check.problems, &unimplemented);
+      if (check.problems.size() != before || unimplemented.size() != unimplemented_before || e.tag == "SubTree") continue;
+      const TreeProblem at = problemAt(e, tree_id);
+      const auto builder = builders_.find(at.id);
+      if (builder == builders_.end()) continue;
+      // What the node type checks itself when it is built (ranges, enumerations).
+      try {
+        NodeConfig config = configOf(e, at.id);
+        config.where = at.where();
+        builder->second(std::move(config));
+      } catch (const InvalidArgument& ex) {
+        TreeProblem p = at;
+        p.message = ex.what();
+        check.problems.push_back(std::move(p));
+      }
+    }
+  }
+  if (check.problems.empty() && unimplemented.empty() && !main_tree_.empty()) {
+    try {
+      createTree(main_tree_);
+    } catch (const TreeLoadError& ex) {
+      check.problems.push_back(ex.problem());
+    } catch (const InvalidArgument& ex) {
+      TreeProblem p;
+      p.message = ex.what();
+      check.problems.push_back(std::move(p));
+    }
+  }
+  std::stable_sort(check.problems.begin(), check.problems.end(), [](const TreeProblem& a, const TreeProblem& b) {
+    return std::tie(a.file, a.line) < std::tie(b.file, b.line);
+  });
+  for (auto& [id, u] : unimplemented) check.unimplemented.push_back(std::move(u));
+  return check;
 }
 
 Tree BehaviorTreeFactory::createTree(const std::string& tree_id, Blackboard::Ptr blackboard, TransitionObserver observer) const {
@@ -273,11 +503,11 @@ TransitionObserver fileTransitionLog(const std::string& filename, std::uint64_t 
   log->name = filename;
   log->file = std::fopen(filename.c_str(), "a");
   if (log->file == nullptr) throw TreeError(filename + ": cannot write the transition log: " + std::strerror(errno));
-  return [log, max_bytes, limit_name](double t, const std::string& node, NodeStatus from, NodeStatus to) {
+  auto write = [log, max_bytes, limit_name](double t, const std::string& text) {
     if (log->truncated) return;
     char stamp[32];
     std::snprintf(stamp, sizeof(stamp), "[%.3f]: ", t);
-    std::string line = std::string(stamp) + node + " " + toString(from) + " -> " + toString(to) + "\n";
+    std::string line = std::string(stamp) + text + "\n";
     if (log->written + line.size() > max_bytes) {
       line = std::string(stamp) + "transition log truncated: " + std::to_string(max_bytes) + " bytes reached (" +
              limit_name + "); later transitions of this tree are not logged\n";
@@ -288,11 +518,19 @@ TransitionObserver fileTransitionLog(const std::string& filename, std::uint64_t 
     if (!ok) {
       const int error = errno;
       log->truncated = true;  // nothing more is attempted; the error below ends the run
-      throw TreeError(log->name + ": cannot write the transition log: " +
-                      (error != 0 ? std::strerror(error) : "write failed"));
+      throw TransitionLogError(log->name + ": cannot write the transition log: " +
+                               (error != 0 ? std::strerror(error) : "write failed"));
     }
     log->written += line.size();
   };
+  return TransitionObserver(
+      [write](double t, const std::string& node, NodeStatus from, NodeStatus to) {
+        write(t, node + " " + toString(from) + " -> " + toString(to));
+      },
+      // One line per error, its message bounded (a node may quote a hostile answer).
+      [write](double t, const std::string& node, const std::string& message) {
+        write(t, node + " ERROR: " + shortPrefix(message, kMaxLoggedErrorBytes));
+      });
 }
 
 }  // namespace aonav::bt

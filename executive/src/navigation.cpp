@@ -529,24 +529,66 @@ class GiveUp : public bt::SyncActionNode {
 }  // namespace
 
 void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
-  factory.registerNodeType<EpisodeDone>("EpisodeDone");
-  factory.registerNodeType<UpdateMap>("UpdateMap");
-  factory.registerNodeType<Propose>("Propose");
-  factory.registerNodeType<StopChosen>("StopChosen");
-  factory.registerNodeType<CallStop>("CallStop");
-  factory.registerNodeType<HasSafeCandidate>("HasSafeCandidate");
-  factory.registerNodeType<FollowPath>("FollowPath");
-  factory.registerNodeType<CheckProgress>("CheckProgress");
-  factory.registerNodeType<TurnAndReobserve>("TurnAndReobserve");
-  factory.registerNodeType<DecisionLimitReached>("DecisionLimitReached");
-  factory.registerNodeType<GiveUp>("GiveUp");
-  for (const char* id : {"EpisodeDone", "UpdateMap", "StopChosen", "CallStop", "HasSafeCandidate", "FollowPath",
-                         "DecisionLimitReached", "GiveUp"}) {
-    factory.declarePorts(id, {});
-  }
-  factory.declarePorts("Propose", {"provider"});
-  factory.declarePorts("CheckProgress", {"window", "min_distance"});
-  factory.declarePorts("TurnAndReobserve", {"degrees"});
+  using bt::NodeKind;
+  auto node = [](const char* id, NodeKind kind, std::vector<bt::PortInfo> ports, const char* description) {
+    bt::NodeModel m;
+    m.id = id;
+    m.kind = kind;
+    m.ports = std::move(ports);
+    m.description = description;
+    return m;
+  };
+  // Fail closed at the catch boundary: a Propose whose tick throws (and so fails) leaves no
+  // proposal behind, so that no later node follows the path of an earlier decision.
+  class FailClosedPropose : public Propose {
+   public:
+    using Propose::Propose;
+
+   protected:
+    NodeStatus tick() override {
+      try {
+        return Propose::tick();
+      } catch (...) {
+        const std::any* entry = config().blackboard->entry("ctx");
+        if (NavigationContext* const* ctx = entry ? std::any_cast<NavigationContext*>(entry) : nullptr; ctx && *ctx) {
+          (*ctx)->proposal.reset();
+        }
+        throw;
+      }
+    }
+  };
+  factory.registerNodeType<EpisodeDone>(
+      node("EpisodeDone", NodeKind::kCondition, {}, "SUCCESS once the episode has ended (STOP or the step limit)"));
+  factory.registerNodeType<UpdateMap>(
+      node("UpdateMap", NodeKind::kAction, {}, "inserts the latest observation's depth views into the map"));
+  factory.registerNodeType<FailClosedPropose>(node(
+      "Propose", NodeKind::kAction,
+      {bt::inputPort("provider", "std::string", "primary",
+                     "primary (the configured models) or fallback (executive.fallback_provider)")},
+      "one AO-Planner step: candidates from the low level, validation, repair, the PathAgent's choice; FAILURE "
+      "when every model call failed"));
+  factory.registerNodeType<StopChosen>(
+      node("StopChosen", NodeKind::kCondition, {}, "SUCCESS when the last proposal chose STOP"));
+  factory.registerNodeType<CallStop>(node("CallStop", NodeKind::kAction, {}, "ends the episode with STOP"));
+  factory.registerNodeType<HasSafeCandidate>(node("HasSafeCandidate", NodeKind::kCondition, {},
+                                                  "SUCCESS when the chosen candidate of the last proposal is usable"));
+  factory.registerNodeType<FollowPath>(
+      node("FollowPath", NodeKind::kAction, {},
+           "follows the chosen path one action per tick, every FORWARD checked against the latest map; FAILURE on "
+           "a guarded or collided move"));
+  factory.registerNodeType<CheckProgress>(node(
+      "CheckProgress", NodeKind::kCondition,
+      {bt::inputPort("window", "int", "4", "decisions looked back over (1 to 1000)"),
+       bt::inputPort("min_distance", "double", "0.5", "least distance the robot must have moved in the window (m, 0 to 1000)")},
+      "FAILURE when the last `window` decisions moved the robot less than `min_distance`"));
+  factory.registerNodeType<TurnAndReobserve>(
+      node("TurnAndReobserve", NodeKind::kAction,
+           {bt::inputPort("degrees", "double", "90", "how far to turn left (deg, more than 0 and at most 360)")},
+           "a recovery: turns left in place, updates the map and drops the last proposal"));
+  factory.registerNodeType<DecisionLimitReached>(node("DecisionLimitReached", NodeKind::kCondition, {},
+                                                      "SUCCESS once executive.max_decisions decisions were made"));
+  factory.registerNodeType<GiveUp>(
+      node("GiveUp", NodeKind::kAction, {}, "gives up safely: STOP where the robot is"));
 }
 
 namespace {

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include <gtest/gtest.h>
 
@@ -240,7 +241,94 @@ TEST(BehaviorTree, BadTreesAreNamedErrors) {
   EXPECT_NE(message("<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\"><Inverter><AlwaysSuccess/><AlwaysSuccess/></Inverter></BehaviorTree></root>").find("one child"), std::string::npos);
   auto g = factory();
   Tree missing = load(g, R"(<Scripted name="s"/>)");
-  EXPECT_THROW(missing.tickOnce(), TreeError) << "missing input port";
+  EXPECT_EQ(missing.tickOnce(), NodeStatus::kFailure) << "a missing input port fails the node at the catch boundary";
+  EXPECT_NE(missing.blackboard().get<std::string>(kLastErrorKey).value_or("").find("script"), std::string::npos);
+}
+
+// ---- The catch boundary: an exception in a node's tick is that node's FAILURE. ----
+
+BehaviorTreeFactory throwingFactory() {
+  auto f = factory();
+  f.registerSimpleAction("Throws", [](TreeNode&) -> NodeStatus { throw std::runtime_error("sensor unplugged"); });
+  f.registerSimpleAction("ThrowsInt", [](TreeNode&) -> NodeStatus { throw 42; });
+  return f;
+}
+
+TEST(CatchBoundary, AThrowingNodeIsFailureAndTheFallbackMovesToItsNextChild) {
+  auto f = throwingFactory();
+  f.registerTreesFromText(R"(<root BTCPP_format="4"><BehaviorTree ID="T">
+  <Fallback name="try">
+    <Throws name="boom"/>
+    <Scripted name="next" script="S"/>
+  </Fallback>
+</BehaviorTree></root>)", "catch.xml");
+  std::vector<std::string> transitions, errors;
+  TransitionObserver observer(
+      [&](double, const std::string& node, NodeStatus a, NodeStatus b) {
+        transitions.push_back(node + " " + toString(a) + " -> " + toString(b));
+      },
+      [&](double, const std::string& node, const std::string& message) { errors.push_back(node + ": " + message); });
+  auto bb = Blackboard::create();
+  Tree t = f.createTree("T", bb, observer);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess) << "the tree went on past the exception";
+  EXPECT_EQ(Scripted::ticks["next"], 1) << "the Fallback ticked its next child";
+  ASSERT_FALSE(transitions.empty());
+  EXPECT_EQ(transitions.front(), "boom IDLE -> FAILURE") << "the parent saw FAILURE";
+  ASSERT_EQ(errors.size(), 1u);
+  const std::string last = bb->get<std::string>(kLastErrorKey).value_or("");
+  for (const char* needle : {"sensor unplugged", "\"boom\"", "(Throws)", "catch.xml", "line 3"}) {
+    EXPECT_NE(last.find(needle), std::string::npos) << needle << ": " << last;
+    EXPECT_NE(errors.front().find(needle), std::string::npos) << needle << ": " << errors.front();
+  }
+  EXPECT_FALSE(t.error()) << "a node's exception is not the tree's error (that is the tick budget's)";
+}
+
+TEST(CatchBoundary, ASequenceFailsAtAThrowingChildAndTicksNothingAfterIt) {
+  auto f = throwingFactory();
+  Tree t = load(f, R"(<Sequence><Scripted name="before" script="S"/><ThrowsInt name="odd"/><Scripted name="after" script="S"/></Sequence>)");
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kFailure);
+  EXPECT_EQ(Scripted::ticks["before"], 1);
+  EXPECT_EQ(Scripted::ticks.count("after"), 0u);
+  EXPECT_NE(t.blackboard().get<std::string>(kLastErrorKey).value_or("").find("not a std::exception"), std::string::npos);
+  // The tree keeps working: the next tick runs the sequence again.
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kFailure);
+  EXPECT_EQ(Scripted::ticks["before"], 2);
+}
+
+TEST(CatchBoundary, AnErrorInsideASubTreeReachesTheRootBlackboard) {
+  auto f = throwingFactory();
+  f.registerTreesFromText(R"(<root BTCPP_format="4" main_tree_to_execute="Main">
+    <BehaviorTree ID="Main"><Inverter><SubTree ID="Inner"/></Inverter></BehaviorTree>
+    <BehaviorTree ID="Inner"><Throws name="deep"/></BehaviorTree></root>)", "sub.xml");
+  auto bb = Blackboard::create();
+  Tree t = f.createTree("Main", bb);
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess) << "the inverted FAILURE";
+  EXPECT_NE(bb->get<std::string>(kLastErrorKey).value_or("").find("\"deep\""), std::string::npos);
+}
+
+TEST(CatchBoundary, TheFileLogCarriesTheErrorLine) {
+  auto f = throwingFactory();
+  f.registerTreesFromText(R"(<root BTCPP_format="4"><BehaviorTree ID="T"><ForceSuccess><Throws name="boom"/></ForceSuccess></BehaviorTree></root>)", "t");
+  const std::string file = (std::filesystem::temp_directory_path() / "aonav_bt_catch.log").string();
+  std::filesystem::remove(file);
+  Tree t = f.createTree("T", Blackboard::create(), fileTransitionLog(file));
+  EXPECT_EQ(t.tickOnce(), NodeStatus::kSuccess);
+  std::ifstream in(file);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  ASSERT_GE(lines.size(), 2u);
+  EXPECT_NE(lines[0].find("]: boom ERROR: node \"boom\" (Throws)"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find("sensor unplugged"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[1].find("]: boom IDLE -> FAILURE"), std::string::npos) << lines[1];
+}
+
+// The engine's own guarantees are not a node's failure: a log that cannot be written ends the run.
+TEST(CatchBoundary, ATransitionLogThatCannotBeWrittenStillEndsTheRun) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full to make writes fail";
+  auto g = throwingFactory();
+  g.registerTreesFromText(R"(<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence><Scripted name="a" script="S"/></Sequence></BehaviorTree></root>)", "t");
+  Tree logged = g.createTree("T", Blackboard::create(), fileTransitionLog("/dev/full"));
+  EXPECT_THROW(logged.tickOnce(), TransitionLogError);
 }
 
 }  // namespace

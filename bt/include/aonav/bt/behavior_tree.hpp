@@ -16,6 +16,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <typeinfo>
 #include <vector>
 
@@ -33,12 +34,30 @@ class TreeError : public InvalidArgument {
   using InvalidArgument::InvalidArgument;
 };
 
-/// Thrown inside a tick when the tree has spent its tick budget (see TickBudget); Tree::tickOnce
-/// catches it, halts the tree and answers FAILURE with the message in Tree::error().
-class TickLimitExceeded : public TreeError {
+/// An error that ends the tree's run instead of failing one node: it passes through the catch
+/// boundary of TreeNode::executeTick. Only the engine's own guarantees throw it (the tick budget is
+/// spent, the transition log cannot be written).
+class FatalTreeError : public TreeError {
  public:
   using TreeError::TreeError;
 };
+
+/// Thrown inside a tick when the tree has spent its tick budget (see TickBudget); Tree::tickOnce
+/// catches it, halts the tree and answers FAILURE with the message in Tree::error().
+class TickLimitExceeded : public FatalTreeError {
+ public:
+  using FatalTreeError::FatalTreeError;
+};
+
+/// The transition log could not be written (a full disk): the run ends with the file named.
+class TransitionLogError : public FatalTreeError {
+ public:
+  using FatalTreeError::FatalTreeError;
+};
+
+/// The root blackboard key holding the message of the last exception a node's tick threw (a
+/// std::string: `node "name" (ID) of FILE, line N, tree "T": what`). See TreeNode::executeTick.
+inline constexpr const char* kLastErrorKey = "last_error";
 
 /// Bounds the node ticks (calls of TreeNode::executeTick) a tree may spend. A loop inside one tick
 /// (Repeat or RetryUntilSuccessful with -1, a huge RecoveryNode number_of_retries) or a RUNNING
@@ -81,6 +100,8 @@ class Blackboard {
   /// Keys that are neither local nor remapped fall through to the parent (`_autoremap`).
   void setAutoRemap(bool on) { autoremap_ = on; }
   void clear(const std::string& key) { values_.erase(key); }
+  /// The outermost blackboard (the tree's, above every SubTree's).
+  Blackboard& root() { return parent_ ? parent_->root() : *this; }
 
  private:
   const std::any* find(const std::string& key) const;
@@ -93,8 +114,33 @@ class Blackboard {
   bool autoremap_ = false;
 };
 
-/// Observer of status changes (the transition log).
-using TransitionObserver = std::function<void(double seconds, const std::string& node, NodeStatus from, NodeStatus to)>;
+/// Observer of a tree's status changes and of the errors its nodes threw (the transition log).
+/// Built from a callable `(double seconds, const std::string& node, NodeStatus from, NodeStatus to)`;
+/// `on_error` is optional. Either may throw FatalTreeError to end the run (a log that cannot be
+/// written); anything else they throw is caught at the node like a tick's exception.
+struct TransitionObserver {
+  using Transition = std::function<void(double seconds, const std::string& node, NodeStatus from, NodeStatus to)>;
+  using Error = std::function<void(double seconds, const std::string& node, const std::string& message)>;
+
+  TransitionObserver() = default;
+  template <typename F, typename = std::enable_if_t<!std::is_same_v<std::decay_t<F>, TransitionObserver> &&
+                                                    std::is_invocable_v<F&, double, const std::string&, NodeStatus,
+                                                                        NodeStatus>>>
+  TransitionObserver(F on_transition_f) : on_transition(std::move(on_transition_f)) {}  // NOLINT: implicit by design
+  TransitionObserver(Transition on_transition_f, Error on_error_f)
+      : on_transition(std::move(on_transition_f)), on_error(std::move(on_error_f)) {}
+
+  explicit operator bool() const { return static_cast<bool>(on_transition) || static_cast<bool>(on_error); }
+  void operator()(double seconds, const std::string& node, NodeStatus from, NodeStatus to) const {
+    if (on_transition) on_transition(seconds, node, from, to);
+  }
+  void error(double seconds, const std::string& node, const std::string& message) const {
+    if (on_error) on_error(seconds, node, message);
+  }
+
+  Transition on_transition;
+  Error on_error;
+};
 
 /// What a node is built with: its instance name, port values (literal text or "{key}") and the
 /// blackboard.
@@ -116,7 +162,10 @@ class TreeNode {
   TreeNode(const TreeNode&) = delete;
   TreeNode& operator=(const TreeNode&) = delete;
 
-  /// Ticks the node, recording the transition.
+  /// Ticks the node, recording the transition. The catch boundary: an exception thrown by tick()
+  /// (or by the children it ticks and halts) makes this node FAILURE, with the message on the root
+  /// blackboard under kLastErrorKey and given to the observer's `error` (the transition log), and
+  /// the tree goes on. A FatalTreeError and std::bad_alloc pass through.
   /// @throws TickLimitExceeded when the tree's tick budget is spent.
   NodeStatus executeTick();
   /// Stops a running node (and its running children) and returns it to IDLE.
@@ -148,6 +197,7 @@ class TreeNode {
 
  private:
   std::string portText(const std::string& port) const;
+  NodeStatus failWith(const std::string& what);
   NodeConfig config_;
   NodeStatus status_ = NodeStatus::kIdle;
 };

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "aonav/bt/behavior_tree.hpp"
+#include "aonav/bt/tree_nodes_model.hpp"
 
 namespace aonav::bt {
 
@@ -31,25 +32,91 @@ struct TreeLimits {
   TickBudget ticks;  ///< node ticks per tickOnce (or between resets), see TickBudget
 };
 
+/// One problem of a tree document, and where it is.
+struct TreeProblem {
+  std::string file;  ///< the document (a file name)
+  int line = 0;      ///< 0 when unknown (malformed XML reports its own line in `message`)
+  std::string tree;  ///< the BehaviorTree ID
+  std::string node;  ///< the node's instance name
+  std::string id;    ///< the node's type ID
+  std::string port;  ///< the port (or attribute) concerned, if any
+  std::string message;  ///< what is wrong, naming the node and the port
+  /// "FILE, line N, tree "T"" (the parts known).
+  std::string where() const;
+  /// where() + ": " + message.
+  std::string describe() const;
+};
+
+/// A tree that failed to load: the first problem found. Its what() is TreeProblem::describe().
+class TreeLoadError : public TreeError {
+ public:
+  explicit TreeLoadError(TreeProblem problem);
+  const TreeProblem& problem() const { return problem_; }
+
+ private:
+  TreeProblem problem_;
+};
+
+/// A leaf of a foreign tree (the Nav2 dialect) that aonav does not implement.
+struct UnimplementedNode {
+  std::string id;
+  std::string kind;          ///< "Action", "Condition" or "Action or Condition" (a bare element)
+  std::vector<int> lines;    ///< every line it is used on
+  std::string reason;        ///< "not registered", or why aonav's node of that ID does not fit
+};
+
+/// What BehaviorTreeFactory::checkTrees found.
+struct TreeCheck {
+  std::vector<TreeProblem> problems;  ///< by file and line
+  std::vector<UnimplementedNode> unimplemented;  ///< by ID (only with TreeCheckOptions::dialect_leaves)
+  bool valid() const { return problems.empty(); }
+};
+
+/// How checkTrees reads a document written for another runtime (Nav2).
+struct TreeCheckOptions {
+  /// Models of node types that are not registered but accepted and checked (Nav2's control and
+  /// decorator nodes). Registered types win over these.
+  std::vector<NodeModel> foreign;
+  /// true: a leaf (no children, or an <Action>/<Condition> element) that is not registered, or
+  /// whose ports do not fit the registered node of its ID, is listed in TreeCheck::unimplemented
+  /// instead of being a problem.
+  bool dialect_leaves = false;
+};
+
 class BehaviorTreeFactory {
  public:
   using Builder = std::function<std::unique_ptr<TreeNode>(NodeConfig)>;
 
   BehaviorTreeFactory();
 
+  /// Registers a node type without a declaration: it accepts any attribute as a port and is not
+  /// listed by models(). Prefer the overload with a NodeModel.
   template <typename T>
   void registerNodeType(const std::string& id) {
     registerBuilder(id, [](NodeConfig c) { return std::make_unique<T>(std::move(c)); });
+  }
+  /// Registers a node type with its declaration (kind, ports, children; see declareNode).
+  template <typename T>
+  void registerNodeType(NodeModel model) {
+    const std::string id = model.id;
+    registerNodeType<T>(id);
+    declareNode(std::move(model));
   }
   void registerBuilder(const std::string& id, Builder builder);
   void registerSimpleAction(const std::string& id, std::function<NodeStatus(TreeNode&)> f);
   void registerSimpleCondition(const std::string& id, std::function<NodeStatus(TreeNode&)> f);
   bool hasNodeType(const std::string& id) const { return builders_.count(id) > 0; }
-  /// Declares the ports of a node type: an attribute of such a node that is not one of them (nor
-  /// ID or name) is an error when the tree is built, naming it and the valid ports, so that a
-  /// misspelt port is never silently ignored. Types without a declaration accept any attribute.
-  /// The built-in nodes declare theirs.
-  void declarePorts(const std::string& id, std::set<std::string> ports);
+  /// Declares a node type (BehaviorTree.CPP's providedPorts() and manifest). Loading a node of a
+  /// declared type fails, naming the file, line, node and port, for an attribute that is not one of
+  /// its ports (nor ID or name), a required port left out, a literal that does not parse as the
+  /// port's type, an output port that is not "{key}", or a wrong number of children; an input port
+  /// left out gets its default. Types without a declaration accept any attribute. The built-in
+  /// nodes declare theirs. Registering a new builder under an ID drops its declaration.
+  void declareNode(NodeModel model);
+  /// The declaration of `id`, or nullptr.
+  const NodeModel* model(const std::string& id) const;
+  /// The declarations of every registered type, by ID (what `aonav tree --models` writes).
+  std::vector<NodeModel> models() const;
 
   /// Registers every BehaviorTree of a document; `source` names it in errors (a file name).
   /// @throws TreeError for malformed XML or a format other than 4.
@@ -72,6 +139,13 @@ class BehaviorTreeFactory {
   Tree createTree(const std::string& tree_id, Blackboard::Ptr blackboard = Blackboard::create(),
                   TransitionObserver observer = {}) const;
 
+  /// Checks every registered BehaviorTree against the registered (and `options.foreign`) node
+  /// declarations and reports every problem with its line, rather than stopping at the first as
+  /// createTree does: unknown nodes and SubTrees, ports (unknown, missing, unparsable), children,
+  /// and the checks node types make when they are built (a count below -1, an unknown provider).
+  /// When there is none, the main tree is also instantiated (the node and depth bounds).
+  TreeCheck checkTrees(const TreeCheckOptions& options = {}) const;
+
   /// The default of TreeLimits::max_nodes.
   static constexpr size_t kMaxTreeNodes = 100000;
   /// The deepest nesting of nodes, SubTrees expanded (building, ticking and halting recurse).
@@ -86,19 +160,30 @@ class BehaviorTreeFactory {
                                   std::chrono::steady_clock::time_point t0, TickBudget* budget,
                                   const std::string& tree_id, int depth, int nesting, size_t& built) const;
 
+  // The problems of one element (not its children); `where` names it.
+  void checkElement(const Element& element, const std::string& tree_id, const TreeCheckOptions* options,
+                    std::vector<TreeProblem>& problems, std::map<std::string, UnimplementedNode>* unimplemented) const;
+  TreeProblem problemAt(const Element& element, const std::string& tree_id) const;
+  NodeConfig configOf(const Element& element, const std::string& id) const;
+
   std::map<std::string, Builder> builders_;
-  std::map<std::string, std::set<std::string>> ports_;
+  std::map<std::string, NodeModel> models_;
   std::map<std::string, std::shared_ptr<Element>> trees_;
   std::map<std::string, std::string> sources_;  ///< the document each tree came from
   std::string main_tree_;
   TreeLimits limits_;
 };
 
-/// A transition observer appending `[t]: Node PREV -> NEW` lines (t in seconds) to a file, each
+/// The longest error message written into a transition log line (bytes, then "...").
+inline constexpr size_t kMaxLoggedErrorBytes = 1000;
+
+/// A transition observer appending `[t]: Node PREV -> NEW` lines (t in seconds) to a file, and
+/// `[t]: Node ERROR: message` for an exception caught at a node (TreeNode::executeTick), each
 /// flushed. At most `max_bytes` are written by one observer (one tree): the line that would pass
 /// the limit is replaced by one saying the log was truncated at `limit_name`, and nothing is
-/// logged after it. @throws TreeError naming the file when it cannot be opened or a write fails
-/// (a full disk), from the observer itself, i.e. out of the tick that changed a status.
+/// logged after it. @throws TreeError naming the file when it cannot be opened; a write that fails
+/// (a full disk) throws TransitionLogError from the observer itself, i.e. out of the tick that
+/// changed a status, and ends the run.
 TransitionObserver fileTransitionLog(const std::string& filename, std::uint64_t max_bytes = UINT64_MAX,
                                      const std::string& limit_name = "the transition log limit");
 

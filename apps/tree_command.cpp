@@ -1,0 +1,92 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "tree_command.hpp"
+
+#include <iostream>
+
+#include "aonav/bt/bt_factory.hpp"
+#include "aonav/bt/nav2_dialect.hpp"
+#include "aonav/common/errors.hpp"
+#include "aonav/common/text.hpp"
+#include "aonav/executive/navigation.hpp"
+#include "json_output.hpp"
+
+namespace aonav::apps {
+
+namespace {
+
+bt::BehaviorTreeFactory registeredNodes() {
+  bt::BehaviorTreeFactory factory;
+  executive::registerNavigationNodes(factory);
+  return factory;
+}
+
+nlohmann::json orNull(const std::string& text) { return text.empty() ? nlohmann::json() : nlohmann::json(text); }
+
+nlohmann::json toJson(const bt::TreeProblem& p) {
+  return {{"line", p.line > 0 ? nlohmann::json(p.line) : nlohmann::json()},
+          {"tree", orNull(p.tree)},
+          {"node", orNull(p.node)},
+          {"id", orNull(p.id)},
+          {"port", orNull(p.port)},
+          {"message", p.describe()}};
+}
+
+}  // namespace
+
+std::string treeNodesModelXml() { return bt::writeTreeNodesModel(registeredNodes().models()); }
+
+nlohmann::json validateTreeFile(const std::string& file, const std::string& dialect) {
+  if (dialect != "aonav" && dialect != "nav2") {
+    throw InvalidArgument("--dialect = \"" + shortPrefix(dialect) + "\": expected aonav or nav2");
+  }
+  const std::string xml = readTextFile(file, bt::BehaviorTreeFactory::kMaxTreeFileBytes,
+                                       "the behaviour tree file size limit (fixed)");
+  nlohmann::json answer{{"file", file}, {"dialect", dialect}};
+  bt::BehaviorTreeFactory factory = registeredNodes();
+  bt::TreeCheck check;
+  try {
+    factory.registerTreesFromText(xml, file);
+    bt::TreeCheckOptions options;
+    if (dialect == "nav2") {
+      options.foreign = bt::nav2ControlAndDecoratorModels();
+      options.dialect_leaves = true;
+    }
+    check = factory.checkTrees(options);
+  } catch (const bt::TreeError& e) {  // the document itself: malformed XML, no <root BTCPP_format="4">
+    bt::TreeProblem p;
+    p.message = e.what();
+    check.problems.push_back(std::move(p));
+  }
+  answer["valid"] = check.valid();
+  answer["trees"] = factory.registeredTrees();
+  answer["problems"] = nlohmann::json::array();
+  for (const bt::TreeProblem& p : check.problems) answer["problems"].push_back(toJson(p));
+  answer["unimplemented"] = nlohmann::json::array();
+  for (const bt::UnimplementedNode& u : check.unimplemented) {
+    answer["unimplemented"].push_back({{"id", u.id}, {"kind", u.kind}, {"lines", u.lines}, {"reason", u.reason}});
+  }
+  return answer;
+}
+
+int runTreeCommand(const TreeOptions& options) {
+  if (options.models == !options.validate.empty()) {
+    throw InvalidArgument("give either --models or --validate FILE");
+  }
+  if (options.models) {
+    if (options.dialect != "aonav") throw InvalidArgument("--dialect applies to --validate only");
+    std::cout << treeNodesModelXml();
+    return 0;
+  }
+  const nlohmann::json answer = validateTreeFile(options.validate, options.dialect);
+  std::cout << dumpAnswer(answer) << "\n";
+  if (answer["valid"].get<bool>()) {
+    std::cerr << "aonav tree: " << options.validate << ": valid (" << answer["unimplemented"].size()
+              << " node types not implemented by aonav)\n";
+    return 0;
+  }
+  std::cerr << "aonav tree: error: " << options.validate << ": " << answer["problems"].size()
+            << " problem(s); the first: " << answer["problems"][0]["message"].get<std::string>() << "\n";
+  return 2;
+}
+
+}  // namespace aonav::apps
