@@ -358,7 +358,8 @@ int runMain(int argc, char** argv) {
               "node (BehaviorTree.CPP v4 XML) on stdout; --validate FILE checks a tree and prints every problem with "
               "its line (JSON), exit 2 when there is one");
   tree->add_flag("--models", tree_options.models, "write the node models (ports, types, defaults, descriptions)");
-  tree->add_option("--validate", tree_options.validate, "the tree file to check against the registered nodes");
+  tree->add_flag("--validate", tree_options.validate, "check the tree FILE against the registered nodes");
+  tree->add_option("file", tree_options.file, "the tree file of --validate");
   tree->add_option("--dialect", tree_options.dialect,
                    "aonav | nav2: accept Nav2's control and decorator nodes and list, by name, the action and "
                    "condition nodes aonav does not implement (not problems: exit 0 when nothing else is wrong)")

@@ -69,22 +69,22 @@ nlohmann::json validateTreeFile(const std::string& file, const std::string& dial
 }
 
 int runTreeCommand(const TreeOptions& options) {
-  if (options.models == !options.validate.empty()) {
-    throw InvalidArgument("give either --models or --validate FILE");
-  }
+  if (options.models == options.validate) throw InvalidArgument("give either --models or --validate FILE");
   if (options.models) {
     if (options.dialect != "aonav") throw InvalidArgument("--dialect applies to --validate only");
+    if (!options.file.empty()) throw InvalidArgument("--models takes no FILE (got \"" + shortPrefix(options.file) + "\")");
     std::cout << treeNodesModelXml();
     return 0;
   }
-  const nlohmann::json answer = validateTreeFile(options.validate, options.dialect);
+  if (options.file.empty()) throw InvalidArgument("--validate needs the tree FILE");
+  const nlohmann::json answer = validateTreeFile(options.file, options.dialect);
   std::cout << dumpAnswer(answer) << "\n";
   if (answer["valid"].get<bool>()) {
-    std::cerr << "aonav tree: " << options.validate << ": valid (" << answer["unimplemented"].size()
+    std::cerr << "aonav tree: " << options.file << ": valid (" << answer["unimplemented"].size()
               << " node types not implemented by aonav)\n";
     return 0;
   }
-  std::cerr << "aonav tree: error: " << options.validate << ": " << answer["problems"].size()
+  std::cerr << "aonav tree: error: " << options.file << ": " << answer["problems"].size()
             << " problem(s); the first: " << answer["problems"][0]["message"].get<std::string>() << "\n";
   return 2;
 }

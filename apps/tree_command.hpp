@@ -9,7 +9,8 @@ namespace aonav::apps {
 
 struct TreeOptions {
   bool models = false;          ///< --models: write the <TreeNodesModel> of every registered node
-  std::string validate;         ///< --validate FILE: check a tree file against the registered nodes
+  bool validate = false;        ///< --validate FILE: check a tree file against the registered nodes
+  std::string file;             ///< the tree file of --validate (positional)
   std::string dialect = "aonav";  ///< --dialect: aonav | nav2 (accept Nav2's control and decorator nodes)
 };
 
