@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <thread>
@@ -85,6 +86,7 @@ struct Endpoints {
   std::vector<OcTreeKey> far_keys;          // raw voxels of returns beyond range (repeats allowed)
   std::vector<Eigen::Vector3d> no_return;   // already clipped ends of no-return rays
   DepthStats stats;
+  std::vector<double> column;               // scratch: per-column pixel offsets of one view
 
 };
 
@@ -106,56 +108,92 @@ class OccupancyMapBuilder::Impl {
   Impl(const OccupancyMapParams& params, OcTree& tree) : params_(params), tree_(tree) {}
 
   // Gathers one view's endpoints; views are independent, so this runs on several threads.
+  // Each return is computed exactly as `X_WC * camera.unproject(u, v, d)` (the cloud a caller would
+  // hand to OctoMap), converted to a key as OctoMap's coordToKeyChecked does (inlined here), and
+  // a return in the same voxel as the previous one in its row is recorded once.
   void gatherView(const DepthView& view, const Eigen::Vector3d& origin, Endpoints& out) const {
     const CameraIntrinsics& k = view.camera.intrinsics();
     const Eigen::Matrix3d R = view.X_WC.linear();
     const float max_range = static_cast<float>(params_.max_range);
     const octomap::point3d origin_f(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                                     static_cast<float>(origin.z()));
+    // A return this close to the origin has its voxel's centre within range for sure (the centre
+    // is at most half a voxel diagonal away); only returns near the range limit take OctoMap's
+    // exact centre test.
+    const double sure_range = params_.max_range - 0.8661 * params_.resolution - 1e-3;
+    const double sure_range_sq = sure_range > 0.0 ? sure_range * sure_range : -1.0;
+    const bool test_min_range = params_.min_range > 0.0;
+    const double factor = 1.0 / tree_.getResolution();  // OctoMap's resolution_factor
+    // OctoMap's tree_max_val: keys are offset by half the 16-bit key range.
+    const int key_offset = 1 << (tree_.getTreeDepth() - 1);
+    const unsigned key_limit = 2u * static_cast<unsigned>(key_offset);
     DepthStats& stats = out.stats;
-    out.hit_keys.reserve(out.hit_keys.size() + static_cast<size_t>(k.width) * k.height);
+    stats.pixels += static_cast<size_t>(k.width) * k.height;
+    // The pixel offsets of CameraModel::unproject, (u - offset - cx) and (v - offset - cy), so
+    // that each return is the same double it computes.
+    const double offset = view.camera.convention() == PixelConvention::kAoPlanner ? 0.5 : 0.0;
+    std::vector<double>& column = out.column;
+    column.resize(static_cast<size_t>(k.width));
+    for (int u = 0; u < k.width; ++u) column[static_cast<size_t>(u)] = u - offset - k.cx;
+    const bool zero_is_no_return = params_.zero_depth == ZeroDepth::kNoReturn;
+    out.hit_keys.reserve(out.hit_keys.size() + static_cast<size_t>(k.width) * k.height / 4);
     for (int v = 0; v < k.height; ++v) {
+      const float* row = view.depth.data.data() + static_cast<size_t>(v) * k.width;
+      const double row_y = v - offset - k.cy;
+      bool have_last = false;
+      OcTreeKey last(0, 0, 0);
       for (int u = 0; u < k.width; ++u) {
-        const float d = view.depth.data[static_cast<size_t>(v) * k.width + u];
-        ++stats.pixels;
-        bool no_return = false;
-        if (std::isnan(d)) {
-          ++stats.nan;
-          continue;
-        } else if (d == 0.0f) {
-          ++stats.zero;
-          if (params_.zero_depth == ZeroDepth::kInvalid) continue;
-          no_return = true;
-        } else if (d < 0.0f) {
-          ++stats.negative;
-          continue;
-        } else if (std::isinf(d)) {
-          ++stats.positive_infinity;
-          no_return = true;
-        }
-        if (no_return) {
-          out.no_return.push_back(origin + R * view.camera.rayDirection(u, v) * params_.max_range);
+        const float d = row[u];
+        if (!(d > 0.0f) || std::isinf(d)) {
+          bool no_return = false;
+          if (std::isnan(d)) {
+            ++stats.nan;
+          } else if (d == 0.0f) {
+            ++stats.zero;
+            no_return = zero_is_no_return;
+          } else if (d < 0.0f) {
+            ++stats.negative;
+          } else {
+            ++stats.positive_infinity;
+            no_return = true;
+          }
+          if (no_return) {
+            out.no_return.push_back(origin + R * view.camera.rayDirection(u, v) * params_.max_range);
+          }
           continue;
         }
-        const Eigen::Vector3d p_C = view.camera.unproject(u, v, d);
-        const double range = p_C.norm();
-        if (range < params_.min_range) {
+        // unproject(u, v, d) = ((u - offset - cx) * d / fx, (v - offset - cy) * d / fy, d).
+        const double dd = d;
+        const Eigen::Vector3d p_C(column[static_cast<size_t>(u)] * dd / k.fx, row_y * dd / k.fy, dd);
+        if (test_min_range && p_C.norm() < params_.min_range) {
           ++stats.below_min_range;
           continue;
         }
         const Eigen::Vector3d p_W = view.X_WC * p_C;
-        OcTreeKey key;
-        if (!tree_.coordToKeyChecked(octomap::point3d(static_cast<float>(p_W.x()),
-                                                      static_cast<float>(p_W.y()),
-                                                      static_cast<float>(p_W.z())),
-                                     key)) {
+        const float pf[3] = {static_cast<float>(p_W.x()), static_cast<float>(p_W.y()),
+                             static_cast<float>(p_W.z())};
+        int scaled[3];
+        for (int a = 0; a < 3; ++a) {
+          scaled[a] = static_cast<int>(std::floor(factor * static_cast<double>(pf[a]))) + key_offset;
+        }
+        if (scaled[0] < 0 || scaled[1] < 0 || scaled[2] < 0 ||
+            static_cast<unsigned>(scaled[0]) >= key_limit ||
+            static_cast<unsigned>(scaled[1]) >= key_limit ||
+            static_cast<unsigned>(scaled[2]) >= key_limit) {
           ++stats.out_of_map;
           continue;
         }
+        const OcTreeKey key(static_cast<octomap::key_type>(scaled[0]),
+                            static_cast<octomap::key_type>(scaled[1]),
+                            static_cast<octomap::key_type>(scaled[2]));
+        const double ex = pf[0] - origin_f.x(), ey = pf[1] - origin_f.y(), ez = pf[2] - origin_f.z();
         // As OctoMap's discretized insert: the range test uses the endpoint voxel's centre.
-        if ((tree_.keyToCoord(key) - origin_f).norm() <= max_range) {
+        if (ex * ex + ey * ey + ez * ez <= sure_range_sq ||
+            (tree_.keyToCoord(key) - origin_f).norm() <= max_range) {
           ++stats.hits;
-          out.hit_keys.push_back(key);
+          if (!have_last || !(key == last)) out.hit_keys.push_back(key);
+          last = key;
+          have_last = true;
         } else {
           ++stats.beyond_max_range;
           out.far_keys.push_back(key);
@@ -300,6 +338,8 @@ class OccupancyMapBuilder::Impl {
  private:
   // Marks the voxels a ray passes, origin voxel included, end voxel excluded
   // (Amanatides & Woo 1987, the same traversal as OctoMap's computeRayKeys).
+  // kMerge: `marks` is the grid itself, whose other flags are kept.
+  template <bool kMerge>
   void traverseRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, const GridBox& box,
                    uint8_t* marks) const {
     const OcTreeKey k0 = tree_.coordToKey(origin.x(), origin.y(), origin.z());
@@ -339,7 +379,14 @@ class OccupancyMapBuilder::Impl {
     const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
     const ptrdiff_t sx = step[0], sy = step[1], sz = step[2];
     size_t index = box.index(k0);
-    marks[index] = kFree;
+    auto mark = [&](size_t i) {
+      if (kMerge) {
+        marks[i] |= kFree;
+      } else {
+        marks[i] = kFree;
+      }
+    };
+    mark(index);
     for (int i = 1; i < steps; ++i) {
       if (tx < ty) {
         if (tx < tz) {
@@ -356,7 +403,7 @@ class OccupancyMapBuilder::Impl {
         index += sz;
         tz += dz;
       }
-      marks[index] = kFree;
+      mark(index);
     }
   }
 
@@ -367,14 +414,18 @@ class OccupancyMapBuilder::Impl {
                                           std::max<size_t>(1, ends.size() / 4096)));
     thread_marks_.resize(static_cast<size_t>(std::max(0, threads - 1)));
     for (auto& marks : thread_marks_) marks.assign(box.cells(), 0);
-    // Thread 0 writes free marks into its own plane of the main grid; the others into their own
-    // grids, merged afterwards, so no byte is written by two threads.
-    main_marks_.assign(box.cells(), 0);
-    std::vector<uint8_t>& main_marks = main_marks_;
+    // Thread 0 marks the grid itself; the others mark their own grids, merged afterwards, so no
+    // byte is written by two threads.
     auto work = [&](int t) {
-      uint8_t* marks = t == 0 ? main_marks.data() : thread_marks_[t - 1].data();
-      for (size_t i = static_cast<size_t>(t); i < ends.size(); i += static_cast<size_t>(threads)) {
-        traverseRay(origin, ends[i], box, marks);
+      if (t == 0) {
+        for (size_t i = 0; i < ends.size(); i += static_cast<size_t>(threads)) {
+          traverseRay<true>(origin, ends[i], box, grid_.data());
+        }
+      } else {
+        uint8_t* marks = thread_marks_[static_cast<size_t>(t - 1)].data();
+        for (size_t i = static_cast<size_t>(t); i < ends.size(); i += static_cast<size_t>(threads)) {
+          traverseRay<false>(origin, ends[i], box, marks);
+        }
       }
     };
     std::vector<std::thread> pool;
@@ -382,9 +433,8 @@ class OccupancyMapBuilder::Impl {
     work(0);
     for (auto& th : pool) th.join();
     for (const auto& marks : thread_marks_) {
-      for (size_t i = 0; i < marks.size(); ++i) main_marks[i] |= marks[i];
+      for (size_t i = 0; i < marks.size(); ++i) grid_[i] |= marks[i];
     }
-    for (size_t i = 0; i < grid_.size(); ++i) grid_[i] |= main_marks[i];
   }
 
   // Emits one update per marked voxel in Morton (octree depth-first) order, occupied beating free.
@@ -425,6 +475,12 @@ class OccupancyMapBuilder::Impl {
     }();
     const std::array<int, 3> box_hi{box.min[0] + box.size[0], box.min[1] + box.size[1],
                                      box.min[2] + box.size[2]};
+    // Grid offsets of a brick's voxels in Morton order, for bricks wholly inside the box.
+    std::array<ptrdiff_t, 512> offsets{};
+    for (unsigned m = 0; m < 512; ++m) {
+      offsets[m] = (static_cast<ptrdiff_t>(kBrickOrder[m][2]) * box.size[1] + kBrickOrder[m][1]) *
+                       box.size[0] + kBrickOrder[m][0];
+    }
     for (uint64_t brick : bricks_) {
       // Decode the brick's coordinates from its Morton code.
       std::array<int, 3> b{};
@@ -432,10 +488,35 @@ class OccupancyMapBuilder::Impl {
         for (unsigned a = 0; a < 3; ++a) b[a] |= static_cast<int>(((brick >> (3 * bit + a)) & 1u) << bit);
       }
       const uint64_t base = brick << 9;
+      const int x0 = b[0] << 3, y0 = b[1] << 3, z0 = b[2] << 3;
+      if (x0 >= box.min[0] && y0 >= box.min[1] && z0 >= box.min[2] && x0 + 8 <= box_hi[0] &&
+          y0 + 8 <= box_hi[1] && z0 + 8 <= box_hi[2]) {
+        const uint8_t* origin_cell = grid_.data() + box.index(x0, y0, z0);
+        // Most bricks are untouched: test the 64 rows of 8 voxels a word at a time.
+        uint64_t any = 0;
+        for (int z = 0; z < 8; ++z) {
+          for (int y = 0; y < 8; ++y) {
+            uint64_t row;
+            std::memcpy(&row, origin_cell + (static_cast<ptrdiff_t>(z) * box.size[1] + y) * box.size[0],
+                        sizeof(row));
+            any |= row;
+          }
+        }
+        if (any == 0) continue;
+        for (unsigned m = 0; m < 512; ++m) {
+          const uint8_t cell = origin_cell[offsets[m]];
+          if (cell & kOccupied) {
+            updates_.push_back({base | m, hit});
+          } else if (cell & kFree) {
+            updates_.push_back({base | m, miss});
+          }
+        }
+        continue;
+      }
       for (unsigned m = 0; m < 512; ++m) {
-        const int kx = (b[0] << 3) | kBrickOrder[m][0];
-        const int ky = (b[1] << 3) | kBrickOrder[m][1];
-        const int kz = (b[2] << 3) | kBrickOrder[m][2];
+        const int kx = x0 | kBrickOrder[m][0];
+        const int ky = y0 | kBrickOrder[m][1];
+        const int kz = z0 | kBrickOrder[m][2];
         if (kx < box.min[0] || ky < box.min[1] || kz < box.min[2] || kx >= box_hi[0] ||
             ky >= box_hi[1] || kz >= box_hi[2]) {
           continue;
@@ -547,7 +628,6 @@ class OccupancyMapBuilder::Impl {
   std::vector<Endpoints> parts_;
   std::vector<Eigen::Vector3d> ray_ends_;
   std::vector<uint8_t> grid_;
-  std::vector<uint8_t> main_marks_;
   std::vector<std::vector<uint8_t>> thread_marks_;
   std::vector<uint64_t> bricks_;
   std::vector<VoxelUpdate> updates_;
