@@ -75,9 +75,12 @@ uint64_t mortonCode(unsigned x, unsigned y, unsigned z) {
   return spreadBits3(x) | (spreadBits3(y) << 1) | (spreadBits3(z) << 2);
 }
 
+// One voxel's update: its Morton code and whether it is a hit (else a miss), in one word so
+// that the update list of a large insertion stays small.
 struct VoxelUpdate {
-  uint64_t morton;
-  float log_odds;
+  uint64_t code;  // morton << 1 | hit
+  uint64_t morton() const { return code >> 1; }
+  bool hit() const { return (code & 1u) != 0; }
 };
 
 // The endpoints of one merged update, gathered from views or a cloud.
@@ -172,11 +175,17 @@ class OccupancyMapBuilder::Impl {
         const Eigen::Vector3d p_W = view.X_WC * p_C;
         const float pf[3] = {static_cast<float>(p_W.x()), static_cast<float>(p_W.y()),
                              static_cast<float>(p_W.z())};
+        // (int)floor(x) + tree_max_val as OctoMap's coordToKey, floor by truncation (exact for
+        // |x| < 2^31; anything beyond 2^30 is far outside the 16-bit key range anyway).
         int scaled[3];
+        bool finite_key = true;
         for (int a = 0; a < 3; ++a) {
-          scaled[a] = static_cast<int>(std::floor(factor * static_cast<double>(pf[a]))) + key_offset;
+          const double x = factor * static_cast<double>(pf[a]);
+          finite_key = finite_key && std::fabs(x) < 1073741824.0;
+          const int t = finite_key ? static_cast<int>(x) : 0;
+          scaled[a] = t - (x < t ? 1 : 0) + key_offset;
         }
-        if (scaled[0] < 0 || scaled[1] < 0 || scaled[2] < 0 ||
+        if (!finite_key || scaled[0] < 0 || scaled[1] < 0 || scaled[2] < 0 ||
             static_cast<unsigned>(scaled[0]) >= key_limit ||
             static_cast<unsigned>(scaled[1]) >= key_limit ||
             static_cast<unsigned>(scaled[2]) >= key_limit) {
@@ -330,8 +339,7 @@ class OccupancyMapBuilder::Impl {
     result.rays = ray_ends.size();
 
     traverseAll(origin, ray_ends, box);
-    collectUpdates(box);
-    applyUpdates(result);
+    applyGrid(box, result);
     return result;
   }
 
@@ -437,12 +445,17 @@ class OccupancyMapBuilder::Impl {
     }
   }
 
-  // Emits one update per marked voxel in Morton (octree depth-first) order, occupied beating free.
-  void collectUpdates(const GridBox& box) {
-    updates_.clear();
-    updates_.reserve(box.cells() / 2);
-    const float hit = tree_.getProbHitLog();
-    const float miss = tree_.getProbMissLog();
+  // Applies one update per marked voxel to the tree, occupied beating free. The box is cut into
+  // bricks of 8^3 voxels aligned in key space, which are octree subtrees three levels above the
+  // leaves; bricks are visited in Morton (depth-first) order, each brick's updates gathered into
+  // a small buffer and applied below its node, while the path of nodes from the root is kept
+  // from one brick to the next (a leaf-block cache: only the part of the path that changes is
+  // walked, and a node is finished, pruned or its occupancy updated, once when it is left).
+  void applyGrid(const GridBox& box, InsertStats& result) {
+    hit_log_odds_ = tree_.getProbHitLog();
+    miss_log_odds_ = tree_.getProbMissLog();
+    if (!updates_) updates_.reset(new VoxelUpdate[512]);
+    path_top_ = -1;
     // Bricks of 8^3 voxels aligned in key space are octree subtrees three levels above the leaves.
     std::array<int, 3> brick_lo{};
     std::array<int, 3> brick_hi{};
@@ -503,16 +516,18 @@ class OccupancyMapBuilder::Impl {
           }
         }
         if (any == 0) continue;
+        VoxelUpdate* out = updates_.get();
+        size_t n = 0;
         for (unsigned m = 0; m < 512; ++m) {
+          // Written unconditionally and kept only when the voxel was touched: no branch to mispredict.
           const uint8_t cell = origin_cell[offsets[m]];
-          if (cell & kOccupied) {
-            updates_.push_back({base | m, hit});
-          } else if (cell & kFree) {
-            updates_.push_back({base | m, miss});
-          }
+          out[n].code = ((base | m) << 1) | ((cell & kOccupied) ? 1u : 0u);
+          n += (cell & (kOccupied | kFree)) != 0;
         }
+        if (n > 0) applyBrick(brick, n, result);
         continue;
       }
+      size_t n = 0;
       for (unsigned m = 0; m < 512; ++m) {
         const int kx = x0 | kBrickOrder[m][0];
         const int ky = y0 | kBrickOrder[m][1];
@@ -522,14 +537,92 @@ class OccupancyMapBuilder::Impl {
           continue;
         }
         const uint8_t cell = grid_[box.index(kx, ky, kz)];
-        if (cell & kOccupied) {
-          updates_.push_back({base | m, hit});
-        } else if (cell & kFree) {
-          updates_.push_back({base | m, miss});
+        if (cell & (kOccupied | kFree)) {
+          updates_[n++].code = ((base | m) << 1) | ((cell & kOccupied) ? 1u : 0u);
         }
       }
+      if (n > 0) applyBrick(brick, n, result);
     }
+    for (; path_top_ >= 0; --path_top_) finish(path_[static_cast<size_t>(path_top_)]);
   }
+
+  // A node left for good: pruned when its children allow it, else its occupancy is theirs.
+  void finish(OcTreeNode* node) {
+    if (!tree_.nodeHasChildren(node)) return;  // a leaf (e.g. a pruned block left alone)
+    if (!tree_.pruneNode(node)) node->updateOccupancyChildren();
+  }
+
+  static constexpr int kBrickDepth = 13;  // tree depth of an 8^3 brick's node (16 - 3)
+
+  // Applies the brick's `count` updates (in updates_, Morton order) below the brick's node.
+  void applyBrick(uint64_t brick, size_t count, InsertStats& result) {
+    for (size_t i = 0; i < count; ++i) {
+      if (updates_[i].hit()) {
+        ++result.occupied_updates;
+      } else {
+        ++result.free_updates;
+      }
+    }
+    size_t begin = 0;
+    if (tree_.getRoot() == nullptr) {
+      // OctoMap creates the root only inside its own update; let it apply the first voxel.
+      const uint64_t m = updates_[0].morton();
+      OcTreeKey key;
+      for (int a = 0; a < 3; ++a) {
+        unsigned value = 0;
+        for (unsigned bit = 0; bit < 16; ++bit) value |= ((m >> (3 * bit + a)) & 1u) << bit;
+        key[a] = static_cast<uint16_t>(value);
+      }
+      tree_.updateNode(key, logOdds(updates_[0]), false);
+      begin = 1;
+      if (begin == count) return;
+    }
+    if (path_top_ < 0) {
+      path_[0] = tree_.getRoot();
+      path_top_ = 0;
+      path_brick_ = brick;
+    }
+    // Leave the nodes the new brick does not share with the previous one.
+    int common = path_top_;
+    while (common > 0 && (brick >> (3 * (kBrickDepth - common))) !=
+                             (path_brick_ >> (3 * (kBrickDepth - common)))) {
+      --common;
+    }
+    for (; path_top_ > common; --path_top_) finish(path_[static_cast<size_t>(path_top_)]);
+    path_brick_ = brick;
+    bool created = false;
+    for (int d = common; d < kBrickDepth; ++d) {
+      OcTreeNode* node = path_[static_cast<size_t>(d)];
+      if (!created && !tree_.nodeHasChildren(node)) {
+        // A pruned region: skip this brick when no update would change it.
+        bool all_unchanged = true;
+        for (size_t i = begin; i < count && all_unchanged; ++i) {
+          all_unchanged = unchanged(node, logOdds(updates_[i]));
+        }
+        if (all_unchanged) {
+          result.skipped_clamped += count - begin;
+          return;
+        }
+        tree_.expandNode(node);
+      }
+      const unsigned child = static_cast<unsigned>(brick >> (3 * (kBrickDepth - 1 - d))) & 7u;
+      created = false;
+      OcTreeNode* child_node = nullptr;
+      if (tree_.nodeChildExists(node, child)) {
+        child_node = tree_.getNodeChild(node, child);
+      } else {
+        child_node = tree_.createNodeChild(node, child);
+        created = true;
+      }
+      path_[static_cast<size_t>(d + 1)] = child_node;
+      path_top_ = d + 1;
+    }
+    // The brick's node is finished by applyRange itself.
+    applyRange(path_[kBrickDepth], kBrickDepth, begin, count, created, result);
+    path_top_ = kBrickDepth - 1;
+  }
+
+  float logOdds(const VoxelUpdate& u) const { return u.hit() ? hit_log_odds_ : miss_log_odds_; }
 
   bool unchanged(const OcTreeNode* node, float update) const {
     return (update >= 0.0f && node->getLogOdds() >= tree_.getClampingThresMaxLog()) ||
@@ -541,11 +634,11 @@ class OccupancyMapBuilder::Impl {
     const unsigned tree_depth = tree_.getTreeDepth();
     if (depth == tree_depth) {
       AONAV_DEMAND(end == begin + 1, "one update per voxel");
-      if (!just_created && unchanged(node, updates_[begin].log_odds)) {
+      if (!just_created && unchanged(node, logOdds(updates_[begin]))) {
         ++result.skipped_clamped;
         return;
       }
-      tree_.updateNodeLogOdds(node, updates_[begin].log_odds);
+      tree_.updateNodeLogOdds(node, logOdds(updates_[begin]));
       return;
     }
     const bool is_leaf = just_created || !tree_.nodeHasChildren(node);
@@ -555,13 +648,13 @@ class OccupancyMapBuilder::Impl {
       // updated value, which is what creating the children and pruning them would give.
       bool uniform = true;
       for (size_t i = begin + 1; i < end && uniform; ++i) {
-        uniform = updates_[i].log_odds == updates_[begin].log_odds;
+        uniform = logOdds(updates_[i]) == logOdds(updates_[begin]);
       }
       if (uniform) {
-        if (!just_created && unchanged(node, updates_[begin].log_odds)) {
+        if (!just_created && unchanged(node, logOdds(updates_[begin]))) {
           result.skipped_clamped += end - begin;
         } else {
-          tree_.updateNodeLogOdds(node, updates_[begin].log_odds);
+          tree_.updateNodeLogOdds(node, logOdds(updates_[begin]));
         }
         return;
       }
@@ -570,7 +663,7 @@ class OccupancyMapBuilder::Impl {
       // A pruned region: skip it whole when no update would change it.
       bool all_unchanged = true;
       for (size_t i = begin; i < end && all_unchanged; ++i) {
-        all_unchanged = unchanged(node, updates_[i].log_odds);
+        all_unchanged = unchanged(node, logOdds(updates_[i]));
       }
       if (all_unchanged) {
         result.skipped_clamped += end - begin;
@@ -580,10 +673,15 @@ class OccupancyMapBuilder::Impl {
     }
     const unsigned shift = 3 * (tree_depth - 1 - depth);
     size_t i = begin;
+    const VoxelUpdate* updates = updates_.get();
     while (i < end) {
-      const unsigned child = static_cast<unsigned>(updates_[i].morton >> shift) & 7u;
-      size_t j = i + 1;
-      while (j < end && (static_cast<unsigned>(updates_[j].morton >> shift) & 7u) == child) ++j;
+      const unsigned child = static_cast<unsigned>(updates[i].morton() >> shift) & 7u;
+      // The updates are sorted, so this child's run ends at the first code of a later child.
+      const uint64_t next = ((updates[i].morton() >> shift) + 1) << shift;
+      const size_t j = static_cast<size_t>(
+          std::partition_point(updates + i + 1, updates + end,
+                               [next](const VoxelUpdate& u) { return u.morton() < next; }) -
+          updates);
       bool created = false;
       OcTreeNode* child_node = nullptr;
       if (tree_.nodeChildExists(node, child)) {
@@ -598,31 +696,6 @@ class OccupancyMapBuilder::Impl {
     if (!tree_.pruneNode(node)) node->updateOccupancyChildren();
   }
 
-  void applyUpdates(InsertStats& result) {
-    for (const VoxelUpdate& u : updates_) {
-      if (u.log_odds > 0.0f) {
-        ++result.occupied_updates;
-      } else {
-        ++result.free_updates;
-      }
-    }
-    if (updates_.empty()) return;
-    size_t begin = 0;
-    if (tree_.getRoot() == nullptr) {
-      // OctoMap creates the root only inside its own update; let it apply the first voxel.
-      const uint64_t m = updates_[0].morton;
-      OcTreeKey key;
-      for (int a = 0; a < 3; ++a) {
-        unsigned value = 0;
-        for (unsigned bit = 0; bit < 16; ++bit) value |= ((m >> (3 * bit + a)) & 1u) << bit;
-        key[a] = static_cast<uint16_t>(value);
-      }
-      tree_.updateNode(key, updates_[0].log_odds, false);
-      begin = 1;
-    }
-    if (begin < updates_.size()) applyRange(tree_.getRoot(), 0, begin, updates_.size(), false, result);
-  }
-
   const OccupancyMapParams& params_;
   OcTree& tree_;
   std::vector<Endpoints> parts_;
@@ -630,7 +703,12 @@ class OccupancyMapBuilder::Impl {
   std::vector<uint8_t> grid_;
   std::vector<std::vector<uint8_t>> thread_marks_;
   std::vector<uint64_t> bricks_;
-  std::vector<VoxelUpdate> updates_;
+  std::unique_ptr<VoxelUpdate[]> updates_;  // one brick's updates
+  std::array<OcTreeNode*, 14> path_{};      // nodes from the root to the current brick's node
+  int path_top_ = -1;                       // depth of the deepest valid entry of path_
+  uint64_t path_brick_ = 0;                 // the brick path_ leads to
+  float hit_log_odds_ = 0.0f;
+  float miss_log_odds_ = 0.0f;
 };
 
 OccupancyMapBuilder::OccupancyMapBuilder(const OccupancyMapParams& params)
