@@ -117,7 +117,6 @@ class OccupancyMapBuilder::Impl {
   void gatherView(const DepthView& view, const Eigen::Vector3d& origin, Endpoints& out) const {
     const CameraIntrinsics& k = view.camera.intrinsics();
     const Eigen::Matrix3d R = view.X_WC.linear();
-    const float max_range = static_cast<float>(params_.max_range);
     const octomap::point3d origin_f(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                                     static_cast<float>(origin.z()));
     // A return this close to the origin has its voxel's centre within range for sure (the centre
@@ -198,7 +197,7 @@ class OccupancyMapBuilder::Impl {
         const double ex = pf[0] - origin_f.x(), ey = pf[1] - origin_f.y(), ez = pf[2] - origin_f.z();
         // As OctoMap's discretized insert: the range test uses the endpoint voxel's centre.
         if (ex * ex + ey * ey + ez * ez <= sure_range_sq ||
-            (tree_.keyToCoord(key) - origin_f).norm() <= max_range) {
+            (tree_.keyToCoord(key) - origin_f).norm() <= params_.max_range) {
           ++stats.hits;
           if (!have_last || !(key == last)) out.hit_keys.push_back(key);
           last = key;
@@ -213,7 +212,6 @@ class OccupancyMapBuilder::Impl {
 
   void gatherCloud(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& origin,
                    Endpoints& out) const {
-    const float max_range = static_cast<float>(params_.max_range);
     const octomap::point3d origin_f(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                                     static_cast<float>(origin.z()));
     for (const Eigen::Vector3f& p : points) {
@@ -222,7 +220,7 @@ class OccupancyMapBuilder::Impl {
         ++out.stats.out_of_map;
         continue;
       }
-      if ((tree_.keyToCoord(key) - origin_f).norm() <= max_range) {
+      if ((tree_.keyToCoord(key) - origin_f).norm() <= params_.max_range) {
         ++out.stats.hits;
         out.hit_keys.push_back(key);
       } else {
@@ -344,49 +342,46 @@ class OccupancyMapBuilder::Impl {
   }
 
  private:
-  // Marks the voxels a ray passes, origin voxel included, end voxel excluded
-  // (Amanatides & Woo 1987, the same traversal as OctoMap's computeRayKeys).
+  // Marks the voxels a ray passes, origin voxel included, end voxel excluded, with OctoMap's
+  // computeRayKeys arithmetic (Amanatides & Woo 1987 in OctoMap's float and double mix, and its
+  // stop when the ray passes beside the end voxel), so the free voxels are OctoMap's.
   // kMerge: `marks` is the grid itself, whose other flags are kept.
   template <bool kMerge>
-  void traverseRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, const GridBox& box,
+  void traverseRay(const Eigen::Vector3d& origin_d, const Eigen::Vector3d& end_d, const GridBox& box,
                    uint8_t* marks) const {
-    const OcTreeKey k0 = tree_.coordToKey(origin.x(), origin.y(), origin.z());
-    const OcTreeKey k1 = tree_.coordToKey(end.x(), end.y(), end.z());
+    const octomap::point3d origin(static_cast<float>(origin_d.x()), static_cast<float>(origin_d.y()),
+                                  static_cast<float>(origin_d.z()));
+    const octomap::point3d end(static_cast<float>(end_d.x()), static_cast<float>(end_d.y()),
+                               static_cast<float>(end_d.z()));
+    const OcTreeKey k0 = tree_.coordToKey(origin);
+    const OcTreeKey k1 = tree_.coordToKey(end);
     if (k0 == k1) return;
-    const Eigen::Vector3d delta = end - origin;
-    const double length = delta.norm();
-    const Eigen::Vector3d direction = delta / length;
+    octomap::point3d direction = end - origin;
+    const float length = static_cast<float>(direction.norm());
+    direction /= length;
     const double resolution = tree_.getResolution();
     const std::array<ptrdiff_t, 3> stride{1, box.size[0],
                                           static_cast<ptrdiff_t>(box.size[0]) * box.size[1]};
     double t_max[3];
     double t_delta[3];
     ptrdiff_t step[3];
+    int remaining[3];  // signed key distance to the end voxel along each axis's step
     for (int a = 0; a < 3; ++a) {
-      if (direction[a] > 0.0) {
-        step[a] = stride[a];
-      } else if (direction[a] < 0.0) {
-        step[a] = -stride[a];
-      } else {
-        step[a] = 0;
-      }
-      if (step[a] != 0) {
-        const double border = tree_.keyToCoord(k0[a]) + (step[a] > 0 ? 0.5 : -0.5) * resolution;
-        t_max[a] = (border - origin[a]) / direction[a];
-        t_delta[a] = resolution / std::fabs(direction[a]);
+      const int sign = direction(a) > 0.0f ? 1 : (direction(a) < 0.0f ? -1 : 0);
+      step[a] = sign * stride[a];
+      remaining[a] = sign >= 0 ? k1[a] - k0[a] : k0[a] - k1[a];
+      if (sign != 0) {
+        double border = tree_.keyToCoord(k0[a]);
+        border += static_cast<float>(sign * resolution * 0.5);
+        t_max[a] = (border - origin(a)) / direction(a);
+        t_delta[a] = resolution / std::fabs(direction(a));
       } else {
         t_max[a] = std::numeric_limits<double>::max();
         t_delta[a] = std::numeric_limits<double>::max();
       }
     }
-    // A ray that reaches its end voxel takes exactly as many steps as the keys' Manhattan
-    // distance; counting them replaces OctoMap's per-step end and length tests. Floating-point
-    // drift can make a ray pass beside the end voxel, which the grid's padding absorbs.
-    const int steps = std::abs(k1[0] - k0[0]) + std::abs(k1[1] - k0[1]) + std::abs(k1[2] - k0[2]);
-    double tx = t_max[0], ty = t_max[1], tz = t_max[2];
-    const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
-    const ptrdiff_t sx = step[0], sy = step[1], sz = step[2];
-    size_t index = box.index(k0);
+    // The key equals the end key when no axis has any distance left; `left` sums them.
+    int left = std::abs(remaining[0]) + std::abs(remaining[1]) + std::abs(remaining[2]);
     auto mark = [&](size_t i) {
       if (kMerge) {
         marks[i] |= kFree;
@@ -394,23 +389,23 @@ class OccupancyMapBuilder::Impl {
         marks[i] = kFree;
       }
     };
+    size_t index = box.index(k0);
     mark(index);
-    for (int i = 1; i < steps; ++i) {
-      if (tx < ty) {
-        if (tx < tz) {
-          index += sx;
-          tx += dx;
-        } else {
-          index += sz;
-          tz += dz;
-        }
-      } else if (ty < tz) {
-        index += sy;
-        ty += dy;
+    const double len = length;
+    while (true) {
+      int dim;
+      if (t_max[0] < t_max[1]) {
+        dim = t_max[0] < t_max[2] ? 0 : 2;
       } else {
-        index += sz;
-        tz += dz;
+        dim = t_max[1] < t_max[2] ? 1 : 2;
       }
+      index += step[dim];
+      t_max[dim] += t_delta[dim];
+      left += remaining[dim] > 0 ? -1 : 1;
+      --remaining[dim];
+      if (left == 0) break;  // the end voxel
+      // Passed beside the end voxel (rounding): OctoMap stops here.
+      if (std::min(std::min(t_max[0], t_max[1]), t_max[2]) > len) break;
       mark(index);
     }
   }
