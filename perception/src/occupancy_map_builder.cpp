@@ -392,6 +392,21 @@ class OccupancyMapBuilder::Impl {
     size_t index = box.index(k0);
     mark(index);
     const double len = length;
+    // Far from the end voxel the ray cannot have passed it: the voxel holding the point at the
+    // ray's length is the end voxel or, by rounding, one of its neighbours (key distance <= 3).
+    while (left > 3) {
+      int dim;
+      if (t_max[0] < t_max[1]) {
+        dim = t_max[0] < t_max[2] ? 0 : 2;
+      } else {
+        dim = t_max[1] < t_max[2] ? 1 : 2;
+      }
+      index += step[dim];
+      t_max[dim] += t_delta[dim];
+      left += remaining[dim] > 0 ? -1 : 1;
+      --remaining[dim];
+      mark(index);
+    }
     while (true) {
       int dim;
       if (t_max[0] < t_max[1]) {

@@ -46,12 +46,21 @@ struct InsertStats {
 /// Semantics equal OctoMap's `insertPointCloud(cloud, origin, max_range, lazy_eval=false,
 /// discretize=true)`: endpoints are de-duplicated per voxel, rays run from the sensor origin to
 /// the endpoint voxel's centre, each voxel is updated at most once per insertion and occupied beats
-/// free; beyond max range only clears. Unlike it, all views that share a sensor origin (the four
-/// views of one step) are merged into one update, rays are traversed into a dense scratch grid
-/// on several threads instead of hash sets, and the tree is updated in one depth-first pass over
-/// the Morton-ordered voxels (inner occupancy kept up to date, nodes pruned), skipping whole
-/// pruned regions that are already clamped. The tree is always consistent after an insertion:
-/// no `updateInnerOccupancy()` is needed before collision checking.
+/// free; beyond max range only clears. The voxels are OctoMap's, not an approximation: rays are
+/// walked with the arithmetic of OctoMap's computeRayKeys (float origin and direction, its stop
+/// when rounding makes a ray pass beside its end voxel) and the range test is OctoMap's, so the
+/// same points give the same occupied and the same free voxels at any thread count (tests compare
+/// against OctoMap itself on generated rooms, along a route and on real SUN3D frames).
+///
+/// Unlike it, all views that share a sensor origin (the four views of one step) are merged into
+/// one update; returns are gathered per view (on several threads) with the key conversion inlined
+/// and a return in the same voxel as its row neighbour recorded once; rays are traversed into a
+/// dense scratch grid (on several threads) instead of hash sets; and the tree is updated brick by
+/// brick (8^3 voxels, a subtree three levels above the leaves) in Morton order along a path from
+/// the root kept between bricks, each node finished (pruned, or its occupancy updated) once when
+/// it is left, skipping pruned blocks that are already clamped. No update list for the whole
+/// insertion is built, and scratch buffers are kept between insertions. The tree is always
+/// consistent after an insertion: no `updateInnerOccupancy()` is needed before collision checking.
 ///
 /// Not thread-safe: one writer; readers must not run during an insertion.
 class OccupancyMapBuilder {
