@@ -393,19 +393,43 @@ class OccupancyMapBuilder::Impl {
     mark(index);
     const double len = length;
     // Far from the end voxel the ray cannot have passed it: the voxel holding the point at the
-    // ray's length is the end voxel or, by rounding, one of its neighbours (key distance <= 3).
-    while (left > 3) {
-      int dim;
-      if (t_max[0] < t_max[1]) {
-        dim = t_max[0] < t_max[2] ? 0 : 2;
-      } else {
-        dim = t_max[1] < t_max[2] ? 1 : 2;
+    // ray's length is the end voxel or, by rounding, one of its neighbours (key distance <= 3), and
+    // no axis overshoots before that, so each step brings the key one closer. Those steps run with
+    // the state in registers.
+    if (left > 3) {
+      double tx = t_max[0], ty = t_max[1], tz = t_max[2];
+      const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
+      const ptrdiff_t sx = step[0], sy = step[1], sz = step[2];
+      int nx = 0, ny = 0, nz = 0;
+      for (int i = left - 3; i > 0; --i) {
+        if (tx < ty) {
+          if (tx < tz) {
+            index += sx;
+            tx += dx;
+            ++nx;
+          } else {
+            index += sz;
+            tz += dz;
+            ++nz;
+          }
+        } else if (ty < tz) {
+          index += sy;
+          ty += dy;
+          ++ny;
+        } else {
+          index += sz;
+          tz += dz;
+          ++nz;
+        }
+        mark(index);
       }
-      index += step[dim];
-      t_max[dim] += t_delta[dim];
-      left += remaining[dim] > 0 ? -1 : 1;
-      --remaining[dim];
-      mark(index);
+      t_max[0] = tx;
+      t_max[1] = ty;
+      t_max[2] = tz;
+      remaining[0] -= nx;
+      remaining[1] -= ny;
+      remaining[2] -= nz;
+      left = std::abs(remaining[0]) + std::abs(remaining[1]) + std::abs(remaining[2]);
     }
     while (true) {
       int dim;
