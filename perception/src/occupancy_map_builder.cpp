@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <thread>
@@ -74,9 +75,12 @@ uint64_t mortonCode(unsigned x, unsigned y, unsigned z) {
   return spreadBits3(x) | (spreadBits3(y) << 1) | (spreadBits3(z) << 2);
 }
 
+// One voxel's update: its Morton code and whether it is a hit (else a miss), in one word so
+// that the update list of a large insertion stays small.
 struct VoxelUpdate {
-  uint64_t morton;
-  float log_odds;
+  uint64_t code;  // morton << 1 | hit
+  uint64_t morton() const { return code >> 1; }
+  bool hit() const { return (code & 1u) != 0; }
 };
 
 // The endpoints of one merged update, gathered from views or a cloud.
@@ -85,6 +89,7 @@ struct Endpoints {
   std::vector<OcTreeKey> far_keys;          // raw voxels of returns beyond range (repeats allowed)
   std::vector<Eigen::Vector3d> no_return;   // already clipped ends of no-return rays
   DepthStats stats;
+  std::vector<double> column;               // scratch: per-column pixel offsets of one view
 
 };
 
@@ -106,56 +111,97 @@ class OccupancyMapBuilder::Impl {
   Impl(const OccupancyMapParams& params, OcTree& tree) : params_(params), tree_(tree) {}
 
   // Gathers one view's endpoints; views are independent, so this runs on several threads.
+  // Each return is computed exactly as `X_WC * camera.unproject(u, v, d)` (the cloud a caller would
+  // hand to OctoMap), converted to a key as OctoMap's coordToKeyChecked does (inlined here), and
+  // a return in the same voxel as the previous one in its row is recorded once.
   void gatherView(const DepthView& view, const Eigen::Vector3d& origin, Endpoints& out) const {
     const CameraIntrinsics& k = view.camera.intrinsics();
     const Eigen::Matrix3d R = view.X_WC.linear();
-    const float max_range = static_cast<float>(params_.max_range);
     const octomap::point3d origin_f(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                                     static_cast<float>(origin.z()));
+    // A return this close to the origin has its voxel's centre within range for sure (the centre
+    // is at most half a voxel diagonal away); only returns near the range limit take OctoMap's
+    // exact centre test.
+    const double sure_range = params_.max_range - 0.8661 * params_.resolution - 1e-3;
+    const double sure_range_sq = sure_range > 0.0 ? sure_range * sure_range : -1.0;
+    const bool test_min_range = params_.min_range > 0.0;
+    const double factor = 1.0 / tree_.getResolution();  // OctoMap's resolution_factor
+    // OctoMap's tree_max_val: keys are offset by half the 16-bit key range.
+    const int key_offset = 1 << (tree_.getTreeDepth() - 1);
+    const unsigned key_limit = 2u * static_cast<unsigned>(key_offset);
     DepthStats& stats = out.stats;
-    out.hit_keys.reserve(out.hit_keys.size() + static_cast<size_t>(k.width) * k.height);
+    stats.pixels += static_cast<size_t>(k.width) * k.height;
+    // The pixel offsets of CameraModel::unproject, (u - offset - cx) and (v - offset - cy), so
+    // that each return is the same double it computes.
+    const double offset = view.camera.convention() == PixelConvention::kAoPlanner ? 0.5 : 0.0;
+    std::vector<double>& column = out.column;
+    column.resize(static_cast<size_t>(k.width));
+    for (int u = 0; u < k.width; ++u) column[static_cast<size_t>(u)] = u - offset - k.cx;
+    const bool zero_is_no_return = params_.zero_depth == ZeroDepth::kNoReturn;
+    out.hit_keys.reserve(out.hit_keys.size() + static_cast<size_t>(k.width) * k.height / 4);
     for (int v = 0; v < k.height; ++v) {
+      const float* row = view.depth.data.data() + static_cast<size_t>(v) * k.width;
+      const double row_y = v - offset - k.cy;
+      bool have_last = false;
+      OcTreeKey last(0, 0, 0);
       for (int u = 0; u < k.width; ++u) {
-        const float d = view.depth.data[static_cast<size_t>(v) * k.width + u];
-        ++stats.pixels;
-        bool no_return = false;
-        if (std::isnan(d)) {
-          ++stats.nan;
-          continue;
-        } else if (d == 0.0f) {
-          ++stats.zero;
-          if (params_.zero_depth == ZeroDepth::kInvalid) continue;
-          no_return = true;
-        } else if (d < 0.0f) {
-          ++stats.negative;
-          continue;
-        } else if (std::isinf(d)) {
-          ++stats.positive_infinity;
-          no_return = true;
-        }
-        if (no_return) {
-          out.no_return.push_back(origin + R * view.camera.rayDirection(u, v) * params_.max_range);
+        const float d = row[u];
+        if (!(d > 0.0f) || std::isinf(d)) {
+          bool no_return = false;
+          if (std::isnan(d)) {
+            ++stats.nan;
+          } else if (d == 0.0f) {
+            ++stats.zero;
+            no_return = zero_is_no_return;
+          } else if (d < 0.0f) {
+            ++stats.negative;
+          } else {
+            ++stats.positive_infinity;
+            no_return = true;
+          }
+          if (no_return) {
+            out.no_return.push_back(origin + R * view.camera.rayDirection(u, v) * params_.max_range);
+          }
           continue;
         }
-        const Eigen::Vector3d p_C = view.camera.unproject(u, v, d);
-        const double range = p_C.norm();
-        if (range < params_.min_range) {
+        // unproject(u, v, d) = ((u - offset - cx) * d / fx, (v - offset - cy) * d / fy, d).
+        const double dd = d;
+        const Eigen::Vector3d p_C(column[static_cast<size_t>(u)] * dd / k.fx, row_y * dd / k.fy, dd);
+        if (test_min_range && p_C.norm() < params_.min_range) {
           ++stats.below_min_range;
           continue;
         }
         const Eigen::Vector3d p_W = view.X_WC * p_C;
-        OcTreeKey key;
-        if (!tree_.coordToKeyChecked(octomap::point3d(static_cast<float>(p_W.x()),
-                                                      static_cast<float>(p_W.y()),
-                                                      static_cast<float>(p_W.z())),
-                                     key)) {
+        const float pf[3] = {static_cast<float>(p_W.x()), static_cast<float>(p_W.y()),
+                             static_cast<float>(p_W.z())};
+        // (int)floor(x) + tree_max_val as OctoMap's coordToKey, floor by truncation (exact for
+        // |x| < 2^31; anything beyond 2^30 is far outside the 16-bit key range anyway).
+        int scaled[3];
+        bool finite_key = true;
+        for (int a = 0; a < 3; ++a) {
+          const double x = factor * static_cast<double>(pf[a]);
+          finite_key = finite_key && std::fabs(x) < 1073741824.0;
+          const int t = finite_key ? static_cast<int>(x) : 0;
+          scaled[a] = t - (x < t ? 1 : 0) + key_offset;
+        }
+        if (!finite_key || scaled[0] < 0 || scaled[1] < 0 || scaled[2] < 0 ||
+            static_cast<unsigned>(scaled[0]) >= key_limit ||
+            static_cast<unsigned>(scaled[1]) >= key_limit ||
+            static_cast<unsigned>(scaled[2]) >= key_limit) {
           ++stats.out_of_map;
           continue;
         }
+        const OcTreeKey key(static_cast<octomap::key_type>(scaled[0]),
+                            static_cast<octomap::key_type>(scaled[1]),
+                            static_cast<octomap::key_type>(scaled[2]));
+        const double ex = pf[0] - origin_f.x(), ey = pf[1] - origin_f.y(), ez = pf[2] - origin_f.z();
         // As OctoMap's discretized insert: the range test uses the endpoint voxel's centre.
-        if ((tree_.keyToCoord(key) - origin_f).norm() <= max_range) {
+        if (ex * ex + ey * ey + ez * ez <= sure_range_sq ||
+            (tree_.keyToCoord(key) - origin_f).norm() <= params_.max_range) {
           ++stats.hits;
-          out.hit_keys.push_back(key);
+          if (!have_last || !(key == last)) out.hit_keys.push_back(key);
+          last = key;
+          have_last = true;
         } else {
           ++stats.beyond_max_range;
           out.far_keys.push_back(key);
@@ -166,7 +212,6 @@ class OccupancyMapBuilder::Impl {
 
   void gatherCloud(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& origin,
                    Endpoints& out) const {
-    const float max_range = static_cast<float>(params_.max_range);
     const octomap::point3d origin_f(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                                     static_cast<float>(origin.z()));
     for (const Eigen::Vector3f& p : points) {
@@ -175,7 +220,7 @@ class OccupancyMapBuilder::Impl {
         ++out.stats.out_of_map;
         continue;
       }
-      if ((tree_.keyToCoord(key) - origin_f).norm() <= max_range) {
+      if ((tree_.keyToCoord(key) - origin_f).norm() <= params_.max_range) {
         ++out.stats.hits;
         out.hit_keys.push_back(key);
       } else {
@@ -292,71 +337,115 @@ class OccupancyMapBuilder::Impl {
     result.rays = ray_ends.size();
 
     traverseAll(origin, ray_ends, box);
-    collectUpdates(box);
-    applyUpdates(result);
+    applyGrid(box, result);
     return result;
   }
 
  private:
-  // Marks the voxels a ray passes, origin voxel included, end voxel excluded
-  // (Amanatides & Woo 1987, the same traversal as OctoMap's computeRayKeys).
-  void traverseRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, const GridBox& box,
+  // Marks the voxels a ray passes, origin voxel included, end voxel excluded, with OctoMap's
+  // computeRayKeys arithmetic (Amanatides & Woo 1987 in OctoMap's float and double mix, and its
+  // stop when the ray passes beside the end voxel), so the free voxels are OctoMap's.
+  // kMerge: `marks` is the grid itself, whose other flags are kept.
+  template <bool kMerge>
+  void traverseRay(const Eigen::Vector3d& origin_d, const Eigen::Vector3d& end_d, const GridBox& box,
                    uint8_t* marks) const {
-    const OcTreeKey k0 = tree_.coordToKey(origin.x(), origin.y(), origin.z());
-    const OcTreeKey k1 = tree_.coordToKey(end.x(), end.y(), end.z());
+    const octomap::point3d origin(static_cast<float>(origin_d.x()), static_cast<float>(origin_d.y()),
+                                  static_cast<float>(origin_d.z()));
+    const octomap::point3d end(static_cast<float>(end_d.x()), static_cast<float>(end_d.y()),
+                               static_cast<float>(end_d.z()));
+    const OcTreeKey k0 = tree_.coordToKey(origin);
+    const OcTreeKey k1 = tree_.coordToKey(end);
     if (k0 == k1) return;
-    const Eigen::Vector3d delta = end - origin;
-    const double length = delta.norm();
-    const Eigen::Vector3d direction = delta / length;
+    octomap::point3d direction = end - origin;
+    const float length = static_cast<float>(direction.norm());
+    direction /= length;
     const double resolution = tree_.getResolution();
     const std::array<ptrdiff_t, 3> stride{1, box.size[0],
                                           static_cast<ptrdiff_t>(box.size[0]) * box.size[1]};
     double t_max[3];
     double t_delta[3];
     ptrdiff_t step[3];
+    int remaining[3];  // signed key distance to the end voxel along each axis's step
     for (int a = 0; a < 3; ++a) {
-      if (direction[a] > 0.0) {
-        step[a] = stride[a];
-      } else if (direction[a] < 0.0) {
-        step[a] = -stride[a];
-      } else {
-        step[a] = 0;
-      }
-      if (step[a] != 0) {
-        const double border = tree_.keyToCoord(k0[a]) + (step[a] > 0 ? 0.5 : -0.5) * resolution;
-        t_max[a] = (border - origin[a]) / direction[a];
-        t_delta[a] = resolution / std::fabs(direction[a]);
+      const int sign = direction(a) > 0.0f ? 1 : (direction(a) < 0.0f ? -1 : 0);
+      step[a] = sign * stride[a];
+      remaining[a] = sign >= 0 ? k1[a] - k0[a] : k0[a] - k1[a];
+      if (sign != 0) {
+        double border = tree_.keyToCoord(k0[a]);
+        border += static_cast<float>(sign * resolution * 0.5);
+        t_max[a] = (border - origin(a)) / direction(a);
+        t_delta[a] = resolution / std::fabs(direction(a));
       } else {
         t_max[a] = std::numeric_limits<double>::max();
         t_delta[a] = std::numeric_limits<double>::max();
       }
     }
-    // A ray that reaches its end voxel takes exactly as many steps as the keys' Manhattan
-    // distance; counting them replaces OctoMap's per-step end and length tests. Floating-point
-    // drift can make a ray pass beside the end voxel, which the grid's padding absorbs.
-    const int steps = std::abs(k1[0] - k0[0]) + std::abs(k1[1] - k0[1]) + std::abs(k1[2] - k0[2]);
-    double tx = t_max[0], ty = t_max[1], tz = t_max[2];
-    const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
-    const ptrdiff_t sx = step[0], sy = step[1], sz = step[2];
+    // The key equals the end key when no axis has any distance left; `left` sums them.
+    int left = std::abs(remaining[0]) + std::abs(remaining[1]) + std::abs(remaining[2]);
+    auto mark = [&](size_t i) {
+      if (kMerge) {
+        marks[i] |= kFree;
+      } else {
+        marks[i] = kFree;
+      }
+    };
     size_t index = box.index(k0);
-    marks[index] = kFree;
-    for (int i = 1; i < steps; ++i) {
-      if (tx < ty) {
-        if (tx < tz) {
-          index += sx;
-          tx += dx;
+    mark(index);
+    const double len = length;
+    // Far from the end voxel the ray cannot have passed it: the voxel holding the point at the
+    // ray's length is the end voxel or, by rounding, one of its neighbours (key distance <= 3), and
+    // no axis overshoots before that, so each step brings the key one closer. Those steps run with
+    // the state in registers.
+    if (left > 3) {
+      double tx = t_max[0], ty = t_max[1], tz = t_max[2];
+      const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
+      const ptrdiff_t sx = step[0], sy = step[1], sz = step[2];
+      int nx = 0, ny = 0, nz = 0;
+      for (int i = left - 3; i > 0; --i) {
+        if (tx < ty) {
+          if (tx < tz) {
+            index += sx;
+            tx += dx;
+            ++nx;
+          } else {
+            index += sz;
+            tz += dz;
+            ++nz;
+          }
+        } else if (ty < tz) {
+          index += sy;
+          ty += dy;
+          ++ny;
         } else {
           index += sz;
           tz += dz;
+          ++nz;
         }
-      } else if (ty < tz) {
-        index += sy;
-        ty += dy;
-      } else {
-        index += sz;
-        tz += dz;
+        mark(index);
       }
-      marks[index] = kFree;
+      t_max[0] = tx;
+      t_max[1] = ty;
+      t_max[2] = tz;
+      remaining[0] -= nx;
+      remaining[1] -= ny;
+      remaining[2] -= nz;
+      left = std::abs(remaining[0]) + std::abs(remaining[1]) + std::abs(remaining[2]);
+    }
+    while (true) {
+      int dim;
+      if (t_max[0] < t_max[1]) {
+        dim = t_max[0] < t_max[2] ? 0 : 2;
+      } else {
+        dim = t_max[1] < t_max[2] ? 1 : 2;
+      }
+      index += step[dim];
+      t_max[dim] += t_delta[dim];
+      left += remaining[dim] > 0 ? -1 : 1;
+      --remaining[dim];
+      if (left == 0) break;  // the end voxel
+      // Passed beside the end voxel (rounding): OctoMap stops here.
+      if (std::min(std::min(t_max[0], t_max[1]), t_max[2]) > len) break;
+      mark(index);
     }
   }
 
@@ -367,14 +456,18 @@ class OccupancyMapBuilder::Impl {
                                           std::max<size_t>(1, ends.size() / 4096)));
     thread_marks_.resize(static_cast<size_t>(std::max(0, threads - 1)));
     for (auto& marks : thread_marks_) marks.assign(box.cells(), 0);
-    // Thread 0 writes free marks into its own plane of the main grid; the others into their own
-    // grids, merged afterwards, so no byte is written by two threads.
-    main_marks_.assign(box.cells(), 0);
-    std::vector<uint8_t>& main_marks = main_marks_;
+    // Thread 0 marks the grid itself; the others mark their own grids, merged afterwards, so no
+    // byte is written by two threads.
     auto work = [&](int t) {
-      uint8_t* marks = t == 0 ? main_marks.data() : thread_marks_[t - 1].data();
-      for (size_t i = static_cast<size_t>(t); i < ends.size(); i += static_cast<size_t>(threads)) {
-        traverseRay(origin, ends[i], box, marks);
+      if (t == 0) {
+        for (size_t i = 0; i < ends.size(); i += static_cast<size_t>(threads)) {
+          traverseRay<true>(origin, ends[i], box, grid_.data());
+        }
+      } else {
+        uint8_t* marks = thread_marks_[static_cast<size_t>(t - 1)].data();
+        for (size_t i = static_cast<size_t>(t); i < ends.size(); i += static_cast<size_t>(threads)) {
+          traverseRay<false>(origin, ends[i], box, marks);
+        }
       }
     };
     std::vector<std::thread> pool;
@@ -382,17 +475,21 @@ class OccupancyMapBuilder::Impl {
     work(0);
     for (auto& th : pool) th.join();
     for (const auto& marks : thread_marks_) {
-      for (size_t i = 0; i < marks.size(); ++i) main_marks[i] |= marks[i];
+      for (size_t i = 0; i < marks.size(); ++i) grid_[i] |= marks[i];
     }
-    for (size_t i = 0; i < grid_.size(); ++i) grid_[i] |= main_marks[i];
   }
 
-  // Emits one update per marked voxel in Morton (octree depth-first) order, occupied beating free.
-  void collectUpdates(const GridBox& box) {
-    updates_.clear();
-    updates_.reserve(box.cells() / 2);
-    const float hit = tree_.getProbHitLog();
-    const float miss = tree_.getProbMissLog();
+  // Applies one update per marked voxel to the tree, occupied beating free. The box is cut into
+  // bricks of 8^3 voxels aligned in key space, which are octree subtrees three levels above the
+  // leaves; bricks are visited in Morton (depth-first) order, each brick's updates gathered into
+  // a small buffer and applied below its node, while the path of nodes from the root is kept
+  // from one brick to the next (a leaf-block cache: only the part of the path that changes is
+  // walked, and a node is finished, pruned or its occupancy updated, once when it is left).
+  void applyGrid(const GridBox& box, InsertStats& result) {
+    hit_log_odds_ = tree_.getProbHitLog();
+    miss_log_odds_ = tree_.getProbMissLog();
+    if (!updates_) updates_.reset(new VoxelUpdate[512]);
+    path_top_ = -1;
     // Bricks of 8^3 voxels aligned in key space are octree subtrees three levels above the leaves.
     std::array<int, 3> brick_lo{};
     std::array<int, 3> brick_hi{};
@@ -425,6 +522,12 @@ class OccupancyMapBuilder::Impl {
     }();
     const std::array<int, 3> box_hi{box.min[0] + box.size[0], box.min[1] + box.size[1],
                                      box.min[2] + box.size[2]};
+    // Grid offsets of a brick's voxels in Morton order, for bricks wholly inside the box.
+    std::array<ptrdiff_t, 512> offsets{};
+    for (unsigned m = 0; m < 512; ++m) {
+      offsets[m] = (static_cast<ptrdiff_t>(kBrickOrder[m][2]) * box.size[1] + kBrickOrder[m][1]) *
+                       box.size[0] + kBrickOrder[m][0];
+    }
     for (uint64_t brick : bricks_) {
       // Decode the brick's coordinates from its Morton code.
       std::array<int, 3> b{};
@@ -432,23 +535,128 @@ class OccupancyMapBuilder::Impl {
         for (unsigned a = 0; a < 3; ++a) b[a] |= static_cast<int>(((brick >> (3 * bit + a)) & 1u) << bit);
       }
       const uint64_t base = brick << 9;
+      const int x0 = b[0] << 3, y0 = b[1] << 3, z0 = b[2] << 3;
+      if (x0 >= box.min[0] && y0 >= box.min[1] && z0 >= box.min[2] && x0 + 8 <= box_hi[0] &&
+          y0 + 8 <= box_hi[1] && z0 + 8 <= box_hi[2]) {
+        const uint8_t* origin_cell = grid_.data() + box.index(x0, y0, z0);
+        // Most bricks are untouched: test the 64 rows of 8 voxels a word at a time.
+        uint64_t any = 0;
+        for (int z = 0; z < 8; ++z) {
+          for (int y = 0; y < 8; ++y) {
+            uint64_t row;
+            std::memcpy(&row, origin_cell + (static_cast<ptrdiff_t>(z) * box.size[1] + y) * box.size[0],
+                        sizeof(row));
+            any |= row;
+          }
+        }
+        if (any == 0) continue;
+        VoxelUpdate* out = updates_.get();
+        size_t n = 0;
+        for (unsigned m = 0; m < 512; ++m) {
+          // Written unconditionally and kept only when the voxel was touched: no branch to mispredict.
+          const uint8_t cell = origin_cell[offsets[m]];
+          out[n].code = ((base | m) << 1) | ((cell & kOccupied) ? 1u : 0u);
+          n += (cell & (kOccupied | kFree)) != 0;
+        }
+        if (n > 0) applyBrick(brick, n, result);
+        continue;
+      }
+      size_t n = 0;
       for (unsigned m = 0; m < 512; ++m) {
-        const int kx = (b[0] << 3) | kBrickOrder[m][0];
-        const int ky = (b[1] << 3) | kBrickOrder[m][1];
-        const int kz = (b[2] << 3) | kBrickOrder[m][2];
+        const int kx = x0 | kBrickOrder[m][0];
+        const int ky = y0 | kBrickOrder[m][1];
+        const int kz = z0 | kBrickOrder[m][2];
         if (kx < box.min[0] || ky < box.min[1] || kz < box.min[2] || kx >= box_hi[0] ||
             ky >= box_hi[1] || kz >= box_hi[2]) {
           continue;
         }
         const uint8_t cell = grid_[box.index(kx, ky, kz)];
-        if (cell & kOccupied) {
-          updates_.push_back({base | m, hit});
-        } else if (cell & kFree) {
-          updates_.push_back({base | m, miss});
+        if (cell & (kOccupied | kFree)) {
+          updates_[n++].code = ((base | m) << 1) | ((cell & kOccupied) ? 1u : 0u);
         }
       }
+      if (n > 0) applyBrick(brick, n, result);
     }
+    for (; path_top_ >= 0; --path_top_) finish(path_[static_cast<size_t>(path_top_)]);
   }
+
+  // A node left for good: pruned when its children allow it, else its occupancy is theirs.
+  void finish(OcTreeNode* node) {
+    if (!tree_.nodeHasChildren(node)) return;  // a leaf (e.g. a pruned block left alone)
+    if (!tree_.pruneNode(node)) node->updateOccupancyChildren();
+  }
+
+  static constexpr int kBrickDepth = 13;  // tree depth of an 8^3 brick's node (16 - 3)
+
+  // Applies the brick's `count` updates (in updates_, Morton order) below the brick's node.
+  void applyBrick(uint64_t brick, size_t count, InsertStats& result) {
+    for (size_t i = 0; i < count; ++i) {
+      if (updates_[i].hit()) {
+        ++result.occupied_updates;
+      } else {
+        ++result.free_updates;
+      }
+    }
+    size_t begin = 0;
+    if (tree_.getRoot() == nullptr) {
+      // OctoMap creates the root only inside its own update; let it apply the first voxel.
+      const uint64_t m = updates_[0].morton();
+      OcTreeKey key;
+      for (int a = 0; a < 3; ++a) {
+        unsigned value = 0;
+        for (unsigned bit = 0; bit < 16; ++bit) value |= ((m >> (3 * bit + a)) & 1u) << bit;
+        key[a] = static_cast<uint16_t>(value);
+      }
+      tree_.updateNode(key, logOdds(updates_[0]), false);
+      begin = 1;
+      if (begin == count) return;
+    }
+    if (path_top_ < 0) {
+      path_[0] = tree_.getRoot();
+      path_top_ = 0;
+      path_brick_ = brick;
+    }
+    // Leave the nodes the new brick does not share with the previous one.
+    int common = path_top_;
+    while (common > 0 && (brick >> (3 * (kBrickDepth - common))) !=
+                             (path_brick_ >> (3 * (kBrickDepth - common)))) {
+      --common;
+    }
+    for (; path_top_ > common; --path_top_) finish(path_[static_cast<size_t>(path_top_)]);
+    path_brick_ = brick;
+    bool created = false;
+    for (int d = common; d < kBrickDepth; ++d) {
+      OcTreeNode* node = path_[static_cast<size_t>(d)];
+      if (!created && !tree_.nodeHasChildren(node)) {
+        // A pruned region: skip this brick when no update would change it.
+        bool all_unchanged = true;
+        for (size_t i = begin; i < count && all_unchanged; ++i) {
+          all_unchanged = unchanged(node, logOdds(updates_[i]));
+        }
+        if (all_unchanged) {
+          result.skipped_clamped += count - begin;
+          return;
+        }
+        tree_.expandNode(node);
+      }
+      const unsigned child = static_cast<unsigned>(brick >> (3 * (kBrickDepth - 1 - d))) & 7u;
+      created = false;
+      OcTreeNode* child_node = nullptr;
+      if (tree_.nodeChildExists(node, child)) {
+        child_node = tree_.getNodeChild(node, child);
+      } else {
+        child_node = tree_.createNodeChild(node, child);
+        created = true;
+      }
+      path_[static_cast<size_t>(d + 1)] = child_node;
+      path_top_ = d + 1;
+    }
+    // The brick's node is finished by applyRange itself.
+    applyRange(path_[kBrickDepth], kBrickDepth, begin, count, created, result);
+    path_top_ = kBrickDepth - 1;
+  }
+
+  float logOdds(const VoxelUpdate& u) const { return u.hit() ? hit_log_odds_ : miss_log_odds_; }
 
   bool unchanged(const OcTreeNode* node, float update) const {
     return (update >= 0.0f && node->getLogOdds() >= tree_.getClampingThresMaxLog()) ||
@@ -460,11 +668,11 @@ class OccupancyMapBuilder::Impl {
     const unsigned tree_depth = tree_.getTreeDepth();
     if (depth == tree_depth) {
       AONAV_DEMAND(end == begin + 1, "one update per voxel");
-      if (!just_created && unchanged(node, updates_[begin].log_odds)) {
+      if (!just_created && unchanged(node, logOdds(updates_[begin]))) {
         ++result.skipped_clamped;
         return;
       }
-      tree_.updateNodeLogOdds(node, updates_[begin].log_odds);
+      tree_.updateNodeLogOdds(node, logOdds(updates_[begin]));
       return;
     }
     const bool is_leaf = just_created || !tree_.nodeHasChildren(node);
@@ -474,13 +682,13 @@ class OccupancyMapBuilder::Impl {
       // updated value, which is what creating the children and pruning them would give.
       bool uniform = true;
       for (size_t i = begin + 1; i < end && uniform; ++i) {
-        uniform = updates_[i].log_odds == updates_[begin].log_odds;
+        uniform = logOdds(updates_[i]) == logOdds(updates_[begin]);
       }
       if (uniform) {
-        if (!just_created && unchanged(node, updates_[begin].log_odds)) {
+        if (!just_created && unchanged(node, logOdds(updates_[begin]))) {
           result.skipped_clamped += end - begin;
         } else {
-          tree_.updateNodeLogOdds(node, updates_[begin].log_odds);
+          tree_.updateNodeLogOdds(node, logOdds(updates_[begin]));
         }
         return;
       }
@@ -489,7 +697,7 @@ class OccupancyMapBuilder::Impl {
       // A pruned region: skip it whole when no update would change it.
       bool all_unchanged = true;
       for (size_t i = begin; i < end && all_unchanged; ++i) {
-        all_unchanged = unchanged(node, updates_[i].log_odds);
+        all_unchanged = unchanged(node, logOdds(updates_[i]));
       }
       if (all_unchanged) {
         result.skipped_clamped += end - begin;
@@ -499,10 +707,15 @@ class OccupancyMapBuilder::Impl {
     }
     const unsigned shift = 3 * (tree_depth - 1 - depth);
     size_t i = begin;
+    const VoxelUpdate* updates = updates_.get();
     while (i < end) {
-      const unsigned child = static_cast<unsigned>(updates_[i].morton >> shift) & 7u;
-      size_t j = i + 1;
-      while (j < end && (static_cast<unsigned>(updates_[j].morton >> shift) & 7u) == child) ++j;
+      const unsigned child = static_cast<unsigned>(updates[i].morton() >> shift) & 7u;
+      // The updates are sorted, so this child's run ends at the first code of a later child.
+      const uint64_t next = ((updates[i].morton() >> shift) + 1) << shift;
+      const size_t j = static_cast<size_t>(
+          std::partition_point(updates + i + 1, updates + end,
+                               [next](const VoxelUpdate& u) { return u.morton() < next; }) -
+          updates);
       bool created = false;
       OcTreeNode* child_node = nullptr;
       if (tree_.nodeChildExists(node, child)) {
@@ -517,40 +730,19 @@ class OccupancyMapBuilder::Impl {
     if (!tree_.pruneNode(node)) node->updateOccupancyChildren();
   }
 
-  void applyUpdates(InsertStats& result) {
-    for (const VoxelUpdate& u : updates_) {
-      if (u.log_odds > 0.0f) {
-        ++result.occupied_updates;
-      } else {
-        ++result.free_updates;
-      }
-    }
-    if (updates_.empty()) return;
-    size_t begin = 0;
-    if (tree_.getRoot() == nullptr) {
-      // OctoMap creates the root only inside its own update; let it apply the first voxel.
-      const uint64_t m = updates_[0].morton;
-      OcTreeKey key;
-      for (int a = 0; a < 3; ++a) {
-        unsigned value = 0;
-        for (unsigned bit = 0; bit < 16; ++bit) value |= ((m >> (3 * bit + a)) & 1u) << bit;
-        key[a] = static_cast<uint16_t>(value);
-      }
-      tree_.updateNode(key, updates_[0].log_odds, false);
-      begin = 1;
-    }
-    if (begin < updates_.size()) applyRange(tree_.getRoot(), 0, begin, updates_.size(), false, result);
-  }
-
   const OccupancyMapParams& params_;
   OcTree& tree_;
   std::vector<Endpoints> parts_;
   std::vector<Eigen::Vector3d> ray_ends_;
   std::vector<uint8_t> grid_;
-  std::vector<uint8_t> main_marks_;
   std::vector<std::vector<uint8_t>> thread_marks_;
   std::vector<uint64_t> bricks_;
-  std::vector<VoxelUpdate> updates_;
+  std::unique_ptr<VoxelUpdate[]> updates_;  // one brick's updates
+  std::array<OcTreeNode*, 14> path_{};      // nodes from the root to the current brick's node
+  int path_top_ = -1;                       // depth of the deepest valid entry of path_
+  uint64_t path_brick_ = 0;                 // the brick path_ leads to
+  float hit_log_odds_ = 0.0f;
+  float miss_log_odds_ = 0.0f;
 };
 
 OccupancyMapBuilder::OccupancyMapBuilder(const OccupancyMapParams& params)
