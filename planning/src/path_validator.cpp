@@ -5,7 +5,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <mutex>
 #include <sstream>
+#include <vector>
 
 #include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
@@ -160,20 +163,28 @@ struct SweepPiece {
 // straight segment, and the piece count stays bounded.
 constexpr double kMaxSegmentRise = 10.0;
 
-std::vector<SweepPiece> splitSweep(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                   const ValidatorParams& params) {
-  const double rise = std::fabs(b.z() - a.z());
-  const int pieces = std::max(1, static_cast<int>(std::ceil(rise / params.max_piece_rise - 1e-9)));
-  std::vector<SweepPiece> out;
-  out.reserve(static_cast<size_t>(pieces));
-  for (int i = 0; i < pieces; ++i) {
-    const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(i) / pieces);
-    const Eigen::Vector3d q = a + (b - a) * (static_cast<double>(i + 1) / pieces);
-    out.push_back({p.head<2>(), q.head<2>(), std::min(p.z(), q.z()) + params.robot.checkedBottom(),
-                   std::max(p.z(), q.z()) + params.robot.checkedTop() + kContactMargin});
+// The pieces a -> b is checked in: at most max_piece_rise of height change each.
+class SweepPieces {
+ public:
+  SweepPieces(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const ValidatorParams& params)
+      : a_(a), b_(b), params_(params) {
+    const double rise = std::fabs(b.z() - a.z());
+    count_ = std::max(1, static_cast<int>(std::ceil(rise / params.max_piece_rise - 1e-9)));
   }
-  return out;
-}
+  int size() const { return count_; }
+  SweepPiece operator[](int i) const {
+    const Eigen::Vector3d p = a_ + (b_ - a_) * (static_cast<double>(i) / count_);
+    const Eigen::Vector3d q = a_ + (b_ - a_) * (static_cast<double>(i + 1) / count_);
+    return {p.head<2>(), q.head<2>(), std::min(p.z(), q.z()) + params_.robot.checkedBottom(),
+            std::max(p.z(), q.z()) + params_.robot.checkedTop() + kContactMargin};
+  }
+
+ private:
+  Eigen::Vector3d a_;
+  Eigen::Vector3d b_;
+  const ValidatorParams& params_;
+  int count_ = 1;
+};
 
 enum class Floor { kSupported, kUnknown, kGap };
 
@@ -182,9 +193,26 @@ enum class Floor { kSupported, kUnknown, kGap };
 struct OctreePathValidator::Shared {
   std::shared_ptr<const octomap::OcTree> map;
   std::shared_ptr<fcl::OcTreed> fcl_tree;
-  Eigen::Vector3d lo;  // the map's bounding box grown by kMapMargin, within the addressable volume
-  Eigen::Vector3d hi;
+  // A box inside the map's bounding box, grown by kMapMargin, within the addressable volume: a point
+  // in it is checkable without the exact bounds.
+  Eigen::Vector3d inner_lo;
+  Eigen::Vector3d inner_hi;
+  // The map's bounding box grown by kMapMargin, within the addressable volume; computed on first need.
+  mutable std::once_flag bounds_once;
+  mutable Eigen::Vector3d lo;
+  mutable Eigen::Vector3d hi;
   mutable std::atomic<size_t> collide_calls{0};
+
+  // The addressable limit (OctoMap addresses 2^16 voxels per axis around the origin) and the margin.
+  void grow(const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi, Eigen::Vector3d& out_lo,
+            Eigen::Vector3d& out_hi) const {
+    const Eigen::Vector3d limit = Eigen::Vector3d::Constant(32767.0 * map->getResolution());
+    out_lo = (box_lo.array() - kMapMargin).max(-limit.array());
+    out_hi = (box_hi.array() + kMapMargin).min(limit.array());
+  }
+
+  // Refuses a point that is not finite or lies outside the map's bounds grown by kMapMargin.
+  void requireCheckable(const Eigen::Vector3d& p, const std::string& field) const;
 };
 
 namespace {
@@ -277,15 +305,15 @@ class Checker {
   }
 
   bool volumeBlocked(const Eigen::Vector3d& a, const Eigen::Vector3d& b, SegmentStatus* status) const {
-    const auto pieces = splitSweep(a, b, params_);
-    for (const SweepPiece& piece : pieces) {
-      if (pieceCollides(piece)) {
+    const SweepPieces pieces(a, b, params_);
+    for (int i = 0; i < pieces.size(); ++i) {
+      if (pieceCollides(pieces[i])) {
         if (status != nullptr) *status = SegmentStatus::kCollision;
         return true;
       }
     }
-    for (const SweepPiece& piece : pieces) {
-      if (pieceEntersForbiddenUnknown(piece)) {
+    for (int i = 0; i < pieces.size(); ++i) {
+      if (pieceEntersForbiddenUnknown(pieces[i])) {
         if (status != nullptr) *status = SegmentStatus::kUnknown;
         return true;
       }
@@ -314,63 +342,108 @@ class Checker {
   // under the foot point itself) and whose height range lies within the band, so a surface
   // quantised into a voxel that straddles the edge of a hole never counts. Unobserved voxels that
   // merely overlap the disc make the answer kUnknown when the policy forbids them.
+  //
+  // The answer does not depend on the order the voxels are looked at: supported when some voxel
+  // wholly inside the disc and the band is occupied, or unobserved and allowed; else kUnknown when
+  // some unobserved voxel touching the disc and the band is forbidden; else a gap. So the column
+  // under the foot point is looked at first (the floor is usually there), then the octree is walked
+  // once over the footprint's key box, pruned leaves passed over whole.
   Floor floorAt(const Eigen::Vector3d& p) const {
     if (!params_.floor_check) return Floor::kSupported;
     const double r = params_.robot.radius;
     const double band = params_.floor_band;
     const double half = 0.5 * res_;
-    octomap::OcTreeKey k_lo;
-    octomap::OcTreeKey k_hi;
-    if (!map_.coordToKeyChecked(p.x() - r, p.y() - r, p.z() - band - half, k_lo) ||
-        !map_.coordToKeyChecked(p.x() + r, p.y() + r, p.z() + band + half, k_hi)) {
+    FloorBox& box = floor_box_;
+    if (!map_.coordToKeyChecked(p.x() - r, p.y() - r, p.z() - band - half, box.lo) ||
+        !map_.coordToKeyChecked(p.x() + r, p.y() + r, p.z() + band + half, box.hi)) {
       return params_.unknown == UnknownSpace::kFree ? Floor::kSupported : Floor::kUnknown;
     }
-    // Columns nearest the foot point first: the floor is usually found in the first one.
-    struct Column {
-      double distance;
-      bool inside;  // the voxel square lies in the disc, or holds the foot point
-      octomap::key_type kx, ky;
-    };
-    std::vector<Column> columns;
-    for (unsigned kx = k_lo[0]; kx <= k_hi[0]; ++kx) {
-      const double cx = map_.keyToCoord(static_cast<octomap::key_type>(kx));
-      for (unsigned ky = k_lo[1]; ky <= k_hi[1]; ++ky) {
-        const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
-        const double ex = std::fabs(cx - p.x());
-        const double ey = std::fabs(cy - p.y());
-        const double near_x = std::max(0.0, ex - half);
+    const unsigned nx = box.hi[0] - box.lo[0] + 1u;
+    const unsigned ny = box.hi[1] - box.lo[1] + 1u;
+    const unsigned nz = box.hi[2] - box.lo[2] + 1u;
+    // Columns: 0 misses the disc, 1 touches it, 2 lies wholly inside it (or holds the foot point).
+    box.column.assign(static_cast<size_t>(nx) * ny, 0);
+    box.cx.resize(nx);
+    box.cy.resize(ny);
+    for (unsigned i = 0; i < nx; ++i) box.cx[i] = map_.keyToCoord(static_cast<octomap::key_type>(box.lo[0] + i));
+    for (unsigned j = 0; j < ny; ++j) box.cy[j] = map_.keyToCoord(static_cast<octomap::key_type>(box.lo[1] + j));
+    int foot_column = -1;
+    double foot_distance = 0.0;
+    for (unsigned i = 0; i < nx; ++i) {
+      const double ex = std::fabs(box.cx[i] - p.x());
+      const double near_x = std::max(0.0, ex - half);
+      for (unsigned j = 0; j < ny; ++j) {
+        const double ey = std::fabs(box.cy[j] - p.y());
         const double near_y = std::max(0.0, ey - half);
         if (near_x * near_x + near_y * near_y > r * r) continue;  // does not touch the disc
         const double far2 = (ex + half) * (ex + half) + (ey + half) * (ey + half);
         const bool holds_foot = ex <= half && ey <= half;
-        columns.push_back({std::hypot(cx - p.x(), cy - p.y()), far2 <= r * r || holds_foot,
-                           static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky)});
+        const bool inside = far2 <= r * r || holds_foot;
+        box.column[i * ny + j] = inside ? 2 : 1;
+        const double distance = ex * ex + ey * ey;
+        if (inside && (foot_column < 0 || distance < foot_distance)) {
+          foot_column = static_cast<int>(i * ny + j);
+          foot_distance = distance;
+        }
       }
     }
-    std::sort(columns.begin(), columns.end(), [](const Column& l, const Column& m) { return l.distance < m.distance; });
-    bool allowed_unknown = false;
-    bool forbidden_unknown = false;
-    for (const Column& col : columns) {
-      for (unsigned kz = k_lo[2]; kz <= k_hi[2]; ++kz) {
-        const octomap::OcTreeKey key(col.kx, col.ky, static_cast<octomap::key_type>(kz));
-        const octomap::point3d c = map_.keyToCoord(key);
-        const double dz = std::fabs(c.z() - p.z());
-        if (dz - half > band) continue;                      // wholly outside the band
-        const bool certain = col.inside && dz + half <= band + 1e-9;  // wholly inside disc and band
+    // Heights: 0 wholly outside the band, 1 overlapping it, 2 wholly inside it. Voxel centres are
+    // OctoMap's float coordinates (keyToCoord of a key).
+    box.z_band.assign(nz, 0);
+    box.cz.resize(nz);
+    for (unsigned k = 0; k < nz; ++k) {
+      const float cz = static_cast<float>(map_.keyToCoord(static_cast<octomap::key_type>(box.lo[2] + k)));
+      const double dz = std::fabs(cz - p.z());
+      box.cz[k] = cz;
+      if (dz - half > band) continue;
+      box.z_band[k] = dz + half <= band + 1e-9 ? 2 : 1;
+    }
+    if (foot_column >= 0) {
+      const unsigned i = static_cast<unsigned>(foot_column) / ny;
+      const unsigned j = static_cast<unsigned>(foot_column) % ny;
+      for (unsigned k = 0; k < nz; ++k) {
+        if (box.z_band[k] != 2) continue;
+        const octomap::OcTreeKey key(static_cast<octomap::key_type>(box.lo[0] + i),
+                                     static_cast<octomap::key_type>(box.lo[1] + j),
+                                     static_cast<octomap::key_type>(box.lo[2] + k));
         const octomap::OcTreeNode* node = map_.search(key);
-        if (node == nullptr) {
-          if (forbidsUnknown({c.x(), c.y(), c.z()})) {
-            forbidden_unknown = true;
-          } else if (certain) {
-            allowed_unknown = true;
-          }
-        } else if (certain && map_.isNodeOccupied(node)) {
+        if (node != nullptr ? map_.isNodeOccupied(node) : !forbidsUnknown(floorVoxelCentre(i, j, k))) {
           return Floor::kSupported;
         }
       }
     }
-    if (allowed_unknown) return Floor::kSupported;  // unobserved floor the policy lets the robot assume
-    return forbidden_unknown ? Floor::kUnknown : Floor::kGap;
+    box.forbidden_unknown = false;
+    const bool supported = walkKeyBox(box.lo, box.hi, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& lo,
+                                                          const octomap::OcTreeKey& hi) {
+      if (leaf != nullptr && !map_.isNodeOccupied(leaf)) return false;  // observed free: neither
+      for (unsigned kx = lo[0]; kx <= hi[0]; ++kx) {
+        const unsigned i = kx - box.lo[0];
+        for (unsigned ky = lo[1]; ky <= hi[1]; ++ky) {
+          const unsigned j = ky - box.lo[1];
+          const int column = box.column[i * ny + j];
+          if (column == 0) continue;
+          for (unsigned kz = lo[2]; kz <= hi[2]; ++kz) {
+            const unsigned k = kz - box.lo[2];
+            const int height = box.z_band[k];
+            if (height == 0) continue;
+            const bool certain = column == 2 && height == 2;
+            if (leaf != nullptr) {
+              if (certain) return true;  // occupied floor wholly inside the disc and the band
+              continue;
+            }
+            if (!certain && box.forbidden_unknown) continue;  // nothing left to learn from it
+            if (forbidsUnknown(floorVoxelCentre(i, j, k))) {
+              box.forbidden_unknown = true;
+            } else if (certain) {
+              return true;  // unobserved floor the policy lets the robot assume
+            }
+          }
+        }
+      }
+      return false;
+    });
+    if (supported) return Floor::kSupported;
+    return box.forbidden_unknown ? Floor::kUnknown : Floor::kGap;
   }
 
   // Walks the floor from a to b at most every robot.radius / 2: the first t at which it fails
@@ -410,6 +483,69 @@ class Checker {
   const ValidatorParams& params() const { return params_; }
 
  private:
+  // Scratch of floorAt, reused across the samples of one call.
+  struct FloorBox {
+    octomap::OcTreeKey lo;
+    octomap::OcTreeKey hi;
+    std::vector<std::uint8_t> column;
+    std::vector<std::uint8_t> z_band;
+    std::vector<double> cx;
+    std::vector<double> cy;
+    std::vector<float> cz;
+    bool forbidden_unknown = false;
+  };
+
+  // The centre of floor voxel (i, j, k) of floor_box_ as OctoMap's float coordinates give it.
+  Eigen::Vector3d floorVoxelCentre(unsigned i, unsigned j, unsigned k) const {
+    return {static_cast<float>(floor_box_.cx[i]), static_cast<float>(floor_box_.cy[j]), floor_box_.cz[k]};
+  }
+
+  // Calls visit(leaf, lo, hi) for every part of the key box [box_lo, box_hi] that one tree node
+  // decides: an observed leaf (possibly pruned, covering many voxels), or nullptr for a cube the tree
+  // has no node for (unobserved). [lo, hi] is that part's key box. Stops, returning true, as soon as
+  // visit does.
+  template <typename Visit>
+  bool walkKeyBox(const octomap::OcTreeKey& box_lo, const octomap::OcTreeKey& box_hi, Visit&& visit) const {
+    const octomap::OcTreeNode* root = map_.getRoot();
+    if (root == nullptr) return visit(nullptr, box_lo, box_hi);
+    if (!map_.nodeHasChildren(root)) return visit(root, box_lo, box_hi);
+    return walkNode(root, 0, 0, 0, 0, box_lo, box_hi, visit);
+  }
+
+  // Node at `depth` whose key box starts at (x0, y0, z0).
+  template <typename Visit>
+  bool walkNode(const octomap::OcTreeNode* node, unsigned depth, unsigned x0, unsigned y0, unsigned z0,
+                const octomap::OcTreeKey& box_lo, const octomap::OcTreeKey& box_hi, Visit& visit) const {
+    const unsigned tree_depth = map_.getTreeDepth();
+    const unsigned child_span = 1u << (tree_depth - depth - 1);
+    for (unsigned c = 0; c < 8; ++c) {
+      const unsigned origin[3] = {x0 + ((c & 1u) ? child_span : 0u), y0 + ((c & 2u) ? child_span : 0u),
+                                  z0 + ((c & 4u) ? child_span : 0u)};
+      octomap::OcTreeKey lo;
+      octomap::OcTreeKey hi;
+      bool overlaps = true;
+      for (int axis = 0; axis < 3 && overlaps; ++axis) {
+        const unsigned l = std::max<unsigned>(origin[axis], box_lo[axis]);
+        const unsigned h = std::min<unsigned>(origin[axis] + child_span - 1u, box_hi[axis]);
+        overlaps = l <= h;
+        lo[axis] = static_cast<octomap::key_type>(l);
+        hi[axis] = static_cast<octomap::key_type>(h);
+      }
+      if (!overlaps) continue;
+      if (!map_.nodeChildExists(node, c)) {
+        if (visit(nullptr, lo, hi)) return true;
+        continue;
+      }
+      const octomap::OcTreeNode* child = map_.getNodeChild(node, c);
+      if (depth + 1 >= tree_depth || !map_.nodeHasChildren(child)) {
+        if (visit(child, lo, hi)) return true;
+        continue;
+      }
+      if (walkNode(child, depth + 1, origin[0], origin[1], origin[2], box_lo, box_hi, visit)) return true;
+    }
+    return false;
+  }
+
   // The voxel keys of one query and the sweep they must touch.
   struct UnknownQuery {
     Eigen::Vector2d a;
@@ -508,7 +644,45 @@ class Checker {
   std::optional<Eigen::Vector3d> camera_;
   std::optional<double> cos_yaw_;
   std::optional<double> sin_yaw_;
+  mutable FloorBox floor_box_;
 };
+
+// A box inside the bounding box of the map's leaves, found in six descents of a few dozen nodes: for
+// each face the walk keeps to the children on that face's side, down to a leaf. The exact bounding
+// box (OcTree::getMetricMin/Max on a const tree visit every leaf, milliseconds on a room's map, and a
+// validator is built per decision) is needed only for a point outside this box grown by kMapMargin.
+void innerLeafBox(const octomap::OcTree& map, Eigen::Vector3d& lo, Eigen::Vector3d& hi) {
+  lo.setZero();
+  hi.setZero();
+  const octomap::OcTreeNode* root = map.getRoot();
+  if (root == nullptr) return;
+  const unsigned tree_depth = map.getTreeDepth();
+  const long centre = 1L << (tree_depth - 1);  // OctoMap's tree_max_val: the key of coordinate 0
+  for (unsigned axis = 0; axis < 3; ++axis) {
+    for (const bool upper : {false, true}) {
+      const octomap::OcTreeNode* node = root;
+      long origin[3] = {0, 0, 0};
+      unsigned depth = 0;
+      while (depth < tree_depth && map.nodeHasChildren(node)) {
+        const long half = 1L << (tree_depth - depth - 1);
+        const unsigned bit = 1u << axis;
+        int next = -1;
+        for (unsigned c = 0; c < 8 && next < 0; ++c) {
+          if (((c & bit) != 0) == upper && map.nodeChildExists(node, c)) next = static_cast<int>(c);
+        }
+        for (unsigned c = 0; c < 8 && next < 0; ++c) {
+          if (map.nodeChildExists(node, c)) next = static_cast<int>(c);
+        }
+        const auto c = static_cast<unsigned>(next);  // an inner node has a child
+        for (unsigned a = 0; a < 3; ++a) origin[a] += (c & (1u << a)) ? half : 0;
+        node = map.getNodeChild(node, c);
+        ++depth;
+      }
+      const long face = upper ? origin[axis] + (1L << (tree_depth - depth)) : origin[axis];
+      (upper ? hi : lo)[axis] = static_cast<double>(face - centre) * map.getResolution();
+    }
+  }
+}
 
 SegmentStatus toStatus(Floor f) { return f == Floor::kUnknown ? SegmentStatus::kUnknown : SegmentStatus::kUnsupported; }
 
@@ -521,16 +695,12 @@ OctreePathValidator::OctreePathValidator(std::shared_ptr<const octomap::OcTree> 
   if (!map) throw InvalidArgument("map: null map given to OctreePathValidator");
   auto shared = std::make_shared<Shared>();
   shared->fcl_tree = makeFclTree(map);
-  double x0 = 0, y0 = 0, z0 = 0, x1 = 0, y1 = 0, z1 = 0;
-  if (map->size() > 0) {
-    map->getMetricMin(x0, y0, z0);
-    map->getMetricMax(x1, y1, z1);
-  }
-  // OctoMap addresses 2^16 voxels per axis around the origin.
-  const double addressable = 32767.0 * map->getResolution();
-  const Eigen::Vector3d limit = Eigen::Vector3d::Constant(addressable);
-  shared->lo = (Eigen::Vector3d(x0, y0, z0).array() - kMapMargin).max(-limit.array());
-  shared->hi = (Eigen::Vector3d(x1, y1, z1).array() + kMapMargin).min(limit.array());
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero();
+  Eigen::Vector3d hi = Eigen::Vector3d::Zero();
+  if (map->size() > 0) innerLeafBox(*map, lo, hi);
+  shared->map = map;
+  // Shrunk by a nanometre: OctoMap's own faces (centre minus half size) may round differently.
+  shared->grow(lo.array() + 1e-9, hi.array() - 1e-9, shared->inner_lo, shared->inner_hi);
   shared->map = std::move(map);
   shared_ = std::move(shared);
 }
@@ -551,9 +721,8 @@ size_t OctreePathValidator::collideCalls() const { return shared_->collide_calls
 
 namespace {
 
-void requireCheckable(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
-                      const std::string& field) {
-  if (!p.allFinite()) throwInvalid(field, p.transpose(), "not finite: no verdict is possible");
+void requireBounded(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                    const std::string& field) {
   if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) {
     std::ostringstream why;
     why << "outside the map's bounds grown by " << kMapMargin << " m ([" << lo.transpose() << "] to ["
@@ -564,13 +733,27 @@ void requireCheckable(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const
 
 }  // namespace
 
+void OctreePathValidator::Shared::requireCheckable(const Eigen::Vector3d& p, const std::string& field) const {
+  if (!p.allFinite()) throwInvalid(field, p.transpose(), "not finite: no verdict is possible");
+  if ((p.array() >= inner_lo.array()).all() && (p.array() <= inner_hi.array()).all()) return;
+  std::call_once(bounds_once, [this] {
+    double x0 = 0, y0 = 0, z0 = 0, x1 = 0, y1 = 0, z1 = 0;
+    if (map->size() > 0) {
+      map->getMetricMin(x0, y0, z0);
+      map->getMetricMax(x1, y1, z1);
+    }
+    grow({x0, y0, z0}, {x1, y1, z1}, lo, hi);
+  });
+  requireBounded(p, lo, hi, field);
+}
+
 bool OctreePathValidator::voxelIsBlind(const Eigen::Vector3d& c) const {
   const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
   return checker.voxelIsBlind(c);
 }
 
 bool OctreePathValidator::isPointFree(const Eigen::Vector3d& p) const {
-  requireCheckable(p, shared_->lo, shared_->hi, "point");
+  shared_->requireCheckable(p, "point");
   const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
   if (checker.volumeBlocked(p, p, nullptr)) return false;
   return checker.floorAt(p) == Floor::kSupported;
@@ -578,8 +761,8 @@ bool OctreePathValidator::isPointFree(const Eigen::Vector3d& p) const {
 
 SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
                                                  const Eigen::Vector3d& b) const {
-  requireCheckable(a, shared_->lo, shared_->hi, "segment start");
-  requireCheckable(b, shared_->lo, shared_->hi, "segment end");
+  shared_->requireCheckable(a, "segment start");
+  shared_->requireCheckable(b, "segment end");
   SegmentVerdict verdict;
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) {
     verdict.status = SegmentStatus::kUnsupported;
@@ -606,16 +789,16 @@ SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
 }
 
 bool OctreePathValidator::isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
-  requireCheckable(a, shared_->lo, shared_->hi, "segment start");
-  requireCheckable(b, shared_->lo, shared_->hi, "segment end");
+  shared_->requireCheckable(a, "segment start");
+  shared_->requireCheckable(b, "segment end");
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return false;
   const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
   return !checker.volumeBlocked(a, b, nullptr) && !checker.floorFailure(a, b);
 }
 
 double OctreePathValidator::freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
-  requireCheckable(a, shared_->lo, shared_->hi, "segment start");
-  requireCheckable(b, shared_->lo, shared_->hi, "segment end");
+  shared_->requireCheckable(a, "segment start");
+  shared_->requireCheckable(b, "segment end");
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return 0.0;
   const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
   double t = checker.volumeFreeFraction(a, b);
@@ -632,7 +815,7 @@ double OctreePathValidator::freeFraction(const Eigen::Vector3d& a, const Eigen::
 PathVerdict OctreePathValidator::validate(const Path3& path) const {
   if (path.empty()) throw InvalidArgument("path: no points");
   for (size_t i = 0; i < path.size(); ++i) {
-    requireCheckable(path[i], shared_->lo, shared_->hi, "path.points[" + std::to_string(i) + "]");
+    shared_->requireCheckable(path[i], "path.points[" + std::to_string(i) + "]");
   }
   if (params_.unknown == UnknownSpace::kBlindRegion && !params_.viewpoint) {
     // The robot stands at the first point; its heading is not known here.
