@@ -27,7 +27,8 @@ validator:                   # what "free" proves (planning/README.md)
                              # 0.2 m is Habitat's max climb, so a 10 cm step is floor and a 0.5 m drop is not
   floor_check: true          # false only for maps that never observe the floor (2D laser): drop-offs unchecked
 repair:                      # OMPL repair of failing segments, under the validator's own policy
-  time_budget: 0.25          # wall-time cap per failing span (s); iterations end planning first
+  time_budget: 0.25          # wall-time bound on all of a failing span's work (s; goal search, planning,
+                             # simplification): past it the span is failed; iterations end planning first
   max_iterations: 1000       # planner iterations per span: the same detour on any machine and load (0 = time only)
   search_margin: 1.5
   goal_search_radius: 0.5

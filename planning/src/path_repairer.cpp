@@ -135,6 +135,48 @@ class SweepMotionValidator : public ob::MotionValidator {
   const HeightRamp& ramp_;
 };
 
+using Clock = std::chrono::steady_clock;
+
+// The validator as one span's work sees it: every check answers "blocked" once the span's deadline
+// has passed, so the planner, the path simplifier and the goal search all stop at their next check
+// and a span's work ends within one check of its budget. A span whose work ended past the deadline
+// is failed whatever it found: an over-budget repair is never "repaired".
+class BudgetedValidator final : public PathValidator {
+ public:
+  BudgetedValidator(const PathValidator& inner, Clock::time_point deadline) : inner_(inner), deadline_(deadline) {}
+
+  bool expired() const { return Clock::now() >= deadline_; }
+
+  PathVerdict validate(const Path3& path) const override {
+    if (expired()) return PathVerdict{};  // blocked until proven free
+    return inner_.validate(path);
+  }
+  SegmentVerdict checkSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    if (expired()) {
+      SegmentVerdict blocked;
+      blocked.first_hit = a;
+      return blocked;
+    }
+    return inner_.checkSegment(a, b);
+  }
+  bool isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    return !expired() && inner_.isSegmentFree(a, b);
+  }
+  double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    return expired() ? 0.0 : inner_.freeFraction(a, b);
+  }
+  bool isPointFree(const Eigen::Vector3d& p) const override { return !expired() && inner_.isPointFree(p); }
+  const ValidatorParams& params() const override { return inner_.params(); }
+  /// The inner validator's: a derived validator has no deadline (repairs never ask for one).
+  std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override {
+    return inner_.withParams(params);
+  }
+
+ private:
+  const PathValidator& inner_;
+  Clock::time_point deadline_;
+};
+
 // Each span is planned with random generators seeded from the span itself, so a repair depends
 // only on its inputs: replayed cassettes (whose keys include the drawn repaired paths) and
 // regression cases see the same detour in every run and process. Inputs are bounded by the
@@ -176,8 +218,6 @@ struct SpanPlan {
   Path3 detour;  // from the span's start to its goal, both included
   double planning_ms = 0.0;
 };
-
-using Clock = std::chrono::steady_clock;
 
 // Plans start -> goal with at most `iterations` planner iterations (0: no bound) and until
 // `deadline` at the latest.
@@ -311,9 +351,6 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
   }
   const double floor_z = path[0].z();
   const double max_dev = validator.params().max_floor_deviation;
-  auto pointSafe = [&](size_t j) {
-    return std::fabs(path[j].z() - floor_z) <= max_dev && validator.isPointFree(path[j]);
-  };
   // What is reported is what the validator says of the output: nothing else is "repaired".
   auto finish = [&](RepairStatus status) {
     result.verdict = validator.validate(result.points);
@@ -370,10 +407,34 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
       continue;
     }
     const size_t s = i;
-    size_t j = i + 1;
-    while (j < path.size() && !pointSafe(j)) ++j;
+    // One deadline for the whole work of the span (finding its goal, every planning attempt and the
+    // simplification), enforced at every check through `timed`.
+    const auto span_start = Clock::now();
+    const auto deadline = span_start + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(params_.time_budget));
+    const BudgetedValidator timed(validator, deadline);
+    std::optional<BudgetedValidator> timed_padded;
+    if (padded) timed_padded.emplace(*padded, deadline);
     RepairedSpan span;
     span.first_segment = s;
+    auto failSpan = [&](size_t last, const std::string& why) {
+      span.last_segment = last;
+      span.planning_ms = std::chrono::duration<double, std::milli>(Clock::now() - span_start).count();
+      result.planning_ms += span.planning_ms;
+      result.spans.push_back(span);
+      return fail(why);
+    };
+    auto overBudget = [&](size_t last) {
+      span.time_capped = true;
+      return failSpan(last, "no detour found for segments " + std::to_string(s) + ".." + std::to_string(last) +
+                                " before the time cap of " + std::to_string(params_.time_budget) +
+                                " s (repair.time_budget, all of the span's work)");
+    };
+    auto pointSafe = [&](size_t k) {
+      return std::fabs(path[k].z() - floor_z) <= max_dev && timed.isPointFree(path[k]);
+    };
+    size_t j = i + 1;
+    while (j < path.size() && !pointSafe(j)) ++j;
     Eigen::Vector3d goal;
     bool ends_here = false;
     if (j < path.size()) {
@@ -386,13 +447,12 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
       target.z() = path[s].z();
       Eigen::Vector3d from = path[j - 1];
       from.z() = path[s].z();
-      const auto moved = lastFreeAlong(validator, from, target, params_.goal_search_radius);
+      const auto moved = lastFreeAlong(timed, from, target, params_.goal_search_radius);
+      if (timed.expired()) return overBudget(j - 1);
       if (!moved) {
-        span.last_segment = j - 1;
-        result.spans.push_back(span);
-        return fail("the final point and every point after segment " + std::to_string(s) +
-                    " are blocked, and no free point lies within " +
-                    std::to_string(params_.goal_search_radius) + " m of the final point");
+        return failSpan(j - 1, "the final point and every point after segment " + std::to_string(s) +
+                                   " are blocked, and no free point lies within " +
+                                   std::to_string(params_.goal_search_radius) + " m of the final point");
       }
       goal = *moved;
       span.goal_moved = (goal - path.back()).norm() > 1e-9;
@@ -407,29 +467,24 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     }
     lo = lo.cwiseMin(goal.head<2>());
     hi = hi.cwiseMax(goal.head<2>());
-    // One deadline for all attempts of the span; iterations shared the same way.
-    const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                             std::chrono::duration<double>(params_.time_budget));
+    // Iterations are shared between the attempts the same way as the time.
     auto iterationsFor = [&](double share) {
       return params_.max_iterations > 0 ? std::max(1, static_cast<int>(params_.max_iterations * share)) : 0;
     };
     // First with the clearance margin, in a quarter of the iterations and of the time (a detour
     // that exists is found in a few milliseconds); then without it.
     SpanPlan plan;
-    double spent = 0.0;
-    if (padded && padded->isPointFree(path[s]) && padded->isPointFree(goal)) {
-      const auto quarter = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                              std::chrono::duration<double>(0.25 * params_.time_budget));
-      plan = planSpan(*padded, params_, iterationsFor(0.25), std::min(quarter, deadline), path[s], goal, lo, hi);
-      spent = plan.planning_ms;
+    if (timed_padded && timed_padded->isPointFree(path[s]) && timed_padded->isPointFree(goal)) {
+      const auto quarter = span_start + std::chrono::duration_cast<Clock::duration>(
+                                            std::chrono::duration<double>(0.25 * params_.time_budget));
+      plan = planSpan(*timed_padded, params_, iterationsFor(0.25), std::min(quarter, deadline), path[s], goal, lo, hi);
     }
-    if (!plan.solved) {
-      plan = planSpan(validator, params_, iterationsFor(1.0), deadline, path[s], goal, lo, hi);
-      plan.planning_ms += spent;
-    }
-    span.planning_ms = plan.planning_ms;
+    if (!plan.solved) plan = planSpan(timed, params_, iterationsFor(1.0), deadline, path[s], goal, lo, hi);
+    // Whatever was found, a span whose work ran past its deadline is not repaired.
+    if (timed.expired()) return overBudget(j - 1);
+    span.planning_ms = std::chrono::duration<double, std::milli>(Clock::now() - span_start).count();
     span.time_capped = plan.time_capped;
-    result.planning_ms += plan.planning_ms;
+    result.planning_ms += span.planning_ms;
     span.solved = plan.solved;
     if (!plan.solved) {
       result.spans.push_back(span);

@@ -2,6 +2,8 @@
 #include "aonav/planning/path_repairer.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <queue>
 #include <random>
 #include <thread>
@@ -543,6 +545,81 @@ TEST(OmplPathRepairer, ASpanThatHitsTheTimeCapSaysSo) {
   ASSERT_EQ(r.spans.size(), 1u);
   EXPECT_TRUE(r.spans[0].time_capped);
   EXPECT_NE(r.message.find("time cap"), std::string::npos) << r.message;
+}
+
+// A validator whose first `slow_calls` point checks (counted over it and every validator derived
+// from it) each take `delay`: a loaded machine, in the part of a span's work before planning.
+class SlowStartValidator final : public PathValidator {
+ public:
+  SlowStartValidator(std::shared_ptr<const PathValidator> inner, std::shared_ptr<std::atomic<int>> calls,
+                     int slow_calls, std::chrono::milliseconds delay)
+      : inner_(std::move(inner)), calls_(std::move(calls)), slow_calls_(slow_calls), delay_(delay) {}
+  PathVerdict validate(const Path3& path) const override { return inner_->validate(path); }
+  SegmentVerdict checkSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    return inner_->checkSegment(a, b);
+  }
+  bool isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    return inner_->isSegmentFree(a, b);
+  }
+  double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override {
+    return inner_->freeFraction(a, b);
+  }
+  bool isPointFree(const Eigen::Vector3d& p) const override {
+    if (calls_->fetch_add(1) < slow_calls_) std::this_thread::sleep_for(delay_);
+    return inner_->isPointFree(p);
+  }
+  const ValidatorParams& params() const override { return inner_->params(); }
+  std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override {
+    return std::make_unique<SlowStartValidator>(std::shared_ptr<const PathValidator>(inner_->withParams(params)),
+                                                calls_, slow_calls_, delay_);
+  }
+
+ private:
+  std::shared_ptr<const PathValidator> inner_;
+  std::shared_ptr<std::atomic<int>> calls_;
+  int slow_calls_;
+  std::chrono::milliseconds delay_;
+};
+
+// The budget bounds all of a span's work, not only OMPL's solve: here the goal search for a final
+// waypoint inside a wall alone takes longer than the budget (its first checks each take 30 ms, 150 ms
+// in all, against a 50 ms budget), and the detour after it is easy. Such a span is failed, never
+// repaired; with a budget that covers the slow checks the same span is repaired.
+TEST(OmplPathRepairer, TheTimeBudgetBoundsTheGoalSearchToo) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 4.0; x += 0.05) {
+    for (double y = -1.5; y < 1.5; y += 0.05) {
+      for (double z = -0.025; z < 1.7; z += 0.05) tree->updateNode(x, y, z, z < 0.0 || (x > 3.0 && z > 0), false);
+    }
+  }
+  ValidatorParams vp;
+  vp.unknown = UnknownSpace::kOccupied;
+  const auto exact = std::make_shared<const OctreePathValidator>(tree, vp);
+  const Path3 path{{0.5, 0, 0}, {3.3, 0.3, 0}};  // the final waypoint 0.3 m inside the wall
+  const PathVerdict verdict = exact->validate(path);
+  ASSERT_FALSE(verdict.collision_free);
+  for (const double budget : {0.05, 5.0}) {
+    // The start point's check, then five of the goal search's: 150 ms before any planning.
+    const SlowStartValidator slow(exact, std::make_shared<std::atomic<int>>(0), 6, std::chrono::milliseconds(30));
+    RepairParams rp;
+    rp.time_budget = budget;
+    const RepairResult r = OmplPathRepairer(slow, rp).repair(path, verdict);
+    ASSERT_EQ(r.spans.size(), 1u) << "budget " << budget << ": " << r.message;
+    if (budget < 0.1) {
+      EXPECT_EQ(r.status, RepairStatus::kFailed);
+      EXPECT_EQ(r.failure_outcome, "truncated");
+      EXPECT_TRUE(r.spans[0].time_capped);
+      EXPECT_FALSE(r.spans[0].solved);
+      EXPECT_NE(r.message.find("time cap"), std::string::npos) << r.message;
+      EXPECT_EQ(r.points.size(), 1u);  // truncated at the start point
+    } else {
+      EXPECT_EQ(r.status, RepairStatus::kRepaired) << r.message;
+      EXPECT_TRUE(r.spans[0].goal_moved);
+      EXPECT_FALSE(r.spans[0].time_capped);
+      // The span's reported time covers its goal search: at least the five slow checks in it.
+      EXPECT_GE(r.spans[0].planning_ms, 150.0);
+    }
+  }
 }
 
 }  // namespace

@@ -20,10 +20,14 @@ enum class RepairFailurePolicy {
 RepairFailurePolicy parseRepairFailurePolicy(const std::string& name);
 
 struct RepairParams {
-  /// Wall-time cap per failing span (s), in (0, 10]: all attempts of a span together stop when it
-  /// is reached (enforced by OMPL's termination condition, checked every planner iteration, plus
-  /// the path simplification). A span that hits it is reported (RepairedSpan::time_capped) and,
-  /// unsolved, failed. With the iteration bound below it is only a cap for a loaded machine.
+  /// Wall-time bound per failing span (s), in (0, 10], on all of the span's work: finding its goal
+  /// (the free point nearest a blocked final one), every planning attempt and the simplification.
+  /// Once it has passed, every validator check of the span answers "blocked" (and OMPL's termination
+  /// condition stops the planner), so the work ends within one check of it; a span whose work ended
+  /// past it is failed (RepairedSpan::time_capped) even if a detour was found. Not inside it: the
+  /// re-validation of the whole output, one PathValidator::validate() after the last span. So a
+  /// repair takes at most spans * (time_budget + one check) + that re-validation. With the
+  /// iteration bound below it is only reached on a loaded machine.
   double time_budget = 0.25;
   double search_margin = 1.5;       ///< planning bounds: the span's box grown by this (m), in (0, 20]
   double goal_search_radius = 0.5;  ///< a blocked final point may move this far to free space (m), in [0, 5]
@@ -56,8 +60,8 @@ struct RepairedSpan {
   size_t last_segment = 0;
   bool solved = false;
   bool goal_moved = false;       ///< the blocked final point was moved to nearby free space
-  bool time_capped = false;      ///< planning stopped at RepairParams::time_budget, not by iterations
-  double planning_ms = 0.0;
+  bool time_capped = false;      ///< the span's work reached RepairParams::time_budget (then it is failed)
+  double planning_ms = 0.0;      ///< wall time of all of the span's work (goal search, planning, simplification)
   double added_length_m = 0.0;   ///< detour length minus the original span's length
 };
 
@@ -71,7 +75,7 @@ struct RepairResult {
   std::vector<size_t> repaired_segments; ///< original segment indices that were replaced
   std::vector<RepairedSpan> spans;
   double added_length_m = 0.0;           ///< sum over solved spans
-  double planning_ms = 0.0;              ///< total planning time
+  double planning_ms = 0.0;              ///< sum of the spans' planning_ms
   std::string failure_outcome;           ///< "truncated", "rejected" or "" when not failed
   std::string message;                   ///< human-readable reason when failed
 };
