@@ -38,6 +38,7 @@
 #include "aonav/sim/mesh_collision_oracle.hpp"
 #include "aonav/sim/triangle_mesh.hpp"
 #include "support/octree_voxels.hpp"
+#include "support/voxel_world.hpp"
 
 namespace aonav::planning {
 namespace {
@@ -1468,6 +1469,94 @@ TEST(DifferentialFloorEdges, SupportAcrossHoleEdgesAndAtFloatingHeights) {
   EXPECT_EQ(tally.unexplained_alarms, 0);
   EXPECT_GT(tally.truly_bad, tally.paths / 4);
   EXPECT_GT(tally.agreed_free, tally.paths / 4);
+}
+
+// The exact sweep against the reference most stacks use, FCL cylinders sampled along the segment
+// (issue 13): on random straight segments through the worlds (half of them aimed through furniture,
+// whose thin legs fall between samples), every segment a sampled check at 2, 5 or 10 cm finds
+// colliding, the exact check finds colliding too (collision only, and under the shipped policy it is
+// not free either); what only the exact check finds lies between the samples and is a true contact
+// with an occupied voxel of the map (brute force over every occupied leaf).
+TEST(DifferentialSweptVsSampledFcl, TheExactSweepFlagsEverySampledCollisionAndTheOnesBetween) {
+  const auto t0 = std::chrono::steady_clock::now();
+  constexpr int kWorldsPerKind = 8;
+  constexpr int kSegmentsPerWorld = 40;
+  const std::array<double, 3> spacings = {0.02, 0.05, 0.10};
+  std::array<int, 3> sampled_hits{}, sampled_missed_by_exact{}, exact_only{}, exact_only_false{};
+  int segments = 0, exact_hits = 0, shipped_missed = 0;
+  for (int i = 0; i < kWorldsPerKind; ++i) {
+    for (const WorldKind kind : kKinds) {
+      const World w = makeWorld(kind, 90000u + 31u * static_cast<unsigned>(i) + static_cast<unsigned>(kind));
+      Rng rng(w.seed);
+      ValidatorParams collision_only;
+      collision_only.unknown = UnknownSpace::kFree;
+      collision_only.floor_check = false;
+      const OctreePathValidator exact(w.map, collision_only);
+      const OctreePathValidator shipped(w.map, ValidatorParams{});
+      const RobotShape& robot = collision_only.robot;
+      std::vector<std::unique_ptr<SampledCylinderChecker>> sampled;
+      for (const double spacing : spacings) sampled.push_back(std::make_unique<SampledCylinderChecker>(w.map, robot, spacing));
+      const auto boxes = aonav::testing::occupiedBoxes(*w.map);
+      for (int k = 0; k < kSegmentsPerWorld; ++k) {
+        const auto start = w.foot(rng.in(w.room));
+        if (!start) continue;
+        Vector2d end;
+        if (k % 2 == 0 && !w.targets.empty()) {
+          // Through a piece of furniture, past its centre by up to its own size.
+          const Box3& t = w.targets[static_cast<size_t>(rng.integer(0, static_cast<int>(w.targets.size()) - 1))];
+          const Vector2d c = xy(t).center();
+          end = start->head<2>() + 2.0 * (c - start->head<2>()) +
+                Vector2d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3));
+        } else {
+          const double h = rng.uniform(-kPi, kPi);
+          end = start->head<2>() + rng.uniform(0.2, 3.0) * Vector2d(std::cos(h), std::sin(h));
+        }
+        const Vector3d a = *start;
+        const Vector3d b(end.x(), end.y(), a.z());  // level: the sampled cylinders stand at one height
+        ++segments;
+        const bool exact_hit = !exact.isSegmentFree(a, b);
+        exact_hits += exact_hit;
+        EXPECT_EQ(exact.checkSegment(a, b).status, exact_hit ? SegmentStatus::kCollision : SegmentStatus::kFree);
+        for (size_t s = 0; s < spacings.size(); ++s) {
+          const bool hit = sampled[s]->segmentCollides(a, b);
+          sampled_hits[s] += hit;
+          if (hit && !exact_hit) {
+            ++sampled_missed_by_exact[s];
+            ADD_FAILURE() << "FCL samples every " << spacings[s] << " m collide on " << a.transpose() << " -> "
+                          << b.transpose() << " (world " << w.seed << ") but the exact sweep is free";
+          }
+          if (exact_hit && !hit) {
+            ++exact_only[s];
+            const double clearance = aonav::testing::oracleClearance(
+                boxes, a, b, robot.checkedRadius(), a.z() + robot.checkedBottom(),
+                a.z() + robot.checkedTop() + kContactMargin);
+            if (clearance > kContactMargin + 1e-9) {
+              ++exact_only_false[s];
+              ADD_FAILURE() << "the exact sweep alone collides on " << a.transpose() << " -> " << b.transpose()
+                            << " (world " << w.seed << "), but no occupied voxel is within its volume (clearance "
+                            << clearance << " m)";
+            }
+          }
+          if (hit && shipped.isSegmentFree(a, b)) {
+            ++shipped_missed;
+            ADD_FAILURE() << "the shipped policy passes " << a.transpose() << " -> " << b.transpose()
+                          << ", which FCL samples find colliding";
+          }
+        }
+      }
+    }
+  }
+  std::cout << "[swept-vs-sampled] " << segments << " segments, exact collisions " << exact_hits;
+  for (size_t s = 0; s < spacings.size(); ++s) {
+    std::cout << "; every " << spacings[s] * 100 << " cm: " << sampled_hits[s] << " found, "
+              << exact_only[s] << " only by the exact sweep (" << exact_only_false[s] << " not true), "
+              << sampled_missed_by_exact[s] << " missed by it";
+  }
+  std::cout << "; " << secondsSince(t0) << " s\n";
+  EXPECT_EQ(shipped_missed, 0);
+  // The case matters: the worlds produce collisions, and sparse samples step over some of them.
+  EXPECT_GT(sampled_hits[0], segments / 10);
+  EXPECT_GT(exact_only[2], 0);
 }
 
 }  // namespace
