@@ -67,6 +67,15 @@ bool pathExists(const PathValidator& v, const Eigen::Vector3d& a, const Eigen::V
   return false;
 }
 
+// The shipped parameters with the largest time budget: these tests are about detours, which the
+// iteration bound decides, not about a loaded machine (the budget bounds a span's whole work and a
+// span past it fails; TheTimeBudgetBoundsTheGoalSearchToo tests that).
+RepairParams unhurried() {
+  RepairParams params;
+  params.time_budget = 10.0;
+  return params;
+}
+
 TEST(OmplPathRepairer, SolvesWherePathsExistAndEveryRepairPassesTheOracle) {
   int attempted = 0, solved = 0;
   std::vector<double> times;
@@ -115,7 +124,7 @@ TEST(OmplPathRepairer, KeepsTheFreePartsOfTheLlmPath) {
     }
   }
   const OctreePathValidator validator(tree, ValidatorParams{});
-  const OmplPathRepairer repairer(validator, RepairParams{});
+  const OmplPathRepairer repairer(validator, unhurried());
   const Path3 path{{0.5, 0, 0}, {1.5, 0, 0}, {2.0, 0.0, 0}, {4.0, 0, 0}, {5.0, 0.5, 0}, {5.5, 1.0, 0}};
   const PathVerdict verdict = validator.validate(path);
   ASSERT_EQ(verdict.firstBlocked(), std::optional<size_t>(2));
@@ -292,7 +301,7 @@ TEST(OmplPathRepairer, BlockedFinalWaypointMovesToNearbyFreeSpaceOrFailsByPolicy
   const Path3 path{{0.5, 0, 0}, {3.02, 0.3, 0}};
   const PathVerdict verdict = validator.validate(path);
   ASSERT_FALSE(verdict.collision_free);
-  const RepairResult moved = OmplPathRepairer(validator, RepairParams{}).repair(path, verdict);
+  const RepairResult moved = OmplPathRepairer(validator, unhurried()).repair(path, verdict);
   ASSERT_EQ(moved.status, RepairStatus::kRepaired) << moved.message;
   ASSERT_EQ(moved.spans.size(), 1u);
   EXPECT_TRUE(moved.spans[0].goal_moved);
@@ -326,7 +335,7 @@ TEST(OmplPathRepairer, DropsAMarkerOnATableTop) {
     const Path3 path{a, mid, c};
     const PathVerdict verdict = validator.validate(path);
     EXPECT_EQ(verdict.segments[0].status, SegmentStatus::kUnsupported);
-    const RepairResult r = OmplPathRepairer(validator, RepairParams{}).repair(path, verdict);
+    const RepairResult r = OmplPathRepairer(validator, unhurried()).repair(path, verdict);
     ASSERT_EQ(r.status, RepairStatus::kRepaired) << r.message;
     for (const auto& p : r.points) EXPECT_NEAR(p.z(), 0.0, 1e-9);
     EXPECT_TRUE(validator.validate(r.points).collision_free);
@@ -484,7 +493,7 @@ std::shared_ptr<octomap::OcTree> dropWithBox() {
 TEST(OmplPathRepairer, NothingIsCalledRepairedThatTheValidatorRejects) {
   const auto tree = dropWithBox();
   const OctreePathValidator validator(tree, ValidatorParams{});
-  const OmplPathRepairer repairer(validator, RepairParams{});
+  const OmplPathRepairer repairer(validator, unhurried());
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> dz(-0.2, 0.2), y(-0.4, 0.4);
   int repaired = 0;
