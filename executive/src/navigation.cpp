@@ -145,14 +145,32 @@ sim::StepResult NavigationContext::act(Action action) {
 }
 
 void NavigationContext::updateMap() {
+  awaitMap();
+  startMapUpdate();
+  awaitMap();
+}
+
+void NavigationContext::startMapUpdate() {
+  awaitMap();
   if (observation.step == mapped_step) return;  // this observation is already in the map
   mapped_step = observation.step;
-  map.insertViews(perception::depthViewsOf(observation));
-  if (config.clear_footprint) {
-    const planning::RobotShape& robot = config.validator.robot;
-    stats.footprint_clears += static_cast<int>(
-        map.clearCylinder(observation.agent.p_WB, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop()));
-  }
+  // The update owns copies of what it reads: the observation may be replaced once it is joined.
+  auto views = std::make_shared<const std::vector<perception::DepthView>>(perception::depthViewsOf(observation));
+  const Eigen::Vector3d foot = observation.agent.p_WB;
+  map_update.start([this, views, foot] {
+    map.insertViews(*views);
+    if (config.clear_footprint) {
+      const planning::RobotShape& robot = config.validator.robot;
+      stats.footprint_clears += static_cast<int>(
+          map.clearCylinder(foot, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop()));
+    }
+    return map.shared();
+  });
+}
+
+std::shared_ptr<const octomap::OcTree> NavigationContext::awaitMap() {
+  map_update.wait();
+  return map.shared();
 }
 
 namespace {
@@ -163,10 +181,19 @@ bool literal(const bt::NodeConfig& config, const std::string& port) {
   return it != config.ports.end() && !bt::internal::isBlackboardRef(it->second);
 }
 
-NavigationContext& contextOf(const bt::TreeNode& node) {
+// The context while UpdateMap's map update may still run: only UpdateMap and Propose (which
+// waits for the map before validating) use it.
+NavigationContext& contextDuringMapUpdate(const bt::TreeNode& node) {
   const auto ctx = node.config().blackboard->get<NavigationContext*>("ctx");
   if (!ctx || *ctx == nullptr) throw bt::TreeError("node \"" + node.name() + "\": no navigation context on the blackboard");
   return **ctx;
+}
+
+// Every other node sees the map after the started update, whatever the tree (one writer).
+NavigationContext& contextOf(const bt::TreeNode& node) {
+  NavigationContext& ctx = contextDuringMapUpdate(node);
+  ctx.awaitMap();
+  return ctx;
 }
 
 class EpisodeDone : public bt::ConditionNode {
@@ -178,12 +205,14 @@ class EpisodeDone : public bt::ConditionNode {
   }
 };
 
+// Starts the map update and succeeds at once: the update runs while Propose asks the low-level
+// model, and Propose waits for it before anything reads the map (any other node waits first too).
 class UpdateMap : public bt::SyncActionNode {
  public:
   using SyncActionNode::SyncActionNode;
  protected:
   NodeStatus tick() override {
-    contextOf(*this).updateMap();
+    contextDuringMapUpdate(*this).startMapUpdate();
     return NodeStatus::kSuccess;
   }
 };
@@ -197,6 +226,11 @@ class Propose : public bt::SyncActionNode {
     if (literal(this->config(), "provider")) provider();
   }
 
+ private:
+  std::unique_ptr<ProposalStep> step_;  ///< built on the first tick, for these parts and configuration
+  const Components* step_parts_ = nullptr;
+  const AonavConfig* step_config_ = nullptr;
+
  protected:
   std::string provider() const {
     const std::string value = getOptionalInput<std::string>("provider").value_or("primary");
@@ -207,21 +241,36 @@ class Propose : public bt::SyncActionNode {
     return value;
   }
   NodeStatus tick() override {
-    NavigationContext& ctx = contextOf(*this);
+    NavigationContext& ctx = contextDuringMapUpdate(*this);
     const std::string provider = this->provider();
     // No model calls once the episode is over, nor past the decision cap (a tree without
     // DecisionLimitReached is cut there: the episode ends).
-    if (ctx.done) return NodeStatus::kFailure;
+    if (ctx.done) {
+      ctx.awaitMap();
+      return NodeStatus::kFailure;
+    }
     if (ctx.stats.decisions > ctx.config.max_decisions) {
+      ctx.awaitMap();
       ctx.done = true;
       return NodeStatus::kFailure;
     }
     Components* parts = provider == "fallback" ? ctx.fallback : &ctx.primary;
-    if (parts == nullptr) return NodeStatus::kFailure;
-    ProposalStep step(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high, ctx.config.validator,
-                      ctx.config.repair, ctx.config.safety, ctx.config.low.http.retry.step_deadline_s);
-    // The live map is shared, not copied: nothing inserts into it while the step runs.
-    StepProposal proposal = step.run(ctx.observation, ctx.map.shared(), ctx.instruction, ctx.history, ctx.stats.decisions);
+    if (parts == nullptr) {
+      ctx.awaitMap();
+      return NodeStatus::kFailure;
+    }
+    // One step per node and parts, reused across decisions (its thread pool is started once).
+    if (!step_ || step_parts_ != parts || step_config_ != &ctx.config) {
+      step_ = std::make_unique<ProposalStep>(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high,
+                                             ctx.config.validator, ctx.config.repair, ctx.config.safety,
+                                             ctx.config.low.http.retry.step_deadline_s);
+      step_parts_ = parts;
+      step_config_ = &ctx.config;
+    }
+    // The live map is shared, not copied: the step waits for UpdateMap's insertion (which runs
+    // during the low-level calls) before it reads the map, and nothing inserts while it runs.
+    StepProposal proposal = step_->run(ctx.observation, MapSource([&ctx] { return ctx.awaitMap(); }), ctx.instruction,
+                                       ctx.history, ctx.stats.decisions);
     // An LLM that failed on every view (and offered no STOP) is a failure: retry, then fall back.
     bool any_answer = false;
     for (const auto& v : proposal.views) {
@@ -666,6 +715,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   out.collided = std::move(ctx.collided);
   out.tree_status = bt::toString(status);
   out.collision_positions = ctx.collision_positions;
+  ctx.awaitMap();  // an update the tree started and nobody waited for (one writer)
   out.map = ctx.map.snapshot();
   out.first_choice_image = ctx.first_choice_image;
   out.choice_images = std::move(ctx.choice_images);

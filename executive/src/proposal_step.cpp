@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <chrono>
+#include <future>
 #include <thread>
 
 #include <octomap/OcTree.h>
@@ -47,12 +48,44 @@ planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& pa
   return vp;
 }
 
+AsyncMapUpdate::~AsyncMapUpdate() {
+  if (!future_.valid()) return;
+  try {
+    future_.get();
+  } catch (...) {
+    // The error of an update nobody waited for: the step that started it has already failed.
+  }
+}
+
+void AsyncMapUpdate::start(Update update) {
+  if (future_.valid()) wait();
+  future_ = std::async(std::launch::async, [this, update = std::move(update)] {
+    started_ = std::chrono::steady_clock::now();
+    struct Stamp {
+      std::chrono::steady_clock::time_point& at;
+      ~Stamp() { at = std::chrono::steady_clock::now(); }
+    } stamp{finished_};
+    return update();
+  });
+}
+
+std::shared_ptr<const octomap::OcTree> AsyncMapUpdate::wait() {
+  if (future_.valid()) map_ = future_.get();  // a throwing update leaves future_ empty too
+  return map_;
+}
+
 StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const octomap::OcTree> map,
                                const std::string& instruction, const std::vector<std::string>& history,
                                int decision) {
+  return run(obs, MapSource([&map] { return map; }), instruction, history, decision);
+}
+
+StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_source, const std::string& instruction,
+                               const std::vector<std::string>& history, int decision) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   StepProposal step;
+  step.timeline.started = t0;
   step.views.resize(obs.views.size());
   std::vector<std::string> pngs(obs.views.size());
   // The views are independent (segmenters are thread-safe): masks, markers and images concurrently.
@@ -81,15 +114,21 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
   for (size_t i = 0; i < view_errors.size(); ++i) {
     if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
   }
+  step.timeline.views_ready = Clock::now();
   const auto budget = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(llm_step_deadline_s_));
   const auto tl = Clock::now();
+  step.timeline.low_started = tl;
   std::vector<llm::LowLevelQuery> queries;
   for (size_t i = 0; i < obs.views.size(); ++i) {
     queries.push_back({&obs.views[i], &step.views[i].markers, &step.views[i].mask, pngs[i], instruction, tl + budget});
   }
   std::vector<llm::LowLevelResult> results = low_.propose(queries);
-  const auto low_time = Clock::now() - tl;
+  step.timeline.low_finished = Clock::now();
+  const auto low_time = step.timeline.low_finished - tl;
   step.llm_seconds += std::chrono::duration<double>(low_time).count();
+  // Only now is the map read: an update started with the observation has run during the calls.
+  std::shared_ptr<const octomap::OcTree> map = map_source();
+  step.timeline.map_ready = Clock::now();
 
   // The policy's blind region is that of the cameras that took these views, at this pose.
   step.validator = validatorParamsFor(validator_params_, obs);
@@ -136,6 +175,7 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
       c.repair.message = "judging failed: " + c.error;
     }
   });
+  step.timeline.judged = Clock::now();
   for (ProposalCandidate& c : step.candidates) {
     switch (safety_) {
       case SafetyMode::kOff:
@@ -194,6 +234,7 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
     if (c.usable) query.candidates.push_back({c.id, c.view, c.path, c.safety});
   }
   const auto th = Clock::now();
+  step.timeline.drawn = th;
   query.deadline = th + std::max(Clock::duration::zero(), budget - low_time);
   step.choice = high_.choose(query);
   step.llm_seconds += std::chrono::duration<double>(Clock::now() - th).count();
@@ -207,7 +248,8 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
   }
   step.llm_errors.insert(step.llm_errors.end(), step.choice.account.errors.begin(), step.choice.account.errors.end());
   step.llm_failed = failed > 0 && answered == 0;
-  step.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  step.timeline.finished = Clock::now();
+  step.seconds = std::chrono::duration<double>(step.timeline.finished - t0).count();
   return step;
 }
 

@@ -123,8 +123,17 @@ struct NavigationContext {
   sim::StepResult act(Action action);
   /// A step of the robot (an action or a decision): renews the tree's tick budget.
   void stepped();
-  /// Inserts the current observation into the map.
+  /// Inserts the current observation into the map (waits for a started update first).
   void updateMap();
+  /// Starts inserting the current observation into the map on its own thread (the UpdateMap
+  /// node), so that it runs while the step's low-level model calls are in flight; nothing may
+  /// read `map` until awaitMap() returned. Does nothing when the observation is already mapped.
+  void startMapUpdate();
+  /// Waits for a started map update and returns the live map; rethrows the update's error.
+  std::shared_ptr<const octomap::OcTree> awaitMap();
+
+  /// The update startMapUpdate() started (last member: destroyed, so waited for, first).
+  AsyncMapUpdate map_update;
 };
 
 /// Registers the navigation nodes (EpisodeDone, UpdateMap, Propose, StopChosen, CallStop,

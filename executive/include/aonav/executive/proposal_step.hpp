@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <chrono>
+#include <functional>
+#include <future>
 #include <memory>
 #include <string>
 #include <vector>
@@ -48,6 +51,19 @@ struct ViewProposal {
   std::string segmenter_error;
 };
 
+/// When each stage of a step ended (steady clock), for profiling and for checking what overlaps.
+struct StepTimeline {
+  using TimePoint = std::chrono::steady_clock::time_point;
+  TimePoint started;       ///< run() entered
+  TimePoint views_ready;   ///< masks, markers and annotated images of every view done
+  TimePoint low_started;   ///< the low-level batch was sent
+  TimePoint low_finished;  ///< the low-level batch returned
+  TimePoint map_ready;     ///< the map source returned (the map update of this step is complete)
+  TimePoint judged;        ///< every candidate validated and repaired
+  TimePoint drawn;         ///< the PathAgent's images drawn and encoded
+  TimePoint finished;      ///< the PathAgent answered; run() returns
+};
+
 struct StepProposal {
   std::vector<ViewProposal> views;
   /// The validator's parameters as used for this step (policy, viewpoint and camera geometry).
@@ -61,6 +77,41 @@ struct StepProposal {
   std::vector<std::string> llm_errors;
   /// The step asked models and not one call answered (HTTP, transport, deadline, size): it failed.
   bool llm_failed = false;
+  StepTimeline timeline;
+};
+
+/// Where a step gets its map: called once per step, after the low-level model calls returned and
+/// before anything reads the map; it blocks until the map holds the step's observation and may
+/// throw (the step then throws that error without judging any candidate).
+using MapSource = std::function<std::shared_ptr<const octomap::OcTree>()>;
+
+/// A map update on its own thread, so that it runs while the step's low-level model calls are in
+/// flight (they need only the images, masks and markers, never the map). One writer: while an
+/// update is pending nothing may read or write the map; `wait()` is the only way to the result.
+/// The destructor waits for a pending update (its error is then dropped). Not thread-safe itself.
+class AsyncMapUpdate {
+ public:
+  using Update = std::function<std::shared_ptr<const octomap::OcTree>()>;
+  AsyncMapUpdate() = default;
+  ~AsyncMapUpdate();
+  AsyncMapUpdate(const AsyncMapUpdate&) = delete;
+  AsyncMapUpdate& operator=(const AsyncMapUpdate&) = delete;
+
+  /// Runs `update` on a new thread; it returns the map as it stands afterwards. Waits for a
+  /// pending update first (and rethrows its error).
+  void start(Update update);
+  bool pending() const { return future_.valid(); }
+  /// Waits for the pending update and returns its map, or rethrows what it threw. Without a
+  /// pending update, returns the map of the last update that succeeded (null before the first).
+  std::shared_ptr<const octomap::OcTree> wait();
+  /// When the last update's thread began and ended its work (steady clock).
+  std::chrono::steady_clock::time_point lastStarted() const { return started_; }
+  std::chrono::steady_clock::time_point lastFinished() const { return finished_; }
+
+ private:
+  std::future<std::shared_ptr<const octomap::OcTree>> future_;
+  std::shared_ptr<const octomap::OcTree> map_;
+  std::chrono::steady_clock::time_point started_, finished_;
 };
 
 /// The validator's parameters for one observation: the blind region of its cameras (height and
@@ -74,7 +125,8 @@ planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& pa
 /// judging it makes it unusable (ProposalCandidate::error). The step's model calls share one
 /// deadline, `llm_step_deadline_s` of model time (s, in (0, 3600], llm.retry.step_deadline_s):
 /// the low-level batch may use all of it, the PathAgent what the batch left.
-/// Borrows its parts; not thread-safe.
+/// Construct it once and run it per decision (its thread pool is started once). Borrows its
+/// parts; not thread-safe.
 class ProposalStep {
  public:
   ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
@@ -84,6 +136,10 @@ class ProposalStep {
 
   StepProposal run(const Observation& observation, std::shared_ptr<const octomap::OcTree> map,
                    const std::string& instruction, const std::vector<std::string>& history, int decision);
+  /// The same with the map obtained from `map` once the low-level calls returned: a map update
+  /// still running then (AsyncMapUpdate) is waited for before validation, repair and the PathAgent.
+  StepProposal run(const Observation& observation, const MapSource& map, const std::string& instruction,
+                   const std::vector<std::string>& history, int decision);
 
  private:
   const AffordanceSegmenter& segmenter_;
