@@ -7,6 +7,7 @@
 #include <random>
 #include <regex>
 #include <sstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
@@ -233,6 +234,150 @@ TEST(ProposalStep, AStepWithOneAnswerHasNotFailed) {
   EXPECT_THROW(ProposalStep(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
                             SafetyMode::kRepair, 0.0),
                InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::executive
+
+namespace aonav::executive {
+namespace {
+
+// The low-level reply: a path through the first two marker ids the prompt lists.
+std::string firstTwoMarkers(const std::string& user) {
+  if (user.find("Candidates:") != std::string::npos) {
+    std::smatch m;
+    if (std::regex_search(user, m, std::regex("\\n(\\d+): in the"))) {
+      return "{\"Thought\": \"go\", \"New Planning\": \"\", \"Action\": " + m[1].str() + "}";
+    }
+    return R"({"Thought": "nothing", "Action": "Stop"})";
+  }
+  std::smatch m;
+  if (std::regex_search(user, m, std::regex("in this view: (\\d+), (\\d+)"))) {
+    return "{\"Waypoints\": [" + m[2].str() + "], \"Paths\": [[" + m[1].str() + ", " + m[2].str() + "]]}";
+  }
+  return "I see no floor.";
+}
+
+void expectSameJudgement(const StepProposal& a, const StepProposal& b) {
+  ASSERT_EQ(a.candidates.size(), b.candidates.size());
+  for (size_t k = 0; k < a.candidates.size(); ++k) {
+    const ProposalCandidate& x = a.candidates[k];
+    const ProposalCandidate& y = b.candidates[k];
+    EXPECT_EQ(x.id, y.id);
+    EXPECT_EQ(x.markers, y.markers);
+    ASSERT_EQ(x.raw.size(), y.raw.size());
+    for (size_t i = 0; i < x.raw.size(); ++i) EXPECT_TRUE(x.raw[i].isApprox(y.raw[i])) << "candidate " << x.id;
+    EXPECT_EQ(x.raw_verdict.collision_free, y.raw_verdict.collision_free) << "candidate " << x.id;
+    EXPECT_EQ(x.repair.status, y.repair.status) << "candidate " << x.id;
+    EXPECT_EQ(x.usable, y.usable) << "candidate " << x.id;
+    EXPECT_EQ(x.safety, y.safety) << "candidate " << x.id;
+    EXPECT_EQ(x.error, y.error) << "candidate " << x.id;
+  }
+  EXPECT_EQ(a.choice.candidate, b.choice.candidate);
+}
+
+// Issue 13, overlap: the map update of a step runs while its low-level model calls are in flight
+// (a loopback model answering in 300 ms), and validation, repair and the PathAgent see the map
+// after that update. The update here cannot finish before the server has received a low-level
+// request, so a step that waited for the map before asking the models would never see one.
+TEST(ProposalStep, TheMapUpdateRunsWhileTheLowLevelCallsAreInFlightAndIsWaitedForBeforeJudging) {
+  const World world;
+  const Observation obs = world.observe(7);
+  aonav::testing::FakeLlmServer server(firstTwoMarkers);
+  server.setFallback({aonav::testing::Behaviour::kAnswer, 200, "", 300});
+  const AonavConfig config = loadConfig("", {"llm.low.provider=openai", "llm.low.base_url=" + server.openaiUrl(),
+                                             "llm.low.model=local", "llm.high.provider=openai",
+                                             "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local"});
+  Components parts = makeComponents(config, aKey, world.scene.get(), std::nullopt);
+  ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+                    SafetyMode::kRepair);
+  // Reference: the map built before the step, as the step was run before the overlap.
+  const StepProposal reference = step.run(obs, world.map(obs), "Walk to the kitchen.", {}, 0);
+  ASSERT_FALSE(reference.candidates.empty());
+
+  perception::OccupancyMapBuilder builder(perception::OccupancyMapParams{});
+  const int requests_before = server.requests();
+  bool saw_request = false;
+  AsyncMapUpdate update;
+  update.start([&] {
+    for (int i = 0; i < 20000 && !saw_request; ++i) {
+      saw_request = server.requests() > requests_before;
+      if (!saw_request) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    builder.insertViews(perception::depthViewsOf(obs));
+    return builder.shared();
+  });
+  int map_calls = 0;
+  const StepProposal overlapped = step.run(obs, MapSource([&] {
+                                             ++map_calls;
+                                             return update.wait();
+                                           }),
+                                           "Walk to the kitchen.", {}, 0);
+  EXPECT_TRUE(saw_request) << "the low-level calls were sent while the map update ran";
+  EXPECT_EQ(map_calls, 1);
+  EXPECT_FALSE(update.pending());
+  const StepTimeline& t = overlapped.timeline;
+  EXPECT_LT(update.lastStarted(), t.low_finished) << "the update began before the models answered";
+  EXPECT_GT(update.lastFinished(), t.low_started) << "and ended after they were asked: the two overlapped";
+  EXPECT_LE(t.low_finished, t.map_ready);
+  EXPECT_LE(update.lastFinished(), t.map_ready) << "the map was read only after the update";
+  EXPECT_LE(t.map_ready, t.judged);
+  // The same verdicts as against the map built first: the judging saw the updated map.
+  expectSameJudgement(overlapped, reference);
+}
+
+// Issue 13: a map update that throws fails the step closed, with the update's error.
+TEST(ProposalStep, AMapUpdateThatThrowsFailsTheStepWithItsError) {
+  const World world;
+  const Observation obs = world.observe(3);
+  const AonavConfig config = loadConfig("", {"affordance.segmenter=semantic"});
+  Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+  ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+                    SafetyMode::kRepair);
+  AsyncMapUpdate update;
+  update.start([]() -> std::shared_ptr<const octomap::OcTree> {
+    throw InvalidArgument("views[2].depth: 10x10 does not match the camera's 256x256");
+  });
+  try {
+    step.run(obs, MapSource([&] { return update.wait(); }), "Walk forward.", {}, 0);
+    ADD_FAILURE() << "the step returned";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("views[2].depth: 10x10"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(update.pending());
+  EXPECT_EQ(update.wait(), nullptr) << "no map was produced";
+  // A later update succeeds and is returned.
+  auto map = world.map(obs);
+  update.start([&] { return map; });
+  EXPECT_EQ(update.wait(), map);
+  EXPECT_EQ(update.wait(), map) << "without a pending update, the last map";
+}
+
+// Issue 13: one ProposalStep serves every decision of an episode; nothing of one step (its pool,
+// its validator's map) may leak into the next. A reused step judges each observation against
+// its own map exactly as a fresh step does.
+TEST(ProposalStep, AReusedStepJudgesEachObservationAgainstItsOwnMapAsAFreshStepDoes) {
+  const World world;
+  // Repairs end at their iteration cap, not the wall-time cap, so that load cannot change a verdict.
+  const AonavConfig config = loadConfig("", {"affordance.segmenter=semantic", "proposer.corner_cut_rate=1.0",
+                                             "repair.time_budget=10"});
+  Components reused_parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+  Components fresh_parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+  ProposalStep reused(*reused_parts.segmenter, config.markers, *reused_parts.low, *reused_parts.high, config.validator,
+                      config.repair, SafetyMode::kRepair);
+  int usable = 0, dropped = 0;
+  for (unsigned seed : {1u, 2u, 3u, 4u, 1u}) {
+    const Observation obs = world.observe(seed);
+    const auto map = world.map(obs);
+    ProposalStep fresh(*fresh_parts.segmenter, config.markers, *fresh_parts.low, *fresh_parts.high, config.validator,
+                       config.repair, SafetyMode::kRepair);
+    const StepProposal a = reused.run(obs, map, "Walk forward.", {}, 0);
+    const StepProposal b = fresh.run(obs, map, "Walk forward.", {}, 0);
+    expectSameJudgement(a, b);
+    for (const ProposalCandidate& c : a.candidates) (c.usable ? usable : dropped) += 1;
+  }
+  EXPECT_GT(usable, 0);
+  EXPECT_GT(dropped + usable, 8);
 }
 
 }  // namespace
