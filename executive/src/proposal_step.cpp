@@ -211,24 +211,34 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
   query.history = history;
   query.agent = obs.agent;
   query.decision = decision;
-  for (size_t i = 0; i < obs.views.size(); ++i) {
-    const ObservationView& view = obs.views[i];
-    const CameraModel camera(view.intrinsics);
-    std::vector<perception::CandidateDrawing> drawings;
-    for (const auto& c : step.candidates) {
-      if (!c.usable || c.view != view.direction) continue;
-      perception::CandidateDrawing d;
-      d.id = c.id;
-      for (const auto& p : c.path) {
-        const auto px = camera.project(view.X_WC.inverse() * p);
-        if (px) d.pixels.push_back(*px);
+  // Drawn and encoded per view concurrently; the images keep the views' order.
+  std::vector<std::string> candidate_pngs(obs.views.size());
+  pool_->parallelFor(obs.views.size(), [&](size_t i) {
+    try {
+      const ObservationView& view = obs.views[i];
+      if (view.rgb.empty()) return;
+      const CameraModel camera(view.intrinsics);
+      const Eigen::Isometry3d X_CW = view.X_WC.inverse();
+      std::vector<perception::CandidateDrawing> drawings;
+      for (const auto& c : step.candidates) {
+        if (!c.usable || c.view != view.direction) continue;
+        perception::CandidateDrawing d;
+        d.id = c.id;
+        for (const auto& p : c.path) {
+          const auto px = camera.project(X_CW * p);
+          if (px) d.pixels.push_back(*px);
+        }
+        drawings.push_back(std::move(d));
       }
-      drawings.push_back(d);
-    }
-    if (!view.rgb.empty()) {
       step.views[i].candidates_image = perception::drawCandidates(view.rgb, drawings);
-      query.images.push_back(perception::encodePng(step.views[i].candidates_image));
+      candidate_pngs[i] = perception::encodePng(step.views[i].candidates_image);
+    } catch (const std::exception& e) {
+      view_errors[i] = e.what();
     }
+  });
+  for (size_t i = 0; i < obs.views.size(); ++i) {
+    if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
+    if (!obs.views[i].rgb.empty()) query.images.push_back(std::move(candidate_pngs[i]));
   }
   for (const auto& c : step.candidates) {
     if (c.usable) query.candidates.push_back({c.id, c.view, c.path, c.safety});
