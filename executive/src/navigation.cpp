@@ -144,26 +144,37 @@ sim::StepResult NavigationContext::act(Action action) {
   return r;
 }
 
+namespace {
+
+// Inserts depth views seen from the robot standing at `foot_W`, then clears its footprint.
+void insertObservation(NavigationContext& ctx, const std::vector<perception::DepthView>& views,
+                       const Eigen::Vector3d& foot_W) {
+  ctx.map.insertViews(views);
+  if (ctx.config.clear_footprint) {
+    const planning::RobotShape& robot = ctx.config.validator.robot;
+    ctx.stats.footprint_clears += static_cast<int>(
+        ctx.map.clearCylinder(foot_W, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop()));
+  }
+}
+
+}  // namespace
+
 void NavigationContext::updateMap() {
   awaitMap();
-  startMapUpdate();
-  awaitMap();
+  if (observation.step == mapped_step) return;  // this observation is already in the map
+  mapped_step = observation.step;
+  insertObservation(*this, perception::depthViewsOf(observation), observation.agent.p_WB);
 }
 
 void NavigationContext::startMapUpdate() {
   awaitMap();
-  if (observation.step == mapped_step) return;  // this observation is already in the map
+  if (observation.step == mapped_step) return;
   mapped_step = observation.step;
   // The update owns copies of what it reads: the observation may be replaced once it is joined.
   auto views = std::make_shared<const std::vector<perception::DepthView>>(perception::depthViewsOf(observation));
-  const Eigen::Vector3d foot = observation.agent.p_WB;
-  map_update.start([this, views, foot] {
-    map.insertViews(*views);
-    if (config.clear_footprint) {
-      const planning::RobotShape& robot = config.validator.robot;
-      stats.footprint_clears += static_cast<int>(
-          map.clearCylinder(foot, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop()));
-    }
+  const Eigen::Vector3d foot_W = observation.agent.p_WB;
+  map_update.start([this, views, foot_W] {
+    insertObservation(*this, *views, foot_W);
     return map.shared();
   });
 }
