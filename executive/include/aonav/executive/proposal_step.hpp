@@ -104,7 +104,7 @@ class AsyncMapUpdate {
   /// Waits for the pending update and returns its map, or rethrows what it threw. Without a
   /// pending update, returns the map of the last update that succeeded (null before the first).
   std::shared_ptr<const octomap::OcTree> wait();
-  /// When the last update's thread began and ended its work (steady clock).
+  /// When the last update's thread began and ended its work (steady clock); read them after wait().
   std::chrono::steady_clock::time_point lastStarted() const { return started_; }
   std::chrono::steady_clock::time_point lastFinished() const { return finished_; }
 
