@@ -22,6 +22,26 @@ option(AONAV_SANITIZE "Build everything with ASan + UBSan, aborting on the first
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
+# The Python module (python/): on by default when pybind11 and an interpreter with numpy are found.
+# The interpreter is Debian's /usr/bin/python3 when it exists (-DPython3_EXECUTABLE=... overrides).
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter of the aonav module")
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module NumPy QUIET)
+if(Python3_FOUND)
+  find_package(pybind11 2.6 CONFIG QUIET)
+endif()
+if(Python3_FOUND AND pybind11_FOUND)
+  set(_aonav_python_default ON)
+else()
+  set(_aonav_python_default OFF)
+endif()
+option(AONAV_BUILD_PYTHON "Build the Python module aonav (pybind11)" ${_aonav_python_default})
+if(AONAV_BUILD_PYTHON)
+  # The module links our static libraries into a shared object.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 add_library(aonav_warnings INTERFACE)
 target_compile_options(aonav_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
 if(AONAV_WARNINGS_AS_ERRORS)
@@ -90,6 +110,9 @@ add_subdirectory(llm)
 add_subdirectory(sim)
 add_subdirectory(executive)
 add_subdirectory(apps)
+if(AONAV_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(AONAV_BUILD_TESTS)
   enable_testing()

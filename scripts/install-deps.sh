@@ -10,6 +10,7 @@ packages=(
   libassimp-dev libembree-dev librecast-dev libpcl-dev
   libcurl4-openssl-dev libssl-dev libcpp-httplib-dev libtinyxml2-dev python3
   libgtest-dev libgmock-dev libbenchmark-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
   clang libclang-rt-dev llvm  # the sanitizer stage and libFuzzer (runtimes; llvm-symbolizer for stacks)
 )
 missing=()

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Installs dependencies, builds aonav with warnings as errors, and runs every test (ctest). Then the
-# sanitizer stage: a clang build with AddressSanitizer + UndefinedBehaviorSanitizer (AONAV_SANITIZE)
+# Installs dependencies, builds aonav with warnings as errors, and runs every test (ctest; the
+# Python module's pytest suite is one of them). Then the sanitizer stage: a clang build with AddressSanitizer + UndefinedBehaviorSanitizer (AONAV_SANITIZE)
 # runs the planning, perception and executive suites and every libFuzzer target (tests/fuzz/run.sh)
 # for AONAV_FUZZ_SECONDS each; any sanitizer report, crash or fuzzer finding fails the script.
 # AONAV_SANITIZERS=0 skips that stage (local use; CI runs it).
@@ -9,8 +9,10 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 BUILD_DIR="${AONAV_BUILD_DIR:-build}"
 stage_start=$SECONDS
+# AONAV_BUILD_PYTHON=ON: a missing pybind11 or numpy fails here instead of skipping the Python
+# module; its pytest suite is the ctest test aonav_python_tests.
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DAONAV_WARNINGS_AS_ERRORS=ON \
-  -DAONAV_BUILD_BENCHMARKS=ON
+  -DAONAV_BUILD_BENCHMARKS=ON -DAONAV_BUILD_PYTHON=ON
 cmake --build "$BUILD_DIR" -j"$(nproc)"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)"
 echo "test.sh: build and tests took $((SECONDS - stage_start)) s"

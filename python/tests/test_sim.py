@@ -1,0 +1,119 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The simulator from Python: scenes, the environment's habitat-like dicts, episodes, metrics."""
+import math
+
+import numpy as np
+import pytest
+
+import aonav
+
+
+def test_scene_answers_geodesics_and_surfaces(scene):
+    assert scene.id == "builtin:1"
+    pose = scene.random_agent_pose(seed=5)
+    assert scene.is_navigable(pose.p_WB)
+    assert scene.geodesic_distance(pose.p_WB, pose.p_WB) == pytest.approx(0.0, abs=1e-6)
+    other = scene.random_agent_pose(seed=6).p_WB
+    path = scene.shortest_path(pose.p_WB, other)
+    # A geodesic is at least the straight line and equals the length of its own corners.
+    assert scene.geodesic_distance(pose.p_WB, other) >= np.linalg.norm(other[:2] - pose.p_WB[:2]) - 1e-6
+    assert aonav.path_length(path) == pytest.approx(scene.geodesic_distance(pose.p_WB, other), rel=1e-3, abs=1e-3)
+
+
+def test_environment_returns_habitat_shaped_views_of_the_cpp_buffers(scene, episodes):
+    env = aonav.Environment(scene, view_size=64)
+    obs = env.reset(episodes[0])
+    for suffix in ("", "_90", "_180", "_270"):
+        assert obs["depth" + suffix].shape == (64, 64, 1) and obs["depth" + suffix].dtype == np.float32
+        assert obs["rgb" + suffix].shape == (64, 64, 3) and obs["rgb" + suffix].dtype == np.uint8
+        assert not obs["depth" + suffix].flags.writeable
+    assert obs["instruction"]["text"] == episodes[0].instruction
+    # The dict's arrays are the Observation's buffers, not copies.
+    front = env.observation.views[0]
+    assert front.direction == "front"
+    assert np.shares_memory(front.depth, obs["depth"])
+    assert np.array_equal(front.depth, obs["depth"][:, :, 0])
+    state = env.agent_state()
+    assert np.allclose(aonav.y_up_to_z_up(state["position"]), env.pose.p_WB)
+    assert aonav.habitat_rotation_to_yaw(state["rotation"]) == pytest.approx(env.pose.yaw)
+
+
+def test_environment_steps_move_a_quarter_metre_and_turn_15_degrees(scene, episodes):
+    env = aonav.Environment(scene, view_size=32)
+    env.reset(episodes[0])
+    yaw = env.pose.yaw
+    env.step("TURN_LEFT")
+    assert aonav.wrap_to_pi(env.pose.yaw - yaw) == pytest.approx(math.radians(15))
+    before = env.pose.p_WB
+    env.step(1)
+    moved = np.linalg.norm(env.pose.p_WB[:2] - before[:2])
+    assert moved <= 0.25 + 1e-6
+    if not env.collided:
+        assert moved == pytest.approx(0.25, abs=1e-3)
+    env.step(0)
+    assert env.episode_over and env.trajectory.called_stop and env.trajectory.steps == 3
+    with pytest.raises(ValueError, match="action"):
+        env.step(7)
+
+
+def test_normalized_depth_is_habitats_clip_and_scale(scene, episodes):
+    metres = aonav.Environment(scene, view_size=32).reset(episodes[0])["depth"]
+    normalized = aonav.Environment(scene, view_size=32, normalize_depth=True, max_depth=5.0).reset(episodes[0])["depth"]
+    expected = np.clip(np.nan_to_num(metres, posinf=5.0), 0.0, 5.0) / 5.0
+    assert np.allclose(normalized, expected, atol=1e-6)
+
+
+def test_episodes_round_trip_through_habitats_y_up_file(episodes, tmp_path):
+    filename = str(tmp_path / "val.json.gz")
+    aonav.write_episodes(episodes, filename)
+    back = aonav.read_episodes(filename)
+    assert [e.episode_id for e in back] == [e.episode_id for e in episodes]
+    for a, b in zip(episodes, back):
+        assert np.allclose(a.start.p_WB, b.start.p_WB, atol=1e-9)
+        assert aonav.wrap_to_pi(a.start.yaw - b.start.yaw) == pytest.approx(0.0, abs=1e-9)
+        assert np.allclose(a.goals[0].position, b.goals[0].position)
+        assert b.instruction == a.instruction
+    with pytest.raises(ValueError, match="missing.json"):
+        aonav.read_episodes(str(tmp_path / "missing.json"))
+
+
+def test_yaw_and_habitat_quaternions_agree_with_the_definition():
+    # Habitat's yaw 0 faces -z (y up), which is +y in W: yaw pi/2.
+    assert aonav.habitat_rotation_to_yaw([0.0, 0.0, 0.0, 1.0]) == pytest.approx(math.pi / 2)
+    for yaw in np.linspace(-3.0, 3.0, 13):
+        assert aonav.wrap_to_pi(aonav.habitat_rotation_to_yaw(aonav.yaw_to_habitat_rotation(yaw)) - yaw) == \
+            pytest.approx(0.0, abs=1e-12)
+
+
+def test_metrics_of_a_straight_walk_to_the_goal_are_perfect():
+    e = aonav.Episode()
+    e.episode_id = "1"
+    e.start = aonav.AgentPose((0.0, 0.0, 0.0), 0.0)
+    e.goals = [aonav.EpisodeGoal((4.0, 0.0, 0.0), 3.0)]
+    e.reference_path = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]])
+    t = aonav.Trajectory()
+    t.positions = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [4.0, 0.0, 0.0]])
+    t.called_stop = True
+    t.steps = 2
+    m = aonav.compute_metrics(e, t)
+    assert m["navigation_error"] == pytest.approx(0.0) and m["success"] == 1.0 and m["spl"] == pytest.approx(1.0)
+    assert m["path_length"] == pytest.approx(4.0)
+    # DTW of [0, 2, 4] against [0, 4]: 0 + min(2, 2) + 0 = 2; nDTW = exp(-2 / (2 * 3)).
+    assert m["ndtw"] == pytest.approx(math.exp(-2.0 / 6.0))
+    t.called_stop = False
+    t.positions = np.array([[0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    m = aonav.compute_metrics(e, t)
+    assert m["success"] == 0.0 and m["navigation_error"] == pytest.approx(5.0) and m["oracle_success"] == 0.0
+    mean = aonav.average_metrics([aonav.compute_metrics(e, t), aonav.compute_metrics(e, t)])
+    assert mean["navigation_error"] == pytest.approx(5.0)
+    assert aonav.dtw(np.zeros((1, 3)), np.array([[3.0, 4.0, 0.0]])) == pytest.approx(5.0)
+
+
+def test_environment_metrics_use_the_navmesh(scene, episodes):
+    env = aonav.Environment(scene, view_size=32)
+    env.reset(episodes[0])
+    env.step("STOP")
+    m = env.get_metrics()
+    goal = episodes[0].goals[0].position
+    assert m["navigation_error"] == pytest.approx(scene.geodesic_distance(env.pose.p_WB, goal), rel=1e-6)
+    assert m["path_length"] == 0.0 and m["steps"] == 1
