@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Installs dependencies, builds aonav with warnings as errors, and runs every test (ctest; the
-# Python module's pytest suite is one of them). Then the sanitizer stage: a clang build with AddressSanitizer + UndefinedBehaviorSanitizer (AONAV_SANITIZE)
+# Installs dependencies, builds aonav with warnings as errors, and runs every test (ctest). Then the
+# sanitizer stage: a clang build with AddressSanitizer + UndefinedBehaviorSanitizer (AONAV_SANITIZE)
 # runs the planning, perception and executive suites and every libFuzzer target (tests/fuzz/run.sh)
 # for AONAV_FUZZ_SECONDS each; any sanitizer report, crash or fuzzer finding fails the script.
 # AONAV_SANITIZERS=0 skips that stage (local use; CI runs it).

@@ -28,9 +28,8 @@ void addKeywordConstructor(Class& cls, const std::string& type) {
             value.validate();
             return value;
           }),
-          ("Every field starts at the C++ default; keyword arguments override them and the result is "
-           "validated (ValueError naming the field).")
-              .c_str());
+          "Every field starts at the C++ default; keyword arguments override them and the result is "
+          "validated (ValueError naming the field).");
   cls.def("__repr__", [type](const py::object& self) { return reprFields(self, type); });
   cls.def("validate", &T::validate, "Raises ValueError naming the bad field.");
 }

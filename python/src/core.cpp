@@ -28,7 +28,7 @@ namespace aonav::python {
 using namespace pybind11::literals;  // NOLINT(google-build-using-namespace)
 
 void applyKeywords(py::object self, const py::kwargs& keywords, const std::string& type) {
-  const py::object cls = py::type::handle_of(self);
+  const py::object cls = py::reinterpret_borrow<py::object>(py::type::handle_of(self));
   for (const auto& item : keywords) {
     const std::string key = py::str(item.first);
     if (key.empty() || key[0] == '_' || !py::hasattr(cls, key.c_str()) ||
@@ -40,7 +40,7 @@ void applyKeywords(py::object self, const py::kwargs& keywords, const std::strin
 }
 
 std::string reprFields(const py::object& self, const std::string& type) {
-  const py::object cls = py::type::handle_of(self);
+  const py::object cls = py::reinterpret_borrow<py::object>(py::type::handle_of(self));
   const py::object property = py::module_::import("builtins").attr("property");
   std::string out = type + "(";
   bool first = true;
