@@ -320,8 +320,12 @@ void bindSim(py::module_& m) {
             return scene->navmesh().geodesicDistance(a, b);
           };
         }
-        py::gil_scoped_release release;
-        return metricsToDict(sim::computeMetrics(episode, t, ref, geodesic, success_distance));
+        sim::EpisodeMetrics metrics;
+        {
+          py::gil_scoped_release release;
+          metrics = sim::computeMetrics(episode, t, ref, geodesic, success_distance);
+        }
+        return metricsToDict(metrics);
       },
       "episode"_a, "trajectory"_a, "reference"_a = py::none(), "scene"_a = py::none(), "success_distance"_a = 3.0,
       "VLN-CE's metrics of one episode (NE, SR, OSR, SPL, nDTW, SDTW...): geodesic on the scene's navmesh, or "

@@ -221,7 +221,7 @@ def test_validator_keywords_reach_the_robot_and_the_viewpoint(wall_map):
     v = aonav.PathValidator(wall_map, radius=0.3, padding=0.05, viewpoint=(0.0, 0.0, 0.0, 0.5))
     assert v.params.robot.radius == 0.3 and v.params.robot.padding == 0.05
     assert v.params.viewpoint == (0.0, 0.0, 0.0, 0.5)
-    assert "blind_region" in v.policy
+    assert "blind region" in v.policy and "yaw 0.5 rad" in v.policy
 
 
 # --- repair (an independent oracle: distance to the pillar's box) --------------------------
