@@ -39,8 +39,8 @@ def run(episodes=1, model="heuristic", decisions=4, view_size=128, seed=2):
         world = aonav.OccupancyMap(config.map)
         history = []
         for decision in range(decisions):
-            views = env.observation.views
-            world.insert_views([(v.depth, v.camera, v.X_WC) for v in views])        # observe
+            # observe: the four depth views, then the robot's own footprint cleared (as the executive does)
+            world.insert_observation(env.observation, robot=config.validator.robot)
             proposal = step.run(env.observation, world, episode.instruction, history, decision)  # ask + check + repair
             counts = {}
             for c in proposal.candidates:
@@ -49,6 +49,12 @@ def run(episodes=1, model="heuristic", decisions=4, view_size=128, seed=2):
             print("episode %s decision %d: %d candidates %s, chosen %s" % (
                 episode.episode_id, decision, len(proposal.candidates), counts,
                 "none" if chosen is None else "%d (%s)" % (chosen.id, chosen.safety)))
+            if chosen is None and proposal.choice["no_safe_candidate"]:
+                for _ in range(3):                                                          # recover: turn, look again
+                    env.step("TURN_LEFT")
+                    world.insert_observation(env.observation, robot=config.validator.robot)
+                history.append("turned left: nothing safe")
+                continue
             if chosen is None:
                 break
             for action in controller.plan(chosen.path, env.pose).action_ids:                # act

@@ -14,6 +14,7 @@
 #include "aonav/common/camera_model.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
+#include "aonav/common/observation.hpp"
 #include "aonav/control/rotate_then_forward_controller.hpp"
 #include "aonav/perception/depth_view.hpp"
 #include "aonav/perception/map_io.hpp"
@@ -364,6 +365,26 @@ void bindCore(py::module_& m) {
           },
           "views"_a,
           "Inserts several (depth, camera, X_WC) views; views sharing a camera origin are merged into one update.")
+      .def(
+          "insert_observation",
+          [](OccupancyMap& self, const std::shared_ptr<Observation>& observation, const py::object& robot) {
+            if (!observation) throw py::value_error("observation: None");
+            std::optional<planning::RobotShape> shape;
+            if (!robot.is_none()) shape = robot.cast<planning::RobotShape>();
+            const std::vector<perception::DepthView> views = perception::depthViewsOf(*observation);
+            py::gil_scoped_release release;
+            std::lock_guard<std::mutex> lock(self.mutex);
+            const perception::InsertStats stats = self.builder->insertViews(views);
+            if (shape) {
+              self.builder->clearCylinder(observation->agent.p_WB, shape->checkedRadius(), shape->checkedBottom(),
+                                          shape->checkedTop());
+            }
+            return stats;
+          },
+          "observation"_a, "robot"_a = py::none(),
+          "Inserts an Observation's depth views. With a RobotShape, then clears the robot's own cylinder at the "
+          "agent's foot point (spurious returns where it stands), as the executive does after every update "
+          "(executive.clear_footprint).")
       .def(
           "insert_point_cloud",
           [](OccupancyMap& self, const py::object& points, const py::object& origin) {

@@ -181,6 +181,20 @@ def test_clear_cylinder_lowers_occupied_voxels_inside_the_footprint():
     assert m.query([0.51, 0.01, 0.51]) == 0 and m.query([1.01, 0.01, 0.51]) == 1
 
 
+def test_insert_observation_clears_the_robots_own_cylinder_when_given_the_robot():
+    depth, _ = floor_and_wall_depth(64, 64)
+    depth[30:34, 30:34] = 0.05  # a spurious return 5 cm in front of the camera, inside the robot
+    agent = aonav.AgentPose((0.0, 0.0, 0.0), 0.0)
+    obs = aonav.Observation({"front": depth}, agent)
+    spurious = [0.05, 0.0, 1.25]
+    kept = aonav.OccupancyMap()
+    kept.insert_observation(obs)
+    assert kept.query(spurious) == 1
+    cleared = aonav.OccupancyMap()
+    cleared.insert_observation(obs, robot=aonav.RobotShape())
+    assert cleared.query(spurious) == 0 and cleared.query([2.025, -0.5, 1.25]) == 1  # the wall beside the patch stays
+
+
 # --- validation ----------------------------------------------------------------------------
 
 def test_a_path_through_the_wall_collides_where_it_reaches_the_wall(wall_map):

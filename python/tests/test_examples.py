@@ -29,3 +29,11 @@ def test_safety_filter_example_runs_with_a_python_model():
 def test_metrics_example_scores_episodes():
     out = _run("metrics.py", "--episodes", "1", "--view-size", "48", "--decisions", "1")
     assert "mean over 1 episodes" in out
+
+
+def test_the_readmes_python_example_runs_and_repairs():
+    text = (SOURCE_DIR / "README.md").read_text()
+    block = text.split("## Python", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    done = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "repaired" in done.stdout or "unchanged" in done.stdout

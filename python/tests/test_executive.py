@@ -12,12 +12,8 @@ import aonav
 def _observe(env, episode, config):
     env.reset(episode)
     m = aonav.OccupancyMap(config.map)
-    _insert(m, env.observation)
+    m.insert_observation(env.observation, robot=config.validator.robot)
     return m
-
-
-def _insert(m, observation):
-    m.insert_views([(v.depth, v.camera, v.X_WC) for v in observation.views])
 
 
 def test_an_episode_runs_from_python_with_the_offline_proposers(scene, episodes):
@@ -39,6 +35,12 @@ def test_an_episode_runs_from_python_with_the_offline_proposers(scene, episodes)
                 assert c.safety in ("free", "repaired")
                 assert c.raw_verdict.collision_free or (c.repair.status == "repaired" and c.repair.verdict.collision_free)
         chosen = result.chosen
+        if chosen is None and result.choice["no_safe_candidate"]:
+            for _ in range(3):  # recover as the executive does: turn and look again
+                env.step("TURN_LEFT")
+                executed += 1
+                m.insert_observation(env.observation, robot=config.validator.robot)
+            continue
         if chosen is None:
             break
         assert chosen.usable
@@ -46,14 +48,14 @@ def test_an_episode_runs_from_python_with_the_offline_proposers(scene, episodes)
         for action in plan.action_ids:
             env.step(int(action))
             executed += 1
-            _insert(m, env.observation)
+            m.insert_observation(env.observation, robot=config.validator.robot)
             if env.episode_over:
                 break
         history.append("decision %d: candidate %d" % (decision, chosen.id))
         if env.episode_over:
             break
     trajectory = env.trajectory
-    assert trajectory.steps == executed
+    assert executed > 0 and trajectory.steps == executed
     metrics = env.get_metrics()
     steps = np.diff(trajectory.positions, axis=0)
     assert metrics["path_length"] == pytest.approx(np.linalg.norm(steps, axis=1).sum(), rel=1e-9, abs=1e-9)
