@@ -110,14 +110,16 @@ add_subdirectory(llm)
 add_subdirectory(sim)
 add_subdirectory(executive)
 add_subdirectory(apps)
-if(AONAV_BUILD_PYTHON)
-  add_subdirectory(python)
-endif()
 
 if(AONAV_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+
+# After enable_testing(): the module's pytest suite is a ctest test.
+if(AONAV_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()
 
 if(AONAV_BUILD_FUZZERS)

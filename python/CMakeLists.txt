@@ -23,7 +23,7 @@ target_link_libraries(aonav_python PRIVATE
   aonav::executive aonav::perception aonav::planning aonav::control aonav::sim aonav::llm aonav::common
   ${OCTOMAP_LIBRARIES} aonav_warnings)
 
-# The pure-Python files, copied beside the extension at every build.
+# The pure-Python files, copied beside the extension (CMake configures again when one changes).
 set(AONAV_PYTHON_FILES aonav/__init__.py aonav/habitat.py)
 foreach(file ${AONAV_PYTHON_FILES})
   configure_file(${CMAKE_CURRENT_SOURCE_DIR}/${file} ${CMAKE_BINARY_DIR}/python/${file} COPYONLY)

@@ -40,7 +40,9 @@ def _run(calls):
     return intervals, ticks
 
 
-def _assert_python_ran_inside(make_call, workers=1):
+def _ticks_inside(make_call, workers=1):
+    """Main-thread ticks inside the common part of the workers' calls (away from its ends by ten
+    switch intervals), growing the work until that part is long enough to tell."""
     switch = sys.getswitchinterval()
     margin = 10 * switch
     for repeat in (1, 4, 16, 64):
@@ -51,8 +53,20 @@ def _assert_python_ran_inside(make_call, workers=1):
         if end - start > 4 * margin:
             break
     assert end - start > 4 * margin, "the calls did not run at the same time long enough to tell: %s" % intervals
-    inside = [t for t in ticks if start + margin < t < end - margin]
-    assert len(inside) >= 3, "no Python ran during the C++ calls (%d ticks in %.3f s)" % (len(inside), end - start)
+    return [t for t in ticks if start + margin < t < end - margin], end - start
+
+
+def _assert_python_ran_inside(make_call, workers=1):
+    inside, duration = _ticks_inside(make_call, workers)
+    assert len(inside) >= 3, "no Python ran during the C++ calls (%d ticks in %.3f s)" % (len(inside), duration)
+
+
+def test_the_harness_sees_a_call_that_holds_the_gil():
+    # aonav.dtw keeps the GIL (a short metric): no tick can fall inside it. This is what every test
+    # below would see if its call did not release the GIL.
+    a = np.zeros((2000, 3))
+    inside, duration = _ticks_inside(lambda repeat: (lambda: aonav.dtw(np.zeros((2000 * repeat, 3)), a)))
+    assert inside == [], "%d ticks inside a call that holds the GIL (%.3f s)" % (len(inside), duration)
 
 
 def _wiggly_path(n):
