@@ -9,8 +9,10 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 BUILD_DIR="${AONAV_BUILD_DIR:-build}"
 stage_start=$SECONDS
+# AONAV_BUILD_PYTHON=ON: a missing pybind11 or numpy fails here instead of skipping the Python
+# module; its pytest suite is the ctest test aonav_python_tests.
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DAONAV_WARNINGS_AS_ERRORS=ON \
-  -DAONAV_BUILD_BENCHMARKS=ON
+  -DAONAV_BUILD_BENCHMARKS=ON -DAONAV_BUILD_PYTHON=ON
 cmake --build "$BUILD_DIR" -j"$(nproc)"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)"
 echo "test.sh: build and tests took $((SECONDS - stage_start)) s"
