@@ -89,6 +89,7 @@ add_subdirectory(control)
 add_subdirectory(llm)
 add_subdirectory(sim)
 add_subdirectory(executive)
+add_subdirectory(evaluation)
 add_subdirectory(apps)
 
 if(AONAV_BUILD_TESTS)

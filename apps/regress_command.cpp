@@ -13,8 +13,8 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
-#include "aonav/executive/regression.hpp"
-#include "aonav/executive/regression_corpus.hpp"
+#include "aonav/evaluation/regression.hpp"
+#include "aonav/evaluation/regression_corpus.hpp"
 #include "commands.hpp"
 
 namespace aonav::apps {

@@ -57,14 +57,19 @@ aonav_add_test_suite(llm
 
 aonav_add_test_suite(executive
   SOURCES executive/config_test.cpp executive/proposal_step_test.cpp executive/behavior_tree_test.cpp
-          executive/navigation_test.cpp executive/regression_test.cpp
-  LIBS aonav::executive aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+          executive/navigation_test.cpp
+  LIBS aonav::executive aonav::evaluation aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
 target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+
+aonav_add_test_suite(evaluation
+  SOURCES evaluation/regression_test.cpp
+  LIBS aonav::evaluation aonav::resources nlohmann_json::nlohmann_json yaml-cpp)
+target_include_directories(aonav_evaluation_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 # The collision regression corpus: one test per case folder, discovered when ctest runs (a case
 # added under tests/regression/cases is picked up without rebuilding).
 add_executable(aonav_regression_tests regression/regression_cases_test.cpp)
-target_link_libraries(aonav_regression_tests PRIVATE aonav::executive GTest::gtest aonav_warnings)
+target_link_libraries(aonav_regression_tests PRIVATE aonav::evaluation GTest::gtest aonav_warnings)
 target_compile_definitions(aonav_regression_tests PRIVATE
   AONAV_REGRESSION_CASES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/regression/cases")
 gtest_discover_tests(aonav_regression_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

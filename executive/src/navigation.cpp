@@ -18,7 +18,7 @@
 #include "aonav/common/text.hpp"
 #include "aonav/executive/bt_nodes.hpp"
 #include "aonav/perception/annotation.hpp"
-#include "aonav/executive/regression.hpp"
+#include "aonav/evaluation/regression.hpp"
 
 namespace aonav::executive {
 

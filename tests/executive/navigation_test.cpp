@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/navigation.hpp"
-#include "aonav/executive/regression.hpp"
+#include "aonav/evaluation/regression.hpp"
 
 #include <filesystem>
 #include <algorithm>

@@ -61,7 +61,7 @@ target_include_directories(aonav_path_json_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/co
 
 aonav_add_fuzzer(config_yaml SOURCES config_yaml_fuzz.cpp LIBS aonav::executive aonav_warnings)
 aonav_add_fuzzer(bt_xml SOURCES bt_xml_fuzz.cpp LIBS aonav::executive aonav_warnings)
-aonav_add_fuzzer(regression_case SOURCES regression_case_fuzz.cpp LIBS aonav::executive aonav_warnings)
+aonav_add_fuzzer(regression_case SOURCES regression_case_fuzz.cpp LIBS aonav::evaluation aonav_warnings)
 
 # The file readers (issue 11): each input is one file, the first byte picking its format.
 aonav_add_fuzzer(map_file SOURCES map_file_fuzz.cpp LIBS aonav::perception aonav_warnings)

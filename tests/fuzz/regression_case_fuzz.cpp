@@ -15,7 +15,7 @@
 #include <string>
 
 #include "aonav/common/errors.hpp"
-#include "aonav/executive/regression.hpp"
+#include "aonav/evaluation/regression.hpp"
 #include "fuzz_support.hpp"
 
 namespace {

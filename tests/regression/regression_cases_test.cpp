@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "aonav/executive/regression.hpp"
+#include "aonav/evaluation/regression.hpp"
 #include "aonav/planning/path_repairer.hpp"
 
 namespace {

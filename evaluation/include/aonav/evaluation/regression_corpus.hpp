@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "aonav/executive/regression.hpp"
+#include "aonav/evaluation/regression.hpp"
 
 namespace aonav::executive {
 

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "aonav/executive/regression.hpp"
+#include "aonav/evaluation/regression.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -9,7 +9,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
-#include "aonav/executive/regression_corpus.hpp"
+#include "aonav/evaluation/regression_corpus.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/scene.hpp"

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // The starting corpus of regression cases: small generated rooms, each with the hazard of one
 // category and proposals as a multimodal model would make them near it.
-#include "aonav/executive/regression_corpus.hpp"
+#include "aonav/evaluation/regression_corpus.hpp"
 
 #include <algorithm>
 #include <cmath>

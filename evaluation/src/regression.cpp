@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "aonav/executive/regression.hpp"
+#include "aonav/evaluation/regression.hpp"
 
 #include <algorithm>
 #include <chrono>
