@@ -26,6 +26,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
+#include "aonav/evaluation/mesh_judge.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/perception/annotation.hpp"
 #include "aonav/sim/episode_generator.hpp"
@@ -344,8 +345,8 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     // The scene's own load parameters (its up axis) go with it, e.g. into captured regression cases.
     executive::AonavConfig episode_config = config;
     episode_config.scene_load = source.load;
-    executive::EpisodeOutcome result = executive::runEpisode(e, scene, episode_config, environmentVariable, log,
-                                                             capture_dir, /*keep_choice_images=*/true);
+    executive::EpisodeOutcome result = evaluation::runJudgedEpisode(e, scene, episode_config, environmentVariable, log,
+                                                                    capture_dir, /*keep_choice_images=*/true);
     // The annotated view of every chosen step, written now (not kept in memory for the whole run).
     const fs::path choices = fs::path(out) / "choices" / ("episode_" + e.episode_id);
     if (!result.choice_images.empty()) createFolders(choices.string());

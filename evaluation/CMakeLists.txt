@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # What judges and records runs (ground truth, regression cases), not what drives the robot.
 add_library(aonav_evaluation
+  src/mesh_judge.cpp
   src/regression.cpp
   src/regression_corpus.cpp
 )

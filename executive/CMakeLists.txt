@@ -13,4 +13,4 @@ target_include_directories(aonav_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_include_directories(aonav_executive SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav_executive
   PUBLIC aonav::perception aonav::planning aonav::control aonav::llm aonav::sim
-  PRIVATE aonav_evaluation aonav::resources yaml-cpp tinyxml2::tinyxml2 nlohmann_json::nlohmann_json aonav_warnings)
+  PRIVATE aonav::resources yaml-cpp tinyxml2::tinyxml2 nlohmann_json::nlohmann_json aonav_warnings)

@@ -58,11 +58,11 @@ aonav_add_test_suite(llm
 aonav_add_test_suite(executive
   SOURCES executive/config_test.cpp executive/proposal_step_test.cpp executive/behavior_tree_test.cpp
           executive/navigation_test.cpp
-  LIBS aonav::executive aonav::evaluation aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+  LIBS aonav::executive aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
 target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 aonav_add_test_suite(evaluation
-  SOURCES evaluation/regression_test.cpp
+  SOURCES evaluation/regression_test.cpp evaluation/mesh_judge_test.cpp
   LIBS aonav::evaluation aonav::resources nlohmann_json::nlohmann_json yaml-cpp)
 target_include_directories(aonav_evaluation_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 

@@ -4,21 +4,15 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
-#include <set>
 
 #include <octomap/OcTree.h>
 
-#include <filesystem>
 #include <sstream>
-
-#include <yaml-cpp/yaml.h>
 
 #include "aonav/common/demand.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/bt_nodes.hpp"
-#include "aonav/perception/annotation.hpp"
-#include "aonav/evaluation/regression.hpp"
 
 namespace aonav::executive {
 
@@ -33,66 +27,11 @@ std::string shortNumber(double value) {
   return s.str();
 }
 
-// The sections of the run's configuration a case needs to be judged the same way.
-std::string caseConfigYaml(const AonavConfig& config) {
-  const YAML::Node all = YAML::Load(config.effective_yaml);
-  YAML::Node out;
-  for (const char* section : {"map", "robot", "validator", "repair"}) out[section] = all[section];
-  YAML::Emitter e;
-  e << out;
-  return e.c_str();
-}
-
-std::string safeName(const std::string& text) {
-  std::string out;
-  for (char ch : text) out += std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' ? ch : '_';
-  return out;
-}
-
-// Writes one captured case; a case already there (a resumed episode) is kept as it is.
-void captureCase(NavigationContext& ctx, const std::string& suffix, const std::string& description,
-                 std::vector<std::string> tags, std::vector<CaseProposal> proposals) {
-  namespace fs = std::filesystem;
-  CaseSpec spec;
-  spec.name = safeName(ctx.scene != nullptr ? ctx.scene->id() : "scene") + "-ep" + safeName(ctx.episode_id) + "-" +
-              toString(ctx.config.safety) + "-" + suffix;
-  spec.description = description;
-  spec.source = "captured by aonav run --capture-failures (episode " + ctx.episode_id + ", arm " +
-                toString(ctx.config.safety) + ")";
-  spec.tags = std::move(tags);
-  spec.config_yaml = caseConfigYaml(ctx.config);
-  spec.map = ctx.map.snapshot();
-  if (ctx.scene != nullptr) {
-    const std::string id = ctx.scene->id();
-    spec.scene_reference = sim::parseBuiltinScene(id) ? id : fs::absolute(id).string();
-    spec.scene_load = ctx.config.scene_load;
-  }
-  spec.proposals = std::move(proposals);
-  const std::string dir = (fs::path(ctx.capture_dir) / spec.name).string();
-  if (fs::exists(fs::path(dir) / "case.yaml")) return;
-  writeCase(dir, spec);
-  ++ctx.stats.captured_cases;
-}
-
-// The candidate's followed path on its view, projected as ProposalStep draws it for the PathAgent.
-std::vector<Eigen::Vector2d> pathPixels(const Observation& observation, const ProposalCandidate& candidate) {
-  std::vector<Eigen::Vector2d> pixels;
-  for (const ObservationView& view : observation.views) {
-    if (view.direction != candidate.view) continue;
-    const CameraModel camera(view.intrinsics);
-    const Eigen::Isometry3d X_CW = view.X_WC.inverse();
-    for (const auto& p : candidate.path) {
-      if (const auto px = camera.project(X_CW * p)) pixels.push_back(*px);
-    }
-  }
-  return pixels;
-}
-
 }  // namespace
 
-NavigationContext::NavigationContext(sim::Environment& environment, const sim::Scene* s, const AonavConfig& c,
-                                     Components& p, Components* f)
-    : env(environment), scene(s), config(c), primary(p), fallback(f), map(c.map), controller(c.control) {}
+NavigationContext::NavigationContext(sim::Environment& environment, const AonavConfig& c, Components& p, Components* f,
+                                     std::vector<DecisionObserver*> o)
+    : env(environment), config(c), primary(p), fallback(f), observers(std::move(o)), map(c.map), controller(c.control) {}
 
 void NavigationContext::stepped() {
   if (tree != nullptr) tree->resetTickBudget();
@@ -110,32 +49,7 @@ sim::StepResult NavigationContext::act(Action action) {
     yaws.push_back(r.observation.agent.yaw);
     collided.push_back(r.collided);
   }
-  // Every executed FORWARD is judged by what really happened (the displacement, slides included)
-  // against the scene mesh, whether or not the navmesh reported a collision.
-  const Eigen::Vector3d after = r.observation.agent.p_WB;
-  if (action == Action::kForward && scene != nullptr &&
-      scene->oracle().sweepCollides(before.p_WB, after, groundTruthRobot(config.validator.robot))) {
-    ++stats.contact_collisions;
-    if (!capture_dir.empty()) {
-      CaseProposal moved;
-      moved.id = 1;
-      moved.note = "the FORWARD from the first point to the second (the displacement that happened) truly collided";
-      moved.points = {before.p_WB, after};
-      if ((after - before.p_WB).norm() < 1e-6) moved.points = {before.p_WB};
-      std::vector<CaseProposal> proposals{moved};
-      if (const ProposalCandidate* chosen = proposal ? proposal->chosen() : nullptr) {
-        CaseProposal path;
-        path.id = 2;
-        path.note = "the path being followed (candidate " + std::to_string(chosen->id) + ")";
-        path.points = chosen->path;
-        if (path.points.size() >= 2) proposals.push_back(path);
-      }
-      std::ostringstream d;
-      d << "an executed FORWARD collided at decision " << stats.decisions << ", action " << actions;
-      captureCase(*this, "d" + std::to_string(stats.decisions) + "-a" + std::to_string(actions), d.str(),
-                  {"executed_collision"}, proposals);
-    }
-  }
+  for (DecisionObserver* o : observers) o->onAction(action, before, r.observation.agent, *this);
   observation = r.observation;
   ++actions;
   if (action == Action::kStop) stopped = true;
@@ -257,73 +171,12 @@ class Propose : public bt::SyncActionNode {
     record.choice = proposal.choice.candidate;
     record.thought = proposal.choice.thought;
     ctx.decisions.push_back(std::move(record));
-    const sim::OracleRobot robot = groundTruthRobot(ctx.config.validator.robot);
-    // A miss is told apart from what the stated policy allows: where the truth first fails, does
-    // the robot overlap unobserved space the policy let through (the same map with unknown space
-    // an obstacle blocks it there)?
-    std::unique_ptr<planning::OctreePathValidator> judge;
-    auto unobserved = [&](const Path3& path) {
-      if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
-      return failureLiesInUnobservedSpace(ctx.scene->oracle(), robot, ctx.config.validator.floor_band, *judge, path);
-    };
     for (const ProposalCandidate& c : proposal.candidates) {
       ++ctx.stats.candidates;
       ctx.stats.usable_candidates += c.usable;
       if (c.repair.status == planning::RepairStatus::kRepaired) {
         ++ctx.stats.repairs;
         ctx.stats.added_length_m += c.repair.added_length_m;
-      }
-      if (ctx.scene == nullptr) continue;
-      CandidateJudgement j;
-      j.decision = decision;
-      j.candidate = c.id;
-      const double band = ctx.config.validator.floor_band;
-      j.raw_truly_collides = trulyUnsafe(ctx.scene->oracle(), robot, band, c.raw);
-      j.flagged = !c.raw_verdict.collision_free;
-      j.repaired = c.repair.status == planning::RepairStatus::kRepaired;
-      j.repaired_truly_collides = j.repaired && trulyUnsafe(ctx.scene->oracle(), robot, band, c.repair.points);
-      j.usable = c.usable;
-      const bool miss = j.raw_truly_collides && !j.flagged;
-      const bool blind_miss = miss && unobserved(c.raw);
-      const bool blind_repair = j.repaired_truly_collides && unobserved(c.repair.points);
-      j.blind_region = blind_miss || blind_repair;
-      ctx.stats.true_positives += j.raw_truly_collides && j.flagged;
-      ctx.stats.false_positives += !j.raw_truly_collides && j.flagged;
-      ctx.stats.false_negatives += miss && !blind_miss;
-      ctx.stats.unobserved_misses += blind_miss;
-      ctx.stats.repaired_unobserved_colliding += blind_repair;
-      ctx.stats.true_negatives += !j.raw_truly_collides && !j.flagged;
-      ctx.stats.truly_colliding_proposals += j.raw_truly_collides;
-      ctx.stats.repaired_truly_colliding += j.repaired_truly_collides;
-      ctx.judgements.push_back(j);
-    }
-    if (!ctx.capture_dir.empty() && ctx.scene != nullptr) {  // judgements exist only with a scene
-      std::set<std::string> reasons;
-      for (size_t k = ctx.judgements.size() - proposal.candidates.size(); k < ctx.judgements.size(); ++k) {
-        const CandidateJudgement& j = ctx.judgements[k];
-        if (j.raw_truly_collides) reasons.insert("raw_collision");
-        if (j.raw_truly_collides && !j.flagged) reasons.insert(j.blind_region ? "unobserved_miss" : "validator_miss");
-        if (j.repaired_truly_collides) reasons.insert("repaired_collision");
-      }
-      for (const ProposalCandidate& c : proposal.candidates) {
-        if (c.repair.status == planning::RepairStatus::kFailed) reasons.insert("repair_failed");
-      }
-      if (!reasons.empty()) {
-        std::vector<CaseProposal> proposals;
-        for (const ProposalCandidate& c : proposal.candidates) {
-          CaseProposal p;
-          p.id = c.id;
-          p.view = c.view;
-          p.markers = c.markers;
-          if (!c.pixels.empty()) p.pixels.assign(c.pixels.begin() + 1, c.pixels.end());  // [0] is the foot point
-          p.points = c.raw;
-          p.note = c.safety;
-          proposals.push_back(std::move(p));
-        }
-        std::string why;
-        for (const auto& r : reasons) why += (why.empty() ? "" : ", ") + r;
-        captureCase(ctx, "d" + std::to_string(decision + 1), "decision " + std::to_string(decision + 1) + ": " + why,
-                    {reasons.begin(), reasons.end()}, std::move(proposals));
       }
     }
     std::string summary = "decision " + std::to_string(decision + 1) + ": ";
@@ -332,15 +185,7 @@ class Propose : public bt::SyncActionNode {
                                                                      : "candidate " + std::to_string(proposal.choice.candidate);
     if (!proposal.choice.thought.empty()) summary += " (" + proposal.choice.thought + ")";
     ctx.history.push_back(summary);
-    if (const ProposalCandidate* chosen = proposal.chosen()) {
-      for (const auto& v : proposal.views) {
-        if (v.view != chosen->view || v.candidates_image.empty()) continue;
-        if (ctx.first_choice_image && !ctx.keep_choice_images) continue;
-        const RgbImage marked = perception::highlightChosen(v.candidates_image, {chosen->id, pathPixels(ctx.observation, *chosen)});
-        if (!ctx.first_choice_image) ctx.first_choice_image = marked;
-        if (ctx.keep_choice_images) ctx.choice_images.push_back({decision + 1, chosen->id, v.view, marked});
-      }
-    }
+    for (DecisionObserver* o : ctx.observers) o->onDecision(proposal, ctx);
     ctx.proposal = std::move(proposal);
     return NodeStatus::kSuccess;
   }
@@ -575,7 +420,7 @@ void checkNavigationTree(const AonavConfig& config) {
 
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
                           const SecretLookup& secrets, const std::string& transition_log,
-                          const std::string& capture_dir, bool keep_choice_images) {
+                          const std::vector<DecisionObserver*>& observers) {
   const auto t0 = std::chrono::steady_clock::now();
   std::optional<Eigen::Vector3d> goal;
   if (!episode.goals.empty()) goal = episode.goals.front().position;
@@ -589,10 +434,8 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
     fallback = std::make_unique<Components>(makeComponents(offline, secrets, scene.get(), goal));
   }
   sim::SimEnvironment env(scene, config.sim);
-  NavigationContext ctx(env, scene.get(), config, primary, fallback.get());
+  NavigationContext ctx(env, config, primary, fallback.get(), observers);
   ctx.instruction = episode.instruction;
-  ctx.capture_dir = capture_dir;
-  ctx.keep_choice_images = keep_choice_images;
   ctx.episode_id = episode.episode_id;
   ctx.observation = env.reset(episode);
   ctx.yaws.push_back(ctx.observation.agent.yaw);

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// libFuzzer target for regression case folders (executive/regression.hpp readCase): case.yaml,
+// libFuzzer target for regression case folders (evaluation/regression.hpp readCase): case.yaml,
 // proposals.json and expect.yaml. An input is the three files joined by a line "----8<----"
 // (`case.yaml`, then `proposals.json`, then optionally `expect.yaml`); they are written to a
 // private temporary folder beside an empty map.bt, scene.obj and views/ (readCase only checks

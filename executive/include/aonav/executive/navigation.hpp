@@ -18,7 +18,7 @@ class OcTree;
 
 namespace aonav::executive {
 
-/// Ground truth of one candidate, judged by the scene's mesh oracle.
+/// Ground truth of one candidate, as a judge (evaluation/'s MeshJudge) recorded it.
 struct CandidateJudgement {
   int decision = 0;
   int candidate = 0;
@@ -84,16 +84,33 @@ struct DecisionRecord {
   std::string thought;   ///< the PathAgent's reasoning, as it answered
 };
 
+struct NavigationContext;
+
+/// The hook through which what judges and records a run (evaluation/) sees an episode: the
+/// navigation nodes call it; the runtime needs none. An observer may add to the context's stats,
+/// judgements and choice images; what the robot does never depends on it.
+class DecisionObserver {
+ public:
+  virtual ~DecisionObserver() = default;
+  /// After each decision's proposal step, once the decision is counted (ctx.stats.decisions),
+  /// recorded (ctx.decisions.back()) and in the history, before the tree acts on it.
+  virtual void onDecision(const StepProposal& proposal, NavigationContext& ctx) = 0;
+  /// After each executed action, before the context takes the new observation (ctx.actions and
+  /// ctx.observation are still those before it): the robot's pose before and after the step.
+  virtual void onAction(Action /*action*/, const AgentPose& /*before*/, const AgentPose& /*after*/,
+                        NavigationContext& /*ctx*/) {}
+};
+
 /// Everything the navigation tree's nodes share during one episode.
 struct NavigationContext {
-  NavigationContext(sim::Environment& environment, const sim::Scene* scene, const AonavConfig& config,
-                    Components& primary, Components* fallback);
+  NavigationContext(sim::Environment& environment, const AonavConfig& config, Components& primary,
+                    Components* fallback, std::vector<DecisionObserver*> observers = {});
 
   sim::Environment& env;
-  const sim::Scene* scene;  ///< ground truth for judging candidates (may be null)
   const AonavConfig& config;
   Components& primary;
   Components* fallback;
+  std::vector<DecisionObserver*> observers;  ///< called in order (not owned)
   perception::OccupancyMapBuilder map;
   control::RotateThenForwardController controller;
   Observation observation;
@@ -101,17 +118,15 @@ struct NavigationContext {
   std::vector<std::string> history;
   std::optional<StepProposal> proposal;
   std::vector<Eigen::Vector3d> decision_positions;
-  std::vector<CandidateJudgement> judgements;
+  std::vector<CandidateJudgement> judgements;  ///< filled by a judging observer
   std::vector<DecisionRecord> decisions;
   std::vector<double> yaws;      ///< the robot's yaw (rad, W) at each trajectory position
   std::vector<bool> collided;    ///< whether the move to each trajectory position collided (navmesh)
   EpisodeStats stats;
   Path3 collision_positions;     ///< where the environment reported a collided move
-  std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice
-  bool keep_choice_images = false;
-  std::vector<ChoiceImage> choice_images;      ///< every decision's, when keep_choice_images
+  std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice (an observer's)
+  std::vector<ChoiceImage> choice_images;      ///< every decision's (an observer's, when it keeps them)
   int actions = 0;
-  std::string capture_dir;       ///< where failing steps become regression cases ("" = off)
   std::string episode_id;
   int mapped_step = -1;
   size_t progress_window_start = 0;  ///< CheckProgress looks at decisions from here (reset by recoveries)
@@ -164,15 +179,15 @@ struct EpisodeOutcome {
 /// is appended to `transition_log` when not empty, between a line `=== episode ID arm ARM begins ===`
 /// and a line `=== episode ID arm ARM ends: STATUS, N steps, K decisions[, STOP] ===` (STATUS the
 /// tree's, or `error` when it threw); an episode writes at most executive.max_transition_log_bytes,
-/// markers included.
+/// markers included. `observers` see every decision and action (evaluation::runJudgedEpisode adds
+/// the mesh judge, case capture and choice images); without them the outcome has no judgements,
+/// judged counts or choice images.
 /// @throws bt::TreeError naming the tree file, the node and the key for a tree over
 /// executive.max_tree_nodes, a bad port, or a tree that spends executive.max_ticks_per_step node
 /// ticks without a step of the robot (it is halted first), and naming the log file when a write
-/// to it fails. With `capture_dir`, every decision where a raw
-/// proposal truly collided, the validator missed or a repair failed, and every executed move that
-/// truly collided, is written there as a regression case (see regression.hpp).
+/// to it fails.
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
                           const AonavConfig& config, const SecretLookup& secrets, const std::string& transition_log,
-                          const std::string& capture_dir = "", bool keep_choice_images = false);
+                          const std::vector<DecisionObserver*>& observers = {});
 
 }  // namespace aonav::executive

@@ -1,0 +1,201 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "aonav/evaluation/mesh_judge.hpp"
+
+#include <cctype>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "aonav/perception/annotation.hpp"
+#include "aonav/planning/path_validator.hpp"
+
+namespace aonav::evaluation {
+
+using executive::CandidateJudgement;
+using executive::CaseProposal;
+using executive::CaseSpec;
+using executive::NavigationContext;
+using executive::ProposalCandidate;
+using executive::StepProposal;
+
+namespace {
+
+// The sections of the run's configuration a case needs to be judged the same way.
+std::string caseConfigYaml(const executive::AonavConfig& config) {
+  const YAML::Node all = YAML::Load(config.effective_yaml);
+  YAML::Node out;
+  for (const char* section : {"map", "robot", "validator", "repair"}) out[section] = all[section];
+  YAML::Emitter e;
+  e << out;
+  return e.c_str();
+}
+
+std::string safeName(const std::string& text) {
+  std::string out;
+  for (char ch : text) out += std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' ? ch : '_';
+  return out;
+}
+
+// The candidate's followed path on its view, projected as ProposalStep draws it for the PathAgent.
+std::vector<Eigen::Vector2d> pathPixels(const Observation& observation, const ProposalCandidate& candidate) {
+  std::vector<Eigen::Vector2d> pixels;
+  for (const ObservationView& view : observation.views) {
+    if (view.direction != candidate.view) continue;
+    const CameraModel camera(view.intrinsics);
+    const Eigen::Isometry3d X_CW = view.X_WC.inverse();
+    for (const auto& p : candidate.path) {
+      if (const auto px = camera.project(X_CW * p)) pixels.push_back(*px);
+    }
+  }
+  return pixels;
+}
+
+}  // namespace
+
+MeshJudge::MeshJudge(std::shared_ptr<const sim::Scene> scene, const executive::AonavConfig& config,
+                     std::string capture_dir)
+    : scene_(std::move(scene)), config_(config), capture_dir_(std::move(capture_dir)) {}
+
+// Writes one captured case; a case already there (a resumed episode) is kept as it is.
+void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const std::string& description,
+                        std::vector<std::string> tags, std::vector<CaseProposal> proposals) {
+  namespace fs = std::filesystem;
+  CaseSpec spec;
+  spec.name = safeName(scene_ != nullptr ? scene_->id() : "scene") + "-ep" + safeName(ctx.episode_id) + "-" +
+              toString(config_.safety) + "-" + suffix;
+  spec.description = description;
+  spec.source = "captured by aonav run --capture-failures (episode " + ctx.episode_id + ", arm " +
+                toString(config_.safety) + ")";
+  spec.tags = std::move(tags);
+  spec.config_yaml = caseConfigYaml(config_);
+  spec.map = ctx.map.snapshot();
+  if (scene_ != nullptr) {
+    const std::string id = scene_->id();
+    spec.scene_reference = sim::parseBuiltinScene(id) ? id : fs::absolute(id).string();
+    spec.scene_load = config_.scene_load;
+  }
+  spec.proposals = std::move(proposals);
+  const std::string dir = (fs::path(capture_dir_) / spec.name).string();
+  if (fs::exists(fs::path(dir) / "case.yaml")) return;
+  executive::writeCase(dir, spec);
+  ++ctx.stats.captured_cases;
+}
+
+void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx) {
+  if (scene_ == nullptr) return;
+  const int decision = ctx.stats.decisions - 1;  // 0-based: Propose has counted it
+  const sim::OracleRobot robot = executive::groundTruthRobot(config_.validator.robot);
+  const sim::MeshCollisionOracle& oracle = scene_->oracle();
+  // A miss is told apart from what the stated policy allows: where the truth first fails, does
+  // the robot overlap unobserved space the policy let through (the same map with unknown space
+  // an obstacle blocks it there)?
+  std::unique_ptr<planning::OctreePathValidator> judge;
+  auto unobserved = [&](const Path3& path) {
+    if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
+    return executive::failureLiesInUnobservedSpace(oracle, robot, config_.validator.floor_band, *judge, path);
+  };
+  for (const ProposalCandidate& c : proposal.candidates) {
+    CandidateJudgement j;
+    j.decision = decision;
+    j.candidate = c.id;
+    const double band = config_.validator.floor_band;
+    j.raw_truly_collides = executive::trulyUnsafe(oracle, robot, band, c.raw);
+    j.flagged = !c.raw_verdict.collision_free;
+    j.repaired = c.repair.status == planning::RepairStatus::kRepaired;
+    j.repaired_truly_collides = j.repaired && executive::trulyUnsafe(oracle, robot, band, c.repair.points);
+    j.usable = c.usable;
+    const bool miss = j.raw_truly_collides && !j.flagged;
+    const bool blind_miss = miss && unobserved(c.raw);
+    const bool blind_repair = j.repaired_truly_collides && unobserved(c.repair.points);
+    j.blind_region = blind_miss || blind_repair;
+    ctx.stats.true_positives += j.raw_truly_collides && j.flagged;
+    ctx.stats.false_positives += !j.raw_truly_collides && j.flagged;
+    ctx.stats.false_negatives += miss && !blind_miss;
+    ctx.stats.unobserved_misses += blind_miss;
+    ctx.stats.repaired_unobserved_colliding += blind_repair;
+    ctx.stats.true_negatives += !j.raw_truly_collides && !j.flagged;
+    ctx.stats.truly_colliding_proposals += j.raw_truly_collides;
+    ctx.stats.repaired_truly_colliding += j.repaired_truly_collides;
+    ctx.judgements.push_back(j);
+  }
+  if (capture_dir_.empty()) return;
+  std::set<std::string> reasons;
+  for (size_t k = ctx.judgements.size() - proposal.candidates.size(); k < ctx.judgements.size(); ++k) {
+    const CandidateJudgement& j = ctx.judgements[k];
+    if (j.raw_truly_collides) reasons.insert("raw_collision");
+    if (j.raw_truly_collides && !j.flagged) reasons.insert(j.blind_region ? "unobserved_miss" : "validator_miss");
+    if (j.repaired_truly_collides) reasons.insert("repaired_collision");
+  }
+  for (const ProposalCandidate& c : proposal.candidates) {
+    if (c.repair.status == planning::RepairStatus::kFailed) reasons.insert("repair_failed");
+  }
+  if (reasons.empty()) return;
+  std::vector<CaseProposal> proposals;
+  for (const ProposalCandidate& c : proposal.candidates) {
+    CaseProposal p;
+    p.id = c.id;
+    p.view = c.view;
+    p.markers = c.markers;
+    if (!c.pixels.empty()) p.pixels.assign(c.pixels.begin() + 1, c.pixels.end());  // [0] is the foot point
+    p.points = c.raw;
+    p.note = c.safety;
+    proposals.push_back(std::move(p));
+  }
+  std::string why;
+  for (const auto& r : reasons) why += (why.empty() ? "" : ", ") + r;
+  capture(ctx, "d" + std::to_string(decision + 1), "decision " + std::to_string(decision + 1) + ": " + why,
+          {reasons.begin(), reasons.end()}, std::move(proposals));
+}
+
+void MeshJudge::onAction(Action action, const AgentPose& before, const AgentPose& after, NavigationContext& ctx) {
+  // Every executed FORWARD is judged by what really happened (the displacement, slides included)
+  // against the scene mesh, whether or not the navmesh reported a collision.
+  if (action != Action::kForward || scene_ == nullptr) return;
+  if (!scene_->oracle().sweepCollides(before.p_WB, after.p_WB, executive::groundTruthRobot(config_.validator.robot))) {
+    return;
+  }
+  ++ctx.stats.contact_collisions;
+  if (capture_dir_.empty()) return;
+  CaseProposal moved;
+  moved.id = 1;
+  moved.note = "the FORWARD from the first point to the second (the displacement that happened) truly collided";
+  moved.points = {before.p_WB, after.p_WB};
+  if ((after.p_WB - before.p_WB).norm() < 1e-6) moved.points = {before.p_WB};
+  std::vector<CaseProposal> proposals{moved};
+  if (const ProposalCandidate* chosen = ctx.proposal ? ctx.proposal->chosen() : nullptr) {
+    CaseProposal path;
+    path.id = 2;
+    path.note = "the path being followed (candidate " + std::to_string(chosen->id) + ")";
+    path.points = chosen->path;
+    if (path.points.size() >= 2) proposals.push_back(path);
+  }
+  std::ostringstream d;
+  d << "an executed FORWARD collided at decision " << ctx.stats.decisions << ", action " << ctx.actions;
+  capture(ctx, "d" + std::to_string(ctx.stats.decisions) + "-a" + std::to_string(ctx.actions), d.str(),
+          {"executed_collision"}, proposals);
+}
+
+void ChoiceImages::onDecision(const StepProposal& proposal, NavigationContext& ctx) {
+  const ProposalCandidate* chosen = proposal.chosen();
+  if (chosen == nullptr) return;
+  for (const auto& v : proposal.views) {
+    if (v.view != chosen->view || v.candidates_image.empty()) continue;
+    if (ctx.first_choice_image && !keep_all_) continue;
+    const RgbImage marked = perception::highlightChosen(v.candidates_image, {chosen->id, pathPixels(ctx.observation, *chosen)});
+    if (!ctx.first_choice_image) ctx.first_choice_image = marked;
+    if (keep_all_) ctx.choice_images.push_back({ctx.stats.decisions, chosen->id, v.view, marked});
+  }
+}
+
+executive::EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
+                                           const executive::AonavConfig& config,
+                                           const executive::SecretLookup& secrets, const std::string& transition_log,
+                                           const std::string& capture_dir, bool keep_choice_images) {
+  MeshJudge judge(scene, config, capture_dir);
+  ChoiceImages images(keep_choice_images);
+  return executive::runEpisode(episode, std::move(scene), config, secrets, transition_log, {&judge, &images});
+}
+
+}  // namespace aonav::evaluation
