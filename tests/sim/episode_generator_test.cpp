@@ -355,3 +355,51 @@ TEST(RouteInstructions, GeneratedInstructionsAreSentencesThatNameTheGoalObjectOn
 
 }  // namespace
 }  // namespace aonav::sim
+
+namespace aonav::sim {
+namespace {
+
+std::shared_ptr<const Scene> builtin(unsigned k) {
+  return Scene::load("builtin:" + std::to_string(k));
+}
+
+TEST(EpisodeGenerator, EpisodesAreReachableInRangeAndDescribed) {
+  const auto scene = builtin(3);
+  EpisodeGenParams gen;
+  gen.count = 8;
+  gen.seed = 5;
+  const auto episodes = generateEpisodes(*scene, gen);
+  ASSERT_EQ(episodes.size(), 8u);
+  int with_objects = 0;
+  for (const Episode& e : episodes) {
+    EXPECT_GE(e.geodesic_distance, gen.min_geodesic);
+    EXPECT_LE(e.geodesic_distance, gen.max_geodesic);
+    EXPECT_NEAR(scene->navmesh().geodesicDistance(e.start.p_WB, e.goals[0].position), e.geodesic_distance, 0.05);
+    for (size_t i = 1; i < e.reference_path.size(); ++i) {
+      EXPECT_LE((e.reference_path[i] - e.reference_path[i - 1]).norm(), gen.waypoint_spacing + 1e-9);
+    }
+    EXPECT_FALSE(e.instruction.empty());
+    EXPECT_EQ(e.instruction.back(), '.');
+    with_objects += e.instruction.find(" the ") != std::string::npos;
+  }
+  EXPECT_GE(with_objects, 4) << "labelled scenes name objects and rooms";
+  // Same seed, same episodes.
+  const auto again = generateEpisodes(*scene, gen);
+  EXPECT_TRUE(again[3].start.p_WB.isApprox(episodes[3].start.p_WB));
+  EXPECT_EQ(again[3].instruction, episodes[3].instruction);
+}
+
+TEST(EpisodeGenerator, DescribesTurnsAndObjects) {
+  const auto scene = builtin(3);
+  // A route with a clear left turn.
+  const Path3 route{{1, 1, 0}, {4, 1, 0}, {4, 4, 0}};
+  const std::string text = describeRoute(*scene, route);
+  EXPECT_NE(text.find("turn left"), std::string::npos) << text;
+  const Path3 right{{4, 4, 0}, {4, 1, 0}, {7, 1, 0}};
+  EXPECT_NE(describeRoute(*scene, right).find("turn left"), std::string::npos);
+  const Path3 rturn{{1, 1, 0}, {4, 1, 0}, {4, -2, 0}};
+  EXPECT_NE(describeRoute(*scene, rturn).find("turn right"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace aonav::sim
