@@ -170,6 +170,12 @@ json compareArms(const CompareOptions& o) {
        << " | " << s.llm_latency << " | " << s.overhead_ms << " |\n";
     arms_json[s.arm] = toJson(s);
   }
+  for (const ArmSummary& s : summaries) {
+    if (s.failed > 0) {
+      md << "\n" << s.arm << ": " << s.failed << " of " << s.episodes
+         << " episode(s) failed with an error (counted with SR 0; `status` and `error` in its results.jsonl).\n";
+    }
+  }
   // Paired differences against the first arm.
   json paired = json::object();
   std::map<std::string, std::map<std::string, const json*>> by_id;
@@ -244,6 +250,13 @@ int runCompare(const CompareOptions& o) {
   std::cerr << "aonav compare: table in " << answer["files"]["summary_md"].get<std::string>() << ", pictures in "
             << (fs::path(o.out) / "pictures").string() << "\n";
   std::cout << dumpAnswer(answer) << "\n";
+  // Episodes that failed with an error were recorded and the comparison went on; the exit says so.
+  long failed = 0;
+  for (const auto& [arm, s] : answer["summary"]["arms"].items()) failed += s.value("failed_episodes", 0L);
+  if (failed > 0) {
+    throw InvalidArgument(std::to_string(failed) + " episode(s) of the comparison failed with an error (rows with "
+                          "\"status\": \"error\" in " + o.out + "/ARM/results.jsonl; the others ran)");
+  }
   return 0;
 }
 

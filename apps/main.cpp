@@ -291,7 +291,8 @@ int runMain(int argc, char** argv) {
   aonav::apps::RunOptions run_options;
   auto* run = app.add_subcommand(
       "run", "run episodes through the navigation tree; each finished episode is appended to DIR/results.jsonl "
-             "(rerunning resumes)");
+             "(rerunning resumes); an episode that fails with an error gets a row with status error and the run goes "
+             "on, then exits 2 saying how many failed");
   addConfigOptions(*run, run_options.config);
   run->add_option("--episodes", run_options.episodes,
                   "R2R-CE episode file (default: generate run.episodes on sim.scene); scene_ids resolve under "

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -18,6 +19,7 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <tuple>
@@ -69,6 +71,7 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
     s.llm_latency += st["llm"]["latency_s"].get<double>();
     s.fallbacks += st["fallback_proposals"].get<long>();
     overhead += st["step_overhead_ms_per_decision"].get<double>();
+    s.failed += r["status"].get<std::string>() == "error";
   }
   const double n = std::max(1, s.episodes);
   s.sr /= n;
@@ -90,7 +93,7 @@ json toJson(const ArmSummary& s) {
           {"repaired_truly_colliding", s.repaired_truly_colliding}, {"repairs", s.repairs},
           {"added_length_m", s.added_length}, {"llm_calls", s.llm_calls}, {"tokens", s.tokens},
           {"llm_latency_s", s.llm_latency}, {"fallback_proposals", s.fallbacks},
-          {"step_overhead_ms_per_decision", s.overhead_ms}};
+          {"step_overhead_ms_per_decision", s.overhead_ms}, {"failed_episodes", s.failed}};
 }
 
 
@@ -116,6 +119,19 @@ json statsJson(const executive::EpisodeStats& s) {
           {"llm", {{"calls", s.llm.calls}, {"input_tokens", s.llm.input_tokens}, {"output_tokens", s.llm.output_tokens},
                    {"latency_s", s.llm.latency_s}, {"cost", s.llm.cost}}},
           {"step_overhead_ms_per_decision", s.decisions ? 1e3 * s.step_overhead_s / s.decisions : 0.0}};
+}
+
+// The row of an episode that ended with an exception (its scene, the environment, a node, the
+// tree's tick budget): status "error" with the message in "error", counted as a failure. Nothing
+// of the episode is known: SR, OSR, SPL and nDTW are 0, NE is the start's geodesic distance to the
+// goal (as if it had not moved), the counters are 0.
+json errorRow(const sim::Episode& e, const std::string& arm, double seconds, const std::string& error) {
+  sim::EpisodeMetrics m;
+  m.navigation_error = std::isfinite(e.geodesic_distance) && e.geodesic_distance >= 0 ? e.geodesic_distance : 0.0;
+  return {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm}, {"stopped", false},
+          {"tree_status", "error"}, {"seconds", seconds}, {"metrics", metricsJson(m)},
+          {"stats", statsJson(executive::EpisodeStats{})}, {"status", "error"}, {"llm_failed_steps", 0},
+          {"llm_error", ""}, {"error", error.empty() ? std::string("unknown error") : shortPrefix(error, 2000)}};
 }
 
 // The fields of a result row and their JSON types, from the writers themselves.
@@ -177,7 +193,12 @@ std::string resultRowProblem(const json& row) {
     if (!(v >= 0.0)) return std::string("metrics.") + length + " = " + shortPrefix(m[length].dump(), 20) + " is negative";
   }
   const std::string status = row["status"].get<std::string>();
-  if (status != "ok" && status != "llm_failed") return "status \"" + shortPrefix(status, 20) + "\" is not ok or llm_failed";
+  if (status != "ok" && status != "llm_failed" && status != "error") {
+    return "status \"" + shortPrefix(status, 20) + "\" is not ok, llm_failed or error";
+  }
+  if (status == "error" && !(row.contains("error") && row["error"].is_string() && !row["error"].get<std::string>().empty())) {
+    return "status error without its error";
+  }
   if (row["episode_id"].get<std::string>().empty()) return "episode_id is empty";
   const std::string arm = row["arm"].get<std::string>();
   if (arm != "off" && arm != "check" && arm != "repair") return "arm \"" + shortPrefix(arm, 20) + "\" is not off, check or repair";
@@ -334,19 +355,40 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     if (budget != nullptr && !budget->admit()) break;  // llm.budget_usd: the finished rows stay
     const sim::Episode& e = *todo[k];
     const SceneSource& source = sources.at(e.scene_id);
-    const size_t loads_before = scenes.loads();
-    const auto scene = scenes.get(source.source, source.load);
-    if (scenes.loads() != loads_before) {
-      std::cerr << "aonav run: arm " << arm << ": loaded scene " << e.scene_id
-                << (source.source != e.scene_id ? " (" + source.source + ")" : std::string()) << ", "
-                << (source.load.up == sim::UpAxis::kY ? "y" : "z") << " up, for " << todo_per_scene[e.scene_id]
-                << " episode(s)\n";
+    // An episode that throws (its scene, the environment, a node, the tree's tick budget) gets a
+    // row with status "error" and its message, and the run goes on with the next one.
+    const auto episode_t0 = std::chrono::steady_clock::now();
+    std::optional<executive::EpisodeOutcome> ran;
+    std::string error;
+    try {
+      const size_t loads_before = scenes.loads();
+      const auto scene = scenes.get(source.source, source.load);
+      if (scenes.loads() != loads_before) {
+        std::cerr << "aonav run: arm " << arm << ": loaded scene " << e.scene_id
+                  << (source.source != e.scene_id ? " (" + source.source + ")" : std::string()) << ", "
+                  << (source.load.up == sim::UpAxis::kY ? "y" : "z") << " up, for " << todo_per_scene[e.scene_id]
+                  << " episode(s)\n";
+      }
+      // The scene's own load parameters (its up axis) go with it, e.g. into captured regression cases.
+      executive::AonavConfig episode_config = config;
+      episode_config.scene_load = source.load;
+      ran = evaluation::runJudgedEpisode(e, scene, episode_config, environmentVariable, log, capture_dir,
+                                         /*keep_choice_images=*/true);
+    } catch (const std::exception& x) {
+      error = x.what();
     }
-    // The scene's own load parameters (its up axis) go with it, e.g. into captured regression cases.
-    executive::AonavConfig episode_config = config;
-    episode_config.scene_load = source.load;
-    executive::EpisodeOutcome result = evaluation::runJudgedEpisode(e, scene, episode_config, environmentVariable, log,
-                                                                    capture_dir, /*keep_choice_images=*/true);
+    if (!ran) {
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - episode_t0).count();
+      const json row = errorRow(e, arm, seconds, error);
+      // What the episode spent is not known: the budget counts its upper bound.
+      if (budget != nullptr) budget->charge(episodeCostUpperBound(config, set));
+      appendFileDurably(results, row.dump() + "\n");
+      if (tty) std::cerr << "\n";
+      std::cerr << "[" << k + 1 << "/" << todo.size() << "] " << arm << " episode " << e.episode_id
+                << ": error: " << row["error"].get<std::string>() << " (recorded in " << results << "; the run goes on)\n";
+      continue;
+    }
+    executive::EpisodeOutcome result = std::move(*ran);
     // The annotated view of every chosen step, written now (not kept in memory for the whole run).
     const fs::path choices = fs::path(out) / "choices" / ("episode_" + e.episode_id);
     if (!result.choice_images.empty()) createFolders(choices.string());
@@ -463,6 +505,24 @@ std::vector<json> readResults(const std::string& dir) {
 
 json summarise(const std::vector<json>& rows) { return aggregate(rows); }
 
+std::vector<const json*> failedEpisodes(const std::vector<json>& rows) {
+  std::vector<const json*> failed;
+  for (const json& row : rows) {
+    if (row.value("status", "") == "error") failed.push_back(&row);
+  }
+  return failed;
+}
+
+void throwIfEpisodesFailed(const std::vector<json>& rows, const std::string& results) {
+  const std::vector<const json*> failed = failedEpisodes(rows);
+  if (failed.empty()) return;
+  const json& first = *failed.front();
+  throw InvalidArgument(std::to_string(failed.size()) + " of " + std::to_string(rows.size()) + " episode(s) in " + results +
+                        " failed with an error (rows with \"status\": \"error\"; the others ran); the first, episode " +
+                        shortPrefix(first["episode_id"].get<std::string>(), 40) + " arm " + first["arm"].get<std::string>() +
+                        ": " + first.value("error", ""));
+}
+
 FolderLock::FolderLock(const std::string& folder) : file_((fs::path(folder) / ".aonav.lock").string()) {
   createFolders(folder);
   fd_ = ::open(file_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
@@ -538,8 +598,10 @@ int runRun(const RunOptions& o) {
   const json setup = runSetup({{executive::toString(config.safety), &config}}, set, o.episodes, o.out);
   std::cout << dumpAnswer(json{{"out", o.out}, {"results", (fs::path(o.out) / "results.jsonl").string()},
                     {"scenes_loaded", scenes_loaded}, {"summary", aggregate(rows)}, {"setup", setup}, {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()},
-                    {"episodes_not_run", episodesToRun(config, set, o.out, shard, shards).size()}})
+                    {"episodes_not_run", episodesToRun(config, set, o.out, shard, shards).size()},
+                    {"failed_episodes", failedEpisodes(rows).size()}})
             << "\n";
+  throwIfEpisodesFailed(rows, (fs::path(o.out) / "results.jsonl").string());
   return 0;
 }
 

@@ -95,12 +95,18 @@ struct ArmSummary {
   long truly_colliding = 0, misses = 0, repairs = 0, llm_calls = 0, tokens = 0, fallbacks = 0;
   long true_positives = 0, unobserved_misses = 0, contact_collisions = 0;
   double added_length = 0, llm_latency = 0, overhead_ms = 0, repaired_truly_colliding = 0;
+  long failed = 0;  ///< episodes that ended with an error (status "error": SR 0, never a success)
 };
 ArmSummary summariseArm(const std::string& arm, const std::vector<nlohmann::json>& rows);
 nlohmann::json toJson(const ArmSummary& summary);
 
 /// Per-arm summaries of result rows.
 nlohmann::json summarise(const std::vector<nlohmann::json>& rows);
+/// The rows of episodes that failed with an error ("status": "error", the message in "error").
+std::vector<const nlohmann::json*> failedEpisodes(const std::vector<nlohmann::json>& rows);
+/// @throws InvalidArgument (exit 2) saying how many of `rows` (read from `results`) failed and the
+/// first one's error, when any did; the run has already written every row and its answer.
+void throwIfEpisodesFailed(const std::vector<nlohmann::json>& rows, const std::string& results);
 int runMerge(const MergeOptions& options);
 
 }  // namespace aonav::apps

@@ -87,7 +87,7 @@ add_dependencies(aonav_robustness_tests aonav)
 # The CLI end to end on a fake Habitat scene dataset written in the test (sim.scenes_dir, grouping
 # by scene, shards by scene): runs the built aonav as a child.
 aonav_add_test_suite(apps
-  SOURCES apps/multi_scene_test.cpp
+  SOURCES apps/multi_scene_test.cpp apps/run_command_test.cpp
   LIBS aonav::sim assimp::assimp Threads::Threads nlohmann_json::nlohmann_json)
 target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
 add_dependencies(aonav_apps_tests aonav)
