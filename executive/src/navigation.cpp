@@ -29,7 +29,7 @@ std::string shortNumber(double value) {
 
 }  // namespace
 
-NavigationContext::NavigationContext(sim::Environment& environment, const AonavConfig& c, Components& p, Components* f,
+NavigationContext::NavigationContext(Environment& environment, const AonavConfig& c, Components& p, Components* f,
                                      std::vector<DecisionObserver*> o)
     : env(environment), config(c), primary(p), fallback(f), observers(std::move(o)), map(c.map), controller(c.control) {}
 
@@ -37,13 +37,13 @@ void NavigationContext::stepped() {
   if (tree != nullptr) tree->resetTickBudget();
 }
 
-sim::StepResult NavigationContext::act(Action action) {
+StepResult NavigationContext::act(Action action) {
   // A step renews the tree's tick budget while the episode runs; actions after its end do not
   // (a loop that keeps acting on a finished episode ends at the budget).
   if (!done) stepped();
   const AgentPose before = observation.agent;
   const int step_before = observation.step;
-  sim::StepResult r = env.step(action);
+  StepResult r = env.step(action);
   // An environment that has ended answers without a step (and adds no trajectory position).
   if (r.observation.step != step_before) {
     yaws.push_back(r.observation.agent.yaw);
@@ -264,7 +264,7 @@ class FollowPath : public bt::StatefulActionNode {
         return NodeStatus::kSuccess;
       }
     }
-    const sim::StepResult r = ctx.act(a);
+    const StepResult r = ctx.act(a);
     if (a == Action::kForward) ctx.updateMap();
     if (r.collided) {
       queue_.clear();
@@ -437,7 +437,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   NavigationContext ctx(env, config, primary, fallback.get(), observers);
   ctx.instruction = episode.instruction;
   ctx.episode_id = episode.episode_id;
-  ctx.observation = env.reset(episode);
+  ctx.observation = env.reset(sim::episodeStart(episode));
   ctx.yaws.push_back(ctx.observation.agent.yaw);
   ctx.collided.push_back(false);
 

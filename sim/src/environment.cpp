@@ -47,7 +47,16 @@ SimEnvironment::SimEnvironment(std::shared_ptr<const Scene> scene, const SimPara
   if (!scene_) throw InvalidArgument("scene: null scene given to SimEnvironment");
 }
 
-Observation SimEnvironment::reset(const Episode& episode) {
+EpisodeStart episodeStart(const Episode& episode) {
+  EpisodeStart start;
+  start.episode_id = episode.episode_id;
+  start.scene_id = episode.scene_id;
+  start.start = episode.start;
+  for (const EpisodeGoal& goal : episode.goals) start.goals.push_back(goal.position);
+  return start;
+}
+
+Observation SimEnvironment::reset(const EpisodeStart& episode) {
   const auto start = scene_->navmesh().snap(episode.start.p_WB, 0.5);
   if (!start) {
     throwInvalid("episode " + episode.episode_id + ".start_position", episode.start.p_WB.transpose(),

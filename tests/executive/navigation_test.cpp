@@ -103,6 +103,75 @@ TEST(Navigation, ObserversSeeEveryDecisionAndActionAndTheRuntimeJudgesNothing) {
   EXPECT_FALSE(out.first_choice_image.has_value());
 }
 
+// A robot that is not the simulator: forward moves 0.25 m along +x, except the second, which an
+// obstacle stops (collided, no motion); it answers without a step once STOP has ended the episode.
+class ScriptedRobot : public Environment {
+ public:
+  Observation reset(const EpisodeStart& episode) override {
+    started = episode.episode_id;
+    pose_ = episode.start;
+    return observe();
+  }
+  StepResult step(Action action) override {
+    StepResult r;
+    if (!done_) {
+      ++steps_;
+      if (action == Action::kForward && steps_ != 2) pose_.p_WB.x() += 0.25;
+      r.collided = action == Action::kForward && steps_ == 2;
+      if (action == Action::kTurnLeft) pose_.yaw += 0.5;
+      done_ = action == Action::kStop;
+    }
+    r.done = done_;
+    r.observation = observe();
+    return r;
+  }
+  AgentPose pose() const override { return pose_; }
+  std::string started;
+
+ private:
+  Observation observe() const {
+    Observation o;
+    o.agent = pose_;
+    o.step = steps_;
+    return o;
+  }
+  AgentPose pose_;
+  int steps_ = 0;
+  bool done_ = false;
+};
+
+// The navigation context drives any implementation of common's Environment seam.
+TEST(Navigation, TheContextDrivesAnEnvironmentThatIsNotTheSimulator) {
+  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic"});
+  Components primary = makeComponents(config, none, nullptr, std::nullopt);
+  ScriptedRobot robot;
+  CountingObserver observer;
+  NavigationContext ctx(robot, config, primary, nullptr, {&observer});
+  EpisodeStart start;
+  start.episode_id = "r1";
+  start.start.p_WB = Eigen::Vector3d(1, 2, 0);
+  ctx.observation = robot.reset(start);
+  EXPECT_EQ(robot.started, "r1");
+  EXPECT_FALSE(ctx.act(Action::kForward).collided);
+  EXPECT_TRUE(ctx.act(Action::kForward).collided);
+  ctx.act(Action::kTurnLeft);
+  EXPECT_FALSE(ctx.done);
+  ctx.act(Action::kStop);
+  EXPECT_TRUE(ctx.done);
+  EXPECT_TRUE(ctx.stopped);
+  ctx.act(Action::kForward);  // after the end: no step, nothing recorded for the trajectory
+  EXPECT_EQ(ctx.actions, 5);
+  EXPECT_EQ(ctx.yaws, (std::vector<double>{0.0, 0.0, 0.5, 0.5}));
+  EXPECT_EQ(ctx.collided, (std::vector<bool>{false, true, false, false}));
+  ASSERT_EQ(ctx.collision_positions.size(), 1u);
+  EXPECT_TRUE(ctx.collision_positions[0].isApprox(Eigen::Vector3d(1.25, 2, 0)));
+  EXPECT_TRUE(ctx.observation.agent.p_WB.isApprox(Eigen::Vector3d(1.25, 2, 0)));
+  EXPECT_EQ(observer.actions, 5);
+  EXPECT_EQ(observer.stops, 1);
+  EXPECT_NEAR(observer.moved, 0.25, 1e-12);
+  EXPECT_TRUE(observer.before_is_current);
+}
+
 }  // namespace
 }  // namespace aonav::executive
 

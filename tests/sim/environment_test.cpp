@@ -76,5 +76,36 @@ TEST(SimEnvironment, RejectsAStartOffTheNavmesh) {
   EXPECT_THROW(bad.validate(), InvalidArgument);
 }
 
+// The simulator takes an episode through common's seam: its id, scene, start pose and goals.
+TEST(SimEnvironment, AnEpisodeStartsThroughTheEnvironmentSeam) {
+  Episode e;
+  e.episode_id = "7";
+  e.scene_id = "builtin:1";
+  e.start.p_WB = Eigen::Vector3d(1, 2, 0);
+  e.start.yaw = 0.3;
+  e.goals.push_back({Eigen::Vector3d(4, 5, 0), 3.0});
+  e.goals.push_back({Eigen::Vector3d(6, 1, 0), 3.0});
+  const EpisodeStart start = episodeStart(e);
+  EXPECT_EQ(start.episode_id, "7");
+  EXPECT_EQ(start.scene_id, "builtin:1");
+  EXPECT_EQ(start.start.p_WB, e.start.p_WB);
+  EXPECT_EQ(start.start.yaw, 0.3);
+  ASSERT_EQ(start.goals.size(), 2u);
+  EXPECT_EQ(start.goals[1], Eigen::Vector3d(6, 1, 0));
+  // Reset through the interface and through the Episode overload place the agent alike.
+  const auto scene = builtin(1);
+  EpisodeGenParams gen;
+  gen.count = 1;
+  const Episode generated = generateEpisodes(*scene, gen).front();
+  SimParams small;
+  small.view_size = 32;
+  SimEnvironment a(scene, small), b(scene, small);
+  Environment& seam = a;
+  const Observation via_seam = seam.reset(episodeStart(generated));
+  const Observation via_episode = b.reset(generated);
+  EXPECT_EQ(via_seam.agent.p_WB, via_episode.agent.p_WB);
+  EXPECT_EQ(via_seam.agent.yaw, generated.start.yaw);
+}
+
 }  // namespace
 }  // namespace aonav::sim

@@ -10,6 +10,7 @@
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/executive/proposal_step.hpp"
+#include "aonav/common/environment.hpp"
 #include "aonav/sim/environment.hpp"
 
 namespace octomap {
@@ -103,10 +104,10 @@ class DecisionObserver {
 
 /// Everything the navigation tree's nodes share during one episode.
 struct NavigationContext {
-  NavigationContext(sim::Environment& environment, const AonavConfig& config, Components& primary,
+  NavigationContext(Environment& environment, const AonavConfig& config, Components& primary,
                     Components* fallback, std::vector<DecisionObserver*> observers = {});
 
-  sim::Environment& env;
+  Environment& env;
   const AonavConfig& config;
   Components& primary;
   Components* fallback;
@@ -135,7 +136,7 @@ struct NavigationContext {
   bt::Tree* tree = nullptr;      ///< the running tree, whose tick budget each step renews (may be null)
 
   /// Sends one action to the environment and records what happened.
-  sim::StepResult act(Action action);
+  StepResult act(Action action);
   /// A step of the robot (an action or a decision): renews the tree's tick budget.
   void stepped();
   /// Inserts the current observation into the map.

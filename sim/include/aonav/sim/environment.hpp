@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "aonav/common/action.hpp"
+#include "aonav/common/environment.hpp"
 #include "aonav/common/observation.hpp"
 #include "aonav/sim/episode.hpp"
 #include "aonav/sim/metrics.hpp"
@@ -11,20 +12,13 @@
 
 namespace aonav::sim {
 
-struct StepResult {
-  Observation observation;
-  bool collided = false;  ///< the navmesh shortened this forward move (Habitat's rule)
-  bool done = false;      ///< STOP was called or the step limit was reached
-};
+// The environment seam is common's (aonav::Environment), so that a robot or a bridge implements
+// it without linking the simulator; the simulator's is SimEnvironment below.
+using aonav::Environment;
+using aonav::StepResult;
 
-/// The seam the executive talks to: a simulator, a recorded-frame source or a real robot.
-class Environment {
- public:
-  virtual ~Environment() = default;
-  virtual Observation reset(const Episode& episode) = 0;
-  virtual StepResult step(Action action) = 0;
-  virtual AgentPose pose() const = 0;
-};
+/// The start of an episode as an Environment takes it.
+EpisodeStart episodeStart(const Episode& episode);
 
 /// Parameters of the simulated agent and its cameras (VLN-CE / AO-Planner defaults).
 struct SimParams {
@@ -52,7 +46,8 @@ class SimEnvironment final : public Environment {
 
   /// Places the agent at the episode's start (snapped to the navmesh).
   /// @throws InvalidArgument when the start is not near the navmesh.
-  Observation reset(const Episode& episode) override;
+  Observation reset(const EpisodeStart& episode) override;
+  Observation reset(const Episode& episode) { return reset(episodeStart(episode)); }
   StepResult step(Action action) override;
   AgentPose pose() const override { return pose_; }
 
