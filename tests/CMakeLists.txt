@@ -66,14 +66,19 @@ aonav_add_test_suite(bt
 
 aonav_add_test_suite(executive
   SOURCES executive/config_test.cpp executive/proposal_step_test.cpp
-          executive/navigation_test.cpp executive/regression_test.cpp
+          executive/navigation_test.cpp
   LIBS aonav::executive aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
 target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+
+aonav_add_test_suite(evaluation
+  SOURCES evaluation/regression_test.cpp evaluation/mesh_judge_test.cpp
+  LIBS aonav::evaluation aonav::resources nlohmann_json::nlohmann_json yaml-cpp)
+target_include_directories(aonav_evaluation_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 # The collision regression corpus: one test per case folder, discovered when ctest runs (a case
 # added under tests/regression/cases is picked up without rebuilding).
 add_executable(aonav_regression_tests regression/regression_cases_test.cpp)
-target_link_libraries(aonav_regression_tests PRIVATE aonav::executive GTest::gtest aonav_warnings)
+target_link_libraries(aonav_regression_tests PRIVATE aonav::evaluation GTest::gtest aonav_warnings)
 target_compile_definitions(aonav_regression_tests PRIVATE
   AONAV_REGRESSION_CASES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/regression/cases")
 gtest_discover_tests(aonav_regression_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
@@ -91,7 +96,7 @@ add_dependencies(aonav_robustness_tests aonav)
 # The CLI end to end on a fake Habitat scene dataset written in the test (sim.scenes_dir, grouping
 # by scene, shards by scene): runs the built aonav as a child.
 aonav_add_test_suite(apps
-  SOURCES apps/multi_scene_test.cpp apps/tree_command_test.cpp
+  SOURCES apps/multi_scene_test.cpp apps/tree_command_test.cpp apps/run_command_test.cpp
   LIBS aonav::sim aonav::bt tinyxml2::tinyxml2 assimp::assimp Threads::Threads nlohmann_json::nlohmann_json)
 target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>"
                            AONAV_TREES_DIR="${PROJECT_SOURCE_DIR}/config/trees")
