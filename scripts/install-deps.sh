@@ -10,6 +10,7 @@ packages=(
   libassimp-dev libembree-dev librecast-dev libpcl-dev
   libcurl4-openssl-dev libssl-dev libcpp-httplib-dev libtinyxml2-dev python3
   libgtest-dev libgmock-dev libbenchmark-dev
+  xtensor-dev  # .npy export of aonav pseudolabels
   clang libclang-rt-dev llvm  # the sanitizer stage and libFuzzer (runtimes; llvm-symbolizer for stacks)
 )
 missing=()

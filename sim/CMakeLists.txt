@@ -15,10 +15,14 @@ add_library(aonav_sim
   src/scene_catalog.cpp
   src/scene_cache.cpp
   src/nav_mesh.cpp
+  src/reference_waypoints.cpp
+  src/waypoint_labels.cpp
   src/triangle_mesh.cpp
 )
 add_library(aonav::sim ALIAS aonav_sim)
+# xtensor writes the .npy files of `aonav pseudolabels` (waypoint_labels.cpp; Debian xtensor-dev).
+find_package(xtensor REQUIRED)
 target_include_directories(aonav_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aonav_sim
   PUBLIC aonav::common
-  PRIVATE embree assimp::assimp opencv_core opencv_imgcodecs Recast Detour fcl nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads aonav_warnings)
+  PRIVATE embree assimp::assimp opencv_core opencv_imgcodecs opencv_imgproc xtensor Recast Detour fcl nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads aonav_warnings)

@@ -48,6 +48,7 @@ aonav_add_test_suite(sim
   SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp
           sim/episode_test.cpp sim/metrics_test.cpp sim/environment_test.cpp sim/writes_test.cpp
           sim/mesh_loader_test.cpp sim/scene_catalog_test.cpp sim/episode_generator_test.cpp sim/scene_cache_test.cpp
+          sim/waypoint_labels_test.cpp
   LIBS aonav::sim opencv_core opencv_imgcodecs)
 
 aonav_add_test_suite(llm
