@@ -11,6 +11,7 @@ add_executable(aonav
   json_output.cpp
   pictures.cpp
   propose_command.cpp
+  pseudolabels_command.cpp
   regress_command.cpp
   run_command.cpp
   run_setup.cpp

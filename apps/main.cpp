@@ -16,6 +16,7 @@
 #include "commands.hpp"
 #include "compare_command.hpp"
 #include "propose_command.hpp"
+#include "pseudolabels_command.hpp"
 #include "regress_command.hpp"
 #include "run_command.hpp"
 #include "sim_commands.hpp"
@@ -351,6 +352,36 @@ int runMain(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(32, 1024));
 
+  aonav::apps::PseudolabelsOptions labels_options;
+  auto* labels = app.add_subcommand(
+      "pseudolabels",
+      "waypoint distillation (issue 16): sample navigable locations, run the low-level proposer on their views, "
+      "validate and repair every waypoint, append one record per location to DIR/labels.jsonl (rerunning resumes), "
+      "export ETPNav's 120x12 heatmaps (.npy + index.json) and navmesh reference labels; or --evaluate LABELS "
+      "--reference REF: Chamfer, Hausdorff and mesh-checked reachability, raw vs safety-checked");
+  addConfigOptions(*labels, labels_options.config);
+  labels->add_option("--scene", labels_options.scene, "FILE | builtin:K (sets sim.scene; sim.scale and sim.up apply)");
+  labels->add_option("--locations", labels_options.locations, "locations to label (points x headings)")
+      ->capture_default_str();
+  labels->add_option("--seed", labels_options.seed, "seed of the location sampling")->capture_default_str();
+  labels->add_option("--min-spacing", labels_options.min_spacing, "least distance between two points (m)")
+      ->capture_default_str();
+  labels->add_option("--headings", labels_options.headings, "agent headings per point, evenly spaced")
+      ->capture_default_str();
+  labels->add_option("--instruction", labels_options.instruction, "the instruction the low-level prompt gets")
+      ->capture_default_str();
+  labels->add_option("--out", labels_options.out, "output folder")->capture_default_str();
+  labels->add_option("--shard", labels_options.shard, "i/N: label locations i, i + N, i + 2N, ... (0 <= i < N)");
+  labels->add_flag("--dry-run", labels_options.dry_run,
+                   "print the estimate of model calls, tokens and cost (JSON) and exit 0 without labelling");
+  labels->add_flag("--export-only", labels_options.export_only, "re-export DIR's records without labelling");
+  labels->add_option("--views", labels_options.views,
+                     "0 | 12: also export the 12 RGB-D views at 30 degree steps per location (ETPNav's input)")
+      ->capture_default_str();
+  labels->add_option("--evaluate", labels_options.evaluate, "LABELS: a labels.jsonl (or its folder) to evaluate");
+  labels->add_option("--reference", labels_options.reference,
+                     "REF: export/reference.jsonl (navmesh reference labels) or another label file");
+
   aonav::apps::ConfigOptions config_options;
   bool print_config = false;
   auto* config = app.add_subcommand("config", "show the effective configuration");
@@ -406,6 +437,7 @@ int runMain(int argc, char** argv) {
     if (*compare) return aonav::apps::runCompare(compare_options);
     if (*regress) return aonav::apps::runRegress(regress_options);
     if (*corpus) return aonav::apps::runCorpus(corpus_options);
+    if (*labels) return aonav::apps::runPseudolabels(labels_options);
     return 2;
   });
 }

@@ -242,6 +242,8 @@ std::vector<const sim::Episode*> shardEpisodes(const sim::EpisodeSet& set, size_
   return mine;
 }
 
+}  // namespace
+
 // "i/N": two decimal integers and nothing else, 0 <= i < N.
 std::pair<size_t, size_t> parseShard(const std::string& text) {
   const char* why = "expected i/N: two decimal integers with 0 <= i < N";
@@ -261,6 +263,8 @@ std::pair<size_t, size_t> parseShard(const std::string& text) {
   if (shards == 0 || shard >= shards) throwInvalid("--shard", text, why);
   return {shard, shards};
 }
+
+namespace {
 
 json aggregate(const std::vector<json>& rows) {
   std::map<std::string, std::vector<json>> by_arm;

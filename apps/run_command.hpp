@@ -30,6 +30,9 @@ struct MergeOptions {
 
 int runRun(const RunOptions& options);
 
+/// "i/N" of --shard: two decimal integers, 0 <= i < N. @throws InvalidArgument naming --shard.
+std::pair<size_t, size_t> parseShard(const std::string& text);
+
 /// An exclusive lock on an output folder, held while a run (or merge) writes into it: flock(2) on
 /// `folder`/.aonav.lock, which holds the holder's pid. The kernel releases it when the holder exits,
 /// even on kill -9, so a stale lock file never blocks the next run.
