@@ -24,6 +24,7 @@
 #include "aonav/executive/regression.hpp"
 #include "aonav/perception/depth_view.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
+#include "aonav/planning/path_validator.hpp"
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/reference_waypoints.hpp"
 #include "aonav/sim/waypoint_labels.hpp"
@@ -76,7 +77,14 @@ json accountJson(const llm::CallAccount& a) {
 // One record: the pose, every candidate's waypoint raw and after the safety layer with its verdict,
 // the model's raw answers, the cost, and the navmesh's reference waypoints.
 json locationRecord(const std::string& id, const std::string& scene, const AgentPose& pose,
-                    const executive::StepProposal& step, const std::vector<Eigen::Vector3d>& reference) {
+                    const executive::StepProposal& step, const std::vector<Eigen::Vector3d>& reference,
+                    const sim::Scene& truth, const executive::AonavConfig& config,
+                    std::shared_ptr<const octomap::OcTree> map) {
+  // Ground truth of each label as aonav run judges proposals: the mesh oracle, and for a checked
+  // label that truly fails, whether it fails in unobserved space the stated policy lets through.
+  const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
+  const double band = config.validator.floor_band;
+  const planning::OctreePathValidator judge(std::move(map), step.validator);
   json waypoints = json::array();
   for (const executive::ProposalCandidate& c : step.candidates) {
     json w = {{"candidate", c.id}, {"view", viewName(c.view)}, {"markers", c.markers}};
@@ -100,6 +108,15 @@ json locationRecord(const std::string& id, const std::string& scene, const Agent
       w["verdict"] = "rejected";
       w["why"] = "the checked path has no waypoint";
     }
+    json t = json::object();
+    if (c.raw.size() >= 2) t["raw_truly_unsafe"] = executive::trulyUnsafe(truth.oracle(), robot, band, c.raw);
+    if (w["safe"].is_object()) {
+      const bool unsafe = executive::trulyUnsafe(truth.oracle(), robot, band, c.path);
+      t["safe_truly_unsafe"] = unsafe;
+      t["safe_failure_in_unobserved_space"] =
+          unsafe && executive::failureLiesInUnobservedSpace(truth.oracle(), robot, band, judge, c.path);
+    }
+    w["truth"] = std::move(t);
     waypoints.push_back(std::move(w));
   }
   json answers = json::array();
@@ -194,7 +211,7 @@ std::vector<AgentPose> locationsFor(const sim::Scene& scene, const std::string& 
 // provider calls a model, tokens as estimateCost counts them (prompt bytes / 4, images by tiles),
 // output tokens at llm.low.max_tokens, priced from llm.prices. The PathAgent is never asked.
 json costEstimate(const executive::AonavConfig& c, size_t locations, size_t instruction_bytes) {
-  json out = {{"dry_run", true}, {"locations", locations}, {"low_provider", c.low.provider}};
+  json out = {{"locations", locations}, {"low_provider", c.low.provider}};
   long calls = 0, input = 0, output = 0;
   if (callsAModel(c.low.provider)) {
     calls = static_cast<long>(locations) * kLowLevelViews;
@@ -340,7 +357,9 @@ std::string labelsFileOf(const std::string& path) {
 // One label set's side of the evaluation.
 struct SetEval {
   size_t waypoints = 0, reachable_free = 0, truly_colliding = 0, unreachable = 0, compared = 0;
+  size_t colliding_unobserved = 0;  ///< of truly_colliding: failing in space the policy lets through unobserved
   double chamfer = 0.0, hausdorff = 0.0;
+  json colliding = json::array();  ///< the first 20 truly colliding labels (location, candidate)
   json toJson() const {
     const double n = static_cast<double>(std::max<size_t>(1, compared));
     return {{"waypoints", waypoints},
@@ -349,7 +368,9 @@ struct SetEval {
             {"hausdorff_m", compared ? json(hausdorff / n) : json()},
             {"reachable_collision_free", waypoints ? json(static_cast<double>(reachable_free) / waypoints) : json()},
             {"truly_colliding", truly_colliding},
-            {"unreachable", unreachable}};
+            {"truly_colliding_in_unobserved_space", colliding_unobserved},
+            {"unreachable", unreachable},
+            {"truly_colliding_labels", colliding}};
   }
 };
 
@@ -357,7 +378,7 @@ struct SetEval {
 // (the straight move when it has none) touches no triangle of the mesh and never leaves the floor
 // (executive::trulyUnsafe, the run's ground truth).
 void judge(const sim::Scene& scene, const sim::OracleRobot& robot, double floor_band, const AgentPose& agent,
-           const json& point, SetEval& e, std::vector<Eigen::Vector3d>& points) {
+           const json& point, SetEval& e, std::vector<Eigen::Vector3d>& points, const json& label) {
   const Eigen::Vector3d w = vec3(point["world"], "waypoint.world");
   Path3 path;
   if (point.contains("path") && point["path"].is_array()) {
@@ -374,6 +395,13 @@ void judge(const sim::Scene& scene, const sim::OracleRobot& robot, double floor_
   } catch (const std::exception&) {
   }
   e.truly_colliding += collides;
+  e.colliding_unobserved += collides && label.value("unobserved", false);
+  if (collides && e.colliding.size() < 20) {
+    json where = label;
+    where["start_collides"] = scene.oracle().collidesAt(agent.p_WB, robot);
+    where["collides"] = scene.oracle().pathCollides(path, robot);
+    e.colliding.push_back(std::move(where));
+  }
   e.unreachable += !reachable;
   e.reachable_free += reachable && !collides;
 }
@@ -405,10 +433,17 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
       // A label set without raw/safe (a reference file) counts each waypoint as both.
       const json& rp = w.contains("raw") ? w["raw"] : w;
       const json& sp = w.contains("raw") ? w.value("safe", json()) : w;
-      if (rp.is_object()) judge(*scene, robot, config.validator.floor_band, agent, rp, raw, raw_points);
-      if (sp.is_object()) judge(*scene, robot, config.validator.floor_band, agent, sp, safe, safe_points);
+      const json label = {{"location_id", id}, {"candidate", w.value("candidate", json())},
+                          {"verdict", w.value("verdict", json())}};
+      json safe_label = label;
+      const json truth = w.value("truth", json::object());
+      safe_label["unobserved"] = truth.is_object() && truth.value("safe_failure_in_unobserved_space", false);
+      if (rp.is_object()) judge(*scene, robot, config.validator.floor_band, agent, rp, raw, raw_points, label);
+      if (sp.is_object()) judge(*scene, robot, config.validator.floor_band, agent, sp, safe, safe_points, safe_label);
     }
-    for (const json& w : it->second["waypoints"]) judge(*scene, robot, config.validator.floor_band, agent, w, ref, ref_points);
+    for (const json& w : it->second["waypoints"]) {
+      judge(*scene, robot, config.validator.floor_band, agent, w, ref, ref_points, {{"location_id", id}});
+    }
     for (auto [set, points] : {std::pair<SetEval*, std::vector<Eigen::Vector3d>*>{&raw, &raw_points}, {&safe, &safe_points}}) {
       if (const auto d = sim::setDistance(*points, ref_points)) {
         ++set->compared;
@@ -465,7 +500,9 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     const auto done = readRecords(records_file, false);
     size_t todo = 0;
     for (size_t i = shard; i < static_cast<size_t>(params.count); i += shards) todo += !done.count(locationId(i));
-    std::cout << dumpAnswer(costEstimate(config, todo, o.instruction.size())) << "\n";
+    json estimate = costEstimate(config, todo, o.instruction.size());
+    estimate["dry_run"] = true;
+    std::cout << dumpAnswer(estimate) << "\n";
     return 0;
   }
   const FolderLock lock(o.out);
@@ -500,6 +537,9 @@ int runPseudolabels(const PseudolabelsOptions& o) {
                                config.repair, config.safety, config.low.http.retry.step_deadline_s);
   const json one = costEstimate(config, 1, o.instruction.size())["cost_usd_max"];
   CostBudget budget(config.budget_usd, one.is_number() ? one.get<double>() : 0.0);
+  // Reference waypoints are pulled back until the robot's straight move to them is collision-free.
+  sim::ReferenceWaypointParams reference;
+  reference.robot = executive::groundTruthRobot(config.validator.robot);
   const bool tty = ::isatty(::fileno(stderr)) != 0;
   const auto t0 = std::chrono::steady_clock::now();
   std::map<std::string, size_t> verdicts = {{"free", 0}, {"repaired", 0}, {"rejected", 0}};
@@ -513,7 +553,8 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     perception::OccupancyMapBuilder builder(config.map);
     builder.insertViews(perception::depthViewsOf(obs));
     const executive::StepProposal result = step.run(obs, builder.shared(), o.instruction, {}, static_cast<int>(i));
-    const json record = locationRecord(id, source, poses[i], result, sim::referenceWaypoints(*scene, poses[i]));
+    const json record = locationRecord(id, source, poses[i], result, sim::referenceWaypoints(*scene, poses[i], reference),
+                                       *scene, config, builder.shared());
     (void)dumpAnswer(record);  // throws naming the field of a non-finite number (it would be written as null)
     appendFileDurably(records_file, record.dump() + "\n");  // the commit: one fsynced line per location
     size_t usable = 0;

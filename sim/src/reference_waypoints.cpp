@@ -106,7 +106,19 @@ std::vector<Eigen::Vector3d> referenceWaypoints(const Scene& scene, const AgentP
     free_length[static_cast<size_t>(k)] = (move.position - agent.p_WB).head<2>().norm();
   }
   std::vector<Eigen::Vector3d> out;
-  for (int k : freeLengthPeaks(free_length, params)) out.push_back(scene.onSurface(ends[static_cast<size_t>(k)]));
+  for (int k : freeLengthPeaks(free_length, params)) {
+    Eigen::Vector3d end = scene.onSurface(ends[static_cast<size_t>(k)]);
+    if (params.robot) {
+      const Eigen::Vector3d dir = (end - agent.p_WB).normalized();
+      double length = (end - agent.p_WB).head<2>().norm();
+      while (length >= params.min_distance && scene.oracle().sweepCollides(agent.p_WB, end, *params.robot)) {
+        length -= 0.05;
+        end = scene.onSurface(agent.p_WB + dir * length);
+      }
+      if (length < params.min_distance) continue;
+    }
+    out.push_back(end);
+  }
   return out;
 }
 

@@ -6,6 +6,7 @@
 /// of the Matterport3D navigation graph that ETPNav's waypoint predictor is trained against.
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -39,6 +40,11 @@ struct ReferenceWaypointParams {
   double min_distance = 1.0;   ///< (m) shorter free segments (corners, dead ends) give no waypoint
   int window = 5;              ///< bins (15 degrees): a waypoint is a free-length maximum over +-window
   int max_run = 30;            ///< bins (90 degrees): a longer run of maxima (open space) is split
+  /// When set, each waypoint is pulled back along its heading in 0.05 m steps until the robot's
+  /// straight sweep from the agent touches no mesh triangle (MeshCollisionOracle); one that gets
+  /// under min_distance is left out. The navmesh is eroded by its agent radius only, so its
+  /// boundary touches a robot of that radius.
+  std::optional<OracleRobot> robot;
   double tolerance = 0.05;     ///< (m) lengths this close count as equal (a navmesh cell; Detour's ends vary)
 };
 
@@ -48,7 +54,7 @@ struct ReferenceWaypointParams {
 /// lets the agent go farthest. Each circular run of headings whose free length is the largest within
 /// +-window bins (up to `tolerance`) (and at least min_distance) gives the waypoint at the run's middle heading (runs
 /// longer than max_run are split into equal parts of at most max_run, one waypoint each), at the end
-/// of that heading's free segment, moved onto the mesh surface. Like MP3D graph nodes they are
+/// of that heading's free segment, moved onto the mesh surface (and pulled back, see `robot`). Like MP3D graph nodes they are
 /// reachable in a straight line on the navmesh.
 std::vector<Eigen::Vector3d> referenceWaypoints(const Scene& scene, const AgentPose& agent,
                                                 const ReferenceWaypointParams& params = {});
