@@ -533,8 +533,10 @@ int runPseudolabels(const PseudolabelsOptions& o) {
             << " already in " << records_file << "; estimate: " << estimate["calls_max"] << " model call(s), at most "
             << estimate["cost_usd_max"].dump() << " USD (" << config.low.provider << " low level)\n";
   executive::Components parts = executive::makeComponents(config, environmentVariable, scene.get(), std::nullopt);
-  executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
-                               config.repair, config.safety, config.low.http.retry.step_deadline_s);
+  // The offline proposer draws from a generator advanced by every call; it is seeded per location
+  // (proposer seed + location index, a fresh proposer each time) so that a location's labels do not
+  // depend on which run, resume or shard labels it. Model answers are kept by the cassette.
+  const bool offline = config.low.provider == "heuristic";
   const json one = costEstimate(config, 1, o.instruction.size())["cost_usd_max"];
   CostBudget budget(config.budget_usd, one.is_number() ? one.get<double>() : 0.0);
   // Reference waypoints are pulled back until the robot's straight move to them is collision-free.
@@ -552,6 +554,14 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     const Observation obs = sim::renderObservation(*scene, poses[i], config.sim);
     perception::OccupancyMapBuilder builder(config.map);
     builder.insertViews(perception::depthViewsOf(obs));
+    std::unique_ptr<llm::HeuristicLowLevelProposer> seeded;
+    if (offline) {
+      llm::HeuristicProposerParams p = config.proposer;
+      p.seed = config.proposer.seed + static_cast<unsigned>(i);
+      seeded = std::make_unique<llm::HeuristicLowLevelProposer>(p);
+    }
+    executive::ProposalStep step(*parts.segmenter, config.markers, seeded ? *seeded : *parts.low, *parts.high,
+                                 config.validator, config.repair, config.safety, config.low.http.retry.step_deadline_s);
     const executive::StepProposal result = step.run(obs, builder.shared(), o.instruction, {}, static_cast<int>(i));
     const json record = locationRecord(id, source, poses[i], result, sim::referenceWaypoints(*scene, poses[i], reference),
                                        *scene, config, builder.shared());

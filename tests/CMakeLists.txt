@@ -41,6 +41,8 @@ aonav_add_test_suite(control
 
 add_test(NAME aonav_cli_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_test.sh $<TARGET_FILE:aonav>)
+add_test(NAME aonav_cli_pseudolabels
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/pseudolabels_test.sh $<TARGET_FILE:aonav>)
 add_test(NAME aonav_cli_protocol
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/protocol_test.sh $<TARGET_FILE:aonav> ${PROJECT_SOURCE_DIR})
 
