@@ -46,6 +46,8 @@ aonav_add_test_suite(control
 
 add_test(NAME aonav_cli_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_test.sh $<TARGET_FILE:aonav>)
+add_test(NAME aonav_cli_pseudolabels
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/pseudolabels_test.sh $<TARGET_FILE:aonav>)
 add_test(NAME aonav_cli_protocol
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/protocol_test.sh $<TARGET_FILE:aonav> ${PROJECT_SOURCE_DIR})
 
@@ -53,6 +55,7 @@ aonav_add_test_suite(sim
   SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp
           sim/episode_test.cpp sim/metrics_test.cpp sim/environment_test.cpp sim/writes_test.cpp
           sim/mesh_loader_test.cpp sim/scene_catalog_test.cpp sim/episode_generator_test.cpp sim/scene_cache_test.cpp
+          sim/waypoint_labels_test.cpp
   LIBS aonav::sim opencv_core opencv_imgcodecs)
 
 aonav_add_test_suite(llm
