@@ -21,7 +21,7 @@
 #include "aonav/common/text.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
-#include "aonav/executive/regression.hpp"
+#include "aonav/evaluation/regression.hpp"
 #include "aonav/perception/depth_view.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/planning/path_validator.hpp"
