@@ -8,6 +8,7 @@
 #include <octomap/OcTree.h>
 
 #include <sstream>
+#include <stdexcept>
 
 #include "aonav/common/demand.hpp"
 #include "aonav/common/errors.hpp"
@@ -77,7 +78,12 @@ void NavigationContext::updateMap() {
   awaitMap();
   if (observation.step == mapped_step) return;  // this observation is already in the map
   mapped_step = observation.step;
-  insertObservation(*this, perception::depthViewsOf(observation), observation.agent.p_WB);
+  try {
+    insertObservation(*this, perception::depthViewsOf(observation), observation.agent.p_WB);
+  } catch (const std::exception& e) {
+    map_error = e.what();
+    throw;
+  }
 }
 
 void NavigationContext::startMapUpdate() {
@@ -94,7 +100,18 @@ void NavigationContext::startMapUpdate() {
 }
 
 std::shared_ptr<const octomap::OcTree> NavigationContext::awaitMap() {
-  map_update.wait();
+  // Fail closed: a failed insertion may have left part of its views in the map (the catch
+  // boundary lets the tree go on, e.g. to the fallback Propose); no verdict is given on it.
+  if (!map_error.empty()) {
+    throw std::runtime_error("the map is incomplete since an insertion failed (" + shortPrefix(map_error, 300) +
+                             "): nothing more is judged on it this episode");
+  }
+  try {
+    map_update.wait();
+  } catch (const std::exception& e) {
+    map_error = e.what();
+    throw;
+  }
   return map.shared();
 }
 
@@ -167,6 +184,9 @@ class Propose : public bt::SyncActionNode {
   }
   NodeStatus tick() override {
     NavigationContext& ctx = contextDuringMapUpdate(*this);
+    // Whatever this tick returns, an earlier decision's proposal is never followed after it
+    // (a tree may ignore the FAILURE, e.g. under ForceSuccess).
+    ctx.proposal.reset();
     const std::string provider = this->provider();
     // No model calls once the episode is over, nor past the decision cap (a tree without
     // DecisionLimitReached is cut there: the episode ends).

@@ -820,6 +820,10 @@ InsertStats OccupancyMapBuilder::insertPointCloud(const std::vector<Eigen::Vecto
 size_t OccupancyMapBuilder::clearCylinder(const Eigen::Vector3d& foot_W, double radius, double z_lo, double z_hi) {
   requireParam(std::isfinite(radius) && radius > 0.0 && z_hi > z_lo, "clearCylinder", radius,
                "needs a positive radius and z_hi > z_lo");
+  if (!foot_W.allFinite() || !std::isfinite(z_lo) || !std::isfinite(z_hi)) {
+    throw InvalidArgument("clearCylinder: the foot point (" + std::to_string(foot_W.x()) + ", " +
+                          std::to_string(foot_W.y()) + ", " + std::to_string(foot_W.z()) + ") and heights must be finite");
+  }
   // Just below the occupancy threshold, so that one hit (at least prob_hit's log-odds) makes the
   // voxel occupied again; never below the clamping minimum.
   const float lowered_log_odds =

@@ -172,6 +172,62 @@ TEST(Navigation, TheContextDrivesAnEnvironmentThatIsNotTheSimulator) {
   EXPECT_TRUE(observer.before_is_current);
 }
 
+// A view seen from 5 km away lies outside the 0.05 m map's addressable volume (+-1638 m): its
+// insertion throws. The catch boundary lets the tree go on, so the map must refuse every later use:
+// a retry or the fallback Propose would otherwise judge candidates on a map missing that
+// observation (or, with several origins, holding part of it).
+TEST(Navigation, AFailedMapInsertionPoisonsTheMapForTheRestOfTheEpisode) {
+  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic"});
+  Components primary = makeComponents(config, none, nullptr, std::nullopt);
+  ScriptedRobot robot;
+  NavigationContext ctx(robot, config, primary, nullptr, {});
+  EpisodeStart start;
+  start.episode_id = "far";
+  ctx.observation = robot.reset(start);
+  ObservationView view;
+  view.intrinsics = CameraIntrinsics::fromHfov(8, 8, M_PI / 2);
+  view.depth = DepthImage(8, 8, 1, 2.0f);
+  view.X_WC.translation() = Eigen::Vector3d(5000, 0, 1);
+  ctx.observation.views = {view};
+  ctx.startMapUpdate();
+  EXPECT_ANY_THROW(ctx.awaitMap());
+  EXPECT_FALSE(ctx.map_error.empty());
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    try {
+      ctx.awaitMap();
+      ADD_FAILURE() << "the map of a failed insertion was handed out";
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find("the map is incomplete"), std::string::npos) << e.what();
+    }
+  }
+  ctx.observation.views.clear();
+  ctx.observation.step = 1;
+  EXPECT_ANY_THROW(ctx.updateMap());  // a later observation is not inserted into it either
+}
+
+// A Propose that returns FAILURE without throwing (here: no fallback components) drops the
+// earlier decision's proposal, so a tree that ignores the FAILURE cannot follow a stale path.
+TEST(Navigation, AFailingProposeNeverLeavesTheEarlierProposalBehind) {
+  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic"});
+  Components primary = makeComponents(config, none, nullptr, std::nullopt);
+  ScriptedRobot robot;
+  NavigationContext ctx(robot, config, primary, nullptr, {});
+  EpisodeStart start;
+  start.episode_id = "stale";
+  ctx.observation = robot.reset(start);
+  ctx.proposal = StepProposal{};
+  bt::BehaviorTreeFactory factory;
+  registerNavigationNodes(factory);
+  factory.registerTreesFromText(
+      "<root BTCPP_format=\"4\">\n<BehaviorTree ID=\"T\">\n<Propose provider=\"fallback\"/>\n</BehaviorTree>\n</root>",
+      "stale.xml");
+  auto blackboard = bt::Blackboard::create();
+  blackboard->set<NavigationContext*>("ctx", &ctx);
+  bt::Tree tree = factory.createTree("T", blackboard);
+  EXPECT_EQ(tree.tickOnce(), bt::NodeStatus::kFailure);
+  EXPECT_FALSE(ctx.proposal.has_value());
+}
+
 }  // namespace
 }  // namespace aonav::executive
 

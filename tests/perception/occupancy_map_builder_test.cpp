@@ -263,6 +263,7 @@ TEST(OccupancyMapBuilder, ClearCylinderFreesTheRobotsOwnFootprintOnly) {
   EXPECT_TRUE(innerOccupancyConsistent(tree));
   EXPECT_EQ(builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 0u) << "nothing left to clear";
   EXPECT_THROW(builder.clearCylinder(Eigen::Vector3d::Zero(), 0.0, 0.1, 1.5), InvalidArgument);
+  EXPECT_THROW(builder.clearCylinder(Eigen::Vector3d(std::nan(""), 0, 0), 0.1, 0.1, 1.5), InvalidArgument) << "a NaN foot";
 }
 
 // A map to clear by hand: a builder on a tree the test can also write to.

@@ -130,6 +130,9 @@ struct NavigationContext {
   int actions = 0;
   std::string episode_id;
   int mapped_step = -1;
+  /// Set when a map insertion failed: the map may hold part of that observation (and not its
+  /// footprint clearing), so every later awaitMap() refuses it and nothing is judged on it again.
+  std::string map_error;
   size_t progress_window_start = 0;  ///< CheckProgress looks at decisions from here (reset by recoveries)
   bool done = false;
   bool stopped = false;
@@ -145,7 +148,8 @@ struct NavigationContext {
   /// node), so that it runs while the step's low-level model calls are in flight; nothing may
   /// read `map` until awaitMap() returned. Does nothing when the observation is already mapped.
   void startMapUpdate();
-  /// Waits for a started map update and returns the live map; rethrows the update's error.
+  /// Waits for a started map update and returns the live map; rethrows the update's error, and
+  /// throws once any insertion of the episode failed (map_error: the map is incomplete).
   std::shared_ptr<const octomap::OcTree> awaitMap();
 
   /// The update startMapUpdate() started (last member: destroyed, so waited for, first).
