@@ -250,7 +250,7 @@ int runBench(const BenchOptions& options) {
     }
   }
 
-  // Rendering and concurrent model calls (the model-overlap figure awaits the overlapped decision).
+  // Rendering and concurrent model calls.
   std::cerr << "aonav bench: rendering and model calls\n";
   const bm::RenderFigures render = bm::measureRendering(options.seed, options.quick ? 8 : 30);
   row("render 4x256^2, textured", render.textured_4x256_ms, "ms", render.untextured_4x256_ms,
@@ -262,6 +262,52 @@ int runBench(const BenchOptions& options) {
   line["render_untextured_4x256_ms"] = render.untextured_4x256_ms;
   line["render_textured_slowdown"] = render.textured_4x256_ms / render.untextured_4x256_ms;
   line["llm_4x300ms_batch_ms"] = llm_ms;
+
+  // 6. The map update hidden behind the low-level model calls: one decision at 4x256^2 with a loopback
+  // model answering every call in 300 ms, the map update overlapped (as the tree runs it) and sequential.
+  {
+    std::cerr << "aonav bench: map update overlapped with the model calls\n";
+    bm::OverlapOptions oo;
+    oo.decisions = options.quick ? 3 : 6;
+    oo.seed = options.seed;
+    const bm::OverlapFigures ov = bm::measureOverlap(oo);
+    std::vector<double> o_wall, o_llm, s_wall, s_llm, s_map, o_map;
+    size_t o_candidates = 0, s_candidates = 0;
+    for (const bm::OverlapRecord& r : ov.overlapped) {
+      o_wall.push_back(r.wall_ms);
+      o_llm.push_back(r.llm_ms);
+      o_map.push_back(r.map_ms);
+      o_candidates += r.candidates;
+    }
+    for (const bm::OverlapRecord& r : ov.sequential) {
+      s_wall.push_back(r.wall_ms);
+      s_llm.push_back(r.llm_ms);
+      s_map.push_back(r.map_ms);
+      s_candidates += r.candidates;
+    }
+    const double ow = bm::median(o_wall), sw = bm::median(s_wall), smap = bm::median(s_map);
+    const double hidden = sw - ow;
+    const std::string n = std::to_string(o_wall.size());
+    row("decision 4x256^2, model 300 ms/call, map overlapped", ow, "ms", sw, sw / ow,
+        "anchor: sequential (map, then step); model wait " + num(bm::median(o_llm)) + " vs " + num(bm::median(s_llm)) +
+            " ms; median of " + n + " decisions; candidates " + std::to_string(o_candidates) + " vs " +
+            std::to_string(s_candidates));
+    row("map update hidden behind the model calls", hidden, "ms", smap, 0,
+        "sequential wall - overlapped wall, of a map update of " + num(smap) + " ms (" +
+            num(smap > 0.0 ? 100.0 * hidden / smap : 0.0, 0) + " %); on its thread it took " + num(bm::median(o_map)) +
+            " ms");
+    line["decision_llm300_overlapped_ms"] = ow;
+    line["decision_llm300_sequential_ms"] = sw;
+    line["decision_llm300_overlapped_llm_wait_ms"] = bm::median(o_llm);
+    line["decision_llm300_sequential_llm_wait_ms"] = bm::median(s_llm);
+    line["decision_llm300_sequential_map_ms"] = smap;
+    line["decision_llm300_overlapped_map_ms"] = bm::median(o_map);
+    line["decision_llm300_decisions"] = o_wall.size();
+    line["decision_llm300_candidates_overlapped"] = o_candidates;
+    line["decision_llm300_candidates_sequential"] = s_candidates;
+    line["map_hidden_ms"] = hidden;
+    line["map_hidden_fraction"] = smap > 0.0 ? hidden / smap : 0.0;
+  }
 
   // Targets of issue 13.
   const double map1 = line["map_speedup_vs_octomap_discretize_1t"], cold1 = line["map_speedup_vs_octomap_discretize_cold_1t"];

@@ -10,6 +10,8 @@ add_library(aonav_benchmarks
   src/repair.cpp
   src/decisions.cpp
   src/rendering_and_models.cpp
+  src/loopback_llm_server.cpp
+  src/overlap.cpp
 )
 add_library(aonav::benchmarks ALIAS aonav_benchmarks)
 target_include_directories(aonav_benchmarks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,16 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
-#include <chrono>
 #include <random>
-#include <thread>
 
 #include "aonav/benchmarks/measurements.hpp"
 #include "aonav/benchmarks/statistics.hpp"
 #include "aonav/llm/llm_client.hpp"
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/scene.hpp"
-
-// After Eigen: httplib's system headers define names Eigen's templates use.
-#include <httplib.h>
+#include "loopback_llm_server.hpp"
 
 namespace aonav::benchmarks {
 
@@ -95,18 +91,9 @@ RenderFigures measureRendering(unsigned seed, int poses) {
 }
 
 double measureLlmBatch(int delay_ms, int repeats) {
-  httplib::Server server;
-  server.Post("/v1/chat/completions", [delay_ms](const httplib::Request&, httplib::Response& res) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
-    res.set_content(
-        R"({"choices": [{"message": {"content": "{}"}}], "usage": {"prompt_tokens": 1, "completion_tokens": 1}})",
-        "application/json");
-  });
-  const int port = server.bind_to_any_port("127.0.0.1");
-  std::thread thread([&] { server.listen_after_bind(); });
-  while (!server.is_running()) std::this_thread::yield();
+  const internal::LoopbackLlmServer server(delay_ms, [](const std::string&) { return std::string("{}"); });
   llm::ProviderConfig pc;
-  pc.base_url = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+  pc.base_url = server.url();
   pc.model = "bench";
   auto client = llm::makeHttpLlmClient(pc, "");
   std::vector<llm::LlmRequest> batch(4);
@@ -116,8 +103,6 @@ double measureLlmBatch(int delay_ms, int repeats) {
     client->completeAll(batch);
     runs.push_back(msSince(t));
   }
-  server.stop();
-  thread.join();
   return median(runs);
 }
 

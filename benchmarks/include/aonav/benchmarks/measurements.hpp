@@ -147,6 +147,36 @@ struct DecisionFigures {
 /// decision timed from the map update to the controller's plan for the chosen candidate.
 DecisionFigures measureDecisions(const DecisionOptions& options);
 
+// ---- The map update hidden behind the model calls ---------------------------------------------
+
+struct OverlapOptions {
+  int view_size = 256;
+  int decisions = 4;     ///< decisions along a route (views every 0.75 m), each run both ways
+  int llm_delay_ms = 300;  ///< the loopback model answers every call after this long
+  unsigned seed = 7;
+};
+
+/// One decision, map update + proposal step with a loopback model (controller excluded).
+struct OverlapRecord {
+  double wall_ms = 0.0;        ///< from the map update's start to the step's return
+  double llm_ms = 0.0;         ///< of which the step waited for models (StepProposal::llm_seconds)
+  double map_ms = 0.0;         ///< the map update's own duration (on its thread when overlapped)
+  size_t candidates = 0;       ///< candidates the step judged (0 means the answers did not parse)
+  size_t usable = 0;
+};
+
+struct OverlapFigures {
+  std::vector<OverlapRecord> overlapped;  ///< AsyncMapUpdate + ProposalStep::run(MapSource), as the tree runs it
+  std::vector<OverlapRecord> sequential;  ///< the map update, then ProposalStep::run(map)
+};
+
+/// Decisions at the shipped configuration with both models (low level and PathAgent) served by a
+/// loopback OpenAI-style server that answers every call after `llm_delay_ms` with a parseable path
+/// (the first two markers of the view) and choice (the first candidate). Each decision runs twice
+/// on the same observation, each way on its own map fed the same observations, the order
+/// alternating: (a) the map update overlapped with the low-level calls, (b) sequential.
+OverlapFigures measureOverlap(const OverlapOptions& options);
+
 // ---- Rendering and model calls (unchanged figures) ---------------------------------------------
 
 struct RenderFigures {
