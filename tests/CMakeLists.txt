@@ -36,7 +36,7 @@ aonav_add_test_suite(planning
 target_include_directories(aonav_planning_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 aonav_add_test_suite(benchmarks
-  SOURCES benchmarks/existence_oracle_test.cpp benchmarks/statistics_test.cpp
+  SOURCES benchmarks/existence_oracle_test.cpp benchmarks/statistics_test.cpp benchmarks/overlap_test.cpp
   LIBS aonav::benchmarks aonav::planning)
 target_include_directories(aonav_benchmarks_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
