@@ -288,7 +288,7 @@ int runBench(const BenchOptions& options) {
     const double ow = bm::median(o_wall), sw = bm::median(s_wall), smap = bm::median(s_map);
     const double hidden = sw - ow;
     const std::string n = std::to_string(o_wall.size());
-    row("decision 4x256^2, model 300 ms/call, map overlapped", ow, "ms", sw, sw / ow,
+    row("decision 4x256^2, 300 ms model, map overlapped", ow, "ms", sw, sw / ow,
         "anchor: sequential (map, then step); model wait " + num(bm::median(o_llm)) + " vs " + num(bm::median(s_llm)) +
             " ms; median of " + n + " decisions; candidates " + std::to_string(o_candidates) + " vs " +
             std::to_string(s_candidates));

@@ -219,7 +219,10 @@ int runMain(int argc, char** argv) {
       "  decision     map update + proposal step + controller (offline proposers, no model time) along a long\n"
       "               route at 4x256^2 and 4x512^2: median, p95, first decision on a new map, vs the targets\n"
       "  scaling      the same at decisions 1, 25, 50, 100 of a route through a large apartment\n"
-      "  render, llm  textured vs untextured rendering; four concurrent 300 ms loopback model calls");
+      "  render, llm  textured vs untextured rendering; four concurrent 300 ms loopback model calls\n"
+      "  overlap      decisions at 4x256^2 with a loopback model answering every call in 300 ms, the map update\n"
+      "               overlapped with the low-level calls (as the tree runs it) vs sequential (map, then step):\n"
+      "               wall time, model wait and the map update time hidden (6 decisions, 3 with --quick)");
   bench->add_option("--seed", bench_options.seed, "scene and sample seed")->capture_default_str();
   bench->add_option("--repeats", bench_options.repeats, "runs of each map measurement (medians)")
       ->capture_default_str()
