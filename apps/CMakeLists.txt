@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 add_executable(aonav
   main.cpp
+  cli_commands.cpp
   commands.cpp
   demo.cpp
   demo_scene.cpp

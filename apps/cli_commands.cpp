@@ -1,0 +1,460 @@
+// SPDX-License-Identifier: Apache-2.0
+// The commands of the aonav CLI, one function each: it declares the command's options on the app and returns
+// the runner that executes it once the command line is parsed (main.cpp runs the one given).
+#include "cli_commands.hpp"
+
+#include <memory>
+#include <string>
+
+#include "commands.hpp"
+#include "compare_command.hpp"
+#include "propose_command.hpp"
+#include "pseudolabels_command.hpp"
+#include "regress_command.hpp"
+#include "run_command.hpp"
+#include "sim_commands.hpp"
+#include "tree_command.hpp"
+
+namespace aonav::apps {
+namespace {
+
+
+void addRobotOptions(CLI::App& cmd, CheckOptions& o) {
+  auto& robot = o.validator.robot;
+  cmd.add_option("--map", o.map, "OctoMap file (.bt or .ot), z up")->required();
+  cmd.add_option("--path", o.path, "PATH.json: {\"points\": [[x, y, z], ...]} foot points")
+      ->required();
+  cmd.add_option("--radius", robot.radius, "robot radius (m)")->capture_default_str();
+  cmd.add_option("--height", robot.height, "robot height (m)")->capture_default_str();
+  cmd.add_option("--clearance", robot.ground_clearance,
+                 "checked volume starts this far above the foot point (m)")
+      ->capture_default_str();
+  cmd.add_option("--padding", robot.padding, "safety margin on radius and height (m)")
+      ->capture_default_str();
+  cmd.add_option_function<std::string>(
+         "--unknown",
+         [&o](const std::string& v) { o.validator.unknown = aonav::planning::parseUnknownSpace(v); },
+         "unknown space: blind_region (default: an obstacle except where the cameras at the path's first point "
+         "cannot look) | occupied | free (traversable: proves nothing about it)");
+  cmd.add_option("--camera-height", o.validator.camera_height,
+                 "camera height above the foot point, for the blind region (m)")
+      ->capture_default_str();
+  cmd.add_option("--camera-vfov", o.validator.camera_vfov_deg,
+                 "vertical field of view of the views, for the blind region (deg)")
+      ->capture_default_str();
+  cmd.add_option("--floor-band", o.validator.floor_band,
+                 "observed floor must lie within this of the foot height under the footprint (m)")
+      ->capture_default_str();
+  cmd.add_option("--viewpoint", o.viewpoint,
+                 "where the cameras stood, \"x y z yaw\" (foot point, heading of the front view): the blind region "
+                 "of four level views there (default: the path's first point, heading unknown: the inscribed cone)");
+  cmd.add_flag("--no-floor-check", o.no_floor_check,
+               "do not require observed floor (maps that never see the floor, e.g. 2D laser): drop-offs unchecked");
+  cmd.add_option("--max-floor-deviation", o.validator.max_floor_deviation,
+                 "points further than this above/below the first point are unsupported (m)")
+      ->capture_default_str();
+}
+
+void addSceneOptions(CLI::App& cmd, std::string& scene, sim::MeshLoadParams& load, bool required) {
+  auto* opt = cmd.add_option("--scene", scene, "scene mesh (PLY, OBJ, glTF/GLB, COLLADA...) or builtin:K");
+  if (required) opt->required();
+  cmd.add_option_function<std::string>(
+      "--up", [&load](const std::string& v) { load.up = sim::parseUpAxis(v); },
+      "up axis of the mesh file: z (default) or y (Habitat/MP3D GLB)");
+  cmd.add_option("--scale", load.scale, "file units to metres (0.0254 for inches)")->capture_default_str();
+}
+
+void addConfigOptions(CLI::App& cmd, ConfigOptions& o) {
+  cmd.add_option("--config", o.file, "YAML config file (default: the built-in config/default.yaml)");
+  cmd.add_option("--set", o.sets, "override one key, e.g. --set llm.low.provider=openai (repeatable)");
+}
+
+}  // namespace
+
+Runner addMapCommand(CLI::App& app) {
+  auto options = std::make_shared<MapOptions>();
+  MapOptions& map_options = *options;
+  auto* map = app.add_subcommand("map", "build an OctoMap from a 3DMatch/7-Scenes frame folder");
+  map->add_option("--frames", map_options.frames,
+                  "folder with camera-intrinsics.txt and seq-*/frame-*.depth.png + .pose.txt")
+      ->required();
+  map->add_option("--resolution", map_options.map.resolution, "voxel size (m)")
+      ->capture_default_str();
+  map->add_option("--max-range", map_options.map.max_range,
+                  "sensor range (m); beyond it rays only clear free space")
+      ->capture_default_str();
+  map->add_option("--min-range", map_options.map.min_range, "closer returns are ignored (m)")
+      ->capture_default_str();
+  map->add_option("--depth-scale", map_options.depth_scale, "metres per depth PNG unit")
+      ->capture_default_str();
+  map->add_option("--threads", map_options.map.threads, "ray traversal threads")
+      ->capture_default_str();
+  map->add_option("--out", map_options.out, "output map (.bt or .ot)")->required();
+  return [options]() { return runMap(*options); };
+}
+
+Runner addCheckCommand(CLI::App& app) {
+  auto options = std::make_shared<CheckOptions>();
+  CheckOptions& check_options = *options;
+  auto* check = app.add_subcommand(
+      "check", "validate a path: per-segment free|collision|unknown|unsupported (JSON on stdout)");
+  addRobotOptions(*check, check_options);
+  return [options]() { return runCheck(*options); };
+}
+
+Runner addRepairCommand(CLI::App& app) {
+  auto options = std::make_shared<CheckOptions>();
+  CheckOptions& repair_options = *options;
+  auto* repair = app.add_subcommand(
+      "repair", "repair the failing segments of a path with OMPL, keeping the rest (JSON)");
+  addRobotOptions(*repair, repair_options);
+  repair->add_option("--time-budget", repair_options.repair.time_budget,
+                     "wall-time cap per failing span (s)")
+      ->capture_default_str();
+  repair->add_option("--max-iterations", repair_options.repair.max_iterations,
+                     "planner iterations per span (0 = time cap only); the same output on any load")
+      ->capture_default_str();
+  repair->add_option_function<std::string>(
+      "--on-failure",
+      [&repair_options](const std::string& v) {
+        repair_options.repair.on_failure = aonav::planning::parseRepairFailurePolicy(v);
+      },
+      "truncate (keep up to the last safe point, default) | reject (return the input)");
+  return [options]() { return runRepair(*options); };
+}
+
+Runner addActionsCommand(CLI::App& app) {
+  auto options = std::make_shared<ActionsOptions>();
+  ActionsOptions& actions_options = *options;
+  auto* actions = app.add_subcommand(
+      "actions", "convert a path into VLN-CE actions (TURN_LEFT/TURN_RIGHT 15 deg, FORWARD 0.25 m)");
+  actions->add_option("--path", actions_options.path, "PATH.json")->required();
+  actions->add_option("--pose", actions_options.pose, "current pose \"x y z yaw\" (m, rad)")
+      ->required();
+  actions->add_option_function<std::string>(
+      "--mode",
+      [&actions_options](const std::string& v) {
+        actions_options.controller.mode = aonav::control::parseControllerMode(v);
+      },
+      "reached_pose (default: re-aim from the pose actions really reach) | etpnav");
+  actions->add_flag("--stop", actions_options.controller.stop_at_end, "append STOP at the end");
+  return [options]() { return runActions(*options); };
+}
+
+Runner addDemoCommand(CLI::App& app) {
+  struct Demo {
+    DemoOptions options;
+    bool core = false;
+    int episodes = 12;
+  };
+  auto state = std::make_shared<Demo>();
+  DemoOptions& demo_options = state->options;
+  bool& demo_core = state->core;
+  int& demo_episodes = state->episodes;
+  auto* demo = app.add_subcommand(
+      "demo", "the built-in default: compare off/check/repair on generated apartments and episodes with the "
+              "offline proposers (oracle PathAgent): the table and targets on stderr, a JSON answer on stdout; --core "
+              "shows the geometric safety core on one room instead");
+  demo->add_option("--out", demo_options.out, "output folder")->capture_default_str();
+  demo->add_option("--seed", demo_options.seed, "scene / episode seed")->capture_default_str();
+  demo->add_option("--episodes", demo_episodes, "episodes per arm")->capture_default_str()->check(CLI::Range(1, 1000));
+  demo->add_flag("--core", demo_core, "only the core demo: views -> OctoMap -> check -> repair -> actions");
+  demo->add_option("--view-size", demo_options.view_size, "core demo view size (px)")
+      ->capture_default_str()
+      ->check(CLI::Range(32, 2048));
+  return [state]() {
+    if (state->core) return runDemo(state->options);
+    const std::string episodes = std::to_string(state->episodes);
+    const std::string seed = std::to_string(state->options.seed);
+    CompareOptions c;
+    c.out = state->options.out;
+    c.config.sets = {"llm.high.provider=oracle", "run.episodes=" + episodes, "run.seed=" + seed,
+                     "sim.scene=builtin:" + seed};
+    return runDemoCompare(c, "aonav demo: off / check / repair on " + episodes + " generated episodes in builtin:" +
+                                 seed + " (heuristic low level with its error model, oracle PathAgent)");
+  };
+}
+
+Runner addBenchCommand(CLI::App& app) {
+  auto options = std::make_shared<BenchOptions>();
+  BenchOptions& bench_options = *options;
+  auto* bench = app.add_subcommand(
+      "bench", "measure the core against its anchors in one run, same work and threads on both sides (table, "
+               "then a JSON line; progress on stderr)");
+  bench->footer(
+      "Figures, each beside its anchor:\n"
+      "  map update   4 views of 256^2, 512^2, 1024^2 (demo room, 5 cm) at 1 and 2 threads, warm (builder cleared)\n"
+      "               and cold (new builder), vs OctoMap insertPointCloud(discretize=true) on the same points\n"
+      "               (1 thread); voxel agreement with it; at 512^2 also vs discretize=false\n"
+      "  swept check  random 0.5-3 m segments on the 512^2 map, exact sweep vs FCL cylinders every 2, 5, 10 cm\n"
+      "               (collisions only on both sides): ratio, collisions the samples miss, and any the exact\n"
+      "               sweep misses (must be 0)\n"
+      "  repair       shipped defaults (blind_region) on maps seen along an apartment route; failing spans from\n"
+      "               the robot to standable points 0.5-3 m away; a grid search with the same validator decides\n"
+      "               whether a path exists: solved fraction where one does, p50/p95/max per span vs the budget\n"
+      "  decision     map update + proposal step + controller (offline proposers, no model time) along a long\n"
+      "               route at 4x256^2 and 4x512^2: median, p95, first decision on a new map, vs the targets\n"
+      "  scaling      the same at decisions 1, 25, 50, 100 of a route through a large apartment\n"
+      "  render, llm  textured vs untextured rendering; four concurrent 300 ms loopback model calls");
+  bench->add_option("--seed", bench_options.seed, "scene and sample seed")->capture_default_str();
+  bench->add_option("--repeats", bench_options.repeats, "runs of each map measurement (medians)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 50));
+  bench->add_option("--segments", bench_options.segments, "swept-check segments")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 100000));
+  bench->add_option("--repair-decisions", bench_options.repair_decisions,
+                    "route decisions whose maps repair spans are drawn on (3 spans each)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  bench->add_option("--decisions", bench_options.decisions, "decisions of the 4x256^2 route (half at 4x512^2)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 1000));
+  bench->add_flag("--quick", bench_options.quick,
+                  "a quick run: no 1024^2 map, a 50-decision scaling route and, unless given, --repeats 1 "
+                  "--segments 200 --repair-decisions 8 --decisions 12 (figures less stable)");
+  return [options, bench]() {
+    if (options->quick) {  // options given explicitly win over --quick's
+      if (!bench->count("--repeats")) options->repeats = 1;
+      if (!bench->count("--segments")) options->segments = 200;
+      if (!bench->count("--repair-decisions")) options->repair_decisions = 8;
+      if (!bench->count("--decisions")) options->decisions = 12;
+    }
+    return runBench(*options);
+  };
+}
+
+Runner addRenderCommand(CLI::App& app) {
+  auto options = std::make_shared<RenderOptions>();
+  RenderOptions& render_options = *options;
+  auto* render = app.add_subcommand(
+      "render", "ray-cast a scene: one camera (--intrinsics --pose-file --depth-out) or the four "
+                "views of an observation (--out DIR)");
+  addSceneOptions(*render, render_options.scene, render_options.load, true);
+  render->add_option("--intrinsics", render_options.intrinsics, "one camera: \"fx fy cx cy W H\"");
+  render->add_option("--pose-file", render_options.pose_file,
+                     "one camera: 4x4 camera-to-world (row-major, OpenCV axes) in the file's frame");
+  render->add_option("--depth-out", render_options.depth_out, "one camera: uint16 mm depth PNG (0 = no surface)");
+  render->add_option("--rgb-out", render_options.rgb_out, "one camera: colour PNG");
+  render->add_option("--agent-pose", render_options.agent_pose, "four views: \"x y z yaw\" in W (z up)");
+  render->add_option("--seed", render_options.seed, "four views: random navigable pose from this seed")
+      ->capture_default_str();
+  render->add_option("--out", render_options.out,
+                     "four views: folder for {front,left,back,right}.{rgb,depth,semantic}.png + observation.json");
+  render->add_option("--view-size", render_options.view_size, "four views: width = height (px)")
+      ->capture_default_str();
+  return [options]() { return runRender(*options); };
+}
+
+Runner addEpisodesCommand(CLI::App& app) {
+  auto options = std::make_shared<EpisodesOptions>();
+  EpisodesOptions& episodes_options = *options;
+  auto* episodes = app.add_subcommand(
+      "episodes",
+      "generate R2R-CE episodes for a scene (--out E.json.gz; E_gt.json.gz beside it) or summarise a file (--info)");
+  addSceneOptions(*episodes, episodes_options.scene, episodes_options.load, false);
+  episodes->add_option("--n", episodes_options.gen.count, "episodes to generate")->capture_default_str();
+  episodes->add_option("--seed", episodes_options.gen.seed, "sampling seed")->capture_default_str();
+  episodes->add_option("--min-geodesic", episodes_options.gen.min_geodesic, "(m)")->capture_default_str();
+  episodes->add_option("--max-geodesic", episodes_options.gen.max_geodesic, "(m)")->capture_default_str();
+  episodes->add_option("--goal-radius", episodes_options.gen.goal_radius,
+                       "success radius of the goals (m, > 0; R2R-CE's is 3); a warning counts routes shorter than "
+                       "twice it")
+      ->capture_default_str();
+  episodes->add_option("--out", episodes_options.out, "E.json.gz (or .json)");
+  episodes->add_option("--info", episodes_options.info, "summarise an episode file");
+  return [options]() { return runEpisodes(*options); };
+}
+
+Runner addMetricsCommand(CLI::App& app) {
+  auto options = std::make_shared<MetricsOptions>();
+  MetricsOptions& metrics_options = *options;
+  auto* metrics = app.add_subcommand(
+      "metrics", "VLN-CE metrics of predictions {episode_id: [{position, heading, stop}, ...]} (Habitat frame)");
+  metrics->add_option("--episodes", metrics_options.episodes, "R2R-CE or RxR-CE episode file")->required();
+  metrics->add_option("--pred", metrics_options.predictions, "predictions JSON")->required();
+  metrics->add_option("--gt", metrics_options.ground_truth,
+                      "{split}_gt.json.gz: nDTW/SDTW against its locations (default: each episode's reference_path)");
+  addSceneOptions(*metrics, metrics_options.scene, metrics_options.load, false);
+  metrics->add_option("--scenes-dir", metrics_options.scenes_dir,
+                      "scene dataset folder: each episode's scene_id (mp3d/{scan}/{scan}.glb...) is resolved and "
+                      "loaded under it for geodesics (Habitat ids y up unless --up)");
+  metrics->add_option("--episode-ids", metrics_options.episode_ids,
+                      "score only these episodes: one id per line (# comments) or a JSON list (default: all)");
+  metrics->add_option("--max-steps", metrics_options.max_steps,
+                      "VLN-CE's step limit: a longer prediction is cut after this many actions")
+      ->capture_default_str();
+  metrics->footer("Without --scene or --scenes-dir no mesh is needed: NE, SR, OSR, SPL and SDTW are Euclidean and "
+                  "named *_euclidean; nDTW, path length and collisions are the same either way. Episodes without a "
+                  "prediction count as failures and are listed (missing_episodes).\n");
+  return [options, metrics]() {
+    options->up_given = metrics->count("--up") > 0;
+    return runMetrics(*options);
+  };
+}
+
+Runner addProposeCommand(CLI::App& app) {
+  auto options = std::make_shared<ProposeOptions>();
+  ProposeOptions& propose_options = *options;
+  auto* propose = app.add_subcommand(
+      "propose", "one AO-Planner step on an observation folder: masks, markers, low-level calls, unprojection, "
+                 "validation, repair, PathAgent; writes annotated images and proposal.json; exits 3 when every model call "
+                 "of the step failed (status llm_failed in proposal.json)");
+  propose->add_option("--observation", propose_options.observation, "folder written by aonav render --out")->required();
+  propose->add_option("--instruction", propose_options.instruction, "the navigation instruction")->required();
+  propose->add_option("--out", propose_options.out, "output folder")->required();
+  propose->add_option("--goal", propose_options.goal, "\"x y z\" goal in W, for the oracle PathAgent");
+  addConfigOptions(*propose, propose_options.config);
+  return [options]() { return runPropose(*options); };
+}
+
+Runner addRunCommand(CLI::App& app) {
+  auto options = std::make_shared<RunOptions>();
+  RunOptions& run_options = *options;
+  auto* run = app.add_subcommand(
+      "run", "run episodes through the navigation tree; each finished episode is appended to DIR/results.jsonl "
+             "(rerunning resumes); an episode that fails with an error gets a row with status error and the run goes "
+             "on, then exits 2 saying how many failed");
+  addConfigOptions(*run, run_options.config);
+  run->add_option("--episodes", run_options.episodes,
+                  "R2R-CE episode file (default: generate run.episodes on sim.scene); scene_ids resolve under "
+                  "sim.scenes_dir when set");
+  run->add_option("--episode-ids", run_options.episode_ids,
+                  "run only these episodes: one id per line (# comments) or a JSON list (default: all)");
+  run->add_option("--safety", run_options.safety, "off | check | repair (overrides safety.mode)");
+  run->add_option("--out", run_options.out, "output folder")->capture_default_str();
+  run->add_option("--shard", run_options.shard,
+                  "i/N: run shard i of N (0 <= i < N). With at least N scenes a shard takes whole scenes (largest "
+                  "first, each to the shard with fewest episodes; ties by scene id), so each scene is loaded by one "
+                  "shard; with fewer scenes, every N-th episode of the scene-grouped order starting at i")
+      ->check([](const std::string& value) {
+        return value.empty() ? std::string("--shard = \"\": expected i/N") : std::string();
+      });
+  run->add_flag("--dry-run", run_options.dry_run,
+                "print the estimate of model calls, tokens and cost (JSON) and exit 0 without running or writing");
+  run->add_option("--capture-failures", run_options.capture_failures,
+                  "write a regression case into DIR for every decision where a raw proposal truly collided, the "
+                  "validator missed or a repair failed, and every executed move that collided (aonav regress DIR)");
+  return [options]() { return runRun(*options); };
+}
+
+Runner addCompareCommand(CLI::App& app) {
+  auto options = std::make_shared<CompareOptions>();
+  CompareOptions& compare_options = *options;
+  auto* compare = app.add_subcommand(
+      "compare", "run the same episodes under each safety arm and compare them side by side (summary.json, "
+                 "summary.md, results.csv, pictures as PNG and SVG; a JSON answer on stdout)");
+  addConfigOptions(*compare, compare_options.config);
+  compare->add_option("--arms", compare_options.arms, "comma-separated arms")->capture_default_str();
+  compare->add_option("--episodes", compare_options.episodes,
+                      "R2R-CE episode file (default: generated); scene_ids resolve under sim.scenes_dir when set");
+  compare->add_option("--episode-ids", compare_options.episode_ids,
+                      "compare only these episodes: one id per line (# comments) or a JSON list (default: all)");
+  compare->add_option("--out", compare_options.out, "output folder")->capture_default_str();
+  compare->add_flag("--dry-run", compare_options.dry_run,
+                    "print the estimate of model calls, tokens and cost of every arm (JSON) and exit 0 without running");
+  return [options]() { return runCompare(*options); };
+}
+
+Runner addMergeCommand(CLI::App& app) {
+  auto options = std::make_shared<MergeOptions>();
+  MergeOptions& merge_options = *options;
+  auto* merge = app.add_subcommand("merge", "join the results.jsonl of several run folders (shards), with their decisions.jsonl and VLN-CE predictions");
+  merge->add_option("dirs", merge_options.inputs, "run folders")->required();
+  merge->add_option("--out", merge_options.out, "output folder")->required();
+  return [options]() { return runMerge(*options); };
+}
+
+Runner addRegressCommand(CLI::App& app) {
+  auto options = std::make_shared<RegressOptions>();
+  RegressOptions& regress_options = *options;
+  auto* regress = app.add_subcommand(
+      "regress", "run collision regression cases (folders with case.yaml, proposals.json, expect.yaml), print a "
+                 "table, write a JSON report; exit 1 on any regression (format: tests/regression/README.md)");
+  regress->add_option("paths", regress_options.paths, "case folders, or folders holding cases (searched recursively)")
+      ->required();
+  regress->add_flag("--update", regress_options.update,
+                    "rewrite each case's expect.yaml from the current behaviour (safety rules still apply)");
+  regress->add_option("--report", regress_options.report, "JSON report file")->capture_default_str();
+  regress->add_option("--tag", regress_options.tags, "run only cases with this tag (repeatable)");
+  return [options]() { return runRegress(*options); };
+}
+
+Runner addCorpusCommand(CLI::App& app) {
+  auto options = std::make_shared<CorpusOptions>();
+  CorpusOptions& corpus_options = *options;
+  auto* corpus = app.add_subcommand(
+      "corpus", "write the starting corpus of generated regression cases (38 small rooms, 10 hazard categories)");
+  corpus->add_option("--out", corpus_options.out, "output folder (existing cases are not overwritten)")->required();
+  corpus->add_option("--view-size", corpus_options.view_size, "views rendered to build each map (px)")
+      ->capture_default_str()
+      ->check(CLI::Range(32, 1024));
+  return [options]() { return runCorpus(*options); };
+}
+
+Runner addTreeCommand(CLI::App& app) {
+  auto options = std::make_shared<TreeOptions>();
+  TreeOptions& tree_options = *options;
+  auto* tree = app.add_subcommand(
+      "tree", "behaviour trees for Groot2 and Nav2 users: --models writes the <TreeNodesModel> of every registered "
+              "node (BehaviorTree.CPP v4 XML) on stdout; --validate FILE checks a tree and prints every problem with "
+              "its line (JSON), exit 2 when there is one");
+  tree->add_flag("--models", tree_options.models, "write the node models (ports, types, defaults, descriptions)");
+  tree->add_flag("--validate", tree_options.validate, "check the tree FILE against the registered nodes");
+  tree->add_option("file", tree_options.file, "the tree file of --validate");
+  tree->add_option("--dialect", tree_options.dialect,
+                   "aonav | nav2: accept Nav2's control and decorator nodes and list, by name, the action and "
+                   "condition nodes aonav does not implement (not problems: exit 0 when nothing else is wrong)")
+      ->capture_default_str();
+  return [options]() { return runTreeCommand(*options); };
+}
+
+Runner addPseudolabelsCommand(CLI::App& app) {
+  auto options = std::make_shared<PseudolabelsOptions>();
+  PseudolabelsOptions& labels_options = *options;
+  auto* labels = app.add_subcommand(
+      "pseudolabels",
+      "waypoint distillation (issue 16): sample navigable locations, run the low-level proposer on their views, "
+      "validate and repair every waypoint, append one record per location to DIR/labels.jsonl (rerunning resumes), "
+      "export ETPNav's 120x12 heatmaps (.npy + index.json) and navmesh reference labels; or --evaluate LABELS "
+      "--reference REF: Chamfer, Hausdorff and mesh-checked reachability, raw vs safety-checked");
+  addConfigOptions(*labels, labels_options.config);
+  labels->add_option("--scene", labels_options.scene, "FILE | builtin:K (sets sim.scene; sim.scale and sim.up apply)");
+  labels->add_option("--locations", labels_options.locations, "locations to label (points x headings)")
+      ->capture_default_str();
+  labels->add_option("--seed", labels_options.seed, "seed of the location sampling")->capture_default_str();
+  labels->add_option("--min-spacing", labels_options.min_spacing, "least distance between two points (m)")
+      ->capture_default_str();
+  labels->add_option("--headings", labels_options.headings, "agent headings per point, evenly spaced")
+      ->capture_default_str();
+  labels->add_option("--instruction", labels_options.instruction, "the instruction the low-level prompt gets")
+      ->capture_default_str();
+  labels->add_option("--out", labels_options.out, "output folder")->capture_default_str();
+  labels->add_option("--shard", labels_options.shard, "i/N: label locations i, i + N, i + 2N, ... (0 <= i < N)");
+  labels->add_flag("--dry-run", labels_options.dry_run,
+                   "print the estimate of model calls, tokens and cost (JSON) and exit 0 without labelling");
+  labels->add_flag("--export-only", labels_options.export_only, "re-export DIR's records without labelling");
+  labels->add_option("--views", labels_options.views,
+                     "0 | 12: also export the 12 RGB-D views at 30 degree steps per location (ETPNav's input)")
+      ->capture_default_str();
+  labels->add_option("--evaluate", labels_options.evaluate, "LABELS: a labels.jsonl (or its folder) to evaluate");
+  labels->add_option("--reference", labels_options.reference,
+                     "REF: export/reference.jsonl (navmesh reference labels) or another label file");
+  return [options]() { return runPseudolabels(*options); };
+}
+
+Runner addConfigCommand(CLI::App& app) {
+  struct Config {
+    ConfigOptions options;
+    bool print = false;  // required: --print is the only action
+  };
+  auto state = std::make_shared<Config>();
+  ConfigOptions& config_options = state->options;
+  bool& print_config = state->print;
+  auto* config = app.add_subcommand("config", "show the effective configuration");
+  addConfigOptions(*config, config_options);
+  config->add_flag("--print", print_config, "print it as YAML")->required();
+  return [state]() { return runConfigPrint(state->options); };
+}
+
+}  // namespace aonav::apps
