@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/frames.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
@@ -74,12 +75,77 @@ json accountJson(const llm::CallAccount& a) {
           {"output_tokens", a.output_tokens}, {"latency_s", a.latency_s}, {"cost", a.cost}};
 }
 
+// The label-only check of the blind region (not part of aonav run's policy): the run's validator lets
+// unobserved space through in the cameras' blind region around the agent's feet, so a label it passes
+// is not yet proven free there. A training target must be: one map is built from the location's
+// views, the four views rendered at every point after the first of every usable label's path (the
+// robot looking around where it would stand) and at up to kAuditNeighbours other sampled locations
+// 1.3-3 m away (navigable poses whose views look at the agent's feet from outside their blind
+// region), and each label's path must pass the validator on it with unknown space an obstacle
+// everywhere except in the robot's own footprint at the agent (floor check included). Returns, per
+// usable candidate id that fails, why; an exception fails every label of the location (fail closed).
+constexpr size_t kAuditNeighbours = 6;
+
+std::map<int, std::string> observedPathCheck(const sim::Scene& scene, const executive::AonavConfig& config,
+                                             const Observation& start, const AgentPose& pose,
+                                             const std::vector<AgentPose>& locations,
+                                             const executive::StepProposal& step) {
+  std::map<int, std::string> failed;
+  std::vector<const executive::ProposalCandidate*> usable;
+  for (const executive::ProposalCandidate& c : step.candidates) {
+    if (c.usable && c.path.size() >= 2) usable.push_back(&c);
+  }
+  if (usable.empty()) return failed;
+  try {
+    perception::OccupancyMapBuilder audit(config.map);
+    audit.insertViews(perception::depthViewsOf(start));
+    auto look = [&](const Eigen::Vector3d& p) {
+      AgentPose there = pose;
+      there.p_WB = p;
+      audit.insertViews(perception::depthViewsOf(sim::renderObservation(scene, there, config.sim)));
+    };
+    std::vector<std::pair<double, Eigen::Vector3d>> near;
+    for (const AgentPose& l : locations) {
+      const double d = (l.p_WB - pose.p_WB).head<2>().norm();
+      if (d < 1.3 || d > 3.0 || std::fabs(l.p_WB.z() - pose.p_WB.z()) > 0.2) continue;
+      bool seen = false;  // the sampled headings repeat each point
+      for (const auto& q : near) seen = seen || (q.second - l.p_WB).norm() < 1e-6;
+      if (!seen) near.emplace_back(d, l.p_WB);
+    }
+    std::sort(near.begin(), near.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (size_t k = 0; k < near.size() && k < kAuditNeighbours; ++k) look(near[k].second);
+    for (const executive::ProposalCandidate* c : usable) {
+      for (size_t k = 1; k < c->path.size(); ++k) look(c->path[k]);
+    }
+    // Unknown space is an obstacle except in the cone from the camera to the robot's own footprint
+    // disc on the floor (the space it stands in, free and supported because it stands there): the
+    // validator's blind region with the field of view widened until the region is that cone.
+    planning::ValidatorParams strict = step.validator;
+    strict.unknown = planning::UnknownSpace::kBlindRegion;
+    strict.viewpoint = planning::Viewpoint{pose.p_WB, std::nullopt};
+    strict.camera_vfov_deg = 360.0 / kPi * std::atan(strict.camera_height / strict.robot.radius);
+    const planning::OctreePathValidator validator(audit.shared(), strict);
+    for (const executive::ProposalCandidate* c : usable) {
+      const planning::PathVerdict v = validator.validate(c->path);
+      if (const auto b = v.firstBlocked()) {
+        const planning::SegmentVerdict& s = v.segments[*b];
+        failed[c->id] = std::string("not proven free in observed space (label check): segment ") + std::to_string(*b) +
+                        " " + planning::toString(s.status) +
+                        (s.first_hit ? " at " + toJson(*s.first_hit).dump() : std::string());
+      }
+    }
+  } catch (const std::exception& e) {
+    for (const executive::ProposalCandidate* c : usable) failed[c->id] = std::string("label check failed: ") + e.what();
+  }
+  return failed;
+}
+
 // One record: the pose, every candidate's waypoint raw and after the safety layer with its verdict,
 // the model's raw answers, the cost, and the navmesh's reference waypoints.
 json locationRecord(const std::string& id, const std::string& scene, const AgentPose& pose,
                     const executive::StepProposal& step, const std::vector<Eigen::Vector3d>& reference,
                     const sim::Scene& truth, const executive::AonavConfig& config,
-                    std::shared_ptr<const octomap::OcTree> map) {
+                    std::shared_ptr<const octomap::OcTree> map, const std::map<int, std::string>& unobserved) {
   // Ground truth of each label as aonav run judges proposals: the mesh oracle, and for a checked
   // label that truly fails, whether it fails in unobserved space the stated policy lets through.
   const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
@@ -108,9 +174,15 @@ json locationRecord(const std::string& id, const std::string& scene, const Agent
       w["verdict"] = "rejected";
       w["why"] = "the checked path has no waypoint";
     }
+    if (w["verdict"] != "rejected" && unobserved.count(c.id)) {
+      w["run_verdict"] = w["verdict"];  // what aonav run's policy says; the label is not a training target
+      w["verdict"] = "rejected";
+      w["why"] = unobserved.at(c.id);
+      w["safe"] = json();
+    }
     json t = json::object();
     if (c.raw.size() >= 2) t["raw_truly_unsafe"] = executive::trulyUnsafe(truth.oracle(), robot, band, c.raw);
-    if (w["safe"].is_object()) {
+    if (w["safe"].is_object() || w.contains("run_verdict")) {  // the label check's rejects: judged as run passed them
       const bool unsafe = executive::trulyUnsafe(truth.oracle(), robot, band, c.path);
       t["safe_truly_unsafe"] = unsafe;
       t["safe_failure_in_unobserved_space"] =
@@ -564,7 +636,8 @@ int runPseudolabels(const PseudolabelsOptions& o) {
                                  config.validator, config.repair, config.safety, config.low.http.retry.step_deadline_s);
     const executive::StepProposal result = step.run(obs, builder.shared(), o.instruction, {}, static_cast<int>(i));
     const json record = locationRecord(id, source, poses[i], result, sim::referenceWaypoints(*scene, poses[i], reference),
-                                       *scene, config, builder.shared());
+                                       *scene, config, builder.shared(),
+                                       observedPathCheck(*scene, config, obs, poses[i], poses, result));
     (void)dumpAnswer(record);  // throws naming the field of a non-finite number (it would be written as null)
     appendFileDurably(records_file, record.dump() + "\n");  // the commit: one fsynced line per location
     size_t usable = 0;
