@@ -132,6 +132,22 @@ python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(not (d['ca
   "$WORK/dry.json" && ok "--dry-run: 4 calls per location" || { bad "--dry-run estimate"; cat "$WORK/dry.json"; }
 [ ! -e "$WORK/dry/labels.jsonl" ] && ok "--dry-run writes nothing" || bad "--dry-run wrote labels"
 
+# Safety-checked labels must not truly collide (issue 16). At this location of builtin:1 the run's
+# blind_region policy passes labels whose body touches low furniture near the feet, in space no view
+# observes; the mesh oracle (executive::trulyUnsafe, no validator code) is the judge. Before the label
+# check 4 of its 20 safety-checked labels collided.
+"$AONAV" pseudolabels --scene builtin:1 --locations 4 --headings 4 --min-spacing 0.3 --out "$WORK/blind" >/dev/null 2>&1 \
+  && "$AONAV" pseudolabels --evaluate "$WORK/blind" --reference "$WORK/blind/export/reference.jsonl" >"$WORK/blind.json" 2>/dev/null \
+  || bad "the blind-region run"
+python3 - "$WORK/blind.json" "$WORK/blind/labels.jsonl" <<'PY' && ok "no safety-checked label truly collides; the label check rejected the run policy's blind-region passes" || bad "a safety-checked label truly collides"
+import json, sys
+e = json.load(open(sys.argv[1]))
+assert e["safety_checked"]["waypoints"] > 0 and e["safety_checked"]["truly_colliding"] == 0, e["safety_checked"]
+checked = [w for l in open(sys.argv[2]) for w in json.loads(l)["waypoints"] if "run_verdict" in w]
+assert checked and all(w["verdict"] == "rejected" and w["safe"] is None for w in checked)
+assert any(w["truth"]["safe_truly_unsafe"] for w in checked)  # what the run's policy alone would have let through
+PY
+
 # Bad input: exit 2 naming the option or file.
 "$AONAV" pseudolabels "${BASE[@]}" --headings 2 --out "$WORK/full" --seed 4 >/dev/null 2>"$WORK/err"; code=$?
 [ "$code" -eq 2 ] && grep -q "locations.json: seed" "$WORK/err" && ok "another --seed in the same folder is refused" \
