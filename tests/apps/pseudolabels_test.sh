@@ -7,7 +7,9 @@ WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 fail=0
 N=24
-BASE=(--scene builtin:1 --locations "$N" --set sim.view_size=64)
+# Repairs end by repair.max_iterations, not by the wall-time cap, so an interrupted and resumed run
+# (and each shard) labels exactly as an uninterrupted one at any machine load.
+BASE=(--scene builtin:1 --locations "$N" --set sim.view_size=64 --set repair.time_budget=10)
 COMMON=("${BASE[@]}" --headings 2 --seed 3)
 ok() { echo "ok: $1"; }
 bad() { echo "FAIL: $1"; fail=1; }
