@@ -568,6 +568,9 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   params.headings = o.headings;
   params.validate();
   const std::string records_file = (fs::path(o.out) / "labels.jsonl").string();
+  // The scene first: a bad --scene is refused by the dry run too, and before anything is written.
+  const std::string source = config.scene;
+  const auto scene = sim::Scene::load(source, executive::sceneLoadFor(config, source));
   if (o.dry_run) {
     const auto done = readRecords(records_file, false);
     size_t todo = 0;
@@ -581,9 +584,19 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(o.out) / config.cassette_path).string();
   }
-  writeTextFileAtomic((fs::path(o.out) / "config.yaml").string(), config.effective_yaml + "\n");
-  const std::string source = config.scene;
-  const auto scene = sim::Scene::load(source, executive::sceneLoadFor(config, source));
+  // The folder's records were made with its config.yaml: a rerun with another configuration (a
+  // --set, --config or --scene that differs) would mix labels of two setups and overwrite the record
+  // of the first, so it is refused.
+  const std::string config_file = (fs::path(o.out) / "config.yaml").string();
+  const std::string config_text = config.effective_yaml + "\n";
+  std::error_code ec;
+  if (fs::is_regular_file(config_file, ec) && fs::is_regular_file(records_file, ec) && fs::file_size(records_file, ec) > 0 &&
+      readTextFile(config_file) != config_text) {
+    throw InvalidArgument(config_file + ": the labels in " + o.out +
+                          " were made with another configuration (a --set, --config or --scene differs); "
+                          "repeat the first run's options or label into a new --out");
+  }
+  writeTextFileAtomic(config_file, config_text);
   if (o.export_only) {
     const auto records = readRecords(records_file, true);
     const json exported = exportLabels(records, *scene, config, o.views, o.out);

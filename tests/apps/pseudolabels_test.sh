@@ -154,6 +154,14 @@ PY
 "$AONAV" pseudolabels "${BASE[@]}" --headings 2 --out "$WORK/full" --seed 4 >/dev/null 2>"$WORK/err"; code=$?
 [ "$code" -eq 2 ] && grep -q "locations.json: seed" "$WORK/err" && ok "another --seed in the same folder is refused" \
   || { bad "another seed (exit $code)"; cat "$WORK/err"; }
+cp "$WORK/full/config.yaml" "$WORK/config.before"
+"$AONAV" pseudolabels "${COMMON[@]}" --out "$WORK/full" --set robot.radius=0.05 >/dev/null 2>"$WORK/err"; code=$?
+[ "$code" -eq 2 ] && grep -q "another configuration" "$WORK/err" && cmp -s "$WORK/config.before" "$WORK/full/config.yaml" \
+  && ok "a rerun with another --set in the same folder is refused, its config.yaml kept" \
+  || { bad "another --set (exit $code)"; cat "$WORK/err"; }
+"$AONAV" pseudolabels --scene "$WORK/no-such-scene.glb" --locations 4 --out "$WORK/dry2" --dry-run >/dev/null 2>"$WORK/err"; code=$?
+[ "$code" -eq 2 ] && grep -q "no-such-scene.glb" "$WORK/err" && ok "--dry-run refuses a missing --scene" \
+  || { bad "--dry-run with a missing scene (exit $code)"; cat "$WORK/err"; }
 "$AONAV" pseudolabels "${COMMON[@]}" --out "$WORK/v" --views 5 >/dev/null 2>"$WORK/err"; code=$?
 [ "$code" -eq 2 ] && grep -q -- "--views = 5" "$WORK/err" && ok "--views 5 is refused" || bad "--views 5 (exit $code)"
 "$AONAV" pseudolabels --evaluate "$WORK/full" >/dev/null 2>"$WORK/err"; code=$?
