@@ -143,6 +143,17 @@ class PlyChecker {
       const size_t end = bytes_.find('\n', at);
       if (end == std::string::npos || end > kMaxHeaderBytes) refuse(source_, "PLY header without end_header");
       std::string line = bytes_.substr(at, end - at);
+      // The header is text: assimp ends a word at NUL and other control bytes where this check
+      // would not (a property named "\0...y" crashed assimp's post-processing), so both readers
+      // must see the same words.
+      for (size_t i = 0; i < line.size(); ++i) {
+        const auto c = static_cast<unsigned char>(line[i]);
+        if ((c < 0x20 && c != '\t' && !(c == '\r' && i + 1 == line.size())) || c == 0x7f) {
+          char hex[8];
+          std::snprintf(hex, sizeof hex, "0x%02x", c);
+          refuse(source_, "the PLY header is text, but byte " + std::to_string(at + i) + " is the control byte " + hex);
+        }
+      }
       at = end + 1;
       if (!line.empty() && line.back() == '\r') line.pop_back();
       std::istringstream words(line);

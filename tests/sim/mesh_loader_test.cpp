@@ -261,6 +261,30 @@ TEST(MeshLoaderChecks, AsciiPlyNumbersWithANulInsideAreRefused) {
   EXPECT_NE(errorOf(ply, ".ply").find("is not a number"), std::string::npos) << errorOf(ply, ".ply");
 }
 
+// Found by the mesh fuzzer: a binary PLY whose property name held a run of NUL bytes
+// ("property float \0\0...\0y") passed the header check, which read the name as one word, and
+// crashed assimp (SEGV in its post-processing). Control bytes in the header are refused; CRLF
+// line ends stay fine.
+TEST(MeshLoaderChecks, PlyHeaderControlBytesAreRefused) {
+  for (bool binary : {true, false}) {
+    const std::string whole = boxPly(binary);
+    const size_t name = whole.find("property float y") + 15;
+    for (char c : {'\0', '\f', '\v', '\x01', '\x7f'}) {
+      std::string bad = whole;
+      bad.insert(name, std::string(c == '\0' ? 40 : 1, c));
+      EXPECT_NE(errorOf(bad, ".ply").find("control byte"), std::string::npos) << binary << " " << static_cast<int>(c);
+    }
+    std::string crlf = whole;
+    const size_t end = crlf.find("end_header\n") + 10;
+    for (size_t at = crlf.find('\n'); at != std::string::npos && at <= end; at = crlf.find('\n', at + 2)) {
+      crlf.insert(at, 1, '\r');
+    }
+    if (!binary) {
+      EXPECT_EQ(errorOf(crlf, ".ply"), "") << "CRLF header";
+    }
+  }
+}
+
 TEST(MeshLoaderChecks, BadIndicesAndCoordinatesAreRefused) {
   for (bool binary : {true, false}) {
     EXPECT_NE(errorOf(boxPly(binary, 0.0f, 8), ".ply").find("vertex index 8"), std::string::npos);
