@@ -629,11 +629,7 @@ class OccupancyMapBuilder::Impl {
       OcTreeNode* node = path_[static_cast<size_t>(d)];
       if (!created && !tree_.nodeHasChildren(node)) {
         // A pruned region: skip this brick when no update would change it.
-        bool all_unchanged = true;
-        for (size_t i = begin; i < count && all_unchanged; ++i) {
-          all_unchanged = unchanged(node, logOdds(updates_[i]));
-        }
-        if (all_unchanged) {
+        if (allUnchanged(node, begin, count)) {
           result.skipped_clamped += count - begin;
           return;
         }
@@ -661,6 +657,14 @@ class OccupancyMapBuilder::Impl {
   bool unchanged(const OcTreeNode* node, float update) const {
     return (update >= 0.0f && node->getLogOdds() >= tree_.getClampingThresMaxLog()) ||
            (update <= 0.0f && node->getLogOdds() <= tree_.getClampingThresMinLog());
+  }
+
+  // Whether none of updates [begin, end) would change the clamped value of the leaf `node`.
+  bool allUnchanged(const OcTreeNode* node, size_t begin, size_t end) const {
+    for (size_t i = begin; i < end; ++i) {
+      if (!unchanged(node, logOdds(updates_[i]))) return false;
+    }
+    return true;
   }
 
   void applyRange(OcTreeNode* node, unsigned depth, size_t begin, size_t end, bool just_created,
@@ -695,11 +699,7 @@ class OccupancyMapBuilder::Impl {
     }
     if (!just_created && !tree_.nodeHasChildren(node)) {
       // A pruned region: skip it whole when no update would change it.
-      bool all_unchanged = true;
-      for (size_t i = begin; i < end && all_unchanged; ++i) {
-        all_unchanged = unchanged(node, logOdds(updates_[i]));
-      }
-      if (all_unchanged) {
+      if (allUnchanged(node, begin, end)) {
         result.skipped_clamped += end - begin;
         return;
       }
