@@ -184,8 +184,8 @@ class Propose : public bt::SyncActionNode {
   }
   NodeStatus tick() override {
     NavigationContext& ctx = contextDuringMapUpdate(*this);
-    // Whatever this tick returns, an earlier decision's proposal is never followed after it
-    // (a tree may ignore the FAILURE, e.g. under ForceSuccess).
+    // Whatever this tick returns or throws, an earlier decision's proposal is never followed after
+    // it (a tree may ignore the FAILURE, e.g. under ForceSuccess; the proposal is set last).
     ctx.proposal.reset();
     const std::string provider = this->provider();
     // No model calls once the episode is over, nor past the decision cap (a tree without
@@ -465,28 +465,11 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
   };
   // Fail closed at the catch boundary: a Propose whose tick throws (and so fails) leaves no
   // proposal behind, so that no later node follows the path of an earlier decision.
-  class FailClosedPropose : public Propose {
-   public:
-    using Propose::Propose;
-
-   protected:
-    NodeStatus tick() override {
-      try {
-        return Propose::tick();
-      } catch (...) {
-        const std::any* entry = config().blackboard->entry("ctx");
-        if (NavigationContext* const* ctx = entry ? std::any_cast<NavigationContext*>(entry) : nullptr; ctx && *ctx) {
-          (*ctx)->proposal.reset();
-        }
-        throw;
-      }
-    }
-  };
   factory.registerNodeType<EpisodeDone>(
       node("EpisodeDone", NodeKind::kCondition, {}, "SUCCESS once the episode has ended (STOP or the step limit)"));
   factory.registerNodeType<UpdateMap>(
       node("UpdateMap", NodeKind::kAction, {}, "inserts the latest observation's depth views into the map"));
-  factory.registerNodeType<FailClosedPropose>(node(
+  factory.registerNodeType<Propose>(node(
       "Propose", NodeKind::kAction,
       {bt::inputPort("provider", "std::string", "primary",
                      "primary (the configured models) or fallback (executive.fallback_provider)")},
