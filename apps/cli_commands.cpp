@@ -423,7 +423,11 @@ Runner addPseudolabelsCommand(CLI::App& app) {
       "--reference REF: Chamfer, Hausdorff and mesh-checked reachability, raw vs safety-checked");
   addConfigOptions(*labels, labels_options.config);
   labels->add_option("--scene", labels_options.scene, "FILE | builtin:K (sets sim.scene; sim.scale and sim.up apply)");
-  labels->add_option("--locations", labels_options.locations, "locations to label (points x headings)")
+  labels->add_option("--scenes-dir", labels_options.scenes_dir,
+                     "DIR: label every scene mesh under DIR (.glb .gltf .ply .obj .dae .off at any depth, names with "
+                     "\"semantic\" left out), --locations each, into OUT/scenes/REL/, one export in OUT/export; "
+                     "Habitat dataset ids (mp3d/, hm3d/, gibson/) load y up under sim.up auto");
+  labels->add_option("--locations", labels_options.locations, "locations to label per scene (points x headings)")
       ->capture_default_str();
   labels->add_option("--seed", labels_options.seed, "seed of the location sampling")->capture_default_str();
   labels->add_option("--min-spacing", labels_options.min_spacing, "least distance between two points (m)")
@@ -433,14 +437,17 @@ Runner addPseudolabelsCommand(CLI::App& app) {
   labels->add_option("--instruction", labels_options.instruction, "the instruction the low-level prompt gets")
       ->capture_default_str();
   labels->add_option("--out", labels_options.out, "output folder")->capture_default_str();
-  labels->add_option("--shard", labels_options.shard, "i/N: label locations i, i + N, i + 2N, ... (0 <= i < N)");
+  labels->add_option("--shard", labels_options.shard,
+                     "i/N (0 <= i < N): one scene, locations i, i + N, i + 2N, ...; --scenes-dir with at least N "
+                     "scenes: whole scenes per shard (as aonav run)");
   labels->add_flag("--dry-run", labels_options.dry_run,
                    "print the estimate of model calls, tokens and cost (JSON) and exit 0 without labelling");
   labels->add_flag("--export-only", labels_options.export_only, "re-export DIR's records without labelling");
   labels->add_option("--views", labels_options.views,
                      "0 | 12: also export the 12 RGB-D views at 30 degree steps per location (ETPNav's input)")
       ->capture_default_str();
-  labels->add_option("--evaluate", labels_options.evaluate, "LABELS: a labels.jsonl (or its folder) to evaluate");
+  labels->add_option("--evaluate", labels_options.evaluate,
+                     "LABELS: a labels.jsonl or its folder (a --scenes-dir folder: all its scenes) to evaluate");
   labels->add_option("--reference", labels_options.reference,
                      "REF: export/reference.jsonl (navmesh reference labels) or another label file");
   return [options]() { return runPseudolabels(*options); };

@@ -28,6 +28,7 @@
 #include "aonav/planning/path_validator.hpp"
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/reference_waypoints.hpp"
+#include "aonav/sim/scene_catalog.hpp"
 #include "aonav/sim/waypoint_labels.hpp"
 #include "cost_control.hpp"
 #include "json_output.hpp"
@@ -85,6 +86,8 @@ json accountJson(const llm::CallAccount& a) {
 // everywhere except in the robot's own footprint at the agent (floor check included). Returns, per
 // usable candidate id that fails, why; an exception fails every label of the location (fail closed).
 constexpr size_t kAuditNeighbours = 6;
+constexpr double kAuditRange = 6.5;     // m
+constexpr double kAuditSpacing = 0.25;  // m
 
 std::map<int, std::string> observedPathCheck(const sim::Scene& scene, const executive::AonavConfig& config,
                                              const Observation& start, const AgentPose& pose,
@@ -97,9 +100,22 @@ std::map<int, std::string> observedPathCheck(const sim::Scene& scene, const exec
   }
   if (usable.empty()) return failed;
   try {
-    perception::OccupancyMapBuilder audit(config.map);
+    // Every label lies within 3.25 m of the agent and every view looking at it from within 3 m of
+    // there: rays are traced to kAuditRange at most (a shorter range observes less, never more,
+    // so it can only reject more labels).
+    perception::OccupancyMapParams audit_params = config.map;
+    audit_params.max_range = std::min(audit_params.max_range, kAuditRange);
+    audit_params.min_range = std::min(audit_params.min_range, audit_params.max_range / 2);
+    perception::OccupancyMapBuilder audit(audit_params);
     audit.insertViews(perception::depthViewsOf(start));
+    // Views from within kAuditSpacing of a place already looked from are skipped (they would see
+    // almost the same; fewer views observe less, so this too can only reject more).
+    std::vector<Eigen::Vector3d> looked = {pose.p_WB};
     auto look = [&](const Eigen::Vector3d& p) {
+      for (const Eigen::Vector3d& q : looked) {
+        if ((q - p).norm() < kAuditSpacing) return;
+      }
+      looked.push_back(p);
       AgentPose there = pose;
       there.p_WB = p;
       audit.insertViews(perception::depthViewsOf(sim::renderObservation(scene, there, config.sim)));
@@ -224,7 +240,9 @@ std::string locationId(size_t i) {
 
 // The complete records of a labels file by location id (torn, unreadable and repeated lines are
 // named on stderr and left out: their locations are labelled again).
-std::map<std::string, json> readRecords(const std::string& file, bool report) {
+// With `by_scene` the key is the record's scene, a newline and its location id (a multi-scene file:
+// location ids repeat across scenes).
+std::map<std::string, json> readRecords(const std::string& file, bool report, bool by_scene = false) {
   std::map<std::string, json> out;
   std::ifstream in(file, std::ios::binary);
   if (!in && fs::exists(file)) throw InvalidArgument(file + ": cannot read the labels");
@@ -240,7 +258,8 @@ std::map<std::string, json> readRecords(const std::string& file, bool report) {
       continue;
     }
     const std::string id = r["location_id"].get<std::string>();
-    if (!out.emplace(id, std::move(r)).second && report) {
+    const std::string key = by_scene ? r.value("scene", std::string()) + "\n" + id : id;
+    if (!out.emplace(key, std::move(r)).second && report) {
       std::cerr << file << ":" << number << ": a second record of location " << shortPrefix(id, 40)
                 << "; the first one counts\n";
     }
@@ -366,64 +385,158 @@ void writeViews(const sim::Scene& scene, const sim::SimParams& params, const Age
   sim::writeNpy(stem + ".depth.npy", depth, {12, s, s, 1});
 }
 
-// out/export: heatmaps_safe.npy and heatmaps_raw.npy (N x 120 x 12 float32), obstacle.npy (N x 120 x
-// 12 uint8), index.json, reference.jsonl and, with `views`, views/<id>.{rgb,depth}.npy.
-json exportLabels(const std::map<std::string, json>& records, const sim::Scene& scene,
-                  const executive::AonavConfig& config, int views, const std::string& out) {
-  const fs::path dir = fs::path(out) / "export";
-  createFolders(dir.string());
-  if (views > 0) createFolders((dir / "views").string());
+// The export's rows, gathered scene by scene (each scene is loaded once, for the forward probes and
+// the views) and written once: heatmaps_safe.npy and heatmaps_raw.npy (N x 120 x 12 float32),
+// obstacle.npy (N x 120 x 12 uint8), index.json, reference.jsonl and, with views, views/[SCENE/]ID.
+struct ExportRows {
   std::vector<float> safe, raw;
   std::vector<std::uint8_t> obstacle;
   json index = json::array();
   std::string reference;
   size_t kept = 0;
-  const auto t0 = std::chrono::steady_clock::now();
+};
+
+// Adds the records of one scene. `scene_rel` is its path under --scenes-dir ("" for --scene): its
+// views go to views/SCENE_REL/ so that location ids of two scenes never share a file.
+void exportScene(const std::map<std::string, json>& records, const sim::Scene& scene, const std::string& scene_rel,
+                 const executive::AonavConfig& config, int views, const fs::path& dir, ExportRows& rows) {
+  const fs::path view_dir = scene_rel.empty() ? dir / "views" : dir / "views" / scene_rel;
+  if (views > 0) createFolders(view_dir.string());
   size_t done = 0;
   for (const auto& [id, r] : records) {
     const AgentPose pose = poseFrom(r["pose"], "location " + id);
     const auto probe = sim::forwardProbe(scene.navmesh(), pose);
     const sim::WaypointHeatmap s = sim::buildHeatmap(polarOf(r, "safe"), probe);
     const sim::WaypointHeatmap w = sim::buildHeatmap(polarOf(r, "raw"), probe);
-    safe.insert(safe.end(), s.target.begin(), s.target.end());
-    raw.insert(raw.end(), w.target.begin(), w.target.end());
-    obstacle.insert(obstacle.end(), s.obstacle.begin(), s.obstacle.end());
-    json entry = {{"row", index.size()}, {"location_id", id}, {"pose", r["pose"]},
+    rows.safe.insert(rows.safe.end(), s.target.begin(), s.target.end());
+    rows.raw.insert(rows.raw.end(), w.target.begin(), w.target.end());
+    rows.obstacle.insert(rows.obstacle.end(), s.obstacle.begin(), s.obstacle.end());
+    json entry = {{"row", rows.index.size()}, {"location_id", id}, {"scene", r["scene"]}, {"pose", r["pose"]},
                   {"safe_waypoints", s.used.size()}, {"raw_waypoints", w.used.size()},
                   {"keep", s.dropped.empty()}, {"dropped", s.dropped}, {"raw_dropped", w.dropped}};
-    kept += s.dropped.empty();
+    rows.kept += s.dropped.empty();
     if (views > 0) {
-      writeViews(scene, config.sim, pose, (dir / "views" / id).string());
-      entry["rgb"] = "views/" + id + ".rgb.npy";
-      entry["depth"] = "views/" + id + ".depth.npy";
+      writeViews(scene, config.sim, pose, (view_dir / id).string());
+      const std::string stem = fs::relative(view_dir / id, dir).generic_string();
+      entry["rgb"] = stem + ".rgb.npy";
+      entry["depth"] = stem + ".depth.npy";
     }
-    index.push_back(std::move(entry));
-    reference += json{{"location_id", id}, {"scene", r["scene"]}, {"pose", r["pose"]}, {"waypoints", r["reference"]}}
-                     .dump() +
-                 "\n";
+    rows.index.push_back(std::move(entry));
+    rows.reference += json{{"location_id", id}, {"scene", r["scene"]}, {"pose", r["pose"]}, {"waypoints", r["reference"]}}
+                          .dump() +
+                      "\n";
     if (++done % 100 == 0) {
-      std::cerr << "aonav pseudolabels: exported " << done << "/" << records.size() << " locations\n";
+      std::cerr << "aonav pseudolabels: exported " << done << "/" << records.size() << " locations"
+                << (scene_rel.empty() ? std::string() : " of " + scene_rel) << "\n";
     }
   }
-  const size_t n = records.size();
+}
+
+json writeExport(const ExportRows& rows, const fs::path& dir, int views, double seconds) {
+  createFolders(dir.string());
+  const size_t n = rows.index.size();
   const std::vector<size_t> shape = {n, static_cast<size_t>(sim::kLabelAngles), static_cast<size_t>(sim::kLabelDistances)};
-  sim::writeNpy((dir / "heatmaps_safe.npy").string(), safe, shape);
-  sim::writeNpy((dir / "heatmaps_raw.npy").string(), raw, shape);
-  sim::writeNpy((dir / "obstacle.npy").string(), obstacle, shape);
-  writeTextFileAtomic((dir / "reference.jsonl").string(), reference);
+  sim::writeNpy((dir / "heatmaps_safe.npy").string(), rows.safe, shape);
+  sim::writeNpy((dir / "heatmaps_raw.npy").string(), rows.raw, shape);
+  sim::writeNpy((dir / "obstacle.npy").string(), rows.obstacle, shape);
+  writeTextFileAtomic((dir / "reference.jsonl").string(), rows.reference);
   const json doc = {{"angles", sim::kLabelAngles}, {"distances", sim::kLabelDistances}, {"distance_bin_m", sim::kLabelBin},
                     {"first_bin_starts_m", sim::kLabelBin}, {"peak", sim::kLabelPeak},
                     {"angle", "clockwise from the agent's heading; bin k = 3k degrees (nearest)"},
                     {"targets", "heatmaps_safe.npy"}, {"raw_targets", "heatmaps_raw.npy"}, {"obstacle", "obstacle.npy"},
                     {"views", views}, {"view_order", "image k looks 30 k degrees clockwise from the heading"},
-                    {"locations", index}};
+                    {"locations", rows.index}};
   writeTextFileAtomic((dir / "index.json").string(), doc.dump(1) + "\n");
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return {{"folder", dir.string()}, {"locations", n}, {"kept", kept}, {"views", views}, {"seconds", seconds}};
+  return {{"folder", dir.string()}, {"locations", n}, {"kept", rows.kept}, {"views", views}, {"seconds", seconds}};
 }
 
-std::string labelsFileOf(const std::string& path) {
-  return fs::is_directory(path) ? (fs::path(path) / "labels.jsonl").string() : path;
+// One scene of a labelling run: --scene (its folder is --out itself) or a mesh under --scenes-dir
+// (its folder is OUT/scenes/REL, REL its path under the dataset folder).
+struct LabelScene {
+  std::string rel;       ///< path under --scenes-dir; "" for --scene
+  std::string source;    ///< what sim::Scene::load opens (records' "scene")
+  std::string scene_id;  ///< for the up axis: a Habitat dataset id ("mp3d/X/X.glb") loads y up under sim.up auto
+  std::string folder;    ///< its labels.jsonl and locations.json
+};
+
+constexpr const char* kScenesFile = "scenes.json";
+
+bool isSceneMesh(const fs::path& file) {
+  std::string ext = file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  static const std::set<std::string> kMeshes = {".glb", ".gltf", ".ply", ".obj", ".dae", ".off"};
+  // Habitat's semantic meshes (MP3D's X_semantic.ply, HM3D's X.semantic.glb) are not scenes to walk in.
+  return kMeshes.count(ext) && file.filename().string().find("semantic") == std::string::npos;
+}
+
+// The scenes under `dir`, every mesh file at any depth, sorted by relative path.
+std::vector<LabelScene> scenesUnder(const std::string& dir, const std::string& out) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throwInvalid("--scenes-dir", dir, "no such folder");
+  std::vector<LabelScene> scenes;
+  for (auto it = fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (!it->is_regular_file(ec) || !isSceneMesh(it->path())) continue;
+    LabelScene scene;
+    scene.rel = fs::relative(it->path(), dir).generic_string();
+    scene.source = it->path().string();
+    // An id as Habitat's episodes name it: the dataset folder itself given (".../mp3d") counts too.
+    const std::string named = fs::path(dir).lexically_normal().filename().generic_string() + "/" + scene.rel;
+    const std::string under_parent = fs::path(named).lexically_normal().generic_string();
+    scene.scene_id = !sim::isHabitatDatasetSceneId(scene.rel) && sim::isHabitatDatasetSceneId(under_parent)
+                         ? under_parent : scene.rel;
+    scene.folder = (fs::path(out) / "scenes" / scene.rel).string();
+    scenes.push_back(std::move(scene));
+  }
+  if (ec) throwInvalid("--scenes-dir", dir, "cannot be listed: " + ec.message());
+  if (scenes.empty()) {
+    throwInvalid("--scenes-dir", dir, "holds no scene mesh (.glb, .gltf, .ply, .obj, .dae or .off, at any depth; names "
+                                      "with \"semantic\" are left out)");
+  }
+  std::sort(scenes.begin(), scenes.end(), [](const LabelScene& a, const LabelScene& b) { return a.rel < b.rel; });
+  return scenes;
+}
+
+// OUT/scenes.json: the scene list of a multi-scene folder; a rerun over another list is refused.
+void checkSceneList(const std::vector<LabelScene>& scenes, const std::string& dir, const std::string& out) {
+  json wanted = {{"scenes_dir", dir}, {"scenes", json::array()}};
+  for (const LabelScene& s : scenes) wanted["scenes"].push_back({{"rel", s.rel}, {"scene_id", s.scene_id}});
+  const std::string file = (fs::path(out) / kScenesFile).string();
+  if (fs::is_regular_file(file)) {
+    std::ifstream in(file);
+    const json saved = json::parse(in, nullptr, false);
+    if (saved != wanted) {
+      throw InvalidArgument(file + ": the labels in " + out + " were made over another scene list (" +
+                            shortPrefix(saved.is_object() ? saved.value("scenes_dir", json()).dump() : "?") +
+                            ", " + std::to_string(saved.is_object() && saved.contains("scenes") ? saved["scenes"].size() : 0) +
+                            " scenes) than --scenes-dir " + dir + " (" + std::to_string(scenes.size()) +
+                            " scenes); label into a new --out");
+    }
+    return;
+  }
+  writeTextFileAtomic(file, wanted.dump(1) + "\n");
+}
+
+// The labels files a LABELS argument names: a labels.jsonl, a --scene folder, or a --scenes-dir
+// folder (its scenes.json lists them).
+std::vector<std::string> labelsFilesOf(const std::string& path) {
+  if (!fs::is_directory(path)) return {path};
+  const fs::path list = fs::path(path) / kScenesFile;
+  if (!fs::is_regular_file(list)) return {(fs::path(path) / "labels.jsonl").string()};
+  std::ifstream in(list);
+  const json saved = json::parse(in, nullptr, false);
+  if (!saved.is_object() || !saved.contains("scenes") || !saved["scenes"].is_array()) {
+    throw InvalidArgument(list.string() + ": not a scene list written by aonav pseudolabels");
+  }
+  std::vector<std::string> files;
+  for (const json& s : saved["scenes"]) {
+    if (!s.is_object() || !s.contains("rel") || !s["rel"].is_string()) {
+      throw InvalidArgument(list.string() + ": a scene without \"rel\"");
+    }
+    const std::string file = (fs::path(path) / "scenes" / s["rel"].get<std::string>() / "labels.jsonl").string();
+    if (fs::is_regular_file(file)) files.push_back(file);
+  }
+  return files;
 }
 
 // One label set's side of the evaluation.
@@ -480,26 +593,38 @@ void judge(const sim::Scene& scene, const sim::OracleRobot& robot, double floor_
 
 int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& config) {
   if (o.reference.empty()) throw InvalidArgument("--evaluate: give the reference labels with --reference REF");
-  const std::string labels_file = labelsFileOf(o.evaluate);
+  const std::vector<std::string> files = labelsFilesOf(o.evaluate);
   const std::string reference_file = o.reference;
-  if (!fs::is_regular_file(labels_file)) throw InvalidArgument("--evaluate " + labels_file + ": no such labels file");
+  if (files.empty()) throw InvalidArgument("--evaluate " + o.evaluate + ": no scene of its scenes.json has labels yet");
+  for (const std::string& f : files) {
+    if (!fs::is_regular_file(f)) throw InvalidArgument("--evaluate " + f + ": no such labels file");
+  }
   if (!fs::is_regular_file(reference_file)) throw InvalidArgument("--reference " + reference_file + ": no such file");
-  const auto labels = readRecords(labels_file, true);
-  const auto reference = readRecords(reference_file, true);
-  if (labels.empty()) throw InvalidArgument("--evaluate " + labels_file + ": no label records");
-  const std::string source = labels.begin()->second.value("scene", std::string());
-  const auto scene = sim::Scene::load(source, executive::sceneLoadFor(config, source));
+  // Keyed by scene and location id: the locations of two scenes share ids.
+  std::map<std::string, json> labels;
+  for (const std::string& f : files) labels.merge(readRecords(f, true, true));
+  const auto reference = readRecords(reference_file, true, true);
+  if (labels.empty()) throw InvalidArgument("--evaluate " + o.evaluate + ": no label records");
   const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
   SetEval raw, safe, ref;
   size_t joined = 0, missing = 0;
-  for (const auto& [id, r] : labels) {
-    const auto it = reference.find(id);
+  std::shared_ptr<const sim::Scene> scene;  // one scene at a time: the keys are grouped by scene
+  json scenes = json::array();
+  for (const auto& [key, r] : labels) {
+    const std::string id = r["location_id"].get<std::string>();
+    const auto it = reference.find(key);
     if (it == reference.end()) {
       ++missing;
       continue;
     }
     ++joined;
-    const AgentPose agent = poseFrom(r["pose"], labels_file + ": location " + id);
+    const std::string source = r.value("scene", std::string());
+    if (!scene || scenes.back() != source) {
+      scene.reset();
+      scene = sim::Scene::load(source, executive::sceneLoadFor(config, r.value("scene_id", source)));
+      scenes.push_back(source);
+    }
+    const AgentPose agent = poseFrom(r["pose"], source + ": location " + id);
     std::vector<Eigen::Vector3d> raw_points, safe_points, ref_points;
     for (const json& w : r["waypoints"]) {
       // A label set without raw/safe (a reference file) counts each waypoint as both.
@@ -524,9 +649,10 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
       }
     }
   }
-  std::cout << dumpAnswer(json{{"labels", labels_file},
+  std::cout << dumpAnswer(json{{"labels", files.size() == 1 ? json(files.front()) : json(files)},
                                {"reference", reference_file},
-                               {"scene", source},
+                               {"scene", scenes.size() == 1 ? scenes.front() : json()},
+                               {"scenes", scenes},
                                {"locations", joined},
                                {"locations_without_reference", missing},
                                {"raw", raw.toJson()},
@@ -543,13 +669,77 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
   return 0;
 }
 
+
+// What one invocation labelled, over all its scenes.
+struct LabelTally {
+  size_t labelled = 0, position = 0, total = 0;
+  double spent = 0.0;
+  std::map<std::string, size_t> verdicts = {{"free", 0}, {"repaired", 0}, {"rejected", 0}};
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+};
+
+// Labels the locations `todo` of one scene, appending one fsynced record per location to its labels.jsonl.
+void labelScene(const std::shared_ptr<const sim::Scene>& scene, const LabelScene& where,
+                const std::vector<AgentPose>& poses, const std::vector<size_t>& todo,
+                const executive::AonavConfig& config, const PseudolabelsOptions& o, CostBudget& budget,
+                LabelTally& tally) {
+  const std::string records_file = (fs::path(where.folder) / "labels.jsonl").string();
+  executive::Components parts = executive::makeComponents(config, environmentVariable, scene.get(), std::nullopt);
+  // The offline proposer draws from a generator advanced by every call; it is seeded per location
+  // (proposer seed + location index, a fresh proposer each time) so that a location's labels do not
+  // depend on which run, resume or shard labels it. Model answers are kept by the cassette.
+  const bool offline = config.low.provider == "heuristic";
+  // Reference waypoints are pulled back until the robot's straight move to them is collision-free.
+  sim::ReferenceWaypointParams reference;
+  reference.robot = executive::groundTruthRobot(config.validator.robot);
+  const bool tty = ::isatty(::fileno(stderr)) != 0;
+  for (const size_t i : todo) {
+    if (!budget.admit()) break;  // llm.budget_usd: the finished records stay
+    const std::string id = locationId(i);
+    const Observation obs = sim::renderObservation(*scene, poses[i], config.sim);
+    perception::OccupancyMapBuilder builder(config.map);
+    builder.insertViews(perception::depthViewsOf(obs));
+    std::unique_ptr<llm::HeuristicLowLevelProposer> seeded;
+    if (offline) {
+      llm::HeuristicProposerParams p = config.proposer;
+      p.seed = config.proposer.seed + static_cast<unsigned>(i);
+      seeded = std::make_unique<llm::HeuristicLowLevelProposer>(p);
+    }
+    executive::ProposalStep step(*parts.segmenter, config.markers, seeded ? *seeded : *parts.low, *parts.high,
+                                 config.validator, config.repair, config.safety, config.low.http.retry.step_deadline_s);
+    const executive::StepProposal result = step.run(obs, builder.shared(), o.instruction, {}, static_cast<int>(i));
+    json record = locationRecord(id, where.source, poses[i], result, sim::referenceWaypoints(*scene, poses[i], reference),
+                                 *scene, config, builder.shared(),
+                                 observedPathCheck(*scene, config, obs, poses[i], poses, result));
+    record["scene_id"] = where.scene_id;
+    (void)dumpAnswer(record);  // throws naming the field of a non-finite number (it would be written as null)
+    appendFileDurably(records_file, record.dump() + "\n");  // the commit: one fsynced line per location
+    size_t usable = 0;
+    for (const json& w : record["waypoints"]) {
+      ++tally.verdicts[w["verdict"].get<std::string>()];
+      usable += w["verdict"] != "rejected";
+    }
+    budget.charge(record["cost"]["cost"].get<double>());
+    tally.spent += record["cost"]["cost"].get<double>();
+    ++tally.labelled;
+    progress(tally.position++, tally.total, where.rel.empty() ? id : where.rel + " " + id, usable,
+             record["waypoints"].size(),
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - tally.t0).count(), tty);
+  }
+}
+
 }  // namespace
 
 int runPseudolabels(const PseudolabelsOptions& o) {
   std::vector<std::string> sets = o.config.sets;
+  if (!o.scene.empty() && !o.scenes_dir.empty()) {
+    throw InvalidArgument("give --scene (one scene) or --scenes-dir (every mesh under a folder), not both");
+  }
   if (!o.scene.empty()) sets.push_back("sim.scene=" + o.scene);
   if (!o.evaluate.empty()) return runEvaluate(o, executive::loadConfig(o.config.file, sets));
   if (o.views != 0 && o.views != 12) throwInvalid("--views", o.views, "must be 0 (no images) or 12 (ETPNav's input)");
+  const bool multi = !o.scenes_dir.empty();
+  if (multi) sets.push_back("sim.scenes_dir=" + o.scenes_dir);
   // Labels are the safety layer's: every candidate is validated and repaired (safety.mode repair);
   // the PathAgent is not part of labelling, so it never costs anything (heuristic).
   sets.push_back("safety.mode=repair");
@@ -567,16 +757,40 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   params.min_spacing = o.min_spacing;
   params.headings = o.headings;
   params.validate();
-  const std::string records_file = (fs::path(o.out) / "labels.jsonl").string();
-  // The scene first: a bad --scene is refused by the dry run too, and before anything is written.
-  const std::string source = config.scene;
-  const auto scene = sim::Scene::load(source, executive::sceneLoadFor(config, source));
-  if (o.dry_run) {
-    const auto done = readRecords(records_file, false);
+  const std::vector<LabelScene> scenes =
+      multi ? scenesUnder(o.scenes_dir, o.out)
+            : std::vector<LabelScene>{{"", config.scene, config.scene, o.out}};
+  auto recordsFile = [](const LabelScene& s) { return (fs::path(s.folder) / "labels.jsonl").string(); };
+  // The (scene, location) pairs of this shard: whole scenes per shard when there are at least as
+  // many scenes as shards (each scene loaded by one shard), else locations dealt round-robin, as
+  // aonav run deals episodes (one scene: locations i, i + N, ...).
+  const size_t per_scene = static_cast<size_t>(params.count);
+  std::vector<std::string> keys;
+  for (const LabelScene& s : scenes) keys.insert(keys.end(), per_scene, s.rel);
+  std::vector<std::vector<size_t>> assigned(scenes.size());
+  for (const size_t k : sim::shardEpisodesByScene(keys, shard, shards)) assigned[k / per_scene].push_back(k % per_scene);
+  for (auto& a : assigned) std::sort(a.begin(), a.end());
+  // One scene: loaded first, so that a bad --scene is refused by the dry run too, before anything is
+  // written. A scene dataset's meshes are loaded one at a time, as they are labelled.
+  std::shared_ptr<const sim::Scene> single;
+  auto load = [&](const LabelScene& s) {
+    if (!multi) return single;
+    std::cerr << "aonav pseudolabels: loading " << s.source << "\n";
+    return sim::Scene::load(s.source, executive::sceneLoadFor(config, s.scene_id));
+  };
+  if (!multi) single = sim::Scene::load(config.scene, executive::sceneLoadFor(config, config.scene));
+  auto countTodo = [&]() {
     size_t todo = 0;
-    for (size_t i = shard; i < static_cast<size_t>(params.count); i += shards) todo += !done.count(locationId(i));
-    json estimate = costEstimate(config, todo, o.instruction.size());
+    for (size_t s = 0; s < scenes.size(); ++s) {
+      const auto done = readRecords(recordsFile(scenes[s]), false);
+      for (const size_t i : assigned[s]) todo += !done.count(locationId(i));
+    }
+    return todo;
+  };
+  if (o.dry_run) {
+    json estimate = costEstimate(config, countTodo(), o.instruction.size());
     estimate["dry_run"] = true;
+    estimate["scenes"] = scenes.size();
     std::cout << dumpAnswer(estimate) << "\n";
     return 0;
   }
@@ -585,96 +799,105 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     config.cassette_path = (fs::path(o.out) / config.cassette_path).string();
   }
   // The folder's records were made with its config.yaml: a rerun with another configuration (a
-  // --set, --config or --scene that differs) would mix labels of two setups and overwrite the record
-  // of the first, so it is refused.
+  // --set, --config, --scene or --scenes-dir that differs) would mix labels of two setups and
+  // overwrite the record of the first, so it is refused.
   const std::string config_file = (fs::path(o.out) / "config.yaml").string();
   const std::string config_text = config.effective_yaml + "\n";
   std::error_code ec;
-  if (fs::is_regular_file(config_file, ec) && fs::is_regular_file(records_file, ec) && fs::file_size(records_file, ec) > 0 &&
-      readTextFile(config_file) != config_text) {
+  bool has_records = false;
+  for (const LabelScene& s : scenes) has_records = has_records || fs::file_size(recordsFile(s), ec) > 0;
+  if (fs::is_regular_file(config_file, ec) && has_records && readTextFile(config_file) != config_text) {
     throw InvalidArgument(config_file + ": the labels in " + o.out +
-                          " were made with another configuration (a --set, --config or --scene differs); "
-                          "repeat the first run's options or label into a new --out");
+                          " were made with another configuration (a --set, --config, --scene or --scenes-dir "
+                          "differs); repeat the first run's options or label into a new --out");
   }
+  if (multi) checkSceneList(scenes, o.scenes_dir, o.out);
   writeTextFileAtomic(config_file, config_text);
+  const fs::path export_dir = fs::path(o.out) / "export";
+  ExportRows rows;
+  double export_seconds = 0.0;
+  auto exportOf = [&](const sim::Scene& scene, const LabelScene& s) {
+    const auto t = std::chrono::steady_clock::now();
+    exportScene(readRecords(recordsFile(s), false), scene, s.rel, config, o.views, export_dir, rows);
+    export_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
   if (o.export_only) {
-    const auto records = readRecords(records_file, true);
-    const json exported = exportLabels(records, *scene, config, o.views, o.out);
-    std::cout << dumpAnswer(json{{"out", o.out}, {"records", records.size()}, {"export", exported}}) << "\n";
+    size_t records = 0;
+    for (const LabelScene& s : scenes) {
+      const size_t n = readRecords(recordsFile(s), true).size();
+      if (n == 0) continue;
+      records += n;
+      exportOf(*load(s), s);
+    }
+    const json exported = writeExport(rows, export_dir, o.views, export_seconds);
+    std::cout << dumpAnswer(json{{"out", o.out}, {"records", records}, {"scenes", scenes.size()}, {"export", exported}})
+              << "\n";
     return 0;
   }
-  const std::vector<AgentPose> poses = locationsFor(*scene, source, params, o.out);
-  if (const std::uint64_t cut = truncateTornLastLine(records_file); cut > 0) {
-    std::cerr << records_file << ": cut away a torn last line (" << cut
-              << " bytes without a newline, left by an interrupted run); its location is labelled again\n";
+  for (const LabelScene& s : scenes) {
+    const std::string file = recordsFile(s);
+    if (const std::uint64_t cut = truncateTornLastLine(file); cut > 0) {
+      std::cerr << file << ": cut away a torn last line (" << cut
+                << " bytes without a newline, left by an interrupted run); its location is labelled again\n";
+    }
   }
-  const auto done = readRecords(records_file, true);
-  std::vector<size_t> todo;
-  for (size_t i = shard; i < poses.size(); i += shards) {
-    if (!done.count(locationId(i))) todo.push_back(i);
-  }
-  const json estimate = costEstimate(config, todo.size(), o.instruction.size());
-  std::cerr << "aonav pseudolabels: " << todo.size() << " location(s) to label in " << source << ", " << done.size()
-            << " already in " << records_file << "; estimate: " << estimate["calls_max"] << " model call(s), at most "
-            << estimate["cost_usd_max"].dump() << " USD (" << config.low.provider << " low level)\n";
-  executive::Components parts = executive::makeComponents(config, environmentVariable, scene.get(), std::nullopt);
-  // The offline proposer draws from a generator advanced by every call; it is seeded per location
-  // (proposer seed + location index, a fresh proposer each time) so that a location's labels do not
-  // depend on which run, resume or shard labels it. Model answers are kept by the cassette.
-  const bool offline = config.low.provider == "heuristic";
+  LabelTally tally;
+  tally.total = countTodo();
+  const json estimate = costEstimate(config, tally.total, o.instruction.size());
+  std::cerr << "aonav pseudolabels: " << tally.total << " location(s) to label in "
+            << (multi ? std::to_string(scenes.size()) + " scene(s) under " + o.scenes_dir : config.scene)
+            << "; estimate: " << estimate["calls_max"] << " model call(s), at most " << estimate["cost_usd_max"].dump()
+            << " USD (" << config.low.provider << " low level)\n";
   const json one = costEstimate(config, 1, o.instruction.size())["cost_usd_max"];
   CostBudget budget(config.budget_usd, one.is_number() ? one.get<double>() : 0.0);
-  // Reference waypoints are pulled back until the robot's straight move to them is collision-free.
-  sim::ReferenceWaypointParams reference;
-  reference.robot = executive::groundTruthRobot(config.validator.robot);
-  const bool tty = ::isatty(::fileno(stderr)) != 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  std::map<std::string, size_t> verdicts = {{"free", 0}, {"repaired", 0}, {"rejected", 0}};
-  double spent = 0.0;
-  size_t labelled = 0;
-  for (size_t k = 0; k < todo.size(); ++k) {
-    if (!budget.admit()) break;  // llm.budget_usd: the finished records stay
-    const size_t i = todo[k];
-    const std::string id = locationId(i);
-    const Observation obs = sim::renderObservation(*scene, poses[i], config.sim);
-    perception::OccupancyMapBuilder builder(config.map);
-    builder.insertViews(perception::depthViewsOf(obs));
-    std::unique_ptr<llm::HeuristicLowLevelProposer> seeded;
-    if (offline) {
-      llm::HeuristicProposerParams p = config.proposer;
-      p.seed = config.proposer.seed + static_cast<unsigned>(i);
-      seeded = std::make_unique<llm::HeuristicLowLevelProposer>(p);
+  size_t records = 0, missing = 0;
+  json per_scene_answer = json::array();
+  for (size_t k = 0; k < scenes.size(); ++k) {
+    const LabelScene& s = scenes[k];
+    const std::string file = recordsFile(s);
+    const auto before = readRecords(file, true);
+    std::vector<size_t> todo;
+    for (const size_t i : assigned[k]) {
+      if (!before.count(locationId(i))) todo.push_back(i);
     }
-    executive::ProposalStep step(*parts.segmenter, config.markers, seeded ? *seeded : *parts.low, *parts.high,
-                                 config.validator, config.repair, config.safety, config.low.http.retry.step_deadline_s);
-    const executive::StepProposal result = step.run(obs, builder.shared(), o.instruction, {}, static_cast<int>(i));
-    const json record = locationRecord(id, source, poses[i], result, sim::referenceWaypoints(*scene, poses[i], reference),
-                                       *scene, config, builder.shared(),
-                                       observedPathCheck(*scene, config, obs, poses[i], poses, result));
-    (void)dumpAnswer(record);  // throws naming the field of a non-finite number (it would be written as null)
-    appendFileDurably(records_file, record.dump() + "\n");  // the commit: one fsynced line per location
-    size_t usable = 0;
-    for (const json& w : record["waypoints"]) {
-      ++verdicts[w["verdict"].get<std::string>()];
-      usable += w["verdict"] != "rejected";
+    if (before.empty() && (todo.empty() || budget.stopped())) {
+      missing += todo.size();
+      continue;  // nothing of this scene is in this folder, nor will be now: not loaded
     }
-    budget.charge(record["cost"]["cost"].get<double>());
-    spent += record["cost"]["cost"].get<double>();
-    ++labelled;
-    progress(k, todo.size(), id, usable, record["waypoints"].size(),
-             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), tty);
+    const std::shared_ptr<const sim::Scene> scene = load(s);
+    createFolders(s.folder);
+    const std::vector<AgentPose> poses = locationsFor(*scene, s.source, params, s.folder);
+    std::vector<size_t> labellable;
+    for (const size_t i : todo) {
+      if (i < poses.size()) labellable.push_back(i);
+    }
+    tally.total -= todo.size() - labellable.size();  // the island holds fewer locations than asked
+    labelScene(scene, s, poses, labellable, config, o, budget, tally);
+    const auto after = readRecords(file, false);
+    records += after.size();
+    size_t scene_missing = 0;
+    for (const size_t i : assigned[k]) scene_missing += i < poses.size() && !after.count(locationId(i));
+    missing += scene_missing;
+    exportOf(*scene, s);
+    if (multi) {
+      per_scene_answer.push_back({{"scene", s.rel}, {"records", after.size()}, {"locations", poses.size()},
+                                  {"locations_not_labelled", scene_missing}});
+    }
   }
-  if (tty && !todo.empty()) std::cerr << "\n";
-  const auto records = readRecords(records_file, false);
-  const json exported = exportLabels(records, *scene, config, o.views, o.out);
-  size_t missing = 0;
-  for (size_t i = shard; i < poses.size(); i += shards) missing += !records.count(locationId(i));
-  std::cout << dumpAnswer(json{{"out", o.out}, {"labels", records_file}, {"scene", source},
-                               {"labelled_now", labelled}, {"records", records.size()},
-                               {"locations_not_labelled", missing}, {"verdicts_now", verdicts},
-                               {"spent_usd", spent}, {"budget", budget.toJson()}, {"estimate", estimate},
-                               {"export", exported}})
-            << "\n";
+  if (::isatty(::fileno(stderr)) != 0 && tally.labelled > 0) std::cerr << "\n";
+  const json exported = writeExport(rows, export_dir, o.views, export_seconds);
+  json answer = {{"out", o.out}, {"scene", multi ? json() : json(config.scene)},
+                 {"labelled_now", tally.labelled}, {"records", records},
+                 {"locations_not_labelled", missing}, {"verdicts_now", tally.verdicts},
+                 {"spent_usd", tally.spent}, {"budget", budget.toJson()}, {"estimate", estimate},
+                 {"export", exported}};
+  if (multi) {
+    answer["scenes_dir"] = o.scenes_dir;
+    answer["scenes"] = per_scene_answer;
+  } else {
+    answer["labels"] = recordsFile(scenes.front());
+  }
+  std::cout << dumpAnswer(answer) << "\n";
   return 0;
 }
 

@@ -14,7 +14,8 @@ namespace aonav::apps {
 struct PseudolabelsOptions {
   ConfigOptions config;
   std::string scene;          ///< --scene FILE|builtin:K (sets sim.scene; sim.scale, sim.up apply)
-  int locations = 1000;
+  std::string scenes_dir;     ///< --scenes-dir DIR: every scene mesh under DIR, --locations each
+  int locations = 1000;       ///< per scene
   std::uint64_t seed = 0;
   double min_spacing = 0.5;
   int headings = 2;

@@ -280,5 +280,136 @@ TEST_F(FakeSceneDataset, AMissingSceneIsRefusedBeforeAnyEpisodeRunsNamingTheIdAn
   EXPECT_FALSE(fs::exists(fs::path(out) / "results.jsonl")) << "episodes ran before the missing scene was found";
 }
 
+// Label records of a pseudolabels folder: "scene\nlocation_id" -> record, without the timing fields.
+std::map<std::string, json> labelRecords(const fs::path& file) {
+  std::map<std::string, json> out;
+  std::istringstream lines(testing::readWholeFile(file));
+  std::string line;
+  while (std::getline(lines, line)) {
+    json r = json::parse(line);
+    r.erase("seconds");
+    r["cost"].erase("latency_s");
+    const std::string key = r["scene"].get<std::string>() + "\n" + r["location_id"].get<std::string>();
+    EXPECT_TRUE(out.emplace(key, r).second) << "two records of " << key;
+  }
+  return out;
+}
+
+// Small and quick labelling: 64 px views, repairs ended by iterations, not by the wall clock (so
+// shards label exactly as the whole run does at any load).
+const std::vector<std::string> kQuickLabels = {"--locations", "3", "--headings", "1", "--set", "sim.view_size=64",
+                                               "--set", "repair.time_budget=10"};
+
+TEST_F(FakeSceneDataset, PseudolabelsLabelEverySceneOfADatasetAndShardsSplitItByWholeScenes) {
+  const std::string out = dir_ / "labels";
+  const CommandResult result =
+      runAonav(with({"pseudolabels", "--scenes-dir", scenes_dir_, "--out", out}, kQuickLabels), CommandLimits{300.0});
+  ASSERT_EQ(result.exit_code, 0) << result.describe();
+  const json answer = json::parse(result.out);
+  ASSERT_EQ(answer["scenes"].size(), kScans.size()) << result.out;
+  EXPECT_EQ(answer["records"], 3 * kScans.size());
+  EXPECT_EQ(answer["locations_not_labelled"], 0);
+  EXPECT_EQ(answer["export"]["locations"], 3 * kScans.size());
+  std::map<std::string, json> all;
+  for (size_t k = 0; k < kScans.size(); ++k) {
+    const fs::path glb = fs::path(scenes_dir_) / sceneId(kScans[k]);
+    EXPECT_EQ(answer["scenes"][k]["scene"], sceneId(kScans[k]));  // sorted by path under the folder
+    EXPECT_EQ(count(result.err, "loading " + glb.string()), 1u) << result.err;
+    const auto records = labelRecords(fs::path(out) / "scenes" / sceneId(kScans[k]) / "labels.jsonl");
+    ASSERT_EQ(records.size(), 3u) << kScans[k];
+    // Loaded y up (a Habitat id under sim.up auto): every location stands on the apartment's floor in W.
+    const auto apartment = sim::Scene::load("builtin:" + std::to_string(k + 1));
+    const Eigen::AlignedBox3d box = apartment->mesh().bounds().cast<double>();
+    for (const auto& [key, r] : records) {
+      EXPECT_EQ(r["scene"], glb.string());
+      EXPECT_EQ(r["scene_id"], sceneId(kScans[k]));
+      const std::vector<double> p = r["pose"]["position"].get<std::vector<double>>();
+      EXPECT_TRUE(p[0] > box.min().x() && p[0] < box.max().x() && p[1] > box.min().y() && p[1] < box.max().y()) << key;
+      EXPECT_NEAR(p[2], box.min().z(), 0.2) << key << ": not on the floor; the GLB was not read y up";
+      all.emplace(key, r);
+    }
+  }
+  // One export over all scenes, each row naming its scene, with the views of each scene in its own folder.
+  const json index = json::parse(testing::readWholeFile(fs::path(out) / "export" / "index.json"));
+  ASSERT_EQ(index["locations"].size(), all.size());
+  for (const json& row : index["locations"]) {
+    EXPECT_TRUE(all.count(row["scene"].get<std::string>() + "\n" + row["location_id"].get<std::string>())) << row;
+  }
+
+  // Rerun: nothing is labelled again.
+  const CommandResult again =
+      runAonav(with({"pseudolabels", "--scenes-dir", scenes_dir_, "--out", out}, kQuickLabels), CommandLimits{300.0});
+  ASSERT_EQ(again.exit_code, 0) << again.describe();
+  EXPECT_EQ(json::parse(again.out)["labelled_now"], 0);
+
+  // Two shards: whole scenes (A and C to shard 0, B to shard 1), disjoint, joining to the whole run.
+  std::map<std::string, json> joined;
+  for (const std::string shard : {"0/2", "1/2"}) {
+    const std::string shard_out = dir_ / ("labels" + shard.substr(0, 1));
+    const CommandResult part =
+        runAonav(with({"pseudolabels", "--scenes-dir", scenes_dir_, "--shard", shard, "--out", shard_out}, kQuickLabels),
+                 CommandLimits{300.0});
+    ASSERT_EQ(part.exit_code, 0) << part.describe();
+    std::set<std::string> scenes;
+    for (const std::string& scan : kScans) {
+      const fs::path file = fs::path(shard_out) / "scenes" / sceneId(scan) / "labels.jsonl";
+      if (!fs::exists(file)) continue;
+      scenes.insert(scan);
+      for (const auto& [key, r] : labelRecords(file)) {
+        EXPECT_TRUE(joined.emplace(key, r).second) << key << " labelled by both shards";
+        ASSERT_TRUE(all.count(key)) << key;
+        EXPECT_EQ(r, all.at(key)) << key << ": a shard labelled it differently";
+      }
+    }
+    EXPECT_EQ(scenes, (shard == "0/2" ? std::set<std::string>{kScans[0], kScans[2]} : std::set<std::string>{kScans[1]}))
+        << shard;
+  }
+  EXPECT_EQ(joined.size(), all.size());
+
+  // --evaluate over the folder: all three scenes, each loaded for the mesh oracle.
+  const CommandResult evaluated = runAonav({"pseudolabels", "--evaluate", out, "--reference",
+                                            (fs::path(out) / "export" / "reference.jsonl").string()},
+                                           CommandLimits{300.0});
+  ASSERT_EQ(evaluated.exit_code, 0) << evaluated.describe();
+  const json e = json::parse(evaluated.out);
+  EXPECT_EQ(e["locations"], all.size());
+  EXPECT_EQ(e["scenes"].size(), kScans.size());
+  EXPECT_EQ(e["locations_without_reference"], 0);
+  EXPECT_EQ(e["safety_checked"]["truly_colliding"], 0) << e["safety_checked"];
+
+  // A dataset that changed under the folder is refused before anything is labelled.
+  fs::copy_file(fs::path(scenes_dir_) / sceneId(kScans[0]), fs::path(scenes_dir_) / "extra.glb");
+  const CommandResult changed =
+      runAonav(with({"pseudolabels", "--scenes-dir", scenes_dir_, "--out", out}, kQuickLabels), CommandLimits{60.0});
+  EXPECT_REFUSED(changed, "scenes.json");
+  EXPECT_EQ(labelRecords(fs::path(out) / "scenes" / sceneId(kScans[0]) / "labels.jsonl").size(), 3u);
+}
+
+TEST_F(FakeSceneDataset, PseudolabelsGivenTheDatasetFolderItselfKeepHabitatIdsAndRefuseBadFolders) {
+  // ".../scenes/mp3d" rather than its parent: the ids are still mp3d/X/X.glb (y up).
+  const std::string out = dir_ / "own";
+  const CommandResult result =
+      runAonav({"pseudolabels", "--scenes-dir", (fs::path(scenes_dir_) / "mp3d").string(), "--locations", "1", "--headings", "1",
+                "--set", "sim.view_size=64", "--shard", "0/3", "--out", out},
+               CommandLimits{300.0});
+  ASSERT_EQ(result.exit_code, 0) << result.describe();
+  const auto records = labelRecords(fs::path(out) / "scenes" / kScans[0] / (kScans[0] + ".glb") / "labels.jsonl");
+  ASSERT_EQ(records.size(), 1u);
+  EXPECT_EQ(records.begin()->second["scene_id"], sceneId(kScans[0]));
+
+  const CommandResult missing = runAonav({"pseudolabels", "--scenes-dir", dir_ / "nowhere", "--out", dir_ / "x"});
+  EXPECT_REFUSED(missing, "--scenes-dir");
+  EXPECT_NE(missing.err.find("nowhere"), std::string::npos) << missing.err;
+  fs::create_directories(fs::path(dir_.path()) / "empty");
+  const CommandResult empty = runAonav({"pseudolabels", "--scenes-dir", dir_ / "empty", "--out", dir_ / "y"});
+  EXPECT_REFUSED(empty, "holds no scene mesh");
+  const CommandResult both =
+      runAonav({"pseudolabels", "--scene", "builtin:1", "--scenes-dir", scenes_dir_, "--out", dir_ / "z"});
+  EXPECT_REFUSED(both, "not both");
+  EXPECT_FALSE(fs::exists(fs::path(dir_.path()) / "x") || fs::exists(fs::path(dir_.path()) / "y") ||
+               fs::exists(fs::path(dir_.path()) / "z"))
+      << "a refused run wrote its folder";
+}
+
 }  // namespace
 }  // namespace aonav
