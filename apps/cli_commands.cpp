@@ -418,15 +418,22 @@ Runner addPseudolabelsCommand(CLI::App& app) {
   auto* labels = app.add_subcommand(
       "pseudolabels",
       "waypoint distillation (issue 16): sample navigable locations, run the low-level proposer on their views, "
-      "validate and repair every waypoint, append one record per location to DIR/labels.jsonl (rerunning resumes), "
+      "validate and repair every waypoint, append one record per location to OUT/labels.jsonl "
+      "(OUT/scenes/REL/labels.jsonl with --scenes-dir; rerunning resumes), "
       "export ETPNav's 120x12 heatmaps (.npy + index.json) and navmesh reference labels; or --evaluate LABELS "
       "--reference REF: Chamfer, Hausdorff and mesh-checked reachability, raw vs safety-checked");
   addConfigOptions(*labels, labels_options.config);
   labels->add_option("--scene", labels_options.scene, "FILE | builtin:K (sets sim.scene; sim.scale and sim.up apply)");
-  labels->add_option("--scenes-dir", labels_options.scenes_dir,
-                     "DIR: label every scene mesh under DIR (.glb .gltf .ply .obj .dae .off at any depth, names with "
-                     "\"semantic\" left out), --locations each, into OUT/scenes/REL/, one export in OUT/export; "
-                     "Habitat dataset ids (mp3d/, hm3d/, gibson/) load y up under sim.up auto");
+  labels->add_option_function<std::string>(
+      "--scenes-dir",
+      [&labels_options](const std::string& v) {
+        labels_options.scenes_dir = v;
+        labels_options.scenes_dir_given = true;
+      },
+      "DIR: label every scene mesh under DIR (.glb .gltf .ply .obj .dae .off at any depth, folder links followed, "
+      "names with \"semantic\" left out), --locations each, into OUT/scenes/REL/, one export in OUT/export; "
+      "Habitat dataset ids (mp3d/, hm3d/, gibson/) load y up under sim.up auto; a scene that fails is named and "
+      "the others go on (exit 2 at the end)");
   labels->add_option("--locations", labels_options.locations, "locations to label per scene (points x headings)")
       ->capture_default_str();
   labels->add_option("--seed", labels_options.seed, "seed of the location sampling")->capture_default_str();
@@ -438,8 +445,9 @@ Runner addPseudolabelsCommand(CLI::App& app) {
       ->capture_default_str();
   labels->add_option("--out", labels_options.out, "output folder")->capture_default_str();
   labels->add_option("--shard", labels_options.shard,
-                     "i/N (0 <= i < N): one scene, locations i, i + N, i + 2N, ...; --scenes-dir with at least N "
-                     "scenes: whole scenes per shard (as aonav run)");
+                     "i/N (0 <= i < N): with at least N scenes (--scenes-dir) whole scenes per shard, as aonav run "
+                     "deals episodes; else (one scene, or fewer scenes than shards) locations dealt round-robin: one "
+                     "scene's i, i + N, i + 2N, ...");
   labels->add_flag("--dry-run", labels_options.dry_run,
                    "print the estimate of model calls, tokens and cost (JSON) and exit 0 without labelling");
   labels->add_flag("--export-only", labels_options.export_only, "re-export DIR's records without labelling");

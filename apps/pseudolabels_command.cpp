@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aonav/common/demand.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
 #include "aonav/common/text.hpp"
@@ -86,7 +87,7 @@ json accountJson(const llm::CallAccount& a) {
 // everywhere except in the robot's own footprint at the agent (floor check included). Returns, per
 // usable candidate id that fails, why; an exception fails every label of the location (fail closed).
 constexpr size_t kAuditNeighbours = 6;
-constexpr double kAuditRange = 6.5;     // m
+constexpr double kAuditRange = 7.0;     // m
 constexpr double kAuditSpacing = 0.25;  // m
 
 std::map<int, std::string> observedPathCheck(const sim::Scene& scene, const executive::AonavConfig& config,
@@ -100,16 +101,17 @@ std::map<int, std::string> observedPathCheck(const sim::Scene& scene, const exec
   }
   if (usable.empty()) return failed;
   try {
-    // Every label lies within 3.25 m of the agent and every view looking at it from within 3 m of
-    // there: rays are traced to kAuditRange at most (a shorter range observes less, never more,
-    // so it can only reject more labels).
+    // Rays are traced to kAuditRange at most: the farthest point of a label within 3.25 m of the
+    // agent, from a camera 3 m from the agent on the other side (robot radius, floor band and camera
+    // height included), is 6.5 m away with the shipped robot. Views from within kAuditSpacing of a
+    // place already looked from are skipped (they would see almost the same). Both only leave out
+    // rays: they never add free space, but with OctoMap's log-odds a left-out hit can no longer
+    // outvote another view's miss in the same voxel, so they are not proven to reject only more;
+    // the mesh oracle measures what passes (README, "Waypoint distillation").
     perception::OccupancyMapParams audit_params = config.map;
-    audit_params.max_range = std::min(audit_params.max_range, kAuditRange);
-    audit_params.min_range = std::min(audit_params.min_range, audit_params.max_range / 2);
+    if (audit_params.min_range < kAuditRange) audit_params.max_range = std::min(audit_params.max_range, kAuditRange);
     perception::OccupancyMapBuilder audit(audit_params);
     audit.insertViews(perception::depthViewsOf(start));
-    // Views from within kAuditSpacing of a place already looked from are skipped (they would see
-    // almost the same; fewer views observe less, so this too can only reject more).
     std::vector<Eigen::Vector3d> looked = {pose.p_WB};
     auto look = [&](const Eigen::Vector3d& p) {
       for (const Eigen::Vector3d& q : looked) {
@@ -469,20 +471,38 @@ bool isSceneMesh(const fs::path& file) {
   return kMeshes.count(ext) && file.filename().string().find("semantic") == std::string::npos;
 }
 
-// The scenes under `dir`, every mesh file at any depth, sorted by relative path.
+// The dataset folder as one spelling: absolute, normalised, without a trailing separator (so that
+// "ds", "./ds/" and "/abs/ds" are the same folder, and ".../mp3d/" still names the dataset mp3d).
+std::string datasetFolder(const std::string& dir) {
+  fs::path p = fs::absolute(dir).lexically_normal();
+  if (p.filename().empty() && p.has_parent_path() && p != p.root_path()) p = p.parent_path();
+  return p.string();
+}
+
+// The scenes under `dir` (datasetFolder's spelling), every mesh file at any depth, sorted by
+// relative path. Folder symlinks are followed (Habitat's data/scene_datasets/mp3d is often one),
+// each real folder once, so a link loop ends.
 std::vector<LabelScene> scenesUnder(const std::string& dir, const std::string& out) {
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throwInvalid("--scenes-dir", dir, "no such folder");
+  if (!fs::exists(dir, ec)) throwInvalid("--scenes-dir", dir, "no such folder");
+  if (!fs::is_directory(dir, ec)) throwInvalid("--scenes-dir", dir, "is a file, not a folder (give --scene FILE for one mesh)");
   std::vector<LabelScene> scenes;
-  for (auto it = fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
-       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
-    if (!it->is_regular_file(ec) || !isSceneMesh(it->path())) continue;
+  std::set<fs::path> folders = {fs::canonical(dir, ec)};
+  const auto options = fs::directory_options::skip_permission_denied | fs::directory_options::follow_directory_symlink;
+  for (auto it = fs::recursive_directory_iterator(dir, options, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec)) {
+    std::error_code entry_ec;
+    if (it->is_directory(entry_ec)) {
+      const fs::path real = fs::canonical(it->path(), entry_ec);
+      if (entry_ec || !folders.insert(real).second) it.disable_recursion_pending();  // seen, or a broken link
+      continue;
+    }
+    if (!it->is_regular_file(entry_ec) || !isSceneMesh(it->path())) continue;
     LabelScene scene;
     scene.rel = fs::relative(it->path(), dir).generic_string();
     scene.source = it->path().string();
     // An id as Habitat's episodes name it: the dataset folder itself given (".../mp3d") counts too.
-    const std::string named = fs::path(dir).lexically_normal().filename().generic_string() + "/" + scene.rel;
-    const std::string under_parent = fs::path(named).lexically_normal().generic_string();
+    const std::string under_parent = (fs::path(dir).filename() / scene.rel).generic_string();
     scene.scene_id = !sim::isHabitatDatasetSceneId(scene.rel) && sim::isHabitatDatasetSceneId(under_parent)
                          ? under_parent : scene.rel;
     scene.folder = (fs::path(out) / "scenes" / scene.rel).string();
@@ -603,8 +623,24 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
   // Keyed by scene and location id: the locations of two scenes share ids.
   std::map<std::string, json> labels;
   for (const std::string& f : files) labels.merge(readRecords(f, true, true));
-  const auto reference = readRecords(reference_file, true, true);
+  auto reference = readRecords(reference_file, true, true);
   if (labels.empty()) throw InvalidArgument("--evaluate " + o.evaluate + ": no label records");
+  // One scene on each side, spelled differently ("ds/a.ply" and "/abs/ds/a.ply", or two copies of a
+  // scan): joined by location id alone.
+  auto scenesOf = [](const std::map<std::string, json>& records) {
+    std::set<std::string> out;
+    for (const auto& [key, r] : records) out.insert(r.value("scene", std::string()));
+    return out;
+  };
+  const std::set<std::string> label_scenes = scenesOf(labels), reference_scenes = scenesOf(reference);
+  if (label_scenes.size() == 1 && reference_scenes.size() == 1 && label_scenes != reference_scenes) {
+    std::cerr << "aonav pseudolabels: the reference's scene " << shortPrefix(*reference_scenes.begin())
+              << " is taken as the labels' " << shortPrefix(*label_scenes.begin())
+              << " (one scene on each side): joined by location id\n";
+    std::map<std::string, json> rekeyed;
+    for (auto& [key, r] : reference) rekeyed.emplace(*label_scenes.begin() + "\n" + r["location_id"].get<std::string>(), std::move(r));
+    reference = std::move(rekeyed);
+  }
   const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
   SetEval raw, safe, ref;
   size_t joined = 0, missing = 0;
@@ -638,7 +674,10 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
       if (rp.is_object()) judge(*scene, robot, config.validator.floor_band, agent, rp, raw, raw_points, label);
       if (sp.is_object()) judge(*scene, robot, config.validator.floor_band, agent, sp, safe, safe_points, safe_label);
     }
-    for (const json& w : it->second["waypoints"]) {
+    // A labels.jsonl given as the reference: its navmesh reference waypoints.
+    const json& reference_points = it->second.contains("reference") ? it->second["reference"] : it->second["waypoints"];
+    if (!reference_points.is_array()) throw InvalidArgument(reference_file + ": location " + id + ": no waypoints");
+    for (const json& w : reference_points) {
       judge(*scene, robot, config.validator.floor_band, agent, w, ref, ref_points, {{"location_id", id}});
     }
     for (auto [set, points] : {std::pair<SetEval*, std::vector<Eigen::Vector3d>*>{&raw, &raw_points}, {&safe, &safe_points}}) {
@@ -732,14 +771,17 @@ void labelScene(const std::shared_ptr<const sim::Scene>& scene, const LabelScene
 
 int runPseudolabels(const PseudolabelsOptions& o) {
   std::vector<std::string> sets = o.config.sets;
-  if (!o.scene.empty() && !o.scenes_dir.empty()) {
+  const bool multi = o.scenes_dir_given;
+  if (multi && o.scenes_dir.empty()) throwInvalid("--scenes-dir", o.scenes_dir, "is empty: give the dataset folder");
+  if (!o.scene.empty() && multi) {
     throw InvalidArgument("give --scene (one scene) or --scenes-dir (every mesh under a folder), not both");
   }
-  if (!o.scene.empty()) sets.push_back("sim.scene=" + o.scene);
+  // Quoted (JSON is YAML): a path is text, whatever characters it holds.
+  if (!o.scene.empty()) sets.push_back("sim.scene=" + json(o.scene).dump());
   if (!o.evaluate.empty()) return runEvaluate(o, executive::loadConfig(o.config.file, sets));
   if (o.views != 0 && o.views != 12) throwInvalid("--views", o.views, "must be 0 (no images) or 12 (ETPNav's input)");
-  const bool multi = !o.scenes_dir.empty();
-  if (multi) sets.push_back("sim.scenes_dir=" + o.scenes_dir);
+  const std::string dataset = multi ? datasetFolder(o.scenes_dir) : std::string();
+  if (multi) sets.push_back("sim.scenes_dir=" + json(dataset).dump());
   // Labels are the safety layer's: every candidate is validated and repaired (safety.mode repair);
   // the PathAgent is not part of labelling, so it never costs anything (heuristic).
   sets.push_back("safety.mode=repair");
@@ -758,7 +800,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   params.headings = o.headings;
   params.validate();
   const std::vector<LabelScene> scenes =
-      multi ? scenesUnder(o.scenes_dir, o.out)
+      multi ? scenesUnder(dataset, o.out)
             : std::vector<LabelScene>{{"", config.scene, config.scene, o.out}};
   auto recordsFile = [](const LabelScene& s) { return (fs::path(s.folder) / "labels.jsonl").string(); };
   // The (scene, location) pairs of this shard: whole scenes per shard when there are at least as
@@ -791,6 +833,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     json estimate = costEstimate(config, countTodo(), o.instruction.size());
     estimate["dry_run"] = true;
     estimate["scenes"] = scenes.size();
+    if (multi) estimate["meshes_loaded"] = false;  // a dry run lists a dataset's meshes, it does not load them
     std::cout << dumpAnswer(estimate) << "\n";
     return 0;
   }
@@ -805,13 +848,15 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   const std::string config_text = config.effective_yaml + "\n";
   std::error_code ec;
   bool has_records = false;
-  for (const LabelScene& s : scenes) has_records = has_records || fs::file_size(recordsFile(s), ec) > 0;
+  for (const LabelScene& s : scenes) {
+    has_records = has_records || (fs::is_regular_file(recordsFile(s), ec) && fs::file_size(recordsFile(s), ec) > 0);
+  }
   if (fs::is_regular_file(config_file, ec) && has_records && readTextFile(config_file) != config_text) {
     throw InvalidArgument(config_file + ": the labels in " + o.out +
                           " were made with another configuration (a --set, --config, --scene or --scenes-dir "
                           "differs); repeat the first run's options or label into a new --out");
   }
-  if (multi) checkSceneList(scenes, o.scenes_dir, o.out);
+  if (multi) checkSceneList(scenes, dataset, o.out);
   writeTextFileAtomic(config_file, config_text);
   const fs::path export_dir = fs::path(o.out) / "export";
   ExportRows rows;
@@ -823,15 +868,27 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   };
   if (o.export_only) {
     size_t records = 0;
+    std::vector<std::string> failed;
     for (const LabelScene& s : scenes) {
       const size_t n = readRecords(recordsFile(s), true).size();
       if (n == 0) continue;
-      records += n;
-      exportOf(*load(s), s);
+      try {
+        exportOf(*load(s), s);
+        records += n;
+      } catch (const std::exception& e) {
+        if (!multi) throw;
+        failed.push_back(s.rel + ": " + e.what());
+        std::cerr << "aonav pseudolabels: scene " << s.rel << " failed: " << e.what() << "; its records are not exported\n";
+      }
     }
     const json exported = writeExport(rows, export_dir, o.views, export_seconds);
-    std::cout << dumpAnswer(json{{"out", o.out}, {"records", records}, {"scenes", scenes.size()}, {"export", exported}})
+    std::cout << dumpAnswer(json{{"out", o.out}, {"records", records}, {"scenes", scenes.size()},
+                                 {"scenes_failed", failed.size()}, {"export", exported}})
               << "\n";
+    if (!failed.empty()) {
+      throw InvalidArgument(std::to_string(failed.size()) + " scene(s) could not be loaded for the export; the first, " +
+                            shortPrefix(failed.front(), 300));
+    }
     return 0;
   }
   for (const LabelScene& s : scenes) {
@@ -845,13 +902,14 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   tally.total = countTodo();
   const json estimate = costEstimate(config, tally.total, o.instruction.size());
   std::cerr << "aonav pseudolabels: " << tally.total << " location(s) to label in "
-            << (multi ? std::to_string(scenes.size()) + " scene(s) under " + o.scenes_dir : config.scene)
+            << (multi ? std::to_string(scenes.size()) + " scene(s) under " + dataset : config.scene)
             << "; estimate: " << estimate["calls_max"] << " model call(s), at most " << estimate["cost_usd_max"].dump()
             << " USD (" << config.low.provider << " low level)\n";
   const json one = costEstimate(config, 1, o.instruction.size())["cost_usd_max"];
   CostBudget budget(config.budget_usd, one.is_number() ? one.get<double>() : 0.0);
   size_t records = 0, missing = 0;
   json per_scene_answer = json::array();
+  std::vector<std::string> failed;  // "REL: why" of each scene of a dataset that could not be labelled
   for (size_t k = 0; k < scenes.size(); ++k) {
     const LabelScene& s = scenes[k];
     const std::string file = recordsFile(s);
@@ -864,24 +922,35 @@ int runPseudolabels(const PseudolabelsOptions& o) {
       missing += todo.size();
       continue;  // nothing of this scene is in this folder, nor will be now: not loaded
     }
-    const std::shared_ptr<const sim::Scene> scene = load(s);
-    createFolders(s.folder);
-    const std::vector<AgentPose> poses = locationsFor(*scene, s.source, params, s.folder);
-    std::vector<size_t> labellable;
-    for (const size_t i : todo) {
-      if (i < poses.size()) labellable.push_back(i);
+    json scene_answer = {{"scene", s.rel}};
+    try {
+      const std::shared_ptr<const sim::Scene> scene = load(s);
+      createFolders(s.folder);
+      // All the locations asked, or an error (an island too small for them).
+      const std::vector<AgentPose> poses = locationsFor(*scene, s.source, params, s.folder);
+      AONAV_DEMAND(poses.size() == per_scene, "the location sampler returned another count than asked");
+      labelScene(scene, s, poses, todo, config, o, budget, tally);
+      exportOf(*scene, s);
+    } catch (const std::exception& e) {
+      // One scene of a dataset that cannot be loaded or labelled (a corrupt mesh, an island too
+      // small for --locations) does not stop the others; the run ends with exit 2 naming it, and a
+      // rerun tries it again. Its records so far are kept (and exported when the scene loads).
+      if (!multi) throw;
+      failed.push_back(s.rel + ": " + e.what());
+      std::cerr << "aonav pseudolabels: scene " << s.rel << " failed: " << e.what() << "; the other scenes go on\n";
+      scene_answer["status"] = "error";
+      scene_answer["error"] = e.what();
     }
-    tally.total -= todo.size() - labellable.size();  // the island holds fewer locations than asked
-    labelScene(scene, s, poses, labellable, config, o, budget, tally);
     const auto after = readRecords(file, false);
     records += after.size();
     size_t scene_missing = 0;
-    for (const size_t i : assigned[k]) scene_missing += i < poses.size() && !after.count(locationId(i));
+    for (const size_t i : assigned[k]) scene_missing += !after.count(locationId(i));
     missing += scene_missing;
-    exportOf(*scene, s);
     if (multi) {
-      per_scene_answer.push_back({{"scene", s.rel}, {"records", after.size()}, {"locations", poses.size()},
-                                  {"locations_not_labelled", scene_missing}});
+      scene_answer["records"] = after.size();
+      scene_answer["locations_not_labelled"] = scene_missing;
+      if (!scene_answer.contains("status")) scene_answer["status"] = "ok";
+      per_scene_answer.push_back(std::move(scene_answer));
     }
   }
   if (::isatty(::fileno(stderr)) != 0 && tally.labelled > 0) std::cerr << "\n";
@@ -892,12 +961,19 @@ int runPseudolabels(const PseudolabelsOptions& o) {
                  {"spent_usd", tally.spent}, {"budget", budget.toJson()}, {"estimate", estimate},
                  {"export", exported}};
   if (multi) {
-    answer["scenes_dir"] = o.scenes_dir;
+    answer["scenes_dir"] = dataset;
     answer["scenes"] = per_scene_answer;
   } else {
     answer["labels"] = recordsFile(scenes.front());
   }
+  if (multi) answer["scenes_failed"] = failed.size();
   std::cout << dumpAnswer(answer) << "\n";
+  if (!failed.empty()) {
+    throw InvalidArgument(std::to_string(failed.size()) + " of " + std::to_string(scenes.size()) + " scene(s) under " +
+                          dataset + " could not be labelled (\"status\": \"error\" in the answer; the others ran, " +
+                          "their labels and the export are written; a rerun tries them again); the first, " +
+                          shortPrefix(failed.front(), 300));
+  }
   return 0;
 }
 

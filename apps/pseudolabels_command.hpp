@@ -15,6 +15,7 @@ struct PseudolabelsOptions {
   ConfigOptions config;
   std::string scene;          ///< --scene FILE|builtin:K (sets sim.scene; sim.scale, sim.up apply)
   std::string scenes_dir;     ///< --scenes-dir DIR: every scene mesh under DIR, --locations each
+  bool scenes_dir_given = false;  ///< --scenes-dir was given (an empty DIR is an error, not "no dataset")
   int locations = 1000;       ///< per scene
   std::uint64_t seed = 0;
   double min_spacing = 0.5;

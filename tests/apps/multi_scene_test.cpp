@@ -397,6 +397,24 @@ TEST_F(FakeSceneDataset, PseudolabelsGivenTheDatasetFolderItselfKeepHabitatIdsAn
   ASSERT_EQ(records.size(), 1u);
   EXPECT_EQ(records.begin()->second["scene_id"], sceneId(kScans[0]));
 
+  // A trailing separator names the same dataset folder: still mp3d ids, and the same folder's labels.
+  const CommandResult slash =
+      runAonav({"pseudolabels", "--scenes-dir", (fs::path(scenes_dir_) / "mp3d").string() + "/", "--locations", "1",
+                "--headings", "1", "--set", "sim.view_size=64", "--shard", "0/3", "--out", out},
+               CommandLimits{300.0});
+  ASSERT_EQ(slash.exit_code, 0) << slash.describe();
+  EXPECT_EQ(json::parse(slash.out)["labelled_now"], 0) << "DIR/ was taken for another folder than DIR";
+
+  // Habitat's data/scene_datasets/mp3d is often a link: followed, and a link loop ends the walk.
+  const fs::path linked = fs::path(dir_.path()) / "linked";
+  fs::create_directories(linked);
+  fs::create_directory_symlink(fs::path(scenes_dir_) / "mp3d", linked / "mp3d");
+  fs::create_directory_symlink(linked, linked / "loop");
+  const CommandResult walked =
+      runAonav({"pseudolabels", "--scenes-dir", linked.string(), "--dry-run", "--out", dir_ / "w"});
+  ASSERT_EQ(walked.exit_code, 0) << walked.describe();
+  EXPECT_EQ(json::parse(walked.out)["scenes"], kScans.size()) << walked.out;
+
   const CommandResult missing = runAonav({"pseudolabels", "--scenes-dir", dir_ / "nowhere", "--out", dir_ / "x"});
   EXPECT_REFUSED(missing, "--scenes-dir");
   EXPECT_NE(missing.err.find("nowhere"), std::string::npos) << missing.err;
@@ -406,9 +424,66 @@ TEST_F(FakeSceneDataset, PseudolabelsGivenTheDatasetFolderItselfKeepHabitatIdsAn
   const CommandResult both =
       runAonav({"pseudolabels", "--scene", "builtin:1", "--scenes-dir", scenes_dir_, "--out", dir_ / "z"});
   EXPECT_REFUSED(both, "not both");
+  const CommandResult blank = runAonav({"pseudolabels", "--scenes-dir", "", "--out", dir_ / "z"});
+  EXPECT_REFUSED(blank, "--scenes-dir");
   EXPECT_FALSE(fs::exists(fs::path(dir_.path()) / "x") || fs::exists(fs::path(dir_.path()) / "y") ||
-               fs::exists(fs::path(dir_.path()) / "z"))
+               fs::exists(fs::path(dir_.path()) / "z") || fs::exists(fs::path(dir_.path()) / "w"))
       << "a refused run wrote its folder";
+}
+
+TEST_F(FakeSceneDataset, PseudolabelsGoOnPastASceneThatFailsAndEndWithExit2NamingIt) {
+  // A corrupt mesh sorted between two good scenes: they are labelled and exported, the run ends with
+  // exit 2 naming it, and once the mesh is repaired a rerun labels it and nothing else.
+  const fs::path broken = fs::path(scenes_dir_) / "mp3d" / "fakeScanBBB" / "fakeScanBBB.glb";
+  const std::string good = testing::readWholeFile(broken);
+  testing::writeWholeFile(broken, good.substr(0, good.size() / 2));
+  const std::string out = dir_ / "partial";
+  const std::vector<std::string> args = with({"pseudolabels", "--scenes-dir", scenes_dir_, "--out", out},
+                                             {"--locations", "1", "--headings", "1", "--set", "sim.view_size=64"});
+  const CommandResult first = runAonav(args, CommandLimits{300.0});
+  EXPECT_REFUSED(first, "1 of 3 scene(s)");
+  EXPECT_NE(first.err.find("mp3d/fakeScanBBB/fakeScanBBB.glb"), std::string::npos) << first.err;
+  const json answer = json::parse(first.out);
+  ASSERT_EQ(answer["scenes"].size(), 3u) << first.out;
+  EXPECT_EQ(answer["scenes"][0]["status"], "ok");
+  EXPECT_EQ(answer["scenes"][1]["status"], "error");
+  EXPECT_EQ(answer["scenes"][2]["status"], "ok");
+  EXPECT_EQ(answer["scenes_failed"], 1);
+  EXPECT_EQ(answer["records"], 2);
+  EXPECT_EQ(answer["locations_not_labelled"], 1);
+  EXPECT_EQ(json::parse(testing::readWholeFile(fs::path(out) / "export" / "index.json"))["locations"].size(), 2u);
+
+  testing::writeWholeFile(broken, good);
+  const CommandResult second = runAonav(args, CommandLimits{300.0});
+  ASSERT_EQ(second.exit_code, 0) << second.describe();
+  const json again = json::parse(second.out);
+  EXPECT_EQ(again["labelled_now"], 1);
+  EXPECT_EQ(again["records"], 3);
+  EXPECT_EQ(again["export"]["locations"], 3);
+
+  // The folder's labels against a copy of one scene's labels made under another spelling of its
+  // path: one scene on each side, joined by location id.
+  const fs::path one = fs::path(out) / "scenes" / sceneId(kScans[0]) / "labels.jsonl";
+  std::string copied;
+  for (const auto& [key, r] : labelRecords(one)) {
+    json moved = r;
+    moved["scene"] = "elsewhere/" + kScans[0] + ".glb";
+    copied += moved.dump() + "\n";
+  }
+  const std::string copy = dir_ / "copy.jsonl";
+  testing::writeWholeFile(copy, copied);
+  const CommandResult joined = runAonav({"pseudolabels", "--evaluate", one.string(), "--reference", copy},
+                                        CommandLimits{120.0});
+  ASSERT_EQ(joined.exit_code, 0) << joined.describe();
+  // A labels file as the reference is its navmesh reference: the figures of the folder's own export.
+  const CommandResult own = runAonav({"pseudolabels", "--evaluate", one.string(), "--reference",
+                                      (fs::path(out) / "export" / "reference.jsonl").string()},
+                                     CommandLimits{120.0});
+  ASSERT_EQ(own.exit_code, 0) << own.describe();
+  const json j = json::parse(joined.out), o = json::parse(own.out);
+  EXPECT_EQ(j["locations"], 1) << joined.out;
+  EXPECT_EQ(j["raw"]["chamfer_m"], o["raw"]["chamfer_m"]) << joined.out;
+  EXPECT_EQ(j["safety_checked"], o["safety_checked"]) << joined.out;
 }
 
 }  // namespace
