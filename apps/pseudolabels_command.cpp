@@ -17,7 +17,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "aonav/common/demand.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
 #include "aonav/common/text.hpp"
@@ -288,6 +287,10 @@ std::vector<AgentPose> locationsFor(const sim::Scene& scene, const std::string& 
                               value.dump() + "; give another --out or the same options");
       }
     }
+    if (saved["poses"].size() != static_cast<size_t>(params.count)) {
+      throw InvalidArgument(file + ": " + std::to_string(saved["poses"].size()) + " poses for locations = " +
+                            std::to_string(params.count) + " (the file was changed); give another --out");
+    }
     std::vector<AgentPose> poses;
     for (const json& p : saved["poses"]) poses.push_back(poseFrom(p, file));
     return poses;
@@ -459,6 +462,7 @@ struct LabelScene {
   std::string source;    ///< what sim::Scene::load opens (records' "scene")
   std::string scene_id;  ///< for the up axis: a Habitat dataset id ("mp3d/X/X.glb") loads y up under sim.up auto
   std::string folder;    ///< its labels.jsonl and locations.json
+  std::string real;      ///< the file, links resolved (two paths to one mesh are one scene)
 };
 
 constexpr const char* kScenesFile = "scenes.json";
@@ -498,8 +502,13 @@ std::vector<LabelScene> scenesUnder(const std::string& dir, const std::string& o
       continue;
     }
     if (!it->is_regular_file(entry_ec) || !isSceneMesh(it->path())) continue;
+    const fs::path real = fs::canonical(it->path(), entry_ec);
+    if (entry_ec) continue;
     LabelScene scene;
-    scene.rel = fs::relative(it->path(), dir).generic_string();
+    scene.real = real.string();
+    // The path as walked (through links, never resolving them): always inside DIR and OUT/scenes.
+    scene.rel = it->path().lexically_relative(dir).generic_string();
+    if (scene.rel.empty() || scene.rel.rfind("..", 0) == 0) continue;
     scene.source = it->path().string();
     // An id as Habitat's episodes name it: the dataset folder itself given (".../mp3d") counts too.
     const std::string under_parent = (fs::path(dir).filename() / scene.rel).generic_string();
@@ -514,6 +523,11 @@ std::vector<LabelScene> scenesUnder(const std::string& dir, const std::string& o
                                       "with \"semantic\" are left out)");
   }
   std::sort(scenes.begin(), scenes.end(), [](const LabelScene& a, const LabelScene& b) { return a.rel < b.rel; });
+  // The same mesh reached by two paths (a file link, a second folder link) is one scene: the first
+  // path in sorted order.
+  std::set<std::string> files;
+  scenes.erase(std::remove_if(scenes.begin(), scenes.end(), [&](const LabelScene& s) { return !files.insert(s.real).second; }),
+               scenes.end());
   return scenes;
 }
 
@@ -625,11 +639,27 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
   for (const std::string& f : files) labels.merge(readRecords(f, true, true));
   auto reference = readRecords(reference_file, true, true);
   if (labels.empty()) throw InvalidArgument("--evaluate " + o.evaluate + ": no label records");
-  // One scene on each side, spelled differently ("ds/a.ply" and "/abs/ds/a.ply", or two copies of a
-  // scan): joined by location id alone.
+  // Scenes compared as files ("ds/a.ply" and "/abs/ds/a.ply" are one scene).
+  auto canonicalKeys = [](std::map<std::string, json>& records) {
+    std::map<std::string, json> out;
+    for (auto& [key, r] : records) {
+      std::string scene = r.value("scene", std::string());
+      std::error_code ec;
+      if (scene.rfind("builtin:", 0) != 0) {
+        const fs::path real = fs::weakly_canonical(scene, ec);
+        if (!ec) scene = real.string();
+      }
+      out.emplace(scene + "\n" + r["location_id"].get<std::string>(), std::move(r));
+    }
+    records = std::move(out);
+  };
+  canonicalKeys(labels);
+  canonicalKeys(reference);
+  // One scene on each side under two names (two copies of a scan): joined by location id alone; the
+  // poses must then agree (checked below for every joined location).
   auto scenesOf = [](const std::map<std::string, json>& records) {
     std::set<std::string> out;
-    for (const auto& [key, r] : records) out.insert(r.value("scene", std::string()));
+    for (const auto& [key, r] : records) out.insert(key.substr(0, key.rfind('\n')));
     return out;
   };
   const std::set<std::string> label_scenes = scenesOf(labels), reference_scenes = scenesOf(reference);
@@ -638,7 +668,9 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
               << " is taken as the labels' " << shortPrefix(*label_scenes.begin())
               << " (one scene on each side): joined by location id\n";
     std::map<std::string, json> rekeyed;
-    for (auto& [key, r] : reference) rekeyed.emplace(*label_scenes.begin() + "\n" + r["location_id"].get<std::string>(), std::move(r));
+    for (auto& [key, r] : reference) {
+      rekeyed.emplace(*label_scenes.begin() + "\n" + r["location_id"].get<std::string>(), std::move(r));
+    }
     reference = std::move(rekeyed);
   }
   const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
@@ -655,6 +687,13 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
     }
     ++joined;
     const std::string source = r.value("scene", std::string());
+    const AgentPose here = poseFrom(r["pose"], o.evaluate + ": location " + id);
+    const AgentPose there = poseFrom(it->second["pose"], reference_file + ": location " + id);
+    if ((here.p_WB - there.p_WB).norm() > 1e-6 || std::fabs(here.yaw - there.yaw) > 1e-9) {
+      throw InvalidArgument("--reference " + reference_file + ": location " + id + " of " + shortPrefix(source) +
+                            " stands at " + toJson(there.p_WB).dump() + " there but at " + toJson(here.p_WB).dump() +
+                            " in the labels: not the same locations (another scene, seed or location options)");
+    }
     if (!scene || scenes.back() != source) {
       scene.reset();
       scene = sim::Scene::load(source, executive::sceneLoadFor(config, r.value("scene_id", source)));
@@ -687,6 +726,11 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
         set->hausdorff += d->hausdorff;
       }
     }
+  }
+  if (joined == 0) {
+    throw InvalidArgument("--reference " + reference_file + ": none of the " + std::to_string(labels.size()) +
+                          " labelled locations is in it (joined by scene and location id); give the reference of the "
+                          "same scenes");
   }
   std::cout << dumpAnswer(json{{"labels", files.size() == 1 ? json(files.front()) : json(files)},
                                {"reference", reference_file},
@@ -772,16 +816,23 @@ void labelScene(const std::shared_ptr<const sim::Scene>& scene, const LabelScene
 int runPseudolabels(const PseudolabelsOptions& o) {
   std::vector<std::string> sets = o.config.sets;
   const bool multi = o.scenes_dir_given;
-  if (multi && o.scenes_dir.empty()) throwInvalid("--scenes-dir", o.scenes_dir, "is empty: give the dataset folder");
+  if (multi && o.scenes_dir.empty()) throw InvalidArgument("--scenes-dir: an empty value; give the dataset folder");
   if (!o.scene.empty() && multi) {
     throw InvalidArgument("give --scene (one scene) or --scenes-dir (every mesh under a folder), not both");
   }
   // Quoted (JSON is YAML): a path is text, whatever characters it holds.
-  if (!o.scene.empty()) sets.push_back("sim.scene=" + json(o.scene).dump());
+  auto quoted = [](const char* option, const std::string& path) {
+    try {
+      return json(path).dump();
+    } catch (const json::exception&) {
+      throw InvalidArgument(std::string(option) + ": the path is not valid UTF-8 text");
+    }
+  };
+  if (!o.scene.empty()) sets.push_back("sim.scene=" + quoted("--scene", o.scene));
   if (!o.evaluate.empty()) return runEvaluate(o, executive::loadConfig(o.config.file, sets));
   if (o.views != 0 && o.views != 12) throwInvalid("--views", o.views, "must be 0 (no images) or 12 (ETPNav's input)");
   const std::string dataset = multi ? datasetFolder(o.scenes_dir) : std::string();
-  if (multi) sets.push_back("sim.scenes_dir=" + json(dataset).dump());
+  if (multi) sets.push_back("sim.scenes_dir=" + quoted("--scenes-dir", dataset));
   // Labels are the safety layer's: every candidate is validated and repaired (safety.mode repair);
   // the PathAgent is not part of labelling, so it never costs anything (heuristic).
   sets.push_back("safety.mode=repair");
@@ -799,9 +850,15 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   params.min_spacing = o.min_spacing;
   params.headings = o.headings;
   params.validate();
-  const std::vector<LabelScene> scenes =
-      multi ? scenesUnder(dataset, o.out)
-            : std::vector<LabelScene>{{"", config.scene, config.scene, o.out}};
+  std::vector<LabelScene> scenes;
+  if (multi) {
+    scenes = scenesUnder(dataset, o.out);
+  } else {
+    LabelScene one;
+    one.source = one.scene_id = one.real = config.scene;
+    one.folder = o.out;
+    scenes.push_back(std::move(one));
+  }
   auto recordsFile = [](const LabelScene& s) { return (fs::path(s.folder) / "labels.jsonl").string(); };
   // The (scene, location) pairs of this shard: whole scenes per shard when there are at least as
   // many scenes as shards (each scene loaded by one shard), else locations dealt round-robin, as
@@ -872,23 +929,26 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     for (const LabelScene& s : scenes) {
       const size_t n = readRecords(recordsFile(s), true).size();
       if (n == 0) continue;
+      std::shared_ptr<const sim::Scene> scene;
       try {
-        exportOf(*load(s), s);
-        records += n;
-      } catch (const std::exception& e) {
+        scene = load(s);
+      } catch (const InvalidArgument& e) {
         if (!multi) throw;
         failed.push_back(s.rel + ": " + e.what());
-        std::cerr << "aonav pseudolabels: scene " << s.rel << " failed: " << e.what() << "; its records are not exported\n";
+        std::cerr << "aonav pseudolabels: scene " << s.rel << " failed: " << e.what() << "\n";
+        continue;
       }
+      exportOf(*scene, s);
+      records += n;
     }
-    const json exported = writeExport(rows, export_dir, o.views, export_seconds);
-    std::cout << dumpAnswer(json{{"out", o.out}, {"records", records}, {"scenes", scenes.size()},
-                                 {"scenes_failed", failed.size()}, {"export", exported}})
-              << "\n";
-    if (!failed.empty()) {
-      throw InvalidArgument(std::to_string(failed.size()) + " scene(s) could not be loaded for the export; the first, " +
+    if (!failed.empty()) {  // the export would drop that scene's records: the previous one is kept
+      throw InvalidArgument(std::to_string(failed.size()) + " scene(s) with records could not be loaded, so the export "
+                            "was not written (the previous one is left as it was); the first, " +
                             shortPrefix(failed.front(), 300));
     }
+    const json exported = writeExport(rows, export_dir, o.views, export_seconds);
+    std::cout << dumpAnswer(json{{"out", o.out}, {"records", records}, {"scenes", scenes.size()}, {"export", exported}})
+              << "\n";
     return 0;
   }
   for (const LabelScene& s : scenes) {
@@ -910,6 +970,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   size_t records = 0, missing = 0;
   json per_scene_answer = json::array();
   std::vector<std::string> failed;  // "REL: why" of each scene of a dataset that could not be labelled
+  std::vector<std::string> failed_with_records;  // of those, the ones with records in this folder
   for (size_t k = 0; k < scenes.size(); ++k) {
     const LabelScene& s = scenes[k];
     const std::string file = recordsFile(s);
@@ -923,23 +984,29 @@ int runPseudolabels(const PseudolabelsOptions& o) {
       continue;  // nothing of this scene is in this folder, nor will be now: not loaded
     }
     json scene_answer = {{"scene", s.rel}};
+    std::shared_ptr<const sim::Scene> scene;
+    std::vector<AgentPose> poses;
     try {
-      const std::shared_ptr<const sim::Scene> scene = load(s);
+      scene = load(s);
       createFolders(s.folder);
-      // All the locations asked, or an error (an island too small for them).
-      const std::vector<AgentPose> poses = locationsFor(*scene, s.source, params, s.folder);
-      AONAV_DEMAND(poses.size() == per_scene, "the location sampler returned another count than asked");
-      labelScene(scene, s, poses, todo, config, o, budget, tally);
-      exportOf(*scene, s);
-    } catch (const std::exception& e) {
-      // One scene of a dataset that cannot be loaded or labelled (a corrupt mesh, an island too
-      // small for --locations) does not stop the others; the run ends with exit 2 naming it, and a
-      // rerun tries it again. Its records so far are kept (and exported when the scene loads).
+      // All the locations asked, or an error (an island too small for them at --min-spacing).
+      poses = locationsFor(*scene, s.source, params, s.folder);
+    } catch (const InvalidArgument& e) {
+      // A scene of a dataset that cannot be loaded or hold the locations does not stop the others;
+      // the run ends with exit 2 naming it, and a rerun tries it again. Everything else (the
+      // provider, the disk, the configuration) stops the run at once, as for one scene.
       if (!multi) throw;
       failed.push_back(s.rel + ": " + e.what());
+      if (!before.empty()) failed_with_records.push_back(s.rel);
       std::cerr << "aonav pseudolabels: scene " << s.rel << " failed: " << e.what() << "; the other scenes go on\n";
       scene_answer["status"] = "error";
       scene_answer["error"] = e.what();
+    }
+    if (scene) {
+      labelScene(scene, s, poses, todo, config, o, budget, tally);
+      exportOf(*scene, s);
+    } else {
+      tally.total -= std::min(tally.total, todo.size());
     }
     const auto after = readRecords(file, false);
     records += after.size();
@@ -954,7 +1021,14 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     }
   }
   if (::isatty(::fileno(stderr)) != 0 && tally.labelled > 0) std::cerr << "\n";
-  const json exported = writeExport(rows, export_dir, o.views, export_seconds);
+  // An export without a scene whose records are in the folder would silently drop them: the
+  // previous export is kept instead, and the answer says why.
+  const json exported = failed_with_records.empty()
+                            ? writeExport(rows, export_dir, o.views, export_seconds)
+                            : json{{"written", false},
+                                   {"why", "scene(s) with records could not be loaded: " +
+                                               shortPrefix(failed_with_records.front(), 200) +
+                                               "; the previous export is left as it was"}};
   json answer = {{"out", o.out}, {"scene", multi ? json() : json(config.scene)},
                  {"labelled_now", tally.labelled}, {"records", records},
                  {"locations_not_labelled", missing}, {"verdicts_now", tally.verdicts},
@@ -969,10 +1043,12 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   if (multi) answer["scenes_failed"] = failed.size();
   std::cout << dumpAnswer(answer) << "\n";
   if (!failed.empty()) {
+    const bool none = failed.size() == scenes.size();
     throw InvalidArgument(std::to_string(failed.size()) + " of " + std::to_string(scenes.size()) + " scene(s) under " +
-                          dataset + " could not be labelled (\"status\": \"error\" in the answer; the others ran, " +
-                          "their labels and the export are written; a rerun tries them again); the first, " +
-                          shortPrefix(failed.front(), 300));
+                          dataset + " could not be labelled (\"status\": \"error\" in the answer's scenes; " +
+                          (none ? std::string("no scene ran") : std::string("the others ran and their labels are written")) +
+                          "; a rerun tries them again; to leave a scene out, give a folder of links to the others); "
+                          "the first, " + shortPrefix(failed.front(), 300));
   }
   return 0;
 }

@@ -410,10 +410,24 @@ TEST_F(FakeSceneDataset, PseudolabelsGivenTheDatasetFolderItselfKeepHabitatIdsAn
   fs::create_directories(linked);
   fs::create_directory_symlink(fs::path(scenes_dir_) / "mp3d", linked / "mp3d");
   fs::create_directory_symlink(linked, linked / "loop");
+  fs::create_symlink(fs::path(scenes_dir_) / sceneId(kScans[1]), linked / "alias.glb");  // a second path to B
   const CommandResult walked =
       runAonav({"pseudolabels", "--scenes-dir", linked.string(), "--dry-run", "--out", dir_ / "w"});
   ASSERT_EQ(walked.exit_code, 0) << walked.describe();
   EXPECT_EQ(json::parse(walked.out)["scenes"], kScans.size()) << walked.out;
+  // Labelled through the link: the path as walked (inside OUT/scenes), still an mp3d id (y up).
+  const std::string through = dir_ / "through";
+  const CommandResult linked_run =
+      runAonav({"pseudolabels", "--scenes-dir", linked.string(), "--locations", "1", "--headings", "1", "--set",
+                "sim.view_size=64", "--shard", "0/3", "--out", through},
+               CommandLimits{300.0});
+  ASSERT_EQ(linked_run.exit_code, 0) << linked_run.describe();
+  EXPECT_EQ(json::parse(linked_run.out)["scenes"][0]["scene"], "alias.glb") << linked_run.out;  // B, first in order
+  const auto via = labelRecords(fs::path(through) / "scenes" / "alias.glb" / "labels.jsonl");
+  ASSERT_EQ(via.size(), 1u);
+  for (const auto& entry : fs::recursive_directory_iterator(through)) {
+    EXPECT_EQ(fs::relative(entry.path(), through).string().rfind("..", 0), std::string::npos) << entry.path();
+  }
 
   const CommandResult missing = runAonav({"pseudolabels", "--scenes-dir", dir_ / "nowhere", "--out", dir_ / "x"});
   EXPECT_REFUSED(missing, "--scenes-dir");
@@ -484,6 +498,13 @@ TEST_F(FakeSceneDataset, PseudolabelsGoOnPastASceneThatFailsAndEndWithExit2Namin
   EXPECT_EQ(j["locations"], 1) << joined.out;
   EXPECT_EQ(j["raw"]["chamfer_m"], o["raw"]["chamfer_m"]) << joined.out;
   EXPECT_EQ(j["safety_checked"], o["safety_checked"]) << joined.out;
+
+  // Another scene's labels as the reference: the poses disagree, refused; a reference of no
+  // labelled location: refused, not an empty answer.
+  const fs::path other = fs::path(out) / "scenes" / sceneId(kScans[2]) / "labels.jsonl";
+  EXPECT_REFUSED(runAonav({"pseudolabels", "--evaluate", one.string(), "--reference", other.string()}), "not the same locations");
+  testing::writeWholeFile(copy, "");
+  EXPECT_REFUSED(runAonav({"pseudolabels", "--evaluate", out, "--reference", copy}), "none of the 3 labelled locations");
 }
 
 }  // namespace
