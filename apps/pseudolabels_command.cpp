@@ -89,6 +89,15 @@ constexpr size_t kAuditNeighbours = 6;
 constexpr double kAuditRange = 7.0;     // m
 constexpr double kAuditSpacing = 0.25;  // m
 
+// What a `safe` label (a training target in heatmaps_safe.npy) has passed, for the answers.
+std::string labelGuarantee() {
+  return "a safe label is a candidate the run's validator proved free (or that was repaired and re-validated) under "
+         "\"policy\", whose path then also passed the label check: the validator again on a map from the location's "
+         "views, views along the path and up to 6 neighbours' views (rays to 7 m), with unknown space an obstacle except "
+         "the cone from the camera to the robot's footprint at the agent; everything else is rejected with why. "
+         "--evaluate measures the labels against the scene mesh";
+}
+
 std::map<int, std::string> observedPathCheck(const sim::Scene& scene, const executive::AonavConfig& config,
                                              const Observation& start, const AgentPose& pose,
                                              const std::vector<AgentPose>& locations,
@@ -449,6 +458,7 @@ json writeExport(const ExportRows& rows, const fs::path& dir, int views, double 
                     {"first_bin_starts_m", sim::kLabelBin}, {"peak", sim::kLabelPeak},
                     {"angle", "clockwise from the agent's heading; bin k = 3k degrees (nearest)"},
                     {"targets", "heatmaps_safe.npy"}, {"raw_targets", "heatmaps_raw.npy"}, {"obstacle", "obstacle.npy"},
+                    {"safe_labels", labelGuarantee()},
                     {"views", views}, {"view_order", "image k looks 30 k degrees clockwise from the heading"},
                     {"locations", rows.index}};
   writeTextFileAtomic((dir / "index.json").string(), doc.dump(1) + "\n");
@@ -1041,6 +1051,8 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     answer["labels"] = recordsFile(scenes.front());
   }
   if (multi) answer["scenes_failed"] = failed.size();
+  answer["policy"] = policyJson(config.validator);
+  answer["safe_labels"] = labelGuarantee();
   std::cout << dumpAnswer(answer) << "\n";
   if (!failed.empty()) {
     const bool none = failed.size() == scenes.size();
