@@ -41,6 +41,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// A scene that cannot hold the asked locations (its navmesh island is too small): a dataset run
+// names it and goes on with the other scenes.
+class SceneCannotHoldLocations : public InvalidArgument {
+ public:
+  using InvalidArgument::InvalidArgument;
+};
+
 constexpr int kLowLevelViews = 4;  // front, left, back, right: one low-level call each
 
 bool callsAModel(const std::string& provider) {
@@ -304,7 +311,12 @@ std::vector<AgentPose> locationsFor(const sim::Scene& scene, const std::string& 
     for (const json& p : saved["poses"]) poses.push_back(poseFrom(p, file));
     return poses;
   }
-  const std::vector<AgentPose> poses = sim::sampleLabelLocations(scene, params);
+  std::vector<AgentPose> poses;
+  try {
+    poses = sim::sampleLabelLocations(scene, params);
+  } catch (const InvalidArgument& e) {
+    throw SceneCannotHoldLocations(e.what());
+  }
   json doc = wanted;
   doc["poses"] = json::array();
   for (const AgentPose& p : poses) doc["poses"].push_back(poseJson(p));
@@ -501,14 +513,22 @@ std::vector<LabelScene> scenesUnder(const std::string& dir, const std::string& o
   if (!fs::exists(dir, ec)) throwInvalid("--scenes-dir", dir, "no such folder");
   if (!fs::is_directory(dir, ec)) throwInvalid("--scenes-dir", dir, "is a file, not a folder (give --scene FILE for one mesh)");
   std::vector<LabelScene> scenes;
-  std::set<fs::path> folders = {fs::canonical(dir, ec)};
+  // The real folders from DIR down to the entry being listed: a link back to one of them is a loop
+  // and is not entered. Two links to one folder are both walked (the files dedupe below, in sorted
+  // order, so the names do not depend on the order the file system lists entries in).
+  std::vector<fs::path> chain = {fs::canonical(dir, ec)};
   const auto options = fs::directory_options::skip_permission_denied | fs::directory_options::follow_directory_symlink;
   for (auto it = fs::recursive_directory_iterator(dir, options, ec); !ec && it != fs::recursive_directory_iterator();
        it.increment(ec)) {
     std::error_code entry_ec;
+    chain.resize(static_cast<size_t>(it.depth()) + 1);
     if (it->is_directory(entry_ec)) {
       const fs::path real = fs::canonical(it->path(), entry_ec);
-      if (entry_ec || !folders.insert(real).second) it.disable_recursion_pending();  // seen, or a broken link
+      if (entry_ec || std::find(chain.begin(), chain.end(), real) != chain.end()) {
+        it.disable_recursion_pending();  // a loop, or a broken link
+      } else {
+        chain.push_back(real);
+      }
       continue;
     }
     if (!it->is_regular_file(entry_ec) || !isSceneMesh(it->path())) continue;
@@ -518,7 +538,7 @@ std::vector<LabelScene> scenesUnder(const std::string& dir, const std::string& o
     scene.real = real.string();
     // The path as walked (through links, never resolving them): always inside DIR and OUT/scenes.
     scene.rel = it->path().lexically_relative(dir).generic_string();
-    if (scene.rel.empty() || scene.rel.rfind("..", 0) == 0) continue;
+    if (scene.rel.empty() || *fs::path(scene.rel).begin() == "..") continue;
     scene.source = it->path().string();
     // An id as Habitat's episodes name it: the dataset folder itself given (".../mp3d") counts too.
     const std::string under_parent = (fs::path(dir).filename() / scene.rel).generic_string();
@@ -787,6 +807,10 @@ void labelScene(const std::shared_ptr<const sim::Scene>& scene, const LabelScene
   reference.robot = executive::groundTruthRobot(config.validator.robot);
   const bool tty = ::isatty(::fileno(stderr)) != 0;
   for (const size_t i : todo) {
+    if (i >= poses.size()) {  // never: locationsFor returns --locations poses or throws
+      throw InvalidArgument((fs::path(where.folder) / "locations.json").string() + ": no pose for location " +
+                            locationId(i));
+    }
     if (!budget.admit()) break;  // llm.budget_usd: the finished records stay
     const std::string id = locationId(i);
     const Observation obs = sim::renderObservation(*scene, poses[i], config.sim);
@@ -994,23 +1018,33 @@ int runPseudolabels(const PseudolabelsOptions& o) {
       continue;  // nothing of this scene is in this folder, nor will be now: not loaded
     }
     json scene_answer = {{"scene", s.rel}};
-    std::shared_ptr<const sim::Scene> scene;
-    std::vector<AgentPose> poses;
-    try {
-      scene = load(s);
-      createFolders(s.folder);
-      // All the locations asked, or an error (an island too small for them at --min-spacing).
-      poses = locationsFor(*scene, s.source, params, s.folder);
-    } catch (const InvalidArgument& e) {
-      // A scene of a dataset that cannot be loaded or hold the locations does not stop the others;
-      // the run ends with exit 2 naming it, and a rerun tries it again. Everything else (the
-      // provider, the disk, the configuration) stops the run at once, as for one scene.
-      if (!multi) throw;
+    // A scene of a dataset that cannot be loaded, or cannot hold the locations, does not stop the
+    // others: the run ends with exit 2 naming it, and a rerun tries it again. Everything else (the
+    // provider, the disk, the folder's files, the configuration) stops the run at once, as for one scene.
+    auto sceneFailed = [&](const std::exception& e) {
       failed.push_back(s.rel + ": " + e.what());
       if (!before.empty()) failed_with_records.push_back(s.rel);
       std::cerr << "aonav pseudolabels: scene " << s.rel << " failed: " << e.what() << "; the other scenes go on\n";
       scene_answer["status"] = "error";
       scene_answer["error"] = e.what();
+    };
+    std::shared_ptr<const sim::Scene> loaded, scene;  // scene: loaded and holding its locations
+    std::vector<AgentPose> poses;
+    try {
+      loaded = load(s);
+    } catch (const InvalidArgument& e) {
+      if (!multi) throw;
+      sceneFailed(e);
+    }
+    if (loaded) {
+      createFolders(s.folder);
+      try {
+        poses = locationsFor(*loaded, s.source, params, s.folder);
+        scene = loaded;
+      } catch (const SceneCannotHoldLocations& e) {
+        if (!multi) throw;
+        sceneFailed(e);
+      }
     }
     if (scene) {
       labelScene(scene, s, poses, todo, config, o, budget, tally);

@@ -411,6 +411,7 @@ TEST_F(FakeSceneDataset, PseudolabelsGivenTheDatasetFolderItselfKeepHabitatIdsAn
   fs::create_directory_symlink(fs::path(scenes_dir_) / "mp3d", linked / "mp3d");
   fs::create_directory_symlink(linked, linked / "loop");
   fs::create_symlink(fs::path(scenes_dir_) / sceneId(kScans[1]), linked / "alias.glb");  // a second path to B
+  fs::create_directory_symlink(fs::path(scenes_dir_) / "mp3d", linked / "zz");             // a second path to all
   const CommandResult walked =
       runAonav({"pseudolabels", "--scenes-dir", linked.string(), "--dry-run", "--out", dir_ / "w"});
   ASSERT_EQ(walked.exit_code, 0) << walked.describe();
@@ -425,6 +426,13 @@ TEST_F(FakeSceneDataset, PseudolabelsGivenTheDatasetFolderItselfKeepHabitatIdsAn
   EXPECT_EQ(json::parse(linked_run.out)["scenes"][0]["scene"], "alias.glb") << linked_run.out;  // B, first in order
   const auto via = labelRecords(fs::path(through) / "scenes" / "alias.glb" / "labels.jsonl");
   ASSERT_EQ(via.size(), 1u);
+  // Each mesh once, under its first path in sorted order, whatever order the folder lists them in.
+  std::set<std::string> rels;
+  const json listed = json::parse(testing::readWholeFile(fs::path(through) / "scenes.json"));
+  for (const json& scene : listed["scenes"]) {
+    rels.insert(scene["rel"].get<std::string>());
+  }
+  EXPECT_EQ(rels, (std::set<std::string>{"alias.glb", sceneId(kScans[0]), sceneId(kScans[2])}));
   for (const auto& entry : fs::recursive_directory_iterator(through)) {
     EXPECT_EQ(fs::relative(entry.path(), through).string().rfind("..", 0), std::string::npos) << entry.path();
   }
@@ -443,6 +451,27 @@ TEST_F(FakeSceneDataset, PseudolabelsGivenTheDatasetFolderItselfKeepHabitatIdsAn
   EXPECT_FALSE(fs::exists(fs::path(dir_.path()) / "x") || fs::exists(fs::path(dir_.path()) / "y") ||
                fs::exists(fs::path(dir_.path()) / "z") || fs::exists(fs::path(dir_.path()) / "w"))
       << "a refused run wrote its folder";
+}
+
+TEST_F(FakeSceneDataset, PseudolabelsGoOnPastASceneTooSmallForTheLocations) {
+  // A 1.5 m floor beside the apartments holds 2 points 1 m apart, not 4: named, the others labelled.
+  testing::writeWholeFile(fs::path(scenes_dir_) / "tiny.ply",
+                          "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+                          "element face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1.5 0 0\n1.5 1.5 0\n"
+                          "0 1.5 0\n3 0 1 2\n3 0 2 3\n");
+  const std::string out = dir_ / "small";
+  const CommandResult result =
+      runAonav({"pseudolabels", "--scenes-dir", scenes_dir_, "--locations", "4", "--headings", "1", "--min-spacing", "1",
+                "--set", "sim.view_size=64", "--out", out},
+               CommandLimits{300.0});
+  EXPECT_REFUSED(result, "1 of 4 scene(s)");
+  EXPECT_NE(result.err.find("tiny.ply"), std::string::npos) << result.err;
+  const json answer = json::parse(result.out);
+  ASSERT_EQ(answer["scenes"].size(), 4u) << result.out;
+  EXPECT_EQ(answer["scenes"][3]["scene"], "tiny.ply");
+  EXPECT_EQ(answer["scenes"][3]["status"], "error");
+  EXPECT_EQ(answer["records"], 12);
+  EXPECT_EQ(answer["export"]["locations"], 12);
 }
 
 TEST_F(FakeSceneDataset, PseudolabelsGoOnPastASceneThatFailsAndEndWithExit2NamingIt) {
