@@ -285,6 +285,24 @@ TEST(MeshLoaderChecks, PlyHeaderControlBytesAreRefused) {
   }
 }
 
+// Found by the mesh fuzzer: an OBJ with a group ("g...") and a face index past its vertices made
+// assimp 5.2 throw after allocating the group's mesh, which leaked (LeakSanitizer). OBJ indices are
+// checked first: positive against the file's counts, negative against those defined before.
+TEST(MeshLoaderChecks, ObjIndicesOutOfRangeAreRefusedBeforeAssimp) {
+  const std::string box = "v 0 0 0\nv 6 0 0\nv 0 5 0\nv 6 5 0\nv 0 0 2.5\nv 6 0 2.5\nv 0 5 2.5\nv 6 5 2.5\n"
+                          "vn 0 0 1\nvt 0 0\n";
+  const std::string faces = "f 1 2 4 3\ng wall\nf 5/1 6/1 8/1 7/1\nf 1//1 5//1 6//1\nf -8 -7 -6\n";
+  EXPECT_EQ(errorOf(box + faces, ".obj"), "");
+  EXPECT_NE(errorOf(box + "f 1 2 3\nglTF7 8 6\nf 2 658 4\n", ".obj").find("line 13: vertex index 658 is past the file's 8"),
+            std::string::npos)
+      << errorOf(box + "f 1 2 3\nglTF7 8 6\nf 2 658 4\n", ".obj");
+  EXPECT_NE(errorOf(box + "f 1 2 0\n", ".obj").find("vertex index \"0\""), std::string::npos);
+  EXPECT_NE(errorOf(box + "f 1 2 x\n", ".obj").find("vertex index \"x\""), std::string::npos);
+  EXPECT_NE(errorOf("v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n", ".obj").find("vertex index \"-3\""), std::string::npos);
+  EXPECT_NE(errorOf(box + "f 1/2 2/1 3/1\n", ".obj").find("texture coordinate index 2"), std::string::npos);
+  EXPECT_NE(errorOf(box + "f 1//3 2//1 3//1\n", ".obj").find("normal index 3"), std::string::npos);
+}
+
 TEST(MeshLoaderChecks, BadIndicesAndCoordinatesAreRefused) {
   for (bool binary : {true, false}) {
     EXPECT_NE(errorOf(boxPly(binary, 0.0f, 8), ".ply").find("vertex index 8"), std::string::npos);
