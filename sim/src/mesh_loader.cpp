@@ -755,7 +755,16 @@ void checkObj(const std::string& bytes, const std::string& source) {
       ++defined[head == "v" ? 0 : head == "vt" ? 1 : 2];
       continue;
     }
-    if (head != "f" && head != "l" && head != "p") continue;
+    // Assimp takes any line whose first character is f, l or p for an element: a keyword that runs
+    // on into other bytes ("f\xff") is refused rather than guessed at.
+    if (head[0] == 'f' || head[0] == 'l' || head[0] == 'p') {
+      if (head.size() > 1) {
+        refuse(source, "OBJ line " + std::to_string(line) + ": \"" + shortPrefix(head, 20) +
+                           "\" is not an f, l or p statement (the keyword must be followed by a space)");
+      }
+    } else {
+      continue;
+    }
     for (std::string corner; words >> corner;) {
       size_t from = 0;
       for (int kind = 0; kind < 3 && from <= corner.size(); ++kind) {

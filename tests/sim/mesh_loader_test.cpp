@@ -301,6 +301,7 @@ TEST(MeshLoaderChecks, ObjIndicesOutOfRangeAreRefusedBeforeAssimp) {
   EXPECT_NE(errorOf("v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n", ".obj").find("vertex index \"-3\""), std::string::npos);
   EXPECT_NE(errorOf(box + "f 1/2 2/1 3/1\n", ".obj").find("texture coordinate index 2"), std::string::npos);
   EXPECT_NE(errorOf(box + "f 1//3 2//1 3//1\n", ".obj").find("normal index 3"), std::string::npos);
+  EXPECT_NE(errorOf(box + "f 1 2 3\ng x\nf\xff\xff\n", ".obj").find("is not an f, l or p statement"), std::string::npos);
 }
 
 TEST(MeshLoaderChecks, BadIndicesAndCoordinatesAreRefused) {

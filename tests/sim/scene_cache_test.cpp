@@ -114,7 +114,7 @@ TEST(SceneCache, RefusesABoundOutsideOneToSixtyFourNamingTheKey) {
       EXPECT_NE(std::string(e.what()).find("sim.max_cached_scenes"), std::string::npos) << e.what();
     }
   }
-  EXPECT_NO_THROW(SceneCache(SceneCache::kMaxScenes));
+  EXPECT_NO_THROW(SceneCache{SceneCache::kMaxScenes});  // braces: clang reads the parenthesised form as a declaration
 }
 
 }  // namespace
