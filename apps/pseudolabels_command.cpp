@@ -257,8 +257,8 @@ std::string locationId(size_t i) {
 
 // The complete records of a labels file by location id (torn, unreadable and repeated lines are
 // named on stderr and left out: their locations are labelled again).
-// With `by_scene` the key is the record's scene, a newline and its location id (a multi-scene file:
-// location ids repeat across scenes).
+// With `by_scene` the key is the record's scene file (links and ".." resolved, so "ds/a.ply" and
+// "/abs/ds/a.ply" are one scene), a newline and its location id (location ids repeat across scenes).
 std::map<std::string, json> readRecords(const std::string& file, bool report, bool by_scene = false) {
   std::map<std::string, json> out;
   std::ifstream in(file, std::ios::binary);
@@ -275,7 +275,16 @@ std::map<std::string, json> readRecords(const std::string& file, bool report, bo
       continue;
     }
     const std::string id = r["location_id"].get<std::string>();
-    const std::string key = by_scene ? r.value("scene", std::string()) + "\n" + id : id;
+    std::string key = id;
+    if (by_scene) {
+      std::string scene = r.value("scene", std::string());
+      std::error_code ec;
+      if (scene.rfind("builtin:", 0) != 0) {
+        const fs::path real = fs::weakly_canonical(scene, ec);
+        if (!ec) scene = real.string();
+      }
+      key = scene + "\n" + id;
+    }
     if (!out.emplace(key, std::move(r)).second && report) {
       std::cerr << file << ":" << number << ": a second record of location " << shortPrefix(id, 40)
                 << "; the first one counts\n";
@@ -669,22 +678,6 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
   for (const std::string& f : files) labels.merge(readRecords(f, true, true));
   auto reference = readRecords(reference_file, true, true);
   if (labels.empty()) throw InvalidArgument("--evaluate " + o.evaluate + ": no label records");
-  // Scenes compared as files ("ds/a.ply" and "/abs/ds/a.ply" are one scene).
-  auto canonicalKeys = [](std::map<std::string, json>& records) {
-    std::map<std::string, json> out;
-    for (auto& [key, r] : records) {
-      std::string scene = r.value("scene", std::string());
-      std::error_code ec;
-      if (scene.rfind("builtin:", 0) != 0) {
-        const fs::path real = fs::weakly_canonical(scene, ec);
-        if (!ec) scene = real.string();
-      }
-      out.emplace(scene + "\n" + r["location_id"].get<std::string>(), std::move(r));
-    }
-    records = std::move(out);
-  };
-  canonicalKeys(labels);
-  canonicalKeys(reference);
   // One scene on each side under two names (two copies of a scan): joined by location id alone; the
   // poses must then agree (checked below for every joined location).
   auto scenesOf = [](const std::map<std::string, json>& records) {
@@ -729,7 +722,7 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
       scene = sim::Scene::load(source, executive::sceneLoadFor(config, r.value("scene_id", source)));
       scenes.push_back(source);
     }
-    const AgentPose agent = poseFrom(r["pose"], source + ": location " + id);
+    const AgentPose& agent = here;
     std::vector<Eigen::Vector3d> raw_points, safe_points, ref_points;
     for (const json& w : r["waypoints"]) {
       // A label set without raw/safe (a reference file) counts each waypoint as both.
@@ -952,17 +945,17 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   const fs::path export_dir = fs::path(o.out) / "export";
   ExportRows rows;
   double export_seconds = 0.0;
-  auto exportOf = [&](const sim::Scene& scene, const LabelScene& s) {
+  auto exportOf = [&](const sim::Scene& scene, const LabelScene& s, const std::map<std::string, json>& records) {
     const auto t = std::chrono::steady_clock::now();
-    exportScene(readRecords(recordsFile(s), false), scene, s.rel, config, o.views, export_dir, rows);
+    exportScene(records, scene, s.rel, config, o.views, export_dir, rows);
     export_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   };
   if (o.export_only) {
     size_t records = 0;
     std::vector<std::string> failed;
     for (const LabelScene& s : scenes) {
-      const size_t n = readRecords(recordsFile(s), true).size();
-      if (n == 0) continue;
+      const auto records_of_scene = readRecords(recordsFile(s), true);
+      if (records_of_scene.empty()) continue;
       std::shared_ptr<const sim::Scene> scene;
       try {
         scene = load(s);
@@ -972,8 +965,8 @@ int runPseudolabels(const PseudolabelsOptions& o) {
         std::cerr << "aonav pseudolabels: scene " << s.rel << " failed: " << e.what() << "\n";
         continue;
       }
-      exportOf(*scene, s);
-      records += n;
+      exportOf(*scene, s, records_of_scene);
+      records += records_of_scene.size();
     }
     if (!failed.empty()) {  // the export would drop that scene's records: the previous one is kept
       throw InvalidArgument(std::to_string(failed.size()) + " scene(s) with records could not be loaded, so the export "
@@ -1048,11 +1041,11 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     }
     if (scene) {
       labelScene(scene, s, poses, todo, config, o, budget, tally);
-      exportOf(*scene, s);
     } else {
       tally.total -= std::min(tally.total, todo.size());
     }
     const auto after = readRecords(file, false);
+    if (scene) exportOf(*scene, s, after);
     records += after.size();
     size_t scene_missing = 0;
     for (const size_t i : assigned[k]) scene_missing += !after.count(locationId(i));

@@ -736,7 +736,6 @@ void checkObj(const std::string& bytes, const std::string& source) {
     size_t line;
     long long index;
     int kind;  // 0 v, 1 vt, 2 vn
-    size_t defined_then;
   };
   std::array<size_t, 3> defined{0, 0, 0};
   std::vector<Corner> positive;  // checked against the totals at the end
@@ -779,7 +778,7 @@ void checkObj(const std::string& bytes, const std::string& source) {
           refuse(source, "OBJ line " + std::to_string(line) + ": " + kKinds[kind] + " index \"" + shortPrefix(part, 20) +
                              "\" names no " + kKinds[kind] + " defined before it");
         }
-        if (index > 0) positive.push_back({line, index, kind, defined[kind]});
+        if (index > 0) positive.push_back({line, index, kind});
         if (slash == corner.size()) break;
       }
     }

@@ -453,6 +453,16 @@ TEST_F(FakeSceneDataset, PseudolabelsGivenTheDatasetFolderItselfKeepHabitatIdsAn
       << "a refused run wrote its folder";
 }
 
+// A dataset run that ended with exit 2 for one failed scene: the error counts it and names it, and
+// the answer lists every scene. Returns the answer.
+json failedSceneAnswer(const CommandResult& result, const std::string& count, const std::string& scene, size_t scenes) {
+  EXPECT_REFUSED(result, count);
+  EXPECT_NE(result.err.find(scene), std::string::npos) << result.err;
+  const json answer = json::parse(result.out);
+  EXPECT_EQ(answer["scenes"].size(), scenes) << result.out;
+  return answer;
+}
+
 TEST_F(FakeSceneDataset, PseudolabelsGoOnPastASceneTooSmallForTheLocations) {
   // A 1.5 m floor beside the apartments holds 2 points 1 m apart, not 4: named, the others labelled.
   testing::writeWholeFile(fs::path(scenes_dir_) / "tiny.ply",
@@ -464,10 +474,8 @@ TEST_F(FakeSceneDataset, PseudolabelsGoOnPastASceneTooSmallForTheLocations) {
       runAonav({"pseudolabels", "--scenes-dir", scenes_dir_, "--locations", "4", "--headings", "1", "--min-spacing", "1",
                 "--set", "sim.view_size=64", "--out", out},
                CommandLimits{300.0});
-  EXPECT_REFUSED(result, "1 of 4 scene(s)");
-  EXPECT_NE(result.err.find("tiny.ply"), std::string::npos) << result.err;
-  const json answer = json::parse(result.out);
-  ASSERT_EQ(answer["scenes"].size(), 4u) << result.out;
+  const json answer = failedSceneAnswer(result, "1 of 4 scene(s)", "tiny.ply", 4);
+  ASSERT_EQ(answer["scenes"].size(), 4u);
   EXPECT_EQ(answer["scenes"][3]["scene"], "tiny.ply");
   EXPECT_EQ(answer["scenes"][3]["status"], "error");
   EXPECT_EQ(answer["records"], 12);
@@ -484,10 +492,8 @@ TEST_F(FakeSceneDataset, PseudolabelsGoOnPastASceneThatFailsAndEndWithExit2Namin
   const std::vector<std::string> args = with({"pseudolabels", "--scenes-dir", scenes_dir_, "--out", out},
                                              {"--locations", "1", "--headings", "1", "--set", "sim.view_size=64"});
   const CommandResult first = runAonav(args, CommandLimits{300.0});
-  EXPECT_REFUSED(first, "1 of 3 scene(s)");
-  EXPECT_NE(first.err.find("mp3d/fakeScanBBB/fakeScanBBB.glb"), std::string::npos) << first.err;
-  const json answer = json::parse(first.out);
-  ASSERT_EQ(answer["scenes"].size(), 3u) << first.out;
+  const json answer = failedSceneAnswer(first, "1 of 3 scene(s)", "mp3d/fakeScanBBB/fakeScanBBB.glb", 3);
+  ASSERT_EQ(answer["scenes"].size(), 3u);
   EXPECT_EQ(answer["scenes"][0]["status"], "ok");
   EXPECT_EQ(answer["scenes"][1]["status"], "error");
   EXPECT_EQ(answer["scenes"][2]["status"], "ok");
