@@ -836,23 +836,34 @@ size_t OccupancyMapBuilder::clearCylinder(const Eigen::Vector3d& foot_W, double 
       !tree_->coordToKeyChecked(foot_W.x() + radius, foot_W.y() + radius, top, khi)) {
     return 0;  // outside the addressable volume
   }
-  // One voxel of margin against rounding in the key conversion; the centre tests decide.
+  // One voxel of margin against rounding in the key conversion; the voxel tests decide.
   constexpr unsigned key_max = std::numeric_limits<octomap::key_type>::max();
   std::array<unsigned, 3> first{}, last{};
   for (int a = 0; a < 3; ++a) {
     first[a] = klo[a] > 0 ? klo[a] - 1u : 0u;
     last[a] = std::min<unsigned>(khi[a] + 1u, key_max);
   }
+  // Voxel k spans [(k - offset) * resolution, (k - offset + 1) * resolution) on each axis, as
+  // OctoMap's coordToKey floors; its edges, not its centre, are tested.
+  const double resolution = tree_->getResolution();
+  const int key_offset = 1 << (tree_->getTreeDepth() - 1);
+  auto lowEdge = [&](unsigned k) { return (static_cast<int>(k) - key_offset) * resolution; };
+  auto highEdge = [&](unsigned k) { return (static_cast<int>(k) - key_offset + 1) * resolution; };
+  // Distance from the axis to the far side of a voxel's span along one horizontal axis.
+  auto farSide = [&](unsigned k, double axis) {
+    return std::max(std::fabs(lowEdge(k) - axis), std::fabs(highEdge(k) - axis));
+  };
   size_t lowered = 0;
   for (unsigned kx = first[0]; kx <= last[0]; ++kx) {
+    const double dx = farSide(kx, foot_W.x());
     for (unsigned ky = first[1]; ky <= last[1]; ++ky) {
-      // The voxel's centre, not its square, must lie inside: a leg beside the robot stays.
-      const double dx = tree_->keyToCoord(static_cast<octomap::key_type>(kx)) - foot_W.x();
-      const double dy = tree_->keyToCoord(static_cast<octomap::key_type>(ky)) - foot_W.y();
-      if (dx * dx + dy * dy >= radius * radius) continue;
+      // The voxel's whole square must lie inside, its farthest corner included: a surface beside
+      // the robot whose voxel reaches into the cylinder (a table leg, a wall) stays.
+      const double dy = farSide(ky, foot_W.y());
+      if (dx * dx + dy * dy > radius * radius) continue;
       for (unsigned kz = first[2]; kz <= last[2]; ++kz) {
-        const double cz = tree_->keyToCoord(static_cast<octomap::key_type>(kz));
-        if (cz < bottom || cz > top) continue;
+        // So must its whole height: a voxel reaching below the clearance or above the top stays.
+        if (lowEdge(kz) < bottom || highEdge(kz) > top) continue;
         const octomap::OcTreeKey key(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky),
                                      static_cast<octomap::key_type>(kz));
         // Unknown stays unknown and free stays as it is: only observed obstacles are lowered.

@@ -407,7 +407,9 @@ void bindCore(py::module_& m) {
             return self.builder->clearCylinder(f, radius, z_lo, z_hi);
           },
           "foot"_a, "radius"_a, "z_lo"_a, "z_hi"_a,
-          "Footprint clearing: occupied voxels centred in the robot's cylinder are lowered to free. Returns the count.")
+          "Footprint clearing: occupied voxels lying wholly inside the robot's cylinder (the whole voxel square within "
+          "`radius` of the axis, the whole voxel height within [z_lo, z_hi] above `foot`) are lowered to just below the "
+          "occupancy threshold; voxels that only reach into it are kept. Returns the count.")
       .def(
           "clear",
           [](OccupancyMap& self) {

@@ -237,13 +237,13 @@ TEST(OccupancyMapParams, RejectsOutOfRangeValuesByName) {
 namespace aonav::perception {
 namespace {
 
-// Footprint clearing: occupied voxels centred inside the robot's cylinder become free, voxels
-// beyond it keep their state.
+// Footprint clearing: occupied voxels wholly inside the robot's cylinder become free, voxels
+// that reach beyond it keep their state.
 TEST(OccupancyMapBuilder, ClearCylinderFreesTheRobotsOwnFootprintOnly) {
   OccupancyMapBuilder builder(OccupancyMapParams{});
   std::vector<Eigen::Vector3f> wall;
   for (float y = -1.0f; y <= 1.0f; y += 0.01f) {
-    for (float z = 0.0f; z <= 1.5f; z += 0.01f) wall.emplace_back(0.08f, y, z);  // voxel centres 7.5 cm from the robot's axis
+    for (float z = 0.0f; z <= 1.5f; z += 0.01f) wall.emplace_back(0.03f, y, z);  // voxels x in [0, 5] cm
   }
   builder.insertPointCloud(wall, Eigen::Vector3d(-1.0, 0, 1.0));
   const octomap::OcTree& tree = builder.tree();
@@ -251,15 +251,15 @@ TEST(OccupancyMapBuilder, ClearCylinderFreesTheRobotsOwnFootprintOnly) {
     const octomap::OcTreeNode* n = tree.search(x, y, z);
     return n != nullptr && tree.isNodeOccupied(n);
   };
-  ASSERT_TRUE(occupied(0.08, 0.0, 0.5));
-  ASSERT_TRUE(occupied(0.08, 0.5, 0.5));
+  ASSERT_TRUE(occupied(0.03, 0.0, 0.5));
+  ASSERT_TRUE(occupied(0.03, 0.5, 0.5));
   const size_t cleared = builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5);
   EXPECT_GT(cleared, 0u);
-  EXPECT_FALSE(occupied(0.08, 0.0, 0.5)) << "inside the robot";
-  EXPECT_FALSE(occupied(0.08, -0.02, 1.2));
-  EXPECT_TRUE(occupied(0.08, 0.06, 1.2)) << "square overlaps the cylinder, centre 10.6 cm from the axis";
-  EXPECT_TRUE(occupied(0.08, 0.5, 0.5)) << "beyond the radius";
-  EXPECT_TRUE(occupied(0.08, 0.0, 0.02)) << "below the clearance";
+  EXPECT_FALSE(occupied(0.03, 0.0, 0.5)) << "inside the robot";
+  EXPECT_FALSE(occupied(0.03, -0.02, 1.2));
+  EXPECT_TRUE(occupied(0.03, 0.06, 1.2)) << "centre 7.9 cm from the axis, far corner 11.2 cm";
+  EXPECT_TRUE(occupied(0.03, 0.5, 0.5)) << "beyond the radius";
+  EXPECT_TRUE(occupied(0.03, 0.0, 0.02)) << "below the clearance";
   EXPECT_TRUE(innerOccupancyConsistent(tree));
   EXPECT_EQ(builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 0u) << "nothing left to clear";
   EXPECT_THROW(builder.clearCylinder(Eigen::Vector3d::Zero(), 0.0, 0.1, 1.5), InvalidArgument);
@@ -345,8 +345,8 @@ TEST(OccupancyMapBuilder, ClearCylinderLowersJustBelowTheThresholdSoOneHitRestor
   EXPECT_TRUE(innerOccupancyConsistent(*s.tree));
 }
 
-// Inner nodes follow: a pruned block of eight occupied voxels is split only where voxel centres
-// lie inside, and the parent (read at a coarser depth, as FCL and the validator do) reflects the
+// Inner nodes follow: a pruned block of eight occupied voxels is split only where voxels lie
+// wholly inside, and the parent (read at a coarser depth, as FCL and the validator do) reflects the
 // result: free when every child was lowered, still occupied when a child outside remains.
 TEST(OccupancyMapBuilder, ClearCylinderKeepsInnerOccupancyConsistent) {
   auto block = [](ClearScene& s) {
@@ -378,10 +378,11 @@ TEST(OccupancyMapBuilder, ClearCylinderKeepsInnerOccupancyConsistent) {
     EXPECT_TRUE(s.tree->isNodeOccupied(parent)) << "one hit below makes the parent occupied again";
   }
   {
-    // Axis at the block's corner: the two voxels centred at (7.5, 7.5) cm are outside.
+    // Axis at the block's corner: only the two voxels of the column [0, 5] cm x [0, 5] cm lie
+    // wholly inside; the other six reach beyond the radius (far corners 11.2 and 14.1 cm away).
     ClearScene s;
     const unsigned depth = block(s);
-    EXPECT_EQ(s.builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 6u);
+    EXPECT_EQ(s.builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.1, 1.5), 2u);
     EXPECT_TRUE(innerOccupancyConsistent(*s.tree));
     const octomap::OcTreeNode* parent = s.tree->search(0.05, 0.05, 0.55, depth);
     ASSERT_NE(parent, nullptr);
@@ -389,8 +390,96 @@ TEST(OccupancyMapBuilder, ClearCylinderKeepsInnerOccupancyConsistent) {
     EXPECT_TRUE(s.tree->isNodeOccupied(parent)) << "the children outside keep the parent occupied";
     EXPECT_TRUE(s.occupied(0.075, 0.075, 0.525));
     EXPECT_TRUE(s.occupied(0.075, 0.075, 0.575));
-    EXPECT_FALSE(s.occupied(0.025, 0.075, 0.575));
+    EXPECT_TRUE(s.occupied(0.025, 0.075, 0.575)) << "centre inside, square reaching out";
+    EXPECT_FALSE(s.occupied(0.025, 0.025, 0.575));
   }
+}
+
+// Issue 22: a voxel whose centre lies inside the cylinder but whose square or height range
+// reaches beyond it may hold a real surface up to ~3.5 cm outside the robot (0.05 m voxels), so it
+// is kept; only voxels wholly inside are cleared.
+TEST(OccupancyMapBuilder, ClearCylinderKeepsAVoxelWhoseCentreIsInsideButWhichReachesOut) {
+  ClearScene s;
+  s.setOccupied(0.075, 0.025, 0.525);   // centre 7.9 cm from the axis, corner (10, 5) cm: 11.2 cm
+  s.setOccupied(-0.025, -0.075, 0.725); // centre 7.9 cm, corner (-5, -10) cm
+  s.setOccupied(0.025, 0.025, 0.125);   // square inside, heights [10, 15] cm: below z_lo 11 cm
+  s.setOccupied(-0.025, 0.025, 1.475);  // square inside, heights [145, 150] cm: above z_hi 149 cm
+  s.setOccupied(0.025, -0.025, 0.525);  // wholly inside: far corner 7.1 cm, heights [50, 55] cm
+  s.setOccupied(-0.025, -0.025, 0.175); // wholly inside, the lowest layer above z_lo
+  EXPECT_EQ(s.builder.clearCylinder(Eigen::Vector3d::Zero(), 0.1, 0.11, 1.49), 2u);
+  EXPECT_TRUE(s.occupied(0.075, 0.025, 0.525));
+  EXPECT_TRUE(s.occupied(-0.025, -0.075, 0.725));
+  EXPECT_TRUE(s.occupied(0.025, 0.025, 0.125)) << "reaches below the cylinder";
+  EXPECT_TRUE(s.occupied(-0.025, 0.025, 1.475)) << "reaches above the cylinder";
+  EXPECT_FALSE(s.occupied(0.025, -0.025, 0.525));
+  EXPECT_FALSE(s.occupied(-0.025, -0.025, 0.175));
+  EXPECT_TRUE(innerOccupancyConsistent(*s.tree));
+}
+
+// Against an independent brute force, over seeded foot points at sub-voxel offsets (and random
+// radii and height ranges): a voxel is cleared exactly when its whole box, the four corners of its
+// square and both ends of its height range, lies inside the cylinder.
+TEST(OccupancyMapBuilder, ClearCylinderClearsExactlyTheVoxelsWhollyInsideOnSeededFootPoints) {
+  constexpr double kRes = 0.05;
+  std::mt19937 rng(22);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<int> cell(-40, 40);
+  size_t total_cleared = 0, total_kept_centre_inside = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    ClearScene s;
+    const Eigen::Vector3d foot((cell(rng) + unit(rng)) * kRes, (cell(rng) + unit(rng)) * kRes,
+                               (cell(rng) / 4 + unit(rng)) * kRes);
+    const double radius = 0.06 + 0.25 * unit(rng);
+    const double z_lo = 0.3 * unit(rng);
+    const double z_hi = z_lo + 0.1 + 0.6 * unit(rng);
+    // Voxels (by the index of their lower corner on the grid) around the cylinder, most occupied,
+    // some left unknown so that pruned blocks and gaps both occur.
+    const int ix0 = static_cast<int>(std::floor((foot.x() - radius) / kRes)) - 2;
+    const int ix1 = static_cast<int>(std::floor((foot.x() + radius) / kRes)) + 2;
+    const int iy0 = static_cast<int>(std::floor((foot.y() - radius) / kRes)) - 2;
+    const int iy1 = static_cast<int>(std::floor((foot.y() + radius) / kRes)) + 2;
+    const int iz0 = static_cast<int>(std::floor((foot.z() + z_lo) / kRes)) - 2;
+    const int iz1 = static_cast<int>(std::floor((foot.z() + z_hi) / kRes)) + 2;
+    struct Voxel {
+      Eigen::Vector3d centre;
+      bool inside;
+    };
+    std::vector<Voxel> voxels;
+    for (int ix = ix0; ix <= ix1; ++ix) {
+      for (int iy = iy0; iy <= iy1; ++iy) {
+        for (int iz = iz0; iz <= iz1; ++iz) {
+          if (unit(rng) < 0.2) continue;
+          const Eigen::Vector3d lo(ix * kRes, iy * kRes, iz * kRes);
+          bool inside = lo.z() >= foot.z() + z_lo && lo.z() + kRes <= foot.z() + z_hi;
+          for (double cx : {lo.x(), lo.x() + kRes}) {
+            for (double cy : {lo.y(), lo.y() + kRes}) {
+              inside = inside && std::hypot(cx - foot.x(), cy - foot.y()) <= radius;
+            }
+          }
+          const Eigen::Vector3d centre = lo + Eigen::Vector3d::Constant(kRes / 2);
+          s.setOccupied(centre.x(), centre.y(), centre.z());
+          voxels.push_back({centre, inside});
+        }
+      }
+    }
+    size_t expected = 0;
+    for (const Voxel& v : voxels) expected += v.inside ? 1 : 0;
+    const size_t cleared = s.builder.clearCylinder(foot, radius, z_lo, z_hi);
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    EXPECT_EQ(cleared, expected);
+    for (const Voxel& v : voxels) {
+      EXPECT_EQ(s.occupied(v.centre.x(), v.centre.y(), v.centre.z()), !v.inside)
+          << "voxel centred at " << v.centre.transpose() << (v.inside ? " wholly inside" : " reaching out");
+      const bool centre_inside = std::hypot(v.centre.x() - foot.x(), v.centre.y() - foot.y()) < radius &&
+                                 v.centre.z() >= foot.z() + z_lo && v.centre.z() <= foot.z() + z_hi;
+      total_kept_centre_inside += centre_inside && !v.inside ? 1 : 0;
+    }
+    EXPECT_TRUE(innerOccupancyConsistent(*s.tree));
+    total_cleared += cleared;
+  }
+  // Positive controls: the sweep clears voxels, and keeps voxels the old centre rule cleared.
+  EXPECT_GT(total_cleared, 100u);
+  EXPECT_GT(total_kept_centre_inside, 100u);
 }
 
 }  // namespace

@@ -82,15 +82,20 @@ class OccupancyMapBuilder {
                                const Eigen::Vector3d& origin_W);
 
   /// Footprint clearing (as Nav2's): the robot stands in the vertical cylinder (axis through
-  /// `foot_W`, `radius`, heights [z_lo, z_hi] above the foot point), so an occupied voxel whose
-  /// centre lies inside it (horizontal distance to the axis < radius, centre height within
-  /// [foot.z + z_lo, foot.z + z_hi]) is a spurious return and is lowered to just below the
-  /// occupancy threshold (never below the clamping minimum): free now, occupied again after one
-  /// fresh hit. Voxels whose centre is outside (a table leg beside the robot) are untouched, free
-  /// voxels keep their value and no node is created: unknown space stays unknown. Pruned blocks
-  /// are split where needed; inner occupancy is updated and the tree pruned as after an
-  /// insertion, so the tree stays consistent. Returns how many voxels it lowered.
-  /// @throws InvalidArgument unless radius > 0 and z_hi > z_lo.
+  /// `foot_W`, `radius`, heights [z_lo, z_hi] above the foot point), so an occupied voxel that lies
+  /// wholly inside it is a spurious return and is lowered to just below the occupancy threshold
+  /// (never below the clamping minimum): free now, occupied again after one fresh hit. Wholly
+  /// inside means the voxel's whole horizontal square, all four corners, within `radius` of the
+  /// axis (distance <= radius) and its whole height range within [foot.z + z_lo, foot.z + z_hi];
+  /// the voxel's extent is OctoMap's key cell, [(k - 2^15) * resolution, (k - 2^15 + 1) *
+  /// resolution) per axis. A voxel that only reaches into the cylinder (a wall or a table leg
+  /// beside the robot, even one whose centre is inside) is untouched: clearing never frees space
+  /// outside the robot, and a spurious return in a voxel straddling its boundary stays (fail
+  /// closed). Free voxels keep their value and no node is created: unknown space stays unknown. Pruned blocks are split where needed; inner occupancy
+  /// is updated and the tree pruned as after an insertion, so the tree stays consistent. Returns
+  /// how many voxels it lowered.
+  /// @throws InvalidArgument unless radius > 0 and z_hi > z_lo, and for a non-finite foot point
+  /// or height.
   size_t clearCylinder(const Eigen::Vector3d& foot_W, double radius, double z_lo, double z_hi);
 
   /// Empties the map (a new episode) but keeps the scratch buffers, so the next insertion
