@@ -71,6 +71,10 @@ void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const
   spec.tags = std::move(tags);
   spec.config_yaml = caseConfigYaml(config_);
   spec.map = ctx.map.snapshot();
+  // The views the validator judged from: regress takes the blind region from where these cameras
+  // stood (validatorParamsFor), not from each proposal's first point. At onDecision this is the
+  // decision's observation; at onAction the one before the action (the FORWARD guard's).
+  spec.observation = ctx.observation;
   if (scene_ != nullptr) {
     const std::string id = scene_->id();
     spec.scene_reference = sim::parseBuiltinScene(id) ? id : fs::absolute(id).string();

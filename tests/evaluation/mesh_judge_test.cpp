@@ -2,19 +2,31 @@
 #include "aonav/evaluation/mesh_judge.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "aonav/common/text.hpp"
 #include "aonav/evaluation/regression.hpp"
+#include "aonav/perception/observation_io.hpp"
+#include "aonav/planning/path_validator.hpp"
 #include "aonav/sim/episode_generator.hpp"
+#include "aonav/sim/mesh_loader.hpp"
 
 namespace aonav::evaluation {
 namespace {
 
 using executive::AonavConfig;
 using executive::CaseResult;
+using executive::Components;
+using executive::NavigationContext;
+using executive::ProposalCandidate;
+using executive::StepProposal;
 using executive::EpisodeOutcome;
 using executive::EpisodeStats;
 using executive::RegressionCase;
@@ -143,6 +155,223 @@ TEST(MeshJudge, TheRepairArmHasNoContactNoMissAndNoCollidingRepairOnAFixedSeed) 
   // The same judges count what the off arm executes unchecked (seeds 5 and 7 show a repaired
   // detour into the blind region truly colliding: counted, and told apart, never hidden).
   EXPECT_GT(off.truly_colliding_proposals, 0);
+}
+
+// Issue 22: a captured case keeps the views its decision was judged from, so that regress takes
+// the blind region from where those cameras stood (validatorParamsFor), not from each proposal's
+// first point.
+
+// An environment nobody steps: the context needs one, the judge never calls it.
+class StandingRobot final : public Environment {
+ public:
+  Observation reset(const EpisodeStart&) override { return {}; }
+  StepResult step(Action) override { return {}; }
+  AgentPose pose() const override { return {}; }
+};
+
+using Box = std::pair<Eigen::Vector3d, Eigen::Vector3d>;
+
+// A closed room, 6 x 6 x 2.5 m with the floor's top at z = 0, holding `boxes`; written as OBJ and
+// loaded from that file, so that a captured case names it and regress judges against it.
+std::shared_ptr<const sim::Scene> roomScene(const std::string& file, const std::vector<Box>& boxes,
+                                            const AonavConfig& config) {
+  sim::TriangleMesh mesh;
+  const sim::Rgb grey{120, 120, 120};
+  const std::uint16_t room = mesh.addObject({"wall", "", grey, {}});
+  mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, mesh.addObject({"floor", "", grey, {}}), grey);
+  mesh.addBox({-3.1, -3.1, 0}, {-3, 3.1, 2.5}, room, grey);
+  mesh.addBox({3, -3.1, 0}, {3.1, 3.1, 2.5}, room, grey);
+  mesh.addBox({-3, -3.1, 0}, {3, -3, 2.5}, room, grey);
+  mesh.addBox({-3, 3, 0}, {3, 3.1, 2.5}, room, grey);
+  mesh.addBox({-3.1, -3.1, 2.5}, {3.1, 3.1, 2.6}, room, grey);
+  for (const Box& b : boxes) mesh.addBox(b.first, b.second, mesh.addObject({"box", "", {200, 0, 0}, {}}), {200, 0, 0});
+  sim::writeMesh(mesh, file);
+  return sim::Scene::load(file, config.scene_load);
+}
+
+std::string statusOf(const planning::PathVerdict& verdict) {
+  const auto first = verdict.firstBlocked();
+  return first ? planning::toString(verdict.segments[*first].status) : "free";
+}
+
+long firstFailing(const planning::PathVerdict& verdict) {
+  const auto first = verdict.firstBlocked();
+  return first ? static_cast<long>(*first) : -1;
+}
+
+// The verdict from the path's own first point with the heading unknown (what a case without views
+// was judged from before the validator failed closed without a viewpoint).
+std::string fromFirstPoint(const NavigationContext& ctx, const AonavConfig& config, const Path3& path) {
+  planning::ValidatorParams params = config.validator;
+  params.viewpoint = planning::Viewpoint{path.front(), std::nullopt};
+  return statusOf(planning::OctreePathValidator(ctx.map.shared(), params).validate(path));
+}
+
+// The raw verdict of each proposal id when the captured case is replayed.
+std::map<int, std::pair<std::string, long>> replayedVerdicts(const RegressionCase& c) {
+  const CaseResult r = runCase(c);
+  EXPECT_NE(r.status, "error") << r.error;
+  std::map<int, std::pair<std::string, long>> out;
+  for (const auto& p : r.proposals) out[p.id] = {p.verdict, p.first_failing_segment};
+  return out;
+}
+
+// The captured case as an old capture wrote it: the same map, proposals and config, no views.
+RegressionCase withoutViews(const std::string& case_dir, const std::string& copy_dir) {
+  namespace fs = std::filesystem;
+  fs::remove_all(copy_dir);
+  fs::copy(case_dir, copy_dir, fs::copy_options::recursive);
+  const std::string file = copy_dir + "/case.yaml";
+  std::string yaml = readTextFile(file);
+  const std::string line = "observation: views\n";
+  const size_t at = yaml.find(line);
+  EXPECT_NE(at, std::string::npos) << yaml;
+  if (at != std::string::npos) yaml.erase(at, line.size());
+  writeTextFileAtomic(file, yaml);
+  fs::remove_all(copy_dir + "/views");
+  return readCase(copy_dir);
+}
+
+// What the case read back holds of the viewpoint: the validator's parameters it gives equal those
+// the capture judged with.
+void expectSameViewpoint(const RegressionCase& c, const Observation& captured, const AonavConfig& config) {
+  ASSERT_FALSE(c.observation_dir.empty()) << "the case keeps no views";
+  const Observation read = perception::readObservation(c.observation_dir);
+  EXPECT_EQ(read.views.size(), captured.views.size());
+  const planning::ValidatorParams want = executive::validatorParamsFor(config.validator, captured);
+  const planning::ValidatorParams got = executive::validatorParamsFor(c.config.validator, read);
+  ASSERT_TRUE(got.viewpoint.has_value());
+  EXPECT_EQ(got.viewpoint->foot, want.viewpoint->foot);
+  EXPECT_EQ(got.viewpoint->yaw, want.viewpoint->yaw);
+  EXPECT_DOUBLE_EQ(got.camera_height, want.camera_height);
+  EXPECT_DOUBLE_EQ(got.camera_vfov_deg, want.camera_vfov_deg);
+  EXPECT_EQ(got.unknown, want.unknown);
+}
+
+// A decision: the cameras at the foot point, facing +x, see the floor only beyond 1.25 m along
+// each view's axis (the four views' square pyramid). A candidate 40 degrees off the front axis,
+// 1.45 m long, ends over floor that no view saw but that lies inside that pyramid's blind region;
+// seen from a viewpoint of unknown heading (the inscribed cone, what a case without views gave
+// at the path's first point) or from none, that floor is not blind. The other candidate runs
+// into a box and truly collides: the decision is captured.
+TEST(MeshJudge, ACapturedDecisionKeepsItsViewsSoRegressJudgesItFromWhereTheCamerasStood) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / "aonav_capture_views_decision";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
+  const auto scene = roomScene((root / "room.obj").string(), {{{1.6, -0.3, 0.0}, {2.0, 0.3, 0.8}}}, config);
+  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
+  StandingRobot robot;
+  MeshJudge judge(scene, config, (root / "cases").string());
+  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  ctx.episode_id = "views";
+  AgentPose pose;
+  pose.p_WB = Eigen::Vector3d(0.0, 0.0, 0.0);
+  pose.yaw = 0.0;
+  ctx.observation = sim::renderObservation(*scene, pose, config.sim);
+  ctx.updateMap();
+
+  StepProposal proposal;
+  proposal.validator = executive::validatorParamsFor(config.validator, ctx.observation);
+  const planning::OctreePathValidator validator(ctx.map.shared(), proposal.validator);
+  const double angle = 40.0 * kPi / 180.0;
+  const std::vector<Path3> raws = {{pose.p_WB, pose.p_WB + 1.45 * Eigen::Vector3d(std::cos(angle), std::sin(angle), 0)},
+                                   {pose.p_WB, Eigen::Vector3d(2.5, 0.0, 0.0)}};
+  for (size_t i = 0; i < raws.size(); ++i) {
+    ProposalCandidate c;
+    c.id = static_cast<int>(i) + 1;
+    c.raw = raws[i];
+    c.raw_verdict = validator.validate(c.raw);
+    c.repair.status =
+        c.raw_verdict.collision_free ? planning::RepairStatus::kUnchanged : planning::RepairStatus::kFailed;
+    c.path = c.raw;
+    proposal.candidates.push_back(c);
+  }
+  proposal.choice.candidate = 1;
+  ctx.stats.decisions = 1;
+  judge.onDecision(proposal, ctx);
+  ASSERT_EQ(ctx.stats.captured_cases, 1);
+  const std::vector<std::string> cases = findCases({(root / "cases").string()});
+  ASSERT_EQ(cases.size(), 1u);
+  const RegressionCase captured = readCase(cases[0]);
+  expectSameViewpoint(captured, ctx.observation, config);
+
+  const auto replayed = replayedVerdicts(captured);
+  const auto blind = replayedVerdicts(withoutViews(cases[0], (root / "no_views").string()));
+  for (const ProposalCandidate& c : proposal.candidates) {
+    ASSERT_TRUE(replayed.count(c.id));
+    EXPECT_EQ(replayed.at(c.id).first, statusOf(c.raw_verdict)) << "candidate " << c.id << ": replayed from the views";
+    EXPECT_EQ(replayed.at(c.id).second, firstFailing(c.raw_verdict)) << "candidate " << c.id;
+  }
+  EXPECT_EQ(statusOf(proposal.candidates[1].raw_verdict), "collision") << "the box was seen";
+  ASSERT_TRUE(blind.count(1));
+  EXPECT_NE(blind.at(1).first, statusOf(proposal.candidates[0].raw_verdict))
+      << "without the views the blind region is another (or none): the case would not test what was decided";
+  EXPECT_NE(fromFirstPoint(ctx, config, raws[0]), statusOf(proposal.candidates[0].raw_verdict));
+}
+
+// An executed FORWARD that truly collides (a low box under the front camera, in its blind region)
+// is captured with the pose before the action and the path being followed, which began at the
+// decision's foot point 1.8 m behind. The views to keep are those before the action (the FORWARD
+// guard's): from there the floor around the path's end is blind; from the path's own first point
+// (or from no viewpoint) it is unobserved space to refuse.
+TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhereReplaysTheSame) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / "aonav_capture_views_action";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
+  const auto scene = roomScene((root / "room.obj").string(), {{{0.3, -0.1, 0.0}, {0.5, 0.1, 0.3}}}, config);
+  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
+  StandingRobot robot;
+  MeshJudge judge(scene, config, (root / "cases").string());
+  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  ctx.episode_id = "views";
+  AgentPose before;
+  before.p_WB = Eigen::Vector3d(0.0, 0.0, 0.0);
+  before.yaw = 0.0;
+  AgentPose after = before;
+  after.p_WB.x() += config.control.forward_step;
+  ctx.observation = sim::renderObservation(*scene, before, config.sim);
+  ctx.updateMap();
+  // The decision was taken at (-2, 0.2); its chosen path ends beside the robot.
+  ProposalCandidate chosen;
+  chosen.id = 1;
+  chosen.raw = chosen.path = {{-2.0, 0.2, 0.0}, {-0.2, 0.2, 0.0}};
+  chosen.usable = true;
+  StepProposal proposal;
+  proposal.candidates = {chosen};
+  proposal.choice.candidate = 1;
+  ctx.proposal = proposal;
+  ctx.stats.decisions = 1;
+  ctx.actions = 7;
+  judge.onAction(Action::kForward, before, after, ctx);
+  ASSERT_EQ(ctx.stats.contact_collisions, 1) << "the box truly stops the FORWARD";
+  ASSERT_EQ(ctx.stats.captured_cases, 1);
+  const std::vector<std::string> cases = findCases({(root / "cases").string()});
+  ASSERT_EQ(cases.size(), 1u);
+  const RegressionCase captured = readCase(cases[0]);
+  expectSameViewpoint(captured, ctx.observation, config);
+  ASSERT_EQ(captured.proposals.size(), 2u);
+
+  // What the validator says from the cameras before the action, on the map the robot had.
+  const planning::OctreePathValidator validator(ctx.map.shared(),
+                                                executive::validatorParamsFor(config.validator, ctx.observation));
+  const auto replayed = replayedVerdicts(captured);
+  const auto blind = replayedVerdicts(withoutViews(cases[0], (root / "no_views").string()));
+  for (const executive::CaseProposal& p : captured.proposals) {
+    const planning::PathVerdict at_capture = validator.validate(p.points);
+    ASSERT_TRUE(replayed.count(p.id));
+    EXPECT_EQ(replayed.at(p.id).first, statusOf(at_capture)) << "proposal " << p.id << ": replayed from the views";
+    EXPECT_EQ(replayed.at(p.id).second, firstFailing(at_capture)) << "proposal " << p.id;
+  }
+  ASSERT_EQ(captured.proposals[1].points.front(), chosen.path.front()) << "the followed path starts elsewhere";
+  ASSERT_TRUE(blind.count(2));
+  const std::string followed = statusOf(validator.validate(captured.proposals[1].points));
+  EXPECT_NE(blind.at(2).first, followed)
+      << "without the views the path's own first point (or no viewpoint) decides the blind region";
+  EXPECT_NE(fromFirstPoint(ctx, config, captured.proposals[1].points), followed);
 }
 
 }  // namespace
