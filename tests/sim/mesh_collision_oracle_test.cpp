@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <random>
 #include <string>
@@ -58,15 +59,19 @@ TEST(MeshCollisionOracle, AgreesWithAnalyticCylinderBoxGeometry) {
   EXPECT_GT(checked - hits, 100);
 }
 
+// A 5 cm rug: beside it, the footprint over its edge, it is below the clearance and with a 1 cm
+// clearance it is hit; standing on it, it is the floor and never counts.
 TEST(MeshCollisionOracle, ObstaclesBelowTheClearanceDoNotCount) {
   TriangleMesh mesh;
   const auto rug = mesh.addObject({"rug", "", {1, 1, 1}, {}});
   mesh.addBox({-1, -1, 0}, {1, 1, 0.05}, rug, {1, 1, 1});
   const MeshCollisionOracle oracle(mesh);
   OracleRobot robot;
+  EXPECT_FALSE(oracle.collidesAt({1.05, 0, 0}, robot));
   EXPECT_FALSE(oracle.collidesAt({0, 0, 0}, robot));
   robot.bottom = 0.01;
-  EXPECT_TRUE(oracle.collidesAt({0, 0, 0}, robot));
+  EXPECT_TRUE(oracle.collidesAt({1.05, 0, 0}, robot));
+  EXPECT_FALSE(oracle.collidesAt({0, 0, 0}, robot));  // on the rug
 }
 
 // Scenes built triangle by triangle, with answers that follow from their analytic geometry.
@@ -189,6 +194,7 @@ TEST(MeshCollisionOracle, TableTopJustAboveTheVolumeIsMissedAndJustBelowItIsHit)
   }
 }
 
+// No floor here: the foot height stands in for it, except on the box, whose top is the floor there.
 TEST(MeshCollisionOracle, LowBoxJustBelowTheClearanceIsSteppedOverAndJustAboveItIsHit) {
   const OracleRobot robot;
   const Vec3 a(-1, 0, 0.2), b(1, 0, 0.2);
@@ -197,7 +203,8 @@ TEST(MeshCollisionOracle, LowBoxJustBelowTheClearanceIsSteppedOverAndJustAboveIt
     addBox(mesh, Vec3(-0.3, -0.3, 0.2), Vec3(0.3, 0.3, 0.2 + robot.bottom + gap));
     const MeshCollisionOracle oracle(mesh);
     EXPECT_EQ(oracle.sweepCollides(a, b, robot), gap > 0) << gap;
-    EXPECT_EQ(oracle.collidesAt(Vec3(0, 0, 0.2), robot), gap > 0) << gap;
+    EXPECT_EQ(oracle.collidesAt(Vec3(-0.35, 0, 0.2), robot), gap > 0) << gap;
+    EXPECT_FALSE(oracle.collidesAt(Vec3(0, 0, 0.2), robot)) << gap;  // standing on its top
   }
 }
 
@@ -252,19 +259,20 @@ TEST(MeshCollisionOracle, BoxOnATenDegreeRampIsHitExactlyWhereTheVolumeReachesIt
 }
 
 // Floor at 0 up to x = 1, a riser, and a floor at 0.15 beyond.
-TEST(MeshCollisionOracle, StepOf15cmIsClimbedWithoutContactOnlyWhenTheClearanceClearsItsEdge) {
+TEST(MeshCollisionOracle, StepOf15cmIsWalkedIntoUnlessTheClearanceClearsItsRiser) {
   TriangleMesh step;
   addFloor(step, -1, 1, -1, 1, 0);
   addQuad(step, Vec3(1, -1, 0), Vec3(1, 1, 0), Vec3(1, 1, 0.15), Vec3(1, -1, 0.15));
   addFloor(step, 1, 3, -1, 1, 0.15);
   const MeshCollisionOracle oracle(step);
-  // Climbing straight from (0.5, 0, 0) to (1.5, 0, 0.15): the foot is at 0.15 (x - 0.5); the disc
-  // first reaches the edge (x = 1, z = 0.15) with the foot at x = 0.9, 0.06 m up. So the volume
-  // touches the step iff bottom <= 0.09.
+  // From (0.5, 0, 0) to (1.5, 0, 0.15): the body stands on the lower floor until the foot crosses
+  // x = 1, and its disc reaches the riser (x = 1, z in [0, 0.15]) from foot x = 0.9. So it touches
+  // the step iff bottom <= 0.15, either way. (Before the body stood on the mesh floor it stood at
+  // the path's foot height, 0.06 m up the line there, and the answer was bottom <= 0.09.)
   const Vec3 a(0.5, 0, 0), b(1.5, 0, 0.15);
   for (const double gap : {1e-3, -1e-3}) {
     OracleRobot robot;
-    robot.bottom = 0.09 + gap;
+    robot.bottom = 0.15 + gap;
     EXPECT_EQ(oracle.sweepCollides(a, b, robot), gap < 0) << gap;
     EXPECT_EQ(oracle.sweepCollides(b, a, robot), gap < 0) << gap;
   }
@@ -274,6 +282,53 @@ TEST(MeshCollisionOracle, StepOf15cmIsClimbedWithoutContactOnlyWhenTheClearanceC
   EXPECT_TRUE(oracle.collidesAt(Vec3(0.95, 0, 0), robot));
   EXPECT_FALSE(oracle.collidesAt(Vec3(0.85, 0, 0), robot));
   EXPECT_FALSE(oracle.sweepCollides(Vec3(0.85, 0, 0), Vec3(0.85, 0, 0.15), robot));  // straight up
+}
+
+// A 0.14 m box on a floor. Fails on the oracle that put the body at the path's foot height: the
+// path given 0.14 m above the floor was free (its body's bottom at 0.24 m, above the box).
+TEST(MeshCollisionOracle, PathGivenAboveTheFloorIsJudgedStandingOnTheFloor) {
+  TriangleMesh mesh;
+  addFloor(mesh, -2, 2, -2, 2, 0);
+  addBox(mesh, Vec3(-0.2, -0.2, 0), Vec3(0.2, 0.2, 0.14));
+  const MeshCollisionOracle oracle(mesh);
+  const OracleRobot robot;  // radius 0.1, body from 0.1 to 1.5 above its floor
+  for (const double given : {0.14, 0.0, 0.07, -0.05}) {
+    const Vec3 up(0, 0, given);
+    EXPECT_TRUE(oracle.sweepCollides(Vec3(-1, 0, 0) + up, Vec3(1, 0, 0) + up, robot)) << given;
+    EXPECT_TRUE(
+        oracle.pathCollides({Vec3(-1, 1, 0) + up, Vec3(-1, 0, 0) + up, Vec3(1, 0, 0) + up}, robot))
+        << given;
+    EXPECT_TRUE(oracle.collidesAt(Vec3(-0.25, 0, 0) + up, robot)) << given;  // disc over its edge
+    // Beside it (1 cm clear of the footprint): free.
+    EXPECT_FALSE(oracle.sweepCollides(Vec3(-1, 0.31, 0) + up, Vec3(1, 0.31, 0) + up, robot));
+    EXPECT_FALSE(oracle.collidesAt(Vec3(-0.31, 0, 0) + up, robot)) << given;
+  }
+  // A foot given higher than the band above the floor has no floor: its own height stands in.
+  EXPECT_FALSE(oracle.sweepCollides(Vec3(-1, 0, 0.25), Vec3(1, 0, 0.25), robot));
+}
+
+// A FORWARD of 0.25 m whose floor steps up 0.1 m (x = 0.12) under an overhang (x from 0.3):
+// the body on the higher floor reaches 0.1 m higher than at the start. Fails on the oracle that
+// put the body at the foot height the move gives (the start's, both ends): it missed the 1.59 m
+// overhang.
+TEST(MeshCollisionOracle, ForwardOntoAStepUpUnderALowOverhangTouchesItFromTheHigherFloor) {
+  OracleRobot robot;
+  robot.bottom = 0.12;  // clears the riser
+  const Vec3 a(0, 0, 0), b(0.25, 0, 0);
+  for (const double gap : {-0.01, 0.01}) {
+    TriangleMesh mesh;
+    addFloor(mesh, -1, 0.12, -1, 1, 0);
+    addQuad(mesh, Vec3(0.12, -1, 0), Vec3(0.12, 1, 0), Vec3(0.12, 1, 0.1), Vec3(0.12, -1, 0.1));
+    addFloor(mesh, 0.12, 1, -1, 1, 0.1);
+    const double overhang = 0.1 + robot.top + gap;  // its underside
+    addBox(mesh, Vec3(0.3, -0.5, overhang), Vec3(0.6, 0.5, overhang + 0.05));
+    const MeshCollisionOracle oracle(mesh);
+    EXPECT_EQ(oracle.sweepCollides(a, b, robot), gap < 0) << gap;
+    EXPECT_EQ(oracle.sweepCollides(b, a, robot), gap < 0) << gap;
+    EXPECT_EQ(oracle.collidesAt(b, robot), gap < 0) << gap;
+    EXPECT_FALSE(oracle.collidesAt(a, robot)) << gap;  // from the lower floor it is out of reach
+    EXPECT_FALSE(oracle.firstUnsupported(a, b, robot.radius, 0.2)) << gap;
+  }
 }
 
 // A 5 x 4 m floor at z = 0 with a 1 x 1 m stairwell x in [2, 3], y in [-0.5, 0.5].
@@ -286,33 +341,37 @@ TriangleMesh floorWithStairwell() {
   return mesh;
 }
 
-// The footprint disc (radius 0.1) leaves the floor when its centre is 0.1 past the hole's edge.
-TEST(MeshCollisionOracle, FloorSupportEndsWhereTheFootprintLeavesTheFloorAtAStairwell) {
+// The erosion rule: the centre must keep one radius (0.1) from the hole, so support ends when the
+// footprint's edge passes the hole's edge (foot points from x = 0.503, 1 cm apart, none grazing).
+TEST(MeshCollisionOracle, FloorSupportEndsWhereTheFootprintReachesAStairwell) {
   const MeshCollisionOracle oracle(floorWithStairwell());
   const double radius = 0.1, band = 0.05;
-  // Foot points 1 cm apart from x = 0.503, so that none grazes the edge.
   const auto p = oracle.firstUnsupported(Vec3(0.503, 0, 0), Vec3(4.503, 0, 0), radius, band);
   ASSERT_TRUE(p.has_value());
-  EXPECT_GT(p->x(), 2.1);
-  EXPECT_LE(p->x(), 2.1 + 0.01);
+  EXPECT_GT(p->x(), 1.9);
+  EXPECT_LE(p->x(), 1.9 + 0.01);
   EXPECT_NEAR(p->y(), 0, 1e-12);
-  // Diagonally at 30 degrees, entering through the x = 2 edge.
+  // Diagonally at 30 degrees, reaching the x = 2 edge (the foot at x = 1.9).
   const Vec3 start(1.5, -0.3, 0), direction(std::cos(kPi / 6), std::sin(kPi / 6), 0);
   const auto q = oracle.firstUnsupported(start, start + 1.2 * direction, radius, band);
   ASSERT_TRUE(q.has_value());
-  const Vec3 leaves = start + (0.6 / std::cos(kPi / 6)) * direction;
-  EXPECT_GT((*q - leaves).dot(direction), 0);
-  EXPECT_LE((*q - leaves).norm(), 0.01);
-  // Alongside the hole: at y = 0.45 the disc still overlaps the floor beyond y = 0.5; at 0.39 not.
-  EXPECT_FALSE(oracle.firstUnsupported(Vec3(0.503, 0.45, 0), Vec3(4.503, 0.45, 0), radius, band));
-  const auto s = oracle.firstUnsupported(Vec3(0.503, 0.39, 0), Vec3(4.503, 0.39, 0), radius, band);
+  const Vec3 reaches = start + (0.4 / std::cos(kPi / 6)) * direction;
+  EXPECT_GT((*q - reaches).dot(direction), 0);
+  EXPECT_LE((*q - reaches).norm(), 0.01);
+  // Alongside the hole: 0.11 from its y = 0.5 edge the footprint never reaches it; 0.09 from it,
+  // the footprint reaches the corner (2, 0.5) once the foot is past x = 2 - sqrt(0.1² - 0.09²).
+  EXPECT_FALSE(oracle.firstUnsupported(Vec3(0.503, 0.61, 0), Vec3(4.503, 0.61, 0), radius, band));
+  const auto s = oracle.firstUnsupported(Vec3(0.503, 0.59, 0), Vec3(4.503, 0.59, 0), radius, band);
   ASSERT_TRUE(s.has_value());
-  EXPECT_NEAR(s->x(), 2.105, 0.0051);
+  const double corner = 2 - std::sqrt(0.1 * 0.1 - 0.09 * 0.09);
+  EXPECT_GT(s->x(), corner);
+  EXPECT_LE(s->x(), corner + 0.02);  // a step, and the samples 1 cm apart on the footprint's rim
   // Over a path: the first unsupported point is in its third segment.
   const Path3 path{Vec3(0.5, 1, 0), Vec3(1.5, 1, 0), Vec3(1.503, 0, 0), Vec3(4.503, 0, 0)};
   const auto t = oracle.pathFirstUnsupported(path, radius, band);
   ASSERT_TRUE(t.has_value());
-  EXPECT_NEAR(t->x(), 2.105, 0.0051);
+  EXPECT_GT(t->x(), 1.9);
+  EXPECT_LE(t->x(), 1.9 + 0.01);
   EXPECT_NEAR(t->y(), 0, 1e-12);
   // Standing in the hole, or floating above the floor: unsupported at once.
   EXPECT_EQ(oracle.firstUnsupported(Vec3(2.5, 0, 0), Vec3(2.6, 0, 0), radius, band),
@@ -324,7 +383,35 @@ TEST(MeshCollisionOracle, FloorSupportEndsWhereTheFootprintLeavesTheFloorAtAStai
   EXPECT_THROW(oracle.firstUnsupported(Vec3(0, 0, 0), Vec3(1, 0, 0), -0.1, band), InvalidArgument);
 }
 
-TEST(MeshCollisionOracle, FloorSupportEndsOneRadiusBeyondADropOffEdge) {
+// Fails on the rule before the erosion one (any triangle meeting the footprint disc supported it):
+// a centre on the edge, and one half a radius from it, were supported.
+TEST(MeshCollisionOracle, FootprintHalfOverAStairwellIsUnsupportedAndOneAndAHalfRadiiFromItIsNot) {
+  const MeshCollisionOracle oracle(floorWithStairwell());
+  const double radius = 0.1, band = 0.2;
+  // Along the hole's y = 0.5 edge (x in [2, 3]), and along its x = 3 edge (y in [-0.5, 0.5]).
+  const std::array<std::pair<Vec3, Vec3>, 2> edges = {
+      {{Vec3(2.2, 0.5, 0), Vec3(2.8, 0.5, 0)}, {Vec3(3, -0.3, 0), Vec3(3, 0.3, 0)}}};
+  const std::array<Vec3, 2> outwards = {Vec3(0, 1, 0), Vec3(1, 0, 0)};
+  for (int e = 0; e < 2; ++e) {
+    const auto& [a, b] = edges[e];
+    EXPECT_EQ(oracle.firstUnsupported(a, b, radius, band), a) << "on edge " << e;
+    const Vec3 half = 0.5 * radius * outwards[e];
+    EXPECT_EQ(oracle.firstUnsupported(a + half, b + half, radius, band), a + half) << e;
+    const Vec3 clear = 1.5 * radius * outwards[e];
+    EXPECT_FALSE(oracle.firstUnsupported(a + clear, b + clear, radius, band)) << e;
+    EXPECT_FALSE(oracle.pathFirstUnsupported({a + clear, b + clear, b + 3 * clear}, radius, band));
+    // Walking towards the edge, support ends as the centre comes within one radius of it.
+    const auto approach =
+        oracle.pathFirstUnsupported({a + 3 * clear, a + clear, a + half}, radius, band);
+    ASSERT_TRUE(approach.has_value()) << e;
+    EXPECT_LT((*approach - a).dot(outwards[e]), radius) << e;
+    EXPECT_GT((*approach - a).dot(outwards[e]), radius - 0.011) << e;
+  }
+}
+
+// The same rule at a drop-off: support ends one radius before its edge, unless the band reaches
+// the lower floor.
+TEST(MeshCollisionOracle, FloorSupportEndsOneRadiusBeforeADropOffEdge) {
   TriangleMesh mesh;
   addFloor(mesh, 0, 2, -1, 1, 0);
   addQuad(mesh, Vec3(2, -1, -0.5), Vec3(2, 1, -0.5), Vec3(2, 1, 0), Vec3(2, -1, 0));  // the drop
@@ -332,8 +419,8 @@ TEST(MeshCollisionOracle, FloorSupportEndsOneRadiusBeyondADropOffEdge) {
   const MeshCollisionOracle oracle(mesh);
   const auto p = oracle.firstUnsupported(Vec3(1.003, 0, 0), Vec3(3.003, 0, 0), 0.1, 0.05);
   ASSERT_TRUE(p.has_value());
-  EXPECT_GT(p->x(), 2.1);
-  EXPECT_LE(p->x(), 2.11);
+  EXPECT_GT(p->x(), 1.9);
+  EXPECT_LE(p->x(), 1.91);
   // With a band that reaches the lower floor, the foot line stays supported.
   EXPECT_FALSE(oracle.firstUnsupported(Vec3(1, 0, 0), Vec3(3, 0, 0), 0.1, 0.6));
 }
@@ -348,12 +435,13 @@ TEST(MeshCollisionOracle, TenDegreeRampStaysSupportedAndAFootLineLeavingItIsNot)
   const MeshCollisionOracle oracle(mesh);
   const Path3 on_surface{Vec3(-0.5, 0, 0), Vec3(0, 0, 0), Vec3(2, 0, top), Vec3(2.8, 0.3, top)};
   EXPECT_FALSE(oracle.pathFirstUnsupported(on_surface, 0.1, 0.02));
-  // A level foot line from x = 0.2 into the rising ramp: the lowest surface under the disc,
-  // slope (x - 0.1), leaves the band above the foot at x = 0.2 + 0.02 / slope + 0.1.
+  // A level foot line from x = 0.2 into the rising ramp: the floor under the foot leaves the
+  // band above it at x = 0.2 + 0.02 / slope (the footprint's ring stays within 0.02 of that floor:
+  // the ramp rises 0.018 over a radius).
   const double z0 = 0.2 * slope;
   const auto p = oracle.firstUnsupported(Vec3(0.2, 0, z0), Vec3(1.8, 0, z0), 0.1, 0.02);
   ASSERT_TRUE(p.has_value());
-  const double leaves = 0.2 + 0.02 / slope + 0.1;
+  const double leaves = 0.2 + 0.02 / slope;
   EXPECT_GT(p->x(), leaves);
   EXPECT_LE(p->x(), leaves + 0.01);
 }
@@ -454,21 +542,94 @@ std::vector<std::array<Vec3, 3>> trianglesOf(const TriangleMesh& mesh) {
   return out;
 }
 
-// Poses every 1 mm or less along a -> b, each tested against every triangle.
-bool referenceSweepCollides(const std::vector<std::array<Vec3, 3>>& triangles, const Vec3& a,
-                            const Vec3& b, const OracleRobot& robot) {
-  const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 1e-3)));
+// The reference floor: the highest point where the vertical line through p meets a triangle with
+// z in [z_lo, z_hi], by Möller and Trumbore's ray/triangle test (not the oracle's edge functions).
+std::optional<double> referenceFloor(const std::vector<std::array<Vec3, 3>>& triangles,
+                                     const Vec2& p, double z_lo, double z_hi) {
+  const Vec3 origin(p.x(), p.y(), z_hi + 1.0), down(0, 0, -1);
+  std::optional<double> best;
+  for (const auto& t : triangles) {
+    const Vec3 e1 = t[1] - t[0], e2 = t[2] - t[0];
+    const Vec3 h = down.cross(e2);
+    const double det = e1.dot(h);
+    // Seen edge-on from above: a wall, or a sliver under 1e-6 of its size wide (the oracle's rule).
+    const double size =
+        std::max({e1.head<2>().norm(), e2.head<2>().norm(), (t[2] - t[1]).head<2>().norm()});
+    if (std::fabs(det) <= 1e-6 * size * size) continue;
+    const Vec3 w = origin - t[0];
+    const double u = w.dot(h) / det;
+    if (u < 0 || u > 1) continue;
+    const Vec3 q = w.cross(e1);
+    const double v = down.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double z = origin.z() - e2.dot(q) / det;
+    if (z >= z_lo && z <= z_hi && (!best || z > *best)) best = z;
+  }
+  return best;
+}
+
+// Reference poses along a -> b, each with the floor it stands on (the foot height where there is
+// none): every 1 mm, and halved down to 0.01 mm wherever the floor changes by more than 1 mm
+// between two of them.
+struct ReferencePose {
+  Vec3 foot;
+  double floor;
+};
+
+std::vector<ReferencePose> referencePoses(const std::vector<std::array<Vec3, 3>>& triangles,
+                                          const Vec3& a, const Vec3& b, double band) {
+  const auto pose = [&](double s) {
+    const Vec3 p = a + s * (b - a);
+    const double floor =
+        referenceFloor(triangles, p.head<2>(), p.z() - band, p.z() + band).value_or(p.z());
+    return std::pair(s, ReferencePose{p, floor});
+  };
+  const double length = (b - a).norm();
+  std::vector<ReferencePose> poses;
+  std::vector<std::pair<double, ReferencePose>> pending;  // a stack of poses still to emit
+  const int n = std::max(1, static_cast<int>(std::ceil(length / 1e-3)));
+  auto previous = pose(0.0);
+  poses.push_back(previous.second);
+  for (int k = n; k >= 1; --k) pending.push_back(pose(static_cast<double>(k) / n));
+  while (!pending.empty()) {
+    const auto next = pending.back();
+    if (std::fabs(next.second.floor - previous.second.floor) > 1e-3 &&
+        (next.first - previous.first) * length > 1e-5) {
+      pending.push_back(pose(0.5 * (previous.first + next.first)));
+      continue;
+    }
+    pending.pop_back();
+    poses.push_back(next.second);
+    previous = next;
+  }
+  return poses;
+}
+
+// The reference sweep: the body at each reference pose, standing on its floor, against every
+// triangle.
+bool referenceSweepCollides(const std::vector<std::array<Vec3, 3>>& triangles,
+                            const std::vector<ReferencePose>& poses, const OracleRobot& robot) {
+  double floor_lo = poses[0].floor, floor_hi = floor_lo;
+  Eigen::AlignedBox2d reach;
+  for (const ReferencePose& q : poses) {
+    floor_lo = std::min(floor_lo, q.floor);
+    floor_hi = std::max(floor_hi, q.floor);
+    reach.extend(q.foot.head<2>());
+  }
+  reach.min().array() -= robot.radius;
+  reach.max().array() += robot.radius;
   for (const auto& t : triangles) {
     // Skip triangles that cannot reach the whole sweep's box (speed only).
-    Eigen::AlignedBox3d reach(a.cwiseMin(b) - Vec3(robot.radius, robot.radius, -robot.bottom),
-                              a.cwiseMax(b) + Vec3(robot.radius, robot.radius, robot.top));
     Eigen::AlignedBox3d box(t[0]);
     box.extend(t[1]);
     box.extend(t[2]);
-    if (!reach.intersects(box)) continue;
-    for (int k = 0; k <= n; ++k) {
-      const Vec3 p = a + (static_cast<double>(k) / n) * (b - a);
-      if (referenceTouches(t, p.head<2>(), p.z() + robot.bottom, p.z() + robot.top, robot.radius)) {
+    if (box.max().z() < floor_lo + robot.bottom || box.min().z() > floor_hi + robot.top ||
+        !reach.intersects(Eigen::AlignedBox2d(box.min().head<2>(), box.max().head<2>()))) {
+      continue;
+    }
+    for (const ReferencePose& q : poses) {
+      if (referenceTouches(t, q.foot.head<2>(), q.floor + robot.bottom, q.floor + robot.top,
+                           robot.radius)) {
         return true;
       }
     }
@@ -476,12 +637,35 @@ bool referenceSweepCollides(const std::vector<std::array<Vec3, 3>>& triangles, c
   return false;
 }
 
-bool referenceSupported(const std::vector<std::array<Vec3, 3>>& triangles, const Vec3& p,
-                        double radius, double band) {
-  for (const auto& t : triangles) {
-    if (referenceTouches(t, p.head<2>(), p.z() - band, p.z() + band, radius)) return true;
+// The oracle's answer against the reference with the robot grown and shrunk by 1 mm (radius, and
+// the slab at both ends): nullopt when the two differ (grazing), else the answer.
+std::optional<bool> referenceVerdict(const std::vector<std::array<Vec3, 3>>& triangles,
+                                     const Vec3& a, const Vec3& b, const OracleRobot& robot) {
+  const double kBand = 1e-3;
+  OracleRobot grown = robot, shrunk = robot;
+  grown.radius += kBand;
+  grown.bottom -= kBand;
+  grown.top += kBand;
+  shrunk.radius = std::max(0.0, shrunk.radius - kBand);
+  shrunk.bottom += kBand;
+  shrunk.top -= kBand;
+  const std::vector<ReferencePose> poses = referencePoses(triangles, a, b, robot.floor_band);
+  const bool may_hit = referenceSweepCollides(triangles, poses, grown);
+  const bool must_hit = may_hit && referenceSweepCollides(triangles, poses, shrunk);
+  if (may_hit != must_hit) return std::nullopt;
+  return must_hit;
+}
+
+// The old rule, the body at the path's own foot heights: to count how often the floor matters.
+bool sweepAtFootHeightCollides(const std::vector<std::array<Vec3, 3>>& triangles, const Vec3& a,
+                               const Vec3& b, const OracleRobot& robot) {
+  std::vector<ReferencePose> poses;
+  const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 1e-3)));
+  for (int k = 0; k <= n; ++k) {
+    const Vec3 p = a + (static_cast<double>(k) / n) * (b - a);
+    poses.push_back({p, p.z()});
   }
-  return false;
+  return referenceSweepCollides(triangles, poses, robot);
 }
 
 // Random triangles: general, horizontal, vertical and degenerate (collinear or repeated vertices).
@@ -518,97 +702,277 @@ TriangleMesh randomSoup(std::mt19937& rng, int count, double z_lo, double z_hi) 
   return mesh;
 }
 
+// Soups around the foot heights: the floor under the robot comes and goes, steps and tilts along
+// the sweeps. 30 seeds of 10 soups, 6 sweeps each (level, ramps, steps, single poses).
 TEST(MeshCollisionOracle, AgreesWithADenseBruteForceReferenceOnRandomTriangleSoups) {
-  std::mt19937 rng(1234);
-  std::uniform_real_distribution<double> xy(-1, 1), z(-0.2, 0.2), radius(0.05, 0.3), bottom(0, 0.3),
-      height(0.2, 1.5), length(0, 1), heading(-kPi, kPi), climb(-0.15, 0.15), steep(-0.3, 0.3);
-  const double kBand = 1e-3;  // grazing: the answer changes within 1 mm
-  int hits = 0, misses = 0, grazing = 0;
-  for (int soup = 0; soup < 300; ++soup) {
-    const TriangleMesh mesh = randomSoup(rng, 12, -0.3, 1.9);
-    const auto triangles = trianglesOf(mesh);
-    const MeshCollisionOracle oracle(mesh);
-    for (int i = 0; i < 6; ++i) {
-      OracleRobot robot;
-      robot.radius = radius(rng);
-      robot.bottom = bottom(rng);
-      robot.top = robot.bottom + height(rng);
-      const Vec3 a(xy(rng), xy(rng), z(rng));
-      const double th = heading(rng);
-      const Vec3 dir(std::cos(th), std::sin(th), 0);
-      Vec3 b = a;
-      if (i < 3) b = a + length(rng) * dir;                                  // level
-      if (i == 4) b = a + length(rng) * dir + Vec3(0, 0, climb(rng));        // ramp
-      if (i == 5) b = a + 0.3 * length(rng) * dir + Vec3(0, 0, steep(rng));  // step
-      OracleRobot grown = robot, shrunk = robot;
-      grown.radius += kBand;
-      grown.bottom -= kBand;
-      grown.top += kBand;
-      shrunk.radius -= kBand;
-      shrunk.bottom += kBand;
-      shrunk.top -= kBand;
-      const bool may_hit = referenceSweepCollides(triangles, a, b, grown);
-      const bool must_hit = may_hit && referenceSweepCollides(triangles, a, b, shrunk);
-      if (may_hit && !must_hit) {
-        ++grazing;
-        continue;
-      }
-      hits += must_hit;
-      misses += !may_hit;
-      ASSERT_EQ(oracle.sweepCollides(a, b, robot), must_hit)
-          << "soup " << soup << " segment " << i << ": " << a.transpose() << " -> "
-          << b.transpose();
-      if (i == 3) {
-        ASSERT_EQ(oracle.collidesAt(a, robot), must_hit) << "soup " << soup;
+  int hits = 0, misses = 0, grazing = 0, floor_matters = 0;
+  for (int seed = 0; seed < 30; ++seed) {
+    std::mt19937 rng(1234 + seed);
+    std::uniform_real_distribution<double> xy(-1, 1), z(-0.2, 0.2), radius(0.05, 0.3),
+        bottom(0, 0.3), height(0.2, 1.5), band(0.05, 0.3), length(0, 1), heading(-kPi, kPi),
+        climb(-0.15, 0.15), steep(-0.3, 0.3);
+    for (int soup = 0; soup < 10; ++soup) {
+      TriangleMesh mesh = randomSoup(rng, 12, -0.3, 1.9);
+      mesh.append(randomSoup(rng, 8, -0.2, 0.3));  // more of them near the foot heights
+      const auto triangles = trianglesOf(mesh);
+      const MeshCollisionOracle oracle(mesh);
+      for (int i = 0; i < 6; ++i) {
+        OracleRobot robot;
+        robot.radius = radius(rng);
+        robot.bottom = bottom(rng);
+        robot.top = robot.bottom + height(rng);
+        robot.floor_band = band(rng);
+        const Vec3 a(xy(rng), xy(rng), z(rng));
+        const double th = heading(rng);
+        const Vec3 dir(std::cos(th), std::sin(th), 0);
+        Vec3 b = a;
+        if (i < 3) b = a + length(rng) * dir;                                  // level
+        if (i == 4) b = a + length(rng) * dir + Vec3(0, 0, climb(rng));        // ramp
+        if (i == 5) b = a + 0.3 * length(rng) * dir + Vec3(0, 0, steep(rng));  // step
+        const std::optional<bool> truth = referenceVerdict(triangles, a, b, robot);
+        if (!truth) {
+          ++grazing;
+          continue;
+        }
+        hits += *truth;
+        misses += !*truth;
+        floor_matters += *truth != sweepAtFootHeightCollides(triangles, a, b, robot);
+        ASSERT_EQ(oracle.sweepCollides(a, b, robot), *truth)
+            << "seed " << seed << " soup " << soup << " segment " << i << ": " << a.transpose()
+            << " -> " << b.transpose();
+        if (i == 3) {
+          ASSERT_EQ(oracle.collidesAt(a, robot), *truth) << "seed " << seed << " soup " << soup;
+        }
       }
     }
   }
   EXPECT_GT(hits, 300);
   EXPECT_GT(misses, 300);
-  EXPECT_LT(grazing, 60);
+  EXPECT_LT(grazing, 100);
+  // The body stands on the mesh floor, not at the foot height: in such clutter both rules mostly
+  // collide, so the rooms below carry this positive control.
+  EXPECT_GT(floor_matters, 5);
 }
 
-// Floors of random flat and tilted pieces near z = 0: the first unsupported foot point must be one
-// the reference may call unsupported, after points it calls supported.
-TEST(MeshCollisionOracle, FloorSupportAgreesWithABruteForceReferenceOnRandomFloorPieces) {
-  std::mt19937 rng(77);
-  std::uniform_real_distribution<double> xy(-1, 1), radius(0.05, 0.3), band(0.01, 0.1),
-      length(0, 1.5), heading(-kPi, kPi);
-  int unsupported = 0, midway = 0, supported = 0;
-  for (int soup = 0; soup < 200; ++soup) {
-    TriangleMesh mesh = randomSoup(rng, 24, -0.03, 0.03);
-    mesh.append(randomSoup(rng, 4, -0.5, 1.5));
-    const auto triangles = trianglesOf(mesh);
-    const MeshCollisionOracle oracle(mesh);
-    for (int i = 0; i < 4; ++i) {
-      const double r = radius(rng), h = band(rng), th = heading(rng);
-      const Vec3 a(xy(rng), xy(rng), 0);
-      const Vec3 b = a + length(rng) * Vec3(std::cos(th), std::sin(th), 0.05 * (i - 1));
-      const auto first = oracle.firstUnsupported(a, b, r, h);
-      const double n = std::max(1.0, std::ceil((b - a).norm() / 0.01));
-      bool found = false;
-      double k = 0;
-      for (; k <= n && !found; ++k) {
-        const Vec3 p = a + (k / n) * (b - a);
-        found = first.has_value() && (*first - p).norm() < 1e-12;
-        if (found) {
-          ASSERT_FALSE(
-              referenceSupported(triangles, p, std::max(0.0, r - 1e-3), std::max(0.0, h - 1e-3)))
-              << "soup " << soup << ": reported unsupported at " << p.transpose();
-        } else {
-          ASSERT_TRUE(referenceSupported(triangles, p, r + 1e-3, h + 1e-3))
-              << "soup " << soup << ": missed the unsupported point " << p.transpose();
-        }
-      }
-      ASSERT_EQ(found, first.has_value()) << "soup " << soup << ": not a walked foot point";
-      unsupported += first.has_value();
-      midway += first.has_value() && k > 1;
-      supported += !first.has_value();
+// A room: a floor of 0.5 m tiles over [-1.5, 1.5]² at heights within Habitat's climb (some
+// missing), risers between them, and boxes: low ones, tall ones and overhangs, turned at random.
+TriangleMesh randomRoom(std::mt19937& rng) {
+  const double kMissing = std::numeric_limits<double>::quiet_NaN();
+  const std::array<double, 10> heights = {0, 0, 0, 0, 0.03, 0.07, 0.1, 0.15, -0.08, kMissing};
+  std::uniform_int_distribution<size_t> pick(0, heights.size() - 1);
+  std::array<std::array<double, 6>, 6> tile;
+  TriangleMesh mesh;
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      tile[i][j] = heights[pick(rng)];
+      const double x = -1.5 + 0.5 * i, y = -1.5 + 0.5 * j;
+      if (!std::isnan(tile[i][j])) addFloor(mesh, x, x + 0.5, y, y + 0.5, tile[i][j]);
     }
   }
-  EXPECT_GT(unsupported, 100);
-  EXPECT_GT(midway, 50);
-  EXPECT_GT(supported, 50);
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      const double x = -1.5 + 0.5 * i, y = -1.5 + 0.5 * j, h = tile[i][j];
+      if (i + 1 < 6 && h != tile[i + 1][j] && !std::isnan(h + tile[i + 1][j])) {
+        const double lo = std::min(h, tile[i + 1][j]), hi = std::max(h, tile[i + 1][j]);
+        addQuad(mesh, Vec3(x + 0.5, y, lo), Vec3(x + 0.5, y + 0.5, lo), Vec3(x + 0.5, y + 0.5, hi),
+                Vec3(x + 0.5, y, hi));
+      }
+      if (j + 1 < 6 && h != tile[i][j + 1] && !std::isnan(h + tile[i][j + 1])) {
+        const double lo = std::min(h, tile[i][j + 1]), hi = std::max(h, tile[i][j + 1]);
+        addQuad(mesh, Vec3(x, y + 0.5, lo), Vec3(x + 0.5, y + 0.5, lo), Vec3(x + 0.5, y + 0.5, hi),
+                Vec3(x, y + 0.5, hi));
+      }
+    }
+  }
+  std::uniform_real_distribution<double> centre(-1.3, 1.3), size(0.03, 0.25), yaw(-kPi, kPi),
+      low(0.03, 0.3), overhang(1.1, 1.8);
+  for (int k = 0; k < 5; ++k) {
+    const Vec3 half(size(rng), size(rng), 0);
+    double z0 = 0, z1 = 2.0;        // tall
+    if (k % 3 == 0) z1 = low(rng);  // low
+    if (k % 3 == 1) {
+      z0 = overhang(rng);
+      z1 = z0 + 0.1;
+    }
+    addBox(mesh, Vec3(-half.x(), -half.y(), z0), Vec3(half.x(), half.y(), z1),
+           Placement{yaw(rng), Vec3(centre(rng), centre(rng), 0)});
+  }
+  return mesh;
+}
+
+// Rooms with steps, holes, low boxes and overhangs; paths of two segments whose foot heights are
+// off the floor by up to 0.15 m (and sometimes slope). 20 seeds of 8 rooms, 5 paths each.
+TEST(MeshCollisionOracle, AgreesWithADenseBruteForceReferenceInRandomRoomsWithStepsAndOverhangs) {
+  int hits = 0, misses = 0, grazing = 0, floor_matters = 0;
+  for (int seed = 0; seed < 20; ++seed) {
+    std::mt19937 rng(4321 + seed);
+    std::uniform_real_distribution<double> xy(-1.2, 1.2), offset(-0.05, 0.15), radius(0.05, 0.2),
+        bottom(0.02, 0.2), height(1.0, 1.6), length(0, 0.8), heading(-kPi, kPi), slope(-0.05, 0.05);
+    for (int room = 0; room < 8; ++room) {
+      const TriangleMesh mesh = randomRoom(rng);
+      const auto triangles = trianglesOf(mesh);
+      const MeshCollisionOracle oracle(mesh);
+      for (int i = 0; i < 5; ++i) {
+        OracleRobot robot;
+        robot.radius = radius(rng);
+        robot.bottom = bottom(rng);
+        robot.top = robot.bottom + height(rng);
+        const Vec2 start(xy(rng), xy(rng));
+        Path3 path{Vec3(start.x(), start.y(),
+                        referenceFloor(triangles, start, -0.3, 0.3).value_or(0.0) + offset(rng))};
+        for (int k = 0; k < 2; ++k) {
+          const double th = heading(rng);
+          path.push_back(path.back() + length(rng) * Vec3(std::cos(th), std::sin(th), 0) +
+                         Vec3(0, 0, i % 2 ? slope(rng) : 0.0));
+        }
+        bool path_truth = false, path_known = true;
+        for (int k = 0; k < 2; ++k) {
+          const Vec3 &a = path[k], &b = path[k + 1];
+          const std::optional<bool> truth = referenceVerdict(triangles, a, b, robot);
+          if (!truth) {
+            ++grazing;
+            path_known = false;
+            continue;
+          }
+          hits += *truth;
+          misses += !*truth;
+          path_truth = path_truth || *truth;
+          floor_matters += *truth != sweepAtFootHeightCollides(triangles, a, b, robot);
+          ASSERT_EQ(oracle.sweepCollides(a, b, robot), *truth)
+              << "seed " << seed << " room " << room << " path " << i << " segment " << k << ": "
+              << a.transpose() << " -> " << b.transpose();
+        }
+        if (path_known || path_truth) {
+          ASSERT_EQ(oracle.pathCollides(path, robot), path_truth) << "seed " << seed;
+        }
+      }
+    }
+  }
+  EXPECT_GT(hits, 200);
+  EXPECT_GT(misses, 200);
+  EXPECT_LT(grazing, 80);
+  EXPECT_GT(floor_matters, 50);
+}
+
+// A floor of 1/8 m square tiles over [-1, 1]² (exact in float) at heights that are multiples of
+// 1/128 m, some missing, with risers between them: the erosion rule's answer follows from the
+// tiles. The centre's floor is the highest tile under it within the band of the foot height; the
+// footprint is supported iff every tile it overlaps with positive area (distance from the centre
+// under the radius) is present and within the band of that floor.
+struct TileFloor {
+  static constexpr int kCells = 16;
+  static constexpr double kCell = 0.125;
+  std::array<std::array<double, kCells>, kCells> z{};  // NaN: missing
+
+  double at(int i, int j) const {
+    const bool outside = i < 0 || j < 0 || i >= kCells || j >= kCells;
+    if (outside) return std::numeric_limits<double>::quiet_NaN();
+    return z[i][j];
+  }
+  Eigen::AlignedBox2d cell(int i, int j) const {
+    return {Vec2(-1 + kCell * i, -1 + kCell * j), Vec2(-1 + kCell * (i + 1), -1 + kCell * (j + 1))};
+  }
+  bool supported(const Vec3& p, double radius, double band) const {
+    const Vec2 p2 = p.head<2>();
+    const int i0 = static_cast<int>(std::floor((p.x() + 1) / kCell)) - 1;
+    const int j0 = static_cast<int>(std::floor((p.y() + 1) / kCell)) - 1;
+    std::optional<double> floor;
+    for (int i = i0; i <= i0 + 2; ++i) {
+      for (int j = j0; j <= j0 + 2; ++j) {
+        const double h = at(i, j);
+        if (cell(i, j).contains(p2) && std::fabs(h - p.z()) <= band && (!floor || h > *floor)) {
+          floor = h;
+        }
+      }
+    }
+    if (!floor) return false;
+    const int reach = static_cast<int>(std::ceil(radius / kCell)) + 1;
+    for (int i = i0 + 1 - reach; i <= i0 + 1 + reach; ++i) {
+      for (int j = j0 + 1 - reach; j <= j0 + 1 + reach; ++j) {
+        if (cell(i, j).exteriorDistance(p2) >= radius) continue;
+        if (!(std::fabs(at(i, j) - *floor) <= band)) return false;  // missing, or out of the band
+      }
+    }
+    return true;
+  }
+};
+
+TriangleMesh randomTileFloor(std::mt19937& rng, TileFloor& floor) {
+  const double kMissing = std::numeric_limits<double>::quiet_NaN();
+  // Heights (m) chosen so that no difference lies within 1.5 mm of a band below.
+  const std::array<double, 5> other = {3.0 / 128, 8.0 / 128, -6.0 / 128, 20.0 / 128, kMissing};
+  std::uniform_int_distribution<size_t> pick(0, 59);  // 55 in 60 at 0, 1 in 60 each of the others
+  TriangleMesh mesh;
+  for (int i = 0; i < TileFloor::kCells; ++i) {
+    for (int j = 0; j < TileFloor::kCells; ++j) {
+      const size_t choice = pick(rng);
+      floor.z[i][j] = choice < other.size() ? other[choice] : 0.0;
+      const Eigen::AlignedBox2d c = floor.cell(i, j);
+      if (!std::isnan(floor.z[i][j])) {
+        addFloor(mesh, c.min().x(), c.max().x(), c.min().y(), c.max().y(), floor.z[i][j]);
+      }
+      if (i > 0 && !std::isnan(floor.z[i][j] + floor.z[i - 1][j])) {  // a riser: never floor
+        addQuad(mesh, Vec3(c.min().x(), c.min().y(), floor.z[i - 1][j]),
+                Vec3(c.min().x(), c.max().y(), floor.z[i - 1][j]),
+                Vec3(c.min().x(), c.max().y(), floor.z[i][j]),
+                Vec3(c.min().x(), c.min().y(), floor.z[i][j]));
+      }
+    }
+  }
+  // Furniture above any band: not floor.
+  std::uniform_real_distribution<double> centre(-0.8, 0.8), size(0.05, 0.3);
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 c(centre(rng), centre(rng), 0.6);
+    addBox(mesh, c - Vec3(size(rng), size(rng), 0), c + Vec3(size(rng), size(rng), 0.1));
+  }
+  return mesh;
+}
+
+// The first unsupported foot point must be one where the footprint truly overlaps a gap (or a
+// tile out of the band), after points where no gap reaches 1 cm (the sample spacing) into it.
+// 30 seeds of 8 floors, 5 walks each.
+TEST(MeshCollisionOracle, FloorSupportAgreesWithTheExactTileAnswerOnRandomTileFloors) {
+  int unsupported = 0, midway = 0, supported = 0;
+  for (int seed = 0; seed < 30; ++seed) {
+    std::mt19937 rng(77 + seed);
+    std::uniform_real_distribution<double> xy(-0.8, 0.8), radius(0.05, 0.2), length(0, 1.0),
+        heading(-kPi, kPi);
+    std::uniform_int_distribution<int> band_index(0, 2);
+    for (int f = 0; f < 8; ++f) {
+      TileFloor floor;
+      const MeshCollisionOracle oracle(randomTileFloor(rng, floor));
+      for (int w = 0; w < 5; ++w) {
+        const double r = radius(rng), h = std::array{0.02, 0.05, 0.1}[band_index(rng)];
+        const double th = heading(rng);
+        const Vec3 a(xy(rng), xy(rng), 0);
+        const Vec3 b = a + length(rng) * Vec3(std::cos(th), std::sin(th), 0);
+        const auto first = oracle.firstUnsupported(a, b, r, h);
+        const double n = std::max(1.0, std::ceil((b - a).norm() / 0.01));
+        bool found = false;
+        double k = 0;
+        for (; k <= n && !found; ++k) {
+          const Vec3 p = a + (k / n) * (b - a);
+          found = first.has_value() && (*first - p).norm() < 1e-12;
+          if (found) {
+            ASSERT_FALSE(floor.supported(p, r + 1e-6, h))
+                << "seed " << seed << " floor " << f << ": reported unsupported at "
+                << p.transpose() << " radius " << r << " band " << h;
+          } else {
+            ASSERT_TRUE(floor.supported(p, r - 0.01, h))
+                << "seed " << seed << " floor " << f << ": missed the unsupported point "
+                << p.transpose() << " radius " << r << " band " << h;
+          }
+        }
+        ASSERT_EQ(found, first.has_value()) << "seed " << seed << ": not a walked foot point";
+        unsupported += first.has_value();
+        midway += first.has_value() && k > 1;
+        supported += !first.has_value();
+      }
+    }
+  }
+  EXPECT_GT(unsupported, 200);
+  EXPECT_GT(midway, 100);
+  EXPECT_GT(supported, 200);
 }
 
 }  // namespace
