@@ -19,11 +19,9 @@ namespace aonav::apps {
 namespace {
 
 
-void addRobotOptions(CLI::App& cmd, CheckOptions& o) {
+// The validator's options: robot, unknown-space policy, viewpoint, floor.
+void addValidatorOptions(CLI::App& cmd, CheckOptions& o) {
   auto& robot = o.validator.robot;
-  cmd.add_option("--map", o.map, "OctoMap file (.bt or .ot), z up")->required();
-  cmd.add_option("--path", o.path, "PATH.json: {\"points\": [[x, y, z], ...]} foot points")
-      ->required();
   cmd.add_option("--radius", robot.radius, "robot radius (m)")->capture_default_str();
   cmd.add_option("--height", robot.height, "robot height (m)")->capture_default_str();
   cmd.add_option("--clearance", robot.ground_clearance,
@@ -34,8 +32,8 @@ void addRobotOptions(CLI::App& cmd, CheckOptions& o) {
   cmd.add_option_function<std::string>(
          "--unknown",
          [&o](const std::string& v) { o.validator.unknown = aonav::planning::parseUnknownSpace(v); },
-         "unknown space: blind_region (default: an obstacle except where the cameras at the path's first point "
-         "cannot look) | occupied | free (traversable: proves nothing about it)");
+         "unknown space: blind_region (default: an obstacle except where the cameras at --viewpoint cannot look; "
+         "without --viewpoint it answers as occupied) | occupied | free (traversable: proves nothing about it)");
   cmd.add_option("--camera-height", o.validator.camera_height,
                  "camera height above the foot point, for the blind region (m)")
       ->capture_default_str();
@@ -47,12 +45,19 @@ void addRobotOptions(CLI::App& cmd, CheckOptions& o) {
       ->capture_default_str();
   cmd.add_option("--viewpoint", o.viewpoint,
                  "where the cameras stood, \"x y z yaw\" (foot point, heading of the front view): the blind region "
-                 "of four level views there (default: the path's first point, heading unknown: the inscribed cone)");
+                 "of four level views there (default none: blind_region then answers as occupied, and says so)");
   cmd.add_flag("--no-floor-check", o.no_floor_check,
                "do not require observed floor (maps that never see the floor, e.g. 2D laser): drop-offs unchecked");
   cmd.add_option("--max-floor-deviation", o.validator.max_floor_deviation,
                  "points further than this above/below the first point are unsupported (m)")
       ->capture_default_str();
+}
+
+void addRobotOptions(CLI::App& cmd, CheckOptions& o) {
+  cmd.add_option("--map", o.map, "OctoMap file (.bt or .ot), z up")->required();
+  cmd.add_option("--path", o.path, "PATH.json: {\"points\": [[x, y, z], ...]} foot points")
+      ->required();
+  addValidatorOptions(cmd, o);
 }
 
 void addSceneOptions(CLI::App& cmd, std::string& scene, sim::MeshLoadParams& load, bool required) {
@@ -138,6 +143,14 @@ Runner addActionsCommand(CLI::App& app) {
       },
       "reached_pose (default: re-aim from the pose actions really reach) | etpnav");
   actions->add_flag("--stop", actions_options.controller.stop_at_end, "append STOP at the end");
+  actions->add_option("--map", actions_options.guard.map,
+                      "OctoMap (.bt/.ot): emit only the actions the execution guard proves on it, each FORWARD's "
+                      "sweep from the pose the robot really reaches and each TURN in place; the answer says where it "
+                      "stopped and why (the validator options below apply)");
+  actions->add_option("--guard-padding", actions_options.guard_padding,
+                      "extra radius and height of the guard's check (m), with --map")
+      ->capture_default_str();
+  addValidatorOptions(*actions, actions_options.guard);
   return [options]() { return runActions(*options); };
 }
 

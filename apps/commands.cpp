@@ -15,6 +15,7 @@
 #include "aonav/common/text.hpp"
 #include "aonav/perception/frame_sequence.hpp"
 #include "aonav/perception/map_io.hpp"
+#include "aonav/planning/execution_guard.hpp"
 #include "json_output.hpp"
 
 namespace aonav::apps {
@@ -159,7 +160,53 @@ int runActions(const ActionsOptions& options) {
   nlohmann::json out = toJson(plan);
   if (plan.poses.empty()) out["final_pose"] = {pose.p_WB.x(), pose.p_WB.y(), pose.p_WB.z(), pose.yaw};
   out["mode"] = control::toString(options.controller.mode);
-  std::cout << dumpAnswer(out) << "\n";
+  if (options.guard.map.empty()) {
+    out["guard"] = {{"used", false},
+                    {"note", "no --map: the actions are not proven safe (the controller's real motion is checked "
+                             "against a map only with --map)"}};
+    std::cout << dumpAnswer(out) << "\n";
+    return 0;
+  }
+  const CheckOptions checked = withViewpoint(options.guard);
+  const auto map = loadMap(checked.map);
+  const planning::OctreePathValidator validator(map, checked.validator);
+  planning::GuardParams gp;
+  gp.forward_step = options.controller.forward_step;
+  gp.turn_angle = options.controller.turn_angle;
+  gp.padding = options.guard_padding;
+  const planning::ExecutionGuard guard(validator, gp);
+  const planning::GuardResult guarded = guard.guard(pose, plan.actions);
+  // What is handed out is the proven prefix only.
+  control::ControlPlan proven;
+  proven.actions = guarded.actions;
+  proven.poses = guarded.poses;
+  proven.truncated = plan.truncated;
+  proven.end_distance = (path.back() - (proven.poses.empty() ? pose : proven.poses.back()).p_WB).head<2>().norm();
+  nlohmann::json answer = toJson(proven);
+  if (proven.poses.empty()) answer["final_pose"] = {pose.p_WB.x(), pose.p_WB.y(), pose.p_WB.z(), pose.yaw};
+  answer["mode"] = out["mode"];
+  nlohmann::json stop = nullptr;
+  if (guarded.stop) {
+    stop = {{"index", *guarded.stop_index},
+            {"action", control::toString(guarded.stop->action)},
+            {"from", {guarded.stop->from.p_WB.x(), guarded.stop->from.p_WB.y(), guarded.stop->from.p_WB.z(),
+                      guarded.stop->from.yaw}},
+            {"status", planning::toString(guarded.stop->status)},
+            {"first_hit", guarded.stop->first_hit ? toJson(*guarded.stop->first_hit) : nlohmann::json()}};
+  }
+  answer["guard"] = {{"used", true},
+                     {"map", checked.map},
+                     {"planned_actions", plan.actions.size()},
+                     {"guarded_steps", guarded.checked},
+                     {"proven_actions", guarded.actions.size()},
+                     {"stopped", guarded.stop.has_value()},
+                     {"stop", stop},
+                     {"padding_m", gp.padding},
+                     {"checks", "each FORWARD: the robot's swept footprint from the pose it really reaches (the "
+                                "controller's quantised poses, feet on the observed floor); each TURN: the robot "
+                                "standing in place; the first action not proven and every later one are dropped"}};
+  answer["policy"] = policyJson(checked.validator);
+  std::cout << dumpAnswer(answer) << "\n";
   return 0;
 }
 

@@ -31,6 +31,8 @@ struct ActionsOptions {
   std::string path;
   std::string pose;
   control::ControllerParams controller;
+  CheckOptions guard;         ///< with guard.map set: the execution guard's map and validator
+  double guard_padding = 0.0;
 };
 
 struct DemoOptions {

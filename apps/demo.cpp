@@ -9,6 +9,7 @@
 #include "aonav/common/text.hpp"
 #include "aonav/perception/map_io.hpp"
 #include "aonav/perception/top_down_image.hpp"
+#include "aonav/planning/execution_guard.hpp"
 #include "commands.hpp"
 #include "demo_scene.hpp"
 #include "json_output.hpp"
@@ -35,9 +36,15 @@ int runDemo(const DemoOptions& options) {
   std::cerr << "aonav demo: the geometric safety core on a generated room (seed " << options.seed
             << ")\n\n";
 
-  const auto views = renderDemoViews(scenario, options.view_size);
+  // The robot looked from where it came, then from where it stands: its own cameras never see the
+  // floor within about 1.25 m of its feet, and a detour is planned only through observed space.
+  auto views = renderDemoViews(scenario, scenario.approach, options.view_size);
+  for (auto& v : renderDemoViews(scenario, options.view_size)) views.push_back(std::move(v));
   std::cerr << "1. observe   4 depth views " << options.view_size << "x" << options.view_size
-            << ", HFOV 90 deg, camera " << scenario.camera_height << " m above the floor\n";
+            << ", HFOV 90 deg, camera " << scenario.camera_height << " m above the floor, from ("
+            << std::setprecision(3) << scenario.approach.p_WB.x() << ", " << scenario.approach.p_WB.y()
+            << ") where the robot came from, then from where it stands (" << scenario.agent.p_WB.x() << ", "
+            << scenario.agent.p_WB.y() << ")\n";
 
   perception::OccupancyMapParams map_params;
   perception::OccupancyMapBuilder builder(map_params);
@@ -77,8 +84,21 @@ int runDemo(const DemoOptions& options) {
   std::cerr << "\n";
 
   const control::RotateThenForwardController controller(control::ControllerParams{});
-  const control::ControlPlan plan = controller.plan(repaired.points, scenario.agent);
-  std::cerr << "6. act       " << plan.actions.size() << " actions:";
+  const control::ControlPlan planned = controller.plan(repaired.points, scenario.agent);
+  // What runs is what the execution guard proves: each FORWARD's sweep from the pose the controller
+  // really reaches, each TURN in place (the same validator).
+  const planning::ExecutionGuard guard(validator, planning::GuardParams{});
+  const planning::GuardResult guarded = guard.guard(scenario.agent, planned.actions);
+  control::ControlPlan plan = planned;
+  plan.actions = guarded.actions;
+  plan.poses = guarded.poses;
+  std::cerr << "6. act       " << plan.actions.size() << " of " << planned.actions.size()
+            << " actions proven by the execution guard";
+  if (guarded.stop) {
+    std::cerr << " (stopped before action " << *guarded.stop_index << ", " << control::toString(guarded.stop->action)
+              << ": " << planning::toString(guarded.stop->status) << ")";
+  }
+  std::cerr << ":";
   for (size_t i = 0; i < plan.actions.size(); ++i) {
     if (i % 12 == 0) std::cerr << "\n              ";
     std::cerr << control::toString(plan.actions[i]) << " ";
@@ -113,6 +133,11 @@ int runDemo(const DemoOptions& options) {
   nlohmann::json result = {{"verdict", toJson(verdict)},
                            {"repair", toJson(repaired)},
                            {"actions", toJson(plan)},
+                           {"guard", {{"planned_actions", planned.actions.size()},
+                                      {"proven_actions", guarded.actions.size()},
+                                      {"guarded_steps", guarded.checked},
+                                      {"stopped", guarded.stop.has_value()}}},
+                           {"policy", policyJson(vp)},
                            {"map", toJson(stats)},
                            {"ground_truth",
                             {{"raw_collides", raw_collides},

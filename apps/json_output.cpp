@@ -57,20 +57,34 @@ nlohmann::json toJson(const planning::PathVerdict& verdict) {
 
 nlohmann::json policyJson(const planning::ValidatorParams& p) {
   nlohmann::json blind = nullptr;
-  if (p.unknown == planning::UnknownSpace::kBlindRegion) {
+  nlohmann::json viewpoint = nullptr;
+  if (p.viewpoint) {
+    viewpoint = {{"foot", toJson(p.viewpoint->foot)},
+                 {"yaw", p.viewpoint->yaw ? nlohmann::json(*p.viewpoint->yaw) : nlohmann::json()},
+                 {"source", "given"}};
+  }
+  const planning::UnknownSpace effective = planning::effectiveUnknown(p);
+  if (effective == planning::UnknownSpace::kBlindRegion) {
     blind = {{"camera_height_m", p.camera_height},
              {"camera_vfov_deg", p.camera_vfov_deg},
-             {"viewpoint", p.viewpoint ? toJson(p.viewpoint->foot) : nlohmann::json("the path's first point")},
-             {"yaw", p.viewpoint && p.viewpoint->yaw ? nlohmann::json(*p.viewpoint->yaw) : nlohmann::json()},
-             {"shape", p.viewpoint && p.viewpoint->yaw ? "four views' pyramid" : "inscribed cone (heading unknown)"}};
+             {"shape", p.viewpoint->yaw ? "four views' pyramid" : "inscribed cone (heading unknown)"},
+             {"scope", p.blind_scope == planning::BlindScope::kOwnColumn ? "own column" : "region"}};
   }
-  return {{"unknown_policy", planning::toString(p.unknown)},
-          {"blind_region", blind},
-          {"floor_check", p.floor_check},
-          {"floor_band_m", p.floor_band},
-          {"robot", {{"radius", p.robot.radius}, {"height", p.robot.height},
-                     {"ground_clearance", p.robot.ground_clearance}, {"padding", p.robot.padding}}},
-          {"proven", planning::describePolicy(p)}};
+  nlohmann::json out = {{"unknown_policy", planning::toString(effective)},
+                        {"requested_unknown_policy", planning::toString(p.unknown)},
+                        {"viewpoint", viewpoint},
+                        {"blind_region", blind},
+                        {"floor_check", p.floor_check},
+                        {"floor_band_m", p.floor_band},
+                        {"support_rule", planning::describeSupportRule(p)},
+                        {"robot", {{"radius", p.robot.radius}, {"height", p.robot.height},
+                                   {"ground_clearance", p.robot.ground_clearance}, {"padding", p.robot.padding}}},
+                        {"proven", planning::describePolicy(p)}};
+  if (effective != p.unknown) {
+    out["policy_note"] = "blind_region needs the cameras' viewpoint (--viewpoint \"x y z yaw\"); without it unknown "
+                         "space is an obstacle everywhere, as under occupied";
+  }
+  return out;
 }
 
 nlohmann::json toJson(const planning::RepairResult& r) {

@@ -64,6 +64,8 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
     s.true_positives += st["validator"]["true_positives"].get<long>();
     s.unobserved_misses += st["validator"].value("unobserved_misses", 0L);
     s.contact_collisions += st.value("contact_collisions", 0L);
+    s.guarded_steps += st.value("guarded_steps", 0L);
+    s.guard_stops += st.value("guard_stops", 0L);
     s.repairs += st["repairs"].get<long>();
     s.added_length += st["added_length_m"].get<double>();
     s.llm_calls += st["llm"]["calls"].get<long>();
@@ -89,7 +91,8 @@ json toJson(const ArmSummary& s) {
           {"ndtw", s.ndtw}, {"collisions_per_episode", s.collisions},
           {"truly_colliding_proposals", s.truly_colliding}, {"validator_caught", s.true_positives},
           {"validator_misses", s.misses}, {"unobserved_misses", s.unobserved_misses},
-          {"contact_collisions", s.contact_collisions},
+          {"contact_collisions", s.contact_collisions}, {"guarded_steps", s.guarded_steps},
+          {"guard_stops", s.guard_stops},
           {"repaired_truly_colliding", s.repaired_truly_colliding}, {"repairs", s.repairs},
           {"added_length_m", s.added_length}, {"llm_calls", s.llm_calls}, {"tokens", s.tokens},
           {"llm_latency_s", s.llm_latency}, {"fallback_proposals", s.fallbacks},
@@ -114,7 +117,7 @@ json statsJson(const executive::EpisodeStats& s) {
                          {"unobserved_misses", s.unobserved_misses}}},
           {"truly_colliding_proposals", s.truly_colliding_proposals},
           {"repaired_truly_colliding", s.repaired_truly_colliding},
-          {"repaired_unobserved_colliding", s.repaired_unobserved_colliding}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
+          {"repaired_unobserved_colliding", s.repaired_unobserved_colliding}, {"guarded_steps", s.guarded_steps}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
           {"recoveries", s.recoveries}, {"give_ups", s.give_ups}, {"captured_cases", s.captured_cases}, {"footprint_clears", s.footprint_clears}, {"fallback_proposals", s.fallback_proposals},
           {"llm", {{"calls", s.llm.calls}, {"input_tokens", s.llm.input_tokens}, {"output_tokens", s.llm.output_tokens},
                    {"latency_s", s.llm.latency_s}, {"cost", s.llm.cost}}},
@@ -378,6 +381,10 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
       episode_config.scene_load = source.load;
       ran = evaluation::runJudgedEpisode(e, scene, episode_config, environmentVariable, log, capture_dir,
                                          /*keep_choice_images=*/true);
+    } catch (const bt::TransitionLogError& x) {
+      // A file of the run that cannot be written (a full disk) ends the run, naming it: it is not
+      // an episode's failure.
+      throw InvalidArgument(x.what());
     } catch (const std::exception& x) {
       error = x.what();
     }

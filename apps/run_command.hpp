@@ -97,6 +97,7 @@ struct ArmSummary {
   double sr = 0, osr = 0, spl = 0, ne = 0, ndtw = 0, collisions = 0;
   long truly_colliding = 0, misses = 0, repairs = 0, llm_calls = 0, tokens = 0, fallbacks = 0;
   long true_positives = 0, unobserved_misses = 0, contact_collisions = 0;
+  long guarded_steps = 0, guard_stops = 0;  ///< actions the execution guard judged; paths it stopped
   double added_length = 0, llm_latency = 0, overhead_ms = 0, repaired_truly_colliding = 0;
   long failed = 0;  ///< episodes that ended with an error (status "error": SR 0, never a success)
 };

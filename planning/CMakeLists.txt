@@ -2,6 +2,7 @@
 add_library(aonav_planning
   src/path_validator.cpp
   src/path_repairer.cpp
+  src/execution_guard.cpp
 )
 add_library(aonav::planning ALIAS aonav_planning)
 target_include_directories(aonav_planning PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

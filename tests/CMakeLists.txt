@@ -32,7 +32,8 @@ target_include_directories(aonav_perception_tests SYSTEM PRIVATE ${OCTOMAP_INCLU
 
 aonav_add_test_suite(planning
   SOURCES planning/path_validator_test.cpp planning/path_repairer_test.cpp planning/differential_test.cpp
-  LIBS aonav::planning aonav::perception aonav::sim)
+          planning/execution_guard_test.cpp
+  LIBS aonav::planning aonav::perception aonav::sim aonav::control)
 target_include_directories(aonav_planning_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 aonav_add_test_suite(benchmarks

@@ -277,7 +277,7 @@ RegressionCase readCase(const std::string& directory) {
   if (!doc.IsMap()) throw InvalidArgument(file + ": expected a mapping");
   for (const auto& kv : doc) {
     static const std::set<std::string> known = {"format", "name", "description", "source", "tags", "map",
-                                                "observation", "scene", "scene_up", "scene_scale", "config"};
+                                                "observation", "viewpoint", "scene", "scene_up", "scene_scale", "config"};
     if (!kv.first.IsScalar()) throw InvalidArgument(file + ": a key must be plain text, not a list or a mapping");
     const std::string key = kv.first.as<std::string>();
     if (!known.count(key)) throw InvalidArgument(file + ": unknown key \"" + key + "\"");
@@ -296,6 +296,21 @@ RegressionCase readCase(const std::string& directory) {
   if (doc["map"]) c.map_file = resolve(directory, yamlValue<std::string>(doc["map"], file, "map", "a file name"));
   if (doc["observation"]) {
     c.observation_dir = resolve(directory, yamlValue<std::string>(doc["observation"], file, "observation", "a folder name"));
+  }
+  if (doc["viewpoint"]) {
+    const YAML::Node& v = doc["viewpoint"];
+    if (!v.IsSequence() || v.size() != 4) {
+      throw InvalidArgument(file + ": viewpoint: expected [x, y, z, yaw] (where the cameras stood: foot point in m, "
+                            "heading of the front view in rad)");
+    }
+    double xyzw[4];
+    for (size_t i = 0; i < 4; ++i) {
+      xyzw[i] = yamlValue<double>(v[i], file, "viewpoint[" + std::to_string(i) + "]", "a number");
+      if (!std::isfinite(xyzw[i]) || std::fabs(xyzw[i]) > 1e6) {
+        throwInvalid(file + ": viewpoint[" + std::to_string(i) + "]", xyzw[i], "must be finite and within 1e6");
+      }
+    }
+    c.viewpoint = planning::Viewpoint{Eigen::Vector3d(xyzw[0], xyzw[1], xyzw[2]), xyzw[3]};
   }
   if (c.map_file.empty() && c.observation_dir.empty()) {
     throw InvalidArgument(file + ": needs \"map\" (an OctoMap .bt/.ot) or \"observation\" (views to build it from)");
@@ -446,10 +461,14 @@ CaseResult runCase(const RegressionCase& c) {
       builder.insertViews(perception::depthViewsOf(*observation));
       map = builder.shared();
     }
-    // The blind region is that of the case's cameras when it has views, else of the robot standing
-    // at each proposal's first point (heading unknown).
-    const planning::ValidatorParams vp =
-        observation ? validatorParamsFor(c.config.validator, *observation) : c.config.validator;
+    // The blind region is that of the case's cameras: from its views, else its viewpoint; a case
+    // with neither has none (blind_region then answers as occupied).
+    planning::ValidatorParams vp = c.config.validator;
+    if (observation) {
+      vp = validatorParamsFor(c.config.validator, *observation);
+    } else if (c.viewpoint) {
+      vp.viewpoint = c.viewpoint;
+    }
     const planning::OctreePathValidator validator(map, vp);
     // Iterations, not time, bound the planner here, so a case gives the same result on any
     // machine and under any load.
@@ -639,6 +658,11 @@ RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
   if (spec.observation) {
     perception::writeObservation(*spec.observation, (dir / "views").string());
     y << YAML::Key << "observation" << YAML::Value << "views";
+  }
+  if (spec.viewpoint) {
+    y << YAML::Key << "viewpoint" << YAML::Value << YAML::Flow
+      << std::vector<double>{spec.viewpoint->foot.x(), spec.viewpoint->foot.y(), spec.viewpoint->foot.z(),
+                             spec.viewpoint->yaw.value_or(0.0)};
   }
   if (spec.scene_mesh != nullptr) {
     sim::writeMesh(*spec.scene_mesh, (dir / "scene.obj").string());

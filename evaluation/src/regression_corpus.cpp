@@ -276,8 +276,11 @@ std::vector<Scenario> scenarios() {
     addSolid(s.mesh, "rug", {0.8, -0.8, 0}, {2.0, 0.8, 0.05}, {160, 60, 60});
     addSolid(s.mesh, "step", {2.8, -1.7, 0}, {4.2, 1.7, 0.3}, {140, 130, 120});
     s.proposals.push_back(clear(path({{0, 0, 0}, {1.4, 0, 0.05}, {2.3, 0.2, 0}}), "over the rug"));
-    // Within floor_band (0.2 m) of a floor all along: supported, but the robot's body hits the step.
-    s.proposals.push_back(hit(path({{0, 0, 0}, {2.0, -1.0, 0}, {3.3, -1.0, 0.3}}), "up the 0.3 m step"));
+    // The robot's body hits the step; and the step's edge is a floor gap (a rise of more than
+    // floor_band, 0.2 m), so the footprint's centre may not come within a radius of it.
+    ScenarioProposal step = hit(path({{0, 0, 0}, {2.0, -1.0, 0}, {3.3, -1.0, 0.3}}), "up the 0.3 m step");
+    step.truly_unsupported = true;
+    s.proposals.push_back(step);
     out.push_back(std::move(s));
   }
   {
@@ -357,6 +360,8 @@ CorpusReport generateCorpus(const std::string& directory, const CorpusParams& pa
     spec.config_yaml = s.config_yaml;
     spec.scene_mesh = &s.mesh;
     spec.map = builder.snapshot();
+    // The blind region is that of the cameras at the agent's pose (the last views inserted).
+    spec.viewpoint = planning::Viewpoint{kAgent.p_WB, kAgent.yaw};
     if (s.pixel_case) {
       // Pixel paths are unprojected with the front view's depth, so the case keeps that view.
       here.views.erase(std::remove_if(here.views.begin(), here.views.end(),

@@ -5,7 +5,9 @@
 Each decision: observe (aonav's simulator, habitat-like dicts), update the OccupancyMap, ask a model
 for paths (aonav's offline heuristic proposer, or --model fake: a Python function standing in for
 your own model client, answering from the prompt aonav rendered), let aonav check and repair them
-(ProposalStep in the repair arm), then act on the chosen path with VLN-CE actions.
+(ProposalStep in the repair arm), then act on the chosen path with VLN-CE actions: only the prefix
+the execution guard proves on the map (each FORWARD's sweep from the pose the controller really
+reaches, each TURN in place); where it stops, turn and look again.
 
     PYTHONPATH=build/python /usr/bin/python3 examples/python/safety_filter.py --episodes 1
 """
@@ -57,10 +59,22 @@ def run(episodes=1, model="heuristic", decisions=4, view_size=128, seed=2):
                 continue
             if chosen is None:
                 break
-            for action in controller.plan(chosen.path, env.pose).action_ids:                # act
+            # act: the guard proves the controller's real motion on the map this decision judged with
+            planned = [int(a) for a in controller.plan(chosen.path, env.pose).action_ids]
+            guard = aonav.PathValidator(world, proposal.validator).guard(
+                env.pose, planned, forward_step=config.control.forward_step, turn_angle=config.control.turn_angle,
+                padding=config.guard_padding)
+            for action in guard["action_ids"]:
                 env.step(int(action))
                 if env.episode_over:
                     break
+            if guard["stopped"]:
+                print("  guard: stopped before action %d of %d (%s, %s)" % (
+                    guard["stop"]["index"], len(planned), guard["stop"]["action"], guard["stop"]["status"]))
+                env.step("TURN_LEFT")                                                        # look again
+                world.insert_observation(env.observation, robot=config.validator.robot)
+                history.append("moved along part of candidate %d: the rest was not proven" % chosen.id)
+                continue
             history.append("moved along candidate %d" % chosen.id)
             if env.episode_over:
                 break

@@ -30,6 +30,14 @@ std::string shortNumber(double value) {
 
 }  // namespace
 
+planning::GuardParams guardParamsFor(const AonavConfig& config) {
+  planning::GuardParams g;
+  g.forward_step = config.control.forward_step;
+  g.turn_angle = config.control.turn_angle;
+  g.padding = config.guard_padding;
+  return g;
+}
+
 NavigationContext::NavigationContext(Environment& environment, const AonavConfig& c, Components& p, Components* f,
                                      std::vector<DecisionObserver*> o)
     : env(environment), config(c), primary(p), fallback(f), observers(std::move(o)), map(c.map), controller(c.control) {}
@@ -303,8 +311,10 @@ class HasSafeCandidate : public bt::ConditionNode {
 };
 
 // Executes the chosen path with the rotate-then-forward controller, one action per tick. Every
-// FORWARD is first checked against the latest map (a newly seen obstacle stops the robot); a move
-// the environment reports as collided fails too, so that the tree re-observes and replans.
+// action is first proven by the execution guard against the latest map, from the pose the robot
+// really stands at (each FORWARD's sweep to the pose it reaches, each TURN in place): the first one
+// it cannot prove stops the path, and the node FAILS so that the tree re-observes and decides
+// again. A move the environment reports as collided fails too.
 class FollowPath : public bt::StatefulActionNode {
  public:
   using StatefulActionNode::StatefulActionNode;
@@ -324,24 +334,17 @@ class FollowPath : public bt::StatefulActionNode {
     const Action a = queue_.front();
     queue_.pop_front();
     // The off arm executes raw LLM paths as AO-Planner does: no guard either.
-    if (a == Action::kForward && ctx.config.guard_forward && ctx.config.safety != SafetyMode::kOff) {
-      const AgentPose& pose = ctx.observation.agent;
-      const Eigen::Vector3d next =
-          pose.p_WB + ctx.config.control.forward_step * Eigen::Vector3d(std::cos(pose.yaw), std::sin(pose.yaw), 0);
-      planning::ValidatorParams guard_params = validatorParamsFor(ctx.config.validator, ctx.observation);
-      guard_params.robot.padding = std::min(1.0, guard_params.robot.padding + ctx.config.guard_padding);
-      const planning::OctreePathValidator guard(ctx.map.shared(), guard_params);
-      bool free = false;
-      try {
-        free = guard.isSegmentFree(pose.p_WB, next);
-      } catch (const InvalidArgument&) {
-        free = false;  // a pose the map cannot judge is not free
-      }
-      if (!free) {
-        // A newly seen obstacle: stop here and let the next decision replan from this pose.
+    if (a != Action::kStop && ctx.config.guard_forward && ctx.config.safety != SafetyMode::kOff) {
+      const planning::OctreePathValidator validator(ctx.map.shared(),
+                                                    validatorParamsFor(ctx.config.validator, ctx.observation));
+      const planning::ExecutionGuard guard(validator, guardParamsFor(ctx.config));
+      ++ctx.stats.guarded_steps;
+      if (!guard.check(ctx.observation.agent, a).proven()) {
+        // A step the latest map cannot prove (a newly seen obstacle, the controller's deviation):
+        // stop before it; the tree re-observes and decides again from this pose.
         ++ctx.stats.guard_stops;
         queue_.clear();
-        return NodeStatus::kSuccess;
+        return NodeStatus::kFailure;
       }
     }
     const StepResult r = ctx.act(a);
@@ -482,8 +485,9 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
                                                   "SUCCESS when the chosen candidate of the last proposal is usable"));
   factory.registerNodeType<FollowPath>(
       node("FollowPath", NodeKind::kAction, {},
-           "follows the chosen path one action per tick, every FORWARD checked against the latest map; FAILURE on "
-           "a guarded or collided move"));
+           "follows the chosen path one action per tick, every action proven by the execution guard against the "
+           "latest map first (FORWARD: the sweep from the real pose; TURN: in place); FAILURE when the guard stops "
+           "the path or a move collides"));
   factory.registerNodeType<CheckProgress>(node(
       "CheckProgress", NodeKind::kCondition,
       {bt::inputPort("window", "int", "4", "decisions looked back over (1 to 1000)"),
@@ -557,7 +561,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
     try {
       appendFileDurably(transition_log, line + "\n");
     } catch (const InvalidArgument& e) {
-      throw bt::TreeError(transition_log + ": cannot write the transition log: " + e.what());
+      throw bt::TransitionLogError(transition_log + ": cannot write the transition log: " + e.what());
     }
   };
   if (!transition_log.empty()) {

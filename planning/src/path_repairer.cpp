@@ -166,6 +166,7 @@ class BudgetedValidator final : public PathValidator {
     return expired() ? 0.0 : inner_.freeFraction(a, b);
   }
   bool isPointFree(const Eigen::Vector3d& p) const override { return !expired() && inner_.isPointFree(p); }
+  std::optional<double> floorHeight(const Eigen::Vector3d& p) const override { return inner_.floorHeight(p); }
   const ValidatorParams& params() const override { return inner_.params(); }
   /// The inner validator's: a derived validator has no deadline (repairs never ask for one).
   std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override {
@@ -336,16 +337,18 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     throwInvalid("verdict.segments", verdict.segments.size(),
                  "does not match the path's " + std::to_string(segments) + " segments");
   }
-  // One policy for the verdict, the detours and the final check: the validator's, seen from the
-  // robot standing at the first point when the validator has no viewpoint of its own.
-  std::unique_ptr<PathValidator> own;
-  if (validator_.params().unknown == UnknownSpace::kBlindRegion && !validator_.params().viewpoint) {
-    own = validator_.withViewpoint(Viewpoint{path[0], std::nullopt});
-  }
-  const PathValidator& validator = own ? *own : validator_;
+  // The verdict and the final check are the validator's. Detours are planned only through proven
+  // space: the same validator with the blind region narrowed to the robot's own column at its
+  // viewpoint (unknown space anywhere else is an obstacle to the planner and its goal search), so
+  // the blind region stays a concession for judging, never room for a detour. What passes the
+  // narrower policy passes the validator's.
+  const PathValidator& validator = validator_;
+  ValidatorParams planning_params = validator.params();
+  planning_params.blind_scope = BlindScope::kOwnColumn;
+  const std::unique_ptr<PathValidator> planner = validator.withParams(planning_params);
   std::unique_ptr<PathValidator> padded;
   if (params_.detour_clearance > 0.0) {
-    ValidatorParams p = validator.params();
+    ValidatorParams p = planning_params;
     p.robot.padding = std::min(1.0, p.robot.padding + params_.detour_clearance);
     padded = validator.withParams(p);
   }
@@ -396,7 +399,7 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     return finish(RepairStatus::kUnchanged);
   }
   result.points.push_back(path[0]);
-  if (path.size() == 1 || !validator.isPointFree(path[0])) {
+  if (path.size() == 1 || !planner->isPointFree(path[0])) {
     return fail("the start point itself is blocked: nothing to plan from");
   }
   size_t i = 0;
@@ -406,13 +409,19 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
       ++i;
       continue;
     }
-    const size_t s = i;
     // One deadline for the whole work of the span (finding its goal, every planning attempt and the
     // simplification), enforced at every check through `timed`.
     const auto span_start = Clock::now();
     const auto deadline = span_start + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(params_.time_budget));
-    const BudgetedValidator timed(validator, deadline);
+    const BudgetedValidator timed(*planner, deadline);
+    // A detour starts in proven space: the last kept point the planner's policy accepts, walking
+    // back along the kept prefix (the judging policy's blind region may have passed the points just
+    // before the span; the robot's own first point is in its own column). The segments walked back
+    // over are planned again.
+    size_t s = i;
+    while (s > 0 && !timed.isPointFree(path[s])) --s;
+    if (s < i) result.points.resize(s + 1);
     std::optional<BudgetedValidator> timed_padded;
     if (padded) timed_padded.emplace(*padded, deadline);
     RepairedSpan span;

@@ -93,29 +93,48 @@ std::string describePolicy(const ValidatorParams& params) {
       out << "unknown space is an obstacle everywhere";
       break;
     case UnknownSpace::kBlindRegion:
+      if (!params.viewpoint) {
+        out << "blind_region without a viewpoint: unknown space is an obstacle everywhere (as occupied; give the "
+               "cameras' viewpoint for the blind region)";
+        break;
+      }
       out << "unknown space is an obstacle except in the cameras' blind region (|z - z_cam| > tan("
           << params.camera_vfov_deg / 2.0 << " deg) * d, d the distance along the nearest view's axis or, heading "
           << "unknown, the horizontal distance; camera " << params.camera_height
           << " m above the foot point";
-      if (params.viewpoint) {
-        out << " at (" << params.viewpoint->foot.x() << ", " << params.viewpoint->foot.y() << ", "
-            << params.viewpoint->foot.z() << ")";
-        if (params.viewpoint->yaw) {
-          out << ", four views from yaw " << *params.viewpoint->yaw << " rad";
-        } else {
-          out << ", heading unknown: the inscribed cone";
-        }
+      out << " at (" << params.viewpoint->foot.x() << ", " << params.viewpoint->foot.y() << ", "
+          << params.viewpoint->foot.z() << ")";
+      if (params.viewpoint->yaw) {
+        out << ", four views from yaw " << *params.viewpoint->yaw << " rad";
       } else {
-        out << " of the path's first point, heading unknown: the inscribed cone";
+        out << ", heading unknown: the inscribed cone";
       }
       out << ")";
+      if (params.blind_scope == BlindScope::kOwnColumn) out << ", only within the robot's own column there";
       break;
   }
   if (params.floor_check) {
-    out << "; floor observed within " << params.floor_band << " m of the foot height under the footprint";
+    out << "; " << describeSupportRule(params);
   } else {
     out << "; floor support NOT checked (validator.floor_check off): drop-offs are not detected";
   }
+  return out.str();
+}
+
+UnknownSpace effectiveUnknown(const ValidatorParams& params) {
+  if (params.unknown == UnknownSpace::kBlindRegion && !params.viewpoint) return UnknownSpace::kOccupied;
+  return params.unknown;
+}
+
+std::string describeSupportRule(const ValidatorParams& params) {
+  std::ostringstream out;
+  if (!params.floor_check) return "floor support not checked (validator.floor_check off): drop-offs are not detected";
+  out << "the body stands on the observed floor under each foot point: a foot within its floor voxel (the occupied "
+      << "voxel of the foot's column within " << params.floor_band << " m nearest it, up to the column's highest floor "
+      << "face) at its own height, a foot further off placed on that floor, at every height it may have; and the "
+      << "footprint's centre keeps at least the radius (" << params.robot.radius
+      << " m) from any floor gap or unobserved floor edge: every voxel column nearer than the radius plus one voxel "
+      << "holds floor within " << params.floor_band << " m of the foot height";
   return out.str();
 }
 
@@ -163,27 +182,10 @@ struct SweepPiece {
 // straight segment, and the piece count stays bounded.
 constexpr double kMaxSegmentRise = 10.0;
 
-// The pieces a -> b is checked in: at most max_piece_rise of height change each.
-class SweepPieces {
- public:
-  SweepPieces(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const ValidatorParams& params)
-      : a_(a), b_(b), params_(params) {
-    const double rise = std::fabs(b.z() - a.z());
-    count_ = std::max(1, static_cast<int>(std::ceil(rise / params.max_piece_rise - 1e-9)));
-  }
-  int size() const { return count_; }
-  SweepPiece operator[](int i) const {
-    const Eigen::Vector3d p = a_ + (b_ - a_) * (static_cast<double>(i) / count_);
-    const Eigen::Vector3d q = a_ + (b_ - a_) * (static_cast<double>(i + 1) / count_);
-    return {p.head<2>(), q.head<2>(), std::min(p.z(), q.z()) + params_.robot.checkedBottom(),
-            std::max(p.z(), q.z()) + params_.robot.checkedTop() + kContactMargin};
-  }
-
- private:
-  Eigen::Vector3d a_;
-  Eigen::Vector3d b_;
-  const ValidatorParams& params_;
-  int count_ = 1;
+// The heights the robot's foot may have at a foot point: from `lo` to `hi` (m, W). See stand().
+struct FootRange {
+  double lo;
+  double hi;
 };
 
 enum class Floor { kSupported, kUnknown, kGap };
@@ -265,9 +267,111 @@ class Checker {
     switch (params_.unknown) {
       case UnknownSpace::kFree: return false;
       case UnknownSpace::kOccupied: return true;
-      case UnknownSpace::kBlindRegion: return !voxelIsBlind(c);
+      case UnknownSpace::kBlindRegion:
+        if (params_.blind_scope == BlindScope::kOwnColumn && !inOwnColumn(c)) return true;
+        return !voxelIsBlind(c);
     }
     return true;
+  }
+
+  // The voxel's square comes within the robot's radius plus one voxel of the viewpoint's foot point
+  // (the footprint and the floor columns its support rule asks about).
+  bool inOwnColumn(const Eigen::Vector3d& c) const {
+    if (!camera_) return false;
+    const double h = 0.5 * res_;
+    const double dx = std::max(0.0, std::fabs(c.x() - camera_->x()) - h);
+    const double dy = std::max(0.0, std::fabs(c.y() - camera_->y()) - h);
+    const double reach = params_.robot.checkedRadius() + res_ + kContactMargin;
+    return dx * dx + dy * dy <= reach * reach;
+  }
+
+  // The observed floor under foot point p: of the occupied voxels of p's column that lie wholly
+  // within floor_band of p.z and are a surface (the voxel above is not occupied), the top face
+  // nearest p.z (the higher on a tie) and the highest top face; nullopt without one (or with the
+  // floor check off).
+  struct FloorFaces {
+    double nearest;
+    double highest;
+  };
+  // The foot's height standing on the observed floor: p.z when it lies within the floor's span
+  // (see stand), else the nearest height of the span; nullopt without observed floor.
+  std::optional<double> floorTop(const Eigen::Vector3d& p) const {
+    const auto f = floorFaces(p);
+    if (!f) return std::nullopt;
+    return std::clamp(p.z(), f->nearest - res_ + kContactMargin, f->highest);
+  }
+  std::optional<FloorFaces> floorFaces(const Eigen::Vector3d& p) const {
+    if (!params_.floor_check) return std::nullopt;
+    octomap::OcTreeKey top;
+    octomap::OcTreeKey bottom;
+    const double band = params_.floor_band;
+    if (!map_.coordToKeyChecked(p.x(), p.y(), p.z() + band, top) ||
+        !map_.coordToKeyChecked(p.x(), p.y(), p.z() - band, bottom)) {
+      return std::nullopt;
+    }
+    // Samples half a voxel apart and their neighbours ask about the same columns at the same height
+    // again and again: the answers of one check are kept (a Checker lives for one call).
+    const FaceKey cache_key{top[0], top[1], p.z()};
+    for (const auto& [k, v] : face_cache_) {
+      if (k.x == cache_key.x && k.y == cache_key.y && k.z == cache_key.z) return v;
+    }
+    const auto faces = columnFaces(p, top, bottom);
+    if (face_cache_.size() >= kFaceCacheSize) face_cache_.erase(face_cache_.begin());
+    face_cache_.emplace_back(cache_key, faces);
+    return faces;
+  }
+
+  std::optional<FloorFaces> columnFaces(const Eigen::Vector3d& p, const octomap::OcTreeKey& top,
+                                        const octomap::OcTreeKey& bottom) const {
+    const double band = params_.floor_band;
+    std::optional<FloorFaces> faces;
+    for (unsigned k = top[2] + 1u; k-- > bottom[2];) {
+      const octomap::OcTreeKey key(top[0], top[1], static_cast<octomap::key_type>(k));
+      const double cz = map_.keyToCoord(key[2]);
+      if (std::fabs(cz - p.z()) + 0.5 * res_ > band + 1e-9) continue;  // wholly within the band
+      const octomap::OcTreeNode* node = map_.search(key);
+      if (node == nullptr || !map_.isNodeOccupied(node)) continue;
+      // A floor is a surface: the voxel above it is not occupied (inside a slab is no floor).
+      const octomap::OcTreeNode* above =
+          map_.search(octomap::OcTreeKey(key[0], key[1], static_cast<octomap::key_type>(k + 1u)));
+      if (above != nullptr && map_.isNodeOccupied(above)) continue;
+      const double face = cz + 0.5 * res_;
+      if (!faces) {
+        faces = FloorFaces{face, face};  // the first from the top is the highest
+      } else if (std::fabs(face - p.z()) < std::fabs(faces->nearest - p.z()) - 1e-9) {
+        faces->nearest = face;
+      }
+    }
+    return faces;
+  }
+
+  // The heights the foot at p may have. The floor under it is looked for in its column and the
+  // eight around it (a voxel column on a step's edge holds the step's whole riser, hiding the lower
+  // floor the foot may stand on): each column's surface nearest the foot, and the foot column's
+  // highest surface within the band (a step's top caught in its column). The floor may lie anywhere
+  // in its voxel. When those surfaces lie within a voxel of each other (a level floor, a ramp), a
+  // foot whose own z lies within their span is taken at its z: the map cannot tell it from the floor
+  // there; a foot further off (a path given above or below the floor) is placed on the floor. Next
+  // to a level change, the foot may stand at any height of the span. "Placed on the floor" covers
+  // every height from 1 mm above the lowest surface voxel's bottom face (a voxel face exactly at the
+  // lowest floor's clearance is not contact) to the highest face. Without observed floor in the
+  // foot's column (the blind region under the robot's own pose), the point's own z.
+  FootRange stand(const Eigen::Vector3d& p) const {
+    const auto f = floorFaces(p);
+    if (!f) return {p.z(), p.z()};
+    double lowest = f->nearest;
+    double highest = f->highest;
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        if (dx == 0 && dy == 0) continue;
+        const auto n = floorFaces({p.x() + dx * res_, p.y() + dy * res_, p.z()});
+        if (n) lowest = std::min(lowest, n->nearest);
+      }
+    }
+    const FootRange floor{lowest - res_ + kContactMargin, highest};
+    const bool level = highest - lowest <= res_ + 1e-6;
+    if (level && p.z() >= floor.lo - kContactMargin - 1e-6 && p.z() <= floor.hi + 1e-6) return {p.z(), p.z()};
+    return floor;
   }
 
   bool pieceCollides(const SweepPiece& piece) const {
@@ -304,16 +408,60 @@ class Checker {
     return false;
   }
 
+  // The pieces the sweep a -> b is checked in. The foot's heights (stand) are taken at samples at
+  // most half a voxel apart, so that the body follows the observed floor under every foot column
+  // the centre crosses (a step down from a platform puts it on the lower floor at once, with its
+  // footprint still over the platform's edge); a piece between two samples covers both samples'
+  // heights. Consecutive pieces are merged while the merged height range grows by at most
+  // max_piece_rise over the widest of its samples' own ranges: a level floor is one piece, a ramp
+  // pieces of max_piece_rise, a step a piece of its own.
+  std::vector<SweepPiece> sweepPieces(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+    const double length = (b - a).head<2>().norm();
+    const int n = std::max(1, static_cast<int>(std::ceil(length / (0.5 * res_))));
+    std::vector<FootRange> ranges(static_cast<size_t>(n) + 1);
+    for (int k = 0; k <= n; ++k) ranges[static_cast<size_t>(k)] = stand(a + (b - a) * (static_cast<double>(k) / n));
+    std::vector<SweepPiece> pieces;
+    auto at = [&](int k) { return Eigen::Vector2d((a + (b - a) * (static_cast<double>(k) / n)).head<2>()); };
+    int start = 0;
+    double lo = std::min(ranges[0].lo, ranges[1].lo);
+    double hi = std::max(ranges[0].hi, ranges[1].hi);
+    double widest = std::max(ranges[0].hi - ranges[0].lo, ranges[1].hi - ranges[1].lo);
+    auto close = [&](int end) {
+      pieces.push_back({at(start), at(end), lo + params_.robot.checkedBottom(),
+                        hi + params_.robot.checkedTop() + kContactMargin});
+    };
+    for (int k = 1; k < n; ++k) {
+      const FootRange& next = ranges[static_cast<size_t>(k) + 1];
+      const double merged_lo = std::min(lo, next.lo);
+      const double merged_hi = std::max(hi, next.hi);
+      const double merged_widest = std::max(widest, next.hi - next.lo);
+      if (merged_hi - merged_lo - merged_widest <= params_.max_piece_rise + 1e-12) {
+        lo = merged_lo;
+        hi = merged_hi;
+        widest = merged_widest;
+        continue;
+      }
+      close(k);
+      start = k;
+      const FootRange& here = ranges[static_cast<size_t>(k)];
+      lo = std::min(here.lo, next.lo);
+      hi = std::max(here.hi, next.hi);
+      widest = std::max(here.hi - here.lo, next.hi - next.lo);
+    }
+    close(n);
+    return pieces;
+  }
+
   bool volumeBlocked(const Eigen::Vector3d& a, const Eigen::Vector3d& b, SegmentStatus* status) const {
-    const SweepPieces pieces(a, b, params_);
-    for (int i = 0; i < pieces.size(); ++i) {
-      if (pieceCollides(pieces[i])) {
+    const std::vector<SweepPiece> pieces = sweepPieces(a, b);
+    for (const SweepPiece& piece : pieces) {
+      if (pieceCollides(piece)) {
         if (status != nullptr) *status = SegmentStatus::kCollision;
         return true;
       }
     }
-    for (int i = 0; i < pieces.size(); ++i) {
-      if (pieceEntersForbiddenUnknown(pieces[i])) {
+    for (const SweepPiece& piece : pieces) {
+      if (pieceEntersForbiddenUnknown(piece)) {
         if (status != nullptr) *status = SegmentStatus::kUnknown;
         return true;
       }
@@ -337,54 +485,40 @@ class Checker {
     return lo;
   }
 
-  // The floor under the robot's footprint disc at foot point p. Only voxels that certainly hold
-  // floor within the footprint support it: occupied voxels whose square lies inside the disc (or
-  // under the foot point itself) and whose height range lies within the band, so a surface
-  // quantised into a voxel that straddles the edge of a hole never counts. Unobserved voxels that
-  // merely overlap the disc make the answer kUnknown when the policy forbids them.
-  //
-  // The answer does not depend on the order the voxels are looked at: supported when some voxel
-  // wholly inside the disc and the band is occupied, or unobserved and allowed; else kUnknown when
-  // some unobserved voxel touching the disc and the band is forbidden; else a gap. So the column
-  // under the foot point is looked at first (the floor is usually there), then the octree is walked
-  // once over the footprint's key box, pruned leaves passed over whole.
+  // The floor under the robot's footprint at foot point p, Habitat's rule: the centre keeps at least
+  // robot.radius from any floor gap or forbidden unobserved floor. Every voxel column whose square
+  // comes nearer than radius + one voxel to p (a floor voxel may hold the floor's edge anywhere
+  // inside it, so one voxel more) must hold floor: an occupied voxel wholly within the band, or an
+  // unobserved one there the policy allows. A column with neither is a gap, unless an unobserved
+  // voxel touching the band that the policy forbids is in it (then kUnknown). Any gap makes the
+  // answer kGap, else any forbidden column kUnknown, else kSupported; the order the voxels are
+  // looked at does not matter. The octree is walked once over the key box, pruned leaves whole.
   Floor floorAt(const Eigen::Vector3d& p) const {
     if (!params_.floor_check) return Floor::kSupported;
-    const double r = params_.robot.radius;
+    const double reach = params_.robot.radius + res_;
     const double band = params_.floor_band;
     const double half = 0.5 * res_;
     FloorBox& box = floor_box_;
-    if (!map_.coordToKeyChecked(p.x() - r, p.y() - r, p.z() - band - half, box.lo) ||
-        !map_.coordToKeyChecked(p.x() + r, p.y() + r, p.z() + band + half, box.hi)) {
+    if (!map_.coordToKeyChecked(p.x() - reach, p.y() - reach, p.z() - band - half, box.lo) ||
+        !map_.coordToKeyChecked(p.x() + reach, p.y() + reach, p.z() + band + half, box.hi)) {
       return params_.unknown == UnknownSpace::kFree ? Floor::kSupported : Floor::kUnknown;
     }
     const unsigned nx = box.hi[0] - box.lo[0] + 1u;
     const unsigned ny = box.hi[1] - box.lo[1] + 1u;
     const unsigned nz = box.hi[2] - box.lo[2] + 1u;
-    // Columns: 0 misses the disc, 1 touches it, 2 lies wholly inside it (or holds the foot point).
+    // Columns: 0 not asked about, 1 asked and no floor seen yet, 2 holds floor. Strictly nearer than
+    // the reach: a column whose square lies exactly a reach away is not asked about.
     box.column.assign(static_cast<size_t>(nx) * ny, 0);
+    box.forbidden.assign(static_cast<size_t>(nx) * ny, 0);
     box.cx.resize(nx);
     box.cy.resize(ny);
     for (unsigned i = 0; i < nx; ++i) box.cx[i] = map_.keyToCoord(static_cast<octomap::key_type>(box.lo[0] + i));
     for (unsigned j = 0; j < ny; ++j) box.cy[j] = map_.keyToCoord(static_cast<octomap::key_type>(box.lo[1] + j));
-    int foot_column = -1;
-    double foot_distance = 0.0;
     for (unsigned i = 0; i < nx; ++i) {
-      const double ex = std::fabs(box.cx[i] - p.x());
-      const double near_x = std::max(0.0, ex - half);
+      const double near_x = std::max(0.0, std::fabs(box.cx[i] - p.x()) - half);
       for (unsigned j = 0; j < ny; ++j) {
-        const double ey = std::fabs(box.cy[j] - p.y());
-        const double near_y = std::max(0.0, ey - half);
-        if (near_x * near_x + near_y * near_y > r * r) continue;  // does not touch the disc
-        const double far2 = (ex + half) * (ex + half) + (ey + half) * (ey + half);
-        const bool holds_foot = ex <= half && ey <= half;
-        const bool inside = far2 <= r * r || holds_foot;
-        box.column[i * ny + j] = inside ? 2 : 1;
-        const double distance = ex * ex + ey * ey;
-        if (inside && (foot_column < 0 || distance < foot_distance)) {
-          foot_column = static_cast<int>(i * ny + j);
-          foot_distance = distance;
-        }
+        const double near_y = std::max(0.0, std::fabs(box.cy[j] - p.y()) - half);
+        if (near_x * near_x + near_y * near_y < reach * reach - 1e-12) box.column[i * ny + j] = 1;
       }
     }
     // Heights: 0 wholly outside the band, 1 overlapping it, 2 wholly inside it. Voxel centres are
@@ -398,52 +532,40 @@ class Checker {
       if (dz - half > band) continue;
       box.z_band[k] = dz + half <= band + 1e-9 ? 2 : 1;
     }
-    if (foot_column >= 0) {
-      const unsigned i = static_cast<unsigned>(foot_column) / ny;
-      const unsigned j = static_cast<unsigned>(foot_column) % ny;
-      for (unsigned k = 0; k < nz; ++k) {
-        if (box.z_band[k] != 2) continue;
-        const octomap::OcTreeKey key(static_cast<octomap::key_type>(box.lo[0] + i),
-                                     static_cast<octomap::key_type>(box.lo[1] + j),
-                                     static_cast<octomap::key_type>(box.lo[2] + k));
-        const octomap::OcTreeNode* node = map_.search(key);
-        if (node != nullptr ? map_.isNodeOccupied(node) : !forbidsUnknown(floorVoxelCentre(i, j, k))) {
-          return Floor::kSupported;
-        }
-      }
-    }
-    box.forbidden_unknown = false;
-    const bool supported = walkKeyBox(box.lo, box.hi, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& lo,
-                                                          const octomap::OcTreeKey& hi) {
-      if (leaf != nullptr && !map_.isNodeOccupied(leaf)) return false;  // observed free: neither
+    walkKeyBox(box.lo, box.hi, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& lo,
+                                   const octomap::OcTreeKey& hi) {
+      if (leaf != nullptr && !map_.isNodeOccupied(leaf)) return false;  // observed free: no floor
       for (unsigned kx = lo[0]; kx <= hi[0]; ++kx) {
         const unsigned i = kx - box.lo[0];
         for (unsigned ky = lo[1]; ky <= hi[1]; ++ky) {
           const unsigned j = ky - box.lo[1];
-          const int column = box.column[i * ny + j];
-          if (column == 0) continue;
-          for (unsigned kz = lo[2]; kz <= hi[2]; ++kz) {
+          std::uint8_t& column = box.column[i * ny + j];
+          if (column != 1) continue;  // not asked about, or floor already found
+          for (unsigned kz = lo[2]; kz <= hi[2] && column == 1; ++kz) {
             const unsigned k = kz - box.lo[2];
             const int height = box.z_band[k];
             if (height == 0) continue;
-            const bool certain = column == 2 && height == 2;
             if (leaf != nullptr) {
-              if (certain) return true;  // occupied floor wholly inside the disc and the band
+              if (height == 2) column = 2;  // occupied floor wholly inside the band
               continue;
             }
-            if (!certain && box.forbidden_unknown) continue;  // nothing left to learn from it
             if (forbidsUnknown(floorVoxelCentre(i, j, k))) {
-              box.forbidden_unknown = true;
-            } else if (certain) {
-              return true;  // unobserved floor the policy lets the robot assume
+              box.forbidden[i * ny + j] = 1;
+            } else if (height == 2) {
+              column = 2;  // unobserved floor the policy lets the robot assume
             }
           }
         }
       }
       return false;
     });
-    if (supported) return Floor::kSupported;
-    return box.forbidden_unknown ? Floor::kUnknown : Floor::kGap;
+    bool unknown = false;
+    for (size_t c = 0; c < box.column.size(); ++c) {
+      if (box.column[c] != 1) continue;
+      if (box.forbidden[c] == 0) return Floor::kGap;
+      unknown = true;
+    }
+    return unknown ? Floor::kUnknown : Floor::kSupported;
   }
 
   // Walks the floor from a to b at most every robot.radius / 2: the first t at which it fails
@@ -488,11 +610,11 @@ class Checker {
     octomap::OcTreeKey lo;
     octomap::OcTreeKey hi;
     std::vector<std::uint8_t> column;
+    std::vector<std::uint8_t> forbidden;
     std::vector<std::uint8_t> z_band;
     std::vector<double> cx;
     std::vector<double> cy;
     std::vector<float> cz;
-    bool forbidden_unknown = false;
   };
 
   // The centre of floor voxel (i, j, k) of floor_box_ as OctoMap's float coordinates give it.
@@ -635,6 +757,14 @@ class Checker {
     return false;
   }
 
+  struct FaceKey {
+    octomap::key_type x;
+    octomap::key_type y;
+    double z;
+  };
+  static constexpr size_t kFaceCacheSize = 48;
+  mutable std::vector<std::pair<FaceKey, std::optional<FloorFaces>>> face_cache_;
+
   const octomap::OcTree& map_;
   const fcl::OcTreed& fcl_tree_;
   std::atomic<size_t>& calls_;
@@ -759,6 +889,12 @@ bool OctreePathValidator::isPointFree(const Eigen::Vector3d& p) const {
   return checker.floorAt(p) == Floor::kSupported;
 }
 
+std::optional<double> OctreePathValidator::floorHeight(const Eigen::Vector3d& p) const {
+  shared_->requireCheckable(p, "point");
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  return checker.floorTop(p);
+}
+
 SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
                                                  const Eigen::Vector3d& b) const {
   shared_->requireCheckable(a, "segment start");
@@ -816,12 +952,6 @@ PathVerdict OctreePathValidator::validate(const Path3& path) const {
   if (path.empty()) throw InvalidArgument("path: no points");
   for (size_t i = 0; i < path.size(); ++i) {
     shared_->requireCheckable(path[i], "path.points[" + std::to_string(i) + "]");
-  }
-  if (params_.unknown == UnknownSpace::kBlindRegion && !params_.viewpoint) {
-    // The robot stands at the first point; its heading is not known here.
-    ValidatorParams p = params_;
-    p.viewpoint = Viewpoint{path[0], std::nullopt};
-    return OctreePathValidator(SharedTag{}, shared_, p).validate(path);
   }
   const auto start = std::chrono::steady_clock::now();
   PathVerdict verdict;

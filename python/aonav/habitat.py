@@ -9,7 +9,7 @@ safe paths in aonav's world frame W (z up) and the next VLN-CE actions:
     filt = SafetyFilter()                           # config/default.yaml; or SafetyFilter(aonav.Config(...))
     filt.observe(observations, agent_state)         # insert the four depth views into the map
     result = filt.filter(observations, agent_state, {"front": [[(256, 500), (256, 400)]]})
-    actions = result.actions                        # Habitat ids of the first usable path
+    actions = result.actions                        # Habitat ids: the guard-proven prefix of the chosen path
 
 Frame conversion (the same as the C++ side, ``aonav::yUpToZUp`` and ``sim::habitatRotationToYaw``):
 a Habitat point (x, y, z) is (x, -z, y) in W, and the yaw in W is the heading of the quaternion's
@@ -104,11 +104,16 @@ class SafePath:
 class FilterResult:
     """The paths of one step and the actions of the chosen one."""
 
-    def __init__(self, paths, chosen, actions, agent):
+    def __init__(self, paths, chosen, actions, agent, guard=None):
         self.paths = paths        #: every SafePath, in the order given
         self.chosen = chosen      #: the SafePath followed (the first usable one unless chosen), or None
-        self.actions = actions    #: Habitat action ids towards it ([] when none is usable)
+        #: Habitat action ids towards it ([] when none is usable): only the prefix the execution guard
+        #: proved on the map (each FORWARD's sweep from the pose really reached, each TURN in place);
+        #: in the off arm every planned action, unchecked
+        self.actions = actions
         self.agent = agent        #: aonav.AgentPose the actions start from
+        #: the guard's answer: {'used', 'planned', 'guarded_steps', 'stopped', 'stop'} (None without a chosen path)
+        self.guard = guard
 
     @property
     def safe_paths(self):
@@ -152,10 +157,12 @@ class SafetyFilter:
         self.clear_footprint = clear_footprint
         self.map = aonav.OccupancyMap(self.config.map)
         self.controller = aonav.Controller(self.config.control)
+        self._viewpoint = None  # (agent pose, vertical fov in deg) of the last observe(): where the cameras stood
 
     def reset(self):
         """Empties the map (a new episode)."""
         self.map.clear()
+        self._viewpoint = None
 
     def depth_metres(self, observations, view):
         """The view's depth in metres (H x W float32): +inf where Habitat clipped at max_depth."""
@@ -191,26 +198,52 @@ class SafetyFilter:
         executive does). Returns the aonav.InsertStats."""
         agent = agent_pose(agent_state)
         views = []
+        shape = None
         for view in self.depth_keys:
             depth = self.depth_metres(observations, view)
+            shape = depth.shape
             camera = aonav.CameraModel.from_hfov(depth.shape[1], depth.shape[0], self.hfov, self.convention)
             views.append((depth, camera, self.camera_pose(agent, view)))
         stats = self.map.insert_views(views)
+        self._viewpoint = (agent, self._vfov_deg(shape))
         if self.clear_footprint:
             robot = self.config.validator.robot
             self.map.clear_cylinder(agent.p_WB, robot.radius + robot.padding, robot.ground_clearance,
                                     robot.height + robot.padding)
         return stats
 
-    def validator(self, agent, depth_shape):
-        """The validator for the current viewpoint: the blind region of these cameras at the agent's
-        pose (as the executive's validatorParamsFor)."""
-        height, _ = depth_shape
-        fy = (depth_shape[1] / 2.0) / math.tan(self.hfov / 2.0)
-        vfov_deg = math.degrees(2.0 * math.atan(0.5 * height / fy))
-        p = agent.p_WB
+    def _vfov_deg(self, depth_shape):
+        height, width = depth_shape
+        fy = (width / 2.0) / math.tan(self.hfov / 2.0)
+        return math.degrees(2.0 * math.atan(0.5 * height / fy))
+
+    def validator(self, agent=None, depth_shape=None):
+        """The validator on the current map, with the blind region of the cameras where they really
+        stood: the pose of the last observe() (as the executive's validatorParamsFor). Before any
+        observe() there is no viewpoint, and blind_region answers as occupied (``effective_unknown``).
+        The arguments are kept for compatibility and ignored: the viewpoint is never assumed."""
+        del agent, depth_shape
+        if self._viewpoint is None:
+            return aonav.PathValidator(self.map, self.config.validator, camera_height=self.camera_height)
+        seen_from, vfov_deg = self._viewpoint
+        p = seen_from.p_WB
         return aonav.PathValidator(self.map, self.config.validator, camera_height=self.camera_height,
-                                   camera_vfov_deg=vfov_deg, viewpoint=(p[0], p[1], p[2], agent.yaw))
+                                   camera_vfov_deg=vfov_deg, viewpoint=(p[0], p[1], p[2], seen_from.yaw))
+
+    def guarded_actions(self, path, agent, validator=None):
+        """The controller's actions along an N x 3 path from an aonav.AgentPose, and the execution guard's
+        answer: only the prefix the guard proves on the map is returned (off arm: every action, unchecked)."""
+        planned = [int(a) for a in self.controller.plan(path, agent).action_ids]
+        if self.safety == "off":
+            return planned, {"used": False, "planned": len(planned), "guarded_steps": 0, "stopped": False,
+                             "stop": None}
+        if validator is None:
+            validator = self.validator()
+        control = self.config.control
+        g = validator.guard(agent, planned, forward_step=control.forward_step, turn_angle=control.turn_angle,
+                            padding=self.config.guard_padding)
+        return list(g["action_ids"]), {"used": True, "planned": len(planned), "guarded_steps": g["guarded_steps"],
+                                       "stopped": g["stopped"], "stop": g["stop"]}
 
     def unproject(self, observations, agent, view, pixels):
         """The 3D points (W, m) of pixels (N x 2, u v) on a view, or raises ValueError naming a pixel
@@ -258,7 +291,7 @@ class SafetyFilter:
                     continue
                 if shape is None:
                     shape = self.depth_metres(observations, view).shape
-                    validator = self.validator(agent, shape)
+                    validator = self.validator()
                     repairer = aonav.PathRepairer(validator, self.config.repair)
                 verdict = validator.check(raw)
                 if verdict.collision_free:
@@ -278,12 +311,15 @@ class SafetyFilter:
         if usable:
             index = 0 if choose is None else choose(usable)
             chosen = usable[index] if index is not None else None
-        actions = [] if chosen is None else [int(a) for a in self.controller.plan(chosen.path, agent).action_ids]
-        return FilterResult(results, chosen, actions, agent)
+        actions, guard = [], None
+        if chosen is not None:
+            actions, guard = self.guarded_actions(chosen.path, agent, validator if shape is not None else None)
+        return FilterResult(results, chosen, actions, agent, guard)
 
     def actions(self, path, agent_state):
-        """Habitat action ids that follow an N x 3 path (W) from the agent state."""
-        return [int(a) for a in self.controller.plan(path, agent_pose(agent_state)).action_ids]
+        """Habitat action ids that follow an N x 3 path (W) from the agent state: the prefix the execution
+        guard proves on the current map (every action in the off arm)."""
+        return self.guarded_actions(path, agent_pose(agent_state))[0]
 
 
 def _first_blocked_status(verdict):

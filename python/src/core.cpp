@@ -74,6 +74,24 @@ py::dict verdictToDict(const planning::PathVerdict& v) {
   return d;
 }
 
+py::dict guardToDict(const planning::GuardResult& r) {
+  py::list ids;
+  py::list poses;
+  for (size_t i = 0; i < r.actions.size(); ++i) {
+    ids.append(static_cast<int>(r.actions[i]));
+    poses.append(r.poses[i]);
+  }
+  py::object stop = py::none();
+  if (r.stop) {
+    stop = py::dict("index"_a = *r.stop_index, "action"_a = toString(r.stop->action),
+                    "status"_a = planning::toString(r.stop->status),
+                    "first_hit"_a = r.stop->first_hit ? py::object(vector3ToNumpy(*r.stop->first_hit)) : py::object(py::none()),
+                    "from"_a = r.stop->from);
+  }
+  return py::dict("action_ids"_a = ids, "poses"_a = poses, "guarded_steps"_a = r.checked, "stopped"_a = r.stop.has_value(),
+                  "stop"_a = stop);
+}
+
 py::dict repairToDict(const planning::RepairResult& r) {
   py::list spans;
   for (const auto& s : r.spans) {
@@ -184,8 +202,12 @@ T paramsWith(const py::object& params, const py::kwargs& keywords, const std::st
 }
 
 Action parseAction(const py::handle& action) {
-  if (py::isinstance<py::int_>(action)) {
-    const int id = action.cast<int>();
+  // Python ints, and NumPy's integer scalars (an element of ControlPlan.action_ids), are ids.
+  const bool integer = py::isinstance<py::int_>(action) ||
+                       (!py::isinstance<py::str>(action) && !py::isinstance<py::float_>(action) &&
+                        py::hasattr(action, "__index__"));
+  if (integer) {
+    const int id = py::int_(py::reinterpret_borrow<py::object>(action)).cast<int>();
     if (id < 0 || id > 3) throw py::value_error("action = " + std::to_string(id) + ": expected 0..3 (Habitat's ids)");
     return static_cast<Action>(id);
   }
@@ -596,6 +618,49 @@ void bindCore(py::module_& m) {
             return self.validator->isPointFree(pp);
           },
           "p"_a, "True when the robot standing at foot point p is free.")
+      .def(
+          "floor_height",
+          [](const PathValidator& self, const py::object& p) -> py::object {
+            const auto pp = vector3FromPython(p, "p");
+            std::optional<double> h;
+            {
+              py::gil_scoped_release release;
+              h = self.validator->floorHeight(pp);
+            }
+            return h ? py::object(py::float_(*h)) : py::object(py::none());
+          },
+          "p"_a, "The height (m, W) of foot point p standing on the observed floor: p's z when it lies within the "
+                 "floor voxel under it, else the nearest height of that floor; None without observed floor.")
+      .def(
+          "guard",
+          [](const PathValidator& self, const py::object& start, const py::object& actions, double forward_step,
+             double turn_angle, double padding) {
+            const AgentPose s = agentPoseFromPython(start, "start");
+            std::vector<Action> list;
+            for (const py::handle& a : actions) list.push_back(actionFromPython(a));
+            planning::GuardParams gp;
+            gp.forward_step = forward_step;
+            gp.turn_angle = turn_angle;
+            gp.padding = padding;
+            planning::GuardResult r;
+            {
+              py::gil_scoped_release release;
+              const planning::ExecutionGuard guard(*self.validator, gp);
+              r = guard.guard(s, list);
+            }
+            return guardToDict(r);
+          },
+          "start"_a, "actions"_a, "forward_step"_a = 0.25, "turn_angle"_a = 15.0 * kPi / 180.0, "padding"_a = 0.0,
+          "The execution guard (planning::ExecutionGuard) on a plan of actions (Habitat ids or names) from `start` "
+          "(AgentPose or (x, y, z, yaw)): each FORWARD's sweep from the pose the robot really reaches, each TURN in "
+          "place. Returns {'action_ids': the proven prefix, 'poses', 'guarded_steps', 'stopped', 'stop': None or "
+          "{'index', 'action', 'status', 'first_hit'}}.")
+      .def_property_readonly("effective_unknown", [](const PathValidator& self) {
+        return planning::toString(planning::effectiveUnknown(self.validator->params()));
+      }, "the unknown-space policy really applied (blind_region without a viewpoint answers as occupied)")
+      .def_property_readonly("support_rule", [](const PathValidator& self) {
+        return planning::describeSupportRule(self.validator->params());
+      })
       .def(
           "with_params",
           [](const PathValidator& self, const py::kwargs& keywords) {

@@ -11,6 +11,7 @@
 #include "aonav/common/action.hpp"
 #include "aonav/common/camera_model.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
+#include "aonav/planning/execution_guard.hpp"
 #include "aonav/planning/path_repairer.hpp"
 #include "aonav/planning/path_validator.hpp"
 
@@ -39,6 +40,7 @@ struct PathRepairer {
 py::dict segmentToDict(const planning::SegmentVerdict& s);
 py::dict verdictToDict(const planning::PathVerdict& v);
 py::dict repairToDict(const planning::RepairResult& r);
+py::dict guardToDict(const planning::GuardResult& r);
 
 /// An action from a Habitat id (0..3) or a name ("MOVE_FORWARD"). @throws ValueError.
 Action actionFromPython(const py::handle& action);

@@ -159,6 +159,8 @@ void bindExecutive(py::module_& m) {
       .def_property_readonly("control", [](const Config& c) { return c.config.control; }, "ControllerParams (a copy)")
       .def_property_readonly("sim", [](const Config& c) { return c.config.sim; }, "SimParams (a copy)")
       .def_property_readonly("safety", [](const Config& c) { return executive::toString(c.config.safety); })
+      .def_property_readonly("guard_padding", [](const Config& c) { return c.config.guard_padding; },
+                             "executive.guard_padding: extra radius of the execution guard's check (m)")
       .def_property_readonly("scene", [](const Config& c) { return c.config.scene; })
       .def_property_readonly("low_provider", [](const Config& c) { return c.config.low.provider; })
       .def_property_readonly("high_provider", [](const Config& c) { return c.config.high.provider; });
@@ -180,6 +182,8 @@ void bindExecutive(py::module_& m) {
   py::class_<executive::StepProposal, std::shared_ptr<executive::StepProposal>>(m, "StepProposal",
                                                                                 "What one AO-Planner decision produced.")
       .def_readonly("candidates", &executive::StepProposal::candidates)
+      .def_readonly("validator", &executive::StepProposal::validator,
+                    "the ValidatorParams of this step: policy, the cameras' viewpoint and their geometry")
       .def_property_readonly("chosen", [](const executive::StepProposal& s) -> py::object {
         const auto* c = s.chosen();
         if (c == nullptr) return py::none();
@@ -290,7 +294,7 @@ void bindExecutive(py::module_& m) {
         const auto& s = outcome.stats;
         py::dict stats("decisions"_a = s.decisions, "candidates"_a = s.candidates,
                        "usable_candidates"_a = s.usable_candidates, "repairs"_a = s.repairs,
-                       "guard_stops"_a = s.guard_stops, "contact_collisions"_a = s.contact_collisions,
+                       "guarded_steps"_a = s.guarded_steps, "guard_stops"_a = s.guard_stops, "contact_collisions"_a = s.contact_collisions,
                        "recoveries"_a = s.recoveries, "give_ups"_a = s.give_ups);
         return py::dict("episode_id"_a = outcome.episode.episode_id, "metrics"_a = metrics, "stats"_a = stats,
                         "trajectory"_a = outcome.trajectory, "tree_status"_a = outcome.tree_status,

@@ -183,10 +183,12 @@ def test_clear_cylinder_lowers_occupied_voxels_inside_the_footprint():
 
 def test_insert_observation_clears_the_robots_own_cylinder_when_given_the_robot():
     depth, _ = floor_and_wall_depth(64, 64)
-    depth[30:34, 30:34] = 0.05  # a spurious return 5 cm in front of the camera, inside the robot
+    # A spurious return 3 cm in front of the camera: its voxel lies wholly inside the robot (one 5 cm
+    # out would reach past the 0.1 m radius, and only voxels wholly inside are cleared).
+    depth[30:34, 30:34] = 0.03
     agent = aonav.AgentPose((0.0, 0.0, 0.0), 0.0)
     obs = aonav.Observation({"front": depth}, agent)
-    spurious = [0.05, 0.0, 1.25]
+    spurious = [0.03, 0.0, 1.25]
     kept = aonav.OccupancyMap()
     kept.insert_observation(obs)
     assert kept.query(spurious) == 1

@@ -76,7 +76,9 @@ def _ids(user_text):
 
 
 def test_proposal_step_takes_the_models_answers_from_python(scene, episodes):
-    config = aonav.Config(sets=["sim.view_size=128"])
+    # The off arm: every candidate reaches the PathAgent (the safety layer may leave none usable at an
+    # episode's first decision, and then the PathAgent is not asked).
+    config = aonav.Config(sets=["sim.view_size=128", "safety.mode=off"])
     env = aonav.Environment(scene, params=config.sim)
     m = _observe(env, episodes[0], config)
     low_calls = []

@@ -41,8 +41,18 @@ grep -q 'robot.radius' "$WORK/err" || { echo "FAIL: error does not name robot.ra
 expect 2 "bad unknown policy" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json" --unknown maybe
 # Fail closed: every answer states its policy; what the map cannot judge is an error, never a verdict.
 expect 0 "check states its policy" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json"
-python3 -c "import json,sys; p=json.load(open(sys.argv[1]))['policy']; sys.exit(p['unknown_policy']!='blind_region' or not p['proven'])" \
-  "$WORK/out" && echo "ok: policy stated (blind_region by default)" || { echo "FAIL: no policy in the answer"; fail=1; }
+# Issue 22, item 5: the viewpoint is input; without it blind_region answers as occupied, and says so.
+python3 -c "
+import json,sys; p=json.load(open(sys.argv[1]))['policy']
+sys.exit(p['requested_unknown_policy']!='blind_region' or p['unknown_policy']!='occupied' or p['viewpoint'] is not None
+         or 'viewpoint' not in p['policy_note'] or not p['proven'] or 'radius' not in p['support_rule'])" \
+  "$WORK/out" && echo "ok: policy stated (blind_region without a viewpoint answers as occupied)" \
+  || { echo "FAIL: no policy, or a blind region without a viewpoint"; fail=1; }
+expect 0 "check with a viewpoint" -- "$AONAV" check --map "$MAP" --path "$WORK/path.json" --viewpoint "1 2 0 0"
+python3 -c "
+import json,sys; p=json.load(open(sys.argv[1]))['policy']
+sys.exit(p['unknown_policy']!='blind_region' or p['viewpoint']['foot']!=[1.0,2.0,0.0] or 'policy_note' in p)" \
+  "$WORK/out" && echo "ok: the viewpoint given is the one stated" || { echo "FAIL: the viewpoint is not stated"; fail=1; }
 # The core demo's own path (agent foot point, over the table, past its far corner), seen from the agent.
 echo '{"points": [[1.4913833, 2.1364034, 0.0], [3.19, 2.436, 0.0], [3.99, 3.49, 0.0]]}' >"$WORK/table.json"
 VIEW="1.4913833 2.1364034 0 0"
@@ -55,6 +65,32 @@ json.dump({'points': r['points']}, open(sys.argv[2], 'w'))" "$WORK/out" "$WORK/r
 expect 0 "check of the repaired path" -- "$AONAV" check --map "$MAP" --path "$WORK/repaired.json" --viewpoint "$VIEW"
 python3 -c "import json,sys; sys.exit(not json.load(open(sys.argv[1]))['collision_free'])" "$WORK/out" \
   && echo "ok: aonav check passes what aonav repair called repaired" || { echo "FAIL: check rejects the repaired path"; fail=1; }
+# Issue 22, item 1: actions --map hands out only what the execution guard proves on the map.
+expect 0 "actions --map along the repaired path" -- "$AONAV" actions --map "$MAP" --path "$WORK/repaired.json" \
+  --pose "$VIEW" --viewpoint "$VIEW"
+python3 -c "
+import json,sys; a=json.load(open(sys.argv[1])); g=a['guard']
+# The controller's last steps may overshoot the proven path's end (within its goal tolerance) into
+# space the map does not prove: those alone may be dropped.
+sys.exit(not g['used'] or len(a['actions'])!=g['proven_actions'] or g['proven_actions']<g['planned_actions']-2
+         or g['guarded_steps']!=g['proven_actions']+(1 if g['stopped'] else 0) or a['policy']['unknown_policy']!='blind_region')" \
+  "$WORK/out" && echo "ok: the repaired path's actions are proven (but for an overshoot at its end)" \
+  || { echo "FAIL: actions --map on the repaired path"; fail=1; }
+expect 0 "actions --map through the table" -- "$AONAV" actions --map "$MAP" --path "$WORK/table.json" --pose "$VIEW" \
+  --viewpoint "$VIEW"
+python3 -c "
+import json,sys; a=json.load(open(sys.argv[1])); g=a['guard']
+sys.exit(not g['stopped'] or g['stop'] is None or len(a['actions'])!=g['proven_actions']
+         or g['proven_actions']>=g['planned_actions'] or g['stop']['status']=='free')" "$WORK/out" \
+  && echo "ok: actions --map stops before the table" || { echo "FAIL: actions --map let the plan into the table"; fail=1; }
+expect 0 "actions without --map say they are not proven" -- "$AONAV" actions --path "$WORK/table.json" --pose "$VIEW"
+python3 -c "import json,sys; g=json.load(open(sys.argv[1]))['guard']; sys.exit(g['used'])" "$WORK/out" \
+  || { echo "FAIL: actions without a map claim a guard"; fail=1; }
+expect 2 "actions --map with a missing map" -- "$AONAV" actions --map "$WORK/none.bt" --path "$WORK/table.json" --pose "$VIEW"
+grep -q 'none.bt' "$WORK/err" || { echo "FAIL: error does not name the map"; fail=1; }
+expect 2 "actions --map with a bad guard padding" -- "$AONAV" actions --map "$MAP" --path "$WORK/table.json" --pose "$VIEW" \
+  --guard-padding -1
+grep -q 'guard.padding' "$WORK/err" || { echo "FAIL: error does not name guard.padding"; fail=1; }
 echo '{"points": [[1.0, 2.0, 0.0], [1e300, 2.0, 0.0]]}' >"$WORK/far.json"
 start=$(date +%s%N)
 expect 2 "a point far outside the map" -- "$AONAV" check --map "$MAP" --path "$WORK/far.json"
@@ -196,7 +232,9 @@ python3 -c "import json,sys; a=json.load(open(sys.argv[1]))['aggregate']; sys.ex
 expect 0 "config --print" -- "$AONAV" config --print --set safety.mode=check
 grep -q 'mode: check' "$WORK/out" || { echo "FAIL: --set not reflected"; fail=1; }
 # Episodes through the navigation tree, resumable.
-expect 0 "run two built-in episodes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=64 \
+# 128 px: at 64 px the views leave too much of the floor unobserved for the shipped support rule (the
+# footprint's centre a radius from any unobserved floor) to prove a step, so no step would be chosen.
+expect 0 "run two built-in episodes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=128 \
   --set executive.max_decisions=3
 [ "$(wc -l <"$WORK/run/results.jsonl")" -eq 2 ] || { echo "FAIL: results.jsonl does not hold 2 episodes"; fail=1; }
 [ -s "$WORK/run/config.yaml" ] && [ -s "$WORK/run/bt_transitions.log" ] || { echo "FAIL: run folder incomplete"; fail=1; }
@@ -206,7 +244,7 @@ ls "$WORK/run/choices/episode_1/"decision_*.png >/dev/null 2>&1 || { echo "FAIL:
   && [ "$(grep -c '^=== episode .* arm repair ends: .* ===$' "$WORK/run/bt_transitions.log")" -eq 2 ] \
   && echo "ok: bt_transitions.log marks where each episode begins and ends" \
   || { echo "FAIL: bt_transitions.log does not mark each episode"; fail=1; }
-expect 0 "rerun resumes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=64 \
+expect 0 "rerun resumes" -- "$AONAV" run --out "$WORK/run" --set run.episodes=2 --set sim.view_size=128 \
   --set executive.max_decisions=3
 grep -q "0 episode(s) to run" "$WORK/err" || { echo "FAIL: rerun did not skip finished episodes"; fail=1; }
 python3 -c "import json,sys; json.load(open(sys.argv[1]))" "$WORK/out" \

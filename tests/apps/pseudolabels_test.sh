@@ -9,7 +9,9 @@ fail=0
 N=24
 # Repairs end by repair.max_iterations, not by the wall-time cap, so an interrupted and resumed run
 # (and each shard) labels exactly as an uninterrupted one at any machine load.
-BASE=(--scene builtin:1 --locations "$N" --set sim.view_size=64 --set repair.time_budget=10)
+# 128 px: at 64 px the views leave too much floor unobserved for the support rule (the footprint's
+# centre a radius from any unobserved floor) to prove any label.
+BASE=(--scene builtin:1 --locations "$N" --set sim.view_size=128 --set repair.time_budget=10)
 COMMON=("${BASE[@]}" --headings 2 --seed 3)
 ok() { echo "ok: $1"; }
 bad() { echo "FAIL: $1"; fail=1; }
@@ -103,7 +105,7 @@ e = json.load(open(os.path.join(d, "index.json")))["locations"][0]
 for key, dtype, channels in (("rgb", "|u1", 3), ("depth", "<f4", 1)):
     b = open(os.path.join(d, e[key]), "rb").read()
     h = ast.literal_eval(b[10:10 + struct.unpack("<H", b[8:10])[0]].decode())
-    assert h["descr"] == dtype and h["shape"] == (12, 64, 64, channels), h
+    assert h["descr"] == dtype and h["shape"] == (12, 128, 128, channels), h
 PY
 }
 expect_views

@@ -788,19 +788,20 @@ bool floorQuantizationMiss(const sim::MeshCollisionOracle& oracle, const Path3& 
 }
 
 /// A false alarm the voxel map explains: a collision alarm where the robot grown by a voxel's
-/// diagonal (and by a voxel plus max_piece_rise up and down) would touch a solid, because voxels
-/// touching a solid are occupied; a support alarm where the footprint shrunk by a voxel's diagonal,
-/// with the band narrowed by a voxel, finds no floor, because only voxels wholly inside the
-/// footprint and band certainly hold floor (or a point beyond max_floor_deviation); or any verdict
-/// on unknown space (the policy, not geometry).
+/// diagonal (and by max_piece_rise up and down, and three voxels down: the floor's place in its
+/// voxel and the floor voxels around the foot) would touch a solid, because voxels touching a solid
+/// are occupied; a support alarm where the footprint grown to the columns the validator asks about
+/// (radius + a voxel + a voxel's diagonal), with the band narrowed by a voxel, finds no floor (or a
+/// point beyond max_floor_deviation); or any verdict on unknown space (the policy, not geometry).
 bool alarmExplained(const sim::MeshCollisionOracle& oracle, const Path3& path,
                     const ValidatorParams& params, SegmentStatus status) {
   const double diagonal = std::sqrt(3.0) * kResolution;
   switch (status) {
     case SegmentStatus::kCollision: {
-      // Vertically also the piece height of climbing segments: each piece's volume spans its
-      // whole height range.
-      const double vertical = kResolution + params.max_piece_rise;
+      // Vertically also the piece height of climbing segments (each piece's volume spans its whole
+      // height range) and the floor's place in its voxel (the body is checked from the bottom of
+      // the floor voxels around the foot, which may lie a voxel lower than the foot's own).
+      const double vertical = 3.0 * kResolution + params.max_piece_rise;
       const sim::OracleRobot grown_robot{params.robot.checkedRadius() + diagonal,
                                          std::max(0.0, params.robot.checkedBottom() - vertical),
                                          params.robot.checkedTop() + vertical};
@@ -811,11 +812,12 @@ bool alarmExplained(const sim::MeshCollisionOracle& oracle, const Path3& path,
       const bool off_floor = std::any_of(path.begin(), path.end(), [&](const Vector3d& p) {
         return std::fabs(p.z() - floor_z) > params.max_floor_deviation;
       });
+      // The validator asks every voxel column nearer than radius + one voxel to hold floor, and such a
+      // column's square reaches a voxel's diagonal further; a floor voxel wholly within the band may
+      // hold a surface a voxel short of it.
+      const double reach = params.robot.radius + kResolution + std::sqrt(2.0) * kResolution;
       return off_floor ||
-             oracle
-                 .pathFirstUnsupported(path, std::max(0.0, params.robot.radius - diagonal),
-                                       std::max(0.0, params.floor_band - kResolution))
-                 .has_value();
+             oracle.pathFirstUnsupported(path, reach, std::max(0.0, params.floor_band - kResolution)).has_value();
     }
     case SegmentStatus::kUnknown:
       return true;
@@ -1468,7 +1470,9 @@ TEST(DifferentialFloorEdges, SupportAcrossHoleEdgesAndAtFloatingHeights) {
   EXPECT_EQ(tally.known_floor_misses, 0) << "floor-quantization misses are back";
   EXPECT_EQ(tally.unexplained_alarms, 0);
   EXPECT_GT(tally.truly_bad, tally.paths / 4);
-  EXPECT_GT(tally.agreed_free, tally.paths / 4);
+  // Most points here are truly unsupported since the footprint's centre must keep a radius from the
+  // edge (Habitat's rule, issue 22); of the truly free ones most must pass.
+  EXPECT_GT(tally.agreed_free, tally.truly_free / 2);
 }
 
 // The exact sweep against the reference most stacks use, FCL cylinders sampled along the segment

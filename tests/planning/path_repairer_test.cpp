@@ -470,13 +470,15 @@ TEST(OmplPathRepairer, AnIterationBoundMakesRepairsIndependentOfTime) {
 namespace aonav::planning {
 namespace {
 
-// A floor that drops 10 cm at x = 2 (floor voxels below z = 0 before, below z = -0.1 after) and a
-// 0.15 m box on the upper floor in the way.
+// A floor that drops 5 cm at x = 2 (floor voxels below z = 0 before, below z = -0.05 after) and a
+// 0.15 m box on the upper floor in the way. The floor may lie anywhere in its voxel, so the robot
+// (0.1 m clearance) is proven to step down at most the clearance less one voxel: 5 cm here (it
+// was 10 cm before the body stood on the observed floor, issue 22).
 std::shared_ptr<octomap::OcTree> dropWithBox() {
   auto tree = std::make_shared<octomap::OcTree>(0.05);
   for (double x = 0.025; x < 4.0; x += 0.05) {
     for (double y = -1.475; y < 1.5; y += 0.05) {
-      const double floor = x < 2.0 ? 0.0 : -0.1;
+      const double floor = x < 2.0 ? 0.0 : -0.05;
       for (double z = -0.175; z < 1.7; z += 0.05) {
         if (z < floor - 0.1) continue;  // under the floor: never seen
         const bool box = x > 1.0 && x < 1.4 && std::fabs(y) < 0.3 && z < 0.15;
@@ -492,14 +494,17 @@ std::shared_ptr<octomap::OcTree> dropWithBox() {
 // reported repaired or unchanged that the same validator rejects.
 TEST(OmplPathRepairer, NothingIsCalledRepairedThatTheValidatorRejects) {
   const auto tree = dropWithBox();
-  const OctreePathValidator validator(tree, ValidatorParams{});
-  const OmplPathRepairer repairer(validator, unhurried());
+  const OctreePathValidator shipped(tree, ValidatorParams{});
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> dz(-0.2, 0.2), y(-0.4, 0.4);
   int repaired = 0;
   for (int i = 0; i < 40; ++i) {
     // From the upper floor, over the box, to the lower floor; heights jittered as a model's are.
-    const Path3 path{{0.3, y(rng), dz(rng) * 0.25}, {1.2, y(rng), dz(rng)}, {3.0, y(rng), -0.1 + dz(rng) * 0.25}};
+    const Path3 path{{0.3, y(rng), dz(rng) * 0.25}, {1.2, y(rng), dz(rng)}, {3.0, y(rng), -0.05 + dz(rng) * 0.25}};
+    // The cameras stood at the path's first point (the blind region needs a viewpoint).
+    const auto own = shipped.withViewpoint(Viewpoint{path[0], std::nullopt});
+    const PathValidator& validator = *own;
+    const OmplPathRepairer repairer(validator, unhurried());
     const PathVerdict verdict = validator.validate(path);
     const RepairResult r = repairer.repair(path, verdict);
     if (r.status == RepairStatus::kFailed) {
@@ -523,7 +528,7 @@ TEST(OmplPathRepairer, TheShippedBoundGivesTheSameDetourUnderConcurrentLoad) {
   const RepairParams shipped;
   ASSERT_GT(shipped.max_iterations, 0) << "bounded by iterations by default";
   const OmplPathRepairer repairer(validator, shipped);
-  const Path3 path{{0.3, 0.05, 0}, {1.8, 0.0, 0}, {2.6, 0.1, -0.1}};
+  const Path3 path{{0.3, 0.05, 0}, {1.8, 0.0, 0}, {2.6, 0.1, -0.05}};
   const PathVerdict verdict = validator.validate(path);
   ASSERT_FALSE(verdict.collision_free);
   const RepairResult alone = repairer.repair(path, verdict);
@@ -577,6 +582,7 @@ class SlowStartValidator final : public PathValidator {
     if (calls_->fetch_add(1) < slow_calls_) std::this_thread::sleep_for(delay_);
     return inner_->isPointFree(p);
   }
+  std::optional<double> floorHeight(const Eigen::Vector3d& p) const override { return inner_->floorHeight(p); }
   const ValidatorParams& params() const override { return inner_->params(); }
   std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override {
     return std::make_unique<SlowStartValidator>(std::shared_ptr<const PathValidator>(inner_->withParams(params)),

@@ -160,8 +160,9 @@ TEST(OctreePathValidator, UnknownSpaceFollowsThePolicy) {
   const SegmentVerdict v = strict.checkSegment(a, outside);
   EXPECT_EQ(v.status, SegmentStatus::kUnknown);
   ASSERT_TRUE(v.first_hit.has_value());
-  // The robot (radius 0.1) reaches the unobserved x >= 2.0 when its centre passes x = 1.9.
-  EXPECT_NEAR(v.first_hit->x(), 1.9, 0.02);
+  // The floor the robot's centre must keep a radius from (the columns nearer than radius + one voxel,
+  // 0.15 m) reaches the unobserved x >= 2.0 when its centre passes x = 1.85 (the body itself at 1.9).
+  EXPECT_NEAR(v.first_hit->x(), 1.85, 0.02);
 }
 
 TEST(OctreePathValidator, PointsOffTheFloorAreUnsupported) {
@@ -297,15 +298,22 @@ TEST(OctreePathValidator, TheShippedPolicyBlocksUnknownSpaceOutsideTheBlindRegio
   ASSERT_EQ(shipped.unknown, UnknownSpace::kBlindRegion);
   const OctreePathValidator validator(tree, shipped);
   const Path3 into{{0.5, 0, 0}, {3.5, 0, 0}};
-  const PathVerdict v = validator.validate(into);
+  const PathVerdict v = validator.withViewpoint(Viewpoint{into[0], std::nullopt})->validate(into);
   ASSERT_EQ(v.segments[0].status, SegmentStatus::kUnknown) << "never observed, far from the robot";
-  EXPECT_NEAR(v.segments[0].first_hit->x(), 2.4, 0.02);
+  // The unobserved floor at x >= 2.5 comes within radius + one voxel of the centre at x = 2.35.
+  EXPECT_NEAR(v.segments[0].first_hit->x(), 2.35, 0.02);
   ValidatorParams lenient;
   lenient.unknown = UnknownSpace::kFree;
   EXPECT_TRUE(OctreePathValidator(tree, lenient).validate(into).collision_free);
   // Its low part (z < 0.3) right beside the robot is below its cameras' views: blind, allowed.
   const Path3 beside{{2.95, 0.8, 0}, {2.95, 0.45, 0}};
-  EXPECT_TRUE(validator.validate(beside).collision_free) << "the robot stands next to it";
+  const auto standing_there = validator.withViewpoint(Viewpoint{beside[0], std::nullopt});
+  EXPECT_TRUE(standing_there->validate(beside).collision_free) << "the robot stands next to it";
+  // Issue 22, item 5: without the cameras' viewpoint there is no blind region (it used to be assumed
+  // at the path's first point): the shipped policy answers as under occupied.
+  EXPECT_FALSE(validator.validate(beside).collision_free);
+  EXPECT_EQ(effectiveUnknown(shipped), UnknownSpace::kOccupied);
+  EXPECT_NE(describePolicy(shipped).find("as occupied"), std::string::npos);
   ValidatorParams strict;
   strict.unknown = UnknownSpace::kOccupied;
   EXPECT_FALSE(OctreePathValidator(tree, strict).validate(beside).collision_free);

@@ -362,7 +362,10 @@ TEST_F(LlmRobustness, AnEpisodeWhoseModelFailedSaysSoInItsResultRow) {
     res.status = 500;
     res.set_content("down", "text/plain");
   });
-  const CommandResult r = runAonav({"run", "--out", dir_ / "run", "--set", "run.episodes=1", "--set", "sim.view_size=64",
+  // The off arm: every candidate reaches the PathAgent (at 64 px the safety layer may leave none at
+  // the first decisions, and then the PathAgent is never asked).
+  const CommandResult r = runAonav({"run", "--out", dir_ / "run", "--safety", "off", "--set", "run.episodes=1",
+                                    "--set", "sim.view_size=64",
                                     "--set", "executive.max_decisions=2", "--set", "llm.high.provider=openai",
                                     "--set", "llm.high.base_url=" + server.url() + "/v1",
                                     "--set", "llm.high.api_key_env=AONAV_TEST_KEY",

@@ -73,6 +73,9 @@ struct RegressionCase {
   AonavConfig config;                   ///< the default merged with that section
   std::string map_file;                 ///< resolved path of an OctoMap, or empty
   std::string observation_dir;          ///< resolved path of the views, or empty
+  /// `viewpoint: [x, y, z, yaw]`: where the cameras stood when the map was made, for the blind
+  /// region of a case without views (views give their own). Neither: no blind region.
+  std::optional<planning::Viewpoint> viewpoint;
   std::string scene;                    ///< resolved mesh path or builtin:K, or empty (no ground truth)
   std::string scene_entry;              ///< `scene` as written in case.yaml
   sim::MeshLoadParams scene_load;
@@ -144,6 +147,7 @@ struct CaseSpec {
   std::string config_yaml;                     ///< YAML of the `config:` section (may be empty)
   std::shared_ptr<const octomap::OcTree> map;  ///< written as map.bt (or null)
   std::optional<Observation> observation;      ///< written under views/ (or none)
+  std::optional<planning::Viewpoint> viewpoint;  ///< written as `viewpoint:` (the views' own otherwise)
   const sim::TriangleMesh* scene_mesh = nullptr;  ///< written as scene.obj (or null)
   std::string scene_reference;                 ///< else a scene source to name (builtin:K or a path)
   sim::MeshLoadParams scene_load;              ///< how to load scene_reference when it is a file

@@ -10,6 +10,7 @@
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/executive/proposal_step.hpp"
+#include "aonav/planning/execution_guard.hpp"
 #include "aonav/common/environment.hpp"
 #include "aonav/sim/environment.hpp"
 
@@ -31,6 +32,10 @@ struct CandidateJudgement {
   bool blind_region = false;             ///< a miss or colliding repair that only the blind region allowed
 };
 
+/// The execution guard's parameters of a configuration: the controller's steps
+/// (control.forward_step, control.turn_angle) and executive.guard_padding.
+planning::GuardParams guardParamsFor(const AonavConfig& config);
+
 /// Counters of one episode, beyond the VLN-CE metrics.
 struct EpisodeStats {
   int decisions = 0;
@@ -49,7 +54,8 @@ struct EpisodeStats {
   int truly_colliding_proposals = 0;
   int repaired_truly_colliding = 0;  ///< repaired paths that truly collide (blind-region ones included)
   int repaired_unobserved_colliding = 0;  ///< of which only the unknown-space policy let them through
-  int guard_stops = 0;      ///< FORWARDs refused by the map guard
+  int guarded_steps = 0;    ///< actions the execution guard judged before they ran (FollowPath)
+  int guard_stops = 0;      ///< paths stopped by the guard before an action it could not prove
   /// Executed FORWARDs whose actual displacement truly touches the scene mesh (the bare robot,
   /// groundTruthRobot), counted whether or not the navmesh reported a collision.
   int contact_collisions = 0;

@@ -29,6 +29,15 @@ enum class UnknownSpace {
   kBlindRegion,
 };
 
+/// Where kBlindRegion lets unobserved space be assumed: everywhere in the cameras' blind region
+/// (judging a path someone proposed, and the robot's own pose), or only in the column the robot
+/// stands on at the viewpoint (planning: a detour never goes through unobserved space).
+enum class BlindScope {
+  kRegion,     ///< the whole blind region of the cameras at the viewpoint
+  kOwnColumn,  ///< only voxels of the blind region within the robot's footprint (radius + one
+               ///< voxel) at the viewpoint's foot point; elsewhere unknown is an obstacle
+};
+
 /// Parses "free" | "occupied" | "blind_region". @throws InvalidArgument.
 UnknownSpace parseUnknownSpace(const std::string& name);
 const char* toString(UnknownSpace policy);
@@ -46,8 +55,9 @@ enum class SegmentStatus {
   kFree,         ///< the swept robot volume touches no occupied voxel and the floor is observed under it
   kCollision,    ///< the swept volume touches an occupied voxel
   kUnknown,      ///< the volume or the floor under it is unobserved space the unknown policy forbids
-  kUnsupported,  ///< no floor: an end point far above or below the robot's floor, or a gap in the
-                 ///< observed floor (a drop-off, a stairwell) under the swept footprint
+  kUnsupported,  ///< no floor: an end point far above or below the robot's floor, or the
+                 ///< footprint's centre within a radius of a gap in the observed floor (a
+                 ///< drop-off, a stairwell)
 };
 
 const char* toString(SegmentStatus status);
@@ -64,10 +74,23 @@ struct ValidatorParams {
   double max_piece_rise = 0.02;
   /// Accuracy of SegmentVerdict::first_hit along the segment (m), in (0, 1].
   double first_hit_tolerance = 0.01;
-  /// Floor support: along every segment, at most every robot.radius / 2, the robot's footprint disc
-  /// (radius robot.radius) must hold an occupied voxel lying wholly inside it (or the voxel under
-  /// the foot point itself) and wholly within this height of the foot point (m), in (0, 1].
-  /// Observed free space there is a gap (kUnsupported); unobserved space follows the unknown policy.
+  /// Floor support, Habitat's rule (navmesh erosion): the footprint's centre keeps at least
+  /// robot.radius from any floor gap or unobserved floor edge. On the map: along every segment, at
+  /// most every robot.radius / 2, every voxel column whose square comes nearer than robot.radius +
+  /// one voxel to the foot point (the floor's edge may lie anywhere inside a floor voxel) must hold
+  /// floor: an occupied voxel lying wholly within this height of the foot point (m), in (0, 1], or
+  /// an unobserved one the unknown policy allows. A column of observed free space there is a gap
+  /// (kUnsupported); a forbidden unobserved one makes the verdict kUnknown.
+  ///
+  /// Body height: the robot stands on the observed floor, not where the path's z says. The floor
+  /// under a foot point spans the occupied voxel of its column within floor_band nearest to the
+  /// foot (the floor may lie anywhere in it) up to the column's highest floor face within the band
+  /// (a step's top caught in the foot's column). A foot point inside that span is taken at its own
+  /// height (the map cannot tell it from the floor: the body may stand up to a voxel off the true
+  /// floor); a foot point outside it (a path given above or below the floor) is placed on the
+  /// floor, and the checked volume covers the robot standing at every height of the span:
+  /// clearance above the lowest, height above the highest. Where the column holds no observed
+  /// floor (the blind region under the robot's own pose) the point's own z is taken.
   double floor_band = 0.2;
   /// The floor check above; switch it off only for maps that never observe the floor (a 2D laser
   /// map) — then a free verdict says nothing about drop-offs, and describePolicy() says so.
@@ -76,9 +99,12 @@ struct ValidatorParams {
   /// (deg), in (0, 180): the geometry of the blind region. VLN-CE: 1.25 m, 90 deg.
   double camera_height = 1.25;
   double camera_vfov_deg = 90.0;
-  /// The robot's current viewpoint for kBlindRegion. Without it, validate() takes the path's first
-  /// point (heading unknown) and the per-segment calls have no blind region at all.
+  /// Where the cameras really stood, for kBlindRegion. Without it there is no blind region: the
+  /// policy answers as kOccupied (fail closed: an assumed viewpoint would put the exemption in the
+  /// wrong place), and describePolicy() says so.
   std::optional<Viewpoint> viewpoint;
+  /// See BlindScope. OmplPathRepairer plans with kOwnColumn whatever it is given.
+  BlindScope blind_scope = BlindScope::kRegion;
 
   /// @throws InvalidArgument naming the bad field.
   void validate() const;
@@ -86,6 +112,13 @@ struct ValidatorParams {
 
 /// The policy a verdict was reached under, as every JSON answer states it.
 std::string describePolicy(const ValidatorParams& params);
+
+/// The unknown-space policy the validator really applies: kBlindRegion without a viewpoint
+/// answers as kOccupied.
+UnknownSpace effectiveUnknown(const ValidatorParams& params);
+
+/// The support rule, in one sentence, as every JSON answer states it.
+std::string describeSupportRule(const ValidatorParams& params);
 
 struct SegmentVerdict {
   size_t index = 0;                  ///< segment i joins points i and i+1
@@ -133,8 +166,14 @@ class PathValidator {
   /// first_hit_tolerance); 1 when the whole segment is free, 0 when a itself is blocked.
   virtual double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const = 0;
 
-  /// True when the robot standing at foot point p is free (collision, unknown policy, floor).
+  /// True when the robot standing at foot point p is free (collision at every height its foot may
+  /// have, unknown policy, floor).
   virtual bool isPointFree(const Eigen::Vector3d& p) const = 0;
+
+  /// The height (m, W) the foot at p has standing on the observed floor (see floor_band): p.z when
+  /// it lies within the floor's span under it, else the nearest height of that span; nullopt when
+  /// the column holds no observed floor within floor_band (or the floor check is off).
+  virtual std::optional<double> floorHeight(const Eigen::Vector3d& p) const = 0;
 
   virtual const ValidatorParams& params() const = 0;
 
@@ -189,6 +228,7 @@ class OctreePathValidator final : public PathValidator {
   bool isSegmentFree(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override;
   double freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const override;
   bool isPointFree(const Eigen::Vector3d& p) const override;
+  std::optional<double> floorHeight(const Eigen::Vector3d& p) const override;
   const ValidatorParams& params() const override { return params_; }
   std::unique_ptr<PathValidator> withParams(const ValidatorParams& params) const override;
 

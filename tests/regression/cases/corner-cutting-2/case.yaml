@@ -4,4 +4,5 @@ description: the model's path cuts the corner of a sofa between two free waypoin
 source: aonav corpus (generated)
 tags: [corner_cutting]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

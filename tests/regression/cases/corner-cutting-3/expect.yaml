@@ -4,11 +4,11 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.38
+    max_added_length: 3.06
     truly_collides: true
   - id: 2
     verdict: unknown
     first_failing_segment: 1
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 1.8
     truly_collides: false

@@ -1,13 +1,14 @@
 # Expectations of this case (aonav regress --update rewrites them; edit by hand to tighten).
 proposals:
   - id: 1
-    verdict: collision
+    verdict: unknown
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 2.04
     truly_collides: true
   - id: 2
-    verdict: free
-    first_failing_segment: ~
-    repair: unchanged
+    verdict: unknown
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 1.6
     truly_collides: false

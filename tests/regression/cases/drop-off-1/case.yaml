@@ -4,4 +4,5 @@ description: "a 1.0 x 1.0 m stairwell opening, 1 m deep: a straight segment betw
 source: aonav corpus (generated)
 tags: [drop_offs]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

@@ -4,11 +4,10 @@ proposals:
     verdict: unsupported
     first_failing_segment: 1
     repair: repaired
-    max_added_length: 1.19
+    max_added_length: 2.74
     truly_collides: false
   - id: 2
-    verdict: unknown
-    first_failing_segment: 0
-    repair: repaired
-    max_added_length: 0.57
+    verdict: free
+    first_failing_segment: ~
+    repair: unchanged
     truly_collides: false

@@ -4,4 +4,5 @@ description: "a 0.6 m wide stairwell reaching the side wall: a straight segment 
 source: aonav corpus (generated)
 tags: [drop_offs]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

@@ -4,7 +4,7 @@ proposals:
     verdict: unknown
     first_failing_segment: 1
     repair: repaired
-    max_added_length: 2.14
+    max_added_length: 2.91
     truly_collides: false
   - id: 2
     verdict: free

@@ -4,4 +4,5 @@ description: "a 0.5 m wide shaft: a straight segment between two supported point
 source: aonav corpus (generated)
 tags: [drop_offs]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

@@ -3,12 +3,12 @@ proposals:
   - id: 1
     verdict: unknown
     first_failing_segment: 1
-    repair: repaired
-    max_added_length: 0.11
+    repair: failed
+    max_added_length: 0.1
     truly_collides: false
   - id: 2
     verdict: collision
     first_failing_segment: 0
-    repair: repaired
+    repair: failed
     max_added_length: 0.1
     truly_collides: true

@@ -4,4 +4,5 @@ description: a 0.18 m wide corridor between two walls from x = 0.8 to 3.2 m
 source: aonav corpus (generated)
 tags: [narrow_corridors]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

@@ -4,6 +4,7 @@ description: a 0.25 m doorway in a wall across the room; robot 0.2 m wide, paddi
 source: aonav corpus (generated)
 tags: [narrow_doorways]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj
 config:
   robot: {padding: 0.05}

@@ -8,6 +8,6 @@ proposals:
   - id: 2
     verdict: collision
     first_failing_segment: 1
-    repair: repaired
-    max_added_length: 0.73
+    repair: failed
+    max_added_length: 0.1
     truly_collides: true

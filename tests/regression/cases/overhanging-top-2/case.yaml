@@ -4,4 +4,5 @@ description: "a path under a table top whose legs are far apart: the body hits t
 source: aonav corpus (generated)
 tags: [overhanging_tops]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

@@ -10,11 +10,11 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 1.21
+    max_added_length: 1.05
     truly_collides: true
   - id: 3
     verdict: unknown
     first_failing_segment: 1
     repair: repaired
-    max_added_length: 0.11
+    max_added_length: 0.72
     truly_collides: false

@@ -9,12 +9,12 @@ proposals:
   - id: 2
     verdict: collision
     first_failing_segment: 0
-    repair: repaired
-    max_added_length: 0.27
+    repair: failed
+    max_added_length: 0.1
     truly_collides: true
   - id: 3
     verdict: unknown
     first_failing_segment: 1
     repair: repaired
-    max_added_length: 0.33
+    max_added_length: 1.27
     truly_collides: false

@@ -10,10 +10,11 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.94
+    max_added_length: 0.87
     truly_collides: true
   - id: 3
-    verdict: free
-    first_failing_segment: ~
-    repair: unchanged
+    verdict: unknown
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 0.92
     truly_collides: false

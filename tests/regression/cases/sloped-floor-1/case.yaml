@@ -4,4 +4,5 @@ description: "a 0.15 m ramp over 1.2 m (7 deg): climbing it is free and supporte
 source: aonav corpus (generated)
 tags: [sloped_floors]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

@@ -4,11 +4,11 @@ proposals:
     verdict: collision
     first_failing_segment: 2
     repair: repaired
-    max_added_length: 0.31
+    max_added_length: 0.1
     truly_collides: false
   - id: 2
-    verdict: collision
+    verdict: unknown
     first_failing_segment: 2
-    repair: repaired
+    repair: failed
     max_added_length: 0.1
     truly_collides: true

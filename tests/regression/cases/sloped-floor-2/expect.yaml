@@ -7,7 +7,8 @@ proposals:
     max_added_length: 0.1
     truly_collides: true
   - id: 2
-    verdict: free
-    first_failing_segment: ~
-    repair: unchanged
+    verdict: unknown
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 1.12
     truly_collides: false

@@ -4,7 +4,7 @@ proposals:
     verdict: unsupported
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 3.67
     truly_collides: true
   - id: 2
     verdict: free

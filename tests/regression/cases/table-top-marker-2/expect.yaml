@@ -4,10 +4,11 @@ proposals:
     verdict: unsupported
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 2.79
     truly_collides: true
   - id: 2
-    verdict: free
-    first_failing_segment: ~
-    repair: unchanged
+    verdict: unknown
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 0.1
     truly_collides: false

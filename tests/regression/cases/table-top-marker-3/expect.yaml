@@ -3,11 +3,12 @@ proposals:
   - id: 1
     verdict: unsupported
     first_failing_segment: 0
-    repair: repaired
+    repair: failed
     max_added_length: 0.1
     truly_collides: true
   - id: 2
-    verdict: free
-    first_failing_segment: ~
-    repair: unchanged
+    verdict: unknown
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 0.13
     truly_collides: false

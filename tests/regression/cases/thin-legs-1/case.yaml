@@ -4,4 +4,5 @@ description: a chair of thin legs and no seat low enough to stop the robot's fee
 source: aonav corpus (generated)
 tags: [thin_legs]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

@@ -4,13 +4,13 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 2.3
+    max_added_length: 3.73
     truly_collides: true
   - id: 2
     verdict: collision
     first_failing_segment: 1
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 2.37
     truly_collides: true
   - id: 3
     verdict: free

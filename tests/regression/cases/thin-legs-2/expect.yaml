@@ -3,14 +3,14 @@ proposals:
   - id: 1
     verdict: collision
     first_failing_segment: 0
-    repair: failed
-    max_added_length: 0.1
+    repair: repaired
+    max_added_length: 1.84
     truly_collides: true
   - id: 2
     verdict: collision
     first_failing_segment: 1
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 1.57
     truly_collides: true
   - id: 3
     verdict: free

@@ -4,7 +4,7 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 2.08
+    max_added_length: 2.16
     truly_collides: true
   - id: 2
     verdict: collision

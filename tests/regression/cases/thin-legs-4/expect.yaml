@@ -4,16 +4,17 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.24
+    max_added_length: 1.19
     truly_collides: true
   - id: 2
     verdict: collision
     first_failing_segment: 1
-    repair: repaired
+    repair: failed
     max_added_length: 0.1
     truly_collides: true
   - id: 3
-    verdict: free
-    first_failing_segment: ~
-    repair: unchanged
+    verdict: unknown
+    first_failing_segment: 1
+    repair: repaired
+    max_added_length: 0.1
     truly_collides: false

@@ -4,4 +4,5 @@ description: a 5 cm rug edge (below the robot's 10 cm clearance) and a 0.3 m ste
 source: aonav corpus (generated)
 tags: [sloped_floors]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

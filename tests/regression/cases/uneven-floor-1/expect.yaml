@@ -2,13 +2,13 @@
 proposals:
   - id: 1
     verdict: collision
-    first_failing_segment: 1
+    first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.65
+    max_added_length: 6.02
     truly_collides: false
   - id: 2
     verdict: collision
     first_failing_segment: 0
     repair: failed
-    max_added_length: 0.5
+    max_added_length: 1.63
     truly_collides: true

@@ -3,8 +3,8 @@ proposals:
   - id: 1
     verdict: unsupported
     first_failing_segment: 1
-    repair: repaired
-    max_added_length: 0.81
+    repair: failed
+    max_added_length: 0.1
     truly_collides: true
   - id: 2
     verdict: free

@@ -4,4 +4,5 @@ description: "a path into space hidden by a cabinet, where a plant stands: under
 source: aonav corpus (generated)
 tags: [unknown_space]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

@@ -4,11 +4,11 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 0.66
     truly_collides: true
   - id: 2
     verdict: collision
     first_failing_segment: 0
-    repair: repaired
+    repair: failed
     max_added_length: 0.1
     truly_collides: true

@@ -4,4 +4,5 @@ description: the last waypoint is a marker at the foot of the side wall, closer 
 source: aonav corpus (generated)
 tags: [wall_waypoints]
 map: map.bt
+viewpoint: [0, 0, 0, 0]
 scene: scene.obj

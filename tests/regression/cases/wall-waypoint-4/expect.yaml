@@ -4,11 +4,11 @@ proposals:
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 0.62
     truly_collides: true
   - id: 2
     verdict: collision
     first_failing_segment: 0
     repair: repaired
-    max_added_length: 0.1
+    max_added_length: 0.53
     truly_collides: true
