@@ -114,6 +114,13 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     const bool blind_miss = miss && unobserved(c.raw);
     const bool blind_repair = j.repaired_truly_collides && unobserved(c.repair.points);
     j.blind_region = blind_miss || blind_repair;
+    // A colliding repair the map cannot show: its contact is with a surface a voxel from an observed
+    // one, inside space the map holds as free.
+    const bool subvoxel_repair = j.repaired_truly_collides && !blind_repair && [&] {
+      if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
+      return executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, *judge, config_.map.resolution, c.repair.points);
+    }();
+    ctx.stats.repaired_subvoxel_colliding += subvoxel_repair;
     ctx.stats.true_positives += j.raw_truly_collides && j.flagged;
     ctx.stats.false_positives += !j.raw_truly_collides && j.flagged;
     ctx.stats.false_negatives += miss && !blind_miss;

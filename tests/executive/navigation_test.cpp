@@ -228,6 +228,127 @@ TEST(Navigation, AFailingProposeNeverLeavesTheEarlierProposalBehind) {
   EXPECT_FALSE(ctx.proposal.has_value());
 }
 
+// A robot that moves exactly as the controller's ideal model: FORWARD 0.25 m along its yaw, TURN
+// 15 deg. It never reports a collision (its navmesh lets it through anything).
+class IdealRobot : public Environment {
+ public:
+  Observation reset(const EpisodeStart& episode) override {
+    pose_ = episode.start;
+    return observe();
+  }
+  StepResult step(Action action) override {
+    StepResult r;
+    ++steps_;
+    if (action == Action::kForward) pose_.p_WB += 0.25 * Eigen::Vector3d(std::cos(pose_.yaw), std::sin(pose_.yaw), 0);
+    if (action == Action::kTurnLeft) pose_.yaw += 15.0 * kPi / 180.0;
+    if (action == Action::kTurnRight) pose_.yaw -= 15.0 * kPi / 180.0;
+    r.done = action == Action::kStop;
+    r.observation = observe();
+    return r;
+  }
+  AgentPose pose() const override { return pose_; }
+
+ private:
+  Observation observe() const {
+    Observation o;
+    o.agent = pose_;
+    o.step = steps_;
+    return o;
+  }
+  AgentPose pose_;
+  int steps_ = 0;
+};
+
+// An observed room: floor and ceiling points (z = -0.01 and 2.01) every 2 cm over [-1, 4] x [-1, 1]
+// and its four walls, seen from three places 1.25 m up, and, when `post`, a 5 cm post at x = 2,
+// y = 0 up to 1 m.
+void observeRoom(perception::OccupancyMapBuilder& map, bool post) {
+  std::vector<Eigen::Vector3f> points;
+  for (double x = -1.0; x <= 4.0; x += 0.02) {
+    for (double y = -1.0; y <= 1.0; y += 0.02) {
+      points.emplace_back(x, y, -0.01f);
+      points.emplace_back(x, y, 2.01f);  // a ceiling, so that the air up to it is observed too
+    }
+  }
+  // Walls, so that rays leave every origin level too (depth views cover every direction within
+  // their frustums; a point cloud only the directions of its points).
+  for (double z = 0.0; z <= 2.0; z += 0.02) {
+    for (double x = -1.0; x <= 4.0; x += 0.02) {
+      points.emplace_back(x, -1.0f, z);
+      points.emplace_back(x, 1.0f, z);
+    }
+    for (double y = -1.0; y <= 1.0; y += 0.02) {
+      points.emplace_back(-1.0f, y, z);
+      points.emplace_back(4.0f, y, z);
+    }
+  }
+  if (post) {
+    for (double x = 1.98; x <= 2.02; x += 0.01) {
+      for (double z = 0.0; z <= 1.0; z += 0.02) points.emplace_back(x, 0.0f, z);
+    }
+  }
+  for (const Eigen::Vector3d& origin : {Eigen::Vector3d(0, 0, 1.25), Eigen::Vector3d(3, 0, 1.25), Eigen::Vector3d(1.5, 0.8, 1.25)}) {
+    map.insertPointCloud(points, origin);
+  }
+}
+
+// Issue 22, items 1 and 7: FollowPath proves every action on the live map from the pose the robot
+// really has, stops before the first it cannot prove (here a post the chosen path runs into), and
+// FAILS, so that the tree re-observes: a guarded stop is never reported as a finished path. In the
+// same room without the post it follows the path to its end and succeeds (negative control); in the
+// off arm there is no guard, and it runs into the post.
+TEST(Navigation, FollowPathStopsBeforeAnUnprovenActionAndFails) {
+  for (const std::string arm : {"repair", "repair-no-post", "off"}) {
+    const bool post = arm != "repair-no-post";
+    const AonavConfig config = loadConfig(
+        "", {"llm.high.provider=heuristic", std::string("safety.mode=") + (arm == "off" ? "off" : "repair")});
+    Components primary = makeComponents(config, none, nullptr, std::nullopt);
+    IdealRobot robot;
+    NavigationContext ctx(robot, config, primary, nullptr, {});
+    EpisodeStart start;
+    start.episode_id = "guard";
+    ctx.observation = robot.reset(start);
+    observeRoom(ctx.map, post);
+    ProposalCandidate chosen;
+    chosen.id = 1;
+    chosen.usable = true;
+    chosen.path = {{0, 0, 0}, {3.0, 0, 0}};
+    StepProposal proposal;
+    proposal.candidates = {chosen};
+    proposal.choice.candidate = 1;
+    ctx.proposal = proposal;
+    bt::BehaviorTreeFactory factory;
+    registerNavigationNodes(factory);
+    factory.registerTreesFromText(
+        "<root BTCPP_format=\"4\">\n<BehaviorTree ID=\"T\">\n<FollowPath/>\n</BehaviorTree>\n</root>", "follow.xml");
+    auto blackboard = bt::Blackboard::create();
+    blackboard->set<NavigationContext*>("ctx", &ctx);
+    bt::Tree tree = factory.createTree("T", blackboard);
+    ctx.tree = &tree;
+    bt::NodeStatus status = bt::NodeStatus::kRunning;
+    for (int tick = 0; tick < 100 && status == bt::NodeStatus::kRunning; ++tick) status = tree.tickOnce();
+    ctx.tree = nullptr;
+    const double x = ctx.observation.agent.p_WB.x();
+    if (arm == "repair") {
+      EXPECT_EQ(status, bt::NodeStatus::kFailure) << "a guarded stop is a FAILURE";
+      EXPECT_EQ(ctx.stats.guard_stops, 1);
+      EXPECT_EQ(ctx.stats.guarded_steps, ctx.actions + 1) << "every action was guarded, the refused one too";
+      // The body (radius 0.1, plus the contact margin) stops short of the post's face at x = 1.975.
+      EXPECT_LE(x + 0.1, 1.975);
+      EXPECT_GE(x, 1.975 - 0.1 - 0.25 - 0.05) << "it went as far as the map proves";
+    } else if (arm == "repair-no-post") {
+      EXPECT_EQ(status, bt::NodeStatus::kSuccess);
+      EXPECT_EQ(ctx.stats.guard_stops, 0);
+      EXPECT_GT(ctx.stats.guarded_steps, 10);
+      EXPECT_NEAR(x, 3.0, 0.125);
+    } else {
+      EXPECT_EQ(status, bt::NodeStatus::kSuccess);
+      EXPECT_EQ(ctx.stats.guarded_steps, 0) << "the off arm runs raw paths unguarded";
+      EXPECT_NEAR(x, 3.0, 0.125) << "and so through the post";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace aonav::executive
 

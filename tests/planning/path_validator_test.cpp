@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/planning/path_validator.hpp"
+#include "aonav/planning/path_repairer.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -285,6 +286,69 @@ TEST(OctreePathValidator, ASegmentAcrossAStairwellIsUnsupportedAtItsEdge) {
   off.floor_check = false;
   EXPECT_TRUE(OctreePathValidator(tree, off).validate(path).collision_free);
   EXPECT_NE(describePolicy(off).find("NOT checked"), std::string::npos);
+}
+
+// Issue 22, item 3: support as Habitat's navmesh erosion defines it. The footprint's centre keeps at
+// least a radius from a floor gap: on the stairwell's edge, and half a radius from it, the robot is
+// refused (the old rule took one floor voxel inside the footprint as support, so a robot half over
+// the 1 m drop was free); a radius and a half from it, it is free. A path along the edge is
+// unsupported; its repair keeps the centre a radius from the hole everywhere (the old repair's
+// detour passed 2 cm inside it).
+TEST(OctreePathValidator, TheFootprintsCentreKeepsARadiusFromAFloorGap) {
+  const auto tree = room([](double x, double y) { return x > 1.5 && x < 2.5 && std::fabs(y) < 0.5; },
+                         [](double, double, double) { return false; });
+  ValidatorParams p;
+  p.unknown = UnknownSpace::kOccupied;  // the room is observed whole
+  const OctreePathValidator validator(tree, p);
+  const double r = p.robot.radius;
+  EXPECT_FALSE(validator.isPointFree({1.5, 0, 0})) << "centre on the edge";
+  EXPECT_FALSE(validator.isPointFree({1.5 - 0.5 * r, 0, 0})) << "half a radius from it";
+  EXPECT_TRUE(validator.isPointFree({1.5 - 1.5 * r, 0, 0})) << "a radius and a half from it";
+  EXPECT_TRUE(validator.isPointFree({2.0, 0.5 + 1.5 * r, 0})) << "beside its side";
+  const Path3 along{{1.0, 0.5, 0}, {3.0, 0.5, 0}};
+  const PathVerdict v = validator.validate(along);
+  ASSERT_FALSE(v.collision_free);
+  EXPECT_EQ(v.segments[0].status, SegmentStatus::kUnsupported);
+  // Across the stairwell: the repair goes round it, its centre a radius from the hole all along.
+  const Path3 across{{0.5, 0.1, 0}, {3.5, -0.1, 0}};
+  const OmplPathRepairer repairer(validator, RepairParams{});
+  const RepairResult repaired = repairer.repair(across, validator.validate(across));
+  ASSERT_EQ(repaired.status, RepairStatus::kRepaired) << repaired.message;
+  const Eigen::Vector2d hole_lo(1.5, -0.5), hole_hi(2.5, 0.5);
+  double closest = 1e9;
+  for (size_t i = 0; i + 1 < repaired.points.size(); ++i) {
+    closest = std::min(closest, segmentRectangleDistance(repaired.points[i].head<2>(), repaired.points[i + 1].head<2>(),
+                                                         hole_lo, hole_hi));
+  }
+  EXPECT_GE(closest, r) << "the detour's centre comes within a radius of the stairwell";
+}
+
+// Issue 22, item 2: the body stands on the observed floor, not on the path's z. A path given 0.14 m
+// above the floor passed over a 0.14 m box (the checked volume started at the path's own height
+// plus the clearance); placed on the floor it hits the box, as the same path on the floor does.
+// Beside the box, the raised path is free (it is placed on the floor there too).
+TEST(OctreePathValidator, APathGivenAboveTheFloorIsCheckedStandingOnIt) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 4.0; x += 0.05) {
+    for (double y = -0.975; y < 1.0; y += 0.05) {
+      for (double z = -0.075; z < 1.7; z += 0.05) {
+        const bool box = x > 1.5 && x < 1.7 && std::fabs(y) < 0.3 && z < 0.14;
+        tree->updateNode(x, y, z, z < 0.0 || box, false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  ValidatorParams p;
+  p.unknown = UnknownSpace::kOccupied;
+  const OctreePathValidator validator(tree, p);
+  for (const double dz : {0.14, 0.1, 0.06}) {
+    const Path3 raised{{0.5, 0, dz}, {3.0, 0, dz}};
+    EXPECT_EQ(validator.validate(raised).segments[0].status, SegmentStatus::kCollision) << "given " << dz << " m up";
+    EXPECT_TRUE(validator.validate({{0.5, 0.8, dz}, {3.0, 0.8, dz}}).collision_free) << "beside the box, " << dz << " m up";
+  }
+  EXPECT_EQ(validator.validate({{0.5, 0, 0}, {3.0, 0, 0}}).segments[0].status, SegmentStatus::kCollision);
+  EXPECT_NEAR(*validator.floorHeight({0.5, 0.8, 0.14}), 0.0, 1e-6) << "a raised foot stands on the floor";
+  EXPECT_NEAR(*validator.floorHeight({0.5, 0.8, -0.02}), -0.02, 1e-6) << "a foot within its floor voxel keeps its height";
 }
 
 // Issue 10, defect 2: unobserved space is an obstacle by default, except inside the blind region

@@ -54,6 +54,9 @@ struct EpisodeStats {
   int truly_colliding_proposals = 0;
   int repaired_truly_colliding = 0;  ///< repaired paths that truly collide (blind-region ones included)
   int repaired_unobserved_colliding = 0;  ///< of which only the unknown-space policy let them through
+  /// of which the contact is with a surface within a voxel of an observed one, in space the map holds
+  /// as free (evaluation::contactLiesWithinAVoxelOfTheMap): the map, not the proof, is short
+  int repaired_subvoxel_colliding = 0;
   int guarded_steps = 0;    ///< actions the execution guard judged before they ran (FollowPath)
   int guard_stops = 0;      ///< paths stopped by the guard before an action it could not prove
   /// Executed FORWARDs whose actual displacement truly touches the scene mesh (the bare robot,
