@@ -150,12 +150,14 @@ safety:
 executive:
   tree: builtin              # builtin (config/trees/navigate.xml) or a path to your own v4 XML
   max_decisions: 15          # high-level decisions per episode (ETPNav on R2R-CE; AO-Planner used 5)
-  guard_forward: true        # check every FORWARD against the latest map (not in the off arm)
+  guard_forward: true        # the execution guard: prove every action on the latest map before it runs, from
+                             # the pose the robot really stands at (FORWARD: its sweep; TURN: in place); the
+                             # first it cannot prove stops the path and FollowPath fails (not in the off arm)
   guard_padding: 0.0         # extra radius of that check (m); the simulator's navmesh is eroded on
                              # 5 cm cells and stops moves that the exact check would allow
-  clear_footprint: true      # after each map update, occupied voxels centred inside the robot's own cylinder
-                             # drop just below the occupancy threshold (it stands there; one new hit restores
-                             # them); voxels centred outside and unknown space are left as they are
+  clear_footprint: true      # after each map update, occupied voxels lying wholly inside the robot's own
+                             # cylinder drop just below the occupancy threshold (it stands there; one new hit
+                             # restores them); voxels reaching outside it and unknown space are left as they are
   fallback_provider: heuristic   # low level and PathAgent used when the primary LLM keeps failing
   max_ticks_per_step: 10000  # node ticks the tree may spend between two steps of the robot (an action or a
                              # decision); the shipped tree needs under 100. A loop that never acts (num_attempts or

@@ -1,11 +1,11 @@
 <?xml version="1.0"?>
 <!-- aonav's navigation tree (BehaviorTree.CPP v4 dialect). One pass of "decision" is one
      AO-Planner high-level decision: update the map, propose (low-level calls, validation, repair,
-     PathAgent), then stop or follow the chosen path with every FORWARD guarded against the latest
-     map. UpdateMap starts the map update and succeeds at once; the update runs while Propose's
+     PathAgent), then stop or follow the chosen path, every action proven by the execution guard on
+     the latest map first (FollowPath fails where it stops the path). UpdateMap starts the map update and succeeds at once; the update runs while Propose's
      low-level model calls are in flight, and Propose waits for it before validating (every other
-     node waits for it before it runs), so the map costs no wall time next to a real model. Recoveries: no safe candidate, a guarded or collided move, or no progress -> turn and
-     re-observe; LLM failure -> retry, then the offline fallback proposer. At the decision cap, or
+     node waits for it before it runs), so the map costs no wall time next to a real model. Recoveries: no safe candidate, a guarded stop or collided move, or no progress -> turn and
+     re-observe (a turn to look costs no path length); LLM failure -> retry, then the offline fallback proposer. At the decision cap, or
      when the recoveries are exhausted, the robot gives up safely: STOP where it is. -->
 <root BTCPP_format="4" main_tree_to_execute="Navigate">
   <BehaviorTree ID="Navigate">

@@ -347,8 +347,9 @@ class Checker {
 
   // The heights the foot at p may have. The floor under it is looked for in its column and the
   // eight around it (a voxel column on a step's edge holds the step's whole riser, hiding the lower
-  // floor the foot may stand on): each column's surface nearest the foot, and the foot column's
-  // highest surface within the band (a step's top caught in its column). The floor may lie anywhere
+  // floor the foot may stand on; and samples a voxel apart along a sweep see every column the centre
+  // crosses): each column's surface nearest the foot, and the highest surface of the nine within the
+  // band (a step's top caught in a column). The floor may lie anywhere
   // in its voxel. When those surfaces lie within a voxel of each other (a level floor, a ramp), a
   // foot whose own z lies within their span is taken at its z: the map cannot tell it from the floor
   // there; a foot further off (a path given above or below the floor) is placed on the floor. Next
@@ -357,21 +358,72 @@ class Checker {
   // lowest floor's clearance is not contact) to the highest face. Without observed floor in the
   // foot's column (the blind region under the robot's own pose), the point's own z.
   FootRange stand(const Eigen::Vector3d& p) const {
-    const auto f = floorFaces(p);
-    if (!f) return {p.z(), p.z()};
-    double lowest = f->nearest;
-    double highest = f->highest;
-    for (int dx = -1; dx <= 1; ++dx) {
-      for (int dy = -1; dy <= 1; ++dy) {
-        if (dx == 0 && dy == 0) continue;
-        const auto n = floorFaces({p.x() + dx * res_, p.y() + dy * res_, p.z()});
-        if (n) lowest = std::min(lowest, n->nearest);
+    if (!params_.floor_check) return {p.z(), p.z()};
+    const double band = params_.floor_band;
+    octomap::OcTreeKey lo;
+    octomap::OcTreeKey hi;
+    if (!map_.coordToKeyChecked(p.x() - res_, p.y() - res_, p.z() - band, lo) ||
+        !map_.coordToKeyChecked(p.x() + res_, p.y() + res_, p.z() + band, hi) || hi[2] + 1u > 0xFFFFu) {
+      return {p.z(), p.z()};
+    }
+    // The answers of one check are kept: samples half a voxel apart ask about the same columns.
+    const octomap::OcTreeKey foot = map_.coordToKey(p.x(), p.y(), p.z());
+    for (const auto& [k, v] : stand_cache_) {
+      if (k.x == foot[0] && k.y == foot[1] && k.z == p.z()) return v;
+    }
+    // The 3 x 3 columns around the foot over the band and one voxel above it, in one walk of the
+    // octree (pruned leaves whole): 0 unobserved, 1 free, 2 occupied.
+    const unsigned nz = hi[2] - lo[2] + 2u;
+    octomap::OcTreeKey top = hi;
+    top[2] = static_cast<octomap::key_type>(hi[2] + 1u);
+    const unsigned kz_count = nz;
+    stand_cells_.assign(9u * kz_count, 0);
+    auto cell = [&](unsigned i, unsigned j, unsigned k) -> std::uint8_t& { return stand_cells_[(i * 3u + j) * kz_count + k]; };
+    walkKeyBox(lo, top, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
+      if (leaf == nullptr) return false;
+      const std::uint8_t state = map_.isNodeOccupied(leaf) ? 2 : 1;
+      for (unsigned kx = a[0]; kx <= b[0]; ++kx) {
+        for (unsigned ky = a[1]; ky <= b[1]; ++ky) {
+          for (unsigned kz = a[2]; kz <= b[2]; ++kz) {
+            const unsigned i = kx - lo[0], j = ky - lo[1], k = kz - lo[2];
+            if (i < 3 && j < 3 && k < kz_count) cell(i, j, k) = state;
+          }
+        }
+      }
+      return false;
+    });
+    const unsigned fi = foot[0] - lo[0];
+    const unsigned fj = foot[1] - lo[1];
+    std::optional<double> foot_nearest;
+    std::optional<double> highest;
+    std::optional<double> lowest;
+    for (unsigned i = 0; i < 3; ++i) {
+      for (unsigned j = 0; j < 3; ++j) {
+        std::optional<double> nearest;
+        for (unsigned k = kz_count - 1; k-- > 0;) {  // from the top; k + 1 is the voxel above
+          if (cell(i, j, k) != 2 || cell(i, j, k + 1) == 2) continue;
+          const double cz = map_.keyToCoord(static_cast<octomap::key_type>(lo[2] + k));
+          if (std::fabs(cz - p.z()) + 0.5 * res_ > band + 1e-9) continue;  // wholly within the band
+          const double face = cz + 0.5 * res_;
+          if (!highest || face > *highest) highest = face;
+          if (!nearest || std::fabs(face - p.z()) < std::fabs(*nearest - p.z()) - 1e-9) nearest = face;
+        }
+        if (!nearest) continue;
+        if (i == fi && j == fj) foot_nearest = nearest;
+        lowest = lowest ? std::min(*lowest, *nearest) : *nearest;
       }
     }
-    const FootRange floor{lowest - res_ + kContactMargin, highest};
-    const bool level = highest - lowest <= res_ + 1e-6;
-    if (level && p.z() >= floor.lo - kContactMargin - 1e-6 && p.z() <= floor.hi + 1e-6) return {p.z(), p.z()};
-    return floor;
+    FootRange result{p.z(), p.z()};
+    if (foot_nearest) {
+      const double low = std::min(*lowest, *foot_nearest);
+      const FootRange floor{low - res_ + kContactMargin, *highest};
+      const bool level = *highest - low <= res_ + 1e-6;
+      const bool within = p.z() >= floor.lo - kContactMargin - 1e-6 && p.z() <= floor.hi + 1e-6;
+      if (!(level && within)) result = floor;
+    }
+    if (stand_cache_.size() >= kFaceCacheSize) stand_cache_.erase(stand_cache_.begin());
+    stand_cache_.emplace_back(FaceKey{foot[0], foot[1], p.z()}, result);
+    return result;
   }
 
   bool pieceCollides(const SweepPiece& piece) const {
@@ -409,15 +461,15 @@ class Checker {
   }
 
   // The pieces the sweep a -> b is checked in. The foot's heights (stand) are taken at samples at
-  // most half a voxel apart, so that the body follows the observed floor under every foot column
-  // the centre crosses (a step down from a platform puts it on the lower floor at once, with its
+  // most a voxel apart, each looking at the 3 x 3 columns around it, so that the body follows the
+  // observed floor under every foot column the centre crosses (a step down from a platform puts it on the lower floor at once, with its
   // footprint still over the platform's edge); a piece between two samples covers both samples'
   // heights. Consecutive pieces are merged while the merged height range grows by at most
   // max_piece_rise over the widest of its samples' own ranges: a level floor is one piece, a ramp
   // pieces of max_piece_rise, a step a piece of its own.
   std::vector<SweepPiece> sweepPieces(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
     const double length = (b - a).head<2>().norm();
-    const int n = std::max(1, static_cast<int>(std::ceil(length / (0.5 * res_))));
+    const int n = std::max(1, static_cast<int>(std::ceil(length / res_)));
     std::vector<FootRange> ranges(static_cast<size_t>(n) + 1);
     for (int k = 0; k <= n; ++k) ranges[static_cast<size_t>(k)] = stand(a + (b - a) * (static_cast<double>(k) / n));
     std::vector<SweepPiece> pieces;
@@ -764,6 +816,8 @@ class Checker {
   };
   static constexpr size_t kFaceCacheSize = 48;
   mutable std::vector<std::pair<FaceKey, std::optional<FloorFaces>>> face_cache_;
+  mutable std::vector<std::pair<FaceKey, FootRange>> stand_cache_;
+  mutable std::vector<std::uint8_t> stand_cells_;
 
   const octomap::OcTree& map_;
   const fcl::OcTreed& fcl_tree_;

@@ -70,9 +70,9 @@ struct AonavConfig {
   std::string tree_xml;          ///< the navigation tree (v4 XML text)
   std::string tree_source;       ///< "builtin" or the file it came from
   int max_decisions = 15;
-  bool guard_forward = true;
+  bool guard_forward = true;     ///< the execution guard in FollowPath (every action, not only FORWARD; name kept)
   double guard_padding = 0.0;
-  bool clear_footprint = true;   ///< occupied voxels centred in the robot's own cylinder lowered after each map update
+  bool clear_footprint = true;   ///< occupied voxels wholly inside the robot's own cylinder lowered after each map update
   std::string fallback_provider = "heuristic";
   std::uint64_t max_ticks_per_step = 10000;   ///< node ticks between two steps of the robot (executive.max_ticks_per_step)
   size_t max_tree_nodes = 10000;              ///< nodes of the tree, SubTrees expanded (executive.max_tree_nodes)
