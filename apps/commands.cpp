@@ -111,6 +111,13 @@ CheckOptions withViewpoint(const CheckOptions& given) {
   return o;
 }
 
+// check and repair prove a path, not the motion that follows it: say so in the answer.
+nlohmann::json guardNote() {
+  return {{"used", false},
+          {"note", "this answer proves the path; the controller's real motion (15 deg turns, 0.25 m steps) is proven "
+                   "by the execution guard: aonav actions --map MAP --path PATH --pose POSE --viewpoint POSE"}};
+}
+
 // A point the validator refuses to judge is an error in the path file: say which file.
 planning::PathVerdict validateNamed(const planning::PathValidator& validator, const Path3& path,
                                     const std::string& file) {
@@ -129,6 +136,7 @@ int runCheck(const CheckOptions& given) {
   const planning::OctreePathValidator validator(map, options.validator);
   nlohmann::json out = toJson(validateNamed(validator, path, options.path));
   out["policy"] = policyJson(options.validator);
+  out["guard"] = guardNote();
   std::cout << dumpAnswer(out) << "\n";
   return 0;
 }
@@ -143,6 +151,7 @@ int runRepair(const CheckOptions& given) {
   nlohmann::json out = toJson(repairer.repair(path, verdict));
   out["input_verdict"] = toJson(verdict);
   out["policy"] = policyJson(options.validator);
+  out["guard"] = guardNote();
   std::cout << dumpAnswer(out) << "\n";
   return 0;
 }

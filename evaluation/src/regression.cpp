@@ -35,46 +35,47 @@ bool trulyUnsafe(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot&
   return oracle.pathCollides(path, robot) || oracle.pathFirstUnsupported(path, robot.radius, floor_band).has_value();
 }
 
+namespace {
+
+// The first foot point along `path`, every centimetre, at which the robot truly touches the mesh.
+std::optional<Eigen::Vector3d> firstContact(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
+                                            const Path3& path) {
+  for (size_t i = 0; i < path.size(); ++i) {
+    const Eigen::Vector3d& a = path[i];
+    const Eigen::Vector3d& b = i + 1 < path.size() ? path[i + 1] : path[i];
+    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.01)));
+    for (int k = 0; k <= steps; ++k) {
+      const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
+      if (oracle.collidesAt(p, robot)) return p;
+    }
+    if (i + 1 == path.size()) break;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 bool contactLiesWithinAVoxelOfTheMap(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
                                      const planning::PathValidator& validator, double voxel, const Path3& path) {
   if (path.empty()) return false;
   try {
-    for (size_t i = 0; i < path.size(); ++i) {
-      const Eigen::Vector3d& a = path[i];
-      const Eigen::Vector3d& b = i + 1 < path.size() ? path[i + 1] : path[i];
-      const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.01)));
-      for (int k = 0; k <= steps; ++k) {
-        const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
-        if (!oracle.collidesAt(p, robot)) continue;
-        planning::ValidatorParams grown = validator.params();
-        grown.floor_check = false;  // the body at the contact
-        grown.robot.padding = std::min(1.0, grown.robot.padding + voxel);
-        planning::ValidatorParams body = validator.params();
-        body.floor_check = false;
-        return validator.withParams(body)->isPointFree(p) && !validator.withParams(grown)->isPointFree(p);
-      }
-      if (i + 1 == path.size()) break;
-    }
+    const auto contact = firstContact(oracle, robot, path);
+    if (!contact) return false;
+    planning::ValidatorParams body = validator.params();
+    body.floor_check = false;  // the body at the contact
+    planning::ValidatorParams grown = body;
+    grown.robot.padding = std::min(1.0, grown.robot.padding + voxel);
+    return validator.withParams(body)->isPointFree(*contact) && !validator.withParams(grown)->isPointFree(*contact);
   } catch (const std::exception&) {
+    return false;
   }
-  return false;
 }
 
 bool failureLiesInUnobservedSpace(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
                                   double floor_band, const planning::PathValidator& validator, const Path3& path) {
   if (validator.params().unknown == planning::UnknownSpace::kOccupied || path.empty()) return false;
   try {
-    std::optional<Eigen::Vector3d> contact;
-    for (size_t i = 0; i < path.size() && !contact; ++i) {
-      const Eigen::Vector3d& a = path[i];
-      const Eigen::Vector3d& b = i + 1 < path.size() ? path[i + 1] : path[i];
-      const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.01)));
-      for (int k = 0; k <= steps && !contact; ++k) {
-        const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
-        if (oracle.collidesAt(p, robot)) contact = p;
-      }
-      if (i + 1 == path.size()) break;
-    }
+    const std::optional<Eigen::Vector3d> contact = firstContact(oracle, robot, path);
     planning::ValidatorParams strict = validator.params();
     strict.unknown = planning::UnknownSpace::kOccupied;
     if (contact) {
