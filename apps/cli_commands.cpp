@@ -25,7 +25,7 @@ void addValidatorOptions(CLI::App& cmd, CheckOptions& o) {
   cmd.add_option("--radius", robot.radius, "robot radius (m)")->capture_default_str();
   cmd.add_option("--height", robot.height, "robot height (m)")->capture_default_str();
   cmd.add_option("--clearance", robot.ground_clearance,
-                 "checked volume starts this far above the foot point (m)")
+                 "checked volume starts this far above the floor the robot stands on (m)")
       ->capture_default_str();
   cmd.add_option("--padding", robot.padding, "safety margin on radius and height (m)")
       ->capture_default_str();
@@ -41,7 +41,8 @@ void addValidatorOptions(CLI::App& cmd, CheckOptions& o) {
                  "vertical field of view of the views, for the blind region (deg)")
       ->capture_default_str();
   cmd.add_option("--floor-band", o.validator.floor_band,
-                 "observed floor must lie within this of the foot height under the footprint (m)")
+                 "floor is an occupied voxel within this of the foot height (m); every voxel column nearer than "
+                 "the radius plus one voxel to the footprint's centre must hold floor")
       ->capture_default_str();
   cmd.add_option("--viewpoint", o.viewpoint,
                  "where the cameras stood, \"x y z yaw\" (foot point, heading of the front view): the blind region "

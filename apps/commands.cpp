@@ -170,6 +170,11 @@ int runActions(const ActionsOptions& options) {
   if (plan.poses.empty()) out["final_pose"] = {pose.p_WB.x(), pose.p_WB.y(), pose.p_WB.z(), pose.yaw};
   out["mode"] = control::toString(options.controller.mode);
   if (options.guard.map.empty()) {
+    // The guard's options mean nothing without its map: refuse them rather than ignore them.
+    if (!options.guard.viewpoint.empty() || options.guard_padding != 0.0) {
+      throw InvalidArgument(std::string(!options.guard.viewpoint.empty() ? "--viewpoint" : "--guard-padding") +
+                            " needs --map (the execution guard's map)");
+    }
     out["guard"] = {{"used", false},
                     {"note", "no --map: the actions are not proven safe (the controller's real motion is checked "
                              "against a map only with --map)"}};
@@ -179,6 +184,11 @@ int runActions(const ActionsOptions& options) {
   const CheckOptions checked = withViewpoint(options.guard);
   const auto map = loadMap(checked.map);
   const planning::OctreePathValidator validator(map, checked.validator);
+  try {
+    (void)validator.floorHeight(pose.p_WB);  // a pose the map cannot judge is bad input, not a verdict
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument("--pose \"" + shortPrefix(options.pose) + "\" with --map " + checked.map + ": " + e.what());
+  }
   planning::GuardParams gp;
   gp.forward_step = options.controller.forward_step;
   gp.turn_angle = options.controller.turn_angle;
@@ -210,7 +220,8 @@ int runActions(const ActionsOptions& options) {
                      {"proven_actions", guarded.actions.size()},
                      {"stopped", guarded.stop.has_value()},
                      {"stop", stop},
-                     {"padding_m", gp.padding},
+                     {"padding_m", std::min(1.0, checked.validator.robot.padding + gp.padding) -
+                                       checked.validator.robot.padding},
                      {"checks", "each FORWARD: the robot's swept footprint from the pose it really reaches (the "
                                 "controller's quantised poses, feet on the observed floor); each TURN: the robot "
                                 "standing in place; the first action not proven and every later one are dropped"}};

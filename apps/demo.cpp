@@ -98,7 +98,7 @@ int runDemo(const DemoOptions& options) {
     std::cerr << " (stopped before action " << *guarded.stop_index << ", " << control::toString(guarded.stop->action)
               << ": " << planning::toString(guarded.stop->status) << ")";
   }
-  std::cerr << ":";
+  std::cerr << (plan.actions.empty() ? " (nothing to run)" : ":");
   for (size_t i = 0; i < plan.actions.size(); ++i) {
     if (i % 12 == 0) std::cerr << "\n              ";
     std::cerr << control::toString(plan.actions[i]) << " ";
@@ -133,7 +133,8 @@ int runDemo(const DemoOptions& options) {
   nlohmann::json result = {{"verdict", toJson(verdict)},
                            {"repair", toJson(repaired)},
                            {"actions", toJson(plan)},
-                           {"guard", {{"planned_actions", planned.actions.size()},
+                           {"guard", {{"used", true},
+                                      {"planned_actions", planned.actions.size()},
                                       {"proven_actions", guarded.actions.size()},
                                       {"guarded_steps", guarded.checked},
                                       {"stopped", guarded.stop.has_value()}}},

@@ -118,7 +118,8 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     // one, inside space the map holds as free.
     const bool subvoxel_repair = j.repaired_truly_collides && !blind_repair && [&] {
       if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
-      return executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, *judge, config_.map.resolution, c.repair.points);
+      return executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, config_.validator.floor_band, *judge,
+                                                        config_.map.resolution, c.repair.points);
     }();
     ctx.stats.repaired_subvoxel_colliding += subvoxel_repair;
     ctx.stats.true_positives += j.raw_truly_collides && j.flagged;

@@ -56,16 +56,35 @@ std::optional<Eigen::Vector3d> firstContact(const sim::MeshCollisionOracle& orac
 }  // namespace
 
 bool contactLiesWithinAVoxelOfTheMap(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
-                                     const planning::PathValidator& validator, double voxel, const Path3& path) {
+                                     double floor_band, const planning::PathValidator& validator, double voxel,
+                                     const Path3& path) {
   if (path.empty()) return false;
   try {
-    const auto contact = firstContact(oracle, robot, path);
-    if (!contact) return false;
+    // Only a path that truly stands on the floor all along, and only contacts: a floor failure is
+    // never explained away.
+    if (oracle.pathFirstUnsupported(path, robot.radius, floor_band)) return false;
     planning::ValidatorParams body = validator.params();
     body.floor_check = false;  // the body at the contact
     planning::ValidatorParams grown = body;
+    grown.unknown = planning::UnknownSpace::kFree;  // a collision with an observed surface, not unknown space
     grown.robot.padding = std::min(1.0, grown.robot.padding + voxel);
-    return validator.withParams(body)->isPointFree(*contact) && !validator.withParams(grown)->isPointFree(*contact);
+    const auto at_body = validator.withParams(body);
+    const auto at_grown = validator.withParams(grown);
+    // Every contact along the path, every centimetre, must be one the grown robot finds and the body not.
+    bool any = false;
+    for (size_t i = 0; i < path.size(); ++i) {
+      const Eigen::Vector3d& a = path[i];
+      const Eigen::Vector3d& b = i + 1 < path.size() ? path[i + 1] : path[i];
+      const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.01)));
+      for (int k = 0; k <= steps; ++k) {
+        const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
+        if (!oracle.collidesAt(p, robot)) continue;
+        any = true;
+        if (!at_body->isPointFree(p) || at_grown->isPointFree(p)) return false;
+      }
+      if (i + 1 == path.size()) break;
+    }
+    return any;
   } catch (const std::exception&) {
     return false;
   }
@@ -327,16 +346,18 @@ RegressionCase readCase(const std::string& directory) {
     const YAML::Node& v = doc["viewpoint"];
     if (!v.IsSequence() || v.size() != 4) {
       throw InvalidArgument(file + ": viewpoint: expected [x, y, z, yaw] (where the cameras stood: foot point in m, "
-                            "heading of the front view in rad)");
+                            "heading of the front view in rad, or ~ when unknown)");
     }
-    double xyzw[4];
-    for (size_t i = 0; i < 4; ++i) {
+    double xyzw[4] = {0, 0, 0, 0};
+    const bool heading = !v[3].IsNull();
+    for (size_t i = 0; i < (heading ? 4u : 3u); ++i) {
       xyzw[i] = yamlValue<double>(v[i], file, "viewpoint[" + std::to_string(i) + "]", "a number");
       if (!std::isfinite(xyzw[i]) || std::fabs(xyzw[i]) > 1e6) {
         throwInvalid(file + ": viewpoint[" + std::to_string(i) + "]", xyzw[i], "must be finite and within 1e6");
       }
     }
-    c.viewpoint = planning::Viewpoint{Eigen::Vector3d(xyzw[0], xyzw[1], xyzw[2]), xyzw[3]};
+    c.viewpoint = planning::Viewpoint{Eigen::Vector3d(xyzw[0], xyzw[1], xyzw[2]),
+                                      heading ? std::optional<double>(xyzw[3]) : std::nullopt};
   }
   if (c.map_file.empty() && c.observation_dir.empty()) {
     throw InvalidArgument(file + ": needs \"map\" (an OctoMap .bt/.ot) or \"observation\" (views to build it from)");
@@ -686,9 +707,14 @@ RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
     y << YAML::Key << "observation" << YAML::Value << "views";
   }
   if (spec.viewpoint) {
-    y << YAML::Key << "viewpoint" << YAML::Value << YAML::Flow
-      << std::vector<double>{spec.viewpoint->foot.x(), spec.viewpoint->foot.y(), spec.viewpoint->foot.z(),
-                             spec.viewpoint->yaw.value_or(0.0)};
+    y << YAML::Key << "viewpoint" << YAML::Value << YAML::Flow << YAML::BeginSeq << spec.viewpoint->foot.x()
+      << spec.viewpoint->foot.y() << spec.viewpoint->foot.z();
+    if (spec.viewpoint->yaw) {
+      y << *spec.viewpoint->yaw;
+    } else {
+      y << YAML::Null;  // heading unknown: the inscribed cone
+    }
+    y << YAML::EndSeq;
   }
   if (spec.scene_mesh != nullptr) {
     sim::writeMesh(*spec.scene_mesh, (dir / "scene.obj").string());

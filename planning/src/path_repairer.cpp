@@ -402,10 +402,15 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
   if (path.size() == 1 || !planner->isPointFree(path[0])) {
     return fail("the start point itself is blocked: nothing to plan from");
   }
+  // Where each kept point of the path sits in the output (detours insert points), and the last point
+  // a walk back may reach: the previous span's goal (planned to), or the start.
+  std::vector<size_t> output_index(path.size(), 0);
+  size_t floor_index = 0;
   size_t i = 0;
   while (i + 1 < path.size()) {
     if (verdict.segments[i].status == SegmentStatus::kFree) {
       result.points.push_back(path[i + 1]);
+      output_index[i + 1] = result.points.size() - 1;
       ++i;
       continue;
     }
@@ -418,10 +423,10 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     // A detour starts in proven space: the last kept point the planner's policy accepts, walking
     // back along the kept prefix (the judging policy's blind region may have passed the points just
     // before the span; the robot's own first point is in its own column). The segments walked back
-    // over are planned again.
+    // over are planned again; never past the previous span's goal, which the planner reached.
     size_t s = i;
-    while (s > 0 && !timed.isPointFree(path[s])) --s;
-    if (s < i) result.points.resize(s + 1);
+    while (s > floor_index && !timed.isPointFree(path[s])) --s;
+    if (s < i) result.points.resize(output_index[s] + 1);
     std::optional<BudgetedValidator> timed_padded;
     if (padded) timed_padded.emplace(*padded, deadline);
     RepairedSpan span;
@@ -507,6 +512,8 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     result.added_length_m += span.added_length_m;
     for (size_t k = s; k < j; ++k) result.repaired_segments.push_back(k);
     result.points.insert(result.points.end(), plan.detour.begin() + 1, plan.detour.end());
+    output_index[j] = result.points.size() - 1;
+    floor_index = j;
     result.spans.push_back(span);
     if (ends_here) {
       result.message = "the final point is blocked: the path ends at the free point nearest to it";

@@ -604,7 +604,9 @@ class Checker {
             if (forbidsUnknown(floorVoxelCentre(i, j, k))) {
               box.forbidden[i * ny + j] = 1;
             } else if (height == 2) {
-              column = 2;  // unobserved floor the policy lets the robot assume
+              // Unobserved floor the policy lets the robot assume (under blind_region: in the blind
+              // region, also below a mouth seen through: a step down and a stairwell look alike there).
+              column = 2;
             }
           }
         }

@@ -636,6 +636,8 @@ void bindCore(py::module_& m) {
           [](const PathValidator& self, const py::object& start, const py::object& actions, double forward_step,
              double turn_angle, double padding) {
             const AgentPose s = agentPoseFromPython(start, "start");
+            if (!s.p_WB.allFinite() || !std::isfinite(s.yaw)) throw py::value_error("start: the pose must be finite");
+            (void)self.validator->floorHeight(s.p_WB);  // a start the map cannot judge is an error (ValueError)
             std::vector<Action> list;
             for (const py::handle& a : actions) list.push_back(actionFromPython(a));
             planning::GuardParams gp;

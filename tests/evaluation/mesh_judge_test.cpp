@@ -12,6 +12,7 @@
 #include <iostream>
 
 #include <gtest/gtest.h>
+#include <octomap/OcTree.h>
 
 #include "aonav/common/text.hpp"
 #include "aonav/evaluation/regression.hpp"
@@ -398,6 +399,52 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   EXPECT_NE(blind.at(2).first, followed)
       << "without the views the path's own first point (or no viewpoint) decides the blind region";
   EXPECT_NE(fromFirstPoint(ctx, config, captured.proposals[1].points), followed);
+}
+
+}  // namespace
+}  // namespace aonav::evaluation
+
+namespace aonav::evaluation {
+namespace {
+
+// The judge's sub-voxel explanation, with controls: a wall whose first 5 cm the map holds as free
+// (rays carved its voxel) is touched by a path the validator passes: explained (positive control).
+// A thin post the map does not hold at all, far from any occupied voxel, is not (negative control),
+// nor is a path that truly leaves the floor, whatever it touches.
+TEST(MeshJudge, AContactIsExplainedAsSubVoxelOnlyWithinAVoxelOfAnObservedSurface) {
+  sim::TriangleMesh mesh;
+  const sim::Rgb grey{120, 120, 120};
+  mesh.addBox({-1, -1, -0.1}, {1.2, 1, 0}, mesh.addObject({"floor", "", grey, {}}), grey);
+  mesh.addBox({1.0, -1, 0}, {1.2, 1, 1.0}, mesh.addObject({"wall", "", grey, {}}), grey);
+  mesh.addBox({0.49, 0.49, 0}, {0.51, 0.51, 1.0}, mesh.addObject({"post", "", grey, {}}), grey);
+  const sim::MeshCollisionOracle oracle(mesh);
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = -0.975; x < 1.2; x += 0.05) {
+    for (double y = -0.975; y < 1.0; y += 0.05) {
+      for (double z = -0.075; z < 1.7; z += 0.05) {
+        const bool wall = x > 1.05 && z < 1.0;  // the wall's first 5 cm (x in [1.0, 1.05]) carved free
+        tree->updateNode(x, y, z, z < 0.0 || wall, false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  planning::ValidatorParams p;
+  p.unknown = planning::UnknownSpace::kOccupied;
+  const planning::OctreePathValidator validator(tree, p);
+  const sim::OracleRobot robot = executive::groundTruthRobot(p.robot);
+  const Path3 to_wall{{0.0, -0.5, 0.0}, {0.93, -0.5, 0.0}};
+  ASSERT_TRUE(oracle.pathCollides(to_wall, robot));
+  ASSERT_TRUE(validator.validate(to_wall).collision_free) << "the map holds the wall's face as free";
+  EXPECT_TRUE(executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, to_wall));
+  const Path3 through_post{{0.0, 0.5, 0.0}, {0.8, 0.5, 0.0}};
+  ASSERT_TRUE(oracle.pathCollides(through_post, robot));
+  ASSERT_TRUE(validator.validate(through_post).collision_free);
+  EXPECT_FALSE(executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, through_post))
+      << "the post is far from anything the map holds";
+  const Path3 off_the_floor{{0.0, -0.8, 0.0}, {0.93, -0.8, 0.0}, {0.93, -1.3, 0.0}};
+  ASSERT_TRUE(oracle.pathFirstUnsupported(off_the_floor, robot.radius, p.floor_band).has_value());
+  EXPECT_FALSE(executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, off_the_floor))
+      << "a path that leaves the floor is never explained away";
 }
 
 }  // namespace

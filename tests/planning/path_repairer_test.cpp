@@ -639,3 +639,75 @@ TEST(OmplPathRepairer, TheTimeBudgetBoundsTheGoalSearchToo) {
 
 }  // namespace
 }  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+// Issue 22, item 4: detours are planned only through proven space. A room observed whole except two
+// patches of floor within 1.2 m of the robot (in its cameras' blind region, never seen), with boxes;
+// a box sits between the patches, so a path through a patch needs a detour that starts before it. Over 40 seeded
+// paths of several blocked spans from the robot: every segment of a repaired output that is not one
+// of the original path's segments kept as it was is free under the planner's policy (unknown space an
+// obstacle but in the robot's own column), the kept points appear in order, and the output passes
+// the validator (whose blind region lets the kept segments pass).
+TEST(OmplPathRepairer, DetoursGoOnlyThroughProvenSpaceOverMultiSpanPaths) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  const auto box = [](double x, double y) {
+    return (x > 0.9 && x < 1.1 && std::fabs(y) < 0.25) || (x > 2.6 && x < 2.9 && std::fabs(y - 0.2) < 0.35);
+  };
+  for (double x = -1.475; x < 4.5; x += 0.05) {
+    for (double y = -1.475; y < 1.5; y += 0.05) {
+      const bool blind_floor = std::hypot(x - 0.7, std::fabs(y) - 0.35) < 0.2;
+      for (double z = -0.075; z < 1.7; z += 0.05) {
+        if (z < 0.0 && blind_floor) continue;  // the floor near the robot: never seen
+        tree->updateNode(x, y, z, z < 0.0 || (box(x, y) && z < 0.6), false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  ValidatorParams p;
+  p.viewpoint = Viewpoint{Eigen::Vector3d::Zero(), 0.0};
+  const OctreePathValidator validator(tree, p);
+  ValidatorParams planning_params = p;
+  planning_params.blind_scope = BlindScope::kOwnColumn;
+  const OctreePathValidator planner(tree, planning_params);
+  const OmplPathRepairer repairer(validator, unhurried());
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> y(-0.5, 0.5);
+  int repaired = 0;
+  int multi = 0;
+  for (int seed = 0; seed < 40; ++seed) {
+    const Path3 path{{0, 0, 0}, {0.7, y(rng), 0}, {1.6, y(rng), 0}, {2.1, y(rng), 0}, {3.3, y(rng), 0}, {3.9, y(rng), 0}};
+    const PathVerdict verdict = validator.validate(path);
+    const RepairResult r = repairer.repair(path, verdict);
+    if (r.status != RepairStatus::kRepaired) continue;
+    ++repaired;
+    multi += r.spans.size() > 1;
+    EXPECT_TRUE(validator.validate(r.points).collision_free) << "seed " << seed;
+    // Kept original segments (free in the input verdict, both ends in the output, adjacent).
+    auto kept = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+      for (size_t k = 0; k + 1 < path.size(); ++k) {
+        if (verdict.segments[k].status == SegmentStatus::kFree && path[k].isApprox(a) && path[k + 1].isApprox(b)) return true;
+      }
+      return false;
+    };
+    size_t next_original = 0;
+    for (size_t k = 0; k < r.points.size(); ++k) {
+      for (size_t m = next_original; m < path.size(); ++m) {
+        if (r.points[k].isApprox(path[m])) {
+          next_original = m + 1;
+          break;
+        }
+      }
+      if (k + 1 < r.points.size() && !kept(r.points[k], r.points[k + 1])) {
+        EXPECT_TRUE(planner.isSegmentFree(r.points[k], r.points[k + 1]))
+            << "seed " << seed << ": detour segment " << k << " leaves proven space";
+      }
+    }
+  }
+  EXPECT_GT(repaired, 10);
+  EXPECT_GT(multi, 3) << "too few outputs with two spans: the test proves little";
+}
+
+}  // namespace
+}  // namespace aonav::planning

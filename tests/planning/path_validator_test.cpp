@@ -323,6 +323,37 @@ TEST(OctreePathValidator, TheFootprintsCentreKeepsARadiusFromAFloorGap) {
   EXPECT_GE(closest, r) << "the detour's centre comes within a radius of the stairwell";
 }
 
+// A stairwell seen through only near its mouth (its depths never observed) beside the robot. Under
+// occupied it is a gap. Under blind_region the unobserved voxels below its mouth lie in the cameras'
+// blind region, which the policy lets the robot assume as floor (a 15 cm step down looks the same
+// there): that concession is the policy's, and the judge counts what it lets through apart
+// (unobserved_misses). This test pins both answers so that a change to either is seen.
+TEST(OctreePathValidator, AStairwellSeenThroughAtItsMouthIsAGapUnlessThePolicyAssumesItsDepths) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 4.0; x += 0.05) {
+    for (double y = -0.975; y < 1.0; y += 0.05) {
+      const bool hole = x > 1.0 && x < 2.0 && std::fabs(y) < 0.5;
+      for (double z = -0.075; z < 1.7; z += 0.05) {
+        if (hole && z < -0.05) continue;  // the stairwell's depths: never seen
+        if (!hole && z < -0.05) continue;
+        tree->updateNode(x, y, z, !hole && z < 0.0, false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  ValidatorParams p;
+  p.viewpoint = Viewpoint{Eigen::Vector3d(0.9, 0, 0), 0.0};  // the stairwell's depths are below its views
+  const OctreePathValidator validator(tree, p);
+  ASSERT_TRUE(validator.voxelIsBlind({1.325, 0.025, -0.125})) << "the voxels under the mouth are blind";
+  EXPECT_TRUE(validator.isPointFree({1.5, 0, 0})) << "blind_region assumes the unobserved floor below the mouth";
+  const auto strict = validator.withUnknown(UnknownSpace::kOccupied);
+  EXPECT_FALSE(strict->isPointFree({1.5, 0, 0})) << "standing over the stairwell";
+  const PathVerdict v = strict->validate({{0.5, 0, 0}, {3.0, 0, 0}});
+  ASSERT_FALSE(v.collision_free);
+  EXPECT_NE(v.segments[0].status, SegmentStatus::kFree);
+  EXPECT_TRUE(strict->isPointFree({0.5, 0, 0})) << "beside it the floor carries the robot";
+}
+
 // Issue 22, item 2: the body stands on the observed floor, not on the path's z. A path given 0.14 m
 // above the floor passed over a 0.14 m box (the checked volume started at the path's own height
 // plus the clearance); placed on the floor it hits the box, as the same path on the floor does.

@@ -31,20 +31,17 @@ sim::OracleRobot groundTruthRobot(const planning::RobotShape& robot);
 bool trulyUnsafe(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot, double floor_band,
                  const Path3& path);
 
-/// True when the first pose along `path` at which the robot truly touches the mesh is one the
-/// validator passes, but the same robot grown by one voxel (`voxel`, the map's resolution) does not:
-/// the contact is with a surface within a voxel of an occupied voxel, which the map shows as observed
-/// free space (a thin surface inside a voxel that passing rays carved free). Nothing is proven about
-/// geometry the map does not hold; runs count these apart (never as validator misses).
+/// True when `path` stands on the mesh floor all along (the oracle's support rule within
+/// `floor_band`) and every pose along it (every centimetre) at which the robot truly touches the
+/// mesh is one the validator passes, but the same robot grown by one voxel (`voxel`, the map's
+/// resolution) collides with an occupied voxel: each contact is with a surface within a voxel of an
+/// observed one, in space the map holds as observed free (a thin surface inside a voxel that passing
+/// rays carved free). Nothing is proven about geometry the map does not hold; runs count these apart
+/// (never as validator misses).
 bool contactLiesWithinAVoxelOfTheMap(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
-                                     const planning::PathValidator& validator, double voxel, const Path3& path);
+                                     double floor_band, const planning::PathValidator& validator, double voxel,
+                                     const Path3& path);
 
-
-/// For a path the validator passed but the scene says is unsafe: true when, at the first place
-/// where the truth fails (the first contact, every 1 cm, or the first foot point without floor),
-/// the robot overlaps unobserved space that `validator`'s unknown-space policy allowed (the same map
-/// with unknown space an obstacle blocks it there). Such a miss is what the policy states it cannot
-/// prove; any other miss is the validator's. An exception answers false (counted as a miss).
 bool failureLiesInUnobservedSpace(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
                                   double floor_band, const planning::PathValidator& validator, const Path3& path);
 
