@@ -74,8 +74,14 @@ GuardedAction ExecutionGuard::check(const AgentPose& from, Action action) const 
 GuardResult ExecutionGuard::guard(const AgentPose& start, const std::vector<Action>& actions) const {
   GuardResult result;
   AgentPose pose = start;
+  const double max_deviation = validator_.params().max_floor_deviation;
   for (size_t i = 0; i < actions.size(); ++i) {
-    const GuardedAction g = check(pose, actions[i]);
+    GuardedAction g = check(pose, actions[i]);
+    // As for a path's points: a pose further above or below the start's floor is unsupported.
+    if (g.proven() && std::fabs(g.to.p_WB.z() - start.p_WB.z()) > max_deviation) {
+      g.status = SegmentStatus::kUnsupported;
+      g.first_hit = g.to.p_WB;
+    }
     ++result.checked;
     if (!g.proven()) {
       result.stop = g;

@@ -185,5 +185,20 @@ TEST(ExecutionGuard, ReachedPosesStandOnTheObservedFloor) {
   for (const AgentPose& p : r.poses) EXPECT_NEAR(p.p_WB.z(), 0.0, 1e-6);
 }
 
+// A reached pose further above or below the start's floor than max_floor_deviation is unsupported,
+// as a path's point is (here the start is given 4 cm above the floor and the step lands on it).
+TEST(ExecutionGuard, APoseOffTheStartsFloorIsUnsupported) {
+  const auto map = observedRoom({});
+  ValidatorParams p = observedParams();
+  p.max_floor_deviation = 0.01;
+  const OctreePathValidator validator(map, p);
+  const GuardResult r = ExecutionGuard(validator, GuardParams{}).guard({{0.0, 0.0, 0.04}, 0.0}, {Action::kForward});
+  ASSERT_TRUE(r.stop.has_value());
+  EXPECT_EQ(r.stop->status, SegmentStatus::kUnsupported);
+  const GuardResult shipped =
+      ExecutionGuard(OctreePathValidator(map, observedParams()), GuardParams{}).guard({{0.0, 0.0, 0.04}, 0.0}, {Action::kForward});
+  EXPECT_FALSE(shipped.stop.has_value()) << "within the shipped 0.2 m";
+}
+
 }  // namespace
 }  // namespace aonav::planning

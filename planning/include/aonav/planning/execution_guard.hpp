@@ -68,7 +68,9 @@ class ExecutionGuard {
   /// The verdict on `action` taken from `from`.
   GuardedAction check(const AgentPose& from, Action action) const;
 
-  /// The plan `actions` from `start`: the prefix before the first action that is not proven.
+  /// The plan `actions` from `start`: the prefix before the first action that is not proven. A
+  /// reached pose further than ValidatorParams::max_floor_deviation above or below the start's foot
+  /// is unsupported, as a path's point is.
   GuardResult guard(const AgentPose& start, const std::vector<Action>& actions) const;
 
   const GuardParams& params() const { return params_; }
