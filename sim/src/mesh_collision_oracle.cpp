@@ -561,6 +561,23 @@ struct MeshCollisionOracle::Impl {
     return z && *z >= z_lo && *z <= z_hi;
   }
 
+  // True when the disc (centre c, radius r) lies inside triangle t seen from above, 1 um inside
+  // each edge.
+  static bool discInside(const Triangle& t, const Vec2& c, double r) {
+    if (t.twice_area == 0.0) return false;
+    const double orientation = t.twice_area > 0 ? 1.0 : -1.0;
+    for (int i = 0; i < 3; ++i) {
+      const Vec2 a = t.v[i].head<2>().cast<double>();
+      const Vec2 b = t.v[(i + 1) % 3].head<2>().cast<double>();
+      const Vec2 d = b - a;
+      const double length = d.norm();
+      if (length == 0.0) return false;
+      // Signed distance of c to the edge line, positive inside.
+      if (orientation * cross2(d, c - a) / length < r + 1e-6) return false;
+    }
+    return true;
+  }
+
   // The support rule at foot point p (see the header). `near` is scratch space; `hint` (the
   // triangle under the previous sample) is tried first and updated.
   bool supported(const Vec3& p, const std::vector<Vec2>& samples, double radius, double band,
@@ -577,6 +594,14 @@ struct MeshCollisionOracle::Impl {
       }
       return false;
     });
+    // The same answer at once when one triangle wholly within the band holds the whole disc (a floor
+    // of large triangles): every sample lies inside it.
+    for (const Triangle* t : near) {
+      if (static_cast<double>(t->box.min().z()) >= z_lo && static_cast<double>(t->box.max().z()) <= z_hi &&
+          discInside(*t, p2, radius)) {
+        return true;
+      }
+    }
     for (const Vec2& offset : samples) {
       const Vec2 q = p2 + offset;
       if (hint != nullptr && surfaceAt(*hint, q, z_lo, z_hi)) continue;
