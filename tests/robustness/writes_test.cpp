@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command_runner.hpp"
+#include "support/shared_data.hpp"
 
 namespace aonav::testing {
 namespace {
@@ -125,6 +126,7 @@ TEST(Writes, ARunThatCannotWriteAnyFileIsExitTwoNamingAFileOfTheRun) {
 }
 
 TEST(Writes, AMapThatCannotBeWrittenIsExitTwoNamingItAndTheOldMapStaysWhole) {
+  AONAV_REQUIRE_SHARED_DATA(frames, "sun3d_3dmatch");  // the real frames; skipped where they are absent
   // The new maps of these frames: about 920 KB (.ot) and 45 KB (.bt, pruned).
   for (const auto& [ext, cap] : std::vector<std::pair<std::string, std::uint64_t>>{{".ot", 100000}, {".bt", 30000}}) {
     ScratchDirectory dir;
@@ -179,6 +181,7 @@ class FullDisk : public ::testing::Test {
 };
 
 TEST_F(FullDisk, AMapOnAFullDiskIsExitTwoNamingItAndTheOldMapStaysWhole) {
+  AONAV_REQUIRE_SHARED_DATA(frames, "sun3d_3dmatch");  // the real frames; skipped where they are absent
   const std::string map = (mount_point_ / "x.ot").string();
   const std::string old_map(100000, 'o');
   writeWholeFile(map, old_map);
