@@ -37,20 +37,31 @@ bool trulyUnsafe(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot&
 
 namespace {
 
-// The first foot point along `path`, every centimetre, at which the robot truly touches the mesh.
-std::optional<Eigen::Vector3d> firstContact(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
-                                            const Path3& path) {
+// Calls visit(p) at the foot points along `path` every centimetre (a single point once) until it
+// returns true; returns whether it did.
+template <typename Visit>
+bool anyPoseAlong(const Path3& path, Visit&& visit) {
   for (size_t i = 0; i < path.size(); ++i) {
     const Eigen::Vector3d& a = path[i];
     const Eigen::Vector3d& b = i + 1 < path.size() ? path[i + 1] : path[i];
     const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.01)));
     for (int k = 0; k <= steps; ++k) {
-      const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
-      if (oracle.collidesAt(p, robot)) return p;
+      if (visit(Eigen::Vector3d(a + (b - a) * (static_cast<double>(k) / steps)))) return true;
     }
     if (i + 1 == path.size()) break;
   }
-  return std::nullopt;
+  return false;
+}
+
+// The first foot point along `path`, every centimetre, at which the robot truly touches the mesh.
+std::optional<Eigen::Vector3d> firstContact(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot,
+                                            const Path3& path) {
+  std::optional<Eigen::Vector3d> contact;
+  anyPoseAlong(path, [&](const Eigen::Vector3d& p) {
+    if (oracle.collidesAt(p, robot)) contact = p;
+    return contact.has_value();
+  });
+  return contact;
 }
 
 }  // namespace
@@ -72,18 +83,12 @@ bool contactLiesWithinAVoxelOfTheMap(const sim::MeshCollisionOracle& oracle, con
     const auto at_grown = validator.withParams(grown);
     // Every contact along the path, every centimetre, must be one the grown robot finds and the body not.
     bool any = false;
-    for (size_t i = 0; i < path.size(); ++i) {
-      const Eigen::Vector3d& a = path[i];
-      const Eigen::Vector3d& b = i + 1 < path.size() ? path[i + 1] : path[i];
-      const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.01)));
-      for (int k = 0; k <= steps; ++k) {
-        const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
-        if (!oracle.collidesAt(p, robot)) continue;
-        any = true;
-        if (!at_body->isPointFree(p) || at_grown->isPointFree(p)) return false;
-      }
-      if (i + 1 == path.size()) break;
-    }
+    const bool unexplained = anyPoseAlong(path, [&](const Eigen::Vector3d& p) {
+      if (!oracle.collidesAt(p, robot)) return false;
+      any = true;
+      return !at_body->isPointFree(p) || at_grown->isPointFree(p);
+    });
+    if (unexplained) return false;
     return any;
   } catch (const std::exception&) {
     return false;

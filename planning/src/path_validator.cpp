@@ -285,64 +285,12 @@ class Checker {
     return dx * dx + dy * dy <= reach * reach;
   }
 
-  // The observed floor under foot point p: of the occupied voxels of p's column that lie wholly
-  // within floor_band of p.z and are a surface (the voxel above is not occupied), the top face
-  // nearest p.z (the higher on a tie) and the highest top face; nullopt without one (or with the
-  // floor check off).
-  struct FloorFaces {
-    double nearest;
-    double highest;
-  };
   // The foot's height standing on the observed floor: p.z when it lies within the floor's span
-  // (see stand), else the nearest height of the span; nullopt without observed floor.
+  // (see floorSpan), else the nearest height of the span; nullopt without observed floor.
   std::optional<double> floorTop(const Eigen::Vector3d& p) const {
-    const auto f = floorFaces(p);
-    if (!f) return std::nullopt;
-    return std::clamp(p.z(), f->nearest - res_ + kContactMargin, f->highest);
-  }
-  std::optional<FloorFaces> floorFaces(const Eigen::Vector3d& p) const {
-    if (!params_.floor_check) return std::nullopt;
-    octomap::OcTreeKey top;
-    octomap::OcTreeKey bottom;
-    const double band = params_.floor_band;
-    if (!map_.coordToKeyChecked(p.x(), p.y(), p.z() + band, top) ||
-        !map_.coordToKeyChecked(p.x(), p.y(), p.z() - band, bottom)) {
-      return std::nullopt;
-    }
-    // Samples half a voxel apart and their neighbours ask about the same columns at the same height
-    // again and again: the answers of one check are kept (a Checker lives for one call).
-    const FaceKey cache_key{top[0], top[1], p.z()};
-    for (const auto& [k, v] : face_cache_) {
-      if (k.x == cache_key.x && k.y == cache_key.y && k.z == cache_key.z) return v;
-    }
-    const auto faces = columnFaces(p, top, bottom);
-    if (face_cache_.size() >= kFaceCacheSize) face_cache_.erase(face_cache_.begin());
-    face_cache_.emplace_back(cache_key, faces);
-    return faces;
-  }
-
-  std::optional<FloorFaces> columnFaces(const Eigen::Vector3d& p, const octomap::OcTreeKey& top,
-                                        const octomap::OcTreeKey& bottom) const {
-    const double band = params_.floor_band;
-    std::optional<FloorFaces> faces;
-    for (unsigned k = top[2] + 1u; k-- > bottom[2];) {
-      const octomap::OcTreeKey key(top[0], top[1], static_cast<octomap::key_type>(k));
-      const double cz = map_.keyToCoord(key[2]);
-      if (std::fabs(cz - p.z()) + 0.5 * res_ > band + 1e-9) continue;  // wholly within the band
-      const octomap::OcTreeNode* node = map_.search(key);
-      if (node == nullptr || !map_.isNodeOccupied(node)) continue;
-      // A floor is a surface: the voxel above it is not occupied (inside a slab is no floor).
-      const octomap::OcTreeNode* above =
-          map_.search(octomap::OcTreeKey(key[0], key[1], static_cast<octomap::key_type>(k + 1u)));
-      if (above != nullptr && map_.isNodeOccupied(above)) continue;
-      const double face = cz + 0.5 * res_;
-      if (!faces) {
-        faces = FloorFaces{face, face};  // the first from the top is the highest
-      } else if (std::fabs(face - p.z()) < std::fabs(faces->nearest - p.z()) - 1e-9) {
-        faces->nearest = face;
-      }
-    }
-    return faces;
+    const auto span = floorSpan(p);
+    if (!span) return std::nullopt;
+    return std::clamp(p.z(), span->floor.lo, span->floor.hi);
   }
 
   // The heights the foot at p may have. The floor under it is looked for in its column and the
@@ -358,27 +306,41 @@ class Checker {
   // lowest floor's clearance is not contact) to the highest face. Without observed floor in the
   // foot's column (the blind region under the robot's own pose), the point's own z.
   FootRange stand(const Eigen::Vector3d& p) const {
-    if (!params_.floor_check) return {p.z(), p.z()};
+    const auto span = floorSpan(p);
+    if (!span) return {p.z(), p.z()};
+    const bool within = p.z() >= span->floor.lo - kContactMargin - 1e-6 && p.z() <= span->floor.hi + 1e-6;
+    if (span->level && within) return {p.z(), p.z()};
+    return span->floor;
+  }
+
+  // The observed floor's span under foot point p (see stand), and whether it is level (its surfaces
+  // within a voxel of each other); nullopt without an occupied surface voxel in the foot's column
+  // within the band (or with the floor check off).
+  struct FloorSpan {
+    FootRange floor;
+    bool level;
+  };
+  std::optional<FloorSpan> floorSpan(const Eigen::Vector3d& p) const {
+    if (!params_.floor_check) return std::nullopt;
     const double band = params_.floor_band;
     octomap::OcTreeKey lo;
     octomap::OcTreeKey hi;
     if (!map_.coordToKeyChecked(p.x() - res_, p.y() - res_, p.z() - band, lo) ||
         !map_.coordToKeyChecked(p.x() + res_, p.y() + res_, p.z() + band, hi) || hi[2] + 1u > 0xFFFFu) {
-      return {p.z(), p.z()};
+      return std::nullopt;
     }
-    // The answers of one check are kept: samples half a voxel apart ask about the same columns.
+    // The answers of one check are kept: samples a voxel apart ask about the same columns.
     const octomap::OcTreeKey foot = map_.coordToKey(p.x(), p.y(), p.z());
-    for (const auto& [k, v] : stand_cache_) {
+    for (const auto& [k, v] : span_cache_) {
       if (k.x == foot[0] && k.y == foot[1] && k.z == p.z()) return v;
     }
     // The 3 x 3 columns around the foot over the band and one voxel above it, in one walk of the
     // octree (pruned leaves whole): 0 unobserved, 1 free, 2 occupied.
-    const unsigned nz = hi[2] - lo[2] + 2u;
+    const unsigned kz_count = hi[2] - lo[2] + 2u;
     octomap::OcTreeKey top = hi;
     top[2] = static_cast<octomap::key_type>(hi[2] + 1u);
-    const unsigned kz_count = nz;
-    stand_cells_.assign(9u * kz_count, 0);
-    auto cell = [&](unsigned i, unsigned j, unsigned k) -> std::uint8_t& { return stand_cells_[(i * 3u + j) * kz_count + k]; };
+    span_cells_.assign(9u * kz_count, 0);
+    auto cell = [&](unsigned i, unsigned j, unsigned k) -> std::uint8_t& { return span_cells_[(i * 3u + j) * kz_count + k]; };
     walkKeyBox(lo, top, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
       if (leaf == nullptr) return false;
       const std::uint8_t state = map_.isNodeOccupied(leaf) ? 2 : 1;
@@ -394,12 +356,12 @@ class Checker {
     });
     const unsigned fi = foot[0] - lo[0];
     const unsigned fj = foot[1] - lo[1];
-    std::optional<double> foot_nearest;
+    bool foot_has_floor = false;
     std::optional<double> highest;
     std::optional<double> lowest;
     for (unsigned i = 0; i < 3; ++i) {
       for (unsigned j = 0; j < 3; ++j) {
-        std::optional<double> nearest;
+        std::optional<double> nearest;  // the column's surface nearest the foot
         for (unsigned k = kz_count - 1; k-- > 0;) {  // from the top; k + 1 is the voxel above
           if (cell(i, j, k) != 2 || cell(i, j, k + 1) == 2) continue;
           const double cz = map_.keyToCoord(static_cast<octomap::key_type>(lo[2] + k));
@@ -409,21 +371,15 @@ class Checker {
           if (!nearest || std::fabs(face - p.z()) < std::fabs(*nearest - p.z()) - 1e-9) nearest = face;
         }
         if (!nearest) continue;
-        if (i == fi && j == fj) foot_nearest = nearest;
+        foot_has_floor = foot_has_floor || (i == fi && j == fj);
         lowest = lowest ? std::min(*lowest, *nearest) : *nearest;
       }
     }
-    FootRange result{p.z(), p.z()};
-    if (foot_nearest) {
-      const double low = std::min(*lowest, *foot_nearest);
-      const FootRange floor{low - res_ + kContactMargin, *highest};
-      const bool level = *highest - low <= res_ + 1e-6;
-      const bool within = p.z() >= floor.lo - kContactMargin - 1e-6 && p.z() <= floor.hi + 1e-6;
-      if (!(level && within)) result = floor;
-    }
-    if (stand_cache_.size() >= kFaceCacheSize) stand_cache_.erase(stand_cache_.begin());
-    stand_cache_.emplace_back(FaceKey{foot[0], foot[1], p.z()}, result);
-    return result;
+    std::optional<FloorSpan> span;
+    if (foot_has_floor) span = FloorSpan{{*lowest - res_ + kContactMargin, *highest}, *highest - *lowest <= res_ + 1e-6};
+    if (span_cache_.size() >= kSpanCacheSize) span_cache_.erase(span_cache_.begin());
+    span_cache_.emplace_back(SpanKey{foot[0], foot[1], p.z()}, span);
+    return span;
   }
 
   bool pieceCollides(const SweepPiece& piece) const {
@@ -811,15 +767,14 @@ class Checker {
     return false;
   }
 
-  struct FaceKey {
+  struct SpanKey {
     octomap::key_type x;
     octomap::key_type y;
     double z;
   };
-  static constexpr size_t kFaceCacheSize = 48;
-  mutable std::vector<std::pair<FaceKey, std::optional<FloorFaces>>> face_cache_;
-  mutable std::vector<std::pair<FaceKey, FootRange>> stand_cache_;
-  mutable std::vector<std::uint8_t> stand_cells_;
+  static constexpr size_t kSpanCacheSize = 48;
+  mutable std::vector<std::pair<SpanKey, std::optional<FloorSpan>>> span_cache_;
+  mutable std::vector<std::uint8_t> span_cells_;
 
   const octomap::OcTree& map_;
   const fcl::OcTreed& fcl_tree_;

@@ -103,9 +103,25 @@ TEST(Navigation, ObserversSeeEveryDecisionAndActionAndTheRuntimeJudgesNothing) {
   EXPECT_FALSE(out.first_choice_image.has_value());
 }
 
-// A robot that is not the simulator: forward moves 0.25 m along +x, except the second, which an
-// obstacle stops (collided, no motion); it answers without a step once STOP has ended the episode.
-class ScriptedRobot : public Environment {
+// A robot that is not the simulator: its pose, a step counter and the observation of both.
+class PoseRobot : public Environment {
+ public:
+  AgentPose pose() const override { return pose_; }
+
+ protected:
+  Observation observe() const {
+    Observation o;
+    o.agent = pose_;
+    o.step = steps_;
+    return o;
+  }
+  AgentPose pose_;
+  int steps_ = 0;
+};
+
+// Forward moves 0.25 m along +x, except the second, which an obstacle stops (collided, no motion);
+// it answers without a step once STOP has ended the episode.
+class ScriptedRobot : public PoseRobot {
  public:
   Observation reset(const EpisodeStart& episode) override {
     started = episode.episode_id;
@@ -125,18 +141,9 @@ class ScriptedRobot : public Environment {
     r.observation = observe();
     return r;
   }
-  AgentPose pose() const override { return pose_; }
   std::string started;
 
  private:
-  Observation observe() const {
-    Observation o;
-    o.agent = pose_;
-    o.step = steps_;
-    return o;
-  }
-  AgentPose pose_;
-  int steps_ = 0;
   bool done_ = false;
 };
 
@@ -230,7 +237,7 @@ TEST(Navigation, AFailingProposeNeverLeavesTheEarlierProposalBehind) {
 
 // A robot that moves exactly as the controller's ideal model: FORWARD 0.25 m along its yaw, TURN
 // 15 deg. It never reports a collision (its navmesh lets it through anything).
-class IdealRobot : public Environment {
+class IdealRobot : public PoseRobot {
  public:
   Observation reset(const EpisodeStart& episode) override {
     pose_ = episode.start;
@@ -246,17 +253,6 @@ class IdealRobot : public Environment {
     r.observation = observe();
     return r;
   }
-  AgentPose pose() const override { return pose_; }
-
- private:
-  Observation observe() const {
-    Observation o;
-    o.agent = pose_;
-    o.step = steps_;
-    return o;
-  }
-  AgentPose pose_;
-  int steps_ = 0;
 };
 
 // An observed room: floor and ceiling points (z = -0.01 and 2.01) every 2 cm over [-1, 4] x [-1, 1]
