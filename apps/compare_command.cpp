@@ -46,12 +46,21 @@ json pairedDifference(const std::vector<double>& d) {
   return {{"mean", mean}, {"ci95", {means[50], means[1949]}}, {"episodes", d.size()}};
 }
 
+// A rate as a percentage with one decimal: "12.5 %".
+std::string percent(double rate) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(1) << 100.0 * rate << " %";
+  return out.str();
+}
+
 std::vector<std::string> splitArms(const std::string& text) {
   std::vector<std::string> arms;
   std::stringstream ss(text);
   std::string arm;
   while (std::getline(ss, arm, ',')) {
-    if (arm != "off" && arm != "check" && arm != "repair") throwInvalid("--arms", text, "each arm is off, check or repair");
+    if (arm != "off" && arm != "check" && arm != "repair" && arm != "oracle") {
+      throwInvalid("--arms", text, "each arm is off, check, repair or oracle");
+    }
     arms.push_back(arm);
   }
   if (arms.empty()) throwInvalid("--arms", text, "no arms");
@@ -64,7 +73,9 @@ std::string columnDefinitions() {
          "the bare robot):\n\n"
          "- **arm**: `safety.mode`. `off` executes the raw proposals unchecked (as AO-Planner does); `check` offers the "
          "PathAgent only candidates the validator proves free; `repair` replaces failing segments with OMPL detours and "
-         "offers a repaired path only when the validator passes it again.\n"
+         "offers a repaired path only when the validator passes it again; `oracle` puts the scene mesh's exact judge in "
+         "place of the validator and as the repairer's validity checker: the upper bound — what a perfect safety layer "
+         "would cost; simulator only, never a result of the safety layer.\n"
          "- **episodes**: episodes with a complete result row in the arm.\n"
          "- **SR**: mean success, STOP called with the final position's geodesic distance to the goal below the goal "
          "radius (3 m in R2R-CE), as VLN-CE's online evaluation.\n"
@@ -86,6 +97,17 @@ std::string columnDefinitions() {
          "- **unobserved-space misses (policy)**: truly colliding raw paths passed only because the contact lies in "
          "unobserved space the policy allows (`blind_region`: inside the cameras' blind region); not counted as "
          "misses.\n"
+         "- **miss rate**: validator misses / truly colliding proposals (0 when there is none).\n"
+         "- **false alarms (rate)**: truly free raw candidates (no mesh contact, mesh floor all along) the validator "
+         "did not pass as free, with their share of the truly free raw candidates.\n"
+         "- **of which near surface / unknown / unsupported**: the false alarms by the first blocked segment's status: "
+         "a collision where the bare robot grown by one map voxel (`map.resolution`, in radius, top and bottom) "
+         "touches the mesh along the path (a true surface within a voxel, below what the map resolves); unobserved "
+         "space the unknown-space policy forbids; no observed floor. The rest (in `summary.json`'s "
+         "`false_alarms`) are `collision` with nothing within a voxel (map noise) and `budget`, candidates that "
+         "could not be judged.\n"
+         "- **no-usable decisions**: decisions at which no candidate was usable (offered to the PathAgent), those "
+         "with no candidate at all included, with their share of the decisions.\n"
          "- **repairs**: candidates the repairer changed (status `repaired`); repairs are computed in every arm for "
          "the record, and only the `repair` arm follows them.\n"
          "- **repaired truly colliding**: repaired paths that truly collide with the mesh or lack floor (the ones "
@@ -158,14 +180,18 @@ json compareArms(const CompareOptions& o) {
   for (const auto& arm : arms) summaries.push_back(summariseArm(arm, rows[arm]));
   std::ostringstream md;
   md << "| arm | episodes | SR | OSR | SPL | NE (m) | nDTW | collisions/ep | contact (mesh) | truly colliding proposals "
-        "| caught | validator misses | unobserved-space misses (policy) | repairs | repaired truly colliding "
+        "| caught | validator misses | unobserved-space misses (policy) | miss rate | false alarms (rate) "
+        "| of which near surface / unknown / unsupported | no-usable decisions | repairs | repaired truly colliding "
         "| added length (m) | LLM calls | tokens | LLM latency (s) | step overhead (ms) |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   json arms_json = json::object();
   for (const ArmSummary& s : summaries) {
     md << std::fixed << std::setprecision(3) << "| " << s.arm << " | " << s.episodes << " | " << s.sr << " | " << s.osr
        << " | " << s.spl << " | " << s.ne << " | " << s.ndtw << " | " << s.collisions << " | " << s.contact_collisions
        << " | " << s.truly_colliding << " | " << s.true_positives << " | " << s.misses << " | " << s.unobserved_misses
+       << " | " << percent(s.missRate()) << " | " << s.falseAlarms() << " (" << percent(s.falseAlarmRate()) << ")"
+       << " | " << s.false_alarms_near_surface << " / " << s.false_alarms_unknown << " / " << s.false_alarms_unsupported
+       << " | " << s.decisions_without_usable << " (" << percent(s.noUsableRate()) << ")"
        << " | " << s.repairs << " | " << std::llround(s.repaired_truly_colliding) << " | " << s.added_length << " | " << s.llm_calls << " | " << s.tokens
        << " | " << s.llm_latency << " | " << s.overhead_ms << " |\n";
     arms_json[s.arm] = toJson(s);
@@ -207,7 +233,10 @@ json compareArms(const CompareOptions& o) {
   writeTextFileAtomic((fs::path(o.out) / "summary.json").string(), dumpAnswer(summary) + "\n");  // no NaN as null
   writeTextFileAtomic((fs::path(o.out) / "summary.md").string(), "# aonav compare\n\n" + md.str() + setupMarkdown(setup));
   std::ostringstream csv;
-  csv << "arm,episode_id,sr,osr,spl,ne,ndtw,collisions,steps,truly_colliding_proposals,validator_misses,repairs,llm_calls\n";
+  csv << "arm,episode_id,sr,osr,spl,ne,ndtw,collisions,steps,truly_colliding_proposals,validator_misses,repairs,llm_calls,"
+         "decisions,decisions_without_usable,candidates,truly_free_candidates,truly_free_unusable,"
+         "false_alarms_collision_near_surface,false_alarms_collision,false_alarms_unknown,false_alarms_unsupported,"
+         "false_alarms_budget\n";
   for (const auto& arm : arms) {
     for (const json& r : rows[arm]) {
       const json& m = r["metrics"];
@@ -215,7 +244,16 @@ json compareArms(const CompareOptions& o) {
       csv << arm << "," << r["episode_id"].get<std::string>() << "," << m["sr"] << "," << m["osr"] << "," << m["spl"] << ","
           << m["ne"] << "," << m["ndtw"] << "," << m["collisions"] << "," << m["steps"] << ","
           << st["truly_colliding_proposals"] << "," << st["validator"]["false_negatives"] << "," << st["repairs"] << ","
-          << st["llm"]["calls"] << "\n";
+          << st["llm"]["calls"];
+      // Rows written before these counters give 0.
+      const json alarms = st.value("false_alarms", json::object());
+      csv << "," << st.value("decisions", 0L) << "," << st.value("decisions_without_usable", 0L) << ","
+          << st.value("candidates", 0L) << "," << st.value("truly_free_candidates", 0L) << ","
+          << st.value("truly_free_unusable", 0L);
+      for (const char* reason : {"collision_near_surface", "collision", "unknown", "unsupported", "budget"}) {
+        csv << "," << alarms.value(reason, 0L);
+      }
+      csv << "\n";
     }
   }
   writeTextFileAtomic((fs::path(o.out) / "results.csv").string(), csv.str());

@@ -115,7 +115,8 @@ json decisionJson(const std::string& arm, const executive::EpisodeOutcome& outco
     if (t != truth.end()) {
       candidate["truth"] = {{"raw_truly_collides", t->second->raw_truly_collides},
                             {"repaired_truly_collides", t->second->repaired_truly_collides},
-                            {"blind_region", t->second->blind_region}};
+                            {"blind_region", t->second->blind_region},
+                            {"refusal", t->second->refusal}};
     }
     candidates.push_back(std::move(candidate));
   }

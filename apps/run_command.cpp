@@ -66,6 +66,18 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
     s.contact_collisions += st.value("contact_collisions", 0L);
     s.guarded_steps += st.value("guarded_steps", 0L);
     s.guard_stops += st.value("guard_stops", 0L);
+    // Rows written before these counters read as 0 (see rowShape).
+    s.decisions += st.value("decisions", 0L);
+    s.candidates += st.value("candidates", 0L);
+    s.truly_free_candidates += st.value("truly_free_candidates", 0L);
+    s.truly_free_unusable += st.value("truly_free_unusable", 0L);
+    s.decisions_without_usable += st.value("decisions_without_usable", 0L);
+    const json alarms = st.value("false_alarms", json::object());
+    s.false_alarms_near_surface += alarms.value("collision_near_surface", 0L);
+    s.false_alarms_collision += alarms.value("collision", 0L);
+    s.false_alarms_unknown += alarms.value("unknown", 0L);
+    s.false_alarms_unsupported += alarms.value("unsupported", 0L);
+    s.false_alarms_budget += alarms.value("budget", 0L);
     s.repairs += st["repairs"].get<long>();
     s.added_length += st["added_length_m"].get<double>();
     s.llm_calls += st["llm"]["calls"].get<long>();
@@ -86,17 +98,59 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
   return s;
 }
 
+long ArmSummary::falseAlarms() const {
+  return false_alarms_near_surface + false_alarms_collision + false_alarms_unknown + false_alarms_unsupported +
+         false_alarms_budget;
+}
+
+double ArmSummary::perTrulyFree(long count) const {
+  return truly_free_candidates > 0 ? static_cast<double>(count) / static_cast<double>(truly_free_candidates) : 0.0;
+}
+
+double ArmSummary::missRate() const {
+  return truly_colliding > 0 ? static_cast<double>(misses) / static_cast<double>(truly_colliding) : 0.0;
+}
+
+double ArmSummary::noUsableRate() const {
+  return decisions > 0 ? static_cast<double>(decisions_without_usable) / static_cast<double>(decisions) : 0.0;
+}
+
+namespace {
+
+// The false alarms' figures of an arm: counts by reason, their sum over the truly free candidates,
+// and each reason's share of them.
+json falseAlarmsSummary(const ArmSummary& s) {
+  const std::pair<const char*, long> reasons[] = {{"collision_near_surface", s.false_alarms_near_surface},
+                                                  {"collision", s.false_alarms_collision},
+                                                  {"unknown", s.false_alarms_unknown},
+                                                  {"unsupported", s.false_alarms_unsupported},
+                                                  {"budget", s.false_alarms_budget}};
+  json counts = json::object(), rates = json::object();
+  for (const auto& [reason, count] : reasons) {
+    counts[reason] = count;
+    rates[reason] = s.perTrulyFree(count);
+  }
+  return {{"candidates", s.candidates}, {"truly_free_candidates", s.truly_free_candidates},
+          {"false_alarms", counts}, {"false_alarm_rate", s.falseAlarmRate()}, {"false_alarm_rate_by_reason", rates},
+          {"truly_free_unusable", s.truly_free_unusable}, {"miss_rate", s.missRate()}, {"decisions", s.decisions},
+          {"decisions_without_usable", s.decisions_without_usable}, {"no_usable_rate", s.noUsableRate()}};
+}
+
+}  // namespace
+
 json toJson(const ArmSummary& s) {
-  return {{"episodes", s.episodes}, {"sr", s.sr}, {"osr", s.osr}, {"spl", s.spl}, {"ne", s.ne},
-          {"ndtw", s.ndtw}, {"collisions_per_episode", s.collisions},
-          {"truly_colliding_proposals", s.truly_colliding}, {"validator_caught", s.true_positives},
-          {"validator_misses", s.misses}, {"unobserved_misses", s.unobserved_misses},
-          {"contact_collisions", s.contact_collisions}, {"guarded_steps", s.guarded_steps},
-          {"guard_stops", s.guard_stops},
-          {"repaired_truly_colliding", s.repaired_truly_colliding}, {"repairs", s.repairs},
-          {"added_length_m", s.added_length}, {"llm_calls", s.llm_calls}, {"tokens", s.tokens},
-          {"llm_latency_s", s.llm_latency}, {"fallback_proposals", s.fallbacks},
-          {"step_overhead_ms_per_decision", s.overhead_ms}, {"failed_episodes", s.failed}};
+  json out = {{"episodes", s.episodes}, {"sr", s.sr}, {"osr", s.osr}, {"spl", s.spl}, {"ne", s.ne},
+              {"ndtw", s.ndtw}, {"collisions_per_episode", s.collisions},
+              {"truly_colliding_proposals", s.truly_colliding}, {"validator_caught", s.true_positives},
+              {"validator_misses", s.misses}, {"unobserved_misses", s.unobserved_misses},
+              {"contact_collisions", s.contact_collisions}, {"guarded_steps", s.guarded_steps},
+              {"guard_stops", s.guard_stops},
+              {"repaired_truly_colliding", s.repaired_truly_colliding}, {"repairs", s.repairs},
+              {"added_length_m", s.added_length}, {"llm_calls", s.llm_calls}, {"tokens", s.tokens},
+              {"llm_latency_s", s.llm_latency}, {"fallback_proposals", s.fallbacks},
+              {"step_overhead_ms_per_decision", s.overhead_ms}, {"failed_episodes", s.failed}};
+  out.update(falseAlarmsSummary(s));
+  return out;
 }
 
 
@@ -109,6 +163,11 @@ json metricsJson(const sim::EpisodeMetrics& m) {
           {"steps", m.steps}};
 }
 
+json falseAlarmsJson(const executive::EpisodeStats::FalseAlarms& f) {
+  return {{"collision_near_surface", f.collision_near_surface}, {"collision", f.collision}, {"unknown", f.unknown},
+          {"unsupported", f.unsupported}, {"budget", f.budget}};
+}
+
 json statsJson(const executive::EpisodeStats& s) {
   return {{"decisions", s.decisions}, {"candidates", s.candidates}, {"usable_candidates", s.usable_candidates},
           {"repairs", s.repairs}, {"added_length_m", s.added_length_m},
@@ -116,6 +175,9 @@ json statsJson(const executive::EpisodeStats& s) {
                          {"false_negatives", s.false_negatives}, {"true_negatives", s.true_negatives},
                          {"unobserved_misses", s.unobserved_misses}}},
           {"truly_colliding_proposals", s.truly_colliding_proposals},
+          {"truly_free_candidates", s.truly_free_candidates}, {"truly_free_unusable", s.truly_free_unusable},
+          {"decisions_without_usable", s.decisions_without_usable},
+          {"false_alarms", falseAlarmsJson(s.false_alarms)},
           {"repaired_truly_colliding", s.repaired_truly_colliding},
           {"repaired_unobserved_colliding", s.repaired_unobserved_colliding},
           {"repaired_subvoxel_colliding", s.repaired_subvoxel_colliding}, {"guarded_steps", s.guarded_steps}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
@@ -140,17 +202,25 @@ json errorRow(const sim::Episode& e, const std::string& arm, double seconds, con
 
 // The fields of a result row and their JSON types, from the writers themselves.
 const json& rowShape() {
-  static const json shape = {{"episode_id", "1"},
-                             {"scene_id", "builtin:1"},
-                             {"arm", "repair"},
-                             {"stopped", false},
-                             {"tree_status", "SUCCESS"},
-                             {"seconds", 0.0},
-                             {"metrics", metricsJson(sim::EpisodeMetrics{})},
-                             {"stats", statsJson(executive::EpisodeStats{})},
-                             {"status", "ok"},
-                             {"llm_failed_steps", 0},
-                             {"llm_error", ""}};
+  static const json shape = [] {
+    json row = {{"episode_id", "1"},
+                {"scene_id", "builtin:1"},
+                {"arm", "repair"},
+                {"stopped", false},
+                {"tree_status", "SUCCESS"},
+                {"seconds", 0.0},
+                {"metrics", metricsJson(sim::EpisodeMetrics{})},
+                {"stats", statsJson(executive::EpisodeStats{})},
+                {"status", "ok"},
+                {"llm_failed_steps", 0},
+                {"llm_error", ""}};
+    // Counters added after rows were first written: a row without them is still complete (its
+    // episode is not run again), and the summaries read them as 0.
+    for (const char* added : {"truly_free_candidates", "truly_free_unusable", "decisions_without_usable", "false_alarms"}) {
+      row["stats"].erase(added);
+    }
+    return row;
+  }();
   return shape;
 }
 
@@ -205,7 +275,9 @@ std::string resultRowProblem(const json& row) {
   }
   if (row["episode_id"].get<std::string>().empty()) return "episode_id is empty";
   const std::string arm = row["arm"].get<std::string>();
-  if (arm != "off" && arm != "check" && arm != "repair") return "arm \"" + shortPrefix(arm, 20) + "\" is not off, check or repair";
+  if (arm != "off" && arm != "check" && arm != "repair" && arm != "oracle") {
+    return "arm \"" + shortPrefix(arm, 20) + "\" is not off, check, repair or oracle";
+  }
   return "";
 }
 

@@ -100,6 +100,22 @@ struct ArmSummary {
   long guarded_steps = 0, guard_stops = 0;  ///< actions the execution guard judged; paths it stopped
   double added_length = 0, llm_latency = 0, overhead_ms = 0, repaired_truly_colliding = 0;
   long failed = 0;  ///< episodes that ended with an error (status "error": SR 0, never a success)
+  long decisions = 0, candidates = 0;
+  long truly_free_candidates = 0;     ///< raw candidates that are not truly unsafe
+  long truly_free_unusable = 0;       ///< of which not usable in the arm
+  long decisions_without_usable = 0;  ///< decisions with no usable candidate
+  /// False alarms (truly free raw candidates the validator refused) by reason (EpisodeStats::FalseAlarms).
+  long false_alarms_near_surface = 0, false_alarms_collision = 0, false_alarms_unknown = 0,
+       false_alarms_unsupported = 0, false_alarms_budget = 0;
+
+  long falseAlarms() const;
+  /// `count` / truly_free_candidates, 0 when there is none.
+  double perTrulyFree(long count) const;
+  double falseAlarmRate() const { return perTrulyFree(falseAlarms()); }
+  /// Validator misses (false negatives) / truly colliding proposals, 0 when there is none.
+  double missRate() const;
+  /// Decisions without a usable candidate / decisions, 0 when there is none.
+  double noUsableRate() const;
 };
 ArmSummary summariseArm(const std::string& arm, const std::vector<nlohmann::json>& rows);
 nlohmann::json toJson(const ArmSummary& summary);

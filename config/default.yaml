@@ -146,7 +146,9 @@ llm:
                              # arm's tag ({{safety}}: unchecked | free | repaired)
     retry: builtin
 safety:
-  mode: repair               # off (raw LLM paths) | check (drop colliding) | repair (OMPL)
+  mode: repair               # off (raw LLM paths) | check (drop colliding) | repair (OMPL) | oracle (the
+                             # upper bound, simulator only: repair with the scene mesh's exact judge as the
+                             # validator, the repairer's checker and the guard; never a safety-layer result)
 executive:
   tree: builtin              # builtin (config/trees/navigate.xml) or a path to your own v4 XML
   max_decisions: 15          # high-level decisions per episode (ETPNav on R2R-CE; AO-Planner used 5)

@@ -2,6 +2,7 @@
 # What judges and records runs (ground truth, regression cases), not what drives the robot.
 add_library(aonav_evaluation
   src/mesh_judge.cpp
+  src/mesh_validator.cpp
   src/regression.cpp
   src/regression_corpus.cpp
 )

@@ -76,6 +76,7 @@ target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUD
 
 aonav_add_test_suite(evaluation
   SOURCES evaluation/regression_test.cpp evaluation/mesh_judge_test.cpp evaluation/execution_guard_mesh_test.cpp
+          evaluation/mesh_validator_test.cpp
   LIBS aonav::evaluation aonav::control aonav::resources nlohmann_json::nlohmann_json yaml-cpp)
 target_include_directories(aonav_evaluation_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 

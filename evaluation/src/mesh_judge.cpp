@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/evaluation/mesh_judge.hpp"
+#include "aonav/evaluation/mesh_validator.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <filesystem>
 #include <set>
@@ -52,6 +54,41 @@ std::vector<Eigen::Vector2d> pathPixels(const Observation& observation, const Pr
   return pixels;
 }
 
+// The bare robot grown by one voxel: radius and top up, bottom down (never below the floor's own
+// height). Touching the mesh with it means a true surface lies within a voxel of the path.
+sim::OracleRobot grownByAVoxel(sim::OracleRobot robot, double voxel) {
+  robot.radius += voxel;
+  robot.top += voxel;
+  robot.bottom = std::max(0.0, robot.bottom - voxel);
+  return robot;
+}
+
+// Why the validator refused a truly free raw path (EpisodeStats::FalseAlarms), first match wins.
+const char* falseAlarmReason(const ProposalCandidate& c, const sim::MeshCollisionOracle& oracle,
+                             const sim::OracleRobot& within_a_voxel) {
+  const auto first = c.raw_verdict.firstBlocked();
+  // Never judged: the judgement threw, or the verdict holds no blocked segment (fails closed).
+  if (!c.error.empty() || !first) return "budget";
+  switch (c.raw_verdict.segments[*first].status) {
+    case planning::SegmentStatus::kUnknown:
+      return "unknown";
+    case planning::SegmentStatus::kUnsupported:
+      return "unsupported";
+    case planning::SegmentStatus::kCollision:
+    case planning::SegmentStatus::kFree:  // firstBlocked never gives a free one
+      break;
+  }
+  return oracle.pathCollides(c.raw, within_a_voxel) ? "collision_near_surface" : "collision";
+}
+
+void countFalseAlarm(executive::EpisodeStats::FalseAlarms& alarms, const std::string& reason) {
+  if (reason == "budget") ++alarms.budget;
+  if (reason == "unknown") ++alarms.unknown;
+  if (reason == "unsupported") ++alarms.unsupported;
+  if (reason == "collision_near_surface") ++alarms.collision_near_surface;
+  if (reason == "collision") ++alarms.collision;
+}
+
 }  // namespace
 
 MeshJudge::MeshJudge(std::shared_ptr<const sim::Scene> scene, const executive::AonavConfig& config,
@@ -88,10 +125,14 @@ void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const
 }
 
 void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx) {
+  // Needs no ground truth: a decision left with nothing to follow (no candidate at all included).
+  ctx.stats.decisions_without_usable += std::none_of(proposal.candidates.begin(), proposal.candidates.end(),
+                                                     [](const ProposalCandidate& c) { return c.usable; });
   if (scene_ == nullptr) return;
   const int decision = ctx.stats.decisions - 1;  // 0-based: Propose has counted it
   const sim::OracleRobot robot = executive::groundTruthRobot(config_.validator.robot);
   const sim::MeshCollisionOracle& oracle = scene_->oracle();
+  const sim::OracleRobot within_a_voxel = grownByAVoxel(robot, config_.map.resolution);
   // A miss is told apart from what the stated policy allows: where the truth first fails, does
   // the robot overlap unobserved space the policy let through (the same map with unknown space
   // an obstacle blocks it there)?
@@ -110,6 +151,14 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     j.repaired = c.repair.status == planning::RepairStatus::kRepaired;
     j.repaired_truly_collides = j.repaired && executive::trulyUnsafe(oracle, robot, band, c.repair.points);
     j.usable = c.usable;
+    if (!j.raw_truly_collides) {
+      ++ctx.stats.truly_free_candidates;
+      ctx.stats.truly_free_unusable += !c.usable;
+      if (j.flagged) {
+        j.refusal = falseAlarmReason(c, oracle, within_a_voxel);
+        countFalseAlarm(ctx.stats.false_alarms, j.refusal);
+      }
+    }
     const bool miss = j.raw_truly_collides && !j.flagged;
     const bool blind_miss = miss && unobserved(c.raw);
     const bool blind_repair = j.repaired_truly_collides && unobserved(c.repair.points);
@@ -207,7 +256,11 @@ executive::EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::sha
                                            const std::string& capture_dir, bool keep_choice_images) {
   MeshJudge judge(scene, config, capture_dir);
   ChoiceImages images(keep_choice_images);
-  return executive::runEpisode(episode, std::move(scene), config, secrets, transition_log, {&judge, &images});
+  // The oracle arm (the upper bound) judges, repairs and guards with the scene mesh itself.
+  executive::ValidatorFactory validators;
+  if (config.safety == executive::SafetyMode::kOracle && scene != nullptr) validators = meshValidatorFactory(scene);
+  return executive::runEpisode(episode, std::move(scene), config, secrets, transition_log, {&judge, &images},
+                               std::move(validators));
 }
 
 }  // namespace aonav::evaluation

@@ -27,7 +27,8 @@ SafetyMode parseSafetyMode(const std::string& name) {
   if (name == "off") return SafetyMode::kOff;
   if (name == "check") return SafetyMode::kCheck;
   if (name == "repair") return SafetyMode::kRepair;
-  throwInvalid("safety.mode", name, "expected off, check or repair");
+  if (name == "oracle") return SafetyMode::kOracle;
+  throwInvalid("safety.mode", name, "expected off, check, repair or oracle (the mesh judge as validator: an upper bound, simulator only)");
 }
 
 const char* toString(SafetyMode mode) {
@@ -35,6 +36,7 @@ const char* toString(SafetyMode mode) {
     case SafetyMode::kOff: return "off";
     case SafetyMode::kCheck: return "check";
     case SafetyMode::kRepair: return "repair";
+    case SafetyMode::kOracle: return "oracle";
   }
   return "invalid";
 }

@@ -216,7 +216,7 @@ class Propose : public bt::SyncActionNode {
     if (!step_ || step_parts_ != parts || step_config_ != &ctx.config) {
       step_ = std::make_unique<ProposalStep>(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high,
                                              ctx.config.validator, ctx.config.repair, ctx.config.safety,
-                                             ctx.config.low.http.retry.step_deadline_s);
+                                             ctx.config.low.http.retry.step_deadline_s, ctx.validators);
       step_parts_ = parts;
       step_config_ = &ctx.config;
     }
@@ -335,9 +335,9 @@ class FollowPath : public bt::StatefulActionNode {
     queue_.pop_front();
     // The off arm executes raw LLM paths as AO-Planner does: no guard either.
     if (a != Action::kStop && ctx.config.guard_forward && ctx.config.safety != SafetyMode::kOff) {
-      const planning::OctreePathValidator validator(ctx.map.shared(),
-                                                    validatorParamsFor(ctx.config.validator, ctx.observation));
-      const planning::ExecutionGuard guard(validator, guardParamsFor(ctx.config));
+      const std::unique_ptr<planning::PathValidator> validator =
+          ctx.validators(ctx.map.shared(), validatorParamsFor(ctx.config.validator, ctx.observation));
+      const planning::ExecutionGuard guard(*validator, guardParamsFor(ctx.config));
       ++ctx.stats.guarded_steps;
       if (!guard.check(ctx.observation.agent, a).proven()) {
         // A step the latest map cannot prove (a newly seen obstacle, the controller's deviation):
@@ -529,8 +529,13 @@ void checkNavigationTree(const AonavConfig& config) {
 
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
                           const SecretLookup& secrets, const std::string& transition_log,
-                          const std::vector<DecisionObserver*>& observers) {
+                          const std::vector<DecisionObserver*>& observers, ValidatorFactory validators) {
   const auto t0 = std::chrono::steady_clock::now();
+  if (config.safety == SafetyMode::kOracle && !validators) {
+    throwInvalid("safety.mode", "oracle",
+                 "the oracle arm needs the scene mesh's judge as its validator (aonav run / compare judge episodes "
+                 "with the scene's mesh); it is an upper bound, not a safety layer");
+  }
   std::optional<Eigen::Vector3d> goal;
   if (!episode.goals.empty()) goal = episode.goals.front().position;
   Components primary = makeComponents(config, secrets, scene.get(), goal);
@@ -544,6 +549,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   }
   sim::SimEnvironment env(scene, config.sim);
   NavigationContext ctx(env, config, primary, fallback.get(), observers);
+  if (validators) ctx.validators = std::move(validators);
   ctx.instruction = episode.instruction;
   ctx.episode_id = episode.episode_id;
   ctx.observation = env.reset(sim::episodeStart(episode));

@@ -25,15 +25,30 @@ const ProposalCandidate* StepProposal::chosen() const {
 ProposalStep::ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
                            llm::LowLevelProposer& low, llm::PathAgent& high,
                            const planning::ValidatorParams& validator, const planning::RepairParams& repair,
-                           SafetyMode safety, double llm_step_deadline_s)
+                           SafetyMode safety, double llm_step_deadline_s, ValidatorFactory validators)
     : segmenter_(segmenter), markers_(markers), low_(low), high_(high), validator_params_(validator),
       repair_params_(repair), safety_(safety), llm_step_deadline_s_(llm_step_deadline_s),
+      validators_(validators ? validators : octreeValidatorFactory()),
       pool_(std::make_unique<ThreadPool>(static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u)))) {
   markers_.validate();
   requireParam(llm_step_deadline_s_ > 0 && llm_step_deadline_s_ <= 3600, "llm.retry.step_deadline_s",
                llm_step_deadline_s_, "must be in (0, 3600] s");
   validator_params_.validate();
   repair_params_.validate();
+  // The oracle arm must never quietly run on the map's validator: it is the upper bound only when
+  // the mesh judges.
+  if (safety_ == SafetyMode::kOracle && !validators) {
+    throwInvalid("safety.mode", "oracle",
+                 "the oracle arm needs the scene mesh's judge as its validator (simulator only: aonav run / "
+                 "compare with a scene); it is an upper bound, not a safety layer");
+  }
+}
+
+ValidatorFactory octreeValidatorFactory() {
+  return [](std::shared_ptr<const octomap::OcTree> map, const planning::ValidatorParams& params) {
+    return std::unique_ptr<planning::PathValidator>(
+        std::make_unique<planning::OctreePathValidator>(std::move(map), params));
+  };
 }
 
 planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& params, const Observation& obs) {
@@ -132,7 +147,8 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
 
   // The policy's blind region is that of the cameras that took these views, at this pose.
   step.validator = validatorParamsFor(validator_params_, obs);
-  const planning::OctreePathValidator validator(std::move(map), step.validator);
+  const std::unique_ptr<planning::PathValidator> validator_ptr = validators_(std::move(map), step.validator);
+  const planning::PathValidator& validator = *validator_ptr;
   const planning::OmplPathRepairer repairer(validator, repair_params_);
   int next_id = 1;
   for (size_t i = 0; i < results.size(); ++i) {
@@ -196,6 +212,7 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
         }
         break;
       case SafetyMode::kRepair:
+      case SafetyMode::kOracle:
         c.path = c.repair.points;
         c.usable = c.error.empty() && c.repair.status != planning::RepairStatus::kFailed &&
                    c.repair.verdict.collision_free;

@@ -651,6 +651,12 @@ bool MeshCollisionOracle::collidesAt(const Eigen::Vector3d& p, const OracleRobot
   return impl_->levelSweepCollides(p2, p2, floor, robot);
 }
 
+std::optional<double> MeshCollisionOracle::floorHeight(const Eigen::Vector3d& p, double band) const {
+  if (!std::isfinite(band) || band < 0) throwInvalid("band", band, "must be finite and >= 0");
+  requireFinite(p, "foot point");
+  return impl_->floorAt(p.head<2>(), p.z() - band, p.z() + band);
+}
+
 bool MeshCollisionOracle::sweepCollides(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                         const OracleRobot& robot) const {
   requireRobot(robot);

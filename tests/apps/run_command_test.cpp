@@ -161,5 +161,79 @@ TEST(FailedEpisodes, AnEpisodeWhoseSceneThrowsIsRecordedAndTheNextSceneRuns) {
   EXPECT_GT(rows["2"]["metrics"]["steps"].get<double>(), 0.0);
 }
 
+// A complete result row as aonav writes it, every counter 0 but those of `stats` (merged in, so a
+// key left out of `stats` and of the defaults is absent, as in a row written before it existed).
+json handMadeRow(const std::string& id, const std::string& arm, const json& stats) {
+  json row = {{"episode_id", id}, {"scene_id", "builtin:1"}, {"arm", arm}, {"stopped", true},
+              {"tree_status", "SUCCESS"}, {"seconds", 1.0}, {"status", "ok"}, {"llm_failed_steps", 0},
+              {"llm_error", ""}};
+  row["metrics"] = {{"ne", 1.0}, {"sr", 1.0}, {"sr_without_stop", 1.0}, {"osr", 1.0}, {"spl", 0.5}, {"ndtw", 0.5},
+                    {"sdtw", 0.5}, {"path_length", 4.0}, {"collisions", 0.0}, {"collision_rate", 0.0}, {"steps", 20.0}};
+  row["stats"] = {{"decisions", 0}, {"candidates", 0}, {"usable_candidates", 0}, {"repairs", 0},
+                  {"added_length_m", 0.0},
+                  {"validator", {{"true_positives", 0}, {"false_positives", 0}, {"false_negatives", 0},
+                                 {"true_negatives", 0}, {"unobserved_misses", 0}}},
+                  {"truly_colliding_proposals", 0}, {"repaired_truly_colliding", 0},
+                  {"repaired_unobserved_colliding", 0}, {"repaired_subvoxel_colliding", 0}, {"guarded_steps", 0},
+                  {"guard_stops", 0}, {"contact_collisions", 0}, {"recoveries", 0}, {"give_ups", 0},
+                  {"captured_cases", 0}, {"footprint_clears", 0}, {"fallback_proposals", 0},
+                  {"llm", {{"calls", 0}, {"input_tokens", 0}, {"output_tokens", 0}, {"latency_s", 0.0}, {"cost", 0.0}}},
+                  {"step_overhead_ms_per_decision", 0.0}};
+  row["stats"].merge_patch(stats);
+  return row;
+}
+
+// The arm summary pools the false alarms, misses and decisions without a usable candidate over its
+// rows and divides the pooled counts (never averages per-episode rates); a row written before these
+// counters existed still reads, as zeros, and an oracle arm's rows are rows.
+TEST(ArmSummary, PoolsFalseAlarmsMissesAndDecisionsWithoutAUsableCandidateIntoRates) {
+  ScratchDirectory dir;
+  const fs::path in = dir / "rows";
+  fs::create_directories(in);
+  const std::vector<json> rows = {
+      handMadeRow("1", "repair",
+                  {{"decisions", 4}, {"candidates", 10}, {"truly_colliding_proposals", 3},
+                   {"validator", {{"false_negatives", 1}}}, {"truly_free_candidates", 7}, {"truly_free_unusable", 3},
+                   {"decisions_without_usable", 1},
+                   {"false_alarms",
+                    {{"collision_near_surface", 2}, {"collision", 0}, {"unknown", 1}, {"unsupported", 0}, {"budget", 0}}}}),
+      handMadeRow("2", "repair",
+                  {{"decisions", 6}, {"candidates", 12}, {"truly_colliding_proposals", 1}, {"truly_free_candidates", 11},
+                   {"truly_free_unusable", 2}, {"decisions_without_usable", 2},
+                   {"false_alarms",
+                    {{"collision_near_surface", 0}, {"collision", 1}, {"unknown", 0}, {"unsupported", 1}, {"budget", 1}}}}),
+      handMadeRow("3", "repair", {{"decisions", 5}, {"candidates", 8}}),  // an old row: no new counters
+      handMadeRow("1", "oracle", {{"decisions", 2}, {"candidates", 3}, {"truly_free_candidates", 0}})};
+  std::string text;
+  for (const json& r : rows) text += r.dump() + "\n";
+  std::ofstream(in / "results.jsonl") << text;
+  const CommandResult r = runAonav({"merge", in.string(), "--out", dir / "merged"}, CommandLimits{60.0});
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const json answer = json::parse(r.out);
+  EXPECT_EQ(answer["skipped_lines"], 0) << "the old row and the oracle arm's row are complete rows";
+  const json& s = answer["summary"]["repair"];
+  EXPECT_EQ(s["episodes"], 3);
+  EXPECT_EQ(s["decisions"], 4 + 6 + 5);
+  EXPECT_EQ(s["candidates"], 10 + 12 + 8);
+  EXPECT_EQ(s["truly_free_candidates"], 7 + 11);
+  EXPECT_EQ(s["truly_free_unusable"], 3 + 2);
+  EXPECT_EQ(s["decisions_without_usable"], 1 + 2);
+  EXPECT_EQ(s["false_alarms"], json({{"collision_near_surface", 2}, {"collision", 1}, {"unknown", 1},
+                                     {"unsupported", 1}, {"budget", 1}}));
+  EXPECT_NEAR(s["false_alarm_rate"].get<double>(), 6.0 / 18.0, 1e-12);
+  EXPECT_NEAR(s["false_alarm_rate_by_reason"]["collision_near_surface"].get<double>(), 2.0 / 18.0, 1e-12);
+  for (const char* reason : {"collision", "unknown", "unsupported", "budget"}) {
+    EXPECT_NEAR(s["false_alarm_rate_by_reason"][reason].get<double>(), 1.0 / 18.0, 1e-12) << reason;
+  }
+  EXPECT_NEAR(s["miss_rate"].get<double>(), 1.0 / 4.0, 1e-12);
+  EXPECT_NEAR(s["no_usable_rate"].get<double>(), 3.0 / 15.0, 1e-12);
+  // Nothing to divide by: the rates are 0, not NaN.
+  const json& oracle = answer["summary"]["oracle"];
+  EXPECT_EQ(oracle["episodes"], 1);
+  EXPECT_EQ(oracle["false_alarm_rate"], 0.0);
+  EXPECT_EQ(oracle["miss_rate"], 0.0);
+  EXPECT_NEAR(oracle["no_usable_rate"].get<double>(), 0.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace aonav

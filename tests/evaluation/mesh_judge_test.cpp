@@ -62,6 +62,8 @@ TEST(MeshJudge, AnOracleEpisodeEndsWithStopAndJudgedProposals) {
   EXPECT_EQ(static_cast<int>(out.judgements.size()), out.stats.candidates);
   EXPECT_EQ(out.stats.true_positives + out.stats.false_positives + out.stats.false_negatives + out.stats.true_negatives,
             out.stats.candidates);
+  EXPECT_EQ(out.stats.truly_free_candidates, out.stats.false_positives + out.stats.true_negatives);
+  EXPECT_EQ(out.stats.false_alarms.total(), out.stats.false_positives) << "every false alarm has one reason";
   EXPECT_GT(out.trajectory.steps, 0);
   EXPECT_LE(out.trajectory.steps, config.sim.max_steps);
   EXPECT_LT(out.metrics.navigation_error, episode.geodesic_distance) << "the oracle gets closer";
@@ -399,6 +401,100 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   EXPECT_NE(blind.at(2).first, followed)
       << "without the views the path's own first point (or no viewpoint) decides the blind region";
   EXPECT_NE(fromFirstPoint(ctx, config, captured.proposals[1].points), followed);
+}
+
+// False alarms by reason, each with its positive control, on a map the cameras really made. The
+// robot stands at the origin facing +x in a room with a box at x in [1.5, 2.5] beside the route
+// (its -y face at y = 0.33, inside the map's voxel [0.30, 0.35]) and a tall screen at x in
+// [1.0, 1.2], y in [-1.4, -0.6] that hides the floor behind it. Judged by the real validator:
+// (1) a path 1 cm from the box's face, truly free, refused as a collision: near surface; (2) a path
+// that ends behind the screen, truly free, refused as unknown; (3) a path into the box, truly
+// colliding: refused, but no false alarm; (4) a free path in the open: neither. Verdicts set by
+// hand on the open path, since the map gives them nowhere here: a collision with nothing within a
+// voxel (collision), no floor (unsupported), a judgement that threw (budget).
+TEST(MeshJudge, FalseAlarmsAreCountedUnderTheirReasonWithAPositiveControlForEach) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / "aonav_false_alarms";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
+  ASSERT_DOUBLE_EQ(config.map.resolution, 0.05);
+  const auto scene = roomScene((root / "room.obj").string(),
+                               {{{1.5, 0.33, 0.0}, {2.5, 0.8, 0.8}}, {{1.0, -1.4, 0.0}, {1.2, -0.6, 2.4}}}, config);
+  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
+  StandingRobot robot;
+  MeshJudge judge(scene, config);
+  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  AgentPose pose;
+  pose.p_WB = Eigen::Vector3d(0.0, 0.0, 0.0);
+  pose.yaw = 0.0;
+  ctx.observation = sim::renderObservation(*scene, pose, config.sim);
+  ctx.updateMap();
+  StepProposal proposal;
+  proposal.validator = executive::validatorParamsFor(config.validator, ctx.observation);
+  const planning::OctreePathValidator validator(ctx.map.shared(), proposal.validator);
+  const Path3 open{{0.0, 0.0, 0.0}, {-1.2, -1.0, 0.0}};
+  auto candidate = [&](const Path3& raw) {
+    ProposalCandidate c;
+    c.id = static_cast<int>(proposal.candidates.size()) + 1;
+    c.raw = c.path = raw;
+    c.raw_verdict = validator.validate(raw);
+    c.usable = c.raw_verdict.collision_free;
+    return c;
+  };
+  auto byHand = [&](planning::SegmentStatus status) {
+    ProposalCandidate c = candidate(open);
+    c.raw_verdict.collision_free = false;
+    c.raw_verdict.segments.at(0).status = status;
+    c.usable = false;
+    return c;
+  };
+  proposal.candidates.push_back(candidate({{0.0, 0.0, 0.0}, {1.2, 0.22, 0.0}, {2.8, 0.22, 0.0}}));
+  proposal.candidates.push_back(candidate({{0.0, 0.0, 0.0}, {0.8, -0.2, 0.0}, {2.0, -0.2, 0.0}, {2.0, -1.4, 0.0}}));
+  proposal.candidates.push_back(candidate({{0.0, 0.0, 0.0}, {2.0, 0.6, 0.0}}));
+  proposal.candidates.push_back(candidate(open));
+  proposal.candidates.push_back(byHand(planning::SegmentStatus::kCollision));
+  proposal.candidates.push_back(byHand(planning::SegmentStatus::kUnsupported));
+  ProposalCandidate threw = candidate(open);
+  threw.raw_verdict = planning::PathVerdict{};  // as ProposalStep leaves a judgement that threw
+  threw.error = "judging failed";
+  threw.usable = false;
+  proposal.candidates.push_back(threw);
+  ASSERT_EQ(statusOf(proposal.candidates[0].raw_verdict), "collision") << "the box's face fills the voxel beside the path";
+  ASSERT_EQ(statusOf(proposal.candidates[1].raw_verdict), "unknown") << "the screen hides the floor behind it";
+  ASSERT_EQ(statusOf(proposal.candidates[2].raw_verdict), "collision");
+  ASSERT_EQ(statusOf(proposal.candidates[3].raw_verdict), "free");
+
+  ctx.stats.decisions = 1;
+  judge.onDecision(proposal, ctx);
+  ASSERT_EQ(ctx.judgements.size(), proposal.candidates.size());
+  const std::vector<std::string> want = {"collision_near_surface", "unknown", "", "", "collision", "unsupported", "budget"};
+  for (size_t k = 0; k < want.size(); ++k) EXPECT_EQ(ctx.judgements[k].refusal, want[k]) << "candidate " << k + 1;
+  EXPECT_TRUE(ctx.judgements[2].raw_truly_collides) << "the path into the box truly collides";
+  const EpisodeStats& s = ctx.stats;
+  EXPECT_EQ(s.truly_free_candidates, 6);
+  EXPECT_EQ(s.truly_free_unusable, 5) << "all but the open path";
+  EXPECT_EQ(s.false_alarms.collision_near_surface, 1);
+  EXPECT_EQ(s.false_alarms.unknown, 1);
+  EXPECT_EQ(s.false_alarms.collision, 1);
+  EXPECT_EQ(s.false_alarms.unsupported, 1);
+  EXPECT_EQ(s.false_alarms.budget, 1);
+  EXPECT_EQ(s.false_alarms.total(), s.false_positives) << "a false alarm is a false positive, each counted once";
+  EXPECT_EQ(s.decisions_without_usable, 0) << "the open path was usable";
+
+  // Decisions left with nothing to follow: no candidate at all, or none usable.
+  StepProposal empty;
+  empty.validator = proposal.validator;
+  ctx.stats.decisions = 2;
+  judge.onDecision(empty, ctx);
+  EXPECT_EQ(ctx.stats.decisions_without_usable, 1);
+  StepProposal refused;
+  refused.validator = proposal.validator;
+  refused.candidates = {proposal.candidates[0]};
+  ctx.stats.decisions = 3;
+  judge.onDecision(refused, ctx);
+  EXPECT_EQ(ctx.stats.decisions_without_usable, 2);
+  EXPECT_EQ(ctx.stats.false_alarms.collision_near_surface, 2);
 }
 
 }  // namespace

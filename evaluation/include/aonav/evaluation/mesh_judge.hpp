@@ -15,7 +15,9 @@ namespace aonav::evaluation {
 /// DecisionObserver hook; the runtime itself needs no scene. Every candidate of every decision is
 /// judged against the scene mesh (CandidateJudgement, the validator's true/false positives and
 /// negatives, repaired paths that truly collide; a miss or colliding repair that only the
-/// unknown-space policy allowed counts as unobserved), and every executed FORWARD by the
+/// unknown-space policy allowed counts as unobserved; a truly free one the validator refused is a
+/// false alarm, counted under its reason, EpisodeStats::FalseAlarms, with the reason in
+/// CandidateJudgement::refusal), and every executed FORWARD by the
 /// displacement that happened (contact_collisions, bare robot). With a capture folder, every
 /// decision where a raw proposal truly collided, the validator missed or a repair failed, and every
 /// executed move that truly collided, is written there as a regression case (see regression.hpp).

@@ -27,6 +27,11 @@ enum class SafetyMode {
   kOff,     ///< raw LLM paths are executed, as AO-Planner does
   kCheck,   ///< colliding candidates are dropped
   kRepair,  ///< failing segments are repaired by OMPL, unrepairable candidates dropped
+  /// The upper bound, simulator only: the repair arm with the scene mesh's exact judge in place of
+  /// the validator (and as the repairer's validity checker and the execution guard's). What a
+  /// perfect safety layer would cost; never a result of the safety layer. Runs only where a judge
+  /// supplies that validator (evaluation::runJudgedEpisode with a scene).
+  kOracle,
 };
 SafetyMode parseSafetyMode(const std::string& name);
 const char* toString(SafetyMode mode);

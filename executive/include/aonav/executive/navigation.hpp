@@ -30,6 +30,10 @@ struct CandidateJudgement {
   bool repaired_truly_collides = false;
   bool usable = false;
   bool blind_region = false;             ///< a miss or colliding repair that only the blind region allowed
+  /// Why the validator refused a truly free raw path (a false alarm), one of "budget",
+  /// "collision_near_surface", "collision", "unknown", "unsupported" (see EpisodeStats); "" when
+  /// the path truly collides or was not refused.
+  std::string refusal;
 };
 
 /// The execution guard's parameters of a configuration: the controller's steps
@@ -52,6 +56,26 @@ struct EpisodeStats {
   int unobserved_misses = 0;
   int true_negatives = 0;
   int truly_colliding_proposals = 0;
+  /// Raw candidates that are not truly unsafe (trulyUnsafe: no mesh contact, mesh floor all along).
+  int truly_free_candidates = 0;
+  int truly_free_unusable = 0;       ///< of which not usable in the arm (not offered to the PathAgent)
+  int decisions_without_usable = 0;  ///< decisions at which no candidate was usable (none at all included)
+  /// False alarms: truly free raw candidates the validator refused, each counted under one reason,
+  /// checked in this order. budget: it could not be judged (ProposalCandidate::error, or no
+  /// blocked segment recorded). collision_near_surface: the first blocked segment is a collision
+  /// and the bare robot grown by one map voxel (radius and top, bottom lowered, not below 0)
+  /// touches the mesh along the path: a true surface within a voxel. collision: other collisions
+  /// (nothing within a voxel: map noise or padding). unknown, unsupported: the first blocked
+  /// segment's status.
+  struct FalseAlarms {
+    int collision_near_surface = 0;
+    int collision = 0;
+    int unknown = 0;
+    int unsupported = 0;
+    int budget = 0;
+    int total() const { return collision_near_surface + collision + unknown + unsupported + budget; }
+  };
+  FalseAlarms false_alarms;
   int repaired_truly_colliding = 0;  ///< repaired paths that truly collide (blind-region ones included)
   int repaired_unobserved_colliding = 0;  ///< of which only the unknown-space policy let them through
   /// of which the contact is with a surface within a voxel of an observed one, in space the map holds
@@ -121,6 +145,9 @@ struct NavigationContext {
   Components& primary;
   Components* fallback;
   std::vector<DecisionObserver*> observers;  ///< called in order (not owned)
+  /// Makes the validator of every proposal step and of the execution guard (the octree validator
+  /// of the live map; the mesh judge in the oracle arm).
+  ValidatorFactory validators = octreeValidatorFactory();
   perception::OccupancyMapBuilder map;
   control::RotateThenForwardController controller;
   Observation observation;
@@ -209,8 +236,11 @@ struct EpisodeOutcome {
 /// executive.max_tree_nodes, a bad port, or a tree that spends executive.max_ticks_per_step node
 /// ticks without a step of the robot (it is halted first), and naming the log file when a write
 /// to it fails.
+/// `validators` replaces the octree validator of the live map for judging, repairing and guarding
+/// (evaluation::runJudgedEpisode passes the mesh judge in the oracle arm); empty = the map's.
+/// @throws InvalidArgument for safety.mode = oracle without `validators`.
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
                           const AonavConfig& config, const SecretLookup& secrets, const std::string& transition_log,
-                          const std::vector<DecisionObserver*>& observers = {});
+                          const std::vector<DecisionObserver*>& observers = {}, ValidatorFactory validators = {});
 
 }  // namespace aonav::executive

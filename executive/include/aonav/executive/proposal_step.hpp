@@ -114,6 +114,15 @@ class AsyncMapUpdate {
   std::chrono::steady_clock::time_point started_, finished_;
 };
 
+/// Makes the validator a step judges its candidates with (and the repairer plans with), and the
+/// execution guard proves each action with: the octree validator of `map` by default
+/// (octreeValidatorFactory); the oracle arm's judge (evaluation::MeshPathValidator) otherwise.
+using ValidatorFactory = std::function<std::unique_ptr<planning::PathValidator>(
+    std::shared_ptr<const octomap::OcTree> map, const planning::ValidatorParams& params)>;
+
+/// planning::OctreePathValidator of the map with the parameters.
+ValidatorFactory octreeValidatorFactory();
+
 /// The validator's parameters for one observation: the blind region of its cameras (height and
 /// vertical field of view read from the first view, heading from the agent) at the agent's pose.
 planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& params, const Observation& obs);
@@ -129,10 +138,13 @@ planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& pa
 /// parts; not thread-safe.
 class ProposalStep {
  public:
+  /// `validators` makes each step's validator (empty: octreeValidatorFactory()). SafetyMode::kOracle
+  /// acts as kRepair and needs a factory of the mesh judge: without one it is refused
+  /// (InvalidArgument naming safety.mode), never run on the map's validator.
   ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
                llm::LowLevelProposer& low, llm::PathAgent& high, const planning::ValidatorParams& validator,
                const planning::RepairParams& repair, SafetyMode safety,
-               double llm_step_deadline_s = llm::RetryParams{}.step_deadline_s);
+               double llm_step_deadline_s = llm::RetryParams{}.step_deadline_s, ValidatorFactory validators = {});
 
   StepProposal run(const Observation& observation, std::shared_ptr<const octomap::OcTree> map,
                    const std::string& instruction, const std::vector<std::string>& history, int decision);
@@ -150,6 +162,7 @@ class ProposalStep {
   planning::RepairParams repair_params_;
   SafetyMode safety_;
   double llm_step_deadline_s_;
+  ValidatorFactory validators_;
   std::unique_ptr<ThreadPool> pool_;  ///< repairs of the step's candidates run concurrently
 };
 

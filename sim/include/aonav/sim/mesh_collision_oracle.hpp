@@ -77,6 +77,10 @@ class MeshCollisionOracle {
   /// @throws InvalidArgument for a bad robot (see OracleRobot) or a non-finite point; likewise
   /// sweepCollides and pathCollides.
   bool collidesAt(const Eigen::Vector3d& p, const OracleRobot& robot) const;
+  /// The height of the mesh floor under foot point p (the highest surface on the vertical line
+  /// through p within `band` of p.z, as the body stands on), or nullopt where there is none.
+  /// @throws InvalidArgument for a non-finite p or band < 0.
+  std::optional<double> floorHeight(const Eigen::Vector3d& p, double band) const;
   /// True when the robot walking straight from foot point a to b (W, m) on the mesh floor touches
   /// the mesh: exact where the floor is level, dense poses as described above otherwise.
   bool sweepCollides(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
