@@ -16,6 +16,7 @@ add_executable(aonav
   regress_command.cpp
   run_command.cpp
   run_setup.cpp
+  safety_cost_command.cpp
   sim_commands.cpp
   tree_command.cpp
 )

@@ -3,8 +3,10 @@
 // the runner that executes it once the command line is parsed (main.cpp runs the one given).
 #include "cli_commands.hpp"
 
+#include <algorithm>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "commands.hpp"
 #include "compare_command.hpp"
@@ -12,6 +14,7 @@
 #include "pseudolabels_command.hpp"
 #include "regress_command.hpp"
 #include "run_command.hpp"
+#include "safety_cost_command.hpp"
 #include "sim_commands.hpp"
 #include "tree_command.hpp"
 
@@ -338,7 +341,9 @@ Runner addRunCommand(CLI::App& app) {
                   "sim.scenes_dir when set");
   run->add_option("--episode-ids", run_options.episode_ids,
                   "run only these episodes: one id per line (# comments) or a JSON list (default: all)");
-  run->add_option("--safety", run_options.safety, "off | check | repair (overrides safety.mode)");
+  run->add_option("--safety", run_options.safety,
+                  "off | check | repair | oracle (overrides safety.mode; oracle: the upper bound, the scene mesh's "
+                  "judge as validator, simulator only)");
   run->add_option("--out", run_options.out, "output folder")->capture_default_str();
   run->add_option("--shard", run_options.shard,
                   "i/N: run shard i of N (0 <= i < N). With at least N scenes a shard takes whole scenes (largest "
@@ -362,7 +367,9 @@ Runner addCompareCommand(CLI::App& app) {
       "compare", "run the same episodes under each safety arm and compare them side by side (summary.json, "
                  "summary.md, results.csv, pictures as PNG and SVG; a JSON answer on stdout)");
   addConfigOptions(*compare, compare_options.config);
-  compare->add_option("--arms", compare_options.arms, "comma-separated arms")->capture_default_str();
+  compare->add_option("--arms", compare_options.arms,
+                      "comma-separated arms of off, check, repair, oracle (oracle: the upper bound, simulator only)")
+      ->capture_default_str();
   compare->add_option("--episodes", compare_options.episodes,
                       "R2R-CE episode file (default: generated); scene_ids resolve under sim.scenes_dir when set");
   compare->add_option("--episode-ids", compare_options.episode_ids,
@@ -371,6 +378,49 @@ Runner addCompareCommand(CLI::App& app) {
   compare->add_flag("--dry-run", compare_options.dry_run,
                     "print the estimate of model calls, tokens and cost of every arm (JSON) and exit 0 without running");
   return [options]() { return runCompare(*options); };
+}
+
+Runner addSafetyCostCommand(CLI::App& app) {
+  auto options = std::make_shared<SafetyCostOptions>();
+  SafetyCostOptions& o = *options;
+  o.jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  auto* cost = app.add_subcommand(
+      "safety-cost",
+      "the safety-cost benchmark (issue 23): every arm on the same generated episodes of --apartments apartments "
+      "(and --home), each (scene, arm) a child 'aonav run' in OUT/scenes/NAME/ARM (log beside it), --jobs at once, "
+      "longest first; then OUT/summary.{json,md}: pooled and per-scene SR, OSR, SPL, NE, nDTW, collisions, mesh "
+      "contacts, false alarms by reason, misses, empty choices, paired bootstrap differences and the issue's targets. "
+      "Rerunning resumes. Progress on stderr, one JSON answer on stdout; exit 2 at the end when a unit failed");
+  cost->footer(
+      "Every unit runs the demo's proposers (heuristic low level with its error model, llm.high.provider=oracle) "
+      "with run.seed = K for builtin:K (--home-seed for --home); --set overrides them. The oracle arm is the upper "
+      "bound (the scene mesh's exact judge as validator: simulator only), never a safety-layer result. Sizing "
+      "(measured, 2 cores): see apps/README.md.");
+  addConfigOptions(*cost, o.config);
+  cost->add_option("--out", o.out, "output folder")->capture_default_str();
+  cost->add_option("--apartments", o.apartments, "generated apartments builtin:K (1 to 1000)")->capture_default_str();
+  cost->add_option("--first-apartment", o.first_apartment, "K of the first apartment; the others follow")
+      ->capture_default_str();
+  cost->add_option("--episodes-per-scene", o.episodes_per_scene, "generated episodes per apartment")
+      ->capture_default_str();
+  cost->add_option("--home", o.home,
+                   "FILE: one more scene, a mesh (e.g. DATA/omplapp/Home_env.dae, OMPL's Home world; DATA is the "
+                   "shared data folder); default none");
+  cost->add_option("--home-scale", o.home_scale, "--home's units to metres (0.0254: inches)")->capture_default_str();
+  cost->add_option("--home-episodes", o.home_episodes, "generated episodes in --home")->capture_default_str();
+  cost->add_option("--home-seed", o.home_seed, "run.seed of --home's episodes")->capture_default_str();
+  cost->add_option("--min-geodesic", o.min_geodesic,
+                   "run.min_geodesic of the generated episodes (m; 6 = twice the goal radius, so no goal is in reach "
+                   "from the route's first half)")
+      ->capture_default_str();
+  cost->add_option("--arms", o.arms, "comma-separated arms of off, check, repair, oracle")->capture_default_str();
+  cost->add_option("--jobs", o.jobs, "units run at once (default: the hardware threads)")->capture_default_str();
+  cost->add_flag("--dry-run", o.dry_run,
+                 "print the plan (scenes, episodes, arms, every unit's command) as JSON and exit 0; nothing written");
+  cost->add_flag("--report-only", o.report_only,
+                 "only re-aggregate OUT (its plan.json, run.json and results) into summary.{json,md}; other options "
+                 "are not used");
+  return [options]() { return runSafetyCost(*options); };
 }
 
 Runner addMergeCommand(CLI::App& app) {

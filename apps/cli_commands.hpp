@@ -24,6 +24,7 @@ Runner addMetricsCommand(CLI::App& app);
 Runner addProposeCommand(CLI::App& app);
 Runner addRunCommand(CLI::App& app);
 Runner addCompareCommand(CLI::App& app);
+Runner addSafetyCostCommand(CLI::App& app);
 Runner addMergeCommand(CLI::App& app);
 Runner addRegressCommand(CLI::App& app);
 Runner addCorpusCommand(CLI::App& app);

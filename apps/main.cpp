@@ -96,7 +96,8 @@ int runMain(int argc, char** argv) {
         aonav::apps::addActionsCommand, aonav::apps::addDemoCommand, aonav::apps::addBenchCommand,
         aonav::apps::addRenderCommand, aonav::apps::addEpisodesCommand, aonav::apps::addMetricsCommand,
         aonav::apps::addProposeCommand, aonav::apps::addRunCommand, aonav::apps::addCompareCommand,
-        aonav::apps::addMergeCommand, aonav::apps::addRegressCommand, aonav::apps::addCorpusCommand,
+        aonav::apps::addSafetyCostCommand, aonav::apps::addMergeCommand, aonav::apps::addRegressCommand,
+        aonav::apps::addCorpusCommand,
         aonav::apps::addTreeCommand, aonav::apps::addPseudolabelsCommand, aonav::apps::addConfigCommand}) {
     aonav::apps::Runner runner = addCommand(app);
     commands.emplace_back(app.get_subcommands([](const CLI::App*) { return true; }).back(), std::move(runner));

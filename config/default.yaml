@@ -11,6 +11,11 @@ map:                         # OctoMap built from the depth views (perception/RE
   occupancy_threshold: 0.5
   zero_depth: invalid        # invalid | no_return
   threads: 2
+  subvoxel_evidence: true    # keep, per voxel, the box of the surface its depth returns stand for (each up to
+                             # halfway to its neighbours' returns, to the next ray at an edge), clipped to
+                             # the voxel; the validator checks the robot against those boxes, not whole voxels
+  evidence_noise: 0.005      # depth noise the boxes assume (m), in [0, resolution]: simulated depth; set a
+                             # real sensor's own (often 0.01-0.03 m)
 robot:                       # the checked robot cylinder (planning/README.md)
   radius: 0.1
   height: 1.5
@@ -36,6 +41,9 @@ repair:                      # OMPL repair of failing segments, under the valida
   on_failure: truncate       # truncate | reject
   detour_clearance: 0.05     # extra radius detours first try to keep (m): the controller turns in 15 deg
                              # steps and drifts from a path pulled tight against an obstacle
+  prefix_min_length: 0.5     # receding horizon (m; 0 = off): a failed repair's proven prefix (truncated,
+                             # re-validated free) at least this long is offered as that prefix ("proven
+                             # prefix"): follow what is proven, look again from its end, decide again
 control:
   mode: reached_pose         # reached_pose | etpnav
   goal_tolerance: 0.125

@@ -136,9 +136,9 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
   // A miss is told apart from what the stated policy allows: where the truth first fails, does
   // the robot overlap unobserved space the policy let through (the same map with unknown space
   // an obstacle blocks it there)?
-  std::unique_ptr<planning::OctreePathValidator> judge;
+  std::unique_ptr<planning::PathValidator> judge;  // the step's own validator (the map's evidence with it)
   auto unobserved = [&](const Path3& path) {
-    if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
+    if (!judge) judge = ctx.validators(ctx.map.shared(), proposal.validator);
     return executive::failureLiesInUnobservedSpace(oracle, robot, config_.validator.floor_band, *judge, path);
   };
   for (const ProposalCandidate& c : proposal.candidates) {
@@ -148,7 +148,8 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     const double band = config_.validator.floor_band;
     j.raw_truly_collides = executive::trulyUnsafe(oracle, robot, band, c.raw);
     j.flagged = !c.raw_verdict.collision_free;
-    j.repaired = c.repair.status == planning::RepairStatus::kRepaired;
+    // A followed path the repair made: a detour, or the proven prefix of a failed repair.
+    j.repaired = c.repair.status == planning::RepairStatus::kRepaired || (c.usable && c.safety == "proven prefix");
     j.repaired_truly_collides = j.repaired && executive::trulyUnsafe(oracle, robot, band, c.repair.points);
     j.usable = c.usable;
     if (!j.raw_truly_collides) {
@@ -166,7 +167,7 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     // A colliding repair the map cannot show: its contact is with a surface a voxel from an observed
     // one, inside space the map holds as free.
     const bool subvoxel_repair = j.repaired_truly_collides && !blind_repair && [&] {
-      if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
+      if (!judge) judge = ctx.validators(ctx.map.shared(), proposal.validator);
       return executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, config_.validator.floor_band, *judge,
                                                         config_.map.resolution, c.repair.points);
     }();

@@ -360,6 +360,8 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("map.occupancy_threshold", c.map.occupancy_threshold);
   c.map.zero_depth = r.parsed("map.zero_depth", [](const std::string& v) { return perception::parseZeroDepth(v); });
   r.read("map.threads", c.map.threads);
+  r.read("map.subvoxel_evidence", c.map.subvoxel_evidence);
+  r.read("map.evidence_noise", c.map.evidence_noise);
   c.map.validate();
   r.read("robot.radius", c.validator.robot.radius);
   r.read("robot.height", c.validator.robot.height);
@@ -379,6 +381,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   c.repair.on_failure = r.parsed("repair.on_failure", [](const std::string& v) { return planning::parseRepairFailurePolicy(v); });
   r.read("repair.detour_clearance", c.repair.detour_clearance);
   r.read("repair.max_iterations", c.repair.max_iterations);
+  r.read("repair.prefix_min_length", c.repair.prefix_min_length);
   c.repair.validate();
   c.control.mode = r.parsed("control.mode", [](const std::string& v) { return control::parseControllerMode(v); });
   r.read("control.goal_tolerance", c.control.goal_tolerance);

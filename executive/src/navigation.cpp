@@ -40,7 +40,14 @@ planning::GuardParams guardParamsFor(const AonavConfig& config) {
 
 NavigationContext::NavigationContext(Environment& environment, const AonavConfig& c, Components& p, Components* f,
                                      std::vector<DecisionObserver*> o)
-    : env(environment), config(c), primary(p), fallback(f), observers(std::move(o)), map(c.map), controller(c.control) {}
+    : env(environment), config(c), primary(p), fallback(f), observers(std::move(o)), map(c.map), controller(c.control) {
+  // The live map's validator, with its sub-voxel evidence (read when a step or the guard makes one,
+  // never during an insertion).
+  validators = [this](std::shared_ptr<const octomap::OcTree> live, const planning::ValidatorParams& params) {
+    return std::unique_ptr<planning::PathValidator>(
+        std::make_unique<planning::OctreePathValidator>(std::move(live), params, this->map.evidence()));
+  };
+}
 
 void NavigationContext::stepped() {
   if (tree != nullptr) tree->resetTickBudget();

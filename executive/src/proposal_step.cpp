@@ -212,14 +212,24 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
         }
         break;
       case SafetyMode::kRepair:
-      case SafetyMode::kOracle:
+      case SafetyMode::kOracle: {
         c.path = c.repair.points;
-        c.usable = c.error.empty() && c.repair.status != planning::RepairStatus::kFailed &&
-                   c.repair.verdict.collision_free;
-        c.safety = c.repair.status == planning::RepairStatus::kUnchanged
-                       ? "free"
-                       : (c.usable ? "repaired" : "dropped: " + c.repair.message);
+        const bool proven = c.error.empty() && c.repair.verdict.collision_free && !c.repair.points.empty();
+        // Receding horizon: the proven prefix of a repair that failed, when it is long enough.
+        const bool prefix = c.repair.status == planning::RepairStatus::kFailed &&
+                            c.repair.failure_outcome == "truncated" && repair_params_.prefix_min_length > 0.0 &&
+                            c.repair.points.size() >= 2 &&
+                            pathLength(c.repair.points) >= repair_params_.prefix_min_length - 1e-9;
+        c.usable = proven && (c.repair.status != planning::RepairStatus::kFailed || prefix);
+        if (c.repair.status == planning::RepairStatus::kUnchanged) {
+          c.safety = "free";
+        } else if (!c.usable) {
+          c.safety = "dropped: " + c.repair.message;
+        } else {
+          c.safety = c.repair.status == planning::RepairStatus::kRepaired ? "repaired" : "proven prefix";
+        }
         break;
+      }
     }
   }
   // The PathAgent sees every usable candidate drawn on the views (repaired paths projected).

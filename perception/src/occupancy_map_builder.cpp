@@ -35,6 +35,9 @@ void OccupancyMapParams::validate() const {
   requireParam(std::isfinite(min_range) && min_range >= 0.0 && min_range < max_range,
                "map.min_range", min_range, "must be in [0, max_range) m");
   requireParam(threads >= 1 && threads <= 64, "map.threads", threads, "must be in [1, 64]");
+  requireParam(std::isfinite(evidence_noise) && evidence_noise >= 0.0 && evidence_noise <= resolution,
+               "map.evidence_noise", evidence_noise, "must be in [0, map.resolution] m");
+
 }
 
 void applySensorModel(const OccupancyMapParams& params, octomap::OcTree& tree) {
@@ -86,6 +89,8 @@ struct VoxelUpdate {
 // The endpoints of one merged update, gathered from views or a cloud.
 struct Endpoints {
   std::vector<OcTreeKey> hit_keys;          // endpoint voxels within range (repeats allowed)
+  std::vector<SubVoxelEvidence::Box> hit_boxes;  // with evidence: each hit_keys entry's returns, grown
+  std::vector<Eigen::Vector3f> points;      // scratch: with evidence, one view's returns (W; NaN: none)
   std::vector<OcTreeKey> far_keys;          // raw voxels of returns beyond range (repeats allowed)
   std::vector<Eigen::Vector3d> no_return;   // already clipped ends of no-return rays
   DepthStats stats;
@@ -108,7 +113,8 @@ struct GridBox {
 
 class OccupancyMapBuilder::Impl {
  public:
-  Impl(const OccupancyMapParams& params, OcTree& tree) : params_(params), tree_(tree) {}
+  Impl(const OccupancyMapParams& params, OcTree& tree, SubVoxelEvidence* evidence)
+      : params_(params), tree_(tree), evidence_(evidence) {}
 
   // Gathers one view's endpoints; views are independent, so this runs on several threads.
   // Each return is computed exactly as `X_WC * camera.unproject(u, v, d)` (the cloud a caller would
@@ -139,6 +145,81 @@ class OccupancyMapBuilder::Impl {
     for (int u = 0; u < k.width; ++u) column[static_cast<size_t>(u)] = u - offset - k.cx;
     const bool zero_is_no_return = params_.zero_depth == ZeroDepth::kNoReturn;
     out.hit_keys.reserve(out.hit_keys.size() + static_cast<size_t>(k.width) * k.height / 4);
+    const bool boxes = evidence_ != nullptr;
+    // With evidence, every return's point first (NaN where there is none), for its neighbours.
+    std::vector<Eigen::Vector3f>& points = out.points;
+    if (boxes) {
+      points.resize(static_cast<size_t>(k.width) * k.height);
+      for (int v = 0; v < k.height; ++v) {
+        const float* row = view.depth.data.data() + static_cast<size_t>(v) * k.width;
+        const double row_y = v - offset - k.cy;
+        for (int u = 0; u < k.width; ++u) {
+          const float d = row[u];
+          Eigen::Vector3f& q = points[static_cast<size_t>(v) * k.width + u];
+          if (!(d > 0.0f) || std::isinf(d)) {
+            q.setConstant(std::numeric_limits<float>::quiet_NaN());
+            continue;
+          }
+          const double dd = d;
+          q = (view.X_WC * Eigen::Vector3d(column[static_cast<size_t>(u)] * dd / k.fx, row_y * dd / k.fy, dd)).cast<float>();
+        }
+      }
+    }
+    // The surface a return (u, v) at depth d stands for: up to halfway to each of its 8 neighbours'
+    // returns and the centre of each of its 4 pixel cells (the bilinear surface between the returns
+    // lies in the box of those points), and where a neighbour has no return or is not on the same
+    // plane (an edge, a crease), up to that neighbour's ray at depth d; a return on the image's
+    // border leaves its voxel whole (the surface goes on out of view); then grown by the depth noise.
+    auto surfaceBox = [&](int u, int v, double d, const Eigen::Vector3f& q) {
+      // On the image's border the surface goes on out of view: the voxel counts whole.
+      if (u == 0 || v == 0 || u == k.width - 1 || v == k.height - 1) {
+        const float inf = std::numeric_limits<float>::infinity();
+        return SubVoxelEvidence::Box{Eigen::Vector3f::Constant(-inf), Eigen::Vector3f::Constant(inf)};
+      }
+      SubVoxelEvidence::Box b{q, q};
+      auto grow = [&b](const Eigen::Vector3f& x) {
+        b.lo = b.lo.cwiseMin(x);
+        b.hi = b.hi.cwiseMax(x);
+      };
+      auto at = [&](int du, int dv) -> const Eigen::Vector3f* {
+        const int uu = u + du, vv = v + dv;
+        if (uu < 0 || vv < 0 || uu >= k.width || vv >= k.height) return nullptr;
+        const Eigen::Vector3f& x = points[static_cast<size_t>(vv) * k.width + uu];
+        return std::isnan(x.x()) ? nullptr : &x;
+      };
+      auto depthOf = [&](int du, int dv) {
+        return static_cast<double>(view.depth.data[static_cast<size_t>(v + dv) * k.width + (u + du)]);
+      };
+      for (int dv = -1; dv <= 1; ++dv) {
+        for (int du = -1; du <= 1; ++du) {
+          if (du == 0 && dv == 0) continue;
+          const Eigen::Vector3f* n = at(du, dv);
+          if (n != nullptr) grow(0.5f * (q + *n));
+          // Unless the surface is one plane across the three pixels (its inverse depth is linear in
+          // the pixel coordinates), the return sits at an edge or a crease: the surface may reach
+          // out to the neighbour's ray (a convex corner bulges beyond the chord of the returns).
+          auto planar = [&] {
+            if (at(-du, -dv) == nullptr) return false;
+            const double inv = 1.0 / d, inv_n = 1.0 / depthOf(du, dv), inv_o = 1.0 / depthOf(-du, -dv);
+            return std::fabs(inv_n + inv_o - 2.0 * inv) <= 0.1 * std::fabs(inv_n - inv_o) + 2e-3 * inv;
+          };
+          if (n == nullptr || !planar()) {
+            const double x = (u + du) - offset - k.cx, y = (v + dv) - offset - k.cy;
+            grow((view.X_WC * Eigen::Vector3d(x * d / k.fx, y * d / k.fy, d)).cast<float>());
+          }
+        }
+      }
+      for (int dv : {-1, 1}) {
+        for (int du : {-1, 1}) {
+          const Eigen::Vector3f *a = at(du, 0), *c = at(0, dv), *e = at(du, dv);
+          if (a != nullptr && c != nullptr && e != nullptr) grow(0.25f * (q + *a + *c + *e));
+        }
+      }
+      const float noise = static_cast<float>(params_.evidence_noise);
+      b.lo.array() -= noise;
+      b.hi.array() += noise;
+      return b;
+    };
     for (int v = 0; v < k.height; ++v) {
       const float* row = view.depth.data.data() + static_cast<size_t>(v) * k.width;
       const double row_y = v - offset - k.cy;
@@ -199,7 +280,17 @@ class OccupancyMapBuilder::Impl {
         if (ex * ex + ey * ey + ez * ez <= sure_range_sq ||
             (tree_.keyToCoord(key) - origin_f).norm() <= params_.max_range) {
           ++stats.hits;
-          if (!have_last || !(key == last)) out.hit_keys.push_back(key);
+          const bool new_voxel = !have_last || !(key == last);
+          if (new_voxel) out.hit_keys.push_back(key);
+          if (boxes) {
+            const SubVoxelEvidence::Box b = surfaceBox(u, v, dd, Eigen::Vector3f(pf[0], pf[1], pf[2]));
+            if (new_voxel) {
+              out.hit_boxes.push_back(b);
+            } else {
+              out.hit_boxes.back().lo = out.hit_boxes.back().lo.cwiseMin(b.lo);
+              out.hit_boxes.back().hi = out.hit_boxes.back().hi.cwiseMax(b.hi);
+            }
+          }
           last = key;
           have_last = true;
         } else {
@@ -223,6 +314,11 @@ class OccupancyMapBuilder::Impl {
       if ((tree_.keyToCoord(key) - origin_f).norm() <= params_.max_range) {
         ++out.stats.hits;
         out.hit_keys.push_back(key);
+        // A cloud's return has no ray spacing to bound it by: its voxel counts whole.
+        if (evidence_ != nullptr) {
+          const float inf = std::numeric_limits<float>::infinity();
+          out.hit_boxes.push_back({Eigen::Vector3f::Constant(-inf), Eigen::Vector3f::Constant(inf)});
+        }
       } else {
         ++out.stats.beyond_max_range;
         out.far_keys.push_back(key);
@@ -235,6 +331,7 @@ class OccupancyMapBuilder::Impl {
     if (parts_.size() < count) parts_.resize(count);
     for (size_t i = 0; i < count; ++i) {
       parts_[i].hit_keys.clear();
+      parts_[i].hit_boxes.clear();
       parts_[i].far_keys.clear();
       parts_[i].no_return.clear();
       parts_[i].stats = DepthStats{};
@@ -338,7 +435,47 @@ class OccupancyMapBuilder::Impl {
 
     traverseAll(origin, ray_ends, box);
     applyGrid(box, result);
+    recordEvidence(part_count);
     return result;
+  }
+
+  // Grows the evidence of every voxel a return's box reaches (its own, and a neighbour where the
+  // surface it stands for crosses a voxel face) by that box clipped to the voxel. A box the return's
+  // own voxel leaves whole (unbounded) is kept to that voxel.
+  void recordEvidence(size_t part_count) const {
+    if (evidence_ == nullptr) return;
+    const double res = tree_.getResolution();
+    for (size_t i = 0; i < part_count; ++i) {
+      const Endpoints& part = parts_[i];
+      for (size_t j = 0; j < part.hit_keys.size() && j < part.hit_boxes.size(); ++j) {
+        const OcTreeKey& own = part.hit_keys[j];
+        const SubVoxelEvidence::Box& b = part.hit_boxes[j];
+        int lo_key[3], hi_key[3];
+        for (int a = 0; a < 3; ++a) {
+          lo_key[a] = own[a];
+          hi_key[a] = own[a];
+          if (!std::isfinite(b.lo[a]) || !std::isfinite(b.hi[a])) continue;
+          const double c = tree_.keyToCoord(own[a]);
+          if (b.lo[a] < c - 0.5 * res) lo_key[a] = std::max(0, lo_key[a] - 1);
+          if (b.hi[a] > c + 0.5 * res) hi_key[a] = std::min(65535, hi_key[a] + 1);
+        }
+        for (int kx = lo_key[0]; kx <= hi_key[0]; ++kx) {
+          for (int ky = lo_key[1]; ky <= hi_key[1]; ++ky) {
+            for (int kz = lo_key[2]; kz <= hi_key[2]; ++kz) {
+              const OcTreeKey k(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky),
+                                static_cast<octomap::key_type>(kz));
+              const octomap::point3d c = tree_.keyToCoord(k);
+              const Eigen::Vector3f lo(static_cast<float>(c.x() - 0.5 * res), static_cast<float>(c.y() - 0.5 * res),
+                                       static_cast<float>(c.z() - 0.5 * res));
+              const Eigen::Vector3f hi = lo.array() + static_cast<float>(res);
+              const Eigen::Vector3f clipped_lo = b.lo.cwiseMax(lo), clipped_hi = b.hi.cwiseMin(hi);
+              if ((clipped_lo.array() > clipped_hi.array()).any()) continue;
+              evidence_->add(k[0], k[1], k[2], clipped_lo, clipped_hi);
+            }
+          }
+        }
+      }
+    }
   }
 
  private:
@@ -732,6 +869,7 @@ class OccupancyMapBuilder::Impl {
 
   const OccupancyMapParams& params_;
   OcTree& tree_;
+  SubVoxelEvidence* evidence_;  // null: none kept
   std::vector<Endpoints> parts_;
   std::vector<Eigen::Vector3d> ray_ends_;
   std::vector<uint8_t> grid_;
@@ -752,6 +890,7 @@ OccupancyMapBuilder::OccupancyMapBuilder(const OccupancyMapParams& params,
                                          std::shared_ptr<octomap::OcTree> tree)
     : params_(params) {
   params_.validate();
+  const bool continued = tree != nullptr;
   if (tree) {
     if (std::fabs(tree->getResolution() - params_.resolution) > 1e-9) {
       throwInvalid("map.resolution", params_.resolution,
@@ -763,7 +902,9 @@ OccupancyMapBuilder::OccupancyMapBuilder(const OccupancyMapParams& params,
     tree_ = std::make_shared<octomap::OcTree>(params_.resolution);
   }
   applySensorModel(params_, *tree_);
-  impl_ = std::make_unique<Impl>(params_, *tree_);
+  // A map continued from elsewhere holds returns nobody recorded: no evidence, every voxel whole.
+  if (params_.subvoxel_evidence && !continued) evidence_ = std::make_shared<SubVoxelEvidence>();
+  impl_ = std::make_unique<Impl>(params_, *tree_, evidence_.get());
 }
 
 OccupancyMapBuilder::~OccupancyMapBuilder() = default;
@@ -879,7 +1020,10 @@ size_t OccupancyMapBuilder::clearCylinder(const Eigen::Vector3d& foot_W, double 
   return lowered;
 }
 
-void OccupancyMapBuilder::clear() { tree_->clear(); }
+void OccupancyMapBuilder::clear() {
+  tree_->clear();
+  if (evidence_) evidence_->clear();
+}
 
 std::shared_ptr<const octomap::OcTree> OccupancyMapBuilder::snapshot() const {
   return std::make_shared<const octomap::OcTree>(*tree_);

@@ -52,6 +52,8 @@ void RepairParams::validate() const {
                "repair.detour_clearance", detour_clearance, "must be in [0, 1] m");
   requireParam(max_iterations >= 0 && max_iterations <= 10000000, "repair.max_iterations", max_iterations,
                "must be in [0, 10^7] (0 = time budget only)");
+  requireParam(std::isfinite(prefix_min_length) && prefix_min_length >= 0.0 && prefix_min_length <= 100.0,
+               "repair.prefix_min_length", prefix_min_length, "must be in [0, 100] m (0 = off)");
 }
 
 void setPlannerSeed(unsigned seed) {

@@ -194,6 +194,7 @@ enum class Floor { kSupported, kUnknown, kGap };
 
 struct OctreePathValidator::Shared {
   std::shared_ptr<const octomap::OcTree> map;
+  std::shared_ptr<const SubVoxelEvidence> evidence;  // null: every occupied voxel counts whole
   std::shared_ptr<fcl::OcTreed> fcl_tree;
   // A box inside the map's bounding box, grown by kMapMargin, within the addressable volume: a point
   // in it is checkable without the exact bounds.
@@ -223,8 +224,9 @@ namespace {
 class Checker {
  public:
   Checker(const octomap::OcTree& map, const fcl::OcTreed& fcl_tree, std::atomic<size_t>& calls,
-          const ValidatorParams& params)
-      : map_(map), fcl_tree_(fcl_tree), calls_(calls), params_(params), res_(map.getResolution()) {
+          const ValidatorParams& params, const SubVoxelEvidence* evidence)
+      : map_(map), fcl_tree_(fcl_tree), calls_(calls), params_(params), evidence_(evidence),
+        res_(map.getResolution()) {
     tan_half_vfov_ = std::tan(params.camera_vfov_deg * kPi / 360.0);
     if (params.unknown == UnknownSpace::kBlindRegion && params.viewpoint) {
       camera_ = params.viewpoint->foot + Eigen::Vector3d(0, 0, params.camera_height);
@@ -382,7 +384,62 @@ class Checker {
     return span;
   }
 
+  // The piece's volume touches an occupied voxel (FCL against the octree) and, with sub-voxel
+  // evidence, the box of returns of one of the voxels it touches (a voxel without a box counts whole).
   bool pieceCollides(const SweepPiece& piece) const {
+    if (!pieceTouchesOccupiedVoxel(piece)) return false;
+    return evidence_ == nullptr || pieceTouchesEvidence(piece);
+  }
+
+  // Every occupied voxel the piece's bounding box reaches, each taken as its evidence box (or whole
+  // without one), against the exact swept volume (the 2D segment grown by the checked radius over
+  // [z_lo, z_hi]). Fails closed: a piece outside the addressable volume collides.
+  bool pieceTouchesEvidence(const SweepPiece& piece) const {
+    // Long pieces in parts of at most 0.5 m, so that the voxels visited stay near the segment.
+    const double length = (piece.b - piece.a).norm();
+    const int parts = std::max(1, static_cast<int>(std::ceil(length / 0.5)));
+    for (int i = 0; i < parts; ++i) {
+      const Eigen::Vector2d p = piece.a + (piece.b - piece.a) * (static_cast<double>(i) / parts);
+      const Eigen::Vector2d q = piece.a + (piece.b - piece.a) * (static_cast<double>(i + 1) / parts);
+      if (partTouchesEvidence({p, q, piece.z_lo, piece.z_hi})) return true;
+    }
+    return false;
+  }
+
+  bool partTouchesEvidence(const SweepPiece& piece) const {
+    const double radius = params_.robot.checkedRadius() + kContactMargin;
+    const Eigen::Vector2d lo2 = piece.a.cwiseMin(piece.b).array() - radius;
+    const Eigen::Vector2d hi2 = piece.a.cwiseMax(piece.b).array() + radius;
+    octomap::OcTreeKey lo;
+    octomap::OcTreeKey hi;
+    if (!map_.coordToKeyChecked(lo2.x(), lo2.y(), piece.z_lo, lo) ||
+        !map_.coordToKeyChecked(hi2.x(), hi2.y(), piece.z_hi, hi)) {
+      return true;
+    }
+    const double half = 0.5 * res_;
+    return walkKeyBox(lo, hi, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
+      if (leaf == nullptr || !map_.isNodeOccupied(leaf)) return false;
+      for (unsigned kx = a[0]; kx <= b[0]; ++kx) {
+        const double cx = map_.keyToCoord(static_cast<octomap::key_type>(kx));
+        for (unsigned ky = a[1]; ky <= b[1]; ++ky) {
+          const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
+          for (unsigned kz = a[2]; kz <= b[2]; ++kz) {
+            const double cz = map_.keyToCoord(static_cast<octomap::key_type>(kz));
+            Eigen::AlignedBox3d box(Eigen::Vector3d(cx - half, cy - half, cz - half),
+                                    Eigen::Vector3d(cx + half, cy + half, cz + half));
+            if (const SubVoxelEvidence::Box* e = evidence_->find(static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky),
+                                                                 static_cast<std::uint16_t>(kz))) {
+              box = Eigen::AlignedBox3d(e->lo.cast<double>(), e->hi.cast<double>());
+            }
+            if (sweptCylinderHitsBox(piece.a, piece.b, radius, piece.z_lo, piece.z_hi, box)) return true;
+          }
+        }
+      }
+      return false;
+    });
+  }
+
+  bool pieceTouchesOccupiedVoxel(const SweepPiece& piece) const {
     const double radius = params_.robot.checkedRadius() + kContactMargin;
     const double h = piece.z_hi - piece.z_lo;
     const double zc = 0.5 * (piece.z_lo + piece.z_hi);
@@ -780,6 +837,7 @@ class Checker {
   const fcl::OcTreed& fcl_tree_;
   std::atomic<size_t>& calls_;
   const ValidatorParams& params_;
+  const SubVoxelEvidence* evidence_;  // null: every occupied voxel counts whole
   double res_;
   double tan_half_vfov_ = 1.0;
   std::optional<Eigen::Vector3d> camera_;
@@ -830,7 +888,8 @@ SegmentStatus toStatus(Floor f) { return f == Floor::kUnknown ? SegmentStatus::k
 }  // namespace
 
 OctreePathValidator::OctreePathValidator(std::shared_ptr<const octomap::OcTree> map,
-                                         const ValidatorParams& params)
+                                         const ValidatorParams& params,
+                                         std::shared_ptr<const SubVoxelEvidence> evidence)
     : params_(params) {
   params_.validate();
   if (!map) throw InvalidArgument("map: null map given to OctreePathValidator");
@@ -843,6 +902,7 @@ OctreePathValidator::OctreePathValidator(std::shared_ptr<const octomap::OcTree> 
   // Shrunk by a nanometre: OctoMap's own faces (centre minus half size) may round differently.
   shared->grow(lo.array() + 1e-9, hi.array() - 1e-9, shared->inner_lo, shared->inner_hi);
   shared->map = std::move(map);
+  shared->evidence = std::move(evidence);
   shared_ = std::move(shared);
 }
 
@@ -889,20 +949,20 @@ void OctreePathValidator::Shared::requireCheckable(const Eigen::Vector3d& p, con
 }
 
 bool OctreePathValidator::voxelIsBlind(const Eigen::Vector3d& c) const {
-  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
   return checker.voxelIsBlind(c);
 }
 
 bool OctreePathValidator::isPointFree(const Eigen::Vector3d& p) const {
   shared_->requireCheckable(p, "point");
-  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
   if (checker.volumeBlocked(p, p, nullptr)) return false;
   return checker.floorAt(p) == Floor::kSupported;
 }
 
 std::optional<double> OctreePathValidator::floorHeight(const Eigen::Vector3d& p) const {
   shared_->requireCheckable(p, "point");
-  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
   return checker.floorTop(p);
 }
 
@@ -916,7 +976,7 @@ SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
     verdict.first_hit = a;
     return verdict;
   }
-  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
   SegmentStatus volume = SegmentStatus::kFree;
   const bool blocked = checker.volumeBlocked(a, b, &volume);
   const auto floor = checker.floorFailure(a, b);
@@ -939,7 +999,7 @@ bool OctreePathValidator::isSegmentFree(const Eigen::Vector3d& a, const Eigen::V
   shared_->requireCheckable(a, "segment start");
   shared_->requireCheckable(b, "segment end");
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return false;
-  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
   return !checker.volumeBlocked(a, b, nullptr) && !checker.floorFailure(a, b);
 }
 
@@ -947,7 +1007,7 @@ double OctreePathValidator::freeFraction(const Eigen::Vector3d& a, const Eigen::
   shared_->requireCheckable(a, "segment start");
   shared_->requireCheckable(b, "segment end");
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return 0.0;
-  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_);
+  const Checker checker(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
   double t = checker.volumeFreeFraction(a, b);
   if (const auto floor = checker.floorFailure(a, b)) {
     // The floor's first failure is located within the tolerance past its last supported point

@@ -148,8 +148,9 @@ Variant makeVariant(Hazard hazard, unsigned seed, const executive::AonavConfig& 
     }
   }
   v.robot = views.back();
+  // With the map's sub-voxel evidence, as the executive's validator has it.
   v.validator = std::make_unique<planning::OctreePathValidator>(
-      builder.snapshot(), executive::validatorParamsFor(config.validator, last));
+      builder.snapshot(), executive::validatorParamsFor(config.validator, last), builder.evidence());
   return v;
 }
 

@@ -484,3 +484,112 @@ TEST(OccupancyMapBuilder, ClearCylinderClearsExactlyTheVoxelsWhollyInsideOnSeede
 
 }  // namespace
 }  // namespace aonav::perception
+
+namespace aonav::perception {
+namespace {
+
+// A room with a wall at x = 1.23 (between voxel faces) and a box whose corner is at (-0.62, 0.71):
+// every return of the views lies on one of their faces or on the floor, the ceiling or the room's
+// walls, so each voxel's evidence box must hold every surface point the mesh has in that voxel.
+sim::BoxScene wallAndBoxRoom() {
+  sim::BoxScene scene;
+  scene.add({-3, -3, -0.1}, {3, 3, 0.0}, "floor");
+  scene.add({-3, -3, 2.5}, {3, 3, 2.6}, "ceiling");
+  scene.add({1.23, -3, 0}, {1.33, 3, 2.5}, "wall");
+  scene.add({-3.1, -3, 0}, {-3, 3, 2.5}, "wall");
+  scene.add({-3, -3.1, 0}, {3, -3, 2.5}, "wall");
+  scene.add({-3, 3, 0}, {3, 3.1, 2.5}, "wall");
+  scene.add({-1.2, 0.71, 0}, {-0.62, 1.4, 0.74}, "table");
+  return scene;
+}
+
+TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatWall) {
+  const sim::BoxScene scene = wallAndBoxRoom();
+  OccupancyMapParams params;
+  params.evidence_noise = 0.0;
+  OccupancyMapBuilder builder(params);
+  for (const AgentPose& pose : {AgentPose{{0.2, -0.3, 0}, 0.3}, AgentPose{{-0.2, -1.1, 0}, 1.9}}) {
+    builder.insertViews(renderFourViews(scene, pose, 128));
+  }
+  ASSERT_NE(builder.evidence(), nullptr);
+  const octomap::OcTree& tree = builder.tree();
+  const double res = tree.getResolution();
+  int wall_voxels = 0, thin = 0, checked = 0;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it) || it.getDepth() != tree.getTreeDepth()) continue;
+    const octomap::OcTreeKey k = it.getKey();
+    const SubVoxelEvidence::Box* box = builder.evidence()->find(k[0], k[1], k[2]);
+    ASSERT_NE(box, nullptr) << "every occupied voxel of views has evidence";
+    const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+    // The box lies within its voxel.
+    EXPECT_TRUE((box->lo.cast<double>().array() >= (c.array() - 0.5 * res - 1e-6)).all());
+    EXPECT_TRUE((box->hi.cast<double>().array() <= (c.array() + 0.5 * res + 1e-6)).all());
+    // Points of the wall face x = 1.23 inside the voxel lie in its box.
+    // (Voxels well inside the views' vertical field of view and away from the room's corners.)
+    if (std::fabs(c.x() - 1.23) < 0.5 * res && c.z() > 0.8 && c.z() < 1.2 && std::fabs(c.y()) < 2.4) {
+      ++wall_voxels;
+      thin += box->hi.x() - box->lo.x() < 0.002f;
+      for (int s = 0; s < 20; ++s) {
+        const Eigen::Vector3d p(1.23, c.y() + (unit(rng) - 0.5) * res, c.z() + (unit(rng) - 0.5) * res);
+        const bool inside = (p.array() >= box->lo.cast<double>().array() - 1e-4).all() &&
+                            (p.array() <= box->hi.cast<double>().array() + 1e-4).all();
+        ++checked;
+        EXPECT_TRUE(inside) << "wall point " << p.transpose() << " outside its voxel's box [" << box->lo.transpose()
+                            << "] - [" << box->hi.transpose() << "]";
+      }
+    }
+  }
+  EXPECT_GT(wall_voxels, 40);
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(thin, wall_voxels * 9 / 10) << "a flat wall's boxes are thin: the map keeps the face, not the voxel";
+}
+
+TEST(SubVoxelEvidence, TheBoxReachesAnEdgeTheRaysPassedBeside) {
+  // The table top's corner (-0.62, 0.71, 0.74): the last returns on the top stop short of its edge
+  // by up to a ray's spacing; the box must still reach the edge.
+  const sim::BoxScene scene = wallAndBoxRoom();
+  OccupancyMapParams params;
+  params.evidence_noise = 0.0;
+  OccupancyMapBuilder builder(params);
+  builder.insertViews(renderFourViews(scene, AgentPose{{0.3, -0.2, 0}, 2.2}, 96));
+  const octomap::OcTree& tree = builder.tree();
+  int edge_voxels = 0;
+  for (double y = 0.72; y < 1.38; y += 0.01) {
+    const octomap::OcTreeKey k = tree.coordToKey(-0.6201, y, 0.7399);
+    const octomap::OcTreeNode* node = tree.search(k);
+    if (node == nullptr || !tree.isNodeOccupied(node)) continue;
+    const SubVoxelEvidence::Box* box = builder.evidence()->find(k[0], k[1], k[2]);
+    ASSERT_NE(box, nullptr);
+    ++edge_voxels;
+    EXPECT_GE(box->hi.x(), -0.6201f) << "the top's edge at y = " << y << " lies beyond its voxel's box";
+    EXPECT_GE(box->hi.z(), 0.7399f);
+  }
+  EXPECT_GT(edge_voxels, 5);
+}
+
+TEST(SubVoxelEvidence, NoneForAContinuedMapOrWhenOffAndACloudsVoxelIsWhole) {
+  OccupancyMapParams params;
+  EXPECT_EQ(OccupancyMapBuilder(params, std::make_shared<octomap::OcTree>(params.resolution)).evidence(), nullptr)
+      << "a map continued from elsewhere holds returns nobody recorded";
+  params.subvoxel_evidence = false;
+  EXPECT_EQ(OccupancyMapBuilder(params).evidence(), nullptr);
+  params.subvoxel_evidence = true;
+  OccupancyMapBuilder builder(params);
+  builder.insertPointCloud({Eigen::Vector3f(1.01f, 0.02f, 0.53f)}, Eigen::Vector3d(0, 0, 0.5));
+  const octomap::OcTreeKey k = builder.tree().coordToKey(1.01, 0.02, 0.53);
+  const SubVoxelEvidence::Box* box = builder.evidence()->find(k[0], k[1], k[2]);
+  ASSERT_NE(box, nullptr);
+  const octomap::point3d c = builder.tree().keyToCoord(k);
+  const float half = static_cast<float>(0.5 * params.resolution);
+  EXPECT_NEAR(box->lo.x(), c.x() - half, 1e-5);
+  EXPECT_NEAR(box->hi.z(), c.z() + half, 1e-5);
+  builder.clear();
+  EXPECT_EQ(builder.evidence()->size(), 0u);
+  params.evidence_noise = 0.2;  // more than a voxel
+  EXPECT_THROW(OccupancyMapBuilder{params}, InvalidArgument);
+}
+
+}  // namespace
+}  // namespace aonav::perception

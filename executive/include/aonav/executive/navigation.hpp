@@ -145,9 +145,9 @@ struct NavigationContext {
   Components& primary;
   Components* fallback;
   std::vector<DecisionObserver*> observers;  ///< called in order (not owned)
-  /// Makes the validator of every proposal step and of the execution guard (the octree validator
-  /// of the live map; the mesh judge in the oracle arm).
-  ValidatorFactory validators = octreeValidatorFactory();
+  /// Makes the validator of every proposal step and of the execution guard: the octree validator
+  /// of the live map with the map's sub-voxel evidence (the mesh judge in the oracle arm).
+  ValidatorFactory validators;
   perception::OccupancyMapBuilder map;
   control::RotateThenForwardController controller;
   Observation observation;

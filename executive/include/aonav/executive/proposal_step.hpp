@@ -35,7 +35,7 @@ struct ProposalCandidate {
   planning::RepairResult repair;         ///< always computed, for reporting
   Path3 path;                            ///< what the robot would follow under the safety mode
   bool usable = false;                   ///< offered to the PathAgent
-  std::string safety;                    ///< "free", "repaired", "unchecked", "dropped: ..."
+  std::string safety;                    ///< "free", "repaired", "proven prefix", "unchecked", "dropped: ..."
   /// Set when judging the candidate threw: it is then unusable in the check and repair arms.
   std::string error;
 };
@@ -130,7 +130,8 @@ planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& pa
 /// One AO-Planner decision with the safety layer: ground masks, markers, concurrent low-level
 /// calls, unprojection of the marker chains, validation, repairs (concurrent, up to 4 threads),
 /// PathAgent. A candidate is usable in the check arm only when the validator proved it free, in
-/// the repair arm only when the repaired output passed the validator again; an exception while
+/// the repair arm only when the repaired output passed the validator again (a failed repair's
+/// truncated prefix of at least repair.prefix_min_length counts, as "proven prefix"); an exception while
 /// judging it makes it unusable (ProposalCandidate::error). The step's model calls share one
 /// deadline, `llm_step_deadline_s` of model time (s, in (0, 3600], llm.retry.step_deadline_s):
 /// the low-level batch may use all of it, the PathAgent what the batch left.

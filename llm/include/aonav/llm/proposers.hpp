@@ -113,7 +113,7 @@ struct Candidate {
   int id = 0;
   ViewDirection view = ViewDirection::kFront;
   Path3 path;                 ///< foot points the robot would follow (W)
-  std::string safety;         ///< "free", "repaired", "unchecked"
+  std::string safety;         ///< "free", "repaired", "proven prefix", "unchecked"
 };
 
 struct PathAgentQuery {

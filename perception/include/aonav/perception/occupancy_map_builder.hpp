@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include "aonav/common/subvoxel_evidence.hpp"
 #include "aonav/perception/depth_view.hpp"
 
 namespace octomap {
@@ -26,6 +27,20 @@ struct OccupancyMapParams {
   double min_range = 0.0;            ///< closer returns are ignored (m), in [0, max_range)
   ZeroDepth zero_depth = ZeroDepth::kInvalid;  ///< meaning of a depth of exactly 0
   int threads = 2;                   ///< threads for ray traversal, in [1, 64]
+  /// Keep sub-voxel evidence (SubVoxelEvidence) of depth views: per voxel, the box of the surface
+  /// its returns stand for, clipped to the voxel, so that the validator checks the robot against
+  /// the surface the views measured rather than against the whole voxel. A return at pixel (u, v)
+  /// stands for the surface up to halfway to each of its 8 neighbours' returns and to the centre
+  /// of each of its 4 pixel cells (the bilinear surface between returns lies in the box of those
+  /// points), and where a neighbour has no return or is not on the same plane (an edge or a crease:
+  /// a convex corner bulges beyond the returns), up to that neighbour's ray at the return's depth; a
+  /// return on an image's border leaves its voxel whole (the surface goes on out of view); then
+  /// grown by `evidence_noise`. Nothing thinner than the rays' spacing is promised (as for any
+  /// depth map).
+  bool subvoxel_evidence = true;
+  /// The depth noise the boxes assume (m), in [0, resolution]: 5 mm suits simulated depth (exact
+  /// up to millimetre quantisation); set a real sensor's own (often 1-3 cm at 1-2 m).
+  double evidence_noise = 0.005;
 
   /// @throws InvalidArgument naming the bad field ("map.<field>").
   void validate() const;
@@ -109,11 +124,17 @@ class OccupancyMapBuilder {
   std::shared_ptr<const octomap::OcTree> shared() const { return tree_; }
   /// A deep copy, safe to hand to another thread while insertion continues.
   std::shared_ptr<const octomap::OcTree> snapshot() const;
+  /// The live map's sub-voxel evidence (same lifetime and reading rule as shared()), or null when
+  /// params().subvoxel_evidence is off or the builder continues a map it did not build (whose
+  /// earlier returns are unknown: its voxels count whole). Returns inserted as a point cloud leave
+  /// their voxel whole.
+  std::shared_ptr<const SubVoxelEvidence> evidence() const { return evidence_; }
 
  private:
   class Impl;
   OccupancyMapParams params_;
   std::shared_ptr<octomap::OcTree> tree_;
+  std::shared_ptr<SubVoxelEvidence> evidence_;
   std::unique_ptr<Impl> impl_;
 };
 

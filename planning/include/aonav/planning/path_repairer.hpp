@@ -41,6 +41,11 @@ struct RepairParams {
   /// bound makes a repair a function of its inputs alone: the same detour on any machine and load
   /// (as long as time_budget is not reached first).
   int max_iterations = 1000;
+  /// Receding horizon (m), in [0, 100]; 0 = off. A failed repair whose kept prefix (on_failure:
+  /// truncate, re-validated free) is at least this long is offered to the PathAgent as that prefix:
+  /// the robot follows what is proven, looks again from its end and decides again, instead of
+  /// losing the candidate. Read by the proposal step (executive::ProposalStep), not the repairer.
+  double prefix_min_length = 0.5;
 
   /// @throws InvalidArgument naming the bad field ("repair.<field>").
   void validate() const;

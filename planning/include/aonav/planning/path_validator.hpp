@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 
 #include "aonav/common/frames.hpp"
+#include "aonav/common/subvoxel_evidence.hpp"
 #include "aonav/planning/robot_shape.hpp"
 
 namespace octomap {
@@ -218,9 +219,13 @@ inline constexpr double kContactMargin = 1e-3;
 /// once, at construction.
 class OctreePathValidator final : public PathValidator {
  public:
-  /// Shares `map` (must not be null or modified while this validator is used).
+  /// Shares `map` (must not be null or modified while this validator is used) and, when given,
+  /// the map's sub-voxel evidence (perception::OccupancyMapBuilder::evidence(); the same rule): an
+  /// occupied voxel then blocks the robot only where its box of returns does (a voxel without a box
+  /// counts whole). Free, unknown and floor are judged on the voxels as without it.
   /// @throws InvalidArgument for bad params or a null map.
-  OctreePathValidator(std::shared_ptr<const octomap::OcTree> map, const ValidatorParams& params);
+  OctreePathValidator(std::shared_ptr<const octomap::OcTree> map, const ValidatorParams& params,
+                      std::shared_ptr<const SubVoxelEvidence> evidence = nullptr);
   ~OctreePathValidator() override;
 
   PathVerdict validate(const Path3& path) const override;

@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <unordered_map>
+
+#include <Eigen/Core>
+
+namespace aonav {
+
+/// Sub-voxel evidence of an occupancy map: for each voxel that depth returns fell in, the
+/// axis-aligned box (W, m) that holds every return of the voxel grown by what the map assumes of
+/// the sensor (the spacing of neighbouring rays at that depth and the depth noise), clipped to the
+/// voxel. A surface the map holds in an occupied voxel lies inside the voxel's box, so a validator
+/// may check the robot against the box instead of the whole voxel; a voxel without evidence (a
+/// loaded map, a point cloud's return) is the whole voxel. Keys are OctoMap's (x, y, z) voxel keys.
+///
+/// The perception map builder writes it during an insertion; readers must not run then (the same
+/// single-writer rule as the map's).
+class SubVoxelEvidence {
+ public:
+  struct Box {
+    Eigen::Vector3f lo;
+    Eigen::Vector3f hi;
+  };
+
+  /// Grows the voxel's box to hold [lo, hi] (the first call sets it).
+  void add(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+    const auto [it, inserted] = boxes_.try_emplace(pack(kx, ky, kz), Box{lo, hi});
+    if (!inserted) {
+      it->second.lo = it->second.lo.cwiseMin(lo);
+      it->second.hi = it->second.hi.cwiseMax(hi);
+    }
+  }
+  /// The voxel's box, or nullptr when it has none (then the whole voxel counts).
+  const Box* find(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz) const {
+    const auto it = boxes_.find(pack(kx, ky, kz));
+    return it == boxes_.end() ? nullptr : &it->second;
+  }
+  size_t size() const { return boxes_.size(); }
+  void clear() { boxes_.clear(); }
+  void reserve(size_t n) { boxes_.reserve(n); }
+
+ private:
+  static std::uint64_t pack(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz) {
+    return static_cast<std::uint64_t>(kx) | (static_cast<std::uint64_t>(ky) << 16) | (static_cast<std::uint64_t>(kz) << 32);
+  }
+  std::unordered_map<std::uint64_t, Box> boxes_;
+};
+
+}  // namespace aonav

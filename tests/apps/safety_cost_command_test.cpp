@@ -1,0 +1,207 @@
+// SPDX-License-Identifier: Apache-2.0
+// `aonav safety-cost` end to end on a tiny benchmark (one apartment, two short episodes): every arm
+// runs the same episodes as its own child `aonav run`, the paired differences are the means of the
+// per-episode differences of the arms' own rows, a rerun resumes, a failing unit is named while the
+// others go on, and bad input is refused before anything is written. Runs the built aonav as a child.
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "aonav/sim/episode.hpp"
+#include "robustness/command_runner.hpp"
+
+namespace aonav {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using testing::CommandLimits;
+using testing::CommandResult;
+using testing::runAonav;
+using testing::ScratchDirectory;
+
+std::vector<json> rowsOf(const fs::path& results) {
+  std::vector<json> rows;
+  std::istringstream lines(testing::readWholeFile(results));
+  for (std::string line; std::getline(lines, line);) rows.push_back(json::parse(line));
+  return rows;
+}
+
+size_t count(const std::string& text, const std::string& needle) {
+  size_t n = 0;
+  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
+  return n;
+}
+
+// The tiny benchmark: builtin:1, two episodes, short episodes (small views, two decisions).
+std::vector<std::string> tinyArgs(const std::string& out, const std::string& arms) {
+  return {"safety-cost", "--out", out, "--apartments", "1", "--episodes-per-scene", "2", "--arms", arms,
+          "--jobs", "2", "--set", "sim.view_size=64", "--set", "executive.max_decisions=2", "--set",
+          "sim.max_steps=40"};
+}
+
+TEST(SafetyCost, ATinyRunPairsEveryArmOnTheSameEpisodesAndARerunResumes) {
+  ScratchDirectory dir;
+  const std::string out = dir / "cost";
+  const CommandResult r = runAonav(tinyArgs(out, "off,repair"), CommandLimits{120.0});
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  EXPECT_LT(r.seconds, 60.0);
+  const json answer = json::parse(r.out);
+  const json summary = json::parse(testing::readWholeFile(fs::path(out) / "summary.json"));
+  EXPECT_EQ(answer["summary"], summary);
+  const fs::path scene = fs::path(out) / "scenes" / "builtin_1";
+  std::set<std::string> ids;
+  for (const sim::Episode& e : sim::readEpisodes((scene / "episodes.json.gz").string()).episodes) ids.insert(e.episode_id);
+  ASSERT_EQ(ids.size(), 2u);
+
+  // Both arms ran the scene's episodes, each row once, in its own unit folder.
+  std::map<std::string, std::map<std::string, json>> rows;  // arm -> episode id -> row
+  for (const std::string arm : {"off", "repair"}) {
+    const std::vector<json> list = rowsOf(scene / arm / "results.jsonl");
+    ASSERT_EQ(list.size(), 2u) << arm;
+    for (const json& row : list) {
+      EXPECT_EQ(row["arm"], arm);
+      EXPECT_TRUE(ids.count(row["episode_id"].get<std::string>())) << row["episode_id"];
+      rows[arm][row["episode_id"].get<std::string>()] = row;
+    }
+    EXPECT_EQ(rows[arm].size(), 2u) << arm;
+    const json& s = summary["arms"][arm];
+    EXPECT_EQ(s["episodes"], 2) << arm;
+    EXPECT_TRUE(s["complete"].get<bool>()) << arm;
+    double sr = 0;
+    for (const auto& [id, row] : rows[arm]) sr += row["metrics"]["sr"].get<double>() / 2.0;
+    EXPECT_NEAR(s["sr"].get<double>(), sr, 1e-12) << arm;
+    EXPECT_TRUE(s.contains("false_alarm_rate")) << s.dump();
+    EXPECT_EQ(summary["scenes"]["builtin_1"]["arms"][arm]["episodes"], 2) << arm;
+  }
+  // The paired differences are the means of the per-episode differences of the two arms' rows.
+  const json& paired = summary["paired"]["repair_minus_off"];
+  for (const std::string metric : {"sr", "spl", "osr", "ne", "ndtw", "collisions"}) {
+    double mean = 0;
+    for (const std::string& id : ids) {
+      mean += (rows["repair"][id]["metrics"][metric].get<double>() - rows["off"][id]["metrics"][metric].get<double>()) / 2.0;
+    }
+    ASSERT_FALSE(paired[metric].is_null()) << metric;
+    EXPECT_NEAR(paired[metric]["mean"].get<double>(), mean, 1e-12) << metric;
+    EXPECT_EQ(paired[metric]["episodes"], 2) << metric;
+    EXPECT_LE(paired[metric]["ci95"][0].get<double>(), mean + 1e-12) << metric;
+    EXPECT_GE(paired[metric]["ci95"][1].get<double>(), mean - 1e-12) << metric;
+  }
+  EXPECT_FALSE(summary["paired"].contains("repair_minus_oracle")) << "the oracle arm was not run";
+  const std::string md = testing::readWholeFile(fs::path(out) / "summary.md");
+  EXPECT_NE(md.find("## Done when"), std::string::npos);
+  EXPECT_NE(md.find("safety-cost --out " + out), std::string::npos) << "the command that produced it";
+  EXPECT_NE(md.find("load average"), std::string::npos);
+
+  // A rerun resumes: nothing runs again, no row is duplicated, the summary is the same.
+  const CommandResult again = runAonav(tinyArgs(out, "off,repair"), CommandLimits{120.0});
+  ASSERT_EQ(again.exit_code, 0) << again.describe();
+  for (const std::string arm : {"off", "repair"}) {
+    EXPECT_EQ(rowsOf(scene / arm / "results.jsonl").size(), 2u) << arm;
+    const std::string log = testing::readWholeFile(scene / (arm + ".log"));
+    EXPECT_EQ(count(log, "aonav safety-cost unit:"), 2u) << log;
+    EXPECT_NE(log.find("0 episode(s) to run"), std::string::npos) << log;
+  }
+  const json resumed = json::parse(testing::readWholeFile(fs::path(out) / "summary.json"));
+  EXPECT_EQ(resumed["arms"], summary["arms"]);
+  EXPECT_EQ(resumed["paired"], summary["paired"]);
+
+  // --report-only rebuilds the summary from the folder alone.
+  fs::remove(fs::path(out) / "summary.json");
+  const CommandResult report = runAonav({"safety-cost", "--out", out, "--report-only"}, CommandLimits{60.0});
+  ASSERT_EQ(report.exit_code, 0) << report.describe();
+  const json rebuilt = json::parse(testing::readWholeFile(fs::path(out) / "summary.json"));
+  EXPECT_EQ(rebuilt["arms"], summary["arms"]);
+  EXPECT_EQ(rebuilt["paired"], summary["paired"]);
+}
+
+// A unit that cannot run (its folder is locked by another process) is named with its log; the other
+// unit still runs and is summarised; the exit code says a unit failed.
+TEST(SafetyCost, AFailingUnitIsNamedWithItsLogAndTheOthersGoOn) {
+  ScratchDirectory dir;
+  const std::string out = dir / "cost";
+  const fs::path off = fs::path(out) / "scenes" / "builtin_1" / "off";
+  fs::create_directories(off);
+  const int lock = ::open((off / ".aonav.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+  ASSERT_GE(lock, 0);
+  ASSERT_EQ(::flock(lock, LOCK_EX | LOCK_NB), 0);
+  const CommandResult r = runAonav(tinyArgs(out, "off,repair"), CommandLimits{120.0});
+  ::close(lock);
+  EXPECT_EQ(r.exit_code, 2) << r.describe();
+  EXPECT_NE(r.err.find("1 of 2 unit(s) failed: builtin_1/off"), std::string::npos) << r.describe();
+  EXPECT_NE(r.err.find((fs::path(out) / "scenes" / "builtin_1" / "off.log").string()), std::string::npos) << r.describe();
+  const json summary = json::parse(testing::readWholeFile(fs::path(out) / "summary.json"));
+  EXPECT_EQ(summary["arms"]["repair"]["episodes"], 2);
+  EXPECT_EQ(summary["arms"]["off"]["episodes"], 0);
+  ASSERT_EQ(summary["failed_units"].size(), 1u);
+  EXPECT_EQ(summary["failed_units"][0]["arm"], "off");
+  EXPECT_NE(testing::readWholeFile(fs::path(out) / "summary.md").find("Units that failed"), std::string::npos);
+}
+
+TEST(SafetyCost, ADryRunListsEveryUnitLongestFirstAndWritesNothing) {
+  ScratchDirectory dir;
+  const std::string out = dir / "cost";
+  const std::string home = dir / "home.ply";  // only named: a dry run loads nothing
+  std::ofstream(home) << "ply\nformat ascii 1.0\nend_header\n";
+  const CommandResult r = runAonav({"safety-cost", "--out", out, "--apartments", "2", "--first-apartment", "5", "--arms",
+                                    "off,check,oracle", "--home", home, "--home-episodes", "4", "--dry-run"});
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  EXPECT_FALSE(fs::exists(out));
+  const json plan = json::parse(r.out);
+  ASSERT_EQ(plan["scenes"].size(), 3u);
+  EXPECT_EQ(plan["scenes"][1]["scene"], "builtin:5");
+  EXPECT_EQ(plan["scenes"][2]["scene"], "builtin:6");
+  EXPECT_EQ(plan["episodes_per_arm"], 4 + 2 * 32);
+  ASSERT_EQ(plan["units"].size(), 9u);
+  // Home's 4 episodes take about 9 x an apartment's each, more than 32 of an apartment's: its units go first.
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(plan["units"][i]["scene"], "home") << "the longest units first";
+  std::set<std::string> seen;
+  for (const json& u : plan["units"]) {
+    const std::string command = u["command"].get<std::string>();
+    seen.insert(u["scene"].get<std::string>() + "/" + u["arm"].get<std::string>());
+    EXPECT_NE(command.find("run --safety " + u["arm"].get<std::string>()), std::string::npos) << command;
+    EXPECT_NE(command.find("scenes/" + u["scene"].get<std::string>() + "/episodes.json.gz"), std::string::npos) << command;
+    EXPECT_NE(command.find("llm.high.provider=oracle"), std::string::npos) << command;
+  }
+  EXPECT_EQ(seen.size(), 9u);
+  EXPECT_NE(plan["units"][0]["command"].get<std::string>().find("sim.scale=0.0254"), std::string::npos);
+}
+
+TEST(SafetyCost, BadInputExitsTwoNamingTheOptionBeforeAnythingIsWritten) {
+  ScratchDirectory dir;
+  const std::string out = dir / "cost";
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--arms", "off,bogus"}, "--arms = off,bogus"},
+      {{"--apartments", "0"}, "--apartments = 0"},
+      {{"--home", (dir / "missing.dae")}, "--home = " + (dir / "missing.dae")},
+      {{"--jobs", "0"}, "--jobs = 0"},
+      {{"--episodes-per-scene", "-1"}, "--episodes-per-scene = -1"},
+      {{"--home-episodes", "-2"}, "--home-episodes = -2"},
+      {{"--min-geodesic", "-1"}, "--min-geodesic = -1"},
+      {{"--set", "safety.mode=off"}, "safety.mode"},
+      {{"--set", "no.such_key=1"}, "no.such_key"},
+  };
+  for (const auto& [args, needle] : cases) {
+    std::vector<std::string> full = {"safety-cost", "--out", out};
+    full.insert(full.end(), args.begin(), args.end());
+    const CommandResult r = runAonav(full);
+    EXPECT_REFUSED(r, needle);
+    EXPECT_FALSE(fs::exists(out)) << needle;
+  }
+  // --report-only on a folder without a plan.
+  EXPECT_REFUSED(runAonav({"safety-cost", "--out", out, "--report-only"}), "plan.json");
+}
+
+}  // namespace
+}  // namespace aonav
