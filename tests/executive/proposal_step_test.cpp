@@ -82,6 +82,56 @@ TEST(ProposalStep, UnprojectsChainsAndAppliesEachSafetyMode) {
   EXPECT_GT(repaired, 0);
 }
 
+// Receding horizon: a failed repair's truncated prefix, re-validated free and at least
+// repair.prefix_min_length long, is offered as "proven prefix" in the repair arm; never in the
+// check arm, never when the setting is 0, never a path that is not the raw path's own prefix.
+TEST(ProposalStep, AFailedRepairsProvenPrefixIsOfferedOnlyWhenLongEnoughAndProven) {
+  const World world;
+  int prefixes = 0, failed_long = 0;
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    const Observation obs = world.observe(seed);
+    const auto map = world.map(obs);
+    for (const double min_length : {0.5, 0.0}) {
+      AonavConfig config = loadConfig("", {"affordance.segmenter=semantic",
+                                           "repair.prefix_min_length=" + std::to_string(min_length)});
+      for (SafetyMode mode : {SafetyMode::kRepair, SafetyMode::kCheck}) {
+        Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+        ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+                          mode);
+        const StepProposal result = step.run(obs, map, "Walk forward and stop by the table.", {}, 0);
+        const planning::OctreePathValidator validator(map, result.validator);
+        for (const ProposalCandidate& c : result.candidates) {
+          const bool long_truncation = c.repair.status == planning::RepairStatus::kFailed &&
+                                       c.repair.failure_outcome == "truncated" && c.repair.points.size() >= 2 &&
+                                       pathLength(c.repair.points) >= 0.5 && c.repair.verdict.collision_free;
+          if (c.safety != "proven prefix") {
+            if (mode == SafetyMode::kRepair && min_length == 0.0) {
+              EXPECT_FALSE(long_truncation && c.usable) << "seed " << seed << ": off means dropped";
+            }
+            if (mode == SafetyMode::kRepair && min_length > 0.0) {
+              EXPECT_FALSE(long_truncation) << "seed " << seed << " candidate " << c.id << " " << c.safety;
+            }
+            failed_long += long_truncation;
+            continue;
+          }
+          ++prefixes;
+          EXPECT_EQ(mode, SafetyMode::kRepair);
+          EXPECT_GT(min_length, 0.0);
+          EXPECT_TRUE(c.usable);
+          EXPECT_EQ(c.repair.status, planning::RepairStatus::kFailed);
+          EXPECT_GE(pathLength(c.path), 0.5 - 1e-9);
+          ASSERT_LE(c.path.size(), c.raw.size());
+          for (size_t k = 0; k < c.path.size(); ++k) EXPECT_TRUE(c.path[k].isApprox(c.raw[k])) << "the raw path's own prefix";
+          EXPECT_TRUE(validator.validate(c.path).collision_free) << "proven by the step's own policy";
+          EXPECT_FALSE(validator.validate(c.raw).collision_free);
+        }
+      }
+    }
+  }
+  EXPECT_GT(prefixes, 0) << "control: some repairs fail with a long proven prefix";
+  EXPECT_GT(failed_long, 0) << "control: the same truncations are dropped when the setting is 0";
+}
+
 // The full LLM route: markers drawn, four low-level calls to a real local server in one batch, a
 // PathAgent call, a recorded cassette, and a replay that needs no server and gives the same choice.
 TEST(ProposalStep, LlmStepRecordsACassetteThatReplaysIdenticallyWithoutTheServer) {
