@@ -89,7 +89,7 @@ class SafePath:
         self.repair = repair      #: aonav.RepairResult (None unless repaired)
         self.path = path          #: what to follow (N x 3), or None when unusable
         self.usable = usable      #: safe to follow under the safety mode
-        self.safety = safety      #: "free", "repaired", "proven prefix", "unchecked" or "dropped: <why>"
+        self.safety = safety      #: "free", "repaired", "unchecked" or "dropped: <why>"
 
     def to_dict(self):
         return {"view": self.view, "pixels": self.pixels.tolist(), "raw": None if self.raw is None else self.raw.tolist(),

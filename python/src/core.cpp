@@ -119,6 +119,13 @@ std::shared_ptr<const octomap::OcTree> OccupancyMap::snapshot() const {
   return builder->snapshot();
 }
 
+std::pair<std::shared_ptr<const octomap::OcTree>, std::shared_ptr<const SubVoxelEvidence>>
+OccupancyMap::snapshotWithEvidence() const {
+  std::lock_guard<std::mutex> lock(mutex);
+  const auto evidence = builder->evidence();
+  return {builder->snapshot(), evidence ? std::make_shared<const SubVoxelEvidence>(*evidence) : nullptr};
+}
+
 namespace {
 
 const char* zeroDepthName(perception::ZeroDepth z) {
@@ -322,7 +329,11 @@ void bindCore(py::module_& m) {
           "zero_depth", [](const perception::OccupancyMapParams& p) { return zeroDepthName(p.zero_depth); },
           [](perception::OccupancyMapParams& p, const std::string& v) { p.zero_depth = perception::parseZeroDepth(v); },
           "meaning of a depth of exactly 0: invalid | no_return")
-      .def_readwrite("threads", &perception::OccupancyMapParams::threads, "ray traversal threads");
+      .def_readwrite("threads", &perception::OccupancyMapParams::threads, "ray traversal threads")
+      .def_readwrite("subvoxel_evidence", &perception::OccupancyMapParams::subvoxel_evidence,
+                     "keep per voxel the box of the surface its returns stand for (validators check against it)")
+      .def_readwrite("evidence_noise", &perception::OccupancyMapParams::evidence_noise,
+                     "depth noise the evidence boxes assume (m)");
   addKeywordConstructor<perception::OccupancyMapParams>(map_params, "OccupancyMapParams");
 
   py::class_<OccupancyMap, std::shared_ptr<OccupancyMap>>(
@@ -570,8 +581,9 @@ void bindCore(py::module_& m) {
       .def(py::init([](const OccupancyMap& map, const py::object& params, const py::kwargs& keywords) {
              auto p = validatorParams(params, keywords);
              auto v = std::make_shared<PathValidator>();
-             auto snapshot = map.snapshot();
-             v->validator = std::make_shared<planning::OctreePathValidator>(snapshot, p);
+             // The map and its sub-voxel evidence as they stand now (copies: the map may keep growing).
+             auto [snapshot, evidence] = map.snapshotWithEvidence();
+             v->validator = std::make_shared<planning::OctreePathValidator>(snapshot, p, evidence);
              return v;
            }),
            "map"_a, "params"_a = py::none())
@@ -686,7 +698,9 @@ void bindCore(py::module_& m) {
           [](planning::RepairParams& p, const std::string& v) { p.on_failure = planning::parseRepairFailurePolicy(v); },
           "truncate | reject")
       .def_readwrite("detour_clearance", &planning::RepairParams::detour_clearance)
-      .def_readwrite("max_iterations", &planning::RepairParams::max_iterations);
+      .def_readwrite("max_iterations", &planning::RepairParams::max_iterations)
+      .def_readwrite("prefix_min_length", &planning::RepairParams::prefix_min_length,
+                     "receding horizon (m; 0 = off): a failed repair's proven prefix this long is offered");
   addKeywordConstructor<planning::RepairParams>(rparams, "RepairParams");
 
   py::class_<planning::RepairedSpan>(m, "RepairedSpan")

@@ -26,6 +26,8 @@ struct OccupancyMap {
   mutable std::mutex mutex;
   /// A deep copy of the map, for validators.
   std::shared_ptr<const octomap::OcTree> snapshot() const;
+  /// A deep copy of the map and of its sub-voxel evidence (null when it keeps none), taken together.
+  std::pair<std::shared_ptr<const octomap::OcTree>, std::shared_ptr<const SubVoxelEvidence>> snapshotWithEvidence() const;
 };
 
 struct PathValidator {

@@ -105,6 +105,8 @@ struct ProposalStepHolder {
   std::unique_ptr<llm::LowLevelProposer> low;
   std::unique_ptr<llm::PathAgent> high;
   std::shared_ptr<sim::Scene> scene;
+  /// The evidence copy taken with the map's snapshot for the current run (the step's validators).
+  std::shared_ptr<std::shared_ptr<const SubVoxelEvidence>> evidence = std::make_shared<std::shared_ptr<const SubVoxelEvidence>>();
   std::unique_ptr<executive::ProposalStep> step;
 };
 
@@ -251,9 +253,21 @@ void bindExecutive(py::module_& m) {
                h->high = std::make_unique<llm::LlmPathAgent>(*h->python_high, h->config.prompts);
                high = h->high.get();
              }
+             if (h->config.safety == executive::SafetyMode::kOracle) {
+               throw py::value_error("safety = oracle: the oracle arm (the scene mesh's judge as validator, an upper "
+                                     "bound) runs only in aonav run / compare; use off, check or repair");
+             }
+             // The map's validator with the evidence copied with the map for each run.
+             auto evidence = h->evidence;
+             executive::ValidatorFactory validators = [evidence](std::shared_ptr<const octomap::OcTree> map,
+                                                                 const planning::ValidatorParams& params) {
+               return std::unique_ptr<planning::PathValidator>(
+                   std::make_unique<planning::OctreePathValidator>(std::move(map), params, *evidence));
+             };
              h->step = std::make_unique<executive::ProposalStep>(*h->parts.segmenter, h->config.markers, *low, *high,
                                                                  h->config.validator, h->config.repair,
-                                                                 h->config.safety, h->config.low.http.retry.step_deadline_s);
+                                                                 h->config.safety, h->config.low.http.retry.step_deadline_s,
+                                                                 validators);
              return h;
            }),
            "config"_a, "low_answer"_a = py::none(), "high_answer"_a = py::none(), "scene"_a = py::none(),
@@ -265,7 +279,8 @@ void bindExecutive(py::module_& m) {
           [](ProposalStepHolder& self, const std::shared_ptr<Observation>& observation, const OccupancyMap& map,
              const std::string& instruction, const std::vector<std::string>& history, int decision) {
             if (!observation) throw py::value_error("observation: None");
-            auto snapshot = map.snapshot();
+            auto [snapshot, evidence] = map.snapshotWithEvidence();
+            *self.evidence = evidence;
             auto result = std::make_shared<executive::StepProposal>();
             {
               py::gil_scoped_release release;

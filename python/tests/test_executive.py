@@ -30,10 +30,13 @@ def test_an_episode_runs_from_python_with_the_offline_proposers(scene, episodes)
         result = step.run(env.observation, m, episode.instruction, history, decision)
         assert len(result.views) == 4
         for c in result.candidates:
-            # The repair arm offers only what the validator passed (free) or re-checked (repaired).
+            # The repair arm offers only what the validator passed (free) or re-checked (repaired, or
+            # the proven prefix of a failed repair: the receding horizon).
             if c.usable:
-                assert c.safety in ("free", "repaired")
-                assert c.raw_verdict.collision_free or (c.repair.status == "repaired" and c.repair.verdict.collision_free)
+                assert c.safety in ("free", "repaired", "proven prefix")
+                assert c.raw_verdict.collision_free or (
+                    c.repair.status in ("repaired", "failed") and c.repair.verdict.collision_free
+                    and (c.repair.status == "repaired" or c.safety == "proven prefix"))
         chosen = result.chosen
         if chosen is None and result.choice["no_safe_candidate"]:
             for _ in range(3):  # recover as the executive does: turn and look again
@@ -132,3 +135,12 @@ def test_proposal_step_safety_modes(scene, episodes):
         assert c.usable == c.raw_verdict.collision_free
     with pytest.raises(ValueError):
         aonav.ProposalStep(config, safety="sometimes")
+
+
+def test_the_oracle_arm_is_refused_outside_aonav_run_and_the_new_settings_are_exposed():
+    config = aonav.Config(sets=["sim.view_size=96"])
+    with pytest.raises(ValueError, match="oracle"):
+        aonav.ProposalStep(config, safety="oracle")
+    assert aonav.OccupancyMapParams().subvoxel_evidence is True
+    assert aonav.OccupancyMapParams().evidence_noise == pytest.approx(0.005)
+    assert aonav.RepairParams().prefix_min_length == pytest.approx(0.5)
