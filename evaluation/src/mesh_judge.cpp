@@ -136,9 +136,11 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
   // A miss is told apart from what the stated policy allows: where the truth first fails, does
   // the robot overlap unobserved space the policy let through (the same map with unknown space
   // an obstacle blocks it there)?
-  std::unique_ptr<planning::PathValidator> judge;  // the step's own validator (the map's evidence with it)
+  // The map's voxels, whole (no sub-voxel evidence): a contact the evidence let through inside an
+  // occupied voxel is never explained as the map's shortfall or as unobserved space.
+  std::unique_ptr<planning::PathValidator> judge;
   auto unobserved = [&](const Path3& path) {
-    if (!judge) judge = ctx.validators(ctx.map.shared(), proposal.validator);
+    if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
     return executive::failureLiesInUnobservedSpace(oracle, robot, config_.validator.floor_band, *judge, path);
   };
   for (const ProposalCandidate& c : proposal.candidates) {
@@ -167,7 +169,7 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     // A colliding repair the map cannot show: its contact is with a surface a voxel from an observed
     // one, inside space the map holds as free.
     const bool subvoxel_repair = j.repaired_truly_collides && !blind_repair && [&] {
-      if (!judge) judge = ctx.validators(ctx.map.shared(), proposal.validator);
+      if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
       return executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, config_.validator.floor_band, *judge,
                                                         config_.map.resolution, c.repair.points);
     }();

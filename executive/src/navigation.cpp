@@ -44,6 +44,10 @@ NavigationContext::NavigationContext(Environment& environment, const AonavConfig
   // The live map's validator, with its sub-voxel evidence (read when a step or the guard makes one,
   // never during an insertion).
   validators = [this](std::shared_ptr<const octomap::OcTree> live, const planning::ValidatorParams& params) {
+    // The oracle arm never runs on the map: only a judge's factory (runEpisode's) may replace this.
+    if (config.safety == SafetyMode::kOracle) {
+      throwInvalid("safety.mode", "oracle", "the oracle arm needs the scene mesh's judge as its validator");
+    }
     return std::unique_ptr<planning::PathValidator>(
         std::make_unique<planning::OctreePathValidator>(std::move(live), params, this->map.evidence()));
   };

@@ -168,15 +168,11 @@ class OccupancyMapBuilder::Impl {
     // The surface a return (u, v) at depth d stands for: up to halfway to each of its 8 neighbours'
     // returns and the centre of each of its 4 pixel cells (the bilinear surface between the returns
     // lies in the box of those points), and where a neighbour has no return or is not on the same
-    // plane (an edge, a crease), up to that neighbour's ray at depth d; a return on the image's
-    // border leaves its voxel whole (the surface goes on out of view); then grown by the depth noise.
+    // plane (an edge, a crease), up to that neighbour's ray at depth d; beside a missing return or
+    // on the image's border the box is partial (the surface may go on out of view); then grown by
+    // the depth noise.
     auto surfaceBox = [&](int u, int v, double d, const Eigen::Vector3f& q) {
-      // On the image's border the surface goes on out of view: the voxel counts whole.
-      if (u == 0 || v == 0 || u == k.width - 1 || v == k.height - 1) {
-        const float inf = std::numeric_limits<float>::infinity();
-        return SubVoxelEvidence::Box{Eigen::Vector3f::Constant(-inf), Eigen::Vector3f::Constant(inf)};
-      }
-      SubVoxelEvidence::Box b{q, q};
+      SubVoxelEvidence::Box b{q, q, false};
       auto grow = [&b](const Eigen::Vector3f& x) {
         b.lo = b.lo.cwiseMin(x);
         b.hi = b.hi.cwiseMax(x);
@@ -198,11 +194,17 @@ class OccupancyMapBuilder::Impl {
           // Unless the surface is one plane across the three pixels (its inverse depth is linear in
           // the pixel coordinates), the return sits at an edge or a crease: the surface may reach
           // out to the neighbour's ray (a convex corner bulges beyond the chord of the returns).
+          // The middle return lies off the chord of its two neighbours by about |second difference
+          // of 1/z| * z^2 / 2 in depth: planar when that is within the noise (0.1 mm at least).
           auto planar = [&] {
             if (at(-du, -dv) == nullptr) return false;
             const double inv = 1.0 / d, inv_n = 1.0 / depthOf(du, dv), inv_o = 1.0 / depthOf(-du, -dv);
-            return std::fabs(inv_n + inv_o - 2.0 * inv) <= 0.1 * std::fabs(inv_n - inv_o) + 2e-3 * inv;
+            return 0.5 * std::fabs(inv_n + inv_o - 2.0 * inv) * d * d <= std::max(params_.evidence_noise, 1e-4);
           };
+          // Beside a pixel without a return, or on the image's border, the surface may go on
+          // unseen: the box reaches that (maybe virtual) neighbour's ray and is partial (the rest
+          // of its voxel counts as the policy counts unobserved space).
+          if (n == nullptr) b.partial = true;
           if (n == nullptr || !planar()) {
             const double x = (u + du) - offset - k.cx, y = (v + dv) - offset - k.cy;
             grow((view.X_WC * Eigen::Vector3d(x * d / k.fx, y * d / k.fy, d)).cast<float>());
@@ -289,6 +291,7 @@ class OccupancyMapBuilder::Impl {
             } else {
               out.hit_boxes.back().lo = out.hit_boxes.back().lo.cwiseMin(b.lo);
               out.hit_boxes.back().hi = out.hit_boxes.back().hi.cwiseMax(b.hi);
+              out.hit_boxes.back().partial = out.hit_boxes.back().partial || b.partial;
             }
           }
           last = key;
@@ -317,7 +320,7 @@ class OccupancyMapBuilder::Impl {
         // A cloud's return has no ray spacing to bound it by: its voxel counts whole.
         if (evidence_ != nullptr) {
           const float inf = std::numeric_limits<float>::infinity();
-          out.hit_boxes.push_back({Eigen::Vector3f::Constant(-inf), Eigen::Vector3f::Constant(inf)});
+          out.hit_boxes.push_back({Eigen::Vector3f::Constant(-inf), Eigen::Vector3f::Constant(inf), false});
         }
       } else {
         ++out.stats.beyond_max_range;
@@ -439,9 +442,10 @@ class OccupancyMapBuilder::Impl {
     return result;
   }
 
-  // Grows the evidence of every voxel a return's box reaches (its own, and a neighbour where the
-  // surface it stands for crosses a voxel face) by that box clipped to the voxel. A box the return's
-  // own voxel leaves whole (unbounded) is kept to that voxel.
+  // Grows the evidence of every voxel a return's box reaches (its own, and others where the
+  // surface it stands for crosses a voxel face, up to kMaxSpill voxels along each axis; a box
+  // reaching further leaves the return's own voxel whole) by that box clipped to the voxel. An
+  // unbounded box (the voxel counts whole) is kept to the return's own voxel.
   void recordEvidence(size_t part_count) const {
     if (evidence_ == nullptr) return;
     const double res = tree_.getResolution();
@@ -450,14 +454,26 @@ class OccupancyMapBuilder::Impl {
       for (size_t j = 0; j < part.hit_keys.size() && j < part.hit_boxes.size(); ++j) {
         const OcTreeKey& own = part.hit_keys[j];
         const SubVoxelEvidence::Box& b = part.hit_boxes[j];
+        constexpr int kMaxSpill = 4;  // voxels a return's box may reach along each axis
+        bool whole_own = false;
         int lo_key[3], hi_key[3];
         for (int a = 0; a < 3; ++a) {
           lo_key[a] = own[a];
           hi_key[a] = own[a];
           if (!std::isfinite(b.lo[a]) || !std::isfinite(b.hi[a])) continue;
           const double c = tree_.keyToCoord(own[a]);
-          if (b.lo[a] < c - 0.5 * res) lo_key[a] = std::max(0, lo_key[a] - 1);
-          if (b.hi[a] > c + 0.5 * res) hi_key[a] = std::min(65535, hi_key[a] + 1);
+          const int below = static_cast<int>(std::ceil((c - 0.5 * res - b.lo[a]) / res - 1e-9));
+          const int above = static_cast<int>(std::ceil((b.hi[a] - c - 0.5 * res) / res - 1e-9));
+          lo_key[a] = std::max(0, lo_key[a] - std::clamp(below, 0, kMaxSpill));
+          hi_key[a] = std::min(65535, hi_key[a] + std::clamp(above, 0, kMaxSpill));
+          // A box reaching further than that: its own voxel counts whole (fail closed).
+          if (below > kMaxSpill || above > kMaxSpill) whole_own = true;
+        }
+        if (whole_own) {
+          const octomap::point3d c = tree_.keyToCoord(own);
+          const Eigen::Vector3f lo(static_cast<float>(c.x() - 0.5 * res), static_cast<float>(c.y() - 0.5 * res),
+                                   static_cast<float>(c.z() - 0.5 * res));
+          evidence_->add(own[0], own[1], own[2], lo, lo.array() + static_cast<float>(res), false);
         }
         for (int kx = lo_key[0]; kx <= hi_key[0]; ++kx) {
           for (int ky = lo_key[1]; ky <= hi_key[1]; ++ky) {
@@ -470,7 +486,7 @@ class OccupancyMapBuilder::Impl {
               const Eigen::Vector3f hi = lo.array() + static_cast<float>(res);
               const Eigen::Vector3f clipped_lo = b.lo.cwiseMax(lo), clipped_hi = b.hi.cwiseMin(hi);
               if ((clipped_lo.array() > clipped_hi.array()).any()) continue;
-              evidence_->add(k[0], k[1], k[2], clipped_lo, clipped_hi);
+              evidence_->add(k[0], k[1], k[2], clipped_lo, clipped_hi, b.partial);
             }
           }
         }

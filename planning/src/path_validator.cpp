@@ -425,13 +425,20 @@ class Checker {
           const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
           for (unsigned kz = a[2]; kz <= b[2]; ++kz) {
             const double cz = map_.keyToCoord(static_cast<octomap::key_type>(kz));
-            Eigen::AlignedBox3d box(Eigen::Vector3d(cx - half, cy - half, cz - half),
-                                    Eigen::Vector3d(cx + half, cy + half, cz + half));
-            if (const SubVoxelEvidence::Box* e = evidence_->find(static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky),
-                                                                 static_cast<std::uint16_t>(kz))) {
-              box = Eigen::AlignedBox3d(e->lo.cast<double>(), e->hi.cast<double>());
+            Eigen::Vector3d lo_c(cx - half, cy - half, cz - half), hi_c(cx + half, cy + half, cz + half);
+            // A partial box (the surface may go on out of view) stands for its voxel only where the
+            // policy allows unobserved space; elsewhere the voxel counts whole.
+            const SubVoxelEvidence::Box* e = evidence_->find(static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky),
+                                                             static_cast<std::uint16_t>(kz));
+            if (e != nullptr && (!e->partial || !forbidsUnknown({cx, cy, cz}))) {
+              lo_c = e->lo.cast<double>();
+              hi_c = e->hi.cast<double>();
             }
-            if (sweptCylinderHitsBox(piece.a, piece.b, radius, piece.z_lo, piece.z_hi, box)) return true;
+            // The swept volume (the 2D segment grown by the radius, over [z_lo, z_hi]) meets the box.
+            if (hi_c.z() >= piece.z_lo && lo_c.z() <= piece.z_hi &&
+                segmentRectangleDistance(piece.a, piece.b, lo_c.head<2>(), hi_c.head<2>()) <= radius) {
+              return true;
+            }
           }
         }
       }

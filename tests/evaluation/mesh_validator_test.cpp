@@ -4,10 +4,14 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
 #include "aonav/evaluation/mesh_judge.hpp"
 #include "aonav/evaluation/regression.hpp"
+#include "aonav/perception/depth_view.hpp"
+#include "aonav/perception/occupancy_map_builder.hpp"
+#include "aonav/sim/environment.hpp"
 #include "aonav/sim/episode_generator.hpp"
 
 namespace aonav::evaluation {
@@ -53,7 +57,7 @@ TEST(MeshPathValidator, AgreesWithTheGroundTruthJudgeOnRandomPathsAndLocatesTheF
   const MeshPathValidator validator(scene, params());
   const sim::OracleRobot robot = truthRobot(params());
   int free = 0, collision = 0, unsupported = 0;
-  for (unsigned seed = 1; seed <= 6; ++seed) {
+  for (unsigned seed = 1; seed <= 20; ++seed) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> xy(-2.6, 2.6);
     std::uniform_int_distribution<int> points(2, 4);
@@ -119,6 +123,113 @@ TEST(MeshPathValidator, StandsOnTheMeshFloorAndAssumesNothingAboutUnknownSpace) 
   EXPECT_THROW(validator.validate({{std::nan(""), 0.0, 0.0}}), InvalidArgument);
   EXPECT_THROW(validator.validate({}), InvalidArgument);
   EXPECT_THROW(MeshPathValidator(nullptr, params()), InvalidArgument);
+}
+
+// A robot passing a wall 2 cm off (its surface; the wall face at x = 1.23, between voxel faces):
+// the whole voxels block it, the evidence of the wall's face passes it; 2 mm off, both block it.
+TEST(SubVoxelEvidence, ARobotMayPassAFlatWallCloserThanAVoxelButNotCloserThanTheNoise) {
+  sim::TriangleMesh mesh;
+  mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, mesh.addObject({"floor", "", kGrey, {}}), kGrey);
+  mesh.addBox({1.23, -3, 0}, {1.33, 3, 2.5}, mesh.addObject({"wall", "", kGrey, {}}), kGrey);
+  const auto scene = std::make_shared<const sim::Scene>("wall", std::move(mesh), sim::NavMeshParams{}, 1);
+  const executive::AonavConfig config = executive::loadConfig("", {"sim.view_size=128"});
+  perception::OccupancyMapBuilder builder(config.map);
+  for (const AgentPose& pose : {AgentPose{{-0.5, -0.4, 0}, 0.2}, AgentPose{{-0.3, 0.6, 0}, -0.3}}) {
+    builder.insertViews(perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim)));
+  }
+  planning::ValidatorParams vp = config.validator;
+  vp.unknown = planning::UnknownSpace::kFree;
+  const planning::OctreePathValidator with(builder.snapshot(), vp, builder.evidence());
+  const planning::OctreePathValidator whole(builder.snapshot(), vp);
+  const double r = vp.robot.radius;
+  auto along = [&](double gap) { return Path3{{1.23 - r - gap, -0.3, 0.0}, {1.23 - r - gap, 0.3, 0.0}}; };
+  EXPECT_FALSE(whole.validate(along(0.02)).collision_free) << "control: the wall's voxels reach 2 cm";
+  EXPECT_TRUE(with.validate(along(0.02)).collision_free);
+  EXPECT_TRUE(with.validate(along(0.06)).collision_free);
+  EXPECT_FALSE(with.validate(along(0.002)).collision_free) << "within the noise (5 mm) of the face";
+  EXPECT_FALSE(with.validate(along(-0.01)).collision_free) << "into the wall";
+}
+
+// A room with a box turned by `yaw` about its centre (0.9, 0.2) and a thin slab (2 cm) turned by
+// another angle at (-0.8, -0.6): faces at random angles to the voxel grid, so their evidence boxes
+// are not exact the way an axis-aligned face's are.
+std::shared_ptr<const sim::Scene> roomWithTurnedObstacles(std::mt19937& rng) {
+  std::uniform_real_distribution<double> angle(0.0, kPi / 2);
+  sim::TriangleMesh mesh;
+  const std::uint16_t floor = mesh.addObject({"floor", "", kGrey, {}});
+  mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, floor, kGrey);
+  const std::uint16_t wall = mesh.addObject({"wall", "", kGrey, {}});
+  mesh.addBox({-3.1, -3.1, 0}, {-3, 3.1, 2.5}, wall, kGrey);
+  mesh.addBox({3, -3.1, 0}, {3.1, 3.1, 2.5}, wall, kGrey);
+  mesh.addBox({-3, -3.1, 0}, {3, -3, 2.5}, wall, kGrey);
+  mesh.addBox({-3, 3, 0}, {3, 3.1, 2.5}, wall, kGrey);
+  // Every other room square to the grid: the evidence's boxes are axis-aligned, so only square faces
+  // gain the full voxel (a turned face's box spans its voxel's width).
+  const bool square = std::uniform_int_distribution<int>(0, 1)(rng) == 0;
+  auto turned = [&](const Eigen::Vector2d& centre, const Eigen::Vector3d& half, double height) {
+    const size_t first = mesh.vertices.size();
+    mesh.addBox({-half.x(), -half.y(), 0}, {half.x(), half.y(), height}, mesh.addObject({"thing", "", kGrey, {}}), kGrey);
+    const double yaw = square ? 0.0 : angle(rng);
+    const Eigen::Matrix2d r = Eigen::Rotation2Dd(yaw).toRotationMatrix();
+    for (size_t i = first; i < mesh.vertices.size(); ++i) {
+      const Eigen::Vector2d xy = centre + r * mesh.vertices[i].head<2>().cast<double>();
+      mesh.vertices[i].head<2>() = xy.cast<float>();
+    }
+  };
+  turned({0.9, 0.2}, {0.3, 0.2, 0}, 0.9);
+  turned({-0.8, -0.6}, {0.4, 0.01, 0}, 1.2);
+  return std::make_shared<const sim::Scene>("turned", std::move(mesh), sim::NavMeshParams{}, 1);
+}
+
+// Sub-voxel evidence may let the robot closer to an observed surface than a voxel: never into it.
+// On 20 seeded rooms (obstacles at random angles, seen from five random poses), no path the
+// evidence validator passes where the whole voxels block it truly touches the mesh; truly colliding
+// paths are proposed and paths beside the obstacles are passed (the controls).
+TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
+  executive::AonavConfig config = executive::loadConfig("", {"sim.view_size=128"});
+  planning::ValidatorParams vp = config.validator;
+  // Unknown space is not the question here: a contact the whole voxels pass too is with a face no
+  // view saw; one only the evidence passes would be the evidence's own miss.
+  vp.unknown = planning::UnknownSpace::kFree;
+  const sim::OracleRobot robot = truthRobot(vp);
+  int evidence_misses = 0, gained = 0, lost = 0, colliding = 0, passed = 0;
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    std::mt19937 rng(seed);
+    const auto scene = roomWithTurnedObstacles(rng);
+    std::uniform_real_distribution<double> xy(-2.4, 2.4), yaw(-kPi, kPi), unit(0.0, 1.0);
+    perception::OccupancyMapBuilder builder(config.map);
+    for (int k = 0; k < 5; ++k) {
+      AgentPose pose{Eigen::Vector3d(xy(rng), xy(rng), 0.0), yaw(rng)};
+      while (scene->oracle().collidesAt(pose.p_WB, robot)) pose.p_WB = Eigen::Vector3d(xy(rng), xy(rng), 0.0);
+      builder.insertViews(perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim)));
+    }
+    ASSERT_NE(builder.evidence(), nullptr);
+    const auto map = builder.snapshot();
+    const planning::OctreePathValidator with(map, vp, builder.evidence());
+    const planning::OctreePathValidator whole(map, vp);
+    // Paths passing an obstacle's centre at -0.1 .. 0.5 m (the robot's radius is 0.1 m).
+    for (int k = 0; k < 60; ++k) {
+      const Eigen::Vector2d centre = unit(rng) < 0.5 ? Eigen::Vector2d(0.9, 0.2) : Eigen::Vector2d(-0.8, -0.6);
+      const double heading = yaw(rng), offset = -0.1 + 0.6 * unit(rng);
+      const Eigen::Vector2d u(std::cos(heading), std::sin(heading)), n(-u.y(), u.x());
+      const Eigen::Vector2d a = centre + n * offset - 1.0 * u, b = centre + n * offset + 1.0 * u;
+      const Path3 path{{a.x(), a.y(), 0.0}, {b.x(), b.y(), 0.0}};
+      const bool truth = executive::trulyUnsafe(scene->oracle(), robot, vp.floor_band, path);
+      const bool free_with = with.validate(path).collision_free, free_whole = whole.validate(path).collision_free;
+      colliding += truth;
+      passed += free_with;
+      evidence_misses += free_with && !free_whole && truth;
+      gained += free_with && !free_whole && !truth;
+      lost += free_whole && !free_with;
+      EXPECT_FALSE(free_with && !free_whole && truth) << "seed " << seed << " path " << k << " offset " << offset;
+    }
+  }
+  EXPECT_EQ(evidence_misses, 0);
+  EXPECT_EQ(lost, 0) << "evidence only ever narrows what an occupied voxel blocks";
+  EXPECT_GT(colliding, 100) << "control: paths into the obstacles are proposed";
+  // The gain itself is ARobotMayPassAFlatWallCloserThanAVoxel's; here paths must be passed at all
+  // (the evidence's own, where a miss would show).
+  EXPECT_GT(passed, 100) << "control: paths beside the obstacles are passed (gained: " << gained << ")";
 }
 
 std::optional<std::string> none(const std::string&) { return std::nullopt; }

@@ -84,11 +84,11 @@ TEST(ProposalStep, UnprojectsChainsAndAppliesEachSafetyMode) {
 
 // Receding horizon: a failed repair's truncated prefix, re-validated free and at least
 // repair.prefix_min_length long, is offered as "proven prefix" in the repair arm; never in the
-// check arm, never when the setting is 0, never a path that is not the raw path's own prefix.
+// check arm, never when the setting is 0, never a path the step's own validator does not pass.
 TEST(ProposalStep, AFailedRepairsProvenPrefixIsOfferedOnlyWhenLongEnoughAndProven) {
   const World world;
   int prefixes = 0, failed_long = 0;
-  for (unsigned seed = 1; seed <= 8; ++seed) {
+  for (unsigned seed = 1; seed <= 20; ++seed) {
     const Observation obs = world.observe(seed);
     const auto map = world.map(obs);
     for (const double min_length : {0.5, 0.0}) {
@@ -120,8 +120,10 @@ TEST(ProposalStep, AFailedRepairsProvenPrefixIsOfferedOnlyWhenLongEnoughAndProve
           EXPECT_TRUE(c.usable);
           EXPECT_EQ(c.repair.status, planning::RepairStatus::kFailed);
           EXPECT_GE(pathLength(c.path), 0.5 - 1e-9);
-          ASSERT_LE(c.path.size(), c.raw.size());
-          for (size_t k = 0; k < c.path.size(); ++k) EXPECT_TRUE(c.path[k].isApprox(c.raw[k])) << "the raw path's own prefix";
+          // It starts where the robot stands and ends where the repair was cut (a detour kept
+          // before an unrepairable span stays in it).
+          ASSERT_GE(c.path.size(), 2u);
+          EXPECT_TRUE(c.path.front().isApprox(c.raw.front()));
           EXPECT_TRUE(validator.validate(c.path).collision_free) << "proven by the step's own policy";
           EXPECT_FALSE(validator.validate(c.raw).collision_free);
         }

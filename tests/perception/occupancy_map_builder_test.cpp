@@ -543,7 +543,8 @@ TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatW
   }
   EXPECT_GT(wall_voxels, 40);
   EXPECT_GT(checked, 1000);
-  EXPECT_GT(thin, wall_voxels * 9 / 10) << "a flat wall's boxes are thin: the map keeps the face, not the voxel";
+  // (Voxels seen only beside an image's edge reach one ray further: most, not all, are thin.)
+  EXPECT_GT(thin, wall_voxels * 8 / 10) << "a flat wall's boxes are thin: the map keeps the face, not the voxel";
 }
 
 TEST(SubVoxelEvidence, TheBoxReachesAnEdgeTheRaysPassedBeside) {

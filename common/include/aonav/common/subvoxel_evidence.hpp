@@ -23,14 +23,20 @@ class SubVoxelEvidence {
   struct Box {
     Eigen::Vector3f lo;
     Eigen::Vector3f hi;
+    /// Some return of the voxel lay on an image's border or beside a pixel without a return: the
+    /// surface may go on out of view, so the rest of the voxel counts as the unknown-space policy
+    /// counts unobserved space (an obstacle unless the policy allows unobserved space there).
+    bool partial = false;
   };
 
-  /// Grows the voxel's box to hold [lo, hi] (the first call sets it).
-  void add(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
-    const auto [it, inserted] = boxes_.try_emplace(pack(kx, ky, kz), Box{lo, hi});
+  /// Grows the voxel's box to hold [lo, hi] (the first call sets it); partial sticks.
+  void add(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
+           bool partial) {
+    const auto [it, inserted] = boxes_.try_emplace(pack(kx, ky, kz), Box{lo, hi, partial});
     if (!inserted) {
       it->second.lo = it->second.lo.cwiseMin(lo);
       it->second.hi = it->second.hi.cwiseMax(hi);
+      it->second.partial = it->second.partial || partial;
     }
   }
   /// The voxel's box, or nullptr when it has none (then the whole voxel counts).
