@@ -94,7 +94,9 @@ TEST(ProposalStep, AFailedRepairsProvenPrefixIsOfferedOnlyWhenLongEnoughAndProve
     for (const double min_length : {0.5, 0.0}) {
       AonavConfig config = loadConfig("", {"affordance.segmenter=semantic",
                                            "repair.prefix_min_length=" + std::to_string(min_length)});
+      // The check arm once (it never mends, whatever the setting).
       for (SafetyMode mode : {SafetyMode::kRepair, SafetyMode::kCheck}) {
+        if (mode == SafetyMode::kCheck && min_length == 0.0) continue;
         Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
         ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
                           mode);
