@@ -91,6 +91,12 @@ int runBench(const BenchOptions& options) {
       line[tag + "_speedup_vs_octomap_discretize_" + th] = disc / t.warm_ms;
       line[tag + "_cold_speedup_vs_octomap_discretize_" + th] = disc / t.cold_ms;
     }
+    if (!f.aonav.empty()) {
+      row("map update 4x" + std::to_string(size) + "^2, 1 thread, warm, sub-voxel evidence", f.aonav_with_evidence_ms,
+          "ms", f.aonav.front().warm_ms, f.aonav_with_evidence_ms / f.aonav.front().warm_ms,
+          "map.subvoxel_evidence: true (opt-in); the ratio is its time over the default's");
+    }
+    line[tag + "_ms_1t_with_evidence"] = f.aonav_with_evidence_ms;
     line[tag + "_octomap_discretize_ms"] = disc;
     line[tag + "_returns"] = f.returns;
     line[tag + "_occupied_agreement"] = static_cast<double>(f.occupied_both) / std::max<size_t>(1, f.occupied_reference);

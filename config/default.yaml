@@ -11,9 +11,10 @@ map:                         # OctoMap built from the depth views (perception/RE
   occupancy_threshold: 0.5
   zero_depth: invalid        # invalid | no_return
   threads: 2
-  subvoxel_evidence: true    # keep, per voxel, the box of the surface its depth returns stand for (each up to
-                             # halfway to its neighbours' returns, to the next ray at an edge), clipped to
-                             # the voxel; the validator checks the robot against those boxes, not whole voxels
+  subvoxel_evidence: false   # opt-in (about 3x the map update's time; README, The price of safety): keep,
+                             # per voxel, the box of the surface its depth returns stand for (up to halfway to
+                             # the neighbouring returns, to the next ray at an edge), clipped to the voxel;
+                             # the validator checks the robot against those boxes, not whole voxels
   evidence_noise: 0.005      # depth noise the boxes assume (m), in [0, resolution]: simulated depth; set a
                              # real sensor's own (often 0.01-0.03 m)
 robot:                       # the checked robot cylinder (planning/README.md)

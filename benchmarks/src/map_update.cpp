@@ -88,7 +88,12 @@ MapUpdateFigures measureMapUpdate(const MapUpdateOptions& options) {
     warm.back()->insertViews(views);
   }
   std::vector<std::vector<double>> warm_ms(2), cold_ms(2);
-  std::vector<double> disc_ms, plain_ms;
+  std::vector<double> disc_ms, plain_ms, bare_ms;
+  perception::OccupancyMapParams bare_params;  // the shipped defaults with sub-voxel evidence on
+  bare_params.threads = 1;
+  bare_params.subvoxel_evidence = true;
+  perception::OccupancyMapBuilder bare(bare_params);
+  bare.insertViews(views);
   std::unique_ptr<octomap::OcTree> reference;
   for (int r = 0; r < options.repeats; ++r) {
     for (size_t t = 0; t < 2; ++t) {
@@ -102,8 +107,12 @@ MapUpdateFigures measureMapUpdate(const MapUpdateOptions& options) {
       fresh.insertViews(views);
       cold_ms[t].push_back(msSince(t0));
     }
-    auto tree = std::make_unique<octomap::OcTree>(params.resolution);
+    bare.clear();
     auto t0 = Clock::now();
+    bare.insertViews(views);
+    bare_ms.push_back(msSince(t0));
+    auto tree = std::make_unique<octomap::OcTree>(params.resolution);
+    t0 = Clock::now();
     tree->insertPointCloud(cloud, o, params.max_range, false, true);
     disc_ms.push_back(msSince(t0));
     reference = std::move(tree);
@@ -117,6 +126,7 @@ MapUpdateFigures measureMapUpdate(const MapUpdateOptions& options) {
   for (size_t t = 0; t < 2; ++t) out.aonav.push_back({static_cast<int>(t) + 1, median(warm_ms[t]), median(cold_ms[t])});
   out.octomap_discretize_ms = median(disc_ms);
   out.octomap_plain_ms = median(plain_ms);
+  out.aonav_with_evidence_ms = median(bare_ms);
 
   const auto va = voxels(*reference);
   const auto vb = voxels(warm[0]->tree());

@@ -141,6 +141,6 @@ def test_the_oracle_arm_is_refused_outside_aonav_run_and_the_new_settings_are_ex
     config = aonav.Config(sets=["sim.view_size=96"])
     with pytest.raises(ValueError, match="oracle"):
         aonav.ProposalStep(config, safety="oracle")
-    assert aonav.OccupancyMapParams().subvoxel_evidence is True
+    assert aonav.OccupancyMapParams().subvoxel_evidence is False  # opt-in
     assert aonav.OccupancyMapParams().evidence_noise == pytest.approx(0.005)
     assert aonav.RepairParams().prefix_min_length == pytest.approx(0.5)

@@ -132,7 +132,7 @@ TEST(SubVoxelEvidence, ARobotMayPassAFlatWallCloserThanAVoxelButNotCloserThanThe
   mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, mesh.addObject({"floor", "", kGrey, {}}), kGrey);
   mesh.addBox({1.23, -3, 0}, {1.33, 3, 2.5}, mesh.addObject({"wall", "", kGrey, {}}), kGrey);
   const auto scene = std::make_shared<const sim::Scene>("wall", std::move(mesh), sim::NavMeshParams{}, 1);
-  const executive::AonavConfig config = executive::loadConfig("", {"sim.view_size=128"});
+  const executive::AonavConfig config = executive::loadConfig("", {"sim.view_size=128", "map.subvoxel_evidence=true"});
   perception::OccupancyMapBuilder builder(config.map);
   for (const AgentPose& pose : {AgentPose{{-0.5, -0.4, 0}, 0.2}, AgentPose{{-0.3, 0.6, 0}, -0.3}}) {
     builder.insertViews(perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim)));
@@ -186,7 +186,7 @@ std::shared_ptr<const sim::Scene> roomWithTurnedObstacles(std::mt19937& rng) {
 // evidence validator passes where the whole voxels block it truly touches the mesh; truly colliding
 // paths are proposed and paths beside the obstacles are passed (the controls).
 TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
-  executive::AonavConfig config = executive::loadConfig("", {"sim.view_size=128"});
+  executive::AonavConfig config = executive::loadConfig("", {"sim.view_size=128", "map.subvoxel_evidence=true"});
   planning::ValidatorParams vp = config.validator;
   // Unknown space is not the question here: a contact the whole voxels pass too is with a face no
   // view saw; one only the evidence passes would be the evidence's own miss.

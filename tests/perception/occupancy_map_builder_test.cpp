@@ -506,6 +506,7 @@ sim::BoxScene wallAndBoxRoom() {
 TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatWall) {
   const sim::BoxScene scene = wallAndBoxRoom();
   OccupancyMapParams params;
+  params.subvoxel_evidence = true;
   params.evidence_noise = 0.0;
   OccupancyMapBuilder builder(params);
   for (const AgentPose& pose : {AgentPose{{0.2, -0.3, 0}, 0.3}, AgentPose{{-0.2, -1.1, 0}, 1.9}}) {
@@ -552,6 +553,7 @@ TEST(SubVoxelEvidence, TheBoxReachesAnEdgeTheRaysPassedBeside) {
   // by up to a ray's spacing; the box must still reach the edge.
   const sim::BoxScene scene = wallAndBoxRoom();
   OccupancyMapParams params;
+  params.subvoxel_evidence = true;
   params.evidence_noise = 0.0;
   OccupancyMapBuilder builder(params);
   builder.insertViews(renderFourViews(scene, AgentPose{{0.3, -0.2, 0}, 2.2}, 96));
@@ -572,6 +574,7 @@ TEST(SubVoxelEvidence, TheBoxReachesAnEdgeTheRaysPassedBeside) {
 
 TEST(SubVoxelEvidence, NoneForAContinuedMapOrWhenOffAndACloudsVoxelIsWhole) {
   OccupancyMapParams params;
+  params.subvoxel_evidence = true;
   EXPECT_EQ(OccupancyMapBuilder(params, std::make_shared<octomap::OcTree>(params.resolution)).evidence(), nullptr)
       << "a map continued from elsewhere holds returns nobody recorded";
   params.subvoxel_evidence = false;

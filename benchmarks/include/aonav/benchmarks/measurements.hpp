@@ -50,6 +50,8 @@ struct MapUpdateFigures {
   std::vector<MapUpdateTimes> aonav;     ///< threads 1 and 2
   double octomap_discretize_ms = 0.0;    ///< insertPointCloud(cloud, origin, max_range, false, true), 1 thread
   double octomap_plain_ms = 0.0;         ///< discretize=false (0 when not measured)
+  /// aonav at 1 thread, warm, with map.subvoxel_evidence on (opt-in): what the evidence costs
+  double aonav_with_evidence_ms = 0.0;
   size_t occupied_reference = 0;         ///< occupied voxels of OctoMap's map
   size_t occupied_ours = 0;
   size_t occupied_both = 0;              ///< occupied in both

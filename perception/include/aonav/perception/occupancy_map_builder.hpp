@@ -37,7 +37,9 @@ struct OccupancyMapParams {
   /// return on an image's border leaves its voxel whole (the surface goes on out of view); then
   /// grown by `evidence_noise`. Nothing thinner than the rays' spacing is promised (as for any
   /// depth map).
-  bool subvoxel_evidence = true;
+  /// Off by default: on the safety-cost benchmark it bought +0.007 SR and +0.008 SPL at about 3x the
+  /// map update's time (README, The price of safety).
+  bool subvoxel_evidence = false;
   /// The depth noise the boxes assume (m), in [0, resolution]: 5 mm suits simulated depth (exact
   /// up to millimetre quantisation); set a real sensor's own (often 1-3 cm at 1-2 m).
   double evidence_noise = 0.005;
