@@ -684,6 +684,31 @@ json summariseSafetyCost(const std::string& out) {
           {"failed_units", failed}};
 }
 
+// A folder that already holds units run with other settings would be resumed into them: its rows
+// would mix two configurations. Refused before anything is written (exit 2), naming the first unit
+// whose command differs.
+namespace {
+
+void refuseOtherSettings(const std::string& out, const std::vector<Unit>& units,
+                         const std::vector<PlannedScene>& scenes) {
+  const fs::path plan_file = fs::path(out) / "plan.json";
+  if (!fs::is_regular_file(plan_file)) return;
+  const json old = json::parse(readTextFile(plan_file.string()), nullptr, false);
+  if (!old.is_object() || !old.contains("units") || !old["units"].is_array()) return;
+  for (const Unit& u : units) {
+    for (const json& v : old["units"]) {
+      if (v.value("scene", "") != scenes[u.scene].name || v.value("arm", "") != u.arm || !v.contains("argv")) continue;
+      if (v["argv"] != json(u.argv)) {
+        throwInvalid("--out", out,
+                     "holds unit " + scenes[u.scene].name + "/" + u.arm + " run with other settings (" +
+                         plan_file.string() + "); rerun it with the same options, or use another --out");
+      }
+    }
+  }
+}
+
+}  // namespace
+
 int runSafetyCost(const SafetyCostOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const json load_start = loadAverage();
@@ -718,8 +743,9 @@ int runSafetyCost(const SafetyCostOptions& o) {
   const FolderLock lock(o.out);
   json failed_units = json::array();
   if (!o.report_only) {
-    prepareEpisodes(o, scenes);
     const std::vector<Unit> units = planUnits(o, scenes, arms);
+    refuseOtherSettings(o.out, units, scenes);
+    prepareEpisodes(o, scenes);
     writeTextFileAtomic((fs::path(o.out) / "plan.json").string(), dumpAnswer(planJson(o, scenes, arms, units)) + "\n");
     fs::remove(fs::path(o.out) / "run.json");  // an earlier invocation's facts are not this one's
     const std::vector<UnitRun> runs = runUnits(units, scenes, o.jobs, t0);

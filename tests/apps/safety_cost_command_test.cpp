@@ -117,6 +117,17 @@ TEST(SafetyCost, ATinyRunPairsEveryArmOnTheSameEpisodesAndARerunResumes) {
   EXPECT_EQ(resumed["arms"], summary["arms"]);
   EXPECT_EQ(resumed["paired"], summary["paired"]);
 
+  // The same folder under other settings is refused before anything is written: its rows would mix
+  // two configurations.
+  std::vector<std::string> other = tinyArgs(out, "off,repair");
+  other.insert(other.end(), {"--set", "repair.max_iterations=500"});
+  const std::string plan_before = testing::readWholeFile(fs::path(out) / "plan.json");
+  const CommandResult refused = runAonav(other, CommandLimits{60.0});
+  EXPECT_EQ(refused.exit_code, 2) << refused.describe();
+  EXPECT_NE(refused.err.find("other settings"), std::string::npos) << refused.err;
+  EXPECT_EQ(testing::readWholeFile(fs::path(out) / "plan.json"), plan_before);
+  for (const std::string arm : {"off", "repair"}) EXPECT_EQ(rowsOf(scene / arm / "results.jsonl").size(), 2u) << arm;
+
   // --report-only rebuilds the summary from the folder alone.
   fs::remove(fs::path(out) / "summary.json");
   const CommandResult report = runAonav({"safety-cost", "--out", out, "--report-only"}, CommandLimits{60.0});
