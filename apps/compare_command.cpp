@@ -28,23 +28,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Mean of paired differences with a 95 % bootstrap interval (2000 resamples, fixed seed).
-json pairedDifference(const std::vector<double>& d) {
-  if (d.empty()) return json();
-  double mean = 0;
-  for (double x : d) mean += x;
-  mean /= static_cast<double>(d.size());
-  std::mt19937 rng(1);
-  std::uniform_int_distribution<size_t> pick(0, d.size() - 1);
-  std::vector<double> means;
-  for (int b = 0; b < 2000; ++b) {
-    double m = 0;
-    for (size_t i = 0; i < d.size(); ++i) m += d[pick(rng)];
-    means.push_back(m / static_cast<double>(d.size()));
-  }
-  std::sort(means.begin(), means.end());
-  return {{"mean", mean}, {"ci95", {means[50], means[1949]}}, {"episodes", d.size()}};
-}
 
 // A rate as a percentage with one decimal: "12.5 %".
 std::string percent(double rate) {

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <random>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -137,6 +138,23 @@ json falseAlarmsSummary(const ArmSummary& s) {
 }
 
 }  // namespace
+
+json pairedDifference(const std::vector<double>& d) {
+  if (d.empty()) return json();
+  double mean = 0;
+  for (double x : d) mean += x;
+  mean /= static_cast<double>(d.size());
+  std::mt19937 rng(1);
+  std::uniform_int_distribution<size_t> pick(0, d.size() - 1);
+  std::vector<double> means(2000);
+  for (double& m : means) {
+    double sum = 0;
+    for (size_t i = 0; i < d.size(); ++i) sum += d[pick(rng)];
+    m = sum / static_cast<double>(d.size());
+  }
+  std::sort(means.begin(), means.end());
+  return {{"mean", mean}, {"ci95", {means[50], means[1949]}}, {"episodes", d.size()}};
+}
 
 json toJson(const ArmSummary& s) {
   json out = {{"episodes", s.episodes}, {"sr", s.sr}, {"osr", s.osr}, {"spl", s.spl}, {"ne", s.ne},

@@ -118,6 +118,9 @@ struct ArmSummary {
   double noUsableRate() const;
 };
 ArmSummary summariseArm(const std::string& arm, const std::vector<nlohmann::json>& rows);
+/// Mean of paired (per-episode) differences with a 95 % bootstrap interval (2000 resamples, fixed
+/// seed): {"mean", "ci95": [lo, hi], "episodes"}; null for none. `compare` and `safety-cost` use it.
+nlohmann::json pairedDifference(const std::vector<double>& differences);
 nlohmann::json toJson(const ArmSummary& summary);
 
 /// Per-arm summaries of result rows.

@@ -378,23 +378,6 @@ json measured(const json& a, const char* rate, const char* denominator) {
   return a[denominator].get<long>() > 0 ? a[rate] : json();
 }
 
-// Mean of paired differences with a 95 % bootstrap interval (2000 resamples, fixed seed).
-json pairedDifference(const std::vector<double>& d) {
-  if (d.empty()) return json();
-  double mean = 0;
-  for (const double x : d) mean += x;
-  mean /= static_cast<double>(d.size());
-  std::mt19937 rng(1);
-  std::uniform_int_distribution<size_t> pick(0, d.size() - 1);
-  std::vector<double> means(2000);
-  for (double& m : means) {
-    double sum = 0;
-    for (size_t i = 0; i < d.size(); ++i) sum += d[pick(rng)];
-    m = sum / static_cast<double>(d.size());
-  }
-  std::sort(means.begin(), means.end());
-  return {{"mean", mean}, {"ci95", {means[50], means[1949]}}, {"episodes", d.size()}};
-}
 
 // (a, b) pairs reported as a − b: every arm − off, repair − oracle, check − oracle (those run).
 std::vector<std::pair<std::string, std::string>> pairsOf(const std::vector<std::string>& arms) {

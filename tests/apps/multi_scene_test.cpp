@@ -21,6 +21,7 @@
 #include "aonav/sim/mesh_loader.hpp"
 #include "aonav/sim/scene.hpp"
 #include "robustness/command_runner.hpp"
+#include "support/result_files.hpp"
 
 namespace aonav {
 namespace {
@@ -69,12 +70,6 @@ std::map<std::string, json> rowsOf(const fs::path& results) {
     EXPECT_TRUE(rows.emplace(row["episode_id"].get<std::string>(), row).second) << "two rows of " << row["episode_id"];
   }
   return rows;
-}
-
-size_t count(const std::string& text, const std::string& needle) {
-  size_t n = 0;
-  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
-  return n;
 }
 
 // Small and quick: 64 px views, two decisions, 40 actions at most.
@@ -145,11 +140,11 @@ TEST_F(FakeSceneDataset, CompareRunsEveryEpisodeOfEveryArmLoadingEachSceneOncePe
     }
     // Once per arm, and y up by default for mp3d/ ids (Habitat's GLB convention).
     for (const std::string& scan : kScans) {
-      EXPECT_EQ(count(result.err, "arm " + arm + ": loaded scene " + sceneId(scan) + " ("), 1u) << arm << ", " << scan
+      EXPECT_EQ(testing::occurrences(result.err, "arm " + arm + ": loaded scene " + sceneId(scan) + " ("), 1u) << arm << ", " << scan
                                                                                                 << ": " << result.err;
     }
-    EXPECT_EQ(count(result.err, "arm " + arm + ": loaded scene "), kScans.size()) << result.err;
-    EXPECT_EQ(count(result.err, "y up, for " + std::to_string(kEpisodesPerScan) + " episode(s)"), 2 * kScans.size())
+    EXPECT_EQ(testing::occurrences(result.err, "arm " + arm + ": loaded scene "), kScans.size()) << result.err;
+    EXPECT_EQ(testing::occurrences(result.err, "y up, for " + std::to_string(kEpisodesPerScan) + " episode(s)"), 2 * kScans.size())
         << result.err;
     EXPECT_NE(result.err.find("arm " + arm + ": 3 scene load(s) for 3 scene(s)"), std::string::npos) << result.err;
 
@@ -266,7 +261,7 @@ TEST_F(FakeSceneDataset, WithoutScenesDirAnEpisodeNamingAnExistingMeshFileRunsWi
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows.at(set.episodes[0].episode_id)["scene_id"], set.episodes[0].scene_id);
   EXPECT_EQ(rows.at(set.episodes[1].episode_id)["scene_id"], set.episodes[1].scene_id);
-  EXPECT_EQ(count(result.err, "z up"), 2u) << result.err;  // not a Habitat id: z up under sim.up auto
+  EXPECT_EQ(testing::occurrences(result.err, "z up"), 2u) << result.err;  // not a Habitat id: z up under sim.up auto
 }
 
 TEST_F(FakeSceneDataset, AMissingSceneIsRefusedBeforeAnyEpisodeRunsNamingTheIdAndThePathsTried) {
@@ -314,7 +309,7 @@ TEST_F(FakeSceneDataset, PseudolabelsLabelEverySceneOfADatasetAndShardsSplitItBy
   for (size_t k = 0; k < kScans.size(); ++k) {
     const fs::path glb = fs::path(scenes_dir_) / sceneId(kScans[k]);
     EXPECT_EQ(answer["scenes"][k]["scene"], sceneId(kScans[k]));  // sorted by path under the folder
-    EXPECT_EQ(count(result.err, "loading " + glb.string()), 1u) << result.err;
+    EXPECT_EQ(testing::occurrences(result.err, "loading " + glb.string()), 1u) << result.err;
     const auto records = labelRecords(fs::path(out) / "scenes" / sceneId(kScans[k]) / "labels.jsonl");
     ASSERT_EQ(records.size(), 3u) << kScans[k];
     // Loaded y up (a Habitat id under sim.up auto): every location stands on the apartment's floor in W.

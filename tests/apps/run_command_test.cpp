@@ -17,6 +17,7 @@
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/scene.hpp"
 #include "robustness/command_runner.hpp"
+#include "support/result_files.hpp"
 
 namespace aonav {
 namespace {
@@ -27,20 +28,6 @@ using testing::CommandLimits;
 using testing::CommandResult;
 using testing::runAonav;
 using testing::ScratchDirectory;
-
-// Rows of a results.jsonl in file order.
-std::vector<json> rowsOf(const fs::path& results) {
-  std::vector<json> rows;
-  std::istringstream lines(testing::readWholeFile(results));
-  for (std::string line; std::getline(lines, line);) rows.push_back(json::parse(line));
-  return rows;
-}
-
-size_t count(const std::string& text, const std::string& needle) {
-  size_t n = 0;
-  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
-  return n;
-}
 
 // `n` short episodes on builtin:1, ids "1".."n".
 sim::EpisodeSet episodes(int n) {
@@ -79,7 +66,7 @@ TEST(FailedEpisodes, AnEpisodeWhoseEnvironmentThrowsIsRecordedAndTheNextOneStill
   EXPECT_EQ(r.exit_code, 2) << r.describe();
   EXPECT_NE(r.err.find("1 of 3 episode(s)"), std::string::npos) << r.describe();
   EXPECT_NE(r.err.find("episode 2"), std::string::npos) << r.describe();
-  const std::vector<json> rows = rowsOf(fs::path(out) / "results.jsonl");
+  const std::vector<json> rows = testing::jsonLines(fs::path(out) / "results.jsonl");
   ASSERT_EQ(rows.size(), 3u) << r.describe();
   EXPECT_EQ(rows[0]["episode_id"], "1");
   EXPECT_EQ(rows[1]["episode_id"], "2");
@@ -109,7 +96,7 @@ TEST(FailedEpisodes, AnEpisodeWhoseEnvironmentThrowsIsRecordedAndTheNextOneStill
   const CommandResult again = run(file, out);
   EXPECT_EQ(again.exit_code, 2) << again.describe();
   EXPECT_NE(again.err.find("0 episode(s) to run"), std::string::npos) << again.describe();
-  EXPECT_EQ(rowsOf(fs::path(out) / "results.jsonl").size(), 3u);
+  EXPECT_EQ(testing::jsonLines(fs::path(out) / "results.jsonl").size(), 3u);
 }
 
 // A tree that decides once and then runs away throws in the middle of every episode (at the tick
@@ -126,7 +113,7 @@ TEST(FailedEpisodes, AnEpisodeThatThrowsMidEpisodeDoesNotStopTheRun) {
   const CommandResult r = run(file, out, {"executive.tree=" + tree, "executive.max_ticks_per_step=500"});
   EXPECT_EQ(r.exit_code, 2) << r.describe();
   EXPECT_NE(r.err.find("2 of 2 episode(s)"), std::string::npos) << r.describe();
-  const std::vector<json> rows = rowsOf(fs::path(out) / "results.jsonl");
+  const std::vector<json> rows = testing::jsonLines(fs::path(out) / "results.jsonl");
   ASSERT_EQ(rows.size(), 2u) << r.describe();
   for (const json& row : rows) {
     EXPECT_EQ(row["status"], "error");
@@ -134,8 +121,8 @@ TEST(FailedEpisodes, AnEpisodeThatThrowsMidEpisodeDoesNotStopTheRun) {
   }
   // Both episodes began, and each ended with an error marker in the transition log.
   const std::string log = testing::readWholeFile(fs::path(out) / "bt_transitions.log");
-  EXPECT_EQ(count(log, " begins ==="), 2u);
-  EXPECT_EQ(count(log, " ends: error ==="), 2u);
+  EXPECT_EQ(testing::occurrences(log, " begins ==="), 2u);
+  EXPECT_EQ(testing::occurrences(log, " ends: error ==="), 2u);
   EXPECT_NE(log.find("Propose"), std::string::npos) << "the first decision was taken before the throw";
 }
 
@@ -153,7 +140,7 @@ TEST(FailedEpisodes, AnEpisodeWhoseSceneThrowsIsRecordedAndTheNextSceneRuns) {
   const CommandResult r = run(file, out);
   EXPECT_EQ(r.exit_code, 2) << r.describe();
   std::map<std::string, json> rows;
-  for (const json& row : rowsOf(fs::path(out) / "results.jsonl")) rows[row["episode_id"].get<std::string>()] = row;
+  for (const json& row : testing::jsonLines(fs::path(out) / "results.jsonl")) rows[row["episode_id"].get<std::string>()] = row;
   ASSERT_EQ(rows.size(), 2u) << r.describe();
   EXPECT_EQ(rows["1"]["status"], "error");
   EXPECT_NE(rows["1"]["error"].get<std::string>().find("broken.ply"), std::string::npos) << rows["1"].dump();

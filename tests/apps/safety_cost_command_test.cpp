@@ -20,6 +20,7 @@
 
 #include "aonav/sim/episode.hpp"
 #include "robustness/command_runner.hpp"
+#include "support/result_files.hpp"
 
 namespace aonav {
 namespace {
@@ -30,19 +31,6 @@ using testing::CommandLimits;
 using testing::CommandResult;
 using testing::runAonav;
 using testing::ScratchDirectory;
-
-std::vector<json> rowsOf(const fs::path& results) {
-  std::vector<json> rows;
-  std::istringstream lines(testing::readWholeFile(results));
-  for (std::string line; std::getline(lines, line);) rows.push_back(json::parse(line));
-  return rows;
-}
-
-size_t count(const std::string& text, const std::string& needle) {
-  size_t n = 0;
-  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
-  return n;
-}
 
 // The tiny benchmark: builtin:1, two episodes, short episodes (small views, two decisions).
 std::vector<std::string> tinyArgs(const std::string& out, const std::string& arms) {
@@ -68,7 +56,7 @@ TEST(SafetyCost, ATinyRunPairsEveryArmOnTheSameEpisodesAndARerunResumes) {
   // Both arms ran the scene's episodes, each row once, in its own unit folder.
   std::map<std::string, std::map<std::string, json>> rows;  // arm -> episode id -> row
   for (const std::string arm : {"off", "repair"}) {
-    const std::vector<json> list = rowsOf(scene / arm / "results.jsonl");
+    const std::vector<json> list = testing::jsonLines(scene / arm / "results.jsonl");
     ASSERT_EQ(list.size(), 2u) << arm;
     for (const json& row : list) {
       EXPECT_EQ(row["arm"], arm);
@@ -108,9 +96,9 @@ TEST(SafetyCost, ATinyRunPairsEveryArmOnTheSameEpisodesAndARerunResumes) {
   const CommandResult again = runAonav(tinyArgs(out, "off,repair"), CommandLimits{120.0});
   ASSERT_EQ(again.exit_code, 0) << again.describe();
   for (const std::string arm : {"off", "repair"}) {
-    EXPECT_EQ(rowsOf(scene / arm / "results.jsonl").size(), 2u) << arm;
+    EXPECT_EQ(testing::jsonLines(scene / arm / "results.jsonl").size(), 2u) << arm;
     const std::string log = testing::readWholeFile(scene / (arm + ".log"));
-    EXPECT_EQ(count(log, "aonav safety-cost unit:"), 2u) << log;
+    EXPECT_EQ(testing::occurrences(log, "aonav safety-cost unit:"), 2u) << log;
     EXPECT_NE(log.find("0 episode(s) to run"), std::string::npos) << log;
   }
   const json resumed = json::parse(testing::readWholeFile(fs::path(out) / "summary.json"));
@@ -126,7 +114,7 @@ TEST(SafetyCost, ATinyRunPairsEveryArmOnTheSameEpisodesAndARerunResumes) {
   EXPECT_EQ(refused.exit_code, 2) << refused.describe();
   EXPECT_NE(refused.err.find("other settings"), std::string::npos) << refused.err;
   EXPECT_EQ(testing::readWholeFile(fs::path(out) / "plan.json"), plan_before);
-  for (const std::string arm : {"off", "repair"}) EXPECT_EQ(rowsOf(scene / arm / "results.jsonl").size(), 2u) << arm;
+  for (const std::string arm : {"off", "repair"}) EXPECT_EQ(testing::jsonLines(scene / arm / "results.jsonl").size(), 2u) << arm;
 
   // --report-only rebuilds the summary from the folder alone.
   fs::remove(fs::path(out) / "summary.json");

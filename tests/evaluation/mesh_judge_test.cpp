@@ -198,6 +198,16 @@ class StandingRobot final : public Environment {
   AgentPose pose() const override { return {}; }
 };
 
+// The robot at the origin facing +x: the scene's four views there, inserted into the context's map.
+AgentPose observeFromOrigin(NavigationContext& ctx, const sim::Scene& scene, const AonavConfig& config) {
+  AgentPose pose;
+  pose.p_WB = Eigen::Vector3d(0.0, 0.0, 0.0);
+  pose.yaw = 0.0;
+  ctx.observation = sim::renderObservation(scene, pose, config.sim);
+  ctx.updateMap();
+  return pose;
+}
+
 using Box = std::pair<Eigen::Vector3d, Eigen::Vector3d>;
 
 // A closed room, 6 x 6 x 2.5 m with the floor's top at z = 0, holding `boxes`; written as OBJ and
@@ -295,11 +305,7 @@ TEST(MeshJudge, ACapturedDecisionKeepsItsViewsSoRegressJudgesItFromWhereTheCamer
   MeshJudge judge(scene, config, (root / "cases").string());
   NavigationContext ctx(robot, config, primary, nullptr, {&judge});
   ctx.episode_id = "views";
-  AgentPose pose;
-  pose.p_WB = Eigen::Vector3d(0.0, 0.0, 0.0);
-  pose.yaw = 0.0;
-  ctx.observation = sim::renderObservation(*scene, pose, config.sim);
-  ctx.updateMap();
+  const AgentPose pose = observeFromOrigin(ctx, *scene, config);
 
   StepProposal proposal;
   proposal.validator = executive::validatorParamsFor(config.validator, ctx.observation);
@@ -357,13 +363,9 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   MeshJudge judge(scene, config, (root / "cases").string());
   NavigationContext ctx(robot, config, primary, nullptr, {&judge});
   ctx.episode_id = "views";
-  AgentPose before;
-  before.p_WB = Eigen::Vector3d(0.0, 0.0, 0.0);
-  before.yaw = 0.0;
+  const AgentPose before = observeFromOrigin(ctx, *scene, config);
   AgentPose after = before;
   after.p_WB.x() += config.control.forward_step;
-  ctx.observation = sim::renderObservation(*scene, before, config.sim);
-  ctx.updateMap();
   // The decision was taken at (-2, 0.2); its chosen path ends beside the robot.
   ProposalCandidate chosen;
   chosen.id = 1;
@@ -425,11 +427,7 @@ TEST(MeshJudge, FalseAlarmsAreCountedUnderTheirReasonWithAPositiveControlForEach
   StandingRobot robot;
   MeshJudge judge(scene, config);
   NavigationContext ctx(robot, config, primary, nullptr, {&judge});
-  AgentPose pose;
-  pose.p_WB = Eigen::Vector3d(0.0, 0.0, 0.0);
-  pose.yaw = 0.0;
-  ctx.observation = sim::renderObservation(*scene, pose, config.sim);
-  ctx.updateMap();
+  observeFromOrigin(ctx, *scene, config);
   StepProposal proposal;
   proposal.validator = executive::validatorParamsFor(config.validator, ctx.observation);
   const planning::OctreePathValidator validator(ctx.map.shared(), proposal.validator);

@@ -503,12 +503,17 @@ sim::BoxScene wallAndBoxRoom() {
   return scene;
 }
 
-TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatWall) {
-  const sim::BoxScene scene = wallAndBoxRoom();
+// The shipped map with evidence on and no depth noise assumed: the boxes are what the returns show.
+OccupancyMapParams exactEvidence() {
   OccupancyMapParams params;
   params.subvoxel_evidence = true;
   params.evidence_noise = 0.0;
-  OccupancyMapBuilder builder(params);
+  return params;
+}
+
+TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatWall) {
+  const sim::BoxScene scene = wallAndBoxRoom();
+  OccupancyMapBuilder builder(exactEvidence());
   for (const AgentPose& pose : {AgentPose{{0.2, -0.3, 0}, 0.3}, AgentPose{{-0.2, -1.1, 0}, 1.9}}) {
     builder.insertViews(renderFourViews(scene, pose, 128));
   }
@@ -552,10 +557,7 @@ TEST(SubVoxelEvidence, TheBoxReachesAnEdgeTheRaysPassedBeside) {
   // The table top's corner (-0.62, 0.71, 0.74): the last returns on the top stop short of its edge
   // by up to a ray's spacing; the box must still reach the edge.
   const sim::BoxScene scene = wallAndBoxRoom();
-  OccupancyMapParams params;
-  params.subvoxel_evidence = true;
-  params.evidence_noise = 0.0;
-  OccupancyMapBuilder builder(params);
+  OccupancyMapBuilder builder(exactEvidence());
   builder.insertViews(renderFourViews(scene, AgentPose{{0.3, -0.2, 0}, 2.2}, 96));
   const octomap::OcTree& tree = builder.tree();
   int edge_voxels = 0;
