@@ -192,7 +192,7 @@ TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
   // view saw; one only the evidence passes would be the evidence's own miss.
   vp.unknown = planning::UnknownSpace::kFree;
   const sim::OracleRobot robot = truthRobot(vp);
-  int evidence_misses = 0, gained = 0, lost = 0, colliding = 0, passed = 0;
+  int evidence_misses = 0, lying_misses = 0, gained = 0, lost = 0, colliding = 0, passed = 0;
   for (unsigned seed = 1; seed <= 20; ++seed) {
     std::mt19937 rng(seed);
     const auto scene = roomWithTurnedObstacles(rng);
@@ -207,6 +207,18 @@ TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
     const auto map = builder.snapshot();
     const planning::OctreePathValidator with(map, vp, builder.evidence());
     const planning::OctreePathValidator whole(map, vp);
+    // The positive control: evidence that lies (every occupied voxel's box a 1 mm cube at its lower
+    // corner, away from the surface in it) must be caught by the same count.
+    auto lying = std::make_shared<SubVoxelEvidence>();
+    for (auto it = map->begin_leafs(), end = map->end_leafs(); it != end; ++it) {
+      if (!map->isNodeOccupied(*it) || it.getDepth() != map->getTreeDepth()) continue;
+      const octomap::OcTreeKey key = it.getKey();
+      const Eigen::Vector3f lo(static_cast<float>(it.getX() - 0.5 * it.getSize()),
+                               static_cast<float>(it.getY() - 0.5 * it.getSize()),
+                               static_cast<float>(it.getZ() - 0.5 * it.getSize()));
+      lying->add(key[0], key[1], key[2], lo, lo.array() + 0.001f, false);
+    }
+    const planning::OctreePathValidator liar(map, vp, lying);
     // Paths passing an obstacle's centre at -0.1 .. 0.5 m (the robot's radius is 0.1 m).
     for (int k = 0; k < 60; ++k) {
       const Eigen::Vector2d centre = unit(rng) < 0.5 ? Eigen::Vector2d(0.9, 0.2) : Eigen::Vector2d(-0.8, -0.6);
@@ -219,12 +231,14 @@ TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
       colliding += truth;
       passed += free_with;
       evidence_misses += free_with && !free_whole && truth;
+      lying_misses += liar.validate(path).collision_free && !free_whole && truth;
       gained += free_with && !free_whole && !truth;
       lost += free_whole && !free_with;
       EXPECT_FALSE(free_with && !free_whole && truth) << "seed " << seed << " path " << k << " offset " << offset;
     }
   }
   EXPECT_EQ(evidence_misses, 0);
+  EXPECT_GT(lying_misses, 20) << "control: the count does catch evidence that misplaces the surface";
   EXPECT_EQ(lost, 0) << "evidence only ever narrows what an occupied voxel blocks";
   EXPECT_GT(colliding, 100) << "control: paths into the obstacles are proposed";
   // The gain itself is ARobotMayPassAFlatWallCloserThanAVoxel's; here paths must be passed at all
