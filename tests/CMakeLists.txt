@@ -51,6 +51,11 @@ add_test(NAME aonav_cli_pseudolabels
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/pseudolabels_test.sh $<TARGET_FILE:aonav>)
 add_test(NAME aonav_cli_protocol
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/protocol_test.sh $<TARGET_FILE:aonav> ${PROJECT_SOURCE_DIR})
+# No tracked text file names one machine's absolute path (under /work, /root or /home): a fresh
+# clone elsewhere must find every path the README and the tests name. Skipped outside a git checkout.
+add_test(NAME aonav_no_machine_paths
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/repository/machine_paths_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(aonav_no_machine_paths PROPERTIES SKIP_RETURN_CODE 77)
 
 aonav_add_test_suite(sim
   SOURCES sim/embree_renderer_test.cpp sim/nav_mesh_test.cpp sim/mesh_collision_oracle_test.cpp

@@ -1,4 +1,4 @@
-# AO-Planner's zero-shot R2R-CE protocol as closely as its text (and /work/shared/REFERENCE.md) allows.
+# AO-Planner's zero-shot R2R-CE protocol as closely as its text (and ../shared/REFERENCE.md) allows.
 # Use: aonav run --config config/presets/ao-planner.yaml --episodes val_unseen.json.gz --set sim.scene=...
 # Every key overrides config/default.yaml (documented there); every deviation is named in
 # config/presets/README.md.

@@ -86,8 +86,6 @@ std::vector<std::string> leftoverTemporaries(const fs::path& folder) {
   return found;
 }
 
-const std::string kFrames = std::string(AONAV_SHARED_DATA_DIR) + "/sun3d_3dmatch";
-
 // --- results.jsonl, maps and every other file under a file-size limit (EFBIG, as on a full disk) ---
 
 TEST(Writes, AResultRowThatCannotBeWrittenIsExitTwoNamingResultsAndKeepsTheRowsBefore) {
@@ -135,12 +133,12 @@ TEST(Writes, AMapThatCannotBeWrittenIsExitTwoNamingItAndTheOldMapStaysWhole) {
     writeWholeFile(map, old_map);
     CommandLimits limits;
     limits.file_size_bytes = cap;  // the new map is larger
-    const CommandResult result = runAonav({"map", "--frames", kFrames, "--out", map}, limits);
+    const CommandResult result = runAonav({"map", "--frames", frames, "--out", map}, limits);
     EXPECT_REFUSED(result, map);
     EXPECT_EQ(readWholeFile(map), old_map) << ext << ": the old map was damaged";
     EXPECT_TRUE(leftoverTemporaries(dir.path()).empty()) << ext;
     // Without the cap the new map replaces the old one whole.
-    const CommandResult unlimited = runAonav({"map", "--frames", kFrames, "--out", map});
+    const CommandResult unlimited = runAonav({"map", "--frames", frames, "--out", map});
     EXPECT_EQ(unlimited.exit_code, 0) << unlimited.describe();
     EXPECT_GT(fs::file_size(map), cap) << ext;
   }
@@ -186,7 +184,7 @@ TEST_F(FullDisk, AMapOnAFullDiskIsExitTwoNamingItAndTheOldMapStaysWhole) {
   const std::string old_map(100000, 'o');
   writeWholeFile(map, old_map);
   fillLeaving(200000);  // less than the new map
-  const CommandResult result = runAonav({"map", "--frames", kFrames, "--out", map});
+  const CommandResult result = runAonav({"map", "--frames", frames, "--out", map});
   EXPECT_REFUSED(result, map);
   EXPECT_NE(result.err.find(std::strerror(ENOSPC)), std::string::npos) << result.describe();
   EXPECT_EQ(readWholeFile(map), old_map);
