@@ -19,6 +19,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
+#include "aonav/common/output_paths.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
@@ -275,6 +276,9 @@ std::map<std::string, json> readRecords(const std::string& file, bool report, bo
       continue;
     }
     const std::string id = r["location_id"].get<std::string>();
+    // The id names the location's view files in the export: a record (hand-edited, or from a
+    // concatenated shard) whose id is a path would write outside the folder.
+    requireFileNameComponent(id, file + ":" + std::to_string(number) + ": location_id");
     std::string key = id;
     if (by_scene) {
       std::string scene = r.value("scene", std::string());
@@ -451,8 +455,8 @@ void exportScene(const std::map<std::string, json>& records, const sim::Scene& s
                   {"keep", s.dropped.empty()}, {"dropped", s.dropped}, {"raw_dropped", w.dropped}};
     rows.kept += s.dropped.empty();
     if (views > 0) {
-      writeViews(scene, config.sim, pose, (view_dir / id).string());
-      const std::string stem = fs::relative(view_dir / id, dir).generic_string();
+      const std::string stem = (fs::path("views") / scene_rel / id).lexically_normal().generic_string();
+      writeViews(scene, config.sim, pose, pathUnder(dir.string(), stem));
       entry["rgb"] = stem + ".rgb.npy";
       entry["depth"] = stem + ".depth.npy";
     }

@@ -3,6 +3,7 @@ add_library(aonav_common
   src/camera_model.cpp
   src/geometry.cpp
   src/markers.cpp
+  src/output_paths.cpp
   src/path_io.cpp
   src/text.cpp
   src/thread_pool.cpp

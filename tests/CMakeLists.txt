@@ -19,7 +19,7 @@ endfunction()
 aonav_add_test_suite(common
   SOURCES common/path_io_test.cpp common/frames_test.cpp common/camera_model_test.cpp common/geometry_test.cpp
           common/thread_pool_test.cpp common/text_test.cpp
-          common/parse_numbers_test.cpp
+          common/parse_numbers_test.cpp common/output_paths_test.cpp
   LIBS aonav::common)
 
 aonav_add_test_suite(perception
@@ -107,7 +107,7 @@ add_dependencies(aonav_robustness_tests aonav)
 # by scene, shards by scene): runs the built aonav as a child.
 aonav_add_test_suite(apps
   SOURCES apps/multi_scene_test.cpp apps/tree_command_test.cpp apps/run_command_test.cpp
-          apps/safety_cost_command_test.cpp
+          apps/safety_cost_command_test.cpp apps/pseudolabels_command_test.cpp
   LIBS aonav::sim aonav::bt tinyxml2::tinyxml2 assimp::assimp Threads::Threads nlohmann_json::nlohmann_json)
 target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>"
                            AONAV_TREES_DIR="${PROJECT_SOURCE_DIR}/config/trees")

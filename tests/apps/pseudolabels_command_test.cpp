@@ -1,0 +1,126 @@
+// SPDX-License-Identifier: Apache-2.0
+// `aonav pseudolabels --export-only` never writes outside --out: a label record whose location_id is
+// not a plain file name (a path, "..", empty, too long, a control byte) is refused naming the file,
+// the line and the value, before anything is exported. Runs the built aonav as a child.
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "robustness/command_runner.hpp"
+
+namespace aonav {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using testing::CommandLimits;
+using testing::CommandResult;
+using testing::readWholeFile;
+using testing::runAonav;
+using testing::ScratchDirectory;
+using testing::writeWholeFile;
+
+const std::vector<std::string> kOptions = {"--scene", "builtin:1", "--locations", "2", "--headings", "1",
+                                           "--set", "sim.view_size=64"};
+
+CommandResult pseudolabels(const std::string& out, const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {"pseudolabels", "--out", out};
+  args.insert(args.end(), kOptions.begin(), kOptions.end());
+  args.insert(args.end(), extra.begin(), extra.end());
+  return runAonav(args, CommandLimits{120.0});
+}
+
+std::vector<std::string> linesOf(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+// Every regular file under `dir`, relative to it.
+std::vector<std::string> filesUnder(const fs::path& dir) {
+  std::vector<std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (entry.is_regular_file()) files.push_back(fs::relative(entry.path(), dir).generic_string());
+  }
+  return files;
+}
+
+class ExportOnly : public ::testing::Test {
+ protected:
+  // A two-location labelling in DIR/a/b/out, so that "../../../x" from its export's views folder
+  // (DIR/a/b/out/export/views) lands in DIR/a, outside --out.
+  void SetUp() override {
+    out_ = dir_.path() / "a" / "b" / "out";
+    const CommandResult r = pseudolabels(out_.string());
+    ASSERT_EQ(r.exit_code, 0) << r.describe();
+    lines_ = linesOf(readWholeFile(out_ / "labels.jsonl"));
+    ASSERT_EQ(lines_.size(), 2u);
+  }
+
+  // Rewrites the second record's location_id and runs the export with views.
+  CommandResult exportWithSecondId(const std::string& id) {
+    json second = json::parse(lines_[1]);
+    second["location_id"] = id;
+    writeWholeFile(out_ / "labels.jsonl", lines_[0] + "\n" + second.dump() + "\n");
+    index_before_ = readWholeFile(out_ / "export" / "index.json");
+    return pseudolabels(out_.string(), {"--export-only", "--views", "12"});
+  }
+
+  std::vector<std::string> filesOutsideOut() const {
+    std::vector<std::string> outside;
+    for (const std::string& f : filesUnder(dir_.path())) {
+      if (f.rfind("a/b/out/", 0) != 0) outside.push_back(f);
+    }
+    return outside;
+  }
+
+  ScratchDirectory dir_;
+  fs::path out_;
+  std::vector<std::string> lines_;
+  std::string index_before_;
+};
+
+TEST_F(ExportOnly, WritesEveryLocationsViewsUnderTheExportFolder) {
+  const CommandResult r = pseudolabels(out_.string(), {"--export-only", "--views", "12"});
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  for (const char* id : {"000000", "000001"}) {
+    EXPECT_TRUE(fs::is_regular_file(out_ / "export" / "views" / (std::string(id) + ".rgb.npy"))) << id;
+    EXPECT_TRUE(fs::is_regular_file(out_ / "export" / "views" / (std::string(id) + ".depth.npy"))) << id;
+  }
+  EXPECT_TRUE(filesOutsideOut().empty());
+}
+
+TEST_F(ExportOnly, ALocationIdThatClimbsOutOfTheFolderIsRefusedNamingFileLineAndValue) {
+  const CommandResult r = exportWithSecondId("../../../escaped");
+  EXPECT_REFUSED(r, (out_ / "labels.jsonl").string() + ":2: location_id = \"../../../escaped\"");
+  EXPECT_FALSE(fs::exists(dir_.path() / "a" / "escaped.rgb.npy"));
+  EXPECT_EQ(filesOutsideOut(), std::vector<std::string>{});
+  EXPECT_EQ(readWholeFile(out_ / "export" / "index.json"), index_before_)
+      << "the export of the labelling run is left as it was";
+}
+
+TEST_F(ExportOnly, AnAbsoluteLocationIdIsRefused) {
+  const std::string target = dir_ / "absolute";
+  const CommandResult r = exportWithSecondId(target);
+  EXPECT_REFUSED(r, ":2: location_id = \"" + target + "\"");
+  EXPECT_FALSE(fs::exists(target + ".rgb.npy"));
+  EXPECT_EQ(filesOutsideOut(), std::vector<std::string>{});
+}
+
+TEST_F(ExportOnly, EmptyDotsLongAndControlByteIdsAreRefused) {
+  for (const std::string& id : {std::string(), std::string(".."), std::string(200, 'x'), std::string("a\x1b[2Jb"),
+                                std::string("a\\b")}) {
+    const CommandResult r = exportWithSecondId(id);
+    EXPECT_REFUSED(r, ":2: location_id = \"");
+    EXPECT_EQ(r.err.find('\x1b'), std::string::npos) << "the escape byte reached the terminal";
+  }
+  EXPECT_EQ(filesOutsideOut(), std::vector<std::string>{});
+}
+
+}  // namespace
+}  // namespace aonav
