@@ -23,6 +23,15 @@ void ProviderConfig::validate(const std::string& prefix) const {
   requireParam(max_tokens >= 1 && max_tokens <= 1000000, prefix + ".max_tokens", max_tokens, "must be in [1, 1000000]");
   validateKeyVariableName(api_key_env, prefix + ".api_key_env");
   retry.validate();
+  for (const auto& [name, price] : prices) price.validate("llm.prices[\"" + shortPrefix(name, 80) + "\"]");
+}
+
+void ModelPrice::validate(const std::string& where) const {
+  for (const auto& [key, value] : {std::pair<const char*, double>{"input_per_mtok", input_per_mtok},
+                                   std::pair<const char*, double>{"output_per_mtok", output_per_mtok}}) {
+    requireParam(std::isfinite(value) && value >= 0 && value <= kMaxPerMtok, where + "." + key, value,
+                 "must be a finite price in [0, 1e6] USD per million tokens");
+  }
 }
 
 void validateKeyVariableName(const std::string& name, const std::string& field) {

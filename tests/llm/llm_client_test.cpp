@@ -3,6 +3,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <limits>
+#include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -144,6 +146,38 @@ TEST(HttpLlmClient, ConnectionRefusedIsATransportError) {
   const auto r = makeHttpLlmClient(c, "")->complete(request("x"));
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, "transport");
+}
+
+// Issue 27: a negative price let a run's spending fall (llm.budget_usd never stopped it); NaN,
+// infinite or absurd prices made every cost meaningless.
+TEST(ProviderConfig, RefusesPricesThatAreNegativeNotFiniteOrAbsurdNamingTheKeyAndValue) {
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    double input, output;
+    std::string key, value;
+  };
+  for (const Case& bad : {Case{-1.0, 2.0, "input_per_mtok", "-1"}, Case{1.0, -0.5, "output_per_mtok", "-0.5"},
+                          Case{nan, 2.0, "input_per_mtok", "nan"}, Case{1.0, inf, "output_per_mtok", "inf"},
+                          Case{-inf, 2.0, "input_per_mtok", "-inf"}, Case{1e308, 2.0, "input_per_mtok", "1e+308"},
+                          Case{1.0, 1e6 * 1.000001, "output_per_mtok", "1e+06"}}) {
+    ProviderConfig c;
+    c.prices["cheap"] = {0.1, 0.2};
+    c.prices["gpt-4o"] = {bad.input, bad.output};
+    try {
+      c.validate("llm.low");
+      ADD_FAILURE() << bad.key << " = " << bad.value << " was accepted";
+    } catch (const InvalidArgument& e) {
+      const std::string why = e.what();
+      EXPECT_NE(why.find("llm.prices[\"gpt-4o\"]." + bad.key + " = " + bad.value), std::string::npos) << why;
+    }
+  }
+}
+
+TEST(ProviderConfig, AcceptsFreeAndDearPricesUpToTheBound) {
+  ProviderConfig c;
+  c.prices["free"] = {0.0, 0.0};
+  c.prices["dear"] = {ModelPrice::kMaxPerMtok, ModelPrice::kMaxPerMtok};
+  EXPECT_NO_THROW(c.validate("llm.low"));
 }
 
 TEST(ProviderConfig, RejectsBadFieldsByName) {

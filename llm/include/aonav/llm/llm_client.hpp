@@ -23,10 +23,19 @@ struct LlmRequest {
   std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
 };
 
-/// Token prices of one model (currency units per million tokens).
+/// Token prices of one model (USD per million tokens).
 struct ModelPrice {
-  double input_per_mtok = 0.0;
-  double output_per_mtok = 0.0;
+  /// Largest accepted price per million tokens (USD): far above any model's, and small enough that
+  /// a run's cost stays a finite number.
+  static constexpr double kMaxPerMtok = 1e6;
+  double input_per_mtok = 0.0;   ///< in [0, kMaxPerMtok]
+  double output_per_mtok = 0.0;  ///< in [0, kMaxPerMtok]
+
+  /// A negative price would let a run's spending fall and llm.budget_usd never stop it; NaN or an
+  /// infinite one makes every cost NaN. @throws InvalidArgument naming `where`.input_per_mtok or
+  /// .output_per_mtok (e.g. where = llm.prices["gpt-4o"]) and the value unless both are finite and
+  /// in [0, kMaxPerMtok].
+  void validate(const std::string& where) const;
 };
 
 /// One answer with its accounting.
@@ -50,9 +59,10 @@ struct ProviderConfig {
   int max_tokens = 1024;            ///< in [1, 1000000]
   bool json_mode = true;            ///< ask for a JSON object where the API offers it
   RetryParams retry;
-  std::map<std::string, ModelPrice> prices;  ///< model -> price
+  std::map<std::string, ModelPrice> prices;  ///< model -> price (llm.prices, shared by the levels)
 
-  /// @throws InvalidArgument naming the bad field under `prefix` (e.g. "llm.low").
+  /// @throws InvalidArgument naming the bad field under `prefix` (e.g. "llm.low"); a bad price
+  /// as llm.prices["MODEL"].input_per_mtok or .output_per_mtok (ModelPrice::validate).
   void validate(const std::string& prefix) const;
 };
 
