@@ -471,8 +471,12 @@ Runner addTreeCommand(CLI::App& app) {
   tree->add_option("file", tree_options.file, "the tree file of --validate");
   tree->add_option("--dialect", tree_options.dialect,
                    "aonav | nav2: accept Nav2's control and decorator nodes and list, by name, the action and "
-                   "condition nodes aonav does not implement (not problems: exit 0 when nothing else is wrong)")
+                   "condition nodes aonav does not implement (not problems: exit 0 when nothing else is wrong); "
+                   "a BehaviorTree.CPP v3 file (Nav2 Humble, Iron: no BTCPP_format) is read with BT.CPP's v3 to "
+                   "v4 rules, a warning for each")
       ->capture_default_str();
+  // The node bound executive.max_tree_nodes, as `run` applies it.
+  addConfigOptions(*tree, tree_options.config);
   return [options]() { return runTreeCommand(*options); };
 }
 

@@ -110,5 +110,6 @@ aonav_add_test_suite(apps
           apps/safety_cost_command_test.cpp apps/pseudolabels_command_test.cpp
   LIBS aonav::sim aonav::bt tinyxml2::tinyxml2 assimp::assimp Threads::Threads nlohmann_json::nlohmann_json)
 target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>"
-                           AONAV_TREES_DIR="${PROJECT_SOURCE_DIR}/config/trees")
+                           AONAV_TREES_DIR="${PROJECT_SOURCE_DIR}/config/trees"
+                           AONAV_NAV2_TREES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bt/data/nav2")
 add_dependencies(aonav_apps_tests aonav)

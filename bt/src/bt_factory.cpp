@@ -159,7 +159,14 @@ void BehaviorTreeFactory::setLimits(TreeLimits limits) {
   limits_ = std::move(limits);
 }
 
-void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const std::string& source) {
+namespace {
+
+bool isTrue(const std::string& value) { return value == "true" || value == "1"; }
+
+}  // namespace
+
+std::vector<TreeProblem> BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const std::string& source,
+                                                                    const TreeReadOptions& options) {
   tinyxml2::XMLDocument doc;
   if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS) {
     throw TreeError(source + ": malformed XML at line " + std::to_string(doc.ErrorLineNum()) + ": " + doc.ErrorStr());
@@ -167,8 +174,26 @@ void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const st
   const tinyxml2::XMLElement* root = doc.FirstChildElement("root");
   if (root == nullptr) throw TreeError(source + ": expected a <root> element");
   const char* format = root->Attribute("BTCPP_format");
-  if (format == nullptr || std::string(format) != "4") {
-    throw TreeError(source + ": <root BTCPP_format=\"4\"> required (got " + (format ? std::string("\"") + format + "\"" : "none") + ")");
+  const bool v3 = options.accept_v3 && (format == nullptr || std::string(format) == "3");
+  if (!v3 && (format == nullptr || std::string(format) != "4")) {
+    throw TreeError(source + ": <root BTCPP_format=\"4\"> required (got " + (format ? std::string("\"") + shortPrefix(format) + "\"" : "none") + ")");
+  }
+  std::vector<TreeProblem> warnings;
+  std::string tree_id;  // the BehaviorTree being read, for the warnings
+  auto warn = [&](int line, const std::string& id, const std::string& message) {
+    TreeProblem w;
+    w.file = source;
+    w.line = line;
+    w.tree = tree_id;
+    w.id = id;
+    w.message = message;
+    warnings.push_back(std::move(w));
+  };
+  if (v3) {
+    warn(root->GetLineNum(), "",
+         std::string(format == nullptr ? "<root> without BTCPP_format" : "<root BTCPP_format=\"3\">") +
+             ": a BehaviorTree.CPP v3 document (as Nav2 Humble and Iron ship their trees), read as v4 with "
+             "BehaviorTree.CPP's v3 to v4 rules");
   }
   // Names (element tags, attribute names, IDs and instance names) are bounded, so that no error
   // message or log line quotes a hostile megabyte; port values are quoted by a short prefix.
@@ -179,6 +204,53 @@ void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const st
     }
     return text;
   };
+  // BehaviorTree.CPP's convert_v3_to_v4.py, one warning for each rule applied.
+  auto renamed = [&](Element& e, const char* generic, const std::string& v3_name, const std::string& v4_name) {
+    auto given = e.attributes.find("ID");
+    std::string* name = e.tag == v3_name ? &e.tag
+                        : e.tag == generic && given != e.attributes.end() && given->second == v3_name ? &given->second
+                                                                                                       : nullptr;
+    if (name == nullptr) return;
+    *name = v4_name;
+    warn(e.line, v4_name, v3_name + " (BehaviorTree.CPP v3) is read as " + v4_name + ", its v4 name");
+  };
+  auto upgradeV3 = [&](Element& e) {
+    renamed(e, "Control", "SequenceStar", "SequenceWithMemory");
+    renamed(e, "Decorator", "RetryUntilSuccesful", "RetryUntilSuccessful");
+    if (e.tag == "SubTreePlus") {
+      e.tag = "SubTree";
+      const auto autoremap = e.attributes.find("__autoremap");
+      std::string also;
+      if (autoremap != e.attributes.end()) {
+        e.attributes["_autoremap"] = autoremap->second;
+        e.attributes.erase(autoremap);
+        also = ", its __autoremap as _autoremap";
+      }
+      warn(e.line, "SubTree", "SubTreePlus (BehaviorTree.CPP v3) is read as SubTree" + also);
+      return;
+    }
+    if (e.tag != "SubTree") return;
+    std::map<std::string, std::string> attributes;
+    for (const auto& [key, value] : e.attributes) {
+      if (key == "ID" || key == "name" || internal::isBlackboardRef(value) ||
+          (key.rfind('_', 0) == 0 && key != "__shared_blackboard")) {
+        attributes[key] = value;
+      } else if (key == "__shared_blackboard") {
+        if (isTrue(value)) attributes["_autoremap"] = "true";
+        warn(e.line, "SubTree",
+             "__shared_blackboard=\"" + shortPrefix(value) + "\" (BehaviorTree.CPP v3) is read as " +
+                 (isTrue(value) ? "_autoremap=\"true\": v4 remaps the ports of the same name instead of sharing the "
+                                  "whole blackboard, so behaviour may differ"
+                                : std::string("a SubTree of its own blackboard (v4's default)")));
+      } else {
+        attributes[key] = "{" + value + "}";
+        warn(e.line, "SubTree",
+             "SubTree port " + key + "=\"" + shortPrefix(value) + "\": a v3 SubTree remaps a port to the blackboard key "
+             "it names, read as " + key + "=\"{" + shortPrefix(value) + "}\"");
+      }
+    }
+    e.attributes = std::move(attributes);
+  };
   std::function<Element(const tinyxml2::XMLElement*)> convert = [&](const tinyxml2::XMLElement* e) {
     Element out;
     out.line = e->GetLineNum();
@@ -187,11 +259,29 @@ void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const st
       const std::string name = bounded(a->Name(), "attribute name", out.line);
       out.attributes[name] = name == "ID" || name == "name" ? bounded(a->Value(), "node ID or name", out.line) : a->Value();
     }
+    if (v3) upgradeV3(out);
     for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c != nullptr; c = c->NextSiblingElement()) {
       out.children.push_back(convert(c));
     }
     return out;
   };
+  // Two trees of one ID: the second would silently replace the first (BehaviorTree.CPP refuses it).
+  std::map<std::string, int> defined_at;
+  for (const tinyxml2::XMLElement* t = root->FirstChildElement("BehaviorTree"); t != nullptr;
+       t = t->NextSiblingElement("BehaviorTree")) {
+    const char* id = t->Attribute("ID");
+    if (id == nullptr) continue;  // refused below
+    const auto [first, inserted] = defined_at.emplace(bounded(id, "BehaviorTree ID", t->GetLineNum()), t->GetLineNum());
+    if (!inserted) {
+      TreeProblem p;
+      p.file = source;
+      p.line = t->GetLineNum();
+      p.tree = id;
+      p.message = "a second BehaviorTree ID=\"" + std::string(id) + "\" (the first is at line " +
+                  std::to_string(first->second) + "); every BehaviorTree of a document needs its own ID";
+      throw TreeLoadError(std::move(p));
+    }
+  }
   std::string first;
   for (const tinyxml2::XMLElement* t = root->FirstChildElement("BehaviorTree"); t != nullptr;
        t = t->NextSiblingElement("BehaviorTree")) {
@@ -202,6 +292,7 @@ void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const st
     if (body == nullptr || body->NextSiblingElement() != nullptr) {
       throw TreeError(source + ":" + std::to_string(t->GetLineNum()) + ": BehaviorTree \"" + id + "\" must have exactly one root node");
     }
+    tree_id = id;
     trees_[id] = std::make_shared<Element>(convert(body));
     sources_[id] = source;
     if (first.empty()) first = id;
@@ -209,6 +300,7 @@ void BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const st
   if (first.empty()) throw TreeError(source + ": no <BehaviorTree> in the document");
   const char* main = root->Attribute("main_tree_to_execute");
   main_tree_ = main != nullptr ? main : first;
+  return warnings;
 }
 
 std::vector<std::string> BehaviorTreeFactory::registeredTrees() const {
@@ -360,14 +452,7 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
     p.message = message;
     return TreeLoadError(std::move(p));
   };
-  if (depth > 64) throw fail("SubTree nesting deeper than 64 (a cycle?)");
-  if (nesting > kMaxTreeDepth) {
-    throw fail("nodes nest deeper than " + std::to_string(kMaxTreeDepth) + " once SubTrees are expanded");
-  }
-  if (++built > limits_.max_nodes) {
-    throw fail("more than " + std::to_string(limits_.max_nodes) + " nodes once SubTrees are expanded (" +
-               limits_.max_nodes_name + "; SubTrees that use each other repeatedly?)");
-  }
+  checkBounds(e, tree_id, depth, nesting, built);
   std::vector<TreeProblem> problems;
   checkElement(e, tree_id, nullptr, problems, nullptr);
   if (!problems.empty()) throw TreeLoadError(problems.front());
@@ -423,6 +508,35 @@ std::unique_ptr<TreeNode> BehaviorTreeFactory::build(const Element& e, const Bla
   return node;
 }
 
+void BehaviorTreeFactory::checkBounds(const Element& e, const std::string& tree_id, int depth, int nesting,
+                                      size_t& built) const {
+  auto fail = [&](const std::string& message) {
+    TreeProblem p = problemAt(e, tree_id);
+    p.message = message;
+    return TreeLoadError(std::move(p));
+  };
+  if (depth > 64) throw fail("SubTree nesting deeper than 64 (a cycle?)");
+  if (nesting > kMaxTreeDepth) {
+    throw fail("nodes nest deeper than " + std::to_string(kMaxTreeDepth) + " once SubTrees are expanded");
+  }
+  if (++built > limits_.max_nodes) {
+    throw fail("more than " + std::to_string(limits_.max_nodes) + " nodes once SubTrees are expanded (" +
+               limits_.max_nodes_name + "; SubTrees that use each other repeatedly?)");
+  }
+}
+
+void BehaviorTreeFactory::countLikeBuild(const Element& e, const std::string& tree_id, int depth, int nesting,
+                                         size_t& built) const {
+  checkBounds(e, tree_id, depth, nesting, built);
+  if (e.tag == "SubTree") {
+    const std::string sub = problemAt(e, tree_id).id;
+    const auto tree = trees_.find(sub);
+    if (tree != trees_.end()) countLikeBuild(*tree->second, sub, depth + 1, nesting + 1, built);
+    return;
+  }
+  for (const Element& c : e.children) countLikeBuild(c, tree_id, depth, nesting + 1, built);
+}
+
 TreeCheck BehaviorTreeFactory::checkTrees(const TreeCheckOptions& options) const {
   TreeCheck check;
   std::map<std::string, UnimplementedNode> unimplemented;
@@ -451,9 +565,16 @@ TreeCheck BehaviorTreeFactory::checkTrees(const TreeCheckOptions& options) const
       }
     }
   }
-  if (check.problems.empty() && unimplemented.empty() && !main_tree_.empty()) {
+  if (check.problems.empty() && !main_tree_.empty()) {
     try {
-      createTree(main_tree_);
+      const auto main = trees_.find(main_tree_);
+      if (unimplemented.empty() || main == trees_.end()) {
+        createTree(main_tree_);  // a missing main tree is a TreeError naming it
+      } else {
+        // Foreign leaves keep the tree from being built; its size still has the bounds of a run.
+        size_t counted = 0;
+        countLikeBuild(*main->second, main_tree_, 0, 0, counted);
+      }
     } catch (const TreeLoadError& ex) {
       check.problems.push_back(ex.problem());
     } catch (const InvalidArgument& ex) {

@@ -4,6 +4,8 @@
 // with its line; the nav2 dialect names what aonav does not implement.
 #include <set>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -150,6 +152,215 @@ TEST(TreeCommand, TheNav2DialectNamesTheNodesAonavDoesNotImplement) {
   const std::set<std::string> expected{"BackUp", "ClearEntireCostmap", "ComputePathToPose", "FollowPath",
                                        "GoalUpdated", "Spin", "Wait"};
   EXPECT_EQ(ids, expected) << "GoalUpdater, RecoveryNode, PipelineSequence, RateController, RoundRobin are known";
+}
+
+// --- Nav2's own trees (BehaviorTree.CPP v3, as Humble and Iron ship them) ---
+
+const std::string kNav2Trees = AONAV_NAV2_TREES_DIR;
+
+// The report of a tree: the answer without the file name and the warnings of reading it.
+nlohmann::json dialectReport(nlohmann::json answer) {
+  answer.erase("file");
+  answer.erase("warnings");
+  return answer;
+}
+
+std::set<std::string> unimplementedIds(const nlohmann::json& answer) {
+  std::set<std::string> ids;
+  for (const auto& u : answer["unimplemented"]) ids.insert(u["id"].get<std::string>());
+  return ids;
+}
+
+std::string replaceOnce(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+// Each file's v4 form is what a Nav2 user writes by hand today: BTCPP_format="4" on the root,
+// nothing else. The expected leaves are the Nav2 action and condition plugins each tree uses (aonav
+// implements none of them).
+TEST(TreeCommand, Nav2HumbleTreesGetOneWarningForTheirV3RootAndTheReportOfTheirV4Form) {
+  const std::vector<std::pair<std::string, std::set<std::string>>> trees{
+      {"navigate_to_pose_w_replanning_and_recovery.xml",
+       {"BackUp", "ClearEntireCostmap", "ComputePathToPose", "FollowPath", "GoalUpdated", "Spin", "Wait"}},
+      {"navigate_through_poses_w_replanning_and_recovery.xml",
+       {"BackUp", "ClearEntireCostmap", "ComputePathThroughPoses", "FollowPath", "GoalUpdated", "RemovePassedGoals",
+        "Spin", "Wait"}},
+      {"navigate_w_replanning_speed.xml", {"ComputePathToPose", "FollowPath"}},
+      {"follow_point.xml", {"ComputePathToPose", "ControllerSelector", "FollowPath", "PlannerSelector", "TruncatePath"}},
+      {"odometry_calibration.xml", {"DriveOnHeading", "Spin"}},
+  };
+  ScratchDirectory dir;
+  for (const auto& [name, leaves] : trees) {
+    SCOPED_TRACE(name);
+    const std::string v3 = kNav2Trees + "/" + name;
+    const std::string v4 = dir / name;
+    writeWholeFile(v4, replaceOnce(readWholeFile(v3), "<root main_tree_to_execute=",
+                                   "<root BTCPP_format=\"4\" main_tree_to_execute="));
+    const CommandResult run_format = runAonav({"tree", "--validate", v3});
+    EXPECT_EQ(run_format.exit_code, 2) << "aonav's own dialect reads v4 only, as `run` does: " << run_format.describe();
+    EXPECT_NE(run_format.out.find("BTCPP_format"), std::string::npos) << run_format.describe();
+    const CommandResult read_v3 = runAonav({"tree", "--validate", "--dialect", "nav2", v3});
+    ASSERT_EQ(read_v3.exit_code, 0) << read_v3.describe();
+    const CommandResult read_v4 = runAonav({"tree", "--validate", "--dialect", "nav2", v4});
+    ASSERT_EQ(read_v4.exit_code, 0) << read_v4.describe();
+    const nlohmann::json a3 = nlohmann::json::parse(read_v3.out), a4 = nlohmann::json::parse(read_v4.out);
+    ASSERT_EQ(a3["warnings"].size(), 1u) << read_v3.out;
+    EXPECT_EQ(a3["warnings"][0]["line"], 2) << "the <root> element, after the file's comment";
+    EXPECT_NE(a3["warnings"][0]["message"].get<std::string>().find("v3"), std::string::npos) << read_v3.out;
+    EXPECT_NE(read_v3.err.find("warning"), std::string::npos) << read_v3.describe();
+    EXPECT_TRUE(a4["warnings"].empty()) << read_v4.out;
+    EXPECT_EQ(dialectReport(a3), dialectReport(a4));
+    EXPECT_TRUE(a3["valid"].get<bool>());
+    EXPECT_EQ(unimplementedIds(a3), leaves);
+  }
+}
+
+// BehaviorTree.CPP's v3 to v4 rules (its convert_v3_to_v4.py and migration guide), one warning each;
+// the v4 form is converted here by hand.
+TEST(TreeCommand, V3OnlySyntaxIsReadWithBehaviorTreeCppsRulesAWarningEach) {
+  ScratchDirectory dir;
+  const std::string v3 = dir / "v3.xml", v4 = dir / "v4.xml";
+  writeWholeFile(v3, R"(<root main_tree_to_execute="MainTree">
+  <BehaviorTree ID="MainTree">
+    <SequenceStar name="steps">
+      <RetryUntilSuccesful num_attempts="3">
+        <SubTreePlus ID="Plan" __autoremap="true"/>
+      </RetryUntilSuccesful>
+      <SubTree ID="Follow" path="planned_path" __shared_blackboard="false"/>
+    </SequenceStar>
+  </BehaviorTree>
+  <BehaviorTree ID="Plan">
+    <ComputePathToPose goal="{goal}" path="{planned_path}" planner_id="GridBased"/>
+  </BehaviorTree>
+  <BehaviorTree ID="Follow">
+    <FollowPath path="{path}" controller_id="FollowPath"/>
+  </BehaviorTree>
+</root>
+)");
+  writeWholeFile(v4, R"(<root BTCPP_format="4" main_tree_to_execute="MainTree">
+  <BehaviorTree ID="MainTree">
+    <SequenceWithMemory name="steps">
+      <RetryUntilSuccessful num_attempts="3">
+        <SubTree ID="Plan" _autoremap="true"/>
+      </RetryUntilSuccessful>
+      <SubTree ID="Follow" path="{planned_path}"/>
+    </SequenceWithMemory>
+  </BehaviorTree>
+  <BehaviorTree ID="Plan">
+    <ComputePathToPose goal="{goal}" path="{planned_path}" planner_id="GridBased"/>
+  </BehaviorTree>
+  <BehaviorTree ID="Follow">
+    <FollowPath path="{path}" controller_id="FollowPath"/>
+  </BehaviorTree>
+</root>
+)");
+  const CommandResult read_v3 = runAonav({"tree", "--validate", "--dialect", "nav2", v3});
+  ASSERT_EQ(read_v3.exit_code, 0) << read_v3.describe();
+  const CommandResult read_v4 = runAonav({"tree", "--validate", "--dialect", "nav2", v4});
+  ASSERT_EQ(read_v4.exit_code, 0) << read_v4.describe();
+  const nlohmann::json a3 = nlohmann::json::parse(read_v3.out), a4 = nlohmann::json::parse(read_v4.out);
+  std::multiset<int> lines;
+  for (const auto& w : a3["warnings"]) lines.insert(w["line"].get<int>());
+  // The root; SequenceStar; RetryUntilSuccesful; SubTreePlus; the v3 SubTree's port and its
+  // __shared_blackboard.
+  EXPECT_EQ(lines, (std::multiset<int>{1, 3, 4, 5, 7, 7})) << read_v3.out;
+  for (const char* needle : {"SequenceWithMemory", "RetryUntilSuccessful", "SubTreePlus", "{planned_path}",
+                             "__shared_blackboard"}) {
+    EXPECT_NE(a3["warnings"].dump().find(needle), std::string::npos) << needle << ": " << read_v3.out;
+  }
+  EXPECT_TRUE(a3["valid"].get<bool>()) << read_v3.out;
+  EXPECT_EQ(dialectReport(a3), dialectReport(a4));
+  EXPECT_EQ(unimplementedIds(a3), (std::set<std::string>{"ComputePathToPose", "FollowPath"}));
+}
+
+TEST(TreeCommand, TwoBehaviorTreesOfOneIdAreRefusedNamingTheSecondsLineAsTheRunRefusesThem) {
+  ScratchDirectory dir;
+  const std::string file = dir / "twice.xml";
+  writeWholeFile(file, R"(<root BTCPP_format="4" main_tree_to_execute="Navigate">
+  <BehaviorTree ID="Navigate">
+    <AlwaysSuccess/>
+  </BehaviorTree>
+  <BehaviorTree ID="Navigate">
+    <AlwaysFailure/>
+  </BehaviorTree>
+</root>
+)");
+  for (const char* dialect : {"aonav", "nav2"}) {
+    const CommandResult r = runAonav({"tree", "--validate", "--dialect", dialect, file});
+    EXPECT_EQ(r.exit_code, 2) << r.describe();
+    const nlohmann::json answer = nlohmann::json::parse(r.out);
+    EXPECT_FALSE(answer["valid"].get<bool>());
+    ASSERT_EQ(answer["problems"].size(), 1u) << r.out;
+    EXPECT_EQ(answer["problems"][0]["line"], 5) << r.out;
+    EXPECT_EQ(answer["problems"][0]["tree"], "Navigate") << r.out;
+    EXPECT_NE(answer["problems"][0]["message"].get<std::string>().find("line 2"), std::string::npos) << r.out;
+  }
+  // The run loads its tree with the same reader: the configuration is refused too.
+  EXPECT_REFUSED(runAonav({"config", "--print", "--set", "executive.tree=" + file}), "twice.xml, line 5");
+}
+
+// One Sequence and three SubTrees of a tree of nine nodes: 1 + 3 x (1 + 9) = 31 nodes once expanded,
+// as `run` counts them (a SubTree is a node).
+std::string thirtyOneNodes(const std::string& extra_leaf = "") {
+  std::string leaves;
+  for (int i = 0; i < 8; ++i) leaves += "<AlwaysSuccess/>";
+  return R"(<root BTCPP_format="4" main_tree_to_execute="Navigate"><BehaviorTree ID="Navigate"><Sequence>)"
+         R"(<SubTree ID="B"/><SubTree ID="B"/><SubTree ID="B"/>)" +
+         extra_leaf + "</Sequence></BehaviorTree><BehaviorTree ID=\"B\"><Sequence>" + leaves +
+         "</Sequence></BehaviorTree></root>\n";
+}
+
+TEST(TreeCommand, ValidateAppliesTheRunsNodeBoundAndAgreesWithTheRunAtTheBoundary) {
+  ScratchDirectory dir;
+  const std::string file = dir / "tree.xml";
+  writeWholeFile(file, thirtyOneNodes());
+  for (const auto& [bound, accepted] : std::vector<std::pair<int, bool>>{{30, false}, {31, true}}) {
+    const std::string set = "executive.max_tree_nodes=" + std::to_string(bound);
+    const CommandResult validate = runAonav({"tree", "--validate", file, "--set", set});
+    const CommandResult run = runAonav({"config", "--print", "--set", "executive.tree=" + file, "--set", set});
+    EXPECT_EQ(validate.exit_code, accepted ? 0 : 2) << validate.describe();
+    EXPECT_EQ(run.exit_code, accepted ? 0 : 2) << run.describe();
+    if (!accepted) {
+      EXPECT_NE(validate.out.find("more than 30 nodes"), std::string::npos) << validate.describe();
+      EXPECT_NE(validate.out.find("executive.max_tree_nodes"), std::string::npos) << validate.describe();
+    }
+  }
+  // In the nav2 dialect a leaf aonav does not implement keeps the tree from being built; its 32
+  // nodes are still counted.
+  writeWholeFile(file, thirtyOneNodes(R"(<ComputePathToPose goal="{goal}" path="{path}"/>)"));
+  for (const auto& [bound, accepted] : std::vector<std::pair<int, bool>>{{31, false}, {32, true}}) {
+    const CommandResult r = runAonav({"tree", "--validate", "--dialect", "nav2", file, "--set",
+                                      "executive.max_tree_nodes=" + std::to_string(bound)});
+    EXPECT_EQ(r.exit_code, accepted ? 0 : 2) << r.describe();
+  }
+}
+
+// SubTrees that use each other twice, 12 levels deep: 2^14 - 2 = 16382 nodes, more than the
+// configured default and fewer than the factory's own bound (100000) that --validate applied before.
+TEST(TreeCommand, ValidateRefusesWithTheConfiguredDefaultBoundWhatTheRunRefuses) {
+  std::string trees;
+  for (int i = 0; i < 12; ++i) {
+    const std::string next = i == 11 ? "Leaf" : "t" + std::to_string(i + 1);
+    trees += "<BehaviorTree ID=\"t" + std::to_string(i) + "\"><Sequence><SubTree ID=\"" + next + "\"/><SubTree ID=\"" +
+             next + "\"/></Sequence></BehaviorTree>";
+  }
+  trees += "<BehaviorTree ID=\"Leaf\"><AlwaysSuccess/></BehaviorTree>";
+  ScratchDirectory dir;
+  const std::string file = dir / "fan_out.xml";
+  writeWholeFile(file, "<root BTCPP_format=\"4\" main_tree_to_execute=\"Navigate\"><BehaviorTree ID=\"Navigate\">"
+                       "<SubTree ID=\"t0\"/></BehaviorTree>" + trees + "</root>\n");
+  const CommandResult run = runAonav({"config", "--print", "--set", "executive.tree=" + file});
+  EXPECT_REFUSED(run, "executive.max_tree_nodes");
+  const CommandResult validate = runAonav({"tree", "--validate", file});
+  EXPECT_EQ(validate.exit_code, 2) << validate.describe();
+  EXPECT_NE(validate.out.find("executive.max_tree_nodes"), std::string::npos) << validate.describe();
+  // With the bound raised past its size, both accept it.
+  const std::string raised = "executive.max_tree_nodes=16382";
+  EXPECT_EQ(runAonav({"tree", "--validate", file, "--set", raised}).exit_code, 0);
+  EXPECT_EQ(runAonav({"config", "--print", "--set", "executive.tree=" + file, "--set", raised}).exit_code, 0);
 }
 
 }  // namespace

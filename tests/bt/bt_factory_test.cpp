@@ -243,5 +243,87 @@ TEST(Nav2Dialect, Nav2DecoratorsAreCheckedAgainstTheirPorts) {
   EXPECT_EQ(check.unimplemented[1].id, "Wait");
 }
 
+// --- BehaviorTree.CPP v3 documents (Nav2 Humble and Iron) ---
+
+const char* const kV3Document = R"(<root main_tree_to_execute="Main">
+<BehaviorTree ID="Main">
+<SequenceStar><Control ID="SequenceStar"><Spin/></Control><SubTree ID="Sub" goal="target"/></SequenceStar>
+</BehaviorTree>
+<BehaviorTree ID="Sub"><Wait/></BehaviorTree>
+</root>)";
+
+TEST(V3Documents, AreRefusedUnlessAcceptedThenReadWithAWarningForTheRootAndEachRule) {
+  BehaviorTreeFactory refusing;
+  EXPECT_THROW(refusing.registerTreesFromText(kV3Document, "v3.xml"), TreeError) << "the run reads v4 only";
+  BehaviorTreeFactory f;
+  TreeReadOptions read;
+  read.accept_v3 = true;
+  const std::vector<TreeProblem> warnings = f.registerTreesFromText(kV3Document, "v3.xml", read);
+  std::vector<std::pair<int, std::string>> got;
+  for (const TreeProblem& w : warnings) {
+    EXPECT_EQ(w.file, "v3.xml");
+    got.emplace_back(w.line, w.id);
+  }
+  // The root; the SequenceStar element and the generic Control of that ID; the SubTree's port.
+  const std::vector<std::pair<int, std::string>> expected{
+      {1, ""}, {3, "SequenceWithMemory"}, {3, "SequenceWithMemory"}, {3, "SubTree"}};
+  EXPECT_EQ(got, expected);
+  const TreeCheck check = f.checkTrees(nav2());
+  EXPECT_TRUE(check.valid()) << (check.problems.empty() ? "" : check.problems.front().describe());
+  // The same rules on a v4 document would be wrong: there SequenceStar is an unknown node.
+  BehaviorTreeFactory v4;
+  EXPECT_TRUE(v4.registerTreesFromText(doc("<SequenceStar><Spin/></SequenceStar>"), "v4.xml", read).empty());
+  EXPECT_FALSE(v4.checkTrees(nav2()).valid());
+}
+
+TEST(V3Documents, AV3SubTreesPortIsARemapOfTheKeyItNames) {
+  BehaviorTreeFactory f = moveFactory();
+  TreeReadOptions read;
+  read.accept_v3 = true;
+  f.registerTreesFromText(R"(<root main_tree_to_execute="Main">
+<BehaviorTree ID="Main"><SubTree ID="Sub" inner="outer"/></BehaviorTree>
+<BehaviorTree ID="Sub"><Move target="{inner}" done="{arrived}"/></BehaviorTree>
+</root>)", "v3.xml", read);
+  Tree tree = f.createTree("Main");
+  tree.blackboard().set<std::string>("outer", "kitchen");
+  EXPECT_EQ(tree.tickOnce(), NodeStatus::kSuccess);
+  EXPECT_EQ(Move::target, "kitchen") << "v3's inner=\"outer\" reads the parent's key outer (v4: inner=\"{outer}\")";
+}
+
+TEST(TreeDocuments, TwoBehaviorTreesOfOneIdAreRefusedNamingBothLines) {
+  BehaviorTreeFactory f;
+  try {
+    f.registerTreesFromText("<root BTCPP_format=\"4\">\n<BehaviorTree ID=\"T\"><AlwaysSuccess/></BehaviorTree>\n"
+                            "<BehaviorTree ID=\"U\"><AlwaysSuccess/></BehaviorTree>\n"
+                            "<BehaviorTree ID=\"T\"><AlwaysFailure/></BehaviorTree>\n</root>",
+                            "twice.xml");
+    FAIL() << "the second T would silently replace the first";
+  } catch (const TreeLoadError& e) {
+    EXPECT_EQ(e.problem().line, 4);
+    EXPECT_EQ(e.problem().tree, "T");
+    expectAll(e.what(), {"twice.xml", "line 4", "line 2"});
+  }
+}
+
+TEST(CheckTrees, ForeignLeavesDoNotHideTheNodeBound) {
+  BehaviorTreeFactory f;
+  TreeLimits limits;
+  limits.max_nodes = 4;
+  limits.max_nodes_name = "the test's bound";
+  f.setLimits(limits);
+  // Sequence, SubTree, Sequence, Spin, Wait: five nodes as createTree counts them.
+  f.registerTreesFromText(R"(<root BTCPP_format="4" main_tree_to_execute="Main">
+<BehaviorTree ID="Main"><Sequence><SubTree ID="Sub"/></Sequence></BehaviorTree>
+<BehaviorTree ID="Sub"><Sequence><Spin/><Wait/></Sequence></BehaviorTree>
+</root>)", "big.xml");
+  const TreeCheck over = f.checkTrees(nav2());
+  ASSERT_EQ(over.problems.size(), 1u);
+  expectAll(over.problems[0].describe(), {"more than 4 nodes", "the test's bound"});
+  EXPECT_EQ(over.unimplemented.size(), 2u);
+  limits.max_nodes = 5;
+  f.setLimits(limits);
+  EXPECT_TRUE(f.checkTrees(nav2()).valid());
+}
+
 }  // namespace
 }  // namespace aonav::bt

@@ -83,6 +83,17 @@ struct TreeCheckOptions {
   bool dialect_leaves = false;
 };
 
+/// How registerTreesFromText reads a document.
+struct TreeReadOptions {
+  /// true: a BehaviorTree.CPP v3 document (a `<root>` without BTCPP_format, or BTCPP_format="3",
+  /// as Nav2 Humble and Iron ship their trees) is read with BehaviorTree.CPP's v3 to v4 rules
+  /// (its convert_v3_to_v4.py): SequenceStar is SequenceWithMemory, RetryUntilSuccesful is
+  /// RetryUntilSuccessful, SubTreePlus is SubTree (`__autoremap` is `_autoremap`), a v3 SubTree's
+  /// `port="key"` is `port="{key}"` and its `__shared_blackboard="true"` is `_autoremap="true"`.
+  /// The root and each rule applied give one warning. false: such a document is refused.
+  bool accept_v3 = false;
+};
+
 class BehaviorTreeFactory {
  public:
   using Builder = std::function<std::unique_ptr<TreeNode>(NodeConfig)>;
@@ -119,8 +130,12 @@ class BehaviorTreeFactory {
   std::vector<NodeModel> models() const;
 
   /// Registers every BehaviorTree of a document; `source` names it in errors (a file name).
-  /// @throws TreeError for malformed XML or a format other than 4.
-  void registerTreesFromText(const std::string& xml, const std::string& source);
+  /// Returns the warnings of reading it (a v3 document read as v4, see TreeReadOptions), each with
+  /// its file and line; empty for a v4 document.
+  /// @throws TreeError for malformed XML or a format other than 4 (or 3 with accept_v3);
+  /// TreeLoadError, with the line, for two BehaviorTrees of one ID in the document.
+  std::vector<TreeProblem> registerTreesFromText(const std::string& xml, const std::string& source,
+                                                 const TreeReadOptions& options = {});
   /// Reads a document of at most kMaxTreeFileBytes. @throws TreeError naming the file.
   void registerTreesFromFile(const std::string& filename);
   /// The largest tree document read from a file: a fixed limit, since a limit cannot come from the
@@ -143,7 +158,9 @@ class BehaviorTreeFactory {
   /// declarations and reports every problem with its line, rather than stopping at the first as
   /// createTree does: unknown nodes and SubTrees, ports (unknown, missing, unparsable), children,
   /// and the checks node types make when they are built (a count below -1, an unknown provider).
-  /// When there is none, the main tree is also instantiated (the node and depth bounds).
+  /// When there is none, the main tree is also instantiated (the node and depth bounds); when the
+  /// only findings are unimplemented foreign leaves, which keep it from being built, its nodes are
+  /// still counted and nested against the same bounds, as createTree counts them.
   TreeCheck checkTrees(const TreeCheckOptions& options = {}) const;
 
   /// The default of TreeLimits::max_nodes.
@@ -164,6 +181,12 @@ class BehaviorTreeFactory {
   void checkElement(const Element& element, const std::string& tree_id, const TreeCheckOptions* options,
                     std::vector<TreeProblem>& problems, std::map<std::string, UnimplementedNode>* unimplemented) const;
   TreeProblem problemAt(const Element& element, const std::string& tree_id) const;
+  // The node, nesting and SubTree depth bounds of one more element (what build() checks first).
+  // @throws TreeLoadError.
+  void checkBounds(const Element& element, const std::string& tree_id, int depth, int nesting, size_t& built) const;
+  // Walks a tree as build() would, SubTrees expanded, checking only checkBounds.
+  void countLikeBuild(const Element& element, const std::string& tree_id, int depth, int nesting,
+                      size_t& built) const;
   NodeConfig configOf(const Element& element, const std::string& id) const;
 
   std::map<std::string, Builder> builders_;
