@@ -4,6 +4,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -175,6 +176,22 @@ perception::OccupancyMapParams mapParams(const py::object& params, const py::kwa
   auto value = p.cast<perception::OccupancyMapParams>();
   value.validate();
   return value;
+}
+
+// OccupancyMap.load: the file fixes the voxel size. A resolution the caller gives (the keyword, or a
+// params object's other than the default) must be the file's; otherwise the file's is taken, and
+// every other field comes from params and the keywords.
+perception::OccupancyMapParams loadedMapParams(perception::OccupancyMapParams params, bool resolution_given,
+                                               double file_resolution, const std::string& filename) {
+  if (resolution_given && std::fabs(params.resolution - file_resolution) > 1e-9) {
+    std::ostringstream message;
+    message << filename << ": resolution = " << params.resolution << " differs from the map file's resolution "
+            << file_resolution << " (leave resolution out to take the file's)";
+    throw InvalidArgument(message.str());
+  }
+  params.resolution = file_resolution;
+  params.validate();
+  return params;
 }
 
 // Robot fields may be given to the validator directly (radius=0.2) as well as through robot=.
@@ -349,18 +366,24 @@ void bindCore(py::module_& m) {
       .def_static(
           "load",
           [](const std::string& filename, const py::object& params, const py::kwargs& keywords) {
-            const auto p = mapParams(params, keywords);
+            const auto given = mapParams(params, keywords);  // a misspelt keyword fails before the read
+            const bool resolution_given =
+                keywords.contains("resolution") ||
+                (!params.is_none() && given.resolution != perception::OccupancyMapParams{}.resolution);
             std::shared_ptr<octomap::OcTree> tree;
             {
               py::gil_scoped_release release;
               tree = perception::readOcTree(filename);
             }
+            const auto p = loadedMapParams(given, resolution_given, tree->getResolution(), filename);
             auto map = std::make_shared<OccupancyMap>();
             map->builder = std::make_unique<perception::OccupancyMapBuilder>(p, tree);
             return map;
           },
           "filename"_a, "params"_a = py::none(),
-          "Reads a .bt or .ot file (checked as the CLI does); ValueError naming the file when it is not a sane map.")
+          "Reads a .bt or .ot file (checked as the CLI does) at the file's resolution; the other fields come from "
+          "params and the keywords. A resolution given (the keyword, or set in params to other than the default) "
+          "must be the file's. ValueError naming the file when it is not a sane map or the resolutions differ.")
       .def(
           "save",
           [](OccupancyMap& self, const std::string& filename) {

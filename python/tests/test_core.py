@@ -167,6 +167,34 @@ def test_a_map_survives_a_bt_round_trip(wall_map, tmp_path):
     assert lo[0] <= 0.0 and hi[0] >= 2.05
 
 
+def test_load_takes_the_files_resolution_and_params_only_where_given(tmp_path):
+    # A 0.08 m map, as a map file of another resolution than OccupancyMapParams' default (0.05 m).
+    depth, camera = floor_and_wall_depth()
+    coarse = aonav.OccupancyMap(resolution=0.08)
+    coarse.insert_depth(depth, camera, aonav.camera_pose_for_view((0.0, 0.0, 0.0, 0.0), 1.25, "front"))
+    filename = str(tmp_path / "coarse.bt")
+    coarse.save(filename)
+    loaded = aonav.OccupancyMap.load(filename)
+    assert loaded.resolution == pytest.approx(0.08, abs=1e-12)
+    assert loaded.params.resolution == pytest.approx(0.08, abs=1e-12)
+    grid = np.stack(np.meshgrid(np.arange(-0.5, 3.5, 0.08), np.arange(-1.5, 1.5, 0.16), np.arange(0.0, 2.0, 0.16)),
+                    axis=-1).reshape(-1, 3) + 0.02
+    assert np.array_equal(loaded.query(grid), coarse.query(grid))
+    # The other fields come from the keywords and params where given.
+    tuned = aonav.OccupancyMap.load(filename, prob_hit=0.8)
+    assert tuned.params.prob_hit == pytest.approx(0.8) and tuned.resolution == pytest.approx(0.08, abs=1e-12)
+    ranged = aonav.OccupancyMap.load(filename, params=aonav.OccupancyMapParams(max_range=4.0))
+    assert ranged.params.max_range == pytest.approx(4.0) and ranged.resolution == pytest.approx(0.08, abs=1e-12)
+    # A resolution given must be the file's.
+    assert aonav.OccupancyMap.load(filename, resolution=0.08).resolution == pytest.approx(0.08, abs=1e-12)
+    with pytest.raises(ValueError, match=r"coarse\.bt.*0\.05.*0\.08"):
+        aonav.OccupancyMap.load(filename, resolution=0.05)
+    with pytest.raises(ValueError, match=r"coarse\.bt.*0\.1 .*0\.08"):
+        aonav.OccupancyMap.load(filename, params=aonav.OccupancyMapParams(resolution=0.1))
+    with pytest.raises(TypeError, match="prob_hti"):
+        aonav.OccupancyMap.load(filename, prob_hti=0.8)
+
+
 def test_point_cloud_insert_marks_the_points_occupied_and_the_rays_free():
     m = aonav.OccupancyMap()
     stats = m.insert_point_cloud(np.array([[1.0, 0.0, 0.5]]), (0.0, 0.0, 0.5))
