@@ -44,6 +44,8 @@ std::vector<std::string> splitArms(const std::string& text) {
     if (arm != "off" && arm != "check" && arm != "repair" && arm != "oracle") {
       throwInvalid("--arms", text, "each arm is off, check, repair or oracle");
     }
+    // A second run of one arm would write into the same folder and be compared with itself.
+    if (std::find(arms.begin(), arms.end(), arm) != arms.end()) throwInvalid("--arms", text, "arm " + arm + " twice");
     arms.push_back(arm);
   }
   if (arms.empty()) throwInvalid("--arms", text, "no arms");

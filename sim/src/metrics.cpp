@@ -5,6 +5,10 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -159,13 +163,64 @@ bool optionalFlag(const json& step, const char* key, const std::string& where) {
   return found->get<bool>();
 }
 
+// A JSON object keeps the last of two equal keys: a predictions file with two trajectories for one
+// episode (two shards' files joined by hand) or a step with two "stop"s would be scored on one of
+// them without a word. This parser callback refuses a repeated key, naming where it is.
+class RepeatedKeyCheck {
+ public:
+  explicit RepeatedKeyCheck(std::string source) : source_(std::move(source)) {}
+
+  bool operator()(int /*depth*/, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+        if (open_.size() == 1) ++step_;  // a step: an object in an episode's list
+        open_.emplace_back();
+        break;
+      case json::parse_event_t::object_end:
+        if (!open_.empty()) open_.pop_back();
+        break;
+      case json::parse_event_t::key:
+        key(parsed.get<std::string>());
+        break;
+      default:
+        break;
+    }
+    return true;
+  }
+
+ private:
+  void key(const std::string& name) {
+    if (open_.empty()) return;
+    const bool repeated = !open_.back().insert(name).second;
+    if (open_.size() == 1) {
+      episode_ = name;
+      step_ = -1;
+      if (repeated) {
+        throw InvalidArgument(source_ + ": episode \"" + shortPrefix(name) +
+                              "\" has two predictions (an episode id may appear once; were two files joined?)");
+      }
+      return;
+    }
+    if (repeated) {
+      const std::string step = step_ >= 0 ? "[" + std::to_string(step_) + "]" : "";
+      throw InvalidArgument(source_ + ": \"" + shortPrefix(episode_) + "\"" + step + ": the key \"" + shortPrefix(name) +
+                            "\" appears twice in one object (which one counts would be a guess)");
+    }
+  }
+
+  std::string source_;
+  std::vector<std::set<std::string>> open_;  // the keys of each open object, outermost first
+  std::string episode_;
+  long step_ = -1;
+};
+
 }  // namespace
 
 std::map<std::string, Trajectory> parsePredictions(const std::string& text, const std::string& source) {
   requireJsonNesting(text, source);
   json doc;
   try {
-    doc = json::parse(text);
+    doc = json::parse(text, RepeatedKeyCheck(source));
   } catch (const json::exception& e) {  // syntax errors, and numbers out of range (1e400)
     throw InvalidArgument(source + ": not valid JSON: " + e.what());
   }

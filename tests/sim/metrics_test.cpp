@@ -324,6 +324,26 @@ TEST(Predictions, WrongTypesAreNamedByEpisodeStepAndField) {
   }
 }
 
+// Issue 27: two predictions for one episode (two files joined by hand) scored the last one, exit 0.
+TEST(Predictions, AnEpisodeIdGivenTwiceIsRefusedNamingTheFileAndTheId) {
+  const std::string message = predictionRefusal(
+      R"({"7": [{"position": [0, 0, 0], "stop": true}], "8": [{"position": [0, 0, 0]}],
+          "7": [{"position": [5, 0, 0], "stop": true}]})");
+  EXPECT_EQ(message.find("pred.json: episode \"7\" has two predictions"), 0u) << message;
+}
+
+TEST(Predictions, AKeyRepeatedInOneStepIsRefusedNamingTheEpisodeAndStep) {
+  const std::string message = predictionRefusal(
+      R"({"7": [{"position": [0, 0, 0]}, {"position": [1, 0, 0], "stop": false, "stop": true}]})");
+  EXPECT_EQ(message.find("pred.json: \"7\"[1]: the key \"stop\" appears twice"), 0u) << message;
+}
+
+TEST(Predictions, EqualKeysInDifferentStepsOrEpisodesAreFine) {
+  EXPECT_EQ(predictionRefusal(R"({"7": [{"position": [0, 0, 0], "heading": 1}, {"position": [1, 0, 0], "heading": 1}],
+                                  "8": [{"position": [0, 0, 0], "heading": 1}]})"),
+            "");
+}
+
 TEST(Predictions, AHostileEpisodeIdIsQuotedShortened) {
   const std::string id(5000, 'x');
   const std::string message = predictionRefusal("{\"" + id + "\": []}");

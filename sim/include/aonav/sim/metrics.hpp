@@ -91,6 +91,7 @@ inline constexpr std::uint64_t kMaxPredictionsBytes = 256ull << 20;
 /// are optional but must have their types when given; other keys are ignored. steps = steps - 1
 /// (the first step is the start pose). "collided" is habitat's previous_step_collided after that
 /// step's action: collisions counts the steps where it is true (habitat's Collisions measure).
+/// An episode id given twice, or a key repeated in one step, is refused (JSON would keep the last).
 /// @throws InvalidArgument naming `source`, the episode, the step, the field and the value.
 std::map<std::string, Trajectory> parsePredictions(const std::string& text, const std::string& source);
 
