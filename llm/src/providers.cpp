@@ -123,11 +123,21 @@ class HttpLlmClient final : public LlmClient {
 
   std::string redact(const std::string& text) const { return redactCredentials(text, {api_key_}); }
 
+  // Every message and answer leaves the client as valid UTF-8: a server's body (or the parser's
+  // quote of it) may hold any bytes, and a row holding them could not be written as JSON, which
+  // ended the whole run instead of this one call.
   Expected<LlmResponse> parse(const HttpResult& r) const {
+    Expected<LlmResponse> out = parseUnchecked(r);
+    if (!out) return Error{out.error().code, validUtf8(out.error().message)};
+    out.value().text = validUtf8(out.value().text);
+    return out;
+  }
+
+  Expected<LlmResponse> parseUnchecked(const HttpResult& r) const {
     if (!r.ok()) {
       std::string detail = redact(r.error);
       // Servers echo requests (headers included) in error bodies: redacted whole, then cut.
-      if (!r.body.empty()) detail += ": " + shortPrefix(redact(r.body), 200);
+      if (!r.body.empty()) detail += ": " + shortPrefix(validUtf8(redact(r.body)), 200);
       const std::string code = r.failure == "deadline"    ? "deadline"
                                : r.failure == "too_large" ? "response_too_large"
                                : r.status == 429          ? "rate_limited"

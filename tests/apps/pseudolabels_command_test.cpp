@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "robustness/command_runner.hpp"
+#include "support/fake_llm_server.hpp"
 
 namespace aonav {
 namespace {
@@ -120,6 +121,37 @@ TEST_F(ExportOnly, EmptyDotsLongAndControlByteIdsAreRefused) {
     EXPECT_EQ(r.err.find('\x1b'), std::string::npos) << "the escape byte reached the terminal";
   }
   EXPECT_EQ(filesOutsideOut(), std::vector<std::string>{});
+}
+
+// Issue 27: a low-level call whose error body is not UTF-8 is a failed call of that view, recorded
+// in the location's record; it never ends the labelling.
+TEST(Labelling, AServerErrorBodyThatIsNotUtf8FailsTheCallNotTheRun) {
+  testing::FakeLlmServer server;
+  server.setFallback({testing::Behaviour::kStatus, 500, "", 0});
+  server.setFailureBody("upstream \xff\xfe\xc3 failed");
+  ScratchDirectory dir;
+  const std::string out = dir / "labels";
+  std::vector<std::string> args = {"pseudolabels", "--out", out};
+  args.insert(args.end(), kOptions.begin(), kOptions.end());
+  for (const std::string& s : std::vector<std::string>{"llm.low.provider=openai", "llm.low.base_url=" + server.openaiUrl(),
+                                                       "llm.low.api_key_env=AONAV_TEST_KEY", "llm.retry.max_attempts=1",
+                                                       "llm.retry.timeout_s=2"}) {
+    args.push_back("--set");
+    args.push_back(s);
+  }
+  const CommandResult r = runAonav(args, CommandLimits{120.0}, "", {{"AONAV_TEST_KEY", "sk-test-key"}});
+  EXPECT_EQ(r.exit_code, 0) << r.describe();
+  ASSERT_GT(server.requests(), 0) << "no view was sent: nothing tested";
+  const std::vector<std::string> records = linesOf(readWholeFile(fs::path(out) / "labels.jsonl"));
+  ASSERT_EQ(records.size(), 2u) << r.describe();
+  size_t failed = 0;
+  for (const std::string& line : records) {
+    const json record = json::parse(line);
+    for (const json& answer : record["raw_answers"]) {
+      failed += answer.value("error", "").find("HTTP 500: upstream \xef\xbf\xbd") != std::string::npos;
+    }
+  }
+  EXPECT_GT(failed, 0u) << records[0];
 }
 
 }  // namespace

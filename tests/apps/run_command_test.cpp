@@ -17,6 +17,7 @@
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/scene.hpp"
 #include "robustness/command_runner.hpp"
+#include "support/fake_llm_server.hpp"
 #include "support/result_files.hpp"
 
 namespace aonav {
@@ -220,6 +221,37 @@ TEST(ArmSummary, PoolsFalseAlarmsMissesAndDecisionsWithoutAUsableCandidateIntoRa
   EXPECT_EQ(oracle["false_alarm_rate"], 0.0);
   EXPECT_EQ(oracle["miss_rate"], 0.0);
   EXPECT_NEAR(oracle["no_usable_rate"].get<double>(), 0.0, 1e-12);
+}
+
+// Issue 27: a server's error body that was not UTF-8 reached the episode's row, whose JSON could not
+// be written ("invalid UTF-8 byte"): the run ended with exit 2, no row, the other episodes never ran.
+// It is a failed PathAgent call of that step: the episode goes on to its fallback and every episode
+// gets its row.
+TEST(FailedEpisodes, AServerErrorBodyThatIsNotUtf8FailsTheCallNotTheRun) {
+  testing::FakeLlmServer server;
+  server.setFallback({testing::Behaviour::kStatus, 500, "", 0});
+  server.setFailureBody("upstream \xff\xfe\xc3 failed");
+  ScratchDirectory dir;
+  const std::string file = dir / "two.json.gz";
+  sim::writeEpisodes(episodes(2), file);
+  const std::string out = dir / "run";
+  // The off arm: every candidate reaches the PathAgent.
+  const CommandResult r = runAonav({"run", "--episodes", file, "--out", out, "--safety", "off",
+                                    "--set", "sim.view_size=64", "--set", "executive.max_decisions=2",
+                                    "--set", "sim.max_steps=40", "--set", "llm.high.provider=openai",
+                                    "--set", "llm.high.base_url=" + server.openaiUrl(),
+                                    "--set", "llm.high.api_key_env=AONAV_TEST_KEY",
+                                    "--set", "llm.retry.max_attempts=1", "--set", "llm.retry.timeout_s=2"},
+                                   CommandLimits{240.0}, "", {{"AONAV_TEST_KEY", "sk-test-key"}});
+  EXPECT_EQ(r.exit_code, 0) << r.describe();
+  EXPECT_EQ(r.err.find("UTF-8"), std::string::npos) << r.describe();
+  ASSERT_GT(server.requests(), 0) << "the PathAgent was never asked: nothing tested";
+  const std::vector<json> rows = testing::jsonLines(fs::path(out) / "results.jsonl");
+  ASSERT_EQ(rows.size(), 2u) << r.describe();
+  for (const json& row : rows) {
+    EXPECT_EQ(row.value("status", ""), "llm_failed") << row.dump();
+    EXPECT_NE(row.value("llm_error", "").find("HTTP 500: upstream \xef\xbf\xbd"), std::string::npos) << row.dump();
+  }
 }
 
 }  // namespace

@@ -159,5 +159,27 @@ TEST_F(WriteFiles, ATornLastLineIsCutAwayAndCompleteLinesStay) {
   EXPECT_EQ(readTextFile(target), "");
 }
 
+// Issue 27: a server's error body that was not UTF-8 ended a whole run when its row was written.
+TEST(ValidUtf8, KeepsWellFormedTextAsItIs) {
+  for (const std::string text : {"", "plain ASCII", "caf\xc3\xa9", "\xe6\x97\xa5\xe6\x9c\xac", "\xf0\x9f\x98\x80",
+                                 "\xef\xbf\xbd", "\xf4\x8f\xbf\xbf"}) {
+    EXPECT_EQ(validUtf8(text), text);
+  }
+}
+
+TEST(ValidUtf8, ReplacesEveryByteOfABrokenSequence) {
+  const std::string r = "\xef\xbf\xbd";  // U+FFFD
+  EXPECT_EQ(validUtf8("a\xff" "b"), "a" + r + "b");
+  EXPECT_EQ(validUtf8("a\xc3"), "a" + r);                      // truncated at the end
+  EXPECT_EQ(validUtf8("\xc3("), r + "(");                      // a lead byte without its continuation
+  EXPECT_EQ(validUtf8("\x80\xbf"), r + r);                     // stray continuation bytes
+  EXPECT_EQ(validUtf8("\xc0\xaf"), r + r);                     // overlong '/'
+  EXPECT_EQ(validUtf8("\xe0\x80\xaf"), r + r + r);             // overlong, three bytes
+  EXPECT_EQ(validUtf8("\xed\xa0\x80"), r + r + r);             // a UTF-16 surrogate
+  EXPECT_EQ(validUtf8("\xf4\x90\x80\x80"), r + r + r + r);     // past U+10FFFF
+  EXPECT_EQ(validUtf8("\xf8\x88\x80\x80\x80"), r + r + r + r + r);  // five-byte forms do not exist
+  EXPECT_EQ(validUtf8("ok \xe6\x97 \xe6\x97\xa5"), "ok " + r + r + " \xe6\x97\xa5");
+}
+
 }  // namespace
 }  // namespace aonav

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
 #include "support/fake_llm_server.hpp"
@@ -107,6 +108,34 @@ TEST(HttpLlmClient, GivesUpAfterBoundedAttemptsWithANamedError) {
   EXPECT_EQ(r.error().code, "http_error");
   EXPECT_NE(r.error().message.find("3 attempt"), std::string::npos);
   EXPECT_EQ(server.requests(), 3);
+}
+
+// Issue 27: an error body that is not UTF-8 reached the result row, whose JSON could not be written
+// ("invalid UTF-8 byte"), and ended the whole run. It is a failed call with a valid UTF-8 message.
+TEST(HttpLlmClient, AnErrorBodyThatIsNotUtf8IsAFailedCallWithAValidUtf8Message) {
+  FakeLlmServer server;
+  server.setFallback({Behaviour::kStatus, 500, "", 0});
+  server.setFailureBody("upstream \xff\xfe\xc3 failed");
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.max_attempts = 1;
+  const auto r = makeHttpLlmClient(c, "")->complete(request("x"));
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "http_error");
+  EXPECT_NE(r.error().message.find("upstream \xef\xbf\xbd\xef\xbf\xbd\xef\xbf\xbd failed"), std::string::npos)
+      << r.error().message;
+  EXPECT_NO_THROW(nlohmann::json(r.error().message).dump()) << "the message goes into a JSON row";
+}
+
+TEST(HttpLlmClient, AnAnswerBodyThatIsNotUtf8IsAMalformedBodyWithAValidUtf8Message) {
+  FakeLlmServer server;
+  server.setFallback({Behaviour::kInvalidJson, 200, "", 0});
+  server.setFailureBody("{\"choices\": [{\"message\": {\"content\": \"\xff\xfe\"}}]}");
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.max_attempts = 1;
+  const auto r = makeHttpLlmClient(c, "")->complete(request("x"));
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "malformed_body");
+  EXPECT_NO_THROW(nlohmann::json(r.error().message).dump()) << r.error().message;
 }
 
 TEST(HttpLlmClient, ClientErrorsAreNotRetried) {

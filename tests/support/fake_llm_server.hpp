@@ -59,6 +59,11 @@ class FakeLlmServer {
     std::lock_guard<std::mutex> lock(mutex_);
     fallback_ = b;
   }
+  /// The body of kStatus and kInvalidJson answers from now on (any bytes); "" = the default one.
+  void setFailureBody(std::string body) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    failure_body_ = std::move(body);
+  }
   int requests() const { return requests_.load(); }
   /// The most requests that were being handled at the same time.
   int maxInFlight() const { return max_in_flight_.load(); }
@@ -83,8 +88,10 @@ class FakeLlmServer {
       ~Leave() { --count; }
     } leave{in_flight_};
     Behaviour b;
+    std::string failure_body;
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      failure_body = failure_body_;
       if (!script_.empty()) {
         b = script_.front();
         script_.pop_front();
@@ -100,11 +107,12 @@ class FakeLlmServer {
     if (b.kind == Behaviour::kStatus) {
       res.status = b.status;
       if (!b.retry_after.empty()) res.set_header("Retry-After", b.retry_after);
-      res.set_content(R"({"error": {"message": "scripted failure"}})", "application/json");
+      res.set_content(failure_body.empty() ? std::string(R"({"error": {"message": "scripted failure"}})") : failure_body,
+                      "application/json");
       return;
     }
     if (b.kind == Behaviour::kInvalidJson) {
-      res.set_content("<html>gateway</html>", "text/html");
+      res.set_content(failure_body.empty() ? std::string("<html>gateway</html>") : failure_body, "text/html");
       return;
     }
     std::string user;
@@ -142,6 +150,7 @@ class FakeLlmServer {
   mutable std::mutex mutex_;
   std::deque<Behaviour> script_;
   Behaviour fallback_;
+  std::string failure_body_;
   std::atomic<int> requests_{0};
   std::atomic<int> in_flight_{0};
   std::atomic<int> max_in_flight_{0};

@@ -34,6 +34,12 @@ void requireJsonNesting(const std::string& text, const std::string& source, size
 /// ESC, DEL) are written as \xNN.
 std::string shortPrefix(const std::string& value, size_t max_chars = 80);
 
+/// `text` with every byte that does not belong to a well-formed UTF-8 sequence (a stray
+/// continuation byte, a truncated sequence, an overlong form, a surrogate, a code point past
+/// U+10FFFF) replaced by U+FFFD. JSON output needs valid UTF-8 (nlohmann's dump throws on
+/// anything else): apply it where text from outside (a server's body, a model's answer) enters.
+std::string validUtf8(const std::string& text);
+
 /// Replaces `filename` with `bytes` atomically: written to a temporary file of a unique name next to
 /// it, every write checked, flushed to disk (fsync), renamed over it, then the folder synced, so a
 /// crash or a full disk leaves either the old or the complete new content, never a mix. On failure
