@@ -79,7 +79,9 @@ std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& con
                                                const std::string& out, size_t shard, size_t shards);
 /// The `--dry-run` answer of run and compare: the estimate of estimateCost() for the episodes of
 /// `episodes_option` (read, not run; kept to `episode_ids` when given) or `config`'s run.episodes
-/// generated ones (not generated).
+/// generated ones (not generated). Every scene of those episodes (or sim.scene, for generated
+/// ones) is resolved first, as the run resolves them before its first episode.
+/// @throws InvalidArgument naming the missing scenes (the count, the first one's reason, the others' ids).
 nlohmann::json dryRunEstimate(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
                               const std::string& episodes_option, size_t shard, size_t shards,
                               const std::string& episode_ids = "");
