@@ -6,7 +6,8 @@
 #   aonav_answer_parser_fuzz    LLM answers (llm/answer_parser)
 #   aonav_path_json_fuzz        PATH.json (common/path_io: parsePathJson)
 #   aonav_config_yaml_fuzz      executive config: YAML (configFromYaml) or "--set" lines (loadConfig)
-#   aonav_bt_xml_fuzz           behaviour-tree XML: registerTreesFromText + createTree, navigation nodes registered
+#   aonav_bt_xml_fuzz           behaviour-tree XML: registerTreesFromText + createTree, navigation nodes registered;
+#                               the nav2 dialect (v3 documents) + checkTrees
 #   aonav_regression_case_fuzz  regression case folders: case.yaml, proposals.json, expect.yaml (readCase)
 #   aonav_map_file_fuzz         OctoMap .bt / .ot bytes (perception/map_io: parseOcTree, as readOcTree)
 #   aonav_mesh_fuzz             scene meshes PLY/OFF/OBJ/STL from memory (sim/mesh_loader: loadMeshFromMemory)
