@@ -33,9 +33,10 @@ int runRun(const RunOptions& options);
 /// "i/N" of --shard: two decimal integers, 0 <= i < N. @throws InvalidArgument naming --shard.
 std::pair<size_t, size_t> parseShard(const std::string& text);
 
-/// An exclusive lock on an output folder, held while a run (or merge) writes into it: flock(2) on
-/// `folder`/.aonav.lock, which holds the holder's pid. The kernel releases it when the holder exits,
-/// even on kill -9, so a stale lock file never blocks the next run.
+/// An exclusive lock on an output folder, held while a run (or merge) writes into it: flock(2) on the
+/// folder itself (so deleting a file cannot release it) and on `folder`/.aonav.lock, which holds the
+/// holder's pid. The kernel releases both when the holder exits, even on kill -9, so a stale lock
+/// file never blocks the next run.
 class FolderLock {
  public:
   /// Creates `folder` when missing and takes its lock without waiting. @throws InvalidArgument naming
@@ -46,8 +47,11 @@ class FolderLock {
   FolderLock& operator=(const FolderLock&) = delete;
 
  private:
+  void release();
+
   std::string file_;
-  int fd_ = -1;
+  int fd_ = -1;         ///< .aonav.lock
+  int folder_fd_ = -1;  ///< the folder; -1 where its file system cannot lock a folder
 };
 
 /// Why `row` is not a complete result row with the fields and types aonav writes ("" when it is).

@@ -2,12 +2,15 @@
 // `aonav run` goes on after an episode that failed with an exception (its scene, the environment, a
 // node or the tree's tick budget): the episode's row records the error and counts as a failure, the
 // next episode still runs and gets its row, and the exit status and the summary say how many failed.
-// Runs the built aonav as a child.
+// A model call that fails in any encoding fails only its step, and the output folder's lock cannot be
+// removed from under a run. Runs the built aonav as a child.
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -252,6 +255,43 @@ TEST(FailedEpisodes, AServerErrorBodyThatIsNotUtf8FailsTheCallNotTheRun) {
     EXPECT_EQ(row.value("status", ""), "llm_failed") << row.dump();
     EXPECT_NE(row.value("llm_error", "").find("HTTP 500: upstream \xef\xbf\xbd"), std::string::npos) << row.dump();
   }
+}
+
+// Issue 27: deleting .aonav.lock while a run held it let a second run in (8 rows for 4 episodes).
+// The lock is held on the folder itself. The first run is kept busy by a PathAgent that answers
+// after 1.5 s, so the second one starts while it runs.
+TEST(FolderLock, DeletingTheLockFileWhileARunHoldsItDoesNotLetASecondRunIn) {
+  testing::FakeLlmServer server;
+  server.setFallback({testing::Behaviour::kStatus, 500, "", 1500});
+  ScratchDirectory dir;
+  const std::string file = dir / "three.json.gz";
+  sim::writeEpisodes(episodes(3), file);
+  const std::string out = dir / "run";
+  const std::vector<std::string> args = {"run", "--episodes", file, "--out", out, "--safety", "off",
+                                         "--set", "sim.view_size=64", "--set", "executive.max_decisions=2",
+                                         "--set", "sim.max_steps=40", "--set", "llm.high.provider=openai",
+                                         "--set", "llm.high.base_url=" + server.openaiUrl(),
+                                         "--set", "llm.high.api_key_env=AONAV_TEST_KEY",
+                                         "--set", "llm.retry.max_attempts=1", "--set", "llm.retry.timeout_s=5"};
+  CommandResult first;
+  const std::map<std::string, std::string> env = {{"AONAV_TEST_KEY", "sk-test-key"}};
+  std::thread holder([&] { first = runAonav(args, CommandLimits{240.0}, "", env); });
+  const fs::path lock = fs::path(out) / ".aonav.lock";
+  for (int i = 0; i < 2000 && server.requests() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  const bool asked = server.requests() > 0;
+  std::error_code error;
+  const bool removed = fs::remove(lock, error);
+  const CommandResult second = runAonav(args, CommandLimits{240.0}, "", env);
+  const size_t rows_when_refused = fs::exists(fs::path(out) / "results.jsonl")
+                                       ? testing::jsonLines(fs::path(out) / "results.jsonl").size() : 0;
+  holder.join();
+  ASSERT_TRUE(asked) << "the first run never asked the PathAgent: " << first.describe();
+  ASSERT_TRUE(removed) << "the first run held no lock file to delete";
+  EXPECT_LT(rows_when_refused, 3u) << "the first run had ended: no overlap tested";
+  EXPECT_REFUSED(second, out + ": another aonav (pid ");
+  EXPECT_EQ(first.exit_code, 0) << first.describe();
+  const std::vector<json> rows = testing::jsonLines(fs::path(out) / "results.jsonl");
+  EXPECT_EQ(rows.size(), 3u) << "one row per episode";
 }
 
 }  // namespace
