@@ -75,9 +75,9 @@ void validateKeyVariableName(const std::string& name, const std::string& field);
 /// A multimodal LLM. `completeAll` runs requests concurrently: a batch waits for the slowest call.
 /// Failures (HTTP errors after retries, the step deadline, oversized or malformed bodies) are
 /// per-request Errors, never thrown; their messages and the answer texts never hold a credential
-/// (redactCredentials) and are valid UTF-8 (a server's bytes that are not are replaced, validUtf8). Error codes: "http_error", "rate_limited", "transport", "deadline",
-/// "response_too_large", "malformed_body", "empty_answer" (and the cassette's "replay_miss",
-/// "cassette_line_too_large").
+/// (redactCredentials) and are valid UTF-8 (a server's bytes that are not are replaced, validUtf8).
+/// Error codes: "http_error", "rate_limited", "transport", "deadline", "response_too_large",
+/// "malformed_body", "empty_answer" (and the cassette's "replay_miss", "cassette_line_too_large").
 class LlmClient {
  public:
   virtual ~LlmClient() = default;
