@@ -67,6 +67,7 @@ nlohmann::json policyJson(const planning::ValidatorParams& p) {
   if (effective == planning::UnknownSpace::kBlindRegion) {
     blind = {{"camera_height_m", p.camera_height},
              {"camera_vfov_deg", p.camera_vfov_deg},
+             {"camera_steepest_deg", p.camera_steepest_deg ? nlohmann::json(*p.camera_steepest_deg) : nlohmann::json()},
              {"shape", p.viewpoint->yaw ? "four views' pyramid" : "inscribed cone (heading unknown)"},
              {"scope", p.blind_scope == planning::BlindScope::kOwnColumn ? "own column" : "region"}};
   }

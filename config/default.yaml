@@ -80,6 +80,15 @@ sim:
   camera_height: 1.25
   allow_sliding: true
   max_steps: 500
+  # Floor cameras (map only): four more depth cameras at the level views' headings and height,
+  # tilted floor_camera_pitch_deg toward the floor. The proposer and the PathAgent never see them;
+  # the map does, so the floor within camera_height / tan(vfov / 2) of the robot (1.25 m at VLN-CE's
+  # 1.25 m and 90 deg, the level views' blind region) is observed instead of assumed, and the
+  # blind-region policy exempts only what no camera sees (nothing below the cameras at 45 deg).
+  # AO-Planner has only the level views: default false. Real robots: a downward depth camera.
+  floor_cameras: false
+  floor_camera_pitch_deg: 45.0  # in (0, 90]
+  floor_camera_size: 128        # px, square, same hfov as the level views; depth only
 affordance:
   segmenter: geometric       # geometric | semantic (simulator ground truth) | http
   url: http://127.0.0.1:8100/segment   # for http (protocol: llm/README.md)

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/common/camera_model.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -87,10 +89,15 @@ double viewYawOffset(ViewDirection view) {
 }
 
 Eigen::Isometry3d levelCameraPose(const Eigen::Vector3d& p_WC, double yaw) {
-  // Columns of R_WC are the camera axes in W: x right, y down, z forward.
-  const Eigen::Vector3d forward(std::cos(yaw), std::sin(yaw), 0.0);
+  return pitchedCameraPose(p_WC, yaw, 0.0);
+}
+
+Eigen::Isometry3d pitchedCameraPose(const Eigen::Vector3d& p_WC, double yaw, double pitch_down) {
+  // Columns of R_WC are the camera axes in W: x right, y down, z forward (x cross y = z).
+  const Eigen::Vector3d forward(std::cos(pitch_down) * std::cos(yaw), std::cos(pitch_down) * std::sin(yaw),
+                                -std::sin(pitch_down));
   const Eigen::Vector3d right(std::sin(yaw), -std::cos(yaw), 0.0);
-  const Eigen::Vector3d down(0.0, 0.0, -1.0);
+  const Eigen::Vector3d down = forward.cross(right);
   Eigen::Matrix3d R_WC;
   R_WC.col(0) = right;
   R_WC.col(1) = down;
@@ -105,6 +112,44 @@ Eigen::Isometry3d cameraPoseForView(const AgentPose& agent, double camera_height
                                     ViewDirection view) {
   return levelCameraPose(agent.p_WB + Eigen::Vector3d(0.0, 0.0, camera_height),
                          agent.yaw + viewYawOffset(view));
+}
+
+Eigen::Isometry3d floorCameraPoseForView(const AgentPose& agent, double camera_height, ViewDirection view,
+                                         double pitch_down) {
+  return pitchedCameraPose(agent.p_WB + Eigen::Vector3d(0.0, 0.0, camera_height),
+                           agent.yaw + viewYawOffset(view), pitch_down);
+}
+
+double steepestDepression(const CameraModel& camera, const Eigen::Isometry3d& X_WC) {
+  const CameraIntrinsics& k = camera.intrinsics();
+  const Eigen::Matrix3d& R_WC = X_WC.linear();
+  // Straight down within the image (between the outermost pixel centres): the steepest possible.
+  const Eigen::Vector3d down_C = R_WC.transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
+  if (const auto px = camera.project(down_C)) {
+    if (px->x() >= 0.0 && px->x() <= k.width - 1.0 && px->y() >= 0.0 && px->y() <= k.height - 1.0) {
+      return kPi / 2.0;
+    }
+  }
+  // Otherwise the steepest ray lies on the image's boundary (depression has no other critical point
+  // on the sphere). Along an edge's rays r(t) = a + t b, the sine of the depression -r_z / |r| has
+  // one critical point, where (a_z a.b - b_z |a|^2) + t (a_z |b|^2 - b_z a.b) = 0.
+  const std::array<Eigen::Vector2d, 4> corners = {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(k.width - 1.0, 0.0),
+                                                  Eigen::Vector2d(k.width - 1.0, k.height - 1.0),
+                                                  Eigen::Vector2d(0.0, k.height - 1.0)};
+  auto ray = [&](const Eigen::Vector2d& px) { return Eigen::Vector3d(R_WC * camera.unproject(px.x(), px.y(), 1.0)); };
+  auto sine = [](const Eigen::Vector3d& r) { return -r.z() / r.norm(); };
+  double best = -1.0;
+  for (size_t i = 0; i < corners.size(); ++i) {
+    const Eigen::Vector3d a = ray(corners[i]);
+    const Eigen::Vector3d b = ray(corners[(i + 1) % corners.size()]) - a;
+    best = std::max({best, sine(a), sine(a + b)});
+    const double slope = a.z() * b.squaredNorm() - b.z() * a.dot(b);
+    if (std::fabs(slope) > 1e-15) {
+      const double t = (b.z() * a.squaredNorm() - a.z() * a.dot(b)) / slope;
+      if (t > 0.0 && t < 1.0) best = std::max(best, sine(a + t * b));
+    }
+  }
+  return std::asin(std::clamp(best, -1.0, 1.0));
 }
 
 }  // namespace aonav

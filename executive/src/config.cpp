@@ -414,6 +414,11 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("sim.camera_height", c.sim.camera_height);
   r.read("sim.allow_sliding", c.sim.allow_sliding);
   r.read("sim.max_steps", c.sim.max_steps);
+  r.read("sim.floor_cameras", c.sim.floor_cameras);
+  double floor_pitch_deg = c.sim.floor_camera_pitch * 180.0 / kPi;
+  r.read("sim.floor_camera_pitch_deg", floor_pitch_deg);
+  c.sim.floor_camera_pitch = floor_pitch_deg * kPi / 180.0;
+  r.read("sim.floor_camera_size", c.sim.floor_camera_size);
   c.sim.validate();
   r.read("affordance.segmenter", c.segmenter);
   if (c.segmenter != "geometric" && c.segmenter != "semantic" && c.segmenter != "http") {

@@ -59,6 +59,16 @@ planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& pa
     vp.camera_height = view.X_WC.translation().z() - obs.agent.p_WB.z();
     vp.camera_vfov_deg = 2.0 * std::atan(0.5 * view.intrinsics.height / view.intrinsics.fy) * 180.0 / kPi;
   }
+  // Floor cameras: below the cameras only what is steeper than every camera sees stays blind.
+  if (!obs.map_views.empty()) {
+    double steepest = 0.0;
+    for (const auto* list : {&obs.views, &obs.map_views}) {
+      for (const ObservationView& view : *list) {
+        steepest = std::max(steepest, steepestDepression(CameraModel(view.intrinsics), view.X_WC));
+      }
+    }
+    vp.camera_steepest_deg = std::min(90.0, steepest * 180.0 / kPi);
+  }
   vp.validate();
   return vp;
 }

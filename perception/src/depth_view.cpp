@@ -28,9 +28,11 @@ DepthStats& DepthStats::operator+=(const DepthStats& other) {
 
 std::vector<DepthView> depthViewsOf(const Observation& observation) {
   std::vector<DepthView> views;
-  for (const ObservationView& v : observation.views) {
-    if (v.depth.empty()) continue;
-    views.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
+  for (const auto* list : {&observation.views, &observation.map_views}) {
+    for (const ObservationView& v : *list) {
+      if (v.depth.empty()) continue;
+      views.push_back({v.depth, CameraModel(v.intrinsics), v.X_WC});
+    }
   }
   return views;
 }

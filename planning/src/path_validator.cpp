@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <mutex>
 #include <sstream>
 #include <vector>
@@ -75,6 +76,10 @@ void ValidatorParams::validate() const {
                "validator.camera_height", camera_height, "must be in (0, 5] m");
   requireParam(std::isfinite(camera_vfov_deg) && camera_vfov_deg > 0.0 && camera_vfov_deg < 180.0,
                "validator.camera_vfov_deg", camera_vfov_deg, "must be in (0, 180) deg");
+  if (camera_steepest_deg) {
+    requireParam(std::isfinite(*camera_steepest_deg) && *camera_steepest_deg > 0.0 && *camera_steepest_deg <= 90.0,
+                 "validator.camera_steepest_deg", *camera_steepest_deg, "must be in (0, 90] deg");
+  }
   if (viewpoint) {
     requireParam(viewpoint->foot.allFinite(), "validator.viewpoint.foot", viewpoint->foot.transpose(),
                  "must be finite");
@@ -98,10 +103,22 @@ std::string describePolicy(const ValidatorParams& params) {
                "cameras' viewpoint for the blind region)";
         break;
       }
-      out << "unknown space is an obstacle except in the cameras' blind region (|z - z_cam| > tan("
-          << params.camera_vfov_deg / 2.0 << " deg) * d, d the distance along the nearest view's axis or, heading "
-          << "unknown, the horizontal distance; camera " << params.camera_height
-          << " m above the foot point";
+      if (!params.camera_steepest_deg) {
+        out << "unknown space is an obstacle except in the cameras' blind region (|z - z_cam| > tan("
+            << params.camera_vfov_deg / 2.0 << " deg) * d, d the distance along the nearest view's axis or, heading "
+            << "unknown, the horizontal distance; camera " << params.camera_height << " m above the foot point";
+      } else if (*params.camera_steepest_deg >= 90.0) {
+        out << "unknown space is an obstacle except in the cameras' blind region above them (z - z_cam > tan("
+            << params.camera_vfov_deg / 2.0 << " deg) * d, d the distance along the nearest view's axis or, heading "
+            << "unknown, the horizontal distance; nothing below them: floor cameras see straight down; camera "
+            << params.camera_height << " m above the foot point";
+      } else {
+        out << "unknown space is an obstacle except in the cameras' blind region (above them z - z_cam > tan("
+            << params.camera_vfov_deg / 2.0 << " deg) * d, d the distance along the nearest view's axis or, heading "
+            << "unknown, the horizontal distance; below them z_cam - z > tan(" << *params.camera_steepest_deg
+            << " deg) * r, r the horizontal distance, the steepest any camera sees; camera " << params.camera_height
+            << " m above the foot point";
+      }
       out << " at (" << params.viewpoint->foot.x() << ", " << params.viewpoint->foot.y() << ", "
           << params.viewpoint->foot.z() << ")";
       if (params.viewpoint->yaw) {
@@ -228,6 +245,11 @@ class Checker {
       : map_(map), fcl_tree_(fcl_tree), calls_(calls), params_(params), evidence_(evidence),
         res_(map.getResolution()) {
     tan_half_vfov_ = std::tan(params.camera_vfov_deg * kPi / 360.0);
+    if (params.camera_steepest_deg) {
+      below_cone_ = *params.camera_steepest_deg >= 90.0
+                        ? std::numeric_limits<double>::infinity()
+                        : std::tan(*params.camera_steepest_deg * kPi / 180.0);
+    }
     if (params.unknown == UnknownSpace::kBlindRegion && params.viewpoint) {
       camera_ = params.viewpoint->foot + Eigen::Vector3d(0, 0, params.camera_height);
       if (params.viewpoint->yaw) {
@@ -239,11 +261,13 @@ class Checker {
 
   // True when some part of the voxel with centre c lies outside every view's frustum. The part
   // the views can see of a voxel on the frustum's edge is crossed by the edge rows' rays (a few mm
-  // apart within the region's reach of ~1.8 m at 256 px), which would have marked it.
+  // apart within the region's reach of ~1.8 m at 256 px), which would have marked it. With floor
+  // cameras (below_cone_), below the cameras only the cone steeper than any camera sees is blind.
   bool voxelIsBlind(const Eigen::Vector3d& c) const {
     if (!camera_) return false;
     const double h = 0.5 * res_;
-    const double dz = std::max(std::fabs(c.z() - h - camera_->z()), std::fabs(c.z() + h - camera_->z()));
+    const double above = c.z() + h - camera_->z();  // how far the voxel reaches above the cameras
+    const double below = camera_->z() - (c.z() - h);  // and below them
     // The smallest "forward distance" over the voxel's footprint: its point nearest the camera
     // and its corners (an upper bound of the minimum for the views' pyramid, exact for the cone).
     const Eigen::Vector2d lo(c.x() - h, c.y() - h);
@@ -261,7 +285,10 @@ class Checker {
     for (const double x : {lo.x(), hi.x()}) {
       for (const double y : {lo.y(), hi.y()}) least = std::min(least, reach({x, y}));
     }
-    return dz > tan_half_vfov_ * least;
+    if (above > tan_half_vfov_ * least) return true;
+    if (!below_cone_) return below > tan_half_vfov_ * least;
+    // The cone is round: the footprint's point nearest the cameras is where it reaches deepest.
+    return !std::isinf(*below_cone_) && below > *below_cone_ * (nearest - cam).norm();
   }
 
   // An unobserved voxel that the policy forbids.
@@ -847,6 +874,7 @@ class Checker {
   const SubVoxelEvidence* evidence_;  // null: every occupied voxel counts whole
   double res_;
   double tan_half_vfov_ = 1.0;
+  std::optional<double> below_cone_;  // tan of the steepest depression any camera sees (+inf: 90 deg)
   std::optional<Eigen::Vector3d> camera_;
   std::optional<double> cos_yaw_;
   std::optional<double> sin_yaw_;

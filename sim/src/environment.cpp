@@ -13,6 +13,10 @@ void SimParams::validate() const {
   requireParam(camera_height > 0 && camera_height <= 3, "sim.camera_height", camera_height, "must be in (0, 3] m");
   requireParam(forward_step > 0 && forward_step <= 2, "sim.forward_step", forward_step, "must be in (0, 2] m");
   requireParam(turn_angle > 0 && turn_angle <= kPi / 2, "sim.turn_angle", turn_angle, "must be in (0, pi/2] rad");
+  requireParam(floor_camera_pitch > 0 && floor_camera_pitch <= kPi / 2, "sim.floor_camera_pitch_deg",
+               floor_camera_pitch * 180 / kPi, "must be in (0, 90] deg");
+  requireParam(floor_camera_size >= 16 && floor_camera_size <= 2048, "sim.floor_camera_size", floor_camera_size,
+               "must be in [16, 2048] px");
   requireParam(max_steps >= 1 && max_steps <= 100000, "sim.max_steps", max_steps, "must be in [1, 100000]");
 }
 
@@ -25,10 +29,28 @@ Observation renderObservation(const Scene& scene, const AgentPose& agent, const 
     shot.X_WC = cameraPoseForView(agent, params.camera_height, v);
     shots.push_back(shot);
   }
+  const CameraIntrinsics floor_k =
+      CameraIntrinsics::fromHfov(params.floor_camera_size, params.floor_camera_size, params.hfov);
+  if (params.floor_cameras) {
+    for (ViewDirection v : kAllViews) {
+      CameraShot shot;
+      shot.camera = CameraModel(floor_k);
+      shot.X_WC = floorCameraPoseForView(agent, params.camera_height, v, params.floor_camera_pitch);
+      shots.push_back(shot);
+    }
+  }
   std::vector<RenderedView> rendered = scene.renderer().render(shots);
   Observation obs;
   obs.agent = agent;
-  for (size_t i = 0; i < rendered.size(); ++i) {
+  for (size_t i = kAllViews.size(); i < rendered.size(); ++i) {
+    ObservationView view;
+    view.direction = kAllViews[i - kAllViews.size()];
+    view.depth = std::move(rendered[i].depth);
+    view.intrinsics = floor_k;
+    view.X_WC = shots[i].X_WC;
+    obs.map_views.push_back(std::move(view));
+  }
+  for (size_t i = 0; i < kAllViews.size(); ++i) {
     ObservationView view;
     view.direction = kAllViews[i];
     view.rgb = std::move(rendered[i].rgb);

@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/common/camera_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
@@ -137,6 +139,53 @@ TEST(CameraIntrinsics, FromHfovAppliesTheSameBounds) {
   EXPECT_THROW(CameraIntrinsics::fromHfov(100000, 100000, kPi / 2), InvalidArgument);
   EXPECT_THROW(CameraIntrinsics::fromHfov(0, 64, kPi / 2), InvalidArgument);
   EXPECT_NO_THROW(CameraIntrinsics::fromHfov(512, 512, kPi / 2));
+}
+
+
+// Floor cameras: tilted about their own (level) x axis, the bottom rows of four at 45 deg meet
+// straight down; steepestDepression is the steepest of every pixel centre's ray, found by asking
+// each pixel, over random poses, sizes and fields of view.
+TEST(ViewPoses, FloorCamerasTiltTowardTheFloorAndTheirSteepestRayIsExact) {
+  AgentPose agent;
+  agent.p_WB = Eigen::Vector3d(1.0, 2.0, 0.5);
+  agent.yaw = 0.3;
+  const Eigen::Isometry3d level = cameraPoseForView(agent, 1.25, ViewDirection::kLeft);
+  const Eigen::Isometry3d tilted = floorCameraPoseForView(agent, 1.25, ViewDirection::kLeft, kPi / 4);
+  EXPECT_TRUE((tilted.linear().col(0) - level.linear().col(0)).norm() < 1e-12) << "x axis kept level";
+  EXPECT_NEAR(tilted.linear().col(2).z(), -std::sin(kPi / 4), 1e-12) << "looks 45 deg down";
+  EXPECT_NEAR(tilted.linear().determinant(), 1.0, 1e-12);
+  EXPECT_TRUE((tilted.translation() - level.translation()).norm() < 1e-12);
+  EXPECT_TRUE(levelCameraPose({1, 2, 3}, 0.7).isApprox(pitchedCameraPose({1, 2, 3}, 0.7, 0.0), 1e-12));
+
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> yaw(-kPi, kPi), pitch(-0.3, kPi / 2), roll(-0.4, 0.4), fov(0.5, 2.2);
+  std::uniform_int_distribution<int> side(16, 64);
+  int straight_down = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const CameraModel camera(CameraIntrinsics::fromHfov(side(rng), side(rng), fov(rng)));
+    Eigen::Isometry3d X_WC = pitchedCameraPose({0, 0, 1}, yaw(rng), pitch(rng));
+    if (trial % 2) X_WC.linear() = X_WC.linear() * Eigen::AngleAxisd(roll(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const auto& k = camera.intrinsics();
+    double steepest = -kPi;
+    for (int v = 0; v < k.height; ++v) {
+      for (int u = 0; u < k.width; ++u) {
+        const Eigen::Vector3d r = X_WC.linear() * camera.unproject(u, v, 1.0);
+        steepest = std::max(steepest, std::asin(-r.z() / r.norm()));
+      }
+    }
+    const double got = steepestDepression(camera, X_WC);
+    // Never below a pixel's own ray; above it only by what lies between pixel centres.
+    EXPECT_GE(got, steepest - 1e-9) << "trial " << trial;
+    EXPECT_LE(got, steepest + 3.0 * fov(rng) / k.width + 1e-9) << "trial " << trial;
+    if (got >= kPi / 2) ++straight_down;
+  }
+  EXPECT_GT(straight_down, 0) << "some cameras see straight down";
+  const CameraModel vlnce(CameraIntrinsics::fromHfov(256, 256, kPi / 2));
+  EXPECT_NEAR(steepestDepression(vlnce, cameraPoseForView(agent, 1.25, ViewDirection::kFront)) * 180 / kPi,
+              std::atan(127.5 / 128.0) * 180 / kPi, 1e-9)
+      << "a level view's steepest ray: its bottom row's centre";
+  EXPECT_NEAR(steepestDepression(vlnce, floorCameraPoseForView(agent, 1.25, ViewDirection::kFront, kPi / 4)) * 180 / kPi,
+              45.0 + std::atan(127.5 / 128.0) * 180 / kPi, 1e-9);
 }
 
 }  // namespace

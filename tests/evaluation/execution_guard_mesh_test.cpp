@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Issue 22, "what runs is what was proven": on rooms generated here, beside a thin post and along a
-// drop-off, no motion the execution guard proves (what `aonav actions --map` emits: the
+// drop-off (and, issue 23, beside a low box only floor cameras see), no motion the execution guard proves (what `aonav actions --map` emits: the
 // controller's plan, then ExecutionGuard::guard on the map with the viewpoint of the last
 // observation) touches the scene mesh or leaves its floor, judged by the mesh oracle, which shares
 // no code with the map. The CLI itself is not run here: this suite is not given the aonav binary
@@ -37,15 +37,26 @@
 namespace aonav::evaluation {
 namespace {
 
-enum class Hazard { kThinPost, kDropOff };
+// kLowBox: a low box near the robot at an episode's first observation, inside the level views'
+// blind region (issue 23): only floor cameras can see it.
+enum class Hazard { kThinPost, kDropOff, kLowBox };
 
-const char* nameOf(Hazard h) { return h == Hazard::kThinPost ? "thin post" : "drop-off"; }
+const char* nameOf(Hazard h) {
+  switch (h) {
+    case Hazard::kThinPost: return "thin post";
+    case Hazard::kDropOff: return "drop-off";
+    case Hazard::kLowBox: return "low box";
+  }
+  return "?";
+}
 
 constexpr double kWall = 3.0;             // the room is [-3, 3]^2, 2.5 m high, floor top at z = 0
 constexpr double kPathBound = 2.5;        // path points stay this far inside the walls
 constexpr double kPostHalfWidth = 0.025;  // a 5 x 5 cm post
 constexpr double kPostHeight = 1.0;
 constexpr double kOpeningDepth = 1.0;
+constexpr double kLowBoxHalfWidth = 0.12;  // a 24 x 24 cm box, 12 cm high
+constexpr double kLowBoxHeight = 0.12;
 constexpr int kVariantsPerScene = 24;  // seeds: each its own scene, views and map
 constexpr int kPathsPerVariant = 10;
 
@@ -62,14 +73,15 @@ void addShell(sim::TriangleMesh& mesh) {
   mesh.addBox({-kWall - 0.1, -kWall - 0.1, 2.5}, {kWall + 0.1, kWall + 0.1, 2.6}, wall, kGrey);
 }
 
-// Scene A: a level floor and one thin post (5 x 5 cm, 1 m high) centred at `post`.
-sim::TriangleMesh postRoom(const Eigen::Vector2d& post) {
+// Scene A: a level floor and one thin post (5 x 5 cm, 1 m high) centred at `post`; or any box of
+// that square's half width and height.
+sim::TriangleMesh postRoom(const Eigen::Vector2d& post, double half_width = kPostHalfWidth,
+                           double height = kPostHeight) {
   sim::TriangleMesh mesh;
   mesh.addBox({-kWall, -kWall, -0.1}, {kWall, kWall, 0}, mesh.addObject({"floor", "", kGrey, {}}),
               kGrey);
   addShell(mesh);
-  mesh.addBox({post.x() - kPostHalfWidth, post.y() - kPostHalfWidth, 0},
-              {post.x() + kPostHalfWidth, post.y() + kPostHalfWidth, kPostHeight},
+  mesh.addBox({post.x() - half_width, post.y() - half_width, 0}, {post.x() + half_width, post.y() + half_width, height},
               mesh.addObject({"post", "", kRed, {}}), kRed);
   return mesh;
 }
@@ -99,7 +111,8 @@ struct Variant {
   Hazard hazard = Hazard::kThinPost;
   unsigned seed = 0;
   std::shared_ptr<const sim::Scene> scene;
-  Eigen::Vector2d post = Eigen::Vector2d::Zero();  // kThinPost
+  Eigen::Vector2d post = Eigen::Vector2d::Zero();  // kThinPost, kLowBox: the obstacle's centre
+  double post_half_width = kPostHalfWidth;
   Eigen::AlignedBox2d hole;                        // kDropOff
   AgentPose robot;                                 // the last observation pose: where paths start
   std::unique_ptr<planning::OctreePathValidator> validator;
@@ -124,6 +137,18 @@ Variant makeVariant(Hazard hazard, unsigned seed, const executive::AonavConfig& 
     views = {poseAt(-1.2 + 0.2 * jitter(rng), 1.4 + 0.2 * jitter(rng), any_yaw(rng)),
              poseAt(2.3 + 0.2 * jitter(rng), -1.2 + 0.2 * jitter(rng), any_yaw(rng)),
              poseAt(-0.9 + 0.15 * jitter(rng), -0.5 + 0.15 * jitter(rng), any_yaw(rng))};
+  } else if (hazard == Hazard::kLowBox) {
+    // The robot's first observation only: the box 0.55-0.95 m from its foot, in any direction,
+    // below the level views' bottom edges (within 1.25 m) whatever their heading.
+    const AgentPose robot = poseAt(-0.5 + 0.3 * jitter(rng), 0.3 * jitter(rng), any_yaw(rng));
+    const double bearing = any_yaw(rng);
+    const double distance = 0.75 + 0.2 * jitter(rng);
+    v.post = robot.p_WB.head<2>() + distance * Eigen::Vector2d(std::cos(bearing), std::sin(bearing));
+    v.post_half_width = kLowBoxHalfWidth;
+    v.scene = std::make_shared<const sim::Scene>("low_box_" + std::to_string(seed),
+                                                 postRoom(v.post, kLowBoxHalfWidth, kLowBoxHeight),
+                                                 sim::NavMeshParams{}, 1);
+    views = {robot};
   } else {
     const double x0 = 0.4 + 0.1 * jitter(rng);
     v.hole = Eigen::AlignedBox2d(Eigen::Vector2d(x0, -1.3 + 0.1 * jitter(rng)),
@@ -167,7 +192,7 @@ Path3 randomPath(const Variant& v, std::mt19937& rng) {
   const auto between = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng); };
   const Eigen::Vector2d s = v.robot.p_WB.head<2>();
   std::vector<Eigen::Vector2d> points;
-  if (v.hazard == Hazard::kThinPost) {
+  if (v.hazard != Hazard::kDropOff) {
     const Eigen::Vector2d u = (v.post - s).normalized();
     const Eigen::Vector2d n(-u.y(), u.x());
     const double offset = between(-0.35, 0.35);
@@ -209,12 +234,11 @@ double segmentSquareDistance(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
 }
 
 // How near a FORWARD a -> b comes to the variant's hazard (see Counts::closest_proven).
-double approach(const Eigen::Vector2d& a, const Eigen::Vector2d& b, Hazard hazard,
-                const Eigen::Vector2d& post, const Eigen::AlignedBox2d& hole, double radius) {
-  if (hazard == Hazard::kThinPost) {
-    return segmentSquareDistance(a, b, post.array() - kPostHalfWidth,
-                                 post.array() + kPostHalfWidth) -
-           radius;
+double approach(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Variant& v, double radius) {
+  const Eigen::Vector2d& post = v.post;
+  const Eigen::AlignedBox2d& hole = v.hole;
+  if (v.hazard != Hazard::kDropOff) {
+    return segmentSquareDistance(a, b, post.array() - v.post_half_width, post.array() + v.post_half_width) - radius;
   }
   const auto beside =
       [&](const Eigen::Vector2d& p) {  // beside the opening's near edge, across its length
@@ -286,9 +310,11 @@ struct Counts {
   std::vector<std::string> guarded_failures;
 };
 
-// Plans, guards and judges kPathsPerVariant paths on each of kVariantsPerScene seeded variants.
-Counts runHazard(Hazard hazard) {
-  const executive::AonavConfig config = executive::loadConfig("", {});
+// Plans, guards and judges kPathsPerVariant paths on each of kVariantsPerScene seeded variants,
+// observed with the shipped cameras or with the floor cameras added (sim.floor_cameras).
+Counts runHazard(Hazard hazard, bool floor_cameras = false) {
+  executive::AonavConfig config = executive::loadConfig("", {});
+  config.sim.floor_cameras = floor_cameras;
   const control::RotateThenForwardController controller(config.control);
   planning::GuardParams gp;  // what `aonav actions --map` and the executive give the guard
   gp.forward_step = config.control.forward_step;
@@ -299,8 +325,7 @@ Counts runHazard(Hazard hazard) {
   const double floor_band = config.validator.floor_band;
   Counts c;
   for (int k = 0; k < kVariantsPerScene; ++k) {
-    const unsigned seed =
-        1000u * (hazard == Hazard::kThinPost ? 1u : 2u) + static_cast<unsigned>(k);
+    const unsigned seed = 1000u * (static_cast<unsigned>(hazard) + 1u) + static_cast<unsigned>(k);
     const Variant v = makeVariant(hazard, seed, config);
     const sim::MeshCollisionOracle& oracle = v.scene->oracle();
     const planning::ExecutionGuard guard(*v.validator, gp);
@@ -350,8 +375,7 @@ Counts runHazard(Hazard hazard) {
         if (guarded.actions[a] == Action::kForward) {
           ++c.proven_forwards;
           c.closest_proven =
-              std::min(c.closest_proven, approach(pose.p_WB.head<2>(), next.p_WB.head<2>(), hazard,
-                                                  v.post, v.hole, truth.radius));
+              std::min(c.closest_proven, approach(pose.p_WB.head<2>(), next.p_WB.head<2>(), v, truth.radius));
           const TruthOfForward judged =
               judgeForward(oracle, truth, floor_band, pose.p_WB, next.p_WB);
           if (judged.unsafe()) {
@@ -386,8 +410,9 @@ void report(const char* scene, const Counts& c, double seconds) {
       "guarded: %d; closest proven approach %.3f m; %.1f s\n",
       scene, c.unguarded_unsafe_forwards, c.unguarded_touching, c.unguarded_unsupported,
       c.unguarded_unsafe_plans, c.guarded_unsafe_forwards, c.closest_proven, seconds);
-  for (const std::string& f : c.guarded_failures)
-    std::printf("[%s] GUARDED CONTACT: %s\n", scene, f.c_str());
+  for (size_t i = 0; i < std::min<size_t>(c.guarded_failures.size(), 5); ++i)
+    std::printf("[%s] GUARDED CONTACT: %s\n", scene, c.guarded_failures[i].c_str());
+  if (c.guarded_failures.size() > 5) std::printf("[%s] ... %zu in all\n", scene, c.guarded_failures.size());
   ::testing::Test::RecordProperty("paths", c.paths);
   ::testing::Test::RecordProperty("planned_actions", static_cast<int>(c.planned_actions));
   ::testing::Test::RecordProperty("proven_actions", static_cast<int>(c.proven_actions));
@@ -429,6 +454,21 @@ TEST(ExecutionGuardMesh, NoProvenMotionAlongADropOffLeavesTheFloor) {
   report("drop-off", c, secondsSince(start));
   expectSafeAndUseful(c);
   EXPECT_GT(c.unguarded_unsupported, 0) << "the raw plans must truly leave the floor somewhere";
+}
+
+// Issue 23: at an episode's first observation the level views never see the floor within 1.25 m,
+// and the blind-region policy assumes it free so that the robot can move at all; a low box there
+// is hit (positive control, the same seeds). With the floor cameras the map sees it and nothing
+// the guard proves touches it, while the guard still proves most of the motion.
+TEST(ExecutionGuardMesh, WithFloorCamerasNoProvenMotionTouchesALowBoxTheLevelViewsNeverSaw) {
+  const auto start = std::chrono::steady_clock::now();
+  const Counts level = runHazard(Hazard::kLowBox, false);
+  report("low box, level views", level, secondsSince(start));
+  EXPECT_GT(level.guarded_unsafe_forwards, 0) << "the level views' blind region must let the box through somewhere";
+  const Counts floor = runHazard(Hazard::kLowBox, true);
+  report("low box, floor cameras", floor, secondsSince(start));
+  expectSafeAndUseful(floor);
+  EXPECT_GT(floor.unguarded_touching, 0) << "the raw plans must truly hit the box somewhere";
 }
 
 }  // namespace

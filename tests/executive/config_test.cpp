@@ -75,6 +75,24 @@ TEST(Config, ScenesDirAndTheSceneCacheBoundHaveDocumentedDefaultsAndAreChecked) 
   EXPECT_NE(errorOf("", {"sim.max_cached_scenes=two"}).find("sim.max_cached_scenes"), std::string::npos);
 }
 
+// Issue 23: the floor cameras (map only) are off by default, as AO-Planner has only the level
+// views; their tilt is given in degrees and checked by name.
+TEST(Config, FloorCamerasAreOffByDefaultAndTheirKeysAreChecked) {
+  const AonavConfig c = loadConfig("", {});
+  EXPECT_FALSE(c.sim.floor_cameras);
+  EXPECT_NEAR(c.sim.floor_camera_pitch, kPi / 4, 1e-12);
+  EXPECT_EQ(c.sim.floor_camera_size, 128);
+  const AonavConfig on = loadConfig("", {"sim.floor_cameras=true", "sim.floor_camera_pitch_deg=60", "sim.floor_camera_size=64"});
+  EXPECT_TRUE(on.sim.floor_cameras);
+  EXPECT_NEAR(on.sim.floor_camera_pitch, kPi / 3, 1e-12);
+  EXPECT_EQ(on.sim.floor_camera_size, 64);
+  for (const std::string bad : {"sim.floor_camera_pitch_deg=0", "sim.floor_camera_pitch_deg=95", "sim.floor_camera_pitch_deg=nan",
+                                "sim.floor_camera_size=8", "sim.floor_cameras=maybe"}) {
+    const std::string key = bad.substr(0, bad.find('='));
+    EXPECT_NE(errorOf("", {bad}).find(key), std::string::npos) << bad << ": " << errorOf("", {bad});
+  }
+}
+
 // An unpriced call costs 0 in the accounts, so a cap on spending would never stop the run.
 TEST(Config, ABudgetNeedsAPriceForEveryPaidModel) {
   const std::vector<std::string> openai = {"llm.high.provider=openai", "llm.high.base_url=http://127.0.0.1:9/v1",

@@ -2,15 +2,19 @@
 #include "aonav/perception/occupancy_map_builder.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/perception/depth_view.hpp"
+#include "aonav/perception/observation_io.hpp"
 #include "aonav/sim/box_scene.hpp"
 #include "support/octree_voxels.hpp"
 
@@ -230,6 +234,7 @@ TEST(OccupancyMapParams, RejectsOutOfRangeValuesByName) {
   p.min_range = 20.0;
   EXPECT_THROW(p.validate(), InvalidArgument);
 }
+
 
 }  // namespace
 }  // namespace aonav::perception
@@ -482,6 +487,7 @@ TEST(OccupancyMapBuilder, ClearCylinderClearsExactlyTheVoxelsWhollyInsideOnSeede
   EXPECT_GT(total_kept_centre_inside, 100u);
 }
 
+
 }  // namespace
 }  // namespace aonav::perception
 
@@ -595,6 +601,46 @@ TEST(SubVoxelEvidence, NoneForAContinuedMapOrWhenOffAndACloudsVoxelIsWhole) {
   EXPECT_EQ(builder.evidence()->size(), 0u);
   params.evidence_noise = 0.2;  // more than a voxel
   EXPECT_THROW(OccupancyMapBuilder{params}, InvalidArgument);
+}
+
+
+// Issue 23: the map is built from the level views and then the map-only views (floor cameras),
+// and an observation folder keeps the map views (its own list, floor_*.depth.png), so a captured
+// case rebuilds the same map.
+TEST(OccupancyMapBuilder, MapViewsAreMappedAfterTheLevelViewsAndSurviveAnObservationFolder) {
+  Observation obs;
+  obs.agent = AgentPose{Eigen::Vector3d(0.5, -0.25, 0.0), 0.3};
+  const CameraIntrinsics k = CameraIntrinsics::fromHfov(6, 4, kPi / 2);
+  for (ViewDirection v : kAllViews) {
+    ObservationView level;
+    level.direction = v;
+    level.intrinsics = k;
+    level.X_WC = cameraPoseForView(obs.agent, 1.25, v);
+    level.depth = DepthImage(6, 4, 1, 2.0f);
+    obs.views.push_back(level);
+    ObservationView floor = level;
+    floor.X_WC = floorCameraPoseForView(obs.agent, 1.25, v, kPi / 4);
+    floor.depth = DepthImage(6, 4, 1, 1.5f);
+    floor.depth.at(1, 2) = std::numeric_limits<float>::infinity();
+    obs.map_views.push_back(floor);
+  }
+  const std::vector<DepthView> views = depthViewsOf(obs);
+  ASSERT_EQ(views.size(), 8u);
+  EXPECT_TRUE(views[5].X_WC.isApprox(obs.map_views[1].X_WC));
+  const std::string folder = (std::filesystem::temp_directory_path() / "aonav_map_views_observation").string();
+  std::filesystem::remove_all(folder);
+  writeObservation(obs, folder);
+  EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(folder) / "floor_back.depth.png"));
+  const Observation read = readObservation(folder);
+  ASSERT_EQ(read.views.size(), 4u);
+  ASSERT_EQ(read.map_views.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(read.map_views[i].direction, obs.map_views[i].direction);
+    EXPECT_TRUE(read.map_views[i].X_WC.isApprox(obs.map_views[i].X_WC, 1e-12));
+    EXPECT_EQ(read.map_views[i].depth.data, obs.map_views[i].depth.data) << "millimetres round-trip exactly here";
+    EXPECT_EQ(read.views[i].depth.data, obs.views[i].depth.data);
+  }
+  std::filesystem::remove_all(folder);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <limits>
 #include <random>
@@ -11,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
+#include "aonav/common/camera_model.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/geometry.hpp"
 #include "aonav/perception/map_io.hpp"
@@ -435,6 +437,94 @@ TEST(OctreePathValidator, TheBlindRegionIsOutsideEveryViewsFrustum) {
   EXPECT_FALSE(OctreePathValidator(tree, cone).voxelIsBlind({1.975, 0.975, 0.025}));
   ValidatorParams none;
   EXPECT_FALSE(OctreePathValidator(tree, none).voxelIsBlind({1.025, 0.025, 0.025})) << "no viewpoint, no region";
+}
+
+// Issue 23: with floor cameras the blind region below the cameras shrinks to the cone steeper than
+// any camera sees (validator.camera_steepest_deg), to nothing when they see straight down; above
+// the cameras it stays the level views' pyramid.
+TEST(OctreePathValidator, FloorCamerasLeaveBlindOnlyWhatIsSteeperThanAnyCameraSees) {
+  const auto tree = room([](double, double) { return false; }, [](double, double, double) { return false; });
+  ValidatorParams level;
+  level.viewpoint = Viewpoint{Eigen::Vector3d(1.0, 0, 0), 0.0};
+  ValidatorParams down = level;
+  down.camera_steepest_deg = 90.0;
+  ValidatorParams cone = level;
+  cone.camera_steepest_deg = 60.0;  // the cone's floor radius: 1.25 / tan 60 = 0.72 m
+  const OctreePathValidator l(tree, level), d(tree, down), c(tree, cone);
+  const Eigen::Vector3d ahead_half(1.525, 0.025, 0.025), ahead_09(1.925, 0.025, 0.025), under(1.025, 0.025, 0.025);
+  const Eigen::Vector3d above(1.025, 0.025, 1.575);
+  EXPECT_TRUE(l.voxelIsBlind(ahead_half) && l.voxelIsBlind(ahead_09) && l.voxelIsBlind(under)) << "positive control";
+  EXPECT_FALSE(d.voxelIsBlind(ahead_half) || d.voxelIsBlind(ahead_09) || d.voxelIsBlind(under));
+  EXPECT_TRUE(c.voxelIsBlind(ahead_half) && c.voxelIsBlind(under));
+  EXPECT_FALSE(c.voxelIsBlind(ahead_09)) << "beyond the cone, inside the level views' pyramid";
+  EXPECT_TRUE(l.voxelIsBlind(above) && d.voxelIsBlind(above) && c.voxelIsBlind(above)) << "above the cameras";
+  ValidatorParams steep = level;
+  steep.camera_steepest_deg = 89.9;  // 256 px floor cameras at 45 deg: straight down lies just outside
+  EXPECT_TRUE(OctreePathValidator(tree, steep).voxelIsBlind(under)) << "the column under the cameras";
+  EXPECT_FALSE(OctreePathValidator(tree, steep).voxelIsBlind({1.125, 0.025, 0.025}));
+  EXPECT_NE(describePolicy(down).find("nothing below them"), std::string::npos) << describePolicy(down);
+  for (const double bad : {0.0, 90.5, std::numeric_limits<double>::quiet_NaN()}) {
+    ValidatorParams wrong = level;
+    wrong.camera_steepest_deg = bad;
+    EXPECT_THROW(wrong.validate(), InvalidArgument) << bad;
+  }
+}
+
+// What the validator calls blind no camera sees: a voxel counts as blind when some part of it lies
+// outside every camera's frustum, so over random viewpoints and floor-camera tilts, every voxel
+// called blind has a point (its corners and its footprint's point nearest the cameras, at its
+// bottom and top) that projects into no camera's image, level views and floor cameras at their
+// real poses: judged by projecting, not by the validator's geometry.
+TEST(OctreePathValidator, AVoxelCalledBlindHasAPartNoCameraSees) {
+  const auto tree = room([](double, double) { return false; }, [](double, double, double) { return false; });
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> yaw(-kPi, kPi), tilt(0.2, kPi / 2), offset(-1.8, 1.8), height(-0.1, 1.9);
+  const CameraModel camera(CameraIntrinsics::fromHfov(64, 64, kPi / 2));
+  const double h = 0.025;
+  int blind = 0, unseen_not_blind = 0;
+  for (int seed = 0; seed < 20; ++seed) {
+    AgentPose agent;
+    agent.p_WB = Eigen::Vector3d(2.0, 0.0, 0.0);
+    agent.yaw = yaw(rng);
+    const double pitch = tilt(rng);
+    std::vector<Eigen::Isometry3d> cameras;
+    double steepest = 0.0;
+    for (ViewDirection v : kAllViews) {
+      cameras.push_back(cameraPoseForView(agent, 1.25, v));
+      cameras.push_back(floorCameraPoseForView(agent, 1.25, v, pitch));
+    }
+    for (const auto& X_WC : cameras) steepest = std::max(steepest, steepestDepression(camera, X_WC));
+    ValidatorParams p;
+    p.viewpoint = Viewpoint{agent.p_WB, agent.yaw};
+    p.camera_steepest_deg = std::min(90.0, steepest * 180 / kPi);
+    const OctreePathValidator validator(tree, p);
+    auto seen = [&](const Eigen::Vector3d& q) {
+      for (const auto& X_WC : cameras) {
+        const auto px = camera.project(X_WC.inverse() * q);
+        if (px && px->x() >= 0 && px->x() <= 63 && px->y() >= 0 && px->y() <= 63) return true;
+      }
+      return false;
+    };
+    for (int k = 0; k < 400; ++k) {
+      const Eigen::Vector3d c(std::floor((2.0 + offset(rng)) / 0.05) * 0.05 + h, std::floor(offset(rng) / 0.05) * 0.05 + h,
+                              std::floor(height(rng) / 0.05) * 0.05 + h);
+      std::vector<Eigen::Vector2d> footprint = {{c.x() - h, c.y() - h}, {c.x() + h, c.y() - h}, {c.x() - h, c.y() + h},
+                                                {c.x() + h, c.y() + h}};
+      footprint.push_back(agent.p_WB.head<2>().cwiseMax(footprint[0]).cwiseMin(footprint[3]));
+      bool some_part_unseen = false;
+      for (const auto& xy : footprint) {
+        for (const double z : {c.z() - h, c.z() + h}) some_part_unseen |= !seen({xy.x(), xy.y(), z});
+      }
+      if (validator.voxelIsBlind(c)) {
+        ++blind;
+        EXPECT_TRUE(some_part_unseen) << "seed " << seed << ": voxel " << c.transpose() << " called blind is seen";
+      } else if (some_part_unseen && c.z() + h < 1.25) {
+        ++unseen_not_blind;  // below the cameras the cone lies inside the true region (conservative)
+      }
+    }
+  }
+  EXPECT_GT(blind, 50) << "the property was exercised";
+  EXPECT_GT(unseen_not_blind, 0) << "the cone is smaller than the true blind region somewhere";
 }
 
 // Issue 10, defect 3: nothing the validator cannot decide is free. Non-finite points and points

@@ -2,9 +2,13 @@
 #include "aonav/sim/environment.hpp"
 
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "aonav/common/camera_model.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/sim/episode_generator.hpp"
 
@@ -105,6 +109,59 @@ TEST(SimEnvironment, AnEpisodeStartsThroughTheEnvironmentSeam) {
   const Observation via_episode = b.reset(generated);
   EXPECT_EQ(via_seam.agent.p_WB, via_episode.agent.p_WB);
   EXPECT_EQ(via_seam.agent.yaw, generated.start.yaw);
+}
+
+
+// Issue 23: floor cameras add four depth-only map views tilted toward the floor; the four level
+// views the proposer sees stay as they were. At 45 deg their bottom rows meet below the robot: the
+// bottom-centre pixel of each sees the floor within a few cm of the foot point.
+TEST(SimEnvironment, FloorCamerasAddFourDepthOnlyMapViewsAndLeaveTheLevelViewsAsTheyWere) {
+  const auto scene = builtin(2);
+  const Room& room = scene->apartment()->rooms.front();
+  AgentPose agent;
+  agent.p_WB << room.area.center(), 0.0;
+  agent.p_WB = scene->onSurface(agent.p_WB);
+  agent.yaw = 0.4;
+  SimParams level;
+  level.view_size = 32;
+  SimParams floor = level;
+  floor.floor_cameras = true;
+  floor.floor_camera_size = 48;
+  const Observation a = renderObservation(*scene, agent, level);
+  const Observation b = renderObservation(*scene, agent, floor);
+  EXPECT_TRUE(a.map_views.empty());
+  ASSERT_EQ(b.views.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(b.views[i].depth.data, a.views[i].depth.data) << "level views unchanged";
+    EXPECT_EQ(b.views[i].rgb.data, a.views[i].rgb.data);
+  }
+  ASSERT_EQ(b.map_views.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    const ObservationView& view = b.map_views[i];
+    EXPECT_EQ(view.direction, kAllViews[i]);
+    EXPECT_TRUE(view.rgb.empty() && view.semantic.empty()) << "depth only";
+    ASSERT_EQ(view.depth.width, 48);
+    EXPECT_TRUE(view.X_WC.isApprox(floorCameraPoseForView(agent, level.camera_height, kAllViews[i], kPi / 4), 1e-12));
+    const CameraModel camera(view.intrinsics);
+    for (const int u : {23, 24}) {
+      const float d = view.depth.at(u, 47);
+      ASSERT_TRUE(std::isfinite(d)) << viewName(view.direction);
+      const Eigen::Vector3d p = view.X_WC * camera.unproject(u, 47, d);
+      EXPECT_NEAR(p.z(), agent.p_WB.z(), 0.03) << viewName(view.direction) << ": the floor";
+      EXPECT_LT((p - agent.p_WB).head<2>().norm(), 0.08) << viewName(view.direction) << ": right below the robot";
+    }
+  }
+  for (const auto& [field, bad] : std::vector<std::pair<std::string, SimParams>>{
+           {"sim.floor_camera_pitch_deg", [] { SimParams p; p.floor_camera_pitch = 0; return p; }()},
+           {"sim.floor_camera_pitch_deg", [] { SimParams p; p.floor_camera_pitch = 1.6; return p; }()},
+           {"sim.floor_camera_size", [] { SimParams p; p.floor_camera_size = 8; return p; }()}}) {
+    try {
+      bad.validate();
+      ADD_FAILURE() << field << " accepted";
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

@@ -90,4 +90,17 @@ Eigen::Isometry3d cameraPoseForView(const AgentPose& agent, double camera_height
 /// Pose X_WC of a level camera at p_WC looking along `yaw` (rad) in W.
 Eigen::Isometry3d levelCameraPose(const Eigen::Vector3d& p_WC, double yaw);
 
+/// Pose X_WC of a camera at p_WC looking along `yaw` (rad) in W, tilted `pitch_down` (rad) below
+/// the horizontal about its own x axis (its x axis stays level).
+Eigen::Isometry3d pitchedCameraPose(const Eigen::Vector3d& p_WC, double yaw, double pitch_down);
+
+/// Pose X_WC of a floor camera: as cameraPoseForView, tilted `pitch_down` (rad) toward the floor.
+Eigen::Isometry3d floorCameraPoseForView(const AgentPose& agent, double camera_height, ViewDirection view,
+                                         double pitch_down);
+
+/// The steepest downward angle (rad below the horizontal of W, z up) of the rays through the
+/// camera's pixel centres: pi/2 when the straight-down ray lies within them. Exact (the steepest
+/// ray lies on the image's boundary unless straight down is inside it).
+double steepestDepression(const CameraModel& camera, const Eigen::Isometry3d& X_WC);
+
 }  // namespace aonav

@@ -26,6 +26,10 @@ struct ObservationView {
 /// What the agent perceives at one step: the four views (front, left, back, right) and its pose.
 struct Observation {
   std::vector<ObservationView> views;
+  /// Depth views for the map alone, never shown to the proposer or the PathAgent: in the simulator
+  /// the floor cameras (sim.floor_cameras), four views tilted toward the floor the level views
+  /// cannot see (their blind region). Empty when the environment has none.
+  std::vector<ObservationView> map_views;
   AgentPose agent;
   int step = 0;  ///< low-level actions taken so far in the episode
 };

@@ -50,7 +50,8 @@ struct DepthStats {
   DepthStats& operator+=(const DepthStats& other);
 };
 
-/// The depth views of an observation (views without depth are left out), for map building.
+/// The depth views of an observation, its map-only views (Observation::map_views) after the four
+/// (views without depth are left out), for map building.
 std::vector<DepthView> depthViewsOf(const Observation& observation);
 
 /// Checks that a view's image is well formed: consistent buffer, one channel, and the same size

@@ -10,7 +10,9 @@ namespace aonav::perception {
 /// Writes an observation folder: `{front,left,back,right}.rgb.png` (8-bit RGB),
 /// `.depth.png` (uint16 millimetres, 0 where nothing was measured), `.semantic.png` (uint16 ids,
 /// when present) and `observation.json` (format "aonav-observation-1": intrinsics, camera poses
-/// X_WC as row-major 4x4 in W z up, the agent pose, the step). Creates the folder.
+/// X_WC as row-major 4x4 in W z up, the agent pose, the step). Map-only views (the floor cameras,
+/// Observation::map_views) go to `floor_{view}.depth.png` and the list "map_views" beside "views".
+/// Creates the folder.
 /// @throws InvalidArgument naming the file that cannot be written.
 void writeObservation(const Observation& observation, const std::string& directory);
 

@@ -100,6 +100,12 @@ struct ValidatorParams {
   /// (deg), in (0, 180): the geometry of the blind region. VLN-CE: 1.25 m, 90 deg.
   double camera_height = 1.25;
   double camera_vfov_deg = 90.0;
+  /// The steepest downward angle any camera at the viewpoint sees (deg below the horizontal), in
+  /// (0, 90]. Unset: the level views alone, whose blind region below is their pyramid at
+  /// camera_vfov_deg / 2. Set (the executive sets it when the observation has floor cameras):
+  /// below the cameras only what lies steeper than it is blind, the cone inside every camera's
+  /// blind region; at 90 (floor cameras meeting straight down) nothing below the cameras is.
+  std::optional<double> camera_steepest_deg;
   /// Where the cameras really stood, for kBlindRegion. Without it there is no blind region: the
   /// policy answers as kOccupied (fail closed: an assumed viewpoint would put the exemption in the
   /// wrong place), and describePolicy() says so.

@@ -30,12 +30,21 @@ struct SimParams {
   bool allow_sliding = true;            ///< Habitat's default
   int max_steps = 500;                  ///< VLN-CE's low-level action limit, in [1, 100000]
   bool render_semantic = true;
+  /// Floor cameras: four more depth cameras at the level views' headings and height, tilted
+  /// floor_camera_pitch toward the floor, for the map alone (Observation::map_views; the proposer
+  /// never sees them). At 45 deg with the level views' 90 deg field of view their bottom rows meet
+  /// straight down, so no floor around the robot is left unseen (the level views alone never see
+  /// the floor within camera_height / tan(vfov / 2) of their foot: their blind region).
+  bool floor_cameras = false;
+  double floor_camera_pitch = kPi / 4;  ///< (rad) below the horizontal, in (0, pi/2]
+  int floor_camera_size = 128;          ///< square (px), in [16, 2048]; depth only, same hfov
 
   /// @throws InvalidArgument naming the bad field ("sim.<field>").
   void validate() const;
 };
 
-/// Observations of a scene from an agent pose: the four views (front, left, back, right).
+/// Observations of a scene from an agent pose: the four views (front, left, back, right) and, with
+/// params.floor_cameras, the four floor cameras as map_views (depth only).
 Observation renderObservation(const Scene& scene, const AgentPose& agent, const SimParams& params);
 
 /// The in-process VLN-CE environment: Embree views, navmesh motion with sliding and Habitat's
