@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "propose_command.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -31,17 +32,26 @@ json accountJson(const llm::CallAccount& a) {
           {"latency_s", a.latency_s}, {"cost", a.cost}};
 }
 
-// The configured keys' values, for redacting what aonav writes (never written themselves).
-std::vector<std::string> apiKeys(const executive::AonavConfig& config) {
+}  // namespace
+
+std::vector<std::string> configuredApiKeys(const executive::AonavConfig& config) {
+  // Both providers' usual variables too: a key for the other provider may be set and echoed.
+  std::vector<std::string> names = {config.low.http.api_key_env, config.high.http.api_key_env, "OPENAI_API_KEY",
+                                    "GEMINI_API_KEY"};
   std::vector<std::string> keys;
-  for (const auto* level : {&config.low, &config.high}) {
-    if (level->http.api_key_env.empty()) continue;
-    if (auto value = environmentVariable(level->http.api_key_env)) keys.push_back(std::move(*value));
+  for (const std::string& name : names) {
+    if (name.empty()) continue;
+    auto value = environmentVariable(name);
+    if (value && !value->empty() && std::find(keys.begin(), keys.end(), *value) == keys.end()) {
+      keys.push_back(std::move(*value));
+    }
   }
   return keys;
 }
 
-}  // namespace
+std::string redactedConfigYaml(const executive::AonavConfig& config) {
+  return llm::redactCredentials(config.effective_yaml, configuredApiKeys(config));
+}
 
 std::optional<std::string> environmentVariable(const std::string& name) {
   const char* value = std::getenv(name.c_str());
@@ -51,7 +61,7 @@ std::optional<std::string> environmentVariable(const std::string& name) {
 
 int runConfigPrint(const ConfigOptions& options) {
   const executive::AonavConfig config = executive::loadConfig(options.file, options.sets);
-  std::cout << config.effective_yaml << "\n";
+  std::cout << redactedConfigYaml(config) << "\n";
   return 0;
 }
 
@@ -144,7 +154,7 @@ int runPropose(const ProposeOptions& o) {
                     {"status", result.llm_failed ? "llm_failed" : "ok"},
                     {"llm_errors", result.llm_errors}};
   // The clients redact what they return; this is the last line of defence for what is written.
-  const std::vector<std::string> keys = apiKeys(config);
+  const std::vector<std::string> keys = configuredApiKeys(config);
   writeTextFileAtomic((fs::path(o.out) / "proposal.json").string(),
                       llm::redactCredentials(out.dump(2, ' ', false, json::error_handler_t::replace), keys) + "\n");
   std::cout << llm::redactCredentials(

@@ -5,6 +5,10 @@
 #include <string>
 #include <vector>
 
+namespace aonav::executive {
+struct AonavConfig;
+}  // namespace aonav::executive
+
 namespace aonav::apps {
 
 /// Options every command that reads the configuration takes.
@@ -31,6 +35,14 @@ int runPropose(const ProposeOptions& options);
 
 /// Reads an environment variable (API keys): the one place aonav reads the environment.
 std::optional<std::string> environmentVariable(const std::string& name);
+/// The values of the key variables that are set: both levels' api_key_env, and OPENAI_API_KEY and
+/// GEMINI_API_KEY. For redacting what aonav prints and writes (llm::redactCredentials); never
+/// written themselves.
+std::vector<std::string> configuredApiKeys(const executive::AonavConfig& config);
+/// The effective configuration as YAML with every credential redacted (the keys' values, and user
+/// information or key parameters in a base_url): what `config --print` prints and run and
+/// pseudolabels write as config.yaml.
+std::string redactedConfigYaml(const executive::AonavConfig& config);
 /// `aonav config --print`: the effective configuration as YAML.
 int runConfigPrint(const ConfigOptions& options);
 

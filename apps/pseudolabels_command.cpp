@@ -33,6 +33,7 @@
 #include "aonav/sim/waypoint_labels.hpp"
 #include "cost_control.hpp"
 #include "json_output.hpp"
+#include "propose_command.hpp"
 #include "run_command.hpp"
 
 namespace aonav::apps {
@@ -933,7 +934,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   // --set, --config, --scene or --scenes-dir that differs) would mix labels of two setups and
   // overwrite the record of the first, so it is refused.
   const std::string config_file = (fs::path(o.out) / "config.yaml").string();
-  const std::string config_text = config.effective_yaml + "\n";
+  const std::string config_text = redactedConfigYaml(config) + "\n";  // compared as written
   std::error_code ec;
   bool has_records = false;
   for (const LabelScene& s : scenes) {

@@ -36,6 +36,7 @@
 #include "aonav/sim/scene_cache.hpp"
 #include "aonav/sim/scene_catalog.hpp"
 #include "json_output.hpp"
+#include "propose_command.hpp"
 #include "run_setup.hpp"
 #include "aonav/sim/episode_ids.hpp"
 #include "episode_records.hpp"
@@ -419,7 +420,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(out) / config.cassette_path).string();
   }
-  writeTextFileAtomic((fs::path(out) / "config.yaml").string(), config.effective_yaml + "\n");
+  writeTextFileAtomic((fs::path(out) / "config.yaml").string(), redactedConfigYaml(config) + "\n");
   sim::SceneCache scenes(config.max_cached_scenes);
   const std::string arm = executive::toString(config.safety);
   const std::string results = (fs::path(out) / "results.jsonl").string();

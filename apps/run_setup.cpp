@@ -9,6 +9,8 @@
 
 #include "aonav/common/text.hpp"
 #include "aonav/llm/http_client.hpp"
+#include "aonav/llm/redaction.hpp"
+#include "propose_command.hpp"
 #include "aonav_version.h"  // written by apps/version.cmake at every build
 
 namespace aonav::apps {
@@ -23,11 +25,11 @@ bool callsAModel(const std::string& provider) {
   return provider == "openai" || provider == "gemini" || provider == "replay";
 }
 
-json proposer(const executive::LlmLevelConfig& level) {
+json proposer(const executive::LlmLevelConfig& level, const std::vector<std::string>& keys) {
   json out = {{"provider", level.provider}};
   if (callsAModel(level.provider)) {
     out["model"] = level.http.model;
-    out["base_url"] = level.http.base_url;
+    out["base_url"] = llm::redactCredentials(level.http.base_url, keys);  // user:password@ or ?key= in it
     out["temperature"] = level.http.temperature;
     out["max_tokens"] = level.http.max_tokens;
     if (level.provider == "replay") out["replay_as"] = level.replay_as;
@@ -36,6 +38,7 @@ json proposer(const executive::LlmLevelConfig& level) {
 }
 
 json armSetup(const std::string& arm, const executive::AonavConfig& c) {
+  const std::vector<std::string> keys = configuredApiKeys(c);
   // The prompt keys' values ("builtin" or a file) are in the effective YAML; their texts in the config.
   const YAML::Node prompts = YAML::Load(c.effective_yaml)["llm"]["prompts"];
   const std::vector<std::pair<std::string, const std::string*>> texts = {
@@ -52,7 +55,7 @@ json armSetup(const std::string& arm, const executive::AonavConfig& c) {
           {"prompts", prompt_json},
           {"prompts_sent", {{"low", callsAModel(c.low.provider)}, {"high", callsAModel(c.high.provider)}}},
           {"tree", {{"source", c.tree_source}, {"sha256", llm::sha256Hex(c.tree_xml)}}},
-          {"proposers", {{"low", proposer(c.low)}, {"high", proposer(c.high)}, {"fallback", c.fallback_provider}}},
+          {"proposers", {{"low", proposer(c.low, keys)}, {"high", proposer(c.high, keys)}, {"fallback", c.fallback_provider}}},
           {"max_decisions", c.max_decisions},
           {"max_steps", c.sim.max_steps},
           {"seeds", {{"run", c.run_seed}, {"proposer", c.proposer.seed}, {"affordance", c.geometric.seed},

@@ -47,30 +47,81 @@ size_t valueEnd(const std::string& text, size_t i) {
   return i;
 }
 
-// The forms in which a secret appears in text: as is, JSON-escaped ("/" as "\/", other
-// punctuation as "\u00xx" in either case) and percent-encoded.
+// `text` as a JSON encoder writes it inside a string: '"' and '\\' escaped, control bytes as \n,
+// \t... or \u00xx (nlohmann and Python write these; other bytes are kept).
+std::string jsonEscaped(const std::string& text) {
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      case '\b': out += "\\b"; break;
+      case '\f': out += "\\f"; break;
+      default:
+        if (u < 0x20) {
+          out += std::string("\\u00") + kHex[u >> 4] + kHex[u & 15];
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out;
+}
+
+// The forms in which a secret appears in text: as is; JSON-escaped once and twice (a body quoted
+// in an error that is itself written as JSON), also with "/" as "\/"; every punctuation character
+// as "\u00xx" in either case; percent-encoded in either case, a space also as "+".
 std::vector<std::string> spellingsOf(const std::string& secret) {
   static const char* kHex = "0123456789abcdef";
   static const char* kHexUpper = "0123456789ABCDEF";
-  std::string slash, lower_u, upper_u, percent;
+  std::string lower_u, upper_u, percent, percent_lower, form;
   for (const char c : secret) {
     const auto u = static_cast<unsigned char>(c);
-    const bool plain = std::isalnum(u) != 0;
-    slash += c == '/' ? std::string("\\/") : std::string(1, c);
-    if (plain) {
+    if (std::isalnum(u) != 0) {
       lower_u += c;
       upper_u += c;
       percent += c;
+      percent_lower += c;
+      form += c;
     } else {
       lower_u += std::string("\\u00") + kHex[u >> 4] + kHex[u & 15];
       upper_u += std::string("\\u00") + kHexUpper[u >> 4] + kHexUpper[u & 15];
-      percent += std::string("%") + kHexUpper[u >> 4] + kHexUpper[u & 15];
+      const std::string encoded = std::string("%") + kHexUpper[u >> 4] + kHexUpper[u & 15];
+      percent += encoded;
+      percent_lower += std::string("%") + kHex[u >> 4] + kHex[u & 15];
+      form += c == ' ' ? std::string("+") : encoded;
     }
   }
-  std::vector<std::string> forms{secret, slash, lower_u, upper_u, percent};
+  auto slashEscaped = [](const std::string& text) {
+    std::string out;
+    for (const char c : text) out += c == '/' ? std::string("\\/") : std::string(1, c);
+    return out;
+  };
+  const std::string json = jsonEscaped(secret);
+  std::vector<std::string> forms{secret,         json,    jsonEscaped(json), slashEscaped(secret), slashEscaped(json),
+                                 lower_u,        upper_u, percent,           percent_lower,        form};
   std::sort(forms.begin(), forms.end());
   forms.erase(std::unique(forms.begin(), forms.end()), forms.end());
   return forms;
+}
+
+// The user information of every URL ("scheme://USER:PASSWORD@host"): a password, or a token given
+// as the user name, e.g. "https://TOKEN@host". [begin, end) ranges, the '@' left out.
+void userInfoRanges(const std::string& text, std::vector<std::pair<size_t, size_t>>& ranges) {
+  for (size_t at = text.find("://"); at != std::string::npos; at = text.find("://", at + 3)) {
+    const size_t begin = at + 3;
+    size_t end = begin, last_at = std::string::npos;
+    while (end < text.size() && text[end] != '/' && text[end] != '?' && text[end] != '#' && !endsValue(text[end])) {
+      if (text[end] == '@') last_at = end;
+      ++end;
+    }
+    if (last_at != std::string::npos && last_at > begin) ranges.emplace_back(begin, last_at);
+  }
 }
 
 bool startsWithAt(const std::string& lower, size_t at, const char* word) {
@@ -138,10 +189,14 @@ std::string redactCredentials(const std::string& text, const std::vector<std::st
     while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
     redactValueAfter(i, false);
   }
-  for (size_t at = lower.find("key="); at != std::string::npos; at = lower.find("key=", at + 4)) {
-    if (at > 0 && isWordChar(text[at - 1])) continue;
-    redactValueAfter(at + 4, false);
+  for (const char* parameter : {"key=", "token=", "access_token=", "password=", "secret="}) {
+    const size_t n = std::char_traits<char>::length(parameter);
+    for (size_t at = lower.find(parameter); at != std::string::npos; at = lower.find(parameter, at + n)) {
+      if (at > 0 && isWordChar(text[at - 1])) continue;
+      redactValueAfter(at + n, false);
+    }
   }
+  userInfoRanges(text, ranges);
   if (ranges.empty()) return text;
   std::sort(ranges.begin(), ranges.end());
   std::string out;

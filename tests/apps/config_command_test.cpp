@@ -46,5 +46,22 @@ TEST(ConfigCommand, ABudgetThatIsNegativeOrNotFiniteIsRefused) {
   }
 }
 
+// Issue 27: a key in base_url (user:password@ or ?key=) and the configured key's value were printed.
+TEST(ConfigCommand, PrintRedactsCredentialsInBaseUrlAndTheKeysValue) {
+  const std::string key = "ab\"cd\\ef/gh";  // short, few class changes, with JSON's special characters
+  const CommandResult r = runAonav({"config", "--print", "--set", "llm.low.provider=openai",
+                                    "--set", "llm.low.base_url=https://alice:pw123@llm.example/v1?key=QKEY77",
+                                    "--set", "llm.low.api_key_env=AONAV_TEST_KEY",
+                                    "--set", "llm.high.model=model-" + std::string("ab%22cd%5Cef%2Fgh")},
+                                   {}, "", {{"AONAV_TEST_KEY", key}});
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  EXPECT_NE(r.out.find("base_url: https://[REDACTED]@llm.example/v1?key=[REDACTED]"), std::string::npos) << r.out;
+  for (const std::string& secret : {std::string("pw123"), std::string("alice"), std::string("QKEY77"),
+                                    std::string("ab%22cd%5Cef%2Fgh")}) {
+    EXPECT_EQ(r.out.find(secret), std::string::npos) << secret;
+  }
+  EXPECT_NE(r.out.find("api_key_env: AONAV_TEST_KEY"), std::string::npos) << "the variable's name is kept";
+}
+
 }  // namespace
 }  // namespace aonav

@@ -294,5 +294,37 @@ TEST(FolderLock, DeletingTheLockFileWhileARunHoldsItDoesNotLetASecondRunIn) {
   EXPECT_EQ(rows.size(), 3u) << "one row per episode";
 }
 
+// Issue 27: a key in base_url (user:password@ or ?key=) reached run's answer and DIR/config.yaml.
+TEST(RunCommand, CredentialsInTheBaseUrlAndTheKeysValueReachNoOutput) {
+  testing::FakeLlmServer server;
+  ScratchDirectory dir;
+  const std::string file = dir / "one.json.gz";
+  sim::writeEpisodes(episodes(1), file);
+  const std::string out = dir / "run";
+  const std::string key = "ab\"cd\\ef/gh";
+  const std::string url = "http://alice:pw123@" + server.openaiUrl().substr(std::string("http://").size());
+  const CommandResult r = runAonav({"run", "--episodes", file, "--out", out, "--safety", "off",
+                                    "--set", "sim.view_size=64", "--set", "executive.max_decisions=1",
+                                    "--set", "sim.max_steps=20", "--set", "llm.high.provider=openai",
+                                    "--set", "llm.high.base_url=" + url + "?key=QKEY77",
+                                    "--set", "llm.high.api_key_env=AONAV_TEST_KEY",
+                                    "--set", "llm.retry.max_attempts=1", "--set", "llm.retry.timeout_s=2"},
+                                   CommandLimits{120.0}, "", {{"AONAV_TEST_KEY", key}});
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const std::string config_yaml = testing::readWholeFile(fs::path(out) / "config.yaml");
+  ASSERT_FALSE(config_yaml.empty());
+  EXPECT_NE(config_yaml.find("[REDACTED]@127.0.0.1"), std::string::npos) << config_yaml;
+  EXPECT_NE(r.out.find("[REDACTED]@127.0.0.1"), std::string::npos) << "the answer's setup names the server";
+  std::vector<std::pair<std::string, std::string>> outputs = {{"stdout", r.out}, {"stderr", r.err}};
+  for (const auto& entry : fs::recursive_directory_iterator(out)) {
+    if (entry.is_regular_file()) outputs.emplace_back(entry.path().string(), testing::readWholeFile(entry.path()));
+  }
+  for (const auto& [name, text] : outputs) {
+    for (const std::string& secret : {std::string("pw123"), std::string("QKEY77"), key, json(key).dump()}) {
+      EXPECT_EQ(text.find(secret), std::string::npos) << secret << " in " << name;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace aonav

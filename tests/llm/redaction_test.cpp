@@ -1,7 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/llm/redaction.hpp"
 
+#include <cctype>
+#include <cstdio>
+#include <string>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
 #include "aonav/llm/llm_client.hpp"
@@ -67,6 +72,54 @@ TEST(RedactCredentials, LeavesOrdinaryTextAndCassetteKeysAlone) {
        {std::string(R"({"key": "5f1e9a", "response": {"text": "{\"Waypoints\": [1]}"}})"),
         std::string("the monkey=banana, a turkey: roast"), std::string("Walk to the keyboard and stop."),
         std::string("")}) {
+    EXPECT_EQ(redactCredentials(text), text);
+  }
+}
+
+// Issue 27: a key with '"' or '\' survived JSON-escaped ("ab\"cd") in stderr and proposal.json; a key
+// is redacted by its value in every escaping, whatever its length and shape.
+TEST(RedactCredentials, TheKeysValueInEveryEscapingWhateverItsShape) {
+  for (const std::string& key : {std::string("ab\"cd\\efgh/ij"), std::string("plainlowercasekey"), std::string("shrt"),
+                                 std::string("pass word+x&y"), std::string("tab\there")}) {
+    const std::string once = nlohmann::json(key).dump();                 // "ab\"cd\\efgh/ij"
+    const std::string twice = nlohmann::json(once).dump();               // as a quoted body in JSON
+    std::string percent, percent_lower;
+    for (const char c : key) {
+      char buffer[4];
+      if (std::isalnum(static_cast<unsigned char>(c)) != 0) {
+        percent += c;
+        percent_lower += c;
+      } else {
+        std::snprintf(buffer, sizeof(buffer), "%%%02X", static_cast<unsigned char>(c));
+        percent += buffer;
+        std::snprintf(buffer, sizeof(buffer), "%%%02x", static_cast<unsigned char>(c));
+        percent_lower += buffer;
+      }
+    }
+    for (const std::string& echo : {"invalid key " + key + ".", "{\"message\": \"invalid key " + once.substr(1),
+                                    "{\"error\": " + twice + "}", "GET /v1?q=" + percent + "&x=1",
+                                    "GET /v1?q=" + percent_lower + "&x=1"}) {
+      const std::string out = redactCredentials(echo, {key});
+      EXPECT_TRUE(has(out, kRedacted)) << "key " << key << ": " << out;
+      EXPECT_FALSE(has(out, key)) << out;
+      EXPECT_FALSE(has(out, once.substr(1, once.size() - 2))) << out;
+    }
+  }
+}
+
+TEST(RedactCredentials, TheUserInformationOfAUrlAndCredentialQueryParameters) {
+  EXPECT_EQ(redactCredentials("base_url: https://alice:s3cret@llm.example.com/v1"),
+            "base_url: https://[REDACTED]@llm.example.com/v1");
+  EXPECT_EQ(redactCredentials("\"base_url\": \"http://ghp_Token123@host:8080/v1?x=1\""),
+            "\"base_url\": \"http://[REDACTED]@host:8080/v1?x=1\"");
+  EXPECT_EQ(redactCredentials("https://host/v1?api_key=abc123&token=t0k&access_token=a1&password=pw&secret=s"),
+            "https://host/v1?api_key=[REDACTED]&token=[REDACTED]&access_token=[REDACTED]&password=[REDACTED]&"
+            "secret=[REDACTED]");
+  // Not credentials: a URL without user information, an e-mail address, a path, max_tokens=.
+  for (const std::string& text : {std::string("http://127.0.0.1:8000/v1/chat/completions?alt=json"),
+                                  std::string("mail me at a@b.org"), std::string("https://host/a@b"),
+                                  std::string("/data/scene_datasets/mp3d/17DRP5sHb8/17DRP5sHb8.glb"),
+                                  std::string("max_tokens=1024 num_tokens=3")}) {
     EXPECT_EQ(redactCredentials(text), text);
   }
 }
