@@ -28,6 +28,7 @@
 #include <thread>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/output_paths.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/sim/episode.hpp"
@@ -143,6 +144,17 @@ std::vector<PlannedScene> planScenes(const SafetyCostOptions& o) {
   }
   for (int k = o.first_apartment; k < o.first_apartment + o.apartments; ++k) {
     scenes.push_back({"builtin_" + std::to_string(k), "builtin:" + std::to_string(k), 0, k, o.episodes_per_scene});
+  }
+  // Each name is a folder under OUT/scenes: the mesh's must be a plain file name, and one name
+  // shared by two scenes (a mesh named builtin_1.ply) would run both into one folder.
+  if (!o.home.empty()) {
+    requireFileNameComponent(scenes.front().name, "--home " + shortPrefix(o.home, 200) + ": its scene name");
+    for (size_t i = 1; i < scenes.size(); ++i) {
+      if (scenes[i].name == scenes.front().name) {
+        throwInvalid("--home", shortPrefix(o.home, 200), "its scene name " + scenes.front().name + " is also " +
+                                                             scenes[i].source + "'s folder name; rename the mesh");
+      }
+    }
   }
   return scenes;
 }

@@ -202,5 +202,19 @@ TEST(SafetyCost, BadInputExitsTwoNamingTheOptionBeforeAnythingIsWritten) {
   EXPECT_REFUSED(runAonav({"safety-cost", "--out", out, "--report-only"}), "plan.json");
 }
 
+// A mesh named like an apartment's folder (builtin_1.ply) ran both scenes into OUT/scenes/builtin_1.
+TEST(SafetyCost, AHomeMeshNamedLikeAnApartmentsFolderIsRefused) {
+  ScratchDirectory dir;
+  const std::string out = dir / "cost";
+  const std::string home = dir / "builtin_1.ply";
+  std::ofstream(home) << "ply\nformat ascii 1.0\nend_header\n";
+  const CommandResult r = runAonav({"safety-cost", "--out", out, "--apartments", "1", "--home", home, "--dry-run"});
+  EXPECT_REFUSED(r, "--home = " + home + ": its scene name builtin_1 is also builtin:1's folder name");
+  // Another apartment range: no clash.
+  const CommandResult fine =
+      runAonav({"safety-cost", "--out", out, "--apartments", "1", "--first-apartment", "2", "--home", home, "--dry-run"});
+  EXPECT_EQ(fine.exit_code, 0) << fine.describe();
+}
+
 }  // namespace
 }  // namespace aonav
