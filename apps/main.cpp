@@ -14,14 +14,41 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
+#include "aonav/llm/redaction.hpp"
 #include "aonav/planning/path_repairer.hpp"
 #include "cli_commands.hpp"
+#include "propose_command.hpp"
 
 namespace {
 
-// "aonav <command>: error: <message>" on stderr; exit code 2, as for every refused input.
-int reportError(const std::string& command, const std::string& message) {
-  std::cerr << "aonav" << (command.empty() ? "" : " " + command) << ": error: " << message << "\n";
+// The values of the key variables an error message could hold: OPENAI_API_KEY, GEMINI_API_KEY and
+// every variable an api_key_env names on the command line (--set llm.low.api_key_env=NAME).
+std::vector<std::string> keysOf(int argc, char** argv) {
+  std::vector<std::string> names = {"OPENAI_API_KEY", "GEMINI_API_KEY"};
+  const std::string option = "api_key_env=";
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const size_t at = arg.find(option);
+    if (at != std::string::npos) names.push_back(arg.substr(at + option.size()));
+  }
+  std::vector<std::string> keys;
+  for (const std::string& name : names) {
+    if (auto value = aonav::apps::environmentVariable(name)) keys.push_back(std::move(*value));
+  }
+  return keys;
+}
+
+// "aonav <command>: error: <message>" on stderr; exit code 2, as for every refused input. The last
+// net for credentials: a message quoting an input or the command line (a base_url with
+// user:password@ or ?key=, a key's value) is redacted (the libraries redact where they can).
+int reportError(const std::string& command, const std::string& message, int argc, char** argv) {
+  std::string shown;
+  try {
+    shown = aonav::llm::redactCredentials(message, keysOf(argc, argv));
+  } catch (const std::exception&) {  // out of memory: nothing unredacted is printed
+    shown = "(a message that could not be redacted, not printed)";
+  }
+  std::cerr << "aonav" << (command.empty() ? "" : " " + command) << ": error: " << shown << "\n";
   return 2;
 }
 
@@ -40,24 +67,27 @@ int reportingErrors(const std::string& command, int argc, char** argv, Body&& bo
   try {
     return body();
   } catch (const aonav::InvalidArgument& e) {
-    return reportError(command, e.what());
+    return reportError(command, e.what(), argc, argv);
   } catch (const std::filesystem::filesystem_error& e) {
     std::string message = e.code().message();
     if (!e.path1().empty()) message += ": " + e.path1().string();
     if (!e.path2().empty()) message += " -> " + e.path2().string();
-    return reportError(command, message + " (" + e.what() + ")");
+    return reportError(command, message + " (" + e.what() + ")", argc, argv);
   } catch (const nlohmann::json::exception& e) {
-    return reportError(command, std::string("JSON: ") + e.what() + " (while running " + commandLine(argc, argv) + ")");
+    return reportError(command, std::string("JSON: ") + e.what() + " (while running " + commandLine(argc, argv) + ")",
+                       argc, argv);
   } catch (const YAML::Exception& e) {
-    return reportError(command, std::string("YAML: ") + e.what() + " (while running " + commandLine(argc, argv) + ")");
+    return reportError(command, std::string("YAML: ") + e.what() + " (while running " + commandLine(argc, argv) + ")",
+                       argc, argv);
   } catch (const std::bad_alloc& e) {
-    return reportError(command, std::string("out of memory (") + e.what() + ") while running " +
-                                    commandLine(argc, argv));
+    return reportError(command, std::string("out of memory (") + e.what() + ") while running " + commandLine(argc, argv),
+                       argc, argv);
   } catch (const std::exception& e) {
     // Whatever did not name its input: the command line does.
-    return reportError(command, std::string(e.what()) + " (while running " + commandLine(argc, argv) + ")");
+    return reportError(command, std::string(e.what()) + " (while running " + commandLine(argc, argv) + ")", argc,
+                       argv);
   } catch (...) {
-    return reportError(command, "unknown exception while running " + commandLine(argc, argv));
+    return reportError(command, "unknown exception while running " + commandLine(argc, argv), argc, argv);
   }
 }
 
@@ -115,7 +145,8 @@ int runMain(int argc, char** argv) {
     if (e.get_exit_code() == 0) return app.exit(e);
     const std::vector<CLI::App*> given = app.get_subcommands();
     const std::string name = given.empty() ? "" : " " + given.front()->get_name();
-    std::cerr << "aonav" << name << ": error: " << e.what() << "\n(see aonav" << name << " --help)\n";
+    std::cerr << "aonav" << name << ": error: " << aonav::llm::redactCredentials(e.what(), keysOf(argc, argv))
+              << "\n(see aonav" << name << " --help)\n";
     return 2;
   }
   const std::vector<CLI::App*> given = app.get_subcommands();

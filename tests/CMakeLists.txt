@@ -109,7 +109,7 @@ aonav_add_test_suite(apps
   SOURCES apps/multi_scene_test.cpp apps/tree_command_test.cpp apps/run_command_test.cpp
           apps/safety_cost_command_test.cpp apps/pseudolabels_command_test.cpp
           apps/config_command_test.cpp apps/sim_commands_test.cpp apps/compare_command_test.cpp
-          apps/propose_command_test.cpp
+          apps/propose_command_test.cpp apps/main_test.cpp
   LIBS aonav::sim aonav::bt tinyxml2::tinyxml2 assimp::assimp Threads::Threads nlohmann_json::nlohmann_json
        PkgConfig::HTTPLIB)
 target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>"
