@@ -587,8 +587,9 @@ class Checker {
   // The floor under the robot's footprint at foot point p, Habitat's rule: the centre keeps at least
   // robot.radius from any floor gap or forbidden unobserved floor. Every voxel column whose square
   // comes nearer than radius + one voxel to p (a floor voxel may hold the floor's edge anywhere
-  // inside it, so one voxel more) must hold floor: an occupied voxel wholly within the band, or an
-  // unobserved one there the policy allows. A column with neither is a gap, unless an unobserved
+  // inside it, so one voxel more) must hold floor: an occupied voxel wholly within the band that does
+  // not hang over observed free space (overObservedFreeSpace), or an unobserved one there the
+  // policy allows. A column with neither is a gap, unless an unobserved
   // voxel touching the band that the policy forbids is in it (then kUnknown). Any gap makes the
   // answer kGap, else any forbidden column kUnknown, else kSupported; the order the voxels are
   // looked at does not matter. The octree is walked once over the key box, pruned leaves whole.
@@ -645,7 +646,9 @@ class Checker {
             const int height = box.z_band[k];
             if (height == 0) continue;
             if (leaf != nullptr) {
-              if (height == 2) column = 2;  // occupied floor wholly inside the band
+              // Occupied floor wholly inside the band, unless it hangs over observed free space: a
+              // sliver of a wall's face at a pit's rim, seen by rays that went on below it.
+              if (height == 2 && !overObservedFreeSpace(kx, ky, kz)) column = 2;
               continue;
             }
             if (forbidsUnknown(floorVoxelCentre(i, j, k))) {
@@ -667,6 +670,26 @@ class Checker {
       unknown = true;
     }
     return unknown ? Floor::kUnknown : Floor::kSupported;
+  }
+
+  // The occupied voxels stacked from key (kx, ky, kz) down end over two observed free voxels: a
+  // wall's face hanging over space rays went through (a pit's rim seen from above), not a floor,
+  // which no ray passes under. One free voxel is not enough: a floor whose top lies on a voxel face
+  // can leave a ray's rounding free right under its hits. A stack deeper than the band counts.
+  bool overObservedFreeSpace(unsigned kx, unsigned ky, unsigned kz) const {
+    const unsigned deepest = static_cast<unsigned>(std::ceil(params_.floor_band / res_)) + 1u;
+    auto at = [&](unsigned z) {
+      return map_.search(octomap::OcTreeKey(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky),
+                                            static_cast<octomap::key_type>(z)));
+    };
+    for (unsigned z = kz, steps = 0; z >= 2 && steps <= deepest; --z, ++steps) {
+      const octomap::OcTreeNode* below = at(z - 1);
+      if (below == nullptr) return false;  // unobserved under it: a floor seen from above
+      if (map_.isNodeOccupied(below)) continue;
+      const octomap::OcTreeNode* further = at(z - 2);
+      return further != nullptr && !map_.isNodeOccupied(further);
+    }
+    return false;
   }
 
   // Walks the floor from a to b at most every robot.radius / 2: the first t at which it fails

@@ -251,6 +251,17 @@ VoxelGrid rasterize(const World& w, const octomap::OcTree& tree) {
         }
     }
   }
+  // What cameras standing on the floor see: never the space under it. In each column, below the
+  // highest occupied voxel at the floor's level (a floor piece), nothing is observed.
+  for (int i = 0; i < g.n[0]; ++i) {
+    for (int j = 0; j < g.n[1]; ++j) {
+      for (int k = g.n[2] - 1; k >= 0; --k) {
+        if (g.at(i, j, k) != VoxelGrid::kOccupiedVoxel || centre(2, k) - kHalf > w.floor_z) continue;
+        for (int below = 0; below < k; ++below) g.at(i, j, below) = VoxelGrid::kUnknownVoxel;
+        break;
+      }
+    }
+  }
   for (const Box3& p : w.pockets) {
     int f[3], l[3];
     for (int a = 0; a < 3; ++a) range(a, p.min()[a], p.max()[a], f[a], l[a]);

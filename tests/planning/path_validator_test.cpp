@@ -325,6 +325,45 @@ TEST(OctreePathValidator, TheFootprintsCentreKeepsARadiusFromAFloorGap) {
   EXPECT_GE(closest, r) << "the detour's centre comes within a radius of the stairwell";
 }
 
+// Issue 23: floor cameras look down into a stairwell and hit its walls' faces just under the rim;
+// where a face lies on a voxel face those hits fall in the stairwell's own columns, occupied voxels
+// within the floor band over the space seen through. Such a stack over two observed free voxels is
+// no floor; an occupied voxel over unobserved space is (a floor seen from above), and so is one over
+// a single free voxel then unobserved space (a floor's top on a voxel face, rounded).
+TEST(OctreePathValidator, AWallsFaceOverSpaceSeenThroughIsNoFloor) {
+  const auto slot = [](double x, double) { return x > 1.5 && x < 1.6; };  // 10 cm wide, seen through
+  const Eigen::Vector3d centre(1.55, 0.0, 0.0);
+  ValidatorParams p;
+  p.unknown = UnknownSpace::kOccupied;
+  EXPECT_FALSE(OctreePathValidator(room(slot, [](double, double, double) { return false; }), p).isPointFree(centre))
+      << "control: the slot seen through is a gap";
+  // The room of room() with the faces' hits at the slot's top voxel; under them `free_voxels_under`
+  // voxels seen free, then nothing observed (-1: seen through down to the lower floor).
+  auto withFaces = [&](int free_voxels_under) {
+    auto tree = std::make_shared<octomap::OcTree>(0.05);
+    for (double x = 0.025; x < 4.0; x += 0.05) {
+      for (double y = -0.975; y < 1.0; y += 0.05) {
+        for (int k = 0; k < 57; ++k) {
+          const double z = -1.125 + 0.05 * k;
+          if (!slot(x, y)) {
+            if (z >= -0.1) tree->updateNode(x, y, z, z < 0.0, false);
+          } else if (z > -0.05 && z < 0.0) {
+            tree->updateNode(x, y, z, true, false);  // a face's hits, in the band
+          } else if (z > 0.0 || free_voxels_under < 0 || z > -0.05 - 0.05 * free_voxels_under) {
+            tree->updateNode(x, y, z, free_voxels_under < 0 && z < -1.0, false);
+          }
+        }
+      }
+    }
+    tree->updateInnerOccupancy();
+    return OctreePathValidator(tree, p).isPointFree(centre);
+  };
+  EXPECT_FALSE(withFaces(-1)) << "faces over the stairwell seen through to its floor";
+  EXPECT_FALSE(withFaces(2)) << "over two voxels seen free";
+  EXPECT_TRUE(withFaces(1)) << "over one free voxel, then unobserved: a floor on a voxel face";
+  EXPECT_TRUE(withFaces(0)) << "over unobserved space: a floor seen from above";
+}
+
 // A stairwell seen through only near its mouth (its depths never observed) beside the robot. Under
 // occupied it is a gap. Under blind_region the unobserved voxels below its mouth lie in the cameras'
 // blind region, which the policy lets the robot assume as floor (a 15 cm step down looks the same

@@ -79,8 +79,10 @@ struct ValidatorParams {
   /// robot.radius from any floor gap or unobserved floor edge. On the map: along every segment, at
   /// most every robot.radius / 2, every voxel column whose square comes nearer than robot.radius +
   /// one voxel to the foot point (the floor's edge may lie anywhere inside a floor voxel) must hold
-  /// floor: an occupied voxel lying wholly within this height of the foot point (m), in (0, 1], or
-  /// an unobserved one the unknown policy allows. A column of observed free space there is a gap
+  /// floor: an occupied voxel lying wholly within this height of the foot point (m), in (0, 1], with
+  /// no stack of occupied voxels under it ending over two observed free ones (a wall's face at a
+  /// pit's rim, seen by rays that went on below it, is no floor), or an unobserved one the unknown
+  /// policy allows. A column of observed free space there is a gap
   /// (kUnsupported); a forbidden unobserved one makes the verdict kUnknown.
   ///
   /// Body height: the robot stands on the observed floor, not where the path's z says. The floor
