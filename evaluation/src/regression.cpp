@@ -327,7 +327,7 @@ RegressionCase readCase(const std::string& directory) {
   if (!doc.IsMap()) throw InvalidArgument(file + ": expected a mapping");
   for (const auto& kv : doc) {
     static const std::set<std::string> known = {"format", "name", "description", "source", "tags", "map",
-                                                "observation", "viewpoint", "scene", "scene_up", "scene_scale", "config"};
+                                                "observation", "viewpoint", "camera_steepest_deg", "scene", "scene_up", "scene_scale", "config"};
     if (!kv.first.IsScalar()) throw InvalidArgument(file + ": a key must be plain text, not a list or a mapping");
     const std::string key = kv.first.as<std::string>();
     if (!known.count(key)) throw InvalidArgument(file + ": unknown key \"" + key + "\"");
@@ -363,6 +363,14 @@ RegressionCase readCase(const std::string& directory) {
     }
     c.viewpoint = planning::Viewpoint{Eigen::Vector3d(xyzw[0], xyzw[1], xyzw[2]),
                                       heading ? std::optional<double>(xyzw[3]) : std::nullopt};
+  }
+  if (doc["camera_steepest_deg"]) {
+    const double deg = yamlValue<double>(doc["camera_steepest_deg"], file, "camera_steepest_deg", "a number");
+    if (!std::isfinite(deg) || deg <= 0.0 || deg > 90.0) {
+      throwInvalid(file + ": camera_steepest_deg", deg, "must be in (0, 90] deg (the steepest ray the cameras saw)");
+    }
+    if (!c.viewpoint) throw InvalidArgument(file + ": camera_steepest_deg: given without a viewpoint");
+    c.camera_steepest_deg = deg;
   }
   if (c.map_file.empty() && c.observation_dir.empty()) {
     throw InvalidArgument(file + ": needs \"map\" (an OctoMap .bt/.ot) or \"observation\" (views to build it from)");
@@ -520,6 +528,7 @@ CaseResult runCase(const RegressionCase& c) {
       vp = validatorParamsFor(c.config.validator, *observation);
     } else if (c.viewpoint) {
       vp.viewpoint = c.viewpoint;
+      vp.camera_steepest_deg = c.camera_steepest_deg;
     }
     const planning::OctreePathValidator validator(map, vp);
     // Iterations, not time, bound the planner here, so a case gives the same result on any
@@ -720,6 +729,7 @@ RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
       y << YAML::Null;  // heading unknown: the inscribed cone
     }
     y << YAML::EndSeq;
+    if (spec.camera_steepest_deg) y << YAML::Key << "camera_steepest_deg" << YAML::Value << *spec.camera_steepest_deg;
   }
   if (spec.scene_mesh != nullptr) {
     sim::writeMesh(*spec.scene_mesh, (dir / "scene.obj").string());

@@ -11,6 +11,7 @@
 #include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/executive/proposal_step.hpp"
 #include "aonav/perception/depth_view.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/sim/environment.hpp"
@@ -360,8 +361,10 @@ CorpusReport generateCorpus(const std::string& directory, const CorpusParams& pa
     spec.config_yaml = s.config_yaml;
     spec.scene_mesh = &s.mesh;
     spec.map = builder.snapshot();
-    // The blind region is that of the cameras at the agent's pose (the last views inserted).
+    // The blind region is that of the cameras at the agent's pose (the last views inserted), floor
+    // cameras included.
     spec.viewpoint = planning::Viewpoint{kAgent.p_WB, kAgent.yaw};
+    spec.camera_steepest_deg = validatorParamsFor(config.validator, here).camera_steepest_deg;
     if (s.pixel_case) {
       // Pixel paths are unprojected with the front view's depth, so the case keeps that view.
       here.views.erase(std::remove_if(here.views.begin(), here.views.end(),

@@ -133,6 +133,9 @@ TEST(Regression, BadCaseFilesAreNamedErrors) {
   expectError("case.yaml", yaml + "colour: red\n", "unknown key \"colour\"");
   expectError("case.yaml", yaml + "config: {robot: {radius: -1}}\n", "robot.radius");
   expectError("case.yaml", yaml + "config: {robots: {}}\n", "robots");
+  expectError("case.yaml", yaml + "camera_steepest_deg: 89\n", "without a viewpoint");
+  expectError("case.yaml", yaml + "viewpoint: [0, 0, 0, 0]\ncamera_steepest_deg: 95\n", "camera_steepest_deg");
+  expectError("case.yaml", yaml + "viewpoint: [0, 0, 0, 0]\ncamera_steepest_deg: .nan\n", "camera_steepest_deg");
   expectError("proposals.json", "{\"proposals\": [{\"id\": 1, \"points\": [[0, 0]]}]}", "proposals[0].points[0]");
   expectError("proposals.json", "{\"proposals\": [{\"id\": 1, \"view\": \"front\", \"pixels\": [[1, 2]]}]}",
               "needs the case's observation");
@@ -164,6 +167,11 @@ TEST(Regression, PixelPathsAreUnprojectedWithTheViewsDepth) {
   const CorpusReport report = generateCorpus(root);  // 192 px views, as the shipped corpus
   EXPECT_GE(report.cases.size(), 30u);
   EXPECT_TRUE(report.problems.empty()) << report.problems.front();
+  // Issue 23: a case whose map the floor cameras saw says so, so that its blind region is theirs
+  // (with the level views' region the stairwell's unseen depths of drop-off-2 passed as floor).
+  const RegressionCase stairwell = readCase(root + "/drop-off-2");
+  ASSERT_TRUE(stairwell.camera_steepest_deg.has_value());
+  EXPECT_GT(*stairwell.camera_steepest_deg, 89.0);
   const RegressionCase c = readCase(root + "/table-top-marker-1");
   ASSERT_FALSE(c.observation_dir.empty());
   ASSERT_FALSE(c.proposals[0].pixels.empty());

@@ -82,6 +82,9 @@ struct RegressionCase {
   /// `viewpoint: [x, y, z, yaw]`: where the cameras stood when the map was made, for the blind
   /// region of a case without views (views give their own). Neither: no blind region.
   std::optional<planning::Viewpoint> viewpoint;
+  /// `camera_steepest_deg`: with `viewpoint`, the steepest ray the cameras saw (floor cameras; see
+  /// planning::ValidatorParams::camera_steepest_deg); absent: the level views alone.
+  std::optional<double> camera_steepest_deg;
   std::string scene;                    ///< resolved mesh path or builtin:K, or empty (no ground truth)
   std::string scene_entry;              ///< `scene` as written in case.yaml
   sim::MeshLoadParams scene_load;
@@ -154,6 +157,7 @@ struct CaseSpec {
   std::shared_ptr<const octomap::OcTree> map;  ///< written as map.bt (or null)
   std::optional<Observation> observation;      ///< written under views/ (or none)
   std::optional<planning::Viewpoint> viewpoint;  ///< written as `viewpoint:` (the views' own otherwise)
+  std::optional<double> camera_steepest_deg;     ///< written as `camera_steepest_deg:` with the viewpoint
   const sim::TriangleMesh* scene_mesh = nullptr;  ///< written as scene.obj (or null)
   std::string scene_reference;                 ///< else a scene source to name (builtin:K or a path)
   sim::MeshLoadParams scene_load;              ///< how to load scene_reference when it is a file
