@@ -43,6 +43,11 @@ void addValidatorOptions(CLI::App& cmd, CheckOptions& o) {
   cmd.add_option("--camera-vfov", o.validator.camera_vfov_deg,
                  "vertical field of view of the views, for the blind region (deg)")
       ->capture_default_str();
+  cmd.add_option_function<double>(
+      "--camera-steepest", [&o](double deg) { o.validator.camera_steepest_deg = deg; },
+      "the steepest downward ray any camera saw (deg below the horizontal, in (0, 90]; floor cameras at 45 deg and "
+      "128 px: 89.8): below the cameras only what is steeper stays blind (default: the level views alone, "
+      "their pyramid)");
   cmd.add_option("--floor-band", o.validator.floor_band,
                  "floor is an occupied voxel within this of the foot height (m); every voxel column nearer than "
                  "the radius plus one voxel to the footprint's centre must hold floor")

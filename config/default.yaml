@@ -85,8 +85,10 @@ sim:
   # the map does, so the floor within camera_height / tan(vfov / 2) of the robot (1.25 m at VLN-CE's
   # 1.25 m and 90 deg, the level views' blind region) is observed instead of assumed, and the
   # blind-region policy exempts only what no camera sees (nothing below the cameras at 45 deg).
-  # AO-Planner has only the level views: default false. Real robots: a downward depth camera.
-  floor_cameras: false
+  # Default true: with them the repair arm's executed mesh contacts go from 4 to 0 and its SR and
+  # SPL rise on the safety-cost benchmark (README, "The price of safety"). AO-Planner itself has
+  # only the level views (false reproduces it); on a robot: a downward-looking depth camera.
+  floor_cameras: true
   floor_camera_pitch_deg: 45.0  # in (0, 90]
   floor_camera_size: 128        # px, square, same hfov as the level views; depth only
 affordance:

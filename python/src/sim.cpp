@@ -95,7 +95,7 @@ void bindSim(py::module_& m) {
   py::class_<Observation, std::shared_ptr<Observation>>(
       m, "Observation", "What the agent perceives at one step: four views (front, left, back, right) and its pose.")
       .def(py::init([](const py::dict& depth, const py::object& agent, const py::object& rgb, double hfov,
-                       double camera_height, int step) {
+                       double camera_height, int step, const py::object& floor_depth, double floor_pitch_deg) {
              auto obs = std::make_shared<Observation>();
              obs->agent = agentPoseFromPython(agent, "agent");
              obs->step = step;
@@ -121,17 +121,44 @@ void bindSim(py::module_& m) {
                (void)viewFromName(key);  // names an unknown view
              }
              if (obs->views.empty()) throw py::value_error("depth: give at least one of front, left, back, right");
+             if (!floor_depth.is_none()) {
+               if (!std::isfinite(floor_pitch_deg) || floor_pitch_deg <= 0.0 || floor_pitch_deg > 90.0) {
+                 throw py::value_error("floor_pitch_deg = " + std::to_string(floor_pitch_deg) + ": must be in (0, 90]");
+               }
+               const py::dict floors = floor_depth.cast<py::dict>();
+               for (const auto& item : floors) (void)viewFromName(py::str(item.first));  // names an unknown view
+               for (ViewDirection v : kAllViews) {
+                 const char* name = viewName(v);
+                 if (!floors.contains(name)) continue;
+                 ObservationView view;
+                 view.direction = v;
+                 view.depth = depthFromNumpy(floors[name], std::string("floor_depth[\"") + name + "\"]");
+                 view.intrinsics = CameraIntrinsics::fromHfov(view.depth.width, view.depth.height, hfov);
+                 view.intrinsics.validate();
+                 view.X_WC = floorCameraPoseForView(obs->agent, camera_height, v, floor_pitch_deg * kPi / 180.0);
+                 obs->map_views.push_back(std::move(view));
+               }
+             }
              return obs;
            }),
            "depth"_a, "agent"_a, "rgb"_a = py::none(), "hfov"_a = kPi / 2, "camera_height"_a = 1.25, "step"_a = 0,
+           "floor_depth"_a = py::none(), "floor_pitch_deg"_a = 45.0,
            "Views from depth images {\"front\": HxW, ...} (float32 m or uint16 mm) of level cameras camera_height above "
            "the agent's foot point (AgentPose or (x, y, z, yaw)), facing front/left/back/right, with an optional "
-           "rgb {view: HxWx3 uint8}.")
+           "rgb {view: HxWx3 uint8}. floor_depth {view: HxW}: floor cameras at the same place and heading tilted "
+           "floor_pitch_deg toward the floor (a Habitat depth sensor with orientation [-pitch, 0, 0]), for the map "
+           "alone (map_views): they see the floor the level views cannot, and the validator's blind region shrinks "
+           "to what no camera sees.")
       .def_property_readonly("views", [](const std::shared_ptr<Observation>& o) {
         py::list views;
         for (auto& v : o->views) views.append(std::shared_ptr<ObservationView>(o, &v));
         return views;
       })
+      .def_property_readonly("map_views", [](const std::shared_ptr<Observation>& o) {
+        py::list views;
+        for (auto& v : o->map_views) views.append(std::shared_ptr<ObservationView>(o, &v));
+        return views;
+      }, "the floor cameras' depth views, for the map alone (empty without them)")
       .def_property_readonly("agent", [](const Observation& o) { return o.agent; })
       .def_readonly("step", &Observation::step)
       .def(
@@ -152,7 +179,11 @@ void bindSim(py::module_& m) {
       .def_readwrite("turn_angle", &sim::SimParams::turn_angle, "(rad)")
       .def_readwrite("allow_sliding", &sim::SimParams::allow_sliding)
       .def_readwrite("max_steps", &sim::SimParams::max_steps)
-      .def_readwrite("render_semantic", &sim::SimParams::render_semantic);
+      .def_readwrite("render_semantic", &sim::SimParams::render_semantic)
+      .def_readwrite("floor_cameras", &sim::SimParams::floor_cameras,
+                     "four depth-only cameras tilted toward the floor, for the map alone (Observation.map_views)")
+      .def_readwrite("floor_camera_pitch", &sim::SimParams::floor_camera_pitch, "(rad) below the horizontal")
+      .def_readwrite("floor_camera_size", &sim::SimParams::floor_camera_size, "(px) square");
   addKeywordConstructor<sim::SimParams>(sparams, "SimParams");
 
   py::class_<sim::Scene, std::shared_ptr<sim::Scene>>(m, "Scene",
@@ -211,7 +242,8 @@ void bindSim(py::module_& m) {
             }
             return std::make_shared<Observation>(std::move(obs));
           },
-          "agent"_a, "params"_a = sim::SimParams{}, "The four views seen from an agent pose.");
+          "agent"_a, "params"_a = sim::SimParams{},
+          "The four views seen from an agent pose (and, with params.floor_cameras, the floor cameras as map_views).");
 
 
   // --- episodes ---

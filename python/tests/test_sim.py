@@ -117,3 +117,40 @@ def test_environment_metrics_use_the_navmesh(scene, episodes):
     goal = episodes[0].goals[0].position
     assert m["navigation_error"] == pytest.approx(scene.geodesic_distance(env.pose.p_WB, goal), rel=1e-6)
     assert m["path_length"] == 0.0 and m["steps"] == 1
+
+
+def test_floor_cameras_reach_the_map_but_never_the_proposers_views(scene):
+    """Issue 23: floor cameras (a depth sensor tilted 45 deg down, as a Habitat sensor with
+    orientation [-pi/4, 0, 0]) are map views only; the map then holds the floor the level views
+    cannot see (within 1.25 m of the foot), given by the simulator or rebuilt from numpy."""
+    pose = scene.random_agent_pose(seed=3)
+    level = scene.render(pose, aonav.SimParams(view_size=64, floor_cameras=False))
+    floor = scene.render(pose, aonav.SimParams(view_size=64, floor_camera_size=48))
+    assert aonav.SimParams().floor_cameras, "on by default, as config sim.floor_cameras"
+    assert len(level.map_views) == 0 and len(floor.map_views) == 4
+    assert [v.direction for v in floor.map_views] == ["front", "left", "back", "right"]
+    assert floor.map_views[0].rgb is None and floor.map_views[0].depth.shape == (48, 48)
+    for a, b in zip(level.views, floor.views):
+        np.testing.assert_array_equal(a.depth, b.depth)
+    rebuilt = aonav.Observation({v.direction: v.depth for v in floor.views}, pose,
+                                floor_depth={v.direction: v.depth for v in floor.map_views})
+    for a, b in zip(rebuilt.map_views, floor.map_views):
+        np.testing.assert_allclose(a.X_WC, b.X_WC, atol=1e-12)
+    seen_level, seen_floor = aonav.OccupancyMap(), aonav.OccupancyMap()
+    seen_level.insert_observation(level)
+    seen_floor.insert_observation(rebuilt)
+    foot = np.asarray(pose.p_WB)
+    # The floor's voxel and the one above it (the floor lies at a voxel face), 0.5 m around the foot.
+    angles = np.linspace(0, 2 * math.pi, 12, endpoint=False)
+    ring = np.array([foot + [0.5 * math.cos(a), 0.5 * math.sin(a), dz] for a in angles for dz in (-0.025, 0.025)])
+
+    def observed(m):
+        return (m.query(ring).reshape(12, 2) != -1).any(axis=1)
+
+    assert not observed(seen_level).any(), "the level views never see the floor 0.5 m away"
+    assert observed(seen_floor).sum() >= 10, seen_floor.query(ring)
+    with pytest.raises(ValueError, match="floor_pitch_deg"):
+        aonav.Observation({"front": floor.views[0].depth}, pose, floor_depth={"front": floor.map_views[0].depth},
+                          floor_pitch_deg=0.0)
+    with pytest.raises(ValueError, match="down"):
+        aonav.Observation({"front": floor.views[0].depth}, pose, floor_depth={"down": floor.map_views[0].depth})

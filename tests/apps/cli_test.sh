@@ -93,6 +93,20 @@ expect 2 "actions --map with a bad guard padding" -- "$AONAV" actions --map "$MA
 grep -q 'guard.padding' "$WORK/err" || { echo "FAIL: error does not name guard.padding"; fail=1; }
 echo '{"points": [[1.0, 2.0, 0.0], [1e300, 2.0, 0.0]]}' >"$WORK/far.json"
 start=$(date +%s%N)
+# Issue 23: --camera-steepest states the floor cameras' steepest ray; the blind region below the
+# cameras then shrinks, so the near floor the core demo's level views never saw is unknown, not assumed.
+echo '{"points": [[1.4913833, 2.1364034, 0.0], [1.79, 2.1364034, 0.0]]}' >"$WORK/near.json"
+expect 0 "check near the feet, level views" -- "$AONAV" check --map "$MAP" --path "$WORK/near.json" --viewpoint "$VIEW"
+cp "$WORK/out" "$WORK/near_level.json"
+expect 0 "check near the feet, floor cameras" -- "$AONAV" check --map "$MAP" --path "$WORK/near.json" --viewpoint "$VIEW" --camera-steepest 90
+python3 -c "
+import json,sys; a,b=(json.load(open(f)) for f in sys.argv[1:])
+sys.exit(a['segments'][0]['status']=='unknown' or b['segments'][0]['status']!='unknown'
+         or b['policy']['blind_region']['camera_steepest_deg']!=90 or a['policy']['blind_region']['camera_steepest_deg'] is not None)" \
+  "$WORK/near_level.json" "$WORK/out" && echo "ok: --camera-steepest leaves the unseen near floor unknown" \
+  || { echo "FAIL: --camera-steepest did not shrink the blind region"; cat "$WORK/near_level.json" "$WORK/out"; fail=1; }
+expect 2 "a steepest ray past straight down" -- "$AONAV" check --map "$MAP" --path "$WORK/near.json" --viewpoint "$VIEW" --camera-steepest 95
+grep -q 'camera_steepest' "$WORK/err" || { echo "FAIL: error does not name camera_steepest"; fail=1; }
 expect 2 "a point far outside the map" -- "$AONAV" check --map "$MAP" --path "$WORK/far.json"
 [ $(( ($(date +%s%N) - start) / 1000000 )) -lt 5000 ] || { echo "FAIL: the refusal took over 5 s"; fail=1; }
 grep -q 'far.json' "$WORK/err" && grep -q 'points\[1\]' "$WORK/err" || { echo "FAIL: error does not name the file and point"; fail=1; }

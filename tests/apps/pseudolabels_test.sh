@@ -137,10 +137,12 @@ python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(not (d['ca
 [ ! -e "$WORK/dry/labels.jsonl" ] && ok "--dry-run writes nothing" || bad "--dry-run wrote labels"
 
 # Safety-checked labels must not truly collide (issue 16). At this location of builtin:1 the run's
-# blind_region policy passes labels whose body touches low furniture near the feet, in space no view
-# observes; the mesh oracle (executive::trulyUnsafe, no validator code) is the judge. Before the label
-# check 4 of its 20 safety-checked labels collided.
-"$AONAV" pseudolabels --scene builtin:1 --locations 4 --headings 4 --min-spacing 0.3 --out "$WORK/blind" >/dev/null 2>&1 \
+# blind_region policy with the level views alone (sim.floor_cameras=false, AO-Planner's sensors) passes
+# labels whose body touches low furniture near the feet, in space no view observes; the mesh oracle
+# (executive::trulyUnsafe, no validator code) is the judge. Before the label check 4 of its 20
+# safety-checked labels collided.
+"$AONAV" pseudolabels --scene builtin:1 --locations 4 --headings 4 --min-spacing 0.3 --out "$WORK/blind" \
+  --set sim.floor_cameras=false >/dev/null 2>&1 \
   && "$AONAV" pseudolabels --evaluate "$WORK/blind" --reference "$WORK/blind/export/reference.jsonl" >"$WORK/blind.json" 2>/dev/null \
   || bad "the blind-region run"
 python3 - "$WORK/blind.json" "$WORK/blind/labels.jsonl" <<'PY' && ok "no safety-checked label truly collides; the label check rejected the run policy's blind-region passes" || bad "a safety-checked label truly collides"
@@ -150,6 +152,18 @@ assert e["safety_checked"]["waypoints"] > 0 and e["safety_checked"]["truly_colli
 checked = [w for l in open(sys.argv[2]) for w in json.loads(l)["waypoints"] if "run_verdict" in w]
 assert checked and all(w["verdict"] == "rejected" and w["safe"] is None for w in checked)
 assert any(w["truth"]["safe_truly_unsafe"] for w in checked)  # what the run's policy alone would have let through
+PY
+# Issue 23: with the shipped floor cameras the same locations' near floor is observed: the run's own
+# policy already refuses what touches the furniture, and no safety-checked label truly collides.
+"$AONAV" pseudolabels --scene builtin:1 --locations 4 --headings 4 --min-spacing 0.3 --out "$WORK/floor" >/dev/null 2>&1 \
+  && "$AONAV" pseudolabels --evaluate "$WORK/floor" --reference "$WORK/floor/export/reference.jsonl" >"$WORK/floor.json" 2>/dev/null \
+  || bad "the floor-camera run"
+python3 - "$WORK/floor.json" "$WORK/floor/labels.jsonl" <<'PY' && ok "with floor cameras no safety-checked label truly collides and the run policy passes none that does" || bad "a floor-camera label truly collides"
+import json, sys
+e = json.load(open(sys.argv[1]))
+assert e["safety_checked"]["waypoints"] > 0 and e["safety_checked"]["truly_colliding"] == 0, e["safety_checked"]
+checked = [w for l in open(sys.argv[2]) for w in json.loads(l)["waypoints"] if "run_verdict" in w]
+assert not any(w["truth"]["safe_truly_unsafe"] for w in checked), [w["truth"] for w in checked]
 PY
 
 # Bad input: exit 2 naming the option or file.

@@ -311,8 +311,8 @@ struct Counts {
 };
 
 // Plans, guards and judges kPathsPerVariant paths on each of kVariantsPerScene seeded variants,
-// observed with the shipped cameras or with the floor cameras added (sim.floor_cameras).
-Counts runHazard(Hazard hazard, bool floor_cameras = false) {
+// observed with the shipped cameras (the floor cameras on) or with the level views alone.
+Counts runHazard(Hazard hazard, bool floor_cameras = true) {
   executive::AonavConfig config = executive::loadConfig("", {});
   config.sim.floor_cameras = floor_cameras;
   const control::RotateThenForwardController controller(config.control);

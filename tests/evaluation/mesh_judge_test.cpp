@@ -298,7 +298,9 @@ TEST(MeshJudge, ACapturedDecisionKeepsItsViewsSoRegressJudgesItFromWhereTheCamer
   const fs::path root = fs::temp_directory_path() / "aonav_capture_views_decision";
   fs::remove_all(root);
   fs::create_directories(root);
-  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
+  // The level views alone (AO-Planner's sensors): the blind region this case is about is theirs.
+  const AonavConfig config =
+      loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128", "sim.floor_cameras=false"});
   const auto scene = roomScene((root / "room.obj").string(), {{{1.6, -0.3, 0.0}, {2.0, 0.3, 0.8}}}, config);
   Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
   StandingRobot robot;

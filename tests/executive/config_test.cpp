@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/sim/environment.hpp"
 
 namespace aonav::executive {
 namespace {
@@ -75,15 +76,16 @@ TEST(Config, ScenesDirAndTheSceneCacheBoundHaveDocumentedDefaultsAndAreChecked) 
   EXPECT_NE(errorOf("", {"sim.max_cached_scenes=two"}).find("sim.max_cached_scenes"), std::string::npos);
 }
 
-// Issue 23: the floor cameras (map only) are off by default, as AO-Planner has only the level
-// views; their tilt is given in degrees and checked by name.
-TEST(Config, FloorCamerasAreOffByDefaultAndTheirKeysAreChecked) {
+// Issue 23: the floor cameras (map only) are on by default (the config's default and SimParams'
+// agree); their tilt is given in degrees and checked by name.
+TEST(Config, FloorCamerasAreOnByDefaultAndTheirKeysAreChecked) {
   const AonavConfig c = loadConfig("", {});
-  EXPECT_FALSE(c.sim.floor_cameras);
+  EXPECT_TRUE(c.sim.floor_cameras);
+  EXPECT_EQ(c.sim.floor_cameras, sim::SimParams{}.floor_cameras);
   EXPECT_NEAR(c.sim.floor_camera_pitch, kPi / 4, 1e-12);
   EXPECT_EQ(c.sim.floor_camera_size, 128);
-  const AonavConfig on = loadConfig("", {"sim.floor_cameras=true", "sim.floor_camera_pitch_deg=60", "sim.floor_camera_size=64"});
-  EXPECT_TRUE(on.sim.floor_cameras);
+  const AonavConfig on = loadConfig("", {"sim.floor_cameras=false", "sim.floor_camera_pitch_deg=60", "sim.floor_camera_size=64"});
+  EXPECT_FALSE(on.sim.floor_cameras);
   EXPECT_NEAR(on.sim.floor_camera_pitch, kPi / 3, 1e-12);
   EXPECT_EQ(on.sim.floor_camera_size, 64);
   for (const std::string bad : {"sim.floor_camera_pitch_deg=0", "sim.floor_camera_pitch_deg=95", "sim.floor_camera_pitch_deg=nan",

@@ -124,6 +124,7 @@ TEST(SimEnvironment, FloorCamerasAddFourDepthOnlyMapViewsAndLeaveTheLevelViewsAs
   agent.yaw = 0.4;
   SimParams level;
   level.view_size = 32;
+  level.floor_cameras = false;
   SimParams floor = level;
   floor.floor_cameras = true;
   floor.floor_camera_size = 48;

@@ -34,8 +34,9 @@ struct SimParams {
   /// floor_camera_pitch toward the floor, for the map alone (Observation::map_views; the proposer
   /// never sees them). At 45 deg with the level views' 90 deg field of view their bottom rows meet
   /// straight down, so no floor around the robot is left unseen (the level views alone never see
-  /// the floor within camera_height / tan(vfov / 2) of their foot: their blind region).
-  bool floor_cameras = false;
+  /// the floor within camera_height / tan(vfov / 2) of their foot: their blind region). On by
+  /// default (config sim.floor_cameras); AO-Planner itself has only the level views.
+  bool floor_cameras = true;
   double floor_camera_pitch = kPi / 4;  ///< (rad) below the horizontal, in (0, pi/2]
   int floor_camera_size = 128;          ///< square (px), in [16, 2048]; depth only, same hfov
 
