@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Observations, the simulator (Scene, Environment), episodes and metrics.
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <random>
@@ -45,6 +46,26 @@ py::dict metricsToDict(const sim::EpisodeMetrics& e) {
                   "collisions"_a = e.collisions, "collision_rate"_a = e.collision_rate, "steps"_a = e.steps);
 }
 
+// Bounds of the Python API: threads as the CLI's map.threads, and DTW's table (|a| x |b| cells,
+// O(|a| |b|) time) at 10^9 cells, a few seconds (the CLI's trajectories end at --max-steps: a
+// 500-step trajectory against a 100-point reference is 5 x 10^4; 10^6 points each would be hours).
+constexpr int kMaxThreads = 64;
+constexpr double kMaxDtwCells = 1e9;
+
+void requireDtwSize(size_t n, size_t m, const std::string& a, const std::string& b) {
+  if (static_cast<double>(n) * static_cast<double>(m) > kMaxDtwCells) {
+    throw py::value_error("dtw: " + a + " has " + std::to_string(n) + " points and " + b + " " + std::to_string(m) +
+                          ": more than 10^9 pairs (the bound on DTW's table)");
+  }
+}
+
+// A trajectory's positions may have been set element-wise: checked again where they are used.
+void requireFinitePoints(const Path3& points, const std::string& name) {
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite()) throw py::value_error(name + "[" + std::to_string(i) + "]: not a finite point");
+  }
+}
+
 sim::Trajectory trajectoryFrom(const py::handle& object) {
   if (py::isinstance<sim::Trajectory>(object)) return object.cast<sim::Trajectory>();
   throw py::value_error("trajectory: expected an aonav.Trajectory");
@@ -77,6 +98,30 @@ py::dict observationToDict(const std::shared_ptr<const Observation>& obs, bool n
   return out;
 }
 
+namespace {
+
+// The views of depth images {"front": HxW, ...} (an unknown view's name is refused by name), each
+// with the intrinsics of `hfov` at the image's size and the pose `pose(view)`.
+std::vector<ObservationView> depthViews(const py::dict& images, const char* field, double hfov,
+                                        const std::function<Eigen::Isometry3d(ViewDirection)>& pose) {
+  for (const auto& item : images) (void)viewFromName(py::str(item.first));
+  std::vector<ObservationView> views;
+  for (ViewDirection v : kAllViews) {
+    const char* name = viewName(v);
+    if (!images.contains(name)) continue;
+    ObservationView view;
+    view.direction = v;
+    view.depth = depthFromNumpy(images[name], std::string(field) + "[\"" + name + "\"]");
+    view.intrinsics = CameraIntrinsics::fromHfov(view.depth.width, view.depth.height, hfov);
+    view.intrinsics.validate();
+    view.X_WC = pose(v);
+    views.push_back(std::move(view));
+  }
+  return views;
+}
+
+}  // namespace
+
 void bindSim(py::module_& m) {
   py::class_<ObservationView, std::shared_ptr<ObservationView>>(m, "ObservationView", "One camera of an observation.")
       .def_property_readonly("direction", [](const ObservationView& v) { return viewName(v.direction); })
@@ -99,45 +144,24 @@ void bindSim(py::module_& m) {
              auto obs = std::make_shared<Observation>();
              obs->agent = agentPoseFromPython(agent, "agent");
              obs->step = step;
-             for (ViewDirection v : kAllViews) {
-               const char* name = viewName(v);
-               if (!depth.contains(name)) continue;
-               ObservationView view;
-               view.direction = v;
-               view.depth = depthFromNumpy(depth[name], std::string("depth[\"") + name + "\"]");
-               if (!rgb.is_none() && rgb.cast<py::dict>().contains(name)) {
-                 view.rgb = rgbFromNumpy(rgb.cast<py::dict>()[name], std::string("rgb[\"") + name + "\"]");
-                 if (view.rgb.width != view.depth.width || view.rgb.height != view.depth.height) {
-                   throw py::value_error(std::string("rgb[\"") + name + "\"]: its size differs from the depth image's");
-                 }
+             obs->views = depthViews(depth, "depth", hfov,
+                                     [&](ViewDirection v) { return cameraPoseForView(obs->agent, camera_height, v); });
+             for (ObservationView& view : obs->views) {
+               const char* name = viewName(view.direction);
+               if (rgb.is_none() || !rgb.cast<py::dict>().contains(name)) continue;
+               view.rgb = rgbFromNumpy(rgb.cast<py::dict>()[name], std::string("rgb[\"") + name + "\"]");
+               if (view.rgb.width != view.depth.width || view.rgb.height != view.depth.height) {
+                 throw py::value_error(std::string("rgb[\"") + name + "\"]: its size differs from the depth image's");
                }
-               view.intrinsics = CameraIntrinsics::fromHfov(view.depth.width, view.depth.height, hfov);
-               view.intrinsics.validate();
-               view.X_WC = cameraPoseForView(obs->agent, camera_height, v);
-               obs->views.push_back(std::move(view));
-             }
-             for (const auto& item : depth) {
-               const std::string key = py::str(item.first);
-               (void)viewFromName(key);  // names an unknown view
              }
              if (obs->views.empty()) throw py::value_error("depth: give at least one of front, left, back, right");
              if (!floor_depth.is_none()) {
                if (!std::isfinite(floor_pitch_deg) || floor_pitch_deg <= 0.0 || floor_pitch_deg > 90.0) {
                  throw py::value_error("floor_pitch_deg = " + std::to_string(floor_pitch_deg) + ": must be in (0, 90]");
                }
-               const py::dict floors = floor_depth.cast<py::dict>();
-               for (const auto& item : floors) (void)viewFromName(py::str(item.first));  // names an unknown view
-               for (ViewDirection v : kAllViews) {
-                 const char* name = viewName(v);
-                 if (!floors.contains(name)) continue;
-                 ObservationView view;
-                 view.direction = v;
-                 view.depth = depthFromNumpy(floors[name], std::string("floor_depth[\"") + name + "\"]");
-                 view.intrinsics = CameraIntrinsics::fromHfov(view.depth.width, view.depth.height, hfov);
-                 view.intrinsics.validate();
-                 view.X_WC = floorCameraPoseForView(obs->agent, camera_height, v, floor_pitch_deg * kPi / 180.0);
-                 obs->map_views.push_back(std::move(view));
-               }
+               obs->map_views = depthViews(floor_depth.cast<py::dict>(), "floor_depth", hfov, [&](ViewDirection v) {
+                 return floorCameraPoseForView(obs->agent, camera_height, v, floor_pitch_deg * kPi / 180.0);
+               });
              }
              return obs;
            }),
@@ -191,6 +215,11 @@ void bindSim(py::module_& m) {
       .def_static(
           "load",
           [](const std::string& source, const std::string& up, double scale, int threads) {
+            // The CLI's bound on threads (map.threads): 100000 threads took over a minute to start.
+            if (threads < 1 || threads > kMaxThreads) {
+              throw py::value_error("threads = " + std::to_string(threads) + ": must be in [1, " +
+                                    std::to_string(kMaxThreads) + "] (as map.threads)");
+            }
             sim::MeshLoadParams load;
             load.up = sim::parseUpAxis(up);
             load.scale = scale;
@@ -346,6 +375,17 @@ void bindSim(py::module_& m) {
         const Path3 ref = reference.is_none() ? episode.reference_path : pathFromNumpy(reference, "reference");
         if (t.positions.empty()) throw py::value_error("trajectory.positions: empty");
         if (ref.empty()) throw py::value_error("reference: empty (the episode has no reference_path)");
+        requireFinitePoints(t.positions, "trajectory.positions");
+        requireFinitePoints(ref, "reference");
+        for (const sim::EpisodeGoal& g : episode.goals) {
+          if (!g.position.allFinite() || !std::isfinite(g.radius)) {
+            throw py::value_error("episode " + episode.episode_id + ": a goal's position or radius is not finite");
+          }
+        }
+        if (!(success_distance > 0) || !std::isfinite(success_distance)) {
+          throw py::value_error("success_distance = " + std::to_string(success_distance) + ": must be finite and > 0");
+        }
+        requireDtwSize(t.positions.size(), ref.size(), "trajectory.positions", "reference");
         sim::GeodesicFn geodesic = sim::euclideanDistance;
         if (scene) {
           geodesic = [scene](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -385,8 +425,10 @@ void bindSim(py::module_& m) {
       },
       "metrics"_a, "Means over episodes of compute_metrics dicts.");
   m.def("dtw", [](const py::object& a, const py::object& b) {
-    return sim::dtw(pathFromNumpy(a, "a"), pathFromNumpy(b, "b"));
-  }, "a"_a, "b"_a, "Dynamic time warping cost (3D Euclidean).");
+    const Path3 pa = pathFromNumpy(a, "a"), pb = pathFromNumpy(b, "b");
+    requireDtwSize(pa.size(), pb.size(), "a", "b");
+    return sim::dtw(pa, pb);  // holds the GIL (a short metric; test_gil's control)
+  }, "a"_a, "b"_a, "Dynamic time warping cost (3D Euclidean); len(a) * len(b) at most 10^9 (ValueError).");
 
   // --- the environment ---
   py::class_<Environment>(

@@ -141,10 +141,14 @@ python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(not (d['ca
 # labels whose body touches low furniture near the feet, in space no view observes; the mesh oracle
 # (executive::trulyUnsafe, no validator code) is the judge. Before the label check 4 of its 20
 # safety-checked labels collided.
-"$AONAV" pseudolabels --scene builtin:1 --locations 4 --headings 4 --min-spacing 0.3 --out "$WORK/blind" \
-  --set sim.floor_cameras=false >/dev/null 2>&1 \
-  && "$AONAV" pseudolabels --evaluate "$WORK/blind" --reference "$WORK/blind/export/reference.jsonl" >"$WORK/blind.json" 2>/dev/null \
-  || bad "the blind-region run"
+labels_near_furniture() {  # labels_near_furniture NAME [--set ...]: label builtin:1's 4 locations, evaluate
+  local name="$1"; shift
+  "$AONAV" pseudolabels --scene builtin:1 --locations 4 --headings 4 --min-spacing 0.3 --out "$WORK/$name" "$@" \
+    >/dev/null 2>&1 \
+    && "$AONAV" pseudolabels --evaluate "$WORK/$name" --reference "$WORK/$name/export/reference.jsonl" \
+      >"$WORK/$name.json" 2>/dev/null
+}
+labels_near_furniture blind --set sim.floor_cameras=false || bad "the blind-region run"
 python3 - "$WORK/blind.json" "$WORK/blind/labels.jsonl" <<'PY' && ok "no safety-checked label truly collides; the label check rejected the run policy's blind-region passes" || bad "a safety-checked label truly collides"
 import json, sys
 e = json.load(open(sys.argv[1]))
@@ -155,9 +159,7 @@ assert any(w["truth"]["safe_truly_unsafe"] for w in checked)  # what the run's p
 PY
 # Issue 23: with the shipped floor cameras the same locations' near floor is observed: the run's own
 # policy already refuses what touches the furniture, and no safety-checked label truly collides.
-"$AONAV" pseudolabels --scene builtin:1 --locations 4 --headings 4 --min-spacing 0.3 --out "$WORK/floor" >/dev/null 2>&1 \
-  && "$AONAV" pseudolabels --evaluate "$WORK/floor" --reference "$WORK/floor/export/reference.jsonl" >"$WORK/floor.json" 2>/dev/null \
-  || bad "the floor-camera run"
+labels_near_furniture floor || bad "the floor-camera run"
 python3 - "$WORK/floor.json" "$WORK/floor/labels.jsonl" <<'PY' && ok "with floor cameras no safety-checked label truly collides and the run policy passes none that does" || bad "a floor-camera label truly collides"
 import json, sys
 e = json.load(open(sys.argv[1]))
