@@ -91,6 +91,7 @@ json decisionJson(const std::string& arm, const executive::EpisodeOutcome& outco
     for (const auto& s : c.raw_verdict.segments) segments.push_back(planning::toString(s.status));
     json candidate = {
         {"id", c.id},
+        {"shown_as", c.shown > 0 ? json(c.shown) : json()},
         {"view", viewName(c.view)},
         {"markers", c.markers},
         {"pixels", pixels},

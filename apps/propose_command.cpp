@@ -122,7 +122,8 @@ int runPropose(const ProposeOptions& o) {
   json candidates = json::array();
   std::vector<perception::Overlay> overlays;
   for (const auto& c : result.candidates) {
-    candidates.push_back({{"id", c.id}, {"view", viewName(c.view)}, {"markers", c.markers}, {"raw", toJson(c.raw)},
+    candidates.push_back({{"id", c.id}, {"shown_as", c.shown > 0 ? json(c.shown) : json()},
+                          {"view", viewName(c.view)}, {"markers", c.markers}, {"raw", toJson(c.raw)},
                           {"raw_verdict", toJson(c.raw_verdict)}, {"repair", toJson(c.repair)},
                           {"path", toJson(c.path)}, {"usable", c.usable}, {"safety", c.safety},
                           {"error", c.error.empty() ? json() : json(c.error)}});

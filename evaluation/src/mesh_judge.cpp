@@ -247,7 +247,9 @@ void ChoiceImages::onDecision(const StepProposal& proposal, NavigationContext& c
   for (const auto& v : proposal.views) {
     if (v.view != chosen->view || v.candidates_image.empty()) continue;
     if (ctx.first_choice_image && !keep_all_) continue;
-    const RgbImage marked = perception::highlightChosen(v.candidates_image, {chosen->id, pathPixels(ctx.observation, *chosen)});
+    // Marked with the number drawn on it (the one the PathAgent saw), not the candidate's id.
+    const RgbImage marked =
+        perception::highlightChosen(v.candidates_image, {chosen->shown, pathPixels(ctx.observation, *chosen)});
     if (!ctx.first_choice_image) ctx.first_choice_image = marked;
     if (keep_all_) ctx.choice_images.push_back({ctx.stats.decisions, chosen->id, v.view, marked});
   }

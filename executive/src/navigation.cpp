@@ -278,10 +278,13 @@ class Propose : public bt::SyncActionNode {
         ctx.stats.added_length_m += c.repair.added_length_m;
       }
     }
+    // The history names a candidate by the number the PathAgent saw, never by its id (whose gaps
+    // would tell the arms apart).
     std::string summary = "decision " + std::to_string(decision + 1) + ": ";
+    const ProposalCandidate* chosen = proposal.chosen();
     summary += proposal.choice.candidate == -1 ? "stop"
-               : proposal.choice.candidate == llm::kNoSafeCandidate ? "no safe candidate"
-                                                                     : "candidate " + std::to_string(proposal.choice.candidate);
+               : chosen == nullptr             ? "no safe candidate"
+                                               : "candidate " + std::to_string(chosen->shown);
     if (!proposal.choice.thought.empty()) summary += " (" + proposal.choice.thought + ")";
     ctx.history.push_back(summary);
     for (DecisionObserver* o : ctx.observers) o->onDecision(proposal, ctx);

@@ -242,12 +242,19 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
       }
     }
   }
-  // The PathAgent sees every usable candidate drawn on the views (repaired paths projected).
+  // The PathAgent sees every usable candidate drawn on the views (repaired paths projected),
+  // numbered 1..k in the query's order: the ids' gaps where candidates were dropped would tell
+  // the arms apart (issue 26).
   llm::PathAgentQuery query;
   query.instruction = instruction;
   query.history = history;
   query.agent = obs.agent;
   query.decision = decision;
+  for (ProposalCandidate& c : step.candidates) {
+    if (!c.usable) continue;
+    query.candidates.push_back({c.id, c.view, c.path, c.safety});
+    c.shown = static_cast<int>(query.candidates.size());
+  }
   // Drawn and encoded per view concurrently; the images keep the views' order.
   std::vector<std::string> candidate_pngs(obs.views.size());
   pool_->parallelFor(obs.views.size(), [&](size_t i) {
@@ -260,7 +267,7 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
       for (const auto& c : step.candidates) {
         if (!c.usable || c.view != view.direction) continue;
         perception::CandidateDrawing d;
-        d.id = c.id;
+        d.id = c.shown;
         for (const auto& p : c.path) {
           const auto px = camera.project(X_CW * p);
           if (px) d.pixels.push_back(*px);
@@ -276,9 +283,6 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
   for (size_t i = 0; i < obs.views.size(); ++i) {
     if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
     if (!obs.views[i].rgb.empty()) query.images.push_back(std::move(candidate_pngs[i]));
-  }
-  for (const auto& c : step.candidates) {
-    if (c.usable) query.candidates.push_back({c.id, c.view, c.path, c.safety});
   }
   const auto th = Clock::now();
   step.timeline.drawn = th;

@@ -236,16 +236,17 @@ LlmPathAgent::LlmPathAgent(LlmClient& client, PromptSet prompts) : client_(clien
 
 namespace {
 // One line per candidate from the prompt folder's candidate line: what is said about a candidate
-// (its safety tag included) is the prompt's choice, not the code's.
+// (its safety tag included) is the prompt's choice, not the code's. Numbered 1..k, never by id.
 std::string describeCandidates(const PathAgentQuery& q, const std::string& line) {
   std::string out;
-  for (const Candidate& c : q.candidates) {
+  for (size_t i = 0; i < q.candidates.size(); ++i) {
+    const Candidate& c = q.candidates[i];
     const Eigen::Vector3d end = c.path.empty() ? q.agent.p_WB : c.path.back();
     const Eigen::Vector2d d = (end - q.agent.p_WB).head<2>();
     const double bearing = wrapToPi(std::atan2(d.y(), d.x()) - q.agent.yaw) * 180.0 / kPi;
     std::ostringstream distance;
     distance << std::lround(d.norm() * 10) / 10.0;
-    out += renderTemplate(line, {{"id", std::to_string(c.id)},
+    out += renderTemplate(line, {{"id", std::to_string(i + 1)},
                                  {"view", viewName(c.view)},
                                  {"distance_m", distance.str()},
                                  {"bearing_deg", std::to_string(std::lround(bearing))},
@@ -253,6 +254,14 @@ std::string describeCandidates(const PathAgentQuery& q, const std::string& line)
            "\n";
   }
   return out;
+}
+// What a thought calls a candidate: the number a model is shown (PathAgentQuery::candidates), so
+// that the history the executive keeps of it never names an id.
+int shownNumber(const PathAgentQuery& q, int id) {
+  for (size_t i = 0; i < q.candidates.size(); ++i) {
+    if (q.candidates[i].id == id) return static_cast<int>(i) + 1;
+  }
+  return 0;
 }
 std::string joinHistory(const std::vector<std::string>& history) {
   if (history.empty()) return "nothing yet.";
@@ -269,8 +278,8 @@ PathChoice LlmPathAgent::choose(const PathAgentQuery& q) {
     choice.notes.push_back("no safe candidate: the model is not asked");
     return choice;
   }
-  std::set<int> ids;
-  for (const Candidate& c : q.candidates) ids.insert(c.id);
+  std::set<int> numbers;
+  for (size_t i = 0; i < q.candidates.size(); ++i) numbers.insert(static_cast<int>(i) + 1);
   LlmRequest r;
   r.system = prompts_.high_system;
   r.user = renderTemplate(prompts_.high_user, {{"instruction", q.instruction},
@@ -290,20 +299,20 @@ PathChoice LlmPathAgent::choose(const PathAgentQuery& q) {
       break;
     }
     choice.account.add(*answer);
-    parsed = parseHighLevelAnswer(answer->text, ids);
+    parsed = parseHighLevelAnswer(answer->text, numbers);
     if (parsed) break;
     r.user += "\n\nYour previous answer was:\n" + shortPrefix(answer->text, kMaxQuotedAnswerChars) + "\n\n" +
               renderTemplate(prompts_.retry, {{"error", parsed.error().message}});
     r.tag += ":retry";
   }
   if (parsed) {
-    choice.candidate = parsed->candidate;
+    choice.candidate = parsed->candidate == -1 ? -1 : q.candidates[static_cast<size_t>(parsed->candidate) - 1].id;
     choice.thought = parsed->thought;
     return choice;
   }
   if (parsed.error().code == "unknown_candidate") {
     choice.candidate = q.candidates.front().id;
-    choice.notes.push_back("unknown candidate id: took the first (AO-Planner's rule)");
+    choice.notes.push_back("unknown candidate number: took the first (AO-Planner's rule)");
   } else {
     choice.candidate = -1;
     choice.notes.push_back("unusable answer (" + parsed.error().message + "): stop (AO-Planner's rule)");
@@ -344,7 +353,7 @@ PathChoice OraclePathAgent::choose(const PathAgentQuery& q) {
     choice.candidate = kNoSafeCandidate;
     thought << ", no candidate gets closer: recover";
   } else {
-    thought << ", candidate " << choice.candidate << " leaves " << std::lround(best * 100) / 100.0 << " m";
+    thought << ", candidate " << shownNumber(q, choice.candidate) << " leaves " << std::lround(best * 100) / 100.0 << " m";
   }
   choice.thought = thought.str();
   return choice;
@@ -405,7 +414,8 @@ PathChoice HeuristicPathAgent::choose(const PathAgentQuery& q) {
   };
   choice.candidate = longest(true);
   if (choice.candidate < 0) choice.candidate = longest(false);
-  choice.thought = "heuristic: \"" + clause + "\" -> " + viewName(want) + " view, candidate " + std::to_string(choice.candidate);
+  choice.thought = "heuristic: \"" + clause + "\" -> " + viewName(want) + " view, candidate " +
+                   std::to_string(shownNumber(q, choice.candidate));
   return choice;
 }
 

@@ -337,6 +337,10 @@ for e, r in rows.items():
         chosen = [c["id"] for c in x["candidates"] if c["chosen"]]
         if chosen != ([x["choice"]] if isinstance(x["choice"], int) else []): bad.append(e + ": choice")
         if any(len(c["waypoints_W"]) < 2 or "status" not in c["validator"] for c in x["candidates"]): bad.append(e + ": candidate")
+        # The PathAgent saw the usable candidates numbered 1..k (issue 26); the ids stay the step's.
+        shown = [c["shown_as"] for c in x["candidates"] if c["usable"]]
+        if shown != list(range(1, len(shown) + 1)) or any(c["shown_as"] is not None for c in x["candidates"] if not c["usable"]):
+            bad.append(e + ": shown_as")
 print(bad) if bad else None
 sys.exit(1 if bad else 0)
 PY

@@ -4,6 +4,10 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <numeric>
+#include <optional>
+#include <set>
 #include <random>
 #include <regex>
 #include <sstream>
@@ -432,6 +436,214 @@ TEST(ProposalStep, AReusedStepJudgesEachObservationAgainstItsOwnMapAsAFreshStepD
   }
   EXPECT_GT(usable, 0);
   EXPECT_GT(dropped + usable, 8);
+}
+
+}  // namespace
+}  // namespace aonav::executive
+
+namespace aonav::executive {
+namespace {
+
+// Issue 26: what the PathAgent's model is sent in each safety arm on one decision.
+using Chains = std::map<std::string, std::vector<std::vector<int>>>;  // view name -> marker chains
+
+struct ArmRequest {
+  StepProposal step;
+  std::string body;  // the PathAgent's request body (OpenAI wire format)
+  Chains usable;     // the usable candidates' marker chains, in order
+};
+
+// The offline low level with corner cutting (some paths run through furniture), or, with `keep`,
+// only the chains it lists for each view.
+class KeepingLowLevel final : public llm::LowLevelProposer {
+ public:
+  KeepingLowLevel(llm::LowLevelProposer& inner, const std::optional<Chains>& keep) : inner_(inner), keep_(keep) {}
+  std::vector<llm::LowLevelResult> propose(const std::vector<llm::LowLevelQuery>& queries) override {
+    std::vector<llm::LowLevelResult> results = inner_.propose(queries);
+    if (!keep_) return results;
+    for (size_t i = 0; i < results.size(); ++i) {
+      if (!results[i].answer) continue;
+      const auto kept = keep_->find(viewName(queries[i].view->direction));
+      std::vector<std::vector<int>> paths;
+      for (const auto& chain : results[i].answer->paths) {
+        if (kept != keep_->end() && std::count(kept->second.begin(), kept->second.end(), chain)) {
+          paths.push_back(chain);
+        }
+      }
+      results[i].answer.value().paths = paths;
+    }
+    return results;
+  }
+  std::string name() const override { return "keeping " + inner_.name(); }
+
+ private:
+  llm::LowLevelProposer& inner_;
+  const std::optional<Chains>& keep_;
+};
+
+// One decision under `mode`; the PathAgent is a model on a loopback server that answers
+// "candidate 2" (or, with `last`, the last number it was shown). `settings` come last.
+ArmRequest runArm(const World& world, const Observation& obs, const std::shared_ptr<const octomap::OcTree>& map,
+                  SafetyMode mode, const std::optional<Chains>& keep = std::nullopt,
+                  const std::vector<std::string>& settings = {}, bool last = false) {
+  aonav::testing::FakeLlmServer server([last](const std::string& user) {
+    std::string number = "2";
+    const std::regex line("\\n(\\d+): in the ");
+    for (auto it = std::sregex_iterator(user.begin(), user.end(), line); last && it != std::sregex_iterator(); ++it) {
+      number = (*it)[1].str();
+    }
+    return R"({"Thought": "t", "New Planning": "p", "Action": )" + number + "}";
+  });
+  // Repairs end at their iteration cap, not the wall-time cap, so that load cannot change them.
+  std::vector<std::string> all = {"affordance.segmenter=semantic", "proposer.corner_cut_rate=1.0",
+                                  "repair.time_budget=10",         "llm.high.provider=openai",
+                                  "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local"};
+  all.insert(all.end(), settings.begin(), settings.end());
+  const AonavConfig config = loadConfig("", all);
+  const SecretLookup secrets = [](const std::string&) { return std::optional<std::string>("sk-test"); };
+  Components parts = makeComponents(config, secrets, world.scene.get(), std::nullopt);
+  KeepingLowLevel low(*parts.low, keep);
+  ProposalStep step(*parts.segmenter, config.markers, low, *parts.high, config.validator, config.repair, mode);
+  ArmRequest arm;
+  arm.step = step.run(obs, map, "Walk to the kitchen.", {}, 0);
+  const std::vector<std::string> bodies = server.bodiesSeen();
+  EXPECT_LE(bodies.size(), 1u) << "one PathAgent request";
+  if (!bodies.empty()) arm.body = bodies.front();
+  for (const ProposalCandidate& c : arm.step.candidates) {
+    if (c.usable) arm.usable[viewName(c.view)].emplace_back(c.markers.begin() + 1, c.markers.end());
+  }
+  return arm;
+}
+
+std::vector<int> numbersInPrompt(const std::string& body) {
+  const std::string user = nlohmann::json::parse(body)["messages"][1]["content"][0]["text"].get<std::string>();
+  std::vector<int> numbers;
+  const std::regex line("\\n(\\d+): in the ");
+  for (auto it = std::sregex_iterator(user.begin(), user.end(), line); it != std::sregex_iterator(); ++it) {
+    numbers.push_back(std::stoi((*it)[1].str()));
+  }
+  return numbers;
+}
+
+// The body with what may differ blanked: the prompt's lines of the candidates numbered in
+// `lines` and the images of the views in `views`.
+std::string blanked(const std::string& body, const std::set<int>& lines, const std::set<size_t>& views) {
+  nlohmann::json b = nlohmann::json::parse(body);
+  nlohmann::json& content = b["messages"][1]["content"];
+  std::istringstream user(content[0]["text"].get<std::string>());
+  std::string text;
+  for (std::string l; std::getline(user, l);) {
+    std::smatch m;
+    const bool blank = std::regex_match(l, m, std::regex("(\\d+): in the .*")) && lines.count(std::stoi(m[1].str()));
+    text += (blank ? m[1].str() + ": <differs>" : l) + "\n";
+  }
+  content[0]["text"] = text;
+  for (size_t i : views) content[1 + i]["image_url"]["url"] = "<differs>";
+  return b.dump();
+}
+
+// In every arm the model sees the usable candidates numbered 1..k, in the prompt and on the
+// images, and its "2" is the second of them; the records keep the step's ids (1..n over every
+// proposal, dropped or not). An arm's request is the one the off arm sends when offered the same
+// candidates: byte for byte in check, and in repair apart from the lines and views of repaired
+// paths. Before the renumbering the check and repair prompts numbered with gaps.
+TEST(ProposalStep, EveryArmShowsThePathAgentCandidatesOneToKAndOtherwiseTheSameRequest) {
+  const World world;
+  int gaps = 0, repaired = 0, compared = 0;
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    const Observation obs = world.observe(seed);
+    const auto map = world.map(obs);
+    std::vector<int> ids_off;
+    for (SafetyMode mode : {SafetyMode::kOff, SafetyMode::kCheck, SafetyMode::kRepair}) {
+      const ArmRequest arm = runArm(world, obs, map, mode);
+      const std::string where = "seed " + std::to_string(seed) + ", " + toString(mode);
+      std::vector<int> ids, shown, usable_ids;
+      for (const ProposalCandidate& c : arm.step.candidates) {
+        ids.push_back(c.id);
+        if (!c.usable) {
+          EXPECT_EQ(c.shown, 0) << where;
+          continue;
+        }
+        usable_ids.push_back(c.id);
+        shown.push_back(c.shown);
+      }
+      if (mode == SafetyMode::kOff) ids_off = ids;
+      EXPECT_EQ(ids, ids_off) << where << ": the records' ids do not depend on the arm";
+      std::vector<int> one_to_k(usable_ids.size());
+      std::iota(one_to_k.begin(), one_to_k.end(), 1);
+      EXPECT_EQ(shown, one_to_k) << where;
+      gaps += usable_ids != one_to_k;
+      if (usable_ids.size() < 2) continue;
+      ASSERT_FALSE(arm.body.empty()) << where;
+      EXPECT_EQ(numbersInPrompt(arm.body), one_to_k) << where;
+      EXPECT_EQ(arm.step.choice.candidate, usable_ids[1]) << where << ": the answer 2 is the second shown";
+      ASSERT_NE(arm.step.chosen(), nullptr);
+      EXPECT_EQ(arm.step.chosen()->shown, 2);
+
+      // The off arm offered exactly this arm's usable candidates.
+      const ArmRequest same = runArm(world, obs, map, SafetyMode::kOff, arm.usable);
+      ASSERT_EQ(same.step.candidates.size(), usable_ids.size()) << where;
+      // What may differ: the line and the view of a candidate whose path is not the raw one.
+      std::vector<const ProposalCandidate*> offered;
+      for (const ProposalCandidate& c : arm.step.candidates) {
+        if (c.usable) offered.push_back(&c);
+      }
+      std::set<int> lines;
+      std::set<size_t> views;
+      for (size_t j = 0; j < offered.size(); ++j) {
+        const ProposalCandidate& theirs = same.step.candidates[j];
+        ASSERT_EQ(offered[j]->markers, theirs.markers) << where;
+        ASSERT_EQ(offered[j]->view, theirs.view) << where;
+        const bool same_path = offered[j]->path.size() == theirs.path.size() &&
+                               std::equal(theirs.path.begin(), theirs.path.end(), offered[j]->path.begin(),
+                                          [](const auto& a, const auto& b) { return a == b; });
+        if (same_path) continue;
+        lines.insert(static_cast<int>(j) + 1);
+        for (size_t i = 0; i < obs.views.size(); ++i) {
+          if (obs.views[i].direction == theirs.view) views.insert(i);
+        }
+      }
+      if (mode != SafetyMode::kRepair) {
+        EXPECT_TRUE(lines.empty()) << where;
+      }
+      repaired += !lines.empty();
+      EXPECT_EQ(blanked(arm.body, lines, views), blanked(same.body, lines, views)) << where;
+      if (lines.empty()) {
+        EXPECT_EQ(arm.body, same.body) << where << ": byte for byte";
+      }
+      ++compared;
+    }
+  }
+  EXPECT_GT(gaps, 0) << "control: some check or repair decisions drop a candidate before a usable one";
+  EXPECT_GT(compared, 6);
+  EXPECT_GT(repaired, 0) << "control: some repair decisions offer a repaired path";
+}
+
+// A cassette records the model's answer as it was given, a number it was shown; the replay maps
+// that number to the same candidate id, here one past the shown number (a candidate before it
+// was dropped).
+TEST(ProposalStep, AReplayedPathAgentAnswerNamesTheShownNumberAndPicksTheSameCandidate) {
+  const World world;
+  const std::string cassette = (fs::temp_directory_path() / "aonav_shown_numbers_cassette.jsonl").string();
+  int replayed = 0;
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    const Observation obs = world.observe(seed);
+    const auto map = world.map(obs);
+    fs::remove(cassette);
+    const ArmRequest recorded = runArm(world, obs, map, SafetyMode::kCheck, std::nullopt,
+                                       {"llm.cassette.mode=record", "llm.cassette.path=" + cassette}, true);
+    const ProposalCandidate* chosen = recorded.step.chosen();
+    if (chosen == nullptr || chosen->id == chosen->shown) continue;  // no gap before the last shown
+    const ArmRequest again = runArm(world, obs, map, SafetyMode::kCheck, std::nullopt,
+                                    {"llm.cassette.mode=replay", "llm.cassette.path=" + cassette,
+                                     "llm.high.base_url=http://127.0.0.1:9/v1"});
+    EXPECT_TRUE(again.body.empty()) << "seed " << seed << ": replayed without the server";
+    EXPECT_EQ(again.step.choice.candidate, chosen->id) << "seed " << seed;
+    EXPECT_EQ(again.step.choice.account.calls, 1) << "seed " << seed << ": answered from the cassette";
+    ++replayed;
+  }
+  fs::remove(cassette);
+  EXPECT_GT(replayed, 0) << "control: some decisions choose a candidate shown under another number";
 }
 
 }  // namespace

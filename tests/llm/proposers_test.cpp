@@ -194,6 +194,50 @@ TEST(LlmPathAgent, ParsesRetriesAndFallsBackByAoPlannersRules) {
   EXPECT_FALSE(c.notes.empty());
 }
 
+// Issue 26: the model sees the candidates numbered 1..k whatever their ids (the executive's ids
+// have gaps where the safety layer dropped candidates, which would tell the arms apart), and its
+// number is mapped back to the id; a number past k is unknown even when it is some candidate's id.
+TEST(LlmPathAgent, TheModelSeesCandidatesNumberedOneToKAndItsNumberIsMappedBackToTheId) {
+  std::string action = "2";
+  FakeLlmServer server([&](const std::string&) { return R"({"Thought": "t", "Action": )" + action + "}"; });
+  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  LlmPathAgent agent(*client, prompts());
+  PathAgentQuery q;
+  q.instruction = "go to the kitchen";
+  q.candidates = {candidate(4, ViewDirection::kFront, {1, 0, 0}), candidate(9, ViewDirection::kLeft, {0, 1, 0}),
+                  candidate(17, ViewDirection::kBack, {-1, 0, 0})};
+  EXPECT_EQ(agent.choose(q).candidate, 9) << "the second shown";
+  const std::string body = server.bodiesSeen().back();
+  // The body is JSON: the prompt's newlines are "\n" in it.
+  for (const char* line : {"c=1: in the front view", "\\n2: in the left view", "\\n3: in the back view"}) {
+    EXPECT_NE(body.find(line), std::string::npos) << line << "\n" << body;
+  }
+  for (const char* id : {"4: in the", "9: in the", "17: in the"}) EXPECT_EQ(body.find(id), std::string::npos) << id;
+  action = "3";
+  EXPECT_EQ(agent.choose(q).candidate, 17);
+  action = "17";
+  const PathChoice unknown = agent.choose(q);
+  EXPECT_EQ(unknown.candidate, 4) << "an unknown number takes the first candidate";
+  EXPECT_EQ(unknown.account.calls, 2) << "after one retry";
+  action = "\"Stop\"";
+  EXPECT_EQ(agent.choose(q).candidate, -1);
+}
+
+// Issue 26: an offline PathAgent's thought (kept in the history) names the chosen candidate by
+// the number a model would be shown, not by its id.
+TEST(PathAgents, ThoughtsNameTheShownNumberNotTheId) {
+  PathAgentQuery q;
+  q.instruction = "Turn left, then stop.";
+  q.candidates = {candidate(4, ViewDirection::kFront, {3, 0, 0}), candidate(9, ViewDirection::kLeft, {0, 2, 0})};
+  const PathChoice heuristic = HeuristicPathAgent().choose(q);
+  EXPECT_EQ(heuristic.candidate, 9);
+  EXPECT_NE(heuristic.thought.find("candidate 2"), std::string::npos) << heuristic.thought;
+  const GeodesicFunction euclid = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return (a - b).norm(); };
+  const PathChoice oracle = OraclePathAgent(euclid, Eigen::Vector3d(0, 5, 0)).choose(q);
+  EXPECT_EQ(oracle.candidate, 9);
+  EXPECT_NE(oracle.thought.find("candidate 2 leaves"), std::string::npos) << oracle.thought;
+}
+
 // Issue 11: a long answer is quoted short in the retry and kept short in the result; failed calls
 // are counted with their errors; the query's deadline reaches the client.
 TEST(LlmLowLevelProposer, ALongAnswerIsQuotedShortAndFailedCallsAreCounted) {

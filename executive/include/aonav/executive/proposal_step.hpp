@@ -26,7 +26,10 @@ namespace aonav::executive {
 
 /// One candidate path of a step, raw and after the safety layer.
 struct ProposalCandidate {
-  int id = 0;                            ///< number shown to the PathAgent (1..n over all views)
+  int id = 0;                            ///< the step's id (1..n over all views, dropped ones too): records use it
+  /// The number the PathAgent's model sees, in the prompt and on the images: 1..k over the usable
+  /// candidates in this order, so it has no gaps in any arm; 0 = not shown (unusable).
+  int shown = 0;
   ViewDirection view = ViewDirection::kFront;
   std::vector<int> markers;              ///< the model's marker chain, 0 (the foot point) first
   std::vector<Eigen::Vector2d> pixels;   ///< its pixels on the view

@@ -119,9 +119,13 @@ struct Candidate {
 struct PathAgentQuery {
   std::string instruction;
   std::vector<std::string> history;   ///< earlier decisions, oldest first
+  /// What the PathAgent may choose, in a fixed order. A model sees candidates[i] as number i + 1
+  /// (1..k, no gaps), in the prompt and on `images`, whatever the ids: the ids are the caller's
+  /// (the executive numbers every proposal of a step, dropped or not), and their gaps would tell
+  /// the safety arms apart. PathChoice::candidate is always an id.
   std::vector<Candidate> candidates;
   AgentPose agent;
-  std::vector<std::string> images;    ///< the views with candidates drawn (PNG), for LLMs
+  std::vector<std::string> images;    ///< the views with candidates drawn (PNG, numbered i + 1), for LLMs
   int decision = 0;                   ///< index of this decision in the episode
   /// No model call runs past it (what is left of the step deadline); max() = none.
   std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
@@ -146,8 +150,10 @@ class PathAgent {
   virtual std::string name() const = 0;
 };
 
-/// The LLM PathAgent. Unusable answer: one retry with the error stated; then an unknown id
-/// takes the first candidate and an unparsable answer stops (AO-Planner's rules).
+/// The LLM PathAgent. The model sees the candidates numbered 1..k (PathAgentQuery::candidates);
+/// its answer's number is mapped back to the candidate's id. Unusable answer: one retry with the
+/// error stated; then an unknown number takes the first candidate and an unparsable answer stops
+/// (AO-Planner's rules).
 class LlmPathAgent final : public PathAgent {
  public:
   LlmPathAgent(LlmClient& client, PromptSet prompts);
