@@ -15,6 +15,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
+#include "aonav/common/record_file_reader.hpp"
 #include "aonav/common/text.hpp"
 #include "json_output.hpp"
 
@@ -43,14 +44,13 @@ double habitatHeading(double yaw) {
 // is new; rewrites the file when any line goes. Returns the number of lines dropped.
 size_t keepFinished(const std::string& file, const std::set<std::pair<std::string, std::string>>& finished,
                     const std::function<std::string(const json&)>& key) {
-  if (!fs::exists(file)) return 0;
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InvalidArgument(file + ": cannot read the run's records");
+  if (!recordFileExists(file)) return 0;
+  RecordFileReader in(file);  // a regular file only, each line and the whole bounded
   std::string kept;
   std::set<std::string> seen;
   size_t dropped = 0;
   std::string line;
-  while (std::getline(in, line)) {
+  while (in.next(line)) {
     json row;
     try {
       requireJsonNesting(line, file);
@@ -58,7 +58,7 @@ size_t keepFinished(const std::string& file, const std::set<std::pair<std::strin
     } catch (const InvalidArgument&) {
       row = json();
     }
-    const bool complete = !in.eof();  // a last line without its newline is torn
+    const bool complete = in.lineTerminated();  // a last line without its newline is torn
     const bool named = row.is_object() && row.contains("episode_id") && row["episode_id"].is_string() &&
                        row.contains("arm") && row["arm"].is_string();
     if (!complete || !named ||
@@ -69,7 +69,6 @@ size_t keepFinished(const std::string& file, const std::set<std::pair<std::strin
     }
     kept += line + "\n";
   }
-  if (in.bad()) throw InvalidArgument(file + ": cannot read the run's records");
   if (dropped > 0) writeFileAtomic(file, kept);
   return dropped;
 }
@@ -174,16 +173,16 @@ void EpisodeRecords::append(const std::string& arm, const executive::EpisodeOutc
 
 void EpisodeRecords::writePredictions(const std::string& arm, const sim::EpisodeSet& set) const {
   json predictions = json::object();
-  std::ifstream in(predictions_lines_, std::ios::binary);
-  std::string line;
-  while (std::getline(in, line)) {
-    const json row = json::parse(line, nullptr, false);
-    if (!row.is_object() || row.value("arm", "") != arm || !row.contains("steps")) continue;
-    const std::string id = row.value("episode_id", "");
-    if (set.find(id) == nullptr || predictions.contains(id)) continue;
-    predictions[id] = row["steps"];
+  if (recordFileExists(predictions_lines_)) {
+    RecordFileReader in(predictions_lines_);
+    for (std::string line; in.next(line);) {
+      const json row = json::parse(line, nullptr, false);
+      if (!row.is_object() || row.value("arm", "") != arm || !row.contains("steps")) continue;
+      const std::string id = row.value("episode_id", "");
+      if (set.find(id) == nullptr || predictions.contains(id)) continue;
+      predictions[id] = row["steps"];
+    }
   }
-  if (in.bad()) throw InvalidArgument(predictions_lines_ + ": cannot read the run's records");
   writeFileAtomic(predictions_json_, predictions.dump() + "\n");
 }
 
@@ -196,12 +195,17 @@ json mergeEpisodeRecords(
   for (const auto& [dir, pairs] : taken) {
     for (const bool is_decisions : {true, false}) {
       const std::string file = (fs::path(dir) / (is_decisions ? "decisions.jsonl" : "predictions.jsonl")).string();
-      std::error_code error;
-      if (!fs::exists(file, error)) continue;
-      std::istringstream in(readTextFile(file));
+      if (!recordFileExists(file)) continue;
+      RecordFileReader in(file);
       std::set<std::string> seen;  // a line once (a decision's key, or an episode's)
-      for (std::string line; std::getline(in, line);) {
-        const json row = json::parse(line, nullptr, false);
+      for (std::string line; in.next(line);) {
+        json row;
+        try {
+          requireJsonNesting(line, file);
+          row = json::parse(line, nullptr, false);
+        } catch (const InvalidArgument&) {
+          continue;  // nested too deep to be ours
+        }
         if (!row.is_object() || !row.contains("episode_id") || !row["episode_id"].is_string() || !row.contains("arm") ||
             !row["arm"].is_string()) {
           continue;  // torn or foreign: its episode's row decides, and a row's records are whole

@@ -20,6 +20,7 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
 #include "aonav/common/output_paths.hpp"
+#include "aonav/common/record_file_reader.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
@@ -257,19 +258,32 @@ std::string locationId(size_t i) {
   return s.str();
 }
 
+// A JSON file aonav pseudolabels writes (locations.json, scenes.json): a regular file of at most
+// readTextFile's 1 GiB, nesting bounded; anything else is discarded (the callers name the file).
+json readSmallJson(const std::string& file) {
+  const std::string text = readTextFile(file);
+  requireJsonNesting(text, file);
+  return json::parse(text, nullptr, false);
+}
+
 // The complete records of a labels file by location id (torn, unreadable and repeated lines are
 // named on stderr and left out: their locations are labelled again).
 // With `by_scene` the key is the record's scene file (links and ".." resolved, so "ds/a.ply" and
 // "/abs/ds/a.ply" are one scene), a newline and its location id (location ids repeat across scenes).
 std::map<std::string, json> readRecords(const std::string& file, bool report, bool by_scene = false) {
   std::map<std::string, json> out;
-  std::ifstream in(file, std::ios::binary);
-  if (!in && fs::exists(file)) throw InvalidArgument(file + ": cannot read the labels");
+  if (!recordFileExists(file)) return out;
+  RecordFileReader in(file);  // a regular file only, each line and the whole bounded
   std::string line;
-  size_t number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    json r = json::parse(line, nullptr, false);
+  while (in.next(line)) {
+    const size_t number = in.lineNumber();
+    json r;
+    try {
+      requireJsonNesting(line, file + ":" + std::to_string(number));
+      r = json::parse(line, nullptr, false);
+    } catch (const InvalidArgument&) {
+      r = json();  // nested too deep to be a record
+    }
     const bool ok = r.is_object() && r.contains("location_id") && r["location_id"].is_string() &&
                     r.contains("waypoints") && r["waypoints"].is_array() && r.contains("pose");
     if (!ok) {
@@ -306,8 +320,7 @@ std::vector<AgentPose> locationsFor(const sim::Scene& scene, const std::string& 
   const json wanted = {{"scene", source}, {"locations", params.count}, {"seed", params.seed},
                        {"min_spacing", params.min_spacing}, {"headings", params.headings}};
   if (fs::is_regular_file(file)) {
-    std::ifstream in(file);
-    const json saved = json::parse(in, nullptr, false);
+    const json saved = readSmallJson(file);
     if (!saved.is_object() || !saved.contains("poses") || !saved["poses"].is_array()) {
       throw InvalidArgument(file + ": not a locations file written by aonav pseudolabels");
     }
@@ -581,8 +594,7 @@ void checkSceneList(const std::vector<LabelScene>& scenes, const std::string& di
   for (const LabelScene& s : scenes) wanted["scenes"].push_back({{"rel", s.rel}, {"scene_id", s.scene_id}});
   const std::string file = (fs::path(out) / kScenesFile).string();
   if (fs::is_regular_file(file)) {
-    std::ifstream in(file);
-    const json saved = json::parse(in, nullptr, false);
+    const json saved = readSmallJson(file);
     if (saved != wanted) {
       throw InvalidArgument(file + ": the labels in " + out + " were made over another scene list (" +
                             shortPrefix(saved.is_object() ? saved.value("scenes_dir", json()).dump() : "?") +
@@ -601,8 +613,7 @@ std::vector<std::string> labelsFilesOf(const std::string& path) {
   if (!fs::is_directory(path)) return {path};
   const fs::path list = fs::path(path) / kScenesFile;
   if (!fs::is_regular_file(list)) return {(fs::path(path) / "labels.jsonl").string()};
-  std::ifstream in(list);
-  const json saved = json::parse(in, nullptr, false);
+  const json saved = readSmallJson(list.string());
   if (!saved.is_object() || !saved.contains("scenes") || !saved["scenes"].is_array()) {
     throw InvalidArgument(list.string() + ": not a scene list written by aonav pseudolabels");
   }
@@ -675,9 +686,9 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
   const std::string reference_file = o.reference;
   if (files.empty()) throw InvalidArgument("--evaluate " + o.evaluate + ": no scene of its scenes.json has labels yet");
   for (const std::string& f : files) {
-    if (!fs::is_regular_file(f)) throw InvalidArgument("--evaluate " + f + ": no such labels file");
+    if (!recordFileExists(f)) throw InvalidArgument("--evaluate " + f + ": no such labels file");
   }
-  if (!fs::is_regular_file(reference_file)) throw InvalidArgument("--reference " + reference_file + ": no such file");
+  if (!recordFileExists(reference_file)) throw InvalidArgument("--reference " + reference_file + ": no such file");
   // Keyed by scene and location id: the locations of two scenes share ids.
   std::map<std::string, json> labels;
   for (const std::string& f : files) labels.merge(readRecords(f, true, true));

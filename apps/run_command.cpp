@@ -28,6 +28,7 @@
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/record_file_reader.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/evaluation/mesh_judge.hpp"
 #include "aonav/executive/navigation.hpp"
@@ -308,12 +309,11 @@ namespace {
 std::set<std::pair<std::string, std::string>> finished(const std::string& file, std::vector<json>* rows,
                                                        const char* consequence, size_t* skipped = nullptr) {
   std::set<std::pair<std::string, std::string>> done;
-  std::ifstream in(file, std::ios::binary);
-  if (!in && fs::exists(file)) throw InvalidArgument(file + ": cannot read results");
+  if (!recordFileExists(file)) return done;
+  RecordFileReader in(file);  // a regular file only, each line and the whole bounded
   std::string line;
-  size_t number = 0;
-  while (std::getline(in, line)) {
-    ++number;
+  while (in.next(line)) {
+    const size_t number = in.lineNumber();
     std::string problem;
     json row;
     try {
@@ -341,7 +341,6 @@ std::set<std::pair<std::string, std::string>> finished(const std::string& file, 
     }
     if (rows != nullptr) rows->push_back(std::move(row));
   }
-  if (in.bad()) throw InvalidArgument(file + ": cannot read results");
   return done;
 }
 
@@ -799,7 +798,7 @@ int runMerge(const MergeOptions& o) {
   size_t skipped = 0;
   for (const auto& dir : o.inputs) {
     const std::string file = (fs::path(dir) / "results.jsonl").string();
-    if (!fs::is_regular_file(file)) throw InvalidArgument(file + ": no results to merge");
+    if (!recordFileExists(file)) throw InvalidArgument(file + ": no results to merge");
     std::vector<json> part;
     finished(file, &part, "left out of the merge", &skipped);
     taken.emplace_back(dir, std::set<std::pair<std::string, std::string>>{});

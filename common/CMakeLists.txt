@@ -5,6 +5,7 @@ add_library(aonav_common
   src/markers.cpp
   src/output_paths.cpp
   src/path_io.cpp
+  src/record_file_reader.cpp
   src/text.cpp
   src/thread_pool.cpp
 )

@@ -20,6 +20,7 @@ aonav_add_test_suite(common
   SOURCES common/path_io_test.cpp common/frames_test.cpp common/camera_model_test.cpp common/geometry_test.cpp
           common/thread_pool_test.cpp common/text_test.cpp
           common/parse_numbers_test.cpp common/output_paths_test.cpp
+          common/record_file_reader_test.cpp
   LIBS aonav::common)
 
 aonav_add_test_suite(perception
@@ -98,7 +99,7 @@ gtest_discover_tests(aonav_regression_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TI
 aonav_add_test_suite(robustness
   SOURCES robustness/writes_test.cpp robustness/map_files_test.cpp robustness/meshes_test.cpp
           robustness/trees_test.cpp robustness/llm_test.cpp robustness/cli_test.cpp
-          robustness/episodes_test.cpp
+          robustness/episodes_test.cpp robustness/record_files_test.cpp
   LIBS Threads::Threads ZLIB::ZLIB nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
 target_compile_definitions(aonav_robustness_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>")
 add_dependencies(aonav_robustness_tests aonav)

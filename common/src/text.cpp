@@ -295,6 +295,9 @@ std::uint64_t truncateTornLastLine(const std::string& filename) {
   const int fd = ::open(filename.c_str(), O_RDWR | O_CLOEXEC);
   if (fd < 0) {
     if (errno == ENOENT) return 0;
+    if (errno == EISDIR) {
+      throw InvalidArgument(filename + ": not a regular file (a folder, FIFO or device); a record file must be one");
+    }
     throw InvalidArgument(filename + ": cannot open file: " + reason(errno));
   }
   struct stat info {};
@@ -302,6 +305,10 @@ std::uint64_t truncateTornLastLine(const std::string& filename) {
     const int error = errno;
     ::close(fd);
     throw InvalidArgument(filename + ": cannot read file: " + reason(error));
+  }
+  if (!S_ISREG(info.st_mode)) {
+    ::close(fd);
+    throw InvalidArgument(filename + ": not a regular file (a folder, FIFO or device); a record file must be one");
   }
   // Scan backwards for the last newline, a block at a time.
   const off_t size = info.st_size;

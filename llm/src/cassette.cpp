@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/record_file_reader.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/llm/redaction.hpp"
 
@@ -58,20 +59,15 @@ CassetteClient::CassetteClient(std::unique_ptr<LlmClient> inner, std::string ide
     if (mode_ == CassetteMode::kReplay) throw InvalidArgument(path_ + ": no such cassette to replay");
     return;
   }
-  // Bounded before it is read; every line bounded before it is parsed.
-  const std::string text = readTextFile(path_, limits_.max_file_bytes, "llm.cassette.max_file_bytes");
-  size_t line_number = 0;
-  for (size_t begin = 0; begin < text.size();) {
-    size_t end = text.find('\n', begin);
-    if (end == std::string::npos) end = text.size();
-    ++line_number;
-    const size_t length = end - begin;
-    if (length + 1 > limits_.max_line_bytes) {
-      throw InvalidArgument(path_ + ": line " + std::to_string(line_number) + " is " + std::to_string(length) +
-                            " bytes, beyond llm.cassette.max_line_bytes = " + std::to_string(limits_.max_line_bytes));
-    }
-    const std::string line = text.substr(begin, length);
-    begin = end + 1;
+  // Bounded before it is read; every line bounded before it is parsed; a regular file only.
+  RecordFileLimits bounds;
+  bounds.max_file_bytes = limits_.max_file_bytes;
+  bounds.max_line_bytes = limits_.max_line_bytes;
+  bounds.file_limit_name = "llm.cassette.max_file_bytes";
+  bounds.line_limit_name = "llm.cassette.max_line_bytes";
+  RecordFileReader in(path_, bounds);
+  for (std::string line; in.next(line);) {
+    const size_t line_number = in.lineNumber();
     if (line.empty()) continue;
     requireJsonNesting(line, path_ + ": line " + std::to_string(line_number));
     try {

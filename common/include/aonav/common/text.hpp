@@ -63,7 +63,7 @@ void createFolders(const std::string& folder);
 /// Cuts an unterminated last line (the bytes after the last '\n', left by a writer killed mid-line)
 /// off `filename` and forces the new length to disk. Returns the number of bytes removed: 0 when the
 /// file is missing, empty or ends with '\n'. @throws InvalidArgument naming the file when it cannot
-/// be read or cut.
+/// be read or cut, or is not a regular file (a folder, FIFO or device).
 std::uint64_t truncateTornLastLine(const std::string& filename);
 
 }  // namespace aonav

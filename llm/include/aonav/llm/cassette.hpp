@@ -45,8 +45,8 @@ class CassetteClient final : public LlmClient {
  public:
   /// `inner` may be null in replay mode; `identity` is the describe() of the configured client.
   /// @throws InvalidArgument naming the file when it cannot be read (replay) or written (record),
-  /// is larger than limits.max_file_bytes, or has a line longer than limits.max_line_bytes or
-  /// nested deeper than kMaxJsonNesting (naming the line).
+  /// is not a regular file (a folder, FIFO or device), is larger than limits.max_file_bytes, or has
+  /// a line longer than limits.max_line_bytes or nested deeper than kMaxJsonNesting (naming the line).
   CassetteClient(std::unique_ptr<LlmClient> inner, std::string identity, std::string path, CassetteMode mode,
                  const CassetteLimits& limits = {});
 

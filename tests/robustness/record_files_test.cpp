@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: Apache-2.0
+// Robustness: reads without bounds (issue 27 item 4). Every record file aonav reads (a run's
+// results.jsonl, predictions.jsonl and decisions.jsonl on resume and merge, pseudolabels'
+// labels.jsonl, a cassette) must be a regular file, at most 4 GiB, with lines of at most 64 MiB.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "command_runner.hpp"
+
+namespace aonav::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> runArgs(const std::string& out) {
+  return {"run",
+          "--out",
+          out,
+          "--set",
+          "run.episodes=1",
+          "--set",
+          "sim.view_size=64",
+          "--set",
+          "executive.max_decisions=1"};
+}
+
+// Quick: the refusal comes before any episode runs; 2 GiB of address space, so a reader that
+// grows a line from /dev/zero dies instead of taking the machine.
+CommandLimits quick() { return CommandLimits{30.0, 2ull << 30, 0}; }
+
+// Replaces `file` by a FIFO, a link to /dev/zero, or a folder.
+void makeHostile(const fs::path& file, const std::string& kind) {
+  fs::remove_all(file);
+  if (kind == "fifo") {
+    ASSERT_EQ(::mkfifo(file.c_str(), 0644), 0);
+  } else if (kind == "zero") {
+    fs::create_symlink("/dev/zero", file);
+  } else {
+    fs::create_directories(file);
+  }
+}
+
+// Found by the hostile-input campaign: results.jsonl linked to /dev/zero grew past 6 GiB, and a
+// FIFO where a record file was expected blocked the run forever.
+TEST(RecordFiles, ARunRefusesAFifoADeviceOrAFolderWhereItsRecordsShouldBe) {
+  ScratchDirectory dir;
+  const std::string out = dir / "run";
+  const CommandResult first = runAonav(runArgs(out), CommandLimits{120.0});
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  for (const std::string name : {"results.jsonl", "decisions.jsonl", "predictions.jsonl"}) {
+    for (const std::string kind : {"fifo", "zero", "folder"}) {
+      SCOPED_TRACE(name + " as a " + kind);
+      const fs::path file = fs::path(out) / name;
+      const std::string kept = readWholeFile(file);
+      makeHostile(file, kind);
+      const CommandResult resumed = runAonav(runArgs(out), quick());
+      EXPECT_REFUSED(resumed, file.string());
+      EXPECT_NE(resumed.err.find("not a regular file"), std::string::npos) << resumed.describe();
+      fs::remove_all(file);
+      writeWholeFile(file, kept);
+    }
+  }
+}
+
+TEST(RecordFiles, AResultsLineOverTheLineCapIsRefusedNamingTheCap) {
+  ScratchDirectory dir;
+  const std::string out = dir / "run";
+  writeWholeFile(fs::path(out) / "results.jsonl",
+                 "{\"x\":\"" + std::string(65u << 20, 'x') + "\"}\n");
+  const CommandResult r = runAonav(runArgs(out), quick());
+  EXPECT_REFUSED(r, (fs::path(out) / "results.jsonl").string() + ": line 1");
+  EXPECT_NE(r.err.find("the record line limit (64 MiB) = 67108864 bytes"), std::string::npos)
+      << r.describe();
+  EXPECT_LT(r.err.size(), 2000u) << "the line is not echoed";
+}
+
+TEST(RecordFiles, MergeRefusesAFifoADeviceOrAFolderAmongItsInputsNamingIt) {
+  ScratchDirectory dir;
+  const std::string run = dir / "run";
+  ASSERT_EQ(runAonav(runArgs(run), CommandLimits{120.0}).exit_code, 0);
+  for (const std::string name : {"results.jsonl", "decisions.jsonl", "predictions.jsonl"}) {
+    for (const std::string kind : {"fifo", "zero", "folder"}) {
+      SCOPED_TRACE(name + " as a " + kind);
+      const fs::path file = fs::path(run) / name;
+      const std::string kept = readWholeFile(file);
+      makeHostile(file, kind);
+      const CommandResult merged = runAonav({"merge", run, "--out", dir / "merged"}, quick());
+      EXPECT_REFUSED(merged, file.string());
+      EXPECT_NE(merged.err.find("not a regular file"), std::string::npos) << merged.describe();
+      fs::remove_all(file);
+      writeWholeFile(file, kept);
+    }
+  }
+}
+
+TEST(RecordFiles, PseudolabelsRefuseALabelsFileThatIsNotARegularFile) {
+  ScratchDirectory dir;
+  for (const std::string kind : {"fifo", "zero", "folder"}) {
+    SCOPED_TRACE(kind);
+    const fs::path out = dir / ("labels-" + kind);
+    fs::create_directories(out);
+    const fs::path labels = out / "labels.jsonl";
+    makeHostile(labels, kind);
+    const CommandResult labelling =
+        runAonav({"pseudolabels", "--scene", "builtin:1", "--locations", "1", "--headings", "1",
+                  "--set", "sim.view_size=64", "--out", out.string()},
+                 quick());
+    EXPECT_REFUSED(labelling, labels.string());
+    const CommandResult exported = runAonav(
+        {"pseudolabels", "--scene", "builtin:1", "--export-only", "--out", out.string()}, quick());
+    EXPECT_REFUSED(exported, labels.string());
+    const CommandResult evaluated = runAonav(
+        {"pseudolabels", "--evaluate", labels.string(), "--reference", labels.string()}, quick());
+    EXPECT_REFUSED(evaluated, labels.string());
+    for (const CommandResult* r : {&labelling, &exported, &evaluated}) {
+      if (r == &evaluated && kind == "folder")
+        continue;  // LABELS may be a folder: its labels.jsonl is missing
+      EXPECT_NE(r->err.find("not a regular file"), std::string::npos) << r->describe();
+    }
+  }
+}
+
+TEST(RecordFiles, ACassetteThatIsNotARegularFileIsRefused) {
+  ScratchDirectory dir;
+  for (const std::string kind : {"fifo", "zero", "folder"}) {
+    SCOPED_TRACE(kind);
+    const fs::path cassette = dir / ("cassette-" + kind + ".jsonl");
+    makeHostile(cassette, kind);
+    std::vector<std::string> args = runArgs(dir / ("run-" + kind));
+    args.insert(args.end(),
+                {"--set", "llm.low.provider=replay", "--set", "llm.cassette.mode=replay", "--set",
+                 "llm.cassette.path=" + cassette.string()});
+    const CommandResult r = runAonav(args, quick());
+    EXPECT_REFUSED(r, cassette.string());
+    EXPECT_NE(r.err.find("not a regular file"), std::string::npos) << r.describe();
+  }
+}
+
+}  // namespace
+}  // namespace aonav::testing
