@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "pseudolabels_command.hpp"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -532,41 +535,62 @@ std::string datasetFolder(const std::string& dir) {
   return p.string();
 }
 
+// The entries of `folder` sorted by name (so the walk does not depend on the order the file system
+// lists them in); a folder that cannot be listed has none, unless it is DIR itself.
+std::vector<fs::path> sortedEntries(const fs::path& folder, const std::string& dir, bool is_dir) {
+  std::vector<fs::path> entries;
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(folder, fs::directory_options::skip_permission_denied, ec);
+       !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    entries.push_back(it->path());
+  }
+  if (ec && is_dir) throwInvalid("--scenes-dir", dir, "cannot be listed: " + ec.message());
+  std::sort(entries.begin(), entries.end());
+  return entries;
+}
+
 // The scenes under `dir` (datasetFolder's spelling), every mesh file at any depth, sorted by
-// relative path. Folder symlinks are followed (Habitat's data/scene_datasets/mp3d is often one),
-// each real folder once, so a link loop ends.
+// relative path. Folder symlinks are followed (Habitat's data/scene_datasets/mp3d is often one), and
+// each real folder (device and inode) is walked once, under its first path in sorted order: a link
+// loop ends, and a folder reached by many paths (links fanning out and joining again, 2^18 paths
+// through 18 folders) costs one listing.
 std::vector<LabelScene> scenesUnder(const std::string& dir, const std::string& out) {
   std::error_code ec;
   if (!fs::exists(dir, ec)) throwInvalid("--scenes-dir", dir, "no such folder");
   if (!fs::is_directory(dir, ec)) throwInvalid("--scenes-dir", dir, "is a file, not a folder (give --scene FILE for one mesh)");
+  struct stat root {};
+  if (::stat(dir.c_str(), &root) != 0) throwInvalid("--scenes-dir", dir, std::string("cannot be read: ") + std::strerror(errno));
+  std::set<std::pair<dev_t, ino_t>> visited = {{root.st_dev, root.st_ino}};
+  // A depth-first walk in sorted order, with an explicit stack (a deep tree cannot overflow it).
+  struct Folder {
+    std::vector<fs::path> entries;
+    size_t next = 0;
+  };
+  std::vector<Folder> stack;
+  stack.push_back({sortedEntries(dir, dir, true)});
   std::vector<LabelScene> scenes;
-  // The real folders from DIR down to the entry being listed: a link back to one of them is a loop
-  // and is not entered. Two links to one folder are both walked (the files dedupe below, in sorted
-  // order, so the names do not depend on the order the file system lists entries in).
-  std::vector<fs::path> chain = {fs::canonical(dir, ec)};
-  const auto options = fs::directory_options::skip_permission_denied | fs::directory_options::follow_directory_symlink;
-  for (auto it = fs::recursive_directory_iterator(dir, options, ec); !ec && it != fs::recursive_directory_iterator();
-       it.increment(ec)) {
-    std::error_code entry_ec;
-    chain.resize(static_cast<size_t>(it.depth()) + 1);
-    if (it->is_directory(entry_ec)) {
-      const fs::path real = fs::canonical(it->path(), entry_ec);
-      if (entry_ec || std::find(chain.begin(), chain.end(), real) != chain.end()) {
-        it.disable_recursion_pending();  // a loop, or a broken link
-      } else {
-        chain.push_back(real);
-      }
+  while (!stack.empty()) {
+    if (stack.back().next == stack.back().entries.size()) {
+      stack.pop_back();
       continue;
     }
-    if (!it->is_regular_file(entry_ec) || !isSceneMesh(it->path())) continue;
-    const fs::path real = fs::canonical(it->path(), entry_ec);
+    const fs::path path = stack.back().entries[stack.back().next++];
+    struct stat entry {};
+    if (::stat(path.c_str(), &entry) != 0) continue;  // a broken link
+    if (S_ISDIR(entry.st_mode)) {
+      if (visited.insert({entry.st_dev, entry.st_ino}).second) stack.push_back({sortedEntries(path, dir, false)});
+      continue;
+    }
+    if (!S_ISREG(entry.st_mode) || !isSceneMesh(path)) continue;
+    std::error_code entry_ec;
+    const fs::path real = fs::canonical(path, entry_ec);
     if (entry_ec) continue;
     LabelScene scene;
     scene.real = real.string();
     // The path as walked (through links, never resolving them): always inside DIR and OUT/scenes.
-    scene.rel = it->path().lexically_relative(dir).generic_string();
+    scene.rel = path.lexically_relative(dir).generic_string();
     if (scene.rel.empty() || *fs::path(scene.rel).begin() == "..") continue;
-    scene.source = it->path().string();
+    scene.source = path.string();
     // An id as Habitat's episodes name it: the dataset folder itself given (".../mp3d") counts too.
     const std::string under_parent = (fs::path(dir).filename() / scene.rel).generic_string();
     scene.scene_id = !sim::isHabitatDatasetSceneId(scene.rel) && sim::isHabitatDatasetSceneId(under_parent)
@@ -574,7 +598,6 @@ std::vector<LabelScene> scenesUnder(const std::string& dir, const std::string& o
     scene.folder = (fs::path(out) / "scenes" / scene.rel).string();
     scenes.push_back(std::move(scene));
   }
-  if (ec) throwInvalid("--scenes-dir", dir, "cannot be listed: " + ec.message());
   if (scenes.empty()) {
     throwInvalid("--scenes-dir", dir, "holds no scene mesh (.glb, .gltf, .ply, .obj, .dae or .off, at any depth; names "
                                       "with \"semantic\" are left out)");

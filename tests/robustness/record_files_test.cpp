@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Robustness: reads without bounds (issue 27 item 4). Every record file aonav reads (a run's
 // results.jsonl, predictions.jsonl and decisions.jsonl on resume and merge, pseudolabels'
-// labels.jsonl, a cassette) must be a regular file, at most 4 GiB, with lines of at most 64 MiB.
+// labels.jsonl, a cassette) must be a regular file, at most 4 GiB, with lines of at most 64 MiB;
+// and the --scenes-dir walk lists each real folder once, however many link paths lead to it.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -139,6 +140,33 @@ TEST(RecordFiles, ACassetteThatIsNotARegularFileIsRefused) {
     EXPECT_REFUSED(r, cassette.string());
     EXPECT_NE(r.err.find("not a regular file"), std::string::npos) << r.describe();
   }
+}
+
+// Found by the hostile-input campaign: 18 folders, each with two links to the next, are 2^18 paths;
+// walked path by path, --scenes-dir was killed at 60 s.
+TEST(ScenesDir, AFolderLinkDagIsWalkedOnceAFolder) {
+  ScratchDirectory dir;
+  const fs::path dataset = dir / "dataset";
+  constexpr int kLevels = 18;
+  for (int i = 0; i <= kLevels; ++i)
+    fs::create_directories(dataset / ("n" + std::to_string(100 + i)));
+  for (int i = 0; i < kLevels; ++i) {
+    const fs::path from = dataset / ("n" + std::to_string(100 + i));
+    const fs::path next = fs::path("..") / ("n" + std::to_string(101 + i));
+    fs::create_directory_symlink(next, from / "a");
+    fs::create_directory_symlink(next, from / "b");
+  }
+  writeWholeFile(dataset / ("n" + std::to_string(100 + kLevels)) / "room.obj",
+                 "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const CommandResult r = runAonav(
+      {"pseudolabels", "--scenes-dir", dataset.string(), "--dry-run", "--out", dir / "out"},
+      quick());
+  ASSERT_FALSE(r.timed_out) << r.describe();
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const nlohmann::json answer = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(answer.is_object()) << r.out;
+  EXPECT_EQ(answer["scenes"], 1) << r.out;  // one mesh, named by its first path in sorted order
+  EXPECT_LT(r.seconds, 10.0) << r.describe();
 }
 
 }  // namespace
