@@ -91,7 +91,15 @@ Path3 pathFromNumpy(const py::handle& object, const std::string& name) {
   const auto c = asDoubles(array, name, expected);
   Path3 path(static_cast<size_t>(array.shape(0)));
   const double* data = c.data();
-  for (size_t i = 0; i < path.size(); ++i) path[i] = Eigen::Vector3d(data[3 * i], data[3 * i + 1], data[3 * i + 2]);
+  for (size_t i = 0; i < path.size(); ++i) {
+    path[i] = Eigen::Vector3d(data[3 * i], data[3 * i + 1], data[3 * i + 2]);
+    // A NaN or infinite foot point has no length, distance or metric (they would come out NaN).
+    if (!path[i].allFinite()) {
+      std::ostringstream point;
+      point << "(" << path[i].x() << ", " << path[i].y() << ", " << path[i].z() << ")";
+      throw py::value_error(name + "[" + std::to_string(i) + "] = " + point.str() + ": not a finite point");
+    }
+  }
   return path;
 }
 

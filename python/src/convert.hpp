@@ -27,7 +27,8 @@ std::string describeArray(const py::array& array);
 DepthImage depthFromNumpy(const py::handle& object, const std::string& name);
 /// An RGB image from uint8 H x W x 3. @throws ValueError naming `name`.
 RgbImage rgbFromNumpy(const py::handle& object, const std::string& name);
-/// A path from an N x 3 array of numbers (any real dtype; N >= 1). @throws ValueError.
+/// A path from an N x 3 array of finite numbers (any real dtype; N >= 1). @throws ValueError naming
+/// `name` and the first point that is NaN or infinite.
 Path3 pathFromNumpy(const py::handle& object, const std::string& name);
 /// A 3-vector from any sequence of three finite-or-not numbers. @throws ValueError.
 Eigen::Vector3d vector3FromPython(const py::handle& object, const std::string& name);

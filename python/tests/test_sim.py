@@ -154,3 +154,45 @@ def test_floor_cameras_reach_the_map_but_never_the_proposers_views(scene):
                           floor_pitch_deg=0.0)
     with pytest.raises(ValueError, match="down"):
         aonav.Observation({"front": floor.views[0].depth}, pose, floor_depth={"down": floor.map_views[0].depth})
+
+
+# Issue 27 item 4: the Python API's bounds are the CLI's, and a NaN point is an error, not a NaN metric.
+def test_scene_load_refuses_a_thread_count_outside_the_clis_bound():
+    for threads in (0, -1, 65, 100000):
+        with pytest.raises(ValueError, match=r"threads = %d: must be in \[1, 64\]" % threads):
+            aonav.Scene.load("builtin:1", threads=threads)
+
+
+def test_dtw_refuses_a_table_over_its_bound_at_once():
+    a = np.zeros((40000, 3))
+    with pytest.raises(ValueError, match=r"a has 40000 points and b 40000: more than 10\^9 pairs"):
+        aonav.dtw(a, a)  # 1.6 x 10^9 pairs: about ten seconds before the bound
+    with pytest.raises(ValueError, match=r"trajectory.positions has 40000 points and reference 40000"):
+        e = aonav.Episode()
+        e.goals = [aonav.EpisodeGoal((4.0, 0.0, 0.0), 3.0)]
+        t = aonav.Trajectory()
+        t.positions = a
+        aonav.compute_metrics(e, t, reference=a)
+    assert aonav.dtw(np.zeros((10000, 3)), np.zeros((10000, 3))) == 0.0  # 10^8 pairs: within it
+
+
+def test_nan_or_infinite_points_are_a_value_error_naming_the_point():
+    e = aonav.Episode()
+    e.episode_id = "1"
+    e.goals = [aonav.EpisodeGoal((4.0, 0.0, 0.0), 3.0)]
+    e.reference_path = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]])
+    t = aonav.Trajectory()
+    with pytest.raises(ValueError, match=r"positions\[1\] = \(nan, 0, 0\): not a finite point"):
+        t.positions = np.array([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]])
+    t.positions = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"reference\[0\]"):
+        aonav.compute_metrics(e, t, reference=np.array([[np.inf, 0.0, 0.0]]))
+    with pytest.raises(ValueError, match=r"a\[0\]"):
+        aonav.dtw(np.array([[np.nan, 0.0, 0.0]]), np.zeros((1, 3)))
+    lost = aonav.Episode()
+    lost.goals = [aonav.EpisodeGoal((np.nan, 0.0, 0.0), 3.0)]
+    with pytest.raises(ValueError, match="a goal's position or radius is not finite"):
+        aonav.compute_metrics(lost, t, reference=np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="success_distance"):
+        aonav.compute_metrics(e, t, success_distance=float("nan"))
+    assert math.isfinite(aonav.compute_metrics(e, t)["ndtw"])
