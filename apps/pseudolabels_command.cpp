@@ -158,7 +158,8 @@ std::map<int, std::string> observedPathCheck(const sim::Scene& scene, const exec
     }
     // Unknown space is an obstacle except in the cone from the camera to the robot's own footprint
     // disc on the floor (the space it stands in, free and supported because it stands there): the
-    // validator's blind region with the field of view widened until the region is that cone.
+    // validator's blind region with the field of view widened until the region is that cone; with
+    // floor cameras the step's camera_steepest_deg narrows it below the cameras further still.
     planning::ValidatorParams strict = step.validator;
     strict.unknown = planning::UnknownSpace::kBlindRegion;
     strict.viewpoint = planning::Viewpoint{pose.p_WB, std::nullopt};

@@ -84,7 +84,8 @@ sim:
   # tilted floor_camera_pitch_deg toward the floor. The proposer and the PathAgent never see them;
   # the map does, so the floor within camera_height / tan(vfov / 2) of the robot (1.25 m at VLN-CE's
   # 1.25 m and 90 deg, the level views' blind region) is observed instead of assumed, and the
-  # blind-region policy exempts only what no camera sees (nothing below the cameras at 45 deg).
+  # blind-region policy exempts only what no camera sees (at 45 deg and 128 px only the column
+  # straight under the cameras, steeper than 89.8 deg).
   # Default true: with them the repair arm's executed mesh contacts go from 4 to 0 and its SR and
   # SPL rise on the safety-cost benchmark (README, "The price of safety"). AO-Planner itself has
   # only the level views (false reproduces it); on a robot: a downward-looking depth camera.

@@ -59,11 +59,28 @@ planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& pa
     vp.camera_height = view.X_WC.translation().z() - obs.agent.p_WB.z();
     vp.camera_vfov_deg = 2.0 * std::atan(0.5 * view.intrinsics.height / view.intrinsics.fy) * 180.0 / kPi;
   }
-  // Floor cameras: below the cameras only what is steeper than every camera sees stays blind.
+  // Floor cameras: below the cameras only what is steeper than every camera sees stays blind. The
+  // cone's apex is the cameras' centre above the foot point, so every camera must stand there (a
+  // camera elsewhere sees into the cone: what it left unknown there is occluded, not unseeable).
   if (!obs.map_views.empty()) {
+    const Eigen::Vector3d apex = obs.agent.p_WB + Eigen::Vector3d(0.0, 0.0, vp.camera_height);
     double steepest = 0.0;
-    for (const auto* list : {&obs.views, &obs.map_views}) {
-      for (const ObservationView& view : *list) {
+    for (const auto& [list, name] : {std::pair{&obs.views, "views"}, std::pair{&obs.map_views, "map_views"}}) {
+      for (size_t i = 0; i < list->size(); ++i) {
+        const ObservationView& view = (*list)[i];
+        const std::string field = std::string("observation.") + name + "[" + std::to_string(i) + "].X_WC";
+        const Eigen::Matrix3d R = view.X_WC.linear();
+        if (!R.allFinite() || !view.X_WC.translation().allFinite() ||
+            !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6)) {
+          throw InvalidArgument(field + ": not a finite rigid transform");
+        }
+        const double off = (view.X_WC.translation() - apex).norm();
+        if (off > kCameraCentreTolerance) {
+          throwInvalid(field, view.X_WC.translation().transpose(),
+                       "with floor cameras every camera must stand at the cameras' centre " +
+                           std::to_string(vp.camera_height) + " m above the foot point (the blind region's apex); "
+                           "this one stands " + std::to_string(off) + " m from it");
+        }
         steepest = std::max(steepest, steepestDepression(CameraModel(view.intrinsics), view.X_WC));
       }
     }

@@ -550,6 +550,9 @@ void bindCore(py::module_& m) {
       .def_readwrite("floor_check", &planning::ValidatorParams::floor_check)
       .def_readwrite("camera_height", &planning::ValidatorParams::camera_height)
       .def_readwrite("camera_vfov_deg", &planning::ValidatorParams::camera_vfov_deg)
+      .def_readwrite("camera_steepest_deg", &planning::ValidatorParams::camera_steepest_deg,
+                     "the steepest downward ray any camera saw (deg; floor cameras), or None for the level views "
+                     "alone; aonav.validator_params_for(params, observation) sets it with the viewpoint")
       .def_property(
           "viewpoint",
           [](const planning::ValidatorParams& p) -> py::object {

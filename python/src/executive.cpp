@@ -293,6 +293,18 @@ void bindExecutive(py::module_& m) {
       .def_property_readonly("safety", [](const ProposalStepHolder& self) { return executive::toString(self.config.safety); });
 
   m.def(
+      "validator_params_for",
+      [](const planning::ValidatorParams& params, const std::shared_ptr<Observation>& observation) {
+        if (!observation) throw py::value_error("observation: None");
+        return executive::validatorParamsFor(params, *observation);
+      },
+      "params"_a, "observation"_a,
+      "The validator's parameters for the map an observation built: its viewpoint (the agent's pose), camera "
+      "height and field of view, and with floor cameras (Observation.map_views) camera_steepest_deg, as the "
+      "executive's ProposalStep takes them; ValueError when a floor-camera observation's camera does not stand "
+      "at the cameras' centre.");
+
+  m.def(
       "run_episode",
       [](const sim::Episode& episode, const std::shared_ptr<sim::Scene>& scene, const Config& config) {
         if (!scene) throw py::value_error("scene: None");

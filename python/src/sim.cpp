@@ -171,8 +171,8 @@ void bindSim(py::module_& m) {
            "the agent's foot point (AgentPose or (x, y, z, yaw)), facing front/left/back/right, with an optional "
            "rgb {view: HxWx3 uint8}. floor_depth {view: HxW}: floor cameras at the same place and heading tilted "
            "floor_pitch_deg toward the floor (a Habitat depth sensor with orientation [-pitch, 0, 0]), for the map "
-           "alone (map_views): they see the floor the level views cannot, and the validator's blind region shrinks "
-           "to what no camera sees.")
+           "alone (map_views): they see the floor the level views cannot; aonav.validator_params_for(params, obs) "
+           "gives the validator the blind region of all the cameras (what no camera sees).")
       .def_property_readonly("views", [](const std::shared_ptr<Observation>& o) {
         py::list views;
         for (auto& v : o->views) views.append(std::shared_ptr<ObservationView>(o, &v));

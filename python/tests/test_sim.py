@@ -196,3 +196,24 @@ def test_nan_or_infinite_points_are_a_value_error_naming_the_point():
     with pytest.raises(ValueError, match="success_distance"):
         aonav.compute_metrics(e, t, success_distance=float("nan"))
     assert math.isfinite(aonav.compute_metrics(e, t)["ndtw"])
+
+
+def test_validator_params_for_a_floor_camera_observation_shrink_the_blind_region(scene):
+    """Issue 23: the map a floor-camera observation built is judged with the blind region of all its
+    cameras: validator_params_for sets the viewpoint and camera_steepest_deg; a path through the near
+    floor the map never saw is then unknown instead of assumed."""
+    pose = scene.random_agent_pose(seed=3)
+    obs = scene.render(pose, aonav.SimParams(view_size=64, floor_camera_size=48))
+    params = aonav.validator_params_for(aonav.ValidatorParams(), obs)
+    assert params.camera_steepest_deg == pytest.approx(45.0 + math.degrees(math.atan(23.5 / 24.0)))
+    assert params.viewpoint[:3] == pytest.approx(tuple(pose.p_WB))
+    level = scene.render(pose, aonav.SimParams(view_size=64, floor_cameras=False))
+    assert aonav.validator_params_for(aonav.ValidatorParams(), level).camera_steepest_deg is None
+    # The level views' map judged with the floor cameras' region: the near floor is not blind any more.
+    seen = aonav.OccupancyMap()
+    seen.insert_observation(level)
+    foot = np.asarray(pose.p_WB)
+    near = np.array([foot, foot + [0.3, 0.0, 0.0]])
+    assert aonav.PathValidator(seen, aonav.validator_params_for(aonav.ValidatorParams(), level)).check(near).segments[0].status != "unknown"
+    strict = aonav.PathValidator(seen, params)
+    assert strict.check(near).segments[0].status == "unknown"

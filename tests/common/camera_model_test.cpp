@@ -162,7 +162,8 @@ TEST(ViewPoses, FloorCamerasTiltTowardTheFloorAndTheirSteepestRayIsExact) {
   std::uniform_int_distribution<int> side(16, 64);
   int straight_down = 0;
   for (int trial = 0; trial < 200; ++trial) {
-    const CameraModel camera(CameraIntrinsics::fromHfov(side(rng), side(rng), fov(rng)));
+    const double hfov = fov(rng);
+    const CameraModel camera(CameraIntrinsics::fromHfov(side(rng), side(rng), hfov));
     Eigen::Isometry3d X_WC = pitchedCameraPose({0, 0, 1}, yaw(rng), pitch(rng));
     if (trial % 2) X_WC.linear() = X_WC.linear() * Eigen::AngleAxisd(roll(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
     const auto& k = camera.intrinsics();
@@ -176,7 +177,7 @@ TEST(ViewPoses, FloorCamerasTiltTowardTheFloorAndTheirSteepestRayIsExact) {
     const double got = steepestDepression(camera, X_WC);
     // Never below a pixel's own ray; above it only by what lies between pixel centres.
     EXPECT_GE(got, steepest - 1e-9) << "trial " << trial;
-    EXPECT_LE(got, steepest + 3.0 * fov(rng) / k.width + 1e-9) << "trial " << trial;
+    EXPECT_LE(got, steepest + 3.0 * hfov / k.width + 1e-9) << "trial " << trial;
     if (got >= kPi / 2) ++straight_down;
   }
   EXPECT_GT(straight_down, 0) << "some cameras see straight down";

@@ -2,6 +2,7 @@
 #include "aonav/executive/proposal_step.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -11,6 +12,7 @@
 #include <random>
 #include <regex>
 #include <sstream>
+#include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -43,6 +45,42 @@ struct World {
 };
 
 std::optional<std::string> noSecrets(const std::string&) { return std::nullopt; }
+
+// Issue 23: floor cameras narrow the blind region to the cone under the cameras' centre, the
+// steepest ray of every camera; so every camera must stand at that centre: a displaced or non-rigid
+// one is refused by name (fail closed: a camera elsewhere sees into the cone).
+TEST(ValidatorParamsFor, FloorCamerasGiveTheSteepestRayAndEveryCameraMustStandAtTheCentre) {
+  const World world;
+  const Observation obs = world.observe(3);  // floor cameras on by default, 128 px
+  ASSERT_EQ(obs.map_views.size(), 4u);
+  const planning::ValidatorParams vp = validatorParamsFor(planning::ValidatorParams{}, obs);
+  ASSERT_TRUE(vp.camera_steepest_deg.has_value());
+  EXPECT_NEAR(*vp.camera_steepest_deg, 45.0 + std::atan(63.5 / 64.0) * 180.0 / kPi, 1e-9)
+      << "the floor cameras' bottom row centre";
+  Observation level = obs;
+  level.map_views.clear();
+  EXPECT_FALSE(validatorParamsFor(planning::ValidatorParams{}, level).camera_steepest_deg.has_value());
+  auto refusal = [](const Observation& o) {
+    try {
+      validatorParamsFor(planning::ValidatorParams{}, o);
+    } catch (const InvalidArgument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  Observation moved = obs;
+  moved.map_views[1].X_WC.translation().x() += 0.05;
+  EXPECT_NE(refusal(moved).find("map_views[1].X_WC"), std::string::npos) << refusal(moved);
+  Observation sheared = obs;
+  sheared.map_views[2].X_WC.linear()(0, 1) += 0.1;
+  EXPECT_NE(refusal(sheared).find("map_views[2].X_WC: not a finite rigid transform"), std::string::npos);
+  Observation level_moved = obs;
+  level_moved.views[3].X_WC.translation().y() -= 0.02;
+  EXPECT_NE(refusal(level_moved).find("views[3].X_WC"), std::string::npos);
+  Observation nudged = obs;
+  nudged.map_views[0].X_WC.translation().z() += 0.5 * kCameraCentreTolerance;
+  EXPECT_EQ(refusal(nudged), "") << "within the tolerance";
+}
 
 TEST(ProposalStep, UnprojectsChainsAndAppliesEachSafetyMode) {
   const World world;

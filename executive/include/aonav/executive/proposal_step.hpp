@@ -127,8 +127,15 @@ using ValidatorFactory = std::function<std::unique_ptr<planning::PathValidator>(
 ValidatorFactory octreeValidatorFactory();
 
 /// The validator's parameters for one observation: the blind region of its cameras (height and
-/// vertical field of view read from the first view, heading from the agent) at the agent's pose.
+/// vertical field of view read from the first view, heading from the agent) at the agent's pose;
+/// with map views (floor cameras) also camera_steepest_deg, the steepest ray of every camera.
+/// @throws InvalidArgument naming the view when, with map views, a camera's pose is not rigid or it
+/// stands more than kCameraCentreTolerance from the cameras' centre above the foot point (the
+/// apex of the blind region's cone).
 planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& params, const Observation& obs);
+
+/// How far a camera may stand from the cameras' centre when floor cameras narrow the blind region (m).
+constexpr double kCameraCentreTolerance = 1e-3;
 
 /// One AO-Planner decision with the safety layer: ground masks, markers, concurrent low-level
 /// calls, unprojection of the marker chains, validation, repairs (concurrent, up to 4 threads),

@@ -33,7 +33,7 @@ struct SimParams {
   /// Floor cameras: four more depth cameras at the level views' headings and height, tilted
   /// floor_camera_pitch toward the floor, for the map alone (Observation::map_views; the proposer
   /// never sees them). At 45 deg with the level views' 90 deg field of view their bottom rows meet
-  /// straight down, so no floor around the robot is left unseen (the level views alone never see
+  /// straight down, so only the column straight under them is left unseen (the level views alone never see
   /// the floor within camera_height / tan(vfov / 2) of their foot: their blind region). On by
   /// default (config sim.floor_cameras); AO-Planner itself has only the level views.
   bool floor_cameras = true;
