@@ -370,6 +370,9 @@ RegressionCase readCase(const std::string& directory) {
       throwInvalid(file + ": camera_steepest_deg", deg, "must be in (0, 90] deg (the steepest ray the cameras saw)");
     }
     if (!c.viewpoint) throw InvalidArgument(file + ": camera_steepest_deg: given without a viewpoint");
+    if (doc["observation"]) {
+      throw InvalidArgument(file + ": camera_steepest_deg: given with an observation (its views give their own)");
+    }
     c.camera_steepest_deg = deg;
   }
   if (c.map_file.empty() && c.observation_dir.empty()) {
@@ -729,7 +732,10 @@ RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
       y << YAML::Null;  // heading unknown: the inscribed cone
     }
     y << YAML::EndSeq;
-    if (spec.camera_steepest_deg) y << YAML::Key << "camera_steepest_deg" << YAML::Value << *spec.camera_steepest_deg;
+    // A case with views takes their own (readCase refuses both).
+    if (spec.camera_steepest_deg && !spec.observation) {
+      y << YAML::Key << "camera_steepest_deg" << YAML::Value << *spec.camera_steepest_deg;
+    }
   }
   if (spec.scene_mesh != nullptr) {
     sim::writeMesh(*spec.scene_mesh, (dir / "scene.obj").string());

@@ -7,6 +7,7 @@
 #include <limits>
 #include <cstring>
 #include <sstream>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -169,6 +170,18 @@ Observation readObservation(const std::string& directory) {
     }
   } catch (const json::exception& e) {
     throw InvalidArgument(file + ": " + e.what());
+  }
+  // One view per direction in each list: its images are named by it, so a second one would pair one
+  // view's pose with the other's pictures.
+  for (const auto& [list, name] : {std::pair{&obs.views, "views"}, std::pair{&obs.map_views, "map_views"}}) {
+    for (size_t i = 0; i < list->size(); ++i) {
+      for (size_t j = 0; j < i; ++j) {
+        if ((*list)[i].direction == (*list)[j].direction) {
+          throwInvalid(file + ": " + name + "[" + std::to_string(i) + "].name", viewName((*list)[i].direction),
+                       std::string("given twice (also ") + name + "[" + std::to_string(j) + "])");
+        }
+      }
+    }
   }
   return obs;
 }

@@ -136,6 +136,9 @@ TEST(Regression, BadCaseFilesAreNamedErrors) {
   expectError("case.yaml", yaml + "camera_steepest_deg: 89\n", "without a viewpoint");
   expectError("case.yaml", yaml + "viewpoint: [0, 0, 0, 0]\ncamera_steepest_deg: 95\n", "camera_steepest_deg");
   expectError("case.yaml", yaml + "viewpoint: [0, 0, 0, 0]\ncamera_steepest_deg: .nan\n", "camera_steepest_deg");
+  fs::create_directories(dir + "/views");
+  expectError("case.yaml", yaml + "observation: views\nviewpoint: [0, 0, 0, 0]\ncamera_steepest_deg: 89\n",
+              "given with an observation");
   expectError("proposals.json", "{\"proposals\": [{\"id\": 1, \"points\": [[0, 0]]}]}", "proposals[0].points[0]");
   expectError("proposals.json", "{\"proposals\": [{\"id\": 1, \"view\": \"front\", \"pixels\": [[1, 2]]}]}",
               "needs the case's observation");

@@ -640,6 +640,18 @@ TEST(OccupancyMapBuilder, MapViewsAreMappedAfterTheLevelViewsAndSurviveAnObserva
     EXPECT_EQ(read.map_views[i].depth.data, obs.map_views[i].depth.data) << "millimetres round-trip exactly here";
     EXPECT_EQ(read.views[i].depth.data, obs.views[i].depth.data);
   }
+  // Two map views of one direction would share one file name: refused, naming both.
+  Observation twice = obs;
+  twice.map_views[3].direction = ViewDirection::kLeft;
+  std::filesystem::remove_all(folder);
+  writeObservation(twice, folder);
+  try {
+    readObservation(folder);
+    ADD_FAILURE() << "two left map views read";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("map_views[3].name"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("map_views[1]"), std::string::npos) << e.what();
+  }
   std::filesystem::remove_all(folder);
 }
 

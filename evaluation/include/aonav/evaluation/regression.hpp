@@ -83,7 +83,8 @@ struct RegressionCase {
   /// region of a case without views (views give their own). Neither: no blind region.
   std::optional<planning::Viewpoint> viewpoint;
   /// `camera_steepest_deg`: with `viewpoint`, the steepest ray the cameras saw (floor cameras; see
-  /// planning::ValidatorParams::camera_steepest_deg); absent: the level views alone.
+  /// planning::ValidatorParams::camera_steepest_deg); absent: the level views alone. Refused with
+  /// `observation` (the views give their own).
   std::optional<double> camera_steepest_deg;
   std::string scene;                    ///< resolved mesh path or builtin:K, or empty (no ground truth)
   std::string scene_entry;              ///< `scene` as written in case.yaml
@@ -157,7 +158,7 @@ struct CaseSpec {
   std::shared_ptr<const octomap::OcTree> map;  ///< written as map.bt (or null)
   std::optional<Observation> observation;      ///< written under views/ (or none)
   std::optional<planning::Viewpoint> viewpoint;  ///< written as `viewpoint:` (the views' own otherwise)
-  std::optional<double> camera_steepest_deg;     ///< written as `camera_steepest_deg:` with the viewpoint
+  std::optional<double> camera_steepest_deg;     ///< written as `camera_steepest_deg:` with the viewpoint, not with views
   const sim::TriangleMesh* scene_mesh = nullptr;  ///< written as scene.obj (or null)
   std::string scene_reference;                 ///< else a scene source to name (builtin:K or a path)
   sim::MeshLoadParams scene_load;              ///< how to load scene_reference when it is a file
