@@ -82,4 +82,9 @@ double rayBoxDistance(const Eigen::Vector3d& origin, const Eigen::Vector3d& dire
   return t0;
 }
 
+bool isFiniteRigidTransform(const Eigen::Isometry3d& X) {
+  const Eigen::Matrix3d R = X.linear();
+  return R.allFinite() && X.translation().allFinite() && (R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6);
+}
+
 }  // namespace aonav

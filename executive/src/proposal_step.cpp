@@ -10,6 +10,7 @@
 #include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/geometry.hpp"
 #include "aonav/common/thread_pool.hpp"
 #include "aonav/perception/annotation.hpp"
 
@@ -69,11 +70,7 @@ planning::ValidatorParams validatorParamsFor(const planning::ValidatorParams& pa
       for (size_t i = 0; i < list->size(); ++i) {
         const ObservationView& view = (*list)[i];
         const std::string field = std::string("observation.") + name + "[" + std::to_string(i) + "].X_WC";
-        const Eigen::Matrix3d R = view.X_WC.linear();
-        if (!R.allFinite() || !view.X_WC.translation().allFinite() ||
-            !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6)) {
-          throw InvalidArgument(field + ": not a finite rigid transform");
-        }
+        if (!isFiniteRigidTransform(view.X_WC)) throw InvalidArgument(field + ": not a finite rigid transform");
         const double off = (view.X_WC.translation() - apex).norm();
         if (off > kCameraCentreTolerance) {
           throwInvalid(field, view.X_WC.translation().transpose(),

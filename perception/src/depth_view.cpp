@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/geometry.hpp"
 
 namespace aonav::perception {
 
@@ -54,11 +55,7 @@ void validateDepthView(const DepthView& view, const std::string& name) {
     throw InvalidArgument(name + " = " + size.str() + ": does not match the camera's " +
                           std::to_string(k.width) + "x" + std::to_string(k.height));
   }
-  const Eigen::Matrix3d R = view.X_WC.linear();
-  if (!R.allFinite() || !view.X_WC.translation().allFinite() ||
-      !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6)) {
-    throw InvalidArgument(name + ".X_WC: not a finite rigid transform");
-  }
+  if (!isFiniteRigidTransform(view.X_WC)) throw InvalidArgument(name + ".X_WC: not a finite rigid transform");
 }
 
 }  // namespace aonav::perception

@@ -11,20 +11,14 @@
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
+#include "support/error_message.hpp"
 
 namespace aonav {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string message(const std::function<void()>& call) {
-  try {
-    call();
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing::message;
 
 TEST(FileNameComponent, AcceptsIdsAsAonavWritesThem) {
   for (const std::string& name : std::vector<std::string>{"000017", "ep_3.a-b", "a..b", "x y", std::string(kMaxFileNameComponentBytes, 'a')}) {

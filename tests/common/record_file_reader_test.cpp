@@ -14,20 +14,14 @@
 #include <vector>
 
 #include "aonav/common/errors.hpp"
+#include "support/error_message.hpp"
 
 namespace aonav {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string message(const std::function<void()>& call) {
-  try {
-    call();
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing::message;
 
 class RecordFileReaderTest : public ::testing::Test {
  protected:

@@ -15,19 +15,13 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/path_io.hpp"
+#include "support/error_message.hpp"
 #include "support/file_size_cap.hpp"
 
 namespace aonav {
 namespace {
 
-std::string message(const std::function<void()>& call) {
-  try {
-    call();
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing::message;
 
 TEST(ReadTextFile, RefusesAFileLargerThanItsLimitNamingTheLimit) {
   const std::string file = (std::filesystem::temp_directory_path() / "aonav_text_limit_test.txt").string();

@@ -21,4 +21,7 @@ bool sweptCylinderHitsBox(const Eigen::Vector2d& a, const Eigen::Vector2d& b, do
 double rayBoxDistance(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
                       const Eigen::AlignedBox3d& box);
 
+/// A finite rigid transform: finite entries and an orthonormal rotation (R^T R = I within 1e-6).
+bool isFiniteRigidTransform(const Eigen::Isometry3d& X);
+
 }  // namespace aonav
