@@ -27,7 +27,7 @@ aonav_add_test_suite(perception
   SOURCES perception/occupancy_map_builder_test.cpp perception/map_update_agreement_test.cpp
           perception/map_io_test.cpp perception/frame_sequence_test.cpp
           perception/ground_segmenters_test.cpp perception/writes_test.cpp
-          perception/top_down_image_test.cpp
+          perception/top_down_image_test.cpp perception/annotation_test.cpp
   LIBS aonav::perception aonav::sim opencv_core opencv_imgcodecs)
 target_include_directories(aonav_perception_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 

@@ -48,6 +48,49 @@ RgbImage drawMarkers(const RgbImage& rgb, const ViewMarkers& markers) {
   return fromMat(image);
 }
 
+namespace {
+int overlapArea(const cv::Rect& a, const cv::Rect& b) { return (a & b).area(); }
+}  // namespace
+
+std::vector<PixelBox> layoutTags(const std::vector<Eigen::Vector2d>& anchors, const std::vector<Eigen::Vector2i>& sizes,
+                                 int width, int height) {
+  if (anchors.size() != sizes.size()) throw InvalidArgument("layoutTags: one size per anchor");
+  if (width <= 0 || height <= 0) throw InvalidArgument("layoutTags: empty image");
+  // Top-left offsets from the anchor, in units of the tag's size, and the way each moves farther out.
+  struct Place {
+    double x, y, dx, dy;
+  };
+  static const Place kPlaces[] = {{-0.5, -1, 0, -1}, {-0.5, 0, 0, 1}, {0, -0.5, 1, 0}, {-1, -0.5, -1, 0},
+                                  {0, -1, 1, -1},    {-1, -1, -1, -1}, {0, 0, 1, 1},   {-1, 0, -1, 1}};
+  std::vector<cv::Rect> placed;
+  std::vector<PixelBox> out;
+  for (size_t i = 0; i < anchors.size(); ++i) {
+    if (sizes[i].x() <= 0 || sizes[i].y() <= 0) throw InvalidArgument("layoutTags: a tag size is not positive");
+    const int w = std::min(sizes[i].x(), width), h = std::min(sizes[i].y(), height);
+    const double step = std::max(2.0, h / 2.0);
+    cv::Rect best;
+    int best_overlap = -1;
+    for (int ring = 0; ring <= 8 && best_overlap != 0; ++ring) {
+      for (const Place& p : kPlaces) {
+        const double x = anchors[i].x() + p.x * w + p.dx * ring * step;
+        const double y = anchors[i].y() + p.y * h + p.dy * ring * step;
+        const cv::Rect box(std::clamp(static_cast<int>(std::lround(x)), 0, width - w),
+                           std::clamp(static_cast<int>(std::lround(y)), 0, height - h), w, h);
+        int overlap = 0;
+        for (const cv::Rect& other : placed) overlap += overlapArea(box, other);
+        if (best_overlap < 0 || overlap < best_overlap) {
+          best = box;
+          best_overlap = overlap;
+        }
+        if (overlap == 0) break;
+      }
+    }
+    placed.push_back(best);
+    out.push_back({best.x, best.y, best.width, best.height});
+  }
+  return out;
+}
+
 RgbImage drawCandidates(const RgbImage& rgb, const std::vector<CandidateDrawing>& candidates) {
   static const cv::Scalar kColours[] = {{230, 25, 75},  {60, 180, 75},  {0, 130, 200}, {245, 130, 48},
                                         {145, 30, 180}, {70, 240, 240}, {240, 50, 230}, {210, 245, 60}};
@@ -55,21 +98,38 @@ RgbImage drawCandidates(const RgbImage& rgb, const std::vector<CandidateDrawing>
   const double scale = image.cols / 512.0;
   const int thickness = std::max(2, static_cast<int>(std::lround(3 * scale)));
   const double font = std::max(0.4, 0.6 * scale);
+  // Every path first, then every tag, so that no path runs over a tag.
+  std::vector<size_t> tagged;
+  std::vector<Eigen::Vector2d> anchors;
+  std::vector<Eigen::Vector2i> sizes;
   for (size_t i = 0; i < candidates.size(); ++i) {
     const CandidateDrawing& c = candidates[i];
     if (c.pixels.empty()) continue;
-    const cv::Scalar colour = kColours[i % 8];
     for (size_t k = 1; k < c.pixels.size(); ++k) {
-      cv::line(image, toPoint(c.pixels[k - 1]), toPoint(c.pixels[k]), colour, thickness, cv::LINE_AA);
+      cv::line(image, toPoint(c.pixels[k - 1]), toPoint(c.pixels[k]), kColours[i % 8], thickness, cv::LINE_AA);
     }
-    const cv::Point end = toPoint(c.pixels.back());
-    const std::string text = std::to_string(c.id);
+    int baseline = 0;
+    const cv::Size size = cv::getTextSize(std::to_string(c.id), cv::FONT_HERSHEY_SIMPLEX, font, thickness, &baseline);
+    tagged.push_back(i);
+    anchors.push_back(c.pixels.back());
+    sizes.emplace_back(size.width + 8, size.height + 8);
+  }
+  const std::vector<PixelBox> boxes = layoutTags(anchors, sizes, image.cols, image.rows);
+  for (size_t t = 0; t < tagged.size(); ++t) {
+    const cv::Scalar colour = kColours[tagged[t] % 8];
+    const cv::Rect box(boxes[t].x, boxes[t].y, boxes[t].width, boxes[t].height);
+    const cv::Point end = toPoint(anchors[t]);
+    // A tag moved away from its path's end keeps a thin line back to it.
+    const cv::Point nearest(std::clamp(end.x, box.x, box.x + box.width - 1), std::clamp(end.y, box.y, box.y + box.height - 1));
+    if (std::hypot(nearest.x - end.x, nearest.y - end.y) > 3.0) {
+      cv::line(image, end, nearest, colour, std::max(1, thickness / 2), cv::LINE_AA);
+    }
+    cv::rectangle(image, box, colour, cv::FILLED);
+    const std::string text = std::to_string(candidates[tagged[t]].id);
     int baseline = 0;
     const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, font, thickness, &baseline);
-    const cv::Rect box(end.x - size.width / 2 - 4, end.y - size.height - 8, size.width + 8, size.height + 8);
-    cv::rectangle(image, box, colour, cv::FILLED);
-    cv::putText(image, text, {box.x + 4, box.y + size.height + 4}, cv::FONT_HERSHEY_SIMPLEX, font,
-                cv::Scalar(255, 255, 255), std::max(1, thickness - 1), cv::LINE_AA);
+    cv::putText(image, text, {box.x + (box.width - size.width) / 2, box.y + (box.height + size.height) / 2},
+                cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), std::max(1, thickness - 1), cv::LINE_AA);
   }
   return fromMat(image);
 }

@@ -73,6 +73,12 @@ Layout layout(const octomap::OcTree& tree, const TopDownOptions& options, const 
                options.pixels_per_metre, "must be in (0, 1000]");
   requireParam(options.z_max > options.z_min, "z_max", options.z_max, "must exceed z_min");
   requireParam(std::isfinite(options.floor_z), "floor_z", options.floor_z, "must be finite");
+  requireParam(options.fill_holes_m >= 0.0 && options.fill_holes_m <= 1.0, "fill_holes_m", options.fill_holes_m,
+               "must be in [0, 1]");
+  if (options.free_bounds) {
+    requireParam(options.free_bounds->min().allFinite() && options.free_bounds->max().allFinite(), "free_bounds",
+                 options.free_bounds->min().transpose(), "must be finite");
+  }
   Layout l;
   if (options.extent) {
     requireParam(options.extent->min().allFinite() && options.extent->max().allFinite() && !options.extent->isEmpty(),
@@ -124,6 +130,20 @@ Layout layout(const octomap::OcTree& tree, const TopDownOptions& options, const 
     const cv::Rect rect(cv::Point(static_cast<int>(std::floor(a.x)), static_cast<int>(std::floor(a.y))),
                         cv::Point(static_cast<int>(std::ceil(b.x)), static_cast<int>(std::ceil(b.y))));
     cv::rectangle(tree.isNodeOccupied(*it) ? l.occupied : l.free, rect, cv::Scalar(255), cv::FILLED);
+  }
+  if (options.fill_holes_m > 0.0) {
+    const int k = static_cast<int>(std::ceil(options.fill_holes_m * l.s)) + 1;
+    cv::morphologyEx(l.occupied, l.occupied, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
+  }
+  if (options.free_bounds) {
+    // Pixels whose centre lies outside the bounds lose their free space.
+    cv::Mat inside(l.map_height, l.map_width, CV_8UC1, cv::Scalar(0));
+    const cv::Point2d a = l.toPixel(options.free_bounds->min().x(), options.free_bounds->max().y());
+    const cv::Point2d b = l.toPixel(options.free_bounds->max().x(), options.free_bounds->min().y());
+    const cv::Rect bounds(cv::Point(static_cast<int>(std::lround(a.x)), static_cast<int>(std::lround(a.y))),
+                          cv::Point(static_cast<int>(std::lround(b.x)), static_cast<int>(std::lround(b.y))));
+    inside(bounds & cv::Rect(0, 0, l.map_width, l.map_height)).setTo(cv::Scalar(255));
+    l.free.setTo(cv::Scalar(0), inside == 0);
   }
   l.free.setTo(cv::Scalar(0), l.occupied);  // any obstacle in the slice shows
   if (!options.title.empty()) l.title_lines = wrap(options.title, l.width - 16);
@@ -202,10 +222,56 @@ void drawCross(cv::Mat& image, const cv::Point2d& c, const cv::Scalar& colour) {
   cv::line(image, c + cv::Point2d(-5, 5), c + cv::Point2d(5, -5), colour, 2, cv::LINE_AA);
 }
 
+// The corners of an octagon (flat top) or a diamond around c.
+std::vector<cv::Point2d> polygonPoints(Glyph glyph, const cv::Point2d& c, double r) {
+  std::vector<cv::Point2d> points;
+  const int n = glyph == Glyph::kOctagon ? 8 : 4;
+  const double phase = glyph == Glyph::kOctagon ? kPi / 8 : 0.0;
+  for (int k = 0; k < n; ++k) {
+    const double a = phase + 2 * kPi * k / n;
+    points.emplace_back(c.x + r * std::cos(a), c.y + r * std::sin(a));
+  }
+  return points;
+}
+
+void fillPolygon(cv::Mat& image, const std::vector<cv::Point2d>& corners, const cv::Scalar& colour) {
+  std::vector<cv::Point> points;
+  constexpr int kShift = 4;  // sub-pixel corners
+  for (const auto& p : corners) points.emplace_back(static_cast<int>(std::lround(p.x * (1 << kShift))), static_cast<int>(std::lround(p.y * (1 << kShift))));
+  cv::fillPoly(image, std::vector<std::vector<cv::Point>>{points}, colour, cv::LINE_AA, kShift);
+}
+
+// A glyph in `colour` with a white outline, so that it shows on a line of its own colour.
+void drawGlyph(cv::Mat& image, Glyph glyph, const cv::Point2d& c, double r, const cv::Scalar& colour) {
+  const cv::Scalar white(255, 255, 255);
+  switch (glyph) {
+    case Glyph::kNone: return;
+    case Glyph::kOctagon:
+    case Glyph::kDiamond: {
+      const double grow = glyph == Glyph::kDiamond ? 1.41 : 1.0;  // a diamond's corners are on its radius
+      fillPolygon(image, polygonPoints(glyph, c, grow * r + 2), white);
+      fillPolygon(image, polygonPoints(glyph, c, grow * r), colour);
+      return;
+    }
+    case Glyph::kSquare: {
+      const cv::Rect2d box(c.x - r, c.y - r, 2 * r, 2 * r);
+      cv::rectangle(image, box.tl(), box.br(), white, 5, cv::LINE_AA);
+      cv::rectangle(image, box.tl(), box.br(), colour, 2, cv::LINE_AA);
+      return;
+    }
+    case Glyph::kRing:
+      cv::circle(image, c, static_cast<int>(std::lround(r)), white, 5, cv::LINE_AA);
+      cv::circle(image, c, static_cast<int>(std::lround(r)), colour, 2, cv::LINE_AA);
+      return;
+  }
+}
+
 // An overlay's legend sample in a 30 px wide slot from `left` at height `y`.
 void drawSample(cv::Mat& image, const Overlay& o, int left, int y) {
   const cv::Scalar colour(o.rgb[2], o.rgb[1], o.rgb[0]);
-  if (o.thickness == 0) {
+  if (o.glyph != Glyph::kNone) {
+    drawGlyph(image, o.glyph, {left + 15.0, static_cast<double>(y)}, std::min(o.glyph_radius, 7.0), colour);
+  } else if (o.thickness == 0) {
     drawCross(image, {left + 15.0, static_cast<double>(y)}, colour);
   } else if (o.circle_radius > 0.0) {
     drawPolyline(image, circlePoints({left + 15.0, static_cast<double>(y)}, 7.0), colour, std::min(o.thickness, 2), o.style);
@@ -232,6 +298,10 @@ cv::Mat renderPng(const Layout& l, const std::vector<Overlay>& overlays) {
   for (const Overlay& o : overlays) {
     const cv::Scalar colour(o.rgb[2], o.rgb[1], o.rgb[0]);
     const std::vector<cv::Point2d> pixels = pixelsOf(l, o.points);
+    if (o.glyph != Glyph::kNone) {
+      for (const auto& c : pixels) drawGlyph(map, o.glyph, c, o.glyph_radius, colour);
+      continue;
+    }
     if (o.circle_radius > 0.0) {
       for (const auto& c : pixels) drawPolyline(map, circlePoints(c, o.circle_radius * l.s), colour, std::max(1, o.thickness), o.style);
     } else if (o.thickness > 0) {
@@ -344,6 +414,33 @@ std::string svgCircle(const cv::Point2d& c, double r, const std::array<std::uint
   return out.str();
 }
 
+std::string svgGlyph(Glyph glyph, const cv::Point2d& c, double r, const std::array<std::uint8_t, 3>& rgb) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(2);
+  switch (glyph) {
+    case Glyph::kNone: break;
+    case Glyph::kOctagon:
+    case Glyph::kDiamond:
+      out << "<polygon fill=\"" << rgbText(rgb) << "\" stroke=\"white\" stroke-width=\"2\" points=\"";
+      for (const auto& p : polygonPoints(glyph, c, (glyph == Glyph::kDiamond ? 1.41 : 1.0) * r + 1)) out << p.x << "," << p.y << " ";
+      out << "\"/>\n";
+      break;
+    case Glyph::kSquare:
+      for (const auto& [stroke, width] : {std::pair<std::string, int>{"white", 5}, {rgbText(rgb), 2}}) {
+        out << "<rect x=\"" << c.x - r << "\" y=\"" << c.y - r << "\" width=\"" << 2 * r << "\" height=\"" << 2 * r
+            << "\" fill=\"none\" stroke=\"" << stroke << "\" stroke-width=\"" << width << "\"/>\n";
+      }
+      break;
+    case Glyph::kRing:
+      for (const auto& [stroke, width] : {std::pair<std::string, int>{"white", 5}, {rgbText(rgb), 2}}) {
+        out << "<circle cx=\"" << c.x << "\" cy=\"" << c.y << "\" r=\"" << r << "\" fill=\"none\" stroke=\"" << stroke
+            << "\" stroke-width=\"" << width << "\"/>\n";
+      }
+      break;
+  }
+  return out.str();
+}
+
 std::string svgText(double x, double y, const std::string& text) {
   std::ostringstream out;
   out << std::fixed << std::setprecision(1) << "<text x=\"" << x << "\" y=\"" << y
@@ -367,7 +464,9 @@ std::string renderSvg(const Layout& l, const std::vector<Overlay>& overlays) {
   for (const Overlay* o : l.legend) {
     y += kLegendLine;
     const double cy = y - 6;
-    if (o->thickness == 0) {
+    if (o->glyph != Glyph::kNone) {
+      svg << svgGlyph(o->glyph, {25, cy}, std::min(o->glyph_radius, 7.0), o->rgb);
+    } else if (o->thickness == 0) {
       svg << svgCross({25, cy}, o->rgb);
     } else if (o->circle_radius > 0.0) {
       svg << svgCircle({25, cy}, 7, o->rgb, std::min(o->thickness, 2), o->style);
@@ -378,7 +477,10 @@ std::string renderSvg(const Layout& l, const std::vector<Overlay>& overlays) {
     }
     svg << svgText(48, y - 1, o->label);
   }
-  svg << "<g transform=\"translate(0," << l.band << ")\">\n"
+  // The map's group is clipped to the map: a goal circle reaching past the crop stops at its edge.
+  svg << "<defs><clipPath id=\"map\"><rect x=\"0\" y=\"0\" width=\"" << l.map_width << "\" height=\"" << l.map_height
+      << "\"/></clipPath></defs>\n"
+      << "<g transform=\"translate(0," << l.band << ")\">\n<g clip-path=\"url(#map)\">\n"
       << "<rect x=\"0\" y=\"0\" width=\"" << l.map_width << "\" height=\"" << l.map_height << "\" fill=\"rgb(170,170,170)\"/>\n"
       << maskPath(l.free, "rgb(245,245,245)") << maskPath(l.occupied, "rgb(40,40,40)");
   std::ostringstream grid;
@@ -394,6 +496,10 @@ std::string renderSvg(const Layout& l, const std::vector<Overlay>& overlays) {
   if (!grid.str().empty()) svg << "<path fill=\"none\" stroke=\"rgb(190,200,210)\" stroke-width=\"1\" d=\"" << grid.str() << "\"/>\n";
   for (const Overlay& o : overlays) {
     const std::vector<cv::Point2d> pixels = pixelsOf(l, o.points);
+    if (o.glyph != Glyph::kNone) {
+      for (const auto& c : pixels) svg << svgGlyph(o.glyph, c, o.glyph_radius, o.rgb);
+      continue;
+    }
     if (o.circle_radius > 0.0) {
       for (const auto& c : pixels) svg << svgCircle(c, o.circle_radius * l.s, o.rgb, std::max(1, o.thickness), o.style);
     } else if (o.thickness > 0 && pixels.size() > 1) {
@@ -404,13 +510,32 @@ std::string renderSvg(const Layout& l, const std::vector<Overlay>& overlays) {
     }
   }
   const double bar = l.s;
-  svg << "<path stroke=\"black\" stroke-width=\"3\" d=\"M" << l.map_width - bar - 10 << " " << l.map_height - 12 << " L"
+  svg << "</g>\n<path stroke=\"black\" stroke-width=\"3\" d=\"M" << l.map_width - bar - 10 << " " << l.map_height - 12 << " L"
       << l.map_width - 10 << " " << l.map_height - 12 << "\"/>\n"
       << svgText(l.map_width - bar / 2 - 22, l.map_height - 18, "1 m") << "</g>\n</svg>\n";
   return svg.str();
 }
 
 }  // namespace
+
+std::optional<Eigen::AlignedBox2d> occupiedExtent(const octomap::OcTree& tree, const TopDownOptions& options) {
+  if (tree.size() == 0) return std::nullopt;
+  double x0, y0, z0, x1, y1, z1;
+  tree.getMetricMin(x0, y0, z0);
+  tree.getMetricMax(x1, y1, z1);
+  const double bottom = options.floor_z + options.z_min, top = options.floor_z + options.z_max;
+  const octomap::point3d bmin(static_cast<float>(x0), static_cast<float>(y0), static_cast<float>(bottom));
+  const octomap::point3d bmax(static_cast<float>(x1), static_cast<float>(y1), static_cast<float>(top));
+  Eigen::AlignedBox2d box;
+  for (auto it = tree.begin_leafs_bbx(bmin, bmax), end = tree.end_leafs_bbx(); it != end; ++it) {
+    const double half = it.getSize() / 2.0;
+    if (!tree.isNodeOccupied(*it) || it.getZ() + half <= bottom || it.getZ() - half >= top) continue;
+    box.extend(Eigen::Vector2d(it.getX() - half, it.getY() - half));
+    box.extend(Eigen::Vector2d(it.getX() + half, it.getY() + half));
+  }
+  if (box.isEmpty()) return std::nullopt;
+  return box;
+}
 
 void writeTopDownPng(const octomap::OcTree& tree, const TopDownOptions& options,
                      const std::vector<Overlay>& overlays, const std::string& filename) {

@@ -11,6 +11,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/perception/annotation.hpp"
 
@@ -123,6 +124,81 @@ TEST_F(TopDownImage, TheChosenCandidateIsMarkedAndTheRestOfTheViewIsNot) {
   EXPECT_GT(on_path[1], 80);
   EXPECT_LT(on_path[2], 20);
   EXPECT_EQ(pixel(50, 95), (std::array<int, 3>{0, 0, 0})) << "away from the path and the label";
+}
+
+TEST_F(TopDownImage, FreeVoxelsOutsideTheFreeBoundsAreNotDrawn) {
+  TopDownOptions options = roomOptions();
+  options.free_bounds = Eigen::AlignedBox2d(Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 2));
+  writeTopDownPng(roomOnARaisedFloor(), options, {}, file("room.png"));
+  const cv::Mat image = cv::imread(file("room.png"), cv::IMREAD_COLOR);
+  ASSERT_FALSE(image.empty());
+  auto at = [&](double x, double y) { return image.at<cv::Vec3b>(16 + static_cast<int>((2.0 - y) * 50), static_cast<int>(x * 50))[0]; };
+  EXPECT_EQ(at(0.5, 0.5), 245) << "free inside the bounds";
+  EXPECT_EQ(at(0.5, 1.6), 245);
+  EXPECT_EQ(at(1.6, 1.6), 170) << "free outside the bounds is left grey";
+  EXPECT_EQ(at(1.1, 1.1), 40) << "an obstacle outside the bounds still shows";
+}
+
+TEST_F(TopDownImage, HolesInAnObstacleUpToTheGivenWidthAreFilledAndWiderGapsAreNot) {
+  // A 0.5 m block with a one-voxel hole seen free, and beside it two blocks 0.3 m apart.
+  octomap::OcTree tree(0.05);
+  for (double x = 0.025; x < 2.0; x += 0.05) {
+    for (double y = 0.025; y < 2.0; y += 0.05) {
+      const bool block = (x < 0.5 && y < 0.5) || (x > 1.0 && x < 1.3 && y > 1.0) || (x > 1.6 && y > 1.0);
+      const bool hole = std::abs(x - 0.225) < 0.01 && std::abs(y - 0.225) < 0.01;
+      tree.updateNode(x, y, 0.525, block && !hole);
+    }
+  }
+  TopDownOptions options;
+  options.pixels_per_metre = 100;
+  options.extent = Eigen::AlignedBox2d(Eigen::Vector2d(0, 0), Eigen::Vector2d(2, 2));
+  auto at = [&](const cv::Mat& image, double x, double y) {
+    return image.at<cv::Vec3b>(16 + static_cast<int>((2.0 - y) * 100), static_cast<int>(x * 100))[0];
+  };
+  writeTopDownPng(tree, options, {}, file("holes.png"));
+  EXPECT_EQ(at(cv::imread(file("holes.png")), 0.225, 0.225), 245) << "positive control: the hole shows unfilled";
+  options.fill_holes_m = 0.1;
+  writeTopDownPng(tree, options, {}, file("filled.png"));
+  const cv::Mat filled = cv::imread(file("filled.png"));
+  EXPECT_EQ(at(filled, 0.225, 0.225), 40) << "a one-voxel hole is filled";
+  EXPECT_EQ(at(filled, 1.45, 1.5), 245) << "a 0.3 m gap stays open";
+  options.fill_holes_m = 2.0;
+  EXPECT_THROW(writeTopDownPng(tree, options, {}, file("bad.png")), InvalidArgument);
+}
+
+TEST_F(TopDownImage, OccupiedExtentIsTheSlicesObstaclesWithoutTheFloor) {
+  const auto extent = occupiedExtent(roomOnARaisedFloor(), roomOptions());
+  ASSERT_TRUE(extent.has_value());
+  EXPECT_TRUE(extent->isApprox(Eigen::AlignedBox2d(Eigen::Vector2d(1.0, 1.0), Eigen::Vector2d(1.2, 1.2)), 1e-6))
+      << "the post only: " << extent->min().transpose() << " / " << extent->max().transpose();
+  TopDownOptions below = roomOptions();
+  below.floor_z = -5.0;  // a slice under the room holds nothing
+  EXPECT_FALSE(occupiedExtent(roomOnARaisedFloor(), below).has_value());
+}
+
+TEST_F(TopDownImage, GlyphsAreDrawnAndTheGoalCircleIsClippedToTheMapInTheSvg) {
+  Overlay stop;
+  stop.points = {{1.0, 1.0, 2.0}};
+  stop.rgb = {213, 94, 0};
+  stop.glyph = Glyph::kOctagon;
+  stop.glyph_radius = 8;
+  stop.label = "STOP";
+  Overlay ring = stop;
+  ring.glyph = Glyph::kRing;
+  ring.label = "did not move";
+  Overlay goal{{{1.9, 1.9, 2.0}}, {204, 121, 167}, 2, false, "goal", LineStyle::kDashed, 3.0};
+  writeTopDownSvg(roomOnARaisedFloor(), roomOptions(), {stop, ring, goal}, file("glyphs.svg"));
+  const std::string svg = readTextFile(file("glyphs.svg"));
+  EXPECT_NE(svg.find("<polygon fill=\"rgb(213,94,0)\""), std::string::npos) << "the octagon";
+  EXPECT_NE(svg.find("<circle cx=\"50.00\" cy=\"50.00\" r=\"8.00\" fill=\"none\" stroke=\"rgb(213,94,0)\""),
+            std::string::npos)
+      << "the ring";
+  EXPECT_NE(svg.find("clip-path=\"url(#map)\""), std::string::npos);
+  writeTopDownPng(roomOnARaisedFloor(), roomOptions(), {stop}, file("glyphs.png"));
+  const cv::Mat image = cv::imread(file("glyphs.png"), cv::IMREAD_COLOR);
+  const int band = 16 + 20;  // one legend entry
+  const cv::Vec3b centre = image.at<cv::Vec3b>(band + 50, 50);
+  EXPECT_EQ(centre, cv::Vec3b(0, 94, 213)) << "the octagon's fill (BGR)";
 }
 
 }  // namespace

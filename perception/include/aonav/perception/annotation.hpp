@@ -19,7 +19,27 @@ struct CandidateDrawing {
   std::vector<Eigen::Vector2d> pixels; ///< the path's pixels on this view
 };
 
-/// Draws every candidate path with its id on a copy of `rgb` (distinct colours, id at the end).
+/// A pixel rectangle: x, y its top-left corner (px), x right, y down.
+struct PixelBox {
+  int x = 0;
+  int y = 0;
+  int width = 0;
+  int height = 0;
+};
+
+/// Places a tag of size `sizes[i]` (px, width and height) near each `anchors[i]` (px) in a
+/// `width` x `height` image, in order: the first of the positions around the anchor (above it,
+/// below, right, left, the four diagonals, then the same again a step farther out, up to 8 steps
+/// of half the tag's height), each moved inside the image, that overlaps no tag placed before; when
+/// every one overlaps, the one overlapping the placed tags least. Every box lies inside the image
+/// (a tag larger than it is cut to its size). @throws InvalidArgument when the sizes differ in
+/// count from the anchors, a size is not positive, or the image is empty.
+std::vector<PixelBox> layoutTags(const std::vector<Eigen::Vector2d>& anchors, const std::vector<Eigen::Vector2i>& sizes,
+                                 int width, int height);
+
+/// Draws every candidate path with its id on a copy of `rgb` (distinct colours; the id's tag at
+/// the path's end, laid out by layoutTags so that tags stay inside the image and apart, with a thin
+/// line back to the end when a tag had to move away from it).
 RgbImage drawCandidates(const RgbImage& rgb, const std::vector<CandidateDrawing>& candidates);
 
 /// Marks the chosen candidate on a copy of a drawCandidates picture: a translucent yellow band

@@ -21,6 +21,11 @@ namespace aonav::perception {
 /// How an overlay's line is stroked: solid, dashed (dashes of 4 line widths) or dotted.
 enum class LineStyle { kSolid, kDashed, kDotted };
 
+/// A mark drawn at each point of an overlay (in its colour, with a white outline so that it shows
+/// on a line of its own colour): an octagon (a STOP), a hollow square (an end without STOP), a
+/// diamond (a mesh contact), a ring (a robot that did not move, around its start).
+enum class Glyph { kNone, kOctagon, kSquare, kDiamond, kRing };
+
 /// A polyline drawn over the map picture.
 struct Overlay {
   Path3 points;                          ///< in W (m); only x and y are drawn
@@ -32,6 +37,10 @@ struct Overlay {
   /// When > 0 (m), a circle of this radius is drawn around each point in the line style (a goal's
   /// success radius); the points are then not joined.
   double circle_radius = 0.0;
+  /// When not kNone, this glyph is drawn at each point (the points are then not joined) and in the
+  /// legend's sample; an overlay without points and with a label is a legend entry only.
+  Glyph glyph = Glyph::kNone;
+  double glyph_radius = 7.0;  ///< px: half the glyph's width (a ring's radius)
 };
 
 struct TopDownOptions {
@@ -46,7 +55,18 @@ struct TopDownOptions {
   /// map's known extent and the overlays, plus margin.
   std::optional<Eigen::AlignedBox2d> extent;
   std::string title;            ///< drawn above the map, wrapped over as many lines as it needs
+  /// Free voxels outside this region of W's xy plane (m) are not drawn (they stay grey): space that
+  /// rays crossed after leaving the scene through a window or a hole in the scan. Unset: all.
+  std::optional<Eigen::AlignedBox2d> free_bounds;
+  /// Holes in the drawn obstacles up to this width (m) are filled (a morphological closing of the
+  /// occupied mask), for display: on furniture tops the cameras' ray grid beats against the voxel
+  /// grid and leaves single unobserved or free voxels (moire). 0: none. Range [0, 1].
+  double fill_holes_m = 0.0;
 };
+
+/// The region of W's xy plane (m) of the occupied leaves that overlap `options`' slice (the
+/// scene's surfaces the cameras saw, the floor layer left out); nullopt when there is none.
+std::optional<Eigen::AlignedBox2d> occupiedExtent(const octomap::OcTree& tree, const TopDownOptions& options);
 
 /// Writes a top-down PNG of an OctoMap slice: occupied voxels dark, free light, unknown grey,
 /// with overlays (drawn in order: put the thickest first so that thinner ones stay visible on top),
