@@ -1,12 +1,18 @@
 // SPDX-License-Identifier: Apache-2.0
-// `aonav bench`: calls the measurements of benchmarks/ and prints them with their anchors.
+// `aonav bench`: calls the measurements of benchmarks/ and prints them with their anchors, then the
+// targets of issue 24 beside their figures, then one JSON line.
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "aonav/benchmarks/measurements.hpp"
+#include "aonav/benchmarks/report.hpp"
 #include "aonav/benchmarks/statistics.hpp"
 #include "commands.hpp"
 #include "json_output.hpp"
@@ -16,6 +22,12 @@ namespace aonav::apps {
 namespace {
 
 namespace bm = aonav::benchmarks;
+using nlohmann::json;
+
+// R2R-CE val_unseen, the split the throughput projection is for.
+constexpr int kValUnseenEpisodes = 1839;
+// The machines of the --shard example (README's Slurm job array).
+constexpr int kShardMachines = 8;
 
 std::string cpuModel() {
   std::ifstream in("/proc/cpuinfo");
@@ -38,35 +50,23 @@ std::string num(double value, int digits = 1) {
   return buffer;
 }
 
-// One table row: figure, anchor (0 = none), ratio anchor / figure (0 = none) and a note.
+// One table row: figure, anchor (0 = none), ratio (0 = none) and a note.
 void row(const std::string& name, double value, const std::string& unit, double anchor, double ratio,
          const std::string& note) {
   char buffer[1024];
-  std::snprintf(buffer, sizeof buffer, "| %-48s | %9.2f %-3s | %11s | %7s | %s\n", name.c_str(), value, unit.c_str(),
+  std::snprintf(buffer, sizeof buffer, "| %-54s | %9.2f %-3s | %11s | %7s | %s\n", name.c_str(), value, unit.c_str(),
                 anchor > 0.0 ? (num(anchor, 2) + " ms").c_str() : "", ratio > 0.0 ? (num(ratio) + "x").c_str() : "",
                 note.c_str());
   std::cout << buffer;
 }
 
-const char* verdict(bool met) { return met ? "met" : "NOT MET"; }
-
 std::string cm(double spacing) { return std::to_string(static_cast<int>(spacing * 100.0 + 0.5)) + "cm"; }
 
-}  // namespace
+double fraction(size_t part, size_t whole) { return static_cast<double>(part) / static_cast<double>(std::max<size_t>(1, whole)); }
 
-int runBench(const BenchOptions& options) {
-  nlohmann::json line;
-  const double load_before = loadAverage();
-  line["machine_cpu"] = cpuModel();
-  line["machine_threads"] = std::thread::hardware_concurrency();
-  line["machine_load_1m_at_start"] = load_before;
-  std::cout << "aonav bench: " << cpuModel() << ", " << std::thread::hardware_concurrency()
-            << " hardware threads, load average " << load_before << " at start"
-            << (options.quick ? " (--quick: fewer repeats and samples, figures less stable)" : "") << "\n\n";
-  std::cout << "| figure                                         |     aonav     |   anchor    |  ratio  | note\n"
-            << "|------------------------------------------------|---------------|-------------|---------|-----\n";
-
-  // 1. Map update against OctoMap discretize (single-threaded), aonav at 1 and at 2 threads.
+// 1. Map update against OctoMap discretize (single-threaded), aonav at 1 and at 2 threads. Returns
+// the 4x512^2 figures (their map serves the swept check).
+bm::MapUpdateFigures benchMapUpdate(const BenchOptions& options, json& line) {
   std::vector<int> sizes = {256, 512};
   if (!options.quick) sizes.push_back(1024);
   bm::MapUpdateFigures at512;
@@ -78,72 +78,93 @@ int runBench(const BenchOptions& options) {
     mo.seed = options.seed;
     mo.octomap_plain = size == 512;
     bm::MapUpdateFigures f = bm::measureMapUpdate(mo);
+    const std::string views = "map update 4x" + std::to_string(size) + "^2, ";
     const std::string tag = "map_4x" + std::to_string(size);
     const double disc = f.octomap_discretize_ms;
     for (const bm::MapUpdateTimes& t : f.aonav) {
       const std::string th = std::to_string(t.threads) + "t";
-      row("map update 4x" + std::to_string(size) + "^2, " + std::to_string(t.threads) + " thread(s), warm", t.warm_ms, "ms",
-          disc, disc / t.warm_ms, "OctoMap insertPointCloud discretize=true, 1 thread, same points");
-      row("map update 4x" + std::to_string(size) + "^2, " + std::to_string(t.threads) + " thread(s), cold", t.cold_ms, "ms",
-          disc, disc / t.cold_ms, "first insertion of a new builder");
+      row(views + std::to_string(t.threads) + " thread(s), warm", t.warm_ms, "ms", disc, disc / t.warm_ms,
+          "OctoMap insertPointCloud discretize=true, 1 thread, same points");
+      row(views + std::to_string(t.threads) + " thread(s), cold", t.cold_ms, "ms", disc, disc / t.cold_ms,
+          "first insertion of a new builder");
       line[tag + "_ms_" + th] = t.warm_ms;
       line[tag + "_cold_ms_" + th] = t.cold_ms;
       line[tag + "_speedup_vs_octomap_discretize_" + th] = disc / t.warm_ms;
       line[tag + "_cold_speedup_vs_octomap_discretize_" + th] = disc / t.cold_ms;
     }
     if (!f.aonav.empty()) {
-      row("map update 4x" + std::to_string(size) + "^2, 1 thread, warm, sub-voxel evidence", f.aonav_with_evidence_ms,
-          "ms", f.aonav.front().warm_ms, f.aonav_with_evidence_ms / f.aonav.front().warm_ms,
+      row(views + "1 thread, warm, sub-voxel evidence", f.aonav_with_evidence_ms, "ms", f.aonav.front().warm_ms,
+          f.aonav_with_evidence_ms / f.aonav.front().warm_ms,
           "map.subvoxel_evidence: true (opt-in); the ratio is its time over the default's");
     }
     line[tag + "_ms_1t_with_evidence"] = f.aonav_with_evidence_ms;
     line[tag + "_octomap_discretize_ms"] = disc;
     line[tag + "_returns"] = f.returns;
-    line[tag + "_occupied_agreement"] = static_cast<double>(f.occupied_both) / std::max<size_t>(1, f.occupied_reference);
-    line[tag + "_free_agreement"] = static_cast<double>(f.free_both) / std::max<size_t>(1, f.free_reference);
+    line[tag + "_occupied_agreement"] = fraction(f.occupied_both, f.occupied_reference);
+    line[tag + "_free_agreement"] = fraction(f.free_both, f.free_reference);
     if (size == 512) at512 = std::move(f);
   }
-  {
-    const bm::MapUpdateTimes& one = at512.aonav[0];
-    const bm::MapUpdateTimes& two = at512.aonav[1];
-    const double disc = at512.octomap_discretize_ms;
-    row("map update 4x512^2, 2 threads, vs plain insert", two.warm_ms, "ms", at512.octomap_plain_ms,
-        at512.octomap_plain_ms / two.warm_ms, "OctoMap discretize=false (more rays: not equal work)");
-    line["map_ms"] = two.warm_ms;
-    line["map_cold_ms"] = two.cold_ms;
-    line["map_octomap_discretize_ms"] = disc;
-    line["map_octomap_plain_ms"] = at512.octomap_plain_ms;
-    line["map_speedup_vs_octomap_discretize"] = disc / two.warm_ms;
-    line["map_cold_speedup_vs_octomap_discretize"] = disc / two.cold_ms;
-    line["map_speedup_vs_octomap_plain"] = at512.octomap_plain_ms / two.warm_ms;
-    line["map_speedup_vs_octomap_discretize_1t"] = disc / one.warm_ms;
-    line["map_speedup_vs_octomap_discretize_cold_1t"] = disc / one.cold_ms;
-    line["map_speedup_vs_octomap_discretize_2t"] = disc / two.warm_ms;
-    line["map_speedup_vs_octomap_discretize_cold_2t"] = disc / two.cold_ms;
-    line["map_occupied_agreement"] = static_cast<double>(at512.occupied_both) / std::max<size_t>(1, at512.occupied_reference);
-    line["map_free_agreement"] = static_cast<double>(at512.free_both) / std::max<size_t>(1, at512.free_reference);
-  }
+  const bm::MapUpdateTimes& one = at512.aonav[0];
+  const bm::MapUpdateTimes& two = at512.aonav[1];
+  const double disc = at512.octomap_discretize_ms;
+  row("map update 4x512^2, 2 threads, vs plain insert", two.warm_ms, "ms", at512.octomap_plain_ms,
+      at512.octomap_plain_ms / two.warm_ms, "OctoMap discretize=false (more rays: not equal work)");
+  line["map_ms"] = two.warm_ms;
+  line["map_cold_ms"] = two.cold_ms;
+  line["map_octomap_discretize_ms"] = disc;
+  line["map_octomap_plain_ms"] = at512.octomap_plain_ms;
+  line["map_speedup_vs_octomap_discretize"] = disc / two.warm_ms;
+  line["map_cold_speedup_vs_octomap_discretize"] = disc / two.cold_ms;
+  line["map_speedup_vs_octomap_plain"] = at512.octomap_plain_ms / two.warm_ms;
+  line["map_speedup_vs_octomap_discretize_1t"] = disc / one.warm_ms;
+  line["map_speedup_vs_octomap_discretize_cold_1t"] = disc / one.cold_ms;
+  line["map_speedup_vs_octomap_discretize_2t"] = disc / two.warm_ms;
+  line["map_speedup_vs_octomap_discretize_cold_2t"] = disc / two.cold_ms;
+  line["map_occupied_agreement"] = fraction(at512.occupied_both, at512.occupied_reference);
+  line["map_free_agreement"] = fraction(at512.free_both, at512.free_reference);
+  return at512;
+}
 
-  // 2. Swept check against FCL cylinders sampled at 2, 5 and 10 cm, on the 4x512^2 map.
+// 2. Swept check against FCL cylinders sampled at 2, 5 and 10 cm on the 4x512^2 map (equal work:
+// collisions only on both sides), then the same segments under the shipped validator.
+void benchSweptCheck(const BenchOptions& options, const bm::MapUpdateFigures& at512, json& line) {
   std::cerr << "aonav bench: swept check\n";
   const std::vector<double> spacings = {0.02, 0.05, 0.10};
-  const bm::SweptCheckFigures check = bm::measureSweptCheck(at512.map, options.segments, spacings, options.seed);
+  const bm::SweptCheckFigures check =
+      bm::measureSweptCheck(at512.map, options.segments, spacings, options.seed, at512.agent);
+  int exact_missed = 0;
   for (const bm::SampledCheckFigures& s : check.sampled) {
-    row("swept check, " + std::to_string(check.segments) + " segments, vs FCL every " + cm(s.spacing), check.exact_ms, "ms",
-        s.ms, s.ms / check.exact_ms,
-        "1 thread, segments 0.5-3 m; samples: " + std::to_string(s.missed) + " of " + std::to_string(check.exact_hits) +
-            " collisions missed; exact missed " + std::to_string(s.exact_missed) + " of the samples' " +
-            std::to_string(s.hits));
+    row("swept check, " + std::to_string(check.segments) + " segments, vs FCL every " + cm(s.spacing), check.exact_ms,
+        "ms", s.ms, s.ms / check.exact_ms,
+        "1 thread, segments 0.5-3 m, collisions only on both sides; samples: " + std::to_string(s.missed) + " of " +
+            std::to_string(check.exact_hits) + " collisions missed; exact missed " + std::to_string(s.exact_missed) +
+            " of the samples' " + std::to_string(s.hits));
     line["check_speedup_vs_sampled_fcl_" + cm(s.spacing)] = s.ms / check.exact_ms;
     line["check_sampled_missed_" + cm(s.spacing)] = s.missed;
     line["check_exact_missed_" + cm(s.spacing)] = s.exact_missed;
+    exact_missed += s.exact_missed;
   }
+  const double fcl2 = check.sampled.front().ms;
+  row("swept check, same segments, shipped policy", check.shipped_policy_ms, "ms", check.exact_ms,
+      check.shipped_policy_ms / check.exact_ms,
+      "ratio: its time over the collisions-only sweep (what the unknown-space policy and floor check cost); " +
+          std::to_string(check.shipped_policy_not_free) + " of " + std::to_string(check.segments) +
+          " not proven free (" + std::to_string(check.exact_hits) + " collide); FCL@2cm / this " +
+          num(fcl2 / check.shipped_policy_ms) + "x (unequal work: FCL checks neither)");
   line["check_ms_per_segment"] = check.exact_ms / check.segments;
   line["check_exact_collisions"] = check.exact_hits;
   line["check_speedup_vs_sampled_fcl"] = line["check_speedup_vs_sampled_fcl_2cm"];
   line["check_sampled_missed"] = line["check_sampled_missed_2cm"];
+  line["check_exact_missed_total"] = exact_missed;
+  line["check_shipped_policy"] = check.shipped_policy;
+  line["check_shipped_policy_ms_per_segment"] = check.shipped_policy_ms / check.segments;
+  line["check_shipped_policy_cost"] = check.shipped_policy_ms / check.exact_ms;
+  line["check_shipped_policy_not_free"] = check.shipped_policy_not_free;
+  line["check_shipped_policy_speedup_vs_sampled_fcl_2cm"] = fcl2 / check.shipped_policy_ms;
+}
 
-  // 3. Repair under the shipped defaults on maps seen along a route, the grid oracle deciding existence.
+// 3. Repair under the shipped defaults on maps seen along a route, the grid oracle deciding existence.
+void benchRepair(const BenchOptions& options, json& line) {
   std::cerr << "aonav bench: repair\n";
   bm::RepairOptions ro;
   ro.decisions = options.repair_decisions;
@@ -155,8 +176,8 @@ int runBench(const BenchOptions& options) {
       "p95 " + num(bm::percentile(rep.span_ms, 0.95)) + " ms, max " + num(rep_max) + " ms");
   row("repair, solved where a path exists", rep.exists ? 100.0 * rep.solved_where_exists / rep.exists : 0.0, "%", 0, 0,
       std::to_string(rep.solved_where_exists) + "/" + std::to_string(rep.exists) + " (oracle: path exists) of " +
-          std::to_string(rep.spans) + " spans over " + std::to_string(rep.decisions) + " decisions; solved where the oracle found none: " +
-          std::to_string(rep.solved_where_none));
+          std::to_string(rep.spans) + " spans over " + std::to_string(rep.decisions) +
+          " decisions; solved where the oracle found none: " + std::to_string(rep.solved_where_none));
   row("repair, slowest span vs its time budget", rep_max, "ms", rep.budget_ms, 0,
       std::string(bound ? "within" : "OVER") + " repair.time_budget (budget is " + (bound ? "" : "not ") +
           "a bound here); planning max " + num(rep.max_planning_ms) + " ms, " + std::to_string(rep.time_capped) +
@@ -177,8 +198,32 @@ int runBench(const BenchOptions& options) {
   line["repair_budget_ms"] = rep.budget_ms;
   line["repair_budget_is_bound"] = bound;
   line["repair_time_capped"] = rep.time_capped;
+}
 
-  // 4. Whole decisions along a long route at 4x256^2 and 4x512^2.
+// Decisions 2..N of a route (decision 1 maps onto a new map: its own row).
+struct DecisionSummary {
+  std::vector<double> total, map, proposal, control;
+};
+DecisionSummary laterDecisions(const bm::DecisionFigures& d) {
+  DecisionSummary s;
+  for (size_t i = 1; i < d.route.size(); ++i) {
+    s.total.push_back(d.route[i].total_ms);
+    s.map.push_back(d.route[i].map_ms);
+    s.proposal.push_back(d.route[i].proposal_ms);
+    s.control.push_back(d.route[i].control_ms);
+  }
+  return s;
+}
+
+std::string breakdown(const DecisionSummary& s, const bm::DecisionFigures& d) {
+  return std::to_string(s.total.size()) + " decisions on a " + std::to_string(static_cast<int>(d.route_length_m)) +
+         " m route: map " + num(bm::median(s.map)) + " + proposal " + num(bm::median(s.proposal)) + " + control " +
+         num(bm::median(s.control)) + " ms (medians)";
+}
+
+// 4. Whole decisions along a long route at 4x256^2 and 4x512^2 under the shipped configuration, and
+// at 4x256^2 on one core (map.threads 1, the decision's threads pinned to one CPU).
+void benchDecisions(const BenchOptions& options, json& line) {
   for (const int size : {256, 512}) {
     std::cerr << "aonav bench: decisions at 4x" << size << "^2\n";
     bm::DecisionOptions dopt;
@@ -186,151 +231,277 @@ int runBench(const BenchOptions& options) {
     dopt.decisions = size == 256 ? options.decisions : std::max(6, options.decisions / 2);
     dopt.seed = options.seed;
     const bm::DecisionFigures d = bm::measureDecisions(dopt);
-    std::vector<double> total, map, proposal, control;
-    for (size_t i = 1; i < d.route.size(); ++i) {
-      total.push_back(d.route[i].total_ms);
-      map.push_back(d.route[i].map_ms);
-      proposal.push_back(d.route[i].proposal_ms);
-      control.push_back(d.route[i].control_ms);
-    }
-    const double med = bm::median(total), p95 = bm::percentile(total, 0.95);
-    const double target = size == 256 ? 50.0 : 150.0;
+    const DecisionSummary s = laterDecisions(d);
+    const double med = bm::median(s.total), p95 = bm::percentile(s.total, 0.95);
+    const double target = size == 256 ? 50.0 : 150.0;  // issue 13's targets, kept in the JSON
     const std::string tag = "decision_4x" + std::to_string(size);
-    row("decision 4x" + std::to_string(size) + "^2, median (map+proposal+control)", med, "ms", 0, 0,
-        std::to_string(total.size()) + " decisions on a " + std::to_string(static_cast<int>(d.route_length_m)) +
-            " m route: map " + num(bm::median(map)) + " + proposal " + num(bm::median(proposal)) +
-            " + control " + num(bm::median(control)) + " ms; target <= " + std::to_string(static_cast<int>(target)) +
-            " ms " + verdict(med <= target));
-    if (size == 256) {
-      row("decision 4x256^2, p95", p95, "ms", 0, 0, std::string("target <= 80 ms ") + verdict(p95 <= 80.0));
-    } else {
-      row("decision 4x512^2, p95", p95, "ms", 0, 0, "");
-    }
-    row("decision 4x" + std::to_string(size) + "^2, first on a new map", bm::median(d.cold_ms), "ms", 0, 0,
+    const std::string name = "decision 4x" + std::to_string(size) + "^2";
+    row(name + ", median (map+proposal+control)", med, "ms", 0, 0,
+        "shipped settings (map.threads " + std::to_string(d.map_threads) + "); " + breakdown(s, d));
+    row(name + ", p95", p95, "ms", 0, 0, "");
+    row(name + ", first on a new map", bm::median(d.cold_ms), "ms", 0, 0,
         "median of " + std::to_string(d.cold_ms.size()) + " new maps");
     line[tag + "_median_ms"] = med;
     line[tag + "_p95_ms"] = p95;
     line[tag + "_first_cold_ms"] = bm::median(d.cold_ms);
-    line[tag + "_map_ms"] = bm::median(map);
-    line[tag + "_proposal_ms"] = bm::median(proposal);
-    line[tag + "_control_ms"] = bm::median(control);
+    line[tag + "_map_ms"] = bm::median(s.map);
+    line[tag + "_proposal_ms"] = bm::median(s.proposal);
+    line[tag + "_control_ms"] = bm::median(s.control);
     line[tag + "_median_target_met"] = med <= target;
     if (size == 256) {
       line["decision_4x256_p95_target_met"] = p95 <= 80.0;
       line["step_overhead_ms"] = med;
       line["step_overhead_first_decision_ms"] = bm::median(d.cold_ms);
-      line["step_map_update_ms"] = bm::median(map);
-      line["step_proposal_ms"] = bm::median(proposal);
+      line["step_map_update_ms"] = bm::median(s.map);
+      line["step_proposal_ms"] = bm::median(s.proposal);
     }
   }
+  std::cerr << "aonav bench: decisions at 4x256^2 on one core\n";
+  bm::DecisionOptions dopt;
+  dopt.decisions = options.decisions;
+  dopt.cold_samples = 0;
+  dopt.one_core = true;
+  dopt.seed = options.seed;
+  const bm::DecisionFigures d = bm::measureDecisions(dopt);
+  const DecisionSummary s = laterDecisions(d);
+  const double med = bm::median(s.total), p95 = bm::percentile(s.total, 0.95);
+  const std::string how = std::string("map.threads 1, ") +
+                          (d.one_core ? "every thread pinned to one CPU" : "pinning to one CPU FAILED (threads free)");
+  row("decision 4x256^2, one thread, median", med, "ms", 0, 0, how + "; " + breakdown(s, d));
+  row("decision 4x256^2, one thread, p95", p95, "ms", 0, 0, "");
+  line["decision_4x256_1t_median_ms"] = med;
+  line["decision_4x256_1t_p95_ms"] = p95;
+  line["decision_4x256_1t_map_ms"] = bm::median(s.map);
+  line["decision_4x256_1t_proposal_ms"] = bm::median(s.proposal);
+  line["decision_4x256_1t_control_ms"] = bm::median(s.control);
+  line["decision_4x256_1t_pinned"] = d.one_core;
+}
 
-  // 5. Scaling: the same figure along a long route through a large apartment.
-  {
-    std::cerr << "aonav bench: scaling\n";
-    bm::DecisionOptions dopt;
-    dopt.decisions = options.quick ? 50 : 100;
-    dopt.rooms_per_row = 6;
-    dopt.cold_samples = 0;
-    dopt.seed = options.seed;
-    const bm::DecisionFigures d = bm::measureDecisions(dopt);
-    for (const int k : {1, 25, 50, 100}) {
-      if (k > static_cast<int>(d.route.size())) continue;
-      // Decision 1 alone (a new map); later ones the median of the five decisions ending at k.
-      std::vector<double> window, window_map, window_proposal;
-      for (int i = k == 1 ? 1 : std::max(1, k - 4); i <= k; ++i) {
-        const bm::DecisionRecord& r = d.route[static_cast<size_t>(i - 1)];
-        window.push_back(r.total_ms);
-        window_map.push_back(r.map_ms);
-        window_proposal.push_back(r.proposal_ms);
-      }
-      const double first = d.route[0].total_ms;
-      row("decision " + std::to_string(k) + ", 4x256^2, large apartment", bm::median(window), "ms", 0, 0,
-          (k == 1 ? std::string("a new map") : num(bm::median(window) / first) + "x decision 1, median of 5 ending here") +
-              "; map " + num(bm::median(window_map)) + " + proposal " + num(bm::median(window_proposal)) +
-              " ms; map of " + std::to_string(d.route[static_cast<size_t>(k - 1)].map_leaves) + " leaves; scene " +
-              std::to_string(static_cast<int>(d.scene_extent_m)) + " m across");
-      line["scaling_decision_" + std::to_string(k) + "_ms"] = bm::median(window);
-      line["scaling_decision_" + std::to_string(k) + "_map_update_ms"] = bm::median(window_map);
-      line["scaling_decision_" + std::to_string(k) + "_proposal_ms"] = bm::median(window_proposal);
-      line["scaling_decision_" + std::to_string(k) + "_map_leaves"] = d.route[static_cast<size_t>(k - 1)].map_leaves;
+// 5. Scaling and flatness: a 100-decision route (50 with --quick) through a large apartment under
+// the shipped settings, walked `--walks` times on new maps; every figure is a per-decision median
+// over the walks.
+void benchScaling(const BenchOptions& options, json& line) {
+  std::cerr << "aonav bench: scaling (" << options.walks << " walks)\n";
+  bm::DecisionOptions dopt;
+  dopt.decisions = options.quick ? 50 : 100;
+  dopt.rooms_per_row = 6;
+  dopt.cold_samples = 0;
+  dopt.walks = options.walks;
+  dopt.seed = options.seed;
+  const bm::DecisionFigures d = bm::measureDecisions(dopt);
+  std::vector<std::vector<double>> total(d.walks.size()), map(d.walks.size()), proposal(d.walks.size());
+  for (size_t r = 0; r < d.walks.size(); ++r) {
+    for (const bm::DecisionRecord& record : d.walks[r]) {
+      total[r].push_back(record.total_ms);
+      map[r].push_back(record.map_ms);
+      proposal[r].push_back(record.proposal_ms);
     }
   }
+  const bm::FlatRatio flat = bm::decisionFlatRatio(total);
+  const std::vector<double> map_k = bm::decisionFlatRatio(map).decision_median_ms;
+  const std::vector<double> proposal_k = bm::decisionFlatRatio(proposal).decision_median_ms;
+  const std::vector<double>& total_k = flat.decision_median_ms;
+  const std::string walks = std::to_string(d.walks.size()) + " walks";
+  for (const int k : {1, 25, 50, 100}) {
+    if (k > static_cast<int>(total_k.size())) continue;
+    const size_t i = static_cast<size_t>(k - 1);
+    row("decision " + std::to_string(k) + ", 4x256^2, large apartment", total_k[i], "ms", 0, 0,
+        (k == 1 ? std::string("a new map") : num(total_k[i] / total_k[0], 2) + "x decision 1") + "; median of " +
+            walks + "; map " + num(map_k[i]) + " + proposal " + num(proposal_k[i]) + " ms; map of " +
+            std::to_string(d.route[i].map_leaves) + " leaves; scene " +
+            std::to_string(static_cast<int>(d.scene_extent_m)) + " m across");
+    const std::string key = "scaling_decision_" + std::to_string(k);
+    line[key + "_ms"] = total_k[i];
+    line[key + "_map_update_ms"] = map_k[i];
+    line[key + "_proposal_ms"] = proposal_k[i];
+    line[key + "_map_leaves"] = d.route[i].map_leaves;
+  }
+  row("decision flat ratio, large apartment", flat.ratio, "", 0, 0,
+      "max over k = 2.." + std::to_string(total_k.size()) + " of decision k / decision 1, each the median of " + walks +
+          "; worst k = " + std::to_string(flat.worst_decision) +
+          (flat.worst_decision > 0 ? " (" + num(total_k[static_cast<size_t>(flat.worst_decision - 1)]) + " ms)" : ""));
+  line["decision_flat_ratio"] = flat.ratio;
+  line["decision_flat_worst_decision"] = flat.worst_decision;
+  line["decision_flat_decisions"] = total_k.size();
+  line["decision_flat_walks"] = d.walks.size();
+}
 
-  // Rendering and concurrent model calls.
+// Rendering and concurrent model calls.
+void benchRenderingAndModels(const BenchOptions& options, json& line) {
   std::cerr << "aonav bench: rendering and model calls\n";
   const bm::RenderFigures render = bm::measureRendering(options.seed, options.quick ? 8 : 30);
   row("render 4x256^2, textured", render.textured_4x256_ms, "ms", render.untextured_4x256_ms,
-      render.textured_4x256_ms / render.untextured_4x256_ms, "slowdown vs the same triangles untextured; 4 x 2048^2 textures");
+      render.textured_4x256_ms / render.untextured_4x256_ms,
+      "slowdown vs the same triangles untextured; 4 x 2048^2 textures");
   const double llm_ms = bm::measureLlmBatch(300, 3);
-  row("4 concurrent model calls, 300 ms each", llm_ms, "ms", 300.0, llm_ms / 300.0, "loopback server; 1.0x = fully concurrent");
+  row("4 concurrent model calls, 300 ms each", llm_ms, "ms", 300.0, llm_ms / 300.0,
+      "loopback server; 1.0x = fully concurrent");
   line["render_4x256_ms"] = render.scene_4x256_ms;
   line["render_textured_4x256_ms"] = render.textured_4x256_ms;
   line["render_untextured_4x256_ms"] = render.untextured_4x256_ms;
   line["render_textured_slowdown"] = render.textured_4x256_ms / render.untextured_4x256_ms;
   line["llm_4x300ms_batch_ms"] = llm_ms;
+}
 
-  // 6. The map update hidden behind the low-level model calls: one decision at 4x256^2 with a loopback
-  // model answering every call in 300 ms, the map update overlapped (as the tree runs it) and sequential.
-  {
-    std::cerr << "aonav bench: map update overlapped with the model calls\n";
-    bm::OverlapOptions oo;
-    oo.decisions = options.quick ? 3 : 6;
-    oo.seed = options.seed;
-    const bm::OverlapFigures ov = bm::measureOverlap(oo);
-    std::vector<double> o_wall, o_llm, s_wall, s_llm, s_map, o_map;
-    size_t o_candidates = 0, s_candidates = 0;
-    for (const bm::OverlapRecord& r : ov.overlapped) {
-      o_wall.push_back(r.wall_ms);
-      o_llm.push_back(r.llm_ms);
-      o_map.push_back(r.map_ms);
-      o_candidates += r.candidates;
-    }
-    for (const bm::OverlapRecord& r : ov.sequential) {
-      s_wall.push_back(r.wall_ms);
-      s_llm.push_back(r.llm_ms);
-      s_map.push_back(r.map_ms);
-      s_candidates += r.candidates;
-    }
-    const double ow = bm::median(o_wall), sw = bm::median(s_wall), smap = bm::median(s_map);
-    const double hidden = sw - ow;
-    const std::string n = std::to_string(o_wall.size());
-    row("decision 4x256^2, 300 ms model, map overlapped", ow, "ms", sw, sw / ow,
-        "anchor: sequential (map, then step); model wait " + num(bm::median(o_llm)) + " vs " + num(bm::median(s_llm)) +
-            " ms; median of " + n + " decisions; candidates " + std::to_string(o_candidates) + " vs " +
-            std::to_string(s_candidates));
-    row("map update hidden behind the model calls", hidden, "ms", smap, 0,
-        "sequential wall - overlapped wall, of a map update of " + num(smap) + " ms (" +
-            num(smap > 0.0 ? 100.0 * hidden / smap : 0.0, 0) + " %); on its thread it took " + num(bm::median(o_map)) +
-            " ms");
-    line["decision_llm300_overlapped_ms"] = ow;
-    line["decision_llm300_sequential_ms"] = sw;
-    line["decision_llm300_overlapped_llm_wait_ms"] = bm::median(o_llm);
-    line["decision_llm300_sequential_llm_wait_ms"] = bm::median(s_llm);
-    line["decision_llm300_sequential_map_ms"] = smap;
-    line["decision_llm300_overlapped_map_ms"] = bm::median(o_map);
-    line["decision_llm300_decisions"] = o_wall.size();
-    line["decision_llm300_candidates_overlapped"] = o_candidates;
-    line["decision_llm300_candidates_sequential"] = s_candidates;
-    line["map_hidden_ms"] = hidden;
-    line["map_hidden_fraction"] = smap > 0.0 ? hidden / smap : 0.0;
+// 6. The map update hidden behind the low-level model calls: one decision at 4x256^2 with a loopback
+// model answering every call in 300 ms, the map update overlapped (as the tree runs it) and sequential.
+void benchOverlap(const BenchOptions& options, json& line) {
+  std::cerr << "aonav bench: map update overlapped with the model calls\n";
+  bm::OverlapOptions oo;
+  oo.decisions = options.quick ? 3 : 6;
+  oo.seed = options.seed;
+  const bm::OverlapFigures ov = bm::measureOverlap(oo);
+  std::vector<double> o_wall, o_llm, s_wall, s_llm, s_map, o_map;
+  size_t o_candidates = 0, s_candidates = 0;
+  for (const bm::OverlapRecord& r : ov.overlapped) {
+    o_wall.push_back(r.wall_ms);
+    o_llm.push_back(r.llm_ms);
+    o_map.push_back(r.map_ms);
+    o_candidates += r.candidates;
   }
+  for (const bm::OverlapRecord& r : ov.sequential) {
+    s_wall.push_back(r.wall_ms);
+    s_llm.push_back(r.llm_ms);
+    s_map.push_back(r.map_ms);
+    s_candidates += r.candidates;
+  }
+  const double ow = bm::median(o_wall), sw = bm::median(s_wall), smap = bm::median(s_map);
+  const double hidden = sw - ow;
+  const std::string n = std::to_string(o_wall.size());
+  row("decision 4x256^2, 300 ms model, map overlapped", ow, "ms", sw, sw / ow,
+      "anchor: sequential (map, then step); model wait " + num(bm::median(o_llm)) + " vs " + num(bm::median(s_llm)) +
+          " ms; median of " + n + " decisions; candidates " + std::to_string(o_candidates) + " vs " +
+          std::to_string(s_candidates));
+  row("map update hidden behind the model calls", hidden, "ms", smap, 0,
+      "sequential wall - overlapped wall, of a map update of " + num(smap) + " ms (" +
+          num(smap > 0.0 ? 100.0 * hidden / smap : 0.0, 0) + " %); on its thread it took " + num(bm::median(o_map)) +
+          " ms");
+  line["decision_llm300_overlapped_ms"] = ow;
+  line["decision_llm300_sequential_ms"] = sw;
+  line["decision_llm300_overlapped_llm_wait_ms"] = bm::median(o_llm);
+  line["decision_llm300_sequential_llm_wait_ms"] = bm::median(s_llm);
+  line["decision_llm300_sequential_map_ms"] = smap;
+  line["decision_llm300_overlapped_map_ms"] = bm::median(o_map);
+  line["decision_llm300_decisions"] = o_wall.size();
+  line["decision_llm300_candidates_overlapped"] = o_candidates;
+  line["decision_llm300_candidates_sequential"] = s_candidates;
+  line["map_hidden_ms"] = hidden;
+  line["map_hidden_fraction"] = smap > 0.0 ? hidden / smap : 0.0;
+}
 
-  // Targets of issue 13.
-  const double map1 = line["map_speedup_vs_octomap_discretize_1t"], cold1 = line["map_speedup_vs_octomap_discretize_cold_1t"];
-  const double c2 = line["check_speedup_vs_sampled_fcl_2cm"], c10 = line["check_speedup_vs_sampled_fcl_10cm"];
-  int exact_missed = 0;
-  for (const auto& s : check.sampled) exact_missed += s.exact_missed;
-  std::cout << "\ntargets: map 1t warm >= 30x " << verdict(map1 >= 30.0) << " (" << map1 << "x), cold >= 15x "
-            << verdict(cold1 >= 15.0) << " (" << cold1 << "x); swept check >= 10x FCL@2cm " << verdict(c2 >= 10.0)
-            << ", faster than FCL@10cm " << verdict(c10 > 1.0) << ", exact misses 0 " << verdict(exact_missed == 0)
-            << "; decision 4x256^2 median <= 50 ms " << verdict(line["decision_4x256_median_target_met"].get<bool>())
-            << ", p95 <= 80 ms " << verdict(line["decision_4x256_p95_target_met"].get<bool>())
-            << "; 4x512^2 <= 150 ms " << verdict(line["decision_4x512_median_target_met"].get<bool>())
-            << "; repair budget a bound " << verdict(bound) << "\n";
+// 7. Throughput for users: an offline `aonav compare` of three arms run as a child, and the wall time
+// of R2R-CE val_unseen it projects; a failed child is said on stderr and in the table.
+void benchThroughput(const BenchOptions& options, json& line) {
+  std::cerr << "aonav bench: throughput of an offline aonav compare (" << options.compare_episodes
+            << " episodes x 3 arms)\n";
+  bm::CompareThroughputOptions to;
+  std::error_code ec;
+  to.aonav_binary = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  to.episodes = options.compare_episodes;
+  to.seed = options.seed;
+  const bm::CompareThroughputFigures t = bm::measureCompareThroughput(to);
+  line["throughput_compare_arms"] = to.arms;
+  line["throughput_ok"] = t.ok;
+  if (!t.ok) {
+    std::cerr << "aonav bench: the throughput run failed: " << t.error << "\n";
+    row("offline compare, 3 arms, episodes per hour per core", 0.0, "", 0, 0, "FAILED (see stderr)");
+    return;
+  }
+  const double per_core = bm::episodesPerHourPerCore(t.episodes, t.cpu_s);
+  const double hours2 = bm::projectedWallHours(kValUnseenEpisodes, per_core, 2, 1);
+  const double hours_n = bm::projectedWallHours(kValUnseenEpisodes, per_core, 2, kShardMachines);
+  row("offline compare, 3 arms, episodes per hour per core", per_core, "", 0, 0,
+      std::to_string(t.episodes) + " generated episodes in builtin:" + std::to_string(options.seed) + " x " +
+          std::to_string(t.arms) + " arms (" + std::to_string(t.decisions) + " decisions) in " + num(t.wall_s) +
+          " s wall, " + num(t.cpu_s) + " s CPU; heuristic low level, oracle PathAgent, no model time");
+  row("R2R-CE val_unseen (1839 episodes), 3 arms, 2 cores", hours2, "h", 0, 0,
+      "1839 / (episodes per hour per core x 2), both cores busy (two --shard processes)");
+  row("the same with --shard over 8 machines of 2 cores", hours_n, "h", 0, 0,
+      "1839 / (e x cores x N machines); whole scans go to shards (11 in val_unseen), so N > 11 gains nothing");
+  line["throughput_episodes"] = t.episodes;
+  line["throughput_decisions"] = t.decisions;
+  line["throughput_wall_s"] = t.wall_s;
+  line["throughput_cpu_s"] = t.cpu_s;
+  line["throughput_episodes_per_hour_per_core"] = per_core;
+  line["throughput_val_unseen_hours_2_cores"] = hours2;
+  line["throughput_val_unseen_hours_8_machines_2_cores"] = hours_n;
+}
+
+// The targets of issue 24, each printed beside its figure; their booleans go into the JSON line.
+void reportTargets(json& line) {
+  const double map1 = line["map_speedup_vs_octomap_discretize_1t"];
+  const double cold1 = line["map_speedup_vs_octomap_discretize_cold_1t"];
+  const double med1 = line["decision_4x256_1t_median_ms"], p95_1 = line["decision_4x256_1t_p95_ms"];
+  const double flat = line["decision_flat_ratio"];
+  const double rep95 = line["repair_p95_ms"];
+  const int exists = line["repair_oracle_exists"], solved = line["repair_solved_where_exists"];
+  const double check = line["check_speedup_vs_sampled_fcl_2cm"], policy = line["check_shipped_policy_cost"];
+  const std::vector<std::pair<std::string, bm::Target>> targets = {
+      {"target_map_1t_warm_30x_met",
+       {"map update 4x512^2, 1 thread, warm, vs OctoMap discretize", ">= 30x", num(map1) + "x", map1 >= 30.0}},
+      {"target_map_1t_cold_15x_met",
+       {"map update 4x512^2, 1 thread, cold, vs OctoMap discretize", ">= 15x", num(cold1) + "x", cold1 >= 15.0}},
+      {"target_decision_1t_median_15ms_met",
+       {"decision 4x256^2, one thread, median", "<= 15 ms",
+        num(med1) + " ms (p95 " + num(p95_1) + " ms)", med1 <= 15.0}},
+      {"target_decision_flat_met",
+       {"decision k / decision 1, large apartment", "<= 1.1", num(flat, 2), flat > 0.0 && flat <= 1.1}},
+      {"target_repair_p95_20ms_met", {"repair p95 per span, shipped settings", "<= 20 ms", num(rep95) + " ms", rep95 <= 20.0}},
+      {"target_repair_solved_where_exists_met",
+       {"repair solved where the oracle finds a path", "100 %",
+        std::to_string(solved) + "/" + std::to_string(exists), exists > 0 && solved == exists}},
+      {"target_check_15x_fcl_2cm_met",
+       {"swept check vs FCL@2cm, equal work (collisions only)", ">= 15x",
+        num(check) + "x (shipped policy: " + num(policy, 1) + "x its time)", check >= 15.0}},
+  };
+  std::cout << "\ntargets (issue 24):\n";
+  for (const auto& [key, target] : targets) {
+    std::cout << bm::formatTarget(target) << "\n";
+    line[key] = target.met;
+  }
+}
+
+}  // namespace
+
+int runBench(const BenchOptions& options) {
+  json line;
+  const double load_before = loadAverage();
+  const unsigned threads = std::thread::hardware_concurrency();
+  const bool comparable = bm::absoluteFiguresComparable(load_before, threads);
+  line["machine_cpu"] = cpuModel();
+  line["machine_threads"] = threads;
+  line["machine_load_1m_at_start"] = load_before;
+  line["absolute_figures_comparable"] = comparable;
+  std::cout << "aonav bench: " << cpuModel() << ", " << threads << " hardware threads, load average "
+            << num(load_before, 2) << " at start"
+            << (options.quick ? " (--quick: fewer repeats and samples, figures less stable)" : "") << "\n";
+  if (!comparable) {
+    const std::string warning = bm::loadWarning(load_before, threads);
+    std::cout << warning << "\n";
+    std::cerr << "aonav bench: " << warning << "\n";
+  }
+  std::cout << "\n| " << std::string(54, ' ').replace(0, 6, "figure") << " |     aonav     |   anchor    |  ratio  | note\n"
+            << "|" << std::string(56, '-') << "|---------------|-------------|---------|-----\n";
+  const bm::MapUpdateFigures at512 = benchMapUpdate(options, line);
+  benchSweptCheck(options, at512, line);
+  benchRepair(options, line);
+  benchDecisions(options, line);
+  benchScaling(options, line);
+  benchRenderingAndModels(options, line);
+  benchOverlap(options, line);
+  benchThroughput(options, line);
+
+  const double load_after = loadAverage();
+  line["machine_load_1m_at_end"] = load_after;
+  std::cout << "\nload average " << num(load_before, 2) << " at start, " << num(load_after, 2) << " at end ("
+            << threads << " hardware threads): absolute figures "
+            << (comparable ? "comparable with an idle machine's" : "NOT comparable (load at start above half the threads)")
+            << (comparable && !bm::absoluteFiguresComparable(load_after, threads) ? "; the load rose during the run" : "")
+            << "\n";
   std::cout << "map agreement 4x512^2 (1 thread) with discretize=true: occupied " << at512.occupied_both << "/"
             << at512.occupied_reference << " (ours " << at512.occupied_ours << "), free " << at512.free_both << "/"
             << at512.free_reference << "\n";
-  line["machine_load_1m_at_end"] = loadAverage();
+  reportTargets(line);
   std::cout << line.dump() << "\n";
   return 0;
 }

@@ -208,19 +208,46 @@ Runner addBenchCommand(CLI::App& app) {
       "  map update   4 views of 256^2, 512^2, 1024^2 (demo room, 5 cm) at 1 and 2 threads, warm (builder cleared)\n"
       "               and cold (new builder), vs OctoMap insertPointCloud(discretize=true) on the same points\n"
       "               (1 thread); voxel agreement with it; at 512^2 also vs discretize=false\n"
-      "  swept check  random 0.5-3 m segments on the 512^2 map, exact sweep vs FCL cylinders every 2, 5, 10 cm\n"
-      "               (collisions only on both sides): ratio, collisions the samples miss, and any the exact\n"
-      "               sweep misses (must be 0)\n"
+      "  swept check  random 0.5-3 m segments on the 512^2 map, exact sweep vs FCL cylinders every 2, 5, 10 cm,\n"
+      "               equal work (collisions only on both sides): ratio, collisions the samples miss, and any the\n"
+      "               exact sweep misses (must be 0); then the same segments under the shipped validator (its\n"
+      "               unknown-space policy with the views' blind region, and the floor check): its time over the\n"
+      "               collisions-only sweep is what the policy costs\n"
       "  repair       shipped defaults (blind_region) on maps seen along an apartment route; failing spans from\n"
       "               the robot to standable points 0.5-3 m away; a grid search with the same validator decides\n"
       "               whether a path exists: solved fraction where one does, p50/p95/max per span vs the budget\n"
       "  decision     map update + proposal step + controller (offline proposers, no model time) along a long\n"
-      "               route at 4x256^2 and 4x512^2: median, p95, first decision on a new map, vs the targets\n"
-      "  scaling      the same at decisions 1, 25, 50, 100 of a route through a large apartment\n"
+      "               route at 4x256^2 and 4x512^2 under the shipped settings: median and p95 of decisions 2..N,\n"
+      "               first decision on a new map; and at 4x256^2 on one thread: map.threads 1 and every thread\n"
+      "               of the decision (the proposal step's pool) pinned to one CPU\n"
+      "  scaling      decisions 1, 25, 50, 100 of a route through a large apartment (25 m; 50 decisions with\n"
+      "               --quick), shipped settings, the route walked --walks times, each walk on a new map; each\n"
+      "               figure is the median over the walks of that decision. decision_flat_ratio is the largest,\n"
+      "               over k = 2..N, of decision k's median / decision 1's median: a scheduler hiccup hits one\n"
+      "               walk and is outvoted (with 3 or more walks; with 2 the smaller time counts), growth with\n"
+      "               the map shows in every walk and stays\n"
       "  render, llm  textured vs untextured rendering; four concurrent 300 ms loopback model calls\n"
       "  overlap      decisions at 4x256^2 with a loopback model answering every call in 300 ms, the map update\n"
       "               overlapped with the low-level calls (as the tree runs it) vs sequential (map, then step):\n"
-      "               wall time, model wait and the map update time hidden (6 decisions, 3 with --quick)");
+      "               wall time, model wait and the map update time hidden (6 decisions, 3 with --quick)\n"
+      "  throughput   this aonav run as `aonav compare` (arms off, check, repair; heuristic low level, oracle\n"
+      "               PathAgent, no model) on --compare-episodes generated episodes in builtin:SEED, in a\n"
+      "               temporary folder: episodes per hour per core = episodes / its CPU hours (user + system),\n"
+      "               each episode run in all three arms (the decisions they took beside it); the projected\n"
+      "               wall time of R2R-CE val_unseen = 1839 / (episodes per hour per core x cores x machines),\n"
+      "               every core busy with its own --shard process (on 2 cores and on 8 machines of 2 cores;\n"
+      "               whole scans go to shards, 11 in val_unseen, so more than 11 machines gain nothing):\n"
+      "               offline, on a small generated scene (MP3D scenes render slower, episodes run longer, a\n"
+      "               real model adds its latency to every decision), so a lower bound; it adds under a\n"
+      "               minute to the bench\n"
+      "Then the load average at start and end, and the targets of issue 24, each beside its figure as met or\n"
+      "NOT MET: map update 4x512^2 at 1 thread >= 30x OctoMap discretize warm, >= 15x cold; decision 4x256^2 on\n"
+      "one thread median <= 15 ms (p95 beside it); decision_flat_ratio <= 1.1; repair p95 <= 20 ms and every\n"
+      "span solved where the oracle finds a path; swept check >= 15x FCL at 2 cm (equal work). The last line\n"
+      "is JSON with every figure and target_*_met for each target (issue 13's *_target_met stay for older\n"
+      "runs). When the load average at the start exceeds half the hardware threads, a warning (stdout and\n"
+      "stderr) says absolute figures are not comparable with an idle machine's, and the JSON has\n"
+      "\"absolute_figures_comparable\": false; ratios against anchors run in the same process still are.");
   bench->add_option("--seed", bench_options.seed, "scene and sample seed")->capture_default_str();
   bench->add_option("--repeats", bench_options.repeats, "runs of each map measurement (medians)")
       ->capture_default_str()
@@ -235,15 +262,24 @@ Runner addBenchCommand(CLI::App& app) {
   bench->add_option("--decisions", bench_options.decisions, "decisions of the 4x256^2 route (half at 4x512^2)")
       ->capture_default_str()
       ->check(CLI::Range(2, 1000));
+  bench->add_option("--walks", bench_options.walks,
+                    "walks of the large apartment's route (the flat ratio's repeats; 3 or more outvote a hiccup)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 20));
+  bench->add_option("--compare-episodes", bench_options.compare_episodes,
+                    "generated episodes of the throughput run (each in three arms)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   bench->add_flag("--quick", bench_options.quick,
                   "a quick run: no 1024^2 map, a 50-decision scaling route and, unless given, --repeats 1 "
-                  "--segments 200 --repair-decisions 8 --decisions 12 (figures less stable)");
+                  "--segments 200 --repair-decisions 8 --decisions 12 --compare-episodes 3 (figures less stable)");
   return [options, bench]() {
     if (options->quick) {  // options given explicitly win over --quick's
       if (!bench->count("--repeats")) options->repeats = 1;
       if (!bench->count("--segments")) options->segments = 200;
       if (!bench->count("--repair-decisions")) options->repair_decisions = 8;
       if (!bench->count("--decisions")) options->decisions = 12;
+      if (!bench->count("--compare-episodes")) options->compare_episodes = 3;
     }
     return runBench(*options);
   };

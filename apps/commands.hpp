@@ -48,6 +48,8 @@ struct BenchOptions {
   int segments = 1000;        ///< swept-check segments
   int repair_decisions = 30;  ///< route decisions whose maps the repair spans are drawn on
   int decisions = 60;         ///< decisions of the 4x256^2 route (half as many at 4x512^2)
+  int walks = 3;              ///< walks of the large apartment's route (the flat ratio's repeats)
+  int compare_episodes = 6;   ///< generated episodes of the throughput run (each in three arms)
 };
 
 /// Largest coordinate (m) and yaw (rad) magnitude a pose option accepts: 1000 km is beyond any

@@ -1,5 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
+#include <sched.h>
+
 #include <algorithm>
+#include <optional>
 #include <random>
 
 #include <octomap/OcTree.h>
@@ -51,12 +54,43 @@ DecisionRecord decide(const executive::AonavConfig& config, executive::ProposalS
   return record;
 }
 
+// Pins the calling thread (and every thread it starts afterwards, which inherit its affinity) to the
+// CPU it runs on; restores the previous affinity when it goes. `pinned()` is false when Linux refused.
+class PinToOneCpu {
+ public:
+  PinToOneCpu() {
+    CPU_ZERO(&previous_);
+    if (sched_getaffinity(0, sizeof previous_, &previous_) != 0) return;
+    const int cpu = sched_getcpu();
+    if (cpu < 0) return;
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(cpu, &one);
+    pinned_ = sched_setaffinity(0, sizeof one, &one) == 0;
+  }
+  ~PinToOneCpu() {
+    if (pinned_) sched_setaffinity(0, sizeof previous_, &previous_);
+  }
+  PinToOneCpu(const PinToOneCpu&) = delete;
+  PinToOneCpu& operator=(const PinToOneCpu&) = delete;
+  bool pinned() const { return pinned_; }
+
+ private:
+  cpu_set_t previous_;
+  bool pinned_ = false;
+};
+
 }  // namespace
 
 DecisionFigures measureDecisions(const DecisionOptions& options) {
   executive::AonavConfig config = executive::loadConfig("", {});  // config/default.yaml, offline proposers
   config.sim.view_size = options.view_size;
+  if (options.one_core) config.map.threads = 1;
   const auto scene = apartmentScene(options.apartment_seed, options.rooms_per_row);
+  // Pinned after the scene is loaded (its renderer's threads stay free: rendering is not timed) and
+  // before the components start their threads (the proposal step's pool).
+  std::optional<PinToOneCpu> pin;
+  if (options.one_core) pin.emplace();
   executive::Components parts = executive::makeComponents(
       config, [](const std::string&) { return std::optional<std::string>(); }, scene.get(), {});
   executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
@@ -64,15 +98,23 @@ DecisionFigures measureDecisions(const DecisionOptions& options) {
   const control::RotateThenForwardController controller(config.control);
   DecisionFigures out;
   out.view_size = options.view_size;
+  out.map_threads = config.map.threads;
+  out.one_core = pin && pin->pinned();
   const Eigen::Vector2d extent = scene->mesh().bounds().sizes().head<2>();
   out.scene_extent_m = extent.maxCoeff();
   std::mt19937 rng(options.seed);
   const auto poses = internal::routePoses(*scene, rng, options.decisions, 0.75, &out.route_length_m);
-  perception::OccupancyMapBuilder builder(config.map);
-  for (size_t i = 0; i < poses.size(); ++i) {
-    const Observation obs = sim::renderObservation(*scene, poses[i], config.sim);
-    out.route.push_back(decide(config, step, controller, builder, obs, static_cast<int>(i)));
+  // Each walk renders its observations again (holding a long route's would take hundreds of MB).
+  for (int walk = 0; walk < std::max(1, options.walks); ++walk) {
+    perception::OccupancyMapBuilder builder(config.map);
+    std::vector<DecisionRecord> records;
+    for (size_t i = 0; i < poses.size(); ++i) {
+      const Observation obs = sim::renderObservation(*scene, poses[i], config.sim);
+      records.push_back(decide(config, step, controller, builder, obs, static_cast<int>(i)));
+    }
+    out.walks.push_back(std::move(records));
   }
+  out.route = out.walks.front();
   for (int i = 0; i < options.cold_samples && i < static_cast<int>(poses.size()); ++i) {
     perception::OccupancyMapBuilder fresh(config.map);
     const Observation obs = sim::renderObservation(*scene, poses[static_cast<size_t>(i)], config.sim);

@@ -59,7 +59,8 @@ DemoRoomViews demoRoomViews(unsigned seed, int size) {
 }
 
 MapUpdateFigures measureMapUpdate(const MapUpdateOptions& options) {
-  const auto views = demoRoomViews(options.seed, options.view_size).views;
+  const DemoRoomViews room = demoRoomViews(options.seed, options.view_size);
+  const std::vector<perception::DepthView>& views = room.views;
   const Eigen::Vector3d origin = views[0].X_WC.translation();
   octomap::Pointcloud cloud;
   for (const auto& view : views) {
@@ -137,6 +138,7 @@ MapUpdateFigures measureMapUpdate(const MapUpdateOptions& options) {
     if (it != va.end() && it->second == occ) (occ ? out.occupied_both : out.free_both)++;
   }
   out.map = warm[0]->snapshot();
+  out.agent = room.agent;
   return out;
 }
 

@@ -7,12 +7,13 @@
 
 #include "aonav/benchmarks/measurements.hpp"
 #include "aonav/benchmarks/statistics.hpp"
+#include "aonav/executive/config.hpp"
 #include "aonav/planning/path_validator.hpp"
 
 namespace aonav::benchmarks {
 
 SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, int segments,
-                                    const std::vector<double>& spacings, unsigned seed) {
+                                    const std::vector<double>& spacings, unsigned seed, const AgentPose& viewpoint) {
   // Collisions only on both sides: FCL's samples read unknown space as free and check no floor.
   planning::ValidatorParams vp;
   vp.unknown = planning::UnknownSpace::kFree;
@@ -52,6 +53,17 @@ SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, 
     }
     out.sampled.push_back(s);
   }
+  // The shipped validator on the same segments: the unknown-space policy and the floor check cost
+  // this on top of the collisions-only sweep (FCL has neither, so it is not part of the ratio).
+  planning::ValidatorParams shipped = executive::loadConfig("", {}).validator;
+  shipped.viewpoint = planning::Viewpoint{viewpoint.p_WB, viewpoint.yaw};
+  const planning::OctreePathValidator shipped_validator(map, shipped);
+  out.shipped_policy = planning::describePolicy(shipped);
+  std::vector<bool> shipped_free(cases.size());
+  t0 = Clock::now();
+  for (size_t i = 0; i < cases.size(); ++i) shipped_free[i] = shipped_validator.isSegmentFree(cases[i].first, cases[i].second);
+  out.shipped_policy_ms = msSince(t0);
+  for (const bool free : shipped_free) out.shipped_policy_not_free += !free;
   return out;
 }
 

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include "aonav/benchmarks/report.hpp"
+
 namespace aonav::benchmarks {
 namespace {
 
@@ -15,6 +17,87 @@ TEST(Percentile, IsTheSampleAtRankCeilQnOfTheSortedSamples) {
   EXPECT_EQ(median({3.0, 1.0, 2.0}), 2.0);
   EXPECT_EQ(percentile({5.0}, 0.01), 5.0);
   EXPECT_EQ(percentile({}, 0.5), 0.0);
+}
+
+// How `aonav bench` judges its figures (report.hpp; here beside the statistics they build on). Nothing
+// is timed: the inputs are made-up times.
+
+TEST(DecisionFlatRatio, IsTheLargestPerDecisionMedianOverDecisionOnesMedian) {
+  // Three walks of five decisions; decision 4 is 1.3x decision 1 in two walks of three.
+  const std::vector<std::vector<double>> walks = {
+      {10.0, 10.0, 11.0, 13.0, 10.0},
+      {12.0, 10.5, 10.0, 13.5, 10.0},
+      {11.0, 10.0, 10.0, 11.0, 10.0},
+  };
+  const FlatRatio flat = decisionFlatRatio(walks);
+  ASSERT_EQ(flat.decision_median_ms.size(), 5u);
+  EXPECT_DOUBLE_EQ(flat.decision_median_ms[0], 11.0);
+  EXPECT_DOUBLE_EQ(flat.decision_median_ms[3], 13.0);
+  EXPECT_DOUBLE_EQ(flat.ratio, 13.0 / 11.0);
+  EXPECT_EQ(flat.worst_decision, 4);
+}
+
+TEST(DecisionFlatRatio, OneHiccupInOneWalkIsOutvotedButGrowthInEveryWalkIsNot) {
+  std::vector<std::vector<double>> flat_walks(3, std::vector<double>(100, 20.0));
+  flat_walks[1][57] = 400.0;  // the scheduler took the core away once, in one walk
+  EXPECT_DOUBLE_EQ(decisionFlatRatio(flat_walks).ratio, 1.0);
+
+  std::vector<std::vector<double>> growing(3);
+  for (auto& walk : growing) {
+    for (int k = 0; k < 100; ++k) walk.push_back(20.0 + 0.1 * k);  // grows with the map, every walk
+  }
+  growing[0][99] = 5.0;  // a fast outlier in one walk does not hide it either
+  const FlatRatio flat = decisionFlatRatio(growing);
+  EXPECT_NEAR(flat.ratio, (20.0 + 9.9) / 20.0, 1e-12);
+  EXPECT_GT(flat.ratio, 1.1);
+  EXPECT_EQ(flat.worst_decision, 100);
+}
+
+TEST(DecisionFlatRatio, TwoWalksTakeTheSmallerTimeAndShortWalksTheCommonDecisions) {
+  const FlatRatio two = decisionFlatRatio({{10.0, 30.0, 12.0}, {10.0, 11.0, 12.0, 50.0}});
+  ASSERT_EQ(two.decision_median_ms.size(), 3u) << "only decisions every walk has";
+  EXPECT_DOUBLE_EQ(two.ratio, 1.2);
+  EXPECT_EQ(two.worst_decision, 3);
+  EXPECT_EQ(decisionFlatRatio({}).ratio, 0.0);
+  EXPECT_EQ(decisionFlatRatio({{10.0}}).ratio, 0.0) << "no decision 2";
+  EXPECT_EQ(decisionFlatRatio({{10.0}}).worst_decision, 0);
+  EXPECT_EQ(decisionFlatRatio({{0.0, 1.0}}).ratio, 0.0) << "decision 1 of no time has no ratio";
+}
+
+TEST(LoadWarning, AbsoluteFiguresAreComparableUpToHalfTheHardwareThreads) {
+  EXPECT_TRUE(absoluteFiguresComparable(0.05, 2));
+  EXPECT_TRUE(absoluteFiguresComparable(1.0, 2));
+  EXPECT_FALSE(absoluteFiguresComparable(1.01, 2));
+  EXPECT_FALSE(absoluteFiguresComparable(13.0, 2));
+  EXPECT_TRUE(absoluteFiguresComparable(3.9, 8));
+  EXPECT_FALSE(absoluteFiguresComparable(-1.0, 2)) << "load unknown";
+  EXPECT_FALSE(absoluteFiguresComparable(0.0, 0)) << "threads unknown";
+  EXPECT_EQ(loadWarning(0.5, 2), "");
+  const std::string warning = loadWarning(12.9, 2);
+  EXPECT_NE(warning.find("12.90"), std::string::npos) << warning;
+  EXPECT_NE(warning.find("not comparable"), std::string::npos) << warning;
+  EXPECT_NE(warning.find("ratios"), std::string::npos) << warning;
+  EXPECT_NE(loadWarning(-1.0, 2).find("unknown"), std::string::npos);
+}
+
+TEST(FormatTarget, PutsTheFigureBesideTheGoalAndEndsWithMetOrNotMet) {
+  const std::string met = formatTarget({"repair p95 per span", "<= 20 ms", "12.0 ms", true});
+  EXPECT_EQ(met.rfind("  repair p95 per span: 12.0 ms (target <= 20 ms)", 0), 0u) << met;
+  EXPECT_EQ(met.substr(met.size() - 4), " met") << met;
+  EXPECT_EQ(met.find("NOT"), std::string::npos) << met;
+  const std::string missed = formatTarget({"map update", ">= 30x", "13.9x", false});
+  EXPECT_EQ(missed.substr(missed.size() - 8), " NOT MET") << missed;
+  EXPECT_EQ(missed.size(), met.size() + 4) << "verdicts start in one column";
+  EXPECT_STREQ(verdict(true), "met");
+  EXPECT_STREQ(verdict(false), "NOT MET");
+}
+
+TEST(Throughput, EpisodesPerHourPerCoreAndTheProjectedWallTime) {
+  EXPECT_DOUBLE_EQ(episodesPerHourPerCore(6, 18.0), 1200.0);  // 3 CPU seconds an episode
+  EXPECT_EQ(episodesPerHourPerCore(6, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(projectedWallHours(1839, 1200.0, 2, 1), 1839.0 / 2400.0);
+  EXPECT_DOUBLE_EQ(projectedWallHours(1839, 1200.0, 2, 8), 1839.0 / 19200.0);
+  EXPECT_EQ(projectedWallHours(1839, 0.0, 2, 8), 0.0);
 }
 
 }  // namespace

@@ -58,6 +58,7 @@ struct MapUpdateFigures {
   size_t free_reference = 0;
   size_t free_both = 0;                  ///< free in both
   std::shared_ptr<const octomap::OcTree> map;  ///< aonav's map (1 thread), for the swept check
+  AgentPose agent;                             ///< the pose the views were taken from
 };
 
 /// Inserts the same four views into aonav's builder (1 and 2 threads, warm and cold) and the same
@@ -76,16 +77,24 @@ struct SampledCheckFigures {
 
 struct SweptCheckFigures {
   int segments = 0;
-  double exact_ms = 0.0;   ///< all segments, OctreePathValidator::isSegmentFree
+  double exact_ms = 0.0;   ///< all segments, OctreePathValidator::isSegmentFree, collisions only
   int exact_hits = 0;
   std::vector<SampledCheckFigures> sampled;
+  /// The same segments under the shipped validator (config/default.yaml: its unknown-space policy
+  /// with the blind region of the views' viewpoint, and the floor check): what the policy costs on
+  /// top of the collisions-only sweep FCL is compared with.
+  double shipped_policy_ms = 0.0;
+  int shipped_policy_not_free = 0;  ///< segments the shipped validator does not prove free
+  std::string shipped_policy;       ///< describePolicy of the shipped validator
 };
 
 /// Random horizontal segments 0.5-3 m long inside `map` at floor height 0; each judged by the exact
 /// sweep and by FCL cylinders sampled at each spacing, collisions only on both sides (unknown space
-/// free, no floor check), same robot (the default RobotShape), 1 thread each.
+/// free, no floor check), same robot (the default RobotShape), 1 thread each; then by the exact
+/// sweep under the shipped validator, the blind region at `viewpoint` (where the map's views were
+/// taken from).
 SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, int segments,
-                                    const std::vector<double>& spacings, unsigned seed);
+                                    const std::vector<double>& spacings, unsigned seed, const AgentPose& viewpoint);
 
 // ---- Repair under the shipped defaults ---------------------------------------------------------
 
@@ -122,6 +131,12 @@ struct DecisionOptions {
   int view_size = 256;
   int decisions = 60;            ///< decisions along the route (views every 0.75 m)
   int cold_samples = 5;          ///< first decisions on a new map, at the route's first poses
+  int walks = 1;                 ///< times the route is walked, each on a new map (DecisionFigures::walks)
+  /// One core: map.threads 1 and every thread of the decisions (the proposal step's pool, started
+  /// after this) pinned to the CPU the caller runs on, so the whole decision runs on one core. The
+  /// caller's CPU affinity is restored on return. Off: the shipped configuration (map.threads 2,
+  /// threads free to run on every core).
+  bool one_core = false;
   unsigned seed = 7;
   int apartment_seed = 1;
   int rooms_per_row = 0;         ///< 0 = the apartment's own (builtin:K); more rooms = a larger scene
@@ -138,9 +153,14 @@ struct DecisionRecord {
 struct DecisionFigures {
   int view_size = 0;
   std::vector<DecisionRecord> route;  ///< decision 1 is the first (a new map), then the map grows
+  /// route's decisions again per further walk: walks[0] is `route`, walks[r] the same poses on a new
+  /// map (the flat ratio's repeats); as many as DecisionOptions::walks
+  std::vector<std::vector<DecisionRecord>> walks;
   std::vector<double> cold_ms;        ///< first decisions, each on a new map
   double route_length_m = 0.0;
   double scene_extent_m = 0.0;        ///< the apartment's larger side
+  int map_threads = 0;                ///< map.threads the decisions ran with
+  bool one_core = false;              ///< whether they were pinned to one CPU (false also when pinning failed)
 };
 
 /// Decisions as the executive runs them, with the offline proposers (heuristic low level and
@@ -178,6 +198,31 @@ struct OverlapFigures {
 /// on the same observation, each way on its own map fed the same observations, the order
 /// alternating: (a) the map update overlapped with the low-level calls, (b) sequential.
 OverlapFigures measureOverlap(const OverlapOptions& options);
+
+// ---- Throughput of an offline comparison -------------------------------------------------------
+
+struct CompareThroughputOptions {
+  std::string aonav_binary;              ///< the aonav executable run as a child
+  int episodes = 6;                      ///< generated episodes, each run in every arm
+  std::string arms = "off,check,repair";
+  unsigned seed = 7;                     ///< scene (builtin:seed) and episode seed
+};
+
+struct CompareThroughputFigures {
+  bool ok = false;        ///< the child exited 0 and wrote its summary
+  std::string error;      ///< why not (with the end of its stderr)
+  int episodes = 0;       ///< episodes with a result in every arm (the fewest over the arms)
+  int arms = 0;
+  long decisions = 0;     ///< decisions over all arms
+  double wall_s = 0.0;    ///< the child's wall time, start to exit (s)
+  double cpu_s = 0.0;     ///< its CPU time, user + system over all its threads (s)
+};
+
+/// Runs `aonav compare` as a user would, offline: the heuristic low level and the oracle PathAgent
+/// (`aonav demo`'s proposers, no model), `episodes` generated episodes in builtin:seed, every arm of
+/// `arms`, the shipped configuration otherwise, into a temporary folder removed afterwards; times
+/// the whole process (scene loads, episode generation, pictures and summary included).
+CompareThroughputFigures measureCompareThroughput(const CompareThroughputOptions& options);
 
 // ---- Rendering and model calls (unchanged figures) ---------------------------------------------
 
