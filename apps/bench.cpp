@@ -145,11 +145,15 @@ void benchSweptCheck(const BenchOptions& options, const bm::MapUpdateFigures& at
     exact_missed += s.exact_missed;
   }
   const double fcl2 = check.sampled.front().ms;
-  row("swept check, same segments, shipped policy", check.shipped_policy_ms, "ms", check.exact_ms,
+  row("swept check, same segments, unknown-space policy", check.unknown_policy_ms, "ms", check.exact_ms,
+      check.unknown_policy_ms / check.exact_ms,
+      "the shipped policy (" + check.shipped_policy + ") without the floor check; ratio: its time over the "
+          "collisions-only sweep; " + std::to_string(check.unknown_policy_not_free) + " of " +
+          std::to_string(check.segments) + " not proven free (" + std::to_string(check.exact_hits) + " collide)");
+  row("swept check, same segments, shipped validator", check.shipped_policy_ms, "ms", check.exact_ms,
       check.shipped_policy_ms / check.exact_ms,
-      "ratio: its time over the collisions-only sweep (what the unknown-space policy and floor check cost); " +
-          std::to_string(check.shipped_policy_not_free) + " of " + std::to_string(check.segments) +
-          " not proven free (" + std::to_string(check.exact_hits) + " collide); FCL@2cm / this " +
+      "unknown-space policy and floor check; ratio: its time over the collisions-only sweep; " +
+          std::to_string(check.shipped_policy_not_free) + " not proven free; FCL@2cm / this " +
           num(fcl2 / check.shipped_policy_ms) + "x (unequal work: FCL checks neither)");
   line["check_ms_per_segment"] = check.exact_ms / check.segments;
   line["check_exact_collisions"] = check.exact_hits;
@@ -159,6 +163,9 @@ void benchSweptCheck(const BenchOptions& options, const bm::MapUpdateFigures& at
   line["check_shipped_policy"] = check.shipped_policy;
   line["check_shipped_policy_ms_per_segment"] = check.shipped_policy_ms / check.segments;
   line["check_shipped_policy_cost"] = check.shipped_policy_ms / check.exact_ms;
+  line["check_unknown_policy_ms_per_segment"] = check.unknown_policy_ms / check.segments;
+  line["check_unknown_policy_cost"] = check.unknown_policy_ms / check.exact_ms;
+  line["check_unknown_policy_not_free"] = check.unknown_policy_not_free;
   line["check_shipped_policy_not_free"] = check.shipped_policy_not_free;
   line["check_shipped_policy_speedup_vs_sampled_fcl_2cm"] = fcl2 / check.shipped_policy_ms;
 }
@@ -435,7 +442,8 @@ void reportTargets(json& line) {
   const double flat = line["decision_flat_ratio"];
   const double rep95 = line["repair_p95_ms"];
   const int exists = line["repair_oracle_exists"], solved = line["repair_solved_where_exists"];
-  const double check = line["check_speedup_vs_sampled_fcl_2cm"], policy = line["check_shipped_policy_cost"];
+  const double check = line["check_speedup_vs_sampled_fcl_2cm"];
+  const double unknown = line["check_unknown_policy_cost"], shipped = line["check_shipped_policy_cost"];
   const std::vector<std::pair<std::string, bm::Target>> targets = {
       {"target_map_1t_warm_30x_met",
        {"map update 4x512^2, 1 thread, warm, vs OctoMap discretize", ">= 30x", num(map1) + "x", map1 >= 30.0}},
@@ -451,8 +459,9 @@ void reportTargets(json& line) {
        {"repair solved where the oracle finds a path", "100 %",
         std::to_string(solved) + "/" + std::to_string(exists), exists > 0 && solved == exists}},
       {"target_check_15x_fcl_2cm_met",
-       {"swept check vs FCL@2cm, equal work (collisions only)", ">= 15x",
-        num(check) + "x (shipped policy: " + num(policy, 1) + "x its time)", check >= 15.0}},
+       {"swept check vs FCL@2cm, equal work", ">= 15x",
+        num(check) + "x (policy: x" + num(unknown, 1) + " time, with floor check x" + num(shipped, 1) + ")",
+        check >= 15.0}},
   };
   std::cout << "\ntargets (issue 24):\n";
   for (const auto& [key, target] : targets) {

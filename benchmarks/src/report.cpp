@@ -8,11 +8,18 @@
 
 namespace aonav::benchmarks {
 
+namespace {
+
+// Where formatTarget puts the verdicts (the longest target of `aonav bench` ends before it).
+constexpr size_t kVerdictColumn = 104;
+
+}  // namespace
+
 const char* verdict(bool met) { return met ? "met" : "NOT MET"; }
 
 std::string formatTarget(const Target& target) {
   std::string text = "  " + target.name + ": " + target.figure + " (target " + target.goal + ")";
-  if (text.size() < 96) text.append(96 - text.size(), ' ');
+  if (text.size() < kVerdictColumn) text.append(kVerdictColumn - text.size(), ' ');
   return text + " " + verdict(target.met);
 }
 

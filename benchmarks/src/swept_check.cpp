@@ -58,12 +58,18 @@ SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, 
   planning::ValidatorParams shipped = executive::loadConfig("", {}).validator;
   shipped.viewpoint = planning::Viewpoint{viewpoint.p_WB, viewpoint.yaw};
   const planning::OctreePathValidator shipped_validator(map, shipped);
-  out.shipped_policy = planning::describePolicy(shipped);
+  out.shipped_policy = planning::toString(planning::effectiveUnknown(shipped));
   std::vector<bool> shipped_free(cases.size());
   t0 = Clock::now();
   for (size_t i = 0; i < cases.size(); ++i) shipped_free[i] = shipped_validator.isSegmentFree(cases[i].first, cases[i].second);
   out.shipped_policy_ms = msSince(t0);
   for (const bool free : shipped_free) out.shipped_policy_not_free += !free;
+  planning::ValidatorParams unknown_only = shipped;
+  unknown_only.floor_check = false;
+  const planning::OctreePathValidator unknown_validator(map, unknown_only);
+  t0 = Clock::now();
+  for (const auto& [a, b] : cases) out.unknown_policy_not_free += !unknown_validator.isSegmentFree(a, b);
+  out.unknown_policy_ms = msSince(t0);
   return out;
 }
 

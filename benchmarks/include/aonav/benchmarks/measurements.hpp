@@ -84,8 +84,11 @@ struct SweptCheckFigures {
   /// with the blind region of the views' viewpoint, and the floor check): what the policy costs on
   /// top of the collisions-only sweep FCL is compared with.
   double shipped_policy_ms = 0.0;
+  /// the shipped validator with its floor check off: the unknown-space policy's own cost
+  double unknown_policy_ms = 0.0;
   int shipped_policy_not_free = 0;  ///< segments the shipped validator does not prove free
-  std::string shipped_policy;       ///< describePolicy of the shipped validator
+  int unknown_policy_not_free = 0;  ///< segments it does not prove free without its floor check
+  std::string shipped_policy;       ///< the unknown-space policy it applies (e.g. "blind_region")
 };
 
 /// Random horizontal segments 0.5-3 m long inside `map` at floor height 0; each judged by the exact
