@@ -6,6 +6,7 @@ add_executable(aonav
   demo.cpp
   demo_scene.cpp
   episode_records.cpp
+  interval_text.cpp
   bench.cpp
   compare_command.cpp
   cost_control.cpp

@@ -16,6 +16,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
+#include "interval_text.hpp"
 #include "json_output.hpp"
 #include "pictures.hpp"
 #include "run_command.hpp"
@@ -194,7 +195,8 @@ json compareArms(const CompareOptions& o) {
     for (const json& r : rows[arm]) by_id[arm][r["episode_id"].get<std::string>()] = &r;
   }
   md << columnDefinitions();
-  md << "\nPaired differences against `" << arms.front() << "` (mean, 95 % bootstrap interval):\n\n";
+  md << "\nPaired differences against `" << arms.front() << "` (mean, 95 % bootstrap interval; an interval marked "
+        "(spans 0) holds 0: at 95 % the arms are not told apart on that metric):\n\n";
   for (size_t a = 1; a < arms.size(); ++a) {
     json diffs = json::object();
     for (const char* metric : {"sr", "spl", "collisions"}) {
@@ -206,9 +208,10 @@ json compareArms(const CompareOptions& o) {
       }
       diffs[metric] = pairedDifference(d);
       if (!diffs[metric].is_null()) {
-        md << "- " << arms[a] << " − " << arms.front() << ", " << metric << ": " << std::setprecision(3)
-           << diffs[metric]["mean"].get<double>() << " [" << diffs[metric]["ci95"][0].get<double>() << ", "
-           << diffs[metric]["ci95"][1].get<double>() << "]\n";
+        md << "- " << arms[a] << " − " << arms.front() << ", " << metric << ": "
+           << intervalMarkdown(diffs[metric]["mean"].get<double>(), diffs[metric]["ci95"][0].get<double>(),
+                               diffs[metric]["ci95"][1].get<double>())
+           << "\n";
       }
     }
     paired[arms[a] + "_minus_" + arms.front()] = diffs;

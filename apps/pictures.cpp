@@ -2,8 +2,11 @@
 #include "pictures.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <sstream>
+
+#include <octomap/OcTree.h>
 
 #include "aonav/common/text.hpp"
 #include "aonav/perception/annotation.hpp"
@@ -13,11 +16,39 @@ namespace aonav::apps {
 namespace fs = std::filesystem;
 
 namespace {
+
+constexpr double kDefaultVoxel = 0.05;  // m: the grid a crop snaps to when no outcome has a map
+constexpr std::array<std::uint8_t, 3> kLegendGrey{60, 60, 60};
+
 std::string metres(double value) {
   std::ostringstream out;
   out << value;
   return out.str();
 }
+
+// Glyph sizes follow the arm's line width, so that arms ending at one point draw concentric marks.
+double glyphRadius(const std::string& arm) { return 4.0 + 0.75 * armTrajectoryStyle(arm).thickness; }
+double ringRadius(const std::string& arm) { return 12.0 + 1.5 * armTrajectoryStyle(arm).thickness; }
+
+perception::Overlay glyphOverlay(Path3 points, const std::array<std::uint8_t, 3>& rgb, perception::Glyph glyph,
+                                 double radius, std::string label = "") {
+  perception::Overlay o;
+  o.points = std::move(points);
+  o.rgb = rgb;
+  o.glyph = glyph;
+  o.glyph_radius = radius;
+  o.mark_vertices = false;
+  o.label = std::move(label);
+  return o;
+}
+
+double voxelSizeOf(const std::vector<const executive::EpisodeOutcome*>& outcomes) {
+  for (const executive::EpisodeOutcome* o : outcomes) {
+    if (o->map) return o->map->getResolution();
+  }
+  return kDefaultVoxel;
+}
+
 }  // namespace
 
 perception::Overlay armTrajectoryStyle(const std::string& arm) {
@@ -38,24 +69,146 @@ perception::Overlay armTrajectoryStyle(const std::string& arm) {
   return o;
 }
 
+perception::TopDownOptions sliceOf(const executive::EpisodeOutcome& outcome) {
+  perception::TopDownOptions slice;
+  const auto& positions = outcome.trajectory.positions;
+  slice.floor_z = positions.empty() ? outcome.episode.start.p_WB.z() : positions.front().z();
+  return slice;
+}
+
 Eigen::AlignedBox2d sceneExtent(const std::vector<const executive::EpisodeOutcome*>& outcomes, double margin) {
   Eigen::AlignedBox2d box;
   for (const executive::EpisodeOutcome* o : outcomes) {
+    if (o->map) {
+      if (const auto observed = perception::occupiedExtent(*o->map, sliceOf(*o))) box.extend(*observed);
+    }
     for (const auto& p : o->trajectory.positions) box.extend(p.head<2>());
     for (const auto& p : o->episode.reference_path) box.extend(p.head<2>());
     box.extend(o->episode.start.p_WB.head<2>());
-    for (const auto& g : o->episode.goals) {
-      box.extend(g.position.head<2>() - Eigen::Vector2d::Constant(g.radius));
-      box.extend(g.position.head<2>() + Eigen::Vector2d::Constant(g.radius));
-    }
+    for (const auto& g : o->episode.goals) box.extend(g.position.head<2>());
   }
   if (box.isEmpty()) box = Eigen::AlignedBox2d(Eigen::Vector2d::Zero(), Eigen::Vector2d::Ones());
-  return Eigen::AlignedBox2d(box.min().array() - margin, box.max().array() + margin);
+  // On the voxel grid (voxel edges lie at multiples of the resolution), so that with a whole
+  // number of pixels per voxel every voxel edge falls on a pixel edge.
+  const double voxel = voxelSizeOf(outcomes);
+  constexpr double kSlack = 1e-6;  // voxels: a bound on the grid up to rounding stays where it is
+  const Eigen::Vector2d lo = ((box.min().array() - margin) / voxel + kSlack).floor() * voxel;
+  const Eigen::Vector2d hi = ((box.max().array() + margin) / voxel - kSlack).ceil() * voxel;
+  return Eigen::AlignedBox2d(lo, hi);
 }
 
-double scenePixelsPerMetre(const Eigen::AlignedBox2d& extent) {
+double scenePixelsPerMetre(const Eigen::AlignedBox2d& extent, double voxel_size) {
   const double side = std::max(extent.sizes().x(), extent.sizes().y());
-  return std::clamp(1200.0 / std::max(side, 1e-3), 20.0, 100.0);
+  const double s = std::clamp(1200.0 / std::max(side, 1e-3), 20.0, 100.0);
+  if (!(voxel_size > 0.0)) return s;
+  // Whole pixels per voxel, rounded down (the crop stays within about 1200 px), at least one
+  // pixel, and back inside [20, 100] px/m by whole pixels.
+  double per_voxel = std::max(1.0, std::floor(s * voxel_size + 1e-9));
+  while (per_voxel / voxel_size < 20.0 - 1e-9) ++per_voxel;
+  while (per_voxel > 1.0 && per_voxel / voxel_size > 100.0 + 1e-9) --per_voxel;
+  return per_voxel / voxel_size;
+}
+
+std::string episodeTitle(const sim::Episode& episode, const std::string& map_arm) {
+  // The scene by its file name: a dataset's absolute path says where it lies on one machine only.
+  std::string scene = fs::path(episode.scene_id).filename().string();
+  if (scene.empty()) scene = fs::path(episode.scene_id).parent_path().filename().string();
+  if (scene.empty()) scene = episode.scene_id;
+  return "episode " + episode.episode_id + " (" + scene + "): " + episode.instruction + "  [map: OctoMap of the " +
+         map_arm + " arm's run, 0.1-1.5 m above the start's floor; dark occupied, light free, grey unobserved]";
+}
+
+bool didNotMove(const sim::Trajectory& trajectory) {
+  const auto& p = trajectory.positions;
+  return std::all_of(p.begin(), p.end(), [&](const Eigen::Vector3d& q) { return (q - p.front()).head<2>().norm() <= 0.05; });
+}
+
+std::vector<perception::Overlay> episodeOverlays(const sim::Episode& e, const std::vector<std::string>& order,
+                                                 const std::map<std::string, const executive::EpisodeOutcome*>& outcomes,
+                                                 const Eigen::AlignedBox2d& extent) {
+  using perception::Glyph;
+  std::vector<perception::Overlay> overlays;
+  perception::Overlay path;
+  path.points = e.reference_path;
+  path.rgb = {110, 110, 110};
+  path.thickness = 3;
+  path.mark_vertices = false;
+  path.style = perception::LineStyle::kDotted;
+  path.label = "reference path";
+  overlays.push_back(path);
+  std::vector<perception::Overlay> marks;  // drawn over every trajectory
+  std::vector<perception::Overlay> rings;
+  bool stopped = false, ended = false, touched = false;
+  for (const auto& arm : order) {
+    const auto it = outcomes.find(arm);
+    if (it == outcomes.end() || it->second == nullptr) continue;
+    const executive::EpisodeOutcome& out = *it->second;
+    perception::Overlay trajectory = armTrajectoryStyle(arm);
+    trajectory.points = out.trajectory.positions;
+    overlays.push_back(trajectory);
+    if (!out.collision_positions.empty()) {
+      perception::Overlay x;
+      x.points = out.collision_positions;
+      x.rgb = trajectory.rgb;
+      x.thickness = 0;
+      x.label = arm + " collisions (navmesh)";
+      marks.push_back(x);
+    }
+    if (!out.contact_positions.empty()) {
+      marks.push_back(glyphOverlay(out.contact_positions, trajectory.rgb, Glyph::kDiamond, glyphRadius(arm) - 1));
+      touched = true;
+    }
+    if (!out.trajectory.positions.empty()) {
+      const bool stop = out.trajectory.called_stop;
+      marks.push_back(glyphOverlay({out.trajectory.positions.back()}, trajectory.rgb, stop ? Glyph::kOctagon : Glyph::kSquare,
+                                   glyphRadius(arm)));
+      (stop ? stopped : ended) = true;
+    }
+    if (didNotMove(out.trajectory)) {
+      rings.push_back(glyphOverlay({e.start.p_WB}, trajectory.rgb, Glyph::kRing, ringRadius(arm),
+                                   arm + " did not move (ring around the start)"));
+    }
+  }
+  overlays.insert(overlays.end(), marks.begin(), marks.end());
+  overlays.insert(overlays.end(), rings.begin(), rings.end());
+  // One legend entry per glyph shown, in grey: each arm draws it in its own colour.
+  if (stopped) overlays.push_back(glyphOverlay({}, kLegendGrey, Glyph::kOctagon, 7, "STOP (in the arm's colour)"));
+  if (ended) overlays.push_back(glyphOverlay({}, kLegendGrey, Glyph::kSquare, 6, "end without STOP"));
+  if (touched) overlays.push_back(glyphOverlay({}, kLegendGrey, Glyph::kDiamond, 6, "mesh contact (executed FORWARD)"));
+  perception::Overlay start;
+  start.points = {e.start.p_WB};
+  start.rgb = {0, 0, 0};
+  start.thickness = 4;
+  start.label = "start";
+  overlays.push_back(start);
+  for (size_t g = 0; g < e.goals.size(); ++g) {
+    const Eigen::Vector2d centre = e.goals[g].position.head<2>();
+    const Eigen::Vector2d reach = Eigen::Vector2d::Constant(e.goals[g].radius);
+    const bool cut = !extent.contains(Eigen::AlignedBox2d(centre - reach, centre + reach));
+    perception::Overlay goal;
+    goal.points = {e.goals[g].position};
+    goal.rgb = {204, 121, 167};  // reddish purple
+    goal.thickness = 2;
+    goal.style = perception::LineStyle::kDashed;
+    goal.circle_radius = e.goals[g].radius;
+    goal.label = g == 0 ? "goal and its success radius (" + metres(e.goals[g].radius) + " m" +
+                              (cut ? ", cut at the picture's edge)" : ")")
+                        : "";
+    overlays.push_back(goal);
+  }
+  return overlays;
+}
+
+perception::TopDownOptions pictureOptions(const executive::EpisodeOutcome& map_outcome, const std::string& map_arm,
+                                          const Eigen::AlignedBox2d& extent) {
+  perception::TopDownOptions picture = sliceOf(map_outcome);
+  picture.title = episodeTitle(map_outcome.episode, map_arm);
+  picture.extent = extent;
+  const double voxel = map_outcome.map ? map_outcome.map->getResolution() : kDefaultVoxel;
+  picture.pixels_per_metre = scenePixelsPerMetre(extent, voxel);
+  if (map_outcome.map) picture.free_bounds = perception::occupiedExtent(*map_outcome.map, picture);
+  picture.fill_holes_m = 2 * voxel;
+  return picture;
 }
 
 std::vector<std::string> writeComparePictures(const std::vector<std::string>& arms,
@@ -70,7 +223,7 @@ std::vector<std::string> writeComparePictures(const std::vector<std::string>& ar
     for (const auto& o : list) by_scene[o.episode.scene_id].push_back(&o);
   }
   std::map<std::string, Eigen::AlignedBox2d> extents;
-  for (const auto& [scene, list] : by_scene) extents[scene] = sceneExtent(list, 1.0);
+  for (const auto& [scene, list] : by_scene) extents[scene] = sceneExtent(list, 0.5);
   // Widest first, so that the thinner arms are drawn on top.
   std::vector<std::string> order = arms;
   std::stable_sort(order.begin(), order.end(), [](const std::string& a, const std::string& b) {
@@ -80,32 +233,13 @@ std::vector<std::string> writeComparePictures(const std::vector<std::string>& ar
   if (last == outcomes.end()) return written;
   for (const executive::EpisodeOutcome& reference : last->second) {
     const sim::Episode& e = reference.episode;
-    std::vector<perception::Overlay> overlays;
-    perception::Overlay path;
-    path.points = e.reference_path;
-    path.rgb = {110, 110, 110};
-    path.thickness = 3;
-    path.mark_vertices = false;
-    path.style = perception::LineStyle::kDotted;
-    path.label = "reference path";
-    overlays.push_back(path);
-    std::vector<perception::Overlay> collisions;
+    std::map<std::string, const executive::EpisodeOutcome*> of_episode;
     for (const auto& arm : order) {
       const auto it = outcomes.find(arm);
       if (it == outcomes.end()) continue;
       for (const auto& out : it->second) {
         if (out.episode.episode_id != e.episode_id) continue;
-        perception::Overlay trajectory = armTrajectoryStyle(arm);
-        trajectory.points = out.trajectory.positions;
-        overlays.push_back(trajectory);
-        if (!out.collision_positions.empty()) {
-          perception::Overlay x;
-          x.points = out.collision_positions;
-          x.rgb = trajectory.rgb;
-          x.thickness = 0;
-          x.label = arm + " collisions (navmesh)";
-          collisions.push_back(x);
-        }
+        of_episode[arm] = &out;
         if (out.first_choice_image) {
           const std::string file = (dir / ("episode_" + e.episode_id + "_" + arm + "_first_choice.png")).string();
           perception::writeRgbPng(*out.first_choice_image, file);
@@ -113,32 +247,10 @@ std::vector<std::string> writeComparePictures(const std::vector<std::string>& ar
         }
       }
     }
-    overlays.insert(overlays.end(), collisions.begin(), collisions.end());
-    perception::Overlay start;
-    start.points = {e.start.p_WB};
-    start.rgb = {0, 0, 0};
-    start.thickness = 4;
-    start.label = "start";
-    overlays.push_back(start);
-    for (size_t g = 0; g < e.goals.size(); ++g) {
-      perception::Overlay goal;
-      goal.points = {e.goals[g].position};
-      goal.rgb = {204, 121, 167};  // reddish purple
-      goal.thickness = 2;
-      goal.style = perception::LineStyle::kDashed;
-      goal.circle_radius = e.goals[g].radius;
-      goal.label = g == 0 ? "goal and its success radius (" + metres(e.goals[g].radius) + " m)" : "";
-      overlays.push_back(goal);
-    }
-    perception::TopDownOptions picture;
-    picture.title = "episode " + e.episode_id + " (" + e.scene_id + "): " + e.instruction +
-                    "  [map: OctoMap of the " + arms.back() + " arm's run, 0.1-1.5 m above the start's floor; dark "
-                    "occupied, light free, grey unobserved]";
-    picture.extent = extents.at(e.scene_id);
-    picture.pixels_per_metre = scenePixelsPerMetre(*picture.extent);
-    // The floor under the start, where the robot stood (snapped to the navmesh).
-    picture.floor_z = reference.trajectory.positions.empty() ? e.start.p_WB.z() : reference.trajectory.positions.front().z();
     if (!reference.map) continue;
+    const Eigen::AlignedBox2d& extent = extents.at(e.scene_id);
+    const std::vector<perception::Overlay> overlays = episodeOverlays(e, order, of_episode, extent);
+    const perception::TopDownOptions picture = pictureOptions(reference, arms.back(), extent);
     const std::string base = (dir / ("episode_" + e.episode_id)).string();
     perception::writeTopDownPng(*reference.map, picture, overlays, base + ".png");
     perception::writeTopDownSvg(*reference.map, picture, overlays, base + ".svg");

@@ -221,6 +221,7 @@ void MeshJudge::onAction(Action action, const AgentPose& before, const AgentPose
     return;
   }
   ++ctx.stats.contact_collisions;
+  ctx.contact_positions.push_back(after.p_WB);
   if (capture_dir_.empty()) return;
   CaseProposal moved;
   moved.id = 1;

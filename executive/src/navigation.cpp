@@ -638,6 +638,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   out.collided = std::move(ctx.collided);
   out.tree_status = bt::toString(status);
   out.collision_positions = ctx.collision_positions;
+  out.contact_positions = ctx.contact_positions;
   ctx.awaitMap();  // an update the tree started and nobody waited for (one writer)
   out.map = ctx.map.snapshot();
   out.first_choice_image = ctx.first_choice_image;

@@ -381,6 +381,8 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   ctx.actions = 7;
   judge.onAction(Action::kForward, before, after, ctx);
   ASSERT_EQ(ctx.stats.contact_collisions, 1) << "the box truly stops the FORWARD";
+  ASSERT_EQ(ctx.contact_positions.size(), 1u) << "where it happened, for the pictures' contact glyph";
+  EXPECT_TRUE(ctx.contact_positions[0].isApprox(after.p_WB));
   ASSERT_EQ(ctx.stats.captured_cases, 1);
   const std::vector<std::string> cases = findCases({(root / "cases").string()});
   ASSERT_EQ(cases.size(), 1u);

@@ -161,6 +161,7 @@ struct NavigationContext {
   std::vector<bool> collided;    ///< whether the move to each trajectory position collided (navmesh)
   EpisodeStats stats;
   Path3 collision_positions;     ///< where the environment reported a collided move
+  Path3 contact_positions;       ///< where an executed FORWARD ended that truly touched the mesh (a judging observer's)
   std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice (an observer's)
   std::vector<ChoiceImage> choice_images;      ///< every decision's (an observer's, when it keeps them)
   int actions = 0;
@@ -219,6 +220,9 @@ struct EpisodeOutcome {
   std::vector<bool> collided;
   std::string tree_status;  ///< the tree's last status ("SUCCESS" when the episode ended normally)
   Path3 collision_positions;
+  /// Where each executed FORWARD that truly touched the scene mesh ended (stats.contact_collisions
+  /// of them; filled by the mesh judge, empty without it).
+  Path3 contact_positions;
   std::shared_ptr<const octomap::OcTree> map;   ///< the episode's final OctoMap
   std::optional<RgbImage> first_choice_image;
   std::vector<ChoiceImage> choice_images;  ///< every chosen step's annotated view (when asked for)
