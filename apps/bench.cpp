@@ -453,7 +453,7 @@ void reportTargets(json& line) {
        {"decision 4x256^2, one thread, median", "<= 15 ms",
         num(med1) + " ms (p95 " + num(p95_1) + " ms)", med1 <= 15.0}},
       {"target_decision_flat_met",
-       {"decision k / decision 1, large apartment", "<= 1.1", num(flat, 2), flat > 0.0 && flat <= 1.1}},
+       {"decision_flat_ratio, large apartment, shipped settings", "<= 1.1", num(flat, 2), flat > 0.0 && flat <= 1.1}},
       {"target_repair_p95_20ms_met", {"repair p95 per span, shipped settings", "<= 20 ms", num(rep95) + " ms", rep95 <= 20.0}},
       {"target_repair_solved_where_exists_met",
        {"repair solved where the oracle finds a path", "100 %",
