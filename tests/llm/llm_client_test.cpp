@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/llm/llm_client.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <limits>
@@ -222,6 +223,17 @@ TEST(ProviderConfig, RejectsBadFieldsByName) {
   EXPECT_EQ(base64Encode("Ma"), "TWE=");
   EXPECT_EQ(base64Encode("M"), "TQ==");
   EXPECT_EQ(sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+// A file hashed in pieces (run folders' scene files) has the digest of its bytes at once.
+TEST(Sha256, PiecesGiveTheDigestOfTheWhole) {
+  std::string bytes;
+  for (int i = 0; i < 300000; ++i) bytes += static_cast<char>((i * 7919) & 0xff);
+  Sha256 hash;
+  for (size_t at = 0; at < bytes.size(); at += 65521) hash.update(bytes.data() + at, std::min<size_t>(65521, bytes.size() - at));
+  EXPECT_EQ(hash.hexDigest(), sha256Hex(bytes));
+  Sha256 empty;
+  EXPECT_EQ(empty.hexDigest(), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
 }
 
 

@@ -82,4 +82,20 @@ std::string base64Encode(const std::string& bytes);
 /// Lower-case hex SHA-256 of bytes.
 std::string sha256Hex(const std::string& bytes);
 
+/// SHA-256 of bytes given in pieces (a large file streamed through it), the same digest as
+/// sha256Hex of their concatenation. Not thread-safe.
+class Sha256 {
+ public:
+  Sha256();
+  ~Sha256();
+  Sha256(const Sha256&) = delete;
+  Sha256& operator=(const Sha256&) = delete;
+  void update(const char* data, size_t size);
+  /// Lower-case hex of the digest of everything given; no update() may follow.
+  std::string hexDigest();
+
+ private:
+  void* context_;  ///< EVP_MD_CTX (OpenSSL stays out of this header)
+};
+
 }  // namespace aonav::llm
