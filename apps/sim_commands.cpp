@@ -147,6 +147,7 @@ int runEpisodes(const EpisodesOptions& o) {
   const auto scene = loadScene(o.scene, o.load);
   sim::EpisodeSet set;
   set.episodes = sim::generateEpisodes(*scene, o.gen);
+  sim::setSceneFrame(set, scene->id(), sim::sceneFrameOf(o.scene, o.load));  // the file says how its scene was loaded
   const std::string ground_truth = sim::writeGeneratedSplit(set, o.out);
   const std::string warning = sim::shortRoutesWarning(set.episodes);
   if (!warning.empty()) std::cerr << "aonav episodes: warning: " << warning << "\n";

@@ -182,6 +182,7 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
   json rest = doc;
   rest.erase("episodes");
   if (!rest.empty()) set.extra_json = rest.dump();
+  sceneFrames(set, filename);  // a bad scene_load is refused now, naming the file
   const json& episodes = doc["episodes"];
   set.episodes.reserve(episodes.size());
   // Episode ids key predictions, results and --episode-ids: a second episode of the same id would be
@@ -260,6 +261,51 @@ EpisodeSet readEpisodes(const std::string& filename, std::uint64_t max_bytes) {
     }
   }
   return set;
+}
+
+namespace {
+
+constexpr const char* kSceneLoadKey = "scene_load";
+
+SceneFrame checkedFrame(const json& entry, const std::string& where) {
+  if (!entry.is_object() || !entry.contains("scale") || !entry.contains("up")) {
+    throw InvalidArgument(where + " = " + shortPrefix(entry.dump()) + ": expected {\"scale\": S, \"up\": \"y\" or \"z\"}");
+  }
+  const json& scale = entry["scale"];
+  const json& up = entry["up"];
+  if (!scale.is_number() || !(scale.get<double>() > 0.0 && scale.get<double>() <= 1000.0)) {
+    throw InvalidArgument(where + ".scale = " + shortPrefix(scale.dump()) + ": expected a number in (0, 1000]");
+  }
+  if (!up.is_string() || (up.get<std::string>() != "y" && up.get<std::string>() != "z")) {
+    throw InvalidArgument(where + ".up = " + shortPrefix(up.dump()) + ": expected \"y\" or \"z\"");
+  }
+  return {scale.get<double>(), up.get<std::string>()};
+}
+
+}  // namespace
+
+std::map<std::string, SceneFrame> sceneFrames(const EpisodeSet& set, const std::string& where) {
+  std::map<std::string, SceneFrame> frames;
+  if (set.extra_json.empty()) return frames;
+  const json rest = json::parse(set.extra_json, nullptr, false);
+  if (!rest.is_object() || !rest.contains(kSceneLoadKey)) return frames;
+  const json& load = rest[kSceneLoadKey];
+  if (!load.is_object()) {
+    throw InvalidArgument(where + ": scene_load = " + shortPrefix(load.dump()) +
+                          ": expected {scene_id: {\"scale\", \"up\"}}");
+  }
+  for (const auto& [scene_id, entry] : load.items()) {
+    frames[scene_id] = checkedFrame(entry, where + ": scene_load[\"" + shortPrefix(scene_id) + "\"]");
+  }
+  return frames;
+}
+
+void setSceneFrame(EpisodeSet& set, const std::string& scene_id, const SceneFrame& frame) {
+  const json entry = {{"scale", frame.scale}, {"up", frame.up}};
+  checkedFrame(entry, "scene_load[\"" + shortPrefix(scene_id) + "\"]");
+  json rest = set.extra_json.empty() ? json::object() : json::parse(set.extra_json);
+  rest[kSceneLoadKey][scene_id] = entry;
+  set.extra_json = rest.dump();
 }
 
 void writeEpisodes(const EpisodeSet& set, const std::string& filename) {

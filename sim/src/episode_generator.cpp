@@ -312,6 +312,11 @@ std::string groundTruthFilename(const std::string& episodes_filename) {
   return episodes_filename + "_gt.json.gz";
 }
 
+SceneFrame sceneFrameOf(const std::string& source, const MeshLoadParams& load) {
+  if (parseBuiltinScene(source)) return {};
+  return {load.scale, load.up == UpAxis::kY ? "y" : "z"};
+}
+
 std::string writeGeneratedSplit(EpisodeSet& set, const std::string& filename) {
   std::optional<InstructionVocabulary> vocabulary = InstructionVocabulary::fromSetJson(set.extra_json, filename);
   if (!vocabulary) {

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/episode_ids.hpp"
 #include "support/shared_data.hpp"
 
@@ -70,6 +71,50 @@ TEST(EpisodeFile, RoundTripsJsonAndGzipKeepingUnknownFields) {
     EXPECT_NE(back.extra_json.find("instruction_vocab"), std::string::npos);
     fs::remove(file);
   }
+}
+
+// Issue 27: an episode file did not say at which scale and up axis its scene was loaded, so the
+// same file ran silently on the scene loaded another way.
+TEST(EpisodeFile, SaysHowItsScenesWereLoadedAndRefusesABadRecordNamingFileFieldAndValue) {
+  const std::string file = (fs::temp_directory_path() / "aonav_frames.json.gz").string();
+  EpisodeSet set = sampleSet();
+  EXPECT_TRUE(sceneFrames(set, "set").empty()) << "an R2R-CE file has none";
+  setSceneFrame(set, "mp3d/abc/abc.glb", {0.0254, "y"});
+  writeEpisodes(set, file);
+  const EpisodeSet back = readEpisodes(file);
+  const auto frames = sceneFrames(back, file);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames.at("mp3d/abc/abc.glb").scale, 0.0254);
+  EXPECT_EQ(frames.at("mp3d/abc/abc.glb").up, "y");
+  EXPECT_NE(back.extra_json.find("instruction_vocab"), std::string::npos) << "the other top-level fields stay";
+  EXPECT_THROW(setSceneFrame(set, "x", {-1.0, "z"}), InvalidArgument);
+  EXPECT_THROW(setSceneFrame(set, "x", {1.0, "x"}), InvalidArgument);
+  // A builtin scene is metres and z up whatever the load parameters say.
+  MeshLoadParams inches;
+  inches.scale = 0.0254;
+  inches.up = UpAxis::kY;
+  EXPECT_EQ(sceneFrameOf("builtin:3", inches), (SceneFrame{1.0, "z"}));
+  EXPECT_EQ(sceneFrameOf("home.dae", inches), (SceneFrame{0.0254, "y"}));
+
+  const std::string plain = (fs::temp_directory_path() / "aonav_bad_frames.json").string();
+  const std::string episode = R"({"episode_id": 1, "scene_id": "x", "start_position": [0, 0, 0], "start_rotation": [0, 0, 0, 1]})";
+  for (const auto& [scene_load, expected] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"x": {"scale": -2, "up": "z"}})", R"(scene_load["x"].scale = -2)"},
+           {R"({"x": {"scale": 1, "up": "w"}})", R"(scene_load["x"].up = "w")"},
+           {R"({"x": {"up": "z"}})", R"(scene_load["x"] = {"up":"z"})"},
+           {R"([1])", "scene_load = [1]"}}) {
+    std::ofstream(plain) << R"({"episodes": [)" << episode << R"(], "scene_load": )" << scene_load << "}";
+    try {
+      readEpisodes(plain);
+      ADD_FAILURE() << scene_load << " was accepted";
+    } catch (const InvalidArgument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(plain), std::string::npos) << what;
+      EXPECT_NE(what.find(expected), std::string::npos) << what;
+    }
+  }
+  fs::remove(file);
+  fs::remove(plain);
 }
 
 TEST(EpisodeFile, MalformedEpisodesNameIndexAndField) {

@@ -34,9 +34,24 @@ struct Episode {
 
 struct EpisodeSet {
   std::vector<Episode> episodes;
-  std::string extra_json;  ///< other top-level fields (e.g. instruction_vocab), kept verbatim
+  std::string extra_json;  ///< other top-level fields (e.g. instruction_vocab, scene_load), kept verbatim
   const Episode* find(const std::string& episode_id) const;
 };
+
+/// How a scene was loaded when episodes were made on it: their positions are metres of W only for
+/// a scene loaded the same way.
+struct SceneFrame {
+  double scale = 1.0;    ///< file units to metres (sim.scale), in (0, 1000]; 1 for builtin scenes
+  std::string up = "z";  ///< "y" or "z", the file's up axis as loaded (sim.up resolved); "z" for builtin scenes
+  bool operator==(const SceneFrame& other) const { return scale == other.scale && up == other.up; }
+};
+/// The top-level `scene_load` of an episode file aonav wrote, {scene_id: {"scale", "up"}} (VLN-CE's
+/// loader reads only `episodes` and `instruction_vocab`); empty for files without it (R2R-CE,
+/// RxR-CE). readEpisodes checks it. @throws InvalidArgument naming `where`, the field and the value.
+std::map<std::string, SceneFrame> sceneFrames(const EpisodeSet& set, const std::string& where);
+/// Records in the set's `scene_load` how `scene_id` was loaded (written by writeEpisodes).
+/// @throws InvalidArgument naming the field when `frame` is out of range.
+void setSceneFrame(EpisodeSet& set, const std::string& scene_id, const SceneFrame& frame);
 
 /// Default limit on an episode or ground-truth file's bytes after gunzip (config
 /// sim.max_episode_file_bytes): 1 GiB, about 1000 times R2R-CE val_seen (1.0 MB inflated).

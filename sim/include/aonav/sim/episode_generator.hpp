@@ -59,6 +59,10 @@ std::string shortRoutesWarning(const std::vector<Episode>& episodes);
 /// (DIR/NAME.json -> DIR/NAME_gt.json; any other name gets "_gt.json.gz" appended).
 std::string groundTruthFilename(const std::string& episodes_filename);
 
+/// How a scene opened from `source` with `load` is loaded, as an episode file records it (issue 27):
+/// builtin:K scenes are generated in metres, z up, whatever `load` says.
+SceneFrame sceneFrameOf(const std::string& source, const MeshLoadParams& load);
+
 /// Writes a generated split so that VLN-CE's loader takes it: every instruction's tokens from the
 /// set's own `instruction_vocab` when it has one, else from a vocabulary built from the instructions
 /// (then written as the set's instruction_vocab); the episodes to `filename`; and the ground truth of
