@@ -211,13 +211,15 @@ json statsJson(const executive::EpisodeStats& s) {
 // tree's tick budget): status "error" with the message in "error", counted as a failure. Nothing
 // of the episode is known: SR, OSR, SPL and nDTW are 0, NE is the start's geodesic distance to the
 // goal (as if it had not moved), the counters are 0.
-json errorRow(const sim::Episode& e, const std::string& arm, double seconds, const std::string& error) {
+json errorRow(const sim::Episode& e, const std::string& arm, double seconds, const std::string& error,
+             const std::string& setup_sha256) {
   sim::EpisodeMetrics m;
   m.navigation_error = std::isfinite(e.geodesic_distance) && e.geodesic_distance >= 0 ? e.geodesic_distance : 0.0;
   return {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm}, {"stopped", false},
           {"tree_status", "error"}, {"seconds", seconds}, {"metrics", metricsJson(m)},
           {"stats", statsJson(executive::EpisodeStats{})}, {"status", "error"}, {"llm_failed_steps", 0},
-          {"llm_error", ""}, {"error", error.empty() ? std::string("unknown error") : shortPrefix(error, 2000)}};
+          {"llm_error", ""}, {"error", error.empty() ? std::string("unknown error") : shortPrefix(error, 2000)},
+          {"setup_sha256", setup_sha256}};
 }
 
 // The fields of a result row and their JSON types, from the writers themselves.
@@ -294,6 +296,15 @@ std::string resultRowProblem(const json& row) {
     return "status error without its error";
   }
   if (row["episode_id"].get<std::string>().empty()) return "episode_id is empty";
+  // The hash of the setup that made the row (rows written before setups have none).
+  if (row.contains("setup_sha256")) {
+    const json& setup = row["setup_sha256"];
+    if (!setup.is_string() || setup.get<std::string>().size() != 64 ||
+        setup.get<std::string>().find_first_not_of("0123456789abcdef") != std::string::npos) {
+      return "setup_sha256 = " + shortPrefix(setup.dump(-1, ' ', false, json::error_handler_t::replace), 80) +
+             " is not 64 lower-case hex digits";
+    }
+  }
   const std::string arm = row["arm"].get<std::string>();
   if (arm != "off" && arm != "check" && arm != "repair" && arm != "oracle") {
     return "arm \"" + shortPrefix(arm, 20) + "\" is not off, check, repair or oracle";
@@ -419,10 +430,18 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(out) / config.cassette_path).string();
   }
-  writeTextFileAtomic((fs::path(out) / "config.yaml").string(), redactedConfigYaml(config) + "\n");
   sim::SceneCache scenes(config.max_cached_scenes);
   const std::string arm = executive::toString(config.safety);
   const std::string results = (fs::path(out) / "results.jsonl").string();
+  // A resume under another setup (a --set, the config, an episode, a scene file, its scale or up
+  // axis) would add rows of a second setup to the first one's and count its rows as done: refused
+  // before anything is written, naming what differs (issue 27). The folder's config.yaml and
+  // setup.json then describe every row.
+  std::vector<json> rows_before;
+  const auto done_before = finished(results, &rows_before, nullptr);
+  const RunFolderSetup setup(config, set, shardEpisodes(set, shard, shards, done_before, arm), out, rows_before);
+  writeTextFileAtomic((fs::path(out) / "config.yaml").string(), redactedConfigYaml(config) + "\n");
+  setup.write();
   // A line without its newline is the row a killed run was writing: cut it away (durably) before
   // appending, so the file stays one complete row per line.
   if (const std::uint64_t cut = truncateTornLastLine(results); cut > 0) {
@@ -481,7 +500,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
     }
     if (!ran) {
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - episode_t0).count();
-      const json row = errorRow(e, arm, seconds, error);
+      const json row = errorRow(e, arm, seconds, error, setup.hashOf(e));
       // What the episode spent is not known: the budget counts its upper bound.
       if (budget != nullptr) budget->charge(episodeCostUpperBound(config, set));
       appendFileDurably(results, row.dump() + "\n");
@@ -507,7 +526,8 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
                       {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)},
                       // "llm_failed": some step's model calls all failed (the episode ran on fallbacks or stopped).
                       {"status", result.stats.llm_failed_steps > 0 ? "llm_failed" : "ok"},
-                      {"llm_failed_steps", result.stats.llm_failed_steps}, {"llm_error", result.stats.llm_error}};
+                      {"llm_failed_steps", result.stats.llm_failed_steps}, {"llm_error", result.stats.llm_error},
+                      {"setup_sha256", setup.hashOf(e)}};
     // Only a row this reader would count as done is written (a NaN metric would be dumped as null).
     const std::string line_text = row.dump();
     const std::string problem = resultRowProblem(json::parse(line_text));
@@ -545,11 +565,41 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   return outcomes;
 }
 
+void requireSceneFrames(const sim::EpisodeSet& set, const executive::AonavConfig& config, const std::string& file) {
+  for (const auto& [scene_id, frame] : sim::sceneFrames(set, file)) {
+    SceneSource source;
+    try {
+      source = sceneSourceFor(scene_id, config);
+    } catch (const InvalidArgument&) {
+      continue;  // not a scene this run resolves (another shard's, or named by no episode): runArm says so when it is
+    }
+    const sim::SceneFrame now = sim::sceneFrameOf(source.source, source.load);
+    const std::string field = file + ": scene_load[\"" + shortPrefix(scene_id) + "\"]";
+    if (now.scale != frame.scale) {
+      std::ostringstream message;
+      message << field << ".scale = " << frame.scale << ": the episodes were made on the scene loaded at this scale, "
+              << "but this run loads it at sim.scale = " << now.scale << "; give --set sim.scale=" << frame.scale;
+      throw InvalidArgument(message.str());
+    }
+    if (now.up != frame.up) {
+      throw InvalidArgument(field + ".up = \"" + frame.up + "\": the episodes were made on the scene loaded " + frame.up +
+                            " up, but this run loads it " + now.up + " up (sim.up); give --set sim.up=" + frame.up);
+    }
+  }
+}
+
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out) {
   sim::EpisodeSet set;
-  if (!file.empty()) return sim::readEpisodes(file, config.max_episode_file_bytes);
+  // A file that says how its scenes were loaded (aonav writes it) is run only with its scenes loaded that way.
+  auto checked = [&](sim::EpisodeSet read, const std::string& name) {
+    requireSceneFrames(read, config, name);
+    return read;
+  };
+  if (!file.empty()) return checked(sim::readEpisodes(file, config.max_episode_file_bytes), file);
   const std::string saved = (fs::path(out) / "episodes.json.gz").string();
-  if (fs::is_regular_file(saved)) return sim::readEpisodes(saved, config.max_episode_file_bytes);  // a resumed run keeps its episodes
+  if (fs::is_regular_file(saved)) {
+    return checked(sim::readEpisodes(saved, config.max_episode_file_bytes), saved);  // a resumed run keeps its episodes
+  }
   const SceneSource source = sceneSourceFor(config.scene, config);
   const auto scene = sim::Scene::load(source.source, source.load);
   sim::EpisodeGenParams gen;
@@ -566,6 +616,7 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   // The id as the user gave it (e.g. "mp3d/X/X.glb" under sim.scenes_dir), not the resolved path:
   // the run resolves it, and picks its up axis, the same way.
   for (sim::Episode& e : set.episodes) e.scene_id = config.scene;
+  sim::setSceneFrame(set, config.scene, sim::sceneFrameOf(source.source, source.load));
   createFolders(out);
   sim::writeGeneratedSplit(set, saved);  // and episodes_gt.json.gz beside it
   return set;
@@ -628,6 +679,7 @@ json dryRunEstimate(const std::vector<std::pair<std::string, const executive::Ao
   }
   const sim::EpisodeSet set =
       withEpisodeIds(sim::readEpisodes(episodes_option, config.max_episode_file_bytes), episode_ids, episodes_option);
+  requireSceneFrames(set, config, episodes_option);
   const std::vector<const sim::Episode*> mine = shardEpisodes(set, shard, shards);  // as runArm picks them
   std::vector<std::string> scene_ids;
   for (const sim::Episode* e : mine) scene_ids.push_back(e->scene_id);
@@ -742,19 +794,32 @@ void FolderLock::release() {
 
 FolderLock::~FolderLock() { release(); }
 
-int runRun(const RunOptions& o) {
-  size_t shard = 0, shards = 1;
-  if (!o.shard.empty()) std::tie(shard, shards) = parseShard(o.shard);
-  std::vector<std::string> sets = o.config.sets;
-  if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
-  executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+executive::AonavConfig runConfig(const std::string& config_file, std::vector<std::string> sets) {
+  executive::AonavConfig config = executive::loadConfig(config_file, sets);
   // As in compare: with a model, every answer is kept in DIR/cassette.jsonl, so a rerun of finished
   // decisions (an interrupted episode, a budget stop) asks nothing again.
   const auto model = [](const std::string& p) { return p == "openai" || p == "gemini" || p == "replay"; };
   if ((model(config.low.provider) || model(config.high.provider)) && config.cassette_mode == "off") {
     sets.push_back("llm.cassette.mode=replay_or_record");
-    config = executive::loadConfig(o.config.file, sets);
+    config = executive::loadConfig(config_file, sets);
   }
+  return config;
+}
+
+void requireSameSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set, const std::string& out) {
+  const std::string results = (fs::path(out) / "results.jsonl").string();
+  std::vector<json> rows;
+  finished(results, &rows, nullptr);
+  if (rows.empty()) return;
+  const RunFolderSetup checked(config, set, {}, out, rows);  // throws when a row's setup differs
+}
+
+int runRun(const RunOptions& o) {
+  size_t shard = 0, shards = 1;
+  if (!o.shard.empty()) std::tie(shard, shards) = parseShard(o.shard);
+  std::vector<std::string> sets = o.config.sets;
+  if (!o.safety.empty()) sets.push_back("safety.mode=" + o.safety);
+  const executive::AonavConfig config = runConfig(o.config.file, sets);
   if (o.dry_run) {  // nothing is written, nothing is run
     std::cout << dumpAnswer(dryRunEstimate({{executive::toString(config.safety), &config}}, o.episodes, shard, shards,
                                            o.episode_ids))

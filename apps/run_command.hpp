@@ -30,6 +30,14 @@ struct MergeOptions {
 
 int runRun(const RunOptions& options);
 
+/// The configuration `aonav run --config FILE --set ...` runs with: loadConfig, and with a model a
+/// cassette (llm.cassette.mode off becomes replay_or_record).
+executive::AonavConfig runConfig(const std::string& config_file, std::vector<std::string> sets);
+/// What runArm checks before it writes anything into `out`: every result row there was made with
+/// the setup it would have under `config` (RunFolderSetup). @throws InvalidArgument naming the
+/// folder, the rows and every key that differs.
+void requireSameSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set, const std::string& out);
+
 /// "i/N" of --shard: two decimal integers, 0 <= i < N. @throws InvalidArgument naming --shard.
 std::pair<size_t, size_t> parseShard(const std::string& text);
 
@@ -89,7 +97,11 @@ std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& con
 nlohmann::json dryRunEstimate(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
                               const std::string& episodes_option, size_t shard, size_t shards,
                               const std::string& episode_ids = "");
-/// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved).
+/// @throws InvalidArgument naming `file`, the scene and the field when the set's scene_load (how
+/// its scenes were loaded when the episodes were made) differs from how `config` loads a scene.
+void requireSceneFrames(const sim::EpisodeSet& set, const executive::AonavConfig& config, const std::string& file);
+/// The episodes of a run: the given file, those saved in `out`, or newly generated (and saved, with
+/// the scale and up axis of their scene); a file's scene_load is checked (requireSceneFrames).
 sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::string& file, const std::string& out);
 /// `set` kept to the ids of `ids_file` (--episode-ids), or whole when it is "". `episodes_name`
 /// names the episode file in errors. @throws InvalidArgument naming the id file, line and id.

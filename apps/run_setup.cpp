@@ -1,16 +1,30 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "run_setup.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <iostream>
+#include <iterator>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
 
+#include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/llm/http_client.hpp"
 #include "aonav/llm/redaction.hpp"
+#include "aonav/sim/episode_generator.hpp"
 #include "propose_command.hpp"
+#include "run_command.hpp"
 #include "aonav_version.h"  // written by apps/version.cmake at every build
 
 namespace aonav::apps {
@@ -79,10 +93,10 @@ json runSetup(const std::vector<std::pair<std::string, const executive::AonavCon
     scene = config->scene;
     max_bytes = config->max_episode_file_bytes;
   }
-  const std::string bytes = readTextFile(episode_file, max_bytes, "sim.max_episode_file_bytes");
+  const std::string sha256 = sha256OfFile(episode_file, max_bytes, "sim.max_episode_file_bytes");
   return {{"aonav_version", aonavVersion()},
           {"hash", "sha256"},
-          {"episodes", {{"file", episode_file}, {"sha256", llm::sha256Hex(bytes)}, {"count", set.episodes.size()},
+          {"episodes", {{"file", episode_file}, {"sha256", sha256}, {"count", set.episodes.size()},
                         {"generated", generated}}},
           {"scenes", {{"sim.scene", scene}, {"scene_ids", scene_ids}}},
           {"arms", arms_json}};
@@ -129,6 +143,314 @@ std::string setupMarkdown(const json& setup) {
     md << "\n";
   }
   return md.str();
+}
+
+std::string sha256OfFile(const std::string& file, std::uint64_t max_bytes, const std::string& limit_name) {
+  // Not blocking on a FIFO planted where a file is expected; only a regular file is read.
+  const int fd = ::open(file.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw InvalidArgument(file + ": cannot open: " + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw InvalidArgument(file + ": not a regular file");
+  }
+  llm::Sha256 hash;
+  std::string buffer(1 << 20, '\0');
+  std::uint64_t total = 0;
+  for (;;) {
+    const ssize_t n = ::read(fd, buffer.data(), buffer.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int error = errno;
+      ::close(fd);
+      throw InvalidArgument(file + ": cannot read: " + std::strerror(error));
+    }
+    if (n == 0) break;
+    total += static_cast<std::uint64_t>(n);
+    if (total > max_bytes) {
+      ::close(fd);
+      throw InvalidArgument(file + ": larger than " + limit_name + " = " + std::to_string(max_bytes) + " bytes");
+    }
+    hash.update(buffer.data(), static_cast<size_t>(n));
+  }
+  ::close(fd);
+  return hash.hexDigest();
+}
+
+namespace {
+
+using nlohmann::json;
+
+// A YAML scalar as the JSON value it stands for: numbers as doubles (1 and 1.0 are one value),
+// true / false as booleans, anything else as its text.
+json scalarValue(const std::string& text) {
+  if (text == "true" || text == "false") return text == "true";
+  if (!text.empty()) {
+    char* end = nullptr;
+    const double value = std::strtod(text.c_str(), &end);
+    if (end == text.c_str() + text.size() && std::isfinite(value) && text.find_first_of("xXnN") == std::string::npos) {
+      return value;
+    }
+  }
+  return text;
+}
+
+json nodeValue(const YAML::Node& node) {
+  if (node.IsScalar()) return scalarValue(node.Scalar());
+  if (node.IsSequence()) {
+    json list = json::array();
+    for (const YAML::Node& item : node) list.push_back(nodeValue(item));
+    return list;
+  }
+  if (node.IsMap()) {
+    json object = json::object();
+    for (const auto& item : node) object[item.first.as<std::string>()] = nodeValue(item.second);
+    return object;
+  }
+  return nullptr;
+}
+
+bool madeByTheRow(const std::string& key) {
+  return key != "safety.mode" && key != "llm.budget_usd" && key.rfind("run.", 0) != 0;
+}
+
+void flatten(const YAML::Node& node, const std::string& prefix, json& out) {
+  if (node.IsMap()) {
+    for (const auto& item : node) {
+      const std::string key = item.first.as<std::string>();
+      flatten(item.second, prefix.empty() ? key : prefix + "." + key, out);
+    }
+    return;
+  }
+  if (madeByTheRow(prefix)) out[prefix] = nodeValue(node);
+}
+
+std::string valueText(const json& value) {
+  if (value.is_null()) return "(none)";
+  return shortPrefix(value.dump(-1, ' ', false, json::error_handler_t::replace), 80);
+}
+
+// The SHA-256 of an episode's record as read: every field aonav keeps, in a fixed order.
+std::string episodeSha256(const sim::Episode& e) {
+  json goals = json::array();
+  for (const sim::EpisodeGoal& g : e.goals) goals.push_back({g.position.x(), g.position.y(), g.position.z(), g.radius});
+  json path = json::array();
+  for (const auto& p : e.reference_path) path.push_back({p.x(), p.y(), p.z()});
+  const json record = {{"episode_id", e.episode_id}, {"trajectory_id", e.trajectory_id}, {"scene_id", e.scene_id},
+                       {"start", {e.start.p_WB.x(), e.start.p_WB.y(), e.start.p_WB.z(), e.start.yaw}},
+                       {"goals", goals}, {"reference_path", path}, {"instruction", e.instruction},
+                       {"instruction_tokens", e.instruction_tokens}, {"language", e.language},
+                       {"geodesic_distance", e.geodesic_distance}, {"extra", e.extra_json}};
+  return llm::sha256Hex(record.dump(-1, ' ', false, json::error_handler_t::replace));
+}
+
+constexpr const char* kSetupFile = "setup.json";
+constexpr std::uint64_t kMaxSetupFileBytes = 256ull << 20;
+
+// The folder's setup.json, or an empty document when there is none or it is not one aonav wrote.
+json readSetupFile(const std::string& file) {
+  std::error_code error;
+  if (!std::filesystem::exists(file, error)) return {{"configs", json::object()}, {"rows", json::object()}};
+  const std::string text = readTextFile(file, kMaxSetupFileBytes, "the size of a run folder's setup.json");
+  json doc;
+  try {
+    requireJsonNesting(text, file);
+    doc = json::parse(text, nullptr, false);
+  } catch (const InvalidArgument&) {
+    doc = json();
+  }
+  if (!doc.is_object() || !doc.contains("configs") || !doc["configs"].is_object() || !doc.contains("rows") ||
+      !doc["rows"].is_object()) {
+    std::cerr << "aonav: " << file << ": not a setup file aonav wrote; its rows' setups are not known\n";
+    return {{"configs", json::object()}, {"rows", json::object()}};
+  }
+  return doc;
+}
+
+json withoutTextKeys(json config) {
+  for (auto it = config.begin(); it != config.end();) {
+    it = it.key().rfind("text of ", 0) == 0 ? config.erase(it) : std::next(it);
+  }
+  return config;
+}
+
+}  // namespace
+
+json configSetup(const executive::AonavConfig& config) {
+  json flat = configSetupOfYaml(redactedConfigYaml(config), "the effective configuration");
+  const std::vector<std::pair<std::string, const std::string*>> texts = {
+      {"llm.prompts.low_system", &config.prompts.low_system},   {"llm.prompts.low_user", &config.prompts.low_user},
+      {"llm.prompts.high_system", &config.prompts.high_system}, {"llm.prompts.high_user", &config.prompts.high_user},
+      {"llm.prompts.high_candidate", &config.prompts.high_candidate}, {"llm.prompts.retry", &config.prompts.retry},
+      {"executive.tree", &config.tree_xml}};
+  for (const auto& [key, text] : texts) flat["text of " + key] = llm::sha256Hex(*text);
+  return flat;
+}
+
+json configSetupOfYaml(const std::string& yaml, const std::string& where) {
+  json flat = json::object();
+  try {
+    flatten(YAML::Load(yaml), "", flat);
+  } catch (const YAML::Exception& e) {
+    throw InvalidArgument(where + ": not a configuration: " + e.what());
+  }
+  return flat;
+}
+
+std::vector<std::string> setupDifferences(const json& before, const json& now) {
+  std::set<std::string> keys;
+  for (const auto& item : before.items()) keys.insert(item.key());
+  for (const auto& item : now.items()) keys.insert(item.key());
+  std::vector<std::string> out;
+  for (const std::string& key : keys) {
+    const json a = before.value(key, json());
+    const json b = now.value(key, json());
+    if (a != b) out.push_back(key + ": " + valueText(a) + " then, " + valueText(b) + " now");
+  }
+  return out;
+}
+
+RunFolderSetup::RowSetup RunFolderSetup::setupOf(const sim::Episode& e, const std::string& scene_file,
+                                                 const std::string& scene_sha256, const sim::SceneFrame& frame) const {
+  RowSetup row;
+  row.parts = {{"config_sha256", config_sha256_}, {"episode_id", e.episode_id}, {"episode_sha256", episodeSha256(e)},
+               {"scene_id", e.scene_id}, {"scene_file", scene_file}, {"scene_sha256", scene_sha256},
+               {"scale", frame.scale}, {"up", frame.up}};
+  // The file's path is not part of the setup (a dataset moved elsewhere is the same scene); its bytes are.
+  const json hashed = {{"config_sha256", config_sha256_}, {"episode_sha256", row.parts["episode_sha256"]},
+                       {"scene_sha256", scene_sha256}, {"scale", frame.scale}, {"up", frame.up}};
+  row.hash = llm::sha256Hex(hashed.dump());
+  return row;
+}
+
+RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set,
+                               const std::vector<const sim::Episode*>& mine, const std::string& out,
+                               const std::vector<json>& rows)
+    : out_(out), config_(configSetup(config)), config_sha256_(llm::sha256Hex(config_.dump())) {
+  std::map<std::string, std::string> file_sha256;  // scene file -> SHA-256 (each hashed once)
+  // The scene part of an episode's setup. A file that cannot be hashed gets its reason instead: its
+  // episodes fail to load it and get error rows, as before.
+  auto setupNow = [&](const sim::Episode& e) {
+    const SceneSource source = sceneSourceFor(e.scene_id, config);
+    std::string sha256 = source.source;  // builtin:K: generated, no file
+    if (!sim::parseBuiltinScene(source.source)) {
+      auto it = file_sha256.find(source.source);
+      if (it == file_sha256.end()) {
+        std::string value;
+        try {
+          value = sha256OfFile(source.source, source.load.max_file_bytes, "sim.max_mesh_bytes");
+        } catch (const InvalidArgument& x) {
+          value = std::string("unreadable: ") + x.what();
+        }
+        it = file_sha256.emplace(source.source, value).first;
+      }
+      sha256 = it->second;
+    }
+    return setupOf(e, source.source, sha256, sim::sceneFrameOf(source.source, source.load));
+  };
+  for (const sim::Episode* e : mine) by_episode_.emplace(e->episode_id, setupNow(*e));
+
+  const std::string setup_file = (std::filesystem::path(out) / kSetupFile).string();
+  const std::string config_file = (std::filesystem::path(out) / "config.yaml").string();
+  json saved;  // read when a row needs it
+  std::optional<std::vector<std::string>> config_yaml_differences;
+  auto configYamlDifferences = [&]() -> const std::vector<std::string>& {
+    if (!config_yaml_differences) {
+      std::error_code error;
+      config_yaml_differences.emplace();
+      if (std::filesystem::exists(config_file, error)) {
+        *config_yaml_differences = setupDifferences(
+            configSetupOfYaml(readTextFile(config_file, 1 << 20, "the size of a configuration"), config_file),
+            withoutTextKeys(config_));
+      }
+    }
+    return *config_yaml_differences;
+  };
+  std::set<std::string> differences;
+  std::vector<std::string> differing_rows;
+  for (const json& row : rows) {
+    const std::string id = row["episode_id"].get<std::string>();
+    const sim::Episode* e = set.find(id);
+    if (e == nullptr) continue;  // another episode set's row: named and left out of the summary
+    std::vector<std::string> found;
+    if (!row.contains("setup_sha256")) {
+      found = configYamlDifferences();  // a row from before setups: only its configuration is known
+    } else {
+      // The setup the row would have now. A scene that no longer resolves (its mesh removed after
+      // its episodes ran) leaves the row's scene part unknown: the rest is still compared.
+      std::optional<RowSetup> now;
+      if (const auto it = by_episode_.find(id); it != by_episode_.end()) {
+        now = it->second;
+      } else {
+        try {
+          now = setupNow(*e);
+        } catch (const InvalidArgument&) {
+          now.reset();
+        }
+      }
+      const std::string hash = row["setup_sha256"].get<std::string>();
+      if (now && hash == now->hash) continue;
+      if (saved.is_null()) saved = readSetupFile(setup_file);
+      const json before = saved["rows"].value(hash, json());
+      if (!before.is_object()) {
+        found = configYamlDifferences();
+        if (now) found.push_back("setup_sha256 " + hash.substr(0, 16) + "... of the row is not in " + setup_file);
+      } else {
+        const json before_config = saved["configs"].value(before.value("config_sha256", ""), json());
+        found = before_config.is_object() ? setupDifferences(before_config, config_) : configYamlDifferences();
+        const std::string scene = "scene " + shortPrefix(e->scene_id, 120);
+        const std::string episode = "episode " + id + " (its record in the episode file)";
+        json a = {{episode, before.value("episode_sha256", json())}};
+        json b = {{episode, episodeSha256(*e)}};
+        if (now) {
+          a[scene + " (its file's SHA-256)"] = before.value("scene_sha256", json());
+          a[scene + " scale"] = before.value("scale", json());
+          a[scene + " up"] = before.value("up", json());
+          b[scene + " (its file's SHA-256)"] = now->parts["scene_sha256"];
+          b[scene + " scale"] = now->parts["scale"];
+          b[scene + " up"] = now->parts["up"];
+        }
+        for (std::string& d : setupDifferences(a, b)) found.push_back(std::move(d));
+      }
+    }
+    if (found.empty()) continue;
+    differences.insert(found.begin(), found.end());
+    differing_rows.push_back("episode " + id + " arm " + row["arm"].get<std::string>());
+  }
+  if (differing_rows.empty()) return;
+  std::string named;
+  size_t k = 0;
+  for (const std::string& d : differences) {
+    if (k++ == 12) {
+      named += "; and " + std::to_string(differences.size() - 12) + " more";
+      break;
+    }
+    named += (named.empty() ? "" : "; ") + d;
+  }
+  std::string which;
+  for (size_t i = 0; i < differing_rows.size() && i < 3; ++i) which += (i ? ", " : "") + differing_rows[i];
+  if (differing_rows.size() > 3) which += ", ...";
+  throw InvalidArgument(out + ": " + std::to_string(differing_rows.size()) + " of its result rows (" + which +
+                        ") were made with another setup than this run's: " + named +
+                        ". A resume keeps the setup its rows were made with: rerun with that setup (" + config_file +
+                        ", " + setup_file + "), or give another --out for the new one; nothing was written");
+}
+
+const std::string& RunFolderSetup::hashOf(const sim::Episode& episode) const {
+  const auto it = by_episode_.find(episode.episode_id);
+  if (it == by_episode_.end()) throw InvalidArgument("episode " + episode.episode_id + ": no setup computed for it");
+  return it->second.hash;
+}
+
+void RunFolderSetup::write() const {
+  const std::string file = (std::filesystem::path(out_) / kSetupFile).string();
+  json doc = readSetupFile(file);  // earlier setups stay: rows of other episode sets keep their description
+  doc["hash"] = "sha256";
+  doc["about"] = "each result row's setup_sha256 is the SHA-256 of {config_sha256, episode_sha256, scene_sha256, "
+                 "scale, up} of its entry in rows; configs holds each configuration by its SHA-256";
+  doc["configs"][config_sha256_] = config_;
+  for (const auto& [id, row] : by_episode_) doc["rows"][row.hash] = row.parts;
+  writeTextFileAtomic(file, doc.dump(1, ' ', false, json::error_handler_t::replace) + "\n");
 }
 
 }  // namespace aonav::apps

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <cstdint>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -28,5 +30,59 @@ nlohmann::json runSetup(const std::vector<std::pair<std::string, const executive
 
 /// A Markdown section ("## Setup") of a runSetup() document, for summary.md.
 std::string setupMarkdown(const nlohmann::json& setup);
+
+/// Lower-case hex SHA-256 of a regular file's bytes, read in 1 MiB pieces (never whole in memory).
+/// @throws InvalidArgument naming the file when it is not a regular file or cannot be read, or
+/// `limit_name` and `max_bytes` when it is larger.
+std::string sha256OfFile(const std::string& file, std::uint64_t max_bytes, const std::string& limit_name);
+
+/// The configuration part of a result row's setup (issue 27 item 7), flat: every key of the
+/// effective configuration with credentials redacted, as "a.b.c": value (numbers as doubles, so
+/// 1 and 1.0 are one value), and "text of K": the SHA-256 of the text each prompt key K and
+/// executive.tree name. Left out, as they do not make a row: safety.mode (each row names its arm),
+/// run.* (they make generated episodes, and each row's setup holds its episode) and llm.budget_usd
+/// (a cap of one invocation: a rerun may raise it).
+nlohmann::json configSetup(const executive::AonavConfig& config);
+/// configSetup's keys from an effective YAML alone (a config.yaml written before rows had setups;
+/// no "text of" keys). @throws InvalidArgument naming `where` when it is not YAML.
+nlohmann::json configSetupOfYaml(const std::string& yaml, const std::string& where);
+/// "KEY: BEFORE then, NOW now" for every key whose value differs between two flat setups ("(none)"
+/// for a key one of them lacks), in key order.
+std::vector<std::string> setupDifferences(const nlohmann::json& before, const nlohmann::json& now);
+
+/// The setups of a run folder's rows (issue 27 item 7). A row's setup is its configuration
+/// (configSetup), its episode (the SHA-256 of the episode's record as read) and its scene (the
+/// mesh file's SHA-256, or the builtin id, and the scale and up axis it is loaded with). Each row
+/// records the SHA-256 of its setup as "setup_sha256"; `out`/setup.json keeps every setup by that
+/// hash, so that a resume under another setup names what differs. Not thread-safe.
+class RunFolderSetup {
+ public:
+  /// The setups of the episodes `mine` (of `set`) under `config`, each scene file hashed once.
+  /// Then every row of `rows` (the folder's complete rows, any arm) whose episode is in `set` is
+  /// compared with the setup it would have now; a row written before setups (no setup_sha256) is
+  /// compared by the configuration in `out`/config.yaml. @throws InvalidArgument (nothing written)
+  /// naming the folder, how many rows differ and every key that differs, when any does.
+  RunFolderSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set,
+                 const std::vector<const sim::Episode*>& mine, const std::string& out,
+                 const std::vector<nlohmann::json>& rows);
+
+  /// The setup_sha256 of a row of `episode` (one of `mine`).
+  const std::string& hashOf(const sim::Episode& episode) const;
+  /// Writes `out`/setup.json (atomically): the configuration and the setup of every episode of `mine`.
+  void write() const;
+
+ private:
+  struct RowSetup {
+    std::string hash;
+    nlohmann::json parts;  ///< {"config_sha256", "episode_id", "episode_sha256", "scene_id", "scene_file", "scene_sha256", "scale", "up"}
+  };
+  RowSetup setupOf(const sim::Episode& episode, const std::string& scene_file, const std::string& scene_sha256,
+                   const sim::SceneFrame& frame) const;
+
+  std::string out_;
+  nlohmann::json config_;
+  std::string config_sha256_;
+  std::map<std::string, RowSetup> by_episode_;  ///< episode_id -> its setup now
+};
 
 }  // namespace aonav::apps

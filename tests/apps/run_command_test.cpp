@@ -2,8 +2,8 @@
 // `aonav run` goes on after an episode that failed with an exception (its scene, the environment, a
 // node or the tree's tick budget): the episode's row records the error and counts as a failure, the
 // next episode still runs and gets its row, and the exit status and the summary say how many failed.
-// A model call that fails in any encoding fails only its step, and the output folder's lock cannot be
-// removed from under a run. Runs the built aonav as a child.
+// A model call that fails in any encoding fails only its step, the output folder's lock cannot be
+// removed from under a run, and a resume under another setup is refused. Runs the built aonav as a child.
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +18,7 @@
 
 #include "aonav/sim/episode.hpp"
 #include "aonav/sim/episode_generator.hpp"
+#include "aonav/sim/mesh_loader.hpp"
 #include "aonav/sim/scene.hpp"
 #include "robustness/command_runner.hpp"
 #include "support/fake_llm_server.hpp"
@@ -324,6 +325,152 @@ TEST(RunCommand, CredentialsInTheBaseUrlAndTheKeysValueReachNoOutput) {
       EXPECT_EQ(text.find(secret), std::string::npos) << secret << " in " << name;
     }
   }
+}
+
+// The files of a run folder a refused resume must leave as they were.
+std::map<std::string, std::string> folderFiles(const fs::path& out) {
+  std::map<std::string, std::string> files;
+  for (const char* name : {"results.jsonl", "config.yaml", "setup.json", "decisions.jsonl", "predictions.jsonl"}) {
+    if (fs::exists(out / name)) files[name] = testing::readWholeFile(out / name);
+  }
+  return files;
+}
+
+// Issue 27: rerunning `run` in a folder with another setting (the forgotten sim.scale added)
+// skipped the episodes already there, an error row made under the old setup among them, and
+// overwrote config.yaml. Each row now records its setup's hash; the resume is refused, naming the
+// key, and the folder is left as it was. The same setup resumes as before, and so does a raised
+// llm.budget_usd (a cap of one invocation, not part of the setup).
+TEST(ResumeSetup, ARerunWithAChangedSettingIsRefusedNamingItAndTheFolderStaysAsItWas) {
+  ScratchDirectory dir;
+  sim::EpisodeSet set = episodes(2);
+  set.episodes[1].start.p_WB += Eigen::Vector3d(100, 0, 0);  // its row is an error row
+  const std::string file = dir / "two.json.gz";
+  sim::writeEpisodes(set, file);
+  const std::string out = dir / "run";
+  const CommandResult first = run(file, out);
+  ASSERT_EQ(first.exit_code, 2) << first.describe();
+  const std::vector<json> rows = testing::jsonLines(fs::path(out) / "results.jsonl");
+  ASSERT_EQ(rows.size(), 2u) << first.describe();
+  EXPECT_EQ(rows[1]["status"], "error");
+  const json setups = json::parse(testing::readWholeFile(fs::path(out) / "setup.json"));
+  for (const json& row : rows) {
+    ASSERT_TRUE(row.contains("setup_sha256")) << row.dump();
+    const json& entry = setups["rows"][row["setup_sha256"].get<std::string>()];
+    EXPECT_EQ(entry["episode_id"], row["episode_id"]) << setups.dump();
+    EXPECT_EQ(entry["scale"], 1.0);
+    EXPECT_EQ(entry["up"], "z");
+    EXPECT_TRUE(setups["configs"][entry["config_sha256"].get<std::string>()].contains("sim.view_size"));
+  }
+  EXPECT_NE(rows[0]["setup_sha256"], rows[1]["setup_sha256"]) << "each episode is part of its row's setup";
+  const std::map<std::string, std::string> before = folderFiles(out);
+
+  const CommandResult changed = run(file, out, {"sim.scale=0.0254"});
+  EXPECT_REFUSED(changed, "sim.scale: 1.0 then, 0.0254 now");
+  EXPECT_NE(changed.err.find("2 of its result rows"), std::string::npos) << changed.describe();
+  EXPECT_NE(changed.err.find("another --out"), std::string::npos) << changed.describe();
+  EXPECT_EQ(changed.err.find("0 episode(s) to run"), std::string::npos) << "nothing was resumed";
+  EXPECT_EQ(folderFiles(out), before) << "rows, config.yaml and setup.json are as they were";
+
+  const CommandResult same = run(file, out, {"llm.budget_usd=5"});
+  EXPECT_EQ(same.exit_code, 2) << "the error row still counts: " << same.describe();
+  EXPECT_NE(same.err.find("0 episode(s) to run"), std::string::npos) << same.describe();
+  EXPECT_EQ(testing::jsonLines(fs::path(out) / "results.jsonl"), rows);
+}
+
+// The episode and the scene file are part of a row's setup: the same path with other bytes (an
+// edited mesh, an episode rewritten) is another setup, and going back to the first resumes.
+TEST(ResumeSetup, AChangedSceneFileOrEpisodeIsRefusedNamingIt) {
+  ScratchDirectory dir;
+  const std::string mesh = dir / "apartment.obj";
+  sim::writeMesh(sim::Scene::load("builtin:1")->mesh(), mesh);
+  const std::string mesh_text = testing::readWholeFile(mesh);
+  sim::EpisodeSet set = episodes(1);
+  set.episodes[0].scene_id = mesh;
+  const std::string file = dir / "one.json.gz";
+  sim::writeEpisodes(set, file);
+  const std::string out = dir / "run";
+  const CommandResult first = run(file, out);
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  const std::map<std::string, std::string> before = folderFiles(out);
+
+  testing::writeWholeFile(mesh, mesh_text + "# edited\n");
+  const CommandResult edited = run(file, out);
+  EXPECT_REFUSED(edited, "scene " + mesh + " (its file's SHA-256): ");
+  EXPECT_EQ(folderFiles(out), before);
+
+  testing::writeWholeFile(mesh, mesh_text);
+  set.episodes[0].instruction += " Then wait.";
+  sim::writeEpisodes(set, file);
+  const CommandResult rewritten = run(file, out);
+  EXPECT_REFUSED(rewritten, "episode 1 (its record in the episode file)");
+  EXPECT_EQ(folderFiles(out), before);
+
+  set = episodes(1);
+  set.episodes[0].scene_id = mesh;
+  sim::writeEpisodes(set, file);
+  const CommandResult back = run(file, out);
+  EXPECT_EQ(back.exit_code, 0) << back.describe();
+  EXPECT_NE(back.err.find("0 episode(s) to run"), std::string::npos) << back.describe();
+}
+
+// A folder written before rows had setups: its config.yaml is the setup the rows are compared with.
+TEST(ResumeSetup, RowsFromBeforeSetupsAreComparedWithTheFoldersConfigYaml) {
+  ScratchDirectory dir;
+  const std::string file = dir / "one.json.gz";
+  sim::writeEpisodes(episodes(1), file);
+  const std::string out = dir / "run";
+  ASSERT_EQ(run(file, out).exit_code, 0);
+  json row = testing::jsonLines(fs::path(out) / "results.jsonl").front();
+  row.erase("setup_sha256");
+  testing::writeWholeFile(fs::path(out) / "results.jsonl", row.dump() + "\n");
+  fs::remove(fs::path(out) / "setup.json");
+  const std::map<std::string, std::string> before = folderFiles(out);
+  EXPECT_REFUSED(run(file, out, {"robot.radius=0.12"}), "robot.radius: 0.1 then, 0.12 now");
+  EXPECT_EQ(folderFiles(out), before);
+  const CommandResult same = run(file, out);
+  EXPECT_EQ(same.exit_code, 0) << same.describe();
+  EXPECT_NE(same.err.find("0 episode(s) to run"), std::string::npos) << same.describe();
+}
+
+// Issue 27: an episode file did not say at which scale its scene was loaded, so episodes generated
+// on a mesh in centimetres ran on it in metres. `aonav episodes` and `aonav run` write it; a run
+// that loads the scene otherwise is refused (its dry run too), naming the file, field and value.
+TEST(EpisodeFiles, AGeneratedSplitSaysItsScaleAndARunAtAnotherScaleIsRefused) {
+  ScratchDirectory dir;
+  sim::TriangleMesh centimetres = sim::Scene::load("builtin:1")->mesh();
+  for (auto& v : centimetres.vertices) v *= 100.0f;
+  const std::string mesh = dir / "apartment_cm.obj";
+  sim::writeMesh(centimetres, mesh);
+  const std::string file = dir / "cm.json.gz";
+  const CommandResult made = runAonav({"episodes", "--scene", mesh, "--scale", "0.01", "--n", "2", "--seed", "1",
+                                       "--out", file}, CommandLimits{120.0});
+  ASSERT_EQ(made.exit_code, 0) << made.describe();
+  const sim::EpisodeSet set = sim::readEpisodes(file);
+  const auto frames = sim::sceneFrames(set, file);
+  ASSERT_EQ(frames.count(mesh), 1u) << set.extra_json;
+  EXPECT_EQ(frames.at(mesh).scale, 0.01);
+  EXPECT_EQ(frames.at(mesh).up, "z");
+
+  const std::string out = dir / "run";
+  const std::string field = file + ": scene_load[\"" + mesh + "\"].scale = 0.01";
+  EXPECT_REFUSED(runAonav({"run", "--episodes", file, "--out", out}, CommandLimits{60.0}), field);
+  EXPECT_FALSE(fs::exists(fs::path(out) / "results.jsonl"));
+  EXPECT_FALSE(fs::exists(fs::path(out) / "config.yaml"));
+  EXPECT_REFUSED(runAonav({"run", "--episodes", file, "--dry-run"}, CommandLimits{60.0}), "give --set sim.scale=0.01");
+  const CommandResult scaled =
+      runAonav({"run", "--episodes", file, "--dry-run", "--set", "sim.scale=0.01"}, CommandLimits{60.0});
+  EXPECT_EQ(scaled.exit_code, 0) << scaled.describe();
+
+  // `aonav run` records the scene of the episodes it generates, and a resume reads them back checked.
+  const std::string generated = dir / "generated";
+  const CommandResult r = runAonav({"run", "--out", generated, "--set", "run.episodes=1", "--set", "sim.scene=" + mesh,
+                                    "--set", "sim.scale=0.01", "--set", "sim.view_size=64", "--set",
+                                    "executive.max_decisions=1", "--set", "sim.max_steps=10"},
+                                   CommandLimits{120.0});
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const std::string saved = (fs::path(generated) / "episodes.json.gz").string();
+  EXPECT_EQ(sim::sceneFrames(sim::readEpisodes(saved), saved).at(mesh).scale, 0.01);
 }
 
 }  // namespace

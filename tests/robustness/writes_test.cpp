@@ -50,7 +50,8 @@ bool isCompleteRow(const std::string& line) {
   static const std::regex row(
       R"re(^\{"arm":"(off|check|repair)","episode_id":"[^"]+","llm_error":"(?:[^"\\]|\\.)*","llm_failed_steps":[0-9]+,)re"
       R"re("metrics":\{.*"steps":[-0-9.e+]+\},"scene_id":"[^"]*",)re"
-      R"re("seconds":[-0-9.e+]+,"stats":\{.*"usable_candidates":[-0-9.e+]+,"validator":\{[^{}]*\}\},)re"
+      R"re("seconds":[-0-9.e+]+,(?:"setup_sha256":"[0-9a-f]{64}",)?)re"
+      R"re("stats":\{.*"usable_candidates":[-0-9.e+]+,"validator":\{[^{}]*\}\},)re"
       R"re("status":"(ok|llm_failed)","stopped":(true|false),)re"
       R"re("tree_status":"[A-Z_]+"\}$)re");
   return std::regex_match(line, row);
