@@ -32,6 +32,7 @@
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/planning/path_validator.hpp"
 #include "aonav/sim/environment.hpp"
+#include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/reference_waypoints.hpp"
 #include "aonav/sim/scene_catalog.hpp"
 #include "aonav/sim/waypoint_labels.hpp"
@@ -39,6 +40,7 @@
 #include "json_output.hpp"
 #include "propose_command.hpp"
 #include "run_command.hpp"
+#include "run_setup.hpp"
 
 namespace aonav::apps {
 
@@ -318,15 +320,21 @@ std::map<std::string, json> readRecords(const std::string& file, bool report, bo
 
 // locations.json: the sampled poses and what they were sampled from. A rerun with other parameters
 // in the same folder is refused (its records would mix two location sets).
+// `scene_setup` ({scene_sha256, scale, up}: the scene's bytes and how it is loaded) is compared with
+// a saved file's only where it has them (files written before it was recorded have not).
 std::vector<AgentPose> locationsFor(const sim::Scene& scene, const std::string& source,
-                                    const sim::LabelLocationParams& params, const std::string& out) {
+                                    const sim::LabelLocationParams& params, const std::string& out,
+                                    const json& scene_setup) {
   const std::string file = (fs::path(out) / "locations.json").string();
-  const json wanted = {{"scene", source}, {"locations", params.count}, {"seed", params.seed},
-                       {"min_spacing", params.min_spacing}, {"headings", params.headings}};
+  json wanted = {{"scene", source}, {"locations", params.count}, {"seed", params.seed},
+                 {"min_spacing", params.min_spacing}, {"headings", params.headings}};
   if (fs::is_regular_file(file)) {
     const json saved = readSmallJson(file);
     if (!saved.is_object() || !saved.contains("poses") || !saved["poses"].is_array()) {
       throw InvalidArgument(file + ": not a locations file written by aonav pseudolabels");
+    }
+    for (const auto& [key, value] : scene_setup.items()) {
+      if (saved.contains(key)) wanted[key] = value;
     }
     for (const auto& [key, value] : wanted.items()) {
       if (saved.value(key, json()) != value) {
@@ -349,6 +357,7 @@ std::vector<AgentPose> locationsFor(const sim::Scene& scene, const std::string& 
     throw SceneCannotHoldLocations(e.what());
   }
   json doc = wanted;
+  doc.update(scene_setup);
   doc["poses"] = json::array();
   for (const AgentPose& p : poses) doc["poses"].push_back(poseJson(p));
   writeTextFileAtomic(file, doc.dump() + "\n");
@@ -817,6 +826,17 @@ int runEvaluate(const PseudolabelsOptions& o, const executive::AonavConfig& conf
 
 
 // What one invocation labelled, over all its scenes.
+// What a scene's labels are made from besides the configuration: the mesh file's bytes (SHA-256;
+// the id of a builtin scene) and the scale and up axis it is loaded with. A rerun over a changed
+// file is refused as a resumed aonav run is (run_setup.hpp).
+json sceneSetup(const LabelScene& s, const executive::AonavConfig& config) {
+  const sim::MeshLoadParams load = executive::sceneLoadFor(config, s.scene_id);
+  const sim::SceneFrame frame = sim::sceneFrameOf(s.source, load);
+  const std::string sha256 =
+      sim::parseBuiltinScene(s.source) ? s.source : sha256OfFile(s.source, load.max_file_bytes, "sim.max_mesh_bytes");
+  return {{"scene_sha256", sha256}, {"scale", frame.scale}, {"up", frame.up}};
+}
+
 struct LabelTally {
   size_t labelled = 0, position = 0, total = 0;
   double spent = 0.0;
@@ -862,6 +882,11 @@ void labelScene(const std::shared_ptr<const sim::Scene>& scene, const LabelScene
                                  *scene, config, builder.shared(),
                                  observedPathCheck(*scene, config, obs, poses[i], poses, result));
     record["scene_id"] = where.scene_id;
+    // How the scene was loaded: the record's poses and waypoints are metres of W only for a scene
+    // loaded at this scale and up axis (--evaluate loads it with its own sim.scale / sim.up).
+    const sim::SceneFrame frame = sim::sceneFrameOf(where.source, executive::sceneLoadFor(config, where.scene_id));
+    record["scale"] = frame.scale;
+    record["up"] = frame.up;
     (void)dumpAnswer(record);  // throws naming the field of a non-finite number (it would be written as null)
     appendFileDurably(records_file, record.dump() + "\n");  // the commit: one fsynced line per location
     size_t usable = 0;
@@ -975,10 +1000,20 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   for (const LabelScene& s : scenes) {
     has_records = has_records || (fs::is_regular_file(recordsFile(s), ec) && fs::file_size(recordsFile(s), ec) > 0);
   }
-  if (fs::is_regular_file(config_file, ec) && has_records && readTextFile(config_file) != config_text) {
-    throw InvalidArgument(config_file + ": the labels in " + o.out +
-                          " were made with another configuration (a --set, --config, --scene or --scenes-dir "
-                          "differs); repeat the first run's options or label into a new --out");
+  if (fs::is_regular_file(config_file, ec) && has_records) {
+    // Compared key by key, as aonav run compares a resumed folder's setup (run_setup.hpp): the
+    // message names every key that differs.
+    const std::vector<std::string> differences = setupDifferences(
+        configSetupOfYaml(readTextFile(config_file, 1 << 20, "the size of a configuration"), config_file),
+        configSetupOfYaml(config_text, "this run's configuration"));
+    if (!differences.empty()) {
+      std::string named;
+      for (size_t i = 0; i < differences.size() && i < 12; ++i) named += (i ? "; " : "") + differences[i];
+      if (differences.size() > 12) named += "; and " + std::to_string(differences.size() - 12) + " more";
+      throw InvalidArgument(config_file + ": the labels in " + o.out +
+                            " were made with another configuration (a --set, --config, --scene or --scenes-dir "
+                            "differs: " + named + "); repeat the first run's options or label into a new --out");
+    }
   }
   if (multi) checkSceneList(scenes, dataset, o.out);
   writeTextFileAtomic(config_file, config_text);
@@ -1072,7 +1107,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     if (loaded) {
       createFolders(s.folder);
       try {
-        poses = locationsFor(*loaded, s.source, params, s.folder);
+        poses = locationsFor(*loaded, s.source, params, s.folder, sceneSetup(s, config));
         scene = loaded;
       } catch (const SceneCannotHoldLocations& e) {
         if (!multi) throw;

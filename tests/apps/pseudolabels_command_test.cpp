@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "aonav/sim/mesh_loader.hpp"
+#include "aonav/sim/scene.hpp"
 #include "robustness/command_runner.hpp"
 #include "support/fake_llm_server.hpp"
 
@@ -152,6 +154,44 @@ TEST(Labelling, AServerErrorBodyThatIsNotUtf8FailsTheCallNotTheRun) {
     }
   }
   EXPECT_GT(failed, 0u) << records[0];
+}
+
+// Issue 27: label records did not say at which scale and up axis their scene was loaded, and a
+// rerun under another configuration was refused without naming what differs. A record carries
+// both; a rerun names every differing key, and one over a mesh file whose bytes changed is refused
+// (locations.json keeps its SHA-256), the records and config.yaml left as they were.
+TEST(Labelling, RecordsCarryTheScenesScaleAndUpAndAChangedSetupIsRefusedByName) {
+  ScratchDirectory dir;
+  sim::TriangleMesh centimetres = sim::Scene::load("builtin:1")->mesh();
+  for (auto& v : centimetres.vertices) v *= 100.0f;
+  const std::string mesh = dir / "apartment_cm.obj";
+  sim::writeMesh(centimetres, mesh);
+  const std::string mesh_text = readWholeFile(mesh);
+  const std::string out = dir / "labels";
+  auto label = [&](const std::string& scale) {
+    return runAonav({"pseudolabels", "--out", out, "--scene", mesh, "--locations", "1", "--headings", "1", "--set",
+                     "sim.view_size=64", "--set", "sim.scale=" + scale},
+                    CommandLimits{120.0});
+  };
+  const CommandResult first = label("0.01");
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  const std::vector<std::string> records = linesOf(readWholeFile(fs::path(out) / "labels.jsonl"));
+  ASSERT_EQ(records.size(), 1u);
+  const json record = json::parse(records[0]);
+  EXPECT_EQ(record["scale"], 0.01) << records[0].substr(0, 300);
+  EXPECT_EQ(record["up"], "z");
+  const std::string config_before = readWholeFile(fs::path(out) / "config.yaml");
+
+  EXPECT_REFUSED(label("0.02"), "sim.scale: 0.01 then, 0.02 now");
+  writeWholeFile(mesh, mesh_text + "# edited\n");
+  EXPECT_REFUSED(label("0.01"), "locations.json: scene_sha256 = ");
+  EXPECT_EQ(linesOf(readWholeFile(fs::path(out) / "labels.jsonl")), records);
+  EXPECT_EQ(readWholeFile(fs::path(out) / "config.yaml"), config_before);
+
+  writeWholeFile(mesh, mesh_text);
+  const CommandResult same = label("0.01");
+  EXPECT_EQ(same.exit_code, 0) << same.describe();
+  EXPECT_EQ(linesOf(readWholeFile(fs::path(out) / "labels.jsonl")), records) << "nothing to label again";
 }
 
 }  // namespace
