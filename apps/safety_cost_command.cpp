@@ -702,6 +702,31 @@ void refuseOtherSettings(const std::string& out, const std::vector<Unit>& units,
   }
 }
 
+// The same units' commands can still run under another setup (a --config file or a --home mesh
+// whose contents changed): each unit's folder is checked as its aonav run checks it, before
+// plan.json is written, so the refusal names the keys that differ and nothing is started.
+void refuseOtherSetups(const SafetyCostOptions& o, const std::vector<Unit>& units,
+                       const std::vector<PlannedScene>& scenes) {
+  std::map<size_t, sim::EpisodeSet> episodes;  // by scene
+  for (const Unit& u : units) {
+    std::error_code error;
+    if (!fs::exists(fs::path(u.out) / "results.jsonl", error)) continue;
+    std::vector<std::string> sets = sceneSets(o, scenes[u.scene]);
+    sets.push_back("safety.mode=" + u.arm);  // as the unit's --safety
+    const executive::AonavConfig config = runConfig(o.config.file, sets);
+    if (!episodes.count(u.scene)) {
+      const std::string file = (sceneFolder(o.out, scenes[u.scene].name) / "episodes.json.gz").string();
+      episodes.emplace(u.scene, sim::readEpisodes(file, config.max_episode_file_bytes));
+    }
+    try {
+      requireSameSetup(config, episodes.at(u.scene), u.out);
+    } catch (const InvalidArgument& e) {
+      throwInvalid("--out", o.out, "holds unit " + scenes[u.scene].name + "/" + u.arm +
+                                       " run with other settings: " + e.what());
+    }
+  }
+}
+
 }  // namespace
 
 int runSafetyCost(const SafetyCostOptions& o) {
@@ -741,6 +766,7 @@ int runSafetyCost(const SafetyCostOptions& o) {
     const std::vector<Unit> units = planUnits(o, scenes, arms);
     refuseOtherSettings(o.out, units, scenes);
     prepareEpisodes(o, scenes);
+    refuseOtherSetups(o, units, scenes);
     writeTextFileAtomic((fs::path(o.out) / "plan.json").string(), dumpAnswer(planJson(o, scenes, arms, units)) + "\n");
     fs::remove(fs::path(o.out) / "run.json");  // an earlier invocation's facts are not this one's
     const std::vector<UnitRun> runs = runUnits(units, scenes, o.jobs, t0);

@@ -216,5 +216,33 @@ TEST(SafetyCost, AHomeMeshNamedLikeAnApartmentsFolderIsRefused) {
   EXPECT_EQ(fine.exit_code, 0) << fine.describe();
 }
 
+// Issue 27: the units' commands name the --config file, not its contents: a file edited between
+// two invocations left every command as it was, and the units resumed into rows of the first
+// configuration. Each unit folder's rows are checked as its aonav run checks them, before plan.json
+// is written, and the refusal names the key.
+TEST(SafetyCost, AConfigFileWhoseContentsChangedIsRefusedNamingTheKey) {
+  ScratchDirectory dir;
+  const std::string config = dir / "cost.yaml";
+  testing::writeWholeFile(config, "robot:\n  radius: 0.1\n");
+  const std::string out = dir / "cost";
+  std::vector<std::string> args = tinyArgs(out, "off");
+  args.insert(args.end(), {"--config", config});
+  const CommandResult first = runAonav(args, CommandLimits{120.0});
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  const fs::path unit = fs::path(out) / "scenes" / "builtin_1" / "off";
+  const std::string rows = testing::readWholeFile(unit / "results.jsonl");
+  const std::string plan = testing::readWholeFile(fs::path(out) / "plan.json");
+  testing::writeWholeFile(config, "robot:\n  radius: 0.12\n");
+  const CommandResult refused = runAonav(args, CommandLimits{60.0});
+  EXPECT_REFUSED(refused, "holds unit builtin_1/off run with other settings");
+  EXPECT_NE(refused.err.find("robot.radius: 0.1 then, 0.12 now"), std::string::npos) << refused.err;
+  EXPECT_EQ(testing::readWholeFile(fs::path(out) / "plan.json"), plan);
+  EXPECT_EQ(testing::readWholeFile(unit / "results.jsonl"), rows);
+  testing::writeWholeFile(config, "robot:\n  radius: 0.1\n");
+  const CommandResult again = runAonav(args, CommandLimits{120.0});
+  EXPECT_EQ(again.exit_code, 0) << again.describe();
+  EXPECT_EQ(testing::readWholeFile(unit / "results.jsonl"), rows);
+}
+
 }  // namespace
 }  // namespace aonav
