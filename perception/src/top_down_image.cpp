@@ -237,7 +237,9 @@ std::vector<cv::Point2d> polygonPoints(Glyph glyph, const cv::Point2d& c, double
 void fillPolygon(cv::Mat& image, const std::vector<cv::Point2d>& corners, const cv::Scalar& colour) {
   std::vector<cv::Point> points;
   constexpr int kShift = 4;  // sub-pixel corners
-  for (const auto& p : corners) points.emplace_back(static_cast<int>(std::lround(p.x * (1 << kShift))), static_cast<int>(std::lround(p.y * (1 << kShift))));
+  for (const auto& p : corners) {
+    points.emplace_back(static_cast<int>(std::lround(p.x * (1 << kShift))), static_cast<int>(std::lround(p.y * (1 << kShift))));
+  }
   cv::fillPoly(image, std::vector<std::vector<cv::Point>>{points}, colour, cv::LINE_AA, kShift);
 }
 
