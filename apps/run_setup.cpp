@@ -154,6 +154,13 @@ std::string sha256OfFile(const std::string& file, std::uint64_t max_bytes, const
     ::close(fd);
     throw InvalidArgument(file + ": not a regular file");
   }
+  auto tooLarge = [&]() {
+    return InvalidArgument(file + ": larger than " + limit_name + " = " + std::to_string(max_bytes) + " bytes");
+  };
+  if (static_cast<std::uint64_t>(st.st_size) > max_bytes) {  // refused before reading; the read stops there too
+    ::close(fd);
+    throw tooLarge();
+  }
   llm::Sha256 hash;
   std::string buffer(1 << 20, '\0');
   std::uint64_t total = 0;
@@ -167,9 +174,9 @@ std::string sha256OfFile(const std::string& file, std::uint64_t max_bytes, const
     }
     if (n == 0) break;
     total += static_cast<std::uint64_t>(n);
-    if (total > max_bytes) {
+    if (total > max_bytes) {  // it grew while read
       ::close(fd);
-      throw InvalidArgument(file + ": larger than " + limit_name + " = " + std::to_string(max_bytes) + " bytes");
+      throw tooLarge();
     }
     hash.update(buffer.data(), static_cast<size_t>(n));
   }

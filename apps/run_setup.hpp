@@ -57,11 +57,14 @@ std::vector<std::string> setupDifferences(const nlohmann::json& before, const nl
 /// hash, so that a resume under another setup names what differs. Not thread-safe.
 class RunFolderSetup {
  public:
-  /// The setups of the episodes `mine` (of `set`) under `config`, each scene file hashed once.
-  /// Then every row of `rows` (the folder's complete rows, any arm) whose episode is in `set` is
-  /// compared with the setup it would have now; a row written before setups (no setup_sha256) is
-  /// compared by the configuration in `out`/config.yaml. @throws InvalidArgument (nothing written)
-  /// naming the folder, how many rows differ and every key that differs, when any does.
+  /// The setups of the episodes `mine` (of `set`: those that will run) under `config`, each scene
+  /// file hashed once. Then every row of `rows` (the folder's complete rows, any arm) whose episode
+  /// is in `set` is compared with the setup it would have now (a row whose scene no longer resolves
+  /// by its configuration and episode only); a row written before setups (no setup_sha256) with
+  /// `out`/config.yaml. Rows of other episodes are left alone (runs leave them out of summaries).
+  /// @throws InvalidArgument (nothing written) naming the folder, how many rows differ and every
+  /// key that differs, when any does; or, as runArm would, an episode of `mine` whose scene does
+  /// not resolve.
   RunFolderSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set,
                  const std::vector<const sim::Episode*>& mine, const std::string& out,
                  const std::vector<nlohmann::json>& rows);
