@@ -1003,9 +1003,14 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   if (fs::is_regular_file(config_file, ec) && has_records) {
     // Compared key by key, as aonav run compares a resumed folder's setup (run_setup.hpp): the
     // message names every key that differs.
+    std::set<std::string> one_sided;  // keys another aonav build added or removed: not compared
     const std::vector<std::string> differences = setupDifferences(
         configSetupOfYaml(readTextFile(config_file, 1 << 20, "the size of a configuration"), config_file),
-        configSetupOfYaml(config_text, "this run's configuration"));
+        configSetupOfYaml(config_text, "this run's configuration"), &one_sided);
+    for (const std::string& key : one_sided) {
+      std::cerr << "aonav pseudolabels: " << config_file << ": " << key
+                << " is in only one of the two configurations (another aonav build's); not compared\n";
+    }
     if (!differences.empty()) {
       std::string named;
       for (size_t i = 0; i < differences.size() && i < 12; ++i) named += (i ? "; " : "") + differences[i];

@@ -304,12 +304,16 @@ json configSetupOfYaml(const std::string& yaml, const std::string& where) {
   return flat;
 }
 
-std::vector<std::string> setupDifferences(const json& before, const json& now) {
+std::vector<std::string> setupDifferences(const json& before, const json& now, std::set<std::string>* one_sided) {
   std::set<std::string> keys;
   for (const auto& item : before.items()) keys.insert(item.key());
   for (const auto& item : now.items()) keys.insert(item.key());
   std::vector<std::string> out;
   for (const std::string& key : keys) {
+    if (!before.contains(key) || !now.contains(key)) {
+      if (one_sided != nullptr) one_sided->insert(key);
+      continue;
+    }
     const json a = before.value(key, json());
     const json b = now.value(key, json());
     if (a != b) out.push_back(key + ": " + valueText(a) + " then, " + valueText(b) + " now");
@@ -360,6 +364,7 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
   const std::string setup_file = (std::filesystem::path(out) / kSetupFile).string();
   const std::string config_file = (std::filesystem::path(out) / "config.yaml").string();
   json saved;  // read when a row needs it
+  std::set<std::string> one_sided;  // keys of one side only: another aonav build's, not differences
   std::optional<std::vector<std::string>> config_yaml_differences;
   auto configYamlDifferences = [&]() -> const std::vector<std::string>& {
     if (!config_yaml_differences) {
@@ -368,7 +373,7 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
       if (std::filesystem::exists(config_file, error)) {
         *config_yaml_differences = setupDifferences(
             configSetupOfYaml(readTextFile(config_file, 1 << 20, "the size of a configuration"), config_file),
-            withoutTextKeys(config_));
+            withoutTextKeys(config_), &one_sided);
       }
     }
     return *config_yaml_differences;
@@ -404,7 +409,7 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
         if (now) found.push_back("setup_sha256 " + hash.substr(0, 16) + "... of the row is not in " + setup_file);
       } else {
         const json before_config = saved["configs"].value(before.value("config_sha256", ""), json());
-        found = before_config.is_object() ? setupDifferences(before_config, config_) : configYamlDifferences();
+        found = before_config.is_object() ? setupDifferences(before_config, config_, &one_sided) : configYamlDifferences();
         const std::string scene = "scene " + shortPrefix(e->scene_id, 120);
         const std::string episode = "episode " + id + " (its record in the episode file)";
         json a = {{episode, before.value("episode_sha256", json())}};
@@ -423,6 +428,12 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
     if (found.empty()) continue;
     differences.insert(found.begin(), found.end());
     differing_rows.push_back("episode " + id + " arm " + row["arm"].get<std::string>());
+  }
+  if (!one_sided.empty()) {
+    std::string keys;
+    for (const std::string& k : one_sided) keys += (keys.empty() ? "" : ", ") + k;
+    std::cerr << "aonav: " << out << ": configuration keys of only the rows' setup or only this run's (another aonav "
+              << "build's, at their defaults; not compared): " << shortPrefix(keys, 400) << "\n";
   }
   if (differing_rows.empty()) return;
   std::string named;

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -46,9 +47,11 @@ nlohmann::json configSetup(const executive::AonavConfig& config);
 /// configSetup's keys from an effective YAML alone (a config.yaml written before rows had setups;
 /// no "text of" keys). @throws InvalidArgument naming `where` when it is not YAML.
 nlohmann::json configSetupOfYaml(const std::string& yaml, const std::string& where);
-/// "KEY: BEFORE then, NOW now" for every key whose value differs between two flat setups ("(none)"
-/// for a key one of them lacks), in key order.
-std::vector<std::string> setupDifferences(const nlohmann::json& before, const nlohmann::json& now);
+/// "KEY: BEFORE then, NOW now" for every key of both flat setups whose value differs, in key order.
+/// A key only one of them has (a key another aonav build added or removed, at its default) is not a
+/// difference: it goes to `one_sided` when given, for the caller to mention.
+std::vector<std::string> setupDifferences(const nlohmann::json& before, const nlohmann::json& now,
+                                          std::set<std::string>* one_sided = nullptr);
 
 /// The setups of a run folder's rows (issue 27 item 7). A row's setup is its configuration
 /// (configSetup), its episode (the SHA-256 of the episode's record as read) and its scene (the

@@ -428,9 +428,12 @@ TEST(ResumeSetup, RowsFromBeforeSetupsAreComparedWithTheFoldersConfigYaml) {
   const std::map<std::string, std::string> before = folderFiles(out);
   EXPECT_REFUSED(run(file, out, {"robot.radius=0.12"}), "robot.radius: 0.1 then, 0.12 now");
   EXPECT_EQ(folderFiles(out), before);
+  // A key only the older build had (or only this one has, at its default) is named, not a difference.
+  testing::writeWholeFile(fs::path(out) / "config.yaml", before.at("config.yaml") + "retired:\n  key: 3\n");
   const CommandResult same = run(file, out);
   EXPECT_EQ(same.exit_code, 0) << same.describe();
   EXPECT_NE(same.err.find("0 episode(s) to run"), std::string::npos) << same.describe();
+  EXPECT_NE(same.err.find("not compared): retired.key"), std::string::npos) << same.describe();
 }
 
 // Issue 27: an episode file did not say at which scale its scene was loaded, so episodes generated
