@@ -45,6 +45,9 @@ repair:                      # OMPL repair of failing segments, under the valida
   prefix_min_length: 0.5     # receding horizon (m; 0 = off): a failed repair's proven prefix (truncated,
                              # re-validated free) at least this long is offered as that prefix ("proven
                              # prefix"): follow what is proven, look again from its end, decide again
+  approach: true             # a span no detour reaches (a goal behind unobserved space) ends at the proven
+                             # point nearest its goal that OMPL's RRT reached, if >= 0.25 m closer (then
+                             # offered like a proven prefix); false = the failed path ends at the span's start
 control:
   mode: reached_pose         # reached_pose | etpnav
   goal_tolerance: 0.125

@@ -382,6 +382,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   r.read("repair.detour_clearance", c.repair.detour_clearance);
   r.read("repair.max_iterations", c.repair.max_iterations);
   r.read("repair.prefix_min_length", c.repair.prefix_min_length);
+  r.read("repair.approach", c.repair.approach);
   c.repair.validate();
   c.control.mode = r.parsed("control.mode", [](const std::string& v) { return control::parseControllerMode(v); });
   r.read("control.goal_tolerance", c.control.goal_tolerance);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <mutex>
 #include <optional>
@@ -12,6 +13,7 @@
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
+#include <ompl/geometric/planners/rrt/RRT.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
@@ -208,6 +210,16 @@ class SeededRRTConnect : public og::RRTConnect {
   }
 };
 
+// A single tree grown from the start: when it cannot reach the goal, its node nearest to the goal
+// is OMPL's approximate solution (RRTConnect reports none).
+class SeededRRT : public og::RRT {
+ public:
+  SeededRRT(const ob::SpaceInformationPtr& si, std::uint_fast32_t seed) : og::RRT(si) {
+    rng_.setLocalSeed(seed);
+    setGoalBias(0.2);  // an approach: pulled towards the goal more than OMPL's 0.05
+  }
+};
+
 class SeededSimplifier : public og::PathSimplifier {
  public:
   SeededSimplifier(const ob::SpaceInformationPtr& si, std::uint_fast32_t seed) : og::PathSimplifier(si) {
@@ -217,16 +229,21 @@ class SeededSimplifier : public og::PathSimplifier {
 
 struct SpanPlan {
   bool solved = false;
+  bool approximate = false;  // an approach: the detour ends at the planner's state nearest the goal
   bool time_capped = false;
   Path3 detour;  // from the span's start to its goal, both included
   double planning_ms = 0.0;
 };
 
+enum class Planner { kConnect, kApproach };
+
 // Plans start -> goal with at most `iterations` planner iterations (0: no bound) and until
-// `deadline` at the latest.
+// `deadline` at the latest. kConnect: RRTConnect, an exact solution or none. kApproach: RRT, whose
+// approximate solution (the tree's state nearest the goal, which itself may be blocked) is kept
+// as a detour that ends there (SpanPlan::approximate).
 SpanPlan planSpan(const PathValidator& validator, const RepairParams& params, int iterations,
                   Clock::time_point deadline, const Eigen::Vector3d& start, const Eigen::Vector3d& goal,
-                  const Eigen::Vector2d& box_lo, const Eigen::Vector2d& box_hi) {
+                  const Eigen::Vector2d& box_lo, const Eigen::Vector2d& box_hi, Planner kind = Planner::kConnect) {
   quietOmpl();
   const auto t0 = Clock::now();
   SpanPlan plan;
@@ -256,9 +273,15 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params, in
     }
   });
   si->setMotionValidator(std::make_shared<SweepMotionValidator>(si, validator, ramp));
-  auto planner = std::make_shared<SeededRRTConnect>(si, seed);
-  if (params.range > 0.0) planner->setRange(params.range);
-  setup.setPlanner(planner);
+  if (kind == Planner::kConnect) {
+    auto planner = std::make_shared<SeededRRTConnect>(si, seed);
+    if (params.range > 0.0) planner->setRange(params.range);
+    setup.setPlanner(planner);
+  } else {
+    auto planner = std::make_shared<SeededRRT>(si, seed);
+    if (params.range > 0.0) planner->setRange(params.range);
+    setup.setPlanner(planner);
+  }
   ob::ScopedState<> s(space);
   ob::ScopedState<> g(space);
   s[0] = start.x();
@@ -270,7 +293,8 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params, in
   ob::IterationTerminationCondition bound(static_cast<unsigned>(std::max(iterations, 1)));
   const ob::PlannerStatus status =
       iterations > 0 ? setup.solve(ob::plannerOrTerminationCondition(timed, bound)) : setup.solve(timed);
-  if (status == ob::PlannerStatus::EXACT_SOLUTION) {
+  const bool approach = kind == Planner::kApproach && status == ob::PlannerStatus::APPROXIMATE_SOLUTION;
+  if (status == ob::PlannerStatus::EXACT_SOLUTION || approach) {
     og::PathGeometric& path = setup.getSolutionPath();
     SeededSimplifier simplifier(si, seed + 1);
     simplifier.reduceVertices(path);
@@ -279,8 +303,12 @@ SpanPlan planSpan(const PathValidator& validator, const RepairParams& params, in
     simplifier.reduceVertices(path);
     for (size_t i = 0; i < path.getStateCount(); ++i) plan.detour.push_back(toPoint(path.getState(i), ramp));
     plan.detour.front() = start;
-    plan.detour.back() = goal;
-    plan.solved = true;
+    if (approach) {
+      plan.approximate = true;  // it ends where the tree came nearest the goal
+    } else {
+      plan.detour.back() = goal;
+      plan.solved = true;
+    }
   } else {
     plan.time_capped = Clock::now() >= deadline;
   }
@@ -320,6 +348,19 @@ std::optional<Eigen::Vector3d> lastFreeAlong(const PathValidator& validator, con
     }
   }
   return nearestFree(validator, goal, radius);
+}
+
+// An approach is kept only when it ends at least this much (m) closer to its goal than the span's
+// start: one FORWARD step of the controller.
+constexpr double kMinApproachGain = 0.25;
+
+std::string approached(const RepairedSpan& span) {
+  char buffer[160];
+  std::snprintf(buffer, sizeof buffer,
+                "; the path ends at the proven point nearest to the span's goal that the planner reached "
+                "(%.2f m closer to it; repair.approach)",
+                span.approach_gain_m);
+  return buffer;
 }
 
 }  // namespace
@@ -449,6 +490,43 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     auto pointSafe = [&](size_t k) {
       return std::fabs(path[k].z() - floor_z) <= max_dev && timed.isPointFree(path[k]);
     };
+    // An approach (repair.approach, with on_failure: truncate): where no detour reaches the span's
+    // goal, the path ends at the proven point nearest to it that the planner reached (OMPL RRT's
+    // approximate solution from the span's start, in the same planning policy), when that is at
+    // least kMinApproachGain closer to the goal than the span's start; the output is then validated
+    // like any other (fail() keeps only what the validator proves). It shares the span's deadline
+    // and is dropped if the deadline passes.
+    // Appends the approach to result.points and returns true, or returns false and appends nothing.
+    // The span's planning_ms is brought up to date either way (the caller records the span).
+    auto approachSpan = [&](RepairedSpan& sp, size_t first, size_t last_point, const Eigen::Vector3d& toward) {
+      if (!params_.approach || params_.on_failure != RepairFailurePolicy::kTruncate || timed.expired()) {
+        return false;
+      }
+      Eigen::Vector2d blo = path[first].head<2>(), bhi = blo;
+      for (size_t k = first; k <= last_point; ++k) {
+        blo = blo.cwiseMin(path[k].head<2>());
+        bhi = bhi.cwiseMax(path[k].head<2>());
+      }
+      blo = blo.cwiseMin(toward.head<2>());
+      bhi = bhi.cwiseMax(toward.head<2>());
+      const int iterations = params_.max_iterations > 0 ? std::max(1, params_.max_iterations / 2) : 0;
+      const SpanPlan plan = planSpan(timed, params_, iterations, deadline, path[first], toward, blo, bhi,
+                                     Planner::kApproach);
+      sp.planning_ms = std::chrono::duration<double, std::milli>(Clock::now() - span_start).count();
+      if (timed.expired()) {  // past the span's deadline: not kept
+        sp.time_capped = true;
+        return false;
+      }
+      const auto distance = [&](const Eigen::Vector3d& p) { return (p - toward).head<2>().norm(); };
+      if (!plan.approximate || plan.detour.size() < 2 ||
+          distance(path[first]) - distance(plan.detour.back()) < kMinApproachGain) {
+        return false;
+      }
+      sp.approached = true;
+      sp.approach_gain_m = distance(path[first]) - distance(plan.detour.back());
+      result.points.insert(result.points.end(), plan.detour.begin() + 1, plan.detour.end());
+      return true;
+    };
     size_t j = i + 1;
     while (j < path.size() && !pointSafe(j)) ++j;
     Eigen::Vector3d goal;
@@ -466,9 +544,16 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
       const auto moved = lastFreeAlong(timed, from, target, params_.goal_search_radius);
       if (timed.expired()) return overBudget(j - 1);
       if (!moved) {
-        return failSpan(j - 1, "the final point and every point after segment " + std::to_string(s) +
-                                   " are blocked, and no free point lies within " +
-                                   std::to_string(params_.goal_search_radius) + " m of the final point");
+        const std::string why = "the final point and every point after segment " + std::to_string(s) +
+                                " are blocked, and no free point lies within " +
+                                std::to_string(params_.goal_search_radius) + " m of the final point";
+        if (approachSpan(span, s, j, target)) {
+          span.last_segment = j - 1;
+          result.planning_ms += span.planning_ms;
+          result.spans.push_back(span);
+          return fail(why + approached(span));
+        }
+        return failSpan(j - 1, why);
       }
       goal = *moved;
       span.goal_moved = (goal - path.back()).norm() > 1e-9;
@@ -503,10 +588,15 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     result.planning_ms += span.planning_ms;
     span.solved = plan.solved;
     if (!plan.solved) {
+      const std::string why =
+          "no detour found for segments " + std::to_string(s) + ".." + std::to_string(j - 1) +
+          (plan.time_capped ? " before the time cap of " + std::to_string(params_.time_budget) + " s"
+                            : " within " + std::to_string(params_.max_iterations) + " iterations");
+      result.planning_ms -= span.planning_ms;  // the span's time is counted once, with its approach
+      const bool approach = !plan.time_capped && approachSpan(span, s, j, goal);
+      result.planning_ms += span.planning_ms;
       result.spans.push_back(span);
-      return fail("no detour found for segments " + std::to_string(s) + ".." + std::to_string(j - 1) +
-                  (plan.time_capped ? " before the time cap of " + std::to_string(params_.time_budget) + " s"
-                                    : " within " + std::to_string(params_.max_iterations) + " iterations"));
+      return fail(approach ? why + approached(span) : why);
     }
     double original = 0.0;
     for (size_t k = s; k < j; ++k) original += (path[k + 1] - path[k]).norm();

@@ -263,7 +263,8 @@ class Checker {
   // the views can see of a voxel on the frustum's edge is crossed by the edge rows' rays (a few mm
   // apart within the region's reach of ~1.8 m at 256 px), which would have marked it. With floor
   // cameras (below_cone_), below the cameras only the cone steeper than any camera sees is blind.
-  bool voxelIsBlind(const Eigen::Vector3d& c) const {
+  // above_only: only the part above the cameras counts (the level views' upper frustum edges).
+  bool voxelIsBlind(const Eigen::Vector3d& c, bool above_only = false) const {
     if (!camera_) return false;
     const double h = 0.5 * res_;
     const double above = c.z() + h - camera_->z();  // how far the voxel reaches above the cameras
@@ -286,6 +287,7 @@ class Checker {
       for (const double y : {lo.y(), hi.y()}) least = std::min(least, reach({x, y}));
     }
     if (above > tan_half_vfov_ * least) return true;
+    if (above_only) return false;
     if (!below_cone_) return below > tan_half_vfov_ * least;
     // The cone is round: the footprint's point nearest the cameras is where it reaches deepest.
     return !std::isinf(*below_cone_) && below > *below_cone_ * (nearest - cam).norm();
@@ -297,7 +299,9 @@ class Checker {
       case UnknownSpace::kFree: return false;
       case UnknownSpace::kOccupied: return true;
       case UnknownSpace::kBlindRegion:
-        if (params_.blind_scope == BlindScope::kOwnColumn && !inOwnColumn(c)) return true;
+        // Planning (kOwnColumn): below the cameras only the robot's own column; above them the
+        // region as judged (see BlindScope).
+        if (params_.blind_scope == BlindScope::kOwnColumn && !inOwnColumn(c)) return !voxelIsBlind(c, true);
         return !voxelIsBlind(c);
     }
     return true;

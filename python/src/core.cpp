@@ -726,7 +726,10 @@ void bindCore(py::module_& m) {
       .def_readwrite("detour_clearance", &planning::RepairParams::detour_clearance)
       .def_readwrite("max_iterations", &planning::RepairParams::max_iterations)
       .def_readwrite("prefix_min_length", &planning::RepairParams::prefix_min_length,
-                     "receding horizon (m; 0 = off): a failed repair's proven prefix this long is offered");
+                     "receding horizon (m; 0 = off): a failed repair's proven prefix this long is offered")
+      .def_readwrite("approach", &planning::RepairParams::approach,
+                     "a span no detour reaches ends at the proven point nearest its goal (OMPL RRT's approximate "
+                     "solution) when >= 0.25 m closer; False = it ends at the span's start");
   addKeywordConstructor<planning::RepairParams>(rparams, "RepairParams");
 
   py::class_<planning::RepairedSpan>(m, "RepairedSpan")
@@ -735,6 +738,8 @@ void bindCore(py::module_& m) {
       .def_readonly("solved", &planning::RepairedSpan::solved)
       .def_readonly("goal_moved", &planning::RepairedSpan::goal_moved)
       .def_readonly("time_capped", &planning::RepairedSpan::time_capped)
+      .def_readonly("approached", &planning::RepairedSpan::approached)
+      .def_readonly("approach_gain_m", &planning::RepairedSpan::approach_gain_m)
       .def_readonly("planning_ms", &planning::RepairedSpan::planning_ms)
       .def_readonly("added_length_m", &planning::RepairedSpan::added_length_m);
 

@@ -310,6 +310,7 @@ TEST(OmplPathRepairer, BlockedFinalWaypointMovesToNearbyFreeSpaceOrFailsByPolicy
 
   RepairParams strict;
   strict.goal_search_radius = 0.0;
+  strict.approach = false;  // AnApproachEndsAFailedRepairAtTheProvenPointNearestItsGoal covers it
   const RepairResult truncated = OmplPathRepairer(validator, strict).repair(path, verdict);
   EXPECT_EQ(truncated.status, RepairStatus::kFailed);
   EXPECT_EQ(truncated.failure_outcome, "truncated");
@@ -707,6 +708,85 @@ TEST(OmplPathRepairer, DetoursGoOnlyThroughProvenSpaceOverMultiSpanPaths) {
   }
   EXPECT_GT(repaired, 10);
   EXPECT_GT(multi, 3) << "too few outputs with two spans: the test proves little";
+}
+
+}  // namespace
+}  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+// A corridor observed but for a band across its whole width (never seen): no detour reaches a goal
+// beyond it. repair.approach ends the failed repair at the proven point nearest the goal that
+// OMPL's RRT reached; the output passes the validator and never enters the unseen band.
+std::shared_ptr<octomap::OcTree> corridorWithAnUnseenBand() {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 7.0; x += 0.05) {
+    for (double y = -1.475; y < 1.5; y += 0.05) {
+      for (double z = -0.025; z < 1.7; z += 0.05) {
+        if (z > 0 && x > 3.0 && x < 4.0) continue;  // never observed
+        tree->updateNode(x, y, z, z < 0.0, false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  return tree;
+}
+
+TEST(OmplPathRepairer, AnApproachEndsAFailedRepairAtTheProvenPointNearestItsGoal) {
+  const auto tree = corridorWithAnUnseenBand();
+  const OctreePathValidator validator(tree, ValidatorParams{});
+  const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
+  auto staysObserved = [&](const Path3& p) {
+    for (size_t k = 0; k + 1 < p.size(); ++k) {
+      if (!observed->isSegmentFree(p[k], p[k + 1])) return false;
+    }
+    return true;
+  };
+  const double band_near_edge = 3.0;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> gy(-1.0, 1.0), gx(3.2, 5.2);
+  int approached = 0, beyond = 0;
+  for (int seed = 0; seed < 20; ++seed) {
+    const Eigen::Vector3d goal(gx(rng), gy(rng), 0.0);
+    beyond += goal.x() >= 4.0;
+    const Path3 path{{1.0, 0, 0}, goal};
+    const PathVerdict verdict = validator.validate(path);
+    ASSERT_FALSE(verdict.collision_free) << "seed " << seed;
+    RepairParams params = unhurried();
+    params.goal_search_radius = 0.1;  // a goal inside the band has no free point near it
+    const RepairResult r = OmplPathRepairer(validator, params).repair(path, verdict);
+    ASSERT_EQ(r.status, RepairStatus::kFailed) << "seed " << seed << ": nothing proven reaches the goal";
+    EXPECT_EQ(r.failure_outcome, "truncated");
+    EXPECT_TRUE(r.verdict.collision_free) << "seed " << seed;
+    EXPECT_TRUE(validator.validate(r.points).collision_free) << "seed " << seed;
+    EXPECT_TRUE(staysObserved(r.points)) << "seed " << seed << ": the approach entered the unseen band";
+    ASSERT_EQ(r.spans.size(), 1u);
+    if (!r.spans[0].approached) continue;
+    ++approached;
+    EXPECT_NE(r.message.find("repair.approach"), std::string::npos) << r.message;
+    const double before = (path[0] - goal).head<2>().norm();
+    const double after = (r.points.back() - goal).head<2>().norm();
+    EXPECT_NEAR(before - after, r.spans[0].approach_gain_m, 1e-9);
+    EXPECT_GE(r.spans[0].approach_gain_m, 0.25);
+    EXPECT_GT(r.points.back().x(), band_near_edge - 0.6) << "seed " << seed << ": it should end near the band";
+
+    // Control: without the approach the same repair keeps only the robot's own point.
+    params.approach = false;
+    const RepairResult off = OmplPathRepairer(validator, params).repair(path, verdict);
+    EXPECT_EQ(off.status, RepairStatus::kFailed);
+    ASSERT_EQ(off.points.size(), 1u) << "seed " << seed;
+    EXPECT_FALSE(off.spans.at(0).approached);
+    // With on_failure: reject the original path comes back unchanged, as before.
+    params.approach = true;
+    params.on_failure = RepairFailurePolicy::kReject;
+    const RepairResult rejected = OmplPathRepairer(validator, params).repair(path, verdict);
+    EXPECT_EQ(rejected.points.size(), path.size());
+    EXPECT_FALSE(rejected.spans.at(0).approached);
+  }
+  EXPECT_GE(approached, 18) << "most goals lie well beyond the band's near edge";
+  EXPECT_GT(beyond, 3) << "some goals beyond the band (a free goal no detour reaches)";
+  EXPECT_LT(beyond, 17) << "some goals in the band (a blocked goal with no free point near it)";
 }
 
 }  // namespace

@@ -478,6 +478,48 @@ TEST(OctreePathValidator, TheBlindRegionIsOutsideEveryViewsFrustum) {
   EXPECT_FALSE(OctreePathValidator(tree, none).voxelIsBlind({1.025, 0.025, 0.025})) << "no viewpoint, no region";
 }
 
+// Issue 23: the repairer's planning policy (BlindScope::kOwnColumn) keeps the blind region above the
+// cameras (nothing sees the band up to the robot's top near them, and every move from the viewpoint
+// passes the robot's head through it) but, below them, only the robot's own column. Before, a detour
+// could not leave the robot at all: at an episode's first observation every motion of more than a
+// few centimetres met the unseen band above the cameras outside the own column.
+TEST(OctreePathValidator, PlanningKeepsTheBlindRegionAboveTheCamerasAndBelowThemOnlyTheOwnColumn) {
+  const Eigen::Vector3d foot(1.0, 0, 0);
+  // What the level views (90 deg vertical field of view, at 1.25 m) cannot see near their centre:
+  // voxels wholly above their upper edges, which rise at 45 deg (a voxel's corner reaches 0.036 m
+  // further than its centre).
+  const auto head = room([](double, double) { return false; }, [&](double x, double y, double z) {
+    return z - 0.025 - 1.25 > std::hypot(x - foot.x(), y - foot.y()) + 0.036;
+  });
+  // A low patch of floor-level space 0.3-0.6 m ahead, below the level views' frustums (no floor cameras).
+  const auto low = room([](double, double) { return false; }, [&](double x, double y, double z) {
+    return z > 0.0 && z < 0.3 && x > 1.3 && x < 1.6 && std::fabs(y) < 0.3;
+  });
+  ValidatorParams judging;
+  judging.viewpoint = Viewpoint{foot, 0.0};
+  ValidatorParams planning = judging;
+  planning.blind_scope = BlindScope::kOwnColumn;
+  ValidatorParams strict = judging;
+  strict.unknown = UnknownSpace::kOccupied;
+  const Eigen::Vector3d ahead(1.8, 0.0, 0.0);
+  for (const double dy : {0.0, 0.4, -0.4}) {
+    const Eigen::Vector3d to(ahead.x(), dy, 0.0);
+    EXPECT_FALSE(OctreePathValidator(head, strict).isSegmentFree(foot, to)) << "positive control: unobserved";
+    EXPECT_TRUE(OctreePathValidator(head, judging).isSegmentFree(foot, to)) << dy;
+    EXPECT_TRUE(OctreePathValidator(head, planning).isSegmentFree(foot, to)) << "a detour may leave the robot " << dy;
+  }
+  EXPECT_TRUE(OctreePathValidator(low, judging).isSegmentFree(foot, ahead)) << "blind below the views: judged free";
+  const SegmentVerdict v = OctreePathValidator(low, planning).checkSegment(foot, ahead);
+  EXPECT_EQ(v.status, SegmentStatus::kUnknown) << "but never room for a detour";
+  // Above the cameras beyond the pyramid's reach, unobserved space blocks under every policy but free.
+  const auto far_head = room([](double, double) { return false; }, [&](double x, double y, double z) {
+    return z > 1.3 && x > 2.4 && x < 2.8 && std::fabs(y) < 0.3;
+  });
+  const Eigen::Vector3d far(3.2, 0.0, 0.0);
+  EXPECT_FALSE(OctreePathValidator(far_head, judging).isSegmentFree(foot, far));
+  EXPECT_FALSE(OctreePathValidator(far_head, planning).isSegmentFree(foot, far));
+}
+
 // Issue 23: with floor cameras the blind region below the cameras shrinks to the cone steeper than
 // any camera sees (validator.camera_steepest_deg), to nothing when they see straight down; above
 // the cameras it stays the level views' pyramid.

@@ -46,6 +46,15 @@ struct RepairParams {
   /// the robot follows what is proven, looks again from its end and decides again, instead of
   /// losing the candidate. Read by the proposal step (executive::ProposalStep), not the repairer.
   double prefix_min_length = 0.5;
+  /// Approach (with on_failure: truncate): a failing span that no detour reaches (or whose final
+  /// point and every free point near it are blocked) ends at the proven point nearest to its goal
+  /// that OMPL's RRT reached from the span's start (its approximate solution, in the same proven
+  /// space as detours, with half of max_iterations and the rest of the span's time), when that is
+  /// at least 0.25 m (one FORWARD) closer to the goal; else the path ends at the span's start as
+  /// before. The result is still failed and validated like any truncated path; with
+  /// prefix_min_length it is what the robot follows before it looks again, toward where the model
+  /// wanted to go (a goal behind unobserved space, a room seen through a door). false = off.
+  bool approach = true;
 
   /// @throws InvalidArgument naming the bad field ("repair.<field>").
   void validate() const;
@@ -68,6 +77,8 @@ struct RepairedSpan {
   bool time_capped = false;      ///< the span's work reached RepairParams::time_budget (then it is failed)
   double planning_ms = 0.0;      ///< wall time of all of the span's work (goal search, planning, simplification)
   double added_length_m = 0.0;   ///< detour length minus the original span's length
+  bool approached = false;       ///< not solved, and the path ends at its approach (RepairParams::approach)
+  double approach_gain_m = 0.0;  ///< how much closer (m, in the plane) the approach's end is to the goal
 };
 
 struct RepairResult {

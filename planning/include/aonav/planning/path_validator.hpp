@@ -35,8 +35,13 @@ enum class UnknownSpace {
 /// stands on at the viewpoint (planning: a detour never goes through unobserved space).
 enum class BlindScope {
   kRegion,     ///< the whole blind region of the cameras at the viewpoint
-  kOwnColumn,  ///< only voxels of the blind region within the robot's footprint (radius + one
-               ///< voxel) at the viewpoint's foot point; elsewhere unknown is an obstacle
+  kOwnColumn,  ///< below the cameras, only voxels of the blind region within the robot's footprint
+               ///< (radius + one voxel) at the viewpoint's foot point; above them the blind region
+               ///< as kRegion has it (the level views' upper edges: near the cameras nothing sees
+               ///< the band up to the robot's top, and every move from the viewpoint passes the
+               ///< robot's head through it, as every raw path judged with kRegion does); elsewhere
+               ///< unknown is an obstacle. Below the cameras is where a planner would exploit
+               ///< the concession (the floor the level views never see near the robot).
 };
 
 /// Parses "free" | "occupied" | "blind_region". @throws InvalidArgument.
