@@ -126,14 +126,20 @@ Runner addRepairCommand(CLI::App& app) {
                      "wall-time cap per failing span (s)")
       ->capture_default_str();
   repair->add_option("--max-iterations", repair_options.repair.max_iterations,
-                     "planner iterations per span (0 = time cap only); the same output on any load")
+                     "planner iterations per span (0 = time cap only; with the clearance attempt and the "
+                     "approach a span may use up to 1.75 times it); the same output on any load")
       ->capture_default_str();
+  repair->add_flag_function(
+      "--no-approach", [&repair_options](std::int64_t) { repair_options.repair.approach = false; },
+      "a span no detour reaches ends at its start (repair.approach: false); by default it ends at the "
+      "proven point nearest its goal that OMPL's RRT reached, if at least 0.25 m closer");
   repair->add_option_function<std::string>(
       "--on-failure",
       [&repair_options](const std::string& v) {
         repair_options.repair.on_failure = aonav::planning::parseRepairFailurePolicy(v);
       },
-      "truncate (keep up to the last safe point, default) | reject (return the input)");
+      "truncate (keep up to the last safe point, or the approach toward the failing span's goal, "
+      "default) | reject (return the input)");
   return [options]() { return runRepair(*options); };
 }
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "episode_records.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -105,6 +106,8 @@ json decisionJson(const std::string& arm, const executive::EpisodeOutcome& outco
           {"waypoints_W", toJson(c.repair.points)},
           {"repaired_segments", c.repair.repaired_segments},
           {"added_length_m", c.repair.added_length_m},
+          {"approached", std::any_of(c.repair.spans.begin(), c.repair.spans.end(),
+                                     [](const planning::RepairedSpan& s) { return s.approached; })},
           {"output_collision_free", c.repair.verdict.collision_free}}},
         {"path_W", toJson(c.path)},
         {"usable", c.usable},

@@ -96,6 +96,8 @@ nlohmann::json toJson(const planning::RepairResult& r) {
                      {"solved", s.solved},
                      {"goal_moved", s.goal_moved},
                      {"time_capped", s.time_capped},
+                     {"approached", s.approached},
+                     {"approach_gain_m", s.approach_gain_m},
                      {"planning_ms", s.planning_ms},
                      {"added_length_m", s.added_length_m}});
   }

@@ -496,9 +496,11 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     // least kMinApproachGain closer to the goal than the span's start; the output is then validated
     // like any other (fail() keeps only what the validator proves). It shares the span's deadline
     // and is dropped if the deadline passes.
-    // Appends the approach to result.points and returns true, or returns false and appends nothing.
-    // The span's planning_ms is brought up to date either way (the caller records the span).
-    auto approachSpan = [&](RepairedSpan& sp, size_t first, size_t last_point, const Eigen::Vector3d& toward) {
+    // Appends the approach to result.points and returns true, or returns false and appends nothing;
+    // when the RRT reached the goal itself, that detour is left in *exact (then false). The span's
+    // planning_ms is brought up to date either way (the caller records the span).
+    auto approachSpan = [&](RepairedSpan& sp, size_t first, size_t last_point, const Eigen::Vector3d& toward,
+                            SpanPlan* exact) {
       if (!params_.approach || params_.on_failure != RepairFailurePolicy::kTruncate || timed.expired()) {
         return false;
       }
@@ -510,11 +512,14 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
       blo = blo.cwiseMin(toward.head<2>());
       bhi = bhi.cwiseMax(toward.head<2>());
       const int iterations = params_.max_iterations > 0 ? std::max(1, params_.max_iterations / 2) : 0;
-      const SpanPlan plan = planSpan(timed, params_, iterations, deadline, path[first], toward, blo, bhi,
-                                     Planner::kApproach);
+      SpanPlan plan = planSpan(timed, params_, iterations, deadline, path[first], toward, blo, bhi, Planner::kApproach);
       sp.planning_ms = std::chrono::duration<double, std::milli>(Clock::now() - span_start).count();
       if (timed.expired()) {  // past the span's deadline: not kept
         sp.time_capped = true;
+        return false;
+      }
+      if (plan.solved) {  // the single tree reached the goal: a detour like any other
+        if (exact) *exact = std::move(plan);
         return false;
       }
       const auto distance = [&](const Eigen::Vector3d& p) { return (p - toward).head<2>().norm(); };
@@ -526,6 +531,18 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
       sp.approach_gain_m = distance(path[first]) - distance(plan.detour.back());
       result.points.insert(result.points.end(), plan.detour.begin() + 1, plan.detour.end());
       return true;
+    };
+    // fail() for a span that ended at its approach: what the validator keeps of it is reported (its
+    // gain recomputed from the kept end; under kMinApproachGain it is no approach).
+    auto failApproached = [&](const std::string& why, const Eigen::Vector3d& toward) {
+      RepairResult out = fail(why);
+      RepairedSpan& sp = out.spans.back();
+      const auto distance = [&](const Eigen::Vector3d& p) { return (p - toward).head<2>().norm(); };
+      const double gain = distance(path[s]) - distance(out.points.back());
+      sp.approached = gain >= kMinApproachGain;
+      sp.approach_gain_m = sp.approached ? gain : 0.0;
+      if (sp.approached) out.message += approached(sp);
+      return out;
     };
     size_t j = i + 1;
     while (j < path.size() && !pointSafe(j)) ++j;
@@ -547,11 +564,11 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
         const std::string why = "the final point and every point after segment " + std::to_string(s) +
                                 " are blocked, and no free point lies within " +
                                 std::to_string(params_.goal_search_radius) + " m of the final point";
-        if (approachSpan(span, s, j, target)) {
+        if (approachSpan(span, s, j, target, nullptr)) {  // the goal is blocked: no exact detour
           span.last_segment = j - 1;
           result.planning_ms += span.planning_ms;
           result.spans.push_back(span);
-          return fail(why + approached(span));
+          return failApproached(why, target);
         }
         return failSpan(j - 1, why);
       }
@@ -586,18 +603,24 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     span.planning_ms = std::chrono::duration<double, std::milli>(Clock::now() - span_start).count();
     span.time_capped = plan.time_capped;
     result.planning_ms += span.planning_ms;
-    span.solved = plan.solved;
     if (!plan.solved) {
-      const std::string why =
+      std::string why =
           "no detour found for segments " + std::to_string(s) + ".." + std::to_string(j - 1) +
           (plan.time_capped ? " before the time cap of " + std::to_string(params_.time_budget) + " s"
                             : " within " + std::to_string(params_.max_iterations) + " iterations");
       result.planning_ms -= span.planning_ms;  // the span's time is counted once, with its approach
-      const bool approach = !plan.time_capped && approachSpan(span, s, j, goal);
+      SpanPlan exact;
+      const bool approach = !plan.time_capped && approachSpan(span, s, j, goal, &exact);
       result.planning_ms += span.planning_ms;
-      result.spans.push_back(span);
-      return fail(approach ? why + approached(span) : why);
+      if (exact.solved) {
+        plan = std::move(exact);  // spliced below like the first planner's detour
+      } else {
+        if (!approach && span.time_capped) why += " (and its approach reached the time cap)";
+        result.spans.push_back(span);
+        return approach ? failApproached(why, goal) : fail(why);
+      }
     }
+    span.solved = plan.solved;
     double original = 0.0;
     for (size_t k = s; k < j; ++k) original += (path[k + 1] - path[k]).norm();
     span.added_length_m = pathLength(plan.detour) - original;

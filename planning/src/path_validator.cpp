@@ -286,8 +286,9 @@ class Checker {
     for (const double x : {lo.x(), hi.x()}) {
       for (const double y : {lo.y(), hi.y()}) least = std::min(least, reach({x, y}));
     }
+    // above_only: the voxel wholly above the cameras (one that straddles them is judged below too).
+    if (above_only) return c.z() - h >= camera_->z() - 1e-9 && above > tan_half_vfov_ * least;
     if (above > tan_half_vfov_ * least) return true;
-    if (above_only) return false;
     if (!below_cone_) return below > tan_half_vfov_ * least;
     // The cone is round: the footprint's point nearest the cameras is where it reaches deepest.
     return !std::isinf(*below_cone_) && below > *below_cone_ * (nearest - cam).norm();

@@ -791,3 +791,53 @@ TEST(OmplPathRepairer, AnApproachEndsAFailedRepairAtTheProvenPointNearestItsGoal
 
 }  // namespace
 }  // namespace aonav::planning
+
+namespace aonav::planning {
+namespace {
+
+// The same corridor seen from where the robot stands (the shipped blind region, a viewpoint): the
+// band above the cameras near the robot is unobserved as well, as it is at an episode's first
+// observation. The approach still leaves the robot (the planning policy keeps the blind region above
+// the cameras) and every segment it adds is free under that policy; the output passes the judging
+// validator.
+TEST(OmplPathRepairer, AnApproachLeavesARobotWhoseHeadBandIsUnseen) {
+  const Eigen::Vector3d foot(1.0, 0.0, 0.0);
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < 7.0; x += 0.05) {
+    for (double y = -1.475; y < 1.5; y += 0.05) {
+      for (double z = -0.025; z < 1.7; z += 0.05) {
+        if (z > 0 && x > 3.0 && x < 4.0) continue;  // never observed
+        if (z - 0.025 - 1.25 > std::hypot(x - foot.x(), y - foot.y()) + 0.036) continue;  // above the views
+        tree->updateNode(x, y, z, z < 0.0, false);
+      }
+    }
+  }
+  tree->updateInnerOccupancy();
+  ValidatorParams judging;
+  judging.viewpoint = Viewpoint{foot, 0.0};
+  const OctreePathValidator validator(tree, judging);
+  ValidatorParams planning_params = judging;
+  planning_params.blind_scope = BlindScope::kOwnColumn;
+  const OctreePathValidator planner(tree, planning_params);
+  int approached = 0;
+  for (const double gy : {-0.8, -0.3, 0.0, 0.4, 0.9}) {
+    const Path3 path{foot, {5.0, gy, 0.0}};
+    const PathVerdict verdict = validator.validate(path);
+    ASSERT_FALSE(verdict.collision_free);
+    const RepairResult r = OmplPathRepairer(validator, unhurried()).repair(path, verdict);
+    ASSERT_EQ(r.status, RepairStatus::kFailed) << r.message;
+    EXPECT_TRUE(validator.validate(r.points).collision_free) << gy;
+    for (size_t k = 0; k + 1 < r.points.size(); ++k) {
+      EXPECT_TRUE(planner.isSegmentFree(r.points[k], r.points[k + 1])) << "goal y " << gy << ", segment " << k;
+    }
+    ASSERT_EQ(r.spans.size(), 1u);
+    if (r.spans[0].approached) {
+      ++approached;
+      EXPECT_GT(r.points.back().x(), 2.4) << gy;
+    }
+  }
+  EXPECT_EQ(approached, 5) << "every goal beyond the band is approached from the robot";
+}
+
+}  // namespace
+}  // namespace aonav::planning
