@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -93,6 +94,11 @@ size_t CassetteClient::size() const {
   return entries_.size();
 }
 
+size_t CassetteClient::unrecorded() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return unrecorded_;
+}
+
 namespace {
 
 // Appends `bytes` to `path` with every result checked; on failure cuts the file back to its size
@@ -161,7 +167,23 @@ std::string CassetteClient::append(const std::string& key, const LlmRequest& req
       needs_newline = in.get() != '\n';
     }
   }
-  appendChecked(path_, (needs_newline ? "\n" : "") + line + "\n");
+  const std::string bytes = (needs_newline ? "\n" : "") + line + "\n";
+  // A cassette past max_file_bytes could not be loaded again (a resume would be refused), so
+  // recording stops before it: the answer is still used, it is only not kept (a resume asks again).
+  std::error_code size_error;
+  const std::uint64_t size = std::filesystem::exists(path_, size_error) ? std::filesystem::file_size(path_, size_error) : 0;
+  if (!size_error && size + bytes.size() > limits_.max_file_bytes) {
+    ++unrecorded_;
+    if (unrecorded_ == 1) {
+      std::cerr << "aonav: " << path_ << ": the cassette is " << size << " bytes; recording this exchange would take it "
+                << "past llm.cassette.max_file_bytes = " << limits_.max_file_bytes
+                << " (a larger cassette is refused when loaded), so answers from here on are used but not recorded; "
+                << "raise llm.cassette.max_file_bytes to keep them\n";
+    }
+    entries_[key] = response;  // this run still asks nothing twice
+    return "";
+  }
+  appendChecked(path_, bytes);
   entries_[key] = response;
   return "";
 }

@@ -11,6 +11,7 @@
 #include <new>
 #include <optional>
 #include <random>
+#include <stdexcept>
 #include <sstream>
 #include <thread>
 
@@ -368,7 +369,9 @@ std::string hexOf(const unsigned char* digest, unsigned int length) {
 std::string sha256Hex(const std::string& bytes) {
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int length = 0;
-  EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr);
+  if (EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr) != 1 || length != 32) {
+    throw std::runtime_error("SHA-256: EVP_Digest failed");
+  }
   return hexOf(digest, length);
 }
 
@@ -381,13 +384,20 @@ Sha256::Sha256() : context_(EVP_MD_CTX_new()) {
 Sha256::~Sha256() { EVP_MD_CTX_free(static_cast<EVP_MD_CTX*>(context_)); }
 
 void Sha256::update(const char* data, size_t size) {
-  EVP_DigestUpdate(static_cast<EVP_MD_CTX*>(context_), data, size);
+  if (finished_) throw std::logic_error("Sha256::update after hexDigest");
+  if (EVP_DigestUpdate(static_cast<EVP_MD_CTX*>(context_), data, size) != 1) {
+    throw std::runtime_error("SHA-256: EVP_DigestUpdate failed");  // a digest of part of the bytes is never returned
+  }
 }
 
 std::string Sha256::hexDigest() {
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int length = 0;
-  EVP_DigestFinal_ex(static_cast<EVP_MD_CTX*>(context_), digest, &length);
+  if (finished_) throw std::logic_error("Sha256::hexDigest called twice");
+  finished_ = true;
+  if (EVP_DigestFinal_ex(static_cast<EVP_MD_CTX*>(context_), digest, &length) != 1 || length != 32) {
+    throw std::runtime_error("SHA-256: EVP_DigestFinal_ex failed");
+  }
   return hexOf(digest, length);
 }
 

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -117,6 +118,32 @@ TEST(Cassette, AnExchangeBeyondTheLineLimitIsNotRecordedButAnError) {
   EXPECT_NE(r[0].error().message.find("llm.cassette.max_line_bytes = 2048"), std::string::npos);
   ASSERT_TRUE(r[1]) << "the other exchange is recorded";
   EXPECT_EQ(CassetteClient(nullptr, id, file, CassetteMode::kReplay).size(), 1u);
+  fs::remove(file);
+}
+
+// Review of issue 27 item 7: appends never checked llm.cassette.max_file_bytes, so a long run grew
+// its cassette past the limit and the resume's load refused it. Recording now stops before the
+// limit: every answer is still returned, the file stays within it and loads again.
+TEST(Cassette, RecordingStopsBeforeTheFileLimitSoTheCassetteStillLoads) {
+  const std::string file = (fs::temp_directory_path() / "aonav_cassette_file_limit.jsonl").string();
+  fs::remove(file);
+  FakeLlmServer server([](const std::string& u) { return "answer " + u + std::string(400, 'a'); });
+  auto inner = makeHttpLlmClient(local(server.openaiUrl()), "");
+  const std::string id = inner->describe();
+  CassetteLimits limits;
+  limits.max_file_bytes = 4096;
+  CassetteClient rec(std::move(inner), id, file, CassetteMode::kReplayOrRecord, limits);
+  for (int i = 0; i < 12; ++i) {
+    const auto r = rec.completeAll({ask("q" + std::to_string(i))});
+    ASSERT_TRUE(r[0]) << "answer " << i << " is used: " << r[0].error().message;
+    EXPECT_EQ(r[0]->text, "answer q" + std::to_string(i) + std::string(400, 'a'));
+  }
+  EXPECT_LE(fs::file_size(file), limits.max_file_bytes);
+  EXPECT_GT(rec.unrecorded(), 0u) << "positive control: 12 exchanges of ~700 bytes do not fit 4096";
+  EXPECT_LT(rec.unrecorded(), 12u) << "those that fit are recorded";
+  std::unique_ptr<CassetteClient> again;
+  ASSERT_NO_THROW(again = std::make_unique<CassetteClient>(nullptr, id, file, CassetteMode::kReplay, limits));
+  EXPECT_EQ(again->size(), 12u - rec.unrecorded());
   fs::remove(file);
 }
 

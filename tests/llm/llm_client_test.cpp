@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <thread>
 
@@ -234,6 +235,16 @@ TEST(Sha256, PiecesGiveTheDigestOfTheWhole) {
   EXPECT_EQ(hash.hexDigest(), sha256Hex(bytes));
   Sha256 empty;
   EXPECT_EQ(empty.hexDigest(), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+}
+
+// Review of issue 27 item 7: EVP_DigestUpdate/Final_ex results went unchecked, so a use past the
+// digest returned a digest of something else. Bytes after the digest, or a second digest, throw.
+TEST(Sha256, AnUpdateAfterTheDigestOrASecondDigestThrows) {
+  Sha256 hash;
+  hash.update("abc", 3);
+  EXPECT_EQ(hash.hexDigest(), sha256Hex("abc"));
+  EXPECT_THROW(hash.update("d", 1), std::logic_error);
+  EXPECT_THROW(hash.hexDigest(), std::logic_error);
 }
 
 

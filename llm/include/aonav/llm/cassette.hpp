@@ -39,7 +39,10 @@ struct CassetteLimits {
 /// appended and flushed as answers arrive, so an interrupted run keeps what it recorded. Every
 /// write is checked: a failed append (full disk, EFBIG) throws InvalidArgument naming the cassette,
 /// after cutting the file back to its last whole line. An exchange whose line would exceed
-/// max_line_bytes is not recorded and is returned as the Error "cassette_line_too_large".
+/// max_line_bytes is not recorded and is returned as the Error "cassette_line_too_large". An
+/// exchange that would take the file past max_file_bytes (which the next load would refuse, so a
+/// resume would be impossible) is not recorded either: its answer is returned as is, recording
+/// stops (said once on stderr) and unrecorded() counts it; the file stays loadable.
 /// Request texts are stored redacted (redactCredentials); keys and headers are never stored.
 class CassetteClient final : public LlmClient {
  public:
@@ -53,6 +56,8 @@ class CassetteClient final : public LlmClient {
   std::vector<Expected<LlmResponse>> completeAll(const std::vector<LlmRequest>& requests) override;
   std::string describe() const override { return identity_; }
   size_t size() const;
+  /// Answers not recorded because the cassette would have grown past limits.max_file_bytes.
+  size_t unrecorded() const;
   /// Unreadable lines found when loading (torn by a killed run).
   size_t skippedLines() const { return skipped_lines_; }
 
@@ -68,6 +73,7 @@ class CassetteClient final : public LlmClient {
   mutable std::mutex mutex_;
   std::map<std::string, LlmResponse> entries_;
   size_t skipped_lines_ = 0;
+  size_t unrecorded_ = 0;  ///< guarded by mutex_
 };
 
 }  // namespace aonav::llm

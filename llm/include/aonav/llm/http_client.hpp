@@ -83,7 +83,9 @@ std::string base64Encode(const std::string& bytes);
 std::string sha256Hex(const std::string& bytes);
 
 /// SHA-256 of bytes given in pieces (a large file streamed through it), the same digest as
-/// sha256Hex of their concatenation. Not thread-safe.
+/// sha256Hex of their concatenation. Not thread-safe. Every OpenSSL call is checked: a failure
+/// throws std::runtime_error (never a digest of part of the bytes), and update() after
+/// hexDigest(), or a second hexDigest(), throws std::logic_error.
 class Sha256 {
  public:
   Sha256();
@@ -96,6 +98,7 @@ class Sha256 {
 
  private:
   void* context_;  ///< EVP_MD_CTX (OpenSSL stays out of this header)
+  bool finished_ = false;  ///< hexDigest() was called
 };
 
 }  // namespace aonav::llm
