@@ -44,4 +44,10 @@ if(AONAV_BUILD_TESTS)
   set_tests_properties(aonav_python_tests PROPERTIES
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;AONAV_CLI=$<TARGET_FILE:aonav>;AONAV_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
     TIMEOUT 900)
+  # pip install --no-build-isolation . into a fresh virtual environment, offline, reusing this build
+  # folder (AONAV_BUILD_DIR): the import comes from the environment (python/tests/pip_install.py).
+  add_test(NAME aonav_python_pip_install
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/pip_install.py ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_BINARY_DIR})
+  set_tests_properties(aonav_python_pip_install PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE)
 endif()
