@@ -24,7 +24,7 @@ target_link_libraries(aonav_python PRIVATE
   ${OCTOMAP_LIBRARIES} aonav_warnings)
 
 # The pure-Python files, copied beside the extension (CMake configures again when one changes).
-set(AONAV_PYTHON_FILES aonav/__init__.py aonav/habitat.py)
+set(AONAV_PYTHON_FILES aonav/__init__.py aonav/etpnav.py aonav/habitat.py)
 foreach(file ${AONAV_PYTHON_FILES})
   configure_file(${CMAKE_CURRENT_SOURCE_DIR}/${file} ${CMAKE_BINARY_DIR}/python/${file} COPYONLY)
 endforeach()

@@ -68,7 +68,7 @@ def main():
         built = sorted((build / "python" / "aonav").glob("_aonav*.so"))
         if len(built) != 1 or not filecmp.cmp(built[0], got["ext"], shallow=False):
             fail("the installed %s is not the build's module %s" % (got["ext"], built))
-        for name in ("__init__.py", "habitat.py"):
+        for name in sorted(p.name for p in (source / "python" / "aonav").glob("*.py")):
             if not filecmp.cmp(source / "python" / "aonav" / name, pathlib.Path(got["init"]).parent / name,
                                shallow=False):
                 fail("the installed %s differs from python/aonav/%s" % (name, name))
