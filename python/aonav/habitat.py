@@ -11,6 +11,12 @@ safe paths in aonav's world frame W (z up) and the next VLN-CE actions:
     result = filt.filter(observations, agent_state, {"front": [[(256, 500), (256, 400)]]})
     actions = result.actions                        # Habitat ids: the guard-proven prefix of the chosen path
 
+or, with aonav's AO-Planner step asking your model on the RGB views (markers drawn on them):
+
+    step = aonav.ProposalStep(config, low_answer=my_model, high_answer=my_model)
+    filt.observe(observations, agent_state)
+    result = filt.propose(step, observations, agent_state, instruction)   # rgb, rgb_90, ... required
+
 Frame conversion (the same as the C++ side, ``aonav::yUpToZUp`` and ``sim::habitatRotationToYaw``):
 a Habitat point (x, y, z) is (x, -z, y) in W, and the yaw in W is the heading of the quaternion's
 forward axis (0, 0, -1) after that conversion, ``atan2(f_y, f_x)``. Cameras are level, mounted
@@ -25,6 +31,8 @@ import aonav
 
 #: The observation keys of the four depth views (ETPNav / AO-Planner sensor naming).
 DEFAULT_DEPTH_KEYS = {"front": "depth", "left": "depth_90", "back": "depth_180", "right": "depth_270"}
+#: The observation keys of the four RGB views (the same naming).
+DEFAULT_RGB_KEYS = {"front": "rgb", "left": "rgb_90", "back": "rgb_180", "right": "rgb_270"}
 
 _VIEW_YAW = {"front": 0.0, "left": math.pi / 2, "back": math.pi, "right": -math.pi / 2}
 
@@ -120,6 +128,17 @@ class FilterResult:
         return [p for p in self.paths if p.usable]
 
 
+class ProposeResult:
+    """One decision of SafetyFilter.propose()."""
+
+    def __init__(self, proposal, actions, agent, guard):
+        self.proposal = proposal  #: aonav.StepProposal (candidates, chosen, the views' annotated images)
+        #: Habitat action ids towards proposal.chosen: the guard-proven prefix ([] without a chosen one)
+        self.actions = actions
+        self.agent = agent        #: aonav.AgentPose the actions start from
+        self.guard = guard        #: the guard's answer as in FilterResult.guard (None without a chosen one)
+
+
 class SafetyFilter:
     """aonav's safety layer for habitat-lab observations.
 
@@ -129,16 +148,23 @@ class SafetyFilter:
     is Habitat's NORMALIZE_DEPTH output in [0, 1] over [min_depth, max_depth] (VLN-CE's default);
     else metres. A value at max_depth is a clipped "no return" (clears free space only), 0 is no
     measurement. safety: off | check | repair (default: the config's safety.mode). convention:
-    pixel_centre | ao_planner (AO-Planner's unprojection formula).
+    pixel_centre | ao_planner (AO-Planner's unprojection formula). rgb_keys: observation key of
+    each view's RGB (H x W x 3 uint8, or Habitat's RGBA H x W x 4 whose alpha is dropped; the same
+    size as the view's depth), read by observation() and propose().
     """
 
     def __init__(self, config=None, depth_keys=None, hfov=math.pi / 2, camera_height=1.25, normalized_depth=True,
-                 min_depth=0.0, max_depth=10.0, safety=None, convention="pixel_centre", clear_footprint=True):
+                 min_depth=0.0, max_depth=10.0, safety=None, convention="pixel_centre", clear_footprint=True,
+                 rgb_keys=None):
         self.config = config if config is not None else aonav.Config()
         self.depth_keys = dict(DEFAULT_DEPTH_KEYS if depth_keys is None else depth_keys)
         for view in self.depth_keys:
             if view not in _VIEW_YAW:
                 raise ValueError("depth_keys: unknown view %r (expected front, left, back, right)" % view)
+        self.rgb_keys = dict(DEFAULT_RGB_KEYS if rgb_keys is None else rgb_keys)
+        for view in self.rgb_keys:
+            if view not in _VIEW_YAW:
+                raise ValueError("rgb_keys: unknown view %r (expected front, left, back, right)" % view)
         if not (0.0 < hfov < math.pi):
             raise ValueError("hfov = %r: must be in (0, pi) rad" % hfov)
         if not (camera_height > 0.0):
@@ -184,6 +210,54 @@ class SafetyFilter:
         out = metres.astype(np.float32)
         out[clipped] = np.inf
         return out
+
+    def rgb(self, observations, view):
+        """The view's RGB (H x W x 3 uint8), or None when the observations have none for it."""
+        key = self.rgb_keys.get(view)
+        if key is None or key not in observations:
+            return None
+        rgb = np.asarray(observations[key])
+        if rgb.ndim == 3 and rgb.shape[2] == 4:
+            rgb = rgb[:, :, :3]  # habitat-sim's RGBA sensors
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+            raise ValueError("observations[%r]: expected uint8 RGB of shape (H, W, 3) or (H, W, 4), got %s %s"
+                             % (key, rgb.dtype, rgb.shape))
+        return np.ascontiguousarray(rgb)
+
+    def observation(self, observations, agent_state, require_rgb=False):
+        """aonav.Observation of the depth views (metres) with each view's RGB where the observations
+        have it (require_rgb: a missing one is a ValueError naming its key), at the agent state's pose:
+        what aonav.ProposalStep takes."""
+        depths, colours = {}, {}
+        for view in self.depth_keys:
+            depths[view] = self.depth_metres(observations, view)
+            rgb = self.rgb(observations, view)
+            if rgb is not None:
+                colours[view] = rgb
+            elif require_rgb:
+                raise ValueError("observations: no %r (the %s view's RGB, which the proposal step draws its markers "
+                                 "on for the model)" % (self.rgb_keys.get(view, "rgb of " + view), view))
+        return aonav.Observation(depths, agent_pose(agent_state), rgb=colours, hfov=self.hfov,
+                                 camera_height=self.camera_height)
+
+    def propose(self, step, observations, agent_state, instruction, history=(), decision=0, require_rgb=True):
+        """One AO-Planner decision by aonav.ProposalStep `step` on the RGB-D views and the filter's map
+        (call observe() with these observations first): the model sees the RGB views with markers,
+        aonav checks and repairs its paths, and the chosen one's actions are guarded on the map.
+        require_rgb (default): every depth view needs its RGB (a model would otherwise be asked
+        about an image it never gets); False proposes on what there is. Returns a ProposeResult."""
+        if self._viewpoint is None:
+            raise ValueError("propose: call observe(observations, agent_state) first (the map holds no views)")
+        if step.safety != self.safety:
+            raise ValueError("step.safety = %r differs from the filter's safety = %r: make both the same arm"
+                             % (step.safety, self.safety))
+        obs = self.observation(observations, agent_state, require_rgb=require_rgb)
+        proposal = step.run(obs, self.map, instruction, list(history), decision)
+        actions, guard = [], None
+        if proposal.chosen is not None:
+            validator = aonav.PathValidator(self.map, proposal.validator)
+            actions, guard = self.guarded_actions(proposal.chosen.path, obs.agent, validator)
+        return ProposeResult(proposal, actions, obs.agent, guard)
 
     def camera(self, observations, view):
         depth = self.depth_metres(observations, view)
