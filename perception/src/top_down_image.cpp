@@ -109,8 +109,10 @@ Layout layout(const octomap::OcTree& tree, const TopDownOptions& options, const 
     l.hi.array() += options.margin;
   }
   l.s = options.pixels_per_metre;
-  l.map_width = std::clamp(static_cast<int>(std::ceil((l.hi.x() - l.lo.x()) * l.s)), 16, 8000);
-  l.map_height = std::clamp(static_cast<int>(std::ceil((l.hi.y() - l.lo.y()) * l.s)), 16, 8000);
+  // Whole pixels up to rounding: a crop of 120 px computed as 120.0000001 gets no grey extra row.
+  constexpr double kPixelSlack = 1e-6;
+  l.map_width = std::clamp(static_cast<int>(std::ceil((l.hi.x() - l.lo.x()) * l.s - kPixelSlack)), 16, 8000);
+  l.map_height = std::clamp(static_cast<int>(std::ceil((l.hi.y() - l.lo.y()) * l.s - kPixelSlack)), 16, 8000);
   l.width = std::max(l.map_width, kMinWidth);
   l.occupied = cv::Mat(l.map_height, l.map_width, CV_8UC1, cv::Scalar(0));
   l.free = cv::Mat(l.map_height, l.map_width, CV_8UC1, cv::Scalar(0));
@@ -125,10 +127,16 @@ Layout layout(const octomap::OcTree& tree, const TopDownOptions& options, const 
     if (it.getZ() + half <= options.floor_z + options.z_min || it.getZ() - half >= options.floor_z + options.z_max) {
       continue;
     }
+    // Both corners rounded to the nearest pixel edge: with the crop on the voxel grid and a whole
+    // number s of pixels per voxel, corners lie at whole pixels up to rounding (k +- 1e-12), and
+    // every voxel gets exactly s pixels (floor and ceil would give one more to some). A voxel
+    // under half a pixel wide still gets one.
     const cv::Point2d a = l.toPixel(it.getX() - half, it.getY() + half);
     const cv::Point2d b = l.toPixel(it.getX() + half, it.getY() - half);
-    const cv::Rect rect(cv::Point(static_cast<int>(std::floor(a.x)), static_cast<int>(std::floor(a.y))),
-                        cv::Point(static_cast<int>(std::ceil(b.x)), static_cast<int>(std::ceil(b.y))));
+    const int x0 = static_cast<int>(std::lround(a.x)), y0 = static_cast<int>(std::lround(a.y));
+    const int x1 = std::max(static_cast<int>(std::lround(b.x)), x0 + 1);
+    const int y1 = std::max(static_cast<int>(std::lround(b.y)), y0 + 1);
+    const cv::Rect rect(cv::Point(x0, y0), cv::Point(x1, y1));
     cv::rectangle(tree.isNodeOccupied(*it) ? l.occupied : l.free, rect, cv::Scalar(255), cv::FILLED);
   }
   if (options.fill_holes_m > 0.0) {

@@ -5,7 +5,9 @@
 #include <octomap/OcTree.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
+#include <random>
 #include <regex>
 #include <sstream>
 
@@ -70,6 +72,74 @@ TEST_F(TopDownImage, TheFloorLayerIsLeftOutAndWhatStandsOnItIsDrawnAtTheGivenCro
   EXPECT_EQ(at(0.5, 0.5), 245) << "floor only: drawn free, not as an obstacle";
   EXPECT_EQ(at(1.6, 1.6), 245);
   EXPECT_EQ(at(1.1, 1.1), 40) << "the post is an obstacle";
+}
+
+// A checkerboard of occupied and free voxels over `box` (m, on the voxel grid) grown by a voxel, at
+// z = 0.525 m: voxel (i, j), i = floor(x / voxel), is occupied when i + j is even.
+octomap::OcTree checkerboard(const Eigen::AlignedBox2d& box, double voxel) {
+  octomap::OcTree tree(voxel);
+  const Eigen::Array2i lo = (box.min().array() / voxel).round().cast<int>() - 1;
+  const Eigen::Array2i hi = (box.max().array() / voxel).round().cast<int>() + 1;
+  for (int i = lo.x(); i < hi.x(); ++i) {
+    for (int j = lo.y(); j < hi.y(); ++j) {
+      tree.updateNode((i + 0.5) * voxel, (j + 0.5) * voxel, 0.525, ((i + j) & 1) == 0);
+    }
+  }
+  return tree;
+}
+
+TEST_F(TopDownImage, AtAWholeNumberOfPixelsPerVoxelEveryVoxelOfACheckerboardGetsExactlyThatMany) {
+  // Crops on the voxel grid at seeded offsets (voxel corners then fall on whole pixels only up to
+  // rounding, k +- 1e-12): along every row each run of equal pixels is one voxel of s pixels, and
+  // every pixel shows the voxel under its centre (so each voxel is s pixels tall too). The crop's x
+  // range lies inside one metre, so no 1 m grid line crosses the rows; rows near a horizontal grid
+  // line and the scale bar's rows at the bottom are skipped.
+  std::mt19937 rng(13);
+  std::uniform_int_distribution<int> metre(-20, 20), cell(1, 2);
+  int pictures = 0, runs = 0;
+  for (const double voxel : {0.05, 0.1}) {
+    const int per_metre = static_cast<int>(std::lround(1.0 / voxel));
+    for (const int s : {3, 4, 5, 7}) {
+      for (int trial = 0; trial < 6; ++trial) {
+        const Eigen::Vector2d lo(metre(rng) + cell(rng) * voxel, metre(rng) + cell(rng) * voxel);
+        const Eigen::Vector2d size((per_metre - 4) * voxel, 2 * per_metre * voxel);
+        TopDownOptions options;
+        options.floor_z = 0.0;
+        options.pixels_per_metre = s / voxel;
+        options.extent = Eigen::AlignedBox2d(lo, lo + size);
+        const std::string name = file("checkerboard.png");
+        writeTopDownPng(checkerboard(*options.extent, voxel), options, {}, name);
+        const cv::Mat image = cv::imread(name, cv::IMREAD_COLOR);
+        ASSERT_FALSE(image.empty());
+        const int band = 16, width = (per_metre - 4) * s, height = 2 * per_metre * s;
+        ASSERT_EQ(image.rows, band + height);
+        ++pictures;
+        for (int r = 0; r < height - 32; ++r) {
+          const double y = options.extent->max().y() - (r + 0.5) / options.pixels_per_metre;
+          if (std::abs(y - std::round(y)) * options.pixels_per_metre < 2.0) continue;  // a grid line
+          const int j = static_cast<int>(std::floor(y / voxel));
+          int run = 0;
+          for (int c = 0; c < width; ++c) {
+            const double x = lo.x() + (c + 0.5) / options.pixels_per_metre;
+            const int i = static_cast<int>(std::floor(x / voxel));
+            const int value = image.at<cv::Vec3b>(band + r, c)[0];
+            const int expected = ((i + j) & 1) == 0 ? 40 : 245;
+            ASSERT_EQ(value, expected) << "voxel " << voxel << " m, " << s << " px, crop at " << lo.transpose()
+                                       << ": pixel (" << c << ", " << r << ")";
+            ++run;
+            if (c + 1 == width || image.at<cv::Vec3b>(band + r, c + 1)[0] != value) {
+              ASSERT_EQ(run, s) << "a run along row " << r << " ending at column " << c << ", voxel " << voxel
+                                << " m, crop at " << lo.transpose();
+              run = 0;
+              ++runs;
+            }
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(pictures, 48);
+  EXPECT_GT(runs, 10000) << "the rows were checked";
 }
 
 // The SVG text elements of a file, in order.
