@@ -24,10 +24,12 @@ namespace {
 namespace bm = aonav::benchmarks;
 using nlohmann::json;
 
-// R2R-CE val_unseen, the split the throughput projection is for.
+// R2R-CE val_unseen, the split the throughput projection is for: its episodes and scans.
 constexpr int kValUnseenEpisodes = 1839;
-// The machines of the --shard example (README's Slurm job array).
+constexpr int kValUnseenScans = 11;
+// The machines of the --shard example (README's Slurm job array), of 2 cores each.
 constexpr int kShardMachines = 8;
+constexpr int kCoresPerMachine = 2;
 
 std::string cpuModel() {
   std::ifstream in("/proc/cpuinfo");
@@ -324,10 +326,15 @@ void benchScaling(const BenchOptions& options, json& line) {
     line[key + "_map_leaves"] = d.route[i].map_leaves;
   }
   row("decision flat ratio, large apartment", flat.ratio, "", 0, 0,
-      "max over k = 2.." + std::to_string(total_k.size()) + " of decision k / decision 1, each the median of " + walks +
-          "; worst k = " + std::to_string(flat.worst_decision) +
-          (flat.worst_decision > 0 ? " (" + num(total_k[static_cast<size_t>(flat.worst_decision - 1)]) + " ms)" : ""));
+      "max over k = 2.." + std::to_string(total_k.size()) + " of decision k / the warm baseline (median of decisions 2.." +
+          std::to_string(bm::kLastWarmBaselineDecision) + ", " + num(flat.warm_baseline_ms) + " ms), each the median of " +
+          walks + "; worst k = " + std::to_string(flat.worst_decision) +
+          (flat.worst_decision > 0 ? " (" + num(total_k[static_cast<size_t>(flat.worst_decision - 1)]) + " ms)" : "") +
+          "; decision 1 (new map, cold) " + num(flat.cold_first_ratio, 2) + "x the baseline, not in the ratio");
   line["decision_flat_ratio"] = flat.ratio;
+  line["decision_flat_warm_baseline_ms"] = flat.warm_baseline_ms;
+  line["decision_flat_cold_first_ms"] = flat.cold_first_ms;
+  line["decision_flat_cold_first_ratio"] = flat.cold_first_ratio;
   line["decision_flat_worst_decision"] = flat.worst_decision;
   line["decision_flat_decisions"] = total_k.size();
   line["decision_flat_walks"] = d.walks.size();
@@ -415,16 +422,26 @@ void benchThroughput(const BenchOptions& options, json& line) {
     return;
   }
   const double per_core = bm::episodesPerHourPerCore(t.episodes, t.cpu_s);
-  const double hours2 = bm::projectedWallHours(kValUnseenEpisodes, per_core, 2, 1);
-  const double hours_n = bm::projectedWallHours(kValUnseenEpisodes, per_core, 2, kShardMachines);
+  const int busy2 = bm::busyShards(kCoresPerMachine, 1, kValUnseenScans);
+  const int busy_n = bm::busyShards(kCoresPerMachine, kShardMachines, kValUnseenScans);
+  const double hours2 = bm::projectedWallHours(kValUnseenEpisodes, per_core, kCoresPerMachine, 1, kValUnseenScans);
+  const double hours_n =
+      bm::projectedWallHours(kValUnseenEpisodes, per_core, kCoresPerMachine, kShardMachines, kValUnseenScans);
+  // One --shard process per core; a shard takes whole scans, so only as many have work as there are
+  // scans, and the processes beyond them idle.
+  const int saturating_machines = (kValUnseenScans + kCoresPerMachine - 1) / kCoresPerMachine;
   row("offline compare, 3 arms, episodes per hour per core", per_core, "", 0, 0,
       std::to_string(t.episodes) + " generated episodes in builtin:" + std::to_string(options.seed) + " x " +
           std::to_string(t.arms) + " arms (" + std::to_string(t.decisions) + " decisions) in " + num(t.wall_s) +
           " s wall, " + num(t.cpu_s) + " s CPU; heuristic low level, oracle PathAgent, no model time");
   row("R2R-CE val_unseen (1839 episodes), 3 arms, 2 cores", hours2, "h", 0, 0,
-      "1839 / (episodes per hour per core x 2), both cores busy (two --shard processes)");
-  row("the same with --shard over 8 machines of 2 cores", hours_n, "h", 0, 0,
-      "1839 / (e x cores x N machines); whole scans go to shards (11 in val_unseen), so N > 11 gains nothing");
+      "1839 / (e x " + std::to_string(busy2) + "), e the episodes per hour per core above, both cores busy (two "
+      "--shard processes); equal scans assumed, so a lower bound (the shard with the larger scans bounds it)");
+  row("the same with --shard over " + std::to_string(kShardMachines) + " machines of 2 cores", hours_n, "h", 0, 0,
+      "1839 / (e x min(" + std::to_string(kCoresPerMachine * kShardMachines) + " processes, " +
+          std::to_string(kValUnseenScans) + " scans) = " + std::to_string(busy_n) +
+          "): whole scans go to shards, so more than " + std::to_string(saturating_machines) +
+          " machines gain nothing; equal scans assumed, a lower bound (the largest scan bounds it)");
   line["throughput_episodes"] = t.episodes;
   line["throughput_decisions"] = t.decisions;
   line["throughput_wall_s"] = t.wall_s;
@@ -432,6 +449,7 @@ void benchThroughput(const BenchOptions& options, json& line) {
   line["throughput_episodes_per_hour_per_core"] = per_core;
   line["throughput_val_unseen_hours_2_cores"] = hours2;
   line["throughput_val_unseen_hours_8_machines_2_cores"] = hours_n;
+  line["throughput_val_unseen_busy_shards_8_machines_2_cores"] = busy_n;
 }
 
 // The targets of issue 24, each printed beside its figure; their booleans go into the JSON line.
@@ -453,7 +471,7 @@ void reportTargets(json& line) {
        {"decision 4x256^2, one thread, median", "<= 15 ms",
         num(med1) + " ms (p95 " + num(p95_1) + " ms)", med1 <= 15.0}},
       {"target_decision_flat_met",
-       {"decision_flat_ratio, large apartment, shipped settings", "<= 1.1", num(flat, 2), flat > 0.0 && flat <= 1.1}},
+       {"decision_flat_ratio vs warm decisions 2-5, large apartment, shipped settings", "<= 1.1", num(flat, 2), flat > 0.0 && flat <= 1.1}},
       {"target_repair_p95_20ms_met", {"repair p95 per span, shipped settings", "<= 20 ms", num(rep95) + " ms", rep95 <= 20.0}},
       {"target_repair_solved_where_exists_met",
        {"repair solved where the oracle finds a path", "100 %",

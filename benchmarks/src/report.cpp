@@ -2,6 +2,7 @@
 #include "aonav/benchmarks/report.hpp"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstdio>
 
 #include "aonav/benchmarks/statistics.hpp"
@@ -51,9 +52,17 @@ FlatRatio decisionFlatRatio(const std::vector<std::vector<double>>& walks_ms) {
     for (const auto& walk : walks_ms) samples.push_back(walk[k]);
     out.decision_median_ms.push_back(median(samples));
   }
-  if (decisions < 2 || out.decision_median_ms[0] <= 0.0) return out;
+  if (decisions == 0) return out;
+  out.cold_first_ms = out.decision_median_ms[0];
+  const auto last_warm = static_cast<size_t>(kLastWarmBaselineDecision);
+  if (decisions < last_warm) return out;
+  const auto& m = out.decision_median_ms;
+  const double baseline = median(std::vector<double>(m.begin() + 1, m.begin() + static_cast<std::ptrdiff_t>(last_warm)));
+  if (baseline <= 0.0) return out;
+  out.warm_baseline_ms = baseline;
+  out.cold_first_ratio = out.cold_first_ms / baseline;
   for (size_t k = 1; k < decisions; ++k) {
-    const double ratio = out.decision_median_ms[k] / out.decision_median_ms[0];
+    const double ratio = out.decision_median_ms[k] / baseline;
     if (out.worst_decision == 0 || ratio > out.ratio) {
       out.ratio = ratio;
       out.worst_decision = static_cast<int>(k) + 1;
@@ -66,8 +75,13 @@ double episodesPerHourPerCore(int episodes, double cpu_seconds) {
   return cpu_seconds > 0.0 ? 3600.0 * episodes / cpu_seconds : 0.0;
 }
 
-double projectedWallHours(int episodes, double per_hour_per_core, int cores, int machines) {
-  const double rate = per_hour_per_core * cores * machines;
+int busyShards(int cores, int machines, int scans) {
+  if (cores <= 0 || machines <= 0 || scans <= 0) return 0;
+  return static_cast<int>(std::min<long long>(static_cast<long long>(cores) * machines, scans));
+}
+
+double projectedWallHours(int episodes, double per_hour_per_core, int cores, int machines, int scans) {
+  const double rate = per_hour_per_core * busyShards(cores, machines, scans);
   return rate > 0.0 ? episodes / rate : 0.0;
 }
 

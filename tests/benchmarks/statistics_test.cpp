@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "aonav/benchmarks/report.hpp"
 
 namespace aonav::benchmarks {
@@ -22,24 +24,50 @@ TEST(Percentile, IsTheSampleAtRankCeilQnOfTheSortedSamples) {
 // How `aonav bench` judges its figures (report.hpp; here beside the statistics they build on). Nothing
 // is timed: the inputs are made-up times.
 
-TEST(DecisionFlatRatio, IsTheLargestPerDecisionMedianOverDecisionOnesMedian) {
-  // Three walks of five decisions; decision 4 is 1.3x decision 1 in two walks of three.
+TEST(DecisionFlatRatio, IsTheLargestPerDecisionMedianOverTheWarmBaselineOfDecisionsTwoToFive) {
+  // Three walks of seven decisions; decision 6 is 1.3x the warm decisions in two walks of three.
   const std::vector<std::vector<double>> walks = {
-      {10.0, 10.0, 11.0, 13.0, 10.0},
-      {12.0, 10.5, 10.0, 13.5, 10.0},
-      {11.0, 10.0, 10.0, 11.0, 10.0},
+      {30.0, 10.0, 11.0, 10.0, 9.0, 13.0, 10.0},
+      {32.0, 10.5, 10.0, 10.0, 9.5, 13.5, 10.0},
+      {31.0, 10.0, 10.0, 10.0, 9.0, 11.0, 10.0},
   };
   const FlatRatio flat = decisionFlatRatio(walks);
-  ASSERT_EQ(flat.decision_median_ms.size(), 5u);
-  EXPECT_DOUBLE_EQ(flat.decision_median_ms[0], 11.0);
-  EXPECT_DOUBLE_EQ(flat.decision_median_ms[3], 13.0);
-  EXPECT_DOUBLE_EQ(flat.ratio, 13.0 / 11.0);
-  EXPECT_EQ(flat.worst_decision, 4);
+  ASSERT_EQ(flat.decision_median_ms.size(), 7u);
+  EXPECT_DOUBLE_EQ(flat.decision_median_ms[0], 31.0);
+  EXPECT_DOUBLE_EQ(flat.decision_median_ms[1], 10.0);
+  EXPECT_DOUBLE_EQ(flat.decision_median_ms[5], 13.0);
+  // m_2 .. m_5 = 10, 10, 10, 9: their median (the lower of the middle two) is 10.
+  EXPECT_DOUBLE_EQ(flat.warm_baseline_ms, 10.0);
+  EXPECT_DOUBLE_EQ(flat.ratio, 1.3);
+  EXPECT_EQ(flat.worst_decision, 6);
+  // Decision 1, on a new builder, is reported beside it and is not the maximum.
+  EXPECT_DOUBLE_EQ(flat.cold_first_ms, 31.0);
+  EXPECT_DOUBLE_EQ(flat.cold_first_ratio, 3.1);
+}
+
+TEST(DecisionFlatRatio, ASlowColdFirstDecisionDoesNotHideGrowthAlongTheRoute) {
+  // Decision 1 costs 3x a warm one (cold builder); later decisions grow to 1.25x the warm ones.
+  // Over decision 1 they would look flat (0.42); over the warm baseline they are not.
+  std::vector<std::vector<double>> walks(3);
+  for (auto& walk : walks) {
+    walk.push_back(60.0);
+    for (int k = 2; k <= 100; ++k) walk.push_back(k <= 50 ? 20.0 : 25.0);
+  }
+  const FlatRatio flat = decisionFlatRatio(walks);
+  EXPECT_DOUBLE_EQ(flat.warm_baseline_ms, 20.0);
+  EXPECT_DOUBLE_EQ(flat.ratio, 1.25);
+  EXPECT_GT(flat.ratio, 1.1) << "the target is missed";
+  EXPECT_EQ(flat.worst_decision, 51);
+  EXPECT_DOUBLE_EQ(flat.cold_first_ratio, 3.0);
+  // Positive control: without the growth the route is flat, whatever decision 1 cost.
+  for (auto& walk : walks) std::fill(walk.begin() + 1, walk.end(), 20.0);
+  EXPECT_DOUBLE_EQ(decisionFlatRatio(walks).ratio, 1.0);
 }
 
 TEST(DecisionFlatRatio, OneHiccupInOneWalkIsOutvotedButGrowthInEveryWalkIsNot) {
   std::vector<std::vector<double>> flat_walks(3, std::vector<double>(100, 20.0));
   flat_walks[1][57] = 400.0;  // the scheduler took the core away once, in one walk
+  flat_walks[2][2] = 400.0;   // and once in the baseline
   EXPECT_DOUBLE_EQ(decisionFlatRatio(flat_walks).ratio, 1.0);
 
   std::vector<std::vector<double>> growing(3);
@@ -48,20 +76,27 @@ TEST(DecisionFlatRatio, OneHiccupInOneWalkIsOutvotedButGrowthInEveryWalkIsNot) {
   }
   growing[0][99] = 5.0;  // a fast outlier in one walk does not hide it either
   const FlatRatio flat = decisionFlatRatio(growing);
-  EXPECT_NEAR(flat.ratio, (20.0 + 9.9) / 20.0, 1e-12);
+  // m_2 .. m_5 = 20.1 .. 20.4: the baseline is 20.2.
+  EXPECT_NEAR(flat.warm_baseline_ms, 20.2, 1e-12);
+  EXPECT_NEAR(flat.ratio, (20.0 + 9.9) / 20.2, 1e-12);
   EXPECT_GT(flat.ratio, 1.1);
   EXPECT_EQ(flat.worst_decision, 100);
 }
 
 TEST(DecisionFlatRatio, TwoWalksTakeTheSmallerTimeAndShortWalksTheCommonDecisions) {
-  const FlatRatio two = decisionFlatRatio({{10.0, 30.0, 12.0}, {10.0, 11.0, 12.0, 50.0}});
-  ASSERT_EQ(two.decision_median_ms.size(), 3u) << "only decisions every walk has";
+  const FlatRatio two =
+      decisionFlatRatio({{30.0, 10.0, 10.0, 30.0, 10.0, 12.0}, {30.0, 10.0, 10.0, 10.0, 10.0, 12.0, 50.0}});
+  ASSERT_EQ(two.decision_median_ms.size(), 6u) << "only decisions every walk has";
+  EXPECT_DOUBLE_EQ(two.warm_baseline_ms, 10.0);
   EXPECT_DOUBLE_EQ(two.ratio, 1.2);
-  EXPECT_EQ(two.worst_decision, 3);
+  EXPECT_EQ(two.worst_decision, 6);
   EXPECT_EQ(decisionFlatRatio({}).ratio, 0.0);
-  EXPECT_EQ(decisionFlatRatio({{10.0}}).ratio, 0.0) << "no decision 2";
-  EXPECT_EQ(decisionFlatRatio({{10.0}}).worst_decision, 0);
-  EXPECT_EQ(decisionFlatRatio({{0.0, 1.0}}).ratio, 0.0) << "decision 1 of no time has no ratio";
+  const FlatRatio four = decisionFlatRatio({{30.0, 10.0, 10.0, 11.0}});
+  EXPECT_EQ(four.ratio, 0.0) << "no decision 5: no warm baseline";
+  EXPECT_EQ(four.worst_decision, 0);
+  EXPECT_DOUBLE_EQ(four.cold_first_ms, 30.0) << "decision 1 is still reported";
+  EXPECT_EQ(four.cold_first_ratio, 0.0);
+  EXPECT_EQ(decisionFlatRatio({{1.0, 0.0, 0.0, 0.0, 0.0, 1.0}}).ratio, 0.0) << "a baseline of no time has no ratio";
 }
 
 TEST(LoadWarning, AbsoluteFiguresAreComparableUpToHalfTheHardwareThreads) {
@@ -95,9 +130,23 @@ TEST(FormatTarget, PutsTheFigureBesideTheGoalAndEndsWithMetOrNotMet) {
 TEST(Throughput, EpisodesPerHourPerCoreAndTheProjectedWallTime) {
   EXPECT_DOUBLE_EQ(episodesPerHourPerCore(6, 18.0), 1200.0);  // 3 CPU seconds an episode
   EXPECT_EQ(episodesPerHourPerCore(6, 0.0), 0.0);
-  EXPECT_DOUBLE_EQ(projectedWallHours(1839, 1200.0, 2, 1), 1839.0 / 2400.0);
-  EXPECT_DOUBLE_EQ(projectedWallHours(1839, 1200.0, 2, 8), 1839.0 / 19200.0);
-  EXPECT_EQ(projectedWallHours(1839, 0.0, 2, 8), 0.0);
+  EXPECT_DOUBLE_EQ(projectedWallHours(1839, 1200.0, 2, 1, 11), 1839.0 / 2400.0);
+  EXPECT_DOUBLE_EQ(projectedWallHours(1839, 1200.0, 2, 5, 11), 1839.0 / 12000.0);
+  EXPECT_EQ(projectedWallHours(1839, 0.0, 2, 8, 11), 0.0);
+  EXPECT_EQ(projectedWallHours(1839, 1200.0, 2, 8, 0), 0.0);
+}
+
+TEST(Throughput, WholeScansGoToShardsSoNoMoreShardsThanScansHaveWork) {
+  // val_unseen's 11 scans: 8 machines of 2 cores run 16 shard processes, 5 of them without a scan.
+  EXPECT_EQ(busyShards(2, 8, 11), 11);
+  EXPECT_DOUBLE_EQ(projectedWallHours(1839, 1200.0, 2, 8, 11), 1839.0 / (1200.0 * 11));
+  // 5 machines keep every process busy, the 6th runs one process without a scan, more gain nothing.
+  EXPECT_EQ(busyShards(2, 5, 11), 10);
+  EXPECT_EQ(busyShards(2, 6, 11), 11);
+  EXPECT_EQ(projectedWallHours(1839, 1200.0, 2, 6, 11), projectedWallHours(1839, 1200.0, 2, 100, 11));
+  EXPECT_LT(projectedWallHours(1839, 1200.0, 2, 6, 11), projectedWallHours(1839, 1200.0, 2, 5, 11));
+  EXPECT_EQ(busyShards(0, 8, 11), 0);
+  EXPECT_EQ(busyShards(2, 8, -1), 0);
 }
 
 }  // namespace

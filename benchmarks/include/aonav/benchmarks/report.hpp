@@ -34,14 +34,23 @@ bool absoluteFiguresComparable(double load_1m, unsigned hardware_threads);
 /// The warning `aonav bench` prints when absoluteFiguresComparable is false ("" when it is true).
 std::string loadWarning(double load_1m, unsigned hardware_threads);
 
+/// The warm baseline of decisionFlatRatio: decisions 2 .. this one.
+inline constexpr int kLastWarmBaselineDecision = 5;
+
 /// The flatness of decision times along one route walked R times (each walk on a new map, the same
-/// poses): m_k is the median over the R walks of decision k's time, and the flat ratio is the largest
-/// m_k / m_1 over k = 2..K (K the shortest walk). A scheduler hiccup lands on one walk and is
-/// outvoted at R >= 3 (at R = 2 the median is the smaller time, so one hiccup is dropped too);
-/// growth with the map shows in every walk and stays. 1.0 means no decision costs more than the first.
+/// poses): m_k is the median over the R walks of decision k's time. Decision 1 runs on a new, cold
+/// builder (its map update pays for allocation, its proposal step sees fewer candidates), so it is no
+/// baseline for growth with the map: the baseline is warm, the median of m_2 .. m_5, and the flat
+/// ratio is the largest m_k / baseline over k = 2..K (K the shortest walk), so at least 1.0. A
+/// scheduler hiccup lands on one walk and is outvoted at R >= 3 (at R = 2 the median is the smaller
+/// time, so one hiccup is dropped too); growth with the map shows in every walk and stays. Decision
+/// 1 is reported beside it, as cold_first_ms and its ratio to the baseline.
 struct FlatRatio {
-  double ratio = 0.0;                      ///< max_k m_k / m_1 (0 without two decisions or m_1 <= 0)
+  double ratio = 0.0;                      ///< max_k m_k / warm_baseline_ms (0 without a baseline)
   int worst_decision = 0;                  ///< the k of that maximum (1-based; 0 when none)
+  double warm_baseline_ms = 0.0;           ///< median of m_2 .. m_5 (0 when K < 5 or it is <= 0)
+  double cold_first_ms = 0.0;              ///< m_1, the decision on a new map (0 without decisions)
+  double cold_first_ratio = 0.0;           ///< m_1 / warm_baseline_ms (0 without a baseline)
   std::vector<double> decision_median_ms;  ///< m_1 .. m_K
 };
 
@@ -52,9 +61,16 @@ FlatRatio decisionFlatRatio(const std::vector<std::vector<double>>& walks_ms);
 /// threads); 0 when cpu_seconds <= 0.
 double episodesPerHourPerCore(int episodes, double cpu_seconds);
 
-/// Wall hours to run `episodes` at `per_hour_per_core` on `machines` machines of `cores` cores each,
-/// every core busy (one `--shard i/(cores * machines)` process per core):
-/// episodes / (per_hour_per_core * cores * machines). 0 when the rate is not positive.
-double projectedWallHours(int episodes, double per_hour_per_core, int cores, int machines);
+/// The shard processes that have work when `machines` machines of `cores` cores each run one
+/// `--shard i/(cores * machines)` process per core over a split of `scans` scans: --shard gives
+/// whole scans to shards (sim::shardEpisodesByScene), so min(cores * machines, scans); 0 when any
+/// count is not positive.
+int busyShards(int cores, int machines, int scans);
+
+/// Wall hours to run `episodes` of `scans` scans at `per_hour_per_core` on `machines` machines of
+/// `cores` cores each: episodes / (per_hour_per_core * busyShards(cores, machines, scans)). It
+/// assumes scans of equal size; scans are not, and the shard holding the largest scan bounds the
+/// wall time, so this is a lower bound. 0 when the rate is not positive.
+double projectedWallHours(int episodes, double per_hour_per_core, int cores, int machines, int scans);
 
 }  // namespace aonav::benchmarks
