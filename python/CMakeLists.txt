@@ -40,10 +40,17 @@ if(AONAV_BUILD_TESTS)
   # The pytest suite, with the interpreter the module was built for (ctest -R aonav_python).
   add_test(NAME aonav_python_tests
            COMMAND ${Python3_EXECUTABLE} -m pytest -q ${CMAKE_CURRENT_SOURCE_DIR}/tests
-                   -p no:cacheprovider)
+                   --ignore=${CMAKE_CURRENT_SOURCE_DIR}/tests/test_habitat_loop.py -p no:cacheprovider)
   set_tests_properties(aonav_python_tests PROPERTIES
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;AONAV_CLI=$<TARGET_FILE:aonav>;AONAV_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
     TIMEOUT 900)
+  # examples/python/habitat_loop.py, a habitat-lab-shaped loop, on short episodes (its own test).
+  add_test(NAME aonav_python_habitat_loop
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_habitat_loop.py
+                   -p no:cacheprovider)
+  set_tests_properties(aonav_python_habitat_loop PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;AONAV_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    TIMEOUT 600)
   # pip install --no-build-isolation . into a fresh virtual environment, offline, reusing this build
   # folder (AONAV_BUILD_DIR): the import comes from the environment (python/tests/pip_install.py).
   add_test(NAME aonav_python_pip_install
