@@ -19,6 +19,7 @@ namespace {
 
 constexpr double kDefaultVoxel = 0.05;  // m: the grid a crop snaps to when no outcome has a map
 constexpr std::array<std::uint8_t, 3> kLegendGrey{60, 60, 60};
+constexpr int kFilledHoleVoxels = 2;  // obstacle holes up to this many voxels wide are drawn filled
 
 std::string metres(double value) {
   std::ostringstream out;
@@ -114,8 +115,11 @@ std::string episodeTitle(const sim::Episode& episode, const std::string& map_arm
   std::string scene = fs::path(episode.scene_id).filename().string();
   if (scene.empty()) scene = fs::path(episode.scene_id).parent_path().filename().string();
   if (scene.empty()) scene = episode.scene_id;
+  // Say what the drawing does to the map: holes filled dark, free space past the scene left grey.
   return "episode " + episode.episode_id + " (" + scene + "): " + episode.instruction + "  [map: OctoMap of the " +
-         map_arm + " arm's run, 0.1-1.5 m above the start's floor; dark occupied, light free, grey unobserved]";
+         map_arm + " arm's run, 0.1-1.5 m above the start's floor; dark occupied (gaps of up to " +
+         std::to_string(kFilledHoleVoxels) +
+         " voxels in obstacles filled), light free, grey unobserved or outside the obstacles' bounding box]";
 }
 
 bool didNotMove(const sim::Trajectory& trajectory) {
@@ -174,7 +178,10 @@ std::vector<perception::Overlay> episodeOverlays(const sim::Episode& e, const st
   // One legend entry per glyph shown, in grey: each arm draws it in its own colour.
   if (stopped) overlays.push_back(glyphOverlay({}, kLegendGrey, Glyph::kOctagon, 7, "STOP (in the arm's colour)"));
   if (ended) overlays.push_back(glyphOverlay({}, kLegendGrey, Glyph::kSquare, 6, "end without STOP"));
-  if (touched) overlays.push_back(glyphOverlay({}, kLegendGrey, Glyph::kDiamond, 6, "mesh contact (executed FORWARD)"));
+  // The mesh judge records where the FORWARD ended (after.p_WB), not where it touched.
+  if (touched) {
+    overlays.push_back(glyphOverlay({}, kLegendGrey, Glyph::kDiamond, 6, "mesh contact (end of the FORWARD that touched)"));
+  }
   perception::Overlay start;
   start.points = {e.start.p_WB};
   start.rgb = {0, 0, 0};
@@ -207,7 +214,7 @@ perception::TopDownOptions pictureOptions(const executive::EpisodeOutcome& map_o
   const double voxel = map_outcome.map ? map_outcome.map->getResolution() : kDefaultVoxel;
   picture.pixels_per_metre = scenePixelsPerMetre(extent, voxel);
   if (map_outcome.map) picture.free_bounds = perception::occupiedExtent(*map_outcome.map, picture);
-  picture.fill_holes_m = 2 * voxel;
+  picture.fill_holes_m = kFilledHoleVoxels * voxel;
   return picture;
 }
 

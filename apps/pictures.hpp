@@ -31,7 +31,8 @@ Eigen::AlignedBox2d sceneExtent(const std::vector<const executive::EpisodeOutcom
 double scenePixelsPerMetre(const Eigen::AlignedBox2d& extent, double voxel_size);
 
 /// A picture's title: the episode, its scene by file name only (no folder) and its instruction,
-/// and what the map shows (`map_arm`'s OctoMap).
+/// and what the map shows (`map_arm`'s OctoMap; the obstacle gaps pictureOptions fills drawn dark,
+/// free space outside its free bounds grey).
 std::string episodeTitle(const sim::Episode& episode, const std::string& map_arm);
 
 /// True when no position of `trajectory` lies farther than 5 cm (in x and y) from its first: the
@@ -39,7 +40,8 @@ std::string episodeTitle(const sim::Episode& episode, const std::string& map_arm
 bool didNotMove(const sim::Trajectory& trajectory);
 
 /// What an episode's picture draws, in drawing order: the reference path; each arm's trajectory
-/// (`order`: widest first); its navmesh collisions (X), mesh contacts (diamonds), its end (an
+/// (`order`: widest first); its navmesh collisions (X), mesh contacts (a diamond where each
+/// executed FORWARD that touched the mesh ended, not the touching point), its end (an
 /// octagon where it called STOP, else a square) and, when it did not move, a ring around the start
 /// (rings and glyphs sized by the arm's width, so that arms ending together stay apart); the start;
 /// each goal and its success circle. Legend entries explain each glyph present. `outcomes` holds

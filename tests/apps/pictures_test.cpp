@@ -7,6 +7,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <random>
@@ -75,6 +76,21 @@ TEST(PictureTitle, NamesTheSceneByItsFileNameWithoutItsFolder) {
     }
   }
   EXPECT_NE(episodeTitle(outcomeInTheRoom("builtin:7").episode, "off").find("(builtin:7)"), std::string::npos);
+}
+
+TEST(PictureTitle, SaysThatGapsInObstaclesAreFilledAndFreeSpaceOutsideTheSceneIsGrey) {
+  const executive::EpisodeOutcome o = outcomeInTheRoom("builtin:1");
+  const perception::TopDownOptions options = pictureOptions(o, "repair", sceneExtent({&o}, 0.5));
+  // What the picture's options do to the map, the title says: the gaps filled, as many voxels as
+  // the options fill, and the free space the bounds leave out drawn grey.
+  ASSERT_GT(options.fill_holes_m, 0.0);
+  ASSERT_TRUE(options.free_bounds.has_value());
+  const long voxels = std::lround(options.fill_holes_m / o.map->getResolution());
+  EXPECT_NE(options.title.find("gaps of up to " + std::to_string(voxels) + " voxels in obstacles filled"),
+            std::string::npos)
+      << options.title;
+  EXPECT_NE(options.title.find("grey unobserved or outside the obstacles' bounding box"), std::string::npos)
+      << options.title;
 }
 
 TEST(PictureCrop, IsTheObservedSceneAndNotTheGoalCircle) {
@@ -172,7 +188,8 @@ TEST(PictureGlyphs, StopEndAndMeshContactsAreMarkedInTheArmsColour) {
   };
   EXPECT_TRUE(labelled("STOP"));
   EXPECT_TRUE(labelled("end without STOP"));
-  EXPECT_TRUE(labelled("mesh contact"));
+  EXPECT_TRUE(labelled("mesh contact (end of the FORWARD"))
+      << "the diamond is where the FORWARD ended (the mesh judge records after.p_WB), not the touching point";
   EXPECT_FALSE(labelled("did not move"));
   for (const auto& o : overlays) EXPECT_NE(o.glyph, perception::Glyph::kRing);
 }
