@@ -98,6 +98,7 @@ py::dict repairToDict(const planning::RepairResult& r) {
   for (const auto& s : r.spans) {
     spans.append(py::dict("first_segment"_a = s.first_segment, "last_segment"_a = s.last_segment, "solved"_a = s.solved,
                           "goal_moved"_a = s.goal_moved, "time_capped"_a = s.time_capped,
+                          "approached"_a = s.approached, "approach_gain_m"_a = s.approach_gain_m,
                           "planning_ms"_a = s.planning_ms, "added_length_m"_a = s.added_length_m));
   }
   // The keys of the CLI's JSON answer (aonav repair).
