@@ -315,7 +315,10 @@ void benchScaling(const BenchOptions& options, json& line) {
     if (k > static_cast<int>(total_k.size())) continue;
     const size_t i = static_cast<size_t>(k - 1);
     row("decision " + std::to_string(k) + ", 4x256^2, large apartment", total_k[i], "ms", 0, 0,
-        (k == 1 ? std::string("a new map") : num(total_k[i] / total_k[0], 2) + "x decision 1") + "; median of " +
+        (k == 1 ? std::string("a new map (cold), ") : std::string()) +
+            (flat.warm_baseline_ms > 0.0 ? num(total_k[i] / flat.warm_baseline_ms, 2) + "x the warm baseline"
+                                         : std::string("no warm baseline")) +
+            "; median of " +
             walks + "; map " + num(map_k[i]) + " + proposal " + num(proposal_k[i]) + " ms; map of " +
             std::to_string(d.route[i].map_leaves) + " leaves; scene " +
             std::to_string(static_cast<int>(d.scene_extent_m)) + " m across");
