@@ -3,7 +3,7 @@
 """`pip install --no-build-isolation .` into a fresh virtual environment, offline (--no-index), reusing
 a CMake build folder (AONAV_BUILD_DIR), then `import aonav` from that environment: it must be the
 installed copy (in the environment's site-packages, the build's module byte for byte), not the build
-tree's. Also: an empty AONAV_BUILD_DIR is refused by name. The ctest test aonav_python_pip_install.
+tree's. Also: an empty AONAV_BUILD_DIR, and a build folder configured for other sources, are refused. The ctest test aonav_python_pip_install.
 
     pip_install.py SOURCE_DIR BUILD_DIR
 """
@@ -48,6 +48,15 @@ def main():
         refused = subprocess.run(pip, cwd=tmp, env=dict(env, AONAV_BUILD_DIR=" "), capture_output=True, text=True)
         if refused.returncode == 0 or "AONAV_BUILD_DIR" not in refused.stdout + refused.stderr:
             fail("an empty AONAV_BUILD_DIR was not refused by name:\n" + refused.stdout + refused.stderr)
+
+        elsewhere = pathlib.Path(tmp) / "elsewhere-build"
+        elsewhere.mkdir()
+        (elsewhere / "CMakeCache.txt").write_text("CMAKE_HOME_DIRECTORY:INTERNAL=/nonexistent/other-sources\n"
+                                                  "AONAV_BUILD_PYTHON:BOOL=ON\n")
+        refused = subprocess.run(pip, cwd=tmp, env=dict(env, AONAV_BUILD_DIR=str(elsewhere)), capture_output=True,
+                                 text=True)
+        if refused.returncode == 0 or "/nonexistent/other-sources" not in refused.stdout + refused.stderr:
+            fail("a build folder of other sources was not refused:\n" + refused.stdout + refused.stderr)
 
         done = subprocess.run(pip, cwd=tmp, env=dict(env, AONAV_BUILD_DIR=str(build)), capture_output=True, text=True)
         if done.returncode != 0:
