@@ -404,6 +404,10 @@ Runner addRunCommand(CLI::App& app) {
   run->add_option("--capture-failures", run_options.capture_failures,
                   "write a regression case into DIR for every decision where a raw proposal truly collided, the "
                   "validator missed or a repair failed, and every executed move that collided (aonav regress DIR)");
+  run->add_flag("--resume-other-build", run_options.resume_other_build,
+                "accept result rows made by another aonav build (or before builds were recorded, or with no "
+                "config.yaml to compare them with) when resuming --out; said on stderr. Without it such a resume is "
+                "refused (exit 2) naming both builds");
   return [options]() { return runRun(*options); };
 }
 
@@ -424,6 +428,10 @@ Runner addCompareCommand(CLI::App& app) {
   compare->add_option("--out", compare_options.out, "output folder")->capture_default_str();
   compare->add_flag("--dry-run", compare_options.dry_run,
                     "print the estimate of model calls, tokens and cost of every arm (JSON) and exit 0 without running");
+  compare->add_flag("--resume-other-build", compare_options.resume_other_build,
+                    "accept result rows made by another aonav build in the arms' folders (as aonav run "
+                    "--resume-other-build); said on stderr. Without it such a resume is refused (exit 2) before any "
+                    "arm runs");
   return [options]() { return runCompare(*options); };
 }
 
@@ -467,6 +475,8 @@ Runner addSafetyCostCommand(CLI::App& app) {
   cost->add_flag("--report-only", o.report_only,
                  "only re-aggregate OUT (its plan.json, run.json and results) into summary.{json,md}; other options "
                  "are not used");
+  cost->add_flag("--resume-other-build", o.resume_other_build,
+                 "resume units whose rows another aonav build made (passed to every unit's aonav run); said on stderr");
   return [options]() { return runSafetyCost(*options); };
 }
 
@@ -476,6 +486,10 @@ Runner addMergeCommand(CLI::App& app) {
   auto* merge = app.add_subcommand("merge", "join the results.jsonl of several run folders (shards), with their decisions.jsonl and VLN-CE predictions");
   merge->add_option("dirs", merge_options.inputs, "run folders")->required();
   merge->add_option("--out", merge_options.out, "output folder")->required();
+  merge->add_flag("--resume-other-build", merge_options.resume_other_build,
+                  "join shards whose rows different aonav builds made (each row keeps its setup); said on stderr. "
+                  "Without it such a merge is refused (exit 2), as are shards that ran one arm with different "
+                  "configurations");
   return [options]() { return runMerge(*options); };
 }
 
@@ -566,6 +580,9 @@ Runner addPseudolabelsCommand(CLI::App& app) {
   labels->add_flag("--dry-run", labels_options.dry_run,
                    "print the estimate of model calls, tokens and cost (JSON) and exit 0 without labelling");
   labels->add_flag("--export-only", labels_options.export_only, "re-export DIR's records without labelling");
+  labels->add_flag("--resume-other-build", labels_options.resume_other_build,
+                   "add labels to a --out whose labels another aonav build made (OUT/builds.json); said on stderr. "
+                   "Without it such a rerun is refused (exit 2) naming both builds");
   labels->add_option("--views", labels_options.views,
                      "0 | 12: also export the 12 RGB-D views at 30 degree steps per location (ETPNav's input)")
       ->capture_default_str();

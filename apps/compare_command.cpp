@@ -138,12 +138,21 @@ json compareArms(const CompareOptions& o) {
   std::map<std::string, std::vector<json>> rows;
   std::map<std::string, executive::AonavConfig> arm_configs;  // for the setup record
   CostBudget budget(base.budget_usd, episodeCostUpperBound(base, set));  // one cap for all arms
-  for (const std::string& arm : arms) {
+  auto armConfig = [&](const std::string& arm) {
     std::vector<std::string> sets = shared;
     sets.push_back("safety.mode=" + arm);
-    const executive::AonavConfig config = executive::loadConfig(o.config.file, sets);
+    return executive::loadConfig(o.config.file, sets);
+  };
+  // Every arm's folder before the first arm runs: a later arm's refusal must come before an earlier
+  // arm spends model calls (runArm checks its folder again when it starts).
+  for (const std::string& arm : arms) {
+    requireSameSetup(armConfig(arm), set, (fs::path(o.out) / arm).string(), o.resume_other_build);
+  }
+  for (const std::string& arm : arms) {
+    const executive::AonavConfig config = armConfig(arm);
     const FolderLock arm_lock((fs::path(o.out) / arm).string());
-    outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1, "", &budget);
+    outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1, "", &budget, nullptr,
+                           o.resume_other_build);
     // Only this comparison's episodes: a folder reused with another episode set (or --episode-ids)
     // keeps rows that would change the means and the paired differences.
     for (json& row : readResults((fs::path(o.out) / arm).string())) {

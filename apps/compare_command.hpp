@@ -16,11 +16,14 @@ struct CompareOptions {
   std::string arms = "off,check,repair";
   std::string out = "aonav-compare";
   bool dry_run = false;  ///< print the cost estimate (JSON) and exit without running
+  bool resume_other_build = false;  ///< --resume-other-build: accept rows another aonav build made (RunFolderSetup)
 };
 
 /// Runs the same episodes under each safety arm (shared cassette, same seeds) and writes
 /// summary.json, summary.md (the table, every column defined under it), results.csv and pictures;
-/// returns the JSON answer (the summary and the files written).
+/// returns the JSON answer (the summary and the files written). Every arm's folder is checked
+/// (requireSameSetup) before the first arm runs, so no arm spends model calls before another
+/// arm's refusal.
 nlohmann::json compareArms(const CompareOptions& options);
 
 /// compareArms, then prints its answer on stdout (one JSON document) and where the table is on stderr.

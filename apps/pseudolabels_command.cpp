@@ -1000,6 +1000,41 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   for (const LabelScene& s : scenes) {
     has_records = has_records || (fs::is_regular_file(recordsFile(s), ec) && fs::file_size(recordsFile(s), ec) > 0);
   }
+  // The aonav builds that made the folder's records (OUT/builds.json; none before it was kept): another
+  // build may label otherwise under the same keys, so its records are resumed only with
+  // --resume-other-build, said on stderr. The list only grows, so a later rerun still sees them.
+  const std::string builds_file = (fs::path(o.out) / "builds.json").string();
+  json builds = json::array();
+  if (fs::is_regular_file(builds_file, ec)) {
+    const json saved = readSmallJson(builds_file);
+    if (!saved.is_object() || !saved.contains("aonav_versions") || !saved["aonav_versions"].is_array()) {
+      throw InvalidArgument(builds_file + ": not a builds file written by aonav pseudolabels (aonav_versions)");
+    }
+    builds = saved["aonav_versions"];
+  }
+  if (has_records) {
+    std::vector<std::string> others;
+    if (builds.empty()) others.push_back("(before builds were recorded)");
+    for (const json& b : builds) {
+      if (!b.is_string()) throw InvalidArgument(builds_file + ": aonav_versions holds " + b.dump() + ", not a version");
+      if (b.get<std::string>() != aonavVersion()) others.push_back(b.get<std::string>());
+    }
+    if (!others.empty()) {
+      std::string named;
+      for (const std::string& b : others) named += (named.empty() ? "" : ", ") + b;
+      if (!o.resume_other_build) {
+        throw InvalidArgument(o.out + ": its labels were made by another aonav build (" + shortPrefix(named, 300) +
+                              ") than this one (" + aonavVersion() +
+                              "), which may label otherwise under the same keys; give --resume-other-build to add "
+                              "this build's labels to them, or label into a new --out");
+      }
+      std::cerr << "aonav pseudolabels: " << o.out << ": its labels were made by another aonav build ("
+                << shortPrefix(named, 300) << ") than this one (" << aonavVersion()
+                << "); resumed as --resume-other-build asks: a behaviour change without a configuration key is not "
+                   "detected\n";
+    }
+  }
+  const bool config_kept = fs::is_regular_file(config_file, ec) && has_records;
   if (fs::is_regular_file(config_file, ec) && has_records) {
     // Compared key by key, as aonav run compares a resumed folder's setup (run_setup.hpp): the
     // message names every key that differs.
@@ -1021,7 +1056,33 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     }
   }
   if (multi) checkSceneList(scenes, dataset, o.out);
-  writeTextFileAtomic(config_file, config_text);
+  // Every scene whose locations were sampled here is checked before any is labelled: a mesh whose
+  // bytes (or scale, up) changed refuses the run before scenes ahead of it spend model calls.
+  std::map<size_t, json> scene_setups;  // by scene index: sceneSetup now
+  for (size_t k = 0; k < scenes.size(); ++k) {
+    const std::string file = (fs::path(scenes[k].folder) / "locations.json").string();
+    if (!fs::is_regular_file(file, ec)) continue;
+    json now;
+    try {
+      now = sceneSetup(scenes[k], config);
+    } catch (const InvalidArgument&) {
+      continue;  // a mesh that cannot be read fails its scene in the loop, as before
+    }
+    const json saved = readSmallJson(file);
+    if (!saved.is_object()) throw InvalidArgument(file + ": not a locations file written by aonav pseudolabels");
+    for (const auto& [key, value] : now.items()) {
+      if (saved.contains(key) && saved[key] != value) {
+        throw InvalidArgument(file + ": " + key + " = " + saved[key].dump() + ", but this run asks " + value.dump() +
+                              "; give another --out or the same options (no scene was labelled)");
+      }
+    }
+    scene_setups.emplace(k, std::move(now));
+  }
+  // A config.yaml the records were compared with stays the first run's (a key only one side had
+  // is then named again by the next rerun, not absorbed).
+  if (!config_kept) writeTextFileAtomic(config_file, config_text);
+  if (std::find(builds.begin(), builds.end(), json(aonavVersion())) == builds.end()) builds.push_back(aonavVersion());
+  writeTextFileAtomic(builds_file, json{{"aonav_versions", builds}}.dump() + "\n");
   const fs::path export_dir = fs::path(o.out) / "export";
   ExportRows rows;
   double export_seconds = 0.0;
@@ -1112,7 +1173,8 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     if (loaded) {
       createFolders(s.folder);
       try {
-        poses = locationsFor(*loaded, s.source, params, s.folder, sceneSetup(s, config));
+        poses = locationsFor(*loaded, s.source, params, s.folder,
+                             scene_setups.count(k) ? scene_setups.at(k) : sceneSetup(s, config));
         scene = loaded;
       } catch (const SceneCannotHoldLocations& e) {
         if (!multi) throw;

@@ -28,6 +28,7 @@ struct PseudolabelsOptions {
   int views = 0;              ///< 0 or 12: also export the 12 RGB-D views at 30 degree steps
   std::string evaluate;       ///< LABELS: a labels.jsonl (or its folder) to evaluate
   std::string reference;      ///< REF: reference.jsonl (or a labels.jsonl: its navmesh reference)
+  bool resume_other_build = false;  ///< --resume-other-build: accept records another aonav build made
 };
 
 /// Labels (or resumes) the locations of `out`, then exports them; or, with `evaluate`, compares two

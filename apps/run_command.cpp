@@ -425,7 +425,7 @@ SceneSource sceneSourceFor(const std::string& scene_id, const executive::AonavCo
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
                                               const std::string& capture_dir, CostBudget* budget,
-                                              size_t* scenes_loaded) {
+                                              size_t* scenes_loaded, bool resume_other_build) {
   createFolders(out);
   if (config.cassette_mode != "off" && fs::path(config.cassette_path).is_relative()) {
     config.cassette_path = (fs::path(out) / config.cassette_path).string();
@@ -439,7 +439,8 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   // setup.json then describe every row.
   std::vector<json> rows_before;
   const auto done_before = finished(results, &rows_before, nullptr);
-  const RunFolderSetup setup(config, set, shardEpisodes(set, shard, shards, done_before, arm), out, rows_before);
+  const RunFolderSetup setup(config, set, shardEpisodes(set, shard, shards, done_before, arm), out, rows_before,
+                             resume_other_build);
   writeTextFileAtomic((fs::path(out) / "config.yaml").string(), redactedConfigYaml(config) + "\n");
   setup.write();
   // A line without its newline is the row a killed run was writing: cut it away (durably) before
@@ -806,12 +807,13 @@ executive::AonavConfig runConfig(const std::string& config_file, std::vector<std
   return config;
 }
 
-void requireSameSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set, const std::string& out) {
+void requireSameSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set, const std::string& out,
+                      bool resume_other_build) {
   const std::string results = (fs::path(out) / "results.jsonl").string();
   std::vector<json> rows;
   finished(results, &rows, nullptr);
   if (rows.empty()) return;
-  const RunFolderSetup checked(config, set, {}, out, rows);  // throws when a row's setup differs
+  const RunFolderSetup checked(config, set, {}, out, rows, resume_other_build);  // throws when a row's setup differs
 }
 
 int runRun(const RunOptions& o) {
@@ -831,7 +833,7 @@ int runRun(const RunOptions& o) {
                                              o.episodes.empty() ? "the run's episodes" : o.episodes);
   CostBudget budget(config.budget_usd, episodeCostUpperBound(config, set));
   size_t scenes_loaded = 0;
-  runArm(config, set, o.out, shard, shards, o.capture_failures, &budget, &scenes_loaded);
+  runArm(config, set, o.out, shard, shards, o.capture_failures, &budget, &scenes_loaded, o.resume_other_build);
   // The summary covers this run's episodes only: a row of another episode set in the folder is
   // named and left out (it would change the averages).
   std::vector<json> rows;
@@ -861,11 +863,19 @@ int runMerge(const MergeOptions& o) {
   std::set<std::pair<std::string, std::string>> seen;
   std::vector<std::pair<std::string, std::set<std::pair<std::string, std::string>>>> taken;  // per folder
   size_t skipped = 0;
+  std::vector<ShardRows> shard_rows;  // every shard's rows' setups, compared before anything is written
   for (const auto& dir : o.inputs) {
     const std::string file = (fs::path(dir) / "results.jsonl").string();
     if (!recordFileExists(file)) throw InvalidArgument(file + ": no results to merge");
     std::vector<json> part;
     finished(file, &part, "left out of the merge", &skipped);
+    shard_rows.push_back({dir, {}});
+    for (const json& r : part) {
+      shard_rows.back().rows.emplace_back(r["arm"].get<std::string>(),
+                                          r.contains("setup_sha256") && r["setup_sha256"].is_string()
+                                              ? r["setup_sha256"].get<std::string>()
+                                              : std::string());
+    }
     taken.emplace_back(dir, std::set<std::pair<std::string, std::string>>{});
     for (auto& r : part) {
       std::pair<std::string, std::string> key{r["episode_id"].get<std::string>(), r["arm"].get<std::string>()};
@@ -875,7 +885,10 @@ int runMerge(const MergeOptions& o) {
       }
     }
   }
+  // Shards of one run share each arm's setup; the merged folder's setup.json describes its rows.
+  const json setups = mergedSetup(shard_rows, o.resume_other_build);
   const std::string merged = (fs::path(o.out) / "results.jsonl").string();
+  writeSetupFile(setups, o.out);
   std::string text;
   for (const auto& r : rows) text += r.dump() + "\n";
   writeTextFileAtomic(merged, text);

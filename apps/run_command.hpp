@@ -21,11 +21,13 @@ struct RunOptions {
   std::string capture_failures;  ///< write failing steps as regression cases here ("" = off)
   bool dry_run = false;          ///< print the cost estimate (JSON) and exit without running
   std::string episode_ids;   ///< run only these episodes of the file (--episode-ids; "" = all)
+  bool resume_other_build = false;  ///< --resume-other-build: accept rows another aonav build made (RunFolderSetup)
 };
 
 struct MergeOptions {
   std::vector<std::string> inputs;
   std::string out;
+  bool resume_other_build = false;  ///< --resume-other-build: join shards made by different aonav builds
 };
 
 int runRun(const RunOptions& options);
@@ -35,8 +37,10 @@ int runRun(const RunOptions& options);
 executive::AonavConfig runConfig(const std::string& config_file, std::vector<std::string> sets);
 /// What runArm checks before it writes anything into `out`: every result row there was made with
 /// the setup it would have under `config` (RunFolderSetup). @throws InvalidArgument naming the
-/// folder, the rows and every key that differs.
-void requireSameSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set, const std::string& out);
+/// folder, the rows and every key that differs (rows of another aonav build among them unless
+/// `resume_other_build`).
+void requireSameSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set, const std::string& out,
+                      bool resume_other_build = false);
 
 /// "i/N" of --shard: two decimal integers, 0 <= i < N. @throws InvalidArgument naming --shard.
 std::pair<size_t, size_t> parseShard(const std::string& text);
@@ -81,11 +85,13 @@ SceneSource sceneSourceFor(const std::string& scene_id, const executive::AonavCo
 /// Episodes run grouped by scene and a shard takes whole scenes (sim::shardEpisodesByScene); scenes
 /// are all resolved first, then loaded on demand into a cache of sim.max_cached_scenes.
 /// With a `budget`, no episode starts that it does not admit (the arm ends there) and each one
-/// run is charged to it. `scenes_loaded` (optional) gets the number of scene loads.
+/// run is charged to it. `scenes_loaded` (optional) gets the number of scene loads. Rows already
+/// in `out` made with another setup are refused before anything is written (RunFolderSetup; rows
+/// of another aonav build accepted only with `resume_other_build`).
 std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const sim::EpisodeSet& set,
                                               const std::string& out, size_t shard, size_t shards,
                                               const std::string& capture_dir = "", CostBudget* budget = nullptr,
-                                              size_t* scenes_loaded = nullptr);
+                                              size_t* scenes_loaded = nullptr, bool resume_other_build = false);
 /// The episodes of `set` that runArm would run for `config` in `out` (not finished there, this shard).
 std::vector<const sim::Episode*> episodesToRun(const executive::AonavConfig& config, const sim::EpisodeSet& set,
                                                const std::string& out, size_t shard, size_t shards);

@@ -217,8 +217,36 @@ json nodeValue(const YAML::Node& node) {
   return nullptr;
 }
 
+// Keys that cannot change what a row contains, left out of its setup (so changing them never
+// refuses a resume):
+// - resource limits, which only refuse (a load, a response, a record) and never change what is
+//   made: a cassette past its file limit would otherwise make its run impossible to resume, as
+//   raising the limit was refused;
+// - paths whose contents the setup holds otherwise: the prompt and tree files (their texts are
+//   hashed as "text of K"), the scene and the scene dataset (each row holds its scene file's
+//   SHA-256; a dataset moved elsewhere is the same scene), the cassette (compare makes its path
+//   absolute, so moving a folder must not refuse it; its answers are a cache);
+// - llm.prices.* (what a call costs in the budget, not what it answers), and, as before,
+//   safety.mode (each row names its arm), run.* (they make generated episodes, and each row's
+//   setup holds its episode) and llm.budget_usd (a cap of one invocation: a rerun may raise it).
+const std::set<std::string>& keysNotMadeByTheRow() {
+  static const std::set<std::string> keys = {
+      "safety.mode", "llm.budget_usd",
+      // resource limits
+      "sim.max_cached_scenes", "sim.max_mesh_bytes", "sim.max_mesh_vertices", "sim.max_mesh_triangles",
+      "sim.max_texture_pixels", "sim.max_episode_file_bytes", "llm.max_response_bytes",
+      "llm.cassette.max_line_bytes", "llm.cassette.max_file_bytes", "executive.max_transition_log_bytes",
+      "executive.max_tree_nodes",
+      // paths whose contents are hashed (or, for the cassette, a cache)
+      "executive.tree", "sim.scene", "sim.scenes_dir", "llm.cassette.path"};
+  return keys;
+}
+
 bool madeByTheRow(const std::string& key) {
-  return key != "safety.mode" && key != "llm.budget_usd" && key.rfind("run.", 0) != 0;
+  for (const char* prefix : {"run.", "llm.prices.", "llm.prompts."}) {
+    if (key.rfind(prefix, 0) == 0) return false;
+  }
+  return keysNotMadeByTheRow().count(key) == 0;
 }
 
 void flatten(const YAML::Node& node, const std::string& prefix, json& out) {
@@ -324,19 +352,22 @@ std::vector<std::string> setupDifferences(const json& before, const json& now, s
 RunFolderSetup::RowSetup RunFolderSetup::setupOf(const sim::Episode& e, const std::string& scene_file,
                                                  const std::string& scene_sha256, const sim::SceneFrame& frame) const {
   RowSetup row;
-  row.parts = {{"config_sha256", config_sha256_}, {"episode_id", e.episode_id}, {"episode_sha256", episodeSha256(e)},
-               {"scene_id", e.scene_id}, {"scene_file", scene_file}, {"scene_sha256", scene_sha256},
-               {"scale", frame.scale}, {"up", frame.up}};
-  // The file's path is not part of the setup (a dataset moved elsewhere is the same scene); its bytes are.
-  const json hashed = {{"config_sha256", config_sha256_}, {"episode_sha256", row.parts["episode_sha256"]},
-                       {"scene_sha256", scene_sha256}, {"scale", frame.scale}, {"up", frame.up}};
+  row.parts = {{"aonav_version", aonavVersion()}, {"config_sha256", config_sha256_}, {"episode_id", e.episode_id},
+               {"episode_sha256", episodeSha256(e)}, {"scene_id", e.scene_id}, {"scene_file", scene_file},
+               {"scene_sha256", scene_sha256}, {"scale", frame.scale}, {"up", frame.up}};
+  // The file's path is not part of the setup (a dataset moved elsewhere is the same scene); its bytes
+  // are. The build is: another build may behave otherwise under the same keys (a key it adds at a
+  // new default, a change without any key).
+  const json hashed = {{"aonav_version", aonavVersion()}, {"config_sha256", config_sha256_},
+                       {"episode_sha256", row.parts["episode_sha256"]}, {"scene_sha256", scene_sha256},
+                       {"scale", frame.scale}, {"up", frame.up}};
   row.hash = llm::sha256Hex(hashed.dump());
   return row;
 }
 
 RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set,
                                const std::vector<const sim::Episode*>& mine, const std::string& out,
-                               const std::vector<json>& rows)
+                               const std::vector<json>& rows, bool resume_other_build)
     : out_(out), config_(configSetup(config)), config_sha256_(llm::sha256Hex(config_.dump())) {
   std::map<std::string, std::string> file_sha256;  // scene file -> SHA-256 (each hashed once)
   // The scene part of an episode's setup. A file that cannot be hashed gets its reason instead: its
@@ -366,6 +397,7 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
   json saved;  // read when a row needs it
   std::set<std::string> one_sided;  // keys of one side only: another aonav build's, not differences
   std::optional<std::vector<std::string>> config_yaml_differences;
+  bool config_yaml_missing = false;
   auto configYamlDifferences = [&]() -> const std::vector<std::string>& {
     if (!config_yaml_differences) {
       std::error_code error;
@@ -374,10 +406,27 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
         *config_yaml_differences = setupDifferences(
             configSetupOfYaml(readTextFile(config_file, 1 << 20, "the size of a configuration"), config_file),
             withoutTextKeys(config_), &one_sided);
+      } else {
+        config_yaml_missing = true;
       }
     }
     return *config_yaml_differences;
   };
+  // Rows of another build: a difference unless --resume-other-build accepts them (then named on
+  // stderr). A build is "(before setups)" for a row without setup_sha256 or a setup without it.
+  const std::string this_build = aonavVersion();
+  std::set<std::string> other_builds;
+  size_t other_build_rows = 0;
+  auto otherBuild = [&](const std::string& build, std::vector<std::string>& found) {
+    if (build == this_build) return;
+    ++other_build_rows;
+    other_builds.insert(build);
+    if (!resume_other_build) {
+      found.push_back("aonav build: " + build + " then, " + this_build +
+                      " now (behaviour may differ under the same keys; --resume-other-build accepts it)");
+    }
+  };
+  size_t unchecked_rows = 0;  // rows whose configuration nothing in the folder describes
   std::set<std::string> differences;
   std::vector<std::string> differing_rows;
   for (const json& row : rows) {
@@ -387,6 +436,14 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
     std::vector<std::string> found;
     if (!row.contains("setup_sha256")) {
       found = configYamlDifferences();  // a row from before setups: only its configuration is known
+      otherBuild("(before setups)", found);
+      if (config_yaml_missing) {
+        ++unchecked_rows;
+        if (!resume_other_build) {
+          found.push_back("the row's configuration: it has no setup_sha256 and there is no " + config_file +
+                          " to compare it with (--resume-other-build accepts it unchecked)");
+        }
+      }
     } else {
       // The setup the row would have now. A scene that no longer resolves (its mesh removed after
       // its episodes ran) leaves the row's scene part unknown: the rest is still compared.
@@ -406,10 +463,14 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
       const json before = saved["rows"].value(hash, json());
       if (!before.is_object()) {
         found = configYamlDifferences();
-        if (now) found.push_back("setup_sha256 " + hash.substr(0, 16) + "... of the row is not in " + setup_file);
+        found.push_back("setup_sha256 " + hash.substr(0, 16) + "... of the row is not in " + setup_file);
       } else {
         const json before_config = saved["configs"].value(before.value("config_sha256", ""), json());
         found = before_config.is_object() ? setupDifferences(before_config, config_, &one_sided) : configYamlDifferences();
+        otherBuild(before.contains("aonav_version") && before["aonav_version"].is_string()
+                       ? before["aonav_version"].get<std::string>()
+                       : std::string("(before setups)"),
+                   found);
         const std::string scene = "scene " + shortPrefix(e->scene_id, 120);
         const std::string episode = "episode " + id + " (its record in the episode file)";
         json a = {{episode, before.value("episode_sha256", json())}};
@@ -428,6 +489,18 @@ RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::
     if (found.empty()) continue;
     differences.insert(found.begin(), found.end());
     differing_rows.push_back("episode " + id + " arm " + row["arm"].get<std::string>());
+  }
+  if (other_build_rows > 0 && resume_other_build) {
+    std::string builds;
+    for (const std::string& b : other_builds) builds += (builds.empty() ? "" : ", ") + b;
+    std::cerr << "aonav: " << out << ": " << other_build_rows << " result row(s) were made by another aonav build ("
+              << shortPrefix(builds, 300) << ") than this one (" << this_build
+              << "); resumed as --resume-other-build asks: a behaviour change without a configuration key is not "
+                 "detected\n";
+  }
+  if (unchecked_rows > 0 && resume_other_build) {
+    std::cerr << "aonav: " << out << ": " << unchecked_rows << " result row(s) have no setup_sha256 and there is no "
+              << config_file << ": their configuration is not checked (--resume-other-build)\n";
   }
   if (!one_sided.empty()) {
     std::string keys;
@@ -460,15 +533,81 @@ const std::string& RunFolderSetup::hashOf(const sim::Episode& episode) const {
   return it->second.hash;
 }
 
+json mergedSetup(const std::vector<ShardRows>& shards, bool resume_other_build) {
+  json merged = {{"configs", json::object()}, {"rows", json::object()}};
+  std::map<std::string, std::map<std::string, std::string>> configs_of_arm;  // arm -> config_sha256 -> first shard
+  std::map<std::string, std::map<std::string, std::string>> builds_of_arm;   // arm -> build -> first shard
+  std::vector<std::string> unknown;  // "shard (arm A, N rows)" whose setups are not in its setup.json
+  for (const ShardRows& shard : shards) {
+    const json doc = readSetupFile((std::filesystem::path(shard.folder) / kSetupFile).string());
+    for (const auto& [hash, config] : doc["configs"].items()) merged["configs"][hash] = config;
+    std::map<std::string, size_t> unknown_of_arm;
+    for (const auto& [arm, hash] : shard.rows) {
+      if (hash.empty() || !doc["rows"].contains(hash) || !doc["rows"][hash].is_object()) {
+        ++unknown_of_arm[arm];
+        continue;
+      }
+      const json& entry = doc["rows"][hash];
+      merged["rows"][hash] = entry;
+      configs_of_arm[arm].emplace(entry.value("config_sha256", ""), shard.folder);
+      builds_of_arm[arm].emplace(entry.contains("aonav_version") && entry["aonav_version"].is_string()
+                                     ? entry["aonav_version"].get<std::string>()
+                                     : std::string("(before setups)"),
+                                 shard.folder);
+    }
+    for (const auto& [arm, n] : unknown_of_arm) {
+      unknown.push_back(shard.folder + " (arm " + arm + ", " + std::to_string(n) + " row(s))");
+    }
+  }
+  for (const auto& [arm, configs] : configs_of_arm) {
+    if (configs.size() < 2) continue;
+    const auto first = configs.begin();
+    const auto second = std::next(first);
+    std::string named;
+    for (const std::string& d : setupDifferences(merged["configs"].value(first->first, json::object()),
+                                                 merged["configs"].value(second->first, json::object()))) {
+      named += (named.empty() ? "" : "; ") + d;
+    }
+    throw InvalidArgument("merge: shards " + first->second + " and " + second->second + " ran arm " + arm +
+                          " with different configurations (" + shortPrefix(named.empty() ? "see their setup.json" : named, 600) +
+                          "); a merge joins shards of one run; nothing was written");
+  }
+  for (const auto& [arm, builds] : builds_of_arm) {
+    if (builds.size() < 2) continue;
+    std::string named;
+    for (const auto& [build, folder] : builds) named += (named.empty() ? "" : ", ") + build + " (" + folder + ")";
+    if (!resume_other_build) {
+      throw InvalidArgument("merge: arm " + arm + " was run by different aonav builds: " + shortPrefix(named, 600) +
+                            "; give --resume-other-build to join them; nothing was written");
+    }
+    std::cerr << "aonav merge: arm " << arm << " was run by different aonav builds: " << shortPrefix(named, 600)
+              << "; joined as --resume-other-build asks\n";
+  }
+  if (!unknown.empty()) {
+    std::string named;
+    for (const std::string& u : unknown) named += (named.empty() ? "" : ", ") + u;
+    // Not refused: a merge changes no row, and such rows (made before setups) have nothing to compare.
+    std::cerr << "aonav merge: rows whose setup their folder's setup.json does not hold (made before setups, or "
+              << "setup.json missing), joined with their setups unchecked: " << shortPrefix(named, 600) << "\n";
+  }
+  return merged;
+}
+
+void writeSetupFile(const json& doc, const std::string& out) {
+  json written = doc;
+  written["hash"] = "sha256";
+  written["about"] = "each result row's setup_sha256 is the SHA-256 of {aonav_version, config_sha256, episode_sha256, "
+                     "scene_sha256, scale, up} of its entry in rows; configs holds each configuration by its SHA-256";
+  writeTextFileAtomic((std::filesystem::path(out) / kSetupFile).string(),
+                      written.dump(1, ' ', false, json::error_handler_t::replace) + "\n");
+}
+
 void RunFolderSetup::write() const {
   const std::string file = (std::filesystem::path(out_) / kSetupFile).string();
   json doc = readSetupFile(file);  // earlier setups stay: rows of other episode sets keep their description
-  doc["hash"] = "sha256";
-  doc["about"] = "each result row's setup_sha256 is the SHA-256 of {config_sha256, episode_sha256, scene_sha256, "
-                 "scale, up} of its entry in rows; configs holds each configuration by its SHA-256";
   doc["configs"][config_sha256_] = config_;
   for (const auto& [id, row] : by_episode_) doc["rows"][row.hash] = row.parts;
-  writeTextFileAtomic(file, doc.dump(1, ' ', false, json::error_handler_t::replace) + "\n");
+  writeSetupFile(doc, out_);
 }
 
 }  // namespace aonav::apps

@@ -719,7 +719,7 @@ void refuseOtherSetups(const SafetyCostOptions& o, const std::vector<Unit>& unit
       episodes.emplace(u.scene, sim::readEpisodes(file, config.max_episode_file_bytes));
     }
     try {
-      requireSameSetup(config, episodes.at(u.scene), u.out);
+      requireSameSetup(config, episodes.at(u.scene), u.out, o.resume_other_build);
     } catch (const InvalidArgument& e) {
       throwInvalid("--out", o.out, "holds unit " + scenes[u.scene].name + "/" + u.arm +
                                        " run with other settings: " + e.what());
@@ -769,7 +769,14 @@ int runSafetyCost(const SafetyCostOptions& o) {
     refuseOtherSetups(o, units, scenes);
     writeTextFileAtomic((fs::path(o.out) / "plan.json").string(), dumpAnswer(planJson(o, scenes, arms, units)) + "\n");
     fs::remove(fs::path(o.out) / "run.json");  // an earlier invocation's facts are not this one's
-    const std::vector<UnitRun> runs = runUnits(units, scenes, o.jobs, t0);
+    // --resume-other-build goes to every unit's aonav run, not into plan.json's commands (the flag
+    // accepts a folder; it is not one of its settings).
+    std::vector<Unit> unit_commands = units;
+    if (o.resume_other_build) {
+      std::cerr << "aonav safety-cost: --resume-other-build: units' rows made by another aonav build are resumed\n";
+      for (Unit& u : unit_commands) u.argv.push_back("--resume-other-build");
+    }
+    const std::vector<UnitRun> runs = runUnits(unit_commands, scenes, o.jobs, t0);
     json unit_list = json::array();
     for (size_t i = 0; i < units.size(); ++i) {
       json u = {{"scene", scenes[units[i].scene].name}, {"arm", units[i].arm}, {"exit_code", runs[i].exit_code},

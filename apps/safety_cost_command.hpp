@@ -28,6 +28,7 @@ struct SafetyCostOptions {
   int jobs = 1;                        ///< units run at once (the CLI's default: hardware threads)
   bool dry_run = false;                ///< print the plan (JSON) and exit without writing anything
   bool report_only = false;            ///< only re-aggregate `out` from its plan.json and results
+  bool resume_other_build = false;     ///< --resume-other-build, passed to every unit's aonav run
 };
 
 /// The label of the `oracle` arm wherever it is reported: it is the upper bound, never a result of

@@ -48,9 +48,11 @@ sim::EpisodeSet episodes(int n) {
   return set;
 }
 
-CommandResult run(const std::string& episodes_file, const std::string& out, const std::vector<std::string>& sets = {}) {
+CommandResult run(const std::string& episodes_file, const std::string& out, const std::vector<std::string>& sets = {},
+                  const std::vector<std::string>& flags = {}) {
   std::vector<std::string> args{"run", "--episodes", episodes_file, "--out", out, "--set", "sim.view_size=64",
                                 "--set", "executive.max_decisions=2", "--set", "sim.max_steps=40"};
+  args.insert(args.end(), flags.begin(), flags.end());
   for (const std::string& s : sets) {
     args.push_back("--set");
     args.push_back(s);
@@ -428,12 +430,133 @@ TEST(ResumeSetup, RowsFromBeforeSetupsAreComparedWithTheFoldersConfigYaml) {
   const std::map<std::string, std::string> before = folderFiles(out);
   EXPECT_REFUSED(run(file, out, {"robot.radius=0.12"}), "robot.radius: 0.1 then, 0.12 now");
   EXPECT_EQ(folderFiles(out), before);
-  // A key only the older build had (or only this one has, at its default) is named, not a difference.
+  // Such rows were made by an older build: refused unless --resume-other-build; then a key only the
+  // older build had (or only this one has, at its default) is named, not a difference.
   testing::writeWholeFile(fs::path(out) / "config.yaml", before.at("config.yaml") + "retired:\n  key: 3\n");
-  const CommandResult same = run(file, out);
+  EXPECT_REFUSED(run(file, out), "aonav build: (before setups) then, ");
+  const CommandResult same = run(file, out, {}, {"--resume-other-build"});
   EXPECT_EQ(same.exit_code, 0) << same.describe();
+  EXPECT_NE(same.err.find("made by another aonav build ((before setups))"), std::string::npos) << same.describe();
   EXPECT_NE(same.err.find("0 episode(s) to run"), std::string::npos) << same.describe();
   EXPECT_NE(same.err.find("not compared): retired.key"), std::string::npos) << same.describe();
+}
+
+// Review of issue 27 item 7 (M1): the build was not part of a row's setup, so a folder made by an
+// older build resumed silently under a newer one whose behaviour changed (a new key at its default,
+// a change without a key). A row's setup names its build; a resume over another build's rows is
+// refused naming both, unless --resume-other-build, which is then said on stderr (and a key only one
+// side has is named there, not a difference).
+TEST(ResumeSetup, RowsOfAnotherBuildAreRefusedNamingBothBuildsUnlessResumeOtherBuild) {
+  ScratchDirectory dir;
+  const std::string file = dir / "one.json.gz";
+  sim::writeEpisodes(episodes(1), file);
+  const std::string out = dir / "run";
+  const CommandResult first = run(file, out);
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  const std::string build = json::parse(first.out)["setup"]["aonav_version"].get<std::string>();
+  json row = testing::jsonLines(fs::path(out) / "results.jsonl").front();
+  json setups = json::parse(testing::readWholeFile(fs::path(out) / "setup.json"));
+  json entry = setups["rows"][row["setup_sha256"].get<std::string>()];
+  ASSERT_EQ(entry["aonav_version"], build) << setups.dump();
+  // The row as an older build wrote it: its setup under its own hash, with the older build's name
+  // and a key that build had.
+  entry["aonav_version"] = "v0.1-older";
+  const std::string older = std::string(64, 'e');
+  setups["rows"][older] = entry;
+  setups["configs"][entry["config_sha256"].get<std::string>()]["retired.key"] = 3;
+  row["setup_sha256"] = older;
+  testing::writeWholeFile(fs::path(out) / "results.jsonl", row.dump() + "\n");
+  testing::writeWholeFile(fs::path(out) / "setup.json", setups.dump());
+  const std::map<std::string, std::string> before = folderFiles(out);
+
+  const CommandResult refused = run(file, out);
+  EXPECT_REFUSED(refused, "aonav build: v0.1-older then, " + build + " now");
+  EXPECT_NE(refused.err.find("--resume-other-build"), std::string::npos) << refused.describe();
+  EXPECT_EQ(folderFiles(out), before);
+
+  const CommandResult accepted = run(file, out, {}, {"--resume-other-build"});
+  EXPECT_EQ(accepted.exit_code, 0) << accepted.describe();
+  EXPECT_NE(accepted.err.find("0 episode(s) to run"), std::string::npos) << accepted.describe();
+  EXPECT_NE(accepted.err.find("another aonav build (v0.1-older) than this one (" + build + ")"), std::string::npos)
+      << accepted.describe();
+  EXPECT_NE(accepted.err.find("not compared): retired.key"), std::string::npos) << accepted.describe();
+  // Its keys are still compared with the flag.
+  EXPECT_REFUSED(run(file, out, {"robot.radius=0.12"}, {"--resume-other-build"}), "robot.radius: 0.1 then, 0.12 now");
+}
+
+// Review of issue 27 item 7 (M2): keys that cannot change what a row holds refused a resume as
+// changed keys, so a run whose cassette outgrew llm.cassette.max_file_bytes could not be resumed
+// (raising the limit was refused). Resource limits, paths whose contents are hashed otherwise (the
+// scene dataset, the cassette) and prices are not part of a row's setup; a behaviour key still is.
+TEST(ResumeSetup, ALimitOrAPathWhoseContentsAreHashedOtherwiseMayChangeOnAResume) {
+  ScratchDirectory dir;
+  const std::string file = dir / "one.json.gz";
+  sim::writeEpisodes(episodes(1), file);
+  const std::string out = dir / "run";
+  ASSERT_EQ(run(file, out).exit_code, 0);
+  fs::create_directories(dir / "dataset");
+  const CommandResult resumed =
+      run(file, out, {"llm.cassette.max_file_bytes=1000000000", "llm.cassette.max_line_bytes=100000000",
+                      "llm.max_response_bytes=20000000", "sim.max_cached_scenes=3", "sim.max_mesh_bytes=2000000000",
+                      "sim.max_episode_file_bytes=2000000000", "executive.max_transition_log_bytes=1000000",
+                      "sim.scenes_dir=" + (dir / "dataset"), "llm.cassette.path=elsewhere/cassette.jsonl"});
+  EXPECT_EQ(resumed.exit_code, 0) << resumed.describe();
+  EXPECT_NE(resumed.err.find("0 episode(s) to run"), std::string::npos) << resumed.describe();
+  // Positive control: a key that changes what the row holds is still refused.
+  EXPECT_REFUSED(run(file, out, {"robot.radius=0.12"}), "robot.radius: 0.1 then, 0.12 now");
+}
+
+// Review of issue 27 item 7 (L6): a row without setup_sha256 in a folder without config.yaml was
+// accepted unchecked (nothing to compare it with). It is refused naming what could not be compared,
+// unless --resume-other-build, which says on stderr that it was not checked.
+TEST(ResumeSetup, ARowWithNothingToCompareItWithIsRefusedUnlessResumeOtherBuild) {
+  ScratchDirectory dir;
+  const std::string file = dir / "one.json.gz";
+  sim::writeEpisodes(episodes(1), file);
+  const std::string out = dir / "run";
+  ASSERT_EQ(run(file, out).exit_code, 0);
+  json row = testing::jsonLines(fs::path(out) / "results.jsonl").front();
+  row.erase("setup_sha256");
+  testing::writeWholeFile(fs::path(out) / "results.jsonl", row.dump() + "\n");
+  fs::remove(fs::path(out) / "setup.json");
+  fs::remove(fs::path(out) / "config.yaml");
+  const std::map<std::string, std::string> before = folderFiles(out);
+  const CommandResult refused = run(file, out, {}, {});
+  EXPECT_REFUSED(refused, "no setup_sha256 and there is no " + (fs::path(out) / "config.yaml").string());
+  EXPECT_EQ(folderFiles(out), before);
+  const CommandResult accepted = run(file, out, {}, {"--resume-other-build"});
+  EXPECT_EQ(accepted.exit_code, 0) << accepted.describe();
+  EXPECT_NE(accepted.err.find("their configuration is not checked"), std::string::npos) << accepted.describe();
+}
+
+// Review of issue 27 item 7 (L8): merge copied rows with their setup_sha256 but wrote no setup.json
+// and joined shards whatever their setups. The merged folder's setup.json holds every row's setup,
+// and shards that ran one arm with different configurations are refused, naming both and the key.
+TEST(ResumeSetup, MergeKeepsTheShardsSetupsAndRefusesShardsOfOneArmWithDifferentSetups) {
+  ScratchDirectory dir;
+  const std::string file = dir / "two.json.gz";
+  sim::writeEpisodes(episodes(2), file);
+  const std::string a = dir / "a", b = dir / "b", c = dir / "c";
+  ASSERT_EQ(run(file, a, {}, {"--shard", "0/2"}).exit_code, 0);
+  ASSERT_EQ(run(file, b, {}, {"--shard", "1/2"}).exit_code, 0);
+  ASSERT_EQ(run(file, c, {"robot.radius=0.12"}, {"--shard", "1/2"}).exit_code, 0);
+  const std::string merged = dir / "merged";
+  const CommandResult joined = runAonav({"merge", a, b, "--out", merged}, CommandLimits{60.0});
+  ASSERT_EQ(joined.exit_code, 0) << joined.describe();
+  const json setups = json::parse(testing::readWholeFile(fs::path(merged) / "setup.json"));
+  const std::vector<json> rows = testing::jsonLines(fs::path(merged) / "results.jsonl");
+  ASSERT_EQ(rows.size(), 2u);
+  for (const json& row : rows) {
+    const json& entry = setups["rows"][row["setup_sha256"].get<std::string>()];
+    EXPECT_EQ(entry["episode_id"], row["episode_id"]) << setups.dump();
+    EXPECT_TRUE(setups["configs"].contains(entry["config_sha256"].get<std::string>()));
+  }
+  const std::string other = dir / "other";
+  const CommandResult refused = runAonav({"merge", a, c, "--out", other}, CommandLimits{60.0});
+  EXPECT_REFUSED(refused, "merge: shards " + a + " and " + c + " ran arm repair with different configurations");
+  EXPECT_NE(refused.err.find("robot.radius: 0.1 then, 0.12 now"), std::string::npos) << refused.describe();
+  EXPECT_FALSE(fs::exists(fs::path(other) / "results.jsonl"));
+  EXPECT_FALSE(fs::exists(fs::path(other) / "setup.json"));
 }
 
 // Issue 27: an episode file did not say at which scale its scene was loaded, so episodes generated
