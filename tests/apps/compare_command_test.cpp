@@ -4,10 +4,13 @@
 // aonav as a child.
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "robustness/command_runner.hpp"
+#include "support/result_files.hpp"
 
 namespace aonav {
 namespace {
@@ -27,6 +30,28 @@ TEST(CompareCommand, AnArmGivenTwiceIsRefusedNamingItBeforeAnythingIsWritten) {
     const CommandResult dry = runAonav({"compare", "--arms", arms, "--out", out, "--dry-run"});
     EXPECT_REFUSED(dry, "arm " + arm + " twice");
   }
+}
+
+// Review of issue 27 item 7 (L7): each arm's folder was checked only when that arm started, so the
+// arms before it ran (and could spend model money) before a later arm's refusal. Every arm's folder
+// is checked before the first arm runs.
+TEST(CompareCommand, EveryArmsFolderIsCheckedBeforeTheFirstArmRuns) {
+  namespace fs = std::filesystem;
+  ScratchDirectory dir;
+  const std::string out = dir / "cmp";
+  const std::vector<std::string> args = {"compare", "--arms", "off,check", "--out", out, "--set", "run.episodes=1",
+                                         "--set", "sim.view_size=64", "--set", "executive.max_decisions=2",
+                                         "--set", "sim.max_steps=40"};
+  const CommandResult first = runAonav(args, testing::CommandLimits{240.0});
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  // The first arm has its episode to run again; the second arm's row names a setup its folder does not hold.
+  fs::remove(fs::path(out) / "off" / "results.jsonl");
+  nlohmann::json row = testing::jsonLines(fs::path(out) / "check" / "results.jsonl").front();
+  row["setup_sha256"] = std::string(64, 'f');
+  testing::writeWholeFile(fs::path(out) / "check" / "results.jsonl", row.dump() + "\n");
+  const CommandResult again = runAonav(args, testing::CommandLimits{240.0});
+  EXPECT_REFUSED(again, "setup_sha256 ffffffffffffffff... of the row is not in");
+  EXPECT_FALSE(fs::exists(fs::path(out) / "off" / "results.jsonl")) << "the first arm did not run: " << again.describe();
 }
 
 TEST(CompareCommand, DistinctArmsArePlanned) {

@@ -2,6 +2,7 @@
 // `aonav pseudolabels --export-only` never writes outside --out: a label record whose location_id is
 // not a plain file name (a path, "..", empty, too long, a control byte) is refused naming the file,
 // the line and the value, before anything is exported. Runs the built aonav as a child.
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -192,6 +193,57 @@ TEST(Labelling, RecordsCarryTheScenesScaleAndUpAndAChangedSetupIsRefusedByName) 
   const CommandResult same = label("0.01");
   EXPECT_EQ(same.exit_code, 0) << same.describe();
   EXPECT_EQ(linesOf(readWholeFile(fs::path(out) / "labels.jsonl")), records) << "nothing to label again";
+}
+
+// Review of issue 27 item 7 (M1 for pseudolabels): labels made by another aonav build were resumed
+// silently. OUT/builds.json names the builds that made the folder's labels; a rerun by another
+// build is refused naming both, unless --resume-other-build (said on stderr; the list then holds both).
+TEST(Labelling, LabelsOfAnotherBuildAreRefusedNamingBothUnlessResumeOtherBuild) {
+  ScratchDirectory dir;
+  const std::string out = dir / "labels";
+  const CommandResult first = pseudolabels(out);
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  const json builds = json::parse(readWholeFile(fs::path(out) / "builds.json"));
+  ASSERT_EQ(builds["aonav_versions"].size(), 1u) << builds.dump();
+  const std::string build = builds["aonav_versions"][0].get<std::string>();
+  writeWholeFile(fs::path(out) / "builds.json", json{{"aonav_versions", {"v0.1-older"}}}.dump());
+  const std::string records = readWholeFile(fs::path(out) / "labels.jsonl");
+  EXPECT_REFUSED(pseudolabels(out), "another aonav build (v0.1-older) than this one (" + build + ")");
+  EXPECT_EQ(readWholeFile(fs::path(out) / "labels.jsonl"), records);
+  const CommandResult accepted = pseudolabels(out, {"--resume-other-build"});
+  EXPECT_EQ(accepted.exit_code, 0) << accepted.describe();
+  EXPECT_NE(accepted.err.find("resumed as --resume-other-build asks"), std::string::npos) << accepted.describe();
+  EXPECT_EQ(json::parse(readWholeFile(fs::path(out) / "builds.json"))["aonav_versions"], json({"v0.1-older", build}));
+  EXPECT_REFUSED(pseudolabels(out), "another aonav build (v0.1-older)");  // the older build stays named
+}
+
+// Review of issue 27 item 7 (L9): a scene whose mesh changed was refused only when its turn came,
+// after the scenes before it were labelled (model calls spent). Every scene is checked first.
+TEST(Labelling, AChangedMeshOfALaterSceneIsRefusedBeforeAnySceneIsLabelled) {
+  ScratchDirectory dir;
+  const fs::path dataset = fs::path(dir / "dataset");
+  fs::create_directories(dataset);
+  sim::writeMesh(sim::Scene::load("builtin:1")->mesh(), (dataset / "a.obj").string());
+  sim::writeMesh(sim::Scene::load("builtin:2")->mesh(), (dataset / "b.obj").string());
+  const std::string out = dir / "labels";
+  auto label = [&]() {
+    return runAonav({"pseudolabels", "--out", out, "--scenes-dir", dataset.string(), "--locations", "1", "--headings",
+                     "1", "--set", "sim.view_size=64"},
+                    CommandLimits{240.0});
+  };
+  const CommandResult first = label();
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  std::vector<fs::path> records;
+  for (const auto& entry : fs::recursive_directory_iterator(out)) {
+    if (entry.path().filename() == "labels.jsonl") records.push_back(entry.path());
+  }
+  std::sort(records.begin(), records.end());
+  ASSERT_EQ(records.size(), 2u) << first.describe();
+  ASSERT_EQ(records[0].parent_path().filename().string().substr(0, 1), "a") << records[0];
+  writeWholeFile(records[0], "");  // scene a has its location to label again
+  writeWholeFile(dataset / "b.obj", readWholeFile(dataset / "b.obj") + "# edited\n");
+  EXPECT_REFUSED(label(), "scene_sha256 = ");
+  EXPECT_EQ(readWholeFile(records[0]), "") << "scene a was not labelled before scene b's refusal";
 }
 
 }  // namespace
