@@ -888,10 +888,10 @@ int runMerge(const MergeOptions& o) {
   // Shards of one run share each arm's setup; the merged folder's setup.json describes its rows.
   const json setups = mergedSetup(shard_rows, o.resume_other_build);
   const std::string merged = (fs::path(o.out) / "results.jsonl").string();
-  writeSetupFile(setups, o.out);
   std::string text;
   for (const auto& r : rows) text += r.dump() + "\n";
   writeTextFileAtomic(merged, text);
+  writeSetupFile(setups, o.out);  // after the rows: a full disk names results.jsonl and leaves the old one whole
   // Each row's decisions and trajectory come from the folder its row was taken from.
   const json records = mergeEpisodeRecords(taken, o.out);
   std::cout << dumpAnswer(json{{"out", merged}, {"episodes", rows.size()}, {"skipped_lines", skipped}, {"records", records},
