@@ -1012,7 +1012,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     }
     builds = saved["aonav_versions"];
   }
-  if (has_records) {
+  if (has_records && !o.export_only) {  // an export labels nothing: it neither needs nor adds a build
     std::vector<std::string> others;
     if (builds.empty()) others.push_back("(before builds were recorded)");
     for (const json& b : builds) {
@@ -1081,8 +1081,10 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   // A config.yaml the records were compared with stays the first run's (a key only one side had
   // is then named again by the next rerun, not absorbed).
   if (!config_kept) writeTextFileAtomic(config_file, config_text);
-  if (std::find(builds.begin(), builds.end(), json(aonavVersion())) == builds.end()) builds.push_back(aonavVersion());
-  writeTextFileAtomic(builds_file, json{{"aonav_versions", builds}}.dump() + "\n");
+  if (!o.export_only) {
+    if (std::find(builds.begin(), builds.end(), json(aonavVersion())) == builds.end()) builds.push_back(aonavVersion());
+    writeTextFileAtomic(builds_file, json{{"aonav_versions", builds}}.dump() + "\n");
+  }
   const fs::path export_dir = fs::path(o.out) / "export";
   ExportRows rows;
   double export_seconds = 0.0;
