@@ -66,7 +66,7 @@ class Pictures : public ::testing::Test {
 };
 
 TEST(PictureTitle, NamesTheSceneByItsFileNameWithoutItsFolder) {
-  const std::string mesh = "/home/someone/data/scene_datasets/mp3d/17DRP5sb8fy/17DRP5sb8fy.glb";
+  const std::string mesh = "/srv/datasets/scene_datasets/mp3d/17DRP5sb8fy/17DRP5sb8fy.glb";  // an absolute path
   for (const std::string& scene_id : {mesh, std::string("mp3d/17DRP5sb8fy/17DRP5sb8fy.glb")}) {
     const executive::EpisodeOutcome o = outcomeInTheRoom(scene_id);
     const Eigen::AlignedBox2d extent = sceneExtent({&o}, 0.5);

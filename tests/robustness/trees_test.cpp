@@ -156,12 +156,13 @@ TEST(HostileTrees, TheTransitionLogIsCappedWithOneTruncationLine) {
 }
 
 // Writes past RLIMIT_FSIZE fail with EFBIG, as on a full disk: the log write is checked and the
-// error names the file.
+// error names the file. The limit lies above every file written before the episode (setup.json,
+// about 4.6 kB, is the largest) and below the transition log of five decisions (about 13 kB).
 TEST(HostileTrees, AFailedTransitionLogWriteIsAnErrorNamingTheFile) {
   ScratchDirectory dir;
   const CommandResult r = runAonav({"run", "--out", dir / "run", "--set", "run.episodes=1", "--set", "sim.view_size=64",
-                                    "--set", "executive.max_decisions=2"},
-                                   CommandLimits{60.0, 2ull << 30, 3000});
+                                    "--set", "executive.max_decisions=5"},
+                                   CommandLimits{60.0, 2ull << 30, 8000});
   EXPECT_REFUSED(r, "bt_transitions.log");
 }
 
