@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <queue>
 #include <random>
 #include <thread>
@@ -719,12 +720,15 @@ namespace {
 // A corridor observed but for a band across its whole width (never seen): no detour reaches a goal
 // beyond it. repair.approach ends the failed repair at the proven point nearest the goal that
 // OMPL's RRT reached; the output passes the validator and never enters the unseen band.
-std::shared_ptr<octomap::OcTree> corridorWithAnUnseenBand() {
+// `also_unseen`, when given, leaves more voxel centres unobserved.
+std::shared_ptr<octomap::OcTree> corridorWithAnUnseenBand(
+    const std::function<bool(double, double, double)>& also_unseen = nullptr) {
   auto tree = std::make_shared<octomap::OcTree>(0.05);
   for (double x = 0.025; x < 7.0; x += 0.05) {
     for (double y = -1.475; y < 1.5; y += 0.05) {
       for (double z = -0.025; z < 1.7; z += 0.05) {
         if (z > 0 && x > 3.0 && x < 4.0) continue;  // never observed
+        if (also_unseen && also_unseen(x, y, z)) continue;
         tree->updateNode(x, y, z, z < 0.0, false);
       }
     }
@@ -802,17 +806,9 @@ namespace {
 // validator.
 TEST(OmplPathRepairer, AnApproachLeavesARobotWhoseHeadBandIsUnseen) {
   const Eigen::Vector3d foot(1.0, 0.0, 0.0);
-  auto tree = std::make_shared<octomap::OcTree>(0.05);
-  for (double x = 0.025; x < 7.0; x += 0.05) {
-    for (double y = -1.475; y < 1.5; y += 0.05) {
-      for (double z = -0.025; z < 1.7; z += 0.05) {
-        if (z > 0 && x > 3.0 && x < 4.0) continue;  // never observed
-        if (z - 0.025 - 1.25 > std::hypot(x - foot.x(), y - foot.y()) + 0.036) continue;  // above the views
-        tree->updateNode(x, y, z, z < 0.0, false);
-      }
-    }
-  }
-  tree->updateInnerOccupancy();
+  const auto tree = corridorWithAnUnseenBand([&](double x, double y, double z) {  // above the views
+    return z - 0.025 - 1.25 > std::hypot(x - foot.x(), y - foot.y()) + 0.036;
+  });
   ValidatorParams judging;
   judging.viewpoint = Viewpoint{foot, 0.0};
   const OctreePathValidator validator(tree, judging);
