@@ -11,6 +11,7 @@ packages=(
   libcurl4-openssl-dev libssl-dev libcpp-httplib-dev libtinyxml2-dev python3
   libgtest-dev libgmock-dev libbenchmark-dev
   pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
+  python3-pip python3-setuptools python3-wheel python3-venv  # pip install . offline (setup.py) and its test
   xtensor-dev  # .npy export of aonav pseudolabels
   clang libclang-rt-dev llvm  # the sanitizer stage and libFuzzer (runtimes; llvm-symbolizer for stacks)
 )
