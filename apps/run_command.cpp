@@ -620,7 +620,10 @@ sim::EpisodeSet episodesFor(const executive::AonavConfig& config, const std::str
   sim::setSceneFrame(set, config.scene, sim::sceneFrameOf(source.source, source.load));
   createFolders(out);
   sim::writeGeneratedSplit(set, saved);  // and episodes_gt.json.gz beside it
-  return set;
+  // Run what was saved, as a resume will read it: the file's decimal numbers are not always the
+  // generated doubles bit for bit (a start yaw can differ in its last digit), and a row's setup
+  // hashes its episode's record, so the first run and its resume must run the same records.
+  return checked(sim::readEpisodes(saved, config.max_episode_file_bytes), saved);
 }
 
 sim::EpisodeSet withEpisodeIds(sim::EpisodeSet set, const std::string& ids_file, const std::string& episodes_name) {

@@ -380,6 +380,26 @@ TEST(ResumeSetup, ARerunWithAChangedSettingIsRefusedNamingItAndTheFolderStaysAsI
   EXPECT_EQ(testing::jsonLines(fs::path(out) / "results.jsonl"), rows);
 }
 
+// Rerunning the same command resumes when the run generated its episodes (no --episodes): the first
+// run runs the records it saved in DIR/episodes.json.gz, as the resume reads them. Before, episodes
+// 4 and 8 of these (seed 1) were refused on the rerun: their start yaw did not survive the file's
+// decimal form bit for bit, and each row's setup hashes its episode's record.
+TEST(ResumeSetup, TheSameCommandResumesARunThatGeneratedItsEpisodes) {
+  ScratchDirectory dir;
+  const std::string out = dir / "run";
+  const std::vector<std::string> args{"run", "--out", out, "--set", "run.episodes=8", "--set", "run.seed=1",
+                                      "--set", "sim.view_size=64", "--set", "executive.max_decisions=1",
+                                      "--set", "sim.max_steps=8", "--safety", "off"};
+  const CommandResult first = runAonav(args, CommandLimits{240.0});
+  ASSERT_EQ(first.exit_code, 0) << first.describe();
+  const std::vector<json> rows = testing::jsonLines(fs::path(out) / "results.jsonl");
+  ASSERT_EQ(rows.size(), 8u) << first.describe();
+  const CommandResult again = runAonav(args, CommandLimits{240.0});
+  ASSERT_EQ(again.exit_code, 0) << again.describe();
+  EXPECT_NE(again.err.find("0 episode(s) to run"), std::string::npos) << again.describe();
+  EXPECT_EQ(testing::jsonLines(fs::path(out) / "results.jsonl"), rows);
+}
+
 // The episode and the scene file are part of a row's setup: the same path with other bytes (an
 // edited mesh, an episode rewritten) is another setup, and going back to the first resumes.
 TEST(ResumeSetup, AChangedSceneFileOrEpisodeIsRefusedNamingIt) {
