@@ -258,9 +258,21 @@ void writeFileAtomic(const std::string& filename, const std::string& bytes) {
 
 void writeTextFileAtomic(const std::string& filename, const std::string& text) { writeFileAtomic(filename, text); }
 
+namespace {
+
+// A record file aonav appends to or cuts is never reached through a symbolic link: a link planted in
+// the output folder would make it write to a file anywhere (issue 27).
+[[noreturn]] void refuseLink(const std::string& filename) {
+  throw InvalidArgument(filename + ": is a symbolic link; aonav appends to and cuts only regular files in its "
+                        "output folder (a link could write elsewhere): replace it with the file itself");
+}
+
+}  // namespace
+
 void appendFileDurably(const std::string& filename, const std::string& bytes) {
   const bool existed = std::filesystem::exists(filename);
-  const int fd = ::open(filename.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
+  const int fd = ::open(filename.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | O_NOFOLLOW, 0666);
+  if (fd < 0 && errno == ELOOP) refuseLink(filename);
   if (fd < 0) throw InvalidArgument(filename + ": cannot append to file: " + reason(errno));
   struct stat before {};
   if (::fstat(fd, &before) != 0) {
@@ -292,9 +304,10 @@ void createFolders(const std::string& folder) {
 }
 
 std::uint64_t truncateTornLastLine(const std::string& filename) {
-  const int fd = ::open(filename.c_str(), O_RDWR | O_CLOEXEC);
+  const int fd = ::open(filename.c_str(), O_RDWR | O_CLOEXEC | O_NOFOLLOW);
   if (fd < 0) {
     if (errno == ENOENT) return 0;
+    if (errno == ELOOP) refuseLink(filename);
     if (errno == EISDIR) {
       throw InvalidArgument(filename + ": not a regular file (a folder, FIFO or device); a record file must be one");
     }

@@ -104,7 +104,11 @@ namespace {
 // Appends `bytes` to `path` with every result checked; on failure cuts the file back to its size
 // before the append (a torn line never stays) and throws naming the file.
 void appendChecked(const std::string& path, const std::string& bytes) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | O_NOFOLLOW, 0644);
+  if (fd < 0 && errno == ELOOP) {
+    throw InvalidArgument(path + ": is a symbolic link; aonav records only into a regular file (a link could "
+                          "write elsewhere): replace it with the file itself");
+  }
   if (fd < 0) throw InvalidArgument(path + ": cannot append to cassette: " + std::strerror(errno));
   struct stat before {};
   const bool sized = ::fstat(fd, &before) == 0;

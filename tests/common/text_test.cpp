@@ -136,6 +136,25 @@ TEST_F(WriteFiles, AnAppendToAFullDeviceIsAnError) {
   EXPECT_NE(why.find(std::strerror(ENOSPC)), std::string::npos) << why;
 }
 
+// Issue 27: a record file planted as a symbolic link in the output folder (to a regular file
+// anywhere) is neither appended to nor cut through: both refuse, naming the link, and the file it
+// points to keeps its bytes. A regular file in the folder is appended to as before (the control).
+TEST_F(WriteFiles, ARecordFileThatIsASymbolicLinkIsNeitherAppendedToNorCut) {
+  const std::string outside = file("outside.jsonl");
+  std::ofstream(outside, std::ios::binary) << "kept\ntorn";
+  const std::string link = file("results.jsonl");
+  std::filesystem::create_symlink(outside, link);
+  const std::string appended = message([&] { appendFileDurably(link, "{\"a\":1}\n"); });
+  EXPECT_NE(appended.find(link), std::string::npos) << appended;
+  EXPECT_NE(appended.find("symbolic link"), std::string::npos) << appended;
+  const std::string cut = message([&] { truncateTornLastLine(link); });
+  EXPECT_NE(cut.find("symbolic link"), std::string::npos) << cut;
+  EXPECT_EQ(readTextFile(outside), "kept\ntorn") << "the linked file was written through the link";
+  const std::string regular = file("labels.jsonl");
+  appendFileDurably(regular, "{\"a\":1}\n");
+  EXPECT_EQ(readTextFile(regular), "{\"a\":1}\n");
+}
+
 TEST_F(WriteFiles, ATornLastLineIsCutAwayAndCompleteLinesStay) {
   const std::string target = file("results.jsonl");
   EXPECT_EQ(truncateTornLastLine(target), 0u);  // missing

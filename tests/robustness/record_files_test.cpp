@@ -121,7 +121,10 @@ TEST(RecordFiles, PseudolabelsRefuseALabelsFileThatIsNotARegularFile) {
     for (const CommandResult* r : {&labelling, &exported, &evaluated}) {
       if (r == &evaluated && kind == "folder")
         continue;  // LABELS may be a folder: its labels.jsonl is missing
-      EXPECT_NE(r->err.find("not a regular file"), std::string::npos) << r->describe();
+      // "zero" is a link to /dev/zero: the labelling run refuses the link itself before it reads.
+      EXPECT_TRUE(r->err.find("not a regular file") != std::string::npos ||
+                  (kind == "zero" && r->err.find("is a symbolic link") != std::string::npos))
+          << r->describe();
     }
   }
 }
