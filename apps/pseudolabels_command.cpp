@@ -955,12 +955,23 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   // The (scene, location) pairs of this shard: whole scenes per shard when there are at least as
   // many scenes as shards (each scene loaded by one shard), else locations dealt round-robin, as
   // aonav run deals episodes (one scene: locations i, i + N, ...).
+  // Computed per scene (sim::shardEqualScenes), never listed: 300 meshes x 10^6 locations would be
+  // gigabytes as a list (issue 27 item 4).
   const size_t per_scene = static_cast<size_t>(params.count);
-  std::vector<std::string> keys;
-  for (const LabelScene& s : scenes) keys.insert(keys.end(), per_scene, s.rel);
-  std::vector<std::vector<size_t>> assigned(scenes.size());
-  for (const size_t k : sim::shardEpisodesByScene(keys, shard, shards)) assigned[k / per_scene].push_back(k % per_scene);
-  for (auto& a : assigned) std::sort(a.begin(), a.end());
+  std::vector<std::string> scene_keys;
+  for (const LabelScene& s : scenes) scene_keys.push_back(s.rel);
+  const std::vector<sim::ShardShare> assigned = sim::shardEqualScenes(scene_keys, per_scene, shard, shards);
+  // How many of a scene's share the records already hold (ids are the zero-padded location index).
+  auto doneOfShare = [](const sim::ShardShare& share, const auto& done) {
+    size_t n = 0;
+    for (const auto& entry : done) {
+      const std::string& id = entry.first;
+      if (id.empty() || id.size() > 18 || id.find_first_not_of("0123456789") != std::string::npos) continue;
+      const size_t i = static_cast<size_t>(std::stoull(id));
+      n += share.contains(i) && locationId(i) == id;
+    }
+    return n;
+  };
   // One scene: loaded first, so that a bad --scene is refused by the dry run too, before anything is
   // written. A scene dataset's meshes are loaded one at a time, as they are labelled.
   std::shared_ptr<const sim::Scene> single;
@@ -974,7 +985,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     size_t todo = 0;
     for (size_t s = 0; s < scenes.size(); ++s) {
       const auto done = readRecords(recordsFile(scenes[s]), false);
-      for (const size_t i : assigned[s]) todo += !done.count(locationId(i));
+      todo += assigned[s].count() - doneOfShare(assigned[s], done);
     }
     return todo;
   };
@@ -1146,7 +1157,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     const std::string file = recordsFile(s);
     const auto before = readRecords(file, true);
     std::vector<size_t> todo;
-    for (const size_t i : assigned[k]) {
+    for (size_t i = assigned[k].first; i < assigned[k].end; i += assigned[k].step) {
       if (!before.count(locationId(i))) todo.push_back(i);
     }
     if (before.empty() && (todo.empty() || budget.stopped())) {
@@ -1192,7 +1203,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     if (scene) exportOf(*scene, s, after);
     records += after.size();
     size_t scene_missing = 0;
-    for (const size_t i : assigned[k]) scene_missing += !after.count(locationId(i));
+    scene_missing += assigned[k].count() - doneOfShare(assigned[k], after);
     missing += scene_missing;
     if (multi) {
       scene_answer["records"] = after.size();

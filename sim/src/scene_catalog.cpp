@@ -119,4 +119,31 @@ std::vector<size_t> shardEpisodesByScene(const std::vector<std::string>& scene_i
   return out;
 }
 
+std::vector<ShardShare> shardEqualScenes(const std::vector<std::string>& scenes, size_t per_scene, size_t shard,
+                                         size_t shards) {
+  AONAV_DEMAND(shard < shards, "shard index out of range");
+  std::vector<ShardShare> out(scenes.size());
+  if (scenes.size() < shards) {
+    // Round-robin over the items in order: item i of scene s is at position s * per_scene + i.
+    for (size_t s = 0; s < scenes.size(); ++s) {
+      const size_t offset = (s * per_scene) % shards;
+      out[s].first = (shard + shards - offset) % shards;
+      out[s].step = shards;
+      out[s].end = per_scene;
+    }
+    return out;
+  }
+  // Equal sizes: largest first is by name, and the least loaded shard cycles 0, 1, ..., shards - 1.
+  std::vector<size_t> order(scenes.size());
+  for (size_t s = 0; s < order.size(); ++s) order[s] = s;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return scenes[a] < scenes[b]; });
+  for (size_t k = 0; k < order.size(); ++k) {
+    if (k > 0 && scenes[order[k]] == scenes[order[k - 1]]) {
+      throw InvalidArgument("scene \"" + scenes[order[k]] + "\" is listed twice");
+    }
+    if (k % shards == shard) out[order[k]].end = per_scene;  // first 0, step 1
+  }
+  return out;
+}
+
 }  // namespace aonav::sim

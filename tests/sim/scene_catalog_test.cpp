@@ -130,5 +130,39 @@ TEST(ShardEpisodesByScene, ShardsCoverEveryEpisodeOnceAndNoSceneIsInTwoShards) {
   }
 }
 
+// Issue 27 item 4: pseudolabels' (scene, location) assignment without the scenes x locations list.
+// Against shardEpisodesByScene on the listed items, over scene counts below, at and above the shard
+// counts, scene names out of order, and counts that do not divide evenly.
+TEST(ShardEqualScenes, GivesShardEpisodesBySceneAssignmentWithoutListingTheItems) {
+  std::mt19937 rng(27);
+  int checked = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const size_t scenes = 1 + rng() % 9, per_scene = 1 + rng() % 7, shards = 1 + rng() % 6;
+    std::vector<std::string> names;
+    for (size_t s = 0; s < scenes; ++s) names.push_back("scene_" + std::to_string(rng() % 1000) + "_" + std::to_string(s));
+    std::vector<std::string> keys;
+    for (const std::string& n : names) keys.insert(keys.end(), per_scene, n);
+    for (size_t shard = 0; shard < shards; ++shard) {
+      std::vector<std::vector<size_t>> listed(scenes);
+      for (const size_t k : shardEpisodesByScene(keys, shard, shards)) listed[k / per_scene].push_back(k % per_scene);
+      const std::vector<ShardShare> shares = shardEqualScenes(names, per_scene, shard, shards);
+      ASSERT_EQ(shares.size(), scenes);
+      for (size_t s = 0; s < scenes; ++s) {
+        std::sort(listed[s].begin(), listed[s].end());
+        std::vector<size_t> streamed;
+        for (size_t i = shares[s].first; i < shares[s].end; i += shares[s].step) streamed.push_back(i);
+        ASSERT_EQ(streamed, listed[s]) << "trial " << trial << ", shard " << shard << "/" << shards << ", scene " << s;
+        EXPECT_EQ(shares[s].count(), listed[s].size());
+        for (size_t i = 0; i < per_scene; ++i) {
+          EXPECT_EQ(shares[s].contains(i), std::binary_search(listed[s].begin(), listed[s].end(), i));
+        }
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 1000);
+  EXPECT_THROW(shardEqualScenes({"a", "b", "a"}, 3, 0, 2), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace aonav::sim

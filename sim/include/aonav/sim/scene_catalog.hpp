@@ -42,4 +42,22 @@ std::string sceneScanName(const std::string& scene_id);
 /// Deterministic given the list. Requires shard < shards.
 std::vector<size_t> shardEpisodesByScene(const std::vector<std::string>& scene_ids, size_t shard, size_t shards);
 
+/// One scene's share of a shard when every scene has the same number of items: the items
+/// first, first + step, ... below end (none when first >= end).
+struct ShardShare {
+  size_t first = 0;
+  size_t step = 1;
+  size_t end = 0;
+  size_t count() const { return first >= end ? 0 : (end - first + step - 1) / step; }
+  bool contains(size_t i) const { return i >= first && i < end && (i - first) % step == 0; }
+};
+
+/// shardEpisodesByScene for `scenes` (distinct ids, in order) of `per_scene` items each, without
+/// listing the scenes x per_scene items: the same assignment (whole scenes, largest first to the
+/// least loaded shard, when there are at least as many scenes as shards; else items dealt round-robin
+/// in order), as one ShardShare per scene, in O(scenes) memory. @throws InvalidArgument when two
+/// scene ids are equal.
+std::vector<ShardShare> shardEqualScenes(const std::vector<std::string>& scenes, size_t per_scene, size_t shard,
+                                         size_t shards);
+
 }  // namespace aonav::sim
