@@ -474,6 +474,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
     } catch (const YAML::Exception&) {
       throw InvalidArgument("config " + where + ": prices must be numbers");
     }
+    p.validate(where);  // every price, used by a level or not (issue 27 item 3)
     prices[model] = p;
   }
   for (LlmLevelConfig* level : {&c.low, &c.high}) {

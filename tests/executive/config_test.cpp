@@ -110,6 +110,17 @@ TEST(Config, ABudgetNeedsAPriceForEveryPaidModel) {
   EXPECT_EQ(errorOf("", no_cap), "");
 }
 
+// Issue 27 item 3: every price is range-checked when the configuration is read, also a price for a
+// model no level uses (config --print accepted -1 and 1e308 for one); a valid one still loads.
+TEST(Config, EveryPriceIsCheckedEvenOneNoLevelUses) {
+  for (const std::string bad : {"-1", "1e308", "1000001", ".nan", ".inf"}) {
+    const std::string why = errorOf("", {"llm.prices.unused-model={input_per_mtok: " + bad + ", output_per_mtok: 1}"});
+    EXPECT_NE(why.find("llm.prices[\"unused-model\"].input_per_mtok"), std::string::npos) << bad << ": " << why;
+  }
+  const AonavConfig ok = loadConfig("", {"llm.prices.unused-model={input_per_mtok: 0, output_per_mtok: 1e6}"});
+  EXPECT_DOUBLE_EQ(ok.low.http.prices.at("unused-model").output_per_mtok, 1e6);
+}
+
 TEST(Config, FileAndSetOverrideInOrder) {
   const std::string file = write("aonav_cfg.yaml", "map:\n  resolution: 0.1\nllm:\n  low:\n    provider: openai\n    base_url: http://127.0.0.1:8000/v1\n");
   const AonavConfig c = loadConfig(file, {"map.resolution=0.08", "safety.mode=check", "llm.prices.my-model={input_per_mtok: 1, output_per_mtok: 2}"});
