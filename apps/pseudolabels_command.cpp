@@ -1025,7 +1025,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
   }
   if (has_records && !o.export_only) {  // an export labels nothing: it neither needs nor adds a build
     std::vector<std::string> others;
-    if (builds.empty()) others.push_back("(before builds were recorded)");
+    if (builds.empty()) others.push_back("one from before builds were recorded");
     for (const json& b : builds) {
       if (!b.is_string()) throw InvalidArgument(builds_file + ": aonav_versions holds " + b.dump() + ", not a version");
       if (b.get<std::string>() != aonavVersion()) others.push_back(b.get<std::string>());
