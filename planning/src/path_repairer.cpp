@@ -602,24 +602,23 @@ RepairResult OmplPathRepairer::repair(const Path3& path, const PathVerdict& verd
     if (timed.expired()) return overBudget(j - 1);
     span.planning_ms = std::chrono::duration<double, std::milli>(Clock::now() - span_start).count();
     span.time_capped = plan.time_capped;
-    result.planning_ms += span.planning_ms;
     if (!plan.solved) {
       std::string why =
           "no detour found for segments " + std::to_string(s) + ".." + std::to_string(j - 1) +
           (plan.time_capped ? " before the time cap of " + std::to_string(params_.time_budget) + " s"
                             : " within " + std::to_string(params_.max_iterations) + " iterations");
-      result.planning_ms -= span.planning_ms;  // the span's time is counted once, with its approach
-      SpanPlan exact;
+      SpanPlan exact;  // approachSpan brings span.planning_ms up to date
       const bool approach = !plan.time_capped && approachSpan(span, s, j, goal, &exact);
-      result.planning_ms += span.planning_ms;
       if (exact.solved) {
         plan = std::move(exact);  // spliced below like the first planner's detour
       } else {
         if (!approach && span.time_capped) why += " (and its approach reached the time cap)";
+        result.planning_ms += span.planning_ms;
         result.spans.push_back(span);
         return approach ? failApproached(why, goal) : fail(why);
       }
     }
+    result.planning_ms += span.planning_ms;
     span.solved = plan.solved;
     double original = 0.0;
     for (size_t k = s; k < j; ++k) original += (path[k + 1] - path[k]).norm();

@@ -33,6 +33,25 @@ bool oracleFree(const std::vector<Eigen::AlignedBox3d>& boxes, const Path3& path
   return true;
 }
 
+// Every segment of `p` is free under `v` (a policy check, not ground truth).
+bool everySegmentFree(const PathValidator& v, const Path3& p) {
+  for (size_t k = 0; k + 1 < p.size(); ++k) {
+    if (!v.isSegmentFree(p[k], p[k + 1])) return false;
+  }
+  return true;
+}
+
+// Ground truth for the corridors below, by plain geometry (no validator code): the largest x the
+// robot's disc of `radius` reaches along `p`, sampled every centimetre.
+double farthestReach(const Path3& p, double radius) {
+  double reach = p.empty() ? 0.0 : p[0].x() + radius;
+  for (size_t k = 0; k + 1 < p.size(); ++k) {
+    const int n = std::max(1, static_cast<int>(std::ceil((p[k + 1] - p[k]).norm() / 0.01)));
+    for (int t = 0; t <= n; ++t) reach = std::max(reach, p[k].x() + (p[k + 1].x() - p[k].x()) * t / n + radius);
+  }
+  return reach;
+}
+
 // Grid search (10 cm lattice, exact validator moves): does any path exist from a to b?
 bool pathExists(const PathValidator& v, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   const double step = 0.1;
@@ -207,12 +226,7 @@ TEST(OmplPathRepairer, AGoalInUnobservedSpaceIsPassedByOrEndsThePathAtTheNearest
   tree->updateInnerOccupancy();
   const OctreePathValidator validator(tree, ValidatorParams{});
   const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
-  auto staysObserved = [&](const Path3& p) {
-    for (size_t k = 0; k + 1 < p.size(); ++k) {
-      if (!observed->isSegmentFree(p[k], p[k + 1])) return false;
-    }
-    return true;
-  };
+  auto staysObserved = [&](const Path3& p) { return everySegmentFree(*observed, p); };
   RepairParams params;
   params.goal_search_radius = 1.0;
   {
@@ -741,12 +755,8 @@ TEST(OmplPathRepairer, AnApproachEndsAFailedRepairAtTheProvenPointNearestItsGoal
   const auto tree = corridorWithAnUnseenBand();
   const OctreePathValidator validator(tree, ValidatorParams{});
   const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
-  auto staysObserved = [&](const Path3& p) {
-    for (size_t k = 0; k + 1 < p.size(); ++k) {
-      if (!observed->isSegmentFree(p[k], p[k + 1])) return false;
-    }
-    return true;
-  };
+  auto staysObserved = [&](const Path3& p) { return everySegmentFree(*observed, p); };
+  const double radius = validator.params().robot.checkedRadius();
   const double band_near_edge = 3.0;
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> gy(-1.0, 1.0), gx(3.2, 5.2);
@@ -765,6 +775,10 @@ TEST(OmplPathRepairer, AnApproachEndsAFailedRepairAtTheProvenPointNearestItsGoal
     EXPECT_TRUE(r.verdict.collision_free) << "seed " << seed;
     EXPECT_TRUE(validator.validate(r.points).collision_free) << "seed " << seed;
     EXPECT_TRUE(staysObserved(r.points)) << "seed " << seed << ": the approach entered the unseen band";
+    // The same by geometry: the robot's disc never passes the band's near edge (x = 3.0); the raw
+    // path does (the positive control).
+    EXPECT_LE(farthestReach(r.points, radius), band_near_edge + 1e-6) << "seed " << seed;
+    EXPECT_GT(farthestReach(path, radius), band_near_edge) << "seed " << seed;
     ASSERT_EQ(r.spans.size(), 1u);
     if (!r.spans[0].approached) continue;
     ++approached;
@@ -823,9 +837,8 @@ TEST(OmplPathRepairer, AnApproachLeavesARobotWhoseHeadBandIsUnseen) {
     const RepairResult r = OmplPathRepairer(validator, unhurried()).repair(path, verdict);
     ASSERT_EQ(r.status, RepairStatus::kFailed) << r.message;
     EXPECT_TRUE(validator.validate(r.points).collision_free) << gy;
-    for (size_t k = 0; k + 1 < r.points.size(); ++k) {
-      EXPECT_TRUE(planner.isSegmentFree(r.points[k], r.points[k + 1])) << "goal y " << gy << ", segment " << k;
-    }
+    EXPECT_TRUE(everySegmentFree(planner, r.points)) << "goal y " << gy;
+    EXPECT_LE(farthestReach(r.points, judging.robot.checkedRadius()), 3.0 + 1e-6) << "goal y " << gy;
     ASSERT_EQ(r.spans.size(), 1u);
     if (r.spans[0].approached) {
       ++approached;
