@@ -436,17 +436,23 @@ TEST(ResumeSetup, AChangedSceneFileOrEpisodeIsRefusedNamingIt) {
   EXPECT_NE(back.err.find("0 episode(s) to run"), std::string::npos) << back.describe();
 }
 
-// A folder written before rows had setups: its config.yaml is the setup the rows are compared with.
-TEST(ResumeSetup, RowsFromBeforeSetupsAreComparedWithTheFoldersConfigYaml) {
-  ScratchDirectory dir;
-  const std::string file = dir / "one.json.gz";
+// One episode run into `out`, then made to look as a build before setups left it: its row without
+// setup_sha256 and no setup.json (config.yaml stays).
+void makeAFolderFromBeforeSetups(const std::string& file, const std::string& out) {
   sim::writeEpisodes(episodes(1), file);
-  const std::string out = dir / "run";
   ASSERT_EQ(run(file, out).exit_code, 0);
   json row = testing::jsonLines(fs::path(out) / "results.jsonl").front();
   row.erase("setup_sha256");
   testing::writeWholeFile(fs::path(out) / "results.jsonl", row.dump() + "\n");
   fs::remove(fs::path(out) / "setup.json");
+}
+
+// A folder written before rows had setups: its config.yaml is the setup the rows are compared with.
+TEST(ResumeSetup, RowsFromBeforeSetupsAreComparedWithTheFoldersConfigYaml) {
+  ScratchDirectory dir;
+  const std::string file = dir / "one.json.gz";
+  const std::string out = dir / "run";
+  ASSERT_NO_FATAL_FAILURE(makeAFolderFromBeforeSetups(file, out));
   const std::map<std::string, std::string> before = folderFiles(out);
   EXPECT_REFUSED(run(file, out, {"robot.radius=0.12"}), "robot.radius: 0.1 then, 0.12 now");
   EXPECT_EQ(folderFiles(out), before);
@@ -532,13 +538,8 @@ TEST(ResumeSetup, ALimitOrAPathWhoseContentsAreHashedOtherwiseMayChangeOnAResume
 TEST(ResumeSetup, ARowWithNothingToCompareItWithIsRefusedUnlessResumeOtherBuild) {
   ScratchDirectory dir;
   const std::string file = dir / "one.json.gz";
-  sim::writeEpisodes(episodes(1), file);
   const std::string out = dir / "run";
-  ASSERT_EQ(run(file, out).exit_code, 0);
-  json row = testing::jsonLines(fs::path(out) / "results.jsonl").front();
-  row.erase("setup_sha256");
-  testing::writeWholeFile(fs::path(out) / "results.jsonl", row.dump() + "\n");
-  fs::remove(fs::path(out) / "setup.json");
+  ASSERT_NO_FATAL_FAILURE(makeAFolderFromBeforeSetups(file, out));
   fs::remove(fs::path(out) / "config.yaml");
   const std::map<std::string, std::string> before = folderFiles(out);
   const CommandResult refused = run(file, out, {}, {});
