@@ -4,6 +4,7 @@ add_library(aonav_bt
   src/behavior_tree.cpp
   src/bt_factory.cpp
   src/bt_nodes.cpp
+  src/groot2_log.cpp
   src/nav2_dialect.cpp
   src/tree_nodes_model.cpp
 )

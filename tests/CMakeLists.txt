@@ -71,7 +71,7 @@ aonav_add_test_suite(llm
   LIBS aonav::llm aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads opencv_core opencv_imgcodecs)
 
 aonav_add_test_suite(bt
-  SOURCES bt/behavior_tree_test.cpp bt/bt_factory_test.cpp bt/tree_nodes_model_test.cpp
+  SOURCES bt/behavior_tree_test.cpp bt/bt_factory_test.cpp bt/tree_nodes_model_test.cpp bt/groot2_log_test.cpp
   LIBS aonav::bt tinyxml2::tinyxml2)
 
 aonav_add_test_suite(executive
