@@ -98,7 +98,7 @@ cleanup() {
   exit "$rc"
 }
 trap cleanup EXIT
-trap 'exit 130' INT TERM
+trap 'say "interrupted: cancelling its jobs and stopping its daemons"; exit 130' INT TERM
 mkdir -p "$WORK"/{munge,state,spool,log,jobs,run}
 say "working folder $WORK"
 
@@ -315,6 +315,9 @@ if [[ "$state" != "COMPLETED 0:0" ]]; then
   die "resubmitted task ${RESUB}_$CANCELLED_TASK ended '$state': $err$hint"
 fi
 say "resubmitted task ${RESUB}_$CANCELLED_TASK completed; shard $CANCELLED_TASK has $(rows_of "$OUT/shard_$CANCELLED_TASK") rows"
+# What the resumed run said it would do (evidence only; the check below counts the rows itself).
+resumed="$(grep -m1 'episode(s) to run' "$WORK/jobs/${RESUB}_$CANCELLED_TASK.err" 2>/dev/null || true)"
+say "the resubmitted task said: ${resumed:-(no 'episode(s) to run' line on its stderr)}"
 
 "$AONAV" merge "$OUT"/shard_* --out "$OUT/merged" >"$WORK/merge.json" 2>"$WORK/merge.err" \
   || die "aonav merge: $(cat "$WORK/merge.err")"
