@@ -9,7 +9,14 @@ add_library(aonav_sim
   src/episode_generator.cpp
   src/furniture.cpp
   src/mesh_collision_oracle.cpp
+  src/mesh_checks.cpp
+  src/mesh_checks_gltf.cpp
+  src/mesh_checks_obj.cpp
+  src/mesh_checks_off.cpp
+  src/mesh_checks_ply.cpp
   src/mesh_loader.cpp
+  src/mesh_textures.cpp
+  src/mesh_writer.cpp
   src/metrics.cpp
   src/scene.cpp
   src/scene_catalog.cpp
