@@ -132,6 +132,13 @@ llm:
     max_tokens: 1024
     json_mode: true
     replay_as: openai
+  protocol: aonav            # the PathAgent request's layout: aonav | ao-planner. aonav (default): the text, then the
+                             # views' images (no detail, no labels), candidates numbered 1..k every decision, the
+                             # answers' "New Planning" not fed back. ao-planner (AO-Planner's release code): each
+                             # image after a label "(front) Locations {3, 4} in Image 0:" and with OpenAI's
+                             # "detail": "low" (Gemini has no detail field: labels only), "Previous Planning: <the
+                             # last answer's New Planning>" after the text, the shown numbers continuing across
+                             # the episode's decisions (the same count in every arm: never the ids)
   retry:
     max_attempts: 4
     initial_backoff_s: 0.5

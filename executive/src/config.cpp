@@ -508,6 +508,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   c.prompts.high_user = prompt(r, "llm.prompts.high_user", "prompts/high_level_user.txt");
   c.prompts.high_candidate = prompt(r, "llm.prompts.high_candidate", "prompts/high_level_candidate.txt");
   c.prompts.retry = prompt(r, "llm.prompts.retry", "prompts/retry.txt");
+  c.prompts.protocol = r.parsed("llm.protocol", [](const std::string& v) { return llm::parseProtocol(v); });
   c.safety = r.parsed("safety.mode", [](const std::string& v) { return parseSafetyMode(v); });
   c.tree_source = r.get<std::string>("executive.tree");
   if (c.tree_source == "builtin") {

@@ -257,17 +257,24 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
     }
   }
   // The PathAgent sees every usable candidate drawn on the views (repaired paths projected),
-  // numbered 1..k in the query's order: the ids' gaps where candidates were dropped would tell
-  // the arms apart (issue 26).
+  // numbered consecutively in the query's order: the ids' gaps where candidates were dropped would
+  // tell the arms apart (issue 26). Under ao-planner the numbers continue across the episode, from
+  // the count of candidates shown before, never from the ids.
+  const bool ao_planner = high_.protocol() == llm::Protocol::kAoPlanner;
+  while (!episode_.empty() && episode_.back().decision >= decision) episode_.pop_back();
   llm::PathAgentQuery query;
   query.instruction = instruction;
   query.history = history;
   query.agent = obs.agent;
   query.decision = decision;
+  if (ao_planner && !episode_.empty()) query.first_number = episode_.back().first_shown + episode_.back().shown;
+  for (const DecisionMemory& earlier : episode_) {
+    if (ao_planner && earlier.new_planning) query.plans.push_back(*earlier.new_planning);
+  }
   for (ProposalCandidate& c : step.candidates) {
     if (!c.usable) continue;
+    c.shown = query.first_number + static_cast<int>(query.candidates.size());
     query.candidates.push_back({c.id, c.view, c.path, c.safety});
-    c.shown = static_cast<int>(query.candidates.size());
   }
   // Drawn and encoded per view concurrently; the images keep the views' order.
   std::vector<std::string> candidate_pngs(obs.views.size());
@@ -296,12 +303,18 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
   });
   for (size_t i = 0; i < obs.views.size(); ++i) {
     if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
-    if (!obs.views[i].rgb.empty()) query.images.push_back(std::move(candidate_pngs[i]));
+    if (obs.views[i].rgb.empty()) continue;
+    query.images.push_back(std::move(candidate_pngs[i]));
+    query.image_views.push_back(obs.views[i].direction);
   }
   const auto th = Clock::now();
   step.timeline.drawn = th;
   query.deadline = th + std::max(Clock::duration::zero(), budget - low_time);
   step.choice = high_.choose(query);
+  if (ao_planner) {
+    episode_.push_back({decision, query.first_number, static_cast<int>(query.candidates.size()),
+                        step.choice.new_planning});
+  }
   step.llm_seconds += std::chrono::duration<double>(Clock::now() - th).count();
   // A step whose model calls all failed has failed, whatever the fallbacks chose.
   int answered = step.choice.account.calls;

@@ -34,7 +34,11 @@ namespace {
 json canonical(const std::string& identity, const LlmRequest& r) {
   json images = json::array();
   for (const auto& png : r.images) images.push_back(sha256Hex(png));
-  return {{"identity", identity}, {"system", r.system}, {"user", r.user}, {"image_sha256", images}};
+  json key = {{"identity", identity}, {"system", r.system}, {"user", r.user}, {"image_sha256", images}};
+  // Only when set, so that the keys of requests without them (llm.protocol aonav) stay as recorded.
+  if (!r.image_labels.empty()) key["image_labels"] = r.image_labels;
+  if (!r.image_detail.empty()) key["image_detail"] = r.image_detail;
+  return key;
 }
 }  // namespace
 

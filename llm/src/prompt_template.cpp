@@ -5,6 +5,16 @@
 
 namespace aonav::llm {
 
+Protocol parseProtocol(const std::string& name) {
+  if (name == "aonav") return Protocol::kAonav;
+  if (name == "ao-planner") return Protocol::kAoPlanner;
+  throwInvalid("llm.protocol", name, "expected aonav or ao-planner");
+}
+
+const char* toString(Protocol protocol) {
+  return protocol == Protocol::kAoPlanner ? "ao-planner" : "aonav";
+}
+
 std::string renderTemplate(const std::string& text, const std::map<std::string, std::string>& values) {
   std::string out;
   size_t pos = 0;

@@ -236,7 +236,8 @@ LlmPathAgent::LlmPathAgent(LlmClient& client, PromptSet prompts) : client_(clien
 
 namespace {
 // One line per candidate from the prompt folder's candidate line: what is said about a candidate
-// (its safety tag included) is the prompt's choice, not the code's. Numbered 1..k, never by id.
+// (its safety tag included) is the prompt's choice, not the code's. Numbered from
+// q.first_number (1..k by default), never by id.
 std::string describeCandidates(const PathAgentQuery& q, const std::string& line) {
   std::string out;
   for (size_t i = 0; i < q.candidates.size(); ++i) {
@@ -246,7 +247,7 @@ std::string describeCandidates(const PathAgentQuery& q, const std::string& line)
     const double bearing = wrapToPi(std::atan2(d.y(), d.x()) - q.agent.yaw) * 180.0 / kPi;
     std::ostringstream distance;
     distance << std::lround(d.norm() * 10) / 10.0;
-    out += renderTemplate(line, {{"id", std::to_string(i + 1)},
+    out += renderTemplate(line, {{"id", std::to_string(q.first_number + static_cast<int>(i))},
                                  {"view", viewName(c.view)},
                                  {"distance_m", distance.str()},
                                  {"bearing_deg", std::to_string(std::lround(bearing))},
@@ -259,9 +260,34 @@ std::string describeCandidates(const PathAgentQuery& q, const std::string& line)
 // that the history the executive keeps of it never names an id.
 int shownNumber(const PathAgentQuery& q, int id) {
   for (size_t i = 0; i < q.candidates.size(); ++i) {
-    if (q.candidates[i].id == id) return static_cast<int>(i) + 1;
+    if (q.candidates[i].id == id) return q.first_number + static_cast<int>(i);
   }
   return 0;
+}
+// AO-Planner's label before each image (prompt_manager.py): "(front) Locations {1, 2} in Image 0:",
+// the numbers of the candidates drawn on it.
+std::vector<std::string> imageLabels(const PathAgentQuery& q) {
+  std::vector<std::string> labels;
+  for (size_t i = 0; i < q.images.size(); ++i) {
+    const std::string image = "Image " + std::to_string(i) + ":";
+    if (q.image_views.size() != q.images.size()) {
+      labels.push_back(image);
+      continue;
+    }
+    std::string numbers;
+    for (size_t k = 0; k < q.candidates.size(); ++k) {
+      if (q.candidates[k].view != q.image_views[i]) continue;
+      numbers += (numbers.empty() ? "" : ", ") + std::to_string(q.first_number + static_cast<int>(k));
+    }
+    labels.push_back("(" + std::string(viewName(q.image_views[i])) + ") Locations {" + numbers + "} in " + image);
+  }
+  return labels;
+}
+// AO-Planner's "Previous Planning" (zero_shot_agent.py): the last answer's New Planning, with the
+// release's texts for the first decision and for an answer without one.
+std::string previousPlanning(const std::vector<std::string>& plans) {
+  if (plans.empty()) return "Navigation has just started, with no planning yet.";
+  return plans.back().empty() ? "No planning in last step." : plans.back();
 }
 std::string joinHistory(const std::vector<std::string>& history) {
   if (history.empty()) return "nothing yet.";
@@ -278,8 +304,9 @@ PathChoice LlmPathAgent::choose(const PathAgentQuery& q) {
     choice.notes.push_back("no safe candidate: the model is not asked");
     return choice;
   }
+  requireParam(q.first_number >= 1, "PathAgentQuery::first_number", q.first_number, "must be >= 1");
   std::set<int> numbers;
-  for (size_t i = 0; i < q.candidates.size(); ++i) numbers.insert(static_cast<int>(i) + 1);
+  for (size_t i = 0; i < q.candidates.size(); ++i) numbers.insert(q.first_number + static_cast<int>(i));
   LlmRequest r;
   r.system = prompts_.high_system;
   r.user = renderTemplate(prompts_.high_user, {{"instruction", q.instruction},
@@ -287,6 +314,11 @@ PathChoice LlmPathAgent::choose(const PathAgentQuery& q) {
                                                {"history", joinHistory(q.history)},
                                                {"candidates", describeCandidates(q, prompts_.high_candidate)}});
   r.images = q.images;
+  if (prompts_.protocol == Protocol::kAoPlanner) {
+    r.user += "\nPrevious Planning: " + previousPlanning(q.plans);
+    r.image_labels = imageLabels(q);
+    r.image_detail = "low";  // AO-Planner's release (GPT_api.py make_image_content)
+  }
   r.tag = "high:" + std::to_string(q.decision);
   r.deadline = q.deadline;
   Expected<HighLevelAnswer> parsed = Error{"no_answer", ""};
@@ -306,8 +338,11 @@ PathChoice LlmPathAgent::choose(const PathAgentQuery& q) {
     r.tag += ":retry";
   }
   if (parsed) {
-    choice.candidate = parsed->candidate == -1 ? -1 : q.candidates[static_cast<size_t>(parsed->candidate) - 1].id;
+    choice.candidate = parsed->candidate == -1
+                           ? -1
+                           : q.candidates[static_cast<size_t>(parsed->candidate - q.first_number)].id;
     choice.thought = parsed->thought;
+    choice.new_planning = parsed->new_planning;
     return choice;
   }
   if (parsed.error().code == "unknown_candidate") {

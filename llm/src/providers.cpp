@@ -84,8 +84,11 @@ class HttpLlmClient final : public LlmClient {
   HttpRequest openai(const LlmRequest& r) const {
     json content = json::array();
     content.push_back({{"type", "text"}, {"text", r.user}});
-    for (const auto& png : r.images) {
-      content.push_back({{"type", "image_url"}, {"image_url", {{"url", "data:image/png;base64," + base64Encode(png)}}}});
+    for (size_t i = 0; i < r.images.size(); ++i) {
+      if (i < r.image_labels.size()) content.push_back({{"type", "text"}, {"text", r.image_labels[i]}});
+      json image = {{"url", "data:image/png;base64," + base64Encode(r.images[i])}};
+      if (!r.image_detail.empty()) image["detail"] = r.image_detail;
+      content.push_back({{"type", "image_url"}, {"image_url", image}});
     }
     json body = {{"model", config_.model},
                  {"messages", {{{"role", "system"}, {"content", r.system}}, {{"role", "user"}, {"content", content}}}},
@@ -104,8 +107,10 @@ class HttpLlmClient final : public LlmClient {
   HttpRequest gemini(const LlmRequest& r) const {
     json parts = json::array();
     parts.push_back({{"text", r.user}});
-    for (const auto& png : r.images) {
-      parts.push_back({{"inline_data", {{"mime_type", "image/png"}, {"data", base64Encode(png)}}}});
+    // Gemini has no per-image detail: LlmRequest::image_detail is not sent.
+    for (size_t i = 0; i < r.images.size(); ++i) {
+      if (i < r.image_labels.size()) parts.push_back({{"text", r.image_labels[i]}});
+      parts.push_back({{"inline_data", {{"mime_type", "image/png"}, {"data", base64Encode(r.images[i])}}}});
     }
     json generation = {{"temperature", config_.temperature}, {"maxOutputTokens", config_.max_tokens}};
     if (config_.json_mode) generation["responseMimeType"] = "application/json";

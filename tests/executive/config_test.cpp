@@ -158,6 +158,20 @@ TEST(Config, UnknownKeysAndBadValuesNameTheKeyAndFile) {
   EXPECT_NE(errorOf("", {"executive.clear_footprint=maybe"}).find("executive.clear_footprint"), std::string::npos);
 }
 
+// llm.protocol: aonav by default (the request layout before the key existed), ao-planner on request;
+// any other value is refused naming the key and the value (aonav exits 2 with that message).
+TEST(Config, TheProtocolIsAonavByDefaultAndABadValueNamesTheKeyAndValue) {
+  const AonavConfig c = loadConfig("", {});
+  EXPECT_EQ(c.prompts.protocol, llm::Protocol::kAonav);
+  EXPECT_NE(c.effective_yaml.find("protocol: aonav"), std::string::npos);
+  EXPECT_EQ(loadConfig("", {"llm.protocol=ao-planner"}).prompts.protocol, llm::Protocol::kAoPlanner);
+  const std::string e = errorOf("", {"llm.protocol=foo"});
+  EXPECT_NE(e.find("llm.protocol = foo: expected aonav or ao-planner"), std::string::npos) << e;
+  const std::string long_value = errorOf("", {"llm.protocol=" + std::string(500, 'x')});
+  EXPECT_NE(long_value.find("llm.protocol = "), std::string::npos) << long_value;
+  EXPECT_LT(long_value.size(), 300u) << "a long value is quoted by a short prefix";
+}
+
 // A regression case's config section is checked like a file and names its source.
 TEST(Config, YamlTextIsCheckedAndNamesItsSource) {
   const AonavConfig c = configFromYaml("robot: {padding: 0.05}\nvalidator: {unknown: occupied}", "case.yaml: config");

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/executive/proposal_step.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -682,6 +684,244 @@ TEST(ProposalStep, AReplayedPathAgentAnswerNamesTheShownNumberAndPicksTheSameCan
   }
   fs::remove(cassette);
   EXPECT_GT(replayed, 0) << "control: some decisions choose a candidate shown under another number";
+}
+
+}  // namespace
+}  // namespace aonav::executive
+
+namespace aonav::executive {
+namespace {
+
+// llm.protocol ao-planner over several decisions of one episode.
+// The offline low level keeping, on its n-th call, only the chains keep[n] lists for each view
+// (every chain when keep is empty).
+class KeepingPerCall final : public llm::LowLevelProposer {
+ public:
+  KeepingPerCall(llm::LowLevelProposer& inner, std::vector<Chains> keep) : inner_(inner), keep_(std::move(keep)) {}
+  std::vector<llm::LowLevelResult> propose(const std::vector<llm::LowLevelQuery>& queries) override {
+    std::vector<llm::LowLevelResult> results = inner_.propose(queries);
+    const size_t call = calls_++;
+    if (keep_.empty()) return results;
+    for (size_t i = 0; i < results.size(); ++i) {
+      if (!results[i].answer) continue;
+      const auto kept = keep_.at(call).find(viewName(queries[i].view->direction));
+      std::vector<std::vector<int>> paths;
+      for (const auto& chain : results[i].answer->paths) {
+        if (kept != keep_.at(call).end() && std::count(kept->second.begin(), kept->second.end(), chain)) {
+          paths.push_back(chain);
+        }
+      }
+      results[i].answer.value().paths = paths;
+    }
+    return results;
+  }
+  std::string name() const override { return "keeping per call " + inner_.name(); }
+
+ private:
+  llm::LowLevelProposer& inner_;
+  std::vector<Chains> keep_;
+  size_t calls_ = 0;
+};
+
+// The decisions of one episode under `mode` and llm.protocol `protocol`, one step for all; the
+// PathAgent is a model on a loopback server answering the second number it was shown (the first
+// when there is one) with the New Planning "plan of answer N".
+struct Episode {
+  std::vector<StepProposal> steps;
+  std::vector<std::string> bodies;  // the PathAgent's request of each decision ("" = none)
+  std::vector<Chains> usable;       // each decision's usable chains
+};
+
+Episode runEpisode(const World& world, const std::vector<Observation>& observations, SafetyMode mode,
+                   const std::string& protocol, const std::vector<Chains>& keep = {}, std::vector<int> decisions = {}) {
+  std::atomic<int> answered{0};
+  aonav::testing::FakeLlmServer server([&answered](const std::string& user) {
+    std::vector<std::string> numbers;
+    const std::regex line("\\n(\\d+): in the ");
+    for (auto it = std::sregex_iterator(user.begin(), user.end(), line); it != std::sregex_iterator(); ++it) {
+      numbers.push_back((*it)[1].str());
+    }
+    const std::string action = numbers.size() > 1 ? numbers[1] : numbers.empty() ? "1" : numbers[0];
+    return R"({"Thought": "t", "New Planning": "plan of answer )" + std::to_string(++answered) +
+           R"(", "Action": )" + action + "}";
+  });
+  const AonavConfig config = loadConfig("", {"affordance.segmenter=semantic", "proposer.corner_cut_rate=1.0",
+                                             "repair.time_budget=10", "llm.high.provider=openai",
+                                             "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local",
+                                             "llm.protocol=" + protocol});
+  const SecretLookup secrets = [](const std::string&) { return std::optional<std::string>("sk-test"); };
+  Components parts = makeComponents(config, secrets, world.scene.get(), std::nullopt);
+  KeepingPerCall low(*parts.low, keep);
+  ProposalStep step(*parts.segmenter, config.markers, low, *parts.high, config.validator, config.repair, mode);
+  if (decisions.empty()) {
+    for (size_t d = 0; d < observations.size(); ++d) decisions.push_back(static_cast<int>(d));
+  }
+  Episode episode;
+  for (size_t k = 0; k < decisions.size(); ++k) {
+    const Observation& obs = observations[k];
+    const size_t before = server.bodiesSeen().size();
+    episode.steps.push_back(step.run(obs, world.map(obs), "Walk to the kitchen.", {}, decisions[k]));
+    const std::vector<std::string> bodies = server.bodiesSeen();
+    EXPECT_LE(bodies.size(), before + 1) << "one PathAgent request per decision";
+    episode.bodies.push_back(bodies.size() > before ? bodies.back() : std::string());
+    Chains usable;
+    for (const ProposalCandidate& c : episode.steps.back().candidates) {
+      if (c.usable) usable[viewName(c.view)].emplace_back(c.markers.begin() + 1, c.markers.end());
+    }
+    episode.usable.push_back(usable);
+  }
+  return episode;
+}
+
+std::vector<int> shownNumbers(const StepProposal& step) {
+  std::vector<int> shown;
+  for (const ProposalCandidate& c : step.candidates) {
+    if (c.usable) shown.push_back(c.shown);
+  }
+  return shown;
+}
+
+std::vector<int> consecutive(int first, size_t count) {
+  std::vector<int> out(count);
+  std::iota(out.begin(), out.end(), first);
+  return out;
+}
+
+// ao-planner: the shown numbers continue from the previous decision's last (in the records, the
+// prompt and the image labels), a decision run again keeps its first number and decision 0 starts
+// again at 1; every image is labelled with its view and sent with detail; the previous answer's
+// New Planning is the request's Previous Planning. Under aonav (the control) every decision
+// numbers 1..k.
+TEST(ProposalStep, UnderAoPlannerNumbersContinueAcrossDecisionsAndThePreviousPlanningIsSent) {
+  const World world;
+  const std::vector<Observation> obs = {world.observe(1), world.observe(2), world.observe(3), world.observe(4),
+                                        world.observe(5)};
+  const Episode ao = runEpisode(world, obs, SafetyMode::kOff, "ao-planner", {}, {0, 1, 2, 2, 0});
+  const Episode plain = runEpisode(world, obs, SafetyMode::kOff, "aonav", {}, {0, 1, 2, 2, 0});
+  int first = 1;
+  std::vector<int> firsts;
+  for (size_t k = 0; k < ao.steps.size(); ++k) {
+    const std::string where = "run " + std::to_string(k);
+    const std::vector<int> shown = shownNumbers(ao.steps[k]);
+    ASSERT_FALSE(shown.empty()) << where << ": control: the decision offers candidates";
+    if (k == 3) first = firsts[2];  // decision 2 again: its first number again
+    if (k == 4) first = 1;          // decision 0: a new episode
+    firsts.push_back(first);
+    EXPECT_EQ(shown, consecutive(first, shown.size())) << where;
+    EXPECT_EQ(shownNumbers(plain.steps[k]), consecutive(1, shownNumbers(plain.steps[k]).size())) << where;
+    ASSERT_FALSE(ao.bodies[k].empty()) << where;
+    EXPECT_EQ(numbersInPrompt(ao.bodies[k]), shown) << where;
+    const nlohmann::json body = nlohmann::json::parse(ao.bodies[k]);
+    const nlohmann::json& content = body["messages"][1]["content"];
+    ASSERT_EQ(content.size(), 1 + 2 * obs[k].views.size()) << where;
+    for (size_t i = 0; i < obs[k].views.size(); ++i) {
+      const std::string view = viewName(obs[k].views[i].direction);
+      std::string numbers;
+      for (const ProposalCandidate& c : ao.steps[k].candidates) {
+        if (c.usable && c.view == obs[k].views[i].direction) {
+          numbers += (numbers.empty() ? "" : ", ") + std::to_string(c.shown);
+        }
+      }
+      EXPECT_EQ(content[1 + 2 * i]["type"], "text") << where;
+      EXPECT_EQ(content[1 + 2 * i]["text"],
+                "(" + view + ") Locations {" + numbers + "} in Image " + std::to_string(i) + ":")
+          << where;
+      EXPECT_EQ(content[2 + 2 * i]["image_url"]["detail"], "low") << where << ", image " << i;
+    }
+    const std::string text = content[0]["text"];
+    // The server numbers its answers 1, 2, ...: run k follows the answer of run k - 1, except the
+    // new episode's first decision.
+    const std::string previous = k == 0 || k == 4 ? "Navigation has just started, with no planning yet."
+                                 : k == 3         ? "plan of answer 2"  // decision 2's own answer is forgotten
+                                                  : "plan of answer " + std::to_string(k);
+    EXPECT_NE(text.find("\nPrevious Planning: " + previous), std::string::npos) << where << "\n" << text;
+    // The answer ("the second number shown") is the second usable candidate.
+    if (shown.size() > 1) {
+      ASSERT_NE(ao.steps[k].chosen(), nullptr) << where;
+      EXPECT_EQ(ao.steps[k].chosen()->shown, first + 1) << where;
+    }
+    const nlohmann::json plain_body = nlohmann::json::parse(plain.bodies[k]);
+    EXPECT_EQ(plain_body.dump().find("Previous Planning"), std::string::npos) << where;
+    EXPECT_EQ(plain_body.dump().find("detail"), std::string::npos) << where;
+    EXPECT_EQ(plain_body["messages"][1]["content"].size(), 1 + obs[k].views.size()) << where;
+    first += static_cast<int>(shown.size());
+  }
+  EXPECT_GT(firsts[1], 1) << "control: decision 1 continues past 1";
+}
+
+// The ao-planner body with what may differ blanked: the prompt's lines of the candidates numbered
+// in `lines` and the images (each after its label) of the views in `views`.
+std::string blankedAoPlanner(const std::string& body, const std::set<int>& lines, const std::set<size_t>& views) {
+  nlohmann::json b = nlohmann::json::parse(body);
+  nlohmann::json& content = b["messages"][1]["content"];
+  std::istringstream user(content[0]["text"].get<std::string>());
+  std::string text;
+  for (std::string l; std::getline(user, l);) {
+    std::smatch m;
+    const bool blank = std::regex_match(l, m, std::regex("(\\d+): in the .*")) && lines.count(std::stoi(m[1].str()));
+    text += (blank ? m[1].str() + ": <differs>" : l) + "\n";
+  }
+  content[0]["text"] = text;
+  for (size_t i : views) content[2 + 2 * i]["image_url"]["url"] = "<differs>";
+  return b.dump();
+}
+
+// ao-planner keeps the arms' requests apart only where their candidates differ: at an episode's
+// second decision, numbered on from the first decision's count, an arm's request is the one the
+// off arm sends when offered the same candidates at both decisions: byte for byte in check, and in
+// repair apart from the lines and views of repaired paths.
+TEST(ProposalStep, UnderAoPlannerEveryArmsRequestDiffersFromTheOffArmsOnlyWhereItsCandidatesDo) {
+  const World world;
+  int repaired = 0, compared = 0, continued = 0;
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    const std::vector<Observation> obs = {world.observe(seed), world.observe(seed + 10)};
+    for (SafetyMode mode : {SafetyMode::kOff, SafetyMode::kCheck, SafetyMode::kRepair}) {
+      const Episode arm = runEpisode(world, obs, mode, "ao-planner");
+      const std::string where = "seed " + std::to_string(seed) + ", " + toString(mode);
+      const std::vector<int> first_shown = shownNumbers(arm.steps[0]);
+      const std::vector<int> shown = shownNumbers(arm.steps[1]);
+      if (shown.empty()) continue;
+      const int first = 1 + static_cast<int>(first_shown.size());
+      EXPECT_EQ(shown, consecutive(first, shown.size())) << where;
+      continued += first > 1;
+      ASSERT_FALSE(arm.bodies[1].empty()) << where;
+      EXPECT_EQ(numbersInPrompt(arm.bodies[1]), shown) << where;
+      const Episode same = runEpisode(world, obs, SafetyMode::kOff, "ao-planner", arm.usable);
+      ASSERT_EQ(shownNumbers(same.steps[0]), first_shown) << where << ": the same first decision";
+      ASSERT_EQ(shownNumbers(same.steps[1]), shown) << where;
+      std::vector<const ProposalCandidate*> offered, theirs;
+      for (const ProposalCandidate& c : arm.steps[1].candidates) {
+        if (c.usable) offered.push_back(&c);
+      }
+      for (const ProposalCandidate& c : same.steps[1].candidates) theirs.push_back(&c);
+      ASSERT_EQ(offered.size(), theirs.size()) << where;
+      std::set<int> lines;
+      std::set<size_t> views;
+      for (size_t j = 0; j < offered.size(); ++j) {
+        ASSERT_EQ(offered[j]->markers, theirs[j]->markers) << where;
+        const bool same_path = offered[j]->path.size() == theirs[j]->path.size() &&
+                               std::equal(theirs[j]->path.begin(), theirs[j]->path.end(), offered[j]->path.begin(),
+                                          [](const auto& a, const auto& b) { return a == b; });
+        if (same_path) continue;
+        lines.insert(offered[j]->shown);
+        for (size_t i = 0; i < obs[1].views.size(); ++i) {
+          if (obs[1].views[i].direction == theirs[j]->view) views.insert(i);
+        }
+      }
+      if (mode != SafetyMode::kRepair) {
+        EXPECT_TRUE(lines.empty()) << where;
+      }
+      repaired += !lines.empty();
+      EXPECT_EQ(blankedAoPlanner(arm.bodies[1], lines, views), blankedAoPlanner(same.bodies[1], lines, views)) << where;
+      if (lines.empty()) {
+        EXPECT_EQ(arm.bodies[1], same.bodies[1]) << where << ": byte for byte";
+      }
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 6);
+  EXPECT_GT(continued, 6) << "control: second decisions numbered past 1";
+  EXPECT_GT(repaired, 0) << "control: some repair decisions offer a repaired path";
 }
 
 }  // namespace

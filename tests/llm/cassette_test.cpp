@@ -4,9 +4,11 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <set>
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
 #include "support/fake_llm_server.hpp"
@@ -39,6 +41,26 @@ std::string slurp(const std::string& file) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// llm.protocol: the key of a request without image labels or detail is the one computed before they
+// existed (cassettes recorded under the default protocol still replay); labels and detail are
+// part of the key when set (an ao-planner request never replays an answer to another layout).
+TEST(Cassette, KeysWithoutLabelsOrDetailAreTheOldOnesAndLabelsAndDetailChangeThem) {
+  LlmRequest r = ask("where now?");
+  r.images.push_back("img2");
+  const nlohmann::json old = {{"identity", "id"}, {"system", r.system}, {"user", r.user},
+                              {"image_sha256", {sha256Hex("img"), sha256Hex("img2")}}};
+  EXPECT_EQ(cassetteKey("id", r), sha256Hex(old.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+  LlmRequest labelled = r;
+  labelled.image_labels = {"(front) Locations {1} in Image 0:", "(left) Locations {} in Image 1:"};
+  LlmRequest detailed = r;
+  detailed.image_detail = "low";
+  LlmRequest relabelled = labelled;
+  relabelled.image_labels[1] = "(left) Locations {2} in Image 1:";
+  const std::set<std::string> keys = {cassetteKey("id", r), cassetteKey("id", labelled), cassetteKey("id", detailed),
+                                      cassetteKey("id", relabelled)};
+  EXPECT_EQ(keys.size(), 4u);
 }
 
 TEST(Cassette, RecordThenReplayWithoutTheServerAndWithoutTheKey) {

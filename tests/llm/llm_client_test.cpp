@@ -70,6 +70,81 @@ TEST(HttpLlmClient, GeminiWireFormat) {
   EXPECT_NE(server.headersSeen().at(0).find("g-key"), std::string::npos);
 }
 
+// The bodies as the client built them before image labels and detail existed (llm.protocol
+// aonav must send exactly these): the text, then each image, nothing else.
+std::string oldOpenAiBody(const ProviderConfig& c, const LlmRequest& r) {
+  using nlohmann::json;
+  json content = json::array();
+  content.push_back({{"type", "text"}, {"text", r.user}});
+  for (const auto& png : r.images) {
+    content.push_back({{"type", "image_url"}, {"image_url", {{"url", "data:image/png;base64," + base64Encode(png)}}}});
+  }
+  json body = {{"model", c.model},
+               {"messages", {{{"role", "system"}, {"content", r.system}}, {{"role", "user"}, {"content", content}}}},
+               {"temperature", c.temperature},
+               {"max_tokens", c.max_tokens}};
+  if (c.json_mode) body["response_format"] = {{"type", "json_object"}};
+  return body.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+std::string oldGeminiBody(const ProviderConfig& c, const LlmRequest& r) {
+  using nlohmann::json;
+  json parts = json::array();
+  parts.push_back({{"text", r.user}});
+  for (const auto& png : r.images) {
+    parts.push_back({{"inline_data", {{"mime_type", "image/png"}, {"data", base64Encode(png)}}}});
+  }
+  json generation = {{"temperature", c.temperature}, {"maxOutputTokens", c.max_tokens}};
+  if (c.json_mode) generation["responseMimeType"] = "application/json";
+  const json body = {{"contents", {{{"role", "user"}, {"parts", parts}}}},
+                     {"systemInstruction", {{"parts", {{{"text", r.system}}}}}},
+                     {"generationConfig", generation}};
+  return body.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+// llm.protocol: a request without labels or detail (the default protocol's) is sent byte for byte
+// as before; labels go as text parts just before their images, OpenAI's detail on every image,
+// and Gemini, which has no detail field, gets the labels only.
+TEST(HttpLlmClient, LabelsPrecedeTheirImagesDetailIsOpenAiOnlyAndWithoutThemTheBodyIsTheOldOne) {
+  FakeLlmServer server([](const std::string&) { return std::string("{}"); });
+  LlmRequest plain = request("hello");
+  plain.images.push_back("second image");
+  for (const std::string provider : {"openai", "gemini"}) {
+    const ProviderConfig c = config(provider, provider == "gemini" ? server.geminiUrl() : server.openaiUrl());
+    auto client = makeHttpLlmClient(c, "");
+    ASSERT_TRUE(client->complete(plain));
+    EXPECT_EQ(server.bodiesSeen().back(), provider == "gemini" ? oldGeminiBody(c, plain) : oldOpenAiBody(c, plain))
+        << provider;
+    LlmRequest labelled = plain;
+    labelled.image_labels = {"(front) Locations {1} in Image 0:", "(left) Locations {} in Image 1:"};
+    labelled.image_detail = "low";
+    ASSERT_TRUE(client->complete(labelled));
+    const std::string body = server.bodiesSeen().back();
+    EXPECT_NE(body, provider == "gemini" ? oldGeminiBody(c, plain) : oldOpenAiBody(c, plain)) << "control";
+    const nlohmann::json doc = nlohmann::json::parse(body);
+    if (provider == "openai") {
+      const nlohmann::json& content = doc["messages"][1]["content"];
+      ASSERT_EQ(content.size(), 5u) << body;
+      EXPECT_EQ(content[0]["text"], "hello");
+      for (size_t i = 0; i < 2; ++i) {
+        EXPECT_EQ(content[1 + 2 * i]["type"], "text");
+        EXPECT_EQ(content[1 + 2 * i]["text"], labelled.image_labels[i]);
+        EXPECT_EQ(content[2 + 2 * i]["type"], "image_url");
+        EXPECT_EQ(content[2 + 2 * i]["image_url"]["detail"], "low");
+        EXPECT_EQ(content[2 + 2 * i]["image_url"]["url"], "data:image/png;base64," + base64Encode(plain.images[i]));
+      }
+    } else {
+      const nlohmann::json& parts = doc["contents"][0]["parts"];
+      ASSERT_EQ(parts.size(), 5u) << body;
+      for (size_t i = 0; i < 2; ++i) {
+        EXPECT_EQ(parts[1 + 2 * i]["text"], labelled.image_labels[i]);
+        EXPECT_EQ(parts[2 + 2 * i]["inline_data"]["data"], base64Encode(plain.images[i]));
+      }
+      EXPECT_EQ(body.find("detail"), std::string::npos) << "Gemini has no detail field";
+    }
+  }
+}
+
 TEST(HttpLlmClient, FourCallsAreInFlightTogether) {
   // The latency target (4 x 300 ms in < 450 ms) is measured by `aonav bench`; here the server
   // observes that all four requests overlap.

@@ -5,6 +5,7 @@
 #include <regex>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
 #include "aonav/resources.hpp"
@@ -342,6 +343,130 @@ TEST(LlmPathAgent, TheShippedPromptIsByteIdenticalInEveryArmAndTagsAppearOnlyWhe
   PromptSet empty = shippedPrompts();
   empty.high_candidate.clear();
   EXPECT_THROW(LlmPathAgent(*client, empty), InvalidArgument);
+}
+
+// A query as ProposalStep makes it: four views' images, candidates in the front and left views,
+// numbered from `first`, with the episode's earlier plans.
+PathAgentQuery viewsQuery(int first, std::vector<std::string> plans) {
+  PathAgentQuery q = armQuery("free", "free");
+  q.candidates[0].id = 10;
+  q.candidates[1].id = 20;
+  q.candidates.push_back(candidate(30, ViewDirection::kFront, {2, 0, 0}));
+  q.first_number = first;
+  q.image_views = {ViewDirection::kFront, ViewDirection::kLeft, ViewDirection::kBack, ViewDirection::kRight};
+  q.plans = std::move(plans);
+  q.decision = 2;
+  return q;
+}
+
+// llm.protocol ao-planner (AO-Planner's release, prompt_manager.py and GPT_api.py): every image
+// comes after a text label naming its view and the numbers drawn on it, with "detail": "low"; the
+// last answer's New Planning is sent as "Previous Planning" (the release's texts before the first
+// answer and for an answer without one); the numbers start at first_number and the answer's number
+// maps back to the id; the answer's New Planning is returned.
+TEST(LlmPathAgent, AoPlannerLabelsEachImageWithItsViewSendsDetailAndThePreviousPlanning) {
+  std::string action = "5";
+  FakeLlmServer server([&](const std::string&) {
+    return R"({"Thought": "t", "New Planning": "then the stairs", "Action": )" + action + "}";
+  });
+  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  PromptSet ao = shippedPrompts();
+  ao.protocol = Protocol::kAoPlanner;
+  LlmPathAgent agent(*client, ao);
+  EXPECT_EQ(agent.protocol(), Protocol::kAoPlanner);
+  const PathChoice c = agent.choose(viewsQuery(4, {"to the hall", "past the sofa"}));
+  EXPECT_EQ(c.candidate, 20) << "5 is the second shown (4, 5, 6)";
+  ASSERT_TRUE(c.new_planning.has_value());
+  EXPECT_EQ(*c.new_planning, "then the stairs");
+  const nlohmann::json body = nlohmann::json::parse(server.bodiesSeen().back());
+  const nlohmann::json& content = body["messages"][1]["content"];
+  ASSERT_EQ(content.size(), 9u) << body.dump();
+  const std::string text = content[0]["text"];
+  for (const char* line : {"\n4: in the front view", "\n5: in the left view", "\n6: in the front view"}) {
+    EXPECT_NE(text.find(line), std::string::npos) << line << "\n" << text;
+  }
+  EXPECT_EQ(text.find("1: in the"), std::string::npos) << text;
+  EXPECT_NE(text.find("\nPrevious Planning: past the sofa"), std::string::npos) << text;
+  EXPECT_EQ(text.find("to the hall"), std::string::npos) << "only the last plan, as AO-Planner";
+  const std::vector<std::string> labels = {"(front) Locations {4, 6} in Image 0:", "(left) Locations {5} in Image 1:",
+                                           "(back) Locations {} in Image 2:", "(right) Locations {} in Image 3:"};
+  const std::vector<std::string> pngs = {"png-front", "png-left", "png-back", "png-right"};
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(content[1 + 2 * i]["type"], "text");
+    EXPECT_EQ(content[1 + 2 * i]["text"], labels[i]);
+    EXPECT_EQ(content[2 + 2 * i]["image_url"]["detail"], "low");
+    EXPECT_EQ(content[2 + 2 * i]["image_url"]["url"], "data:image/png;base64," + base64Encode(pngs[i]));
+  }
+  agent.choose(viewsQuery(1, {}));
+  EXPECT_NE(server.bodiesSeen().back().find("Previous Planning: Navigation has just started, with no planning yet."),
+            std::string::npos);
+  agent.choose(viewsQuery(1, {"first plan", ""}));
+  EXPECT_NE(server.bodiesSeen().back().find("Previous Planning: No planning in last step."), std::string::npos);
+  action = "\"Stop\"";
+  EXPECT_EQ(agent.choose(viewsQuery(4, {})).candidate, -1);
+  action = "1";
+  const PathChoice unknown = agent.choose(viewsQuery(4, {}));
+  EXPECT_EQ(unknown.candidate, 10) << "1 was not shown: the first candidate (AO-Planner's rule)";
+  EXPECT_FALSE(unknown.new_planning.has_value()) << "no usable answer";
+  // Gemini: the same labels as text parts, and no detail (it has no such field).
+  ProviderConfig g = local(server.geminiUrl());
+  g.provider = "gemini";
+  auto gemini = makeHttpLlmClient(g, "");
+  action = "4";
+  LlmPathAgent(*gemini, ao).choose(viewsQuery(4, {}));
+  const std::string gbody = server.bodiesSeen().back();
+  const nlohmann::json gdoc = nlohmann::json::parse(gbody);
+  const nlohmann::json& parts = gdoc["contents"][0]["parts"];
+  ASSERT_EQ(parts.size(), 9u);
+  for (size_t i = 0; i < 4; ++i) EXPECT_EQ(parts[1 + 2 * i]["text"], labels[i]);
+  EXPECT_EQ(gbody.find("detail"), std::string::npos);
+}
+
+// llm.protocol aonav (the default) sends the request built as before the protocol existed, whatever
+// the query carries for ao-planner: the user text rendered from the template with the candidates
+// 1..k and the images alone, compared with a body built here the old way.
+TEST(LlmPathAgent, TheDefaultProtocolSendsTheOldRequest) {
+  FakeLlmServer server([](const std::string&) { return R"({"Thought": "t", "New Planning": "p", "Action": 2})"; });
+  const ProviderConfig c = local(server.openaiUrl());
+  auto client = makeHttpLlmClient(c, "");
+  const PromptSet shipped = shippedPrompts();
+  ASSERT_EQ(shipped.protocol, Protocol::kAonav);
+  LlmPathAgent agent(*client, shipped);
+  EXPECT_EQ(agent.protocol(), Protocol::kAonav);
+  PathAgentQuery q = viewsQuery(1, {"a plan"});
+  q.history = {"decision 1: candidate 2 (t)"};
+  EXPECT_EQ(agent.choose(q).candidate, 20);
+  const std::string candidates =
+      "1: in the front view, ends 1 m away at 0 deg\n2: in the left view, ends 1 m away at 90 deg\n"
+      "3: in the front view, ends 2 m away at 0 deg\n";
+  const std::string user = renderTemplate(shipped.high_user, {{"instruction", q.instruction},
+                                                              {"decision", "3"},
+                                                              {"history", "1. decision 1: candidate 2 (t)"},
+                                                              {"candidates", candidates}});
+  nlohmann::json content = nlohmann::json::array();
+  content.push_back({{"type", "text"}, {"text", user}});
+  for (const auto& png : q.images) {
+    content.push_back({{"type", "image_url"}, {"image_url", {{"url", "data:image/png;base64," + base64Encode(png)}}}});
+  }
+  nlohmann::json old = {{"model", c.model},
+                        {"messages", {{{"role", "system"}, {"content", shipped.high_system}}, {{"role", "user"}, {"content", content}}}},
+                        {"temperature", c.temperature},
+                        {"max_tokens", c.max_tokens},
+                        {"response_format", {{"type", "json_object"}}}};
+  EXPECT_EQ(server.bodiesSeen().back(), old.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+}
+
+TEST(Protocol, ParsesItsTwoNamesAndRefusesOthersNamingTheKeyAndValue) {
+  EXPECT_EQ(parseProtocol("aonav"), Protocol::kAonav);
+  EXPECT_EQ(parseProtocol("ao-planner"), Protocol::kAoPlanner);
+  EXPECT_STREQ(toString(Protocol::kAoPlanner), "ao-planner");
+  EXPECT_STREQ(toString(Protocol::kAonav), "aonav");
+  try {
+    parseProtocol("foo");
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("llm.protocol = foo: expected aonav or ao-planner", 0), 0u) << e.what();
+  }
 }
 
 TEST(PromptTemplate, RendersPlaceholdersAndNamesMissingOnes) {

@@ -5,6 +5,7 @@
 #include <functional>
 #include <future>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,7 +29,9 @@ namespace aonav::executive {
 struct ProposalCandidate {
   int id = 0;                            ///< the step's id (1..n over all views, dropped ones too): records use it
   /// The number the PathAgent's model sees, in the prompt and on the images: 1..k over the usable
-  /// candidates in this order, so it has no gaps in any arm; 0 = not shown (unusable).
+  /// candidates in this order, so it has no gaps in any arm; with llm.protocol ao-planner the same
+  /// count continued from the episode's previous decision (its last shown number + 1 .. + k);
+  /// 0 = not shown (unusable).
   int shown = 0;
   ViewDirection view = ViewDirection::kFront;
   std::vector<int> markers;              ///< the model's marker chain, 0 (the foot point) first
@@ -146,7 +149,10 @@ constexpr double kCameraCentreTolerance = 1e-3;
 /// deadline, `llm_step_deadline_s` of model time (s, in (0, 3600], llm.retry.step_deadline_s):
 /// the low-level batch may use all of it, the PathAgent what the batch left.
 /// Construct it once and run it per decision (its thread pool is started once). Borrows its
-/// parts; not thread-safe.
+/// parts; not thread-safe. When the PathAgent speaks llm.protocol ao-planner, the step remembers
+/// the episode's decisions (`decision` 0 starts an episode; a run with a decision index already
+/// seen replaces that decision and forgets the later ones): the shown numbers continue from the
+/// last decision's, and the PathAgent gets the earlier answers' "New Planning".
 class ProposalStep {
  public:
   /// `validators` makes each step's validator (empty: octreeValidatorFactory()). SafetyMode::kOracle
@@ -175,6 +181,14 @@ class ProposalStep {
   double llm_step_deadline_s_;
   ValidatorFactory validators_;
   std::unique_ptr<ThreadPool> pool_;  ///< repairs of the step's candidates run concurrently
+  /// One earlier decision of the episode (llm.protocol ao-planner).
+  struct DecisionMemory {
+    int decision = 0;
+    int first_shown = 1;                     ///< the number its first shown candidate had
+    int shown = 0;                           ///< how many candidates it showed
+    std::optional<std::string> new_planning; ///< PathChoice::new_planning
+  };
+  std::vector<DecisionMemory> episode_;
 };
 
 }  // namespace aonav::executive

@@ -17,6 +17,12 @@ struct LlmRequest {
   std::string system;               ///< system / instruction prompt
   std::string user;                 ///< user text
   std::vector<std::string> images;  ///< PNG bytes, sent after the text
+  /// Text sent just before each image (OpenAI: a text part, Gemini: a text part): empty, or one
+  /// per image. Part of the cassette key when not empty.
+  std::vector<std::string> image_labels;
+  /// OpenAI's image_url "detail" ("low", "high", "auto"); "" = not sent (the API's default, auto).
+  /// Gemini has no such field: it is not sent there. Part of the cassette key when not empty.
+  std::string image_detail;
   std::string tag;                  ///< caller's label for logs ("low:front", "high"), not sent
   /// The step deadline: no attempt, backoff or Retry-After runs past it (HttpRequest::deadline);
   /// max() = none. Not part of the cassette key.

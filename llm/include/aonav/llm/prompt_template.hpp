@@ -6,6 +6,20 @@
 
 namespace aonav::llm {
 
+/// How the PathAgent's request is laid out (llm.protocol).
+/// - kAonav (default): the text, then the views' images; candidates numbered 1..k every decision;
+///   no image detail (the provider's default), no labels, the "New Planning" not fed back.
+/// - kAoPlanner: AO-Planner's release (llm/prompting/prompt_manager.py, GPT_api.py): each image
+///   preceded by a text label "(front) Locations {1, 2} in Image 0:" and sent with OpenAI's
+///   "detail": "low"; the previous decision's "New Planning" appended as "Previous Planning: ..."
+///   ("Navigation has just started, with no planning yet." at the first decision); the shown
+///   numbers continue across the episode's decisions (ProposalStep).
+enum class Protocol { kAonav, kAoPlanner };
+
+/// "aonav" or "ao-planner". @throws InvalidArgument naming llm.protocol and the value.
+Protocol parseProtocol(const std::string& name);
+const char* toString(Protocol protocol);
+
 /// The prompts of the two LLM calls, our own text with `{{placeholder}}`s (single braces are
 /// literal, so JSON schemas can be written as they are). Shipped in config/prompts/.
 struct PromptSet {
@@ -19,6 +33,9 @@ struct PromptSet {
   /// {{safety}}, so every arm sends the same text; high_level_candidate_tagged.txt shows it.
   std::string high_candidate;
   std::string retry;        ///< {{error}}
+  /// The PathAgent request's layout (llm.protocol); not a text, kept here because it travels with
+  /// the prompts to the PathAgent.
+  Protocol protocol = Protocol::kAonav;
 };
 
 /// Replaces every {{name}} by values[name]. @throws InvalidArgument naming a placeholder that has

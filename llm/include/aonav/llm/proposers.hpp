@@ -4,6 +4,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -119,13 +120,21 @@ struct Candidate {
 struct PathAgentQuery {
   std::string instruction;
   std::vector<std::string> history;   ///< earlier decisions, oldest first
-  /// What the PathAgent may choose, in a fixed order. A model sees candidates[i] as number i + 1
-  /// (1..k, no gaps), in the prompt and on `images`, whatever the ids: the ids are the caller's
-  /// (the executive numbers every proposal of a step, dropped or not), and their gaps would tell
-  /// the safety arms apart. PathChoice::candidate is always an id.
+  /// What the PathAgent may choose, in a fixed order. A model sees candidates[i] as number
+  /// first_number + i (consecutive, no gaps), in the prompt and on `images`, whatever the ids: the
+  /// ids are the caller's (the executive numbers every proposal of a step, dropped or not), and
+  /// their gaps would tell the safety arms apart. PathChoice::candidate is always an id.
   std::vector<Candidate> candidates;
+  /// The number candidates[0] is shown as, >= 1: 1 with llm.protocol aonav; with ao-planner the
+  /// numbers continue across the episode's decisions (ProposalStep).
+  int first_number = 1;
   AgentPose agent;
-  std::vector<std::string> images;    ///< the views with candidates drawn (PNG, numbered i + 1), for LLMs
+  std::vector<std::string> images;    ///< the views with candidates drawn (PNG, numbered as shown), for LLMs
+  /// The view of each image (labels under llm.protocol ao-planner); empty = unknown.
+  std::vector<ViewDirection> image_views;
+  /// The "New Planning" of the episode's earlier answered decisions, oldest first ("" = that answer
+  /// had none); llm.protocol ao-planner shows the last one as "Previous Planning".
+  std::vector<std::string> plans;
   int decision = 0;                   ///< index of this decision in the episode
   /// No model call runs past it (what is left of the step deadline); max() = none.
   std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
@@ -138,6 +147,9 @@ constexpr int kNoSafeCandidate = -2;
 struct PathChoice {
   int candidate = -1;           ///< chosen candidate id, -1 = STOP, kNoSafeCandidate = recover
   std::string thought;          ///< the agent's reasoning; oracle outputs always say "oracle"
+  /// The model's "New Planning" when it gave a usable answer ("" = none in it); unset when no
+  /// usable answer came (not asked, call failed, unparsable) and for offline agents.
+  std::optional<std::string> new_planning;
   CallAccount account;
   std::vector<std::string> notes;  ///< fallbacks taken, parser repairs
 };
@@ -148,17 +160,21 @@ class PathAgent {
   virtual ~PathAgent() = default;
   virtual PathChoice choose(const PathAgentQuery& query) = 0;
   virtual std::string name() const = 0;
+  /// The request layout it sends (llm.protocol); offline agents send none: kAonav.
+  virtual Protocol protocol() const { return Protocol::kAonav; }
 };
 
-/// The LLM PathAgent. The model sees the candidates numbered 1..k (PathAgentQuery::candidates);
-/// its answer's number is mapped back to the candidate's id. Unusable answer: one retry with the
-/// error stated; then an unknown number takes the first candidate and an unparsable answer stops
-/// (AO-Planner's rules).
+/// The LLM PathAgent. The model sees the candidates numbered consecutively from
+/// PathAgentQuery::first_number; its answer's number is mapped back to the candidate's id.
+/// Unusable answer: one retry with the error stated; then an unknown number takes the first
+/// candidate and an unparsable answer stops (AO-Planner's rules). The request's layout is
+/// PromptSet::protocol's (llm.protocol).
 class LlmPathAgent final : public PathAgent {
  public:
   LlmPathAgent(LlmClient& client, PromptSet prompts);
   PathChoice choose(const PathAgentQuery& query) override;
   std::string name() const override { return "llm:" + client_.describe(); }
+  Protocol protocol() const override { return prompts_.protocol; }
 
  private:
   LlmClient& client_;
