@@ -23,7 +23,7 @@ add_executable(aonav
 )
 target_include_directories(aonav SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav PRIVATE
-  aonav::benchmarks aonav::evaluation aonav::executive aonav::perception aonav::planning aonav::control aonav::sim aonav::llm
+  aonav::benchmarks aonav::distill aonav::evaluation aonav::executive aonav::perception aonav::planning aonav::control aonav::sim aonav::llm
   nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::HTTPLIB opencv_core opencv_imgproc opencv_imgcodecs yaml-cpp aonav_warnings)
 # The version recorded in every run's setup (run_setup.cpp): git describe at every build.
 add_custom_target(aonav_version

@@ -86,6 +86,10 @@ aonav_add_test_suite(evaluation
   LIBS aonav::evaluation aonav::control aonav::resources nlohmann_json::nlohmann_json yaml-cpp)
 target_include_directories(aonav_evaluation_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
+aonav_add_test_suite(distill
+  SOURCES distill/label_check_test.cpp
+  LIBS aonav::distill aonav::evaluation aonav::sim)
+
 # The collision regression corpus: one test per case folder, discovered when ctest runs (a case
 # added under tests/regression/cases is picked up without rebuilding).
 add_executable(aonav_regression_tests regression/regression_cases_test.cpp)
