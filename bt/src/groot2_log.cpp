@@ -177,7 +177,8 @@ struct Groot2LogFile {
     if (std::fwrite(bytes.data(), 1, bytes.size(), file) != bytes.size() || std::fflush(file) != 0) {
       const int error = errno;
       failed = true;  // nothing more is attempted; the error ends the run
-      throw TransitionLogError(name + ": cannot write the .btlog: " + (error != 0 ? std::strerror(error) : "write failed"));
+      throw TransitionLogError(name + ": cannot write the .btlog: " +
+                               (error != 0 ? std::strerror(error) : "write failed"));
     }
     written += bytes.size();
   }
@@ -225,7 +226,9 @@ TransitionObserver Groot2Log::observer(TransitionObserver next) const {
         next(seconds, node, from, to);
         file->record(seconds, node, to);
       },
-      [next](double seconds, const std::string& node, const std::string& message) { next.error(seconds, node, message); });
+      [next](double seconds, const std::string& node, const std::string& message) {
+        next.error(seconds, node, message);
+      });
 }
 
 void Groot2Log::start(const Tree& tree, const BehaviorTreeFactory& factory) {

@@ -45,7 +45,9 @@ struct Btlog {
 
 std::uint64_t littleEndian(const std::string& bytes, size_t at, int count) {
   std::uint64_t value = 0;
-  for (int i = count - 1; i >= 0; --i) value = (value << 8) | static_cast<unsigned char>(bytes[at + static_cast<size_t>(i)]);
+  for (int i = count - 1; i >= 0; --i) {
+    value = (value << 8) | static_cast<unsigned char>(bytes[at + static_cast<size_t>(i)]);
+  }
   return value;
 }
 
