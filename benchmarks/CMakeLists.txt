@@ -14,14 +14,15 @@ add_library(aonav_benchmarks
   src/overlap.cpp
   src/report.cpp
   src/throughput.cpp
+  src/bench_sections.cpp
+  src/bench_driver.cpp
 )
 add_library(aonav::benchmarks ALIAS aonav_benchmarks)
 target_include_directories(aonav_benchmarks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(aonav_benchmarks SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav_benchmarks
-  PUBLIC aonav::executive aonav::perception aonav::planning
-  PRIVATE aonav::control aonav::sim aonav::llm PkgConfig::HTTPLIB Threads::Threads nlohmann_json::nlohmann_json
-          aonav_warnings)
+  PUBLIC aonav::executive aonav::perception aonav::planning nlohmann_json::nlohmann_json
+  PRIVATE aonav::control aonav::sim aonav::llm PkgConfig::HTTPLIB Threads::Threads aonav_warnings)
 
 if(AONAV_BUILD_BENCHMARKS)
   add_executable(aonav_core_benchmarks core_benchmarks.cpp)
