@@ -73,56 +73,114 @@ void judge(const sim::Scene& scene, const sim::OracleRobot& robot, double floor_
   e.reachable_free += reachable && !collides;
 }
 
-}  // namespace
+// The two sides of an evaluation, keyed by scene and location id (the locations of two scenes share
+// ids).
+struct EvaluationSides {
+  std::vector<std::string> files;  // the labels files
+  std::map<std::string, json> labels, reference;
+};
 
-json evaluateLabels(const std::string& labels_argument, const std::string& reference_file,
-                    const executive::AonavConfig& config, std::ostream& log) {
+EvaluationSides readSides(const std::string& labels_argument, const std::string& reference_file,
+                          std::ostream& log) {
   if (reference_file.empty())
     throw InvalidArgument("--evaluate: give the reference labels with --reference REF");
-  const std::vector<std::string> files = labelsFilesOf(labels_argument);
-  if (files.empty())
+  EvaluationSides sides;
+  sides.files = labelsFilesOf(labels_argument);
+  if (sides.files.empty())
     throw InvalidArgument("--evaluate " + labels_argument +
                           ": no scene of its scenes.json has labels yet");
-  for (const std::string& f : files) {
+  for (const std::string& f : sides.files) {
     if (!recordFileExists(f)) throw InvalidArgument("--evaluate " + f + ": no such labels file");
   }
   if (!recordFileExists(reference_file))
     throw InvalidArgument("--reference " + reference_file + ": no such file");
-  // Keyed by scene and location id: the locations of two scenes share ids.
-  std::map<std::string, json> labels;
-  for (const std::string& f : files) labels.merge(readRecords(f, &log, true));
-  auto reference = readRecords(reference_file, &log, true);
-  if (labels.empty()) throw InvalidArgument("--evaluate " + labels_argument + ": no label records");
+  for (const std::string& f : sides.files) sides.labels.merge(readRecords(f, &log, true));
+  sides.reference = readRecords(reference_file, &log, true);
+  if (sides.labels.empty())
+    throw InvalidArgument("--evaluate " + labels_argument + ": no label records");
   // One scene on each side under two names (two copies of a scan): joined by location id alone; the
-  // poses must then agree (checked below for every joined location).
+  // poses must then agree (checked for every joined location).
   auto scenesOf = [](const std::map<std::string, json>& records) {
     std::set<std::string> out;
     for (const auto& [key, r] : records) out.insert(key.substr(0, key.rfind('\n')));
     return out;
   };
-  const std::set<std::string> label_scenes = scenesOf(labels),
-                              reference_scenes = scenesOf(reference);
+  const std::set<std::string> label_scenes = scenesOf(sides.labels),
+                              reference_scenes = scenesOf(sides.reference);
   if (label_scenes.size() == 1 && reference_scenes.size() == 1 &&
       label_scenes != reference_scenes) {
     log << "aonav pseudolabels: the reference's scene " << shortPrefix(*reference_scenes.begin())
         << " is taken as the labels' " << shortPrefix(*label_scenes.begin())
         << " (one scene on each side): joined by location id\n";
     std::map<std::string, json> rekeyed;
-    for (auto& [key, r] : reference) {
+    for (auto& [key, r] : sides.reference) {
       rekeyed.emplace(*label_scenes.begin() + "\n" + r["location_id"].get<std::string>(),
                       std::move(r));
     }
-    reference = std::move(rekeyed);
+    sides.reference = std::move(rekeyed);
   }
-  const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
+  return sides;
+}
+
+// The three sets' scores of one joined location: `labelled` its label record, `reference` its
+// reference record.
+struct SetScores {
   LabelSetScores raw, safe, ref;
+};
+
+void scoreLocation(const sim::Scene& scene, const sim::OracleRobot& robot, double floor_band,
+                   const AgentPose& agent, const std::string& id, const json& labelled,
+                   const json& reference, const std::string& reference_file, SetScores& scores) {
+  std::vector<Eigen::Vector3d> raw_points, safe_points, ref_points;
+  for (const json& w : labelled["waypoints"]) {
+    // A label set without raw/safe (a reference file) counts each waypoint as both.
+    const json& rp = w.contains("raw") ? w["raw"] : w;
+    const json& sp = w.contains("raw") ? w.value("safe", json()) : w;
+    const json label = {{"location_id", id},
+                        {"candidate", w.value("candidate", json())},
+                        {"verdict", w.value("verdict", json())}};
+    json safe_label = label;
+    const json truth = w.value("truth", json::object());
+    safe_label["unobserved"] =
+        truth.is_object() && truth.value("safe_failure_in_unobserved_space", false);
+    if (rp.is_object()) judge(scene, robot, floor_band, agent, rp, scores.raw, raw_points, label);
+    if (sp.is_object())
+      judge(scene, robot, floor_band, agent, sp, scores.safe, safe_points, safe_label);
+  }
+  // A labels.jsonl given as the reference: its navmesh reference waypoints.
+  const json& reference_points =
+      reference.contains("reference") ? reference["reference"] : reference["waypoints"];
+  if (!reference_points.is_array())
+    throw InvalidArgument(reference_file + ": location " + id + ": no waypoints");
+  for (const json& w : reference_points) {
+    judge(scene, robot, floor_band, agent, w, scores.ref, ref_points, {{"location_id", id}});
+  }
+  for (auto [set, points] :
+       {std::pair<LabelSetScores*, std::vector<Eigen::Vector3d>*>{&scores.raw, &raw_points},
+        {&scores.safe, &safe_points}}) {
+    if (const auto d = sim::setDistance(*points, ref_points)) {
+      ++set->compared;
+      set->chamfer += d->chamfer;
+      set->hausdorff += d->hausdorff;
+    }
+  }
+}
+
+}  // namespace
+
+json evaluateLabels(const std::string& labels_argument, const std::string& reference_file,
+                    const executive::AonavConfig& config, std::ostream& log) {
+  const EvaluationSides sides = readSides(labels_argument, reference_file, log);
+  const std::map<std::string, json>& labels = sides.labels;
+  const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
+  SetScores scores;
   size_t joined = 0, missing = 0;
   std::shared_ptr<const sim::Scene> scene;  // one scene at a time: the keys are grouped by scene
   json scenes = json::array();
   for (const auto& [key, r] : labels) {
     const std::string id = r["location_id"].get<std::string>();
-    const auto it = reference.find(key);
-    if (it == reference.end()) {
+    const auto it = sides.reference.find(key);
+    if (it == sides.reference.end()) {
       ++missing;
       continue;
     }
@@ -143,42 +201,8 @@ json evaluateLabels(const std::string& labels_argument, const std::string& refer
           sim::Scene::load(source, executive::sceneLoadFor(config, r.value("scene_id", source)));
       scenes.push_back(source);
     }
-    const AgentPose& agent = here;
-    std::vector<Eigen::Vector3d> raw_points, safe_points, ref_points;
-    for (const json& w : r["waypoints"]) {
-      // A label set without raw/safe (a reference file) counts each waypoint as both.
-      const json& rp = w.contains("raw") ? w["raw"] : w;
-      const json& sp = w.contains("raw") ? w.value("safe", json()) : w;
-      const json label = {{"location_id", id},
-                          {"candidate", w.value("candidate", json())},
-                          {"verdict", w.value("verdict", json())}};
-      json safe_label = label;
-      const json truth = w.value("truth", json::object());
-      safe_label["unobserved"] =
-          truth.is_object() && truth.value("safe_failure_in_unobserved_space", false);
-      if (rp.is_object())
-        judge(*scene, robot, config.validator.floor_band, agent, rp, raw, raw_points, label);
-      if (sp.is_object())
-        judge(*scene, robot, config.validator.floor_band, agent, sp, safe, safe_points, safe_label);
-    }
-    // A labels.jsonl given as the reference: its navmesh reference waypoints.
-    const json& reference_points =
-        it->second.contains("reference") ? it->second["reference"] : it->second["waypoints"];
-    if (!reference_points.is_array())
-      throw InvalidArgument(reference_file + ": location " + id + ": no waypoints");
-    for (const json& w : reference_points) {
-      judge(*scene, robot, config.validator.floor_band, agent, w, ref, ref_points,
-            {{"location_id", id}});
-    }
-    for (auto [set, points] :
-         {std::pair<LabelSetScores*, std::vector<Eigen::Vector3d>*>{&raw, &raw_points},
-          {&safe, &safe_points}}) {
-      if (const auto d = sim::setDistance(*points, ref_points)) {
-        ++set->compared;
-        set->chamfer += d->chamfer;
-        set->hausdorff += d->hausdorff;
-      }
-    }
+    scoreLocation(*scene, robot, config.validator.floor_band, here, id, r, it->second,
+                  reference_file, scores);
   }
   if (joined == 0) {
     throw InvalidArgument(
@@ -186,6 +210,7 @@ json evaluateLabels(const std::string& labels_argument, const std::string& refer
         " labelled locations is in it (joined by scene and location id); give the reference of the "
         "same scenes");
   }
+  const std::vector<std::string>& files = sides.files;
   return json{
       {"labels", files.size() == 1 ? json(files.front()) : json(files)},
       {"reference", reference_file},
@@ -193,9 +218,9 @@ json evaluateLabels(const std::string& labels_argument, const std::string& refer
       {"scenes", scenes},
       {"locations", joined},
       {"locations_without_reference", missing},
-      {"raw", raw.toJson()},
-      {"safety_checked", safe.toJson()},
-      {"reference_set", ref.toJson()},
+      {"raw", scores.raw.toJson()},
+      {"safety_checked", scores.safe.toJson()},
+      {"reference_set", scores.ref.toJson()},
       {"rule",
        "per location, Chamfer = 1/2 mean over labels of the nearest reference waypoint + 1/2 "
        "mean over reference waypoints of the nearest label, Hausdorff = the larger largest "
