@@ -87,7 +87,7 @@ aonav_add_test_suite(evaluation
 target_include_directories(aonav_evaluation_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 aonav_add_test_suite(distill
-  SOURCES distill/label_check_test.cpp
+  SOURCES distill/label_check_test.cpp distill/label_records_test.cpp
   LIBS aonav::distill aonav::evaluation aonav::sim)
 
 # The collision regression corpus: one test per case folder, discovered when ctest runs (a case
