@@ -28,6 +28,7 @@
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/output_paths.hpp"
 #include "aonav/common/record_file_reader.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/evaluation/mesh_judge.hpp"
@@ -467,6 +468,11 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
             << " already in " << results << "\n";
   const auto t0 = std::chrono::steady_clock::now();
   const std::string log = (fs::path(out) / "bt_transitions.log").string();
+  // Each episode's tree run as Groot2's replay file, btlog/ARM/ID.btlog (arms may share a folder;
+  // episode ids are file names already, sim::readEpisodes checks them); a resume leaves the files
+  // of the episodes it skips.
+  const std::string btlogs = (fs::path(out) / "btlog" / arm).string();
+  createFolders(btlogs);
   std::vector<executive::EpisodeOutcome> outcomes;
   int captured = 0;
   for (size_t k = 0; k < todo.size(); ++k) {
@@ -491,7 +497,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
       executive::AonavConfig episode_config = config;
       episode_config.scene_load = source.load;
       ran = evaluation::runJudgedEpisode(e, scene, episode_config, environmentVariable, log, capture_dir,
-                                         /*keep_choice_images=*/true);
+                                         /*keep_choice_images=*/true, pathUnder(btlogs, e.episode_id + ".btlog"));
     } catch (const bt::TransitionLogError& x) {
       // A file of the run that cannot be written (a full disk) ends the run, naming it: it is not
       // an episode's failure.

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <optional>
 
 #include <octomap/OcTree.h>
 
@@ -14,6 +15,7 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/bt/bt_nodes.hpp"
+#include "aonav/bt/groot2_log.hpp"
 
 namespace aonav::executive {
 
@@ -543,7 +545,8 @@ void checkNavigationTree(const AonavConfig& config) {
 
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
                           const SecretLookup& secrets, const std::string& transition_log,
-                          const std::vector<DecisionObserver*>& observers, ValidatorFactory validators) {
+                          const std::vector<DecisionObserver*>& observers, ValidatorFactory validators,
+                          const std::string& btlog) {
   const auto t0 = std::chrono::steady_clock::now();
   if (config.safety == SafetyMode::kOracle && !validators) {
     throwInvalid("safety.mode", "oracle",
@@ -593,7 +596,13 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
     const std::uint64_t limit = config.max_transition_log_bytes > reserve ? config.max_transition_log_bytes - reserve : 0;
     observer = bt::fileTransitionLog(transition_log, limit, "executive.max_transition_log_bytes");
   }
+  std::optional<bt::Groot2Log> groot2;
+  if (!btlog.empty()) {
+    groot2.emplace(btlog, config.max_transition_log_bytes);
+    observer = groot2->observer(std::move(observer));
+  }
   bt::Tree tree = factory.createTree(factory.mainTree(), blackboard, observer);
+  if (groot2) groot2->start(tree, factory);
   ctx.tree = &tree;
   NodeStatus status = NodeStatus::kRunning;
   // Every step of the robot (an action while the episode runs, or a decision up to the cap) renews

@@ -11,10 +11,12 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <tinyxml2.h>
 
 #include "aonav/sim/episode.hpp"
 #include "aonav/sim/episode_generator.hpp"
@@ -618,6 +620,136 @@ TEST(EpisodeFiles, AGeneratedSplitSaysItsScaleAndARunAtAnotherScaleIsRefused) {
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   const std::string saved = (fs::path(generated) / "episodes.json.gz").string();
   EXPECT_EQ(sim::sceneFrames(sim::readEpisodes(saved), saved).at(mesh).scale, 0.01);
+}
+
+
+// A .btlog (BehaviorTree.CPP's FileLogger2 file, what Groot2 replays) read as its format says:
+// "BTCPP4-FileLogger2", protocol 1, int32 XML length, the XML, int64 start, 9-byte records (6 bytes
+// of microseconds, uint16 uid, uint8 status), all little-endian. The uid -> node name map comes
+// from the XML's `_uid` attributes.
+struct Replay {
+  std::map<int, std::string> names;  // uid -> name (ID for a SubTree)
+  size_t uid_attributes = 0;
+  std::vector<std::tuple<std::uint64_t, int, int>> records;  // (microseconds, uid, status)
+  size_t trailing_bytes = 0;
+};
+
+Replay readReplay(const fs::path& file) {
+  const std::string bytes = testing::readWholeFile(file);
+  auto le = [&](size_t at, int n) {
+    std::uint64_t v = 0;
+    for (int i = n - 1; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(bytes[at + static_cast<size_t>(i)]);
+    return v;
+  };
+  Replay replay;
+  EXPECT_GT(bytes.size(), 23u) << file;
+  if (bytes.size() <= 23) return replay;
+  EXPECT_EQ(bytes.substr(0, 19), std::string("BTCPP4-FileLogger2\x01", 19)) << file;
+  const size_t xml_size = le(19, 4);
+  EXPECT_GE(bytes.size(), 23 + xml_size + 8) << file;
+  if (bytes.size() < 23 + xml_size + 8) return replay;
+  tinyxml2::XMLDocument doc;
+  EXPECT_EQ(doc.Parse(bytes.data() + 23, xml_size), tinyxml2::XML_SUCCESS) << file;
+  std::vector<const tinyxml2::XMLElement*> stack;
+  if (const tinyxml2::XMLElement* root = doc.FirstChildElement("root")) {
+    for (auto* t = root->FirstChildElement("BehaviorTree"); t != nullptr; t = t->NextSiblingElement("BehaviorTree")) {
+      stack.push_back(t);
+    }
+  }
+  while (!stack.empty()) {
+    const tinyxml2::XMLElement* e = stack.back();
+    stack.pop_back();
+    for (auto* c = e->FirstChildElement(); c != nullptr; c = c->NextSiblingElement()) stack.push_back(c);
+    if (const char* uid = e->Attribute("_uid")) {
+      ++replay.uid_attributes;
+      const char* name = std::string(e->Name()) == "SubTree" ? e->Attribute("ID") : e->Attribute("name");
+      replay.names[std::stoi(uid)] = name != nullptr ? name : "";
+    }
+  }
+  size_t at = 23 + xml_size + 8;
+  for (; at + 9 <= bytes.size(); at += 9) {
+    replay.records.emplace_back(le(at, 6), static_cast<int>(le(at + 6, 2)), static_cast<int>(le(at + 8, 1)));
+  }
+  replay.trailing_bytes = bytes.size() - at;
+  return replay;
+}
+
+// "NAME NEW" of each transition line of one episode in bt_transitions.log ("[t]: NAME PREV -> NEW").
+std::vector<std::string> loggedTransitions(const std::string& log, const std::string& episode_id) {
+  std::vector<std::string> out;
+  std::istringstream lines(log);
+  bool inside = false;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("=== episode " + episode_id + " arm ", 0) == 0) {
+      inside = line.find(" begins ===") != std::string::npos;
+      continue;
+    }
+    const size_t arrow = line.rfind(" -> ");
+    const size_t colon = line.find("]: ");
+    if (!inside || arrow == std::string::npos || colon == std::string::npos) continue;
+    if (line.find(" ERROR: ") != std::string::npos) continue;  // an error message, not a transition
+    const std::string before = line.substr(colon + 3, arrow - colon - 3);  // "NAME PREV"
+    out.push_back(before.substr(0, before.rfind(' ')) + " " + line.substr(arrow + 4));
+  }
+  return out;
+}
+
+// Each episode's tree run is also a Groot2 replay file, btlog/ARM/ID.btlog: every node numbered
+// once, and the transitions those of bt_transitions.log, node for node. A resume keeps the files of
+// the episodes it skips; a file that cannot be written ends the run naming it.
+TEST(RunCommand, EachEpisodeGetsAGroot2ReplayFileOfItsTransitions) {
+  ScratchDirectory dir;
+  sim::EpisodeSet set = episodes(2);
+  set.episodes[1].episode_id = "b-2.x_y";
+  const std::string file = dir / "two.json.gz";
+  sim::writeEpisodes(set, file);
+  const std::string out = dir / "run";
+  const CommandResult r = run(file, out);
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const std::string log = testing::readWholeFile(fs::path(out) / "bt_transitions.log");
+  const std::vector<std::pair<std::string, fs::path>> files{
+      {"1", fs::path(out) / "btlog" / "repair" / "1.btlog"},
+      {"b-2.x_y", fs::path(out) / "btlog" / "repair" / "b-2.x_y.btlog"}};
+  const char* statuses[] = {"IDLE", "RUNNING", "SUCCESS", "FAILURE"};
+  for (const auto& [id, path] : files) {
+    ASSERT_TRUE(fs::is_regular_file(path)) << path;
+    const Replay replay = readReplay(path);
+    EXPECT_EQ(replay.trailing_bytes, 0u) << path;
+    // uids 1..N, each once.
+    ASSERT_FALSE(replay.names.empty()) << path;
+    EXPECT_EQ(replay.uid_attributes, replay.names.size()) << path << ": a uid given twice";
+    EXPECT_EQ(replay.names.begin()->first, 1);
+    EXPECT_EQ(replay.names.rbegin()->first, static_cast<int>(replay.names.size()));
+    std::vector<std::string> replayed;
+    std::uint64_t last = 0;
+    for (const auto& [usec, uid, status] : replay.records) {
+      EXPECT_GE(usec, last) << path << ": times go back";
+      last = usec;
+      ASSERT_TRUE(replay.names.count(uid)) << path << ": uid " << uid;
+      ASSERT_GE(status, 0);
+      ASSERT_LE(status, 3);
+      replayed.push_back(replay.names.at(uid) + " " + statuses[status]);
+    }
+    const std::vector<std::string> logged = loggedTransitions(log, id);
+    EXPECT_GT(logged.size(), 2u) << "positive control: the text log has episode " << id << "'s transitions";
+    EXPECT_EQ(replayed, logged) << path;
+    ASSERT_FALSE(replay.records.empty());
+    EXPECT_EQ(std::get<1>(replay.records.back()), 1) << "the root ends the episode, halted";
+    EXPECT_EQ(std::get<2>(replay.records.back()), 0);
+  }
+  // A resume runs nothing and leaves the files as they are.
+  const std::string first = testing::readWholeFile(files[0].second);
+  const CommandResult again = run(file, out);
+  ASSERT_EQ(again.exit_code, 0) << again.describe();
+  EXPECT_NE(again.err.find("0 episode(s) to run"), std::string::npos) << again.describe();
+  EXPECT_EQ(testing::readWholeFile(files[0].second), first);
+  // A replay file that cannot be created (a folder in its place) ends the run, exit 2, naming it.
+  const std::string blocked = dir / "blocked";
+  const fs::path in_the_way = fs::path(blocked) / "btlog" / "repair" / "1.btlog";
+  fs::create_directories(in_the_way);
+  const CommandResult refused = run(file, blocked);
+  EXPECT_EQ(refused.exit_code, 2) << refused.describe();
+  EXPECT_NE(refused.err.find(in_the_way.string()), std::string::npos) << refused.describe();
 }
 
 }  // namespace

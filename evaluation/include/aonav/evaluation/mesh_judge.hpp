@@ -53,10 +53,12 @@ class ChoiceImages final : public executive::DecisionObserver {
 };
 
 /// runEpisode with the scene's MeshJudge (capturing into `capture_dir` when not empty) and
-/// ChoiceImages observing it: the episode as `aonav run` records it.
+/// ChoiceImages observing it: the episode as `aonav run` records it (its Groot2 replay file in
+/// `btlog` when not empty, see executive::runEpisode).
 executive::EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
                                            const executive::AonavConfig& config,
                                            const executive::SecretLookup& secrets, const std::string& transition_log,
-                                           const std::string& capture_dir = "", bool keep_choice_images = false);
+                                           const std::string& capture_dir = "", bool keep_choice_images = false,
+                                           const std::string& btlog = "");
 
 }  // namespace aonav::evaluation

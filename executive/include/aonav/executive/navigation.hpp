@@ -242,9 +242,13 @@ struct EpisodeOutcome {
 /// to it fails.
 /// `validators` replaces the octree validator of the live map for judging, repairing and guarding
 /// (evaluation::runJudgedEpisode passes the mesh judge in the oracle arm); empty = the map's.
-/// @throws InvalidArgument for safety.mode = oracle without `validators`.
+/// When `btlog` is not empty, the tree's run is also written to that file (created or emptied) as
+/// Groot2's replay file (bt::Groot2Log), at most executive.max_transition_log_bytes of it.
+/// @throws InvalidArgument for safety.mode = oracle without `validators`; bt::TransitionLogError
+/// naming `btlog` when it cannot be written.
 EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
                           const AonavConfig& config, const SecretLookup& secrets, const std::string& transition_log,
-                          const std::vector<DecisionObserver*>& observers = {}, ValidatorFactory validators = {});
+                          const std::vector<DecisionObserver*>& observers = {}, ValidatorFactory validators = {},
+                          const std::string& btlog = {});
 
 }  // namespace aonav::executive
