@@ -163,7 +163,12 @@ TEST(HostileTrees, AFailedTransitionLogWriteIsAnErrorNamingTheFile) {
   const CommandResult r = runAonav({"run", "--out", dir / "run", "--set", "run.episodes=1", "--set", "sim.view_size=64",
                                     "--set", "executive.max_decisions=5"},
                                    CommandLimits{60.0, 2ull << 30, 8000});
-  EXPECT_REFUSED(r, "bt_transitions.log");
+  // Under an 8000-byte file limit the first transition log to pass it is named: the text log or
+  // the episode's Groot2 replay file (its tree XML alone is over 8000 bytes).
+  EXPECT_REFUSED(r, "aonav run: error: ");
+  EXPECT_TRUE(r.err.find("bt_transitions.log") != std::string::npos ||
+              r.err.find("btlog/repair/1.btlog") != std::string::npos)
+      << r.describe();
 }
 
 // ---- configuration ----
