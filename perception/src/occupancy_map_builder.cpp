@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -49,6 +50,15 @@ void applySensorModel(const OccupancyMapParams& params, octomap::OcTree& tree) {
 }
 
 namespace {
+
+// Sub-voxel evidence: two neighbouring returns lie on one surface when a plane through both passes
+// at least this far (m) from the camera; a larger jump in inverse depth is an occlusion edge.
+constexpr double kEdgeDistance = 0.25;
+// ... and down to this (m) when the three returns along the step lie on one plane (a wall the
+// camera looks along).
+constexpr double kGrazingDistance = 0.02;
+// Sub-voxel evidence: voxels a return's box may reach beyond its own along each axis.
+constexpr int kMaxSpill = 4;
 
 using octomap::OcTree;
 using octomap::OcTreeKey;
@@ -109,6 +119,135 @@ struct GridBox {
   size_t index(const OcTreeKey& k) const { return index(k[0], k[1], k[2]); }
 };
 
+
+// The surface each return of one depth view stands for: its sub-voxel evidence box (W). A return
+// (u, v) at depth d stands for the surface toward a neighbour on the same surface (sameSurface):
+// up to halfway to its return and to the centre of each of the 4 pixel cells between such
+// neighbours (the bilinear surface between the returns lies in the box of those points), and where
+// the three pixels are not on one plane (a crease, a convex corner bulging beyond the chord), up to
+// that neighbour's ray at depth d. Toward a neighbour across a depth jump (an occlusion edge) the
+// surface ends somewhere before that neighbour's ray: up to its ray at depth d, not halfway to a
+// return on another surface; where the neighbour is the nearer one (this return is beside an
+// occluder), what lies behind the occluder in this voxel is unseen and the box is partial. Beside a
+// pixel without a return or on the image's border the box reaches that (maybe virtual) neighbour's
+// ray and is partial (the surface may go on out of view). Then the part of the voxels behind the
+// surface, hidden from this camera, is taken in: the box is swept away from the camera along the
+// return's ray as far as any swept point can stay inside a voxel the box touches (a thin object's
+// unseen back face, the side of an object behind its silhouette). Then grown by the depth noise.
+class ReturnSurfaces {
+ public:
+  // Fills `points` with every pixel's return (W; NaN where there is none), computed as
+  // X_WC * unproject(u, v, d) with the pixel offset `offset`.
+  ReturnSurfaces(const DepthView& view, double offset, double resolution, double noise,
+                 std::vector<Eigen::Vector3f>& points)
+      : view_(view), k_(view.camera.intrinsics()), offset_(offset), res_(resolution), noise_(noise),
+        camera_W_(view.X_WC.translation().cast<float>()), points_(points) {
+    points_.resize(static_cast<size_t>(k_.width) * k_.height);
+    for (int v = 0; v < k_.height; ++v) {
+      for (int u = 0; u < k_.width; ++u) {
+        const float d = depth(u, v);
+        Eigen::Vector3f& q = points_[static_cast<size_t>(v) * k_.width + u];
+        q = !(d > 0.0f) || std::isinf(d) ? Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN())
+                                         : rayAtDepth(u, v, d);
+      }
+    }
+  }
+
+  SubVoxelEvidence::Box box(int u, int v, double d, const Eigen::Vector3f& q) const {
+    SubVoxelEvidence::Box b{q, q, false};
+    auto grow = [&b](const Eigen::Vector3f& x) {
+      b.lo = b.lo.cwiseMin(x);
+      b.hi = b.hi.cwiseMax(x);
+    };
+    for (int dv = -1; dv <= 1; ++dv) {
+      for (int du = -1; du <= 1; ++du) {
+        if (du == 0 && dv == 0) continue;
+        const Eigen::Vector3f* n = at(u + du, v + dv);
+        if (n == nullptr) {
+          b.partial = true;
+          grow(rayAtDepth(u + du, v + dv, d));
+        } else if (!sameSurface(u, v, du, dv, d)) {
+          grow(rayAtDepth(u + du, v + dv, d));
+          if (depth(u + du, v + dv) < d) b.partial = true;
+        } else {
+          grow(0.5f * (q + *n));
+          if (!planar(u, v, du, dv, d)) grow(rayAtDepth(u + du, v + dv, d));
+        }
+      }
+    }
+    for (int dv : {-1, 1}) {
+      for (int du : {-1, 1}) {
+        const Eigen::Vector3f *a = at(u + du, v), *c = at(u, v + dv), *e = at(u + du, v + dv);
+        if (a != nullptr && c != nullptr && e != nullptr && sameSurface(u, v, du, 0, d) &&
+            sameSurface(u, v, 0, dv, d) && sameSurface(u, v, du, dv, d)) {
+          grow(0.25f * (q + *a + *c + *e));
+        }
+      }
+    }
+    const Eigen::Vector3f away = behind(q, b);
+    const Eigen::Vector3f lo = b.lo, hi = b.hi;
+    grow(lo + away);
+    grow(hi + away);
+    b.lo.array() -= static_cast<float>(noise_);
+    b.hi.array() += static_cast<float>(noise_);
+    return b;
+  }
+
+ private:
+  float depth(int u, int v) const { return view_.depth.data[static_cast<size_t>(v) * k_.width + u]; }
+  const Eigen::Vector3f* at(int u, int v) const {
+    if (u < 0 || v < 0 || u >= k_.width || v >= k_.height) return nullptr;
+    const Eigen::Vector3f& x = points_[static_cast<size_t>(v) * k_.width + u];
+    return std::isnan(x.x()) ? nullptr : &x;
+  }
+  // The point of pixel (u, v)'s ray at depth d (W), as CameraModel::unproject computes it.
+  Eigen::Vector3f rayAtDepth(int u, int v, double d) const {
+    const double x = u - offset_ - k_.cx, y = v - offset_ - k_.cy;
+    return (view_.X_WC * Eigen::Vector3d(x * d / k_.fx, y * d / k_.fy, d)).cast<float>();
+  }
+  // The middle return lies off the chord of its two neighbours by about |second difference of
+  // 1/z| * z^2 / 2 in depth: planar when that is within the noise (0.1 mm at least).
+  bool planar(int u, int v, int du, int dv, double d) const {
+    if (at(u - du, v - dv) == nullptr) return false;
+    const double inv = 1.0 / d, inv_n = 1.0 / depth(u + du, v + dv), inv_o = 1.0 / depth(u - du, v - dv);
+    return 0.5 * std::fabs(inv_n + inv_o - 2.0 * inv) * d * d <= std::max(noise_, 1e-4);
+  }
+  // On the same surface as the return at depth d: a plane through both returns passing at least
+  // `distance` from the camera changes the inverse depth by at most (|du| / fx + |dv| / fy) /
+  // distance between them. Any such plane at kEdgeDistance; down to kGrazingDistance (a wall the
+  // camera looks along) when the three returns lie on one plane.
+  bool within(int u, int v, int du, int dv, double d, double distance) const {
+    const double step = (std::abs(du) / k_.fx + std::abs(dv) / k_.fy) / distance;
+    return std::fabs(1.0 / depth(u + du, v + dv) - 1.0 / d) <= step;
+  }
+  bool sameSurface(int u, int v, int du, int dv, double d) const {
+    return within(u, v, du, dv, d, kEdgeDistance) ||
+           (within(u, v, du, dv, d, kGrazingDistance) && planar(u, v, du, dv, d));
+  }
+  // How far behind the surface to sweep the box b of return q: while any swept point can still be
+  // inside a voxel the box touches (the box grown to voxel faces, G): along each axis the point of
+  // the box nearest G's far face in the ray's direction leaves G last, so no swept point is inside
+  // G beyond the least of those distances.
+  Eigen::Vector3f behind(const Eigen::Vector3f& q, const SubVoxelEvidence::Box& b) const {
+    const Eigen::Vector3f dir = (q - camera_W_).normalized();
+    double reach = std::sqrt(3.0) * res_ * (2 * kMaxSpill + 1);  // at most the spill's reach
+    for (int a = 0; a < 3; ++a) {
+      const double step = std::fabs(static_cast<double>(dir[a]));
+      if (step < 1e-9) continue;
+      const double far = dir[a] > 0 ? (std::floor(b.hi[a] / res_) + 1.0) * res_ - b.lo[a]
+                                    : b.hi[a] - std::floor(b.lo[a] / res_) * res_;
+      reach = std::min(reach, far / step);
+    }
+    return dir * static_cast<float>(reach);
+  }
+
+  const DepthView& view_;
+  const CameraIntrinsics& k_;
+  double offset_, res_, noise_;
+  Eigen::Vector3f camera_W_;
+  std::vector<Eigen::Vector3f>& points_;
+};
+
 }  // namespace
 
 class OccupancyMapBuilder::Impl {
@@ -147,81 +286,8 @@ class OccupancyMapBuilder::Impl {
     out.hit_keys.reserve(out.hit_keys.size() + static_cast<size_t>(k.width) * k.height / 4);
     const bool boxes = evidence_ != nullptr;
     // With evidence, every return's point first (NaN where there is none), for its neighbours.
-    std::vector<Eigen::Vector3f>& points = out.points;
-    if (boxes) {
-      points.resize(static_cast<size_t>(k.width) * k.height);
-      for (int v = 0; v < k.height; ++v) {
-        const float* row = view.depth.data.data() + static_cast<size_t>(v) * k.width;
-        const double row_y = v - offset - k.cy;
-        for (int u = 0; u < k.width; ++u) {
-          const float d = row[u];
-          Eigen::Vector3f& q = points[static_cast<size_t>(v) * k.width + u];
-          if (!(d > 0.0f) || std::isinf(d)) {
-            q.setConstant(std::numeric_limits<float>::quiet_NaN());
-            continue;
-          }
-          const double dd = d;
-          q = (view.X_WC * Eigen::Vector3d(column[static_cast<size_t>(u)] * dd / k.fx, row_y * dd / k.fy, dd)).cast<float>();
-        }
-      }
-    }
-    // The surface a return (u, v) at depth d stands for: up to halfway to each of its 8 neighbours'
-    // returns and the centre of each of its 4 pixel cells (the bilinear surface between the returns
-    // lies in the box of those points), and where a neighbour has no return or is not on the same
-    // plane (an edge, a crease), up to that neighbour's ray at depth d; beside a missing return or
-    // on the image's border the box is partial (the surface may go on out of view); then grown by
-    // the depth noise.
-    auto surfaceBox = [&](int u, int v, double d, const Eigen::Vector3f& q) {
-      SubVoxelEvidence::Box b{q, q, false};
-      auto grow = [&b](const Eigen::Vector3f& x) {
-        b.lo = b.lo.cwiseMin(x);
-        b.hi = b.hi.cwiseMax(x);
-      };
-      auto at = [&](int du, int dv) -> const Eigen::Vector3f* {
-        const int uu = u + du, vv = v + dv;
-        if (uu < 0 || vv < 0 || uu >= k.width || vv >= k.height) return nullptr;
-        const Eigen::Vector3f& x = points[static_cast<size_t>(vv) * k.width + uu];
-        return std::isnan(x.x()) ? nullptr : &x;
-      };
-      auto depthOf = [&](int du, int dv) {
-        return static_cast<double>(view.depth.data[static_cast<size_t>(v + dv) * k.width + (u + du)]);
-      };
-      for (int dv = -1; dv <= 1; ++dv) {
-        for (int du = -1; du <= 1; ++du) {
-          if (du == 0 && dv == 0) continue;
-          const Eigen::Vector3f* n = at(du, dv);
-          if (n != nullptr) grow(0.5f * (q + *n));
-          // Unless the surface is one plane across the three pixels (its inverse depth is linear in
-          // the pixel coordinates), the return sits at an edge or a crease: the surface may reach
-          // out to the neighbour's ray (a convex corner bulges beyond the chord of the returns).
-          // The middle return lies off the chord of its two neighbours by about |second difference
-          // of 1/z| * z^2 / 2 in depth: planar when that is within the noise (0.1 mm at least).
-          auto planar = [&] {
-            if (at(-du, -dv) == nullptr) return false;
-            const double inv = 1.0 / d, inv_n = 1.0 / depthOf(du, dv), inv_o = 1.0 / depthOf(-du, -dv);
-            return 0.5 * std::fabs(inv_n + inv_o - 2.0 * inv) * d * d <= std::max(params_.evidence_noise, 1e-4);
-          };
-          // Beside a pixel without a return, or on the image's border, the surface may go on
-          // unseen: the box reaches that (maybe virtual) neighbour's ray and is partial (the rest
-          // of its voxel counts as the policy counts unobserved space).
-          if (n == nullptr) b.partial = true;
-          if (n == nullptr || !planar()) {
-            const double x = (u + du) - offset - k.cx, y = (v + dv) - offset - k.cy;
-            grow((view.X_WC * Eigen::Vector3d(x * d / k.fx, y * d / k.fy, d)).cast<float>());
-          }
-        }
-      }
-      for (int dv : {-1, 1}) {
-        for (int du : {-1, 1}) {
-          const Eigen::Vector3f *a = at(du, 0), *c = at(0, dv), *e = at(du, dv);
-          if (a != nullptr && c != nullptr && e != nullptr) grow(0.25f * (q + *a + *c + *e));
-        }
-      }
-      const float noise = static_cast<float>(params_.evidence_noise);
-      b.lo.array() -= noise;
-      b.hi.array() += noise;
-      return b;
-    };
+    std::optional<ReturnSurfaces> surfaces;
+    if (boxes) surfaces.emplace(view, offset, tree_.getResolution(), params_.evidence_noise, out.points);
     for (int v = 0; v < k.height; ++v) {
       const float* row = view.depth.data.data() + static_cast<size_t>(v) * k.width;
       const double row_y = v - offset - k.cy;
@@ -285,7 +351,7 @@ class OccupancyMapBuilder::Impl {
           const bool new_voxel = !have_last || !(key == last);
           if (new_voxel) out.hit_keys.push_back(key);
           if (boxes) {
-            const SubVoxelEvidence::Box b = surfaceBox(u, v, dd, Eigen::Vector3f(pf[0], pf[1], pf[2]));
+            const SubVoxelEvidence::Box b = surfaces->box(u, v, dd, Eigen::Vector3f(pf[0], pf[1], pf[2]));
             if (new_voxel) {
               out.hit_boxes.push_back(b);
             } else {
@@ -454,7 +520,6 @@ class OccupancyMapBuilder::Impl {
       for (size_t j = 0; j < part.hit_keys.size() && j < part.hit_boxes.size(); ++j) {
         const OcTreeKey& own = part.hit_keys[j];
         const SubVoxelEvidence::Box& b = part.hit_boxes[j];
-        constexpr int kMaxSpill = 4;  // voxels a return's box may reach along each axis
         bool whole_own = false;
         int lo_key[3], hi_key[3];
         for (int a = 0; a < 3; ++a) {

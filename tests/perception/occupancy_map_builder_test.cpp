@@ -517,7 +517,10 @@ OccupancyMapParams exactEvidence() {
   return params;
 }
 
-TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatWall) {
+// Thin on the cameras' side: the box's face toward the cameras (all at x < 1.23) lies at the wall's
+// face, where the robot passes; behind the face, the part of the voxel hidden from the cameras is
+// in the box (a thin object's unseen back face).
+TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnTheCamerasSideOfAFlatWall) {
   const sim::BoxScene scene = wallAndBoxRoom();
   OccupancyMapBuilder builder(exactEvidence());
   for (const AgentPose& pose : {AgentPose{{0.2, -0.3, 0}, 0.3}, AgentPose{{-0.2, -1.1, 0}, 1.9}}) {
@@ -526,7 +529,7 @@ TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatW
   ASSERT_NE(builder.evidence(), nullptr);
   const octomap::OcTree& tree = builder.tree();
   const double res = tree.getResolution();
-  int wall_voxels = 0, thin = 0, checked = 0;
+  int wall_voxels = 0, thin = 0, behind = 0, checked = 0;
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
@@ -542,7 +545,8 @@ TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatW
     // (Voxels well inside the views' vertical field of view and away from the room's corners.)
     if (std::fabs(c.x() - 1.23) < 0.5 * res && c.z() > 0.8 && c.z() < 1.2 && std::fabs(c.y()) < 2.4) {
       ++wall_voxels;
-      thin += box->hi.x() - box->lo.x() < 0.002f;
+      thin += box->lo.x() > 1.23f - 0.002f;
+      behind += box->hi.x() > std::min(1.23f + 0.02f, static_cast<float>(c.x() + 0.5 * res) - 0.001f);
       for (int s = 0; s < 20; ++s) {
         const Eigen::Vector3d p(1.23, c.y() + (unit(rng) - 0.5) * res, c.z() + (unit(rng) - 0.5) * res);
         const bool inside = (p.array() >= box->lo.cast<double>().array() - 1e-4).all() &&
@@ -556,7 +560,8 @@ TEST(SubVoxelEvidence, EachOccupiedVoxelsBoxHoldsTheSurfaceInItAndIsThinOnAFlatW
   EXPECT_GT(wall_voxels, 40);
   EXPECT_GT(checked, 1000);
   // (Voxels seen only beside an image's edge reach one ray further: most, not all, are thin.)
-  EXPECT_GT(thin, wall_voxels * 8 / 10) << "a flat wall's boxes are thin: the map keeps the face, not the voxel";
+  EXPECT_GT(thin, wall_voxels * 8 / 10) << "a flat wall's boxes end at its face: the map keeps the face, not the voxel";
+  EXPECT_EQ(behind, wall_voxels) << "the part of the voxel behind the face, hidden from the cameras, is in the box";
 }
 
 TEST(SubVoxelEvidence, TheBoxReachesAnEdgeTheRaysPassedBeside) {
@@ -578,6 +583,44 @@ TEST(SubVoxelEvidence, TheBoxReachesAnEdgeTheRaysPassedBeside) {
     EXPECT_GE(box->hi.z(), 0.7399f);
   }
   EXPECT_GT(edge_voxels, 5);
+}
+
+// An occlusion edge: a pillar (front face x = 1.04, side y = 0.215, both inside the voxel
+// [1.00, 1.05] x [0.20, 0.25]) seen from the origin with a wall 3 m behind it. The pillar's returns
+// at its edge have neighbours on the far wall: the surface ends somewhere before the first ray that
+// passed it, so the box reaches that ray (1.04 / 64 m beyond the edge for 128 px) and, behind the
+// face, the rays' fan to the voxel's far face (1 cm deeper): not halfway to the wall's returns (the
+// whole voxel, as before). Its face toward the camera stays the pillar's.
+TEST(SubVoxelEvidence, AtAnOcclusionEdgeTheBoxReachesThePassingRayNotHalfwayToTheSurfaceBehind) {
+  sim::BoxScene scene;
+  scene.add({-3, -3, -0.1}, {5, 3, 0.0}, "floor");
+  scene.add({4.0, -3, 0}, {4.1, 3, 2.5}, "wall");
+  scene.add({1.04, -0.4, 0}, {1.3, 0.215, 2.5}, "pillar");
+  OccupancyMapBuilder builder(exactEvidence());
+  builder.insertViews(renderFourViews(scene, AgentPose{{0.0, 0.0, 0}, 0.0}, 128));
+  const octomap::OcTree& tree = builder.tree();
+  int edge_voxels = 0;
+  for (double z = 1.025; z < 1.5; z += 0.05) {
+    const octomap::OcTreeKey k = tree.coordToKey(1.041, 0.214, z);
+    const octomap::OcTreeNode* node = tree.search(k);
+    ASSERT_TRUE(node != nullptr && tree.isNodeOccupied(node)) << "the pillar's edge voxel at z = " << z;
+    const SubVoxelEvidence::Box* box = builder.evidence()->find(k[0], k[1], k[2]);
+    ASSERT_NE(box, nullptr);
+    ++edge_voxels;
+    EXPECT_GE(box->hi.y(), 0.215f) << "the box holds the edge (z = " << z << ")";
+    // The passing ray at the face, 1.04 / 64 beyond the edge, fanning out by 0.21 per metre of depth
+    // over the 1 cm to the voxel's far face.
+    EXPECT_LE(box->hi.y(), 0.215f + 1.04f / 64.0f + 0.003f) << "about one ray beyond the edge (z = " << z << ")";
+    EXPECT_GE(box->lo.x(), 1.04f - 0.002f) << "the face toward the camera stays the pillar's (z = " << z << ")";
+    EXPECT_FALSE(box->partial) << "the pillar is in front: nothing of it is hidden behind another surface";
+  }
+  EXPECT_EQ(edge_voxels, 10);
+  // The wall's returns beside the pillar's silhouette (y = 0.215 / 1.04 * 4 = 0.827 on the wall) lie
+  // beside a nearer surface: what is behind the pillar in their voxel is unseen, so its box is partial.
+  const octomap::OcTreeKey w = tree.coordToKey(4.001, 0.835, 1.25);
+  const SubVoxelEvidence::Box* wall_box = builder.evidence()->find(w[0], w[1], w[2]);
+  ASSERT_NE(wall_box, nullptr);
+  EXPECT_TRUE(wall_box->partial);
 }
 
 TEST(SubVoxelEvidence, NoneForAContinuedMapOrWhenOffAndACloudsVoxelIsWhole) {

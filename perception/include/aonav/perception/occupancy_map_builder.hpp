@@ -30,13 +30,18 @@ struct OccupancyMapParams {
   /// Keep sub-voxel evidence (SubVoxelEvidence) of depth views: per voxel, the box of the surface
   /// its returns stand for, clipped to the voxel, so that the validator checks the robot against
   /// the surface the views measured rather than against the whole voxel. A return at pixel (u, v)
-  /// stands for the surface up to halfway to each of its 8 neighbours' returns and to the centre
-  /// of each of its 4 pixel cells (the bilinear surface between returns lies in the box of those
-  /// points), and where a neighbour has no return or is not on the same plane (an edge or a crease:
-  /// a convex corner bulges beyond the returns), up to that neighbour's ray at the return's depth; a
-  /// return on an image's border leaves its voxel whole (the surface goes on out of view); then
-  /// grown by `evidence_noise`. Nothing thinner than the rays' spacing is promised (as for any
-  /// depth map).
+  /// stands for the surface up to halfway to each neighbour's return on the same surface (and to
+  /// the centre of each pixel cell between such returns: the bilinear surface between returns lies
+  /// in the box of those points); where the three pixels are not on one plane (a crease, a convex
+  /// corner bulging beyond the chord), up to that neighbour's ray at the return's depth; across a
+  /// depth jump (an occlusion edge: the returns' inverse depths differ by more than a plane passing
+  /// 0.25 m from the camera allows, or 2 cm when the three returns lie on one plane) only up to
+  /// that neighbour's ray, and beside a nearer surface the box is partial (what the occluder hides
+  /// in the voxel is unseen). Beside a pixel without a return or on an image's border the box is
+  /// partial (the surface goes on out of view): it stands for its voxel only where unobserved space
+  /// is allowed. The part of the voxels behind the surface, hidden from the camera, is taken in
+  /// (the box swept along the ray to the far faces of the voxels it touches). Then grown by
+  /// `evidence_noise`. Nothing thinner than the rays' spacing is promised (as for any depth map).
   /// Off by default: on the safety-cost benchmark it bought +0.007 SR and +0.008 SPL at about 3x the
   /// map update's time (README, The price of safety).
   bool subvoxel_evidence = false;
