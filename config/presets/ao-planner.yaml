@@ -19,6 +19,8 @@ proposer:
 control:
   mode: etpnav               # ETPNav's rotate-then-forward: 15 deg turns, floor(d / 0.25) forwards, no re-aiming
 llm:
+  protocol: ao-planner       # the PathAgent request as AO-Planner's release sends it: labelled images with
+                             # "detail": "low", the last New Planning as Previous Planning, ids global per episode
   low:                       # Gemini 1.5 Pro per view: {"Waypoints": [...], "Paths": [[...], ...]} in a fenced block
     provider: gemini
     base_url: https://generativelanguage.googleapis.com/v1beta
