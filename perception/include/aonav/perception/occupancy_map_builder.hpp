@@ -43,7 +43,8 @@ struct OccupancyMapParams {
   /// (the box swept along the ray to the far faces of the voxels it touches). Then grown by
   /// `evidence_noise`. Nothing thinner than the rays' spacing is promised (as for any depth map).
   /// Off by default: on the safety-cost benchmark it bought +0.007 SR and +0.008 SPL at about 3x the
-  /// map update's time (README, The price of safety).
+  /// map update's time (README, The price of safety; measured before the occlusion-edge rule, which
+  /// on two apartments leaves the near-surface false alarms where they were).
   bool subvoxel_evidence = false;
   /// The depth noise the boxes assume (m), in [0, resolution]: 5 mm suits simulated depth (exact
   /// up to millimetre quantisation); set a real sensor's own (often 1-3 cm at 1-2 m).
