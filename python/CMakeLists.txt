@@ -7,8 +7,13 @@ if(NOT Python3_FOUND OR NOT pybind11_FOUND)
 endif()
 
 pybind11_add_module(aonav_python MODULE NO_EXTRAS
+  src/bindings.cpp
+  src/camera.cpp
+  src/control.cpp
   src/convert.cpp
-  src/core.cpp
+  src/map.cpp
+  src/repair.cpp
+  src/validation.cpp
   src/sim.cpp
   src/executive.cpp
   src/module.cpp

@@ -6,6 +6,8 @@
 
 #include <pybind11/pybind11.h>
 
+#include "aonav/common/action.hpp"
+#include "aonav/common/camera_model.hpp"
 #include "convert.hpp"
 
 namespace aonav::python {
@@ -34,7 +36,30 @@ void addKeywordConstructor(Class& cls, const std::string& type) {
   cls.def("validate", &T::validate, "Raises ValueError naming the bad field.");
 }
 
-void bindCore(py::module_& m);
+/// A parameter struct T from `params` (None: the C++ default) with keyword overrides, validated.
+template <typename T>
+T paramsWith(const py::object& params, const py::kwargs& keywords, const std::string& type) {
+  py::object p = params.is_none() ? py::cast(T{}) : py::cast(params.cast<T>());
+  applyKeywords(p, keywords, type);
+  T value = p.cast<T>();
+  value.validate();
+  return value;
+}
+
+/// An action from a Habitat id (0..3) or a name ("MOVE_FORWARD"). @throws ValueError.
+Action actionFromPython(const py::handle& action);
+/// "front" | "left" | "back" | "right". @throws ValueError.
+ViewDirection viewFromName(const std::string& name);
+
+// One function per bound class family, called in this order by module.cpp (a signature names a
+// class by its Python name only when that class is already bound).
+void bindFrames(py::module_& m);         // camera.cpp: AgentPose, y_up_to_z_up, wrap_to_pi, path_length
+void bindCamera(py::module_& m);         // camera.cpp: CameraIntrinsics, CameraModel, camera poses
+void bindMap(py::module_& m);            // map.cpp: OccupancyMapParams, OccupancyMap, InsertStats
+void bindValidation(py::module_& m);     // validation.cpp: RobotShape, ValidatorParams, verdicts
+void bindPathValidator(py::module_& m);  // validation.cpp: PathValidator
+void bindRepair(py::module_& m);         // repair.cpp: RepairParams, RepairResult, PathRepairer
+void bindControl(py::module_& m);        // control.cpp: ControllerParams, ControlPlan, Controller
 void bindSim(py::module_& m);
 void bindExecutive(py::module_& m);
 

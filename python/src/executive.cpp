@@ -17,8 +17,10 @@
 #include "aonav/llm/llm_client.hpp"
 #include "aonav/llm/proposers.hpp"
 #include "bindings.hpp"
-#include "core.hpp"
+#include "map.hpp"
+#include "repair.hpp"
 #include "sim.hpp"
+#include "validation.hpp"
 
 namespace aonav::python {
 

@@ -20,7 +20,13 @@ PYBIND11_MODULE(_aonav, m) {
       PyErr_SetString(PyExc_ValueError, e.what());
     }
   });
-  aonav::python::bindCore(m);
+  aonav::python::bindFrames(m);
+  aonav::python::bindCamera(m);
+  aonav::python::bindMap(m);
+  aonav::python::bindValidation(m);
+  aonav::python::bindPathValidator(m);
+  aonav::python::bindRepair(m);
+  aonav::python::bindControl(m);
   aonav::python::bindSim(m);
   aonav::python::bindExecutive(m);
 }

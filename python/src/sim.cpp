@@ -18,7 +18,6 @@
 #include "aonav/sim/metrics.hpp"
 #include "aonav/sim/scene.hpp"
 #include "bindings.hpp"
-#include "core.hpp"
 #include "sim.hpp"
 
 namespace aonav::python {
