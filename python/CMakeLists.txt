@@ -9,14 +9,20 @@ endif()
 pybind11_add_module(aonav_python MODULE NO_EXTRAS
   src/bindings.cpp
   src/camera.cpp
+  src/config.cpp
   src/control.cpp
   src/convert.cpp
-  src/map.cpp
-  src/repair.cpp
-  src/validation.cpp
-  src/sim.cpp
+  src/environment.cpp
+  src/episodes.cpp
   src/executive.cpp
+  src/map.cpp
+  src/metrics.cpp
   src/module.cpp
+  src/observation.cpp
+  src/proposal.cpp
+  src/repair.cpp
+  src/scene.cpp
+  src/validation.cpp
 )
 set(AONAV_PYTHON_PACKAGE_DIR ${CMAKE_BINARY_DIR}/python/aonav)
 set_target_properties(aonav_python PROPERTIES

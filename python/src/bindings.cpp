@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Helpers shared by the binding files: keyword arguments, reprs, actions and view names.
+#include <cstdlib>
+#include <optional>
 #include <string>
 
 #include "aonav/common/action.hpp"
@@ -56,6 +58,12 @@ Action actionFromPython(const py::handle& action) {
     if (name == toString(static_cast<Action>(id))) return static_cast<Action>(id);
   }
   throw py::value_error("action = \"" + name + "\": expected STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT or 0..3");
+}
+
+std::optional<std::string> environmentVariable(const std::string& name) {
+  const char* value = std::getenv(name.c_str());
+  if (value == nullptr) return std::nullopt;
+  return std::string(value);
 }
 
 }  // namespace aonav::python

@@ -2,6 +2,7 @@
 // Helpers shared by the translation units of the aonav Python module.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include <pybind11/pybind11.h>
@@ -50,6 +51,8 @@ T paramsWith(const py::object& params, const py::kwargs& keywords, const std::st
 Action actionFromPython(const py::handle& action);
 /// "front" | "left" | "back" | "right". @throws ValueError.
 ViewDirection viewFromName(const std::string& name);
+/// The process environment's variable `name` (the providers' API keys), or nullopt.
+std::optional<std::string> environmentVariable(const std::string& name);
 
 // One function per bound class family, called in this order by module.cpp (a signature names a
 // class by its Python name only when that class is already bound).
@@ -60,7 +63,14 @@ void bindValidation(py::module_& m);     // validation.cpp: RobotShape, Validato
 void bindPathValidator(py::module_& m);  // validation.cpp: PathValidator
 void bindRepair(py::module_& m);         // repair.cpp: RepairParams, RepairResult, PathRepairer
 void bindControl(py::module_& m);        // control.cpp: ControllerParams, ControlPlan, Controller
-void bindSim(py::module_& m);
-void bindExecutive(py::module_& m);
+void bindObservation(py::module_& m);    // observation.cpp: ObservationView, Observation
+void bindScene(py::module_& m);          // scene.cpp: SimParams, Scene
+void bindEpisodes(py::module_& m);       // episodes.cpp: EpisodeGoal, Episode, episode files, rotations
+void bindMetrics(py::module_& m);        // metrics.cpp: Trajectory, compute_metrics, average_metrics, dtw
+void bindEnvironment(py::module_& m);    // environment.cpp: Environment
+void bindConfig(py::module_& m);         // config.cpp: Config
+void bindProposals(py::module_& m);      // proposal.cpp: ProposalCandidate, StepProposal
+void bindProposalStep(py::module_& m);   // proposal.cpp: ProposalStep
+void bindRunEpisode(py::module_& m);     // executive.cpp: validator_params_for, run_episode
 
 }  // namespace aonav::python

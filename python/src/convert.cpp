@@ -170,4 +170,18 @@ py::array_t<double> poseToNumpy(const Eigen::Isometry3d& X) {
   return out;
 }
 
+py::array_t<double> vector4ToNumpy(const Eigen::Vector4d& q) {
+  py::array_t<double> out(4);
+  for (int i = 0; i < 4; ++i) out.mutable_at(i) = q[i];
+  return out;
+}
+
+py::dict metricsToDict(const sim::EpisodeMetrics& e) {
+  using namespace pybind11::literals;  // NOLINT(google-build-using-namespace)
+  return py::dict("navigation_error"_a = e.navigation_error, "success"_a = e.success,
+                  "success_without_stop"_a = e.success_without_stop, "oracle_success"_a = e.oracle_success,
+                  "spl"_a = e.spl, "ndtw"_a = e.ndtw, "sdtw"_a = e.sdtw, "path_length"_a = e.path_length,
+                  "collisions"_a = e.collisions, "collision_rate"_a = e.collision_rate, "steps"_a = e.steps);
+}
+
 }  // namespace aonav::python

@@ -14,6 +14,7 @@
 
 #include "aonav/common/frames.hpp"
 #include "aonav/common/image.hpp"
+#include "aonav/sim/metrics.hpp"
 
 namespace aonav::python {
 
@@ -42,6 +43,11 @@ AgentPose agentPoseFromPython(const py::handle& object, const std::string& name)
 py::array_t<double> pathToNumpy(const Path3& path);
 py::array_t<double> vector3ToNumpy(const Eigen::Vector3d& v);
 py::array_t<double> poseToNumpy(const Eigen::Isometry3d& X);
+/// A quaternion [x, y, z, w] (Habitat's rotation) as a float64 array of 4.
+py::array_t<double> vector4ToNumpy(const Eigen::Vector4d& q);
+
+/// VLN-CE's metrics of an episode as compute_metrics' dict (also run_episode's "metrics").
+py::dict metricsToDict(const sim::EpisodeMetrics& e);
 
 /// A numpy view of an image owned by `owner` (kept alive by the array): no copy. `depth_channel`
 /// adds Habitat's trailing axis of 1 to single-channel images.

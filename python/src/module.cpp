@@ -27,6 +27,13 @@ PYBIND11_MODULE(_aonav, m) {
   aonav::python::bindPathValidator(m);
   aonav::python::bindRepair(m);
   aonav::python::bindControl(m);
-  aonav::python::bindSim(m);
-  aonav::python::bindExecutive(m);
+  aonav::python::bindObservation(m);
+  aonav::python::bindScene(m);
+  aonav::python::bindEpisodes(m);
+  aonav::python::bindMetrics(m);
+  aonav::python::bindEnvironment(m);
+  aonav::python::bindConfig(m);
+  aonav::python::bindProposals(m);
+  aonav::python::bindProposalStep(m);
+  aonav::python::bindRunEpisode(m);
 }
