@@ -204,6 +204,26 @@ json compareArms(const CompareOptions& o) {
     for (const json& r : rows[arm]) by_id[arm][r["episode_id"].get<std::string>()] = &r;
   }
   md << columnDefinitions();
+  md << "\nFalse alarms by true clearance (refused / truly free raw candidates, rate; `false_alarms_by_clearance` in "
+        "summary.json):\n\n";
+  for (const ArmSummary& s : summaries) {
+    md << "- " << s.arm << ": ";
+    if (s.clearance_recorded_episodes == 0) {
+      md << "not recorded (rows written before the judge measured clearance)\n";
+      continue;
+    }
+    for (int band = 0; band < executive::EpisodeStats::ClearanceBands::kBands; ++band) {
+      md << (band ? ", " : "") << clearanceBandLabel(band) << " " << s.clearance_refused[band] << " / "
+         << s.clearance_truly_free[band];
+      if (s.clearance_truly_free[band] > 0) {
+        md << " (" << percent(static_cast<double>(s.clearance_refused[band]) / s.clearance_truly_free[band]) << ")";
+      }
+    }
+    if (s.clearance_recorded_episodes < s.episodes) {
+      md << " (recorded in " << s.clearance_recorded_episodes << " of " << s.episodes << " episodes)";
+    }
+    md << "\n";
+  }
   md << "\nPaired differences against `" << arms.front() << "` (mean, 95 % bootstrap interval; an interval marked "
         "(spans 0) holds 0: at 95 % the arms are not told apart on that metric):\n\n";
   for (size_t a = 1; a < arms.size(); ++a) {
@@ -233,7 +253,13 @@ json compareArms(const CompareOptions& o) {
   csv << "arm,episode_id,sr,osr,spl,ne,ndtw,collisions,steps,truly_colliding_proposals,validator_misses,repairs,llm_calls,"
          "decisions,decisions_without_usable,candidates,truly_free_candidates,truly_free_unusable,"
          "false_alarms_collision_near_surface,false_alarms_collision,false_alarms_unknown,false_alarms_unsupported,"
-         "false_alarms_budget\n";
+         "false_alarms_budget";
+  // By true clearance band: empty cells in a row written before the judge measured it (not 0).
+  using ClearanceBands = executive::EpisodeStats::ClearanceBands;
+  for (int band = 0; band < ClearanceBands::kBands; ++band) {
+    csv << ",truly_free_clearance_" << clearanceBandKey(band) << ",refused_clearance_" << clearanceBandKey(band);
+  }
+  csv << "\n";
   for (const auto& arm : arms) {
     for (const json& r : rows[arm]) {
       const json& m = r["metrics"];
@@ -249,6 +275,15 @@ json compareArms(const CompareOptions& o) {
           << st.value("truly_free_unusable", 0L);
       for (const char* reason : {"collision_near_surface", "collision", "unknown", "unsupported", "budget"}) {
         csv << "," << alarms.value(reason, 0L);
+      }
+      const auto by_clearance = st.find("false_alarms_by_clearance");
+      for (int band = 0; band < ClearanceBands::kBands; ++band) {
+        if (by_clearance == st.end()) {
+          csv << ",,";
+          continue;
+        }
+        const json counts = by_clearance->value(clearanceBandKey(band), json::object());
+        csv << "," << counts.value("truly_free", 0L) << "," << counts.value("refused", 0L);
       }
       csv << "\n";
     }

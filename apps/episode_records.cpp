@@ -120,6 +120,8 @@ json decisionJson(const std::string& arm, const executive::EpisodeOutcome& outco
                             {"repaired_truly_collides", t->second->repaired_truly_collides},
                             {"blind_region", t->second->blind_region},
                             {"refusal", t->second->refusal}};
+      // Truly free candidates only: the true clearance (CandidateJudgement::clearance_m).
+      if (t->second->clearance_m) candidate["truth"]["clearance_m"] = *t->second->clearance_m;
     }
     candidates.push_back(std::move(candidate));
   }

@@ -48,6 +48,18 @@ namespace aonav::apps {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
+using ClearanceBands = executive::EpisodeStats::ClearanceBands;
+
+const char* clearanceBandKey(int band) {
+  static const char* const keys[ClearanceBands::kBands] = {"below_1cm", "1_to_2cm", "2_to_5cm", "5cm_or_more"};
+  return keys[band];
+}
+
+const char* clearanceBandLabel(int band) {
+  static const char* const labels[ClearanceBands::kBands] = {"< 1 cm", "1–2 cm", "2–5 cm", "≥ 5 cm"};
+  return labels[band];
+}
+
 ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
   ArmSummary s;
   s.arm = arm;
@@ -82,6 +94,16 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
     s.false_alarms_unknown += alarms.value("unknown", 0L);
     s.false_alarms_unsupported += alarms.value("unsupported", 0L);
     s.false_alarms_budget += alarms.value("budget", 0L);
+    // Rows written before the judge measured clearance are not recorded (not zero): left out.
+    if (const auto by_clearance = st.find("false_alarms_by_clearance");
+        by_clearance != st.end() && by_clearance->is_object()) {
+      ++s.clearance_recorded_episodes;
+      for (int band = 0; band < ClearanceBands::kBands; ++band) {
+        const json counts = by_clearance->value(clearanceBandKey(band), json::object());
+        s.clearance_truly_free[band] += counts.value("truly_free", 0L);
+        s.clearance_refused[band] += counts.value("refused", 0L);
+      }
+    }
     s.repairs += st["repairs"].get<long>();
     s.added_length += st["added_length_m"].get<double>();
     s.llm_calls += st["llm"]["calls"].get<long>();
@@ -134,7 +156,26 @@ json falseAlarmsSummary(const ArmSummary& s) {
     counts[reason] = count;
     rates[reason] = s.perTrulyFree(count);
   }
+  // By true clearance: null bands when no row recorded it; a band's rate null when it holds no
+  // truly free candidate.
+  json bands;
+  if (s.clearance_recorded_episodes > 0) {
+    bands = json::object();
+    for (int band = 0; band < ClearanceBands::kBands; ++band) {
+      const long truly_free = s.clearance_truly_free[band], refused = s.clearance_refused[band];
+      bands[clearanceBandKey(band)] = {
+          {"lower_m", ClearanceBands::kLower[band]},
+          {"upper_m", band + 1 < ClearanceBands::kBands ? json(ClearanceBands::kLower[band + 1]) : json()},
+          {"truly_free", truly_free},
+          {"refused", refused},
+          {"rate", truly_free > 0 ? json(static_cast<double>(refused) / static_cast<double>(truly_free)) : json()}};
+    }
+  }
+  const json by_clearance = {{"episodes_recorded", s.clearance_recorded_episodes},
+                             {"episodes", s.episodes},
+                             {"bands", bands}};
   return {{"candidates", s.candidates}, {"truly_free_candidates", s.truly_free_candidates},
+          {"false_alarms_by_clearance", by_clearance},
           {"false_alarms", counts}, {"false_alarm_rate", s.falseAlarmRate()}, {"false_alarm_rate_by_reason", rates},
           {"truly_free_unusable", s.truly_free_unusable}, {"miss_rate", s.missRate()}, {"decisions", s.decisions},
           {"decisions_without_usable", s.decisions_without_usable}, {"no_usable_rate", s.noUsableRate()}};
@@ -189,6 +230,14 @@ json falseAlarmsJson(const executive::EpisodeStats::FalseAlarms& f) {
           {"unsupported", f.unsupported}, {"budget", f.budget}};
 }
 
+json clearanceBandsJson(const ClearanceBands& b) {
+  json out = json::object();
+  for (int band = 0; band < ClearanceBands::kBands; ++band) {
+    out[clearanceBandKey(band)] = {{"truly_free", b.truly_free[band]}, {"refused", b.refused[band]}};
+  }
+  return out;
+}
+
 json statsJson(const executive::EpisodeStats& s) {
   return {{"decisions", s.decisions}, {"candidates", s.candidates}, {"usable_candidates", s.usable_candidates},
           {"repairs", s.repairs}, {"added_length_m", s.added_length_m},
@@ -199,6 +248,7 @@ json statsJson(const executive::EpisodeStats& s) {
           {"truly_free_candidates", s.truly_free_candidates}, {"truly_free_unusable", s.truly_free_unusable},
           {"decisions_without_usable", s.decisions_without_usable},
           {"false_alarms", falseAlarmsJson(s.false_alarms)},
+          {"false_alarms_by_clearance", clearanceBandsJson(s.false_alarms_by_clearance)},
           {"repaired_truly_colliding", s.repaired_truly_colliding},
           {"repaired_unobserved_colliding", s.repaired_unobserved_colliding},
           {"repaired_subvoxel_colliding", s.repaired_subvoxel_colliding}, {"guarded_steps", s.guarded_steps}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
@@ -238,8 +288,10 @@ const json& rowShape() {
                 {"llm_failed_steps", 0},
                 {"llm_error", ""}};
     // Counters added after rows were first written: a row without them is still complete (its
-    // episode is not run again), and the summaries read them as 0.
-    for (const char* added : {"truly_free_candidates", "truly_free_unusable", "decisions_without_usable", "false_alarms"}) {
+    // episode is not run again), and the summaries read them as 0 (false_alarms_by_clearance: as
+    // not recorded, see summariseArm).
+    for (const char* added : {"truly_free_candidates", "truly_free_unusable", "decisions_without_usable", "false_alarms",
+                              "false_alarms_by_clearance"}) {
       row["stats"].erase(added);
     }
     return row;

@@ -132,6 +132,14 @@ struct ArmSummary {
   long false_alarms_near_surface = 0, false_alarms_collision = 0, false_alarms_unknown = 0,
        false_alarms_unsupported = 0, false_alarms_budget = 0;
 
+  /// Truly free raw candidates and the refused ones by true clearance band
+  /// (EpisodeStats::ClearanceBands), summed over the rows that recorded them: rows written before
+  /// the judge measured clearance lack stats.false_alarms_by_clearance and are not counted (they
+  /// are not recorded, not zero); clearance_recorded_episodes says how many rows were.
+  long clearance_recorded_episodes = 0;
+  long clearance_truly_free[executive::EpisodeStats::ClearanceBands::kBands] = {};
+  long clearance_refused[executive::EpisodeStats::ClearanceBands::kBands] = {};
+
   long falseAlarms() const;
   /// `count` / truly_free_candidates, 0 when there is none.
   double perTrulyFree(long count) const;
@@ -142,6 +150,12 @@ struct ArmSummary {
   double noUsableRate() const;
 };
 ArmSummary summariseArm(const std::string& arm, const std::vector<nlohmann::json>& rows);
+/// The JSON key of clearance band `band` (0 .. ClearanceBands::kBands - 1) in
+/// stats.false_alarms_by_clearance and the summaries: "below_1cm", "1_to_2cm", "2_to_5cm",
+/// "5cm_or_more".
+const char* clearanceBandKey(int band);
+/// The band as a table says it: "< 1 cm", "1–2 cm", "2–5 cm", "≥ 5 cm".
+const char* clearanceBandLabel(int band);
 /// Mean of paired (per-episode) differences with a 95 % bootstrap interval (2000 resamples, fixed
 /// seed): {"mean", "ci95": [lo, hi], "episodes"}; null for none. `compare` and `safety-cost` use it.
 nlohmann::json pairedDifference(const std::vector<double>& differences);

@@ -527,6 +527,53 @@ std::string columnDefinitions() {
          "- A rate is – when its denominator is 0 (summary.json then says 0).\n";
 }
 
+// False alarms by the candidates' true clearance (summary.json: arms.ARM.false_alarms_by_clearance).
+// An arm whose rows predate the measurement says "not recorded", never 0.
+std::string clearanceTable(const json& summary) {
+  using Bands = executive::EpisodeStats::ClearanceBands;
+  std::ostringstream md;
+  md << "\nFalse alarms by true clearance: per band of the candidate's true clearance (the largest extra radius the "
+        "bare robot could have along the raw path without touching the mesh, to 1 mm, measured up to 10 cm), "
+        "refused ÷ truly free raw candidates (rate). A candidate closer to a surface than the sensor's noise and the "
+        "rays' spacing cannot be proven free by any map.\n\n| arm";
+  for (int band = 0; band < Bands::kBands; ++band) md << " | " << clearanceBandLabel(band);
+  md << " |\n|---";
+  for (int band = 0; band < Bands::kBands; ++band) md << "|---";
+  md << "|\n";
+  bool partial = false, missing = false;
+  for (const auto& arm : summary["arm_order"]) {
+    const json& a = summary["arms"][arm.get<std::string>()];
+    const json by_clearance = a.value("false_alarms_by_clearance", json::object());
+    const long recorded = by_clearance.value("episodes_recorded", 0L);
+    const long episodes = a["episodes"].get<long>();
+    md << "| " << a["label"].get<std::string>();
+    if (recorded < episodes) {
+      md << " (recorded in " << recorded << " of " << episodes << " episodes)";
+      (recorded == 0 ? missing : partial) = true;
+    }
+    const json& bands = by_clearance.contains("bands") ? by_clearance["bands"] : json();
+    for (int band = 0; band < Bands::kBands; ++band) {
+      if (bands.is_null()) {
+        md << " | not recorded";
+        continue;
+      }
+      const json& b = bands[clearanceBandKey(band)];
+      md << " | " << b["refused"].get<long>() << " / " << b["truly_free"].get<long>() << " (" << percent(b["rate"])
+         << ")";
+    }
+    md << " |\n";
+  }
+  if (missing) {
+    md << "\nNot recorded: the arm's rows were written before the judge measured clearance "
+          "(`stats.false_alarms_by_clearance` absent); rerun the arm in a fresh folder to measure it.\n";
+  }
+  if (partial) {
+    md << "\nAn arm recorded in fewer than all its episodes counts only those rows; the others were written before "
+          "the judge measured clearance.\n";
+  }
+  return md.str();
+}
+
 std::string pairedTable(const json& summary) {
   std::ostringstream md;
   md << "\nPaired differences, keyed by (scene, episode): mean of the per-episode differences a − b, 95 % bootstrap "
@@ -588,7 +635,8 @@ std::string summaryMarkdown(const json& summary) {
   md << "# aonav safety-cost\n\nWhat the safety layer costs: every arm on the same " << summary["episodes_per_arm"]
      << " episodes (" << summary["scenes"].size() << " scene(s)), heuristic low level with its error model, oracle "
      << "PathAgent unless the command's --set says otherwise.\n\n"
-     << pooledTable(summary) << columnDefinitions() << pairedTable(summary) << sceneTable(summary);
+     << pooledTable(summary) << columnDefinitions() << clearanceTable(summary) << pairedTable(summary)
+     << sceneTable(summary);
   const auto block = [&](const char* arm) {
     const json& t = summary["targets"][arm];
     return t.empty() ? std::string("- ") + arm + " arm not run\n" : targetLines(t);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <set>
 #include <sstream>
@@ -79,6 +80,28 @@ const char* falseAlarmReason(const ProposalCandidate& c, const sim::MeshCollisio
       break;
   }
   return oracle.pathCollides(c.raw, within_a_voxel) ? "collision_near_surface" : "collision";
+}
+
+// The true clearance (m) of a raw path the bare robot travels without touching the mesh: the
+// largest extra radius with which it still touches nothing, found on a millimetre grid. Extra k mm
+// free and k + 1 mm touching puts it in (k, k + 1] mm: the middle is returned, so band edges on
+// whole millimetres are told apart exactly. Capped at ClearanceBands::kCap. One pathCollides at
+// the cap, then a bisection over the millimetres below it (7 more for 100 mm).
+double trueClearance(const sim::MeshCollisionOracle& oracle, sim::OracleRobot robot, const Path3& raw) {
+  using Bands = executive::EpisodeStats::ClearanceBands;
+  const double bare = robot.radius;
+  const auto touches = [&](int extra_mm) {
+    robot.radius = bare + 1e-3 * extra_mm;
+    return oracle.pathCollides(raw, robot);
+  };
+  const int cap_mm = static_cast<int>(std::lround(Bands::kCap * 1e3));
+  if (!touches(cap_mm)) return Bands::kCap;
+  int free_mm = 0, touching_mm = cap_mm;  // extra 0 is free: the path is truly free
+  while (touching_mm - free_mm > 1) {
+    const int mid = (free_mm + touching_mm) / 2;
+    (touches(mid) ? touching_mm : free_mm) = mid;
+  }
+  return 1e-3 * (free_mm + 0.5);
 }
 
 void countFalseAlarm(executive::EpisodeStats::FalseAlarms& alarms, const std::string& reason) {
@@ -161,6 +184,10 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
         j.refusal = falseAlarmReason(c, oracle, within_a_voxel);
         countFalseAlarm(ctx.stats.false_alarms, j.refusal);
       }
+      j.clearance_m = trueClearance(oracle, robot, c.raw);
+      const int clearance_band = executive::EpisodeStats::ClearanceBands::bandOf(*j.clearance_m);
+      ++ctx.stats.false_alarms_by_clearance.truly_free[clearance_band];
+      ctx.stats.false_alarms_by_clearance.refused[clearance_band] += j.flagged;
     }
     const bool miss = j.raw_truly_collides && !j.flagged;
     const bool blind_miss = miss && unobserved(c.raw);

@@ -231,6 +231,55 @@ TEST(ArmSummary, PoolsFalseAlarmsMissesAndDecisionsWithoutAUsableCandidateIntoRa
   EXPECT_NEAR(oracle["no_usable_rate"].get<double>(), 0.0, 1e-12);
 }
 
+// Issue 23: the false alarms by true clearance band are summed over the rows that recorded them;
+// a row written before the judge measured clearance is not recorded (the summary says in how many
+// episodes it was), never zero; an arm none of whose rows recorded it has no bands (null), and a
+// band without a truly free candidate has no rate (null).
+TEST(ArmSummary, SumsFalseAlarmsByClearanceOverTheRowsThatRecordedThemAndNeverCountsAMissingOneAsZero) {
+  ScratchDirectory dir;
+  const fs::path in = dir / "rows";
+  fs::create_directories(in);
+  auto bands = [](int a, int ar, int b, int br, int c, int cr, int d, int dr) {
+    return json{{"below_1cm", {{"truly_free", a}, {"refused", ar}}},
+                {"1_to_2cm", {{"truly_free", b}, {"refused", br}}},
+                {"2_to_5cm", {{"truly_free", c}, {"refused", cr}}},
+                {"5cm_or_more", {{"truly_free", d}, {"refused", dr}}}};
+  };
+  const std::vector<json> rows = {
+      handMadeRow("1", "repair", {{"truly_free_candidates", 10}, {"false_alarms_by_clearance", bands(3, 3, 2, 1, 0, 0, 5, 0)}}),
+      handMadeRow("2", "repair", {{"truly_free_candidates", 9}, {"false_alarms_by_clearance", bands(1, 1, 0, 0, 0, 0, 8, 1)}}),
+      handMadeRow("3", "repair", {{"truly_free_candidates", 50}}),  // before clearance: not recorded
+      handMadeRow("1", "check", {{"truly_free_candidates", 4}})};    // an arm with none recorded
+  std::string text;
+  for (const json& r : rows) text += r.dump() + "\n";
+  std::ofstream(in / "results.jsonl") << text;
+  const CommandResult r = runAonav({"merge", in.string(), "--out", dir / "merged"}, CommandLimits{60.0});
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const json answer = json::parse(r.out);
+  EXPECT_EQ(answer["skipped_lines"], 0) << "a row without the bands is a complete row";
+  const json& repair = answer["summary"]["repair"]["false_alarms_by_clearance"];
+  EXPECT_EQ(repair["episodes_recorded"], 2);
+  EXPECT_EQ(repair["episodes"], 3);
+  const json& b = repair["bands"];
+  EXPECT_EQ(b["below_1cm"]["truly_free"], 4);
+  EXPECT_EQ(b["below_1cm"]["refused"], 4);
+  EXPECT_NEAR(b["below_1cm"]["rate"].get<double>(), 1.0, 1e-12);
+  EXPECT_EQ(b["1_to_2cm"]["truly_free"], 2);
+  EXPECT_EQ(b["1_to_2cm"]["refused"], 1);
+  EXPECT_NEAR(b["1_to_2cm"]["rate"].get<double>(), 0.5, 1e-12);
+  EXPECT_EQ(b["2_to_5cm"]["truly_free"], 0);
+  EXPECT_TRUE(b["2_to_5cm"]["rate"].is_null()) << "no truly free candidate in the band: no rate";
+  EXPECT_EQ(b["5cm_or_more"]["truly_free"], 13);
+  EXPECT_EQ(b["5cm_or_more"]["refused"], 1);
+  EXPECT_NEAR(b["5cm_or_more"]["rate"].get<double>(), 1.0 / 13.0, 1e-12);
+  EXPECT_EQ(b["1_to_2cm"]["lower_m"], 0.01);
+  EXPECT_EQ(b["1_to_2cm"]["upper_m"], 0.02);
+  EXPECT_TRUE(b["5cm_or_more"]["upper_m"].is_null());
+  const json& check = answer["summary"]["check"]["false_alarms_by_clearance"];
+  EXPECT_EQ(check["episodes_recorded"], 0);
+  EXPECT_TRUE(check["bands"].is_null()) << "not recorded is not zero: " << check.dump();
+}
+
 // Issue 27: a server's error body that was not UTF-8 reached the episode's row, whose JSON could not
 // be written ("invalid UTF-8 byte"): the run ended with exit 2, no row, the other episodes never ran.
 // It is a failed PathAgent call of that step: the episode goes on to its fallback and every episode

@@ -123,6 +123,60 @@ TEST(SafetyCost, ATinyRunPairsEveryArmOnTheSameEpisodesAndARerunResumes) {
   const json rebuilt = json::parse(testing::readWholeFile(fs::path(out) / "summary.json"));
   EXPECT_EQ(rebuilt["arms"], summary["arms"]);
   EXPECT_EQ(rebuilt["paired"], summary["paired"]);
+
+  // Issue 23: false alarms by true clearance. The bands split every arm's truly free candidates and
+  // false alarms; each truly free candidate's decisions.jsonl truth holds its clearance, no truly
+  // colliding one does.
+  const char* kBands[] = {"below_1cm", "1_to_2cm", "2_to_5cm", "5cm_or_more"};
+  for (const std::string arm : {"off", "repair"}) {
+    const json& by_clearance = summary["arms"][arm]["false_alarms_by_clearance"];
+    EXPECT_EQ(by_clearance["episodes_recorded"], 2) << arm;
+    long truly_free = 0, refused_free = 0;
+    for (const char* band : kBands) {
+      truly_free += by_clearance["bands"][band]["truly_free"].get<long>();
+      refused_free += by_clearance["bands"][band]["refused"].get<long>();
+    }
+    EXPECT_EQ(truly_free, summary["arms"][arm]["truly_free_candidates"].get<long>()) << arm;
+    EXPECT_EQ(refused_free, summary["arms"][arm]["false_alarms_total"].get<long>()) << arm;
+    int with_clearance = 0;
+    for (const json& d : testing::jsonLines(scene / arm / "decisions.jsonl")) {
+      for (const json& c : d["candidates"]) {
+        const json& truth = c["truth"];
+        if (truth["raw_truly_collides"].get<bool>()) {
+          EXPECT_FALSE(truth.contains("clearance_m")) << truth.dump();
+          continue;
+        }
+        ASSERT_TRUE(truth.contains("clearance_m")) << truth.dump();
+        EXPECT_GE(truth["clearance_m"].get<double>(), 0.0);
+        EXPECT_LE(truth["clearance_m"].get<double>(), 0.10);
+        ++with_clearance;
+      }
+    }
+    EXPECT_EQ(with_clearance, truly_free) << arm;
+  }
+  EXPECT_NE(testing::readWholeFile(fs::path(out) / "summary.md").find("False alarms by true clearance"), std::string::npos);
+
+  // An old folder: the off arm's rows without the bands (written before the judge measured them)
+  // are reported as not recorded, never as 0; the repair arm's are unchanged.
+  {
+    std::string text;
+    for (json row : testing::jsonLines(scene / "off" / "results.jsonl")) {
+      row["stats"].erase("false_alarms_by_clearance");
+      text += row.dump() + "\n";
+    }
+    std::ofstream(scene / "off" / "results.jsonl", std::ios::trunc) << text;
+  }
+  const CommandResult old = runAonav({"safety-cost", "--out", out, "--report-only"}, CommandLimits{60.0});
+  ASSERT_EQ(old.exit_code, 0) << old.describe();
+  const json old_summary = json::parse(testing::readWholeFile(fs::path(out) / "summary.json"));
+  EXPECT_EQ(old_summary["arms"]["off"]["false_alarms_by_clearance"]["episodes_recorded"], 0);
+  EXPECT_TRUE(old_summary["arms"]["off"]["false_alarms_by_clearance"]["bands"].is_null());
+  EXPECT_EQ(old_summary["arms"]["off"]["false_alarms_total"], summary["arms"]["off"]["false_alarms_total"]);
+  EXPECT_EQ(old_summary["arms"]["repair"], summary["arms"]["repair"]);
+  const std::string old_md = testing::readWholeFile(fs::path(out) / "summary.md");
+  EXPECT_NE(old_md.find("| off (recorded in 0 of 2 episodes) | not recorded | not recorded"), std::string::npos)
+      << old_md;
+  EXPECT_NE(old_md.find("Not recorded: "), std::string::npos) << old_md;
 }
 
 // A unit that cannot run (its folder is locked by another process) is named with its log; the other

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <random>
 #include <utility>
 #include <vector>
 
@@ -543,6 +544,145 @@ TEST(MeshJudge, AContactIsExplainedAsSubVoxelOnlyWithinAVoxelOfAnObservedSurface
   ASSERT_TRUE(oracle.pathFirstUnsupported(off_the_floor, robot.radius, p.floor_band).has_value());
   EXPECT_FALSE(executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, off_the_floor))
       << "a path that leaves the floor is never explained away";
+}
+
+}  // namespace
+}  // namespace aonav::evaluation
+
+namespace aonav::evaluation {
+namespace {
+
+// Issue 23: the true clearance of truly free candidates, by a bisection of the robot's radius
+// against the mesh. A floor and a wall whose face is the plane x = 1 (y in [-1.5, 1.5], 1 m high);
+// the robot (radius 0.1 m) walks a path whose closest foot point is `gap` from touching that face.
+class ClearanceScene {
+ public:
+  ClearanceScene() {
+    sim::TriangleMesh mesh;
+    const sim::Rgb grey{120, 120, 120};
+    mesh.addBox({-1, -1.5, -0.1}, {1.5, 1.5, 0}, mesh.addObject({"floor", "", grey, {}}), grey);
+    mesh.addBox({1.0, -1.5, 0}, {1.2, 1.5, 1.0}, mesh.addObject({"wall", "", grey, {}}), grey);
+    scene = std::make_shared<const sim::Scene>("clearance_room", std::move(mesh), sim::NavMeshParams{}, 1);
+  }
+  std::shared_ptr<const sim::Scene> scene;
+};
+
+// Refused (a collision verdict, as the map's voxel beside the wall gives) or passed, by hand: the
+// judge counts what the validator said, it does not judge again.
+ProposalCandidate judgedCandidate(int id, const Path3& raw, bool refused) {
+  ProposalCandidate c;
+  c.id = id;
+  c.raw = c.path = raw;
+  c.raw_verdict.collision_free = !refused;
+  for (size_t i = 0; i + 1 < raw.size(); ++i) {
+    planning::SegmentVerdict s;
+    s.index = i;
+    s.status = refused && i == 0 ? planning::SegmentStatus::kCollision : planning::SegmentStatus::kFree;
+    c.raw_verdict.segments.push_back(s);
+  }
+  c.usable = !refused;
+  return c;
+}
+
+// A path along the wall: from (0.3, -0.8) to its closest point (1 - radius - gap, y_closest) and back
+// out to (0.3, 0.8), so the clearance is the gap at one vertex.
+Path3 pathPassingTheWall(double radius, double gap, double y_closest = 0.0) {
+  return {{0.3, -0.8, 0.0}, {1.0 - radius - gap, y_closest, 0.0}, {0.3, 0.8, 0.0}};
+}
+
+TEST(MeshJudgeClearance, TrulyFreeCandidatesGetTheirClearanceToAMillimetreAndTheirBandCounted) {
+  const ClearanceScene room;
+  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
+  const double r = config.validator.robot.radius;
+  ASSERT_DOUBLE_EQ(r, 0.1);
+  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
+  StandingRobot robot;
+  MeshJudge judge(room.scene, config);
+  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  StepProposal proposal;
+  proposal.validator = config.validator;  // no miss to explain: the map is never asked
+  // (gap m, refused): one per band, a second in the last band passed, and a path 1 mm into the wall.
+  const std::vector<std::pair<double, bool>> cases = {{0.0025, true}, {0.015, true}, {0.03, false},
+                                                      {0.20, true},   {0.06, false}, {-0.001, true}};
+  for (const auto& [gap, refused] : cases) {
+    proposal.candidates.push_back(
+        judgedCandidate(static_cast<int>(proposal.candidates.size()) + 1, pathPassingTheWall(r, gap), refused));
+  }
+  ctx.stats.decisions = 1;
+  judge.onDecision(proposal, ctx);
+  ASSERT_EQ(ctx.judgements.size(), cases.size());
+  for (size_t k = 0; k + 1 < cases.size(); ++k) {
+    const executive::CandidateJudgement& j = ctx.judgements[k];
+    ASSERT_FALSE(j.raw_truly_collides) << "candidate " << k + 1;
+    ASSERT_TRUE(j.clearance_m.has_value()) << "candidate " << k + 1;
+    EXPECT_NEAR(*j.clearance_m, std::min(cases[k].first, 0.10), 1e-3) << "candidate " << k + 1;
+  }
+  EXPECT_DOUBLE_EQ(*ctx.judgements[3].clearance_m, 0.10) << "20 cm is reported as the 10 cm cap";
+  // Positive control: the path 1 mm into the wall truly collides and is no free candidate.
+  EXPECT_TRUE(ctx.judgements[5].raw_truly_collides);
+  EXPECT_FALSE(ctx.judgements[5].clearance_m.has_value());
+  const EpisodeStats::ClearanceBands& b = ctx.stats.false_alarms_by_clearance;
+  const std::vector<int> free_counts(b.truly_free, b.truly_free + EpisodeStats::ClearanceBands::kBands);
+  const std::vector<int> refused_counts(b.refused, b.refused + EpisodeStats::ClearanceBands::kBands);
+  EXPECT_EQ(free_counts, (std::vector<int>{1, 1, 1, 2}));
+  EXPECT_EQ(refused_counts, (std::vector<int>{1, 1, 0, 1}));
+  EXPECT_EQ(ctx.stats.truly_free_candidates, 5);
+  EXPECT_EQ(ctx.stats.false_alarms.total(), 3) << "the bands split the same false alarms";
+}
+
+// Seeded clearances in [0.5 mm, 12 cm], each along the wall at a random height of its closest point,
+// and as many paths pushed 0.5 mm to 5 cm into it (positive controls, never counted): every recorded
+// clearance within 1 mm of the truth (the cap above 10 cm), every band count exact.
+TEST(MeshJudgeClearance, SeededClearancesAreRecordedWithinAMillimetreAndBandedExactly) {
+  const ClearanceScene room;
+  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
+  const double r = config.validator.robot.radius;
+  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
+  StandingRobot robot;
+  MeshJudge judge(room.scene, config);
+  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  int want_free[EpisodeStats::ClearanceBands::kBands] = {}, want_refused[EpisodeStats::ClearanceBands::kBands] = {};
+  int controls = 0;
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> gap(0.0005, 0.12), into(0.0005, 0.05), y(-0.5, 0.5);
+    std::bernoulli_distribution refuse(0.5);
+    StepProposal proposal;
+    proposal.validator = config.validator;  // no miss to explain: the map is never asked
+    std::vector<double> gaps;
+    for (int k = 0; k < 4; ++k) {
+      const double g = gap(rng);
+      const bool refused = refuse(rng);
+      gaps.push_back(g);
+      proposal.candidates.push_back(judgedCandidate(2 * k + 1, pathPassingTheWall(r, g, y(rng)), refused));
+      proposal.candidates.push_back(judgedCandidate(2 * k + 2, pathPassingTheWall(r, -into(rng), y(rng)), true));
+      const int band = g < 0.01 ? 0 : g < 0.02 ? 1 : g < 0.05 ? 2 : 3;
+      ++want_free[band];
+      want_refused[band] += refused;
+      ++controls;
+    }
+    const size_t first = ctx.judgements.size();
+    ctx.stats.decisions += 1;
+    judge.onDecision(proposal, ctx);
+    for (int k = 0; k < 4; ++k) {
+      const executive::CandidateJudgement& passing = ctx.judgements[first + 2 * k];
+      const executive::CandidateJudgement& touching = ctx.judgements[first + 2 * k + 1];
+      ASSERT_TRUE(passing.clearance_m.has_value()) << "seed " << seed << " gap " << gaps[k];
+      EXPECT_NEAR(*passing.clearance_m, std::min(gaps[k], 0.10), 1e-3) << "seed " << seed;
+      EXPECT_LE(*passing.clearance_m, 0.10);
+      EXPECT_TRUE(touching.raw_truly_collides) << "seed " << seed;
+      EXPECT_FALSE(touching.clearance_m.has_value()) << "seed " << seed;
+    }
+  }
+  const EpisodeStats::ClearanceBands& b = ctx.stats.false_alarms_by_clearance;
+  int counted = 0;
+  for (int band = 0; band < EpisodeStats::ClearanceBands::kBands; ++band) {
+    EXPECT_EQ(b.truly_free[band], want_free[band]) << "band " << band;
+    EXPECT_EQ(b.refused[band], want_refused[band]) << "band " << band;
+    counted += b.truly_free[band];
+  }
+  EXPECT_EQ(counted, ctx.stats.truly_free_candidates);
+  EXPECT_EQ(ctx.stats.truly_colliding_proposals, controls) << "every control truly collides";
 }
 
 }  // namespace

@@ -34,6 +34,12 @@ struct CandidateJudgement {
   /// "collision_near_surface", "collision", "unknown", "unsupported" (see EpisodeStats); "" when
   /// the path truly collides or was not refused.
   std::string refusal;
+  /// A truly free raw path's true clearance (m): the largest extra radius the bare robot cylinder
+  /// (groundTruthRobot) could have and still not touch the scene mesh along it, found to 1 mm
+  /// (the middle of the millimetre in which it first touches) and capped at
+  /// EpisodeStats::ClearanceBands::kCap (0.10 m: reported as 0.10). nullopt when the path truly
+  /// collides (or no judge measured it).
+  std::optional<double> clearance_m;
 };
 
 /// The execution guard's parameters of a configuration: the controller's steps
@@ -76,6 +82,25 @@ struct EpisodeStats {
     int total() const { return collision_near_surface + collision + unknown + unsupported + budget; }
   };
   FalseAlarms false_alarms;
+  /// Truly free raw candidates and, of them, the refused ones (false alarms), by their true
+  /// clearance (CandidateJudgement::clearance_m) in the bands [0, 0.01), [0.01, 0.02),
+  /// [0.02, 0.05) and [0.05, inf) m: a candidate closer to a surface than the sensor's noise and
+  /// the rays' spacing cannot be proven free by any map.
+  struct ClearanceBands {
+    static constexpr int kBands = 4;
+    static constexpr double kCap = 0.10;  ///< clearances are measured up to this (m)
+    /// The bands' lower edges (m); band k is [kLower[k], kLower[k + 1]), the last one unbounded.
+    static constexpr double kLower[kBands] = {0.0, 0.01, 0.02, 0.05};
+    /// The band of a clearance (m, >= 0).
+    static int bandOf(double clearance_m) {
+      int band = 0;
+      while (band + 1 < kBands && clearance_m >= kLower[band + 1]) ++band;
+      return band;
+    }
+    int truly_free[kBands] = {0, 0, 0, 0};
+    int refused[kBands] = {0, 0, 0, 0};
+  };
+  ClearanceBands false_alarms_by_clearance;
   int repaired_truly_colliding = 0;  ///< repaired paths that truly collide (blind-region ones included)
   int repaired_unobserved_colliding = 0;  ///< of which only the unknown-space policy let them through
   /// of which the contact is with a surface within a voxel of an observed one, in space the map holds
