@@ -53,6 +53,7 @@ class PlyChecker {
   void check() {
     parseHeader();
     checkClaimedCounts();
+    checkFaceElements();
     if (format_ == "ascii") {
       AsciiData data(*this);
       walk(data);
@@ -174,13 +175,74 @@ class PlyChecker {
     }
   }
 
-  bool isIndexList(const PlyElement& element, const PlyProperty& p) const {
+  // Assimp's names for a face's vertex indices (EST_VertexIndex) and texture coordinates.
+  static bool isIndexList(const PlyElement& element, const PlyProperty& p) {
     return element.name == "face" && p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index");
+  }
+  static bool isTexcoordList(const PlyElement& element, const PlyProperty& p) {
+    return element.name == "face" && p.is_list && p.name == "texcoord";
+  }
+  // A tristrips element's strip: its first list, whatever its name, as assimp reads it.
+  static bool isStrip(const PlyElement& element, const PlyProperty& p) {
+    if (element.name != "tristrips" || !p.is_list) return false;
+    for (const PlyProperty& q : element.properties) {
+      if (q.is_list) return &q == &p;
+    }
+    return false;
   }
 
   void countFace(const PlyElement& element, const PlyProperty& p, std::uint64_t items) {
-    if (isIndexList(element, p) || (element.name == "tristrips" && p.is_list)) {
-      triangles_ += items >= 3 ? items - 2 : 0;
+    if (isIndexList(element, p) || isStrip(element, p)) triangles_ += items >= 3 ? items - 2 : 0;
+  }
+
+  // Assimp 5.2 sizes its one array of faces by the first element with instances that gives faces
+  // (a face element with vertex indices or texture coordinates, a tristrips element with a list)
+  // and writes every later one into it unchecked: a second such element overran the heap (SIGSEGV,
+  // "munmap_chunk(): invalid pointer"). A face element with texture coordinates but no vertex
+  // indices made faces without vertices (SIGSEGV reading them).
+  void checkFaceElements() const {
+    const PlyElement* first = nullptr;
+    for (const PlyElement& element : elements_) {
+      bool indices = false, texcoords = false, strip = false;
+      for (const PlyProperty& p : element.properties) {
+        indices = indices || isIndexList(element, p);
+        texcoords = texcoords || isTexcoordList(element, p);
+        strip = strip || isStrip(element, p);
+      }
+      if (element.count == 0 || !(indices || texcoords || strip)) continue;
+      if (texcoords && !indices) {
+        refuse(source_, "PLY element face has a texcoord list but no vertex_indices list (assimp 5.2 crashes on it)");
+      }
+      if (first != nullptr) {
+        refuse(source_, "PLY elements " + shortPrefix(first->name) + " and " + shortPrefix(element.name) +
+                            " both give faces: assimp 5.2 writes the second into the first's array (past its "
+                            "end when it is longer: a heap overrun)");
+      }
+      first = &element;
+    }
+  }
+
+  // Assimp 5.2 makes a face of no vertices for an empty face, and for a strip that makes no triangle
+  // (no run of 3 indices between its -1 restarts; a strip gives one face, its last triangle), and
+  // its triangulation then aborts the process (ai_assert numOut != pMesh->mNumFaces,
+  // TriangulateProcess.cpp:238). Faces of 1 or 2 vertices (points, lines) are read, and dropped by
+  // the loader. A face's texcoord list of 6 to 8 values is read as the u, v of its vertex indices
+  // 0 to 3: past the end of a shorter index list.
+  [[noreturn]] void refuseEmptyFace(std::uint64_t instance) const {
+    refuse(source_, "PLY face " + std::to_string(instance) +
+                        " has 0 vertex indices (a face needs at least 1; assimp 5.2 aborts on an empty face)");
+  }
+
+  [[noreturn]] void refuseStripWithoutTriangle(std::uint64_t instance, std::uint64_t items) const {
+    refuse(source_, "PLY tristrips " + std::to_string(instance) + " makes no triangle: its " + std::to_string(items) +
+                        " vertex indices hold no run of 3 between -1 restarts (assimp 5.2 aborts on such a strip)");
+  }
+
+  void checkTexcoords(std::uint64_t instance, std::uint64_t corners, std::uint64_t texcoords) const {
+    if (texcoords >= 6 && texcoords <= 8 && corners <= (texcoords - 1) / 2) {
+      refuse(source_, "PLY face " + std::to_string(instance) + " has " + std::to_string(texcoords) +
+                          " texcoord values for its " + std::to_string(corners) +
+                          " vertex indices (assimp 5.2 reads one vertex index for each u, v pair)");
     }
   }
 
@@ -199,12 +261,13 @@ class PlyChecker {
   }
 
   // The body, element by element, instance by instance, property by property, read by `data`
-  // (AsciiData or BinaryData): each list's length is a count, each face's vertex index names a vertex,
-  // and nothing follows the last element.
+  // (AsciiData or BinaryData): each list's length is a count, each face has a vertex index and each
+  // names a vertex, each strip makes a triangle, and nothing follows the last element.
   template <typename Data>
   void walk(Data& data) {
     for (const PlyElement& element : elements_) {
       for (std::uint64_t i = 0; i < element.count; ++i) {
+        std::uint64_t corners = 0, texcoords = 0;
         for (const PlyProperty& p : element.properties) {
           if (!p.is_list) {
             data.scalar(p, element, i);
@@ -212,12 +275,23 @@ class PlyChecker {
           }
           const std::uint64_t items = data.listLength(p, element, i);
           countFace(element, p, items);
-          if (!isIndexList(element, p)) {
+          if (isIndexList(element, p)) {
+            if (items == 0) refuseEmptyFace(i);
+            corners = items;
+            for (std::uint64_t k = 0; k < items; ++k) checkIndex(element, i, data.scalar(p, element, i));
+          } else if (isStrip(element, p)) {
+            std::uint64_t run = 0, longest = 0;
+            for (std::uint64_t k = 0; k < items; ++k) {
+              run = data.scalar(p, element, i) == -1 ? 0 : run + 1;
+              longest = std::max(longest, run);
+            }
+            if (longest < 3) refuseStripWithoutTriangle(i, items);
+          } else {
+            if (isTexcoordList(element, p)) texcoords = items;
             data.skipItems(p, element, i, items);
-            continue;
           }
-          for (std::uint64_t k = 0; k < items; ++k) checkIndex(element, i, data.scalar(p, element, i));
         }
+        if (element.name == "face") checkTexcoords(i, corners, texcoords);
       }
     }
     data.end();

@@ -4,6 +4,7 @@
 // naming the file, never a native crash, within a time limit and a 2 GiB address-space cap.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <sstream>
@@ -160,6 +161,129 @@ TEST_F(Meshes, APlyFaceIndexOutOfRangeIsRefused) {
     return asciiPly(r);
   }());
   EXPECT_REFUSED(render(negative), negative);
+}
+
+// The box room's vertices and `lists` (each list's indices, any number of them) as the `element`
+// ("face" or "tristrips") of a PLY in `format`: ascii, binary_little_endian or binary_big_endian.
+std::string plyWithLists(const std::string& format, const std::vector<std::vector<int>>& lists,
+                         const std::string& element = "face") {
+  std::ostringstream s;
+  s << "ply\nformat " << format << " 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
+    << "element " << element << " " << lists.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string text = s.str();
+  std::ostringstream ascii;
+  auto put = [&](const void* p, size_t n) {
+    if (format == "ascii") return;
+    std::string bytes(static_cast<const char*>(p), n);
+    if (format == "binary_big_endian") std::reverse(bytes.begin(), bytes.end());
+    text += bytes;
+  };
+  for (const auto& v : boxRoom().vertices) {
+    for (double c : v) {
+      const float f = static_cast<float>(c);
+      put(&f, 4);
+      ascii << c << " ";
+    }
+    ascii << "\n";
+  }
+  for (const auto& list : lists) {
+    const auto n = static_cast<std::uint8_t>(list.size());
+    put(&n, 1);
+    ascii << list.size();
+    for (const int i : list) {
+      const std::int32_t index = i;
+      put(&index, 4);
+      ascii << " " << i;
+    }
+    ascii << "\n";
+  }
+  return format == "ascii" ? text + ascii.str() : text;
+}
+
+std::vector<std::vector<int>> roomFaces() {
+  std::vector<std::vector<int>> faces;
+  for (const auto& t : boxRoom().triangles) faces.push_back({t[0], t[1], t[2]});
+  return faces;
+}
+
+const char* const kPlyFormats[] = {"ascii", "binary_little_endian", "binary_big_endian"};
+
+// A face of 0 vertex indices passed the check, and assimp 5.2's triangulation then aborted the
+// whole process (ai_assert numOut != pMesh->mNumFaces, TriangulateProcess.cpp:238), in every
+// encoding. Faces of 1 and 2 indices (a point, a line) are dropped by the loader: the room loads.
+TEST_F(Meshes, APlyFaceWithoutVertexIndicesIsRefusedNamingTheFace) {
+  for (const std::string format : kPlyFormats) {
+    std::vector<std::vector<int>> faces = roomFaces();
+    faces[3].resize(1);
+    faces[5].resize(2);
+    const std::string points = write(format + "_point_and_line.ply", plyWithLists(format, faces));
+    const CommandResult loads = render(points);
+    EXPECT_EQ(loads.exit_code, 0) << format << ": " << loads.describe();
+    for (const int empty : {0, 11}) {
+      faces = roomFaces();
+      faces[static_cast<size_t>(empty)].clear();
+      const std::string file = write(format + "_empty" + std::to_string(empty) + ".ply", plyWithLists(format, faces));
+      EXPECT_REFUSED(render(file), file + ": PLY face " + std::to_string(empty) + " has 0 vertex indices");
+    }
+  }
+}
+
+// The same abort from a triangle strip that makes no triangle: fewer than 3 indices, or no run of 3
+// between its -1 restarts. Strips with one such run load (assimp keeps a strip's last triangle).
+TEST_F(Meshes, APlyTriangleStripWithoutATriangleIsRefused) {
+  const std::vector<int> floor{1, 0, 3, 2};
+  for (const std::string format : kPlyFormats) {
+    const std::string good =
+        write(format + "_strips.ply", plyWithLists(format, {floor, {4, 5, -1, 4, 5, 6}}, "tristrips"));
+    const CommandResult loads = render(good);
+    EXPECT_EQ(loads.exit_code, 0) << format << ": " << loads.describe();
+    int k = 0;
+    for (const std::vector<int>& strip : std::vector<std::vector<int>>{{}, {4}, {4, 5}, {-1}, {4, 5, -1, 6, 7}}) {
+      const std::string file =
+          write(format + "_strip" + std::to_string(k++) + ".ply", plyWithLists(format, {floor, strip}, "tristrips"));
+      EXPECT_REFUSED(render(file), file + ": PLY tristrips 1 makes no triangle");
+    }
+  }
+}
+
+// Assimp 5.2 writes the faces of every element that gives them into one array sized by the first:
+// a second such element overran the heap (SIGSEGV or "munmap_chunk(): invalid pointer"); a face
+// element with texture coordinates but no vertex indices crashed reading faces without vertices,
+// and 6 texcoord values for 2 vertex indices read past the index list.
+TEST_F(Meshes, APlyWhoseFacesAssimpWouldOverrunIsRefused) {
+  std::ostringstream vertices, faces;
+  for (const auto& v : boxRoom().vertices) vertices << v[0] << " " << v[1] << " " << v[2] << "\n";
+  for (const auto& t : boxRoom().triangles) faces << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string face12 = "element face 12\nproperty list uchar int vertex_indices\n";
+  const std::string strip = "element tristrips 1\nproperty list uchar int vertex_indices\n";
+  const std::string strips_first = write("strips_first.ply", header + strip + face12 + "end_header\n" + vertices.str() +
+                                                                 "4 1 0 3 2\n" + faces.str());
+  EXPECT_REFUSED(render(strips_first), strips_first + ": PLY elements tristrips and face both give faces");
+  const std::string two = write("two_faces.ply", header + "element face 2\nproperty list uchar int vertex_indices\n" +
+                                                     face12 + "end_header\n" + vertices.str() + "3 0 1 2\n3 0 2 3\n" +
+                                                     faces.str());
+  EXPECT_REFUSED(render(two), two + ": PLY elements face and face both give faces");
+  std::string uvs;
+  for (int f = 0; f < 12; ++f) uvs += "6 0 0 1 0 1 1\n";
+  const std::string only_uvs = write("only_uvs.ply", header + "element face 12\nproperty list uchar float texcoord\n" +
+                                                         "end_header\n" + vertices.str() + uvs);
+  EXPECT_REFUSED(render(only_uvs), only_uvs + ": PLY element face has a texcoord list but no vertex_indices list");
+  std::string faces_uvs;
+  for (const auto& t : boxRoom().triangles) {
+    faces_uvs += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) +
+                 " 6 0 0 1 0 1 1\n";
+  }
+  const std::string textured_header = header + "element face 12\nproperty list uchar int vertex_indices\n" +
+                                      "property list uchar float texcoord\nend_header\n" + vertices.str();
+  const std::string textured = write("textured.ply", textured_header + faces_uvs);
+  const CommandResult loads = render(textured);  // the control: 6 values for 3 vertex indices
+  EXPECT_EQ(loads.exit_code, 0) << loads.describe();
+  const std::string first_eleven = faces_uvs.substr(0, faces_uvs.rfind('\n', faces_uvs.size() - 2) + 1);
+  const std::string line_uvs = write("line_uvs.ply", textured_header + first_eleven +
+                                                         "2 1 7 6 0 0 1 0 1 1\n");
+  EXPECT_REFUSED(render(line_uvs), line_uvs + ": PLY face 11 has 6 texcoord values for its 2 vertex indices");
 }
 
 TEST_F(Meshes, AnStlWithANanVertexIsRefused) {

@@ -212,6 +212,50 @@ TEST(MeshLoaderChecks, EveryTruncatedPlyIsRefused) {
   }
 }
 
+// boxPly(binary) with face `face` cut to its first `corners` vertex indices.
+std::string boxPlyWithShortFace(bool binary, int face, int corners) {
+  std::string bytes = boxPly(binary);
+  const size_t body = bytes.find("end_header\n") + 11;
+  if (binary) {
+    const size_t at = body + 8 * 12 + 13 * static_cast<size_t>(face);
+    const std::string kept =
+        std::string(1, static_cast<char>(corners)) + bytes.substr(at + 1, 4 * static_cast<size_t>(corners));
+    return bytes.replace(at, 13, kept);
+  }
+  size_t at = body;
+  for (int line = 0; line < 8 + face; ++line) at = bytes.find('\n', at) + 1;
+  const size_t end = bytes.find('\n', at);
+  std::istringstream words(bytes.substr(at, end - at));
+  int n = 0;
+  words >> n;
+  std::string kept = std::to_string(corners);
+  for (int k = 0; k < corners; ++k) {
+    int index = 0;
+    words >> index;
+    kept += " " + std::to_string(index);
+  }
+  return bytes.replace(at, end - at, kept);
+}
+
+// A face of 0 vertex indices passed the check and assimp 5.2's triangulation aborted the process
+// (ai_assert numOut != pMesh->mNumFaces, TriangulateProcess.cpp:238), in both encodings, from memory
+// as from a file (Meshes.APlyFaceWithoutVertexIndicesIsRefusedNamingTheFace runs the CLI on it).
+// A face of 1 or 2 (a point, a line) loads, dropped: the box keeps its other 11 triangles.
+TEST(MeshLoaderChecks, APlyFaceWithoutVertexIndicesIsRefused) {
+  for (bool binary : {true, false}) {
+    for (int face : {0, 7, 11}) {
+      EXPECT_NE(errorOf(boxPlyWithShortFace(binary, face, 0), ".ply")
+                    .find("test.ply: PLY face " + std::to_string(face) + " has 0 vertex indices"),
+                std::string::npos)
+          << (binary ? "binary" : "ascii") << " face " << face;
+    }
+    for (int corners : {1, 2}) {
+      const TriangleMesh mesh = loadMeshFromMemory(boxPlyWithShortFace(binary, 4, corners), ".ply", "short.ply", {});
+      EXPECT_EQ(mesh.triangles.size(), 11u) << (binary ? "binary" : "ascii") << " " << corners;
+    }
+  }
+}
+
 std::string boxOff() {
   std::ostringstream s;
   s << "OFF\n# a box\n8 6 0\n";
