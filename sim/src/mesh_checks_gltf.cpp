@@ -120,7 +120,7 @@ class GltfWalk {
     return value;
   }
 
-  // The vertex count of a triangle primitive's indices (else its positions) accessor; 0 without.
+  // The vertex count of a primitive's indices (else its positions) accessor; 0 without.
   std::uint64_t primitiveCount(const json& primitive, const std::string& at) const {
     const json* accessor = nullptr;
     if (const auto it = primitive.find("indices"); it != primitive.end()) {
@@ -145,6 +145,27 @@ class GltfWalk {
     return count;
   }
 
+  // Assimp 5.2 closes an indexed line loop (mode 2) with the first index of the first line it kept:
+  // a single index wrote a second line past its array (ai_assert in CheckValidFacesIndices, an
+  // abort), a bad first index pair left none to read (SIGSEGV); the indices are in the buffer, which
+  // this check does not read, and lines are no scene geometry, so an indexed line loop is refused.
+  // It counts a line strip's lines (mode 3) as count - 1, a triangle strip's or fan's (5, 6)
+  // triangles as count - 2, in 32 bits: fewer vertices ask for 2^32 faces (64 GB).
+  void checkPrimitive(const json& primitive, std::uint64_t mode, const std::string& at) const {
+    if (mode == 2 && primitive.contains("indices")) {
+      refuse(source_, "glTF " + at + " is a line loop (mode 2) with indices, which assimp 5.2 crashes on when " +
+                          "they are short or bad (lines are no scene geometry: give it mode 1 or 3, or drop it)");
+    }
+    const std::uint64_t least = mode == 3 ? 1 : mode == 5 || mode == 6 ? 2 : 0;
+    if (least == 0) return;
+    const std::uint64_t count = primitiveCount(primitive, at);
+    if (count < least) {
+      refuse(source_, "glTF " + at + " (mode " + std::to_string(mode) + ") has " + std::to_string(count) +
+                          " vertices, fewer than " + std::to_string(least) +
+                          " (assimp 5.2 would allocate 2^32 faces for it)");
+    }
+  }
+
   // Each mesh: one object per triangle primitive, its triangles from the accessor counts.
   void countMeshes() {
     const json& meshes = *meshes_;
@@ -160,6 +181,7 @@ class GltfWalk {
           if (!it->is_number_unsigned()) refuse(source_, "glTF " + at + " has mode " + shortPrefix(it->dump()));
           mode = it->get<std::uint64_t>();
         }
+        checkPrimitive(primitive, mode, at);
         if (mode < 4) continue;  // points and lines: assimp drops them
         const std::uint64_t count = primitiveCount(primitive, at);
         per_mesh_[m].objects = addSaturating(per_mesh_[m].objects, 1);

@@ -415,6 +415,70 @@ TEST_F(Meshes, AGlbWhoseNodesFormADagIsRefusedBeforeAssimpExpandsIt) {
   }
 }
 
+// A GLB of a 6 x 5 m floor (mesh 0 primitive 0, y up) and a second primitive of `mode` with
+// `indices` (uint16), or without indices and `positions` of the floor's 4 positions.
+std::string floorGlbWith(int mode, const std::vector<std::uint16_t>& indices, bool indexed = true, int positions = 4) {
+  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  std::string bin;
+  const float corners[12] = {0, 0, 0, 6, 0, 0, 6, 0, 5, 0, 0, 5};
+  const std::uint16_t floor[6] = {0, 2, 1, 0, 3, 2};
+  bin.append(reinterpret_cast<const char*>(corners), sizeof(corners));
+  bin.append(reinterpret_cast<const char*>(floor), sizeof(floor));
+  bin.append(reinterpret_cast<const char*>(indices.data()), 2 * indices.size());
+  while (bin.size() % 4 != 0) bin += '\0';
+  std::ostringstream s;
+  s << R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],)"
+    << R"("meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1},)"
+    << (indexed ? R"({"attributes":{"POSITION":0},"indices":2,"mode":)" : R"({"attributes":{"POSITION":3},"mode":)")
+    << mode << "}]}],"
+    << R"("accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[6,0,5]},)"
+    << R"({"bufferView":1,"componentType":5123,"count":6,"type":"SCALAR"},)"
+    << R"({"bufferView":2,"componentType":5123,"count":)" << indices.size() << R"(,"type":"SCALAR"},)"
+    << R"({"bufferView":0,"componentType":5126,"count":)" << positions << R"(,"type":"VEC3"}],)"
+    << R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":12},)"
+    << R"({"buffer":0,"byteOffset":60,"byteLength":)" << 2 * indices.size() << "}],"
+    << R"("buffers":[{"byteLength":)" << bin.size() << "}]}";
+  std::string json = s.str();
+  while (json.size() % 4 != 0) json += ' ';
+  const auto total = static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size());
+  return "glTF" + u32(2) + u32(total) + u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
+         u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+}
+
+// Assimp 5.2 closes an indexed line loop (mode 2) with its first line's first index: one index
+// wrote a second line past the array (ai_assert, CheckValidFacesIndices, glTF2Importer.cpp:812), a
+// bad first index pair left no first line to read (SIGSEGV). It counts a line strip's lines as
+// count - 1 and a triangle strip's or fan's triangles as count - 2 in 32 bits: fewer vertices asked
+// for 2^32 faces (std::bad_alloc under the 2 GiB cap, 64 GB without). Points, lines and the other
+// line primitives are dropped, and the floor loads.
+TEST_F(Meshes, AGltfLineLoopWithIndicesOrAStripWithTooFewVerticesIsRefused) {
+  const auto render_glb = [&](const std::string& file) {
+    return runAonav({"render", "--scene", file, "--agent-pose", "3 3 0 0", "--out", dir_ / "views", "--view-size",
+                     "32", "--up", "y"},
+                    meshLimits());
+  };
+  int k = 0;
+  const auto glb = [&](const std::string& bytes) { return write("prim" + std::to_string(k++) + ".glb", bytes); };
+  for (const std::string& control : {glb(floorGlbWith(0, {0, 1})), glb(floorGlbWith(1, {0, 1, 2, 3})),
+                                     glb(floorGlbWith(3, {0, 1, 2})), glb(floorGlbWith(2, {}, false)),
+                                     glb(floorGlbWith(5, {0, 1, 2})), glb(floorGlbWith(6, {0, 1, 2}))}) {
+    const CommandResult r = render_glb(control);
+    EXPECT_EQ(r.exit_code, 0) << control << ": " << r.describe();
+  }
+  for (const std::vector<std::uint16_t>& loop : std::vector<std::vector<std::uint16_t>>{{0}, {0, 99}, {0, 1, 2}}) {
+    const std::string file = glb(floorGlbWith(2, loop));
+    EXPECT_REFUSED(render_glb(file), file + ": glTF mesh 0 primitive 1 is a line loop (mode 2) with indices");
+  }
+  for (const auto& [mode, count] : std::vector<std::pair<int, int>>{{3, 0}, {5, 0}, {5, 1}, {6, 0}, {6, 1}}) {
+    const std::string needle = "glTF mesh 0 primitive 1 (mode " + std::to_string(mode) + ") has " +
+                               std::to_string(count) + " vertices";
+    const std::string indexed = glb(floorGlbWith(mode, std::vector<std::uint16_t>(static_cast<size_t>(count), 0)));
+    EXPECT_REFUSED(render_glb(indexed), indexed + ": " + needle);
+    const std::string direct = glb(floorGlbWith(mode, {}, false, count));
+    EXPECT_REFUSED(render_glb(direct), direct + ": " + needle);
+  }
+}
+
 TEST_F(Meshes, AMeshOverTheConfiguredLimitsIsRefusedNamingTheKey) {
   const std::string room = write("room.ply", asciiPly(boxRoom()));
   const auto run = [&](const std::string& set) {
