@@ -159,19 +159,31 @@ class ReturnSurfaces {
       b.lo = b.lo.cwiseMin(x);
       b.hi = b.hi.cwiseMax(x);
     };
+    bool edge = false;  // an edge or a crease beside this return: a corner may bulge toward the camera
     for (int dv = -1; dv <= 1; ++dv) {
       for (int du = -1; du <= 1; ++du) {
         if (du == 0 && dv == 0) continue;
         const Eigen::Vector3f* n = at(u + du, v + dv);
         if (n == nullptr) {
           b.partial = true;
+          edge = true;
           grow(rayAtDepth(u + du, v + dv, d));
         } else if (!sameSurface(u, v, du, dv, d)) {
+          edge = true;
           grow(rayAtDepth(u + du, v + dv, d));
-          if (depth(u + du, v + dv) < d) b.partial = true;
+          // Beside a nearer return the jump may be one surface seen edge-on (a curved surface near
+          // its silhouette, a wall the camera stands beside): the surface between them, up to halfway,
+          // is this return's; and what the nearer surface hides in this voxel is unseen (partial).
+          if (depth(u + du, v + dv) < d) {
+            grow(0.5f * (q + *n));
+            b.partial = true;
+          }
         } else {
           grow(0.5f * (q + *n));
-          if (!planar(u, v, du, dv, d)) grow(rayAtDepth(u + du, v + dv, d));
+          if (!planar(u, v, du, dv, d)) {
+            edge = true;
+            grow(rayAtDepth(u + du, v + dv, d));
+          }
         }
       }
     }
@@ -184,7 +196,18 @@ class ReturnSurfaces {
         }
       }
     }
-    const Eigen::Vector3f away = behind(q, b);
+    // A convex corner between two rays (two faces meeting toward the camera, a silhouette's apex)
+    // lies nearer than the returns beside it: by up to half a ray's spacing for a right angle, more
+    // for sharper ones. At an edge the box reaches one ray's spacing at depth d toward the camera
+    // (corners of 53 degrees and wider; nothing thinner than the rays' spacing is promised).
+    const Eigen::Vector3f dir = (q - camera_W_).normalized();
+    if (edge) {
+      const Eigen::Vector3f toward = -dir * static_cast<float>(d / std::min(k_.fx, k_.fy));
+      const Eigen::Vector3f lo = b.lo, hi = b.hi;
+      grow(lo + toward);
+      grow(hi + toward);
+    }
+    const Eigen::Vector3f away = behind(dir, b);
     const Eigen::Vector3f lo = b.lo, hi = b.hi;
     grow(lo + away);
     grow(hi + away);
@@ -224,12 +247,11 @@ class ReturnSurfaces {
     return within(u, v, du, dv, d, kEdgeDistance) ||
            (within(u, v, du, dv, d, kGrazingDistance) && planar(u, v, du, dv, d));
   }
-  // How far behind the surface to sweep the box b of return q: while any swept point can still be
-  // inside a voxel the box touches (the box grown to voxel faces, G): along each axis the point of
-  // the box nearest G's far face in the ray's direction leaves G last, so no swept point is inside
-  // G beyond the least of those distances.
-  Eigen::Vector3f behind(const Eigen::Vector3f& q, const SubVoxelEvidence::Box& b) const {
-    const Eigen::Vector3f dir = (q - camera_W_).normalized();
+  // How far behind the surface to sweep the box b along the return's ray direction dir: while any
+  // swept point can still be inside a voxel the box touches (the box grown to voxel faces, G): along
+  // each axis the point of the box nearest G's far face in the ray's direction leaves G last, so no
+  // swept point is inside G beyond the least of those distances.
+  Eigen::Vector3f behind(const Eigen::Vector3f& dir, const SubVoxelEvidence::Box& b) const {
     double reach = std::sqrt(3.0) * res_ * (2 * kMaxSpill + 1);  // at most the spill's reach
     for (int a = 0; a < 3; ++a) {
       const double step = std::fabs(static_cast<double>(dir[a]));

@@ -590,7 +590,7 @@ TEST(SubVoxelEvidence, TheBoxReachesAnEdgeTheRaysPassedBeside) {
 // at its edge have neighbours on the far wall: the surface ends somewhere before the first ray that
 // passed it, so the box reaches that ray (1.04 / 64 m beyond the edge for 128 px) and, behind the
 // face, the rays' fan to the voxel's far face (1 cm deeper): not halfway to the wall's returns (the
-// whole voxel, as before). Its face toward the camera stays the pillar's.
+// whole voxel, as before); toward the camera one ray's spacing (a corner may bulge between rays).
 TEST(SubVoxelEvidence, AtAnOcclusionEdgeTheBoxReachesThePassingRayNotHalfwayToTheSurfaceBehind) {
   sim::BoxScene scene;
   scene.add({-3, -3, -0.1}, {5, 3, 0.0}, "floor");
@@ -611,7 +611,10 @@ TEST(SubVoxelEvidence, AtAnOcclusionEdgeTheBoxReachesThePassingRayNotHalfwayToTh
     // The passing ray at the face, 1.04 / 64 beyond the edge, fanning out by 0.21 per metre of depth
     // over the 1 cm to the voxel's far face.
     EXPECT_LE(box->hi.y(), 0.215f + 1.04f / 64.0f + 0.003f) << "about one ray beyond the edge (z = " << z << ")";
-    EXPECT_GE(box->lo.x(), 1.04f - 0.002f) << "the face toward the camera stays the pillar's (z = " << z << ")";
+    // Toward the camera: one ray's spacing before the face (a corner between two rays may bulge
+    // toward the camera), not the voxel's face at 1.00.
+    EXPECT_GE(box->lo.x(), 1.04f - 1.04f / 64.0f - 0.002f) << "toward the camera (z = " << z << ")";
+    EXPECT_GE(box->hi.x(), 1.05f - 1e-4f) << "the pillar's body behind its face is in the box (z = " << z << ")";
     EXPECT_FALSE(box->partial) << "the pillar is in front: nothing of it is hidden behind another surface";
   }
   EXPECT_EQ(edge_voxels, 10);
@@ -621,6 +624,41 @@ TEST(SubVoxelEvidence, AtAnOcclusionEdgeTheBoxReachesThePassingRayNotHalfwayToTh
   const SubVoxelEvidence::Box* wall_box = builder.evidence()->find(w[0], w[1], w[2]);
   ASSERT_NE(wall_box, nullptr);
   EXPECT_TRUE(wall_box->partial);
+}
+
+// A wall the camera stands beside (its face 0.11 m from the camera's centre, seen edge-on along the
+// view) ends 2 m ahead, with a far wall behind: neighbouring returns on it differ in inverse depth by
+// more than a plane 0.25 m from the camera allows (one surface only by the grazing rule), and its last
+// return's three pixels are not on one plane. Every point of its face inside an occupied voxel must
+// lie in that voxel's box (the union of the boxes of every return that reaches it).
+TEST(SubVoxelEvidence, AWallBesideTheCameraSeenEdgeOnStaysInsideItsBoxesUpToItsEnd) {
+  sim::BoxScene scene;
+  scene.add({-3, -3, -0.1}, {6, 3, 0.0}, "floor");
+  scene.add({5.0, -3, 0}, {5.1, 3, 2.5}, "far wall");
+  scene.add({0.3, 0.11, 0}, {2.0, 0.3, 2.5}, "wall beside");
+  OccupancyMapBuilder builder(exactEvidence());
+  builder.insertViews(renderFourViews(scene, AgentPose{{0.0, 0.0, 0}, 0.0}, 128));
+  const octomap::OcTree& tree = builder.tree();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> x(0.6, 2.0), z(1.0, 1.5);
+  int inside = 0, checked = 0;
+  for (int s = 0; s < 4000; ++s) {
+    const Eigen::Vector3d p(x(rng), 0.11, z(rng));
+    const octomap::OcTreeKey k = tree.coordToKey(p.x(), p.y() + 1e-6, p.z());
+    const octomap::OcTreeNode* node = tree.search(k);
+    if (node == nullptr || !tree.isNodeOccupied(node)) continue;
+    const SubVoxelEvidence::Box* box = builder.evidence()->find(k[0], k[1], k[2]);
+    ASSERT_NE(box, nullptr);
+    ++checked;
+    const bool in = (p.array() >= box->lo.cast<double>().array() - 1e-4).all() &&
+                    (p.array() <= box->hi.cast<double>().array() + 1e-4).all();
+    inside += in;
+    EXPECT_TRUE(in) << "face point " << p.transpose() << " outside its voxel's box [" << box->lo.transpose()
+                    << "] - [" << box->hi.transpose() << "]";
+    if (!in) break;
+  }
+  EXPECT_GT(checked, 1000) << "control: the face is seen along its length";
+  EXPECT_EQ(inside, checked);
 }
 
 TEST(SubVoxelEvidence, NoneForAContinuedMapOrWhenOffAndACloudsVoxelIsWhole) {
