@@ -200,7 +200,9 @@ executive:
                              # that use each other twice grow as 2^depth). [1, 1e7]
   max_transition_log_bytes: 16777216   # bytes of bt_transitions.log each episode may append (16 MiB; a 15-decision
                              # episode of the shipped tree writes about 40 KB); then one line says it was truncated
-                             # and the episode logs nothing more. [0, 2^40]
+                             # and the episode logs nothing more. The same cap holds for each episode's
+                             # btlog/ARM/ID.btlog (Groot2): its tree XML is always written, then transitions
+                             # while it stays within the cap. [0, 2^40]
 run:
   episodes: 6                # built-in episodes when --episodes is not given
   seed: 1

@@ -183,6 +183,9 @@ class ReturnSurfaces {
           if (!planar(u, v, du, dv, d)) {
             edge = true;
             grow(rayAtDepth(u + du, v + dv, d));
+            // A bend toward a nearer return may be an occlusion the same-surface test let through
+            // (a jump of 0.3 m at 2 m for 128 px): what it hides in this voxel is unseen.
+            if (depth(u + du, v + dv) < d) b.partial = true;
           }
         }
       }

@@ -23,7 +23,8 @@ class SubVoxelEvidence {
   struct Box {
     Eigen::Vector3f lo;
     Eigen::Vector3f hi;
-    /// Some return of the voxel lay on an image's border or beside a pixel without a return: the
+    /// Some return of the voxel lay on an image's border, beside a pixel without a return, or beside
+    /// a nearer surface across a jump or a bend (what that surface hides in the voxel is unseen): the
     /// surface may go on out of view, so the rest of the voxel counts as the unknown-space policy
     /// counts unobserved space (an obstacle unless the policy allows unobserved space there).
     bool partial = false;
