@@ -2,9 +2,12 @@
 #include "aonav/executive/config.hpp"
 
 #include <cmath>
+#include <initializer_list>
+#include <map>
 #include <new>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include <yaml-cpp/yaml.h>
 
@@ -192,34 +195,384 @@ class Reader {
   YAML::Node root_;
 };
 
-std::string prompt(const Reader& r, const std::string& key, const std::string& builtin) {
-  const std::string value = r.get<std::string>(key);
-  if (value == "builtin") return *resources::find(builtin);
-  return includedFile(key, value, kMaxPromptFileBytes, "prompt file");
+// One section of the configuration as its reader sees it: keys are named within the section
+// ("resolution" in "map" reads map.resolution); every message names the whole key.
+class Section {
+ public:
+  Section(const Reader& r, std::string prefix) : r_(r), prefix_(std::move(prefix)) {}
+
+  std::string key(const std::string& name) const { return prefix_ + "." + name; }
+  Section sub(const std::string& name) const { return Section(r_, key(name)); }
+  YAML::Node node(const std::string& name) const { return r_.node(key(name)); }
+  template <typename T>
+  T get(const std::string& name) const {
+    return r_.get<T>(key(name));
+  }
+  template <typename T>
+  void read(const std::string& name, T& out) const {
+    r_.read(key(name), out);
+  }
+  template <typename F>
+  auto parsed(const std::string& name, F parse) const {
+    return r_.parsed(key(name), parse);
+  }
+  // The repeated read-then-check: a value that must lie in [lo, hi], `rule` saying so.
+  template <typename T>
+  void readInRange(const std::string& name, T& out, T lo, T hi, const std::string& rule) const {
+    read(name, out);
+    requireParam(out >= lo && out <= hi, key(name), out, rule);
+  }
+  // A text value that must be one of `allowed`; `expected` lists them.
+  void requireOneOf(const std::string& name, const std::string& value, std::initializer_list<const char*> allowed,
+                    const std::string& expected) const {
+    for (const char* choice : allowed) {
+      if (value == choice) return;
+    }
+    throwInvalid(key(name), shortPrefix(value), expected);
+  }
+
+ private:
+  const Reader& r_;
+  std::string prefix_;
+};
+
+void readMap(const Section& s, AonavConfig& c) {
+  s.read("resolution", c.map.resolution);
+  s.read("max_range", c.map.max_range);
+  s.read("min_range", c.map.min_range);
+  s.read("prob_hit", c.map.prob_hit);
+  s.read("prob_miss", c.map.prob_miss);
+  s.read("clamping_min", c.map.clamping_min);
+  s.read("clamping_max", c.map.clamping_max);
+  s.read("occupancy_threshold", c.map.occupancy_threshold);
+  c.map.zero_depth = s.parsed("zero_depth", [](const std::string& v) { return perception::parseZeroDepth(v); });
+  s.read("threads", c.map.threads);
+  s.read("subvoxel_evidence", c.map.subvoxel_evidence);
+  s.read("evidence_noise", c.map.evidence_noise);
+  c.map.validate();
 }
 
-void readLevel(const Reader& r, const std::string& prefix, LlmLevelConfig& level) {
-  r.read(prefix + ".provider", level.provider);
-  r.read(prefix + ".base_url", level.http.base_url);
-  r.read(prefix + ".model", level.http.model);
-  r.read(prefix + ".api_key_env", level.http.api_key_env);
+// The robot's shape, validated with the validator's section (it is part of ValidatorParams).
+void readRobot(const Section& s, AonavConfig& c) {
+  s.read("radius", c.validator.robot.radius);
+  s.read("height", c.validator.robot.height);
+  s.read("ground_clearance", c.validator.robot.ground_clearance);
+  s.read("padding", c.validator.robot.padding);
+}
+
+void readValidator(const Section& s, AonavConfig& c) {
+  c.validator.unknown = s.parsed("unknown", [](const std::string& v) { return planning::parseUnknownSpace(v); });
+  s.read("max_floor_deviation", c.validator.max_floor_deviation);
+  s.read("max_piece_rise", c.validator.max_piece_rise);
+  s.read("first_hit_tolerance", c.validator.first_hit_tolerance);
+  s.read("floor_band", c.validator.floor_band);
+  s.read("floor_check", c.validator.floor_check);
+  c.validator.validate();
+}
+
+void readRepair(const Section& s, AonavConfig& c) {
+  s.read("time_budget", c.repair.time_budget);
+  s.read("search_margin", c.repair.search_margin);
+  s.read("goal_search_radius", c.repair.goal_search_radius);
+  s.read("range", c.repair.range);
+  c.repair.on_failure =
+      s.parsed("on_failure", [](const std::string& v) { return planning::parseRepairFailurePolicy(v); });
+  s.read("detour_clearance", c.repair.detour_clearance);
+  s.read("max_iterations", c.repair.max_iterations);
+  s.read("prefix_min_length", c.repair.prefix_min_length);
+  s.read("approach", c.repair.approach);
+  c.repair.validate();
+}
+
+void readControl(const Section& s, AonavConfig& c) {
+  c.control.mode = s.parsed("mode", [](const std::string& v) { return control::parseControllerMode(v); });
+  s.read("goal_tolerance", c.control.goal_tolerance);
+  s.read("max_forward_run", c.control.max_forward_run);
+  c.control.validate();
+}
+
+// The scene, the limits on what a scene file may take, and the simulated cameras.
+void readSim(const Section& s, AonavConfig& c) {
+  s.read("scene", c.scene);
+  const std::string up = s.get<std::string>("up");
+  c.scene_up_auto = up == "auto";
+  if (!c.scene_up_auto) {
+    try {
+      c.scene_load.up = sim::parseUpAxis(up);
+    } catch (const InvalidArgument&) {
+      throwInvalid("sim.up", shortPrefix(up), "expected auto, y or z");
+    }
+  }
+  s.read("scenes_dir", c.scenes_dir);
+  s.readInRange("max_cached_scenes", c.max_cached_scenes, 1, sim::SceneCache::kMaxScenes,
+                "must be in [1, " + std::to_string(sim::SceneCache::kMaxScenes) + "]");
+  s.read("scale", c.scene_load.scale);
+  s.read("max_mesh_bytes", c.scene_load.max_file_bytes);
+  s.read("max_mesh_vertices", c.scene_load.max_vertices);
+  s.read("max_mesh_triangles", c.scene_load.max_triangles);
+  s.read("max_texture_pixels", c.scene_load.max_texture_pixels);
+  c.scene_load.validate();
+  s.read("max_episode_file_bytes", c.max_episode_file_bytes);
+  requireParam(c.max_episode_file_bytes > 0, "config sim.max_episode_file_bytes", c.max_episode_file_bytes,
+               "must be positive");
+  s.read("view_size", c.sim.view_size);
+  s.read("camera_height", c.sim.camera_height);
+  s.read("allow_sliding", c.sim.allow_sliding);
+  s.read("max_steps", c.sim.max_steps);
+  s.read("floor_cameras", c.sim.floor_cameras);
+  double floor_pitch_deg = c.sim.floor_camera_pitch * 180.0 / kPi;
+  s.read("floor_camera_pitch_deg", floor_pitch_deg);
+  c.sim.floor_camera_pitch = floor_pitch_deg * kPi / 180.0;
+  s.read("floor_camera_size", c.sim.floor_camera_size);
+  c.sim.validate();
+}
+
+void readAffordance(const Section& s, AonavConfig& c) {
+  s.read("segmenter", c.segmenter);
+  s.requireOneOf("segmenter", c.segmenter, {"geometric", "semantic", "http"}, "expected geometric, semantic or http");
+  s.read("url", c.segmenter_url);
+  s.read("prompt", c.segmenter_prompt);
+  s.read("height_tolerance", c.geometric.height_tolerance);
+  s.read("max_slope_deg", c.geometric.max_slope_deg);
+  s.read("raised_surface_rate", c.geometric.raised_surface_rate);
+  s.read("seed", c.geometric.seed);
+  c.geometric.validate();
+}
+
+void readMarkers(const Section& s, AonavConfig& c) {
+  s.read("spacing_at_512", c.markers.spacing_at_512);
+  s.read("count", c.markers.count);
+  s.read("max_markers", c.markers.max_markers);
+  c.markers.validate();
+}
+
+void readProposer(const Section& s, AonavConfig& c) {
+  s.read("seed", c.proposer.seed);
+  s.read("max_waypoints", c.proposer.max_waypoints);
+  s.read("corner_cut_rate", c.proposer.corner_cut_rate);
+  s.read("wall_hug_rate", c.proposer.wall_hug_rate);
+  s.read("off_floor_rate", c.proposer.off_floor_rate);
+  c.proposer.validate();
+}
+
+// One model level, llm.low or llm.high (`s` is that section).
+void readLevel(const Section& s, bool high, LlmLevelConfig& level) {
+  s.read("provider", level.provider);
+  s.read("base_url", level.http.base_url);
+  s.read("model", level.http.model);
+  s.read("api_key_env", level.http.api_key_env);
   // Checked whatever the provider: the value is printed (config --print) and must not be a key.
-  llm::validateKeyVariableName(level.http.api_key_env, prefix + ".api_key_env");
-  r.read(prefix + ".temperature", level.http.temperature);
-  r.read(prefix + ".max_tokens", level.http.max_tokens);
-  r.read(prefix + ".json_mode", level.http.json_mode);
-  r.read(prefix + ".replay_as", level.replay_as);
+  llm::validateKeyVariableName(level.http.api_key_env, s.key("api_key_env"));
+  s.read("temperature", level.http.temperature);
+  s.read("max_tokens", level.http.max_tokens);
+  s.read("json_mode", level.http.json_mode);
+  s.read("replay_as", level.replay_as);
   level.http.provider = level.provider == "replay" ? level.replay_as : level.provider;
-  const bool high = prefix == "llm.high";
-  const std::set<std::string> allowed = high ? std::set<std::string>{"heuristic", "oracle", "openai", "gemini", "replay"}
-                                             : std::set<std::string>{"heuristic", "openai", "gemini", "replay"};
-  if (!allowed.count(level.provider)) {
-    throwInvalid(prefix + ".provider", shortPrefix(level.provider),
-                 high ? "expected heuristic, oracle, openai, gemini or replay" : "expected heuristic, openai, gemini or replay");
+  if (high) {
+    s.requireOneOf("provider", level.provider, {"heuristic", "oracle", "openai", "gemini", "replay"},
+                   "expected heuristic, oracle, openai, gemini or replay");
+  } else {
+    s.requireOneOf("provider", level.provider, {"heuristic", "openai", "gemini", "replay"},
+                   "expected heuristic, openai, gemini or replay");
   }
-  if (level.replay_as != "openai" && level.replay_as != "gemini") {
-    throwInvalid(prefix + ".replay_as", shortPrefix(level.replay_as), "expected openai or gemini");
+  s.requireOneOf("replay_as", level.replay_as, {"openai", "gemini"}, "expected openai or gemini");
+}
+
+llm::RetryParams readRetry(const Section& llm_section) {
+  const Section s = llm_section.sub("retry");
+  llm::RetryParams retry;
+  s.read("max_attempts", retry.max_attempts);
+  s.read("initial_backoff_s", retry.initial_backoff_s);
+  s.read("max_backoff_s", retry.max_backoff_s);
+  s.read("jitter", retry.jitter);
+  s.read("timeout_s", retry.timeout_s);
+  s.read("connect_timeout_s", retry.connect_timeout_s);
+  s.read("max_retry_after_s", retry.max_retry_after_s);
+  s.read("max_concurrent", retry.max_concurrent);
+  s.read("seed", retry.seed);
+  s.read("step_deadline_s", retry.step_deadline_s);
+  llm_section.read("max_response_bytes", retry.max_response_bytes);
+  retry.validate();
+  return retry;
+}
+
+std::map<std::string, llm::ModelPrice> readPrices(const Section& s) {
+  std::map<std::string, llm::ModelPrice> prices;
+  for (const auto& kv : s.node("prices")) {
+    const std::string model = keyText(kv.first, "config llm.prices");
+    // Model names contain dots ("gemini-1.5-pro"): read the entry directly.
+    const std::string where = "llm.prices[\"" + model + "\"]";
+    if (!kv.second.IsMap() || !kv.second["input_per_mtok"] || !kv.second["output_per_mtok"]) {
+      throw InvalidArgument("config " + where + ": expected {input_per_mtok: x, output_per_mtok: y}");
+    }
+    llm::ModelPrice p;
+    try {
+      p.input_per_mtok = kv.second["input_per_mtok"].as<double>();
+      p.output_per_mtok = kv.second["output_per_mtok"].as<double>();
+    } catch (const YAML::Exception&) {
+      throw InvalidArgument("config " + where + ": prices must be numbers");
+    }
+    p.validate(where);  // every price, used by a level or not (issue 27 item 3)
+    prices[model] = p;
   }
+  return prices;
+}
+
+// The model levels, their retries and the prices they are accounted with.
+void readLlm(const Section& s, AonavConfig& c) {
+  readLevel(s.sub("low"), false, c.low);
+  readLevel(s.sub("high"), true, c.high);
+  const llm::RetryParams retry = readRetry(s);
+  s.readInRange("budget_usd", c.budget_usd, 0.0, 1e9, "must be in [0, 1e9] USD (0 = no cap)");
+  const std::map<std::string, llm::ModelPrice> prices = readPrices(s);
+  for (LlmLevelConfig* level : {&c.low, &c.high}) {
+    level->http.retry = retry;
+    level->http.prices = prices;
+    if (level->provider == "openai" || level->provider == "gemini" || level->provider == "replay") {
+      level->http.validate(level == &c.low ? "llm.low" : "llm.high");
+    }
+    // A cap on spending needs a price for every model that is paid: an unpriced call costs 0 in the
+    // accounts, and the cap would never stop the run.
+    if (c.budget_usd > 0 && (level->provider == "openai" || level->provider == "gemini") &&
+        !prices.count(level->http.model)) {
+      throw InvalidArgument(std::string("config llm.budget_usd = ") + shortPrefix(std::to_string(c.budget_usd)) +
+                            " needs a price for " + (level == &c.low ? "llm.low" : "llm.high") + ".model \"" +
+                            shortPrefix(level->http.model) + "\": add llm.prices[\"" + shortPrefix(level->http.model) +
+                            "\"] = {input_per_mtok, output_per_mtok} (USD per million tokens)");
+    }
+  }
+}
+
+void readCassette(const Section& s, AonavConfig& c) {
+  s.read("mode", c.cassette_mode);
+  s.read("path", c.cassette_path);
+  s.read("max_file_bytes", c.cassette_limits.max_file_bytes);
+  s.read("max_line_bytes", c.cassette_limits.max_line_bytes);
+  c.cassette_limits.validate();
+  s.requireOneOf("mode", c.cassette_mode, {"off", "record", "replay", "replay_or_record"},
+                 "expected off, record, replay or replay_or_record");
+}
+
+std::string prompt(const Section& s, const std::string& name, const std::string& builtin) {
+  const std::string value = s.get<std::string>(name);
+  if (value == "builtin") return *resources::find(builtin);
+  return includedFile(s.key(name), value, kMaxPromptFileBytes, "prompt file");
+}
+
+// What the model calls say: the prompts (built in, or files read under a fixed limit) and the
+// PathAgent request's layout.
+void readPrompts(const Section& s, AonavConfig& c) {
+  c.prompts.low_system = prompt(s, "prompts.low_system", "prompts/low_level_system.txt");
+  c.prompts.low_user = prompt(s, "prompts.low_user", "prompts/low_level_user.txt");
+  c.prompts.high_system = prompt(s, "prompts.high_system", "prompts/high_level_system.txt");
+  c.prompts.high_user = prompt(s, "prompts.high_user", "prompts/high_level_user.txt");
+  c.prompts.high_candidate = prompt(s, "prompts.high_candidate", "prompts/high_level_candidate.txt");
+  c.prompts.retry = prompt(s, "prompts.retry", "prompts/retry.txt");
+  c.prompts.protocol = s.parsed("protocol", [](const std::string& v) { return llm::parseProtocol(v); });
+}
+
+void readSafety(const Section& s, AonavConfig& c) {
+  c.safety = s.parsed("mode", [](const std::string& v) { return parseSafetyMode(v); });
+}
+
+// The behaviour tree and the bounds the executive runs it under.
+void readExecutive(const Section& s, AonavConfig& c) {
+  c.tree_source = s.get<std::string>("tree");
+  if (c.tree_source == "builtin") {
+    c.tree_xml = *resources::find("trees/navigate.xml");
+  } else {
+    c.tree_xml = includedFile("executive.tree", c.tree_source, bt::BehaviorTreeFactory::kMaxTreeFileBytes,
+                              "behaviour tree file");
+  }
+  s.readInRange("max_decisions", c.max_decisions, 1, 1000, "must be in [1, 1000]");
+  s.read("guard_forward", c.guard_forward);
+  s.readInRange("guard_padding", c.guard_padding, 0.0, 0.5, "must be in [0, 0.5] m");
+  s.read("clear_footprint", c.clear_footprint);
+  s.read("fallback_provider", c.fallback_provider);
+  s.requireOneOf("fallback_provider", c.fallback_provider, {"heuristic", "none"}, "expected heuristic or none");
+  long long max_ticks = 0, max_nodes = 0, max_log = 0;
+  s.readInRange("max_ticks_per_step", max_ticks, 1LL, 1000000000LL, "must be in [1, 1e9]");
+  c.max_ticks_per_step = static_cast<std::uint64_t>(max_ticks);
+  s.readInRange("max_tree_nodes", max_nodes, 1LL, 10000000LL, "must be in [1, 1e7]");
+  c.max_tree_nodes = static_cast<size_t>(max_nodes);
+  s.readInRange("max_transition_log_bytes", max_log, 0LL, 1LL << 40, "must be in [0, 2^40] bytes");
+  c.max_transition_log_bytes = static_cast<std::uint64_t>(max_log);
+}
+
+void readRun(const Section& s, AonavConfig& c) {
+  s.readInRange("episodes", c.run_episodes, 1, 100000, "must be in [1, 100000]");
+  s.read("seed", c.run_seed);
+  s.read("min_geodesic", c.run_min_geodesic);
+  s.read("max_geodesic", c.run_max_geodesic);
+  s.read("goal_radius", c.run_goal_radius);
+  requireParam(std::isfinite(c.run_goal_radius) && c.run_goal_radius > 0, "run.goal_radius", c.run_goal_radius,
+               "must be > 0 m and finite");
+}
+
+// The section readers, in the order the configuration is read (and its first error reported).
+using SectionReader = void (*)(const Section&, AonavConfig&);
+const std::pair<const char*, SectionReader> kSections[] = {
+    {"map", readMap},
+    {"robot", readRobot},
+    {"validator", readValidator},
+    {"repair", readRepair},
+    {"control", readControl},
+    {"sim", readSim},
+    {"affordance", readAffordance},
+    {"markers", readMarkers},
+    {"proposer", readProposer},
+    {"llm", readLlm},
+    {"llm.cassette", readCassette},
+    {"llm", readPrompts},
+    {"safety", readSafety},
+    {"executive", readExecutive},
+    {"run", readRun},
+};
+
+// The built-in schema with the user's file and each --set merged in, each checked against the
+// schema first (no new keys, values where values go).
+YAML::Node mergedConfig(const YAML::Node& user, const std::string& source, const std::vector<std::string>& sets) {
+  const YAML::Node schema = YAML::Load(*resources::find("default.yaml"));
+  YAML::Node merged = YAML::Clone(schema);
+  if (user && !user.IsNull()) {
+    if (!user.IsMap()) throw InvalidArgument(source + ": expected a mapping of sections");
+    checkKeys(user, schema, "", source);
+    merge(merged, user);
+  }
+  for (const std::string& set : sets) {
+    const auto eq = set.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      // A key pasted where key=value belongs is never echoed.
+      const std::string shown = llm::looksLikeKey(set)
+                                    ? "(" + std::to_string(set.size()) + " characters that look like a key, not printed)"
+                                    : shortPrefix(set);
+      throwInvalid("--set", shown, "expected key.path=value");
+    }
+    const std::string key = set.substr(0, eq);
+    YAML::Node value;
+    try {
+      value = YAML::Load(set.substr(eq + 1));
+    } catch (const YAML::Exception& e) {
+      throwInvalid("--set " + shortPrefix(key), shortPrefix(set.substr(eq + 1)),
+                   std::string("not a YAML value: ") + shortPrefix(e.what(), 300));
+    }
+    // Build {a: {b: {c: value}}} and check it like a file.
+    YAML::Node patch;
+    patch.reset(value);
+    std::vector<std::string> parts;
+    std::stringstream ss(key);
+    std::string part;
+    while (std::getline(ss, part, '.')) parts.push_back(part);
+    for (auto it = parts.rbegin(); it != parts.rend(); ++it) {
+      YAML::Node wrapper;
+      wrapper[*it] = patch;
+      patch.reset(wrapper);
+    }
+    // Named by its key only: a value pasted under a misspelt key may be a credential.
+    checkKeys(patch, schema, "", "--set " + shortPrefix(key));
+    merge(merged, patch);
+  }
+  return merged;
 }
 
 }  // namespace
@@ -307,245 +660,10 @@ AonavConfig configFromYaml(const std::string& text, const std::string& source) {
 namespace {
 
 AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const std::vector<std::string>& sets) {
-  const YAML::Node schema = YAML::Load(*resources::find("default.yaml"));
-  YAML::Node merged = YAML::Clone(schema);
-  if (user && !user.IsNull()) {
-    if (!user.IsMap()) throw InvalidArgument(source + ": expected a mapping of sections");
-    checkKeys(user, schema, "", source);
-    merge(merged, user);
-  }
-  for (const std::string& set : sets) {
-    const auto eq = set.find('=');
-    if (eq == std::string::npos || eq == 0) {
-      // A key pasted where key=value belongs is never echoed.
-      const std::string shown = llm::looksLikeKey(set)
-                                    ? "(" + std::to_string(set.size()) + " characters that look like a key, not printed)"
-                                    : shortPrefix(set);
-      throwInvalid("--set", shown, "expected key.path=value");
-    }
-    const std::string key = set.substr(0, eq);
-    YAML::Node value;
-    try {
-      value = YAML::Load(set.substr(eq + 1));
-    } catch (const YAML::Exception& e) {
-      throwInvalid("--set " + shortPrefix(key), shortPrefix(set.substr(eq + 1)),
-                   std::string("not a YAML value: ") + shortPrefix(e.what(), 300));
-    }
-    // Build {a: {b: {c: value}}} and check it like a file.
-    YAML::Node patch;
-    patch.reset(value);
-    std::vector<std::string> parts;
-    std::stringstream ss(key);
-    std::string part;
-    while (std::getline(ss, part, '.')) parts.push_back(part);
-    for (auto it = parts.rbegin(); it != parts.rend(); ++it) {
-      YAML::Node wrapper;
-      wrapper[*it] = patch;
-      patch.reset(wrapper);
-    }
-    // Named by its key only: a value pasted under a misspelt key may be a credential.
-    checkKeys(patch, schema, "", "--set " + shortPrefix(key));
-    merge(merged, patch);
-  }
-
+  const YAML::Node merged = mergedConfig(user, source, sets);
   const Reader r(merged);
   AonavConfig c;
-  r.read("map.resolution", c.map.resolution);
-  r.read("map.max_range", c.map.max_range);
-  r.read("map.min_range", c.map.min_range);
-  r.read("map.prob_hit", c.map.prob_hit);
-  r.read("map.prob_miss", c.map.prob_miss);
-  r.read("map.clamping_min", c.map.clamping_min);
-  r.read("map.clamping_max", c.map.clamping_max);
-  r.read("map.occupancy_threshold", c.map.occupancy_threshold);
-  c.map.zero_depth = r.parsed("map.zero_depth", [](const std::string& v) { return perception::parseZeroDepth(v); });
-  r.read("map.threads", c.map.threads);
-  r.read("map.subvoxel_evidence", c.map.subvoxel_evidence);
-  r.read("map.evidence_noise", c.map.evidence_noise);
-  c.map.validate();
-  r.read("robot.radius", c.validator.robot.radius);
-  r.read("robot.height", c.validator.robot.height);
-  r.read("robot.ground_clearance", c.validator.robot.ground_clearance);
-  r.read("robot.padding", c.validator.robot.padding);
-  c.validator.unknown = r.parsed("validator.unknown", [](const std::string& v) { return planning::parseUnknownSpace(v); });
-  r.read("validator.max_floor_deviation", c.validator.max_floor_deviation);
-  r.read("validator.max_piece_rise", c.validator.max_piece_rise);
-  r.read("validator.first_hit_tolerance", c.validator.first_hit_tolerance);
-  r.read("validator.floor_band", c.validator.floor_band);
-  r.read("validator.floor_check", c.validator.floor_check);
-  c.validator.validate();
-  r.read("repair.time_budget", c.repair.time_budget);
-  r.read("repair.search_margin", c.repair.search_margin);
-  r.read("repair.goal_search_radius", c.repair.goal_search_radius);
-  r.read("repair.range", c.repair.range);
-  c.repair.on_failure = r.parsed("repair.on_failure", [](const std::string& v) { return planning::parseRepairFailurePolicy(v); });
-  r.read("repair.detour_clearance", c.repair.detour_clearance);
-  r.read("repair.max_iterations", c.repair.max_iterations);
-  r.read("repair.prefix_min_length", c.repair.prefix_min_length);
-  r.read("repair.approach", c.repair.approach);
-  c.repair.validate();
-  c.control.mode = r.parsed("control.mode", [](const std::string& v) { return control::parseControllerMode(v); });
-  r.read("control.goal_tolerance", c.control.goal_tolerance);
-  r.read("control.max_forward_run", c.control.max_forward_run);
-  c.control.validate();
-  r.read("sim.scene", c.scene);
-  const std::string up = r.get<std::string>("sim.up");
-  c.scene_up_auto = up == "auto";
-  if (!c.scene_up_auto) {
-    try {
-      c.scene_load.up = sim::parseUpAxis(up);
-    } catch (const InvalidArgument&) {
-      throwInvalid("sim.up", shortPrefix(up), "expected auto, y or z");
-    }
-  }
-  r.read("sim.scenes_dir", c.scenes_dir);
-  r.read("sim.max_cached_scenes", c.max_cached_scenes);
-  requireParam(c.max_cached_scenes >= 1 && c.max_cached_scenes <= sim::SceneCache::kMaxScenes, "sim.max_cached_scenes",
-               c.max_cached_scenes, "must be in [1, " + std::to_string(sim::SceneCache::kMaxScenes) + "]");
-  r.read("sim.scale", c.scene_load.scale);
-  r.read("sim.max_mesh_bytes", c.scene_load.max_file_bytes);
-  r.read("sim.max_mesh_vertices", c.scene_load.max_vertices);
-  r.read("sim.max_mesh_triangles", c.scene_load.max_triangles);
-  r.read("sim.max_texture_pixels", c.scene_load.max_texture_pixels);
-  c.scene_load.validate();
-  r.read("sim.max_episode_file_bytes", c.max_episode_file_bytes);
-  requireParam(c.max_episode_file_bytes > 0, "config sim.max_episode_file_bytes", c.max_episode_file_bytes,
-               "must be positive");
-  r.read("sim.view_size", c.sim.view_size);
-  r.read("sim.camera_height", c.sim.camera_height);
-  r.read("sim.allow_sliding", c.sim.allow_sliding);
-  r.read("sim.max_steps", c.sim.max_steps);
-  r.read("sim.floor_cameras", c.sim.floor_cameras);
-  double floor_pitch_deg = c.sim.floor_camera_pitch * 180.0 / kPi;
-  r.read("sim.floor_camera_pitch_deg", floor_pitch_deg);
-  c.sim.floor_camera_pitch = floor_pitch_deg * kPi / 180.0;
-  r.read("sim.floor_camera_size", c.sim.floor_camera_size);
-  c.sim.validate();
-  r.read("affordance.segmenter", c.segmenter);
-  if (c.segmenter != "geometric" && c.segmenter != "semantic" && c.segmenter != "http") {
-    throwInvalid("affordance.segmenter", shortPrefix(c.segmenter), "expected geometric, semantic or http");
-  }
-  r.read("affordance.url", c.segmenter_url);
-  r.read("affordance.prompt", c.segmenter_prompt);
-  r.read("affordance.height_tolerance", c.geometric.height_tolerance);
-  r.read("affordance.max_slope_deg", c.geometric.max_slope_deg);
-  r.read("affordance.raised_surface_rate", c.geometric.raised_surface_rate);
-  r.read("affordance.seed", c.geometric.seed);
-  c.geometric.validate();
-  r.read("markers.spacing_at_512", c.markers.spacing_at_512);
-  r.read("markers.count", c.markers.count);
-  r.read("markers.max_markers", c.markers.max_markers);
-  c.markers.validate();
-  r.read("proposer.seed", c.proposer.seed);
-  r.read("proposer.max_waypoints", c.proposer.max_waypoints);
-  r.read("proposer.corner_cut_rate", c.proposer.corner_cut_rate);
-  r.read("proposer.wall_hug_rate", c.proposer.wall_hug_rate);
-  r.read("proposer.off_floor_rate", c.proposer.off_floor_rate);
-  c.proposer.validate();
-  readLevel(r, "llm.low", c.low);
-  readLevel(r, "llm.high", c.high);
-  llm::RetryParams retry;
-  r.read("llm.retry.max_attempts", retry.max_attempts);
-  r.read("llm.retry.initial_backoff_s", retry.initial_backoff_s);
-  r.read("llm.retry.max_backoff_s", retry.max_backoff_s);
-  r.read("llm.retry.jitter", retry.jitter);
-  r.read("llm.retry.timeout_s", retry.timeout_s);
-  r.read("llm.retry.connect_timeout_s", retry.connect_timeout_s);
-  r.read("llm.retry.max_retry_after_s", retry.max_retry_after_s);
-  r.read("llm.retry.max_concurrent", retry.max_concurrent);
-  r.read("llm.retry.seed", retry.seed);
-  r.read("llm.retry.step_deadline_s", retry.step_deadline_s);
-  r.read("llm.max_response_bytes", retry.max_response_bytes);
-  retry.validate();
-  r.read("llm.budget_usd", c.budget_usd);
-  requireParam(c.budget_usd >= 0 && c.budget_usd <= 1e9, "llm.budget_usd", c.budget_usd, "must be in [0, 1e9] USD (0 = no cap)");
-  std::map<std::string, llm::ModelPrice> prices;
-  for (const auto& kv : r.node("llm.prices")) {
-    const std::string model = keyText(kv.first, "config llm.prices");
-    // Model names contain dots ("gemini-1.5-pro"): read the entry directly.
-    const std::string where = "llm.prices[\"" + model + "\"]";
-    if (!kv.second.IsMap() || !kv.second["input_per_mtok"] || !kv.second["output_per_mtok"]) {
-      throw InvalidArgument("config " + where + ": expected {input_per_mtok: x, output_per_mtok: y}");
-    }
-    llm::ModelPrice p;
-    try {
-      p.input_per_mtok = kv.second["input_per_mtok"].as<double>();
-      p.output_per_mtok = kv.second["output_per_mtok"].as<double>();
-    } catch (const YAML::Exception&) {
-      throw InvalidArgument("config " + where + ": prices must be numbers");
-    }
-    p.validate(where);  // every price, used by a level or not (issue 27 item 3)
-    prices[model] = p;
-  }
-  for (LlmLevelConfig* level : {&c.low, &c.high}) {
-    level->http.retry = retry;
-    level->http.prices = prices;
-    if (level->provider == "openai" || level->provider == "gemini" || level->provider == "replay") {
-      level->http.validate(level == &c.low ? "llm.low" : "llm.high");
-    }
-    // A cap on spending needs a price for every model that is paid: an unpriced call costs 0 in the
-    // accounts, and the cap would never stop the run.
-    if (c.budget_usd > 0 && (level->provider == "openai" || level->provider == "gemini") &&
-        !prices.count(level->http.model)) {
-      throw InvalidArgument(std::string("config llm.budget_usd = ") + shortPrefix(std::to_string(c.budget_usd)) +
-                            " needs a price for " + (level == &c.low ? "llm.low" : "llm.high") + ".model \"" +
-                            shortPrefix(level->http.model) + "\": add llm.prices[\"" + shortPrefix(level->http.model) +
-                            "\"] = {input_per_mtok, output_per_mtok} (USD per million tokens)");
-    }
-  }
-  r.read("llm.cassette.mode", c.cassette_mode);
-  r.read("llm.cassette.path", c.cassette_path);
-  r.read("llm.cassette.max_file_bytes", c.cassette_limits.max_file_bytes);
-  r.read("llm.cassette.max_line_bytes", c.cassette_limits.max_line_bytes);
-  c.cassette_limits.validate();
-  if (c.cassette_mode != "off" && c.cassette_mode != "record" && c.cassette_mode != "replay" &&
-      c.cassette_mode != "replay_or_record") {
-    throwInvalid("llm.cassette.mode", shortPrefix(c.cassette_mode), "expected off, record, replay or replay_or_record");
-  }
-  c.prompts.low_system = prompt(r, "llm.prompts.low_system", "prompts/low_level_system.txt");
-  c.prompts.low_user = prompt(r, "llm.prompts.low_user", "prompts/low_level_user.txt");
-  c.prompts.high_system = prompt(r, "llm.prompts.high_system", "prompts/high_level_system.txt");
-  c.prompts.high_user = prompt(r, "llm.prompts.high_user", "prompts/high_level_user.txt");
-  c.prompts.high_candidate = prompt(r, "llm.prompts.high_candidate", "prompts/high_level_candidate.txt");
-  c.prompts.retry = prompt(r, "llm.prompts.retry", "prompts/retry.txt");
-  c.prompts.protocol = r.parsed("llm.protocol", [](const std::string& v) { return llm::parseProtocol(v); });
-  c.safety = r.parsed("safety.mode", [](const std::string& v) { return parseSafetyMode(v); });
-  c.tree_source = r.get<std::string>("executive.tree");
-  if (c.tree_source == "builtin") {
-    c.tree_xml = *resources::find("trees/navigate.xml");
-  } else {
-    c.tree_xml = includedFile("executive.tree", c.tree_source, bt::BehaviorTreeFactory::kMaxTreeFileBytes,
-                              "behaviour tree file");
-  }
-  r.read("executive.max_decisions", c.max_decisions);
-  requireParam(c.max_decisions >= 1 && c.max_decisions <= 1000, "executive.max_decisions", c.max_decisions, "must be in [1, 1000]");
-  r.read("executive.guard_forward", c.guard_forward);
-  r.read("executive.guard_padding", c.guard_padding);
-  requireParam(c.guard_padding >= 0 && c.guard_padding <= 0.5, "executive.guard_padding", c.guard_padding, "must be in [0, 0.5] m");
-  r.read("executive.clear_footprint", c.clear_footprint);
-  r.read("executive.fallback_provider", c.fallback_provider);
-  if (c.fallback_provider != "heuristic" && c.fallback_provider != "none") {
-    throwInvalid("executive.fallback_provider", shortPrefix(c.fallback_provider), "expected heuristic or none");
-  }
-  long long max_ticks = 0, max_nodes = 0, max_log = 0;
-  r.read("executive.max_ticks_per_step", max_ticks);
-  requireParam(max_ticks >= 1 && max_ticks <= 1000000000LL, "executive.max_ticks_per_step", max_ticks, "must be in [1, 1e9]");
-  c.max_ticks_per_step = static_cast<std::uint64_t>(max_ticks);
-  r.read("executive.max_tree_nodes", max_nodes);
-  requireParam(max_nodes >= 1 && max_nodes <= 10000000LL, "executive.max_tree_nodes", max_nodes, "must be in [1, 1e7]");
-  c.max_tree_nodes = static_cast<size_t>(max_nodes);
-  r.read("executive.max_transition_log_bytes", max_log);
-  requireParam(max_log >= 0 && max_log <= (1LL << 40), "executive.max_transition_log_bytes", max_log,
-               "must be in [0, 2^40] bytes");
-  c.max_transition_log_bytes = static_cast<std::uint64_t>(max_log);
-  r.read("run.episodes", c.run_episodes);
-  requireParam(c.run_episodes >= 1 && c.run_episodes <= 100000, "run.episodes", c.run_episodes, "must be in [1, 100000]");
-  r.read("run.seed", c.run_seed);
-  r.read("run.min_geodesic", c.run_min_geodesic);
-  r.read("run.max_geodesic", c.run_max_geodesic);
-  r.read("run.goal_radius", c.run_goal_radius);
-  requireParam(std::isfinite(c.run_goal_radius) && c.run_goal_radius > 0, "run.goal_radius", c.run_goal_radius,
-               "must be > 0 m and finite");
+  for (const auto& [prefix, read] : kSections) read(Section(r, prefix), c);
   // The tree is built once now, so that a bad tree is refused before any episode starts.
   checkNavigationTree(c);
   YAML::Emitter out;
