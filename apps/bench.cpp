@@ -11,15 +11,7 @@
 namespace aonav::apps {
 
 int runBench(const BenchOptions& options) {
-  benchmarks::BenchSettings settings;
-  settings.seed = options.seed;
-  settings.repeats = options.repeats;
-  settings.quick = options.quick;
-  settings.segments = options.segments;
-  settings.repair_decisions = options.repair_decisions;
-  settings.decisions = options.decisions;
-  settings.walks = options.walks;
-  settings.compare_episodes = options.compare_episodes;
+  benchmarks::BenchSettings settings = options;
   // The throughput run starts this very binary (a rebuild during the bench changes nothing).
   std::error_code ec;
   settings.aonav_binary = std::filesystem::read_symlink("/proc/self/exe", ec).string();

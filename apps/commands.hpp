@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "aonav/benchmarks/bench_driver.hpp"
 #include "aonav/control/rotate_then_forward_controller.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/planning/path_repairer.hpp"
@@ -41,16 +42,8 @@ struct DemoOptions {
   int view_size = 512;
 };
 
-struct BenchOptions {
-  unsigned seed = 7;
-  int repeats = 3;            ///< runs of each map measurement (medians)
-  bool quick = false;         ///< fewer sizes, samples and decisions: a quick, less stable run
-  int segments = 1000;        ///< swept-check segments
-  int repair_decisions = 30;  ///< route decisions whose maps the repair spans are drawn on
-  int decisions = 60;         ///< decisions of the 4x256^2 route (half as many at 4x512^2)
-  int walks = 3;              ///< walks of the large apartment's route (the flat ratio's repeats)
-  int compare_episodes = 6;   ///< generated episodes of the throughput run (each in three arms)
-};
+/// `aonav bench`'s options are the driver's settings (aonav_binary is filled in by runBench).
+using BenchOptions = benchmarks::BenchSettings;
 
 /// Largest coordinate (m) and yaw (rad) magnitude a pose option accepts: 1000 km is beyond any
 /// building; beyond it single-precision ray casting (Embree) and 0.25 m steps lose their meaning.
