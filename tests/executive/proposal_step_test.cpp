@@ -493,6 +493,21 @@ struct ArmRequest {
   Chains usable;     // the usable candidates' marker chains, in order
 };
 
+// Keeps, in each view's answer, only the chains `keep` lists for that view (none for a view it
+// does not name).
+void keepOnly(const Chains& keep, const std::vector<llm::LowLevelQuery>& queries,
+              std::vector<llm::LowLevelResult>& results) {
+  for (size_t i = 0; i < results.size(); ++i) {
+    if (!results[i].answer) continue;
+    const auto kept = keep.find(viewName(queries[i].view->direction));
+    std::vector<std::vector<int>> paths;
+    for (const auto& chain : results[i].answer->paths) {
+      if (kept != keep.end() && std::count(kept->second.begin(), kept->second.end(), chain)) paths.push_back(chain);
+    }
+    results[i].answer.value().paths = paths;
+  }
+}
+
 // The offline low level with corner cutting (some paths run through furniture), or, with `keep`,
 // only the chains it lists for each view.
 class KeepingLowLevel final : public llm::LowLevelProposer {
@@ -500,18 +515,7 @@ class KeepingLowLevel final : public llm::LowLevelProposer {
   KeepingLowLevel(llm::LowLevelProposer& inner, const std::optional<Chains>& keep) : inner_(inner), keep_(keep) {}
   std::vector<llm::LowLevelResult> propose(const std::vector<llm::LowLevelQuery>& queries) override {
     std::vector<llm::LowLevelResult> results = inner_.propose(queries);
-    if (!keep_) return results;
-    for (size_t i = 0; i < results.size(); ++i) {
-      if (!results[i].answer) continue;
-      const auto kept = keep_->find(viewName(queries[i].view->direction));
-      std::vector<std::vector<int>> paths;
-      for (const auto& chain : results[i].answer->paths) {
-        if (kept != keep_->end() && std::count(kept->second.begin(), kept->second.end(), chain)) {
-          paths.push_back(chain);
-        }
-      }
-      results[i].answer.value().paths = paths;
-    }
+    if (keep_) keepOnly(*keep_, queries, results);
     return results;
   }
   std::string name() const override { return "keeping " + inner_.name(); }
@@ -701,18 +705,7 @@ class KeepingPerCall final : public llm::LowLevelProposer {
   std::vector<llm::LowLevelResult> propose(const std::vector<llm::LowLevelQuery>& queries) override {
     std::vector<llm::LowLevelResult> results = inner_.propose(queries);
     const size_t call = calls_++;
-    if (keep_.empty()) return results;
-    for (size_t i = 0; i < results.size(); ++i) {
-      if (!results[i].answer) continue;
-      const auto kept = keep_.at(call).find(viewName(queries[i].view->direction));
-      std::vector<std::vector<int>> paths;
-      for (const auto& chain : results[i].answer->paths) {
-        if (kept != keep_.at(call).end() && std::count(kept->second.begin(), kept->second.end(), chain)) {
-          paths.push_back(chain);
-        }
-      }
-      results[i].answer.value().paths = paths;
-    }
+    if (!keep_.empty()) keepOnly(keep_.at(call), queries, results);
     return results;
   }
   std::string name() const override { return "keeping per call " + inner_.name(); }
