@@ -179,13 +179,23 @@ json handMadeRow(const std::string& id, const std::string& arm, const json& stat
   return row;
 }
 
+// `aonav merge` of `rows` (written as one folder's results.jsonl under `dir`): its JSON answer.
+json mergedAnswer(const ScratchDirectory& dir, const std::vector<json>& rows) {
+  const fs::path in = dir / "rows";
+  fs::create_directories(in);
+  std::string text;
+  for (const json& r : rows) text += r.dump() + "\n";
+  std::ofstream(in / "results.jsonl") << text;
+  const CommandResult r = runAonav({"merge", in.string(), "--out", dir / "merged"}, CommandLimits{60.0});
+  EXPECT_EQ(r.exit_code, 0) << r.describe();
+  return r.exit_code == 0 ? json::parse(r.out) : json::object();
+}
+
 // The arm summary pools the false alarms, misses and decisions without a usable candidate over its
 // rows and divides the pooled counts (never averages per-episode rates); a row written before these
 // counters existed still reads, as zeros, and an oracle arm's rows are rows.
 TEST(ArmSummary, PoolsFalseAlarmsMissesAndDecisionsWithoutAUsableCandidateIntoRates) {
   ScratchDirectory dir;
-  const fs::path in = dir / "rows";
-  fs::create_directories(in);
   const std::vector<json> rows = {
       handMadeRow("1", "repair",
                   {{"decisions", 4}, {"candidates", 10}, {"truly_colliding_proposals", 3},
@@ -200,12 +210,8 @@ TEST(ArmSummary, PoolsFalseAlarmsMissesAndDecisionsWithoutAUsableCandidateIntoRa
                     {{"collision_near_surface", 0}, {"collision", 1}, {"unknown", 0}, {"unsupported", 1}, {"budget", 1}}}}),
       handMadeRow("3", "repair", {{"decisions", 5}, {"candidates", 8}}),  // an old row: no new counters
       handMadeRow("1", "oracle", {{"decisions", 2}, {"candidates", 3}, {"truly_free_candidates", 0}})};
-  std::string text;
-  for (const json& r : rows) text += r.dump() + "\n";
-  std::ofstream(in / "results.jsonl") << text;
-  const CommandResult r = runAonav({"merge", in.string(), "--out", dir / "merged"}, CommandLimits{60.0});
-  ASSERT_EQ(r.exit_code, 0) << r.describe();
-  const json answer = json::parse(r.out);
+  const json answer = mergedAnswer(dir, rows);
+  ASSERT_FALSE(answer.empty()) << "aonav merge failed (above)";
   EXPECT_EQ(answer["skipped_lines"], 0) << "the old row and the oracle arm's row are complete rows";
   const json& s = answer["summary"]["repair"];
   EXPECT_EQ(s["episodes"], 3);
@@ -237,8 +243,6 @@ TEST(ArmSummary, PoolsFalseAlarmsMissesAndDecisionsWithoutAUsableCandidateIntoRa
 // band without a truly free candidate has no rate (null).
 TEST(ArmSummary, SumsFalseAlarmsByClearanceOverTheRowsThatRecordedThemAndNeverCountsAMissingOneAsZero) {
   ScratchDirectory dir;
-  const fs::path in = dir / "rows";
-  fs::create_directories(in);
   auto bands = [](int a, int ar, int b, int br, int c, int cr, int d, int dr) {
     return json{{"below_1cm", {{"truly_free", a}, {"refused", ar}}},
                 {"1_to_2cm", {{"truly_free", b}, {"refused", br}}},
@@ -250,12 +254,8 @@ TEST(ArmSummary, SumsFalseAlarmsByClearanceOverTheRowsThatRecordedThemAndNeverCo
       handMadeRow("2", "repair", {{"truly_free_candidates", 9}, {"false_alarms_by_clearance", bands(1, 1, 0, 0, 0, 0, 8, 1)}}),
       handMadeRow("3", "repair", {{"truly_free_candidates", 50}}),  // before clearance: not recorded
       handMadeRow("1", "check", {{"truly_free_candidates", 4}})};    // an arm with none recorded
-  std::string text;
-  for (const json& r : rows) text += r.dump() + "\n";
-  std::ofstream(in / "results.jsonl") << text;
-  const CommandResult r = runAonav({"merge", in.string(), "--out", dir / "merged"}, CommandLimits{60.0});
-  ASSERT_EQ(r.exit_code, 0) << r.describe();
-  const json answer = json::parse(r.out);
+  const json answer = mergedAnswer(dir, rows);
+  ASSERT_FALSE(answer.empty()) << "aonav merge failed (above)";
   EXPECT_EQ(answer["skipped_lines"], 0) << "a row without the bands is a complete row";
   const json& repair = answer["summary"]["repair"]["false_alarms_by_clearance"];
   EXPECT_EQ(repair["episodes_recorded"], 2);
