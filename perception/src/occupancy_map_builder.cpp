@@ -160,6 +160,7 @@ class ReturnSurfaces {
       b.hi = b.hi.cwiseMax(x);
     };
     bool edge = false;  // an edge or a crease beside this return: a corner may bulge toward the camera
+    bool same[3][3] = {};  // [dv + 1][du + 1]: the neighbour has a return on this return's surface
     for (int dv = -1; dv <= 1; ++dv) {
       for (int du = -1; du <= 1; ++du) {
         if (du == 0 && dv == 0) continue;
@@ -168,7 +169,11 @@ class ReturnSurfaces {
           b.partial = true;
           edge = true;
           grow(rayAtDepth(u + du, v + dv, d));
-        } else if (!sameSurface(u, v, du, dv, d)) {
+          continue;
+        }
+        const bool flat = planar(u, v, du, dv, d);
+        same[dv + 1][du + 1] = sameSurface(u, v, du, dv, d, flat);
+        if (!same[dv + 1][du + 1]) {
           edge = true;
           grow(rayAtDepth(u + du, v + dv, d));
           // Beside a nearer return the jump may be one surface seen edge-on (a curved surface near
@@ -180,7 +185,7 @@ class ReturnSurfaces {
           }
         } else {
           grow(0.5f * (q + *n));
-          if (!planar(u, v, du, dv, d)) {
+          if (!flat) {
             edge = true;
             grow(rayAtDepth(u + du, v + dv, d));
             // A bend toward a nearer return may be an occlusion the same-surface test let through
@@ -192,10 +197,8 @@ class ReturnSurfaces {
     }
     for (int dv : {-1, 1}) {
       for (int du : {-1, 1}) {
-        const Eigen::Vector3f *a = at(u + du, v), *c = at(u, v + dv), *e = at(u + du, v + dv);
-        if (a != nullptr && c != nullptr && e != nullptr && sameSurface(u, v, du, 0, d) &&
-            sameSurface(u, v, 0, dv, d) && sameSurface(u, v, du, dv, d)) {
-          grow(0.25f * (q + *a + *c + *e));
+        if (same[1][du + 1] && same[dv + 1][1] && same[dv + 1][du + 1]) {
+          grow(0.25f * (q + *at(u + du, v) + *at(u, v + dv) + *at(u + du, v + dv)));
         }
       }
     }
@@ -246,9 +249,9 @@ class ReturnSurfaces {
     const double step = (std::abs(du) / k_.fx + std::abs(dv) / k_.fy) / distance;
     return std::fabs(1.0 / depth(u + du, v + dv) - 1.0 / d) <= step;
   }
-  bool sameSurface(int u, int v, int du, int dv, double d) const {
-    return within(u, v, du, dv, d, kEdgeDistance) ||
-           (within(u, v, du, dv, d, kGrazingDistance) && planar(u, v, du, dv, d));
+  // `flat`: planar(u, v, du, dv, d), which the caller has at hand.
+  bool sameSurface(int u, int v, int du, int dv, double d, bool flat) const {
+    return within(u, v, du, dv, d, kEdgeDistance) || (flat && within(u, v, du, dv, d, kGrazingDistance));
   }
   // How far behind the surface to sweep the box b along the return's ray direction dir: while any
   // swept point can still be inside a voxel the box touches (the box grown to voxel faces, G): along
