@@ -101,6 +101,9 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus segmentation)
 # Where tests look for the read-only real data (skipped when absent).
 set(AONAV_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Directory of the optional real data sets")
 
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(AonavLibrary)  # aonav_library(): how every folder declares its library
+
 add_subdirectory(common)
 add_subdirectory(config)
 add_subdirectory(perception)
