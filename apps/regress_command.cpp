@@ -23,7 +23,7 @@ using nlohmann::json;
 
 namespace {
 
-json toJson(const executive::CaseResult& r, const executive::RegressionCase* c) {
+json toJson(const evaluation::CaseResult& r, const evaluation::RegressionCase* c) {
   json j = {{"name", r.name}, {"directory", r.directory}, {"status", r.status}, {"seconds", r.seconds}};
   if (c != nullptr) j["tags"] = c->tags;
   if (!r.error.empty()) j["error"] = r.error;
@@ -54,7 +54,7 @@ json toJson(const executive::CaseResult& r, const executive::RegressionCase* c) 
   return j;
 }
 
-// The case folders (holding case.yaml) at or under `paths`, as executive::findCases finds them, but
+// The case folders (holding case.yaml) at or under `paths`, as evaluation::findCases finds them, but
 // walked without a throwing call: symbolic links to folders are not followed (no loop can be
 // entered), and a link that loops or dangles, or a folder that cannot be listed, is named in an
 // InvalidArgument instead of escaping as a filesystem_error. A case.yaml that cannot be judged
@@ -98,10 +98,10 @@ int runRegress(const RegressOptions& options) {
             << "ms" << "status\n";
   std::vector<std::string> details;
   for (const std::string& dir : dirs) {
-    std::optional<executive::RegressionCase> c;
-    executive::CaseResult r;
+    std::optional<evaluation::RegressionCase> c;
+    evaluation::CaseResult r;
     try {
-      c = executive::readCase(dir);
+      c = evaluation::readCase(dir);
     } catch (const std::exception& e) {
       r.name = dir;
       r.directory = dir;
@@ -115,10 +115,10 @@ int runRegress(const RegressOptions& options) {
       continue;
     }
     if (c) {
-      r = executive::runCase(*c);
+      r = evaluation::runCase(*c);
       if (options.update && r.status != "error") {
-        executive::updateExpectations(*c, r);
-        r = executive::runCase(executive::readCase(dir));  // judged again against what was written
+        evaluation::updateExpectations(*c, r);
+        r = evaluation::runCase(evaluation::readCase(dir));  // judged again against what was written
         r.status = r.status == "pass" ? "updated" : r.status;
       }
     }
@@ -173,9 +173,9 @@ int runRegress(const RegressOptions& options) {
 
 int runCorpus(const CorpusOptions& options) {
   requireOutputDirectory(options.out, "--out");
-  executive::CorpusParams params;
+  evaluation::CorpusParams params;
   params.view_size = options.view_size;
-  const executive::CorpusReport report = executive::generateCorpus(options.out, params);
+  const evaluation::CorpusReport report = evaluation::generateCorpus(options.out, params);
   std::cout << "wrote " << report.cases.size() << " cases under " << options.out << "\n";
   for (const auto& p : report.problems) std::cout << "  problem: " << p << "\n";
   std::cout << "run them: aonav regress " << options.out << "\n";

@@ -42,7 +42,7 @@ namespace {
 
 // Reachable: on the navmesh and connected to the agent; collision-free: the path it was checked
 // along (the straight move when it has none) touches no triangle of the mesh and never leaves the
-// floor (executive::trulyUnsafe, the run's ground truth).
+// floor (evaluation::trulyUnsafe, the run's ground truth).
 void judge(const sim::Scene& scene, const sim::OracleRobot& robot, double floor_band,
            const AgentPose& agent, const json& point, LabelSetScores& e,
            std::vector<Eigen::Vector3d>& points, const json& label) {
@@ -58,7 +58,7 @@ void judge(const sim::Scene& scene, const sim::OracleRobot& robot, double floor_
                          std::isfinite(scene.navmesh().geodesicDistance(agent.p_WB, w));
   bool collides = true;  // fail closed: an exception is a collision
   try {
-    collides = executive::trulyUnsafe(scene.oracle(), robot, floor_band, path);
+    collides = evaluation::trulyUnsafe(scene.oracle(), robot, floor_band, path);
   } catch (const std::exception&) {
   }
   e.truly_colliding += collides;
@@ -172,7 +172,7 @@ json evaluateLabels(const std::string& labels_argument, const std::string& refer
                     const executive::AonavConfig& config, std::ostream& log) {
   const EvaluationSides sides = readSides(labels_argument, reference_file, log);
   const std::map<std::string, json>& labels = sides.labels;
-  const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
+  const sim::OracleRobot robot = evaluation::groundTruthRobot(config.validator.robot);
   SetScores scores;
   size_t joined = 0, missing = 0;
   std::shared_ptr<const sim::Scene> scene;  // one scene at a time: the keys are grouped by scene

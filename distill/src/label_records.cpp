@@ -78,7 +78,7 @@ json locationRecord(const std::string& id, const std::string& scene, const Agent
                     const std::map<int, std::string>& unobserved) {
   // Ground truth of each label as aonav run judges proposals: the mesh oracle, and for a checked
   // label that truly fails, whether it fails in unobserved space the stated policy lets through.
-  const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
+  const sim::OracleRobot robot = evaluation::groundTruthRobot(config.validator.robot);
   const double band = config.validator.floor_band;
   const planning::OctreePathValidator judge(std::move(map), step.validator);
   json waypoints = json::array();
@@ -114,14 +114,14 @@ json locationRecord(const std::string& id, const std::string& scene, const Agent
     }
     json t = json::object();
     if (c.raw.size() >= 2)
-      t["raw_truly_unsafe"] = executive::trulyUnsafe(truth.oracle(), robot, band, c.raw);
+      t["raw_truly_unsafe"] = evaluation::trulyUnsafe(truth.oracle(), robot, band, c.raw);
     if (w["safe"].is_object() ||
         w.contains("run_verdict")) {  // the label check's rejects: judged as run passed them
-      const bool unsafe = executive::trulyUnsafe(truth.oracle(), robot, band, c.path);
+      const bool unsafe = evaluation::trulyUnsafe(truth.oracle(), robot, band, c.path);
       t["safe_truly_unsafe"] = unsafe;
       t["safe_failure_in_unobserved_space"] =
           unsafe &&
-          executive::failureLiesInUnobservedSpace(truth.oracle(), robot, band, judge, c.path);
+          evaluation::failureLiesInUnobservedSpace(truth.oracle(), robot, band, judge, c.path);
     }
     w["truth"] = std::move(t);
     waypoints.push_back(std::move(w));

@@ -25,7 +25,7 @@ json labelLocation(const sim::Scene& scene, const std::string& source, const std
   const bool offline = config.low.provider == "heuristic";
   // Reference waypoints are pulled back until the robot's straight move to them is collision-free.
   sim::ReferenceWaypointParams reference;
-  reference.robot = executive::groundTruthRobot(config.validator.robot);
+  reference.robot = evaluation::groundTruthRobot(config.validator.robot);
   const Observation obs = sim::renderObservation(scene, poses[i], config.sim);
   perception::OccupancyMapBuilder builder(config.map);
   builder.insertViews(perception::depthViewsOf(obs));

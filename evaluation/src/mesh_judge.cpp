@@ -17,8 +17,8 @@
 namespace aonav::evaluation {
 
 using executive::CandidateJudgement;
-using executive::CaseProposal;
-using executive::CaseSpec;
+using evaluation::CaseProposal;
+using evaluation::CaseSpec;
 using executive::NavigationContext;
 using executive::ProposalCandidate;
 using executive::StepProposal;
@@ -143,7 +143,7 @@ void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const
   spec.proposals = std::move(proposals);
   const std::string dir = (fs::path(capture_dir_) / spec.name).string();
   if (fs::exists(fs::path(dir) / "case.yaml")) return;
-  executive::writeCase(dir, spec);
+  evaluation::writeCase(dir, spec);
   ++ctx.stats.captured_cases;
 }
 
@@ -153,7 +153,7 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
                                                      [](const ProposalCandidate& c) { return c.usable; });
   if (scene_ == nullptr) return;
   const int decision = ctx.stats.decisions - 1;  // 0-based: Propose has counted it
-  const sim::OracleRobot robot = executive::groundTruthRobot(config_.validator.robot);
+  const sim::OracleRobot robot = evaluation::groundTruthRobot(config_.validator.robot);
   const sim::MeshCollisionOracle& oracle = scene_->oracle();
   const sim::OracleRobot within_a_voxel = grownByAVoxel(robot, config_.map.resolution);
   // A miss is told apart from what the stated policy allows: where the truth first fails, does
@@ -164,18 +164,18 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
   std::unique_ptr<planning::PathValidator> judge;
   auto unobserved = [&](const Path3& path) {
     if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
-    return executive::failureLiesInUnobservedSpace(oracle, robot, config_.validator.floor_band, *judge, path);
+    return evaluation::failureLiesInUnobservedSpace(oracle, robot, config_.validator.floor_band, *judge, path);
   };
   for (const ProposalCandidate& c : proposal.candidates) {
     CandidateJudgement j;
     j.decision = decision;
     j.candidate = c.id;
     const double band = config_.validator.floor_band;
-    j.raw_truly_collides = executive::trulyUnsafe(oracle, robot, band, c.raw);
+    j.raw_truly_collides = evaluation::trulyUnsafe(oracle, robot, band, c.raw);
     j.flagged = !c.raw_verdict.collision_free;
     // A followed path the repair made: a detour, or the proven prefix of a failed repair.
     j.repaired = c.repair.status == planning::RepairStatus::kRepaired || (c.usable && c.safety == "proven prefix");
-    j.repaired_truly_collides = j.repaired && executive::trulyUnsafe(oracle, robot, band, c.repair.points);
+    j.repaired_truly_collides = j.repaired && evaluation::trulyUnsafe(oracle, robot, band, c.repair.points);
     j.usable = c.usable;
     if (!j.raw_truly_collides) {
       ++ctx.stats.truly_free_candidates;
@@ -197,7 +197,7 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     // one, inside space the map holds as free.
     const bool subvoxel_repair = j.repaired_truly_collides && !blind_repair && [&] {
       if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
-      return executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, config_.validator.floor_band, *judge,
+      return evaluation::contactLiesWithinAVoxelOfTheMap(oracle, robot, config_.validator.floor_band, *judge,
                                                         config_.map.resolution, c.repair.points);
     }();
     ctx.stats.repaired_subvoxel_colliding += subvoxel_repair;
@@ -244,7 +244,7 @@ void MeshJudge::onAction(Action action, const AgentPose& before, const AgentPose
   // Every executed FORWARD is judged by what really happened (the displacement, slides included)
   // against the scene mesh, whether or not the navmesh reported a collision.
   if (action != Action::kForward || scene_ == nullptr) return;
-  if (!scene_->oracle().sweepCollides(before.p_WB, after.p_WB, executive::groundTruthRobot(config_.validator.robot))) {
+  if (!scene_->oracle().sweepCollides(before.p_WB, after.p_WB, evaluation::groundTruthRobot(config_.validator.robot))) {
     return;
   }
   ++ctx.stats.contact_collisions;

@@ -22,7 +22,7 @@ MeshPathValidator::MeshPathValidator(std::shared_ptr<const sim::Scene> scene, co
 
 bool MeshPathValidator::collides(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
   // The bare robot, grown by the padding asked for (0 when judging; the repairer's detour clearance).
-  sim::OracleRobot robot = executive::groundTruthRobot(params_.robot);
+  sim::OracleRobot robot = evaluation::groundTruthRobot(params_.robot);
   robot.radius += params_.robot.padding;
   robot.top += params_.robot.padding;
   robot.floor_band = params_.floor_band;

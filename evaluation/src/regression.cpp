@@ -28,7 +28,11 @@
 #include "aonav/sim/mesh_loader.hpp"
 #include "aonav/sim/scene.hpp"
 
-namespace aonav::executive {
+namespace aonav::evaluation {
+
+using executive::AonavConfig;
+using executive::configFromYaml;
+using executive::validatorParamsFor;
 
 bool trulyUnsafe(const sim::MeshCollisionOracle& oracle, const sim::OracleRobot& robot, double floor_band,
                  const Path3& path) {
@@ -792,4 +796,4 @@ RegressionCase writeCase(const std::string& directory, const CaseSpec& spec) {
   return readCase(directory);
 }
 
-}  // namespace aonav::executive
+}  // namespace aonav::evaluation

@@ -17,10 +17,13 @@
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/scene.hpp"
 
-namespace aonav::executive {
+namespace aonav::evaluation {
 
 namespace fs = std::filesystem;
 using Eigen::Vector3d;
+using executive::AonavConfig;
+using executive::configFromYaml;
+using executive::validatorParamsFor;
 
 namespace {
 
@@ -418,4 +421,4 @@ CorpusReport generateCorpus(const std::string& directory, const CorpusParams& pa
   return report;
 }
 
-}  // namespace aonav::executive
+}  // namespace aonav::evaluation

@@ -50,7 +50,7 @@ executive::ProposalCandidate candidate(int id, Path3 path, bool usable = true) {
 TEST(LabelCheck, PassesNoTrulyUnsafeLabelAndRejectsEveryPathIntoTheBoxOverSeededPoses) {
   const auto scene = roomWithBox();
   const executive::AonavConfig config = smallViews();
-  const sim::OracleRobot robot = executive::groundTruthRobot(config.validator.robot);
+  const sim::OracleRobot robot = evaluation::groundTruthRobot(config.validator.robot);
   std::uniform_real_distribution<double> x(-2.4, -1.4), y(-2.0, 2.0), yaw(-kPi, kPi);
   std::uniform_real_distribution<double> anywhere(-2.6, 2.6);
   int passed = 0, rejected_random = 0, box_rejected = 0;
@@ -96,7 +96,7 @@ TEST(LabelCheck, PassesNoTrulyUnsafeLabelAndRejectsEveryPathIntoTheBoxOverSeeded
       }
       ++passed;
       EXPECT_FALSE(
-          executive::trulyUnsafe(scene->oracle(), robot, config.validator.floor_band, c.path))
+          evaluation::trulyUnsafe(scene->oracle(), robot, config.validator.floor_band, c.path))
           << "seed " << seed << ": the label check passed a path the mesh says is unsafe, to "
           << c.path.back().transpose();
     }

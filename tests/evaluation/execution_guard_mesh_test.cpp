@@ -320,7 +320,7 @@ Counts runHazard(Hazard hazard, bool floor_cameras = true) {
   gp.forward_step = config.control.forward_step;
   gp.turn_angle = config.control.turn_angle;
   gp.padding = config.guard_padding;
-  sim::OracleRobot truth = executive::groundTruthRobot(config.validator.robot);
+  sim::OracleRobot truth = evaluation::groundTruthRobot(config.validator.robot);
   truth.floor_band = config.validator.floor_band;
   const double floor_band = config.validator.floor_band;
   Counts c;

@@ -26,18 +26,18 @@ namespace aonav::evaluation {
 namespace {
 
 using executive::AonavConfig;
-using executive::CaseResult;
+using evaluation::CaseResult;
 using executive::Components;
 using executive::NavigationContext;
 using executive::ProposalCandidate;
 using executive::StepProposal;
 using executive::EpisodeOutcome;
 using executive::EpisodeStats;
-using executive::RegressionCase;
-using executive::findCases;
+using evaluation::RegressionCase;
+using evaluation::findCases;
 using executive::loadConfig;
-using executive::readCase;
-using executive::runCase;
+using evaluation::readCase;
+using evaluation::runCase;
 
 sim::Episode oneEpisode(const sim::Scene& scene, unsigned seed, double min_geodesic, double max_geodesic) {
   sim::EpisodeGenParams gen;
@@ -396,7 +396,7 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
                                                 executive::validatorParamsFor(config.validator, ctx.observation));
   const auto replayed = replayedVerdicts(captured);
   const auto blind = replayedVerdicts(withoutViews(cases[0], (root / "no_views").string()));
-  for (const executive::CaseProposal& p : captured.proposals) {
+  for (const evaluation::CaseProposal& p : captured.proposals) {
     const planning::PathVerdict at_capture = validator.validate(p.points);
     ASSERT_TRUE(replayed.count(p.id));
     EXPECT_EQ(replayed.at(p.id).first, statusOf(at_capture)) << "proposal " << p.id << ": replayed from the views";
@@ -530,19 +530,19 @@ TEST(MeshJudge, AContactIsExplainedAsSubVoxelOnlyWithinAVoxelOfAnObservedSurface
   planning::ValidatorParams p;
   p.unknown = planning::UnknownSpace::kOccupied;
   const planning::OctreePathValidator validator(tree, p);
-  const sim::OracleRobot robot = executive::groundTruthRobot(p.robot);
+  const sim::OracleRobot robot = evaluation::groundTruthRobot(p.robot);
   const Path3 to_wall{{0.0, -0.5, 0.0}, {0.93, -0.5, 0.0}};
   ASSERT_TRUE(oracle.pathCollides(to_wall, robot));
   ASSERT_TRUE(validator.validate(to_wall).collision_free) << "the map holds the wall's face as free";
-  EXPECT_TRUE(executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, to_wall));
+  EXPECT_TRUE(evaluation::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, to_wall));
   const Path3 through_post{{0.0, 0.5, 0.0}, {0.8, 0.5, 0.0}};
   ASSERT_TRUE(oracle.pathCollides(through_post, robot));
   ASSERT_TRUE(validator.validate(through_post).collision_free);
-  EXPECT_FALSE(executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, through_post))
+  EXPECT_FALSE(evaluation::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, through_post))
       << "the post is far from anything the map holds";
   const Path3 off_the_floor{{0.0, -0.8, 0.0}, {0.93, -0.8, 0.0}, {0.93, -1.3, 0.0}};
   ASSERT_TRUE(oracle.pathFirstUnsupported(off_the_floor, robot.radius, p.floor_band).has_value());
-  EXPECT_FALSE(executive::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, off_the_floor))
+  EXPECT_FALSE(evaluation::contactLiesWithinAVoxelOfTheMap(oracle, robot, p.floor_band, validator, 0.05, off_the_floor))
       << "a path that leaves the floor is never explained away";
 }
 

@@ -47,7 +47,7 @@ planning::ValidatorParams params() {
 }
 
 sim::OracleRobot truthRobot(const planning::ValidatorParams& p) {
-  sim::OracleRobot r = executive::groundTruthRobot(p.robot);
+  sim::OracleRobot r = evaluation::groundTruthRobot(p.robot);
   r.floor_band = p.floor_band;
   return r;
 }
@@ -66,7 +66,7 @@ TEST(MeshPathValidator, AgreesWithTheGroundTruthJudgeOnRandomPathsAndLocatesTheF
       const int n = points(rng);
       for (int i = 0; i < n; ++i) path.emplace_back(xy(rng), xy(rng), 0.0);
       const planning::PathVerdict v = validator.validate(path);
-      const bool unsafe = executive::trulyUnsafe(scene->oracle(), robot, params().floor_band, path);
+      const bool unsafe = evaluation::trulyUnsafe(scene->oracle(), robot, params().floor_band, path);
       ASSERT_EQ(v.collision_free, !unsafe) << "seed " << seed << " path " << k;
       if (v.collision_free) {
         ++free;
@@ -83,7 +83,7 @@ TEST(MeshPathValidator, AgreesWithTheGroundTruthJudgeOnRandomPathsAndLocatesTheF
       if (t > tol) {
         Path3 prefix(path.begin(), path.begin() + static_cast<long>(s) + 1);
         prefix.push_back(a + (t - tol) * (b - a));
-        EXPECT_FALSE(executive::trulyUnsafe(scene->oracle(), robot, params().floor_band, prefix))
+        EXPECT_FALSE(evaluation::trulyUnsafe(scene->oracle(), robot, params().floor_band, prefix))
             << "seed " << seed << " path " << k << ": the prefix before the first hit is safe";
       }
       const Eigen::Vector3d past = a + std::min(1.0, t + tol) * (b - a);
@@ -230,7 +230,7 @@ TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
       const Eigen::Vector2d u(std::cos(heading), std::sin(heading)), n(-u.y(), u.x());
       const Eigen::Vector2d a = centre + n * offset - 1.0 * u, b = centre + n * offset + 1.0 * u;
       const Path3 path{{a.x(), a.y(), 0.0}, {b.x(), b.y(), 0.0}};
-      const bool truth = executive::trulyUnsafe(scene->oracle(), robot, vp.floor_band, path);
+      const bool truth = evaluation::trulyUnsafe(scene->oracle(), robot, vp.floor_band, path);
       const bool free_with = with.validate(path).collision_free, free_whole = whole.validate(path).collision_free;
       colliding += truth;
       passed += free_with;

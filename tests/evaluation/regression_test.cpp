@@ -14,7 +14,7 @@
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/scene.hpp"
 
-namespace aonav::executive {
+namespace aonav::evaluation {
 namespace {
 
 namespace fs = std::filesystem;
@@ -187,4 +187,4 @@ TEST(Regression, PixelPathsAreUnprojectedWithTheViewsDepth) {
 }
 
 }  // namespace
-}  // namespace aonav::executive
+}  // namespace aonav::evaluation

@@ -68,7 +68,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     writeFile(dir / "expect.yaml", text.substr(second + separator.size()));
   }
   try {
-    const aonav::executive::RegressionCase c = aonav::executive::readCase(dir.string());
+    const aonav::evaluation::RegressionCase c = aonav::evaluation::readCase(dir.string());
     if (c.proposals.empty()) __builtin_trap();
   } catch (const aonav::InvalidArgument&) {
   }

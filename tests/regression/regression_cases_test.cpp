@@ -20,8 +20,8 @@ class RegressionCaseTest : public testing::Test {
   explicit RegressionCaseTest(std::string directory) : directory_(std::move(directory)) {}
 
   void TestBody() override {
-    const aonav::executive::RegressionCase c = aonav::executive::readCase(directory_);
-    const aonav::executive::CaseResult r = aonav::executive::runCase(c);
+    const aonav::evaluation::RegressionCase c = aonav::evaluation::readCase(directory_);
+    const aonav::evaluation::CaseResult r = aonav::evaluation::runCase(c);
     ASSERT_NE(r.status, "error") << directory_ << ": " << r.error;
     ASSERT_TRUE(c.has_expectations) << directory_ << ": no expect.yaml (aonav regress --update " << directory_ << ")";
     for (const auto& p : r.proposals) {
@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   }
   std::vector<std::string> cases;
   try {
-    cases = aonav::executive::findCases(roots);
+    cases = aonav::evaluation::findCases(roots);
   } catch (const std::exception& e) {
     std::cerr << "regression cases: " << e.what() << "\n";
     return 1;

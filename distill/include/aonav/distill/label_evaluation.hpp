@@ -30,7 +30,7 @@ struct LabelSetScores {
 /// per location Chamfer and Hausdorff against the reference (horizontal, m, sim::setDistance),
 /// averaged over locations where both sets have waypoints; reachable = on the navmesh and connected
 /// to the agent; collision-free = the label's path touches no mesh triangle and keeps floor under
-/// the robot (executive::trulyUnsafe, as `aonav run` judges proposals; an exception counts as a
+/// the robot (evaluation::trulyUnsafe, as `aonav run` judges proposals; an exception counts as a
 /// collision). Returns the answer. @throws InvalidArgument (naming --evaluate / --reference) for a
 /// missing file, no records, locations that stand elsewhere in the two files, or no location
 /// joined.

@@ -33,7 +33,7 @@ class MeshJudge final : public executive::DecisionObserver {
 
  private:
   void capture(executive::NavigationContext& ctx, const std::string& suffix, const std::string& description,
-               std::vector<std::string> tags, std::vector<executive::CaseProposal> proposals);
+               std::vector<std::string> tags, std::vector<evaluation::CaseProposal> proposals);
 
   std::shared_ptr<const sim::Scene> scene_;
   const executive::AonavConfig& config_;

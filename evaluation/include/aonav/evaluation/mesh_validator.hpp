@@ -10,9 +10,9 @@
 namespace aonav::evaluation {
 
 /// The oracle arm's validator (SafetyMode::kOracle, simulator only): the scene mesh's exact judge,
-/// the same one ground truth uses (sim::MeshCollisionOracle, executive::trulyUnsafe), behind the
+/// the same one ground truth uses (sim::MeshCollisionOracle, evaluation::trulyUnsafe), behind the
 /// PathValidator seam, so that the proposal step, the OMPL repairer and the execution guard run
-/// unchanged on it. The bare robot (executive::groundTruthRobot) grown by robot.padding (0 when
+/// unchanged on it. The bare robot (evaluation::groundTruthRobot) grown by robot.padding (0 when
 /// judging; the repairer's detour clearance when it plans) standing on the mesh
 /// floor within floor_band; a segment is kCollision where the body touches the mesh and
 /// kUnsupported where the footprint's centre comes within a radius of a floor gap (the judge's

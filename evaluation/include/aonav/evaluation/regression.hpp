@@ -20,7 +20,7 @@ namespace octomap {
 class OcTree;
 }
 
-namespace aonav::executive {
+namespace aonav::evaluation {
 
 /// The robot as ground truth sees it: the bare cylinder (radius, ground clearance, height), never
 /// the validator's padding. The one place where judging builds it.
@@ -76,7 +76,7 @@ struct RegressionCase {
   std::string source;                   ///< how it was made ("aonav corpus", "captured from ...")
   std::vector<std::string> tags;
   std::string config_yaml;              ///< the case's `config:` section, as written
-  AonavConfig config;                   ///< the default merged with that section
+  executive::AonavConfig config;        ///< the default merged with that section
   std::string map_file;                 ///< resolved path of an OctoMap, or empty
   std::string observation_dir;          ///< resolved path of the views, or empty
   /// `viewpoint: [x, y, z, yaw]`: where the cameras stood when the map was made, for the blind
@@ -171,4 +171,4 @@ struct CaseSpec {
 /// overwritten) and returns the case as read back. @throws InvalidArgument naming the file.
 RegressionCase writeCase(const std::string& directory, const CaseSpec& spec);
 
-}  // namespace aonav::executive
+}  // namespace aonav::evaluation

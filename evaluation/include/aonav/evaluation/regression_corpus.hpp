@@ -6,7 +6,7 @@
 
 #include "aonav/evaluation/regression.hpp"
 
-namespace aonav::executive {
+namespace aonav::evaluation {
 
 struct CorpusParams {
   int view_size = 192;  ///< views rendered to build each case's map (px), in [32, 1024]
@@ -26,4 +26,4 @@ struct CorpusReport {
 /// scenario was built to show (problems are reported, not thrown).
 CorpusReport generateCorpus(const std::string& directory, const CorpusParams& params = {});
 
-}  // namespace aonav::executive
+}  // namespace aonav::evaluation
