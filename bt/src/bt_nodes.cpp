@@ -40,6 +40,11 @@ double ratePort(const TreeNode& node, const std::string& port, double fallback) 
   return value;
 }
 
+// SUCCESS for FAILURE and back: the status a node with a `decisive` status ends with otherwise.
+NodeStatus opposite(NodeStatus decisive) {
+  return decisive == NodeStatus::kSuccess ? NodeStatus::kFailure : NodeStatus::kSuccess;
+}
+
 // Literal ports are checked when the tree is built; "{key}" ports when they are read.
 bool literal(const NodeConfig& config, const std::string& port) {
   const auto it = config.ports.find(port);
@@ -51,12 +56,9 @@ RecoveryNode::RecoveryNode(NodeConfig config) : TreeNode(std::move(config)) {
   if (literal(this->config(), "number_of_retries")) countPort(*this, "number_of_retries", 1);
 }
 
-RetryUntilSuccessful::RetryUntilSuccessful(NodeConfig config) : Decorator(std::move(config)) {
-  if (literal(this->config(), "num_attempts")) countPort(*this, "num_attempts", 1);
-}
-
-Repeat::Repeat(NodeConfig config) : Decorator(std::move(config)) {
-  if (literal(this->config(), "num_cycles")) countPort(*this, "num_cycles", 1);
+CountedLoop::CountedLoop(NodeConfig config, const char* count_port, NodeStatus decisive)
+    : Decorator(std::move(config)), count_port_(count_port), decisive_(decisive) {
+  if (literal(this->config(), count_port_)) countPort(*this, count_port_, 1);
 }
 
 Timeout::Timeout(NodeConfig config) : Decorator(std::move(config)) {
@@ -102,17 +104,20 @@ static NodeStatus tickReactively(std::vector<std::unique_ptr<TreeNode>>& childre
   return completed;
 }
 
-NodeStatus Sequence::tick() {
-  return tickWithMemory(children_, current_, NodeStatus::kFailure, NodeStatus::kSuccess);
+template <NodeStatus kDecisive>
+NodeStatus ChildrenWithMemory<kDecisive>::tick() {
+  return tickWithMemory(children_, current_, kDecisive, opposite(kDecisive));
 }
 
-NodeStatus ReactiveSequence::tick() { return tickReactively(children_, NodeStatus::kFailure, NodeStatus::kSuccess); }
-
-NodeStatus Fallback::tick() {
-  return tickWithMemory(children_, current_, NodeStatus::kSuccess, NodeStatus::kFailure);
+template <NodeStatus kDecisive>
+NodeStatus ReactiveChildren<kDecisive>::tick() {
+  return tickReactively(children_, kDecisive, opposite(kDecisive));
 }
 
-NodeStatus ReactiveFallback::tick() { return tickReactively(children_, NodeStatus::kSuccess, NodeStatus::kFailure); }
+template class ChildrenWithMemory<NodeStatus::kFailure>;  // Sequence
+template class ChildrenWithMemory<NodeStatus::kSuccess>;  // Fallback
+template class ReactiveChildren<NodeStatus::kFailure>;    // ReactiveSequence
+template class ReactiveChildren<NodeStatus::kSuccess>;    // ReactiveFallback
 
 NodeStatus PipelineSequence::tick() {
   for (size_t i = 0; i < children_.size(); ++i) {
@@ -135,30 +140,23 @@ NodeStatus PipelineSequence::tick() {
 NodeStatus RecoveryNode::tick() {
   if (children_.size() != 2) throw TreeError("RecoveryNode \"" + name() + "\" needs exactly 2 children");
   const int max_retries = countPort(*this, "number_of_retries", 1);
+  const auto finish = [this](NodeStatus s) {
+    resetChildren();
+    retries_ = 0;
+    return s;
+  };
   for (;;) {
     const bool recovering = children_[1]->status() == NodeStatus::kRunning;
     if (!recovering) {
       const NodeStatus s = children_[0]->executeTick();
       if (s == NodeStatus::kRunning) return s;
-      if (s == NodeStatus::kSuccess) {
-        resetChildren();
-        retries_ = 0;
-        return s;
-      }
-      if (max_retries >= 0 && retries_ >= max_retries) {
-        resetChildren();
-        retries_ = 0;
-        return NodeStatus::kFailure;
-      }
+      if (s == NodeStatus::kSuccess) return finish(s);
+      if (max_retries >= 0 && retries_ >= max_retries) return finish(NodeStatus::kFailure);
       children_[0]->haltNode();
     }
     const NodeStatus r = children_[1]->executeTick();
     if (r == NodeStatus::kRunning) return r;
-    if (r == NodeStatus::kFailure) {
-      resetChildren();
-      retries_ = 0;
-      return r;
-    }
+    if (r == NodeStatus::kFailure) return finish(r);
     children_[1]->haltNode();
     ++retries_;
   }
@@ -191,26 +189,17 @@ TreeNode& Decorator::child() {
   return *children_.front();
 }
 
-NodeStatus Inverter::tick() {
+template <NodeStatus kOnSuccess, NodeStatus kOnFailure>
+NodeStatus FinishedChildAs<kOnSuccess, kOnFailure>::tick() {
   const NodeStatus s = child().executeTick();
   if (s == NodeStatus::kRunning) return s;
   child().haltNode();
-  return s == NodeStatus::kSuccess ? NodeStatus::kFailure : NodeStatus::kSuccess;
+  return s == NodeStatus::kSuccess ? kOnSuccess : kOnFailure;
 }
 
-NodeStatus ForceSuccess::tick() {
-  const NodeStatus s = child().executeTick();
-  if (s == NodeStatus::kRunning) return s;
-  child().haltNode();
-  return NodeStatus::kSuccess;
-}
-
-NodeStatus ForceFailure::tick() {
-  const NodeStatus s = child().executeTick();
-  if (s == NodeStatus::kRunning) return s;
-  child().haltNode();
-  return NodeStatus::kFailure;
-}
+template class FinishedChildAs<NodeStatus::kFailure, NodeStatus::kSuccess>;  // Inverter
+template class FinishedChildAs<NodeStatus::kSuccess, NodeStatus::kSuccess>;  // ForceSuccess
+template class FinishedChildAs<NodeStatus::kFailure, NodeStatus::kFailure>;  // ForceFailure
 
 NodeStatus KeepRunningUntilFailure::tick() {
   const NodeStatus s = child().executeTick();
@@ -222,36 +211,20 @@ NodeStatus KeepRunningUntilFailure::tick() {
   return NodeStatus::kRunning;
 }
 
-NodeStatus RetryUntilSuccessful::tick() {
-  const int attempts = countPort(*this, "num_attempts", 1);
-  while (attempts < 0 || tries_ < attempts) {
+NodeStatus CountedLoop::tick() {
+  const int count = countPort(*this, count_port_, 1);
+  while (count < 0 || done_ < count) {
     const NodeStatus s = child().executeTick();
     if (s == NodeStatus::kRunning) return s;
     child().haltNode();
-    if (s == NodeStatus::kSuccess) {
-      tries_ = 0;
-      return s;
-    }
-    ++tries_;
-  }
-  tries_ = 0;
-  return NodeStatus::kFailure;
-}
-
-NodeStatus Repeat::tick() {
-  const int cycles = countPort(*this, "num_cycles", 1);
-  while (cycles < 0 || done_ < cycles) {
-    const NodeStatus s = child().executeTick();
-    if (s == NodeStatus::kRunning) return s;
-    child().haltNode();
-    if (s == NodeStatus::kFailure) {
+    if (s == decisive_) {
       done_ = 0;
       return s;
     }
     ++done_;
   }
   done_ = 0;
-  return NodeStatus::kSuccess;
+  return opposite(decisive_);
 }
 
 NodeStatus Timeout::tick() {

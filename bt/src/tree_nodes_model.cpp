@@ -3,6 +3,10 @@
 
 #include <tinyxml2.h>
 
+#include <optional>
+#include <string>
+#include <utility>
+
 #include "aonav/bt/behavior_tree.hpp"
 #include "aonav/common/text.hpp"
 
@@ -27,21 +31,29 @@ std::optional<NodeKind> nodeKindFromString(const std::string& text) {
   return std::nullopt;
 }
 
+namespace {
+// The element names of <TreeNodesModel>'s ports, both ways (writeTreeNodesModel, readTreeNodesModel).
+constexpr std::pair<PortDirection, const char*> kPortElements[] = {
+    {PortDirection::kInput, "input_port"}, {PortDirection::kOutput, "output_port"}, {PortDirection::kInOut, "inout_port"}};
+
+std::optional<PortDirection> portDirectionFromElement(const std::string& element) {
+  for (const auto& [direction, name] : kPortElements) {
+    if (element == name) return direction;
+  }
+  return std::nullopt;
+}
+}  // namespace
+
 const char* toString(PortDirection direction) {
-  switch (direction) {
-    case PortDirection::kInput: return "input_port";
-    case PortDirection::kOutput: return "output_port";
-    case PortDirection::kInOut: return "inout_port";
+  for (const auto& [d, name] : kPortElements) {
+    if (d == direction) return name;
   }
   return "input_port";
 }
 
 PortInfo inputPort(std::string name, std::string type, std::string default_value, std::string description) {
-  PortInfo port;
-  port.name = std::move(name);
-  port.type = std::move(type);
+  PortInfo port = optionalInputPort(std::move(name), std::move(type), std::move(description));
   port.default_value = std::move(default_value);
-  port.description = std::move(description);
   return port;
 }
 
@@ -65,29 +77,23 @@ PortInfo outputPort(std::string name, std::string type, std::string description)
   return port;
 }
 
-std::size_t NodeModel::minChildren() const {
-  if (min_children) return *min_children;
+namespace {
+// The children a node of `kind` takes unless its model says otherwise: {min, max}.
+std::pair<std::size_t, std::size_t> defaultChildren(NodeKind kind) {
   switch (kind) {
     case NodeKind::kAction:
-    case NodeKind::kCondition: return 0;
-    case NodeKind::kControl:
+    case NodeKind::kCondition: return {0, 0};
     case NodeKind::kDecorator:
-    case NodeKind::kSubTree: return 1;
+    case NodeKind::kSubTree: return {1, 1};
+    case NodeKind::kControl: return {1, std::numeric_limits<std::size_t>::max()};
   }
-  return 0;
+  return {0, 0};
 }
+}  // namespace
 
-std::size_t NodeModel::maxChildren() const {
-  if (max_children) return *max_children;
-  switch (kind) {
-    case NodeKind::kAction:
-    case NodeKind::kCondition: return 0;
-    case NodeKind::kDecorator:
-    case NodeKind::kSubTree: return 1;
-    case NodeKind::kControl: return std::numeric_limits<std::size_t>::max();
-  }
-  return 0;
-}
+std::size_t NodeModel::minChildren() const { return min_children.value_or(defaultChildren(kind).first); }
+
+std::size_t NodeModel::maxChildren() const { return max_children.value_or(defaultChildren(kind).second); }
 
 const PortInfo* NodeModel::port(const std::string& name) const {
   for (const PortInfo& p : ports) {
@@ -179,22 +185,19 @@ std::vector<NodeModel> readTreeNodesModel(const std::string& xml, const std::str
     model.kind = *kind;
     for (const tinyxml2::XMLElement* p = e->FirstChildElement(); p != nullptr; p = p->NextSiblingElement()) {
       const std::string tag = p->Name();
-      PortInfo port;
-      if (tag == "input_port") {
-        port.direction = PortDirection::kInput;
-      } else if (tag == "output_port") {
-        port.direction = PortDirection::kOutput;
-      } else if (tag == "inout_port") {
-        port.direction = PortDirection::kInOut;
-      } else if (tag == "MetadataFields") {
+      if (tag == "MetadataFields") {
         for (const tinyxml2::XMLElement* m = p->FirstChildElement("Metadata"); m != nullptr;
              m = m->NextSiblingElement("Metadata")) {
           if (const char* description = m->Attribute("description")) model.description = description;
         }
         continue;
-      } else {
+      }
+      const std::optional<PortDirection> direction = portDirectionFromElement(tag);
+      if (!direction) {
         throw TreeError(at(p) + ": <" + shortPrefix(tag) + "> in node model \"" + model.id + "\" is not a port");
       }
+      PortInfo port;
+      port.direction = *direction;
       const char* name = p->Attribute("name");
       if (name == nullptr || *name == '\0') throw TreeError(at(p) + ": a port of \"" + model.id + "\" without name");
       port.name = name;
