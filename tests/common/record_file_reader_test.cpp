@@ -15,6 +15,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "support/error_message.hpp"
+#include "support/scratch_folder.hpp"
 
 namespace aonav {
 namespace {
@@ -23,15 +24,11 @@ namespace fs = std::filesystem;
 
 using testing::message;
 
-class RecordFileReaderTest : public ::testing::Test {
+class RecordFileReaderTest : public testing::ScratchFolderTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("aonav_record_reader_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  RecordFileReaderTest() : ScratchFolderTest("aonav_record_reader") {}
   std::string write(const std::string& name, const std::string& bytes) {
-    const std::string file = (dir_ / name).string();
+    const std::string file = (folder_ / name).string();
     std::ofstream(file, std::ios::binary) << bytes;
     return file;
   }
@@ -41,7 +38,6 @@ class RecordFileReaderTest : public ::testing::Test {
     for (std::string line; reader.next(line);) out.push_back(line);
     return out;
   }
-  fs::path dir_;
 };
 
 TEST_F(RecordFileReaderTest, ReturnsEveryLineAndWhetherTheLastOneWasTerminated) {
@@ -103,17 +99,17 @@ TEST_F(RecordFileReaderTest, AFileOverTheCapIsRefusedBeforeItIsRead) {
 // Found by the hostile-input campaign (issue 27 item 4): a results.jsonl linked to /dev/zero grew
 // past 6 GiB and a FIFO blocked the run forever.
 TEST_F(RecordFileReaderTest, AFolderAFifoOrADeviceIsRefusedAtOnceAlsoThroughALink) {
-  const std::string fifo = (dir_ / "fifo").string();
+  const std::string fifo = (folder_ / "fifo").string();
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
-  const fs::path zero = dir_ / "zero.jsonl";
+  const fs::path zero = folder_ / "zero.jsonl";
   fs::create_symlink("/dev/zero", zero);
   const auto start = std::chrono::steady_clock::now();
-  for (const std::string& file : {fifo, zero.string(), dir_.string(), std::string("/dev/full")}) {
+  for (const std::string& file : {fifo, zero.string(), folder_.string(), std::string("/dev/full")}) {
     const std::string why = message([&] { RecordFileReader reader(file); });
     EXPECT_NE(why.find(file + ": not a regular file"), std::string::npos) << why;
   }
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
-  const std::string missing = (dir_ / "missing.jsonl").string();
+  const std::string missing = (folder_ / "missing.jsonl").string();
   EXPECT_FALSE(recordFileExists(missing));
   EXPECT_TRUE(recordFileExists(fifo));
   EXPECT_NE(message([&] { RecordFileReader reader(missing); }).find(missing + ": cannot open"),

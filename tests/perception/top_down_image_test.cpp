@@ -3,7 +3,6 @@
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -16,21 +15,15 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/perception/annotation.hpp"
+#include "support/scratch_folder.hpp"
 
 namespace aonav::perception {
 namespace {
 
-namespace fs = std::filesystem;
-
-class TopDownImage : public ::testing::Test {
+class TopDownImage : public aonav::testing::ScratchFolderTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("aonav_top_down_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
+  TopDownImage() : ScratchFolderTest("aonav_top_down") {}
+  std::string file(const std::string& name) const { return (folder_ / name).string(); }
 };
 
 // A 2 m x 2 m room whose floor lies at z = 2 m (its voxels span [2.00, 2.05]), free space seen

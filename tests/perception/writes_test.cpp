@@ -21,6 +21,7 @@
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/perception/top_down_image.hpp"
 #include "support/file_size_cap.hpp"
+#include "support/scratch_folder.hpp"
 
 namespace aonav::perception {
 namespace {

@@ -11,16 +11,15 @@
 #include "aonav/common/camera_model.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/sim/episode_generator.hpp"
+#include "support/builtin_scenes.hpp"
 
 namespace aonav::sim {
 namespace {
 
-std::shared_ptr<const Scene> builtin(unsigned k) {
-  return Scene::load("builtin:" + std::to_string(k));
-}
+using aonav::testing::builtinScene;
 
 TEST(SimEnvironment, ResetStepAndTrajectoryFollowVlnCeSemantics) {
-  const auto scene = builtin(1);
+  const auto scene = builtinScene(1);
   EpisodeGenParams gen;
   gen.count = 2;
   const auto episodes = generateEpisodes(*scene, gen);
@@ -45,7 +44,7 @@ TEST(SimEnvironment, ResetStepAndTrajectoryFollowVlnCeSemantics) {
 }
 
 TEST(SimEnvironment, WalkingIntoAWallCollidesAndTheStepLimitEndsTheEpisode) {
-  const auto scene = builtin(2);
+  const auto scene = builtinScene(2);
   SimParams params;
   params.view_size = 16;
   params.max_steps = 80;
@@ -70,7 +69,7 @@ TEST(SimEnvironment, WalkingIntoAWallCollidesAndTheStepLimitEndsTheEpisode) {
 }
 
 TEST(SimEnvironment, RejectsAStartOffTheNavmesh) {
-  SimEnvironment env(builtin(1), SimParams{});
+  SimEnvironment env(builtinScene(1), SimParams{});
   Episode e;
   e.episode_id = "off";
   e.start.p_WB = Eigen::Vector3d(-50, -50, 0);
@@ -97,7 +96,7 @@ TEST(SimEnvironment, AnEpisodeStartsThroughTheEnvironmentSeam) {
   ASSERT_EQ(start.goals.size(), 2u);
   EXPECT_EQ(start.goals[1], Eigen::Vector3d(6, 1, 0));
   // Reset through the interface and through the Episode overload place the agent alike.
-  const auto scene = builtin(1);
+  const auto scene = builtinScene(1);
   EpisodeGenParams gen;
   gen.count = 1;
   const Episode generated = generateEpisodes(*scene, gen).front();
@@ -116,7 +115,7 @@ TEST(SimEnvironment, AnEpisodeStartsThroughTheEnvironmentSeam) {
 // views the proposer sees stay as they were. At 45 deg their bottom rows meet below the robot: the
 // bottom-centre pixel of each sees the floor within a few cm of the foot point.
 TEST(SimEnvironment, FloorCamerasAddFourDepthOnlyMapViewsAndLeaveTheLevelViewsAsTheyWere) {
-  const auto scene = builtin(2);
+  const auto scene = builtinScene(2);
   const Room& room = scene->apartment()->rooms.front();
   AgentPose agent;
   agent.p_WB << room.area.center(), 0.0;

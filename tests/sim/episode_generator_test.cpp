@@ -17,6 +17,7 @@
 
 #include "aonav/common/action.hpp"
 #include "aonav/common/errors.hpp"
+#include "support/builtin_scenes.hpp"
 #include "support/shared_data.hpp"
 
 namespace aonav::sim {
@@ -25,6 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Words = std::vector<std::string>;
+using aonav::testing::builtinScene;
 
 std::set<std::string> keys(const json& object) {
   std::set<std::string> out;
@@ -334,7 +336,7 @@ TEST(RouteInstructions, GeneratedInstructionsAreSentencesThatNameTheGoalObjectOn
   const std::regex twice(R"(walk past the ([a-z ]+) and stop by the \1\.)");
   int to_goal = 0;
   for (unsigned k = 1; k <= 4; ++k) {
-    const auto scene = Scene::load("builtin:" + std::to_string(k));
+    const auto scene = builtinScene(k);
     EpisodeGenParams gen;
     gen.count = 10;
     gen.seed = k;
@@ -353,18 +355,8 @@ TEST(RouteInstructions, GeneratedInstructionsAreSentencesThatNameTheGoalObjectOn
   EXPECT_GE(to_goal, 1) << "some route passes its goal object last";
 }
 
-}  // namespace
-}  // namespace aonav::sim
-
-namespace aonav::sim {
-namespace {
-
-std::shared_ptr<const Scene> builtin(unsigned k) {
-  return Scene::load("builtin:" + std::to_string(k));
-}
-
 TEST(EpisodeGenerator, EpisodesAreReachableInRangeAndDescribed) {
-  const auto scene = builtin(3);
+  const auto scene = builtinScene(3);
   EpisodeGenParams gen;
   gen.count = 8;
   gen.seed = 5;
@@ -390,7 +382,7 @@ TEST(EpisodeGenerator, EpisodesAreReachableInRangeAndDescribed) {
 }
 
 TEST(EpisodeGenerator, DescribesTurnsAndObjects) {
-  const auto scene = builtin(3);
+  const auto scene = builtinScene(3);
   // A route with a clear left turn.
   const Path3 route{{1, 1, 0}, {4, 1, 0}, {4, 4, 0}};
   const std::string text = describeRoute(*scene, route);

@@ -11,6 +11,7 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/episode_ids.hpp"
+#include "support/error_message.hpp"
 #include "support/shared_data.hpp"
 
 namespace aonav::sim {
@@ -259,12 +260,7 @@ TEST(EpisodeFile, ADuplicateEpisodeIdIsRefusedNamingBothEpisodes) {
 
 // The message parseEpisodeIds throws for `text`, or "" when it accepts it.
 std::string idsRefusal(const std::string& text) {
-  try {
-    parseEpisodeIds(text, "ids.txt");
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  return "";
+  return aonav::testing::message([&] { parseEpisodeIds(text, "ids.txt"); });
 }
 
 TEST(EpisodeIds, ReadsOneIdPerLineWithCommentsOrAJsonList) {

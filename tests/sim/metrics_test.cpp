@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "aonav/common/errors.hpp"
+#include "support/error_message.hpp"
 #include "support/shared_data.hpp"
 
 namespace aonav::sim {
@@ -276,12 +277,7 @@ TEST(Metrics, GroundTruthPathsOfTheRealValSeenSplitScoreNdtwOne) {
 
 // The message parsePredictions throws for `text`, or "" when it accepts it.
 std::string predictionRefusal(const std::string& text) {
-  try {
-    parsePredictions(text, "pred.json");
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  return "";
+  return aonav::testing::message([&] { parsePredictions(text, "pred.json"); });
 }
 
 TEST(Predictions, ReadsVlnCeStepsInTheHabitatFrame) {

@@ -11,7 +11,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/sim/scene_catalog.hpp"
-#include "support/file_size_cap.hpp"
+#include "support/scratch_folder.hpp"
 
 namespace aonav::sim {
 namespace {

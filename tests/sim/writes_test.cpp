@@ -15,6 +15,7 @@
 #include "aonav/sim/episode.hpp"
 #include "aonav/sim/mesh_loader.hpp"
 #include "support/file_size_cap.hpp"
+#include "support/scratch_folder.hpp"
 
 namespace aonav::sim {
 namespace {
