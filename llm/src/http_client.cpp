@@ -145,46 +145,60 @@ std::optional<double> retryAfter(const std::map<std::string, std::string>& heade
   return value;
 }
 
-}  // namespace
-
-HttpClient::HttpClient(const RetryParams& params) : params_(params) {
-  params_.validate();
-  globalInit();
-}
-
-HttpClient::~HttpClient() = default;
-
-HttpResult HttpClient::post(const HttpRequest& request) const { return postAll({request})[0]; }
-
-std::vector<HttpResult> HttpClient::postAll(const std::vector<HttpRequest>& requests) const {
-  std::vector<HttpResult> results(requests.size());
-  std::vector<Transfer> transfers(requests.size());
-  std::mt19937 rng(params_.seed);
-  CURLM* multi = curl_multi_init();
-  const auto t0 = Clock::now();
-  // The least time an attempt needs to be worth starting (a short step deadline still allows one).
-  const double min_attempt_s = std::min({params_.timeout_s, 1.0, 0.25 * params_.step_deadline_s});
-  for (size_t i = 0; i < requests.size(); ++i) {
-    transfers[i].request = &requests[i];
-    transfers[i].result = &results[i];
-    transfers[i].not_before = t0;
-    transfers[i].started = t0;
-    transfers[i].max_body = params_.max_response_bytes;
+// One postAll: its transfers on one libcurl multi handle, each started when a slot is free and
+// its backoff has passed, retried or finished within its deadline. Not copyable: libcurl holds
+// pointers to the transfers.
+class TransferBatch {
+ public:
+  TransferBatch(const RetryParams& params, const std::vector<HttpRequest>& requests, std::vector<HttpResult>& results)
+      : params_(params), transfers_(requests.size()), rng_(params.seed), multi_(curl_multi_init()), t0_(Clock::now()),
+        // The least time an attempt needs to be worth starting (a short step deadline still allows one).
+        min_attempt_s_(std::min({params.timeout_s, 1.0, 0.25 * params.step_deadline_s})),
+        remaining_(requests.size()),
+        deadline_text_("the step deadline (llm.retry.step_deadline_s = " + seconds(params.step_deadline_s) + ")") {
+    for (size_t i = 0; i < requests.size(); ++i) {
+      transfers_[i].request = &requests[i];
+      transfers_[i].result = &results[i];
+      transfers_[i].not_before = t0_;
+      transfers_[i].started = t0_;
+      transfers_[i].max_body = params_.max_response_bytes;
+    }
   }
-  size_t remaining = transfers.size();
-  auto finish = [&](Transfer& t, const std::string& error, const std::string& failure) {
+  ~TransferBatch() { curl_multi_cleanup(multi_); }
+  TransferBatch(const TransferBatch&) = delete;
+  TransferBatch& operator=(const TransferBatch&) = delete;
+
+  // Until every transfer has finished: start what is due, let curl work, end the attempts it
+  // completed, sleep until curl has work or the next retry is due.
+  void run() {
+    failCallsWithoutTime();
+    while (remaining_ > 0) {
+      startDueTransfers();
+      if (remaining_ == 0) break;
+      int running = 0;
+      curl_multi_perform(multi_, &running);
+      endCompletedAttempts();
+      if (remaining_ == 0) break;
+      waitForWork();
+    }
+  }
+
+ private:
+  void finish(Transfer& t, const std::string& error, const std::string& failure) {
     t.result->error = error;
     t.result->failure = failure;
-    t.result->seconds = secondsBetween(t0, Clock::now());
+    t.result->seconds = secondsBetween(t0_, Clock::now());
     t.done = true;
-    --remaining;
-  };
-  auto timeLeft = [](const Transfer& t, Clock::time_point now) {
+    --remaining_;
+  }
+
+  static double timeLeft(const Transfer& t, Clock::time_point now) {
     return t.request->deadline == Clock::time_point::max() ? std::numeric_limits<double>::infinity()
                                                            : secondsBetween(now, t.request->deadline);
-  };
-  const std::string deadline_text = "the step deadline (llm.retry.step_deadline_s = " + seconds(params_.step_deadline_s) + ")";
-  auto start = [&](Transfer& t, double left) {
+  }
+
+  // The next attempt's easy handle, its timeouts clipped to the `left` seconds of its deadline.
+  void start(Transfer& t, double left) {
     t.body.clear();
     t.response_headers.clear();
     t.header_bytes = 0;
@@ -206,44 +220,52 @@ std::vector<HttpResult> HttpClient::postAll(const std::vector<HttpRequest>& requ
                      std::max(1L, static_cast<long>(std::min(params_.connect_timeout_s, attempt_s) * 1000)));
     curl_easy_setopt(t.easy, CURLOPT_NOSIGNAL, 1L);
     curl_easy_setopt(t.easy, CURLOPT_PRIVATE, &t);
-    curl_multi_add_handle(multi, t.easy);
+    curl_multi_add_handle(multi_, t.easy);
     t.active = true;
     ++t.result->attempts;
-  };
-  auto release = [&](Transfer& t) {
-    curl_multi_remove_handle(multi, t.easy);
+  }
+
+  void release(Transfer& t) {
+    curl_multi_remove_handle(multi_, t.easy);
     curl_easy_cleanup(t.easy);
     curl_slist_free_all(t.headers);
     t.easy = nullptr;
     t.headers = nullptr;
     t.active = false;
-  };
-  auto backoff = [&](int attempt) {
+  }
+
+  // Exponential backoff with jitter before attempt `attempt` + 1.
+  double backoff(int attempt) {
     double delay = params_.initial_backoff_s * std::pow(2.0, attempt - 1);
     delay = std::min(delay, params_.max_backoff_s);
-    delay *= 1.0 + std::uniform_real_distribution<double>(-params_.jitter, params_.jitter)(rng);
+    delay *= 1.0 + std::uniform_real_distribution<double>(-params_.jitter, params_.jitter)(rng_);
     return std::max(0.0, delay);
-  };
+  }
+
   // A call that has not started yet and whose deadline leaves no room for an attempt fails now.
-  for (auto& t : transfers) {
-    const double left = timeLeft(t, t0);
-    if (left < min_attempt_s) {
-      finish(t, "no time left for an attempt (" + seconds(std::max(0.0, left)) + " left of " + deadline_text + ")",
-             "deadline");
+  void failCallsWithoutTime() {
+    for (auto& t : transfers_) {
+      const double left = timeLeft(t, t0_);
+      if (left < min_attempt_s_) {
+        finish(t, "no time left for an attempt (" + seconds(std::max(0.0, left)) + " left of " + deadline_text_ + ")",
+               "deadline");
+      }
     }
   }
-  while (remaining > 0) {
+
+  // Starts every waiting transfer whose backoff has passed, while fewer than max_concurrent fly.
+  void startDueTransfers() {
     const auto now = Clock::now();
     int in_flight = 0;
-    for (const auto& t : transfers) in_flight += t.active;
-    for (auto& t : transfers) {
+    for (const auto& t : transfers_) in_flight += t.active;
+    for (auto& t : transfers_) {
       if (!t.done && !t.active && t.not_before <= now && in_flight < params_.max_concurrent) {
         const double left = timeLeft(t, now);
-        if (left < min_attempt_s) {
+        if (left < min_attempt_s_) {
           // Waiting for a free slot ate the time.
           finish(t, (t.result->error.empty() ? std::string() : t.result->error + "; then ") + "no time left for attempt " +
                         std::to_string(t.result->attempts + 1) + " (" + seconds(std::max(0.0, left)) + " left of " +
-                        deadline_text + ")",
+                        deadline_text_ + ")",
                  "deadline");
           continue;
         }
@@ -251,76 +273,112 @@ std::vector<HttpResult> HttpClient::postAll(const std::vector<HttpRequest>& requ
         ++in_flight;
       }
     }
-    if (remaining == 0) break;
-    int running = 0;
-    curl_multi_perform(multi, &running);
+  }
+
+  void endCompletedAttempts() {
     int queued = 0;
-    while (CURLMsg* msg = curl_multi_info_read(multi, &queued)) {
+    while (CURLMsg* msg = curl_multi_info_read(multi_, &queued)) {
       if (msg->msg != CURLMSG_DONE) continue;
       Transfer* t = nullptr;
       curl_easy_getinfo(msg->easy_handle, CURLINFO_PRIVATE, reinterpret_cast<char**>(&t));
       long status = 0;
       curl_easy_getinfo(msg->easy_handle, CURLINFO_RESPONSE_CODE, &status);
-      const CURLcode code = msg->data.result;
-      HttpResult& r = *t->result;
-      const bool too_large = t->body_too_large || code == CURLE_FILESIZE_EXCEEDED;
-      const bool headers_too_large = t->headers_too_large;
-      r.status = code == CURLE_OK ? status : 0;
-      r.body = std::move(t->body);
-      t->body.clear();
-      r.headers = t->response_headers;
-      const bool transport_error = code != CURLE_OK;
-      const auto headers = t->response_headers;
-      release(*t);
-      if (too_large || headers_too_large) {
-        r.body.clear();
-        finish(*t, too_large ? "the response body exceeds llm.max_response_bytes = " +
-                                   std::to_string(params_.max_response_bytes) + " bytes (refused while receiving it)"
-                             : "the response headers exceed " + std::to_string(kMaxHeaderBytes) + " bytes",
-               "too_large");
-        continue;
-      }
-      const std::string attempt_error =
-          transport_error ? std::string("transport error: ") + curl_easy_strerror(code)
-                          : (status < 200 || status >= 300 ? "HTTP " + std::to_string(status) : std::string());
-      const bool retry = transport_error || retryableStatus(status);
-      if (retry && r.attempts < params_.max_attempts) {
-        const auto done_at = Clock::now();
-        const double left = timeLeft(*t, done_at);
-        const auto after = retryAfter(headers);
-        if (after && *after > left) {
-          finish(*t, attempt_error + ": the server's Retry-After of " + seconds(*after) + " is beyond " +
-                         deadline_text + " (" + seconds(std::max(0.0, left)) + " left)",
-                 "deadline");
-          continue;
-        }
-        double delay = backoff(r.attempts);
-        if (after) delay = std::max(delay, std::min(*after, params_.max_retry_after_s));
-        if (delay + min_attempt_s > left) {
-          finish(*t, attempt_error + "; no time left for attempt " + std::to_string(r.attempts + 1) + " after a " +
-                         seconds(delay) + " backoff (" + seconds(std::max(0.0, left)) + " left of " +
-                         deadline_text + ")",
-                 "deadline");
-          continue;
-        }
-        r.error = attempt_error;  // kept until the next attempt ends
-        t->not_before = done_at + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(delay));
-        continue;
-      }
-      finish(*t, attempt_error, "");
+      endAttempt(*t, msg->data.result, status);
     }
-    if (remaining == 0) break;
-    // Sleep until curl has work or the next retry is due.
+  }
+
+  // One attempt ended with `code` (and `status` when it is CURLE_OK): the call finishes, or waits
+  // for its next attempt.
+  void endAttempt(Transfer& t, CURLcode code, long status) {
+    HttpResult& r = *t.result;
+    const bool too_large = t.body_too_large || code == CURLE_FILESIZE_EXCEEDED;
+    const bool headers_too_large = t.headers_too_large;
+    r.status = code == CURLE_OK ? status : 0;
+    r.body = std::move(t.body);
+    t.body.clear();
+    r.headers = t.response_headers;
+    const bool transport_error = code != CURLE_OK;
+    const auto headers = t.response_headers;
+    release(t);
+    if (too_large || headers_too_large) {
+      r.body.clear();
+      finish(t, too_large ? "the response body exceeds llm.max_response_bytes = " +
+                                std::to_string(params_.max_response_bytes) + " bytes (refused while receiving it)"
+                          : "the response headers exceed " + std::to_string(kMaxHeaderBytes) + " bytes",
+             "too_large");
+      return;
+    }
+    const std::string attempt_error =
+        transport_error ? std::string("transport error: ") + curl_easy_strerror(code)
+                        : (status < 200 || status >= 300 ? "HTTP " + std::to_string(status) : std::string());
+    const bool retry = transport_error || retryableStatus(status);
+    if (retry && r.attempts < params_.max_attempts) {
+      scheduleRetry(t, attempt_error, retryAfter(headers));
+      return;
+    }
+    finish(t, attempt_error, "");
+  }
+
+  // After a retryable failure: the next attempt waits for the backoff (at least the server's
+  // Retry-After, capped); the call fails at once when that wait would end past its deadline.
+  void scheduleRetry(Transfer& t, const std::string& attempt_error, std::optional<double> after) {
+    HttpResult& r = *t.result;
+    const auto done_at = Clock::now();
+    const double left = timeLeft(t, done_at);
+    if (after && *after > left) {
+      finish(t, attempt_error + ": the server's Retry-After of " + seconds(*after) + " is beyond " + deadline_text_ +
+                    " (" + seconds(std::max(0.0, left)) + " left)",
+             "deadline");
+      return;
+    }
+    double delay = backoff(r.attempts);
+    if (after) delay = std::max(delay, std::min(*after, params_.max_retry_after_s));
+    if (delay + min_attempt_s_ > left) {
+      finish(t, attempt_error + "; no time left for attempt " + std::to_string(r.attempts + 1) + " after a " +
+                    seconds(delay) + " backoff (" + seconds(std::max(0.0, left)) + " left of " + deadline_text_ + ")",
+             "deadline");
+      return;
+    }
+    r.error = attempt_error;  // kept until the next attempt ends
+    t.not_before = done_at + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(delay));
+  }
+
+  // Sleeps until curl has work or the next retry is due (50 ms at most).
+  void waitForWork() {
     auto wait = std::chrono::milliseconds(50);
-    for (const auto& t : transfers) {
+    for (const auto& t : transfers_) {
       if (!t.done && !t.active) {
         wait = std::min(wait, std::chrono::duration_cast<std::chrono::milliseconds>(t.not_before - Clock::now()));
       }
     }
     int numfds = 0;
-    curl_multi_poll(multi, nullptr, 0, static_cast<int>(std::max<long long>(0, wait.count())), &numfds);
+    curl_multi_poll(multi_, nullptr, 0, static_cast<int>(std::max<long long>(0, wait.count())), &numfds);
   }
-  curl_multi_cleanup(multi);
+
+  const RetryParams& params_;
+  std::vector<Transfer> transfers_;
+  std::mt19937 rng_;
+  CURLM* multi_;
+  const Clock::time_point t0_;
+  const double min_attempt_s_;
+  size_t remaining_;
+  const std::string deadline_text_;
+};
+
+}  // namespace
+
+HttpClient::HttpClient(const RetryParams& params) : params_(params) {
+  params_.validate();
+  globalInit();
+}
+
+HttpClient::~HttpClient() = default;
+
+HttpResult HttpClient::post(const HttpRequest& request) const { return postAll({request})[0]; }
+
+std::vector<HttpResult> HttpClient::postAll(const std::vector<HttpRequest>& requests) const {
+  std::vector<HttpResult> results(requests.size());
+  TransferBatch(params_, requests, results).run();
   return results;
 }
 
