@@ -119,29 +119,38 @@ StepProposal ProposalStep::run(const Observation& obs, std::shared_ptr<const oct
   return run(obs, MapSource([&map] { return map; }), instruction, history, decision);
 }
 
-StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_source, const std::string& instruction,
-                               const std::vector<std::string>& history, int decision) {
-  using Clock = std::chrono::steady_clock;
-  const auto t0 = Clock::now();
-  StepProposal step;
-  step.timeline.started = t0;
-  step.views.resize(obs.views.size());
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// The first error a view's worker caught, naming the view.
+void throwFirstViewError(const std::vector<std::string>& view_errors) {
+  for (size_t i = 0; i < view_errors.size(); ++i) {
+    if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
+  }
+}
+
+// Masks, markers and annotated images of every view, concurrently (segmenters are thread-safe):
+// fills `views` and returns each view's annotated PNG ("" without RGB).
+std::vector<std::string> segmentViews(ThreadPool& pool, const AffordanceSegmenter& segmenter,
+                                      const perception::MarkerGridParams& markers, const Observation& obs,
+                                      std::vector<ViewProposal>& views) {
+  views.resize(obs.views.size());
   std::vector<std::string> pngs(obs.views.size());
-  // The views are independent (segmenters are thread-safe): masks, markers and images concurrently.
   std::vector<std::string> view_errors(obs.views.size());
-  pool_->parallelFor(obs.views.size(), [&](size_t i) {
+  pool.parallelFor(obs.views.size(), [&](size_t i) {
     try {
       const ObservationView& view = obs.views[i];
-      ViewProposal& vp = step.views[i];
+      ViewProposal& vp = views[i];
       vp.view = view.direction;
-      auto mask = segmenter_.segment(view, obs.agent);
+      auto mask = segmenter.segment(view, obs.agent);
       if (mask) {
         vp.mask = std::move(mask).value();
       } else {
         vp.segmenter_error = mask.error().message;
         vp.mask = GroundMask(view.intrinsics.width, view.intrinsics.height, 1, 0);
       }
-      vp.markers = perception::sampleMarkers(view, vp.mask, obs.agent, markers_);
+      vp.markers = perception::sampleMarkers(view, vp.mask, obs.agent, markers);
       if (!view.rgb.empty()) {
         vp.annotated = perception::drawMarkers(view.rgb, vp.markers);
         pngs[i] = perception::encodePng(vp.annotated);
@@ -150,33 +159,29 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
       view_errors[i] = e.what();
     }
   });
-  for (size_t i = 0; i < view_errors.size(); ++i) {
-    if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
-  }
-  step.timeline.views_ready = Clock::now();
-  const auto budget = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(llm_step_deadline_s_));
-  const auto tl = Clock::now();
-  step.timeline.low_started = tl;
+  throwFirstViewError(view_errors);
+  return pngs;
+}
+
+std::vector<llm::LowLevelQuery> lowLevelQueries(const Observation& obs, const std::vector<ViewProposal>& views,
+                                                const std::vector<std::string>& pngs, const std::string& instruction,
+                                                Clock::time_point deadline) {
   std::vector<llm::LowLevelQuery> queries;
   for (size_t i = 0; i < obs.views.size(); ++i) {
-    queries.push_back({&obs.views[i], &step.views[i].markers, &step.views[i].mask, pngs[i], instruction, tl + budget});
+    queries.push_back({&obs.views[i], &views[i].markers, &views[i].mask, pngs[i], instruction, deadline});
   }
-  std::vector<llm::LowLevelResult> results = low_.propose(queries);
-  step.timeline.low_finished = Clock::now();
-  const auto low_time = step.timeline.low_finished - tl;
-  step.llm_seconds += std::chrono::duration<double>(low_time).count();
-  // Only now is the map read: an update started with the observation has run during the calls.
-  std::shared_ptr<const octomap::OcTree> map = map_source();
-  step.timeline.map_ready = Clock::now();
+  return queries;
+}
 
-  // The policy's blind region is that of the cameras that took these views, at this pose.
-  step.validator = validatorParamsFor(validator_params_, obs);
-  const std::unique_ptr<planning::PathValidator> validator_ptr = validators_(std::move(map), step.validator);
-  const planning::PathValidator& validator = *validator_ptr;
-  const planning::OmplPathRepairer repairer(validator, repair_params_);
+// Keeps each view's low-level result and unprojects its marker chains into candidates: the foot
+// point, then the ground point of each marker the view has (unknown ids skipped); a chain that
+// leaves fewer than two points is no candidate. Ids 1..n in view and chain order.
+std::vector<ProposalCandidate> candidatesFromChains(const AgentPose& agent, std::vector<ViewProposal>& views,
+                                                    std::vector<llm::LowLevelResult>& results) {
+  std::vector<ProposalCandidate> candidates;
   int next_id = 1;
   for (size_t i = 0; i < results.size(); ++i) {
-    ViewProposal& vp = step.views[i];
+    ViewProposal& vp = views[i];
     vp.low = std::move(results[i]);
     if (!vp.low.answer) continue;
     for (const auto& chain : vp.low.answer->paths) {
@@ -184,7 +189,7 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
       c.id = next_id++;
       c.view = vp.view;
       c.markers.push_back(0);
-      c.raw.push_back(obs.agent.p_WB);
+      c.raw.push_back(agent.p_WB);
       c.pixels.push_back(vp.markers.markers.front().pixel);
       for (int id : chain) {
         const Marker* m = vp.markers.find(id);
@@ -194,12 +199,18 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
         c.pixels.push_back(m->pixel);
       }
       if (c.raw.size() < 2) continue;
-      step.candidates.push_back(std::move(c));
+      candidates.push_back(std::move(c));
     }
   }
-  // Validation and repair run concurrently: a hopeless span may take the whole time budget.
-  pool_->parallelFor(step.candidates.size(), [&](size_t k) {
-    ProposalCandidate& c = step.candidates[k];
+  return candidates;
+}
+
+// Validation and repair of every candidate, concurrently: a hopeless span may take the whole time
+// budget.
+void judgeCandidates(ThreadPool& pool, const planning::PathValidator& validator,
+                     const planning::OmplPathRepairer& repairer, std::vector<ProposalCandidate>& candidates) {
+  pool.parallelFor(candidates.size(), [&](size_t k) {
+    ProposalCandidate& c = candidates[k];
     // Fails closed: a candidate whose judgement threw keeps the blocked defaults and is unusable.
     try {
       c.raw_verdict = validator.validate(c.raw);
@@ -215,47 +226,146 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
       c.repair.message = "judging failed: " + c.error;
     }
   });
-  step.timeline.judged = Clock::now();
-  for (ProposalCandidate& c : step.candidates) {
-    switch (safety_) {
-      case SafetyMode::kOff:
-        c.path = c.raw;
-        c.usable = true;
-        c.safety = "unchecked";
-        break;
-      case SafetyMode::kCheck:
-        c.path = c.raw;
-        c.usable = c.error.empty() && c.raw_verdict.collision_free;
-        if (c.usable) {
-          c.safety = "free";
-        } else if (!c.error.empty() || !c.raw_verdict.firstBlocked()) {
-          c.safety = "dropped: judging failed: " + c.error;
-        } else {
-          c.safety = std::string("dropped: ") +
-                     planning::toString(c.raw_verdict.segments[*c.raw_verdict.firstBlocked()].status);
-        }
-        break;
-      case SafetyMode::kRepair:
-      case SafetyMode::kOracle: {
-        c.path = c.repair.points;
-        const bool proven = c.error.empty() && c.repair.verdict.collision_free && !c.repair.points.empty();
-        // Receding horizon: the proven prefix of a repair that failed, when it is long enough.
-        const bool prefix = c.repair.status == planning::RepairStatus::kFailed &&
-                            c.repair.failure_outcome == "truncated" && repair_params_.prefix_min_length > 0.0 &&
-                            c.repair.points.size() >= 2 &&
-                            pathLength(c.repair.points) >= repair_params_.prefix_min_length - 1e-9;
-        c.usable = proven && (c.repair.status != planning::RepairStatus::kFailed || prefix);
-        if (c.repair.status == planning::RepairStatus::kUnchanged) {
-          c.safety = "free";
-        } else if (!c.usable) {
-          c.safety = "dropped: " + c.repair.message;
-        } else {
-          c.safety = c.repair.status == planning::RepairStatus::kRepaired ? "repaired" : "proven prefix";
-        }
-        break;
+}
+
+// What the safety mode makes of a judged candidate: the path the robot would follow, whether the
+// PathAgent is offered it, and why.
+void applySafetyMode(SafetyMode safety, const planning::RepairParams& repair_params, ProposalCandidate& c) {
+  switch (safety) {
+    case SafetyMode::kOff:
+      c.path = c.raw;
+      c.usable = true;
+      c.safety = "unchecked";
+      break;
+    case SafetyMode::kCheck:
+      c.path = c.raw;
+      c.usable = c.error.empty() && c.raw_verdict.collision_free;
+      if (c.usable) {
+        c.safety = "free";
+      } else if (!c.error.empty() || !c.raw_verdict.firstBlocked()) {
+        c.safety = "dropped: judging failed: " + c.error;
+      } else {
+        c.safety = std::string("dropped: ") +
+                   planning::toString(c.raw_verdict.segments[*c.raw_verdict.firstBlocked()].status);
       }
+      break;
+    case SafetyMode::kRepair:
+    case SafetyMode::kOracle: {
+      c.path = c.repair.points;
+      const bool proven = c.error.empty() && c.repair.verdict.collision_free && !c.repair.points.empty();
+      // Receding horizon: the proven prefix of a repair that failed, when it is long enough.
+      const bool prefix = c.repair.status == planning::RepairStatus::kFailed &&
+                          c.repair.failure_outcome == "truncated" && repair_params.prefix_min_length > 0.0 &&
+                          c.repair.points.size() >= 2 &&
+                          pathLength(c.repair.points) >= repair_params.prefix_min_length - 1e-9;
+      c.usable = proven && (c.repair.status != planning::RepairStatus::kFailed || prefix);
+      if (c.repair.status == planning::RepairStatus::kUnchanged) {
+        c.safety = "free";
+      } else if (!c.usable) {
+        c.safety = "dropped: " + c.repair.message;
+      } else {
+        c.safety = c.repair.status == planning::RepairStatus::kRepaired ? "repaired" : "proven prefix";
+      }
+      break;
     }
   }
+}
+
+// Offers every usable candidate to the PathAgent, numbered consecutively from query.first_number
+// in the candidates' order (ProposalCandidate::shown).
+void offerUsableCandidates(std::vector<ProposalCandidate>& candidates, llm::PathAgentQuery& query) {
+  for (ProposalCandidate& c : candidates) {
+    if (!c.usable) continue;
+    c.shown = query.first_number + static_cast<int>(query.candidates.size());
+    query.candidates.push_back({c.id, c.view, c.path, c.safety});
+  }
+}
+
+// The usable candidates of one view drawn on its image, numbered as shown.
+RgbImage drawnCandidates(const ObservationView& view, const std::vector<ProposalCandidate>& candidates) {
+  const CameraModel camera(view.intrinsics);
+  const Eigen::Isometry3d X_CW = view.X_WC.inverse();
+  std::vector<perception::CandidateDrawing> drawings;
+  for (const auto& c : candidates) {
+    if (!c.usable || c.view != view.direction) continue;
+    perception::CandidateDrawing d;
+    d.id = c.shown;
+    for (const auto& p : c.path) {
+      const auto px = camera.project(X_CW * p);
+      if (px) d.pixels.push_back(*px);
+    }
+    drawings.push_back(std::move(d));
+  }
+  return perception::drawCandidates(view.rgb, drawings);
+}
+
+// The PathAgent's images: each view with RGB, its usable candidates drawn and encoded per view
+// concurrently, added to the query in the views' order.
+void addCandidateImages(ThreadPool& pool, const Observation& obs, const std::vector<ProposalCandidate>& candidates,
+                        std::vector<ViewProposal>& views, llm::PathAgentQuery& query) {
+  std::vector<std::string> candidate_pngs(obs.views.size());
+  std::vector<std::string> view_errors(obs.views.size());
+  pool.parallelFor(obs.views.size(), [&](size_t i) {
+    try {
+      const ObservationView& view = obs.views[i];
+      if (view.rgb.empty()) return;
+      views[i].candidates_image = drawnCandidates(view, candidates);
+      candidate_pngs[i] = perception::encodePng(views[i].candidates_image);
+    } catch (const std::exception& e) {
+      view_errors[i] = e.what();
+    }
+  });
+  throwFirstViewError(view_errors);
+  for (size_t i = 0; i < obs.views.size(); ++i) {
+    if (obs.views[i].rgb.empty()) continue;
+    query.images.push_back(std::move(candidate_pngs[i]));
+    query.image_views.push_back(obs.views[i].direction);
+  }
+}
+
+// Every failed model call of the step, and whether not one answered (the step then failed,
+// whatever the fallbacks chose).
+void accountModelCalls(StepProposal& step) {
+  int answered = step.choice.account.calls;
+  int failed = step.choice.account.failed_calls;
+  for (const ViewProposal& v : step.views) {
+    answered += v.low.account.calls;
+    failed += v.low.account.failed_calls;
+    step.llm_errors.insert(step.llm_errors.end(), v.low.account.errors.begin(), v.low.account.errors.end());
+  }
+  step.llm_errors.insert(step.llm_errors.end(), step.choice.account.errors.begin(), step.choice.account.errors.end());
+  step.llm_failed = failed > 0 && answered == 0;
+}
+
+}  // namespace
+
+StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_source, const std::string& instruction,
+                               const std::vector<std::string>& history, int decision) {
+  const auto t0 = Clock::now();
+  StepProposal step;
+  step.timeline.started = t0;
+  const std::vector<std::string> pngs = segmentViews(*pool_, segmenter_, markers_, obs, step.views);
+  step.timeline.views_ready = Clock::now();
+  const auto budget = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(llm_step_deadline_s_));
+  const auto tl = Clock::now();
+  step.timeline.low_started = tl;
+  std::vector<llm::LowLevelResult> results = low_.propose(lowLevelQueries(obs, step.views, pngs, instruction, tl + budget));
+  step.timeline.low_finished = Clock::now();
+  const auto low_time = step.timeline.low_finished - tl;
+  step.llm_seconds += std::chrono::duration<double>(low_time).count();
+  // Only now is the map read: an update started with the observation has run during the calls.
+  std::shared_ptr<const octomap::OcTree> map = map_source();
+  step.timeline.map_ready = Clock::now();
+
+  // The policy's blind region is that of the cameras that took these views, at this pose.
+  step.validator = validatorParamsFor(validator_params_, obs);
+  const std::unique_ptr<planning::PathValidator> validator_ptr = validators_(std::move(map), step.validator);
+  const planning::PathValidator& validator = *validator_ptr;
+  const planning::OmplPathRepairer repairer(validator, repair_params_);
+  step.candidates = candidatesFromChains(obs.agent, step.views, results);
+  judgeCandidates(*pool_, validator, repairer, step.candidates);
+  step.timeline.judged = Clock::now();
+  for (ProposalCandidate& c : step.candidates) applySafetyMode(safety_, repair_params_, c);
   // The PathAgent sees every usable candidate drawn on the views (repaired paths projected),
   // numbered consecutively in the query's order: the ids' gaps where candidates were dropped would
   // tell the arms apart (issue 26). Under ao-planner the numbers continue across the episode, from
@@ -271,42 +381,8 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
   for (const DecisionMemory& earlier : episode_) {
     if (ao_planner && earlier.new_planning) query.plans.push_back(*earlier.new_planning);
   }
-  for (ProposalCandidate& c : step.candidates) {
-    if (!c.usable) continue;
-    c.shown = query.first_number + static_cast<int>(query.candidates.size());
-    query.candidates.push_back({c.id, c.view, c.path, c.safety});
-  }
-  // Drawn and encoded per view concurrently; the images keep the views' order.
-  std::vector<std::string> candidate_pngs(obs.views.size());
-  pool_->parallelFor(obs.views.size(), [&](size_t i) {
-    try {
-      const ObservationView& view = obs.views[i];
-      if (view.rgb.empty()) return;
-      const CameraModel camera(view.intrinsics);
-      const Eigen::Isometry3d X_CW = view.X_WC.inverse();
-      std::vector<perception::CandidateDrawing> drawings;
-      for (const auto& c : step.candidates) {
-        if (!c.usable || c.view != view.direction) continue;
-        perception::CandidateDrawing d;
-        d.id = c.shown;
-        for (const auto& p : c.path) {
-          const auto px = camera.project(X_CW * p);
-          if (px) d.pixels.push_back(*px);
-        }
-        drawings.push_back(std::move(d));
-      }
-      step.views[i].candidates_image = perception::drawCandidates(view.rgb, drawings);
-      candidate_pngs[i] = perception::encodePng(step.views[i].candidates_image);
-    } catch (const std::exception& e) {
-      view_errors[i] = e.what();
-    }
-  });
-  for (size_t i = 0; i < obs.views.size(); ++i) {
-    if (!view_errors[i].empty()) throw InvalidArgument("views[" + std::to_string(i) + "]: " + view_errors[i]);
-    if (obs.views[i].rgb.empty()) continue;
-    query.images.push_back(std::move(candidate_pngs[i]));
-    query.image_views.push_back(obs.views[i].direction);
-  }
+  offerUsableCandidates(step.candidates, query);
+  addCandidateImages(*pool_, obs, step.candidates, step.views, query);
   const auto th = Clock::now();
   step.timeline.drawn = th;
   query.deadline = th + std::max(Clock::duration::zero(), budget - low_time);
@@ -316,16 +392,7 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
                         step.choice.new_planning});
   }
   step.llm_seconds += std::chrono::duration<double>(Clock::now() - th).count();
-  // A step whose model calls all failed has failed, whatever the fallbacks chose.
-  int answered = step.choice.account.calls;
-  int failed = step.choice.account.failed_calls;
-  for (const ViewProposal& v : step.views) {
-    answered += v.low.account.calls;
-    failed += v.low.account.failed_calls;
-    step.llm_errors.insert(step.llm_errors.end(), v.low.account.errors.begin(), v.low.account.errors.end());
-  }
-  step.llm_errors.insert(step.llm_errors.end(), step.choice.account.errors.begin(), step.choice.account.errors.end());
-  step.llm_failed = failed > 0 && answered == 0;
+  accountModelCalls(step);
   step.timeline.finished = Clock::now();
   step.seconds = std::chrono::duration<double>(step.timeline.finished - t0).count();
   return step;
