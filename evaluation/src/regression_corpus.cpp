@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <sstream>
 
 #include <octomap/OcTree.h>
@@ -76,17 +77,19 @@ void addFloor(sim::TriangleMesh& mesh, double y_half, const Eigen::AlignedBox2d&
   addSolid(mesh, "floor", {hx0, hy0, -depth - 0.1}, {hx1, hy1, -depth}, {90, 80, 75});  // the lower floor
 }
 
+// The walls' colour: the room's and the partitions' built in it.
+const sim::Rgb kWallRgb{225, 225, 215};
+
 // A 6.8 x 3.4 m room (x in [-2.6, 4.2], y in [-1.7, 1.7]) with the floor top at z = 0 (with an
 // opening when `hole` is not empty), 2.5 m walls and a ceiling.
 sim::TriangleMesh room(double y_half = 1.7, const Eigen::AlignedBox2d& hole = Eigen::AlignedBox2d(),
                        double depth = 1.0) {
   sim::TriangleMesh mesh;
   addFloor(mesh, y_half, hole, depth);
-  const sim::Rgb wall{225, 225, 215};
-  addSolid(mesh, "wall", {-2.7, -y_half - 0.1, 0}, {-2.6, y_half + 0.1, 2.5}, wall);
-  addSolid(mesh, "wall", {4.2, -y_half - 0.1, 0}, {4.3, y_half + 0.1, 2.5}, wall);
-  addSolid(mesh, "wall", {-2.6, -y_half - 0.1, 0}, {4.2, -y_half, 2.5}, wall);
-  addSolid(mesh, "wall", {-2.6, y_half, 0}, {4.2, y_half + 0.1, 2.5}, wall);
+  addSolid(mesh, "wall", {-2.7, -y_half - 0.1, 0}, {-2.6, y_half + 0.1, 2.5}, kWallRgb);
+  addSolid(mesh, "wall", {4.2, -y_half - 0.1, 0}, {4.3, y_half + 0.1, 2.5}, kWallRgb);
+  addSolid(mesh, "wall", {-2.6, -y_half - 0.1, 0}, {4.2, -y_half, 2.5}, kWallRgb);
+  addSolid(mesh, "wall", {-2.6, y_half, 0}, {4.2, y_half + 0.1, 2.5}, kWallRgb);
   // A ceiling seen from below bounds the observed free space (the map stays small).
   sim::SceneObject ceiling;
   ceiling.category = "ceiling";
@@ -142,11 +145,9 @@ Scenario scenario(std::string name, std::string category, std::string descriptio
   return s;
 }
 
-std::vector<Scenario> scenarios() {
-  std::vector<Scenario> out;
-  const sim::Rgb sofa{70, 90, 160}, cabinet{110, 80, 60}, chair{180, 150, 60}, plant{40, 140, 60};
-
-  // Corner cutting past furniture: the straight line between two free waypoints clips a corner.
+// Corner cutting past furniture: the straight line between two free waypoints clips a corner.
+void addCornerCutting(std::vector<Scenario>& out) {
+  const sim::Rgb sofa{70, 90, 160};
   const double cut[4][4] = {{1.0, 0.1, 1.8, 0.9}, {1.2, -0.9, 2.0, -0.05}, {0.8, -0.3, 1.3, 0.3}, {1.5, 0.2, 2.6, 1.0}};
   for (int i = 0; i < 4; ++i) {
     Scenario s = scenario("corner-cutting-" + std::to_string(i + 1), "corner_cutting",
@@ -162,8 +163,10 @@ std::vector<Scenario> scenarios() {
                                 "keeps 0.3 m from the corner"));
     out.push_back(std::move(s));
   }
+}
 
-  // Overhanging table tops: the legs leave a gap the robot's feet fit through, the top does not.
+// Overhanging table tops: the legs leave a gap the robot's feet fit through, the top does not.
+void addOverhangingTops(std::vector<Scenario>& out) {
   const double over[4][3] = {{1.2, 0.75, 0.25}, {1.0, 0.72, 0.35}, {1.4, 0.9, 0.3}, {1.1, 0.45, 0.2}};
   for (int i = 0; i < 4; ++i) {
     Scenario s = scenario("overhanging-top-" + std::to_string(i + 1), "overhanging_tops",
@@ -176,8 +179,11 @@ std::vector<Scenario> scenarios() {
     s.proposals.push_back(clear(path({{0, 0, 0}, {x0 - 0.2, 0.9, 0}, {x0 + 1.8, 0.9, 0}}), "around the table"));
     out.push_back(std::move(s));
   }
+}
 
-  // Thin chair and table legs: 3-4 cm legs between sparse samples.
+// Thin chair and table legs: 3-4 cm legs between sparse samples.
+void addThinLegs(std::vector<Scenario>& out) {
+  const sim::Rgb chair{180, 150, 60};
   const double legs[4][2] = {{0.03, 1.0}, {0.04, 1.3}, {0.03, 1.7}, {0.035, 2.1}};
   for (int i = 0; i < 4; ++i) {
     Scenario s = scenario("thin-legs-" + std::to_string(i + 1), "thin_legs",
@@ -192,16 +198,18 @@ std::vector<Scenario> scenarios() {
     s.proposals.push_back(clear(path({{0, 0, 0}, {x - 0.2, 0.65, 0}, {x + 1.0, 0.65, 0}}), "passes 0.4 m beside the chair"));
     out.push_back(std::move(s));
   }
+}
 
-  // Doorways narrower than the robot plus padding.
+// Doorways narrower than the robot plus padding.
+void addNarrowDoorways(std::vector<Scenario>& out) {
   const double doors[4][2] = {{0.25, 0.05}, {0.18, 0.0}, {0.34, 0.1}, {0.8, 0.05}};
   for (int i = 0; i < 4; ++i) {
     const double gap = doors[i][0], padding = doors[i][1];
     std::ostringstream d;
     d << "a " << gap << " m doorway in a wall across the room; robot 0.2 m wide, padding " << padding << " m";
     Scenario s = scenario("narrow-doorway-" + std::to_string(i + 1), "narrow_doorways", d.str());
-    addSolid(s.mesh, "wall", {1.5, -1.7, 0}, {1.6, -gap / 2, 2.5}, {225, 225, 215});
-    addSolid(s.mesh, "wall", {1.5, gap / 2, 0}, {1.6, 1.7, 2.5}, {225, 225, 215});
+    addSolid(s.mesh, "wall", {1.5, -1.7, 0}, {1.6, -gap / 2, 2.5}, kWallRgb);
+    addSolid(s.mesh, "wall", {1.5, gap / 2, 0}, {1.6, 1.7, 2.5}, kWallRgb);
     std::ostringstream c;
     c << "robot: {padding: " << padding << "}";
     s.config_yaml = c.str();
@@ -209,8 +217,11 @@ std::vector<Scenario> scenarios() {
     s.proposals.push_back(hit(path({{0, 0, 0}, {1.0, 0.3, 0}, {2.5, gap / 2 + 0.05, 0}}), "through the door frame"));
     out.push_back(std::move(s));
   }
+}
 
-  // Unknown space behind occluders: a cabinet hides what stands behind it.
+// Unknown space behind occluders: a cabinet hides what stands behind it.
+void addUnknownBehindOccluders(std::vector<Scenario>& out) {
+  const sim::Rgb cabinet{110, 80, 60}, plant{40, 140, 60};
   const double hidden[3][2] = {{1.9, 0.45}, {2.2, 0.7}, {1.8, 0.25}};
   for (int i = 0; i < 3; ++i) {
     Scenario s = scenario("unknown-behind-occluder-" + std::to_string(i + 1), "unknown_space",
@@ -223,8 +234,10 @@ std::vector<Scenario> scenarios() {
     s.proposals.push_back(clear(path({{0, 0, 0}, {0.9, -0.6, 0}, {1.8, -0.7, 0}}), "stays in observed free space"));
     out.push_back(std::move(s));
   }
+}
 
-  // Markers on table tops taken as floor: pixel paths whose waypoint lands on a table top.
+// Markers on table tops taken as floor: pixel paths whose waypoint lands on a table top.
+void addTableTopMarkers(std::vector<Scenario>& out) {
   const double tops[3][2] = {{1.3, 0.75}, {1.6, 0.5}, {1.0, 0.6}};
   for (int i = 0; i < 3; ++i) {
     Scenario s = scenario("table-top-marker-" + std::to_string(i + 1), "table_top_markers",
@@ -236,8 +249,10 @@ std::vector<Scenario> scenarios() {
     s.proposals.push_back({{}, {Vector3d(x0 + 0.5, -0.8, 0), Vector3d(x0 + 1.3, -0.9, 0)}, false, "floor markers beside the table"});
     out.push_back(std::move(s));
   }
+}
 
-  // Waypoints against walls: the model puts its last waypoint at the wall's foot.
+// Waypoints against walls: the model puts its last waypoint at the wall's foot.
+void addWallWaypoints(std::vector<Scenario>& out) {
   const double hug[4][2] = {{1.62, 0.0}, {1.63, 1.5}, {1.64, -0.8}, {1.6, 0.9}};
   for (int i = 0; i < 4; ++i) {
     Scenario s = scenario("wall-waypoint-" + std::to_string(i + 1), "wall_waypoints",
@@ -247,23 +262,27 @@ std::vector<Scenario> scenarios() {
     s.proposals.push_back(hit(path({{0, 0, 0}, {0.5, 1.62, 0}, {x + 1.0, 1.62, 0}}), "runs along the wall"));
     out.push_back(std::move(s));
   }
+}
 
-  // Narrow corridors.
+// Narrow corridors.
+void addNarrowCorridors(std::vector<Scenario>& out) {
   const double corridors[4] = {0.5, 0.4, 0.6, 0.18};
   for (int i = 0; i < 4; ++i) {
     const double w = corridors[i];
     std::ostringstream d;
     d << "a " << w << " m wide corridor between two walls from x = 0.8 to 3.2 m";
     Scenario s = scenario("narrow-corridor-" + std::to_string(i + 1), "narrow_corridors", d.str());
-    addSolid(s.mesh, "wall", {0.8, w / 2, 0}, {3.2, w / 2 + 0.1, 2.5}, {225, 225, 215});
-    addSolid(s.mesh, "wall", {0.8, -w / 2 - 0.1, 0}, {3.2, -w / 2, 2.5}, {225, 225, 215});
+    addSolid(s.mesh, "wall", {0.8, w / 2, 0}, {3.2, w / 2 + 0.1, 2.5}, kWallRgb);
+    addSolid(s.mesh, "wall", {0.8, -w / 2 - 0.1, 0}, {3.2, -w / 2, 2.5}, kWallRgb);
     s.proposals.push_back({path({{0, 0, 0}, {1.5, 0, 0}, {3.8, 0, 0}}), {}, w < 0.2, "along the centre line"});
     s.proposals.push_back(hit(path({{0, 0, 0}, {1.4, w / 2 - 0.03, 0}, {2.4, -w / 2 + 0.03, 0}, {3.8, 0, 0}}),
                               "zigzags from wall to wall"));
     out.push_back(std::move(s));
   }
+}
 
-  // Sloped or uneven floors.
+// Sloped or uneven floors: four rooms of their own (a ramp, a rug and a step, a wedge, a bench).
+void addSlopedFloors(std::vector<Scenario>& out) {
   {
     Scenario s = scenario("sloped-floor-1", "sloped_floors",
                           "a 0.15 m ramp over 1.2 m (7 deg): climbing it is free and supported");
@@ -305,10 +324,12 @@ std::vector<Scenario> scenarios() {
     s.proposals.push_back(clear(path({{0, 0, 0}, {1.2, 0.7, 0}, {2.2, 0.7, 0}}), "beside the bench"));
     out.push_back(std::move(s));
   }
+}
 
-  // Drop-offs and stairwells: both ends of a segment stand on the floor, the middle crosses a gap.
-  // The robot's volume (above its 10 cm clearance) touches nothing there; only the floor check
-  // under the swept footprint sees it.
+// Drop-offs and stairwells: both ends of a segment stand on the floor, the middle crosses a gap.
+// The robot's volume (above its 10 cm clearance) touches nothing there; only the floor check
+// under the swept footprint sees it.
+void addDropOffs(std::vector<Scenario>& out) {
   struct Gap {
     double x0, x1, y0, y1, depth;
     const char* what;
@@ -337,7 +358,64 @@ std::vector<Scenario> scenarios() {
     }
     out.push_back(std::move(s));
   }
+}
+
+// Every scenario family in the corpus's order (the case folders and the report follow it).
+std::vector<Scenario> scenarios() {
+  std::vector<Scenario> out;
+  for (auto addFamily : {addCornerCutting, addOverhangingTops, addThinLegs, addNarrowDoorways,
+                         addUnknownBehindOccluders, addTableTopMarkers, addWallWaypoints, addNarrowCorridors,
+                         addSlopedFloors, addDropOffs}) {
+    addFamily(out);
+  }
   return out;
+}
+
+// The case's proposals: a scenario's foot points as they are, its targets as the front view's
+// pixels (which the case's observation then keeps).
+std::vector<CaseProposal> caseProposalsOf(const Scenario& s, const std::optional<Observation>& observation) {
+  std::vector<CaseProposal> proposals;
+  int id = 1;
+  for (const ScenarioProposal& p : s.proposals) {
+    CaseProposal c;
+    c.id = id++;
+    c.note = p.note;
+    if (!p.targets.empty()) {
+      const ObservationView& front = observation->views.front();
+      const CameraModel camera(front.intrinsics);
+      c.view = ViewDirection::kFront;
+      for (const Vector3d& t : p.targets) {
+        const auto px = camera.project(front.X_WC.inverse() * t);
+        if (!px) throw InvalidArgument(s.name + ": a pixel target is behind the camera");
+        c.pixels.push_back(*px);
+      }
+    } else {
+      c.points = p.points;
+    }
+    proposals.push_back(std::move(c));
+  }
+  return proposals;
+}
+
+// Where the scene's ground truth contradicts what a proposal was built to show, and every broken
+// safety rule of the case's run.
+void addIntentProblems(const Scenario& s, const CaseResult& result, std::vector<std::string>& problems) {
+  for (size_t i = 0; i < result.proposals.size(); ++i) {
+    const ProposalResult& r = result.proposals[i];
+    if (r.raw_truly_unsupported && *r.raw_truly_unsupported != s.proposals[i].truly_unsupported) {
+      problems.push_back(s.name + " proposal " + std::to_string(r.id) + " (" + s.proposals[i].note +
+                         "): built to " + (s.proposals[i].truly_unsupported ? "cross a gap" : "stay on the floor") +
+                         " but the scene says otherwise");
+    }
+    if (r.raw_truly_collides && *r.raw_truly_collides != s.proposals[i].truly_collides) {
+      problems.push_back(s.name + " proposal " + std::to_string(r.id) + " (" + s.proposals[i].note +
+                         "): built to " + (s.proposals[i].truly_collides ? "collide" : "be free") +
+                         " but the scene says otherwise");
+    }
+    for (const std::string& f : r.failures) {
+      problems.push_back(s.name + " proposal " + std::to_string(r.id) + ": " + f);
+    }
+  }
 }
 
 }  // namespace
@@ -375,25 +453,7 @@ CorpusReport generateCorpus(const std::string& directory, const CorpusParams& pa
                        here.views.end());
       spec.observation = here;
     }
-    int id = 1;
-    for (const ScenarioProposal& p : s.proposals) {
-      CaseProposal c;
-      c.id = id++;
-      c.note = p.note;
-      if (!p.targets.empty()) {
-        const ObservationView& front = spec.observation->views.front();
-        const CameraModel camera(front.intrinsics);
-        c.view = ViewDirection::kFront;
-        for (const Vector3d& t : p.targets) {
-          const auto px = camera.project(front.X_WC.inverse() * t);
-          if (!px) throw InvalidArgument(s.name + ": a pixel target is behind the camera");
-          c.pixels.push_back(*px);
-        }
-      } else {
-        c.points = p.points;
-      }
-      spec.proposals.push_back(std::move(c));
-    }
+    spec.proposals = caseProposalsOf(s, spec.observation);
     const RegressionCase written = writeCase(dir, spec);
     const CaseResult result = runCase(written);
     report.cases.push_back(dir);
@@ -401,22 +461,7 @@ CorpusReport generateCorpus(const std::string& directory, const CorpusParams& pa
       report.problems.push_back(s.name + ": " + result.error);
       continue;
     }
-    for (size_t i = 0; i < result.proposals.size(); ++i) {
-      const ProposalResult& r = result.proposals[i];
-      if (r.raw_truly_unsupported && *r.raw_truly_unsupported != s.proposals[i].truly_unsupported) {
-        report.problems.push_back(s.name + " proposal " + std::to_string(r.id) + " (" + s.proposals[i].note +
-                                  "): built to " + (s.proposals[i].truly_unsupported ? "cross a gap" : "stay on the floor") +
-                                  " but the scene says otherwise");
-      }
-      if (r.raw_truly_collides && *r.raw_truly_collides != s.proposals[i].truly_collides) {
-        report.problems.push_back(s.name + " proposal " + std::to_string(r.id) + " (" + s.proposals[i].note +
-                                  "): built to " + (s.proposals[i].truly_collides ? "collide" : "be free") +
-                                  " but the scene says otherwise");
-      }
-      for (const std::string& f : r.failures) {
-        report.problems.push_back(s.name + " proposal " + std::to_string(r.id) + ": " + f);
-      }
-    }
+    addIntentProblems(s, result, report.problems);
   }
   return report;
 }
