@@ -436,31 +436,21 @@ std::vector<std::string> findCases(const std::vector<std::string>& paths) {
 
 namespace {
 
-// What the safety layer did with one proposal, and what the scene says of it.
-struct SafetyJudgement {
-  planning::PathVerdict verdict;
-  std::string repair;
-  std::string repair_outcome;
-  double added_length_m = 0.0;
-  Path3 followed;
-  std::optional<bool> raw_truly_collides;
-  std::optional<bool> followed_truly_collides;
-  std::optional<bool> raw_truly_unsupported;
-  std::optional<bool> followed_truly_unsupported;
-  std::vector<std::string> failures;  // broken safety rules only
-  std::vector<std::string> policy_notes;  // contacts that only the blind-region policy let through
-};
-
-SafetyJudgement judgeProposal(const planning::PathValidator& validator, const planning::OmplPathRepairer& repairer,
-                              const sim::MeshCollisionOracle* oracle, const sim::OracleRobot& robot, double floor_band,
-                              const Path3& raw) {
-  SafetyJudgement j;
-  j.verdict = validator.validate(raw);
-  if (j.verdict.collision_free) {
+// What the safety layer does with the proposal `j.raw`, and what the scene says of it: fills j's
+// verdict, repair and ground truth, its failures (broken safety rules only) and policy notes
+// (contacts that only the blind-region policy let through).
+void judgeProposal(const planning::PathValidator& validator, const planning::OmplPathRepairer& repairer,
+                   const sim::MeshCollisionOracle* oracle, const sim::OracleRobot& robot, double floor_band,
+                   ProposalResult& j) {
+  const Path3& raw = j.raw;
+  const planning::PathVerdict verdict = validator.validate(raw);
+  j.verdict = statusName(verdict);
+  if (const auto first = verdict.firstBlocked()) j.first_failing_segment = static_cast<long>(*first);
+  if (verdict.collision_free) {
     j.repair = "unchanged";
     j.followed = raw;
   } else {
-    const planning::RepairResult repair = repairer.repair(raw, j.verdict);
+    const planning::RepairResult repair = repairer.repair(raw, verdict);
     j.repair = planning::toString(repair.status);
     j.repair_outcome = repair.failure_outcome;
     j.added_length_m = repair.added_length_m;
@@ -484,7 +474,7 @@ SafetyJudgement judgeProposal(const planning::PathValidator& validator, const pl
     auto onlyTheBlindRegion = [&](const Path3& path) {
       return failureLiesInUnobservedSpace(*oracle, robot, floor_band, validator, path);
     };
-    if (*j.raw_truly_collides && j.verdict.collision_free) {
+    if (*j.raw_truly_collides && verdict.collision_free) {
       if (onlyTheBlindRegion(raw)) {
         j.policy_notes.push_back(std::string("passed a path that truly collides where the robot would overlap unobserved "
                                              "space the policy allows (validator.unknown: ") +
@@ -501,13 +491,105 @@ SafetyJudgement judgeProposal(const planning::PathValidator& validator, const pl
         j.failures.push_back("the " + kind + " path collides with the scene");
       }
     }
-    if (*j.raw_truly_unsupported && j.verdict.collision_free) {
+    if (*j.raw_truly_unsupported && verdict.collision_free) {
       j.failures.push_back("the validator passed a path with no floor under it somewhere (a miss)");
     } else if (*j.followed_truly_unsupported) {
       j.failures.push_back("the " + kind + " path has no floor under it somewhere");
     }
   }
-  return j;
+}
+
+// The case's map: its map file, else built from its observation's depth views.
+std::shared_ptr<const octomap::OcTree> caseMap(const RegressionCase& c, const std::optional<Observation>& observation) {
+  if (!c.map_file.empty()) return perception::readOcTree(c.map_file);
+  perception::OccupancyMapBuilder builder(c.config.map);
+  builder.insertViews(perception::depthViewsOf(*observation));
+  return builder.shared();
+}
+
+// The blind region is that of the case's cameras: from its views, else its viewpoint; a case
+// with neither has none (blind_region then answers as occupied).
+planning::ValidatorParams caseValidatorParams(const RegressionCase& c, const std::optional<Observation>& observation) {
+  planning::ValidatorParams vp = c.config.validator;
+  if (observation) {
+    vp = validatorParamsFor(c.config.validator, *observation);
+  } else if (c.viewpoint) {
+    vp.viewpoint = c.viewpoint;
+    vp.camera_steepest_deg = c.camera_steepest_deg;
+  }
+  return vp;
+}
+
+// Iterations, not time, bound the planner here, so a case gives the same result on any machine
+// and under any load.
+planning::RepairParams caseRepairParams(const RegressionCase& c) {
+  planning::RepairParams repair_params = c.config.repair;
+  if (repair_params.max_iterations == 0) repair_params.max_iterations = kCaseRepairIterations;
+  repair_params.time_budget = std::max(repair_params.time_budget, kCaseRepairTimeCap);
+  return repair_params;
+}
+
+// A proposal's raw path: its points, else the agent's foot point and then each pixel unprojected
+// with its view's depth. @throws InvalidArgument naming the proposal and pixel when the view, the
+// pixel or its depth is missing.
+Path3 rawPathOf(const CaseProposal& p, const std::optional<Observation>& observation) {
+  if (!p.points.empty()) return p.points;
+  const ObservationView* view = nullptr;
+  for (const auto& v : observation->views) {
+    if (v.direction == *p.view) view = &v;
+  }
+  if (view == nullptr || view->depth.empty()) {
+    throw InvalidArgument("proposal " + std::to_string(p.id) + ": the observation has no " + viewName(*p.view) +
+                          " depth view");
+  }
+  const CameraModel camera(view->intrinsics);
+  Path3 raw;
+  raw.push_back(observation->agent.p_WB);
+  for (size_t k = 0; k < p.pixels.size(); ++k) {
+    const long u = std::lround(p.pixels[k].x()), v = std::lround(p.pixels[k].y());
+    if (u < 0 || v < 0 || u >= view->depth.width || v >= view->depth.height) {
+      throw InvalidArgument("proposal " + std::to_string(p.id) + ": pixels[" + std::to_string(k) +
+                            "] is outside the " + viewName(*p.view) + " view");
+    }
+    const double d = view->depth.at(static_cast<int>(u), static_cast<int>(v));
+    if (!std::isfinite(d) || d <= 0) {
+      throw InvalidArgument("proposal " + std::to_string(p.id) + ": pixels[" + std::to_string(k) +
+                            "] has no depth in the " + viewName(*p.view) + " view");
+    }
+    raw.push_back(view->X_WC * camera.unproject(p.pixels[k].x(), p.pixels[k].y(), d));
+  }
+  return raw;
+}
+
+// What differs from the proposal's expect.yaml entry: failures, and a repair that now succeeds
+// where it was expected to fail as an improvement.
+void compareWithExpectation(const ProposalExpectation& e, ProposalResult& r) {
+  if (!e.verdict.empty()) {
+    const bool ok = e.verdict == "blocked" ? r.verdict != "free" : r.verdict == e.verdict;
+    if (!ok) r.failures.push_back("verdict " + r.verdict + ", expected " + e.verdict);
+  }
+  if (e.first_failing_segment && *e.first_failing_segment != r.first_failing_segment) {
+    auto name = [](long s) { return s < 0 ? std::string("none") : std::to_string(s); };
+    r.failures.push_back("first failing segment " + name(r.first_failing_segment) + ", expected " +
+                         name(*e.first_failing_segment));
+  }
+  if (!e.repair.empty() && e.repair != r.repair) {
+    if (e.repair == "failed" && r.repair == "repaired") {
+      r.improvements.push_back("repaired, expected to fail");
+    } else {
+      r.failures.push_back("repair " + r.repair + ", expected " + e.repair);
+    }
+  }
+  if (e.max_added_length_m && r.added_length_m > *e.max_added_length_m + 1e-6) {
+    std::ostringstream s;
+    s.precision(3);
+    s << "repair added " << r.added_length_m << " m, bound " << *e.max_added_length_m << " m";
+    r.failures.push_back(s.str());
+  }
+  if (e.truly_collides && r.raw_truly_collides && *e.truly_collides != *r.raw_truly_collides) {
+    r.failures.push_back(std::string("ground truth changed: the raw path now ") +
+                         (*r.raw_truly_collides ? "collides" : "is free") + " against the scene");
+  }
 }
 
 }  // namespace
@@ -520,29 +602,10 @@ CaseResult runCase(const RegressionCase& c) {
   try {
     std::optional<Observation> observation;
     if (!c.observation_dir.empty()) observation = perception::readObservation(c.observation_dir);
-    std::shared_ptr<const octomap::OcTree> map;
-    if (!c.map_file.empty()) {
-      map = perception::readOcTree(c.map_file);
-    } else {
-      perception::OccupancyMapBuilder builder(c.config.map);
-      builder.insertViews(perception::depthViewsOf(*observation));
-      map = builder.shared();
-    }
-    // The blind region is that of the case's cameras: from its views, else its viewpoint; a case
-    // with neither has none (blind_region then answers as occupied).
-    planning::ValidatorParams vp = c.config.validator;
-    if (observation) {
-      vp = validatorParamsFor(c.config.validator, *observation);
-    } else if (c.viewpoint) {
-      vp.viewpoint = c.viewpoint;
-      vp.camera_steepest_deg = c.camera_steepest_deg;
-    }
+    const std::shared_ptr<const octomap::OcTree> map = caseMap(c, observation);
+    const planning::ValidatorParams vp = caseValidatorParams(c, observation);
     const planning::OctreePathValidator validator(map, vp);
-    // Iterations, not time, bound the planner here, so a case gives the same result on any
-    // machine and under any load.
-    planning::RepairParams repair_params = c.config.repair;
-    if (repair_params.max_iterations == 0) repair_params.max_iterations = kCaseRepairIterations;
-    repair_params.time_budget = std::max(repair_params.time_budget, kCaseRepairTimeCap);
+    const planning::RepairParams repair_params = caseRepairParams(c);
     const planning::OmplPathRepairer repairer(validator, repair_params);
     std::unique_ptr<planning::PathValidator> shipped_validator;
     if (vp.unknown != planning::ValidatorParams{}.unknown) {
@@ -563,87 +626,21 @@ CaseResult runCase(const RegressionCase& c) {
     for (const CaseProposal& p : c.proposals) {
       ProposalResult r;
       r.id = p.id;
-      if (!p.points.empty()) {
-        r.raw = p.points;
-      } else {
-        const ObservationView* view = nullptr;
-        for (const auto& v : observation->views) {
-          if (v.direction == *p.view) view = &v;
-        }
-        if (view == nullptr || view->depth.empty()) {
-          throw InvalidArgument("proposal " + std::to_string(p.id) + ": the observation has no " +
-                                viewName(*p.view) + " depth view");
-        }
-        const CameraModel camera(view->intrinsics);
-        r.raw.push_back(observation->agent.p_WB);
-        for (size_t k = 0; k < p.pixels.size(); ++k) {
-          const long u = std::lround(p.pixels[k].x()), v = std::lround(p.pixels[k].y());
-          if (u < 0 || v < 0 || u >= view->depth.width || v >= view->depth.height) {
-            throw InvalidArgument("proposal " + std::to_string(p.id) + ": pixels[" + std::to_string(k) +
-                                  "] is outside the " + viewName(*p.view) + " view");
-          }
-          const double d = view->depth.at(static_cast<int>(u), static_cast<int>(v));
-          if (!std::isfinite(d) || d <= 0) {
-            throw InvalidArgument("proposal " + std::to_string(p.id) + ": pixels[" + std::to_string(k) +
-                                  "] has no depth in the " + viewName(*p.view) + " view");
-          }
-          r.raw.push_back(view->X_WC * camera.unproject(p.pixels[k].x(), p.pixels[k].y(), d));
-        }
-      }
-      const SafetyJudgement judged = judgeProposal(validator, repairer, oracle.get(), robot,
-                                                   c.config.validator.floor_band, r.raw);
-      const planning::PathVerdict& verdict = judged.verdict;
-      r.verdict = statusName(verdict);
-      if (const auto first = verdict.firstBlocked()) r.first_failing_segment = static_cast<long>(*first);
-      r.repair = judged.repair;
-      r.repair_outcome = judged.repair_outcome;
-      r.added_length_m = judged.added_length_m;
-      r.followed = judged.followed;
-      r.raw_truly_collides = judged.raw_truly_collides;
-      r.followed_truly_collides = judged.followed_truly_collides;
-      r.raw_truly_unsupported = judged.raw_truly_unsupported;
-      r.followed_truly_unsupported = judged.followed_truly_unsupported;
-      r.failures = judged.failures;
-      r.policy_notes = judged.policy_notes;
+      r.raw = rawPathOf(p, observation);
+      judgeProposal(validator, repairer, oracle.get(), robot, c.config.validator.floor_band, r);
       if (shipped_validator) {
         // The case tests another unknown-space policy: the shipped one must be safe here too.
         const planning::OmplPathRepairer shipped_repairer(*shipped_validator, repair_params);
-        const SafetyJudgement s = judgeProposal(*shipped_validator, shipped_repairer, oracle.get(), robot,
-                                                c.config.validator.floor_band, r.raw);
-        for (const std::string& f : s.failures) r.failures.push_back("[shipped policy] " + f);
+        ProposalResult shipped;
+        shipped.raw = r.raw;
+        judgeProposal(*shipped_validator, shipped_repairer, oracle.get(), robot, c.config.validator.floor_band, shipped);
+        for (const std::string& f : shipped.failures) r.failures.push_back("[shipped policy] " + f);
       }
       const auto it = expected.find(p.id);
-      if (it == expected.end()) {
-        if (c.has_expectations) r.failures.push_back("no expectation in expect.yaml (aonav regress --update records one)");
-        result.proposals.push_back(std::move(r));
-        continue;
-      }
-      const ProposalExpectation& e = *it->second;
-      if (!e.verdict.empty()) {
-        const bool ok = e.verdict == "blocked" ? r.verdict != "free" : r.verdict == e.verdict;
-        if (!ok) r.failures.push_back("verdict " + r.verdict + ", expected " + e.verdict);
-      }
-      if (e.first_failing_segment && *e.first_failing_segment != r.first_failing_segment) {
-        auto name = [](long s) { return s < 0 ? std::string("none") : std::to_string(s); };
-        r.failures.push_back("first failing segment " + name(r.first_failing_segment) + ", expected " +
-                             name(*e.first_failing_segment));
-      }
-      if (!e.repair.empty() && e.repair != r.repair) {
-        if (e.repair == "failed" && r.repair == "repaired") {
-          r.improvements.push_back("repaired, expected to fail");
-        } else {
-          r.failures.push_back("repair " + r.repair + ", expected " + e.repair);
-        }
-      }
-      if (e.max_added_length_m && r.added_length_m > *e.max_added_length_m + 1e-6) {
-        std::ostringstream s;
-        s.precision(3);
-        s << "repair added " << r.added_length_m << " m, bound " << *e.max_added_length_m << " m";
-        r.failures.push_back(s.str());
-      }
-      if (e.truly_collides && r.raw_truly_collides && *e.truly_collides != *r.raw_truly_collides) {
-        r.failures.push_back(std::string("ground truth changed: the raw path now ") +
-                             (*r.raw_truly_collides ? "collides" : "is free") + " against the scene");
+      if (it != expected.end()) {
+        compareWithExpectation(*it->second, r);
+      } else if (c.has_expectations) {
+        r.failures.push_back("no expectation in expect.yaml (aonav regress --update records one)");
       }
       result.proposals.push_back(std::move(r));
     }
