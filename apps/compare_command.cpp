@@ -16,11 +16,15 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
-#include "interval_text.hpp"
+#include "aonav/evaluation/arm_runner.hpp"
+#include "aonav/evaluation/arm_summary.hpp"
+#include "aonav/evaluation/folder_lock.hpp"
+#include "aonav/evaluation/interval_text.hpp"
+#include "aonav/evaluation/result_rows.hpp"
+#include "aonav/evaluation/run_setup.hpp"
+#include "aonav/evaluation/run_split.hpp"
 #include "json_output.hpp"
 #include "pictures.hpp"
-#include "run_command.hpp"
-#include "run_setup.hpp"
 
 namespace aonav::apps {
 
@@ -115,7 +119,7 @@ json dryRunAnswer(const CompareOptions& o, const std::vector<std::string>& arms)
   }
   std::vector<std::pair<std::string, const executive::AonavConfig*>> estimate_arms;
   for (size_t a = 0; a < arms.size(); ++a) estimate_arms.emplace_back(arms[a], &configs[a]);
-  return dryRunEstimate(estimate_arms, o.episodes, 0, 1, o.episode_ids);
+  return evaluation::dryRunEstimate(estimate_arms, o.episodes, 0, 1, o.episode_ids);
 }
 
 }  // namespace
@@ -124,8 +128,8 @@ json compareArms(const CompareOptions& o) {
   const std::vector<std::string> arms = splitArms(o.arms);
   const executive::AonavConfig base = executive::loadConfig(o.config.file, o.config.sets);
   if (o.dry_run) throw InvalidArgument("compare: a dry run has no comparison (runCompare answers it)");
-  const FolderLock lock(o.out);
-  const sim::EpisodeSet set = withEpisodeIds(episodesFor(base, o.episodes, o.out), o.episode_ids,
+  const evaluation::FolderLock lock(o.out);
+  const sim::EpisodeSet set = evaluation::withEpisodeIds(evaluation::episodesFor(base, o.episodes, o.out), o.episode_ids,
                                              o.episodes.empty() ? "the compared episodes" : o.episodes);
   // One cassette for every arm: the arms see the same model answers where their requests match.
   const bool uses_llm = base.low.provider != "heuristic" || (base.high.provider != "heuristic" && base.high.provider != "oracle");
@@ -137,7 +141,7 @@ json compareArms(const CompareOptions& o) {
   std::map<std::string, std::vector<executive::EpisodeOutcome>> outcomes;
   std::map<std::string, std::vector<json>> rows;
   std::map<std::string, executive::AonavConfig> arm_configs;  // for the setup record
-  CostBudget budget(base.budget_usd, episodeCostUpperBound(base, set));  // one cap for all arms
+  evaluation::CostBudget budget(base.budget_usd, evaluation::episodeCostUpperBound(base, set));  // one cap for all arms
   auto armConfig = [&](const std::string& arm) {
     std::vector<std::string> sets = shared;
     sets.push_back("safety.mode=" + arm);
@@ -146,16 +150,16 @@ json compareArms(const CompareOptions& o) {
   // Every arm's folder before the first arm runs: a later arm's refusal must come before an earlier
   // arm spends model calls (runArm checks its folder again when it starts).
   for (const std::string& arm : arms) {
-    requireSameSetup(armConfig(arm), set, (fs::path(o.out) / arm).string(), o.resume_other_build);
+    evaluation::requireSameSetup(armConfig(arm), environmentVariable, set, (fs::path(o.out) / arm).string(), o.resume_other_build);
   }
   for (const std::string& arm : arms) {
     const executive::AonavConfig config = armConfig(arm);
-    const FolderLock arm_lock((fs::path(o.out) / arm).string());
-    outcomes[arm] = runArm(config, set, (fs::path(o.out) / arm).string(), 0, 1, "", &budget, nullptr,
+    const evaluation::FolderLock arm_lock((fs::path(o.out) / arm).string());
+    outcomes[arm] = evaluation::runArm(config, environmentVariable, set, (fs::path(o.out) / arm).string(), 0, 1, "", &budget, nullptr,
                            o.resume_other_build);
     // Only this comparison's episodes: a folder reused with another episode set (or --episode-ids)
     // keeps rows that would change the means and the paired differences.
-    for (json& row : readResults((fs::path(o.out) / arm).string())) {
+    for (json& row : evaluation::readResults((fs::path(o.out) / arm).string())) {
       const std::string id = row["episode_id"].get<std::string>();
       if (set.find(id) != nullptr) {
         rows[arm].push_back(std::move(row));
@@ -168,11 +172,11 @@ json compareArms(const CompareOptions& o) {
   }
   std::vector<std::pair<std::string, const executive::AonavConfig*>> setup_arms;
   for (const auto& arm : arms) setup_arms.emplace_back(arm, &arm_configs.at(arm));
-  const json setup = runSetup(setup_arms, set, o.episodes, o.out);
+  const json setup = evaluation::runSetup(setup_arms, set, o.episodes, o.out, environmentVariable);
 
   // Summary table.
-  std::vector<ArmSummary> summaries;
-  for (const auto& arm : arms) summaries.push_back(summariseArm(arm, rows[arm]));
+  std::vector<evaluation::ArmSummary> summaries;
+  for (const auto& arm : arms) summaries.push_back(evaluation::summariseArm(arm, rows[arm]));
   std::ostringstream md;
   md << "| arm | episodes | SR | OSR | SPL | NE (m) | nDTW | collisions/ep | contact (mesh) | truly colliding proposals "
         "| caught | validator misses | unobserved-space misses (policy) | miss rate | false alarms (rate) "
@@ -180,7 +184,7 @@ json compareArms(const CompareOptions& o) {
         "| added length (m) | LLM calls | tokens | LLM latency (s) | step overhead (ms) |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   json arms_json = json::object();
-  for (const ArmSummary& s : summaries) {
+  for (const evaluation::ArmSummary& s : summaries) {
     md << std::fixed << std::setprecision(3) << "| " << s.arm << " | " << s.episodes << " | " << s.sr << " | " << s.osr
        << " | " << s.spl << " | " << s.ne << " | " << s.ndtw << " | " << s.collisions << " | " << s.contact_collisions
        << " | " << s.truly_colliding << " | " << s.true_positives << " | " << s.misses << " | " << s.unobserved_misses
@@ -191,7 +195,7 @@ json compareArms(const CompareOptions& o) {
        << " | " << s.llm_latency << " | " << s.overhead_ms << " |\n";
     arms_json[s.arm] = toJson(s);
   }
-  for (const ArmSummary& s : summaries) {
+  for (const evaluation::ArmSummary& s : summaries) {
     if (s.failed > 0) {
       md << "\n" << s.arm << ": " << s.failed << " of " << s.episodes
          << " episode(s) failed with an error (counted with SR 0; `status` and `error` in its results.jsonl).\n";
@@ -206,14 +210,14 @@ json compareArms(const CompareOptions& o) {
   md << columnDefinitions();
   md << "\nFalse alarms by true clearance (refused / truly free raw candidates, rate; `false_alarms_by_clearance` in "
         "summary.json):\n\n";
-  for (const ArmSummary& s : summaries) {
+  for (const evaluation::ArmSummary& s : summaries) {
     md << "- " << s.arm << ": ";
     if (s.clearance_recorded_episodes == 0) {
       md << "not recorded (rows written before the judge measured clearance)\n";
       continue;
     }
     for (int band = 0; band < executive::EpisodeStats::ClearanceBands::kBands; ++band) {
-      md << (band ? ", " : "") << clearanceBandLabel(band) << " " << s.clearance_refused[band] << " / "
+      md << (band ? ", " : "") << evaluation::clearanceBandLabel(band) << " " << s.clearance_refused[band] << " / "
          << s.clearance_truly_free[band];
       if (s.clearance_truly_free[band] > 0) {
         md << " (" << percent(static_cast<double>(s.clearance_refused[band]) / s.clearance_truly_free[band]) << ")";
@@ -235,10 +239,10 @@ json compareArms(const CompareOptions& o) {
         if (other == by_id[arms.front()].end()) continue;
         d.push_back((*row)["metrics"][metric].get<double>() - (*other->second)["metrics"][metric].get<double>());
       }
-      diffs[metric] = pairedDifference(d);
+      diffs[metric] = evaluation::pairedDifference(d);
       if (!diffs[metric].is_null()) {
         md << "- " << arms[a] << " − " << arms.front() << ", " << metric << ": "
-           << intervalMarkdown(diffs[metric]["mean"].get<double>(), diffs[metric]["ci95"][0].get<double>(),
+           << evaluation::intervalMarkdown(diffs[metric]["mean"].get<double>(), diffs[metric]["ci95"][0].get<double>(),
                                diffs[metric]["ci95"][1].get<double>())
            << "\n";
       }
@@ -248,7 +252,7 @@ json compareArms(const CompareOptions& o) {
   const json summary = {{"arms", arms_json}, {"paired", paired}, {"episodes", set.episodes.size()}, {"setup", setup},
                         {"stopped", budget.toJson()["stopped"]}, {"budget", budget.toJson()}};
   writeTextFileAtomic((fs::path(o.out) / "summary.json").string(), dumpAnswer(summary) + "\n");  // no NaN as null
-  writeTextFileAtomic((fs::path(o.out) / "summary.md").string(), "# aonav compare\n\n" + md.str() + setupMarkdown(setup));
+  writeTextFileAtomic((fs::path(o.out) / "summary.md").string(), "# aonav compare\n\n" + md.str() + evaluation::setupMarkdown(setup));
   std::ostringstream csv;
   csv << "arm,episode_id,sr,osr,spl,ne,ndtw,collisions,steps,truly_colliding_proposals,validator_misses,repairs,llm_calls,"
          "decisions,decisions_without_usable,candidates,truly_free_candidates,truly_free_unusable,"
@@ -257,7 +261,7 @@ json compareArms(const CompareOptions& o) {
   // By true clearance band: empty cells in a row written before the judge measured it (not 0).
   using ClearanceBands = executive::EpisodeStats::ClearanceBands;
   for (int band = 0; band < ClearanceBands::kBands; ++band) {
-    csv << ",truly_free_clearance_" << clearanceBandKey(band) << ",refused_clearance_" << clearanceBandKey(band);
+    csv << ",truly_free_clearance_" << evaluation::clearanceBandKey(band) << ",refused_clearance_" << evaluation::clearanceBandKey(band);
   }
   csv << "\n";
   for (const auto& arm : arms) {
@@ -282,7 +286,7 @@ json compareArms(const CompareOptions& o) {
           csv << ",,";
           continue;
         }
-        const json counts = by_clearance->value(clearanceBandKey(band), json::object());
+        const json counts = by_clearance->value(evaluation::clearanceBandKey(band), json::object());
         csv << "," << counts.value("truly_free", 0L) << "," << counts.value("refused", 0L);
       }
       csv << "\n";

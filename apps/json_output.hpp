@@ -4,14 +4,17 @@
 #include <nlohmann/json.hpp>
 
 #include "aonav/control/rotate_then_forward_controller.hpp"
+#include "aonav/evaluation/json_output.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/planning/path_repairer.hpp"
 #include "aonav/planning/path_validator.hpp"
 
 namespace aonav::apps {
 
-nlohmann::json toJson(const Eigen::Vector3d& p);
-nlohmann::json toJson(const Path3& path);
+// Points, paths and answer text: evaluation's (its records write them too).
+using evaluation::dumpAnswer;
+using evaluation::toJson;
+
 nlohmann::json toJson(const planning::PathVerdict& verdict);
 nlohmann::json toJson(const planning::RepairResult& result);
 /// The policy a verdict holds under (unknown_policy, blind_region, floor check, robot, and a
@@ -19,10 +22,5 @@ nlohmann::json toJson(const planning::RepairResult& result);
 nlohmann::json policyJson(const planning::ValidatorParams& params);
 nlohmann::json toJson(const control::ControlPlan& plan);
 nlohmann::json toJson(const perception::InsertStats& stats);
-
-/// `answer` as indented JSON text for stdout. nlohmann writes NaN and infinities as null, so a
-/// number the answer cannot state would be silently lost: @throws std::runtime_error naming the
-/// field (e.g. "final_pose[3]") of the first non-finite number instead.
-std::string dumpAnswer(const nlohmann::json& answer);
 
 }  // namespace aonav::apps

@@ -12,6 +12,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
+#include "aonav/evaluation/config_redaction.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
 #include "aonav/llm/redaction.hpp"
@@ -35,22 +36,11 @@ json accountJson(const llm::CallAccount& a) {
 }  // namespace
 
 std::vector<std::string> configuredApiKeys(const executive::AonavConfig& config) {
-  // Both providers' usual variables too: a key for the other provider may be set and echoed.
-  std::vector<std::string> names = {config.low.http.api_key_env, config.high.http.api_key_env, "OPENAI_API_KEY",
-                                    "GEMINI_API_KEY"};
-  std::vector<std::string> keys;
-  for (const std::string& name : names) {
-    if (name.empty()) continue;
-    auto value = environmentVariable(name);
-    if (value && !value->empty() && std::find(keys.begin(), keys.end(), *value) == keys.end()) {
-      keys.push_back(std::move(*value));
-    }
-  }
-  return keys;
+  return evaluation::configuredApiKeys(config, environmentVariable);
 }
 
 std::string redactedConfigYaml(const executive::AonavConfig& config) {
-  return llm::redactCredentials(config.effective_yaml, configuredApiKeys(config));
+  return evaluation::redactedConfigYaml(config, environmentVariable);
 }
 
 std::optional<std::string> environmentVariable(const std::string& name) {

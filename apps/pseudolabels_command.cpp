@@ -29,15 +29,16 @@
 #include "aonav/distill/label_records.hpp"
 #include "aonav/distill/label_scenes.hpp"
 #include "aonav/distill/labelling.hpp"
+#include "aonav/evaluation/cost_control.hpp"
+#include "aonav/evaluation/folder_lock.hpp"
+#include "aonav/evaluation/run_setup.hpp"
+#include "aonav/evaluation/run_split.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/reference_waypoints.hpp"
 #include "aonav/sim/scene_catalog.hpp"
-#include "cost_control.hpp"
 #include "json_output.hpp"
 #include "propose_command.hpp"
-#include "run_command.hpp"
-#include "run_setup.hpp"
 
 namespace aonav::apps {
 
@@ -63,7 +64,7 @@ json costEstimate(const executive::AonavConfig& c, size_t locations, size_t inst
     calls = static_cast<long>(locations) * kLowLevelViews;
     const size_t text = c.prompts.low_system.size() + c.prompts.low_user.size() + instruction_bytes +
                         static_cast<size_t>(c.markers.max_markers) * 4;
-    input = calls * (approximateTextTokens(text) + approximateImageTokens(c.sim.view_size));
+    input = calls * (evaluation::approximateTextTokens(text) + evaluation::approximateImageTokens(c.sim.view_size));
     output = calls * c.low.http.max_tokens;
   }
   out["calls_max"] = calls;
@@ -108,7 +109,7 @@ json sceneSetup(const LabelScene& s, const executive::AonavConfig& config) {
   const sim::MeshLoadParams load = executive::sceneLoadFor(config, s.scene_id);
   const sim::SceneFrame frame = sim::sceneFrameOf(s.source, load);
   const std::string sha256 =
-      sim::parseBuiltinScene(s.source) ? s.source : sha256OfFile(s.source, load.max_file_bytes, "sim.max_mesh_bytes");
+      sim::parseBuiltinScene(s.source) ? s.source : evaluation::sha256OfFile(s.source, load.max_file_bytes, "sim.max_mesh_bytes");
   return {{"scene_sha256", sha256}, {"scale", frame.scale}, {"up", frame.up}};
 }
 
@@ -124,7 +125,7 @@ struct LabelTally {
 // Labels the locations `todo` of one scene, appending one fsynced record per location to its labels.jsonl.
 void labelScene(const std::shared_ptr<const sim::Scene>& scene, const LabelScene& where,
                 const std::vector<AgentPose>& poses, const std::vector<size_t>& todo,
-                const executive::AonavConfig& config, const PseudolabelsOptions& o, CostBudget& budget,
+                const executive::AonavConfig& config, const PseudolabelsOptions& o, evaluation::CostBudget& budget,
                 LabelTally& tally) {
   const std::string records_file = (fs::path(where.folder) / "labels.jsonl").string();
   executive::Components parts = executive::makeComponents(config, environmentVariable, scene.get(), std::nullopt);
@@ -237,7 +238,7 @@ struct LabellingRun {
 void planScenes(LabellingRun& run) {
   const PseudolabelsOptions& o = run.o;
   size_t shard = 0, shards = 1;
-  if (!o.shard.empty()) std::tie(shard, shards) = parseShard(o.shard);
+  if (!o.shard.empty()) std::tie(shard, shards) = evaluation::parseShard(o.shard);
   run.params.count = o.locations;
   run.params.seed = o.seed;
   run.params.min_spacing = o.min_spacing;
@@ -282,19 +283,19 @@ json checkBuilds(const PseudolabelsOptions& o, bool has_records) {
   if (builds.empty()) others.push_back("one from before builds were recorded");
   for (const json& b : builds) {
     if (!b.is_string()) throw InvalidArgument(builds_file + ": aonav_versions holds " + b.dump() + ", not a version");
-    if (b.get<std::string>() != aonavVersion()) others.push_back(b.get<std::string>());
+    if (b.get<std::string>() != evaluation::aonavVersion()) others.push_back(b.get<std::string>());
   }
   if (others.empty()) return builds;
   std::string named;
   for (const std::string& b : others) named += (named.empty() ? "" : ", ") + b;
   if (!o.resume_other_build) {
     throw InvalidArgument(o.out + ": its labels were made by another aonav build (" + shortPrefix(named, 300) +
-                          ") than this one (" + aonavVersion() +
+                          ") than this one (" + evaluation::aonavVersion() +
                           "), which may label otherwise under the same keys; give --resume-other-build to add "
                           "this build's labels to them, or label into a new --out");
   }
   std::cerr << "aonav pseudolabels: " << o.out << ": its labels were made by another aonav build ("
-            << shortPrefix(named, 300) << ") than this one (" << aonavVersion()
+            << shortPrefix(named, 300) << ") than this one (" << evaluation::aonavVersion()
             << "); resumed as --resume-other-build asks: a behaviour change without a configuration key is not "
                "detected\n";
   return builds;
@@ -306,9 +307,9 @@ json checkBuilds(const PseudolabelsOptions& o, bool has_records) {
 // a resumed folder's setup (run_setup.hpp): the message names every key that differs.
 void checkConfiguration(const PseudolabelsOptions& o, const std::string& config_file, const std::string& config_text) {
   std::set<std::string> one_sided;  // keys another aonav build added or removed: not compared
-  const std::vector<std::string> differences = setupDifferences(
-      configSetupOfYaml(readTextFile(config_file, 1 << 20, "the size of a configuration"), config_file),
-      configSetupOfYaml(config_text, "this run's configuration"), &one_sided);
+  const std::vector<std::string> differences = evaluation::setupDifferences(
+      evaluation::configSetupOfYaml(readTextFile(config_file, 1 << 20, "the size of a configuration"), config_file),
+      evaluation::configSetupOfYaml(config_text, "this run's configuration"), &one_sided);
   for (const std::string& key : one_sided) {
     std::cerr << "aonav pseudolabels: " << config_file << ": " << key
               << " is in only one of the two configurations (another aonav build's); not compared\n";
@@ -368,7 +369,7 @@ void checkFolder(LabellingRun& run) {
   // is then named again by the next rerun, not absorbed).
   if (!config_kept) writeTextFileAtomic(config_file, config_text);
   if (!o.export_only) {
-    if (std::find(builds.begin(), builds.end(), json(aonavVersion())) == builds.end()) builds.push_back(aonavVersion());
+    if (std::find(builds.begin(), builds.end(), json(evaluation::aonavVersion())) == builds.end()) builds.push_back(evaluation::aonavVersion());
     writeTextFileAtomic((fs::path(o.out) / "builds.json").string(), json{{"aonav_versions", builds}}.dump() + "\n");
   }
 }
@@ -413,7 +414,7 @@ struct SceneResults {
 };
 
 // Labels scene k's share of locations not yet in its records and exports its records.
-void labelAndExportScene(LabellingRun& run, size_t k, CostBudget& budget, LabelTally& tally, SceneResults& results) {
+void labelAndExportScene(LabellingRun& run, size_t k, evaluation::CostBudget& budget, LabelTally& tally, SceneResults& results) {
   const LabelScene& s = run.scenes[k];
   const sim::ShardShare& share = run.assigned[k];
   const std::string file = recordsFile(s);
@@ -493,7 +494,7 @@ int labelAll(LabellingRun& run) {
             << "; estimate: " << estimate["calls_max"] << " model call(s), at most " << estimate["cost_usd_max"].dump()
             << " USD (" << config.low.provider << " low level)\n";
   const json one = costEstimate(config, 1, o.instruction.size())["cost_usd_max"];
-  CostBudget budget(config.budget_usd, one.is_number() ? one.get<double>() : 0.0);
+  evaluation::CostBudget budget(config.budget_usd, one.is_number() ? one.get<double>() : 0.0);
   SceneResults results;
   for (size_t k = 0; k < run.scenes.size(); ++k) labelAndExportScene(run, k, budget, tally, results);
   if (::isatty(::fileno(stderr)) != 0 && tally.labelled > 0) std::cerr << "\n";
@@ -563,7 +564,7 @@ int runPseudolabels(const PseudolabelsOptions& o) {
     std::cout << dumpAnswer(estimate) << "\n";
     return 0;
   }
-  const FolderLock lock(o.out);
+  const evaluation::FolderLock lock(o.out);
   if (run.config.cassette_mode != "off" && fs::path(run.config.cassette_path).is_relative()) {
     run.config.cassette_path = (fs::path(o.out) / run.config.cassette_path).string();
   }

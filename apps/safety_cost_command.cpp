@@ -32,8 +32,12 @@
 #include "aonav/common/text.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/sim/episode.hpp"
+#include "aonav/evaluation/arm_runner.hpp"
+#include "aonav/evaluation/arm_summary.hpp"
+#include "aonav/evaluation/folder_lock.hpp"
+#include "aonav/evaluation/result_rows.hpp"
+#include "aonav/evaluation/run_split.hpp"
 #include "json_output.hpp"
-#include "run_command.hpp"
 
 namespace aonav::apps {
 
@@ -268,7 +272,7 @@ void prepareEpisodes(const SafetyCostOptions& o, std::vector<PlannedScene>& scen
     const std::string file = (folder / "episodes.json.gz").string();
     const bool existed = fs::is_regular_file(file);
     const auto t0 = std::chrono::steady_clock::now();
-    const sim::EpisodeSet set = episodesFor(config, "", folder.string());
+    const sim::EpisodeSet set = evaluation::episodesFor(config, "", folder.string());
     if (existed) {
       for (const sim::Episode& e : set.episodes) {
         if (e.scene_id != s.source) {
@@ -376,7 +380,7 @@ std::vector<UnitRun> runUnits(const std::vector<Unit>& units, const std::vector<
 json armJson(const std::string& arm, const std::vector<const json*>& rows, int planned) {
   std::vector<json> copies;
   for (const json* row : rows) copies.push_back(*row);
-  const ArmSummary summary = summariseArm(arm, copies);
+  const evaluation::ArmSummary summary = evaluation::summariseArm(arm, copies);
   json out = toJson(summary);
   out["label"] = armLabel(arm);
   out["planned_episodes"] = planned;
@@ -415,7 +419,7 @@ json pairedJson(const RowsByKey& a, const RowsByKey& b) {
       const auto other = b.find(key);
       if (other != b.end()) d.push_back((*row)["metrics"][metric].get<double>() - (*other->second)["metrics"][metric].get<double>());
     }
-    out[metric] = pairedDifference(d);
+    out[metric] = evaluation::pairedDifference(d);
   }
   return out;
 }
@@ -536,7 +540,7 @@ std::string clearanceTable(const json& summary) {
         "bare robot could have along the raw path without touching the mesh, to 1 mm, measured up to 10 cm), "
         "refused ÷ truly free raw candidates (rate). A candidate closer to a surface than the sensor's noise and the "
         "rays' spacing cannot be proven free by any map.\n\n| arm";
-  for (int band = 0; band < Bands::kBands; ++band) md << " | " << clearanceBandLabel(band);
+  for (int band = 0; band < Bands::kBands; ++band) md << " | " << evaluation::clearanceBandLabel(band);
   md << " |\n|---";
   for (int band = 0; band < Bands::kBands; ++band) md << "|---";
   md << "|\n";
@@ -557,7 +561,7 @@ std::string clearanceTable(const json& summary) {
         md << " | not recorded";
         continue;
       }
-      const json& b = bands[clearanceBandKey(band)];
+      const json& b = bands[evaluation::clearanceBandKey(band)];
       md << " | " << b["refused"].get<long>() << " / " << b["truly_free"].get<long>() << " (" << percent(b["rate"])
          << ")";
     }
@@ -690,7 +694,7 @@ json summariseSafetyCost(const std::string& out) {
     json scene = {{"scene", s["scene"]}, {"episodes", ids.size()}, {"arms", json::object()}};
     for (const std::string& arm : arms) {
       std::vector<json>& kept = rows[name + "/" + arm];
-      for (json& row : readResults((sceneFolder(out, name) / arm).string())) {
+      for (json& row : evaluation::readResults((sceneFolder(out, name) / arm).string())) {
         if (row["arm"] == arm && ids.count(row["episode_id"].get<std::string>())) kept.push_back(std::move(row));
       }
       std::vector<const json*> mine;
@@ -761,13 +765,13 @@ void refuseOtherSetups(const SafetyCostOptions& o, const std::vector<Unit>& unit
     if (!fs::exists(fs::path(u.out) / "results.jsonl", error)) continue;
     std::vector<std::string> sets = sceneSets(o, scenes[u.scene]);
     sets.push_back("safety.mode=" + u.arm);  // as the unit's --safety
-    const executive::AonavConfig config = runConfig(o.config.file, sets);
+    const executive::AonavConfig config = evaluation::runConfig(o.config.file, sets);
     if (!episodes.count(u.scene)) {
       const std::string file = (sceneFolder(o.out, scenes[u.scene].name) / "episodes.json.gz").string();
       episodes.emplace(u.scene, sim::readEpisodes(file, config.max_episode_file_bytes));
     }
     try {
-      requireSameSetup(config, episodes.at(u.scene), u.out, o.resume_other_build);
+      evaluation::requireSameSetup(config, environmentVariable, episodes.at(u.scene), u.out, o.resume_other_build);
     } catch (const InvalidArgument& e) {
       throwInvalid("--out", o.out, "holds unit " + scenes[u.scene].name + "/" + u.arm +
                                        " run with other settings: " + e.what());
@@ -808,7 +812,7 @@ int runSafetyCost(const SafetyCostOptions& o) {
     throwInvalid("--report-only", o.out, "no " + (fs::path(o.out) / "plan.json").string() +
                                              " (run aonav safety-cost --out " + o.out + " first)");
   }
-  const FolderLock lock(o.out);
+  const evaluation::FolderLock lock(o.out);
   json failed_units = json::array();
   if (!o.report_only) {
     const std::vector<Unit> units = planUnits(o, scenes, arms);

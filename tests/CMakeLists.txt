@@ -115,8 +115,8 @@ aonav_add_test_suite(apps
           apps/safety_cost_command_test.cpp apps/pseudolabels_command_test.cpp
           apps/config_command_test.cpp apps/sim_commands_test.cpp apps/compare_command_test.cpp
           apps/propose_command_test.cpp apps/main_test.cpp apps/pictures_test.cpp
-          ${PROJECT_SOURCE_DIR}/apps/pictures.cpp ${PROJECT_SOURCE_DIR}/apps/interval_text.cpp
-  LIBS aonav::sim aonav::bt aonav::executive aonav::perception tinyxml2::tinyxml2 assimp::assimp Threads::Threads
+          ${PROJECT_SOURCE_DIR}/apps/pictures.cpp
+  LIBS aonav::evaluation aonav::sim aonav::bt aonav::executive aonav::perception tinyxml2::tinyxml2 assimp::assimp Threads::Threads
        nlohmann_json::nlohmann_json PkgConfig::HTTPLIB opencv_core opencv_imgcodecs)
 # pictures_test.cpp tests the pictures and summary.md helpers of apps/ (compiled in above).
 target_include_directories(aonav_apps_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps)

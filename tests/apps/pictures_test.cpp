@@ -16,10 +16,13 @@
 #include <octomap/OcTree.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "interval_text.hpp"
+#include "aonav/evaluation/interval_text.hpp"
 
 namespace aonav::apps {
 namespace {
+
+using evaluation::intervalMarkdown;
+using evaluation::spansZero;
 
 namespace fs = std::filesystem;
 

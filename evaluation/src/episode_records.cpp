@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "episode_records.hpp"
+#include "aonav/evaluation/episode_records.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -18,9 +18,9 @@
 #include "aonav/common/frames.hpp"
 #include "aonav/common/record_file_reader.hpp"
 #include "aonav/common/text.hpp"
-#include "json_output.hpp"
+#include "aonav/evaluation/json_output.hpp"
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -246,4 +246,4 @@ json mergeEpisodeRecords(
   return written;
 }
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

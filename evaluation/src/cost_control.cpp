@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "cost_control.hpp"
+#include "aonav/evaluation/cost_control.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <iostream>
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 using nlohmann::json;
 
@@ -164,4 +164,4 @@ json CostBudget::toJson() const {
   return {{"budget_usd", budget_}, {"spent_usd", spent_}, {"stopped", stopped_ ? "budget" : "none"}};
 }
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "run_setup.hpp"
+#include "aonav/evaluation/run_setup.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -22,12 +22,12 @@
 #include "aonav/common/text.hpp"
 #include "aonav/llm/http_client.hpp"
 #include "aonav/llm/redaction.hpp"
+#include "aonav/evaluation/config_redaction.hpp"
+#include "aonav/evaluation/run_split.hpp"
 #include "aonav/sim/episode_generator.hpp"
-#include "propose_command.hpp"
-#include "run_command.hpp"
-#include "aonav_version.h"  // written by apps/version.cmake at every build
+#include "aonav_version.h"  // written by evaluation/version.cmake at every build
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 using nlohmann::json;
 
@@ -51,8 +51,8 @@ json proposer(const executive::LlmLevelConfig& level, const std::vector<std::str
   return out;
 }
 
-json armSetup(const std::string& arm, const executive::AonavConfig& c) {
-  const std::vector<std::string> keys = configuredApiKeys(c);
+json armSetup(const std::string& arm, const executive::AonavConfig& c, const executive::SecretLookup& secrets) {
+  const std::vector<std::string> keys = configuredApiKeys(c, secrets);
   // The prompt keys' values ("builtin" or a file) are in the effective YAML; their texts in the config.
   const YAML::Node prompts = YAML::Load(c.effective_yaml)["llm"]["prompts"];
   const std::vector<std::pair<std::string, const std::string*>> texts = {
@@ -79,7 +79,8 @@ json armSetup(const std::string& arm, const executive::AonavConfig& c) {
 }  // namespace
 
 json runSetup(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
-              const sim::EpisodeSet& set, const std::string& episodes_option, const std::string& out) {
+              const sim::EpisodeSet& set, const std::string& episodes_option, const std::string& out,
+              const executive::SecretLookup& secrets) {
   const bool generated = episodes_option.empty();
   const std::string episode_file =
       generated ? (std::filesystem::path(out) / "episodes.json.gz").string() : episodes_option;
@@ -89,7 +90,7 @@ json runSetup(const std::vector<std::pair<std::string, const executive::AonavCon
   std::string scene;
   std::uint64_t max_bytes = sim::kDefaultMaxEpisodeFileBytes;
   for (const auto& [arm, config] : arms) {
-    arms_json[arm] = armSetup(arm, *config);
+    arms_json[arm] = armSetup(arm, *config, secrets);
     scene = config->scene;
     max_bytes = config->max_episode_file_bytes;
   }
@@ -311,8 +312,8 @@ json withoutTextKeys(json config) {
 
 }  // namespace
 
-json configSetup(const executive::AonavConfig& config) {
-  json flat = configSetupOfYaml(redactedConfigYaml(config), "the effective configuration");
+json configSetup(const executive::AonavConfig& config, const executive::SecretLookup& secrets) {
+  json flat = configSetupOfYaml(redactedConfigYaml(config, secrets), "the effective configuration");
   const std::vector<std::pair<std::string, const std::string*>> texts = {
       {"llm.prompts.low_system", &config.prompts.low_system},   {"llm.prompts.low_user", &config.prompts.low_user},
       {"llm.prompts.high_system", &config.prompts.high_system}, {"llm.prompts.high_user", &config.prompts.high_user},
@@ -365,166 +366,214 @@ RunFolderSetup::RowSetup RunFolderSetup::setupOf(const sim::Episode& e, const st
   return row;
 }
 
-RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set,
-                               const std::vector<const sim::Episode*>& mine, const std::string& out,
-                               const std::vector<json>& rows, bool resume_other_build)
-    : out_(out), config_(configSetup(config)), config_sha256_(llm::sha256Hex(config_.dump())) {
-  std::map<std::string, std::string> file_sha256;  // scene file -> SHA-256 (each hashed once)
-  // The scene part of an episode's setup. A file that cannot be hashed gets its reason instead: its
-  // episodes fail to load it and get error rows, as before.
-  auto setupNow = [&](const sim::Episode& e) {
-    const SceneSource source = sceneSourceFor(e.scene_id, config);
-    std::string sha256 = source.source;  // builtin:K: generated, no file
-    if (!sim::parseBuiltinScene(source.source)) {
-      auto it = file_sha256.find(source.source);
-      if (it == file_sha256.end()) {
-        std::string value;
-        try {
-          value = sha256OfFile(source.source, source.load.max_file_bytes, "sim.max_mesh_bytes");
-        } catch (const InvalidArgument& x) {
-          value = std::string("unreadable: ") + x.what();
-        }
-        it = file_sha256.emplace(source.source, value).first;
+RunFolderSetup::RowSetup RunFolderSetup::setupNow(const sim::Episode& e, const executive::AonavConfig& config,
+                                                  std::map<std::string, std::string>& file_sha256) const {
+  const SceneSource source = sceneSourceFor(e.scene_id, config);
+  std::string sha256 = source.source;  // builtin:K: generated, no file
+  if (!sim::parseBuiltinScene(source.source)) {
+    auto it = file_sha256.find(source.source);
+    if (it == file_sha256.end()) {
+      std::string value;
+      try {
+        value = sha256OfFile(source.source, source.load.max_file_bytes, "sim.max_mesh_bytes");
+      } catch (const InvalidArgument& x) {
+        value = std::string("unreadable: ") + x.what();
       }
-      sha256 = it->second;
+      it = file_sha256.emplace(source.source, value).first;
     }
-    return setupOf(e, source.source, sha256, sim::sceneFrameOf(source.source, source.load));
-  };
-  for (const sim::Episode* e : mine) by_episode_.emplace(e->episode_id, setupNow(*e));
+    sha256 = it->second;
+  }
+  return setupOf(e, source.source, sha256, sim::sceneFrameOf(source.source, source.load));
+}
 
-  const std::string setup_file = (std::filesystem::path(out) / kSetupFile).string();
-  const std::string config_file = (std::filesystem::path(out) / "config.yaml").string();
-  json saved;  // read when a row needs it
-  std::set<std::string> one_sided;  // keys of one side only: another aonav build's, not differences
-  std::optional<std::vector<std::string>> config_yaml_differences;
-  bool config_yaml_missing = false;
-  auto configYamlDifferences = [&]() -> const std::vector<std::string>& {
-    if (!config_yaml_differences) {
+// The comparison of a folder's rows with the setups they would have now: each row's differences,
+// the builds they were made by, and at the end the notes on stderr and the refusal.
+class RunFolderSetup::RowComparison {
+ public:
+  RowComparison(const RunFolderSetup& now, const executive::AonavConfig& config,
+                std::map<std::string, std::string>& file_sha256, bool resume_other_build)
+      : now_(now),
+        config_(config),
+        file_sha256_(file_sha256),
+        resume_other_build_(resume_other_build),
+        setup_file_((std::filesystem::path(now.out_) / kSetupFile).string()),
+        config_file_((std::filesystem::path(now.out_) / "config.yaml").string()),
+        this_build_(aonavVersion()) {}
+
+  void compare(const json& row, const sim::Episode& e) {
+    const std::string id = row["episode_id"].get<std::string>();
+    std::vector<std::string> found =
+        row.contains("setup_sha256") ? differencesOfRow(row, e, id) : differencesOfRowBeforeSetups();
+    if (found.empty()) return;
+    differences_.insert(found.begin(), found.end());
+    differing_rows_.push_back("episode " + id + " arm " + row["arm"].get<std::string>());
+  }
+
+  // The notes on stderr (rows of other builds accepted, rows unchecked, one-sided keys), then the
+  // refusal when a row differs.
+  void finish() const {
+    const std::string& out = now_.out_;
+    if (other_build_rows_ > 0 && resume_other_build_) {
+      std::string builds;
+      for (const std::string& b : other_builds_) builds += (builds.empty() ? "" : ", ") + b;
+      std::cerr << "aonav: " << out << ": " << other_build_rows_ << " result row(s) were made by another aonav build ("
+                << shortPrefix(builds, 300) << ") than this one (" << this_build_
+                << "); resumed as --resume-other-build asks: a behaviour change without a configuration key is not "
+                   "detected\n";
+    }
+    if (unchecked_rows_ > 0 && resume_other_build_) {
+      std::cerr << "aonav: " << out << ": " << unchecked_rows_ << " result row(s) have no setup_sha256 and there is no "
+                << config_file_ << ": their configuration is not checked (--resume-other-build)\n";
+    }
+    if (!one_sided_.empty()) {
+      std::string keys;
+      for (const std::string& k : one_sided_) keys += (keys.empty() ? "" : ", ") + k;
+      std::cerr << "aonav: " << out << ": configuration keys of only the rows' setup or only this run's (another aonav "
+                << "build's, at their defaults; not compared): " << shortPrefix(keys, 400) << "\n";
+    }
+    if (!differing_rows_.empty()) throwDiffering();
+  }
+
+ private:
+  const std::vector<std::string>& configYamlDifferences() {
+    if (!config_yaml_differences_) {
       std::error_code error;
-      config_yaml_differences.emplace();
-      if (std::filesystem::exists(config_file, error)) {
-        *config_yaml_differences = setupDifferences(
-            configSetupOfYaml(readTextFile(config_file, 1 << 20, "the size of a configuration"), config_file),
-            withoutTextKeys(config_), &one_sided);
+      config_yaml_differences_.emplace();
+      if (std::filesystem::exists(config_file_, error)) {
+        *config_yaml_differences_ = setupDifferences(
+            configSetupOfYaml(readTextFile(config_file_, 1 << 20, "the size of a configuration"), config_file_),
+            withoutTextKeys(now_.config_), &one_sided_);
       } else {
-        config_yaml_missing = true;
+        config_yaml_missing_ = true;
       }
     }
-    return *config_yaml_differences;
-  };
+    return *config_yaml_differences_;
+  }
+
   // Rows of another build: a difference unless --resume-other-build accepts them (then named on
   // stderr). A build is "(before setups)" for a row without setup_sha256 or a setup without it.
-  const std::string this_build = aonavVersion();
-  std::set<std::string> other_builds;
-  size_t other_build_rows = 0;
-  auto otherBuild = [&](const std::string& build, std::vector<std::string>& found) {
-    if (build == this_build) return;
-    ++other_build_rows;
-    other_builds.insert(build);
-    if (!resume_other_build) {
-      found.push_back("aonav build: " + build + " then, " + this_build +
+  void otherBuild(const std::string& build, std::vector<std::string>& found) {
+    if (build == this_build_) return;
+    ++other_build_rows_;
+    other_builds_.insert(build);
+    if (!resume_other_build_) {
+      found.push_back("aonav build: " + build + " then, " + this_build_ +
                       " now (behaviour may differ under the same keys; --resume-other-build accepts it)");
     }
-  };
-  size_t unchecked_rows = 0;  // rows whose configuration nothing in the folder describes
-  std::set<std::string> differences;
-  std::vector<std::string> differing_rows;
-  for (const json& row : rows) {
-    const std::string id = row["episode_id"].get<std::string>();
-    const sim::Episode* e = set.find(id);
-    if (e == nullptr) continue;  // another episode set's row: named and left out of the summary
-    std::vector<std::string> found;
-    if (!row.contains("setup_sha256")) {
-      found = configYamlDifferences();  // a row from before setups: only its configuration is known
-      otherBuild("(before setups)", found);
-      if (config_yaml_missing) {
-        ++unchecked_rows;
-        if (!resume_other_build) {
-          found.push_back("the row's configuration: it has no setup_sha256 and there is no " + config_file +
-                          " to compare it with (--resume-other-build accepts it unchecked)");
-        }
+  }
+
+  // A row from before setups: only its configuration is known.
+  std::vector<std::string> differencesOfRowBeforeSetups() {
+    std::vector<std::string> found = configYamlDifferences();
+    otherBuild("(before setups)", found);
+    if (config_yaml_missing_) {
+      ++unchecked_rows_;
+      if (!resume_other_build_) {
+        found.push_back("the row's configuration: it has no setup_sha256 and there is no " + config_file_ +
+                        " to compare it with (--resume-other-build accepts it unchecked)");
       }
+    }
+    return found;
+  }
+
+  std::vector<std::string> differencesOfRow(const json& row, const sim::Episode& e, const std::string& id) {
+    // The setup the row would have now. A scene that no longer resolves (its mesh removed after
+    // its episodes ran) leaves the row's scene part unknown: the rest is still compared.
+    std::optional<RowSetup> now;
+    if (const auto it = now_.by_episode_.find(id); it != now_.by_episode_.end()) {
+      now = it->second;
     } else {
-      // The setup the row would have now. A scene that no longer resolves (its mesh removed after
-      // its episodes ran) leaves the row's scene part unknown: the rest is still compared.
-      std::optional<RowSetup> now;
-      if (const auto it = by_episode_.find(id); it != by_episode_.end()) {
-        now = it->second;
-      } else {
-        try {
-          now = setupNow(*e);
-        } catch (const InvalidArgument&) {
-          now.reset();
-        }
-      }
-      const std::string hash = row["setup_sha256"].get<std::string>();
-      if (now && hash == now->hash) continue;
-      if (saved.is_null()) saved = readSetupFile(setup_file);
-      const json before = saved["rows"].value(hash, json());
-      if (!before.is_object()) {
-        found = configYamlDifferences();
-        found.push_back("setup_sha256 " + hash.substr(0, 16) + "... of the row is not in " + setup_file);
-      } else {
-        const json before_config = saved["configs"].value(before.value("config_sha256", ""), json());
-        found = before_config.is_object() ? setupDifferences(before_config, config_, &one_sided) : configYamlDifferences();
-        otherBuild(before.contains("aonav_version") && before["aonav_version"].is_string()
-                       ? before["aonav_version"].get<std::string>()
-                       : std::string("(before setups)"),
-                   found);
-        const std::string scene = "scene " + shortPrefix(e->scene_id, 120);
-        const std::string episode = "episode " + id + " (its record in the episode file)";
-        json a = {{episode, before.value("episode_sha256", json())}};
-        json b = {{episode, episodeSha256(*e)}};
-        if (now) {
-          a[scene + " (its file's SHA-256)"] = before.value("scene_sha256", json());
-          a[scene + " scale"] = before.value("scale", json());
-          a[scene + " up"] = before.value("up", json());
-          b[scene + " (its file's SHA-256)"] = now->parts["scene_sha256"];
-          b[scene + " scale"] = now->parts["scale"];
-          b[scene + " up"] = now->parts["up"];
-        }
-        for (std::string& d : setupDifferences(a, b)) found.push_back(std::move(d));
+      try {
+        now = now_.setupNow(e, config_, file_sha256_);
+      } catch (const InvalidArgument&) {
+        now.reset();
       }
     }
-    if (found.empty()) continue;
-    differences.insert(found.begin(), found.end());
-    differing_rows.push_back("episode " + id + " arm " + row["arm"].get<std::string>());
-  }
-  if (other_build_rows > 0 && resume_other_build) {
-    std::string builds;
-    for (const std::string& b : other_builds) builds += (builds.empty() ? "" : ", ") + b;
-    std::cerr << "aonav: " << out << ": " << other_build_rows << " result row(s) were made by another aonav build ("
-              << shortPrefix(builds, 300) << ") than this one (" << this_build
-              << "); resumed as --resume-other-build asks: a behaviour change without a configuration key is not "
-                 "detected\n";
-  }
-  if (unchecked_rows > 0 && resume_other_build) {
-    std::cerr << "aonav: " << out << ": " << unchecked_rows << " result row(s) have no setup_sha256 and there is no "
-              << config_file << ": their configuration is not checked (--resume-other-build)\n";
-  }
-  if (!one_sided.empty()) {
-    std::string keys;
-    for (const std::string& k : one_sided) keys += (keys.empty() ? "" : ", ") + k;
-    std::cerr << "aonav: " << out << ": configuration keys of only the rows' setup or only this run's (another aonav "
-              << "build's, at their defaults; not compared): " << shortPrefix(keys, 400) << "\n";
-  }
-  if (differing_rows.empty()) return;
-  std::string named;
-  size_t k = 0;
-  for (const std::string& d : differences) {
-    if (k++ == 12) {
-      named += "; and " + std::to_string(differences.size() - 12) + " more";
-      break;
+    const std::string hash = row["setup_sha256"].get<std::string>();
+    if (now && hash == now->hash) return {};
+    if (saved_.is_null()) saved_ = readSetupFile(setup_file_);
+    const json before = saved_["rows"].value(hash, json());
+    std::vector<std::string> found;
+    if (!before.is_object()) {
+      found = configYamlDifferences();
+      found.push_back("setup_sha256 " + hash.substr(0, 16) + "... of the row is not in " + setup_file_);
+      return found;
     }
-    named += (named.empty() ? "" : "; ") + d;
+    const json before_config = saved_["configs"].value(before.value("config_sha256", ""), json());
+    found = before_config.is_object() ? setupDifferences(before_config, now_.config_, &one_sided_)
+                                      : configYamlDifferences();
+    otherBuild(before.contains("aonav_version") && before["aonav_version"].is_string()
+                   ? before["aonav_version"].get<std::string>()
+                   : std::string("(before setups)"),
+               found);
+    const std::string scene = "scene " + shortPrefix(e.scene_id, 120);
+    const std::string episode = "episode " + id + " (its record in the episode file)";
+    json a = {{episode, before.value("episode_sha256", json())}};
+    json b = {{episode, episodeSha256(e)}};
+    if (now) {
+      a[scene + " (its file's SHA-256)"] = before.value("scene_sha256", json());
+      a[scene + " scale"] = before.value("scale", json());
+      a[scene + " up"] = before.value("up", json());
+      b[scene + " (its file's SHA-256)"] = now->parts["scene_sha256"];
+      b[scene + " scale"] = now->parts["scale"];
+      b[scene + " up"] = now->parts["up"];
+    }
+    for (std::string& d : setupDifferences(a, b)) found.push_back(std::move(d));
+    return found;
   }
-  std::string which;
-  for (size_t i = 0; i < differing_rows.size() && i < 3; ++i) which += (i ? ", " : "") + differing_rows[i];
-  if (differing_rows.size() > 3) which += ", ...";
-  throw InvalidArgument(out + ": " + std::to_string(differing_rows.size()) + " of its result rows (" + which +
-                        ") were made with another setup than this run's: " + named +
-                        ". A resume keeps the setup its rows were made with: rerun with that setup (" + config_file +
-                        ", " + setup_file + "), or give another --out for the new one; nothing was written");
+
+  [[noreturn]] void throwDiffering() const {
+    std::string named;
+    size_t k = 0;
+    for (const std::string& d : differences_) {
+      if (k++ == 12) {
+        named += "; and " + std::to_string(differences_.size() - 12) + " more";
+        break;
+      }
+      named += (named.empty() ? "" : "; ") + d;
+    }
+    std::string which;
+    for (size_t i = 0; i < differing_rows_.size() && i < 3; ++i) which += (i ? ", " : "") + differing_rows_[i];
+    if (differing_rows_.size() > 3) which += ", ...";
+    throw InvalidArgument(now_.out_ + ": " + std::to_string(differing_rows_.size()) + " of its result rows (" + which +
+                          ") were made with another setup than this run's: " + named +
+                          ". A resume keeps the setup its rows were made with: rerun with that setup (" + config_file_ +
+                          ", " + setup_file_ + "), or give another --out for the new one; nothing was written");
+  }
+
+  const RunFolderSetup& now_;
+  const executive::AonavConfig& config_;
+  std::map<std::string, std::string>& file_sha256_;
+  const bool resume_other_build_;
+  const std::string setup_file_;
+  const std::string config_file_;
+  const std::string this_build_;
+  json saved_;                      // setup.json, read when a row needs it
+  std::set<std::string> one_sided_;  // keys of one side only: another aonav build's, not differences
+  std::optional<std::vector<std::string>> config_yaml_differences_;
+  bool config_yaml_missing_ = false;
+  std::set<std::string> other_builds_;
+  size_t other_build_rows_ = 0;
+  size_t unchecked_rows_ = 0;  // rows whose configuration nothing in the folder describes
+  std::set<std::string> differences_;
+  std::vector<std::string> differing_rows_;
+};
+
+RunFolderSetup::RunFolderSetup(const executive::AonavConfig& config, const executive::SecretLookup& secrets,
+                               const sim::EpisodeSet& set, const std::vector<const sim::Episode*>& mine,
+                               const std::string& out, const std::vector<json>& rows, bool resume_other_build)
+    : out_(out), config_(configSetup(config, secrets)), config_sha256_(llm::sha256Hex(config_.dump())) {
+  // The scene part of an episode's setup, each scene file hashed once. A file that cannot be hashed
+  // gets its reason instead: its episodes fail to load it and get error rows, as before.
+  std::map<std::string, std::string> file_sha256;
+  for (const sim::Episode* e : mine) by_episode_.emplace(e->episode_id, setupNow(*e, config, file_sha256));
+  RowComparison comparison(*this, config, file_sha256, resume_other_build);
+  for (const json& row : rows) {
+    const sim::Episode* e = set.find(row["episode_id"].get<std::string>());
+    if (e == nullptr) continue;  // another episode set's row: named and left out of the summary
+    comparison.compare(row, *e);
+  }
+  comparison.finish();
 }
 
 const std::string& RunFolderSetup::hashOf(const sim::Episode& episode) const {
@@ -610,4 +659,4 @@ void RunFolderSetup::write() const {
   writeSetupFile(doc, out_);
 }
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "interval_text.hpp"
+#include "aonav/evaluation/interval_text.hpp"
 
 #include <iomanip>
 #include <sstream>
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 bool spansZero(double low, double high) { return low <= 0.0 && high >= 0.0; }
 
@@ -15,4 +15,4 @@ std::string intervalMarkdown(double mean, double low, double high) {
   return out.str();
 }
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

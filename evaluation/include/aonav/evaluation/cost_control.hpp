@@ -10,7 +10,7 @@
 #include "aonav/executive/config.hpp"
 #include "aonav/sim/episode.hpp"
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 /// Approximate tokens of one image of `side` x `side` pixels: 85 + 170 per 512-pixel tile (OpenAI's
 /// high-detail tile count without its rescaling; Gemini 1.5 counts 258 per small image). A stated
@@ -58,4 +58,4 @@ class CostBudget {
   bool stopped_ = false;
 };
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

@@ -11,7 +11,7 @@
 #include "aonav/executive/navigation.hpp"
 #include "aonav/sim/episode.hpp"
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 /// One decision of `outcome` as a line of decisions.jsonl: episode id, arm, decision index, the
 /// robot's pose, every candidate (markers, pixels, raw waypoints in W, the validator's verdict, the
@@ -62,4 +62,4 @@ nlohmann::json mergeEpisodeRecords(
     const std::vector<std::pair<std::string, std::set<std::pair<std::string, std::string>>>>& taken,
     const std::string& out);
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

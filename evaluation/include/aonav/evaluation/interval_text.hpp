@@ -3,7 +3,7 @@
 
 #include <string>
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 /// True when the interval [low, high] holds 0: the paired difference is not told apart from none.
 bool spansZero(double low, double high);
@@ -12,4 +12,4 @@ bool spansZero(double low, double high);
 /// " (spans 0)" when spansZero(low, high).
 std::string intervalMarkdown(double mean, double low, double high);
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

@@ -10,10 +10,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aonav/executive/components.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/sim/episode.hpp"
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 /// The version aonav was built from: `git describe --always --dirty --tags` when it was built,
 /// "unknown" outside a git checkout.
@@ -25,9 +26,11 @@ const char* aonavVersion();
 /// (low/high provider, and model for model-backed ones), the fallback and the seeds; the scenes;
 /// the episode file with its SHA-256 and episode count. The episode file is `episodes_option` (the
 /// --episodes value) or, when empty, the generated set saved as `out`/episodes.json.gz. Hashes are
-/// SHA-256 (OpenSSL libcrypto), lower-case hex. @throws InvalidArgument when the file cannot be read.
+/// SHA-256 (OpenSSL libcrypto), lower-case hex; `secrets` gives the credentials redacted from the
+/// proposers' base_url. @throws InvalidArgument when the file cannot be read.
 nlohmann::json runSetup(const std::vector<std::pair<std::string, const executive::AonavConfig*>>& arms,
-                        const sim::EpisodeSet& set, const std::string& episodes_option, const std::string& out);
+                        const sim::EpisodeSet& set, const std::string& episodes_option, const std::string& out,
+                        const executive::SecretLookup& secrets);
 
 /// A Markdown section ("## Setup") of a runSetup() document, for summary.md.
 std::string setupMarkdown(const nlohmann::json& setup);
@@ -49,7 +52,7 @@ std::string sha256OfFile(const std::string& file, std::uint64_t max_bytes, const
 /// executive.max_transition_log_bytes, executive.max_tree_nodes) and the paths whose contents are
 /// held otherwise (llm.prompts.*, executive.tree: their texts' hashes; sim.scene, sim.scenes_dir:
 /// each row's scene file hash; llm.cassette.path: a cache of answers).
-nlohmann::json configSetup(const executive::AonavConfig& config);
+nlohmann::json configSetup(const executive::AonavConfig& config, const executive::SecretLookup& secrets);
 /// configSetup's keys from an effective YAML alone (a config.yaml written before rows had setups;
 /// no "text of" keys). @throws InvalidArgument naming `where` when it is not YAML.
 nlohmann::json configSetupOfYaml(const std::string& yaml, const std::string& where);
@@ -93,7 +96,7 @@ class RunFolderSetup {
   /// @throws InvalidArgument (nothing written) naming the folder, how many rows differ and every
   /// key that differs, when any does; or, as runArm would, an episode of `mine` whose scene does
   /// not resolve.
-  RunFolderSetup(const executive::AonavConfig& config, const sim::EpisodeSet& set,
+  RunFolderSetup(const executive::AonavConfig& config, const executive::SecretLookup& secrets, const sim::EpisodeSet& set,
                  const std::vector<const sim::Episode*>& mine, const std::string& out,
                  const std::vector<nlohmann::json>& rows, bool resume_other_build = false);
 
@@ -109,6 +112,10 @@ class RunFolderSetup {
   };
   RowSetup setupOf(const sim::Episode& episode, const std::string& scene_file, const std::string& scene_sha256,
                    const sim::SceneFrame& frame) const;
+  /// The setup `episode` would have now under `config`; each scene file is hashed once into `file_sha256`.
+  RowSetup setupNow(const sim::Episode& episode, const executive::AonavConfig& config,
+                    std::map<std::string, std::string>& file_sha256) const;
+  class RowComparison;
 
   std::string out_;
   nlohmann::json config_;
@@ -116,4 +123,4 @@ class RunFolderSetup {
   std::map<std::string, RowSetup> by_episode_;  ///< episode_id -> its setup now
 };
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation
