@@ -163,115 +163,130 @@ namespace {
 
 bool isTrue(const std::string& value) { return value == "true" || value == "1"; }
 
-}  // namespace
-
-std::vector<TreeProblem> BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const std::string& source,
-                                                                    const TreeReadOptions& options) {
-  tinyxml2::XMLDocument doc;
+// The <root> of a parsed document. @throws TreeError for malformed XML or a missing <root>.
+const tinyxml2::XMLElement* documentRoot(tinyxml2::XMLDocument& doc, const std::string& xml, const std::string& source) {
   if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS) {
     throw TreeError(source + ": malformed XML at line " + std::to_string(doc.ErrorLineNum()) + ": " + doc.ErrorStr());
   }
   const tinyxml2::XMLElement* root = doc.FirstChildElement("root");
   if (root == nullptr) throw TreeError(source + ": expected a <root> element");
-  const char* format = root->Attribute("BTCPP_format");
+  return root;
+}
+
+// Whether the document is read as BehaviorTree.CPP v3 (only with accept_v3: BTCPP_format "3" or
+// none). @throws TreeError for a format that is neither that nor "4".
+bool readsAsV3(const tinyxml2::XMLElement& root, const std::string& source, const TreeReadOptions& options) {
+  const char* format = root.Attribute("BTCPP_format");
   const bool v3 = options.accept_v3 && (format == nullptr || std::string(format) == "3");
   if (!v3 && (format == nullptr || std::string(format) != "4")) {
     throw TreeError(source + ": <root BTCPP_format=\"4\"> required (got " + (format ? std::string("\"") + shortPrefix(format) + "\"" : "none") + ")");
   }
-  std::vector<TreeProblem> warnings;
-  std::string tree_id;  // the BehaviorTree being read, for the warnings
-  auto warn = [&](int line, const std::string& id, const std::string& message) {
+  return v3;
+}
+
+// What reading one document says as it goes: its warnings, each with the file, line and the
+// BehaviorTree being read; the bounds on names; BehaviorTree.CPP's v3 to v4 rules
+// (convert_v3_to_v4.py), one warning for each rule applied.
+class TreeDocumentReader {
+ public:
+  TreeDocumentReader(std::string source, bool v3) : source_(std::move(source)), v3_(v3) {}
+
+  bool v3() const { return v3_; }
+  void setTree(const std::string& tree_id) { tree_id_ = tree_id; }
+  std::vector<TreeProblem> takeWarnings() { return std::move(warnings_); }
+
+  void warn(int line, const std::string& id, const std::string& message) {
     TreeProblem w;
-    w.file = source;
+    w.file = source_;
     w.line = line;
-    w.tree = tree_id;
+    w.tree = tree_id_;
     w.id = id;
     w.message = message;
-    warnings.push_back(std::move(w));
-  };
-  if (v3) {
-    warn(root->GetLineNum(), "",
-         std::string(format == nullptr ? "<root> without BTCPP_format" : "<root BTCPP_format=\"3\">") +
-             ": a BehaviorTree.CPP v3 document (as Nav2 Humble and Iron ship their trees), read as v4 with "
-             "BehaviorTree.CPP's v3 to v4 rules");
+    warnings_.push_back(std::move(w));
   }
+
   // Names (element tags, attribute names, IDs and instance names) are bounded, so that no error
   // message or log line quotes a hostile megabyte; port values are quoted by a short prefix.
-  auto bounded = [&](const std::string& text, const char* what, int line) {
-    if (text.size() > kMaxNameBytes) {
-      throw TreeError(source + ", line " + std::to_string(line) + ": " + what + " \"" + shortPrefix(text) +
-                      "\" is longer than " + std::to_string(kMaxNameBytes) + " bytes");
+  std::string bounded(const std::string& text, const char* what, int line) const {
+    if (text.size() > BehaviorTreeFactory::kMaxNameBytes) {
+      throw TreeError(source_ + ", line " + std::to_string(line) + ": " + what + " \"" + shortPrefix(text) +
+                      "\" is longer than " + std::to_string(BehaviorTreeFactory::kMaxNameBytes) + " bytes");
     }
     return text;
-  };
-  // BehaviorTree.CPP's convert_v3_to_v4.py, one warning for each rule applied.
-  auto renamed = [&](Element& e, const char* generic, const std::string& v3_name, const std::string& v4_name) {
-    auto given = e.attributes.find("ID");
-    std::string* name = e.tag == v3_name ? &e.tag
-                        : e.tag == generic && given != e.attributes.end() && given->second == v3_name ? &given->second
-                                                                                                       : nullptr;
-    if (name == nullptr) return;
-    *name = v4_name;
-    warn(e.line, v4_name, v3_name + " (BehaviorTree.CPP v3) is read as " + v4_name + ", its v4 name");
-  };
-  auto upgradeV3 = [&](Element& e) {
-    renamed(e, "Control", "SequenceStar", "SequenceWithMemory");
-    renamed(e, "Decorator", "RetryUntilSuccesful", "RetryUntilSuccessful");
-    if (e.tag == "SubTreePlus") {
-      e.tag = "SubTree";
-      const auto autoremap = e.attributes.find("__autoremap");
+  }
+
+  // The v3 rules applied to one element (its tag and attributes, at `line`).
+  void upgradeV3(std::string& tag, std::map<std::string, std::string>& attributes, int line) {
+    renamed(tag, attributes, line, "Control", "SequenceStar", "SequenceWithMemory");
+    renamed(tag, attributes, line, "Decorator", "RetryUntilSuccesful", "RetryUntilSuccessful");
+    if (tag == "SubTreePlus") {
+      tag = "SubTree";
+      const auto autoremap = attributes.find("__autoremap");
       std::string also;
-      if (autoremap != e.attributes.end()) {
-        e.attributes["_autoremap"] = autoremap->second;
-        e.attributes.erase(autoremap);
+      if (autoremap != attributes.end()) {
+        attributes["_autoremap"] = autoremap->second;
+        attributes.erase(autoremap);
         also = ", its __autoremap as _autoremap";
       }
-      warn(e.line, "SubTree", "SubTreePlus (BehaviorTree.CPP v3) is read as SubTree" + also);
+      warn(line, "SubTree", "SubTreePlus (BehaviorTree.CPP v3) is read as SubTree" + also);
       return;
     }
-    if (e.tag != "SubTree") return;
+    if (tag == "SubTree") attributes = v4SubTreeAttributes(attributes, line);
+  }
+
+ private:
+  void renamed(std::string& tag, std::map<std::string, std::string>& attributes, int line, const char* generic,
+               const std::string& v3_name, const std::string& v4_name) {
+    auto given = attributes.find("ID");
+    std::string* name = tag == v3_name ? &tag
+                        : tag == generic && given != attributes.end() && given->second == v3_name ? &given->second
+                                                                                                   : nullptr;
+    if (name == nullptr) return;
+    *name = v4_name;
+    warn(line, v4_name, v3_name + " (BehaviorTree.CPP v3) is read as " + v4_name + ", its v4 name");
+  }
+
+  // A v3 SubTree's attributes as v4 reads them: a port "key" is "{key}", __shared_blackboard is
+  // _autoremap (or dropped).
+  std::map<std::string, std::string> v4SubTreeAttributes(const std::map<std::string, std::string>& given, int line) {
     std::map<std::string, std::string> attributes;
-    for (const auto& [key, value] : e.attributes) {
+    for (const auto& [key, value] : given) {
       if (key == "ID" || key == "name" || internal::isBlackboardRef(value) ||
           (key.rfind('_', 0) == 0 && key != "__shared_blackboard")) {
         attributes[key] = value;
       } else if (key == "__shared_blackboard") {
         if (isTrue(value)) attributes["_autoremap"] = "true";
-        warn(e.line, "SubTree",
+        warn(line, "SubTree",
              "__shared_blackboard=\"" + shortPrefix(value) + "\" (BehaviorTree.CPP v3) is read as " +
                  (isTrue(value) ? "_autoremap=\"true\": v4 remaps the ports of the same name instead of sharing the "
                                   "whole blackboard, so behaviour may differ"
                                 : std::string("a SubTree of its own blackboard (v4's default)")));
       } else {
         attributes[key] = "{" + value + "}";
-        warn(e.line, "SubTree",
+        warn(line, "SubTree",
              "SubTree port " + key + "=\"" + shortPrefix(value) + "\": a v3 SubTree remaps a port to the blackboard key "
              "it names, read as " + key + "=\"{" + shortPrefix(value) + "}\"");
       }
     }
-    e.attributes = std::move(attributes);
-  };
-  std::function<Element(const tinyxml2::XMLElement*)> convert = [&](const tinyxml2::XMLElement* e) {
-    Element out;
-    out.line = e->GetLineNum();
-    out.tag = bounded(e->Name(), "element name", out.line);
-    for (const tinyxml2::XMLAttribute* a = e->FirstAttribute(); a != nullptr; a = a->Next()) {
-      const std::string name = bounded(a->Name(), "attribute name", out.line);
-      out.attributes[name] = name == "ID" || name == "name" ? bounded(a->Value(), "node ID or name", out.line) : a->Value();
-    }
-    if (v3) upgradeV3(out);
-    for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c != nullptr; c = c->NextSiblingElement()) {
-      out.children.push_back(convert(c));
-    }
-    return out;
-  };
-  // Two trees of one ID: the second would silently replace the first (BehaviorTree.CPP refuses it).
+    return attributes;
+  }
+
+  const std::string source_;
+  const bool v3_;
+  std::string tree_id_;  // the BehaviorTree being read, for the warnings
+  std::vector<TreeProblem> warnings_;
+};
+
+// Two trees of one ID: the second would silently replace the first (BehaviorTree.CPP refuses it).
+// @throws TreeLoadError at the second; TreeError for an ID longer than kMaxNameBytes.
+void refuseRepeatedTreeIds(const tinyxml2::XMLElement& root, const std::string& source,
+                           const TreeDocumentReader& reader) {
   std::map<std::string, int> defined_at;
-  for (const tinyxml2::XMLElement* t = root->FirstChildElement("BehaviorTree"); t != nullptr;
+  for (const tinyxml2::XMLElement* t = root.FirstChildElement("BehaviorTree"); t != nullptr;
        t = t->NextSiblingElement("BehaviorTree")) {
     const char* id = t->Attribute("ID");
-    if (id == nullptr) continue;  // refused below
-    const auto [first, inserted] = defined_at.emplace(bounded(id, "BehaviorTree ID", t->GetLineNum()), t->GetLineNum());
+    if (id == nullptr) continue;  // refused when the trees are read
+    const auto [first, inserted] = defined_at.emplace(reader.bounded(id, "BehaviorTree ID", t->GetLineNum()), t->GetLineNum());
     if (!inserted) {
       TreeProblem p;
       p.file = source;
@@ -282,17 +297,49 @@ std::vector<TreeProblem> BehaviorTreeFactory::registerTreesFromText(const std::s
       throw TreeLoadError(std::move(p));
     }
   }
+}
+
+}  // namespace
+
+std::vector<TreeProblem> BehaviorTreeFactory::registerTreesFromText(const std::string& xml, const std::string& source,
+                                                                    const TreeReadOptions& options) {
+  tinyxml2::XMLDocument doc;
+  const tinyxml2::XMLElement* root = documentRoot(doc, xml, source);
+  TreeDocumentReader reader(source, readsAsV3(*root, source, options));
+  if (reader.v3()) {
+    const char* format = root->Attribute("BTCPP_format");
+    reader.warn(root->GetLineNum(), "",
+                std::string(format == nullptr ? "<root> without BTCPP_format" : "<root BTCPP_format=\"3\">") +
+                    ": a BehaviorTree.CPP v3 document (as Nav2 Humble and Iron ship their trees), read as v4 with "
+                    "BehaviorTree.CPP's v3 to v4 rules");
+  }
+  std::function<Element(const tinyxml2::XMLElement*)> convert = [&](const tinyxml2::XMLElement* e) {
+    Element out;
+    out.line = e->GetLineNum();
+    out.tag = reader.bounded(e->Name(), "element name", out.line);
+    for (const tinyxml2::XMLAttribute* a = e->FirstAttribute(); a != nullptr; a = a->Next()) {
+      const std::string name = reader.bounded(a->Name(), "attribute name", out.line);
+      out.attributes[name] =
+          name == "ID" || name == "name" ? reader.bounded(a->Value(), "node ID or name", out.line) : a->Value();
+    }
+    if (reader.v3()) reader.upgradeV3(out.tag, out.attributes, out.line);
+    for (const tinyxml2::XMLElement* c = e->FirstChildElement(); c != nullptr; c = c->NextSiblingElement()) {
+      out.children.push_back(convert(c));
+    }
+    return out;
+  };
+  refuseRepeatedTreeIds(*root, source, reader);
   std::string first;
   for (const tinyxml2::XMLElement* t = root->FirstChildElement("BehaviorTree"); t != nullptr;
        t = t->NextSiblingElement("BehaviorTree")) {
     const char* id = t->Attribute("ID");
     if (id == nullptr) throw TreeError(source + ":" + std::to_string(t->GetLineNum()) + ": <BehaviorTree> without ID");
-    bounded(id, "BehaviorTree ID", t->GetLineNum());
+    reader.bounded(id, "BehaviorTree ID", t->GetLineNum());
     const tinyxml2::XMLElement* body = t->FirstChildElement();
     if (body == nullptr || body->NextSiblingElement() != nullptr) {
       throw TreeError(source + ":" + std::to_string(t->GetLineNum()) + ": BehaviorTree \"" + id + "\" must have exactly one root node");
     }
-    tree_id = id;
+    reader.setTree(id);
     trees_[id] = std::make_shared<Element>(convert(body));
     sources_[id] = source;
     if (first.empty()) first = id;
@@ -300,7 +347,7 @@ std::vector<TreeProblem> BehaviorTreeFactory::registerTreesFromText(const std::s
   if (first.empty()) throw TreeError(source + ": no <BehaviorTree> in the document");
   const char* main = root->Attribute("main_tree_to_execute");
   main_tree_ = main != nullptr ? main : first;
-  return warnings;
+  return reader.takeWarnings();
 }
 
 std::vector<std::string> BehaviorTreeFactory::registeredTrees() const {
