@@ -34,6 +34,24 @@ void sideStrip(const Eigen::Vector2d& c, const Eigen::Vector2d& h, Side side, do
     case Side::kMinusY: hi.y() = lo.y() + depth; break;
   }
 }
+// An upright board along one side of a block: a sofa's back, a bed's headboard.
+struct Board {
+  Side side;
+  double depth;  // m, into the block's footprint
+  double top;    // m, its top above the floor (it stands on the block)
+  std::array<std::uint8_t, 3> colour;
+};
+
+// A block `height` high over the footprint `centre` +- `half`, with `board` standing on it.
+void addBlockWithBoard(BoxScene& scene, const std::string& category, const std::string& room,
+                       const Eigen::Vector2d& centre, const Eigen::Vector2d& half, double height,
+                       const Board& board) {
+  const int id = scene.addObject(category, room, categoryColour(category));
+  scene.addPart(id, lift(centre - half, 0.0), lift(centre + half, height));
+  Eigen::Vector2d lo, hi;
+  sideStrip(centre, half, board.side, board.depth, lo, hi);
+  scene.addPart(id, lift(lo, height), lift(hi, board.top), board.colour);
+}
 }  // namespace
 
 void addTable(BoxScene& scene, const std::string& room, const Eigen::Vector2d& centre,
@@ -69,20 +87,12 @@ void addChair(BoxScene& scene, const std::string& room, const Eigen::Vector2d& c
 
 void addSofa(BoxScene& scene, const std::string& room, const Eigen::Vector2d& centre,
              const Eigen::Vector2d& half, Side back) {
-  const int id = scene.addObject("sofa", room, categoryColour("sofa"));
-  scene.addPart(id, lift(centre - half, 0.0), lift(centre + half, 0.45));
-  Eigen::Vector2d lo, hi;
-  sideStrip(centre, half, back, 0.2, lo, hi);
-  scene.addPart(id, lift(lo, 0.45), lift(hi, 0.85), {150, 30, 40});
+  addBlockWithBoard(scene, "sofa", room, centre, half, 0.45, Board{back, 0.2, 0.85, {150, 30, 40}});
 }
 
 void addBed(BoxScene& scene, const std::string& room, const Eigen::Vector2d& centre,
             const Eigen::Vector2d& half, Side head) {
-  const int id = scene.addObject("bed", room, categoryColour("bed"));
-  scene.addPart(id, lift(centre - half, 0.0), lift(centre + half, 0.5));
-  Eigen::Vector2d lo, hi;
-  sideStrip(centre, half, head, 0.06, lo, hi);
-  scene.addPart(id, lift(lo, 0.5), lift(hi, 1.0), {110, 70, 40});
+  addBlockWithBoard(scene, "bed", room, centre, half, 0.5, Board{head, 0.06, 1.0, {110, 70, 40}});
 }
 
 void addPlant(BoxScene& scene, const std::string& room, const Eigen::Vector2d& centre) {
