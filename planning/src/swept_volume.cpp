@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "swept_volume.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/cylinder.h>
+
+#include "aonav/common/geometry.hpp"
+#include "octree_key_walk.hpp"
+
+namespace aonav::planning::internal {
+
+bool SweptVolume::blocked(const Eigen::Vector3d& a, const Eigen::Vector3d& b, SegmentStatus* status) const {
+  const std::vector<SweepPiece> all = pieces(a, b);
+  for (const SweepPiece& piece : all) {
+    if (pieceCollides(piece)) {
+      if (status != nullptr) *status = SegmentStatus::kCollision;
+      return true;
+    }
+  }
+  for (const SweepPiece& piece : all) {
+    if (unknown_.pieceEntersForbidden(piece)) {
+      if (status != nullptr) *status = SegmentStatus::kUnknown;
+      return true;
+    }
+  }
+  return false;
+}
+
+double SweptVolume::freeFraction(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+  auto blocked_at = [&](double t) { return blocked(a, a + (b - a) * t, nullptr); };
+  if (!blocked_at(1.0)) return 1.0;
+  if (blocked_at(0.0)) return 0.0;
+  // The sweep over [0, t] grows with t, so "blocked" is monotone: bisect for its onset.
+  double lo = 0.0;
+  double hi = 1.0;
+  const double length = (b - a).norm();
+  while ((hi - lo) * length > params_.first_hit_tolerance) {
+    const double mid = 0.5 * (lo + hi);
+    (blocked_at(mid) ? hi : lo) = mid;
+  }
+  return lo;
+}
+
+// The pieces the sweep a -> b is checked in. The foot's heights (stand) are taken at samples at
+// most a voxel apart, each looking at the 3 x 3 columns around it, so that the body follows the
+// observed floor under every foot column the centre crosses (a step down from a platform puts it on the lower floor at once, with its
+// footprint still over the platform's edge); a piece between two samples covers both samples'
+// heights. Consecutive pieces are merged while the merged height range grows by at most
+// max_piece_rise over the widest of its samples' own ranges: a level floor is one piece, a ramp
+// pieces of max_piece_rise, a step a piece of its own.
+std::vector<SweepPiece> SweptVolume::pieces(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
+  const double length = (b - a).head<2>().norm();
+  const int n = std::max(1, static_cast<int>(std::ceil(length / res_)));
+  std::vector<FootRange> ranges(static_cast<size_t>(n) + 1);
+  for (int k = 0; k <= n; ++k) ranges[static_cast<size_t>(k)] = floor_.stand(a + (b - a) * (static_cast<double>(k) / n));
+  std::vector<SweepPiece> out;
+  auto at = [&](int k) { return Eigen::Vector2d((a + (b - a) * (static_cast<double>(k) / n)).head<2>()); };
+  int start = 0;
+  double lo = std::min(ranges[0].lo, ranges[1].lo);
+  double hi = std::max(ranges[0].hi, ranges[1].hi);
+  double widest = std::max(ranges[0].hi - ranges[0].lo, ranges[1].hi - ranges[1].lo);
+  auto close = [&](int end) {
+    out.push_back({at(start), at(end), lo + params_.robot.checkedBottom(),
+                      hi + params_.robot.checkedTop() + kContactMargin});
+  };
+  for (int k = 1; k < n; ++k) {
+    const FootRange& next = ranges[static_cast<size_t>(k) + 1];
+    const double merged_lo = std::min(lo, next.lo);
+    const double merged_hi = std::max(hi, next.hi);
+    const double merged_widest = std::max(widest, next.hi - next.lo);
+    if (merged_hi - merged_lo - merged_widest <= params_.max_piece_rise + 1e-12) {
+      lo = merged_lo;
+      hi = merged_hi;
+      widest = merged_widest;
+      continue;
+    }
+    close(k);
+    start = k;
+    const FootRange& here = ranges[static_cast<size_t>(k)];
+    lo = std::min(here.lo, next.lo);
+    hi = std::max(here.hi, next.hi);
+    widest = std::max(here.hi - here.lo, next.hi - next.lo);
+  }
+  close(n);
+  return out;
+}
+
+// The piece's volume touches an occupied voxel (FCL against the octree) and, with sub-voxel
+// evidence, the box of returns of one of the voxels it touches (a voxel without a box counts whole).
+bool SweptVolume::pieceCollides(const SweepPiece& piece) const {
+  if (!pieceTouchesOccupiedVoxel(piece)) return false;
+  return evidence_ == nullptr || pieceTouchesEvidence(piece);
+}
+
+// A vertical cylinder swept along a straight horizontal segment is a box plus a cylinder at each end.
+bool SweptVolume::pieceTouchesOccupiedVoxel(const SweepPiece& piece) const {
+  const double radius = params_.robot.checkedRadius() + kContactMargin;
+  const double h = piece.z_hi - piece.z_lo;
+  const double zc = 0.5 * (piece.z_lo + piece.z_hi);
+  const fcl::Cylinderd cylinder(radius, h);
+  Transform X = Transform::Identity();
+  X.translation() = Eigen::Vector3d(piece.a.x(), piece.a.y(), zc);
+  if (collides(fcl_tree_, cylinder, X, calls_)) return true;
+  const Eigen::Vector2d d = piece.b - piece.a;
+  const double length = d.norm();
+  if (length < 1e-9) return false;
+  X.translation() = Eigen::Vector3d(piece.b.x(), piece.b.y(), zc);
+  if (collides(fcl_tree_, cylinder, X, calls_)) return true;
+  const fcl::Boxd box(length, 2.0 * radius, h);
+  const Eigen::Vector2d mid = 0.5 * (piece.a + piece.b);
+  X.linear() = Eigen::AngleAxisd(std::atan2(d.y(), d.x()), Eigen::Vector3d::UnitZ()).matrix();
+  X.translation() = Eigen::Vector3d(mid.x(), mid.y(), zc);
+  return collides(fcl_tree_, box, X, calls_);
+}
+
+// Every occupied voxel the piece's bounding box reaches, each taken as its evidence box (or whole
+// without one), against the exact swept volume (the 2D segment grown by the checked radius over
+// [z_lo, z_hi]). Fails closed: a piece outside the addressable volume collides.
+bool SweptVolume::pieceTouchesEvidence(const SweepPiece& piece) const {
+  return anyPartOf(piece, [this](const SweepPiece& part) { return partTouchesEvidence(part); });
+}
+
+bool SweptVolume::partTouchesEvidence(const SweepPiece& part) const {
+  const double radius = params_.robot.checkedRadius() + kContactMargin;
+  const Eigen::Vector2d lo2 = part.a.cwiseMin(part.b).array() - radius;
+  const Eigen::Vector2d hi2 = part.a.cwiseMax(part.b).array() + radius;
+  octomap::OcTreeKey lo;
+  octomap::OcTreeKey hi;
+  if (!map_.coordToKeyChecked(lo2.x(), lo2.y(), part.z_lo, lo) || !map_.coordToKeyChecked(hi2.x(), hi2.y(), part.z_hi, hi)) {
+    return true;
+  }
+  const double half = 0.5 * res_;
+  return walkKeyBox(map_, lo, hi, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
+    if (leaf == nullptr || !map_.isNodeOccupied(leaf)) return false;
+    for (unsigned kx = a[0]; kx <= b[0]; ++kx) {
+      const double cx = map_.keyToCoord(static_cast<octomap::key_type>(kx));
+      for (unsigned ky = a[1]; ky <= b[1]; ++ky) {
+        const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
+        for (unsigned kz = a[2]; kz <= b[2]; ++kz) {
+          const double cz = map_.keyToCoord(static_cast<octomap::key_type>(kz));
+          Eigen::Vector3d lo_c(cx - half, cy - half, cz - half), hi_c(cx + half, cy + half, cz + half);
+          // A partial box (the surface may go on out of view) stands for its voxel only where the
+          // policy allows unobserved space; elsewhere the voxel counts whole.
+          const SubVoxelEvidence::Box* e = evidence_->find(static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky),
+                                                           static_cast<std::uint16_t>(kz));
+          if (e != nullptr && (!e->partial || !unknown_.forbidsUnknown({cx, cy, cz}))) {
+            lo_c = e->lo.cast<double>();
+            hi_c = e->hi.cast<double>();
+          }
+          // The swept volume (the 2D segment grown by the radius, over [z_lo, z_hi]) meets the box.
+          if (hi_c.z() >= part.z_lo && lo_c.z() <= part.z_hi &&
+              segmentRectangleDistance(part.a, part.b, lo_c.head<2>(), hi_c.head<2>()) <= radius) {
+            return true;
+          }
+        }
+      }
+    }
+    return false;
+  });
+}
+
+}  // namespace aonav::planning::internal
