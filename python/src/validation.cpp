@@ -100,6 +100,17 @@ py::dict guardPlan(const PathValidator& self, const py::object& start, const py:
   return guardToDict(r);
 }
 
+// A PathValidator method on the sweep a -> b, taking Python points, run without the GIL.
+template <typename Answer>
+auto segmentQuery(Answer (planning::PathValidator::*query)(const Eigen::Vector3d&, const Eigen::Vector3d&) const) {
+  return [query](const PathValidator& self, const py::object& a, const py::object& b) {
+    const auto pa = vector3FromPython(a, "a");
+    const auto pb = vector3FromPython(b, "b");
+    py::gil_scoped_release release;
+    return (self.validator.get()->*query)(pa, pb);
+  };
+}
+
 }  // namespace
 
 void bindValidation(py::module_& m) {
@@ -196,33 +207,11 @@ void bindPathValidator(py::module_& m) {
             return self.validator->validate(p);
           },
           "path"_a, "Checks every segment of an N x 3 path (the first point is the floor the robot stands on).")
-      .def(
-          "check_segment",
-          [](const PathValidator& self, const py::object& a, const py::object& b) {
-            const auto pa = vector3FromPython(a, "a");
-            const auto pb = vector3FromPython(b, "b");
-            py::gil_scoped_release release;
-            return self.validator->checkSegment(pa, pb);
-          },
-          "a"_a, "b"_a, "Checks the sweep a -> b (collisions, unknown space, floor support).")
-      .def(
-          "is_segment_free",
-          [](const PathValidator& self, const py::object& a, const py::object& b) {
-            const auto pa = vector3FromPython(a, "a");
-            const auto pb = vector3FromPython(b, "b");
-            py::gil_scoped_release release;
-            return self.validator->isSegmentFree(pa, pb);
-          },
-          "a"_a, "b"_a)
-      .def(
-          "free_fraction",
-          [](const PathValidator& self, const py::object& a, const py::object& b) {
-            const auto pa = vector3FromPython(a, "a");
-            const auto pb = vector3FromPython(b, "b");
-            py::gil_scoped_release release;
-            return self.validator->freeFraction(pa, pb);
-          },
-          "a"_a, "b"_a, "Largest t in [0, 1] with the sweep a -> a + t (b - a) free.")
+      .def("check_segment", segmentQuery(&planning::PathValidator::checkSegment), "a"_a, "b"_a,
+           "Checks the sweep a -> b (collisions, unknown space, floor support).")
+      .def("is_segment_free", segmentQuery(&planning::PathValidator::isSegmentFree), "a"_a, "b"_a)
+      .def("free_fraction", segmentQuery(&planning::PathValidator::freeFraction), "a"_a, "b"_a,
+           "Largest t in [0, 1] with the sweep a -> a + t (b - a) free.")
       .def(
           "is_point_free",
           [](const PathValidator& self, const py::object& p) {
