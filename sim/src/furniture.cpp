@@ -34,6 +34,7 @@ void sideStrip(const Eigen::Vector2d& c, const Eigen::Vector2d& h, Side side, do
     case Side::kMinusY: hi.y() = lo.y() + depth; break;
   }
 }
+
 // An upright board along one side of a block: a sofa's back, a bed's headboard.
 struct Board {
   Side side;

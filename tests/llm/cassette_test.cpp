@@ -12,20 +12,14 @@
 
 #include "aonav/common/errors.hpp"
 #include "support/fake_llm_server.hpp"
+#include "support/local_provider.hpp"
 
 namespace aonav::llm {
 namespace {
 
 namespace fs = std::filesystem;
 using aonav::testing::FakeLlmServer;
-
-ProviderConfig local(const std::string& url) {
-  ProviderConfig c;
-  c.base_url = url;
-  c.model = "local-model";
-  c.retry.initial_backoff_s = 0.01;
-  return c;
-}
+using aonav::testing::localProvider;
 
 LlmRequest ask(const std::string& text, const std::string& image = "img") {
   LlmRequest r;
@@ -70,7 +64,7 @@ TEST(Cassette, RecordThenReplayWithoutTheServerAndWithoutTheKey) {
   std::string identity;
   {
     FakeLlmServer server([](const std::string& u) { return "answer to " + u; });
-    auto inner = makeHttpLlmClient(local(server.openaiUrl()), secret);
+    auto inner = makeHttpLlmClient(localProvider(server.openaiUrl(), "local-model"), secret);
     identity = inner->describe();
     CassetteClient rec(std::move(inner), identity, file, CassetteMode::kRecord);
     const auto r = rec.completeAll({ask("one"), ask("two")});
@@ -101,7 +95,7 @@ TEST(Cassette, ReplayOrRecordCallsOnlyForMissesAndSurvivesATornLine) {
   fs::remove(file);
   FakeLlmServer server([](const std::string& u) { return "a:" + u; });
   auto make = [&] {
-    auto inner = makeHttpLlmClient(local(server.openaiUrl()), "");
+    auto inner = makeHttpLlmClient(localProvider(server.openaiUrl(), "local-model"), "");
     const std::string id = inner->describe();
     return std::make_unique<CassetteClient>(std::move(inner), id, file, CassetteMode::kReplayOrRecord);
   };
@@ -128,7 +122,7 @@ TEST(Cassette, AnExchangeBeyondTheLineLimitIsNotRecordedButAnError) {
   const std::string file = (fs::temp_directory_path() / "aonav_cassette_limit.jsonl").string();
   fs::remove(file);
   FakeLlmServer server([](const std::string& u) { return u == "long" ? std::string(5000, 'l') : std::string("ok"); });
-  auto inner = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto inner = makeHttpLlmClient(localProvider(server.openaiUrl(), "local-model"), "");
   const std::string id = inner->describe();
   CassetteLimits limits;
   limits.max_line_bytes = 2048;
@@ -150,7 +144,7 @@ TEST(Cassette, RecordingStopsBeforeTheFileLimitSoTheCassetteStillLoads) {
   const std::string file = (fs::temp_directory_path() / "aonav_cassette_file_limit.jsonl").string();
   fs::remove(file);
   FakeLlmServer server([](const std::string& u) { return "answer " + u + std::string(400, 'a'); });
-  auto inner = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto inner = makeHttpLlmClient(localProvider(server.openaiUrl(), "local-model"), "");
   const std::string id = inner->describe();
   CassetteLimits limits;
   limits.max_file_bytes = 4096;
@@ -204,7 +198,7 @@ TEST(Cassette, AFailedAppendIsAnErrorNamingTheCassette) {
   const std::string file = (fs::temp_directory_path() / "aonav_cassette_full.jsonl").string();
   fs::remove(file);
   FakeLlmServer server;
-  auto inner = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto inner = makeHttpLlmClient(localProvider(server.openaiUrl(), "local-model"), "");
   const std::string id = inner->describe();
   CassetteClient rec(std::move(inner), id, file, CassetteMode::kRecord);
   fs::create_symlink("/dev/full", file);  // every write fails with ENOSPC, as on a full disk

@@ -187,15 +187,21 @@ TEST(HttpLlmClient, GivesUpAfterBoundedAttemptsWithANamedError) {
   EXPECT_EQ(server.requests(), 3);
 }
 
+// One call, one attempt, to an OpenAI server that answers every request with `behaviour` and the
+// body `failure_body` (FakeLlmServer::setFailureBody).
+Expected<LlmResponse> oneAttemptAgainst(const Behaviour& behaviour, const std::string& failure_body) {
+  FakeLlmServer server;
+  server.setFallback(behaviour);
+  server.setFailureBody(failure_body);
+  ProviderConfig c = config("openai", server.openaiUrl());
+  c.retry.max_attempts = 1;
+  return makeHttpLlmClient(c, "")->complete(request("x"));
+}
+
 // Issue 27: an error body that is not UTF-8 reached the result row, whose JSON could not be written
 // ("invalid UTF-8 byte"), and ended the whole run. It is a failed call with a valid UTF-8 message.
 TEST(HttpLlmClient, AnErrorBodyThatIsNotUtf8IsAFailedCallWithAValidUtf8Message) {
-  FakeLlmServer server;
-  server.setFallback({Behaviour::kStatus, 500, "", 0});
-  server.setFailureBody("upstream \xff\xfe\xc3 failed");
-  ProviderConfig c = config("openai", server.openaiUrl());
-  c.retry.max_attempts = 1;
-  const auto r = makeHttpLlmClient(c, "")->complete(request("x"));
+  const auto r = oneAttemptAgainst({Behaviour::kStatus, 500, "", 0}, "upstream \xff\xfe\xc3 failed");
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, "http_error");
   EXPECT_NE(r.error().message.find("upstream \xef\xbf\xbd\xef\xbf\xbd\xef\xbf\xbd failed"), std::string::npos)
@@ -204,12 +210,8 @@ TEST(HttpLlmClient, AnErrorBodyThatIsNotUtf8IsAFailedCallWithAValidUtf8Message) 
 }
 
 TEST(HttpLlmClient, AnAnswerBodyThatIsNotUtf8IsAMalformedBodyWithAValidUtf8Message) {
-  FakeLlmServer server;
-  server.setFallback({Behaviour::kInvalidJson, 200, "", 0});
-  server.setFailureBody("{\"choices\": [{\"message\": {\"content\": \"\xff\xfe\"}}]}");
-  ProviderConfig c = config("openai", server.openaiUrl());
-  c.retry.max_attempts = 1;
-  const auto r = makeHttpLlmClient(c, "")->complete(request("x"));
+  const auto r = oneAttemptAgainst({Behaviour::kInvalidJson, 200, "", 0},
+                                   "{\"choices\": [{\"message\": {\"content\": \"\xff\xfe\"}}]}");
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, "malformed_body");
   EXPECT_NO_THROW(nlohmann::json(r.error().message).dump()) << r.error().message;

@@ -10,24 +10,18 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/resources.hpp"
 #include "support/fake_llm_server.hpp"
+#include "support/local_provider.hpp"
 
 namespace aonav::llm {
 namespace {
 
 using aonav::testing::FakeLlmServer;
+using aonav::testing::localProvider;
 
 PromptSet prompts() {
   return {"sys {{max_waypoints}}", "ins={{instruction}} view={{view}} ids={{marker_ids}} max={{max_waypoints}}",
           "high sys", "ins={{instruction}} d={{decision}} h={{history}} c={{candidates}}",
           "{{id}}: in the {{view}} view, ends {{distance_m}} m away at {{bearing_deg}} deg\n", "fix: {{error}}"};
-}
-
-ProviderConfig local(const std::string& url) {
-  ProviderConfig c;
-  c.base_url = url;
-  c.model = "m";
-  c.retry.initial_backoff_s = 0.01;
-  return c;
 }
 
 // A 3 x 3 grid of floor markers on a 512 view (ids 1..9), marker 0 at the bottom centre.
@@ -54,7 +48,7 @@ TEST(LlmLowLevelProposer, AllViewsInOneBatchAndOneRetryWithTheErrorStated) {
     }
     return "```json\n{\"Waypoints\": [8], \"Paths\": [[2, 5, 8]]}\n```";
   });
-  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto client = makeHttpLlmClient(localProvider(server.openaiUrl(), "m"), "");
   LlmLowLevelProposer proposer(*client, prompts());
   const ViewMarkers front = grid(ViewDirection::kFront), left = grid(ViewDirection::kLeft);
   ViewMarkers back = grid(ViewDirection::kBack);
@@ -177,7 +171,7 @@ TEST(LlmPathAgent, ParsesRetriesAndFallsBackByAoPlannersRules) {
     if (mode == "unknown") return R"({"Thought": "?", "Action": 9})";
     return "I am not sure.";
   });
-  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto client = makeHttpLlmClient(localProvider(server.openaiUrl(), "m"), "");
   LlmPathAgent agent(*client, prompts());
   PathAgentQuery q;
   q.instruction = "go to the kitchen";
@@ -201,7 +195,7 @@ TEST(LlmPathAgent, ParsesRetriesAndFallsBackByAoPlannersRules) {
 TEST(LlmPathAgent, TheModelSeesCandidatesNumberedOneToKAndItsNumberIsMappedBackToTheId) {
   std::string action = "2";
   FakeLlmServer server([&](const std::string&) { return R"({"Thought": "t", "Action": )" + action + "}"; });
-  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto client = makeHttpLlmClient(localProvider(server.openaiUrl(), "m"), "");
   LlmPathAgent agent(*client, prompts());
   PathAgentQuery q;
   q.instruction = "go to the kitchen";
@@ -243,7 +237,7 @@ TEST(PathAgents, ThoughtsNameTheShownNumberNotTheId) {
 // are counted with their errors; the query's deadline reaches the client.
 TEST(LlmLowLevelProposer, ALongAnswerIsQuotedShortAndFailedCallsAreCounted) {
   FakeLlmServer server([](const std::string&) { return std::string(200000, 'p'); });
-  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto client = makeHttpLlmClient(localProvider(server.openaiUrl(), "m"), "");
   LlmLowLevelProposer proposer(*client, prompts());
   const ViewMarkers front = grid(ViewDirection::kFront);
   const auto results = proposer.propose({{nullptr, &front, nullptr, "png", "go"}});
@@ -254,7 +248,7 @@ TEST(LlmLowLevelProposer, ALongAnswerIsQuotedShortAndFailedCallsAreCounted) {
   EXPECT_LT(server.bodiesSeen()[1].size(), 20000u) << "the retry quotes a short prefix";
   EXPECT_LT(results[0].raw_text.size(), kMaxStoredAnswerChars + 100);
 
-  ProviderConfig dead = local("http://127.0.0.1:9/v1");
+  ProviderConfig dead = localProvider("http://127.0.0.1:9/v1", "m");
   dead.retry.max_attempts = 1;
   auto failing = makeHttpLlmClient(dead, "");
   LlmLowLevelProposer offline(*failing, prompts());
@@ -267,7 +261,7 @@ TEST(LlmLowLevelProposer, ALongAnswerIsQuotedShortAndFailedCallsAreCounted) {
 
 TEST(LlmPathAgent, APassedDeadlineMakesNoCallAndIsAFailedCall) {
   FakeLlmServer server([](const std::string&) { return R"({"Action": 1})"; });
-  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto client = makeHttpLlmClient(localProvider(server.openaiUrl(), "m"), "");
   LlmPathAgent agent(*client, prompts());
   PathAgentQuery q;
   q.instruction = "go";
@@ -308,7 +302,7 @@ PathAgentQuery armQuery(const std::string& first_tag, const std::string& second_
 // the prompt folder's choice and appear only with the tagged candidate line.
 TEST(LlmPathAgent, TheShippedPromptIsByteIdenticalInEveryArmAndTagsAppearOnlyWhenAsked) {
   FakeLlmServer server([](const std::string&) { return R"({"Thought": "t", "New Planning": "p", "Action": 1})"; });
-  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto client = makeHttpLlmClient(localProvider(server.openaiUrl(), "m"), "");
   const std::vector<std::pair<std::string, std::string>> arms = {
       {"unchecked", "unchecked"}, {"free", "free"}, {"free", "repaired"}};
   LlmPathAgent plain(*client, shippedPrompts());
@@ -369,7 +363,7 @@ TEST(LlmPathAgent, AoPlannerLabelsEachImageWithItsViewSendsDetailAndThePreviousP
   FakeLlmServer server([&](const std::string&) {
     return R"({"Thought": "t", "New Planning": "then the stairs", "Action": )" + action + "}";
   });
-  auto client = makeHttpLlmClient(local(server.openaiUrl()), "");
+  auto client = makeHttpLlmClient(localProvider(server.openaiUrl(), "m"), "");
   PromptSet ao = shippedPrompts();
   ao.protocol = Protocol::kAoPlanner;
   LlmPathAgent agent(*client, ao);
@@ -409,7 +403,7 @@ TEST(LlmPathAgent, AoPlannerLabelsEachImageWithItsViewSendsDetailAndThePreviousP
   EXPECT_EQ(unknown.candidate, 10) << "1 was not shown: the first candidate (AO-Planner's rule)";
   EXPECT_FALSE(unknown.new_planning.has_value()) << "no usable answer";
   // Gemini: the same labels as text parts, and no detail (it has no such field).
-  ProviderConfig g = local(server.geminiUrl());
+  ProviderConfig g = localProvider(server.geminiUrl(), "m");
   g.provider = "gemini";
   auto gemini = makeHttpLlmClient(g, "");
   action = "4";
@@ -427,7 +421,7 @@ TEST(LlmPathAgent, AoPlannerLabelsEachImageWithItsViewSendsDetailAndThePreviousP
 // 1..k and the images alone, compared with a body built here the old way.
 TEST(LlmPathAgent, TheDefaultProtocolSendsTheOldRequest) {
   FakeLlmServer server([](const std::string&) { return R"({"Thought": "t", "New Planning": "p", "Action": 2})"; });
-  const ProviderConfig c = local(server.openaiUrl());
+  const ProviderConfig c = localProvider(server.openaiUrl(), "m");
   auto client = makeHttpLlmClient(c, "");
   const PromptSet shipped = shippedPrompts();
   ASSERT_EQ(shipped.protocol, Protocol::kAonav);

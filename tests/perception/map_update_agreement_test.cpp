@@ -13,48 +13,21 @@
 #include "aonav/perception/frame_sequence.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/sim/box_scene.hpp"
+#include "support/depth_views.hpp"
 #include "support/octree_voxels.hpp"
 #include "support/shared_data.hpp"
 
 namespace aonav::perception {
 namespace {
 
+using aonav::testing::cloudOf;
 using aonav::testing::compareVoxels;
 using aonav::testing::innerOccupancyConsistent;
+using aonav::testing::renderFourViews;
 using aonav::testing::VoxelAgreement;
-
-// The world points of a view's finite positive returns, as a caller hands them to OctoMap.
-octomap::Pointcloud cloudOf(const std::vector<DepthView>& views) {
-  octomap::Pointcloud cloud;
-  for (const DepthView& view : views) {
-    const auto& k = view.camera.intrinsics();
-    for (int v = 0; v < k.height; ++v) {
-      for (int u = 0; u < k.width; ++u) {
-        const float d = view.depth.at(u, v);
-        if (!std::isfinite(d) || d <= 0.0f) continue;
-        const Eigen::Vector3d p = view.X_WC * view.camera.unproject(u, v, d);
-        cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
-      }
-    }
-  }
-  return cloud;
-}
 
 octomap::point3d pointOf(const Eigen::Vector3d& p) {
   return octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
-}
-
-std::vector<DepthView> fourViews(const sim::BoxScene& scene, const AgentPose& agent, int size) {
-  std::vector<DepthView> views;
-  const CameraModel camera(CameraIntrinsics::fromHfov(size, size, kPi / 2));
-  for (ViewDirection v : kAllViews) {
-    DepthView view;
-    view.camera = camera;
-    view.X_WC = cameraPoseForView(agent, 1.25, v);
-    view.depth = scene.renderDepth(camera, view.X_WC);
-    views.push_back(view);
-  }
-  return views;
 }
 
 void expectAgreement(const VoxelAgreement& a, size_t min_occupied) {
@@ -80,7 +53,7 @@ TEST(MapUpdateAgreement, RouteOfStepsMatchesOctomapAtOneAndTwoThreads) {
     AgentPose agent;
     agent.p_WB = Eigen::Vector3d(1.6 + 0.3 * step, 1.3 + 0.1 * step, 0.0);
     agent.yaw = 0.4 * step;
-    const auto views = fourViews(scene, agent, 160);
+    const auto views = renderFourViews(scene, agent, 160);
     reference.insertPointCloud(cloudOf(views), pointOf(views[0].X_WC.translation()), params.max_range, false,
                                true);
     const InsertStats s1 = one.insertViews(views);
@@ -112,7 +85,7 @@ TEST(MapUpdateAgreement, GeneratedRoomsMatchOctomapAtOneAndTwoThreads) {
     agent.p_WB = Eigen::Vector3d(std::uniform_real_distribution<double>(1.5, 2.5)(rng),
                                  std::uniform_real_distribution<double>(1.0, 1.8)(rng), 0.0);
     agent.yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
-    const auto views = fourViews(scene, agent, 160);
+    const auto views = renderFourViews(scene, agent, 160);
     octomap::OcTree reference(0.05);
     reference.insertPointCloud(cloudOf(views), pointOf(views[0].X_WC.translation()), 10.0, false, true);
     for (int threads : {1, 2}) {

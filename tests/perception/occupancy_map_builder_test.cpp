@@ -16,45 +16,16 @@
 #include "aonav/perception/depth_view.hpp"
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/sim/box_scene.hpp"
+#include "support/depth_views.hpp"
 #include "support/octree_voxels.hpp"
 
 namespace aonav::perception {
 namespace {
 
+using aonav::testing::cloudOf;
 using aonav::testing::compareVoxels;
 using aonav::testing::innerOccupancyConsistent;
-
-std::vector<DepthView> renderFourViews(const sim::BoxScene& scene, const AgentPose& agent,
-                                       int size) {
-  std::vector<DepthView> views;
-  const CameraModel camera(CameraIntrinsics::fromHfov(size, size, kPi / 2));
-  for (ViewDirection v : kAllViews) {
-    DepthView view;
-    view.camera = camera;
-    view.X_WC = cameraPoseForView(agent, 1.25, v);
-    view.depth = scene.renderDepth(camera, view.X_WC);
-    views.push_back(view);
-  }
-  return views;
-}
-
-// The same world points OccupancyMapBuilder derives from the views (finite returns only).
-octomap::Pointcloud cloudOf(const std::vector<DepthView>& views) {
-  octomap::Pointcloud cloud;
-  for (const DepthView& view : views) {
-    const auto& k = view.camera.intrinsics();
-    for (int v = 0; v < k.height; ++v) {
-      for (int u = 0; u < k.width; ++u) {
-        const float d = view.depth.at(u, v);
-        if (!std::isfinite(d) || d <= 0.0f) continue;
-        const Eigen::Vector3d p = view.X_WC * view.camera.unproject(u, v, d);
-        cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                        static_cast<float>(p.z()));
-      }
-    }
-  }
-  return cloud;
-}
+using aonav::testing::renderFourViews;
 
 std::vector<Eigen::Vector3f> pointsOf(const octomap::Pointcloud& cloud) {
   std::vector<Eigen::Vector3f> points;
