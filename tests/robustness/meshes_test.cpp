@@ -102,6 +102,12 @@ class Meshes : public ::testing::Test {
     args.insert(args.end(), extra.begin(), extra.end());
     return runAonav(args, meshLimits());
   }
+  // A y-up GLB's four views from (3, 3), the floor's middle.
+  CommandResult renderGlb(const std::string& file, const CommandLimits& limits = meshLimits()) {
+    return runAonav({"render", "--scene", file, "--agent-pose", "3 3 0 0", "--out", dir_ / "views", "--view-size",
+                     "32", "--up", "y"},
+                    limits);
+  }
   std::string write(const std::string& name, const std::string& bytes) {
     const std::string file = dir_ / name;
     writeWholeFile(file, bytes);
@@ -358,9 +364,19 @@ TEST_F(Meshes, ATruncatedOffOrOneWithABadIndexIsRefused) {
   EXPECT_REFUSED(render(index), index + ": OFF face 11 has vertex index 99");
 }
 
+// The four little-endian bytes of `v`.
+std::string u32(std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
+
+// A GLB 2.0 file of a JSON chunk (padded here with spaces) and a BIN chunk (4-byte aligned already).
+std::string glbOf(std::string json, const std::string& bin) {
+  while (json.size() % 4 != 0) json += ' ';
+  const auto total = static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size());
+  return "glTF" + u32(2) + u32(total) + u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
+         u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+}
+
 // A 40-byte GLB whose header claims 1 GB and a 900 MB JSON chunk hung assimp 5.2 past 30 s.
 TEST_F(Meshes, AGlbWhoseHeaderClaimsMoreThanTheFileIsRefused) {
-  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
   const std::string lie = write("lie.glb", "glTF" + u32(2) + u32(1000000000) + u32(900000000) + "JSON{}  ");
   EXPECT_REFUSED(render(lie), lie + ": the GLB header says 1000000000 bytes");
   const std::string chunk = write("chunk.glb", "glTF" + u32(2) + u32(24) + u32(900000000) + "JSON{}  ");
@@ -370,7 +386,6 @@ TEST_F(Meshes, AGlbWhoseHeaderClaimsMoreThanTheFileIsRefused) {
 // A GLB whose nodes form a DAG: node i (i < depth) lists node i + 1 twice as a child, node `depth`
 // holds mesh 0, a 6 x 5 m floor of two triangles, so the scene expands to 2^depth instances.
 std::string dagGlb(int depth) {
-  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
   std::string bin;
   const float positions[12] = {0, 0, 0, 6, 0, 0, 6, 0, 5, 0, 0, 5};  // y up
   const std::uint16_t indices[6] = {0, 2, 1, 0, 3, 2};
@@ -384,11 +399,7 @@ std::string dagGlb(int depth) {
     << R"({"bufferView":1,"componentType":5123,"count":6,"type":"SCALAR"}],)"
     << R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":12}],)"
     << R"("buffers":[{"byteLength":60}]})";
-  std::string json = s.str();
-  while (json.size() % 4 != 0) json += ' ';
-  const auto total = static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size());
-  return "glTF" + u32(2) + u32(total) + u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
-         u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+  return glbOf(s.str(), bin);
 }
 
 // A 1-2 KB GLB of 2^20 instances took assimp 5.2 to 2.5 GB before it refused "more than 65534
@@ -396,19 +407,14 @@ std::string dagGlb(int depth) {
 // before assimp reads the file, so it is refused fast under a 1 GiB cap.
 TEST_F(Meshes, AGlbWhoseNodesFormADagIsRefusedBeforeAssimpExpandsIt) {
   const CommandLimits tight{10.0, 1ull << 30, 0};
-  const auto render_glb = [&](const std::string& file) {
-    return runAonav({"render", "--scene", file, "--agent-pose", "3 3 0 0", "--out", dir_ / "views", "--view-size",
-                     "32", "--up", "y"},
-                    tight);
-  };
   const std::string small = write("dag2.glb", dagGlb(2));  // the control: 4 instances load
-  const CommandResult ok = render_glb(small);
+  const CommandResult ok = renderGlb(small, tight);
   EXPECT_EQ(ok.exit_code, 0) << ok.describe();
   for (const int depth : {20, 24, 60}) {
     const std::string bytes = dagGlb(depth);
     EXPECT_LT(bytes.size(), 2048u);
     const std::string file = write("dag" + std::to_string(depth) + ".glb", bytes);
-    const CommandResult r = render_glb(file);
+    const CommandResult r = renderGlb(file, tight);
     EXPECT_REFUSED(r, file + ": ");
     EXPECT_REFUSED(r, depth == 60 ? "exceed sim.max_mesh_triangles" : "65534 objects");
     EXPECT_LT(r.seconds, 5.0) << r.describe();
@@ -418,7 +424,6 @@ TEST_F(Meshes, AGlbWhoseNodesFormADagIsRefusedBeforeAssimpExpandsIt) {
 // A GLB of a 6 x 5 m floor (mesh 0 primitive 0, y up) and a second primitive of `mode` with
 // `indices` (uint16), or without indices and `positions` of the floor's 4 positions.
 std::string floorGlbWith(int mode, const std::vector<std::uint16_t>& indices, bool indexed = true, int positions = 4) {
-  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
   std::string bin;
   const float corners[12] = {0, 0, 0, 6, 0, 0, 6, 0, 5, 0, 0, 5};
   const std::uint16_t floor[6] = {0, 2, 1, 0, 3, 2};
@@ -438,11 +443,7 @@ std::string floorGlbWith(int mode, const std::vector<std::uint16_t>& indices, bo
     << R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":12},)"
     << R"({"buffer":0,"byteOffset":60,"byteLength":)" << 2 * indices.size() << "}],"
     << R"("buffers":[{"byteLength":)" << bin.size() << "}]}";
-  std::string json = s.str();
-  while (json.size() % 4 != 0) json += ' ';
-  const auto total = static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size());
-  return "glTF" + u32(2) + u32(total) + u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
-         u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+  return glbOf(s.str(), bin);
 }
 
 // Assimp 5.2 closes an indexed line loop (mode 2) with its first line's first index: one index
@@ -452,30 +453,25 @@ std::string floorGlbWith(int mode, const std::vector<std::uint16_t>& indices, bo
 // for 2^32 faces (std::bad_alloc under the 2 GiB cap, 64 GB without). Points, lines and the other
 // line primitives are dropped, and the floor loads.
 TEST_F(Meshes, AGltfLineLoopWithIndicesOrAStripWithTooFewVerticesIsRefused) {
-  const auto render_glb = [&](const std::string& file) {
-    return runAonav({"render", "--scene", file, "--agent-pose", "3 3 0 0", "--out", dir_ / "views", "--view-size",
-                     "32", "--up", "y"},
-                    meshLimits());
-  };
   int k = 0;
   const auto glb = [&](const std::string& bytes) { return write("prim" + std::to_string(k++) + ".glb", bytes); };
   for (const std::string& control : {glb(floorGlbWith(0, {0, 1})), glb(floorGlbWith(1, {0, 1, 2, 3})),
                                      glb(floorGlbWith(3, {0, 1, 2})), glb(floorGlbWith(2, {}, false)),
                                      glb(floorGlbWith(5, {0, 1, 2})), glb(floorGlbWith(6, {0, 1, 2}))}) {
-    const CommandResult r = render_glb(control);
+    const CommandResult r = renderGlb(control);
     EXPECT_EQ(r.exit_code, 0) << control << ": " << r.describe();
   }
   for (const std::vector<std::uint16_t>& loop : std::vector<std::vector<std::uint16_t>>{{0}, {0, 99}, {0, 1, 2}}) {
     const std::string file = glb(floorGlbWith(2, loop));
-    EXPECT_REFUSED(render_glb(file), file + ": glTF mesh 0 primitive 1 is a line loop (mode 2) with indices");
+    EXPECT_REFUSED(renderGlb(file), file + ": glTF mesh 0 primitive 1 is a line loop (mode 2) with indices");
   }
   for (const auto& [mode, count] : std::vector<std::pair<int, int>>{{3, 0}, {5, 0}, {5, 1}, {6, 0}, {6, 1}}) {
     const std::string needle = "glTF mesh 0 primitive 1 (mode " + std::to_string(mode) + ") has " +
                                std::to_string(count) + " vertices";
     const std::string indexed = glb(floorGlbWith(mode, std::vector<std::uint16_t>(static_cast<size_t>(count), 0)));
-    EXPECT_REFUSED(render_glb(indexed), indexed + ": " + needle);
+    EXPECT_REFUSED(renderGlb(indexed), indexed + ": " + needle);
     const std::string direct = glb(floorGlbWith(mode, {}, false, count));
-    EXPECT_REFUSED(render_glb(direct), direct + ": " + needle);
+    EXPECT_REFUSED(renderGlb(direct), direct + ": " + needle);
   }
 }
 

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -46,6 +47,22 @@ void makeHostile(const fs::path& file, const std::string& kind) {
   }
 }
 
+// Calls `check` with each record file of the run folder `run` (results, decisions, predictions)
+// replaced in turn by each hostile kind of makeHostile, restoring the file after each call.
+void forEachHostileRecordFile(const std::string& run, const std::function<void(const fs::path& file)>& check) {
+  for (const std::string name : {"results.jsonl", "decisions.jsonl", "predictions.jsonl"}) {
+    for (const std::string kind : {"fifo", "zero", "folder"}) {
+      SCOPED_TRACE(name + " as a " + kind);
+      const fs::path file = fs::path(run) / name;
+      const std::string kept = readWholeFile(file);
+      makeHostile(file, kind);
+      check(file);
+      fs::remove_all(file);
+      writeWholeFile(file, kept);
+    }
+  }
+}
+
 // Found by the hostile-input campaign: results.jsonl linked to /dev/zero grew past 6 GiB, and a
 // FIFO where a record file was expected blocked the run forever.
 TEST(RecordFiles, ARunRefusesAFifoADeviceOrAFolderWhereItsRecordsShouldBe) {
@@ -53,19 +70,11 @@ TEST(RecordFiles, ARunRefusesAFifoADeviceOrAFolderWhereItsRecordsShouldBe) {
   const std::string out = dir / "run";
   const CommandResult first = runAonav(runArgs(out), CommandLimits{120.0});
   ASSERT_EQ(first.exit_code, 0) << first.describe();
-  for (const std::string name : {"results.jsonl", "decisions.jsonl", "predictions.jsonl"}) {
-    for (const std::string kind : {"fifo", "zero", "folder"}) {
-      SCOPED_TRACE(name + " as a " + kind);
-      const fs::path file = fs::path(out) / name;
-      const std::string kept = readWholeFile(file);
-      makeHostile(file, kind);
-      const CommandResult resumed = runAonav(runArgs(out), quick());
-      EXPECT_REFUSED(resumed, file.string());
-      EXPECT_NE(resumed.err.find("not a regular file"), std::string::npos) << resumed.describe();
-      fs::remove_all(file);
-      writeWholeFile(file, kept);
-    }
-  }
+  forEachHostileRecordFile(out, [&](const fs::path& file) {
+    const CommandResult resumed = runAonav(runArgs(out), quick());
+    EXPECT_REFUSED(resumed, file.string());
+    EXPECT_NE(resumed.err.find("not a regular file"), std::string::npos) << resumed.describe();
+  });
 }
 
 TEST(RecordFiles, AResultsLineOverTheLineCapIsRefusedNamingTheCap) {
@@ -84,19 +93,11 @@ TEST(RecordFiles, MergeRefusesAFifoADeviceOrAFolderAmongItsInputsNamingIt) {
   ScratchDirectory dir;
   const std::string run = dir / "run";
   ASSERT_EQ(runAonav(runArgs(run), CommandLimits{120.0}).exit_code, 0);
-  for (const std::string name : {"results.jsonl", "decisions.jsonl", "predictions.jsonl"}) {
-    for (const std::string kind : {"fifo", "zero", "folder"}) {
-      SCOPED_TRACE(name + " as a " + kind);
-      const fs::path file = fs::path(run) / name;
-      const std::string kept = readWholeFile(file);
-      makeHostile(file, kind);
-      const CommandResult merged = runAonav({"merge", run, "--out", dir / "merged"}, quick());
-      EXPECT_REFUSED(merged, file.string());
-      EXPECT_NE(merged.err.find("not a regular file"), std::string::npos) << merged.describe();
-      fs::remove_all(file);
-      writeWholeFile(file, kept);
-    }
-  }
+  forEachHostileRecordFile(run, [&](const fs::path& file) {
+    const CommandResult merged = runAonav({"merge", run, "--out", dir / "merged"}, quick());
+    EXPECT_REFUSED(merged, file.string());
+    EXPECT_NE(merged.err.find("not a regular file"), std::string::npos) << merged.describe();
+  });
 }
 
 TEST(RecordFiles, PseudolabelsRefuseALabelsFileThatIsNotARegularFile) {
