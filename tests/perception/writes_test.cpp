@@ -27,6 +27,7 @@ namespace aonav::perception {
 namespace {
 
 namespace fs = std::filesystem;
+using aonav::testing::failureUnderCap;
 using aonav::testing::FileSizeCap;
 using aonav::testing::temporariesUnder;
 using aonav::testing::contentOf;
@@ -40,15 +41,7 @@ class PerceptionWrites : public aonav::testing::ScratchFolderTest {
   void expectFailsWhole(const std::string& file, std::uint64_t cap, const std::function<void()>& write) {
     const std::string old_content = "old content that must survive";
     std::ofstream(file, std::ios::binary) << old_content;
-    std::string why;
-    {
-      const FileSizeCap limit(cap);
-      try {
-        write();
-      } catch (const InvalidArgument& e) {
-        why = e.what();
-      }
-    }
+    const std::string why = failureUnderCap(cap, write);
     EXPECT_NE(why.find(file), std::string::npos) << "no error naming " << file << ": \"" << why << "\"";
     EXPECT_NE(why.find(std::strerror(EFBIG)), std::string::npos) << why;
     EXPECT_EQ(contentOf(file), old_content) << file << " was damaged";

@@ -21,23 +21,13 @@ namespace aonav::sim {
 namespace {
 
 namespace fs = std::filesystem;
-using aonav::testing::FileSizeCap;
+using aonav::testing::failureUnderCap;
 using aonav::testing::temporariesUnder;
 using aonav::testing::contentOf;
 
 class SimWrites : public aonav::testing::ScratchFolderTest {
  protected:
   SimWrites() : ScratchFolderTest("aonav_sim_writes") {}
-
-  std::string failureUnderCap(std::uint64_t cap, const std::function<void()>& write) {
-    const FileSizeCap limit(cap);
-    try {
-      write();
-    } catch (const InvalidArgument& e) {
-      return e.what();
-    }
-    return "";
-  }
 };
 
 EpisodeSet manyEpisodes(int count) {

@@ -11,9 +11,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "support/error_message.hpp"
 
 namespace aonav::testing {
 
@@ -37,6 +40,13 @@ class FileSizeCap {
   rlimit saved_{};
   void (*previous_handler_)(int) = nullptr;
 };
+
+/// The message of the InvalidArgument `write` throws while writes past `cap` bytes fail, or ""
+/// when it throws none.
+inline std::string failureUnderCap(rlim_t cap, const std::function<void()>& write) {
+  const FileSizeCap limit(cap);
+  return message(write);
+}
 
 /// Files under `folder` whose name holds ".tmp" (temporaries a failed write left behind).
 inline std::vector<std::string> temporariesUnder(const std::filesystem::path& folder) {
