@@ -35,7 +35,7 @@ validator:                   # what "free" proves (planning/README.md)
 repair:                      # OMPL repair of failing segments, under the validator's own policy
   time_budget: 0.25          # wall-time bound on all of a failing span's work (s; goal search, planning,
                              # simplification): past it the span is failed; iterations end planning first
-  max_iterations: 1000       # planner iterations per span: the same detour on any machine and load (0 = time only)
+  max_iterations: 1000       # planner iterations per span: the same detour on any machine and load while no span hits time_budget (0 = time only)
   search_margin: 1.5
   goal_search_radius: 0.5
   range: 0.0                 # RRTConnect range, 0 = OMPL's default
