@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <functional>
+#include <optional>
 #include <queue>
 #include <random>
 #include <thread>
@@ -13,6 +14,8 @@
 #include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/perception/map_io.hpp"
+#include "support/shared_data.hpp"
 #include "support/voxel_world.hpp"
 
 namespace aonav::planning {
@@ -96,6 +99,23 @@ RepairParams unhurried() {
   return params;
 }
 
+// A straight span between two random floor points of a generated world ([0.3, 5.7] m square) whose
+// ends are free and whose sweep is not, with its verdict; nullopt when this draw is not one.
+struct BlockedSpan {
+  Eigen::Vector3d a;
+  Eigen::Vector3d b;
+  PathVerdict verdict;
+};
+
+std::optional<BlockedSpan> drawBlockedSpan(std::mt19937& rng, const OctreePathValidator& validator) {
+  std::uniform_real_distribution<double> coord(0.3, 5.7);
+  const Eigen::Vector3d a(coord(rng), coord(rng), 0), b(coord(rng), coord(rng), 0);
+  if (!validator.isPointFree(a) || !validator.isPointFree(b)) return std::nullopt;
+  PathVerdict verdict = validator.validate({a, b});
+  if (verdict.collision_free) return std::nullopt;
+  return BlockedSpan{a, b, std::move(verdict)};
+}
+
 TEST(OmplPathRepairer, SolvesWherePathsExistAndEveryRepairPassesTheOracle) {
   int attempted = 0, solved = 0;
   std::vector<double> times;
@@ -108,14 +128,12 @@ TEST(OmplPathRepairer, SolvesWherePathsExistAndEveryRepairPassesTheOracle) {
     rp.time_budget = 0.2;
     const OmplPathRepairer repairer(validator, rp);
     std::mt19937 rng(seed * 17);
-    std::uniform_real_distribution<double> coord(0.3, 5.7);
     int tries = 0;
     while (attempted < 25 * static_cast<int>(seed) && tries++ < 400) {
-      const Eigen::Vector3d a(coord(rng), coord(rng), 0), b(coord(rng), coord(rng), 0);
-      if (!validator.isPointFree(a) || !validator.isPointFree(b)) continue;
+      const std::optional<BlockedSpan> span = drawBlockedSpan(rng, validator);
+      if (!span || !pathExists(validator, span->a, span->b)) continue;
+      const auto& [a, b, verdict] = *span;
       const Path3 path{a, b};
-      const PathVerdict verdict = validator.validate(path);
-      if (verdict.collision_free || !pathExists(validator, a, b)) continue;
       ++attempted;
       const RepairResult r = repairer.repair(path, verdict);
       times.push_back(r.planning_ms);
@@ -372,15 +390,6 @@ TEST(RepairParams, RejectsBadValuesByName) {
   EXPECT_THROW(parseRepairFailurePolicy("maybe"), InvalidArgument);
 }
 
-}  // namespace
-}  // namespace aonav::planning
-
-#include "aonav/perception/map_io.hpp"
-#include "support/shared_data.hpp"
-
-namespace aonav::planning {
-namespace {
-
 TEST(OmplPathRepairer, RepairsOnTheFreiburgMapPassTheOracle) {
   AONAV_REQUIRE_SHARED_DATA(file, "octomap/geb079.bt");
   const std::shared_ptr<const octomap::OcTree> map = perception::readOcTree(file);
@@ -410,12 +419,6 @@ TEST(OmplPathRepairer, RepairsOnTheFreiburgMapPassTheOracle) {
   EXPECT_GE(repaired, attempted / 2) << "most corridor detours exist";
 }
 
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
-
 TEST(OmplPathRepairer, TheSameInputGivesTheSameDetour) {
   const auto world = aonav::testing::generateVoxelWorld(3);
   const OctreePathValidator validator(world.tree, ValidatorParams{});
@@ -423,13 +426,11 @@ TEST(OmplPathRepairer, TheSameInputGivesTheSameDetour) {
   params.time_budget = 0.5;
   const OmplPathRepairer repairer(validator, params);
   std::mt19937 rng(12);
-  std::uniform_real_distribution<double> coord(0.3, 5.7);
   int compared = 0;
   for (int i = 0; i < 300 && compared < 10; ++i) {
-    const Eigen::Vector3d a(coord(rng), coord(rng), 0), b(coord(rng), coord(rng), 0);
-    if (!validator.isPointFree(a) || !validator.isPointFree(b)) continue;
-    const PathVerdict verdict = validator.validate({a, b});
-    if (verdict.collision_free) continue;
+    const std::optional<BlockedSpan> span = drawBlockedSpan(rng, validator);
+    if (!span) continue;
+    const auto& [a, b, verdict] = *span;
     const RepairResult first = repairer.repair({a, b}, verdict);
     if (first.status != RepairStatus::kRepaired) continue;
     // Other planning in between must not change the next answer.
@@ -441,12 +442,6 @@ TEST(OmplPathRepairer, TheSameInputGivesTheSameDetour) {
   }
   EXPECT_GE(compared, 5);
 }
-
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
 
 // With an iteration bound the outcome no longer depends on the clock: the same spans, planned
 // with very different time budgets, give the same status and the same detour, also for spans
@@ -460,13 +455,11 @@ TEST(OmplPathRepairer, AnIterationBoundMakesRepairsIndependentOfTime) {
   slow.time_budget = 9.0;
   const OmplPathRepairer a(validator, fast), b(validator, slow);
   std::mt19937 rng(21);
-  std::uniform_real_distribution<double> coord(0.3, 5.7);
   int compared = 0;
   for (int i = 0; i < 400 && compared < 12; ++i) {
-    const Eigen::Vector3d p(coord(rng), coord(rng), 0), q(coord(rng), coord(rng), 0);
-    if (!validator.isPointFree(p) || !validator.isPointFree(q)) continue;
-    const PathVerdict verdict = validator.validate({p, q});
-    if (verdict.collision_free) continue;
+    const std::optional<BlockedSpan> span = drawBlockedSpan(rng, validator);
+    if (!span) continue;
+    const auto& [p, q, verdict] = *span;
     const RepairResult ra = a.repair({p, q}, verdict), rb = b.repair({p, q}, verdict);
     ASSERT_EQ(ra.status, rb.status);
     ASSERT_EQ(ra.points.size(), rb.points.size());
@@ -479,12 +472,6 @@ TEST(OmplPathRepairer, AnIterationBoundMakesRepairsIndependentOfTime) {
   bad.max_iterations = -1;
   EXPECT_THROW(bad.validate(), InvalidArgument);
 }
-
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
 
 // A floor that drops 5 cm at x = 2 (floor voxels below z = 0 before, below z = -0.05 after) and a
 // 0.15 m box on the upper floor in the way. The floor may lie anywhere in its voxel, so the robot
@@ -653,12 +640,6 @@ TEST(OmplPathRepairer, TheTimeBudgetBoundsTheGoalSearchToo) {
   }
 }
 
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
-
 // Issue 22, item 4: detours are planned only through proven space. A room observed whole except two
 // patches of floor within 1.2 m of the robot (in its cameras' blind region, never seen), with boxes;
 // a box sits between the patches, so a path through a patch needs a detour that starts before it. Over 40 seeded
@@ -724,12 +705,6 @@ TEST(OmplPathRepairer, DetoursGoOnlyThroughProvenSpaceOverMultiSpanPaths) {
   EXPECT_GT(repaired, 10);
   EXPECT_GT(multi, 3) << "too few outputs with two spans: the test proves little";
 }
-
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
 
 // A corridor observed but for a band across its whole width (never seen): no detour reaches a goal
 // beyond it. repair.approach ends the failed repair at the proven point nearest the goal that
@@ -806,12 +781,6 @@ TEST(OmplPathRepairer, AnApproachEndsAFailedRepairAtTheProvenPointNearestItsGoal
   EXPECT_GT(beyond, 3) << "some goals beyond the band (a free goal no detour reaches)";
   EXPECT_LT(beyond, 17) << "some goals in the band (a blocked goal with no free point near it)";
 }
-
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
 
 // The same corridor seen from where the robot stands (the shipped blind region, a viewpoint): the
 // band above the cameras near the robot is unobserved as well, as it is at an episode's first

@@ -207,12 +207,6 @@ TEST(OctreePathValidator, FloorVoxelsNeverCountAndBadInputIsNamed) {
   EXPECT_THROW(validator.validate({}), InvalidArgument);
 }
 
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
-
 TEST(OctreePathValidator, IsSegmentFreeAgreesWithCheckSegment) {
   const auto world = aonav::testing::generateVoxelWorld(8);
   for (UnknownSpace policy : {UnknownSpace::kFree, UnknownSpace::kOccupied}) {
@@ -231,12 +225,6 @@ TEST(OctreePathValidator, IsSegmentFreeAgreesWithCheckSegment) {
     EXPECT_GT(blocked, 50);
   }
 }
-
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
 
 // A flat, fully observed room (floor voxels occupied below z = 0, free space above) over
 // [0, 4] x [-1, 1], with `hole(x, y)` columns whose floor layer was seen through (free) and a
@@ -637,12 +625,6 @@ TEST(OctreePathValidator, FailsClosedOnNonFiniteAndFarAwayPoints) {
   EXPECT_FALSE(validator.validate({ok, {12.9, 0, 0}}).collision_free);
   EXPECT_THROW(validator.validate({ok, {15.5, 0, 0}}), InvalidArgument);
 }
-
-}  // namespace
-}  // namespace aonav::planning
-
-namespace aonav::planning {
-namespace {
 
 // The octree walk that finds unobserved space agrees with asking every voxel the sweep touches.
 TEST(OctreePathValidator, UnknownSpaceFoundByTheTreeWalkMatchesAVoxelByVoxelScan) {
