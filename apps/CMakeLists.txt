@@ -8,7 +8,6 @@ add_executable(aonav
   bench.cpp
   compare_command.cpp
   json_output.cpp
-  pictures.cpp
   propose_command.cpp
   pseudolabels_command.cpp
   regress_command.cpp

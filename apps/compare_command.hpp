@@ -19,11 +19,8 @@ struct CompareOptions {
   bool resume_other_build = false;  ///< --resume-other-build: accept rows another aonav build made (RunFolderSetup)
 };
 
-/// Runs the same episodes under each safety arm (shared cassette, same seeds) and writes
-/// summary.json, summary.md (the table, every column defined under it), results.csv and pictures;
-/// returns the JSON answer (the summary and the files written). Every arm's folder is checked
-/// (requireSameSetup) before the first arm runs, so no arm spends model calls before another
-/// arm's refusal.
+/// evaluation::compareArms of the options (--arms parsed: each of off, check, repair, oracle once);
+/// returns its JSON answer (the summary and the files written).
 nlohmann::json compareArms(const CompareOptions& options);
 
 /// compareArms, then prints its answer on stdout (one JSON document) and where the table is on stderr.

@@ -3,7 +3,8 @@
 # not what drives the robot.
 aonav_library(evaluation OCTOMAP_HEADERS
   SOURCES src/mesh_judge.cpp src/mesh_validator.cpp src/regression.cpp src/regression_corpus.cpp
-          src/arm_runner.cpp src/arm_summary.cpp src/config_redaction.cpp src/cost_control.cpp
+          src/arm_runner.cpp src/arm_summary.cpp src/comparison.cpp src/comparison_pictures.cpp
+          src/comparison_report.cpp src/config_redaction.cpp src/cost_control.cpp
           src/episode_records.cpp src/folder_lock.cpp src/interval_text.cpp src/json_output.cpp
           src/result_rows.cpp src/run_folder.cpp src/run_setup.cpp src/run_split.cpp
   PUBLIC aonav::executive aonav::sim nlohmann_json::nlohmann_json

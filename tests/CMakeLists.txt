@@ -82,8 +82,9 @@ target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUD
 
 aonav_add_test_suite(evaluation
   SOURCES evaluation/regression_test.cpp evaluation/mesh_judge_test.cpp evaluation/execution_guard_mesh_test.cpp
-          evaluation/mesh_validator_test.cpp
-  LIBS aonav::evaluation aonav::control aonav::resources nlohmann_json::nlohmann_json yaml-cpp)
+          evaluation/mesh_validator_test.cpp evaluation/comparison_pictures_test.cpp
+  LIBS aonav::evaluation aonav::control aonav::resources nlohmann_json::nlohmann_json yaml-cpp opencv_core
+       opencv_imgcodecs)
 target_include_directories(aonav_evaluation_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 aonav_add_test_suite(distill
@@ -114,11 +115,9 @@ aonav_add_test_suite(apps
   SOURCES apps/multi_scene_test.cpp apps/tree_command_test.cpp apps/run_command_test.cpp
           apps/safety_cost_command_test.cpp apps/pseudolabels_command_test.cpp
           apps/config_command_test.cpp apps/sim_commands_test.cpp apps/compare_command_test.cpp
-          apps/propose_command_test.cpp apps/main_test.cpp apps/pictures_test.cpp
-          ${PROJECT_SOURCE_DIR}/apps/pictures.cpp
-  LIBS aonav::evaluation aonav::sim aonav::bt aonav::executive aonav::perception tinyxml2::tinyxml2 assimp::assimp Threads::Threads
+          apps/propose_command_test.cpp apps/main_test.cpp
+  LIBS aonav::sim aonav::bt aonav::executive aonav::perception tinyxml2::tinyxml2 assimp::assimp Threads::Threads
        nlohmann_json::nlohmann_json PkgConfig::HTTPLIB opencv_core opencv_imgcodecs)
-# pictures_test.cpp tests the pictures and summary.md helpers of apps/ (compiled in above).
 target_include_directories(aonav_apps_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps)
 target_include_directories(aonav_apps_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_compile_definitions(aonav_apps_tests PRIVATE AONAV_BINARY="$<TARGET_FILE:aonav>"

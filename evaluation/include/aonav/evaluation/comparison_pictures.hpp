@@ -8,7 +8,7 @@
 #include "aonav/executive/navigation.hpp"
 #include "aonav/perception/top_down_image.hpp"
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 /// How one arm's trajectory is drawn: distinct colours (Okabe and Ito's colour-blind-safe set) and
 /// line styles, widest first so that the thinner ones stay visible where the arms overlap.
@@ -67,4 +67,4 @@ std::vector<std::string> writeComparePictures(const std::vector<std::string>& ar
                                               const std::map<std::string, std::vector<executive::EpisodeOutcome>>& outcomes,
                                               const std::string& folder);
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

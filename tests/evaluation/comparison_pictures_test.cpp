@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
-// The compare pictures (apps/pictures.cpp) are fit for a paper (issue 26): titles name the scene
-// without its folder, the crop is the observed scene and not the 3 m goal circle, each arm's STOP,
-// end, mesh contacts and "did not move" have a glyph, free space outside the observed scene is not
-// drawn; and summary.md marks a paired interval that spans 0 (apps/interval_text.cpp).
-#include "pictures.hpp"
+// The compare pictures (evaluation/src/comparison_pictures.cpp) are fit for a paper (issue 26):
+// titles name the scene without its folder, the crop is the observed scene and not the 3 m goal
+// circle, each arm's STOP, end, mesh contacts and "did not move" have a glyph, free space outside
+// the observed scene is not drawn; and summary.md marks a paired interval that spans 0
+// (evaluation/src/interval_text.cpp).
+#include "aonav/evaluation/comparison_pictures.hpp"
 
 #include <unistd.h>
 
@@ -18,11 +19,8 @@
 
 #include "aonav/evaluation/interval_text.hpp"
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 namespace {
-
-using evaluation::intervalMarkdown;
-using evaluation::spansZero;
 
 namespace fs = std::filesystem;
 
@@ -246,4 +244,4 @@ TEST(SummaryIntervals, AnIntervalThatSpansZeroIsMarked) {
 }
 
 }  // namespace
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "pictures.hpp"
+#include "aonav/evaluation/comparison_pictures.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +11,7 @@
 #include "aonav/common/text.hpp"
 #include "aonav/perception/annotation.hpp"
 
-namespace aonav::apps {
+namespace aonav::evaluation {
 
 namespace fs = std::filesystem;
 
@@ -267,4 +267,4 @@ std::vector<std::string> writeComparePictures(const std::vector<std::string>& ar
   return written;
 }
 
-}  // namespace aonav::apps
+}  // namespace aonav::evaluation
