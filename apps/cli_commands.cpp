@@ -78,10 +78,12 @@ void addSceneOptions(CLI::App& cmd, std::string& scene, sim::MeshLoadParams& loa
   cmd.add_option("--scale", load.scale, "file units to metres (0.0254 for inches)")->capture_default_str();
 }
 
-void addConfigOptions(CLI::App& cmd, ConfigOptions& o) {
-  cmd.add_option("--config", o.file, "YAML config file (default: the built-in config/default.yaml)");
-  cmd.add_option("--set", o.sets, "override one key, e.g. --set llm.low.provider=openai (repeatable)");
+void addConfigOptions(CLI::App& cmd, std::string& file, std::vector<std::string>& sets) {
+  cmd.add_option("--config", file, "YAML config file (default: the built-in config/default.yaml)");
+  cmd.add_option("--set", sets, "override one key, e.g. --set llm.low.provider=openai (repeatable)");
 }
+
+void addConfigOptions(CLI::App& cmd, ConfigOptions& o) { addConfigOptions(cmd, o.file, o.sets); }
 
 }  // namespace
 
@@ -439,8 +441,8 @@ Runner addCompareCommand(CLI::App& app) {
 }
 
 Runner addSafetyCostCommand(CLI::App& app) {
-  auto options = std::make_shared<SafetyCostOptions>();
-  SafetyCostOptions& o = *options;
+  auto options = std::make_shared<evaluation::SafetyCostOptions>();
+  evaluation::SafetyCostOptions& o = *options;
   o.jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   auto* cost = app.add_subcommand(
       "safety-cost",
@@ -454,7 +456,7 @@ Runner addSafetyCostCommand(CLI::App& app) {
       "with run.seed = K for builtin:K (--home-seed for --home); --set overrides them. The oracle arm is the upper "
       "bound (the scene mesh's exact judge as validator: simulator only), never a safety-layer result. Sizing "
       "(measured, 2 cores): see apps/README.md.");
-  addConfigOptions(*cost, o.config);
+  addConfigOptions(*cost, o.config_file, o.sets);
   cost->add_option("--out", o.out, "output folder")->capture_default_str();
   cost->add_option("--apartments", o.apartments, "generated apartments builtin:K (1 to 1000)")->capture_default_str();
   cost->add_option("--first-apartment", o.first_apartment, "K of the first apartment; the others follow")
