@@ -547,8 +547,8 @@ Runner addTreeCommand(CLI::App& app) {
 }
 
 Runner addPseudolabelsCommand(CLI::App& app) {
-  auto options = std::make_shared<PseudolabelsOptions>();
-  PseudolabelsOptions& labels_options = *options;
+  auto options = std::make_shared<distill::PseudolabelsOptions>();
+  distill::PseudolabelsOptions& labels_options = *options;
   auto* labels = app.add_subcommand(
       "pseudolabels",
       "waypoint distillation (issue 16): sample navigable locations, run the low-level proposer on their views, "
@@ -556,7 +556,7 @@ Runner addPseudolabelsCommand(CLI::App& app) {
       "(OUT/scenes/REL/labels.jsonl with --scenes-dir; rerunning resumes), "
       "export ETPNav's 120x12 heatmaps (.npy + index.json) and navmesh reference labels; or --evaluate LABELS "
       "--reference REF: Chamfer, Hausdorff and mesh-checked reachability, raw vs safety-checked");
-  addConfigOptions(*labels, labels_options.config);
+  addConfigOptions(*labels, labels_options.config_file, labels_options.sets);
   labels->add_option("--scene", labels_options.scene, "FILE | builtin:K (sets sim.scene; sim.scale and sim.up apply)");
   labels->add_option_function<std::string>(
       "--scenes-dir",

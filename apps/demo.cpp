@@ -3,6 +3,8 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <string>
+#include <utility>
 
 #include <octomap/OcTree.h>
 
@@ -26,6 +28,29 @@ bool trulyCollides(const sim::BoxScene& scene, const Path3& path, const planning
     }
   }
   return false;
+}
+
+// The core demo's picture: the raw proposal, its repair, the executed trajectory and the start over
+// the map's slice 0.1-1.5 m above the floor; returns the PNG and SVG files written in `out`.
+std::pair<std::string, std::string> writeDemoPicture(const octomap::OcTree& tree, const DemoScenario& scenario,
+                                                     const Path3& repaired, const Path3& executed,
+                                                     const std::string& out) {
+  namespace fs = std::filesystem;
+  perception::TopDownOptions picture;
+  picture.title = "aonav demo --core: a proposed path over the table, its repair and the executed trajectory; OctoMap "
+                  "slice 0.1-1.5 m above the floor (dark occupied, light free, grey unobserved)";
+  std::vector<perception::Overlay> overlays;
+  // Widest first, so that each thinner line stays visible where they overlap.
+  overlays.push_back({repaired, {0, 158, 115}, 6, true, "repaired", perception::LineStyle::kSolid, 0.0});
+  overlays.push_back({scenario.proposed, {213, 94, 0}, 3, true, "raw proposal", perception::LineStyle::kDashed, 0.0});
+  overlays.push_back({executed, {0, 114, 178}, 1, false, "executed (ideal model)", perception::LineStyle::kSolid, 0.0});
+  overlays.push_back({{scenario.agent.p_WB}, {0, 0, 0}, 4, true, "start", perception::LineStyle::kSolid, 0.0});
+  picture.floor_z = scenario.agent.p_WB.z();
+  const std::string png = (fs::path(out) / "topdown.png").string();
+  const std::string svg = (fs::path(out) / "topdown.svg").string();
+  perception::writeTopDownPng(tree, picture, overlays, png);
+  perception::writeTopDownSvg(tree, picture, overlays, svg);
+  return {png, svg};
 }
 }  // namespace
 
@@ -115,20 +140,7 @@ int runDemo(const DemoOptions& options) {
             << (repaired_collides ? "COLLIDES" : "free") << ", executed trajectory "
             << (executed_collides ? "COLLIDES" : "free") << "\n";
 
-  perception::TopDownOptions picture;
-  picture.title = "aonav demo --core: a proposed path over the table, its repair and the executed trajectory; OctoMap "
-                  "slice 0.1-1.5 m above the floor (dark occupied, light free, grey unobserved)";
-  std::vector<perception::Overlay> overlays;
-  // Widest first, so that each thinner line stays visible where they overlap.
-  overlays.push_back({repaired.points, {0, 158, 115}, 6, true, "repaired", perception::LineStyle::kSolid, 0.0});
-  overlays.push_back({scenario.proposed, {213, 94, 0}, 3, true, "raw proposal", perception::LineStyle::kDashed, 0.0});
-  overlays.push_back({executed, {0, 114, 178}, 1, false, "executed (ideal model)", perception::LineStyle::kSolid, 0.0});
-  overlays.push_back({{scenario.agent.p_WB}, {0, 0, 0}, 4, true, "start", perception::LineStyle::kSolid, 0.0});
-  picture.floor_z = scenario.agent.p_WB.z();
-  const std::string png = (fs::path(options.out) / "topdown.png").string();
-  const std::string svg = (fs::path(options.out) / "topdown.svg").string();
-  perception::writeTopDownPng(builder.tree(), picture, overlays, png);
-  perception::writeTopDownSvg(builder.tree(), picture, overlays, svg);
+  const auto [png, svg] = writeDemoPicture(builder.tree(), scenario, repaired.points, executed, options.out);
 
   nlohmann::json result = {{"verdict", toJson(verdict)},
                            {"repair", toJson(repaired)},

@@ -3,6 +3,7 @@
 
 #include <string>
 
+#include "aonav/evaluation/prediction_metrics.hpp"
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/mesh_loader.hpp"
@@ -32,17 +33,8 @@ struct EpisodesOptions {
   std::string info;
 };
 
-struct MetricsOptions {
-  std::string episodes;
-  std::string predictions;
-  std::string scene;         ///< one mesh (or builtin:K) every scored episode's scene_id must match
-  std::string scenes_dir;    ///< or: a scene dataset folder each episode's scene_id is resolved under
-  std::string ground_truth;
-  std::string episode_ids;   ///< score only these episodes ("" = all of the episode file)
-  int max_steps = 500;       ///< VLN-CE's step limit: longer predictions are cut there
-  sim::MeshLoadParams load;
-  bool up_given = false;     ///< --up was given (else Habitat dataset ids load y up under --scenes-dir)
-};
+/// `aonav metrics`' options: evaluation's (scorePredictions).
+using MetricsOptions = evaluation::MetricsOptions;
 
 int runRender(const RenderOptions& options);
 int runEpisodes(const EpisodesOptions& options);

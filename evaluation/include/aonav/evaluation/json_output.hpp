@@ -6,11 +6,18 @@
 #include <nlohmann/json.hpp>
 
 #include "aonav/common/frames.hpp"
+#include "aonav/planning/path_repairer.hpp"
+#include "aonav/planning/path_validator.hpp"
 
 namespace aonav::evaluation {
 
 nlohmann::json toJson(const Eigen::Vector3d& p);
 nlohmann::json toJson(const Path3& path);
+nlohmann::json toJson(const planning::PathVerdict& verdict);
+nlohmann::json toJson(const planning::RepairResult& result);
+/// The policy a verdict holds under (unknown_policy, blind_region, floor check, robot, and a
+/// sentence saying what "free" proves): part of every JSON answer that reports safety.
+nlohmann::json policyJson(const planning::ValidatorParams& params);
 
 /// `answer` as indented JSON text (stdout, summary.json). nlohmann writes NaN and infinities as
 /// null, so a number the answer cannot state would be silently lost: @throws std::runtime_error
