@@ -77,6 +77,21 @@ PortInfo outputPort(std::string name, std::string type, std::string description)
   return port;
 }
 
+PortInfo outputPort(std::string name, std::string type, std::string default_key, std::string description) {
+  if (!internal::isBlackboardRef(default_key)) {
+    throw TreeError("output port " + name + ": default \"" + shortPrefix(default_key) + "\" is not a {key}");
+  }
+  PortInfo port = outputPort(std::move(name), std::move(type), std::move(description));
+  port.default_value = std::move(default_key);
+  return port;
+}
+
+void applyPortDefaults(const NodeModel& model, std::map<std::string, std::string>& ports) {
+  for (const PortInfo& port : model.ports) {
+    if (port.default_value && ports.count(port.name) == 0) ports[port.name] = *port.default_value;
+  }
+}
+
 namespace {
 // The children a node of `kind` takes unless its model says otherwise: {min, max}.
 std::pair<std::size_t, std::size_t> defaultChildren(NodeKind kind) {

@@ -148,6 +148,7 @@ void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const
 }
 
 void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx) {
+  followed_.reset();
   // Needs no ground truth: a decision left with nothing to follow (no candidate at all included).
   ctx.stats.decisions_without_usable += std::none_of(proposal.candidates.begin(), proposal.candidates.end(),
                                                      [](const ProposalCandidate& c) { return c.usable; });
@@ -240,6 +241,8 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
           {reasons.begin(), reasons.end()}, std::move(proposals));
 }
 
+void MeshJudge::onFollow(const ProposalCandidate& chosen, NavigationContext& /*ctx*/) { followed_ = chosen; }
+
 void MeshJudge::onAction(Action action, const AgentPose& before, const AgentPose& after, NavigationContext& ctx) {
   // Every executed FORWARD is judged by what really happened (the displacement, slides included)
   // against the scene mesh, whether or not the navmesh reported a collision.
@@ -256,11 +259,11 @@ void MeshJudge::onAction(Action action, const AgentPose& before, const AgentPose
   moved.points = {before.p_WB, after.p_WB};
   if ((after.p_WB - before.p_WB).norm() < 1e-6) moved.points = {before.p_WB};
   std::vector<CaseProposal> proposals{moved};
-  if (const ProposalCandidate* chosen = ctx.proposal ? ctx.proposal->chosen() : nullptr) {
+  if (followed_) {
     CaseProposal path;
     path.id = 2;
-    path.note = "the path being followed (candidate " + std::to_string(chosen->id) + ")";
-    path.points = chosen->path;
+    path.note = "the path being followed (candidate " + std::to_string(followed_->id) + ")";
+    path.points = followed_->path;
     if (path.points.size() >= 2) proposals.push_back(path);
   }
   std::ostringstream d;

@@ -159,6 +159,18 @@ NavigationContext& contextOf(const bt::TreeNode& node) {
   return ctx;
 }
 
+// The ports on which the proposal and the guard's verdict travel (see registerNavigationNodes).
+constexpr const char* kProposalPort = "proposal";
+constexpr const char* kGuardPort = "guard";
+
+// The proposal on the node's proposal port: null when none is to be followed (a new decision
+// without one yet, or a recovery dropped it). A key no node has written throws: the catch boundary
+// fails the node with a message naming node, port and key.
+SharedProposal proposalOn(const bt::TreeNode& node) { return node.getInput<SharedProposal>(kProposalPort); }
+
+// The chosen candidate of the proposal on the node's port, or nullptr.
+const ProposalCandidate* chosenOn(const SharedProposal& proposal) { return proposal ? proposal->chosen() : nullptr; }
+
 class EpisodeDone : public bt::ConditionNode {
  public:
   using ConditionNode::ConditionNode;
@@ -206,8 +218,8 @@ class Propose : public bt::SyncActionNode {
   NodeStatus tick() override {
     NavigationContext& ctx = contextDuringMapUpdate(*this);
     // Whatever this tick returns or throws, an earlier decision's proposal is never followed after
-    // it (a tree may ignore the FAILURE, e.g. under ForceSuccess; the proposal is set last).
-    ctx.proposal.reset();
+    // it (a tree may ignore the FAILURE, e.g. under ForceSuccess; the proposal is written last).
+    setOutput<SharedProposal>(kProposalPort, nullptr);
     const std::string provider = this->provider();
     // No model calls once the episode is over, nor past the decision cap (a tree without
     // DecisionLimitReached is cut there: the episode ends).
@@ -290,7 +302,7 @@ class Propose : public bt::SyncActionNode {
     if (!proposal.choice.thought.empty()) summary += " (" + proposal.choice.thought + ")";
     ctx.history.push_back(summary);
     for (DecisionObserver* o : ctx.observers) o->onDecision(proposal, ctx);
-    ctx.proposal = std::move(proposal);
+    setOutput<SharedProposal>(kProposalPort, std::make_shared<const StepProposal>(std::move(proposal)));
     return NodeStatus::kSuccess;
   }
 };
@@ -300,8 +312,9 @@ class StopChosen : public bt::ConditionNode {
   using ConditionNode::ConditionNode;
  protected:
   NodeStatus tick() override {
-    const NavigationContext& ctx = contextOf(*this);
-    return ctx.proposal && ctx.proposal->choice.candidate == -1 ? NodeStatus::kSuccess : NodeStatus::kFailure;
+    contextOf(*this);
+    const SharedProposal proposal = proposalOn(*this);
+    return proposal && proposal->choice.candidate == -1 ? NodeStatus::kSuccess : NodeStatus::kFailure;
   }
 };
 
@@ -320,8 +333,9 @@ class HasSafeCandidate : public bt::ConditionNode {
   using ConditionNode::ConditionNode;
  protected:
   NodeStatus tick() override {
-    const NavigationContext& ctx = contextOf(*this);
-    const ProposalCandidate* chosen = ctx.proposal ? ctx.proposal->chosen() : nullptr;
+    contextOf(*this);
+    const SharedProposal proposal = proposalOn(*this);
+    const ProposalCandidate* chosen = chosenOn(proposal);
     return chosen != nullptr && chosen->usable ? NodeStatus::kSuccess : NodeStatus::kFailure;
   }
 };
@@ -336,10 +350,12 @@ class FollowPath : public bt::StatefulActionNode {
   using StatefulActionNode::StatefulActionNode;
   NodeStatus onStart() override {
     NavigationContext& ctx = contextOf(*this);
-    const ProposalCandidate* chosen = ctx.proposal ? ctx.proposal->chosen() : nullptr;
+    const SharedProposal proposal = proposalOn(*this);
+    const ProposalCandidate* chosen = chosenOn(proposal);
     if (chosen == nullptr) return NodeStatus::kFailure;
     // Whatever tree runs this node: a candidate the safety layer dropped is never followed.
     if (!chosen->usable) return NodeStatus::kFailure;
+    for (DecisionObserver* o : ctx.observers) o->onFollow(*chosen, ctx);
     const control::ControlPlan plan = ctx.controller.plan(chosen->path, ctx.observation.agent);
     queue_.assign(plan.actions.begin(), plan.actions.end());
     return queue_.empty() ? NodeStatus::kSuccess : onRunning();
@@ -355,7 +371,10 @@ class FollowPath : public bt::StatefulActionNode {
           ctx.validators(ctx.map.shared(), validatorParamsFor(ctx.config.validator, ctx.observation));
       const planning::ExecutionGuard guard(*validator, guardParamsFor(ctx.config));
       ++ctx.stats.guarded_steps;
-      if (!guard.check(ctx.observation.agent, a).proven()) {
+      planning::GuardedAction verdict = guard.check(ctx.observation.agent, a);
+      const bool proven = verdict.proven();
+      setOutput<planning::GuardedAction>(kGuardPort, std::move(verdict));
+      if (!proven) {
         // A step the latest map cannot prove (a newly seen obstacle, the controller's deviation):
         // stop before it; the tree re-observes and decides again from this pose.
         ++ctx.stats.guard_stops;
@@ -440,7 +459,7 @@ class TurnAndReobserve : public bt::SyncActionNode {
     ++ctx.stats.recoveries;
     for (int i = 0; i < turns && !ctx.done; ++i) ctx.act(Action::kTurnLeft);
     ctx.updateMap();
-    ctx.proposal.reset();
+    setOutput<SharedProposal>(kProposalPort, nullptr);
     ctx.progress_window_start = ctx.decision_positions.size();
     return NodeStatus::kSuccess;
   }
@@ -470,53 +489,104 @@ class GiveUp : public bt::SyncActionNode {
   }
 };
 
+bt::NodeModel nodeModel(const char* id, bt::NodeKind kind, std::vector<bt::PortInfo> ports,
+                        const char* description) {
+  bt::NodeModel m;
+  m.id = id;
+  m.kind = kind;
+  m.ports = std::move(ports);
+  m.description = description;
+  return m;
+}
+
+// Registers T with its declaration; a port the tree leaves out gets its default, an output's
+// "{key}" too (BehaviorTree.CPP v4: the factory gives only inputs theirs).
+template <typename T>
+void registerWithPortDefaults(bt::BehaviorTreeFactory& factory, bt::NodeModel model) {
+  factory.registerBuilder(model.id,
+                          [model](bt::NodeConfig config) -> std::unique_ptr<bt::TreeNode> {
+                            bt::applyPortDefaults(model, config.ports);
+                            return std::make_unique<T>(std::move(config));
+                          });
+  factory.declareNode(std::move(model));
+}
+
+const char* const kProposalType = "std::shared_ptr<const aonav::executive::StepProposal>";
+const char* const kProposalKey = "{proposal}";
+
+// The input port on which a node reads the step's proposal.
+bt::PortInfo proposalInput() {
+  return bt::inputPort(kProposalPort, kProposalType, kProposalKey,
+                       "the step's proposal (Propose's output)");
+}
+
 }  // namespace
 
 void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
   using bt::NodeKind;
-  auto node = [](const char* id, NodeKind kind, std::vector<bt::PortInfo> ports, const char* description) {
-    bt::NodeModel m;
-    m.id = id;
-    m.kind = kind;
-    m.ports = std::move(ports);
-    m.description = description;
-    return m;
-  };
   // Fail closed at the catch boundary: a Propose whose tick throws (and so fails) leaves no
-  // proposal behind, so that no later node follows the path of an earlier decision.
-  factory.registerNodeType<EpisodeDone>(
-      node("EpisodeDone", NodeKind::kCondition, {}, "SUCCESS once the episode has ended (STOP or the step limit)"));
-  factory.registerNodeType<UpdateMap>(
-      node("UpdateMap", NodeKind::kAction, {}, "inserts the latest observation's depth views into the map"));
-  factory.registerNodeType<Propose>(node(
-      "Propose", NodeKind::kAction,
-      {bt::inputPort("provider", "std::string", "primary",
-                     "primary (the configured models) or fallback (executive.fallback_provider)")},
-      "one AO-Planner step: candidates from the low level, validation, repair, the PathAgent's choice; FAILURE "
-      "when every model call failed"));
-  factory.registerNodeType<StopChosen>(
-      node("StopChosen", NodeKind::kCondition, {}, "SUCCESS when the last proposal chose STOP"));
-  factory.registerNodeType<CallStop>(node("CallStop", NodeKind::kAction, {}, "ends the episode with STOP"));
-  factory.registerNodeType<HasSafeCandidate>(node("HasSafeCandidate", NodeKind::kCondition, {},
-                                                  "SUCCESS when the chosen candidate of the last proposal is usable"));
-  factory.registerNodeType<FollowPath>(
-      node("FollowPath", NodeKind::kAction, {},
-           "follows the chosen path one action per tick, every action proven by the execution guard against the "
-           "latest map first (FORWARD: the sweep from the real pose; TURN: in place); FAILURE when the guard stops "
-           "the path or a move collides"));
-  factory.registerNodeType<CheckProgress>(node(
-      "CheckProgress", NodeKind::kCondition,
-      {bt::inputPort("window", "int", "4", "decisions looked back over (1 to 1000)"),
-       bt::inputPort("min_distance", "double", "0.5", "least distance the robot must have moved in the window (m, 0 to 1000)")},
-      "FAILURE when the last `window` decisions moved the robot less than `min_distance`"));
-  factory.registerNodeType<TurnAndReobserve>(
-      node("TurnAndReobserve", NodeKind::kAction,
-           {bt::inputPort("degrees", "double", "90", "how far to turn left (deg, more than 0 and at most 360)")},
-           "a recovery: turns left in place, updates the map and drops the last proposal"));
-  factory.registerNodeType<DecisionLimitReached>(node("DecisionLimitReached", NodeKind::kCondition, {},
-                                                      "SUCCESS once executive.max_decisions decisions were made"));
-  factory.registerNodeType<GiveUp>(
-      node("GiveUp", NodeKind::kAction, {}, "gives up safely: STOP where the robot is"));
+  // proposal behind (its port is cleared first), so that no later node follows the path of an
+  // earlier decision.
+  registerWithPortDefaults<EpisodeDone>(
+      factory, nodeModel("EpisodeDone", NodeKind::kCondition, {},
+                         "SUCCESS once the episode has ended (STOP or the step limit)"));
+  registerWithPortDefaults<UpdateMap>(
+      factory, nodeModel("UpdateMap", NodeKind::kAction, {},
+                         "inserts the latest observation's depth views into the map"));
+  registerWithPortDefaults<Propose>(
+      factory,
+      nodeModel("Propose", NodeKind::kAction,
+                {bt::inputPort(
+                     "provider", "std::string", "primary",
+                     "primary (the configured models) or fallback (executive.fallback_provider)"),
+                 bt::outputPort(kProposalPort, kProposalType, kProposalKey,
+                                "the step's proposal (candidates, verdicts, the choice); null "
+                                "from the start of the tick until it has one")},
+                "one AO-Planner step: candidates from the low level, validation, repair, the "
+                "PathAgent's choice; FAILURE when every model call failed"));
+  registerWithPortDefaults<StopChosen>(
+      factory, nodeModel("StopChosen", NodeKind::kCondition, {proposalInput()},
+                         "SUCCESS when the last proposal chose STOP"));
+  registerWithPortDefaults<CallStop>(
+      factory, nodeModel("CallStop", NodeKind::kAction, {}, "ends the episode with STOP"));
+  registerWithPortDefaults<HasSafeCandidate>(
+      factory, nodeModel("HasSafeCandidate", NodeKind::kCondition, {proposalInput()},
+                         "SUCCESS when the chosen candidate of the last proposal is usable"));
+  registerWithPortDefaults<FollowPath>(
+      factory, nodeModel("FollowPath", NodeKind::kAction,
+                         {proposalInput(),
+                          bt::outputPort(kGuardPort, "aonav::planning::GuardedAction", "{guard}",
+                                         "the execution guard's verdict on the last action it "
+                                         "judged: proven (status free), or the action it stopped "
+                                         "before and why (status, first hit); not written "
+                                         "without a guard (safety.mode off, "
+                                         "executive.guard_forward false)")},
+                         "follows the chosen path one action per tick, every action proven by the "
+                         "execution guard against the latest map first (FORWARD: the sweep from "
+                         "the real pose; TURN: in place); FAILURE when the guard stops the path or "
+                         "a move collides. No shipped node reads `guard`: it is for a user's tree "
+                         "(a node after FollowPath) or a tool reading the blackboard"));
+  registerWithPortDefaults<CheckProgress>(
+      factory,
+      nodeModel(
+          "CheckProgress", NodeKind::kCondition,
+          {bt::inputPort("window", "int", "4", "decisions looked back over (1 to 1000)"),
+           bt::inputPort("min_distance", "double", "0.5",
+                         "least distance the robot must have moved in the window (m, 0 to 1000)")},
+          "FAILURE when the last `window` decisions moved the robot less than `min_distance`"));
+  registerWithPortDefaults<TurnAndReobserve>(
+      factory,
+      nodeModel("TurnAndReobserve", NodeKind::kAction,
+                {bt::inputPort("degrees", "double", "90",
+                               "how far to turn left (deg, more than 0 and at most 360)"),
+                 bt::outputPort(kProposalPort, kProposalType, kProposalKey,
+                                "cleared (null): the last proposal is dropped")},
+                "a recovery: turns left in place, updates the map and drops the last proposal"));
+  registerWithPortDefaults<DecisionLimitReached>(
+      factory, nodeModel("DecisionLimitReached", NodeKind::kCondition, {},
+                         "SUCCESS once executive.max_decisions decisions were made"));
+  registerWithPortDefaults<GiveUp>(factory, nodeModel("GiveUp", NodeKind::kAction, {},
+                                                      "gives up safely: STOP where the robot is"));
 }
 
 namespace {

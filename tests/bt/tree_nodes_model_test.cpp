@@ -86,5 +86,65 @@ TEST(TreeNodesModel, PortLiteralsAreCheckedByType) {
   EXPECT_EQ(checkPortLiteral(port("std::string"), "anything"), "");
 }
 
+// BehaviorTree.CPP v4's OutputPort<T>("path", "{path}", ...): an output port may name the key it
+// writes when the tree does not give it, and Groot2's model shows that default.
+TEST(TreeNodesModel, AnOutputPortsDefaultKeyIsUsedWhenTheTreeLeavesThePortOutAndIsExported) {
+  NodeModel model;
+  model.id = "Plan";
+  model.ports = {inputPort("goal", "std::string", "{goal}", "where to"), outputPort("path", "Path", "{path}", "the plan"),
+                 outputPort("cost", "double", "the cost")};
+  ASSERT_EQ(model.port("path")->default_value, std::optional<std::string>("{path}"));
+  EXPECT_FALSE(model.port("cost")->default_value.has_value()) << "an output without a default stays without";
+  std::map<std::string, std::string> left_out;
+  applyPortDefaults(model, left_out);
+  EXPECT_EQ(left_out, (std::map<std::string, std::string>{{"goal", "{goal}"}, {"path", "{path}"}}));
+  std::map<std::string, std::string> remapped{{"path", "{p2}"}};
+  applyPortDefaults(model, remapped);
+  EXPECT_EQ(remapped.at("path"), "{p2}") << "a port the tree gives keeps its value";
+
+  const std::string xml = writeTreeNodesModel({model});
+  EXPECT_NE(xml.find(R"(<output_port name="path" type="Path" default="{path}">the plan</output_port>)"), std::string::npos)
+      << xml;
+  const std::vector<NodeModel> back = readTreeNodesModel(xml, "models.xml");
+  ASSERT_EQ(back.size(), 1u);
+  ASSERT_NE(back[0].port("path"), nullptr);
+  EXPECT_EQ(back[0].port("path")->direction, PortDirection::kOutput);
+  EXPECT_EQ(back[0].port("path")->default_value, std::optional<std::string>("{path}"));
+}
+
+TEST(TreeNodesModel, AnOutputPortsDefaultMustBeAKey) {
+  EXPECT_THROW(outputPort("path", "Path", "path", "the plan"), TreeError);
+  EXPECT_THROW(outputPort("path", "Path", "{}", "the plan"), TreeError);
+}
+
+// A node wired to a key nobody wrote fails naming itself, the port and the key; a data port given
+// a literal says that it takes a key.
+TEST(TreeNodesModel, ReadingAKeyNobodyWroteNamesNodePortAndKey) {
+  NodeConfig config;
+  config.name = "follow";
+  config.id = "Follow";
+  config.ports = {{"path", "{p3}"}, {"plan", "a literal"}};
+  struct Leaf : SyncActionNode {
+    using SyncActionNode::SyncActionNode;
+    NodeStatus tick() override { return NodeStatus::kSuccess; }
+  };
+  const Leaf leaf(config);
+  try {
+    leaf.getInput<std::shared_ptr<const std::vector<double>>>("path");
+    ADD_FAILURE() << "an unset key was read";
+  } catch (const TreeError& e) {
+    const std::string what = e.what();
+    for (const char* needle : {"\"follow\"", "(Follow)", "port path", "\"p3\"", "unset"}) {
+      EXPECT_NE(what.find(needle), std::string::npos) << needle << ": " << what;
+    }
+  }
+  try {
+    leaf.getInput<std::shared_ptr<const std::vector<double>>>("plan");
+    ADD_FAILURE() << "a literal was read as a pointer";
+  } catch (const TreeError& e) {
+    EXPECT_NE(std::string(e.what()).find("{key}"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace aonav::bt

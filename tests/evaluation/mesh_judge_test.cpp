@@ -377,7 +377,7 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   StepProposal proposal;
   proposal.candidates = {chosen};
   proposal.choice.candidate = 1;
-  ctx.proposal = proposal;
+  judge.onFollow(chosen, ctx);
   ctx.stats.decisions = 1;
   ctx.actions = 7;
   judge.onAction(Action::kForward, before, after, ctx);

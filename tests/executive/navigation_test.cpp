@@ -222,7 +222,6 @@ TEST(Navigation, AFailingProposeNeverLeavesTheEarlierProposalBehind) {
   EpisodeStart start;
   start.episode_id = "stale";
   ctx.observation = robot.reset(start);
-  ctx.proposal = StepProposal{};
   bt::BehaviorTreeFactory factory;
   registerNavigationNodes(factory);
   factory.registerTreesFromText(
@@ -230,9 +229,10 @@ TEST(Navigation, AFailingProposeNeverLeavesTheEarlierProposalBehind) {
       "stale.xml");
   auto blackboard = bt::Blackboard::create();
   blackboard->set<NavigationContext*>("ctx", &ctx);
+  blackboard->set<SharedProposal>("proposal", std::make_shared<const StepProposal>());
   bt::Tree tree = factory.createTree("T", blackboard);
   EXPECT_EQ(tree.tickOnce(), bt::NodeStatus::kFailure);
-  EXPECT_FALSE(ctx.proposal.has_value());
+  EXPECT_EQ(blackboard->get<SharedProposal>("proposal").value_or(nullptr), nullptr);
 }
 
 // A robot that moves exactly as the controller's ideal model: FORWARD 0.25 m along its yaw, TURN
@@ -288,6 +288,52 @@ void observeRoom(perception::OccupancyMapBuilder& map, bool post) {
   }
 }
 
+// A proposal whose chosen candidate (id 1, usable) runs straight along +x from the origin to `x`.
+SharedProposal straightAheadTo(double x) {
+  ProposalCandidate chosen;
+  chosen.id = 1;
+  chosen.usable = true;
+  chosen.path = {{0, 0, 0}, {x, 0, 0}};
+  auto proposal = std::make_shared<StepProposal>();
+  proposal->candidates = {chosen};
+  proposal->choice.candidate = 1;
+  return proposal;
+}
+
+// An episode's context on `robot`, started at its reset pose, with the components `settings` make.
+struct EpisodeOn {
+  EpisodeOn(Environment& robot, const std::vector<std::string>& settings, const std::string& episode_id)
+      : config(loadConfig("", settings)),
+        primary(makeComponents(config, none, nullptr, std::nullopt)),
+        ctx(robot, config, primary, nullptr, {}) {
+    EpisodeStart start;
+    start.episode_id = episode_id;
+    ctx.observation = robot.reset(start);
+  }
+  AonavConfig config;
+  Components primary;
+  NavigationContext ctx;
+};
+
+// Ticks the tree of the one node `leaf` (its XML element) on `ctx` until it is not RUNNING (at most
+// 100 ticks), with `proposal` on the default key "proposal" of `blackboard` (which holds what the
+// tree wrote when it returns).
+bt::NodeStatus tickLeaf(NavigationContext& ctx, const std::string& leaf, const SharedProposal& proposal,
+                        const bt::Blackboard::Ptr& blackboard) {
+  bt::BehaviorTreeFactory factory;
+  registerNavigationNodes(factory);
+  factory.registerTreesFromText(
+      "<root BTCPP_format=\"4\">\n<BehaviorTree ID=\"T\">\n" + leaf + "\n</BehaviorTree>\n</root>", "leaf.xml");
+  blackboard->set<NavigationContext*>("ctx", &ctx);
+  blackboard->set<SharedProposal>("proposal", proposal);
+  bt::Tree tree = factory.createTree("T", blackboard);
+  ctx.tree = &tree;
+  bt::NodeStatus status = bt::NodeStatus::kRunning;
+  for (int tick = 0; tick < 100 && status == bt::NodeStatus::kRunning; ++tick) status = tree.tickOnce();
+  ctx.tree = nullptr;
+  return status;
+}
+
 // Issue 22, items 1 and 7: FollowPath proves every action on the live map from the pose the robot
 // really has, stops before the first it cannot prove (here a post the chosen path runs into), and
 // FAILS, so that the tree re-observes: a guarded stop is never reported as a finished path. In the
@@ -305,25 +351,7 @@ TEST(Navigation, FollowPathStopsBeforeAnUnprovenActionAndFails) {
     start.episode_id = "guard";
     ctx.observation = robot.reset(start);
     observeRoom(ctx.map, post);
-    ProposalCandidate chosen;
-    chosen.id = 1;
-    chosen.usable = true;
-    chosen.path = {{0, 0, 0}, {3.0, 0, 0}};
-    StepProposal proposal;
-    proposal.candidates = {chosen};
-    proposal.choice.candidate = 1;
-    ctx.proposal = proposal;
-    bt::BehaviorTreeFactory factory;
-    registerNavigationNodes(factory);
-    factory.registerTreesFromText(
-        "<root BTCPP_format=\"4\">\n<BehaviorTree ID=\"T\">\n<FollowPath/>\n</BehaviorTree>\n</root>", "follow.xml");
-    auto blackboard = bt::Blackboard::create();
-    blackboard->set<NavigationContext*>("ctx", &ctx);
-    bt::Tree tree = factory.createTree("T", blackboard);
-    ctx.tree = &tree;
-    bt::NodeStatus status = bt::NodeStatus::kRunning;
-    for (int tick = 0; tick < 100 && status == bt::NodeStatus::kRunning; ++tick) status = tree.tickOnce();
-    ctx.tree = nullptr;
+    const bt::NodeStatus status = tickLeaf(ctx, "<FollowPath/>", straightAheadTo(3.0), bt::Blackboard::create());
     const double x = ctx.observation.agent.p_WB.x();
     if (arm == "repair") {
       EXPECT_EQ(status, bt::NodeStatus::kFailure) << "a guarded stop is a FAILURE";
@@ -341,6 +369,36 @@ TEST(Navigation, FollowPathStopsBeforeAnUnprovenActionAndFails) {
       EXPECT_EQ(status, bt::NodeStatus::kSuccess);
       EXPECT_EQ(ctx.stats.guarded_steps, 0) << "the off arm runs raw paths unguarded";
       EXPECT_NEAR(x, 3.0, 0.125) << "and so through the post";
+    }
+  }
+}
+
+// FollowPath reads the proposal on its port: wired to a key no node writes, it fails closed (no
+// action, no guard) with an error naming the node, the port and the key, although a proposal it
+// could follow lies on the default key; wired to that key, the same setup moves (positive control).
+TEST(NavigationPorts, FollowPathWiredToAKeyNobodyWritesFailsClosedNamingNodePortAndKey) {
+  for (const std::string key : {"nobody", "proposal"}) {
+    IdealRobot robot;
+    EpisodeOn episode(robot, {"llm.high.provider=heuristic"}, "wiring");
+    NavigationContext& ctx = episode.ctx;
+    observeRoom(ctx.map, false);
+    const auto blackboard = bt::Blackboard::create();
+    const bt::NodeStatus status =
+        tickLeaf(ctx, "<FollowPath name=\"go\" proposal=\"{" + key + "}\"/>", straightAheadTo(1.0), blackboard);
+    if (key == "proposal") {
+      EXPECT_EQ(status, bt::NodeStatus::kSuccess);
+      EXPECT_GT(ctx.actions, 0);
+      EXPECT_TRUE(blackboard->has("guard")) << "the guard's verdict is on FollowPath's default output key";
+      EXPECT_TRUE(blackboard->get<planning::GuardedAction>("guard")->proven());
+      continue;
+    }
+    EXPECT_EQ(status, bt::NodeStatus::kFailure);
+    EXPECT_EQ(ctx.actions, 0) << "no motion";
+    EXPECT_EQ(ctx.stats.guarded_steps, 0);
+    EXPECT_FALSE(blackboard->has("guard"));
+    const std::string error = blackboard->get<std::string>(bt::kLastErrorKey).value_or("");
+    for (const char* needle : {"\"go\"", "(FollowPath)", "port proposal", "\"nobody\"", "unset"}) {
+      EXPECT_NE(error.find(needle), std::string::npos) << needle << ": " << error;
     }
   }
 }
@@ -455,6 +513,65 @@ TEST(Navigation, TheConfiguredTreeIsCheckedWhenTheConfigurationIsLoaded) {
     EXPECT_NE(std::string(e.what()).find("fallbak"), std::string::npos) << e.what();
   }
   EXPECT_THROW(loadConfig("", {"executive.max_tree_nodes=5"}), InvalidArgument) << "the shipped tree has 25 nodes";
+}
+
+// The shipped tree with every data port remapped to other keys (proposal -> {p2}, guard -> {g2})
+// runs the same episode: the same decisions, actions and transitions (times aside) as with the
+// ports' default keys.
+std::string withoutTimes(const std::string& file) {
+  std::ifstream in(file);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    const size_t cut = line.find("]: ");
+    out += (line.rfind('[', 0) == 0 && cut != std::string::npos ? line.substr(cut + 3) : line) + "\n";
+  }
+  return out;
+}
+
+TEST(NavigationPorts, ATreeThatRenamesThePortKeysRunsTheSameEpisode) {
+  const auto scene = sim::Scene::load("builtin:2");
+  const sim::Episode episode = oneEpisode(*scene, 3, 3.0, 6.0);
+  const AonavConfig shipped = loadConfig(
+      "", {"llm.high.provider=oracle", "sim.view_size=96", "executive.max_decisions=4", "repair.time_budget=10"});
+  AonavConfig renamed = shipped;
+  for (const std::string node : {"<Propose ", "<StopChosen ", "<HasSafeCandidate ", "<FollowPath ", "<TurnAndReobserve "}) {
+    const std::string wired = node + (node == "<FollowPath " ? "guard=\"{g2}\" " : "") + "proposal=\"{p2}\" ";
+    for (size_t at = renamed.tree_xml.find(node); at != std::string::npos; at = renamed.tree_xml.find(node, at + wired.size())) {
+      renamed.tree_xml.replace(at, node.size(), wired);
+    }
+  }
+  renamed.tree_source = "renamed.xml";
+  size_t remapped = 0;
+  for (size_t at = renamed.tree_xml.find("\"{p2}\""); at != std::string::npos; at = renamed.tree_xml.find("\"{p2}\"", at + 1)) {
+    ++remapped;
+  }
+  ASSERT_EQ(remapped, 7u) << "both Proposes, StopChosen, HasSafeCandidate, FollowPath, both recoveries:\n" << renamed.tree_xml;
+  const std::string log = (std::filesystem::temp_directory_path() / "aonav_ports_shipped.log").string();
+  const std::string renamed_log = (std::filesystem::temp_directory_path() / "aonav_ports_renamed.log").string();
+  std::filesystem::remove(log);
+  std::filesystem::remove(renamed_log);
+  const EpisodeOutcome a = runEpisode(episode, scene, shipped, none, log);
+  const EpisodeOutcome b = runEpisode(episode, scene, renamed, none, renamed_log);
+  ASSERT_GT(a.stats.decisions, 0);
+  ASSERT_GT(a.stats.guarded_steps, 0) << "the episode follows paths, so the proposal reaches FollowPath";
+  EXPECT_EQ(b.tree_status, a.tree_status);
+  EXPECT_EQ(b.stats.decisions, a.stats.decisions);
+  EXPECT_EQ(b.stats.guarded_steps, a.stats.guarded_steps);
+  EXPECT_EQ(b.stats.guard_stops, a.stats.guard_stops);
+  EXPECT_EQ(b.stats.recoveries, a.stats.recoveries);
+  EXPECT_EQ(b.trajectory.steps, a.trajectory.steps);
+  EXPECT_EQ(b.trajectory.called_stop, a.trajectory.called_stop);
+  EXPECT_EQ(b.trajectory.positions, a.trajectory.positions);
+  ASSERT_EQ(b.decisions.size(), a.decisions.size());
+  for (size_t i = 0; i < a.decisions.size(); ++i) {
+    EXPECT_EQ(b.decisions[i].choice, a.decisions[i].choice) << "decision " << i + 1;
+    EXPECT_EQ(b.decisions[i].provider, a.decisions[i].provider);
+    EXPECT_EQ(b.decisions[i].step, a.decisions[i].step);
+    EXPECT_EQ(b.decisions[i].candidates.size(), a.decisions[i].candidates.size());
+  }
+  const std::string shipped_lines = withoutTimes(log);
+  EXPECT_NE(shipped_lines.find("follow_path"), std::string::npos);
+  EXPECT_EQ(withoutTimes(renamed_log), shipped_lines);
 }
 
 }  // namespace

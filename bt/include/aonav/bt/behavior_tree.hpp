@@ -18,6 +18,7 @@
 #include <string>
 #include <type_traits>
 #include <typeinfo>
+#include <utility>
 #include <vector>
 
 #include "aonav/common/errors.hpp"
@@ -176,12 +177,14 @@ class TreeNode {
   const NodeConfig& config() const { return config_; }
 
   /// Input port value: a literal converted to T, or the blackboard entry for "{key}".
-  /// @throws TreeError naming the node and port when it is missing or not convertible.
+  /// @throws TreeError naming the node and port when it is missing or not convertible, and the key
+  /// when no node has written it.
   template <typename T>
   T getInput(const std::string& port) const;
   template <typename T>
   std::optional<T> getOptionalInput(const std::string& port) const;
-  /// Writes an output port: the port's value must be "{key}".
+  /// Writes an output port: the port's value must be "{key}" (given by the tree, or the port's
+  /// declared default, see applyPortDefaults).
   template <typename T>
   void setOutput(const std::string& port, T value);
 
@@ -209,10 +212,19 @@ std::string kindOf() {
   if constexpr (std::is_floating_point_v<T>) return "a number";
   return std::string("a ") + typeid(T).name();
 }
+// Whether `std::istream >> T&` exists: the types a literal port can be written in.
+template <typename T, typename = void>
+struct ReadsFromText : std::false_type {};
+template <typename T>
+struct ReadsFromText<T, std::void_t<decltype(std::declval<std::istream&>() >> std::declval<T&>())>> : std::true_type {};
+
 template <typename T>
 T convert(const std::string& text, const std::string& where) {
   if constexpr (std::is_same_v<T, std::string>) {
     return text;
+  } else if constexpr (!ReadsFromText<T>::value) {
+    // A port of data (a pointer, a struct) only travels on the blackboard.
+    throw TreeError(where + " = \"" + shortPrefix(text) + "\": not " + kindOf<T>() + " (give a {key} written by another node)");
   } else if constexpr (std::is_same_v<T, bool>) {
     if (text == "true" || text == "1") return true;
     if (text == "false" || text == "0") return false;
@@ -251,8 +263,13 @@ std::optional<T> TreeNode::getOptionalInput(const std::string& port) const {
 template <typename T>
 T TreeNode::getInput(const std::string& port) const {
   auto value = getOptionalInput<T>(port);
-  if (!value) throw TreeError("node \"" + name() + "\" (" + id() + "): input port " + port + " is missing or unset");
-  return *value;
+  if (value) return *value;
+  const std::string given = portText(port);
+  if (!internal::isBlackboardRef(given)) {
+    throw TreeError("node \"" + name() + "\" (" + id() + "): input port " + port + " is missing or unset");
+  }
+  throw TreeError("node \"" + name() + "\" (" + id() + "): input port " + port + " = \"" + given +
+                  "\": blackboard key \"" + given.substr(1, given.size() - 2) + "\" is unset (no node wrote it)");
 }
 
 template <typename T>

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <limits>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,7 +33,9 @@ struct PortInfo {
   std::string name;
   PortDirection direction = PortDirection::kInput;
   std::string type = "std::string";
-  std::optional<std::string> default_value;  ///< used when the port is not given (inputs only)
+  /// Used when the tree does not give the port: an input's literal or "{key}", an output's
+  /// "{key}" (BehaviorTree.CPP v4: `OutputPort<T>("path", "{path}", ...)`). See applyPortDefaults.
+  std::optional<std::string> default_value;
   std::string description;
   bool required = false;  ///< a tree that does not give it fails to load
 };
@@ -45,6 +48,9 @@ PortInfo requiredInputPort(std::string name, std::string type, std::string descr
 PortInfo optionalInputPort(std::string name, std::string type, std::string description);
 /// An output port: its value must be a blackboard key "{key}".
 PortInfo outputPort(std::string name, std::string type, std::string description);
+/// An output port written to `default_key` ("{key}") when the tree does not remap it.
+/// @throws TreeError when `default_key` is not "{key}".
+PortInfo outputPort(std::string name, std::string type, std::string default_key, std::string description);
 
 /// What a node type declares (BehaviorTree.CPP's manifest).
 struct NodeModel {
@@ -64,6 +70,11 @@ struct NodeModel {
   /// The port names, comma-separated ("none" when there are none).
   std::string portNames() const;
 };
+
+/// Gives every port of `model` that `ports` (a node's port values by name) lacks and that has a
+/// default its default, inputs and outputs alike (BehaviorTree.CPP v4), so that a node whose tree
+/// leaves out an output port with a default "{key}" writes that key.
+void applyPortDefaults(const NodeModel& model, std::map<std::string, std::string>& ports);
 
 /// Whether `value` (a literal, not "{key}") parses as the port's type: "" when it does, else why
 /// not ("expected an integer", ...).

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "aonav/evaluation/regression.hpp"
@@ -28,6 +29,7 @@ class MeshJudge final : public executive::DecisionObserver {
   MeshJudge(std::shared_ptr<const sim::Scene> scene, const executive::AonavConfig& config, std::string capture_dir = "");
 
   void onDecision(const executive::StepProposal& proposal, executive::NavigationContext& ctx) override;
+  void onFollow(const executive::ProposalCandidate& chosen, executive::NavigationContext& ctx) override;
   void onAction(Action action, const AgentPose& before, const AgentPose& after,
                 executive::NavigationContext& ctx) override;
 
@@ -38,6 +40,9 @@ class MeshJudge final : public executive::DecisionObserver {
   std::shared_ptr<const sim::Scene> scene_;
   const executive::AonavConfig& config_;
   std::string capture_dir_;
+  /// The candidate FollowPath follows (onFollow), for a captured move; nullopt from each decision
+  /// until FollowPath starts on its choice.
+  std::optional<executive::ProposalCandidate> followed_;
 };
 
 /// The PathAgent's view of each decision's choice: the usable candidates drawn on the chosen one's

@@ -143,6 +143,12 @@ struct DecisionRecord {
   std::string thought;   ///< the PathAgent's reasoning, as it answered
 };
 
+/// The step's proposal as it travels between the navigation nodes: Propose writes it on its
+/// `proposal` output port, StopChosen, HasSafeCandidate and FollowPath read it on theirs (the
+/// blackboard key "proposal" unless the tree remaps them). Immutable once written; null from the
+/// start of a decision until it has a proposal, and after a recovery (TurnAndReobserve) dropped it.
+using SharedProposal = std::shared_ptr<const StepProposal>;
+
 struct NavigationContext;
 
 /// The hook through which what judges and records a run (evaluation/) sees an episode: the
@@ -154,13 +160,18 @@ class DecisionObserver {
   /// After each decision's proposal step, once the decision is counted (ctx.stats.decisions),
   /// recorded (ctx.decisions.back()) and in the history, before the tree acts on it.
   virtual void onDecision(const StepProposal& proposal, NavigationContext& ctx) = 0;
+  /// When FollowPath starts following `chosen` (the usable chosen candidate of the proposal on its
+  /// port), before its first action: the path every action until the next call belongs to.
+  virtual void onFollow(const ProposalCandidate& /*chosen*/, NavigationContext& /*ctx*/) {}
   /// After each executed action, before the context takes the new observation (ctx.actions and
   /// ctx.observation are still those before it): the robot's pose before and after the step.
   virtual void onAction(Action /*action*/, const AgentPose& /*before*/, const AgentPose& /*after*/,
                         NavigationContext& /*ctx*/) {}
 };
 
-/// Everything the navigation tree's nodes share during one episode.
+/// The services the navigation tree's nodes share during one episode (environment, configuration,
+/// components, map, controller, observers) and its accounting (stats, records). What one node
+/// produces for another (the proposal, the guard's verdict) travels on their ports, not here.
 struct NavigationContext {
   NavigationContext(Environment& environment, const AonavConfig& config, Components& primary,
                     Components* fallback, std::vector<DecisionObserver*> observers = {});
@@ -178,7 +189,6 @@ struct NavigationContext {
   Observation observation;
   std::string instruction;
   std::vector<std::string> history;
-  std::optional<StepProposal> proposal;
   std::vector<Eigen::Vector3d> decision_positions;
   std::vector<CandidateJudgement> judgements;  ///< filled by a judging observer
   std::vector<DecisionRecord> decisions;
@@ -221,8 +231,13 @@ struct NavigationContext {
 /// Registers the navigation nodes (EpisodeDone, UpdateMap, Propose, StopChosen, CallStop,
 /// HasSafeCandidate, FollowPath, CheckProgress, TurnAndReobserve, DecisionLimitReached, GiveUp) and
 /// declares their ports (Propose: provider = primary | fallback; CheckProgress: window in [1, 1000],
-/// min_distance in [0, 1000] m; TurnAndReobserve: degrees in (0, 360]). They read the context from
-/// the blackboard key "ctx".
+/// min_distance in [0, 1000] m; TurnAndReobserve: degrees in (0, 360]). Data travels on ports with
+/// a default key, which a tree may remap: Propose's output `proposal` (a SharedProposal, default
+/// "{proposal}") is the input `proposal` of StopChosen, HasSafeCandidate and FollowPath and the
+/// output TurnAndReobserve clears; FollowPath's output `guard` (a planning::GuardedAction, default
+/// "{guard}") is the execution guard's verdict on the last action it judged. A read of a key no
+/// node has written fails the node, naming node, port and key. The services come from the
+/// context on the blackboard key "ctx".
 void registerNavigationNodes(bt::BehaviorTreeFactory& factory);
 
 /// Builds the configured tree once with the navigation nodes and the configured bounds (as
