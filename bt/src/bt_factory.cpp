@@ -388,13 +388,9 @@ NodeConfig BehaviorTreeFactory::configOf(const Element& e, const std::string& id
     if (key == "ID" || key == "name") continue;
     config.ports[key] = value;
   }
-  if (const NodeModel* m = model(id)) {
-    for (const PortInfo& port : m->ports) {
-      if (port.direction != PortDirection::kOutput && port.default_value && config.ports.count(port.name) == 0) {
-        config.ports[port.name] = *port.default_value;
-      }
-    }
-  }
+  // A port the tree leaves out gets its declared default: an input its value, an output its "{key}"
+  // (BehaviorTree.CPP v4's OutputPort<T>("path", "{path}", ...)).
+  if (const NodeModel* m = model(id)) applyPortDefaults(*m, config.ports);
   return config;
 }
 

@@ -499,18 +499,6 @@ bt::NodeModel nodeModel(const char* id, bt::NodeKind kind, std::vector<bt::PortI
   return m;
 }
 
-// Registers T with its declaration; a port the tree leaves out gets its default, an output's
-// "{key}" too (BehaviorTree.CPP v4: the factory gives only inputs theirs).
-template <typename T>
-void registerWithPortDefaults(bt::BehaviorTreeFactory& factory, bt::NodeModel model) {
-  factory.registerBuilder(model.id,
-                          [model](bt::NodeConfig config) -> std::unique_ptr<bt::TreeNode> {
-                            bt::applyPortDefaults(model, config.ports);
-                            return std::make_unique<T>(std::move(config));
-                          });
-  factory.declareNode(std::move(model));
-}
-
 const char* const kProposalType = "std::shared_ptr<const aonav::executive::StepProposal>";
 const char* const kProposalKey = "{proposal}";
 
@@ -527,15 +515,11 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
   // Fail closed at the catch boundary: a Propose whose tick throws (and so fails) leaves no
   // proposal behind (its port is cleared first), so that no later node follows the path of an
   // earlier decision.
-  registerWithPortDefaults<EpisodeDone>(
-      factory, nodeModel("EpisodeDone", NodeKind::kCondition, {},
+  factory.registerNodeType<EpisodeDone>(nodeModel("EpisodeDone", NodeKind::kCondition, {},
                          "SUCCESS once the episode has ended (STOP or the step limit)"));
-  registerWithPortDefaults<UpdateMap>(
-      factory, nodeModel("UpdateMap", NodeKind::kAction, {},
+  factory.registerNodeType<UpdateMap>(nodeModel("UpdateMap", NodeKind::kAction, {},
                          "inserts the latest observation's depth views into the map"));
-  registerWithPortDefaults<Propose>(
-      factory,
-      nodeModel("Propose", NodeKind::kAction,
+  factory.registerNodeType<Propose>(nodeModel("Propose", NodeKind::kAction,
                 {bt::inputPort(
                      "provider", "std::string", "primary",
                      "primary (the configured models) or fallback (executive.fallback_provider)"),
@@ -544,16 +528,12 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
                                 "from the start of the tick until it has one")},
                 "one AO-Planner step: candidates from the low level, validation, repair, the "
                 "PathAgent's choice; FAILURE when every model call failed"));
-  registerWithPortDefaults<StopChosen>(
-      factory, nodeModel("StopChosen", NodeKind::kCondition, {proposalInput()},
+  factory.registerNodeType<StopChosen>(nodeModel("StopChosen", NodeKind::kCondition, {proposalInput()},
                          "SUCCESS when the last proposal chose STOP"));
-  registerWithPortDefaults<CallStop>(
-      factory, nodeModel("CallStop", NodeKind::kAction, {}, "ends the episode with STOP"));
-  registerWithPortDefaults<HasSafeCandidate>(
-      factory, nodeModel("HasSafeCandidate", NodeKind::kCondition, {proposalInput()},
+  factory.registerNodeType<CallStop>(nodeModel("CallStop", NodeKind::kAction, {}, "ends the episode with STOP"));
+  factory.registerNodeType<HasSafeCandidate>(nodeModel("HasSafeCandidate", NodeKind::kCondition, {proposalInput()},
                          "SUCCESS when the chosen candidate of the last proposal is usable"));
-  registerWithPortDefaults<FollowPath>(
-      factory, nodeModel("FollowPath", NodeKind::kAction,
+  factory.registerNodeType<FollowPath>(nodeModel("FollowPath", NodeKind::kAction,
                          {proposalInput(),
                           bt::outputPort(kGuardPort, "aonav::planning::GuardedAction", "{guard}",
                                          "the execution guard's verdict on the last action it "
@@ -566,26 +546,21 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
                          "the real pose; TURN: in place); FAILURE when the guard stops the path or "
                          "a move collides. No shipped node reads `guard`: it is for a user's tree "
                          "(a node after FollowPath) or a tool reading the blackboard"));
-  registerWithPortDefaults<CheckProgress>(
-      factory,
-      nodeModel(
+  factory.registerNodeType<CheckProgress>(nodeModel(
           "CheckProgress", NodeKind::kCondition,
           {bt::inputPort("window", "int", "4", "decisions looked back over (1 to 1000)"),
            bt::inputPort("min_distance", "double", "0.5",
                          "least distance the robot must have moved in the window (m, 0 to 1000)")},
           "FAILURE when the last `window` decisions moved the robot less than `min_distance`"));
-  registerWithPortDefaults<TurnAndReobserve>(
-      factory,
-      nodeModel("TurnAndReobserve", NodeKind::kAction,
+  factory.registerNodeType<TurnAndReobserve>(nodeModel("TurnAndReobserve", NodeKind::kAction,
                 {bt::inputPort("degrees", "double", "90",
                                "how far to turn left (deg, more than 0 and at most 360)"),
                  bt::outputPort(kProposalPort, kProposalType, kProposalKey,
                                 "cleared (null): the last proposal is dropped")},
                 "a recovery: turns left in place, updates the map and drops the last proposal"));
-  registerWithPortDefaults<DecisionLimitReached>(
-      factory, nodeModel("DecisionLimitReached", NodeKind::kCondition, {},
+  factory.registerNodeType<DecisionLimitReached>(nodeModel("DecisionLimitReached", NodeKind::kCondition, {},
                          "SUCCESS once executive.max_decisions decisions were made"));
-  registerWithPortDefaults<GiveUp>(factory, nodeModel("GiveUp", NodeKind::kAction, {},
+  factory.registerNodeType<GiveUp>(nodeModel("GiveUp", NodeKind::kAction, {},
                                                       "gives up safely: STOP where the robot is"));
 }
 

@@ -59,10 +59,13 @@ TEST(TreeCommand, TheModelsAreReadBackByTheEngineAndDeclareEveryNodeOfTheShipped
       EXPECT_EQ(m.ports[1].type, "double");
     }
     if (m.id == "Propose") {
-      ASSERT_EQ(m.ports.size(), 1u);
+      ASSERT_EQ(m.ports.size(), 2u);  // provider, and the proposal it writes (an output port)
       EXPECT_EQ(m.ports[0].name, "provider");
       EXPECT_EQ(m.ports[0].default_value, "primary");
       EXPECT_FALSE(m.ports[0].description.empty());
+      EXPECT_EQ(m.ports[1].name, "proposal");
+      EXPECT_EQ(m.ports[1].direction, bt::PortDirection::kOutput);
+      EXPECT_EQ(m.ports[1].default_value, "{proposal}");
     }
   }
 }
