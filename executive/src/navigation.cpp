@@ -166,7 +166,12 @@ constexpr const char* kGuardPort = "guard";
 // The proposal on the node's proposal port: null when none is to be followed (a new decision
 // without one yet, or a recovery dropped it). A key no node has written throws: the catch boundary
 // fails the node with a message naming node, port and key.
-SharedProposal proposalOn(const bt::TreeNode& node) { return node.getInput<SharedProposal>(kProposalPort); }
+// Only the context's current proposal counts: one an earlier decision left on another key (a tree
+// wiring two keys, a recovery in a SubTree scope that cleared only its own) reads as none.
+SharedProposal proposalOn(const bt::TreeNode& node, const NavigationContext& ctx) {
+  SharedProposal proposal = node.getInput<SharedProposal>(kProposalPort);
+  return proposal && proposal.get() == ctx.current_proposal ? proposal : nullptr;
+}
 
 // The chosen candidate of the proposal on the node's port, or nullptr.
 const ProposalCandidate* chosenOn(const SharedProposal& proposal) { return proposal ? proposal->chosen() : nullptr; }
@@ -219,6 +224,7 @@ class Propose : public bt::SyncActionNode {
     NavigationContext& ctx = contextDuringMapUpdate(*this);
     // Whatever this tick returns or throws, an earlier decision's proposal is never followed after
     // it (a tree may ignore the FAILURE, e.g. under ForceSuccess; the proposal is written last).
+    ctx.current_proposal = nullptr;
     setOutput<SharedProposal>(kProposalPort, nullptr);
     const std::string provider = this->provider();
     // No model calls once the episode is over, nor past the decision cap (a tree without
@@ -302,7 +308,9 @@ class Propose : public bt::SyncActionNode {
     if (!proposal.choice.thought.empty()) summary += " (" + proposal.choice.thought + ")";
     ctx.history.push_back(summary);
     for (DecisionObserver* o : ctx.observers) o->onDecision(proposal, ctx);
-    setOutput<SharedProposal>(kProposalPort, std::make_shared<const StepProposal>(std::move(proposal)));
+    auto shared = std::make_shared<const StepProposal>(std::move(proposal));
+    ctx.current_proposal = shared.get();
+    setOutput<SharedProposal>(kProposalPort, std::move(shared));
     return NodeStatus::kSuccess;
   }
 };
@@ -312,8 +320,7 @@ class StopChosen : public bt::ConditionNode {
   using ConditionNode::ConditionNode;
  protected:
   NodeStatus tick() override {
-    contextOf(*this);
-    const SharedProposal proposal = proposalOn(*this);
+    const SharedProposal proposal = proposalOn(*this, contextOf(*this));
     return proposal && proposal->choice.candidate == -1 ? NodeStatus::kSuccess : NodeStatus::kFailure;
   }
 };
@@ -333,8 +340,7 @@ class HasSafeCandidate : public bt::ConditionNode {
   using ConditionNode::ConditionNode;
  protected:
   NodeStatus tick() override {
-    contextOf(*this);
-    const SharedProposal proposal = proposalOn(*this);
+    const SharedProposal proposal = proposalOn(*this, contextOf(*this));
     const ProposalCandidate* chosen = chosenOn(proposal);
     return chosen != nullptr && chosen->usable ? NodeStatus::kSuccess : NodeStatus::kFailure;
   }
@@ -345,12 +351,20 @@ class HasSafeCandidate : public bt::ConditionNode {
 // really stands at (each FORWARD's sweep to the pose it reaches, each TURN in place): the first one
 // it cannot prove stops the path, and the node FAILS so that the tree re-observes and decides
 // again. A move the environment reports as collided fails too.
+// Whether FollowPath proves each action first (the off arm executes raw LLM paths as AO-Planner does).
+bool guarded(const NavigationContext& ctx) {
+  return ctx.config.guard_forward && ctx.config.safety != SafetyMode::kOff;
+}
+
 class FollowPath : public bt::StatefulActionNode {
  public:
   using StatefulActionNode::StatefulActionNode;
   NodeStatus onStart() override {
     NavigationContext& ctx = contextOf(*this);
-    const SharedProposal proposal = proposalOn(*this);
+    const SharedProposal proposal = proposalOn(*this, ctx);
+    // The guard's output never shows an earlier run's verdict: unproven (STOP, blocked) until the
+    // guard judges this run's first action.
+    if (guarded(ctx)) setOutput<planning::GuardedAction>(kGuardPort, planning::GuardedAction{});
     const ProposalCandidate* chosen = chosenOn(proposal);
     if (chosen == nullptr) return NodeStatus::kFailure;
     // Whatever tree runs this node: a candidate the safety layer dropped is never followed.
@@ -366,21 +380,21 @@ class FollowPath : public bt::StatefulActionNode {
     const Action a = queue_.front();
     queue_.pop_front();
     // The off arm executes raw LLM paths as AO-Planner does: no guard either.
-    if (a != Action::kStop && ctx.config.guard_forward && ctx.config.safety != SafetyMode::kOff) {
+    if (a != Action::kStop && guarded(ctx)) {
       const std::unique_ptr<planning::PathValidator> validator =
           ctx.validators(ctx.map.shared(), validatorParamsFor(ctx.config.validator, ctx.observation));
       const planning::ExecutionGuard guard(*validator, guardParamsFor(ctx.config));
       ++ctx.stats.guarded_steps;
       planning::GuardedAction verdict = guard.check(ctx.observation.agent, a);
-      const bool proven = verdict.proven();
-      setOutput<planning::GuardedAction>(kGuardPort, std::move(verdict));
-      if (!proven) {
+      if (!verdict.proven()) {
         // A step the latest map cannot prove (a newly seen obstacle, the controller's deviation):
         // stop before it; the tree re-observes and decides again from this pose.
         ++ctx.stats.guard_stops;
         queue_.clear();
+        setOutput<planning::GuardedAction>(kGuardPort, std::move(verdict));
         return NodeStatus::kFailure;
       }
+      setOutput<planning::GuardedAction>(kGuardPort, std::move(verdict));
     }
     const StepResult r = ctx.act(a);
     if (a == Action::kForward) ctx.updateMap();
@@ -459,6 +473,7 @@ class TurnAndReobserve : public bt::SyncActionNode {
     ++ctx.stats.recoveries;
     for (int i = 0; i < turns && !ctx.done; ++i) ctx.act(Action::kTurnLeft);
     ctx.updateMap();
+    ctx.current_proposal = nullptr;
     setOutput<SharedProposal>(kProposalPort, nullptr);
     ctx.progress_window_start = ctx.decision_positions.size();
     return NodeStatus::kSuccess;

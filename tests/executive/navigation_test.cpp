@@ -317,9 +317,10 @@ struct EpisodeOn {
 
 // Ticks the tree of the one node `leaf` (its XML element) on `ctx` until it is not RUNNING (at most
 // 100 ticks), with `proposal` on the default key "proposal" of `blackboard` (which holds what the
-// tree wrote when it returns).
+// tree wrote when it returns) and the context's current proposal, as a Propose would leave them.
 bt::NodeStatus tickLeaf(NavigationContext& ctx, const std::string& leaf, const SharedProposal& proposal,
                         const bt::Blackboard::Ptr& blackboard) {
+  ctx.current_proposal = proposal.get();
   bt::BehaviorTreeFactory factory;
   registerNavigationNodes(factory);
   factory.registerTreesFromText(
@@ -400,6 +401,33 @@ TEST(NavigationPorts, FollowPathWiredToAKeyNobodyWritesFailsClosedNamingNodePort
     for (const char* needle : {"\"go\"", "(FollowPath)", "port proposal", "\"nobody\"", "unset"}) {
       EXPECT_NE(error.find(needle), std::string::npos) << needle << ": " << error;
     }
+  }
+}
+
+// Review of 2ef6ab8: with one key per node, a recovery that clears only its own key (another key,
+// or a SubTree's scope) left the decision's proposal on the key FollowPath reads, and FollowPath
+// followed it from the turned pose, unvalidated. Only the context's current proposal is followed: after
+// the recovery nothing moves the robot forward, on either key wiring; without the recovery it follows.
+TEST(NavigationPorts, AProposalARecoveryDroppedIsNeverFollowedFromAnotherKey) {
+  for (const std::string wiring : {"same-key", "other-key", "no-recovery"}) {
+    IdealRobot robot;
+    EpisodeOn episode(robot, {"llm.high.provider=heuristic"}, "stale-key");
+    NavigationContext& ctx = episode.ctx;
+    observeRoom(ctx.map, false);
+    const std::string recovery = wiring == "no-recovery" ? ""
+                                 : wiring == "same-key"  ? "<TurnAndReobserve degrees=\"15\"/>"
+                                                         : "<TurnAndReobserve degrees=\"15\" proposal=\"{other}\"/>";
+    const auto blackboard = bt::Blackboard::create();
+    const bt::NodeStatus status =
+        tickLeaf(ctx, "<Sequence>" + recovery + "<FollowPath/></Sequence>", straightAheadTo(1.0), blackboard);
+    if (wiring == "no-recovery") {
+      EXPECT_EQ(status, bt::NodeStatus::kSuccess);
+      EXPECT_GT(robot.pose().p_WB.x(), 0.5) << "the current proposal is followed";
+      continue;
+    }
+    EXPECT_EQ(status, bt::NodeStatus::kFailure) << wiring;
+    EXPECT_NEAR(robot.pose().p_WB.x(), 0.0, 1e-9) << wiring << ": no FORWARD after the recovery";
+    EXPECT_EQ(ctx.stats.guarded_steps, 0) << wiring;
   }
 }
 

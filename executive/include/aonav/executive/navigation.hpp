@@ -209,6 +209,11 @@ struct NavigationContext {
   bool done = false;
   bool stopped = false;
   bt::Tree* tree = nullptr;      ///< the running tree, whose tick budget each step renews (may be null)
+  /// The one proposal the nodes may act on, by identity (never dereferenced): the last Propose's,
+  /// until the next Propose tick or a recovery. A reader takes the proposal on its port only when it
+  /// is this one, so whatever keys and scopes a tree wires its ports to, a proposal an earlier
+  /// decision left on another key is never followed (fail closed).
+  const StepProposal* current_proposal = nullptr;
 
   /// Sends one action to the environment and records what happened.
   StepResult act(Action action);
