@@ -6,6 +6,8 @@
 #include <random>
 #include <utility>
 
+#include "aonav/sim/metrics.hpp"
+
 namespace aonav::evaluation {
 
 using nlohmann::json;
@@ -22,20 +24,29 @@ const char* clearanceBandLabel(int band) {
   return labels[band];
 }
 
+namespace {
+
+// The keys of a result row's "metrics" (result_rows.cpp) the summary averages, and the fields of
+// sim::EpisodeMetrics they hold.
+const std::pair<const char*, double sim::EpisodeMetrics::*> kRowMetrics[] = {
+    {"sr", &sim::EpisodeMetrics::success},          {"osr", &sim::EpisodeMetrics::oracle_success},
+    {"spl", &sim::EpisodeMetrics::spl},             {"ne", &sim::EpisodeMetrics::navigation_error},
+    {"ndtw", &sim::EpisodeMetrics::ndtw},           {"collisions", &sim::EpisodeMetrics::collisions}};
+
+}  // namespace
+
 ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
   ArmSummary s;
   s.arm = arm;
   s.episodes = static_cast<int>(rows.size());
   double overhead = 0;
+  std::vector<sim::EpisodeMetrics> metrics;
+  metrics.reserve(rows.size());
   for (const json& r : rows) {
     const json& m = r["metrics"];
     const json& st = r["stats"];
-    s.sr += m["sr"].get<double>();
-    s.osr += m["osr"].get<double>();
-    s.spl += m["spl"].get<double>();
-    s.ne += m["ne"].get<double>();
-    s.ndtw += m["ndtw"].get<double>();
-    s.collisions += m["collisions"].get<double>();
+    sim::EpisodeMetrics& episode = metrics.emplace_back();
+    for (const auto& [key, field] : kRowMetrics) episode.*field = m[key].get<double>();
     s.truly_colliding += st["truly_colliding_proposals"].get<long>();
     s.repaired_truly_colliding += st["repaired_truly_colliding"].get<double>();
     s.misses += st["validator"]["false_negatives"].get<long>();
@@ -75,14 +86,15 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
     overhead += st["step_overhead_ms_per_decision"].get<double>();
     s.failed += r["status"].get<std::string>() == "error";
   }
-  const double n = std::max(1, s.episodes);
-  s.sr /= n;
-  s.osr /= n;
-  s.spl /= n;
-  s.ne /= n;
-  s.ndtw /= n;
-  s.collisions /= n;
-  s.overhead_ms = overhead / n;
+  // The episode metrics' means are sim's (one averaging for `metrics`, `run` and the summaries).
+  const sim::EpisodeMetrics mean = sim::averageMetrics(metrics);
+  s.sr = mean.success;
+  s.osr = mean.oracle_success;
+  s.spl = mean.spl;
+  s.ne = mean.navigation_error;
+  s.ndtw = mean.ndtw;
+  s.collisions = mean.collisions;
+  s.overhead_ms = overhead / std::max(1, s.episodes);
   return s;
 }
 
