@@ -50,6 +50,13 @@ sim::EpisodeSet episodes(int n) {
   return set;
 }
 
+// episodes(n) with the first one on `scene` (a mesh file) instead of builtin:1.
+sim::EpisodeSet firstEpisodeOn(const std::string& scene, int n) {
+  sim::EpisodeSet set = episodes(n);
+  set.episodes[0].scene_id = scene;
+  return set;
+}
+
 CommandResult run(const std::string& episodes_file, const std::string& out, const std::vector<std::string>& sets = {},
                   const std::vector<std::string>& flags = {}) {
   std::vector<std::string> args{"run", "--episodes", episodes_file, "--out", out, "--set", "sim.view_size=64",
@@ -141,10 +148,8 @@ TEST(FailedEpisodes, AnEpisodeWhoseSceneThrowsIsRecordedAndTheNextSceneRuns) {
   ScratchDirectory dir;
   const std::string broken = dir / "broken.ply";
   std::ofstream(broken) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n";
-  sim::EpisodeSet set = episodes(2);
-  set.episodes[0].scene_id = broken;
   const std::string file = dir / "two.json.gz";
-  sim::writeEpisodes(set, file);
+  sim::writeEpisodes(firstEpisodeOn(broken, 2), file);
   const std::string out = dir / "run";
   const CommandResult r = run(file, out);
   EXPECT_EQ(r.exit_code, 2) << r.describe();
@@ -458,8 +463,7 @@ TEST(ResumeSetup, AChangedSceneFileOrEpisodeIsRefusedNamingIt) {
   const std::string mesh = dir / "apartment.obj";
   sim::writeMesh(sim::Scene::load("builtin:1")->mesh(), mesh);
   const std::string mesh_text = testing::readWholeFile(mesh);
-  sim::EpisodeSet set = episodes(1);
-  set.episodes[0].scene_id = mesh;
+  sim::EpisodeSet set = firstEpisodeOn(mesh, 1);
   const std::string file = dir / "one.json.gz";
   sim::writeEpisodes(set, file);
   const std::string out = dir / "run";
@@ -479,8 +483,7 @@ TEST(ResumeSetup, AChangedSceneFileOrEpisodeIsRefusedNamingIt) {
   EXPECT_REFUSED(rewritten, "episode 1 (its record in the episode file)");
   EXPECT_EQ(folderFiles(out), before);
 
-  set = episodes(1);
-  set.episodes[0].scene_id = mesh;
+  set = firstEpisodeOn(mesh, 1);
   sim::writeEpisodes(set, file);
   const CommandResult back = run(file, out);
   EXPECT_EQ(back.exit_code, 0) << back.describe();

@@ -226,6 +226,15 @@ TEST(TreeCommand, Nav2HumbleTreesGetOneWarningForTheirV3RootAndTheReportOfTheirV
 TEST(TreeCommand, V3OnlySyntaxIsReadWithBehaviorTreeCppsRulesAWarningEach) {
   ScratchDirectory dir;
   const std::string v3 = dir / "v3.xml", v4 = dir / "v4.xml";
+  // The subtrees both forms share (only MainTree differs).
+  const std::string subtrees = R"(  <BehaviorTree ID="Plan">
+    <ComputePathToPose goal="{goal}" path="{planned_path}" planner_id="GridBased"/>
+  </BehaviorTree>
+  <BehaviorTree ID="Follow">
+    <FollowPath path="{path}" controller_id="FollowPath"/>
+  </BehaviorTree>
+</root>
+)";
   writeWholeFile(v3, R"(<root main_tree_to_execute="MainTree">
   <BehaviorTree ID="MainTree">
     <SequenceStar name="steps">
@@ -235,14 +244,7 @@ TEST(TreeCommand, V3OnlySyntaxIsReadWithBehaviorTreeCppsRulesAWarningEach) {
       <SubTree ID="Follow" path="planned_path" __shared_blackboard="false"/>
     </SequenceStar>
   </BehaviorTree>
-  <BehaviorTree ID="Plan">
-    <ComputePathToPose goal="{goal}" path="{planned_path}" planner_id="GridBased"/>
-  </BehaviorTree>
-  <BehaviorTree ID="Follow">
-    <FollowPath path="{path}" controller_id="FollowPath"/>
-  </BehaviorTree>
-</root>
-)");
+)" + subtrees);
   writeWholeFile(v4, R"(<root BTCPP_format="4" main_tree_to_execute="MainTree">
   <BehaviorTree ID="MainTree">
     <SequenceWithMemory name="steps">
@@ -252,14 +254,7 @@ TEST(TreeCommand, V3OnlySyntaxIsReadWithBehaviorTreeCppsRulesAWarningEach) {
       <SubTree ID="Follow" path="{planned_path}"/>
     </SequenceWithMemory>
   </BehaviorTree>
-  <BehaviorTree ID="Plan">
-    <ComputePathToPose goal="{goal}" path="{planned_path}" planner_id="GridBased"/>
-  </BehaviorTree>
-  <BehaviorTree ID="Follow">
-    <FollowPath path="{path}" controller_id="FollowPath"/>
-  </BehaviorTree>
-</root>
-)");
+)" + subtrees);
   const CommandResult read_v3 = runAonav({"tree", "--validate", "--dialect", "nav2", v3});
   ASSERT_EQ(read_v3.exit_code, 0) << read_v3.describe();
   const CommandResult read_v4 = runAonav({"tree", "--validate", "--dialect", "nav2", v4});
