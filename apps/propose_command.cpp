@@ -13,6 +13,7 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/evaluation/config_redaction.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
 #include "aonav/llm/redaction.hpp"
@@ -77,7 +78,7 @@ int runPropose(const ProposeOptions& o) {
   } else if (config.high.provider == "oracle") {
     throw InvalidArgument("llm.high.provider = oracle: give the goal with --goal \"x y z\"");
   }
-  executive::Components parts = executive::makeComponents(config, environmentVariable, scene.get(), goal);
+  executive::Components parts = evaluation::makeComponents(config, environmentVariable, scene.get(), goal);
 
   perception::OccupancyMapBuilder builder(config.map);
   const perception::InsertStats map_stats = builder.insertViews(perception::depthViewsOf(obs));

@@ -10,6 +10,7 @@
 
 #include "aonav/benchmarks/measurements.hpp"
 #include "aonav/control/rotate_then_forward_controller.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
@@ -173,7 +174,7 @@ BENCHMARK(BM_RepairShippedDefaults)->Unit(benchmark::kMillisecond);
 void BM_OneDecision256(benchmark::State& state) {
   const executive::AonavConfig config = executive::loadConfig("", {});
   const auto scene = sim::Scene::load("builtin:1");
-  executive::Components parts = executive::makeComponents(
+  executive::Components parts = evaluation::makeComponents(
       config, [](const std::string&) { return std::optional<std::string>(); }, scene.get(), {});
   executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
                                config.repair, config.safety);

@@ -9,6 +9,7 @@ aonav_library(evaluation OCTOMAP_HEADERS
           src/prediction_metrics.cpp src/result_rows.cpp src/run_folder.cpp src/run_setup.cpp
           src/run_split.cpp src/safety_cost.cpp src/safety_cost_markdown.cpp
           src/safety_cost_plan.cpp src/safety_cost_summary.cpp src/safety_cost_units.cpp
+          src/simulated_episode.cpp
   PUBLIC aonav::executive aonav::sim nlohmann_json::nlohmann_json
   PRIVATE aonav::llm aonav::perception yaml-cpp)
 # The version recorded in every run's setup (src/run_setup.cpp): git describe at every build.

@@ -31,7 +31,7 @@ set_target_properties(aonav_python PROPERTIES
 target_compile_definitions(aonav_python PRIVATE AONAV_VERSION_STRING="${PROJECT_VERSION}")
 target_include_directories(aonav_python SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(aonav_python PRIVATE
-  aonav::executive aonav::perception aonav::planning aonav::control aonav::sim aonav::llm aonav::common
+  aonav::evaluation aonav::executive aonav::perception aonav::planning aonav::control aonav::sim aonav::llm aonav::common
   ${OCTOMAP_LIBRARIES} aonav_warnings)
 
 # The pure-Python files, copied beside the extension (CMake configures again when one changes).

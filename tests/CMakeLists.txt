@@ -77,8 +77,16 @@ aonav_add_test_suite(bt
 aonav_add_test_suite(executive
   SOURCES executive/config_test.cpp executive/proposal_step_test.cpp
           executive/navigation_test.cpp
-  LIBS aonav::executive aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+  LIBS aonav::executive aonav::evaluation aonav::resources nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+       Threads::Threads)
 target_include_directories(aonav_executive_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+
+# The runtime on its seam: a whole episode against a scripted aonav::Environment, in a binary that
+# links the executive and not the simulator (its headers are not even on the include path).
+aonav_add_test_suite(executive_seam
+  SOURCES executive/navigation_seam_test.cpp
+  LIBS aonav::executive)
+target_include_directories(aonav_executive_seam_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 aonav_add_test_suite(evaluation
   SOURCES evaluation/regression_test.cpp evaluation/mesh_judge_test.cpp evaluation/execution_guard_mesh_test.cpp

@@ -10,6 +10,7 @@
 #include "aonav/benchmarks/measurements.hpp"
 #include "aonav/benchmarks/statistics.hpp"
 #include "aonav/control/rotate_then_forward_controller.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
 #include "aonav/sim/environment.hpp"
@@ -91,7 +92,7 @@ DecisionFigures measureDecisions(const DecisionOptions& options) {
   // before the components start their threads (the proposal step's pool).
   std::optional<PinToOneCpu> pin;
   if (options.one_core) pin.emplace();
-  executive::Components parts = executive::makeComponents(
+  executive::Components parts = evaluation::makeComponents(
       config, [](const std::string&) { return std::optional<std::string>(); }, scene.get(), {});
   executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
                                config.repair, config.safety);

@@ -6,6 +6,7 @@
 
 #include "aonav/benchmarks/measurements.hpp"
 #include "aonav/benchmarks/statistics.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/proposal_step.hpp"
 #include "aonav/sim/environment.hpp"
@@ -69,7 +70,7 @@ OverlapFigures measureOverlap(const OverlapOptions& options) {
            "llm.high.provider=openai", "llm.high.base_url=" + server.url(), "llm.high.model=bench"});
   config.sim.view_size = options.view_size;
   const auto scene = sim::Scene::load("builtin:1");
-  executive::Components parts = executive::makeComponents(
+  executive::Components parts = evaluation::makeComponents(
       config, [](const std::string&) { return std::optional<std::string>("loopback"); }, scene.get(), {});
   executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
                                config.repair, config.safety, config.low.http.retry.step_deadline_s);

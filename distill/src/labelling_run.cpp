@@ -34,6 +34,7 @@
 #include "aonav/evaluation/json_output.hpp"
 #include "aonav/evaluation/run_setup.hpp"
 #include "aonav/evaluation/run_split.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/reference_waypoints.hpp"
@@ -126,7 +127,7 @@ void labelScene(const std::shared_ptr<const sim::Scene>& scene, const LabelScene
                 const executive::AonavConfig& config, const executive::SecretLookup& secrets,
                 const PseudolabelsOptions& o, evaluation::CostBudget& budget, LabelTally& tally) {
   const std::string records_file = (fs::path(where.folder) / "labels.jsonl").string();
-  executive::Components parts = executive::makeComponents(config, secrets, scene.get(), std::nullopt);
+  executive::Components parts = evaluation::makeComponents(config, secrets, scene.get(), std::nullopt);
   const bool tty = ::isatty(::fileno(stderr)) != 0;
   for (const size_t i : todo) {
     if (i >= poses.size()) {  // never: locationsFor returns --locations poses or throws

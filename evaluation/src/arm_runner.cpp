@@ -99,8 +99,8 @@ class ArmRun {
     createFolders(btlogs_);
   }
 
-  std::vector<executive::EpisodeOutcome> runAll() {
-    std::vector<executive::EpisodeOutcome> outcomes;
+  std::vector<EpisodeOutcome> runAll() {
+    std::vector<EpisodeOutcome> outcomes;
     for (size_t k = 0; k < todo_.size(); ++k) {
       if (budget_ != nullptr && !budget_->admit()) break;  // llm.budget_usd: the finished rows stay
       const sim::Episode& e = *todo_[k];
@@ -108,7 +108,7 @@ class ArmRun {
       // row with status "error" and its message, and the run goes on with the next one.
       const auto episode_t0 = std::chrono::steady_clock::now();
       std::string error;
-      std::optional<executive::EpisodeOutcome> ran = attempt(e, error);
+      std::optional<EpisodeOutcome> ran = attempt(e, error);
       if (!ran) {
         recordError(k, e, std::chrono::duration<double>(std::chrono::steady_clock::now() - episode_t0).count(), error);
         continue;
@@ -122,9 +122,9 @@ class ArmRun {
   size_t sceneLoads() const { return scenes_.loads(); }
 
  private:
-  std::optional<executive::EpisodeOutcome> attempt(const sim::Episode& e, std::string& error) {
+  std::optional<EpisodeOutcome> attempt(const sim::Episode& e, std::string& error) {
     const SceneSource& source = sources_.at(e.scene_id);
-    std::optional<executive::EpisodeOutcome> ran;
+    std::optional<EpisodeOutcome> ran;
     try {
       const size_t loads_before = scenes_.loads();
       const auto scene = scenes_.get(source.source, source.load);
@@ -160,7 +160,7 @@ class ArmRun {
   }
 
   // The annotated view of every chosen step, written now (not kept in memory for the whole run).
-  void writeChoiceImages(const sim::Episode& e, executive::EpisodeOutcome& result) const {
+  void writeChoiceImages(const sim::Episode& e, EpisodeOutcome& result) const {
     const fs::path choices = fs::path(out_) / "choices" / ("episode_" + e.episode_id);
     if (!result.choice_images.empty()) createFolders(choices.string());
     for (const auto& c : result.choice_images) {
@@ -171,7 +171,7 @@ class ArmRun {
     result.choice_images.clear();
   }
 
-  executive::EpisodeOutcome recordOutcome(size_t k, const sim::Episode& e, executive::EpisodeOutcome result) {
+  EpisodeOutcome recordOutcome(size_t k, const sim::Episode& e, EpisodeOutcome result) {
     writeChoiceImages(e, result);
     captured_ += result.stats.captured_cases;
     if (budget_ != nullptr) budget_->charge(result.stats.llm.cost);
@@ -189,7 +189,7 @@ class ArmRun {
     return result;
   }
 
-  void printProgress(size_t k, const sim::Episode& e, const executive::EpisodeOutcome& result) const {
+  void printProgress(size_t k, const sim::Episode& e, const EpisodeOutcome& result) const {
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
     const double eta = elapsed / static_cast<double>(k + 1) * static_cast<double>(todo_.size() - k - 1);
     std::ostringstream line;
@@ -241,7 +241,7 @@ class ArmRun {
 
 }  // namespace
 
-std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const executive::SecretLookup& secrets,
+std::vector<EpisodeOutcome> runArm(executive::AonavConfig config, const executive::SecretLookup& secrets,
                                               const sim::EpisodeSet& set, const std::string& out, size_t shard,
                                               size_t shards, const std::string& capture_dir, CostBudget* budget,
                                               size_t* scenes_loaded, bool resume_other_build) {
@@ -252,7 +252,7 @@ std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, con
   const PreparedFolder folder = prepareFolder(config, secrets, set, out, shard, shards, resume_other_build);
   ArmRun run(config, secrets, set, out, capture_dir, budget, folder,
              shardEpisodes(set, shard, shards, folder.done, executive::toString(config.safety)));
-  std::vector<executive::EpisodeOutcome> outcomes = run.runAll();
+  std::vector<EpisodeOutcome> outcomes = run.runAll();
   if (scenes_loaded != nullptr) *scenes_loaded = run.sceneLoads();
   return outcomes;
 }

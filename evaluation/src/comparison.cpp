@@ -29,7 +29,7 @@ namespace {
 // the setup record and the budget.
 struct ComparedArms {
   sim::EpisodeSet set;
-  std::map<std::string, std::vector<executive::EpisodeOutcome>> outcomes;
+  std::map<std::string, std::vector<EpisodeOutcome>> outcomes;
   std::map<std::string, std::vector<json>> rows;
   json setup;
   json budget;

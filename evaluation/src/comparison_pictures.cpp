@@ -43,8 +43,8 @@ perception::Overlay glyphOverlay(Path3 points, const std::array<std::uint8_t, 3>
   return o;
 }
 
-double voxelSizeOf(const std::vector<const executive::EpisodeOutcome*>& outcomes) {
-  for (const executive::EpisodeOutcome* o : outcomes) {
+double voxelSizeOf(const std::vector<const EpisodeOutcome*>& outcomes) {
+  for (const EpisodeOutcome* o : outcomes) {
     if (o->map) return o->map->getResolution();
   }
   return kDefaultVoxel;
@@ -70,16 +70,16 @@ perception::Overlay armTrajectoryStyle(const std::string& arm) {
   return o;
 }
 
-perception::TopDownOptions sliceOf(const executive::EpisodeOutcome& outcome) {
+perception::TopDownOptions sliceOf(const EpisodeOutcome& outcome) {
   perception::TopDownOptions slice;
   const auto& positions = outcome.trajectory.positions;
   slice.floor_z = positions.empty() ? outcome.episode.start.p_WB.z() : positions.front().z();
   return slice;
 }
 
-Eigen::AlignedBox2d sceneExtent(const std::vector<const executive::EpisodeOutcome*>& outcomes, double margin) {
+Eigen::AlignedBox2d sceneExtent(const std::vector<const EpisodeOutcome*>& outcomes, double margin) {
   Eigen::AlignedBox2d box;
-  for (const executive::EpisodeOutcome* o : outcomes) {
+  for (const EpisodeOutcome* o : outcomes) {
     if (o->map) {
       if (const auto observed = perception::occupiedExtent(*o->map, sliceOf(*o))) box.extend(*observed);
     }
@@ -128,7 +128,7 @@ bool didNotMove(const sim::Trajectory& trajectory) {
 }
 
 std::vector<perception::Overlay> episodeOverlays(const sim::Episode& e, const std::vector<std::string>& order,
-                                                 const std::map<std::string, const executive::EpisodeOutcome*>& outcomes,
+                                                 const std::map<std::string, const EpisodeOutcome*>& outcomes,
                                                  const Eigen::AlignedBox2d& extent) {
   using perception::Glyph;
   std::vector<perception::Overlay> overlays;
@@ -146,7 +146,7 @@ std::vector<perception::Overlay> episodeOverlays(const sim::Episode& e, const st
   for (const auto& arm : order) {
     const auto it = outcomes.find(arm);
     if (it == outcomes.end() || it->second == nullptr) continue;
-    const executive::EpisodeOutcome& out = *it->second;
+    const EpisodeOutcome& out = *it->second;
     perception::Overlay trajectory = armTrajectoryStyle(arm);
     trajectory.points = out.trajectory.positions;
     overlays.push_back(trajectory);
@@ -206,7 +206,7 @@ std::vector<perception::Overlay> episodeOverlays(const sim::Episode& e, const st
   return overlays;
 }
 
-perception::TopDownOptions pictureOptions(const executive::EpisodeOutcome& map_outcome, const std::string& map_arm,
+perception::TopDownOptions pictureOptions(const EpisodeOutcome& map_outcome, const std::string& map_arm,
                                           const Eigen::AlignedBox2d& extent) {
   perception::TopDownOptions picture = sliceOf(map_outcome);
   picture.title = episodeTitle(map_outcome.episode, map_arm);
@@ -219,13 +219,13 @@ perception::TopDownOptions pictureOptions(const executive::EpisodeOutcome& map_o
 }
 
 std::vector<std::string> writeComparePictures(const std::vector<std::string>& arms,
-                                              const std::map<std::string, std::vector<executive::EpisodeOutcome>>& outcomes,
+                                              const std::map<std::string, std::vector<EpisodeOutcome>>& outcomes,
                                               const std::string& folder) {
   std::vector<std::string> written;
   createFolders(folder);
   const fs::path dir(folder);
   // One crop and scale per scene, over every arm's episodes of it.
-  std::map<std::string, std::vector<const executive::EpisodeOutcome*>> by_scene;
+  std::map<std::string, std::vector<const EpisodeOutcome*>> by_scene;
   for (const auto& [arm, list] : outcomes) {
     for (const auto& o : list) by_scene[o.episode.scene_id].push_back(&o);
   }
@@ -238,9 +238,9 @@ std::vector<std::string> writeComparePictures(const std::vector<std::string>& ar
   });
   const auto last = outcomes.find(arms.back());
   if (last == outcomes.end()) return written;
-  for (const executive::EpisodeOutcome& reference : last->second) {
+  for (const EpisodeOutcome& reference : last->second) {
     const sim::Episode& e = reference.episode;
-    std::map<std::string, const executive::EpisodeOutcome*> of_episode;
+    std::map<std::string, const EpisodeOutcome*> of_episode;
     for (const auto& arm : order) {
       const auto it = outcomes.find(arm);
       if (it == outcomes.end()) continue;

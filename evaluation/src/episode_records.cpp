@@ -76,7 +76,7 @@ size_t keepFinished(const std::string& file, const std::set<std::pair<std::strin
 
 }  // namespace
 
-json decisionJson(const std::string& arm, const executive::EpisodeOutcome& outcome,
+json decisionJson(const std::string& arm, const EpisodeOutcome& outcome,
                   const executive::DecisionRecord& d) {
   std::map<int, const executive::CandidateJudgement*> truth;
   for (const auto& j : outcome.judgements) {
@@ -136,7 +136,7 @@ json decisionJson(const std::string& arm, const executive::EpisodeOutcome& outco
           {"thought", d.thought}};
 }
 
-json predictionSteps(const executive::EpisodeOutcome& outcome) {
+json predictionSteps(const EpisodeOutcome& outcome) {
   const Path3& positions = outcome.trajectory.positions;
   json steps = json::array();
   for (size_t i = 0; i < positions.size(); ++i) {
@@ -168,7 +168,7 @@ EpisodeRecords::EpisodeRecords(const std::string& out,
   }
 }
 
-void EpisodeRecords::append(const std::string& arm, const executive::EpisodeOutcome& outcome) const {
+void EpisodeRecords::append(const std::string& arm, const EpisodeOutcome& outcome) const {
   std::string lines;
   for (const auto& d : outcome.decisions) lines += decisionJson(arm, outcome, d).dump() + "\n";
   if (!lines.empty()) appendFileDurably(decisions_, lines);

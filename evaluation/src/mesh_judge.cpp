@@ -286,18 +286,17 @@ void ChoiceImages::onDecision(const StepProposal& proposal, NavigationContext& c
   }
 }
 
-executive::EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
-                                           const executive::AonavConfig& config,
-                                           const executive::SecretLookup& secrets, const std::string& transition_log,
-                                           const std::string& capture_dir, bool keep_choice_images,
-                                           const std::string& btlog) {
+EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
+                                const executive::AonavConfig& config, const executive::SecretLookup& secrets,
+                                const std::string& transition_log, const std::string& capture_dir,
+                                bool keep_choice_images, const std::string& btlog) {
   MeshJudge judge(scene, config, capture_dir);
   ChoiceImages images(keep_choice_images);
   // The oracle arm (the upper bound) judges, repairs and guards with the scene mesh itself.
   executive::ValidatorFactory validators;
   if (config.safety == executive::SafetyMode::kOracle && scene != nullptr) validators = meshValidatorFactory(scene);
-  return executive::runEpisode(episode, std::move(scene), config, secrets, transition_log, {&judge, &images},
-                               std::move(validators), btlog);
+  return runEpisode(episode, std::move(scene), config, secrets, transition_log, {&judge, &images},
+                    std::move(validators), btlog);
 }
 
 }  // namespace aonav::evaluation

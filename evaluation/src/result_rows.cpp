@@ -72,7 +72,7 @@ json errorRow(const sim::Episode& e, const std::string& arm, double seconds, con
           {"setup_sha256", setup_sha256}};
 }
 
-json episodeRow(const sim::Episode& e, const std::string& arm, const executive::EpisodeOutcome& result,
+json episodeRow(const sim::Episode& e, const std::string& arm, const EpisodeOutcome& result,
                 const std::string& setup_sha256) {
   return {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
           {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},

@@ -41,21 +41,17 @@ std::unique_ptr<llm::LlmClient> makeClient(const AonavConfig& config, const LlmL
 
 }  // namespace
 
-Components makeComponents(const AonavConfig& config, const SecretLookup& secrets, const sim::Scene* scene,
+Components makeComponents(const AonavConfig& config, const SecretLookup& secrets, const SceneKnowledge* scene,
                           const std::optional<Eigen::Vector3d>& goal) {
   Components c;
   if (config.segmenter == "geometric") {
     c.segmenter = std::make_unique<perception::GeometricGroundSegmenter>(config.geometric);
   } else if (config.segmenter == "semantic") {
     if (scene == nullptr) throw InvalidArgument("affordance.segmenter = semantic: needs the scene (sim.scene)");
-    std::set<std::uint16_t> floors;
-    for (size_t i = 0; i < scene->mesh().objects.size(); ++i) {
-      if (scene->mesh().objects[i].category == "floor") floors.insert(static_cast<std::uint16_t>(i + 1));
+    if (scene->floor_labels.empty()) {
+      throw InvalidArgument("affordance.segmenter = semantic: scene " + scene->scene_id + " has no objects labelled floor");
     }
-    if (floors.empty()) {
-      throw InvalidArgument("affordance.segmenter = semantic: scene " + scene->id() + " has no objects labelled floor");
-    }
-    c.segmenter = std::make_unique<perception::SemanticGroundSegmenter>(floors);
+    c.segmenter = std::make_unique<perception::SemanticGroundSegmenter>(scene->floor_labels);
   } else {
     c.segmenter = std::make_unique<llm::HttpGroundSegmenter>(config.segmenter_url, config.low.http.retry,
                                                              config.segmenter_prompt);
@@ -71,11 +67,10 @@ Components makeComponents(const AonavConfig& config, const SecretLookup& secrets
   if (config.high.provider == "heuristic") {
     c.high = std::make_unique<llm::HeuristicPathAgent>();
   } else if (config.high.provider == "oracle") {
-    if (scene == nullptr) throw InvalidArgument("llm.high.provider = oracle: needs the scene's navmesh (sim.scene)");
-    const sim::Scene* s = scene;
-    auto oracle = std::make_unique<llm::OraclePathAgent>(
-        [s](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return s->navmesh().geodesicDistance(a, b); },
-        goal.value_or(Eigen::Vector3d::Zero()));
+    if (scene == nullptr || !scene->geodesic) {
+      throw InvalidArgument("llm.high.provider = oracle: needs the scene's navmesh (sim.scene)");
+    }
+    auto oracle = std::make_unique<llm::OraclePathAgent>(scene->geodesic, goal.value_or(Eigen::Vector3d::Zero()));
     c.oracle = oracle.get();
     c.high = std::move(oracle);
   } else {

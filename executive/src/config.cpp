@@ -17,13 +17,11 @@
 #include "aonav/executive/navigation.hpp"
 #include "aonav/llm/redaction.hpp"
 #include "aonav/resources.hpp"
-#include "aonav/sim/scene_cache.hpp"
-#include "aonav/sim/scene_catalog.hpp"
 
 namespace aonav::executive {
 
-sim::MeshLoadParams sceneLoadFor(const AonavConfig& config, const std::string& scene_id) {
-  return sim::sceneLoadParams(scene_id, config.scene_load, config.scene_up_auto);
+MeshLoadParams sceneLoadFor(const AonavConfig& config, const std::string& scene_id) {
+  return sceneLoadParams(scene_id, config.scene_load, config.scene_up_auto);
 }
 
 SafetyMode parseSafetyMode(const std::string& name) {
@@ -298,14 +296,14 @@ void readSim(const Section& s, AonavConfig& c) {
   c.scene_up_auto = up == "auto";
   if (!c.scene_up_auto) {
     try {
-      c.scene_load.up = sim::parseUpAxis(up);
+      c.scene_load.up = parseUpAxis(up);
     } catch (const InvalidArgument&) {
       throwInvalid("sim.up", shortPrefix(up), "expected auto, y or z");
     }
   }
   s.read("scenes_dir", c.scenes_dir);
-  s.readInRange("max_cached_scenes", c.max_cached_scenes, 1, sim::SceneCache::kMaxScenes,
-                "must be in [1, " + std::to_string(sim::SceneCache::kMaxScenes) + "]");
+  s.readInRange("max_cached_scenes", c.max_cached_scenes, 1, kMaxCachedScenes,
+                "must be in [1, " + std::to_string(kMaxCachedScenes) + "]");
   s.read("scale", c.scene_load.scale);
   s.read("max_mesh_bytes", c.scene_load.max_file_bytes);
   s.read("max_mesh_vertices", c.scene_load.max_vertices);

@@ -68,6 +68,10 @@ StepResult NavigationContext::act(Action action) {
   StepResult r = env.step(action);
   // An environment that has ended answers without a step (and adds no trajectory position).
   if (r.observation.step != step_before) {
+    trajectory.positions.push_back(r.observation.agent.p_WB);
+    ++trajectory.steps;
+    trajectory.called_stop = trajectory.called_stop || action == Action::kStop;
+    trajectory.collisions += r.collided;
     yaws.push_back(r.observation.agent.yaw);
     collided.push_back(r.collided);
   }
@@ -603,33 +607,31 @@ void checkNavigationTree(const AonavConfig& config) {
   factory.createTree(factory.mainTree());
 }
 
-EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene, const AonavConfig& config,
-                          const SecretLookup& secrets, const std::string& transition_log,
-                          const std::vector<DecisionObserver*>& observers, ValidatorFactory validators,
-                          const std::string& btlog) {
+NavigationOutcome runEpisode(Environment& environment, const EpisodeStart& start, const std::string& instruction,
+                             const AonavConfig& config, const SecretLookup& secrets, const EpisodeHooks& hooks) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (config.safety == SafetyMode::kOracle && !validators) {
+  if (config.safety == SafetyMode::kOracle && !hooks.validators) {
     throwInvalid("safety.mode", "oracle",
                  "the oracle arm needs the scene mesh's judge as its validator (aonav run / compare judge episodes "
                  "with the scene's mesh); it is an upper bound, not a safety layer");
   }
   std::optional<Eigen::Vector3d> goal;
-  if (!episode.goals.empty()) goal = episode.goals.front().position;
-  Components primary = makeComponents(config, secrets, scene.get(), goal);
+  if (!start.goals.empty()) goal = start.goals.front();
+  Components primary = makeComponents(config, secrets, hooks.scene, goal);
   std::unique_ptr<Components> fallback;
   if (config.fallback_provider == "heuristic") {
     AonavConfig offline = config;
     offline.low.provider = "heuristic";
     offline.high.provider = "heuristic";
     offline.segmenter = config.segmenter == "http" ? "geometric" : config.segmenter;
-    fallback = std::make_unique<Components>(makeComponents(offline, secrets, scene.get(), goal));
+    fallback = std::make_unique<Components>(makeComponents(offline, secrets, hooks.scene, goal));
   }
-  sim::SimEnvironment env(scene, config.sim);
-  NavigationContext ctx(env, config, primary, fallback.get(), observers);
-  if (validators) ctx.validators = std::move(validators);
-  ctx.instruction = episode.instruction;
-  ctx.episode_id = episode.episode_id;
-  ctx.observation = env.reset(sim::episodeStart(episode));
+  NavigationContext ctx(environment, config, primary, fallback.get(), hooks.observers);
+  if (hooks.validators) ctx.validators = hooks.validators;
+  ctx.instruction = instruction;
+  ctx.episode_id = start.episode_id;
+  ctx.observation = environment.reset(start);
+  ctx.trajectory.positions.push_back(ctx.observation.agent.p_WB);
   ctx.yaws.push_back(ctx.observation.agent.yaw);
   ctx.collided.push_back(false);
 
@@ -638,7 +640,8 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   blackboard->set<NavigationContext*>("ctx", &ctx);
   bt::TransitionObserver observer;
   // Markers around each episode's transitions, so that one run's log can be cut into episodes.
-  const std::string marker = "=== episode " + episode.episode_id + " arm " + toString(config.safety);
+  const std::string& transition_log = hooks.transition_log;
+  const std::string marker = "=== episode " + start.episode_id + " arm " + toString(config.safety);
   auto mark = [&](const std::string& line) {
     if (transition_log.empty()) return;
     try {
@@ -657,8 +660,8 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
     observer = bt::fileTransitionLog(transition_log, limit, "executive.max_transition_log_bytes");
   }
   std::optional<bt::Groot2Log> groot2;
-  if (!btlog.empty()) {
-    groot2.emplace(btlog, config.max_transition_log_bytes);
+  if (!hooks.btlog.empty()) {
+    groot2.emplace(hooks.btlog, config.max_transition_log_bytes);
     observer = groot2->observer(std::move(observer));
   }
   bt::Tree tree = factory.createTree(factory.mainTree(), blackboard, observer);
@@ -675,7 +678,7 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
       if (tree.error()) {
         const std::string error = *tree.error();
         ctx.tree = nullptr;
-        throw bt::TreeError("behaviour tree " + config.tree_source + ", episode " + episode.episode_id + ": " + error);
+        throw bt::TreeError("behaviour tree " + config.tree_source + ", episode " + start.episode_id + ": " + error);
       }
       if (ctx.done || status == NodeStatus::kFailure) break;
       // The tree gives up at the decision cap (DecisionLimitReached); a tree without that check is
@@ -694,11 +697,10 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   }
   ctx.tree = nullptr;
   tree.haltTree();
-  mark(marker + " ends: " + bt::toString(status) + ", " + std::to_string(env.trajectory().steps) + " steps, " +
-       std::to_string(ctx.stats.decisions) + " decisions" + (env.trajectory().called_stop ? ", STOP" : "") + " ===");
-  EpisodeOutcome out;
-  out.episode = episode;
-  out.trajectory = env.trajectory();
+  mark(marker + " ends: " + bt::toString(status) + ", " + std::to_string(ctx.trajectory.steps) + " steps, " +
+       std::to_string(ctx.stats.decisions) + " decisions" + (ctx.trajectory.called_stop ? ", STOP" : "") + " ===");
+  NavigationOutcome out;
+  out.trajectory = std::move(ctx.trajectory);
   out.stats = ctx.stats;
   out.judgements = ctx.judgements;
   out.decisions = std::move(ctx.decisions);
@@ -712,10 +714,6 @@ EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim
   out.map = ctx.map.snapshot();
   out.first_choice_image = ctx.first_choice_image;
   out.choice_images = std::move(ctx.choice_images);
-  const sim::GeodesicFn geodesic = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-    return scene->navmesh().geodesicDistance(a, b);
-  };
-  out.metrics = sim::computeMetrics(episode, out.trajectory, episode.reference_path, geodesic);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }

@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include "aonav/common/observation.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/executive/proposal_step.hpp"
 #include "bindings.hpp"
@@ -31,10 +32,10 @@ void bindRunEpisode(py::module_& m) {
       "run_episode",
       [](const sim::Episode& episode, const std::shared_ptr<sim::Scene>& scene, const Config& config) {
         if (!scene) throw py::value_error("scene: None");
-        executive::EpisodeOutcome outcome;
+        evaluation::EpisodeOutcome outcome;
         {
           py::gil_scoped_release release;
-          outcome = executive::runEpisode(episode, scene, config.config, environmentVariable, "");
+          outcome = evaluation::runEpisode(episode, scene, config.config, environmentVariable, "");
         }
         const auto& s = outcome.stats;
         py::dict stats("decisions"_a = s.decisions, "candidates"_a = s.candidates,

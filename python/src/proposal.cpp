@@ -9,6 +9,7 @@
 #include <pybind11/stl.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/executive/proposal_step.hpp"
@@ -118,7 +119,7 @@ std::unique_ptr<ProposalStepHolder> makeProposalStep(const Config& config, const
   executive::AonavConfig built = h->config;
   if (!low_answer.is_none()) built.low.provider = "heuristic";
   if (!high_answer.is_none()) built.high.provider = "heuristic";
-  h->parts = executive::makeComponents(built, environmentVariable, scene.get(), g);
+  h->parts = evaluation::makeComponents(built, environmentVariable, scene.get(), g);
   llm::LowLevelProposer* low = h->parts.low.get();
   llm::PathAgent* high = h->parts.high.get();
   if (!low_answer.is_none()) {

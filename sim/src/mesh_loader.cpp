@@ -33,22 +33,6 @@
 
 namespace aonav::sim {
 
-UpAxis parseUpAxis(const std::string& name) {
-  if (name == "y") return UpAxis::kY;
-  if (name == "z") return UpAxis::kZ;
-  throwInvalid("up", name, "expected y or z");
-}
-
-void MeshLoadParams::validate() const {
-  requireParam(std::isfinite(scale) && scale > 0.0 && scale <= 1000.0, "scale", scale,
-               "must be in (0, 1000]");
-  requireParam(max_file_bytes > 0, "sim.max_mesh_bytes", max_file_bytes, "must be positive");
-  requireParam(max_vertices > 0 && max_vertices <= 0xffffffffull, "sim.max_mesh_vertices", max_vertices,
-               "must be in [1, 2^32 - 1]");
-  requireParam(max_triangles > 0, "sim.max_mesh_triangles", max_triangles, "must be positive");
-  requireParam(max_texture_pixels > 0, "sim.max_texture_pixels", max_texture_pixels, "must be positive");
-}
-
 Eigen::Affine3d fileToWorld(const MeshLoadParams& params) {
   Eigen::Affine3d T = Eigen::Affine3d::Identity();
   if (params.up == UpAxis::kY) T.linear() = yUpToZUpRotation();

@@ -13,17 +13,6 @@ namespace aonav::sim {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-constexpr const char* kHabitatPrefix = "data/scene_datasets/";
-
-std::string withoutHabitatPrefix(const std::string& scene_id) {
-  const std::string prefix = kHabitatPrefix;
-  return scene_id.rfind(prefix, 0) == 0 ? scene_id.substr(prefix.size()) : scene_id;
-}
-
-}  // namespace
-
 std::vector<std::string> sceneIdCandidates(const std::string& scene_id, const std::string& scenes_dir) {
   const fs::path id = fs::path(withoutHabitatPrefix(scene_id)).lexically_normal();
   std::vector<std::string> out;
@@ -58,19 +47,6 @@ std::string resolveSceneId(const std::string& scene_id, const std::string& scene
   for (const std::string& path : tried) list += (list.empty() ? "" : ", ") + path;
   throw InvalidArgument("scene_id \"" + shortPrefix(scene_id) + "\": no mesh under sim.scenes_dir " + scenes_dir +
                         " (tried " + list + ")");
-}
-
-bool isHabitatDatasetSceneId(const std::string& scene_id) {
-  const std::string id = withoutHabitatPrefix(scene_id);
-  for (const char* dataset : {"mp3d/", "hm3d/", "gibson/"}) {
-    if (id.rfind(dataset, 0) == 0) return true;
-  }
-  return false;
-}
-
-MeshLoadParams sceneLoadParams(const std::string& scene_id, MeshLoadParams base, bool up_auto) {
-  if (up_auto && isHabitatDatasetSceneId(scene_id)) base.up = UpAxis::kY;
-  return base;
 }
 
 std::string sceneScanName(const std::string& scene_id) {

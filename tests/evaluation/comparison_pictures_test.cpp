@@ -41,8 +41,8 @@ std::shared_ptr<const octomap::OcTree> roomWithALeak() {
   return tree;
 }
 
-executive::EpisodeOutcome outcomeInTheRoom(const std::string& scene_id) {
-  executive::EpisodeOutcome o;
+EpisodeOutcome outcomeInTheRoom(const std::string& scene_id) {
+  EpisodeOutcome o;
   o.episode.episode_id = "7";
   o.episode.scene_id = scene_id;
   o.episode.instruction = "Walk past the table and stop at the door.";
@@ -69,7 +69,7 @@ class Pictures : public ::testing::Test {
 TEST(PictureTitle, NamesTheSceneByItsFileNameWithoutItsFolder) {
   const std::string mesh = "/srv/datasets/scene_datasets/mp3d/17DRP5sb8fy/17DRP5sb8fy.glb";  // an absolute path
   for (const std::string& scene_id : {mesh, std::string("mp3d/17DRP5sb8fy/17DRP5sb8fy.glb")}) {
-    const executive::EpisodeOutcome o = outcomeInTheRoom(scene_id);
+    const EpisodeOutcome o = outcomeInTheRoom(scene_id);
     const Eigen::AlignedBox2d extent = sceneExtent({&o}, 0.5);
     for (const std::string& title : {episodeTitle(o.episode, "repair"), pictureOptions(o, "repair", extent).title}) {
       EXPECT_NE(title.find("(17DRP5sb8fy.glb)"), std::string::npos) << title;
@@ -80,7 +80,7 @@ TEST(PictureTitle, NamesTheSceneByItsFileNameWithoutItsFolder) {
 }
 
 TEST(PictureTitle, SaysThatGapsInObstaclesAreFilledAndFreeSpaceOutsideTheSceneIsGrey) {
-  const executive::EpisodeOutcome o = outcomeInTheRoom("builtin:1");
+  const EpisodeOutcome o = outcomeInTheRoom("builtin:1");
   const perception::TopDownOptions options = pictureOptions(o, "repair", sceneExtent({&o}, 0.5));
   // What the picture's options do to the map, the title says: the gaps filled, as many voxels as
   // the options fill, and the free space the bounds leave out drawn grey.
@@ -95,7 +95,7 @@ TEST(PictureTitle, SaysThatGapsInObstaclesAreFilledAndFreeSpaceOutsideTheSceneIs
 }
 
 TEST(PictureCrop, IsTheObservedSceneAndNotTheGoalCircle) {
-  const executive::EpisodeOutcome o = outcomeInTheRoom("builtin:1");
+  const EpisodeOutcome o = outcomeInTheRoom("builtin:1");
   const Eigen::AlignedBox2d extent = sceneExtent({&o}, 0.5);
   // The walls span [0, 4] x [0, 3]; the goal's circle [0, 6] x [-1.5, 4.5]; the leaked free space
   // reaches x = 7. The crop is the walls plus the margin.
@@ -109,7 +109,7 @@ TEST(PictureCrop, IsTheObservedSceneAndNotTheGoalCircle) {
   ASSERT_NE(goal, overlays.end());
   EXPECT_NE(goal->label.find("cut at the picture's edge"), std::string::npos) << goal->label;
   // Positive control: a trajectory that leaves the room widens the crop.
-  executive::EpisodeOutcome out = o;
+  EpisodeOutcome out = o;
   out.trajectory.positions.push_back(Eigen::Vector3d(6.0, 1.5, 0.0));
   EXPECT_NEAR(sceneExtent({&out}, 0.5).max().x(), 6.5, 1e-9);
 }
@@ -136,7 +136,7 @@ cv::Vec3b pixelAt(const cv::Mat& image, const perception::TopDownOptions& option
 }
 
 TEST_F(Pictures, FreeSpaceOutsideTheObservedSceneIsNotDrawn) {
-  const executive::EpisodeOutcome o = outcomeInTheRoom("builtin:1");
+  const EpisodeOutcome o = outcomeInTheRoom("builtin:1");
   // A crop that reaches the leak, to see what is drawn there.
   perception::TopDownOptions options = pictureOptions(o, "repair", Eigen::AlignedBox2d(Eigen::Vector2d(-1, -1), Eigen::Vector2d(8, 4)));
   ASSERT_TRUE(options.free_bounds.has_value());
@@ -164,9 +164,9 @@ const perception::Overlay* findGlyph(const std::vector<perception::Overlay>& ove
 }
 
 TEST(PictureGlyphs, StopEndAndMeshContactsAreMarkedInTheArmsColour) {
-  executive::EpisodeOutcome stopped = outcomeInTheRoom("builtin:1");
+  EpisodeOutcome stopped = outcomeInTheRoom("builtin:1");
   stopped.contact_positions = {Eigen::Vector3d(2.0, 1.5, 0.0)};
-  executive::EpisodeOutcome ended = stopped;
+  EpisodeOutcome ended = stopped;
   ended.trajectory.called_stop = false;
   ended.contact_positions.clear();
   const Eigen::AlignedBox2d extent = sceneExtent({&stopped, &ended}, 0.5);
@@ -196,8 +196,8 @@ TEST(PictureGlyphs, StopEndAndMeshContactsAreMarkedInTheArmsColour) {
 }
 
 TEST_F(Pictures, AnArmThatNeverLeftTheStartIsDrawnWithARingInItsColour) {
-  const executive::EpisodeOutcome moved = outcomeInTheRoom("builtin:1");
-  executive::EpisodeOutcome still = moved;
+  const EpisodeOutcome moved = outcomeInTheRoom("builtin:1");
+  EpisodeOutcome still = moved;
   still.trajectory.positions = {moved.episode.start.p_WB, moved.episode.start.p_WB + Eigen::Vector3d(0.01, 0, 0)};
   still.trajectory.called_stop = false;
   EXPECT_TRUE(didNotMove(still.trajectory));

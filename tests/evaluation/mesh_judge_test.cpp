@@ -19,6 +19,7 @@
 #include "aonav/evaluation/regression.hpp"
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/planning/path_validator.hpp"
+#include "aonav/sim/environment.hpp"
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/mesh_loader.hpp"
 
@@ -31,7 +32,7 @@ using executive::Components;
 using executive::NavigationContext;
 using executive::ProposalCandidate;
 using executive::StepProposal;
-using executive::EpisodeOutcome;
+using evaluation::EpisodeOutcome;
 using executive::EpisodeStats;
 using evaluation::RegressionCase;
 using evaluation::findCases;

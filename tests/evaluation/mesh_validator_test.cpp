@@ -268,7 +268,7 @@ TEST(OracleArm, RunsOnlyWithTheMeshJudgeAndHasNoFalseAlarmNoMissAndNoContact) {
   };
   const executive::AonavConfig oracle = with("oracle"), repair = with("repair");
   // Never on the map's validator: without the mesh judge the arm is refused.
-  EXPECT_THROW(executive::runEpisode(episodes[0], scene, oracle, none, ""), InvalidArgument);
+  EXPECT_THROW(evaluation::runEpisode(episodes[0], scene, oracle, none, ""), InvalidArgument);
   executive::EpisodeStats o, r;
   for (const sim::Episode& e : episodes) {
     const executive::EpisodeStats so = runJudgedEpisode(e, scene, oracle, none, "").stats;

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/resources.hpp"
 #include "aonav/sim/episode_generator.hpp"
 
@@ -42,7 +43,7 @@ TEST(Navigation, TheDecisionCapEndsTheEpisodeWithStop) {
   const auto scene = sim::Scene::load("builtin:2");
   const sim::Episode episode = oneEpisode(*scene, 4, 6.0, 9.0);
   const AonavConfig config = loadConfig("", {"sim.view_size=96", "executive.max_decisions=1"});
-  const EpisodeOutcome out = runEpisode(episode, scene, config, none, "");
+  const evaluation::EpisodeOutcome out = evaluation::runEpisode(episode, scene, config, none, "");
   EXPECT_EQ(out.stats.decisions, 1);
   EXPECT_EQ(out.stats.give_ups, 1);
   EXPECT_TRUE(out.trajectory.called_stop);
@@ -78,7 +79,7 @@ TEST(Navigation, ObserversSeeEveryDecisionAndActionAndTheRuntimeJudgesNothing) {
   const sim::Episode episode = oneEpisode(*scene, 3, 3.0, 6.0);
   const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=96", "executive.max_decisions=3"});
   CountingObserver first, second;
-  const EpisodeOutcome out = runEpisode(episode, scene, config, none, "", {&first, &second});
+  const evaluation::EpisodeOutcome out = evaluation::runEpisode(episode, scene, config, none, "", {&first, &second});
   ASSERT_GT(out.stats.decisions, 0);
   EXPECT_EQ(first.decisions, out.stats.decisions);
   EXPECT_EQ(second.decisions, out.stats.decisions);
@@ -475,7 +476,7 @@ TEST(Navigation, ARunawayTreeEndsTheEpisodeWithAnErrorNamingTheKey) {
     <RetryUntilSuccessful num_attempts="-1"><AlwaysFailure/></RetryUntilSuccessful></Sequence>)");
   const AonavConfig config = loadConfig("", {"sim.view_size=64", "executive.tree=" + tree, "executive.max_ticks_per_step=2000"});
   try {
-    runEpisode(episode, scene, config, none, "");
+    evaluation::runEpisode(episode, scene, config, none, "");
     ADD_FAILURE() << "the runaway tree ended normally";
   } catch (const bt::TreeError& e) {
     const std::string what = e.what();
@@ -490,7 +491,7 @@ TEST(Navigation, TheShippedTreeNeedsFewTicksPerStep) {
   const auto scene = sim::Scene::load("builtin:2");
   const sim::Episode episode = oneEpisode(*scene, 3, 3.0, 6.0);
   const AonavConfig config = loadConfig("", {"sim.view_size=64", "executive.max_decisions=3", "executive.max_ticks_per_step=100"});
-  const EpisodeOutcome out = runEpisode(episode, scene, config, none, "");
+  const evaluation::EpisodeOutcome out = evaluation::runEpisode(episode, scene, config, none, "");
   EXPECT_GT(out.trajectory.steps, 5);
   EXPECT_NE(out.tree_status, "RUNNING");
 }
@@ -504,7 +505,7 @@ TEST(Navigation, ATreeThatKeepsProposingEndsAtTheDecisionCap) {
     <Propose/></Sequence></KeepRunningUntilFailure>)");
   const AonavConfig config = loadConfig("", {"sim.view_size=64", "executive.tree=" + tree, "executive.max_decisions=3"});
   const auto t0 = std::chrono::steady_clock::now();
-  const EpisodeOutcome out = runEpisode(episode, scene, config, none, "");
+  const evaluation::EpisodeOutcome out = evaluation::runEpisode(episode, scene, config, none, "");
   EXPECT_EQ(out.stats.decisions, 4) << "cut one decision after the cap";
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
 }
@@ -578,8 +579,8 @@ TEST(NavigationPorts, ATreeThatRenamesThePortKeysRunsTheSameEpisode) {
   const std::string renamed_log = (std::filesystem::temp_directory_path() / "aonav_ports_renamed.log").string();
   std::filesystem::remove(log);
   std::filesystem::remove(renamed_log);
-  const EpisodeOutcome a = runEpisode(episode, scene, shipped, none, log);
-  const EpisodeOutcome b = runEpisode(episode, scene, renamed, none, renamed_log);
+  const evaluation::EpisodeOutcome a = evaluation::runEpisode(episode, scene, shipped, none, log);
+  const evaluation::EpisodeOutcome b = evaluation::runEpisode(episode, scene, renamed, none, renamed_log);
   ASSERT_GT(a.stats.decisions, 0);
   ASSERT_GT(a.stats.guarded_steps, 0) << "the episode follows paths, so the proposal reaches FollowPath";
   EXPECT_EQ(b.tree_status, a.tree_status);

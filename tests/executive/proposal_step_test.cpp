@@ -21,8 +21,10 @@
 #include <octomap/OcTree.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
+#include "aonav/sim/environment.hpp"
 #include "support/fake_llm_server.hpp"
 
 namespace aonav::executive {
@@ -92,7 +94,7 @@ TEST(ProposalStep, UnprojectsChainsAndAppliesEachSafetyMode) {
     const Observation obs = world.observe(seed);
     const auto map = world.map(obs);
     for (SafetyMode mode : {SafetyMode::kOff, SafetyMode::kCheck, SafetyMode::kRepair}) {
-      Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+      Components parts = evaluation::makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
       ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair, mode);
       const StepProposal result = step.run(obs, map, "Walk forward and stop by the table.", {}, 0);
       ASSERT_EQ(result.views.size(), 4u);
@@ -141,7 +143,7 @@ TEST(ProposalStep, AFailedRepairsProvenPrefixIsOfferedOnlyWhenLongEnoughAndProve
       // The check arm once (it never mends, whatever the setting).
       for (SafetyMode mode : {SafetyMode::kRepair, SafetyMode::kCheck}) {
         if (mode == SafetyMode::kCheck && min_length == 0.0) continue;
-        Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+        Components parts = evaluation::makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
         ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
                           mode);
         const StepProposal result = step.run(obs, map, "Walk forward and stop by the table.", {}, 0);
@@ -212,7 +214,7 @@ TEST(ProposalStep, LlmStepRecordsACassetteThatReplaysIdenticallyWithoutTheServer
                                          "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local",
                                          "llm.cassette.mode=record", "llm.cassette.path=" + cassette});
     const SecretLookup secrets = [&](const std::string&) { return std::optional<std::string>(secret); };
-    Components parts = makeComponents(config, secrets, world.scene.get(), std::nullopt);
+    Components parts = evaluation::makeComponents(config, secrets, world.scene.get(), std::nullopt);
     ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
                       SafetyMode::kRepair);
     const StepProposal result = step.run(obs, map, "Walk to the kitchen.", {}, 0);
@@ -231,7 +233,7 @@ TEST(ProposalStep, LlmStepRecordsACassetteThatReplaysIdenticallyWithoutTheServer
                                        "llm.low.model=local", "llm.high.provider=openai",
                                        "llm.high.base_url=http://127.0.0.1:9/v1", "llm.high.model=local",
                                        "llm.cassette.mode=replay", "llm.cassette.path=" + cassette});
-  Components parts = makeComponents(replay, noSecrets, world.scene.get(), std::nullopt);
+  Components parts = evaluation::makeComponents(replay, noSecrets, world.scene.get(), std::nullopt);
   ProposalStep step(*parts.segmenter, replay.markers, *parts.low, *parts.high, replay.validator, replay.repair,
                     SafetyMode::kRepair);
   const StepProposal again = step.run(obs, map, "Walk to the kitchen.", {}, 0);
@@ -260,7 +262,7 @@ TEST(ProposalStep, ACandidateWhoseJudgementThrowsIsNeverUsable) {
   far->updateNode(200.0, 200.0, 0.0, true);
   far->updateInnerOccupancy();
   for (SafetyMode mode : {SafetyMode::kCheck, SafetyMode::kRepair, SafetyMode::kOff}) {
-    Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+    Components parts = evaluation::makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
     ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair, mode);
     const StepProposal result = step.run(obs, far, "Walk forward.", {}, 0);
     ASSERT_FALSE(result.candidates.empty());
@@ -301,7 +303,7 @@ TEST(ProposalStep, ASilentModelCostsAStepItsDeadlineAndTheStepIsReportedFailed) 
                                        "llm.low.model=local", "llm.high.provider=openai",
                                        "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local",
                                        "llm.retry.timeout_s=2", "llm.retry.max_attempts=4", "llm.retry.step_deadline_s=1"});
-  Components parts = makeComponents(config, aKey, world.scene.get(), std::nullopt);
+  Components parts = evaluation::makeComponents(config, aKey, world.scene.get(), std::nullopt);
   ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
                     SafetyMode::kRepair, config.low.http.retry.step_deadline_s);
   const auto t0 = std::chrono::steady_clock::now();
@@ -323,7 +325,7 @@ TEST(ProposalStep, AStepWithOneAnswerHasNotFailed) {
   aonav::testing::FakeLlmServer server([](const std::string&) { return std::string(R"({"Action": "Stop"})"); });
   AonavConfig config = loadConfig("", {"llm.high.provider=openai", "llm.high.base_url=" + server.openaiUrl(),
                                        "llm.high.model=local", "affordance.segmenter=semantic"});
-  Components parts = makeComponents(config, aKey, world.scene.get(), std::nullopt);
+  Components parts = evaluation::makeComponents(config, aKey, world.scene.get(), std::nullopt);
   ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
                     SafetyMode::kRepair);
   const StepProposal result = step.run(obs, map, "Walk to the kitchen.", {}, 0);
@@ -386,7 +388,7 @@ TEST(ProposalStep, TheMapUpdateRunsWhileTheLowLevelCallsAreInFlightAndIsWaitedFo
   const AonavConfig config = loadConfig("", {"llm.low.provider=openai", "llm.low.base_url=" + server.openaiUrl(),
                                              "llm.low.model=local", "llm.high.provider=openai",
                                              "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local"});
-  Components parts = makeComponents(config, aKey, world.scene.get(), std::nullopt);
+  Components parts = evaluation::makeComponents(config, aKey, world.scene.get(), std::nullopt);
   ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
                     SafetyMode::kRepair);
   // Reference: the map built before the step, as the step was run before the overlap.
@@ -429,7 +431,7 @@ TEST(ProposalStep, AMapUpdateThatThrowsFailsTheStepWithItsError) {
   const World world;
   const Observation obs = world.observe(3);
   const AonavConfig config = loadConfig("", {"affordance.segmenter=semantic"});
-  Components parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+  Components parts = evaluation::makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
   ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
                     SafetyMode::kRepair);
   AsyncMapUpdate update;
@@ -459,8 +461,8 @@ TEST(ProposalStep, AReusedStepJudgesEachObservationAgainstItsOwnMapAsAFreshStepD
   // Repairs end at their iteration cap, not the wall-time cap, so that load cannot change a verdict.
   const AonavConfig config = loadConfig("", {"affordance.segmenter=semantic", "proposer.corner_cut_rate=1.0",
                                              "repair.time_budget=10"});
-  Components reused_parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
-  Components fresh_parts = makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+  Components reused_parts = evaluation::makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+  Components fresh_parts = evaluation::makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
   ProposalStep reused(*reused_parts.segmenter, config.markers, *reused_parts.low, *reused_parts.high, config.validator,
                       config.repair, SafetyMode::kRepair);
   int usable = 0, dropped = 0;
@@ -545,7 +547,7 @@ ArmRequest runArm(const World& world, const Observation& obs, const std::shared_
   all.insert(all.end(), settings.begin(), settings.end());
   const AonavConfig config = loadConfig("", all);
   const SecretLookup secrets = [](const std::string&) { return std::optional<std::string>("sk-test"); };
-  Components parts = makeComponents(config, secrets, world.scene.get(), std::nullopt);
+  Components parts = evaluation::makeComponents(config, secrets, world.scene.get(), std::nullopt);
   KeepingLowLevel low(*parts.low, keep);
   ProposalStep step(*parts.segmenter, config.markers, low, *parts.high, config.validator, config.repair, mode);
   ArmRequest arm;
@@ -743,7 +745,7 @@ Episode runEpisode(const World& world, const std::vector<Observation>& observati
                                              "llm.high.base_url=" + server.openaiUrl(), "llm.high.model=local",
                                              "llm.protocol=" + protocol});
   const SecretLookup secrets = [](const std::string&) { return std::optional<std::string>("sk-test"); };
-  Components parts = makeComponents(config, secrets, world.scene.get(), std::nullopt);
+  Components parts = evaluation::makeComponents(config, secrets, world.scene.get(), std::nullopt);
   KeepingPerCall low(*parts.low, keep);
   ProposalStep step(*parts.segmenter, config.markers, low, *parts.high, config.validator, config.repair, mode);
   if (decisions.empty()) {

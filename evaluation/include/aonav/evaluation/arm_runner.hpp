@@ -6,6 +6,7 @@
 
 #include "aonav/evaluation/cost_control.hpp"
 #include "aonav/executive/components.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/navigation.hpp"
 
 namespace aonav::evaluation {
@@ -22,7 +23,7 @@ namespace aonav::evaluation {
 /// run is charged to it. `scenes_loaded` (optional) gets the number of scene loads. Rows already
 /// in `out` made with another setup are refused before anything is written (RunFolderSetup; rows
 /// of another aonav build accepted only with `resume_other_build`).
-std::vector<executive::EpisodeOutcome> runArm(executive::AonavConfig config, const executive::SecretLookup& secrets,
+std::vector<EpisodeOutcome> runArm(executive::AonavConfig config, const executive::SecretLookup& secrets,
                                               const sim::EpisodeSet& set, const std::string& out, size_t shard,
                                               size_t shards, const std::string& capture_dir = "",
                                               CostBudget* budget = nullptr, size_t* scenes_loaded = nullptr,

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/perception/top_down_image.hpp"
 
@@ -16,14 +17,14 @@ perception::Overlay armTrajectoryStyle(const std::string& arm);
 
 /// The map slice an outcome's picture shows: 0.1-1.5 m above the floor under its start (where the
 /// robot stood, snapped to the navmesh), so the floor layer is left out.
-perception::TopDownOptions sliceOf(const executive::EpisodeOutcome& outcome);
+perception::TopDownOptions sliceOf(const EpisodeOutcome& outcome);
 
 /// The crop of one scene's pictures: the union of what was observed of the scene (each map's
 /// occupied voxels in its slice, perception::occupiedExtent), the trajectories, reference paths,
 /// starts and goal centres of `outcomes`, plus `margin` (m), moved outwards onto the maps' voxel
 /// grid. A goal's success circle does not widen it: the circle is cut at the picture's edge.
 /// Every picture of a scene shares it and one scale.
-Eigen::AlignedBox2d sceneExtent(const std::vector<const executive::EpisodeOutcome*>& outcomes, double margin);
+Eigen::AlignedBox2d sceneExtent(const std::vector<const EpisodeOutcome*>& outcomes, double margin);
 
 /// The scale of a scene's pictures (px/m): its crop's longer side at most about 1200 px, within
 /// [20, 100] px/m, and a whole number of pixels per voxel of `voxel_size` (m), so that every voxel
@@ -48,7 +49,7 @@ bool didNotMove(const sim::Trajectory& trajectory);
 /// the episode's outcome per arm (arms without one are skipped); `extent` is the picture's crop
 /// (a goal circle reaching past it says so in the legend).
 std::vector<perception::Overlay> episodeOverlays(const sim::Episode& episode, const std::vector<std::string>& order,
-                                                 const std::map<std::string, const executive::EpisodeOutcome*>& outcomes,
+                                                 const std::map<std::string, const EpisodeOutcome*>& outcomes,
                                                  const Eigen::AlignedBox2d& extent);
 
 /// The options of an episode's picture drawn on `map_outcome`'s map (the `map_arm` arm's): its
@@ -56,7 +57,7 @@ std::vector<perception::Overlay> episodeOverlays(const sim::Episode& episode, co
 /// kept inside the map's occupied extent (the scene's bounds as observed: beyond the outermost
 /// surface seen, free voxels are rays that left through a window or a gap in the scan) and
 /// obstacle holes of up to two voxels filled (the moire of the ray grid on furniture).
-perception::TopDownOptions pictureOptions(const executive::EpisodeOutcome& map_outcome, const std::string& map_arm,
+perception::TopDownOptions pictureOptions(const EpisodeOutcome& map_outcome, const std::string& map_arm,
                                           const Eigen::AlignedBox2d& extent);
 
 /// Writes `folder`/episode_ID.png and .svg for every episode of `outcomes` (episodeOverlays on the
@@ -64,7 +65,7 @@ perception::TopDownOptions pictureOptions(const executive::EpisodeOutcome& map_o
 /// chosen view, the choice marked). Returns the files written.
 /// @throws InvalidArgument naming a file that cannot be written.
 std::vector<std::string> writeComparePictures(const std::vector<std::string>& arms,
-                                              const std::map<std::string, std::vector<executive::EpisodeOutcome>>& outcomes,
+                                              const std::map<std::string, std::vector<EpisodeOutcome>>& outcomes,
                                               const std::string& folder);
 
 }  // namespace aonav::evaluation

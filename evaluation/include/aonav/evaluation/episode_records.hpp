@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/sim/episode.hpp"
 
@@ -16,14 +17,14 @@ namespace aonav::evaluation {
 /// One decision of `outcome` as a line of decisions.jsonl: episode id, arm, decision index, the
 /// robot's pose, every candidate (markers, pixels, raw waypoints in W, the validator's verdict, the
 /// repair, the path the arm would follow, usable, ground truth when judged) and the choice.
-nlohmann::json decisionJson(const std::string& arm, const executive::EpisodeOutcome& outcome,
+nlohmann::json decisionJson(const std::string& arm, const EpisodeOutcome& outcome,
                             const executive::DecisionRecord& decision);
 
 /// The episode's trajectory in VLN-CE's prediction format: one step per trajectory position, the
 /// start pose first, {"position": [x, y, z] (Habitat, y up), "heading": rad in [0, 2 pi) as
 /// habitat-lab's heading of the agent's rotation about +y, "stop": true only on the last step when
 /// STOP was called, "collided": the move to it collided}.
-nlohmann::json predictionSteps(const executive::EpisodeOutcome& outcome);
+nlohmann::json predictionSteps(const EpisodeOutcome& outcome);
 
 /// The per-episode records of a run folder, beside results.jsonl (whose rows say which episodes
 /// are finished): decisions.jsonl (a line per decision) and predictions.jsonl (a line per episode,
@@ -39,7 +40,7 @@ class EpisodeRecords {
   EpisodeRecords(const std::string& out, const std::set<std::pair<std::string, std::string>>& finished);
 
   /// Appends the episode's decisions and trajectory (call before its result row is written).
-  void append(const std::string& arm, const executive::EpisodeOutcome& outcome) const;
+  void append(const std::string& arm, const EpisodeOutcome& outcome) const;
 
   /// Rewrites predictions.json (atomically) with the arm's recorded episodes that are in `set`.
   void writePredictions(const std::string& arm, const sim::EpisodeSet& set) const;

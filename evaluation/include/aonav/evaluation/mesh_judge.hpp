@@ -6,6 +6,7 @@
 #include <string>
 
 #include "aonav/evaluation/regression.hpp"
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/sim/episode.hpp"
 #include "aonav/sim/scene.hpp"
@@ -59,11 +60,10 @@ class ChoiceImages final : public executive::DecisionObserver {
 
 /// runEpisode with the scene's MeshJudge (capturing into `capture_dir` when not empty) and
 /// ChoiceImages observing it: the episode as `aonav run` records it (its Groot2 replay file in
-/// `btlog` when not empty, see executive::runEpisode).
-executive::EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
-                                           const executive::AonavConfig& config,
-                                           const executive::SecretLookup& secrets, const std::string& transition_log,
-                                           const std::string& capture_dir = "", bool keep_choice_images = false,
-                                           const std::string& btlog = "");
+/// `btlog` when not empty, see executive::EpisodeHooks).
+EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
+                                const executive::AonavConfig& config, const executive::SecretLookup& secrets,
+                                const std::string& transition_log, const std::string& capture_dir = "",
+                                bool keep_choice_images = false, const std::string& btlog = "");
 
 }  // namespace aonav::evaluation

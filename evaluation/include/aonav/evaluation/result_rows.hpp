@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/sim/episode.hpp"
 
@@ -17,7 +18,7 @@ namespace aonav::evaluation {
 /// STOP, the tree's status, seconds, the VLN-CE metrics, the episode's stats, "status" ("ok", or
 /// "llm_failed" when some step's model calls all failed) and the hash of its setup (RunFolderSetup).
 nlohmann::json episodeRow(const sim::Episode& episode, const std::string& arm,
-                          const executive::EpisodeOutcome& outcome, const std::string& setup_sha256);
+                          const EpisodeOutcome& outcome, const std::string& setup_sha256);
 /// The row of an episode that ended with an exception (its scene, the environment, a node, the
 /// tree's tick budget): status "error" with the message in "error", counted as a failure. Nothing
 /// of the episode is known: SR, OSR, SPL and nDTW are 0, NE is the start's geodesic distance to the

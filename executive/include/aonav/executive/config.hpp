@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "aonav/common/agent_params.hpp"
+#include "aonav/common/scene_loading.hpp"
 #include "aonav/control/rotate_then_forward_controller.hpp"
 #include "aonav/llm/cassette.hpp"
 #include "aonav/llm/llm_client.hpp"
@@ -16,9 +18,6 @@
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/planning/path_repairer.hpp"
 #include "aonav/planning/path_validator.hpp"
-#include "aonav/sim/environment.hpp"
-#include "aonav/sim/episode.hpp"
-#include "aonav/sim/mesh_loader.hpp"
 
 namespace aonav::executive {
 
@@ -50,14 +49,14 @@ struct AonavConfig {
   planning::RepairParams repair;
   control::ControllerParams control;
   std::string scene = "builtin:1";
-  sim::MeshLoadParams scene_load;  ///< sim.up (z under auto), sim.scale and the mesh limits
+  MeshLoadParams scene_load;       ///< sim.up (z under auto), sim.scale and the mesh limits
   /// sim.up = auto: y-up for Habitat dataset scene ids (mp3d/, hm3d/, gibson/), else z; false when
   /// the user gave y or z, which then holds for every scene.
   bool scene_up_auto = true;
   std::string scenes_dir;          ///< sim.scenes_dir: episodes' scene_id resolved under it ("" = off)
   int max_cached_scenes = 2;       ///< sim.max_cached_scenes: scenes held at once by a run, in [1, 64]
-  std::uint64_t max_episode_file_bytes = sim::kDefaultMaxEpisodeFileBytes;  ///< sim.max_episode_file_bytes
-  sim::SimParams sim;
+  std::uint64_t max_episode_file_bytes = kDefaultMaxEpisodeFileBytes;  ///< sim.max_episode_file_bytes
+  AgentParams sim;  ///< the cameras and the action space (section sim; sim::SimParams is this type)
   std::string segmenter = "geometric";
   std::string segmenter_url;
   std::string segmenter_prompt = "ground";
@@ -111,7 +110,7 @@ AonavConfig loadConfig(const std::string& file, const std::vector<std::string>& 
 AonavConfig configFromYaml(const std::string& text, const std::string& source);
 
 /// The load parameters of an episode's scene: config.scene_load, with y up for a Habitat dataset
-/// scene id (sim::isHabitatDatasetSceneId) when sim.up is auto.
-sim::MeshLoadParams sceneLoadFor(const AonavConfig& config, const std::string& scene_id);
+/// scene id (isHabitatDatasetSceneId) when sim.up is auto.
+MeshLoadParams sceneLoadFor(const AonavConfig& config, const std::string& scene_id);
 
 }  // namespace aonav::executive

@@ -12,7 +12,7 @@
 #include "aonav/executive/proposal_step.hpp"
 #include "aonav/planning/execution_guard.hpp"
 #include "aonav/common/environment.hpp"
-#include "aonav/sim/environment.hpp"
+#include "aonav/common/trajectory.hpp"
 
 namespace octomap {
 class OcTree;
@@ -192,6 +192,9 @@ struct NavigationContext {
   std::vector<Eigen::Vector3d> decision_positions;
   std::vector<CandidateJudgement> judgements;  ///< filled by a judging observer
   std::vector<DecisionRecord> decisions;
+  /// What the robot did, as the environment answered: the position after reset (set by
+  /// runEpisode) and after each action that was a step, the steps, STOP, the collided moves.
+  Trajectory trajectory;
   std::vector<double> yaws;      ///< the robot's yaw (rad, W) at each trajectory position
   std::vector<bool> collided;    ///< whether the move to each trajectory position collided (navmesh)
   EpisodeStats stats;
@@ -250,11 +253,11 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory);
 /// @throws bt::TreeError naming the file, line, node and value.
 void checkNavigationTree(const AonavConfig& config);
 
-/// The outcome of one episode.
-struct EpisodeOutcome {
-  sim::Episode episode;
-  sim::Trajectory trajectory;
-  sim::EpisodeMetrics metrics;
+/// What the runtime did in one episode, on any Environment (evaluation::EpisodeOutcome adds the
+/// simulated episode and its metrics).
+struct NavigationOutcome {
+  /// As the environment answered (NavigationContext::trajectory): the start position first.
+  Trajectory trajectory;
   EpisodeStats stats;
   std::vector<CandidateJudgement> judgements;
   std::vector<DecisionRecord> decisions;  ///< every decision, in order
@@ -274,26 +277,39 @@ struct EpisodeOutcome {
   double seconds = 0.0;
 };
 
-/// Runs one episode on the scene with the configured tree and components; the BT transition log
-/// is appended to `transition_log` when not empty, between a line `=== episode ID arm ARM begins ===`
-/// and a line `=== episode ID arm ARM ends: STATUS, N steps, K decisions[, STOP] ===` (STATUS the
-/// tree's, or `error` when it threw); an episode writes at most executive.max_transition_log_bytes,
-/// markers included. `observers` see every decision and action (evaluation::runJudgedEpisode adds
-/// the mesh judge, case capture and choice images); without them the outcome has no judgements,
-/// judged counts or choice images.
+/// What an episode's caller may plug in besides the environment (every one optional).
+struct EpisodeHooks {
+  /// Appended the BT transition log when not empty, between a line `=== episode ID arm ARM begins
+  /// ===` and a line `=== episode ID arm ARM ends: STATUS, N steps, K decisions[, STOP] ===` (STATUS
+  /// the tree's, or `error` when it threw); an episode writes at most
+  /// executive.max_transition_log_bytes, markers included.
+  std::string transition_log;
+  /// See every decision and action (evaluation::runJudgedEpisode adds the mesh judge, case capture
+  /// and choice images); without them the outcome has no judgements, judged counts or choice images.
+  std::vector<DecisionObserver*> observers;
+  /// Replaces the octree validator of the live map for judging, repairing and guarding
+  /// (evaluation::runJudgedEpisode passes the mesh judge in the oracle arm); empty = the map's.
+  ValidatorFactory validators;
+  /// When not empty, the tree's run is also written to that file (created or emptied) as Groot2's
+  /// replay file (bt::Groot2Log), at most executive.max_transition_log_bytes of it.
+  std::string btlog;
+  /// The scene's ground truth for the components that need it (not kept past makeComponents);
+  /// null on a robot.
+  const SceneKnowledge* scene = nullptr;
+};
+
+/// Runs one episode with the configured tree and components on `environment`: reset from `start`
+/// (its first goal is the oracle PathAgent's target), `instruction` given to the models, then the
+/// tree ticked until the episode ends (STOP, sim.max_steps actions, executive.max_decisions) or the
+/// tree fails. evaluation::runEpisode runs it in the simulator.
 /// @throws bt::TreeError naming the tree file, the node and the key for a tree over
 /// executive.max_tree_nodes, a bad port, or a tree that spends executive.max_ticks_per_step node
 /// ticks without a step of the robot (it is halted first), and naming the log file when a write
 /// to it fails.
-/// `validators` replaces the octree validator of the live map for judging, repairing and guarding
-/// (evaluation::runJudgedEpisode passes the mesh judge in the oracle arm); empty = the map's.
-/// When `btlog` is not empty, the tree's run is also written to that file (created or emptied) as
-/// Groot2's replay file (bt::Groot2Log), at most executive.max_transition_log_bytes of it.
-/// @throws InvalidArgument for safety.mode = oracle without `validators`; bt::TransitionLogError
-/// naming `btlog` when it cannot be written.
-EpisodeOutcome runEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
-                          const AonavConfig& config, const SecretLookup& secrets, const std::string& transition_log,
-                          const std::vector<DecisionObserver*>& observers = {}, ValidatorFactory validators = {},
-                          const std::string& btlog = {});
+/// @throws InvalidArgument for safety.mode = oracle without `hooks.validators`, and what
+/// makeComponents and the environment's reset throw; bt::TransitionLogError naming `hooks.btlog`
+/// when it cannot be written.
+NavigationOutcome runEpisode(Environment& environment, const EpisodeStart& start, const std::string& instruction,
+                             const AonavConfig& config, const SecretLookup& secrets, const EpisodeHooks& hooks = {});
 
 }  // namespace aonav::executive

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "aonav/common/frames.hpp"
+#include "aonav/common/scene_loading.hpp"
 
 namespace aonav::sim {
 
@@ -54,8 +55,8 @@ std::map<std::string, SceneFrame> sceneFrames(const EpisodeSet& set, const std::
 void setSceneFrame(EpisodeSet& set, const std::string& scene_id, const SceneFrame& frame);
 
 /// Default limit on an episode or ground-truth file's bytes after gunzip (config
-/// sim.max_episode_file_bytes): 1 GiB, about 1000 times R2R-CE val_seen (1.0 MB inflated).
-inline constexpr std::uint64_t kDefaultMaxEpisodeFileBytes = 1ull << 30;
+/// sim.max_episode_file_bytes; common's, which the runtime's configuration uses).
+using aonav::kDefaultMaxEpisodeFileBytes;
 
 /// Reads an R2R-CE or RxR-CE episode file (.json or .json.gz) of at most `max_bytes` after gunzip,
 /// JSON nested at most kMaxJsonNesting deep. RxR-CE's instruction has `language` and no

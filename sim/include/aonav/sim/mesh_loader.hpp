@@ -7,18 +7,15 @@
 
 #include <Eigen/Geometry>
 
+#include "aonav/common/scene_loading.hpp"
 #include "aonav/sim/triangle_mesh.hpp"
 
 namespace aonav::sim {
 
-/// Which axis of a scene file points up.
-enum class UpAxis {
-  kY,  ///< Habitat / MP3D GLB, glTF
-  kZ,  ///< scans such as Replica, SketchUp/COLLADA exports
-};
-
-/// Parses "y" | "z". @throws InvalidArgument.
-UpAxis parseUpAxis(const std::string& name);
+// The load parameters are common's (the runtime's configuration holds them), under their names here.
+using aonav::MeshLoadParams;
+using aonav::parseUpAxis;
+using aonav::UpAxis;
 
 /// A loaded scene's coordinates in W stay within this distance of the origin (m): floats keep
 /// millimetres out to 10 km, and a room scaled to 1e30 is a mistake.
@@ -26,26 +23,6 @@ inline constexpr double kMaxSceneCoordinate = 1e4;
 /// A loaded scene's bounding box is at least this long on its longest side (m), the robot's radius:
 /// a room scaled to micrometres is a mistake.
 inline constexpr double kMinSceneExtent = 0.1;
-
-struct MeshLoadParams {
-  UpAxis up = UpAxis::kZ;
-  double scale = 1.0;  ///< file units to metres (0.0254 for inches, 0.01 for cm), in (0, 1000]
-  /// Largest scene file (bytes); config sim.max_mesh_bytes. An HM3D GLB is 100-300 MB.
-  std::uint64_t max_file_bytes = 2ull << 30;
-  /// Most vertices (counting every instanced copy); config sim.max_mesh_vertices, at most 2^32 - 1.
-  std::uint64_t max_vertices = 50'000'000;
-  /// Most triangles (counting every instanced copy); config sim.max_mesh_triangles.
-  std::uint64_t max_triangles = 50'000'000;
-  /// Most texels of a scene's base colour textures, every distinct texture used counted once (3 bytes
-  /// each in memory); config sim.max_texture_pixels. Checked against each image's header before it is
-  /// decoded.
-  std::uint64_t max_texture_pixels = 1ull << 29;
-  /// Receives each warning (a texture missing or unreadable, whose material colour is used instead).
-  /// When empty, warnings go to stderr as "aonav: warning: ...".
-  std::function<void(const std::string&)> warn;
-  /// @throws InvalidArgument naming the field (by its config key for the limits).
-  void validate() const;
-};
 
 /// The transform from the scene file's own frame to W (z up, metres): scale, then y-up to z-up
 /// when up is y.

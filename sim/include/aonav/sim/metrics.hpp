@@ -8,20 +8,13 @@
 #include <vector>
 
 #include "aonav/common/frames.hpp"
+#include "aonav/common/trajectory.hpp"
 #include "aonav/sim/episode.hpp"
 
 namespace aonav::sim {
 
-/// What the agent did in one episode.
-struct Trajectory {
-  Path3 positions;             ///< every position after reset and after each action, W
-  bool called_stop = false;    ///< the episode ended with STOP
-  int collisions = 0;          ///< forward moves the navmesh shortened (Habitat's rule)
-  int steps = 0;               ///< low-level actions taken
-  /// The actions (1-based) that collided, when recorded per step (predictions files); capSteps
-  /// needs them to count the collisions of a cut trajectory.
-  std::vector<int> collision_steps;
-};
+/// What the agent did in one episode (common's: the runtime records it too).
+using aonav::Trajectory;
 
 /// VLN-CE's episode metrics (Krantz et al. 2020; Ilharco et al. 2019 for nDTW/SDTW).
 struct EpisodeMetrics {

@@ -36,7 +36,7 @@ class SceneCache {
   /// Scenes held now.
   size_t size() const { return entries_.size(); }
 
-  static constexpr int kMaxScenes = 64;
+  static constexpr int kMaxScenes = kMaxCachedScenes;
 
  private:
   struct Entry {

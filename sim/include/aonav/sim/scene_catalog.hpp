@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "aonav/common/scene_loading.hpp"
 #include "aonav/sim/mesh_loader.hpp"
 
 namespace aonav::sim {
@@ -20,13 +21,10 @@ std::string resolveSceneId(const std::string& scene_id, const std::string& scene
 /// The paths resolveSceneId tries, in order (without looking at the disk).
 std::vector<std::string> sceneIdCandidates(const std::string& scene_id, const std::string& scenes_dir);
 
-/// True for scene ids of Habitat's datasets (mp3d/, hm3d/, gibson/, after the optional
-/// "data/scene_datasets/" prefix), whose GLB files are y-up.
-bool isHabitatDatasetSceneId(const std::string& scene_id);
-
-/// How the mesh of `scene_id` loads: `base`, with y up for a Habitat dataset id when the up axis is
-/// automatic (`up_auto`: sim.up auto, or metrics without --up), as Habitat's GLBs are y up.
-MeshLoadParams sceneLoadParams(const std::string& scene_id, MeshLoadParams base, bool up_auto);
+// Habitat's dataset ids (y up) and how their meshes load: common's (scene_loading.hpp), since the
+// runtime's configuration resolves sim.up = auto with them.
+using aonav::isHabitatDatasetSceneId;
+using aonav::sceneLoadParams;
 
 /// The scan name of a Habitat scene id: "17DRP5sb8fy" for "mp3d/17DRP5sb8fy/17DRP5sb8fy.glb"
 /// (the file name without its extensions: ".basis.glb" counts as one).
