@@ -9,6 +9,7 @@
 
 #include <tinyxml2.h>
 
+#include "aonav/common/fixed_limit_file.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/bt/bt_nodes.hpp"
 
@@ -144,10 +145,9 @@ void BehaviorTreeFactory::registerSimpleCondition(const std::string& id, std::fu
 void BehaviorTreeFactory::registerTreesFromFile(const std::string& filename) {
   std::string text;
   try {
-    text = readTextFile(filename, kMaxTreeFileBytes,
-                        "the behaviour tree file size limit (fixed: a limit cannot come from the file it limits)");
+    text = readFixedLimitFile(filename, kMaxTreeFileBytes, "behaviour tree file");
   } catch (const InvalidArgument& e) {
-    throw TreeError(std::string("behaviour tree file: ") + e.what());
+    throw TreeError(e.what());  // the same message, as the tree errors' type
   }
   registerTreesFromText(text, filename);
 }

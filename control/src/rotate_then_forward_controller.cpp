@@ -7,19 +7,21 @@
 #include <sstream>
 #include <string>
 
+#include "aonav/common/enum_names.hpp"
 #include "aonav/common/errors.hpp"
 
 namespace aonav::control {
 
+namespace {
+constexpr EnumName<ControllerMode> kModeNames[] = {{ControllerMode::kEtpnavCompatible, "etpnav"},
+                                                   {ControllerMode::kReachedPose, "reached_pose"}};
+}  // namespace
+
 ControllerMode parseControllerMode(const std::string& name) {
-  if (name == "etpnav") return ControllerMode::kEtpnavCompatible;
-  if (name == "reached_pose") return ControllerMode::kReachedPose;
-  throwInvalid("control.mode", name, "expected etpnav or reached_pose");
+  return parseName(kModeNames, name, "control.mode", "expected etpnav or reached_pose");
 }
 
-const char* toString(ControllerMode mode) {
-  return mode == ControllerMode::kEtpnavCompatible ? "etpnav" : "reached_pose";
-}
+const char* toString(ControllerMode mode) { return nameOf(kModeNames, mode); }
 
 void ControllerParams::validate() const {
   requireParam(std::isfinite(forward_step) && forward_step > 0.0 && forward_step <= 5.0,

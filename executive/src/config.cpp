@@ -11,7 +11,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "aonav/common/enum_names.hpp"
 #include "aonav/common/errors.hpp"
+#include "aonav/common/fixed_limit_file.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/bt/bt_factory.hpp"
 #include "aonav/executive/navigation.hpp"
@@ -24,23 +26,19 @@ MeshLoadParams sceneLoadFor(const AonavConfig& config, const std::string& scene_
   return sceneLoadParams(scene_id, config.scene_load, config.scene_up_auto);
 }
 
+namespace {
+constexpr EnumName<SafetyMode> kSafetyModeNames[] = {{SafetyMode::kOff, "off"},
+                                                     {SafetyMode::kCheck, "check"},
+                                                     {SafetyMode::kRepair, "repair"},
+                                                     {SafetyMode::kOracle, "oracle"}};
+}  // namespace
+
 SafetyMode parseSafetyMode(const std::string& name) {
-  if (name == "off") return SafetyMode::kOff;
-  if (name == "check") return SafetyMode::kCheck;
-  if (name == "repair") return SafetyMode::kRepair;
-  if (name == "oracle") return SafetyMode::kOracle;
-  throwInvalid("safety.mode", name, "expected off, check, repair or oracle (the mesh judge as validator: an upper bound, simulator only)");
+  return parseName(kSafetyModeNames, name, "safety.mode",
+                   "expected off, check, repair or oracle (the mesh judge as validator: an upper bound, simulator only)");
 }
 
-const char* toString(SafetyMode mode) {
-  switch (mode) {
-    case SafetyMode::kOff: return "off";
-    case SafetyMode::kCheck: return "check";
-    case SafetyMode::kRepair: return "repair";
-    case SafetyMode::kOracle: return "oracle";
-  }
-  return "invalid";
-}
+const char* toString(SafetyMode mode) { return nameOf(kSafetyModeNames, mode); }
 
 namespace {
 
@@ -86,7 +84,7 @@ AonavConfig guarded(const std::string& source, F load) {
 // A file the config names, read under a fixed size limit; errors name the key.
 std::string includedFile(const std::string& key, const std::string& file, std::uint64_t max_bytes, const std::string& what) {
   try {
-    return readTextFile(file, max_bytes, "the " + what + " size limit (fixed: a limit cannot come from the file it limits)");
+    return readTextFile(file, max_bytes, fixedLimitName(what));
   } catch (const InvalidArgument& e) {
     throw InvalidArgument("config " + key + ": " + withShortValue(e.what(), file));
   }
@@ -624,13 +622,7 @@ AonavConfig loadConfigUnscrubbed(const std::string& file, const std::vector<std:
     YAML::Node user;
     if (!file.empty()) {
       // Bounded before parsing: yaml-cpp holds a node per list item (a 50 MB list took 5 GiB).
-      std::string text;
-      try {
-        text = readTextFile(file, kMaxConfigFileBytes,
-                            "the config file size limit (fixed: a limit cannot come from the file it limits)");
-      } catch (const InvalidArgument& e) {
-        throw InvalidArgument(std::string("config file: ") + e.what());
-      }
+      const std::string text = readFixedLimitFile(file, kMaxConfigFileBytes, "config file");
       try {
         user = YAML::Load(text);
       } catch (const YAML::Exception& e) {

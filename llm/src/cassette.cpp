@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aonav/common/enum_names.hpp"
 #include "aonav/common/errors.hpp"
 #include "aonav/common/record_file_reader.hpp"
 #include "aonav/common/text.hpp"
@@ -23,11 +24,11 @@ namespace aonav::llm {
 using nlohmann::json;
 
 CassetteMode parseCassetteMode(const std::string& name) {
-  if (name == "off") return CassetteMode::kOff;
-  if (name == "record") return CassetteMode::kRecord;
-  if (name == "replay") return CassetteMode::kReplay;
-  if (name == "replay_or_record") return CassetteMode::kReplayOrRecord;
-  throwInvalid("llm.cassette.mode", name, "expected off, record, replay or replay_or_record");
+  static constexpr EnumName<CassetteMode> kNames[] = {{CassetteMode::kOff, "off"},
+                                                      {CassetteMode::kRecord, "record"},
+                                                      {CassetteMode::kReplay, "replay"},
+                                                      {CassetteMode::kReplayOrRecord, "replay_or_record"}};
+  return parseName(kNames, name, "llm.cassette.mode", "expected off, record, replay or replay_or_record");
 }
 
 namespace {

@@ -1,19 +1,20 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/llm/prompt_template.hpp"
 
+#include "aonav/common/enum_names.hpp"
 #include "aonav/common/errors.hpp"
 
 namespace aonav::llm {
 
+namespace {
+constexpr EnumName<Protocol> kProtocolNames[] = {{Protocol::kAonav, "aonav"}, {Protocol::kAoPlanner, "ao-planner"}};
+}  // namespace
+
 Protocol parseProtocol(const std::string& name) {
-  if (name == "aonav") return Protocol::kAonav;
-  if (name == "ao-planner") return Protocol::kAoPlanner;
-  throwInvalid("llm.protocol", name, "expected aonav or ao-planner");
+  return parseName(kProtocolNames, name, "llm.protocol", "expected aonav or ao-planner");
 }
 
-const char* toString(Protocol protocol) {
-  return protocol == Protocol::kAoPlanner ? "ao-planner" : "aonav";
-}
+const char* toString(Protocol protocol) { return nameOf(kProtocolNames, protocol); }
 
 std::string renderTemplate(const std::string& text, const std::map<std::string, std::string>& values) {
   std::string out;
