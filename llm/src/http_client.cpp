@@ -372,8 +372,6 @@ HttpClient::HttpClient(const RetryParams& params) : params_(params) {
   globalInit();
 }
 
-HttpClient::~HttpClient() = default;
-
 HttpResult HttpClient::post(const HttpRequest& request) const { return postAll({request})[0]; }
 
 std::vector<HttpResult> HttpClient::postAll(const std::vector<HttpRequest>& requests) const {

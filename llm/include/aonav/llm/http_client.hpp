@@ -61,13 +61,11 @@ struct HttpResult {
 /// clipped to the time left, and a backoff or Retry-After that would end past the deadline fails
 /// the call at once, saying so. A body larger than max_response_bytes (or a Content-Length above
 /// it, or more than 64 KiB of headers) aborts the transfer as it arrives; it is not retried.
-/// Thread-safe: each call uses its own curl handles.
+/// Thread-safe: each call uses its own curl handles. A value: it holds only its parameters, so a
+/// copy is an independent client with the same retry policy.
 class HttpClient {
  public:
   explicit HttpClient(const RetryParams& params);
-  ~HttpClient();
-  HttpClient(const HttpClient&) = delete;
-  HttpClient& operator=(const HttpClient&) = delete;
 
   std::vector<HttpResult> postAll(const std::vector<HttpRequest>& requests) const;
   HttpResult post(const HttpRequest& request) const;
