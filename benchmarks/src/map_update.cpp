@@ -6,6 +6,7 @@
 
 #include "aonav/benchmarks/measurements.hpp"
 #include "aonav/benchmarks/statistics.hpp"
+#include "aonav/common/depth_returns.hpp"
 #include "aonav/sim/box_scene.hpp"
 
 namespace aonav::benchmarks {
@@ -62,16 +63,11 @@ MapUpdateFigures measureMapUpdate(const MapUpdateOptions& options) {
   const DemoRoomViews room = demoRoomViews(options.seed, options.view_size);
   const std::vector<perception::DepthView>& views = room.views;
   const Eigen::Vector3d origin = views[0].X_WC.translation();
-  octomap::Pointcloud cloud;
+  octomap::Pointcloud cloud;  // the reference: each return's world point, as OctoMap is handed them
   for (const auto& view : views) {
-    for (int v = 0; v < options.view_size; ++v) {
-      for (int u = 0; u < options.view_size; ++u) {
-        const float d = view.depth.at(u, v);
-        if (!std::isfinite(d) || d <= 0.0f) continue;
-        const Eigen::Vector3d p = view.X_WC * view.camera.unproject(u, v, d);
-        cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
-      }
-    }
+    forEachReturnPoint(view.depth, view.camera, view.X_WC, [&](const Eigen::Vector3d& p) {
+      cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+    });
   }
   const octomap::point3d o(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                            static_cast<float>(origin.z()));

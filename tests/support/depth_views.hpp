@@ -3,12 +3,12 @@
 // them to OctoMap.
 #pragma once
 
-#include <cmath>
 #include <vector>
 
 #include <octomap/Pointcloud.h>
 
 #include "aonav/common/camera_model.hpp"
+#include "aonav/common/depth_returns.hpp"
 #include "aonav/common/frames.hpp"
 #include "aonav/perception/depth_view.hpp"
 #include "aonav/sim/box_scene.hpp"
@@ -35,15 +35,9 @@ inline std::vector<perception::DepthView> renderFourViews(const sim::BoxScene& s
 inline octomap::Pointcloud cloudOf(const std::vector<perception::DepthView>& views) {
   octomap::Pointcloud cloud;
   for (const perception::DepthView& view : views) {
-    const auto& k = view.camera.intrinsics();
-    for (int v = 0; v < k.height; ++v) {
-      for (int u = 0; u < k.width; ++u) {
-        const float d = view.depth.at(u, v);
-        if (!std::isfinite(d) || d <= 0.0f) continue;
-        const Eigen::Vector3d p = view.X_WC * view.camera.unproject(u, v, d);
-        cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
-      }
-    }
+    forEachReturnPoint(view.depth, view.camera, view.X_WC, [&](const Eigen::Vector3d& p) {
+      cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+    });
   }
   return cloud;
 }
