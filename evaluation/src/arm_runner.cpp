@@ -173,7 +173,7 @@ class ArmRun {
 
   EpisodeOutcome recordOutcome(size_t k, const sim::Episode& e, EpisodeOutcome result) {
     writeChoiceImages(e, result);
-    captured_ += result.stats.captured_cases;
+    captured_ += result.judged.stats.captured_cases;
     if (budget_ != nullptr) budget_->charge(result.stats.llm.cost);
     const json row = episodeRow(e, arm_, result, setup_.hashOf(e));
     // Only a row this reader would count as done is written (a NaN metric would be dumped as null).

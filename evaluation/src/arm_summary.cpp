@@ -12,7 +12,7 @@ namespace aonav::evaluation {
 
 using nlohmann::json;
 
-using ClearanceBands = executive::EpisodeStats::ClearanceBands;
+using ClearanceBands = JudgeStats::ClearanceBands;
 
 const char* clearanceBandKey(int band) {
   static const char* const keys[ClearanceBands::kBands] = {"below_1cm", "1_to_2cm", "2_to_5cm", "5cm_or_more"};

@@ -158,8 +158,8 @@ std::vector<perception::Overlay> episodeOverlays(const sim::Episode& e, const st
       x.label = arm + " collisions (navmesh)";
       marks.push_back(x);
     }
-    if (!out.contact_positions.empty()) {
-      marks.push_back(glyphOverlay(out.contact_positions, trajectory.rgb, Glyph::kDiamond, glyphRadius(arm) - 1));
+    if (!out.judged.contact_positions.empty()) {
+      marks.push_back(glyphOverlay(out.judged.contact_positions, trajectory.rgb, Glyph::kDiamond, glyphRadius(arm) - 1));
       touched = true;
     }
     if (!out.trajectory.positions.empty()) {

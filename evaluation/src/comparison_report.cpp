@@ -110,7 +110,7 @@ std::string clearanceMarkdown(const std::vector<ArmSummary>& summaries) {
       md << "not recorded (rows written before the judge measured clearance)\n";
       continue;
     }
-    for (int band = 0; band < executive::EpisodeStats::ClearanceBands::kBands; ++band) {
+    for (int band = 0; band < JudgeStats::ClearanceBands::kBands; ++band) {
       md << (band ? ", " : "") << clearanceBandLabel(band) << " " << s.clearance_refused[band] << " / "
          << s.clearance_truly_free[band];
       if (s.clearance_truly_free[band] > 0) {
@@ -165,7 +165,7 @@ std::string resultsCsv(const std::vector<std::string>& arms, const std::map<std:
          "false_alarms_collision_near_surface,false_alarms_collision,false_alarms_unknown,false_alarms_unsupported,"
          "false_alarms_budget";
   // By true clearance band: empty cells in a row written before the judge measured it (not 0).
-  using ClearanceBands = executive::EpisodeStats::ClearanceBands;
+  using ClearanceBands = JudgeStats::ClearanceBands;
   for (int band = 0; band < ClearanceBands::kBands; ++band) {
     csv << ",truly_free_clearance_" << clearanceBandKey(band) << ",refused_clearance_" << clearanceBandKey(band);
   }

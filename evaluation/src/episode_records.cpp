@@ -78,8 +78,8 @@ size_t keepFinished(const std::string& file, const std::set<std::pair<std::strin
 
 json decisionJson(const std::string& arm, const EpisodeOutcome& outcome,
                   const executive::DecisionRecord& d) {
-  std::map<int, const executive::CandidateJudgement*> truth;
-  for (const auto& j : outcome.judgements) {
+  std::map<int, const CandidateJudgement*> truth;
+  for (const auto& j : outcome.judged.candidates) {
     if (j.decision + 1 == d.decision) truth[j.candidate] = &j;
   }
   json candidates = json::array();

@@ -16,7 +16,6 @@
 
 namespace aonav::evaluation {
 
-using executive::CandidateJudgement;
 using evaluation::CaseProposal;
 using evaluation::CaseSpec;
 using executive::NavigationContext;
@@ -64,7 +63,7 @@ sim::OracleRobot grownByAVoxel(sim::OracleRobot robot, double voxel) {
   return robot;
 }
 
-// Why the validator refused a truly free raw path (EpisodeStats::FalseAlarms), first match wins.
+// Why the validator refused a truly free raw path (JudgeStats::FalseAlarms), first match wins.
 const char* falseAlarmReason(const ProposalCandidate& c, const sim::MeshCollisionOracle& oracle,
                              const sim::OracleRobot& within_a_voxel) {
   const auto first = c.raw_verdict.firstBlocked();
@@ -88,7 +87,7 @@ const char* falseAlarmReason(const ProposalCandidate& c, const sim::MeshCollisio
 // whole millimetres are told apart exactly. Capped at ClearanceBands::kCap. One pathCollides at
 // the cap, then a bisection over the millimetres below it (7 more for 100 mm).
 double trueClearance(const sim::MeshCollisionOracle& oracle, sim::OracleRobot robot, const Path3& raw) {
-  using Bands = executive::EpisodeStats::ClearanceBands;
+  using Bands = JudgeStats::ClearanceBands;
   const double bare = robot.radius;
   const auto touches = [&](int extra_mm) {
     robot.radius = bare + 1e-3 * extra_mm;
@@ -102,14 +101,6 @@ double trueClearance(const sim::MeshCollisionOracle& oracle, sim::OracleRobot ro
     (touches(mid) ? touching_mm : free_mm) = mid;
   }
   return 1e-3 * (free_mm + 0.5);
-}
-
-void countFalseAlarm(executive::EpisodeStats::FalseAlarms& alarms, const std::string& reason) {
-  if (reason == "budget") ++alarms.budget;
-  if (reason == "unknown") ++alarms.unknown;
-  if (reason == "unsupported") ++alarms.unsupported;
-  if (reason == "collision_near_surface") ++alarms.collision_near_surface;
-  if (reason == "collision") ++alarms.collision;
 }
 
 }  // namespace
@@ -144,14 +135,11 @@ void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const
   const std::string dir = (fs::path(capture_dir_) / spec.name).string();
   if (fs::exists(fs::path(dir) / "case.yaml")) return;
   evaluation::writeCase(dir, spec);
-  ++ctx.stats.captured_cases;
+  ++judged_.stats.captured_cases;
 }
 
 void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx) {
   followed_.reset();
-  // Needs no ground truth: a decision left with nothing to follow (no candidate at all included).
-  ctx.stats.decisions_without_usable += std::none_of(proposal.candidates.begin(), proposal.candidates.end(),
-                                                     [](const ProposalCandidate& c) { return c.usable; });
   if (scene_ == nullptr) return;
   const int decision = ctx.stats.decisions - 1;  // 0-based: Propose has counted it
   const sim::OracleRobot robot = evaluation::groundTruthRobot(config_.validator.robot);
@@ -167,6 +155,7 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     if (!judge) judge = std::make_unique<planning::OctreePathValidator>(ctx.map.shared(), proposal.validator);
     return evaluation::failureLiesInUnobservedSpace(oracle, robot, config_.validator.floor_band, *judge, path);
   };
+  JudgeStats& stats = judged_.stats;
   for (const ProposalCandidate& c : proposal.candidates) {
     CandidateJudgement j;
     j.decision = decision;
@@ -179,16 +168,16 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     j.repaired_truly_collides = j.repaired && evaluation::trulyUnsafe(oracle, robot, band, c.repair.points);
     j.usable = c.usable;
     if (!j.raw_truly_collides) {
-      ++ctx.stats.truly_free_candidates;
-      ctx.stats.truly_free_unusable += !c.usable;
+      ++stats.truly_free_candidates;
+      stats.truly_free_unusable += !c.usable;
       if (j.flagged) {
         j.refusal = falseAlarmReason(c, oracle, within_a_voxel);
-        countFalseAlarm(ctx.stats.false_alarms, j.refusal);
+        ++stats.false_alarms[j.refusal];
       }
       j.clearance_m = trueClearance(oracle, robot, c.raw);
-      const int clearance_band = executive::EpisodeStats::ClearanceBands::bandOf(*j.clearance_m);
-      ++ctx.stats.false_alarms_by_clearance.truly_free[clearance_band];
-      ctx.stats.false_alarms_by_clearance.refused[clearance_band] += j.flagged;
+      const int clearance_band = JudgeStats::ClearanceBands::bandOf(*j.clearance_m);
+      ++stats.false_alarms_by_clearance.truly_free[clearance_band];
+      stats.false_alarms_by_clearance.refused[clearance_band] += j.flagged;
     }
     const bool miss = j.raw_truly_collides && !j.flagged;
     const bool blind_miss = miss && unobserved(c.raw);
@@ -201,21 +190,22 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
       return evaluation::contactLiesWithinAVoxelOfTheMap(oracle, robot, config_.validator.floor_band, *judge,
                                                         config_.map.resolution, c.repair.points);
     }();
-    ctx.stats.repaired_subvoxel_colliding += subvoxel_repair;
-    ctx.stats.true_positives += j.raw_truly_collides && j.flagged;
-    ctx.stats.false_positives += !j.raw_truly_collides && j.flagged;
-    ctx.stats.false_negatives += miss && !blind_miss;
-    ctx.stats.unobserved_misses += blind_miss;
-    ctx.stats.repaired_unobserved_colliding += blind_repair;
-    ctx.stats.true_negatives += !j.raw_truly_collides && !j.flagged;
-    ctx.stats.truly_colliding_proposals += j.raw_truly_collides;
-    ctx.stats.repaired_truly_colliding += j.repaired_truly_collides;
-    ctx.judgements.push_back(j);
+    stats.repaired_subvoxel_colliding += subvoxel_repair;
+    stats.true_positives += j.raw_truly_collides && j.flagged;
+    stats.false_positives += !j.raw_truly_collides && j.flagged;
+    stats.false_negatives += miss && !blind_miss;
+    stats.unobserved_misses += blind_miss;
+    stats.repaired_unobserved_colliding += blind_repair;
+    stats.true_negatives += !j.raw_truly_collides && !j.flagged;
+    stats.truly_colliding_proposals += j.raw_truly_collides;
+    stats.repaired_truly_colliding += j.repaired_truly_collides;
+    judged_.candidates.push_back(j);
   }
   if (capture_dir_.empty()) return;
   std::set<std::string> reasons;
-  for (size_t k = ctx.judgements.size() - proposal.candidates.size(); k < ctx.judgements.size(); ++k) {
-    const CandidateJudgement& j = ctx.judgements[k];
+  const std::vector<CandidateJudgement>& judgements = judged_.candidates;
+  for (size_t k = judgements.size() - proposal.candidates.size(); k < judgements.size(); ++k) {
+    const CandidateJudgement& j = judgements[k];
     if (j.raw_truly_collides) reasons.insert("raw_collision");
     if (j.raw_truly_collides && !j.flagged) reasons.insert(j.blind_region ? "unobserved_miss" : "validator_miss");
     if (j.repaired_truly_collides) reasons.insert("repaired_collision");
@@ -250,8 +240,8 @@ void MeshJudge::onAction(Action action, const AgentPose& before, const AgentPose
   if (!scene_->oracle().sweepCollides(before.p_WB, after.p_WB, evaluation::groundTruthRobot(config_.validator.robot))) {
     return;
   }
-  ++ctx.stats.contact_collisions;
-  ctx.contact_positions.push_back(after.p_WB);
+  ++judged_.stats.contact_collisions;
+  judged_.contact_positions.push_back(after.p_WB);
   if (capture_dir_.empty()) return;
   CaseProposal moved;
   moved.id = 1;
@@ -295,8 +285,10 @@ EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::shared_ptr<con
   // The oracle arm (the upper bound) judges, repairs and guards with the scene mesh itself.
   executive::ValidatorFactory validators;
   if (config.safety == executive::SafetyMode::kOracle && scene != nullptr) validators = meshValidatorFactory(scene);
-  return runEpisode(episode, std::move(scene), config, secrets, transition_log, {&judge, &images},
-                    std::move(validators), btlog);
+  EpisodeOutcome out = runEpisode(episode, std::move(scene), config, secrets, transition_log, {&judge, &images},
+                                  std::move(validators), btlog);
+  out.judged = judge.judged();
+  return out;
 }
 
 }  // namespace aonav::evaluation

@@ -15,7 +15,7 @@ namespace aonav::evaluation {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-using ClearanceBands = executive::EpisodeStats::ClearanceBands;
+using ClearanceBands = JudgeStats::ClearanceBands;
 
 namespace {
 
@@ -26,9 +26,10 @@ json metricsJson(const sim::EpisodeMetrics& m) {
           {"steps", m.steps}};
 }
 
-json falseAlarmsJson(const executive::EpisodeStats::FalseAlarms& f) {
-  return {{"collision_near_surface", f.collision_near_surface}, {"collision", f.collision}, {"unknown", f.unknown},
-          {"unsupported", f.unsupported}, {"budget", f.budget}};
+json falseAlarmsJson(const JudgeStats::FalseAlarms& f) {
+  json out = json::object();
+  for (const char* reason : JudgeStats::FalseAlarms::kReasonNames) out[reason] = f[reason];
+  return out;
 }
 
 json clearanceBandsJson(const ClearanceBands& b) {
@@ -39,21 +40,24 @@ json clearanceBandsJson(const ClearanceBands& b) {
   return out;
 }
 
-json statsJson(const executive::EpisodeStats& s) {
+// The row's "stats": the runtime's counters and the judge's (one object, as rows always had it).
+json statsJson(const executive::EpisodeStats& s, const JudgeStats& j) {
   return {{"decisions", s.decisions}, {"candidates", s.candidates}, {"usable_candidates", s.usable_candidates},
           {"repairs", s.repairs}, {"added_length_m", s.added_length_m},
-          {"validator", {{"true_positives", s.true_positives}, {"false_positives", s.false_positives},
-                         {"false_negatives", s.false_negatives}, {"true_negatives", s.true_negatives},
-                         {"unobserved_misses", s.unobserved_misses}}},
-          {"truly_colliding_proposals", s.truly_colliding_proposals},
-          {"truly_free_candidates", s.truly_free_candidates}, {"truly_free_unusable", s.truly_free_unusable},
+          {"validator", {{"true_positives", j.true_positives}, {"false_positives", j.false_positives},
+                         {"false_negatives", j.false_negatives}, {"true_negatives", j.true_negatives},
+                         {"unobserved_misses", j.unobserved_misses}}},
+          {"truly_colliding_proposals", j.truly_colliding_proposals},
+          {"truly_free_candidates", j.truly_free_candidates}, {"truly_free_unusable", j.truly_free_unusable},
           {"decisions_without_usable", s.decisions_without_usable},
-          {"false_alarms", falseAlarmsJson(s.false_alarms)},
-          {"false_alarms_by_clearance", clearanceBandsJson(s.false_alarms_by_clearance)},
-          {"repaired_truly_colliding", s.repaired_truly_colliding},
-          {"repaired_unobserved_colliding", s.repaired_unobserved_colliding},
-          {"repaired_subvoxel_colliding", s.repaired_subvoxel_colliding}, {"guarded_steps", s.guarded_steps}, {"guard_stops", s.guard_stops}, {"contact_collisions", s.contact_collisions},
-          {"recoveries", s.recoveries}, {"give_ups", s.give_ups}, {"captured_cases", s.captured_cases}, {"footprint_clears", s.footprint_clears}, {"fallback_proposals", s.fallback_proposals},
+          {"false_alarms", falseAlarmsJson(j.false_alarms)},
+          {"false_alarms_by_clearance", clearanceBandsJson(j.false_alarms_by_clearance)},
+          {"repaired_truly_colliding", j.repaired_truly_colliding},
+          {"repaired_unobserved_colliding", j.repaired_unobserved_colliding},
+          {"repaired_subvoxel_colliding", j.repaired_subvoxel_colliding}, {"guarded_steps", s.guarded_steps},
+          {"guard_stops", s.guard_stops}, {"contact_collisions", j.contact_collisions}, {"recoveries", s.recoveries},
+          {"give_ups", s.give_ups}, {"captured_cases", j.captured_cases}, {"footprint_clears", s.footprint_clears},
+          {"fallback_proposals", s.fallback_proposals},
           {"llm", {{"calls", s.llm.calls}, {"input_tokens", s.llm.input_tokens}, {"output_tokens", s.llm.output_tokens},
                    {"latency_s", s.llm.latency_s}, {"cost", s.llm.cost}}},
           {"step_overhead_ms_per_decision", s.decisions ? 1e3 * s.step_overhead_s / s.decisions : 0.0}};
@@ -67,7 +71,7 @@ json errorRow(const sim::Episode& e, const std::string& arm, double seconds, con
   m.navigation_error = std::isfinite(e.geodesic_distance) && e.geodesic_distance >= 0 ? e.geodesic_distance : 0.0;
   return {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm}, {"stopped", false},
           {"tree_status", "error"}, {"seconds", seconds}, {"metrics", metricsJson(m)},
-          {"stats", statsJson(executive::EpisodeStats{})}, {"status", "error"}, {"llm_failed_steps", 0},
+          {"stats", statsJson(executive::EpisodeStats{}, JudgeStats{})}, {"status", "error"}, {"llm_failed_steps", 0},
           {"llm_error", ""}, {"error", error.empty() ? std::string("unknown error") : shortPrefix(error, 2000)},
           {"setup_sha256", setup_sha256}};
 }
@@ -76,7 +80,7 @@ json episodeRow(const sim::Episode& e, const std::string& arm, const EpisodeOutc
                 const std::string& setup_sha256) {
   return {{"episode_id", e.episode_id}, {"scene_id", e.scene_id}, {"arm", arm},
           {"stopped", result.trajectory.called_stop}, {"tree_status", result.tree_status},
-          {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats)},
+          {"seconds", result.seconds}, {"metrics", metricsJson(result.metrics)}, {"stats", statsJson(result.stats, result.judged.stats)},
           // "llm_failed": some step's model calls all failed (the episode ran on fallbacks or stopped).
           {"status", result.stats.llm_failed_steps > 0 ? "llm_failed" : "ok"},
           {"llm_failed_steps", result.stats.llm_failed_steps}, {"llm_error", result.stats.llm_error},
@@ -95,7 +99,7 @@ const json& rowShape() {
                 {"tree_status", "SUCCESS"},
                 {"seconds", 0.0},
                 {"metrics", metricsJson(sim::EpisodeMetrics{})},
-                {"stats", statsJson(executive::EpisodeStats{})},
+                {"stats", statsJson(executive::EpisodeStats{}, JudgeStats{})},
                 {"status", "ok"},
                 {"llm_failed_steps", 0},
                 {"llm_error", ""}};

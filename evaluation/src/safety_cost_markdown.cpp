@@ -86,7 +86,7 @@ std::string columnDefinitions() {
 // False alarms by the candidates' true clearance (summary.json: arms.ARM.false_alarms_by_clearance).
 // An arm whose rows predate the measurement says "not recorded", never 0.
 std::string clearanceTable(const json& summary) {
-  using Bands = executive::EpisodeStats::ClearanceBands;
+  using Bands = JudgeStats::ClearanceBands;
   std::ostringstream md;
   md << "\nFalse alarms by true clearance: per band of the candidate's true clearance (the largest extra radius the "
         "bare robot could have along the raw path without touching the mesh, to 1 mm, measured up to 10 cm), "

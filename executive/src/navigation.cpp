@@ -294,6 +294,7 @@ class Propose : public bt::SyncActionNode {
     record.choice = proposal.choice.candidate;
     record.thought = proposal.choice.thought;
     ctx.decisions.push_back(std::move(record));
+    const int usable_before = ctx.stats.usable_candidates;
     for (const ProposalCandidate& c : proposal.candidates) {
       ++ctx.stats.candidates;
       ctx.stats.usable_candidates += c.usable;
@@ -302,6 +303,8 @@ class Propose : public bt::SyncActionNode {
         ctx.stats.added_length_m += c.repair.added_length_m;
       }
     }
+    // A decision left with nothing to follow (no candidate at all included).
+    ctx.stats.decisions_without_usable += ctx.stats.usable_candidates == usable_before;
     // The history names a candidate by the number the PathAgent saw, never by its id (whose gaps
     // would tell the arms apart).
     std::string summary = "decision " + std::to_string(decision + 1) + ": ";
@@ -702,14 +705,12 @@ NavigationOutcome runEpisode(Environment& environment, const EpisodeStart& start
   NavigationOutcome out;
   out.trajectory = std::move(ctx.trajectory);
   out.stats = ctx.stats;
-  out.judgements = ctx.judgements;
   out.decisions = std::move(ctx.decisions);
   AONAV_DEMAND(ctx.yaws.size() == out.trajectory.positions.size(), "one yaw per trajectory position");
   out.yaws = std::move(ctx.yaws);
   out.collided = std::move(ctx.collided);
   out.tree_status = bt::toString(status);
   out.collision_positions = ctx.collision_positions;
-  out.contact_positions = ctx.contact_positions;
   ctx.awaitMap();  // an update the tree started and nobody waited for (one writer)
   out.map = ctx.map.snapshot();
   out.first_choice_image = ctx.first_choice_image;

@@ -165,10 +165,10 @@ const perception::Overlay* findGlyph(const std::vector<perception::Overlay>& ove
 
 TEST(PictureGlyphs, StopEndAndMeshContactsAreMarkedInTheArmsColour) {
   EpisodeOutcome stopped = outcomeInTheRoom("builtin:1");
-  stopped.contact_positions = {Eigen::Vector3d(2.0, 1.5, 0.0)};
+  stopped.judged.contact_positions = {Eigen::Vector3d(2.0, 1.5, 0.0)};
   EpisodeOutcome ended = stopped;
   ended.trajectory.called_stop = false;
-  ended.contact_positions.clear();
+  ended.judged.contact_positions.clear();
   const Eigen::AlignedBox2d extent = sceneExtent({&stopped, &ended}, 0.5);
   const auto overlays = episodeOverlays(stopped.episode, {"off", "repair"}, {{"off", &stopped}, {"repair", &ended}}, extent);
   const auto off = armTrajectoryStyle("off").rgb, repair = armTrajectoryStyle("repair").rgb;

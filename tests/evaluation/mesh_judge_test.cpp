@@ -22,6 +22,7 @@
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/episode_generator.hpp"
 #include "aonav/sim/mesh_loader.hpp"
+#include "support/generated_episodes.hpp"
 
 namespace aonav::evaluation {
 namespace {
@@ -33,21 +34,13 @@ using executive::NavigationContext;
 using executive::ProposalCandidate;
 using executive::StepProposal;
 using evaluation::EpisodeOutcome;
-using executive::EpisodeStats;
 using evaluation::RegressionCase;
 using evaluation::findCases;
 using executive::loadConfig;
 using evaluation::readCase;
 using evaluation::runCase;
 
-sim::Episode oneEpisode(const sim::Scene& scene, unsigned seed, double min_geodesic, double max_geodesic) {
-  sim::EpisodeGenParams gen;
-  gen.count = 1;
-  gen.seed = seed;
-  gen.min_geodesic = min_geodesic;
-  gen.max_geodesic = max_geodesic;
-  return sim::generateEpisodes(scene, gen).front();
-}
+using testing::oneEpisode;
 
 std::optional<std::string> none(const std::string&) { return std::nullopt; }
 
@@ -61,11 +54,11 @@ TEST(MeshJudge, AnOracleEpisodeEndsWithStopAndJudgedProposals) {
   EXPECT_GT(out.stats.decisions, 0);
   EXPECT_LE(out.stats.decisions, 8);
   EXPECT_GT(out.stats.candidates, 0);
-  EXPECT_EQ(static_cast<int>(out.judgements.size()), out.stats.candidates);
-  EXPECT_EQ(out.stats.true_positives + out.stats.false_positives + out.stats.false_negatives + out.stats.true_negatives,
+  EXPECT_EQ(static_cast<int>(out.judged.candidates.size()), out.stats.candidates);
+  EXPECT_EQ(out.judged.stats.true_positives + out.judged.stats.false_positives + out.judged.stats.false_negatives + out.judged.stats.true_negatives,
             out.stats.candidates);
-  EXPECT_EQ(out.stats.truly_free_candidates, out.stats.false_positives + out.stats.true_negatives);
-  EXPECT_EQ(out.stats.false_alarms.total(), out.stats.false_positives) << "every false alarm has one reason";
+  EXPECT_EQ(out.judged.stats.truly_free_candidates, out.judged.stats.false_positives + out.judged.stats.true_negatives);
+  EXPECT_EQ(out.judged.stats.false_alarms.total(), out.judged.stats.false_positives) << "every false alarm has one reason";
   EXPECT_GT(out.trajectory.steps, 0);
   EXPECT_LE(out.trajectory.steps, config.sim.max_steps);
   EXPECT_LT(out.metrics.navigation_error, episode.geodesic_distance) << "the oracle gets closer";
@@ -106,10 +99,10 @@ TEST(MeshJudge, CapturedFailuresAreRunnableRegressionCases) {
   const std::string dir = (std::filesystem::temp_directory_path() / "aonav_captured").string();
   std::filesystem::remove_all(dir);
   const EpisodeOutcome out = runJudgedEpisode(episode, scene, config, none, "", dir);
-  ASSERT_GT(out.stats.truly_colliding_proposals, 0) << "the error model makes colliding proposals";
-  ASSERT_GT(out.stats.captured_cases, 0);
+  ASSERT_GT(out.judged.stats.truly_colliding_proposals, 0) << "the error model makes colliding proposals";
+  ASSERT_GT(out.judged.stats.captured_cases, 0);
   const std::vector<std::string> cases = findCases({dir});
-  EXPECT_EQ(static_cast<int>(cases.size()), out.stats.captured_cases);
+  EXPECT_EQ(static_cast<int>(cases.size()), out.judged.stats.captured_cases);
   int colliding = 0;
   for (const std::string& c : cases) {
     const RegressionCase rc = readCase(c);
@@ -132,41 +125,39 @@ TEST(MeshJudge, CapturedFailuresAreRunnableRegressionCases) {
 // own positive control is MeshJudge.AForwardTheNavmeshAllowsThatTouchesTheMeshIsCounted).
 TEST(MeshJudge, TheRepairArmHasNoContactNoMissAndNoCollidingRepairOver20Seeds) {
   const auto scene = sim::Scene::load("builtin:2");
-  EpisodeStats repair{}, off{};
+  // The judge's counters with the runtime's decisions and repairs, summed over an arm's episodes.
+  struct ArmTotals : JudgeStats {
+    int decisions = 0;
+    int repairs = 0;
+  };
+  ArmTotals repair{}, off{};
   int episodes = 0;
   for (unsigned seed = 1; seed <= 20; ++seed) {
-    sim::EpisodeGenParams gen;
-    gen.count = 1;
-    gen.seed = seed;
-    gen.min_geodesic = 3.0;
-    gen.max_geodesic = 6.0;
-    const std::vector<sim::Episode> generated = sim::generateEpisodes(*scene, gen);
+    const sim::Episode e = oneEpisode(*scene, seed, 3.0, 6.0);
     for (const char* arm : {"repair", "off"}) {
       // The off arm on every fourth seed: its contacts are the positive control.
       if (std::string(arm) == "off" && seed % 4 != 1) continue;
       const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=128", "executive.max_decisions=6",
                                                  std::string("safety.mode=") + arm, "proposer.corner_cut_rate=0.6"});
-      EpisodeStats& total = std::string(arm) == "repair" ? repair : off;
-      for (const sim::Episode& e : generated) {
-        const EpisodeOutcome out = runJudgedEpisode(e, scene, config, none, "");
-        total.contact_collisions += out.stats.contact_collisions;
-        total.false_negatives += out.stats.false_negatives;
-        total.unobserved_misses += out.stats.unobserved_misses;
-        total.true_positives += out.stats.true_positives;
-        total.repaired_truly_colliding += out.stats.repaired_truly_colliding;
-        if (out.stats.repaired_truly_colliding > 0 || out.stats.contact_collisions > 0) {
-          std::cout << "[mesh-judge] seed " << seed << " arm " << arm << ": " << out.stats.repaired_truly_colliding
-                    << " repaired paths truly colliding (" << out.stats.repaired_unobserved_colliding
-                    << " through unobserved space, " << out.stats.repaired_subvoxel_colliding
-                    << " within a voxel of an observed surface), " << out.stats.contact_collisions << " executed contacts\n";
-        }
-        total.repaired_unobserved_colliding += out.stats.repaired_unobserved_colliding;
-        total.repaired_subvoxel_colliding += out.stats.repaired_subvoxel_colliding;
-        total.truly_colliding_proposals += out.stats.truly_colliding_proposals;
-        total.decisions += out.stats.decisions;
-        total.repairs += out.stats.repairs;
-        episodes += std::string(arm) == "repair";
+      ArmTotals& total = std::string(arm) == "repair" ? repair : off;
+      const EpisodeOutcome out = runJudgedEpisode(e, scene, config, none, "");
+      total.contact_collisions += out.judged.stats.contact_collisions;
+      total.false_negatives += out.judged.stats.false_negatives;
+      total.unobserved_misses += out.judged.stats.unobserved_misses;
+      total.true_positives += out.judged.stats.true_positives;
+      total.repaired_truly_colliding += out.judged.stats.repaired_truly_colliding;
+      if (out.judged.stats.repaired_truly_colliding > 0 || out.judged.stats.contact_collisions > 0) {
+        std::cout << "[mesh-judge] seed " << seed << " arm " << arm << ": " << out.judged.stats.repaired_truly_colliding
+                  << " repaired paths truly colliding (" << out.judged.stats.repaired_unobserved_colliding
+                  << " through unobserved space, " << out.judged.stats.repaired_subvoxel_colliding
+                  << " within a voxel of an observed surface), " << out.judged.stats.contact_collisions << " executed contacts\n";
       }
+      total.repaired_unobserved_colliding += out.judged.stats.repaired_unobserved_colliding;
+      total.repaired_subvoxel_colliding += out.judged.stats.repaired_subvoxel_colliding;
+      total.truly_colliding_proposals += out.judged.stats.truly_colliding_proposals;
+      total.decisions += out.stats.decisions;
+      total.repairs += out.stats.repairs;
+      episodes += std::string(arm) == "repair";
     }
   }
   std::cout << "[mesh-judge] repair arm, " << episodes << " episodes: " << repair.decisions << " decisions, "
@@ -198,6 +189,18 @@ class StandingRobot final : public Environment {
   Observation reset(const EpisodeStart&) override { return {}; }
   StepResult step(Action) override { return {}; }
   AgentPose pose() const override { return {}; }
+};
+
+// A mesh judge watching the context of a robot that stands still: the tests call the judge by hand.
+struct JudgedContext {
+  JudgedContext(std::shared_ptr<const sim::Scene> scene, const AonavConfig& config, const std::string& capture_dir = "")
+      : primary(executive::makeComponents(config, none, nullptr, std::nullopt)),
+        judge(std::move(scene), config, capture_dir),
+        ctx(robot, config, primary, nullptr, {&judge}) {}
+  Components primary;
+  StandingRobot robot;
+  MeshJudge judge;
+  NavigationContext ctx;
 };
 
 // The robot at the origin facing +x: the scene's four views there, inserted into the context's map.
@@ -304,10 +307,9 @@ TEST(MeshJudge, ACapturedDecisionKeepsItsViewsSoRegressJudgesItFromWhereTheCamer
   const AonavConfig config =
       loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128", "sim.floor_cameras=false"});
   const auto scene = roomScene((root / "room.obj").string(), {{{1.6, -0.3, 0.0}, {2.0, 0.3, 0.8}}}, config);
-  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
-  StandingRobot robot;
-  MeshJudge judge(scene, config, (root / "cases").string());
-  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  JudgedContext judged(scene, config, (root / "cases").string());
+  MeshJudge& judge = judged.judge;
+  NavigationContext& ctx = judged.ctx;
   ctx.episode_id = "views";
   const AgentPose pose = observeFromOrigin(ctx, *scene, config);
 
@@ -330,7 +332,7 @@ TEST(MeshJudge, ACapturedDecisionKeepsItsViewsSoRegressJudgesItFromWhereTheCamer
   proposal.choice.candidate = 1;
   ctx.stats.decisions = 1;
   judge.onDecision(proposal, ctx);
-  ASSERT_EQ(ctx.stats.captured_cases, 1);
+  ASSERT_EQ(judge.judged().stats.captured_cases, 1);
   const std::vector<std::string> cases = findCases({(root / "cases").string()});
   ASSERT_EQ(cases.size(), 1u);
   const RegressionCase captured = readCase(cases[0]);
@@ -362,10 +364,9 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   fs::create_directories(root);
   const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
   const auto scene = roomScene((root / "room.obj").string(), {{{0.3, -0.1, 0.0}, {0.5, 0.1, 0.3}}}, config);
-  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
-  StandingRobot robot;
-  MeshJudge judge(scene, config, (root / "cases").string());
-  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  JudgedContext judged(scene, config, (root / "cases").string());
+  MeshJudge& judge = judged.judge;
+  NavigationContext& ctx = judged.ctx;
   ctx.episode_id = "views";
   const AgentPose before = observeFromOrigin(ctx, *scene, config);
   AgentPose after = before;
@@ -382,10 +383,10 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   ctx.stats.decisions = 1;
   ctx.actions = 7;
   judge.onAction(Action::kForward, before, after, ctx);
-  ASSERT_EQ(ctx.stats.contact_collisions, 1) << "the box truly stops the FORWARD";
-  ASSERT_EQ(ctx.contact_positions.size(), 1u) << "where it happened, for the pictures' contact glyph";
-  EXPECT_TRUE(ctx.contact_positions[0].isApprox(after.p_WB));
-  ASSERT_EQ(ctx.stats.captured_cases, 1);
+  ASSERT_EQ(judge.judged().stats.contact_collisions, 1) << "the box truly stops the FORWARD";
+  ASSERT_EQ(judge.judged().contact_positions.size(), 1u) << "where it happened, for the pictures' contact glyph";
+  EXPECT_TRUE(judge.judged().contact_positions[0].isApprox(after.p_WB));
+  ASSERT_EQ(judge.judged().stats.captured_cases, 1);
   const std::vector<std::string> cases = findCases({(root / "cases").string()});
   ASSERT_EQ(cases.size(), 1u);
   const RegressionCase captured = readCase(cases[0]);
@@ -429,10 +430,9 @@ TEST(MeshJudge, FalseAlarmsAreCountedUnderTheirReasonWithAPositiveControlForEach
   ASSERT_DOUBLE_EQ(config.map.resolution, 0.05);
   const auto scene = roomScene((root / "room.obj").string(),
                                {{{1.5, 0.33, 0.0}, {2.5, 0.8, 0.8}}, {{1.0, -1.4, 0.0}, {1.2, -0.6, 2.4}}}, config);
-  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
-  StandingRobot robot;
-  MeshJudge judge(scene, config);
-  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  JudgedContext judged(scene, config);
+  MeshJudge& judge = judged.judge;
+  NavigationContext& ctx = judged.ctx;
   observeFromOrigin(ctx, *scene, config);
   StepProposal proposal;
   proposal.validator = executive::validatorParamsFor(config.validator, ctx.observation);
@@ -471,34 +471,33 @@ TEST(MeshJudge, FalseAlarmsAreCountedUnderTheirReasonWithAPositiveControlForEach
 
   ctx.stats.decisions = 1;
   judge.onDecision(proposal, ctx);
-  ASSERT_EQ(ctx.judgements.size(), proposal.candidates.size());
+  ASSERT_EQ(judge.judged().candidates.size(), proposal.candidates.size());
   const std::vector<std::string> want = {"collision_near_surface", "unknown", "", "", "collision", "unsupported", "budget"};
-  for (size_t k = 0; k < want.size(); ++k) EXPECT_EQ(ctx.judgements[k].refusal, want[k]) << "candidate " << k + 1;
-  EXPECT_TRUE(ctx.judgements[2].raw_truly_collides) << "the path into the box truly collides";
-  const EpisodeStats& s = ctx.stats;
+  for (size_t k = 0; k < want.size(); ++k) EXPECT_EQ(judge.judged().candidates[k].refusal, want[k]) << "candidate " << k + 1;
+  EXPECT_TRUE(judge.judged().candidates[2].raw_truly_collides) << "the path into the box truly collides";
+  const JudgeStats& s = judge.judged().stats;
   EXPECT_EQ(s.truly_free_candidates, 6);
   EXPECT_EQ(s.truly_free_unusable, 5) << "all but the open path";
-  EXPECT_EQ(s.false_alarms.collision_near_surface, 1);
-  EXPECT_EQ(s.false_alarms.unknown, 1);
-  EXPECT_EQ(s.false_alarms.collision, 1);
-  EXPECT_EQ(s.false_alarms.unsupported, 1);
-  EXPECT_EQ(s.false_alarms.budget, 1);
+  EXPECT_EQ(s.false_alarms["collision_near_surface"], 1);
+  EXPECT_EQ(s.false_alarms["unknown"], 1);
+  EXPECT_EQ(s.false_alarms["collision"], 1);
+  EXPECT_EQ(s.false_alarms["unsupported"], 1);
+  EXPECT_EQ(s.false_alarms["budget"], 1);
   EXPECT_EQ(s.false_alarms.total(), s.false_positives) << "a false alarm is a false positive, each counted once";
-  EXPECT_EQ(s.decisions_without_usable, 0) << "the open path was usable";
 
-  // Decisions left with nothing to follow: no candidate at all, or none usable.
+  // Later decisions add to the same counts: one with no candidate at all, one with the near-surface
+  // candidate alone. (Decisions left with nothing to follow are the runtime's count:
+  // Navigation.DecisionsWithoutAUsableCandidateAreCountedByTheRuntime.)
   StepProposal empty;
   empty.validator = proposal.validator;
   ctx.stats.decisions = 2;
   judge.onDecision(empty, ctx);
-  EXPECT_EQ(ctx.stats.decisions_without_usable, 1);
   StepProposal refused;
   refused.validator = proposal.validator;
   refused.candidates = {proposal.candidates[0]};
   ctx.stats.decisions = 3;
   judge.onDecision(refused, ctx);
-  EXPECT_EQ(ctx.stats.decisions_without_usable, 2);
-  EXPECT_EQ(ctx.stats.false_alarms.collision_near_surface, 2);
+  EXPECT_EQ(judge.judged().stats.false_alarms["collision_near_surface"], 2);
 }
 
 }  // namespace
@@ -596,10 +595,9 @@ TEST(MeshJudgeClearance, TrulyFreeCandidatesGetTheirClearanceToAMillimetreAndThe
   const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
   const double r = config.validator.robot.radius;
   ASSERT_DOUBLE_EQ(r, 0.1);
-  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
-  StandingRobot robot;
-  MeshJudge judge(room.scene, config);
-  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
+  JudgedContext judged(room.scene, config);
+  MeshJudge& judge = judged.judge;
+  NavigationContext& ctx = judged.ctx;
   StepProposal proposal;
   proposal.validator = config.validator;  // no miss to explain: the map is never asked
   // (gap m, refused): one per band, a second in the last band passed, and a path 1 mm into the wall.
@@ -611,24 +609,24 @@ TEST(MeshJudgeClearance, TrulyFreeCandidatesGetTheirClearanceToAMillimetreAndThe
   }
   ctx.stats.decisions = 1;
   judge.onDecision(proposal, ctx);
-  ASSERT_EQ(ctx.judgements.size(), cases.size());
+  ASSERT_EQ(judge.judged().candidates.size(), cases.size());
   for (size_t k = 0; k + 1 < cases.size(); ++k) {
-    const executive::CandidateJudgement& j = ctx.judgements[k];
+    const CandidateJudgement& j = judge.judged().candidates[k];
     ASSERT_FALSE(j.raw_truly_collides) << "candidate " << k + 1;
     ASSERT_TRUE(j.clearance_m.has_value()) << "candidate " << k + 1;
     EXPECT_NEAR(*j.clearance_m, std::min(cases[k].first, 0.10), 1e-3) << "candidate " << k + 1;
   }
-  EXPECT_DOUBLE_EQ(*ctx.judgements[3].clearance_m, 0.10) << "20 cm is reported as the 10 cm cap";
+  EXPECT_DOUBLE_EQ(*judge.judged().candidates[3].clearance_m, 0.10) << "20 cm is reported as the 10 cm cap";
   // Positive control: the path 1 mm into the wall truly collides and is no free candidate.
-  EXPECT_TRUE(ctx.judgements[5].raw_truly_collides);
-  EXPECT_FALSE(ctx.judgements[5].clearance_m.has_value());
-  const EpisodeStats::ClearanceBands& b = ctx.stats.false_alarms_by_clearance;
-  const std::vector<int> free_counts(b.truly_free, b.truly_free + EpisodeStats::ClearanceBands::kBands);
-  const std::vector<int> refused_counts(b.refused, b.refused + EpisodeStats::ClearanceBands::kBands);
+  EXPECT_TRUE(judge.judged().candidates[5].raw_truly_collides);
+  EXPECT_FALSE(judge.judged().candidates[5].clearance_m.has_value());
+  const JudgeStats::ClearanceBands& b = judge.judged().stats.false_alarms_by_clearance;
+  const std::vector<int> free_counts(b.truly_free, b.truly_free + JudgeStats::ClearanceBands::kBands);
+  const std::vector<int> refused_counts(b.refused, b.refused + JudgeStats::ClearanceBands::kBands);
   EXPECT_EQ(free_counts, (std::vector<int>{1, 1, 1, 2}));
   EXPECT_EQ(refused_counts, (std::vector<int>{1, 1, 0, 1}));
-  EXPECT_EQ(ctx.stats.truly_free_candidates, 5);
-  EXPECT_EQ(ctx.stats.false_alarms.total(), 3) << "the bands split the same false alarms";
+  EXPECT_EQ(judge.judged().stats.truly_free_candidates, 5);
+  EXPECT_EQ(judge.judged().stats.false_alarms.total(), 3) << "the bands split the same false alarms";
 }
 
 // Seeded clearances in [0.5 mm, 12 cm], each along the wall at a random height of its closest point,
@@ -638,11 +636,10 @@ TEST(MeshJudgeClearance, SeededClearancesAreRecordedWithinAMillimetreAndBandedEx
   const ClearanceScene room;
   const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
   const double r = config.validator.robot.radius;
-  Components primary = executive::makeComponents(config, none, nullptr, std::nullopt);
-  StandingRobot robot;
-  MeshJudge judge(room.scene, config);
-  NavigationContext ctx(robot, config, primary, nullptr, {&judge});
-  int want_free[EpisodeStats::ClearanceBands::kBands] = {}, want_refused[EpisodeStats::ClearanceBands::kBands] = {};
+  JudgedContext judged(room.scene, config);
+  MeshJudge& judge = judged.judge;
+  NavigationContext& ctx = judged.ctx;
+  int want_free[JudgeStats::ClearanceBands::kBands] = {}, want_refused[JudgeStats::ClearanceBands::kBands] = {};
   int controls = 0;
   for (unsigned seed = 1; seed <= 20; ++seed) {
     std::mt19937 rng(seed);
@@ -662,12 +659,12 @@ TEST(MeshJudgeClearance, SeededClearancesAreRecordedWithinAMillimetreAndBandedEx
       want_refused[band] += refused;
       ++controls;
     }
-    const size_t first = ctx.judgements.size();
+    const size_t first = judge.judged().candidates.size();
     ctx.stats.decisions += 1;
     judge.onDecision(proposal, ctx);
     for (int k = 0; k < 4; ++k) {
-      const executive::CandidateJudgement& passing = ctx.judgements[first + 2 * k];
-      const executive::CandidateJudgement& touching = ctx.judgements[first + 2 * k + 1];
+      const CandidateJudgement& passing = judge.judged().candidates[first + 2 * k];
+      const CandidateJudgement& touching = judge.judged().candidates[first + 2 * k + 1];
       ASSERT_TRUE(passing.clearance_m.has_value()) << "seed " << seed << " gap " << gaps[k];
       EXPECT_NEAR(*passing.clearance_m, std::min(gaps[k], 0.10), 1e-3) << "seed " << seed;
       EXPECT_LE(*passing.clearance_m, 0.10);
@@ -675,15 +672,15 @@ TEST(MeshJudgeClearance, SeededClearancesAreRecordedWithinAMillimetreAndBandedEx
       EXPECT_FALSE(touching.clearance_m.has_value()) << "seed " << seed;
     }
   }
-  const EpisodeStats::ClearanceBands& b = ctx.stats.false_alarms_by_clearance;
+  const JudgeStats::ClearanceBands& b = judge.judged().stats.false_alarms_by_clearance;
   int counted = 0;
-  for (int band = 0; band < EpisodeStats::ClearanceBands::kBands; ++band) {
+  for (int band = 0; band < JudgeStats::ClearanceBands::kBands; ++band) {
     EXPECT_EQ(b.truly_free[band], want_free[band]) << "band " << band;
     EXPECT_EQ(b.refused[band], want_refused[band]) << "band " << band;
     counted += b.truly_free[band];
   }
-  EXPECT_EQ(counted, ctx.stats.truly_free_candidates);
-  EXPECT_EQ(ctx.stats.truly_colliding_proposals, controls) << "every control truly collides";
+  EXPECT_EQ(counted, judge.judged().stats.truly_free_candidates);
+  EXPECT_EQ(judge.judged().stats.truly_colliding_proposals, controls) << "every control truly collides";
 }
 
 }  // namespace

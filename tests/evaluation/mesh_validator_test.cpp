@@ -269,18 +269,23 @@ TEST(OracleArm, RunsOnlyWithTheMeshJudgeAndHasNoFalseAlarmNoMissAndNoContact) {
   const executive::AonavConfig oracle = with("oracle"), repair = with("repair");
   // Never on the map's validator: without the mesh judge the arm is refused.
   EXPECT_THROW(evaluation::runEpisode(episodes[0], scene, oracle, none, ""), InvalidArgument);
-  executive::EpisodeStats o, r;
+  // The runtime's counts and the judge's, summed over the episodes.
+  struct Totals {
+    int candidates = 0, decisions = 0, false_positives = 0, false_negatives = 0, true_positives = 0,
+        contact_collisions = 0, repaired_truly_colliding = 0;
+  } o, r;
   for (const sim::Episode& e : episodes) {
-    const executive::EpisodeStats so = runJudgedEpisode(e, scene, oracle, none, "").stats;
-    const executive::EpisodeStats sr = runJudgedEpisode(e, scene, repair, none, "").stats;
-    o.candidates += so.candidates;
-    o.decisions += so.decisions;
-    o.false_positives += so.false_positives;
-    o.false_negatives += so.false_negatives + so.unobserved_misses;
-    o.true_positives += so.true_positives;
-    o.contact_collisions += so.contact_collisions;
-    o.repaired_truly_colliding += so.repaired_truly_colliding;
-    r.false_positives += sr.false_positives;
+    const EpisodeOutcome so = runJudgedEpisode(e, scene, oracle, none, "");
+    const JudgeStats& jo = so.judged.stats;
+    const JudgeStats jr = runJudgedEpisode(e, scene, repair, none, "").judged.stats;
+    o.candidates += so.stats.candidates;
+    o.decisions += so.stats.decisions;
+    o.false_positives += jo.false_positives;
+    o.false_negatives += jo.false_negatives + jo.unobserved_misses;
+    o.true_positives += jo.true_positives;
+    o.contact_collisions += jo.contact_collisions;
+    o.repaired_truly_colliding += jo.repaired_truly_colliding;
+    r.false_positives += jr.false_positives;
   }
   ASSERT_GT(o.decisions, 0);
   ASSERT_GT(o.candidates, 0);

@@ -9,19 +9,12 @@
 
 #include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/resources.hpp"
-#include "aonav/sim/episode_generator.hpp"
+#include "support/generated_episodes.hpp"
 
 namespace aonav::executive {
 namespace {
 
-sim::Episode oneEpisode(const sim::Scene& scene, unsigned seed, double min_geodesic, double max_geodesic) {
-  sim::EpisodeGenParams gen;
-  gen.count = 1;
-  gen.seed = seed;
-  gen.min_geodesic = min_geodesic;
-  gen.max_geodesic = max_geodesic;
-  return sim::generateEpisodes(scene, gen).front();
-}
+using testing::oneEpisode;
 
 std::optional<std::string> none(const std::string&) { return std::nullopt; }
 
@@ -98,10 +91,47 @@ TEST(Navigation, ObserversSeeEveryDecisionAndActionAndTheRuntimeJudgesNothing) {
   EXPECT_NEAR(first.moved, path_length, 1e-9);
   // Without a judge nothing is judged, captured or drawn.
   EXPECT_GT(out.stats.candidates, 0);
-  EXPECT_TRUE(out.judgements.empty());
-  EXPECT_EQ(out.stats.true_positives + out.stats.false_positives + out.stats.false_negatives + out.stats.true_negatives, 0);
-  EXPECT_EQ(out.stats.captured_cases, 0);
+  EXPECT_TRUE(out.judged.candidates.empty());
+  const evaluation::JudgeStats& judged = out.judged.stats;
+  EXPECT_EQ(judged.true_positives + judged.false_positives + judged.false_negatives + judged.true_negatives, 0);
+  EXPECT_EQ(judged.captured_cases, 0);
   EXPECT_FALSE(out.first_choice_image.has_value());
+}
+
+// An episode's context on `robot`, started at its reset pose, with the components `settings` make.
+struct EpisodeOn {
+  EpisodeOn(Environment& robot, const std::vector<std::string>& settings, const std::string& episode_id)
+      : config(loadConfig("", settings)),
+        primary(makeComponents(config, none, nullptr, std::nullopt)),
+        ctx(robot, config, primary, nullptr, {}) {
+    EpisodeStart start;
+    start.episode_id = episode_id;
+    ctx.observation = robot.reset(start);
+  }
+  AonavConfig config;
+  Components primary;
+  NavigationContext ctx;
+};
+
+// Decisions left with nothing to follow (no candidate at all, or none usable) are the runtime's own
+// count, with or without a judge: each episode's count is what its decision records say, and the
+// check arm holding unobserved space as an obstacle refuses every candidate of some decisions
+// (positive control).
+TEST(Navigation, DecisionsWithoutAUsableCandidateAreCountedByTheRuntime) {
+  const auto scene = sim::Scene::load("builtin:2");
+  const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=96", "executive.max_decisions=4",
+                                             "safety.mode=check", "validator.unknown=occupied"});
+  int without_usable = 0;
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    const evaluation::EpisodeOutcome out = evaluation::runEpisode(oneEpisode(*scene, seed, 3.0, 6.0), scene, config, none, "");
+    int recorded = 0;
+    for (const DecisionRecord& d : out.decisions) {
+      recorded += std::none_of(d.candidates.begin(), d.candidates.end(), [](const ProposalCandidate& c) { return c.usable; });
+    }
+    EXPECT_EQ(out.stats.decisions_without_usable, recorded) << "seed " << seed;
+    without_usable += out.stats.decisions_without_usable;
+  }
+  EXPECT_GT(without_usable, 0);
 }
 
 // A robot that is not the simulator: its pose, a step counter and the observation of both.
@@ -185,13 +215,9 @@ TEST(Navigation, TheContextDrivesAnEnvironmentThatIsNotTheSimulator) {
 // a retry or the fallback Propose would otherwise judge candidates on a map missing that
 // observation (or, with several origins, holding part of it).
 TEST(Navigation, AFailedMapInsertionPoisonsTheMapForTheRestOfTheEpisode) {
-  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic"});
-  Components primary = makeComponents(config, none, nullptr, std::nullopt);
   ScriptedRobot robot;
-  NavigationContext ctx(robot, config, primary, nullptr, {});
-  EpisodeStart start;
-  start.episode_id = "far";
-  ctx.observation = robot.reset(start);
+  EpisodeOn episode(robot, {"llm.high.provider=heuristic"}, "far");
+  NavigationContext& ctx = episode.ctx;
   ObservationView view;
   view.intrinsics = CameraIntrinsics::fromHfov(8, 8, M_PI / 2);
   view.depth = DepthImage(8, 8, 1, 2.0f);
@@ -216,13 +242,9 @@ TEST(Navigation, AFailedMapInsertionPoisonsTheMapForTheRestOfTheEpisode) {
 // A Propose that returns FAILURE without throwing (here: no fallback components) drops the
 // earlier decision's proposal, so a tree that ignores the FAILURE cannot follow a stale path.
 TEST(Navigation, AFailingProposeNeverLeavesTheEarlierProposalBehind) {
-  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic"});
-  Components primary = makeComponents(config, none, nullptr, std::nullopt);
   ScriptedRobot robot;
-  NavigationContext ctx(robot, config, primary, nullptr, {});
-  EpisodeStart start;
-  start.episode_id = "stale";
-  ctx.observation = robot.reset(start);
+  EpisodeOn episode(robot, {"llm.high.provider=heuristic"}, "stale");
+  NavigationContext& ctx = episode.ctx;
   bt::BehaviorTreeFactory factory;
   registerNavigationNodes(factory);
   factory.registerTreesFromText(
@@ -301,21 +323,6 @@ SharedProposal straightAheadTo(double x) {
   return proposal;
 }
 
-// An episode's context on `robot`, started at its reset pose, with the components `settings` make.
-struct EpisodeOn {
-  EpisodeOn(Environment& robot, const std::vector<std::string>& settings, const std::string& episode_id)
-      : config(loadConfig("", settings)),
-        primary(makeComponents(config, none, nullptr, std::nullopt)),
-        ctx(robot, config, primary, nullptr, {}) {
-    EpisodeStart start;
-    start.episode_id = episode_id;
-    ctx.observation = robot.reset(start);
-  }
-  AonavConfig config;
-  Components primary;
-  NavigationContext ctx;
-};
-
 // Ticks the tree of the one node `leaf` (its XML element) on `ctx` until it is not RUNNING (at most
 // 100 ticks), with `proposal` on the default key "proposal" of `blackboard` (which holds what the
 // tree wrote when it returns) and the context's current proposal, as a Propose would leave them.
@@ -344,14 +351,10 @@ bt::NodeStatus tickLeaf(NavigationContext& ctx, const std::string& leaf, const S
 TEST(Navigation, FollowPathStopsBeforeAnUnprovenActionAndFails) {
   for (const std::string arm : {"repair", "repair-no-post", "off"}) {
     const bool post = arm != "repair-no-post";
-    const AonavConfig config = loadConfig(
-        "", {"llm.high.provider=heuristic", std::string("safety.mode=") + (arm == "off" ? "off" : "repair")});
-    Components primary = makeComponents(config, none, nullptr, std::nullopt);
     IdealRobot robot;
-    NavigationContext ctx(robot, config, primary, nullptr, {});
-    EpisodeStart start;
-    start.episode_id = "guard";
-    ctx.observation = robot.reset(start);
+    EpisodeOn episode(robot, {"llm.high.provider=heuristic", std::string("safety.mode=") + (arm == "off" ? "off" : "repair")},
+                      "guard");
+    NavigationContext& ctx = episode.ctx;
     observeRoom(ctx.map, post);
     const bt::NodeStatus status = tickLeaf(ctx, "<FollowPath/>", straightAheadTo(3.0), bt::Blackboard::create());
     const double x = ctx.observation.agent.p_WB.x();

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "aonav/executive/navigation.hpp"
+#include "aonav/evaluation/judge_stats.hpp"
 
 namespace aonav::evaluation {
 
@@ -24,17 +24,17 @@ struct ArmSummary {
   long truly_free_candidates = 0;     ///< raw candidates that are not truly unsafe
   long truly_free_unusable = 0;       ///< of which not usable in the arm
   long decisions_without_usable = 0;  ///< decisions with no usable candidate
-  /// False alarms (truly free raw candidates the validator refused) by reason (EpisodeStats::FalseAlarms).
+  /// False alarms (truly free raw candidates the validator refused) by reason (JudgeStats::FalseAlarms).
   long false_alarms_near_surface = 0, false_alarms_collision = 0, false_alarms_unknown = 0,
        false_alarms_unsupported = 0, false_alarms_budget = 0;
 
   /// Truly free raw candidates and the refused ones by true clearance band
-  /// (EpisodeStats::ClearanceBands), summed over the rows that recorded them: rows written before
+  /// (JudgeStats::ClearanceBands), summed over the rows that recorded them: rows written before
   /// the judge measured clearance lack stats.false_alarms_by_clearance and are not counted (they
   /// are not recorded, not zero); clearance_recorded_episodes says how many rows were.
   long clearance_recorded_episodes = 0;
-  long clearance_truly_free[executive::EpisodeStats::ClearanceBands::kBands] = {};
-  long clearance_refused[executive::EpisodeStats::ClearanceBands::kBands] = {};
+  long clearance_truly_free[JudgeStats::ClearanceBands::kBands] = {};
+  long clearance_refused[JudgeStats::ClearanceBands::kBands] = {};
 
   long falseAlarms() const;
   /// `count` / truly_free_candidates, 0 when there is none.

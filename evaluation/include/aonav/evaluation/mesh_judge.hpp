@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "aonav/evaluation/judge_stats.hpp"
 #include "aonav/evaluation/regression.hpp"
 #include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/navigation.hpp"
@@ -14,16 +15,16 @@
 namespace aonav::evaluation {
 
 /// The ground-truth judge of a run: the navigation nodes call it through executive's
-/// DecisionObserver hook; the runtime itself needs no scene. Every candidate of every decision is
-/// judged against the scene mesh (CandidateJudgement, the validator's true/false positives and
-/// negatives, repaired paths that truly collide; a miss or colliding repair that only the
-/// unknown-space policy allowed counts as unobserved; a truly free one the validator refused is a
-/// false alarm, counted under its reason, EpisodeStats::FalseAlarms, with the reason in
-/// CandidateJudgement::refusal), and every executed FORWARD by the
+/// DecisionObserver hook; the runtime itself needs no scene and knows nothing of what the judge
+/// finds. Every candidate of every decision is judged against the scene mesh (CandidateJudgement,
+/// the validator's true/false positives and negatives, repaired paths that truly collide; a miss or
+/// colliding repair that only the unknown-space policy allowed counts as unobserved; a truly free
+/// one the validator refused is a false alarm, counted under its reason, JudgeStats::FalseAlarms,
+/// with the reason in CandidateJudgement::refusal), and every executed FORWARD by the
 /// displacement that happened (contact_collisions, bare robot). With a capture folder, every
 /// decision where a raw proposal truly collided, the validator missed or a repair failed, and every
 /// executed move that truly collided, is written there as a regression case (see regression.hpp).
-/// Counts go into the context's EpisodeStats, judgements into its judgements.
+/// What it finds accumulates in judged() (one judge per episode).
 class MeshJudge final : public executive::DecisionObserver {
  public:
   /// `config` must outlive the judge. `capture_dir` "" = no capture.
@@ -33,6 +34,9 @@ class MeshJudge final : public executive::DecisionObserver {
   void onFollow(const executive::ProposalCandidate& chosen, executive::NavigationContext& ctx) override;
   void onAction(Action action, const AgentPose& before, const AgentPose& after,
                 executive::NavigationContext& ctx) override;
+
+  /// What the judge found so far: its counters, the candidates' ground truth, the contacts.
+  const EpisodeJudgement& judged() const { return judged_; }
 
  private:
   void capture(executive::NavigationContext& ctx, const std::string& suffix, const std::string& description,
@@ -44,6 +48,7 @@ class MeshJudge final : public executive::DecisionObserver {
   /// The candidate FollowPath follows (onFollow), for a captured move; nullopt from each decision
   /// until FollowPath starts on its choice.
   std::optional<executive::ProposalCandidate> followed_;
+  EpisodeJudgement judged_;
 };
 
 /// The PathAgent's view of each decision's choice: the usable candidates drawn on the chosen one's
@@ -59,8 +64,9 @@ class ChoiceImages final : public executive::DecisionObserver {
 };
 
 /// runEpisode with the scene's MeshJudge (capturing into `capture_dir` when not empty) and
-/// ChoiceImages observing it: the episode as `aonav run` records it (its Groot2 replay file in
-/// `btlog` when not empty, see executive::EpisodeHooks).
+/// ChoiceImages observing it: the episode as `aonav run` records it, with what the judge found in
+/// EpisodeOutcome::judged (its Groot2 replay file in `btlog` when not empty, see
+/// executive::EpisodeHooks).
 EpisodeOutcome runJudgedEpisode(const sim::Episode& episode, std::shared_ptr<const sim::Scene> scene,
                                 const executive::AonavConfig& config, const executive::SecretLookup& secrets,
                                 const std::string& transition_log, const std::string& capture_dir = "",

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "aonav/evaluation/judge_stats.hpp"
 #include "aonav/executive/components.hpp"
 #include "aonav/executive/navigation.hpp"
 #include "aonav/sim/episode.hpp"
@@ -15,10 +16,13 @@
 namespace aonav::evaluation {
 
 /// The outcome of one simulated episode: what the runtime did (executive::NavigationOutcome) with
-/// the episode it ran and its VLN-CE metrics.
+/// the episode it ran, its VLN-CE metrics and what the ground-truth judge found.
 struct EpisodeOutcome : executive::NavigationOutcome {
   sim::Episode episode;
   sim::EpisodeMetrics metrics;
+  /// The mesh judge's counters, judgements and contacts (runJudgedEpisode); empty (all 0) when no
+  /// judge watched the episode (runEpisode).
+  EpisodeJudgement judged;
 };
 
 /// What the simulator knows of `scene` that a robot does not, for the semantic segmenter (the

@@ -20,102 +20,25 @@ class OcTree;
 
 namespace aonav::executive {
 
-/// Ground truth of one candidate, as a judge (evaluation/'s MeshJudge) recorded it.
-struct CandidateJudgement {
-  int decision = 0;
-  int candidate = 0;
-  bool raw_truly_collides = false;       ///< collides with the mesh or has no mesh floor under it (trulyUnsafe)
-  bool flagged = false;                  ///< the validator said not free
-  bool repaired = false;                 ///< a repair was made (status repaired)
-  bool repaired_truly_collides = false;
-  bool usable = false;
-  bool blind_region = false;             ///< a miss or colliding repair that only the blind region allowed
-  /// Why the validator refused a truly free raw path (a false alarm), one of "budget",
-  /// "collision_near_surface", "collision", "unknown", "unsupported" (see EpisodeStats); "" when
-  /// the path truly collides or was not refused.
-  std::string refusal;
-  /// A truly free raw path's true clearance (m): the largest extra radius the bare robot cylinder
-  /// (groundTruthRobot) could have and still not touch the scene mesh along it, found to 1 mm
-  /// (the middle of the millimetre in which it first touches) and capped at
-  /// EpisodeStats::ClearanceBands::kCap (0.10 m: reported as 0.10). nullopt when the path truly
-  /// collides (or no judge measured it).
-  std::optional<double> clearance_m;
-};
-
 /// The execution guard's parameters of a configuration: the controller's steps
 /// (control.forward_step, control.turn_angle) and executive.guard_padding.
 planning::GuardParams guardParamsFor(const AonavConfig& config);
 
-/// Counters of one episode, beyond the VLN-CE metrics.
+/// The runtime's counters of one episode, beyond the VLN-CE metrics: what the robot itself did and
+/// can know (a judge's ground-truth counts are evaluation::JudgeStats).
 struct EpisodeStats {
   int decisions = 0;
   int candidates = 0;
   int usable_candidates = 0;
   int repairs = 0;
   double added_length_m = 0.0;
-  int true_positives = 0;   ///< raw path truly collides and the validator flagged it
-  int false_positives = 0;  ///< flagged but truly free (unknown space, unsupported, map noise)
-  int false_negatives = 0;  ///< validator misses: truly collides, not flagged, and not explained by the policy
-  /// Truly colliding raw paths the validator passed only because the contact lies in unobserved
-  /// space the policy allowed (under blind_region: inside the cameras' blind region; under free:
-  /// anywhere); unknown: occupied would have blocked them. Counted apart from false_negatives.
-  int unobserved_misses = 0;
-  int true_negatives = 0;
-  int truly_colliding_proposals = 0;
-  /// Raw candidates that are not truly unsafe (trulyUnsafe: no mesh contact, mesh floor all along).
-  int truly_free_candidates = 0;
-  int truly_free_unusable = 0;       ///< of which not usable in the arm (not offered to the PathAgent)
   int decisions_without_usable = 0;  ///< decisions at which no candidate was usable (none at all included)
-  /// False alarms: truly free raw candidates the validator refused, each counted under one reason,
-  /// checked in this order. budget: it could not be judged (ProposalCandidate::error, or no
-  /// blocked segment recorded). collision_near_surface: the first blocked segment is a collision
-  /// and the bare robot grown by one map voxel (radius and top, bottom lowered, not below 0)
-  /// touches the mesh along the path: a true surface within a voxel. collision: other collisions
-  /// (nothing within a voxel: map noise or padding). unknown, unsupported: the first blocked
-  /// segment's status.
-  struct FalseAlarms {
-    int collision_near_surface = 0;
-    int collision = 0;
-    int unknown = 0;
-    int unsupported = 0;
-    int budget = 0;
-    int total() const { return collision_near_surface + collision + unknown + unsupported + budget; }
-  };
-  FalseAlarms false_alarms;
-  /// Truly free raw candidates and, of them, the refused ones (false alarms), by their true
-  /// clearance (CandidateJudgement::clearance_m) in the bands [0, 0.01), [0.01, 0.02),
-  /// [0.02, 0.05) and [0.05, inf) m: a candidate closer to a surface than the sensor's noise and
-  /// the rays' spacing cannot be proven free by any map.
-  struct ClearanceBands {
-    static constexpr int kBands = 4;
-    static constexpr double kCap = 0.10;  ///< clearances are measured up to this (m)
-    /// The bands' lower edges (m); band k is [kLower[k], kLower[k + 1]), the last one unbounded.
-    static constexpr double kLower[kBands] = {0.0, 0.01, 0.02, 0.05};
-    /// The band of a clearance (m, >= 0).
-    static int bandOf(double clearance_m) {
-      int band = 0;
-      while (band + 1 < kBands && clearance_m >= kLower[band + 1]) ++band;
-      return band;
-    }
-    int truly_free[kBands] = {0, 0, 0, 0};
-    int refused[kBands] = {0, 0, 0, 0};
-  };
-  ClearanceBands false_alarms_by_clearance;
-  int repaired_truly_colliding = 0;  ///< repaired paths that truly collide (blind-region ones included)
-  int repaired_unobserved_colliding = 0;  ///< of which only the unknown-space policy let them through
-  /// of which the contact is with a surface within a voxel of an observed one, in space the map holds
-  /// as free (evaluation::contactLiesWithinAVoxelOfTheMap): the map, not the proof, is short
-  int repaired_subvoxel_colliding = 0;
   int guarded_steps = 0;    ///< actions the execution guard judged before they ran (FollowPath)
   int guard_stops = 0;      ///< paths stopped by the guard before an action it could not prove
-  /// Executed FORWARDs whose actual displacement truly touches the scene mesh (the bare robot,
-  /// groundTruthRobot), counted whether or not the navmesh reported a collision.
-  int contact_collisions = 0;
   int recoveries = 0;
   int give_ups = 0;         ///< episodes ended by GiveUp (decision cap or recoveries exhausted)
   int fallback_proposals = 0;
   int footprint_clears = 0;  ///< occupied voxels cleared where the robot stood (executive.clear_footprint)
-  int captured_cases = 0;   ///< regression cases written (aonav run --capture-failures)
   llm::CallAccount llm;
   double step_overhead_s = 0.0;  ///< proposal steps' wall time minus model time
   double llm_wait_s = 0.0;
@@ -152,8 +75,9 @@ using SharedProposal = std::shared_ptr<const StepProposal>;
 struct NavigationContext;
 
 /// The hook through which what judges and records a run (evaluation/) sees an episode: the
-/// navigation nodes call it; the runtime needs none. An observer may add to the context's stats,
-/// judgements and choice images; what the robot does never depends on it.
+/// navigation nodes call it; the runtime needs none. An observer keeps what it finds itself (the
+/// mesh judge its evaluation::EpisodeJudgement) and may add to the context's choice images; what
+/// the robot does never depends on it.
 class DecisionObserver {
  public:
   virtual ~DecisionObserver() = default;
@@ -190,7 +114,6 @@ struct NavigationContext {
   std::string instruction;
   std::vector<std::string> history;
   std::vector<Eigen::Vector3d> decision_positions;
-  std::vector<CandidateJudgement> judgements;  ///< filled by a judging observer
   std::vector<DecisionRecord> decisions;
   /// What the robot did, as the environment answered: the position after reset (set by
   /// runEpisode) and after each action that was a step, the steps, STOP, the collided moves.
@@ -199,7 +122,6 @@ struct NavigationContext {
   std::vector<bool> collided;    ///< whether the move to each trajectory position collided (navmesh)
   EpisodeStats stats;
   Path3 collision_positions;     ///< where the environment reported a collided move
-  Path3 contact_positions;       ///< where an executed FORWARD ended that truly touched the mesh (a judging observer's)
   std::optional<RgbImage> first_choice_image;  ///< the PathAgent's view of the first decision's choice (an observer's)
   std::vector<ChoiceImage> choice_images;      ///< every decision's (an observer's, when it keeps them)
   int actions = 0;
@@ -259,7 +181,6 @@ struct NavigationOutcome {
   /// As the environment answered (NavigationContext::trajectory): the start position first.
   Trajectory trajectory;
   EpisodeStats stats;
-  std::vector<CandidateJudgement> judgements;
   std::vector<DecisionRecord> decisions;  ///< every decision, in order
   /// The robot's yaw (rad, about +z in W) at each of trajectory.positions (the start pose first).
   std::vector<double> yaws;
@@ -268,9 +189,6 @@ struct NavigationOutcome {
   std::vector<bool> collided;
   std::string tree_status;  ///< the tree's last status ("SUCCESS" when the episode ended normally)
   Path3 collision_positions;
-  /// Where each executed FORWARD that truly touched the scene mesh ended (stats.contact_collisions
-  /// of them; filled by the mesh judge, empty without it).
-  Path3 contact_positions;
   std::shared_ptr<const octomap::OcTree> map;   ///< the episode's final OctoMap
   std::optional<RgbImage> first_choice_image;
   std::vector<ChoiceImage> choice_images;  ///< every chosen step's annotated view (when asked for)
@@ -285,7 +203,7 @@ struct EpisodeHooks {
   /// executive.max_transition_log_bytes, markers included.
   std::string transition_log;
   /// See every decision and action (evaluation::runJudgedEpisode adds the mesh judge, case capture
-  /// and choice images); without them the outcome has no judgements, judged counts or choice images.
+  /// and choice images); without them the outcome has no choice images.
   std::vector<DecisionObserver*> observers;
   /// Replaces the octree validator of the live map for judging, repairing and guarding
   /// (evaluation::runJudgedEpisode passes the mesh judge in the oracle arm); empty = the map's.
