@@ -436,22 +436,22 @@ void expectSafeAndUseful(const Counts& c) {
       << (c.guarded_failures.empty() ? "" : c.guarded_failures.front());
 }
 
-double secondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+// runHazard, its counts and its time printed under `scene`.
+Counts runAndReport(Hazard hazard, const char* scene, bool floor_cameras = true) {
+  const auto start = std::chrono::steady_clock::now();
+  const Counts c = runHazard(hazard, floor_cameras);
+  report(scene, c, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return c;
 }
 
 TEST(ExecutionGuardMesh, NoProvenMotionBesideAThinPostTouchesTheMesh) {
-  const auto start = std::chrono::steady_clock::now();
-  const Counts c = runHazard(Hazard::kThinPost);
-  report("thin post", c, secondsSince(start));
+  const Counts c = runAndReport(Hazard::kThinPost, "thin post");
   expectSafeAndUseful(c);
   EXPECT_GT(c.unguarded_touching, 0) << "the raw plans must truly hit the post somewhere";
 }
 
 TEST(ExecutionGuardMesh, NoProvenMotionAlongADropOffLeavesTheFloor) {
-  const auto start = std::chrono::steady_clock::now();
-  const Counts c = runHazard(Hazard::kDropOff);
-  report("drop-off", c, secondsSince(start));
+  const Counts c = runAndReport(Hazard::kDropOff, "drop-off");
   expectSafeAndUseful(c);
   EXPECT_GT(c.unguarded_unsupported, 0) << "the raw plans must truly leave the floor somewhere";
 }
@@ -461,12 +461,9 @@ TEST(ExecutionGuardMesh, NoProvenMotionAlongADropOffLeavesTheFloor) {
 // is hit (positive control, the same seeds). With the floor cameras the map sees it and nothing
 // the guard proves touches it, while the guard still proves most of the motion.
 TEST(ExecutionGuardMesh, WithFloorCamerasNoProvenMotionTouchesALowBoxTheLevelViewsNeverSaw) {
-  const auto start = std::chrono::steady_clock::now();
-  const Counts level = runHazard(Hazard::kLowBox, false);
-  report("low box, level views", level, secondsSince(start));
+  const Counts level = runAndReport(Hazard::kLowBox, "low box, level views", false);
   EXPECT_GT(level.guarded_unsafe_forwards, 0) << "the level views' blind region must let the box through somewhere";
-  const Counts floor = runHazard(Hazard::kLowBox, true);
-  report("low box, floor cameras", floor, secondsSince(start));
+  const Counts floor = runAndReport(Hazard::kLowBox, "low box, floor cameras", true);
   expectSafeAndUseful(floor);
   EXPECT_GT(floor.unguarded_touching, 0) << "the raw plans must truly hit the box somewhere";
 }
