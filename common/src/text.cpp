@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -16,6 +17,7 @@
 #include <unistd.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/json_nesting.hpp"
 
 namespace aonav {
 
@@ -89,26 +91,9 @@ std::string readTextFile(const std::string& filename, std::uint64_t max_bytes, c
 }
 
 void requireJsonNesting(const std::string& text, const std::string& source, size_t max_depth) {
-  size_t depth = 0;
-  bool in_string = false;
-  for (size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (in_string) {
-      if (c == '\\') {
-        ++i;
-      } else if (c == '"') {
-        in_string = false;
-      }
-    } else if (c == '"') {
-      in_string = true;
-    } else if (c == '[' || c == '{') {
-      if (++depth > max_depth) {
-        throw InvalidArgument(source + ": JSON nests deeper than " + std::to_string(max_depth) +
-                              " levels (at byte " + std::to_string(i) + ")");
-      }
-    } else if ((c == ']' || c == '}') && depth > 0) {
-      --depth;
-    }
+  if (const std::optional<size_t> at = jsonNestingExceeded(text, max_depth)) {
+    throw InvalidArgument(source + ": JSON nests deeper than " + std::to_string(max_depth) + " levels (at byte " +
+                          std::to_string(*at) + ")");
   }
 }
 

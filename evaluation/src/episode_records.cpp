@@ -16,6 +16,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/common/frames.hpp"
+#include "aonav/common/json_nesting.hpp"
 #include "aonav/common/record_file_reader.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/evaluation/json_output.hpp"
@@ -52,13 +53,7 @@ size_t keepFinished(const std::string& file, const std::set<std::pair<std::strin
   size_t dropped = 0;
   std::string line;
   while (in.next(line)) {
-    json row;
-    try {
-      requireJsonNesting(line, file);
-      row = json::parse(line, nullptr, false);
-    } catch (const InvalidArgument&) {
-      row = json();
-    }
+    json row = jsonNestingExceeded(line) ? json() : json::parse(line, nullptr, false);
     const bool complete = in.lineTerminated();  // a last line without its newline is torn
     const bool named = row.is_object() && row.contains("episode_id") && row["episode_id"].is_string() &&
                        row.contains("arm") && row["arm"].is_string();
@@ -204,13 +199,8 @@ json mergeEpisodeRecords(
       RecordFileReader in(file);
       std::set<std::string> seen;  // a line once (a decision's key, or an episode's)
       for (std::string line; in.next(line);) {
-        json row;
-        try {
-          requireJsonNesting(line, file);
-          row = json::parse(line, nullptr, false);
-        } catch (const InvalidArgument&) {
-          continue;  // nested too deep to be ours
-        }
+        if (jsonNestingExceeded(line)) continue;  // nested too deep to be ours
+        json row = json::parse(line, nullptr, false);
         if (!row.is_object() || !row.contains("episode_id") || !row["episode_id"].is_string() || !row.contains("arm") ||
             !row["arm"].is_string()) {
           continue;  // torn or foreign: its episode's row decides, and a row's records are whole

@@ -19,6 +19,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "aonav/common/errors.hpp"
+#include "aonav/common/json_nesting.hpp"
 #include "aonav/common/text.hpp"
 #include "aonav/llm/http_client.hpp"
 #include "aonav/llm/redaction.hpp"
@@ -288,13 +289,7 @@ json readSetupFile(const std::string& file) {
   std::error_code error;
   if (!std::filesystem::exists(file, error)) return {{"configs", json::object()}, {"rows", json::object()}};
   const std::string text = readTextFile(file, kMaxSetupFileBytes, "the size of a run folder's setup.json");
-  json doc;
-  try {
-    requireJsonNesting(text, file);
-    doc = json::parse(text, nullptr, false);
-  } catch (const InvalidArgument&) {
-    doc = json();
-  }
+  json doc = jsonNestingExceeded(text) ? json() : json::parse(text, nullptr, false);
   if (!doc.is_object() || !doc.contains("configs") || !doc["configs"].is_object() || !doc.contains("rows") ||
       !doc["rows"].is_object()) {
     std::cerr << "aonav: " << file << ": not a setup file aonav wrote; its rows' setups are not known\n";

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aonav/common/json_nesting.hpp"
 #include "aonav/common/text.hpp"
 
 namespace aonav::llm {
@@ -37,27 +38,17 @@ std::vector<json> jsonObjects(const std::string& text) {
     for (size_t i = 0; i < src.size(); ++i) {
       if (src[i] != '{') continue;
       int depth = 0;
-      bool in_string = false;
-      for (size_t j = i; j < src.size(); ++j) {
-        const char c = src[j];
-        if (in_string) {
-          if (c == '\\') {
-            ++j;
-          } else if (c == '"') {
-            in_string = false;
-          }
-          continue;
-        }
-        if (c == '"') in_string = true;
+      size_t end = std::string::npos;  // the brace that closes src[i], if any
+      forEachJsonStructuralByte(src, i, [&](char c, size_t j) {
         if (c == '{') ++depth;
-        if (c == '}' && --depth == 0) {
-          const json parsed = json::parse(src.substr(i, j - i + 1), nullptr, false);
-          if (parsed.is_object()) {
-            out.push_back(parsed);
-            i = j;
-          }
-          break;
-        }
+        if (c == '}' && --depth == 0) end = j;
+        return end == std::string::npos;
+      });
+      if (end == std::string::npos) continue;
+      const json parsed = json::parse(src.substr(i, end - i + 1), nullptr, false);
+      if (parsed.is_object()) {
+        out.push_back(parsed);
+        i = end;
       }
     }
     if (!out.empty()) break;
