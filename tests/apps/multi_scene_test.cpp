@@ -23,15 +23,12 @@
 #include "robustness/command_runner.hpp"
 #include "support/result_files.hpp"
 
-namespace aonav {
+// In aonav::testing, as the robustness tests that share this command runner: its names read unqualified.
+namespace aonav::testing {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-using testing::CommandLimits;
-using testing::CommandResult;
-using testing::runAonav;
-using testing::ScratchDirectory;
 
 const std::vector<std::string> kScans = {"fakeScanAAA", "fakeScanBBB", "fakeScanCCC"};
 constexpr int kEpisodesPerScan = 2;
@@ -584,4 +581,4 @@ TEST_F(FakeSceneDataset, PseudolabelsGoOnPastASceneThatFailsAndEndWithExit2Namin
 }
 
 }  // namespace
-}  // namespace aonav
+}  // namespace aonav::testing

@@ -29,8 +29,7 @@ TEST(ProposeCommand, AKeyEchoedJsonEscapedByTheServerIsRedactedEverywhere) {
   ASSERT_EQ(render.exit_code, 0) << render.describe();
   for (const std::string& key : {std::string("ab\"cd\\ef/gh"), std::string("shortkey"), std::string("k y+z&w")}) {
     testing::FakeLlmServer server;
-    server.setFallback({testing::Behaviour::kStatus, 401, "", 0});
-    server.setFailureBody(json{{"error", {{"message", "invalid key " + key}}}}.dump());  // the key JSON-escaped
+    server.failEveryRequest(401, json{{"error", {{"message", "invalid key " + key}}}}.dump());  // the key JSON-escaped
     const std::string out = dir / "proposal";
     fs::remove_all(out);
     const CommandResult r = runAonav({"propose", "--observation", dir / "obs", "--instruction", "Walk forward.",

@@ -14,19 +14,15 @@
 #include "aonav/sim/mesh_loader.hpp"
 #include "aonav/sim/scene.hpp"
 #include "robustness/command_runner.hpp"
+#include "support/builtin_scenes.hpp"
 #include "support/fake_llm_server.hpp"
 
-namespace aonav {
+// In aonav::testing, as the robustness tests that share this command runner: its names read unqualified.
+namespace aonav::testing {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-using testing::CommandLimits;
-using testing::CommandResult;
-using testing::readWholeFile;
-using testing::runAonav;
-using testing::ScratchDirectory;
-using testing::writeWholeFile;
 
 const std::vector<std::string> kOptions = {"--scene", "builtin:1", "--locations", "2", "--headings", "1",
                                            "--set", "sim.view_size=64"};
@@ -130,8 +126,7 @@ TEST_F(ExportOnly, EmptyDotsLongAndControlByteIdsAreRefused) {
 // in the location's record; it never ends the labelling.
 TEST(Labelling, AServerErrorBodyThatIsNotUtf8FailsTheCallNotTheRun) {
   testing::FakeLlmServer server;
-  server.setFallback({testing::Behaviour::kStatus, 500, "", 0});
-  server.setFailureBody("upstream \xff\xfe\xc3 failed");
+  server.failEveryRequest(500, "upstream \xff\xfe\xc3 failed");
   ScratchDirectory dir;
   const std::string out = dir / "labels";
   std::vector<std::string> args = {"pseudolabels", "--out", out};
@@ -163,10 +158,8 @@ TEST(Labelling, AServerErrorBodyThatIsNotUtf8FailsTheCallNotTheRun) {
 // (locations.json keeps its SHA-256), the records and config.yaml left as they were.
 TEST(Labelling, RecordsCarryTheScenesScaleAndUpAndAChangedSetupIsRefusedByName) {
   ScratchDirectory dir;
-  sim::TriangleMesh centimetres = sim::Scene::load("builtin:1")->mesh();
-  for (auto& v : centimetres.vertices) v *= 100.0f;
   const std::string mesh = dir / "apartment_cm.obj";
-  sim::writeMesh(centimetres, mesh);
+  writeApartmentInCentimetres(mesh);
   const std::string mesh_text = readWholeFile(mesh);
   const std::string out = dir / "labels";
   auto label = [&](const std::string& scale) {
@@ -247,4 +240,4 @@ TEST(Labelling, AChangedMeshOfALaterSceneIsRefusedBeforeAnySceneIsLabelled) {
 }
 
 }  // namespace
-}  // namespace aonav
+}  // namespace aonav::testing

@@ -23,18 +23,16 @@
 #include "aonav/sim/mesh_loader.hpp"
 #include "aonav/sim/scene.hpp"
 #include "robustness/command_runner.hpp"
+#include "support/builtin_scenes.hpp"
 #include "support/fake_llm_server.hpp"
 #include "support/result_files.hpp"
 
-namespace aonav {
+// In aonav::testing, as the robustness tests that share this command runner: its names read unqualified.
+namespace aonav::testing {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-using testing::CommandLimits;
-using testing::CommandResult;
-using testing::runAonav;
-using testing::ScratchDirectory;
 
 // `n` short episodes on builtin:1, ids "1".."n".
 sim::EpisodeSet episodes(int n) {
@@ -291,8 +289,7 @@ TEST(ArmSummary, SumsFalseAlarmsByClearanceOverTheRowsThatRecordedThemAndNeverCo
 // gets its row.
 TEST(FailedEpisodes, AServerErrorBodyThatIsNotUtf8FailsTheCallNotTheRun) {
   testing::FakeLlmServer server;
-  server.setFallback({testing::Behaviour::kStatus, 500, "", 0});
-  server.setFailureBody("upstream \xff\xfe\xc3 failed");
+  server.failEveryRequest(500, "upstream \xff\xfe\xc3 failed");
   ScratchDirectory dir;
   const std::string file = dir / "two.json.gz";
   sim::writeEpisodes(episodes(2), file);
@@ -639,10 +636,8 @@ TEST(ResumeSetup, MergeKeepsTheShardsSetupsAndRefusesShardsOfOneArmWithDifferent
 // that loads the scene otherwise is refused (its dry run too), naming the file, field and value.
 TEST(EpisodeFiles, AGeneratedSplitSaysItsScaleAndARunAtAnotherScaleIsRefused) {
   ScratchDirectory dir;
-  sim::TriangleMesh centimetres = sim::Scene::load("builtin:1")->mesh();
-  for (auto& v : centimetres.vertices) v *= 100.0f;
   const std::string mesh = dir / "apartment_cm.obj";
-  sim::writeMesh(centimetres, mesh);
+  writeApartmentInCentimetres(mesh);
   const std::string file = dir / "cm.json.gz";
   const CommandResult made = runAonav({"episodes", "--scene", mesh, "--scale", "0.01", "--n", "2", "--seed", "1",
                                        "--out", file}, CommandLimits{120.0});
@@ -805,4 +800,4 @@ TEST(RunCommand, EachEpisodeGetsAGroot2ReplayFileOfItsTransitions) {
 }
 
 }  // namespace
-}  // namespace aonav
+}  // namespace aonav::testing

@@ -22,15 +22,12 @@
 #include "robustness/command_runner.hpp"
 #include "support/result_files.hpp"
 
-namespace aonav {
+// In aonav::testing, as the robustness tests that share this command runner: its names read unqualified.
+namespace aonav::testing {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-using testing::CommandLimits;
-using testing::CommandResult;
-using testing::runAonav;
-using testing::ScratchDirectory;
 
 // The tiny benchmark: builtin:1, two episodes, short episodes (small views, two decisions).
 std::vector<std::string> tinyArgs(const std::string& out, const std::string& arms) {
@@ -299,4 +296,4 @@ TEST(SafetyCost, AConfigFileWhoseContentsChangedIsRefusedNamingTheKey) {
 }
 
 }  // namespace
-}  // namespace aonav
+}  // namespace aonav::testing

@@ -13,6 +13,7 @@
 
 #include "aonav/bt/tree_nodes_model.hpp"
 #include "robustness/command_runner.hpp"
+#include "support/fan_out_trees.hpp"
 
 namespace aonav::testing {
 namespace {
@@ -339,13 +340,7 @@ TEST(TreeCommand, ValidateAppliesTheRunsNodeBoundAndAgreesWithTheRunAtTheBoundar
 // SubTrees that use each other twice, 12 levels deep: 2^14 - 2 = 16382 nodes, more than the
 // configured default and fewer than the factory's own bound (100000) that --validate applied before.
 TEST(TreeCommand, ValidateRefusesWithTheConfiguredDefaultBoundWhatTheRunRefuses) {
-  std::string trees;
-  for (int i = 0; i < 12; ++i) {
-    const std::string next = i == 11 ? "Leaf" : "t" + std::to_string(i + 1);
-    trees += "<BehaviorTree ID=\"t" + std::to_string(i) + "\"><Sequence><SubTree ID=\"" + next + "\"/><SubTree ID=\"" +
-             next + "\"/></Sequence></BehaviorTree>";
-  }
-  trees += "<BehaviorTree ID=\"Leaf\"><AlwaysSuccess/></BehaviorTree>";
+  const std::string trees = subTreeFanOut(12);
   ScratchDirectory dir;
   const std::string file = dir / "fan_out.xml";
   writeWholeFile(file, "<root BTCPP_format=\"4\" main_tree_to_execute=\"Navigate\"><BehaviorTree ID=\"Navigate\">"

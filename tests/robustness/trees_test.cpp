@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "command_runner.hpp"
+#include "support/fan_out_trees.hpp"
 
 namespace aonav::testing {
 namespace {
@@ -82,13 +83,7 @@ TEST(HostileTrees, NegativeCountsOtherThanMinusOneAreRefusedAtLoad) {
 
 // 2 KB of SubTrees that each use the next twice: 2^20 nodes, cut at the configured bound.
 TEST(HostileTrees, SubTreeFanOutStopsAtTheConfiguredNodeBound) {
-  std::string trees;
-  for (int i = 0; i < 20; ++i) {
-    const std::string next = i == 19 ? "Leaf" : "t" + std::to_string(i + 1);
-    trees += "<BehaviorTree ID=\"t" + std::to_string(i) + "\"><Sequence><SubTree ID=\"" + next + "\"/><SubTree ID=\"" +
-             next + "\"/></Sequence></BehaviorTree>";
-  }
-  trees += "<BehaviorTree ID=\"Leaf\"><AlwaysSuccess/></BehaviorTree>";
+  const std::string trees = subTreeFanOut(20);
   ScratchDirectory dir;
   const CommandResult r = runTree(dir, treeXml(R"(<SubTree ID="t0"/>)", trees), {"executive.max_tree_nodes=5000"});
   EXPECT_REFUSED(r, "more than 5000 nodes");

@@ -64,6 +64,11 @@ class FakeLlmServer {
     std::lock_guard<std::mutex> lock(mutex_);
     failure_body_ = std::move(body);
   }
+  /// From now on answers every request at once with HTTP `status` and `body` (any bytes).
+  void failEveryRequest(int status, std::string body) {
+    setFallback({Behaviour::kStatus, status, "", 0});
+    setFailureBody(std::move(body));
+  }
   int requests() const { return requests_.load(); }
   /// The most requests that were being handled at the same time.
   int maxInFlight() const { return max_in_flight_.load(); }
