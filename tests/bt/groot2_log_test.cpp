@@ -185,12 +185,24 @@ void runKnownTree(const BehaviorTreeFactory& f, Groot2Log& log) {
   tree.haltTree();
 }
 
-TEST(Groot2Log, TheHeaderIsBtCppsAndTheXmlNumbersEveryNodeDepthFirstFromOne) {
-  const BehaviorTreeFactory f = knownFactory();
-  const std::string file = tempFile("aonav_groot2_known.btlog");
+// What runKnownTree logs to the temporary file `name` under the default limit: the file decoded,
+// and whether the log said it dropped transitions.
+struct KnownRun {
+  Btlog decoded;
+  bool dropped = false;
+  bool truncated() const { return dropped; }
+};
+
+KnownRun knownTreeRun(const BehaviorTreeFactory& f, const std::string& name) {
+  const std::string file = tempFile(name);
   Groot2Log log(file);
   runKnownTree(f, log);
-  const Btlog decoded = decode(file);
+  return {decode(file), log.truncated()};
+}
+
+TEST(Groot2Log, TheHeaderIsBtCppsAndTheXmlNumbersEveryNodeDepthFirstFromOne) {
+  const BehaviorTreeFactory f = knownFactory();
+  const Btlog decoded = knownTreeRun(f, "aonav_groot2_known.btlog").decoded;
   EXPECT_EQ(decoded.trailing_bytes, 0u);
   const ParsedXml xml = parse(decoded.xml);
   EXPECT_EQ(xml.format, "4");
@@ -280,10 +292,8 @@ TEST(Groot2Log, NestedSubTreesWithoutNamesArePathedByIdAndUidInCreationOrder) {
 
 TEST(Groot2Log, TransitionsPastTheLimitAreDroppedAndTheFileStaysWhole) {
   const BehaviorTreeFactory f = knownFactory();
-  const std::string whole_file = tempFile("aonav_groot2_whole.btlog");
-  Groot2Log whole(whole_file);
-  runKnownTree(f, whole);
-  const Btlog all = decode(whole_file);
+  const KnownRun whole = knownTreeRun(f, "aonav_groot2_whole.btlog");
+  const Btlog& all = whole.decoded;
   ASSERT_EQ(all.records.size(), 18u);
   // Room for the header and three records and a bit: three records, then nothing.
   const std::string capped_file = tempFile("aonav_groot2_capped.btlog");

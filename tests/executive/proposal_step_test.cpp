@@ -50,6 +50,15 @@ struct World {
 
 std::optional<std::string> noSecrets(const std::string&) { return std::nullopt; }
 
+// The PathAgent's reply to a prompt listing "Candidates:": the first candidate listed, else Stop.
+std::string firstCandidate(const std::string& user) {
+  std::smatch m;
+  if (std::regex_search(user, m, std::regex("\\n(\\d+): in the"))) {
+    return "{\"Thought\": \"go\", \"New Planning\": \"\", \"Action\": " + m[1].str() + "}";
+  }
+  return R"({"Thought": "nothing", "Action": "Stop"})";
+}
+
 // Issue 23: floor cameras narrow the blind region to the cone under the cameras' centre, the
 // steepest ray of every camera; so every camera must stand at that centre: a displaced or non-rigid
 // one is refused by name (fail closed: a camera elsewhere sees into the cone).
@@ -195,13 +204,7 @@ TEST(ProposalStep, LlmStepRecordsACassetteThatReplaysIdenticallyWithoutTheServer
   std::vector<int> first_ids;
   {
     aonav::testing::FakeLlmServer server([](const std::string& user) -> std::string {
-      if (user.find("Candidates:") != std::string::npos) {
-        std::smatch m;
-        if (std::regex_search(user, m, std::regex("\\n(\\d+): in the"))) {
-          return "{\"Thought\": \"go\", \"New Planning\": \"\", \"Action\": " + m[1].str() + "}";
-        }
-        return R"({"Thought": "nothing", "Action": "Stop"})";
-      }
+      if (user.find("Candidates:") != std::string::npos) return firstCandidate(user);
       // Low level: take the first two marker ids listed.
       std::smatch m;
       if (std::regex_search(user, m, std::regex("ids?[^:]*: (\\d+), (\\d+)"))) {
@@ -344,13 +347,7 @@ namespace {
 
 // The low-level reply: a path through the first two marker ids the prompt lists.
 std::string firstTwoMarkers(const std::string& user) {
-  if (user.find("Candidates:") != std::string::npos) {
-    std::smatch m;
-    if (std::regex_search(user, m, std::regex("\\n(\\d+): in the"))) {
-      return "{\"Thought\": \"go\", \"New Planning\": \"\", \"Action\": " + m[1].str() + "}";
-    }
-    return R"({"Thought": "nothing", "Action": "Stop"})";
-  }
+  if (user.find("Candidates:") != std::string::npos) return firstCandidate(user);
   std::smatch m;
   if (std::regex_search(user, m, std::regex("in this view: (\\d+), (\\d+)"))) {
     return "{\"Waypoints\": [" + m[2].str() + "], \"Paths\": [[" + m[1].str() + ", " + m[2].str() + "]]}";
@@ -572,8 +569,9 @@ std::vector<int> numbersInPrompt(const std::string& body) {
 }
 
 // The body with what may differ blanked: the prompt's lines of the candidates numbered in
-// `lines` and the images of the views in `views`.
-std::string blanked(const std::string& body, const std::set<int>& lines, const std::set<size_t>& views) {
+// `lines` and the images of the views in `views`, view i's at content[first_image + image_stride * i].
+std::string blanked(const std::string& body, const std::set<int>& lines, const std::set<size_t>& views,
+                    size_t first_image = 1, size_t image_stride = 1) {
   nlohmann::json b = nlohmann::json::parse(body);
   nlohmann::json& content = b["messages"][1]["content"];
   std::istringstream user(content[0]["text"].get<std::string>());
@@ -584,7 +582,7 @@ std::string blanked(const std::string& body, const std::set<int>& lines, const s
     text += (blank ? m[1].str() + ": <differs>" : l) + "\n";
   }
   content[0]["text"] = text;
-  for (size_t i : views) content[1 + i]["image_url"]["url"] = "<differs>";
+  for (size_t i : views) content[first_image + image_stride * i]["image_url"]["url"] = "<differs>";
   return b.dump();
 }
 
@@ -847,18 +845,7 @@ TEST(ProposalStep, UnderAoPlannerNumbersContinueAcrossDecisionsAndThePreviousPla
 // The ao-planner body with what may differ blanked: the prompt's lines of the candidates numbered
 // in `lines` and the images (each after its label) of the views in `views`.
 std::string blankedAoPlanner(const std::string& body, const std::set<int>& lines, const std::set<size_t>& views) {
-  nlohmann::json b = nlohmann::json::parse(body);
-  nlohmann::json& content = b["messages"][1]["content"];
-  std::istringstream user(content[0]["text"].get<std::string>());
-  std::string text;
-  for (std::string l; std::getline(user, l);) {
-    std::smatch m;
-    const bool blank = std::regex_match(l, m, std::regex("(\\d+): in the .*")) && lines.count(std::stoi(m[1].str()));
-    text += (blank ? m[1].str() + ": <differs>" : l) + "\n";
-  }
-  content[0]["text"] = text;
-  for (size_t i : views) content[2 + 2 * i]["image_url"]["url"] = "<differs>";
-  return b.dump();
+  return blanked(body, lines, views, 2, 2);
 }
 
 // ao-planner keeps the arms' requests apart only where their candidates differ: at an episode's

@@ -25,6 +25,23 @@ using aonav::testing::generateVoxelWorld;
 using aonav::testing::occupiedBoxes;
 using aonav::testing::oracleClearance;
 
+// A 5 cm map of the voxel centres x = 0.025 .. < x_end, y = -y_half .. < y_half, z = -0.025 .. < 1.7
+// (m; the layer below z = 0 is the floor): `voxel(x, y, z)` says occupied (true), free (false) or
+// never observed (nothing: not in the tree). Inner occupancy is not updated.
+template <typename Voxel>
+std::shared_ptr<octomap::OcTree> voxelMap(double x_end, double y_half, Voxel voxel) {
+  auto tree = std::make_shared<octomap::OcTree>(0.05);
+  for (double x = 0.025; x < x_end; x += 0.05) {
+    for (double y = -y_half; y < y_half; y += 0.05) {
+      for (double z = -0.025; z < 1.7; z += 0.05) {
+        const std::optional<bool> occupied = voxel(x, y, z);
+        if (occupied) tree->updateNode(x, y, z, *occupied, false);
+      }
+    }
+  }
+  return tree;
+}
+
 bool oracleFree(const std::vector<Eigen::AlignedBox3d>& boxes, const Path3& path,
                 const RobotShape& robot) {
   for (size_t i = 0; i + 1 < path.size(); ++i) {
@@ -152,15 +169,10 @@ TEST(OmplPathRepairer, SolvesWherePathsExistAndEveryRepairPassesTheOracle) {
 }
 
 TEST(OmplPathRepairer, KeepsTheFreePartsOfTheLlmPath) {
-  auto tree = std::make_shared<octomap::OcTree>(0.05);
-  for (double x = 0.025; x < 6.0; x += 0.05) {
-    for (double y = -2.0; y < 2.0; y += 0.05) {
-      for (double z = -0.025; z < 1.7; z += 0.05) {
-        const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.4 && z > 0;
-        tree->updateNode(x, y, z, z < 0.0 || block, false);
-      }
-    }
-  }
+  auto tree = voxelMap(6.0, 2.0, [](double x, double y, double z) {
+    const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.4 && z > 0;
+    return z < 0.0 || block;
+  });
   const OctreePathValidator validator(tree, ValidatorParams{});
   const OmplPathRepairer repairer(validator, unhurried());
   const Path3 path{{0.5, 0, 0}, {1.5, 0, 0}, {2.0, 0.0, 0}, {4.0, 0, 0}, {5.0, 0.5, 0}, {5.5, 1.0, 0}};
@@ -184,17 +196,12 @@ TEST(OmplPathRepairer, KeepsTheFreePartsOfTheLlmPath) {
 // shipped blind_region policy (the unobserved space is far outside the robot's blind region) and
 // under occupied they never enter it; only an explicit unknown: free lets them.
 TEST(OmplPathRepairer, DetoursFollowTheValidatorsUnknownPolicy) {
-  auto tree = std::make_shared<octomap::OcTree>(0.05);
   const auto unobserved = [](double x, double y) { return x > 2.0 && x < 4.0 && y > 0.3 && y < 2.0; };
-  for (double x = 0.025; x < 6.0; x += 0.05) {
-    for (double y = -2.0; y < 2.0; y += 0.05) {
-      for (double z = -0.025; z < 1.7; z += 0.05) {
-        const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.3 && z > 0;
-        if (z > 0 && unobserved(x, y)) continue;  // never observed: not in the tree
-        tree->updateNode(x, y, z, z < 0.0 || block, false);
-      }
-    }
-  }
+  auto tree = voxelMap(6.0, 2.0, [&](double x, double y, double z) -> std::optional<bool> {
+    const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.3 && z > 0;
+    if (z > 0 && unobserved(x, y)) return std::nullopt;  // never observed: not in the tree
+    return z < 0.0 || block;
+  });
   tree->updateInnerOccupancy();
   const OctreePathValidator shipped(tree, ValidatorParams{});
   ASSERT_EQ(shipped.params().unknown, UnknownSpace::kBlindRegion) << "the shipped default";
@@ -231,16 +238,11 @@ TEST(OmplPathRepairer, DetoursFollowTheValidatorsUnknownPolicy) {
 // A span whose goal lies in unobserved space: the path goes on to the next point the map proves
 // safe; when no later point is safe it ends at the free point nearest to the final one.
 TEST(OmplPathRepairer, AGoalInUnobservedSpaceIsPassedByOrEndsThePathAtTheNearestObservedPoint) {
-  auto tree = std::make_shared<octomap::OcTree>(0.05);
-  for (double x = 0.025; x < 7.0; x += 0.05) {
-    for (double y = -2.0; y < 2.0; y += 0.05) {
-      for (double z = -0.025; z < 1.7; z += 0.05) {
-        const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.3 && z > 0;
-        if (z > 0 && x > 4.6 && x < 5.6 && std::fabs(y) < 0.6) continue;  // never observed
-        tree->updateNode(x, y, z, z < 0.0 || block, false);
-      }
-    }
-  }
+  auto tree = voxelMap(7.0, 2.0, [](double x, double y, double z) -> std::optional<bool> {
+    const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.3 && z > 0;
+    if (z > 0 && x > 4.6 && x < 5.6 && std::fabs(y) < 0.6) return std::nullopt;  // never observed
+    return z < 0.0 || block;
+  });
   tree->updateInnerOccupancy();
   const OctreePathValidator validator(tree, ValidatorParams{});
   const auto observed = validator.withUnknown(UnknownSpace::kOccupied);
@@ -273,17 +275,12 @@ TEST(OmplPathRepairer, AGoalInUnobservedSpaceIsPassedByOrEndsThePathAtTheNearest
 // where only that fits (a gap wider than the robot but narrower than robot plus clearance).
 TEST(OmplPathRepairer, DetoursKeepAClearanceWhereThereIsRoom) {
   auto world = [](double gap) {
-    auto tree = std::make_shared<octomap::OcTree>(0.05);
-    for (double x = 0.025; x < 6.0; x += 0.05) {
-      for (double y = -2.0; y < 2.0; y += 0.05) {
-        for (double z = -0.025; z < 1.7; z += 0.05) {
-          // A block ahead; with a gap, walls close everything but a gap of that width at y = 1.
-          const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.5;
-          const bool wall = gap > 0 && x > 2.8 && x < 3.2 && std::fabs(y - 1.0) > gap / 2 && y > 0.5;
-          tree->updateNode(x, y, z, z < 0.0 || ((block || wall) && z > 0), false);
-        }
-      }
-    }
+    auto tree = voxelMap(6.0, 2.0, [gap](double x, double y, double z) {
+      // A block ahead; with a gap, walls close everything but a gap of that width at y = 1.
+      const bool block = x > 2.6 && x < 3.4 && std::fabs(y) < 0.5;
+      const bool wall = gap > 0 && x > 2.8 && x < 3.2 && std::fabs(y - 1.0) > gap / 2 && y > 0.5;
+      return z < 0.0 || ((block || wall) && z > 0);
+    });
     tree->updateInnerOccupancy();
     return tree;
   };
@@ -321,15 +318,10 @@ TEST(OmplPathRepairer, DetoursKeepAClearanceWhereThereIsRoom) {
 }
 
 TEST(OmplPathRepairer, BlockedFinalWaypointMovesToNearbyFreeSpaceOrFailsByPolicy) {
-  auto tree = std::make_shared<octomap::OcTree>(0.05);
-  for (double x = 0.025; x < 4.0; x += 0.05) {
-    for (double y = -1.5; y < 1.5; y += 0.05) {
-      for (double z = -0.025; z < 1.7; z += 0.05) {
-        const bool wall = x > 3.0 && z > 0;  // the LLM's waypoint hugs this wall
-        tree->updateNode(x, y, z, z < 0.0 || wall, false);
-      }
-    }
-  }
+  auto tree = voxelMap(4.0, 1.5, [](double x, double, double z) {
+    const bool wall = x > 3.0 && z > 0;  // the LLM's waypoint hugs this wall
+    return z < 0.0 || wall;
+  });
   const OctreePathValidator validator(tree, ValidatorParams{});
   const Path3 path{{0.5, 0, 0}, {3.02, 0.3, 0}};
   const PathVerdict verdict = validator.validate(path);
@@ -604,12 +596,7 @@ class SlowStartValidator final : public PathValidator {
 // in all, against a 50 ms budget), and the detour after it is easy. Such a span is failed, never
 // repaired; with a budget that covers the slow checks the same span is repaired.
 TEST(OmplPathRepairer, TheTimeBudgetBoundsTheGoalSearchToo) {
-  auto tree = std::make_shared<octomap::OcTree>(0.05);
-  for (double x = 0.025; x < 4.0; x += 0.05) {
-    for (double y = -1.5; y < 1.5; y += 0.05) {
-      for (double z = -0.025; z < 1.7; z += 0.05) tree->updateNode(x, y, z, z < 0.0 || (x > 3.0 && z > 0), false);
-    }
-  }
+  auto tree = voxelMap(4.0, 1.5, [](double x, double, double z) { return z < 0.0 || (x > 3.0 && z > 0); });
   ValidatorParams vp;
   vp.unknown = UnknownSpace::kOccupied;
   const auto exact = std::make_shared<const OctreePathValidator>(tree, vp);
