@@ -233,6 +233,34 @@ std::shared_ptr<const sim::Scene> roomScene(const std::string& file, const std::
   return sim::Scene::load(file, config.scene_load);
 }
 
+// `name` in the temporary folder, emptied and made.
+std::filesystem::path freshFolder(const std::string& name) {
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / name;
+  std::filesystem::remove_all(path);
+  std::filesystem::create_directories(path);
+  return path;
+}
+
+// A mesh judge's context in roomScene's room holding `boxes` (written to ROOT/room.obj, ROOT the
+// fresh temporary folder `folder`), with the robot observed at the origin facing +x; with `capture`
+// the judge writes its cases to ROOT/cases.
+struct JudgedRoom {
+  JudgedRoom(const std::string& folder, const std::vector<std::string>& settings, const std::vector<Box>& boxes,
+             bool capture, const std::string& episode_id = "")
+      : root(freshFolder(folder)),
+        config(loadConfig("", settings)),
+        scene(roomScene((root / "room.obj").string(), boxes, config)),
+        judged(scene, config, capture ? (root / "cases").string() : "") {
+    judged.ctx.episode_id = episode_id;
+    pose = observeFromOrigin(judged.ctx, *scene, config);
+  }
+  std::filesystem::path root;
+  AonavConfig config;
+  std::shared_ptr<const sim::Scene> scene;
+  JudgedContext judged;
+  AgentPose pose;
+};
+
 std::string statusOf(const planning::PathVerdict& verdict) {
   const auto first = verdict.firstBlocked();
   return first ? planning::toString(verdict.segments[*first].status) : "free";
@@ -299,26 +327,21 @@ void expectSameViewpoint(const RegressionCase& c, const Observation& captured, c
 // at the path's first point) or from none, that floor is not blind. The other candidate runs
 // into a box and truly collides: the decision is captured.
 TEST(MeshJudge, ACapturedDecisionKeepsItsViewsSoRegressJudgesItFromWhereTheCamerasStood) {
-  namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / "aonav_capture_views_decision";
-  fs::remove_all(root);
-  fs::create_directories(root);
   // The level views alone (AO-Planner's sensors): the blind region this case is about is theirs.
-  const AonavConfig config =
-      loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128", "sim.floor_cameras=false"});
-  const auto scene = roomScene((root / "room.obj").string(), {{{1.6, -0.3, 0.0}, {2.0, 0.3, 0.8}}}, config);
-  JudgedContext judged(scene, config, (root / "cases").string());
-  MeshJudge& judge = judged.judge;
-  NavigationContext& ctx = judged.ctx;
-  ctx.episode_id = "views";
-  const AgentPose pose = observeFromOrigin(ctx, *scene, config);
+  JudgedRoom room("aonav_capture_views_decision",
+                  {"llm.high.provider=heuristic", "sim.view_size=128", "sim.floor_cameras=false"},
+                  {{{1.6, -0.3, 0.0}, {2.0, 0.3, 0.8}}}, true, "views");
+  const AonavConfig& config = room.config;
+  MeshJudge& judge = room.judged.judge;
+  NavigationContext& ctx = room.judged.ctx;
 
   StepProposal proposal;
   proposal.validator = executive::validatorParamsFor(config.validator, ctx.observation);
   const planning::OctreePathValidator validator(ctx.map.shared(), proposal.validator);
   const double angle = 40.0 * kPi / 180.0;
-  const std::vector<Path3> raws = {{pose.p_WB, pose.p_WB + 1.45 * Eigen::Vector3d(std::cos(angle), std::sin(angle), 0)},
-                                   {pose.p_WB, Eigen::Vector3d(2.5, 0.0, 0.0)}};
+  const Eigen::Vector3d foot = room.pose.p_WB;
+  const std::vector<Path3> raws = {{foot, foot + 1.45 * Eigen::Vector3d(std::cos(angle), std::sin(angle), 0)},
+                                   {foot, Eigen::Vector3d(2.5, 0.0, 0.0)}};
   for (size_t i = 0; i < raws.size(); ++i) {
     ProposalCandidate c;
     c.id = static_cast<int>(i) + 1;
@@ -333,13 +356,13 @@ TEST(MeshJudge, ACapturedDecisionKeepsItsViewsSoRegressJudgesItFromWhereTheCamer
   ctx.stats.decisions = 1;
   judge.onDecision(proposal, ctx);
   ASSERT_EQ(judge.judged().stats.captured_cases, 1);
-  const std::vector<std::string> cases = findCases({(root / "cases").string()});
+  const std::vector<std::string> cases = findCases({(room.root / "cases").string()});
   ASSERT_EQ(cases.size(), 1u);
   const RegressionCase captured = readCase(cases[0]);
   expectSameViewpoint(captured, ctx.observation, config);
 
   const auto replayed = replayedVerdicts(captured);
-  const auto blind = replayedVerdicts(withoutViews(cases[0], (root / "no_views").string()));
+  const auto blind = replayedVerdicts(withoutViews(cases[0], (room.root / "no_views").string()));
   for (const ProposalCandidate& c : proposal.candidates) {
     ASSERT_TRUE(replayed.count(c.id));
     EXPECT_EQ(replayed.at(c.id).first, statusOf(c.raw_verdict)) << "candidate " << c.id << ": replayed from the views";
@@ -358,17 +381,12 @@ TEST(MeshJudge, ACapturedDecisionKeepsItsViewsSoRegressJudgesItFromWhereTheCamer
 // guard's): from there the floor around the path's end is blind; from the path's own first point
 // (or from no viewpoint) it is unobserved space to refuse.
 TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhereReplaysTheSame) {
-  namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / "aonav_capture_views_action";
-  fs::remove_all(root);
-  fs::create_directories(root);
-  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
-  const auto scene = roomScene((root / "room.obj").string(), {{{0.3, -0.1, 0.0}, {0.5, 0.1, 0.3}}}, config);
-  JudgedContext judged(scene, config, (root / "cases").string());
-  MeshJudge& judge = judged.judge;
-  NavigationContext& ctx = judged.ctx;
-  ctx.episode_id = "views";
-  const AgentPose before = observeFromOrigin(ctx, *scene, config);
+  JudgedRoom room("aonav_capture_views_action", {"llm.high.provider=heuristic", "sim.view_size=128"},
+                  {{{0.3, -0.1, 0.0}, {0.5, 0.1, 0.3}}}, true, "views");
+  const AonavConfig& config = room.config;
+  MeshJudge& judge = room.judged.judge;
+  NavigationContext& ctx = room.judged.ctx;
+  const AgentPose before = room.pose;
   AgentPose after = before;
   after.p_WB.x() += config.control.forward_step;
   // The decision was taken at (-2, 0.2); its chosen path ends beside the robot.
@@ -387,7 +405,7 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   ASSERT_EQ(judge.judged().contact_positions.size(), 1u) << "where it happened, for the pictures' contact glyph";
   EXPECT_TRUE(judge.judged().contact_positions[0].isApprox(after.p_WB));
   ASSERT_EQ(judge.judged().stats.captured_cases, 1);
-  const std::vector<std::string> cases = findCases({(root / "cases").string()});
+  const std::vector<std::string> cases = findCases({(room.root / "cases").string()});
   ASSERT_EQ(cases.size(), 1u);
   const RegressionCase captured = readCase(cases[0]);
   expectSameViewpoint(captured, ctx.observation, config);
@@ -397,7 +415,7 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
   const planning::OctreePathValidator validator(ctx.map.shared(),
                                                 executive::validatorParamsFor(config.validator, ctx.observation));
   const auto replayed = replayedVerdicts(captured);
-  const auto blind = replayedVerdicts(withoutViews(cases[0], (root / "no_views").string()));
+  const auto blind = replayedVerdicts(withoutViews(cases[0], (room.root / "no_views").string()));
   for (const evaluation::CaseProposal& p : captured.proposals) {
     const planning::PathVerdict at_capture = validator.validate(p.points);
     ASSERT_TRUE(replayed.count(p.id));
@@ -422,18 +440,12 @@ TEST(MeshJudge, ACapturedCollisionKeepsTheViewsBeforeTheActionSoAPathFromElsewhe
 // hand on the open path, since the map gives them nowhere here: a collision with nothing within a
 // voxel (collision), no floor (unsupported), a judgement that threw (budget).
 TEST(MeshJudge, FalseAlarmsAreCountedUnderTheirReasonWithAPositiveControlForEach) {
-  namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / "aonav_false_alarms";
-  fs::remove_all(root);
-  fs::create_directories(root);
-  const AonavConfig config = loadConfig("", {"llm.high.provider=heuristic", "sim.view_size=128"});
+  JudgedRoom room("aonav_false_alarms", {"llm.high.provider=heuristic", "sim.view_size=128"},
+                  {{{1.5, 0.33, 0.0}, {2.5, 0.8, 0.8}}, {{1.0, -1.4, 0.0}, {1.2, -0.6, 2.4}}}, false);
+  const AonavConfig& config = room.config;
   ASSERT_DOUBLE_EQ(config.map.resolution, 0.05);
-  const auto scene = roomScene((root / "room.obj").string(),
-                               {{{1.5, 0.33, 0.0}, {2.5, 0.8, 0.8}}, {{1.0, -1.4, 0.0}, {1.2, -0.6, 2.4}}}, config);
-  JudgedContext judged(scene, config);
-  MeshJudge& judge = judged.judge;
-  NavigationContext& ctx = judged.ctx;
-  observeFromOrigin(ctx, *scene, config);
+  MeshJudge& judge = room.judged.judge;
+  NavigationContext& ctx = room.judged.ctx;
   StepProposal proposal;
   proposal.validator = executive::validatorParamsFor(config.validator, ctx.observation);
   const planning::OctreePathValidator validator(ctx.map.shared(), proposal.validator);
