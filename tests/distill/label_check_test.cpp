@@ -16,6 +16,7 @@
 #include "aonav/executive/config.hpp"
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/scene.hpp"
+#include "support/room_walls.hpp"
 
 namespace aonav::distill {
 namespace {
@@ -27,10 +28,7 @@ std::shared_ptr<const sim::Scene> roomWithBox() {
   sim::TriangleMesh mesh;
   mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, mesh.addObject({"floor", "", kGrey, {}}), kGrey);
   const std::uint16_t wall = mesh.addObject({"wall", "", kGrey, {}});
-  mesh.addBox({-3.1, -3.1, 0}, {-3, 3.1, 2.5}, wall, kGrey);
-  mesh.addBox({3, -3.1, 0}, {3.1, 3.1, 2.5}, wall, kGrey);
-  mesh.addBox({-3, -3.1, 0}, {3, -3, 2.5}, wall, kGrey);
-  mesh.addBox({-3, 3, 0}, {3, 3.1, 2.5}, wall, kGrey);
+  testing::addSixMetreRoomWalls(mesh, wall, kGrey);
   mesh.addBox({0.7, -0.3, 0}, {1.3, 0.3, 0.6}, mesh.addObject({"box", "", kGrey, {}}), kGrey);
   return std::make_shared<const sim::Scene>("room", std::move(mesh), sim::NavMeshParams{}, 1);
 }

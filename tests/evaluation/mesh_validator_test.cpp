@@ -13,6 +13,7 @@
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/episode_generator.hpp"
+#include "support/room_walls.hpp"
 
 namespace aonav::evaluation {
 namespace {
@@ -30,10 +31,7 @@ std::shared_ptr<const sim::Scene> roomWithBoxAndHole() {
   mesh.addBox({-3, 0.8, -0.1}, {-1.6, 1.6, 0}, floor, kGrey);
   mesh.addBox({-0.8, 0.8, -0.1}, {3, 1.6, 0}, floor, kGrey);
   const std::uint16_t wall = mesh.addObject({"wall", "", kGrey, {}});
-  mesh.addBox({-3.1, -3.1, 0}, {-3, 3.1, 2.5}, wall, kGrey);
-  mesh.addBox({3, -3.1, 0}, {3.1, 3.1, 2.5}, wall, kGrey);
-  mesh.addBox({-3, -3.1, 0}, {3, -3, 2.5}, wall, kGrey);
-  mesh.addBox({-3, 3, 0}, {3, 3.1, 2.5}, wall, kGrey);
+  testing::addSixMetreRoomWalls(mesh, wall, kGrey);
   mesh.addBox({0.7, -0.3, 0}, {1.3, 0.3, 0.6}, mesh.addObject({"box", "", kGrey, {}}), kGrey);
   return std::make_shared<const sim::Scene>("room", std::move(mesh), sim::NavMeshParams{}, 1);
 }
@@ -163,10 +161,7 @@ std::shared_ptr<const sim::Scene> roomWithTurnedObstacles(std::mt19937& rng) {
   const std::uint16_t floor = mesh.addObject({"floor", "", kGrey, {}});
   mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, floor, kGrey);
   const std::uint16_t wall = mesh.addObject({"wall", "", kGrey, {}});
-  mesh.addBox({-3.1, -3.1, 0}, {-3, 3.1, 2.5}, wall, kGrey);
-  mesh.addBox({3, -3.1, 0}, {3.1, 3.1, 2.5}, wall, kGrey);
-  mesh.addBox({-3, -3.1, 0}, {3, -3, 2.5}, wall, kGrey);
-  mesh.addBox({-3, 3, 0}, {3, 3.1, 2.5}, wall, kGrey);
+  testing::addSixMetreRoomWalls(mesh, wall, kGrey);
   // Every other room square to the grid: the evidence's boxes are axis-aligned, so only square faces
   // gain the full voxel (a turned face's box spans its voxel's width).
   const bool square = std::uniform_int_distribution<int>(0, 1)(rng) == 0;

@@ -13,6 +13,7 @@
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/sim/environment.hpp"
 #include "aonav/sim/scene.hpp"
+#include "support/scratch_folder.hpp"
 
 namespace aonav::evaluation {
 namespace {
@@ -20,9 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string freshDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("aonav_regression_" + name);
-  fs::remove_all(dir);
-  return dir.string();
+  return testing::freshTempPath("aonav_regression_" + name).string();
 }
 
 // A map of a floor only (observed free above it), and a scene mesh that may hold a box the map

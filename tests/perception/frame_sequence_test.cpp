@@ -9,6 +9,7 @@
 
 #include "aonav/common/errors.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
+#include "support/scratch_folder.hpp"
 #include "support/shared_data.hpp"
 
 namespace aonav::perception {
@@ -18,8 +19,7 @@ namespace fs = std::filesystem;
 
 // Writes a tiny sequence in the 3DMatch layout: a camera 2 m in front of a wall.
 fs::path writeSyntheticSequence(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("aonav_frames_" + name);
-  fs::remove_all(dir);
+  const fs::path dir = testing::freshTempPath("aonav_frames_" + name);
   fs::create_directories(dir / "seq-01");
   std::ofstream(dir / "camera-intrinsics.txt") << "20 0 15.5\n0 20 11.5\n0 0 1\n";
   for (int f = 0; f < 2; ++f) {

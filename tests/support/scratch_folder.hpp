@@ -11,6 +11,13 @@
 
 namespace aonav::testing {
 
+/// `name` in the system's temporary folder, removed first (with all below it) when it exists.
+inline std::filesystem::path freshTempPath(const std::string& name) {
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / name;
+  std::filesystem::remove_all(path);
+  return path;
+}
+
 /// A fixture with a fresh folder per test (`folder_`, named after `prefix`, the pid and the test),
 /// removed afterwards.
 class ScratchFolderTest : public ::testing::Test {
