@@ -290,12 +290,17 @@ TruthOfForward judgeForward(const sim::MeshCollisionOracle& oracle, const sim::O
   return truth;
 }
 
+// Of the actions of a kind the plans hold, how many the guard proved.
+struct ProvenShare {
+  size_t planned = 0;
+  size_t proven = 0;
+  double share() const { return planned ? static_cast<double>(proven) / static_cast<double>(planned) : 0.0; }
+};
+
 struct Counts {
   int paths = 0;
-  size_t planned_actions = 0;
-  size_t proven_actions = 0;
-  size_t planned_forwards = 0;
-  size_t proven_forwards = 0;
+  ProvenShare actions;   // every action
+  ProvenShare forwards;  // the FORWARDs among them
   int plans_cut = 0;                 // plans the guard did not prove whole
   std::map<std::string, int> stops;  // the status of the action the guard stopped at
   int unguarded_unsafe_forwards =
@@ -336,8 +341,8 @@ Counts runHazard(Hazard hazard, bool floor_cameras = true) {
       const control::ControlPlan plan = controller.plan(path, start);
       const planning::GuardResult guarded = guard.guard(start, plan.actions);
       ++c.paths;
-      c.planned_actions += plan.actions.size();
-      c.proven_actions += guarded.actions.size();
+      c.actions.planned += plan.actions.size();
+      c.actions.proven += guarded.actions.size();
       if (guarded.stop) {
         ++c.plans_cut;
         ++c.stops[planning::toString(guarded.stop->status)];
@@ -353,7 +358,7 @@ Counts runHazard(Hazard hazard, bool floor_cameras = true) {
       for (const Action action : plan.actions) {
         const AgentPose next = control::applyAction(pose, action, config.control);
         if (action == Action::kForward) {
-          ++c.planned_forwards;
+          ++c.forwards.planned;
           const TruthOfForward judged =
               judgeForward(oracle, truth, floor_band, pose.p_WB, next.p_WB);
           if (judged.unsafe()) {
@@ -373,7 +378,7 @@ Counts runHazard(Hazard hazard, bool floor_cameras = true) {
             << "the guard proved the pose the robot reaches";
         EXPECT_NEAR(next.yaw, guarded.poses[a].yaw, 1e-9);
         if (guarded.actions[a] == Action::kForward) {
-          ++c.proven_forwards;
+          ++c.forwards.proven;
           c.closest_proven =
               std::min(c.closest_proven, approach(pose.p_WB.head<2>(), next.p_WB.head<2>(), v, truth.radius));
           const TruthOfForward judged =
@@ -396,13 +401,11 @@ Counts runHazard(Hazard hazard, bool floor_cameras = true) {
 }
 
 void report(const char* scene, const Counts& c, double seconds) {
-  const double share =
-      c.planned_actions ? static_cast<double>(c.proven_actions) / c.planned_actions : 0.0;
   std::printf(
       "[%s] %d paths, %zu planned actions (%zu FORWARD), %zu proven (%zu FORWARD, %.1f %%), %d "
       "plans cut",
-      scene, c.paths, c.planned_actions, c.planned_forwards, c.proven_actions, c.proven_forwards,
-      100.0 * share, c.plans_cut);
+      scene, c.paths, c.actions.planned, c.forwards.planned, c.actions.proven, c.forwards.proven,
+      100.0 * c.actions.share(), c.plans_cut);
   for (const auto& [status, n] : c.stops) std::printf(" %s=%d", status.c_str(), n);
   std::printf(
       "\n[%s] unguarded: %d FORWARDs truly unsafe (%d touch the mesh, %d lose floor support) in %d "
@@ -414,9 +417,9 @@ void report(const char* scene, const Counts& c, double seconds) {
     std::printf("[%s] GUARDED CONTACT: %s\n", scene, c.guarded_failures[i].c_str());
   if (c.guarded_failures.size() > 5) std::printf("[%s] ... %zu in all\n", scene, c.guarded_failures.size());
   ::testing::Test::RecordProperty("paths", c.paths);
-  ::testing::Test::RecordProperty("planned_actions", static_cast<int>(c.planned_actions));
-  ::testing::Test::RecordProperty("proven_actions", static_cast<int>(c.proven_actions));
-  ::testing::Test::RecordProperty("proven_forwards", static_cast<int>(c.proven_forwards));
+  ::testing::Test::RecordProperty("planned_actions", static_cast<int>(c.actions.planned));
+  ::testing::Test::RecordProperty("proven_actions", static_cast<int>(c.actions.proven));
+  ::testing::Test::RecordProperty("proven_forwards", static_cast<int>(c.forwards.proven));
   ::testing::Test::RecordProperty("unguarded_unsafe_forwards", c.unguarded_unsafe_forwards);
   ::testing::Test::RecordProperty("unguarded_touching_forwards", c.unguarded_touching);
   ::testing::Test::RecordProperty("unguarded_unsupported_forwards", c.unguarded_unsupported);
@@ -430,8 +433,8 @@ void expectSafeAndUseful(const Counts& c) {
   EXPECT_GT(c.unguarded_unsafe_forwards, 0)
       << "no raw plan truly touches or leaves the floor: the test proves nothing";
   // The guard cannot pass by refusing everything.
-  EXPECT_GT(static_cast<double>(c.proven_actions), 0.2 * static_cast<double>(c.planned_actions))
-      << c.proven_actions << " of " << c.planned_actions << " planned actions proven";
+  EXPECT_GT(static_cast<double>(c.actions.proven), 0.2 * static_cast<double>(c.actions.planned))
+      << c.actions.proven << " of " << c.actions.planned << " planned actions proven";
   EXPECT_EQ(c.guarded_unsafe_forwards, 0)
       << (c.guarded_failures.empty() ? "" : c.guarded_failures.front());
 }
