@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "octree_key_walk.hpp"
 
 namespace aonav::planning::internal {
 
@@ -38,26 +37,21 @@ std::optional<FloorHeight::FloorSpan> FloorHeight::floorSpan(const Eigen::Vector
   for (const auto& [k, v] : span_cache_) {
     if (k.x == foot[0] && k.y == foot[1] && k.z == p.z()) return v;
   }
-  // The 3 x 3 columns around the foot over the band and one voxel above it, in one walk of the
-  // octree (pruned leaves whole): 0 unobserved, 1 free, 2 occupied.
+  // The 3 x 3 columns around the foot over the band and one voxel above it (the voxel states, read
+  // once per brick): 0 unobserved, 1 free, 2 occupied.
   const unsigned kz_count = hi[2] - lo[2] + 2u;
   octomap::OcTreeKey top = hi;
   top[2] = static_cast<octomap::key_type>(hi[2] + 1u);
   span_cells_.assign(9u * kz_count, 0);
   auto cell = [&](unsigned i, unsigned j, unsigned k) -> std::uint8_t& { return span_cells_[(i * 3u + j) * kz_count + k]; };
-  walkKeyBox(map_, lo, top, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
-    if (leaf == nullptr) return false;
-    const std::uint8_t state = map_.isNodeOccupied(leaf) ? 2 : 1;
-    for (unsigned kx = a[0]; kx <= b[0]; ++kx) {
-      for (unsigned ky = a[1]; ky <= b[1]; ++ky) {
-        for (unsigned kz = a[2]; kz <= b[2]; ++kz) {
-          const unsigned i = kx - lo[0], j = ky - lo[1], k = kz - lo[2];
-          if (i < 3 && j < 3 && k < kz_count) cell(i, j, k) = state;
-        }
-      }
+  voxels_.cover(lo, top);
+  const unsigned ni = std::min(3u, static_cast<unsigned>(top[0] - lo[0]) + 1u);
+  const unsigned nj = std::min(3u, static_cast<unsigned>(top[1] - lo[1]) + 1u);
+  for (unsigned i = 0; i < ni; ++i) {
+    for (unsigned j = 0; j < nj; ++j) {
+      for (unsigned k = 0; k < kz_count; ++k) cell(i, j, k) = stateOf(voxels_.at(lo[0] + i, lo[1] + j, lo[2] + k));
     }
-    return false;
-  });
+  }
   const unsigned fi = foot[0] - lo[0];
   const unsigned fj = foot[1] - lo[1];
   bool foot_has_floor = false;

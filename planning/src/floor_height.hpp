@@ -10,6 +10,7 @@
 #include <octomap/OcTree.h>
 
 #include "aonav/planning/path_validator.hpp"
+#include "voxel_states.hpp"
 
 namespace aonav::planning::internal {
 
@@ -24,8 +25,8 @@ struct FootRange {
 // per check, not thread-safe.
 class FloorHeight {
  public:
-  FloorHeight(const octomap::OcTree& map, const ValidatorParams& params)
-      : map_(map), params_(params), res_(map.getResolution()) {}
+  FloorHeight(const octomap::OcTree& map, const VoxelStates& states, const ValidatorParams& params)
+      : map_(map), params_(params), res_(map.getResolution()), voxels_(states) {}
 
   // The foot's height standing on the observed floor: p.z when it lies within the floor's span
   // (see floorSpan), else the nearest height of the span; nullopt without observed floor.
@@ -66,6 +67,7 @@ class FloorHeight {
   double res_;
   mutable std::vector<std::pair<SpanKey, std::optional<FloorSpan>>> span_cache_;
   mutable std::vector<std::uint8_t> span_cells_;
+  mutable VoxelBox voxels_;
 };
 
 }  // namespace aonav::planning::internal

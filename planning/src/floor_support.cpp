@@ -4,8 +4,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "octree_key_walk.hpp"
-
 namespace aonav::planning::internal {
 
 Floor FloorSupport::at(const Eigen::Vector3d& p) const {
@@ -47,37 +45,40 @@ Floor FloorSupport::at(const Eigen::Vector3d& p) const {
     if (dz - half > band) continue;
     box.z_band[k] = dz + half <= band + 1e-9 ? 2 : 1;
   }
-  walkKeyBox(map_, box.lo, box.hi, [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& lo,
-                                       const octomap::OcTreeKey& hi) {
-    if (leaf != nullptr && !map_.isNodeOccupied(leaf)) return false;  // observed free: no floor
-    for (unsigned kx = lo[0]; kx <= hi[0]; ++kx) {
-      const unsigned i = kx - box.lo[0];
-      for (unsigned ky = lo[1]; ky <= hi[1]; ++ky) {
-        const unsigned j = ky - box.lo[1];
-        std::uint8_t& column = box.column[i * ny + j];
-        if (column != 1) continue;  // not asked about, or floor already found
-        for (unsigned kz = lo[2]; kz <= hi[2] && column == 1; ++kz) {
-          const unsigned k = kz - box.lo[2];
-          const int height = box.z_band[k];
-          if (height == 0) continue;
-          if (leaf != nullptr) {
-            // Occupied floor wholly inside the band, unless it hangs over observed free space: a
-            // sliver of a wall's face at a pit's rim, seen by rays that went on below it.
-            if (height == 2 && !overObservedFreeSpace(kx, ky, kz)) column = 2;
-            continue;
-          }
-          if (unknown_.forbidsUnknown(floorVoxelCentre(i, j, k))) {
-            box.forbidden[i * ny + j] = 1;
-          } else if (height == 2) {
-            // Unobserved floor the policy lets the robot assume (under blind_region: in the blind
-            // region, also below a mouth seen through: a step down and a stairwell look alike there).
-            column = 2;
-          }
+  // Every voxel of the box, as the voxel states hold it; the stacks under the box's floor voxels
+  // (overObservedFreeSpace) reach deepest + 2 voxels below it.
+  const unsigned deepest = static_cast<unsigned>(std::ceil(params_.floor_band / res_)) + 1u;
+  octomap::OcTreeKey cover_lo = box.lo;
+  cover_lo[2] = static_cast<octomap::key_type>(box.lo[2] >= deepest + 2u ? box.lo[2] - deepest - 2u : 0u);
+  voxels_.cover(cover_lo, box.hi);
+  for (unsigned kx = box.lo[0]; kx <= box.hi[0]; ++kx) {
+    const unsigned i = kx - box.lo[0];
+    for (unsigned ky = box.lo[1]; ky <= box.hi[1]; ++ky) {
+      const unsigned j = ky - box.lo[1];
+      std::uint8_t& column = box.column[i * ny + j];
+      if (column != 1) continue;  // not asked about
+      for (unsigned kz = box.lo[2]; kz <= box.hi[2] && column == 1; ++kz) {
+        const VoxelState state = stateOf(voxels_.at(kx, ky, kz));
+        if (state == kVoxelFree) continue;  // observed free: no floor
+        const unsigned k = kz - box.lo[2];
+        const int height = box.z_band[k];
+        if (height == 0) continue;
+        if (state == kVoxelOccupied) {
+          // Occupied floor wholly inside the band, unless it hangs over observed free space: a
+          // sliver of a wall's face at a pit's rim, seen by rays that went on below it.
+          if (height == 2 && !overObservedFreeSpace(kx, ky, kz)) column = 2;
+          continue;
+        }
+        if (unknown_.forbidsUnknown(floorVoxelCentre(i, j, k))) {
+          box.forbidden[i * ny + j] = 1;
+        } else if (height == 2) {
+          // Unobserved floor the policy lets the robot assume (under blind_region: in the blind
+          // region, also below a mouth seen through: a step down and a stairwell look alike there).
+          column = 2;
         }
       }
     }
-    return false;
-  });
+  }
   bool unknown = false;
   for (size_t c = 0; c < box.column.size(); ++c) {
     if (box.column[c] != 1) continue;
@@ -93,16 +94,12 @@ Floor FloorSupport::at(const Eigen::Vector3d& p) const {
 // can leave a ray's rounding free right under its hits. A stack deeper than the band counts.
 bool FloorSupport::overObservedFreeSpace(unsigned kx, unsigned ky, unsigned kz) const {
   const unsigned deepest = static_cast<unsigned>(std::ceil(params_.floor_band / res_)) + 1u;
-  auto node_at = [&](unsigned z) {
-    return map_.search(octomap::OcTreeKey(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky),
-                                          static_cast<octomap::key_type>(z)));
-  };
+  auto state_at = [&](unsigned z) { return stateOf(voxels_.at(kx, ky, z)); };
   for (unsigned z = kz, steps = 0; z >= 2 && steps <= deepest; --z, ++steps) {
-    const octomap::OcTreeNode* below = node_at(z - 1);
-    if (below == nullptr) return false;  // unobserved under it: a floor seen from above
-    if (map_.isNodeOccupied(below)) continue;
-    const octomap::OcTreeNode* further = node_at(z - 2);
-    return further != nullptr && !map_.isNodeOccupied(further);
+    const VoxelState below = state_at(z - 1);
+    if (below == kVoxelUnknown) return false;  // unobserved under it: a floor seen from above
+    if (below == kVoxelOccupied) continue;
+    return state_at(z - 2) == kVoxelFree;
   }
   return false;
 }

@@ -11,6 +11,7 @@
 
 #include "aonav/planning/path_validator.hpp"
 #include "unknown_space.hpp"
+#include "voxel_states.hpp"
 
 namespace aonav::planning::internal {
 
@@ -22,8 +23,9 @@ enum class Floor { kSupported, kUnknown, kGap };
 // check, not thread-safe.
 class FloorSupport {
  public:
-  FloorSupport(const octomap::OcTree& map, const ValidatorParams& params, const UnknownSpacePolicy& unknown)
-      : map_(map), params_(params), unknown_(unknown), res_(map.getResolution()) {}
+  FloorSupport(const octomap::OcTree& map, const VoxelStates& states, const ValidatorParams& params,
+               const UnknownSpacePolicy& unknown)
+      : map_(map), params_(params), unknown_(unknown), res_(map.getResolution()), voxels_(states) {}
 
   // The floor under the robot's footprint at foot point p, Habitat's rule: the centre keeps at least
   // robot.radius from any floor gap or forbidden unobserved floor. Every voxel column whose square
@@ -33,7 +35,7 @@ class FloorSupport {
   // policy allows. A column with neither is a gap, unless an unobserved
   // voxel touching the band that the policy forbids is in it (then kUnknown). Any gap makes the
   // answer kGap, else any forbidden column kUnknown, else kSupported; the order the voxels are
-  // looked at does not matter. The octree is walked once over the key box, pruned leaves whole.
+  // looked at does not matter. The voxel states are read over the key box (and the stacks under it).
   Floor at(const Eigen::Vector3d& p) const;
 
   // Walks the floor from a to b at most every robot.radius / 2: the first t at which it fails
@@ -65,6 +67,7 @@ class FloorSupport {
   const UnknownSpacePolicy& unknown_;
   double res_;
   mutable FloorBox box_;
+  mutable VoxelBox voxels_;  // over box_ and the stacks under it (overObservedFreeSpace)
 };
 
 }  // namespace aonav::planning::internal

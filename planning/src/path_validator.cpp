@@ -18,6 +18,7 @@
 #include "map_bounds.hpp"
 #include "swept_volume.hpp"
 #include "unknown_space.hpp"
+#include "voxel_states.hpp"
 
 namespace aonav::planning {
 
@@ -32,12 +33,20 @@ std::optional<size_t> PathVerdict::firstBlocked() const {
 
 struct OctreePathValidator::Shared {
   Shared(std::shared_ptr<const octomap::OcTree> map_in, std::shared_ptr<const SubVoxelEvidence> evidence_in)
-      : map(std::move(map_in)), evidence(std::move(evidence_in)), fcl_tree(internal::makeFclTree(map)), bounds(*map) {}
+      : map(std::move(map_in)),
+        evidence(std::move(evidence_in)),
+        fcl_tree(internal::makeFclTree(map)),
+        bounds(*map),
+        // FCL's own "occupied": a piece near none of these voxels is free of what FCL reports.
+        states(*map, [tree = fcl_tree.get()](const octomap::OcTreeNode* leaf) {
+          return tree->isNodeOccupied(leaf);
+        }) {}
 
   std::shared_ptr<const octomap::OcTree> map;
   std::shared_ptr<const SubVoxelEvidence> evidence;  // null: every occupied voxel counts whole
   std::shared_ptr<fcl::OcTreed> fcl_tree;
   internal::MapBounds bounds;
+  internal::VoxelStates states;  // filled as checks need them, shared by every validator of the map
   mutable std::atomic<size_t> collide_calls{0};
 };
 
@@ -50,12 +59,12 @@ constexpr double kMaxSegmentRise = 10.0;
 // The checks of one call: the shared map with one set of parameters. Their scratch and caches live
 // as long as the call.
 struct Checks {
-  Checks(const octomap::OcTree& map, const fcl::OcTreed& fcl_tree, std::atomic<size_t>& calls,
-         const ValidatorParams& params, const SubVoxelEvidence* evidence)
-      : unknown(map, params),
-        floor_height(map, params),
-        floor_support(map, params, unknown),
-        volume(map, fcl_tree, calls, params, evidence, unknown, floor_height) {}
+  Checks(const octomap::OcTree& map, const internal::VoxelStates& states, const fcl::OcTreed& fcl_tree,
+         std::atomic<size_t>& calls, const ValidatorParams& params, const SubVoxelEvidence* evidence)
+      : unknown(map, states, params),
+        floor_height(map, states, params),
+        floor_support(map, states, params, unknown),
+        volume(map, states, fcl_tree, calls, params, evidence, unknown, floor_height) {}
 
   const internal::UnknownSpacePolicy unknown;
   const internal::FloorHeight floor_height;
@@ -91,19 +100,20 @@ std::unique_ptr<PathValidator> OctreePathValidator::withParams(const ValidatorPa
 size_t OctreePathValidator::collideCalls() const { return shared_->collide_calls.load(); }
 
 bool OctreePathValidator::voxelIsBlind(const Eigen::Vector3d& c) const {
-  return internal::UnknownSpacePolicy(*shared_->map, params_).voxelIsBlind(c);
+  return internal::UnknownSpacePolicy(*shared_->map, shared_->states, params_).voxelIsBlind(c);
 }
 
 bool OctreePathValidator::isPointFree(const Eigen::Vector3d& p) const {
   shared_->bounds.requireCheckable(p, "point");
-  const Checks checks(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
+  const Checks checks(*shared_->map, shared_->states, *shared_->fcl_tree, shared_->collide_calls, params_,
+                      shared_->evidence.get());
   if (checks.volume.blocked(p, p, nullptr)) return false;
   return checks.floor_support.at(p) == Floor::kSupported;
 }
 
 std::optional<double> OctreePathValidator::floorHeight(const Eigen::Vector3d& p) const {
   shared_->bounds.requireCheckable(p, "point");
-  return internal::FloorHeight(*shared_->map, params_).top(p);
+  return internal::FloorHeight(*shared_->map, shared_->states, params_).top(p);
 }
 
 SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
@@ -116,7 +126,8 @@ SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
     verdict.first_hit = a;
     return verdict;
   }
-  const Checks checks(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
+  const Checks checks(*shared_->map, shared_->states, *shared_->fcl_tree, shared_->collide_calls, params_,
+                      shared_->evidence.get());
   SegmentStatus volume = SegmentStatus::kFree;
   const bool blocked = checks.volume.blocked(a, b, &volume);
   const auto floor = checks.floor_support.firstFailure(a, b);
@@ -139,7 +150,8 @@ bool OctreePathValidator::isSegmentFree(const Eigen::Vector3d& a, const Eigen::V
   shared_->bounds.requireCheckable(a, "segment start");
   shared_->bounds.requireCheckable(b, "segment end");
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return false;
-  const Checks checks(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
+  const Checks checks(*shared_->map, shared_->states, *shared_->fcl_tree, shared_->collide_calls, params_,
+                      shared_->evidence.get());
   return !checks.volume.blocked(a, b, nullptr) && !checks.floor_support.firstFailure(a, b);
 }
 
@@ -147,7 +159,8 @@ double OctreePathValidator::freeFraction(const Eigen::Vector3d& a, const Eigen::
   shared_->bounds.requireCheckable(a, "segment start");
   shared_->bounds.requireCheckable(b, "segment end");
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return 0.0;
-  const Checks checks(*shared_->map, *shared_->fcl_tree, shared_->collide_calls, params_, shared_->evidence.get());
+  const Checks checks(*shared_->map, shared_->states, *shared_->fcl_tree, shared_->collide_calls, params_,
+                      shared_->evidence.get());
   double t = checks.volume.freeFraction(a, b);
   if (const auto floor = checks.floor_support.firstFailure(a, b)) {
     // The floor's first failure is located within the tolerance past its last supported point

@@ -97,8 +97,11 @@ bool SweptVolume::pieceCollides(const SweepPiece& piece) const {
 }
 
 // A vertical cylinder swept along a straight horizontal segment is a box plus a cylinder at each end.
+// FCL is asked only when a voxel it reads as occupied lies near the piece: every contact it reports
+// is with such a voxel's box, so without one it would find none.
 bool SweptVolume::pieceTouchesOccupiedVoxel(const SweepPiece& piece) const {
   const double radius = params_.robot.checkedRadius() + kContactMargin;
+  if (!occupiedVoxelNear(piece, radius)) return false;
   const double h = piece.z_hi - piece.z_lo;
   const double zc = 0.5 * (piece.z_lo + piece.z_hi);
   const fcl::Cylinderd cylinder(radius, h);
@@ -115,6 +118,48 @@ bool SweptVolume::pieceTouchesOccupiedVoxel(const SweepPiece& piece) const {
   X.linear() = Eigen::AngleAxisd(std::atan2(d.y(), d.x()), Eigen::Vector3d::UnitZ()).matrix();
   X.translation() = Eigen::Vector3d(mid.x(), mid.y(), zc);
   return collides(fcl_tree_, box, X, calls_);
+}
+
+// How far (m) beyond the piece's volume a voxel FCL reads as occupied still sends the piece to FCL:
+// far more than FCL's narrow-phase tolerances (GJK's 1e-6), so a voxel further off can never be
+// one FCL reports a contact with.
+constexpr double kFclSkin = 0.01;
+
+// Whether a voxel marked as FCL-occupied has its box within kFclSkin of the rectangle around the
+// piece's stadium (the segment a -> b grown by `radius`: its box and end cylinders lie inside it),
+// over [z_lo, z_hi]. A voxel's square is tested against the rectangle on the rectangle's own axes
+// (the key box is the world axes' test).
+bool SweptVolume::occupiedVoxelNear(const SweepPiece& piece, double radius) const {
+  const Eigen::Vector2d d = piece.b - piece.a;
+  const double length = d.norm();
+  const Eigen::Vector2d u = length < 1e-9 ? Eigen::Vector2d(1.0, 0.0) : Eigen::Vector2d(d / length);
+  const Eigen::Vector2d mid = 0.5 * (piece.a + piece.b);
+  const double half_length = 0.5 * length + radius + kFclSkin;
+  const double half_width = radius + kFclSkin;
+  const double ex = std::fabs(u.x()) * half_length + std::fabs(u.y()) * half_width;
+  const double ey = std::fabs(u.y()) * half_length + std::fabs(u.x()) * half_width;
+  octomap::OcTreeKey lo;
+  octomap::OcTreeKey hi;
+  if (!map_.coordToKeyChecked(mid.x() - ex, mid.y() - ey, piece.z_lo - kFclSkin, lo) ||
+      !map_.coordToKeyChecked(mid.x() + ex, mid.y() + ey, piece.z_hi + kFclSkin, hi)) {
+    return true;  // FCL decides
+  }
+  voxels_.cover(lo, hi);
+  const double reach = 0.5 * res_ * (std::fabs(u.x()) + std::fabs(u.y()));  // a voxel square's half-projection
+  for (unsigned kx = lo[0]; kx <= hi[0]; ++kx) {
+    const double dx = map_.keyToCoord(static_cast<octomap::key_type>(kx)) - mid.x();
+    for (unsigned ky = lo[1]; ky <= hi[1]; ++ky) {
+      const double dy = map_.keyToCoord(static_cast<octomap::key_type>(ky)) - mid.y();
+      if (std::fabs(u.x() * dx + u.y() * dy) > half_length + reach ||
+          std::fabs(-u.y() * dx + u.x() * dy) > half_width + reach) {
+        continue;
+      }
+      for (unsigned kz = lo[2]; kz <= hi[2]; ++kz) {
+        if ((voxels_.at(kx, ky, kz) & kVoxelMarked) != 0) return true;
+      }
+    }
+  }
+  return false;
 }
 
 // Every occupied voxel the piece's bounding box reaches, each taken as its evidence box (or whole

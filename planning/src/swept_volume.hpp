@@ -14,19 +14,21 @@
 #include "floor_height.hpp"
 #include "sweep_piece.hpp"
 #include "unknown_space.hpp"
+#include "voxel_states.hpp"
 
 namespace aonav::planning::internal {
 
 // The volume the robot sweeps along a straight segment, standing on the observed floor, against the
 // octree: occupied voxels (FCL, then the sub-voxel evidence) and the unobserved space the policy
-// forbids.
+// forbids. `states` marks the voxels of the leaves FCL reads as occupied (the only ones it reports a
+// contact with). One instance per check, not thread-safe.
 class SweptVolume {
  public:
-  SweptVolume(const octomap::OcTree& map, const fcl::OcTreed& fcl_tree, std::atomic<size_t>& calls,
-              const ValidatorParams& params, const SubVoxelEvidence* evidence, const UnknownSpacePolicy& unknown,
-              const FloorHeight& floor)
+  SweptVolume(const octomap::OcTree& map, const VoxelStates& states, const fcl::OcTreed& fcl_tree,
+              std::atomic<size_t>& calls, const ValidatorParams& params, const SubVoxelEvidence* evidence,
+              const UnknownSpacePolicy& unknown, const FloorHeight& floor)
       : map_(map), fcl_tree_(fcl_tree), calls_(calls), params_(params), evidence_(evidence), unknown_(unknown),
-        floor_(floor), res_(map.getResolution()) {}
+        floor_(floor), res_(map.getResolution()), voxels_(states) {}
 
   // True when the sweep a -> b touches an occupied voxel (*status kCollision) or, else, enters
   // unobserved space the policy forbids (*status kUnknown). status may be null.
@@ -39,6 +41,7 @@ class SweptVolume {
   std::vector<SweepPiece> pieces(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
   bool pieceCollides(const SweepPiece& piece) const;
   bool pieceTouchesOccupiedVoxel(const SweepPiece& piece) const;
+  bool occupiedVoxelNear(const SweepPiece& piece, double radius) const;
   bool pieceTouchesEvidence(const SweepPiece& piece) const;
   bool partTouchesEvidence(const SweepPiece& part) const;
 
@@ -50,6 +53,7 @@ class SweptVolume {
   const UnknownSpacePolicy& unknown_;
   const FloorHeight& floor_;
   double res_;
+  mutable VoxelBox voxels_;
 };
 
 }  // namespace aonav::planning::internal

@@ -6,12 +6,12 @@
 #include <limits>
 
 #include "aonav/common/geometry.hpp"
-#include "octree_key_walk.hpp"
 
 namespace aonav::planning::internal {
 
-UnknownSpacePolicy::UnknownSpacePolicy(const octomap::OcTree& map, const ValidatorParams& params)
-    : map_(map), params_(params), res_(map.getResolution()) {
+UnknownSpacePolicy::UnknownSpacePolicy(const octomap::OcTree& map, const VoxelStates& states,
+                                       const ValidatorParams& params)
+    : map_(map), params_(params), res_(map.getResolution()), voxels_(states) {
   tan_half_vfov_ = std::tan(params.camera_vfov_deg * kPi / 360.0);
   if (params.camera_steepest_deg) {
     below_cone_ = *params.camera_steepest_deg >= 90.0 ? std::numeric_limits<double>::infinity()
@@ -76,9 +76,13 @@ bool UnknownSpacePolicy::pieceEntersForbidden(const SweepPiece& piece) const {
 }
 
 // True when a voxel of the part's sweep (the 2D segment a -> b grown by the checked radius, z in
-// [z_lo, z_hi]) is unobserved and forbidden. The octree is walked from the root, so observed
-// space pruned into large leaves is passed over whole, and so is every node whose columns miss the
-// sweep; only cubes the tree has no node for are looked at voxel by voxel.
+// [z_lo, z_hi]) is unobserved and forbidden. It is the answer of walking the octree from the root
+// over the part's key box (octree_key_walk.hpp), passing over every node whose columns miss the
+// sweep (rectTouchesSweep on the node's part of the box) and looking at the cubes the tree has no
+// node for voxel by voxel (unknownCubeForbidden), read from the voxel states instead: every
+// unobserved voxel of the box whose column touches the sweep and that the policy forbids counts
+// when the walk would have reached it (walkReaches), in any order, since the answer is whether one
+// exists. Observed voxels cost a byte each, whatever the tree's size.
 bool UnknownSpacePolicy::partEntersForbidden(const SweepPiece& part) const {
   UnknownQuery q{part.a, part.b, params_.robot.checkedRadius() + kContactMargin, {}, {}};
   const Eigen::Vector2d lo = part.a.cwiseMin(part.b).array() - q.radius;
@@ -90,14 +94,44 @@ bool UnknownSpacePolicy::partEntersForbidden(const SweepPiece& part) const {
   // An empty tree, or a root with no node below it, is looked at voxel by voxel as unobserved.
   const octomap::OcTreeNode* root = map_.getRoot();
   if (root == nullptr || !map_.nodeHasChildren(root)) return unknownCubeForbidden(q, q.lo, q.hi);
-  return walkKeyBox(
-      map_, q.lo, q.hi,
-      [&](const octomap::OcTreeKey& part_lo, const octomap::OcTreeKey& part_hi) {
-        return rectTouchesSweep(part_lo, part_hi, q);
-      },
-      [&](const octomap::OcTreeNode* leaf, const octomap::OcTreeKey& part_lo, const octomap::OcTreeKey& part_hi) {
-        return leaf == nullptr && unknownCubeForbidden(q, part_lo, part_hi);  // a leaf is observed
-      });
+  voxels_.cover(q.lo, q.hi);
+  for (unsigned kx = q.lo[0]; kx <= q.hi[0]; ++kx) {
+    for (unsigned ky = q.lo[1]; ky <= q.hi[1]; ++ky) {
+      const octomap::OcTreeKey column(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky), q.lo[2]);
+      bool column_tested = false;
+      for (unsigned kz = q.lo[2]; kz <= q.hi[2]; ++kz) {
+        const std::uint8_t voxel = voxels_.at(kx, ky, kz);
+        if (stateOf(voxel) != kVoxelUnknown) continue;
+        if (!column_tested) {
+          if (!rectTouchesSweep(column, column, q)) break;
+          column_tested = true;
+        }
+        const Eigen::Vector3d c(map_.keyToCoord(column[0]), map_.keyToCoord(column[1]),
+                                map_.keyToCoord(static_cast<octomap::key_type>(kz)));
+        if (forbidsUnknown(c) && walkReaches(q, kx, ky, decidingDepth(voxel))) return true;
+      }
+    }
+  }
+  return false;
+}
+
+// Whether the walk over q's box reaches the unobserved voxel in column (kx, ky) whose cube the tree
+// has no node for at `missing_depth`: every node on its way down, that missing child included,
+// has its part of the box touch the sweep (the walk's test, on the same key boxes).
+bool UnknownSpacePolicy::walkReaches(const UnknownQuery& q, unsigned kx, unsigned ky, unsigned missing_depth) const {
+  const unsigned tree_depth = map_.getTreeDepth();
+  for (unsigned depth = 1; depth <= missing_depth; ++depth) {
+    const unsigned span = 1u << (tree_depth - depth);
+    octomap::OcTreeKey lo = q.lo;
+    octomap::OcTreeKey hi = q.hi;
+    for (int axis = 0; axis < 2; ++axis) {
+      const unsigned origin = (axis == 0 ? kx : ky) & ~(span - 1u);
+      lo[axis] = static_cast<octomap::key_type>(std::max<unsigned>(origin, q.lo[axis]));
+      hi[axis] = static_cast<octomap::key_type>(std::min<unsigned>(origin + span - 1u, q.hi[axis]));
+    }
+    if (!rectTouchesSweep(lo, hi, q)) return false;
+  }
+  return true;
 }
 
 // Does the sweep's 2D footprint touch the voxel columns [lo, hi] (x and y keys)?

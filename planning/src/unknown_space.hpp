@@ -8,6 +8,7 @@
 
 #include "aonav/planning/path_validator.hpp"
 #include "sweep_piece.hpp"
+#include "voxel_states.hpp"
 
 namespace aonav::planning::internal {
 
@@ -15,7 +16,8 @@ namespace aonav::planning::internal {
 // region, BlindScope): which unobserved voxel it forbids, and whether a piece of a sweep enters one.
 class UnknownSpacePolicy {
  public:
-  UnknownSpacePolicy(const octomap::OcTree& map, const ValidatorParams& params);
+  // Reads unobserved voxels from `states` (of `map`); one instance per check, not thread-safe.
+  UnknownSpacePolicy(const octomap::OcTree& map, const VoxelStates& states, const ValidatorParams& params);
 
   // True when some part of the voxel with centre c lies outside every view's frustum.
   // above_only: only the part above the cameras counts (the level views' upper frustum edges).
@@ -52,10 +54,12 @@ class UnknownSpacePolicy {
   bool partEntersForbidden(const SweepPiece& part) const;
   bool rectTouchesSweep(const octomap::OcTreeKey& lo, const octomap::OcTreeKey& hi, const UnknownQuery& q) const;
   bool unknownCubeForbidden(const UnknownQuery& q, const octomap::OcTreeKey& lo, const octomap::OcTreeKey& hi) const;
+  bool walkReaches(const UnknownQuery& q, unsigned kx, unsigned ky, unsigned missing_depth) const;
 
   const octomap::OcTree& map_;
   const ValidatorParams& params_;
   double res_;
+  mutable VoxelBox voxels_;
   double tan_half_vfov_ = 1.0;
   std::optional<double> below_cone_;  // tan of the steepest depression any camera sees (+inf: 90 deg)
   std::optional<Eigen::Vector3d> camera_;
