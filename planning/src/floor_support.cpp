@@ -51,24 +51,29 @@ Floor FloorSupport::at(const Eigen::Vector3d& p) const {
   octomap::OcTreeKey cover_lo = box.lo;
   cover_lo[2] = static_cast<octomap::key_type>(box.lo[2] >= deepest + 2u ? box.lo[2] - deepest - 2u : 0u);
   voxels_.cover(cover_lo, box.hi);
+  // A column is asked about its observed floor first, which decides it without asking the policy
+  // about the unobserved voxels under it; only a column without observed floor looks at those
+  // (forbidden, or floor the policy lets the robot assume). A column left without floor and with no
+  // forbidden voxel is a gap: the answer then, whatever the other columns hold.
   for (unsigned kx = box.lo[0]; kx <= box.hi[0]; ++kx) {
     const unsigned i = kx - box.lo[0];
     for (unsigned ky = box.lo[1]; ky <= box.hi[1]; ++ky) {
       const unsigned j = ky - box.lo[1];
       std::uint8_t& column = box.column[i * ny + j];
       if (column != 1) continue;  // not asked about
+      for (unsigned kz = box.lo[2]; kz <= box.hi[2]; ++kz) {
+        // Occupied floor wholly inside the band, unless it hangs over observed free space: a
+        // sliver of a wall's face at a pit's rim, seen by rays that went on below it.
+        if (box.z_band[kz - box.lo[2]] == 2 && stateOf(voxels_.at(kx, ky, kz)) == kVoxelOccupied &&
+            !overObservedFreeSpace(kx, ky, kz)) {
+          column = 2;
+          break;
+        }
+      }
       for (unsigned kz = box.lo[2]; kz <= box.hi[2] && column == 1; ++kz) {
-        const VoxelState state = stateOf(voxels_.at(kx, ky, kz));
-        if (state == kVoxelFree) continue;  // observed free: no floor
         const unsigned k = kz - box.lo[2];
         const int height = box.z_band[k];
-        if (height == 0) continue;
-        if (state == kVoxelOccupied) {
-          // Occupied floor wholly inside the band, unless it hangs over observed free space: a
-          // sliver of a wall's face at a pit's rim, seen by rays that went on below it.
-          if (height == 2 && !overObservedFreeSpace(kx, ky, kz)) column = 2;
-          continue;
-        }
+        if (height == 0 || stateOf(voxels_.at(kx, ky, kz)) != kVoxelUnknown) continue;
         if (unknown_.forbidsUnknown(floorVoxelCentre(i, j, k))) {
           box.forbidden[i * ny + j] = 1;
         } else if (height == 2) {
@@ -77,6 +82,7 @@ Floor FloorSupport::at(const Eigen::Vector3d& p) const {
           column = 2;
         }
       }
+      if (column == 1 && box.forbidden[i * ny + j] == 0) return Floor::kGap;
     }
   }
   bool unknown = false;
