@@ -1,39 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
-// The names of planning's enums in parameters and answers: one table per enum serves both
-// directions, so a name parsed and a name printed cannot drift apart.
+// planning's enum names use common's tables (one implementation: aonav/common/enum_names.hpp).
 
-#include <cstddef>
-#include <string>
-
-#include "aonav/common/errors.hpp"
+#include "aonav/common/enum_names.hpp"
 
 namespace aonav::planning::internal {
 
-template <typename Enum>
-struct EnumName {
-  Enum value;
-  const char* name;
-};
-
-// The name of `value` in `names`; "invalid" for a value the table lacks.
-template <typename Enum, size_t N>
-const char* nameOf(const EnumName<Enum> (&names)[N], Enum value) {
-  for (const EnumName<Enum>& entry : names) {
-    if (entry.value == value) return entry.name;
-  }
-  return "invalid";
-}
-
-// The value `name` names in `names`; else throws InvalidArgument naming `field`, saying `expected`.
-template <typename Enum, size_t N>
-Enum parseName(const EnumName<Enum> (&names)[N], const std::string& name, const std::string& field,
-               const std::string& expected) {
-  for (const EnumName<Enum>& entry : names) {
-    if (name == entry.name) return entry.value;
-  }
-  throwInvalid(field, name, expected);
-}
+using aonav::EnumName;
+using aonav::nameOf;
+using aonav::parseName;
 
 }  // namespace aonav::planning::internal

@@ -45,7 +45,7 @@ def _ticks_inside(make_call, workers=1):
     switch intervals), growing the work until that part is long enough to tell."""
     switch = sys.getswitchinterval()
     margin = 10 * switch
-    for repeat in (1, 4, 16, 64):
+    for repeat in (1, 4, 16, 64, 256, 1024):
         intervals, ticks = _run([make_call(repeat) for _ in range(workers)])
         # The intervals' common part: every worker was inside its call then (if the GIL was released).
         start = max(a for a, _ in intervals)

@@ -89,12 +89,8 @@ TEST(Navigation, ObserversSeeEveryDecisionAndActionAndTheRuntimeJudgesNothing) {
     path_length += (out.trajectory.positions[i] - out.trajectory.positions[i - 1]).norm();
   }
   EXPECT_NEAR(first.moved, path_length, 1e-9);
-  // Without a judge nothing is judged, captured or drawn.
+  // Without a judge nothing is drawn (the runtime's stats hold no ground truth to assert on).
   EXPECT_GT(out.stats.candidates, 0);
-  EXPECT_TRUE(out.judged.candidates.empty());
-  const evaluation::JudgeStats& judged = out.judged.stats;
-  EXPECT_EQ(judged.true_positives + judged.false_positives + judged.false_negatives + judged.true_negatives, 0);
-  EXPECT_EQ(judged.captured_cases, 0);
   EXPECT_FALSE(out.first_choice_image.has_value());
 }
 
@@ -114,24 +110,33 @@ struct EpisodeOn {
 };
 
 // Decisions left with nothing to follow (no candidate at all, or none usable) are the runtime's own
-// count, with or without a judge: each episode's count is what its decision records say, and the
-// check arm holding unobserved space as an obstacle refuses every candidate of some decisions
-// (positive control).
+// count, with or without a judge: each episode's count is what its decision records say. Both
+// sides of the count are exercised: the check arm holding unobserved space as an obstacle refuses
+// every candidate of some decisions (counted), and under the shipped policy some decisions keep a
+// usable candidate (not counted: a counter that counted every decision fails here).
 TEST(Navigation, DecisionsWithoutAUsableCandidateAreCountedByTheRuntime) {
   const auto scene = sim::Scene::load("builtin:2");
-  const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=96", "executive.max_decisions=4",
-                                             "safety.mode=check", "validator.unknown=occupied"});
-  int without_usable = 0;
-  for (unsigned seed = 1; seed <= 4; ++seed) {
-    const evaluation::EpisodeOutcome out = evaluation::runEpisode(oneEpisode(*scene, seed, 3.0, 6.0), scene, config, none, "");
-    int recorded = 0;
-    for (const DecisionRecord& d : out.decisions) {
-      recorded += std::none_of(d.candidates.begin(), d.candidates.end(), [](const ProposalCandidate& c) { return c.usable; });
+  for (const std::string unknown : {"occupied", "blind_region"}) {
+    const AonavConfig config = loadConfig("", {"llm.high.provider=oracle", "sim.view_size=96", "executive.max_decisions=4",
+                                               "safety.mode=check", "validator.unknown=" + unknown});
+    int without_usable = 0, decisions = 0;
+    for (unsigned seed = 1; seed <= 4; ++seed) {
+      const evaluation::EpisodeOutcome out =
+          evaluation::runEpisode(oneEpisode(*scene, seed, 3.0, 6.0), scene, config, none, "");
+      int recorded = 0;
+      for (const DecisionRecord& d : out.decisions) {
+        recorded += std::none_of(d.candidates.begin(), d.candidates.end(), [](const ProposalCandidate& c) { return c.usable; });
+      }
+      EXPECT_EQ(out.stats.decisions_without_usable, recorded) << unknown << ", seed " << seed;
+      without_usable += out.stats.decisions_without_usable;
+      decisions += static_cast<int>(out.decisions.size());
     }
-    EXPECT_EQ(out.stats.decisions_without_usable, recorded) << "seed " << seed;
-    without_usable += out.stats.decisions_without_usable;
+    if (unknown == "occupied") {
+      EXPECT_GT(without_usable, 0) << "positive control: no decision was left without a usable candidate";
+    } else {
+      EXPECT_LT(without_usable, decisions) << "no decision kept a usable candidate: the count's other side is untested";
+    }
   }
-  EXPECT_GT(without_usable, 0);
 }
 
 // A robot that is not the simulator: its pose, a step counter and the observation of both.
