@@ -94,7 +94,9 @@ sim:
   # only the level views (false reproduces it); on a robot: a downward-looking depth camera.
   floor_cameras: true
   floor_camera_pitch_deg: 45.0  # in (0, 90]
-  floor_camera_size: 128        # px, square, same hfov as the level views; depth only
+  floor_camera_size: 128        # px, square, same hfov as the level views; depth only. 512 (AO-Planner's depth
+                                # size): unknown-space false alarms 5.4 -> 1.6 % on the safety-cost benchmark
+                                # (README), at about 1.75x the time per episode: opt-in
 affordance:
   segmenter: geometric       # geometric | semantic (simulator ground truth) | http
   url: http://127.0.0.1:8100/segment   # for http (protocol: llm/README.md)
