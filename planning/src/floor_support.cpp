@@ -85,12 +85,8 @@ Floor FloorSupport::at(const Eigen::Vector3d& p) const {
       if (column == 1 && box.forbidden[i * ny + j] == 0) return Floor::kGap;
     }
   }
-  bool unknown = false;
-  for (size_t c = 0; c < box.column.size(); ++c) {
-    if (box.column[c] != 1) continue;
-    if (box.forbidden[c] == 0) return Floor::kGap;
-    unknown = true;
-  }
+  // Every column still without floor holds a forbidden unobserved voxel (the others returned a gap).
+  const bool unknown = std::find(box.column.begin(), box.column.end(), std::uint8_t{1}) != box.column.end();
   return unknown ? Floor::kUnknown : Floor::kSupported;
 }
 
