@@ -107,7 +107,11 @@ double trueClearance(const sim::MeshCollisionOracle& oracle, sim::OracleRobot ro
 
 MeshJudge::MeshJudge(std::shared_ptr<const sim::Scene> scene, const executive::AonavConfig& config,
                      std::string capture_dir)
-    : scene_(std::move(scene)), config_(config), capture_dir_(std::move(capture_dir)) {}
+    // A capture at onAction writes the views before the action: they are rendered before it.
+    : executive::DecisionObserver(/*images_before_action=*/!capture_dir.empty()),
+      scene_(std::move(scene)),
+      config_(config),
+      capture_dir_(std::move(capture_dir)) {}
 
 // Writes one captured case; a case already there (a resumed episode) is kept as it is.
 void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const std::string& description,
@@ -125,7 +129,7 @@ void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const
   // The views the validator judged from: regress takes the blind region from where these cameras
   // stood (validatorParamsFor), not from each proposal's first point. At onDecision this is the
   // decision's observation; at onAction the one before the action (the FORWARD guard's).
-  spec.observation = ctx.observation;
+  spec.observation = ctx.observed();
   if (scene_ != nullptr) {
     const std::string id = scene_->id();
     spec.scene_reference = sim::parseBuiltinScene(id) ? id : fs::absolute(id).string();

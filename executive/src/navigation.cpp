@@ -63,9 +63,13 @@ StepResult NavigationContext::act(Action action) {
   // A step renews the tree's tick budget while the episode runs; actions after its end do not
   // (a loop that keeps acting on a finished episode ends at the budget).
   if (!done) stepped();
+  // An observer that reads the images before the action at onAction gets them before they are gone.
+  for (DecisionObserver* o : observers) {
+    if (o->readsImagesBeforeAction()) observed();
+  }
   const AgentPose before = observation.agent;
   const int step_before = observation.step;
-  StepResult r = env.step(action);
+  StepResult r = env.stepDeferred(action);
   // An environment that has ended answers without a step (and adds no trajectory position).
   if (r.observation.step != step_before) {
     trajectory.positions.push_back(r.observation.agent.p_WB);
@@ -77,11 +81,23 @@ StepResult NavigationContext::act(Action action) {
   }
   for (DecisionObserver* o : observers) o->onAction(action, before, r.observation.agent, *this);
   observation = r.observation;
+  images_pending = r.images_deferred;
   ++actions;
   if (action == Action::kStop) stopped = true;
   if (r.collided) collision_positions.push_back(observation.agent.p_WB);
   if (r.done || actions >= config.sim.max_steps) done = true;
   return r;
+}
+
+const Observation& NavigationContext::observed() {
+  if (!images_pending) return observation;
+  Observation seen = env.observe();
+  AONAV_DEMAND(seen.step == observation.step && seen.agent.p_WB == observation.agent.p_WB &&
+                   seen.agent.yaw == observation.agent.yaw,
+               "the environment's observe() answers for the step and pose whose images it deferred");
+  observation = std::move(seen);
+  images_pending = false;
+  return observation;
 }
 
 namespace {
@@ -102,9 +118,10 @@ void insertObservation(NavigationContext& ctx, const std::vector<perception::Dep
 void NavigationContext::updateMap() {
   awaitMap();
   if (observation.step == mapped_step) return;  // this observation is already in the map
-  mapped_step = observation.step;
+  const Observation& seen = observed();
+  mapped_step = seen.step;
   try {
-    insertObservation(*this, perception::depthViewsOf(observation), observation.agent.p_WB);
+    insertObservation(*this, perception::depthViewsOf(seen), seen.agent.p_WB);
   } catch (const std::exception& e) {
     map_error = e.what();
     throw;
@@ -114,10 +131,11 @@ void NavigationContext::updateMap() {
 void NavigationContext::startMapUpdate() {
   awaitMap();
   if (observation.step == mapped_step) return;
-  mapped_step = observation.step;
+  const Observation& seen = observed();
+  mapped_step = seen.step;
   // The update owns copies of what it reads: the observation may be replaced once it is joined.
-  auto views = std::make_shared<const std::vector<perception::DepthView>>(perception::depthViewsOf(observation));
-  const Eigen::Vector3d foot_W = observation.agent.p_WB;
+  auto views = std::make_shared<const std::vector<perception::DepthView>>(perception::depthViewsOf(seen));
+  const Eigen::Vector3d foot_W = seen.agent.p_WB;
   map_update.start([this, views, foot_W] {
     insertObservation(*this, *views, foot_W);
     return map.shared();
@@ -257,7 +275,7 @@ class Propose : public bt::SyncActionNode {
     }
     // The live map is shared, not copied: the step waits for UpdateMap's insertion (which runs
     // during the low-level calls) before it reads the map, and nothing inserts while it runs.
-    StepProposal proposal = step_->run(ctx.observation, MapSource([&ctx] { return ctx.awaitMap(); }), ctx.instruction,
+    StepProposal proposal = step_->run(ctx.observed(), MapSource([&ctx] { return ctx.awaitMap(); }), ctx.instruction,
                                        ctx.history, ctx.stats.decisions);
     // An LLM that failed on every view (and offered no STOP) is a failure: retry, then fall back.
     bool any_answer = false;
@@ -388,6 +406,8 @@ class FollowPath : public bt::StatefulActionNode {
     queue_.pop_front();
     // The off arm executes raw LLM paths as AO-Planner does: no guard either.
     if (a != Action::kStop && guarded(ctx)) {
+      // The blind region's cameras are the observation's (its cameras, whether or not its images
+      // were rendered).
       const std::unique_ptr<planning::PathValidator> validator =
           ctx.validators(ctx.map.shared(), validatorParamsFor(ctx.config.validator, ctx.observation));
       const planning::ExecutionGuard guard(*validator, guardParamsFor(ctx.config));

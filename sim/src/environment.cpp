@@ -7,45 +7,52 @@
 
 namespace aonav::sim {
 
-Observation renderObservation(const Scene& scene, const AgentPose& agent, const SimParams& params) {
+Observation observationCameras(const AgentPose& agent, const SimParams& params) {
   const CameraIntrinsics k = CameraIntrinsics::fromHfov(params.view_size, params.view_size, params.hfov);
-  std::vector<CameraShot> shots;
-  for (ViewDirection v : kAllViews) {
-    CameraShot shot;
-    shot.camera = CameraModel(k);
-    shot.X_WC = cameraPoseForView(agent, params.camera_height, v);
-    shots.push_back(shot);
-  }
   const CameraIntrinsics floor_k =
       CameraIntrinsics::fromHfov(params.floor_camera_size, params.floor_camera_size, params.hfov);
+  Observation obs;
+  obs.agent = agent;
+  for (ViewDirection v : kAllViews) {
+    ObservationView view;
+    view.direction = v;
+    view.intrinsics = k;
+    view.X_WC = cameraPoseForView(agent, params.camera_height, v);
+    obs.views.push_back(std::move(view));
+  }
   if (params.floor_cameras) {
     for (ViewDirection v : kAllViews) {
+      ObservationView view;
+      view.direction = v;
+      view.intrinsics = floor_k;
+      view.X_WC = floorCameraPoseForView(agent, params.camera_height, v, params.floor_camera_pitch);
+      obs.map_views.push_back(std::move(view));
+    }
+  }
+  return obs;
+}
+
+Observation renderObservation(const Scene& scene, const AgentPose& agent, const SimParams& params) {
+  Observation obs = observationCameras(agent, params);
+  // One parallel pass: the level views, then the floor cameras.
+  std::vector<CameraShot> shots;
+  for (const std::vector<ObservationView>* list : {&obs.views, &obs.map_views}) {
+    for (const ObservationView& view : *list) {
       CameraShot shot;
-      shot.camera = CameraModel(floor_k);
-      shot.X_WC = floorCameraPoseForView(agent, params.camera_height, v, params.floor_camera_pitch);
+      shot.camera = CameraModel(view.intrinsics);
+      shot.X_WC = view.X_WC;
       shots.push_back(shot);
     }
   }
   std::vector<RenderedView> rendered = scene.renderer().render(shots);
-  Observation obs;
-  obs.agent = agent;
-  for (size_t i = kAllViews.size(); i < rendered.size(); ++i) {
-    ObservationView view;
-    view.direction = kAllViews[i - kAllViews.size()];
-    view.depth = std::move(rendered[i].depth);
-    view.intrinsics = floor_k;
-    view.X_WC = shots[i].X_WC;
-    obs.map_views.push_back(std::move(view));
-  }
-  for (size_t i = 0; i < kAllViews.size(); ++i) {
-    ObservationView view;
-    view.direction = kAllViews[i];
+  for (size_t i = 0; i < obs.views.size(); ++i) {
+    ObservationView& view = obs.views[i];
     view.rgb = std::move(rendered[i].rgb);
     view.depth = std::move(rendered[i].depth);
     if (params.render_semantic) view.semantic = std::move(rendered[i].semantic);
-    view.intrinsics = k;
-    view.X_WC = shots[i].X_WC;
-    obs.views.push_back(std::move(view));
+  }
+  for (size_t i = 0; i < obs.map_views.size(); ++i) {
+    obs.map_views[i].depth = std::move(rendered[obs.views.size() + i].depth);
   }
   return obs;
 }
@@ -81,11 +88,19 @@ Observation SimEnvironment::reset(const EpisodeStart& episode) {
 }
 
 StepResult SimEnvironment::step(Action action) {
+  StepResult result = stepDeferred(action);
+  result.observation = observe();
+  result.images_deferred = false;
+  return result;
+}
+
+StepResult SimEnvironment::stepDeferred(Action action) {
   StepResult result;
   if (done_) {
     result.done = true;
-    result.observation = renderObservation(*scene_, pose_, params_);
+    result.observation = observationCameras(pose_, params_);
     result.observation.step = trajectory_.steps;
+    result.images_deferred = true;
     return result;
   }
   ++trajectory_.steps;
@@ -109,9 +124,16 @@ StepResult SimEnvironment::step(Action action) {
   trajectory_.positions.push_back(pose_.p_WB);
   if (trajectory_.steps >= params_.max_steps) done_ = true;
   result.done = done_;
-  result.observation = renderObservation(*scene_, pose_, params_);
+  result.observation = observationCameras(pose_, params_);
   result.observation.step = trajectory_.steps;
+  result.images_deferred = true;
   return result;
+}
+
+Observation SimEnvironment::observe() {
+  Observation obs = renderObservation(*scene_, pose_, params_);
+  obs.step = trajectory_.steps;
+  return obs;
 }
 
 }  // namespace aonav::sim

@@ -36,7 +36,7 @@ class ScriptedRoom final : public Environment {
     pose_ = episode.start;
     steps_ = 0;
     done_ = false;
-    return observe();
+    return current();
   }
   StepResult step(Action action) override {
     actions.push_back(action);
@@ -52,7 +52,7 @@ class ScriptedRoom final : public Environment {
       poses.push_back(pose_);
     }
     r.done = done_;
-    r.observation = observe();
+    r.observation = current();
     return r;
   }
   AgentPose pose() const override { return pose_; }
@@ -82,7 +82,7 @@ class ScriptedRoom final : public Environment {
     }
     return depth;
   }
-  Observation observe() const {
+  Observation current() const {
     Observation o;
     o.agent = pose_;
     o.step = steps_;

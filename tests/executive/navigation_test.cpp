@@ -145,7 +145,7 @@ class PoseRobot : public Environment {
   AgentPose pose() const override { return pose_; }
 
  protected:
-  Observation observe() const {
+  Observation current() const {
     Observation o;
     o.agent = pose_;
     o.step = steps_;
@@ -162,7 +162,7 @@ class ScriptedRobot : public PoseRobot {
   Observation reset(const EpisodeStart& episode) override {
     started = episode.episode_id;
     pose_ = episode.start;
-    return observe();
+    return current();
   }
   StepResult step(Action action) override {
     StepResult r;
@@ -174,7 +174,7 @@ class ScriptedRobot : public PoseRobot {
       done_ = action == Action::kStop;
     }
     r.done = done_;
-    r.observation = observe();
+    r.observation = current();
     return r;
   }
   std::string started;
@@ -269,7 +269,7 @@ class IdealRobot : public PoseRobot {
  public:
   Observation reset(const EpisodeStart& episode) override {
     pose_ = episode.start;
-    return observe();
+    return current();
   }
   StepResult step(Action action) override {
     StepResult r;
@@ -278,10 +278,102 @@ class IdealRobot : public PoseRobot {
     if (action == Action::kTurnLeft) pose_.yaw += 15.0 * kPi / 180.0;
     if (action == Action::kTurnRight) pose_.yaw -= 15.0 * kPi / 180.0;
     r.done = action == Action::kStop;
-    r.observation = observe();
+    r.observation = current();
     return r;
   }
 };
+
+// Issue 24: the ideal robot deferring its images (Environment::stepDeferred) and rendering them on
+// request: one depth pixel holding the step it was rendered at, counted.
+class DeferringRobot : public IdealRobot {
+ public:
+  StepResult step(Action action) override {
+    StepResult r = stepDeferred(action);
+    r.observation = observe();
+    r.images_deferred = false;
+    return r;
+  }
+  StepResult stepDeferred(Action action) override {
+    StepResult r = IdealRobot::step(action);
+    r.observation.views.resize(1);  // the camera, no image
+    r.images_deferred = true;
+    return r;
+  }
+  Observation observe() override {
+    ++renders;
+    Observation o = current();
+    o.step += wrong_step;
+    o.views.resize(1);
+    o.views[0].depth = DepthImage(1, 1, 1, static_cast<float>(o.step));
+    return o;
+  }
+  int renders = 0;
+  int wrong_step = 0;  ///< a broken robot answers for another step
+};
+
+// Reads the images of the observation before each action (as a capturing judge does).
+class ImageReader : public DecisionObserver {
+ public:
+  ImageReader() : DecisionObserver(/*images_before_action=*/true) {}
+  void onDecision(const StepProposal&, NavigationContext&) override {}
+  void onAction(Action, const AgentPose& before, const AgentPose&, NavigationContext& ctx) override {
+    const Observation& o = ctx.observation;
+    complete = complete && !ctx.images_pending && o.agent.yaw == before.yaw && !o.views.empty() &&
+               !o.views[0].depth.empty() && o.views[0].depth.at(0, 0) == static_cast<float>(o.step);
+    ++actions;
+  }
+  int actions = 0;
+  bool complete = true;
+};
+
+// The images of a TURN followed by another action are never asked for; whatever reads images gets
+// those of the pose the robot stands at, asked once; an observer that reads them before an action
+// gets them before the robot moves.
+TEST(Navigation, ImagesAreAskedForOnlyWhenReadAndAreThoseOfThePoseTheRobotStandsAt) {
+  DeferringRobot robot;
+  EpisodeOn episode(robot, {"llm.high.provider=heuristic"}, "lazy");
+  NavigationContext& ctx = episode.ctx;
+  const double turned = 15.0 * kPi / 180.0 + 15.0 * kPi / 180.0;
+  ctx.act(Action::kTurnLeft);
+  ctx.act(Action::kTurnLeft);
+  EXPECT_EQ(robot.renders, 0) << "no image of the turns was read";
+  EXPECT_TRUE(ctx.images_pending);
+  EXPECT_TRUE(ctx.observation.views.at(0).depth.empty()) << "the cameras only, never an earlier pose's images";
+  EXPECT_EQ(ctx.observation.agent.yaw, turned);
+  const Observation& seen = ctx.observed();
+  EXPECT_EQ(robot.renders, 1);
+  EXPECT_FALSE(ctx.images_pending);
+  EXPECT_EQ(seen.step, 2);
+  EXPECT_EQ(seen.agent.yaw, turned);
+  EXPECT_EQ(seen.views.at(0).depth.at(0, 0), 2.0f) << "the images of step 2";
+  ctx.observed();
+  EXPECT_EQ(robot.renders, 1) << "asked once per step";
+
+  DeferringRobot watched;
+  ImageReader reader;
+  EpisodeOn with_reader(watched, {"llm.high.provider=heuristic"}, "watched");
+  NavigationContext ctx2(watched, with_reader.config, with_reader.primary, nullptr, {&reader});
+  ctx2.observation = watched.observe();  // the start's, with its images
+  for (const Action a : {Action::kTurnLeft, Action::kTurnLeft, Action::kForward}) ctx2.act(a);
+  EXPECT_EQ(reader.actions, 3);
+  EXPECT_TRUE(reader.complete) << "the observer read the images of the pose before each action";
+  EXPECT_EQ(watched.renders, 3) << "the reset's and those before the second and third actions";
+}
+
+// Fail closed: images that do not belong to the observation's step are refused (the run aborts),
+// never taken as the current ones.
+TEST(NavigationDeathTest, ImagesOfAnotherStepAreNeverTakenForTheCurrentOnes) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_DEATH(
+      {
+        DeferringRobot robot;
+        EpisodeOn episode(robot, {"llm.high.provider=heuristic"}, "broken");
+        episode.ctx.act(Action::kTurnLeft);
+        robot.wrong_step = 1;  // it answers as if it had taken one more step
+        episode.ctx.observed();
+      },
+      "observe");
+}
 
 // An observed room: floor and ceiling points (z = -0.01 and 2.01) every 2 cm over [-1, 4] x [-1, 1]
 // and its four walls, seen from three places 1.25 m up, and, when `post`, a 5 cm post at x = 2,

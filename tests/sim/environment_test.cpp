@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -108,6 +109,65 @@ TEST(SimEnvironment, AnEpisodeStartsThroughTheEnvironmentSeam) {
   const Observation via_episode = b.reset(generated);
   EXPECT_EQ(via_seam.agent.p_WB, via_episode.agent.p_WB);
   EXPECT_EQ(via_seam.agent.yaw, generated.start.yaw);
+}
+
+
+// Issue 24: a deferred step moves the agent exactly as step() does and carries the cameras of the
+// new pose but no image; observe() then renders the very views step() would have returned, for the
+// step and pose the agent stands at (after the end too, where the episode answers without a step).
+TEST(SimEnvironment, ADeferredStepLeavesTheImagesToObserveAndTheyAreTheStepsOwn) {
+  const auto scene = builtinScene(2);
+  Episode episode;
+  episode.episode_id = "deferred";
+  episode.start.p_WB << scene->apartment()->rooms.front().area.center(), 0.0;
+  episode.start.yaw = 0.7;
+  SimParams params;
+  params.view_size = 24;
+  params.floor_camera_size = 16;
+  params.render_semantic = true;
+  params.max_steps = 9;
+  SimEnvironment eager(scene, params), lazy(scene, params);
+  eager.reset(episode);
+  lazy.reset(episode);
+  const std::vector<Action> actions = {Action::kTurnLeft, Action::kForward, Action::kForward, Action::kTurnRight,
+                                       Action::kForward, Action::kTurnLeft, Action::kForward, Action::kStop,
+                                       Action::kForward};
+  for (size_t i = 0; i < actions.size(); ++i) {
+    const StepResult full = eager.step(actions[i]);
+    const StepResult deferred = lazy.stepDeferred(actions[i]);
+    EXPECT_FALSE(full.images_deferred);
+    EXPECT_TRUE(deferred.images_deferred);
+    EXPECT_EQ(deferred.collided, full.collided) << i;
+    EXPECT_EQ(deferred.done, full.done) << i;
+    EXPECT_EQ(deferred.observation.step, full.observation.step) << i;
+    EXPECT_EQ(deferred.observation.agent.p_WB, full.observation.agent.p_WB) << i;
+    EXPECT_EQ(deferred.observation.agent.yaw, full.observation.agent.yaw) << i;
+    const Observation seen = lazy.observe();
+    EXPECT_EQ(seen.step, full.observation.step) << i;
+    EXPECT_EQ(seen.agent.p_WB, full.observation.agent.p_WB) << i;
+    for (const auto& [cameras, images, rendered] :
+         {std::tuple{&deferred.observation.views, &seen.views, &full.observation.views},
+          std::tuple{&deferred.observation.map_views, &seen.map_views, &full.observation.map_views}}) {
+      ASSERT_EQ(cameras->size(), rendered->size()) << i;
+      ASSERT_EQ(images->size(), rendered->size()) << i;
+      for (size_t v = 0; v < rendered->size(); ++v) {
+        const ObservationView& camera = (*cameras)[v];
+        const ObservationView& expected = (*rendered)[v];
+        EXPECT_TRUE(camera.rgb.empty() && camera.depth.empty() && camera.semantic.empty()) << i << ": no image";
+        EXPECT_EQ(camera.direction, expected.direction);
+        EXPECT_EQ(camera.X_WC.matrix(), expected.X_WC.matrix()) << i;
+        EXPECT_EQ(camera.intrinsics.fx, expected.intrinsics.fx);
+        EXPECT_EQ(camera.intrinsics.width, expected.intrinsics.width);
+        EXPECT_EQ((*images)[v].depth.data, expected.depth.data) << i;
+        EXPECT_EQ((*images)[v].rgb.data, expected.rgb.data) << i;
+        EXPECT_EQ((*images)[v].semantic.data, expected.semantic.data) << i;
+        EXPECT_EQ((*images)[v].X_WC.matrix(), expected.X_WC.matrix()) << i;
+      }
+    }
+    EXPECT_FALSE(full.observation.views.front().depth.empty()) << "positive control: step() renders";
+  }
+  EXPECT_EQ(lazy.trajectory().steps, eager.trajectory().steps);
+  EXPECT_EQ(lazy.trajectory().positions, eager.trajectory().positions);
 }
 
 

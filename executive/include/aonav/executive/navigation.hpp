@@ -80,7 +80,13 @@ struct NavigationContext;
 /// the robot does never depends on it.
 class DecisionObserver {
  public:
+  /// `images_before_action`: whether onAction reads the images of ctx.observation (the observation
+  /// before the action). Only then are they rendered before the step when the environment deferred
+  /// them; without it onAction sees the pose, step and cameras of that observation, images possibly
+  /// empty (never another pose's).
+  explicit DecisionObserver(bool images_before_action = false) : images_before_action_(images_before_action) {}
   virtual ~DecisionObserver() = default;
+  bool readsImagesBeforeAction() const { return images_before_action_; }
   /// After each decision's proposal step, once the decision is counted (ctx.stats.decisions),
   /// recorded (ctx.decisions.back()) and in the history, before the tree acts on it.
   virtual void onDecision(const StepProposal& proposal, NavigationContext& ctx) = 0;
@@ -91,6 +97,9 @@ class DecisionObserver {
   /// ctx.observation are still those before it): the robot's pose before and after the step.
   virtual void onAction(Action /*action*/, const AgentPose& /*before*/, const AgentPose& /*after*/,
                         NavigationContext& /*ctx*/) {}
+
+ private:
+  bool images_before_action_;
 };
 
 /// The services the navigation tree's nodes share during one episode (environment, configuration,
@@ -110,7 +119,12 @@ struct NavigationContext {
   ValidatorFactory validators;
   perception::OccupancyMapBuilder map;
   control::RotateThenForwardController controller;
+  /// The current observation: its pose, step and cameras always; its images only when
+  /// images_pending is false. Whatever reads images reads them through observed().
   Observation observation;
+  /// The environment deferred the current observation's images (Environment::stepDeferred):
+  /// observed() asks for them. A TURN followed by another action is never rendered.
+  bool images_pending = false;
   std::string instruction;
   std::vector<std::string> history;
   std::vector<Eigen::Vector3d> decision_positions;
@@ -140,8 +154,14 @@ struct NavigationContext {
   /// decision left on another key is never followed (fail closed).
   const StepProposal* current_proposal = nullptr;
 
-  /// Sends one action to the environment and records what happened.
+  /// Sends one action to the environment and records what happened. The environment may defer the
+  /// new observation's images (the result's images_deferred, images_pending): read them through
+  /// observed().
   StepResult act(Action action);
+  /// The current observation with its images, asked of the environment when it deferred them.
+  /// Fail closed: aborts when the environment's answer is not for the observation's step and pose
+  /// (the robot has moved since: those images are gone, never replaced by another pose's).
+  const Observation& observed();
   /// A step of the robot (an action or a decision): renews the tree's tick budget.
   void stepped();
   /// Inserts the current observation into the map (waits for a started update first).

@@ -25,12 +25,19 @@ EpisodeStart episodeStart(const Episode& episode);
 /// configuration holds them without the simulator.
 using SimParams = aonav::AgentParams;
 
+/// The cameras of an observation from an agent pose, without images: the four views' and (with
+/// params.floor_cameras) the four floor cameras' direction, intrinsics and pose, as
+/// renderObservation places them.
+Observation observationCameras(const AgentPose& agent, const SimParams& params);
+
 /// Observations of a scene from an agent pose: the four views (front, left, back, right) and, with
 /// params.floor_cameras, the four floor cameras as map_views (depth only).
 Observation renderObservation(const Scene& scene, const AgentPose& agent, const SimParams& params);
 
 /// The in-process VLN-CE environment: Embree views, navmesh motion with sliding and Habitat's
-/// collision rule. It records the trajectory for metrics. Not thread-safe (one agent).
+/// collision rule. It records the trajectory for metrics. It defers images on request: stepDeferred
+/// moves the agent and returns the cameras only, and observe() renders the views of the pose it
+/// stands at (so a TURN's views that nothing reads are never ray-cast). Not thread-safe (one agent).
 class SimEnvironment final : public Environment {
  public:
   SimEnvironment(std::shared_ptr<const Scene> scene, const SimParams& params);
@@ -40,6 +47,8 @@ class SimEnvironment final : public Environment {
   Observation reset(const EpisodeStart& episode) override;
   Observation reset(const Episode& episode) { return reset(episodeStart(episode)); }
   StepResult step(Action action) override;
+  StepResult stepDeferred(Action action) override;
+  Observation observe() override;
   AgentPose pose() const override { return pose_; }
 
   const Trajectory& trajectory() const { return trajectory_; }
