@@ -167,8 +167,12 @@ class OccupancyMapBuilder::Impl {
     rays_.markAll(origin, ray_ends, box, params_.threads, grid_);
     tree_update_.apply(grid_, box, result);
     if (evidence_ != nullptr) {
+      // Each view's boxes on their own first: a view vouches for a voxel (SubVoxelEvidence::Box::
+      // partial) by the whole of what it put there.
       for (size_t i = 0; i < part_count; ++i) {
-        internal::recordEvidence(parts_[i].hit_keys, parts_[i].hit_boxes, tree_, *evidence_);
+        view_evidence_.clear();
+        internal::recordEvidence(parts_[i].hit_keys, parts_[i].hit_boxes, tree_, view_evidence_);
+        evidence_->mergeView(view_evidence_);
       }
     }
     return result;
@@ -205,6 +209,7 @@ class OccupancyMapBuilder::Impl {
   SubVoxelEvidence* evidence_;  // null: none kept
   std::vector<Endpoints> parts_;
   std::vector<Eigen::Vector3d> ray_ends_;
+  SubVoxelEvidence view_evidence_;  // scratch: one view's boxes before they join evidence_
   std::vector<uint8_t> grid_;
   internal::ReturnGatherer gatherer_;
   internal::RayTraversal rays_;

@@ -632,6 +632,64 @@ TEST(SubVoxelEvidence, AWallBesideTheCameraSeenEdgeOnStaysInsideItsBoxesUpToItsE
   EXPECT_EQ(inside, checked);
 }
 
+// Issue 23: a voxel on the seam between two views (their shared image border) is partial in both:
+// neither saw where its surface goes on. A later view that has it inside its image gives a whole
+// account of it, so the voxel is no longer partial, and its box still holds the wall's points in it.
+// Seen at the seam again (the same views twice) it stays partial: two partial accounts vouch for
+// nothing.
+TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
+  const sim::BoxScene scene = wallAndBoxRoom();
+  // Voxels of the wall face x = 1.23 where the front and left views of a camera at the origin with
+  // yaw 0 meet (bearing 45 degrees: y = 1.23), away from the floor and the ceiling.
+  auto seamVoxels = [](const OccupancyMapBuilder& builder) {
+    std::vector<octomap::OcTreeKey> keys;
+    const octomap::OcTree& tree = builder.tree();
+    for (double z = 0.825; z < 1.2; z += 0.05) {
+      const octomap::OcTreeKey k = tree.coordToKey(1.2301, 1.23, z);
+      const octomap::OcTreeNode* node = tree.search(k);
+      if (node != nullptr && tree.isNodeOccupied(node)) keys.push_back(k);
+    }
+    return keys;
+  };
+  auto partialCount = [](const OccupancyMapBuilder& builder, const std::vector<octomap::OcTreeKey>& keys) {
+    int partial = 0;
+    for (const octomap::OcTreeKey& k : keys) {
+      const SubVoxelEvidence::Box* box = builder.evidence()->find(k[0], k[1], k[2]);
+      EXPECT_NE(box, nullptr);
+      partial += box != nullptr && box->partial;
+    }
+    return partial;
+  };
+  const AgentPose at_seam{{0.0, 0.0, 0}, 0.0};
+  OccupancyMapBuilder twice(exactEvidence());
+  twice.insertViews(renderFourViews(scene, at_seam, 128));
+  const std::vector<octomap::OcTreeKey> keys = seamVoxels(twice);
+  ASSERT_GE(keys.size(), 5u) << "control: the seam's wall voxels are occupied";
+  const int partial_at_seam = partialCount(twice, keys);
+  EXPECT_GT(partial_at_seam, 0) << "control: the views' shared border leaves the seam's voxels partial";
+  twice.insertViews(renderFourViews(scene, at_seam, 128));
+  EXPECT_EQ(partialCount(twice, keys), partial_at_seam) << "the same partial accounts again vouch for nothing";
+
+  OccupancyMapBuilder turned(exactEvidence());
+  turned.insertViews(renderFourViews(scene, at_seam, 128));
+  turned.insertViews(renderFourViews(scene, AgentPose{{0.0, 0.0, 0}, 0.4}, 128));  // the seam now at 22.9 deg in the front view
+  EXPECT_EQ(partialCount(turned, keys), 0) << "a view with the voxels inside its image vouches for them";
+  for (const octomap::OcTreeKey& k : keys) {
+    const SubVoxelEvidence::Box* box = turned.evidence()->find(k[0], k[1], k[2]);
+    ASSERT_NE(box, nullptr);
+    const octomap::point3d c = turned.tree().keyToCoord(k);
+    for (double dy : {-0.024, 0.0, 0.024}) {
+      for (double dz : {-0.024, 0.0, 0.024}) {
+        const Eigen::Vector3d p(1.23, c.y() + dy, c.z() + dz);
+        EXPECT_TRUE((p.array() >= box->lo.cast<double>().array() - 1e-4).all() &&
+                    (p.array() <= box->hi.cast<double>().array() + 1e-4).all())
+            << "wall point " << p.transpose() << " outside its voxel's box [" << box->lo.transpose() << "] - ["
+            << box->hi.transpose() << "]";
+      }
+    }
+  }
+}
+
 TEST(SubVoxelEvidence, NoneForAContinuedMapOrWhenOffAndACloudsVoxelIsWhole) {
   OccupancyMapParams params;
   params.subvoxel_evidence = true;

@@ -23,14 +23,19 @@ class SubVoxelEvidence {
   struct Box {
     Eigen::Vector3f lo;
     Eigen::Vector3f hi;
-    /// Some return of the voxel lay on an image's border, beside a pixel without a return, or beside
-    /// a nearer surface across a jump or a bend (what that surface hides in the voxel is unseen): the
+    /// No view has given a whole account of the voxel: every view that put a box in it had some
+    /// return of the voxel on its image's border, beside a pixel without a return, or beside a
+    /// nearer surface across a jump or a bend (what that surface hides in the voxel is unseen). The
     /// surface may go on out of view, so the rest of the voxel counts as the unknown-space policy
-    /// counts unobserved space (an obstacle unless the policy allows unobserved space there).
+    /// counts unobserved space (an obstacle unless the policy allows unobserved space there). One
+    /// view whose every box in the voxel is whole bounds the voxel's surface by itself (what it
+    /// cannot see there lies behind what it saw, which its boxes take in), so the union of every
+    /// view's boxes does too: a voxel is partial only while no view has vouched for it.
     bool partial = false;
   };
 
-  /// Grows the voxel's box to hold [lo, hi] (the first call sets it); partial sticks.
+  /// Grows the voxel's box to hold [lo, hi] (the first call sets it); partial sticks. Used for one
+  /// view's boxes (a view vouches for a voxel only if none of its boxes there is partial).
   void add(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
            bool partial) {
     const auto [it, inserted] = boxes_.try_emplace(pack(kx, ky, kz), Box{lo, hi, partial});
@@ -38,6 +43,18 @@ class SubVoxelEvidence {
       it->second.lo = it->second.lo.cwiseMin(lo);
       it->second.hi = it->second.hi.cwiseMax(hi);
       it->second.partial = it->second.partial || partial;
+    }
+  }
+  /// Adds one view's evidence (`view`, filled with add()): each voxel's box grows to hold the view's,
+  /// and stays partial only if the view's box there is partial too (Box::partial).
+  void mergeView(const SubVoxelEvidence& view) {
+    for (const auto& [key, b] : view.boxes_) {
+      const auto [it, inserted] = boxes_.try_emplace(key, b);
+      if (!inserted) {
+        it->second.lo = it->second.lo.cwiseMin(b.lo);
+        it->second.hi = it->second.hi.cwiseMax(b.hi);
+        it->second.partial = it->second.partial && b.partial;
+      }
     }
   }
   /// The voxel's box, or nullptr when it has none (then the whole voxel counts).
