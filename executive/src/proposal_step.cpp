@@ -131,10 +131,11 @@ void throwFirstViewError(const std::vector<std::string>& view_errors) {
 }
 
 // Masks, markers and annotated images of every view, concurrently (segmenters are thread-safe):
-// fills `views` and returns each view's annotated PNG ("" without RGB).
+// fills `views` and returns each view's annotated PNG ("" without RGB, or when `encode` is false:
+// nobody reads the bytes; the image itself is always drawn, for the step's records).
 std::vector<std::string> segmentViews(ThreadPool& pool, const AffordanceSegmenter& segmenter,
                                       const perception::MarkerGridParams& markers, const Observation& obs,
-                                      std::vector<ViewProposal>& views) {
+                                      bool encode, std::vector<ViewProposal>& views) {
   views.resize(obs.views.size());
   std::vector<std::string> pngs(obs.views.size());
   std::vector<std::string> view_errors(obs.views.size());
@@ -153,7 +154,7 @@ std::vector<std::string> segmentViews(ThreadPool& pool, const AffordanceSegmente
       vp.markers = perception::sampleMarkers(view, vp.mask, obs.agent, markers);
       if (!view.rgb.empty()) {
         vp.annotated = perception::drawMarkers(view.rgb, vp.markers);
-        pngs[i] = perception::encodePng(vp.annotated);
+        if (encode) pngs[i] = perception::encodePng(vp.annotated);
       }
     } catch (const std::exception& e) {
       view_errors[i] = e.what();
@@ -300,9 +301,10 @@ RgbImage drawnCandidates(const ObservationView& view, const std::vector<Proposal
 }
 
 // The PathAgent's images: each view with RGB, its usable candidates drawn and encoded per view
-// concurrently, added to the query in the views' order.
+// concurrently, added to the query in the views' order ("" when `encode` is false: the image is
+// still drawn, for the step's records, and the query keeps one entry per view with RGB).
 void addCandidateImages(ThreadPool& pool, const Observation& obs, const std::vector<ProposalCandidate>& candidates,
-                        std::vector<ViewProposal>& views, llm::PathAgentQuery& query) {
+                        bool encode, std::vector<ViewProposal>& views, llm::PathAgentQuery& query) {
   std::vector<std::string> candidate_pngs(obs.views.size());
   std::vector<std::string> view_errors(obs.views.size());
   pool.parallelFor(obs.views.size(), [&](size_t i) {
@@ -310,7 +312,7 @@ void addCandidateImages(ThreadPool& pool, const Observation& obs, const std::vec
       const ObservationView& view = obs.views[i];
       if (view.rgb.empty()) return;
       views[i].candidates_image = drawnCandidates(view, candidates);
-      candidate_pngs[i] = perception::encodePng(views[i].candidates_image);
+      if (encode) candidate_pngs[i] = perception::encodePng(views[i].candidates_image);
     } catch (const std::exception& e) {
       view_errors[i] = e.what();
     }
@@ -344,7 +346,9 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
   const auto t0 = Clock::now();
   StepProposal step;
   step.timeline.started = t0;
-  const std::vector<std::string> pngs = segmentViews(*pool_, segmenter_, markers_, obs, step.views);
+  // A PNG is encoded only for a provider that reads it (readsImages: true unless it says otherwise);
+  // the drawn images are kept either way (propose, choice images and Python read those).
+  const std::vector<std::string> pngs = segmentViews(*pool_, segmenter_, markers_, obs, low_.readsImages(), step.views);
   step.timeline.views_ready = Clock::now();
   const auto budget = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(llm_step_deadline_s_));
   const auto tl = Clock::now();
@@ -382,7 +386,7 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
     if (ao_planner && earlier.new_planning) query.plans.push_back(*earlier.new_planning);
   }
   offerUsableCandidates(step.candidates, query);
-  addCandidateImages(*pool_, obs, step.candidates, step.views, query);
+  addCandidateImages(*pool_, obs, step.candidates, high_.readsImages(), step.views, query);
   const auto th = Clock::now();
   step.timeline.drawn = th;
   query.deadline = th + std::max(Clock::duration::zero(), budget - low_time);

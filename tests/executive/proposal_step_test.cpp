@@ -23,6 +23,7 @@
 #include "aonav/common/errors.hpp"
 #include "aonav/evaluation/simulated_episode.hpp"
 #include "aonav/executive/components.hpp"
+#include "aonav/perception/annotation.hpp"
 #include "aonav/perception/occupancy_map_builder.hpp"
 #include "aonav/sim/environment.hpp"
 #include "support/fake_llm_server.hpp"
@@ -904,6 +905,126 @@ TEST(ProposalStep, UnderAoPlannerEveryArmsRequestDiffersFromTheOffArmsOnlyWhereI
   EXPECT_GT(compared, 6);
   EXPECT_GT(continued, 6) << "control: second decisions numbered past 1";
   EXPECT_GT(repaired, 0) << "control: some repair decisions offer a repaired path";
+}
+
+}  // namespace
+}  // namespace aonav::executive
+
+namespace aonav::executive {
+namespace {
+
+// Issue 24: the proposal step encodes a model image only for a provider that reads it. A new
+// offline low level (its error model counts calls), wrapped, with its readsImages() answer chosen;
+// what it was asked is kept.
+class ImageReadingLowLevel final : public llm::LowLevelProposer {
+ public:
+  ImageReadingLowLevel(const llm::HeuristicProposerParams& params, bool reads) : inner_(params), reads_(reads) {}
+  std::vector<llm::LowLevelResult> propose(const std::vector<llm::LowLevelQuery>& queries) override {
+    for (const llm::LowLevelQuery& q : queries) pngs.push_back(q.annotated_png);
+    return inner_.propose(queries);
+  }
+  std::string name() const override { return inner_.name(); }
+  bool readsImages() const override { return reads_; }
+  std::vector<std::string> pngs;
+
+ private:
+  llm::HeuristicLowLevelProposer inner_;
+  bool reads_;
+};
+
+// The offline PathAgent, wrapped the same way.
+class ImageReadingPathAgent final : public llm::PathAgent {
+ public:
+  explicit ImageReadingPathAgent(bool reads) : reads_(reads) {}
+  llm::PathChoice choose(const llm::PathAgentQuery& query) override {
+    images = query.images;
+    image_views = query.image_views;
+    return inner_.choose(query);
+  }
+  std::string name() const override { return inner_.name(); }
+  bool readsImages() const override { return reads_; }
+  std::vector<std::string> images;
+  std::vector<ViewDirection> image_views;
+
+ private:
+  llm::HeuristicPathAgent inner_;
+  bool reads_;
+};
+
+// A provider that does not override readsImages() gets images: a new one is never starved.
+class DefaultLowLevel final : public llm::LowLevelProposer {
+ public:
+  std::vector<llm::LowLevelResult> propose(const std::vector<llm::LowLevelQuery>& queries) override {
+    return std::vector<llm::LowLevelResult>(queries.size());
+  }
+  std::string name() const override { return "default"; }
+};
+class DefaultPathAgent final : public llm::PathAgent {
+ public:
+  llm::PathChoice choose(const llm::PathAgentQuery&) override { return {}; }
+  std::string name() const override { return "default"; }
+};
+
+TEST(ProposalStep, ModelImagesAreEncodedOnlyForAProviderThatReadsThemAndTheDrawnImagesAreKeptEither) {
+  const AonavConfig offline = loadConfig("", {});
+  const World world;
+  const SecretLookup secrets = [](const std::string&) { return std::optional<std::string>("sk-test"); };
+  Components parts = evaluation::makeComponents(offline, noSecrets, world.scene.get(), std::nullopt);
+  EXPECT_FALSE(parts.low->readsImages()) << "the heuristic low level reads markers, mask and depth";
+  EXPECT_FALSE(parts.high->readsImages()) << "the heuristic PathAgent reads the instruction and the candidates";
+  EXPECT_FALSE(llm::OraclePathAgent([](const auto&, const auto&) { return 0.0; }, Eigen::Vector3d::Zero()).readsImages());
+  EXPECT_TRUE(DefaultLowLevel().readsImages());
+  EXPECT_TRUE(DefaultPathAgent().readsImages());
+  const AonavConfig models = loadConfig("", {"llm.low.provider=openai", "llm.high.provider=openai"});
+  Components llms = evaluation::makeComponents(models, secrets, world.scene.get(), std::nullopt);
+  EXPECT_TRUE(llms.low->readsImages()) << "a model sees the annotated view";
+  EXPECT_TRUE(llms.high->readsImages()) << "a model sees the candidates drawn";
+
+  int compared_views = 0, compared_images = 0;
+  for (unsigned seed = 1; seed <= 3; ++seed) {
+    const Observation obs = world.observe(seed);
+    const auto map = world.map(obs);
+    std::vector<StepProposal> steps;
+    std::vector<std::unique_ptr<ImageReadingLowLevel>> lows;
+    std::vector<std::unique_ptr<ImageReadingPathAgent>> highs;
+    for (bool reads : {true, false}) {
+      lows.push_back(std::make_unique<ImageReadingLowLevel>(offline.proposer, reads));
+      highs.push_back(std::make_unique<ImageReadingPathAgent>(reads));
+      ProposalStep step(*parts.segmenter, offline.markers, *lows.back(), *highs.back(), offline.validator,
+                        offline.repair, SafetyMode::kOff);
+      steps.push_back(step.run(obs, map, "Walk forward and stop.", {}, 0));
+    }
+    const std::string where = "seed " + std::to_string(seed);
+    const StepProposal& reading = steps[0];
+    const StepProposal& blind = steps[1];
+    ASSERT_EQ(lows[0]->pngs.size(), obs.views.size()) << where;
+    ASSERT_EQ(lows[1]->pngs.size(), obs.views.size()) << where;
+    ASSERT_EQ(reading.views.size(), blind.views.size()) << where;
+    for (size_t i = 0; i < obs.views.size(); ++i) {
+      ASSERT_FALSE(reading.views[i].annotated.empty()) << where;
+      EXPECT_EQ(lows[0]->pngs[i], perception::encodePng(reading.views[i].annotated)) << where << ": the drawn view";
+      EXPECT_TRUE(lows[1]->pngs[i].empty()) << where << ": not encoded for a proposer that does not read it";
+      EXPECT_EQ(blind.views[i].annotated.data, reading.views[i].annotated.data) << where << ": drawn either way";
+      EXPECT_EQ(blind.views[i].candidates_image.data, reading.views[i].candidates_image.data) << where;
+      ++compared_views;
+    }
+    ASSERT_EQ(highs[0]->images.size(), obs.views.size()) << where << ": one image per view with RGB";
+    ASSERT_EQ(highs[1]->images.size(), obs.views.size()) << where << ": one entry per view, left empty";
+    EXPECT_EQ(highs[1]->image_views, highs[0]->image_views) << where;
+    for (size_t i = 0; i < obs.views.size(); ++i) {
+      EXPECT_EQ(highs[0]->images[i], perception::encodePng(reading.views[i].candidates_image)) << where;
+      EXPECT_TRUE(highs[1]->images[i].empty()) << where;
+      ++compared_images;
+    }
+    ASSERT_EQ(reading.candidates.size(), blind.candidates.size()) << where;
+    for (size_t k = 0; k < reading.candidates.size(); ++k) {
+      EXPECT_EQ(reading.candidates[k].markers, blind.candidates[k].markers) << where;
+      EXPECT_EQ(reading.candidates[k].shown, blind.candidates[k].shown) << where;
+    }
+    EXPECT_EQ(reading.choice.candidate, blind.choice.candidate) << where;
+  }
+  EXPECT_EQ(compared_views, 12);
+  EXPECT_EQ(compared_images, 12);
 }
 
 }  // namespace

@@ -66,7 +66,7 @@ struct StepTimeline {
   TimePoint low_finished;  ///< the low-level batch returned
   TimePoint map_ready;     ///< the map source returned (the map update of this step is complete)
   TimePoint judged;        ///< every candidate validated and repaired
-  TimePoint drawn;         ///< the PathAgent's images drawn and encoded
+  TimePoint drawn;         ///< the PathAgent's images drawn (and encoded when it reads them)
   TimePoint finished;      ///< the PathAgent answered; run() returns
 };
 

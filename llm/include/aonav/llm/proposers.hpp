@@ -22,7 +22,9 @@ struct LowLevelQuery {
   const ObservationView* view = nullptr;   ///< depth and pose (heuristic proposer)
   const ViewMarkers* markers = nullptr;
   const GroundMask* mask = nullptr;
-  std::string annotated_png;               ///< the view with numbered markers (LLM proposer)
+  /// The view with numbered markers (PNG, LLM proposer); "" (not encoded) when the proposer does
+  /// not read images (LowLevelProposer::readsImages).
+  std::string annotated_png;
   std::string instruction;
   /// No model call for this view runs past it (the step deadline); max() = none.
   std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
@@ -59,6 +61,10 @@ class LowLevelProposer {
   /// One result per query, in order; queries run concurrently where the implementation can.
   virtual std::vector<LowLevelResult> propose(const std::vector<LowLevelQuery>& queries) = 0;
   virtual std::string name() const = 0;
+  /// Whether propose() reads LowLevelQuery::annotated_png. The caller may leave it empty (and skip
+  /// encoding it) only when this is false; true unless a proposer says otherwise, so a new one is
+  /// never sent an empty image.
+  virtual bool readsImages() const { return true; }
 };
 
 struct LlmProposerParams {
@@ -103,6 +109,7 @@ class HeuristicLowLevelProposer final : public LowLevelProposer {
   explicit HeuristicLowLevelProposer(const HeuristicProposerParams& params = {});
   std::vector<LowLevelResult> propose(const std::vector<LowLevelQuery>& queries) override;
   std::string name() const override { return "heuristic"; }
+  bool readsImages() const override { return false; }  ///< markers, mask and depth only
 
  private:
   HeuristicProposerParams params_;
@@ -129,7 +136,9 @@ struct PathAgentQuery {
   /// numbers continue across the episode's decisions (ProposalStep).
   int first_number = 1;
   AgentPose agent;
-  std::vector<std::string> images;    ///< the views with candidates drawn (PNG, numbered as shown), for LLMs
+  /// The views with candidates drawn (PNG, numbered as shown), for LLMs; each "" (not encoded) when
+  /// the PathAgent does not read images (PathAgent::readsImages).
+  std::vector<std::string> images;
   /// The view of each image (labels under llm.protocol ao-planner); empty = unknown.
   std::vector<ViewDirection> image_views;
   /// The "New Planning" of the episode's earlier answered decisions, oldest first ("" = that answer
@@ -162,6 +171,10 @@ class PathAgent {
   virtual std::string name() const = 0;
   /// The request layout it sends (llm.protocol); offline agents send none: kAonav.
   virtual Protocol protocol() const { return Protocol::kAonav; }
+  /// Whether choose() reads PathAgentQuery::images. The caller may leave them "" (and skip
+  /// encoding them) only when this is false; true unless an agent says otherwise, so a new one is
+  /// never sent empty images.
+  virtual bool readsImages() const { return true; }
 };
 
 /// The LLM PathAgent. The model sees the candidates numbered consecutively from
@@ -194,6 +207,7 @@ class OraclePathAgent final : public PathAgent {
                   double min_progress = 0.25);
   PathChoice choose(const PathAgentQuery& query) override;
   std::string name() const override { return "oracle"; }
+  bool readsImages() const override { return false; }  ///< the candidates' paths and the geodesic only
   void setGoal(const Eigen::Vector3d& goal) { goal_ = goal; }
 
  private:
@@ -210,6 +224,7 @@ class HeuristicPathAgent final : public PathAgent {
  public:
   PathChoice choose(const PathAgentQuery& query) override;
   std::string name() const override { return "heuristic"; }
+  bool readsImages() const override { return false; }  ///< the instruction and the candidates only
 };
 
 }  // namespace aonav::llm
