@@ -172,7 +172,7 @@ class OccupancyMapBuilder::Impl {
       for (size_t i = 0; i < part_count; ++i) {
         view_evidence_.clear();
         internal::recordEvidence(parts_[i].hit_keys, parts_[i].hit_boxes, tree_, view_evidence_);
-        evidence_->mergeView(view_evidence_);
+        internal::joinView(view_evidence_, *evidence_);
       }
     }
     return result;
@@ -209,7 +209,7 @@ class OccupancyMapBuilder::Impl {
   SubVoxelEvidence* evidence_;  // null: none kept
   std::vector<Endpoints> parts_;
   std::vector<Eigen::Vector3d> ray_ends_;
-  SubVoxelEvidence view_evidence_;  // scratch: one view's boxes before they join evidence_
+  internal::ViewEvidence view_evidence_;  // scratch: one view's accounts before they join evidence_
   std::vector<uint8_t> grid_;
   internal::ReturnGatherer gatherer_;
   internal::RayTraversal rays_;

@@ -5,13 +5,23 @@ namespace aonav::perception::internal {
 
 void recordEvidence(const std::vector<octomap::OcTreeKey>& hit_keys,
                     const std::vector<SubVoxelEvidence::Box>& hit_boxes, const octomap::OcTree& tree,
-                    SubVoxelEvidence& evidence) {
+                    ViewEvidence& view) {
   const double res = tree.getResolution();
   // The low corner of a voxel (W).
   auto voxelLow = [&](const octomap::OcTreeKey& k) {
     const octomap::point3d c = tree.keyToCoord(k);
     return Eigen::Vector3f(static_cast<float>(c.x() - 0.5 * res), static_cast<float>(c.y() - 0.5 * res),
                            static_cast<float>(c.z() - 0.5 * res));
+  };
+  auto add = [&view](const octomap::OcTreeKey& k, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, bool partial,
+                     bool own) {
+    const auto [it, inserted] = view.try_emplace(k, VoxelAccount{SubVoxelEvidence::Box{lo, hi, partial}, own});
+    if (inserted) return;
+    SubVoxelEvidence::Box& b = it->second.box;
+    b.lo = b.lo.cwiseMin(lo);
+    b.hi = b.hi.cwiseMax(hi);
+    b.partial = b.partial || partial;
+    it->second.own = it->second.own || own;
   };
   for (size_t j = 0; j < hit_keys.size() && j < hit_boxes.size(); ++j) {
     const octomap::OcTreeKey& own = hit_keys[j];
@@ -30,9 +40,11 @@ void recordEvidence(const std::vector<octomap::OcTreeKey>& hit_keys,
       // A box reaching further than that: its own voxel counts whole (fail closed).
       if (below > kMaxSpill || above > kMaxSpill) whole_own = true;
     }
+    // It bounds nothing in its voxel: a partial account (the whole voxel), which a whole account
+    // from another view replaces (SubVoxelEvidence::join); alone it counts whole either way.
     if (whole_own) {
       const Eigen::Vector3f lo = voxelLow(own);
-      evidence.add(own[0], own[1], own[2], lo, lo.array() + static_cast<float>(res), false);
+      add(own, lo, lo.array() + static_cast<float>(res), true, true);
     }
     for (int kx = lo_key[0]; kx <= hi_key[0]; ++kx) {
       for (int ky = lo_key[1]; ky <= hi_key[1]; ++ky) {
@@ -43,11 +55,15 @@ void recordEvidence(const std::vector<octomap::OcTreeKey>& hit_keys,
           const Eigen::Vector3f hi = lo.array() + static_cast<float>(res);
           const Eigen::Vector3f clipped_lo = b.lo.cwiseMax(lo), clipped_hi = b.hi.cwiseMin(hi);
           if ((clipped_lo.array() > clipped_hi.array()).any()) continue;
-          evidence.add(k[0], k[1], k[2], clipped_lo, clipped_hi, b.partial);
+          add(k, clipped_lo, clipped_hi, b.partial, k == own);
         }
       }
     }
   }
+}
+
+void joinView(const ViewEvidence& view, SubVoxelEvidence& evidence) {
+  for (const auto& [k, account] : view) evidence.join(k[0], k[1], k[2], account.box, account.own);
 }
 
 }  // namespace aonav::perception::internal

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Core>
@@ -188,13 +189,24 @@ class ReturnSurfaces {
   std::vector<Eigen::Vector3f>& points_;
 };
 
-// Grows the evidence of every voxel a return's box reaches (its own, and others where the
-// surface it stands for crosses a voxel face, up to kMaxSpill voxels along each axis; a box
-// reaching further leaves the return's own voxel whole) by that box clipped to the voxel. An
+// One view's account of each voxel its returns' boxes reach (SubVoxelEvidence::join): the union of
+// those boxes clipped to the voxel, partial if any was, and whether any return lay in the voxel.
+struct VoxelAccount {
+  SubVoxelEvidence::Box box;
+  bool own = false;
+};
+using ViewEvidence = std::unordered_map<octomap::OcTreeKey, VoxelAccount, octomap::OcTreeKey::KeyHash>;
+
+// Grows one view's account (`view`) of every voxel a return's box reaches (its own, and others
+// where the surface it stands for crosses a voxel face, up to kMaxSpill voxels along each axis; a
+// box reaching further leaves the return's own voxel whole) by that box clipped to the voxel. An
 // unbounded box (the voxel counts whole) is kept to the return's own voxel. `hit_boxes[j]` is the
 // box of `hit_keys[j]`'s returns.
 void recordEvidence(const std::vector<octomap::OcTreeKey>& hit_keys,
                     const std::vector<SubVoxelEvidence::Box>& hit_boxes, const octomap::OcTree& tree,
-                    SubVoxelEvidence& evidence);
+                    ViewEvidence& view);
+
+// Joins a view's accounts into the map's evidence.
+void joinView(const ViewEvidence& view, SubVoxelEvidence& evidence);
 
 }  // namespace aonav::perception::internal

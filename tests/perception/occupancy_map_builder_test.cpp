@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -633,10 +634,11 @@ TEST(SubVoxelEvidence, AWallBesideTheCameraSeenEdgeOnStaysInsideItsBoxesUpToItsE
 }
 
 // Issue 23: a voxel on the seam between two views (their shared image border) is partial in both:
-// neither saw where its surface goes on. A later view that has it inside its image gives a whole
-// account of it, so the voxel is no longer partial, and its box still holds the wall's points in it.
-// Seen at the seam again (the same views twice) it stays partial: two partial accounts vouch for
-// nothing.
+// neither saw where its surface goes on, and their boxes reach a ray's spacing toward the cameras.
+// A later view that has it inside its image gives a whole account of it: the voxel is no longer
+// partial, its box is that account (thin on the cameras' side again) and still holds the wall's
+// points in it. Seen at the seam again (the same views twice) it stays partial: two partial
+// accounts vouch for nothing.
 TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
   const sim::BoxScene scene = wallAndBoxRoom();
   // Voxels of the wall face x = 1.23 where the front and left views of a camera at the origin with
@@ -669,6 +671,9 @@ TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
   EXPECT_GT(partial_at_seam, 0) << "control: the views' shared border leaves the seam's voxels partial";
   twice.insertViews(renderFourViews(scene, at_seam, 128));
   EXPECT_EQ(partialCount(twice, keys), partial_at_seam) << "the same partial accounts again vouch for nothing";
+  int thick_at_seam = 0;
+  for (const octomap::OcTreeKey& k : keys) thick_at_seam += twice.evidence()->find(k[0], k[1], k[2])->lo.x() < 1.225f;
+  EXPECT_GT(thick_at_seam, 0) << "control: partial boxes at the seam reach toward the cameras";
 
   OccupancyMapBuilder turned(exactEvidence());
   turned.insertViews(renderFourViews(scene, at_seam, 128));
@@ -677,6 +682,7 @@ TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
   for (const octomap::OcTreeKey& k : keys) {
     const SubVoxelEvidence::Box* box = turned.evidence()->find(k[0], k[1], k[2]);
     ASSERT_NE(box, nullptr);
+    EXPECT_GT(box->lo.x(), 1.23f - 0.002f) << "the whole account, thin on the cameras' side, is the box";
     const octomap::point3d c = turned.tree().keyToCoord(k);
     for (double dy : {-0.024, 0.0, 0.024}) {
       for (double dz : {-0.024, 0.0, 0.024}) {
@@ -687,6 +693,49 @@ TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
             << box->hi.transpose() << "]";
       }
     }
+  }
+}
+
+// Issue 23: a wall seen at a grazing angle 8 m away, where neighbouring rays meet it far more than
+// kMaxSpill voxels apart: that view's box bounds nothing and its voxel counts whole, a partial
+// account. A view of the same wall head-on from 1 m gives a whole account, thin on its side: the
+// voxel's box is that one, not the whole voxel.
+TEST(SubVoxelEvidence, AViewThatBoundsNothingInAVoxelGivesWayToOneThatDoes) {
+  sim::BoxScene scene;
+  scene.add({-1, -3, -0.1}, {12, 3, 0.0}, "floor");
+  scene.add({-1, 1.02, 0}, {12, 1.12, 2.5}, "wall");
+  const std::vector<DepthView> grazing = renderFourViews(scene, AgentPose{{0.0, 0.0, 0}, 0.0}, 128);
+  const std::vector<DepthView> head_on = renderFourViews(scene, AgentPose{{8.0, 0.0, 0}, kPi / 2}, 128);
+  OccupancyMapBuilder far_only(exactEvidence());
+  far_only.insertViews(grazing);
+  // A voxel of the wall's face 7-9 m away that a grazing return fell in (they lie far apart there).
+  std::optional<Eigen::Vector3d> p;
+  for (double x = 7.025; x < 9.0 && !p; x += 0.05) {
+    for (double z = 1.025; z < 1.25 && !p; z += 0.05) {
+      const octomap::OcTreeNode* node = far_only.tree().search(x, 1.0201, z);
+      if (node != nullptr && far_only.tree().isNodeOccupied(node)) p = Eigen::Vector3d(x, 1.02, z);
+    }
+  }
+  ASSERT_TRUE(p.has_value()) << "control: grazing returns fall on the wall 7-9 m away";
+  auto boxAt = [&p](const OccupancyMapBuilder& builder) {
+    const octomap::OcTreeKey k = builder.tree().coordToKey(p->x(), p->y() + 1e-4, p->z());
+    const SubVoxelEvidence::Box* box = builder.evidence()->find(k[0], k[1], k[2]);
+    EXPECT_NE(box, nullptr);
+    return box == nullptr ? SubVoxelEvidence::Box{} : *box;
+  };
+  const SubVoxelEvidence::Box far_box = boxAt(far_only);
+  EXPECT_TRUE(far_box.partial) << "the grazing view bounds nothing in the voxel";
+  EXPECT_LT(far_box.lo.y(), 1.0f + 1e-4f) << "control: alone it is the whole voxel";
+  for (const bool far_first : {true, false}) {
+    OccupancyMapBuilder both(exactEvidence());
+    both.insertViews(far_first ? grazing : head_on);
+    both.insertViews(far_first ? head_on : grazing);
+    const SubVoxelEvidence::Box box = boxAt(both);
+    SCOPED_TRACE(far_first ? "grazing view first" : "head-on view first");
+    EXPECT_FALSE(box.partial);
+    EXPECT_GT(box.lo.y(), 1.02f - 0.002f) << "the head-on view's whole account is the box";
+    EXPECT_TRUE((p->array() >= box.lo.cast<double>().array() - 1e-4).all() &&
+                (p->array() <= box.hi.cast<double>().array() + 1e-4).all());
   }
 }
 

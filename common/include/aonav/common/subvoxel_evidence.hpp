@@ -27,15 +27,15 @@ class SubVoxelEvidence {
     /// return of the voxel on its image's border, beside a pixel without a return, or beside a
     /// nearer surface across a jump or a bend (what that surface hides in the voxel is unseen). The
     /// surface may go on out of view, so the rest of the voxel counts as the unknown-space policy
-    /// counts unobserved space (an obstacle unless the policy allows unobserved space there). One
-    /// view whose every box in the voxel is whole bounds the voxel's surface by itself (what it
-    /// cannot see there lies behind what it saw, which its boxes take in), so the union of every
-    /// view's boxes does too: a voxel is partial only while no view has vouched for it.
+    /// counts unobserved space (an obstacle unless the policy allows unobserved space there). A view
+    /// whose every box in the voxel is whole bounds the voxel's surface by itself (what it cannot see
+    /// there lies behind what it saw, which its boxes take in): once one has, the box is the union of
+    /// the whole accounts only, and partial ones (grown toward their cameras at image borders and
+    /// edges) no longer widen it.
     bool partial = false;
   };
 
-  /// Grows the voxel's box to hold [lo, hi] (the first call sets it); partial sticks. Used for one
-  /// view's boxes (a view vouches for a voxel only if none of its boxes there is partial).
+  /// Grows the voxel's box to hold [lo, hi] (the first call sets it); partial sticks.
   void add(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
            bool partial) {
     const auto [it, inserted] = boxes_.try_emplace(pack(kx, ky, kz), Box{lo, hi, partial});
@@ -45,17 +45,22 @@ class SubVoxelEvidence {
       it->second.partial = it->second.partial || partial;
     }
   }
-  /// Adds one view's evidence (`view`, filled with add()): each voxel's box grows to hold the view's,
-  /// and stays partial only if the view's box there is partial too (Box::partial).
-  void mergeView(const SubVoxelEvidence& view) {
-    for (const auto& [key, b] : view.boxes_) {
-      const auto [it, inserted] = boxes_.try_emplace(key, b);
-      if (!inserted) {
-        it->second.lo = it->second.lo.cwiseMin(b.lo);
-        it->second.hi = it->second.hi.cwiseMax(b.hi);
-        it->second.partial = it->second.partial && b.partial;
-      }
+  /// Joins one view's account of a voxel: `box` holds everything the view's returns put in it,
+  /// `box.partial` if any of them was partial, `own` if some of them lay in the voxel (not only
+  /// boxes reaching in from returns in neighbouring voxels). A whole account (own and not partial)
+  /// replaces the partial ones the voxel had and joins the whole ones; a partial account widens the
+  /// box only while the voxel has no whole one; an account reaching in from neighbours widens it.
+  void join(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz, const Box& box, bool own) {
+    const bool whole = own && !box.partial;
+    const auto [it, inserted] = boxes_.try_emplace(pack(kx, ky, kz), Box{box.lo, box.hi, !whole});
+    Box& e = it->second;
+    if (inserted || (box.partial && !e.partial)) return;
+    if (whole && e.partial) {
+      e = Box{box.lo, box.hi, false};
+      return;
     }
+    e.lo = e.lo.cwiseMin(box.lo);
+    e.hi = e.hi.cwiseMax(box.hi);
   }
   /// The voxel's box, or nullptr when it has none (then the whole voxel counts).
   const Box* find(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz) const {
