@@ -40,8 +40,7 @@ void recordEvidence(const std::vector<octomap::OcTreeKey>& hit_keys,
       // A box reaching further than that: its own voxel counts whole (fail closed).
       if (below > kMaxSpill || above > kMaxSpill) whole_own = true;
     }
-    // It bounds nothing in its voxel: a partial account (the whole voxel), which a whole account
-    // from another view replaces (SubVoxelEvidence::join); alone it counts whole either way.
+    // It bounds nothing in its voxel: the whole voxel, and a partial account (it vouches for nothing).
     if (whole_own) {
       const Eigen::Vector3f lo = voxelLow(own);
       add(own, lo, lo.array() + static_cast<float>(res), true, true);

@@ -634,11 +634,10 @@ TEST(SubVoxelEvidence, AWallBesideTheCameraSeenEdgeOnStaysInsideItsBoxesUpToItsE
 }
 
 // Issue 23: a voxel on the seam between two views (their shared image border) is partial in both:
-// neither saw where its surface goes on, and their boxes reach a ray's spacing toward the cameras.
-// A later view that has it inside its image gives a whole account of it: the voxel is no longer
-// partial, its box is that account (thin on the cameras' side again) and still holds the wall's
-// points in it. Seen at the seam again (the same views twice) it stays partial: two partial
-// accounts vouch for nothing.
+// neither saw where its surface goes on. A later view that has it inside its image gives a whole
+// account of it, so the voxel is no longer partial, and its box (the union of every view's) still
+// holds the wall's points in it. Seen at the seam again (the same views twice) it stays partial: two
+// partial accounts vouch for nothing.
 TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
   const sim::BoxScene scene = wallAndBoxRoom();
   // Voxels of the wall face x = 1.23 where the front and left views of a camera at the origin with
@@ -671,9 +670,6 @@ TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
   EXPECT_GT(partial_at_seam, 0) << "control: the views' shared border leaves the seam's voxels partial";
   twice.insertViews(renderFourViews(scene, at_seam, 128));
   EXPECT_EQ(partialCount(twice, keys), partial_at_seam) << "the same partial accounts again vouch for nothing";
-  int thick_at_seam = 0;
-  for (const octomap::OcTreeKey& k : keys) thick_at_seam += twice.evidence()->find(k[0], k[1], k[2])->lo.x() < 1.225f;
-  EXPECT_GT(thick_at_seam, 0) << "control: partial boxes at the seam reach toward the cameras";
 
   OccupancyMapBuilder turned(exactEvidence());
   turned.insertViews(renderFourViews(scene, at_seam, 128));
@@ -682,7 +678,6 @@ TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
   for (const octomap::OcTreeKey& k : keys) {
     const SubVoxelEvidence::Box* box = turned.evidence()->find(k[0], k[1], k[2]);
     ASSERT_NE(box, nullptr);
-    EXPECT_GT(box->lo.x(), 1.23f - 0.002f) << "the whole account, thin on the cameras' side, is the box";
     const octomap::point3d c = turned.tree().keyToCoord(k);
     for (double dy : {-0.024, 0.0, 0.024}) {
       for (double dz : {-0.024, 0.0, 0.024}) {
@@ -697,10 +692,10 @@ TEST(SubVoxelEvidence, AVoxelIsPartialOnlyWhileNoViewHasSeenItWhole) {
 }
 
 // Issue 23: a wall seen at a grazing angle 8 m away, where neighbouring rays meet it far more than
-// kMaxSpill voxels apart: that view's box bounds nothing and its voxel counts whole, a partial
-// account. A view of the same wall head-on from 1 m gives a whole account, thin on its side: the
-// voxel's box is that one, not the whole voxel.
-TEST(SubVoxelEvidence, AViewThatBoundsNothingInAVoxelGivesWayToOneThatDoes) {
+// kMaxSpill voxels apart: that view's box bounds nothing and its voxel counts whole, an account that
+// vouches for nothing (partial). A view of the same wall head-on from 1 m gives a whole account: the
+// voxel is no longer partial, in either order, and its box keeps what the grazing view put there.
+TEST(SubVoxelEvidence, AViewThatBoundsNothingInAVoxelDoesNotVouchForIt) {
   sim::BoxScene scene;
   scene.add({-1, -3, -0.1}, {12, 3, 0.0}, "floor");
   scene.add({-1, 1.02, 0}, {12, 1.12, 2.5}, "wall");
@@ -732,11 +727,64 @@ TEST(SubVoxelEvidence, AViewThatBoundsNothingInAVoxelGivesWayToOneThatDoes) {
     both.insertViews(far_first ? head_on : grazing);
     const SubVoxelEvidence::Box box = boxAt(both);
     SCOPED_TRACE(far_first ? "grazing view first" : "head-on view first");
-    EXPECT_FALSE(box.partial);
-    EXPECT_GT(box.lo.y(), 1.02f - 0.002f) << "the head-on view's whole account is the box";
+    EXPECT_FALSE(box.partial) << "the head-on view vouches for the voxel";
+    EXPECT_LT(box.lo.y(), 1.0f + 1e-4f) << "what the grazing view put in the box stays";
     EXPECT_TRUE((p->array() >= box.lo.cast<double>().array() - 1e-4).all() &&
                 (p->array() <= box.hi.cast<double>().array() + 1e-4).all());
   }
+}
+
+// Issue 23 (review of 68585ed): a 1.5 cm post 1-2.5 cm in front of a wall, in the wall's voxels. View
+// A stands 0.42 m from it (the post on its views' seam), view B 3 m away at 64 px, whose rays pass
+// beside the post. B alone misses the post (nothing thinner than the rays' spacing is promised: the
+// control), but whatever A measured must stay in the boxes whichever view comes first: a whole
+// account from B may not drop A's returns. Post positions swept across the voxel.
+TEST(SubVoxelEvidence, AViewThatMissesAThinPostDoesNotDropWhatAnotherViewMeasuredOfIt) {
+  int positions = 0, missed_by_b_alone = 0;
+  for (int i = 0; i < 40; i += 5) {
+    const double y0 = 0.003 + 0.0123 * i;
+    sim::BoxScene scene;
+    scene.add({-4, -3, -0.1}, {3, 3, 0.0}, "floor");
+    scene.add({-4, -3, 2.5}, {3, 3, 2.6}, "ceiling");
+    scene.add({1.23, -3, 0}, {1.33, 3, 2.5}, "wall");
+    scene.add({1.205, y0, 0}, {1.22, y0 + 0.015, 1.0}, "post");
+    const auto a = renderFourViews(scene, AgentPose{{0.9125, y0 - 0.2925, 0}, 0.0}, 128);
+    const auto b = renderFourViews(scene, AgentPose{{-1.7875, y0 + 0.4075, 0}, 0.0}, 64);
+    // Points of the post's front face in occupied voxels whose box is whole but leaves them out.
+    auto outside = [&](const std::vector<const std::vector<DepthView>*>& sequence, bool& occupied) {
+      OccupancyMapBuilder builder(exactEvidence());
+      for (const auto* views : sequence) builder.insertViews(*views);
+      const octomap::OcTree& tree = builder.tree();
+      int n = 0;
+      occupied = false;
+      for (double z = 0.855; z < 1.0; z += 0.01) {
+        for (double y = y0; y <= y0 + 0.015 + 1e-9; y += 0.005) {
+          for (double x : {1.205, 1.2125, 1.22}) {
+            const octomap::OcTreeKey k = tree.coordToKey(x, y, z);
+            const octomap::OcTreeNode* node = tree.search(k);
+            if (node == nullptr || !tree.isNodeOccupied(node)) continue;
+            occupied = true;
+            const SubVoxelEvidence::Box* e = builder.evidence()->find(k[0], k[1], k[2]);
+            if (e == nullptr || e->partial) continue;  // the whole voxel counts where unknown is forbidden
+            const Eigen::Vector3d p(x, y, z);
+            n += !((p.array() >= e->lo.cast<double>().array() - 1e-4).all() &&
+                   (p.array() <= e->hi.cast<double>().array() + 1e-4).all());
+          }
+        }
+      }
+      return n;
+    };
+    bool occupied = false;
+    if (outside({&a}, occupied) > 0 || !occupied) continue;  // A's own account holds the post here
+    ++positions;
+    bool ignored = false;
+    missed_by_b_alone += outside({&b}, ignored) > 0;
+    SCOPED_TRACE("post at y = " + std::to_string(y0));
+    EXPECT_EQ(outside({&a, &b}, ignored), 0) << "A, then B";
+    EXPECT_EQ(outside({&b, &a}, ignored), 0) << "B, then A";
+  }
+  EXPECT_GE(positions, 4) << "control: A's views hold the post at most positions";
+  EXPECT_GT(missed_by_b_alone, 0) << "control: B alone leaves the post out of its boxes";
 }
 
 TEST(SubVoxelEvidence, NoneForAContinuedMapOrWhenOffAndACloudsVoxelIsWhole) {

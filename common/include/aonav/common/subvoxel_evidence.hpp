@@ -23,19 +23,20 @@ class SubVoxelEvidence {
   struct Box {
     Eigen::Vector3f lo;
     Eigen::Vector3f hi;
-    /// No view has given a whole account of the voxel: every view that put a box in it had some
-    /// return of the voxel on its image's border, beside a pixel without a return, or beside a
-    /// nearer surface across a jump or a bend (what that surface hides in the voxel is unseen). The
-    /// surface may go on out of view, so the rest of the voxel counts as the unknown-space policy
-    /// counts unobserved space (an obstacle unless the policy allows unobserved space there). A view
-    /// whose every box in the voxel is whole bounds the voxel's surface by itself (what it cannot see
-    /// there lies behind what it saw, which its boxes take in): once one has, the box is the union of
-    /// the whole accounts only, and partial ones (grown toward their cameras at image borders and
-    /// edges) no longer widen it.
+    /// No view has given a whole account of the voxel: every view with returns in it had some of
+    /// them on its image's border, beside a pixel without a return, or beside a nearer surface
+    /// across a jump or a bend (what that surface hides in the voxel is unseen), or a box reaching
+    /// past the spill limit (one that bounds nothing), and boxes reaching in from returns in
+    /// neighbouring voxels vouch for nothing. The surface may go on out of view, so the rest of the
+    /// voxel counts as the unknown-space policy counts unobserved space (an obstacle unless the
+    /// policy allows unobserved space there). A view with returns in the voxel, none partial, bounds
+    /// the voxel's surface as far as it can see; the box stays the union of every view's boxes, so
+    /// what any view measured stays in it.
     bool partial = false;
   };
 
-  /// Grows the voxel's box to hold [lo, hi] (the first call sets it); partial sticks.
+  /// Grows the voxel's box to hold [lo, hi] (the first call sets it); partial sticks. (Evidence
+  /// from elsewhere than depth views; views' accounts join with join().)
   void add(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
            bool partial) {
     const auto [it, inserted] = boxes_.try_emplace(pack(kx, ky, kz), Box{lo, hi, partial});
@@ -47,20 +48,17 @@ class SubVoxelEvidence {
   }
   /// Joins one view's account of a voxel: `box` holds everything the view's returns put in it,
   /// `box.partial` if any of them was partial, `own` if some of them lay in the voxel (not only
-  /// boxes reaching in from returns in neighbouring voxels). A whole account (own and not partial)
-  /// replaces the partial ones the voxel had and joins the whole ones; a partial account widens the
-  /// box only while the voxel has no whole one; an account reaching in from neighbours widens it.
+  /// boxes reaching in from returns in neighbouring voxels). The voxel's box grows to hold it; the
+  /// voxel stays partial unless the account is whole (own and not partial). Independent of the order
+  /// in which accounts arrive.
   void join(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz, const Box& box, bool own) {
     const bool whole = own && !box.partial;
     const auto [it, inserted] = boxes_.try_emplace(pack(kx, ky, kz), Box{box.lo, box.hi, !whole});
+    if (inserted) return;
     Box& e = it->second;
-    if (inserted || (box.partial && !e.partial)) return;
-    if (whole && e.partial) {
-      e = Box{box.lo, box.hi, false};
-      return;
-    }
     e.lo = e.lo.cwiseMin(box.lo);
     e.hi = e.hi.cwiseMax(box.hi);
+    e.partial = e.partial && !whole;
   }
   /// The voxel's box, or nullptr when it has none (then the whole voxel counts).
   const Box* find(std::uint16_t kx, std::uint16_t ky, std::uint16_t kz) const {

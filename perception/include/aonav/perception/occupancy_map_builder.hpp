@@ -39,8 +39,8 @@ struct OccupancyMapParams {
   /// that neighbour's ray, and beside a nearer surface the box is partial (what the occluder hides
   /// in the voxel is unseen). Beside a pixel without a return or on an image's border the box is
   /// partial (the surface goes on out of view): it stands for its voxel only where unobserved space
-  /// is allowed. A voxel's box is the union of every view's; it is partial only while every view
-  /// that reached it was partial there (one view's whole account bounds the voxel by itself). The part of the voxels behind the surface, hidden from the camera, is taken in
+  /// is allowed. A voxel's box is the union of every view's; it is partial until a view with
+  /// returns in it, none partial there, has seen it (SubVoxelEvidence::Box::partial). The part of the voxels behind the surface, hidden from the camera, is taken in
   /// (the box swept along the ray to the far faces of the voxels it touches). Then grown by
   /// `evidence_noise`. Nothing thinner than the rays' spacing is promised (as for any depth map).
   /// Off by default: on the safety-cost benchmark it bought +0.007 SR and +0.008 SPL at about 3x the
