@@ -11,7 +11,7 @@ map:                         # OctoMap built from the depth views (perception/RE
   occupancy_threshold: 0.5
   zero_depth: invalid        # invalid | no_return
   threads: 2
-  subvoxel_evidence: false   # opt-in (about 3x the map update's time; README, The price of safety): keep,
+  subvoxel_evidence: false   # opt-in (4-5x the map update's time; README, The price of safety): keep,
                              # per voxel, the box of the surface its depth returns stand for (up to halfway to
                              # the neighbouring returns, to the next ray at an edge), clipped to the voxel;
                              # the validator checks the robot against those boxes, not whole voxels
