@@ -40,12 +40,12 @@ struct OccupancyMapParams {
   /// in the voxel is unseen). Beside a pixel without a return or on an image's border the box is
   /// partial (the surface goes on out of view): it stands for its voxel only where unobserved space
   /// is allowed. A voxel's box is the union of every view's; it is partial until a view with
-  /// returns in it, none partial there, has seen it (SubVoxelEvidence::Box::partial). The part of the voxels behind the surface, hidden from the camera, is taken in
-  /// (the box swept along the ray to the far faces of the voxels it touches). Then grown by
-  /// `evidence_noise`. Nothing thinner than the rays' spacing is promised (as for any depth map).
-  /// Off by default: on the safety-cost benchmark it bought +0.007 SR and +0.008 SPL at about 3x the
-  /// map update's time (README, The price of safety; measured before the occlusion-edge rule, which
-  /// on two apartments leaves the near-surface false alarms where they were).
+  /// returns in it, none partial there, has seen it (SubVoxelEvidence::Box::partial). The part of
+  /// the voxels behind the surface, hidden from the camera, is taken in (the box swept along the
+  /// ray to the far faces of the voxels it touches). Then grown by `evidence_noise`. Nothing thinner
+  /// than the rays' spacing is promised (as for any depth map). Off by default: 4-5x the map
+  /// update's time (`aonav bench`); with 512-px floor cameras it cut false alarms 10.6 -> 8.3 % and
+  /// 12.6 -> 12.4 % on two apartments (README, The price of safety).
   bool subvoxel_evidence = false;
   /// The depth noise the boxes assume (m), in [0, resolution]: 5 mm suits simulated depth (exact
   /// up to millimetre quantisation); set a real sensor's own (often 1-3 cm at 1-2 m).
