@@ -20,7 +20,7 @@ aonav_add_test_suite(common
   SOURCES common/path_io_test.cpp common/frames_test.cpp common/camera_model_test.cpp common/geometry_test.cpp
           common/thread_pool_test.cpp common/text_test.cpp
           common/parse_numbers_test.cpp common/output_paths_test.cpp
-          common/record_file_reader_test.cpp common/subvoxel_evidence_test.cpp
+          common/record_file_reader_test.cpp common/subvoxel_evidence_test.cpp common/depth_proof_test.cpp
   LIBS aonav::common)
 
 aonav_add_test_suite(perception

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -579,7 +580,8 @@ const std::string& RunFolderSetup::hashOf(const sim::Episode& episode) const {
 
 json mergedSetup(const std::vector<ShardRows>& shards, bool resume_other_build) {
   json merged = {{"configs", json::object()}, {"rows", json::object()}};
-  std::map<std::string, std::map<std::string, std::string>> configs_of_arm;  // arm -> config_sha256 -> first shard
+  // arm -> (config_sha256, first shard) in the shards' order, so an error names them as given
+  std::map<std::string, std::vector<std::pair<std::string, std::string>>> configs_of_arm;
   std::map<std::string, std::map<std::string, std::string>> builds_of_arm;   // arm -> build -> first shard
   std::vector<std::string> unknown;  // "shard (arm A, N rows)" whose setups are not in its setup.json
   for (const ShardRows& shard : shards) {
@@ -593,7 +595,11 @@ json mergedSetup(const std::vector<ShardRows>& shards, bool resume_other_build) 
       }
       const json& entry = doc["rows"][hash];
       merged["rows"][hash] = entry;
-      configs_of_arm[arm].emplace(entry.value("config_sha256", ""), shard.folder);
+      auto& configs = configs_of_arm[arm];
+      const std::string sha = entry.value("config_sha256", "");
+      if (std::none_of(configs.begin(), configs.end(), [&](const auto& c) { return c.first == sha; })) {
+        configs.emplace_back(sha, shard.folder);
+      }
       builds_of_arm[arm].emplace(entry.contains("aonav_version") && entry["aonav_version"].is_string()
                                      ? entry["aonav_version"].get<std::string>()
                                      : std::string("(before setups)"),
@@ -606,7 +612,7 @@ json mergedSetup(const std::vector<ShardRows>& shards, bool resume_other_build) 
   for (const auto& [arm, configs] : configs_of_arm) {
     if (configs.size() < 2) continue;
     const auto first = configs.begin();
-    const auto second = std::next(first);
+    const auto second = std::next(first);  // the first shard whose configuration differs
     std::string named;
     for (const std::string& d : setupDifferences(merged["configs"].value(first->first, json::object()),
                                                  merged["configs"].value(second->first, json::object()))) {

@@ -245,6 +245,8 @@ void readMap(const Section& s, AonavConfig& c) {
   s.read("threads", c.map.threads);
   s.read("subvoxel_evidence", c.map.subvoxel_evidence);
   s.read("evidence_noise", c.map.evidence_noise);
+  s.read("depth_proof", c.map.depth_proof);
+  s.read("depth_proof_mb", c.map.depth_proof_mb);
   c.map.validate();
 }
 

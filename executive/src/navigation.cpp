@@ -43,7 +43,7 @@ planning::GuardParams guardParamsFor(const AonavConfig& config) {
 NavigationContext::NavigationContext(Environment& environment, const AonavConfig& c, Components& p, Components* f,
                                      std::vector<DecisionObserver*> o)
     : env(environment), config(c), primary(p), fallback(f), observers(std::move(o)), map(c.map), controller(c.control) {
-  // The live map's validator, with its sub-voxel evidence (read when a step or the guard makes one,
+  // The live map's validator, with its sub-voxel evidence and depth proof (read when a step or the guard makes one,
   // never during an insertion).
   validators = [this](std::shared_ptr<const octomap::OcTree> live, const planning::ValidatorParams& params) {
     // The oracle arm never runs on the map: only a judge's factory (runEpisode's) may replace this.
@@ -51,7 +51,8 @@ NavigationContext::NavigationContext(Environment& environment, const AonavConfig
       throwInvalid("safety.mode", "oracle", "the oracle arm needs the scene mesh's judge as its validator");
     }
     return std::unique_ptr<planning::PathValidator>(
-        std::make_unique<planning::OctreePathValidator>(std::move(live), params, this->map.evidence()));
+        std::make_unique<planning::OctreePathValidator>(std::move(live), params, this->map.evidence(),
+                                                        this->map.proof()));
   };
 }
 

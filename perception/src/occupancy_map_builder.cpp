@@ -39,6 +39,8 @@ void OccupancyMapParams::validate() const {
   requireParam(threads >= 1 && threads <= 64, "map.threads", threads, "must be in [1, 64]");
   requireParam(std::isfinite(evidence_noise) && evidence_noise >= 0.0 && evidence_noise <= resolution,
                "map.evidence_noise", evidence_noise, "must be in [0, map.resolution] m");
+  requireParam(std::isfinite(depth_proof_mb) && depth_proof_mb >= 1.0 && depth_proof_mb <= 65536.0,
+               "map.depth_proof_mb", depth_proof_mb, "must be in [1, 65536] MiB");
 
 }
 
@@ -71,8 +73,9 @@ constexpr int kGridPadding = 2;
 // Keeps every stage's scratch between updates.
 class OccupancyMapBuilder::Impl {
  public:
-  Impl(const OccupancyMapParams& params, OcTree& tree, SubVoxelEvidence* evidence)
-      : params_(params), tree_(tree), evidence_(evidence), gatherer_(params, tree, evidence != nullptr),
+  Impl(const OccupancyMapParams& params, OcTree& tree, SubVoxelEvidence* evidence, DepthProof* proof)
+      : params_(params), tree_(tree), evidence_(evidence), proof_(proof),
+        gatherer_(params, tree, evidence != nullptr || proof != nullptr),
         rays_(tree), tree_update_(tree) {}
 
   const internal::ReturnGatherer& gatherer() const { return gatherer_; }
@@ -175,6 +178,21 @@ class OccupancyMapBuilder::Impl {
         internal::joinView(view_evidence_, *evidence_);
       }
     }
+    if (proof_ != nullptr) {
+      // Every return's surface box marks its sub-cells: nothing a return stands for is proven free.
+      for (size_t i = 0; i < part_count; ++i) {
+        const Endpoints& part = parts_[i];
+        for (size_t j = 0; j < part.hit_keys.size(); ++j) {
+          const OcTreeKey& k = part.hit_keys[j];
+          const std::array<std::uint16_t, 3> key{k[0], k[1], k[2]};
+          if (j < part.hit_boxes.size()) {
+            proof_->markSurface(key, part.hit_boxes[j].lo, part.hit_boxes[j].hi);
+          } else {
+            proof_->markWhole(key);
+          }
+        }
+      }
+    }
     return result;
   }
 
@@ -207,6 +225,7 @@ class OccupancyMapBuilder::Impl {
   const OccupancyMapParams& params_;
   OcTree& tree_;
   SubVoxelEvidence* evidence_;  // null: none kept
+  DepthProof* proof_;           // null: none kept
   std::vector<Endpoints> parts_;
   std::vector<Eigen::Vector3d> ray_ends_;
   internal::ViewEvidence view_evidence_;  // scratch: one view's accounts before they join evidence_
@@ -237,7 +256,11 @@ OccupancyMapBuilder::OccupancyMapBuilder(const OccupancyMapParams& params,
   applySensorModel(params_, *tree_);
   // A map continued from elsewhere holds returns nobody recorded: no evidence, every voxel whole.
   if (params_.subvoxel_evidence && !continued) evidence_ = std::make_shared<SubVoxelEvidence>();
-  impl_ = std::make_unique<Impl>(params_, *tree_, evidence_.get());
+  if (params_.depth_proof && !continued) {
+    proof_ = std::make_shared<DepthProof>(params_.resolution, params_.evidence_noise, params_.max_range,
+                                          static_cast<size_t>(params_.depth_proof_mb * 1024.0 * 1024.0));
+  }
+  impl_ = std::make_unique<Impl>(params_, *tree_, evidence_.get(), proof_.get());
 }
 
 OccupancyMapBuilder::~OccupancyMapBuilder() = default;
@@ -271,6 +294,9 @@ InsertStats OccupancyMapBuilder::insertViews(const std::vector<DepthView>& views
     work(0);
     for (auto& th : pool) th.join();
     const InsertStats s = impl_->insert(origin, group.size());
+    if (proof_) {
+      for (size_t g : group) proof_->addView(views[g].depth, views[g].camera, views[g].X_WC);
+    }
     total.depth += s.depth;
     total.rays += s.rays;
     total.occupied_updates += s.occupied_updates;
@@ -294,6 +320,7 @@ InsertStats OccupancyMapBuilder::insertPointCloud(const std::vector<Eigen::Vecto
 void OccupancyMapBuilder::clear() {
   tree_->clear();
   if (evidence_) evidence_->clear();
+  if (proof_) proof_->clear();
 }
 
 std::shared_ptr<const octomap::OcTree> OccupancyMapBuilder::snapshot() const {

@@ -51,7 +51,8 @@ void ReturnGatherer::gatherReturns(const DepthView& view, const Eigen::Vector3d&
   constexpr bool boxes = kBoxes;
   // With evidence, every return's point first (NaN where there is none), for its neighbours.
   std::optional<ReturnSurfaces> surfaces;
-  if (boxes) surfaces.emplace(view, offset, tree_.getResolution(), params_.evidence_noise, out.points);
+  if (boxes) surfaces.emplace(view, offset, tree_.getResolution(), params_.evidence_noise, out.points,
+                                params_.subvoxel_evidence);
   for (int v = 0; v < k.height; ++v) {
     const float* row = view.depth.data.data() + static_cast<size_t>(v) * k.width;
     const double row_y = v - offset - k.cy;
@@ -112,7 +113,9 @@ void ReturnGatherer::gatherReturns(const DepthView& view, const Eigen::Vector3d&
       if (ex * ex + ey * ey + ez * ez <= sure_range_sq ||
           (tree_.keyToCoord(key) - origin_f).norm() <= params_.max_range) {
         ++stats.hits;
-        const bool new_voxel = !have_last || !(key == last);
+        // The depth proof alone keeps every return's own box (a row's union within a voxel would
+        // join a corner's two faces across the empty space in front of it); the map dedupes rays.
+        const bool new_voxel = !have_last || !(key == last) || (boxes && !params_.subvoxel_evidence);
         if (new_voxel) out.hit_keys.push_back(key);
         if (boxes) {
           const SubVoxelEvidence::Box b = surfaces->box(u, v, dd, Eigen::Vector3f(pf[0], pf[1], pf[2]));

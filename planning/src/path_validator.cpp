@@ -32,9 +32,11 @@ std::optional<size_t> PathVerdict::firstBlocked() const {
 }
 
 struct OctreePathValidator::Shared {
-  Shared(std::shared_ptr<const octomap::OcTree> map_in, std::shared_ptr<const SubVoxelEvidence> evidence_in)
+  Shared(std::shared_ptr<const octomap::OcTree> map_in, std::shared_ptr<const SubVoxelEvidence> evidence_in,
+         std::shared_ptr<const DepthProof> proof_in)
       : map(std::move(map_in)),
         evidence(std::move(evidence_in)),
+        proof(std::move(proof_in)),
         fcl_tree(internal::makeFclTree(map)),
         bounds(*map),
         // FCL's own "occupied": a piece near none of these voxels is free of what FCL reports.
@@ -44,6 +46,7 @@ struct OctreePathValidator::Shared {
 
   std::shared_ptr<const octomap::OcTree> map;
   std::shared_ptr<const SubVoxelEvidence> evidence;  // null: every occupied voxel counts whole
+  std::shared_ptr<const DepthProof> proof;           // null: nothing inside occupied voxels is proven
   std::shared_ptr<fcl::OcTreed> fcl_tree;
   internal::MapBounds bounds;
   internal::VoxelStates states;  // filled as checks need them, shared by every validator of the map
@@ -60,11 +63,12 @@ constexpr double kMaxSegmentRise = 10.0;
 // as long as the call.
 struct Checks {
   Checks(const octomap::OcTree& map, const internal::VoxelStates& states, const fcl::OcTreed& fcl_tree,
-         std::atomic<size_t>& calls, const ValidatorParams& params, const SubVoxelEvidence* evidence)
+         std::atomic<size_t>& calls, const ValidatorParams& params, const SubVoxelEvidence* evidence,
+         const DepthProof* proof)
       : unknown(map, states, params),
         floor_height(map, states, params),
         floor_support(map, states, params, unknown),
-        volume(map, states, fcl_tree, calls, params, evidence, unknown, floor_height) {}
+        volume(map, states, fcl_tree, calls, params, evidence, proof, unknown, floor_height) {}
 
   const internal::UnknownSpacePolicy unknown;
   const internal::FloorHeight floor_height;
@@ -78,11 +82,12 @@ SegmentStatus toStatus(Floor f) { return f == Floor::kUnknown ? SegmentStatus::k
 
 OctreePathValidator::OctreePathValidator(std::shared_ptr<const octomap::OcTree> map,
                                          const ValidatorParams& params,
-                                         std::shared_ptr<const SubVoxelEvidence> evidence)
+                                         std::shared_ptr<const SubVoxelEvidence> evidence,
+                                         std::shared_ptr<const DepthProof> proof)
     : params_(params) {
   params_.validate();
   if (!map) throw InvalidArgument("map: null map given to OctreePathValidator");
-  shared_ = std::make_shared<Shared>(std::move(map), std::move(evidence));
+  shared_ = std::make_shared<Shared>(std::move(map), std::move(evidence), std::move(proof));
 }
 
 OctreePathValidator::OctreePathValidator(SharedTag, std::shared_ptr<const Shared> shared,
@@ -106,7 +111,7 @@ bool OctreePathValidator::voxelIsBlind(const Eigen::Vector3d& c) const {
 bool OctreePathValidator::isPointFree(const Eigen::Vector3d& p) const {
   shared_->bounds.requireCheckable(p, "point");
   const Checks checks(*shared_->map, shared_->states, *shared_->fcl_tree, shared_->collide_calls, params_,
-                      shared_->evidence.get());
+                      shared_->evidence.get(), shared_->proof.get());
   if (checks.volume.blocked(p, p, nullptr)) return false;
   return checks.floor_support.at(p) == Floor::kSupported;
 }
@@ -127,7 +132,7 @@ SegmentVerdict OctreePathValidator::checkSegment(const Eigen::Vector3d& a,
     return verdict;
   }
   const Checks checks(*shared_->map, shared_->states, *shared_->fcl_tree, shared_->collide_calls, params_,
-                      shared_->evidence.get());
+                      shared_->evidence.get(), shared_->proof.get());
   SegmentStatus volume = SegmentStatus::kFree;
   const bool blocked = checks.volume.blocked(a, b, &volume);
   const auto floor = checks.floor_support.firstFailure(a, b);
@@ -151,7 +156,7 @@ bool OctreePathValidator::isSegmentFree(const Eigen::Vector3d& a, const Eigen::V
   shared_->bounds.requireCheckable(b, "segment end");
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return false;
   const Checks checks(*shared_->map, shared_->states, *shared_->fcl_tree, shared_->collide_calls, params_,
-                      shared_->evidence.get());
+                      shared_->evidence.get(), shared_->proof.get());
   return !checks.volume.blocked(a, b, nullptr) && !checks.floor_support.firstFailure(a, b);
 }
 
@@ -160,7 +165,7 @@ double OctreePathValidator::freeFraction(const Eigen::Vector3d& a, const Eigen::
   shared_->bounds.requireCheckable(b, "segment end");
   if (std::fabs(b.z() - a.z()) > kMaxSegmentRise) return 0.0;
   const Checks checks(*shared_->map, shared_->states, *shared_->fcl_tree, shared_->collide_calls, params_,
-                      shared_->evidence.get());
+                      shared_->evidence.get(), shared_->proof.get());
   double t = checks.volume.freeFraction(a, b);
   if (const auto floor = checks.floor_support.firstFailure(a, b)) {
     // The floor's first failure is located within the tolerance past its last supported point

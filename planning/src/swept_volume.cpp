@@ -93,7 +93,7 @@ std::vector<SweepPiece> SweptVolume::pieces(const Eigen::Vector3d& a, const Eige
 // evidence, the box of returns of one of the voxels it touches (a voxel without a box counts whole).
 bool SweptVolume::pieceCollides(const SweepPiece& piece) const {
   if (!pieceTouchesOccupiedVoxel(piece)) return false;
-  return evidence_ == nullptr || pieceTouchesEvidence(piece);
+  return (evidence_ == nullptr && proof_ == nullptr) || pieceTouchesEvidence(piece);
 }
 
 // A vertical cylinder swept along a straight horizontal segment is a box plus a cylinder at each end.
@@ -164,7 +164,8 @@ bool SweptVolume::occupiedVoxelNear(const SweepPiece& piece, double radius) cons
 
 // Every occupied voxel the piece's bounding box reaches, each taken as its evidence box (or whole
 // without one), against the exact swept volume (the 2D segment grown by the checked radius over
-// [z_lo, z_hi]). Fails closed: a piece outside the addressable volume collides.
+// [z_lo, z_hi]); with the depth proof, a voxel whose part in the volume is proven free does not
+// count. Fails closed: a piece outside the addressable volume collides.
 bool SweptVolume::pieceTouchesEvidence(const SweepPiece& piece) const {
   return anyPartOf(piece, [this](const SweepPiece& part) { return partTouchesEvidence(part); });
 }
@@ -190,15 +191,20 @@ bool SweptVolume::partTouchesEvidence(const SweepPiece& part) const {
           Eigen::Vector3d lo_c(cx - half, cy - half, cz - half), hi_c(cx + half, cy + half, cz + half);
           // A partial box (the surface may go on out of view) stands for its voxel only where the
           // policy allows unobserved space; elsewhere the voxel counts whole.
-          const SubVoxelEvidence::Box* e = evidence_->find(static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky),
-                                                           static_cast<std::uint16_t>(kz));
+          const SubVoxelEvidence::Box* e =
+              evidence_ == nullptr ? nullptr
+                                   : evidence_->find(static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky),
+                                                     static_cast<std::uint16_t>(kz));
           if (e != nullptr && (!e->partial || !unknown_.forbidsUnknown({cx, cy, cz}))) {
             lo_c = e->lo.cast<double>();
             hi_c = e->hi.cast<double>();
           }
           // The swept volume (the 2D segment grown by the radius, over [z_lo, z_hi]) meets the box.
           if (hi_c.z() >= part.z_lo && lo_c.z() <= part.z_hi &&
-              segmentRectangleDistance(part.a, part.b, lo_c.head<2>(), hi_c.head<2>()) <= radius) {
+              segmentRectangleDistance(part.a, part.b, lo_c.head<2>(), hi_c.head<2>()) <= radius &&
+              (proof_ == nullptr || !proofClears({static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky),
+                                                   static_cast<std::uint16_t>(kz)},
+                                                  part, radius))) {
             return true;
           }
         }
@@ -206,6 +212,31 @@ bool SweptVolume::partTouchesEvidence(const SweepPiece& part) const {
     }
     return false;
   });
+}
+
+// The depth proof clears the voxel for this part: every sub-cell of it the swept volume meets (the
+// 2D segment grown by `radius`, over [z_lo, z_hi]; touching counts) is proven free. Octants and
+// their eighths are tested first, so a sub-cell is looked at only inside a cell the volume meets.
+bool SweptVolume::proofClears(const std::array<std::uint16_t, 3>& key, const SweepPiece& part, double radius) const {
+  const DepthProof::Mask proven = proof_->proven(key);
+  auto meets = [&](int level, unsigned index) {
+    const Eigen::AlignedBox3d c = proof_->cellBox(key, level, index);
+    return c.max().z() >= part.z_lo && c.min().z() <= part.z_hi &&
+           segmentRectangleDistance(part.a, part.b, c.min().head<2>(), c.max().head<2>()) <= radius;
+  };
+  for (unsigned octant = 0; octant < 8; ++octant) {
+    const std::uint64_t word = proven[octant];
+    if (word == ~std::uint64_t{0} || !meets(1, octant)) continue;
+    for (unsigned eighth = 0; eighth < 8; ++eighth) {
+      const unsigned byte = static_cast<unsigned>((word >> (8 * eighth)) & 0xffu);
+      if (byte == 0xffu || !meets(2, octant * 8 + eighth)) continue;
+      for (unsigned cell = 0; cell < 8; ++cell) {
+        if ((byte >> cell) & 1u) continue;
+        if (meets(3, (octant * 8 + eighth) * 8 + cell)) return false;
+      }
+    }
+  }
+  return true;
 }
 
 }  // namespace aonav::planning::internal

@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
+#include "aonav/common/depth_proof.hpp"
 #include "aonav/common/errors.hpp"
+#include "aonav/common/geometry.hpp"
 #include "aonav/evaluation/mesh_judge.hpp"
 #include "aonav/evaluation/regression.hpp"
 #include "aonav/perception/depth_view.hpp"
@@ -243,6 +245,102 @@ TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
   // The gain itself is ARobotMayPassAFlatWallCloserThanAVoxel's; here paths must be passed at all
   // (the evidence's own, where a miss would show).
   EXPECT_GT(passed, 100) << "control: paths beside the obstacles are passed (gained: " << gained << ")";
+}
+
+// The depth proof (map.depth_proof): a robot passing a wall 3 cm off (the face at x = 1.23, between
+// voxel faces), seen by the default cameras (level views and floor cameras) at 256 px: the whole
+// voxels block it, the proof passes it; within the noise of the face or into the wall it does not.
+// (The margin is the noise, 5 mm, plus a pixel's footprint, 7.8 mm per metre of depth at 256 px,
+// plus up to a sub-cell, 6.25 mm: about 2.5 cm from 1.7 m.)
+TEST(DepthProof, ARobotMayPassAFlatWallCloserThanAVoxelButNotCloserThanTheNoise) {
+  sim::TriangleMesh mesh;
+  mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, mesh.addObject({"floor", "", kGrey, {}}), kGrey);
+  mesh.addBox({1.23, -3, 0}, {1.33, 3, 2.5}, mesh.addObject({"wall", "", kGrey, {}}), kGrey);
+  const auto scene = std::make_shared<const sim::Scene>("wall", std::move(mesh), sim::NavMeshParams{}, 1);
+  const executive::AonavConfig config = executive::loadConfig("", {"sim.view_size=256", "map.depth_proof=true"});
+  perception::OccupancyMapBuilder builder(config.map);
+  for (const AgentPose& pose : {AgentPose{{-0.5, -0.4, 0}, 0.2}, AgentPose{{-0.3, 0.6, 0}, -0.3}}) {
+    builder.insertViews(perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim)));
+  }
+  ASSERT_NE(builder.proof(), nullptr);
+  EXPECT_EQ(builder.proof()->views(), 16u) << "two observations of four level views and four floor cameras";
+  planning::ValidatorParams vp = config.validator;
+  vp.unknown = planning::UnknownSpace::kFree;
+  const planning::OctreePathValidator with(builder.snapshot(), vp, nullptr, builder.proof());
+  const planning::OctreePathValidator whole(builder.snapshot(), vp);
+  const double r = vp.robot.radius;
+  auto along = [&](double gap) { return Path3{{1.23 - r - gap, -0.3, 0.0}, {1.23 - r - gap, 0.3, 0.0}}; };
+  EXPECT_FALSE(whole.validate(along(0.03)).collision_free) << "control: the wall's voxels reach 3 cm";
+  EXPECT_TRUE(with.validate(along(0.03)).collision_free);
+  EXPECT_TRUE(with.validate(along(0.06)).collision_free);
+  EXPECT_FALSE(with.validate(along(0.004)).collision_free) << "within the noise (5 mm) of the face";
+  EXPECT_FALSE(with.validate(along(-0.01)).collision_free) << "into the wall";
+  // Behind the wall nothing is proven: no view saw through it.
+  const Path3 behind{{1.29, -0.3, 0.0}, {1.29, 0.3, 0.0}};
+  EXPECT_FALSE(with.validate(behind).collision_free);
+}
+
+// The depth proof may let the robot closer to an observed surface than a voxel: never into it. On
+// 12 seeded rooms (obstacles at random angles, seen from five random poses by the level views at
+// 256 px), no path the proof validator passes where the whole voxels block it truly touches the
+// mesh (the mesh judge: no code shared with the proof). The controls: a lying proof (views that saw
+// through everything, every voxel's marks lost) is caught by the same count; truly
+// colliding paths are proposed. (The gain is ARobotMayPassAFlatWallCloserThanAVoxel's: in these
+// rooms the proof passes few of the paths the whole voxels block, README, The price of safety.)
+TEST(DepthProof, NoPathTheProofPassesTouchesAnObstacleSeenAtAnyAngle) {
+  executive::AonavConfig config = executive::loadConfig("", {"map.depth_proof=true", "sim.floor_cameras=false"});
+  planning::ValidatorParams vp = config.validator;
+  vp.unknown = planning::UnknownSpace::kFree;
+  const sim::OracleRobot robot = truthRobot(vp);
+  int proof_misses = 0, lying_misses = 0, gained = 0, lost = 0, colliding = 0;
+  for (unsigned seed = 1; seed <= 12; ++seed) {
+    std::mt19937 rng(seed);
+    const auto scene = roomWithTurnedObstacles(rng);
+    std::uniform_real_distribution<double> xy(-2.4, 2.4), yaw(-kPi, kPi), unit(0.0, 1.0);
+    perception::OccupancyMapBuilder builder(config.map);
+    auto lying = std::make_shared<DepthProof>(config.map.resolution, 0.0, 1000.0, size_t{1} << 30);
+    for (int k = 0; k < 5; ++k) {
+      AgentPose pose{Eigen::Vector3d(xy(rng), xy(rng), 0.0), yaw(rng)};
+      while (scene->oracle().collidesAt(pose.p_WB, robot)) pose.p_WB = Eigen::Vector3d(xy(rng), xy(rng), 0.0);
+      const auto views = perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim));
+      builder.insertViews(views);
+      for (const perception::DepthView& v : views) {
+        DepthImage far = v.depth;
+        std::fill(far.data.begin(), far.data.end(), 50.0f);
+        lying->addView(far, v.camera, v.X_WC);
+      }
+    }
+    ASSERT_NE(builder.proof(), nullptr);
+    const auto map = builder.snapshot();
+    for (auto it = map->begin_leafs(), end = map->end_leafs(); it != end; ++it) {
+      if (!map->isNodeOccupied(*it) || it.getDepth() != map->getTreeDepth()) continue;
+      const octomap::OcTreeKey k = it.getKey();
+      lying->recordUnmarked({k[0], k[1], k[2]});  // a proof that lost every mark
+    }
+    const planning::OctreePathValidator with(map, vp, nullptr, builder.proof());
+    const planning::OctreePathValidator whole(map, vp);
+    const planning::OctreePathValidator liar(map, vp, nullptr, lying);
+    for (int k = 0; k < 60; ++k) {
+      const Eigen::Vector2d centre = unit(rng) < 0.5 ? Eigen::Vector2d(0.9, 0.2) : Eigen::Vector2d(-0.8, -0.6);
+      const double heading = yaw(rng), offset = -0.1 + 0.6 * unit(rng);
+      const Eigen::Vector2d u(std::cos(heading), std::sin(heading)), n(-u.y(), u.x());
+      const Eigen::Vector2d a = centre + n * offset - 1.0 * u, b = centre + n * offset + 1.0 * u;
+      const Path3 path{{a.x(), a.y(), 0.0}, {b.x(), b.y(), 0.0}};
+      const bool truth = evaluation::trulyUnsafe(scene->oracle(), robot, vp.floor_band, path);
+      const bool free_with = with.validate(path).collision_free, free_whole = whole.validate(path).collision_free;
+      colliding += truth;
+      proof_misses += free_with && !free_whole && truth;
+      lying_misses += liar.validate(path).collision_free && !free_whole && truth;
+      gained += free_with && !free_whole && !truth;
+      lost += free_whole && !free_with;
+      EXPECT_FALSE(free_with && !free_whole && truth) << "seed " << seed << " path " << k << " offset " << offset;
+    }
+  }
+  EXPECT_EQ(proof_misses, 0);
+  EXPECT_GT(lying_misses, 20) << "control: the count does catch a proof that lost its marks";
+  EXPECT_EQ(lost, 0) << "the proof only ever narrows what an occupied voxel blocks";
+  EXPECT_GT(colliding, 100) << "control: paths into the obstacles are proposed";
+  RecordProperty("gained", gained);
 }
 
 std::optional<std::string> none(const std::string&) { return std::nullopt; }

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "aonav/perception/occupancy_map_builder.hpp"
 
+#include <bitset>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -810,6 +811,73 @@ TEST(SubVoxelEvidence, NoneForAContinuedMapOrWhenOffAndACloudsVoxelIsWhole) {
   EXPECT_THROW(OccupancyMapBuilder{params}, InvalidArgument);
 }
 
+
+// The depth proof: none for a continued map or when off; a cloud's return proves nothing in its
+// voxel; views are kept within the budget; clear() forgets them.
+TEST(DepthProof, NoneForAContinuedMapOrWhenOffACloudsVoxelProvesNothingAndViewsAreKept) {
+  OccupancyMapParams params;
+  params.depth_proof = true;
+  EXPECT_EQ(OccupancyMapBuilder(params, std::make_shared<octomap::OcTree>(params.resolution)).proof(), nullptr)
+      << "a map continued from elsewhere holds returns nobody recorded";
+  params.depth_proof = false;
+  EXPECT_EQ(OccupancyMapBuilder(params).proof(), nullptr);
+  params.depth_proof = true;
+  OccupancyMapBuilder builder(params);
+  builder.insertPointCloud({Eigen::Vector3f(1.01f, 0.02f, 0.53f)}, Eigen::Vector3d(0, 0, 0.5));
+  const octomap::OcTreeKey k = builder.tree().coordToKey(1.01, 0.02, 0.53);
+  ASSERT_NE(builder.proof(), nullptr);
+  EXPECT_EQ(builder.proof()->markedVoxels(), 1u);
+  // Views that see through everything around it (50 m) prove nothing in a cloud's voxel.
+  std::vector<DepthView> views = testing::renderFourViews(wallAndBoxRoom(), AgentPose{{0.2, -0.3, 0}, 0.3}, 64);
+  for (DepthView& v : views) std::fill(v.depth.data.begin(), v.depth.data.end(), 50.0f);
+  builder.insertViews(views);
+  EXPECT_EQ(builder.proof()->views(), 4u);
+  for (std::uint64_t w : builder.proof()->proven({k[0], k[1], k[2]})) EXPECT_EQ(w, 0u);
+  builder.clear();
+  EXPECT_EQ(builder.proof()->views(), 0u);
+  EXPECT_EQ(builder.proof()->markedVoxels(), 0u);
+  params.depth_proof_mb = 0.5;
+  EXPECT_THROW(OccupancyMapBuilder{params}, InvalidArgument);
+  params.depth_proof_mb = 256.0;
+  params.depth_proof_mb = std::nan("");
+  EXPECT_THROW(OccupancyMapBuilder{params}, InvalidArgument);
+}
+
+// The proof changes nothing of the map (the same voxels with it on and off, bit for bit), and the
+// views it keeps prove part of the wall's occupied voxels (the positive control of the test above).
+TEST(DepthProof, TheMapIsTheSameWithTheProofAndItsViewsProveTheWallsVoxelsInPart) {
+  OccupancyMapParams off;
+  OccupancyMapParams on = off;
+  on.depth_proof = true;
+  OccupancyMapBuilder a(off), b(on);
+  for (const AgentPose& pose : {AgentPose{{0.2, -0.3, 0}, 0.3}, AgentPose{{-0.2, -1.1, 0}, 1.9}}) {
+    const auto views = testing::renderFourViews(wallAndBoxRoom(), pose, 128);
+    a.insertViews(views);
+    b.insertViews(views);
+  }
+  const testing::VoxelAgreement agree = testing::compareVoxels(a.tree(), b.tree());
+  EXPECT_EQ(agree.occupied_a, agree.occupied_both);
+  EXPECT_EQ(agree.occupied_b, agree.occupied_both);
+  EXPECT_EQ(agree.free_a, agree.free_both);
+  EXPECT_EQ(agree.free_b, agree.free_both);
+  EXPECT_GT(agree.occupied_both, 100u);
+  // The wall's face x = 1.23 in voxels [1.20, 1.25): the sub-cells before it proven, in most voxels.
+  const octomap::OcTree& tree = b.tree();
+  int wall = 0, proven = 0;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it) || std::fabs(it.getX() - 1.225) > 1e-3 || it.getZ() < 0.6 || it.getZ() > 1.2 ||
+        std::fabs(it.getY()) > 2.0) {
+      continue;
+    }
+    ++wall;
+    const octomap::OcTreeKey k = it.getKey();
+    int n = 0;
+    for (std::uint64_t w : b.proof()->proven({k[0], k[1], k[2]})) n += static_cast<int>(std::bitset<64>(w).count());
+    proven += n > 0 && n < 512;
+  }
+  EXPECT_GT(wall, 20);
+  EXPECT_GT(proven, wall / 2) << "of " << wall << " wall voxels";
+}
 
 // Issue 23: the map is built from the level views and then the map-only views (floor cameras),
 // and an observation folder keeps the map views (its own list, floor_*.depth.png), so a captured

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include "aonav/common/depth_proof.hpp"
 #include "aonav/common/subvoxel_evidence.hpp"
 #include "aonav/perception/depth_view.hpp"
 
@@ -50,6 +51,20 @@ struct OccupancyMapParams {
   /// The depth noise the boxes assume (m), in [0, resolution]: 5 mm suits simulated depth (exact
   /// up to millimetre quantisation); set a real sensor's own (often 1-3 cm at 1-2 m).
   double evidence_noise = 0.005;
+  /// Keep the depth proof (DepthProof): the validator then proves free the parts of occupied voxels
+  /// that some kept view saw through, in eighths of a voxel (6.25 mm sub-cells at 5 cm), where no
+  /// return's surface box lies. The boxes are the sub-voxel evidence's, computed for it, holding
+  /// only what each view measured (not past an image's border or toward a pixel without a return,
+  /// no edge growth toward the camera, every return's own box); with `subvoxel_evidence` on as well
+  /// the proof takes the evidence's own boxes, which hold more. Assumes `evidence_noise` of depth
+  /// noise and, between neighbouring rays, no surface nearer than a pixel's footprint ahead of the
+  /// nearest return; returns beyond `max_range` prove nothing. Off by default (opt-in: it costs the
+  /// boxes and their marks in every insertion, and the proof of each occupied voxel a swept volume
+  /// meets; README, The price of safety).
+  bool depth_proof = false;
+  /// The depth images the proof keeps (MiB), in [1, 65536]; the oldest views go first (a voxel
+  /// then proves less, never more). 4 x 256^2 + 4 x 128^2 views take 1.3 MiB a step.
+  double depth_proof_mb = 256.0;
 
   /// @throws InvalidArgument naming the bad field ("map.<field>").
   void validate() const;
@@ -138,12 +153,17 @@ class OccupancyMapBuilder {
   /// earlier returns are unknown: its voxels count whole). Returns inserted as a point cloud leave
   /// their voxel whole.
   std::shared_ptr<const SubVoxelEvidence> evidence() const { return evidence_; }
+  /// The live map's depth proof (same lifetime and reading rule as shared()), or null when
+  /// params().depth_proof is off or the builder continues a map it did not build. Returns inserted
+  /// as a point cloud mark their voxel whole (nothing is proven in it).
+  std::shared_ptr<const DepthProof> proof() const { return proof_; }
 
  private:
   class Impl;
   OccupancyMapParams params_;
   std::shared_ptr<octomap::OcTree> tree_;
   std::shared_ptr<SubVoxelEvidence> evidence_;
+  std::shared_ptr<DepthProof> proof_;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 
+#include "aonav/common/depth_proof.hpp"
 #include "aonav/common/frames.hpp"
 #include "aonav/common/subvoxel_evidence.hpp"
 #include "aonav/planning/robot_shape.hpp"
@@ -235,10 +236,14 @@ class OctreePathValidator final : public PathValidator {
   /// Shares `map` (must not be null or modified while this validator is used) and, when given,
   /// the map's sub-voxel evidence (perception::OccupancyMapBuilder::evidence(); the same rule): an
   /// occupied voxel then blocks the robot only where its box of returns does (a voxel without a box
-  /// counts whole). Free, unknown and floor are judged on the voxels as without it.
+  /// counts whole). Free, unknown and floor are judged on the voxels as without it. With the map's
+  /// depth proof (perception::OccupancyMapBuilder::proof()), an occupied voxel blocks the robot only
+  /// where a sub-cell the volume meets is not proven free (DepthProof); with both, a voxel counts
+  /// when its box meets the volume and the proof does not clear it.
   /// @throws InvalidArgument for bad params or a null map.
   OctreePathValidator(std::shared_ptr<const octomap::OcTree> map, const ValidatorParams& params,
-                      std::shared_ptr<const SubVoxelEvidence> evidence = nullptr);
+                      std::shared_ptr<const SubVoxelEvidence> evidence = nullptr,
+                      std::shared_ptr<const DepthProof> proof = nullptr);
   ~OctreePathValidator() override;
 
   PathVerdict validate(const Path3& path) const override;
