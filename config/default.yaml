@@ -18,8 +18,9 @@ map:                         # OctoMap built from the depth views (perception/RE
   evidence_noise: 0.005      # depth noise the boxes assume (m), in [0, resolution]: simulated depth; set a
                              # real sensor's own (often 0.01-0.03 m)
   depth_proof: false         # opt-in (README, The price of safety): keep the depth views and prove free the
-                             # parts of occupied voxels some view saw through, in 1/8-voxel sub-cells that no
-                             # return's surface box reaches (margin: evidence_noise + a pixel's footprint)
+                             # parts of occupied voxels some view saw through with rays no farther apart than
+                             # a 1/8-voxel sub-cell (512-px views within 1.6 m), in sub-cells no return reaches
+                             # (margin: evidence_noise + a pixel's footprint)
   depth_proof_mb: 256        # depth images the proof keeps (MiB), in [1, 65536]; the oldest views go first
 robot:                       # the checked robot cylinder (planning/README.md)
   radius: 0.1

@@ -81,11 +81,13 @@ struct DepthProof::View {
   size_t bytes() const { return depth.size() * sizeof(float) + sizeof(View); }
 
   // True when this view saw through the whole box (see the class comment).
-  bool seesThrough(const Eigen::AlignedBox3d& box, double noise) const {
+  // `spacing`: the farthest apart (m) its rays may pass through the box, at its far corner's depth
+  // (z / f; see the class comment).
+  bool seesThrough(const Eigen::AlignedBox3d& box, double noise, double spacing) const {
     // A quick refusal first: the pixel nearest the centre's image lies in the window, and its
     // return must lie beyond the centre by the margin too.
     const Eigen::Vector3d centre = R_CW * box.center() + t_CW;
-    if (!(centre.z() > kNear)) return false;
+    if (!(centre.z() > kNear) || !(centre.z() * footprint <= spacing)) return false;
     const double uc = std::round(fx * centre.x() / centre.z() + cx), vc = std::round(fy * centre.y() / centre.z() + cy);
     if (!(uc >= 0.0 && vc >= 0.0 && uc <= width - 1 && vc <= height - 1)) return false;
     const float dc = depth[static_cast<size_t>(vc) * width + static_cast<size_t>(uc)];
@@ -102,6 +104,7 @@ struct DepthProof::View {
       vmax = std::max(vmax, v);
       zfar = std::max(zfar, p.z());
     }
+    if (!(zfar * footprint <= spacing)) return false;
     // Every ray through the box passes between the centres of pixels of this window.
     const double i0 = std::floor(umin), i1 = std::ceil(umax), j0 = std::floor(vmin), j1 = std::ceil(vmax);
     if (!(i0 >= 0.0 && j0 >= 0.0 && i1 <= width - 1 && j1 <= height - 1)) return false;
@@ -138,12 +141,14 @@ struct DepthProof::View {
   }
 };
 
-DepthProof::DepthProof(double resolution, double noise, double max_range, std::size_t max_bytes)
-    : res_(resolution), noise_(noise), max_range_(max_range), max_bytes_(max_bytes) {
+DepthProof::DepthProof(double resolution, double noise, double max_range, std::size_t max_bytes,
+                       double max_spacing)
+    : res_(resolution), max_spacing_(max_spacing), noise_(noise), max_range_(max_range), max_bytes_(max_bytes) {
   requireParam(std::isfinite(resolution) && resolution > 0.0, "map.resolution", resolution, "must be > 0 m");
   requireParam(std::isfinite(noise) && noise >= 0.0, "map.evidence_noise", noise, "must be >= 0 m");
   requireParam(std::isfinite(max_range) && max_range > 0.0, "map.max_range", max_range, "must be > 0 m");
   requireParam(max_bytes > 0, "map.depth_proof_mb", max_bytes, "must be > 0");
+  requireParam(std::isfinite(max_spacing) && max_spacing > 0.0, "max_spacing", max_spacing, "must be > 0 m");
 }
 
 DepthProof::~DepthProof() = default;
@@ -313,7 +318,7 @@ void DepthProof::prove(const std::array<std::uint16_t, 3>& key, const Mask& hits
     if (!anySet(hits, first, count)) {
       const Eigen::AlignedBox3d box = cellBox(key, level, index);
       for (const auto& c : candidates) {
-        if (c.second->seesThrough(box, noise_)) {
+        if (c.second->seesThrough(box, noise_, max_spacing_)) {
           setRange(mask, first, count);
           return;
         }

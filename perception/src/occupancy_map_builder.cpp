@@ -179,7 +179,8 @@ class OccupancyMapBuilder::Impl {
       }
     }
     if (proof_ != nullptr) {
-      // Every return's surface box marks its sub-cells: nothing a return stands for is proven free.
+      // Every return's box (the return grown by the noise; with evidence, the evidence's) marks its
+      // sub-cells: no sub-cell a return lies in is proven free.
       for (size_t i = 0; i < part_count; ++i) {
         const Endpoints& part = parts_[i];
         for (size_t j = 0; j < part.hit_keys.size(); ++j) {
@@ -258,7 +259,8 @@ OccupancyMapBuilder::OccupancyMapBuilder(const OccupancyMapParams& params,
   if (params_.subvoxel_evidence && !continued) evidence_ = std::make_shared<SubVoxelEvidence>();
   if (params_.depth_proof && !continued) {
     proof_ = std::make_shared<DepthProof>(params_.resolution, params_.evidence_noise, params_.max_range,
-                                          static_cast<size_t>(params_.depth_proof_mb * 1024.0 * 1024.0));
+                                          static_cast<size_t>(params_.depth_proof_mb * 1024.0 * 1024.0),
+                                          params_.resolution / DepthProof::kSide);
   }
   impl_ = std::make_unique<Impl>(params_, *tree_, evidence_.get(), proof_.get());
 }

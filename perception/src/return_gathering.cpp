@@ -51,8 +51,12 @@ void ReturnGatherer::gatherReturns(const DepthView& view, const Eigen::Vector3d&
   constexpr bool boxes = kBoxes;
   // With evidence, every return's point first (NaN where there is none), for its neighbours.
   std::optional<ReturnSurfaces> surfaces;
-  if (boxes) surfaces.emplace(view, offset, tree_.getResolution(), params_.evidence_noise, out.points,
-                                params_.subvoxel_evidence);
+  // The depth proof alone marks each return's point grown by the noise (DepthProof: its proving
+  // views' rays are too close together for an object it promises to pass between them).
+  if (boxes && params_.subvoxel_evidence) {
+    surfaces.emplace(view, offset, tree_.getResolution(), params_.evidence_noise, out.points);
+  }
+  const float proof_noise = static_cast<float>(params_.evidence_noise);
   for (int v = 0; v < k.height; ++v) {
     const float* row = view.depth.data.data() + static_cast<size_t>(v) * k.width;
     const double row_y = v - offset - k.cy;
@@ -118,7 +122,10 @@ void ReturnGatherer::gatherReturns(const DepthView& view, const Eigen::Vector3d&
         const bool new_voxel = !have_last || !(key == last) || (boxes && !params_.subvoxel_evidence);
         if (new_voxel) out.hit_keys.push_back(key);
         if (boxes) {
-          const SubVoxelEvidence::Box b = surfaces->box(u, v, dd, Eigen::Vector3f(pf[0], pf[1], pf[2]));
+          const Eigen::Vector3f q(pf[0], pf[1], pf[2]);
+          const SubVoxelEvidence::Box b =
+              surfaces ? surfaces->box(u, v, dd, q)
+                       : SubVoxelEvidence::Box{q.array() - proof_noise, q.array() + proof_noise, false};
           if (new_voxel) {
             out.hit_boxes.push_back(b);
           } else {

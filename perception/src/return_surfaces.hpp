@@ -48,13 +48,9 @@ class ReturnSurfaces {
  public:
   // Fills `points` with every pixel's return (W; NaN where there is none), computed as
   // X_WC * unproject(u, v, d) with the pixel offset `offset`.
-  // `beyond_borders`: reach toward a pixel without a return and past the image's border (the
-  // evidence: the surface may go on out of view). The depth proof alone sets it false: its boxes
-  // hold what the view measured, and what lies out of a view is for other views to see through.
   ReturnSurfaces(const DepthView& view, double offset, double resolution, double noise,
-                 std::vector<Eigen::Vector3f>& points, bool beyond_borders = true)
+                 std::vector<Eigen::Vector3f>& points)
       : view_(view), k_(view.camera.intrinsics()), offset_(offset), res_(resolution), noise_(noise),
-        beyond_borders_(beyond_borders),
         camera_W_(view.X_WC.translation().cast<float>()), points_(points) {
     points_.resize(static_cast<size_t>(k_.width) * k_.height);
     for (int v = 0; v < k_.height; ++v) {
@@ -84,14 +80,11 @@ class ReturnSurfaces {
         const Eigen::Vector3f* n = at(u + du, v + dv);
         if (n == nullptr) {
           b.partial = true;
-          if (!beyond_borders_) continue;
           edge = true;
           grow(rayAtDepth(u + du, v + dv, d));
           continue;
         }
-        // Beside a border or a pixel without a return, the evidence cannot tell a bend from a plane and
-        // takes a bend; the proof's boxes hold what was measured: the chord.
-        const bool flat = (!beyond_borders_ && at(u - du, v - dv) == nullptr) || planar(u, v, du, dv, d);
+        const bool flat = planar(u, v, du, dv, d);
         same[dv + 1][du + 1] = sameSurface(u, v, du, dv, d, flat);
         if (!same[dv + 1][du + 1]) {
           edge = true;
@@ -127,9 +120,7 @@ class ReturnSurfaces {
     // for sharper ones. At an edge the box reaches one ray's spacing at depth d toward the camera
     // (corners of 53 degrees and wider; nothing thinner than the rays' spacing is promised).
     const Eigen::Vector3f dir = (q - camera_W_).normalized();
-    // (The depth proof's boxes leave that to the proving view: a corner of a surface another view
-    // saw through lies in front of its returns by no more than its own margin.)
-    if (edge && beyond_borders_) {
+    if (edge) {
       const Eigen::Vector3f toward = -dir * static_cast<float>(d / std::min(k_.fx, k_.fy));
       const Eigen::Vector3f lo = b.lo, hi = b.hi;
       grow(lo + toward);
@@ -194,7 +185,6 @@ class ReturnSurfaces {
   const DepthView& view_;
   const CameraIntrinsics& k_;
   double offset_, res_, noise_;
-  bool beyond_borders_;
   Eigen::Vector3f camera_W_;
   std::vector<Eigen::Vector3f>& points_;
 };

@@ -14,6 +14,9 @@ namespace {
 
 constexpr double kRes = 0.05;
 constexpr std::uint16_t kOrigin = 32768;  // the key of the voxel [0, res) on an axis
+// The farthest apart a proving view's rays may pass (m): the narrow camera's are 7.9 mm apart at
+// 2.02 m (the map builder's limit, a sub-cell, 6.25 mm, is AViewWhoseRaysLieTooFarApart's).
+constexpr double kSpacing = 0.01;
 
 // A narrow camera at the origin looking along +z (OpenCV axes = W): 64 x 64 px, f = 256 px, so a
 // pixel's footprint is 7.9 mm at 2.02 m.
@@ -45,7 +48,7 @@ int count(const DepthProof::Mask& m) {
 bool isSet(const DepthProof::Mask& m, unsigned i) { return ((m[i / 64] >> (i % 64)) & 1u) != 0; }
 
 TEST(DepthProof, CellBoxesTileTheVoxelInMortonOrder) {
-  const DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+  const DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
   const Eigen::AlignedBox3d voxel = proof.cellBox(kWallVoxel, 0, 0);
   EXPECT_NEAR(voxel.min().z(), 2.0, 1e-12);
   EXPECT_NEAR(voxel.max().z(), 2.05, 1e-12);
@@ -60,17 +63,19 @@ TEST(DepthProof, CellBoxesTileTheVoxelInMortonOrder) {
   // An octant is the top three bits: octant 4 (z high) holds sub-cells 256..319.
   EXPECT_NEAR(proof.cellBox(kWallVoxel, 1, 4).min().z(), 2.025, 1e-12);
   EXPECT_NEAR(proof.cellBox(kWallVoxel, 3, 256).min().z(), 2.025, 1e-12);
-  EXPECT_THROW(DepthProof(0.0, 0.005, 10.0, 1), InvalidArgument);
-  EXPECT_THROW(DepthProof(kRes, -1.0, 10.0, 1), InvalidArgument);
-  EXPECT_THROW(DepthProof(kRes, 0.005, 0.0, 1), InvalidArgument);
-  EXPECT_THROW(DepthProof(kRes, 0.005, 10.0, 0), InvalidArgument);
+  EXPECT_THROW(DepthProof(0.0, 0.005, 10.0, 1, kSpacing), InvalidArgument);
+  EXPECT_THROW(DepthProof(kRes, -1.0, 10.0, 1, kSpacing), InvalidArgument);
+  EXPECT_THROW(DepthProof(kRes, 0.005, 0.0, 1, kSpacing), InvalidArgument);
+  EXPECT_THROW(DepthProof(kRes, 0.005, 10.0, 0, kSpacing), InvalidArgument);
+  EXPECT_THROW(DepthProof(kRes, 0.005, 10.0, 1, 0.0), InvalidArgument);
+  EXPECT_THROW(DepthProof(kRes, 0.005, 10.0, 1, std::numeric_limits<double>::quiet_NaN()), InvalidArgument);
 }
 
 // In front of the wall by more than the noise (5 mm) and a pixel's footprint (7.9 mm): the first
 // layer of sub-cells [2.000, 2.00625) is proven (13.75 mm before the wall), the next [2.00625,
 // 2.0125) is not (7.5 mm), the wall's own layer and everything behind it are not.
 TEST(DepthProof, ProvesOnlyWhatAViewSawThroughByTheMargin) {
-  DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+  DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
   markWall(proof);
   EXPECT_EQ(count(proof.proven(kWallVoxel)), 0) << "control: no view, no proof";
   proof.addView(wallAt(2.02), narrowCamera(), Eigen::Isometry3d::Identity());
@@ -82,14 +87,14 @@ TEST(DepthProof, ProvesOnlyWhatAViewSawThroughByTheMargin) {
   }
   // With no noise assumed, a wall at 2.024 proves the second layer too (its far face 2.0125 lies
   // 11.5 mm before it, more than the footprint's 7.9 mm), not the third (5.25 mm).
-  DepthProof exact(kRes, 0.0, 10.0, 1 << 20);
+  DepthProof exact(kRes, 0.0, 10.0, 1 << 20, kSpacing);
   exact.markSurface(kWallVoxel, Eigen::Vector3f(0.0f, 0.0f, 2.0235f), Eigen::Vector3f(0.05f, 0.05f, 2.0245f));
   exact.addView(wallAt(2.024), narrowCamera(), Eigen::Isometry3d::Identity());
   EXPECT_EQ(count(exact.proven(kWallVoxel)), 128);
 }
 
 TEST(DepthProof, AVoxelWithoutRecordedReturnsProvesNothing) {
-  DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+  DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
   proof.addView(wallAt(2.02), narrowCamera(), Eigen::Isometry3d::Identity());
   EXPECT_EQ(count(proof.proven(kWallVoxel)), 0) << "an occupied voxel whose returns nobody recorded counts whole";
   proof.markWhole(kWallVoxel);
@@ -100,7 +105,7 @@ TEST(DepthProof, AVoxelWithoutRecordedReturnsProvesNothing) {
 // measurement (NaN), without a return (+inf) or nearer (a thin post) spoils the cells it may see.
 TEST(DepthProof, APixelWithoutAFarReturnSpoilsTheCellsItMaySee) {
   for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), 0.0f, 1.9f}) {
-    DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+    DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
     markWall(proof);
     DepthImage depth = wallAt(2.02);
     // The pixel column u = 34 sees x = (34 - 31.5) / 256 * z: 19.5 mm at z = 2.0, in sub-cell x = 3.
@@ -119,7 +124,7 @@ TEST(DepthProof, APixelWithoutAFarReturnSpoilsTheCellsItMaySee) {
 }
 
 TEST(DepthProof, ACellOutsideTheImageOrBehindTheCameraIsNotProven) {
-  DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+  DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
   const std::array<std::uint16_t, 3> aside{static_cast<std::uint16_t>(kOrigin + 20), kOrigin,
                                            static_cast<std::uint16_t>(kOrigin + 40)};  // x = 1 m at 2 m: u = 160
   const std::array<std::uint16_t, 3> behind{kOrigin, kOrigin, static_cast<std::uint16_t>(kOrigin - 40)};
@@ -133,7 +138,7 @@ TEST(DepthProof, ACellOutsideTheImageOrBehindTheCameraIsNotProven) {
 // Marks made after a proof take their sub-cells out of it; views added later prove more; views
 // beyond the budget go, oldest first.
 TEST(DepthProof, LaterReturnsUnproveAndLaterViewsProveMore) {
-  DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+  DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
   markWall(proof);
   EXPECT_EQ(count(proof.proven(kWallVoxel)), 0);
   proof.addView(wallAt(2.02), narrowCamera(), Eigen::Isometry3d::Identity());
@@ -144,7 +149,7 @@ TEST(DepthProof, LaterReturnsUnproveAndLaterViewsProveMore) {
   EXPECT_EQ(proof.views(), 0u);
   EXPECT_EQ(proof.markedVoxels(), 0u);
 
-  DepthProof small(kRes, 0.005, 10.0, 64 * 64 * sizeof(float) + 1024);
+  DepthProof small(kRes, 0.005, 10.0, 64 * 64 * sizeof(float) + 1024, kSpacing);
   small.addView(wallAt(2.02), narrowCamera(), Eigen::Isometry3d::Identity());
   small.addView(wallAt(2.02), narrowCamera(), Eigen::Isometry3d::Identity());
   EXPECT_EQ(small.views(), 1u) << "the budget holds one image: the oldest went";
@@ -155,7 +160,7 @@ TEST(DepthProof, LaterReturnsUnproveAndLaterViewsProveMore) {
 // A surface box reaching beyond the spill limit (or not finite) marks its own voxel whole too.
 TEST(DepthProof, ABoxBeyondTheSpillLimitOrNotFiniteMarksItsVoxelWhole) {
   for (bool finite : {true, false}) {
-    DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+    DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
     const float far = finite ? 2.0f : std::numeric_limits<float>::infinity();  // 2 m: 40 voxels
     proof.markSurface(kWallVoxel, Eigen::Vector3f(0.0f, 0.0f, 2.019f), Eigen::Vector3f(far, 0.05f, 2.021f));
     proof.addView(wallAt(2.02), narrowCamera(), Eigen::Isometry3d::Identity());
@@ -168,7 +173,7 @@ TEST(DepthProof, ABoxBeyondTheSpillLimitOrNotFiniteMarksItsVoxelWhole) {
 // seen from (-0.01, -1.02, 0.48) looking along -x proves the layer of sub-cells in front of it by
 // the margin, in the voxel [-2.05, -2.00) x [-1.05, -1.00) x [0.45, 0.50).
 TEST(DepthProof, ProvesThroughATurnedCameraAtNegativeCoordinates) {
-  DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+  DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
   const std::array<std::uint16_t, 3> voxel{static_cast<std::uint16_t>(kOrigin - 41),
                                            static_cast<std::uint16_t>(kOrigin - 21),
                                            static_cast<std::uint16_t>(kOrigin + 9)};
@@ -198,7 +203,7 @@ TEST(DepthProof, ProvesThroughATurnedCameraAtNegativeCoordinates) {
 
 // A box of more than 65,536 sub-cells marks every voxel it reaches whole.
 TEST(DepthProof, AVeryLargeBoxMarksEveryVoxelItReachesWhole) {
-  DepthProof proof(kRes, 0.005, 10.0, 1 << 20);
+  DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
   // 0.49 x 0.49 x 0.29 m from the wall voxel's corner: 79 x 79 x 47 sub-cells in 10 x 10 x 6 voxels.
   proof.markSurface(kWallVoxel, Eigen::Vector3f(0.0f, 0.0f, 2.0f), Eigen::Vector3f(0.49f, 0.49f, 2.29f));
   const std::array<std::uint16_t, 3> inside{static_cast<std::uint16_t>(kOrigin + 5), static_cast<std::uint16_t>(kOrigin + 5),
@@ -207,6 +212,20 @@ TEST(DepthProof, AVeryLargeBoxMarksEveryVoxelItReachesWhole) {
     EXPECT_EQ(count(proof.marked(key)), 512);
   }
   EXPECT_EQ(proof.markedVoxels(), 10u * 10u * 6u);
+}
+
+// A view whose rays pass a cell farther apart than the limit proves nothing there (an object
+// thinner than their spacing could lie between them); within the limit the same view proves the
+// layer before the wall. The narrow camera's rays lie 2.02 / 256 = 7.9 mm apart at the wall.
+TEST(DepthProof, AViewWhoseRaysLieTooFarApartProvesNothing) {
+  // (7.83 mm: above the centre's 2.0031 / 256 = 7.825 mm, below the far corners' 7.837 mm.)
+  for (const double spacing : {0.00625, 0.0078, 0.00783, 0.0080}) {
+    DepthProof proof(kRes, 0.005, 10.0, 1 << 20, spacing);
+    markWall(proof);
+    proof.addView(wallAt(2.02), narrowCamera(), Eigen::Isometry3d::Identity());
+    // The layer [2.000, 2.00625) has its far corners 2.00625 deep: rays 7.84 mm apart there.
+    EXPECT_EQ(count(proof.proven(kWallVoxel)), spacing > 2.00625 / 256.0 ? 64 : 0) << spacing;
+  }
 }
 
 }  // namespace

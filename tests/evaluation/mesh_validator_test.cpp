@@ -248,19 +248,26 @@ TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
 }
 
 // The depth proof (map.depth_proof): a robot passing a wall 3 cm off (the face at x = 1.23, between
-// voxel faces), seen by the default cameras (level views and floor cameras) at 256 px: the whole
-// voxels block it, the proof passes it; within the noise of the face or into the wall it does not.
-// (The margin is the noise, 5 mm, plus a pixel's footprint, 7.8 mm per metre of depth at 256 px,
-// plus up to a sub-cell, 6.25 mm: about 2.5 cm from 1.7 m.)
+// voxel faces), seen by level views and floor cameras at 512 px from 1.0-1.3 m (their rays lie 4-5 mm
+// apart there, within the proof's sub-cell): the whole voxels block it, the proof passes it; within
+// the noise of the face or into the wall it does not. (The margin is the noise, 5 mm, plus a pixel's
+// footprint, 3.9 mm per metre of depth at 512 px, plus up to a sub-cell, 6.25 mm: about 1.6 cm.) At
+// 256 px from 1.7 m the rays lie 1.3 cm apart: nothing is proven (the control).
 TEST(DepthProof, ARobotMayPassAFlatWallCloserThanAVoxelButNotCloserThanTheNoise) {
   sim::TriangleMesh mesh;
   mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, mesh.addObject({"floor", "", kGrey, {}}), kGrey);
   mesh.addBox({1.23, -3, 0}, {1.33, 3, 2.5}, mesh.addObject({"wall", "", kGrey, {}}), kGrey);
   const auto scene = std::make_shared<const sim::Scene>("wall", std::move(mesh), sim::NavMeshParams{}, 1);
-  const executive::AonavConfig config = executive::loadConfig("", {"sim.view_size=256", "map.depth_proof=true"});
-  perception::OccupancyMapBuilder builder(config.map);
-  for (const AgentPose& pose : {AgentPose{{-0.5, -0.4, 0}, 0.2}, AgentPose{{-0.3, 0.6, 0}, -0.3}}) {
+  const executive::AonavConfig coarse =
+      executive::loadConfig("", {"sim.view_size=256", "sim.floor_camera_size=256", "map.depth_proof=true"});
+  const executive::AonavConfig config =
+      executive::loadConfig("", {"sim.view_size=512", "sim.floor_camera_size=512", "map.depth_proof=true"});
+  perception::OccupancyMapBuilder builder(config.map), far(coarse.map);
+  for (const AgentPose& pose : {AgentPose{{0.1, -0.4, 0}, 0.2}, AgentPose{{0.0, 0.6, 0}, -0.3}}) {
     builder.insertViews(perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim)));
+  }
+  for (const AgentPose& pose : {AgentPose{{-0.5, -0.4, 0}, 0.2}, AgentPose{{-0.3, 0.6, 0}, -0.3}}) {
+    far.insertViews(perception::depthViewsOf(sim::renderObservation(*scene, pose, coarse.sim)));
   }
   ASSERT_NE(builder.proof(), nullptr);
   EXPECT_EQ(builder.proof()->views(), 16u) << "two observations of four level views and four floor cameras";
@@ -272,6 +279,8 @@ TEST(DepthProof, ARobotMayPassAFlatWallCloserThanAVoxelButNotCloserThanTheNoise)
   auto along = [&](double gap) { return Path3{{1.23 - r - gap, -0.3, 0.0}, {1.23 - r - gap, 0.3, 0.0}}; };
   EXPECT_FALSE(whole.validate(along(0.03)).collision_free) << "control: the wall's voxels reach 3 cm";
   EXPECT_TRUE(with.validate(along(0.03)).collision_free);
+  const planning::OctreePathValidator sparse(far.snapshot(), vp, nullptr, far.proof());
+  EXPECT_FALSE(sparse.validate(along(0.03)).collision_free) << "rays 1.3 cm apart prove nothing";
   EXPECT_TRUE(with.validate(along(0.06)).collision_free);
   EXPECT_FALSE(with.validate(along(0.004)).collision_free) << "within the noise (5 mm) of the face";
   EXPECT_FALSE(with.validate(along(-0.01)).collision_free) << "into the wall";
@@ -282,23 +291,24 @@ TEST(DepthProof, ARobotMayPassAFlatWallCloserThanAVoxelButNotCloserThanTheNoise)
 
 // The depth proof may let the robot closer to an observed surface than a voxel: never into it. On
 // 12 seeded rooms (obstacles at random angles, seen from five random poses by the level views at
-// 256 px), no path the proof validator passes where the whole voxels block it truly touches the
+// 256 px and the floor cameras at 512 px, the views whose rays are close enough to prove), no path the proof validator passes where the whole voxels block it truly touches the
 // mesh (the mesh judge: no code shared with the proof). The controls: a lying proof (views that saw
 // through everything, every voxel's marks lost) is caught by the same count; truly
-// colliding paths are proposed. (The gain is ARobotMayPassAFlatWallCloserThanAVoxel's: in these
-// rooms the proof passes few of the paths the whole voxels block, README, The price of safety.)
+// colliding paths are proposed. (What it gains is recorded, not asserted; README, The price of
+// safety.)
 TEST(DepthProof, NoPathTheProofPassesTouchesAnObstacleSeenAtAnyAngle) {
-  executive::AonavConfig config = executive::loadConfig("", {"map.depth_proof=true", "sim.floor_cameras=false"});
+  executive::AonavConfig config = executive::loadConfig("", {"map.depth_proof=true", "sim.floor_camera_size=512"});
   planning::ValidatorParams vp = config.validator;
   vp.unknown = planning::UnknownSpace::kFree;
   const sim::OracleRobot robot = truthRobot(vp);
-  int proof_misses = 0, lying_misses = 0, gained = 0, lost = 0, colliding = 0;
+  int proof_misses = 0, lying_misses = 0, gained = 0, lost = 0, colliding = 0, refused_free = 0;
   for (unsigned seed = 1; seed <= 12; ++seed) {
     std::mt19937 rng(seed);
     const auto scene = roomWithTurnedObstacles(rng);
     std::uniform_real_distribution<double> xy(-2.4, 2.4), yaw(-kPi, kPi), unit(0.0, 1.0);
     perception::OccupancyMapBuilder builder(config.map);
-    auto lying = std::make_shared<DepthProof>(config.map.resolution, 0.0, 1000.0, size_t{1} << 30);
+    auto lying = std::make_shared<DepthProof>(config.map.resolution, 0.0, 1000.0, size_t{1} << 30,
+                                              config.map.resolution / DepthProof::kSide);
     for (int k = 0; k < 5; ++k) {
       AgentPose pose{Eigen::Vector3d(xy(rng), xy(rng), 0.0), yaw(rng)};
       while (scene->oracle().collidesAt(pose.p_WB, robot)) pose.p_WB = Eigen::Vector3d(xy(rng), xy(rng), 0.0);
@@ -332,6 +342,7 @@ TEST(DepthProof, NoPathTheProofPassesTouchesAnObstacleSeenAtAnyAngle) {
       proof_misses += free_with && !free_whole && truth;
       lying_misses += liar.validate(path).collision_free && !free_whole && truth;
       gained += free_with && !free_whole && !truth;
+      refused_free += !free_whole && !truth;
       lost += free_whole && !free_with;
       EXPECT_FALSE(free_with && !free_whole && truth) << "seed " << seed << " path " << k << " offset " << offset;
     }
@@ -341,6 +352,7 @@ TEST(DepthProof, NoPathTheProofPassesTouchesAnObstacleSeenAtAnyAngle) {
   EXPECT_EQ(lost, 0) << "the proof only ever narrows what an occupied voxel blocks";
   EXPECT_GT(colliding, 100) << "control: paths into the obstacles are proposed";
   RecordProperty("gained", gained);
+  RecordProperty("free_refused_by_whole_voxels", refused_free);
 }
 
 std::optional<std::string> none(const std::string&) { return std::nullopt; }

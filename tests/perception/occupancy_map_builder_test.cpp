@@ -844,16 +844,19 @@ TEST(DepthProof, NoneForAContinuedMapOrWhenOffACloudsVoxelProvesNothingAndViewsA
 }
 
 // The proof changes nothing of the map (the same voxels with it on and off, bit for bit), and the
-// views it keeps prove part of the wall's occupied voxels (the positive control of the test above).
+// views it keeps prove part of the wall's occupied voxels (the positive control of the test above):
+// at 512 px, whose rays lie within the proof's sub-cell (6.25 mm) up to 1.6 m; at 128 px (1.6 cm at
+// 1 m) they prove nothing.
 TEST(DepthProof, TheMapIsTheSameWithTheProofAndItsViewsProveTheWallsVoxelsInPart) {
   OccupancyMapParams off;
   OccupancyMapParams on = off;
   on.depth_proof = true;
-  OccupancyMapBuilder a(off), b(on);
+  OccupancyMapBuilder a(off), b(on), sparse(on);
   for (const AgentPose& pose : {AgentPose{{0.2, -0.3, 0}, 0.3}, AgentPose{{-0.2, -1.1, 0}, 1.9}}) {
-    const auto views = testing::renderFourViews(wallAndBoxRoom(), pose, 128);
+    const auto views = testing::renderFourViews(wallAndBoxRoom(), pose, 512);
     a.insertViews(views);
     b.insertViews(views);
+    sparse.insertViews(testing::renderFourViews(wallAndBoxRoom(), pose, 128));
   }
   const testing::VoxelAgreement agree = testing::compareVoxels(a.tree(), b.tree());
   EXPECT_EQ(agree.occupied_a, agree.occupied_both);
@@ -863,7 +866,7 @@ TEST(DepthProof, TheMapIsTheSameWithTheProofAndItsViewsProveTheWallsVoxelsInPart
   EXPECT_GT(agree.occupied_both, 100u);
   // The wall's face x = 1.23 in voxels [1.20, 1.25): the sub-cells before it proven, in most voxels.
   const octomap::OcTree& tree = b.tree();
-  int wall = 0, proven = 0;
+  int wall = 0, proven = 0, proven_sparse = 0;
   for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
     if (!tree.isNodeOccupied(*it) || std::fabs(it.getX() - 1.225) > 1e-3 || it.getZ() < 0.6 || it.getZ() > 1.2 ||
         std::fabs(it.getY()) > 2.0) {
@@ -874,9 +877,11 @@ TEST(DepthProof, TheMapIsTheSameWithTheProofAndItsViewsProveTheWallsVoxelsInPart
     int n = 0;
     for (std::uint64_t w : b.proof()->proven({k[0], k[1], k[2]})) n += static_cast<int>(std::bitset<64>(w).count());
     proven += n > 0 && n < 512;
+    for (std::uint64_t w : sparse.proof()->proven({k[0], k[1], k[2]})) proven_sparse += w != 0u;
   }
   EXPECT_GT(wall, 20);
   EXPECT_GT(proven, wall / 2) << "of " << wall << " wall voxels";
+  EXPECT_EQ(proven_sparse, 0) << "rays farther apart than a sub-cell prove nothing";
 }
 
 // Issue 23: the map is built from the level views and then the map-only views (floor cameras),

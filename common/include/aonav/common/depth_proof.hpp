@@ -24,20 +24,26 @@ namespace aonav {
 /// A voxel is occupied when a return fell in it, yet most of it is often empty: a wall's face a
 /// centimetre inside, a table's edge in one corner. Each occupied voxel is split into 8 x 8 x 8
 /// sub-cells. A sub-cell is proven free when
-///  - no return of any view, nor the surface it stands for, lies in it: the sub-cells of every
-///    return's surface box (the sub-voxel evidence's box of a return: up to halfway to its
-///    neighbours on the same surface, to their rays across an edge, swept behind the surface to the
-///    far faces of its voxels, grown by the depth noise) are marked, for good, and a return without
-///    such a box (a point cloud's) marks its whole voxel; and
-///  - some kept view saw through the whole sub-cell (or a larger cell holding it): the cell lies in
+///  - no return of any view lies in it: the sub-cells of every return's box (the map builder's: the
+///    return grown by the depth noise; with the sub-voxel evidence on, the evidence's box) are
+///    marked, for good, and a return without a box (a point cloud's) marks its whole voxel; and
+///  - some kept view saw through the whole sub-cell (or a larger cell holding it) with its rays no
+///    farther apart there than `max_spacing` (z / f at the cell's farthest depth): the cell lies in
 ///    front of the camera and inside its image, every pixel centre around its projected rectangle
 ///    (every ray through the cell passes between them) holds a return within the map's range, and
 ///    the cell's farthest depth lies nearer than the nearest of those returns by the depth noise
 ///    plus a pixel's footprint at that depth (between neighbouring rays a surface comes no nearer
 ///    than that ahead of the nearest return: a right-angle corner, of two faces or three, pointing
 ///    at the camera between four rays rises at most that much).
-/// Nothing thinner than the rays' spacing that no view measured is promised, as for any depth map
-/// (OctoMap clears a voxel any ray crosses). The world is static, as for the map. Views are kept
+/// The spacing is what makes the proof a proof: where the image of an object's part inside the cell
+/// holds a disc sqrt(2) spacings across, it covers a pixel centre of the window, so the proving
+/// view's own return spoils the proof. A part too thin for that (a wire, a sheet seen edge-on, the
+/// tip of a sharp wedge) may pass between the rays and is not promised, whether another view
+/// measured it or not: a return's mark holds the return and its noise, not the surface between
+/// returns. The map builder sets `max_spacing` to a sub-cell (res / 8: parts about 9 mm across and
+/// more are promised); views then prove cells up to f res / 8 deep along their axis (1.6 m at
+/// 512 px and 90 degrees, 0.8 m at 256 px, 0.4 m at 128 px). As for any depth map (OctoMap clears a
+/// voxel any ray crosses), nothing thinner is promised. The world is static, as for the map. Views are kept
 /// while their depth images fit `max_bytes` (the oldest go first; what they proved while kept
 /// stays proven; the marks and the per-voxel cache are not bounded by it); marked sub-cells are
 /// never forgotten. A voxel is proven in only when a return of its own was recorded.
@@ -55,9 +61,10 @@ class DepthProof {
   static constexpr int kSide = 8;
 
   /// `max_range`: the map's sensor range (m); a return further along its ray proves nothing (the
-  /// map only clears up to it). @throws InvalidArgument unless resolution > 0, noise >= 0,
-  /// max_range > 0 and max_bytes > 0.
-  DepthProof(double resolution, double noise, double max_range, std::size_t max_bytes);
+  /// map only clears up to it). `max_spacing`: the farthest apart (m) a proving view's rays may
+  /// pass through a cell. @throws InvalidArgument unless resolution > 0, noise >= 0,
+  /// max_range > 0, max_bytes > 0 and max_spacing > 0.
+  DepthProof(double resolution, double noise, double max_range, std::size_t max_bytes, double max_spacing);
   ~DepthProof();
   DepthProof(const DepthProof&) = delete;
   DepthProof& operator=(const DepthProof&) = delete;
@@ -112,6 +119,7 @@ class DepthProof {
   void prove(const std::array<std::uint16_t, 3>& key, const Mask& hits, std::uint64_t from_serial, Mask& mask) const;
 
   double res_;
+  double max_spacing_;
   double noise_;
   double max_range_;
   std::size_t max_bytes_;

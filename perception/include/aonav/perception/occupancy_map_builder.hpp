@@ -52,15 +52,15 @@ struct OccupancyMapParams {
   /// up to millimetre quantisation); set a real sensor's own (often 1-3 cm at 1-2 m).
   double evidence_noise = 0.005;
   /// Keep the depth proof (DepthProof): the validator then proves free the parts of occupied voxels
-  /// that some kept view saw through, in eighths of a voxel (6.25 mm sub-cells at 5 cm), where no
-  /// return's surface box lies. The boxes are the sub-voxel evidence's, computed for it, holding
-  /// only what each view measured (not past an image's border or toward a pixel without a return,
-  /// no edge growth toward the camera, every return's own box); with `subvoxel_evidence` on as well
-  /// the proof takes the evidence's own boxes, which hold more. Assumes `evidence_noise` of depth
-  /// noise and, between neighbouring rays, no surface nearer than a pixel's footprint ahead of the
-  /// nearest return; returns beyond `max_range` prove nothing. Off by default (opt-in: it costs the
-  /// boxes and their marks in every insertion, and the proof of each occupied voxel a swept volume
-  /// meets; README, The price of safety).
+  /// that some kept view saw through with its rays no farther apart there than a sub-cell, in
+  /// eighths of a voxel (6.25 mm sub-cells at 5 cm), where no return (grown by `evidence_noise`;
+  /// with `subvoxel_evidence` on as well, the evidence's boxes) lies. Assumes `evidence_noise` of
+  /// depth noise and, between neighbouring rays, no surface nearer than a pixel's footprint ahead
+  /// of the nearest return; returns beyond `max_range` prove nothing; objects whose part in a cell
+  /// is too thin to cover a pixel centre of the proving view are not promised (DepthProof). Off by
+  /// default (opt-in: it costs the kept views, the marks in every insertion and the proof of each
+  /// occupied voxel a swept volume meets; it proves only from near, dense views such as 512-px floor
+  /// cameras; README, The price of safety).
   bool depth_proof = false;
   /// The depth images the proof keeps (MiB), in [1, 65536]; the oldest views go first (a voxel
   /// then proves less, never more). 4 x 256^2 + 4 x 128^2 views take 1.3 MiB a step.
