@@ -80,6 +80,27 @@ struct DepthProof::View {
 
   size_t bytes() const { return depth.size() * sizeof(float) + sizeof(View); }
 
+  // The rectangle (pixels) the box's 8 corners project to and their largest depth; false when a
+  // corner lies within kNear of the camera's plane or behind it.
+  bool project(const Eigen::AlignedBox3d& box, double& umin, double& umax, double& vmin, double& vmax,
+               double& zfar) const {
+    umin = vmin = std::numeric_limits<double>::infinity();
+    umax = vmax = -umin;
+    zfar = 0.0;
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3d p = R_CW * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c)) + t_CW;
+      if (!(p.z() > kNear)) return false;
+      const double u = fx * p.x() / p.z() + cx;
+      const double v = fy * p.y() / p.z() + cy;
+      umin = std::min(umin, u);
+      umax = std::max(umax, u);
+      vmin = std::min(vmin, v);
+      vmax = std::max(vmax, v);
+      zfar = std::max(zfar, p.z());
+    }
+    return true;
+  }
+
   // True when this view saw through the whole box (see the class comment).
   // `spacing`: the farthest apart (m) its rays may pass through the box, at its far corner's depth
   // (z / f; see the class comment).
@@ -92,18 +113,8 @@ struct DepthProof::View {
     if (!(uc >= 0.0 && vc >= 0.0 && uc <= width - 1 && vc <= height - 1)) return false;
     const float dc = depth[static_cast<size_t>(vc) * width + static_cast<size_t>(uc)];
     if (!(dc > (centre.z() + noise) / (1.0 - footprint))) return false;
-    double umin = std::numeric_limits<double>::infinity(), umax = -umin, vmin = umin, vmax = -umin, zfar = 0.0;
-    for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d p = R_CW * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c)) + t_CW;
-      if (!(p.z() > kNear)) return false;
-      const double u = fx * p.x() / p.z() + cx;
-      const double v = fy * p.y() / p.z() + cy;
-      umin = std::min(umin, u);
-      umax = std::max(umax, u);
-      vmin = std::min(vmin, v);
-      vmax = std::max(vmax, v);
-      zfar = std::max(zfar, p.z());
-    }
+    double umin, umax, vmin, vmax, zfar;
+    if (!project(box, umin, umax, vmin, vmax, zfar)) return false;
     if (!(zfar * footprint <= spacing)) return false;
     // Every ray through the box passes between the centres of pixels of this window.
     const double i0 = std::floor(umin), i1 = std::ceil(umax), j0 = std::floor(vmin), j1 = std::ceil(vmax);
@@ -126,17 +137,8 @@ struct DepthProof::View {
 
   // True when the box lies in front of the camera and its projection meets the image.
   bool mayContain(const Eigen::AlignedBox3d& box) const {
-    double umin = std::numeric_limits<double>::infinity(), umax = -umin, vmin = umin, vmax = -umin;
-    for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d p = R_CW * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c)) + t_CW;
-      if (!(p.z() > kNear)) return false;
-      const double u = fx * p.x() / p.z() + cx;
-      const double v = fy * p.y() / p.z() + cy;
-      umin = std::min(umin, u);
-      umax = std::max(umax, u);
-      vmin = std::min(vmin, v);
-      vmax = std::max(vmax, v);
-    }
+    double umin, umax, vmin, vmax, zfar;
+    if (!project(box, umin, umax, vmin, vmax, zfar)) return false;
     return umax >= 0.0 && vmax >= 0.0 && umin <= width - 1 && vmin <= height - 1;
   }
 };

@@ -182,6 +182,26 @@ std::shared_ptr<const sim::Scene> roomWithTurnedObstacles(std::mt19937& rng) {
   return std::make_shared<const sim::Scene>("turned", std::move(mesh), sim::NavMeshParams{}, 1);
 }
 
+// A random pose in the turned room where the robot stands clear of the mesh.
+AgentPose clearPose(const sim::Scene& scene, const sim::OracleRobot& robot, std::mt19937& rng) {
+  std::uniform_real_distribution<double> xy(-2.4, 2.4), yaw(-kPi, kPi);
+  AgentPose pose{Eigen::Vector3d(xy(rng), xy(rng), 0.0), yaw(rng)};
+  while (scene.oracle().collidesAt(pose.p_WB, robot)) pose.p_WB = Eigen::Vector3d(xy(rng), xy(rng), 0.0);
+  return pose;
+}
+
+// A random 2 m path past one of the turned room's obstacles, its line `offset` (-0.1 .. 0.5 m; the
+// robot's radius is 0.1 m) from the obstacle's centre.
+Path3 pathPastAnObstacle(std::mt19937& rng, double& offset) {
+  std::uniform_real_distribution<double> yaw(-kPi, kPi), unit(0.0, 1.0);
+  const Eigen::Vector2d centre = unit(rng) < 0.5 ? Eigen::Vector2d(0.9, 0.2) : Eigen::Vector2d(-0.8, -0.6);
+  const double heading = yaw(rng);
+  offset = -0.1 + 0.6 * unit(rng);
+  const Eigen::Vector2d u(std::cos(heading), std::sin(heading)), n(-u.y(), u.x());
+  const Eigen::Vector2d a = centre + n * offset - 1.0 * u, b = centre + n * offset + 1.0 * u;
+  return Path3{{a.x(), a.y(), 0.0}, {b.x(), b.y(), 0.0}};
+}
+
 // Sub-voxel evidence may let the robot closer to an observed surface than a voxel: never into it.
 // On 20 seeded rooms (obstacles at random angles, seen from five random poses), no path the
 // evidence validator passes where the whole voxels block it truly touches the mesh; truly colliding
@@ -197,11 +217,9 @@ TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
   for (unsigned seed = 1; seed <= 20; ++seed) {
     std::mt19937 rng(seed);
     const auto scene = roomWithTurnedObstacles(rng);
-    std::uniform_real_distribution<double> xy(-2.4, 2.4), yaw(-kPi, kPi), unit(0.0, 1.0);
     perception::OccupancyMapBuilder builder(config.map);
     for (int k = 0; k < 5; ++k) {
-      AgentPose pose{Eigen::Vector3d(xy(rng), xy(rng), 0.0), yaw(rng)};
-      while (scene->oracle().collidesAt(pose.p_WB, robot)) pose.p_WB = Eigen::Vector3d(xy(rng), xy(rng), 0.0);
+      const AgentPose pose = clearPose(*scene, robot, rng);
       builder.insertViews(perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim)));
     }
     ASSERT_NE(builder.evidence(), nullptr);
@@ -220,13 +238,9 @@ TEST(SubVoxelEvidence, NoPathTheEvidencePassesTouchesAnObstacleSeenAtAnyAngle) {
       lying->add(key[0], key[1], key[2], lo, lo.array() + 0.001f, false);
     }
     const planning::OctreePathValidator liar(map, vp, lying);
-    // Paths passing an obstacle's centre at -0.1 .. 0.5 m (the robot's radius is 0.1 m).
     for (int k = 0; k < 60; ++k) {
-      const Eigen::Vector2d centre = unit(rng) < 0.5 ? Eigen::Vector2d(0.9, 0.2) : Eigen::Vector2d(-0.8, -0.6);
-      const double heading = yaw(rng), offset = -0.1 + 0.6 * unit(rng);
-      const Eigen::Vector2d u(std::cos(heading), std::sin(heading)), n(-u.y(), u.x());
-      const Eigen::Vector2d a = centre + n * offset - 1.0 * u, b = centre + n * offset + 1.0 * u;
-      const Path3 path{{a.x(), a.y(), 0.0}, {b.x(), b.y(), 0.0}};
+      double offset = 0.0;
+      const Path3 path = pathPastAnObstacle(rng, offset);
       const bool truth = evaluation::trulyUnsafe(scene->oracle(), robot, vp.floor_band, path);
       const bool free_with = with.validate(path).collision_free, free_whole = whole.validate(path).collision_free;
       colliding += truth;
@@ -290,10 +304,11 @@ TEST(DepthProof, ARobotMayPassAFlatWallCloserThanAVoxelButNotCloserThanTheNoise)
 }
 
 // The depth proof may let the robot closer to an observed surface than a voxel: never into it. On
-// 12 seeded rooms (obstacles at random angles, seen from five random poses by the level views at
-// 256 px and the floor cameras at 512 px, the views whose rays are close enough to prove), no path the proof validator passes where the whole voxels block it truly touches the
-// mesh (the mesh judge: no code shared with the proof). The controls: a lying proof (views that saw
-// through everything, every voxel's marks lost) is caught by the same count; truly
+// 12 seeded rooms (obstacles at random angles, among them a 2 cm slab, seen from five random poses
+// by the level views at 256 px and the floor cameras at 512 px, the views whose rays are close
+// enough to prove), no path the proof validator passes where the whole voxels block it truly
+// touches the mesh (the mesh judge: no code shared with the proof). The controls: a lying proof
+// (views that saw through everything, every voxel's marks lost) is caught by the same count; truly
 // colliding paths are proposed. (What it gains is recorded, not asserted; README, The price of
 // safety.)
 TEST(DepthProof, NoPathTheProofPassesTouchesAnObstacleSeenAtAnyAngle) {
@@ -305,13 +320,11 @@ TEST(DepthProof, NoPathTheProofPassesTouchesAnObstacleSeenAtAnyAngle) {
   for (unsigned seed = 1; seed <= 12; ++seed) {
     std::mt19937 rng(seed);
     const auto scene = roomWithTurnedObstacles(rng);
-    std::uniform_real_distribution<double> xy(-2.4, 2.4), yaw(-kPi, kPi), unit(0.0, 1.0);
     perception::OccupancyMapBuilder builder(config.map);
     auto lying = std::make_shared<DepthProof>(config.map.resolution, 0.0, 1000.0, size_t{1} << 30,
                                               config.map.resolution / DepthProof::kSide);
     for (int k = 0; k < 5; ++k) {
-      AgentPose pose{Eigen::Vector3d(xy(rng), xy(rng), 0.0), yaw(rng)};
-      while (scene->oracle().collidesAt(pose.p_WB, robot)) pose.p_WB = Eigen::Vector3d(xy(rng), xy(rng), 0.0);
+      const AgentPose pose = clearPose(*scene, robot, rng);
       const auto views = perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim));
       builder.insertViews(views);
       for (const perception::DepthView& v : views) {
@@ -331,11 +344,8 @@ TEST(DepthProof, NoPathTheProofPassesTouchesAnObstacleSeenAtAnyAngle) {
     const planning::OctreePathValidator whole(map, vp);
     const planning::OctreePathValidator liar(map, vp, nullptr, lying);
     for (int k = 0; k < 60; ++k) {
-      const Eigen::Vector2d centre = unit(rng) < 0.5 ? Eigen::Vector2d(0.9, 0.2) : Eigen::Vector2d(-0.8, -0.6);
-      const double heading = yaw(rng), offset = -0.1 + 0.6 * unit(rng);
-      const Eigen::Vector2d u(std::cos(heading), std::sin(heading)), n(-u.y(), u.x());
-      const Eigen::Vector2d a = centre + n * offset - 1.0 * u, b = centre + n * offset + 1.0 * u;
-      const Path3 path{{a.x(), a.y(), 0.0}, {b.x(), b.y(), 0.0}};
+      double offset = 0.0;
+      const Path3 path = pathPastAnObstacle(rng, offset);
       const bool truth = evaluation::trulyUnsafe(scene->oracle(), robot, vp.floor_band, path);
       const bool free_with = with.validate(path).collision_free, free_whole = whole.validate(path).collision_free;
       colliding += truth;
