@@ -97,22 +97,24 @@ bool SweptVolume::pieceCollides(const SweepPiece& piece) const {
 }
 
 // A vertical cylinder swept along a straight horizontal segment is a box plus a cylinder at each end.
-// FCL is asked only when a voxel it reads as occupied lies near the piece: every contact it reports
-// is with such a voxel's box, so without one it would find none.
+// FCL is asked about a shape only when a voxel it reads as occupied lies near that shape: every
+// contact it reports is with such a voxel's box, so without one it would find none.
 bool SweptVolume::pieceTouchesOccupiedVoxel(const SweepPiece& piece) const {
   const double radius = params_.robot.checkedRadius() + kContactMargin;
-  if (!occupiedVoxelNear(piece, radius)) return false;
+  const unsigned near = occupiedVoxelNear(piece, radius);
+  if (near == 0) return false;
   const double h = piece.z_hi - piece.z_lo;
   const double zc = 0.5 * (piece.z_lo + piece.z_hi);
   const fcl::Cylinderd cylinder(radius, h);
   Transform X = Transform::Identity();
   X.translation() = Eigen::Vector3d(piece.a.x(), piece.a.y(), zc);
-  if (collides(fcl_tree_, cylinder, X, calls_)) return true;
+  if ((near & kNearStart) != 0 && collides(fcl_tree_, cylinder, X, calls_)) return true;
   const Eigen::Vector2d d = piece.b - piece.a;
   const double length = d.norm();
   if (length < 1e-9) return false;
   X.translation() = Eigen::Vector3d(piece.b.x(), piece.b.y(), zc);
-  if (collides(fcl_tree_, cylinder, X, calls_)) return true;
+  if ((near & kNearEnd) != 0 && collides(fcl_tree_, cylinder, X, calls_)) return true;
+  if ((near & kNearBox) == 0) return false;
   const fcl::Boxd box(length, 2.0 * radius, h);
   const Eigen::Vector2d mid = 0.5 * (piece.a + piece.b);
   X.linear() = Eigen::AngleAxisd(std::atan2(d.y(), d.x()), Eigen::Vector3d::UnitZ()).matrix();
@@ -125,11 +127,13 @@ bool SweptVolume::pieceTouchesOccupiedVoxel(const SweepPiece& piece) const {
 // one FCL reports a contact with.
 constexpr double kFclSkin = 0.01;
 
-// Whether a voxel marked as FCL-occupied has its box within kFclSkin of the rectangle around the
-// piece's stadium (the segment a -> b grown by `radius`: its box and end cylinders lie inside it),
-// over [z_lo, z_hi]. A voxel's square is tested against the rectangle on the rectangle's own axes
-// (the key box is the world axes' test).
-bool SweptVolume::occupiedVoxelNear(const SweepPiece& piece, double radius) const {
+// Which of the piece's three shapes (kNearStart, kNearEnd, kNearBox) have a voxel marked as
+// FCL-occupied within kFclSkin of their boxes over [z_lo, z_hi]: the end cylinders' squares (side
+// 2 `radius`) and the middle box's rectangle (the segment a -> b by 2 `radius`), each tested against
+// a voxel's square on its own axes (the key box is the union's test, on the world axes). Every
+// shape's test holds when the map cannot be addressed there (FCL decides).
+unsigned SweptVolume::occupiedVoxelNear(const SweepPiece& piece, double radius) const {
+  constexpr unsigned kAll = kNearStart | kNearEnd | kNearBox;
   const Eigen::Vector2d d = piece.b - piece.a;
   const double length = d.norm();
   const Eigen::Vector2d u = length < 1e-9 ? Eigen::Vector2d(1.0, 0.0) : Eigen::Vector2d(d / length);
@@ -142,24 +146,52 @@ bool SweptVolume::occupiedVoxelNear(const SweepPiece& piece, double radius) cons
   octomap::OcTreeKey hi;
   if (!map_.coordToKeyChecked(mid.x() - ex, mid.y() - ey, piece.z_lo - kFclSkin, lo) ||
       !map_.coordToKeyChecked(mid.x() + ex, mid.y() + ey, piece.z_hi + kFclSkin, hi)) {
-    return true;  // FCL decides
+    return kAll;
   }
   voxels_.cover(lo, hi);
-  const double reach = 0.5 * res_ * (std::fabs(u.x()) + std::fabs(u.y()));  // a voxel square's half-projection
-  for (unsigned kx = lo[0]; kx <= hi[0]; ++kx) {
-    const double dx = map_.keyToCoord(static_cast<octomap::key_type>(kx)) - mid.x();
-    for (unsigned ky = lo[1]; ky <= hi[1]; ++ky) {
-      const double dy = map_.keyToCoord(static_cast<octomap::key_type>(ky)) - mid.y();
-      if (std::fabs(u.x() * dx + u.y() * dy) > half_length + reach ||
-          std::fabs(-u.y() * dx + u.x() * dy) > half_width + reach) {
-        continue;
-      }
-      for (unsigned kz = lo[2]; kz <= hi[2]; ++kz) {
-        if ((voxels_.at(kx, ky, kz) & kVoxelMarked) != 0) return true;
+  const double half = 0.5 * res_;
+  const double reach = half * (std::fabs(u.x()) + std::fabs(u.y()));  // a voxel square's half-projection
+  const double box_half_length = 0.5 * length + kFclSkin;
+  const double end_reach = radius + kFclSkin + half;  // an end cylinder's square grown by the skin and a voxel
+  unsigned found = 0;
+  // Brick by brick (whether one exists does not depend on the order): a brick with no marked voxel
+  // is passed over whole, the others voxel by voxel within the box.
+  constexpr unsigned b = VoxelStates::kBrickBits;
+  const unsigned brick_mask = (1u << b) - 1u;
+  for (unsigned bz = lo[2] >> b; bz <= (hi[2] >> b); ++bz) {
+    for (unsigned by = lo[1] >> b; by <= (hi[1] >> b); ++by) {
+      for (unsigned bx = lo[0] >> b; bx <= (hi[0] >> b); ++bx) {
+        if (!voxels_.anyMarked(bx, by, bz)) continue;
+        const unsigned x0 = std::max<unsigned>(lo[0], bx << b), x1 = std::min<unsigned>(hi[0], (bx << b) | brick_mask);
+        const unsigned y0 = std::max<unsigned>(lo[1], by << b), y1 = std::min<unsigned>(hi[1], (by << b) | brick_mask);
+        const unsigned z0 = std::max<unsigned>(lo[2], bz << b), z1 = std::min<unsigned>(hi[2], (bz << b) | brick_mask);
+        for (unsigned kx = x0; kx <= x1; ++kx) {
+          const double cx = map_.keyToCoord(static_cast<octomap::key_type>(kx));
+          const double dx = cx - mid.x();
+          for (unsigned ky = y0; ky <= y1; ++ky) {
+            const double cy = map_.keyToCoord(static_cast<octomap::key_type>(ky));
+            const double dy = cy - mid.y();
+            const double along = std::fabs(u.x() * dx + u.y() * dy);
+            const double across = std::fabs(-u.y() * dx + u.x() * dy);
+            if (along > half_length + reach || across > half_width + reach) continue;
+            unsigned shapes = 0;
+            if (std::fabs(cx - piece.a.x()) <= end_reach && std::fabs(cy - piece.a.y()) <= end_reach) shapes |= kNearStart;
+            if (std::fabs(cx - piece.b.x()) <= end_reach && std::fabs(cy - piece.b.y()) <= end_reach) shapes |= kNearEnd;
+            if (along <= box_half_length + reach) shapes |= kNearBox;
+            if ((shapes & ~found) == 0) continue;  // nothing new to learn from this column
+            for (unsigned kz = z0; kz <= z1; ++kz) {
+              if ((voxels_.at(kx, ky, kz) & kVoxelMarked) != 0) {
+                found |= shapes;
+                if (found == kAll) return found;
+                break;
+              }
+            }
+          }
+        }
       }
     }
   }
-  return false;
+  return found;
 }
 
 // Every occupied voxel the piece's bounding box reaches, each taken as its evidence box (or whole

@@ -43,7 +43,10 @@ class SweptVolume {
   std::vector<SweepPiece> pieces(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
   bool pieceCollides(const SweepPiece& piece) const;
   bool pieceTouchesOccupiedVoxel(const SweepPiece& piece) const;
-  bool occupiedVoxelNear(const SweepPiece& piece, double radius) const;
+  static constexpr unsigned kNearStart = 1;  // the cylinder at the piece's start
+  static constexpr unsigned kNearEnd = 2;    // the cylinder at its end
+  static constexpr unsigned kNearBox = 4;    // the box between them
+  unsigned occupiedVoxelNear(const SweepPiece& piece, double radius) const;
   bool pieceTouchesEvidence(const SweepPiece& piece) const;
   bool partTouchesEvidence(const SweepPiece& part) const;
   bool proofClears(const std::array<std::uint16_t, 3>& key, const SweepPiece& part, double radius) const;

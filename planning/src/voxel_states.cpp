@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "voxel_states.hpp"
 
+#include <algorithm>
+#include <array>
+#include <atomic>
 #include <utility>
 
 #include "aonav/common/demand.hpp"
@@ -25,22 +28,40 @@ void setCube(VoxelStates::Brick& out, unsigned x0, unsigned y0, unsigned z0, uns
   }
 }
 
+std::atomic<std::uint64_t> g_next_states_id{1};
+
+// Each thread's direct-mapped cache of the bricks it looked up: (instance, brick code) -> entry.
+struct CachedBrick {
+  std::uint64_t owner = 0;  // no instance has id 0
+  std::uint64_t code = 0;
+  const VoxelStates::Entry* entry = nullptr;
+};
+constexpr size_t kThreadCacheSlots = 1024;
+thread_local std::array<CachedBrick, kThreadCacheSlots> t_bricks{};
+
 }  // namespace
 
 VoxelStates::VoxelStates(const octomap::OcTree& map, std::function<bool(const octomap::OcTreeNode*)> marked)
-    : map_(map), marked_(std::move(marked)) {
+    : map_(map), marked_(std::move(marked)), id_(g_next_states_id.fetch_add(1, std::memory_order_relaxed)) {
   AONAV_DEMAND(map.getTreeDepth() == kTreeDepth, "the voxel states read OctoMap's trees of depth 16");
 }
 
-const VoxelStates::Brick& VoxelStates::brick(unsigned bx, unsigned by, unsigned bz) const {
+const VoxelStates::Entry& VoxelStates::brick(unsigned bx, unsigned by, unsigned bz) const {
   const std::uint64_t code = (std::uint64_t{bx} << 26) | (std::uint64_t{by} << 13) | std::uint64_t{bz};
-  Shard& shard = shards_[static_cast<size_t>((code * 0x9E3779B97F4A7C15ull) >> 58) % kShards];
+  const std::uint64_t hash = code * 0x9E3779B97F4A7C15ull;
+  CachedBrick& cached = t_bricks[static_cast<size_t>(((hash ^ (id_ * 0xC2B2AE3D27D4EB4Full)) >> 40) % kThreadCacheSlots)];
+  if (cached.owner == id_ && cached.code == code) return *cached.entry;
+  Shard& shard = shards_[static_cast<size_t>(hash >> 58) % kShards];
   const std::lock_guard<std::mutex> lock(shard.mutex);
-  std::unique_ptr<Brick>& slot = shard.bricks[code];
+  std::unique_ptr<Entry>& slot = shard.bricks[code];
   if (!slot) {
-    slot = std::make_unique<Brick>();
-    fill(bx, by, bz, *slot);
+    slot = std::make_unique<Entry>();
+    fill(bx, by, bz, slot->voxels);
+    slot->any_marked = std::any_of(slot->voxels.begin(), slot->voxels.end(),
+                                   [](std::uint8_t v) { return (v & kVoxelMarked) != 0; });
   }
+  // The entry keeps its address while this lives (the map holds it by pointer).
+  cached = CachedBrick{id_, code, slot.get()};
   return *slot;
 }
 

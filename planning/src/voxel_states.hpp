@@ -30,12 +30,20 @@ inline unsigned decidingDepth(std::uint8_t voxel) { return (voxel >> 2) & 31u; }
 
 // The voxel states of an octree that does not change while this lives, filled brick by brick on first
 // need. Unobserved: no node holds the voxel (octomap::OcTree::search returns null); occupied:
-// OcTree::isNodeOccupied of the leaf that holds it; free otherwise. Thread-safe.
+// OcTree::isNodeOccupied of the leaf that holds it; free otherwise. Thread-safe: a brick is filled
+// once under its shard's lock; each thread remembers the bricks it looked up in a small cache of its
+// own, so a repeated lookup takes no lock.
 class VoxelStates {
  public:
   static constexpr unsigned kBrickBits = 3;  // bricks of 8^3 voxels: the nodes three levels above the leaves
   static constexpr unsigned kBrickVoxels = 1u << (3 * kBrickBits);
   using Brick = std::array<std::uint8_t, kBrickVoxels>;
+  // A brick's voxels and whether any of them is marked (a check looking for marked voxels passes
+  // over the rest whole).
+  struct Entry {
+    Brick voxels;
+    bool any_marked = false;
+  };
 
   // Keeps a reference to `map` (tree depth 16, OctoMap's), which must outlive this and not change.
   // `marked`, when given, sets kVoxelMarked on every voxel of each leaf it holds for.
@@ -46,7 +54,7 @@ class VoxelStates {
 
   // The brick whose voxels have keys (bx << 3 .. bx << 3 | 7, ...), voxel (x, y, z) at index
   // (z * 8 + y) * 8 + x. The reference stays valid while this lives.
-  const Brick& brick(unsigned bx, unsigned by, unsigned bz) const;
+  const Entry& brick(unsigned bx, unsigned by, unsigned bz) const;
 
   static unsigned indexInBrick(unsigned kx, unsigned ky, unsigned kz) {
     constexpr unsigned mask = (1u << kBrickBits) - 1u;
@@ -62,12 +70,15 @@ class VoxelStates {
   static constexpr unsigned kShards = 64;
   struct Shard {
     std::mutex mutex;
-    std::unordered_map<std::uint64_t, std::unique_ptr<Brick>> bricks;
+    std::unordered_map<std::uint64_t, std::unique_ptr<Entry>> bricks;
   };
 
   const octomap::OcTree& map_;
   std::function<bool(const octomap::OcTreeNode*)> marked_;
   mutable std::array<Shard, kShards> shards_;
+  // Names this instance in each thread's cache of bricks it looked up (ids are never reused, so a
+  // slot a destroyed instance left behind never matches).
+  const std::uint64_t id_;
 };
 
 // The bricks over one key box, looked up once: voxel reads in the box are then array reads. Keeps its
@@ -82,16 +93,21 @@ class VoxelBox {
   // The byte of voxel (kx, ky, kz), which must lie in the covered box.
   std::uint8_t at(unsigned kx, unsigned ky, unsigned kz) const {
     constexpr unsigned b = VoxelStates::kBrickBits;
-    const size_t i = ((static_cast<size_t>((kz >> b) - lo_[2]) * count_[1]) + ((ky >> b) - lo_[1])) * count_[0] +
-                     ((kx >> b) - lo_[0]);
-    return (*bricks_[i])[VoxelStates::indexInBrick(kx, ky, kz)];
+    return entry(kx >> b, ky >> b, kz >> b).voxels[VoxelStates::indexInBrick(kx, ky, kz)];
   }
+  // Whether a voxel of brick (bx, by, bz) (keys >> 3), which must lie in the covered box, is marked.
+  bool anyMarked(unsigned bx, unsigned by, unsigned bz) const { return entry(bx, by, bz).any_marked; }
 
  private:
+  const VoxelStates::Entry& entry(unsigned bx, unsigned by, unsigned bz) const {
+    const size_t i = ((static_cast<size_t>(bz - lo_[2]) * count_[1]) + (by - lo_[1])) * count_[0] + (bx - lo_[0]);
+    return *bricks_[i];
+  }
+
   const VoxelStates& states_;
   std::array<unsigned, 3> lo_{};     // first brick on each axis
   std::array<unsigned, 3> count_{};  // bricks on each axis
-  std::vector<const VoxelStates::Brick*> bricks_;
+  std::vector<const VoxelStates::Entry*> bricks_;
 };
 
 }  // namespace aonav::planning::internal

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -249,6 +250,28 @@ std::shared_ptr<octomap::OcTree> room(const std::function<bool(double, double)>&
   }
   tree->updateInnerOccupancy();
   return tree;
+}
+
+// A validator reads the map through bricks of voxel states that each thread also remembers in a
+// cache of its own: validators of two maps queried in turn on one thread, and validators made and
+// destroyed one after another (a new one may reuse the last one's memory), each answer for their own
+// map. The maps differ only in a stairwell across the segment's middle.
+TEST(OctreePathValidator, ValidatorsOfTwoMapsQueriedInTurnOnOneThreadEachAnswerForItsOwnMap) {
+  const auto with_hole = room([](double x, double y) { return x > 1.5 && x < 2.5 && std::fabs(y) < 0.5; },
+                              [](double, double, double) { return false; });
+  const auto without = room([](double, double) { return false; }, [](double, double, double) { return false; });
+  const Path3 across{{0.5, 0.0, 0.0}, {3.5, 0.0, 0.0}};
+  const OctreePathValidator a(with_hole, ValidatorParams{});
+  const OctreePathValidator b(without, ValidatorParams{});
+  for (int round = 0; round < 3; ++round) {
+    EXPECT_EQ(a.validate(across).segments[0].status, SegmentStatus::kUnsupported) << "round " << round;
+    EXPECT_TRUE(b.validate(across).collision_free) << "round " << round;
+  }
+  for (int round = 0; round < 6; ++round) {
+    const bool hole = round % 2 == 0;
+    const auto validator = std::make_unique<OctreePathValidator>(hole ? with_hole : without, ValidatorParams{});
+    EXPECT_EQ(validator->validate(across).collision_free, !hole) << "round " << round;
+  }
 }
 
 // Issue 10, defect 4: both ends of the segment stand on the floor, its middle crosses a stairwell
