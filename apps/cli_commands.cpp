@@ -217,8 +217,9 @@ Runner addBenchCommand(CLI::App& app) {
       "               and cold (new builder), vs OctoMap insertPointCloud(discretize=true) on the same points\n"
       "               (1 thread); voxel agreement with it; at 512^2 also vs discretize=false\n"
       "  swept check  random 0.5-3 m segments on the 512^2 map, exact sweep vs FCL cylinders every 2, 5, 10 cm,\n"
-      "               equal work (collisions only on both sides): ratio, collisions the samples miss, and any the\n"
-      "               exact sweep misses (must be 0); then the same segments under the shipped unknown-space\n"
+      "               equal work (collisions only on both sides), each side --repeats times in turn (the exact\n"
+      "               sweep on a new validator each time), median times: ratio, collisions the samples miss, and\n"
+      "               any the exact sweep misses (must be 0); then the same segments under the shipped unknown-space\n"
       "               policy (the views' blind region) without and with the shipped floor check: their time over\n"
       "               the collisions-only sweep is what the policy and the floor check cost (not in the ratio)\n"
       "  repair       shipped defaults (blind_region) on maps seen along an apartment route; failing spans from\n"
@@ -260,7 +261,7 @@ Runner addBenchCommand(CLI::App& app) {
       "stderr) says absolute figures are not comparable with an idle machine's, and the JSON has\n"
       "\"absolute_figures_comparable\": false; ratios against anchors run in the same process still are.");
   bench->add_option("--seed", bench_options.seed, "scene and sample seed")->capture_default_str();
-  bench->add_option("--repeats", bench_options.repeats, "runs of each map measurement (medians)")
+  bench->add_option("--repeats", bench_options.repeats, "runs of each map measurement and of each side of the swept check (medians)")
       ->capture_default_str()
       ->check(CLI::Range(1, 50));
   bench->add_option("--segments", bench_options.segments, "swept-check segments")

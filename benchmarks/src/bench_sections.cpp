@@ -123,13 +123,14 @@ void benchSweptCheck(const BenchSettings& options, const MapUpdateFigures& at512
   out.progress << "aonav bench: swept check\n";
   const std::vector<double> spacings = {0.02, 0.05, 0.10};
   const SweptCheckFigures check =
-      measureSweptCheck(at512.map, options.segments, spacings, options.seed, at512.agent);
+      measureSweptCheck(at512.map, options.segments, spacings, options.seed, at512.agent, options.repeats);
   int exact_missed = 0;
   for (const SampledCheckFigures& s : check.sampled) {
     out.row("swept check, " + std::to_string(check.segments) + " segments, vs FCL every " +
                 cm(s.spacing),
             check.exact_ms, "ms", s.ms, s.ms / check.exact_ms,
-            "1 thread, segments 0.5-3 m, collisions only on both sides; samples: " +
+            "1 thread, segments 0.5-3 m, collisions only on both sides, median of " +
+                std::to_string(check.repeats) + " passes each; samples: " +
                 std::to_string(s.missed) + " of " + std::to_string(check.exact_hits) +
                 " collisions missed; exact missed " + std::to_string(s.exact_missed) +
                 " of the samples' " + std::to_string(s.hits));
@@ -153,6 +154,7 @@ void benchSweptCheck(const BenchSettings& options, const MapUpdateFigures& at512
               std::to_string(check.shipped_policy_not_free) + " not proven free; FCL@2cm / this " +
               num(fcl2 / check.shipped_policy_ms) + "x (unequal work: FCL checks neither)");
   out.line["check_ms_per_segment"] = check.exact_ms / check.segments;
+  out.line["check_repeats"] = check.repeats;
   out.line["check_exact_collisions"] = check.exact_hits;
   out.line["check_speedup_vs_sampled_fcl"] = out.line["check_speedup_vs_sampled_fcl_2cm"];
   out.line["check_sampled_missed"] = out.line["check_sampled_missed_2cm"];

@@ -7,18 +7,20 @@
 
 #include "aonav/benchmarks/measurements.hpp"
 #include "aonav/benchmarks/statistics.hpp"
+#include "aonav/common/demand.hpp"
 #include "aonav/executive/config.hpp"
 #include "aonav/planning/path_validator.hpp"
 
 namespace aonav::benchmarks {
 
 SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, int segments,
-                                    const std::vector<double>& spacings, unsigned seed, const AgentPose& viewpoint) {
+                                    const std::vector<double>& spacings, unsigned seed, const AgentPose& viewpoint,
+                                    int repeats) {
+  AONAV_DEMAND(repeats >= 1, "the swept check is measured at least once");
   // Collisions only on both sides: FCL's samples read unknown space as free and check no floor.
   planning::ValidatorParams vp;
   vp.unknown = planning::UnknownSpace::kFree;
   vp.floor_check = false;
-  const planning::OctreePathValidator validator(map, vp);
   std::mt19937 rng(seed);
   double x0, y0, z0, x1, y1, z1;
   map->getMetricMin(x0, y0, z0);
@@ -33,23 +35,36 @@ SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, 
   }
   SweptCheckFigures out;
   out.segments = segments;
+  out.repeats = repeats;
+  // Each repetition times both sides in turn, the exact sweep on a new validator (its voxel states
+  // filled as the checks need them, as on a decision's new map); the medians are reported, so a
+  // hiccup of the host during one pass does not decide the ratio. The answers are the same each time.
   std::vector<bool> exact(cases.size());
-  auto t0 = Clock::now();
-  for (size_t i = 0; i < cases.size(); ++i) exact[i] = !validator.isSegmentFree(cases[i].first, cases[i].second);
-  out.exact_ms = msSince(t0);
+  std::vector<double> exact_ms;
+  std::vector<std::vector<double>> sampled_ms(spacings.size());
+  std::vector<std::vector<bool>> sampled_hit(spacings.size(), std::vector<bool>(cases.size()));
+  for (int r = 0; r < repeats; ++r) {
+    const planning::OctreePathValidator validator(map, vp);
+    auto t0 = Clock::now();
+    for (size_t i = 0; i < cases.size(); ++i) exact[i] = !validator.isSegmentFree(cases[i].first, cases[i].second);
+    exact_ms.push_back(msSince(t0));
+    for (size_t k = 0; k < spacings.size(); ++k) {
+      const planning::SampledCylinderChecker sampled(map, vp.robot, spacings[k]);
+      t0 = Clock::now();
+      for (size_t i = 0; i < cases.size(); ++i) sampled_hit[k][i] = sampled.segmentCollides(cases[i].first, cases[i].second);
+      sampled_ms[k].push_back(msSince(t0));
+    }
+  }
+  out.exact_ms = median(exact_ms);
   for (const bool hit : exact) out.exact_hits += hit;
-  for (const double spacing : spacings) {
-    const planning::SampledCylinderChecker sampled(map, vp.robot, spacing);
+  for (size_t k = 0; k < spacings.size(); ++k) {
     SampledCheckFigures s;
-    s.spacing = spacing;
-    std::vector<bool> hit(cases.size());
-    t0 = Clock::now();
-    for (size_t i = 0; i < cases.size(); ++i) hit[i] = sampled.segmentCollides(cases[i].first, cases[i].second);
-    s.ms = msSince(t0);
+    s.spacing = spacings[k];
+    s.ms = median(sampled_ms[k]);
     for (size_t i = 0; i < cases.size(); ++i) {
-      s.hits += hit[i];
-      s.missed += exact[i] && !hit[i];
-      s.exact_missed += hit[i] && !exact[i];
+      s.hits += sampled_hit[k][i];
+      s.missed += exact[i] && !sampled_hit[k][i];
+      s.exact_missed += sampled_hit[k][i] && !exact[i];
     }
     out.sampled.push_back(s);
   }
@@ -60,7 +75,7 @@ SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, 
   const planning::OctreePathValidator shipped_validator(map, shipped);
   out.shipped_policy = planning::toString(planning::effectiveUnknown(shipped));
   std::vector<bool> shipped_free(cases.size());
-  t0 = Clock::now();
+  auto t0 = Clock::now();
   for (size_t i = 0; i < cases.size(); ++i) shipped_free[i] = shipped_validator.isSegmentFree(cases[i].first, cases[i].second);
   out.shipped_policy_ms = msSince(t0);
   for (const bool free : shipped_free) out.shipped_policy_not_free += !free;

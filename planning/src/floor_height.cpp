@@ -49,7 +49,13 @@ std::optional<FloorHeight::FloorSpan> FloorHeight::floorSpan(const Eigen::Vector
   const unsigned nj = std::min(3u, static_cast<unsigned>(top[1] - lo[1]) + 1u);
   for (unsigned i = 0; i < ni; ++i) {
     for (unsigned j = 0; j < nj; ++j) {
-      for (unsigned k = 0; k < kz_count; ++k) cell(i, j, k) = stateOf(voxels_.at(lo[0] + i, lo[1] + j, lo[2] + k));
+      // Up a column, the brick changes only every 8 voxels.
+      const VoxelStates::Brick* brick = nullptr;
+      for (unsigned k = 0; k < kz_count; ++k) {
+        const unsigned kx = lo[0] + i, ky = lo[1] + j, kz = lo[2] + k;
+        if (brick == nullptr || (kz & ((1u << VoxelStates::kBrickBits) - 1u)) == 0) brick = &voxels_.brickOf(kx, ky, kz);
+        cell(i, j, k) = stateOf((*brick)[VoxelStates::indexInBrick(kx, ky, kz)]);
+      }
     }
   }
   const unsigned fi = foot[0] - lo[0];

@@ -95,6 +95,12 @@ class VoxelBox {
     constexpr unsigned b = VoxelStates::kBrickBits;
     return entry(kx >> b, ky >> b, kz >> b).voxels[VoxelStates::indexInBrick(kx, ky, kz)];
   }
+  // The bytes of the brick holding voxel (kx, ky, kz), which must lie in the covered box; the voxel's
+  // byte is at VoxelStates::indexInBrick(kx, ky, kz).
+  const VoxelStates::Brick& brickOf(unsigned kx, unsigned ky, unsigned kz) const {
+    constexpr unsigned b = VoxelStates::kBrickBits;
+    return entry(kx >> b, ky >> b, kz >> b).voxels;
+  }
   // Whether a voxel of brick (bx, by, bz) (keys >> 3), which must lie in the covered box, is marked.
   bool anyMarked(unsigned bx, unsigned by, unsigned bz) const { return entry(bx, by, bz).any_marked; }
 

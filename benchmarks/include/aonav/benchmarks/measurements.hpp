@@ -77,6 +77,7 @@ struct SampledCheckFigures {
 
 struct SweptCheckFigures {
   int segments = 0;
+  int repeats = 1;         ///< passes of each side, interleaved; the times are their medians
   double exact_ms = 0.0;   ///< all segments, OctreePathValidator::isSegmentFree, collisions only
   int exact_hits = 0;
   std::vector<SampledCheckFigures> sampled;
@@ -95,9 +96,11 @@ struct SweptCheckFigures {
 /// sweep and by FCL cylinders sampled at each spacing, collisions only on both sides (unknown space
 /// free, no floor check), same robot (the default RobotShape), 1 thread each; then by the exact
 /// sweep under the shipped validator, the blind region at `viewpoint` (where the map's views were
-/// taken from).
+/// taken from). The collisions-only passes run `repeats` times in turn (the exact sweep on a new
+/// validator each time) and their median times are reported.
 SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, int segments,
-                                    const std::vector<double>& spacings, unsigned seed, const AgentPose& viewpoint);
+                                    const std::vector<double>& spacings, unsigned seed, const AgentPose& viewpoint,
+                                    int repeats = 1);
 
 // ---- Repair under the shipped defaults ---------------------------------------------------------
 
