@@ -130,7 +130,7 @@ void benchSweptCheck(const BenchSettings& options, const MapUpdateFigures& at512
                 cm(s.spacing),
             check.exact_ms, "ms", s.ms, s.ms / check.exact_ms,
             "1 thread, segments 0.5-3 m, collisions only on both sides, median of " +
-                std::to_string(check.repeats) + " passes each; samples: " +
+                std::to_string(check.repeats) + (check.repeats == 1 ? " pass" : " passes") + " each; samples: " +
                 std::to_string(s.missed) + " of " + std::to_string(check.exact_hits) +
                 " collisions missed; exact missed " + std::to_string(s.exact_missed) +
                 " of the samples' " + std::to_string(s.hits));

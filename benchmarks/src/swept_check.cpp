@@ -43,16 +43,21 @@ SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, 
   std::vector<double> exact_ms;
   std::vector<std::vector<double>> sampled_ms(spacings.size());
   std::vector<std::vector<bool>> sampled_hit(spacings.size(), std::vector<bool>(cases.size()));
+  std::vector<bool> pass(cases.size());
   for (int r = 0; r < repeats; ++r) {
     const planning::OctreePathValidator validator(map, vp);
     auto t0 = Clock::now();
-    for (size_t i = 0; i < cases.size(); ++i) exact[i] = !validator.isSegmentFree(cases[i].first, cases[i].second);
+    for (size_t i = 0; i < cases.size(); ++i) pass[i] = !validator.isSegmentFree(cases[i].first, cases[i].second);
     exact_ms.push_back(msSince(t0));
+    AONAV_DEMAND(r == 0 || pass == exact, "the exact sweep gives the same verdicts on every pass");
+    exact = pass;
     for (size_t k = 0; k < spacings.size(); ++k) {
       const planning::SampledCylinderChecker sampled(map, vp.robot, spacings[k]);
       t0 = Clock::now();
-      for (size_t i = 0; i < cases.size(); ++i) sampled_hit[k][i] = sampled.segmentCollides(cases[i].first, cases[i].second);
+      for (size_t i = 0; i < cases.size(); ++i) pass[i] = sampled.segmentCollides(cases[i].first, cases[i].second);
       sampled_ms[k].push_back(msSince(t0));
+      AONAV_DEMAND(r == 0 || pass == sampled_hit[k], "FCL's samples give the same verdicts on every pass");
+      sampled_hit[k] = pass;
     }
   }
   out.exact_ms = median(exact_ms);
@@ -72,19 +77,29 @@ SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, 
   // this on top of the collisions-only sweep (FCL has neither, so it is not part of the ratio).
   planning::ValidatorParams shipped = executive::loadConfig("", {}).validator;
   shipped.viewpoint = planning::Viewpoint{viewpoint.p_WB, viewpoint.yaw};
-  const planning::OctreePathValidator shipped_validator(map, shipped);
   out.shipped_policy = planning::toString(planning::effectiveUnknown(shipped));
-  std::vector<bool> shipped_free(cases.size());
-  auto t0 = Clock::now();
-  for (size_t i = 0; i < cases.size(); ++i) shipped_free[i] = shipped_validator.isSegmentFree(cases[i].first, cases[i].second);
-  out.shipped_policy_ms = msSince(t0);
-  for (const bool free : shipped_free) out.shipped_policy_not_free += !free;
   planning::ValidatorParams unknown_only = shipped;
   unknown_only.floor_check = false;
-  const planning::OctreePathValidator unknown_validator(map, unknown_only);
-  t0 = Clock::now();
-  for (const auto& [a, b] : cases) out.unknown_policy_not_free += !unknown_validator.isSegmentFree(a, b);
-  out.unknown_policy_ms = msSince(t0);
+  // The same way: `repeats` passes of each in turn, each on a new validator, medians.
+  std::vector<double> shipped_ms, unknown_ms;
+  for (int r = 0; r < repeats; ++r) {
+    int not_free = 0;
+    const planning::OctreePathValidator shipped_validator(map, shipped);
+    auto t0 = Clock::now();
+    for (const auto& [a, b] : cases) not_free += !shipped_validator.isSegmentFree(a, b);
+    shipped_ms.push_back(msSince(t0));
+    AONAV_DEMAND(r == 0 || not_free == out.shipped_policy_not_free, "the shipped validator gives the same verdicts on every pass");
+    out.shipped_policy_not_free = not_free;
+    not_free = 0;
+    const planning::OctreePathValidator unknown_validator(map, unknown_only);
+    t0 = Clock::now();
+    for (const auto& [a, b] : cases) not_free += !unknown_validator.isSegmentFree(a, b);
+    unknown_ms.push_back(msSince(t0));
+    AONAV_DEMAND(r == 0 || not_free == out.unknown_policy_not_free, "the unknown-space policy gives the same verdicts on every pass");
+    out.unknown_policy_not_free = not_free;
+  }
+  out.shipped_policy_ms = median(shipped_ms);
+  out.unknown_policy_ms = median(unknown_ms);
   return out;
 }
 

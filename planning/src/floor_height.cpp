@@ -53,7 +53,7 @@ std::optional<FloorHeight::FloorSpan> FloorHeight::floorSpan(const Eigen::Vector
       const VoxelStates::Brick* brick = nullptr;
       for (unsigned k = 0; k < kz_count; ++k) {
         const unsigned kx = lo[0] + i, ky = lo[1] + j, kz = lo[2] + k;
-        if (brick == nullptr || (kz & ((1u << VoxelStates::kBrickBits) - 1u)) == 0) brick = &voxels_.brickOf(kx, ky, kz);
+        if (brick == nullptr || (kz & VoxelStates::kBrickMask) == 0) brick = &voxels_.brickOf(kx, ky, kz);
         cell(i, j, k) = stateOf((*brick)[VoxelStates::indexInBrick(kx, ky, kz)]);
       }
     }

@@ -157,7 +157,7 @@ unsigned SweptVolume::occupiedVoxelNear(const SweepPiece& piece, double radius) 
   // Brick by brick (whether one exists does not depend on the order): a brick with no marked voxel
   // is passed over whole, the others voxel by voxel within the box.
   constexpr unsigned b = VoxelStates::kBrickBits;
-  const unsigned brick_mask = (1u << b) - 1u;
+  constexpr unsigned brick_mask = VoxelStates::kBrickMask;
   for (unsigned bz = lo[2] >> b; bz <= (hi[2] >> b); ++bz) {
     for (unsigned by = lo[1] >> b; by <= (hi[1] >> b); ++by) {
       for (unsigned bx = lo[0] >> b; bx <= (hi[0] >> b); ++bx) {

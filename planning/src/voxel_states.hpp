@@ -37,6 +37,7 @@ class VoxelStates {
  public:
   static constexpr unsigned kBrickBits = 3;  // bricks of 8^3 voxels: the nodes three levels above the leaves
   static constexpr unsigned kBrickVoxels = 1u << (3 * kBrickBits);
+  static constexpr unsigned kBrickMask = (1u << kBrickBits) - 1u;  // a key's bits within its brick
   using Brick = std::array<std::uint8_t, kBrickVoxels>;
   // A brick's voxels and whether any of them is marked (a check looking for marked voxels passes
   // over the rest whole).
@@ -57,8 +58,7 @@ class VoxelStates {
   const Entry& brick(unsigned bx, unsigned by, unsigned bz) const;
 
   static unsigned indexInBrick(unsigned kx, unsigned ky, unsigned kz) {
-    constexpr unsigned mask = (1u << kBrickBits) - 1u;
-    return (((kz & mask) << kBrickBits) + (ky & mask)) * (1u << kBrickBits) + (kx & mask);
+    return (((kz & kBrickMask) << kBrickBits) + (ky & kBrickMask)) * (1u << kBrickBits) + (kx & kBrickMask);
   }
 
  private:
@@ -92,8 +92,7 @@ class VoxelBox {
 
   // The byte of voxel (kx, ky, kz), which must lie in the covered box.
   std::uint8_t at(unsigned kx, unsigned ky, unsigned kz) const {
-    constexpr unsigned b = VoxelStates::kBrickBits;
-    return entry(kx >> b, ky >> b, kz >> b).voxels[VoxelStates::indexInBrick(kx, ky, kz)];
+    return brickOf(kx, ky, kz)[VoxelStates::indexInBrick(kx, ky, kz)];
   }
   // The bytes of the brick holding voxel (kx, ky, kz), which must lie in the covered box; the voxel's
   // byte is at VoxelStates::indexInBrick(kx, ky, kz).

@@ -15,7 +15,7 @@ namespace aonav::benchmarks {
 /// The run's sizes (`aonav bench` options; --quick sets the smaller ones the CLI documents).
 struct BenchSettings {
   unsigned seed = 7;          ///< scene and sample seed
-  int repeats = 3;            ///< runs of each map measurement (medians)
+  int repeats = 3;            ///< runs of each map measurement and of each swept-check pass (medians)
   bool quick = false;         ///< fewer sizes, samples and decisions: a quick, less stable run
   int segments = 1000;        ///< swept-check segments
   int repair_decisions = 30;  ///< route decisions whose maps the repair spans are drawn on

@@ -96,8 +96,8 @@ struct SweptCheckFigures {
 /// sweep and by FCL cylinders sampled at each spacing, collisions only on both sides (unknown space
 /// free, no floor check), same robot (the default RobotShape), 1 thread each; then by the exact
 /// sweep under the shipped validator, the blind region at `viewpoint` (where the map's views were
-/// taken from). The collisions-only passes run `repeats` times in turn (the exact sweep on a new
-/// validator each time) and their median times are reported.
+/// taken from). Every pass runs `repeats` times in turn, each validator new each time, and the median
+/// times are reported; the verdicts must be the same on every pass (AONAV_DEMAND).
 SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, int segments,
                                     const std::vector<double>& spacings, unsigned seed, const AgentPose& viewpoint,
                                     int repeats = 1);
