@@ -31,8 +31,8 @@ inline unsigned decidingDepth(std::uint8_t voxel) { return (voxel >> 2) & 31u; }
 // The voxel states of an octree that does not change while this lives, filled brick by brick on first
 // need. Unobserved: no node holds the voxel (octomap::OcTree::search returns null); occupied:
 // OcTree::isNodeOccupied of the leaf that holds it; free otherwise. Thread-safe: a brick is filled
-// once under its shard's lock; each thread remembers the bricks it looked up in a small cache of its
-// own, so a repeated lookup takes no lock.
+// once under its shard's lock; each thread remembers the bricks it looked up in a small direct-mapped
+// cache of its own, so a repeated lookup takes no lock (until another brick takes its slot).
 class VoxelStates {
  public:
   static constexpr unsigned kBrickBits = 3;  // bricks of 8^3 voxels: the nodes three levels above the leaves
