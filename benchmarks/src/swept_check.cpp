@@ -38,26 +38,29 @@ SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, 
   out.repeats = repeats;
   // Each repetition times both sides in turn, the exact sweep on a new validator (its voxel states
   // filled as the checks need them, as on a decision's new map); the medians are reported, so a
-  // hiccup of the host during one pass does not decide the ratio. The answers are the same each time.
-  std::vector<bool> exact(cases.size());
+  // hiccup of the host during one pass does not decide the ratio. Every pass must give the verdicts
+  // of the first.
+  auto timed_pass = [&](int r, const char* what, std::vector<double>& ms, std::vector<bool>& verdicts, auto&& judge) {
+    std::vector<bool> pass(cases.size());
+    const auto t0 = Clock::now();
+    for (size_t i = 0; i < cases.size(); ++i) pass[i] = judge(cases[i].first, cases[i].second);
+    ms.push_back(msSince(t0));
+    AONAV_DEMAND(r == 0 || pass == verdicts, what);
+    verdicts = std::move(pass);
+  };
+  using Point = Eigen::Vector3d;
+  std::vector<bool> exact;
   std::vector<double> exact_ms;
   std::vector<std::vector<double>> sampled_ms(spacings.size());
-  std::vector<std::vector<bool>> sampled_hit(spacings.size(), std::vector<bool>(cases.size()));
-  std::vector<bool> pass(cases.size());
+  std::vector<std::vector<bool>> sampled_hit(spacings.size());
   for (int r = 0; r < repeats; ++r) {
     const planning::OctreePathValidator validator(map, vp);
-    auto t0 = Clock::now();
-    for (size_t i = 0; i < cases.size(); ++i) pass[i] = !validator.isSegmentFree(cases[i].first, cases[i].second);
-    exact_ms.push_back(msSince(t0));
-    AONAV_DEMAND(r == 0 || pass == exact, "the exact sweep gives the same verdicts on every pass");
-    exact = pass;
+    timed_pass(r, "the exact sweep gives the same verdicts on every pass", exact_ms, exact,
+               [&](const Point& a, const Point& b) { return !validator.isSegmentFree(a, b); });
     for (size_t k = 0; k < spacings.size(); ++k) {
       const planning::SampledCylinderChecker sampled(map, vp.robot, spacings[k]);
-      t0 = Clock::now();
-      for (size_t i = 0; i < cases.size(); ++i) pass[i] = sampled.segmentCollides(cases[i].first, cases[i].second);
-      sampled_ms[k].push_back(msSince(t0));
-      AONAV_DEMAND(r == 0 || pass == sampled_hit[k], "FCL's samples give the same verdicts on every pass");
-      sampled_hit[k] = pass;
+      timed_pass(r, "FCL's samples give the same verdicts on every pass", sampled_ms[k], sampled_hit[k],
+                 [&](const Point& a, const Point& b) { return sampled.segmentCollides(a, b); });
     }
   }
   out.exact_ms = median(exact_ms);
@@ -82,22 +85,17 @@ SweptCheckFigures measureSweptCheck(std::shared_ptr<const octomap::OcTree> map, 
   unknown_only.floor_check = false;
   // The same way: `repeats` passes of each in turn, each on a new validator, medians.
   std::vector<double> shipped_ms, unknown_ms;
+  std::vector<bool> shipped_free, unknown_free;
   for (int r = 0; r < repeats; ++r) {
-    int not_free = 0;
     const planning::OctreePathValidator shipped_validator(map, shipped);
-    auto t0 = Clock::now();
-    for (const auto& [a, b] : cases) not_free += !shipped_validator.isSegmentFree(a, b);
-    shipped_ms.push_back(msSince(t0));
-    AONAV_DEMAND(r == 0 || not_free == out.shipped_policy_not_free, "the shipped validator gives the same verdicts on every pass");
-    out.shipped_policy_not_free = not_free;
-    not_free = 0;
+    timed_pass(r, "the shipped validator gives the same verdicts on every pass", shipped_ms, shipped_free,
+               [&](const Point& a, const Point& b) { return shipped_validator.isSegmentFree(a, b); });
     const planning::OctreePathValidator unknown_validator(map, unknown_only);
-    t0 = Clock::now();
-    for (const auto& [a, b] : cases) not_free += !unknown_validator.isSegmentFree(a, b);
-    unknown_ms.push_back(msSince(t0));
-    AONAV_DEMAND(r == 0 || not_free == out.unknown_policy_not_free, "the unknown-space policy gives the same verdicts on every pass");
-    out.unknown_policy_not_free = not_free;
+    timed_pass(r, "the unknown-space policy gives the same verdicts on every pass", unknown_ms, unknown_free,
+               [&](const Point& a, const Point& b) { return unknown_validator.isSegmentFree(a, b); });
   }
+  for (const bool free : shipped_free) out.shipped_policy_not_free += !free;
+  for (const bool free : unknown_free) out.unknown_policy_not_free += !free;
   out.shipped_policy_ms = median(shipped_ms);
   out.unknown_policy_ms = median(unknown_ms);
   return out;
