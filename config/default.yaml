@@ -187,6 +187,12 @@ safety:
   mode: repair               # off (raw LLM paths) | check (drop colliding) | repair (OMPL) | oracle (the
                              # upper bound, simulator only: repair with the scene mesh's exact judge as the
                              # validator, the repairer's checker and the guard; never a safety-layer result)
+  provisional: false         # receding horizon, opt-in (check and repair arms; README, The price of safety):
+                             # a raw path refused only where no view has yet looked closely enough (no depth
+                             # return in the robot's volume, with map.depth_proof; or unobserved space) and
+                             # proven free for at least repair.prefix_min_length is offered as proposed; the
+                             # robot follows it while the execution guard proves each action on the map
+                             # re-observed after every step, and decides again where the guard stops it
 executive:
   tree: builtin              # builtin (config/trees/navigate.xml) or a path to your own v4 XML
   max_decisions: 15          # high-level decisions per episode (ETPNav on R2R-CE; AO-Planner used 5)

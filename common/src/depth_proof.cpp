@@ -354,6 +354,14 @@ DepthProof::Mask DepthProof::proven(const std::array<std::uint16_t, 3>& key) con
   return e.mask;
 }
 
+DepthProof::Mask DepthProof::provable(const std::array<std::uint16_t, 3>& key) const {
+  const auto it = hits_.find(pack(key));
+  if (it == hits_.end() || !it->second.own) return Mask{};
+  Mask free;
+  for (size_t w = 0; w < free.size(); ++w) free[w] = ~it->second.mask[w];
+  return free;
+}
+
 std::size_t DepthProof::views() const { return views_.size(); }
 std::size_t DepthProof::viewBytes() const { return bytes_; }
 std::size_t DepthProof::markedVoxels() const { return hits_.size(); }

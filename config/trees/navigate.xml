@@ -2,7 +2,7 @@
 <!-- aonav's navigation tree (BehaviorTree.CPP v4 dialect). One pass of "decision" is one
      AO-Planner high-level decision: update the map, propose (low-level calls, validation, repair,
      PathAgent), then stop or follow the chosen path, every action proven by the execution guard on
-     the latest map first (FollowPath fails where it stops the path). UpdateMap starts the map update and succeeds at once; the update runs while Propose's
+     the latest map first (FollowPath fails where it stops the path; a provisional path the robot advanced along, safety.provisional, ends there with success). UpdateMap starts the map update and succeeds at once; the update runs while Propose's
      low-level model calls are in flight, and Propose waits for it before validating (every other
      node waits for it before it runs), so the map costs no wall time next to a real model. Recoveries: no safe candidate, a guarded stop or collided move, or no progress -> turn and
      re-observe (a turn to look costs no path length); LLM failure -> retry, then the offline fallback proposer. At the decision cap, or

@@ -77,6 +77,12 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
         s.clearance_refused[band] += counts.value("refused", 0L);
       }
     }
+    const json provisional = st.value("provisional", json::object());
+    s.provisional_truly_free += provisional.value("truly_free", 0L);
+    s.provisional_truly_colliding += provisional.value("truly_colliding", 0L);
+    s.provisional_chosen_truly_free += provisional.value("chosen_truly_free", 0L);
+    s.provisional_completed_truly_free += provisional.value("completed_truly_free", 0L);
+    s.provisional_horizons += provisional.value("horizons", 0L);
     s.repairs += st["repairs"].get<long>();
     s.added_length += st["added_length_m"].get<double>();
     s.llm_calls += st["llm"]["calls"].get<long>();
@@ -148,7 +154,21 @@ json falseAlarmsSummary(const ArmSummary& s) {
   const json by_clearance = {{"episodes_recorded", s.clearance_recorded_episodes},
                              {"episodes", s.episodes},
                              {"bands", bands}};
+  // safety.provisional: false alarms offered as proposed all the same; the rest were refused as
+  // proposed (a repair may still have offered a detour: truly_free_unusable counts what was not
+  // offered at all). Null without truly free candidates.
+  const long refused_as_proposed = s.falseAlarms() - s.provisional_truly_free;
+  const json provisional = {
+      {"truly_free", s.provisional_truly_free},
+      {"truly_colliding", s.provisional_truly_colliding},
+      {"chosen_truly_free", s.provisional_chosen_truly_free},
+      {"completed_truly_free", s.provisional_completed_truly_free},
+      {"horizons", s.provisional_horizons},
+      {"refused_as_proposed", refused_as_proposed},
+      {"refused_as_proposed_rate",
+       s.truly_free_candidates > 0 ? json(s.perTrulyFree(refused_as_proposed)) : json()}};
   return {{"candidates", s.candidates}, {"truly_free_candidates", s.truly_free_candidates},
+          {"provisional", provisional},
           {"false_alarms_by_clearance", by_clearance},
           {"false_alarms", counts}, {"false_alarm_rate", s.falseAlarmRate()}, {"false_alarm_rate_by_reason", rates},
           {"truly_free_unusable", s.truly_free_unusable}, {"miss_rate", s.missRate()}, {"decisions", s.decisions},

@@ -95,6 +95,9 @@ json decisionJson(const std::string& arm, const EpisodeOutcome& outcome,
          {{"status", blocked ? planning::toString(c.raw_verdict.segments[*blocked].status) : "free"},
           {"collision_free", c.raw_verdict.collision_free},
           {"first_blocked_segment", blocked ? json(*blocked) : json()},
+          {"first_hit_W", blocked && c.raw_verdict.segments[*blocked].first_hit
+                              ? toJson(*c.raw_verdict.segments[*blocked].first_hit)
+                              : json()},
           {"segments", segments}}},
         {"repair",
          {{"status", planning::toString(c.repair.status)},
@@ -107,6 +110,8 @@ json decisionJson(const std::string& arm, const EpisodeOutcome& outcome,
         {"path_W", toJson(c.path)},
         {"usable", c.usable},
         {"safety", c.safety},
+        {"provisional", c.provisional},
+        {"proven_prefix_m", c.proven_prefix_m},
         {"chosen", c.id == d.choice}};
     if (!c.error.empty()) candidate["error"] = c.error;
     const auto t = truth.find(c.id);
@@ -128,6 +133,8 @@ json decisionJson(const std::string& arm, const EpisodeOutcome& outcome,
           {"provider", d.provider},
           {"candidates", candidates},
           {"choice", choiceJson(d.choice)},
+          {"follow", d.follow.empty() ? json() : json(d.follow)},
+          {"followed_actions", d.followed},
           {"thought", d.thought}};
 }
 

@@ -144,6 +144,7 @@ void MeshJudge::capture(NavigationContext& ctx, const std::string& suffix, const
 
 void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx) {
   followed_.reset();
+  followed_provisional_free_ = false;
   if (scene_ == nullptr) return;
   const int decision = ctx.stats.decisions - 1;  // 0-based: Propose has counted it
   const sim::OracleRobot robot = evaluation::groundTruthRobot(config_.validator.robot);
@@ -171,6 +172,9 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     j.repaired = c.repair.status == planning::RepairStatus::kRepaired || (c.usable && c.safety == "proven prefix");
     j.repaired_truly_collides = j.repaired && evaluation::trulyUnsafe(oracle, robot, band, c.repair.points);
     j.usable = c.usable;
+    if (c.usable && c.safety == "provisional") {
+      ++(j.raw_truly_collides ? stats.provisional.truly_colliding : stats.provisional.truly_free);
+    }
     if (!j.raw_truly_collides) {
       ++stats.truly_free_candidates;
       stats.truly_free_unusable += !c.usable;
@@ -235,7 +239,24 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
           {reasons.begin(), reasons.end()}, std::move(proposals));
 }
 
-void MeshJudge::onFollow(const ProposalCandidate& chosen, NavigationContext& /*ctx*/) { followed_ = chosen; }
+void MeshJudge::onFollow(const ProposalCandidate& chosen, NavigationContext& ctx) {
+  followed_ = chosen;
+  followed_provisional_free_ = false;
+  if (scene_ == nullptr || chosen.safety != "provisional") return;
+  // This decision's judgements are the last ones recorded.
+  const int decision = ctx.stats.decisions - 1;
+  for (auto it = judged_.candidates.rbegin(); it != judged_.candidates.rend() && it->decision == decision; ++it) {
+    if (it->candidate != chosen.id) continue;
+    followed_provisional_free_ = !it->raw_truly_collides;
+    break;
+  }
+  judged_.stats.provisional.chosen_truly_free += followed_provisional_free_;
+}
+
+void MeshJudge::onFollowEnd(const std::string& how, int /*actions*/, NavigationContext& /*ctx*/) {
+  judged_.stats.provisional.completed_truly_free += followed_provisional_free_ && how == "completed";
+  followed_provisional_free_ = false;
+}
 
 void MeshJudge::onAction(Action action, const AgentPose& before, const AgentPose& after, NavigationContext& ctx) {
   // Every executed FORWARD is judged by what really happened (the displacement, slides included)

@@ -52,6 +52,11 @@ json statsJson(const executive::EpisodeStats& s, const JudgeStats& j) {
           {"decisions_without_usable", s.decisions_without_usable},
           {"false_alarms", falseAlarmsJson(j.false_alarms)},
           {"false_alarms_by_clearance", clearanceBandsJson(j.false_alarms_by_clearance)},
+          {"provisional",
+           {{"truly_free", j.provisional.truly_free}, {"truly_colliding", j.provisional.truly_colliding},
+            {"chosen_truly_free", j.provisional.chosen_truly_free},
+            {"completed_truly_free", j.provisional.completed_truly_free},
+            {"horizons", s.provisional_horizons}}},
           {"repaired_truly_colliding", j.repaired_truly_colliding},
           {"repaired_unobserved_colliding", j.repaired_unobserved_colliding},
           {"repaired_subvoxel_colliding", j.repaired_subvoxel_colliding}, {"guarded_steps", s.guarded_steps},
@@ -107,7 +112,7 @@ const json& rowShape() {
     // episode is not run again), and the summaries read them as 0 (false_alarms_by_clearance: as
     // not recorded, see summariseArm).
     for (const char* added : {"truly_free_candidates", "truly_free_unusable", "decisions_without_usable", "false_alarms",
-                              "false_alarms_by_clearance"}) {
+                              "false_alarms_by_clearance", "provisional"}) {
       row["stats"].erase(added);
     }
     return row;

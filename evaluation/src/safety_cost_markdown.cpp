@@ -130,6 +130,39 @@ std::string clearanceTable(const json& summary) {
   return md.str();
 }
 
+// safety.provisional (summary.json: arms.ARM.provisional); nothing when no arm offered one.
+std::string provisionalTable(const json& summary) {
+  auto provisionalOf = [&](const json& arm) {
+    return summary["arms"][arm.get<std::string>()].value("provisional", json::object());
+  };
+  auto offered = [](const json& p) { return p.value("truly_free", 0L) + p.value("truly_colliding", 0L) > 0; };
+  bool any = false;
+  for (const auto& arm : summary["arm_order"]) any = any || offered(provisionalOf(arm));
+  if (!any) return "";
+  std::ostringstream md;
+  md << "\nProvisional candidates (`safety.provisional`; arms that offered none are left out): raw paths the "
+        "validator refused only where no view has yet looked closely enough (no depth return in the robot's volume, "
+        "or unobserved space), offered as proposed and followed while the execution guard proves each action. "
+        "**false alarms** are the validator's own refusals of truly free raw candidates (the table above); "
+        "**refused as proposed**: those not offered provisional ÷ truly free raw candidates (a repair may still have "
+        "offered a detour); **chosen** / **to the end**: truly free provisional paths the PathAgent chose, and of "
+        "them those the guard proved to their end (it stopped the others on the way: false alarms found late); "
+        "**horizons**: provisional paths the guard ended after the robot advanced.\n\n"
+        "| arm | false alarms | offered provisional | refused as proposed | provisional, truly colliding | chosen | "
+        "to the end | horizons |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& arm : summary["arm_order"]) {
+    const json& a = summary["arms"][arm.get<std::string>()];
+    const json p = provisionalOf(arm);
+    if (!offered(p)) continue;
+    const long provisional = p.value("truly_free", 0L), refused = p.value("refused_as_proposed", 0L);
+    md << "| " << a["label"].get<std::string>() << " | " << refused + provisional << " | " << provisional << " | "
+       << refused << " (" << percent(p.value("refused_as_proposed_rate", json())) << ") | "
+       << p.value("truly_colliding", 0L) << " | " << p.value("chosen_truly_free", 0L) << " | "
+       << p.value("completed_truly_free", 0L) << " | " << p.value("horizons", 0L) << " |\n";
+  }
+  return md.str();
+}
+
 std::string pairedTable(const json& summary) {
   std::ostringstream md;
   md << "\nPaired differences, keyed by (scene, episode): mean of the per-episode differences a − b, 95 % bootstrap "
@@ -193,7 +226,8 @@ std::string summaryMarkdown(const json& summary) {
   md << "# aonav safety-cost\n\nWhat the safety layer costs: every arm on the same " << summary["episodes_per_arm"]
      << " episodes (" << summary["scenes"].size() << " scene(s)), heuristic low level with its error model, oracle "
      << "PathAgent unless the command's --set says otherwise.\n\n"
-     << pooledTable(summary) << columnDefinitions() << clearanceTable(summary) << pairedTable(summary)
+     << pooledTable(summary) << columnDefinitions() << clearanceTable(summary) << provisionalTable(summary)
+     << pairedTable(summary)
      << sceneTable(summary);
   const auto block = [&](const char* arm) {
     const json& t = summary["targets"][arm];

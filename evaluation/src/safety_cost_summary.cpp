@@ -107,6 +107,21 @@ json targetsFor(const std::string& arm, const json& arms, const json& paired) {
     out.push_back(target("false alarms <= 5 % of truly free raw candidates", json(), json(),
                          "no truly free raw candidates counted"));
   }
+  // safety.provisional: false alarms offered as proposed all the same. The line above stays the
+  // validator's own refusals; this one says how many were refused as proposed, and what the chosen
+  // provisional ones became.
+  if (const json p = a.value("provisional", json::object());
+      p.value("truly_free", 0L) > 0 && !p.value("refused_as_proposed_rate", json()).is_null()) {
+    const json rate = p["refused_as_proposed_rate"];
+    out.push_back(target("truly free raw candidates refused as proposed (false alarms not offered provisional) <= 5 %",
+                         rate, rate.get<double>() <= 0.05 + 1e-12,
+                         "safety.provisional, not the validator's own rate (the line above): " +
+                             std::to_string(p["truly_free"].get<long>()) +
+                             " false alarms offered as proposed; of the " +
+                             std::to_string(p["chosen_truly_free"].get<long>()) + " the PathAgent chose, " +
+                             std::to_string(p["completed_truly_free"].get<long>()) +
+                             " were proven by the guard to their end"));
+  }
   out.push_back(target("validator misses 0", a["validator_misses"], a["validator_misses"].get<long>() == 0));
   out.push_back(target("executed mesh contacts 0", a["contact_collisions"], a["contact_collisions"].get<long>() == 0));
   return out;

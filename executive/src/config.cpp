@@ -471,6 +471,17 @@ void readPrompts(const Section& s, AonavConfig& c) {
 
 void readSafety(const Section& s, AonavConfig& c) {
   c.safety = s.parsed("mode", [](const std::string& v) { return parseSafetyMode(v); });
+  s.read("provisional", c.provisional);
+}
+
+// Settings that are valid alone but not together.
+void checkCombinations(const AonavConfig& c) {
+  // A provisional path is proven only action by action, by the execution guard.
+  if (c.provisional && !c.guard_forward) {
+    throwInvalid("safety.provisional", "true",
+                 "needs executive.guard_forward: true (a provisional path is proven only by the execution guard, "
+                 "action by action)");
+  }
 }
 
 // The behaviour tree and the bounds the executive runs it under.
@@ -656,6 +667,7 @@ AonavConfig buildConfig(const YAML::Node& user, const std::string& source, const
   const Reader r(merged);
   AonavConfig c;
   for (const auto& [prefix, read] : kSections) read(Section(r, prefix), c);
+  checkCombinations(c);
   // The tree is built once now, so that a bad tree is refused before any episode starts.
   checkNavigationTree(c);
   YAML::Emitter out;

@@ -270,7 +270,8 @@ class Propose : public bt::SyncActionNode {
     if (!step_ || step_parts_ != parts || step_config_ != &ctx.config) {
       step_ = std::make_unique<ProposalStep>(*parts->segmenter, ctx.config.markers, *parts->low, *parts->high,
                                              ctx.config.validator, ctx.config.repair, ctx.config.safety,
-                                             ctx.config.low.http.retry.step_deadline_s, ctx.validators);
+                                             ctx.config.low.http.retry.step_deadline_s, ctx.validators,
+                                             ctx.config.provisional);
       step_parts_ = parts;
       step_config_ = &ctx.config;
     }
@@ -376,7 +377,9 @@ class HasSafeCandidate : public bt::ConditionNode {
 // action is first proven by the execution guard against the latest map, from the pose the robot
 // really stands at (each FORWARD's sweep to the pose it reaches, each TURN in place): the first one
 // it cannot prove stops the path, and the node FAILS so that the tree re-observes and decides
-// again. A move the environment reports as collided fails too.
+// again — except on a provisional path (safety.provisional) the robot advanced along: there the
+// stop is the path's horizon and the node SUCCEEDS (the tree decides again without a recovery). A
+// move the environment reports as collided fails too.
 // Whether FollowPath proves each action first (the off arm executes raw LLM paths as AO-Planner does).
 bool guarded(const NavigationContext& ctx) {
   return ctx.config.guard_forward && ctx.config.safety != SafetyMode::kOff;
@@ -395,14 +398,25 @@ class FollowPath : public bt::StatefulActionNode {
     if (chosen == nullptr) return NodeStatus::kFailure;
     // Whatever tree runs this node: a candidate the safety layer dropped is never followed.
     if (!chosen->usable) return NodeStatus::kFailure;
+    provisional_ = chosen->provisional || chosen->safety == "provisional";
+    // A provisional path is proven only as the guard goes: never followed without it (the
+    // configuration refuses safety.provisional without executive.guard_forward; fail closed here too).
+    if (provisional_ && !guarded(ctx)) return NodeStatus::kFailure;
     for (DecisionObserver* o : ctx.observers) o->onFollow(*chosen, ctx);
     const control::ControlPlan plan = ctx.controller.plan(chosen->path, ctx.observation.agent);
     queue_.assign(plan.actions.begin(), plan.actions.end());
-    return queue_.empty() ? NodeStatus::kSuccess : onRunning();
+    executed_ = advanced_ = 0;
+    // The record of the decision being followed (the last one: its proposal is the current one),
+    // by index and number: decisions are only appended between follows.
+    record_index_ = ctx.decisions.empty() ? -1 : static_cast<long>(ctx.decisions.size()) - 1;
+    record_decision_ = ctx.decisions.empty() ? 0 : ctx.decisions.back().decision;
+    if (queue_.empty()) return finish(ctx, "completed", NodeStatus::kSuccess);
+    return onRunning();
   }
   NodeStatus onRunning() override {
     NavigationContext& ctx = contextOf(*this);
-    if (queue_.empty() || ctx.done) return NodeStatus::kSuccess;
+    if (queue_.empty()) return finish(ctx, "completed", NodeStatus::kSuccess);
+    if (ctx.done) return finish(ctx, "episode_end", NodeStatus::kSuccess);
     const Action a = queue_.front();
     queue_.pop_front();
     // The off arm executes raw LLM paths as AO-Planner does: no guard either.
@@ -420,22 +434,50 @@ class FollowPath : public bt::StatefulActionNode {
         ++ctx.stats.guard_stops;
         queue_.clear();
         setOutput<planning::GuardedAction>(kGuardPort, std::move(verdict));
-        return NodeStatus::kFailure;
+        // A provisional path ends where the guard can no longer prove it (safety.provisional): after
+        // at least one FORWARD that is the horizon reached, and the tree decides again from here;
+        // before any, the path gave nothing, as any other stop.
+        const bool horizon = provisional_ && advanced_ > 0;
+        if (horizon) ++ctx.stats.provisional_horizons;
+        return finish(ctx, "guard_stop", horizon ? NodeStatus::kSuccess : NodeStatus::kFailure);
       }
       setOutput<planning::GuardedAction>(kGuardPort, std::move(verdict));
     }
     const StepResult r = ctx.act(a);
+    ++executed_;
+    if (a == Action::kForward) ++advanced_;
     if (a == Action::kForward) ctx.updateMap();
     if (r.collided) {
       queue_.clear();
-      return NodeStatus::kFailure;
+      return finish(ctx, "collided", NodeStatus::kFailure);
     }
-    return queue_.empty() || ctx.done ? NodeStatus::kSuccess : NodeStatus::kRunning;
+    if (queue_.empty()) return finish(ctx, "completed", NodeStatus::kSuccess);
+    if (ctx.done) return finish(ctx, "episode_end", NodeStatus::kSuccess);
+    return NodeStatus::kRunning;
   }
-  void onHalted() override { queue_.clear(); }
+  void onHalted() override {
+    queue_.clear();
+    record_index_ = -1;
+  }
 
  private:
+  NodeStatus finish(NavigationContext& ctx, const char* how, NodeStatus status) {
+    if (record_index_ >= 0 && record_index_ < static_cast<long>(ctx.decisions.size()) &&
+        ctx.decisions[static_cast<size_t>(record_index_)].decision == record_decision_) {
+      DecisionRecord& record = ctx.decisions[static_cast<size_t>(record_index_)];
+      record.follow = how;
+      record.followed = executed_;
+    }
+    record_index_ = -1;
+    for (DecisionObserver* o : ctx.observers) o->onFollowEnd(how, executed_, ctx);
+    return status;
+  }
   std::deque<Action> queue_;
+  bool provisional_ = false;
+  int executed_ = 0;  // actions of this follow
+  int advanced_ = 0;  // of which FORWARDs
+  long record_index_ = -1;  // the followed decision's record in ctx.decisions, -1 when none
+  int record_decision_ = 0;
 };
 
 // Fails when the last `window` decisions moved the robot less than `min_distance` in total
@@ -587,7 +629,8 @@ void registerNavigationNodes(bt::BehaviorTreeFactory& factory) {
                          "follows the chosen path one action per tick, every action proven by the "
                          "execution guard against the latest map first (FORWARD: the sweep from "
                          "the real pose; TURN: in place); FAILURE when the guard stops the path or "
-                         "a move collides. No shipped node reads `guard`: it is for a user's tree "
+                         "a move collides (SUCCESS when it stops a provisional path the robot "
+                         "advanced along: safety.provisional). No shipped node reads `guard`: it is for a user's tree "
                          "(a node after FollowPath) or a tool reading the blackboard"));
   factory.registerNodeType<CheckProgress>(nodeModel(
           "CheckProgress", NodeKind::kCondition,

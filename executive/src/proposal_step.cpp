@@ -26,10 +26,12 @@ const ProposalCandidate* StepProposal::chosen() const {
 ProposalStep::ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
                            llm::LowLevelProposer& low, llm::PathAgent& high,
                            const planning::ValidatorParams& validator, const planning::RepairParams& repair,
-                           SafetyMode safety, double llm_step_deadline_s, ValidatorFactory validators)
+                           SafetyMode safety, double llm_step_deadline_s, ValidatorFactory validators,
+                           bool provisional)
     : segmenter_(segmenter), markers_(markers), low_(low), high_(high), validator_params_(validator),
       repair_params_(repair), safety_(safety), llm_step_deadline_s_(llm_step_deadline_s),
       validators_(validators ? validators : octreeValidatorFactory()),
+      provisional_(provisional && (safety == SafetyMode::kCheck || safety == SafetyMode::kRepair)),
       pool_(std::make_unique<ThreadPool>(static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u)))) {
   markers_.validate();
   requireParam(llm_step_deadline_s_ > 0 && llm_step_deadline_s_ <= 3600, "llm.retry.step_deadline_s",
@@ -206,15 +208,42 @@ std::vector<ProposalCandidate> candidatesFromChains(const AgentPose& agent, std:
   return candidates;
 }
 
+// The length of a raw path the validator passes: up to its verdict's first hit less the hit's
+// tolerance (the hit itself lies within it past the last free point), the whole path when it is
+// free; 0 when the first blocked segment records no hit (fails closed).
+double provenPrefixLength(const Path3& raw, const planning::PathVerdict& verdict, double tolerance) {
+  const auto blocked = verdict.firstBlocked();
+  if (!blocked) return pathLength(raw);
+  const planning::SegmentVerdict& s = verdict.segments[*blocked];
+  if (!s.first_hit || *blocked + 1 >= raw.size()) return 0.0;
+  double length = 0.0;
+  for (size_t i = 0; i < *blocked; ++i) length += (raw[i + 1] - raw[i]).norm();
+  return std::max(0.0, length + (*s.first_hit - raw[*blocked]).norm() - tolerance);
+}
+
+// Whether a refused raw path is provisional (ProposalCandidate::provisional): blocked by collision
+// or unknown space, not by a measured gap in the floor; free under the bound `bound`; a long
+// enough proven prefix.
+bool isProvisional(const ProposalCandidate& c, const planning::PathValidator& bound, double min_prefix) {
+  const auto blocked = c.raw_verdict.firstBlocked();
+  if (!blocked || !(min_prefix > 0.0) || !(c.proven_prefix_m >= min_prefix - 1e-9)) return false;
+  const planning::SegmentStatus status = c.raw_verdict.segments[*blocked].status;
+  if (status != planning::SegmentStatus::kCollision && status != planning::SegmentStatus::kUnknown) return false;
+  return bound.validate(c.raw).collision_free;
+}
+
 // Validation and repair of every candidate, concurrently: a hopeless span may take the whole time
-// budget.
+// budget. With `bound` (safety.provisional), each refused raw path is also judged under it.
 void judgeCandidates(ThreadPool& pool, const planning::PathValidator& validator,
-                     const planning::OmplPathRepairer& repairer, std::vector<ProposalCandidate>& candidates) {
+                     const planning::OmplPathRepairer& repairer, const planning::PathValidator* bound,
+                     double min_prefix, std::vector<ProposalCandidate>& candidates) {
   pool.parallelFor(candidates.size(), [&](size_t k) {
     ProposalCandidate& c = candidates[k];
     // Fails closed: a candidate whose judgement threw keeps the blocked defaults and is unusable.
     try {
       c.raw_verdict = validator.validate(c.raw);
+      c.proven_prefix_m = provenPrefixLength(c.raw, c.raw_verdict, validator.params().first_hit_tolerance);
+      if (bound != nullptr) c.provisional = isProvisional(c, *bound, min_prefix);
       c.repair = repairer.repair(c.raw, c.raw_verdict);
     } catch (const std::exception& e) {
       c.error = e.what();
@@ -223,6 +252,8 @@ void judgeCandidates(ThreadPool& pool, const planning::PathValidator& validator,
     }
     if (!c.error.empty()) {
       c.raw_verdict = planning::PathVerdict{};
+      c.provisional = false;
+      c.proven_prefix_m = 0.0;
       c.repair = planning::RepairResult{};
       c.repair.message = "judging failed: " + c.error;
     }
@@ -240,9 +271,10 @@ void applySafetyMode(SafetyMode safety, const planning::RepairParams& repair_par
       break;
     case SafetyMode::kCheck:
       c.path = c.raw;
-      c.usable = c.error.empty() && c.raw_verdict.collision_free;
+      c.usable = c.error.empty() && (c.raw_verdict.collision_free || c.provisional);
+      // (provisional: the raw path as proposed, followed while the guard proves it)
       if (c.usable) {
-        c.safety = "free";
+        c.safety = c.raw_verdict.collision_free ? "free" : "provisional";
       } else if (!c.error.empty() || !c.raw_verdict.firstBlocked()) {
         c.safety = "dropped: judging failed: " + c.error;
       } else {
@@ -252,6 +284,14 @@ void applySafetyMode(SafetyMode safety, const planning::RepairParams& repair_par
       break;
     case SafetyMode::kRepair:
     case SafetyMode::kOracle: {
+      // The raw path as proposed, followed while the guard proves it; never in the oracle arm (whose
+      // validator is the mesh judge: nothing there waits for a closer look).
+      if (safety == SafetyMode::kRepair && c.provisional && c.error.empty()) {
+        c.path = c.raw;
+        c.usable = true;
+        c.safety = "provisional";
+        break;
+      }
       c.path = c.repair.points;
       const bool proven = c.error.empty() && c.repair.verdict.collision_free && !c.repair.points.empty();
       // Receding horizon: the proven prefix of a repair that failed, when it is long enough.
@@ -367,7 +407,14 @@ StepProposal ProposalStep::run(const Observation& obs, const MapSource& map_sour
   const planning::PathValidator& validator = *validator_ptr;
   const planning::OmplPathRepairer repairer(validator, repair_params_);
   step.candidates = candidatesFromChains(obs.agent, step.views, results);
-  judgeCandidates(*pool_, validator, repairer, step.candidates);
+  std::unique_ptr<planning::PathValidator> bound;
+  if (provisional_) {
+    planning::ValidatorParams bound_params = step.validator;
+    bound_params.provable_bound = true;
+    bound_params.unknown = planning::UnknownSpace::kFree;
+    bound = validator.withParams(bound_params);
+  }
+  judgeCandidates(*pool_, validator, repairer, bound.get(), repair_params_.prefix_min_length, step.candidates);
   step.timeline.judged = Clock::now();
   for (ProposalCandidate& c : step.candidates) applySafetyMode(safety_, repair_params_, c);
   // The PathAgent sees every usable candidate drawn on the views (repaired paths projected),

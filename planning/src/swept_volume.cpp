@@ -250,7 +250,7 @@ bool SweptVolume::partTouchesEvidence(const SweepPiece& part) const {
 // 2D segment grown by `radius`, over [z_lo, z_hi]; touching counts) is proven free. Octants and
 // their eighths are tested first, so a sub-cell is looked at only inside a cell the volume meets.
 bool SweptVolume::proofClears(const std::array<std::uint16_t, 3>& key, const SweepPiece& part, double radius) const {
-  const DepthProof::Mask proven = proof_->proven(key);
+  const DepthProof::Mask proven = params_.provable_bound ? proof_->provable(key) : proof_->proven(key);
   auto meets = [&](int level, unsigned index) {
     const Eigen::AlignedBox3d c = proof_->cellBox(key, level, index);
     return c.max().z() >= part.z_lo && c.min().z() <= part.z_hi &&

@@ -112,6 +112,9 @@ std::string describePolicy(const ValidatorParams& params) {
       if (params.blind_scope == BlindScope::kOwnColumn) out << ", only within the robot's own column there";
       break;
   }
+  if (params.provable_bound) {
+    out << "; A BOUND, NOT A PROOF: inside occupied voxels every sub-cell no depth return marked counts as free";
+  }
   if (params.floor_check) {
     out << "; " << describeSupportRule(params);
   } else {

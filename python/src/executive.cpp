@@ -41,6 +41,7 @@ void bindRunEpisode(py::module_& m) {
         py::dict stats("decisions"_a = s.decisions, "candidates"_a = s.candidates,
                        "usable_candidates"_a = s.usable_candidates, "repairs"_a = s.repairs,
                        "guarded_steps"_a = s.guarded_steps, "guard_stops"_a = s.guard_stops,
+                       "provisional_horizons"_a = s.provisional_horizons,
                        "contact_collisions"_a = py::none(),  // no mesh judge runs here: not measured, never 0
                        "recoveries"_a = s.recoveries, "give_ups"_a = s.give_ups);
         return py::dict("episode_id"_a = outcome.episode.episode_id, "metrics"_a = metricsToDict(outcome.metrics),

@@ -101,7 +101,8 @@ py::dict candidateToDict(const executive::ProposalCandidate& c) {
   return py::dict("id"_a = c.id, "view"_a = viewName(c.view), "markers"_a = c.markers,
                   "raw"_a = pathToNumpy(c.raw), "raw_verdict"_a = verdictToDict(c.raw_verdict),
                   "repair"_a = repairToDict(c.repair), "path"_a = pathToNumpy(c.path), "usable"_a = c.usable,
-                  "safety"_a = c.safety, "error"_a = c.error.empty() ? py::object(py::none()) : py::object(py::str(c.error)));
+                  "safety"_a = c.safety, "provisional"_a = c.provisional, "proven_prefix_m"_a = c.proven_prefix_m,
+                  "error"_a = c.error.empty() ? py::object(py::none()) : py::object(py::str(c.error)));
 }
 
 // ProposalStep(config, low_answer, high_answer, scene, goal, safety).
@@ -148,7 +149,7 @@ std::unique_ptr<ProposalStepHolder> makeProposalStep(const Config& config, const
   h->step = std::make_unique<executive::ProposalStep>(*h->parts.segmenter, h->config.markers, *low, *high,
                                                       h->config.validator, h->config.repair,
                                                       h->config.safety, h->config.low.http.retry.step_deadline_s,
-                                                      validators);
+                                                      validators, h->config.provisional);
   return h;
 }
 
@@ -166,6 +167,8 @@ void bindProposals(py::module_& m) {
                              "what the robot would follow under the safety mode (N x 3)")
       .def_readonly("usable", &executive::ProposalCandidate::usable)
       .def_readonly("safety", &executive::ProposalCandidate::safety)
+      .def_readonly("provisional", &executive::ProposalCandidate::provisional)
+      .def_readonly("proven_prefix_m", &executive::ProposalCandidate::proven_prefix_m)
       .def_readonly("error", &executive::ProposalCandidate::error)
       .def("to_dict", &candidateToDict);
 

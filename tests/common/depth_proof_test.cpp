@@ -228,5 +228,33 @@ TEST(DepthProof, AViewWhoseRaysLieTooFarApartProvesNothing) {
   }
 }
 
+// safety.provisional's bound: what views from anywhere could still prove of a voxel is every
+// sub-cell no return marked, so it holds whatever a view proves, now or later; a voxel whose own
+// returns nobody recorded (or that only a neighbour's box reaches) counts whole, as in proven().
+TEST(DepthProof, ProvableIsEverySubCellNoReturnMarkedAndHoldsEveryProof) {
+  DepthProof proof(kRes, 0.005, 10.0, 1 << 20, kSpacing);
+  EXPECT_EQ(count(proof.provable(kWallVoxel)), 0) << "no return recorded: nothing";
+  markWall(proof);
+  const DepthProof::Mask provable = proof.provable(kWallVoxel);
+  EXPECT_EQ(count(provable), 512 - 64) << "the wall's layer [2.01875, 2.025) is marked";
+  for (unsigned i = 0; i < 512; ++i) EXPECT_NE(isSet(provable, i), isSet(proof.marked(kWallVoxel), i)) << i;
+  proof.addView(wallAt(2.02), narrowCamera(), Eigen::Isometry3d::Identity());
+  const DepthProof::Mask proven = proof.proven(kWallVoxel);
+  ASSERT_GT(count(proven), 0) << "control: the view proves the layer in front";
+  for (unsigned i = 0; i < 512; ++i) {
+    EXPECT_TRUE(!isSet(proven, i) || isSet(provable, i)) << "proven but not provable: sub-cell " << i;
+  }
+  EXPECT_LT(count(proven), count(provable)) << "behind the face nothing is proven, yet no return lies there";
+  // A box spilling in from the voxel in front (z in [1.95, 2.0)) marks this voxel without a return of its own.
+  DepthProof spill(kRes, 0.005, 10.0, 1 << 20, kSpacing);
+  const std::array<std::uint16_t, 3> in_front{kOrigin, kOrigin, static_cast<std::uint16_t>(kOrigin + 39)};
+  spill.markSurface(in_front, Eigen::Vector3f(0.0f, 0.0f, 1.995f), Eigen::Vector3f(0.05f, 0.05f, 2.003f));
+  EXPECT_GT(count(spill.marked(kWallVoxel)), 0) << "control: the box reaches in";
+  EXPECT_EQ(count(spill.provable(kWallVoxel)), 0);
+  EXPECT_GT(count(spill.provable(in_front)), 0);
+  proof.markWhole(kWallVoxel);
+  EXPECT_EQ(count(proof.provable(kWallVoxel)), 0) << "marked whole: nothing";
+}
+
 }  // namespace
 }  // namespace aonav

@@ -303,6 +303,45 @@ TEST(DepthProof, ARobotMayPassAFlatWallCloserThanAVoxelButNotCloserThanTheNoise)
   EXPECT_FALSE(with.validate(behind).collision_free);
 }
 
+// safety.provisional's bound (ValidatorParams::provable_bound): where the views are too far to
+// prove anything (256 px from 1.7 m, rays 1.3 cm apart), the bound still tells a path 3 cm off the
+// wall, whose volume holds no return, from one at or into the face, whose volume does; and it
+// passes whatever the proof of the close views passes (it bounds every proof).
+TEST(DepthProof, TheProvableBoundPassesOnlyPathsWhoseVolumeHoldsNoReturn) {
+  sim::TriangleMesh mesh;
+  mesh.addBox({-3, -3, -0.1}, {3, 3, 0}, mesh.addObject({"floor", "", kGrey, {}}), kGrey);
+  mesh.addBox({1.23, -3, 0}, {1.33, 3, 2.5}, mesh.addObject({"wall", "", kGrey, {}}), kGrey);
+  const auto scene = std::make_shared<const sim::Scene>("wall", std::move(mesh), sim::NavMeshParams{}, 1);
+  for (const int size : {256, 512}) {
+    const executive::AonavConfig config = executive::loadConfig(
+        "", {"sim.view_size=" + std::to_string(size), "sim.floor_camera_size=" + std::to_string(size),
+             "map.depth_proof=true"});
+    perception::OccupancyMapBuilder builder(config.map);
+    const double back = size == 256 ? 0.5 : 0.0;  // the coarse views from 1.7 m, the fine ones from 1.2 m
+    for (const AgentPose& pose : {AgentPose{{0.1 - back, -0.4, 0}, 0.2}, AgentPose{{0.0 - back, 0.6, 0}, -0.3}}) {
+      builder.insertViews(perception::depthViewsOf(sim::renderObservation(*scene, pose, config.sim)));
+    }
+    planning::ValidatorParams vp = config.validator;
+    vp.unknown = planning::UnknownSpace::kFree;
+    const planning::OctreePathValidator strict(builder.snapshot(), vp, nullptr, builder.proof());
+    vp.provable_bound = true;
+    const planning::OctreePathValidator bound(builder.snapshot(), vp, nullptr, builder.proof());
+    EXPECT_NE(planning::describePolicy(vp).find("NOT A PROOF"), std::string::npos);
+    const double r = vp.robot.radius;
+    auto along = [&](double gap) { return Path3{{1.23 - r - gap, -0.3, 0.0}, {1.23 - r - gap, 0.3, 0.0}}; };
+    for (const double gap : {0.1, 0.06, 0.03, 0.02, 0.01, 0.004, 0.0, -0.01, -0.05}) {
+      const bool passes = bound.validate(along(gap)).collision_free;
+      EXPECT_TRUE(passes || !strict.validate(along(gap)).collision_free) << size << " px, gap " << gap;
+      EXPECT_TRUE(passes || gap < 0.02) << size << " px, gap " << gap << ": no return within 2 cm";
+      EXPECT_TRUE(!passes || gap > 0.0) << size << " px, gap " << gap << ": returns in the volume";
+    }
+    if (size == 256) {
+      EXPECT_FALSE(strict.validate(along(0.03)).collision_free) << "control: rays 1.3 cm apart prove nothing";
+    }
+    EXPECT_FALSE(bound.validate(Path3{{1.29, -0.3, 0.0}, {1.29, 0.3, 0.0}}).collision_free) << "in the wall";
+  }
+}
+
 // The depth proof may let the robot closer to an observed surface than a voxel: never into it. On
 // 12 seeded rooms (obstacles at random angles, among them a 2 cm slab, seen from five random poses
 // by the level views at 256 px and the floor cameras at 512 px, the views whose rays are close

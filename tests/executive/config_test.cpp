@@ -95,6 +95,18 @@ TEST(Config, FloorCamerasAreOnByDefaultAndTheirKeysAreChecked) {
   }
 }
 
+// safety.provisional is off by default, and a provisional path is proven only by the execution
+// guard: the setting without the guard is refused by name.
+TEST(Config, ProvisionalPathsAreOffByDefaultAndNeedTheGuard) {
+  EXPECT_FALSE(loadConfig("", {}).provisional);
+  EXPECT_TRUE(loadConfig("", {"safety.provisional=true"}).provisional);
+  const std::string e = errorOf("", {"safety.provisional=true", "executive.guard_forward=false"});
+  EXPECT_NE(e.find("safety.provisional"), std::string::npos) << e;
+  EXPECT_NE(e.find("executive.guard_forward"), std::string::npos) << e;
+  EXPECT_NO_THROW(loadConfig("", {"executive.guard_forward=false"})) << "control: the guard alone may be off";
+  EXPECT_NE(errorOf("", {"safety.provisional=maybe"}).find("safety.provisional"), std::string::npos);
+}
+
 // An unpriced call costs 0 in the accounts, so a cap on spending would never stop the run.
 TEST(Config, ABudgetNeedsAPriceForEveryPaidModel) {
   const std::vector<std::string> openai = {"llm.high.provider=openai", "llm.high.base_url=http://127.0.0.1:9/v1",

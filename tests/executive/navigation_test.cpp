@@ -378,7 +378,7 @@ TEST(NavigationDeathTest, ImagesOfAnotherStepAreNeverTakenForTheCurrentOnes) {
 // An observed room: floor and ceiling points (z = -0.01 and 2.01) every 2 cm over [-1, 4] x [-1, 1]
 // and its four walls, seen from three places 1.25 m up, and, when `post`, a 5 cm post at x = 2,
 // y = 0 up to 1 m.
-void observeRoom(perception::OccupancyMapBuilder& map, bool post) {
+void observeRoom(perception::OccupancyMapBuilder& map, bool post, double post_x = 2.0) {
   std::vector<Eigen::Vector3f> points;
   for (double x = -1.0; x <= 4.0; x += 0.02) {
     for (double y = -1.0; y <= 1.0; y += 0.02) {
@@ -399,7 +399,7 @@ void observeRoom(perception::OccupancyMapBuilder& map, bool post) {
     }
   }
   if (post) {
-    for (double x = 1.98; x <= 2.02; x += 0.01) {
+    for (double x = post_x - 0.02; x <= post_x + 0.02; x += 0.01) {
       for (double z = 0.0; z <= 1.0; z += 0.02) points.emplace_back(x, 0.0f, z);
     }
   }
@@ -473,6 +473,67 @@ TEST(Navigation, FollowPathStopsBeforeAnUnprovenActionAndFails) {
       EXPECT_NEAR(x, 3.0, 0.125) << "and so through the post";
     }
   }
+}
+
+// safety.provisional: a provisional path is followed while the guard proves each action, as any
+// other; where the guard stops it after the robot advanced, the horizon is reached and FollowPath
+// SUCCEEDS (the tree decides again from there, no recovery), its decision's record saying so. Stopped
+// before any FORWARD (the post right ahead), the path gave nothing: FAILURE, as for any path.
+TEST(Navigation, AProvisionalPathEndsWhereTheGuardStopsItAndFailsOnlyWhenItGaveNothing) {
+  for (const double post_x : {2.0, 0.3}) {
+    IdealRobot robot;
+    EpisodeOn episode(robot, {"llm.high.provider=heuristic", "safety.mode=repair", "safety.provisional=true"},
+                      "horizon");
+    NavigationContext& ctx = episode.ctx;
+    observeRoom(ctx.map, true, post_x);
+    auto proposal = std::make_shared<StepProposal>(*straightAheadTo(3.0));
+    proposal->candidates[0].safety = "provisional";
+    proposal->candidates[0].provisional = true;
+    ctx.decisions.emplace_back();
+    ctx.decisions.back().choice = 1;
+    const bt::NodeStatus status = tickLeaf(ctx, "<FollowPath/>", proposal, bt::Blackboard::create());
+    const double x = ctx.observation.agent.p_WB.x();
+    EXPECT_EQ(ctx.stats.guard_stops, 1) << post_x;
+    EXPECT_LE(x + 0.1, post_x - 0.025) << "the guard stops it short of the post";
+    EXPECT_EQ(ctx.decisions.back().follow, "guard_stop");
+    EXPECT_EQ(ctx.decisions.back().followed, ctx.actions);
+    if (post_x == 2.0) {
+      EXPECT_EQ(status, bt::NodeStatus::kSuccess) << "the horizon reached";
+      EXPECT_EQ(ctx.stats.provisional_horizons, 1);
+      EXPECT_GT(x, 1.0) << "it went as far as the map proves";
+    } else {
+      EXPECT_EQ(status, bt::NodeStatus::kFailure) << "nothing gained";
+      EXPECT_EQ(ctx.stats.provisional_horizons, 0);
+      EXPECT_NEAR(x, 0.0, 1e-9);
+    }
+  }
+  // Turns are no advance: a path that turns (15 degrees) before its first FORWARD, which the post
+  // right ahead blocks, gave nothing.
+  {
+    IdealRobot robot;
+    EpisodeOn episode(robot, {"llm.high.provider=heuristic", "safety.mode=repair", "safety.provisional=true"},
+                      "turn");
+    NavigationContext& ctx = episode.ctx;
+    observeRoom(ctx.map, true, 0.3);
+    auto proposal = std::make_shared<StepProposal>(*straightAheadTo(3.0));
+    proposal->candidates[0].path = {{0, 0, 0}, {3.0, 0.8, 0}};
+    proposal->candidates[0].safety = "provisional";
+    proposal->candidates[0].provisional = true;
+    EXPECT_EQ(tickLeaf(ctx, "<FollowPath/>", proposal, bt::Blackboard::create()), bt::NodeStatus::kFailure);
+    EXPECT_GE(ctx.actions, 1) << "control: it turned first";
+    EXPECT_NEAR(ctx.observation.agent.p_WB.x(), 0.0, 1e-9);
+    EXPECT_EQ(ctx.stats.provisional_horizons, 0);
+  }
+  // Control: followed to its end, the record says completed.
+  IdealRobot robot;
+  EpisodeOn episode(robot, {"llm.high.provider=heuristic", "safety.mode=repair", "safety.provisional=true"}, "end");
+  observeRoom(episode.ctx.map, false);
+  episode.ctx.decisions.emplace_back();
+  EXPECT_EQ(tickLeaf(episode.ctx, "<FollowPath/>", straightAheadTo(1.0), bt::Blackboard::create()),
+            bt::NodeStatus::kSuccess);
+  EXPECT_EQ(episode.ctx.decisions.back().follow, "completed");
+  EXPECT_EQ(episode.ctx.decisions.back().followed, episode.ctx.actions);
+  EXPECT_GT(episode.ctx.actions, 2);
 }
 
 // FollowPath reads the proposal on its port: wired to a key no node writes, it fails closed (no

@@ -192,6 +192,106 @@ TEST(ProposalStep, AFailedRepairsProvenPrefixIsOfferedOnlyWhenLongEnoughAndProve
   EXPECT_GT(failed_long, 0) << "control: the same truncations are dropped when the setting is 0";
 }
 
+// safety.provisional: a raw path the validator refused is offered as proposed ("provisional", the
+// raw path) exactly when its first blocked segment is a collision or unknown space, the bound
+// (provable_bound, unknown space free) passes it, and it is free for at least
+// repair.prefix_min_length up to its first hit; in the check and repair arms alike, never with the
+// setting off, never in the off arm (which checks nothing). The rule is evaluated here on its own
+// validators, built from the map and its depth proof.
+TEST(ProposalStep, ARefusedPathIsProvisionalExactlyWhenNoReturnBlocksItAndItsPrefixIsLongEnough) {
+  const World world;
+  int provisional = 0;
+  int kept_out[3] = {0, 0, 0};  // unsupported, prefix too short, the bound refuses (setting on)
+  for (unsigned seed = 1; seed <= 12; ++seed) {
+    const Observation obs = world.observe(seed);
+    for (const bool on : {true, false}) {
+      AonavConfig config = loadConfig("", {"affordance.segmenter=semantic", "map.depth_proof=true",
+                                           std::string("safety.provisional=") + (on ? "true" : "false")});
+      perception::OccupancyMapBuilder builder(config.map);
+      builder.insertViews(perception::depthViewsOf(obs));
+      const auto map = builder.snapshot();
+      const auto proof = builder.proof();
+      ASSERT_NE(proof, nullptr);
+      const ValidatorFactory factory = [proof](std::shared_ptr<const octomap::OcTree> m,
+                                               const planning::ValidatorParams& p) {
+        return std::unique_ptr<planning::PathValidator>(
+            std::make_unique<planning::OctreePathValidator>(std::move(m), p, nullptr, proof));
+      };
+      // The oracle arm's step needs a validator factory (here the map's: only the arm matters).
+      for (SafetyMode mode : {SafetyMode::kRepair, SafetyMode::kCheck, SafetyMode::kOff, SafetyMode::kOracle}) {
+        Components parts = evaluation::makeComponents(config, noSecrets, world.scene.get(), std::nullopt);
+        ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+                          mode, config.low.http.retry.step_deadline_s, factory, config.provisional);
+        const StepProposal result = step.run(obs, map, "Walk forward and stop by the table.", {}, 0);
+        const planning::OctreePathValidator strict(map, result.validator, nullptr, proof);
+        planning::ValidatorParams bp = result.validator;
+        bp.provable_bound = true;
+        bp.unknown = planning::UnknownSpace::kFree;
+        const planning::OctreePathValidator bound(map, bp, nullptr, proof);
+        for (const ProposalCandidate& c : result.candidates) {
+          const planning::PathVerdict v = strict.validate(c.raw);
+          ASSERT_EQ(v.collision_free, c.raw_verdict.collision_free);
+          if (v.collision_free) {
+            EXPECT_FALSE(c.provisional);
+            continue;
+          }
+          const auto first = v.firstBlocked();
+          ASSERT_TRUE(first.has_value());
+          ASSERT_TRUE(v.segments[*first].first_hit.has_value());
+          const planning::SegmentStatus status = v.segments[*first].status;
+          double prefix = 0.0;
+          for (size_t i = 0; i < *first; ++i) prefix += (c.raw[i + 1] - c.raw[i]).norm();
+          prefix += (*v.segments[*first].first_hit - c.raw[*first]).norm();
+          prefix = std::max(0.0, prefix - result.validator.first_hit_tolerance);
+          EXPECT_NEAR(c.proven_prefix_m, prefix, 1e-9);
+          // Independently: the raw path cut at its proven prefix is free.
+          if (c.proven_prefix_m > 0.0) {
+            Path3 cut{c.raw.front()};
+            double left = c.proven_prefix_m;
+            for (size_t i = 0; i + 1 < c.raw.size() && left > 0.0; ++i) {
+              const double l = (c.raw[i + 1] - c.raw[i]).norm();
+              cut.push_back(l <= left ? c.raw[i + 1] : Eigen::Vector3d(c.raw[i] + (c.raw[i + 1] - c.raw[i]) * (left / l)));
+              left -= l;
+            }
+            EXPECT_TRUE(strict.validate(cut).collision_free) << "seed " << seed << " candidate " << c.id;
+          }
+          const bool arm = mode == SafetyMode::kRepair || mode == SafetyMode::kCheck;
+          const bool want = on && arm &&
+                            (status == planning::SegmentStatus::kCollision || status == planning::SegmentStatus::kUnknown) &&
+                            prefix >= config.repair.prefix_min_length - 1e-9 && bound.validate(c.raw).collision_free;
+          EXPECT_EQ(c.provisional, want) << "seed " << seed << " candidate " << c.id;
+          if (!arm) {
+            EXPECT_NE(c.safety, "provisional");
+            continue;
+          }
+          if (c.provisional) {
+            ++provisional;
+            EXPECT_TRUE(c.usable);
+            EXPECT_EQ(c.safety, "provisional");
+            EXPECT_TRUE(c.path == c.raw) << "offered as proposed";
+          } else {
+            EXPECT_NE(c.safety, "provisional");
+            if (!on) continue;
+            // Each condition that keeps a refused path from being provisional, seen at least once.
+            if (status == planning::SegmentStatus::kUnsupported) {
+              ++kept_out[0];
+            } else if (prefix < config.repair.prefix_min_length - 1e-9) {
+              ++kept_out[1];
+            } else {
+              EXPECT_FALSE(bound.validate(c.raw).collision_free);
+              ++kept_out[2];
+            }
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(provisional, 0) << "control: some refused paths are provisional";
+  EXPECT_GT(kept_out[1], 0) << "control: some refused paths have too short a prefix";
+  EXPECT_GT(kept_out[2], 0) << "control: the bound refuses some (a return in the robot's volume)";
+  RecordProperty("unsupported_refusals", kept_out[0]);
+}
+
 // The full LLM route: markers drawn, four low-level calls to a real local server in one batch, a
 // PathAgent call, a recorded cassette, and a replay that needs no server and gives the same choice.
 TEST(ProposalStep, LlmStepRecordsACassetteThatReplaysIdenticallyWithoutTheServer) {

@@ -92,6 +92,13 @@ class DepthProof {
   /// until the next write; thread-safe.
   Mask proven(const std::array<std::uint16_t, 3>& key) const;
 
+  /// What views from anywhere could still prove of voxel `key`, an upper bound of proven() for
+  /// any later views: every sub-cell no return marked; none when no return of the voxel itself
+  /// was recorded (it counts whole, as in proven()). Never a proof: the executive uses it only to
+  /// tell a candidate that returns block (marked sub-cells in the robot's volume) from one that no
+  /// view has yet seen closely enough (safety.provisional).
+  Mask provable(const std::array<std::uint16_t, 3>& key) const;
+
   /// The box (W) of a cell of voxel `key`: `level` 0 the voxel, 1 an octant, 2 and 3 finer; `index`
   /// the Morton index of the cell at that level (level * 3 bits).
   Eigen::AlignedBox3d cellBox(const std::array<std::uint16_t, 3>& key, int level, unsigned index) const;

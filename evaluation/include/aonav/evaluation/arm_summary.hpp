@@ -35,6 +35,9 @@ struct ArmSummary {
   long clearance_recorded_episodes = 0;
   long clearance_truly_free[JudgeStats::ClearanceBands::kBands] = {};
   long clearance_refused[JudgeStats::ClearanceBands::kBands] = {};
+  /// safety.provisional (JudgeStats::Provisional), summed; rows without them read as 0.
+  long provisional_truly_free = 0, provisional_truly_colliding = 0, provisional_chosen_truly_free = 0,
+       provisional_completed_truly_free = 0, provisional_horizons = 0;
 
   long falseAlarms() const;
   /// `count` / truly_free_candidates, 0 when there is none.

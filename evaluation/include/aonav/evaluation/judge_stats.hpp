@@ -101,6 +101,18 @@ struct JudgeStats {
     int refused[kBands] = {0, 0, 0, 0};
   };
   ClearanceBands false_alarms_by_clearance;
+  /// safety.provisional: refused raw candidates the arm offered as proposed
+  /// (executive::ProposalCandidate::provisional), by the truth, and what became of the truly free
+  /// ones the PathAgent chose: followed to their end, or stopped by the execution guard on the way
+  /// (a false alarm after all, found late). A provisional false alarm still counts in false_alarms
+  /// (the validator refused it); the PathAgent was not denied it.
+  struct Provisional {
+    int truly_free = 0;       ///< offered provisional, truly free (of the false alarms)
+    int truly_colliding = 0;  ///< offered provisional, truly colliding
+    int chosen_truly_free = 0;     ///< of truly_free, chosen and followed
+    int completed_truly_free = 0;  ///< of which followed to the end (the guard proved every action)
+  };
+  Provisional provisional;
   int repaired_truly_colliding = 0;  ///< repaired paths that truly collide (blind-region ones included)
   int repaired_unobserved_colliding = 0;  ///< of which only the unknown-space policy let them through
   /// of which the contact is with a surface within a voxel of an observed one, in space the map holds

@@ -34,6 +34,7 @@ class MeshJudge final : public executive::DecisionObserver {
   void onFollow(const executive::ProposalCandidate& chosen, executive::NavigationContext& ctx) override;
   void onAction(Action action, const AgentPose& before, const AgentPose& after,
                 executive::NavigationContext& ctx) override;
+  void onFollowEnd(const std::string& how, int actions, executive::NavigationContext& ctx) override;
 
   /// What the judge found so far: its counters, the candidates' ground truth, the contacts.
   const EpisodeJudgement& judged() const { return judged_; }
@@ -48,6 +49,8 @@ class MeshJudge final : public executive::DecisionObserver {
   /// The candidate FollowPath follows (onFollow), for a captured move; nullopt from each decision
   /// until FollowPath starts on its choice.
   std::optional<executive::ProposalCandidate> followed_;
+  /// Whether followed_ is a provisional candidate that is truly free (counted at its end).
+  bool followed_provisional_free_ = false;
   EpisodeJudgement judged_;
 };
 

@@ -71,6 +71,7 @@ struct AonavConfig {
   double budget_usd = 0.0;              ///< llm.budget_usd: spending cap of one run (USD), 0 = none
   llm::PromptSet prompts;
   SafetyMode safety = SafetyMode::kRepair;
+  bool provisional = false;      ///< safety.provisional (ProposalCandidate::provisional)
   std::string tree_xml;          ///< the navigation tree (v4 XML text)
   std::string tree_source;       ///< "builtin" or the file it came from
   int max_decisions = 15;

@@ -35,6 +35,9 @@ struct EpisodeStats {
   int decisions_without_usable = 0;  ///< decisions at which no candidate was usable (none at all included)
   int guarded_steps = 0;    ///< actions the execution guard judged before they ran (FollowPath)
   int guard_stops = 0;      ///< paths stopped by the guard before an action it could not prove
+  /// of which provisional paths stopped after at least one action (safety.provisional): the
+  /// horizon reached, FollowPath succeeded and the tree decided again
+  int provisional_horizons = 0;
   int recoveries = 0;
   int give_ups = 0;         ///< episodes ended by GiveUp (decision cap or recoveries exhausted)
   int fallback_proposals = 0;
@@ -64,6 +67,11 @@ struct DecisionRecord {
   std::vector<ProposalCandidate> candidates;
   int choice = -1;       ///< the chosen candidate's id; -1 = STOP, llm::kNoSafeCandidate = none usable
   std::string thought;   ///< the PathAgent's reasoning, as it answered
+  /// How FollowPath's following of the choice ended: "completed", "guard_stop" (after `followed`
+  /// actions), "collided", "episode_end" (the episode ended on the way: the step cap); "" when it
+  /// was not followed (STOP, nothing usable, halted).
+  std::string follow;
+  int followed = 0;      ///< actions FollowPath executed of the choice
 };
 
 /// The step's proposal as it travels between the navigation nodes: Propose writes it on its
@@ -97,6 +105,10 @@ class DecisionObserver {
   /// ctx.observation are still those before it): the robot's pose before and after the step.
   virtual void onAction(Action /*action*/, const AgentPose& /*before*/, const AgentPose& /*after*/,
                         NavigationContext& /*ctx*/) {}
+  /// When FollowPath's following of the chosen candidate (the one onFollow saw) ends: `how` is
+  /// "completed", "guard_stop", "collided" or "episode_end", after `actions` executed actions. Not
+  /// called when the node is halted.
+  virtual void onFollowEnd(const std::string& /*how*/, int /*actions*/, NavigationContext& /*ctx*/) {}
 
  private:
   bool images_before_action_;

@@ -41,7 +41,18 @@ struct ProposalCandidate {
   planning::RepairResult repair;         ///< always computed, for reporting
   Path3 path;                            ///< what the robot would follow under the safety mode
   bool usable = false;                   ///< offered to the PathAgent
-  std::string safety;                    ///< "free", "repaired", "proven prefix", "unchecked", "dropped: ..."
+  /// "free", "repaired", "proven prefix", "provisional", "unchecked", "dropped: ..."
+  std::string safety;
+  /// safety.provisional: the validator refused the raw path only where no view has yet looked
+  /// closely enough (under the bound planning::ValidatorParams::provable_bound with unknown space
+  /// free, the raw path is free: no return lies in the robot's volume), and its proven prefix
+  /// (free up to the first hit) is at least repair.prefix_min_length. The check and repair arms
+  /// then offer the raw path as proposed ("provisional"): FollowPath follows it while the execution
+  /// guard proves each action on the map as re-observed after every step.
+  bool provisional = false;
+  /// The raw path's length the validator passes: up to its first hit less first_hit_tolerance (all
+  /// of it when free; 0 when judging failed).
+  double proven_prefix_m = 0.0;
   /// Set when judging the candidate threw: it is then unusable in the check and repair arms.
   std::string error;
 };
@@ -144,7 +155,9 @@ constexpr double kCameraCentreTolerance = 1e-3;
 /// calls, unprojection of the marker chains, validation, repairs (concurrent, up to 4 threads),
 /// PathAgent. A candidate is usable in the check arm only when the validator proved it free, in
 /// the repair arm only when the repaired output passed the validator again (a failed repair's
-/// truncated prefix of at least repair.prefix_min_length counts, as "proven prefix"); an exception while
+/// truncated prefix of at least repair.prefix_min_length counts, as "proven prefix"); with `provisional`
+/// (safety.provisional) both arms also offer a provisional raw path as proposed (ProposalCandidate::
+/// provisional), never in the oracle arm; an exception while
 /// judging it makes it unusable (ProposalCandidate::error). The step's model calls share one
 /// deadline, `llm_step_deadline_s` of model time (s, in (0, 3600], llm.retry.step_deadline_s):
 /// the low-level batch may use all of it, the PathAgent what the batch left.
@@ -161,7 +174,8 @@ class ProposalStep {
   ProposalStep(const AffordanceSegmenter& segmenter, const perception::MarkerGridParams& markers,
                llm::LowLevelProposer& low, llm::PathAgent& high, const planning::ValidatorParams& validator,
                const planning::RepairParams& repair, SafetyMode safety,
-               double llm_step_deadline_s = llm::RetryParams{}.step_deadline_s, ValidatorFactory validators = {});
+               double llm_step_deadline_s = llm::RetryParams{}.step_deadline_s, ValidatorFactory validators = {},
+               bool provisional = false);
 
   StepProposal run(const Observation& observation, std::shared_ptr<const octomap::OcTree> map,
                    const std::string& instruction, const std::vector<std::string>& history, int decision);
@@ -180,6 +194,7 @@ class ProposalStep {
   SafetyMode safety_;
   double llm_step_deadline_s_;
   ValidatorFactory validators_;
+  bool provisional_;  ///< safety.provisional (check and repair arms)
   std::unique_ptr<ThreadPool> pool_;  ///< repairs of the step's candidates run concurrently
   /// One earlier decision of the episode (llm.protocol ao-planner).
   struct DecisionMemory {

@@ -120,6 +120,13 @@ struct ValidatorParams {
   std::optional<Viewpoint> viewpoint;
   /// See BlindScope. OmplPathRepairer plans with kOwnColumn whatever it is given.
   BlindScope blind_scope = BlindScope::kRegion;
+  /// A bound, never a proof: with the map's depth proof, every sub-cell of an occupied voxel that
+  /// no return marked counts as free (DepthProof::provable: what views from anywhere could still
+  /// prove), as if a close view had seen through it. A free verdict then says only that no return
+  /// lies in the robot's volume. The executive's safety.provisional asks it (with unknown: free)
+  /// which refused candidates a closer look might prove; nothing is followed on its word (the
+  /// execution guard proves every action on the strict validator). describePolicy() says so.
+  bool provable_bound = false;
 
   /// @throws InvalidArgument naming the bad field.
   void validate() const;
