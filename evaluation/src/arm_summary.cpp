@@ -33,6 +33,14 @@ const std::pair<const char*, double sim::EpisodeMetrics::*> kRowMetrics[] = {
     {"spl", &sim::EpisodeMetrics::spl},             {"ne", &sim::EpisodeMetrics::navigation_error},
     {"ndtw", &sim::EpisodeMetrics::ndtw},           {"collisions", &sim::EpisodeMetrics::collisions}};
 
+// The counters of a result row's stats.provisional and the fields of ArmSummary that sum them.
+const std::pair<const char*, long ArmSummary::*> kProvisionalCounters[] = {
+    {"truly_free", &ArmSummary::provisional_truly_free},
+    {"truly_colliding", &ArmSummary::provisional_truly_colliding},
+    {"chosen_truly_free", &ArmSummary::provisional_chosen_truly_free},
+    {"completed_truly_free", &ArmSummary::provisional_completed_truly_free},
+    {"horizons", &ArmSummary::provisional_horizons}};
+
 }  // namespace
 
 ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
@@ -78,11 +86,7 @@ ArmSummary summariseArm(const std::string& arm, const std::vector<json>& rows) {
       }
     }
     const json provisional = st.value("provisional", json::object());
-    s.provisional_truly_free += provisional.value("truly_free", 0L);
-    s.provisional_truly_colliding += provisional.value("truly_colliding", 0L);
-    s.provisional_chosen_truly_free += provisional.value("chosen_truly_free", 0L);
-    s.provisional_completed_truly_free += provisional.value("completed_truly_free", 0L);
-    s.provisional_horizons += provisional.value("horizons", 0L);
+    for (const auto& [key, field] : kProvisionalCounters) s.*field += provisional.value(key, 0L);
     s.repairs += st["repairs"].get<long>();
     s.added_length += st["added_length_m"].get<double>();
     s.llm_calls += st["llm"]["calls"].get<long>();

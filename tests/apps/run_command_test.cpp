@@ -205,7 +205,10 @@ TEST(ArmSummary, PoolsFalseAlarmsMissesAndDecisionsWithoutAUsableCandidateIntoRa
                    {"validator", {{"false_negatives", 1}}}, {"truly_free_candidates", 7}, {"truly_free_unusable", 3},
                    {"decisions_without_usable", 1},
                    {"false_alarms",
-                    {{"collision_near_surface", 2}, {"collision", 0}, {"unknown", 1}, {"unsupported", 0}, {"budget", 0}}}}),
+                    {{"collision_near_surface", 2}, {"collision", 0}, {"unknown", 1}, {"unsupported", 0}, {"budget", 0}}},
+                   {"provisional",
+                    {{"truly_free", 2}, {"truly_colliding", 1}, {"chosen_truly_free", 1}, {"completed_truly_free", 1},
+                     {"horizons", 2}}}}),
       handMadeRow("2", "repair",
                   {{"decisions", 6}, {"candidates", 12}, {"truly_colliding_proposals", 1}, {"truly_free_candidates", 11},
                    {"truly_free_unusable", 2}, {"decisions_without_usable", 2},
@@ -232,6 +235,18 @@ TEST(ArmSummary, PoolsFalseAlarmsMissesAndDecisionsWithoutAUsableCandidateIntoRa
   }
   EXPECT_NEAR(s["miss_rate"].get<double>(), 1.0 / 4.0, 1e-12);
   EXPECT_NEAR(s["no_usable_rate"].get<double>(), 3.0 / 15.0, 1e-12);
+  // safety.provisional: one row's counters pooled; the false alarms not offered provisional are
+  // the ones refused as proposed (6 - 2 of 18); rows without the counters read as 0.
+  const json& p = s["provisional"];
+  EXPECT_EQ(p["truly_free"], 2);
+  EXPECT_EQ(p["truly_colliding"], 1);
+  EXPECT_EQ(p["chosen_truly_free"], 1);
+  EXPECT_EQ(p["completed_truly_free"], 1);
+  EXPECT_EQ(p["horizons"], 2);
+  EXPECT_EQ(p["refused_as_proposed"], 6 - 2);
+  EXPECT_NEAR(p["refused_as_proposed_rate"].get<double>(), 4.0 / 18.0, 1e-12);
+  EXPECT_TRUE(answer["summary"]["oracle"]["provisional"]["refused_as_proposed_rate"].is_null())
+      << "no truly free candidate: no rate";
   // Nothing to divide by: the rates are 0, not NaN.
   const json& oracle = answer["summary"]["oracle"];
   EXPECT_EQ(oracle["episodes"], 1);
