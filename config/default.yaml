@@ -193,6 +193,7 @@ safety:
                              # proven free for at least repair.prefix_min_length is offered as proposed; the
                              # robot follows it while the execution guard proves each action on the map
                              # re-observed after every step, and decides again where the guard stops it
+                             # (needs executive.guard_forward; repair.prefix_min_length 0 turns it off)
 executive:
   tree: builtin              # builtin (config/trees/navigate.xml) or a path to your own v4 XML
   max_decisions: 15          # high-level decisions per episode (ETPNav on R2R-CE; AO-Planner used 5)

@@ -210,14 +210,17 @@ std::vector<ProposalCandidate> candidatesFromChains(const AgentPose& agent, std:
 
 // The length of a raw path the validator passes: up to its verdict's first hit less the hit's
 // tolerance (the hit itself lies within it past the last free point), the whole path when it is
-// free; 0 when the first blocked segment records no hit (fails closed).
+// free; only up to the blocked segment's start when it is unsupported (an end point off the
+// floor's height puts the hit at that end) or records no hit (fails closed).
 double provenPrefixLength(const Path3& raw, const planning::PathVerdict& verdict, double tolerance) {
   const auto blocked = verdict.firstBlocked();
   if (!blocked) return pathLength(raw);
-  const planning::SegmentVerdict& s = verdict.segments[*blocked];
-  if (!s.first_hit || *blocked + 1 >= raw.size()) return 0.0;
   double length = 0.0;
-  for (size_t i = 0; i < *blocked; ++i) length += (raw[i + 1] - raw[i]).norm();
+  for (size_t i = 0; i < *blocked && i + 1 < raw.size(); ++i) length += (raw[i + 1] - raw[i]).norm();
+  const planning::SegmentVerdict& s = verdict.segments[*blocked];
+  if (!s.first_hit || *blocked + 1 >= raw.size() || s.status == planning::SegmentStatus::kUnsupported) {
+    return length;
+  }
   return std::max(0.0, length + (*s.first_hit - raw[*blocked]).norm() - tolerance);
 }
 

@@ -519,8 +519,11 @@ TEST(Navigation, AProvisionalPathEndsWhereTheGuardStopsItAndFailsOnlyWhenItGaveN
     proposal->candidates[0].path = {{0, 0, 0}, {3.0, 0.8, 0}};
     proposal->candidates[0].safety = "provisional";
     proposal->candidates[0].provisional = true;
+    ctx.decisions.emplace_back();
     EXPECT_EQ(tickLeaf(ctx, "<FollowPath/>", proposal, bt::Blackboard::create()), bt::NodeStatus::kFailure);
     EXPECT_GE(ctx.actions, 1) << "control: it turned first";
+    EXPECT_EQ(ctx.decisions.back().follow, "guard_stop");
+    EXPECT_EQ(ctx.decisions.back().followed, ctx.actions);
     EXPECT_NEAR(ctx.observation.agent.p_WB.x(), 0.0, 1e-9);
     EXPECT_EQ(ctx.stats.provisional_horizons, 0);
   }

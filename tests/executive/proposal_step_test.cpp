@@ -241,8 +241,10 @@ TEST(ProposalStep, ARefusedPathIsProvisionalExactlyWhenNoReturnBlocksItAndItsPre
           const planning::SegmentStatus status = v.segments[*first].status;
           double prefix = 0.0;
           for (size_t i = 0; i < *first; ++i) prefix += (c.raw[i + 1] - c.raw[i]).norm();
-          prefix += (*v.segments[*first].first_hit - c.raw[*first]).norm();
-          prefix = std::max(0.0, prefix - result.validator.first_hit_tolerance);
+          if (status != planning::SegmentStatus::kUnsupported) {
+            prefix += (*v.segments[*first].first_hit - c.raw[*first]).norm();
+            prefix = std::max(0.0, prefix - result.validator.first_hit_tolerance);
+          }
           EXPECT_NEAR(c.proven_prefix_m, prefix, 1e-9);
           // Independently: the raw path cut at its proven prefix is free.
           if (c.proven_prefix_m > 0.0) {

@@ -51,7 +51,8 @@ struct ProposalCandidate {
   /// guard proves each action on the map as re-observed after every step.
   bool provisional = false;
   /// The raw path's length the validator passes: up to its first hit less first_hit_tolerance (all
-  /// of it when free; 0 when judging failed).
+  /// of it when free; up to the blocked segment's start when it is unsupported; 0 when judging
+  /// failed).
   double proven_prefix_m = 0.0;
   /// Set when judging the candidate threw: it is then unusable in the check and repair arms.
   std::string error;

@@ -121,7 +121,7 @@ struct Candidate {
   int id = 0;
   ViewDirection view = ViewDirection::kFront;
   Path3 path;                 ///< foot points the robot would follow (W)
-  std::string safety;         ///< "free", "repaired", "proven prefix", "unchecked"
+  std::string safety;         ///< "free", "repaired", "proven prefix", "provisional", "unchecked"
 };
 
 struct PathAgentQuery {
