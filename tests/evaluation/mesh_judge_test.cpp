@@ -522,6 +522,52 @@ namespace {
 // (rays carved its voxel) is touched by a path the validator passes: explained (positive control).
 // A thin post the map does not hold at all, far from any occupied voxel, is not (negative control),
 // nor is a path that truly leaves the floor, whatever it touches.
+// safety.provisional: the judge counts the refused candidates offered provisional by the truth, and
+// of the truly free ones the PathAgent chose, those followed to their end ("completed" only: a guard
+// stop, a collided move or the episode's end is not). A provisional path that truly collides, or a
+// free one, chosen, counts as no chosen truly free provisional path (controls).
+TEST(MeshJudge, ProvisionalCandidatesAreCountedByTheTruthAndTheChosenOnesByHowTheirFollowEnded) {
+  JudgedRoom room("aonav_provisional_counts", {"llm.high.provider=heuristic", "sim.view_size=128"},
+                  {{{1.5, 0.33, 0.0}, {2.5, 0.8, 0.8}}, {{1.0, -1.4, 0.0}, {1.2, -0.6, 2.4}}}, false);
+  const AonavConfig& config = room.config;
+  MeshJudge& judge = room.judged.judge;
+  NavigationContext& ctx = room.judged.ctx;
+  StepProposal proposal;
+  proposal.validator = executive::validatorParamsFor(config.validator, ctx.observation);
+  const planning::OctreePathValidator validator(ctx.map.shared(), proposal.validator);
+  auto candidate = [&](const Path3& raw, bool provisional) {
+    ProposalCandidate c;
+    c.id = static_cast<int>(proposal.candidates.size()) + 1;
+    c.raw = c.path = raw;
+    c.raw_verdict = validator.validate(raw);
+    c.provisional = provisional;
+    c.usable = c.raw_verdict.collision_free || provisional;
+    c.safety = c.raw_verdict.collision_free ? "free" : provisional ? "provisional" : "dropped: collision";
+    return c;
+  };
+  proposal.candidates.push_back(candidate({{0.0, 0.0, 0.0}, {1.2, 0.22, 0.0}, {2.8, 0.22, 0.0}}, true));  // free, refused
+  proposal.candidates.push_back(candidate({{0.0, 0.0, 0.0}, {2.0, 0.6, 0.0}}, true));  // into the box
+  proposal.candidates.push_back(candidate({{0.0, 0.0, 0.0}, {-1.2, -1.0, 0.0}}, false));  // the open path
+  ASSERT_EQ(statusOf(proposal.candidates[0].raw_verdict), "collision");
+  ASSERT_EQ(statusOf(proposal.candidates[1].raw_verdict), "collision");
+  ASSERT_EQ(statusOf(proposal.candidates[2].raw_verdict), "free");
+  const std::pair<int, const char*> follows[] = {{1, "completed"}, {1, "guard_stop"}, {1, "collided"},
+                                                 {1, "episode_end"}, {2, "completed"}, {3, "completed"}};
+  for (const auto& [id, how] : follows) {
+    ++ctx.stats.decisions;
+    judge.onDecision(proposal, ctx);
+    judge.onFollow(proposal.candidates[static_cast<size_t>(id - 1)], ctx);
+    judge.onFollowEnd(how, 3, ctx);
+  }
+  ASSERT_FALSE(judge.judged().candidates[0].raw_truly_collides);
+  ASSERT_TRUE(judge.judged().candidates[1].raw_truly_collides);
+  const JudgeStats::Provisional& p = judge.judged().stats.provisional;
+  EXPECT_EQ(p.truly_free, 6) << "one per decision";
+  EXPECT_EQ(p.truly_colliding, 6);
+  EXPECT_EQ(p.chosen_truly_free, 4) << "the colliding one and the free path are not";
+  EXPECT_EQ(p.completed_truly_free, 1) << "only the follow that completed";
+}
+
 TEST(MeshJudge, AContactIsExplainedAsSubVoxelOnlyWithinAVoxelOfAnObservedSurface) {
   sim::TriangleMesh mesh;
   const sim::Rgb grey{120, 120, 120};
