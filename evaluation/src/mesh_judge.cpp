@@ -172,7 +172,7 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
     j.repaired = c.repair.status == planning::RepairStatus::kRepaired || (c.usable && c.safety == "proven prefix");
     j.repaired_truly_collides = j.repaired && evaluation::trulyUnsafe(oracle, robot, band, c.repair.points);
     j.usable = c.usable;
-    if (c.usable && c.safety == "provisional") {
+    if (c.usable && c.provisional) {
       ++(j.raw_truly_collides ? stats.provisional.truly_colliding : stats.provisional.truly_free);
     }
     if (!j.raw_truly_collides) {
@@ -242,7 +242,7 @@ void MeshJudge::onDecision(const StepProposal& proposal, NavigationContext& ctx)
 void MeshJudge::onFollow(const ProposalCandidate& chosen, NavigationContext& ctx) {
   followed_ = chosen;
   followed_provisional_free_ = false;
-  if (scene_ == nullptr || chosen.safety != "provisional") return;
+  if (scene_ == nullptr || !chosen.provisional) return;
   // This decision's judgements are the last ones recorded.
   const int decision = ctx.stats.decisions - 1;
   for (auto it = judged_.candidates.rbegin(); it != judged_.candidates.rend() && it->decision == decision; ++it) {

@@ -398,7 +398,7 @@ class FollowPath : public bt::StatefulActionNode {
     if (chosen == nullptr) return NodeStatus::kFailure;
     // Whatever tree runs this node: a candidate the safety layer dropped is never followed.
     if (!chosen->usable) return NodeStatus::kFailure;
-    provisional_ = chosen->provisional || chosen->safety == "provisional";
+    provisional_ = chosen->provisional;  // usable here: offered as proposed
     // A provisional path is proven only as the guard goes: never followed without it (the
     // configuration refuses safety.provisional without executive.guard_forward; fail closed here too).
     if (provisional_ && !guarded(ctx)) return NodeStatus::kFailure;
