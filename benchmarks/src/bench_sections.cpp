@@ -280,6 +280,7 @@ void benchScaling(const BenchSettings& options, BenchOutput& out) {
   dopt.cold_samples = 0;
   dopt.walks = options.walks;
   dopt.seed = options.seed;
+  dopt.probe_after = {1, 25, 50, 100};
   const DecisionFigures d = measureDecisions(dopt);
   std::vector<std::vector<double>> total(d.walks.size()), map(d.walks.size()),
       proposal(d.walks.size());
@@ -331,6 +332,36 @@ void benchScaling(const BenchSettings& options, BenchOutput& out) {
   out.line["decision_flat_worst_decision"] = flat.worst_decision;
   out.line["decision_flat_decisions"] = total_k.size();
   out.line["decision_flat_walks"] = d.walks.size();
+
+  // The same work on a larger map: decision 1's observation replayed on copies of a map of decision
+  // k's size that holds decision 1's map near its pose.
+  const EqualWorkSeries equal = equalWorkSeries(d.probes);
+  for (const EqualWorkSeries::Point& p : equal.points) {
+    out.row("equal work, map of decision " + std::to_string(p.after_decision) + "'s size", p.total_ms, "ms",
+            equal.baseline_ms,
+            equal.baseline_ms > 0.0 ? p.total_ms / equal.baseline_ms : 0.0,
+            "decision 1 replayed: map " + num(p.map_ms) + " + proposal " + num(p.proposal_ms) + " ms on a map of " +
+                std::to_string(p.map_leaves) + " leaves; the same work as at k = 1 in " +
+                std::to_string(p.same_work) + " of " + std::to_string(p.walks) + " walks");
+    const std::string key = "scaling_equal_work_" + std::to_string(p.after_decision);
+    out.line[key + "_ms"] = p.total_ms;
+    out.line[key + "_map_update_ms"] = p.map_ms;
+    out.line[key + "_proposal_ms"] = p.proposal_ms;
+    out.line[key + "_map_leaves"] = p.map_leaves;
+    out.line[key + "_same_work_walks"] = p.same_work;
+    out.line[key + "_work"] = {{"rays", p.work.rays},         {"voxel_updates", p.work.voxel_updates},
+                               {"candidates", p.work.candidates}, {"raw_free", p.work.raw_free},
+                               {"repaired", p.work.repaired}, {"repair_failed", p.work.repair_failed},
+                               {"chosen", p.work.chosen}};
+  }
+  out.row("equal-work ratio, large apartment", equal.ratio, "", 0, 0,
+          "max over k of decision 1 replayed on a map of decision k's size / of decision 1's (" +
+              std::to_string(dopt.probe_repeats) + " copies a probe, median over them and " + walks +
+              "): what the map's size alone costs; map update " + num(equal.map_ratio, 2) + "x, proposal " +
+              num(equal.proposal_ratio, 2) + "x");
+  out.line["decision_equal_work_ratio"] = equal.ratio;
+  out.line["decision_equal_work_map_ratio"] = equal.map_ratio;
+  out.line["decision_equal_work_proposal_ratio"] = equal.proposal_ratio;
 }
 
 // Rendering and concurrent model calls.

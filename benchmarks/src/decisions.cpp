@@ -39,7 +39,7 @@ DecisionRecord decide(const executive::AonavConfig& config, executive::ProposalS
   const planning::RobotShape& robot = config.validator.robot;
   DecisionRecord record;
   const auto t0 = Clock::now();
-  builder.insertViews(perception::depthViewsOf(obs));
+  const perception::InsertStats inserted = builder.insertViews(perception::depthViewsOf(obs));
   if (config.clear_footprint) {
     builder.clearCylinder(obs.agent.p_WB, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop());
   }
@@ -47,6 +47,15 @@ DecisionRecord decide(const executive::AonavConfig& config, executive::ProposalS
   const auto t1 = Clock::now();
   const executive::StepProposal proposal = step.run(obs, builder.shared(), "Walk forward and stop.", {}, decision);
   record.proposal_ms = msSince(t1) - proposal.llm_seconds * 1e3;
+  record.work.rays = inserted.rays;
+  record.work.voxel_updates = inserted.occupied_updates + inserted.free_updates;
+  for (const executive::ProposalCandidate& c : proposal.candidates) {
+    ++record.work.candidates;
+    record.work.raw_free += c.raw_verdict.collision_free;
+    record.work.repaired += c.repair.status == planning::RepairStatus::kRepaired;
+    record.work.repair_failed += c.repair.status == planning::RepairStatus::kFailed;
+  }
+  record.work.chosen = proposal.choice.candidate;
   const auto t2 = Clock::now();
   if (const executive::ProposalCandidate* chosen = proposal.chosen()) controller.plan(chosen->path, obs.agent);
   record.control_ms = msSince(t2);
@@ -81,6 +90,70 @@ class PinToOneCpu {
   bool pinned_ = false;
 };
 
+// Decision 1's observation replayed on copies of a map that holds decision 1's views where they
+// were taken and the views of decisions 1..k again, moved along x by twice the map's range plus the
+// scene's size (beyond the reach of every ray of decision 1's, so nothing the replay reads differs): a map of decision k's size on which the replay
+// does decision 1's work. One for each k of options.probe_after, on walks of their own after the
+// timed ones (so that no probe lands between two timed decisions). Each replay runs with new
+// proposers and a new step, made outside the timing: the heuristic proposer's error model advances
+// with every call, and the replay must make the calls decision 1 made. What the replay did (rays,
+// voxel updates, candidates, their verdicts and repairs) is kept, so that a report can check it.
+std::vector<EqualWorkProbe> equalWorkProbes(const DecisionOptions& options, const executive::AonavConfig& config,
+                                            const sim::Scene& scene,
+                                            const control::RotateThenForwardController& controller,
+                                            const std::vector<AgentPose>& poses) {
+  const Eigen::Vector3d offset(2.0 * config.map.max_range + scene.mesh().bounds().sizes().maxCoeff() + 10.0, 0.0, 0.0);
+  const Observation first = sim::renderObservation(scene, poses.front(), config.sim);
+  const planning::RobotShape& robot = config.validator.robot;
+  auto replay = [&](const octomap::OcTree& map) {
+    executive::Components parts = evaluation::makeComponents(
+        config, [](const std::string&) { return std::optional<std::string>(); }, &scene, {});
+    executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
+                                 config.repair, config.safety);
+    // A continued map: a copy of the tree (made outside the timing), with no depth proof or evidence.
+    perception::OccupancyMapBuilder copy(config.map, std::make_shared<octomap::OcTree>(map));
+    return decide(config, step, controller, copy, first, 0);
+  };
+  const int last = *std::max_element(options.probe_after.begin(), options.probe_after.end());
+  std::vector<EqualWorkProbe> probes;
+  for (int walk = 0; walk < std::max(1, options.walks); ++walk) {
+    perception::OccupancyMapBuilder builder(config.map);
+    builder.insertViews(perception::depthViewsOf(first));
+    if (config.clear_footprint) {
+      builder.clearCylinder(first.agent.p_WB, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop());
+    }
+    for (size_t i = 0; i < poses.size() && static_cast<int>(i) < last; ++i) {
+      const Observation obs = sim::renderObservation(scene, poses[i], config.sim);
+      std::vector<perception::DepthView> moved = perception::depthViewsOf(obs);
+      for (perception::DepthView& view : moved) view.X_WC.translation() += offset;
+      builder.insertViews(moved);
+      if (config.clear_footprint) {
+        builder.clearCylinder(obs.agent.p_WB + offset, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop());
+      }
+      const int k = static_cast<int>(i) + 1;
+      if (std::find(options.probe_after.begin(), options.probe_after.end(), k) == options.probe_after.end()) continue;
+      if (probes.empty()) replay(builder.tree());  // warm-up: the first use of the code paths, not timed
+      std::vector<double> map_ms, proposal_ms, total_ms;
+      EqualWorkProbe probe;
+      for (int r = 0; r < std::max(1, options.probe_repeats); ++r) {
+        const DecisionRecord record = replay(builder.tree());
+        map_ms.push_back(record.map_ms);
+        proposal_ms.push_back(record.proposal_ms);
+        total_ms.push_back(record.total_ms);
+        probe.work = record.work;
+      }
+      probe.after_decision = k;
+      probe.walk = walk;
+      probe.map_ms = median(map_ms);
+      probe.proposal_ms = median(proposal_ms);
+      probe.total_ms = median(total_ms);
+      probe.map_leaves = builder.tree().getNumLeafNodes();
+      probes.push_back(probe);
+    }
+  }
+  return probes;
+}
+
 }  // namespace
 
 DecisionFigures measureDecisions(const DecisionOptions& options) {
@@ -114,6 +187,9 @@ DecisionFigures measureDecisions(const DecisionOptions& options) {
       records.push_back(decide(config, step, controller, builder, obs, static_cast<int>(i)));
     }
     out.walks.push_back(std::move(records));
+  }
+  if (!options.probe_after.empty() && !poses.empty()) {
+    out.probes = equalWorkProbes(options, config, *scene, controller, poses);
   }
   out.route = out.walks.front();
   for (int i = 0; i < options.cold_samples && i < static_cast<int>(poses.size()); ++i) {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdio>
+#include <optional>
 
 #include "aonav/benchmarks/statistics.hpp"
 
@@ -67,6 +68,47 @@ FlatRatio decisionFlatRatio(const std::vector<std::vector<double>>& walks_ms) {
       out.ratio = ratio;
       out.worst_decision = static_cast<int>(k) + 1;
     }
+  }
+  return out;
+}
+
+EqualWorkSeries equalWorkSeries(const std::vector<EqualWorkProbe>& probes) {
+  EqualWorkSeries out;
+  std::vector<int> ks;
+  for (const EqualWorkProbe& p : probes) ks.push_back(p.after_decision);
+  std::sort(ks.begin(), ks.end());
+  ks.erase(std::unique(ks.begin(), ks.end()), ks.end());
+  auto firstOf = [&](int walk) -> const EqualWorkProbe* {
+    for (const EqualWorkProbe& p : probes) {
+      if (p.walk == walk && p.after_decision == 1) return &p;
+    }
+    return nullptr;
+  };
+  for (const int k : ks) {
+    std::vector<double> map, proposal, total, leaves;
+    int same = 0;
+    std::optional<DecisionWork> work;
+    for (const EqualWorkProbe& p : probes) {
+      if (p.after_decision != k) continue;
+      if (!work) work = p.work;
+      map.push_back(p.map_ms);
+      proposal.push_back(p.proposal_ms);
+      total.push_back(p.total_ms);
+      leaves.push_back(static_cast<double>(p.map_leaves));
+      const EqualWorkProbe* first = firstOf(p.walk);
+      same += first != nullptr && first->work == p.work;
+    }
+    out.points.push_back({k, median(map), median(proposal), median(total), static_cast<size_t>(median(leaves)),
+                          static_cast<int>(map.size()), same, work.value_or(DecisionWork{})});
+  }
+  if (out.points.empty() || out.points.front().after_decision != 1) return out;
+  const EqualWorkSeries::Point& first = out.points.front();
+  out.baseline_ms = first.total_ms;
+  for (size_t i = 1; i < out.points.size(); ++i) {
+    const EqualWorkSeries::Point& p = out.points[i];
+    if (first.total_ms > 0.0) out.ratio = std::max(out.ratio, p.total_ms / first.total_ms);
+    if (first.map_ms > 0.0) out.map_ratio = std::max(out.map_ratio, p.map_ms / first.map_ms);
+    if (first.proposal_ms > 0.0) out.proposal_ratio = std::max(out.proposal_ratio, p.proposal_ms / first.proposal_ms);
   }
   return out;
 }

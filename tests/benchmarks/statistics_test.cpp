@@ -99,6 +99,49 @@ TEST(DecisionFlatRatio, TwoWalksTakeTheSmallerTimeAndShortWalksTheCommonDecision
   EXPECT_EQ(decisionFlatRatio({{1.0, 0.0, 0.0, 0.0, 0.0, 1.0}}).ratio, 0.0) << "a baseline of no time has no ratio";
 }
 
+TEST(EqualWorkSeries, IsEachProbesMedianOverTheWalksAndTheLargestLaterOneOverTheFirst) {
+  // Three walks probed after decisions 1, 25 and 50 (given out of order). The total is largest at
+  // k = 25, the map update at k = 50; walk 2's probe after decision 25 took a scheduler hiccup, and
+  // walk 1's after decision 50 repaired one candidate more than its walk's first probe.
+  DecisionWork work;
+  work.rays = 1000;
+  work.candidates = 6;
+  work.repaired = 2;
+  DecisionWork more = work;
+  more.repaired = 3;
+  std::vector<EqualWorkProbe> probes;
+  for (int walk = 0; walk < 3; ++walk) {
+    probes.push_back({50, walk, 12.0, 9.0, 21.5, static_cast<size_t>(3000 + 10 * walk), walk == 1 ? more : work});
+    probes.push_back({1, walk, 10.0, 10.0, 20.0, 1000, work});
+    probes.push_back({25, walk, walk == 2 ? 90.0 : 11.0, 11.0, walk == 2 ? 100.0 : 22.0, 2000, work});
+  }
+  const EqualWorkSeries series = equalWorkSeries(probes);
+  ASSERT_EQ(series.points.size(), 3u);
+  EXPECT_EQ(series.points[0].after_decision, 1);
+  EXPECT_EQ(series.points[1].after_decision, 25);
+  EXPECT_DOUBLE_EQ(series.points[1].map_ms, 11.0);  // the hiccup is outvoted
+  EXPECT_DOUBLE_EQ(series.points[1].total_ms, 22.0);
+  EXPECT_EQ(series.points[2].map_leaves, 3010u);  // the median over the walks
+  EXPECT_EQ(series.points[1].walks, 3);
+  EXPECT_EQ(series.points[1].same_work, 3);
+  EXPECT_EQ(series.points[2].same_work, 2);
+  EXPECT_EQ(series.points[0].same_work, 3);
+  EXPECT_DOUBLE_EQ(series.baseline_ms, 20.0);
+  EXPECT_DOUBLE_EQ(series.ratio, 1.1);      // k = 25, not the last point's 1.075
+  EXPECT_DOUBLE_EQ(series.map_ratio, 1.2);  // k = 50
+  EXPECT_DOUBLE_EQ(series.proposal_ratio, 1.1);
+  // Without a probe after decision 1 there is no anchor: no ratio (0) and no work to compare.
+  probes.erase(std::remove_if(probes.begin(), probes.end(),
+                              [](const EqualWorkProbe& p) { return p.after_decision == 1; }),
+               probes.end());
+  const EqualWorkSeries unanchored = equalWorkSeries(probes);
+  EXPECT_EQ(unanchored.points.size(), 2u);
+  EXPECT_DOUBLE_EQ(unanchored.baseline_ms, 0.0);
+  EXPECT_DOUBLE_EQ(unanchored.ratio, 0.0);
+  EXPECT_EQ(unanchored.points[0].same_work, 0);
+  EXPECT_TRUE(equalWorkSeries({}).points.empty());
+}
+
 TEST(LoadWarning, AbsoluteFiguresAreComparableUpToHalfTheHardwareThreads) {
   EXPECT_TRUE(absoluteFiguresComparable(0.05, 2));
   EXPECT_TRUE(absoluteFiguresComparable(1.0, 2));

@@ -146,6 +146,43 @@ struct DecisionOptions {
   unsigned seed = 7;
   int apartment_seed = 1;
   int rooms_per_row = 0;         ///< 0 = the apartment's own (builtin:K); more rooms = a larger scene
+  /// Equal-work probes (DecisionFigures::probes, EqualWorkProbe) at each of these decisions k, on
+  /// walks of their own after the timed ones (as many), compared with the probe at decision 1 (which
+  /// these should hold). Empty: none.
+  std::vector<int> probe_after;
+  int probe_repeats = 3;         ///< copies per probe; each probe's times are their medians
+};
+
+/// What one decision did, to tell whether two decisions did the same work.
+struct DecisionWork {
+  size_t rays = 0;           ///< rays of the map update (InsertStats::rays)
+  size_t voxel_updates = 0;  ///< occupied + free voxel updates of the map update
+  int candidates = 0;        ///< candidates of the proposal step
+  int raw_free = 0;          ///< of them passed as proposed
+  int repaired = 0;          ///< of them with a repair found
+  int repair_failed = 0;     ///< of them whose repair failed
+  int chosen = 0;            ///< the PathAgent's choice (PathChoice::candidate)
+  bool operator==(const DecisionWork& o) const {
+    return rays == o.rays && voxel_updates == o.voxel_updates && candidates == o.candidates &&
+           raw_free == o.raw_free && repaired == o.repaired && repair_failed == o.repair_failed && chosen == o.chosen;
+  }
+  bool operator!=(const DecisionWork& o) const { return !(*this == o); }
+};
+
+/// Decision 1's observation replayed on a map of decision k's size that holds, near decision 1's
+/// pose, exactly decision 1's map: decision 1's views where they were taken, and the views of
+/// decisions 1..k moved far beyond the reach of its rays. The map update of its views (and the
+/// footprint clearing) and the proposal step, timed as the route's decisions are, with new
+/// proposers (the same model answers as decision 1's). The work is decision 1's at every k; `work`
+/// records it, so that a report can check.
+struct EqualWorkProbe {
+  int after_decision = 0;    ///< k
+  int walk = 0;
+  double map_ms = 0.0;       ///< median over the repeats
+  double proposal_ms = 0.0;  ///< median over the repeats
+  double total_ms = 0.0;     ///< median over the repeats of map + proposal + control
+  size_t map_leaves = 0;     ///< leaves of the probe's map (before the replay)
+  DecisionWork work;         ///< what the (last) replay did
 };
 
 struct DecisionRecord {
@@ -154,6 +191,7 @@ struct DecisionRecord {
   double proposal_ms = 0.0;  ///< ProposalStep::run minus its model time
   double control_ms = 0.0;   ///< the controller on the chosen path
   size_t map_leaves = 0;     ///< leaves of the map after the update
+  DecisionWork work;
 };
 
 struct DecisionFigures {
@@ -163,6 +201,7 @@ struct DecisionFigures {
   /// map (the flat ratio's repeats); as many as DecisionOptions::walks
   std::vector<std::vector<DecisionRecord>> walks;
   std::vector<double> cold_ms;        ///< first decisions, each on a new map
+  std::vector<EqualWorkProbe> probes;  ///< DecisionOptions::probe_after, per probe walk
   double route_length_m = 0.0;
   double scene_extent_m = 0.0;        ///< the apartment's larger side
   int map_threads = 0;                ///< map.threads the decisions ran with

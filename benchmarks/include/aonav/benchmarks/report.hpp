@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "aonav/benchmarks/measurements.hpp"
+
 namespace aonav::benchmarks {
 
 /// "met" or "NOT MET".
@@ -56,6 +58,32 @@ struct FlatRatio {
 
 /// `walks_ms[r][k - 1]` is decision k's time in walk r (ms).
 FlatRatio decisionFlatRatio(const std::vector<std::vector<double>>& walks_ms);
+
+/// Equal-work probes (DecisionFigures::probes) as a series: per decision k, the median over the walks
+/// of each probe's times, and the largest ratio of a later probe to the first (after decision 1),
+/// for the total, the map update and the proposal step each (each its own maximum, over k > 1).
+/// What a decision costs for the map's size alone, where the work was the same (Point::same_work).
+struct EqualWorkSeries {
+  struct Point {
+    int after_decision = 0;
+    double map_ms = 0.0;
+    double proposal_ms = 0.0;
+    double total_ms = 0.0;
+    size_t map_leaves = 0;  ///< median over the walks
+    int walks = 0;          ///< probes at this k
+    /// Of them, those whose work (EqualWorkProbe::work) equals their walk's probe after decision 1:
+    /// where it differs, the map changed the verdicts or repairs, not only its size.
+    int same_work = 0;
+    DecisionWork work;  ///< what the first walk's probe at this k did
+  };
+  std::vector<Point> points;  ///< by after_decision, ascending
+  double baseline_ms = 0.0;   ///< total_ms of the probe after decision 1 (0 without one)
+  double ratio = 0.0;         ///< max over later points of total_ms / baseline_ms (0 without them)
+  double map_ratio = 0.0;
+  double proposal_ratio = 0.0;
+};
+
+EqualWorkSeries equalWorkSeries(const std::vector<EqualWorkProbe>& probes);
 
 /// Episodes per hour per core from `episodes` run in `cpu_seconds` of CPU time (user + system, all
 /// threads); 0 when cpu_seconds <= 0.
