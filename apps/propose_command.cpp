@@ -20,6 +20,7 @@
 #include "aonav/perception/annotation.hpp"
 #include "aonav/perception/observation_io.hpp"
 #include "aonav/perception/top_down_image.hpp"
+#include "aonav/planning/path_validator.hpp"
 #include "json_output.hpp"
 
 namespace aonav::apps {
@@ -83,8 +84,18 @@ int runPropose(const ProposeOptions& o) {
   perception::OccupancyMapBuilder builder(config.map);
   const perception::InsertStats map_stats = builder.insertViews(perception::depthViewsOf(obs));
 
+  // The map's validator with its sub-voxel evidence and depth proof, as an episode's; the oracle arm
+  // keeps no factory, so the step refuses it (it needs the scene mesh's judge).
+  executive::ValidatorFactory validators;
+  if (config.safety != executive::SafetyMode::kOracle) {
+    validators = [&builder](std::shared_ptr<const octomap::OcTree> map, const planning::ValidatorParams& params) {
+      return std::unique_ptr<planning::PathValidator>(std::make_unique<planning::OctreePathValidator>(
+          std::move(map), params, builder.evidence(), builder.proof()));
+    };
+  }
   executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
-                               config.repair, config.safety, config.low.http.retry.step_deadline_s);
+                               config.repair, config.safety, config.low.http.retry.step_deadline_s, validators,
+                               config.provisional);
   const executive::StepProposal result = step.run(obs, builder.shared(), o.instruction, {}, 0);
 
   json views_json = json::array();
@@ -117,6 +128,7 @@ int runPropose(const ProposeOptions& o) {
                           {"view", viewName(c.view)}, {"markers", c.markers}, {"raw", toJson(c.raw)},
                           {"raw_verdict", toJson(c.raw_verdict)}, {"repair", toJson(c.repair)},
                           {"path", toJson(c.path)}, {"usable", c.usable}, {"safety", c.safety},
+                          {"provisional", c.provisional}, {"proven_prefix_m", c.proven_prefix_m},
                           {"error", c.error.empty() ? json() : json(c.error)}});
     overlays.push_back({c.raw, {220, 30, 30}, 1, true, c.id == 1 ? "raw proposals" : ""});
     if (c.usable) overlays.push_back({c.path, {30, 170, 60}, 2, false, c.id == 1 ? "after the safety layer" : ""});

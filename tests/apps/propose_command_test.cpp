@@ -52,5 +52,37 @@ TEST(ProposeCommand, AKeyEchoedJsonEscapedByTheServerIsRedactedEverywhere) {
   }
 }
 
+// The step's validator keeps the map's depth proof, as an episode's does: with it, refusals that no
+// depth return explains become provisional (the bound passes them), without it they stay refused.
+// builtin:1 at seeds 2 and 4 (256-px views) each hold such a candidate; the same without the proof
+// (safety.provisional alone sees only unobserved space) holds none.
+TEST(ProposeCommand, TheValidatorKeepsTheMapsDepthProof) {
+  ScratchDirectory dir;
+  for (const std::string seed : {"2", "4"}) {
+    const std::string obs = dir / ("obs" + seed);
+    const CommandResult render =
+        runAonav({"render", "--scene", "builtin:1", "--seed", seed, "--view-size", "256", "--out", obs});
+    ASSERT_EQ(render.exit_code, 0) << render.describe();
+    int provisional[2] = {0, 0};
+    for (const bool proof : {false, true}) {
+      const std::string out = dir / ("proposal" + seed + (proof ? "p" : ""));
+      const CommandResult r = runAonav({"propose", "--observation", obs, "--instruction", "Walk forward.", "--out", out,
+                                        "--set", "safety.provisional=true", "--set",
+                                        std::string("map.depth_proof=") + (proof ? "true" : "false")});
+      ASSERT_EQ(r.exit_code, 0) << r.describe();
+      const json answer = json::parse(testing::readWholeFile(fs::path(out) / "proposal.json"));
+      for (const json& c : answer.at("candidates")) {
+        provisional[proof] += c.at("provisional").get<bool>();
+        if (c.at("provisional").get<bool>()) {
+          EXPECT_EQ(c.at("safety"), "provisional");
+          EXPECT_FALSE(c.at("raw_verdict").at("collision_free").get<bool>()) << "only a refused path is provisional";
+        }
+      }
+    }
+    EXPECT_EQ(provisional[0], 0) << "seed " << seed << ": without the proof";
+    EXPECT_GT(provisional[1], 0) << "seed " << seed << ": with the proof";
+  }
+}
+
 }  // namespace
 }  // namespace aonav
