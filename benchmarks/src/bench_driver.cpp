@@ -40,6 +40,8 @@ void reportTargets(json& line, std::ostream& table) {
   const double cold1 = line["map_speedup_vs_octomap_discretize_cold_1t"];
   const double med1 = line["decision_4x256_1t_median_ms"], p95_1 = line["decision_4x256_1t_p95_ms"];
   const double flat = line["decision_flat_ratio"];
+  const double equal = line.value("decision_equal_work_ratio", 0.0);
+  const bool equal_same = line.value("decision_equal_work_same_work", false);
   const double rep95 = line["repair_p95_ms"];
   const int exists = line["repair_oracle_exists"], solved = line["repair_solved_where_exists"];
   const double check = line["check_speedup_vs_sampled_fcl_2cm"];
@@ -57,7 +59,9 @@ void reportTargets(json& line, std::ostream& table) {
         num(med1) + " ms (p95 " + num(p95_1) + " ms)", med1 <= 15.0}},
       {"target_decision_flat_met",
        {"decision_flat_ratio vs warm decisions 2-5, large apartment, shipped settings", "<= 1.1",
-        num(flat, 2), flat > 0.0 && flat <= 1.1}},
+        num(flat, 2) +
+            (equal > 0.0 ? " (equal work " + num(equal, 2) + (equal_same ? ")" : ", work differed)") : std::string()),
+        flat > 0.0 && flat <= 1.1}},
       {"target_repair_p95_20ms_met",
        {"repair p95 per span, shipped settings", "<= 20 ms", num(rep95) + " ms", rep95 <= 20.0}},
       {"target_repair_solved_where_exists_met",

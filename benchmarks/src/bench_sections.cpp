@@ -335,7 +335,7 @@ void benchScaling(const BenchSettings& options, BenchOutput& out) {
 
   // The same work on a larger map: decision 1's observation replayed on copies of a map of decision
   // k's size that holds decision 1's map near its pose.
-  const EqualWorkSeries equal = equalWorkSeries(d.probes);
+  const EqualWorkSeries equal = equalWorkSeries(d.probes, d.first_work);
   for (const EqualWorkSeries::Point& p : equal.points) {
     out.row("equal work, map of decision " + std::to_string(p.after_decision) + "'s size", p.total_ms, "ms",
             equal.baseline_ms,
@@ -352,14 +352,19 @@ void benchScaling(const BenchSettings& options, BenchOutput& out) {
     out.line[key + "_work"] = {{"rays", p.work.rays},         {"voxel_updates", p.work.voxel_updates},
                                {"candidates", p.work.candidates}, {"raw_free", p.work.raw_free},
                                {"repaired", p.work.repaired}, {"repair_failed", p.work.repair_failed},
-                               {"chosen", p.work.chosen}};
+                               {"chosen", p.work.chosen}, {"skipped_clamped", p.work.skipped_clamped},
+                               {"paths_hash", p.work.paths_hash}};
   }
   out.row("equal-work ratio, large apartment", equal.ratio, "", 0, 0,
           "max over k of decision 1 replayed on a map of decision k's size / of decision 1's (" +
               std::to_string(dopt.probe_repeats) + " copies a probe, median over them and " + walks +
               "): what the map's size alone costs; map update " + num(equal.map_ratio, 2) + "x, proposal " +
-              num(equal.proposal_ratio, 2) + "x");
+              num(equal.proposal_ratio, 2) + "x; " +
+              (equal.same_work ? "every replay did the same work" : "the work DIFFERED: not comparable") +
+              (equal.matches_route ? ", the route's decision 1's" : ", NOT the route's decision 1's"));
   out.line["decision_equal_work_ratio"] = equal.ratio;
+  out.line["decision_equal_work_same_work"] = equal.same_work;
+  out.line["decision_equal_work_matches_route"] = equal.matches_route;
   out.line["decision_equal_work_map_ratio"] = equal.map_ratio;
   out.line["decision_equal_work_proposal_ratio"] = equal.proposal_ratio;
 }

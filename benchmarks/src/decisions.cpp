@@ -2,6 +2,8 @@
 #include <sched.h>
 
 #include <algorithm>
+#include <cstdint>
+#include <cstring>
 #include <optional>
 #include <random>
 
@@ -49,13 +51,28 @@ DecisionRecord decide(const executive::AonavConfig& config, executive::ProposalS
   record.proposal_ms = msSince(t1) - proposal.llm_seconds * 1e3;
   record.work.rays = inserted.rays;
   record.work.voxel_updates = inserted.occupied_updates + inserted.free_updates;
+  record.work.skipped_clamped = inserted.skipped_clamped;
+  // FNV-1a over the bits of every offered path's points: the same paths, bit for bit.
+  uint64_t hash = 1469598103934665603ull;
+  auto mix = [&hash](double x) {
+    uint64_t bits = 0;
+    std::memcpy(&bits, &x, sizeof bits);
+    for (int b = 0; b < 8; ++b) {
+      hash ^= (bits >> (8 * b)) & 0xFFu;
+      hash *= 1099511628211ull;
+    }
+  };
   for (const executive::ProposalCandidate& c : proposal.candidates) {
     ++record.work.candidates;
     record.work.raw_free += c.raw_verdict.collision_free;
     record.work.repaired += c.repair.status == planning::RepairStatus::kRepaired;
     record.work.repair_failed += c.repair.status == planning::RepairStatus::kFailed;
+    for (const Eigen::Vector3d& q : c.path) {
+      for (int a = 0; a < 3; ++a) mix(q[a]);
+    }
   }
   record.work.chosen = proposal.choice.candidate;
+  record.work.paths_hash = hash;
   const auto t2 = Clock::now();
   if (const executive::ProposalCandidate* chosen = proposal.chosen()) controller.plan(chosen->path, obs.agent);
   record.control_ms = msSince(t2);
@@ -117,11 +134,8 @@ std::vector<EqualWorkProbe> equalWorkProbes(const DecisionOptions& options, cons
   const int last = *std::max_element(options.probe_after.begin(), options.probe_after.end());
   std::vector<EqualWorkProbe> probes;
   for (int walk = 0; walk < std::max(1, options.walks); ++walk) {
+    // Only the moved views: the replay's own insertion is then decision 1's first one near its pose.
     perception::OccupancyMapBuilder builder(config.map);
-    builder.insertViews(perception::depthViewsOf(first));
-    if (config.clear_footprint) {
-      builder.clearCylinder(first.agent.p_WB, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop());
-    }
     for (size_t i = 0; i < poses.size() && static_cast<int>(i) < last; ++i) {
       const Observation obs = sim::renderObservation(scene, poses[i], config.sim);
       std::vector<perception::DepthView> moved = perception::depthViewsOf(obs);
@@ -192,6 +206,7 @@ DecisionFigures measureDecisions(const DecisionOptions& options) {
     out.probes = equalWorkProbes(options, config, *scene, controller, poses);
   }
   out.route = out.walks.front();
+  if (!out.route.empty()) out.first_work = out.route.front().work;
   for (int i = 0; i < options.cold_samples && i < static_cast<int>(poses.size()); ++i) {
     perception::OccupancyMapBuilder fresh(config.map);
     const Observation obs = sim::renderObservation(*scene, poses[static_cast<size_t>(i)], config.sim);

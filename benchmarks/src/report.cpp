@@ -13,7 +13,7 @@ namespace aonav::benchmarks {
 namespace {
 
 // Where formatTarget puts the verdicts (the longest target of `aonav bench` ends before it).
-constexpr size_t kVerdictColumn = 104;
+constexpr size_t kVerdictColumn = 124;
 
 }  // namespace
 
@@ -72,7 +72,7 @@ FlatRatio decisionFlatRatio(const std::vector<std::vector<double>>& walks_ms) {
   return out;
 }
 
-EqualWorkSeries equalWorkSeries(const std::vector<EqualWorkProbe>& probes) {
+EqualWorkSeries equalWorkSeries(const std::vector<EqualWorkProbe>& probes, const DecisionWork& route_first) {
   EqualWorkSeries out;
   std::vector<int> ks;
   for (const EqualWorkProbe& p : probes) ks.push_back(p.after_decision);
@@ -103,6 +103,12 @@ EqualWorkSeries equalWorkSeries(const std::vector<EqualWorkProbe>& probes) {
   }
   if (out.points.empty() || out.points.front().after_decision != 1) return out;
   const EqualWorkSeries::Point& first = out.points.front();
+  out.same_work = true;
+  for (const EqualWorkSeries::Point& p : out.points) out.same_work = out.same_work && p.same_work == p.walks;
+  out.matches_route = true;
+  for (const EqualWorkProbe& p : probes) {
+    if (p.after_decision == 1) out.matches_route = out.matches_route && p.work == route_first;
+  }
   out.baseline_ms = first.total_ms;
   for (size_t i = 1; i < out.points.size(); ++i) {
     const EqualWorkSeries::Point& p = out.points[i];

@@ -53,9 +53,9 @@ TEST(ProposeCommand, AKeyEchoedJsonEscapedByTheServerIsRedactedEverywhere) {
 }
 
 // The step's validator keeps the map's depth proof, as an episode's does: with it, refusals that no
-// depth return explains become provisional (the bound passes them), without it they stay refused.
-// builtin:1 at seeds 2 and 4 (256-px views) each hold such a candidate; the same without the proof
-// (safety.provisional alone sees only unobserved space) holds none.
+// depth return explains become provisional (the bound passes them); without it only refusals by
+// unobserved space can be. builtin:1 at seeds 2 and 4 (256-px views) hold more provisional
+// candidates with the proof than without (one more each: a path refused near a surface).
 TEST(ProposeCommand, TheValidatorKeepsTheMapsDepthProof) {
   ScratchDirectory dir;
   for (const std::string seed : {"2", "4"}) {
@@ -76,12 +76,18 @@ TEST(ProposeCommand, TheValidatorKeepsTheMapsDepthProof) {
         if (c.at("provisional").get<bool>()) {
           EXPECT_EQ(c.at("safety"), "provisional");
           EXPECT_FALSE(c.at("raw_verdict").at("collision_free").get<bool>()) << "only a refused path is provisional";
+          // config/default.yaml's repair.prefix_min_length: a shorter proven prefix is not offered.
+          EXPECT_GE(c.at("proven_prefix_m").get<double>(), 0.5);
         }
       }
     }
-    EXPECT_EQ(provisional[0], 0) << "seed " << seed << ": without the proof";
-    EXPECT_GT(provisional[1], 0) << "seed " << seed << ": with the proof";
+    EXPECT_GT(provisional[1], provisional[0]) << "seed " << seed << ": the proof made no candidate provisional";
   }
+  // The oracle arm needs the scene mesh's judge, which propose does not give the step: refused.
+  const CommandResult oracle = runAonav({"propose", "--observation", dir / "obs2", "--instruction", "Walk forward.",
+                                         "--out", dir / "oracle", "--set", "safety.mode=oracle"});
+  EXPECT_EQ(oracle.exit_code, 2) << oracle.describe();
+  EXPECT_NE(oracle.err.find("safety.mode"), std::string::npos) << oracle.describe();
 }
 
 }  // namespace

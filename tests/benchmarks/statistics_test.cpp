@@ -115,8 +115,11 @@ TEST(EqualWorkSeries, IsEachProbesMedianOverTheWalksAndTheLargestLaterOneOverThe
     probes.push_back({1, walk, 10.0, 10.0, 20.0, 1000, work});
     probes.push_back({25, walk, walk == 2 ? 90.0 : 11.0, 11.0, walk == 2 ? 100.0 : 22.0, 2000, work});
   }
-  const EqualWorkSeries series = equalWorkSeries(probes);
+  const EqualWorkSeries series = equalWorkSeries(probes, work);
   ASSERT_EQ(series.points.size(), 3u);
+  EXPECT_FALSE(series.same_work) << "walk 1 repaired more at k = 50";
+  EXPECT_TRUE(series.matches_route);
+  EXPECT_FALSE(equalWorkSeries(probes, more).matches_route) << "the route's decision 1 did other work";
   EXPECT_EQ(series.points[0].after_decision, 1);
   EXPECT_EQ(series.points[1].after_decision, 25);
   EXPECT_DOUBLE_EQ(series.points[1].map_ms, 11.0);  // the hiccup is outvoted
@@ -130,6 +133,10 @@ TEST(EqualWorkSeries, IsEachProbesMedianOverTheWalksAndTheLargestLaterOneOverThe
   EXPECT_DOUBLE_EQ(series.ratio, 1.1);      // k = 25, not the last point's 1.075
   EXPECT_DOUBLE_EQ(series.map_ratio, 1.2);  // k = 50
   EXPECT_DOUBLE_EQ(series.proposal_ratio, 1.1);
+  // The same probes with equal work everywhere are comparable.
+  std::vector<EqualWorkProbe> equal = probes;
+  for (EqualWorkProbe& p : equal) p.work = work;
+  EXPECT_TRUE(equalWorkSeries(equal, work).same_work);
   // Without a probe after decision 1 there is no anchor: no ratio (0) and no work to compare.
   probes.erase(std::remove_if(probes.begin(), probes.end(),
                               [](const EqualWorkProbe& p) { return p.after_decision == 1; }),
@@ -139,6 +146,8 @@ TEST(EqualWorkSeries, IsEachProbesMedianOverTheWalksAndTheLargestLaterOneOverThe
   EXPECT_DOUBLE_EQ(unanchored.baseline_ms, 0.0);
   EXPECT_DOUBLE_EQ(unanchored.ratio, 0.0);
   EXPECT_EQ(unanchored.points[0].same_work, 0);
+  EXPECT_FALSE(unanchored.same_work);
+  EXPECT_FALSE(unanchored.matches_route);
   EXPECT_TRUE(equalWorkSeries({}).points.empty());
 }
 

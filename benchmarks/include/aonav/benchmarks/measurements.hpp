@@ -5,6 +5,7 @@
 // measured in the same call, on the same input (points, map, segments) and at the same thread count.
 // Times are wall-clock milliseconds; nothing here is a test (speed is never asserted).
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -162,19 +163,22 @@ struct DecisionWork {
   int repaired = 0;          ///< of them with a repair found
   int repair_failed = 0;     ///< of them whose repair failed
   int chosen = 0;            ///< the PathAgent's choice (PathChoice::candidate)
+  size_t skipped_clamped = 0;  ///< voxel updates skipped on clamped voxels (depends on the map)
+  uint64_t paths_hash = 0;   ///< FNV-1a of the bits of every candidate's offered path (ProposalCandidate::path)
   bool operator==(const DecisionWork& o) const {
     return rays == o.rays && voxel_updates == o.voxel_updates && candidates == o.candidates &&
-           raw_free == o.raw_free && repaired == o.repaired && repair_failed == o.repair_failed && chosen == o.chosen;
+           raw_free == o.raw_free && repaired == o.repaired && repair_failed == o.repair_failed &&
+           chosen == o.chosen && skipped_clamped == o.skipped_clamped && paths_hash == o.paths_hash;
   }
   bool operator!=(const DecisionWork& o) const { return !(*this == o); }
 };
 
-/// Decision 1's observation replayed on a map of decision k's size that holds, near decision 1's
-/// pose, exactly decision 1's map: decision 1's views where they were taken, and the views of
-/// decisions 1..k moved far beyond the reach of its rays. The map update of its views (and the
-/// footprint clearing) and the proposal step, timed as the route's decisions are, with new
-/// proposers (the same model answers as decision 1's). The work is decision 1's at every k; `work`
-/// records it, so that a report can check.
+/// Decision 1's observation replayed on a map of decision k's size with nothing near decision 1's
+/// pose (the views of decisions 1..k moved beyond the reach of its rays): decision 1's first map
+/// update (and footprint clearing) and its proposal step, timed as the route's decisions are, with
+/// new proposers (the same model answers as decision 1's). The work is decision 1's at every k;
+/// `work` records it, so that a report can check it against the route's decision 1
+/// (DecisionFigures::first_work).
 struct EqualWorkProbe {
   int after_decision = 0;    ///< k
   int walk = 0;
@@ -202,6 +206,7 @@ struct DecisionFigures {
   std::vector<std::vector<DecisionRecord>> walks;
   std::vector<double> cold_ms;        ///< first decisions, each on a new map
   std::vector<EqualWorkProbe> probes;  ///< DecisionOptions::probe_after, per probe walk
+  DecisionWork first_work;             ///< what the first walk's decision 1 did
   double route_length_m = 0.0;
   double scene_extent_m = 0.0;        ///< the apartment's larger side
   int map_threads = 0;                ///< map.threads the decisions ran with

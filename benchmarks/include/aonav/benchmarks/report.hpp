@@ -81,9 +81,15 @@ struct EqualWorkSeries {
   double ratio = 0.0;         ///< max over later points of total_ms / baseline_ms (0 without them)
   double map_ratio = 0.0;
   double proposal_ratio = 0.0;
+  /// Every probe did the work of its walk's probe after decision 1 (and there is one): only then
+  /// do the ratios compare equal work.
+  bool same_work = false;
+  /// The probes after decision 1 did the work of the route's own decision 1 (`route_first`): the
+  /// replay is the decision it stands for.
+  bool matches_route = false;
 };
 
-EqualWorkSeries equalWorkSeries(const std::vector<EqualWorkProbe>& probes);
+EqualWorkSeries equalWorkSeries(const std::vector<EqualWorkProbe>& probes, const DecisionWork& route_first = {});
 
 /// Episodes per hour per core from `episodes` run in `cpu_seconds` of CPU time (user + system, all
 /// threads); 0 when cpu_seconds <= 0.
