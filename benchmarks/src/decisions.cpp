@@ -192,13 +192,24 @@ DecisionFigures measureDecisions(const DecisionOptions& options) {
   out.scene_extent_m = extent.maxCoeff();
   std::mt19937 rng(options.seed);
   const auto poses = internal::routePoses(*scene, rng, options.decisions, 0.75, &out.route_length_m);
-  // Each walk renders its observations again (holding a long route's would take hundreds of MB).
+  // Each walk renders its observations again (holding a long route's would take hundreds of MB), and
+  // a walk after the first has new proposers and a new step (made before its first decision): the
+  // heuristic's error model advances with every call, so that walks repeat the same work.
   for (int walk = 0; walk < std::max(1, options.walks); ++walk) {
+    std::optional<executive::Components> walk_parts;
+    std::optional<executive::ProposalStep> walk_step;
+    if (walk > 0) {
+      walk_parts.emplace(evaluation::makeComponents(
+          config, [](const std::string&) { return std::optional<std::string>(); }, scene.get(), {}));
+      walk_step.emplace(*walk_parts->segmenter, config.markers, *walk_parts->low, *walk_parts->high,
+                        config.validator, config.repair, config.safety);
+    }
+    executive::ProposalStep& walk_proposal = walk_step ? *walk_step : step;
     perception::OccupancyMapBuilder builder(config.map);
     std::vector<DecisionRecord> records;
     for (size_t i = 0; i < poses.size(); ++i) {
       const Observation obs = sim::renderObservation(*scene, poses[i], config.sim);
-      records.push_back(decide(config, step, controller, builder, obs, static_cast<int>(i)));
+      records.push_back(decide(config, walk_proposal, controller, builder, obs, static_cast<int>(i)));
     }
     out.walks.push_back(std::move(records));
   }

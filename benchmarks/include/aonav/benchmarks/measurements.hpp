@@ -202,7 +202,7 @@ struct DecisionFigures {
   int view_size = 0;
   std::vector<DecisionRecord> route;  ///< decision 1 is the first (a new map), then the map grows
   /// route's decisions again per further walk: walks[0] is `route`, walks[r] the same poses on a new
-  /// map (the flat ratio's repeats); as many as DecisionOptions::walks
+  /// map with new proposers, so the same work (the flat ratio's repeats); as many as DecisionOptions::walks
   std::vector<std::vector<DecisionRecord>> walks;
   std::vector<double> cold_ms;        ///< first decisions, each on a new map
   std::vector<EqualWorkProbe> probes;  ///< DecisionOptions::probe_after, per probe walk
