@@ -33,18 +33,39 @@ std::shared_ptr<const sim::Scene> apartmentScene(int seed, int rooms_per_row) {
                                             std::move(mesh), sim::NavMeshParams{}, 2, std::move(apartment));
 }
 
+// The offline proposers (heuristic low level, the configured PathAgent, the geometric ground
+// segmenter) and a proposal step of their own. New ones start the heuristic's error model afresh, so
+// they answer a route as the first ones did. Neither copied nor moved: the step holds the parts.
+struct OfflineStep {
+  OfflineStep(const executive::AonavConfig& config, const sim::Scene& scene)
+      : parts(evaluation::makeComponents(
+            config, [](const std::string&) { return std::optional<std::string>(); }, &scene, {})),
+        step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator, config.repair,
+             config.safety) {}
+  executive::Components parts;
+  executive::ProposalStep step;
+};
+
+// The map update of one observation as the executive makes it: its views, then the robot's footprint
+// cleared at `foot` (when configured).
+perception::InsertStats mapViews(const executive::AonavConfig& config, perception::OccupancyMapBuilder& builder,
+                                 const std::vector<perception::DepthView>& views, const Eigen::Vector3d& foot) {
+  const perception::InsertStats inserted = builder.insertViews(views);
+  if (config.clear_footprint) {
+    const planning::RobotShape& robot = config.validator.robot;
+    builder.clearCylinder(foot, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop());
+  }
+  return inserted;
+}
+
 // One decision as the executive makes it: map update (and footprint clearing), proposal step with
 // the offline proposers, the controller on the chosen candidate. Model time is excluded.
 DecisionRecord decide(const executive::AonavConfig& config, executive::ProposalStep& step,
                       const control::RotateThenForwardController& controller,
                       perception::OccupancyMapBuilder& builder, const Observation& obs, int decision) {
-  const planning::RobotShape& robot = config.validator.robot;
   DecisionRecord record;
   const auto t0 = Clock::now();
-  const perception::InsertStats inserted = builder.insertViews(perception::depthViewsOf(obs));
-  if (config.clear_footprint) {
-    builder.clearCylinder(obs.agent.p_WB, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop());
-  }
+  const perception::InsertStats inserted = mapViews(config, builder, perception::depthViewsOf(obs), obs.agent.p_WB);
   record.map_ms = msSince(t0);
   const auto t1 = Clock::now();
   const executive::StepProposal proposal = step.run(obs, builder.shared(), "Walk forward and stop.", {}, decision);
@@ -52,15 +73,13 @@ DecisionRecord decide(const executive::AonavConfig& config, executive::ProposalS
   record.work.rays = inserted.rays;
   record.work.voxel_updates = inserted.occupied_updates + inserted.free_updates;
   record.work.skipped_clamped = inserted.skipped_clamped;
-  // FNV-1a over the bits of every offered path's points: the same paths, bit for bit.
+  // FNV-1a over the bits of every offered path's coordinates, a word at a time: the same paths, bit
+  // for bit.
   uint64_t hash = 1469598103934665603ull;
   auto mix = [&hash](double x) {
     uint64_t bits = 0;
     std::memcpy(&bits, &x, sizeof bits);
-    for (int b = 0; b < 8; ++b) {
-      hash ^= (bits >> (8 * b)) & 0xFFu;
-      hash *= 1099511628211ull;
-    }
+    hash = (hash ^ bits) * 1099511628211ull;
   };
   for (const executive::ProposalCandidate& c : proposal.candidates) {
     ++record.work.candidates;
@@ -107,29 +126,26 @@ class PinToOneCpu {
   bool pinned_ = false;
 };
 
-// Decision 1's observation replayed on copies of a map that holds decision 1's views where they
-// were taken and the views of decisions 1..k again, moved along x by twice the map's range plus the
-// scene's size (beyond the reach of every ray of decision 1's, so nothing the replay reads differs): a map of decision k's size on which the replay
-// does decision 1's work. One for each k of options.probe_after, on walks of their own after the
-// timed ones (so that no probe lands between two timed decisions). Each replay runs with new
-// proposers and a new step, made outside the timing: the heuristic proposer's error model advances
-// with every call, and the replay must make the calls decision 1 made. What the replay did (rays,
-// voxel updates, candidates, their verdicts and repairs) is kept, so that a report can check it.
+// Decision 1's observation replayed on copies of a map that holds the views of decisions 1..k moved
+// along x by twice the map's range plus the scene's size, beyond the reach of every ray of decision
+// 1's: a map of decision k's size with nothing near decision 1's pose, into which the replay makes
+// decision 1's first insertion and on which it does decision 1's work (near its pose the maps are
+// the same; the tree's size and its bounds are not). One for each k of options.probe_after, on
+// walks of their own after the timed ones (so that no probe lands between two timed decisions).
+// Each replay has new proposers and a new step, made outside the timing, so that it makes the model
+// calls decision 1 made. What the replay did is kept, so that a report can check it against
+// decision 1's.
 std::vector<EqualWorkProbe> equalWorkProbes(const DecisionOptions& options, const executive::AonavConfig& config,
                                             const sim::Scene& scene,
                                             const control::RotateThenForwardController& controller,
                                             const std::vector<AgentPose>& poses) {
   const Eigen::Vector3d offset(2.0 * config.map.max_range + scene.mesh().bounds().sizes().maxCoeff() + 10.0, 0.0, 0.0);
   const Observation first = sim::renderObservation(scene, poses.front(), config.sim);
-  const planning::RobotShape& robot = config.validator.robot;
   auto replay = [&](const octomap::OcTree& map) {
-    executive::Components parts = evaluation::makeComponents(
-        config, [](const std::string&) { return std::optional<std::string>(); }, &scene, {});
-    executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
-                                 config.repair, config.safety);
+    OfflineStep fresh(config, scene);
     // A continued map: a copy of the tree (made outside the timing), with no depth proof or evidence.
     perception::OccupancyMapBuilder copy(config.map, std::make_shared<octomap::OcTree>(map));
-    return decide(config, step, controller, copy, first, 0);
+    return decide(config, fresh.step, controller, copy, first, 0);
   };
   const int last = *std::max_element(options.probe_after.begin(), options.probe_after.end());
   std::vector<EqualWorkProbe> probes;
@@ -140,10 +156,7 @@ std::vector<EqualWorkProbe> equalWorkProbes(const DecisionOptions& options, cons
       const Observation obs = sim::renderObservation(scene, poses[i], config.sim);
       std::vector<perception::DepthView> moved = perception::depthViewsOf(obs);
       for (perception::DepthView& view : moved) view.X_WC.translation() += offset;
-      builder.insertViews(moved);
-      if (config.clear_footprint) {
-        builder.clearCylinder(obs.agent.p_WB + offset, robot.checkedRadius(), robot.checkedBottom(), robot.checkedTop());
-      }
+      mapViews(config, builder, moved, obs.agent.p_WB + offset);
       const int k = static_cast<int>(i) + 1;
       if (std::find(options.probe_after.begin(), options.probe_after.end(), k) == options.probe_after.end()) continue;
       if (probes.empty()) replay(builder.tree());  // warm-up: the first use of the code paths, not timed
@@ -179,10 +192,7 @@ DecisionFigures measureDecisions(const DecisionOptions& options) {
   // before the components start their threads (the proposal step's pool).
   std::optional<PinToOneCpu> pin;
   if (options.one_core) pin.emplace();
-  executive::Components parts = evaluation::makeComponents(
-      config, [](const std::string&) { return std::optional<std::string>(); }, scene.get(), {});
-  executive::ProposalStep step(*parts.segmenter, config.markers, *parts.low, *parts.high, config.validator,
-                               config.repair, config.safety);
+  OfflineStep proposer(config, *scene);
   const control::RotateThenForwardController controller(config.control);
   DecisionFigures out;
   out.view_size = options.view_size;
@@ -196,15 +206,9 @@ DecisionFigures measureDecisions(const DecisionOptions& options) {
   // a walk after the first has new proposers and a new step (made before its first decision): the
   // heuristic's error model advances with every call, so that walks repeat the same work.
   for (int walk = 0; walk < std::max(1, options.walks); ++walk) {
-    std::optional<executive::Components> walk_parts;
-    std::optional<executive::ProposalStep> walk_step;
-    if (walk > 0) {
-      walk_parts.emplace(evaluation::makeComponents(
-          config, [](const std::string&) { return std::optional<std::string>(); }, scene.get(), {}));
-      walk_step.emplace(*walk_parts->segmenter, config.markers, *walk_parts->low, *walk_parts->high,
-                        config.validator, config.repair, config.safety);
-    }
-    executive::ProposalStep& walk_proposal = walk_step ? *walk_step : step;
+    std::optional<OfflineStep> walk_step;
+    if (walk > 0) walk_step.emplace(config, *scene);
+    executive::ProposalStep& walk_proposal = walk_step ? walk_step->step : proposer.step;
     perception::OccupancyMapBuilder builder(config.map);
     std::vector<DecisionRecord> records;
     for (size_t i = 0; i < poses.size(); ++i) {
@@ -221,7 +225,7 @@ DecisionFigures measureDecisions(const DecisionOptions& options) {
   for (int i = 0; i < options.cold_samples && i < static_cast<int>(poses.size()); ++i) {
     perception::OccupancyMapBuilder fresh(config.map);
     const Observation obs = sim::renderObservation(*scene, poses[static_cast<size_t>(i)], config.sim);
-    out.cold_ms.push_back(decide(config, step, controller, fresh, obs, 0).total_ms);
+    out.cold_ms.push_back(decide(config, proposer.step, controller, fresh, obs, 0).total_ms);
   }
   return out;
 }
